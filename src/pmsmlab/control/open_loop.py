@@ -1,0 +1,80 @@
+"""Open-loop voltage source: a constant dq voltage or a replayed per-period sequence."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from pmsmlab.control.base import Controller
+from pmsmlab.errors import ParameterError, PmsmlabError
+from pmsmlab.params.validation import finite
+
+
+class OpenLoop(Controller):
+    """Applies prescribed dq voltages, ignoring the measurements.
+
+    Parameters
+    ----------
+    v_d, v_q : float
+        Constant dq voltage (V), used when ``sequence`` is None.
+    sequence : numpy.ndarray, optional
+        Array of shape (n, 2): ``[v_d, v_q]`` for period k = 0 .. n-1 (V). After the last
+        row the last voltage is held. Use it to replay measured voltages.
+    """
+
+    name = "open-loop"
+
+    def __init__(self, v_d: float = 0.0, v_q: float = 100.0,
+                 sequence: np.ndarray | None = None) -> None:
+        self.v_d = finite("open_loop.v_d", v_d)
+        self.v_q = finite("open_loop.v_q", v_q)
+        if sequence is not None:
+            seq = np.asarray(sequence, dtype=float)
+            if seq.ndim != 2 or seq.shape[1] != 2 or seq.shape[0] < 1:
+                raise ParameterError("open_loop.sequence",
+                                     f"must have shape (n, 2) of [v_d, v_q], got {seq.shape}")
+            if not np.all(np.isfinite(seq)):
+                row = int(np.argwhere(~np.isfinite(seq))[0, 0])
+                raise ParameterError("open_loop.sequence", f"row {row} is not finite")
+            sequence = seq
+        self.sequence = sequence
+
+    @classmethod
+    def from_csv(cls, path: str | Path) -> OpenLoop:
+        """Read a replay sequence from a CSV with columns ``v_d_V,v_q_V`` (header required;
+        other columns are ignored), one row per period."""
+        path = Path(path)
+        try:
+            with path.open(encoding="utf-8") as fh:
+                header = fh.readline().strip().split(",")
+        except OSError as exc:
+            raise PmsmlabError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        try:
+            cols = [header.index("v_d_V"), header.index("v_q_V")]
+        except ValueError:
+            raise PmsmlabError(f"{path}: needs columns v_d_V and v_q_V in its header, "
+                               f"found {','.join(header)}") from None
+        try:
+            data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2)
+        except ValueError as exc:
+            raise PmsmlabError(f"{path}: bad number ({exc})") from None
+        return cls(sequence=data)
+
+    def reset(self) -> None:
+        self.flags = 0
+
+    def step(self, k: int, i_d: float, i_q: float, w_m: float,
+             w_ref: np.ndarray) -> tuple[float, float]:
+        if self.sequence is None:
+            return self.v_d, self.v_q
+        row = self.sequence[min(k, self.sequence.shape[0] - 1)]
+        return float(row[0]), float(row[1])
+
+    def describe(self) -> dict:
+        d: dict = {"name": self.name}
+        if self.sequence is None:
+            d.update(v_d=self.v_d, v_q=self.v_q)
+        else:
+            d["sequence_rows"] = int(self.sequence.shape[0])
+        return d

@@ -1,0 +1,54 @@
+"""Small validators shared by the parameter dataclasses.
+
+Each raises :class:`pmsmlab.errors.ParameterError` naming the field and the reason.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any
+
+from pmsmlab.errors import ParameterError
+
+
+def finite(field: str, value: Any) -> float:
+    """Return ``value`` as float, refusing non-numbers, NaN and infinities."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ParameterError(field, f"must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(field, f"must be finite, got {value}")
+    return value
+
+
+def positive(field: str, value: Any) -> float:
+    """Finite and > 0."""
+    value = finite(field, value)
+    if value <= 0.0:
+        raise ParameterError(field, f"must be > 0, got {value:g}")
+    return value
+
+
+def non_negative(field: str, value: Any) -> float:
+    """Finite and >= 0."""
+    value = finite(field, value)
+    if value < 0.0:
+        raise ParameterError(field, f"must be >= 0, got {value:g}")
+    return value
+
+
+def check_fields(obj: Any, prefix: str, kinds: dict[str, str]) -> None:
+    """Validate dataclass fields in place by kind (``finite|positive|non_negative``).
+
+    Frozen dataclasses call this from ``__post_init__``; values are normalised to float.
+    """
+    checks = {"finite": finite, "positive": positive, "non_negative": non_negative}
+    for name, kind in kinds.items():
+        value = checks[kind](f"{prefix}.{name}", getattr(obj, name))
+        object.__setattr__(obj, name, value)
+
+
+def replace(obj: Any, **changes: Any) -> Any:
+    """``dataclasses.replace`` that re-runs validation (it does, via ``__post_init__``)."""
+    return dataclasses.replace(obj, **changes)
