@@ -1,0 +1,141 @@
+"""IMC design of the cascaded PI controllers (paper section III, eqs. 5-9, Table II).
+
+Internal Model Control on a first-order plant model gives a PI controller
+``c(s) = K_p + K_i/s`` (eq. 5) whose closed loop is the filter ``1/(s/ω_c + 1)``:
+
+* current loops, plant ``1/(s L_e + R)`` (eq. 7): ``c_i(s) = ω_ci (s L_e + R)/s`` (eq. 9), i.e.
+  ``K_p = ω_ci L_e`` and ``K_i = ω_ci R`` (the zero cancels the electrical pole ``R/L_e``);
+* speed loop, plant ``1.5 k_e/(s J + B_m)`` (eq. 6): ``c_ω(s) = ω_cω (s J + B_m)/(1.5 k_e s)``
+  (eq. 8), i.e. ``K_p = ω_cω J/(1.5 k_e)``. Cancelling the mechanical pole (``ω_z = B_m/J``)
+  gives a tiny integral gain and a very slow load rejection, so the paper moves the zero up to
+  ``ω_z = 6000 B_m/J`` (PI-1) or ``300 B_m/J`` (PI-2) and sets ``K_i = K_p ω_z``.
+
+The paper's defaults are ω_ci = 628 rad/s (100 Hz) and ω_cω = 62.8 rad/s (10 Hz), both at the
+1 ms control period. Table II was printed with a mix of 628 and 2π·100 = 628.3 (see
+``tests/test_pi_design.py``); this module uses the values as the paper writes them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from pmsmlab.errors import ParameterError
+from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.validation import finite, non_negative, positive
+
+#: ω_z factors of the paper's two speed tunings: ω_z = factor · B_m/J (Table II).
+PI_PRESETS: dict[str, float] = {"pi-1": 6000.0, "pi-2": 300.0}
+
+
+@dataclass(frozen=True)
+class PIGains:
+    """Gains of one continuous-time PI ``c(s) = K_p + K_i/s`` (eq. 5).
+
+    Parameters
+    ----------
+    K_p : float
+        Proportional gain (A/(rad/s) for the speed loop, V/A = Ω for the current loops).
+    K_i : float
+        Integral gain (the unit of ``K_p`` per second).
+    """
+
+    K_p: float
+    K_i: float
+
+    @property
+    def w_z(self) -> float:
+        """The controller zero ``K_i/K_p`` (rad/s); infinite for a pure I controller."""
+        return self.K_i / self.K_p if self.K_p else math.inf
+
+
+@dataclass(frozen=True)
+class CascadeDesign:
+    """A complete cascade tuning: one speed PI and one PI shared by the d and q current loops.
+
+    Parameters
+    ----------
+    speed : PIGains
+        Speed PI (ω_m error → i_q*).
+    current : PIGains
+        Current PI, the same for i_d and i_q (current error → voltage).
+    w_ci : float
+        Current-loop bandwidth ω_ci (rad/s).
+    w_cw : float
+        Speed-loop bandwidth ω_cω (rad/s).
+    w_z : float
+        Speed-controller zero ω_z (rad/s).
+    """
+
+    speed: PIGains
+    current: PIGains
+    w_ci: float
+    w_cw: float
+    w_z: float
+
+
+def design_imc(motor: MotorParams, w_ci: float = 628.0, w_cw: float = 62.8,
+               w_z_factor: float = 6000.0, T_s: float = 1e-3) -> CascadeDesign:
+    """IMC design of the speed and current PIs (eqs. 8, 9 and Table II).
+
+    Parameters
+    ----------
+    motor : MotorParams
+        The motor (uses ``R``, ``L_e``, ``J``, ``B_m``, ``k_e``).
+    w_ci : float
+        Current-loop bandwidth ω_ci (rad/s), > 0 and below the Nyquist rate ``π/T_s``.
+    w_cw : float
+        Speed-loop bandwidth ω_cω (rad/s), > 0.
+    w_z_factor : float
+        Speed zero as a multiple of the mechanical pole: ``ω_z = w_z_factor · B_m/J``, >= 0
+        (6000 for PI-1, 300 for PI-2, see :data:`PI_PRESETS`; 1 cancels the pole, 0 gives a
+        pure P speed controller).
+    T_s : float
+        Control period (s), used only to check the bandwidth against the Nyquist rate.
+
+    Returns
+    -------
+    CascadeDesign
+        ``current``: ``K_p = ω_ci L_e``, ``K_i = ω_ci R``;
+        ``speed``: ``K_p = ω_cω J/(1.5 k_e)``, ``K_i = K_p ω_z``.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive or non-finite bandwidth or period, a negative ``w_z_factor``, or
+        ``w_ci >= π/T_s``.
+    """
+    w_ci = positive("design.w_ci", w_ci)
+    w_cw = positive("design.w_cw", w_cw)
+    w_z_factor = non_negative("design.w_z_factor", w_z_factor)
+    T_s = positive("design.T_s", T_s)
+    w_nyq = math.pi / T_s
+    if w_ci >= w_nyq:
+        raise ParameterError(
+            "design.w_ci",
+            f"must be below the Nyquist rate pi/T_s = {w_nyq:.6g} rad/s of the {T_s:g} s "
+            f"control loop, got {w_ci:g} rad/s: a discrete PI cannot reach that bandwidth "
+            f"(the paper uses 628 rad/s at T_s = 1 ms, a fifth of Nyquist)")
+    current = PIGains(K_p=w_ci * motor.L_e, K_i=w_ci * motor.R)
+    w_z = finite("design.w_z", w_z_factor * motor.B_m / motor.J)
+    K_p_w = w_cw * motor.J / (1.5 * motor.k_e)
+    speed = PIGains(K_p=K_p_w, K_i=K_p_w * w_z)
+    return CascadeDesign(speed=speed, current=current, w_ci=w_ci, w_cw=w_cw, w_z=w_z)
+
+
+def design_table(design: CascadeDesign) -> list[dict]:
+    """The design as the rows of the paper's Table II.
+
+    Returns
+    -------
+    list of dict
+        Two rows, ``{"loop", "w_z_rad_s", "K_p", "K_i", "w_c_rad_s"}``: ``loop`` is
+        ``"speed"`` (the speed PI) or ``"current"`` (the PI of both current loops, whose zero
+        is ``R/L_e``).
+    """
+    return [
+        {"loop": "speed", "w_z_rad_s": design.w_z, "K_p": design.speed.K_p,
+         "K_i": design.speed.K_i, "w_c_rad_s": design.w_cw},
+        {"loop": "current", "w_z_rad_s": design.current.w_z, "K_p": design.current.K_p,
+         "K_i": design.current.K_i, "w_c_rad_s": design.w_ci},
+    ]
