@@ -29,7 +29,7 @@ class SimulationParams:
     """
 
     modulation: str = "switched"
-    h_max: float = 20e-6
+    h_max: float = 50e-6
     i_trip: float = 200.0
     lock_rotor: bool = False
 

@@ -1,0 +1,220 @@
+"""On-disk cache of finished sweep points, so an interrupted sweep resumes where it stopped.
+
+Each point is a JSON-able dict of *all* the settings that determine its result. Its key is
+the SHA-256 of the canonical JSON of ``{"point": point, "version": version}``: keys sorted,
+no insignificant whitespace, floats written with :func:`repr` (the shortest string that
+reads back as the same double, so the key is exact: 0.1 and 0.1000000000000001 differ).
+Numbers keep their JSON type, so ``1`` and ``1.0`` are different settings. ``version`` is a
+string given to :class:`PointCache`; change it when a code change alters results and every
+old entry becomes a miss.
+
+One file per point, ``<key>.json``, holding the point, the version and the result. Files are
+written atomically: to a temporary file in the same directory (``.<key>.<random>.tmp``),
+flushed and fsynced, then renamed over the final name with :func:`os.replace`. A run killed
+at any moment therefore leaves either the whole entry or none (at most a stray ``*.tmp``
+file, which is never read). A file that is unreadable, is not valid JSON or does not hold
+the expected point and version is treated as a miss and overwritten by the next
+:meth:`PointCache.put`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pmsmlab.errors import ParameterError
+
+__all__ = ["PointCache", "canonical_json", "to_jsonable"]
+
+
+def _default(obj: Any) -> Any:
+    """Convert the NumPy scalars and arrays that sneak into settings and results."""
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating):
+        return float(obj)
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"{type(obj).__name__} is not JSON-able")
+
+
+def canonical_json(obj: Any) -> str:
+    """Serialize ``obj`` to its canonical JSON text.
+
+    Parameters
+    ----------
+    obj : JSON-able
+        Dicts with string keys, lists/tuples, str, int, float, bool, None; NumPy scalars and
+        arrays are converted to their Python equivalents.
+
+    Returns
+    -------
+    str
+        Keys sorted, separators ``","`` and ``":"``, ASCII only, floats by :func:`repr`
+        (NaN and ±inf as ``NaN``/``Infinity``, as Python's :mod:`json` reads them).
+
+    Raises
+    ------
+    TypeError
+        If ``obj`` holds something that is not JSON-able.
+    """
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=_default)
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Return ``obj`` as it reads back from JSON (tuples become lists, NumPy becomes Python).
+
+    Parameters
+    ----------
+    obj : JSON-able
+        As for :func:`canonical_json`.
+
+    Returns
+    -------
+    object
+        ``json.loads(canonical_json(obj))``.
+    """
+    return json.loads(canonical_json(obj))
+
+
+class PointCache:
+    """A directory of finished sweep points keyed by their full settings.
+
+    Parameters
+    ----------
+    directory : str or os.PathLike
+        Where the entries live; created if missing.
+    version : str, optional
+        Mixed into every key (default ``""``). Change it when results of the same settings
+        change (new code), so old entries are no longer used.
+
+    Raises
+    ------
+    ParameterError
+        If ``directory`` exists and is not a directory or cannot be created.
+    """
+
+    def __init__(self, directory: str | os.PathLike[str], version: str = "") -> None:
+        if not isinstance(version, str):
+            raise ParameterError("version", f"must be a string, got {version!r}")
+        self.directory = Path(directory)
+        self.version = version
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ParameterError("cache", f"cannot use {str(self.directory)!r}: {exc}") from exc
+
+    def __repr__(self) -> str:
+        return f"PointCache({str(self.directory)!r}, version={self.version!r})"
+
+    def key(self, point: dict[str, Any]) -> str:
+        """Return the SHA-256 hex digest that names ``point``'s entry.
+
+        Parameters
+        ----------
+        point : dict
+            The full, JSON-able settings of the point.
+
+        Returns
+        -------
+        str
+            64 lowercase hex digits.
+        """
+        text = canonical_json({"point": point, "version": self.version})
+        return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+    def path(self, point: dict[str, Any]) -> Path:
+        """Return the file that holds (or will hold) ``point``'s entry.
+
+        Parameters
+        ----------
+        point : dict
+            The full, JSON-able settings of the point.
+
+        Returns
+        -------
+        pathlib.Path
+            ``directory / (key + ".json")``.
+        """
+        return self.directory / f"{self.key(point)}.json"
+
+    def get(self, point: dict[str, Any]) -> dict[str, Any] | None:
+        """Return the cached result of ``point``, or None on a miss.
+
+        Parameters
+        ----------
+        point : dict
+            The full, JSON-able settings of the point.
+
+        Returns
+        -------
+        dict or None
+            The stored result; None if there is no entry or the entry is unreadable,
+            corrupt, partial, or holds another point or version.
+        """
+        path = self.path(point)
+        try:
+            entry = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, ValueError):
+            return None
+        if (
+            not isinstance(entry, dict)
+            or entry.get("version") != self.version
+            or not isinstance(entry.get("result"), dict)
+            or canonical_json(entry.get("point")) != canonical_json(point)
+        ):
+            return None
+        return entry["result"]
+
+    def put(self, point: dict[str, Any], result: dict[str, Any]) -> None:
+        """Store ``result`` for ``point`` atomically, replacing any previous entry.
+
+        Parameters
+        ----------
+        point : dict
+            The full, JSON-able settings of the point.
+        result : dict
+            The JSON-able result.
+
+        Raises
+        ------
+        TypeError
+            If ``point`` or ``result`` is not JSON-able.
+        OSError
+            If the entry cannot be written (e.g. disk full); no partial entry is left.
+        """
+        key = self.key(point)
+        text = canonical_json({"point": point, "result": result, "version": self.version})
+        fd, tmp_name = tempfile.mkstemp(dir=self.directory, prefix=f".{key}.", suffix=".tmp")
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as handle:
+                handle.write(text)
+                handle.flush()
+                os.fsync(handle.fileno())
+            os.replace(tmp_name, self.directory / f"{key}.json")
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp_name)
+            raise
+        self._fsync_directory()
+
+    def _fsync_directory(self) -> None:
+        """Make the rename itself durable (POSIX); a no-op where directories cannot be opened."""
+        try:
+            dir_fd = os.open(self.directory, os.O_RDONLY)
+        except OSError:
+            return
+        try:
+            with contextlib.suppress(OSError):
+                os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)

@@ -1,0 +1,273 @@
+"""Cascaded PI field-oriented control (paper section III, Fig. 1).
+
+The speed PI turns the speed error into the q-current reference ``i_q*`` (the d reference is
+``i_d* = 0``, MTPA for a surface PMSM); two current PIs with the same gains turn the current
+errors into ``v_d`` and ``v_q``. Gains come from :func:`pmsmlab.control.pi_design.design_imc`.
+
+Discretization
+--------------
+Each PI ``c(s) = K_p + K_i/s`` is discretized at the control period ``T_s`` with error
+``e(k)`` and output ``u(k)``, all three from zero initial state (``I(-1) = e(-1) = 0``):
+
+``"forward"`` (forward Euler integrator, Simulink's default)::
+
+    u(k)   = K_p e(k) + I(k)
+    I(k+1) = I(k) + K_i T_s e(k)
+
+``"backward"`` (backward Euler)::
+
+    I(k) = I(k-1) + K_i T_s e(k)
+    u(k) = K_p e(k) + I(k)
+
+``"tustin"`` (trapezoidal)::
+
+    I(k) = I(k-1) + K_i T_s (e(k) + e(k-1))/2
+    u(k) = K_p e(k) + I(k)
+
+All three are one state-space form with a single state ``x`` per PI::
+
+    u(k)   = (K_p + α K_i T_s) e(k) + x(k)
+    x(k+1) = x(k) + K_i T_s e(k)
+
+with ``α = 0`` (forward, ``x(k) = I(k)``), ``α = 1`` (backward, ``x(k) = I(k-1)``) and
+``α = 1/2`` (tustin, ``x(k) = I(k-1) + K_i T_s e(k-1)/2``). The backward and Tustin forms are
+therefore the forward form with a larger proportional gain: for the paper's current PI
+(``K_p = 23.86 Ω``, ``K_i T_s = 9.73 Ω``) the difference is 41 % and 20 % of ``K_p``.
+
+Limits and anti-windup
+----------------------
+``i_q*`` is clipped to ``±i_q_max`` (flag ``LIMIT_CURRENT``); ``v_d`` and ``v_q`` are each
+clipped to ``±v_max`` (flag ``LIMIT_VOLTAGE``), after the optional feed-forward is added. Every
+PI has anti-windup by conditional integration (clamping): the state update
+``x(k+1) = x(k) + K_i T_s e(k)`` is skipped, ``x(k+1) = x(k)``, when the unclipped output
+``u(k)`` (including feed-forward) lies beyond its limit *and* ``e(k)`` has the sign that drives
+it further out (``u > +limit`` with ``e > 0``, or ``u < -limit`` with ``e < 0``). An error that
+pulls the output back integrates normally, so the PI leaves saturation as soon as the
+proportional part and the frozen integral allow. The speed PI does not see the voltage limits
+(no cascade anti-windup): while a current loop is voltage-limited the speed integrator keeps
+integrating within ``±i_q_max``.
+
+Feed-forward
+------------
+Off by default (the paper uses plain PIs). When on, the decoupling and back-EMF terms of the
+plant are added to the current PI outputs, from the measured currents and speed::
+
+    v_d_ff = -ω_r L_e i_q
+    v_q_ff =  ω_r L_e i_d + k_e ω_m,      ω_r = n_p ω_m
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, Controller, LinearController
+from pmsmlab.control.pi_design import CascadeDesign
+from pmsmlab.errors import ParameterError
+from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.validation import finite, positive
+
+#: Discretizations of the PI integrator and their ``α`` (see the module docstring).
+DISCRETIZATIONS: dict[str, float] = {"forward": 0.0, "backward": 1.0, "tustin": 0.5}
+
+
+class CascadedPI(Controller):
+    """Speed PI → i_q*, i_d* = 0, current PIs → v_d, v_q (section III).
+
+    Parameters
+    ----------
+    motor : MotorParams
+        Motor; used for the feed-forward terms (``L_e``, ``k_e``, ``n_p``).
+    T_s : float
+        Control period (s).
+    design : CascadeDesign
+        Speed and current PI gains (:func:`~pmsmlab.control.pi_design.design_imc`).
+    name : str
+        Display name (``"PI-1"``, ``"PI-2"``).
+    v_max : float
+        Limit on each of ``|v_d|`` and ``|v_q|`` (V).
+    i_q_max : float
+        Limit on ``|i_q*|`` (A). The paper gives none; 20 A does not bind in its
+        experiments (30 N m needs 3.6 A).
+    feedforward : bool
+        Add the decoupling and back-EMF feed-forward (module docstring).
+    discretization : str
+        ``"forward"``, ``"backward"`` or ``"tustin"`` (module docstring).
+
+    Attributes
+    ----------
+    i_q_ref : float
+        The (clipped) ``i_q*`` of the last step (A).
+    """
+
+    def __init__(self, motor: MotorParams, T_s: float, design: CascadeDesign,
+                 name: str = "PI-1", v_max: float = 200.0, i_q_max: float = 20.0,
+                 feedforward: bool = False, discretization: str = "forward") -> None:
+        if not isinstance(design, CascadeDesign):
+            raise ParameterError("pi.design", f"must be a CascadeDesign, got {design!r}")
+        if discretization not in DISCRETIZATIONS:
+            raise ParameterError(
+                "pi.discretization",
+                f"must be one of {', '.join(DISCRETIZATIONS)}, got {discretization!r}")
+        if not isinstance(feedforward, bool):
+            raise ParameterError("pi.feedforward",
+                                 f"must be true or false, got {feedforward!r}")
+        self.motor = motor
+        self.T_s = positive("pi.T_s", T_s)
+        self.design = design
+        self.name = str(name)
+        self.v_max = positive("pi.v_max", v_max)
+        self.i_q_max = positive("pi.i_q_max", i_q_max)
+        self.feedforward = feedforward
+        self.discretization = discretization
+        if design.w_ci >= math.pi / self.T_s:
+            raise ParameterError(
+                "design.w_ci", f"{design.w_ci:g} rad/s is at or above the Nyquist rate "
+                f"pi/T_s = {math.pi / self.T_s:.6g} rad/s of this controller's period")
+        for loop, gains in (("speed", design.speed), ("current", design.current)):
+            finite(f"design.{loop}.K_p", gains.K_p)
+            finite(f"design.{loop}.K_i", gains.K_i)
+        alpha = DISCRETIZATIONS[discretization]
+        self.alpha = alpha
+        # Discrete coefficients: u = kpe e + x, x += kit e.
+        self._kit_w = design.speed.K_i * self.T_s
+        self._kpe_w = design.speed.K_p + alpha * self._kit_w
+        self._kit_i = design.current.K_i * self.T_s
+        self._kpe_i = design.current.K_p + alpha * self._kit_i
+        self._npLe = motor.n_p * motor.L_e
+        self._ke = motor.k_e
+        self.preview = 0
+        self.reset()
+
+    def reset(self) -> None:
+        self._x_w = 0.0
+        self._x_d = 0.0
+        self._x_q = 0.0
+        self.i_q_ref = 0.0
+        self.flags = 0
+
+    def step(self, k: int, i_d: float, i_q: float, w_m: float,
+             w_ref: np.ndarray) -> tuple[float, float]:
+        # Written out inline with plain floats: this runs once per simulated millisecond.
+        flags = 0
+        # Speed PI -> i_q*.
+        e = float(w_ref[k]) - w_m
+        x = self._x_w
+        u = self._kpe_w * e + x
+        lim = self.i_q_max
+        if u > lim:
+            u = lim
+            flags = LIMIT_CURRENT
+            if e < 0.0:
+                x += self._kit_w * e
+        elif u < -lim:
+            u = -lim
+            flags = LIMIT_CURRENT
+            if e > 0.0:
+                x += self._kit_w * e
+        else:
+            x += self._kit_w * e
+        self._x_w = x
+        self.i_q_ref = u
+        if self.feedforward:
+            w_L = self._npLe * w_m
+            ff_d = -w_L * i_q
+            ff_q = w_L * i_d + self._ke * w_m
+        else:
+            ff_d = ff_q = 0.0
+        kpe = self._kpe_i
+        kit = self._kit_i
+        lim = self.v_max
+        # d-axis current PI, i_d* = 0.
+        e = -i_d
+        x = self._x_d
+        v_d = kpe * e + x + ff_d
+        if v_d > lim:
+            v_d = lim
+            flags |= LIMIT_VOLTAGE
+            if e < 0.0:
+                x += kit * e
+        elif v_d < -lim:
+            v_d = -lim
+            flags |= LIMIT_VOLTAGE
+            if e > 0.0:
+                x += kit * e
+        else:
+            x += kit * e
+        self._x_d = x
+        # q-axis current PI.
+        e = u - i_q
+        x = self._x_q
+        v_q = kpe * e + x + ff_q
+        if v_q > lim:
+            v_q = lim
+            flags |= LIMIT_VOLTAGE
+            if e < 0.0:
+                x += kit * e
+        elif v_q < -lim:
+            v_q = -lim
+            flags |= LIMIT_VOLTAGE
+            if e > 0.0:
+                x += kit * e
+        else:
+            x += kit * e
+        self._x_q = x
+        self.flags = flags
+        return v_d, v_q
+
+    def get_state(self) -> np.ndarray:
+        """``[x_ω, x_d, x_q, i_q*]``: the three integrator states of the state-space form
+        (module docstring) and the last ``i_q*`` (kept for logging only)."""
+        return np.array([self._x_w, self._x_d, self._x_q, self.i_q_ref])
+
+    def set_state(self, state: np.ndarray) -> None:
+        s = np.asarray(state, dtype=float)
+        if s.shape != (4,):
+            raise ParameterError("pi.state", f"must have 4 entries, got shape {s.shape}")
+        self._x_w, self._x_d, self._x_q, self.i_q_ref = (float(v) for v in s)
+
+    def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
+        """The controller as a discrete LTI system when no limiter is active.
+
+        State ``xc = [x_ω, x_d, x_q]`` (the integrator states), input
+        ``u = [ω_ref(k), i_d(k), i_q(k), ω_m(k)]``, output ``[v_d, v_q]``, all deviations from
+        the operating point. Without feed-forward the controller is linear, the operating point
+        does not enter and the model reproduces :meth:`step` exactly. The feed-forward terms
+        are bilinear; they are linearized at the given ``(i_d, i_q, ω_m)``::
+
+            δv_d_ff = -n_p L_e (ω_m δi_q + i_q δω_m)
+            δv_q_ff =  n_p L_e (ω_m δi_d + i_d δω_m) + k_e δω_m
+
+        so the model is exact to first order (the neglected term is ``n_p L_e δω_m δi``).
+        """
+        kpe_w, kit_w = self._kpe_w, self._kit_w
+        kpe_i, kit_i = self._kpe_i, self._kit_i
+        # e_q = i_q* - i_q = kpe_w (w_ref - w_m) + x_w - i_q
+        eq_x = np.array([1.0, 0.0, 0.0])
+        eq_u = np.array([kpe_w, 0.0, -1.0, -kpe_w])
+        ed_u = np.array([0.0, -1.0, 0.0, 0.0])
+        A = np.eye(3)
+        A[2] += kit_i * eq_x
+        B = np.zeros((3, 4))
+        B[0] = kit_w * np.array([1.0, 0.0, 0.0, -1.0])
+        B[1] = kit_i * ed_u
+        B[2] = kit_i * eq_u
+        C = np.array([[0.0, 1.0, 0.0], kpe_i * eq_x + np.array([0.0, 0.0, 1.0])])
+        D = np.vstack([kpe_i * ed_u, kpe_i * eq_u])
+        if self.feedforward:
+            npLe = self._npLe
+            D[0] += np.array([0.0, 0.0, -npLe * w_m, -npLe * i_q])
+            D[1] += np.array([0.0, npLe * w_m, 0.0, npLe * i_d + self._ke])
+        return LinearController(A=A, B=B, C=C, D=D, T_s=self.T_s, preview=0)
+
+    def describe(self) -> dict:
+        d = self.design
+        return {
+            "name": self.name, "type": "cascaded-pi", "T_s": self.T_s,
+            "discretization": self.discretization, "anti_windup": "clamping",
+            "v_max": self.v_max, "i_q_max": self.i_q_max, "feedforward": self.feedforward,
+            "w_ci": d.w_ci, "w_cw": d.w_cw, "w_z": d.w_z,
+            "speed_K_p": d.speed.K_p, "speed_K_i": d.speed.K_i,
+            "current_K_p": d.current.K_p, "current_K_i": d.current.K_i,
+        }

@@ -1,0 +1,1 @@
+"""The simulation engine: discrete-time control loop around the continuous plant."""

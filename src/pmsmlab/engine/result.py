@@ -1,0 +1,119 @@
+"""The result of one simulation: named arrays with units, and their files."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pmsmlab.report.files import atomic_write_text
+
+#: CSV columns, with the attribute each comes from.
+CSV_COLUMNS = (
+    ("time_s", "t"), ("speed_ref_rad_s", "w_ref"), ("speed_rad_s", "w_m"), ("i_d_A", "i_d"),
+    ("i_q_A", "i_q"), ("v_d_V", "v_d"), ("v_q_V", "v_q"), ("load_torque_Nm", "T_L"),
+    ("theta_e_rad", "theta_e"), ("limit_flags", "flags"),
+)
+
+
+@dataclass
+class Snapshot:
+    """Everything needed to continue a run: the sample index ``k`` it stands at, the plant
+    state ``x`` (see :mod:`pmsmlab.plant.kernel`, including the pending delayed voltage) and
+    the controller's state."""
+
+    k: int
+    x: np.ndarray
+    controller_state: np.ndarray
+
+
+@dataclass
+class SimulationResult:
+    """Sampled signals of one run, one row per control period (at ``t_k``, before the
+    period's voltage is applied).
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Sample times (s).
+    w_ref, w_m : numpy.ndarray
+        Speed reference and mechanical speed (rad/s).
+    i_d, i_q : numpy.ndarray
+        Sampled dq currents (A).
+    v_d, v_q : numpy.ndarray
+        dq voltage command computed at the sample (V).
+    T_L : numpy.ndarray
+        Load torque at the sample (N m).
+    theta_e : numpy.ndarray
+        Electrical rotor angle (rad).
+    flags : numpy.ndarray
+        OR of the ``LIMIT_*`` bits of :mod:`pmsmlab.control.base` active in each period.
+    energy : numpy.ndarray
+        Shape (n, 4): ``E_in, E_R, E_B, E_L`` integrals (J) at each sample.
+    t_fine, i_abc : numpy.ndarray
+        Phase currents (A) at the start of every switching interval (switched mode), or at
+        the samples (average mode); shape (m,) and (m, 3).
+    snapshot : Snapshot
+        The state at the end (or at the trip).
+    settings : dict
+        Every parameter of the run (JSON-able).
+    status : str
+        ``"ok"`` or the divergence message.
+    """
+
+    t: np.ndarray
+    w_ref: np.ndarray
+    w_m: np.ndarray
+    i_d: np.ndarray
+    i_q: np.ndarray
+    v_d: np.ndarray
+    v_q: np.ndarray
+    T_L: np.ndarray
+    theta_e: np.ndarray
+    flags: np.ndarray
+    energy: np.ndarray
+    t_fine: np.ndarray
+    i_abc: np.ndarray
+    snapshot: Snapshot
+    settings: dict = field(default_factory=dict)
+    status: str = "ok"
+
+    def csv_text(self) -> str:
+        """The sampled signals as CSV text (header ``time_s,speed_ref_rad_s,...``)."""
+        cols = [getattr(self, attr) for _, attr in CSV_COLUMNS]
+        data = np.column_stack(cols)
+        header = ",".join(name for name, _ in CSV_COLUMNS)
+        lines = [header]
+        fmt = ",".join(["%.9g"] * (len(cols) - 1) + ["%d"])
+        lines.extend(fmt % tuple(row) for row in data)
+        return "\n".join(lines) + "\n"
+
+    def write(self, out_dir: str | Path, stem: str = "simulation") -> list[Path]:
+        """Write ``stem.csv``, ``stem.json`` and (if any) ``stem_phase_currents.csv``.
+
+        Each file is written atomically: an interrupted run never leaves a half-written file.
+        """
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = [out / f"{stem}.csv", out / f"{stem}.json"]
+        atomic_write_text(paths[0], self.csv_text())
+        meta = dict(self.settings, status=self.status, samples=int(self.t.size))
+        atomic_write_text(paths[1], json.dumps(meta, indent=2, default=_json_default) + "\n")
+        if self.t_fine.size > self.t.size:
+            p = out / f"{stem}_phase_currents.csv"
+            rows = np.column_stack([self.t_fine, self.i_abc])
+            text = "time_s,i_a_A,i_b_A,i_c_A\n" + "\n".join(
+                "%.9g,%.9g,%.9g,%.9g" % tuple(r) for r in rows) + "\n"
+            atomic_write_text(p, text)
+            paths.append(p)
+        return paths
+
+
+def _json_default(obj: object) -> object:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return str(obj)

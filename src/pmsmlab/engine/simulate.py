@@ -1,0 +1,145 @@
+"""The discrete-time control loop around the continuous plant.
+
+Per control period k (``t_k = k T_s``):
+
+1. sample ``i_d, i_q, ω_m`` at ``t_k`` (centre of the zero vector: no ripple);
+2. the controller computes ``v_d, v_q``;
+3. the modulator turns them into αβ at the angle advanced to the middle of the application
+   period, and (switched mode) into the seven SVM intervals;
+4. the plant is integrated across each interval between switching instants.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from pmsmlab import __version__
+from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
+from pmsmlab.engine.result import SimulationResult, Snapshot
+from pmsmlab.engine.scenario import Scenario
+from pmsmlab.errors import SimulationDiverged
+from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_duration
+from pmsmlab.plant import kernel
+
+
+
+def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
+                  theta_e: float = 0.0) -> np.ndarray:
+    """Plant state vector ``[i_d, i_q, w_m, theta_e, E_in, E_R, E_B, E_L, pend_alpha,
+    pend_beta]`` (A, A, rad/s, rad, J x4, V x2) with the energy integrals and the pending
+    (delayed) voltage at zero."""
+    return np.array([i_d, i_q, w_m, theta_e, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+
+
+def motor_array(motor: MotorParams, lock_rotor: bool = False) -> np.ndarray:
+    """Motor parameters packed for the kernel: ``[R, L_e, J, B_m, k_e, n_p, lock]``."""
+    return np.array([motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e, float(motor.n_p),
+                     1.0 if lock_rotor else 0.0])
+
+
+def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | None = None,
+             inverter: InverterParams | None = None, sim: SimulationParams | None = None,
+             start: Snapshot | None = None, x0: np.ndarray | None = None) -> SimulationResult:
+    """Run ``scenario`` with ``controller`` in the loop.
+
+    Parameters
+    ----------
+    controller : Controller
+        Any implementation of :class:`pmsmlab.control.base.Controller`.
+    scenario : Scenario
+        Duration, speed reference and load.
+    motor, inverter, sim : optional
+        Parameters; the paper's defaults when omitted.
+    start : Snapshot, optional
+        Continue from a snapshot (plant, pending voltage and controller state); the
+        scenario's time axis then starts at the snapshot's time.
+    x0 : numpy.ndarray, optional
+        Initial plant state (see :func:`initial_state`); default at rest.
+
+    Returns
+    -------
+    SimulationResult
+        With ``status == "ok"``.
+
+    Raises
+    ------
+    SimulationDiverged
+        On NaN or a current above ``sim.i_trip``; its ``result`` holds the run up to then.
+    """
+    motor = motor or MotorParams()
+    inverter = inverter or InverterParams()
+    sim = sim or SimulationParams()
+    T_s = inverter.T_s
+    k0 = 0
+    n = check_duration(scenario.t_end, T_s, "scenario.t_end")
+    if start is not None:
+        k0 = start.k
+        x = start.x.astype(float).copy()
+        controller.set_state(start.controller_state)
+    else:
+        x = initial_state() if x0 is None else np.asarray(x0, dtype=float).copy()
+        controller.reset()
+    t = (k0 + np.arange(n + controller.preview + 1)) * T_s
+    w_ref = scenario.speed_ref(t)
+    load_row, steps = scenario.load.packed()
+    p = kernel.pack_params(T_s, inverter.V_dc, sim.modulation == "switched", inverter.delay,
+                           sim.h_max, sim.i_trip, motor_array(motor, sim.lock_rotor),
+                           load_row)
+    kern = kernel if scenario.load.func is None else kernel.interpreted(scenario.load.func)
+    period_step = kern.period_step
+    n_int = 7 if sim.modulation == "switched" else 1
+    fine = np.zeros((n * n_int, 4))
+    log = np.empty((n, 10))  # i_d i_q w_m theta_e | E_in E_R E_B E_L | v_d v_q
+    flags = np.zeros(n, dtype=np.int64)
+    step = controller.step
+    status = 0
+    k = 0
+    i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
+    for k in range(n):
+        v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
+        i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & kernel.OVERMODULATION
+                                       else 0)
+        if status > kernel.OVERMODULATION:
+            break
+    diverged = bool(status & (kernel.NOT_FINITE | kernel.TRIPPED))
+    m = k + 1 if diverged else n
+    result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
+                          motor, inverter, sim, controller, x, k0 + m)
+    if diverged:
+        t_trip = (k0 + m) * T_s
+        if status & kernel.NOT_FINITE:
+            bad = [name for name, v in zip(("i_d", "i_q", "w_m", "theta_e"), x[:4],
+                                           strict=True) if not math.isfinite(v)]
+            msg = f"simulation diverged at t = {t_trip:.6g} s: {', '.join(bad)} not finite"
+        else:
+            msg = (f"current trip at t = {t_trip:.6g} s: |i_dq| = "
+                   f"{math.hypot(x[0], x[1]):.4g} A exceeds i_trip = {sim.i_trip:g} A")
+        result.status = msg
+        raise SimulationDiverged(msg, result)
+    return result
+
+
+def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, controller, x,
+                 k_end) -> SimulationResult:
+    settings = {
+        "pmsmlab_version": __version__,
+        "motor": dataclasses.asdict(motor),
+        "inverter": dataclasses.asdict(inverter),
+        "simulation": dataclasses.asdict(sim),
+        "scenario": scenario.describe(),
+        "controller": controller.describe(),
+        "t_start": float(t[0]) if t.size else 0.0,
+    }
+    w_m = log[:, 2]
+    return SimulationResult(
+        t=t.copy(), w_ref=w_ref.copy(), w_m=w_m.copy(), i_d=log[:, 0].copy(),
+        i_q=log[:, 1].copy(), v_d=log[:, 8].copy(), v_q=log[:, 9].copy(),
+        T_L=scenario.load(t, w_m), theta_e=log[:, 3].copy(),
+        flags=flags.copy(), energy=log[:, 4:8].copy(),
+        t_fine=fine[:, 0].copy(), i_abc=fine[:, 1:4].copy(),
+        snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state()),
+        settings=settings)

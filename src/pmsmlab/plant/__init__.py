@@ -1,0 +1,1 @@
+"""The plant: the SPMSM dq model, the load, the two-level inverter with SVM."""

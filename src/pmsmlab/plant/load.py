@@ -1,0 +1,117 @@
+"""Load torque ``T_L(t, ω_m)``: constant, steps, sinusoid, speed-dependent terms, or any
+callable.
+
+The built-in forms are evaluated inside the compiled plant. A Python callable is evaluated
+by the same integrator running interpreted (about two orders of magnitude slower); write
+the load with the built-in terms when speed matters.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from pmsmlab.errors import ParameterError
+from pmsmlab.params.validation import finite, non_negative
+
+LoadFunction = Callable[[float, float], float]
+
+
+@dataclass(frozen=True)
+class LoadTorque:
+    """Load torque on the shaft (N m), opposing positive speed when positive.
+
+    ``T_L(t, ω_m) = T_step(t) + A sin(2π f t + φ) + b_1 ω_m + b_2 ω_m |ω_m| + func(t, ω_m)``
+
+    Parameters
+    ----------
+    T_0 : float
+        Value before the first step (N m).
+    steps : tuple of (float, float)
+        ``(t_i, T_i)``: from time ``t_i`` (s) the step part *is* ``T_i`` (N m) — totals, not
+        increments. Times strictly increasing.
+    A, f, phi : float
+        Sinusoid amplitude (N m), frequency (Hz) and phase (rad).
+    b_1 : float
+        Linear speed-dependent coefficient (N m s/rad).
+    b_2 : float
+        Quadratic (fan-like) coefficient (N m s²/rad²).
+    func : callable, optional
+        Any ``func(t, w_m) -> float`` (N m), added to the rest.
+    """
+
+    T_0: float = 0.0
+    steps: tuple[tuple[float, float], ...] = ()
+    A: float = 0.0
+    f: float = 0.0
+    phi: float = 0.0
+    b_1: float = 0.0
+    b_2: float = 0.0
+    func: LoadFunction | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("T_0", "A", "phi", "b_1", "b_2"):
+            object.__setattr__(self, name, finite(f"load.{name}", getattr(self, name)))
+        object.__setattr__(self, "f", non_negative("load.f", self.f))
+        steps = tuple((finite("load.steps time", t), finite("load.steps torque", T))
+                      for t, T in self.steps)
+        times = [t for t, _ in steps]
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise ParameterError("load.steps", f"times must increase strictly, got {times}")
+        object.__setattr__(self, "steps", steps)
+        if self.func is not None and not callable(self.func):
+            raise ParameterError("load.func", f"must be callable, got {self.func!r}")
+
+    @classmethod
+    def constant(cls, T: float) -> LoadTorque:
+        """A constant load ``T`` (N m)."""
+        return cls(T_0=T)
+
+    @classmethod
+    def step_profile(cls, steps: Sequence[tuple[float, float]], T_0: float = 0.0) -> LoadTorque:
+        """Piecewise-constant load: ``T_0`` then ``T_i`` from ``t_i``."""
+        return cls(T_0=T_0, steps=tuple((float(t), float(T)) for t, T in steps))
+
+    @classmethod
+    def sinusoid(cls, T_0: float, A: float, f: float, phi: float = 0.0) -> LoadTorque:
+        """``T_0 + A sin(2π f t + φ)`` (N m)."""
+        return cls(T_0=T_0, A=A, f=f, phi=phi)
+
+    def __call__(self, t: float | np.ndarray, w_m: float | np.ndarray = 0.0) -> np.ndarray:
+        """Evaluate ``T_L`` (N m) at time(s) ``t`` (s) and speed ``w_m`` (rad/s)."""
+        t = np.asarray(t, dtype=float)
+        w_m = np.asarray(w_m, dtype=float)
+        T = np.full(np.broadcast(t, w_m).shape, self.T_0)
+        for t_i, T_i in self.steps:
+            T = np.where(t >= t_i, T_i, T)
+        T = T + self.A * np.sin(2 * math.pi * self.f * t + self.phi)
+        T = T + self.b_1 * w_m + self.b_2 * w_m * np.abs(w_m)
+        if self.func is not None:
+            T = T + np.vectorize(self.func, otypes=[float])(t, w_m)
+        return T
+
+    def packed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The built-in terms as arrays for the compiled plant.
+
+        Returns
+        -------
+        row : numpy.ndarray
+            ``[T_0, A, f, phi, b_1, b_2]``.
+        steps : numpy.ndarray
+            Shape (2, m): step times (s) and values (N m), ending with a sentinel at +inf.
+        """
+        row = np.array([self.T_0, self.A, self.f, self.phi, self.b_1, self.b_2])
+        steps = np.array([[t for t, _ in self.steps] + [math.inf],
+                          [T for _, T in self.steps] + [math.nan]])
+        return row, steps
+
+    def describe(self) -> dict:
+        """JSON-able description."""
+        d = {"T_0": self.T_0, "steps": [list(s) for s in self.steps], "A": self.A, "f": self.f,
+             "phi": self.phi, "b_1": self.b_1, "b_2": self.b_2}
+        if self.func is not None:
+            d["func"] = getattr(self.func, "__qualname__", repr(self.func))
+        return d

@@ -1,0 +1,1 @@
+"""Reporting: files, figures, the reproduction report."""
