@@ -1,0 +1,324 @@
+"""The cascade-free MPC of paper section IV as pure, numba-compiled functions (SI units).
+
+Prediction model (eqs. 10-11): the Euler discretization of the dq model at the measured
+electrical speed ``ω_r``, state ``x_D = [i_d, i_q, ω_m]``, input ``u_D = [v_d, v_q]``, output
+``y = [i_d, ω_m]``. Augmented incremental model (eqs. 12-14), state
+``x = [Δi_d, Δi_q, Δω_m, i_d, ω_m]``, input ``Δu = [Δv_d, Δv_q]``. Cost (16) over a prediction
+horizon ``N`` and control horizon ``M``; its unconstrained minimizer is eq. (19)::
+
+    ΔU* = (Hᵀ Λ̄ H + Γ̄)⁻¹ Hᵀ Λ̄ (Y_ref − Φ x(k))
+
+with ``H`` (eq. 20) and ``Φ`` (eq. 21). Only the first increment ``Δu(k)`` is applied
+(receding horizon).
+
+Weights: ``Λ = diag(λ_id, λ_ω)`` in the order of ``y = [i_d, ω_m]`` (the paper prints
+``Λ = diag(λ_ω, λ_id)`` beside ``y = [i_d, ω_m]``; the weights are meant by name, model.md) and
+``Γ = diag(γ_vd, γ_vq)``. Stacked vectors are ordered by time, then by component:
+``Y_ref = [i_d,ref(k+1), ω_ref(k+1), ..., i_d,ref(k+N), ω_ref(k+N)]`` and
+``ΔU = [Δv_d(k), Δv_q(k), ..., Δv_d(k+M−1), Δv_q(k+M−1)]``.
+
+:func:`mpc_increment` is the fused per-sample computation; the other functions build the
+matrices explicitly, for inspection and for tests.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+#: Order of the entries of the ``params`` vector of :func:`mpc_increment`.
+PARAMS_ORDER: tuple[str, ...] = ("R", "L_e", "J", "B_m", "k_e", "n_p", "T_s",
+                                 "lam_id", "lam_w", "gam_vd", "gam_vq")
+
+
+def pack_params(R: float, L_e: float, J: float, B_m: float, k_e: float, n_p: float,
+                T_s: float, lam_id: float, lam_w: float, gam_vd: float,
+                gam_vq: float) -> np.ndarray:
+    """The ``params`` vector of :func:`mpc_increment`, in :data:`PARAMS_ORDER`."""
+    return np.array([R, L_e, J, B_m, k_e, n_p, T_s, lam_id, lam_w, gam_vd, gam_vq],
+                    dtype=np.float64)
+
+
+@numba.njit(cache=True)
+def discrete_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: float,
+                   n_p: float, T_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Euler discretization of the dq model at electrical speed ``w_r`` (eqs. 1, 10, 11).
+
+    Parameters
+    ----------
+    w_r : float
+        Electrical speed ``ω_r = n_p ω_m`` at which ``A_c`` is evaluated (rad/s).
+    R, L_e, J, B_m, k_e : float
+        Motor parameters (Ω, H, kg m², N m s/rad, N m/A).
+    n_p : float
+        Pole pairs; ``A_c`` uses only ``w_r``, so ``n_p`` is accepted for a uniform
+        parameter list and not used.
+    T_s : float
+        Sample period (s).
+
+    Returns
+    -------
+    A_D : numpy.ndarray, shape (3, 3)
+        ``I + T_s A_c`` with ``A_c = [[-R/L_e, ω_r, 0], [-ω_r, -R/L_e, -k_e/L_e],
+        [0, 1.5 k_e/J, -B_m/J]]``.
+    B_D : numpy.ndarray, shape (3, 2)
+        ``T_s B_c``, ``B_c = [[1/L_e, 0], [0, 1/L_e], [0, 0]]``.
+    C_D : numpy.ndarray, shape (2, 3)
+        Picks ``y = [i_d, ω_m]``.
+    """
+    A_D = np.eye(3)
+    A_D[0, 0] -= T_s * R / L_e
+    A_D[0, 1] = T_s * w_r
+    A_D[1, 0] = -T_s * w_r
+    A_D[1, 1] -= T_s * R / L_e
+    A_D[1, 2] = -T_s * k_e / L_e
+    A_D[2, 1] = T_s * 1.5 * k_e / J
+    A_D[2, 2] -= T_s * B_m / J
+    B_D = np.zeros((3, 2))
+    B_D[0, 0] = T_s / L_e
+    B_D[1, 1] = T_s / L_e
+    C_D = np.zeros((2, 3))
+    C_D[0, 0] = 1.0
+    C_D[1, 2] = 1.0
+    return A_D, B_D, C_D
+
+
+@numba.njit(cache=True)
+def augmented_model(A_D: np.ndarray, B_D: np.ndarray,
+                    C_D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The incremental model of eqs. (12)-(14).
+
+    Returns
+    -------
+    A : numpy.ndarray, shape (5, 5)
+        ``[[A_D, 0], [C_D A_D, I]]``.
+    B : numpy.ndarray, shape (5, 2)
+        ``[[B_D], [C_D B_D]]``.
+    C : numpy.ndarray, shape (2, 5)
+        ``[0_{2×3}, I_{2×2}]``; the state is ``x = [Δx_D, y]``.
+    """
+    A = np.zeros((5, 5))
+    A[:3, :3] = A_D
+    A[3:, :3] = C_D @ A_D
+    A[3, 3] = 1.0
+    A[4, 4] = 1.0
+    B = np.zeros((5, 2))
+    B[:3, :] = B_D
+    B[3:, :] = C_D @ B_D
+    C = np.zeros((2, 5))
+    C[0, 3] = 1.0
+    C[1, 4] = 1.0
+    return A, B, C
+
+
+@numba.njit(cache=True)
+def prediction_matrices(A: np.ndarray, B: np.ndarray, C: np.ndarray, N: int,
+                        M: int) -> tuple[np.ndarray, np.ndarray]:
+    """Prediction matrices of eqs. (20), (21): ``Y = Φ x(k) + H ΔU``.
+
+    Parameters
+    ----------
+    A, B, C : numpy.ndarray
+        Augmented model (eq. 14).
+    N, M : int
+        Prediction and control horizons, ``1 <= M <= N``.
+
+    Returns
+    -------
+    H : numpy.ndarray, shape (2N, 2M)
+        Block ``(i, j)`` (0-based) is ``C A^{i−j} B`` for ``i >= j``, else 0: the first
+        block column is ``CB, CAB, ..., CA^{N−1}B`` and the last one ends in
+        ``C A^{N−M} B`` (the paper's "CA^{N−M2}B" is this block).
+    Phi : numpy.ndarray, shape (2N, 5)
+        Blocks ``CA, CA², ..., CA^N``.
+    """
+    if M < 1 or M > N:
+        raise ValueError("prediction_matrices: need 1 <= M <= N")
+    n = A.shape[0]
+    p = C.shape[0]
+    m = B.shape[1]
+    H = np.zeros((p * N, m * M))
+    Phi = np.zeros((p * N, n))
+    CAj = C.copy()                      # C A^j, starting at j = 0
+    for j in range(N):
+        S = CAj @ B                     # C A^j B
+        for col in range(min(M, N - j)):
+            row = j + col
+            H[p * row:p * row + p, m * col:m * col + m] = S
+        CAj = CAj @ A                   # C A^{j+1}
+        Phi[p * j:p * j + p, :] = CAj
+    return H, Phi
+
+
+@numba.njit(cache=True)
+def mpc_gain(H: np.ndarray, lam_id: float, lam_w: float, gam_vd: float, gam_vq: float,
+             N: int) -> np.ndarray:
+    """The unconstrained MPC gain of eq. (19), ``K = (Hᵀ Λ̄ H + Γ̄)⁻¹ Hᵀ Λ̄``.
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (2N, 2M)
+        Eq. (20).
+    lam_id, lam_w : float
+        Weights of the i_d and speed errors: ``Λ = diag(λ_id, λ_ω)`` (eq. 15, ordered like
+        ``y``); ``Λ̄ = blockdiag(Λ, ..., Λ)``, N blocks (eq. 17).
+    gam_vd, gam_vq : float
+        Weights of ``Δv_d`` and ``Δv_q``: ``Γ = diag(γ_vd, γ_vq)``;
+        ``Γ̄ = blockdiag(Γ, ..., Γ)``, M blocks (eq. 18).
+    N : int
+        Prediction horizon (``H`` has ``2N`` rows).
+
+    Returns
+    -------
+    K : numpy.ndarray, shape (2M, 2N)
+        ``ΔU* = K (Y_ref − Φ x(k))``; rows 0-1 give the applied increment.
+    """
+    twoM = H.shape[1]
+    lam = np.empty(2 * N)
+    for i in range(N):
+        lam[2 * i] = lam_id
+        lam[2 * i + 1] = lam_w
+    HtL = H.T * lam                     # Hᵀ Λ̄ (scales column i of Hᵀ by Λ̄_ii)
+    G = HtL @ H
+    for a in range(twoM // 2):
+        G[2 * a, 2 * a] += gam_vd
+        G[2 * a + 1, 2 * a + 1] += gam_vq
+    return np.linalg.solve(G, HtL)
+
+
+@numba.njit(cache=True)
+def mpc_increment(w_r: float, params: np.ndarray, x_aug: np.ndarray, Y_ref: np.ndarray,
+                  N: int, M: int) -> tuple[float, float]:
+    """First optimal increment ``Δu(k) = [Δv_d, Δv_q]`` of eq. (19), gain rebuilt at ``w_r``.
+
+    Equivalent to ``(mpc_gain(H, ...) @ (Y_ref − Phi @ x_aug))[:2]`` with ``A_D, B_D, C_D`` of
+    :func:`discrete_model` at ``w_r``, ``A, B, C`` of :func:`augmented_model` and ``H, Φ`` of
+    :func:`prediction_matrices`, but without forming ``H``, ``Φ`` or the gain: with
+    ``S_j = C A^j B`` the Hessian block ``(a, b)`` is ``Σ_{i ≥ max(a,b)} S_{i−a}ᵀ Λ S_{i−b}``
+    (+ ``Γ`` on the diagonal) and the gradient block ``a`` is ``Σ_{i ≥ a} S_{i−a}ᵀ Λ r_i``
+    with ``r_i = Y_ref,i − C A^{i+1} x``. The ``2M × 2M`` system is solved by Cholesky.
+
+    Parameters
+    ----------
+    w_r : float
+        Measured electrical speed ``n_p ω_m`` (rad/s).
+    params : numpy.ndarray, shape (11,)
+        ``[R, L_e, J, B_m, k_e, n_p, T_s, λ_id, λ_ω, γ_vd, γ_vq]`` (:func:`pack_params`).
+    x_aug : numpy.ndarray, shape (5,)
+        Augmented state ``[Δi_d, Δi_q, Δω_m, i_d, ω_m]`` (eq. 14).
+    Y_ref : numpy.ndarray, shape (2N,)
+        ``[i_d,ref(k+1), ω_ref(k+1), ..., i_d,ref(k+N), ω_ref(k+N)]``.
+    N, M : int
+        Horizons, ``1 <= M <= N``.
+
+    Returns
+    -------
+    dv_d, dv_q : float
+        The increment to add to the previous input (V).
+
+    Raises
+    ------
+    ValueError
+        The Hessian ``Hᵀ Λ̄ H + Γ̄`` is not positive definite at this ``w_r``.
+    """
+    R = params[0]
+    L_e = params[1]
+    J = params[2]
+    B_m = params[3]
+    k_e = params[4]
+    T_s = params[6]
+    lam0 = params[7]
+    lam1 = params[8]
+    gam0 = params[9]
+    gam1 = params[10]
+    # A_D entries (eq. 10); B_D = b I on the current rows.
+    a_e = 1.0 - T_s * R / L_e
+    a_w = T_s * w_r
+    a_qw = -T_s * k_e / L_e
+    a_wq = T_s * 1.5 * k_e / J
+    a_ww = 1.0 - T_s * B_m / J
+    b = T_s / L_e
+    # A = [[A_D, 0], [C_D A_D, I]] (eq. 14), written out.
+    A = np.zeros((5, 5))
+    A[0, 0] = a_e
+    A[0, 1] = a_w
+    A[1, 0] = -a_w
+    A[1, 1] = a_e
+    A[1, 2] = a_qw
+    A[2, 1] = a_wq
+    A[2, 2] = a_ww
+    A[3, 0] = a_e
+    A[3, 1] = a_w
+    A[3, 3] = 1.0
+    A[4, 1] = a_wq
+    A[4, 2] = a_ww
+    A[4, 4] = 1.0
+    # Walk P = C A^j: S_j = P B (B has b at (0,0), (1,1), (3,0)), free response P A x.
+    S = np.empty((N, 2, 2))
+    r = np.empty((N, 2))
+    P = np.zeros((2, 5))
+    Pn = np.empty((2, 5))
+    P[0, 3] = 1.0
+    P[1, 4] = 1.0
+    for j in range(N):
+        for i in range(2):
+            S[j, i, 0] = b * (P[i, 0] + P[i, 3])
+            S[j, i, 1] = b * P[i, 1]
+        for i in range(2):
+            for c in range(5):
+                acc = 0.0
+                for m in range(5):
+                    acc += P[i, m] * A[m, c]
+                Pn[i, c] = acc
+        for i in range(2):
+            for c in range(5):
+                P[i, c] = Pn[i, c]
+            acc = 0.0
+            for c in range(5):
+                acc += P[i, c] * x_aug[c]
+            r[j, i] = Y_ref[2 * j + i] - acc
+    # Hessian G and gradient g of the 2M unknowns.
+    n = 2 * M
+    G = np.zeros((n, n))
+    g = np.zeros(n)
+    for a in range(M):
+        for i in range(a, N):
+            Sa = i - a
+            for p in range(2):
+                g[2 * a + p] += S[Sa, 0, p] * lam0 * r[i, 0] + S[Sa, 1, p] * lam1 * r[i, 1]
+        for bb in range(a, M):
+            for i in range(bb, N):
+                Sa = i - a
+                Sb = i - bb
+                for p in range(2):
+                    for q in range(2):
+                        G[2 * a + p, 2 * bb + q] += (S[Sa, 0, p] * lam0 * S[Sb, 0, q]
+                                                     + S[Sa, 1, p] * lam1 * S[Sb, 1, q])
+        G[2 * a, 2 * a] += gam0
+        G[2 * a + 1, 2 * a + 1] += gam1
+    # Cholesky G = L Lᵀ on the upper triangle just filled (L stored in the lower one).
+    for j in range(n):
+        d = G[j, j]
+        for m in range(j):
+            d -= G[j, m] * G[j, m]
+        if not d > 0.0:
+            raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+        d = np.sqrt(d)
+        G[j, j] = d
+        for i in range(j + 1, n):
+            s = G[j, i]
+            for m in range(j):
+                s -= G[i, m] * G[j, m]
+            G[i, j] = s / d
+    # Forward then back substitution.
+    for i in range(n):
+        s = g[i]
+        for m in range(i):
+            s -= G[i, m] * g[m]
+        g[i] = s / G[i, i]
+    for i in range(n - 1, -1, -1):
+        s = g[i]
+        for m in range(i + 1, n):
+            s -= G[m, i] * g[m]
+        g[i] = s / G[i, i]
+    return g[0], g[1]
