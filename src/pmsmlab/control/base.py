@@ -87,7 +87,7 @@ class Controller(ABC):
         """Internal state as a flat array (for snapshots); stateless controllers: empty."""
         return np.zeros(0)
 
-    def set_state(self, state: np.ndarray) -> None:
+    def set_state(self, state: np.ndarray) -> None:  # noqa: B027 - stateless default
         """Restore a state returned by :meth:`get_state`."""
 
     def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:

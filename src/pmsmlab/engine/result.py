@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pmsmlab.report.files import atomic_write_text
+from pmsmlab.report.files import atomic_write_text, csv_text
 
 #: CSV columns, with the attribute each comes from.
 CSV_COLUMNS = (
@@ -82,13 +82,9 @@ class SimulationResult:
 
     def csv_text(self) -> str:
         """The sampled signals as CSV text (header ``time_s,speed_ref_rad_s,...``)."""
-        cols = [getattr(self, attr) for _, attr in CSV_COLUMNS]
-        data = np.column_stack(cols)
+        data = np.column_stack([getattr(self, attr) for _, attr in CSV_COLUMNS])
         header = ",".join(name for name, _ in CSV_COLUMNS)
-        lines = [header]
-        fmt = ",".join(["%.9g"] * (len(cols) - 1) + ["%d"])
-        lines.extend(fmt % tuple(row) for row in data)
-        return "\n".join(lines) + "\n"
+        return csv_text(header, data, ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"])
 
     def write(self, out_dir: str | Path, stem: str = "simulation") -> list[Path]:
         """Write ``stem.csv``, ``stem.json`` and (if any) ``stem_phase_currents.csv``.
@@ -103,9 +99,8 @@ class SimulationResult:
         atomic_write_text(paths[1], json.dumps(meta, indent=2, default=_json_default) + "\n")
         if self.t_fine.size > self.t.size:
             p = out / f"{stem}_phase_currents.csv"
-            rows = np.column_stack([self.t_fine, self.i_abc])
-            text = "time_s,i_a_A,i_b_A,i_c_A\n" + "\n".join(
-                "%.9g,%.9g,%.9g,%.9g" % tuple(r) for r in rows) + "\n"
+            text = csv_text("time_s,i_a_A,i_b_A,i_c_A",
+                            np.column_stack([self.t_fine, self.i_abc]))
             atomic_write_text(p, text)
             paths.append(p)
         return paths

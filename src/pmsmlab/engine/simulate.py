@@ -25,7 +25,6 @@ from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_
 from pmsmlab.plant import kernel
 
 
-
 def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
                   theta_e: float = 0.0) -> np.ndarray:
     """Plant state vector ``[i_d, i_q, w_m, theta_e, E_in, E_R, E_B, E_L, pend_alpha,
@@ -105,13 +104,18 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
                                        else 0)
         if status > kernel.OVERMODULATION:
             break
-    diverged = bool(status & (kernel.NOT_FINITE | kernel.TRIPPED))
+    diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
     result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
                           motor, inverter, sim, controller, x, k0 + m)
     if diverged:
         t_trip = (k0 + m) * T_s
-        if status & kernel.NOT_FINITE:
+        if status & kernel.BAD_COMMAND:
+            bad = [n_ for n_, v in (("v_d", log[k, 8]), ("v_q", log[k, 9]))
+                   if not math.isfinite(v)]
+            msg = (f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
+                   f"{controller.name} returned a non-finite {', '.join(bad)}")
+        elif status & kernel.NOT_FINITE:
             bad = [name for name, v in zip(("i_d", "i_q", "w_m", "theta_e"), x[:4],
                                            strict=True) if not math.isfinite(v)]
             msg = f"simulation diverged at t = {t_trip:.6g} s: {', '.join(bad)} not finite"

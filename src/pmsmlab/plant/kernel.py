@@ -43,6 +43,7 @@ from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 OVERMODULATION = 4
 NOT_FINITE = 8
 TRIPPED = 16
+BAD_COMMAND = 32  # the controller returned a non-finite voltage; nothing integrated
 
 
 @nb.njit(cache=True)
@@ -207,7 +208,7 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     i_d, i_q, w_m : float
         The next sample (A, A, rad/s).
     status : int
-        OR of ``OVERMODULATION``, ``NOT_FINITE``, ``TRIPPED``.
+        OR of ``OVERMODULATION``, ``NOT_FINITE``, ``TRIPPED``, or ``BAD_COMMAND``.
     """
     T_s, V_dc = p[P_T_S], p[P_V_DC]
     delay = p[P_DELAY] != 0.0
@@ -215,6 +216,8 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         log[row, j] = x[j]
     log[row, 8] = v_d
     log[row, 9] = v_q
+    if not (math.isfinite(v_d) and math.isfinite(v_q)):
+        return x[0], x[1], x[2], BAD_COMMAND
     t0 = k * T_s
     theta_mod = modulator_angle(x[3], p[P_N_P] * x[2], T_s, delay)
     v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 import tempfile
 from collections.abc import Callable
@@ -17,6 +18,9 @@ def atomic_write(path: str | Path, write: Callable[[str], None]) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         write(tmp)
         os.replace(tmp, path)
@@ -41,4 +45,15 @@ def atomic_savefig(fig, path: str | Path, **kwargs) -> Path:
     """``fig.savefig`` to ``path`` atomically (format from the suffix)."""
     path = Path(path)
     fmt = path.suffix.lstrip(".") or "png"
+    if fmt == "png":
+        kwargs.setdefault("pil_kwargs", {"compress_level": 1})  # 3x faster, files ~2x larger
     return atomic_write(path, lambda tmp: fig.savefig(tmp, format=fmt, **kwargs))
+
+
+def csv_text(header: str, data, fmt: str | list[str] = "%.9g") -> str:
+    """Numeric rows as CSV text with a one-line ``header`` (no comment marker)."""
+    buf = io.StringIO()
+    import numpy as np
+
+    np.savetxt(buf, np.asarray(data), fmt=fmt, delimiter=",", header=header, comments="")
+    return buf.getvalue()

@@ -1,0 +1,71 @@
+"""The command line: files written, one-line errors with exit status 2, no traceback."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from pmsmlab.cli.main import main
+
+HEADER = "time_s,speed_ref_rad_s,speed_rad_s,i_d_A,i_q_A,v_d_V,v_q_V,load_torque_Nm"
+
+
+def test_simulate_writes_csv_json_png(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["simulate", "--scenario", "tracking", "--controller", "open-loop",
+                 "--out", str(out), "--t-end", "0.2"]) == 0
+    csv = (out / "simulation.csv").read_text().splitlines()
+    assert csv[0].startswith(HEADER)
+    assert len(csv) == 201
+    meta = json.loads((out / "simulation.json").read_text())
+    assert meta["pmsmlab_version"] and meta["motor"]["R"] == 15.5
+    assert meta["scenario"]["t_end"] == 0.2 and meta["status"] == "ok"
+    assert (out / "simulation.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "simulation_phase_currents.csv").exists()
+    assert not list(out.glob(".*.tmp"))
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["simulate", "--controller", "nope"], "controller: unknown 'nope' (valid: open-loop"),
+    (["simulate", "--scenario", "nope"], "scenario: unknown 'nope'"),
+    (["simulate", "--t-end", "0.0005"], "scenario.t_end: must be a whole number"),
+    (["simulate", "--t-end", "-1"], "t_end: must be > 0"),
+    (["simulate", "--modulation", "pwm"], "invalid choice: 'pwm'"),
+    (["simulate", "--v-dc", "0"], "inverter.V_dc: must be > 0"),
+    (["simulate", "--v-q", "nan"], "open_loop.v_q: must be finite"),
+    (["simulate", "--motor", "/nonexistent.toml"], "cannot read"),
+])
+def test_user_errors_are_one_line_exit_2(argv, needle, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        code = main(argv + ["--out", str(tmp_path), "--no-plot"])
+        raise SystemExit(code)
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert needle in err
+    assert len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err
+
+
+def test_bad_motor_file(tmp_path, capsys):
+    f = tmp_path / "m.toml"
+    f.write_text("[motor]\nR = 1.0\nLm = 0.01\n")
+    assert main(["simulate", "--motor", str(f), "--out", str(tmp_path), "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert "motor.Lm: unknown key" in err and str(f) in err
+
+
+def test_divergence_exit_3_keeps_results(tmp_path, capsys):
+    code = main(["simulate", "--i-trip", "1", "--out", str(tmp_path), "--no-plot"])
+    assert code == 3
+    assert "current trip at t = 0.001 s" in capsys.readouterr().err
+    meta = json.loads((tmp_path / "simulation.json").read_text())
+    assert meta["status"].startswith("current trip")
+
+
+def test_console_script_runs_without_traceback(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "pmsmlab.cli.main", "simulate",
+                           "--controller", "bad", "--out", str(tmp_path)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
