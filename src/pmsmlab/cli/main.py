@@ -49,8 +49,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--i-trip", type=float, help="current trip limit, A [200]")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
     _add_plant_options(p)
+    _add_controller_options(p)
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("tune", help="IMC design of the PI loops (Table II)")
+    p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
+    p.add_argument("--w-ci", type=float, default=628.0, help="current bandwidth, rad/s [628]")
+    p.add_argument("--w-cw", type=float, default=62.8, help="speed bandwidth, rad/s [62.8]")
+    p.add_argument("--w-z-factor", type=float, action="append",
+                   help="speed zero as a multiple of B_m/J; repeatable [6000 (PI-1), 300 (PI-2)]")
+    p.add_argument("--f-sw", type=float, default=1000.0, help="control rate, Hz [1000]")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(func=cmd_tune)
     return parser
+
+
+def _add_controller_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("controller settings (defaults: the paper's)")
+    g.add_argument("--w-ci", type=float, help="PI: current bandwidth, rad/s [628]")
+    g.add_argument("--w-cw", type=float, help="PI: speed bandwidth, rad/s [62.8]")
+    g.add_argument("--w-z-factor", type=float, help="PI: speed zero / (B_m/J) [preset]")
+    g.add_argument("--i-q-max", type=float, help="PI: i_q* limit, A [20]")
+    g.add_argument("--discretization", choices=("forward", "backward", "tustin"),
+                   help="PI integrators [forward]")
+    g.add_argument("--feedforward", action="store_true", default=None,
+                   help="PI: add back-EMF/cross-coupling feed-forward")
+    g.add_argument("--horizon-n", type=int, dest="N", help="MPC: prediction horizon N [8]")
+    g.add_argument("--horizon-m", type=int, dest="M", help="MPC: control horizon M [2]")
+    g.add_argument("--lam-id", type=float, help="MPC: weight of the i_d error [1]")
+    g.add_argument("--lam-w", type=float, help="MPC: weight of the speed error [0.1]")
+    g.add_argument("--gam-v", type=float, help="MPC: weight of Δv_d and Δv_q [0.5/200²]")
+    g.add_argument("--v-max", type=float, help="voltage limit on v_d and v_q, V [200]")
+
+
+def controller_options(args: argparse.Namespace) -> dict:
+    """The controller settings given on the command line (None = default)."""
+    names = ("w_ci", "w_cw", "w_z_factor", "i_q_max", "discretization", "feedforward",
+             "N", "M", "lam_id", "lam_w", "v_max")
+    opts = {n: getattr(args, n, None) for n in names}
+    gam = getattr(args, "gam_v", None)
+    opts["gam_vd"] = opts["gam_vq"] = gam
+    return opts
 
 
 def plant_from_args(args: argparse.Namespace):
@@ -79,7 +118,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pmsmlab.api import run_simulation
 
     motor, inverter, sim = plant_from_args(args)
-    options = {"v_d": args.v_d, "v_q": args.v_q, "replay": args.replay}
+    options = {"v_d": args.v_d, "v_q": args.v_q, "replay": args.replay,
+               **controller_options(args)}
     try:
         paths = run_simulation(args.scenario, args.controller, args.out, motor=motor,
                                inverter=inverter, sim=sim, t_end=args.t_end,
@@ -89,6 +129,36 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         return 3
     for path in paths:
         print(path)
+    return 0
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    import json
+
+    from pmsmlab.control.pi_design import design_imc
+    from pmsmlab.params import MotorParams, load_toml
+
+    motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
+    if args.f_sw <= 0:
+        raise PmsmlabError(f"f_sw: must be > 0, got {args.f_sw:g}")
+    factors = args.w_z_factor or [6000.0, 300.0]
+    labels = ["PI-1", "PI-2"] if not args.w_z_factor else [f"PI(w_z={f:g}B/J)" for f in factors]
+    designs = [design_imc(motor, w_ci=args.w_ci, w_cw=args.w_cw, w_z_factor=f,
+                          T_s=1.0 / args.f_sw) for f in factors]
+    rows = [{"loop": f"{lab}_speed", "w_z_rad_s": d.w_z, "K_p": d.speed.K_p, "K_i": d.speed.K_i,
+             "w_c_rad_s": d.w_cw} for lab, d in zip(labels, designs, strict=True)]
+    cur = designs[0].current
+    rows.append({"loop": "PI_current", "w_z_rad_s": cur.w_z, "K_p": cur.K_p, "K_i": cur.K_i,
+                 "w_c_rad_s": designs[0].w_ci})
+    if args.json:
+        print(json.dumps({r["loop"]: {k: v for k, v in r.items() if k != "loop"} for r in rows},
+                         indent=2))
+        return 0
+    print(f"{'loop':<22}{'w_z (rad/s)':>13}{'K_p':>11}{'K_i':>11}{'w_c (rad/s)':>13}")
+    for r in rows:
+        print(f"{r['loop']:<22}{r['w_z_rad_s']:13.5g}{r['K_p']:11.4g}{r['K_i']:11.5g}"
+              f"{r['w_c_rad_s']:13.4g}")
+    print("K_p in A/(rad/s) (speed) or V/A (current); K_i in the same per second.")
     return 0
 
 

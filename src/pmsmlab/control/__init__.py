@@ -1,0 +1,1 @@
+"""Controllers: one interface (:mod:`.base`), one module per controller, a registry."""
