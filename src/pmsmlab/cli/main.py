@@ -61,7 +61,54 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--f-sw", type=float, default=1000.0, help="control rate, Hz [1000]")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=cmd_tune)
+
+    for kind, help_, default_ctrl in (
+            ("stiffness", "dynamic stiffness sweep: sinusoidal load torque (Figs. 6-8)",
+             "pi-1,pi-2,mpc-1"),
+            ("bode", "closed-loop speed Bode sweep: sinusoidal speed reference (Figs. 9-12)",
+             "pi-1,pi-2,mpc-1,mpc-2")):
+        p = sub.add_parser(kind, help=help_)
+        _add_sweep_options(p, kind, default_ctrl)
+        _add_plant_options(p)
+        _add_controller_options(p)
+        p.set_defaults(func=cmd_sweep, kind=kind)
     return parser
+
+
+def _add_sweep_options(p: argparse.ArgumentParser, kind: str, default_ctrl: str) -> None:
+    from pmsmlab.analysis.sweep import DEFAULTS
+
+    d = DEFAULTS[kind]
+    unit = "N m" if kind == "stiffness" else "rad/s"
+    p.add_argument("--controllers", default=default_ctrl, help=f"comma list [{default_ctrl}]")
+    p.add_argument("--out", default=f"out/{kind}", help=f"output folder [out/{kind}]")
+    p.add_argument("--fmin", type=float, default=2.0, help="lowest frequency, Hz [2]")
+    p.add_argument("--fmax", type=float, default=200.0, help="highest frequency, Hz [200]")
+    p.add_argument("--points", type=int, default=30, help="log-spaced frequencies [30]")
+    p.add_argument("--amplitude", type=float, help=f"sine amplitude, {unit} [{d['amplitude']:g}]")
+    p.add_argument("--speed", type=float, help=f"operating speed, rad/s [{d['w_m']:g}]")
+    p.add_argument("--load", type=float, help=f"constant load torque, N m [{d['T_L']:g}]")
+    p.add_argument("--window-periods", type=int, default=4,
+                   help="whole periods in the estimation window (at least 0.1 s) [4]")
+    p.add_argument("--settle-max", type=float, default=5.0,
+                   help="longest settling stretch per frequency, s [5]")
+    p.add_argument("--save-traces", metavar="F", help="comma list of frequencies (Hz) whose "
+                   "time traces are written to OUT/traces (e.g. 10,15)")
+    p.add_argument("--dask", metavar="ADDR", help="run points on a Dask cluster: "
+                   "tcp://host:8786, or 'local' for a local cluster")
+    p.add_argument("--workers", type=int, help="worker processes [all cores]")
+    p.add_argument("--serial", action="store_true", help="run points in this process")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write OUT/.cache")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _float_list(text: str | None, field: str) -> tuple[float, ...]:
+    if not text:
+        return ()
+    try:
+        return tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise PmsmlabError(f"{field}: expected comma-separated numbers, got {text!r}") from None
 
 
 def _add_controller_options(p: argparse.ArgumentParser) -> None:
@@ -130,6 +177,36 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for path in paths:
         print(path)
     return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from pmsmlab.analysis.sweep import SweepSettings, log_frequencies, run_sweep
+    from pmsmlab.control.registry import parse_names
+    from pmsmlab.report.sweeps import rows, write_sweep
+
+    motor, inverter, _ = plant_from_args(args)
+    controllers = parse_names(args.controllers)
+    settings = SweepSettings(
+        kind=args.kind, frequencies=tuple(log_frequencies(args.fmin, args.fmax, args.points)),
+        amplitude=args.amplitude, w_m=args.speed, T_L=args.load, modulation=args.modulation,
+        window_periods=args.window_periods, settle_max=args.settle_max)
+    executor = "serial" if args.serial else (args.dask or "process")
+    out = Path(args.out)
+    result = run_sweep(settings, controllers, motor, inverter, controller_options(args),
+                       executor=executor, workers=args.workers,
+                       cache_dir=None if args.no_cache else out / ".cache",
+                       progress=not args.quiet,
+                       trace_frequencies=_float_list(args.save_traces, "save-traces"))
+    write_sweep(result, out)
+    table = rows(result)
+    print(f"{args.kind}: {len(table)} points ({result.meta['cached_points']} from cache, "
+          f"{result.meta['failed_points']} failed) -> {out / (args.kind + '.csv')}")
+    flagged = [r for r in table if r["flag"]]
+    for r in flagged:
+        print(f"  flagged: {r['controller']} {r['frequency_hz']:.3g} Hz: {r['flag']}")
+    return 1 if result.meta["failed_points"] else 0
 
 
 def cmd_tune(args: argparse.Namespace) -> int:

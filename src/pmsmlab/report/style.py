@@ -21,17 +21,19 @@ def color(name: str) -> str:
 
 
 def new_figure(n_rows: int, n_cols: int = 1, figsize: tuple[float, float] = (8, 6),
-               **kwargs):
+               layout: str | None = None, **kwargs):
     """A figure and its axes on the Agg canvas, without pyplot (faster to import, no
     display, nothing global to close).
 
-    Returns ``fig, axes`` like ``pyplot.subplots``.
+    Returns ``fig, axes`` like ``pyplot.subplots``. ``layout=None`` uses fixed margins
+    (fast, for the many-panel time plots); ``"constrained"`` fits labels exactly.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize, dpi=100)
-    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.45)
+    fig = Figure(figsize=figsize, dpi=100, layout=layout)
+    if layout is None:
+        fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.45)
     FigureCanvasAgg(fig)
     axes = fig.subplots(n_rows, n_cols, squeeze=False, **kwargs)
     for ax in axes.flat:

@@ -1,0 +1,214 @@
+"""Files and figures of a frequency sweep (paper Figs. 6-12).
+
+``stiffness.csv`` / ``bode.csv``: one row per controller and frequency, measured beside
+predicted, with the quality figures; ``<kind>.json``: every setting; ``<kind>.png/.svg``:
+the paper's form (stiffness in dB on a log frequency axis; gain and phase), measured as
+markers and solid lines, linear prediction dashed; ``traces/``: time traces at chosen
+frequencies (Figs. 6, 7, 9, 10).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from pmsmlab.analysis.sweep import SweepPoint, SweepResult
+from pmsmlab.report.files import atomic_savefig, atomic_write_text
+from pmsmlab.report.style import color, new_figure
+
+#: Agreement required between measurement and linear prediction before a point is flagged.
+TOL_DB = 0.5
+TOL_DEG = 5.0
+
+
+def db(x: float) -> float:
+    """20 log10(x), dB."""
+    return 20.0 * math.log10(x) if x > 0 else -math.inf
+
+
+def _wrap_deg(a: float) -> float:
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def point_row(kind: str, p: SweepPoint) -> dict:
+    """The CSV row of one point (see the module docstring for the columns)."""
+    if kind == "stiffness":  # stiffness = excitation / response = 1 / H_d
+        meas = 1.0 / p.measured if p.measured else complex(math.nan)
+        pred = 1.0 / p.predicted
+        row = {"controller": p.controller, "frequency_hz": p.frequency_hz,
+               "stiffness_nm_per_rad_s": abs(meas), "stiffness_db": db(abs(meas)),
+               "phase_deg": math.degrees(np.angle(meas)),
+               "predicted_stiffness_nm_per_rad_s": abs(pred),
+               "predicted_stiffness_db": db(abs(pred)),
+               "predicted_phase_deg": math.degrees(np.angle(pred))}
+        d_db = row["stiffness_db"] - row["predicted_stiffness_db"]
+        gain_db = -row["stiffness_db"]
+    else:
+        meas, pred = p.measured, p.predicted
+        row = {"controller": p.controller, "frequency_hz": p.frequency_hz,
+               "gain_db": db(abs(meas)), "phase_deg": math.degrees(np.angle(meas)),
+               "predicted_gain_db": db(abs(pred)),
+               "predicted_phase_deg": math.degrees(np.angle(pred))}
+        d_db = row["gain_db"] - row["predicted_gain_db"]
+        gain_db = row["gain_db"]
+    d_deg = _wrap_deg(row["phase_deg"] - row["predicted_phase_deg"])
+    row.update(thd=p.thd, settling=p.settling, limiter_active=bool(p.limiters),
+               limiters=p.limiters, t_settle_s=p.t_settle, window_s=p.window_s,
+               delta_db=d_db, delta_deg=d_deg)
+    row["flag"] = flag_reason(p, d_db, d_deg, gain_db)
+    return row
+
+
+def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str:
+    """Why a point's measurement and prediction part, "" if they agree (0.5 dB, 5°)."""
+    if p.error:
+        return f"failed: {p.error}"
+    if abs(d_db) <= TOL_DB and abs(d_deg) <= TOL_DEG:
+        return ""
+    if p.limiters:
+        return f"differs from linear prediction: {p.limiters} limiter active (nonlinear)"
+    if p.settling > 1e-2:
+        return "differs from linear prediction: not settled in the window"
+    if p.thd > 0.1:
+        return "differs from linear prediction: distorted response (thd)"
+    if gain_db < -20.0:
+        return "differs from linear prediction: response below -20 dB"
+    return "differs from linear prediction: unexplained"
+
+
+def rows(result: SweepResult) -> list[dict]:
+    """CSV rows of the sweep points (trace-only points excluded)."""
+    return [point_row(result.settings.kind, p) for p in result.points if not p.trace_only]
+
+
+def write_sweep(result: SweepResult, out_dir: str | Path,
+                formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
+    """Write the CSV, JSON, figures and traces of ``result`` into ``out_dir``."""
+    out = Path(out_dir)
+    kind = result.settings.kind
+    table = rows(result)
+    cols = list(table[0]) if table else []
+    lines = [",".join(cols)]
+    for r in table:
+        lines.append(",".join(_fmt(r[c]) for c in cols))
+    paths = [atomic_write_text(out / f"{kind}.csv", "\n".join(lines) + "\n")]
+    meta = dict(result.meta, tolerance_db=TOL_DB, tolerance_deg=TOL_DEG,
+                flagged_points=sum(1 for r in table if r["flag"]))
+    paths.append(atomic_write_text(out / f"{kind}.json", json.dumps(meta, indent=2) + "\n"))
+    paths += plot_sweep(result, table, out / kind, formats)
+    for p in result.points:
+        if p.trace is not None:
+            paths += write_trace(kind, p, out / "traces", formats)
+    return paths
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.9g}"
+    s = str(v)
+    return f'"{s}"' if "," in s else s
+
+
+def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
+               formats: tuple[str, ...]) -> list[Path]:
+    """Stiffness (dB) or gain and phase against log frequency, one colour per controller;
+    measured solid with markers, predicted dashed, flagged points circled."""
+    kind = result.settings.kind
+    names = list(dict.fromkeys(r["controller"] for r in table))
+    if kind == "stiffness":
+        fig, axes = new_figure(1, 1, figsize=(7, 4.2), layout="constrained")
+        ax = axes[0, 0]
+        for n in names:
+            rs = [r for r in table if r["controller"] == n]
+            f = [r["frequency_hz"] for r in rs]
+            ax.semilogx(f, [r["stiffness_db"] for r in rs], "o-", ms=3, color=color(n),
+                        label=f"{n} measured")
+            ax.semilogx(f, [r["predicted_stiffness_db"] for r in rs], "--", color=color(n),
+                        lw=1, label=f"{n} linear prediction")
+            _circle_flags(ax, rs, "stiffness_db")
+        f_all = np.array(sorted({r["frequency_hz"] for r in table}))
+        if f_all.size:
+            m = result.meta["motor"]
+            inertia = [db(abs(2j * math.pi * f * m["J"] + m["B_m"])) for f in f_all]
+            ax.semilogx(f_all, inertia, ":", color="0.4", label="|jωJ + B_m| (inertia)")
+        ax.set_ylabel("dynamic stiffness (dB re 1 N m/(rad/s))")
+        ax.set_title(f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
+                     f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine")
+    else:
+        fig, axes = new_figure(2, 1, figsize=(7, 6), layout="constrained")
+        ax, axp = axes[0, 0], axes[1, 0]
+        for n in names:
+            rs = [r for r in table if r["controller"] == n]
+            f = [r["frequency_hz"] for r in rs]
+            ax.semilogx(f, [r["gain_db"] for r in rs], "o-", ms=3, color=color(n),
+                        label=f"{n} measured")
+            ax.semilogx(f, [r["predicted_gain_db"] for r in rs], "--", lw=1, color=color(n),
+                        label=f"{n} linear prediction")
+            _circle_flags(ax, rs, "gain_db")
+            ph = np.degrees(np.unwrap(np.radians([r["phase_deg"] for r in rs])))
+            php = np.degrees(np.unwrap(np.radians([r["predicted_phase_deg"] for r in rs])))
+            axp.semilogx(f, ph, "o-", ms=3, color=color(n), label=n)
+            axp.semilogx(f, php, "--", lw=1, color=color(n))
+        ax.axhline(-3.0, color="0.5", lw=0.8, ls=":")
+        ax.set_ylabel("gain ω_m/ω_ref (dB)")
+        axp.set_ylabel("phase (deg)")
+        axp.set_xlabel("frequency (Hz)")
+        axp.legend(loc="lower left")
+        ax.set_title(f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
+                     f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s")
+    ax.set_xlabel("frequency (Hz)")
+    ax.legend(loc="best", ncol=2)
+    return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
+
+
+def _circle_flags(ax, rs: list[dict], key: str) -> None:
+    bad = [r for r in rs if r["flag"]]
+    if bad:
+        ax.plot([r["frequency_hz"] for r in bad], [r[key] for r in bad], "o", ms=9,
+                mfc="none", mec="k")
+
+
+def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -> list[Path]:
+    """The time traces of one point as CSV and a figure like the paper's Figs. 6/7/9/10."""
+    tr = p.trace
+    assert tr is not None
+    name = p.controller
+    stem = out / f"{kind}_{name.lower()}_{p.frequency_hz:g}Hz"
+    cols = ["time_s", "speed_ref_rad_s", "speed_rad_s", "load_torque_Nm", "i_d_A", "i_q_A",
+            "v_d_V", "v_q_V"]
+    data = np.column_stack([tr[c] for c in cols])
+    text = ",".join(cols) + "\n" + "\n".join(",".join(f"{v:.9g}" for v in row)
+                                            for row in data) + "\n"
+    paths = [atomic_write_text(stem.with_suffix(".csv"), text)]
+    fig, axes = new_figure(3, 1, figsize=(7, 6.5), layout="constrained")
+    t = np.asarray(tr["time_s"])
+    ax = axes[0, 0]
+    ax.plot(t, tr["speed_rad_s"], color=color(name), label=f"{name} ω_m")
+    if kind == "bode":
+        ax.plot(t, tr["speed_ref_rad_s"], "k:", lw=0.8, label="ω_ref")
+    ax.set_ylabel("speed (rad/s)")
+    ax2 = axes[1, 0]
+    if kind == "stiffness":
+        ax2.plot(t, tr["load_torque_Nm"], color="0.3", label="T_L")
+        ax2.set_ylabel("load torque (N m)")
+    else:
+        ax2.plot(t, tr["i_q_A"], color=color(name), label="i_q")
+        ax2.plot(t, tr["i_d_A"], color=color(name), ls="--", label="i_d")
+        ax2.set_ylabel("current (A)")
+    ax3 = axes[2, 0]
+    ax3.plot(t, tr["v_q_V"], color=color(name), label="v_q")
+    ax3.plot(t, tr["v_d_V"], color=color(name), ls="--", label="v_d")
+    ax3.set_ylabel("voltage (V)")
+    for a in (ax, ax2, ax3):
+        a.axvline(tr["window_start_s"], color="0.5", ls=":", lw=0.8)
+        a.set_xlabel("time since the sine started (s)")
+        a.legend(loc="upper right")
+    what = "load-torque" if kind == "stiffness" else "speed-reference"
+    ax.set_title(f"{name}: {what} sine at {p.frequency_hz:g} Hz (window after the dotted line)")
+    paths += [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
+    return paths
