@@ -1,0 +1,192 @@
+"""Cost of one controller step, and engine throughput with each controller in the loop.
+
+Run (from the repository root)::
+
+    PYTHONPATH=src python benchmarks/bench_controllers.py [--repeats 7] [--calls 20000]
+
+1. One ``Controller.step`` call in isolation, for the presets ``pi-1``, ``pi-2``, ``mpc-1``
+   and ``mpc-2``, at the tracking operating point (10 rad/s, 20 N m: i_q = 2.38 A). The
+   measured speed cycles through 1024 values within ±0.5 rad/s of 10 rad/s, so the MPC
+   rebuilds its prediction model and gain (eq. 19) for a different ω_r at every call, as it
+   does in the loop. Each repeat times ``--calls`` calls with :mod:`timeit` (the time per
+   call is the repeat's total over its calls); the table gives the median and the minimum
+   over ``--repeats`` repeats, in µs. Three reference rows: a no-op Python call with the same
+   signature (the floor of any controller called from the engine's Python loop), the bare
+   compiled MPC increment (the math without the Python method around it), and the MPC with
+   ``H``, ``Φ`` and the full gain formed explicitly each step (``MPC.matrices``).
+2. Engine throughput: simulated seconds per wall second on the 3 s tracking scenario,
+   switched and average modulation, median of ``--engine-repeats`` (5) runs after one
+   warm-up run (which also fills the numba cache).
+
+The paper's budget is printed beside the numbers: its MPC took at most 0.1 ms = 100 µs, 10 %
+of the 1 ms control period, in computer simulation; this project's target is < 10 µs per
+MPC step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import statistics
+import time
+import timeit
+from collections.abc import Callable
+
+import numpy as np
+
+from pmsmlab.control.mpc_model import mpc_increment
+from pmsmlab.control.registry import make_controller
+from pmsmlab.engine.scenario import tracking
+from pmsmlab.engine.simulate import simulate
+from pmsmlab.params import MotorParams, SimulationParams
+
+PRESETS = ("pi-1", "pi-2", "mpc-1", "mpc-2")
+#: The paper's computation time of the MPC step (s): 10 % of T_s = 1 ms.
+PAPER_BUDGET_US = 100.0
+#: This project's target for one MPC step (µs).
+TARGET_US = 10.0
+
+W_OP = 10.0          # rad/s
+T_L_OP = 20.0        # N m
+
+
+def _operating_inputs(n: int = 1024) -> tuple[float, float, np.ndarray]:
+    m = MotorParams()
+    i_q = (T_L_OP + m.B_m * W_OP) / (1.5 * m.k_e)
+    rng = np.random.default_rng(0)
+    speeds = W_OP + rng.uniform(-0.5, 0.5, n)
+    return 0.0, i_q, speeds
+
+
+def _per_call_us(run: Callable[[], None], calls_per_run: int, number: int,
+                 repeats: int) -> tuple[float, float]:
+    """Median and minimum over ``repeats`` of the time per call (µs)."""
+    run()  # warm-up (compilation, caches)
+    totals = timeit.repeat(run, number=number, repeat=repeats)
+    per = [1e6 * tot / (number * calls_per_run) for tot in totals]
+    return statistics.median(per), min(per)
+
+
+def bench_step(name: str, calls: int, repeats: int) -> tuple[float, float]:
+    """Time per ``step`` call (µs) of controller ``name`` at the operating point."""
+    ctrl = make_controller(name)
+    i_d, i_q, speeds = _operating_inputs()
+    k = 100
+    w_ref = np.full(k + 1 + ctrl.preview + 1, W_OP)
+    step = ctrl.step
+    ctrl.reset()
+    for w in speeds[:10]:           # leave the first-step branch behind
+        step(k, i_d, i_q, w, w_ref)
+    seq = [float(w) for w in speeds]
+
+    def run() -> None:
+        for w in seq:
+            step(k, i_d, i_q, w, w_ref)
+
+    return _per_call_us(run, len(seq), max(1, calls // len(seq)), repeats)
+
+
+def bench_noop(calls: int, repeats: int) -> tuple[float, float]:
+    """A Python call with the ``step`` signature that does nothing (µs)."""
+    _, i_q, speeds = _operating_inputs()
+    w_ref = np.full(200, W_OP)
+    seq = [float(w) for w in speeds]
+
+    def step(k: int, i_d: float, i_q: float, w_m: float,
+             w_ref: np.ndarray) -> tuple[float, float]:
+        return 0.0, 0.0
+
+    def run() -> None:
+        for w in seq:
+            step(100, 0.0, i_q, w, w_ref)
+
+    return _per_call_us(run, len(seq), max(1, calls // len(seq)), repeats)
+
+
+def bench_kernel(calls: int, repeats: int) -> tuple[float, float]:
+    """The compiled increment of eq. (19) alone, gain rebuilt at each ω_r (µs)."""
+    ctrl = make_controller("mpc-1")
+    _, i_q, speeds = _operating_inputs()
+    x = np.array([0.0, 0.0, 0.0, 0.0, W_OP])
+    Y = np.zeros(2 * ctrl.N)
+    Y[1::2] = W_OP
+    params, N, M, n_p = ctrl._params, ctrl.N, ctrl.M, float(ctrl.motor.n_p)
+    seq = [n_p * float(w) for w in speeds]
+
+    def run() -> None:
+        for w_r in seq:
+            mpc_increment(w_r, params, x, Y, N, M)
+
+    return _per_call_us(run, len(seq), max(1, calls // len(seq)), repeats)
+
+
+def bench_explicit(calls: int, repeats: int) -> tuple[float, float]:
+    """``H``, ``Φ`` and the full gain formed explicitly, then eq. (19) (µs)."""
+    ctrl = make_controller("mpc-1")
+    _, i_q, speeds = _operating_inputs()
+    x = np.array([0.0, 0.0, 0.0, 0.0, W_OP])
+    Y = np.zeros(2 * ctrl.N)
+    Y[1::2] = W_OP
+    n_p = float(ctrl.motor.n_p)
+    seq = [n_p * float(w) for w in speeds[:64]]
+
+    def run() -> None:
+        for w_r in seq:
+            mats = ctrl.matrices(w_r)
+            mats["K"][:2] @ (Y - mats["Phi"] @ x)
+
+    return _per_call_us(run, len(seq), max(1, calls // (20 * len(seq))), repeats)
+
+
+def throughput(name: str, modulation: str, repeats: int) -> float:
+    """Simulated seconds per wall second, 3 s tracking scenario (median of ``repeats``)."""
+    sc = tracking()
+    sim = SimulationParams(modulation=modulation)
+    simulate(make_controller(name), sc, sim=sim)  # warm-up / compile
+    times = []
+    for _ in range(repeats):
+        ctrl = make_controller(name)
+        t0 = time.perf_counter()
+        simulate(ctrl, sc, sim=sim)
+        times.append(time.perf_counter() - t0)
+    return sc.t_end / statistics.median(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7, help="timeit repeats per step row")
+    ap.add_argument("--calls", type=int, default=20000, help="calls per timeit repeat")
+    ap.add_argument("--engine-repeats", type=int, default=5)
+    args = ap.parse_args()
+    print(f"python {platform.python_version()}, numpy {np.__version__}, "
+          f"{platform.machine()} {platform.processor() or ''}".rstrip())
+    print(f"\none controller step at 10 rad/s, 20 N m (µs per call; timeit, "
+          f"{args.repeats} repeats of ~{args.calls} calls)")
+    print(f"{'controller':<36} {'median':>8} {'min':>8}   budget")
+    rows: list[tuple[str, tuple[float, float], str]] = []
+    for name in PRESETS:
+        note = ""
+        if name.startswith("mpc"):
+            note = f"paper {PAPER_BUDGET_US:g} µs, target < {TARGET_US:g} µs"
+        rows.append((f"{name}.step", bench_step(name, args.calls, args.repeats), note))
+    rows.append(("(floor: no-op Python call)", bench_noop(args.calls, args.repeats), ""))
+    rows.append(("(mpc_increment kernel alone)", bench_kernel(args.calls, args.repeats), ""))
+    rows.append(("(MPC with H, Phi, K formed each step)",
+                 bench_explicit(args.calls, args.repeats), ""))
+    for label, (med, lo), note in rows:
+        if note:
+            verdict = "meets target" if med < TARGET_US else "MISSES target"
+            note = f"{note}: {verdict}, {med / PAPER_BUDGET_US:.1%} of the paper's budget"
+        print(f"{label:<36} {med:8.2f} {lo:8.2f}   {note}")
+    print(f"\nengine throughput, 3 s tracking scenario, median of {args.engine_repeats} runs "
+          "(simulated s / wall s)")
+    print(f"{'controller':<12} {'switched':>10} {'average':>10}")
+    for name in ("open-loop", *PRESETS):
+        sw = throughput(name, "switched", args.engine_repeats)
+        av = throughput(name, "average", args.engine_repeats)
+        print(f"{name:<12} {sw:10.1f} {av:10.1f}")
+    print("real time = 1.0; one simulated second has 1000 control periods")
+
+
+if __name__ == "__main__":
+    main()
