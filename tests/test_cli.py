@@ -69,3 +69,44 @@ def test_console_script_runs_without_traceback(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+
+
+def test_tune_reproduces_table2_as_json(capsys):
+    assert main(["tune", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["PI-1_speed"]["K_p"] == pytest.approx(1.171, abs=5e-4)
+    assert d["PI-1_speed"]["K_i"] == pytest.approx(43.973, rel=1e-3)
+    assert d["PI-2_speed"]["K_i"] == pytest.approx(2.198, abs=5e-4)
+    assert d["PI_current"]["K_p"] == pytest.approx(23.88, rel=1e-3)
+    assert d["PI_current"]["K_i"] == pytest.approx(9734, abs=0.5)
+
+
+def test_tune_table_and_bad_bandwidth(capsys):
+    assert main(["tune"]) == 0
+    out = capsys.readouterr().out
+    assert "PI-1_speed" in out and "PI_current" in out
+    assert main(["tune", "--w-ci", "3200"]) == 2
+    assert "design.w_ci" in capsys.readouterr().err
+    assert main(["tune", "--w-cw", "0"]) == 2
+    assert "design.w_cw: must be > 0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["simulate", "--controller", "mpc-1", "--horizon-m", "9"], "mpc.M"),
+    (["simulate", "--controller", "mpc-1", "--lam-w", "-1"], "mpc.lam_w"),
+    (["simulate", "--controller", "pi-1", "--w-ci", "-5"], "design.w_ci: must be > 0"),
+    (["compare", "--controllers", "pi-1,foo"], "valid: open-loop, pi-1, pi-2, mpc-1, mpc-2"),
+])
+def test_controller_setting_errors(argv, needle, tmp_path, capsys):
+    assert main(argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1
+
+
+def test_compare_writes_overlay_and_metrics(tmp_path, capsys):
+    assert main(["compare", "--controllers", "pi-1,mpc-1", "--t-end", "1.2", "--out",
+                 str(tmp_path)]) == 0
+    assert "PI-1" in capsys.readouterr().out
+    head = (tmp_path / "metrics.csv").read_text().splitlines()
+    assert head[0].startswith("controller") and len(head) == 3
+    assert (tmp_path / "compare.png").exists() and (tmp_path / "compare.svg").exists()

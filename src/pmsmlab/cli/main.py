@@ -52,6 +52,17 @@ def build_parser() -> argparse.ArgumentParser:
     _add_controller_options(p)
     p.set_defaults(func=cmd_simulate)
 
+    p = sub.add_parser("compare", help="run several controllers on one scenario, overlay "
+                       "them and tabulate figures of merit")
+    p.add_argument("--scenario", default="tracking", help="tracking | startup [tracking]")
+    p.add_argument("--controllers", default="pi-1,pi-2,mpc-1",
+                   help="comma list [pi-1,pi-2,mpc-1]")
+    p.add_argument("--out", default="out/compare", help="output folder [out/compare]")
+    p.add_argument("--t-end", type=float, help="duration, s [scenario's]")
+    _add_plant_options(p)
+    _add_controller_options(p)
+    p.set_defaults(func=cmd_compare, i_trip=None)
+
     p = sub.add_parser("tune", help="IMC design of the PI loops (Table II)")
     p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
     p.add_argument("--w-ci", type=float, default=628.0, help="current bandwidth, rad/s [628]")
@@ -177,6 +188,20 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     for path in paths:
         print(path)
     return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from pmsmlab.control.registry import parse_names
+    from pmsmlab.engine.scenario import get_scenario
+    from pmsmlab.report.compare import compare
+
+    motor, inverter, sim = plant_from_args(args)
+    res = compare(parse_names(args.controllers), get_scenario(args.scenario, args.t_end),
+                  args.out, motor=motor, inverter=inverter, sim=sim,
+                  **controller_options(args))
+    print(res.table())
+    print(f"written to {args.out}")
+    return 0 if res.ok else 3
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
