@@ -28,17 +28,15 @@ from __future__ import annotations
 import argparse
 import platform
 import statistics
-import time
 import timeit
 from collections.abc import Callable
 
 import numpy as np
+from bench_engine import throughput  # same folder: one definition of throughput
 
 from pmsmlab.control.mpc_model import mpc_increment
 from pmsmlab.control.registry import make_controller
-from pmsmlab.engine.scenario import tracking
-from pmsmlab.engine.simulate import simulate
-from pmsmlab.params import MotorParams, SimulationParams
+from pmsmlab.params import MotorParams
 
 PRESETS = ("pi-1", "pi-2", "mpc-1", "mpc-2")
 #: The paper's computation time of the MPC step (s): 10 % of T_s = 1 ms.
@@ -136,20 +134,6 @@ def bench_explicit(calls: int, repeats: int) -> tuple[float, float]:
             mats["K"][:2] @ (Y - mats["Phi"] @ x)
 
     return _per_call_us(run, len(seq), max(1, calls // (20 * len(seq))), repeats)
-
-
-def throughput(name: str, modulation: str, repeats: int) -> float:
-    """Simulated seconds per wall second, 3 s tracking scenario (median of ``repeats``)."""
-    sc = tracking()
-    sim = SimulationParams(modulation=modulation)
-    simulate(make_controller(name), sc, sim=sim)  # warm-up / compile
-    times = []
-    for _ in range(repeats):
-        ctrl = make_controller(name)
-        t0 = time.perf_counter()
-        simulate(ctrl, sc, sim=sim)
-        times.append(time.perf_counter() - t0)
-    return sc.t_end / statistics.median(times)
 
 
 def main() -> None:
