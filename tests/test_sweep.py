@@ -14,7 +14,7 @@ from scipy.signal import dlsim
 from pmsmlab.analysis.sweep import SweepSettings, log_frequencies, run_sweep, sinestream_point
 from pmsmlab.cli.main import main
 from pmsmlab.errors import ParameterError
-from pmsmlab.params import MotorParams
+from pmsmlab.params import InverterParams, MotorParams
 from pmsmlab.report.sweeps import TOL_DB, TOL_DEG, rows
 
 FREQS = (2.0, 3.5, 10.0, 30.0, 80.0, 200.0)
@@ -164,3 +164,22 @@ def test_cli_writes_files_and_traces(tmp_path, capsys):
     assert meta["settings"]["kind"] == "bode" and meta["settings"]["amplitude"] == 1.0
     assert (tmp_path / "bode.svg").read_text().lstrip().startswith("<?xml")
     assert (tmp_path / "traces" / "bode_mpc-1_15Hz.csv").exists()
+
+
+def test_delay_option_measured_equals_predicted():
+    """The one-period computation delay enters the linear model as a state."""
+    s = SweepSettings(kind="bode", frequencies=(6.3, 63.0))
+    inv = InverterParams(delay=True)
+    table = rows(run_sweep(s, ["pi-1"], inverter=inv, executor="serial", progress=False))
+    for r in table:
+        assert abs(r["delta_db"]) < TOL_DB and abs(r["delta_deg"]) < TOL_DEG
+    no_delay = rows(run_sweep(s, ["pi-1"], executor="serial", progress=False))
+    assert table[1]["phase_deg"] < no_delay[1]["phase_deg"] - 2.0  # the delay costs phase
+
+
+def test_unstable_closed_loop_is_refused_with_its_pole():
+    """The paper's MPC does not model a computation delay; with one it is unstable."""
+    s = SweepSettings(kind="bode", frequencies=(5.0,))
+    with pytest.raises(ParameterError, match=r"controller MPC-1: its linear closed loop is "
+                                             r"unstable at 5 rad/s \(pole \|z\| = 1\.1"):
+        run_sweep(s, ["mpc-1"], inverter=InverterParams(delay=True), progress=False)
