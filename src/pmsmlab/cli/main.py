@@ -83,6 +83,19 @@ def build_parser() -> argparse.ArgumentParser:
         _add_plant_options(p)
         _add_controller_options(p)
         p.set_defaults(func=cmd_sweep, kind=kind)
+
+    p = sub.add_parser("reproduce", help="every experiment of the paper, its figures, the "
+                       "claims table and DIR/report.html")
+    p.add_argument("--out", default="out/reproduce", help="output folder [out/reproduce]")
+    p.add_argument("--quick", action="store_true",
+                   help="8 frequencies per sweep, short windows: a smoke test in seconds")
+    p.add_argument("--dask", metavar="ADDR", help="run sweep points on a Dask cluster: "
+                   "tcp://host:8786, or 'local' for a local cluster")
+    p.add_argument("--workers", type=int, help="worker processes [all cores]")
+    p.add_argument("--serial", action="store_true", help="run points in this process")
+    p.add_argument("--no-cache", action="store_true", help="do not read or write OUT/.cache")
+    p.add_argument("--quiet", action="store_true", help="no progress bar or stage lines")
+    p.set_defaults(func=cmd_reproduce)
     return parser
 
 
@@ -232,6 +245,22 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for r in flagged:
         print(f"  flagged: {r['controller']} {r['frequency_hz']:.3g} Hz: {r['flag']}")
     return 1 if result.meta["failed_points"] else 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from pmsmlab.report.reproduce import reproduce
+
+    executor = "serial" if args.serial else (args.dask or "process")
+    command = ["pmsmlab", "reproduce", "--out", str(args.out)]
+    command += [f"--{k.replace('_', '-')}" for k in ("quick", "serial", "no_cache", "quiet")
+                if getattr(args, k)]
+    command += [f"--{k}={getattr(args, k)}" for k in ("dask", "workers")
+                if getattr(args, k) is not None]
+    result = reproduce(args.out, quick=args.quick, executor=executor, workers=args.workers,
+                       cache=not args.no_cache, progress=not args.quiet, command=command)
+    print(f"report: {result.report_html}")
+    print(result.table())
+    return 1 if result.failed_points else 0
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
