@@ -3,7 +3,7 @@
 ``stiffness.csv`` / ``bode.csv``: one row per controller and frequency, measured beside
 predicted, with the quality figures; ``<kind>.json``: every setting; ``<kind>.png/.svg``:
 the paper's form (stiffness in dB on a log frequency axis; gain and phase), measured as
-markers and solid lines, linear prediction dashed; ``traces/``: time traces at chosen
+hollow markers, the linear prediction as dashed lines; ``traces/``: time traces at chosen
 frequencies (Figs. 6, 7, 9, 10).
 """
 
@@ -117,7 +117,7 @@ def _fmt(v) -> str:
 def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
                formats: tuple[str, ...]) -> list[Path]:
     """Stiffness (dB) or gain and phase against log frequency, one colour per controller;
-    measured solid with markers, predicted dashed, flagged points circled."""
+    measured as hollow markers, the linear prediction dashed, flagged points circled."""
     kind = result.settings.kind
     names = list(dict.fromkeys(r["controller"] for r in table))
     if kind == "stiffness":
@@ -126,10 +126,10 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
         for n in names:
             rs = [r for r in table if r["controller"] == n]
             f = [r["frequency_hz"] for r in rs]
-            ax.semilogx(f, [r["stiffness_db"] for r in rs], "o-", ms=3, color=color(n),
-                        label=f"{n} measured")
+            ax.semilogx(f, [r["stiffness_db"] for r in rs], "o", ms=4, mfc="none",
+                        color=color(n), label=f"{n} measured")
             ax.semilogx(f, [r["predicted_stiffness_db"] for r in rs], "--", color=color(n),
-                        lw=1, label=f"{n} linear prediction")
+                        lw=1.2, label=f"{n} linear prediction")
             _circle_flags(ax, rs, "stiffness_db")
         f_all = np.array(sorted({r["frequency_hz"] for r in table}))
         if f_all.size:
@@ -145,15 +145,15 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
         for n in names:
             rs = [r for r in table if r["controller"] == n]
             f = [r["frequency_hz"] for r in rs]
-            ax.semilogx(f, [r["gain_db"] for r in rs], "o-", ms=3, color=color(n),
+            ax.semilogx(f, [r["gain_db"] for r in rs], "o", ms=4, mfc="none", color=color(n),
                         label=f"{n} measured")
-            ax.semilogx(f, [r["predicted_gain_db"] for r in rs], "--", lw=1, color=color(n),
+            ax.semilogx(f, [r["predicted_gain_db"] for r in rs], "--", lw=1.2, color=color(n),
                         label=f"{n} linear prediction")
             _circle_flags(ax, rs, "gain_db")
             ph = np.degrees(np.unwrap(np.radians([r["phase_deg"] for r in rs])))
             php = np.degrees(np.unwrap(np.radians([r["predicted_phase_deg"] for r in rs])))
-            axp.semilogx(f, ph, "o-", ms=3, color=color(n), label=n)
-            axp.semilogx(f, php, "--", lw=1, color=color(n))
+            axp.semilogx(f, ph, "o", ms=4, mfc="none", color=color(n), label=f"{n} measured")
+            axp.semilogx(f, php, "--", lw=1.2, color=color(n))
         ax.axhline(-3.0, color="0.5", lw=0.8, ls=":")
         ax.set_ylabel("gain ω_m/ω_ref (dB)")
         axp.set_ylabel("phase (deg)")
@@ -162,7 +162,8 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
         ax.set_title(f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
                      f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s")
     ax.set_xlabel("frequency (Hz)")
-    ax.legend(loc="best", ncol=2)
+    # the free corner: below the curves (stiffness rises with f), left of the roll-off
+    ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
     return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
 
 
