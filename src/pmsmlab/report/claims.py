@@ -1248,7 +1248,8 @@ CLAIMS: tuple[Claim, ...] = (
           "PI-1 swept at 10 rad/s (1 rad/s amplitude, 10-25 Hz): holds if a point diverges, "
           "or a limiter acts and the response departs from the linear prediction; does not "
           "hold if no limiter acts and every point matches the (stable) linear prediction",
-          ("bode_high_speed",), check_high_speed_instability, ("high_speed_csv",)),
+          ("bode_high_speed",), check_high_speed_instability,
+          ("high_speed_csv", "high_speed_figure")),
 )
 
 #: Optional tables a check accepts after its required ones (by claim slug).
