@@ -209,6 +209,7 @@ def run_points(
     cache: PointCache | None = None,
     progress: bool = True,
     desc: str = "sweep",
+    preload: Sequence[str] = (),
 ) -> list[PointOutcome]:
     """Run ``fn`` on every point and return the outcomes in the order of ``points``.
 
@@ -236,6 +237,9 @@ def run_points(
         terminal.
     desc : str, optional
         Label of the progress bar.
+    preload : sequence of str, optional
+        Extra modules the forkserver imports before it forks the workers (``"process"``
+        only), e.g. one that warms compiled kernels so that every worker inherits them.
 
     Returns
     -------
@@ -288,7 +292,8 @@ def run_points(
                 for i in todo:
                     finish(i, *_call_point(fn, sent[i]))
             elif executor == "process":
-                _run_process_pool(fn, sent, todo, min(n_workers, len(todo)), finish)
+                _run_process_pool(fn, sent, todo, min(n_workers, len(todo)), finish,
+                                  preload)
             else:
                 _run_dask(fn, sent, todo, executor, min(n_workers, len(todo)), finish)
     finally:
@@ -296,13 +301,15 @@ def run_points(
     return [outcome for outcome in outcomes if outcome is not None]
 
 
-def _process_context(fn: PointFn) -> multiprocessing.context.BaseContext:
+def _process_context(fn: PointFn,
+                     extra: Sequence[str] = ()) -> multiprocessing.context.BaseContext:
     ctx = multiprocessing.get_context(START_METHOD)
     if START_METHOD == "forkserver":
         module = getattr(fn, "__module__", None)
         preload = list(_PRELOAD)
-        if module and module not in preload:
-            preload.append(module)
+        for name in (module, *extra):
+            if name and name not in preload:
+                preload.append(name)
         # Takes effect only when the server starts (the first pool of this process).
         ctx.set_forkserver_preload(preload)  # type: ignore[attr-defined]
     return ctx
@@ -314,6 +321,7 @@ def _run_process_pool(
     todo: list[int],
     n_workers: int,
     finish: Finish,
+    preload: Sequence[str] = (),
 ) -> None:
     try:
         pickle.dumps(fn)
@@ -324,7 +332,8 @@ def _run_process_pool(
             "top level of an importable module",
         ) from exc
     pool = ProcessPoolExecutor(
-        max_workers=n_workers, mp_context=_process_context(fn), initializer=_ignore_sigint
+        max_workers=n_workers, mp_context=_process_context(fn, preload),
+        initializer=_ignore_sigint
     )
     pending: dict[Future[tuple[dict[str, Any] | None, str | None]], int] = {}
     try:
@@ -403,6 +412,7 @@ def _run_dask(
     executor: str,
     n_workers: int,
     finish: Finish,
+    preload: Sequence[str] = (),
 ) -> None:
     import distributed
 

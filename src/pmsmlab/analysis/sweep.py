@@ -362,7 +362,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
             index.append((name, f, trace))
     cache = PointCache(cache_dir, version=__version__) if cache_dir else None
     outcomes = run_points(measure_point, points, executor=executor, workers=workers,
-                          cache=cache, progress=progress, desc=settings.kind)
+                          cache=cache, progress=progress, desc=settings.kind,
+                          preload=("pmsmlab.analysis.warm",))
     result_points = []
     for (name, f, trace), pt, oc in zip(index, points, outcomes, strict=True):
         pred = _predicted(loops[name], settings.kind, f)
