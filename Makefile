@@ -13,7 +13,7 @@ $(BIN)/.installed: pyproject.toml
 	touch $@
 
 run: $(BIN)/.installed
-	$(BIN)/pmsmlab simulate --scenario tracking --controller open-loop --out $(OUT)/simulate
+	$(BIN)/pmsmlab reproduce --out $(OUT)
 
 test: $(BIN)/.installed
 	$(BIN)/ruff check src tests benchmarks
