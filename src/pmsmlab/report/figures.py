@@ -32,7 +32,8 @@ def plot_tracking(results: Sequence[SimulationResult], path_stem: str | Path,
     """
     n_rows = 4 if phase_currents and results and results[0].t_fine.size > results[0].t.size \
         else 3
-    fig, axes = new_figure(n_rows, 1, figsize=(8, 2.1 * n_rows + 0.6))
+    fig, axes = new_figure(n_rows, 1, figsize=(9.5, 2.1 * n_rows + 0.6))
+    fig.subplots_adjust(right=0.80)  # legends outside, right: they never hide a trace
     axes = axes[:, 0]
     ax_w, ax_i, ax_v = axes[:3]
     for r in results:
@@ -51,7 +52,7 @@ def plot_tracking(results: Sequence[SimulationResult], path_stem: str | Path,
     for ax in (ax_w, ax_i, ax_v):
         for t_e in events:
             ax.axvline(t_e, color="0.5", lw=0.8, ls=":")
-        ax.legend(loc="upper right", ncol=2)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         ax.set_xlabel("time (s)")
     if n_rows == 4:
         r = results[0]
@@ -62,7 +63,7 @@ def plot_tracking(results: Sequence[SimulationResult], path_stem: str | Path,
             ax.plot(r.t_fine[sel], r.i_abc[sel, j], lw=0.8, label=f"i_{ph}")
         ax.set_ylabel("phase current (A)")
         ax.set_xlabel("time (s)")
-        ax.legend(loc="upper right", ncol=3)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         ax.set_title("phase currents at the switching instants (ripple)", fontsize=8)
     if title:
         fig.suptitle(title)
