@@ -89,12 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/reproduce", help="output folder [out/reproduce]")
     p.add_argument("--quick", action="store_true",
                    help="8 frequencies per sweep, short windows: a smoke test in seconds")
-    p.add_argument("--dask", metavar="ADDR", help="run sweep points on a Dask cluster: "
-                   "tcp://host:8786, or 'local' for a local cluster")
-    p.add_argument("--workers", type=int, help="worker processes [all cores]")
-    p.add_argument("--serial", action="store_true", help="run points in this process")
-    p.add_argument("--no-cache", action="store_true", help="do not read or write OUT/.cache")
-    p.add_argument("--quiet", action="store_true", help="no progress bar or stage lines")
+    _add_executor_options(p, quiet_help="no progress bar or stage lines")
     p.set_defaults(func=cmd_reproduce)
     return parser
 
@@ -118,12 +113,17 @@ def _add_sweep_options(p: argparse.ArgumentParser, kind: str, default_ctrl: str)
                    help="longest settling stretch per frequency, s [5]")
     p.add_argument("--save-traces", metavar="F", help="comma list of frequencies (Hz) whose "
                    "time traces are written to OUT/traces (e.g. 10,15)")
-    p.add_argument("--dask", metavar="ADDR", help="run points on a Dask cluster: "
+    _add_executor_options(p, quiet_help="no progress bar")
+
+
+def _add_executor_options(p: argparse.ArgumentParser, quiet_help: str) -> None:
+    """Where sweep points run, and the point cache."""
+    p.add_argument("--dask", metavar="ADDR", help="run sweep points on a Dask cluster: "
                    "tcp://host:8786, or 'local' for a local cluster")
     p.add_argument("--workers", type=int, help="worker processes [all cores]")
     p.add_argument("--serial", action="store_true", help="run points in this process")
     p.add_argument("--no-cache", action="store_true", help="do not read or write OUT/.cache")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--quiet", action="store_true", help=quiet_help)
 
 
 def _float_list(text: str | None, field: str) -> tuple[float, ...]:
