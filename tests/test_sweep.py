@@ -183,3 +183,15 @@ def test_unstable_closed_loop_is_refused_with_its_pole():
     with pytest.raises(ParameterError, match=r"controller MPC-1: its linear closed loop is "
                                              r"unstable at 5 rad/s \(pole \|z\| = 1\.1"):
         run_sweep(s, ["mpc-1"], inverter=InverterParams(delay=True), progress=False)
+
+
+def test_cache_version_follows_the_source(tmp_path):
+    """A cached point computed by other code is not served: the version hashes the source."""
+    from pmsmlab.analysis.cache import code_version
+
+    (tmp_path / "a.py").write_text("x = 1\n")
+    v1 = code_version(tmp_path)
+    assert v1 == code_version(tmp_path) and v1.startswith("0.1.0+")
+    (tmp_path / "a.py").write_text("x = 2\n")
+    assert code_version(tmp_path) != v1
+    assert code_version() != v1  # the real package

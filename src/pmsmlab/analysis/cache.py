@@ -218,3 +218,18 @@ class PointCache:
                 os.fsync(dir_fd)
         finally:
             os.close(dir_fd)
+
+
+def code_version(root: str | os.PathLike[str] | None = None) -> str:
+    """``"<pmsmlab version>+<sha256 of the source>"``: a cache version that changes whenever
+    any module under ``root`` (default: the installed pmsmlab package) changes, so results
+    computed by older code are never served as current (reading ~70 small files takes a few
+    milliseconds)."""
+    import pmsmlab
+
+    root = Path(root) if root is not None else Path(pmsmlab.__file__).parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        h.update(str(path.relative_to(root)).encode())
+        h.update(path.read_bytes())
+    return f"{pmsmlab.__version__}+{h.hexdigest()[:16]}"

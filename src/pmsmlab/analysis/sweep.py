@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pmsmlab import __version__
-from pmsmlab.analysis.cache import PointCache
+from pmsmlab.analysis.cache import PointCache, code_version
 from pmsmlab.analysis.estimate import fit_sinusoid
 from pmsmlab.analysis.executor import run_points
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE
@@ -360,7 +360,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
             points.append(dict(base, f=f, t_settle=_periods_to_time(T_s, t_settle),
                                window_s=n_win / f, trace=trace))
             index.append((name, f, trace))
-    cache = PointCache(cache_dir, version=__version__) if cache_dir else None
+    cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
     outcomes = run_points(measure_point, points, executor=executor, workers=workers,
                           cache=cache, progress=progress, desc=settings.kind,
                           preload=("pmsmlab.analysis.warm",))
