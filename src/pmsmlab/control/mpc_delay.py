@@ -1,0 +1,224 @@
+"""The cascade-free MPC of section IV, compensated for one period of computation delay.
+
+With ``InverterParams(delay=True)`` the voltage ``u(k)`` computed at sample ``k`` is applied
+during ``[t_{k+1}, t_{k+2}]``; during ``[t_k, t_{k+1}]`` the plant still receives ``u(k−1)``.
+The paper's MPC (:class:`pmsmlab.control.mpc.MPC`) predicts as if ``u(k)`` acted at once,
+and with the delay its linear closed loop is unstable (a pole at ``|z| ≈ 1.17`` at 5 rad/s,
+20 N m). :class:`DelayCompensatedMPC` keeps the paper's Δu-augmented Euler model (eqs.
+12-14), cost (16) and unconstrained optimum (19) unchanged, and only moves the point the
+optimisation starts from one sample ahead, to the state the already committed voltage will
+produce (a Smith-predictor-like one-step prediction with the controller's own model).
+
+At every sample ``k``, with ``x_D = [i_d, i_q, ω_m]`` (A, A, rad/s), ``y = [i_d, ω_m]``,
+``u = [v_d, v_q]`` (V) and ``A, B`` of eq. (14) at the measured ``ω_r = n_p ω_m(k)``
+(rad/s):
+
+1. augmented state from the measurements, as in the parent:
+   ``x(k) = [x_D(k) − x_D(k−1); y(k)]`` (zero Δ part at the first step);
+2. one-step prediction with the increment that starts being applied now::
+
+       x(k+1|k) = A x(k) + B (u(k−1) − u(k−2))
+
+3. the unconstrained optimum (19) from ``x(k+1|k)``, whose first increment is
+   ``Δu(k+1) = u(k) − u(k−1)`` (the increment of the applied voltage at ``t_{k+1}``)::
+
+       ΔU* = (Hᵀ Λ̄ H + Γ̄)⁻¹ Hᵀ Λ̄ (Y_ref − Φ x(k+1|k))
+
+   with ``Y_ref`` the references at ``k+2 .. k+1+N`` (``i_d,ref = 0``; the speed reference
+   held at ``ω_ref(k)`` for MPC-1d, the true samples ``ω_ref(k+2 .. k+1+N)`` for MPC-2d);
+4. ``u(k) = u(k−1) + Δu`` clipped to ``±v_max`` per axis (flag ``LIMIT_VOLTAGE``); the
+   clipped, applied values are stored as ``u(k−1)``, ``u(k−2)`` for the next samples.
+
+Because the law still integrates increments and the prediction starts from the measured
+output, a steady state of the loop has zero predicted error whatever the constant load:
+the loop stays offset-free.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pmsmlab.control.base import LIMIT_VOLTAGE, LinearController
+from pmsmlab.control.mpc import MPC
+from pmsmlab.control.mpc_model import mpc_increment
+from pmsmlab.errors import ParameterError
+from pmsmlab.params.motor import MotorParams
+
+
+def _clip(v: float, lim: float) -> tuple[float, bool]:
+    """``v`` clipped to ``[−lim, lim]`` (V) and whether it was clipped."""
+    if v > lim:
+        return lim, True
+    if v < -lim:
+        return -lim, True
+    return v, False
+
+
+class DelayCompensatedMPC(MPC):
+    """The paper's MPC predicting across one period of computation delay.
+
+    Meant for an inverter with ``delay=True`` (the voltage computed at sample ``k`` is
+    applied during ``[t_{k+1}, t_{k+2}]``). Without the delay it compensates a delay that is
+    not there and the loop is unstable (measured: linear closed-loop pole ``|z| = 2.47`` at
+    5 rad/s, 20 N m; the tracking run sits on the ±200 V limits below 7 rad/s) — use
+    :class:`~pmsmlab.control.mpc.MPC` then.
+
+    With the delay, measured largest closed-loop pole at 20 N m: 0.807 (5 rad/s), 0.835
+    (10 rad/s), against 1.168 and 1.232 for the uncompensated MPC. The one-step prediction
+    uses the Euler model, whose error grows with ``ω_r T_s``; the compensated loop loses
+    stability near 21.4 rad/s (``ω_r T_s ≈ 0.51`` rad; |z| = 1.21 at 30 rad/s, a pole at
+    ``z ≈ −1``), whereas the paper's MPC without delay stays stable there. The law is also
+    unstable on its own (controller eigenvalue ≈ 1.5): it is stable only with the plant.
+
+    The law (module docstring): ``x(k+1|k) = A x(k) + B (u(k−1) − u(k−2))``, then eq. (19)
+    from ``x(k+1|k)`` for ``Δu = u(k) − u(k−1)``, ``u(k) = sat(u(k−1) + Δu)``. The model
+    ``A, B`` (eq. 14), the horizons and weights are the parent's, and the increment is the
+    parent's compiled :func:`~pmsmlab.control.mpc_model.mpc_increment`. Both the one-step
+    prediction and the gain use the speed measured at ``k`` (``ω_r = n_p ω_m(k)``), not the
+    predicted ``ω_m(k+1|k)``: within one period the speed changes by a small fraction, and
+    the difference is a second-order effect at a steady state (see :meth:`linearize`).
+
+    Parameters
+    ----------
+    motor : MotorParams
+        Motor whose Euler model is the prediction model.
+    T_s : float
+        Control period (s).
+    name : str
+        Display name (``"MPC-1d"``, ``"MPC-2d"``).
+    N, M, lam_id, lam_w, gam_vd, gam_vq, v_max
+        As for :class:`~pmsmlab.control.mpc.MPC` (horizons in samples, weights, limit in V).
+    preview : bool
+        False (MPC-1d): the speed reference ``ω_ref(k)`` is held over the horizon. True
+        (MPC-2d): the controller reads ``ω_ref(k+2 .. k+1+N)``, the samples at which its
+        predictions fall, and :attr:`preview` is ``N + 1`` so the engine pads the reference.
+
+    Raises
+    ------
+    ParameterError
+        As :class:`~pmsmlab.control.mpc.MPC`.
+    """
+
+    def __init__(self, motor: MotorParams, T_s: float, name: str = "MPC-1d", N: int = 8,
+                 M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
+                 gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
+                 v_max: float = 200.0, preview: bool = False) -> None:
+        super().__init__(motor, T_s, name=name, N=N, M=M, lam_id=lam_id, lam_w=lam_w,
+                         gam_vd=gam_vd, gam_vq=gam_vq, v_max=v_max, preview=preview)
+        self.preview = self.N + 1 if self.use_preview else 0
+        self._du = np.zeros(2)              # u(k−1) − u(k−2), reused every step
+
+    def reset(self) -> None:
+        super().reset()
+        self._v_d2 = 0.0                    # u(k−2): the voltage applied during [k−1, k]
+        self._v_q2 = 0.0
+
+    def step(self, k: int, i_d: float, i_q: float, w_m: float,
+             w_ref: np.ndarray) -> tuple[float, float]:
+        """One control step; returns ``u(k) = [v_d, v_q]`` (V), applied from ``t_{k+1}``.
+
+        Parameters as :meth:`pmsmlab.control.base.Controller.step` (A, A, rad/s, rad/s).
+        """
+        x = self._x
+        if self._started:
+            x[0] = i_d - self._i_d
+            x[1] = i_q - self._i_q
+            x[2] = w_m - self._w_m
+        else:
+            x[0] = x[1] = x[2] = 0.0
+            self._started = True
+        x[3] = i_d
+        x[4] = w_m
+        w_r = self._n_p * w_m
+        A, B, _ = self._augmented(w_r)
+        self._du[0] = self._v_d - self._v_d2
+        self._du[1] = self._v_q - self._v_q2
+        x_next = A @ x + B @ self._du       # x(k+1|k)
+        N = self.N
+        if self.use_preview:
+            seg = w_ref[k + 2:k + 2 + N]
+            if seg.shape[0] < N:            # unpadded reference: hold the last value
+                seg = np.concatenate([seg, np.full(N - seg.shape[0], w_ref[-1])])
+            self._w_ref_view[:] = seg
+        else:
+            self._w_ref_view[:] = w_ref[k]
+        dv_d, dv_q = mpc_increment(w_r, self._params, x_next, self._Y, N, self.M)
+        v_d, lim_d = _clip(self._v_d + dv_d, self.v_max)
+        v_q, lim_q = _clip(self._v_q + dv_q, self.v_max)
+        self.flags = LIMIT_VOLTAGE if (lim_d or lim_q) else 0
+        self._v_d2, self._v_q2 = self._v_d, self._v_q
+        self._v_d, self._v_q = v_d, v_q
+        self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
+        return v_d, v_q
+
+    def get_state(self) -> np.ndarray:
+        """``[v_d(k−1), v_q(k−1), v_d(k−2), v_q(k−2), i_d(k−1), i_q(k−1), ω_m(k−1),
+        started]`` as seen from the next sample ``k``: the last two applied (clipped)
+        commands (V), the previous measurement (A, A, rad/s), and 1.0 once a step has run.
+
+        With the delay, ``u(k−1)`` is the voltage the inverter holds pending; a snapshot of
+        a consistent drive has it equal to the plant's pending voltage.
+        """
+        return np.array([self._v_d, self._v_q, self._v_d2, self._v_q2, self._i_d, self._i_q,
+                         self._w_m, 1.0 if self._started else 0.0])
+
+    def set_state(self, state: np.ndarray) -> None:
+        s = np.asarray(state, dtype=float)
+        if s.shape != (8,):
+            raise ParameterError("mpc.state", f"must have 8 entries, got shape {s.shape}")
+        (self._v_d, self._v_q, self._v_d2, self._v_q2, self._i_d, self._i_q,
+         self._w_m) = (float(v) for v in s[:7])
+        self._started = bool(s[7])
+
+    def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
+        """The compensated MPC as a discrete LTI system around a steady state, limiter
+        inactive, with ``A, B, K₁, Φ`` frozen at the operating point's ``ω_r = n_p ω_m``.
+
+        As for the parent, this is both :meth:`step` with the gain frozen and the exact
+        first-order expansion of :meth:`step`: at a steady state the Δ states and
+        ``u(k−1) − u(k−2)`` are zero, so ``x(k+1|k) = A(ω_r) [0; y] = [0; y]`` for every
+        ``ω_r``, ``Φ(ω_r) x(k+1|k)`` is the stacked ``y`` and the predicted error is zero;
+        the dependence of ``A``, ``Φ`` and ``K₁`` on the measured speed drops out to first
+        order. ``i_d`` and ``i_q`` do not enter.
+
+        State ``xc = [u(k−1) (2), u(k−2) (2), x_D(k−1) (3)]`` (V, V, A, A, rad/s); input
+        ``u = [ω_ref(k), ..., ω_ref(k+preview), i_d(k), i_q(k), ω_m(k)]`` (``preview = 0``
+        for MPC-1d, ``N + 1`` for MPC-2d, whose ``ω_ref(k)`` and ``ω_ref(k+1)`` columns are
+        zero); output ``u(k) = [v_d, v_q]``; all deviations. With ``x(k) = T_m x_D(k) +
+        T_p x_D(k−1)``, ``T_m = [I₃; C_D]``, ``T_p = [−I₃; 0]``, ``P_A = K₁ Φ A``,
+        ``P_B = K₁ Φ B`` and ``E`` placing the references in ``Y_ref``::
+
+            u(k) = (I − P_B) u(k−1) + P_B u(k−2) − P_A T_p x_D(k−1)
+                   + K₁ E w_ref − P_A T_m x_D(k)
+        """
+        mats = self.matrices(self._n_p * float(w_m))
+        K1, Phi = mats["K"][:2], mats["Phi"]
+        A_aug, B_aug, C_D = mats["A"], mats["B"], mats["C_D"]
+        N = self.N
+        n_ref = self.preview + 1
+        E = np.zeros((2 * N, n_ref))
+        for j in range(N):
+            E[2 * j + 1, j + 2 if self.use_preview else 0] = 1.0
+        P_A = K1 @ Phi @ A_aug
+        P_B = K1 @ Phi @ B_aug
+        T_m = np.vstack([np.eye(3), C_D])
+        T_p = np.vstack([-np.eye(3), np.zeros((2, 3))])
+        A = np.zeros((7, 7))
+        A[:2, :2] = np.eye(2) - P_B
+        A[:2, 2:4] = P_B
+        A[:2, 4:] = -P_A @ T_p
+        A[2:4, :2] = np.eye(2)
+        B = np.zeros((7, n_ref + 3))
+        B[:2, :n_ref] = K1 @ E
+        B[:2, n_ref:] = -P_A @ T_m
+        B[4:, n_ref:] = np.eye(3)
+        return LinearController(A=A, B=B, C=A[:2].copy(), D=B[:2].copy(), T_s=self.T_s,
+                                preview=self.preview)
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d.update(type="mpc-delay",
+                 prediction_model="Euler at measured w_r, one-step prediction "
+                                  "x(k+1|k) = A x(k) + B (u(k-1) - u(k-2))",
+                 delay_compensation="one period (for InverterParams(delay=True))")
+        return d
