@@ -10,6 +10,7 @@ from typing import Any
 
 from pmsmlab.control.base import Controller
 from pmsmlab.control.mpc import MPC
+from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.pi import CascadedPI
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
@@ -44,14 +45,17 @@ def _pi(preset: str) -> Factory:
     return factory
 
 
-def _mpc(preview: bool) -> Factory:
-    name = "MPC-2" if preview else "MPC-1"
+def _mpc(preview: bool, delay: bool = False) -> Factory:
+    name = ("MPC-2" if preview else "MPC-1") + ("d" if delay else "")
+    cls = DelayCompensatedMPC if delay else MPC
 
     def factory(motor: MotorParams, inverter: InverterParams, **options: Any) -> Controller:
         kw = {k: options[k] for k in MPC_OPTIONS if k in options}
-        return MPC(motor, inverter.T_s, name=name, preview=preview, **kw)
+        return cls(motor, inverter.T_s, name=name, preview=preview, **kw)
     factory.__doc__ = f"{name}: cascade-free MPC, " + (
         "future references over the horizon" if preview else "reference held over the horizon")
+    if delay:
+        factory.__doc__ += ", one period of computation delay compensated (inverter delay=True)"
     return factory
 
 
@@ -61,6 +65,8 @@ FACTORIES: dict[str, Factory] = {
     "pi-2": _pi("pi-2"),
     "mpc-1": _mpc(False),
     "mpc-2": _mpc(True),
+    "mpc-1d": _mpc(False, delay=True),
+    "mpc-2d": _mpc(True, delay=True),
 }
 
 
