@@ -114,18 +114,19 @@ def test_dask_local_cluster_gives_the_serial_numbers():
 
 def test_sweep_killed_half_way_resumes(tmp_path):
     out = tmp_path / "st"
+    n = 30  # enough points (a few seconds) that the kill lands half-way even on a busy machine
     cmd = [sys.executable, "-m", "pmsmlab.cli.main", "stiffness", "--controllers", "pi-1",
-           "--points", "8", "--fmin", "5", "--serial", "--quiet", "--out", str(out)]
+           "--points", str(n), "--fmin", "2", "--serial", "--quiet", "--out", str(out)]
     proc = subprocess.Popen(cmd)
     cache = out / ".cache"
     deadline = time.time() + 120
     while time.time() < deadline and len(list(cache.glob("*.json"))) < 3:
-        time.sleep(0.05)
+        time.sleep(0.01)
     proc.kill()
     proc.wait()
     done = len(list(cache.glob("*.json")))
-    assert 3 <= done < 8
-    s = SweepSettings(kind="stiffness", frequencies=tuple(log_frequencies(5, 200, 8)))
+    assert 3 <= done < n
+    s = SweepSettings(kind="stiffness", frequencies=tuple(log_frequencies(2, 200, n)))
     res = run_sweep(s, ["pi-1"], executor="serial", cache_dir=cache, progress=False)
     assert res.meta["cached_points"] == done
     fresh = run_sweep(s, ["pi-1"], executor="serial", progress=False)
