@@ -19,10 +19,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from pmsmlab.control.registry import make_controller, names
+from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.params import SimulationParams
+
+#: The paper's controllers (mpc-1d/2d are meant for --delay).
+CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 
 
 def throughput(controller: str, modulation: str, repeats: int) -> float:
@@ -59,13 +62,13 @@ def main() -> None:
     args = ap.parse_args()
     print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs")
     print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / wall s)")
-    for name in names():
+    for name in CONTROLLERS:
         sw = throughput(name, "switched", args.repeats)
         av = throughput(name, "average", args.repeats)
         print(f"{name:<12} {sw:14.1f} {av:14.1f}")
     print(f"\nfresh `pmsmlab simulate` process (3 s tracking, switched, CSV+JSON+PNG), "
           f"median of {args.repeats}")
-    for name in names():
+    for name in CONTROLLERS:
         print(f"{name:<12} {startup(name, args.repeats):8.2f} s wall")
 
 
