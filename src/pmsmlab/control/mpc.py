@@ -45,6 +45,15 @@ def _horizon(field: str, value: object) -> int:
     return value
 
 
+def clip(v: float, lim: float) -> tuple[float, bool]:
+    """``v`` clipped to ``[−lim, lim]`` (V) and whether it was clipped."""
+    if v > lim:
+        return lim, True
+    if v < -lim:
+        return -lim, True
+    return v, False
+
+
 class MPC(Controller):
     """Unconstrained state-space MPC on the augmented Δu model, receding horizon.
 
@@ -142,8 +151,9 @@ class MPC(Controller):
         self._started = False
         self.flags = 0
 
-    def step(self, k: int, i_d: float, i_q: float, w_m: float,
-             w_ref: np.ndarray) -> tuple[float, float]:
+    def _measure(self, i_d: float, i_q: float, w_m: float) -> np.ndarray:
+        """Fill the augmented state ``x(k) = [Δi_d, Δi_q, Δω_m, i_d, ω_m]`` (eq. 14) from the
+        new sample and the stored previous one (Δ = 0 at the first step); returns it."""
         x = self._x
         if self._started:
             x[0] = i_d - self._i_d
@@ -154,38 +164,37 @@ class MPC(Controller):
             self._started = True
         x[3] = i_d
         x[4] = w_m
-        if self.preview:
-            seg = w_ref[k + 1:k + 1 + self.N]
-            if seg.shape[0] < self.N:         # unpadded reference: hold the last value
+        return x
+
+    def _set_reference(self, w_ref: np.ndarray, k: int, first: int) -> None:
+        """Speed entries of ``Y_ref``: ``w_ref[first .. first+N-1]`` with preview (an
+        unpadded end holds the last value), else ``w_ref[k]`` over the whole horizon."""
+        if self.use_preview:
+            seg = w_ref[first:first + self.N]
+            if seg.shape[0] < self.N:
                 seg = np.concatenate([seg, np.full(self.N - seg.shape[0], w_ref[-1])])
             self._w_ref_view[:] = seg
         else:
             self._w_ref_view[:] = w_ref[k]
+
+    def _apply(self, dv_d: float, dv_q: float, i_d: float, i_q: float,
+               w_m: float) -> tuple[float, float]:
+        """``u(k) = u(k−1) + Δu`` clipped at ±v_max; stores the applied (clipped) input
+        and the sample for the next step, sets ``flags``."""
+        v_d, lim_d = clip(self._v_d + dv_d, self.v_max)
+        v_q, lim_q = clip(self._v_q + dv_q, self.v_max)
+        self.flags = LIMIT_VOLTAGE if (lim_d or lim_q) else 0
+        self._v_d, self._v_q = v_d, v_q
+        self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
+        return v_d, v_q
+
+    def step(self, k: int, i_d: float, i_q: float, w_m: float,
+             w_ref: np.ndarray) -> tuple[float, float]:
+        x = self._measure(i_d, i_q, w_m)
+        self._set_reference(w_ref, k, k + 1)
         dv_d, dv_q = mpc_increment(self._n_p * w_m, self._params, x, self._Y, self.N,
                                    self.M)
-        v_d = self._v_d + dv_d
-        v_q = self._v_q + dv_q
-        lim = self.v_max
-        flags = 0
-        if v_d > lim:
-            v_d = lim
-            flags = LIMIT_VOLTAGE
-        elif v_d < -lim:
-            v_d = -lim
-            flags = LIMIT_VOLTAGE
-        if v_q > lim:
-            v_q = lim
-            flags = LIMIT_VOLTAGE
-        elif v_q < -lim:
-            v_q = -lim
-            flags = LIMIT_VOLTAGE
-        self.flags = flags
-        self._v_d = v_d
-        self._v_q = v_q
-        self._i_d = i_d
-        self._i_q = i_q
-        self._w_m = w_m
-        return v_d, v_q
+        return self._apply(dv_d, dv_q, i_d, i_q, w_m)
 
     def matrices(self, w_r: float) -> dict[str, np.ndarray]:
         """The MPC's matrices at electrical speed ``w_r`` (rad/s), for inspection.

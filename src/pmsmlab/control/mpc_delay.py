@@ -38,20 +38,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from pmsmlab.control.base import LIMIT_VOLTAGE, LinearController
+from pmsmlab.control.base import LinearController
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_model import mpc_increment
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import MotorParams
-
-
-def _clip(v: float, lim: float) -> tuple[float, bool]:
-    """``v`` clipped to ``[−lim, lim]`` (V) and whether it was clipped."""
-    if v > lim:
-        return lim, True
-    if v < -lim:
-        return -lim, True
-    return v, False
 
 
 class DelayCompensatedMPC(MPC):
@@ -119,37 +110,16 @@ class DelayCompensatedMPC(MPC):
 
         Parameters as :meth:`pmsmlab.control.base.Controller.step` (A, A, rad/s, rad/s).
         """
-        x = self._x
-        if self._started:
-            x[0] = i_d - self._i_d
-            x[1] = i_q - self._i_q
-            x[2] = w_m - self._w_m
-        else:
-            x[0] = x[1] = x[2] = 0.0
-            self._started = True
-        x[3] = i_d
-        x[4] = w_m
+        x = self._measure(i_d, i_q, w_m)
         w_r = self._n_p * w_m
         A, B, _ = self._augmented(w_r)
         self._du[0] = self._v_d - self._v_d2
         self._du[1] = self._v_q - self._v_q2
         x_next = A @ x + B @ self._du       # x(k+1|k)
-        N = self.N
-        if self.use_preview:
-            seg = w_ref[k + 2:k + 2 + N]
-            if seg.shape[0] < N:            # unpadded reference: hold the last value
-                seg = np.concatenate([seg, np.full(N - seg.shape[0], w_ref[-1])])
-            self._w_ref_view[:] = seg
-        else:
-            self._w_ref_view[:] = w_ref[k]
-        dv_d, dv_q = mpc_increment(w_r, self._params, x_next, self._Y, N, self.M)
-        v_d, lim_d = _clip(self._v_d + dv_d, self.v_max)
-        v_q, lim_q = _clip(self._v_q + dv_q, self.v_max)
-        self.flags = LIMIT_VOLTAGE if (lim_d or lim_q) else 0
+        self._set_reference(w_ref, k, k + 2)
+        dv_d, dv_q = mpc_increment(w_r, self._params, x_next, self._Y, self.N, self.M)
         self._v_d2, self._v_q2 = self._v_d, self._v_q
-        self._v_d, self._v_q = v_d, v_q
-        self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
-        return v_d, v_q
+        return self._apply(dv_d, dv_q, i_d, i_q, w_m)
 
     def get_state(self) -> np.ndarray:
         """``[v_d(k−1), v_q(k−1), v_d(k−2), v_q(k−2), i_d(k−1), i_q(k−1), ω_m(k−1),
