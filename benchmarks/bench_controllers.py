@@ -101,15 +101,22 @@ def bench_noop(calls: int, repeats: int) -> tuple[float, float]:
     return _per_call_us(run, len(seq), max(1, calls // len(seq)), repeats)
 
 
-def bench_kernel(calls: int, repeats: int) -> tuple[float, float]:
-    """The compiled increment of eq. (19) alone, gain rebuilt at each ω_r (µs)."""
+def _mpc_at_operating_point():
+    """An MPC-1, its augmented state and Y_ref at the operating point, and the sequence of
+    electrical speeds (rad/s) the calls cycle through."""
     ctrl = make_controller("mpc-1")
-    _, i_q, speeds = _operating_inputs()
+    _, _, speeds = _operating_inputs()
     x = np.array([0.0, 0.0, 0.0, 0.0, W_OP])
     Y = np.zeros(2 * ctrl.N)
     Y[1::2] = W_OP
-    params, N, M, n_p = ctrl._params, ctrl.N, ctrl.M, float(ctrl.motor.n_p)
-    seq = [n_p * float(w) for w in speeds]
+    seq = [float(ctrl.motor.n_p) * float(w) for w in speeds]
+    return ctrl, x, Y, seq
+
+
+def bench_kernel(calls: int, repeats: int) -> tuple[float, float]:
+    """The compiled increment of eq. (19) alone, gain rebuilt at each ω_r (µs)."""
+    ctrl, x, Y, seq = _mpc_at_operating_point()
+    params, N, M = ctrl._params, ctrl.N, ctrl.M
 
     def run() -> None:
         for w_r in seq:
@@ -120,13 +127,8 @@ def bench_kernel(calls: int, repeats: int) -> tuple[float, float]:
 
 def bench_explicit(calls: int, repeats: int) -> tuple[float, float]:
     """``H``, ``Φ`` and the full gain formed explicitly, then eq. (19) (µs)."""
-    ctrl = make_controller("mpc-1")
-    _, i_q, speeds = _operating_inputs()
-    x = np.array([0.0, 0.0, 0.0, 0.0, W_OP])
-    Y = np.zeros(2 * ctrl.N)
-    Y[1::2] = W_OP
-    n_p = float(ctrl.motor.n_p)
-    seq = [n_p * float(w) for w in speeds[:64]]
+    ctrl, x, Y, seq = _mpc_at_operating_point()
+    seq = seq[:64]
 
     def run() -> None:
         for w_r in seq:

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from linear_helpers import linear_inputs, simulate_linear
 
-from pmsmlab.control.base import LIMIT_VOLTAGE, LinearController
+from pmsmlab.control.base import LIMIT_VOLTAGE
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_model import (
     augmented_model,
@@ -149,21 +150,6 @@ def test_state_round_trip() -> None:
     c.set_state(s)
     b = [c.step(k, 0.1, 0.5, 1.0, w_ref) for k in range(10, 20)]
     assert a == b
-
-
-def linear_inputs(w_ref: np.ndarray, x_D: np.ndarray, preview: int) -> np.ndarray:
-    n = x_D.shape[0]
-    refs = np.stack([w_ref[k:k + preview + 1] for k in range(n)])
-    return np.hstack([refs, x_D])
-
-
-def simulate_linear(lin: LinearController, u: np.ndarray) -> np.ndarray:
-    xc = np.zeros(lin.A.shape[0])
-    y = np.empty((u.shape[0], 2))
-    for k in range(u.shape[0]):
-        y[k] = lin.C @ xc + lin.D @ u[k]
-        xc = lin.A @ xc + lin.B @ u[k]
-    return y
 
 
 def steady_mpc(preview: bool, op: tuple[float, float, float]) -> tuple[MPC, np.ndarray]:

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from linear_helpers import linear_inputs, simulate_linear
 
 from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.metrics import tracking_metrics
 from pmsmlab.analysis.sweep import SweepSettings, run_sweep
-from pmsmlab.control.base import LIMIT_VOLTAGE, LinearController
+from pmsmlab.control.base import LIMIT_VOLTAGE
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_model import discrete_model
 from pmsmlab.control.registry import make_controller, names
@@ -79,20 +80,6 @@ def test_state_round_trip_and_bad_state() -> None:
     assert a == b
     with pytest.raises(ParameterError, match="8 entries"):
         c.set_state(np.zeros(6))
-
-
-def linear_inputs(w_ref: np.ndarray, x_D: np.ndarray, preview: int) -> np.ndarray:
-    refs = np.stack([w_ref[k:k + preview + 1] for k in range(x_D.shape[0])])
-    return np.hstack([refs, x_D])
-
-
-def simulate_linear(lin: LinearController, u: np.ndarray) -> np.ndarray:
-    xc = np.zeros(lin.A.shape[0])
-    y = np.empty((u.shape[0], 2))
-    for k in range(u.shape[0]):
-        y[k] = lin.C @ xc + lin.D @ u[k]
-        xc = lin.A @ xc + lin.B @ u[k]
-    return y
 
 
 OP = (0.0, 2.4, 10.0)

@@ -21,7 +21,7 @@ controller's preview columns times ``z^j``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -108,9 +108,18 @@ class PlantModel:
     op: OperatingPoint
     T_s: float
     fmap: PeriodMap
+    _G_d: dict = field(default_factory=dict, repr=False, compare=False)
 
     def G_d(self, f: float) -> np.ndarray:
-        """Input vector of a load torque ``Re{e^{j2πf t}}`` (per N m), shape (3,), complex."""
+        """Input vector of a load torque ``Re{e^{j2πf t}}`` (per N m), shape (3,), complex.
+
+        Four period maps per frequency; memoized, since a sweep asks for each twice (the
+        settling time and the prediction)."""
+        if f not in self._G_d:
+            self._G_d[f] = self._compute_G_d(f)
+        return self._G_d[f]
+
+    def _compute_G_d(self, f: float) -> np.ndarray:
         op = self.op
         x = np.array([op.i_d, op.i_q, op.w_m])
         u = np.array([op.v_d, op.v_q])
@@ -172,33 +181,30 @@ class ClosedLoop:
         """Closed-loop poles (z-plane), the eigenvalues of ``A``."""
         return np.linalg.eigvals(self.A)
 
-    def _solve(self, f: float, b: np.ndarray) -> np.ndarray:
-        zf = np.exp(2j * np.pi * f * self.T_s)
-        return np.linalg.solve(zf * np.eye(self.n) - self.A, b)
-
-    def speed_per_reference(self, f: float) -> complex:
-        """Speed phasor per unit reference phasor at ``f`` (Hz): the Bode value."""
-        zf = np.exp(2j * np.pi * f * self.T_s)
-        b = self.B_ref @ (zf ** np.arange(self.B_ref.shape[1]))
-        return complex(self._solve(f, b)[2])
-
-    def speed_per_load(self, f: float) -> complex:
-        """Speed phasor per unit load-torque phasor at ``f`` (Hz) (rad/s per N m)."""
-        b = np.zeros(self.n, dtype=complex)
-        b[:3] = self.plant.G_d(f)
-        return complex(self._solve(f, b)[2])
-
-    def transient_periods(self, f: float, tol: float = 1e-3, k_max: int = 20000,
-                          load: bool = True) -> int:
-        """Samples after switching the sinusoid on (from the operating point) until the
-        predicted transient falls below ``tol`` of the steady-state speed amplitude."""
+    def _state_phasor(self, f: float, load: bool) -> np.ndarray:
+        """Steady-state phasor of the closed-loop state per unit excitation at ``f`` (Hz):
+        a load torque (``load``) or the speed reference (with its preview columns)."""
         zf = np.exp(2j * np.pi * f * self.T_s)
         if load:
             b = np.zeros(self.n, dtype=complex)
             b[:3] = self.plant.G_d(f)
         else:
             b = self.B_ref @ (zf ** np.arange(self.B_ref.shape[1]))
-        z_ss = np.linalg.solve(zf * np.eye(self.n) - self.A, b)
+        return np.linalg.solve(zf * np.eye(self.n) - self.A, b)
+
+    def speed_per_reference(self, f: float) -> complex:
+        """Speed phasor per unit reference phasor at ``f`` (Hz): the Bode value."""
+        return complex(self._state_phasor(f, load=False)[2])
+
+    def speed_per_load(self, f: float) -> complex:
+        """Speed phasor per unit load-torque phasor at ``f`` (Hz) (rad/s per N m)."""
+        return complex(self._state_phasor(f, load=True)[2])
+
+    def transient_samples(self, f: float, tol: float = 1e-3, k_max: int = 20000,
+                          load: bool = True) -> int:
+        """Samples after switching the sinusoid on (from the operating point) until the
+        predicted transient falls below ``tol`` of the steady-state speed amplitude."""
+        z_ss = self._state_phasor(f, load)
         amp = abs(z_ss[2])
         if amp == 0.0:
             return 0

@@ -352,7 +352,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         wanted = [(f, False) for f in settings.frequencies] + \
                  [(f, True) for f in trace_frequencies]
         for f, trace in wanted:
-            n_tr = cl.transient_periods(f, tol=settings.settle_tol,
+            n_tr = cl.transient_samples(f, tol=settings.settle_tol,
                                         load=settings.kind == "stiffness")
             t_settle = min(settings.settle_max,
                            max(settings.settle_min_periods / f, n_tr * T_s))

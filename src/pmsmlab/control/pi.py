@@ -72,6 +72,21 @@ from pmsmlab.params.validation import finite, positive
 DISCRETIZATIONS: dict[str, float] = {"forward": 0.0, "backward": 1.0, "tustin": 0.5}
 
 
+def pi_step(e: float, x: float, kpe: float, kit: float, ff: float,
+             lim: float) -> tuple[float, float, bool]:
+    """One PI in the state form of the module docstring, with clamping anti-windup.
+
+    ``u = kpe e + x + ff`` clipped to ``±lim``; ``x`` integrates ``kit e`` unless ``u`` is
+    beyond the limit and ``e`` pushes it further out. Returns ``(u, x_next, clipped)``.
+    """
+    u = kpe * e + x + ff
+    if u > lim:
+        return lim, (x + kit * e if e < 0.0 else x), True
+    if u < -lim:
+        return -lim, (x + kit * e if e > 0.0 else x), True
+    return u, x + kit * e, False
+
+
 class CascadedPI(Controller):
     """Speed PI → i_q*, i_d* = 0, current PIs → v_d, v_q (section III).
 
@@ -149,26 +164,9 @@ class CascadedPI(Controller):
 
     def step(self, k: int, i_d: float, i_q: float, w_m: float,
              w_ref: np.ndarray) -> tuple[float, float]:
-        # Written out inline with plain floats: this runs once per simulated millisecond.
-        flags = 0
-        # Speed PI -> i_q*.
-        e = float(w_ref[k]) - w_m
-        x = self._x_w
-        u = self._kpe_w * e + x
-        lim = self.i_q_max
-        if u > lim:
-            u = lim
-            flags = LIMIT_CURRENT
-            if e < 0.0:
-                x += self._kit_w * e
-        elif u < -lim:
-            u = -lim
-            flags = LIMIT_CURRENT
-            if e > 0.0:
-                x += self._kit_w * e
-        else:
-            x += self._kit_w * e
-        self._x_w = x
+        # Plain floats throughout: this runs once per simulated millisecond.
+        u, self._x_w, lim_w = pi_step(float(w_ref[k]) - w_m, self._x_w, self._kpe_w,
+                                      self._kit_w, 0.0, self.i_q_max)
         self.i_q_ref = u
         if self.feedforward:
             w_L = self._npLe * w_m
@@ -176,44 +174,12 @@ class CascadedPI(Controller):
             ff_q = w_L * i_d + self._ke * w_m
         else:
             ff_d = ff_q = 0.0
-        kpe = self._kpe_i
-        kit = self._kit_i
-        lim = self.v_max
-        # d-axis current PI, i_d* = 0.
-        e = -i_d
-        x = self._x_d
-        v_d = kpe * e + x + ff_d
-        if v_d > lim:
-            v_d = lim
-            flags |= LIMIT_VOLTAGE
-            if e < 0.0:
-                x += kit * e
-        elif v_d < -lim:
-            v_d = -lim
-            flags |= LIMIT_VOLTAGE
-            if e > 0.0:
-                x += kit * e
-        else:
-            x += kit * e
-        self._x_d = x
-        # q-axis current PI.
-        e = u - i_q
-        x = self._x_q
-        v_q = kpe * e + x + ff_q
-        if v_q > lim:
-            v_q = lim
-            flags |= LIMIT_VOLTAGE
-            if e < 0.0:
-                x += kit * e
-        elif v_q < -lim:
-            v_q = -lim
-            flags |= LIMIT_VOLTAGE
-            if e > 0.0:
-                x += kit * e
-        else:
-            x += kit * e
-        self._x_q = x
-        self.flags = flags
+        v_d, self._x_d, lim_d = pi_step(-i_d, self._x_d, self._kpe_i, self._kit_i, ff_d,
+                                        self.v_max)          # i_d* = 0
+        v_q, self._x_q, lim_q = pi_step(u - i_q, self._x_q, self._kpe_i, self._kit_i, ff_q,
+                                        self.v_max)
+        self.flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q
+                                                        else 0)
         return v_d, v_q
 
     def get_state(self) -> np.ndarray:

@@ -30,6 +30,7 @@ Arrays passed in (all float64; see :func:`pack_params`):
 from __future__ import annotations
 
 import math
+import sys
 import types
 
 import numba as nb
@@ -258,7 +259,7 @@ def interpreted(user_load) -> types.SimpleNamespace:
     rebuilt from its Python source with ``_user_load`` bound to the callable.
     """
     g: dict = {}
-    modules = (transforms, svm, __import__(__name__, fromlist=["_"]))
+    modules = (transforms, svm, sys.modules[__name__])
     for mod in modules:
         g.update({k: v for k, v in vars(mod).items() if not k.startswith("__")})
     for mod in modules:

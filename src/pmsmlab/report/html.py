@@ -130,7 +130,7 @@ def build_document(meta: dict, table2: list[dict], claims: list[cl.ClaimResult],
                     "test as Fig. 6).", "Fig. 7",
                     (a["fig7"][:-4] + ".csv", a["stiffness_traces_csv"])),
         FigureEntry("fig8", a["fig8"], f"Dynamic stiffness of MPC-1, PI-1 and PI-2 ({band(st)}"
-                    "): measured (markers, solid) and the sampled-data linear prediction "
+                    "): measured (hollow markers) and the sampled-data linear prediction "
                     "(dashed); dotted: the bare inertia |jωJ + B_m|; circled: points where "
                     "measurement and prediction part by more than 0.5 dB / 5°.", "Fig. 8",
                     (a["stiffness_csv"],)),
@@ -144,8 +144,8 @@ def build_document(meta: dict, table2: list[dict], claims: list[cl.ClaimResult],
                     (a["fig10"][:-4] + ".csv", a["bode_traces_csv"])),
         FigureEntry("fig11", a["fig11"], f"Closed-loop speed response ω_m/ω_ref of MPC-1, "
                     f"MPC-2, PI-1 and PI-2 ({band(bo)}): gain (top, the paper's Fig. 11) "
-                    "and phase (bottom, Fig. 12); measured solid, linear prediction dashed; "
-                    "dotted: −3 dB.", "Figs. 11, 12", (a["bode_csv"],)),
+                    "and phase (bottom, Fig. 12); measured as hollow markers, linear "
+                    "prediction dashed; dotted: −3 dB.", "Figs. 11, 12", (a["bode_csv"],)),
         FigureEntry("peak", a["peak_figure"], "Evidence for claim C18: PI-1's closed-loop "
                     "gain measured at two amplitudes, the sampled-data linear prediction, the "
                     "continuous-time loop of the paper's design with an ideal current loop, "
