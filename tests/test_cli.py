@@ -110,3 +110,31 @@ def test_compare_writes_overlay_and_metrics(tmp_path, capsys):
     head = (tmp_path / "metrics.csv").read_text().splitlines()
     assert head[0].startswith("controller") and len(head) == 3
     assert (tmp_path / "compare.png").exists() and (tmp_path / "compare.svg").exists()
+
+
+def test_replay_inverter_file_and_controller_options_reach_the_run(tmp_path, capsys):
+    """--replay, --inverter and the PI settings arrive in the run (and in its JSON)."""
+    base = tmp_path / "base"
+    assert main(["simulate", "--controller", "open-loop", "--v-q", "80", "--t-end", "0.05",
+                 "--out", str(base), "--no-plot"]) == 0
+    rep = tmp_path / "rep"
+    assert main(["simulate", "--controller", "open-loop", "--replay",
+                 str(base / "simulation.csv"), "--t-end", "0.05", "--out", str(rep),
+                 "--no-plot"]) == 0
+    a = (base / "simulation.csv").read_text().splitlines()
+    b = (rep / "simulation.csv").read_text().splitlines()
+    assert a[1:] == b[1:]
+    inv = tmp_path / "inv.toml"
+    inv.write_text("[inverter]\nV_dc = 600.0\ndelay = true\n")
+    pi = tmp_path / "pi"
+    assert main(["simulate", "--controller", "pi-1", "--inverter", str(inv), "--t-end", "0.1",
+                 "--discretization", "tustin", "--feedforward", "--i-q-max", "15",
+                 "--out", str(pi), "--no-plot"]) == 0
+    meta = json.loads((pi / "simulation.json").read_text())
+    assert meta["inverter"] == {"V_dc": 600.0, "f_sw": 1000.0, "delay": True}
+    ctrl = meta["controller"]
+    assert ctrl["discretization"] == "tustin" and ctrl["feedforward"] is True
+    assert ctrl["i_q_max"] == 15.0
+    inv.write_text("[inverter]\nVdc = 600.0\n")
+    assert main(["simulate", "--inverter", str(inv), "--out", str(pi), "--no-plot"]) == 2
+    assert "inverter.Vdc: unknown key" in capsys.readouterr().err
