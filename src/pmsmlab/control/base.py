@@ -20,6 +20,8 @@ LIMIT_VOLTAGE = 1
 LIMIT_CURRENT = 2
 #: ``flags`` bit (set by the engine): the modulator limited the command to the hexagon.
 LIMIT_OVERMODULATION = 4
+#: ``flags`` bit: the controller's QP solver returned no optimum; the previous input was held.
+QP_FAILED = 8
 
 
 @dataclass(frozen=True)
@@ -51,11 +53,16 @@ class Controller(ABC):
         ``w_ref[k+preview]``); the engine pads the reference array beyond the end.
     flags : int
         After each step, the OR of the ``LIMIT_*`` bits that were active in it.
+    reads_angle : bool
+        True for a controller that needs the measured electrical angle: the engine then
+        sets :attr:`theta_e` (rad) to ``θ_e(t_k)`` before each :meth:`step`.
     """
 
     name: str = "controller"
     preview: int = 0
     flags: int = 0
+    reads_angle: bool = False
+    theta_e: float = 0.0
 
     @abstractmethod
     def reset(self) -> None:

@@ -30,6 +30,7 @@ from pmsmlab.control.mpc_model import (
     pack_params,
     prediction_matrices,
 )
+from pmsmlab.control.prediction import check_prediction, exact_model, model_increment
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import MotorParams
 from pmsmlab.params.validation import non_negative, positive
@@ -79,6 +80,9 @@ class MPC(Controller):
         False (MPC-1): the reference is held over the horizon. True (MPC-2): the controller
         reads ``ω_ref[k+1 .. k+N]`` and :attr:`preview` is set to N so that the engine pads
         the reference.
+    prediction : {"euler", "exact"}
+        Prediction model: the paper's Euler model (eqs. 10-11, default, the compiled fused
+        path) or the exact one-period map of :mod:`pmsmlab.control.prediction`.
 
     Raises
     ------
@@ -92,8 +96,10 @@ class MPC(Controller):
     def __init__(self, motor: MotorParams, T_s: float, name: str = "MPC-1", N: int = 8,
                  M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
                  gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
-                 v_max: float = 200.0, preview: bool = False) -> None:
+                 v_max: float = 200.0, preview: bool = False,
+                 prediction: str = "euler") -> None:
         self.motor = motor
+        self.prediction = check_prediction("mpc.prediction", prediction)
         self.T_s = positive("mpc.T_s", T_s)
         self.name = str(name)
         self.N = _horizon("mpc.N", N)
@@ -136,11 +142,22 @@ class MPC(Controller):
                 f"lam_id={self.lam_id:g}, lam_w={self.lam_w:g}, gam_vd={self.gam_vd:g}, "
                 f"gam_vq={self.gam_vq:g}: make gam_vd and gam_vq > 0")
 
-    def _augmented(self, w_r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _discrete(self, w_r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``A_D, B_D, C_D`` of the chosen prediction model at ``w_r`` (rad/s)."""
         m = self.motor
-        A_D, B_D, C_D = discrete_model(float(w_r), m.R, m.L_e, m.J, m.B_m, m.k_e,
-                                       float(m.n_p), self.T_s)
-        return augmented_model(A_D, B_D, C_D)
+        model = exact_model if self.prediction == "exact" else discrete_model
+        return model(float(w_r), m.R, m.L_e, m.J, m.B_m, m.k_e, float(m.n_p), self.T_s)
+
+    def _augmented(self, w_r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return augmented_model(*self._discrete(w_r))
+
+    def _increment(self, w_r: float, x: np.ndarray) -> tuple[float, float]:
+        """First increment of eq. (19) from the augmented state ``x`` and ``Y_ref``."""
+        if self.prediction == "euler":
+            return mpc_increment(w_r, self._params, x, self._Y, self.N, self.M)
+        return model_increment(*self._discrete(w_r), x, self._Y,
+                               (self.lam_id, self.lam_w, self.gam_vd, self.gam_vq),
+                               self.N, self.M)
 
     def reset(self) -> None:
         self._v_d = 0.0
@@ -192,8 +209,7 @@ class MPC(Controller):
              w_ref: np.ndarray) -> tuple[float, float]:
         x = self._measure(i_d, i_q, w_m)
         self._set_reference(w_ref, k, k + 1)
-        dv_d, dv_q = mpc_increment(self._n_p * w_m, self._params, x, self._Y, self.N,
-                                   self.M)
+        dv_d, dv_q = self._increment(self._n_p * w_m, x)
         return self._apply(dv_d, dv_q, i_d, i_q, w_m)
 
     def matrices(self, w_r: float) -> dict[str, np.ndarray]:
@@ -207,9 +223,7 @@ class MPC(Controller):
             full gain ``(Hᵀ Λ̄ H + Γ̄)⁻¹ Hᵀ Λ̄`` of eq. (19), of which :meth:`step` applies
             rows 0-1.
         """
-        m = self.motor
-        A_D, B_D, C_D = discrete_model(float(w_r), m.R, m.L_e, m.J, m.B_m, m.k_e,
-                                       float(m.n_p), self.T_s)
+        A_D, B_D, C_D = self._discrete(w_r)
         A, B, C = augmented_model(A_D, B_D, C_D)
         H, Phi = prediction_matrices(A, B, C, self.N, self.M)
         K = mpc_gain(H, self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, self.N)
@@ -280,5 +294,7 @@ class MPC(Controller):
             "name": self.name, "type": "mpc", "T_s": self.T_s, "N": self.N, "M": self.M,
             "lam_id": self.lam_id, "lam_w": self.lam_w, "gam_vd": self.gam_vd,
             "gam_vq": self.gam_vq, "v_max": self.v_max, "preview": self.use_preview,
-            "prediction_model": "Euler at measured w_r", "constraints": "none (clipped)",
+            "prediction_model": ("Euler" if self.prediction == "euler" else
+                                 "exact ZOH (rotating voltage)") + " at measured w_r",
+            "prediction": self.prediction, "constraints": "none (clipped)",
         }

@@ -40,7 +40,6 @@ import numpy as np
 
 from pmsmlab.control.base import LinearController
 from pmsmlab.control.mpc import MPC
-from pmsmlab.control.mpc_model import mpc_increment
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import MotorParams
 
@@ -83,6 +82,8 @@ class DelayCompensatedMPC(MPC):
         False (MPC-1d): the speed reference ``ω_ref(k)`` is held over the horizon. True
         (MPC-2d): the controller reads ``ω_ref(k+2 .. k+1+N)``, the samples at which its
         predictions fall, and :attr:`preview` is ``N + 1`` so the engine pads the reference.
+    prediction : {"euler", "exact"}
+        Model of the one-step prediction and of the horizon (as for the parent).
 
     Raises
     ------
@@ -93,9 +94,11 @@ class DelayCompensatedMPC(MPC):
     def __init__(self, motor: MotorParams, T_s: float, name: str = "MPC-1d", N: int = 8,
                  M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
                  gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
-                 v_max: float = 200.0, preview: bool = False) -> None:
+                 v_max: float = 200.0, preview: bool = False,
+                 prediction: str = "euler") -> None:
         super().__init__(motor, T_s, name=name, N=N, M=M, lam_id=lam_id, lam_w=lam_w,
-                         gam_vd=gam_vd, gam_vq=gam_vq, v_max=v_max, preview=preview)
+                         gam_vd=gam_vd, gam_vq=gam_vq, v_max=v_max, preview=preview,
+                         prediction=prediction)
         self.preview = self.N + 1 if self.use_preview else 0
         self._du = np.zeros(2)              # u(k−1) − u(k−2), reused every step
 
@@ -117,7 +120,7 @@ class DelayCompensatedMPC(MPC):
         self._du[1] = self._v_q - self._v_q2
         x_next = A @ x + B @ self._du       # x(k+1|k)
         self._set_reference(w_ref, k, k + 2)
-        dv_d, dv_q = mpc_increment(w_r, self._params, x_next, self._Y, self.N, self.M)
+        dv_d, dv_q = self._increment(w_r, x_next)
         self._v_d2, self._v_q2 = self._v_d, self._v_q
         return self._apply(dv_d, dv_q, i_d, i_q, w_m)
 
@@ -188,7 +191,7 @@ class DelayCompensatedMPC(MPC):
     def describe(self) -> dict:
         d = super().describe()
         d.update(type="mpc-delay",
-                 prediction_model="Euler at measured w_r, one-step prediction "
+                 prediction_model=d["prediction_model"] + ", one-step prediction "
                                   "x(k+1|k) = A x(k) + B (u(k-1) - u(k-2))",
                  delay_compensation="one period (for InverterParams(delay=True))")
         return d

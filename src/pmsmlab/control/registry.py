@@ -11,6 +11,7 @@ from typing import Any
 from pmsmlab.control.base import Controller
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
+from pmsmlab.control.mpc_qp import ConstrainedMPC
 from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.pi import CascadedPI
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
@@ -29,7 +30,10 @@ def _open_loop(motor: MotorParams, inverter: InverterParams, **options: Any) -> 
 #: Options each family reads (the command line passes them through by these names).
 PI_OPTIONS = ("w_ci", "w_cw", "w_z_factor", "v_max", "i_q_max", "feedforward",
               "discretization")
-MPC_OPTIONS = ("N", "M", "lam_id", "lam_w", "gam_vd", "gam_vq", "v_max")
+MPC_OPTIONS = ("N", "M", "lam_id", "lam_w", "gam_vd", "gam_vq", "v_max", "prediction")
+#: Options the constrained MPC reads besides :data:`MPC_OPTIONS` (it has no ``v_max``: the
+#: hexagon of the inverter's V_dc replaces the clip).
+MPC_QP_OPTIONS = ("i_max", "margin")
 
 
 def _pi(preset: str) -> Factory:
@@ -59,6 +63,22 @@ def _mpc(preview: bool, delay: bool = False) -> Factory:
     return factory
 
 
+def _mpc_qp(preview: bool) -> Factory:
+    name = "MPC-2c" if preview else "MPC-1c"
+
+    def factory(motor: MotorParams, inverter: InverterParams, **options: Any) -> Controller:
+        keys = tuple(k for k in MPC_OPTIONS if k != "v_max") + MPC_QP_OPTIONS
+        kw = {k: options[k] for k in keys if k in options}
+        n_delay = int(getattr(inverter, "n_delay", int(inverter.delay)))
+        return ConstrainedMPC(motor, inverter.T_s, name=name, preview=preview,
+                              V_dc=inverter.V_dc, n_delay=n_delay, **kw)
+    factory.__doc__ = (f"{name}: constrained MPC (SVM hexagon, soft |i_dq| limit, DAQP), "
+                       + ("future references over the horizon" if preview
+                          else "reference held over the horizon")
+                       + "; the inverter's computation delay compensated")
+    return factory
+
+
 FACTORIES: dict[str, Factory] = {
     "open-loop": _open_loop,
     "pi-1": _pi("pi-1"),
@@ -67,6 +87,8 @@ FACTORIES: dict[str, Factory] = {
     "mpc-2": _mpc(True),
     "mpc-1d": _mpc(False, delay=True),
     "mpc-2d": _mpc(True, delay=True),
+    "mpc-1c": _mpc_qp(False),
+    "mpc-2c": _mpc_qp(True),
 }
 
 

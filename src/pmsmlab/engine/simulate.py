@@ -97,7 +97,10 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     status = 0
     k = 0
     i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
+    reads_angle = getattr(controller, "reads_angle", False)
     for k in range(n):
+        if reads_angle:
+            controller.theta_e = float(x[3])
         v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
         i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
         flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & kernel.OVERMODULATION

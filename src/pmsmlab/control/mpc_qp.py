@@ -1,0 +1,299 @@
+"""Constrained cascade-free MPC: the paper's cost on the SVM hexagon, solved as a QP by DAQP.
+
+The paper's MPC (:class:`pmsmlab.control.mpc.MPC`) takes the unconstrained optimum of eq.
+(19) and clips each axis to ±200 V afterwards; it has no current limit. This controller keeps
+the paper's model (eqs. 12-14), cost (16), horizons and weights, and at every sample solves
+
+    min  ½ ΔUᵀ (Hᵀ Λ̄ H + Γ̄) ΔU − (Y_ref − Φ x₀)ᵀ Λ̄ H ΔU  + ½ ρ_q s² + ρ_l s
+    s.t. u(k+j) inside the SVM hexagon of V_dc at its modulator angle,  j = 0..M−1
+         |i_dq(k+l)| <= I_max (inscribed polygon) + s,                     l = 1..N
+         s >= 0
+
+(:mod:`pmsmlab.control.mpc_qp_build`, :mod:`pmsmlab.control.constraints`), a dense QP of the
+``2M`` increments and one slack. The current limit is soft: with the exact-penalty weight
+``ρ_l`` the slack is zero whenever the limit can be met, and the QP is always feasible
+(the hexagon is never empty and the increments are otherwise free). With no constraint
+active the solution is eq. (19) itself.
+
+Angles: the input ``u(k+j)`` is applied during ``[t_{k+j+d}, t_{k+j+d+1}]`` (``d`` periods of
+computation delay) and turned into αβ at the middle of that period, so its hexagon is
+rotated into dq at ``θ_e(k) + (j + d + 0.5) ω_r T_s`` with the measured angle and speed.
+The engine passes the measured ``θ_e(k)`` (:attr:`reads_angle`).
+
+Delay: with ``n_delay = d > 0`` the prediction starts from ``x(k+d|k)``, predicted with the
+``d`` commands already committed (for ``d = 1`` exactly the one-step prediction of
+:class:`pmsmlab.control.mpc_delay.DelayCompensatedMPC`), and the references are those at
+``k+d+1 .. k+d+N``.
+
+Solver: DAQP (dual active set, Arnström et al. 2022), one :class:`daqp.Model` workspace per
+controller; each sample updates its data without a ``sense`` argument, which DAQP documents
+as reusing the complete state (active set) of the previous solve: the warm start. If a solve
+does not return an optimum (exit flag < 1) the previous input is held, the sample is flagged
+:data:`~pmsmlab.control.base.QP_FAILED` and counted, and the next sample starts cold.
+"""
+
+from __future__ import annotations
+
+import math
+
+import daqp
+import numpy as np
+
+from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED, LinearController
+from pmsmlab.control.constraints import (
+    hexagon_bound,
+    polygon_bound,
+    polygon_rows,
+)
+from pmsmlab.control.mpc import MPC
+from pmsmlab.control.mpc_delay import DelayCompensatedMPC
+from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
+from pmsmlab.errors import ParameterError
+from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.validation import positive
+
+#: Largest QP this controller hands to DAQP per sample (variables, constraint rows).
+MAX_QP_VARIABLES = 41
+MAX_QP_ROWS = 1000
+#: Default weights of the current slack, in the units of half the paper's cost (eq. 16):
+#: quadratic (per A²) and linear (per A, the exact-penalty part).
+RHO_Q = 1e4
+RHO_L = 1e5
+
+
+def _margin(value: object) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or \
+            not math.isfinite(value) or not 0.0 <= value < 1.0:
+        raise ParameterError("mpc.margin", f"must be in [0, 1), got {value!r}")
+    return float(value)
+
+
+def _check_size(N: int, M: int, n_sides: int) -> None:
+    nz = 2 * M + 1
+    rows = 6 * M + n_sides * N
+    if nz > MAX_QP_VARIABLES or rows > MAX_QP_ROWS:
+        raise ParameterError(
+            "mpc.M" if nz > MAX_QP_VARIABLES else "mpc.N",
+            f"the QP would have {nz} variables and {rows} constraint rows (N={N}, M={M}); "
+            f"this controller supports at most {MAX_QP_VARIABLES} and {MAX_QP_ROWS} "
+            f"(M <= {(MAX_QP_VARIABLES - 1) // 2}) per sample")
+
+
+class ConstrainedMPC(MPC):
+    """The paper's MPC with hexagon voltage and soft current constraints (module docstring).
+
+    Parameters
+    ----------
+    motor : MotorParams
+        Motor whose model is the prediction model.
+    T_s : float
+        Control period (s).
+    name : str
+        Display name (``"MPC-1c"``, ``"MPC-2c"``).
+    N, M, lam_id, lam_w, gam_vd, gam_vq, preview, prediction
+        As for :class:`~pmsmlab.control.mpc.MPC` (horizons in samples, weights).
+    V_dc : float
+        DC-link voltage of the hexagon (V).
+    i_max : float
+        Current limit ``|i_dq| <= I_max`` (A), > 0; default the PI's 20 A ``i_q*`` limit.
+    margin : float
+        Hexagon tightening in ``[0, 1)``: the edges at ``(1 − margin) V_dc/√3``.
+    n_delay : int
+        Periods of computation delay of the inverter (0 or more).
+    n_sides : int
+        Sides of the inscribed current polygon, >= 3 (default 12).
+    v_max : float
+        Kept for the parent's interface; not used (the hexagon replaces the ±v_max clip).
+
+    Raises
+    ------
+    ParameterError
+        As :class:`~pmsmlab.control.mpc.MPC`; ``mpc.i_max`` <= 0, ``mpc.margin`` outside
+        [0, 1), ``mpc.n_delay`` negative, ``mpc.n_sides`` < 3, or a QP larger than
+        :data:`MAX_QP_VARIABLES` / :data:`MAX_QP_ROWS` (``mpc.M`` / ``mpc.N``).
+    """
+
+    reads_angle = True
+
+    def __init__(self, motor: MotorParams, T_s: float, name: str = "MPC-1c", N: int = 8,
+                 M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
+                 gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
+                 v_max: float = 200.0, preview: bool = False, prediction: str = "euler",
+                 V_dc: float = 540.0, i_max: float = 20.0, margin: float = 0.0,
+                 n_delay: int = 0, n_sides: int = 12) -> None:
+        super().__init__(motor, T_s, name=name, N=N, M=M, lam_id=lam_id, lam_w=lam_w,
+                         gam_vd=gam_vd, gam_vq=gam_vq, v_max=v_max, preview=preview,
+                         prediction=prediction)
+        self.V_dc = positive("mpc.V_dc", V_dc)
+        self.i_max = positive("mpc.i_max", i_max)
+        self.margin = _margin(margin)
+        if isinstance(n_delay, bool) or not isinstance(n_delay, int) or n_delay < 0:
+            raise ParameterError("mpc.n_delay", f"must be a whole number >= 0, got {n_delay!r}")
+        if isinstance(n_sides, bool) or not isinstance(n_sides, int) or n_sides < 3:
+            raise ParameterError("mpc.n_sides", f"must be a whole number >= 3, got {n_sides!r}")
+        _check_size(self.N, self.M, n_sides)
+        self.n_delay = n_delay
+        self.n_sides = n_sides
+        self.preview = self.N + n_delay if self.use_preview else 0
+        self._setup_qp()
+        self.reset()
+
+    def _setup_qp(self) -> None:
+        N, M = self.N, self.M
+        nz = 2 * M + 1
+        self._n_volt = 6 * M
+        rows = self._n_volt + self.n_sides * N
+        self._G = np.zeros((nz, nz))
+        self._f = np.zeros(nz)
+        self._Acon = np.zeros((rows, nz))
+        self._bu = np.zeros(nz + rows)
+        self._bl = np.full(nz + rows, -INF)
+        self._bl[0] = 0.0                               # s >= 0
+        self._poly = polygon_rows(self.n_sides)
+        self._poly_b = polygon_bound(self.i_max, self.n_sides)
+        self._hex_b = hexagon_bound(self.V_dc, self.margin) * (1.0 - 1e-9)
+        self._weights = np.array([self.lam_id, self.lam_w, self.gam_vd, self.gam_vq,
+                                  RHO_Q, RHO_L])
+        self._u_prev = np.zeros(2)
+        self._i_base = np.zeros(2)
+        self._model = daqp.Model()
+        self._ready = False                             # set up the workspace at next solve
+
+    def reset(self) -> None:
+        super().reset()
+        d = getattr(self, "n_delay", 0)
+        self._hist = np.zeros((d + 1, 2))  # u(k−1), u(k−2), ..., u(k−d−1): applied commands
+        self.theta_e = 0.0
+        self._ready = False
+        self.stats = {"samples": 0, "iterations": 0, "max_iterations": 0,
+                      "voltage_active": 0, "current_active": 0, "slack_used": 0,
+                      "not_converged": 0, "first_not_converged_k": None}
+
+    # ---- the per-sample QP -----------------------------------------------------------
+
+    def _start_state(self, x: np.ndarray, A: np.ndarray, B: np.ndarray, i_d: float,
+                     i_q: float) -> np.ndarray:
+        """``x(k+d|k)`` from the measured augmented state and the ``d`` committed commands;
+        sets ``i(k+d|k)`` (the measured currents plus the predicted Δ currents) as the
+        base of the current predictions."""
+        self._i_base[0], self._i_base[1] = i_d, i_q
+        x0 = x
+        h = self._hist
+        d = self.n_delay
+        for j in range(d):
+            # increment applied during [k+j, k+j+1]: u(k−d+j) − u(k−d+j−1)
+            x0 = A @ x0 + B @ (h[d - 1 - j] - h[d - j])
+            self._i_base += x0[:2]
+        return x0
+
+    def _solve(self) -> tuple[np.ndarray | None, int, np.ndarray]:
+        m = self._model
+        if not self._ready:
+            m.setup(self._G, self._f, self._Acon, self._bu, self._bl)
+            self._ready = True
+        else:
+            m.update(H=self._G, f=self._f, A=self._Acon, bupper=self._bu)
+        z, _, exitflag, info = m.solve()
+        if exitflag < 1:
+            self._ready = False                         # next sample starts cold
+            return None, int(info["iterations"]), info["lam"]
+        return z, int(info["iterations"]), info["lam"]
+
+    def step(self, k: int, i_d: float, i_q: float, w_m: float,
+             w_ref: np.ndarray) -> tuple[float, float]:
+        """One control step; returns ``u(k) = [v_d, v_q]`` (V).
+
+        Parameters as :meth:`pmsmlab.control.base.Controller.step` (A, A, rad/s, rad/s);
+        the angle ``θ_e(k)`` (rad) is read from :attr:`theta_e`, set by the engine.
+        """
+        x = self._measure(i_d, i_q, w_m)
+        w_r = self._n_p * w_m
+        A, B, _ = self._augmented(w_r)
+        x0 = self._start_state(x, A, B, i_d, i_q)
+        self._set_reference(w_ref, k, k + 1 + self.n_delay)
+        self._u_prev[0], self._u_prev[1] = self._v_d, self._v_q
+        dtheta = w_r * self.T_s
+        build_qp(A, B, x0, self._i_base, self._Y, self._u_prev,
+                 self.theta_e + (self.n_delay + 0.5) * dtheta, dtheta, self._weights,
+                 self._hex_b, self._poly, self._poly_b, self.N, self.M, self._G, self._f,
+                 self._Acon, self._bu)
+        z, iters, lam = self._solve()
+        return self._record(k, z, iters, lam, i_d, i_q, w_m)
+
+    def _record(self, k: int, z: np.ndarray | None, iters: int, lam: np.ndarray,
+                i_d: float, i_q: float, w_m: float) -> tuple[float, float]:
+        st = self.stats
+        st["samples"] += 1
+        st["iterations"] += iters
+        st["max_iterations"] = max(st["max_iterations"], iters)
+        if z is None:
+            st["not_converged"] += 1
+            if st["first_not_converged_k"] is None:
+                st["first_not_converged_k"] = int(k)
+            self.flags = QP_FAILED
+            v_d, v_q = self._v_d, self._v_q             # hold the previous input
+        else:
+            n_v, n_i = active_summary(lam, self._f.shape[0], self._n_volt)
+            self.flags = (LIMIT_VOLTAGE if n_v else 0) | (LIMIT_CURRENT if n_i else 0)
+            st["voltage_active"] += int(n_v > 0)
+            st["current_active"] += int(n_i > 0)
+            st["slack_used"] += int(z[0] > 1e-9)
+            v_d = self._v_d + float(z[1])
+            v_q = self._v_q + float(z[2])
+        self._hist[1:] = self._hist[:-1]
+        self._hist[0, 0], self._hist[0, 1] = v_d, v_q
+        self._v_d, self._v_q = v_d, v_q
+        self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
+        return v_d, v_q
+
+    # ---- state, linear model, description ---------------------------------------------
+
+    def get_state(self) -> np.ndarray:
+        """``[u(k−1), ..., u(k−d−1) (2 each), i_d(k−1), i_q(k−1), ω_m(k−1), started]``
+        (V, A, A, rad/s); the solver's warm start is not part of it (the next solve after a
+        :meth:`set_state` starts cold, with the same solution)."""
+        return np.concatenate([self._hist.ravel(),
+                               [self._i_d, self._i_q, self._w_m,
+                                1.0 if self._started else 0.0]])
+
+    def set_state(self, state: np.ndarray) -> None:
+        s = np.asarray(state, dtype=float)
+        n = 2 * (self.n_delay + 1) + 4
+        if s.shape != (n,):
+            raise ParameterError("mpc.state", f"must have {n} entries, got shape {s.shape}")
+        self._hist[:] = s[:n - 4].reshape(-1, 2)
+        self._v_d, self._v_q = float(self._hist[0, 0]), float(self._hist[0, 1])
+        self._i_d, self._i_q, self._w_m = (float(v) for v in s[n - 4:n - 1])
+        self._started = bool(s[n - 1])
+        self._ready = False
+
+    def unconstrained(self) -> MPC:
+        """The same MPC without constraints (the paper's for ``n_delay = 0``, the
+        delay-compensated one for ``n_delay = 1``), for :meth:`linearize` and tests."""
+        kw = {"N": self.N, "M": self.M, "lam_id": self.lam_id, "lam_w": self.lam_w,
+              "gam_vd": self.gam_vd, "gam_vq": self.gam_vq, "preview": self.use_preview,
+              "prediction": self.prediction, "v_max": 1e12}
+        if self.n_delay == 0:
+            return MPC(self.motor, self.T_s, name=self.name, **kw)
+        if self.n_delay == 1:
+            return DelayCompensatedMPC(self.motor, self.T_s, name=self.name, **kw)
+        raise NotImplementedError(f"{self.name}: no linear model for n_delay = {self.n_delay}")
+
+    def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
+        """The unconstrained law's linear model (no constraint active), see
+        :meth:`pmsmlab.control.mpc.MPC.linearize` and, with one period of delay,
+        :meth:`pmsmlab.control.mpc_delay.DelayCompensatedMPC.linearize`."""
+        return self.unconstrained().linearize(i_d, i_q, w_m)
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d.update(type="mpc-qp", preview=self.use_preview, v_max=None, V_dc=self.V_dc,
+                 i_max=self.i_max, margin=self.margin, n_delay=self.n_delay,
+                 n_sides=self.n_sides,
+                 constraints=(f"SVM hexagon of V_dc (margin {self.margin:g}) over M steps; "
+                              f"|i_dq| <= {self.i_max:g} A ({self.n_sides}-gon, soft) over "
+                              "N steps"),
+                 solver=f"DAQP {getattr(daqp, '__version__', '')}".strip(),
+                 slack_weights={"rho_q": RHO_Q, "rho_l": RHO_L},
+                 qp_stats=dict(self.stats))
+        return d
