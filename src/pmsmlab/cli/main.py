@@ -38,7 +38,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("simulate", help="run a scenario with one controller")
-    p.add_argument("--scenario", default="tracking", help="tracking | startup [tracking]")
+    p.add_argument("--scenario", default="tracking", 
+                   help="tracking | startup | large-step [tracking]")
     p.add_argument("--controller", default="open-loop",
                    help=f"{' | '.join(registry.names())} [open-loop]")
     p.add_argument("--out", default="out/simulate", help="output folder [out/simulate]")
@@ -54,7 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="run several controllers on one scenario, overlay "
                        "them and tabulate figures of merit")
-    p.add_argument("--scenario", default="tracking", help="tracking | startup [tracking]")
+    p.add_argument("--scenario", default="tracking", 
+                   help="tracking | startup | large-step [tracking]")
     p.add_argument("--controllers", default="pi-1,pi-2,mpc-1",
                    help="comma list [pi-1,pi-2,mpc-1]")
     p.add_argument("--out", default="out/compare", help="output folder [out/compare]")
@@ -151,12 +153,17 @@ def _add_controller_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--lam-w", type=float, help="MPC: weight of the speed error [0.1]")
     g.add_argument("--gam-v", type=float, help="MPC: weight of Δv_d and Δv_q [0.5/200²]")
     g.add_argument("--v-max", type=float, help="voltage limit on v_d and v_q, V [200]")
+    g.add_argument("--prediction", choices=("euler", "exact"),
+                   help="MPC prediction model: the paper's Euler or the exact ZOH [euler]")
+    g.add_argument("--i-max", type=float, help="MPC-1c/2c: current limit |i_dq|, A [20]")
+    g.add_argument("--margin", type=float,
+                   help="MPC-1c/2c: hexagon tightening, fraction in [0, 1) [0]")
 
 
 def controller_options(args: argparse.Namespace) -> dict:
     """The controller settings given on the command line (None = default)."""
     names = ("w_ci", "w_cw", "w_z_factor", "i_q_max", "discretization", "feedforward",
-             "N", "M", "lam_id", "lam_w", "v_max")
+             "N", "M", "lam_id", "lam_w", "v_max", "prediction", "i_max", "margin")
     opts = {n: getattr(args, n, None) for n in names}
     gam = getattr(args, "gam_v", None)
     opts["gam_vd"] = opts["gam_vq"] = gam
@@ -213,6 +220,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
                   args.out, motor=motor, inverter=inverter, sim=sim,
                   **controller_options(args))
     print(res.table())
+    print(res.limits_table())
     print(f"written to {args.out}")
     return 0 if res.ok else 3
 

@@ -96,7 +96,18 @@ def startup(t_end: float = 3.0) -> Scenario:
     return Scenario(name="startup", t_end=t_end)
 
 
-SCENARIOS = {"tracking": tracking, "startup": startup}
+def large_step(t_end: float = 1.5, w_ref: float = 25.0, T_L: float = 30.0) -> Scenario:
+    """A large-signal run where the voltage and current limits bind (issue 10).
+
+    Speed reference step 0 → ``w_ref`` (rad/s, default 25) at t = 0, load torque ``T_L``
+    (N m, default 30) from t = 1 s, ``t_end`` = 1.5 s.
+    """
+    return Scenario(
+        name="large-step", t_end=t_end, speed_ref=SpeedReference(w_0=w_ref),
+        load=LoadTorque.step_profile([(1.0, T_L)]), events=(1.0,))
+
+
+SCENARIOS = {"tracking": tracking, "startup": startup, "large-step": large_step}
 
 
 def get_scenario(name: str, t_end: float | None = None) -> Scenario:

@@ -13,7 +13,10 @@ Files written into ``out_dir`` (each atomically):
 * ``metrics.csv``: one row per controller, the columns of
   :meth:`~pmsmlab.analysis.metrics.TrackingMetrics.as_dict` (named with units; NaN written
   as ``nan``, booleans as ``true``/``false``);
-* ``metrics.json``: the same rows (NaN as ``null``), the scenario and the definitions.
+* ``metrics.json``: the same rows (NaN as ``null``), the scenario and the definitions;
+* ``limits.csv``, ``limits.json``: the large-signal figures of
+  :mod:`pmsmlab.analysis.limits` (time to 90 %, peak current, voltage-vector use of the
+  hexagon, overmodulated periods, QP solver failures and iterations).
 
 A controller whose run diverges is kept: its partial run is written and plotted, its metrics
 cover the samples it has, and its ``status`` column holds the message. Nothing is raised for
@@ -32,6 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from pmsmlab.analysis import metrics as _metrics
+from pmsmlab.analysis.limits import LimitMetrics, format_limits, limit_metrics
 from pmsmlab.analysis.metrics import TrackingMetrics, flag_names, tracking_metrics
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
@@ -93,6 +97,7 @@ class CompareResult:
     results: Mapping[str, SimulationResult]
     metrics: Mapping[str, TrackingMetrics]
     paths: tuple[Path, ...]
+    limits: Mapping[str, LimitMetrics] | None = None
 
     @property
     def ok(self) -> bool:
@@ -102,6 +107,10 @@ class CompareResult:
     def table(self) -> str:
         """:func:`format_table` of the metrics, in the order of :attr:`names`."""
         return format_table([self.metrics[n] for n in self.names])
+
+    def limits_table(self) -> str:
+        """:func:`pmsmlab.analysis.limits.format_limits` of the runs, in order."""
+        return format_limits([self.limits[n] for n in self.names]) if self.limits else ""
 
 
 def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str | Path,
@@ -170,8 +179,23 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     rows = [mets[n] for n in names]
     paths.append(atomic_write_text(out / "metrics.csv", metrics_csv(rows)))
     paths.append(atomic_write_text(out / "metrics.json", metrics_json(rows, sc)))
+    lims = {n: limit_metrics(results[n]) for n in names}
+    paths += _write_limits(out, [lims[n] for n in names])
     return CompareResult(scenario=sc, names=names, results=results, metrics=mets,
-                         paths=tuple(paths))
+                         paths=tuple(paths), limits=lims)
+
+
+def _write_limits(out: Path, rows: list[LimitMetrics]) -> list[Path]:
+    dicts = [m.as_dict() for m in rows]
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(list(dicts[0]))
+    for d in dicts:
+        writer.writerow([_csv_cell(v) for v in d.values()])
+    doc = {"controllers": [{k: _json_value(v) for k, v in d.items()} for d in dicts]}
+    return [atomic_write_text(out / "limits.csv", buf.getvalue()),
+            atomic_write_text(out / "limits.json", json.dumps(doc, indent=2,
+                                                               allow_nan=False) + "\n")]
 
 
 def _csv_cell(v: object) -> str:
