@@ -55,14 +55,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE
+from pmsmlab.control.base import (
+    LIMIT_CURRENT,
+    LIMIT_OVERMODULATION,
+    LIMIT_VOLTAGE,
+    QP_FAILED,
+)
 from pmsmlab.engine.result import SimulationResult
 
 #: Default tolerance band of the settling and recovery times: ±1 % of the reference.
 BAND = 0.01
 
 _FLAG_NAMES = ((LIMIT_VOLTAGE, "voltage"), (LIMIT_CURRENT, "current"),
-               (LIMIT_OVERMODULATION, "overmodulation"))
+               (LIMIT_OVERMODULATION, "overmodulation"), (QP_FAILED, "qp-failed"))
 
 
 def flag_names(bits: int) -> list[str]:

@@ -44,7 +44,12 @@ from pmsmlab import __version__
 from pmsmlab.analysis.cache import PointCache, code_version
 from pmsmlab.analysis.estimate import fit_sinusoid
 from pmsmlab.analysis.executor import run_points
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE
+from pmsmlab.control.base import (
+    LIMIT_CURRENT,
+    LIMIT_OVERMODULATION,
+    LIMIT_VOLTAGE,
+    QP_FAILED,
+)
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario, SpeedReference
@@ -62,7 +67,7 @@ KINDS = ("stiffness", "bode")
 DEFAULTS = {"stiffness": {"w_m": 10.0, "T_L": 20.0, "amplitude": 5.0},
             "bode": {"w_m": 5.0, "T_L": 20.0, "amplitude": 1.0}}
 LIMITER_NAMES = ((LIMIT_VOLTAGE, "voltage"), (LIMIT_CURRENT, "i_q*"),
-                 (LIMIT_OVERMODULATION, "overmodulation"))
+                 (LIMIT_OVERMODULATION, "overmodulation"), (QP_FAILED, "qp-failed"))
 
 
 def limiter_names(flags: int) -> str:

@@ -38,7 +38,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("simulate", help="run a scenario with one controller")
-    p.add_argument("--scenario", default="tracking", 
+    p.add_argument("--scenario", default="tracking",
                    help="tracking | startup | large-step [tracking]")
     p.add_argument("--controller", default="open-loop",
                    help=f"{' | '.join(registry.names())} [open-loop]")
@@ -55,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="run several controllers on one scenario, overlay "
                        "them and tabulate figures of merit")
-    p.add_argument("--scenario", default="tracking", 
+    p.add_argument("--scenario", default="tracking",
                    help="tracking | startup | large-step [tracking]")
     p.add_argument("--controllers", default="pi-1,pi-2,mpc-1",
                    help="comma list [pi-1,pi-2,mpc-1]")
