@@ -18,6 +18,14 @@ Run (from the repository root)::
    switched and average modulation, median of ``--engine-repeats`` (5) runs after one
    warm-up run (which also fills the numba cache).
 
+3. The constrained MPC (``mpc-1c``, a DAQP QP per sample): every ``step`` call of a whole
+   run timed with ``time.perf_counter_ns`` inside the engine's loop, on the ``tracking``
+   and ``large-step`` scenarios (after one warm-up run of each), median and 99th percentile
+   over all calls of ``--qp-runs`` runs; target median < 20 µs, p99 < 100 µs. The same for
+   the bare ``daqp.Model.update`` + ``solve`` call of those samples (the solver's Python
+   call, the floor of this design), and for MPC-1 as reference.
+   ``--only-constrained`` prints this section alone.
+
 The paper's budget is printed beside the numbers: its MPC took at most 0.1 ms = 100 µs, 10 %
 of the 1 ms control period, in computer simulation; this project's target is < 10 µs per
 MPC step.
@@ -28,6 +36,7 @@ from __future__ import annotations
 import argparse
 import platform
 import statistics
+import time
 import timeit
 from collections.abc import Callable
 
@@ -36,6 +45,8 @@ from bench_engine import throughput  # same folder: one definition of throughput
 
 from pmsmlab.control.mpc_model import mpc_increment
 from pmsmlab.control.registry import make_controller
+from pmsmlab.engine.scenario import get_scenario
+from pmsmlab.engine.simulate import simulate
 from pmsmlab.params import MotorParams
 
 PRESETS = ("pi-1", "pi-2", "mpc-1", "mpc-2")
@@ -138,14 +149,85 @@ def bench_explicit(calls: int, repeats: int) -> tuple[float, float]:
     return _per_call_us(run, len(seq), max(1, calls // (20 * len(seq))), repeats)
 
 
+#: Targets of the constrained MPC step (µs): median, 99th percentile.
+QP_TARGET_US = (20.0, 100.0)
+
+
+def _timed_run(name: str, scenario: str) -> tuple[list[int], list[int]]:
+    """Per-call times (ns) of ``step`` and of the DAQP solve inside it over one run."""
+    ctrl = make_controller(name)
+    steps: list[int] = []
+    solves: list[int] = []
+    inner = ctrl.step
+    clock = time.perf_counter_ns
+    model_solve = getattr(ctrl, "_solve", None)
+    if model_solve is not None:
+        def timed_solve():
+            t0 = clock()
+            out = model_solve()
+            solves.append(clock() - t0)
+            return out
+        ctrl._solve = timed_solve
+
+    def timed(k, i_d, i_q, w_m, w_ref):
+        t0 = clock()
+        out = inner(k, i_d, i_q, w_m, w_ref)
+        steps.append(clock() - t0)
+        return out
+    ctrl.step = timed
+    simulate(ctrl, get_scenario(scenario))
+    return steps, solves
+
+
+def bench_constrained(runs: int) -> None:
+    """Print the median and p99 of the constrained step (section 3 of the docstring)."""
+    print(f"\nconstrained MPC step inside the engine loop (µs per call; all calls of {runs} "
+          "runs per scenario, after a warm-up run)")
+    print(f"{'controller / scenario':<36} {'median':>8} {'p99':>8} {'max':>8}   target")
+    for name in ("mpc-1c", "mpc-1"):
+        every: list[int] = []
+        every_solve: list[int] = []
+        for sc in ("tracking", "large-step"):
+            _timed_run(name, sc)                             # warm-up
+            times: list[int] = []
+            solves: list[int] = []
+            for _ in range(runs):
+                st, so = _timed_run(name, sc)
+                times += st
+                solves += so
+            every += times
+            every_solve += solves
+            _print_row(f"{name}.step / {sc}", times, name == "mpc-1c")
+        _print_row(f"{name}.step / both", every, name == "mpc-1c")
+        if every_solve:
+            _print_row("  (DAQP update+solve alone, both)", every_solve, False)
+
+
+def _print_row(label: str, ns: list[int], target: bool) -> None:
+    us = np.asarray(ns) / 1e3
+    med, p99, mx = np.median(us), np.percentile(us, 99), np.max(us)
+    note = ""
+    if target:
+        ok = med < QP_TARGET_US[0] and p99 < QP_TARGET_US[1]
+        note = (f"median < {QP_TARGET_US[0]:g}, p99 < {QP_TARGET_US[1]:g}: "
+                + ("meets" if ok else "MISSES"))
+    print(f"{label:<36} {med:8.2f} {p99:8.2f} {mx:8.1f}   {note}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7, help="timeit repeats per step row")
     ap.add_argument("--calls", type=int, default=20000, help="calls per timeit repeat")
     ap.add_argument("--engine-repeats", type=int, default=5)
+    ap.add_argument("--qp-runs", type=int, default=3, help="timed runs per scenario (QP)")
+    ap.add_argument("--only-constrained", action="store_true",
+                    help="only the constrained-MPC section")
     args = ap.parse_args()
     print(f"python {platform.python_version()}, numpy {np.__version__}, "
           f"{platform.machine()} {platform.processor() or ''}".rstrip())
+    if args.only_constrained:
+        bench_constrained(args.qp_runs)
+        return
     print(f"\none controller step at 10 rad/s, 20 N m (µs per call; timeit, "
           f"{args.repeats} repeats of ~{args.calls} calls)")
     print(f"{'controller':<36} {'median':>8} {'min':>8}   budget")
@@ -172,6 +254,7 @@ def main() -> None:
         av = throughput(name, "average", args.engine_repeats)
         print(f"{name:<12} {sw:10.1f} {av:10.1f}")
     print("real time = 1.0; one simulated second has 1000 control periods")
+    bench_constrained(args.qp_runs)
 
 
 if __name__ == "__main__":

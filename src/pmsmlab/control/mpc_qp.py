@@ -165,9 +165,10 @@ class ConstrainedMPC(MPC):
         self._hist = np.zeros((d + 1, 2))  # u(k−1), u(k−2), ..., u(k−d−1): applied commands
         self.theta_e = 0.0
         self._ready = False
-        self.stats = {"samples": 0, "iterations": 0, "max_iterations": 0,
-                      "voltage_active": 0, "current_active": 0, "slack_used": 0,
-                      "not_converged": 0, "first_not_converged_k": None}
+        # samples, iterations, max iterations, voltage / current active, slack used,
+        # not converged (counts over the run since the last reset)
+        self._counts = np.zeros(7, dtype=np.int64)
+        self._first_failed: int | None = None
 
     # ---- the per-sample QP -----------------------------------------------------------
 
@@ -220,28 +221,45 @@ class ConstrainedMPC(MPC):
         z, iters, lam = self._solve()
         return self._record(k, z, iters, lam, i_d, i_q, w_m)
 
+    @property
+    def stats(self) -> dict:
+        """Solver counters since the last :meth:`reset`: ``samples``, ``iterations``
+        (total), ``max_iterations``, samples with a ``voltage_active`` / ``current_active``
+        constraint, with the current ``slack_used`` (> 1e-9 A), ``not_converged`` samples
+        and the first of them (``first_not_converged_k``, None if none)."""
+        keys = ("samples", "iterations", "max_iterations", "voltage_active",
+                "current_active", "slack_used", "not_converged")
+        d: dict = {k: int(v) for k, v in zip(keys, self._counts, strict=True)}
+        d["first_not_converged_k"] = self._first_failed
+        return d
+
     def _record(self, k: int, z: np.ndarray | None, iters: int, lam: np.ndarray,
                 i_d: float, i_q: float, w_m: float) -> tuple[float, float]:
-        st = self.stats
-        st["samples"] += 1
-        st["iterations"] += iters
-        st["max_iterations"] = max(st["max_iterations"], iters)
+        c = self._counts
+        c[0] += 1
+        c[1] += iters
+        if iters > c[2]:
+            c[2] = iters
         if z is None:
-            st["not_converged"] += 1
-            if st["first_not_converged_k"] is None:
-                st["first_not_converged_k"] = int(k)
+            c[6] += 1
+            if self._first_failed is None:
+                self._first_failed = int(k)
             self.flags = QP_FAILED
             v_d, v_q = self._v_d, self._v_q             # hold the previous input
         else:
             n_v, n_i = active_summary(lam, self._f.shape[0], self._n_volt)
             self.flags = (LIMIT_VOLTAGE if n_v else 0) | (LIMIT_CURRENT if n_i else 0)
-            st["voltage_active"] += int(n_v > 0)
-            st["current_active"] += int(n_i > 0)
-            st["slack_used"] += int(z[0] > 1e-9)
+            if self.flags:
+                c[3] += n_v > 0
+                c[4] += n_i > 0
+                c[5] += z[0] > 1e-9
             v_d = self._v_d + float(z[1])
             v_q = self._v_q + float(z[2])
-        self._hist[1:] = self._hist[:-1]
-        self._hist[0, 0], self._hist[0, 1] = v_d, v_q
+        h = self._hist
+        if h.shape[0] > 1:
+            h[1:] = h[:-1]
+        h[0, 0] = v_d
+        h[0, 1] = v_q
         self._v_d, self._v_q = v_d, v_q
         self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
         return v_d, v_q
@@ -295,5 +313,5 @@ class ConstrainedMPC(MPC):
                               "N steps"),
                  solver=f"DAQP {getattr(daqp, '__version__', '')}".strip(),
                  slack_weights={"rho_q": RHO_Q, "rho_l": RHO_L},
-                 qp_stats=dict(self.stats))
+                 qp_stats=self.stats)
         return d

@@ -35,33 +35,51 @@ from pmsmlab.control.constraints import hexagon_rows
 INF = 1e30
 
 
+@numba.njit(cache=True, inline="always")
+def _mat_vec(A, x, out):
+    for r in range(5):
+        acc = 0.0
+        for c in range(5):
+            acc += A[r, c] * x[c]
+        out[r] = acc
+
+
 @numba.njit(cache=True)
 def _cost_and_current_rows(A, B, x0, i_base, Y, lam0, lam1, poly, poly_b, N, M, G, f,
                            Acon, bu, row0):
     nz = 2 * M + 1
     n_poly = poly.shape[0]
     xf = x0.copy()
-    T = np.zeros((M, 5, 2))
-    Ci = np.zeros((2, 2 * M))
-    Hl = np.zeros((2, 2 * M))
+    xn = np.empty(5)
+    T = np.zeros((M, 5, 2))          # response of the state to Δu_i at the present step
+    Tn = np.empty(5)
+    Ci = np.zeros((2, 2 * M))        # response of the summed currents
+    Hl = np.zeros((2, 2 * M))        # H_l: response of y(l)
     cf0 = i_base[0]
     cf1 = i_base[1]
     row = row0
     for l in range(1, N + 1):
-        xf = A @ xf
-        for i in range(M):
-            if l - 1 == i:
-                T[i] = B
-            elif l - 1 > i:
-                T[i] = A @ T[i]
-        cf0 += xf[0]
-        cf1 += xf[1]
+        _mat_vec(A, xf, xn)
+        xf[:] = xn
         for i in range(min(M, l)):
             for p in range(2):
+                if l - 1 == i:
+                    for r in range(5):
+                        T[i, r, p] = B[r, p]
+                else:
+                    for r in range(5):
+                        acc = 0.0
+                        for c in range(5):
+                            acc += A[r, c] * T[i, c, p]
+                        Tn[r] = acc
+                    for r in range(5):
+                        T[i, r, p] = Tn[r]
                 Ci[0, 2 * i + p] += T[i, 0, p]
                 Ci[1, 2 * i + p] += T[i, 1, p]
                 Hl[0, 2 * i + p] = T[i, 3, p]
                 Hl[1, 2 * i + p] = T[i, 4, p]
+        cf0 += xf[0]
+        cf1 += xf[1]
         r0 = Y[2 * (l - 1)] - xf[3]
         r1 = Y[2 * (l - 1) + 1] - xf[4]
         for a in range(2 * M):
