@@ -280,3 +280,28 @@ def test_state_round_trip() -> None:
 def test_bad_input(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError, match=field):
         ConstrainedMPC(MOTOR, T_S, **kwargs)
+
+
+@pytest.mark.parametrize(("args", "field"), [
+    (["--i-max", "0"], "mpc.i_max"), (["--i-max", "-5"], "mpc.i_max"),
+    (["--margin", "1"], "mpc.margin"), (["--margin", "-0.2"], "mpc.margin"),
+    (["--horizon-n", "40", "--horizon-m", "25"], "mpc.M"),
+    (["--horizon-n", "100"], "mpc.N"),
+])
+def test_cli_bad_input_one_line_exit_2(args, field, tmp_path, capsys) -> None:
+    from pmsmlab.cli.main import main
+
+    code = main(["simulate", "--controller", "mpc-1c", "--out", str(tmp_path), "--no-plot",
+                 *args])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and field in err and len(err.splitlines()) == 1, err
+
+
+def test_cli_large_step_compare(tmp_path, capsys) -> None:
+    from pmsmlab.cli.main import main
+
+    assert main(["compare", "--scenario", "large-step", "--controllers", "mpc-1c",
+                 "--modulation", "average", "--out", str(tmp_path), "--i-max", "15",
+                 "--prediction", "exact"]) == 0
+    out = capsys.readouterr().out
+    assert "hexagon use max" in out and (tmp_path / "limits.csv").exists()
