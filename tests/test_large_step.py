@@ -64,3 +64,37 @@ def test_small_signal_sweeps_equal_mpc_1(kind: str) -> None:
         db = "stiffness_db" if kind == "stiffness" else "gain_db"
         assert abs(a[db] - b[db]) <= 0.05
         assert abs(a["phase_deg"] - b["phase_deg"]) <= 0.5
+
+
+def test_sweep_reports_where_constraints_were_active() -> None:
+    """A Bode point too large for the limits (10 rad/s at 20 Hz needs ~200 N m): the row's
+    limiters name the constrained MPC's voltage and current constraints."""
+    s = SweepSettings(kind="bode", frequencies=(20.0,), amplitude=10.0)
+    (row,) = rows(run_sweep(s, ["mpc-1c"], MotorParams(), executor="serial",
+                            progress=False))
+    assert row["limiter_active"]
+    assert set(row["limiters"].split("+")) >= {"voltage", "i_q*"}
+
+
+@pytest.mark.parametrize("prediction", ["euler", "exact"])
+def test_constrained_mpc_with_delay_needs_the_exact_prediction(prediction: str) -> None:
+    """With one period of delay at 25 rad/s (beyond the Euler compensation's 21.4 rad/s):
+    the exact prediction settles (measured tail error 1.1e-3 rad/s, t_90 32.2 ms, on the
+    hexagon's edge in 1.9 % of the periods); the Euler one rides the hexagon in a limit
+    cycle (0.75 rad/s, on the edge 68 % of the time)."""
+    from pmsmlab.analysis.limits import limit_metrics
+    from pmsmlab.control.registry import make_controller
+    from pmsmlab.engine.scenario import large_step
+    from pmsmlab.engine.simulate import simulate
+    from pmsmlab.params import InverterParams
+
+    inv = InverterParams(delay=True)
+    ctrl = make_controller("mpc-1c", MotorParams(), inv, prediction=prediction)
+    r = simulate(ctrl, large_step(), inverter=inv)
+    lim = limit_metrics(r)
+    tail = np.max(np.abs(r.w_m[-300:] - 25.0))
+    assert lim.overmodulation_samples == 0 and lim.peak_i_A <= 1.01 * I_MAX
+    if prediction == "exact":
+        assert tail < 5e-3 and lim.hexagon_edge_pct < 5.0 and lim.t_90_s < 0.04
+    else:
+        assert tail > 0.1 and lim.hexagon_edge_pct > 30.0

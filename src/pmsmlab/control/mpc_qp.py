@@ -202,10 +202,25 @@ class ConstrainedMPC(MPC):
 
     def step(self, k: int, i_d: float, i_q: float, w_m: float,
              w_ref: np.ndarray) -> tuple[float, float]:
-        """One control step; returns ``u(k) = [v_d, v_q]`` (V).
+        """One control step: build the QP at the measured state and solve it.
 
-        Parameters as :meth:`pmsmlab.control.base.Controller.step` (A, A, rad/s, rad/s);
-        the angle ``θ_e(k)`` (rad) is read from :attr:`theta_e`, set by the engine.
+        Parameters
+        ----------
+        k : int
+            Sample index; the present reference is ``w_ref[k]``.
+        i_d, i_q : float
+            Sampled dq currents (A).
+        w_m : float
+            Sampled mechanical speed (rad/s).
+        w_ref : numpy.ndarray
+            Speed reference at every sample (rad/s), padded by :attr:`preview`.
+
+        Returns
+        -------
+        v_d, v_q : float
+            ``u(k)`` (V), applied after ``n_delay`` periods; the previous one if the solver
+            gave no optimum. The angle ``θ_e(k)`` (rad) is read from :attr:`theta_e`, set by
+            the engine.
         """
         x = self._measure(i_d, i_q, w_m)
         w_r = self._n_p * w_m
@@ -275,6 +290,13 @@ class ConstrainedMPC(MPC):
                                 1.0 if self._started else 0.0]])
 
     def set_state(self, state: np.ndarray) -> None:
+        """Restore a state of :meth:`get_state` (the next solve starts cold).
+
+        Parameters
+        ----------
+        state : numpy.ndarray
+            ``2 (n_delay + 1) + 4`` entries.
+        """
         s = np.asarray(state, dtype=float)
         n = 2 * (self.n_delay + 1) + 4
         if s.shape != (n,):
@@ -298,9 +320,21 @@ class ConstrainedMPC(MPC):
         raise NotImplementedError(f"{self.name}: no linear model for n_delay = {self.n_delay}")
 
     def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
-        """The unconstrained law's linear model (no constraint active), see
-        :meth:`pmsmlab.control.mpc.MPC.linearize` and, with one period of delay,
-        :meth:`pmsmlab.control.mpc_delay.DelayCompensatedMPC.linearize`."""
+        """The unconstrained law's linear model (valid while no constraint is active).
+
+        Parameters
+        ----------
+        i_d, i_q : float
+            Operating currents (A); they do not enter (see the parent).
+        w_m : float
+            Operating speed (rad/s).
+
+        Returns
+        -------
+        LinearController
+            :meth:`pmsmlab.control.mpc.MPC.linearize` or, with one period of delay,
+            :meth:`pmsmlab.control.mpc_delay.DelayCompensatedMPC.linearize`.
+        """
         return self.unconstrained().linearize(i_d, i_q, w_m)
 
     def describe(self) -> dict:

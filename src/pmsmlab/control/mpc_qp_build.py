@@ -44,11 +44,57 @@ def _mat_vec(A, x, out):
         out[r] = acc
 
 
+@numba.njit(cache=True, inline="always")
+def _advance_responses(A, B, T, Tn, Ci, Hl, l, M):
+    """Step ``l``: ``T_i ← A T_i`` (``T_i = B`` at ``l = i + 1``), add the current rows of
+    ``T_i`` to ``C_l`` and copy the output rows into ``H_l``."""
+    for i in range(min(M, l)):
+        for p in range(2):
+            if l - 1 == i:
+                for r in range(5):
+                    T[i, r, p] = B[r, p]
+            else:
+                for r in range(5):
+                    acc = 0.0
+                    for c in range(5):
+                        acc += A[r, c] * T[i, c, p]
+                    Tn[r] = acc
+                for r in range(5):
+                    T[i, r, p] = Tn[r]
+            Ci[0, 2 * i + p] += T[i, 0, p]
+            Ci[1, 2 * i + p] += T[i, 1, p]
+            Hl[0, 2 * i + p] = T[i, 3, p]
+            Hl[1, 2 * i + p] = T[i, 4, p]
+
+
+@numba.njit(cache=True, inline="always")
+def _add_cost(Hl, r0, r1, lam0, lam1, G, f):
+    """``G += H_lᵀ Λ H_l``, ``f −= H_lᵀ Λ r_l`` on the ΔU block (after the slack)."""
+    n = Hl.shape[1]
+    for a in range(n):
+        f[1 + a] -= Hl[0, a] * lam0 * r0 + Hl[1, a] * lam1 * r1
+        for b in range(n):
+            G[1 + a, 1 + b] += Hl[0, a] * lam0 * Hl[0, b] + Hl[1, a] * lam1 * Hl[1, b]
+
+
+@numba.njit(cache=True, inline="always")
+def _add_current_rows(Ci, cf0, cf1, poly, poly_b, Acon, bu, nz, row):
+    """The polygon rows ``c_m (i_free + C_l ΔU) − s <= I_b`` from ``row``; returns the
+    next free row."""
+    for m in range(poly.shape[0]):
+        Acon[row, 0] = -1.0
+        for a in range(Ci.shape[1]):
+            Acon[row, 1 + a] = poly[m, 0] * Ci[0, a] + poly[m, 1] * Ci[1, a]
+        bu[nz + row] = poly_b - (poly[m, 0] * cf0 + poly[m, 1] * cf1)
+        row += 1
+    return row
+
+
 @numba.njit(cache=True)
 def _cost_and_current_rows(A, B, x0, i_base, Y, lam0, lam1, poly, poly_b, N, M, G, f,
                            Acon, bu, row0):
+    """Walk the horizon: free response, responses to ΔU, cost terms and current rows."""
     nz = 2 * M + 1
-    n_poly = poly.shape[0]
     xf = x0.copy()
     xn = np.empty(5)
     T = np.zeros((M, 5, 2))          # response of the state to Δu_i at the present step
@@ -61,37 +107,11 @@ def _cost_and_current_rows(A, B, x0, i_base, Y, lam0, lam1, poly, poly_b, N, M, 
     for l in range(1, N + 1):
         _mat_vec(A, xf, xn)
         xf[:] = xn
-        for i in range(min(M, l)):
-            for p in range(2):
-                if l - 1 == i:
-                    for r in range(5):
-                        T[i, r, p] = B[r, p]
-                else:
-                    for r in range(5):
-                        acc = 0.0
-                        for c in range(5):
-                            acc += A[r, c] * T[i, c, p]
-                        Tn[r] = acc
-                    for r in range(5):
-                        T[i, r, p] = Tn[r]
-                Ci[0, 2 * i + p] += T[i, 0, p]
-                Ci[1, 2 * i + p] += T[i, 1, p]
-                Hl[0, 2 * i + p] = T[i, 3, p]
-                Hl[1, 2 * i + p] = T[i, 4, p]
+        _advance_responses(A, B, T, Tn, Ci, Hl, l, M)
         cf0 += xf[0]
         cf1 += xf[1]
-        r0 = Y[2 * (l - 1)] - xf[3]
-        r1 = Y[2 * (l - 1) + 1] - xf[4]
-        for a in range(2 * M):
-            f[1 + a] -= Hl[0, a] * lam0 * r0 + Hl[1, a] * lam1 * r1
-            for b in range(2 * M):
-                G[1 + a, 1 + b] += Hl[0, a] * lam0 * Hl[0, b] + Hl[1, a] * lam1 * Hl[1, b]
-        for m in range(n_poly):
-            Acon[row, 0] = -1.0
-            for a in range(2 * M):
-                Acon[row, 1 + a] = poly[m, 0] * Ci[0, a] + poly[m, 1] * Ci[1, a]
-            bu[nz + row] = poly_b - (poly[m, 0] * cf0 + poly[m, 1] * cf1)
-            row += 1
+        _add_cost(Hl, Y[2 * (l - 1)] - xf[3], Y[2 * (l - 1) + 1] - xf[4], lam0, lam1, G, f)
+        row = _add_current_rows(Ci, cf0, cf1, poly, poly_b, Acon, bu, nz, row)
 
 
 @numba.njit(cache=True)

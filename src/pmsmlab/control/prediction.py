@@ -43,6 +43,7 @@ from pmsmlab.control.mpc_model import (
     mpc_gain,
     prediction_matrices,
 )
+from pmsmlab.errors import ParameterError
 
 #: Names accepted by the ``prediction`` option of the MPC presets.
 PREDICTIONS = ("euler", "exact")
@@ -68,8 +69,6 @@ def check_prediction(field: str, value: object) -> str:
     ParameterError
         Not one of them.
     """
-    from pmsmlab.errors import ParameterError
-
     if not isinstance(value, str) or value.lower() not in PREDICTIONS:
         raise ParameterError(field, f"must be one of {', '.join(PREDICTIONS)}, got {value!r}")
     return value.lower()

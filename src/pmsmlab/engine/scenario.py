@@ -99,8 +99,21 @@ def startup(t_end: float = 3.0) -> Scenario:
 def large_step(t_end: float = 1.5, w_ref: float = 25.0, T_L: float = 30.0) -> Scenario:
     """A large-signal run where the voltage and current limits bind (issue 10).
 
-    Speed reference step 0 → ``w_ref`` (rad/s, default 25) at t = 0, load torque ``T_L``
-    (N m, default 30) from t = 1 s, ``t_end`` = 1.5 s.
+    Speed reference step 0 → ``w_ref`` at t = 0, load torque ``T_L`` from t = 1 s.
+
+    Parameters
+    ----------
+    t_end : float
+        Duration (s), default 1.5.
+    w_ref : float
+        Speed reference after the step (rad/s), default 25.
+    T_L : float
+        Load torque from t = 1 s (N m), default 30.
+
+    Returns
+    -------
+    Scenario
+        Named ``"large-step"``, one event at 1 s.
     """
     return Scenario(
         name="large-step", t_end=t_end, speed_ref=SpeedReference(w_0=w_ref),
