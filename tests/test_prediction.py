@@ -106,8 +106,14 @@ def test_exact_delay_compensation_stable_and_offset_free(w_m: float) -> None:
 
 
 def test_euler_delay_compensation_limit() -> None:
-    """The Euler-prediction MPC-1d loses stability between 21 and 22 rad/s (measured 0.990
-    at 21, 1.011 at 22, 1.212 at 30 rad/s); the exact one stays at 0.79."""
-    assert _radius("mpc-1d", 21.0, "euler") < 1.0 < _radius("mpc-1d", 22.0, "euler")
-    assert _radius("mpc-1d", 30.0, "euler") > 1.2
-    assert _radius("mpc-1d", 30.0, "exact") < 0.8
+    """The Euler-prediction MPC-1d loses stability at 21.47 rad/s (measured by bisection;
+    0.990 at 21, 1.011 at 22, 1.212 at 30 rad/s); the exact one stays near 0.79 up to the
+    end of the motor's voltage range (back-EMF 5.6 V s/rad × 55 rad/s = 312 V = V_dc/√3)."""
+    from pmsmlab.analysis.stability import radius_table, stability_limit
+
+    assert stability_limit("mpc-1d", 5.0, 60.0, prediction="euler") == pytest.approx(
+        21.47, abs=0.02)
+    assert np.isnan(stability_limit("mpc-1d", 5.0, 60.0, prediction="exact"))
+    table = radius_table("mpc-1d", [25.0, 40.0, 55.0])
+    assert min(table["euler"]) > 1.05
+    assert max(table["exact"]) < 0.8
