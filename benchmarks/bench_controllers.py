@@ -23,7 +23,8 @@ Run (from the repository root)::
    and ``large-step`` scenarios (after one warm-up run of each), median and 99th percentile
    over all calls of ``--qp-runs`` runs; target median < 20 µs, p99 < 100 µs. The same for
    the bare ``daqp.Model.update`` + ``solve`` call of those samples (the solver's Python
-   call, the floor of this design), and for MPC-1 as reference.
+   call, the floor of this design), for ``mpc-1c --prediction exact`` (the exact model,
+   a 5×5 matrix exponential, rebuilt every sample) and for MPC-1 as reference.
    ``--only-constrained`` prints this section alone.
 
 The paper's budget is printed beside the numbers: its MPC took at most 0.1 ms = 100 µs, 10 %
@@ -153,9 +154,9 @@ def bench_explicit(calls: int, repeats: int) -> tuple[float, float]:
 QP_TARGET_US = (20.0, 100.0)
 
 
-def _timed_run(name: str, scenario: str) -> tuple[list[int], list[int]]:
+def _timed_run(name: str, scenario: str, **options) -> tuple[list[int], list[int]]:
     """Per-call times (ns) of ``step`` and of the DAQP solve inside it over one run."""
-    ctrl = make_controller(name)
+    ctrl = make_controller(name, **options)
     steps: list[int] = []
     solves: list[int] = []
     inner = ctrl.step
@@ -184,22 +185,25 @@ def bench_constrained(runs: int) -> None:
     print(f"\nconstrained MPC step inside the engine loop (µs per call; all calls of {runs} "
           "runs per scenario, after a warm-up run)")
     print(f"{'controller / scenario':<36} {'median':>8} {'p99':>8} {'max':>8}   target")
-    for name in ("mpc-1c", "mpc-1"):
+    for name, opts in (("mpc-1c", {}), ("mpc-1c", {"prediction": "exact"}), ("mpc-1", {})):
+        label = name + (" exact" if opts else "")
+        target = name == "mpc-1c" and not opts
         every: list[int] = []
         every_solve: list[int] = []
         for sc in ("tracking", "large-step"):
-            _timed_run(name, sc)                             # warm-up
+            _timed_run(name, sc, **opts)                     # warm-up
             times: list[int] = []
             solves: list[int] = []
             for _ in range(runs):
-                st, so = _timed_run(name, sc)
+                st, so = _timed_run(name, sc, **opts)
                 times += st
                 solves += so
             every += times
             every_solve += solves
-            _print_row(f"{name}.step / {sc}", times, name == "mpc-1c")
-        _print_row(f"{name}.step / both", every, name == "mpc-1c")
-        if every_solve:
+            if not opts:
+                _print_row(f"{label}.step / {sc}", times, target)
+        _print_row(f"{label}.step / both", every, target)
+        if every_solve and not opts:
             _print_row("  (DAQP update+solve alone, both)", every_solve, False)
 
 

@@ -48,7 +48,7 @@ class Twin:
 
     def step(self, k, i_d, i_q, w_m, w_ref):
         s = self.ctrl.get_state()
-        self.free.set_state(np.array([s[0], s[1], s[2], s[3], s[4], s[5]]))
+        self.free.set_state(s)          # same layout: u(k-1) [, u(k-2)], x_D(k-1), started
         u_prev = s[:2].copy()
         vf = self.free.step(k, i_d, i_q, w_m, w_ref)
         self.ctrl.theta_e = self.theta_e
@@ -203,14 +203,38 @@ def _free_rows(rows, start: int = 0) -> np.ndarray:
     return r[r[:, 0] == 0]
 
 
-def test_unconstrained_increment_on_tracking_after_start_up() -> None:
-    twin = Twin(make_controller("mpc-1c", MOTOR))
-    simulate(twin, tracking())
+@pytest.mark.parametrize(("name", "delay", "prediction"), [
+    ("mpc-1c", False, "euler"), ("mpc-2c", False, "euler"), ("mpc-1c", True, "euler"),
+    ("mpc-2c", True, "exact"),
+])
+def test_unconstrained_increment_on_tracking_after_start_up(name, delay, prediction) -> None:
+    """Eq. (19) of the unconstrained twin (MPC-1/2, or MPC-1d/2d with the delay) from the
+    same stored state, at every sample without an active constraint."""
+    inv = InverterParams(delay=delay)
+    twin = Twin(make_controller(name, MOTOR, inv, prediction=prediction))
+    simulate(twin, tracking(), inverter=inv)
     free = _free_rows(twin.rows, start=50)
     assert free.shape[0] >= 2900                     # constraints act only at start-up
     err = np.abs(free[:, 1:3] - free[:, 3:5])
     assert np.max(err) <= 1e-9
     assert np.max(np.abs(free[:, 3:5])) > 1.0        # real increments (load steps), not 0
+
+
+def test_start_state_across_two_periods_of_delay() -> None:
+    """n_delay = 2: x(k+2|k) is two steps of the model with the two committed increments,
+    and the base of the current predictions the currents of that state."""
+    c = ConstrainedMPC(MOTOR, T_S, n_delay=2)
+    assert c.preview == 0 and c.get_state().shape == (10,)
+    c._hist[:] = [[10.0, 50.0], [4.0, 30.0], [1.0, 20.0]]   # u(k-1), u(k-2), u(k-3)
+    A, B, _ = c._augmented(240.0)
+    x = np.array([0.1, -0.2, 0.05, 0.3, 10.0])
+    x0 = c._start_state(x, A, B, 0.3, 2.0)
+    x1 = A @ x + B @ np.array([3.0, 10.0])                 # u(k-2) - u(k-3)
+    x2 = A @ x1 + B @ np.array([6.0, 20.0])                # u(k-1) - u(k-2)
+    assert np.allclose(x0, x2, rtol=1e-14, atol=1e-12)
+    assert np.allclose(c._i_base, [0.3 + x1[0] + x2[0], 2.0 + x1[1] + x2[1]], rtol=1e-14)
+    with pytest.raises(NotImplementedError):
+        c.linearize(0.0, 0.0, 10.0)
 
 
 def test_unconstrained_increment_at_a_sweep_point() -> None:
