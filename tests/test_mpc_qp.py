@@ -277,7 +277,8 @@ def test_not_converged_holds_the_previous_input() -> None:
     v0 = c.step(0, 0.0, 0.0, 0.0, w_ref)
     c._model.settings = {"iter_limit": 1}
     c.theta_e = 0.3
-    v1 = c.step(1, 5.0, 12.0, 0.5, w_ref)            # needs several active-set changes
+    with pytest.warns(RuntimeWarning, match="no optimum at sample 1"):
+        v1 = c.step(1, 5.0, 12.0, 0.5, w_ref)        # needs several active-set changes
     assert c.flags == QP_FAILED and v1 == v0
     assert c.stats["not_converged"] == 1 and c.stats["first_not_converged_k"] == 1
     assert c.describe()["qp_stats"]["not_converged"] == 1

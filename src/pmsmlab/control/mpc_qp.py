@@ -29,12 +29,14 @@ Solver: DAQP (dual active set, Arnström et al. 2022), one :class:`daqp.Model` w
 controller; each sample updates its data without a ``sense`` argument, which DAQP documents
 as reusing the complete state (active set) of the previous solve: the warm start. If a solve
 does not return an optimum (exit flag < 1) the previous input is held, the sample is flagged
-:data:`~pmsmlab.control.base.QP_FAILED` and counted, and the next sample starts cold.
+:data:`~pmsmlab.control.base.QP_FAILED` and counted (the first one also raises a
+``RuntimeWarning``), and the next sample starts cold.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import daqp
 import numpy as np
@@ -59,6 +61,15 @@ MAX_QP_ROWS = 1000
 #: quadratic (per A²) and linear (per A, the exact-penalty part).
 RHO_Q = 1e4
 RHO_L = 1e5
+
+
+def _daqp_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("daqp")
+    except PackageNotFoundError:        # pragma: no cover - built from source
+        return "unknown version"
 
 
 def _margin(value: object) -> float:
@@ -259,6 +270,10 @@ class ConstrainedMPC(MPC):
             c[6] += 1
             if self._first_failed is None:
                 self._first_failed = int(k)
+                warnings.warn(f"{self.name}: the QP solver returned no optimum at sample {k} "
+                              "(previous input held; every such sample is flagged "
+                              "qp-failed and counted in qp_stats)", RuntimeWarning,
+                              stacklevel=3)
             self.flags = QP_FAILED
             v_d, v_q = self._v_d, self._v_q             # hold the previous input
         else:
@@ -345,7 +360,7 @@ class ConstrainedMPC(MPC):
                  constraints=(f"SVM hexagon of V_dc (margin {self.margin:g}) over M steps; "
                               f"|i_dq| <= {self.i_max:g} A ({self.n_sides}-gon, soft) over "
                               "N steps"),
-                 solver=f"DAQP {getattr(daqp, '__version__', '')}".strip(),
+                 solver=f"DAQP {_daqp_version()}",
                  slack_weights={"rho_q": RHO_Q, "rho_l": RHO_L},
                  qp_stats=self.stats)
         return d
