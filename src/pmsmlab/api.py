@@ -10,13 +10,13 @@ from pathlib import Path
 
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
-from pmsmlab.engine.scenario import Scenario, get_scenario, tracking
+from pmsmlab.engine.scenario import Scenario, get_scenario, large_step, tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import SimulationDiverged
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 
-__all__ = ["make_controller", "run_simulation", "simulate", "tracking", "get_scenario",
-           "MotorParams", "InverterParams", "SimulationParams", "Scenario", "SimulationResult"]
+__all__ = ["make_controller", "run_simulation", "simulate", "tracking", "large_step",
+           "get_scenario", "MotorParams", "InverterParams", "SimulationParams", "Scenario", "SimulationResult"]
 
 
 def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Path,
