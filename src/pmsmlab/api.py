@@ -16,7 +16,8 @@ from pmsmlab.errors import SimulationDiverged
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 
 __all__ = ["make_controller", "run_simulation", "simulate", "tracking", "large_step",
-           "get_scenario", "MotorParams", "InverterParams", "SimulationParams", "Scenario", "SimulationResult"]
+           "get_scenario", "MotorParams", "InverterParams", "SimulationParams", "Scenario",
+           "SimulationResult"]
 
 
 def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Path,
