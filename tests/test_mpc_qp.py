@@ -284,6 +284,9 @@ def test_not_converged_holds_the_previous_input() -> None:
     assert c.flags == QP_FAILED and v1 == v0
     assert c.stats["not_converged"] == 1 and c.stats["first_not_converged_k"] == 1
     assert c.describe()["qp_stats"]["not_converged"] == 1
+    c._model.settings = {"iter_limit": 1000}       # the next sample starts cold and solves
+    c.step(2, 5.0, 12.0, 0.5, w_ref)
+    assert c.flags != QP_FAILED and c.stats["not_converged"] == 1
 
 
 def test_state_round_trip() -> None:
