@@ -195,13 +195,41 @@ def _periods_to_time(T_s: float, t: float) -> float:
 
 def reach_operating_point(controller_name: str, motor: MotorParams, inverter: InverterParams,
                           sim: SimulationParams, settings: SweepSettings, op_time: float,
-                          options: dict) -> tuple[Snapshot, dict]:
-    """Run from rest to the operating point; returns the snapshot and a summary."""
+                          options: dict, plant_motor: MotorParams | None = None,
+                          scenario: Scenario | None = None) -> tuple[Snapshot, dict]:
+    """Run from rest to the operating point; returns the snapshot and a summary.
+
+    Parameters
+    ----------
+    controller_name : str
+        Registry name or user controller reference.
+    motor : MotorParams
+        The nominal model the controller is designed from.
+    inverter, sim : InverterParams, SimulationParams
+        Inverter and simulation parameters.
+    settings : SweepSettings
+        The sweep (its ``w_m`` and ``T_L`` are the operating point).
+    op_time : float
+        Time to settle at the operating point (s).
+    options : dict
+        Controller options.
+    plant_motor : MotorParams, optional
+        The motor simulated (default ``motor``).
+    scenario : Scenario, optional
+        Run this scenario first and then hold its final values for ``op_time``
+        (:func:`pmsmlab.engine.scenario_file.sweep_operating_point`); default: the
+        constant ``w_m`` and ``T_L`` from rest.
+    """
     ctrl = make_controller(controller_name, motor, inverter, **options)
-    sc = Scenario(name="operating-point", t_end=_periods_to_time(inverter.T_s, op_time),
-                  speed_ref=SpeedReference(w_0=settings.w_m),
-                  load=LoadTorque.constant(settings.T_L))
-    res = simulate(ctrl, sc, motor, inverter, sim)
+    if scenario is None:
+        sc = Scenario(name="operating-point", t_end=_periods_to_time(inverter.T_s, op_time),
+                      speed_ref=SpeedReference(w_0=settings.w_m),
+                      load=LoadTorque.constant(settings.T_L))
+    else:
+        sc = Scenario(name=f"{scenario.name}-operating-point",
+                      t_end=_periods_to_time(inverter.T_s, scenario.t_end + op_time),
+                      speed_ref=scenario.speed_ref, load=scenario.load)
+    res = simulate(ctrl, sc, plant_motor or motor, inverter, sim)
     last = slice(-100, None)
     summary = {"t_s": float(sc.t_end), "w_m_rad_s": float(res.w_m[-1]),
                "i_d_A": float(res.i_d[-1]), "i_q_A": float(res.i_q[-1]),
@@ -253,6 +281,7 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     Top-level so that it pickles by name for worker processes and Dask.
     """
     motor = MotorParams(**point["motor"])
+    design = MotorParams(**point["design_motor"]) if "design_motor" in point else motor
     inverter = InverterParams(**point["inverter"])
     sim = SimulationParams(modulation=point["modulation"])
     f, A = point["f"], point["amplitude"]
@@ -270,7 +299,7 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
 
     def run(t_end: float):
         sc = Scenario(name=f"{point['kind']}-{f:g}Hz", t_end=t_end, speed_ref=ref, load=load)
-        ctrl = make_controller(point["controller"], motor, inverter, **point["options"])
+        ctrl = make_controller(point["controller"], design, inverter, **point["options"])
         res = simulate(ctrl, sc, motor, inverter, sim, start=snap)
         results.append(res)
         return res.t - t0, res.w_m, res.flags
@@ -295,7 +324,9 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
               inverter: InverterParams | None = None, options: dict | None = None, *,
               executor: str = "process", workers: int | None = None,
               cache_dir: str | Path | None = None, progress: bool = True,
-              trace_frequencies: tuple[float, ...] = ()) -> SweepResult:
+              trace_frequencies: tuple[float, ...] = (),
+              plant_motor: MotorParams | None = None,
+              scenario: Scenario | None = None) -> SweepResult:
     """Measure the sweep for every controller (see the module docstring).
 
     Parameters
@@ -312,12 +343,25 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         Where finished points are cached (None: no cache).
     trace_frequencies : tuple of float
         Frequencies (Hz) at which the full time traces are kept as well.
+    plant_motor : MotorParams, optional
+        The motor simulated and used as the plant of the linear prediction; ``motor`` is
+        then only the nominal model the controllers are designed from (default: the same).
+    scenario : Scenario, optional
+        The operating point as a scenario: run from rest, its final reference and load
+        held (:func:`pmsmlab.engine.scenario_file.sweep_operating_point`); replaces
+        ``settings.w_m`` and ``settings.T_L``.
     """
     from pmsmlab.analysis.linear import linear_closed_loop
+    from pmsmlab.control.reference import point_reference
+    from pmsmlab.engine.scenario_file import sweep_operating_point
 
     motor = motor or MotorParams()
+    plant = plant_motor or motor
     inverter = inverter or InverterParams()
     options = {k: v for k, v in (options or {}).items() if v is not None}
+    if scenario is not None:
+        w_op, T_op = sweep_operating_point(scenario)
+        settings = dataclasses.replace(settings, w_m=w_op, T_L=T_op)
     settings.check_nyquist(inverter.T_s)
     for f in trace_frequencies:
         dataclasses.replace(settings, frequencies=(f,)).check_nyquist(inverter.T_s)
@@ -329,7 +373,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     operating: dict[str, dict] = {}
     for name in controllers:
         ctrl = make_controller(name, motor, inverter, **options)
-        cl = linear_closed_loop(ctrl, motor, inverter, settings.w_m, settings.T_L)
+        cl = linear_closed_loop(ctrl, plant, inverter, settings.w_m, settings.T_L)
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:
@@ -338,17 +382,21 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                                  f"rad/s (pole |z| = {z_max:.4f})")
         tau = -T_s / math.log(z_max) if z_max > 0 else T_s
         op_time = settings.op_time or min(10.0, max(1.0, 8.0 * tau))
-        snap, summary = reach_operating_point(name, motor, inverter, sim, settings, op_time,
-                                              options)
+        ref, source = point_reference(name, executor)
+        snap, summary = reach_operating_point(ref, motor, inverter, sim, settings, op_time,
+                                              options, plant, scenario)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
         operating[name] = summary
         snap_d = {"k": snap.k, "x": snap.x.tolist(),
                   "controller_state": np.asarray(snap.controller_state).tolist()}
-        base = {"kind": settings.kind, "controller": name, "options": options,
-                "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
+        base = {"kind": settings.kind, "controller": ref, "options": options,
+                "motor": dataclasses.asdict(plant), "design_motor": dataclasses.asdict(motor),
+                "inverter": dataclasses.asdict(inverter),
                 "modulation": settings.modulation, "amplitude": settings.amplitude,
                 "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
                 "version": __version__}
+        if source is not None:
+            base["controller_source_sha256"] = source
         wanted = [(f, False) for f in settings.frequencies] + \
                  [(f, True) for f in trace_frequencies]
         for f, trace in wanted:
@@ -379,7 +427,9 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                             trace=r.get("trace"), trace_only=trace)
         result_points.append(sp)
     meta = {"pmsmlab_version": __version__, "settings": dataclasses.asdict(settings),
-            "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
+            "motor": dataclasses.asdict(plant), "design_motor": dataclasses.asdict(motor),
+            "inverter": dataclasses.asdict(inverter),
+            "scenario": None if scenario is None else scenario.describe(),
             "controller_options": options, "controllers": controllers,
             "executor": executor, "operating_points": operating,
             "cached_points": sum(1 for o in outcomes if o.cached),

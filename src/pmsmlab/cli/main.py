@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 
 from pmsmlab import __version__
+from pmsmlab.cli import experiment
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
 
 
@@ -23,6 +24,7 @@ class _Parser(argparse.ArgumentParser):
 
 def _add_plant_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
+    experiment.add_plant_motor_option(p)
     p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
     p.add_argument("--modulation", choices=("switched", "average"), default="switched",
                    help="inverter model [switched]")
@@ -38,9 +40,12 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("simulate", help="run a scenario with one controller")
-    p.add_argument("--scenario", default="tracking", help="tracking | startup [tracking]")
+    p.add_argument("--scenario", default="tracking", help=experiment.scenario_help())
     p.add_argument("--controller", default="open-loop",
-                   help=f"{' | '.join(registry.names())} [open-loop]")
+                   help=f"{' | '.join(registry.names())} | FILE.py:FACTORY | "
+                   "package.module:FACTORY [open-loop]")
+    p.add_argument("--from-result", metavar="JSON", help="repeat the run recorded in a "
+                   "simulation.json (scenario, controller, motors, inverter), to the bit")
     p.add_argument("--out", default="out/simulate", help="output folder [out/simulate]")
     p.add_argument("--t-end", type=float, help="duration, s [scenario's]")
     p.add_argument("--v-d", type=float, help="open loop: constant v_d, V [0]")
@@ -54,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="run several controllers on one scenario, overlay "
                        "them and tabulate figures of merit")
-    p.add_argument("--scenario", default="tracking", help="tracking | startup [tracking]")
+    p.add_argument("--scenario", default="tracking", help=experiment.scenario_help())
     p.add_argument("--controllers", default="pi-1,pi-2,mpc-1",
                    help="comma list [pi-1,pi-2,mpc-1]")
     p.add_argument("--out", default="out/compare", help="output folder [out/compare]")
@@ -84,6 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
         _add_controller_options(p)
         p.set_defaults(func=cmd_sweep, kind=kind)
 
+    p = sub.add_parser("scenarios", help="list the scenarios shipped with pmsmlab")
+    p.set_defaults(func=experiment.cmd_scenarios)
+
     p = sub.add_parser("reproduce", help="every experiment of the paper, its figures, the "
                        "claims table and DIR/report.html")
     p.add_argument("--out", default="out/reproduce", help="output folder [out/reproduce]")
@@ -100,6 +108,8 @@ def _add_sweep_options(p: argparse.ArgumentParser, kind: str, default_ctrl: str)
     d = DEFAULTS[kind]
     unit = "N m" if kind == "stiffness" else "rad/s"
     p.add_argument("--controllers", default=default_ctrl, help=f"comma list [{default_ctrl}]")
+    p.add_argument("--scenario", help="operating point as a scenario (name or FILE.toml): "
+                   "run from rest, its final reference and load held [--speed, --load]")
     p.add_argument("--out", default=f"out/{kind}", help=f"output folder [out/{kind}]")
     p.add_argument("--fmin", type=float, default=2.0, help="lowest frequency, Hz [2]")
     p.add_argument("--fmax", type=float, default=200.0, help="highest frequency, Hz [200]")
@@ -188,13 +198,17 @@ def plant_from_args(args: argparse.Namespace):
 def cmd_simulate(args: argparse.Namespace) -> int:
     from pmsmlab.api import run_simulation
 
-    motor, inverter, sim = plant_from_args(args)
-    options = {"v_d": args.v_d, "v_q": args.v_q, "replay": args.replay,
-               **controller_options(args)}
+    if args.from_result:
+        defaults = build_parser().parse_args(["simulate"])
+        run = experiment.replay_arguments(args, defaults)
+    else:
+        motor, inverter, sim = plant_from_args(args)
+        run = {"scenario": experiment.scenario(args), "controller": args.controller,
+               "motor": motor, "plant_motor": experiment.plant_motor(args),
+               "inverter": inverter, "sim": sim, "v_d": args.v_d, "v_q": args.v_q,
+               "replay": args.replay, **controller_options(args)}
     try:
-        paths = run_simulation(args.scenario, args.controller, args.out, motor=motor,
-                               inverter=inverter, sim=sim, t_end=args.t_end,
-                               plot=not args.no_plot, **options)
+        paths = run_simulation(out_dir=args.out, plot=not args.no_plot, **run)
     except SimulationDiverged as exc:
         print(f"pmsmlab: {exc} (results up to then written to {args.out})", file=sys.stderr)
         return 3
@@ -205,13 +219,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from pmsmlab.control.registry import parse_names
-    from pmsmlab.engine.scenario import get_scenario
     from pmsmlab.report.compare import compare
 
     motor, inverter, sim = plant_from_args(args)
-    res = compare(parse_names(args.controllers), get_scenario(args.scenario, args.t_end),
+    res = compare(parse_names(args.controllers), experiment.scenario(args),
                   args.out, motor=motor, inverter=inverter, sim=sim,
-                  **controller_options(args))
+                  plant_motor=experiment.plant_motor(args), **controller_options(args))
     print(res.table())
     print(f"written to {args.out}")
     return 0 if res.ok else 3
@@ -236,7 +249,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                        executor=executor, workers=args.workers,
                        cache_dir=None if args.no_cache else out / ".cache",
                        progress=not args.quiet,
-                       trace_frequencies=_float_list(args.save_traces, "save-traces"))
+                       trace_frequencies=_float_list(args.save_traces, "save-traces"),
+                       plant_motor=experiment.plant_motor(args),
+                       scenario=experiment.sweep_scenario(args))
     write_sweep(result, out)
     table = rows(result)
     print(f"{args.kind}: {len(table)} points ({result.meta['cached_points']} from cache, "

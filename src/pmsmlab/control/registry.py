@@ -77,12 +77,15 @@ def names(closed_loop_only: bool = False) -> list[str]:
 
 def parse_names(text: str) -> list[str]:
     """``"pi-1,mpc-1"`` → ``["pi-1", "mpc-1"]``, checking every name."""
-    out = [t.strip().lower() for t in text.split(",") if t.strip()]
+    from pmsmlab.control.reference import is_reference
+
+    out = [t.strip() if is_reference(t.strip()) else t.strip().lower()
+           for t in text.split(",") if t.strip()]
     if not out:
         raise PmsmlabError("controllers: give at least one name (valid: "
                            f"{', '.join(names(True))})")
     for n in out:
-        if n not in FACTORIES:
+        if n not in FACTORIES and not is_reference(n):
             raise PmsmlabError(f"controller: unknown {n!r} (valid: {', '.join(FACTORIES)})")
     return out
 
@@ -92,8 +95,16 @@ def make_controller(name: str, motor: MotorParams | None = None,
     """Build the controller ``name`` for ``motor`` at the inverter's control period.
 
     Options not used by the controller are ignored; ``None`` values mean "default".
+    ``name`` may also be a user controller, ``file.py:factory`` or ``package.module:factory``
+    (:mod:`pmsmlab.control.reference`), which receives only the options given.
     """
+    from pmsmlab.control import reference
+
     key = name.lower()
+    if key not in FACTORIES and reference.is_reference(name):
+        options = {k: v for k, v in options.items() if v is not None}
+        return reference.build(name, motor or MotorParams(), inverter or InverterParams(),
+                               **options)
     if key not in FACTORIES:
         raise PmsmlabError(f"controller: unknown {name!r} (valid: {', '.join(FACTORIES)})")
     options = {k: v for k, v in options.items() if v is not None}

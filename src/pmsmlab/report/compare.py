@@ -33,14 +33,17 @@ from typing import Any
 
 from pmsmlab.analysis import metrics as _metrics
 from pmsmlab.analysis.metrics import TrackingMetrics, flag_names, tracking_metrics
+from pmsmlab.control.reference import file_stem, is_reference
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
-from pmsmlab.engine.scenario import Scenario, get_scenario
+from pmsmlab.engine.scenario import Scenario
+from pmsmlab.engine.scenario_file import resolve_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.report.figures import plot_tracking
 from pmsmlab.report.files import atomic_write_text
+from pmsmlab.runs import run_record
 
 #: Meaning of every ``metrics.csv`` column (``{i}``: load event number from 1).
 COLUMN_DEFINITIONS: dict[str, str] = {
@@ -107,7 +110,8 @@ class CompareResult:
 def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str | Path,
             motor: MotorParams | None = None, inverter: InverterParams | None = None,
             sim: SimulationParams | None = None, formats: Sequence[str] = ("png", "svg"),
-            title: str | None = None, **options: Any) -> CompareResult:
+            title: str | None = None, plant_motor: MotorParams | None = None,
+            **options: Any) -> CompareResult:
     """Simulate every controller on ``scenario``, write the runs, the overlay figure and the
     metrics table.
 
@@ -126,6 +130,8 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
         Figure formats of ``compare.<fmt>``.
     title : str, optional
         Figure title; default names the scenario.
+    plant_motor : MotorParams, optional
+        The motor simulated; default ``motor``, from which the controllers are designed.
     **options
         Controller options, passed to every :func:`~pmsmlab.control.registry.make_controller`
         (each controller ignores those it does not use).
@@ -140,13 +146,13 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     PmsmlabError
         No controller, a name given twice, or an unknown name or scenario.
     """
-    names = tuple(str(n).lower() for n in controllers)
+    names = tuple(str(n) if is_reference(str(n)) else str(n).lower() for n in controllers)
     if not names:
         raise PmsmlabError("controllers: give at least one name")
     dupes = sorted({n for n in names if names.count(n) > 1})
     if dupes:
         raise PmsmlabError(f"controllers: {', '.join(dupes)} given more than once")
-    sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
+    sc = resolve_scenario(scenario)
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     ctrls = {n: make_controller(n, motor, inverter, **options) for n in names}  # fail early
@@ -155,13 +161,14 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     paths: list[Path] = []
     for n in names:
         try:
-            r = simulate(ctrls[n], sc, motor, inverter, sim)
+            r = simulate(ctrls[n], sc, plant_motor or motor, inverter, sim)
         except SimulationDiverged as exc:
             if not isinstance(exc.result, SimulationResult):
                 raise
             r = exc.result
+        r.settings["run"] = run_record(n, options, motor)
         results[n] = r
-        paths += r.write(out, stem=n)
+        paths += r.write(out, stem=file_stem(n))
     mets = {n: tracking_metrics(results[n], sc.events) for n in names}
     shown = ", ".join(m.controller for m in mets.values())
     paths += plot_tracking([results[n] for n in names], out / "compare", formats=formats,

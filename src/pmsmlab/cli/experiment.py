@@ -1,0 +1,118 @@
+"""The command line's experiment options: scenario references, the plant motor, a run
+repeated from its result, and the ``scenarios`` listing.
+
+Controller references (``my_ctrl.py:make``) need nothing here: every place that takes a
+controller name resolves them (:mod:`pmsmlab.control.reference`).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from pmsmlab.errors import PmsmlabError
+
+#: ``simulate`` options that --from-result takes from the file instead.
+RUN_OPTIONS = ("scenario", "controller", "t_end", "v_d", "v_q", "replay", "i_trip", "motor",
+               "plant_motor", "inverter", "modulation", "v_dc", "delay", "w_ci", "w_cw",
+               "w_z_factor", "i_q_max", "discretization", "feedforward", "N", "M", "lam_id",
+               "lam_w", "gam_v", "v_max")
+
+
+def add_plant_motor_option(p: argparse.ArgumentParser) -> None:
+    """``--plant-motor FILE.toml``: the motor simulated (the controllers use ``--motor``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    p.add_argument("--plant-motor", metavar="FILE",
+                   help="motor parameters of the simulated plant (TOML); the controllers are "
+                   "designed from --motor [the same as --motor]")
+
+
+def scenario_help() -> str:
+    """The ``--scenario`` help text, naming the shipped scenarios."""
+    from pmsmlab.engine.scenario_file import builtin_scenarios
+
+    return f"{' | '.join(builtin_scenarios())} | FILE.toml [tracking]"
+
+
+def plant_motor(args: argparse.Namespace):
+    """The plant's :class:`~pmsmlab.params.MotorParams` from ``--plant-motor``, or None.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options.
+    """
+    from pmsmlab.params import MotorParams, load_toml
+
+    path = getattr(args, "plant_motor", None)
+    return load_toml(path, MotorParams, "motor") if path else None
+
+
+def scenario(args: argparse.Namespace):
+    """The scenario ``--scenario`` names (``--t-end`` applied).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options.
+    """
+    from pmsmlab.engine.scenario_file import resolve_scenario
+
+    return resolve_scenario(args.scenario, getattr(args, "t_end", None))
+
+
+def sweep_scenario(args: argparse.Namespace):
+    """The sweep's operating point as a scenario, or None (``--speed``/``--load`` then).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options.
+    """
+    if args.scenario is None:
+        return None
+    if args.speed is not None or args.load is not None:
+        raise PmsmlabError("scenario: give either --scenario or --speed/--load (the "
+                           "scenario sets the operating point)")
+    return scenario(args)
+
+
+def replay_arguments(args: argparse.Namespace, defaults: argparse.Namespace) -> dict:
+    """The run recorded in ``--from-result``, refusing options that would change it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed ``simulate`` options.
+    defaults : argparse.Namespace
+        ``simulate``'s options when none is given.
+    """
+    from pmsmlab.runs import replay_arguments as read
+
+    given = [n for n in RUN_OPTIONS if getattr(args, n, None) != getattr(defaults, n, None)]
+    if given:
+        raise PmsmlabError(f"from-result: the run is taken from the file; "
+                           f"--{given[0].replace('_', '-')} cannot be given with it")
+    return read(args.from_result)
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    """Print the shipped scenarios: name, duration, file.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (none used).
+    """
+    from pmsmlab.engine.scenario_file import builtin_scenarios, load_scenario_file
+
+    for name, path in builtin_scenarios().items():
+        sc = load_scenario_file(path)
+        events = (f"load events at {', '.join(f'{t:g}' for t in sc.events)} s" if sc.events
+                  else "no load events")
+        print(f"{name:<12} t_end {sc.t_end:g} s, {events}   {path}")
+    return 0
