@@ -206,7 +206,7 @@ def test_from_result_repeats_the_run_to_the_bit(tmp_path, capsys):
 
 def test_t_end_override_keeps_the_parts():
     sc = resolve_scenario("tracking", t_end=0.5)
-    assert sc.t_end == 0.5 and sc.data["scenario"]["t_end"] == 0.5
+    assert sc.t_end == 0.5 and sc.data["scenario"]["t_end"] == 3.0  # data: the file's
     assert sc.events == (1.0, 2.0)
 
 

@@ -93,6 +93,7 @@ def replay_arguments(path: str | Path) -> dict[str, Any]:
                            "(SHA-256 differs); it would not repeat")
     try:
         scenario = parse(data["scenario"]["data"], source=f"{path}")
+        scenario = scenario.with_t_end(data["scenario"]["t_end"])
         return {"scenario": scenario, "controller": ref,
                 "motor": from_mapping(MotorParams, run["design_motor"], "design_motor"),
                 "plant_motor": from_mapping(MotorParams, data["motor"], "motor"),

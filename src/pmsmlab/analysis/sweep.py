@@ -373,7 +373,12 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     operating: dict[str, dict] = {}
     for name in controllers:
         ctrl = make_controller(name, motor, inverter, **options)
-        cl = linear_closed_loop(ctrl, plant, inverter, settings.w_m, settings.T_L)
+        try:
+            cl = linear_closed_loop(ctrl, plant, inverter, settings.w_m, settings.T_L)
+        except NotImplementedError:
+            raise ParameterError(f"controller {name}", "has no linear model (linearize()); "
+                                 "a sweep needs one for its settling times and its "
+                                 "prediction") from None
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:

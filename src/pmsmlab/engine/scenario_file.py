@@ -175,7 +175,8 @@ class FileScenario(Scenario):
     ----------
     data : dict
         The scenario in the file's form with the table inline (what :func:`parse` reads
-        back); written into every result's JSON as ``scenario.data``.
+        back); written into every result's JSON as ``scenario.data``. Its ``t_end`` is the
+        file's; the run's own (``--t-end``) is the scenario's :attr:`t_end`.
     source : str
         Where it was read from (a path, or ``"built-in NAME"``).
     """
@@ -190,7 +191,7 @@ class FileScenario(Scenario):
         return d
 
     def with_t_end(self, t_end: float) -> FileScenario:
-        """The same scenario over another duration ``t_end`` (s), parts unchanged.
+        """The same scenario over another duration ``t_end`` (s), parts and data unchanged.
 
         Parameters
         ----------
@@ -198,10 +199,9 @@ class FileScenario(Scenario):
             New duration (s), > 0.
         """
         t_end = positive("t_end", t_end)
-        data = copy.deepcopy(self.data)
-        data["scenario"]["t_end"] = t_end
         return FileScenario(name=self.name, t_end=t_end, speed_ref=self.speed_ref,
-                            load=self.load, events=self.events, data=data, source=self.source)
+                            load=self.load, events=self.events, data=self.data,
+                            source=self.source)
 
 
 def _check_keys(table: Any, valid: tuple[str, ...], where: str) -> dict:
