@@ -93,7 +93,9 @@ def operating_point(motor: MotorParams, inverter: InverterParams, w_m: float, T_
         return (fmap(x, u, T_L) - x) * np.array([1.0, 1.0, 100.0])
 
     sol, info, ier, msg = fsolve(residual, [i_q0, *v0], full_output=True, xtol=1e-13)
-    if ier != 1:
+    # "not making good progress" at xtol 1e-13 can mean the residual is already at round-off
+    # (e.g. J x2, R x1.3: 4e-15): accept that, refuse anything larger.
+    if ier != 1 and not np.max(np.abs(info["fvec"])) < 1e-11:
         raise RuntimeError(f"operating point not found: {msg}")
     return OperatingPoint(i_d=i_d, i_q=float(sol[0]), w_m=w_m, v_d=float(sol[1]),
                           v_q=float(sol[2]), T_L=T_L)
