@@ -9,7 +9,7 @@ import pytest
 from pmsmlab.analysis.sweep import SweepSettings, run_sweep
 from pmsmlab.cli.main import main
 from pmsmlab.control import reference
-from pmsmlab.control.registry import make_controller
+from pmsmlab.control.registry import make_controller, names
 from pmsmlab.errors import PmsmlabError
 
 SOURCE = '''
@@ -106,7 +106,16 @@ def test_module_reference_and_register(ctrl_file, monkeypatch):
     ctrl = make_controller("my_ctrl:make", w_z_factor=300.0)
     assert ctrl.name == "MY-PI"
     mod = pytest.importorskip("my_ctrl")
-    reference.register("my-pi", mod.make, replace=True)
+    try:
+        _check_register(mod)
+    finally:
+        reference.unregister("my-pi")
+        reference.unregister("my-local")
+    assert "my-pi" not in names()
+
+
+def _check_register(mod):
+    reference.register("my-pi", mod.make)
     assert make_controller("my-pi").name == "MY-PI"
     assert reference.point_reference("my-pi", "process")[0] == "my_ctrl:make"
     with pytest.raises(PmsmlabError, match="a built-in controller has that name"):
@@ -114,7 +123,7 @@ def test_module_reference_and_register(ctrl_file, monkeypatch):
 
     def local(motor, inverter, **options):
         return mod.make(motor, inverter, **options)
-    reference.register("my-local", local, replace=True)
+    reference.register("my-local", local)
     with pytest.raises(PmsmlabError, match="worker processes cannot import"):
         reference.point_reference("my-local", "process")
     assert reference.point_reference("my-local", "serial")[0] == "my-local"

@@ -225,6 +225,20 @@ def register(name: str, factory: Factory, *, replace: bool = False) -> None:
     _REGISTERED[name] = factory
 
 
+def unregister(name: str) -> None:
+    """Remove a name given by :func:`register` (built-in names stay).
+
+    Parameters
+    ----------
+    name : str
+        A registered name; unknown names are ignored.
+    """
+    from pmsmlab.control import registry
+
+    if _REGISTERED.pop(name, None) is not None:
+        registry.FACTORIES.pop(name, None)
+
+
 def point_reference(name: str, executor: str = "serial") -> tuple[str, str | None]:
     """How a sweep point names its controller, and the source hash that keys its cache.
 
