@@ -30,8 +30,8 @@ Each part is a function of time and the profile is their sum:
 
 The load's steps, sine and speed terms run inside the compiled plant
 (:class:`pmsmlab.plant.load.LoadTorque`); its ramps and table are a Python callable added to
-them, which the engine runs through the interpreted kernel (about 0.4 s per simulated second
-instead of 4 ms, measured on the tracking run).
+them, which the engine runs through the interpreted kernel (about 80 times slower:
+``benchmarks/bench_scenario_load.py``).
 
 The load events (step times and ramp starts of the load after t = 0) are the scenario's
 ``events``, where the figures of merit are cut.
@@ -84,7 +84,13 @@ class Profile:
     table: tuple[tuple[float, ...], tuple[float, ...]] | None = None
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
-        """Evaluate the sum of the parts at time(s) ``t`` (s)."""
+        """Evaluate the sum of the parts.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s) (s).
+        """
         t = np.asarray(t, dtype=float)
         y = np.zeros(t.shape)
         for t_i, v in self.steps:
@@ -96,7 +102,13 @@ class Profile:
         return y
 
     def ramps_and_table(self, t: np.ndarray | float) -> np.ndarray:
-        """The ramps and the table alone at time(s) ``t`` (s)."""
+        """The ramps and the table alone.
+
+        Parameters
+        ----------
+        t : float or numpy.ndarray
+            Time(s) (s).
+        """
         t = np.asarray(t, dtype=float)
         y = np.zeros(t.shape)
         for t0, t1, a, b in self.ramps:
@@ -148,7 +160,15 @@ class RampsAndTable:
     profile: Profile
 
     def __call__(self, t: float, w_m: float) -> float:
-        """Ramps plus table (N m) at time ``t`` (s); ``w_m`` is not used."""
+        """Ramps plus table (N m).
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+        w_m : float
+            Speed (rad/s); not used.
+        """
         y = 0.0
         for t0, t1, a, b in self.profile.ramps:
             if t >= t0:
@@ -367,10 +387,9 @@ def parse(data: dict, base: Path | None = None, source: str = "") -> FileScenari
         missing, unreadable or not strictly increasing in time.
     """
     _check_keys(data, tuple(SECTIONS), "scenario file")
-    head = _check_keys(data.get("scenario"), SECTIONS["scenario"], "scenario") \
-        if "scenario" in data else None
-    if head is None:
+    if "scenario" not in data:
         raise ParameterError("scenario", "missing the [scenario] table (name, t_end)")
+    head = _check_keys(data["scenario"], SECTIONS["scenario"], "scenario")
     name = head.get("name")
     if not isinstance(name, str) or not name.strip():
         raise ParameterError("scenario.name", f"must be a non-empty string, got {name!r}")
