@@ -73,18 +73,25 @@ def test_compare_with_a_file_controller(ctrl_file, tmp_path, capsys):
     assert "MY-PI" in (out / "metrics.csv").read_text()
 
 
-def test_sweep_workers_and_dask_give_the_serial_numbers(ctrl_file):
+def test_sweep_workers_and_dask_give_the_serial_numbers(ctrl_file, tmp_path):
+    """On the command line (`stiffness --workers 2`, `--dask local`): the same CSV; through
+    the API the same doubles."""
+    ref = f"{ctrl_file}:make"
+    csvs = {}
+    for name, extra in (("serial", ["--serial"]), ("process", ["--workers", "2"]),
+                        ("dask", ["--dask", "local", "--workers", "2"])):
+        out = tmp_path / name
+        assert main(SWEEP + ["--controllers", ref, "--no-cache", "--out", str(out)]
+                    + extra) == 0
+        csvs[name] = (out / "stiffness.csv").read_bytes()
+    assert csvs["serial"].count(b"\nMY-PI,") == 2
+    assert csvs["serial"] == csvs["process"] == csvs["dask"]
     settings = SweepSettings(kind="stiffness", frequencies=(4.0, 30.0), window_periods=2,
                              settle_max=0.3, modulation="average")
-    ref = f"{ctrl_file}:make"
-    runs = {}
-    for executor in ("serial", "process", "local"):
-        res = run_sweep(settings, [ref], executor=executor, workers=2, progress=False)
-        assert res.meta["failed_points"] == 0
-        runs[executor] = [(p.controller, p.frequency_hz, p.measured, p.thd)
-                          for p in res.points]
-    assert len(runs["serial"]) == 2 and runs["serial"][0][0] == "MY-PI"
-    assert runs["serial"] == runs["process"] == runs["local"]
+    runs = [[(p.measured, p.thd) for p in
+             run_sweep(settings, [ref], executor=ex, workers=2, progress=False).points]
+            for ex in ("serial", "process")]
+    assert runs[0] == runs[1]
 
 
 def test_editing_the_file_invalidates_its_cached_points(ctrl_file, tmp_path, capsys):
