@@ -88,10 +88,12 @@ def test_sweep_workers_and_dask_give_the_serial_numbers(ctrl_file, tmp_path):
     assert csvs["serial"] == csvs["process"] == csvs["dask"]
     settings = SweepSettings(kind="stiffness", frequencies=(4.0, 30.0), window_periods=2,
                              settle_max=0.3, modulation="average")
-    runs = [[(p.measured, p.thd) for p in
-             run_sweep(settings, [ref], executor=ex, workers=2, progress=False).points]
-            for ex in ("serial", "process")]
-    assert runs[0] == runs[1]
+    results = [run_sweep(settings, [ref], executor=ex, workers=2, progress=False)
+               for ex in ("serial", "process")]
+    a, b = ([(p.measured, p.thd) for p in r.points] for r in results)
+    assert a == b
+    op = results[0].operating[ref]
+    assert op["reference"] == f"{ctrl_file.resolve()}:make" and len(op["source_sha256"]) == 64
 
 
 def test_editing_the_file_invalidates_its_cached_points(ctrl_file, tmp_path, capsys):

@@ -39,8 +39,10 @@ def run_record(controller: str, options: dict[str, Any], design_motor: Any) -> d
     from pmsmlab.control.reference import canonical, is_reference, source_hash
 
     ref = canonical(controller) if is_reference(controller) else controller
-    return {"controller": ref,
-            "controller_options": {k: v for k, v in options.items() if v is not None},
+    given = {k: v for k, v in options.items() if v is not None}
+    if isinstance(given.get("replay"), str | Path):  # repeatable from another folder
+        given["replay"] = str(Path(given["replay"]).resolve())
+    return {"controller": ref, "controller_options": given,
             "controller_source_sha256": source_hash(ref) if is_reference(ref) else None,
             "design_motor": dataclasses.asdict(design_motor)}
 

@@ -390,7 +390,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         ref, source = point_reference(name, executor)
         snap, summary = reach_operating_point(ref, motor, inverter, sim, settings, op_time,
                                               options, plant, scenario)
-        summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
+        summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name, reference=ref,
+                       source_sha256=source)
         operating[name] = summary
         snap_d = {"k": snap.k, "x": snap.x.tolist(),
                   "controller_state": np.asarray(snap.controller_state).tolist()}
