@@ -95,6 +95,14 @@ def test_tracking_file_gives_todays_run_to_the_bit():
             assert np.array_equal(getattr(a, f), getattr(b, f)), (name, f)
 
 
+def test_cli_tracking_writes_the_csv_of_the_python_scenario(tmp_path):
+    assert main(["simulate", "--scenario", "tracking", "--controller", "mpc-1", "--out",
+                 str(tmp_path / "cli"), "--no-plot"]) == 0
+    simulate(make_controller("mpc-1"), tracking()).write(tmp_path / "py")
+    for name in ("simulation.csv", "simulation_phase_currents.csv"):
+        assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "py" / name).read_bytes()
+
+
 def test_builtin_files_agree_with_the_python_scenarios():
     shipped = builtin_scenarios()
     assert {"tracking", "startup", "large-step"} <= set(shipped)
