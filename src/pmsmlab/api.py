@@ -12,7 +12,8 @@ from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario, tracking
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.errors import SimulationDiverged
+from pmsmlab.errors import PmsmlabError, SimulationDiverged
+from pmsmlab.outdir import claim
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 
 __all__ = ["make_controller", "run_simulation", "simulate", "tracking", "get_scenario",
@@ -22,29 +23,74 @@ __all__ = ["make_controller", "run_simulation", "simulate", "tracking", "get_sce
 def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Path,
                    motor: MotorParams | None = None, inverter: InverterParams | None = None,
                    sim: SimulationParams | None = None, t_end: float | None = None,
-                   plot: bool = True, **options) -> list[Path]:
+                   plot: bool = True, force: bool = False, **options) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
     version), ``simulation_phase_currents.csv`` (switched mode) and ``simulation.png`` into
     ``out_dir``. On divergence the partial run is written, then the error re-raised.
 
-    Returns the paths written.
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A built-in scenario name or a scenario.
+    controller : str
+        A registry name (``"pi-1"``, ...).
+    out_dir : str or Path
+        The output folder, claimed with :func:`pmsmlab.outdir.claim` (a folder holding
+        another run's results is refused unless ``force``).
+    motor, inverter, sim : optional
+        Parameters; the paper's defaults when omitted.
+    t_end : float, optional
+        Duration (s) of a named scenario.
+    plot : bool
+        Also draw ``simulation.png``.
+    force : bool
+        Replace another run's results in ``out_dir``.
+    **options
+        Controller options (:func:`pmsmlab.control.registry.make_controller`).
+
+    Returns
+    -------
+    list of Path
+        The files written.
     """
-    motor = motor or MotorParams()
-    inverter = inverter or InverterParams()
     sc = get_scenario(scenario, t_end) if isinstance(scenario, str) else scenario
     ctrl = make_controller(controller, motor, inverter, **options)
-    try:
-        result = simulate(ctrl, sc, motor, inverter, sim)
-    except SimulationDiverged as exc:
-        if isinstance(exc.result, SimulationResult):
-            exc.result.write(out_dir)
-            if plot:
-                _plot(exc.result, out_dir, sc)
-        raise
-    paths = result.write(out_dir)
-    if plot:
-        paths += _plot(result, out_dir, sc)
+    settings = {"scenario": sc.describe(), "controller": ctrl.describe(), "plot": plot,
+                "motor": motor, "inverter": inverter, "sim": sim}
+    with claim(out_dir, "simulate", settings, force=force) as od:
+        _check_budget(out_dir, ctrl, sc, inverter or InverterParams(),
+                      sim or SimulationParams())
+        try:
+            result = simulate(ctrl, sc, motor, inverter, sim)
+        except SimulationDiverged as exc:
+            od.status = "diverged"
+            if isinstance(exc.result, SimulationResult):
+                exc.result.write(out_dir)
+                if plot:
+                    _plot(exc.result, out_dir, sc)
+            raise
+        paths = result.write(out_dir)
+        if plot:
+            paths += _plot(result, out_dir, sc)
     return paths
+
+
+def _check_budget(out_dir: str | Path, ctrl, sc: Scenario, inverter: InverterParams,
+                  sim: SimulationParams) -> None:
+    """Refuse a run whose arrays exceed the memory limit or whose files exceed the disk."""
+    import shutil
+
+    from pmsmlab.engine.budget import gib
+    from pmsmlab.engine.result import file_bytes
+    from pmsmlab.engine.simulate import check_run_memory
+
+    n = check_run_memory(ctrl, sc, inverter, sim)
+    need = file_bytes(n, 7 if sim.modulation == "switched" else 1)
+    free = shutil.disk_usage(out_dir).free
+    if need > free:
+        raise PmsmlabError(f"--out {out_dir}: the files of a {sc.t_end:g} s run need about "
+                           f"{gib(need)}, the disk has {gib(free)} free; shorten --t-end or "
+                           "use --modulation average")
 
 
 def _plot(result: SimulationResult, out_dir: str | Path, sc: Scenario) -> list[Path]:

@@ -37,3 +37,8 @@ class SimulationDiverged(PmsmlabError):  # noqa: N818 - reads as a state, like S
     def __init__(self, message: str, result: object | None = None) -> None:
         super().__init__(message)
         self.result = result
+
+
+class PmsmlabWarning(UserWarning):
+    """Something the user should know about a run that still goes ahead (one line on stderr
+    from the command line, ``pmsmlab: warning: ...``)."""

@@ -66,7 +66,13 @@ from tqdm import tqdm
 from pmsmlab.analysis.cache import PointCache, to_jsonable
 from pmsmlab.errors import ParameterError, PmsmlabError
 
-__all__ = ["START_METHOD", "PointOutcome", "format_error", "run_points"]
+__all__ = ["DASK_TIMEOUT", "START_METHOD", "PointOutcome", "check_dask_scheduler",
+           "dask_timeout", "format_error", "run_points"]
+
+#: Default bound (s) on connecting to a Dask scheduler and on its handshake; see
+#: :func:`dask_timeout` and ``--dask-timeout``.
+DASK_TIMEOUT = 15.0
+_dask_timeout = [DASK_TIMEOUT]
 
 #: multiprocessing start method of the ``"process"`` executor (see the module docstring).
 START_METHOD = "forkserver"
@@ -210,6 +216,7 @@ def run_points(
     progress: bool = True,
     desc: str = "sweep",
     preload: Sequence[str] = (),
+    dask_timeout: float | None = None,
 ) -> list[PointOutcome]:
     """Run ``fn`` on every point and return the outcomes in the order of ``points``.
 
@@ -240,6 +247,9 @@ def run_points(
     preload : sequence of str, optional
         Extra modules the forkserver imports before it forks the workers (``"process"``
         only), e.g. one that warms compiled kernels so that every worker inherits them.
+    dask_timeout : float, optional
+        Bound (s) on connecting to a Dask scheduler, its handshake and a reconnection after
+        it is lost (default :data:`DASK_TIMEOUT`, or the value set by :func:`dask_timeout`).
 
     Returns
     -------
@@ -252,7 +262,8 @@ def run_points(
         If ``executor`` or ``workers`` is invalid, a point is not a JSON-able dict, or (for
         ``"process"``) ``fn`` cannot be pickled.
     PmsmlabError
-        If the Dask scheduler cannot be reached.
+        If the Dask scheduler cannot be reached or does not answer as one within
+        ``dask_timeout``.
     KeyboardInterrupt
         On Ctrl-C; points finished until then are in the cache.
     """
@@ -295,7 +306,9 @@ def run_points(
                 _run_process_pool(fn, sent, todo, min(n_workers, len(todo)), finish,
                                   preload)
             else:
-                _run_dask(fn, sent, todo, executor, min(n_workers, len(todo)), finish)
+                timeout = _check_timeout(dask_timeout)
+                _run_dask(fn, sent, todo, executor, min(n_workers, len(todo)), finish,
+                          timeout)
     finally:
         bar.close()
     return [outcome for outcome in outcomes if outcome is not None]
@@ -374,9 +387,104 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
             process.join(timeout=5)
 
 
+def _check_timeout(timeout: float | None) -> float:
+    if timeout is None:
+        return _dask_timeout[0]
+    if isinstance(timeout, bool) or not isinstance(timeout, int | float) or not (
+            0 < timeout < float("inf")):
+        raise ParameterError("dask_timeout", f"must be a number of seconds > 0, got {timeout!r}")
+    return float(timeout)
+
+
 @contextlib.contextmanager
-def _dask_client(executor: str, n_workers: int) -> Iterator[Any]:
+def dask_timeout(seconds: float) -> Iterator[float]:
+    """Set the default Dask connect/handshake bound of :func:`run_points` within a block.
+
+    Parameters
+    ----------
+    seconds : float
+        The bound (s), > 0.
+    """
+    value = _check_timeout(seconds)
+    before = _dask_timeout[0]
+    _dask_timeout[0] = value
     try:
+        yield value
+    finally:
+        _dask_timeout[0] = before
+
+
+def _tcp_host_port(address: str) -> tuple[str, int] | None:
+    rest = address.split("://", 1)[1] if "://" in address else address
+    if address.startswith(("tcp://", "tls://")) or "://" not in address:
+        host, _, port = rest.rpartition(":")
+        if host and port.isdigit():
+            return host.strip("[]"), int(port)
+    return None
+
+
+async def _identity(address: str, timeout: float) -> dict:
+    from distributed.comm import connect
+
+    comm = await connect(address, timeout=timeout)
+    try:
+        await comm.write({"op": "identity", "reply": True})
+        return await comm.read()
+    finally:
+        comm.abort()
+
+
+def check_dask_scheduler(address: str, timeout: float | None = None) -> None:
+    """Check that a Dask scheduler answers at ``address`` within ``timeout`` seconds.
+
+    First a plain TCP connection (a refused port or an unknown host fails at once), then
+    the scheduler's ``identity`` handshake under a deadline: a listener that is not a Dask
+    scheduler (an HTTP server, a silent socket) is refused instead of waited on forever.
+
+    Parameters
+    ----------
+    address : str
+        ``tcp://host:port`` (or ``host:port``).
+    timeout : float, optional
+        Bound in seconds on each of the two steps (default :data:`DASK_TIMEOUT`).
+
+    Raises
+    ------
+    PmsmlabError
+        Naming the address and the cause.
+    """
+    import asyncio
+    import socket
+
+    _check_executor(address)
+    timeout = _check_timeout(timeout)
+    where = f"cannot connect to the Dask scheduler at {address}"
+    hp = _tcp_host_port(address)
+    if hp is not None:
+        try:
+            socket.create_connection(hp, timeout=timeout).close()
+        except TimeoutError:
+            raise PmsmlabError(f"{where}: no answer within {timeout:g} s (--dask-timeout)"
+                               ) from None
+        except OSError as exc:
+            raise PmsmlabError(f"{where}: {exc.strerror or format_error(exc)}") from None
+        address = f"tcp://{hp[0]}:{hp[1]}" if "://" not in address else address
+    try:
+        reply = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+    except TimeoutError:
+        raise PmsmlabError(f"{where}: the handshake got no answer within {timeout:g} s "
+                           "(--dask-timeout); is it a Dask scheduler?") from None
+    except Exception as exc:  # a foreign protocol fails in many ways (MemoryError included)
+        raise PmsmlabError(f"{where}: not a Dask scheduler (handshake failed: "
+                           f"{format_error(exc)[:120]})") from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise PmsmlabError(f"{where}: not a Dask scheduler (it answered {str(reply)[:80]!r})")
+
+
+@contextlib.contextmanager
+def _dask_client(executor: str, n_workers: int, timeout: float) -> Iterator[Any]:
+    try:
+        import dask
         import distributed
     except ImportError as exc:  # pragma: no cover - a declared dependency
         raise PmsmlabError(f"the Dask executor needs dask[distributed]: {exc}") from exc
@@ -393,16 +501,19 @@ def _dask_client(executor: str, n_workers: int) -> Iterator[Any]:
         finally:
             cluster.close()
         return
-    try:
-        client = distributed.Client(executor)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise PmsmlabError(
-            f"cannot connect to the Dask scheduler at {executor}: {format_error(exc)}"
-        ) from exc
-    try:
-        yield client
-    finally:
-        client.close()  # the remote cluster stays up
+    check_dask_scheduler(executor, timeout)
+    with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
+        try:
+            client = distributed.Client(executor, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise PmsmlabError(
+                f"cannot connect to the Dask scheduler at {executor}: {format_error(exc)}"
+            ) from exc
+        try:
+            yield client
+        finally:
+            with contextlib.suppress(Exception):
+                client.close(timeout=timeout)  # the remote cluster stays up
 
 
 def _run_dask(
@@ -412,11 +523,11 @@ def _run_dask(
     executor: str,
     n_workers: int,
     finish: Finish,
-    preload: Sequence[str] = (),
+    timeout: float = DASK_TIMEOUT,
 ) -> None:
     import distributed
 
-    with _dask_client(executor, n_workers) as client:
+    with _dask_client(executor, n_workers, timeout) as client:
         call = functools.partial(_call_point, fn)
         futures = client.map(call, [sent[i] for i in todo], pure=False)
         index = {future.key: i for future, i in zip(futures, todo, strict=True)}
@@ -425,8 +536,8 @@ def _run_dask(
                 i = index[future.key]
                 try:
                     result, error = future.result()
-                except Exception as exc:  # e.g. KilledWorker
-                    result, error = None, format_error(exc)
+                except Exception as exc:  # e.g. KilledWorker, or the scheduler was lost
+                    result, error = None, format_error(exc) or "lost"
                 finish(i, result, error)
                 future.release()
         except BaseException:

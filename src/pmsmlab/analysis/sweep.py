@@ -43,9 +43,9 @@ import numpy as np
 from pmsmlab import __version__
 from pmsmlab.analysis.cache import PointCache, code_version
 from pmsmlab.analysis.estimate import fit_sinusoid
-from pmsmlab.analysis.executor import run_points
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE
-from pmsmlab.control.registry import make_controller
+from pmsmlab.analysis.executor import check_dask_scheduler, run_points
+from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE, Controller
+from pmsmlab.control.registry import check_options, make_controller, options_for
 from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
@@ -287,6 +287,13 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _check_linear(ctrl: Controller) -> None:
+    """A sweep sets its settling time from the controller's linear model: refuse one without."""
+    if type(ctrl).linearize is Controller.linearize:
+        raise ParameterError("controllers", f"{ctrl.name} cannot be swept: a sweep needs a "
+                             "closed loop with a linear model (pi-1, pi-2, mpc-1, ...)")
+
+
 def _predicted(cl: ClosedLoop, kind: str, f: float) -> complex:
     return cl.speed_per_load(f) if kind == "stiffness" else cl.speed_per_reference(f)
 
@@ -319,6 +326,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     inverter = inverter or InverterParams()
     options = {k: v for k, v in (options or {}).items() if v is not None}
     settings.check_nyquist(inverter.T_s)
+    if executor not in ("process", "serial", "local"):
+        check_dask_scheduler(executor)  # before the operating points, not after
     for f in trace_frequencies:
         dataclasses.replace(settings, frequencies=(f,)).check_nyquist(inverter.T_s)
     sim = SimulationParams(modulation=settings.modulation)
@@ -327,8 +336,11 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     index: list[tuple[str, float, bool]] = []
     loops: dict[str, ClosedLoop] = {}
     operating: dict[str, dict] = {}
+    check_options(controllers, options)
     for name in controllers:
-        ctrl = make_controller(name, motor, inverter, **options)
+        opts = options_for(name, options)
+        ctrl = make_controller(name, motor, inverter, **opts)
+        _check_linear(ctrl)
         cl = linear_closed_loop(ctrl, motor, inverter, settings.w_m, settings.T_L)
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
@@ -339,12 +351,12 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         tau = -T_s / math.log(z_max) if z_max > 0 else T_s
         op_time = settings.op_time or min(10.0, max(1.0, 8.0 * tau))
         snap, summary = reach_operating_point(name, motor, inverter, sim, settings, op_time,
-                                              options)
+                                              opts)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
         operating[name] = summary
         snap_d = {"k": snap.k, "x": snap.x.tolist(),
                   "controller_state": np.asarray(snap.controller_state).tolist()}
-        base = {"kind": settings.kind, "controller": name, "options": options,
+        base = {"kind": settings.kind, "controller": name, "options": opts,
                 "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
                 "modulation": settings.modulation, "amplitude": settings.amplitude,
                 "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,

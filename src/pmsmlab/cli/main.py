@@ -1,17 +1,28 @@
 """The ``pmsmlab`` command: a thin layer over the Python API.
 
-Exit status: 0 success, 2 user error (one line on stderr), 3 simulation diverged (partial
-results written).
+Exit status: 0 success; 2 user error or unusable output folder (one line on stderr);
+3 a simulation diverged or tripped, or sweep points failed (what was computed is written);
+130 interrupted (Ctrl-C; finished sweep points are cached); 1 an internal error (a bug:
+one line, the traceback with ``PMSMLAB_DEBUG=1``). Errors and warnings go to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
 
 from pmsmlab import __version__
-from pmsmlab.errors import PmsmlabError, SimulationDiverged
+from pmsmlab.errors import PmsmlabError, PmsmlabWarning, SimulationDiverged
+
+#: Exit statuses (documented in the README and docs/errors.md).
+EXIT_OK, EXIT_BUG, EXIT_USER, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: Options that change how a run is executed or shown, not what it writes.
+_NOT_SETTINGS = ("func", "out", "force", "quiet", "workers", "serial", "dask", "dask_timeout",
+                 "no_cache")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -42,6 +53,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", default="open-loop",
                    help=f"{' | '.join(registry.names())} [open-loop]")
     p.add_argument("--out", default="out/simulate", help="output folder [out/simulate]")
+    _add_force(p)
     p.add_argument("--t-end", type=float, help="duration, s [scenario's]")
     p.add_argument("--v-d", type=float, help="open loop: constant v_d, V [0]")
     p.add_argument("--v-q", type=float, help="open loop: constant v_q, V [100]")
@@ -58,6 +70,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controllers", default="pi-1,pi-2,mpc-1",
                    help="comma list [pi-1,pi-2,mpc-1]")
     p.add_argument("--out", default="out/compare", help="output folder [out/compare]")
+    _add_force(p)
     p.add_argument("--t-end", type=float, help="duration, s [scenario's]")
     _add_plant_options(p)
     _add_controller_options(p)
@@ -86,7 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("reproduce", help="every experiment of the paper, its figures, the "
                        "claims table and DIR/report.html")
-    p.add_argument("--out", default="out/reproduce", help="output folder [out/reproduce]")
+    p.add_argument("--out", default="out", help="output folder [out]")
+    _add_force(p)
     p.add_argument("--quick", action="store_true",
                    help="8 frequencies per sweep, short windows: a smoke test in seconds")
     _add_executor_options(p, quiet_help="no progress bar or stage lines")
@@ -100,9 +114,11 @@ def _add_sweep_options(p: argparse.ArgumentParser, kind: str, default_ctrl: str)
     d = DEFAULTS[kind]
     unit = "N m" if kind == "stiffness" else "rad/s"
     p.add_argument("--controllers", default=default_ctrl, help=f"comma list [{default_ctrl}]")
-    p.add_argument("--out", default=f"out/{kind}", help=f"output folder [out/{kind}]")
+    p.add_argument("--out", default=f"out/{kind}-sweep",
+                   help=f"output folder [out/{kind}-sweep]")
+    _add_force(p)
     p.add_argument("--fmin", type=float, default=2.0, help="lowest frequency, Hz [2]")
-    p.add_argument("--fmax", type=float, default=200.0, help="highest frequency, Hz [200]")
+    p.add_argument("--fmax", type=float, help="highest frequency, Hz [200]")
     p.add_argument("--points", type=int, default=30, help="log-spaced frequencies [30]")
     p.add_argument("--amplitude", type=float, help=f"sine amplitude, {unit} [{d['amplitude']:g}]")
     p.add_argument("--speed", type=float, help=f"operating speed, rad/s [{d['w_m']:g}]")
@@ -116,10 +132,17 @@ def _add_sweep_options(p: argparse.ArgumentParser, kind: str, default_ctrl: str)
     _add_executor_options(p, quiet_help="no progress bar")
 
 
+def _add_force(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", action="store_true", help="replace the results of another run "
+                   "in --out (its files are removed first; the point cache is kept)")
+
+
 def _add_executor_options(p: argparse.ArgumentParser, quiet_help: str) -> None:
     """Where sweep points run, and the point cache."""
     p.add_argument("--dask", metavar="ADDR", help="run sweep points on a Dask cluster: "
                    "tcp://host:8786, or 'local' for a local cluster")
+    p.add_argument("--dask-timeout", type=float, metavar="S", help="bound on connecting to "
+                   "the Dask scheduler and its handshake, s [15]")
     p.add_argument("--workers", type=int, help="worker processes [all cores]")
     p.add_argument("--serial", action="store_true", help="run points in this process")
     p.add_argument("--no-cache", action="store_true", help="do not read or write OUT/.cache")
@@ -185,22 +208,66 @@ def plant_from_args(args: argparse.Namespace):
     return motor, inverter, SimulationParams(**sim_changes)
 
 
+_FLAGS = {"N": "--horizon-n", "M": "--horizon-m", "gam_vd": "--gam-v", "gam_vq": "--gam-v"}
+
+
+def flag(option: str) -> str:
+    """The command-line flag of an API option name (``w_ci`` -> ``--w-ci``).
+
+    Parameters
+    ----------
+    option : str
+        The option's name in :func:`pmsmlab.control.registry.make_controller`.
+    """
+    return _FLAGS.get(option, "--" + option.replace("_", "-"))
+
+
+def run_settings(args: argparse.Namespace) -> dict:
+    """The options that decide what a command writes (recorded in the folder's manifest).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    return {k: v for k, v in sorted(vars(args).items()) if k not in _NOT_SETTINGS}
+
+
+@contextlib.contextmanager
+def _claimed(args: argparse.Namespace, subdirs: Sequence[str] = ()) -> Iterator:
+    from pmsmlab.outdir import claim
+
+    with claim(args.out, args.command, run_settings(args), force=args.force,
+               subdirs=subdirs) as od:
+        yield od
+
+
+def _check_controller_options(names: Sequence[str], options: dict) -> None:
+    from pmsmlab.control.registry import check_options
+
+    check_options(names, options, label=flag)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from pmsmlab.api import run_simulation
 
     motor, inverter, sim = plant_from_args(args)
     options = {"v_d": args.v_d, "v_q": args.v_q, "replay": args.replay,
                **controller_options(args)}
-    try:
-        paths = run_simulation(args.scenario, args.controller, args.out, motor=motor,
-                               inverter=inverter, sim=sim, t_end=args.t_end,
-                               plot=not args.no_plot, **options)
-    except SimulationDiverged as exc:
-        print(f"pmsmlab: {exc} (results up to then written to {args.out})", file=sys.stderr)
-        return 3
+    _check_controller_options([args.controller], options)
+    with _claimed(args) as od:
+        try:
+            paths = run_simulation(args.scenario, args.controller, args.out, motor=motor,
+                                   inverter=inverter, sim=sim, t_end=args.t_end,
+                                   plot=not args.no_plot, **options)
+        except SimulationDiverged as exc:
+            od.status = "diverged"
+            print(f"pmsmlab: {exc} (results up to then written to {args.out})",
+                  file=sys.stderr)
+            return EXIT_DIVERGED
     for path in paths:
         print(path)
-    return 0
+    return EXIT_OK
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -209,58 +276,102 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from pmsmlab.report.compare import compare
 
     motor, inverter, sim = plant_from_args(args)
-    res = compare(parse_names(args.controllers), get_scenario(args.scenario, args.t_end),
-                  args.out, motor=motor, inverter=inverter, sim=sim,
-                  **controller_options(args))
+    names = parse_names(args.controllers)
+    options = controller_options(args)
+    _check_controller_options(names, options)
+    scenario = get_scenario(args.scenario, args.t_end)
+    with _claimed(args) as od:
+        res = compare(names, scenario, args.out, motor=motor, inverter=inverter, sim=sim,
+                      **options)
+        if not res.ok:
+            od.status = "diverged"
     print(res.table())
     print(f"written to {args.out}")
-    return 0 if res.ok else 3
+    for name, r in res.results.items():
+        if r.status != "ok":
+            print(f"pmsmlab: {name}: {r.status}", file=sys.stderr)
+    return EXIT_OK if res.ok else EXIT_DIVERGED
+
+
+def _sweep_frequencies(args: argparse.Namespace) -> tuple[float, ...]:
+    from pmsmlab.analysis.sweep import log_frequencies
+
+    fmax = 200.0 if args.fmax is None else args.fmax
+    if args.points == 1 and args.fmax is not None and args.fmax != args.fmin:
+        warnings.warn(f"--fmax {args.fmax:g} is not used with --points 1 (the one point is at "
+                      f"--fmin {args.fmin:g} Hz)", PmsmlabWarning, stacklevel=1)
+        fmax = max(fmax, args.fmin)
+    return tuple(log_frequencies(args.fmin, fmax, args.points))
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from pmsmlab.analysis.sweep import SweepSettings, log_frequencies, run_sweep
+    from pmsmlab.analysis.sweep import SweepSettings, run_sweep
     from pmsmlab.control.registry import parse_names
     from pmsmlab.report.sweeps import rows, write_sweep
 
     motor, inverter, _ = plant_from_args(args)
     controllers = parse_names(args.controllers)
+    options = controller_options(args)
+    _check_controller_options(controllers, options)
     settings = SweepSettings(
-        kind=args.kind, frequencies=tuple(log_frequencies(args.fmin, args.fmax, args.points)),
+        kind=args.kind, frequencies=_sweep_frequencies(args),
         amplitude=args.amplitude, w_m=args.speed, T_L=args.load, modulation=args.modulation,
         window_periods=args.window_periods, settle_max=args.settle_max)
-    executor = "serial" if args.serial else (args.dask or "process")
+    traces = _float_list(args.save_traces, "--save-traces")
+    executor = _executor(args)
     out = Path(args.out)
-    result = run_sweep(settings, controllers, motor, inverter, controller_options(args),
-                       executor=executor, workers=args.workers,
-                       cache_dir=None if args.no_cache else out / ".cache",
-                       progress=not args.quiet,
-                       trace_frequencies=_float_list(args.save_traces, "save-traces"))
-    write_sweep(result, out)
+    with _claimed(args) as od:
+        result = run_sweep(settings, controllers, motor, inverter, options,
+                           executor=executor, workers=args.workers,
+                           cache_dir=None if args.no_cache else out / ".cache",
+                           progress=not args.quiet, trace_frequencies=traces)
+        write_sweep(result, out)
+        failed = result.meta["failed_points"]
+        if failed:
+            od.status = "points failed"
     table = rows(result)
-    print(f"{args.kind}: {len(table)} points ({result.meta['cached_points']} from cache, "
-          f"{result.meta['failed_points']} failed) -> {out / (args.kind + '.csv')}")
-    flagged = [r for r in table if r["flag"]]
-    for r in flagged:
-        print(f"  flagged: {r['controller']} {r['frequency_hz']:.3g} Hz: {r['flag']}")
-    return 1 if result.meta["failed_points"] else 0
+    computed = len(table) - result.meta["cached_points"]
+    print(f"{args.kind}: {len(table)} points ({computed} computed, "
+          f"{result.meta['cached_points']} from cache, {failed} failed) -> "
+          f"{out / (args.kind + '.csv')}")
+    for r in table:
+        if r["flag"]:
+            stream = sys.stderr if r["flag"].startswith("failed") else sys.stdout
+            print(f"  {'failed' if stream is sys.stderr else 'flagged'}: {r['controller']} "
+                  f"{r['frequency_hz']:.3g} Hz: {r['flag']}", file=stream)
+    return EXIT_DIVERGED if failed else EXIT_OK
+
+
+def _executor(args: argparse.Namespace) -> str:
+    return "serial" if args.serial else (args.dask or "process")
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    from pmsmlab.analysis.executor import check_dask_scheduler
     from pmsmlab.report.reproduce import reproduce
 
-    executor = "serial" if args.serial else (args.dask or "process")
+    executor = _executor(args)
+    if executor not in ("serial", "process", "local"):
+        check_dask_scheduler(executor)  # before any operating point is computed
     command = ["pmsmlab", "reproduce", "--out", str(args.out)]
     command += [f"--{k.replace('_', '-')}" for k in ("quick", "serial", "no_cache", "quiet")
                 if getattr(args, k)]
     command += [f"--{k}={getattr(args, k)}" for k in ("dask", "workers")
                 if getattr(args, k) is not None]
-    result = reproduce(args.out, quick=args.quick, executor=executor, workers=args.workers,
-                       cache=not args.no_cache, progress=not args.quiet, command=command)
+    with _claimed(args, subdirs=("tracking", "stiffness", "bode", "evidence")) as od:
+        result = reproduce(args.out, quick=args.quick, executor=executor,
+                           workers=args.workers, cache=not args.no_cache,
+                           progress=not args.quiet, command=command)
+        if result.failed_points:
+            od.status = "points failed"
     print(f"report: {result.report_html}")
     print(result.table())
-    return 1 if result.failed_points else 0
+    if result.failed_points:
+        print(f"pmsmlab: {result.failed_points} sweep points failed (see the report)",
+              file=sys.stderr)
+    return EXIT_DIVERGED if result.failed_points else EXIT_OK
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
@@ -293,18 +404,73 @@ def cmd_tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings as one line on stderr: ``pmsmlab: warning: ...``."""
+    text = " ".join(str(message).split())
+    if not issubclass(category, UserWarning) or category.__module__ != "pmsmlab.errors":
+        text = f"{category.__name__}: {text}"
+    print(f"pmsmlab: warning: {text}", file=sys.stderr)
+
+
+def _one_line(exc: BaseException) -> str:
+    """An OS-level failure (unwritable folder, full disk, ...) as one line."""
+    if isinstance(exc, OSError) and exc.strerror:
+        where = exc.filename if exc.filename is not None else ""
+        return f"{where}: {exc.strerror}" if where else exc.strerror
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _dispatch(args: argparse.Namespace) -> int:
+    from pmsmlab.analysis.executor import dask_timeout
+
+    timeout = getattr(args, "dask_timeout", None)
+    with dask_timeout(timeout) if timeout is not None else contextlib.nullcontext():
+        return int(args.func(args))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script."""
+    """Entry point of the console script.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
-        return int(args.func(args))
+        return _dispatch(args)
+    except SimulationDiverged as exc:
+        print(f"pmsmlab: {exc}", file=sys.stderr)
+        return EXIT_DIVERGED
     except PmsmlabError as exc:
         print(f"pmsmlab: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USER
     except KeyboardInterrupt:
-        print("pmsmlab: interrupted", file=sys.stderr)
-        return 130
+        print("pmsmlab: interrupted (finished sweep points are cached; rerun the same "
+              "command to resume)", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as exc:
+        print(f"pmsmlab: error: cannot write or read {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USER
+    except MemoryError as exc:
+        print(f"pmsmlab: error: out of memory ({_one_line(exc)}); shorten the run",
+              file=sys.stderr)
+        return EXIT_USER
+    except Exception as exc:  # a bug: one line, the traceback on request
+        if os.environ.get("PMSMLAB_DEBUG"):
+            raise
+        from pmsmlab.analysis.executor import format_error
+
+        print(f"pmsmlab: internal error: {format_error(exc)} (a bug; PMSMLAB_DEBUG=1 shows "
+              "the traceback)", file=sys.stderr)
+        return EXIT_BUG
 
 
 if __name__ == "__main__":

@@ -5,7 +5,8 @@ A new controller is one new module plus one entry here.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import warnings
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from pmsmlab.control.base import Controller
@@ -14,7 +15,7 @@ from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.pi import CascadedPI
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
-from pmsmlab.errors import PmsmlabError
+from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams
 
 Factory = Callable[..., Controller]
@@ -22,6 +23,10 @@ Factory = Callable[..., Controller]
 
 def _open_loop(motor: MotorParams, inverter: InverterParams, **options: Any) -> Controller:
     if options.get("replay") is not None:
+        both = [k for k in ("v_d", "v_q") if k in options]
+        if both:
+            raise ParameterError(both[0], "has no effect with replay (the replayed file gives "
+                                 "v_d and v_q); give one or the other")
         return OpenLoop.from_csv(options["replay"])
     return OpenLoop(v_d=options.get("v_d", 0.0), v_q=options.get("v_q", 100.0))
 
@@ -30,6 +35,7 @@ def _open_loop(motor: MotorParams, inverter: InverterParams, **options: Any) -> 
 PI_OPTIONS = ("w_ci", "w_cw", "w_z_factor", "v_max", "i_q_max", "feedforward",
               "discretization")
 MPC_OPTIONS = ("N", "M", "lam_id", "lam_w", "gam_vd", "gam_vq", "v_max")
+OPEN_LOOP_OPTIONS = ("v_d", "v_q", "replay")
 
 
 def _pi(preset: str) -> Factory:
@@ -70,6 +76,71 @@ FACTORIES: dict[str, Factory] = {
 }
 
 
+def options_of(name: str) -> tuple[str, ...]:
+    """The options controller ``name`` reads.
+
+    Parameters
+    ----------
+    name : str
+        A registry name (``"pi-1"``, ``"mpc-1d"``, ``"open-loop"``, ...).
+    """
+    key = _key(name)
+    if key == "open-loop":
+        return OPEN_LOOP_OPTIONS
+    return PI_OPTIONS if key.startswith("pi-") else MPC_OPTIONS
+
+
+def check_options(controllers: Iterable[str], options: Mapping[str, Any],
+                  label: Callable[[str], str] = str) -> None:
+    """Refuse an option (not None) that none of ``controllers`` reads.
+
+    Parameters
+    ----------
+    controllers : iterable of str
+        Registry names.
+    options : mapping
+        Option name to value; None means "not given".
+    label : callable, optional
+        How to name an option in the message (the command line gives its flag).
+
+    Raises
+    ------
+    ParameterError
+        Naming the option and the controllers.
+    """
+    names_ = [_key(n) for n in controllers]
+    used = {o for n in names_ for o in options_of(n)}
+    for opt, value in options.items():
+        if value is not None and opt not in used:
+            which = names_[0] if len(names_) == 1 else ", ".join(names_)
+            takes = ", ".join(sorted({label(o) for o in used}, key=str.lower))
+            raise ParameterError(label(opt), f"does not apply to {which} (it takes: {takes})")
+
+
+def options_for(name: str, options: Mapping[str, Any]) -> dict[str, Any]:
+    """The subset of ``options`` (None values dropped) that controller ``name`` reads.
+
+    Parameters
+    ----------
+    name : str
+        A registry name.
+    options : mapping
+        Options for a run of several controllers.
+    """
+    own = options_of(name)
+    return {k: v for k, v in options.items() if v is not None and k in own}
+
+
+def _key(name: Any) -> str:
+    if not isinstance(name, str):
+        raise TypeError(f"controller name must be a str such as 'pi-1', got "
+                        f"{type(name).__name__} {name!r}")
+    key = name.strip().lower()
+    if key not in FACTORIES:
+        raise PmsmlabError(f"controller: unknown {name!r} (valid: {', '.join(FACTORIES)})")
+    return key
+
+
 def names(closed_loop_only: bool = False) -> list[str]:
     """Valid controller names (``closed_loop_only``: without the open-loop source)."""
     return [n for n in FACTORIES if not (closed_loop_only and n == "open-loop")]
@@ -80,10 +151,9 @@ def parse_names(text: str) -> list[str]:
     out = [t.strip().lower() for t in text.split(",") if t.strip()]
     if not out:
         raise PmsmlabError("controllers: give at least one name (valid: "
-                           f"{', '.join(names(True))})")
+                           f"{', '.join(names())})")
     for n in out:
-        if n not in FACTORIES:
-            raise PmsmlabError(f"controller: unknown {n!r} (valid: {', '.join(FACTORIES)})")
+        _key(n)
     return out
 
 
@@ -91,10 +161,44 @@ def make_controller(name: str, motor: MotorParams | None = None,
                     inverter: InverterParams | None = None, **options: Any) -> Controller:
     """Build the controller ``name`` for ``motor`` at the inverter's control period.
 
-    Options not used by the controller are ignored; ``None`` values mean "default".
+    Parameters
+    ----------
+    name : str
+        A registry name, see :func:`names`.
+    motor : MotorParams, optional
+        The paper's motor when omitted.
+    inverter : InverterParams, optional
+        The paper's inverter when omitted.
+    **options
+        Controller settings (:data:`PI_OPTIONS`, :data:`MPC_OPTIONS`,
+        :data:`OPEN_LOOP_OPTIONS`); ``None`` means "default".
+
+    Raises
+    ------
+    TypeError
+        ``name`` is not a string, or ``motor``/``inverter`` is not the parameter class.
+    PmsmlabError
+        An unknown name, or an option the controller does not read (named, with the
+        controller).
     """
-    key = name.lower()
-    if key not in FACTORIES:
-        raise PmsmlabError(f"controller: unknown {name!r} (valid: {', '.join(FACTORIES)})")
+    key = _key(name)
+    motor = _params_arg("motor", motor, MotorParams)
+    inverter = _params_arg("inverter", inverter, InverterParams)
     options = {k: v for k, v in options.items() if v is not None}
-    return FACTORIES[key](motor or MotorParams(), inverter or InverterParams(), **options)
+    check_options([key], options)
+    if key in ("mpc-1d", "mpc-2d") and not inverter.delay:
+        warnings.warn(f"{key} compensates one period of computation delay, but the inverter "
+                      "has none (delay=False, --delay not given): it will predict a delay "
+                      "that is not there", PmsmlabWarning, stacklevel=2)
+    return FACTORIES[key](motor, inverter, **options)
+
+
+def _params_arg(arg: str, value: Any, cls: type) -> Any:
+    """``value`` or the default ``cls()``, refusing another type (a dict, a path...)."""
+    if value is None:
+        return cls()
+    if not isinstance(value, cls):
+        raise TypeError(f"{arg} must be a {cls.__name__} (e.g. {cls.__name__}(**fields) or "
+                        f"load_toml(path, {cls.__name__}, {arg!r})), got "
+                        f"{type(value).__name__}")
+    return value

@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from pmsmlab.report.files import atomic_write_text, csv_text
+from pmsmlab.report.files import atomic_write, atomic_write_text, csv_text
+
+#: Rows written per block when a CSV is streamed to disk (bounded memory for long runs).
+_BLOCK = 100_000
+#: Bytes per CSV row, an upper estimate: sampled signals and phase currents.
+ROW_BYTES, FINE_ROW_BYTES = 10 * 17, 4 * 17
 
 #: CSV columns, with the attribute each comes from.
 CSV_COLUMNS = (
@@ -94,16 +100,44 @@ class SimulationResult:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = [out / f"{stem}.csv", out / f"{stem}.json"]
-        atomic_write_text(paths[0], self.csv_text())
+        _stream_csv(paths[0], ",".join(name for name, _ in CSV_COLUMNS),
+                    [getattr(self, attr) for _, attr in CSV_COLUMNS],
+                    ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"])
         meta = dict(self.settings, status=self.status, samples=int(self.t.size))
         atomic_write_text(paths[1], json.dumps(meta, indent=2, default=_json_default) + "\n")
         if self.t_fine.size > self.t.size:
             p = out / f"{stem}_phase_currents.csv"
-            text = csv_text("time_s,i_a_A,i_b_A,i_c_A",
-                            np.column_stack([self.t_fine, self.i_abc]))
-            atomic_write_text(p, text)
+            _stream_csv(p, "time_s,i_a_A,i_b_A,i_c_A", [self.t_fine, self.i_abc], "%.9g")
             paths.append(p)
         return paths
+
+
+def file_bytes(n: int, n_int: int) -> int:
+    """Upper estimate of the bytes :meth:`SimulationResult.write` puts on disk.
+
+    Parameters
+    ----------
+    n : int
+        Control periods of the run.
+    n_int : int
+        Phase-current rows per period (7 switched; 1 average, where none are written).
+    """
+    return n * ROW_BYTES + (n * n_int * FINE_ROW_BYTES if n_int > 1 else 0) + 65536
+
+
+def _stream_csv(path: Path, header: str, columns: list, fmt) -> None:
+    """Write columns (1-D or 2-D arrays of equal length) as CSV, block by block, atomically."""
+    n = len(columns[0])
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(header + "\n")
+            for a in range(0, n, _BLOCK):
+                block = np.column_stack([c[a:a + _BLOCK] for c in columns])
+                np.savetxt(fh, block, fmt=fmt, delimiter=",")
+            fh.flush()
+            os.fsync(fh.fileno())
+    atomic_write(path, write)
 
 
 def _json_default(obj: object) -> object:

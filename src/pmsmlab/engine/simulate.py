@@ -18,6 +18,7 @@ import numpy as np
 
 from pmsmlab import __version__
 from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
+from pmsmlab.engine.budget import check_memory
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import SimulationDiverged
@@ -33,6 +34,9 @@ def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
     return np.array([i_d, i_q, w_m, theta_e, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
+STATE_SIZE = 10
+
+
 def motor_array(motor: MotorParams, lock_rotor: bool = False) -> np.ndarray:
     """Motor parameters packed for the kernel: ``[R, L_e, J, B_m, k_e, n_p, lock]``."""
     return np.array([motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e, float(motor.n_p),
@@ -41,7 +45,8 @@ def motor_array(motor: MotorParams, lock_rotor: bool = False) -> np.ndarray:
 
 def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | None = None,
              inverter: InverterParams | None = None, sim: SimulationParams | None = None,
-             start: Snapshot | None = None, x0: np.ndarray | None = None) -> SimulationResult:
+             start: Snapshot | None = None, x0: np.ndarray | None = None,
+             progress: bool | None = None) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
     Parameters
@@ -57,6 +62,9 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
         scenario's time axis then starts at the snapshot's time.
     x0 : numpy.ndarray, optional
         Initial plant state (see :func:`initial_state`); default at rest.
+    progress : bool, optional
+        Progress bar on stderr; by default shown for runs of at least
+        :data:`PROGRESS_PERIODS` periods when stderr is a terminal.
 
     Returns
     -------
@@ -67,19 +75,22 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     ------
     SimulationDiverged
         On NaN or a current above ``sim.i_trip``; its ``result`` holds the run up to then.
+    ParameterError
+        The run's arrays would exceed the memory limit (:mod:`pmsmlab.engine.budget`).
+    TypeError, ValueError
+        An argument of the wrong type, or an ``x0`` of the wrong shape.
     """
-    motor = motor or MotorParams()
-    inverter = inverter or InverterParams()
-    sim = sim or SimulationParams()
+    motor, inverter, sim = _check_args(controller, scenario, motor, inverter, sim, start)
     T_s = inverter.T_s
     k0 = 0
-    n = check_duration(scenario.t_end, T_s, "scenario.t_end")
+    n = check_run_memory(controller, scenario, inverter, sim)
+    n_int = 7 if sim.modulation == "switched" else 1
     if start is not None:
         k0 = start.k
         x = start.x.astype(float).copy()
         controller.set_state(start.controller_state)
     else:
-        x = initial_state() if x0 is None else np.asarray(x0, dtype=float).copy()
+        x = initial_state() if x0 is None else _check_x0(x0)
         controller.reset()
     t = (k0 + np.arange(n + controller.preview + 1)) * T_s
     w_ref = scenario.speed_ref(t)
@@ -89,7 +100,6 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
                            load_row)
     kern = kernel if scenario.load.func is None else kernel.interpreted(scenario.load.func)
     period_step = kern.period_step
-    n_int = 7 if sim.modulation == "switched" else 1
     fine = np.zeros((n * n_int, 4))
     log = np.empty((n, 10))  # i_d i_q w_m theta_e | E_in E_R E_B E_L | v_d v_q
     flags = np.zeros(n, dtype=np.int64)
@@ -97,13 +107,21 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     status = 0
     k = 0
     i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
-    for k in range(n):
-        v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
-        i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
-        flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & kernel.OVERMODULATION
-                                       else 0)
+    bar = _progress(n, progress)
+    for k_from in range(0, n, _CHUNK):
+        for k in range(k_from, min(n, k_from + _CHUNK)):
+            v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
+            i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+            flags[k] = controller.flags | (LIMIT_OVERMODULATION
+                                           if status & kernel.OVERMODULATION else 0)
+            if status > kernel.OVERMODULATION:
+                break
         if status > kernel.OVERMODULATION:
             break
+        if bar is not None:
+            bar.update(min(n, k_from + _CHUNK) - k_from)
+    if bar is not None:
+        bar.close()
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
     result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
@@ -125,6 +143,106 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
         result.status = msg
         raise SimulationDiverged(msg, result)
     return result
+
+
+#: Periods between progress updates (a few ms of simulation; the bar shows on long runs only).
+_CHUNK = 4096
+#: Runs of at least this many periods show a progress bar on a terminal (about a second).
+PROGRESS_PERIODS = 200_000
+
+
+def _progress(n: int, progress: bool | None):
+    """A tqdm bar on stderr for a long run on a terminal (None: no bar)."""
+    import sys
+
+    isatty = getattr(sys.stderr, "isatty", None)
+    if progress is False or n < PROGRESS_PERIODS or not (callable(isatty) and isatty()):
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=n, desc="simulate", unit="period", unit_scale=True, file=sys.stderr,
+                dynamic_ncols=True, mininterval=0.5)
+
+
+def check_run_memory(controller: Controller, scenario: Scenario, inverter: InverterParams,
+                     sim: SimulationParams) -> int:
+    """Refuse a run whose arrays would exceed the memory limit; returns its periods.
+
+    Parameters
+    ----------
+    controller : Controller
+        Its ``preview`` adds reference samples.
+    scenario : Scenario
+        Its ``t_end`` sets the periods.
+    inverter, sim : InverterParams, SimulationParams
+        The control period and the modulation (7 logged intervals per period switched).
+    """
+    n = check_duration(scenario.t_end, inverter.T_s, "scenario.t_end")
+    n_int = 7 if sim.modulation == "switched" else 1
+    check_memory(run_bytes(n, n_int, controller.preview), f"a {scenario.t_end:g} s run "
+                 f"({n} periods, {sim.modulation} modulation)", "shorten scenario.t_end "
+                 "(--t-end), or use --modulation average (7x fewer phase-current rows)",
+                 field="scenario.t_end")
+    return n
+
+
+def run_bytes(n: int, n_int: int, preview: int = 0) -> int:
+    """Memory (bytes) a run of ``n`` periods holds at its peak.
+
+    Parameters
+    ----------
+    n : int
+        Control periods.
+    n_int : int
+        Plant intervals logged per period (7 switched, 1 average).
+    preview : int
+        Extra reference samples the controller looks ahead.
+
+    Notes
+    -----
+    The loop fills ``fine`` (n n_int x 4 float64), ``log`` (n x 10), ``flags`` (n int64)
+    and the time axis and reference (2 (n + preview + 1)); the result then copies every
+    array once (``_make_result``) and adds the load torque: about twice the loop's arrays.
+    """
+    loop = 8 * (4 * n * n_int + 10 * n + n + 2 * (n + preview + 1))
+    return 2 * loop + 8 * n
+
+
+def _check_args(controller, scenario, motor, inverter, sim, start):
+    """Type checks of :func:`simulate` (a wrong type is named, not an AttributeError)."""
+    if not isinstance(controller, Controller):
+        hint = f" (build one: make_controller({controller!r}))" if isinstance(
+            controller, str) else ""
+        raise TypeError(f"controller must be a Controller{hint}, got "
+                        f"{type(controller).__name__}")
+    if not isinstance(scenario, Scenario):
+        hint = f" (get one: get_scenario({scenario!r}))" if isinstance(scenario, str) else ""
+        raise TypeError(f"scenario must be a Scenario{hint}, got {type(scenario).__name__}")
+    out = []
+    for arg, value, cls in (("motor", motor, MotorParams), ("inverter", inverter,
+                            InverterParams), ("sim", sim, SimulationParams)):
+        if value is not None and not isinstance(value, cls):
+            raise TypeError(f"{arg} must be a {cls.__name__} (e.g. {cls.__name__}(**fields)), "
+                            f"got {type(value).__name__}")
+        out.append(value if value is not None else cls())
+    if start is not None and not isinstance(start, Snapshot):
+        raise TypeError(f"start must be a Snapshot, got {type(start).__name__}")
+    return tuple(out)
+
+
+def _check_x0(x0) -> np.ndarray:
+    """``x0`` as a float state vector of :func:`initial_state`'s length."""
+    try:
+        x = np.array(x0, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"x0 must be an array of {STATE_SIZE} numbers (see "
+                         f"initial_state()), got {type(x0).__name__}") from None
+    if x.size != STATE_SIZE or np.ndim(x0) != 1:
+        raise ValueError(f"x0 must have shape ({STATE_SIZE},) (see initial_state()), "
+                         f"got shape {np.shape(x0)}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x0 must be finite")
+    return x
 
 
 def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, controller, x,

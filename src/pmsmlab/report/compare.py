@@ -33,7 +33,7 @@ from typing import Any
 
 from pmsmlab.analysis import metrics as _metrics
 from pmsmlab.analysis.metrics import TrackingMetrics, flag_names, tracking_metrics
-from pmsmlab.control.registry import make_controller
+from pmsmlab.control.registry import check_options, make_controller, options_for
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario
 from pmsmlab.engine.simulate import simulate
@@ -149,7 +149,9 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
-    ctrls = {n: make_controller(n, motor, inverter, **options) for n in names}  # fail early
+    check_options(names, options)
+    ctrls = {n: make_controller(n, motor, inverter, **options_for(n, options))
+             for n in names}  # fail early
     out = Path(out_dir)
     results: dict[str, SimulationResult] = {}
     paths: list[Path] = []

@@ -1,0 +1,354 @@
+"""Output folders: one run per folder, named in a manifest, locked while it is written.
+
+Every command that writes files claims its output folder with :func:`claim` first:
+
+* The folder must be a folder (or not exist yet): an ``--out`` that is a file, or lies under
+  a file, is refused with one line.
+* **Manifest.** ``DIR/.pmsmlab-run.json`` names the command and the settings that wrote the
+  folder, when, and the files it wrote. A folder holding another command's results, or the
+  same command's results with other settings, is refused naming ``--force``; with ``force``
+  the earlier run's files (those its manifest lists) are removed *before* the new run writes,
+  so the folder never holds a mix of two runs. The point cache ``DIR/.cache`` is kept: its
+  entries are keyed by their full settings, so nothing computed is lost. Rerunning the same
+  command with the same settings (a resume after Ctrl-C, or a repeat) is always allowed.
+  A non-empty folder without a manifest (files from elsewhere, or an older pmsmlab) is
+  refused as well; with ``force`` its files are left in place (they are not ours to delete).
+* **Lock.** ``DIR/.pmsmlab.lock`` holds the process id while the run writes; a second run
+  into the same folder is refused naming that process. A lock left by a process that no
+  longer runs (killed, power cut) is removed with a warning.
+
+Sub-folders that carry their own manifest are other runs and are left alone.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import os
+import shutil
+import socket
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from pmsmlab.errors import PmsmlabError, PmsmlabWarning
+
+MANIFEST = ".pmsmlab-run.json"
+LOCK = ".pmsmlab.lock"
+#: Entries of a folder that belong to no single run's results.
+_KEEP = frozenset({MANIFEST, LOCK, ".cache"})
+
+_HELD: dict[Path, OutputDir] = {}
+
+
+@dataclass
+class OutputDir:
+    """A claimed output folder (returned by :func:`claim`).
+
+    Attributes
+    ----------
+    path : Path
+        The folder.
+    command : str
+        The command that writes it, e.g. ``"bode"``.
+    settings : dict
+        The JSON-able settings of the run, as recorded in the manifest.
+    status : str
+        ``"running"`` until the run ends; then ``"ok"``, ``"failed"`` or ``"interrupted"``
+        (set :attr:`status` before leaving the ``with`` block to record e.g. ``"diverged"``).
+    """
+
+    path: Path
+    command: str
+    settings: dict
+    status: str = "running"
+    started: str = field(default_factory=lambda: _now())
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+
+
+def _jsonable(settings: Mapping[str, Any]) -> dict:
+    """``settings`` as it reads back from JSON (so that a stored manifest compares equal)."""
+    return json.loads(json.dumps(dict(settings), sort_keys=True, default=str))
+
+
+def _check_is_folder(path: Path) -> None:
+    """Refuse an ``--out`` that is a file or lies under one."""
+    for p in (path, *path.parents):
+        if p.exists() and not p.is_dir():
+            where = "is a file" if p == path else f"lies under {p}, which is a file"
+            raise PmsmlabError(f"--out {path}: {where}; give a folder")
+        if p.is_dir():
+            return
+
+
+def _make_folder(path: Path) -> bool:
+    """Create ``path``; True if it did not exist."""
+    _check_is_folder(path)
+    existed = path.is_dir()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise PmsmlabError(f"--out {path}: cannot create the folder "
+                           f"({exc.strerror or exc})") from None
+    return not existed
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    except OSError:
+        return False
+    return True
+
+
+def _read_json(path: Path) -> dict | None:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _lock(path: Path, command: str) -> Path:
+    """Create ``path/LOCK`` exclusively, removing a stale one; refuse a live one."""
+    lock = path / LOCK
+    info = {"pid": os.getpid(), "host": socket.gethostname(), "command": command,
+            "since": _now()}
+    for _ in range(3):
+        try:
+            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        except FileExistsError:
+            _handle_existing_lock(lock, path)
+            continue
+        except OSError as exc:
+            raise PmsmlabError(f"--out {path}: cannot write in the folder "
+                               f"({exc.strerror or exc})") from None
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(info, fh)
+        return lock
+    raise PmsmlabError(f"--out {path}: cannot take the lock {lock}")
+
+
+def _handle_existing_lock(lock: Path, path: Path) -> None:
+    held = _read_json(lock) or {}
+    pid, host = held.get("pid"), held.get("host")
+    if isinstance(pid, int) and host == socket.gethostname() and not _pid_alive(pid):
+        warnings.warn(f"{path}: removed the stale lock of process {pid} "
+                      f"(pmsmlab {held.get('command', '?')}, no longer running)",
+                      PmsmlabWarning, stacklevel=4)
+        with contextlib.suppress(FileNotFoundError):
+            lock.unlink()
+        return
+    if not held and not lock.exists():
+        return  # released meanwhile
+    who = f"process {pid}" if pid else "another process"
+    if host and host != socket.gethostname():
+        who += f" on {host}"
+    raise PmsmlabError(
+        f"--out {path}: in use by {who} (pmsmlab {held.get('command', '?')} since "
+        f"{held.get('since', '?')}); wait for it to finish or give another --out "
+        f"(if no such run exists, delete {lock})")
+
+
+def _foreign_entries(path: Path) -> list[str]:
+    """Entries of ``path`` that are neither bookkeeping nor a nested run's folder."""
+    out = []
+    for entry in sorted(path.iterdir()):
+        if entry.name in _KEEP or entry.name.startswith(".") and entry.name.endswith(".tmp"):
+            continue
+        if entry.is_dir() and (entry / MANIFEST).exists():
+            continue
+        out.append(entry.name)
+    return out
+
+
+def _describe(manifest: dict) -> str:
+    status = manifest.get("status", "?")
+    status = "unfinished" if status == "running" else status
+    return (f"the results of `pmsmlab {manifest.get('command', '?')}` "
+            f"({status}, {manifest.get('finished') or manifest.get('started', '?')})")
+
+
+def _check_reuse(path: Path, command: str, settings: dict, force: bool,
+                 subdirs: Sequence[str]) -> dict | None:
+    """Refuse or allow writing ``command`` into ``path``; returns the manifest to replace."""
+    old = _read_json(path / MANIFEST)
+    if old is None:
+        foreign = _foreign_entries(path)
+        if foreign and not force:
+            raise PmsmlabError(
+                f"--out {path}: holds files not written by a pmsmlab run ({foreign[0]}"
+                f"{', ...' if len(foreign) > 1 else ''}); give an empty or new folder, or "
+                "--force to write beside them")
+        if foreign:
+            warnings.warn(f"{path}: writing beside {len(foreign)} earlier files that no "
+                          "pmsmlab manifest names (left in place)", PmsmlabWarning,
+                          stacklevel=4)
+        for sub in subdirs:
+            nested = _read_json(path / sub / MANIFEST)
+            if nested is not None and not force:
+                raise PmsmlabError(f"--out {path}: {path / sub} holds {_describe(nested)}; "
+                                   "give another --out, or --force to replace them")
+        return None
+    same = old.get("command") == command and old.get("settings") == settings
+    if same:
+        return None
+    if not force:
+        what = "other settings" if old.get("command") == command else "another command"
+        raise PmsmlabError(
+            f"--out {path}: holds {_describe(old)}, a run with {what}; give another --out, "
+            "or --force to replace them")
+    return old
+
+
+def _remove_old(path: Path, old: dict) -> None:
+    """Delete the files an earlier run's manifest lists (never the cache or nested runs)."""
+    root = path.resolve()
+    for rel in old.get("files", []):
+        p = (path / str(rel))
+        try:
+            inside = p.resolve().is_relative_to(root) and p.resolve() != root
+        except OSError:
+            inside = False
+        if not inside or p.name in _KEEP:
+            continue
+        with contextlib.suppress(FileNotFoundError):
+            if p.is_dir() and not p.is_symlink():
+                shutil.rmtree(p)
+            else:
+                p.unlink()
+    _prune_empty_dirs(path)
+
+
+def _prune_empty_dirs(path: Path) -> None:
+    for d in sorted((p for p in path.rglob("*") if p.is_dir()), key=lambda p: -len(p.parts)):
+        if d.name == ".cache" or ".cache" in d.relative_to(path).parts:
+            continue
+        with contextlib.suppress(OSError):
+            d.rmdir()  # only succeeds when empty
+
+
+def _files_of_run(path: Path) -> list[str]:
+    """Every file below ``path`` that this run owns (no bookkeeping, cache or nested runs)."""
+    files: list[str] = []
+
+    def walk(d: Path) -> None:
+        for entry in sorted(d.iterdir()):
+            if d == path and entry.name in _KEEP:
+                continue
+            if entry.name.endswith(".tmp") and entry.name.startswith("."):
+                continue
+            if entry.is_dir() and not entry.is_symlink():
+                if (entry / MANIFEST).exists() or entry.name == ".cache":
+                    continue
+                walk(entry)
+            else:
+                files.append(entry.relative_to(path).as_posix())
+    walk(path)
+    return files
+
+
+def _write_manifest(od: OutputDir, files: list[str] | None) -> None:
+    from pmsmlab import __version__
+    from pmsmlab.report.files import atomic_write_text
+
+    data = {"command": od.command, "settings": od.settings, "status": od.status,
+            "started": od.started, "pmsmlab_version": __version__}
+    if files is not None:
+        data.update(finished=_now(), files=files)
+    atomic_write_text(od.path / MANIFEST, json.dumps(data, indent=2, sort_keys=True) + "\n")
+
+
+@contextlib.contextmanager
+def claim(out: str | Path, command: str, settings: Mapping[str, Any], *,
+          force: bool = False, subdirs: Sequence[str] = ()) -> Iterator[OutputDir]:
+    """Claim the output folder ``out`` for one run of ``command`` (module docstring).
+
+    Parameters
+    ----------
+    out : str or Path
+        The output folder (created if missing).
+    command : str
+        The command writing it, e.g. ``"simulate"``; recorded in the manifest.
+    settings : mapping
+        Everything the folder's contents depend on (JSON-able; other objects are recorded
+        by ``str``). A rerun with equal settings may reuse the folder.
+    force : bool
+        Replace a folder holding another run's results (their files are removed first).
+    subdirs : sequence of str
+        Sub-folders the run writes; refused if one holds another run's manifest.
+
+    Yields
+    ------
+    OutputDir
+        Set its ``status`` to record how the run ended (default ``"ok"``).
+
+    Raises
+    ------
+    PmsmlabError
+        ``out`` is or lies under a file, cannot be created or written, is locked by a
+        running process, or holds another run's results and ``force`` is false.
+    """
+    path = Path(out)
+    key = path.resolve() if path.exists() else path.absolute()
+    if key in _HELD:  # nested claim by the same process (CLI -> API): the outer one rules
+        yield _HELD[key]
+        return
+    created = _make_folder(path)
+    key = path.resolve()
+    lock = _lock(path, command)
+    od = OutputDir(path=path, command=command, settings=_jsonable(settings))
+    _HELD[key] = od
+    previous: str | None = None
+    try:
+        old = _check_reuse(path, command, od.settings, force, subdirs)
+        if old is not None:
+            _remove_old(path, old)
+        elif (path / MANIFEST).exists():
+            previous = (path / MANIFEST).read_text(encoding="utf-8")
+        _write_manifest(od, None)
+        yield od
+        if od.status == "running":
+            od.status = "ok"
+    except KeyboardInterrupt:
+        od.status = "interrupted"
+        raise
+    except BaseException:
+        if od.status == "running":
+            od.status = "failed"
+        raise
+    finally:
+        _HELD.pop(key, None)
+        _finish(od, lock, created, previous)
+
+
+def _finish(od: OutputDir, lock: Path, created: bool, previous: str | None) -> None:
+    """Record the run in the manifest (a failed rerun keeps the earlier record), unlock."""
+    from pmsmlab.report.files import atomic_write_text
+
+    try:
+        files = _files_of_run(od.path)
+        if od.status == "failed" and previous is not None:
+            atomic_write_text(od.path / MANIFEST, previous)
+        elif od.status == "failed" and not files:
+            (od.path / MANIFEST).unlink(missing_ok=True)
+        else:
+            _write_manifest(od, files)
+    except OSError:
+        pass  # the run's own error (e.g. a full disk) is the one to report
+    finally:
+        with contextlib.suppress(OSError):
+            lock.unlink()
+        if created:
+            with contextlib.suppress(OSError):
+                od.path.rmdir()  # a run that wrote nothing leaves no empty folder
