@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from pmsmlab.control.registry import make_controller
@@ -23,7 +24,8 @@ __all__ = ["make_controller", "run_simulation", "simulate", "tracking", "get_sce
 def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Path,
                    motor: MotorParams | None = None, inverter: InverterParams | None = None,
                    sim: SimulationParams | None = None, t_end: float | None = None,
-                   plot: bool = True, force: bool = False, **options) -> list[Path]:
+                   plot: bool = True, force: bool = False,
+                   report: Callable[[str], None] | None = None, **options) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
     version), ``simulation_phase_currents.csv`` (switched mode) and ``simulation.png`` into
     ``out_dir``. On divergence the partial run is written, then the error re-raised.
@@ -45,6 +47,9 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
         Also draw ``simulation.png``.
     force : bool
         Replace another run's results in ``out_dir``.
+    report : callable, optional
+        Called with a one-line summary of limiter use at the end of the run (a limiter
+        active in most of the run is a :class:`~pmsmlab.errors.PmsmlabWarning` instead).
     **options
         Controller options (:func:`pmsmlab.control.registry.make_controller`).
 
@@ -58,8 +63,9 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     settings = {"scenario": sc.describe(), "controller": ctrl.describe(), "plot": plot,
                 "motor": motor, "inverter": inverter, "sim": sim}
     with claim(out_dir, "simulate", settings, force=force) as od:
-        _check_budget(out_dir, ctrl, sc, inverter or InverterParams(),
-                      sim or SimulationParams())
+        n = _check_budget(out_dir, ctrl, sc, inverter or InverterParams(),
+                          sim or SimulationParams())
+        _check_replay_length(ctrl, n, options.get("replay"))
         try:
             result = simulate(ctrl, sc, motor, inverter, sim)
         except SimulationDiverged as exc:
@@ -72,7 +78,32 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
         paths = result.write(out_dir)
         if plot:
             paths += _plot(result, out_dir, sc)
+    report_limiters(ctrl.name, result.flags, report)
     return paths
+
+
+def report_limiters(name: str, flags, report: Callable[[str], None] | None) -> None:
+    """Summarize limiter use: a warning if one acted in most of the run, else ``report``.
+
+    Parameters
+    ----------
+    name : str
+        The controller.
+    flags : numpy.ndarray
+        Per-period ``LIMIT_*`` bits of the run.
+    report : callable or None
+        Receives the summary line when no limiter dominated.
+    """
+    import warnings
+
+    from pmsmlab.analysis.limiters import limiter_summary
+    from pmsmlab.errors import PmsmlabWarning
+
+    line, mostly = limiter_summary(name, flags)
+    if mostly:
+        warnings.warn(line, PmsmlabWarning, stacklevel=2)
+    elif report is not None:
+        report(line)
 
 
 def _check_budget(out_dir: str | Path, ctrl, sc: Scenario, inverter: InverterParams,
@@ -91,6 +122,24 @@ def _check_budget(out_dir: str | Path, ctrl, sc: Scenario, inverter: InverterPar
         raise PmsmlabError(f"--out {out_dir}: the files of a {sc.t_end:g} s run need about "
                            f"{gib(need)}, the disk has {gib(free)} free; shorten --t-end or "
                            "use --modulation average")
+    return n
+
+
+def _check_replay_length(ctrl, n: int, source) -> None:
+    """Warn when a replayed sequence is shorter or longer than the run."""
+    import warnings
+
+    from pmsmlab.control.open_loop import OpenLoop
+    from pmsmlab.errors import PmsmlabWarning
+
+    seq = getattr(ctrl, "sequence", None) if isinstance(ctrl, OpenLoop) else None
+    if seq is None or seq.shape[0] == n:
+        return
+    rows = seq.shape[0]
+    what = (f"the last row is held for the remaining {n - rows} periods" if rows < n
+            else f"the last {rows - n} rows are not used")
+    warnings.warn(f"replay {source or 'sequence'}: {rows} rows for a run of {n} periods; "
+                  f"{what}", PmsmlabWarning, stacklevel=3)
 
 
 def _plot(result: SimulationResult, out_dir: str | Path, sc: Scenario) -> list[Path]:

@@ -16,7 +16,8 @@ import warnings
 from collections.abc import Iterator, Sequence
 
 from pmsmlab import __version__
-from pmsmlab.errors import PmsmlabError, PmsmlabWarning, SimulationDiverged
+from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning, SimulationDiverged
+from pmsmlab.params.validation import positive
 
 #: Exit statuses (documented in the README and docs/errors.md).
 EXIT_OK, EXIT_BUG, EXIT_USER, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -74,7 +75,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--t-end", type=float, help="duration, s [scenario's]")
     _add_plant_options(p)
     _add_controller_options(p)
-    p.set_defaults(func=cmd_compare, i_trip=None)
+    p.add_argument("--i-trip", type=float, help="current trip limit, A [200]")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("tune", help="IMC design of the PI loops (Table II)")
     p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
@@ -248,6 +250,10 @@ def _check_controller_options(names: Sequence[str], options: dict) -> None:
     check_options(names, options, label=flag)
 
 
+def _note(line: str) -> None:
+    print(f"pmsmlab: {line}", file=sys.stderr)
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from pmsmlab.api import run_simulation
 
@@ -255,11 +261,16 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     options = {"v_d": args.v_d, "v_q": args.v_q, "replay": args.replay,
                **controller_options(args)}
     _check_controller_options([args.controller], options)
+    if args.replay is not None:
+        for opt in ("v_d", "v_q"):
+            if options[opt] is not None:
+                raise ParameterError(flag(opt), "has no effect with --replay (the file gives "
+                                     "v_d and v_q); give one or the other")
     with _claimed(args) as od:
         try:
             paths = run_simulation(args.scenario, args.controller, args.out, motor=motor,
                                    inverter=inverter, sim=sim, t_end=args.t_end,
-                                   plot=not args.no_plot, **options)
+                                   plot=not args.no_plot, report=_note, **options)
         except SimulationDiverged as exc:
             od.status = "diverged"
             print(f"pmsmlab: {exc} (results up to then written to {args.out})",
@@ -287,8 +298,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
             od.status = "diverged"
     print(res.table())
     print(f"written to {args.out}")
-    for name, r in res.results.items():
-        if r.status != "ok":
+    from pmsmlab.api import report_limiters
+
+    for r in res.results.values():
+        name = r.settings["controller"]["name"]
+        if r.status == "ok":
+            report_limiters(name, r.flags, _note)
+        else:
             print(f"pmsmlab: {name}: {r.status}", file=sys.stderr)
     return EXIT_OK if res.ok else EXIT_DIVERGED
 
@@ -319,7 +335,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         kind=args.kind, frequencies=_sweep_frequencies(args),
         amplitude=args.amplitude, w_m=args.speed, T_L=args.load, modulation=args.modulation,
         window_periods=args.window_periods, settle_max=args.settle_max)
-    traces = _float_list(args.save_traces, "--save-traces")
+    traces = tuple(positive("--save-traces", f)
+                   for f in _float_list(args.save_traces, "--save-traces"))
     executor = _executor(args)
     out = Path(args.out)
     with _claimed(args) as od:
@@ -332,10 +349,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if failed:
             od.status = "points failed"
     table = rows(result)
-    computed = len(table) - result.meta["cached_points"]
-    print(f"{args.kind}: {len(table)} points ({computed} computed, "
-          f"{result.meta['cached_points']} from cache, {failed} failed) -> "
-          f"{out / (args.kind + '.csv')}")
+    n_run, cached = len(result.points), result.meta["cached_points"]
+    extra = f", {n_run - len(table)} for traces" if n_run > len(table) else ""
+    print(f"{args.kind}: {len(table)} points -> {out / (args.kind + '.csv')} ({n_run} run"
+          f"{extra}: {n_run - cached} computed, {cached} from cache, {failed} failed)")
     for r in table:
         if r["flag"]:
             stream = sys.stderr if r["flag"].startswith("failed") else sys.stdout
@@ -381,8 +398,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     from pmsmlab.params import MotorParams, load_toml
 
     motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
-    if args.f_sw <= 0:
-        raise PmsmlabError(f"f_sw: must be > 0, got {args.f_sw:g}")
+    positive("--f-sw", args.f_sw)
     factors = args.w_z_factor or [6000.0, 300.0]
     labels = ["PI-1", "PI-2"] if not args.w_z_factor else [f"PI(w_z={f:g}B/J)" for f in factors]
     designs = [design_imc(motor, w_ci=args.w_ci, w_cw=args.w_cw, w_z_factor=f,

@@ -50,6 +50,9 @@ class OpenLoop(Controller):
                 header = fh.readline().strip().split(",")
         except OSError as exc:
             raise PmsmlabError(f"{path}: cannot read ({exc.strerror or exc})") from None
+        except UnicodeDecodeError as exc:
+            raise PmsmlabError(f"{path}: not a text CSV (byte {exc.object[exc.start]:#04x} at "
+                               f"offset {exc.start} is not UTF-8)") from None
         try:
             cols = [header.index("v_d_V"), header.index("v_q_V")]
         except ValueError:
@@ -58,7 +61,12 @@ class OpenLoop(Controller):
         try:
             data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2)
         except ValueError as exc:
-            raise PmsmlabError(f"{path}: bad number ({exc})") from None
+            raise PmsmlabError(f"{path}: bad number ({' '.join(str(exc).split())})") from None
+        except UnicodeDecodeError as exc:  # a text header over binary rows
+            raise PmsmlabError(f"{path}: not a text CSV (offset {exc.start} is not UTF-8)"
+                               ) from None
+        if data.shape[0] == 0:
+            raise PmsmlabError(f"{path}: no rows of v_d_V, v_q_V after the header")
         return cls(sequence=data)
 
     def reset(self) -> None:

@@ -109,18 +109,52 @@ def design_imc(motor: MotorParams, w_ci: float = 628.0, w_cw: float = 62.8,
     w_cw = positive("design.w_cw", w_cw)
     w_z_factor = non_negative("design.w_z_factor", w_z_factor)
     T_s = positive("design.T_s", T_s)
-    w_nyq = math.pi / T_s
-    if w_ci >= w_nyq:
-        raise ParameterError(
-            "design.w_ci",
-            f"must be below the Nyquist rate pi/T_s = {w_nyq:.6g} rad/s of the {T_s:g} s "
-            f"control loop, got {w_ci:g} rad/s: a discrete PI cannot reach that bandwidth "
-            f"(the paper uses 628 rad/s at T_s = 1 ms, a fifth of Nyquist)")
+    check_bandwidths(w_ci, w_cw, T_s)
     current = PIGains(K_p=w_ci * motor.L_e, K_i=w_ci * motor.R)
     w_z = finite("design.w_z", w_z_factor * motor.B_m / motor.J)
     K_p_w = w_cw * motor.J / (1.5 * motor.k_e)
     speed = PIGains(K_p=K_p_w, K_i=K_p_w * w_z)
     return CascadeDesign(speed=speed, current=current, w_ci=w_ci, w_cw=w_cw, w_z=w_z)
+
+
+def check_bandwidths(w_ci: float, w_cw: float, T_s: float) -> None:
+    """Refuse loop bandwidths the sampled cascade cannot reach; warn on a cascade inversion.
+
+    Parameters
+    ----------
+    w_ci, w_cw : float
+        Current- and speed-loop bandwidths (rad/s).
+    T_s : float
+        Control period (s); the Nyquist rate is ``π/T_s``.
+
+    Raises
+    ------
+    ParameterError
+        ``w_ci`` or ``w_cw`` at or above the Nyquist rate.
+
+    Warns
+    -----
+    PmsmlabWarning
+        ``w_cw >= w_ci``: the IMC cascade assumes the speed loop sees a closed current loop
+        much faster than itself (the paper: ω_cω = ω_ci/10).
+    """
+    import warnings
+
+    from pmsmlab.errors import PmsmlabWarning
+
+    w_nyq = math.pi / T_s
+    for field, w in (("design.w_ci", w_ci), ("design.w_cw", w_cw)):
+        if w >= w_nyq:
+            raise ParameterError(
+                field,
+                f"must be below the Nyquist rate pi/T_s = {w_nyq:.6g} rad/s of the {T_s:g} s "
+                f"control loop, got {w:g} rad/s: a discrete PI cannot reach that bandwidth "
+                f"(the paper uses 628 and 62.8 rad/s at T_s = 1 ms)")
+    if w_cw >= w_ci:
+        warnings.warn(f"design.w_cw = {w_cw:g} rad/s is not below design.w_ci = {w_ci:g} "
+                      "rad/s: the cascade design assumes a speed loop much slower than the "
+                      "current loop (the paper: w_cw = w_ci/10); expect limiter action or "
+                      "oscillation", PmsmlabWarning, stacklevel=3)
 
 
 def design_table(design: CascadeDesign) -> list[dict]:

@@ -25,8 +25,8 @@ def _open_loop(motor: MotorParams, inverter: InverterParams, **options: Any) -> 
     if options.get("replay") is not None:
         both = [k for k in ("v_d", "v_q") if k in options]
         if both:
-            raise ParameterError(both[0], "has no effect with replay (the replayed file gives "
-                                 "v_d and v_q); give one or the other")
+            raise ParameterError(f"open_loop.{both[0]}", "has no effect with replay (the "
+                                 "replayed file gives v_d and v_q); give one or the other")
         return OpenLoop.from_csv(options["replay"])
     return OpenLoop(v_d=options.get("v_d", 0.0), v_q=options.get("v_q", 100.0))
 

@@ -1,13 +1,19 @@
-"""Load parameter dataclasses from TOML, refusing unknown keys."""
+"""Load parameter dataclasses from TOML, refusing unknown keys.
+
+A file may give only some fields; the others take the paper's values (the dataclass
+defaults). That is said in one warning naming them, unless the file says so itself with
+``base = "paper"`` (at top level or in the table), which is the only base there is.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import tomllib
+import warnings
 from pathlib import Path
 from typing import Any, TypeVar
 
-from pmsmlab.errors import ParameterError, PmsmlabError
+from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 
 T = TypeVar("T")
 
@@ -28,20 +34,57 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
     """Read ``cls`` from a TOML file.
 
     The file holds the fields either at top level or in a table named ``section``
-    (e.g. ``[motor]``).
+    (e.g. ``[motor]``). Fields it does not give take the paper's values (module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file (UTF-8).
+    cls : type
+        The parameter dataclass, e.g. :class:`~pmsmlab.params.MotorParams`.
+    section : str
+        The table name and the prefix of field names in messages.
+
+    Raises
+    ------
+    PmsmlabError
+        The file cannot be read, is not UTF-8, is not TOML, or a field is unknown or invalid.
     """
     path = Path(path)
+    data = _read(path)
+    base = data.pop("base", None)
+    if set(data) == {section} and isinstance(data[section], dict):
+        data = dict(data[section])
+        base = data.pop("base", base)
+    if base is not None and base != "paper":
+        raise ParameterError(f"{section}.base", f"must be \"paper\" (the only base), got "
+                             f"{base!r} (in {path})")
     try:
-        text = path.read_text(encoding="utf-8")
+        obj = from_mapping(cls, data, section)
+    except ParameterError as exc:
+        raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None
+    except TypeError as exc:  # e.g. a table where a number belongs
+        raise PmsmlabError(f"{path}: {exc}") from None
+    missing = [f.name for f in dataclasses.fields(cls) if f.name not in data]  # type: ignore
+    if missing and base is None:
+        warnings.warn(f"{path}: {section} fields not in the file take the paper's values: "
+                      f"{', '.join(missing)} (add base = \"paper\" to the file to say so)",
+                      PmsmlabWarning, stacklevel=2)
+    return obj
+
+
+def _read(path: Path) -> dict[str, Any]:
+    try:
+        raw = path.read_bytes()
     except OSError as exc:
         raise PmsmlabError(f"{path}: cannot read ({exc.strerror or exc})") from None
     try:
-        data = tomllib.loads(text)
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        raise PmsmlabError(f"{path}: not UTF-8 text (byte {raw[exc.start]:#04x} on line "
+                           f"{line}); save the file as UTF-8") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise PmsmlabError(f"{path}: not valid TOML ({exc})") from None
-    if set(data) == {section} and isinstance(data[section], dict):
-        data = data[section]
-    try:
-        return from_mapping(cls, data, section)
-    except ParameterError as exc:
-        raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None

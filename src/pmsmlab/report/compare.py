@@ -224,7 +224,8 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
     """A plain-text table of the metrics for the terminal, one line per controller.
 
     Columns: rise time and settling time (ms), overshoot (%), per load event the speed dip
-    (rad/s) and recovery time (ms, ``"no"`` if not recovered), peak voltage magnitude (V),
+    (rad/s) and recovery time (ms, ``"no"`` if not recovered, ``"n/a"`` for a load step
+    after the end of the run), peak voltage magnitude (V),
     peak |i_q| (A), RMS i_d error (A) and the limiter (``"no"``, or the limiters that acted,
     with the number of periods and the last time).
     """
@@ -239,7 +240,9 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
         line = [m.controller, _fmt(1e3 * m.rise_time_s, ".1f"),
                 _fmt(1e3 * m.settling_time_s, ".0f", "no"), _fmt(m.overshoot_pct, ".2f")]
         for i in range(n_ev):
-            if i < len(m.events):
+            if i < len(m.events) and math.isnan(m.event_peak_i_q_A[i]):
+                line += ["n/a", "n/a"]  # the run ended before this load step
+            elif i < len(m.events):
                 line += [_fmt(m.dips_rad_s[i], ".3f"),
                          _fmt(1e3 * m.recoveries_s[i], ".0f", "no")]
             else:
@@ -251,7 +254,7 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
         line += [_fmt(m.peak_v_V, ".1f"), _fmt(m.peak_i_q_A, ".2f"), _fmt(m.rms_i_d_A, ".4f"),
                  lim]
         if m.status != "ok":
-            line[-1] += " DIVERGED"
+            line[-1] += " TRIPPED" if m.status.startswith("current trip") else " DIVERGED"
         body.append(line)
     widths = [max(len(r[j]) for r in [head, *body]) for j in range(len(head))]
     lines = ["  ".join(c.ljust(wd) if j == 0 or j == len(head) - 1 else c.rjust(wd)

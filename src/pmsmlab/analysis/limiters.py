@@ -1,0 +1,70 @@
+"""How much of a run the limiters (voltage, i_q*, overmodulation) were active.
+
+A design that cannot work often still runs to the end: the limiter then does the control.
+:func:`limiter_usage` measures it, :func:`limiter_summary` says it in one line, and a
+limiter active in more than :data:`MOSTLY` of the periods is worth a warning.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pmsmlab.analysis.metrics import _FLAG_NAMES
+
+#: Fraction of the periods above which a limiter counts as active "in most of the run".
+MOSTLY = 0.5
+
+
+def limiter_usage(flags: np.ndarray) -> dict[str, float]:
+    """Fraction of the periods each limiter was active.
+
+    Parameters
+    ----------
+    flags : numpy.ndarray
+        The per-period ``LIMIT_*`` bits of a run (``SimulationResult.flags``).
+
+    Returns
+    -------
+    dict
+        Limiter name to the fraction (0..1) of the periods it was active; only the limiters
+        that acted at all.
+    """
+    flags = np.asarray(flags, dtype=np.int64)
+    if flags.size == 0:
+        return {}
+    out = {}
+    for bit, name in _FLAG_NAMES:
+        frac = float(np.count_nonzero(flags & bit)) / flags.size
+        if frac > 0.0:
+            out[name] = frac
+    return out
+
+
+def limiter_summary(name: str, flags: np.ndarray) -> tuple[str, bool]:
+    """One line on the limiters of a run, and whether one was active in most of it.
+
+    Parameters
+    ----------
+    name : str
+        The controller, named in the line.
+    flags : numpy.ndarray
+        The per-period ``LIMIT_*`` bits.
+
+    Returns
+    -------
+    line : str
+        ``"PI-1: limiters: voltage 0.4 % of 500 periods"``, or ``"...: no limiter active"``.
+    mostly : bool
+        True if a limiter was active in more than :data:`MOSTLY` of the periods.
+    """
+    usage = limiter_usage(flags)
+    n = int(np.size(flags))
+    if not usage:
+        return f"{name}: no limiter active in {n} periods", False
+    parts = ", ".join(f"{k} {100 * v:.3g} %" for k, v in usage.items())
+    mostly = max(usage.values()) > MOSTLY
+    line = f"{name}: limiters active: {parts} of {n} periods"
+    if mostly:
+        line += ("; the limiter, not the design, controls most of the run (check the "
+                 "bandwidths and limits)")
+    return line, mostly
