@@ -13,7 +13,7 @@ from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario, tracking
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.errors import PmsmlabError, SimulationDiverged
+from pmsmlab.errors import PmsmlabError, RunInterrupted, SimulationDiverged
 from pmsmlab.outdir import claim
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 
@@ -28,7 +28,8 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
                    report: Callable[[str], None] | None = None, **options) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
     version), ``simulation_phase_currents.csv`` (switched mode) and ``simulation.png`` into
-    ``out_dir``. On divergence the partial run is written, then the error re-raised.
+    ``out_dir``. On divergence or Ctrl-C (:class:`~pmsmlab.errors.RunInterrupted`) the
+    partial run is written, then the exception re-raised.
 
     Parameters
     ----------
@@ -68,8 +69,8 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
         _check_replay_length(ctrl, n, options.get("replay"))
         try:
             result = simulate(ctrl, sc, motor, inverter, sim)
-        except SimulationDiverged as exc:
-            od.status = "diverged"
+        except (SimulationDiverged, RunInterrupted) as exc:
+            od.status = "diverged" if isinstance(exc, SimulationDiverged) else "interrupted"
             if isinstance(exc.result, SimulationResult):
                 exc.result.write(out_dir)
                 if plot:

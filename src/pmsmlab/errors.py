@@ -42,3 +42,19 @@ class SimulationDiverged(PmsmlabError):  # noqa: N818 - reads as a state, like S
 class PmsmlabWarning(UserWarning):
     """Something the user should know about a run that still goes ahead (one line on stderr
     from the command line, ``pmsmlab: warning: ...``)."""
+
+
+class RunInterrupted(KeyboardInterrupt):  # noqa: N818 - it is a KeyboardInterrupt
+    """Ctrl-C during a simulation; the run up to then is kept in :attr:`result`.
+
+    Parameters
+    ----------
+    message : str
+        When the run stopped.
+    result : object, optional
+        The partial :class:`~pmsmlab.engine.result.SimulationResult`.
+    """
+
+    def __init__(self, message: str, result: object | None = None) -> None:
+        super().__init__(message)
+        self.result = result

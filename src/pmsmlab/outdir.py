@@ -185,6 +185,10 @@ def _check_reuse(path: Path, command: str, settings: dict, force: bool,
     old = _read_json(path / MANIFEST)
     if old is None:
         foreign = _foreign_entries(path)
+        owner = _parent_owner(path) if foreign else None
+        if owner is not None and not force:
+            raise PmsmlabError(f"--out {path}: holds part of {_describe(owner[1])} in "
+                               f"{owner[0]}; give another --out, or --force to write there")
         if foreign and not force:
             raise PmsmlabError(
                 f"--out {path}: holds files not written by a pmsmlab run ({foreign[0]}"
@@ -209,6 +213,19 @@ def _check_reuse(path: Path, command: str, settings: dict, force: bool,
             f"--out {path}: holds {_describe(old)}, a run with {what}; give another --out, "
             "or --force to replace them")
     return old
+
+
+def _parent_owner(path: Path) -> tuple[Path, dict] | None:
+    """The enclosing run whose manifest lists files inside ``path``, if any."""
+    here = path.resolve()
+    for parent in here.parents:
+        manifest = _read_json(parent / MANIFEST)
+        if manifest is not None:
+            prefix = here.relative_to(parent).as_posix() + "/"
+            if any(str(f).startswith(prefix) for f in manifest.get("files", [])):
+                return parent, manifest
+            return None
+    return None
 
 
 def _remove_old(path: Path, old: dict) -> None:

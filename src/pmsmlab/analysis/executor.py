@@ -502,7 +502,8 @@ def _dask_client(executor: str, n_workers: int, timeout: float) -> Iterator[Any]
             cluster.close()
         return
     check_dask_scheduler(executor, timeout)
-    with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}):
+    with dask.config.set({"distributed.comm.timeouts.connect": f"{timeout}s"}), \
+            _quiet_logger("distributed"):
         try:
             client = distributed.Client(executor, timeout=timeout)
         except (OSError, TimeoutError, ValueError) as exc:
@@ -514,6 +515,32 @@ def _dask_client(executor: str, n_workers: int, timeout: float) -> Iterator[Any]
         finally:
             with contextlib.suppress(Exception):
                 client.close(timeout=timeout)  # the remote cluster stays up
+
+
+@contextlib.contextmanager
+def _quiet_logger(name: str) -> Iterator[None]:
+    """Keep a library's logged tracebacks (e.g. on a lost scheduler) off the user's terminal;
+    what happened reaches the user as the points' one-line errors."""
+    import logging
+
+    names = [name] + [n for n in logging.root.manager.loggerDict if n.startswith(name + ".")]
+    loggers = [logging.getLogger(n) for n in names]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
+
+
+def _dask_point_error(exc: BaseException, executor: str) -> str:
+    text = format_error(exc)
+    if "scheduler-connection-lost" in text or type(exc).__name__ == "CancelledError":
+        return (f"SchedulerLost: the connection to the Dask scheduler at {executor} was lost "
+                "before this point finished (rerun to resume from the cache)")
+    return text
 
 
 def _run_dask(
@@ -537,7 +564,7 @@ def _run_dask(
                 try:
                     result, error = future.result()
                 except Exception as exc:  # e.g. KilledWorker, or the scheduler was lost
-                    result, error = None, format_error(exc) or "lost"
+                    result, error = None, _dask_point_error(exc, executor)
                 finish(i, result, error)
                 future.release()
         except BaseException:

@@ -189,6 +189,78 @@ class SweepResult:
     meta: dict[str, Any]
 
 
+#: Memory per sweep point held by the parent (the point, its JSON copy sent to a worker,
+#: its outcome), bytes: 4.2 kB measured with tracemalloc on 1000 and 5000 points of the
+#: paper's stiffness sweep (benchmarks-free: /tmp script in docs/errors.md), doubled.
+POINT_BYTES = 8192
+
+
+def _window_s(settings: SweepSettings, f: float) -> float:
+    """The estimation window at ``f`` (s): whole periods, at least the minimum window."""
+    return math.ceil(max(settings.window_periods, settings.window_min * f) - 1e-9) / f
+
+
+def check_sweep_memory(settings: SweepSettings, n_controllers: int, T_s: float,
+                       workers: int | None = None, trace_frequencies: tuple = ()) -> None:
+    """Refuse a sweep whose points would exceed the memory limit, before any work.
+
+    Parameters
+    ----------
+    settings : SweepSettings
+        The frequencies, windows and the settling cap.
+    n_controllers : int
+        Controllers swept.
+    T_s : float
+        Control period (s).
+    workers : int, optional
+        Points simulated at once (default: the cores).
+    trace_frequencies : tuple of float
+        Extra points whose time traces are kept (as Python lists: 8 signals).
+
+    Raises
+    ------
+    ParameterError
+        Naming the lowest frequency (the longest point) or the number of points, with the
+        estimate.
+    """
+    import os
+
+    from pmsmlab.engine.budget import check_memory, memory_limit
+    from pmsmlab.engine.simulate import run_bytes
+
+    n_int = 7 if settings.modulation == "switched" else 1
+    freqs = [*settings.frequencies, *trace_frequencies]
+    f_low = min(freqs)
+    n = math.ceil((settings.settle_max + _window_s(settings, f_low)) / T_s)
+    per_point = run_bytes(n, n_int) + (8 * 32 * n if f_low in trace_frequencies else 0)
+    if per_point > memory_limit():
+        check_memory(per_point, f"one point at {f_low:g} Hz (a {_window_s(settings, f_low):g} s "
+                     f"window of {settings.window_periods} periods after up to "
+                     f"{settings.settle_max:g} s of settling)", "raise --fmin",
+                     field="sweep.frequency")
+    n_points = n_controllers * len(freqs)
+    at_once = min(workers or os.cpu_count() or 1, n_points)
+    check_memory(n_points * POINT_BYTES + at_once * per_point,
+                 f"a sweep of {n_points} points ({n_controllers} controllers x "
+                 f"{len(freqs)} frequencies, {at_once} at once)",
+                 "give fewer --points or controllers, or fewer --workers",
+                 field="sweep.frequencies")
+
+
+def _prepare_bar(total: int, enabled: bool, desc: str):
+    """A tqdm bar on stderr for the preparation of a sweep (operating points, settling
+    times), so that long work shows progress at once; None when not on a terminal."""
+    import sys
+
+    from tqdm import tqdm
+
+    isatty = getattr(sys.stderr, "isatty", None)
+    if not (enabled and callable(isatty) and isatty()):
+        return None
+    return tqdm(total=total, desc=desc, unit="pt", file=sys.stderr, dynamic_ncols=True,
+                mininterval=0.25, leave=False)
+
+
 def _periods_to_time(T_s: float, t: float) -> float:
     return math.ceil(t / T_s - 1e-9) * T_s
 
@@ -337,6 +409,9 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     loops: dict[str, ClosedLoop] = {}
     operating: dict[str, dict] = {}
     check_options(controllers, options)
+    check_sweep_memory(settings, len(controllers), T_s, workers, tuple(trace_frequencies))
+    bar = _prepare_bar(len(controllers) * (len(settings.frequencies) + len(trace_frequencies)),
+                       progress, f"{settings.kind}: preparing")
     for name in controllers:
         opts = options_for(name, options)
         ctrl = make_controller(name, motor, inverter, **opts)
@@ -350,6 +425,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                                  f"rad/s (pole |z| = {z_max:.4f})")
         tau = -T_s / math.log(z_max) if z_max > 0 else T_s
         op_time = settings.op_time or min(10.0, max(1.0, 8.0 * tau))
+        if bar is not None:
+            bar.set_description(f"{settings.kind}: operating point of {name}")
         snap, summary = reach_operating_point(name, motor, inverter, sim, settings, op_time,
                                               opts)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
@@ -363,15 +440,20 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                 "version": __version__}
         wanted = [(f, False) for f in settings.frequencies] + \
                  [(f, True) for f in trace_frequencies]
+        if bar is not None:
+            bar.set_description(f"{settings.kind}: settling times of {name}")
         for f, trace in wanted:
             n_tr = cl.transient_samples(f, tol=settings.settle_tol,
                                         load=settings.kind == "stiffness")
             t_settle = min(settings.settle_max,
                            max(settings.settle_min_periods / f, n_tr * T_s))
-            n_win = math.ceil(max(settings.window_periods, settings.window_min * f) - 1e-9)
             points.append(dict(base, f=f, t_settle=_periods_to_time(T_s, t_settle),
-                               window_s=n_win / f, trace=trace))
+                               window_s=_window_s(settings, f), trace=trace))
             index.append((name, f, trace))
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
     cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
     outcomes = run_points(measure_point, points, executor=executor, workers=workers,
                           cache=cache, progress=progress, desc=settings.kind,

@@ -16,7 +16,13 @@ import warnings
 from collections.abc import Iterator, Sequence
 
 from pmsmlab import __version__
-from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning, SimulationDiverged
+from pmsmlab.errors import (
+    ParameterError,
+    PmsmlabError,
+    PmsmlabWarning,
+    RunInterrupted,
+    SimulationDiverged,
+)
 from pmsmlab.params.validation import positive
 
 #: Exit statuses (documented in the README and docs/errors.md).
@@ -276,6 +282,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             print(f"pmsmlab: {exc} (results up to then written to {args.out})",
                   file=sys.stderr)
             return EXIT_DIVERGED
+        except RunInterrupted as exc:
+            od.status = "interrupted"
+            print(f"pmsmlab: {exc} (the run up to then is written to {args.out})",
+                  file=sys.stderr)
+            return EXIT_INTERRUPTED
     for path in paths:
         print(path)
     return EXIT_OK

@@ -21,7 +21,7 @@ from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
 from pmsmlab.engine.budget import check_memory
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
-from pmsmlab.errors import SimulationDiverged
+from pmsmlab.errors import RunInterrupted, SimulationDiverged
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_duration
 from pmsmlab.plant import kernel
 
@@ -108,20 +108,31 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     k = 0
     i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
     bar = _progress(n, progress)
-    for k_from in range(0, n, _CHUNK):
-        for k in range(k_from, min(n, k_from + _CHUNK)):
-            v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
-            i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
-            flags[k] = controller.flags | (LIMIT_OVERMODULATION
-                                           if status & kernel.OVERMODULATION else 0)
+    k_done = 0  # periods complete (a Ctrl-C may land inside period k_done)
+    try:
+        for k_from in range(0, n, _CHUNK):
+            for k in range(k_from, min(n, k_from + _CHUNK)):
+                v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
+                i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log,
+                                                    k)
+                flags[k] = controller.flags | (LIMIT_OVERMODULATION
+                                               if status & kernel.OVERMODULATION else 0)
+                k_done = k + 1
+                if status > kernel.OVERMODULATION:
+                    break
             if status > kernel.OVERMODULATION:
                 break
-        if status > kernel.OVERMODULATION:
-            break
+            if bar is not None:
+                bar.update(min(n, k_from + _CHUNK) - k_from)
+    except KeyboardInterrupt:
+        m = k_done
+        result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m],
+                              scenario, motor, inverter, sim, controller, x, k0 + m)
+        result.status = f"interrupted at t = {(k0 + m) * T_s:.6g} s"
+        raise RunInterrupted(result.status, result) from None
+    finally:
         if bar is not None:
-            bar.update(min(n, k_from + _CHUNK) - k_from)
-    if bar is not None:
-        bar.close()
+            bar.close()
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
     result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
