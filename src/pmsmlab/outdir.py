@@ -217,13 +217,13 @@ def _check_reuse(path: Path, command: str, settings: dict, force: bool,
 
 def _parent_owner(path: Path) -> tuple[Path, dict] | None:
     """The enclosing run whose manifest lists files inside ``path``, if any."""
-    here = path.resolve()
+    here = Path(os.path.abspath(path))
     for parent in here.parents:
         manifest = _read_json(parent / MANIFEST)
         if manifest is not None:
             prefix = here.relative_to(parent).as_posix() + "/"
             if any(str(f).startswith(prefix) for f in manifest.get("files", [])):
-                return parent, manifest
+                return Path(os.path.relpath(parent)), manifest
             return None
     return None
 

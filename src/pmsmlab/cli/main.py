@@ -451,6 +451,8 @@ def _dispatch(args: argparse.Namespace) -> int:
     from pmsmlab.analysis.executor import dask_timeout
 
     timeout = getattr(args, "dask_timeout", None)
+    if timeout is not None:
+        positive("--dask-timeout", timeout)
     with dask_timeout(timeout) if timeout is not None else contextlib.nullcontext():
         return int(args.func(args))
 

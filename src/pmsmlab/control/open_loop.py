@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -59,7 +60,9 @@ class OpenLoop(Controller):
             raise PmsmlabError(f"{path}: needs columns v_d_V and v_q_V in its header, "
                                f"found {','.join(header)}") from None
         try:
-            data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2)
+            with warnings.catch_warnings():  # "input contained no data": said below
+                warnings.simplefilter("ignore", UserWarning)
+                data = np.loadtxt(path, delimiter=",", skiprows=1, usecols=cols, ndmin=2)
         except ValueError as exc:
             raise PmsmlabError(f"{path}: bad number ({' '.join(str(exc).split())})") from None
         except UnicodeDecodeError as exc:  # a text header over binary rows

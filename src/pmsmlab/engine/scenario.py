@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pmsmlab.errors import ParameterError, PmsmlabError
+from pmsmlab.errors import PmsmlabError
 from pmsmlab.params.validation import finite, non_negative, positive
 from pmsmlab.plant.load import LoadTorque
 
@@ -108,6 +108,6 @@ def get_scenario(name: str, t_end: float | None = None) -> Scenario:
             from None
     if t_end is None:
         return factory()
-    if not (isinstance(t_end, int | float) and math.isfinite(t_end) and t_end > 0):
-        raise ParameterError("t_end", f"must be > 0, got {t_end}")
-    return factory(t_end=float(t_end))
+    from pmsmlab.params.validation import positive
+
+    return factory(t_end=positive("t_end", t_end))

@@ -1,0 +1,45 @@
+"""Every bad input of docs/errors.md: its exit status, one line naming the field or file, no
+traceback; and the table in docs/errors.md is what the command prints."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from error_cases import CASES, make_files, normalize, ports, run_case, the_line
+
+DOC = Path(__file__).resolve().parents[1] / "docs" / "errors.md"
+
+
+@pytest.fixture(scope="module")
+def port_map():
+    with ports() as p:
+        yield p
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.args for c in CASES])
+def test_case(case, port_map, tmp_path):
+    make_files(tmp_path)
+    code, err = run_case(case, tmp_path, port_map)
+    assert "Traceback" not in err
+    assert code == case.status, err
+    line = the_line(case, err)
+    assert line, err
+    assert line.startswith("pmsmlab"), line
+    if case.status == 2:
+        assert len(err.strip().splitlines()) == 1, err  # one line, and only that
+
+
+def test_the_doc_table_is_what_the_command_prints():
+    rows = [r for r in DOC.read_text(encoding="utf-8").splitlines() if r.startswith("| ")]
+    body = {int(r.split("|")[1]): r for r in rows[1:] if r.split("|")[1].strip().isdigit()}
+    assert len(body) == len(CASES) >= 60
+    for i, case in enumerate(CASES, 1):
+        cells = [c.strip() for c in body[i].split("|")]
+        assert cells[3] == str(case.status), body[i]
+        assert normalize(case.needle).replace("|", "\\|") in cells[4], body[i]
+
+
+def test_readme_links_the_table():
+    readme = (DOC.parents[1] / "README.md").read_text(encoding="utf-8")
+    assert "docs/errors.md" in readme
