@@ -363,12 +363,19 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     n_run, cached = len(result.points), result.meta["cached_points"]
     extra = f", {n_run - len(table)} for traces" if n_run > len(table) else ""
     print(f"{args.kind}: {len(table)} points -> {out / (args.kind + '.csv')} ({n_run} run"
-          f"{extra}: {n_run - cached} computed, {cached} from cache, {failed} failed)")
+          f"{extra}: {n_run - cached - failed} computed, {cached} from cache, {failed} "
+          "failed)")
+    for p in result.points:
+        if p.error:
+            print(f"pmsmlab: failed: {p.controller} {p.frequency_hz:.3g} Hz: {p.error}",
+                  file=sys.stderr)
     for r in table:
-        if r["flag"]:
-            stream = sys.stderr if r["flag"].startswith("failed") else sys.stdout
-            print(f"  {'failed' if stream is sys.stderr else 'flagged'}: {r['controller']} "
-                  f"{r['frequency_hz']:.3g} Hz: {r['flag']}", file=stream)
+        if r["flag"] and not r["flag"].startswith("failed"):
+            print(f"  flagged: {r['controller']} {r['frequency_hz']:.3g} Hz: {r['flag']}")
+    if failed:
+        print(f"pmsmlab: {failed} of {n_run} points failed; rerun the same command to compute "
+              f"them (the {n_run - failed} finished are cached)" if not args.no_cache else
+              f"pmsmlab: {failed} of {n_run} points failed", file=sys.stderr)
     return EXIT_DIVERGED if failed else EXIT_OK
 
 
