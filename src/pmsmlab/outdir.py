@@ -325,10 +325,14 @@ def claim(out: str | Path, command: str, settings: Mapping[str, Any], *,
     key = path.resolve()
     lock = _lock(path, command)
     od = OutputDir(path=path, command=command, settings=_jsonable(settings))
+    try:
+        old = _check_reuse(path, command, od.settings, force, subdirs)
+    except BaseException:  # refused: the folder is left exactly as it was
+        _unlock(lock, od.path if created else None)
+        raise
     _HELD[key] = od
     previous: str | None = None
     try:
-        old = _check_reuse(path, command, od.settings, force, subdirs)
         if old is not None:
             _remove_old(path, old)
         elif (path / MANIFEST).exists():
@@ -364,8 +368,13 @@ def _finish(od: OutputDir, lock: Path, created: bool, previous: str | None) -> N
     except OSError:
         pass  # the run's own error (e.g. a full disk) is the one to report
     finally:
+        _unlock(lock, od.path if created else None)
+
+
+def _unlock(lock: Path, created: Path | None) -> None:
+    """Remove the lock, and a folder this run created if it stayed empty."""
+    with contextlib.suppress(OSError):
+        lock.unlink()
+    if created is not None:
         with contextlib.suppress(OSError):
-            lock.unlink()
-        if created:
-            with contextlib.suppress(OSError):
-                od.path.rmdir()  # a run that wrote nothing leaves no empty folder
+            created.rmdir()  # a run that wrote nothing leaves no empty folder
