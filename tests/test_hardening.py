@@ -232,6 +232,20 @@ def test_api_type_errors_name_the_argument():
     assert MotorParams().R == 15.5
 
 
+def test_api_sweep_and_compare_name_a_wrong_type(tmp_path):
+    from pmsmlab.analysis.sweep import SweepSettings, run_sweep
+    from pmsmlab.report.compare import compare
+
+    with pytest.raises(TypeError, match=r"controllers must be a list of names"):
+        run_sweep(SweepSettings(kind="bode"), "pi-1", executor="serial")
+    with pytest.raises(TypeError, match=r"settings must be a SweepSettings"):
+        run_sweep({"kind": "bode"}, ["pi-1"], executor="serial")
+    with pytest.raises(ParameterError, match=r"sweep.frequencies: must be a sequence"):
+        SweepSettings(kind="bode", frequencies=10.0)
+    with pytest.raises(TypeError, match=r"controllers must be a list of names"):
+        compare("pi-1", "tracking", tmp_path)
+
+
 def test_api_sweep_of_open_loop_is_a_user_error():
     from pmsmlab.analysis.sweep import SweepSettings, run_sweep
 

@@ -67,6 +67,7 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
         n = _check_budget(out_dir, ctrl, sc, inverter or InverterParams(),
                           sim or SimulationParams())
         _check_replay_length(ctrl, n, options.get("replay"))
+        warn_if_unstable(ctrl, motor or MotorParams(), inverter or InverterParams(), sc)
         try:
             result = simulate(ctrl, sc, motor, inverter, sim)
         except (SimulationDiverged, RunInterrupted) as exc:
@@ -81,6 +82,34 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
             paths += _plot(result, out_dir, sc)
     report_limiters(ctrl.name, result.flags, report)
     return paths
+
+
+def warn_if_unstable(ctrl, motor: MotorParams, inverter: InverterParams,
+                     sc: Scenario) -> None:
+    """Warn when the controller's linear closed loop is unstable at the scenario's end point
+    (final speed reference and load).
+
+    Parameters
+    ----------
+    ctrl : Controller
+        The controller (one without a linear model is not checked).
+    motor, inverter : MotorParams, InverterParams
+        The plant.
+    sc : Scenario
+        Its reference and load at ``t_end`` give the operating point.
+    """
+    import warnings
+
+    import numpy as np
+
+    from pmsmlab.analysis.limiters import unstable_design
+    from pmsmlab.errors import PmsmlabWarning
+
+    w_m = float(np.asarray(sc.speed_ref(np.array([sc.t_end])))[0])
+    T_L = float(np.asarray(sc.load(np.array([sc.t_end]), w_m)).reshape(-1)[0])
+    why = unstable_design(ctrl, motor, inverter, w_m, T_L)
+    if why is not None:
+        warnings.warn(why, PmsmlabWarning, stacklevel=2)
 
 
 def report_limiters(name: str, flags, report: Callable[[str], None] | None) -> None:

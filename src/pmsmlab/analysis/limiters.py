@@ -68,3 +68,40 @@ def limiter_summary(name: str, flags: np.ndarray) -> tuple[str, bool]:
         line += ("; the limiter, not the design, controls most of the run (check the "
                  "bandwidths and limits)")
     return line, mostly
+
+
+def unstable_design(controller, motor, inverter, w_m: float, T_L: float) -> str | None:
+    """Why the linear closed loop of ``controller`` is unstable at an operating point, or None.
+
+    A design that cannot work is often only seen at the end of a run (limiters active,
+    growing oscillation); the linear model says it before the run.
+
+    Parameters
+    ----------
+    controller : Controller
+        A controller with a linear model (others: None).
+    motor, inverter : MotorParams, InverterParams
+        The plant.
+    w_m, T_L : float
+        The operating point: speed (rad/s) and load torque (N m).
+
+    Returns
+    -------
+    str or None
+        ``"... pole |z| = 1.2 ..."`` if a closed-loop pole lies on or outside the unit circle.
+    """
+    from pmsmlab.analysis.linear import linear_closed_loop
+    from pmsmlab.control.base import Controller
+
+    if type(controller).linearize is Controller.linearize:
+        return None
+    try:
+        cl = linear_closed_loop(controller, motor, inverter, w_m, T_L)
+        z_max = float(np.max(np.abs(cl.poles())))
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+        return None
+    if z_max < 1.0:
+        return None
+    return (f"{controller.name}: its linear closed loop is unstable at w_m = {w_m:g} rad/s, "
+            f"T_L = {T_L:g} N m (pole |z| = {z_max:.4g}); expect the limiters to act or the "
+            "run to diverge")

@@ -135,6 +135,9 @@ class SweepSettings:
             if not isinstance(v, int | float) or not math.isfinite(v):
                 raise ParameterError(f"sweep.{name}", f"must be a finite number, got {v!r}")
         SimulationParams(modulation=self.modulation)
+        if isinstance(self.frequencies, str) or not hasattr(self.frequencies, "__iter__"):
+            raise ParameterError("sweep.frequencies", "must be a sequence of frequencies in "
+                                 f"Hz, got {self.frequencies!r}")
         if not self.frequencies:
             raise ParameterError("sweep.frequencies", "give at least one frequency")
         object.__setattr__(self, "frequencies",
@@ -394,6 +397,11 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     """
     from pmsmlab.analysis.linear import linear_closed_loop
 
+    if not isinstance(settings, SweepSettings):
+        raise TypeError(f"settings must be a SweepSettings, got {type(settings).__name__}")
+    if isinstance(controllers, str) or not all(isinstance(c, str) for c in controllers):
+        raise TypeError(f"controllers must be a list of names such as ['pi-1'], got "
+                        f"{controllers!r}")
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     options = {k: v for k, v in (options or {}).items() if v is not None}

@@ -302,6 +302,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     options = controller_options(args)
     _check_controller_options(names, options)
     scenario = get_scenario(args.scenario, args.t_end)
+    _warn_unstable(names, options, motor, inverter, scenario)
     with _claimed(args) as od:
         res = compare(names, scenario, args.out, motor=motor, inverter=inverter, sim=sim,
                       **options)
@@ -318,6 +319,15 @@ def cmd_compare(args: argparse.Namespace) -> int:
         else:
             print(f"pmsmlab: {name}: {r.status}", file=sys.stderr)
     return EXIT_OK if res.ok else EXIT_DIVERGED
+
+
+def _warn_unstable(names, options, motor, inverter, scenario) -> None:
+    from pmsmlab.api import warn_if_unstable
+    from pmsmlab.control.registry import make_controller, options_for
+
+    for name in names:
+        ctrl = make_controller(name, motor, inverter, **options_for(name, options))
+        warn_if_unstable(ctrl, motor, inverter, scenario)
 
 
 def _sweep_frequencies(args: argparse.Namespace) -> tuple[float, ...]:
@@ -489,8 +499,11 @@ def _run(args: argparse.Namespace) -> int:
         print(f"pmsmlab: error: {exc}", file=sys.stderr)
         return EXIT_USER
     except KeyboardInterrupt:
-        print("pmsmlab: interrupted (finished sweep points are cached; rerun the same "
-              "command to resume)", file=sys.stderr)
+        resumable = args.command in ("stiffness", "bode", "reproduce") and not getattr(
+            args, "no_cache", True)
+        print("pmsmlab: interrupted" + (" (finished sweep points are cached; rerun the same "
+                                        "command to resume)" if resumable else ""),
+              file=sys.stderr)
         return EXIT_INTERRUPTED
     except OSError as exc:
         print(f"pmsmlab: error: cannot write or read {_one_line(exc)}", file=sys.stderr)

@@ -140,6 +140,9 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     PmsmlabError
         No controller, a name given twice, or an unknown name or scenario.
     """
+    if isinstance(controllers, str):
+        raise TypeError(f"controllers must be a list of names such as ['pi-1'], got "
+                        f"{controllers!r}")
     names = tuple(str(n).lower() for n in controllers)
     if not names:
         raise PmsmlabError("controllers: give at least one name")
