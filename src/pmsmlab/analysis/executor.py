@@ -306,9 +306,8 @@ def run_points(
                 _run_process_pool(fn, sent, todo, min(n_workers, len(todo)), finish,
                                   preload)
             else:
-                timeout = _check_timeout(dask_timeout)
                 _run_dask(fn, sent, todo, executor, min(n_workers, len(todo)), finish,
-                          timeout)
+                          dask_timeout)
     finally:
         bar.close()
     return [outcome for outcome in outcomes if outcome is not None]
@@ -550,11 +549,11 @@ def _run_dask(
     executor: str,
     n_workers: int,
     finish: Finish,
-    timeout: float = DASK_TIMEOUT,
+    timeout: float | None = None,
 ) -> None:
     import distributed
 
-    with _dask_client(executor, n_workers, timeout) as client:
+    with _dask_client(executor, n_workers, _check_timeout(timeout)) as client:
         call = functools.partial(_call_point, fn)
         futures = client.map(call, [sent[i] for i in todo], pure=False)
         index = {future.key: i for future, i in zip(futures, todo, strict=True)}

@@ -369,6 +369,22 @@ def _check_linear(ctrl: Controller) -> None:
                              "closed loop with a linear model (pi-1, pi-2, mpc-1, ...)")
 
 
+def _check_sweep_args(settings: SweepSettings, controllers: list[str],
+                      inverter: InverterParams, executor: str,
+                      trace_frequencies: tuple[float, ...]) -> None:
+    """Argument checks of :func:`run_sweep` that need no simulation (run first)."""
+    if not isinstance(settings, SweepSettings):
+        raise TypeError(f"settings must be a SweepSettings, got {type(settings).__name__}")
+    if isinstance(controllers, str) or not all(isinstance(c, str) for c in controllers):
+        raise TypeError(f"controllers must be a list of names such as ['pi-1'], got "
+                        f"{controllers!r}")
+    settings.check_nyquist(inverter.T_s)
+    for f in trace_frequencies:
+        dataclasses.replace(settings, frequencies=(f,)).check_nyquist(inverter.T_s)
+    if executor not in ("process", "serial", "local"):
+        check_dask_scheduler(executor)  # before the operating points, not after
+
+
 def _predicted(cl: ClosedLoop, kind: str, f: float) -> complex:
     return cl.speed_per_load(f) if kind == "stiffness" else cl.speed_per_reference(f)
 
@@ -397,19 +413,10 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     """
     from pmsmlab.analysis.linear import linear_closed_loop
 
-    if not isinstance(settings, SweepSettings):
-        raise TypeError(f"settings must be a SweepSettings, got {type(settings).__name__}")
-    if isinstance(controllers, str) or not all(isinstance(c, str) for c in controllers):
-        raise TypeError(f"controllers must be a list of names such as ['pi-1'], got "
-                        f"{controllers!r}")
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     options = {k: v for k, v in (options or {}).items() if v is not None}
-    settings.check_nyquist(inverter.T_s)
-    if executor not in ("process", "serial", "local"):
-        check_dask_scheduler(executor)  # before the operating points, not after
-    for f in trace_frequencies:
-        dataclasses.replace(settings, frequencies=(f,)).check_nyquist(inverter.T_s)
+    _check_sweep_args(settings, controllers, inverter, executor, trace_frequencies)
     sim = SimulationParams(modulation=settings.modulation)
     T_s = inverter.T_s
     points: list[dict] = []
