@@ -192,9 +192,10 @@ class SweepResult:
     meta: dict[str, Any]
 
 
-#: Memory per sweep point held by the parent (the point, its JSON copy sent to a worker,
-#: its outcome), bytes: 4.2 kB measured with tracemalloc on 1000 and 5000 points of the
-#: paper's stiffness sweep (benchmarks-free: /tmp script in docs/errors.md), doubled.
+#: Memory per sweep point held by the parent (bytes): the point, its JSON copy sent to a
+#: worker, its outcome. ``benchmarks/bench_memory.py`` measures about 1 kB for the first two
+#: (tracemalloc, 1000 vs 5000 points of the paper's stiffness sweep); 8 kB leaves room for
+#: the outcome, the result row and Python's allocator.
 POINT_BYTES = 8192
 
 
