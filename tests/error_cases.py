@@ -141,7 +141,7 @@ CASES: list[Case] = [
     Case("compare --controllers pi-1 --t-end 0.01 --i-trip 1", 3, "PI-1: current trip"),
     # sweeps
     Case("stiffness --controllers open-loop", 2, "open-loop cannot be swept"),
-    Case("stiffness --controllers ''", 2, "controllers: give at least one name"),
+    Case("stiffness --controllers ''", 2, "give at least one name (valid: pi-1, pi-2"),
     Case("stiffness --fmin 0", 2, "fmin: must be > 0"),
     Case("stiffness --fmin 5 --fmax 2", 2, "fmax: must be >= fmin = 5 Hz"),
     Case("stiffness --points 0", 2, "points: must be a whole number >= 1"),

@@ -349,7 +349,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from pmsmlab.report.sweeps import rows, write_sweep
 
     motor, inverter, _ = plant_from_args(args)
-    controllers = parse_names(args.controllers)
+    controllers = parse_names(args.controllers, closed_loop_only=True)
     options = controller_options(args)
     _check_controller_options(controllers, options)
     settings = SweepSettings(

@@ -146,12 +146,20 @@ def names(closed_loop_only: bool = False) -> list[str]:
     return [n for n in FACTORIES if not (closed_loop_only and n == "open-loop")]
 
 
-def parse_names(text: str) -> list[str]:
-    """``"pi-1,mpc-1"`` → ``["pi-1", "mpc-1"]``, checking every name."""
+def parse_names(text: str, closed_loop_only: bool = False) -> list[str]:
+    """``"pi-1,mpc-1"`` → ``["pi-1", "mpc-1"]``, checking every name.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated registry names.
+    closed_loop_only : bool
+        List only closed-loop controllers as the valid ones (a sweep needs one).
+    """
     out = [t.strip().lower() for t in text.split(",") if t.strip()]
     if not out:
         raise PmsmlabError("controllers: give at least one name (valid: "
-                           f"{', '.join(names())})")
+                           f"{', '.join(names(closed_loop_only))})")
     for n in out:
         _key(n)
     return out
