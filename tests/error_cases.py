@@ -158,6 +158,8 @@ CASES: list[Case] = [
     Case("stiffness --window-periods 0", 2, "sweep.window_periods: must be a whole number"),
     Case("stiffness --settle-max -1", 2, "sweep.settle_max: must be > 0"),
     Case("stiffness --workers 0", 2, "workers: must be an integer >= 1"),
+    Case("stiffness --controllers pi-1 --load 1e6", 2,
+         "operating point: the sampled plant has no equilibrium at w_m = 10 rad/s"),
     Case("bode --controllers mpc-1 --w-cw 5", 2, "--w-cw: does not apply to mpc-1"),
     Case("bode --controllers mpc-1 --delay", 2, "its linear closed loop is unstable"),
     # Dask

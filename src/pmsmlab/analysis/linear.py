@@ -27,6 +27,7 @@ import numpy as np
 
 from pmsmlab.control.base import Controller, LinearController
 from pmsmlab.engine.simulate import initial_state, motor_array
+from pmsmlab.errors import ParameterError
 from pmsmlab.params import InverterParams, MotorParams
 from pmsmlab.plant import kernel
 
@@ -94,7 +95,10 @@ def operating_point(motor: MotorParams, inverter: InverterParams, w_m: float, T_
 
     sol, info, ier, msg = fsolve(residual, [i_q0, *v0], full_output=True, xtol=1e-13)
     if ier != 1:
-        raise RuntimeError(f"operating point not found: {msg}")
+        raise ParameterError(
+            "operating point", f"the sampled plant has no equilibrium at w_m = {w_m:g} rad/s, "
+            f"T_L = {T_L:g} N m (it would need i_q ~ {i_q0:.4g} A, v_q ~ {v0[1]:.4g} V; "
+            f"fsolve: {' '.join(msg.split())[:80]})")
     return OperatingPoint(i_d=i_d, i_q=float(sol[0]), w_m=w_m, v_d=float(sol[1]),
                           v_q=float(sol[2]), T_L=T_L)
 
