@@ -468,6 +468,8 @@ def check_dask_scheduler(address: str, timeout: float | None = None) -> None:
         except OSError as exc:
             raise PmsmlabError(f"{where}: {exc.strerror or format_error(exc)}") from None
         address = f"tcp://{hp[0]}:{hp[1]}" if "://" not in address else address
+    if not address.startswith("tcp://"):
+        return  # tls:// etc. need the cluster's security settings: Client checks those
     try:
         reply = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
     except TimeoutError:
