@@ -404,3 +404,27 @@ def test_license_is_an_spdx_string_and_setuptools_knows_it():
     assert meta["project"]["license"] == "MIT"
     req = [r for r in meta["build-system"]["requires"] if r.startswith("setuptools")][0]
     assert int(req.split(">=")[1].split(".")[0]) >= 77  # SPDX strings: setuptools 77
+
+
+def test_a_folder_of_an_earlier_pmsmlab_reproduce_is_recognised(tmp_path):
+    from pmsmlab.outdir import claim
+
+    out = tmp_path / "out"
+    (out / "bode").mkdir(parents=True)
+    (out / "bode" / "bode.csv").write_text("x\n")
+    (out / "report.html").write_text("<html>")
+    (out / "notes.txt").write_text("mine\n")  # not listed by run.json: not ours to delete
+    (out / "run.json").write_text(json.dumps({
+        "command": ["pmsmlab", "reproduce", "--out", "out"], "quick": False,
+        "started": "2026-01-01T00:00:00+0000",
+        "files": ["bode/bode.csv", "report.html", "run.json"]}))
+    with claim(out, "reproduce", {"command": "reproduce", "quick": False}):
+        pass  # the same run (`make run` again): allowed, nothing removed
+    assert (out / "bode" / "bode.csv").exists()
+    (out / ".pmsmlab-run.json").unlink()
+    with pytest.raises(PmsmlabError, match="holds the results of `pmsmlab reproduce`.*--force"):
+        with claim(out, "reproduce", {"command": "reproduce", "quick": True}):
+            pass
+    with claim(out, "reproduce", {"command": "reproduce", "quick": True}, force=True):
+        assert not (out / "bode").exists() and not (out / "report.html").exists()
+        assert (out / "notes.txt").exists()

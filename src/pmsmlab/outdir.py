@@ -182,7 +182,7 @@ def _describe(manifest: dict) -> str:
 def _check_reuse(path: Path, command: str, settings: dict, force: bool,
                  subdirs: Sequence[str]) -> dict | None:
     """Refuse or allow writing ``command`` into ``path``; returns the manifest to replace."""
-    old = _read_json(path / MANIFEST)
+    old = _read_json(path / MANIFEST) or _legacy_manifest(path)
     if old is None:
         foreign = _foreign_entries(path)
         owner = _parent_owner(path) if foreign else None
@@ -213,6 +213,21 @@ def _check_reuse(path: Path, command: str, settings: dict, force: bool,
             f"--out {path}: holds {_describe(old)}, a run with {what}; give another --out, "
             "or --force to replace them")
     return old
+
+
+def _legacy_manifest(path: Path) -> dict | None:
+    """A folder written by ``pmsmlab reproduce`` before manifests existed, read from its
+    ``run.json`` (which names the command and lists every file it wrote)."""
+    run = _read_json(path / "run.json")
+    if run is None or not isinstance(run.get("files"), list):
+        return None
+    command = run.get("command")
+    if not (isinstance(command, list) and command[:2] == ["pmsmlab", "reproduce"]):
+        return None
+    return {"command": "reproduce", "settings": {"command": "reproduce",
+                                                 "quick": bool(run.get("quick"))},
+            "files": [str(f) for f in run["files"]], "status": "ok",
+            "finished": run.get("started", "?")}
 
 
 def _parent_owner(path: Path) -> tuple[Path, dict] | None:
