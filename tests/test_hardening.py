@@ -428,3 +428,14 @@ def test_a_folder_of_an_earlier_pmsmlab_reproduce_is_recognised(tmp_path):
     with claim(out, "reproduce", {"command": "reproduce", "quick": True}, force=True):
         assert not (out / "bode").exists() and not (out / "report.html").exists()
         assert (out / "notes.txt").exists()
+
+
+def test_a_forced_run_that_fails_before_writing_gives_the_old_results_back(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(SIM + ["--out", str(out)]) == 0
+    before = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    code = main(SIM + ["--controller", "pi-1", "--w-ci", "1e5", "--force", "--out", str(out)])
+    assert code == 2 and "design.w_ci" in capsys.readouterr().err
+    after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert after == before  # the earlier run, its figure and its manifest, untouched

@@ -13,6 +13,9 @@ Every command that writes files claims its output folder with :func:`claim` firs
   command with the same settings (a resume after Ctrl-C, or a repeat) is always allowed.
   A non-empty folder without a manifest (files from elsewhere, or an older pmsmlab) is
   refused as well; with ``force`` its files are left in place (they are not ours to delete).
+  A forced run that fails before writing anything (a typo in an option) puts the earlier
+  run's files back: they are moved aside to ``DIR/.pmsmlab-replaced`` first, and deleted
+  only once the new run has written.
 * **Lock.** ``DIR/.pmsmlab.lock`` holds the process id while the run writes; a second run
   into the same folder is refused naming that process. A lock left by a process that no
   longer runs (killed, power cut) is removed with a warning.
@@ -38,8 +41,10 @@ from pmsmlab.errors import PmsmlabError, PmsmlabWarning
 
 MANIFEST = ".pmsmlab-run.json"
 LOCK = ".pmsmlab.lock"
+#: Where a replaced run's files wait until the new run has written something.
+ASIDE = ".pmsmlab-replaced"
 #: Entries of a folder that belong to no single run's results.
-_KEEP = frozenset({MANIFEST, LOCK, ".cache"})
+_KEEP = frozenset({MANIFEST, LOCK, ASIDE, ".cache"})
 
 _HELD: dict[Path, OutputDir] = {}
 
@@ -243,28 +248,43 @@ def _parent_owner(path: Path) -> tuple[Path, dict] | None:
     return None
 
 
-def _remove_old(path: Path, old: dict) -> None:
-    """Delete the files an earlier run's manifest lists (never the cache or nested runs)."""
+def _set_aside(path: Path, old: dict) -> Path:
+    """Move the files an earlier run's manifest lists into ``path/ASIDE`` (never the cache
+    or nested runs); :func:`_finish` deletes them once the new run has written, or puts
+    them back if it wrote nothing (a typo in an option must not cost the old results)."""
     root = path.resolve()
+    aside = path / ASIDE
+    if aside.exists():
+        shutil.rmtree(aside)
     for rel in old.get("files", []):
-        p = (path / str(rel))
+        p = path / str(rel)
         try:
             inside = p.resolve().is_relative_to(root) and p.resolve() != root
         except OSError:
             inside = False
-        if not inside or p.name in _KEEP:
+        if not inside or p.name in _KEEP or not (p.exists() or p.is_symlink()):
             continue
-        with contextlib.suppress(FileNotFoundError):
-            if p.is_dir() and not p.is_symlink():
-                shutil.rmtree(p)
-            else:
-                p.unlink()
+        target = aside / str(rel)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(p, target)
     _prune_empty_dirs(path)
+    return aside
+
+
+def _put_back(path: Path, aside: Path) -> None:
+    """Undo :func:`_set_aside`."""
+    for p in sorted(aside.rglob("*")):
+        if p.is_file() or p.is_symlink():
+            target = path / p.relative_to(aside)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(p, target)
+    shutil.rmtree(aside, ignore_errors=True)
 
 
 def _prune_empty_dirs(path: Path) -> None:
     for d in sorted((p for p in path.rglob("*") if p.is_dir()), key=lambda p: -len(p.parts)):
-        if d.name == ".cache" or ".cache" in d.relative_to(path).parts:
+        parts = d.relative_to(path).parts
+        if ".cache" in parts or ASIDE in parts:
             continue
         with contextlib.suppress(OSError):
             d.rmdir()  # only succeeds when empty
@@ -346,12 +366,11 @@ def claim(out: str | Path, command: str, settings: Mapping[str, Any], *,
         _unlock(lock, od.path if created else None)
         raise
     _HELD[key] = od
-    previous: str | None = None
+    previous = _read_text(path / MANIFEST)
+    aside: Path | None = None
     try:
         if old is not None:
-            _remove_old(path, old)
-        elif (path / MANIFEST).exists():
-            previous = (path / MANIFEST).read_text(encoding="utf-8")
+            aside = _set_aside(path, old)
         _write_manifest(od, None)
         yield od
         if od.status == "running":
@@ -365,19 +384,39 @@ def claim(out: str | Path, command: str, settings: Mapping[str, Any], *,
         raise
     finally:
         _HELD.pop(key, None)
-        _finish(od, lock, created, previous)
+        _finish(od, lock, created, previous, aside)
 
 
-def _finish(od: OutputDir, lock: Path, created: bool, previous: str | None) -> None:
-    """Record the run in the manifest (a failed rerun keeps the earlier record), unlock."""
+def _read_text(path: Path) -> str | None:
+    try:
+        return path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _finish(od: OutputDir, lock: Path, created: bool, previous: str | None,
+            aside: Path | None) -> None:
+    """Record the run in the manifest, unlock.
+
+    A run that failed or was interrupted before writing any file leaves the folder as it
+    found it: the earlier run's files (set aside by ``--force``) and manifest come back.
+    """
     from pmsmlab.report.files import atomic_write_text
 
     try:
         files = _files_of_run(od.path)
-        if od.status == "failed" and previous is not None:
+        wrote_nothing = od.status in ("failed", "interrupted") and not files
+        if wrote_nothing and aside is not None:
+            _put_back(od.path, aside)
+            files = _files_of_run(od.path)
+        elif aside is not None:
+            shutil.rmtree(aside, ignore_errors=True)
+        if wrote_nothing and previous is not None:
             atomic_write_text(od.path / MANIFEST, previous)
-        elif od.status == "failed" and not files:
+        elif wrote_nothing:
             (od.path / MANIFEST).unlink(missing_ok=True)
+        elif od.status == "failed" and previous is not None and aside is None:
+            atomic_write_text(od.path / MANIFEST, previous)  # a failed rerun: same run
         else:
             _write_manifest(od, files)
     except OSError:
