@@ -439,3 +439,24 @@ def test_a_forced_run_that_fails_before_writing_gives_the_old_results_back(tmp_p
     assert code == 2 and "design.w_ci" in capsys.readouterr().err
     after = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
     assert after == before  # the earlier run, its figure and its manifest, untouched
+
+
+def test_an_http_server_is_not_taken_for_a_dask_scheduler():
+    import http.server
+    import threading
+
+    from pmsmlab.analysis.executor import check_dask_scheduler
+
+    server = http.server.HTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    address = f"tcp://127.0.0.1:{server.server_address[1]}"
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(PmsmlabError, match=f"cannot connect to the Dask scheduler at "
+                                               f"{address}: (not a Dask scheduler|the handsh)"):
+            check_dask_scheduler(address, 2.0)
+        assert time.perf_counter() - t0 < 5
+    finally:
+        server.shutdown()
+        server.server_close()
