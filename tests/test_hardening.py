@@ -90,8 +90,8 @@ def test_api_claims_the_folder_too(tmp_path):
 def test_concurrent_bode_runs_one_is_refused(tmp_path):
     out = tmp_path / "bode"
     args = [sys.executable, "-m", "pmsmlab.cli.main", "bode", "--controllers", "pi-1",
-            "--points", "2", "--fmin", "50", "--fmax", "100", "--serial", "--quiet",
-            "--window-periods", "1", "--settle-max", "0.1", "--out", str(out)]
+            "--points", "3", "--fmin", "2", "--fmax", "5", "--serial", "--quiet",
+            "--window-periods", "8", "--settle-max", "3", "--out", str(out)]  # a few s
     first = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     end = time.monotonic() + 60
     while not (out / ".pmsmlab.lock").exists() and first.poll() is None:
@@ -104,7 +104,7 @@ def test_concurrent_bode_runs_one_is_refused(tmp_path):
     assert f"in use by process {first.pid} (pmsmlab bode" in second.stderr
     assert len(second.stderr.strip().splitlines()) == 1
     rows = (out / "bode.csv").read_text().strip().splitlines()
-    assert len(rows) == 3  # header + the first run's two points, whole
+    assert len(rows) == 4  # header + the first run's three points, whole
 
 
 def test_stale_lock_of_a_dead_process_is_removed(tmp_path, capsys):
