@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED
+from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED, Controller
 from pmsmlab.control.constraints import (
     hexagon_bound,
     hexagon_rows,
@@ -31,7 +31,7 @@ MOTOR = MotorParams()
 T_S = 1e-3
 
 
-class Twin:
+class Twin(Controller):
     """Wraps a constrained MPC and, at every step, computes the unconstrained law's
     increment from the same stored state (the paper's eq. 19, :class:`MPC` with no clip)."""
 

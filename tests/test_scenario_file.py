@@ -207,6 +207,7 @@ def test_from_result_repeats_the_run_to_the_bit(tmp_path, capsys):
                  "--no-plot"]) == 0
     assert (a / "simulation.csv").read_bytes() == (b / "simulation.csv").read_bytes()
     assert (a / "simulation_phase_currents.csv").exists() is False
+    capsys.readouterr()  # the two runs' limiter summaries
     err = _err(["simulate", "--from-result", str(a / "simulation.json"), "--controller",
                 "pi-1", "--out", str(b)], capsys)
     assert "--controller cannot be given with it" in err

@@ -102,10 +102,10 @@ def test_editing_the_file_invalidates_its_cached_points(ctrl_file, tmp_path, cap
     assert main(argv) == 0
     first = _rows(out)
     assert main(argv) == 0
-    assert "(2 from cache" in capsys.readouterr().out
+    assert "0 computed, 2 from cache" in capsys.readouterr().out
     ctrl_file.write_text(SOURCE.replace("w_z_factor=1000.0", "w_z_factor=6000.0"))
     assert main(argv) == 0
-    assert "(0 from cache" in capsys.readouterr().out
+    assert "2 computed, 0 from cache" in capsys.readouterr().out
     second = _rows(out)
     assert abs(first[0][1] - second[0][1]) > 1.0  # 4 Hz: the speed zero moved, not stale
 

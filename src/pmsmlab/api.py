@@ -6,13 +6,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario, large_step, tracking
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.errors import SimulationDiverged
+from pmsmlab.errors import PmsmlabError, RunInterrupted, SimulationDiverged
+from pmsmlab.outdir import claim
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 
 __all__ = ["make_controller", "run_simulation", "simulate", "tracking", "large_step",
@@ -24,10 +26,12 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
                    motor: MotorParams | None = None, inverter: InverterParams | None = None,
                    sim: SimulationParams | None = None, t_end: float | None = None,
                    plot: bool = True, plant_motor: MotorParams | None = None,
+                   force: bool = False, report: Callable[[str], None] | None = None,
                    **options) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
     version), ``simulation_phase_currents.csv`` (switched mode) and ``simulation.png`` into
-    ``out_dir``. On divergence the partial run is written, then the error re-raised.
+    ``out_dir``. On divergence or Ctrl-C (:class:`~pmsmlab.errors.RunInterrupted`) the
+    partial run is written, then the exception re-raised.
 
     Parameters
     ----------
@@ -36,24 +40,30 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     controller : str
         A registry name or a user controller reference (``my_ctrl.py:make``).
     out_dir : str or Path
-        Output folder.
+        The output folder, claimed with :func:`pmsmlab.outdir.claim` (a folder holding
+        another run's results is refused unless ``force``).
     motor : MotorParams, optional
         The nominal model the controller is designed from (paper Table I).
     inverter, sim : optional
-        Inverter and simulation parameters.
+        Inverter and simulation parameters; the paper's defaults when omitted.
     t_end : float, optional
         Another duration (s).
     plot : bool
-        Write ``simulation.png``.
+        Also draw ``simulation.png``.
     plant_motor : MotorParams, optional
         The motor simulated; default ``motor`` (no model mismatch).
+    force : bool
+        Replace another run's results in ``out_dir``.
+    report : callable, optional
+        Called with a one-line summary of limiter use at the end of the run (a limiter
+        active in most of the run is a :class:`~pmsmlab.errors.PmsmlabWarning` instead).
     **options
-        Controller options.
+        Controller options (:func:`pmsmlab.control.registry.make_controller`).
 
     Returns
     -------
     list of Path
-        The paths written.
+        The files written.
     """
     from pmsmlab.engine.scenario_file import resolve_scenario
     from pmsmlab.runs import run_record
@@ -63,20 +73,117 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     sc = resolve_scenario(scenario, t_end)
     ctrl = make_controller(controller, motor, inverter, **options)
     record = run_record(controller, options, motor)
-    try:
-        result = simulate(ctrl, sc, plant_motor or motor, inverter, sim)
-        result.settings["run"] = record
-    except SimulationDiverged as exc:
-        if isinstance(exc.result, SimulationResult):
-            exc.result.settings["run"] = record
-            exc.result.write(out_dir)
-            if plot:
-                _plot(exc.result, out_dir, sc)
-        raise
-    paths = result.write(out_dir)
-    if plot:
-        paths += _plot(result, out_dir, sc)
+    plant = plant_motor or motor
+    settings = {"scenario": sc.describe(), "controller": ctrl.describe(), "plot": plot,
+                "motor": plant, "design_motor": motor, "inverter": inverter, "sim": sim}
+    with claim(out_dir, "simulate", settings, force=force) as od:
+        n = _check_budget(out_dir, ctrl, sc, inverter, sim or SimulationParams())
+        _check_replay_length(ctrl, n, options.get("replay"))
+        warn_if_unstable(ctrl, plant, inverter, sc)
+        try:
+            result = simulate(ctrl, sc, plant, inverter, sim)
+            result.settings["run"] = record
+        except (SimulationDiverged, RunInterrupted) as exc:
+            od.status = "diverged" if isinstance(exc, SimulationDiverged) else "interrupted"
+            if isinstance(exc.result, SimulationResult):
+                exc.result.settings["run"] = record
+                exc.result.write(out_dir)
+                if plot:
+                    _plot(exc.result, out_dir, sc)
+            raise
+        paths = result.write(out_dir)
+        if plot:
+            paths += _plot(result, out_dir, sc)
+    report_limiters(ctrl.name, result.flags, report)
     return paths
+
+
+def warn_if_unstable(ctrl, motor: MotorParams, inverter: InverterParams,
+                     sc: Scenario) -> None:
+    """Warn when the controller's linear closed loop is unstable at the scenario's end point
+    (final speed reference and load).
+
+    Parameters
+    ----------
+    ctrl : Controller
+        The controller (one without a linear model is not checked).
+    motor, inverter : MotorParams, InverterParams
+        The plant.
+    sc : Scenario
+        Its reference and load at ``t_end`` give the operating point.
+    """
+    import warnings
+
+    import numpy as np
+
+    from pmsmlab.analysis.limiters import unstable_design
+    from pmsmlab.errors import PmsmlabWarning
+
+    w_m = float(np.asarray(sc.speed_ref(np.array([sc.t_end])))[0])
+    T_L = float(np.asarray(sc.load(np.array([sc.t_end]), w_m)).reshape(-1)[0])
+    why = unstable_design(ctrl, motor, inverter, w_m, T_L)
+    if why is not None:
+        warnings.warn(why, PmsmlabWarning, stacklevel=2)
+
+
+def report_limiters(name: str, flags, report: Callable[[str], None] | None) -> None:
+    """Summarize limiter use: a warning if one acted in most of the run, else ``report``.
+
+    Parameters
+    ----------
+    name : str
+        The controller.
+    flags : numpy.ndarray
+        Per-period ``LIMIT_*`` bits of the run.
+    report : callable or None
+        Receives the summary line when no limiter dominated.
+    """
+    import warnings
+
+    from pmsmlab.analysis.limiters import limiter_summary
+    from pmsmlab.errors import PmsmlabWarning
+
+    line, mostly = limiter_summary(name, flags)
+    if mostly:
+        warnings.warn(line, PmsmlabWarning, stacklevel=2)
+    elif report is not None:
+        report(line)
+
+
+def _check_budget(out_dir: str | Path, ctrl, sc: Scenario, inverter: InverterParams,
+                  sim: SimulationParams) -> None:
+    """Refuse a run whose arrays exceed the memory limit or whose files exceed the disk."""
+    import shutil
+
+    from pmsmlab.engine.budget import gib
+    from pmsmlab.engine.result import file_bytes
+    from pmsmlab.engine.simulate import check_run_memory
+
+    n = check_run_memory(ctrl, sc, inverter, sim)
+    need = file_bytes(n, 7 if sim.modulation == "switched" else 1)
+    free = shutil.disk_usage(out_dir).free
+    if need > free:
+        raise PmsmlabError(f"--out {out_dir}: the files of a {sc.t_end:g} s run need about "
+                           f"{gib(need)}, the disk has {gib(free)} free; shorten --t-end or "
+                           "use --modulation average")
+    return n
+
+
+def _check_replay_length(ctrl, n: int, source) -> None:
+    """Warn when a replayed sequence is shorter or longer than the run."""
+    import warnings
+
+    from pmsmlab.control.open_loop import OpenLoop
+    from pmsmlab.errors import PmsmlabWarning
+
+    seq = getattr(ctrl, "sequence", None) if isinstance(ctrl, OpenLoop) else None
+    if seq is None or seq.shape[0] == n:
+        return
+    rows = seq.shape[0]
+    what = (f"the last row is held for the remaining {n - rows} periods" if rows < n
+            else f"the last {rows - n} rows are not used")
+    warnings.warn(f"replay {source or 'sequence'}: {rows} rows for a run of {n} periods; "
+                  f"{what}", PmsmlabWarning, stacklevel=3)
 
 
 def _plot(result: SimulationResult, out_dir: str | Path, sc: Scenario) -> list[Path]:

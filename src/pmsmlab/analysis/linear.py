@@ -27,6 +27,7 @@ import numpy as np
 
 from pmsmlab.control.base import Controller, LinearController
 from pmsmlab.engine.simulate import initial_state, motor_array
+from pmsmlab.errors import ParameterError
 from pmsmlab.params import InverterParams, MotorParams
 from pmsmlab.plant import kernel
 
@@ -84,6 +85,13 @@ def operating_point(motor: MotorParams, inverter: InverterParams, w_m: float, T_
     v0 = [motor.R * i_d - w_r * motor.L_e * i_q0,
           motor.R * i_q0 + w_r * motor.L_e * i_d + motor.k_e * w_m]
 
+    # Start inside the linear range of SVM: beyond it the period map is limited (flat in the
+    # radial direction) and fsolve stalls although an equilibrium inside may exist.
+    v_lim = 0.95 * inverter.v_linear_max
+    v_abs = float(np.hypot(*v0))
+    if v_abs > v_lim:
+        v0 = [v * v_lim / v_abs for v in v0]
+
     from scipy.optimize import fsolve
 
     def residual(z):
@@ -96,7 +104,16 @@ def operating_point(motor: MotorParams, inverter: InverterParams, w_m: float, T_
     # "not making good progress" at xtol 1e-13 can mean the residual is already at round-off
     # (e.g. J x2, R x1.3: 4e-15): accept that, refuse anything larger.
     if ier != 1 and not np.max(np.abs(info["fvec"])) < 1e-11:
-        raise RuntimeError(f"operating point not found: {msg}")
+        raise ParameterError(
+            "operating point", f"the sampled plant has no equilibrium at w_m = {w_m:g} rad/s, "
+            f"T_L = {T_L:g} N m (it would need i_q ~ {i_q0:.4g} A, v_q ~ {v0[1]:.4g} V; "
+            f"fsolve: {' '.join(msg.split())[:80]})")
+    v_abs = float(np.hypot(sol[1], sol[2]))
+    if v_abs > inverter.v_linear_max * (1.0 + 1e-9):
+        raise ParameterError(
+            "operating point", f"w_m = {w_m:g} rad/s, T_L = {T_L:g} N m needs |v_dq| = "
+            f"{v_abs:.4g} V, beyond the linear range of SVM V_dc/sqrt(3) = "
+            f"{inverter.v_linear_max:.4g} V (raise V_dc or lower the speed)")
     return OperatingPoint(i_d=i_d, i_q=float(sol[0]), w_m=w_m, v_d=float(sol[1]),
                           v_q=float(sol[2]), T_L=T_L)
 

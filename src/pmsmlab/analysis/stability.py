@@ -24,11 +24,6 @@ from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.control.registry import make_controller
 from pmsmlab.params import InverterParams, MotorParams
 
-#: Loads added in turn when the operating-point solver stalls at exactly the given load
-#: (N m; it does at some no-load points); the spectral radius changes by far less than the
-#: digits reported (1e-3 N m moves i_q by 1e-4 A).
-LOAD_NUDGES = (1e-6, 1e-5, 1e-4, 1e-3)
-
 
 def spectral_radius(name: str, w_m: float, motor: MotorParams | None = None,
                     inverter: InverterParams | None = None, T_L: float = 0.0,
@@ -56,13 +51,8 @@ def spectral_radius(name: str, w_m: float, motor: MotorParams | None = None,
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     ctrl = make_controller(name, motor, inverter, **options)
-    for nudge in (0.0, *LOAD_NUDGES):
-        try:
-            loop = linear_closed_loop(ctrl, motor, inverter, w_m, T_L + nudge)
-        except RuntimeError:        # fsolve stalls at some exact no-load points
-            continue
-        return float(np.max(np.abs(loop.poles())))
-    raise RuntimeError(f"no operating point found at w_m = {w_m:g} rad/s, T_L = {T_L:g} N m")
+    loop = linear_closed_loop(ctrl, motor, inverter, w_m, T_L)
+    return float(np.max(np.abs(loop.poles())))
 
 
 def radius_table(name: str, speeds: Sequence[float], predictions: Sequence[str] = (

@@ -43,14 +43,15 @@ import numpy as np
 from pmsmlab import __version__
 from pmsmlab.analysis.cache import PointCache, code_version
 from pmsmlab.analysis.estimate import fit_sinusoid
-from pmsmlab.analysis.executor import run_points
+from pmsmlab.analysis.executor import check_dask_scheduler, run_points
 from pmsmlab.control.base import (
     LIMIT_CURRENT,
     LIMIT_OVERMODULATION,
     LIMIT_VOLTAGE,
     QP_FAILED,
+    Controller,
 )
-from pmsmlab.control.registry import make_controller
+from pmsmlab.control.registry import check_options, make_controller, options_for
 from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
@@ -140,6 +141,9 @@ class SweepSettings:
             if not isinstance(v, int | float) or not math.isfinite(v):
                 raise ParameterError(f"sweep.{name}", f"must be a finite number, got {v!r}")
         SimulationParams(modulation=self.modulation)
+        if isinstance(self.frequencies, str) or not hasattr(self.frequencies, "__iter__"):
+            raise ParameterError("sweep.frequencies", "must be a sequence of frequencies in "
+                                 f"Hz, got {self.frequencies!r}")
         if not self.frequencies:
             raise ParameterError("sweep.frequencies", "give at least one frequency")
         object.__setattr__(self, "frequencies",
@@ -192,6 +196,79 @@ class SweepResult:
     points: list[SweepPoint]
     operating: dict[str, dict[str, Any]]
     meta: dict[str, Any]
+
+
+#: Memory per sweep point held by the parent (bytes): the point, its JSON copy sent to a
+#: worker, its outcome. ``benchmarks/bench_memory.py`` measures about 1 kB for the first two
+#: (tracemalloc, 1000 vs 5000 points of the paper's stiffness sweep); 8 kB leaves room for
+#: the outcome, the result row and Python's allocator.
+POINT_BYTES = 8192
+
+
+def _window_s(settings: SweepSettings, f: float) -> float:
+    """The estimation window at ``f`` (s): whole periods, at least the minimum window."""
+    return math.ceil(max(settings.window_periods, settings.window_min * f) - 1e-9) / f
+
+
+def check_sweep_memory(settings: SweepSettings, n_controllers: int, T_s: float,
+                       workers: int | None = None, trace_frequencies: tuple = ()) -> None:
+    """Refuse a sweep whose points would exceed the memory limit, before any work.
+
+    Parameters
+    ----------
+    settings : SweepSettings
+        The frequencies, windows and the settling cap.
+    n_controllers : int
+        Controllers swept.
+    T_s : float
+        Control period (s).
+    workers : int, optional
+        Points simulated at once (default: the cores).
+    trace_frequencies : tuple of float
+        Extra points whose time traces are kept (as Python lists: 8 signals).
+
+    Raises
+    ------
+    ParameterError
+        Naming the lowest frequency (the longest point) or the number of points, with the
+        estimate.
+    """
+    import os
+
+    from pmsmlab.engine.budget import check_memory, memory_limit
+    from pmsmlab.engine.simulate import run_bytes
+
+    n_int = 7 if settings.modulation == "switched" else 1
+    freqs = [*settings.frequencies, *trace_frequencies]
+    f_low = min(freqs)
+    n = math.ceil((settings.settle_max + _window_s(settings, f_low)) / T_s)
+    per_point = run_bytes(n, n_int) + (8 * 32 * n if f_low in trace_frequencies else 0)
+    if per_point > memory_limit():
+        check_memory(per_point, f"one point at {f_low:g} Hz (a {_window_s(settings, f_low):g} s "
+                     f"window of {settings.window_periods} periods after up to "
+                     f"{settings.settle_max:g} s of settling)", "raise --fmin",
+                     field="sweep.frequency")
+    n_points = n_controllers * len(freqs)
+    at_once = min(workers or os.cpu_count() or 1, n_points)
+    check_memory(n_points * POINT_BYTES + at_once * per_point,
+                 f"a sweep of {n_points} points ({n_controllers} controllers x "
+                 f"{len(freqs)} frequencies, {at_once} at once)",
+                 "give fewer --points or controllers, or fewer --workers",
+                 field="sweep.frequencies")
+
+
+def _prepare_bar(total: int, enabled: bool, desc: str):
+    """A tqdm bar on stderr for the preparation of a sweep (operating points, settling
+    times), so that long work shows progress at once; None when not on a terminal."""
+    import sys
+
+    from tqdm import tqdm
+
+    isatty = getattr(sys.stderr, "isatty", None)
+    if not (enabled and callable(isatty) and isatty()):
+        return None
+    return tqdm(total=total, desc=desc, unit="pt", file=sys.stderr, dynamic_ncols=True,
+                mininterval=0.25, leave=False)
 
 
 def _periods_to_time(T_s: float, t: float) -> float:
@@ -321,6 +398,29 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _check_linear(ctrl: Controller) -> None:
+    """A sweep sets its settling time from the controller's linear model: refuse one without."""
+    if type(ctrl).linearize is Controller.linearize:
+        raise ParameterError("controllers", f"{ctrl.name} cannot be swept: a sweep needs a "
+                             "closed loop with a linear model (pi-1, pi-2, mpc-1, ...)")
+
+
+def _check_sweep_args(settings: SweepSettings, controllers: list[str],
+                      inverter: InverterParams, executor: str,
+                      trace_frequencies: tuple[float, ...]) -> None:
+    """Argument checks of :func:`run_sweep` that need no simulation (run first)."""
+    if not isinstance(settings, SweepSettings):
+        raise TypeError(f"settings must be a SweepSettings, got {type(settings).__name__}")
+    if isinstance(controllers, str) or not all(isinstance(c, str) for c in controllers):
+        raise TypeError(f"controllers must be a list of names such as ['pi-1'], got "
+                        f"{controllers!r}")
+    settings.check_nyquist(inverter.T_s)
+    for f in trace_frequencies:
+        dataclasses.replace(settings, frequencies=(f,)).check_nyquist(inverter.T_s)
+    if executor not in ("process", "serial", "local"):
+        check_dask_scheduler(executor)  # before the operating points, not after
+
+
 def _predicted(cl: ClosedLoop, kind: str, f: float) -> complex:
     return cl.speed_per_load(f) if kind == "stiffness" else cl.speed_per_reference(f)
 
@@ -367,23 +467,22 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     if scenario is not None:
         w_op, T_op = sweep_operating_point(scenario)
         settings = dataclasses.replace(settings, w_m=w_op, T_L=T_op)
-    settings.check_nyquist(inverter.T_s)
-    for f in trace_frequencies:
-        dataclasses.replace(settings, frequencies=(f,)).check_nyquist(inverter.T_s)
+    _check_sweep_args(settings, controllers, inverter, executor, trace_frequencies)
     sim = SimulationParams(modulation=settings.modulation)
     T_s = inverter.T_s
     points: list[dict] = []
     index: list[tuple[str, float, bool]] = []
     loops: dict[str, ClosedLoop] = {}
     operating: dict[str, dict] = {}
+    check_options(controllers, options)
+    check_sweep_memory(settings, len(controllers), T_s, workers, tuple(trace_frequencies))
+    bar = _prepare_bar(len(controllers) * (len(settings.frequencies) + len(trace_frequencies)),
+                       progress, f"{settings.kind}: preparing")
     for name in controllers:
-        ctrl = make_controller(name, motor, inverter, **options)
-        try:
-            cl = linear_closed_loop(ctrl, plant, inverter, settings.w_m, settings.T_L)
-        except NotImplementedError:
-            raise ParameterError(f"controller {name}", "has no linear model (linearize()); "
-                                 "a sweep needs one for its settling times and its "
-                                 "prediction") from None
+        opts = options_for(name, options)
+        ctrl = make_controller(name, motor, inverter, **opts)
+        _check_linear(ctrl)
+        cl = linear_closed_loop(ctrl, plant, inverter, settings.w_m, settings.T_L)
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:
@@ -392,15 +491,17 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                                  f"rad/s (pole |z| = {z_max:.4f})")
         tau = -T_s / math.log(z_max) if z_max > 0 else T_s
         op_time = settings.op_time or min(10.0, max(1.0, 8.0 * tau))
+        if bar is not None:
+            bar.set_description(f"{settings.kind}: operating point of {name}")
         ref, source = point_reference(name, executor)
         snap, summary = reach_operating_point(ref, motor, inverter, sim, settings, op_time,
-                                              options, plant, scenario)
+                                              opts, plant, scenario)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name, reference=ref,
                        source_sha256=source)
         operating[name] = summary
         snap_d = {"k": snap.k, "x": snap.x.tolist(),
                   "controller_state": np.asarray(snap.controller_state).tolist()}
-        base = {"kind": settings.kind, "controller": ref, "options": options,
+        base = {"kind": settings.kind, "controller": ref, "options": opts,
                 "motor": dataclasses.asdict(plant), "design_motor": dataclasses.asdict(motor),
                 "inverter": dataclasses.asdict(inverter),
                 "modulation": settings.modulation, "amplitude": settings.amplitude,
@@ -410,15 +511,20 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
             base["controller_source_sha256"] = source
         wanted = [(f, False) for f in settings.frequencies] + \
                  [(f, True) for f in trace_frequencies]
+        if bar is not None:
+            bar.set_description(f"{settings.kind}: settling times of {name}")
         for f, trace in wanted:
             n_tr = cl.transient_samples(f, tol=settings.settle_tol,
                                         load=settings.kind == "stiffness")
             t_settle = min(settings.settle_max,
                            max(settings.settle_min_periods / f, n_tr * T_s))
-            n_win = math.ceil(max(settings.window_periods, settings.window_min * f) - 1e-9)
             points.append(dict(base, f=f, t_settle=_periods_to_time(T_s, t_settle),
-                               window_s=n_win / f, trace=trace))
+                               window_s=_window_s(settings, f), trace=trace))
             index.append((name, f, trace))
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
     cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
     outcomes = run_points(measure_point, points, executor=executor, workers=workers,
                           cache=cache, progress=progress, desc=settings.kind,

@@ -493,11 +493,10 @@ def resolve_scenario(ref: str | Scenario, t_end: float | None = None) -> Scenari
                                "or a FILE.toml)")
     if t_end is None:
         return sc
-    if not (isinstance(t_end, int | float) and math.isfinite(t_end) and t_end > 0):
-        raise ParameterError("t_end", f"must be > 0, got {t_end}")
+    t_end = positive("t_end", t_end)
     if isinstance(sc, FileScenario):
-        return sc.with_t_end(float(t_end))
-    return dataclasses.replace(sc, t_end=float(t_end))
+        return sc.with_t_end(t_end)
+    return dataclasses.replace(sc, t_end=t_end)
 
 
 def _constant_from(part: Any) -> float:

@@ -38,7 +38,7 @@ from pmsmlab.analysis import metrics as _metrics
 from pmsmlab.analysis.limits import LimitMetrics, format_limits, limit_metrics
 from pmsmlab.analysis.metrics import TrackingMetrics, flag_names, tracking_metrics
 from pmsmlab.control.reference import file_stem, is_reference
-from pmsmlab.control.registry import make_controller
+from pmsmlab.control.registry import check_options, make_controller, options_for
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.engine.scenario_file import resolve_scenario
@@ -155,6 +155,9 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     PmsmlabError
         No controller, a name given twice, or an unknown name or scenario.
     """
+    if isinstance(controllers, str):
+        raise TypeError(f"controllers must be a list of names such as ['pi-1'], got "
+                        f"{controllers!r}")
     names = tuple(str(n) if is_reference(str(n)) else str(n).lower() for n in controllers)
     if not names:
         raise PmsmlabError("controllers: give at least one name")
@@ -164,7 +167,9 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     sc = resolve_scenario(scenario)
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
-    ctrls = {n: make_controller(n, motor, inverter, **options) for n in names}  # fail early
+    check_options(names, options)
+    ctrls = {n: make_controller(n, motor, inverter, **options_for(n, options))
+             for n in names}  # fail early
     out = Path(out_dir)
     results: dict[str, SimulationResult] = {}
     paths: list[Path] = []
@@ -253,7 +258,8 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
     """A plain-text table of the metrics for the terminal, one line per controller.
 
     Columns: rise time and settling time (ms), overshoot (%), per load event the speed dip
-    (rad/s) and recovery time (ms, ``"no"`` if not recovered), peak voltage magnitude (V),
+    (rad/s) and recovery time (ms, ``"no"`` if not recovered, ``"n/a"`` for a load step
+    after the end of the run), peak voltage magnitude (V),
     peak |i_q| (A), RMS i_d error (A) and the limiter (``"no"``, or the limiters that acted,
     with the number of periods and the last time).
     """
@@ -268,7 +274,9 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
         line = [m.controller, _fmt(1e3 * m.rise_time_s, ".1f"),
                 _fmt(1e3 * m.settling_time_s, ".0f", "no"), _fmt(m.overshoot_pct, ".2f")]
         for i in range(n_ev):
-            if i < len(m.events):
+            if i < len(m.events) and math.isnan(m.event_peak_i_q_A[i]):
+                line += ["n/a", "n/a"]  # the run ended before this load step
+            elif i < len(m.events):
                 line += [_fmt(m.dips_rad_s[i], ".3f"),
                          _fmt(1e3 * m.recoveries_s[i], ".0f", "no")]
             else:
@@ -280,7 +288,7 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
         line += [_fmt(m.peak_v_V, ".1f"), _fmt(m.peak_i_q_A, ".2f"), _fmt(m.rms_i_d_A, ".4f"),
                  lim]
         if m.status != "ok":
-            line[-1] += " DIVERGED"
+            line[-1] += " TRIPPED" if m.status.startswith("current trip") else " DIVERGED"
         body.append(line)
     widths = [max(len(r[j]) for r in [head, *body]) for j in range(len(head))]
     lines = ["  ".join(c.ljust(wd) if j == 0 or j == len(head) - 1 else c.rjust(wd)
