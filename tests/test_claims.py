@@ -1,5 +1,5 @@
 """The paper's claims: every criterion on small synthetic tables (holds, does not hold, not
-comparable), the helpers they use, and the continuous-time peak analysis."""
+comparable) and the helpers they use."""
 
 import math
 import re
@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import signal
 
 from pmsmlab.report import claims as cl
 
@@ -106,59 +105,9 @@ def test_bandwidth_interpolates_in_log_frequency():
     assert cl.bandwidth_hz([], [])[1] == ""
 
 
-def test_rebound_is_the_swing_past_the_reference_after_the_dip():
-    t = np.arange(0, 3, 1e-3)
-    w_ref = np.full_like(t, 10.0)
-    w = w_ref.copy()
-    w[(t > 0.9) & (t < 1.0)] += 0.3          # above the reference *before* the dip: ignored
-    w[(t >= 1.0) & (t < 1.1)] -= 1.0         # dip
-    w[(t >= 1.2) & (t < 1.3)] += 0.2         # rebound
-    w[(t >= 2.0) & (t < 2.2)] -= 0.5         # creeps back, no rebound
-    assert cl.load_step_rebounds(t, w, w_ref, [1.0, 2.0]) == pytest.approx([0.2, 0.0])
-    assert math.isnan(cl.load_step_rebounds(t, w, w_ref, [5.0])[0])
-
-
-def test_trace_stats_use_the_window_only():
-    t = np.arange(0, 1, 1e-3)
-    tr = {"time_s": t, "window_start_s": 0.5, "i_d_A": np.where(t < 0.5, 5.0, 0.1),
-          "i_q_A": np.full_like(t, 2.0), "speed_rad_s": np.sin(2 * np.pi * 10 * t)}
-    s = cl.trace_stats(tr)
-    assert s["rms_i_d_A"] == pytest.approx(0.1) and s["max_abs_i_d_A"] == pytest.approx(0.1)
-    assert s["rms_i_q_A"] == pytest.approx(2.0) and s["speed_pp_rad_s"] == pytest.approx(2, 1e-3)
-
-
 def test_unwrap_ambiguity_on_coarse_grids():
     assert not cl.unwrap_ambiguous([0, -40, -80, -120, -160, 160])
     assert cl.unwrap_ambiguous([0, -150])
-
-
-# ---------------------------------------------------------------- continuous-time analysis
-def test_ct_closed_loop_matches_the_transfer_function_built_by_hand():
-    w_ci, w_cw, fac = 628.0, 62.8, 6000.0
-    K_p = w_cw * J / (1.5 * K_E)
-    K_i = K_p * fac * B_M / J
-    # L = (K_p s + K_i) w_ci 1.5 k_e / (s (s + w_ci)(J s + B_m))
-    num = np.polymul([K_p, K_i], [w_ci * 1.5 * K_E])
-    den = np.polymul(np.polymul([1.0, 0.0], [1.0, w_ci]), [J, B_M])
-    f = np.geomspace(0.1, 300, 400)
-    _, h = signal.freqs(num, np.polyadd(den, num), worN=2 * np.pi * f)
-    got = cl.ct_closed_loop(f, J, B_M, K_E, w_ci, w_cw, fac)
-    assert np.allclose(got, h, rtol=1e-9)
-    peak_db, peak_hz = cl.ct_peak(J, B_M, K_E, w_ci, w_cw, fac)
-    assert peak_db == pytest.approx(np.max(20 * np.log10(np.abs(h))), abs=2e-3)
-    assert peak_db == pytest.approx(2.71, abs=0.01) and 6 < peak_hz < 7.5
-
-
-def test_peak_analysis_finds_what_would_give_the_papers_peak():
-    a = cl.peak_analysis(J, B_M, K_E)
-    assert a["ct_peak_db"] == pytest.approx(2.71, abs=0.01)
-    assert 20000 < a["zero_factor_for_target"] < 30000
-    assert 0.005 < a["delay_for_target_s"] < 0.01
-    assert cl.ct_peak(J, B_M, K_E, 628, 62.8, a["zero_factor_for_target"])[0] == \
-        pytest.approx(7.88, abs=1e-3)
-    assert cl.ct_peak(J, B_M, K_E, 628, 62.8, 6000, a["delay_for_target_s"])[0] == \
-        pytest.approx(7.88, abs=1e-3)
-    assert a["zero_factor_peak_hz"] > a["ct_peak_hz"]
 
 
 # ---------------------------------------------------------------- Table II

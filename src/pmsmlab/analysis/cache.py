@@ -1,6 +1,10 @@
-"""On-disk cache of finished sweep points, so an interrupted sweep resumes where it stopped.
+"""The one on-disk cache: finished sweep points (an interrupted sweep resumes where it stopped)
+and drawn figures (a rerun skips a figure whose data and code are unchanged).
 
-Each point is a JSON-able dict of *all* the settings that determine its result. Its key is
+Each point is a JSON-able dict of *all* the settings that determine its result: a sweep
+point's settings, or a figure's name and the digest of the data it shows
+(:func:`figure_point`); the figure's "result" is the list of files it wrote, and it counts
+as fresh only while they all exist (:meth:`PointCache.fresh`). Its key is
 the SHA-256 of the canonical JSON of ``{"point": point, "version": version}``: keys sorted,
 no insignificant whitespace, floats written with :func:`repr` (the shortest string that
 reads back as the same double, so the key is exact: 0.1 and 0.1000000000000001 differ).
@@ -9,8 +13,9 @@ string given to :class:`PointCache`; change it when a code change alters results
 old entry becomes a miss.
 
 One file per point, ``<key>.json``, holding the point, the version and the result. Files are
-written atomically: to a temporary file in the same directory (``.<key>.<random>.tmp``),
-flushed and fsynced, then renamed over the final name with :func:`os.replace`. A run killed
+written atomically (:func:`pmsmlab.files.atomic_write_text`): to a temporary file in the same
+directory (``.<key>.json.<random>.tmp``), flushed and fsynced, then renamed over the final
+name with :func:`os.replace`. A run killed
 at any moment therefore leaves either the whole entry or none (at most a stray ``*.tmp``
 file, which is never read). A file that is unreadable, is not valid JSON or does not hold
 the expected point and version is treated as a miss and overwritten by the next
@@ -23,28 +28,16 @@ import contextlib
 import hashlib
 import json
 import os
-import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from pmsmlab.errors import ParameterError
+from pmsmlab.files import atomic_write_text, to_builtin
 
-__all__ = ["PointCache", "canonical_json", "to_jsonable"]
-
-
-def _default(obj: Any) -> Any:
-    """Convert the NumPy scalars and arrays that sneak into settings and results."""
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.floating):
-        return float(obj)
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    raise TypeError(f"{type(obj).__name__} is not JSON-able")
+__all__ = ["PointCache", "array_digest", "canonical_json", "figure_point", "to_jsonable"]
 
 
 def canonical_json(obj: Any) -> str:
@@ -67,7 +60,7 @@ def canonical_json(obj: Any) -> str:
     TypeError
         If ``obj`` holds something that is not JSON-able.
     """
-    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=_default)
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), default=to_builtin)
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -192,20 +185,26 @@ class PointCache:
         OSError
             If the entry cannot be written (e.g. disk full); no partial entry is left.
         """
-        key = self.key(point)
         text = canonical_json({"point": point, "result": result, "version": self.version})
-        fd, tmp_name = tempfile.mkstemp(dir=self.directory, prefix=f".{key}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as handle:
-                handle.write(text)
-                handle.flush()
-                os.fsync(handle.fileno())
-            os.replace(tmp_name, self.directory / f"{key}.json")
-        except BaseException:
-            with contextlib.suppress(OSError):
-                os.unlink(tmp_name)
-            raise
+        atomic_write_text(self.path(point), text)
         self._fsync_directory()
+
+    def fresh(self, point: dict[str, Any], outputs: Sequence[str | os.PathLike[str]]) -> bool:
+        """True if ``point`` has an entry and every file it produced still exists.
+
+        Parameters
+        ----------
+        point : dict
+            The full, JSON-able settings (for a figure: :func:`figure_point`).
+        outputs : sequence of path
+            The files derived from it (a figure's PNG and SVG).
+
+        Returns
+        -------
+        bool
+            Whether the files can be kept instead of being made again.
+        """
+        return self.get(point) is not None and all(Path(p).exists() for p in outputs)
 
     def _fsync_directory(self) -> None:
         """Make the rename itself durable (POSIX); a no-op where directories cannot be opened."""
@@ -233,3 +232,45 @@ def code_version(root: str | os.PathLike[str] | None = None) -> str:
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
     return f"{pmsmlab.__version__}+{h.hexdigest()[:16]}"
+
+
+def array_digest(*arrays: Any) -> str:
+    """SHA-256 of the float64 bytes of ``arrays`` in order: a short, exact stand-in for
+    large numeric data in a cache point.
+
+    Parameters
+    ----------
+    *arrays : array_like
+        Numbers of any shape.
+
+    Returns
+    -------
+    str
+        64 lowercase hex digits.
+    """
+    h = hashlib.sha256()
+    for a in arrays:
+        h.update(np.ascontiguousarray(np.asarray(a, dtype=float)).tobytes())
+    return h.hexdigest()
+
+
+def figure_point(name: str, data: Any) -> dict[str, Any]:
+    """The cache point of a figure: its name, the digest of the data it shows and the
+    matplotlib version that draws it (the code that draws is in the cache's version).
+
+    Parameters
+    ----------
+    name : str
+        The figure's key, e.g. ``"bode"`` or ``"tracking/pi-1"``.
+    data : JSON-able
+        Everything the figure shows (use :func:`array_digest` for long arrays).
+
+    Returns
+    -------
+    dict
+        ``{"figure", "data", "matplotlib"}``.
+    """
+    from importlib.metadata import version
+
+    digest = hashlib.sha256(canonical_json(data).encode("ascii")).hexdigest()
+    return {"figure": name, "data": digest, "matplotlib": version("matplotlib")}

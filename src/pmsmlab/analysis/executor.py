@@ -66,7 +66,7 @@ from tqdm import tqdm
 from pmsmlab.analysis.cache import PointCache, to_jsonable
 from pmsmlab.errors import ParameterError, PmsmlabError
 
-__all__ = ["START_METHOD", "PointOutcome", "format_error", "run_points"]
+__all__ = ["START_METHOD", "PointOutcome", "check_executor", "format_error", "run_points"]
 
 #: multiprocessing start method of the ``"process"`` executor (see the module docstring).
 START_METHOD = "forkserver"
@@ -170,6 +170,25 @@ def _check_executor(executor: str) -> str:
         "must be 'process', 'serial', 'local' or a Dask scheduler address "
         f"such as tcp://host:8786, got {executor!r}",
     )
+
+
+def check_executor(executor: str, workers: int | None = None) -> None:
+    """Refuse a bad executor or worker count before any work starts.
+
+    Parameters
+    ----------
+    executor : str
+        As for :func:`run_points`.
+    workers : int, optional
+        As for :func:`run_points`.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``executor`` or ``workers``.
+    """
+    _check_executor(executor)
+    _check_workers(workers)
 
 
 class _Progress:
@@ -331,6 +350,7 @@ def _run_process_pool(
             f"cannot be sent to worker processes ({format_error(exc)}); define it at the "
             "top level of an importable module",
         ) from exc
+    before = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(
         max_workers=n_workers, mp_context=_process_context(fn, preload),
         initializer=_ignore_sigint
@@ -349,27 +369,31 @@ def _run_process_pool(
                     result, error = None, format_error(exc)
                 finish(i, result, error)
     except BaseException:
-        _terminate(pool)
+        _terminate(pool, before)
         raise
     pool.shutdown(wait=True)
 
 
-def _terminate(pool: ProcessPoolExecutor) -> None:
+def _terminate(pool: ProcessPoolExecutor, before: set[multiprocessing.process.BaseProcess]
+               ) -> None:
     """Stop a pool now: cancel what has not started and kill the running workers.
 
     ``shutdown(wait=False)`` alone would leave running points to finish (the interpreter
     joins the pool at exit), which makes Ctrl-C on a long sweep hang for a whole point.
+    The workers are the child processes started since the pool was made (``before``: the
+    children until then), found with the public :func:`multiprocessing.active_children`
+    (the pool starts its workers as points are submitted, all before the first wait).
     """
     terminate_workers = getattr(pool, "terminate_workers", None)  # Python >= 3.14
     if callable(terminate_workers):
         terminate_workers()
         return
-    processes = dict(getattr(pool, "_processes", None) or {})
+    workers = [p for p in multiprocessing.active_children() if p not in before]
     pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes.values():
+    for process in workers:
         with contextlib.suppress(Exception):
             process.terminate()
-    for process in processes.values():
+    for process in workers:
         with contextlib.suppress(Exception):
             process.join(timeout=5)
 
@@ -412,7 +436,6 @@ def _run_dask(
     executor: str,
     n_workers: int,
     finish: Finish,
-    preload: Sequence[str] = (),
 ) -> None:
     import distributed
 

@@ -50,7 +50,7 @@ limiter
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -363,3 +363,72 @@ def tracking_metrics(result: SimulationResult, events: Sequence[float] = (),
         limiter_active=bool(active.size), limiter_flags=int(np.bitwise_or.reduce(flags))
         if flags.size else 0, limiter_samples=int(active.size),
         limiter_last_s=float(t[active[-1]]) if active.size else math.nan)
+
+
+def load_step_rebounds(t: Sequence[float], w_m: Sequence[float], w_ref: Sequence[float],
+                       events: Sequence[float]) -> list[float]:
+    """Per load event, how far the speed swings *past* the reference after its dip.
+
+    In the window of event ``i`` (``[t_i, t_{i+1})``, the last to the end), after the
+    sample of the largest deviation below the reference: ``max(0, max(ω_m − ω_ref))``.
+
+    Parameters
+    ----------
+    t : sequence of float
+        Sample times (s).
+    w_m, w_ref : sequence of float
+        Speed and its reference at those times (rad/s).
+    events : sequence of float
+        Load event times (s).
+
+    Returns
+    -------
+    list of float
+        One rebound (rad/s) per event: zero for a response that creeps back without
+        crossing the reference, positive for one that oscillates, NaN for an empty window.
+    """
+    t = np.asarray(t, dtype=float)
+    e = np.asarray(w_m, dtype=float) - np.asarray(w_ref, dtype=float)
+    edges = [*sorted(float(x) for x in events), math.inf]
+    out = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        sel = np.nonzero((t >= a) & (t < b))[0]
+        if sel.size == 0:
+            out.append(math.nan)
+            continue
+        k = int(sel[np.argmin(e[sel])])
+        out.append(max(0.0, float(np.max(e[k:sel[-1] + 1]))))
+    return out
+
+
+#: The statistics :func:`trace_stats` returns.
+TRACE_STATS = ("rms_i_d_A", "max_abs_i_d_A", "rms_i_q_A", "mean_i_q_A", "speed_pp_rad_s")
+
+
+def trace_stats(trace: Mapping[str, Sequence[float]]) -> dict[str, float]:
+    """Statistics of a sweep point's time trace over its estimation window.
+
+    Parameters
+    ----------
+    trace : mapping
+        ``time_s``, ``i_d_A``, ``i_q_A``, ``speed_rad_s`` (sequences) and
+        ``window_start_s`` (s), as a sweep point's trace holds them.
+
+    Returns
+    -------
+    dict
+        :data:`TRACE_STATS`: RMS and largest |i_d|, RMS and mean i_q (A), peak-to-peak speed
+        (rad/s) over the samples at or after ``window_start_s``; NaN for an empty window.
+    """
+    t = np.asarray(trace["time_s"], dtype=float)
+    sel = t >= float(trace["window_start_s"]) - 1e-12
+    if not sel.any():
+        return dict.fromkeys(TRACE_STATS, math.nan)
+    i_d = np.asarray(trace["i_d_A"], dtype=float)[sel]
+    i_q = np.asarray(trace["i_q_A"], dtype=float)[sel]
+    w = np.asarray(trace["speed_rad_s"], dtype=float)[sel]
+    return {"rms_i_d_A": float(np.sqrt(np.mean(i_d ** 2))),
+            "max_abs_i_d_A": float(np.max(np.abs(i_d))),
+            "rms_i_q_A": float(np.sqrt(np.mean(i_q ** 2))),
+            "mean_i_q_A": float(np.mean(i_q)),
+            "speed_pp_rad_s": float(np.ptp(w))}

@@ -89,6 +89,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/reproduce", help="output folder [out/reproduce]")
     p.add_argument("--quick", action="store_true",
                    help="8 frequencies per sweep, short windows: a smoke test in seconds")
+    p.add_argument("--single-file", action="store_true",
+                   help="embed the figures in DIR/report.html (data: URIs): one file to mail")
     _add_executor_options(p, quiet_help="no progress bar or stage lines")
     p.set_defaults(func=cmd_reproduce)
     return parser
@@ -252,12 +254,13 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     executor = "serial" if args.serial else (args.dask or "process")
     command = ["pmsmlab", "reproduce", "--out", str(args.out)]
-    command += [f"--{k.replace('_', '-')}" for k in ("quick", "serial", "no_cache", "quiet")
-                if getattr(args, k)]
+    command += [f"--{k.replace('_', '-')}" for k in ("quick", "serial", "no_cache", "quiet",
+                                                     "single_file") if getattr(args, k)]
     command += [f"--{k}={getattr(args, k)}" for k in ("dask", "workers")
                 if getattr(args, k) is not None]
     result = reproduce(args.out, quick=args.quick, executor=executor, workers=args.workers,
-                       cache=not args.no_cache, progress=not args.quiet, command=command)
+                       cache=not args.no_cache, progress=not args.quiet, command=command,
+                       single_file=args.single_file)
     print(f"report: {result.report_html}")
     print(result.table())
     return 1 if result.failed_points else 0

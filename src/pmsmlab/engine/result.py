@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from pmsmlab.report.files import atomic_write_text, csv_text
+from pmsmlab.files import atomic_write_text, csv_text, json_text
 
 #: CSV columns, with the attribute each comes from.
 CSV_COLUMNS = (
@@ -96,7 +95,7 @@ class SimulationResult:
         paths = [out / f"{stem}.csv", out / f"{stem}.json"]
         atomic_write_text(paths[0], self.csv_text())
         meta = dict(self.settings, status=self.status, samples=int(self.t.size))
-        atomic_write_text(paths[1], json.dumps(meta, indent=2, default=_json_default) + "\n")
+        atomic_write_text(paths[1], json_text(meta, default=str))
         if self.t_fine.size > self.t.size:
             p = out / f"{stem}_phase_currents.csv"
             text = csv_text("time_s,i_a_A,i_b_A,i_c_A",
@@ -105,10 +104,3 @@ class SimulationResult:
             paths.append(p)
         return paths
 
-
-def _json_default(obj: object) -> object:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    return str(obj)

@@ -22,9 +22,6 @@ it; check :attr:`CompareResult.ok`.
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -38,9 +35,9 @@ from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
+from pmsmlab.files import atomic_write_text, csv_rows_text, json_text
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.report.figures import plot_tracking
-from pmsmlab.report.files import atomic_write_text
 
 #: Meaning of every ``metrics.csv`` column (``{i}``: load event number from 1).
 COLUMN_DEFINITIONS: dict[str, str] = {
@@ -174,44 +171,47 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
                          paths=tuple(paths))
 
 
-def _csv_cell(v: object) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else f"{v:.9g}"
-    return str(v)
-
-
 def metrics_csv(rows: Iterable[TrackingMetrics]) -> str:
-    """The metrics as CSV text, one row per controller, header from
-    :meth:`~pmsmlab.analysis.metrics.TrackingMetrics.as_dict` (the first row's keys)."""
+    """The metrics as CSV text, one row per controller.
+
+    Parameters
+    ----------
+    rows : iterable of TrackingMetrics
+        The runs' metrics; the header is the first one's
+        :meth:`~pmsmlab.analysis.metrics.TrackingMetrics.as_dict` keys.
+
+    Returns
+    -------
+    str
+        CSV text (:func:`pmsmlab.files.csv_rows_text`); empty for no rows.
+    """
     dicts = [m.as_dict() for m in rows]
-    buf = io.StringIO()
-    if dicts:
-        writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(list(dicts[0]))
-        for d in dicts:
-            writer.writerow([_csv_cell(v) for v in d.values()])
-    return buf.getvalue()
-
-
-def _json_value(v: object) -> object:
-    if isinstance(v, float) and math.isnan(v):
-        return None
-    return v
+    return csv_rows_text(dicts) if dicts else ""
 
 
 def metrics_json(rows: Iterable[TrackingMetrics], scenario: Scenario | None = None) -> str:
-    """The metrics as JSON text: ``{"scenario", "band", "definitions", "controllers"}``,
-    NaN written as ``null``."""
-    dicts = [{k: _json_value(v) for k, v in m.as_dict().items()} for m in rows]
+    """The metrics as JSON text: ``{"scenario", "band", "definitions", "controllers"}``.
+
+    Parameters
+    ----------
+    rows : iterable of TrackingMetrics
+        The runs' metrics.
+    scenario : Scenario, optional
+        The scenario they ran (its description is included).
+
+    Returns
+    -------
+    str
+        Strict JSON (:func:`pmsmlab.files.json_text`; NaN written as ``null``).
+    """
+    dicts = [m.as_dict() for m in rows]
     doc = {
         "scenario": scenario.describe() if scenario is not None else None,
         "band": dicts[0]["band"] if dicts else _metrics.BAND,
         "definitions": COLUMN_DEFINITIONS,
         "controllers": dicts,
     }
-    return json.dumps(doc, indent=2, allow_nan=False) + "\n"
+    return json_text(doc)
 
 
 def _fmt(v: float, spec: str, nan: str = "-") -> str:

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from pmsmlab.engine.result import SimulationResult
-from pmsmlab.report.files import atomic_savefig
+from pmsmlab.files import atomic_savefig
 from pmsmlab.report.style import color, new_figure
 
 

@@ -9,14 +9,13 @@ frequencies (Figs. 6, 7, 9, 10).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 import numpy as np
 
 from pmsmlab.analysis.sweep import SweepPoint, SweepResult
-from pmsmlab.report.files import atomic_savefig, atomic_write_text
+from pmsmlab.files import atomic_savefig, atomic_write_text, csv_rows_text, csv_text, json_text
 from pmsmlab.report.style import color, new_figure
 
 #: Agreement required between measurement and linear prediction before a point is flagged.
@@ -90,28 +89,15 @@ def write_sweep(result: SweepResult, out_dir: str | Path,
     out = Path(out_dir)
     kind = result.settings.kind
     table = rows(result)
-    cols = list(table[0]) if table else []
-    lines = [",".join(cols)]
-    for r in table:
-        lines.append(",".join(_fmt(r[c]) for c in cols))
-    paths = [atomic_write_text(out / f"{kind}.csv", "\n".join(lines) + "\n")]
+    paths = [atomic_write_text(out / f"{kind}.csv", csv_rows_text(table))]
     meta = dict(result.meta, tolerance_db=TOL_DB, tolerance_deg=TOL_DEG,
                 flagged_points=sum(1 for r in table if r["flag"]))
-    paths.append(atomic_write_text(out / f"{kind}.json", json.dumps(meta, indent=2) + "\n"))
+    paths.append(atomic_write_text(out / f"{kind}.json", json_text(meta)))
     paths += plot_sweep(result, table, out / kind, formats)
     for p in result.points:
         if p.trace is not None:
             paths += write_trace(kind, p, out / "traces", formats)
     return paths
-
-
-def _fmt(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return f"{v:.9g}"
-    s = str(v)
-    return f'"{s}"' if "," in s else s
 
 
 def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
@@ -183,9 +169,7 @@ def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -
     cols = ["time_s", "speed_ref_rad_s", "speed_rad_s", "load_torque_Nm", "i_d_A", "i_q_A",
             "v_d_V", "v_q_V"]
     data = np.column_stack([tr[c] for c in cols])
-    text = ",".join(cols) + "\n" + "\n".join(",".join(f"{v:.9g}" for v in row)
-                                            for row in data) + "\n"
-    paths = [atomic_write_text(stem.with_suffix(".csv"), text)]
+    paths = [atomic_write_text(stem.with_suffix(".csv"), csv_text(",".join(cols), data))]
     fig, axes = new_figure(3, 1, figsize=(7, 6.5), layout="constrained")
     t = np.asarray(tr["time_s"])
     ax = axes[0, 0]
