@@ -207,8 +207,22 @@ def test_progress_bar_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch) -> Non
     assert pipe.getvalue() == ""
 
 
-def test_start_method_is_forkserver() -> None:
+def where_am_i(point: dict[str, Any]) -> dict[str, Any]:
+    """The worker's pid, its parent's pid and whether numba was imported before the point."""
+    return {"pid": os.getpid(), "ppid": os.getppid(), "numba": "numba" in sys.modules}
+
+
+def test_process_workers_come_from_a_preloaded_forkserver() -> None:
+    # forkserver (module docstring): the workers are forked by the server, not by this
+    # process, and start with the preloaded modules (numba) already imported.
     assert executor_module.START_METHOD == "forkserver"
+    out = run_points(where_am_i, _points(4, sleep=0.05), executor="process", workers=2,
+                     progress=False)
+    got = [o.result for o in out]
+    assert all(r is not None for r in got)
+    assert {r["ppid"] for r in got}.isdisjoint({os.getpid()})
+    assert all(r["pid"] != os.getpid() for r in got)
+    assert all(r["numba"] for r in got)
 
 
 # --- cache -----------------------------------------------------------------------------------

@@ -293,4 +293,15 @@ def test_bad_mpc_input(kwargs: dict, field: str) -> None:
 
 
 def test_zero_input_weights_allowed_when_hessian_definite() -> None:
-    MPC(MOTOR, T_S, gam_vd=0.0, gam_vq=0.0)      # N = 8, M = 2: H has full column rank
+    # N = 8, M = 2: H has full column rank, so H'ΛH is definite without input weights, the
+    # controller is accepted and its gain is the unweighted-input least-squares solution.
+    c = MPC(MOTOR, T_S, gam_vd=0.0, gam_vq=0.0)
+    mats = c.matrices(240.0)
+    H = mats["H"]
+    assert np.linalg.matrix_rank(H) == H.shape[1] == 4
+    err = np.random.default_rng(3).normal(0.0, 1.0, H.shape[0])
+    np.testing.assert_allclose(mats["K"] @ err, lstsq_increment(H, err, 8, 2, (1.0, 0.1),
+                                                                (0.0, 0.0)),
+                               rtol=1e-7, atol=1e-9)
+    v = c.step(0, 0.0, 0.0, 0.0, np.full(10, 0.01))
+    assert np.all(np.isfinite(v))

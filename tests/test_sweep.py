@@ -53,25 +53,26 @@ def bode():
                           progress=False))
 
 
-def _check_agreement(table, gain_key):
-    checked = 0
+def _check_agreement(table):
+    """Every point: no limiter, measurement within TOL_DB / TOL_DEG of the linear prediction,
+    not flagged. Returns the number of points checked."""
     for r in table:
-        gain = r[gain_key] if gain_key == "gain_db" else -r[gain_key]
-        if r["limiter_active"] or gain < -20.0 and gain_key == "gain_db":
-            continue
+        assert not r["limiter_active"], r
         assert abs(r["delta_db"]) < TOL_DB, r
         assert abs(r["delta_deg"]) < TOL_DEG, r
-        assert r["flag"] == ""
-        checked += 1
-    return checked
+        assert r["flag"] == "", r
+    return len(table)
 
 
 def test_stiffness_measured_equals_predicted(stiffness):
-    assert _check_agreement(stiffness, "stiffness_db") == len(stiffness)
+    assert _check_agreement(stiffness) == 3 * len(FREQS)
 
 
 def test_bode_measured_equals_predicted(bode):
-    assert _check_agreement(bode, "gain_db") >= 0.8 * len(bode)
+    # every point, the ones below -20 dB included (down to -37 dB at 200 Hz for MPC-2): the
+    # sinestream estimate stays within 0.01 dB and 0.4° of the prediction there too
+    assert _check_agreement(bode) == 4 * 12
+    assert min(r["gain_db"] for r in bode) < -30.0
 
 
 def test_high_frequency_stiffness_is_inertia_alone(stiffness):
