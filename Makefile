@@ -6,6 +6,13 @@ OUT ?= out
 
 .PHONY: run test lint bench clean
 
+# Formatted with `ruff format` and type-checked by mypy (pyproject [tool.mypy]): the layers
+# issue 13 reworked; the rest of the tree joins after the branches are merged.
+FORMATTED := src/pmsmlab/report src/pmsmlab/analysis src/pmsmlab/files.py \
+	tests/test_claims.py tests/test_reproduce.py tests/test_design.py tests/test_metrics.py \
+	tests/test_executor.py tests/test_render.py tests/test_layers.py tests/test_docstrings.py \
+	benchmarks/compare_reproduce.py
+
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
@@ -17,6 +24,8 @@ run: $(BIN)/.installed
 
 test: $(BIN)/.installed
 	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check $(FORMATTED)
+	$(BIN)/mypy
 	$(BIN)/python -m pytest
 
 bench: $(BIN)/.installed

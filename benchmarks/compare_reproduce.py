@@ -19,14 +19,25 @@ from pathlib import Path
 from typing import Any
 
 #: run.json keys that hold the clock, the machine or the software version, not results.
-VOLATILE = {"started", "git", "wall_s", "stages_s", "versions", "command", "cache_dir",
-            "cpu_count", "figures_skipped_unchanged", "cached_points", "pmsmlab_version"}
+VOLATILE = {
+    "started",
+    "git",
+    "wall_s",
+    "stages_s",
+    "versions",
+    "command",
+    "cache_dir",
+    "cpu_count",
+    "figures_skipped_unchanged",
+    "cached_points",
+    "pmsmlab_version",
+}
 
 
 #: Differences made on purpose, with the reason (not counted as failing).
 ALLOWED = {
     "claims.json.criteria._NAN": "a private NaN constant of the old claims module leaked into "
-                                 "the criteria; it is no criterion",
+    "the criteria; it is no criterion",
 }
 
 
@@ -48,8 +59,9 @@ def _walk(a: Any, b: Any, where: str, rel: float, out: list[str]) -> None:
         d = abs(a - b) / max(abs(a), abs(b), 1e-300)
         tag = "within tolerance" if d <= rel else "DIFFERS"
         out.append(f"{where}: {a!r} vs {b!r} (relative {d:.1e}, {tag})")
-    elif a != b and not (isinstance(a, float) and isinstance(b, float)
-                         and math.isnan(a) and math.isnan(b)):
+    elif a != b and not (
+        isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b)
+    ):
         out.append(f"{where}: {a!r} vs {b!r} DIFFERS")
 
 
@@ -68,10 +80,18 @@ def compare(base: Path, new: Path, rel: float) -> tuple[int, list[str]]:
     (int, list of str)
     """
     lines, failing = [], 0
-    files = sorted({p.relative_to(base) for p in base.rglob("*")
-                    if p.suffix in (".csv", ".json") and ".cache" not in p.parts})
-    new_files = {p.relative_to(new) for p in new.rglob("*")
-                 if p.suffix in (".csv", ".json") and ".cache" not in p.parts}
+    files = sorted(
+        {
+            p.relative_to(base)
+            for p in base.rglob("*")
+            if p.suffix in (".csv", ".json") and ".cache" not in p.parts
+        }
+    )
+    new_files = {
+        p.relative_to(new)
+        for p in new.rglob("*")
+        if p.suffix in (".csv", ".json") and ".cache" not in p.parts
+    }
     for extra in sorted(new_files - set(files)):
         lines.append(f"{extra}: only in new")
         failing += 1
@@ -106,8 +126,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("baseline", type=Path)
     ap.add_argument("new", type=Path)
-    ap.add_argument("--rel", type=float, default=0.0,
-                    help="relative tolerance for JSON floats [0: exact]")
+    ap.add_argument(
+        "--rel", type=float, default=0.0, help="relative tolerance for JSON floats [0: exact]"
+    )
     args = ap.parse_args()
     failing, lines = compare(args.baseline, args.new, args.rel)
     print("\n".join(lines))

@@ -31,10 +31,12 @@ def test_peak_analysis_finds_what_would_give_the_papers_peak():
     assert a["ct_peak_db"] == pytest.approx(2.71, abs=0.01)
     assert 20000 < a["zero_factor_for_target"] < 30000
     assert 0.005 < a["delay_for_target_s"] < 0.01
-    assert design.ct_peak(J, B_M, K_E, 628, 62.8, a["zero_factor_for_target"])[0] == \
-        pytest.approx(7.88, abs=1e-3)
-    assert design.ct_peak(J, B_M, K_E, 628, 62.8, 6000, a["delay_for_target_s"])[0] == \
-        pytest.approx(7.88, abs=1e-3)
+    assert design.ct_peak(J, B_M, K_E, 628, 62.8, a["zero_factor_for_target"])[0] == pytest.approx(
+        7.88, abs=1e-3
+    )
+    assert design.ct_peak(J, B_M, K_E, 628, 62.8, 6000, a["delay_for_target_s"])[
+        0
+    ] == pytest.approx(7.88, abs=1e-3)
     assert a["zero_factor_peak_hz"] > a["ct_peak_hz"]
 
 

@@ -216,8 +216,9 @@ def test_process_workers_come_from_a_preloaded_forkserver() -> None:
     # forkserver (module docstring): the workers are forked by the server, not by this
     # process, and start with the preloaded modules (numba) already imported.
     assert executor_module.START_METHOD == "forkserver"
-    out = run_points(where_am_i, _points(4, sleep=0.05), executor="process", workers=2,
-                     progress=False)
+    out = run_points(
+        where_am_i, _points(4, sleep=0.05), executor="process", workers=2, progress=False
+    )
     got = [o.result for o in out]
     assert all(r is not None for r in got)
     assert {r["ppid"] for r in got}.isdisjoint({os.getpid()})

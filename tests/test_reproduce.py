@@ -17,24 +17,75 @@ from pmsmlab.cli.main import main
 from pmsmlab.report import claims as cl
 
 PNG = b"\x89PNG\r\n\x1a\n"
-TRACE = ["time_s", "speed_ref_rad_s", "speed_rad_s", "load_torque_Nm", "i_d_A", "i_q_A",
-         "v_d_V", "v_q_V"]
-STIFF = ["controller", "frequency_hz", "stiffness_db", "predicted_stiffness_db", "phase_deg",
-         "limiters", "flag"]
-BODE = ["controller", "frequency_hz", "gain_db", "predicted_gain_db", "phase_deg",
-        "limiters", "flag"]
+TRACE = [
+    "time_s",
+    "speed_ref_rad_s",
+    "speed_rad_s",
+    "load_torque_Nm",
+    "i_d_A",
+    "i_q_A",
+    "v_d_V",
+    "v_q_V",
+]
+STIFF = [
+    "controller",
+    "frequency_hz",
+    "stiffness_db",
+    "predicted_stiffness_db",
+    "phase_deg",
+    "limiters",
+    "flag",
+]
+BODE = [
+    "controller",
+    "frequency_hz",
+    "gain_db",
+    "predicted_gain_db",
+    "phase_deg",
+    "limiters",
+    "flag",
+]
 
 #: Every file the module docstring of pmsmlab.report.reproduce promises, with its columns
 #: (CSV) or keys (JSON); figures are checked for their signature.
 CSV_FILES = {
-    "claims.csv": ["id", "slug", "section", "figures", "statement", "quote", "criterion",
-                   "measured", "verdict", "reason"],
-    "table2.csv": ["loop", "w_z_paper", "w_z_rad_s", "K_p_paper", "K_p", "K_p_rel_diff",
-                   "K_i_paper", "K_i", "K_i_rel_diff", "w_c_paper", "w_c_rad_s"],
-    "tracking/metrics.csv": ["controller", "rise_time_s", "dip_1_rad_s", "peak_v_1_V",
-                             "rms_i_d_A"],
-    "tracking/load_steps.csv": ["controller", "event", "t_s", "load_Nm", "dip_rad_s",
-                                "rebound_rad_s", "recovery_s", "peak_i_q_A", "peak_v_V"],
+    "claims.csv": [
+        "id",
+        "slug",
+        "section",
+        "figures",
+        "statement",
+        "quote",
+        "criterion",
+        "measured",
+        "verdict",
+        "reason",
+    ],
+    "table2.csv": [
+        "loop",
+        "w_z_paper",
+        "w_z_rad_s",
+        "K_p_paper",
+        "K_p",
+        "K_p_rel_diff",
+        "K_i_paper",
+        "K_i",
+        "K_i_rel_diff",
+        "w_c_paper",
+        "w_c_rad_s",
+    ],
+    "tracking/metrics.csv": ["controller", "rise_time_s", "dip_1_rad_s", "peak_v_1_V", "rms_i_d_A"],
+    "tracking/load_steps.csv": [
+        "controller",
+        "event",
+        "t_s",
+        "load_Nm",
+        "dip_rad_s",
+        "rebound_rad_s",
+        "recovery_s",
+        "peak_i_q_A",
+        "peak_v_V",
+    ],
     "stiffness/stiffness.csv": STIFF,
     "stiffness/traces.csv": [*STIFF, "rms_i_d_A", "rms_i_q_A"],
     "stiffness/traces/stiffness_pi-1_10Hz.csv": TRACE,
@@ -46,30 +97,61 @@ CSV_FILES = {
     "evidence/pi1_peak.csv": ["frequency_hz", "linear_gain_db", "ct_gain_db"],
     "evidence/pi1_5rad_s/bode.csv": BODE,
     "evidence/pi1_10rad_s/bode.csv": BODE,
-    **{f"tracking/{n}.csv": ["time_s", "speed_ref_rad_s", "speed_rad_s", "i_d_A", "i_q_A"]
-       for n in ("pi-1", "pi-2", "mpc-1")},
-    **{f"tracking/{n}_phase_currents.csv": ["time_s", "i_a_A", "i_b_A", "i_c_A"]
-       for n in ("pi-1", "pi-2", "mpc-1")},
+    **{
+        f"tracking/{n}.csv": ["time_s", "speed_ref_rad_s", "speed_rad_s", "i_d_A", "i_q_A"]
+        for n in ("pi-1", "pi-2", "mpc-1")
+    },
+    **{
+        f"tracking/{n}_phase_currents.csv": ["time_s", "i_a_A", "i_b_A", "i_c_A"]
+        for n in ("pi-1", "pi-2", "mpc-1")
+    },
 }
 JSON_FILES = {
-    "run.json": ["pmsmlab_version", "started", "command", "quick", "executor", "motor",
-                 "inverter", "simulation", "sweeps", "stages_s", "wall_s", "files", "counts",
-                 "versions"],
+    "run.json": [
+        "pmsmlab_version",
+        "started",
+        "command",
+        "quick",
+        "executor",
+        "motor",
+        "inverter",
+        "simulation",
+        "sweeps",
+        "stages_s",
+        "wall_s",
+        "files",
+        "counts",
+        "versions",
+    ],
     "claims.json": ["criteria", "counts", "claims"],
     "table2.json": ["rows", "long", "motor"],
     "tracking/metrics.json": ["scenario", "definitions", "controllers"],
     "stiffness/stiffness.json": ["settings", "motor", "operating_points"],
     "bode/bode.json": ["settings", "motor", "operating_points"],
-    "evidence/pi1_peak.json": ["ct_peak_db", "linear_peak_db", "zero_factor_for_target",
-                               "delay_for_target_s", "check_amplitude_rows"],
-    **{f"tracking/{n}.json": ["pmsmlab_version", "status"] for n in ("pi-1", "pi-2",
-                                                                      "mpc-1")},
+    "evidence/pi1_peak.json": [
+        "ct_peak_db",
+        "linear_peak_db",
+        "zero_factor_for_target",
+        "delay_for_target_s",
+        "check_amplitude_rows",
+    ],
+    **{f"tracking/{n}.json": ["pmsmlab_version", "status"] for n in ("pi-1", "pi-2", "mpc-1")},
 }
-FIGURES = ["tracking/pi-1", "tracking/pi-2", "tracking/mpc-1", "tracking/compare",
-           "stiffness/stiffness", "stiffness/traces/stiffness_pi-1_10Hz",
-           "stiffness/traces/stiffness_mpc-1_10Hz", "bode/bode",
-           "bode/traces/bode_mpc-1_15Hz", "bode/traces/bode_pi-1_15Hz", "evidence/pi1_peak",
-           "evidence/pi1_5rad_s/bode", "evidence/pi1_10rad_s/bode"]
+FIGURES = [
+    "tracking/pi-1",
+    "tracking/pi-2",
+    "tracking/mpc-1",
+    "tracking/compare",
+    "stiffness/stiffness",
+    "stiffness/traces/stiffness_pi-1_10Hz",
+    "stiffness/traces/stiffness_mpc-1_10Hz",
+    "bode/bode",
+    "bode/traces/bode_mpc-1_15Hz",
+    "bode/traces/bode_pi-1_15Hz",
+    "evidence/pi1_peak",
+    "evidence/pi1_5rad_s/bode",
+    "evidence/pi1_10rad_s/bode",
+]
 
 
 def _run(out: Path, *extra: str) -> tuple[int, str, float]:
@@ -131,12 +213,20 @@ def test_run_json_lists_files_that_exist(run):
     meta = json.loads((out / "run.json").read_text())
     assert meta["quick"] is True and meta["failed_points"] == 0
     assert meta["command"][:2] == ["pmsmlab", "reproduce"]
-    assert set(meta["stages_s"]) == {"table2", "tracking", "stiffness", "bode", "evidence",
-                                     "claims", "report"}
+    assert set(meta["stages_s"]) == {
+        "table2",
+        "tracking",
+        "stiffness",
+        "bode",
+        "evidence",
+        "claims",
+        "report",
+    }
     for f in meta["files"]:
         assert (out / f).is_file(), f
-    promised = set(CSV_FILES) | set(JSON_FILES) | {f"{s}.{e}" for s in FIGURES
-                                                     for e in ("png", "svg")}
+    promised = (
+        set(CSV_FILES) | set(JSON_FILES) | {f"{s}.{e}" for s in FIGURES for e in ("png", "svg")}
+    )
     assert promised <= set(meta["files"]) | {"run.json"}
 
 
@@ -206,23 +296,40 @@ def test_html_is_self_contained_and_links_only_existing_files(run):
 def test_html_has_the_sections_in_order_and_a_verdict_in_every_claim_row(run):
     out = run[0]
     text = (out / "report.html").read_text(encoding="utf-8")
-    order = [text.index(f'id="{k}"') for k in ("run", "table2", "figures", "claims",
-                                                "evidence", "files")]
+    order = [
+        text.index(f'id="{k}"') for k in ("run", "table2", "figures", "claims", "evidence", "files")
+    ]
     assert order == sorted(order)
-    for fig in ("Fig. 2", "Fig. 3", "Fig. 5", "Fig. 6", "Fig. 7", "Fig. 8", "Fig. 9",
-                "Fig. 10", "Figs. 11, 12"):
+    for fig in (
+        "Fig. 2",
+        "Fig. 3",
+        "Fig. 5",
+        "Fig. 6",
+        "Fig. 7",
+        "Fig. 8",
+        "Fig. 9",
+        "Fig. 10",
+        "Figs. 11, 12",
+    ):
         assert f"<b>{fig}: </b>" in text, fig
     for printed in ("1.171", "43.973", "2.198", "23.88", "9734"):
         assert printed in text
     p = _Links()
     p.feed(text)
     head, body = p.rows[0], p.rows[1:]
-    assert head == ["#", "statement", "the paper's words", "criterion", "measured", "verdict",
-                    "reason"]
+    assert head == [
+        "#",
+        "statement",
+        "the paper's words",
+        "criterion",
+        "measured",
+        "verdict",
+        "reason",
+    ]
     assert [r[0] for r in body] == [c.id for c in cl.CLAIMS]
     assert all(r[5] in cl.VERDICTS for r in body)
     for r, c in zip(body, cl.CLAIMS, strict=True):
-        if r[5] != cl.HOLDS:                      # the reason links to its evidence
+        if r[5] != cl.HOLDS:  # the reason links to its evidence
             assert f'href="#evidence-{c.slug}"' in text
 
 
@@ -231,8 +338,9 @@ def test_markdown_carries_the_same_claims_and_relative_links(run):
     md = (out / "report.md").read_text(encoding="utf-8")
     for link in re.findall(r"\]\(([^)#][^)]*)\)", md):
         assert (out / link).is_file(), link
-    html_rows = {r["id"]: r["verdict"] for r in csv.DictReader(
-        (out / "claims.csv").open(encoding="utf-8"))}
+    html_rows = {
+        r["id"]: r["verdict"] for r in csv.DictReader((out / "claims.csv").open(encoding="utf-8"))
+    }
     assert list(html_rows) == [c.id for c in cl.CLAIMS]
     for cid, v in html_rows.items():
         assert re.search(rf"^\| {cid} \|.*\| \*\*{v}\*\* \|", md, re.M), cid
@@ -245,7 +353,7 @@ def test_rerun_comes_from_the_caches(run):
     assert code == 0 and stdout == first_stdout
     meta = json.loads((out / "run.json").read_text())
     assert meta["cached_points"]["stiffness"] > 0 and meta["cached_points"]["bode"] > 0
-    assert meta["figures_skipped_unchanged"] == 9      # 4 tracking, 2 sweeps, 2 evidence, peak
+    assert meta["figures_skipped_unchanged"] == 9  # 4 tracking, 2 sweeps, 2 evidence, peak
     assert seconds < first_s
 
 

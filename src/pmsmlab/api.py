@@ -28,6 +28,27 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     ``out_dir``. On divergence the partial run is written, then the error re-raised.
 
     Returns the paths written.
+
+    Parameters
+    ----------
+    scenario : str or Scenario
+        A built-in scenario name or a scenario.
+    controller : str
+        Registry name of the controller.
+    out_dir : str or Path
+        Where the files go (created).
+    motor : MotorParams, optional
+        Default: Table I.
+    inverter : InverterParams, optional
+        Default: the paper's inverter.
+    sim : SimulationParams, optional
+        Default: the paper's settings.
+    t_end : float, optional
+        Another duration of the scenario (s).
+    plot : bool
+        Also draw ``simulation.png``.
+    **options
+        Controller settings passed to the registry.
     """
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()

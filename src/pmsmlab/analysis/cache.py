@@ -223,7 +223,13 @@ def code_version(root: str | os.PathLike[str] | None = None) -> str:
     """``"<pmsmlab version>+<sha256 of the source>"``: a cache version that changes whenever
     any module under ``root`` (default: the installed pmsmlab package) changes, so results
     computed by older code are never served as current (reading ~70 small files takes a few
-    milliseconds)."""
+    milliseconds).
+
+    Parameters
+    ----------
+    root : str or os.PathLike, optional
+        The source tree hashed (default: the installed pmsmlab package).
+    """
     import pmsmlab
 
     root = Path(root) if root is not None else Path(pmsmlab.__file__).parent

@@ -19,18 +19,20 @@ PI-1's closed-loop peak and what would give the paper's 7.88 dB (evidence of cla
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 import control as ct
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: The PI-1 closed-loop peak printed in the paper (Fig. 11, section V-B), dB.
 PAPER_PEAK_DB = 7.88
 
 
-def speed_loop(J: float, B_m: float, k_e: float, w_ci: float, w_cw: float,
-               w_z_factor: float) -> ct.TransferFunction:
+def speed_loop(
+    J: float, B_m: float, k_e: float, w_ci: float, w_cw: float, w_z_factor: float
+) -> ct.TransferFunction:
     """Open speed loop ``L(s)`` of the paper's cascade with an ideal current loop.
 
     Parameters
@@ -61,8 +63,9 @@ def speed_loop(J: float, B_m: float, k_e: float, w_ci: float, w_cw: float,
     return pi * current * mechanics
 
 
-def closed_loop(J: float, B_m: float, k_e: float, w_ci: float, w_cw: float,
-                w_z_factor: float) -> ct.TransferFunction:
+def closed_loop(
+    J: float, B_m: float, k_e: float, w_ci: float, w_cw: float, w_z_factor: float
+) -> ct.TransferFunction:
     """``ω_m/ω_ref = L/(1 + L)`` of :func:`speed_loop` (no delay).
 
     Parameters
@@ -78,9 +81,16 @@ def closed_loop(J: float, B_m: float, k_e: float, w_ci: float, w_cw: float,
     return ct.feedback(speed_loop(J, B_m, k_e, w_ci, w_cw, w_z_factor), 1)
 
 
-def ct_closed_loop(f_hz: Sequence[float] | float, J: float, B_m: float, k_e: float,
-                   w_ci: float, w_cw: float, w_z_factor: float,
-                   delay_s: float = 0.0) -> np.ndarray:
+def ct_closed_loop(
+    f_hz: ArrayLike,
+    J: float,
+    B_m: float,
+    k_e: float,
+    w_ci: float,
+    w_cw: float,
+    w_z_factor: float,
+    delay_s: float = 0.0,
+) -> np.ndarray:
     """Frequency response of the closed speed loop, ``T(j2πf)``.
 
     Parameters
@@ -102,8 +112,9 @@ def ct_closed_loop(f_hz: Sequence[float] | float, J: float, B_m: float, k_e: flo
     return response(2j * np.pi * np.asarray(f_hz, dtype=float))
 
 
-def _response(J: float, B_m: float, k_e: float, w_ci: float, w_cw: float, w_z_factor: float,
-              delay_s: float) -> Callable[[Any], np.ndarray]:
+def _response(
+    J: float, B_m: float, k_e: float, w_ci: float, w_cw: float, w_z_factor: float, delay_s: float
+) -> Callable[[Any], np.ndarray]:
     """``s -> T(s)`` of :func:`ct_closed_loop`, the transfer functions built once."""
     if delay_s == 0.0:
         T = closed_loop(J, B_m, k_e, w_ci, w_cw, w_z_factor)
@@ -117,9 +128,16 @@ def _response(J: float, B_m: float, k_e: float, w_ci: float, w_cw: float, w_z_fa
     return delayed
 
 
-def ct_peak(J: float, B_m: float, k_e: float, w_ci: float, w_cw: float, w_z_factor: float,
-            delay_s: float = 0.0, f_range: tuple[float, float] = (0.05, 500.0)
-            ) -> tuple[float, float]:
+def ct_peak(
+    J: float,
+    B_m: float,
+    k_e: float,
+    w_ci: float,
+    w_cw: float,
+    w_z_factor: float,
+    delay_s: float = 0.0,
+    f_range: tuple[float, float] = (0.05, 500.0),
+) -> tuple[float, float]:
     """Peak gain of :func:`ct_closed_loop` and its frequency.
 
     The maximum on a 2000-point log grid, refined by a bounded scalar search between the
@@ -150,8 +168,9 @@ def ct_peak(J: float, B_m: float, k_e: float, w_ci: float, w_cw: float, w_z_fact
     g = gain_db(grid)
     i = int(np.argmax(g))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-    res = minimize_scalar(lambda f: -float(gain_db(f)), bounds=(lo, hi), method="bounded",
-                          options={"xatol": 1e-6})
+    res = minimize_scalar(
+        lambda f: -float(gain_db(f)), bounds=(lo, hi), method="bounded", options={"xatol": 1e-6}
+    )
     if -res.fun >= g[i]:
         return float(-res.fun), float(res.x)
     return float(g[i]), float(grid[i])
@@ -172,9 +191,15 @@ def _solve_monotone(fn: Callable[[float], float], lo: float, hi: float, n: int =
     return math.nan
 
 
-def peak_analysis(J: float, B_m: float, k_e: float, w_ci: float = 628.0, w_cw: float = 62.8,
-                  w_z_factor: float = 6000.0, target_db: float = PAPER_PEAK_DB
-                  ) -> dict[str, float]:
+def peak_analysis(
+    J: float,
+    B_m: float,
+    k_e: float,
+    w_ci: float = 628.0,
+    w_cw: float = 62.8,
+    w_z_factor: float = 6000.0,
+    target_db: float = PAPER_PEAK_DB,
+) -> dict[str, float]:
     """What the paper's PI-1 design gives for the closed-loop peak in continuous time, and
     what it would take to reach ``target_db``.
 
@@ -207,12 +232,24 @@ def peak_analysis(J: float, B_m: float, k_e: float, w_ci: float = 628.0, w_cw: f
 
     factor = _solve_monotone(by_factor, w_z_factor, 50.0 * w_z_factor, 40)
     delay = _solve_monotone(by_delay, 0.0, 0.05, 51)
-    f_factor = (ct_peak(J, B_m, k_e, w_ci, w_cw, factor)[1] if math.isfinite(factor)
-                else math.nan)
-    f_delay = (ct_peak(J, B_m, k_e, w_ci, w_cw, w_z_factor, delay_s=delay)[1]
-               if math.isfinite(delay) else math.nan)
-    return {"ct_peak_db": peak_db, "ct_peak_hz": peak_hz, "target_db": target_db,
-            "zero_factor_for_target": factor, "zero_factor_peak_hz": f_factor,
-            "delay_for_target_s": delay, "delay_peak_hz": f_delay,
-            "J": J, "B_m": B_m, "k_e": k_e, "w_ci": w_ci, "w_cw": w_cw,
-            "w_z_factor": w_z_factor}
+    f_factor = ct_peak(J, B_m, k_e, w_ci, w_cw, factor)[1] if math.isfinite(factor) else math.nan
+    f_delay = (
+        ct_peak(J, B_m, k_e, w_ci, w_cw, w_z_factor, delay_s=delay)[1]
+        if math.isfinite(delay)
+        else math.nan
+    )
+    return {
+        "ct_peak_db": peak_db,
+        "ct_peak_hz": peak_hz,
+        "target_db": target_db,
+        "zero_factor_for_target": factor,
+        "zero_factor_peak_hz": f_factor,
+        "delay_for_target_s": delay,
+        "delay_peak_hz": f_delay,
+        "J": J,
+        "B_m": B_m,
+        "k_e": k_e,
+        "w_ci": w_ci,
+        "w_cw": w_cw,
+        "w_z_factor": w_z_factor,
+    }

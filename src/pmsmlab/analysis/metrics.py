@@ -52,8 +52,10 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE
 from pmsmlab.engine.result import SimulationResult
@@ -61,12 +63,21 @@ from pmsmlab.engine.result import SimulationResult
 #: Default tolerance band of the settling and recovery times: ±1 % of the reference.
 BAND = 0.01
 
-_FLAG_NAMES = ((LIMIT_VOLTAGE, "voltage"), (LIMIT_CURRENT, "current"),
-               (LIMIT_OVERMODULATION, "overmodulation"))
+_FLAG_NAMES = (
+    (LIMIT_VOLTAGE, "voltage"),
+    (LIMIT_CURRENT, "current"),
+    (LIMIT_OVERMODULATION, "overmodulation"),
+)
 
 
 def flag_names(bits: int) -> list[str]:
-    """The names (``"voltage"``, ``"current"``, ``"overmodulation"``) of the set bits."""
+    """The names (``"voltage"``, ``"current"``, ``"overmodulation"``) of the set bits.
+
+    Parameters
+    ----------
+    bits : int
+        OR of ``LIMIT_*`` bits of :mod:`pmsmlab.control.base`.
+    """
     return [name for bit, name in _FLAG_NAMES if bits & bit]
 
 
@@ -145,8 +156,9 @@ def speed_dip(w: np.ndarray, w_ref: np.ndarray) -> float:
     return max(0.0, float(np.max(np.asarray(w_ref, dtype=float) - w)))
 
 
-def recovery_time(t: np.ndarray, w: np.ndarray, w_ref: np.ndarray, t_start: float,
-                  band: float = BAND) -> float:
+def recovery_time(
+    t: np.ndarray, w: np.ndarray, w_ref: np.ndarray, t_start: float, band: float = BAND
+) -> float:
     """Time after ``t_start`` from which ``|w − w_ref| <= band |w_ref|`` until the window ends.
 
     Parameters
@@ -256,7 +268,13 @@ class TrackingMetrics:
     limiter_last_s: float
 
     def recovered(self, i: int) -> bool:
-        """Whether the speed recovered after event ``i`` (0-based)."""
+        """Whether the speed recovered after event ``i`` (0-based).
+
+        Parameters
+        ----------
+        i : int
+            Load event number, from 0.
+        """
         return not math.isnan(self.recoveries_s[i])
 
     def as_dict(self) -> dict[str, object]:
@@ -272,21 +290,28 @@ class TrackingMetrics:
         for i, (dip, rec) in enumerate(zip(self.dips_rad_s, self.recoveries_s, strict=True)):
             out[f"dip_{i + 1}_rad_s"] = dip
             out[f"recovery_{i + 1}_s"] = rec
-        out.update({"peak_v_V": self.peak_v_V, "peak_v_d_V": self.peak_v_d_V,
-                    "peak_v_q_V": self.peak_v_q_V, "peak_i_q_A": self.peak_i_q_A})
-        for i, (iq, v) in enumerate(zip(self.event_peak_i_q_A, self.event_peak_v_V,
-                                        strict=True)):
+        out.update(
+            {
+                "peak_v_V": self.peak_v_V,
+                "peak_v_d_V": self.peak_v_d_V,
+                "peak_v_q_V": self.peak_v_q_V,
+                "peak_i_q_A": self.peak_i_q_A,
+            }
+        )
+        for i, (iq, v) in enumerate(zip(self.event_peak_i_q_A, self.event_peak_v_V, strict=True)):
             out[f"peak_i_q_{i + 1}_A"] = iq
             out[f"peak_v_{i + 1}_V"] = v
-        out.update({
-            "rms_i_d_A": self.rms_i_d_A,
-            "limiter_active": self.limiter_active,
-            "limiter_flags": self.limiter_flags,
-            "limiter_samples": self.limiter_samples,
-            "limiter_last_s": self.limiter_last_s,
-            "band": self.band,
-            "status": self.status,
-        })
+        out.update(
+            {
+                "rms_i_d_A": self.rms_i_d_A,
+                "limiter_active": self.limiter_active,
+                "limiter_flags": self.limiter_flags,
+                "limiter_samples": self.limiter_samples,
+                "limiter_last_s": self.limiter_last_s,
+                "band": self.band,
+                "status": self.status,
+            }
+        )
         return out
 
 
@@ -294,8 +319,12 @@ def _peak(x: np.ndarray) -> float:
     return float(np.max(np.abs(x))) if x.size else math.nan
 
 
-def tracking_metrics(result: SimulationResult, events: Sequence[float] = (),
-                     t_step: float | None = None, band: float = BAND) -> TrackingMetrics:
+def tracking_metrics(
+    result: SimulationResult,
+    events: Sequence[float] = (),
+    t_step: float | None = None,
+    band: float = BAND,
+) -> TrackingMetrics:
     """Figures of merit of a speed step followed by load steps.
 
     Parameters
@@ -327,7 +356,7 @@ def tracking_metrics(result: SimulationResult, events: Sequence[float] = (),
         return (t >= edges[i]) & (t < edges[i + 1])
 
     def recovery(sel: np.ndarray, start: float) -> float:
-        if not ok and sel.size and sel[-1]:     # the run stopped inside this window
+        if not ok and sel.size and sel[-1]:  # the run stopped inside this window
             return math.nan
         return recovery_time(t[sel], w[sel], w_ref[sel], start, band)
 
@@ -353,20 +382,32 @@ def tracking_metrics(result: SimulationResult, events: Sequence[float] = (),
     active = np.nonzero(flags)[0]
     return TrackingMetrics(
         controller=str(result.settings.get("controller", {}).get("name", "run")),
-        status=result.status, band=float(band), t_step=t_step,
-        rise_time_s=rise, overshoot_pct=over, settling_time_s=settle,
-        events=events, dips_rad_s=tuple(dips), recoveries_s=tuple(recs),
-        event_peak_i_q_A=tuple(ev_iq), event_peak_v_V=tuple(ev_v),
-        peak_v_V=_peak(v_mag), peak_v_d_V=_peak(np.asarray(result.v_d)),
-        peak_v_q_V=_peak(np.asarray(result.v_q)), peak_i_q_A=_peak(i_q),
+        status=result.status,
+        band=float(band),
+        t_step=t_step,
+        rise_time_s=rise,
+        overshoot_pct=over,
+        settling_time_s=settle,
+        events=events,
+        dips_rad_s=tuple(dips),
+        recoveries_s=tuple(recs),
+        event_peak_i_q_A=tuple(ev_iq),
+        event_peak_v_V=tuple(ev_v),
+        peak_v_V=_peak(v_mag),
+        peak_v_d_V=_peak(np.asarray(result.v_d)),
+        peak_v_q_V=_peak(np.asarray(result.v_q)),
+        peak_i_q_A=_peak(i_q),
         rms_i_d_A=float(np.sqrt(np.mean(np.square(result.i_d)))) if t.size else math.nan,
-        limiter_active=bool(active.size), limiter_flags=int(np.bitwise_or.reduce(flags))
-        if flags.size else 0, limiter_samples=int(active.size),
-        limiter_last_s=float(t[active[-1]]) if active.size else math.nan)
+        limiter_active=bool(active.size),
+        limiter_flags=int(np.bitwise_or.reduce(flags)) if flags.size else 0,
+        limiter_samples=int(active.size),
+        limiter_last_s=float(t[active[-1]]) if active.size else math.nan,
+    )
 
 
-def load_step_rebounds(t: Sequence[float], w_m: Sequence[float], w_ref: Sequence[float],
-                       events: Sequence[float]) -> list[float]:
+def load_step_rebounds(
+    t: ArrayLike, w_m: ArrayLike, w_ref: ArrayLike, events: Sequence[float]
+) -> list[float]:
     """Per load event, how far the speed swings *past* the reference after its dip.
 
     In the window of event ``i`` (``[t_i, t_{i+1})``, the last to the end), after the
@@ -387,17 +428,17 @@ def load_step_rebounds(t: Sequence[float], w_m: Sequence[float], w_ref: Sequence
         One rebound (rad/s) per event: zero for a response that creeps back without
         crossing the reference, positive for one that oscillates, NaN for an empty window.
     """
-    t = np.asarray(t, dtype=float)
+    ts = np.asarray(t, dtype=float)
     e = np.asarray(w_m, dtype=float) - np.asarray(w_ref, dtype=float)
     edges = [*sorted(float(x) for x in events), math.inf]
     out = []
     for a, b in zip(edges[:-1], edges[1:], strict=True):
-        sel = np.nonzero((t >= a) & (t < b))[0]
+        sel = np.nonzero((ts >= a) & (ts < b))[0]
         if sel.size == 0:
             out.append(math.nan)
             continue
         k = int(sel[np.argmin(e[sel])])
-        out.append(max(0.0, float(np.max(e[k:sel[-1] + 1]))))
+        out.append(max(0.0, float(np.max(e[k : sel[-1] + 1]))))
     return out
 
 
@@ -405,7 +446,7 @@ def load_step_rebounds(t: Sequence[float], w_m: Sequence[float], w_ref: Sequence
 TRACE_STATS = ("rms_i_d_A", "max_abs_i_d_A", "rms_i_q_A", "mean_i_q_A", "speed_pp_rad_s")
 
 
-def trace_stats(trace: Mapping[str, Sequence[float]]) -> dict[str, float]:
+def trace_stats(trace: Mapping[str, Any]) -> dict[str, float]:
     """Statistics of a sweep point's time trace over its estimation window.
 
     Parameters
@@ -427,8 +468,10 @@ def trace_stats(trace: Mapping[str, Sequence[float]]) -> dict[str, float]:
     i_d = np.asarray(trace["i_d_A"], dtype=float)[sel]
     i_q = np.asarray(trace["i_q_A"], dtype=float)[sel]
     w = np.asarray(trace["speed_rad_s"], dtype=float)[sel]
-    return {"rms_i_d_A": float(np.sqrt(np.mean(i_d ** 2))),
-            "max_abs_i_d_A": float(np.max(np.abs(i_d))),
-            "rms_i_q_A": float(np.sqrt(np.mean(i_q ** 2))),
-            "mean_i_q_A": float(np.mean(i_q)),
-            "speed_pp_rad_s": float(np.ptp(w))}
+    return {
+        "rms_i_d_A": float(np.sqrt(np.mean(i_d**2))),
+        "max_abs_i_d_A": float(np.max(np.abs(i_d))),
+        "rms_i_q_A": float(np.sqrt(np.mean(i_q**2))),
+        "mean_i_q_A": float(np.mean(i_q)),
+        "speed_pp_rad_s": float(np.ptp(w)),
+    }

@@ -156,7 +156,13 @@ def _add_controller_options(p: argparse.ArgumentParser) -> None:
 
 
 def controller_options(args: argparse.Namespace) -> dict:
-    """The controller settings given on the command line (None = default)."""
+    """The controller settings given on the command line (None = default).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     names = ("w_ci", "w_cw", "w_z_factor", "i_q_max", "discretization", "feedforward",
              "N", "M", "lam_id", "lam_w", "v_max")
     opts = {n: getattr(args, n, None) for n in names}
@@ -166,7 +172,13 @@ def controller_options(args: argparse.Namespace) -> dict:
 
 
 def plant_from_args(args: argparse.Namespace):
-    """Motor, inverter and simulation parameters from the common options."""
+    """Motor, inverter and simulation parameters from the common options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     import dataclasses
 
     from pmsmlab.params import InverterParams, MotorParams, SimulationParams, load_toml
@@ -188,6 +200,18 @@ def plant_from_args(args: argparse.Namespace):
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab simulate`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from pmsmlab.api import run_simulation
 
     motor, inverter, sim = plant_from_args(args)
@@ -206,6 +230,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab compare`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from pmsmlab.control.registry import parse_names
     from pmsmlab.engine.scenario import get_scenario
     from pmsmlab.report.compare import compare
@@ -220,6 +256,18 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab sweep`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from pathlib import Path
 
     from pmsmlab.analysis.sweep import SweepSettings, log_frequencies, run_sweep
@@ -250,6 +298,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab reproduce`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from pmsmlab.report.reproduce import reproduce
 
     executor = "serial" if args.serial else (args.dask or "process")
@@ -267,6 +327,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab tune`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     import json
 
     from pmsmlab.control.pi_design import design_imc
@@ -297,7 +369,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the console script."""
+    """Entry point of the console script.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default: ``sys.argv[1:]``).
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -88,12 +88,27 @@ class Controller(ABC):
         return np.zeros(0)
 
     def set_state(self, state: np.ndarray) -> None:  # noqa: B027 - stateless default
-        """Restore a state returned by :meth:`get_state`."""
+        """Restore a state returned by :meth:`get_state`.
+
+        Parameters
+        ----------
+        state : numpy.ndarray
+            A state vector from :meth:`get_state`.
+        """
 
     def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
         """The controller linearized at the operating point (A, A, rad/s).
 
         Controllers that are not LTI around an operating point raise ``NotImplementedError``.
+
+        Parameters
+        ----------
+        i_d : float
+            d-axis current of the operating point (A).
+        i_q : float
+            q-axis current of the operating point (A).
+        w_m : float
+            Mechanical speed of the operating point (rad/s).
         """
         raise NotImplementedError(f"{self.name} has no linear model")
 

@@ -46,7 +46,15 @@ def _horizon(field: str, value: object) -> int:
 
 
 def clip(v: float, lim: float) -> tuple[float, bool]:
-    """``v`` clipped to ``[−lim, lim]`` (V) and whether it was clipped."""
+    """``v`` clipped to ``[−lim, lim]`` (V) and whether it was clipped.
+
+    Parameters
+    ----------
+    v : float
+        Voltage (V).
+    lim : float
+        Limit (V), > 0.
+    """
     if v > lim:
         return lim, True
     if v < -lim:
@@ -199,6 +207,11 @@ class MPC(Controller):
     def matrices(self, w_r: float) -> dict[str, np.ndarray]:
         """The MPC's matrices at electrical speed ``w_r`` (rad/s), for inspection.
 
+        Parameters
+        ----------
+        w_r : float
+            Electrical speed (rad/s).
+
         Returns
         -------
         dict
@@ -249,6 +262,15 @@ class MPC(Controller):
 
             Δu(k) = K₁ (E w_ref − Φ_Δ (x_D(k) − x_D(k−1)) − Φ_y C_D x_D(k))
             u(k)  = u(k−1) + Δu(k)
+
+        Parameters
+        ----------
+        i_d : float
+            d-axis current of the operating point (A).
+        i_q : float
+            q-axis current of the operating point (A).
+        w_m : float
+            Mechanical speed of the operating point (rad/s).
         """
         w_r = self._n_p * float(w_m)
         mats = self.matrices(w_r)

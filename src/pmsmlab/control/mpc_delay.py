@@ -109,6 +109,19 @@ class DelayCompensatedMPC(MPC):
         """One control step; returns ``u(k) = [v_d, v_q]`` (V), applied from ``t_{k+1}``.
 
         Parameters as :meth:`pmsmlab.control.base.Controller.step` (A, A, rad/s, rad/s).
+
+        Parameters
+        ----------
+        k : int
+            Control period index.
+        i_d : float
+            Measured d-axis current (A).
+        i_q : float
+            Measured q-axis current (A).
+        w_m : float
+            Measured mechanical speed (rad/s).
+        w_ref : numpy.ndarray
+            Speed reference over the horizon (rad/s).
         """
         x = self._measure(i_d, i_q, w_m)
         w_r = self._n_p * w_m
@@ -160,6 +173,15 @@ class DelayCompensatedMPC(MPC):
 
             u(k) = (I − P_B) u(k−1) + P_B u(k−2) − P_A T_p x_D(k−1)
                    + K₁ E w_ref − P_A T_m x_D(k)
+
+        Parameters
+        ----------
+        i_d : float
+            d-axis current of the operating point (A).
+        i_q : float
+            q-axis current of the operating point (A).
+        w_m : float
+            Mechanical speed of the operating point (rad/s).
         """
         mats = self.matrices(self._n_p * float(w_m))
         K1, Phi = mats["K"][:2], mats["Phi"]

@@ -34,7 +34,33 @@ PARAMS_ORDER: tuple[str, ...] = ("R", "L_e", "J", "B_m", "k_e", "n_p", "T_s",
 def pack_params(R: float, L_e: float, J: float, B_m: float, k_e: float, n_p: float,
                 T_s: float, lam_id: float, lam_w: float, gam_vd: float,
                 gam_vq: float) -> np.ndarray:
-    """The ``params`` vector of :func:`mpc_increment`, in :data:`PARAMS_ORDER`."""
+    """The ``params`` vector of :func:`mpc_increment`, in :data:`PARAMS_ORDER`.
+
+    Parameters
+    ----------
+    R : float
+        Stator resistance (Ω).
+    L_e : float
+        Inductance (H).
+    J : float
+        Inertia (kg m²).
+    B_m : float
+        Viscous friction (N m s/rad).
+    k_e : float
+        Flux constant: torque ``1.5 k_e i_q`` (eq. 6).
+    n_p : float
+        Pole pairs.
+    T_s : float
+        Control period (s).
+    lam_id : float
+        Weight of the i_d error (λ_id).
+    lam_w : float
+        Weight of the speed error (λ_ω).
+    gam_vd : float
+        Weight of the v_d increment (γ).
+    gam_vq : float
+        Weight of the v_q increment (γ).
+    """
     return np.array([R, L_e, J, B_m, k_e, n_p, T_s, lam_id, lam_w, gam_vd, gam_vq],
                     dtype=np.float64)
 
@@ -87,6 +113,15 @@ def discrete_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: 
 def augmented_model(A_D: np.ndarray, B_D: np.ndarray,
                     C_D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The incremental model of eqs. (12)-(14).
+
+    Parameters
+    ----------
+    A_D : numpy.ndarray
+        Discrete state matrix (3, 3) of :func:`discrete_model`.
+    B_D : numpy.ndarray
+        Discrete input matrix (3, 2).
+    C_D : numpy.ndarray
+        Output matrix (2, 3).
 
     Returns
     -------

@@ -43,7 +43,13 @@ class OpenLoop(Controller):
     @classmethod
     def from_csv(cls, path: str | Path) -> OpenLoop:
         """Read a replay sequence from a CSV with columns ``v_d_V,v_q_V`` (header required;
-        other columns are ignored), one row per period."""
+        other columns are ignored), one row per period.
+
+        Parameters
+        ----------
+        path : str or Path
+            The CSV file.
+        """
         path = Path(path)
         try:
             with path.open(encoding="utf-8") as fh:

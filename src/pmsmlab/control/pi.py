@@ -78,6 +78,21 @@ def pi_step(e: float, x: float, kpe: float, kit: float, ff: float,
 
     ``u = kpe e + x + ff`` clipped to ``±lim``; ``x`` integrates ``kit e`` unless ``u`` is
     beyond the limit and ``e`` pushes it further out. Returns ``(u, x_next, clipped)``.
+
+    Parameters
+    ----------
+    e : float
+        Error of the loop.
+    x : float
+        Integrator state.
+    kpe : float
+        Proportional gain.
+    kit : float
+        Increment of the integrator per unit error and period (K_i T_s).
+    ff : float
+        Feed-forward added to the output.
+    lim : float
+        Output limit, > 0 (clamping anti-windup).
     """
     u = kpe * e + x + ff
     if u > lim:
@@ -206,6 +221,15 @@ class CascadedPI(Controller):
             δv_q_ff =  n_p L_e (ω_m δi_d + i_d δω_m) + k_e δω_m
 
         so the model is exact to first order (the neglected term is ``n_p L_e δω_m δi``).
+
+        Parameters
+        ----------
+        i_d : float
+            d-axis current of the operating point (A).
+        i_q : float
+            q-axis current of the operating point (A).
+        w_m : float
+            Mechanical speed of the operating point (rad/s).
         """
         kpe_w, kit_w = self._kpe_w, self._kit_w
         kpe_i, kit_i = self._kpe_i, self._kit_i

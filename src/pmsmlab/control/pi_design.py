@@ -126,6 +126,11 @@ def design_imc(motor: MotorParams, w_ci: float = 628.0, w_cw: float = 62.8,
 def design_table(design: CascadeDesign) -> list[dict]:
     """The design as the rows of the paper's Table II.
 
+    Parameters
+    ----------
+    design : CascadeDesign
+        A design of :func:`design_imc`.
+
     Returns
     -------
     list of dict

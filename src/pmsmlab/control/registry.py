@@ -71,12 +71,24 @@ FACTORIES: dict[str, Factory] = {
 
 
 def names(closed_loop_only: bool = False) -> list[str]:
-    """Valid controller names (``closed_loop_only``: without the open-loop source)."""
+    """Valid controller names (``closed_loop_only``: without the open-loop source).
+
+    Parameters
+    ----------
+    closed_loop_only : bool
+        Leave out the open-loop source.
+    """
     return [n for n in FACTORIES if not (closed_loop_only and n == "open-loop")]
 
 
 def parse_names(text: str) -> list[str]:
-    """``"pi-1,mpc-1"`` → ``["pi-1", "mpc-1"]``, checking every name."""
+    """``"pi-1,mpc-1"`` → ``["pi-1", "mpc-1"]``, checking every name.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated registry names.
+    """
     out = [t.strip().lower() for t in text.split(",") if t.strip()]
     if not out:
         raise PmsmlabError("controllers: give at least one name (valid: "
@@ -92,6 +104,17 @@ def make_controller(name: str, motor: MotorParams | None = None,
     """Build the controller ``name`` for ``motor`` at the inverter's control period.
 
     Options not used by the controller are ignored; ``None`` values mean "default".
+
+    Parameters
+    ----------
+    name : str
+        Registry name (``pi-1``, ``mpc-2``, ...) or a user factory.
+    motor : MotorParams, optional
+        Default: Table I.
+    inverter : InverterParams, optional
+        Default: the paper's inverter.
+    **options
+        Settings of the controller's family (refused if unknown).
     """
     key = name.lower()
     if key not in FACTORIES:

@@ -89,6 +89,13 @@ class SimulationResult:
         """Write ``stem.csv``, ``stem.json`` and (if any) ``stem_phase_currents.csv``.
 
         Each file is written atomically: an interrupted run never leaves a half-written file.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The folder (created).
+        stem : str
+            File name without suffix.
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

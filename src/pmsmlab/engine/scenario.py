@@ -85,6 +85,17 @@ def tracking(t_end: float = 3.0, w_ref: float = 10.0, T_1: float = 20.0,
 
     Speed reference step 0 → ``w_ref`` (rad/s) at t = 0; load torque ``T_1`` (N m) from
     t = 1 s and ``T_2`` from t = 2 s (totals); ``t_end`` = 3 s.
+
+    Parameters
+    ----------
+    t_end : float
+        Duration (s).
+    w_ref : float
+        Speed step (rad/s).
+    T_1 : float
+        Load from 1 s (N m).
+    T_2 : float
+        Load from 2 s (N m).
     """
     return Scenario(
         name="tracking", t_end=t_end, speed_ref=SpeedReference(w_0=w_ref),
@@ -92,7 +103,13 @@ def tracking(t_end: float = 3.0, w_ref: float = 10.0, T_1: float = 20.0,
 
 
 def startup(t_end: float = 3.0) -> Scenario:
-    """No-load start-up: zero reference, zero load (for open-loop runs)."""
+    """No-load start-up: zero reference, zero load (for open-loop runs).
+
+    Parameters
+    ----------
+    t_end : float
+        Duration (s).
+    """
     return Scenario(name="startup", t_end=t_end)
 
 
@@ -100,7 +117,15 @@ SCENARIOS = {"tracking": tracking, "startup": startup}
 
 
 def get_scenario(name: str, t_end: float | None = None) -> Scenario:
-    """A built-in scenario by name, optionally with another duration (s)."""
+    """A built-in scenario by name, optionally with another duration (s).
+
+    Parameters
+    ----------
+    name : str
+        Scenario name.
+    t_end : float, optional
+        Another duration (s).
+    """
     try:
         factory = SCENARIOS[name]
     except KeyError:

@@ -29,12 +29,32 @@ def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
                   theta_e: float = 0.0) -> np.ndarray:
     """Plant state vector ``[i_d, i_q, w_m, theta_e, E_in, E_R, E_B, E_L, pend_alpha,
     pend_beta]`` (A, A, rad/s, rad, J x4, V x2) with the energy integrals and the pending
-    (delayed) voltage at zero."""
+    (delayed) voltage at zero.
+
+    Parameters
+    ----------
+    i_d : float
+        d-axis current (A).
+    i_q : float
+        q-axis current (A).
+    w_m : float
+        Mechanical speed (rad/s).
+    theta_e : float
+        Electrical angle (rad).
+    """
     return np.array([i_d, i_q, w_m, theta_e, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
 def motor_array(motor: MotorParams, lock_rotor: bool = False) -> np.ndarray:
-    """Motor parameters packed for the kernel: ``[R, L_e, J, B_m, k_e, n_p, lock]``."""
+    """Motor parameters packed for the kernel: ``[R, L_e, J, B_m, k_e, n_p, lock]``.
+
+    Parameters
+    ----------
+    motor : MotorParams
+        Motor parameters (Table I).
+    lock_rotor : bool
+        Hold the rotor at standstill.
+    """
     return np.array([motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e, float(motor.n_p),
                      1.0 if lock_rotor else 0.0])
 

@@ -54,6 +54,8 @@ def check_duration(t_end: float, T_s: float, field: str = "t_end") -> int:
         Simulated time (s).
     T_s : float
         Control period (s).
+    field : str
+        Name of the field in the error message.
     """
     from pmsmlab.params.validation import positive
 

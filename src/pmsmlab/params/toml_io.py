@@ -14,7 +14,15 @@ T = TypeVar("T")
 
 def from_mapping(cls: type[T], data: dict[str, Any], section: str) -> T:
     """Build ``cls`` from a mapping; a key that is not a field is an error (a typo must not
-    be silently ignored)."""
+    be silently ignored).
+
+    Parameters
+    ----------
+    data : dict
+        The section's keys and values.
+    section : str
+        Section name, for the error messages.
+    """
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(data) - names)
     if unknown:
@@ -29,6 +37,13 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
 
     The file holds the fields either at top level or in a table named ``section``
     (e.g. ``[motor]``).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
+    section : str
+        The table read (``motor``, ``inverter``, ...).
     """
     path = Path(path)
     try:

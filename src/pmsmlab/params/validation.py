@@ -13,7 +13,15 @@ from pmsmlab.errors import ParameterError
 
 
 def finite(field: str, value: Any) -> float:
-    """Return ``value`` as float, refusing non-numbers, NaN and infinities."""
+    """Return ``value`` as float, refusing non-numbers, NaN and infinities.
+
+    Parameters
+    ----------
+    field : str
+        Field name, for the error.
+    value : object
+        The value.
+    """
     if isinstance(value, bool) or not isinstance(value, int | float):
         raise ParameterError(field, f"must be a number, got {value!r}")
     value = float(value)
@@ -23,7 +31,15 @@ def finite(field: str, value: Any) -> float:
 
 
 def positive(field: str, value: Any) -> float:
-    """Finite and > 0."""
+    """Finite and > 0.
+
+    Parameters
+    ----------
+    field : str
+        Field name, for the error.
+    value : object
+        The value.
+    """
     value = finite(field, value)
     if value <= 0.0:
         raise ParameterError(field, f"must be > 0, got {value:g}")
@@ -31,7 +47,15 @@ def positive(field: str, value: Any) -> float:
 
 
 def non_negative(field: str, value: Any) -> float:
-    """Finite and >= 0."""
+    """Finite and >= 0.
+
+    Parameters
+    ----------
+    field : str
+        Field name, for the error.
+    value : object
+        The value.
+    """
     value = finite(field, value)
     if value < 0.0:
         raise ParameterError(field, f"must be >= 0, got {value:g}")
@@ -42,6 +66,15 @@ def check_fields(obj: Any, prefix: str, kinds: dict[str, str]) -> None:
     """Validate dataclass fields in place by kind (``finite|positive|non_negative``).
 
     Frozen dataclasses call this from ``__post_init__``; values are normalised to float.
+
+    Parameters
+    ----------
+    obj : dataclass
+        The instance (fields replaced by floats in place).
+    prefix : str
+        Prefix of the field names in errors (``motor``).
+    kinds : dict
+        Field name → ``finite``, ``positive`` or ``non_negative``.
     """
     checks = {"finite": finite, "positive": positive, "non_negative": non_negative}
     for name, kind in kinds.items():
@@ -50,5 +83,13 @@ def check_fields(obj: Any, prefix: str, kinds: dict[str, str]) -> None:
 
 
 def replace(obj: Any, **changes: Any) -> Any:
-    """``dataclasses.replace`` that re-runs validation (it does, via ``__post_init__``)."""
+    """``dataclasses.replace`` that re-runs validation (it does, via ``__post_init__``).
+
+    Parameters
+    ----------
+    obj : dataclass
+        The instance.
+    **changes
+        New field values.
+    """
     return dataclasses.replace(obj, **changes)

@@ -61,7 +61,27 @@ N_STATE = 10
 
 
 def pack_params(T_s, V_dc, switched, delay, h_max, i_trip, motor_row, load_row) -> np.ndarray:
-    """The parameter vector ``p`` of the kernel (see the module docstring)."""
+    """The parameter vector ``p`` of the kernel (see the module docstring).
+
+    Parameters
+    ----------
+    T_s : float
+        Control period (s).
+    V_dc : float
+        DC-link voltage (V).
+    switched : bool
+        Switched SVM (True) or average model.
+    delay : bool
+        One period of computation delay.
+    h_max : float
+        Largest integration step (s).
+    i_trip : float
+        Current above which a run is stopped as diverged (A).
+    motor_row : numpy.ndarray
+        :func:`pmsmlab.engine.simulate.motor_array`.
+    load_row : numpy.ndarray
+        The load's packed parameters (:class:`pmsmlab.plant.load.LoadTorque`).
+    """
     p = np.empty(N_PARAMS)
     p[:6] = T_s, V_dc, float(switched), float(delay), h_max, i_trip
     p[P_R:P_LOAD] = motor_row
@@ -71,7 +91,17 @@ def pack_params(T_s, V_dc, switched, delay, h_max, i_trip, motor_row, load_row) 
 
 @nb.njit(cache=True)
 def step_part(t: float, p: np.ndarray, steps: np.ndarray) -> float:
-    """Piecewise-constant part of the load at time ``t`` (s): the last step with t_i <= t."""
+    """Piecewise-constant part of the load at time ``t`` (s): the last step with t_i <= t.
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    p : numpy.ndarray
+        Kernel parameters (:func:`pack_params`).
+    steps : numpy.ndarray
+        Load steps, rows ``(t_i, T_i)``.
+    """
     T = p[P_LOAD]
     for i in range(steps.shape[1]):
         if t >= steps[0, i]:
@@ -84,7 +114,19 @@ def step_part(t: float, p: np.ndarray, steps: np.ndarray) -> float:
 @nb.njit(cache=True)
 def load_torque(t: float, w_m: float, T_step: float, p: np.ndarray) -> float:
     """Full load torque (N m) at time ``t`` (s), speed ``w_m`` (rad/s), given its step part
-    ``T_step`` (N m)."""
+    ``T_step`` (N m).
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    w_m : float
+        Mechanical speed (rad/s).
+    T_step : float
+        Its piecewise-constant part (:func:`step_part`, N m).
+    p : numpy.ndarray
+        Kernel parameters.
+    """
     return (T_step + p[P_LOAD + 1] * math.sin(2.0 * math.pi * p[P_LOAD + 2] * t + p[P_LOAD + 3])
             + p[P_LOAD + 4] * w_m + p[P_LOAD + 5] * w_m * abs(w_m) + _user_load(t, w_m))
 
@@ -149,7 +191,25 @@ def _rk4(x, t, h, n, v_alpha, v_beta, T_step, p):
 @nb.njit(cache=True)
 def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
     """Integrate the plant over ``[t0, t0+dt]`` (s) at constant αβ voltage (V), in place,
-    splitting at load step times inside the interval."""
+    splitting at load step times inside the interval.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        Plant state, updated in place.
+    t0 : float
+        Start time (s).
+    dt : float
+        Length of the interval (s).
+    v_alpha : float
+        α voltage (V).
+    v_beta : float
+        β voltage (V).
+    p : numpy.ndarray
+        Kernel parameters.
+    steps : numpy.ndarray
+        Load steps.
+    """
     h_max = p[P_H_MAX]
     t = t0
     t_end = t0 + dt
@@ -169,7 +229,19 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
 @nb.njit(cache=True)
 def modulator_angle(theta_e: float, w_r: float, T_s: float, delay: bool) -> float:
     """Angle (rad) at which the dq command is turned into αβ: the middle of the period in
-    which it is applied — ``θ_e + ω_r T_s/2``, or ``θ_e + 1.5 ω_r T_s`` with a delay."""
+    which it is applied — ``θ_e + ω_r T_s/2``, or ``θ_e + 1.5 ω_r T_s`` with a delay.
+
+    Parameters
+    ----------
+    theta_e : float
+        Electrical angle at the sample (rad).
+    w_r : float
+        Electrical speed (rad/s).
+    T_s : float
+        Control period (s).
+    delay : bool
+        One period of computation delay.
+    """
     return theta_e + (1.5 if delay else 0.5) * w_r * T_s
 
 
@@ -257,6 +329,11 @@ def interpreted(user_load) -> types.SimpleNamespace:
 
     Every compiled function of this module (and of the transforms and the modulator) is
     rebuilt from its Python source with ``_user_load`` bound to the callable.
+
+    Parameters
+    ----------
+    user_load : callable
+        ``user_load(t, w_m) -> T_L`` (N m) added to the load.
     """
     g: dict = {}
     modules = (transforms, svm, sys.modules[__name__])

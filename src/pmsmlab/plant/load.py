@@ -67,17 +67,43 @@ class LoadTorque:
 
     @classmethod
     def constant(cls, T: float) -> LoadTorque:
-        """A constant load ``T`` (N m)."""
+        """A constant load ``T`` (N m).
+
+        Parameters
+        ----------
+        T : float
+            Load torque (N m).
+        """
         return cls(T_0=T)
 
     @classmethod
     def step_profile(cls, steps: Sequence[tuple[float, float]], T_0: float = 0.0) -> LoadTorque:
-        """Piecewise-constant load: ``T_0`` then ``T_i`` from ``t_i``."""
+        """Piecewise-constant load: ``T_0`` then ``T_i`` from ``t_i``.
+
+        Parameters
+        ----------
+        steps : sequence of (float, float)
+            ``(t_i, T_i)``: time (s) and load from then on (N m).
+        T_0 : float
+            Load before the first step (N m).
+        """
         return cls(T_0=T_0, steps=tuple((float(t), float(T)) for t, T in steps))
 
     @classmethod
     def sinusoid(cls, T_0: float, A: float, f: float, phi: float = 0.0) -> LoadTorque:
-        """``T_0 + A sin(2π f t + φ)`` (N m)."""
+        """``T_0 + A sin(2π f t + φ)`` (N m).
+
+        Parameters
+        ----------
+        T_0 : float
+            Mean load (N m).
+        A : float
+            Amplitude (N m).
+        f : float
+            Frequency (Hz).
+        phi : float
+            Phase (rad).
+        """
         return cls(T_0=T_0, A=A, f=f, phi=phi)
 
     def __call__(self, t: float | np.ndarray, w_m: float | np.ndarray = 0.0) -> np.ndarray:

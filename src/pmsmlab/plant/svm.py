@@ -22,6 +22,15 @@ def limit_to_hexagon(v_alpha: float, v_beta: float, V_dc: float) -> tuple[float,
     """Scale an αβ voltage (V) onto the SVM hexagon if it lies outside, keeping its angle.
 
     Returns ``(v_alpha, v_beta, limited)``.
+
+    Parameters
+    ----------
+    v_alpha : float
+        α voltage (V).
+    v_beta : float
+        β voltage (V).
+    V_dc : float
+        DC-link voltage (V).
     """
     v_a, v_b, v_c = inverse_clarke(v_alpha, v_beta)
     span = max(v_a, v_b, v_c) - min(v_a, v_b, v_c)

@@ -72,19 +72,17 @@ Every file is written atomically (:mod:`pmsmlab.files`); the paths are those of
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import os
-import platform
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from pmsmlab import __version__
 from pmsmlab.analysis.cache import PointCache, code_version
 from pmsmlab.analysis.design import peak_analysis
 from pmsmlab.analysis.executor import check_executor
@@ -93,9 +91,10 @@ from pmsmlab.control.pi_design import PI_PRESETS, design_imc
 from pmsmlab.files import csv_rows_text, json_text
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.report import claims as cl
-from pmsmlab.report import layout, stages
+from pmsmlab.report import evidence, layout, stages
 from pmsmlab.report.content import build_document
 from pmsmlab.report.render import render_html, render_markdown
+from pmsmlab.report.run_info import run_meta
 
 
 @dataclass(frozen=True)
@@ -130,8 +129,9 @@ class PipelineSettings:
 
 
 FULL = PipelineSettings()
-QUICK = PipelineSettings(points=8, window_periods=2, window_min=0.05, settle_max=0.5,
-                         high_speed_frequencies=(10.0, 25.0))
+QUICK = PipelineSettings(
+    points=8, window_periods=2, window_min=0.05, settle_max=0.5, high_speed_frequencies=(10.0, 25.0)
+)
 
 
 @dataclass
@@ -190,24 +190,24 @@ class _Clock:
     def stop(self, name: str) -> None:
         self.times[name] = time.perf_counter() - self._t
 
-
-@dataclass
-class _Sweeps:
-    """The sweep settings of one run and the sweeps measured with them."""
-
-    stiffness: SweepSettings
-    bode: SweepSettings
-    amplitude: SweepSettings | None = None
-    high_speed: SweepSettings | None = None
-    tables: dict[str, stages.SweepTables] = field(default_factory=dict)
+    @contextlib.contextmanager
+    def stage(self, name: str, text: str) -> Iterator[None]:
+        self.start(name, text)
+        yield
+        self.stop(name)
 
 
-def _sweep_settings(ps: PipelineSettings) -> _Sweeps:
+def _sweep_settings(ps: PipelineSettings) -> stages.Sweeps:
     common: dict[str, Any] = {
         "frequencies": tuple(log_frequencies(ps.fmin, ps.fmax, ps.points)),
-        "modulation": "switched", "window_periods": ps.window_periods,
-        "window_min": ps.window_min, "settle_max": ps.settle_max}
-    return _Sweeps(SweepSettings(kind="stiffness", **common), SweepSettings(kind="bode", **common))
+        "modulation": "switched",
+        "window_periods": ps.window_periods,
+        "window_min": ps.window_min,
+        "settle_max": ps.settle_max,
+    }
+    return stages.Sweeps(
+        SweepSettings(kind="stiffness", **common), SweepSettings(kind="bode", **common)
+    )
 
 
 def _names(regs: Sequence[str]) -> str:
@@ -217,85 +217,155 @@ def _names(regs: Sequence[str]) -> str:
 def _table2(run: stages.Run, motor: MotorParams, inverter: InverterParams) -> tuple[list, list]:
     wide, long = stages.table2(motor, inverter.T_s)
     run.write(layout.TABLE2_CSV, csv_rows_text(wide))
-    run.write(layout.TABLE2_JSON, json_text({"rows": wide, "long": long, "w_ci_rad_s": 628.0,
-                                             "w_cw_rad_s": 62.8,
-                                             "motor": dataclasses.asdict(motor)}))
+    run.write(
+        layout.TABLE2_JSON,
+        json_text(
+            {
+                "rows": wide,
+                "long": long,
+                "w_ci_rad_s": 628.0,
+                "w_cw_rad_s": 62.8,
+                "motor": dataclasses.asdict(motor),
+            }
+        ),
+    )
     return wide, long
 
 
-def _evidence(run: stages.Run, ps: PipelineSettings, sw: _Sweeps, motor: MotorParams,
-              inverter: InverterParams) -> dict:
+def _evidence(
+    run: stages.Run,
+    ps: PipelineSettings,
+    sw: stages.Sweeps,
+    motor: MotorParams,
+    inverter: InverterParams,
+) -> dict:
     """PI-1 around its peak at a larger amplitude, PI-1 at a higher speed, the peak analysis."""
     bode = sw.tables["bode"].rows
     dense_f = np.geomspace(ps.fmin, ps.fmax, 600)
-    dense_lin = stages.dense_linear("pi-1", motor, inverter, sw.bode.w_m, sw.bode.T_L, dense_f)
+    dense_lin = evidence.dense_linear("pi-1", motor, inverter, *sw.bode.operating_point(), dense_f)
     f_pk = float(dense_f[int(np.argmax(np.abs(dense_lin)))])
-    near = sorted({round(f, 9) for f in sw.bode.frequencies if f_pk / 2 <= f <= 2 * f_pk}
-                  | {round(f_pk, 2)})
-    sw.amplitude = dataclasses.replace(sw.bode, frequencies=tuple(near),
-                                       amplitude=ps.amplitude_check)
-    amp = stages.sweep(run, ("pi-1",), sw.amplitude, layout.AMPLITUDE_DIR, serial=True,
-                       extra_cols={"amplitude_rad_s": ps.amplitude_check})
-    sw.high_speed = dataclasses.replace(sw.bode, frequencies=ps.high_speed_frequencies,
-                                        w_m=ps.high_speed)
-    sw.tables["high_speed"] = stages.sweep(run, ("pi-1",), sw.high_speed, layout.HIGH_SPEED_DIR,
-                                           serial=True,
-                                           extra_cols={"speed_rad_s": ps.high_speed})
+    near = sorted(
+        {round(f, 9) for f in sw.bode.frequencies if f_pk / 2 <= f <= 2 * f_pk} | {round(f_pk, 2)}
+    )
+    sw.amplitude = dataclasses.replace(
+        sw.bode, frequencies=tuple(near), amplitude=ps.amplitude_check
+    )
+    amp = stages.sweep(
+        run,
+        ("pi-1",),
+        sw.amplitude,
+        layout.AMPLITUDE_DIR,
+        serial=True,
+        extra_cols={"amplitude_rad_s": ps.amplitude_check},
+    )
+    sw.high_speed = dataclasses.replace(
+        sw.bode, frequencies=ps.high_speed_frequencies, w_m=ps.high_speed
+    )
+    sw.tables["high_speed"] = stages.sweep(
+        run,
+        ("pi-1",),
+        sw.high_speed,
+        layout.HIGH_SPEED_DIR,
+        serial=True,
+        extra_cols={"speed_rad_s": ps.high_speed},
+    )
     sw.tables["amplitude"] = amp
     d1 = design_imc(motor, w_z_factor=PI_PRESETS["pi-1"], T_s=inverter.T_s)
-    analysis = peak_analysis(motor.J, motor.B_m, motor.k_e, d1.w_ci, d1.w_cw,
-                             PI_PRESETS["pi-1"])
-    curves = stages.peak_curves(motor, analysis, dense_f, dense_lin)
-    return stages.peak_evidence(run, motor, bode, amp.rows, curves, analysis)
+    analysis = peak_analysis(motor.J, motor.B_m, motor.k_e, d1.w_ci, d1.w_cw, PI_PRESETS["pi-1"])
+    curves = evidence.peak_curves(motor, analysis, dense_f, dense_lin)
+    return evidence.peak_evidence(run, motor, bode, amp.rows, curves, analysis)
 
 
 def _claims(run: stages.Run, measured: cl.Measured) -> list[cl.ClaimResult]:
     results = cl.evaluate(measured)
     run.write(layout.CLAIMS_CSV, csv_rows_text([r.row() for r in results]))
-    run.write(layout.CLAIMS_JSON, json_text(
-        {"criteria": cl.criteria_constants(), "counts": cl.counts(results),
-         "claims": [dict(r.row(), values=r.verdict.values,
-                         evidence_table=r.verdict.evidence_table,
-                         evidence_rows=list(r.verdict.evidence_rows)) for r in results]}))
+    run.write(
+        layout.CLAIMS_JSON,
+        json_text(
+            {
+                "criteria": cl.criteria_constants(),
+                "counts": cl.counts(results),
+                "claims": [
+                    dict(
+                        r.row(),
+                        values=r.verdict.values,
+                        evidence_table=r.verdict.evidence_table,
+                        evidence_rows=list(r.verdict.evidence_rows),
+                    )
+                    for r in results
+                ],
+            }
+        ),
+    )
     return results
 
 
-def _meta(run: stages.Run, ps: PipelineSettings, sw: _Sweeps, quick: bool,
-          command: Sequence[str] | None, started: str, results: list[cl.ClaimResult],
-          plant: tuple[MotorParams, InverterParams, SimulationParams]) -> dict[str, Any]:
-    """The content of ``run.json`` (the stage times and the file list are added last)."""
+def _measure(
+    run: stages.Run,
+    ps: PipelineSettings,
+    sw: stages.Sweeps,
+    plant: tuple[MotorParams, InverterParams, SimulationParams],
+    clock: _Clock,
+) -> tuple[list[dict], cl.Measured]:
+    """Stages 1-5: every experiment; returns Table II's wide rows and the measured tables."""
     motor, inverter, sim = plant
-    st, bo, hs = (sw.tables[k].result for k in ("stiffness", "bode", "high_speed"))
-    return {
-        "pmsmlab_version": __version__, "git": _git_commit(), "started": started,
-        "command": list(command) if command is not None else None, "quick": quick,
-        "pipeline": dataclasses.asdict(ps), "executor": run.executor, "workers": run.workers,
-        "cache_dir": str(run.cache.directory) if run.cache is not None else None,
-        "versions": _versions(), "cpu_count": os.cpu_count(),
-        "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
-        "simulation": dataclasses.asdict(sim),
-        "controllers": {"tracking": list(layout.TRACKING), "stiffness": list(layout.STIFFNESS),
-                        "bode": list(layout.BODE), "controller_options": "registry defaults "
-                        "(the paper's: PI forward Euler, i_q* limit 20 A, no feed-forward; "
-                        "MPC N = 8, M = 2, λ_id = 1, λ_ω = 0.1, γ = 0.5/200²; ±200 V)"},
-        "sweeps": {"stiffness": dataclasses.asdict(sw.stiffness),
-                   "bode": dataclasses.asdict(sw.bode),
-                   "pi1_amplitude_check": dataclasses.asdict(sw.amplitude),
-                   "pi1_high_speed": dataclasses.asdict(sw.high_speed)},
-        "operating_points": {"stiffness": st.operating, "bode": bo.operating},
-        "cached_points": {"stiffness": st.meta["cached_points"],
-                          "bode": bo.meta["cached_points"]},
-        "failed_points": sum(r.meta["failed_points"] for r in (st, bo, hs)),
-        "counts": cl.counts(results),
-        "figures_skipped_unchanged": run.figures_skipped,
-    }
+    n_f = len(sw.bode.frequencies)
+    with clock.stage("table2", "Table II: IMC design of the PI loops"):
+        t2_wide, t2_long = _table2(run, motor, inverter)
+    with clock.stage(
+        "tracking",
+        f"tracking: {_names(layout.TRACKING)}, 3 s, load steps at 1 s and 2 s (Figs. 2, 3, 5)",
+    ):
+        tracking = stages.tracking(run, motor, inverter, sim)
+    for name, regs, settings, rel, trace, figs in (
+        (
+            "stiffness",
+            layout.STIFFNESS,
+            sw.stiffness,
+            layout.STIFFNESS_DIR,
+            layout.STIFFNESS_TRACE,
+            "Figs. 6, 7, 8",
+        ),
+        ("bode", layout.BODE, sw.bode, layout.BODE_DIR, layout.BODE_TRACE, "Figs. 9-12"),
+    ):
+        what = "dynamic stiffness" if name == "stiffness" else "reference sweep"
+        with clock.stage(
+            name, f"{what}: {_names(regs)}, {n_f} frequencies + {trace[0]:g} Hz traces ({figs})"
+        ):
+            sw.tables[name] = stages.sweep(run, regs, settings, rel, trace=trace)
+    with clock.stage(
+        "evidence",
+        "evidence: PI-1 peak (linear, continuous time, "
+        f"±{ps.amplitude_check:g} rad/s) and PI-1 at {ps.high_speed:g} rad/s",
+    ):
+        peak = _evidence(run, ps, sw, motor, inverter)
+    st, bo = sw.tables["stiffness"], sw.tables["bode"]
+    return t2_wide, cl.Measured(
+        table2=t2_long,
+        tracking=tracking,
+        stiffness=st.rows,
+        bode=bo.rows,
+        stiffness_traces=st.traces,
+        bode_traces=bo.traces,
+        peak=peak,
+        bode_amplitude=sw.tables["amplitude"].rows,
+        bode_high_speed=sw.tables["high_speed"].rows,
+        motor={"J": motor.J, "B_m": motor.B_m, "k_e": motor.k_e},
+    )
 
 
-def reproduce(out_dir: str | Path, quick: bool = False, *, executor: str = "process",
-              workers: int | None = None, cache: bool = True, progress: bool = True,
-              log: Callable[[str], None] | None = None,
-              command: Sequence[str] | None = None, single_file: bool = False
-              ) -> ReproduceResult:
+def reproduce(
+    out_dir: str | Path,
+    quick: bool = False,
+    *,
+    executor: str = "process",
+    workers: int | None = None,
+    cache: bool = True,
+    progress: bool = True,
+    log: Callable[[str], None] | None = None,
+    command: Sequence[str] | None = None,
+    single_file: bool = False,
+) -> ReproduceResult:
     """Run every experiment of the paper and write the report (see the module docstring).
 
     Parameters
@@ -330,62 +400,54 @@ def reproduce(out_dir: str | Path, quick: bool = False, *, executor: str = "proc
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ps = QUICK if quick else FULL
-    clock = _Clock(log or (lambda msg: print(msg, file=sys.stderr, flush=True) if progress
-                           else None), 7)
-    run = stages.Run(out, executor, workers, progress=progress,
-                     cache=PointCache(out / ".cache", version=code_version()) if cache
-                     else None)
-    motor, inverter = MotorParams(), InverterParams()
-    sim = SimulationParams(modulation="switched")
+    clock = _Clock(
+        log or (lambda msg: print(msg, file=sys.stderr, flush=True) if progress else None), 7
+    )
+    run = stages.Run(
+        out,
+        executor,
+        workers,
+        progress=progress,
+        cache=PointCache(out / ".cache", version=code_version()) if cache else None,
+    )
+    plant = (MotorParams(), InverterParams(), SimulationParams(modulation="switched"))
     sw = _sweep_settings(ps)
-    n_f = len(sw.bode.frequencies)
-
-    clock.start("table2", "Table II: IMC design of the PI loops")
-    t2_wide, t2_long = _table2(run, motor, inverter)
-    clock.stop("table2")
-    clock.start("tracking", f"tracking: {_names(layout.TRACKING)}, 3 s, load steps at 1 s and "
-                "2 s (Figs. 2, 3, 5)")
-    tracking = stages.tracking(run, motor, inverter, sim)
-    clock.stop("tracking")
-    clock.start("stiffness", f"dynamic stiffness: {_names(layout.STIFFNESS)}, {n_f} "
-                f"frequencies + {layout.STIFFNESS_TRACE[0]:g} Hz traces (Figs. 6, 7, 8)")
-    sw.tables["stiffness"] = stages.sweep(run, layout.STIFFNESS, sw.stiffness,
-                                          layout.STIFFNESS_DIR, trace=layout.STIFFNESS_TRACE)
-    clock.stop("stiffness")
-    clock.start("bode", f"reference sweep: {_names(layout.BODE)}, {n_f} frequencies + "
-                f"{layout.BODE_TRACE[0]:g} Hz traces (Figs. 9-12)")
-    sw.tables["bode"] = stages.sweep(run, layout.BODE, sw.bode, layout.BODE_DIR,
-                                     trace=layout.BODE_TRACE)
-    clock.stop("bode")
-    clock.start("evidence", "evidence: PI-1 peak (linear, continuous time, "
-                f"±{ps.amplitude_check:g} rad/s) and PI-1 at {ps.high_speed:g} rad/s")
-    peak = _evidence(run, ps, sw, motor, inverter)
-    clock.stop("evidence")
-    clock.start("claims", "claims: the paper's statements against the measurements")
-    measured = cl.Measured(
-        table2=t2_long, tracking=tracking, stiffness=sw.tables["stiffness"].rows,
-        bode=sw.tables["bode"].rows, stiffness_traces=sw.tables["stiffness"].traces,
-        bode_traces=sw.tables["bode"].traces, peak=peak,
-        bode_amplitude=sw.tables["amplitude"].rows,
-        bode_high_speed=sw.tables["high_speed"].rows,
-        motor={"J": motor.J, "B_m": motor.B_m, "k_e": motor.k_e})
-    results = _claims(run, measured)
-    clock.stop("claims")
+    t2_wide, measured = _measure(run, ps, sw, plant, clock)
+    with clock.stage("claims", "claims: the paper's statements against the measurements"):
+        results = _claims(run, measured)
     clock.start("report", "report: report.html, report.md, run.json")
-    meta = _meta(run, ps, sw, quick, command, started, results, (motor, inverter, sim))
-    html_path, md_path = _report(run, meta, t2_wide, results, tracking, clock, single_file)
+    meta = run_meta(run, dataclasses.asdict(ps), sw, quick, command, started, results, plant)
+    html_path, md_path = _report(
+        run, meta, t2_wide, results, measured.tracking or {}, clock, single_file
+    )
     meta["wall_s"] = time.perf_counter() - t_start
-    meta["files"] = sorted({p.relative_to(out).as_posix() for p in run.paths}
-                           | {layout.RUN_JSON.as_posix()})
+    meta["files"] = sorted(
+        {p.relative_to(out).as_posix() for p in run.paths} | {layout.RUN_JSON.as_posix()}
+    )
     run.write(layout.RUN_JSON, json_text(meta))
     clock.log(f"reproduce: done in {meta['wall_s']:.1f} s -> {html_path}")
-    return ReproduceResult(out_dir=out, report_html=html_path, report_md=md_path,
-                           claims=results, measured=measured, paths=run.paths,
-                           stages=clock.times, failed_points=meta["failed_points"], meta=meta)
+    return ReproduceResult(
+        out_dir=out,
+        report_html=html_path,
+        report_md=md_path,
+        claims=results,
+        measured=measured,
+        paths=run.paths,
+        stages=clock.times,
+        failed_points=meta["failed_points"],
+        meta=meta,
+    )
 
 
-def _report(run: stages.Run, meta: dict, table2: list[dict], results: list[cl.ClaimResult],
-            tracking: dict, clock: _Clock, single_file: bool) -> tuple[Path, Path]:
+def _report(
+    run: stages.Run,
+    meta: dict,
+    table2: list[dict],
+    results: list[cl.ClaimResult],
+    tracking: dict,
+    clock: _Clock,
+    single_file: bool,
+) -> tuple[Path, Path]:
     """Write report.html and report.md; the report shows the stage times up to itself."""
     clock.stop("report")
     doc = build_document(meta, table2, results, tracking, stages=dict(clock.times))
@@ -394,27 +456,3 @@ def _report(run: stages.Run, meta: dict, table2: list[dict], results: list[cl.Cl
     clock.stop("report")
     meta["stages_s"] = dict(clock.times)
     return html, md
-
-
-def _versions() -> dict[str, str]:
-    from importlib.metadata import PackageNotFoundError, version
-
-    out = {"python": sys.version.split()[0], "platform": platform.platform()}
-    for pkg in ("numpy", "scipy", "numba", "matplotlib", "tqdm"):
-        try:
-            out[pkg] = version(pkg)
-        except PackageNotFoundError:
-            out[pkg] = "not installed"
-    return out
-
-
-def _git_commit() -> str | None:
-    import subprocess
-
-    here = Path(__file__).resolve().parent
-    try:
-        r = subprocess.run(["git", "-C", str(here), "describe", "--always", "--dirty"],
-                           capture_output=True, text=True, timeout=5, check=False)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return r.stdout.strip() or None if r.returncode == 0 else None

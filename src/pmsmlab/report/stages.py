@@ -10,7 +10,6 @@ kept instead of being drawn again.
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,23 +18,39 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.analysis.cache import PointCache, array_digest, figure_point, to_jsonable
-from pmsmlab.analysis.design import ct_closed_loop
 from pmsmlab.analysis.metrics import load_step_rebounds, trace_stats
 from pmsmlab.analysis.sweep import SweepResult, SweepSettings
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
-from pmsmlab.files import atomic_savefig, atomic_write_text, csv_rows_text, json_text
+from pmsmlab.files import atomic_write_text, csv_rows_text
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.report import layout
-from pmsmlab.report.claims import PAPER_PEAK_DB
 
 #: Table II as printed: ω_z as written and as a factor of B_m/J (None: R/L_e), K_p, K_i, ω_c.
-TABLE2_PRINTED = (
-    {"loop": "PI-1_ω", "w_z_paper": "6000 B_m/J", "factor": 6000.0, "K_p": 1.171,
-     "K_i": 43.973, "w_c": 62.8},
-    {"loop": "PI-2_ω", "w_z_paper": "300 B_m/J", "factor": 300.0, "K_p": 1.171,
-     "K_i": 2.198, "w_c": 62.8},
-    {"loop": "PI_i", "w_z_paper": "R/L_e", "factor": None, "K_p": 23.88, "K_i": 9734.0,
-     "w_c": 628.0},
+TABLE2_PRINTED: tuple[dict[str, Any], ...] = (
+    {
+        "loop": "PI-1_ω",
+        "w_z_paper": "6000 B_m/J",
+        "factor": 6000.0,
+        "K_p": 1.171,
+        "K_i": 43.973,
+        "w_c": 62.8,
+    },
+    {
+        "loop": "PI-2_ω",
+        "w_z_paper": "300 B_m/J",
+        "factor": 300.0,
+        "K_p": 1.171,
+        "K_i": 2.198,
+        "w_c": 62.8,
+    },
+    {
+        "loop": "PI_i",
+        "w_z_paper": "R/L_e",
+        "factor": None,
+        "K_p": 23.88,
+        "K_i": 9734.0,
+        "w_c": 628.0,
+    },
 )
 
 
@@ -88,8 +103,9 @@ class Run:
         self.paths.append(path)
         return path
 
-    def figure(self, key: str, data: Any, files: Sequence[Path],
-               draw: Callable[[], Sequence[Path]]) -> bool:
+    def figure(
+        self, key: str, data: Any, files: Sequence[Path], draw: Callable[[], Sequence[Path]]
+    ) -> bool:
         """Draw a figure unless the cache holds it with the same data and code.
 
         Parameters
@@ -162,29 +178,53 @@ def table2(motor: MotorParams, T_s: float) -> tuple[list[dict], list[dict]]:
     }
     wide, long = [], []
     for p in TABLE2_PRINTED:
-        w_z_p = (p["factor"] * motor.B_m / motor.J if p["factor"] is not None
-                 else motor.R / motor.L_e)
-        row: dict[str, Any] = {"loop": p["loop"], "w_z_paper": p["w_z_paper"],
-                               "w_z_paper_rad_s": w_z_p, "w_z_rad_s": computed[p["loop"]][0]}
-        for q, c, pr in zip(("w_z", "K_p", "K_i", "w_c"), computed[p["loop"]],
-                            (w_z_p, p["K_p"], p["K_i"], p["w_c"]), strict=True):
+        w_z_p = (
+            p["factor"] * motor.B_m / motor.J if p["factor"] is not None else motor.R / motor.L_e
+        )
+        row: dict[str, Any] = {
+            "loop": p["loop"],
+            "w_z_paper": p["w_z_paper"],
+            "w_z_paper_rad_s": w_z_p,
+            "w_z_rad_s": computed[p["loop"]][0],
+        }
+        for q, c, pr in zip(
+            ("w_z", "K_p", "K_i", "w_c"),
+            computed[p["loop"]],
+            (w_z_p, p["K_p"], p["K_i"], p["w_c"]),
+            strict=True,
+        ):
             rel = c / pr - 1.0
             if q != "w_z":
                 row[f"{q}_paper"] = pr
                 row[q if q != "w_c" else "w_c_rad_s"] = c
             row[f"{q}_rel_diff"] = rel
-            long.append({"loop": p["loop"], "quantity": q, "computed": c, "printed": pr,
-                         "rel_diff": rel})
+            long.append(
+                {"loop": p["loop"], "quantity": q, "computed": c, "printed": pr, "rel_diff": rel}
+            )
         wide.append(row)
-    cols = ["loop", "w_z_paper", "w_z_paper_rad_s", "w_z_rad_s", "w_z_rel_diff", "K_p_paper",
-            "K_p", "K_p_rel_diff", "K_i_paper", "K_i", "K_i_rel_diff", "w_c_paper",
-            "w_c_rad_s", "w_c_rel_diff"]
+    cols = [
+        "loop",
+        "w_z_paper",
+        "w_z_paper_rad_s",
+        "w_z_rad_s",
+        "w_z_rel_diff",
+        "K_p_paper",
+        "K_p",
+        "K_p_rel_diff",
+        "K_i_paper",
+        "K_i",
+        "K_i_rel_diff",
+        "w_c_paper",
+        "w_c_rad_s",
+        "w_c_rel_diff",
+    ]
     return [{c: r.get(c) for c in cols} for r in wide], long
 
 
 # ---------------------------------------------------------------- tracking
-def tracking(run: Run, motor: MotorParams, inverter: InverterParams,
-             sim: SimulationParams) -> dict[str, dict]:
+def tracking(
+    run: Run, motor: MotorParams, inverter: InverterParams, sim: SimulationParams
+) -> dict[str, dict]:
     """Figs. 2, 3, 5: the tracking runs, their figures, metrics and per-step table.
 
     Parameters
@@ -204,26 +244,59 @@ def tracking(run: Run, motor: MotorParams, inverter: InverterParams,
 
     out = run.out / layout.TRACKING_DIR
     # compare() draws its overlay unless told no formats; it is drawn below, if stale.
-    res = compare(list(layout.TRACKING), "tracking", out, motor=motor, inverter=inverter,
-                  sim=sim, formats=())
+    res = compare(
+        list(layout.TRACKING), "tracking", out, motor=motor, inverter=inverter, sim=sim, formats=()
+    )
     run.paths += res.paths
     sc = res.scenario
-    digests = {n: array_digest(r.t, r.w_ref, r.w_m, r.i_d, r.i_q, r.v_d, r.v_q, r.flags,
-                               r.t_fine, r.i_abc) for n, r in res.results.items()}
+    digests = {
+        n: array_digest(r.t, r.w_ref, r.w_m, r.i_d, r.i_q, r.v_d, r.v_q, r.flags, r.t_fine, r.i_abc)
+        for n, r in res.results.items()
+    }
     fig_no = {"pi-1": 2, "pi-2": 3, "mpc-1": 5}
-    jobs = [("compare", list(layout.TRACKING),
-             "PI-1, PI-2, MPC-1: tracking with load steps (Figs. 2, 3, 5 overlaid)", False)]
-    jobs += [(n, [n], f"Fig. {fig_no[n]}: {res.metrics[n].controller} reference tracking "
-              "with load torque steps", True) for n in layout.TRACKING]
+    jobs = [
+        (
+            "compare",
+            list(layout.TRACKING),
+            "PI-1, PI-2, MPC-1: tracking with load steps (Figs. 2, 3, 5 overlaid)",
+            False,
+        )
+    ]
+    jobs += [
+        (
+            n,
+            [n],
+            f"Fig. {fig_no[n]}: {res.metrics[n].controller} reference tracking "
+            "with load torque steps",
+            True,
+        )
+        for n in layout.TRACKING
+    ]
     for stem, names, title, phase in jobs:
-        def draw(stem: str = stem, names: list[str] = names, title: str = title,
-                 phase: bool = phase) -> list[Path]:
-            return plot_tracking([res.results[n] for n in names], out / stem,
-                                 formats=layout.FORMATS, events=sc.events, title=title,
-                                 phase_currents=phase)
-        run.figure(f"tracking/{stem}", {"runs": [digests[n] for n in names], "title": title,
-                                        "events": list(sc.events), "phase": phase},
-                   figure_files(out / stem), draw)
+
+        def draw(
+            stem: str = stem, names: list[str] = names, title: str = title, phase: bool = phase
+        ) -> list[Path]:
+            return plot_tracking(
+                [res.results[n] for n in names],
+                out / stem,
+                formats=layout.FORMATS,
+                events=sc.events,
+                title=title,
+                phase_currents=phase,
+            )
+
+        run.figure(
+            f"tracking/{stem}",
+            {
+                "runs": [digests[n] for n in names],
+                "title": title,
+                "events": list(sc.events),
+                "phase": phase,
+            },
+            figure_files(out / stem),
+            draw,
+        )
     table: dict[str, dict] = {}
     steps: list[dict] = []
     for n in layout.TRACKING:
@@ -235,10 +308,19 @@ def tracking(run: Run, motor: MotorParams, inverter: InverterParams,
         table[m.controller] = row
         for i, t_e in enumerate(m.events):
             k = min(int(np.searchsorted(r.t, t_e - 1e-12)), r.t.size - 1)
-            steps.append({"controller": m.controller, "event": i + 1, "t_s": t_e,
-                          "load_Nm": float(r.T_L[k]), "dip_rad_s": m.dips_rad_s[i],
-                          "rebound_rad_s": rebounds[i], "recovery_s": m.recoveries_s[i],
-                          "peak_i_q_A": m.event_peak_i_q_A[i], "peak_v_V": m.event_peak_v_V[i]})
+            steps.append(
+                {
+                    "controller": m.controller,
+                    "event": i + 1,
+                    "t_s": t_e,
+                    "load_Nm": float(r.T_L[k]),
+                    "dip_rad_s": m.dips_rad_s[i],
+                    "rebound_rad_s": rebounds[i],
+                    "recovery_s": m.recoveries_s[i],
+                    "peak_i_q_A": m.event_peak_i_q_A[i],
+                    "peak_v_V": m.event_peak_v_V[i],
+                }
+            )
     run.write(layout.TRACKING_LOAD_STEPS, csv_rows_text(steps))
     return table
 
@@ -263,9 +345,15 @@ class SweepTables:
     traces: list[dict]
 
 
-def sweep(run: Run, controllers: Sequence[str], settings: SweepSettings, rel: Path,
-          trace: tuple[float, Sequence[str]] | None = None, serial: bool = False,
-          extra_cols: dict | None = None) -> SweepTables:
+def sweep(
+    run: Run,
+    controllers: Sequence[str],
+    settings: SweepSettings,
+    rel: Path,
+    trace: tuple[float, Sequence[str]] | None = None,
+    serial: bool = False,
+    extra_cols: dict | None = None,
+) -> SweepTables:
     """Run one sweep, write its files into ``DIR/rel`` and draw its figures if stale.
 
     Parameters
@@ -294,11 +382,15 @@ def sweep(run: Run, controllers: Sequence[str], settings: SweepSettings, rel: Pa
 
     out = run.out / rel
     kind = settings.kind
-    result = run_sweep(settings, list(controllers), executor="serial" if serial else
-                       run.executor, workers=run.workers,
-                       cache_dir=run.cache.directory if run.cache is not None else None,
-                       progress=run.progress and not serial,
-                       trace_frequencies=(trace[0],) if trace else ())
+    result = run_sweep(
+        settings,
+        list(controllers),
+        executor="serial" if serial else run.executor,
+        workers=run.workers,
+        cache_dir=run.cache.directory if run.cache is not None else None,
+        progress=run.progress and not serial,
+        trace_frequencies=(trace[0],) if trace else (),
+    )
     if trace:
         kept = [p for p in result.points if not (p.trace_only and p.controller not in trace[1])]
         result = dataclasses.replace(result, points=kept)
@@ -306,17 +398,27 @@ def sweep(run: Run, controllers: Sequence[str], settings: SweepSettings, rel: Pa
     traced = [p for p in result.points if p.trace is not None]
     files = figure_files(out / kind)
     for p in traced:
-        files += figure_files(out / "traces" / layout.trace_stem(kind, p.controller,
-                                                                 p.frequency_hz))
-    data = {"rows": to_jsonable(table), "settings": to_jsonable(dataclasses.asdict(
-        result.settings)), "motor": to_jsonable(result.meta["motor"]),
-        "traces": [array_digest(*(p.trace[c] for c in sorted(p.trace)
-                                  if isinstance(p.trace[c], list))) for p in traced]}
+        files += figure_files(
+            out / "traces" / layout.trace_stem(kind, p.controller, p.frequency_hz)
+        )
+    data = {
+        "rows": to_jsonable(table),
+        "settings": to_jsonable(dataclasses.asdict(result.settings)),
+        "motor": to_jsonable(result.meta["motor"]),
+        "traces": [
+            array_digest(*(tr[c] for c in sorted(tr) if isinstance(tr[c], list)))
+            for tr in (p.trace for p in traced)
+            if tr is not None
+        ],
+    }
     # drawn: write_sweep writes the CSV, JSON and figures; kept: only the CSV and JSON
     if not run.figure(str(rel), data, files, lambda: write_sweep(result, out)):
         run.paths += write_sweep(result, out, formats=())
-    traces = [dict(point_row(kind, p), **(trace_stats(p.trace) if p.trace is not None
-                                          else {})) for p in result.points if p.trace_only]
+    traces = [
+        dict(point_row(kind, p), **(trace_stats(p.trace) if p.trace is not None else {}))
+        for p in result.points
+        if p.trace_only
+    ]
     if traces:
         run.write(rel / "traces.csv", csv_rows_text(traces))
     for r in table:
@@ -325,145 +427,24 @@ def sweep(run: Run, controllers: Sequence[str], settings: SweepSettings, rel: Pa
 
 
 # ---------------------------------------------------------------- PI-1 peak evidence
-def dense_linear(controller: str, motor: MotorParams, inverter: InverterParams, w_m: float,
-                 T_L: float, freqs: np.ndarray) -> np.ndarray:
-    """The sampled-data linear prediction ω_m/ω_ref of one controller on a dense grid.
 
-    Parameters
+
+@dataclass
+class Sweeps:
+    """The sweep settings of one run and the sweeps measured with them.
+
+    Attributes
     ----------
-    controller : str
-        Registry name.
-    motor, inverter : MotorParams, InverterParams
-        The plant.
-    w_m, T_L : float
-        Operating point (rad/s, N m).
-    freqs : numpy.ndarray
-        Frequencies (Hz).
-
-    Returns
-    -------
-    numpy.ndarray
-        Complex responses.
+    stiffness, bode : SweepSettings
+        The two large sweeps.
+    amplitude, high_speed : SweepSettings or None
+        The evidence sweeps of PI-1 (set when they run).
+    tables : dict
+        ``{"stiffness", "bode", "amplitude", "high_speed"}`` → :class:`SweepTables`.
     """
-    from pmsmlab.analysis.linear import linear_closed_loop
-    from pmsmlab.control.registry import make_controller
 
-    loop = linear_closed_loop(make_controller(controller, motor, inverter), motor, inverter,
-                              w_m, T_L)
-    return np.array([loop.speed_per_reference(float(f)) for f in freqs])
-
-
-def peak_curves(motor: MotorParams, analysis: dict, dense_f: np.ndarray,
-                dense_lin: np.ndarray) -> dict[str, np.ndarray]:
-    """The curves of ``evidence/pi1_peak.csv``: linear prediction, continuous time as
-    designed, and with the zero or the delay that give the paper's peak.
-
-    Parameters
-    ----------
-    motor : MotorParams
-        The motor.
-    analysis : dict
-        :func:`pmsmlab.analysis.design.peak_analysis` of PI-1.
-    dense_f : numpy.ndarray
-        Frequencies (Hz).
-    dense_lin : numpy.ndarray
-        :func:`dense_linear` of PI-1 there.
-
-    Returns
-    -------
-    dict
-        Column name → values (dB; ``frequency_hz`` in Hz).
-    """
-    args = (motor.J, motor.B_m, motor.k_e, analysis["w_ci"], analysis["w_cw"])
-
-    def db(w_z_factor: float, delay_s: float = 0.0) -> np.ndarray:
-        return 20 * np.log10(np.abs(ct_closed_loop(dense_f, *args, w_z_factor, delay_s)))
-
-    curves = {"frequency_hz": dense_f, "linear_gain_db": 20 * np.log10(np.abs(dense_lin)),
-              "ct_gain_db": db(analysis["w_z_factor"])}
-    if math.isfinite(analysis["zero_factor_for_target"]):
-        curves["ct_zero_for_target_gain_db"] = db(analysis["zero_factor_for_target"])
-    if math.isfinite(analysis["delay_for_target_s"]):
-        curves["ct_delay_for_target_gain_db"] = db(analysis["w_z_factor"],
-                                                   analysis["delay_for_target_s"])
-    return curves
-
-
-def peak_evidence(run: Run, motor: MotorParams, bode_rows: list[dict],
-                  amp_rows: list[dict], curves: dict[str, np.ndarray], analysis: dict) -> dict:
-    """Write ``evidence/pi1_peak.csv/.json`` and draw its figure if stale.
-
-    Parameters
-    ----------
-    run : Run
-        The run.
-    motor : MotorParams
-        The motor.
-    bode_rows : list of dict
-        The Bode sweep rows.
-    amp_rows : list of dict
-        PI-1's rows at the larger amplitude.
-    curves : dict
-        :func:`peak_curves`.
-    analysis : dict
-        :func:`pmsmlab.analysis.design.peak_analysis` of PI-1.
-
-    Returns
-    -------
-    dict
-        The content of ``pi1_peak.json`` (the claims' ``peak`` table).
-    """
-    lin_db, dense_f = curves["linear_gain_db"], curves["frequency_hz"]
-    i = int(np.argmax(lin_db))
-    cols = list(curves)
-    run.write(layout.PEAK_CSV, csv_rows_text(
-        [{c: float(curves[c][k]) for c in cols} for k in range(dense_f.size)], cols))
-    pi1 = [r for r in bode_rows if r["controller"] == "PI-1"]
-    peak = dict(analysis, linear_peak_db=float(lin_db[i]), linear_peak_hz=float(dense_f[i]))
-    peak["limiters_at_1_rad_s"] = sorted({r["limiters"] for r in pi1 if r["limiters"]})
-    peak["limiters_at_check_amplitude"] = sorted({r["limiters"] for r in amp_rows
-                                                  if r["limiters"]})
-    peak["check_amplitude_rows"] = [{k: r[k] for k in ("frequency_hz", "gain_db",
-                                                       "predicted_gain_db", "limiters",
-                                                       "flag")} for r in amp_rows]
-    run.write(layout.PEAK_JSON, json_text(peak))
-    stem = run.out / layout.PEAK_FIGURE.with_suffix("")
-    run.figure("evidence/pi1_peak", {"curves": array_digest(*curves.values()),
-                                     "peak": peak, "bode": pi1}, figure_files(stem),
-               lambda: _draw_peak(stem, curves, analysis, pi1, amp_rows))
-    return peak
-
-
-def _draw_peak(stem: Path, curves: dict[str, np.ndarray], analysis: dict, pi1: list[dict],
-               amp_rows: list[dict]) -> list[Path]:
-    from pmsmlab.report.style import color, new_figure
-
-    dense_f, lin_db = curves["frequency_hz"], curves["linear_gain_db"]
-    fig, axes = new_figure(1, 1, figsize=(7.5, 4.5), layout="constrained")
-    ax = axes[0, 0]
-    ax.semilogx([r["frequency_hz"] for r in pi1], [r["gain_db"] for r in pi1], "o", ms=4,
-                color=color("PI-1"), label="PI-1 measured, ±1 rad/s (switched SVM)")
-    if amp_rows:
-        ax.semilogx([r["frequency_hz"] for r in amp_rows], [r["gain_db"] for r in amp_rows],
-                    "s", ms=5, mfc="none", color=color("PI-1"),
-                    label=f"PI-1 measured, ±{amp_rows[0].get('amplitude_rad_s', 5):g} rad/s")
-    ax.semilogx(dense_f, lin_db, "-", color=color("PI-1"), lw=1.2,
-                label=f"linear prediction (sampled data), peak {np.max(lin_db):.2f} dB")
-    ax.semilogx(dense_f, curves["ct_gain_db"], "--", color="0.3", lw=1,
-                label=f"continuous time, ideal 100 Hz current loop, peak "
-                      f"{analysis['ct_peak_db']:.2f} dB")
-    if "ct_zero_for_target_gain_db" in curves:
-        ax.semilogx(dense_f, curves["ct_zero_for_target_gain_db"], ":", color="#9467bd",
-                    label=f"same with ω_z = {analysis['zero_factor_for_target']:.0f} B_m/J")
-    if "ct_delay_for_target_gain_db" in curves:
-        ax.semilogx(dense_f, curves["ct_delay_for_target_gain_db"], "-.", color="#8c564b",
-                    label=f"same with {1e3 * analysis['delay_for_target_s']:.1f} ms extra delay")
-    ax.axhline(PAPER_PEAK_DB, color="k", lw=0.8, ls=":")
-    ax.annotate(f"paper: {PAPER_PEAK_DB:g} dB", (dense_f[0], PAPER_PEAK_DB), xytext=(3, 3),
-                textcoords="offset points", fontsize=8)
-    ax.set_ylim(-15, max(12.0, PAPER_PEAK_DB + 3))
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("gain ω_m/ω_ref (dB)")
-    ax.set_title("PI-1 closed-loop gain: why the peak is not 7.88 dB")
-    ax.legend(loc="lower left", fontsize=7)
-    return [atomic_savefig(fig, p) for p in figure_files(stem)]
+    stiffness: SweepSettings
+    bode: SweepSettings
+    amplitude: SweepSettings | None = None
+    high_speed: SweepSettings | None = None
+    tables: dict[str, SweepTables] = field(default_factory=dict)

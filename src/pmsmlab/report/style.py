@@ -14,24 +14,48 @@ _EXTRA = ["#9467bd", "#8c564b", "#e377c2", "#bcbd22", "#17becf"]
 
 
 def color(name: str) -> str:
-    """The colour of controller ``name`` (stable across figures)."""
+    """The colour of controller ``name`` (stable across figures).
+
+    Parameters
+    ----------
+    name : str
+        Controller display name.
+    """
     if name in COLORS:
         return COLORS[name]
     return _EXTRA[sum(map(ord, name)) % len(_EXTRA)]
 
 
-def new_figure(n_rows: int, n_cols: int = 1, figsize: tuple[float, float] = (8, 6),
-               layout: str | None = None, **kwargs):
+def new_figure(
+    n_rows: int,
+    n_cols: int = 1,
+    figsize: tuple[float, float] = (8, 6),
+    layout: str | None = None,
+    **kwargs,
+):
     """A figure and its axes on the Agg canvas, without pyplot (faster to import, no
     display, nothing global to close).
 
     Returns ``fig, axes`` like ``pyplot.subplots``. ``layout=None`` uses fixed margins
     (fast, for the many-panel time plots); ``"constrained"`` fits labels exactly.
+
+    Parameters
+    ----------
+    n_rows : int
+        Rows of axes.
+    n_cols : int
+        Columns of axes.
+    figsize : (float, float)
+        Size (inches).
+    layout : str, optional
+        ``None`` or ``"constrained"``.
+    **kwargs
+        Passed to ``Figure.subplots``.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize, dpi=100, layout=layout)
+    fig = Figure(figsize=figsize, dpi=100, layout=layout)  # type: ignore[arg-type]
     if layout is None:
         fig.subplots_adjust(left=0.09, right=0.98, bottom=0.06, top=0.94, hspace=0.45)
     FigureCanvasAgg(fig)

@@ -77,7 +77,7 @@ def check_pi1_peak(
         lims = sorted({r["limiters"] for r in bode_amplitude if r.get("limiters")})
         amps = sorted(
             {
-                r.get("amplitude_rad_s")
+                float(r["amplitude_rad_s"])
                 for r in bode_amplitude
                 if r.get("amplitude_rad_s") is not None
             }

@@ -127,7 +127,7 @@ def check_pi_phase_path(
             f"{', '.join(bad)}: does not start near 0° or does not fall towards −180°",
             values=values,
             evidence_table="bode",
-            evidence_rows=tuple(r for r in bode if r["controller"] in bad),
+            evidence_rows=tuple(dict(r) for r in bode if r["controller"] in bad),
         )
     return Verdict(
         HOLDS,

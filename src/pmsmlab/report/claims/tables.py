@@ -13,6 +13,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pmsmlab.report.claims.criteria import BANDWIDTH_LEVEL_DB, UNWRAP_MAX_STEP_DEG
 from pmsmlab.report.claims.model import not_measured
@@ -385,7 +386,7 @@ def inertia_db(f_hz: float, J: float, B_m: float) -> float:
     return 20.0 * math.log10(abs(2j * math.pi * f_hz * J + B_m))
 
 
-def unwrap_deg(phase_deg: Sequence[float]) -> np.ndarray:
+def unwrap_deg(phase_deg: ArrayLike) -> np.ndarray:
     """Unwrapped phase (deg), starting in (−180, 180].
 
     Parameters
@@ -400,7 +401,7 @@ def unwrap_deg(phase_deg: Sequence[float]) -> np.ndarray:
     return np.degrees(np.unwrap(np.radians(np.asarray(phase_deg, dtype=float))))
 
 
-def unwrap_ambiguous(phase_deg: Sequence[float]) -> bool:
+def unwrap_ambiguous(phase_deg: ArrayLike) -> bool:
     """True if some neighbouring phases differ (wrapped) by more than
     :data:`~.criteria.UNWRAP_MAX_STEP_DEG`: the grid is too coarse to tell a lead from a lag.
 
@@ -421,7 +422,7 @@ def unwrap_ambiguous(phase_deg: Sequence[float]) -> bool:
 
 
 def bandwidth_hz(
-    f: Sequence[float], gain_db: Sequence[float], level_db: float = BANDWIDTH_LEVEL_DB
+    f: ArrayLike, gain_db: ArrayLike, level_db: float = BANDWIDTH_LEVEL_DB
 ) -> tuple[float, str]:
     """The frequency where the gain first falls through ``level_db``, by linear
     interpolation of the gain (dB) against log10 f between the two measured neighbours.
@@ -442,17 +443,17 @@ def bandwidth_hz(
         in the measured range (a lower bound); ``(f_min, "<")`` if it is already below at the
         lowest frequency (an upper bound); ``(nan, "")`` for no data.
     """
-    f = np.asarray(f, dtype=float)
+    fa = np.asarray(f, dtype=float)
     g = np.asarray(gain_db, dtype=float)
-    if f.size == 0:
+    if fa.size == 0:
         return math.nan, ""
     if g[0] < level_db:
-        return float(f[0]), "<"
+        return float(fa[0]), "<"
     below = np.nonzero(g < level_db)[0]
     if below.size == 0:
-        return float(f[-1]), ">"
+        return float(fa[-1]), ">"
     j = int(below[0])
-    x0, x1 = math.log10(f[j - 1]), math.log10(f[j])
+    x0, x1 = math.log10(fa[j - 1]), math.log10(fa[j])
     frac = (g[j - 1] - level_db) / (g[j - 1] - g[j])
     return float(10.0 ** (x0 + frac * (x1 - x0))), "="
 

@@ -1,0 +1,66 @@
+"""Layers point down (architecture.md): params < plant < engine < control < analysis <
+report < cli, with pmsmlab.files and pmsmlab.errors at the bottom. Checked on the imports of
+every module's source (also the ones inside functions)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import pmsmlab
+
+SRC = Path(pmsmlab.__file__).parent
+#: What each layer may import from pmsmlab (besides itself, files, errors and the package).
+ALLOWED = {
+    "files": set(),
+    "errors": set(),
+    "params": set(),
+    "plant": {"params"},
+    # the engine drives the Controller interface, which lives in control/base.py
+    "engine": {"params", "plant", "control.base"},
+    "control": {"params", "plant"},
+    "analysis": {"params", "plant", "engine", "control"},
+    "report": {"params", "plant", "engine", "control", "analysis"},
+    "cli": {"params", "plant", "engine", "control", "analysis", "report", "api"},
+    "api": {"params", "plant", "engine", "control", "analysis", "report"},
+}
+
+
+def _layer(path: Path) -> str:
+    rel = path.relative_to(SRC)
+    return rel.parts[0].removesuffix(".py") if rel.parts[0] != "__init__.py" else ""
+
+
+def _imports(path: Path) -> set[str]:
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module]
+        elif isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        else:
+            continue
+        for n in names:
+            parts = n.split(".")
+            if parts[0] == "pmsmlab" and len(parts) > 1:
+                out.add(".".join(parts[1:3]))
+    return out
+
+
+MODULES = sorted(p for p in SRC.rglob("*.py") if _layer(p))
+
+
+@pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(SRC)) for p in MODULES])
+def test_imports_point_down(path: Path) -> None:
+    layer = _layer(path)
+    ok = ALLOWED[layer] | {layer, "files", "errors"}
+    bad = {m for m in _imports(path) if m not in ok and m.split(".")[0] not in ok}
+    assert not bad, f"{path.relative_to(SRC)} ({layer}) imports {sorted(bad)}"
+
+
+def test_engine_and_below_never_import_report_or_cli() -> None:
+    for path in MODULES:
+        if _layer(path) in ("files", "errors", "params", "plant", "engine", "control", "analysis"):
+            assert not {m.split(".")[0] for m in _imports(path)} & {"report", "cli", "api"}, path
