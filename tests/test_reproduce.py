@@ -357,6 +357,18 @@ def test_rerun_comes_from_the_caches(run):
     assert seconds < first_s
 
 
+def test_single_file_report_embeds_the_figures(run):
+    out = run[0]
+    code, _, _ = _run(out, "--single-file")  # from the caches: only the report is new
+    assert code == 0
+    text = (out / "report.html").read_text(encoding="utf-8")
+    srcs = re.findall(r'<img src="([^"]+)"', text)
+    assert len(srcs) >= len(FIGURES) - 1
+    assert all(s.startswith("data:image/png;base64,") for s in srcs)
+    assert "--single-file" in json.loads((out / "run.json").read_text())["command"]
+    assert "](tracking/pi-1.png)" in (out / "report.md").read_text(encoding="utf-8")
+
+
 def test_bad_worker_count_is_a_one_line_error_before_any_work(tmp_path, capsys):
     assert main(["reproduce", "--quick", "--out", str(tmp_path / "x"), "--workers", "0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
