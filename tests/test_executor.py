@@ -473,3 +473,23 @@ def _alive(pid: int) -> bool:
             return handle.read().split(")")[-1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def test_a_figure_entry_is_fresh_only_with_its_data_and_its_files(tmp_path: Path) -> None:
+    # the one cache also holds drawn figures: keyed by name, data digest and matplotlib
+    from pmsmlab.analysis.cache import array_digest, figure_point
+
+    cache = PointCache(tmp_path / "cache", version="v")
+    png = tmp_path / "fig.png"
+    data = {"curve": array_digest(np.arange(5.0)), "title": "t"}
+    point = figure_point("bode", data)
+    assert not cache.fresh(point, [png])  # never drawn
+    png.write_bytes(b"png")
+    cache.put(point, {"files": ["fig.png"]})
+    assert cache.fresh(point, [png])
+    assert not cache.fresh(figure_point("bode", {**data, "title": "u"}), [png])  # new data
+    assert not cache.fresh(figure_point("stiffness", data), [png])  # another figure
+    assert array_digest(np.arange(5.0)) != array_digest(np.arange(5.0) + 1e-12)
+    assert not PointCache(tmp_path / "cache", version="w").fresh(point, [png])  # new code
+    png.unlink()
+    assert not cache.fresh(point, [png])  # a deleted file is drawn again

@@ -20,11 +20,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import control as ct
 import numpy as np
 from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    import control as ct
 
 #: The PI-1 closed-loop peak printed in the paper (Fig. 11, section V-B), dB.
 PAPER_PEAK_DB = 7.88
@@ -55,6 +57,8 @@ def speed_loop(
     control.TransferFunction
         ``(K_p + K_i/s) · ω_ci/(s + ω_ci) · 1.5 k_e/(sJ + B_m)``.
     """
+    import control as ct  # here, not at the top: importing it (and scipy.signal) costs ~1 s
+
     K_p = w_cw * J / (1.5 * k_e)
     K_i = K_p * w_z_factor * B_m / J
     pi = ct.tf([K_p, K_i], [1.0, 0.0])
@@ -78,6 +82,8 @@ def closed_loop(
     control.TransferFunction
         The unity-feedback closed loop.
     """
+    import control as ct
+
     return ct.feedback(speed_loop(J, B_m, k_e, w_ci, w_cw, w_z_factor), 1)
 
 

@@ -412,7 +412,7 @@ def sweep(
         ],
     }
     # drawn: write_sweep writes the CSV, JSON and figures; kept: only the CSV and JSON
-    if not run.figure(str(rel), data, files, lambda: write_sweep(result, out)):
+    if not run.figure(rel.as_posix(), data, files, lambda: write_sweep(result, out)):
         run.paths += write_sweep(result, out, formats=())
     traces = [
         dict(point_row(kind, p), **(trace_stats(p.trace) if p.trace is not None else {}))
