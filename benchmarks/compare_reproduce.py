@@ -114,6 +114,9 @@ def compare(base: Path, new: Path, rel: float) -> tuple[int, list[str]]:
             for k in VOLATILE:
                 ja.pop(k, None)
                 jb.pop(k, None)
+        for j in (ja, jb):  # how many points came from the cache: a property of the run
+            if isinstance(j, dict):
+                j.pop("cached_points", None)
         diffs: list[str] = []
         _walk(ja, jb, str(f), rel, diffs)
         failing += sum(1 for d in diffs if "DIFFERS" in d or "only in" in d)

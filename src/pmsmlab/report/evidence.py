@@ -6,11 +6,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from pmsmlab.analysis.cache import array_digest
-from pmsmlab.analysis.design import ct_closed_loop
+from pmsmlab.analysis.design import ct_closed_loop, peak_analysis
 from pmsmlab.files import atomic_savefig, csv_rows_text, json_text
 from pmsmlab.params import InverterParams, MotorParams
 from pmsmlab.report import layout
@@ -53,45 +54,107 @@ def dense_linear(
     return np.array([loop.speed_per_reference(float(f)) for f in freqs])
 
 
-def peak_curves(
-    motor: MotorParams, analysis: dict, dense_f: np.ndarray, dense_lin: np.ndarray
-) -> dict[str, np.ndarray]:
-    """The curves of ``evidence/pi1_peak.csv``: linear prediction, continuous time as
-    designed, and with the zero or the delay that give the paper's peak.
+def continuous_time(
+    J: float, B_m: float, k_e: float, w_ci: float, w_cw: float, w_z_factor: float, f_hz: list[float]
+) -> dict[str, Any]:
+    """The continuous-time evidence: the peak analysis and its curves on ``f_hz``.
 
     Parameters
     ----------
+    J, B_m, k_e : float
+        The motor (kg m², N m s/rad, N m/A per 1.5).
+    w_ci, w_cw, w_z_factor : float
+        The PI-1 design (rad/s, rad/s, ω_z in units of B_m/J).
+    f_hz : list of float
+        Frequencies of the curves (Hz).
+
+    Returns
+    -------
+    dict
+        ``{"analysis": peak_analysis(...), "curves": [[name, gains_db], ...]}``: the gain of
+        the design as printed, and with the zero or the delay that give the paper's peak
+        (when found), in this order.
+    """
+    analysis = peak_analysis(J, B_m, k_e, w_ci, w_cw, w_z_factor)
+    args = (J, B_m, k_e, w_ci, w_cw)
+
+    def db(factor: float, delay_s: float = 0.0) -> list[float]:
+        return (20 * np.log10(np.abs(ct_closed_loop(f_hz, *args, factor, delay_s)))).tolist()
+
+    curves = [["ct_gain_db", db(w_z_factor)]]
+    if math.isfinite(analysis["zero_factor_for_target"]):
+        curves.append(["ct_zero_for_target_gain_db", db(analysis["zero_factor_for_target"])])
+    if math.isfinite(analysis["delay_for_target_s"]):
+        curves.append(
+            ["ct_delay_for_target_gain_db", db(w_z_factor, analysis["delay_for_target_s"])]
+        )
+    return {"analysis": analysis, "curves": curves}
+
+
+def ct_evidence(
+    run: Run, motor: MotorParams, w_ci: float, w_cw: float, w_z_factor: float, dense_f: np.ndarray
+) -> tuple[dict, dict[str, np.ndarray]]:
+    """:func:`continuous_time`, from the run's cache when it holds it (python-control is then
+    not even imported: its import costs about a second).
+
+    Parameters
+    ----------
+    run : Run
+        The run.
     motor : MotorParams
         The motor.
-    analysis : dict
-        :func:`pmsmlab.analysis.design.peak_analysis` of PI-1.
+    w_ci, w_cw, w_z_factor : float
+        The PI-1 design.
+    dense_f : numpy.ndarray
+        Frequencies of the curves (Hz).
+
+    Returns
+    -------
+    (dict, dict)
+        The peak analysis and the curves (name → gains, dB).
+    """
+    inputs = {
+        "J": motor.J,
+        "B_m": motor.B_m,
+        "k_e": motor.k_e,
+        "w_ci": w_ci,
+        "w_cw": w_cw,
+        "w_z_factor": w_z_factor,
+        "f_hz": dense_f.tolist(),
+    }
+
+    def compute() -> dict[str, Any]:  # key order kept as pairs (the cache sorts keys)
+        ct = continuous_time(**inputs)
+        return {"analysis": list(ct["analysis"].items()), "curves": ct["curves"]}
+
+    ct = run.memo("evidence/continuous_time", inputs, compute)
+    return dict(ct["analysis"]), {name: np.asarray(v, dtype=float) for name, v in ct["curves"]}
+
+
+def peak_curves(
+    dense_f: np.ndarray, dense_lin: np.ndarray, ct_curves: dict[str, np.ndarray]
+) -> dict[str, np.ndarray]:
+    """The columns of ``evidence/pi1_peak.csv``, in order.
+
+    Parameters
+    ----------
     dense_f : numpy.ndarray
         Frequencies (Hz).
     dense_lin : numpy.ndarray
         :func:`dense_linear` of PI-1 there.
+    ct_curves : dict
+        The continuous-time curves of :func:`ct_evidence`.
 
     Returns
     -------
     dict
         Column name → values (dB; ``frequency_hz`` in Hz).
     """
-    args = (motor.J, motor.B_m, motor.k_e, analysis["w_ci"], analysis["w_cw"])
-
-    def db(w_z_factor: float, delay_s: float = 0.0) -> np.ndarray:
-        return 20 * np.log10(np.abs(ct_closed_loop(dense_f, *args, w_z_factor, delay_s)))
-
-    curves = {
+    return {
         "frequency_hz": dense_f,
         "linear_gain_db": 20 * np.log10(np.abs(dense_lin)),
-        "ct_gain_db": db(analysis["w_z_factor"]),
+        **ct_curves,
     }
-    if math.isfinite(analysis["zero_factor_for_target"]):
-        curves["ct_zero_for_target_gain_db"] = db(analysis["zero_factor_for_target"])
-    if math.isfinite(analysis["delay_for_target_s"]):
-        curves["ct_delay_for_target_gain_db"] = db(
-            analysis["w_z_factor"], analysis["delay_for_target_s"]
-        )
-    return curves
 
 
 def peak_evidence(

@@ -84,7 +84,6 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.analysis.cache import PointCache, code_version
-from pmsmlab.analysis.design import peak_analysis
 from pmsmlab.analysis.executor import check_executor
 from pmsmlab.analysis.sweep import SweepSettings, log_frequencies
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
@@ -271,8 +270,10 @@ def _evidence(
     )
     sw.tables["amplitude"] = amp
     d1 = design_imc(motor, w_z_factor=PI_PRESETS["pi-1"], T_s=inverter.T_s)
-    analysis = peak_analysis(motor.J, motor.B_m, motor.k_e, d1.w_ci, d1.w_cw, PI_PRESETS["pi-1"])
-    curves = evidence.peak_curves(motor, analysis, dense_f, dense_lin)
+    analysis, ct_curves = evidence.ct_evidence(
+        run, motor, d1.w_ci, d1.w_cw, PI_PRESETS["pi-1"], dense_f
+    )
+    curves = evidence.peak_curves(dense_f, dense_lin, ct_curves)
     return evidence.peak_evidence(run, motor, bode, amp.rows, curves, analysis)
 
 

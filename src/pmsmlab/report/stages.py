@@ -135,6 +135,33 @@ class Run:
             self.cache.put(point, {"files": [p.name for p in written]})
         return True
 
+    def memo(self, key: str, inputs: dict[str, Any], compute: Callable[[], Any]) -> Any:
+        """``compute()``, or its value from the cache for the same key and inputs.
+
+        Parameters
+        ----------
+        key : str
+            What is computed (a name in the cache).
+        inputs : dict
+            Everything the value depends on (JSON-able).
+        compute : callable
+            Computes the value (JSON-able).
+
+        Returns
+        -------
+        object
+            The value as it reads back from JSON, whether computed now or cached, so both
+            give the same files.
+        """
+        point = {"memo": key, "inputs": inputs}
+        hit = self.cache.get(point) if self.cache is not None else None
+        if hit is not None:
+            return hit["value"]
+        value = to_jsonable(compute())
+        if self.cache is not None:
+            self.cache.put(point, {"value": value})
+        return value
+
 
 def figure_files(stem: Path) -> list[Path]:
     """The files of one figure, one per format of :data:`~.layout.FORMATS`.
