@@ -91,16 +91,17 @@ def continuous_time(
     return {"analysis": analysis, "curves": curves}
 
 
-def ct_evidence(
-    run: Run, motor: MotorParams, w_ci: float, w_cw: float, w_z_factor: float, dense_f: np.ndarray
-) -> tuple[dict, dict[str, np.ndarray]]:
-    """:func:`continuous_time`, from the run's cache when it holds it (python-control is then
-    not even imported: its import costs about a second).
+#: The cache key of the continuous-time evidence.
+CT_KEY = "evidence/continuous_time"
+
+
+def ct_inputs(
+    motor: MotorParams, w_ci: float, w_cw: float, w_z_factor: float, dense_f: np.ndarray
+) -> dict[str, Any]:
+    """Everything :func:`continuous_time` depends on, as its keyword arguments.
 
     Parameters
     ----------
-    run : Run
-        The run.
     motor : MotorParams
         The motor.
     w_ci, w_cw, w_z_factor : float
@@ -110,10 +111,9 @@ def ct_evidence(
 
     Returns
     -------
-    (dict, dict)
-        The peak analysis and the curves (name → gains, dB).
+    dict
     """
-    inputs = {
+    return {
         "J": motor.J,
         "B_m": motor.B_m,
         "k_e": motor.k_e,
@@ -123,11 +123,29 @@ def ct_evidence(
         "f_hz": dense_f.tolist(),
     }
 
+
+def ct_evidence(run: Run, inputs: dict[str, Any]) -> tuple[dict, dict[str, np.ndarray]]:
+    """:func:`continuous_time`, from the run's cache when it holds it (python-control is then
+    not even imported: its import costs about a second).
+
+    Parameters
+    ----------
+    run : Run
+        The run.
+    inputs : dict
+        :func:`ct_inputs`.
+
+    Returns
+    -------
+    (dict, dict)
+        The peak analysis and the curves (name → gains, dB).
+    """
+
     def compute() -> dict[str, Any]:  # key order kept as pairs (the cache sorts keys)
         ct = continuous_time(**inputs)
         return {"analysis": list(ct["analysis"].items()), "curves": ct["curves"]}
 
-    ct = run.memo("evidence/continuous_time", inputs, compute)
+    ct = run.memo(CT_KEY, inputs, compute)
     return dict(ct["analysis"]), {name: np.asarray(v, dtype=float) for name, v in ct["curves"]}
 
 

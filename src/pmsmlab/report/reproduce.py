@@ -240,7 +240,8 @@ def _evidence(
 ) -> dict:
     """PI-1 around its peak at a larger amplitude, PI-1 at a higher speed, the peak analysis."""
     bode = sw.tables["bode"].rows
-    dense_f = np.geomspace(ps.fmin, ps.fmax, 600)
+    ct_inputs = _ct_inputs(ps, motor, inverter)
+    dense_f = np.asarray(ct_inputs["f_hz"], dtype=float)
     dense_lin = evidence.dense_linear("pi-1", motor, inverter, *sw.bode.operating_point(), dense_f)
     f_pk = float(dense_f[int(np.argmax(np.abs(dense_lin)))])
     near = sorted(
@@ -269,12 +270,18 @@ def _evidence(
         extra_cols={"speed_rad_s": ps.high_speed},
     )
     sw.tables["amplitude"] = amp
-    d1 = design_imc(motor, w_z_factor=PI_PRESETS["pi-1"], T_s=inverter.T_s)
-    analysis, ct_curves = evidence.ct_evidence(
-        run, motor, d1.w_ci, d1.w_cw, PI_PRESETS["pi-1"], dense_f
-    )
+    analysis, ct_curves = evidence.ct_evidence(run, ct_inputs)
     curves = evidence.peak_curves(dense_f, dense_lin, ct_curves)
     return evidence.peak_evidence(run, motor, bode, amp.rows, curves, analysis)
+
+
+def _ct_inputs(
+    ps: PipelineSettings, motor: MotorParams, inverter: InverterParams
+) -> dict[str, Any]:
+    d1 = design_imc(motor, w_z_factor=PI_PRESETS["pi-1"], T_s=inverter.T_s)
+    return evidence.ct_inputs(
+        motor, d1.w_ci, d1.w_cw, PI_PRESETS["pi-1"], np.geomspace(ps.fmin, ps.fmax, 600)
+    )
 
 
 def _claims(run: stages.Run, measured: cl.Measured) -> list[cl.ClaimResult]:
