@@ -20,7 +20,7 @@ import pytest
 
 from pmsmlab.analysis import executor as executor_module
 from pmsmlab.analysis.cache import PointCache, canonical_json
-from pmsmlab.analysis.executor import PointOutcome, format_error, run_points
+from pmsmlab.analysis.executor import PointOutcome, check_executor, format_error, run_points
 from pmsmlab.errors import ParameterError, PmsmlabError
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -493,3 +493,16 @@ def test_a_figure_entry_is_fresh_only_with_its_data_and_its_files(tmp_path: Path
     assert not PointCache(tmp_path / "cache", version="w").fresh(point, [png])  # new code
     png.unlink()
     assert not cache.fresh(point, [png])  # a deleted file is drawn again
+
+
+def test_check_executor_refuses_before_any_work() -> None:
+    check_executor("process", 2)
+    check_executor("tcp://host:8786")
+    for bad, field in (("bogus", "executor"), ("", "executor")):
+        with pytest.raises(ParameterError) as info:
+            check_executor(bad)
+        assert info.value.field == field
+    for workers in (0, -1, 1.5, True):
+        with pytest.raises(ParameterError) as info:
+            check_executor("process", workers)  # type: ignore[arg-type]
+        assert info.value.field == "workers"
