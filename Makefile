@@ -11,6 +11,7 @@ OUT ?= out
 FORMATTED := src/pmsmlab/report src/pmsmlab/analysis src/pmsmlab/files.py \
 	tests/test_claims.py tests/test_reproduce.py tests/test_design.py tests/test_metrics.py \
 	tests/test_executor.py tests/test_render.py tests/test_layers.py tests/test_docstrings.py \
+	tests/test_files.py \
 	benchmarks/compare_reproduce.py
 
 $(BIN)/.installed: pyproject.toml
