@@ -346,8 +346,26 @@ def test_markdown_carries_the_same_claims_and_relative_links(run):
         assert re.search(rf"^\| {cid} \|.*\| \*\*{v}\*\* \|", md, re.M), cid
 
 
+def _results(out: Path) -> dict[str, object]:
+    """Every CSV (bytes) and JSON (values) but run.json, without the cached-point counts."""
+    got: dict[str, object] = {}
+    for p in sorted(out.rglob("*")):
+        rel = p.relative_to(out).as_posix()
+        if ".cache" in p.parts or rel == "run.json":
+            continue
+        if p.suffix == ".csv":
+            got[rel] = p.read_bytes()
+        elif p.suffix == ".json":
+            data = json.loads(p.read_text(encoding="utf-8"))
+            if isinstance(data, dict):
+                data.pop("cached_points", None)
+            got[rel] = data
+    return got
+
+
 def test_rerun_comes_from_the_caches(run):
     out, _, first_stdout, first_s = run
+    first = _results(out)
     code, stdout, seconds = _run(out)
     print(f"\nrerun: {seconds:.1f} s (first {first_s:.1f} s)")
     assert code == 0 and stdout == first_stdout
@@ -355,6 +373,8 @@ def test_rerun_comes_from_the_caches(run):
     assert meta["cached_points"]["stiffness"] > 0 and meta["cached_points"]["bode"] > 0
     assert meta["figures_skipped_unchanged"] == 9  # 4 tracking, 2 sweeps, 2 evidence, peak
     assert seconds < first_s
+    # what comes from the cache (points, the continuous-time evidence) writes the same files
+    assert _results(out) == first
 
 
 def test_single_file_report_embeds_the_figures(run):
