@@ -6,9 +6,13 @@ OUT ?= out
 
 .PHONY: run test lint bench clean
 
-# Formatted with `ruff format` and type-checked by mypy (pyproject [tool.mypy]): the layers
-# issue 13 reworked; the rest of the tree joins after the branches are merged.
-FORMATTED := src/pmsmlab/report src/pmsmlab/analysis src/pmsmlab/files.py \
+# Formatted with `ruff format`: the layers issue 13 reworked; the rest of the tree (and
+# analysis/linear.py, sweep.py, warm.py, which other branches rewrite now) joins after the
+# branches are merged. mypy checks report/, analysis/ and files.py (pyproject [tool.mypy]).
+FORMATTED := src/pmsmlab/report src/pmsmlab/files.py src/pmsmlab/analysis/__init__.py \
+	src/pmsmlab/analysis/cache.py src/pmsmlab/analysis/design.py \
+	src/pmsmlab/analysis/estimate.py src/pmsmlab/analysis/executor.py \
+	src/pmsmlab/analysis/metrics.py \
 	tests/test_claims.py tests/test_reproduce.py tests/test_design.py tests/test_metrics.py \
 	tests/test_executor.py tests/test_render.py tests/test_layers.py tests/test_docstrings.py \
 	tests/test_files.py \

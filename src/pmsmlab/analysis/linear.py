@@ -54,15 +54,8 @@ class PeriodMap:
         self._fine = np.zeros((1, 4))
         self._log = np.zeros((1, 10))
 
-    def __call__(
-        self,
-        x: np.ndarray,
-        u: np.ndarray,
-        T_L: float,
-        A: float = 0.0,
-        f: float = 0.0,
-        phi: float = 0.0,
-    ) -> np.ndarray:
+    def __call__(self, x: np.ndarray, u: np.ndarray, T_L: float, A: float = 0.0,
+                 f: float = 0.0, phi: float = 0.0) -> np.ndarray:
         """``[i_d, i_q, w_m]`` one period after ``x`` (A, A, rad/s) with the command ``u``
         (V) applied over it, under the load ``T_L + A sin(2π f τ + φ)`` (N m), τ the time
         since the sample.
@@ -73,25 +66,16 @@ class PeriodMap:
         dependence on speed changes within one period is neglected.
         """
         inv = self.inverter
-        p = kernel.pack_params(
-            inv.T_s,
-            inv.V_dc,
-            False,
-            False,
-            self.h_max,
-            np.inf,
-            motor_array(self.motor),
-            [T_L, A, f, phi, 0.0, 0.0],
-        )
+        p = kernel.pack_params(inv.T_s, inv.V_dc, False, False, self.h_max, np.inf,
+                               motor_array(self.motor), [T_L, A, f, phi, 0.0, 0.0])
         s = initial_state(x[0], x[1], x[2])
         steps = np.array([[np.inf], [np.nan]])
         kernel.period_step(0, float(u[0]), float(u[1]), s, p, steps, self._fine, self._log, 0)
         return s[:3]
 
 
-def operating_point(
-    motor: MotorParams, inverter: InverterParams, w_m: float, T_L: float, i_d: float = 0.0
-) -> OperatingPoint:
+def operating_point(motor: MotorParams, inverter: InverterParams, w_m: float, T_L: float,
+                    i_d: float = 0.0) -> OperatingPoint:
     """The equilibrium of the sampled plant at speed ``w_m`` (rad/s), load ``T_L`` (N m)
     and ``i_d`` (A): solves ``F(x, u) = x`` for ``i_q, v_d, v_q``.
 
@@ -111,10 +95,8 @@ def operating_point(
     fmap = PeriodMap(motor, inverter)
     w_r = motor.n_p * w_m
     i_q0 = (T_L + motor.B_m * w_m) / (1.5 * motor.k_e)
-    v0 = [
-        motor.R * i_d - w_r * motor.L_e * i_q0,
-        motor.R * i_q0 + w_r * motor.L_e * i_d + motor.k_e * w_m,
-    ]
+    v0 = [motor.R * i_d - w_r * motor.L_e * i_q0,
+          motor.R * i_q0 + w_r * motor.L_e * i_d + motor.k_e * w_m]
 
     from scipy.optimize import fsolve
 
@@ -127,9 +109,8 @@ def operating_point(
     sol, info, ier, msg = fsolve(residual, [i_q0, *v0], full_output=True, xtol=1e-13)
     if ier != 1:
         raise RuntimeError(f"operating point not found: {msg}")
-    return OperatingPoint(
-        i_d=i_d, i_q=float(sol[0]), w_m=w_m, v_d=float(sol[1]), v_q=float(sol[2]), T_L=T_L
-    )
+    return OperatingPoint(i_d=i_d, i_q=float(sol[0]), w_m=w_m, v_d=float(sol[1]),
+                          v_q=float(sol[2]), T_L=T_L)
 
 
 @dataclass(frozen=True)
@@ -171,7 +152,8 @@ class PlantModel:
         return cols[0] + 1j * cols[1]
 
 
-def linearize_plant(motor: MotorParams, inverter: InverterParams, op: OperatingPoint) -> PlantModel:
+def linearize_plant(motor: MotorParams, inverter: InverterParams,
+                    op: OperatingPoint) -> PlantModel:
     """Jacobians ``Φ = ∂F/∂x``, ``Γ = ∂F/∂u`` of the period map at ``op`` by central
     differences (the map is smooth; steps of 1e-4 A, 1e-4 rad/s, 1e-3 V give ~1e-9).
 
@@ -260,9 +242,8 @@ class ClosedLoop:
         """
         return complex(self._state_phasor(f, load=True)[2])
 
-    def transient_samples(
-        self, f: float, tol: float = 1e-3, k_max: int = 20000, load: bool = True
-    ) -> int:
+    def transient_samples(self, f: float, tol: float = 1e-3, k_max: int = 20000,
+                          load: bool = True) -> int:
         """Samples after switching the sinusoid on (from the operating point) until the
         predicted transient falls below ``tol`` of the steady-state speed amplitude.
 
@@ -311,20 +292,15 @@ def closed_loop(plant: PlantModel, ctrl: LinearController, delay: bool) -> Close
         A = np.block([[Phi + Gam @ Dc_y, Gam @ ctrl.C], [Bc_y, ctrl.A]])
         B = np.vstack([Gam @ Dc_r, Bc_r])
     else:  # applied voltage w(k) = u(k-1)
-        A = np.block(
-            [
-                [Phi, np.zeros((3, nc)), Gam],
-                [Bc_y, ctrl.A, np.zeros((nc, 2))],
-                [Dc_y, ctrl.C, np.zeros((2, 2))],
-            ]
-        )
+        A = np.block([[Phi, np.zeros((3, nc)), Gam],
+                      [Bc_y, ctrl.A, np.zeros((nc, 2))],
+                      [Dc_y, ctrl.C, np.zeros((2, 2))]])
         B = np.vstack([np.zeros((3, n_r)), Bc_r, Dc_r])
     return ClosedLoop(A=A, B_ref=B, plant=plant, delay=delay, T_s=plant.T_s)
 
 
-def linear_closed_loop(
-    controller: Controller, motor: MotorParams, inverter: InverterParams, w_m: float, T_L: float
-) -> ClosedLoop:
+def linear_closed_loop(controller: Controller, motor: MotorParams, inverter: InverterParams,
+                       w_m: float, T_L: float) -> ClosedLoop:
     """The closed loop of ``controller`` at speed ``w_m`` (rad/s) and load ``T_L`` (N m).
 
     Parameters

@@ -59,15 +59,10 @@ if TYPE_CHECKING:
 
 KINDS = ("stiffness", "bode")
 #: Paper defaults per kind: operating speed (rad/s), load (N m), excitation amplitude.
-DEFAULTS = {
-    "stiffness": {"w_m": 10.0, "T_L": 20.0, "amplitude": 5.0},
-    "bode": {"w_m": 5.0, "T_L": 20.0, "amplitude": 1.0},
-}
-LIMITER_NAMES = (
-    (LIMIT_VOLTAGE, "voltage"),
-    (LIMIT_CURRENT, "i_q*"),
-    (LIMIT_OVERMODULATION, "overmodulation"),
-)
+DEFAULTS = {"stiffness": {"w_m": 10.0, "T_L": 20.0, "amplitude": 5.0},
+            "bode": {"w_m": 5.0, "T_L": 20.0, "amplitude": 1.0}}
+LIMITER_NAMES = ((LIMIT_VOLTAGE, "voltage"), (LIMIT_CURRENT, "i_q*"),
+                 (LIMIT_OVERMODULATION, "overmodulation"))
 
 
 def limiter_names(flags: int) -> str:
@@ -145,9 +140,8 @@ class SweepSettings:
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
-            raise ParameterError(
-                "sweep.kind", f"must be one of {', '.join(KINDS)}, got {self.kind!r}"
-            )
+            raise ParameterError("sweep.kind", f"must be one of {', '.join(KINDS)}, "
+                                 f"got {self.kind!r}")
         for name in ("amplitude", "w_m", "T_L"):
             if getattr(self, name) is None:
                 object.__setattr__(self, name, DEFAULTS[self.kind][name])
@@ -169,9 +163,8 @@ class SweepSettings:
         """
         assert self.w_m is not None and self.T_L is not None  # set in __post_init__
         return float(self.w_m), float(self.T_L)
-        object.__setattr__(
-            self, "frequencies", tuple(positive("sweep.frequency", f) for f in self.frequencies)
-        )
+        object.__setattr__(self, "frequencies",
+                           tuple(positive("sweep.frequency", f) for f in self.frequencies))
         positive("sweep.window_min", self.window_min)
         positive("sweep.settle_tol", self.settle_tol)
         positive("sweep.settle_max", self.settle_max)
@@ -197,8 +190,7 @@ class SweepSettings:
                 "sweep.frequency",
                 f"{bad[0]:g} Hz is at or above half the control rate ({f_n:g} Hz): the loop "
                 "samples at 1/T_s, so it can neither inject nor observe that frequency "
-                "(it would alias to a lower one)",
-            )
+                "(it would alias to a lower one)")
 
 
 @dataclass
@@ -233,15 +225,9 @@ def _periods_to_time(T_s: float, t: float) -> float:
     return math.ceil(t / T_s - 1e-9) * T_s
 
 
-def reach_operating_point(
-    controller_name: str,
-    motor: MotorParams,
-    inverter: InverterParams,
-    sim: SimulationParams,
-    settings: SweepSettings,
-    op_time: float,
-    options: dict,
-) -> tuple[Snapshot, dict]:
+def reach_operating_point(controller_name: str, motor: MotorParams, inverter: InverterParams,
+                          sim: SimulationParams, settings: SweepSettings, op_time: float,
+                          options: dict) -> tuple[Snapshot, dict]:
     """Run from rest to the operating point; returns the snapshot and a summary.
 
     Parameters
@@ -263,34 +249,22 @@ def reach_operating_point(
         Controller settings passed to the registry.
     """
     ctrl = make_controller(controller_name, motor, inverter, **options)
-    sc = Scenario(
-        name="operating-point",
-        t_end=_periods_to_time(inverter.T_s, op_time),
-        speed_ref=SpeedReference(w_0=settings.operating_point()[0]),
-        load=LoadTorque.constant(settings.operating_point()[1]),
-    )
+    sc = Scenario(name="operating-point", t_end=_periods_to_time(inverter.T_s, op_time),
+                  speed_ref=SpeedReference(w_0=settings.operating_point()[0]),
+                  load=LoadTorque.constant(settings.operating_point()[1]))
     res = simulate(ctrl, sc, motor, inverter, sim)
     last = slice(-100, None)
-    summary = {
-        "t_s": float(sc.t_end),
-        "w_m_rad_s": float(res.w_m[-1]),
-        "i_d_A": float(res.i_d[-1]),
-        "i_q_A": float(res.i_q[-1]),
-        "v_d_V": float(res.v_d[-1]),
-        "v_q_V": float(res.v_q[-1]),
-        "speed_error_last_0.1s_rad_s": float(np.max(np.abs(res.w_m[last] - settings.w_m))),
-    }
+    summary = {"t_s": float(sc.t_end), "w_m_rad_s": float(res.w_m[-1]),
+               "i_d_A": float(res.i_d[-1]), "i_q_A": float(res.i_q[-1]),
+               "v_d_V": float(res.v_d[-1]), "v_q_V": float(res.v_q[-1]),
+               "speed_error_last_0.1s_rad_s": float(np.max(np.abs(res.w_m[last]
+                                                                   - settings.w_m)))}
     return res.snapshot, summary
 
 
-def sinestream_point(
-    run: Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]],
-    f: float,
-    amplitude: float,
-    t_settle: float,
-    window_s: float,
-    T_s: float,
-) -> dict[str, Any]:
+def sinestream_point(run: Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]],
+                     f: float, amplitude: float, t_settle: float, window_s: float,
+                     T_s: float) -> dict[str, Any]:
     """One sinestream point on any system: settle, then estimate over the window.
 
     Parameters
@@ -318,14 +292,10 @@ def sinestream_point(
     t, y, flags = run(t_end)
     win = t >= t_end - window_s - 1e-12
     fit = fit_sinusoid(t[win], y[win], f)
-    return {
-        "re": fit.phasor.real / amplitude,
-        "im": fit.phasor.imag / amplitude,
-        "thd": fit.thd,
-        "settling": fit.settling,
-        "flags": int(np.bitwise_or.reduce(flags[win])),
-        "flags_settle": int(np.bitwise_or.reduce(flags[~win])) if (~win).any() else 0,
-    }
+    return {"re": fit.phasor.real / amplitude, "im": fit.phasor.imag / amplitude,
+            "thd": fit.thd, "settling": fit.settling,
+            "flags": int(np.bitwise_or.reduce(flags[win])),
+            "flags_settle": int(np.bitwise_or.reduce(flags[~win])) if (~win).any() else 0}
 
 
 def measure_point(point: dict[str, Any]) -> dict[str, Any]:
@@ -342,11 +312,8 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     inverter = InverterParams(**point["inverter"])
     sim = SimulationParams(modulation=point["modulation"])
     f, A = point["f"], point["amplitude"]
-    snap = Snapshot(
-        k=point["snapshot"]["k"],
-        x=np.array(point["snapshot"]["x"]),
-        controller_state=np.array(point["snapshot"]["controller_state"]),
-    )
+    snap = Snapshot(k=point["snapshot"]["k"], x=np.array(point["snapshot"]["x"]),
+                    controller_state=np.array(point["snapshot"]["controller_state"]))
     t0 = snap.k * inverter.T_s
     phi = -2.0 * math.pi * f * t0  # the sinusoid starts at zero at the snapshot
     if point["kind"] == "stiffness":
@@ -367,17 +334,12 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     out = sinestream_point(run, f, A, point["t_settle"], point["window_s"], inverter.T_s)
     if point.get("trace"):
         res = results[0]
-        out["trace"] = {
-            "time_s": (res.t - t0).tolist(),
-            "speed_ref_rad_s": res.w_ref.tolist(),
-            "speed_rad_s": res.w_m.tolist(),
-            "load_torque_Nm": res.T_L.tolist(),
-            "i_d_A": res.i_d.tolist(),
-            "i_q_A": res.i_q.tolist(),
-            "v_d_V": res.v_d.tolist(),
-            "v_q_V": res.v_q.tolist(),
-            "window_start_s": float(res.t[-1] - t0 + inverter.T_s - point["window_s"]),
-        }
+        out["trace"] = {"time_s": (res.t - t0).tolist(), "speed_ref_rad_s": res.w_ref.tolist(),
+                        "speed_rad_s": res.w_m.tolist(), "load_torque_Nm": res.T_L.tolist(),
+                        "i_d_A": res.i_d.tolist(), "i_q_A": res.i_q.tolist(),
+                        "v_d_V": res.v_d.tolist(), "v_q_V": res.v_q.tolist(),
+                        "window_start_s": float(res.t[-1] - t0 + inverter.T_s
+                                                - point["window_s"])}
     return out
 
 
@@ -385,19 +347,11 @@ def _predicted(cl: ClosedLoop, kind: str, f: float) -> complex:
     return cl.speed_per_load(f) if kind == "stiffness" else cl.speed_per_reference(f)
 
 
-def run_sweep(
-    settings: SweepSettings,
-    controllers: list[str],
-    motor: MotorParams | None = None,
-    inverter: InverterParams | None = None,
-    options: dict | None = None,
-    *,
-    executor: str = "process",
-    workers: int | None = None,
-    cache_dir: str | Path | None = None,
-    progress: bool = True,
-    trace_frequencies: tuple[float, ...] = (),
-) -> SweepResult:
+def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParams | None = None,
+              inverter: InverterParams | None = None, options: dict | None = None, *,
+              executor: str = "process", workers: int | None = None,
+              cache_dir: str | Path | None = None, progress: bool = True,
+              trace_frequencies: tuple[float, ...] = ()) -> SweepResult:
     """Measure the sweep for every controller (see the module docstring).
 
     Parameters
@@ -441,108 +395,55 @@ def run_sweep(
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:
-            raise ParameterError(
-                f"controller {ctrl.name}",
-                f"its linear closed loop is unstable at {settings.w_m:g} "
-                f"rad/s (pole |z| = {z_max:.4f})",
-            )
+            raise ParameterError(f"controller {ctrl.name}",
+                                 f"its linear closed loop is unstable at {settings.w_m:g} "
+                                 f"rad/s (pole |z| = {z_max:.4f})")
         tau = -T_s / math.log(z_max) if z_max > 0 else T_s
         op_time = settings.op_time or min(10.0, max(1.0, 8.0 * tau))
-        snap, summary = reach_operating_point(
-            name, motor, inverter, sim, settings, op_time, options
-        )
+        snap, summary = reach_operating_point(name, motor, inverter, sim, settings, op_time,
+                                              options)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
         operating[name] = summary
-        snap_d = {
-            "k": snap.k,
-            "x": snap.x.tolist(),
-            "controller_state": np.asarray(snap.controller_state).tolist(),
-        }
-        base = {
-            "kind": settings.kind,
-            "controller": name,
-            "options": options,
-            "motor": dataclasses.asdict(motor),
-            "inverter": dataclasses.asdict(inverter),
-            "modulation": settings.modulation,
-            "amplitude": settings.amplitude,
-            "w_m": settings.w_m,
-            "T_L": settings.T_L,
-            "snapshot": snap_d,
-            "version": __version__,
-        }
-        wanted = [(f, False) for f in settings.frequencies] + [(f, True) for f in trace_frequencies]
+        snap_d = {"k": snap.k, "x": snap.x.tolist(),
+                  "controller_state": np.asarray(snap.controller_state).tolist()}
+        base = {"kind": settings.kind, "controller": name, "options": options,
+                "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
+                "modulation": settings.modulation, "amplitude": settings.amplitude,
+                "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
+                "version": __version__}
+        wanted = [(f, False) for f in settings.frequencies] + \
+                 [(f, True) for f in trace_frequencies]
         for f, trace in wanted:
-            n_tr = cl.transient_samples(
-                f, tol=settings.settle_tol, load=settings.kind == "stiffness"
-            )
-            t_settle = min(settings.settle_max, max(settings.settle_min_periods / f, n_tr * T_s))
+            n_tr = cl.transient_samples(f, tol=settings.settle_tol,
+                                        load=settings.kind == "stiffness")
+            t_settle = min(settings.settle_max,
+                           max(settings.settle_min_periods / f, n_tr * T_s))
             n_win = math.ceil(max(settings.window_periods, settings.window_min * f) - 1e-9)
-            points.append(
-                dict(
-                    base,
-                    f=f,
-                    t_settle=_periods_to_time(T_s, t_settle),
-                    window_s=n_win / f,
-                    trace=trace,
-                )
-            )
+            points.append(dict(base, f=f, t_settle=_periods_to_time(T_s, t_settle),
+                               window_s=n_win / f, trace=trace))
             index.append((name, f, trace))
     cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
-    outcomes = run_points(
-        measure_point,
-        points,
-        executor=executor,
-        workers=workers,
-        cache=cache,
-        progress=progress,
-        desc=settings.kind,
-        preload=("pmsmlab.analysis.warm",),
-    )
+    outcomes = run_points(measure_point, points, executor=executor, workers=workers,
+                          cache=cache, progress=progress, desc=settings.kind,
+                          preload=("pmsmlab.analysis.warm",))
     result_points = []
     for (name, f, trace), pt, oc in zip(index, points, outcomes, strict=True):
         pred = _predicted(loops[name], settings.kind, f)
         disp = operating[name]["display_name"]
         if oc.result is None:
-            sp = SweepPoint(
-                disp,
-                f,
-                complex(math.nan, math.nan),
-                pred,
-                math.nan,
-                math.nan,
-                "",
-                pt["t_settle"],
-                pt["window_s"],
-                error=oc.error,
-                trace_only=trace,
-            )
+            sp = SweepPoint(disp, f, complex(math.nan, math.nan), pred, math.nan, math.nan,
+                            "", pt["t_settle"], pt["window_s"], error=oc.error,
+                            trace_only=trace)
         else:
             r = oc.result
-            sp = SweepPoint(
-                disp,
-                f,
-                complex(r["re"], r["im"]),
-                pred,
-                r["thd"],
-                r["settling"],
-                limiter_names(r["flags"]),
-                pt["t_settle"],
-                pt["window_s"],
-                trace=r.get("trace"),
-                trace_only=trace,
-            )
+            sp = SweepPoint(disp, f, complex(r["re"], r["im"]), pred, r["thd"], r["settling"],
+                            limiter_names(r["flags"]), pt["t_settle"], pt["window_s"],
+                            trace=r.get("trace"), trace_only=trace)
         result_points.append(sp)
-    meta = {
-        "pmsmlab_version": __version__,
-        "settings": dataclasses.asdict(settings),
-        "motor": dataclasses.asdict(motor),
-        "inverter": dataclasses.asdict(inverter),
-        "controller_options": options,
-        "controllers": controllers,
-        "executor": executor,
-        "operating_points": operating,
-        "cached_points": sum(1 for o in outcomes if o.cached),
-        "failed_points": sum(1 for o in outcomes if o.error),
-    }
+    meta = {"pmsmlab_version": __version__, "settings": dataclasses.asdict(settings),
+            "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
+            "controller_options": options, "controllers": controllers,
+            "executor": executor, "operating_points": operating,
+            "cached_points": sum(1 for o in outcomes if o.cached),
+            "failed_points": sum(1 for o in outcomes if o.error)}
     return SweepResult(settings=settings, points=result_points, operating=operating, meta=meta)
