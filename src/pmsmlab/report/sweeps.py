@@ -49,44 +49,30 @@ def point_row(kind: str, p: SweepPoint) -> dict:
     p : SweepPoint
         The point.
     """
+    row: dict[str, Any]
     if kind == "stiffness":  # stiffness = excitation / response = 1 / H_d
         meas = 1.0 / p.measured if p.measured else complex(math.nan)
         pred = 1.0 / p.predicted
-        row: dict[str, Any] = {
-            "controller": p.controller,
-            "frequency_hz": p.frequency_hz,
-            "stiffness_nm_per_rad_s": abs(meas),
-            "stiffness_db": db(abs(meas)),
-            "phase_deg": math.degrees(np.angle(meas)),
-            "predicted_stiffness_nm_per_rad_s": abs(pred),
-            "predicted_stiffness_db": db(abs(pred)),
-            "predicted_phase_deg": math.degrees(np.angle(pred)),
-        }
+        row = {"controller": p.controller, "frequency_hz": p.frequency_hz,
+               "stiffness_nm_per_rad_s": abs(meas), "stiffness_db": db(abs(meas)),
+               "phase_deg": math.degrees(np.angle(meas)),
+               "predicted_stiffness_nm_per_rad_s": abs(pred),
+               "predicted_stiffness_db": db(abs(pred)),
+               "predicted_phase_deg": math.degrees(np.angle(pred))}
         d_db = row["stiffness_db"] - row["predicted_stiffness_db"]
         gain_db = -row["stiffness_db"]
     else:
         meas, pred = p.measured, p.predicted
-        row = {
-            "controller": p.controller,
-            "frequency_hz": p.frequency_hz,
-            "gain_db": db(abs(meas)),
-            "phase_deg": math.degrees(np.angle(meas)),
-            "predicted_gain_db": db(abs(pred)),
-            "predicted_phase_deg": math.degrees(np.angle(pred)),
-        }
+        row = {"controller": p.controller, "frequency_hz": p.frequency_hz,
+               "gain_db": db(abs(meas)), "phase_deg": math.degrees(np.angle(meas)),
+               "predicted_gain_db": db(abs(pred)),
+               "predicted_phase_deg": math.degrees(np.angle(pred))}
         d_db = row["gain_db"] - row["predicted_gain_db"]
         gain_db = row["gain_db"]
     d_deg = _wrap_deg(row["phase_deg"] - row["predicted_phase_deg"])
-    row.update(
-        thd=p.thd,
-        settling=p.settling,
-        limiter_active=bool(p.limiters),
-        limiters=p.limiters,
-        t_settle_s=p.t_settle,
-        window_s=p.window_s,
-        delta_db=d_db,
-        delta_deg=d_deg,
-    )
+    row.update(thd=p.thd, settling=p.settling, limiter_active=bool(p.limiters),
+               limiters=p.limiters, t_settle_s=p.t_settle, window_s=p.window_s,
+               delta_db=d_db, delta_deg=d_deg)
     row["flag"] = flag_reason(p, d_db, d_deg, gain_db)
     return row
 
@@ -131,9 +117,8 @@ def rows(result: SweepResult) -> list[dict]:
     return [point_row(result.settings.kind, p) for p in result.points if not p.trace_only]
 
 
-def write_sweep(
-    result: SweepResult, out_dir: str | Path, formats: tuple[str, ...] = ("png", "svg")
-) -> list[Path]:
+def write_sweep(result: SweepResult, out_dir: str | Path,
+                formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
     """Write the CSV, JSON, figures and traces of ``result`` into ``out_dir``.
 
     Parameters
@@ -149,12 +134,8 @@ def write_sweep(
     kind = result.settings.kind
     table = rows(result)
     paths = [atomic_write_text(out / f"{kind}.csv", csv_rows_text(table))]
-    meta = dict(
-        result.meta,
-        tolerance_db=TOL_DB,
-        tolerance_deg=TOL_DEG,
-        flagged_points=sum(1 for r in table if r["flag"]),
-    )
+    meta = dict(result.meta, tolerance_db=TOL_DB, tolerance_deg=TOL_DEG,
+                flagged_points=sum(1 for r in table if r["flag"]))
     paths.append(atomic_write_text(out / f"{kind}.json", json_text(meta)))
     paths += plot_sweep(result, table, out / kind, formats)
     for p in result.points:
@@ -163,9 +144,8 @@ def write_sweep(
     return paths
 
 
-def plot_sweep(
-    result: SweepResult, table: list[dict], stem: Path, formats: tuple[str, ...]
-) -> list[Path]:
+def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
+               formats: tuple[str, ...]) -> list[Path]:
     """Stiffness (dB) or gain and phase against log frequency, one colour per controller;
     measured as hollow markers, the linear prediction dashed, flagged points circled.
 
@@ -186,25 +166,32 @@ def plot_sweep(
         fig, axes = new_figure(1, 1, figsize=(7, 4.2), layout="constrained")
         ax = axes[0, 0]
         for n in names:
-            _measured_and_predicted(
-                ax, [r for r in table if r["controller"] == n], n, "stiffness_db"
-            )
+            rs = [r for r in table if r["controller"] == n]
+            f = [r["frequency_hz"] for r in rs]
+            ax.semilogx(f, [r["stiffness_db"] for r in rs], "o", ms=4, mfc="none",
+                        color=color(n), label=f"{n} measured")
+            ax.semilogx(f, [r["predicted_stiffness_db"] for r in rs], "--", color=color(n),
+                        lw=1.2, label=f"{n} linear prediction")
+            _circle_flags(ax, rs, "stiffness_db")
         f_all = np.array(sorted({r["frequency_hz"] for r in table}))
         if f_all.size:
             m = result.meta["motor"]
             inertia = [db(abs(2j * math.pi * f * m["J"] + m["B_m"])) for f in f_all]
             ax.semilogx(f_all, inertia, ":", color="0.4", label="|jωJ + B_m| (inertia)")
         ax.set_ylabel("dynamic stiffness (dB re 1 N m/(rad/s))")
-        ax.set_title(
-            f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
-            f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine"
-        )
+        ax.set_title(f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
+                     f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine")
     else:
         fig, axes = new_figure(2, 1, figsize=(7, 6), layout="constrained")
         ax, axp = axes[0, 0], axes[1, 0]
         for n in names:
             rs = [r for r in table if r["controller"] == n]
-            f = _measured_and_predicted(ax, rs, n, "gain_db")
+            f = [r["frequency_hz"] for r in rs]
+            ax.semilogx(f, [r["gain_db"] for r in rs], "o", ms=4, mfc="none", color=color(n),
+                        label=f"{n} measured")
+            ax.semilogx(f, [r["predicted_gain_db"] for r in rs], "--", lw=1.2, color=color(n),
+                        label=f"{n} linear prediction")
+            _circle_flags(ax, rs, "gain_db")
             ph = np.degrees(np.unwrap(np.radians([r["phase_deg"] for r in rs])))
             php = np.degrees(np.unwrap(np.radians([r["predicted_phase_deg"] for r in rs])))
             axp.semilogx(f, ph, "o", ms=4, mfc="none", color=color(n), label=f"{n} measured")
@@ -214,41 +201,19 @@ def plot_sweep(
         axp.set_ylabel("phase (deg)")
         axp.set_xlabel("frequency (Hz)")
         axp.legend(loc="lower left")
-        ax.set_title(
-            f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
-            f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s"
-        )
+        ax.set_title(f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
+                     f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s")
     ax.set_xlabel("frequency (Hz)")
     # the free corner: below the curves (stiffness rises with f), left of the roll-off
     ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
     return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
 
 
-def _measured_and_predicted(ax: Any, rs: list[dict], name: str, key: str) -> list[float]:
-    """Measured ``key`` as hollow markers, ``predicted_<key>`` dashed, flagged points circled;
-    returns the frequencies."""
-    f = [r["frequency_hz"] for r in rs]
-    ax.semilogx(
-        f, [r[key] for r in rs], "o", ms=4, mfc="none", color=color(name), label=f"{name} measured"
-    )
-    ax.semilogx(
-        f,
-        [r[f"predicted_{key}"] for r in rs],
-        "--",
-        lw=1.2,
-        color=color(name),
-        label=f"{name} linear prediction",
-    )
-    _circle_flags(ax, rs, key)
-    return f
-
-
-def _circle_flags(ax: Any, rs: list[dict], key: str) -> None:
+def _circle_flags(ax, rs: list[dict], key: str) -> None:
     bad = [r for r in rs if r["flag"]]
     if bad:
-        ax.plot(
-            [r["frequency_hz"] for r in bad], [r[key] for r in bad], "o", ms=9, mfc="none", mec="k"
-        )
+        ax.plot([r["frequency_hz"] for r in bad], [r[key] for r in bad], "o", ms=9,
+                mfc="none", mec="k")
 
 
 def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -> list[Path]:
@@ -269,16 +234,8 @@ def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -
     assert tr is not None
     name = p.controller
     stem = out / f"{kind}_{name.lower()}_{p.frequency_hz:g}Hz"
-    cols = [
-        "time_s",
-        "speed_ref_rad_s",
-        "speed_rad_s",
-        "load_torque_Nm",
-        "i_d_A",
-        "i_q_A",
-        "v_d_V",
-        "v_q_V",
-    ]
+    cols = ["time_s", "speed_ref_rad_s", "speed_rad_s", "load_torque_Nm", "i_d_A", "i_q_A",
+            "v_d_V", "v_q_V"]
     data = np.column_stack([tr[c] for c in cols])
     paths = [atomic_write_text(stem.with_suffix(".csv"), csv_text(",".join(cols), data))]
     fig, axes = new_figure(3, 1, figsize=(7, 6.5), layout="constrained")
