@@ -20,7 +20,7 @@ import pytest
 
 from pmsmlab.analysis import executor as executor_module
 from pmsmlab.analysis.cache import PointCache, canonical_json
-from pmsmlab.analysis.executor import PointOutcome, format_error, run_points
+from pmsmlab.analysis.executor import PointOutcome, check_executor, format_error, run_points
 from pmsmlab.errors import ParameterError, PmsmlabError
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -207,8 +207,23 @@ def test_progress_bar_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch) -> Non
     assert pipe.getvalue() == ""
 
 
-def test_start_method_is_forkserver() -> None:
+def where_am_i(point: dict[str, Any]) -> dict[str, Any]:
+    """The worker's pid, its parent's pid and whether numba was imported before the point."""
+    return {"pid": os.getpid(), "ppid": os.getppid(), "numba": "numba" in sys.modules}
+
+
+def test_process_workers_come_from_a_preloaded_forkserver() -> None:
+    # forkserver (module docstring): the workers are forked by the server, not by this
+    # process, and start with the preloaded modules (numba) already imported.
     assert executor_module.START_METHOD == "forkserver"
+    out = run_points(
+        where_am_i, _points(4, sleep=0.05), executor="process", workers=2, progress=False
+    )
+    got = [o.result for o in out]
+    assert all(r is not None for r in got)
+    assert {r["ppid"] for r in got}.isdisjoint({os.getpid()})
+    assert all(r["pid"] != os.getpid() for r in got)
+    assert all(r["numba"] for r in got)
 
 
 # --- cache -----------------------------------------------------------------------------------
@@ -458,3 +473,36 @@ def _alive(pid: int) -> bool:
             return handle.read().split(")")[-1].split()[0] != "Z"
     except OSError:
         return False
+
+
+def test_a_figure_entry_is_fresh_only_with_its_data_and_its_files(tmp_path: Path) -> None:
+    # the one cache also holds drawn figures: keyed by name, data digest and matplotlib
+    from pmsmlab.analysis.cache import array_digest, figure_point
+
+    cache = PointCache(tmp_path / "cache", version="v")
+    png = tmp_path / "fig.png"
+    data = {"curve": array_digest(np.arange(5.0)), "title": "t"}
+    point = figure_point("bode", data)
+    assert not cache.fresh(point, [png])  # never drawn
+    png.write_bytes(b"png")
+    cache.put(point, {"files": ["fig.png"]})
+    assert cache.fresh(point, [png])
+    assert not cache.fresh(figure_point("bode", {**data, "title": "u"}), [png])  # new data
+    assert not cache.fresh(figure_point("stiffness", data), [png])  # another figure
+    assert array_digest(np.arange(5.0)) != array_digest(np.arange(5.0) + 1e-12)
+    assert not PointCache(tmp_path / "cache", version="w").fresh(point, [png])  # new code
+    png.unlink()
+    assert not cache.fresh(point, [png])  # a deleted file is drawn again
+
+
+def test_check_executor_refuses_before_any_work() -> None:
+    check_executor("process", 2)
+    check_executor("tcp://host:8786")
+    for bad, field in (("bogus", "executor"), ("", "executor")):
+        with pytest.raises(ParameterError) as info:
+            check_executor(bad)
+        assert info.value.field == field
+    for workers in (0, -1, 1.5, True):
+        with pytest.raises(ParameterError) as info:
+            check_executor("process", workers)  # type: ignore[arg-type]
+        assert info.value.field == "workers"

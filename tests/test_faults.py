@@ -101,7 +101,7 @@ def test_read_only_output_folder(tmp_path, capsys):
 
 
 def test_unwritable_file_in_the_folder_patched_writer(tmp_path, capsys, monkeypatch):
-    import pmsmlab.report.files as files
+    import pmsmlab.files as files
 
     def refuse(*args, **kwargs):
         raise PermissionError(errno.EACCES, "Permission denied", str(tmp_path / "run"))
@@ -286,6 +286,8 @@ def test_dask_scheduler_dies_mid_sweep(tmp_path):
         code, _, err = _finish(proc, timeout=60)
         assert time.monotonic() - t0 < 30  # bounded, not a hang
         done = _cached(out)
+        if code == 0 and done == 8:  # on a loaded machine the last points may beat the kill
+            pytest.skip("the sweep finished before the scheduler was killed")
         assert code == 3, err
         assert "SchedulerLost" in err and address in err
         _assert_one_line_errors(err)

@@ -312,7 +312,7 @@ def _files_of_run(path: Path) -> list[str]:
 
 def _write_manifest(od: OutputDir, files: list[str] | None) -> None:
     from pmsmlab import __version__
-    from pmsmlab.report.files import atomic_write_text
+    from pmsmlab.files import atomic_write_text
 
     data = {"command": od.command, "settings": od.settings, "status": od.status,
             "started": od.started, "pmsmlab_version": __version__}
@@ -401,7 +401,7 @@ def _finish(od: OutputDir, lock: Path, created: bool, previous: str | None,
     A run that failed or was interrupted before writing any file leaves the folder as it
     found it: the earlier run's files (set aside by ``--force``) and manifest come back.
     """
-    from pmsmlab.report.files import atomic_write_text
+    from pmsmlab.files import atomic_write_text
 
     try:
         files = _files_of_run(od.path)

@@ -133,7 +133,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     argv : sequence of str, optional
         Command-line arguments (``--controller``, ``--speeds``).
     """
-    ap = argparse.ArgumentParser(description=main.__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(
+        description="Spectral radius of a controller's linear closed loop against speed.")
     ap.add_argument("--controller", default="mpc-1d")
     ap.add_argument("--speeds", default="5,10,15,20,21,22,25,30,40,50,60")
     args = ap.parse_args(argv)

@@ -72,12 +72,28 @@ LIMITER_NAMES = ((LIMIT_VOLTAGE, "voltage"), (LIMIT_CURRENT, "i_q*"),
 
 
 def limiter_names(flags: int) -> str:
-    """``"voltage+i_q*"``-style names of the limiter bits in ``flags`` ("" if none)."""
+    """``"voltage+i_q*"``-style names of the limiter bits in ``flags`` ("" if none).
+
+    Parameters
+    ----------
+    flags : int
+        OR of ``LIMIT_*`` bits.
+    """
     return "+".join(name for bit, name in LIMITER_NAMES if flags & bit)
 
 
 def log_frequencies(fmin: float = 2.0, fmax: float = 200.0, points: int = 30) -> list[float]:
-    """``points`` log-spaced frequencies from ``fmin`` to ``fmax`` (Hz)."""
+    """``points`` log-spaced frequencies from ``fmin`` to ``fmax`` (Hz).
+
+    Parameters
+    ----------
+    fmin : float
+        Lowest frequency (Hz).
+    fmax : float
+        Highest frequency (Hz).
+    points : int
+        Number of frequencies.
+    """
     fmin = positive("fmin", fmin)
     fmax = positive("fmax", fmax)
     if fmax < fmin:
@@ -158,8 +174,24 @@ class SweepSettings:
         if self.op_time is not None:
             positive("sweep.op_time", self.op_time)
 
+    def operating_point(self) -> tuple[float, float]:
+        """``(w_m, T_L)`` as resolved by ``__post_init__`` (rad/s, N m).
+
+        Returns
+        -------
+        (float, float)
+        """
+        assert self.w_m is not None and self.T_L is not None  # set in __post_init__
+        return float(self.w_m), float(self.T_L)
+
     def check_nyquist(self, T_s: float) -> None:
-        """Refuse frequencies at or above half the control rate ``1/(2 T_s)``."""
+        """Refuse frequencies at or above half the control rate ``1/(2 T_s)``.
+
+        Parameters
+        ----------
+        T_s : float
+            Control period (s).
+        """
         f_n = 0.5 / T_s
         bad = [f for f in self.frequencies if f >= f_n]
         if bad:
@@ -286,15 +318,18 @@ def reach_operating_point(controller_name: str, motor: MotorParams, inverter: In
     controller_name : str
         Registry name or user controller reference.
     motor : MotorParams
-        The nominal model the controller is designed from.
-    inverter, sim : InverterParams, SimulationParams
-        Inverter and simulation parameters.
+        The nominal model the controller is designed from (Table I).
+    inverter : InverterParams
+        Inverter parameters (V_dc, control period T_s).
+    sim : SimulationParams
+        Simulation settings (modulation).
     settings : SweepSettings
-        The sweep (its ``w_m`` and ``T_L`` are the operating point).
+        The sweep (its operating point ``w_m``, ``T_L``).
     op_time : float
-        Time to settle at the operating point (s).
+        How long to run towards the operating point (s; rounded up to whole control
+        periods).
     options : dict
-        Controller options.
+        Controller settings passed to the registry.
     plant_motor : MotorParams, optional
         The motor simulated (default ``motor``).
     scenario : Scenario, optional
@@ -303,10 +338,10 @@ def reach_operating_point(controller_name: str, motor: MotorParams, inverter: In
         constant ``w_m`` and ``T_L`` from rest.
     """
     ctrl = make_controller(controller_name, motor, inverter, **options)
+    w_op, T_op = settings.operating_point()
     if scenario is None:
         sc = Scenario(name="operating-point", t_end=_periods_to_time(inverter.T_s, op_time),
-                      speed_ref=SpeedReference(w_0=settings.w_m),
-                      load=LoadTorque.constant(settings.T_L))
+                      speed_ref=SpeedReference(w_0=w_op), load=LoadTorque.constant(T_op))
     else:
         sc = Scenario(name=f"{scenario.name}-operating-point",
                       t_end=_periods_to_time(inverter.T_s, scenario.t_end + op_time),
@@ -361,6 +396,11 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     """Simulate one sweep point of the drive from its snapshot (see the module docstring).
 
     Top-level so that it pickles by name for worker processes and Dask.
+
+    Parameters
+    ----------
+    point : dict
+        The JSON-able point: controller, settings, frequency, snapshot (module docstring).
     """
     motor = MotorParams(**point["motor"])
     design = MotorParams(**point["design_motor"]) if "design_motor" in point else motor
@@ -448,6 +488,12 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         Where finished points are cached (None: no cache).
     trace_frequencies : tuple of float
         Frequencies (Hz) at which the full time traces are kept as well.
+    motor : MotorParams, optional
+        Default: Table I.
+    inverter : InverterParams, optional
+        Default: the paper's inverter.
+    progress : bool
+        Show a progress bar on stderr (only on a terminal).
     plant_motor : MotorParams, optional
         The motor simulated and used as the plant of the linear prediction; ``motor`` is
         then only the nominal model the controllers are designed from (default: the same).
@@ -482,7 +528,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         opts = options_for(name, options)
         ctrl = make_controller(name, motor, inverter, **opts)
         _check_linear(ctrl)
-        cl = linear_closed_loop(ctrl, plant, inverter, settings.w_m, settings.T_L)
+        cl = linear_closed_loop(ctrl, plant, inverter, *settings.operating_point())
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:

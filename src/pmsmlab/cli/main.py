@@ -28,9 +28,10 @@ from pmsmlab.params.validation import positive
 
 #: Exit statuses (documented in the README and docs/errors.md).
 EXIT_OK, EXIT_BUG, EXIT_USER, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
-#: Options that change how a run is executed or shown, not what it writes.
+#: Options that change how a run is executed or shown, not what it computes (--single-file
+#: only embeds the same figures in report.html).
 _NOT_SETTINGS = ("func", "out", "force", "quiet", "workers", "serial", "dask", "dask_timeout",
-                 "no_cache")
+                 "no_cache", "single_file")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -119,6 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_force(p)
     p.add_argument("--quick", action="store_true",
                    help="8 frequencies per sweep, short windows: a smoke test in seconds")
+    p.add_argument("--single-file", action="store_true",
+                   help="embed the figures in DIR/report.html (data: URIs): one file to mail")
     _add_executor_options(p, quiet_help="no progress bar or stage lines")
     p.set_defaults(func=cmd_reproduce)
     return parser
@@ -200,7 +203,13 @@ def _add_controller_options(p: argparse.ArgumentParser) -> None:
 
 
 def controller_options(args: argparse.Namespace) -> dict:
-    """The controller settings given on the command line (None = default)."""
+    """The controller settings given on the command line (None = default).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     names = ("w_ci", "w_cw", "w_z_factor", "i_q_max", "discretization", "feedforward",
              "N", "M", "lam_id", "lam_w", "v_max", "prediction", "i_max", "margin")
     opts = {n: getattr(args, n, None) for n in names}
@@ -210,7 +219,13 @@ def controller_options(args: argparse.Namespace) -> dict:
 
 
 def plant_from_args(args: argparse.Namespace):
-    """Motor, inverter and simulation parameters from the common options."""
+    """Motor, inverter and simulation parameters from the common options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
     import dataclasses
 
     from pmsmlab.params import InverterParams, MotorParams, SimulationParams, load_toml
@@ -276,6 +291,18 @@ def _note(line: str) -> None:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab simulate`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from pmsmlab.api import run_simulation
 
     if args.from_result:
@@ -314,6 +341,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab compare`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from pmsmlab.control.registry import parse_names
     from pmsmlab.report.compare import compare
 
@@ -364,6 +403,18 @@ def _sweep_frequencies(args: argparse.Namespace) -> tuple[float, ...]:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab sweep`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from pathlib import Path
 
     from pmsmlab.analysis.sweep import SweepSettings, run_sweep
@@ -422,6 +473,18 @@ def _executor(args: argparse.Namespace) -> str:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab reproduce`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     from pmsmlab.analysis.executor import check_dask_scheduler
     from pmsmlab.report.reproduce import reproduce
 
@@ -429,14 +492,15 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if executor not in ("serial", "process", "local"):
         check_dask_scheduler(executor)  # before any operating point is computed
     command = ["pmsmlab", "reproduce", "--out", str(args.out)]
-    command += [f"--{k.replace('_', '-')}" for k in ("quick", "serial", "no_cache", "quiet")
-                if getattr(args, k)]
+    command += [f"--{k.replace('_', '-')}" for k in ("quick", "serial", "no_cache", "quiet",
+                                                     "single_file") if getattr(args, k)]
     command += [f"--{k}={getattr(args, k)}" for k in ("dask", "workers")
                 if getattr(args, k) is not None]
     with _claimed(args, subdirs=("tracking", "stiffness", "bode", "evidence")) as od:
         result = reproduce(args.out, quick=args.quick, executor=executor,
                            workers=args.workers, cache=not args.no_cache,
-                           progress=not args.quiet, command=command)
+                           progress=not args.quiet, command=command,
+                           single_file=args.single_file)
         if result.failed_points:
             od.status = "points failed"
     print(f"report: {result.report_html}")
@@ -448,6 +512,18 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab tune`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     import json
 
     from pmsmlab.control.pi_design import design_imc

@@ -160,6 +160,11 @@ def check_bandwidths(w_ci: float, w_cw: float, T_s: float) -> None:
 def design_table(design: CascadeDesign) -> list[dict]:
     """The design as the rows of the paper's Table II.
 
+    Parameters
+    ----------
+    design : CascadeDesign
+        A design of :func:`design_imc`.
+
     Returns
     -------
     list of dict

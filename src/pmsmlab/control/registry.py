@@ -181,7 +181,13 @@ def _key(name: Any) -> str:
 
 
 def names(closed_loop_only: bool = False) -> list[str]:
-    """Valid controller names (``closed_loop_only``: without the open-loop source)."""
+    """Valid controller names (``closed_loop_only``: without the open-loop source).
+
+    Parameters
+    ----------
+    closed_loop_only : bool
+        Leave out the open-loop source.
+    """
     return [n for n in FACTORIES if not (closed_loop_only and n == "open-loop")]
 
 

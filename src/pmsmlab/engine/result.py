@@ -2,17 +2,13 @@
 
 from __future__ import annotations
 
-import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from pmsmlab.report.files import atomic_write, atomic_write_text, csv_text
+from pmsmlab.files import atomic_write_text, csv_text, json_text, stream_csv
 
-#: Rows written per block when a CSV is streamed to disk (bounded memory for long runs).
-_BLOCK = 100_000
 #: Bytes per CSV row, an upper estimate: sampled signals and phase currents.
 ROW_BYTES, FINE_ROW_BYTES = 10 * 17, 4 * 17
 
@@ -96,20 +92,28 @@ class SimulationResult:
         """Write ``stem.csv``, ``stem.json`` and (if any) ``stem_phase_currents.csv``.
 
         Each file is written atomically: an interrupted run never leaves a half-written file.
+
+        Parameters
+        ----------
+        out_dir : str or Path
+            The folder (created).
+        stem : str
+            File name without suffix.
         """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = [out / f"{stem}.csv", out / f"{stem}.json"]
-        _stream_csv(paths[0], ",".join(name for name, _ in CSV_COLUMNS),
+        stream_csv(paths[0], ",".join(name for name, _ in CSV_COLUMNS),
                     [getattr(self, attr) for _, attr in CSV_COLUMNS],
                     ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"])
         meta = dict(self.settings, status=self.status, samples=int(self.t.size))
-        atomic_write_text(paths[1], json.dumps(meta, indent=2, default=_json_default) + "\n")
+        atomic_write_text(paths[1], json_text(meta, default=str))
         if self.t_fine.size > self.t.size:
             p = out / f"{stem}_phase_currents.csv"
-            _stream_csv(p, "time_s,i_a_A,i_b_A,i_c_A", [self.t_fine, self.i_abc], "%.9g")
+            stream_csv(p, "time_s,i_a_A,i_b_A,i_c_A", [self.t_fine, self.i_abc], "%.9g")
             paths.append(p)
         return paths
+
 
 
 def file_bytes(n: int, n_int: int) -> int:
@@ -123,26 +127,3 @@ def file_bytes(n: int, n_int: int) -> int:
         Phase-current rows per period (7 switched; 1 average, where none are written).
     """
     return n * ROW_BYTES + (n * n_int * FINE_ROW_BYTES if n_int > 1 else 0) + 65536
-
-
-def _stream_csv(path: Path, header: str, columns: list, fmt) -> None:
-    """Write columns (1-D or 2-D arrays of equal length) as CSV, block by block, atomically."""
-    n = len(columns[0])
-
-    def write(tmp: str) -> None:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(header + "\n")
-            for a in range(0, n, _BLOCK):
-                block = np.column_stack([c[a:a + _BLOCK] for c in columns])
-                np.savetxt(fh, block, fmt=fmt, delimiter=",")
-            fh.flush()
-            os.fsync(fh.fileno())
-    atomic_write(path, write)
-
-
-def _json_default(obj: object) -> object:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    return str(obj)

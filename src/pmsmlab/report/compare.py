@@ -25,9 +25,6 @@ it; check :attr:`CompareResult.ok`.
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -44,9 +41,9 @@ from pmsmlab.engine.scenario import Scenario
 from pmsmlab.engine.scenario_file import resolve_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
+from pmsmlab.files import atomic_write_text, csv_rows_text, json_text
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.report.figures import plot_tracking
-from pmsmlab.report.files import atomic_write_text
 from pmsmlab.runs import run_record
 
 #: Meaning of every ``metrics.csv`` column (``{i}``: load event number from 1).
@@ -199,55 +196,51 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
 
 def _write_limits(out: Path, rows: list[LimitMetrics]) -> list[Path]:
     dicts = [m.as_dict() for m in rows]
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(list(dicts[0]))
-    for d in dicts:
-        writer.writerow([_csv_cell(v) for v in d.values()])
-    doc = {"controllers": [{k: _json_value(v) for k, v in d.items()} for d in dicts]}
-    return [atomic_write_text(out / "limits.csv", buf.getvalue()),
-            atomic_write_text(out / "limits.json", json.dumps(doc, indent=2,
-                                                               allow_nan=False) + "\n")]
-
-
-def _csv_cell(v: object) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return "nan" if math.isnan(v) else f"{v:.9g}"
-    return str(v)
+    return [atomic_write_text(out / "limits.csv", csv_rows_text(dicts)),
+            atomic_write_text(out / "limits.json", json_text({"controllers": dicts}))]
 
 
 def metrics_csv(rows: Iterable[TrackingMetrics]) -> str:
-    """The metrics as CSV text, one row per controller, header from
-    :meth:`~pmsmlab.analysis.metrics.TrackingMetrics.as_dict` (the first row's keys)."""
+    """The metrics as CSV text, one row per controller.
+
+    Parameters
+    ----------
+    rows : iterable of TrackingMetrics
+        The runs' metrics; the header is the first one's
+        :meth:`~pmsmlab.analysis.metrics.TrackingMetrics.as_dict` keys.
+
+    Returns
+    -------
+    str
+        CSV text (:func:`pmsmlab.files.csv_rows_text`); empty for no rows.
+    """
     dicts = [m.as_dict() for m in rows]
-    buf = io.StringIO()
-    if dicts:
-        writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(list(dicts[0]))
-        for d in dicts:
-            writer.writerow([_csv_cell(v) for v in d.values()])
-    return buf.getvalue()
-
-
-def _json_value(v: object) -> object:
-    if isinstance(v, float) and math.isnan(v):
-        return None
-    return v
+    return csv_rows_text(dicts) if dicts else ""
 
 
 def metrics_json(rows: Iterable[TrackingMetrics], scenario: Scenario | None = None) -> str:
-    """The metrics as JSON text: ``{"scenario", "band", "definitions", "controllers"}``,
-    NaN written as ``null``."""
-    dicts = [{k: _json_value(v) for k, v in m.as_dict().items()} for m in rows]
+    """The metrics as JSON text: ``{"scenario", "band", "definitions", "controllers"}``.
+
+    Parameters
+    ----------
+    rows : iterable of TrackingMetrics
+        The runs' metrics.
+    scenario : Scenario, optional
+        The scenario they ran (its description is included).
+
+    Returns
+    -------
+    str
+        Strict JSON (:func:`pmsmlab.files.json_text`; NaN written as ``null``).
+    """
+    dicts = [m.as_dict() for m in rows]
     doc = {
         "scenario": scenario.describe() if scenario is not None else None,
         "band": dicts[0]["band"] if dicts else _metrics.BAND,
         "definitions": COLUMN_DEFINITIONS,
         "controllers": dicts,
     }
-    return json.dumps(doc, indent=2, allow_nan=False) + "\n"
+    return json_text(doc)
 
 
 def _fmt(v: float, spec: str, nan: str = "-") -> str:
@@ -262,6 +255,11 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
     after the end of the run), peak voltage magnitude (V),
     peak |i_q| (A), RMS i_d error (A) and the limiter (``"no"``, or the limiters that acted,
     with the number of periods and the last time).
+
+    Parameters
+    ----------
+    metrics : iterable of TrackingMetrics
+        One per controller.
     """
     rows = list(metrics)
     n_ev = max((len(m.events) for m in rows), default=0)

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from pmsmlab.engine.result import SimulationResult
-from pmsmlab.report.files import atomic_savefig
+from pmsmlab.files import atomic_savefig
 from pmsmlab.report.style import color, new_figure
 
 
@@ -29,6 +29,8 @@ def plot_tracking(results: Sequence[SimulationResult], path_stem: str | Path,
     phase_currents : bool
         Add a panel with the phase currents of the first run around the first event
         (switched mode shows the ripple).
+    title : str, optional
+        Title of the figure.
     """
     n_rows = 4 if phase_currents and results and results[0].t_fine.size > results[0].t.size \
         else 3

@@ -9,14 +9,14 @@ frequencies (Figs. 6, 7, 9, 10).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from pmsmlab.analysis.sweep import SweepPoint, SweepResult
-from pmsmlab.report.files import atomic_savefig, atomic_write_text
+from pmsmlab.files import atomic_savefig, atomic_write_text, csv_rows_text, csv_text, json_text
 from pmsmlab.report.style import color, new_figure
 
 #: Agreement required between measurement and linear prediction before a point is flagged.
@@ -25,7 +25,13 @@ TOL_DEG = 5.0
 
 
 def db(x: float) -> float:
-    """20 log10(x), dB."""
+    """20 log10(x), dB.
+
+    Parameters
+    ----------
+    x : float
+        A magnitude, > 0 (else −inf).
+    """
     return 20.0 * math.log10(x) if x > 0 else -math.inf
 
 
@@ -34,7 +40,16 @@ def _wrap_deg(a: float) -> float:
 
 
 def point_row(kind: str, p: SweepPoint) -> dict:
-    """The CSV row of one point (see the module docstring for the columns)."""
+    """The CSV row of one point (see the module docstring for the columns).
+
+    Parameters
+    ----------
+    kind : str
+        ``"stiffness"`` or ``"bode"``.
+    p : SweepPoint
+        The point.
+    """
+    row: dict[str, Any]
     if kind == "stiffness":  # stiffness = excitation / response = 1 / H_d
         meas = 1.0 / p.measured if p.measured else complex(math.nan)
         pred = 1.0 / p.predicted
@@ -63,7 +78,19 @@ def point_row(kind: str, p: SweepPoint) -> dict:
 
 
 def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str:
-    """Why a point's measurement and prediction part, "" if they agree (0.5 dB, 5°)."""
+    """Why a point's measurement and prediction part, "" if they agree (0.5 dB, 5°).
+
+    Parameters
+    ----------
+    p : SweepPoint
+        The point.
+    d_db : float
+        Measured − predicted gain (dB).
+    d_deg : float
+        Measured − predicted phase (deg, wrapped).
+    gain_db : float
+        The gain ω_m/ω_ref or 1/stiffness (dB).
+    """
     if p.error:
         return f"failed: {p.error}"
     if abs(d_db) <= TOL_DB and abs(d_deg) <= TOL_DEG:
@@ -80,24 +107,36 @@ def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str
 
 
 def rows(result: SweepResult) -> list[dict]:
-    """CSV rows of the sweep points (trace-only points excluded)."""
+    """CSV rows of the sweep points (trace-only points excluded).
+
+    Parameters
+    ----------
+    result : SweepResult
+        The sweep.
+    """
     return [point_row(result.settings.kind, p) for p in result.points if not p.trace_only]
 
 
 def write_sweep(result: SweepResult, out_dir: str | Path,
                 formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
-    """Write the CSV, JSON, figures and traces of ``result`` into ``out_dir``."""
+    """Write the CSV, JSON, figures and traces of ``result`` into ``out_dir``.
+
+    Parameters
+    ----------
+    result : SweepResult
+        The sweep.
+    out_dir : str or Path
+        The folder.
+    formats : tuple of str
+        Figure formats (none: CSV and JSON only).
+    """
     out = Path(out_dir)
     kind = result.settings.kind
     table = rows(result)
-    cols = list(table[0]) if table else []
-    lines = [",".join(cols)]
-    for r in table:
-        lines.append(",".join(_fmt(r[c]) for c in cols))
-    paths = [atomic_write_text(out / f"{kind}.csv", "\n".join(lines) + "\n")]
+    paths = [atomic_write_text(out / f"{kind}.csv", csv_rows_text(table))]
     meta = dict(result.meta, tolerance_db=TOL_DB, tolerance_deg=TOL_DEG,
                 flagged_points=sum(1 for r in table if r["flag"]))
-    paths.append(atomic_write_text(out / f"{kind}.json", json.dumps(meta, indent=2) + "\n"))
+    paths.append(atomic_write_text(out / f"{kind}.json", json_text(meta)))
     paths += plot_sweep(result, table, out / kind, formats)
     for p in result.points:
         if p.trace is not None:
@@ -105,19 +144,22 @@ def write_sweep(result: SweepResult, out_dir: str | Path,
     return paths
 
 
-def _fmt(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, float):
-        return f"{v:.9g}"
-    s = str(v)
-    return f'"{s}"' if "," in s else s
-
-
 def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
                formats: tuple[str, ...]) -> list[Path]:
     """Stiffness (dB) or gain and phase against log frequency, one colour per controller;
-    measured as hollow markers, the linear prediction dashed, flagged points circled."""
+    measured as hollow markers, the linear prediction dashed, flagged points circled.
+
+    Parameters
+    ----------
+    result : SweepResult
+        The sweep.
+    table : list of dict
+        Its rows (:func:`rows`).
+    stem : Path
+        Output path without suffix.
+    formats : tuple of str
+        Figure formats.
+    """
     kind = result.settings.kind
     names = list(dict.fromkeys(r["controller"] for r in table))
     if kind == "stiffness":
@@ -175,7 +217,19 @@ def _circle_flags(ax, rs: list[dict], key: str) -> None:
 
 
 def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -> list[Path]:
-    """The time traces of one point as CSV and a figure like the paper's Figs. 6/7/9/10."""
+    """The time traces of one point as CSV and a figure like the paper's Figs. 6/7/9/10.
+
+    Parameters
+    ----------
+    kind : str
+        ``"stiffness"`` or ``"bode"``.
+    p : SweepPoint
+        A point with a trace.
+    out : Path
+        The folder.
+    formats : tuple of str
+        Figure formats.
+    """
     tr = p.trace
     assert tr is not None
     name = p.controller
@@ -183,9 +237,7 @@ def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -
     cols = ["time_s", "speed_ref_rad_s", "speed_rad_s", "load_torque_Nm", "i_d_A", "i_q_A",
             "v_d_V", "v_q_V"]
     data = np.column_stack([tr[c] for c in cols])
-    text = ",".join(cols) + "\n" + "\n".join(",".join(f"{v:.9g}" for v in row)
-                                            for row in data) + "\n"
-    paths = [atomic_write_text(stem.with_suffix(".csv"), text)]
+    paths = [atomic_write_text(stem.with_suffix(".csv"), csv_text(",".join(cols), data))]
     fig, axes = new_figure(3, 1, figsize=(7, 6.5), layout="constrained")
     t = np.asarray(tr["time_s"])
     ax = axes[0, 0]
