@@ -50,7 +50,7 @@ from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.params import InverterParams, MotorParams, SensorParams, SimulationParams
 from pmsmlab.params.validation import positive
 from pmsmlab.plant.load import LoadTorque
 
@@ -195,13 +195,30 @@ def _periods_to_time(T_s: float, t: float) -> float:
 
 def reach_operating_point(controller_name: str, motor: MotorParams, inverter: InverterParams,
                           sim: SimulationParams, settings: SweepSettings, op_time: float,
-                          options: dict) -> tuple[Snapshot, dict]:
-    """Run from rest to the operating point; returns the snapshot and a summary."""
+                          options: dict, sensors: SensorParams | None = None
+                          ) -> tuple[Snapshot, dict]:
+    """Run from rest to the operating point; returns the snapshot and a summary.
+
+    Parameters
+    ----------
+    controller_name : str
+        Registry name.
+    motor, inverter, sim : MotorParams, InverterParams, SimulationParams
+        Plant and engine settings.
+    settings : SweepSettings
+        Operating speed and load.
+    op_time : float
+        Duration of the run (s).
+    options : dict
+        Controller options.
+    sensors : SensorParams, optional
+        Sensors between plant and controller (ideal when omitted).
+    """
     ctrl = make_controller(controller_name, motor, inverter, **options)
     sc = Scenario(name="operating-point", t_end=_periods_to_time(inverter.T_s, op_time),
                   speed_ref=SpeedReference(w_0=settings.w_m),
                   load=LoadTorque.constant(settings.T_L))
-    res = simulate(ctrl, sc, motor, inverter, sim)
+    res = simulate(ctrl, sc, motor, inverter, sim, sensors=sensors)
     last = slice(-100, None)
     summary = {"t_s": float(sc.t_end), "w_m_rad_s": float(res.w_m[-1]),
                "i_d_A": float(res.i_d[-1]), "i_q_A": float(res.i_q[-1]),
@@ -255,9 +272,12 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     motor = MotorParams(**point["motor"])
     inverter = InverterParams(**point["inverter"])
     sim = SimulationParams(modulation=point["modulation"])
+    sensors = SensorParams(**point.get("sensors", {}))
     f, A = point["f"], point["amplitude"]
+    s_state = point["snapshot"].get("sensor_state")
     snap = Snapshot(k=point["snapshot"]["k"], x=np.array(point["snapshot"]["x"]),
-                    controller_state=np.array(point["snapshot"]["controller_state"]))
+                    controller_state=np.array(point["snapshot"]["controller_state"]),
+                    sensor_state=None if s_state is None else np.array(s_state))
     t0 = snap.k * inverter.T_s
     phi = -2.0 * math.pi * f * t0  # the sinusoid starts at zero at the snapshot
     if point["kind"] == "stiffness":
@@ -271,7 +291,7 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     def run(t_end: float):
         sc = Scenario(name=f"{point['kind']}-{f:g}Hz", t_end=t_end, speed_ref=ref, load=load)
         ctrl = make_controller(point["controller"], motor, inverter, **point["options"])
-        res = simulate(ctrl, sc, motor, inverter, sim, start=snap)
+        res = simulate(ctrl, sc, motor, inverter, sim, start=snap, sensors=sensors)
         results.append(res)
         return res.t - t0, res.w_m, res.flags
 
@@ -295,7 +315,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
               inverter: InverterParams | None = None, options: dict | None = None, *,
               executor: str = "process", workers: int | None = None,
               cache_dir: str | Path | None = None, progress: bool = True,
-              trace_frequencies: tuple[float, ...] = ()) -> SweepResult:
+              trace_frequencies: tuple[float, ...] = (),
+              sensors: SensorParams | None = None) -> SweepResult:
     """Measure the sweep for every controller (see the module docstring).
 
     Parameters
@@ -312,6 +333,10 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         Where finished points are cached (None: no cache).
     trace_frequencies : tuple of float
         Frequencies (Hz) at which the full time traces are kept as well.
+    sensors : SensorParams, optional
+        Sensors between plant and controllers (ideal when omitted). The measured response
+        is the true speed (the bench's reference sensor); the linear prediction leaves the
+        sensors out (module docstring).
     """
     from pmsmlab.analysis.linear import linear_closed_loop
 
@@ -339,16 +364,20 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         tau = -T_s / math.log(z_max) if z_max > 0 else T_s
         op_time = settings.op_time or min(10.0, max(1.0, 8.0 * tau))
         snap, summary = reach_operating_point(name, motor, inverter, sim, settings, op_time,
-                                              options)
+                                              options, sensors)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
         operating[name] = summary
         snap_d = {"k": snap.k, "x": snap.x.tolist(),
                   "controller_state": np.asarray(snap.controller_state).tolist()}
+        if snap.sensor_state is not None:
+            snap_d["sensor_state"] = snap.sensor_state.tolist()
         base = {"kind": settings.kind, "controller": name, "options": options,
                 "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
                 "modulation": settings.modulation, "amplitude": settings.amplitude,
                 "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
                 "version": __version__}
+        if sensors is not None and sensors.enabled:
+            base["sensors"] = dataclasses.asdict(sensors)
         wanted = [(f, False) for f in settings.frequencies] + \
                  [(f, True) for f in trace_frequencies]
         for f, trace in wanted:
@@ -379,6 +408,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                             trace=r.get("trace"), trace_only=trace)
         result_points.append(sp)
     meta = {"pmsmlab_version": __version__, "settings": dataclasses.asdict(settings),
+            **({"sensors": dataclasses.asdict(sensors)} if sensors and sensors.enabled
+               else {}),
             "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
             "controller_options": options, "controllers": controllers,
             "executor": executor, "operating_points": operating,

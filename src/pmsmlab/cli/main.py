@@ -28,6 +28,36 @@ def _add_plant_options(p: argparse.ArgumentParser) -> None:
                    help="inverter model [switched]")
     p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
     p.add_argument("--delay", action="store_true", help="one period of computation delay")
+    _add_sensor_options(p)
+
+
+def _add_sensor_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("sensors (defaults: ideal)")
+    g.add_argument("--sensors", metavar="FILE", help="sensor parameters (TOML, [sensors])")
+    g.add_argument("--encoder-lines", type=int, dest="N_lines",
+                   help="encoder lines, quadrature-counted [ideal]")
+    g.add_argument("--speed-filter", type=float, dest="tau_w", metavar="SECONDS",
+                   help="low-pass time constant on the measured speed, s [none]")
+    g.add_argument("--adc-bits", type=int, help="current ADC resolution, bits [ideal]")
+    g.add_argument("--adc-range", type=float, dest="I_range", metavar="AMPS",
+                   help="current ADC full scale ±AMPS [50]")
+    g.add_argument("--current-noise", type=float, dest="sigma_i", metavar="AMPS",
+                   help="Gaussian noise on each current sensor, A rms [0]")
+    g.add_argument("--seed", type=int, help="seed of the sensor noise [0]")
+
+
+def sensors_from_args(args: argparse.Namespace):
+    """Sensor parameters from ``--sensors FILE`` and the sensor options (which override the
+    file's values)."""
+    import dataclasses
+
+    from pmsmlab.params import SensorParams, load_toml
+
+    sensors = (load_toml(args.sensors, SensorParams, "sensors")
+               if getattr(args, "sensors", None) else SensorParams())
+    names = ("N_lines", "tau_w", "adc_bits", "I_range", "sigma_i", "seed")
+    changes = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+    return dataclasses.replace(sensors, **changes) if changes else sensors
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -194,7 +224,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     try:
         paths = run_simulation(args.scenario, args.controller, args.out, motor=motor,
                                inverter=inverter, sim=sim, t_end=args.t_end,
-                               plot=not args.no_plot, **options)
+                               plot=not args.no_plot, sensors=sensors_from_args(args),
+                               **options)
     except SimulationDiverged as exc:
         print(f"pmsmlab: {exc} (results up to then written to {args.out})", file=sys.stderr)
         return 3
@@ -211,7 +242,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     motor, inverter, sim = plant_from_args(args)
     res = compare(parse_names(args.controllers), get_scenario(args.scenario, args.t_end),
                   args.out, motor=motor, inverter=inverter, sim=sim,
-                  **controller_options(args))
+                  sensors=sensors_from_args(args), **controller_options(args))
     print(res.table())
     print(f"written to {args.out}")
     return 0 if res.ok else 3
@@ -236,7 +267,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                        executor=executor, workers=args.workers,
                        cache_dir=None if args.no_cache else out / ".cache",
                        progress=not args.quiet,
-                       trace_frequencies=_float_list(args.save_traces, "save-traces"))
+                       trace_frequencies=_float_list(args.save_traces, "save-traces"),
+                       sensors=sensors_from_args(args))
     write_sweep(result, out)
     table = rows(result)
     print(f"{args.kind}: {len(table)} points ({result.meta['cached_points']} from cache, "

@@ -16,17 +16,21 @@ CSV_COLUMNS = (
     ("i_q_A", "i_q"), ("v_d_V", "v_d"), ("v_q_V", "v_q"), ("load_torque_Nm", "T_L"),
     ("theta_e_rad", "theta_e"), ("limit_flags", "flags"),
 )
+#: Extra CSV columns when sensors are set: what the controller saw, columns of ``measured``.
+MEASURED_COLUMNS = ("i_d_meas_A", "i_q_meas_A", "speed_meas_rad_s", "theta_e_meas_rad")
 
 
 @dataclass
 class Snapshot:
     """Everything needed to continue a run: the sample index ``k`` it stands at, the plant
-    state ``x`` (see :mod:`pmsmlab.plant.kernel`, including the pending delayed voltage) and
-    the controller's state."""
+    state ``x`` (see :mod:`pmsmlab.plant.kernel`, including the pending delayed voltage),
+    the controller's state and, with sensors, their memory (``[n(k−1), ω̂(k−1)]``, see
+    :func:`pmsmlab.plant.sensors.measure`)."""
 
     k: int
     x: np.ndarray
     controller_state: np.ndarray
+    sensor_state: np.ndarray | None = None
 
 
 @dataclass
@@ -43,7 +47,8 @@ class SimulationResult:
     i_d, i_q : numpy.ndarray
         Sampled dq currents (A).
     v_d, v_q : numpy.ndarray
-        dq voltage command computed at the sample (V).
+        dq voltage command computed at the sample (V), in the controller's (measured)
+        frame.
     T_L : numpy.ndarray
         Load torque at the sample (N m).
     theta_e : numpy.ndarray
@@ -61,6 +66,10 @@ class SimulationResult:
         Every parameter of the run (JSON-able).
     status : str
         ``"ok"`` or the divergence message.
+    measured : numpy.ndarray or None
+        With sensors: shape (n, 4), what the controller saw at each sample, ``i_d, i_q``
+        (A), ``w_m`` (rad/s), ``theta_e`` (rad) (:data:`MEASURED_COLUMNS`); None with ideal
+        sensors (then it saw ``i_d, i_q, w_m, theta_e``).
     """
 
     t: np.ndarray
@@ -79,12 +88,19 @@ class SimulationResult:
     snapshot: Snapshot
     settings: dict = field(default_factory=dict)
     status: str = "ok"
+    measured: np.ndarray | None = None
 
     def csv_text(self) -> str:
-        """The sampled signals as CSV text (header ``time_s,speed_ref_rad_s,...``)."""
-        data = np.column_stack([getattr(self, attr) for _, attr in CSV_COLUMNS])
-        header = ",".join(name for name, _ in CSV_COLUMNS)
-        return csv_text(header, data, ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"])
+        """The sampled signals as CSV text (header ``time_s,speed_ref_rad_s,...``), with the
+        measured columns after the true ones when sensors were set."""
+        cols = [getattr(self, attr) for _, attr in CSV_COLUMNS]
+        names = [name for name, _ in CSV_COLUMNS]
+        fmt = ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"]
+        if self.measured is not None:
+            cols.append(self.measured)
+            names += MEASURED_COLUMNS
+            fmt += ["%.9g"] * len(MEASURED_COLUMNS)
+        return csv_text(",".join(names), np.column_stack(cols), fmt)
 
     def write(self, out_dir: str | Path, stem: str = "simulation") -> list[Path]:
         """Write ``stem.csv``, ``stem.json`` and (if any) ``stem_phase_currents.csv``.

@@ -2,7 +2,9 @@
 
 Per control period k (``t_k = k T_s``):
 
-1. sample ``i_d, i_q, ω_m`` at ``t_k`` (centre of the zero vector: no ripple);
+1. sample ``i_d, i_q, ω_m`` at ``t_k`` (centre of the zero vector: no ripple), through the
+   sensors when any is set (:mod:`pmsmlab.plant.sensors`: encoder, speed filter, current
+   ADC and noise; the controller then sees the measured values, the result keeps both);
 2. the controller computes ``v_d, v_q``;
 3. the modulator turns them into αβ at the angle advanced to the middle of the application
    period, and (switched mode) into the seven SVM intervals;
@@ -21,8 +23,15 @@ from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import SimulationDiverged
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_duration
+from pmsmlab.params import (
+    InverterParams,
+    MotorParams,
+    SensorParams,
+    SimulationParams,
+    check_duration,
+)
 from pmsmlab.plant import kernel
+from pmsmlab.plant import sensors as sensor_models
 
 
 def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
@@ -41,7 +50,8 @@ def motor_array(motor: MotorParams, lock_rotor: bool = False) -> np.ndarray:
 
 def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | None = None,
              inverter: InverterParams | None = None, sim: SimulationParams | None = None,
-             start: Snapshot | None = None, x0: np.ndarray | None = None) -> SimulationResult:
+             start: Snapshot | None = None, x0: np.ndarray | None = None,
+             sensors: SensorParams | None = None) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
     Parameters
@@ -57,6 +67,9 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
         scenario's time axis then starts at the snapshot's time.
     x0 : numpy.ndarray, optional
         Initial plant state (see :func:`initial_state`); default at rest.
+    sensors : SensorParams, optional
+        Encoder, speed filter, current ADC and noise; ideal sensors when omitted (the
+        controller then sees the plant's samples exactly, as in the paper).
 
     Returns
     -------
@@ -71,6 +84,7 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     sim = sim or SimulationParams()
+    sensors = sensors or SensorParams()
     T_s = inverter.T_s
     k0 = 0
     n = check_duration(scenario.t_end, T_s, "scenario.t_end")
@@ -96,18 +110,32 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     step = controller.step
     status = 0
     k = 0
-    i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
-    for k in range(n):
-        v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
-        i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
-        flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & kernel.OVERMODULATION
-                                       else 0)
-        if status > kernel.OVERMODULATION:
-            break
+    measured = s_state = None
+    if sensors.enabled:
+        rec = sensor_models.make_record(
+            motor.n_p, T_s, sensors.N_lines, sensors.tau_w, sensors.adc_bits, sensors.I_range,
+            sensors.sigma_i, int(inverter.delay))
+        s_state = (start.sensor_state.astype(float).copy()
+                   if start is not None and start.sensor_state is not None
+                   else sensor_models.initial_state(rec, float(x[3]), float(x[2])))
+        noise = sensor_models.noise(sensors.sigma_i, sensors.seed, k0, n)
+        measured = np.empty((n, 6))  # i_d i_q w_m theta_e (measured) | v_d v_q (command)
+        k, status = _sensed_loop(controller, period_step, x, p, steps, fine, log, flags,
+                                 w_ref, k0, n, rec, s_state, noise, measured)
+    else:
+        i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
+        for k in range(n):
+            v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
+            i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+            flags[k] = controller.flags | (LIMIT_OVERMODULATION
+                                           if status & kernel.OVERMODULATION else 0)
+            if status > kernel.OVERMODULATION:
+                break
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
     result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
-                          motor, inverter, sim, controller, x, k0 + m)
+                          motor, inverter, sim, controller, x, k0 + m, sensors,
+                          None if measured is None else measured[:m], s_state)
     if diverged:
         t_trip = (k0 + m) * T_s
         if status & kernel.BAD_COMMAND:
@@ -127,23 +155,50 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     return result
 
 
+def _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0, n, rec,
+                 s_state, noise, measured) -> tuple[int, int]:
+    """The control loop with sensors between plant and controller; ``measured`` rows get
+    the measured ``i_d, i_q, w_m, theta_e`` and the controller's own ``v_d, v_q``."""
+    step = controller.step
+    measure = sensor_models.measure
+    to_plant = sensor_models.command_in_true_frame
+    status = 0
+    k = 0
+    for k in range(n):
+        m_d, m_q, m_w, m_th = measure(x[0], x[1], x[3], x[2], noise[k, 0], noise[k, 1], rec,
+                                      s_state)
+        v_d, v_q = step(k, m_d, m_q, m_w, w_ref)
+        measured[k] = m_d, m_q, m_w, m_th, v_d, v_q
+        if math.isfinite(v_d) and math.isfinite(v_q):
+            v_d, v_q = to_plant(v_d, v_q, m_th, m_w, x[3], x[2], rec)
+        status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)[3]
+        flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & kernel.OVERMODULATION
+                                       else 0)
+        if status > kernel.OVERMODULATION:
+            break
+    return k, status
+
+
 def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, controller, x,
-                 k_end) -> SimulationResult:
+                 k_end, sensors, measured, sensor_state) -> SimulationResult:
     settings = {
         "pmsmlab_version": __version__,
         "motor": dataclasses.asdict(motor),
         "inverter": dataclasses.asdict(inverter),
         "simulation": dataclasses.asdict(sim),
+        **({"sensors": dataclasses.asdict(sensors)} if sensors.enabled else {}),
         "scenario": scenario.describe(),
         "controller": controller.describe(),
         "t_start": float(t[0]) if t.size else 0.0,
     }
     w_m = log[:, 2]
+    v_dq = log[:, 8:10] if measured is None else measured[:, 4:6]
     return SimulationResult(
         t=t.copy(), w_ref=w_ref.copy(), w_m=w_m.copy(), i_d=log[:, 0].copy(),
-        i_q=log[:, 1].copy(), v_d=log[:, 8].copy(), v_q=log[:, 9].copy(),
+        i_q=log[:, 1].copy(), v_d=v_dq[:, 0].copy(), v_q=v_dq[:, 1].copy(),
         T_L=scenario.load(t, w_m), theta_e=log[:, 3].copy(),
         flags=flags.copy(), energy=log[:, 4:8].copy(),
         t_fine=fine[:, 0].copy(), i_abc=fine[:, 1:4].copy(),
-        snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state()),
-        settings=settings)
+        snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state(),
+                          sensor_state=None if sensor_state is None else sensor_state.copy()),
+        settings=settings, measured=None if measured is None else measured[:, :4].copy())

@@ -2,8 +2,9 @@
 
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.sensors import SensorParams
 from pmsmlab.params.simulation import SimulationParams, check_duration
 from pmsmlab.params.toml_io import from_mapping, load_toml
 
-__all__ = ["InverterParams", "MotorParams", "SimulationParams", "check_duration",
+__all__ = ["InverterParams", "MotorParams", "SensorParams", "SimulationParams", "check_duration",
            "from_mapping", "load_toml"]

@@ -38,7 +38,7 @@ from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.params import InverterParams, MotorParams, SensorParams, SimulationParams
 from pmsmlab.report.figures import plot_tracking
 from pmsmlab.report.files import atomic_write_text
 
@@ -107,7 +107,8 @@ class CompareResult:
 def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str | Path,
             motor: MotorParams | None = None, inverter: InverterParams | None = None,
             sim: SimulationParams | None = None, formats: Sequence[str] = ("png", "svg"),
-            title: str | None = None, **options: Any) -> CompareResult:
+            title: str | None = None, sensors: SensorParams | None = None,
+            **options: Any) -> CompareResult:
     """Simulate every controller on ``scenario``, write the runs, the overlay figure and the
     metrics table.
 
@@ -126,6 +127,8 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
         Figure formats of ``compare.<fmt>``.
     title : str, optional
         Figure title; default names the scenario.
+    sensors : SensorParams, optional
+        Sensors between plant and controllers (ideal when omitted).
     **options
         Controller options, passed to every :func:`~pmsmlab.control.registry.make_controller`
         (each controller ignores those it does not use).
@@ -155,7 +158,7 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     paths: list[Path] = []
     for n in names:
         try:
-            r = simulate(ctrls[n], sc, motor, inverter, sim)
+            r = simulate(ctrls[n], sc, motor, inverter, sim, sensors=sensors)
         except SimulationDiverged as exc:
             if not isinstance(exc.result, SimulationResult):
                 raise
