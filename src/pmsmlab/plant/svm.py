@@ -32,6 +32,35 @@ def limit_to_hexagon(v_alpha: float, v_beta: float, V_dc: float) -> tuple[float,
 
 
 @nb.njit(cache=True)
+def leg_duties(v_alpha: float, v_beta: float, V_dc: float, duty: np.ndarray) -> bool:
+    """Duty of each leg (0..1) for an αβ command (V): min–max zero-sequence injection,
+    ``d_x = ½ + (v_x + v_0)/V_dc``, ``v_0 = −½ (max + min)``, after limiting to the hexagon.
+
+    Parameters
+    ----------
+    v_alpha, v_beta : float
+        Commanded stationary-frame voltage (V).
+    V_dc : float
+        DC-link voltage (V).
+    duty : numpy.ndarray
+        Output, shape (3,): duties of legs a, b, c; leg x is high during
+        ``[½(1 − d_x) T_s, ½(1 + d_x) T_s]``.
+
+    Returns
+    -------
+    bool
+        True if the command was limited to the hexagon.
+    """
+    v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, V_dc)
+    v = inverse_clarke(v_alpha, v_beta)
+    v_0 = -0.5 * (max(v[0], v[1], v[2]) + min(v[0], v[1], v[2]))
+    for x in range(3):
+        d = 0.5 + (v[x] + v_0) / V_dc
+        duty[x] = min(1.0, max(0.0, d))
+    return limited
+
+
+@nb.njit(cache=True)
 def switching_intervals(v_alpha: float, v_beta: float, V_dc: float, T_s: float,
                         dt: np.ndarray, v_ab: np.ndarray) -> bool:
     """The seven intervals of one symmetric SVM period.
@@ -54,13 +83,8 @@ def switching_intervals(v_alpha: float, v_beta: float, V_dc: float, T_s: float,
     bool
         True if the command was limited to the hexagon.
     """
-    v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, V_dc)
-    v = inverse_clarke(v_alpha, v_beta)
-    v_0 = -0.5 * (max(v[0], v[1], v[2]) + min(v[0], v[1], v[2]))
     duty = np.empty(3)
-    for x in range(3):
-        d = 0.5 + (v[x] + v_0) / V_dc
-        duty[x] = min(1.0, max(0.0, d))
+    limited = leg_duties(v_alpha, v_beta, V_dc, duty)
     order = np.argsort(-duty)  # phase that is on longest first
     d_hi, d_mid, d_lo = duty[order[0]], duty[order[1]], duty[order[2]]
     edges = (0.0, 0.5 * (1.0 - d_hi) * T_s, 0.5 * (1.0 - d_mid) * T_s,
