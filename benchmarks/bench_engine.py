@@ -7,6 +7,9 @@ Run: ``.venv/bin/python benchmarks/bench_engine.py [--repeats 5]``
    after one warm-up run that also fills the numba cache).
 2. Wall time of a fresh ``pmsmlab simulate`` process on the same scenario (writing CSV,
    JSON and PNG), median of ``--repeats``, with a warm numba cache.
+3. The cost of each effect beyond the paper when on (``--effects``): PI-1, switched, the
+   same scenario, with dead time, device drops, a two-period delay and real sensors, one
+   at a time and all together.
 """
 
 from __future__ import annotations
@@ -22,21 +25,37 @@ from pathlib import Path
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.params import SimulationParams
+from pmsmlab.params import InverterParams, SensorParams, SimulationParams
 
 #: The paper's controllers (mpc-1d/2d are meant for --delay).
 CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 
 
-def throughput(controller: str, modulation: str, repeats: int) -> float:
+#: Effects beyond the paper, as (label, inverter, sensors) for part 3.
+SENSORS = SensorParams(N_lines=1024, adc_bits=12, sigma_i=0.01, seed=1)
+EFFECTS = (
+    ("none (the paper)", InverterParams(), None),
+    ("dead time 5 us", InverterParams(dead_time=5e-6), None),
+    ("device drops 1 V + 0.1 ohm", InverterParams(V_0=1.0, r_on=0.1), None),
+    ("delay 2 periods", InverterParams(delay=2), None),
+    ("sensors (1024 lines, 12 bit, noise)", InverterParams(), SENSORS),
+    ("all of them", InverterParams(dead_time=5e-6, V_0=1.0, r_on=0.1, delay=1), SENSORS),
+)
+
+
+def throughput(controller: str, modulation: str, repeats: int,
+               inverter: InverterParams | None = None,
+               sensors: SensorParams | None = None) -> float:
     sc = tracking()
     sim = SimulationParams(modulation=modulation)
-    simulate(make_controller(controller), sc, sim=sim)  # warm-up / compile
+    inverter = inverter or InverterParams()
+    kw = {"inverter": inverter, "sim": sim, "sensors": sensors}
+    simulate(make_controller(controller, inverter=inverter), sc, **kw)  # warm-up / compile
     times = []
     for _ in range(repeats):
-        ctrl = make_controller(controller)
+        ctrl = make_controller(controller, inverter=inverter)
         t0 = time.perf_counter()
-        simulate(ctrl, sc, sim=sim)
+        simulate(ctrl, sc, **kw)
         times.append(time.perf_counter() - t0)
     return sc.t_end / statistics.median(times)
 
@@ -59,7 +78,16 @@ def startup(controller: str, repeats: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--effects", action="store_true",
+                    help="only part 3: the cost of each effect beyond the paper")
     args = ap.parse_args()
+    if args.effects:
+        print(f"pi-1, switched, 3 s tracking scenario, median of {args.repeats} runs")
+        print(f"{'effect':<40} {'sim s / wall s':>15}")
+        for label, inv, sens in EFFECTS:
+            rate = throughput("pi-1", "switched", args.repeats, inv, sens)
+            print(f"{label:<40} {rate:15.1f}")
+        return
     print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs")
     print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / wall s)")
     for name in CONTROLLERS:

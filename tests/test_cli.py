@@ -131,7 +131,8 @@ def test_replay_inverter_file_and_controller_options_reach_the_run(tmp_path, cap
                  "--discretization", "tustin", "--feedforward", "--i-q-max", "15",
                  "--out", str(pi), "--no-plot"]) == 0
     meta = json.loads((pi / "simulation.json").read_text())
-    assert meta["inverter"] == {"V_dc": 600.0, "f_sw": 1000.0, "delay": True}
+    assert meta["inverter"] == {"V_dc": 600.0, "f_sw": 1000.0, "delay": 1, "dead_time": 0.0,
+                                "V_0": 0.0, "r_on": 0.0}  # delay = true means one period
     ctrl = meta["controller"]
     assert ctrl["discretization"] == "tustin" and ctrl["feedforward"] is True
     assert ctrl["i_q_max"] == 15.0

@@ -11,7 +11,8 @@ taken by central differences of :func:`pmsmlab.plant.kernel.period_step`, so it 
 zero-order hold, the rotation during the period and the angle advance exactly. A load
 torque ``δT_L(t) = Re{D e^{jωt}}`` varies *within* the period; its input vector is
 frequency-dependent, ``G_d(ω) = G_cos(ω) + j G_sin(ω)``, the responses over one period to
-``cos(ωτ)`` and ``sin(ωτ)``. With a computation delay, the applied voltage is one more state.
+``cos(ωτ)`` and ``sin(ωτ)``. With a computation delay of ``N`` periods, the voltages in the
+delay line are ``2 N`` more states.
 
 Each controller supplies its own linear model (:meth:`Controller.linearize`); the MPC's is
 its unconstrained law with the gain at the operating point. The closed-loop response at
@@ -155,12 +156,12 @@ def linearize_plant(motor: MotorParams, inverter: InverterParams,
 @dataclass(frozen=True)
 class ClosedLoop:
     """The linear closed loop ``z(k+1) = A z(k) + ...``; state ``[δx (3), controller
-    states, (delayed voltage, 2)]``; output ``δω_m``."""
+    states, (voltages in the delay line, 2 N_delay)]``; output ``δω_m``."""
 
     A: np.ndarray
     B_ref: np.ndarray  # (n, preview+1): one column per reference sample r(k+j)
     plant: PlantModel
-    delay: bool
+    delay: int
     T_s: float
 
     @property
@@ -217,22 +218,42 @@ class ClosedLoop:
         return k_max
 
 
-def closed_loop(plant: PlantModel, ctrl: LinearController, delay: bool) -> ClosedLoop:
-    """Interconnect the plant and the controller's linear model (module docstring)."""
+def closed_loop(plant: PlantModel, ctrl: LinearController, delay: int) -> ClosedLoop:
+    """Interconnect the plant and the controller's linear model (module docstring).
+
+    Parameters
+    ----------
+    plant : PlantModel
+        The sampled plant at the operating point.
+    ctrl : LinearController
+        The controller's linear model.
+    delay : int
+        Computation delay ``N`` (periods): the plant receives ``u(k − N)``, the delay line
+        ``q_1(k+1) = u(k)``, ``q_j(k+1) = q_{j−1}(k)`` adds ``2 N`` states.
+    """
     n_r = ctrl.preview + 1
     Bc_r, Bc_y = ctrl.B[:, :n_r], ctrl.B[:, n_r:]
     Dc_r, Dc_y = ctrl.D[:, :n_r], ctrl.D[:, n_r:]
     nc = ctrl.A.shape[0]
     Phi, Gam = plant.Phi, plant.Gamma
-    if not delay:
+    N = int(delay)
+    if N == 0:
         A = np.block([[Phi + Gam @ Dc_y, Gam @ ctrl.C], [Bc_y, ctrl.A]])
         B = np.vstack([Gam @ Dc_r, Bc_r])
-    else:  # applied voltage w(k) = u(k-1)
-        A = np.block([[Phi, np.zeros((3, nc)), Gam],
-                      [Bc_y, ctrl.A, np.zeros((nc, 2))],
-                      [Dc_y, ctrl.C, np.zeros((2, 2))]])
-        B = np.vstack([np.zeros((3, n_r)), Bc_r, Dc_r])
-    return ClosedLoop(A=A, B_ref=B, plant=plant, delay=delay, T_s=plant.T_s)
+    else:  # applied voltage w(k) = u(k-N), the last of the delay line
+        n = 3 + nc + 2 * N
+        A = np.zeros((n, n))
+        q0 = 3 + nc
+        A[:3, :3] = Phi
+        A[:3, n - 2:] = Gam
+        A[3:q0, :3] = Bc_y
+        A[3:q0, 3:q0] = ctrl.A
+        A[q0:q0 + 2, :3] = Dc_y
+        A[q0:q0 + 2, 3:q0] = ctrl.C
+        for j in range(1, N):
+            A[q0 + 2 * j:q0 + 2 * j + 2, q0 + 2 * (j - 1):q0 + 2 * j] = np.eye(2)
+        B = np.vstack([np.zeros((3, n_r)), Bc_r, Dc_r, np.zeros((2 * (N - 1), n_r))])
+    return ClosedLoop(A=A, B_ref=B, plant=plant, delay=N, T_s=plant.T_s)
 
 
 def linear_closed_loop(controller: Controller, motor: MotorParams, inverter: InverterParams,
@@ -240,4 +261,5 @@ def linear_closed_loop(controller: Controller, motor: MotorParams, inverter: Inv
     """The closed loop of ``controller`` at speed ``w_m`` (rad/s) and load ``T_L`` (N m)."""
     op = operating_point(motor, inverter, w_m, T_L)
     plant = linearize_plant(motor, inverter, op)
-    return closed_loop(plant, controller.linearize(op.i_d, op.i_q, op.w_m), inverter.delay)
+    return closed_loop(plant, controller.linearize(op.i_d, op.i_q, op.w_m),
+                       inverter.n_delay)

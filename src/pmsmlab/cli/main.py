@@ -27,7 +27,14 @@ def _add_plant_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--modulation", choices=("switched", "average"), default="switched",
                    help="inverter model [switched]")
     p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
-    p.add_argument("--delay", action="store_true", help="one period of computation delay")
+    p.add_argument("--delay", nargs="?", const=1, type=float, metavar="N",
+                   help="computation delay, whole periods (--delay alone: 1) [0]")
+    p.add_argument("--dead-time", type=float, metavar="SECONDS",
+                   help="inverter dead time, s (< T_s/4) [0]")
+    p.add_argument("--v-drop", type=float, dest="V_0", metavar="VOLTS",
+                   help="threshold drop of each conducting device, V [0]")
+    p.add_argument("--r-on", type=float, metavar="OHMS",
+                   help="on-state resistance of each conducting device, Ω [0]")
     _add_sensor_options(p)
 
 
@@ -205,8 +212,9 @@ def plant_from_args(args: argparse.Namespace):
     changes: dict = {}
     if args.v_dc is not None:
         changes["V_dc"] = args.v_dc
-    if args.delay:
-        changes["delay"] = True
+    for name in ("delay", "dead_time", "V_0", "r_on"):
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
     if changes:
         inverter = dataclasses.replace(inverter, **changes)
     sim_changes = {"modulation": args.modulation}

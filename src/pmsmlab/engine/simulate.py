@@ -42,9 +42,9 @@ def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
     return np.array([i_d, i_q, w_m, theta_e, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
 
-def motor_array(motor: MotorParams, lock_rotor: bool = False) -> np.ndarray:
+def motor_array(motor: MotorParams, lock_rotor: bool = False, r_on: float = 0.0) -> np.ndarray:
     """Motor parameters packed for the kernel: ``[R, L_e, J, B_m, k_e, n_p, lock]``."""
-    return np.array([motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e, float(motor.n_p),
+    return np.array([motor.R + r_on, motor.L_e, motor.J, motor.B_m, motor.k_e, float(motor.n_p),
                      1.0 if lock_rotor else 0.0])
 
 
@@ -99,12 +99,14 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     w_ref = scenario.speed_ref(t)
     load_row, steps = scenario.load.packed()
     p = kernel.pack_params(T_s, inverter.V_dc, sim.modulation == "switched", inverter.delay,
-                           sim.h_max, sim.i_trip, motor_array(motor, sim.lock_rotor),
-                           load_row)
+                           sim.h_max, sim.i_trip,
+                           motor_array(motor, sim.lock_rotor, inverter.r_on), load_row,
+                           inverter.dead_time, inverter.V_0)
     kern = kernel if scenario.load.func is None else kernel.interpreted(scenario.load.func)
     period_step = kern.period_step
-    n_int = 7 if sim.modulation == "switched" else 1
-    fine = np.zeros((n * n_int, 4))
+    n_int = 1 if sim.modulation != "switched" else (7 if inverter.dead_time == 0.0
+                                                    and inverter.V_0 == 0.0 else 13)
+    fine = np.full((n * n_int, 4), np.nan) if n_int == 13 else np.zeros((n * n_int, 4))
     log = np.empty((n, 10))  # i_d i_q w_m theta_e | E_in E_R E_B E_L | v_d v_q
     flags = np.zeros(n, dtype=np.int64)
     step = controller.step
@@ -192,13 +194,14 @@ def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, con
         "t_start": float(t[0]) if t.size else 0.0,
     }
     w_m = log[:, 2]
+    keep = ~np.isnan(fine[:, 0])  # dead time: up to 13 intervals per period, unused rows NaN
     v_dq = log[:, 8:10] if measured is None else measured[:, 4:6]
     return SimulationResult(
         t=t.copy(), w_ref=w_ref.copy(), w_m=w_m.copy(), i_d=log[:, 0].copy(),
         i_q=log[:, 1].copy(), v_d=v_dq[:, 0].copy(), v_q=v_dq[:, 1].copy(),
         T_L=scenario.load(t, w_m), theta_e=log[:, 3].copy(),
         flags=flags.copy(), energy=log[:, 4:8].copy(),
-        t_fine=fine[:, 0].copy(), i_abc=fine[:, 1:4].copy(),
+        t_fine=fine[keep, 0].copy(), i_abc=fine[keep, 1:4].copy(),
         snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state(),
                           sensor_state=None if sensor_state is None else sensor_state.copy()),
         settings=settings, measured=None if measured is None else measured[:, :4].copy())

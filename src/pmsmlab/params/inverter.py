@@ -6,12 +6,13 @@ import math
 from dataclasses import dataclass
 
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.validation import check_fields
+from pmsmlab.params.validation import check_fields, whole
 
 
 @dataclass(frozen=True)
 class InverterParams:
-    """Two-level bridge with symmetric SVM (model.md, "Inverter and modulation").
+    """Two-level bridge with symmetric SVM (model.md, "Inverter and modulation"; beyond.md,
+    "Inverter").
 
     Parameters
     ----------
@@ -20,24 +21,50 @@ class InverterParams:
         range ``V_dc/√3`` of SVM.
     f_sw : float
         Switching frequency (Hz), one carrier period per control period: ``T_s = 1/f_sw``.
-    delay : bool
-        One period of computation delay: the voltage computed at sample k is applied from
-        sample k+1, with the angle advanced by ``1.5 ω_r T_s`` instead of ``ω_r T_s/2``.
+    delay : int
+        Computation delay in whole periods ``N_delay`` (0, 1, 2, ...): the voltage computed
+        at sample k is applied from sample k + N_delay, turned at the angle advanced by
+        ``(N_delay + 0.5) ω_r T_s``. ``true``/``false`` mean 1/0 (the earlier boolean).
+    dead_time : float
+        Dead time ``t_d`` inserted before every turn-on (s), ``0 <= t_d < T_s/4``.
+    V_0 : float
+        Threshold drop of each conducting device (switch or diode) (V).
+    r_on : float
+        On-state resistance of each conducting device (Ω).
     """
 
     V_dc: float = 540.0
     f_sw: float = 1000.0
-    delay: bool = False
+    delay: int = 0
+    dead_time: float = 0.0
+    V_0: float = 0.0
+    r_on: float = 0.0
 
     def __post_init__(self) -> None:
-        check_fields(self, "inverter", {"V_dc": "positive", "f_sw": "positive"})
-        if not isinstance(self.delay, bool):
-            raise ParameterError("inverter.delay", f"must be true or false, got {self.delay!r}")
+        check_fields(self, "inverter", {"V_dc": "positive", "f_sw": "positive",
+                                        "dead_time": "non_negative", "V_0": "non_negative",
+                                        "r_on": "non_negative"})
+        delay = int(self.delay) if isinstance(self.delay, bool) else self.delay
+        object.__setattr__(self, "delay", whole("inverter.delay", delay))
+        if self.dead_time >= 0.25 * self.T_s:
+            raise ParameterError("inverter.dead_time",
+                                 f"must be < T_s/4 = {0.25 * self.T_s:g} s, got "
+                                 f"{self.dead_time:g} s")
 
     @property
     def T_s(self) -> float:
         """Switching = control period ``1/f_sw`` (s)."""
         return 1.0 / self.f_sw
+
+    @property
+    def n_delay(self) -> int:
+        """Computation delay in periods (the integer controllers compensate)."""
+        return self.delay
+
+    @property
+    def ideal(self) -> bool:
+        """True without dead time and device drops."""
+        return self.dead_time == 0.0 and self.V_0 == 0.0 and self.r_on == 0.0
 
     @property
     def v_linear_max(self) -> float:

@@ -6,27 +6,7 @@ import math
 from dataclasses import dataclass
 
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.validation import check_fields
-
-
-def whole(field: str, value: object, minimum: int = 0) -> int:
-    """``value`` as an int, refusing non-integers (bools and 1.5 included) and values below
-    ``minimum``.
-
-    Parameters
-    ----------
-    field : str
-        Name for the error message (``"sensors.N_lines"``).
-    value : object
-        The value given.
-    minimum : int
-        Smallest allowed value.
-    """
-    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
-        raise ParameterError(field, f"must be a whole number, got {value!r}")
-    if value < minimum:
-        raise ParameterError(field, f"must be >= {minimum}, got {int(value)}")
-    return int(value)
+from pmsmlab.params.validation import check_fields, whole
 
 
 @dataclass(frozen=True)

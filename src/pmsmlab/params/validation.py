@@ -38,6 +38,27 @@ def non_negative(field: str, value: Any) -> float:
     return value
 
 
+def whole(field: str, value: Any, minimum: int = 0) -> int:
+    """``value`` as an int, refusing non-integers (bools and 1.5 included) and values below
+    ``minimum``; an integral float (2.0) is accepted.
+
+    Parameters
+    ----------
+    field : str
+        Name for the error message (``"sensors.N_lines"``).
+    value : object
+        The value given.
+    minimum : int
+        Smallest allowed value.
+    """
+    if (isinstance(value, bool) or not isinstance(value, int | float)
+            or not math.isfinite(value) or value != int(value)):
+        raise ParameterError(field, f"must be a whole number, got {value!r}")
+    if value < minimum:
+        raise ParameterError(field, f"must be >= {minimum}, got {int(value)}")
+    return int(value)
+
+
 def check_fields(obj: Any, prefix: str, kinds: dict[str, str]) -> None:
     """Validate dataclass fields in place by kind (``finite|positive|non_negative``).
 

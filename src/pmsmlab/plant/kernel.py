@@ -36,8 +36,8 @@ import types
 import numba as nb
 import numpy as np
 
-from pmsmlab.plant import svm, transforms
-from pmsmlab.plant.svm import limit_to_hexagon, switching_intervals
+from pmsmlab.plant import deadtime, svm, transforms
+from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, switching_intervals
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
 #: Status bits returned by :func:`period_step`.
@@ -56,16 +56,20 @@ def _user_load(t: float, w_m: float) -> float:
 P_T_S, P_V_DC, P_SWITCHED, P_DELAY, P_H_MAX, P_I_TRIP = 0, 1, 2, 3, 4, 5
 P_R, P_L_E, P_J, P_B_M, P_K_E, P_N_P, P_LOCK = 6, 7, 8, 9, 10, 11, 12
 P_LOAD = 13  # T_0, A, f, phi, b_1, b_2
-N_PARAMS = 19
+P_T_D, P_V_0 = 19, 20
+N_PARAMS = 21
 N_STATE = 10
 
 
-def pack_params(T_s, V_dc, switched, delay, h_max, i_trip, motor_row, load_row) -> np.ndarray:
+def pack_params(T_s, V_dc, switched, delay, h_max, i_trip, motor_row, load_row, t_d=0.0,
+                V_0=0.0) -> np.ndarray:
     """The parameter vector ``p`` of the kernel (see the module docstring)."""
     p = np.empty(N_PARAMS)
     p[:6] = T_s, V_dc, float(switched), float(delay), h_max, i_trip
     p[P_R:P_LOAD] = motor_row
-    p[P_LOAD:] = load_row
+    p[P_LOAD:P_T_D] = load_row
+    p[P_T_D] = t_d
+    p[P_V_0] = V_0
     return p
 
 
@@ -184,6 +188,44 @@ def _log_phase_currents(fine, row, t, x):
 
 
 @nb.njit(cache=True)
+def _phase_currents(x):
+    i_al, i_be = inverse_park(x[0], x[1], x[3])
+    return inverse_clarke(i_al, i_be)
+
+
+@nb.njit(cache=True)
+def _switched_nonideal(x, t0, v_alpha, v_beta, T_s, V_dc, t_d, V_0, p, steps, fine, row):
+    """One switched period with dead time and device drops (:mod:`pmsmlab.plant.deadtime`):
+    up to 13 intervals, the current's sign read at each commanded edge from the state
+    integrated up to it. Returns True if the command was limited to the hexagon."""
+    duty = np.empty(3)
+    limited = leg_duties(v_alpha, v_beta, V_dc, duty)
+    ev_t = np.empty(6)
+    ev_leg = np.empty(6, dtype=np.int64)
+    ev_kind = np.empty(6, dtype=np.int64)
+    n_ev = deadtime.commanded_edges(duty, T_s, ev_t, ev_leg, ev_kind)
+    s = np.empty(3)
+    pend_t = np.empty(3)
+    pend_s = np.empty(3)
+    deadtime.initial_legs(duty, s, pend_t)
+    t = 0.0
+    ie = 0
+    r = 13 * row
+    while t < T_s:
+        i_abc = _phase_currents(x)
+        ie = deadtime.process_events(t, ie, n_ev, ev_t, ev_leg, ev_kind, s, pend_t, pend_s,
+                                     i_abc, t_d, T_s)
+        t_next = deadtime.next_time(ie, n_ev, ev_t, pend_t, T_s)
+        if t_next > t:
+            va, vb = deadtime.leg_voltage(s, i_abc, V_dc, V_0)
+            _log_phase_currents(fine, r, t0 + t, x)
+            r += 1
+            integrate_interval(x, t0 + t, t_next - t, va, vb, p, steps)
+        t = t_next
+    return limited
+
+
+@nb.njit(cache=True)
 def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     """Advance the plant by one control period from sample ``k``.
 
@@ -226,7 +268,12 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         v_alpha, x[8] = x[8], v_alpha
         v_beta, x[9] = x[9], v_beta
     status = 0
-    if p[P_SWITCHED] != 0.0:
+    nonideal = p[P_T_D] > 0.0 or p[P_V_0] > 0.0
+    if p[P_SWITCHED] != 0.0 and nonideal:
+        if _switched_nonideal(x, t0, v_alpha, v_beta, T_s, V_dc, p[P_T_D], p[P_V_0], p, steps,
+                              fine, row):
+            status |= OVERMODULATION
+    elif p[P_SWITCHED] != 0.0:
         dt = np.empty(7)
         v_ab = np.empty((7, 2))
         if switching_intervals(v_alpha, v_beta, V_dc, T_s, dt, v_ab):
@@ -241,6 +288,11 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, V_dc)
         if limited:
             status |= OVERMODULATION
+        if nonideal:
+            e_al, e_be = deadtime.average_error(_phase_currents(x), p[P_T_D], T_s, V_dc,
+                                                p[P_V_0])
+            v_alpha += e_al
+            v_beta += e_be
         _log_phase_currents(fine, row, t0, x)
         integrate_interval(x, t0, T_s, v_alpha, v_beta, p, steps)
     for j in range(4):
@@ -259,7 +311,7 @@ def interpreted(user_load) -> types.SimpleNamespace:
     rebuilt from its Python source with ``_user_load`` bound to the callable.
     """
     g: dict = {}
-    modules = (transforms, svm, sys.modules[__name__])
+    modules = (transforms, svm, deadtime, sys.modules[__name__])
     for mod in modules:
         g.update({k: v for k, v in vars(mod).items() if not k.startswith("__")})
     for mod in modules:
