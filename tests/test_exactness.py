@@ -38,10 +38,10 @@ def test_switched_run_matches_tight_reference(tracking_runs):
 def test_power_balance_closes(tracking_runs):
     """1.5(v_d i_d + v_q i_q) = 1.5R|i|² + d/dt(0.75 L_e|i|²) + B ω² + T_L ω + d/dt(½Jω²)."""
     _, sw, _ = tracking_runs
-    x = sw.snapshot.x
-    E_in, E_R, E_B, E_L = x[4:8]
-    E_mag = 0.75 * MOTOR.L_e * (x[0] ** 2 + x[1] ** 2)
-    E_kin = 0.5 * MOTOR.J * x[2] ** 2
+    x = sw.snapshot.x[0]
+    E_in, E_R, E_B, E_L = (x[name] for name in ("E_in", "E_R", "E_B", "E_L"))
+    E_mag = 0.75 * MOTOR.L_e * (x["i_d"] ** 2 + x["i_q"] ** 2)
+    E_kin = 0.5 * MOTOR.J * x["w_m"] ** 2
     residual = E_in - (E_R + E_mag + E_B + E_L + E_kin)
     assert E_in > 100.0
     assert abs(residual) < 1e-6 * E_in

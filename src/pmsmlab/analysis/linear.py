@@ -21,14 +21,16 @@ controller's preview columns times ``z^j``.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from pmsmlab.control.base import Controller, LinearController
-from pmsmlab.engine.simulate import initial_state, motor_array
-from pmsmlab.params import InverterParams, MotorParams
+from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import kernel
+from pmsmlab.plant.records import load_record, plant_record
+from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 
 @dataclass(frozen=True)
@@ -52,7 +54,8 @@ class PeriodMap:
         self.inverter = inverter
         self.h_max = h_max
         self._fine = np.zeros((1, 4))
-        self._log = np.zeros((1, 10))
+        self._log = np.zeros(1, dtype=STATE_DTYPE)
+        self._sim = SimulationParams(modulation="average", h_max=h_max)
 
     def __call__(self, x: np.ndarray, u: np.ndarray, T_L: float, A: float = 0.0,
                  f: float = 0.0, phi: float = 0.0) -> np.ndarray:
@@ -66,12 +69,12 @@ class PeriodMap:
         dependence on speed changes within one period is neglected.
         """
         inv = self.inverter
-        p = kernel.pack_params(inv.T_s, inv.V_dc, False, False, self.h_max, np.inf,
-                               motor_array(self.motor), [T_L, A, f, phi, 0.0, 0.0])
+        p = plant_record(self.motor, dataclasses.replace(inv, delay=False), self._sim,
+                         load_record(T_L, A, f, phi), i_trip=np.inf)
         s = initial_state(x[0], x[1], x[2])
         steps = np.array([[np.inf], [np.nan]])
         kernel.period_step(0, float(u[0]), float(u[1]), s, p, steps, self._fine, self._log, 0)
-        return s[:3]
+        return np.array([s[0]["i_d"], s[0]["i_q"], s[0]["w_m"]])
 
 
 def operating_point(motor: MotorParams, inverter: InverterParams, w_m: float, T_L: float,

@@ -53,6 +53,7 @@ from pmsmlab.errors import ParameterError
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.params.validation import positive
 from pmsmlab.plant.load import LoadTorque
+from pmsmlab.plant.state import state_from_floats, state_to_floats
 
 if TYPE_CHECKING:
     from pmsmlab.analysis.linear import ClosedLoop
@@ -252,11 +253,11 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
 
     Top-level so that it pickles by name for worker processes and Dask.
     """
-    motor = MotorParams(**point["motor"])
+    motor = MotorParams.from_mapping(point["motor"])
     inverter = InverterParams(**point["inverter"])
     sim = SimulationParams(modulation=point["modulation"])
     f, A = point["f"], point["amplitude"]
-    snap = Snapshot(k=point["snapshot"]["k"], x=np.array(point["snapshot"]["x"]),
+    snap = Snapshot(k=point["snapshot"]["k"], x=state_from_floats(point["snapshot"]["x"]),
                     controller_state=np.array(point["snapshot"]["controller_state"]))
     t0 = snap.k * inverter.T_s
     phi = -2.0 * math.pi * f * t0  # the sinusoid starts at zero at the snapshot
@@ -342,7 +343,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                                               options)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
         operating[name] = summary
-        snap_d = {"k": snap.k, "x": snap.x.tolist(),
+        snap_d = {"k": snap.k, "x": state_to_floats(snap.x),
                   "controller_state": np.asarray(snap.controller_state).tolist()}
         base = {"kind": settings.kind, "controller": name, "options": options,
                 "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),

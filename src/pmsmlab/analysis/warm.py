@@ -11,20 +11,23 @@ from __future__ import annotations
 import numpy as np
 
 from pmsmlab.control.mpc_model import mpc_increment, pack_params
-from pmsmlab.engine.simulate import initial_state, motor_array
-from pmsmlab.params import InverterParams, MotorParams
+from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
 from pmsmlab.plant import kernel
+from pmsmlab.plant.records import load_record, plant_record
+from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 
 def warm() -> None:
     """One period of the plant (both modulations) and one MPC increment."""
     motor, inv = MotorParams(), InverterParams()
     steps = np.array([[np.inf], [np.nan]])
-    for switched in (True, False):
-        p = kernel.pack_params(inv.T_s, inv.V_dc, switched, False, 50e-6, 1e9,
-                               motor_array(motor), np.zeros(6))
-        kernel.period_step(0, 0.0, 0.0, initial_state(), p, steps, np.zeros((7, 4)),
-                           np.zeros((1, 10)), 0)
+    shafts = (None, MechanicsParams(J_L=0.1, K_sh=1e3))
+    for modulation in ("switched", "average"):
+        for mech in shafts:
+            p = plant_record(motor, inv, SimulationParams(modulation=modulation),
+                             load_record(), mech)
+            kernel.period_step(0, 0.0, 0.0, initial_state(), p, steps, np.zeros((7, 4)),
+                               np.zeros(1, dtype=STATE_DTYPE), 0)
     N, M = 8, 2
     params = pack_params(motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e, motor.n_p,
                          inv.T_s, 1.0, 0.1, 1e-5, 1e-5)

@@ -17,11 +17,16 @@ CSV_COLUMNS = (
     ("theta_e_rad", "theta_e"), ("limit_flags", "flags"),
 )
 
+#: Columns written only when the run has them (the attribute is not None), after
+#: ``speed_rad_s``: the load-side speed of a two-mass shaft.
+OPTIONAL_CSV_COLUMNS = (("load_speed_rad_s", "w_L"),)
+
 
 @dataclass
 class Snapshot:
     """Everything needed to continue a run: the sample index ``k`` it stands at, the plant
-    state ``x`` (see :mod:`pmsmlab.plant.kernel`, including the pending delayed voltage) and
+    state ``x`` (a record of :mod:`pmsmlab.plant.state`, including the pending delayed
+    voltage) and
     the controller's state."""
 
     k: int
@@ -61,6 +66,9 @@ class SimulationResult:
         Every parameter of the run (JSON-able).
     status : str
         ``"ok"`` or the divergence message.
+    w_L : numpy.ndarray or None
+        Load-side speed (rad/s) of a two-mass shaft; None for a rigid one (then it is
+        ``w_m``). ``w_m`` is always the motor side, the speed the encoder sees.
     """
 
     t: np.ndarray
@@ -79,12 +87,23 @@ class SimulationResult:
     snapshot: Snapshot
     settings: dict = field(default_factory=dict)
     status: str = "ok"
+    w_L: np.ndarray | None = None
+
+    def columns(self) -> list[tuple[str, str]]:
+        """The CSV columns of this run: ``(header, attribute)`` pairs, the optional ones
+        (:data:`OPTIONAL_CSV_COLUMNS`) after the speed when present."""
+        cols = list(CSV_COLUMNS)
+        at = [name for name, _ in cols].index("speed_rad_s") + 1
+        extra = [c for c in OPTIONAL_CSV_COLUMNS if getattr(self, c[1]) is not None]
+        return cols[:at] + extra + cols[at:]
 
     def csv_text(self) -> str:
         """The sampled signals as CSV text (header ``time_s,speed_ref_rad_s,...``)."""
-        data = np.column_stack([getattr(self, attr) for _, attr in CSV_COLUMNS])
-        header = ",".join(name for name, _ in CSV_COLUMNS)
-        return csv_text(header, data, ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"])
+        cols = self.columns()
+        data = np.column_stack([getattr(self, attr) for _, attr in cols])
+        header = ",".join(name for name, _ in cols)
+        fmt = ["%d" if attr == "flags" else "%.9g" for _, attr in cols]
+        return csv_text(header, data, fmt)
 
     def write(self, out_dir: str | Path, stem: str = "simulation") -> list[Path]:
         """Write ``stem.csv``, ``stem.json`` and (if any) ``stem_phase_currents.csv``.

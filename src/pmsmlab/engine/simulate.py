@@ -21,27 +21,25 @@ from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import SimulationDiverged
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_duration
+from pmsmlab.params import (
+    InverterParams,
+    MechanicsParams,
+    Motor,
+    MotorParams,
+    SimulationParams,
+    check_duration,
+)
 from pmsmlab.plant import kernel
+from pmsmlab.plant.records import plant_record
+from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
+
+__all__ = ["initial_state", "simulate"]
 
 
-def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
-                  theta_e: float = 0.0) -> np.ndarray:
-    """Plant state vector ``[i_d, i_q, w_m, theta_e, E_in, E_R, E_B, E_L, pend_alpha,
-    pend_beta]`` (A, A, rad/s, rad, J x4, V x2) with the energy integrals and the pending
-    (delayed) voltage at zero."""
-    return np.array([i_d, i_q, w_m, theta_e, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-
-
-def motor_array(motor: MotorParams, lock_rotor: bool = False) -> np.ndarray:
-    """Motor parameters packed for the kernel: ``[R, L_e, J, B_m, k_e, n_p, lock]``."""
-    return np.array([motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e, float(motor.n_p),
-                     1.0 if lock_rotor else 0.0])
-
-
-def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | None = None,
+def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = None,
              inverter: InverterParams | None = None, sim: SimulationParams | None = None,
-             start: Snapshot | None = None, x0: np.ndarray | None = None) -> SimulationResult:
+             start: Snapshot | None = None, x0: np.ndarray | None = None,
+             mechanics: MechanicsParams | None = None) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
     Parameters
@@ -57,6 +55,8 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
         scenario's time axis then starts at the snapshot's time.
     x0 : numpy.ndarray, optional
         Initial plant state (see :func:`initial_state`); default at rest.
+    mechanics : MechanicsParams, optional
+        The shaft; rigid (the paper) when omitted.
 
     Returns
     -------
@@ -76,27 +76,27 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     n = check_duration(scenario.t_end, T_s, "scenario.t_end")
     if start is not None:
         k0 = start.k
-        x = start.x.astype(float).copy()
+        x = as_state(start.x)
         controller.set_state(start.controller_state)
     else:
-        x = initial_state() if x0 is None else np.asarray(x0, dtype=float).copy()
+        x = initial_state() if x0 is None else as_state(x0)
         controller.reset()
     t = (k0 + np.arange(n + controller.preview + 1)) * T_s
     w_ref = scenario.speed_ref(t)
-    load_row, steps = scenario.load.packed()
-    p = kernel.pack_params(T_s, inverter.V_dc, sim.modulation == "switched", inverter.delay,
-                           sim.h_max, sim.i_trip, motor_array(motor, sim.lock_rotor),
-                           load_row)
-    kern = kernel if scenario.load.func is None else kernel.interpreted(scenario.load.func)
-    period_step = kern.period_step
+    load, steps = scenario.load.packed()
+    p = plant_record(motor, inverter, sim, load, mechanics)
     n_int = 7 if sim.modulation == "switched" else 1
     fine = np.zeros((n * n_int, 4))
-    log = np.empty((n, 10))  # i_d i_q w_m theta_e | E_in E_R E_B E_L | v_d v_q
+    log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
+    if scenario.load.func is None:
+        period_step = kernel.specialized(x, p, steps, fine, log)
+    else:
+        period_step = kernel.interpreted(scenario.load.func).period_step
     flags = np.zeros(n, dtype=np.int64)
     step = controller.step
     status = 0
     k = 0
-    i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
+    i_d, i_q, w_m = float(x[0]["i_d"]), float(x[0]["i_q"]), float(x[0]["w_m"])
     for k in range(n):
         v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
         i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
@@ -107,28 +107,28 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
     result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
-                          motor, inverter, sim, controller, x, k0 + m)
+                          motor, inverter, sim, controller, x, k0 + m, mechanics)
     if diverged:
         t_trip = (k0 + m) * T_s
         if status & kernel.BAD_COMMAND:
-            bad = [n_ for n_, v in (("v_d", log[k, 8]), ("v_q", log[k, 9]))
-                   if not math.isfinite(v)]
+            bad = [n_ for n_ in ("v_d", "v_q") if not math.isfinite(log[k][n_])]
             msg = (f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
                    f"{controller.name} returned a non-finite {', '.join(bad)}")
         elif status & kernel.NOT_FINITE:
-            bad = [name for name, v in zip(("i_d", "i_q", "w_m", "theta_e"), x[:4],
-                                           strict=True) if not math.isfinite(v)]
+            bad = [name for name in ("i_d", "i_q", "w_m", "theta_e", "w_L", "theta_sh")
+                   if not math.isfinite(x[0][name])]
             msg = f"simulation diverged at t = {t_trip:.6g} s: {', '.join(bad)} not finite"
         else:
+            i_mag = math.hypot(x[0]["i_d"], x[0]["i_q"])
             msg = (f"current trip at t = {t_trip:.6g} s: |i_dq| = "
-                   f"{math.hypot(x[0], x[1]):.4g} A exceeds i_trip = {sim.i_trip:g} A")
+                   f"{i_mag:.4g} A exceeds i_trip = {sim.i_trip:g} A")
         result.status = msg
         raise SimulationDiverged(msg, result)
     return result
 
 
 def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, controller, x,
-                 k_end) -> SimulationResult:
+                 k_end, mechanics=None) -> SimulationResult:
     settings = {
         "pmsmlab_version": __version__,
         "motor": dataclasses.asdict(motor),
@@ -138,12 +138,17 @@ def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, con
         "controller": controller.describe(),
         "t_start": float(t[0]) if t.size else 0.0,
     }
-    w_m = log[:, 2]
+    two_mass = mechanics is not None and mechanics.two_mass
+    if mechanics is not None:
+        settings["mechanics"] = dataclasses.asdict(mechanics)
+    w_m = log["w_m"].copy()
+    w_L = log["w_L"].copy() if two_mass else None
+    energy = np.column_stack([log[name] for name in ("E_in", "E_R", "E_B", "E_L")])
     return SimulationResult(
-        t=t.copy(), w_ref=w_ref.copy(), w_m=w_m.copy(), i_d=log[:, 0].copy(),
-        i_q=log[:, 1].copy(), v_d=log[:, 8].copy(), v_q=log[:, 9].copy(),
-        T_L=scenario.load(t, w_m), theta_e=log[:, 3].copy(),
-        flags=flags.copy(), energy=log[:, 4:8].copy(),
+        t=t.copy(), w_ref=w_ref.copy(), w_m=w_m, i_d=log["i_d"].copy(),
+        i_q=log["i_q"].copy(), v_d=log["v_d"].copy(), v_q=log["v_q"].copy(),
+        T_L=scenario.load(t, w_m if w_L is None else w_L), theta_e=log["theta_e"].copy(),
+        flags=flags.copy(), energy=energy,
         t_fine=fine[:, 0].copy(), i_abc=fine[:, 1:4].copy(),
         snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state()),
-        settings=settings)
+        settings=settings, w_L=w_L)

@@ -1,9 +1,11 @@
 """Frozen, validated parameter dataclasses with the paper's values as defaults."""
 
 from pmsmlab.params.inverter import InverterParams
-from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.mechanics import MechanicsParams
+from pmsmlab.params.motor import Motor, MotorParams, SalientMotorParams
 from pmsmlab.params.simulation import SimulationParams, check_duration
 from pmsmlab.params.toml_io import from_mapping, load_toml
 
-__all__ = ["InverterParams", "MotorParams", "SimulationParams", "check_duration",
+__all__ = ["InverterParams", "MechanicsParams", "Motor", "MotorParams", "SalientMotorParams",
+           "SimulationParams", "check_duration",
            "from_mapping", "load_toml"]

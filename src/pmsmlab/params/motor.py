@@ -1,16 +1,88 @@
-"""Motor parameters: the surface-mounted PMSM of the paper's Table I."""
+"""Motor parameters in two forms behind one protocol (beyond.md, "Motor").
+
+- :class:`MotorParams`: the paper's form, self- and mutual inductance ``L``, ``L_m``
+  (a surface PMSM, ``L_d = L_q = L_e = L − L_m``); the defaults are the paper's Table I.
+- :class:`SalientMotorParams`: the saliency form, ``L_d`` and ``L_q`` (an interior PMSM
+  when ``L_d < L_q``).
+
+Both expose the :class:`Motor` protocol (``R, L_d, L_q, J, B_m, n_p, k_e, lambda_m``) that
+the plant and the controllers use. :meth:`MotorParams.from_mapping` (used by the TOML
+loader) takes either form and refuses both at once.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.validation import check_fields
 
+#: Keys that select each form in a mapping (a TOML file).
+PAPER_FORM = ("L", "L_m")
+SALIENCY_FORM = ("L_d", "L_q")
+
+
+class Motor(Protocol):
+    """What the plant and the controllers read from a motor, in either form."""
+
+    R: float
+    J: float
+    B_m: float
+    P: int
+    k_e: float
+    T_L_nom: float
+
+    @property
+    def L_d(self) -> float: ...  # noqa: D102
+
+    @property
+    def L_q(self) -> float: ...  # noqa: D102
+
+    @property
+    def n_p(self) -> int: ...  # noqa: D102
+
+    @property
+    def lambda_m(self) -> float: ...  # noqa: D102
+
+
+def _check_common(obj: Any) -> None:
+    """Validate the fields both forms share (``R, J, B_m, k_e, T_L_nom, P``)."""
+    check_fields(obj, "motor", {"R": "positive", "J": "positive", "B_m": "non_negative",
+                                "k_e": "positive", "T_L_nom": "non_negative"})
+    P = obj.P
+    if isinstance(P, float) and P.is_integer():
+        P = int(P)
+    if isinstance(P, bool) or not isinstance(P, int):
+        raise ParameterError("motor.P", f"must be a whole number of poles, got {obj.P!r}")
+    if P <= 0 or P % 2:
+        raise ParameterError("motor.P", f"must be a positive even number of poles, got {P}")
+    object.__setattr__(obj, "P", P)
+
+
+class _MotorProperties:
+    """Derived quantities shared by both forms."""
+
+    @property
+    def n_p(self) -> int:
+        """Pole pairs ``P/2``."""
+        return self.P // 2  # type: ignore[attr-defined]
+
+    @property
+    def lambda_m(self) -> float:
+        """Magnet flux linkage ``k_e / n_p`` (V s, electrical)."""
+        return self.k_e / self.n_p  # type: ignore[attr-defined]
+
+    @property
+    def salient(self) -> bool:
+        """True when ``L_d != L_q`` (reluctance torque, MTPA ``i_d != 0``)."""
+        return self.L_d != self.L_q  # type: ignore[attr-defined]
+
 
 @dataclass(frozen=True)
-class MotorParams:
-    """Surface-mounted PMSM in the rotor (dq) frame (model.md, "Plant").
+class MotorParams(_MotorProperties):
+    """Surface-mounted PMSM in the rotor (dq) frame (model.md, "Plant"), the paper's form.
 
     Defaults are the paper's Table I.
 
@@ -23,9 +95,9 @@ class MotorParams:
     L_m : float
         Stator mutual inductance (H); the dq inductance is ``L_e = L - L_m``.
     J : float
-        Total inertia of the rotating parts (kg m²).
+        Total inertia of the rotating parts (kg m²); with a two-mass shaft, the motor side.
     B_m : float
-        Viscous friction coefficient (N m s/rad).
+        Viscous friction coefficient (N m s/rad); with a two-mass shaft, the motor side.
     P : int
         Number of poles (even, > 0); ``n_p = P/2`` pole pairs.
     k_e : float
@@ -45,24 +117,45 @@ class MotorParams:
     T_L_nom: float = 20.0
 
     def __post_init__(self) -> None:
-        check_fields(
-            self,
-            "motor",
-            {"R": "positive", "L": "positive", "L_m": "non_negative", "J": "positive",
-             "B_m": "non_negative", "k_e": "positive", "T_L_nom": "non_negative"},
-        )
+        check_fields(self, "motor", {"R": "positive", "L": "positive",
+                                     "L_m": "non_negative"})
+        _check_common(self)
         if self.L <= self.L_m:
             raise ParameterError(
                 "motor.L", f"must exceed L_m so that L_e = L - L_m > 0, got L={self.L:g} H, "
                 f"L_m={self.L_m:g} H")
-        P = self.P
-        if isinstance(P, float) and P.is_integer():
-            P = int(P)
-        if isinstance(P, bool) or not isinstance(P, int):
-            raise ParameterError("motor.P", f"must be a whole number of poles, got {self.P!r}")
-        if P <= 0 or P % 2:
-            raise ParameterError("motor.P", f"must be a positive even number of poles, got {P}")
-        object.__setattr__(self, "P", P)
+
+    @classmethod
+    def from_mapping(cls, data: dict[str, Any], section: str = "motor") -> Motor:
+        """A motor from a mapping in either form (a TOML table), refusing both at once.
+
+        Parameters
+        ----------
+        data : dict
+            Field names to values: ``L``, ``L_m`` (the paper's form, the default) or ``L_d``,
+            ``L_q`` (the saliency form), with the shared fields.
+        section : str
+            Prefix of the field names in error messages.
+
+        Returns
+        -------
+        MotorParams or SalientMotorParams
+        """
+        paper = [k for k in PAPER_FORM if k in data]
+        saliency = [k for k in SALIENCY_FORM if k in data]
+        if paper and saliency:
+            raise ParameterError(
+                f"{section}.{saliency[0]}",
+                f"gives the saliency form (L_d, L_q) beside the paper's form "
+                f"({', '.join(paper)}): give one of the two")
+        target: type = SalientMotorParams if saliency else cls
+        names = {f.name for f in dataclasses.fields(target)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ParameterError(
+                f"{section}.{unknown[0]}",
+                f"unknown key (valid keys: {', '.join(sorted(names | set(PAPER_FORM)))})")
+        return target(**data)
 
     @property
     def L_e(self) -> float:
@@ -70,16 +163,60 @@ class MotorParams:
         return self.L - self.L_m
 
     @property
-    def n_p(self) -> int:
-        """Pole pairs ``P/2``."""
-        return self.P // 2
+    def L_d(self) -> float:
+        """d-axis inductance, ``L_e`` (H)."""
+        return self.L - self.L_m
 
     @property
-    def lambda_m(self) -> float:
-        """Magnet flux linkage ``k_e / n_p`` (V s, electrical)."""
-        return self.k_e / self.n_p
+    def L_q(self) -> float:
+        """q-axis inductance, ``L_e`` (H)."""
+        return self.L - self.L_m
 
     @property
     def tau_e(self) -> float:
         """Electrical time constant ``L_e / R`` (s)."""
         return self.L_e / self.R
+
+
+@dataclass(frozen=True)
+class SalientMotorParams(_MotorProperties):
+    """PMSM with saliency in the dq frame (beyond.md, "Motor: interior PMSM").
+
+    ``L_d di_d/dt = v_d − R i_d + ω_r L_q i_q``,
+    ``L_q di_q/dt = v_q − R i_q − ω_r L_d i_d − ω_r λ_m``,
+    ``T_e = 1.5 n_p (λ_m i_q + (L_d − L_q) i_d i_q)``. ``L_d = L_q`` is a surface PMSM.
+    Defaults other than the inductances are the paper's Table I.
+
+    Parameters
+    ----------
+    R : float
+        Stator phase resistance (Ω).
+    L_d, L_q : float
+        d- and q-axis inductances (H), > 0; usually ``L_d < L_q``. Default: the paper's
+        ``L_e`` (38 mH) each.
+    J, B_m, P, k_e, T_L_nom : float
+        As in :class:`MotorParams` (``k_e = n_p λ_m``).
+    """
+
+    R: float = 15.5
+    L_d: float = 38e-3
+    L_q: float = 38e-3
+    J: float = 0.1566
+    B_m: float = 0.98e-3
+    P: int = 48
+    k_e: float = 5.6
+    T_L_nom: float = 20.0
+
+    def __post_init__(self) -> None:
+        check_fields(self, "motor", {"R": "positive", "L_d": "positive", "L_q": "positive"})
+        _check_common(self)
+
+    @property
+    def tau_d(self) -> float:
+        """d-axis time constant ``L_d / R`` (s)."""
+        return self.L_d / self.R
+
+    @property
+    def tau_q(self) -> float:
+        """q-axis time constant ``L_q / R`` (s)."""
+        return self.L_q / self.R

@@ -14,7 +14,11 @@ T = TypeVar("T")
 
 def from_mapping(cls: type[T], data: dict[str, Any], section: str) -> T:
     """Build ``cls`` from a mapping; a key that is not a field is an error (a typo must not
-    be silently ignored)."""
+    be silently ignored). A class with its own ``from_mapping(data, section)`` classmethod
+    (the motor, which takes either of two forms) builds itself."""
+    custom = getattr(cls, "from_mapping", None)
+    if custom is not None:
+        return custom(data, section)
     names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(data) - names)
     if unknown:

@@ -1,29 +1,33 @@
-"""The compiled plant: the SPMSM dq model integrated across one control period.
+"""The compiled plant: the dq motor and its mechanics integrated across one control period.
 
-Equations (model.md, "Plant"), state ``x = [i_d, i_q, ω_m, θ_e]``::
+Equations (model.md, "Plant"; beyond.md, "Motor" and "Mechanics"), parameters in the
+records of :mod:`pmsmlab.plant.records`, state in :mod:`pmsmlab.plant.state`::
 
-    L_e di_d/dt = v_d − R i_d + ω_r L_e i_q
-    L_e di_q/dt = v_q − R i_q − ω_r L_e i_d − k_e ω_m
-    J   dω_m/dt = 1.5 k_e i_q − B_m ω_m − T_L(t, ω_m)
-        dθ_e/dt = ω_r = n_p ω_m
+    L_d di_d/dt = v_d − R i_d + ω_r L_q i_q
+    L_q di_q/dt = v_q − R i_q − ω_r L_d i_d − k_e ω_M            (k_e ω_M = ω_r λ_m)
+    T_e = 1.5 (k_e i_q + n_p (L_d − L_q) i_d i_q)
+        dθ_e/dt = ω_r = n_p ω_M
 
-The bilinear coupling is kept exactly. Inside each switching interval the inverter holds
-a constant stationary-frame voltage; the rotor-frame voltage ``v_dq = park(v_αβ, θ_e(t))``
-is re-evaluated at every stage, so the rotation during the interval is exact. Each interval
-is integrated by classical RK4 on a uniform grid of ``ceil(Δt/h_max)`` sub-steps, split at
-the load's step times. Four energy integrals ride along (same RK4, J)::
+rigid (the paper): ``J_M dω_M/dt = T_e − B_M ω_M − T_L(t, ω_M)``; two-mass::
 
-    E_in = ∫ 1.5 (v_d i_d + v_q i_q),   E_R = ∫ 1.5 R (i_d² + i_q²),
-    E_B  = ∫ B_m ω_m²,                  E_L = ∫ T_L ω_m
+    J_M dω_M/dt = T_e − T_sh − B_M ω_M,   J_L dω_L/dt = T_sh − T_L(t, ω_L) − B_L ω_L,
+    T_sh = K_sh θ_sh + D_sh (ω_M − ω_L),  dθ_sh/dt = ω_M − ω_L
 
+With ``L_d = L_q = L_e`` and a rigid shaft these are the paper's equations, evaluated with
+the same floating-point operations as before the records (bit for bit). The bilinear
+coupling is kept exactly. Inside each switching interval the inverter holds a constant
+stationary-frame voltage; the rotor-frame voltage ``v_dq = park(v_αβ, θ_e(t))`` is
+re-evaluated at every stage, so the rotation during the interval is exact. Each interval is
+integrated by classical RK4 on a uniform grid of ``ceil(Δt/h_max)`` sub-steps, split at the
+load's step times. The energy integrals of :mod:`pmsmlab.plant.state` ride along (same RK4),
 so the power balance of model.md can be checked on any run.
 
-Arrays passed in (all float64; see :func:`pack_params`):
+Arguments of :func:`period_step`:
 
-- ``x``: ``[i_d, i_q, w_m, theta_e, E_in, E_R, E_B, E_L, pend_alpha, pend_beta]``, updated in
-  place (the last two hold the αβ voltage waiting to be applied when there is a delay).
-- ``p``: ``[T_s, V_dc, switched, delay, h_max, i_trip, R, L_e, J, B_m, k_e, n_p, lock,
-  T_0, A, f, phi, b_1, b_2]`` — settings, motor, load.
+- ``x``: the state record array (shape (1,), :data:`pmsmlab.plant.state.STATE_DTYPE`),
+  advanced in place; fields are read and written by name (``x[0]["i_d"]``), which compiles
+  and also runs interpreted;
+- ``p``: the :class:`pmsmlab.plant.records.PlantRecord`;
 - ``steps``: shape (2, m): load step times (s) and values (N m), ending with a +inf sentinel.
 """
 
@@ -48,31 +52,15 @@ BAD_COMMAND = 32  # the controller returned a non-finite voltage; nothing integr
 
 
 @nb.njit(cache=True)
-def _user_load(t: float, w_m: float) -> float:
+def _user_load(t: float, w: float) -> float:
     """Placeholder for a Python callable load; the interpreted kernel swaps it in."""
     return 0.0
 
 
-P_T_S, P_V_DC, P_SWITCHED, P_DELAY, P_H_MAX, P_I_TRIP = 0, 1, 2, 3, 4, 5
-P_R, P_L_E, P_J, P_B_M, P_K_E, P_N_P, P_LOCK = 6, 7, 8, 9, 10, 11, 12
-P_LOAD = 13  # T_0, A, f, phi, b_1, b_2
-N_PARAMS = 19
-N_STATE = 10
-
-
-def pack_params(T_s, V_dc, switched, delay, h_max, i_trip, motor_row, load_row) -> np.ndarray:
-    """The parameter vector ``p`` of the kernel (see the module docstring)."""
-    p = np.empty(N_PARAMS)
-    p[:6] = T_s, V_dc, float(switched), float(delay), h_max, i_trip
-    p[P_R:P_LOAD] = motor_row
-    p[P_LOAD:] = load_row
-    return p
-
-
 @nb.njit(cache=True)
-def step_part(t: float, p: np.ndarray, steps: np.ndarray) -> float:
+def step_part(t: float, p, steps: np.ndarray) -> float:
     """Piecewise-constant part of the load at time ``t`` (s): the last step with t_i <= t."""
-    T = p[P_LOAD]
+    T = p.load.T_0
     for i in range(steps.shape[1]):
         if t >= steps[0, i]:
             T = steps[1, i]
@@ -81,12 +69,12 @@ def step_part(t: float, p: np.ndarray, steps: np.ndarray) -> float:
     return T
 
 
-@nb.njit(cache=True)
-def load_torque(t: float, w_m: float, T_step: float, p: np.ndarray) -> float:
-    """Full load torque (N m) at time ``t`` (s), speed ``w_m`` (rad/s), given its step part
-    ``T_step`` (N m)."""
-    return (T_step + p[P_LOAD + 1] * math.sin(2.0 * math.pi * p[P_LOAD + 2] * t + p[P_LOAD + 3])
-            + p[P_LOAD + 4] * w_m + p[P_LOAD + 5] * w_m * abs(w_m) + _user_load(t, w_m))
+@nb.njit(cache=True, inline="always")
+def load_torque(t: float, w: float, T_step: float, ld) -> float:
+    """Full load torque (N m) at time ``t`` (s) and the speed ``w`` (rad/s) of the side it
+    acts on, given its step part ``T_step`` (N m) and the load record ``ld``."""
+    return (T_step + ld.A * math.sin(2.0 * math.pi * ld.f * t + ld.phi)
+            + ld.b_1 * w + ld.b_2 * w * abs(w) + _user_load(t, w))
 
 
 @nb.njit(cache=True, inline="always")
@@ -107,50 +95,121 @@ def _sin_cos_near(s0: float, c0: float, d: float) -> tuple[float, float]:
 
 
 @nb.njit(cache=True, inline="always")
-def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
-    """Right-hand side of the dq model and the energy integrands; ``s, c`` = sin, cos θ_e."""
-    R, L_e, J, B_m, k_e = p[P_R], p[P_L_E], p[P_J], p[P_B_M], p[P_K_E]
+def _electrical(i_d, i_q, w_m, s, c, v_alpha, v_beta, m):
+    """Current derivatives (A/s), ``ω_r``, torque ``T_e`` (N m), input and copper power (W)
+    of the dq motor ``m`` (a MotorRecord); ``s, c`` = sin, cos θ_e."""
+    R, L_d, L_q, k_e = m.R, m.L_d, m.L_q, m.k_e
     v_d = v_alpha * s - v_beta * c  # park(), eq. (4), with the trig precomputed
     v_q = v_alpha * c + v_beta * s
-    w_r = p[P_N_P] * w_m
-    T_L = load_torque(t, w_m, T_step, p)
-    di_d = (v_d - R * i_d + w_r * L_e * i_q) / L_e
-    di_q = (v_q - R * i_q - w_r * L_e * i_d - k_e * w_m) / L_e
-    dw_m = 0.0 if p[P_LOCK] != 0.0 else (1.5 * k_e * i_q - B_m * w_m - T_L) / J
+    w_r = m.n_p * w_m
+    di_d = (v_d - R * i_d + w_r * L_q * i_q) / L_d
+    di_q = (v_q - R * i_q - w_r * L_d * i_d - k_e * w_m) / L_q
+    T_e = 1.5 * k_e * i_q + 1.5 * m.n_p * (L_d - L_q) * i_d * i_q
     p_in = 1.5 * (v_d * i_d + v_q * i_q)
     p_R = 1.5 * R * (i_d * i_d + i_q * i_q)
-    return di_d, di_q, dw_m, w_r, p_in, p_R, B_m * w_m * w_m, T_L * w_m
+    return di_d, di_q, w_r, T_e, p_in, p_R
+
+
+@nb.njit(cache=True, inline="always")
+def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
+    """Rigid shaft: derivatives of ``[i_d, i_q, ω_m, θ_e]`` and of the energy integrals
+    ``E_in, E_R, E_B, E_L``."""
+    me = p.mech
+    di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, s, c, v_alpha, v_beta,
+                                                  p.motor)
+    T_L = load_torque(t, w_m, T_step, p.load)
+    dw_m = 0.0 if me.lock else (T_e - me.B_M * w_m - T_L) / me.J_M
+    return di_d, di_q, dw_m, w_r, p_in, p_R, me.B_M * w_m * w_m, T_L * w_m
 
 
 @nb.njit(cache=True)
-def _rk4(x, t, h, n, v_alpha, v_beta, T_step, p):
-    """``n`` RK4 steps of size ``h`` (s) from time ``t`` at constant αβ voltage, in place."""
+def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
+    """``n`` RK4 steps of size ``h`` (s) from time ``t`` at constant αβ voltage, rigid
+    shaft, on the state record ``s`` in place."""
+    y = np.empty(8)
+    y[0], y[1], y[2], y[3] = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
+    y[4], y[5], y[6], y[7] = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
     for _ in range(n):
-        a0, a1, a2, a3 = x[0], x[1], x[2], x[3]
+        a0, a1, a2, a3 = y[0], y[1], y[2], y[3]
         s0 = math.sin(a3)
         c0 = math.cos(a3)
         k1 = _rhs(t, a0, a1, a2, s0, c0, v_alpha, v_beta, T_step, p)
         hh = 0.5 * h
-        s, c = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs(t + hh, a0 + hh * k1[0], a1 + hh * k1[1], a2 + hh * k1[2], s, c,
+        sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
+        k2 = _rhs(t + hh, a0 + hh * k1[0], a1 + hh * k1[1], a2 + hh * k1[2], sn, cs,
                   v_alpha, v_beta, T_step, p)
-        s, c = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs(t + hh, a0 + hh * k2[0], a1 + hh * k2[1], a2 + hh * k2[2], s, c,
+        sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
+        k3 = _rhs(t + hh, a0 + hh * k2[0], a1 + hh * k2[1], a2 + hh * k2[2], sn, cs,
                   v_alpha, v_beta, T_step, p)
-        s, c = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs(t + h, a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2], s, c,
+        sn, cs = _sin_cos_near(s0, c0, h * k3[3])
+        k4 = _rhs(t + h, a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2], sn, cs,
                   v_alpha, v_beta, T_step, p)
         h6 = h / 6.0
         for j in range(8):
-            x[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+            y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
         t += h
+    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = y[0], y[1], y[2], y[3]
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = y[4], y[5], y[6], y[7]
+    s["w_L"] = y[2]
+
+
+@nb.njit(cache=True, inline="always")
+def _rhs_two_mass(t, y, sn, cs, v_alpha, v_beta, T_step, p):
+    """Two-mass shaft: derivatives of ``y = [i_d, i_q, ω_M, θ_e, ω_L, θ_sh, E_in, E_R,
+    E_B, E_L, E_D]``."""
+    me = p.mech
+    i_d, i_q, w_m, w_L, tw = y[0], y[1], y[2], y[4], y[5]
+    di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, sn, cs, v_alpha, v_beta,
+                                                  p.motor)
+    T_L = load_torque(t, w_L, T_step, p.load)
+    slip = w_m - w_L
+    T_sh = me.K_sh * tw + me.D_sh * slip
+    dw_m = 0.0 if me.lock else (T_e - T_sh - me.B_M * w_m) / me.J_M
+    dw_L = (T_sh - T_L - me.B_L * w_L) / me.J_L
+    return (di_d, di_q, dw_m, w_r, dw_L, slip, p_in, p_R,
+            me.B_M * w_m * w_m + me.B_L * w_L * w_L, T_L * w_L, me.D_sh * slip * slip)
+
+
+@nb.njit(cache=True)
+def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
+    """As :func:`_rk4_rigid`, two-mass shaft (eleven integrated quantities)."""
+    y = np.empty(11)
+    y[0], y[1], y[2], y[3] = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
+    y[4], y[5] = s["w_L"], s["theta_sh"]
+    y[6], y[7], y[8], y[9], y[10] = s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"]
+    z = np.empty(11)
+    for _ in range(n):
+        s0 = math.sin(y[3])
+        c0 = math.cos(y[3])
+        k1 = _rhs_two_mass(t, y, s0, c0, v_alpha, v_beta, T_step, p)
+        hh = 0.5 * h
+        for j in range(6):
+            z[j] = y[j] + hh * k1[j]
+        sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
+        k2 = _rhs_two_mass(t + hh, z, sn, cs, v_alpha, v_beta, T_step, p)
+        for j in range(6):
+            z[j] = y[j] + hh * k2[j]
+        sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
+        k3 = _rhs_two_mass(t + hh, z, sn, cs, v_alpha, v_beta, T_step, p)
+        for j in range(6):
+            z[j] = y[j] + h * k3[j]
+        sn, cs = _sin_cos_near(s0, c0, h * k3[3])
+        k4 = _rhs_two_mass(t + h, z, sn, cs, v_alpha, v_beta, T_step, p)
+        h6 = h / 6.0
+        for j in range(11):
+            y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        t += h
+    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = y[0], y[1], y[2], y[3]
+    s["w_L"], s["theta_sh"] = y[4], y[5]
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"] = y[6], y[7], y[8], y[9], y[10]
 
 
 @nb.njit(cache=True)
 def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
     """Integrate the plant over ``[t0, t0+dt]`` (s) at constant αβ voltage (V), in place,
     splitting at load step times inside the interval."""
-    h_max = p[P_H_MAX]
+    s = x[0]
+    h_max = p.solver.h_max
     t = t0
     t_end = t0 + dt
     while t_end - t > 1e-15:
@@ -162,20 +221,24 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
         span = t_next - t
         n = max(1, int(math.ceil(span / h_max - 1e-9)))
         T_step = step_part(0.5 * (t + t_next), p, steps)
-        _rk4(x, t, span / n, n, v_alpha, v_beta, T_step, p)
+        if p.mech.two_mass:
+            _rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
+        else:
+            _rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         t = t_next
 
 
 @nb.njit(cache=True)
-def modulator_angle(theta_e: float, w_r: float, T_s: float, delay: bool) -> float:
+def modulator_angle(theta_e: float, w_r: float, T_s: float, n_delay: int) -> float:
     """Angle (rad) at which the dq command is turned into αβ: the middle of the period in
-    which it is applied — ``θ_e + ω_r T_s/2``, or ``θ_e + 1.5 ω_r T_s`` with a delay."""
-    return theta_e + (1.5 if delay else 0.5) * w_r * T_s
+    which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (beyond.md, "Computation
+    delay")."""
+    return theta_e + (n_delay + 0.5) * w_r * T_s
 
 
 @nb.njit(cache=True)
-def _log_phase_currents(fine, row, t, x):
-    i_al, i_be = inverse_park(x[0], x[1], x[3])
+def _log_phase_currents(fine, row, t, s):
+    i_al, i_be = inverse_park(s["i_d"], s["i_q"], s["theta_e"])
     i_a, i_b, i_c = inverse_clarke(i_al, i_be)
     fine[row, 0] = t
     fine[row, 1] = i_a
@@ -193,14 +256,18 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         Sample index; ``t_k = k T_s``.
     v_d, v_q : float
         Controller output at sample k (V).
-    x, p, steps : numpy.ndarray
-        State (advanced in place to ``t_{k+1}``), parameters, load steps (module docstring).
+    x : numpy.ndarray
+        State record array (module docstring), advanced in place to ``t_{k+1}``.
+    p : PlantRecord
+        Parameters (:mod:`pmsmlab.plant.records`).
+    steps : numpy.ndarray
+        Load steps (module docstring).
     fine : numpy.ndarray
         Output rows ``[t, i_a, i_b, i_c]`` at the start of each switching interval (7 rows
         per period, switched) or of the period (1 row, average), from row ``7 row`` / ``row``.
     log : numpy.ndarray
-        Output row ``log[row] = [i_d, i_q, w_m, theta_e, E_in, E_R, E_B, E_L, v_d, v_q]`` at
-        the sample.
+        State records, one per sample: ``log[row]`` gets the state at the sample with the
+        command ``v_d, v_q``.
     row : int
         Row of this period in ``log``.
 
@@ -211,44 +278,65 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     status : int
         OR of ``OVERMODULATION``, ``NOT_FINITE``, ``TRIPPED``, or ``BAD_COMMAND``.
     """
-    T_s, V_dc = p[P_T_S], p[P_V_DC]
-    delay = p[P_DELAY] != 0.0
-    for j in range(8):
-        log[row, j] = x[j]
-    log[row, 8] = v_d
-    log[row, 9] = v_q
+    s = x[0]
+    inv = p.inverter
+    T_s = inv.T_s
+    s["v_d"] = v_d
+    s["v_q"] = v_q
+    log[row] = s
     if not (math.isfinite(v_d) and math.isfinite(v_q)):
-        return x[0], x[1], x[2], BAD_COMMAND
+        return s["i_d"], s["i_q"], s["w_m"], BAD_COMMAND
     t0 = k * T_s
-    theta_mod = modulator_angle(x[3], p[P_N_P] * x[2], T_s, delay)
+    theta_mod = modulator_angle(s["theta_e"], p.motor.n_p * s["w_m"], T_s, inv.n_delay)
     v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
-    if delay:
-        v_alpha, x[8] = x[8], v_alpha
-        v_beta, x[9] = x[9], v_beta
+    if inv.n_delay > 0:
+        v_alpha, s["pend_alpha"] = s["pend_alpha"], v_alpha
+        v_beta, s["pend_beta"] = s["pend_beta"], v_beta
     status = 0
-    if p[P_SWITCHED] != 0.0:
+    if inv.switched:
         dt = np.empty(7)
         v_ab = np.empty((7, 2))
-        if switching_intervals(v_alpha, v_beta, V_dc, T_s, dt, v_ab):
+        if switching_intervals(v_alpha, v_beta, inv.V_dc, T_s, dt, v_ab):
             status |= OVERMODULATION
         t = t0
         for i in range(7):
-            _log_phase_currents(fine, 7 * row + i, t, x)
+            _log_phase_currents(fine, 7 * row + i, t, s)
             if dt[i] > 0.0:
                 integrate_interval(x, t, dt[i], v_ab[i, 0], v_ab[i, 1], p, steps)
             t += dt[i]
     else:
-        v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, V_dc)
+        v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, inv.V_dc)
         if limited:
             status |= OVERMODULATION
-        _log_phase_currents(fine, row, t0, x)
+        _log_phase_currents(fine, row, t0, s)
         integrate_interval(x, t0, T_s, v_alpha, v_beta, p, steps)
-    for j in range(4):
-        if not math.isfinite(x[j]):
-            status |= NOT_FINITE
-    if math.sqrt(x[0] * x[0] + x[1] * x[1]) > p[P_I_TRIP]:
+    if not (math.isfinite(s["i_d"]) and math.isfinite(s["i_q"]) and math.isfinite(s["w_m"])
+            and math.isfinite(s["theta_e"]) and math.isfinite(s["w_L"])
+            and math.isfinite(s["theta_sh"])):
+        status |= NOT_FINITE
+    if math.sqrt(s["i_d"] * s["i_d"] + s["i_q"] * s["i_q"]) > p.solver.i_trip:
         status |= TRIPPED
-    return x[0], x[1], x[2], status
+    return s["i_d"], s["i_q"], s["w_m"], status
+
+
+def specialized(x, p, steps, fine, log):
+    """:func:`period_step` compiled for the types of these arguments, as a callable that
+    skips numba's per-call dispatch.
+
+    The dispatcher types every argument on every call; for the nested record ``p`` that
+    costs more than the period's integration (about 4 µs against 2 µs here), so the engine
+    resolves the overload once per run and calls its entry point. Call it with arguments
+    of exactly these types (the engine's ``k, row`` are ints, ``v_d, v_q`` floats).
+
+    Parameters
+    ----------
+    x, p, steps, fine, log
+        As for :func:`period_step`.
+    """
+    sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, x, p, steps, fine, log, 0))
+    if sig not in period_step.overloads:
+        period_step.compile(sig)
+    return period_step.overloads[sig].entry_point
 
 
 def interpreted(user_load) -> types.SimpleNamespace:

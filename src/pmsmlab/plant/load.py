@@ -16,6 +16,7 @@ import numpy as np
 
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.validation import finite, non_negative
+from pmsmlab.plant.records import LoadRecord, load_record
 
 LoadFunction = Callable[[float, float], float]
 
@@ -93,20 +94,20 @@ class LoadTorque:
             T = T + np.vectorize(self.func, otypes=[float])(t, w_m)
         return T
 
-    def packed(self) -> tuple[np.ndarray, np.ndarray]:
-        """The built-in terms as arrays for the compiled plant.
+    def packed(self) -> tuple[LoadRecord, np.ndarray]:
+        """The built-in terms for the compiled plant.
 
         Returns
         -------
-        row : numpy.ndarray
-            ``[T_0, A, f, phi, b_1, b_2]``.
+        record : LoadRecord
+            ``T_0, A, f, phi, b_1, b_2``.
         steps : numpy.ndarray
             Shape (2, m): step times (s) and values (N m), ending with a sentinel at +inf.
         """
-        row = np.array([self.T_0, self.A, self.f, self.phi, self.b_1, self.b_2])
+        record = load_record(self.T_0, self.A, self.f, self.phi, self.b_1, self.b_2)
         steps = np.array([[t for t, _ in self.steps] + [math.inf],
                           [T for _, T in self.steps] + [math.nan]])
-        return row, steps
+        return record, steps
 
     def describe(self) -> dict:
         """JSON-able description."""
