@@ -141,11 +141,8 @@ def test_switched_inverter_matches_an_independent_reference(inv):
         assert counts.max() == most and counts.max() <= 13
 
 
-_NAMES = ("i_d", "i_q", "w_m", "theta_e", "E_in", "E_R", "E_B", "E_L")
-
-
 def _energy(x, name):
-    return float(x[_NAMES.index(name)])
+    return float(x[0][name])
 
 
 @pytest.mark.parametrize("modulation", ["switched", "average"])

@@ -19,13 +19,17 @@ CSV_COLUMNS = (
 #: Extra CSV columns when sensors are set: what the controller saw, columns of ``measured``.
 MEASURED_COLUMNS = ("i_d_meas_A", "i_q_meas_A", "speed_meas_rad_s", "theta_e_meas_rad")
 
+#: Columns written only when the run has them (the attribute is not None), after
+#: ``speed_rad_s``: the load-side speed of a two-mass shaft.
+OPTIONAL_CSV_COLUMNS = (("load_speed_rad_s", "w_L"),)
+
 
 @dataclass
 class Snapshot:
     """Everything needed to continue a run: the sample index ``k`` it stands at, the plant
-    state ``x`` (see :mod:`pmsmlab.plant.kernel`, including the pending delayed voltage),
-    the controller's state and, with sensors, their memory (``[n(k−1), ω̂(k−1)]``, see
-    :func:`pmsmlab.plant.sensors.measure`)."""
+    state ``x`` (a record of :mod:`pmsmlab.plant.state`, including the pending delayed
+    voltages), the controller's state and, with sensors, their memory (``[n(k−1), ω̂(k−1)]``,
+    see :func:`pmsmlab.plant.sensors.measure`)."""
 
     k: int
     x: np.ndarray
@@ -66,6 +70,9 @@ class SimulationResult:
         Every parameter of the run (JSON-able).
     status : str
         ``"ok"`` or the divergence message.
+    w_L : numpy.ndarray or None
+        Load-side speed (rad/s) of a two-mass shaft; None for a rigid one (then it is
+        ``w_m``). ``w_m`` is always the motor side, the speed the encoder sees.
     measured : numpy.ndarray or None
         With sensors: shape (n, 4), what the controller saw at each sample, ``i_d, i_q``
         (A), ``w_m`` (rad/s), ``theta_e`` (rad) (:data:`MEASURED_COLUMNS`); None with ideal
@@ -88,19 +95,30 @@ class SimulationResult:
     snapshot: Snapshot
     settings: dict = field(default_factory=dict)
     status: str = "ok"
+    w_L: np.ndarray | None = None
     measured: np.ndarray | None = None
+
+    def columns(self) -> list[tuple[str, str]]:
+        """The CSV columns of this run: ``(header, attribute)`` pairs, the optional ones
+        (:data:`OPTIONAL_CSV_COLUMNS`) after the speed when present."""
+        cols = list(CSV_COLUMNS)
+        at = [name for name, _ in cols].index("speed_rad_s") + 1
+        extra = [c for c in OPTIONAL_CSV_COLUMNS if getattr(self, c[1]) is not None]
+        return cols[:at] + extra + cols[at:]
 
     def csv_text(self) -> str:
         """The sampled signals as CSV text (header ``time_s,speed_ref_rad_s,...``), with the
-        measured columns after the true ones when sensors were set."""
-        cols = [getattr(self, attr) for _, attr in CSV_COLUMNS]
-        names = [name for name, _ in CSV_COLUMNS]
-        fmt = ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"]
+        measured columns (:data:`MEASURED_COLUMNS`) after the true ones when sensors were
+        set."""
+        cols = self.columns()
+        data = [getattr(self, attr) for _, attr in cols]
+        names = [name for name, _ in cols]
+        fmt = ["%d" if attr == "flags" else "%.9g" for _, attr in cols]
         if self.measured is not None:
-            cols.append(self.measured)
+            data.append(self.measured)
             names += MEASURED_COLUMNS
             fmt += ["%.9g"] * len(MEASURED_COLUMNS)
-        return csv_text(",".join(names), np.column_stack(cols), fmt)
+        return csv_text(",".join(names), np.column_stack(data), fmt)
 
     def write(self, out_dir: str | Path, stem: str = "simulation") -> list[Path]:
         """Write ``stem.csv``, ``stem.json`` and (if any) ``stem_phase_currents.csv``.

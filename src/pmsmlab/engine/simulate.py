@@ -25,6 +25,8 @@ from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import SimulationDiverged
 from pmsmlab.params import (
     InverterParams,
+    MechanicsParams,
+    Motor,
     MotorParams,
     SensorParams,
     SimulationParams,
@@ -32,25 +34,16 @@ from pmsmlab.params import (
 )
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
+from pmsmlab.plant.records import plant_record
+from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
+
+__all__ = ["initial_state", "simulate"]
 
 
-def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
-                  theta_e: float = 0.0) -> np.ndarray:
-    """Plant state vector ``[i_d, i_q, w_m, theta_e, E_in, E_R, E_B, E_L, pend_alpha,
-    pend_beta]`` (A, A, rad/s, rad, J x4, V x2) with the energy integrals and the pending
-    (delayed) voltage at zero."""
-    return np.array([i_d, i_q, w_m, theta_e, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-
-
-def motor_array(motor: MotorParams, lock_rotor: bool = False, r_on: float = 0.0) -> np.ndarray:
-    """Motor parameters packed for the kernel: ``[R, L_e, J, B_m, k_e, n_p, lock]``."""
-    return np.array([motor.R + r_on, motor.L_e, motor.J, motor.B_m, motor.k_e, float(motor.n_p),
-                     1.0 if lock_rotor else 0.0])
-
-
-def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | None = None,
+def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = None,
              inverter: InverterParams | None = None, sim: SimulationParams | None = None,
              start: Snapshot | None = None, x0: np.ndarray | None = None,
+             mechanics: MechanicsParams | None = None,
              sensors: SensorParams | None = None) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
@@ -67,6 +60,8 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
         scenario's time axis then starts at the snapshot's time.
     x0 : numpy.ndarray, optional
         Initial plant state (see :func:`initial_state`); default at rest.
+    mechanics : MechanicsParams, optional
+        The shaft; rigid (the paper) when omitted.
     sensors : SensorParams, optional
         Encoder, speed filter, current ADC and noise; ideal sensors when omitted (the
         controller then sees the plant's samples exactly, as in the paper).
@@ -90,24 +85,23 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     n = check_duration(scenario.t_end, T_s, "scenario.t_end")
     if start is not None:
         k0 = start.k
-        x = start.x.astype(float).copy()
+        x = as_state(start.x)
         controller.set_state(start.controller_state)
     else:
-        x = initial_state() if x0 is None else np.asarray(x0, dtype=float).copy()
+        x = initial_state() if x0 is None else as_state(x0)
         controller.reset()
     t = (k0 + np.arange(n + controller.preview + 1)) * T_s
     w_ref = scenario.speed_ref(t)
-    load_row, steps = scenario.load.packed()
-    p = kernel.pack_params(T_s, inverter.V_dc, sim.modulation == "switched", inverter.delay,
-                           sim.h_max, sim.i_trip,
-                           motor_array(motor, sim.lock_rotor, inverter.r_on), load_row,
-                           inverter.dead_time, inverter.V_0)
-    kern = kernel if scenario.load.func is None else kernel.interpreted(scenario.load.func)
-    period_step = kern.period_step
-    n_int = 1 if sim.modulation != "switched" else (7 if inverter.dead_time == 0.0
-                                                    and inverter.V_0 == 0.0 else 13)
-    fine = np.full((n * n_int, 4), np.nan) if n_int == 13 else np.zeros((n * n_int, 4))
-    log = np.empty((n, 10))  # i_d i_q w_m theta_e | E_in E_R E_B E_L | v_d v_q
+    load, steps = scenario.load.packed()
+    p = plant_record(motor, inverter, sim, load, mechanics)
+    n_int = 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13)
+    # dead time and drops: up to 13 intervals per period, the rows not used stay NaN
+    fine = np.zeros((n * n_int, 4)) if n_int != 13 else np.full((n * n_int, 4), np.nan)
+    log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
+    if scenario.load.func is None:
+        period_step = kernel.specialized(x, p, steps, fine, log)
+    else:
+        period_step = kernel.interpreted(scenario.load.func).period_step
     flags = np.zeros(n, dtype=np.int64)
     step = controller.step
     status = 0
@@ -116,16 +110,17 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     if sensors.enabled:
         rec = sensor_models.make_record(
             motor.n_p, T_s, sensors.N_lines, sensors.tau_w, sensors.adc_bits, sensors.I_range,
-            sensors.sigma_i, int(inverter.delay))
+            sensors.sigma_i, inverter.n_delay)
         s_state = (start.sensor_state.astype(float).copy()
                    if start is not None and start.sensor_state is not None
-                   else sensor_models.initial_state(rec, float(x[3]), float(x[2])))
+                   else sensor_models.initial_state(rec, float(x[0]["theta_e"]),
+                                                    float(x[0]["w_m"])))
         noise = sensor_models.noise(sensors.sigma_i, sensors.seed, k0, n)
         measured = np.empty((n, 6))  # i_d i_q w_m theta_e (measured) | v_d v_q (command)
         k, status = _sensed_loop(controller, period_step, x, p, steps, fine, log, flags,
                                  w_ref, k0, n, rec, s_state, noise, measured)
     else:
-        i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
+        i_d, i_q, w_m = float(x[0]["i_d"]), float(x[0]["i_q"]), float(x[0]["w_m"])
         for k in range(n):
             v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
             i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
@@ -136,22 +131,22 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
     result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
-                          motor, inverter, sim, controller, x, k0 + m, sensors,
+                          motor, inverter, sim, controller, x, k0 + m, mechanics, sensors,
                           None if measured is None else measured[:m], s_state)
     if diverged:
         t_trip = (k0 + m) * T_s
         if status & kernel.BAD_COMMAND:
-            bad = [n_ for n_, v in (("v_d", log[k, 8]), ("v_q", log[k, 9]))
-                   if not math.isfinite(v)]
+            bad = [n_ for n_ in ("v_d", "v_q") if not math.isfinite(log[k][n_])]
             msg = (f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
                    f"{controller.name} returned a non-finite {', '.join(bad)}")
         elif status & kernel.NOT_FINITE:
-            bad = [name for name, v in zip(("i_d", "i_q", "w_m", "theta_e"), x[:4],
-                                           strict=True) if not math.isfinite(v)]
+            bad = [name for name in ("i_d", "i_q", "w_m", "theta_e", "w_L", "theta_sh")
+                   if not math.isfinite(x[0][name])]
             msg = f"simulation diverged at t = {t_trip:.6g} s: {', '.join(bad)} not finite"
         else:
+            i_mag = math.hypot(x[0]["i_d"], x[0]["i_q"])
             msg = (f"current trip at t = {t_trip:.6g} s: |i_dq| = "
-                   f"{math.hypot(x[0], x[1]):.4g} A exceeds i_trip = {sim.i_trip:g} A")
+                   f"{i_mag:.4g} A exceeds i_trip = {sim.i_trip:g} A")
         result.status = msg
         raise SimulationDiverged(msg, result)
     return result
@@ -164,16 +159,18 @@ def _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, 
     step = controller.step
     measure = sensor_models.measure
     to_plant = sensor_models.command_in_true_frame
+    s = x[0]
     status = 0
     k = 0
     for k in range(n):
-        m_d, m_q, m_w, m_th = measure(x[0], x[1], x[3], x[2], noise[k, 0], noise[k, 1], rec,
-                                      s_state)
+        th, w = float(s["theta_e"]), float(s["w_m"])
+        m_d, m_q, m_w, m_th = measure(float(s["i_d"]), float(s["i_q"]), th, w, noise[k, 0],
+                                      noise[k, 1], rec, s_state)
         v_d, v_q = step(k, m_d, m_q, m_w, w_ref)
         measured[k] = m_d, m_q, m_w, m_th, v_d, v_q
         if math.isfinite(v_d) and math.isfinite(v_q):
-            v_d, v_q = to_plant(v_d, v_q, m_th, m_w, x[3], x[2], rec)
-        status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)[3]
+            v_d, v_q = to_plant(v_d, v_q, m_th, m_w, th, w, rec)
+        status = period_step(k0 + k, float(v_d), float(v_q), x, p, steps, fine, log, k)[3]
         flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & kernel.OVERMODULATION
                                        else 0)
         if status > kernel.OVERMODULATION:
@@ -182,26 +179,33 @@ def _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, 
 
 
 def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, controller, x,
-                 k_end, sensors, measured, sensor_state) -> SimulationResult:
+                 k_end, mechanics=None, sensors=None, measured=None,
+                 sensor_state=None) -> SimulationResult:
     settings = {
         "pmsmlab_version": __version__,
         "motor": dataclasses.asdict(motor),
         "inverter": dataclasses.asdict(inverter),
         "simulation": dataclasses.asdict(sim),
-        **({"sensors": dataclasses.asdict(sensors)} if sensors.enabled else {}),
+        **({"sensors": dataclasses.asdict(sensors)} if sensors and sensors.enabled else {}),
         "scenario": scenario.describe(),
         "controller": controller.describe(),
         "t_start": float(t[0]) if t.size else 0.0,
     }
-    w_m = log[:, 2]
-    keep = ~np.isnan(fine[:, 0])  # dead time: up to 13 intervals per period, unused rows NaN
-    v_dq = log[:, 8:10] if measured is None else measured[:, 4:6]
+    two_mass = mechanics is not None and mechanics.two_mass
+    if mechanics is not None:
+        settings["mechanics"] = dataclasses.asdict(mechanics)
+    w_m = log["w_m"].copy()
+    w_L = log["w_L"].copy() if two_mass else None
+    energy = np.column_stack([log[name] for name in ("E_in", "E_R", "E_B", "E_L")])
+    v_d, v_q = (log["v_d"], log["v_q"]) if measured is None else (measured[:, 4],
+                                                                   measured[:, 5])
+    keep = slice(None) if not np.isnan(fine[:, 0]).any() else ~np.isnan(fine[:, 0])
     return SimulationResult(
-        t=t.copy(), w_ref=w_ref.copy(), w_m=w_m.copy(), i_d=log[:, 0].copy(),
-        i_q=log[:, 1].copy(), v_d=v_dq[:, 0].copy(), v_q=v_dq[:, 1].copy(),
-        T_L=scenario.load(t, w_m), theta_e=log[:, 3].copy(),
-        flags=flags.copy(), energy=log[:, 4:8].copy(),
+        t=t.copy(), w_ref=w_ref.copy(), w_m=w_m, i_d=log["i_d"].copy(),
+        i_q=log["i_q"].copy(), v_d=v_d.copy(), v_q=v_q.copy(),
+        T_L=scenario.load(t, w_m if w_L is None else w_L), theta_e=log["theta_e"].copy(),
+        flags=flags.copy(), energy=energy,
         t_fine=fine[keep, 0].copy(), i_abc=fine[keep, 1:4].copy(),
         snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state(),
                           sensor_state=None if sensor_state is None else sensor_state.copy()),
-        settings=settings, measured=None if measured is None else measured[:, :4].copy())
+        settings=settings, w_L=w_L, measured=None if measured is None else measured[:, :4].copy())

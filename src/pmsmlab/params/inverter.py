@@ -8,6 +8,9 @@ from dataclasses import dataclass
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.validation import check_fields, whole
 
+#: Longest computation delay (periods) the plant's state holds.
+MAX_DELAY = 8
+
 
 @dataclass(frozen=True)
 class InverterParams:
@@ -24,7 +27,8 @@ class InverterParams:
     delay : int
         Computation delay in whole periods ``N_delay`` (0, 1, 2, ...): the voltage computed
         at sample k is applied from sample k + N_delay, turned at the angle advanced by
-        ``(N_delay + 0.5) ω_r T_s``. ``true``/``false`` mean 1/0 (the earlier boolean).
+        ``(N_delay + 0.5) ω_r T_s``; at most :data:`MAX_DELAY`. ``true``/``false`` mean
+        1/0 (the earlier boolean).
     dead_time : float
         Dead time ``t_d`` inserted before every turn-on (s), ``0 <= t_d < T_s/4``.
     V_0 : float
@@ -46,6 +50,9 @@ class InverterParams:
                                         "r_on": "non_negative"})
         delay = int(self.delay) if isinstance(self.delay, bool) else self.delay
         object.__setattr__(self, "delay", whole("inverter.delay", delay))
+        if self.delay > MAX_DELAY:
+            raise ParameterError("inverter.delay",
+                                 f"must be <= {MAX_DELAY} periods, got {self.delay}")
         if self.dead_time >= 0.25 * self.T_s:
             raise ParameterError("inverter.dead_time",
                                  f"must be < T_s/4 = {0.25 * self.T_s:g} s, got "
