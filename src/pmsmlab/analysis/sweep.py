@@ -25,6 +25,14 @@ needs to trust it: the harmonic distortion of the speed in the window, which lim
 estimate between the two halves of the window. Frequencies at or above half the control
 rate are refused: the sampled loop cannot excite or observe them.
 
+Effects the linear prediction leaves out (:func:`prediction_leaves_out`): the inverter's
+dead time and threshold drop (``sign(i)``, not smooth) and the sensors (encoder and ADC
+quantization, noise, the M-method speed and its filter). They are simulated at every point;
+the sweep names them in its metadata and on every point, and a point whose fit residual
+exceeds ``NONLINEAR_THD`` of its fundamental while any of them is on carries a quality note
+(the nonlinearity dominates there). The on-resistance and the delay are linear and in the
+prediction.
+
 Points run through :func:`pmsmlab.analysis.executor.run_points` (serial, processes, Dask)
 and are cached on disk by their full settings.
 """
@@ -64,6 +72,38 @@ DEFAULTS = {"stiffness": {"w_m": 10.0, "T_L": 20.0, "amplitude": 5.0},
             "bode": {"w_m": 5.0, "T_L": 20.0, "amplitude": 1.0}}
 LIMITER_NAMES = ((LIMIT_VOLTAGE, "voltage"), (LIMIT_CURRENT, "i_q*"),
                  (LIMIT_OVERMODULATION, "overmodulation"))
+#: Fit residual over fundamental (``thd``) above which an effect the prediction leaves out
+#: is taken to dominate a point.
+NONLINEAR_THD = 0.1
+
+
+def prediction_leaves_out(inverter: InverterParams,
+                          sensors: SensorParams | None = None) -> tuple[str, ...]:
+    """The effects that are on and that the linear prediction does not model (module
+    docstring), by name.
+
+    Parameters
+    ----------
+    inverter : InverterParams
+        Dead time ``dead_time`` and threshold drop ``V_0``.
+    sensors : SensorParams, optional
+        Encoder, speed filter, ADC, noise.
+    """
+    out = []
+    if inverter.dead_time > 0.0:
+        out.append(f"dead time {inverter.dead_time:g} s")
+    if inverter.V_0 > 0.0:
+        out.append(f"device drop {inverter.V_0:g} V")
+    if sensors is not None:
+        if sensors.N_lines:
+            out.append(f"encoder {sensors.N_lines} lines")
+        if sensors.tau_w:
+            out.append(f"speed filter {sensors.tau_w:g} s")
+        if sensors.adc_bits:
+            out.append(f"ADC {sensors.adc_bits} bits")
+        if sensors.sigma_i:
+            out.append(f"current noise {sensors.sigma_i:g} A")
+    return tuple(out)
 
 
 def limiter_names(flags: int) -> str:
@@ -178,6 +218,16 @@ class SweepPoint:
     error: str | None = None
     trace: dict | None = None
     trace_only: bool = False  # an extra point run for its time traces (--save-traces)
+    leaves_out: str = ""  # effects on that the prediction leaves out ("" if none)
+
+    @property
+    def quality(self) -> str:
+        """"" or a note that an effect the prediction leaves out dominates the point (its
+        fit residual over the fundamental above :data:`NONLINEAR_THD`)."""
+        if self.leaves_out and self.thd > NONLINEAR_THD:
+            return (f"nonlinear: residual {self.thd:.2g} of the fundamental with "
+                    f"{self.leaves_out}")
+        return ""
 
 
 @dataclass
@@ -395,22 +445,24 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                           cache=cache, progress=progress, desc=settings.kind,
                           preload=("pmsmlab.analysis.warm",))
     result_points = []
+    leaves = ", ".join(prediction_leaves_out(inverter, sensors))
     for (name, f, trace), pt, oc in zip(index, points, outcomes, strict=True):
         pred = _predicted(loops[name], settings.kind, f)
         disp = operating[name]["display_name"]
         if oc.result is None:
             sp = SweepPoint(disp, f, complex(math.nan, math.nan), pred, math.nan, math.nan,
                             "", pt["t_settle"], pt["window_s"], error=oc.error,
-                            trace_only=trace)
+                            trace_only=trace, leaves_out=leaves)
         else:
             r = oc.result
             sp = SweepPoint(disp, f, complex(r["re"], r["im"]), pred, r["thd"], r["settling"],
                             limiter_names(r["flags"]), pt["t_settle"], pt["window_s"],
-                            trace=r.get("trace"), trace_only=trace)
+                            trace=r.get("trace"), trace_only=trace, leaves_out=leaves)
         result_points.append(sp)
     meta = {"pmsmlab_version": __version__, "settings": dataclasses.asdict(settings),
             **({"sensors": dataclasses.asdict(sensors)} if sensors and sensors.enabled
                else {}),
+            **({"prediction_leaves_out": leaves.split(", ")} if leaves else {}),
             "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
             "controller_options": options, "controllers": controllers,
             "executor": executor, "operating_points": operating,

@@ -284,6 +284,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     flagged = [r for r in table if r["flag"]]
     for r in flagged:
         print(f"  flagged: {r['controller']} {r['frequency_hz']:.3g} Hz: {r['flag']}")
+    if result.meta.get("prediction_leaves_out"):
+        noted = sum(1 for r in table if r.get("quality"))
+        print(f"  the prediction leaves out {', '.join(result.meta['prediction_leaves_out'])}"
+              f"; {noted} point(s) dominated by it (column quality)")
     return 1 if result.meta["failed_points"] else 0
 
 

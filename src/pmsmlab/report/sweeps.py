@@ -59,6 +59,8 @@ def point_row(kind: str, p: SweepPoint) -> dict:
                limiters=p.limiters, t_settle_s=p.t_settle, window_s=p.window_s,
                delta_db=d_db, delta_deg=d_deg)
     row["flag"] = flag_reason(p, d_db, d_deg, gain_db)
+    if p.leaves_out:  # only then: the paper's files keep their columns
+        row.update(leaves_out=p.leaves_out, quality=p.quality)
     return row
 
 
@@ -70,12 +72,16 @@ def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str
         return ""
     if p.limiters:
         return f"differs from linear prediction: {p.limiters} limiter active (nonlinear)"
+    if p.quality:
+        return f"differs from linear prediction: {p.quality}"
     if p.settling > 1e-2:
         return "differs from linear prediction: not settled in the window"
     if p.thd > 0.1:
         return "differs from linear prediction: distorted response (thd)"
     if gain_db < -20.0:
         return "differs from linear prediction: response below -20 dB"
+    if p.leaves_out:
+        return f"differs from linear prediction, which leaves out {p.leaves_out}"
     return "differs from linear prediction: unexplained"
 
 

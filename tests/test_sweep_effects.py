@@ -1,0 +1,54 @@
+"""Sweeps with the effects beyond the paper (issue 8, item 6): the linear ones (delay of N
+periods, device on-resistance) are in the prediction and measured = predicted; the nonlinear
+ones (dead time, sensors) are named, and a point they dominate carries a quality note."""
+
+import json
+
+from pmsmlab.analysis.sweep import SweepSettings, prediction_leaves_out, run_sweep
+from pmsmlab.params import InverterParams, SensorParams
+from pmsmlab.report.sweeps import TOL_DB, TOL_DEG, rows, write_sweep
+
+SETTINGS = SweepSettings(kind="stiffness", frequencies=(5.0, 50.0))
+
+
+def _sweep(inv, sensors=None, options=None):
+    return run_sweep(SETTINGS, ["pi-1"], inverter=inv, options=options, sensors=sensors,
+                     executor="serial", progress=False)
+
+
+def test_two_period_delay_and_on_resistance_are_predicted():
+    """A two-period delay (PI current loop slowed to 250 rad/s to stay stable with it) and
+    0.5 Ω of device resistance: the linear model carries both, measured = predicted."""
+    res = _sweep(InverterParams(delay=2, r_on=0.5), options={"w_ci": 250.0})
+    assert "prediction_leaves_out" not in res.meta
+    for r in rows(res):
+        assert abs(r["delta_db"]) < TOL_DB and abs(r["delta_deg"]) < TOL_DEG, r
+        assert r["flag"] == "" and "quality" not in r
+    ideal = rows(_sweep(InverterParams(), options={"w_ci": 250.0}))
+    assert abs(ideal[1]["stiffness_db"] - rows(res)[1]["stiffness_db"]) > 0.05
+
+
+def test_nonlinear_effects_are_named_and_a_dominated_point_is_noted(tmp_path):
+    """A 1024-line encoder: its speed quantum (1.53 rad/s) is far above the speed response
+    (≈ 0.1 rad/s at 50 Hz), the fit residual is 15 % of the fundamental there: noted."""
+    sens = SensorParams(N_lines=1024)
+    res = _sweep(InverterParams(dead_time=5e-6), sens)
+    assert res.meta["prediction_leaves_out"] == ["dead time 5e-06 s", "encoder 1024 lines"]
+    table = rows(res)
+    assert all(r["leaves_out"] == "dead time 5e-06 s, encoder 1024 lines" for r in table)
+    assert table[0]["quality"] == ""                 # 5 Hz: the residual is small
+    assert table[1]["quality"].startswith("nonlinear: residual")
+    assert table[1]["thd"] > 0.1
+    write_sweep(res, tmp_path, formats=())
+    head = (tmp_path / "stiffness.csv").read_text().splitlines()[0].split(",")
+    assert head[-2:] == ["leaves_out", "quality"]
+    meta = json.loads((tmp_path / "stiffness.json").read_text())
+    assert meta["sensors"]["N_lines"] == 1024
+
+
+def test_what_the_prediction_leaves_out():
+    assert prediction_leaves_out(InverterParams(delay=3, r_on=1.0), SensorParams()) == ()
+    got = prediction_leaves_out(InverterParams(V_0=1.0),
+                                SensorParams(tau_w=1e-3, adc_bits=12, sigma_i=0.1))
+    assert got == ("device drop 1 V", "speed filter 0.001 s", "ADC 12 bits",
+                   "current noise 0.1 A")
