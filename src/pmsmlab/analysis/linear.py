@@ -27,7 +27,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pmsmlab.control.base import Controller, LinearController
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.control.mtpa import mtpa_currents, mtpa_i_d
+from pmsmlab.params import InverterParams, Motor, SimulationParams
 from pmsmlab.plant import kernel
 from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
@@ -49,7 +50,7 @@ class OperatingPoint:
 class PeriodMap:
     """The engine's one-period map of the plant with average modulation, as a function."""
 
-    def __init__(self, motor: MotorParams, inverter: InverterParams, h_max: float = 50e-6):
+    def __init__(self, motor: Motor, inverter: InverterParams, h_max: float = 50e-6):
         self.motor = motor
         self.inverter = inverter
         self.h_max = h_max
@@ -77,28 +78,52 @@ class PeriodMap:
         return np.array([s[0]["i_d"], s[0]["i_q"], s[0]["w_m"]])
 
 
-def operating_point(motor: MotorParams, inverter: InverterParams, w_m: float, T_L: float,
-                    i_d: float = 0.0) -> OperatingPoint:
-    """The equilibrium of the sampled plant at speed ``w_m`` (rad/s), load ``T_L`` (N m)
-    and ``i_d`` (A): solves ``F(x, u) = x`` for ``i_q, v_d, v_q``."""
+def operating_point(motor: Motor, inverter: InverterParams, w_m: float, T_L: float,
+                    i_d: float | None = None) -> OperatingPoint:
+    """The equilibrium of the sampled plant at speed ``w_m`` (rad/s) and load ``T_L`` (N m):
+    solves ``F(x, u) = x`` for ``i_q, v_d, v_q``.
+
+    Parameters
+    ----------
+    motor : Motor
+        Either motor form.
+    inverter : InverterParams
+        Period and DC link.
+    w_m, T_L : float
+        Speed (rad/s) and load (N m).
+    i_d : float, optional
+        Fixed d current (A); by default the controllers' reference: 0 for a surface motor,
+        the MTPA value of the equilibrium's ``i_q`` with saliency (solved with it).
+    """
     fmap = PeriodMap(motor, inverter)
     w_r = motor.n_p * w_m
-    i_q0 = (T_L + motor.B_m * w_m) / (1.5 * motor.k_e)
-    v0 = [motor.R * i_d - w_r * motor.L_e * i_q0,
-          motor.R * i_q0 + w_r * motor.L_e * i_d + motor.k_e * w_m]
+    mtpa = i_d is None and motor.L_d != motor.L_q
+    if i_d is None:
+        i_d = 0.0
+    if mtpa:
+        i_d, i_q0 = mtpa_currents(T_L + motor.B_m * w_m, motor)
+    else:
+        i_q0 = (T_L + motor.B_m * w_m) / (1.5 * motor.k_e)
+    v0 = [motor.R * i_d - w_r * motor.L_q * i_q0,
+          motor.R * i_q0 + w_r * motor.L_d * i_d + motor.k_e * w_m]
+    lam, dL = motor.lambda_m, motor.L_q - motor.L_d
 
     from scipy.optimize import fsolve
 
     def residual(z):
         i_q, v_d, v_q = z
-        x = np.array([i_d, i_q, w_m])
+        x = np.array([mtpa_i_d(i_q, lam, dL) if mtpa else i_d, i_q, w_m])
         u = np.array([v_d, v_q])
         return (fmap(x, u, T_L) - x) * np.array([1.0, 1.0, 100.0])
 
     sol, info, ier, msg = fsolve(residual, [i_q0, *v0], full_output=True, xtol=1e-13)
-    if ier != 1:
+    # "no further progress" at round-off (seen with the MTPA coupling) is a solution too
+    if ier != 1 and not np.max(np.abs(info["fvec"])) < 1e-9:
         raise RuntimeError(f"operating point not found: {msg}")
-    return OperatingPoint(i_d=i_d, i_q=float(sol[0]), w_m=w_m, v_d=float(sol[1]),
+    i_q = float(sol[0])
+    if mtpa:
+        i_d = mtpa_i_d(i_q, lam, dL)
+    return OperatingPoint(i_d=i_d, i_q=i_q, w_m=w_m, v_d=float(sol[1]),
                           v_q=float(sol[2]), T_L=T_L)
 
 
@@ -135,7 +160,7 @@ class PlantModel:
         return cols[0] + 1j * cols[1]
 
 
-def linearize_plant(motor: MotorParams, inverter: InverterParams,
+def linearize_plant(motor: Motor, inverter: InverterParams,
                     op: OperatingPoint) -> PlantModel:
     """Jacobians ``Φ = ∂F/∂x``, ``Γ = ∂F/∂u`` of the period map at ``op`` by central
     differences (the map is smooth; steps of 1e-4 A, 1e-4 rad/s, 1e-3 V give ~1e-9)."""
@@ -238,7 +263,7 @@ def closed_loop(plant: PlantModel, ctrl: LinearController, delay: bool) -> Close
     return ClosedLoop(A=A, B_ref=B, plant=plant, delay=delay, T_s=plant.T_s)
 
 
-def linear_closed_loop(controller: Controller, motor: MotorParams, inverter: InverterParams,
+def linear_closed_loop(controller: Controller, motor: Motor, inverter: InverterParams,
                        w_m: float, T_L: float) -> ClosedLoop:
     """The closed loop of ``controller`` at speed ``w_m`` (rad/s) and load ``T_L`` (N m)."""
     op = operating_point(motor, inverter, w_m, T_L)

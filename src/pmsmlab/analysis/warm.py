@@ -29,9 +29,9 @@ def warm() -> None:
             kernel.period_step(0, 0.0, 0.0, initial_state(), p, steps, np.zeros((7, 4)),
                                np.zeros(1, dtype=STATE_DTYPE), 0)
     N, M = 8, 2
-    params = pack_params(motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e, motor.n_p,
+    params = pack_params(motor.R, motor.L_d, motor.J, motor.B_m, motor.k_e, motor.n_p,
                          inv.T_s, 1.0, 0.1, 1e-5, 1e-5)
-    mpc_increment(0.0, params, np.zeros(5), np.zeros(2 * N), N, M)
+    mpc_increment(0.0, params, np.zeros(5), np.zeros(2 * N), N, M, 0.0)
 
 
 warm()

@@ -278,9 +278,12 @@ def cmd_tune(args: argparse.Namespace) -> int:
                           T_s=1.0 / args.f_sw) for f in factors]
     rows = [{"loop": f"{lab}_speed", "w_z_rad_s": d.w_z, "K_p": d.speed.K_p, "K_i": d.speed.K_i,
              "w_c_rad_s": d.w_cw} for lab, d in zip(labels, designs, strict=True)]
-    cur = designs[0].current
-    rows.append({"loop": "PI_current", "w_z_rad_s": cur.w_z, "K_p": cur.K_p, "K_i": cur.K_i,
-                 "w_c_rad_s": designs[0].w_ci})
+    d0 = designs[0]
+    axes = ([("PI_current", d0.current)] if d0.current_q is None
+            else [("PI_current_d", d0.current), ("PI_current_q", d0.current_q)])
+    for loop, cur in axes:
+        rows.append({"loop": loop, "w_z_rad_s": cur.w_z, "K_p": cur.K_p, "K_i": cur.K_i,
+                     "w_c_rad_s": d0.w_ci})
     if args.json:
         print(json.dumps({r["loop"]: {k: v for k, v in r.items() if k != "loop"} for r in rows},
                          indent=2))

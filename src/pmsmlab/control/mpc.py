@@ -8,7 +8,9 @@ At every sample ``k`` it
 2. forms the augmented state ``x(k) = [x_D(k) − x_D(k−1), i_d(k), ω_m(k)]`` from the present
    and previous measurements (at the first step the Δ states are zero);
 3. takes the first increment ``Δu(k)`` of the unconstrained optimum (eq. 19), with references
-   ``i_d,ref = 0`` and ``ω_ref`` either constant over the horizon (MPC-1, ``preview=False``:
+   ``i_d,ref = 0`` (with saliency: the MTPA ``i_d`` of the measured ``i_q``, and the model
+   with ``L_d``, ``L_q`` and the torque linearized at the measured currents, beyond.md) and
+   ``ω_ref`` either constant over the horizon (MPC-1, ``preview=False``:
    all N references equal ``ω_ref(k)``) or the true future samples ``ω_ref(k+1..k+N)``
    (MPC-2, ``preview=True``);
 4. applies ``u(k) = u(k−1) + Δu(k)`` clipped to ``±v_max`` on each axis (flag
@@ -24,14 +26,15 @@ import numpy as np
 from pmsmlab.control.base import LIMIT_VOLTAGE, Controller, LinearController
 from pmsmlab.control.mpc_model import (
     augmented_model,
-    discrete_model,
+    discrete_model_dq,
     mpc_gain,
     mpc_increment,
     pack_params,
     prediction_matrices,
 )
+from pmsmlab.control.mtpa import mtpa_i_d, mtpa_slope
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import non_negative, positive
 
 
@@ -59,8 +62,8 @@ class MPC(Controller):
 
     Parameters
     ----------
-    motor : MotorParams
-        Motor whose Euler model is the prediction model.
+    motor : Motor
+        Motor (either form) whose Euler model is the prediction model.
     T_s : float
         Control period (s).
     name : str
@@ -89,7 +92,7 @@ class MPC(Controller):
         checked at ``ω_r = 0``).
     """
 
-    def __init__(self, motor: MotorParams, T_s: float, name: str = "MPC-1", N: int = 8,
+    def __init__(self, motor: Motor, T_s: float, name: str = "MPC-1", N: int = 8,
                  M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
                  gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
                  v_max: float = 200.0, preview: bool = False) -> None:
@@ -112,13 +115,17 @@ class MPC(Controller):
         self.use_preview = preview
         self.preview = self.N if preview else 0
         self._n_p = float(motor.n_p)
-        self._params = pack_params(motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e,
+        self._params = pack_params(motor.R, motor.L_d, motor.J, motor.B_m, motor.k_e,
                                    motor.n_p, self.T_s, self.lam_id, self.lam_w,
-                                   self.gam_vd, self.gam_vq)
+                                   self.gam_vd, self.gam_vq, L_q=motor.L_q)
+        self.mtpa = motor.L_d != motor.L_q
+        self._lam_m = motor.lambda_m
+        self._dL = motor.L_q - motor.L_d
         self._check_hessian()
         self._x = np.zeros(5)                 # augmented state, reused every step
-        self._Y = np.zeros(2 * self.N)        # Y_ref; the i_d entries stay 0
+        self._Y = np.zeros(2 * self.N)        # Y_ref; the i_d entries stay 0 without MTPA
         self._w_ref_view = self._Y[1::2]
+        self._i_d_ref_view = self._Y[0::2]
         self.reset()
 
     def _check_hessian(self) -> None:
@@ -136,11 +143,21 @@ class MPC(Controller):
                 f"lam_id={self.lam_id:g}, lam_w={self.lam_w:g}, gam_vd={self.gam_vd:g}, "
                 f"gam_vq={self.gam_vq:g}: make gam_vd and gam_vq > 0")
 
-    def _augmented(self, w_r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _discrete(self, w_r: float, i_d: float = 0.0,
+                  i_q: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         m = self.motor
-        A_D, B_D, C_D = discrete_model(float(w_r), m.R, m.L_e, m.J, m.B_m, m.k_e,
-                                       float(m.n_p), self.T_s)
-        return augmented_model(A_D, B_D, C_D)
+        return discrete_model_dq(float(w_r), m.R, m.L_d, m.L_q, m.J, m.B_m, m.k_e,
+                                 float(m.n_p), self.T_s, float(i_d), float(i_q))
+
+    def _augmented(self, w_r: float, i_d: float = 0.0,
+                   i_q: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return augmented_model(*self._discrete(w_r, i_d, i_q))
+
+    def _set_i_d_reference(self, i_q: float) -> None:
+        """The i_d entries of ``Y_ref``: the MTPA value of the measured ``i_q`` (A) over the
+        horizon with saliency; they stay 0 without."""
+        if self.mtpa:
+            self._i_d_ref_view[:] = mtpa_i_d(i_q, self._lam_m, self._dL)
 
     def reset(self) -> None:
         self._v_d = 0.0
@@ -192,12 +209,14 @@ class MPC(Controller):
              w_ref: np.ndarray) -> tuple[float, float]:
         x = self._measure(i_d, i_q, w_m)
         self._set_reference(w_ref, k, k + 1)
+        self._set_i_d_reference(i_q)
         dv_d, dv_q = mpc_increment(self._n_p * w_m, self._params, x, self._Y, self.N,
-                                   self.M)
+                                   self.M, i_q)
         return self._apply(dv_d, dv_q, i_d, i_q, w_m)
 
-    def matrices(self, w_r: float) -> dict[str, np.ndarray]:
-        """The MPC's matrices at electrical speed ``w_r`` (rad/s), for inspection.
+    def matrices(self, w_r: float, i_d: float = 0.0, i_q: float = 0.0) -> dict[str, np.ndarray]:
+        """The MPC's matrices at electrical speed ``w_r`` (rad/s) and, with saliency, the
+        currents ``i_d, i_q`` (A) of the torque linearization, for inspection.
 
         Returns
         -------
@@ -207,14 +226,19 @@ class MPC(Controller):
             full gain ``(Hᵀ Λ̄ H + Γ̄)⁻¹ Hᵀ Λ̄`` of eq. (19), of which :meth:`step` applies
             rows 0-1.
         """
-        m = self.motor
-        A_D, B_D, C_D = discrete_model(float(w_r), m.R, m.L_e, m.J, m.B_m, m.k_e,
-                                       float(m.n_p), self.T_s)
+        A_D, B_D, C_D = self._discrete(w_r, i_d, i_q)
         A, B, C = augmented_model(A_D, B_D, C_D)
         H, Phi = prediction_matrices(A, B, C, self.N, self.M)
         K = mpc_gain(H, self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, self.N)
         return {"A_D": A_D, "B_D": B_D, "C_D": C_D, "A": A, "B": B, "C": C, "H": H,
                 "Phi": Phi, "K": K}
+
+    def _reference_slope(self, K1: np.ndarray, i_q: float) -> np.ndarray:
+        """``s K₁ E_d``: the first-order change of ``Δu(k)`` per A of ``i_q(k)`` through the
+        MTPA i_d reference (zero without saliency)."""
+        if not self.mtpa:
+            return np.zeros(2)
+        return mtpa_slope(float(i_q), self._lam_m, self._dL) * K1[:, 0::2].sum(axis=1)
 
     def get_state(self) -> np.ndarray:
         """``[v_d(k−1), v_q(k−1), i_d(k−1), i_q(k−1), ω_m(k−1), started]``: the applied
@@ -239,7 +263,11 @@ class MPC(Controller):
         every ``ω_r`` when the Δ states are zero, so the dependence of gain and ``Φ`` on
         ``ω_r`` drops out to first order: the model is the exact first-order expansion of
         :meth:`step`, and exactly :meth:`step` with the gain frozen. ``i_d`` and ``i_q``
-        therefore do not enter (the equilibrium has ``i_d = 0``).
+        therefore do not enter (the equilibrium has ``i_d = 0``). With saliency the gain is
+        taken at the operating point's currents as well (same argument: the error it
+        multiplies is zero), and the MTPA reference ``i_d,ref(i_q(k))`` adds its slope
+        ``s = d i_d/d i_q`` times ``K₁ E_d`` to the ``i_q(k)`` column (``E_d`` places it in
+        the i_d entries of ``Y_ref``).
 
         State ``xc = [v_d(k−1), v_q(k−1), i_d(k−1), i_q(k−1), ω_m(k−1)]``; input
         ``u = [ω_ref(k), ..., ω_ref(k+preview), i_d(k), i_q(k), ω_m(k)]`` (``preview = 0`` for
@@ -251,7 +279,7 @@ class MPC(Controller):
             u(k)  = u(k−1) + Δu(k)
         """
         w_r = self._n_p * float(w_m)
-        mats = self.matrices(w_r)
+        mats = self.matrices(w_r, i_d, i_q)
         K1 = mats["K"][:2]
         Phi = mats["Phi"]
         P_d, P_y = Phi[:, :3], Phi[:, 3:]
@@ -263,6 +291,7 @@ class MPC(Controller):
             E[2 * j + 1, j + 1 if self.preview else 0] = 1.0
         Kx = K1 @ P_d                          # coefficient of x_D(k−1)
         Km = -K1 @ (P_d + P_y @ C_D)           # coefficient of x_D(k)
+        Km[:, 1] += self._reference_slope(K1, i_q)
         Kr = K1 @ E
         A = np.zeros((5, 5))
         A[:2, :2] = np.eye(2)

@@ -42,7 +42,7 @@ from pmsmlab.control.base import LinearController
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_model import mpc_increment
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.motor import Motor
 
 
 class DelayCompensatedMPC(MPC):
@@ -71,7 +71,7 @@ class DelayCompensatedMPC(MPC):
 
     Parameters
     ----------
-    motor : MotorParams
+    motor : Motor
         Motor whose Euler model is the prediction model.
     T_s : float
         Control period (s).
@@ -90,7 +90,7 @@ class DelayCompensatedMPC(MPC):
         As :class:`~pmsmlab.control.mpc.MPC`.
     """
 
-    def __init__(self, motor: MotorParams, T_s: float, name: str = "MPC-1d", N: int = 8,
+    def __init__(self, motor: Motor, T_s: float, name: str = "MPC-1d", N: int = 8,
                  M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
                  gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
                  v_max: float = 200.0, preview: bool = False) -> None:
@@ -112,12 +112,13 @@ class DelayCompensatedMPC(MPC):
         """
         x = self._measure(i_d, i_q, w_m)
         w_r = self._n_p * w_m
-        A, B, _ = self._augmented(w_r)
+        A, B, _ = self._augmented(w_r, i_d, i_q)
         self._du[0] = self._v_d - self._v_d2
         self._du[1] = self._v_q - self._v_q2
         x_next = A @ x + B @ self._du       # x(k+1|k)
         self._set_reference(w_ref, k, k + 2)
-        dv_d, dv_q = mpc_increment(w_r, self._params, x_next, self._Y, self.N, self.M)
+        self._set_i_d_reference(i_q)
+        dv_d, dv_q = mpc_increment(w_r, self._params, x_next, self._Y, self.N, self.M, i_q)
         self._v_d2, self._v_q2 = self._v_d, self._v_q
         return self._apply(dv_d, dv_q, i_d, i_q, w_m)
 
@@ -149,7 +150,8 @@ class DelayCompensatedMPC(MPC):
         ``u(k−1) − u(k−2)`` are zero, so ``x(k+1|k) = A(ω_r) [0; y] = [0; y]`` for every
         ``ω_r``, ``Φ(ω_r) x(k+1|k)`` is the stacked ``y`` and the predicted error is zero;
         the dependence of ``A``, ``Φ`` and ``K₁`` on the measured speed drops out to first
-        order. ``i_d`` and ``i_q`` do not enter.
+        order. ``i_d`` and ``i_q`` do not enter without saliency; with it, as for the parent
+        (the gain at the operating currents, and the MTPA reference's slope on ``i_q(k)``).
 
         State ``xc = [u(k−1) (2), u(k−2) (2), x_D(k−1) (3)]`` (V, V, A, A, rad/s); input
         ``u = [ω_ref(k), ..., ω_ref(k+preview), i_d(k), i_q(k), ω_m(k)]`` (``preview = 0``
@@ -161,7 +163,7 @@ class DelayCompensatedMPC(MPC):
             u(k) = (I − P_B) u(k−1) + P_B u(k−2) − P_A T_p x_D(k−1)
                    + K₁ E w_ref − P_A T_m x_D(k)
         """
-        mats = self.matrices(self._n_p * float(w_m))
+        mats = self.matrices(self._n_p * float(w_m), i_d, i_q)
         K1, Phi = mats["K"][:2], mats["Phi"]
         A_aug, B_aug, C_D = mats["A"], mats["B"], mats["C_D"]
         N = self.N
@@ -181,6 +183,7 @@ class DelayCompensatedMPC(MPC):
         B = np.zeros((7, n_ref + 3))
         B[:2, :n_ref] = K1 @ E
         B[:2, n_ref:] = -P_A @ T_m
+        B[:2, n_ref + 1] += self._reference_slope(K1, i_q)
         B[4:, n_ref:] = np.eye(3)
         return LinearController(A=A, B=B, C=A[:2].copy(), D=B[:2].copy(), T_s=self.T_s,
                                 preview=self.preview)

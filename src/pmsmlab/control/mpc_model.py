@@ -2,7 +2,11 @@
 
 Prediction model (eqs. 10-11): the Euler discretization of the dq model at the measured
 electrical speed ``ω_r``, state ``x_D = [i_d, i_q, ω_m]``, input ``u_D = [v_d, v_q]``, output
-``y = [i_d, ω_m]``. Augmented incremental model (eqs. 12-14), state
+``y = [i_d, ω_m]``. With saliency (``L_d != L_q``, beyond.md) the model has each axis's
+inductance and the torque linearized at the measured currents ``(i_d0, i_q0)``,
+``δT_e = 1.5 [(k_e + n_p (L_d − L_q) i_d0) δi_q + n_p (L_d − L_q) i_q0 δi_d]``
+(:func:`discrete_model_dq`); with ``L_d = L_q`` it is the paper's model, to the bit.
+Augmented incremental model (eqs. 12-14), state
 ``x = [Δi_d, Δi_q, Δω_m, i_d, ω_m]``, input ``Δu = [Δv_d, Δv_q]``. Cost (16) over a prediction
 horizon ``N`` and control horizon ``M``; its unconstrained minimizer is eq. (19)::
 
@@ -28,15 +32,77 @@ import numpy as np
 
 #: Order of the entries of the ``params`` vector of :func:`mpc_increment`.
 PARAMS_ORDER: tuple[str, ...] = ("R", "L_e", "J", "B_m", "k_e", "n_p", "T_s",
-                                 "lam_id", "lam_w", "gam_vd", "gam_vq")
+                                 "lam_id", "lam_w", "gam_vd", "gam_vq", "L_q")
 
 
 def pack_params(R: float, L_e: float, J: float, B_m: float, k_e: float, n_p: float,
                 T_s: float, lam_id: float, lam_w: float, gam_vd: float,
-                gam_vq: float) -> np.ndarray:
-    """The ``params`` vector of :func:`mpc_increment`, in :data:`PARAMS_ORDER`."""
-    return np.array([R, L_e, J, B_m, k_e, n_p, T_s, lam_id, lam_w, gam_vd, gam_vq],
-                    dtype=np.float64)
+                gam_vq: float, L_q: float | None = None) -> np.ndarray:
+    """The ``params`` vector of :func:`mpc_increment`, in :data:`PARAMS_ORDER`.
+
+    Parameters
+    ----------
+    R, L_e, J, B_m, k_e, n_p, T_s : float
+        Motor and period (Ω, H, kg m², N m s/rad, N m/A, -, s); ``L_e`` is ``L_d`` for a
+        motor with saliency.
+    lam_id, lam_w, gam_vd, gam_vq : float
+        Weights (eqs. 15-18).
+    L_q : float, optional
+        q-axis inductance (H); ``L_e`` when omitted (surface motor).
+    """
+    return np.array([R, L_e, J, B_m, k_e, n_p, T_s, lam_id, lam_w, gam_vd, gam_vq,
+                     L_e if L_q is None else L_q], dtype=np.float64)
+
+
+@numba.njit(cache=True)
+def discrete_model_dq(w_r: float, R: float, L_d: float, L_q: float, J: float, B_m: float,
+                      k_e: float, n_p: float, T_s: float, i_d0: float,
+                      i_q0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Euler discretization of the dq model with saliency at electrical speed ``w_r`` and
+    the torque linearized at ``(i_d0, i_q0)`` (beyond.md, "Motor"; eqs. 10, 11).
+
+    Parameters
+    ----------
+    w_r : float
+        Electrical speed ``ω_r = n_p ω_m`` at which ``A_c`` is evaluated (rad/s).
+    R, L_d, L_q, J, B_m, k_e : float
+        Motor parameters (Ω, H, H, kg m², N m s/rad, N m/A).
+    n_p : float
+        Pole pairs.
+    T_s : float
+        Sample period (s).
+    i_d0, i_q0 : float
+        Currents at which the reluctance torque is linearized (A); they do not enter when
+        ``L_d = L_q``.
+
+    Returns
+    -------
+    A_D : numpy.ndarray, shape (3, 3)
+        ``I + T_s A_c`` with ``A_c = [[-R/L_d, ω_r L_q/L_d, 0], [-ω_r L_d/L_q, -R/L_q,
+        -k_e/L_q], [1.5 n_p ΔL' i_q0/J, 1.5 (k_e + n_p ΔL' i_d0)/J, -B_m/J]]``,
+        ``ΔL' = L_d − L_q``.
+    B_D : numpy.ndarray, shape (3, 2)
+        ``T_s B_c``, ``B_c = [[1/L_d, 0], [0, 1/L_q], [0, 0]]``.
+    C_D : numpy.ndarray, shape (2, 3)
+        Picks ``y = [i_d, ω_m]``.
+    """
+    dL = L_d - L_q
+    A_D = np.eye(3)
+    A_D[0, 0] -= T_s * R / L_d
+    A_D[0, 1] = T_s * w_r * (L_q / L_d)
+    A_D[1, 0] = -T_s * w_r * (L_d / L_q)
+    A_D[1, 1] -= T_s * R / L_q
+    A_D[1, 2] = -T_s * k_e / L_q
+    A_D[2, 0] = T_s * 1.5 * n_p * dL * i_q0 / J
+    A_D[2, 1] = T_s * 1.5 * (k_e + n_p * dL * i_d0) / J
+    A_D[2, 2] -= T_s * B_m / J
+    B_D = np.zeros((3, 2))
+    B_D[0, 0] = T_s / L_d
+    B_D[1, 1] = T_s / L_q
+    C_D = np.zeros((2, 3))
+    C_D[0, 0] = 1.0
+    C_D[1, 2] = 1.0
+    return A_D, B_D, C_D
 
 
 @numba.njit(cache=True)
@@ -51,8 +117,7 @@ def discrete_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: 
     R, L_e, J, B_m, k_e : float
         Motor parameters (Ω, H, kg m², N m s/rad, N m/A).
     n_p : float
-        Pole pairs; ``A_c`` uses only ``w_r``, so ``n_p`` is accepted for a uniform
-        parameter list and not used.
+        Pole pairs; without saliency ``A_c`` uses only ``w_r``.
     T_s : float
         Sample period (s).
 
@@ -66,21 +131,7 @@ def discrete_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: 
     C_D : numpy.ndarray, shape (2, 3)
         Picks ``y = [i_d, ω_m]``.
     """
-    A_D = np.eye(3)
-    A_D[0, 0] -= T_s * R / L_e
-    A_D[0, 1] = T_s * w_r
-    A_D[1, 0] = -T_s * w_r
-    A_D[1, 1] -= T_s * R / L_e
-    A_D[1, 2] = -T_s * k_e / L_e
-    A_D[2, 1] = T_s * 1.5 * k_e / J
-    A_D[2, 2] -= T_s * B_m / J
-    B_D = np.zeros((3, 2))
-    B_D[0, 0] = T_s / L_e
-    B_D[1, 1] = T_s / L_e
-    C_D = np.zeros((2, 3))
-    C_D[0, 0] = 1.0
-    C_D[1, 2] = 1.0
-    return A_D, B_D, C_D
+    return discrete_model_dq(w_r, R, L_e, L_e, J, B_m, k_e, n_p, T_s, 0.0, 0.0)
 
 
 @numba.njit(cache=True)
@@ -188,11 +239,12 @@ def mpc_gain(H: np.ndarray, lam_id: float, lam_w: float, gam_vd: float, gam_vq: 
 
 @numba.njit(cache=True)
 def mpc_increment(w_r: float, params: np.ndarray, x_aug: np.ndarray, Y_ref: np.ndarray,
-                  N: int, M: int) -> tuple[float, float]:
+                  N: int, M: int, i_q0: float = 0.0) -> tuple[float, float]:
     """First optimal increment ``Δu(k) = [Δv_d, Δv_q]`` of eq. (19), gain rebuilt at ``w_r``.
 
     Equivalent to ``(mpc_gain(H, ...) @ (Y_ref − Phi @ x_aug))[:2]`` with ``A_D, B_D, C_D`` of
-    :func:`discrete_model` at ``w_r``, ``A, B, C`` of :func:`augmented_model` and ``H, Φ`` of
+    :func:`discrete_model_dq` at ``w_r`` and the measured currents ``(x_aug[3], i_q0)``,
+    ``A, B, C`` of :func:`augmented_model` and ``H, Φ`` of
     :func:`prediction_matrices`, but without forming ``H``, ``Φ`` or the gain: with
     ``S_j = C A^j B`` the Hessian block ``(a, b)`` is ``Σ_{i ≥ max(a,b)} S_{i−a}ᵀ Λ S_{i−b}``
     (+ ``Γ`` on the diagonal) and the gradient block ``a`` is ``Σ_{i ≥ a} S_{i−a}ᵀ Λ r_i``
@@ -202,14 +254,18 @@ def mpc_increment(w_r: float, params: np.ndarray, x_aug: np.ndarray, Y_ref: np.n
     ----------
     w_r : float
         Measured electrical speed ``n_p ω_m`` (rad/s).
-    params : numpy.ndarray, shape (11,)
-        ``[R, L_e, J, B_m, k_e, n_p, T_s, λ_id, λ_ω, γ_vd, γ_vq]`` (:func:`pack_params`).
+    params : numpy.ndarray, shape (12,) or (11,)
+        ``[R, L_e, J, B_m, k_e, n_p, T_s, λ_id, λ_ω, γ_vd, γ_vq, L_q]``
+        (:func:`pack_params`; ``L_e`` is ``L_d``; without ``L_q``, ``L_q = L_e``).
     x_aug : numpy.ndarray, shape (5,)
         Augmented state ``[Δi_d, Δi_q, Δω_m, i_d, ω_m]`` (eq. 14).
     Y_ref : numpy.ndarray, shape (2N,)
         ``[i_d,ref(k+1), ω_ref(k+1), ..., i_d,ref(k+N), ω_ref(k+N)]``.
     N, M : int
         Horizons, ``1 <= M <= N``.
+    i_q0 : float
+        Measured q current (A), where the reluctance torque is linearized (with ``i_d0 =
+        x_aug[3]``); unused without saliency.
 
     Returns
     -------
@@ -222,38 +278,48 @@ def mpc_increment(w_r: float, params: np.ndarray, x_aug: np.ndarray, Y_ref: np.n
         The Hessian ``Hᵀ Λ̄ H + Γ̄`` is not positive definite at this ``w_r``.
     """
     R = params[0]
-    L_e = params[1]
+    L_d = params[1]
     J = params[2]
     B_m = params[3]
     k_e = params[4]
+    n_p = params[5]
     T_s = params[6]
     lam0 = params[7]
     lam1 = params[8]
     gam0 = params[9]
     gam1 = params[10]
-    # A_D entries (eq. 10); B_D = b I on the current rows.
-    a_e = 1.0 - T_s * R / L_e
-    a_w = T_s * w_r
-    a_qw = -T_s * k_e / L_e
-    a_wq = T_s * 1.5 * k_e / J
+    L_q = params[11] if params.shape[0] > 11 else L_d
+    dL = L_d - L_q
+    # A_D entries (discrete_model_dq); B_D = diag(b_d, b_q) on the current rows.
+    a_d = 1.0 - T_s * R / L_d
+    a_q = 1.0 - T_s * R / L_q
+    a_dq = T_s * w_r * (L_q / L_d)
+    a_qd = -T_s * w_r * (L_d / L_q)
+    a_qw = -T_s * k_e / L_q
+    a_wd = T_s * 1.5 * n_p * dL * i_q0 / J
+    a_wq = T_s * 1.5 * (k_e + n_p * dL * x_aug[3]) / J
     a_ww = 1.0 - T_s * B_m / J
-    b = T_s / L_e
+    b_d = T_s / L_d
+    b_q = T_s / L_q
     # A = [[A_D, 0], [C_D A_D, I]] (eq. 14), written out.
     A = np.zeros((5, 5))
-    A[0, 0] = a_e
-    A[0, 1] = a_w
-    A[1, 0] = -a_w
-    A[1, 1] = a_e
+    A[0, 0] = a_d
+    A[0, 1] = a_dq
+    A[1, 0] = a_qd
+    A[1, 1] = a_q
     A[1, 2] = a_qw
+    A[2, 0] = a_wd
     A[2, 1] = a_wq
     A[2, 2] = a_ww
-    A[3, 0] = a_e
-    A[3, 1] = a_w
+    A[3, 0] = a_d
+    A[3, 1] = a_dq
     A[3, 3] = 1.0
+    A[4, 0] = a_wd
     A[4, 1] = a_wq
     A[4, 2] = a_ww
     A[4, 4] = 1.0
-    # Walk P = C A^j: S_j = P B (B has b at (0,0), (1,1), (3,0)), free response P A x.
+    # Walk P = C A^j: S_j = P B (B has b_d at (0,0), (3,0), b_q at (1,1)), free response
+    # P A x.
     S = np.empty((N, 2, 2))
     r = np.empty((N, 2))
     P = np.zeros((2, 5))
@@ -262,8 +328,8 @@ def mpc_increment(w_r: float, params: np.ndarray, x_aug: np.ndarray, Y_ref: np.n
     P[1, 4] = 1.0
     for j in range(N):
         for i in range(2):
-            S[j, i, 0] = b * (P[i, 0] + P[i, 3])
-            S[j, i, 1] = b * P[i, 1]
+            S[j, i, 0] = b_d * (P[i, 0] + P[i, 3])
+            S[j, i, 1] = b_q * P[i, 1]
         for i in range(2):
             for c in range(5):
                 acc = 0.0

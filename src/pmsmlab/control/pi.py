@@ -4,6 +4,11 @@ The speed PI turns the speed error into the q-current reference ``i_q*`` (the d 
 ``i_d* = 0``, MTPA for a surface PMSM); two current PIs with the same gains turn the current
 errors into ``v_d`` and ``v_q``. Gains come from :func:`pmsmlab.control.pi_design.design_imc`.
 
+With saliency (``L_d != L_q``, beyond.md) the speed PI's output ``u`` is the torque demand
+``T* = 1.5 k_e u`` (the speed loop is designed on that plant, eq. 6), mapped to the MTPA
+currents ``(i_d*, i_q*)`` by :func:`pmsmlab.control.mtpa.mtpa_currents`; the current PIs
+are designed per axis from ``L_d`` and ``L_q`` (``design.current``, ``design.current_q``).
+
 Discretization
 --------------
 Each PI ``c(s) = K_p + K_i/s`` is discretized at the control period ``T_s`` with error
@@ -36,7 +41,8 @@ therefore the forward form with a larger proportional gain: for the paper's curr
 
 Limits and anti-windup
 ----------------------
-``i_q*`` is clipped to ``±i_q_max`` (flag ``LIMIT_CURRENT``); ``v_d`` and ``v_q`` are each
+``i_q*`` (with saliency: the torque demand's ``u``) is clipped to ``±i_q_max`` (flag
+``LIMIT_CURRENT``); ``v_d`` and ``v_q`` are each
 clipped to ``±v_max`` (flag ``LIMIT_VOLTAGE``), after the optional feed-forward is added. Every
 PI has anti-windup by conditional integration (clamping): the state update
 ``x(k+1) = x(k) + K_i T_s e(k)`` is skipped, ``x(k+1) = x(k)``, when the unclipped output
@@ -52,8 +58,10 @@ Feed-forward
 Off by default (the paper uses plain PIs). When on, the decoupling and back-EMF terms of the
 plant are added to the current PI outputs, from the measured currents and speed::
 
-    v_d_ff = -ω_r L_e i_q
-    v_q_ff =  ω_r L_e i_d + k_e ω_m,      ω_r = n_p ω_m
+    v_d_ff = -ω_r L_q i_q
+    v_q_ff =  ω_r L_d i_d + k_e ω_m,      ω_r = n_p ω_m
+
+(``L_d = L_q = L_e`` for the paper's motor).
 """
 
 from __future__ import annotations
@@ -63,9 +71,10 @@ import math
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, Controller, LinearController
+from pmsmlab.control.mtpa import mtpa_currents, mtpa_gains
 from pmsmlab.control.pi_design import CascadeDesign
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, positive
 
 #: Discretizations of the PI integrator and their ``α`` (see the module docstring).
@@ -88,12 +97,13 @@ def pi_step(e: float, x: float, kpe: float, kit: float, ff: float,
 
 
 class CascadedPI(Controller):
-    """Speed PI → i_q*, i_d* = 0, current PIs → v_d, v_q (section III).
+    """Speed PI → i_q*, i_d* = 0 (MTPA with saliency), current PIs → v_d, v_q (section III).
 
     Parameters
     ----------
-    motor : MotorParams
-        Motor; used for the feed-forward terms (``L_e``, ``k_e``, ``n_p``).
+    motor : Motor
+        Motor, either form; used for the feed-forward terms (``L_d``, ``L_q``, ``k_e``,
+        ``n_p``) and, with saliency, the MTPA map.
     T_s : float
         Control period (s).
     design : CascadeDesign
@@ -114,9 +124,11 @@ class CascadedPI(Controller):
     ----------
     i_q_ref : float
         The (clipped) ``i_q*`` of the last step (A).
+    i_d_ref : float
+        The ``i_d*`` of the last step (A): 0, or the MTPA value with saliency.
     """
 
-    def __init__(self, motor: MotorParams, T_s: float, design: CascadeDesign,
+    def __init__(self, motor: Motor, T_s: float, design: CascadeDesign,
                  name: str = "PI-1", v_max: float = 200.0, i_q_max: float = 20.0,
                  feedforward: bool = False, discretization: str = "forward") -> None:
         if not isinstance(design, CascadeDesign):
@@ -140,7 +152,8 @@ class CascadedPI(Controller):
             raise ParameterError(
                 "design.w_ci", f"{design.w_ci:g} rad/s is at or above the Nyquist rate "
                 f"pi/T_s = {math.pi / self.T_s:.6g} rad/s of this controller's period")
-        for loop, gains in (("speed", design.speed), ("current", design.current)):
+        for loop, gains in (("speed", design.speed), ("current", design.current),
+                            ("current_q", design.q_current)):
             finite(f"design.{loop}.K_p", gains.K_p)
             finite(f"design.{loop}.K_i", gains.K_i)
         alpha = DISCRETIZATIONS[discretization]
@@ -150,8 +163,12 @@ class CascadedPI(Controller):
         self._kpe_w = design.speed.K_p + alpha * self._kit_w
         self._kit_i = design.current.K_i * self.T_s
         self._kpe_i = design.current.K_p + alpha * self._kit_i
-        self._npLe = motor.n_p * motor.L_e
+        self._kit_q = design.q_current.K_i * self.T_s
+        self._kpe_q = design.q_current.K_p + alpha * self._kit_q
+        self._npLd = motor.n_p * motor.L_d
+        self._npLq = motor.n_p * motor.L_q
         self._ke = motor.k_e
+        self.mtpa = motor.L_d != motor.L_q
         self.preview = 0
         self.reset()
 
@@ -160,6 +177,7 @@ class CascadedPI(Controller):
         self._x_d = 0.0
         self._x_q = 0.0
         self.i_q_ref = 0.0
+        self.i_d_ref = 0.0
         self.flags = 0
 
     def step(self, k: int, i_d: float, i_q: float, w_m: float,
@@ -167,16 +185,20 @@ class CascadedPI(Controller):
         # Plain floats throughout: this runs once per simulated millisecond.
         u, self._x_w, lim_w = pi_step(float(w_ref[k]) - w_m, self._x_w, self._kpe_w,
                                       self._kit_w, 0.0, self.i_q_max)
+        if self.mtpa:
+            i_d_ref, u = mtpa_currents(1.5 * self._ke * u, self.motor)
+        else:
+            i_d_ref = 0.0
         self.i_q_ref = u
+        self.i_d_ref = i_d_ref
         if self.feedforward:
-            w_L = self._npLe * w_m
-            ff_d = -w_L * i_q
-            ff_q = w_L * i_d + self._ke * w_m
+            ff_d = -self._npLq * w_m * i_q
+            ff_q = self._npLd * w_m * i_d + self._ke * w_m
         else:
             ff_d = ff_q = 0.0
-        v_d, self._x_d, lim_d = pi_step(-i_d, self._x_d, self._kpe_i, self._kit_i, ff_d,
-                                        self.v_max)          # i_d* = 0
-        v_q, self._x_q, lim_q = pi_step(u - i_q, self._x_q, self._kpe_i, self._kit_i, ff_q,
+        v_d, self._x_d, lim_d = pi_step(i_d_ref - i_d, self._x_d, self._kpe_i, self._kit_i,
+                                        ff_d, self.v_max)
+        v_q, self._x_q, lim_q = pi_step(u - i_q, self._x_q, self._kpe_q, self._kit_q, ff_q,
                                         self.v_max)
         self.flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q
                                                         else 0)
@@ -198,33 +220,39 @@ class CascadedPI(Controller):
 
         State ``xc = [x_ω, x_d, x_q]`` (the integrator states), input
         ``u = [ω_ref(k), i_d(k), i_q(k), ω_m(k)]``, output ``[v_d, v_q]``, all deviations from
-        the operating point. Without feed-forward the controller is linear, the operating point
-        does not enter and the model reproduces :meth:`step` exactly. The feed-forward terms
-        are bilinear; they are linearized at the given ``(i_d, i_q, ω_m)``::
+        the operating point. Without feed-forward and saliency the controller is linear, the
+        operating point does not enter and the model reproduces :meth:`step` exactly. With
+        saliency the MTPA map is linearized at the operating point's ``i_q``:
+        ``δi_d* = c_d δu``, ``δi_q* = c_q δu`` (:func:`~pmsmlab.control.mtpa.mtpa_gains`;
+        ``c_d = 0, c_q = 1`` without saliency). The feed-forward terms are bilinear; they
+        are linearized at the given ``(i_d, i_q, ω_m)``::
 
-            δv_d_ff = -n_p L_e (ω_m δi_q + i_q δω_m)
-            δv_q_ff =  n_p L_e (ω_m δi_d + i_d δω_m) + k_e δω_m
+            δv_d_ff = -n_p L_q (ω_m δi_q + i_q δω_m)
+            δv_q_ff =  n_p L_d (ω_m δi_d + i_d δω_m) + k_e δω_m
 
-        so the model is exact to first order (the neglected term is ``n_p L_e δω_m δi``).
+        so the model is exact to first order (the neglected terms are ``n_p L δω_m δi``
+        and the curvature of the MTPA map).
         """
         kpe_w, kit_w = self._kpe_w, self._kit_w
-        kpe_i, kit_i = self._kpe_i, self._kit_i
-        # e_q = i_q* - i_q = kpe_w (w_ref - w_m) + x_w - i_q
-        eq_x = np.array([1.0, 0.0, 0.0])
-        eq_u = np.array([kpe_w, 0.0, -1.0, -kpe_w])
-        ed_u = np.array([0.0, -1.0, 0.0, 0.0])
+        c_d, c_q = mtpa_gains(i_q, self.motor) if self.mtpa else (0.0, 1.0)
+        # δu = kpe_w (δw_ref - δw_m) + δx_w; e_d = c_d δu - δi_d; e_q = c_q δu - δi_q
+        u_x = np.array([1.0, 0.0, 0.0])
+        u_u = np.array([kpe_w, 0.0, 0.0, -kpe_w])
+        ed_x, ed_u = c_d * u_x, c_d * u_u + np.array([0.0, -1.0, 0.0, 0.0])
+        eq_x, eq_u = c_q * u_x, c_q * u_u + np.array([0.0, 0.0, -1.0, 0.0])
         A = np.eye(3)
-        A[2] += kit_i * eq_x
+        A[1] += self._kit_i * ed_x
+        A[2] += self._kit_q * eq_x
         B = np.zeros((3, 4))
         B[0] = kit_w * np.array([1.0, 0.0, 0.0, -1.0])
-        B[1] = kit_i * ed_u
-        B[2] = kit_i * eq_u
-        C = np.array([[0.0, 1.0, 0.0], kpe_i * eq_x + np.array([0.0, 0.0, 1.0])])
-        D = np.vstack([kpe_i * ed_u, kpe_i * eq_u])
+        B[1] = self._kit_i * ed_u
+        B[2] = self._kit_q * eq_u
+        C = np.array([self._kpe_i * ed_x + np.array([0.0, 1.0, 0.0]),
+                      self._kpe_q * eq_x + np.array([0.0, 0.0, 1.0])])
+        D = np.vstack([self._kpe_i * ed_u, self._kpe_q * eq_u])
         if self.feedforward:
-            npLe = self._npLe
-            D[0] += np.array([0.0, 0.0, -npLe * w_m, -npLe * i_q])
-            D[1] += np.array([0.0, npLe * w_m, 0.0, npLe * i_d + self._ke])
+            D[0] += np.array([0.0, 0.0, -self._npLq * w_m, -self._npLq * i_q])
+            D[1] += np.array([0.0, self._npLd * w_m, 0.0, self._npLd * i_d + self._ke])
         return LinearController(A=A, B=B, C=C, D=D, T_s=self.T_s, preview=0)
 
     def describe(self) -> dict:
@@ -236,4 +264,5 @@ class CascadedPI(Controller):
             "w_ci": d.w_ci, "w_cw": d.w_cw, "w_z": d.w_z,
             "speed_K_p": d.speed.K_p, "speed_K_i": d.speed.K_i,
             "current_K_p": d.current.K_p, "current_K_i": d.current.K_i,
-        }
+        } | ({"mtpa": self.mtpa, "current_q_K_p": d.q_current.K_p,
+              "current_q_K_i": d.q_current.K_i} if self.mtpa or d.current_q else {})

@@ -5,6 +5,8 @@ Internal Model Control on a first-order plant model gives a PI controller
 
 * current loops, plant ``1/(s L_e + R)`` (eq. 7): ``c_i(s) = ω_ci (s L_e + R)/s`` (eq. 9), i.e.
   ``K_p = ω_ci L_e`` and ``K_i = ω_ci R`` (the zero cancels the electrical pole ``R/L_e``);
+  for a motor with saliency each axis by the same rule from its own inductance,
+  ``K_p,d = ω_ci L_d``, ``K_p,q = ω_ci L_q``, ``K_i = ω_ci R`` (beyond.md);
 * speed loop, plant ``1.5 k_e/(s J + B_m)`` (eq. 6): ``c_ω(s) = ω_cω (s J + B_m)/(1.5 k_e s)``
   (eq. 8), i.e. ``K_p = ω_cω J/(1.5 k_e)``. Cancelling the mechanical pole (``ω_z = B_m/J``)
   gives a tiny integral gain and a very slow load rejection, so the paper moves the zero up to
@@ -21,7 +23,7 @@ import math
 from dataclasses import dataclass
 
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, non_negative, positive
 
 #: ω_z factors of the paper's two speed tunings: ω_z = factor · B_m/J (Table II).
@@ -51,20 +53,23 @@ class PIGains:
 
 @dataclass(frozen=True)
 class CascadeDesign:
-    """A complete cascade tuning: one speed PI and one PI shared by the d and q current loops.
+    """A complete cascade tuning: one speed PI and the d and q current PIs.
 
     Parameters
     ----------
     speed : PIGains
-        Speed PI (ω_m error → i_q*).
+        Speed PI (ω_m error → i_q*, or the torque demand ``1.5 k_e i_q*`` with MTPA).
     current : PIGains
-        Current PI, the same for i_d and i_q (current error → voltage).
+        Current PI of the d axis, and of both axes when ``current_q`` is None (the paper's
+        one current PI, current error → voltage).
     w_ci : float
         Current-loop bandwidth ω_ci (rad/s).
     w_cw : float
         Speed-loop bandwidth ω_cω (rad/s).
     w_z : float
         Speed-controller zero ω_z (rad/s).
+    current_q : PIGains, optional
+        Current PI of the q axis when it differs from the d axis (``L_q != L_d``).
     """
 
     speed: PIGains
@@ -72,16 +77,22 @@ class CascadeDesign:
     w_ci: float
     w_cw: float
     w_z: float
+    current_q: PIGains | None = None
+
+    @property
+    def q_current(self) -> PIGains:
+        """The q-axis current PI (``current_q``, or ``current`` for both axes)."""
+        return self.current if self.current_q is None else self.current_q
 
 
-def design_imc(motor: MotorParams, w_ci: float = 628.0, w_cw: float = 62.8,
+def design_imc(motor: Motor, w_ci: float = 628.0, w_cw: float = 62.8,
                w_z_factor: float = 6000.0, T_s: float = 1e-3) -> CascadeDesign:
     """IMC design of the speed and current PIs (eqs. 8, 9 and Table II).
 
     Parameters
     ----------
-    motor : MotorParams
-        The motor (uses ``R``, ``L_e``, ``J``, ``B_m``, ``k_e``).
+    motor : Motor
+        The motor, either form (uses ``R``, ``L_d``, ``L_q``, ``J``, ``B_m``, ``k_e``).
     w_ci : float
         Current-loop bandwidth ω_ci (rad/s), > 0 and below the Nyquist rate ``π/T_s``.
     w_cw : float
@@ -96,7 +107,8 @@ def design_imc(motor: MotorParams, w_ci: float = 628.0, w_cw: float = 62.8,
     Returns
     -------
     CascadeDesign
-        ``current``: ``K_p = ω_ci L_e``, ``K_i = ω_ci R``;
+        ``current``: ``K_p = ω_ci L_d``, ``K_i = ω_ci R`` (``L_d = L_e`` in the paper's form);
+        ``current_q``: ``K_p = ω_ci L_q``, ``K_i = ω_ci R`` when ``L_q != L_d``, else None;
         ``speed``: ``K_p = ω_cω J/(1.5 k_e)``, ``K_i = K_p ω_z``.
 
     Raises
@@ -116,11 +128,14 @@ def design_imc(motor: MotorParams, w_ci: float = 628.0, w_cw: float = 62.8,
             f"must be below the Nyquist rate pi/T_s = {w_nyq:.6g} rad/s of the {T_s:g} s "
             f"control loop, got {w_ci:g} rad/s: a discrete PI cannot reach that bandwidth "
             f"(the paper uses 628 rad/s at T_s = 1 ms, a fifth of Nyquist)")
-    current = PIGains(K_p=w_ci * motor.L_e, K_i=w_ci * motor.R)
+    current = PIGains(K_p=w_ci * motor.L_d, K_i=w_ci * motor.R)
+    current_q = (None if motor.L_q == motor.L_d
+                 else PIGains(K_p=w_ci * motor.L_q, K_i=w_ci * motor.R))
     w_z = finite("design.w_z", w_z_factor * motor.B_m / motor.J)
     K_p_w = w_cw * motor.J / (1.5 * motor.k_e)
     speed = PIGains(K_p=K_p_w, K_i=K_p_w * w_z)
-    return CascadeDesign(speed=speed, current=current, w_ci=w_ci, w_cw=w_cw, w_z=w_z)
+    return CascadeDesign(speed=speed, current=current, w_ci=w_ci, w_cw=w_cw, w_z=w_z,
+                         current_q=current_q)
 
 
 def design_table(design: CascadeDesign) -> list[dict]:
@@ -129,13 +144,15 @@ def design_table(design: CascadeDesign) -> list[dict]:
     Returns
     -------
     list of dict
-        Two rows, ``{"loop", "w_z_rad_s", "K_p", "K_i", "w_c_rad_s"}``: ``loop`` is
-        ``"speed"`` (the speed PI) or ``"current"`` (the PI of both current loops, whose zero
-        is ``R/L_e``).
+        Rows ``{"loop", "w_z_rad_s", "K_p", "K_i", "w_c_rad_s"}``: ``loop`` is
+        ``"speed"`` (the speed PI) and ``"current"`` (the PI of both current loops, whose zero
+        is ``R/L_e``), or ``"current_d"`` and ``"current_q"`` when the axes differ.
     """
-    return [
-        {"loop": "speed", "w_z_rad_s": design.w_z, "K_p": design.speed.K_p,
-         "K_i": design.speed.K_i, "w_c_rad_s": design.w_cw},
-        {"loop": "current", "w_z_rad_s": design.current.w_z, "K_p": design.current.K_p,
-         "K_i": design.current.K_i, "w_c_rad_s": design.w_ci},
-    ]
+    rows = [{"loop": "speed", "w_z_rad_s": design.w_z, "K_p": design.speed.K_p,
+             "K_i": design.speed.K_i, "w_c_rad_s": design.w_cw}]
+    axes = [("current", design.current)] if design.current_q is None else \
+        [("current_d", design.current), ("current_q", design.current_q)]
+    for loop, g in axes:
+        rows.append({"loop": loop, "w_z_rad_s": g.w_z, "K_p": g.K_p, "K_i": g.K_i,
+                     "w_c_rad_s": design.w_ci})
+    return rows
