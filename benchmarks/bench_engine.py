@@ -31,29 +31,33 @@ from pmsmlab.params import InverterParams, SensorParams, SimulationParams
 CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 
 
-#: Effects beyond the paper, as (label, inverter, sensors) for part 3.
+#: Effects beyond the paper, as (label, inverter, sensors, PI options) for part 3. With two
+#: periods of delay the paper's PI-1 is unstable: its current loop is slowed to 250 rad/s.
 SENSORS = SensorParams(N_lines=1024, adc_bits=12, sigma_i=0.01, seed=1)
 EFFECTS = (
-    ("none (the paper)", InverterParams(), None),
-    ("dead time 5 us", InverterParams(dead_time=5e-6), None),
-    ("device drops 1 V + 0.1 ohm", InverterParams(V_0=1.0, r_on=0.1), None),
-    ("delay 2 periods", InverterParams(delay=2), None),
-    ("sensors (1024 lines, 12 bit, noise)", InverterParams(), SENSORS),
-    ("all of them", InverterParams(dead_time=5e-6, V_0=1.0, r_on=0.1, delay=1), SENSORS),
+    ("none (the paper)", InverterParams(), None, {}),
+    ("dead time 5 us", InverterParams(dead_time=5e-6), None, {}),
+    ("device drops 1 V + 0.1 ohm", InverterParams(V_0=1.0, r_on=0.1), None, {}),
+    ("none, w_ci 250 rad/s", InverterParams(), None, {"w_ci": 250.0}),
+    ("delay 2 periods, w_ci 250 rad/s", InverterParams(delay=2), None, {"w_ci": 250.0}),
+    ("sensors (1024 lines, 12 bit, noise)", InverterParams(), SENSORS, {}),
+    ("all of them (delay 1)",
+     InverterParams(dead_time=5e-6, V_0=1.0, r_on=0.1, delay=1), SENSORS, {}),
 )
 
 
 def throughput(controller: str, modulation: str, repeats: int,
                inverter: InverterParams | None = None,
-               sensors: SensorParams | None = None) -> float:
+               sensors: SensorParams | None = None, options: dict | None = None) -> float:
     sc = tracking()
     sim = SimulationParams(modulation=modulation)
     inverter = inverter or InverterParams()
     kw = {"inverter": inverter, "sim": sim, "sensors": sensors}
-    simulate(make_controller(controller, inverter=inverter), sc, **kw)  # warm-up / compile
+    options = options or {}
+    simulate(make_controller(controller, inverter=inverter, **options), sc, **kw)  # warm-up
     times = []
     for _ in range(repeats):
-        ctrl = make_controller(controller, inverter=inverter)
+        ctrl = make_controller(controller, inverter=inverter, **options)
         t0 = time.perf_counter()
         simulate(ctrl, sc, **kw)
         times.append(time.perf_counter() - t0)
@@ -84,8 +88,8 @@ def main() -> None:
     if args.effects:
         print(f"pi-1, switched, 3 s tracking scenario, median of {args.repeats} runs")
         print(f"{'effect':<40} {'sim s / wall s':>15}")
-        for label, inv, sens in EFFECTS:
-            rate = throughput("pi-1", "switched", args.repeats, inv, sens)
+        for label, inv, sens, opts in EFFECTS:
+            rate = throughput("pi-1", "switched", args.repeats, inv, sens, opts)
             print(f"{label:<40} {rate:15.1f}")
         return
     print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs")

@@ -157,15 +157,14 @@ def _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, 
     """The control loop with sensors between plant and controller; ``measured`` rows get
     the measured ``i_d, i_q, w_m, theta_e`` and the controller's own ``v_d, v_q``."""
     step = controller.step
-    measure = sensor_models.measure
-    to_plant = sensor_models.command_in_true_frame
+    measure, to_plant = sensor_models.compiled(rec, s_state)
     s = x[0]
     status = 0
     k = 0
     for k in range(n):
         th, w = float(s["theta_e"]), float(s["w_m"])
-        m_d, m_q, m_w, m_th = measure(float(s["i_d"]), float(s["i_q"]), th, w, noise[k, 0],
-                                      noise[k, 1], rec, s_state)
+        m_d, m_q, m_w, m_th = measure(float(s["i_d"]), float(s["i_q"]), th, w,
+                                      float(noise[k, 0]), float(noise[k, 1]), rec, s_state)
         v_d, v_q = step(k, m_d, m_q, m_w, w_ref)
         measured[k] = m_d, m_q, m_w, m_th, v_d, v_q
         if math.isfinite(v_d) and math.isfinite(v_q):

@@ -219,3 +219,26 @@ def command_in_true_frame(v_d: float, v_q: float, theta_meas: float, w_meas: flo
     k = rec.advance * rec.n_p * rec.T_s
     v_al, v_be = inverse_park(v_d, v_q, theta_meas + k * w_meas)
     return park(v_al, v_be, theta_e + k * w_m)
+
+
+def compiled(rec: SensorRecord, state: np.ndarray):
+    """:func:`measure` and :func:`command_in_true_frame` compiled for ``rec`` and ``state``,
+    as callables that skip numba's per-call dispatch (typing the record costs about 3 µs
+    a call, six times the work; see :func:`pmsmlab.plant.kernel.specialized`). Call them
+    with floats for the scalars.
+
+    Parameters
+    ----------
+    rec : SensorRecord
+        Settings.
+    state : numpy.ndarray
+        The sensor memory (:func:`initial_state`).
+    """
+    out = []
+    for fn, args in ((measure, (0.0,) * 6 + (rec, state)),
+                     (command_in_true_frame, (0.0,) * 6 + (rec,))):
+        sig = tuple(nb.typeof(a) for a in args)
+        if sig not in fn.overloads:
+            fn.compile(sig)
+        out.append(fn.overloads[sig].entry_point)
+    return tuple(out)
