@@ -235,3 +235,92 @@ def test_cli_dead_time_and_delay(tmp_path, capsys):
         assert main(["simulate", *argv, "--no-plot", "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and field in err, err
+
+
+def _clamped_reference(inv, v_dq, n_periods, clamp=True):
+    """As :func:`reference_run` (no delay), but with zero-current clamping: in the dead
+    window ``[t_cmd, t_cmd + t_d]`` after every commanded edge of leg x, a current reaching
+    zero stays there (solve_ivp event) and the floating phase takes the voltage that holds
+    it, ``v_x0 = 1.5 e_x + (v_y0 + v_z0)/2`` (isolated neutral, ``e_x`` its back-EMF), until
+    the window ends. Returns the samples and the number of clamped windows."""
+    T_s, n_p = inv.T_s, MOTOR.n_p
+    lam = MOTOR.k_e / n_p
+    R = MOTOR.R + inv.r_on
+    y = np.zeros(4)
+    out = np.zeros((n_periods, 3))
+    clamps = 0
+    for k in range(n_periods):
+        s, c = math.sin(y[3]), math.cos(y[3])
+        out[k] = y[0] * s - y[1] * c, y[0] * c + y[1] * s, y[2]
+        th = y[3] + 0.5 * n_p * y[2] * T_s
+        bridge = _Bridge(v_dq[0] * math.sin(th) + v_dq[1] * math.cos(th),
+                         -v_dq[0] * math.cos(th) + v_dq[1] * math.sin(th), inv)
+        windows = {}          # leg -> end of its dead window
+        floating = set()
+        t = 0.0
+        while t < T_s:
+            for x in [x for x, end in windows.items() if end <= t]:
+                del windows[x]
+                floating.discard(x)
+            due = [cmd for cmd in bridge.cmds if cmd[0] <= t]
+            t_next = bridge.advance(t, _phase(y))
+            for _, x, _ in due:
+                windows[x] = t + inv.dead_time
+            t_next = min([t_next] + list(windows.values()))
+            legs = list(bridge.legs)
+
+            def rhs(tt, yy, legs=legs, floating=frozenset(floating)):
+                th_ = yy[3]
+                e = (math.cos(th_), -0.5 * math.cos(th_) + 0.5 * SQ3 * math.sin(th_),
+                     -0.5 * math.cos(th_) - 0.5 * SQ3 * math.sin(th_))
+                e = [n_p * yy[2] * lam * ex for ex in e]
+                i_abc = _phase(yy)
+                v = [inv.V_dc * legs[x] - _sign(i_abc[x]) * inv.V_0 for x in range(3)]
+                for x in floating:
+                    others = [v[j] for j in range(3) if j != x]
+                    v[x] = 1.5 * e[x] + 0.5 * sum(others)
+                v_al, v_be = (2 * v[0] - v[1] - v[2]) / 3, (v[1] - v[2]) / SQ3
+                return _rhs(tt, yy, v_al, v_be, R, MOTOR, lambda *_: 0.0)
+
+            events = []
+            for x in windows if clamp else ():
+                if x not in floating:
+                    def ev(tt, yy, x=x):
+                        return _phase(yy)[x]
+                    ev.terminal = True
+                    events.append((x, ev))
+            sol = solve_ivp(rhs, (k * T_s + t, k * T_s + t_next), y, method="DOP853",
+                            rtol=1e-10, atol=1e-12, events=[e for _, e in events] or None)
+            y = sol.y[:, -1]
+            hit = [x for (x, _), te in zip(events, sol.t_events or [], strict=False)
+                   if len(te) and te[0] > k * T_s + t + 1e-12]
+            if sol.status == 1 and hit:
+                floating.add(hit[0])
+                clamps += 1
+                t = sol.t[-1] - k * T_s
+            else:
+                t = t_next
+    return out, clamps
+
+
+def test_zero_current_clamping_left_out_costs_little():
+    """The engine holds the sign read at each edge through its dead window (docs/model.md).
+    Against a reference with zero-current clamping (open loop from rest, 0.3 s, 5 µs, 36
+    clamped windows): measured 1.6 %, 0.54 %, 0.066 % of the range of i_d, i_q, w_m, against
+    a dead-time effect of 13 %, 3.6 %, 1.5 %: the approximation keeps at least 80 % of the
+    effect. The same reference without clamping is the engine to 1e-8."""
+    inv = InverterParams(dead_time=5e-6)
+    v_dq = (0.0, 100.0)
+    n = 300
+    sc = Scenario(name="s", t_end=n * inv.T_s)
+    res = simulate(OpenLoop(*v_dq), sc, inverter=inv)
+    ideal = simulate(OpenLoop(*v_dq), sc)
+    ref, clamps = _clamped_reference(inv, v_dq, n)
+    plain, none = _clamped_reference(inv, v_dq, n, clamp=False)
+    assert clamps > 10 and none == 0
+    for j, name in enumerate(("i_d", "i_q", "w_m")):
+        rng = np.ptp(ref[:, j])
+        err = np.max(np.abs(getattr(res, name) - ref[:, j])) / rng
+        effect = np.max(np.abs(getattr(ideal, name) - ref[:, j])) / rng
+        assert err < 0.2 * effect and err < 2e-2, (name, err, effect)
+        assert np.max(np.abs(getattr(res, name) - plain[:, j])) / rng < 1e-8
