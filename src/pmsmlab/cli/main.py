@@ -55,7 +55,13 @@ def _add_sensor_options(p: argparse.ArgumentParser) -> None:
 
 def sensors_from_args(args: argparse.Namespace):
     """Sensor parameters from ``--sensors FILE`` and the sensor options (which override the
-    file's values)."""
+    file's values).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options of a command that has the sensor options.
+    """
     import dataclasses
 
     from pmsmlab.params import SensorParams, load_toml
