@@ -13,28 +13,32 @@ from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario, tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import SimulationDiverged
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
 
 __all__ = ["make_controller", "run_simulation", "simulate", "tracking", "get_scenario",
-           "MotorParams", "InverterParams", "SimulationParams", "Scenario", "SimulationResult"]
+           "MotorParams", "InverterParams", "SimulationParams", "MechanicsParams", "Scenario",
+           "SimulationResult"]
 
 
 def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Path,
                    motor: MotorParams | None = None, inverter: InverterParams | None = None,
                    sim: SimulationParams | None = None, t_end: float | None = None,
-                   plot: bool = True, **options) -> list[Path]:
+                   plot: bool = True, mechanics: MechanicsParams | None = None,
+                   **options) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
     version), ``simulation_phase_currents.csv`` (switched mode) and ``simulation.png`` into
     ``out_dir``. On divergence the partial run is written, then the error re-raised.
 
-    Returns the paths written.
+    ``mechanics`` (optional) is a two-mass shaft: the controller is designed on its rigid
+    equivalent and the CSV gains the load-side speed. Returns the paths written.
     """
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     sc = get_scenario(scenario, t_end) if isinstance(scenario, str) else scenario
-    ctrl = make_controller(controller, motor, inverter, **options)
+    design = motor if mechanics is None else mechanics.rigid_equivalent(motor)
+    ctrl = make_controller(controller, design, inverter, **options)
     try:
-        result = simulate(ctrl, sc, motor, inverter, sim)
+        result = simulate(ctrl, sc, motor, inverter, sim, mechanics=mechanics)
     except SimulationDiverged as exc:
         if isinstance(exc.result, SimulationResult):
             exc.result.write(out_dir)

@@ -7,6 +7,9 @@ operating point)::
 
     δx(k+1) = Φ δx(k) + Γ δu(k) + G_d(ω) δd(k),    x = [i_d, i_q, ω_m],  u = [v_d, v_q]
 
+(a two-mass shaft adds the load-side speed and the twist, ``x = [i_d, i_q, ω_m, ω_L, θ_sh]``;
+the controllers see the first three, the load acts on ``ω_L``)
+
 taken by central differences of :func:`pmsmlab.plant.kernel.period_step`, so it carries the
 zero-order hold, the rotation during the period and the angle advance exactly. A load
 torque ``δT_L(t) = Re{D e^{jωt}}`` varies *within* the period; its input vector is
@@ -28,10 +31,13 @@ import numpy as np
 
 from pmsmlab.control.base import Controller, LinearController
 from pmsmlab.control.mtpa import mtpa_currents, mtpa_i_d
-from pmsmlab.params import InverterParams, Motor, SimulationParams
+from pmsmlab.params import InverterParams, MechanicsParams, Motor, SimulationParams
 from pmsmlab.plant import kernel
 from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
+
+#: State fields of the linear plant model, in order (the first three for a rigid shaft).
+LINEAR_STATES = ("i_d", "i_q", "w_m", "w_L", "theta_sh")
 
 
 @dataclass(frozen=True)
@@ -45,23 +51,36 @@ class OperatingPoint:
     v_d: float
     v_q: float
     T_L: float
+    theta_sh: float = 0.0
+    two_mass: bool = False
+
+    def state(self) -> np.ndarray:
+        """The plant state of the linear model: ``[i_d, i_q, w_m]``, and ``w_L = w_m``,
+        ``theta_sh`` with a two-mass shaft."""
+        x = [self.i_d, self.i_q, self.w_m]
+        return np.array(x + [self.w_m, self.theta_sh] if self.two_mass else x)
 
 
 class PeriodMap:
     """The engine's one-period map of the plant with average modulation, as a function."""
 
-    def __init__(self, motor: Motor, inverter: InverterParams, h_max: float = 50e-6):
+    def __init__(self, motor: Motor, inverter: InverterParams, h_max: float = 50e-6,
+                 mechanics: MechanicsParams | None = None):
         self.motor = motor
         self.inverter = inverter
         self.h_max = h_max
+        self.mechanics = mechanics
+        self.two_mass = mechanics is not None and mechanics.two_mass
+        self.n_x = 5 if self.two_mass else 3
         self._fine = np.zeros((1, 4))
         self._log = np.zeros(1, dtype=STATE_DTYPE)
         self._sim = SimulationParams(modulation="average", h_max=h_max)
 
     def __call__(self, x: np.ndarray, u: np.ndarray, T_L: float, A: float = 0.0,
                  f: float = 0.0, phi: float = 0.0) -> np.ndarray:
-        """``[i_d, i_q, w_m]`` one period after ``x`` (A, A, rad/s) with the command ``u``
-        (V) applied over it, under the load ``T_L + A sin(2π f τ + φ)`` (N m), τ the time
+        """``[i_d, i_q, w_m]`` one period after ``x`` (A, A, rad/s; with a two-mass shaft
+        ``[i_d, i_q, w_m, w_L, theta_sh]``) with the command ``u`` (V)
+        applied over it, under the load ``T_L + A sin(2π f τ + φ)`` (N m), τ the time
         since the sample.
 
         The voltage is applied in the period it is computed for; a computation delay is
@@ -71,15 +90,20 @@ class PeriodMap:
         """
         inv = self.inverter
         p = plant_record(self.motor, dataclasses.replace(inv, delay=False), self._sim,
-                         load_record(T_L, A, f, phi), i_trip=np.inf)
-        s = initial_state(x[0], x[1], x[2])
+                         load_record(T_L, A, f, phi), self.mechanics, i_trip=np.inf)
+        if self.two_mass:
+            s = initial_state(x[0], x[1], x[2], w_L=x[3], theta_sh=x[4])
+        else:
+            s = initial_state(x[0], x[1], x[2])
         steps = np.array([[np.inf], [np.nan]])
         kernel.period_step(0, float(u[0]), float(u[1]), s, p, steps, self._fine, self._log, 0)
-        return np.array([s[0]["i_d"], s[0]["i_q"], s[0]["w_m"]])
+        names = LINEAR_STATES[:self.n_x]
+        return np.array([s[0][name] for name in names])
 
 
 def operating_point(motor: Motor, inverter: InverterParams, w_m: float, T_L: float,
-                    i_d: float | None = None) -> OperatingPoint:
+                    i_d: float | None = None,
+                    mechanics: MechanicsParams | None = None) -> OperatingPoint:
     """The equilibrium of the sampled plant at speed ``w_m`` (rad/s) and load ``T_L`` (N m):
     solves ``F(x, u) = x`` for ``i_q, v_d, v_q``.
 
@@ -94,7 +118,13 @@ def operating_point(motor: Motor, inverter: InverterParams, w_m: float, T_L: flo
     i_d : float, optional
         Fixed d current (A); by default the controllers' reference: 0 for a surface motor,
         the MTPA value of the equilibrium's ``i_q`` with saliency (solved with it).
+    mechanics : MechanicsParams, optional
+        The shaft; with two masses the equilibrium has ``w_L = w_m`` and the twist
+        ``theta_sh`` that carries the load (solved with the rest).
     """
+    if mechanics is not None and mechanics.two_mass:
+        return _two_mass_operating_point(motor, inverter, w_m, T_L, i_d, mechanics)
+    motor = mechanics.rigid_equivalent(motor) if mechanics is not None else motor
     fmap = PeriodMap(motor, inverter)
     w_r = motor.n_p * w_m
     mtpa = i_d is None and motor.L_d != motor.L_q
@@ -127,6 +157,35 @@ def operating_point(motor: Motor, inverter: InverterParams, w_m: float, T_L: flo
                           v_q=float(sol[2]), T_L=T_L)
 
 
+def _two_mass_operating_point(motor, inverter, w_m, T_L, i_d, mech) -> OperatingPoint:
+    """:func:`operating_point` with an elastic shaft: unknowns ``i_q, v_d, v_q, θ_sh``;
+    residuals the one-period changes of ``i_d, i_q, ω_M, ω_L`` (that of ``θ_sh`` is
+    ``(ω_M − ω_L) T_s = 0`` by construction)."""
+    rigid = operating_point(mech.rigid_equivalent(motor), inverter, w_m, T_L, i_d)
+    fmap = PeriodMap(motor, inverter, mechanics=mech)
+    mtpa = i_d is None and motor.L_d != motor.L_q
+    lam, dL = motor.lambda_m, motor.L_q - motor.L_d
+    i_d_fixed = rigid.i_d
+
+    from scipy.optimize import fsolve
+
+    def state(z):
+        i_q, _, _, th = z
+        return np.array([mtpa_i_d(i_q, lam, dL) if mtpa else i_d_fixed, i_q, w_m, w_m, th])
+
+    def residual(z):
+        x = state(z)
+        return (fmap(x, z[1:3], T_L) - x)[:4] * np.array([1.0, 1.0, 100.0, 100.0])
+
+    z0 = [rigid.i_q, rigid.v_d, rigid.v_q, (T_L + mech.B_L * w_m) / mech.K_sh]
+    sol, info, ier, msg = fsolve(residual, z0, full_output=True, xtol=1e-13)
+    if ier != 1 and not np.max(np.abs(info["fvec"])) < 1e-9:
+        raise RuntimeError(f"operating point not found: {msg}")
+    x = state(sol)
+    return OperatingPoint(i_d=float(x[0]), i_q=float(sol[0]), w_m=w_m, v_d=float(sol[1]),
+                          v_q=float(sol[2]), T_L=T_L, theta_sh=float(sol[3]), two_mass=True)
+
+
 @dataclass(frozen=True)
 class PlantModel:
     """Sampled-data linear plant at an operating point (see module docstring)."""
@@ -139,7 +198,7 @@ class PlantModel:
     _G_d: dict = field(default_factory=dict, repr=False, compare=False)
 
     def G_d(self, f: float) -> np.ndarray:
-        """Input vector of a load torque ``Re{e^{j2πf t}}`` (per N m), shape (3,), complex.
+        """Input vector of a load torque ``Re{e^{j2πf t}}`` (per N m), shape (n_x,), complex.
 
         Four period maps per frequency; memoized, since a sweep asks for each twice (the
         settling time and the prediction)."""
@@ -149,7 +208,7 @@ class PlantModel:
 
     def _compute_G_d(self, f: float) -> np.ndarray:
         op = self.op
-        x = np.array([op.i_d, op.i_q, op.w_m])
+        x = op.state()
         u = np.array([op.v_d, op.v_q])
         eps = 1e-3 * max(1.0, abs(op.T_L))
         cols = []
@@ -160,17 +219,33 @@ class PlantModel:
         return cols[0] + 1j * cols[1]
 
 
-def linearize_plant(motor: Motor, inverter: InverterParams,
-                    op: OperatingPoint) -> PlantModel:
+def linearize_plant(motor: Motor, inverter: InverterParams, op: OperatingPoint,
+                    mechanics: MechanicsParams | None = None) -> PlantModel:
     """Jacobians ``Φ = ∂F/∂x``, ``Γ = ∂F/∂u`` of the period map at ``op`` by central
-    differences (the map is smooth; steps of 1e-4 A, 1e-4 rad/s, 1e-3 V give ~1e-9)."""
-    fmap = PeriodMap(motor, inverter)
-    x0 = np.array([op.i_d, op.i_q, op.w_m])
+    differences (the map is smooth; steps of 1e-4 A, 1e-4 rad/s, 1e-3 V give ~1e-9; 1e-6 rad
+    of shaft twist).
+
+    Parameters
+    ----------
+    motor : Motor
+        Either motor form.
+    inverter : InverterParams
+        Period and DC link.
+    op : OperatingPoint
+        From :func:`operating_point` (with the same ``mechanics``).
+    mechanics : MechanicsParams, optional
+        The shaft; rigid when omitted (``J_L``, ``B_L`` then lumped into the motor).
+    """
+    if mechanics is not None and not mechanics.two_mass:
+        motor, mechanics = mechanics.rigid_equivalent(motor), None
+    fmap = PeriodMap(motor, inverter, mechanics=mechanics)
+    n = fmap.n_x
+    x0 = op.state()
     u0 = np.array([op.v_d, op.v_q])
-    Phi = np.zeros((3, 3))
-    Gamma = np.zeros((3, 2))
-    for j, h in enumerate((1e-4, 1e-4, 1e-4)):
-        e = np.zeros(3)
+    Phi = np.zeros((n, n))
+    Gamma = np.zeros((n, 2))
+    for j, h in enumerate((1e-4, 1e-4, 1e-4, 1e-4, 1e-6)[:n]):
+        e = np.zeros(n)
         e[j] = h
         Phi[:, j] = (fmap(x0 + e, u0, op.T_L) - fmap(x0 - e, u0, op.T_L)) / (2 * h)
     for j in range(2):
@@ -182,8 +257,9 @@ def linearize_plant(motor: Motor, inverter: InverterParams,
 
 @dataclass(frozen=True)
 class ClosedLoop:
-    """The linear closed loop ``z(k+1) = A z(k) + ...``; state ``[δx (3), controller
-    states, (delayed voltage, 2)]``; output ``δω_m``."""
+    """The linear closed loop ``z(k+1) = A z(k) + ...``; state ``[δx (3, or 5 with a
+    two-mass shaft), controller states, (delayed voltage, 2)]``; output ``δω_m`` (and
+    ``δω_L``, state 3, with a two-mass shaft)."""
 
     A: np.ndarray
     B_ref: np.ndarray  # (n, preview+1): one column per reference sample r(k+j)
@@ -215,7 +291,8 @@ class ClosedLoop:
         zf = np.exp(2j * np.pi * f * self.T_s)
         if load:
             b = np.zeros(self.n, dtype=complex)
-            b[:3] = self.plant.G_d(f)
+            g = self.plant.G_d(f)
+            b[:g.shape[0]] = g
         else:
             b = self.B_ref @ (zf ** np.arange(self.B_ref.shape[1]))
         return np.linalg.solve(zf * np.eye(self.n) - self.A, b)
@@ -227,6 +304,26 @@ class ClosedLoop:
     def speed_per_load(self, f: float) -> complex:
         """Speed phasor per unit load-torque phasor at ``f`` (Hz) (rad/s per N m)."""
         return complex(self._state_phasor(f, load=True)[2])
+
+    @property
+    def two_mass(self) -> bool:
+        """True when the plant has a load side (state 3 is ``δω_L``)."""
+        return self.plant.Phi.shape[0] == 5
+
+    def load_speed(self, f: float, load: bool) -> complex:
+        """Load-side speed phasor per unit excitation at ``f`` (Hz): a load torque
+        (``load``, rad/s per N m) or the speed reference; two-mass shafts only.
+
+        Parameters
+        ----------
+        f : float
+            Frequency (Hz).
+        load : bool
+            Load-torque excitation (stiffness) or speed reference (Bode).
+        """
+        if not self.two_mass:
+            raise ValueError("load_speed: the plant has a rigid shaft (w_L = w_m)")
+        return complex(self._state_phasor(f, load)[3])
 
     def transient_samples(self, f: float, tol: float = 1e-3, k_max: int = 20000,
                           load: bool = True) -> int:
@@ -246,26 +343,58 @@ class ClosedLoop:
 
 
 def closed_loop(plant: PlantModel, ctrl: LinearController, delay: bool) -> ClosedLoop:
-    """Interconnect the plant and the controller's linear model (module docstring)."""
+    """Interconnect the plant and the controller's linear model (module docstring).
+
+    The controller measures the plant's first three states ``[i_d, i_q, ω_m]`` (the
+    motor side, with a two-mass shaft).
+
+    Parameters
+    ----------
+    plant : PlantModel
+        From :func:`linearize_plant`.
+    ctrl : LinearController
+        The controller's model at the same operating point.
+    delay : bool
+        One period of computation delay (the applied voltage is a state).
+    """
     n_r = ctrl.preview + 1
     Bc_r, Bc_y = ctrl.B[:, :n_r], ctrl.B[:, n_r:]
     Dc_r, Dc_y = ctrl.D[:, :n_r], ctrl.D[:, n_r:]
     nc = ctrl.A.shape[0]
     Phi, Gam = plant.Phi, plant.Gamma
+    n_x = Phi.shape[0]
+    if n_x != 3:  # the controller sees [i_d, i_q, w_m] of a longer plant state
+        C_y = np.eye(3, n_x)
+        Bc_y, Dc_y = Bc_y @ C_y, Dc_y @ C_y
     if not delay:
         A = np.block([[Phi + Gam @ Dc_y, Gam @ ctrl.C], [Bc_y, ctrl.A]])
         B = np.vstack([Gam @ Dc_r, Bc_r])
     else:  # applied voltage w(k) = u(k-1)
-        A = np.block([[Phi, np.zeros((3, nc)), Gam],
+        A = np.block([[Phi, np.zeros((n_x, nc)), Gam],
                       [Bc_y, ctrl.A, np.zeros((nc, 2))],
                       [Dc_y, ctrl.C, np.zeros((2, 2))]])
-        B = np.vstack([np.zeros((3, n_r)), Bc_r, Dc_r])
+        B = np.vstack([np.zeros((n_x, n_r)), Bc_r, Dc_r])
     return ClosedLoop(A=A, B_ref=B, plant=plant, delay=delay, T_s=plant.T_s)
 
 
 def linear_closed_loop(controller: Controller, motor: Motor, inverter: InverterParams,
-                       w_m: float, T_L: float) -> ClosedLoop:
-    """The closed loop of ``controller`` at speed ``w_m`` (rad/s) and load ``T_L`` (N m)."""
-    op = operating_point(motor, inverter, w_m, T_L)
-    plant = linearize_plant(motor, inverter, op)
+                       w_m: float, T_L: float,
+                       mechanics: MechanicsParams | None = None) -> ClosedLoop:
+    """The closed loop of ``controller`` at speed ``w_m`` (rad/s) and load ``T_L`` (N m).
+
+    Parameters
+    ----------
+    controller : Controller
+        Any controller with :meth:`~pmsmlab.control.base.Controller.linearize`.
+    motor : Motor
+        The plant's motor (motor side with a shaft).
+    inverter : InverterParams
+        Period, DC link, delay.
+    w_m, T_L : float
+        Operating speed (rad/s) and load (N m).
+    mechanics : MechanicsParams, optional
+        The shaft; rigid when omitted.
+    """
+    op = operating_point(motor, inverter, w_m, T_L, mechanics=mechanics)
+    plant = linearize_plant(motor, inverter, op, mechanics)
     return closed_loop(plant, controller.linearize(op.i_d, op.i_q, op.w_m), inverter.delay)

@@ -50,7 +50,7 @@ from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
 from pmsmlab.params.validation import positive
 from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.state import state_from_floats, state_to_floats
@@ -178,6 +178,8 @@ class SweepPoint:
     error: str | None = None
     trace: dict | None = None
     trace_only: bool = False  # an extra point run for its time traces (--save-traces)
+    measured_load: complex | None = None  # load-side speed phasor (two-mass shaft)
+    predicted_load: complex | None = None
 
 
 @dataclass
@@ -196,13 +198,15 @@ def _periods_to_time(T_s: float, t: float) -> float:
 
 def reach_operating_point(controller_name: str, motor: MotorParams, inverter: InverterParams,
                           sim: SimulationParams, settings: SweepSettings, op_time: float,
-                          options: dict) -> tuple[Snapshot, dict]:
+                          options: dict,
+                          mechanics: MechanicsParams | None = None) -> tuple[Snapshot, dict]:
     """Run from rest to the operating point; returns the snapshot and a summary."""
-    ctrl = make_controller(controller_name, motor, inverter, **options)
+    ctrl = make_controller(controller_name, _design_motor(motor, mechanics), inverter,
+                           **options)
     sc = Scenario(name="operating-point", t_end=_periods_to_time(inverter.T_s, op_time),
                   speed_ref=SpeedReference(w_0=settings.w_m),
                   load=LoadTorque.constant(settings.T_L))
-    res = simulate(ctrl, sc, motor, inverter, sim)
+    res = simulate(ctrl, sc, motor, inverter, sim, mechanics=mechanics)
     last = slice(-100, None)
     summary = {"t_s": float(sc.t_end), "w_m_rad_s": float(res.w_m[-1]),
                "i_d_A": float(res.i_d[-1]), "i_q_A": float(res.i_q[-1]),
@@ -210,6 +214,11 @@ def reach_operating_point(controller_name: str, motor: MotorParams, inverter: In
                "speed_error_last_0.1s_rad_s": float(np.max(np.abs(res.w_m[last]
                                                                    - settings.w_m)))}
     return res.snapshot, summary
+
+
+def _design_motor(motor, mechanics: MechanicsParams | None):
+    """The motor the controllers are designed on: the rigid equivalent of the drive."""
+    return motor if mechanics is None else mechanics.rigid_equivalent(motor)
 
 
 def sinestream_point(run: Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]],
@@ -255,6 +264,8 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     """
     motor = MotorParams.from_mapping(point["motor"])
     inverter = InverterParams(**point["inverter"])
+    mech = (MechanicsParams(**point["mechanics"]) if point.get("mechanics") is not None
+            else None)
     sim = SimulationParams(modulation=point["modulation"])
     f, A = point["f"], point["amplitude"]
     snap = Snapshot(k=point["snapshot"]["k"], x=state_from_floats(point["snapshot"]["x"]),
@@ -271,12 +282,15 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
 
     def run(t_end: float):
         sc = Scenario(name=f"{point['kind']}-{f:g}Hz", t_end=t_end, speed_ref=ref, load=load)
-        ctrl = make_controller(point["controller"], motor, inverter, **point["options"])
-        res = simulate(ctrl, sc, motor, inverter, sim, start=snap)
+        ctrl = make_controller(point["controller"], _design_motor(motor, mech), inverter,
+                               **point["options"])
+        res = simulate(ctrl, sc, motor, inverter, sim, start=snap, mechanics=mech)
         results.append(res)
         return res.t - t0, res.w_m, res.flags
 
     out = sinestream_point(run, f, A, point["t_settle"], point["window_s"], inverter.T_s)
+    if results[0].w_L is not None:
+        out["load_side"] = _load_side(results[0], f, A, point["window_s"], t0)
     if point.get("trace"):
         res = results[0]
         out["trace"] = {"time_s": (res.t - t0).tolist(), "speed_ref_rad_s": res.w_ref.tolist(),
@@ -288,6 +302,15 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _load_side(res, f: float, A: float, window_s: float, t0: float) -> dict[str, float]:
+    """The load-side speed phasor per unit excitation, fitted on the same window as the
+    motor side (the last ``window_s`` of the run)."""
+    t = res.t - t0
+    win = t >= t[-1] + res.t[1] - res.t[0] - window_s - 1e-12
+    fit = fit_sinusoid(t[win], res.w_L[win], f)
+    return {"re": fit.phasor.real / A, "im": fit.phasor.imag / A, "thd": fit.thd}
+
+
 def _predicted(cl: ClosedLoop, kind: str, f: float) -> complex:
     return cl.speed_per_load(f) if kind == "stiffness" else cl.speed_per_reference(f)
 
@@ -296,7 +319,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
               inverter: InverterParams | None = None, options: dict | None = None, *,
               executor: str = "process", workers: int | None = None,
               cache_dir: str | Path | None = None, progress: bool = True,
-              trace_frequencies: tuple[float, ...] = ()) -> SweepResult:
+              trace_frequencies: tuple[float, ...] = (),
+              mechanics: MechanicsParams | None = None) -> SweepResult:
     """Measure the sweep for every controller (see the module docstring).
 
     Parameters
@@ -313,6 +337,10 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         Where finished points are cached (None: no cache).
     trace_frequencies : tuple of float
         Frequencies (Hz) at which the full time traces are kept as well.
+    mechanics : MechanicsParams, optional
+        The shaft; rigid when omitted. With two masses every point also carries the
+        load-side speed response, measured and predicted (``measured_load``,
+        ``predicted_load``); the controllers are designed on the rigid equivalent.
     """
     from pmsmlab.analysis.linear import linear_closed_loop
 
@@ -329,8 +357,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     loops: dict[str, ClosedLoop] = {}
     operating: dict[str, dict] = {}
     for name in controllers:
-        ctrl = make_controller(name, motor, inverter, **options)
-        cl = linear_closed_loop(ctrl, motor, inverter, settings.w_m, settings.T_L)
+        ctrl = make_controller(name, _design_motor(motor, mechanics), inverter, **options)
+        cl = linear_closed_loop(ctrl, motor, inverter, settings.w_m, settings.T_L, mechanics)
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:
@@ -340,7 +368,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         tau = -T_s / math.log(z_max) if z_max > 0 else T_s
         op_time = settings.op_time or min(10.0, max(1.0, 8.0 * tau))
         snap, summary = reach_operating_point(name, motor, inverter, sim, settings, op_time,
-                                              options)
+                                              options, mechanics)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
         operating[name] = summary
         snap_d = {"k": snap.k, "x": state_to_floats(snap.x),
@@ -350,6 +378,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                 "modulation": settings.modulation, "amplitude": settings.amplitude,
                 "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
                 "version": __version__}
+        if mechanics is not None:
+            base["mechanics"] = dataclasses.asdict(mechanics)
         wanted = [(f, False) for f in settings.frequencies] + \
                  [(f, True) for f in trace_frequencies]
         for f, trace in wanted:
@@ -378,6 +408,10 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
             sp = SweepPoint(disp, f, complex(r["re"], r["im"]), pred, r["thd"], r["settling"],
                             limiter_names(r["flags"]), pt["t_settle"], pt["window_s"],
                             trace=r.get("trace"), trace_only=trace)
+            if "load_side" in r:
+                sp.measured_load = complex(r["load_side"]["re"], r["load_side"]["im"])
+        if loops[name].two_mass:
+            sp.predicted_load = loops[name].load_speed(f, settings.kind == "stiffness")
         result_points.append(sp)
     meta = {"pmsmlab_version": __version__, "settings": dataclasses.asdict(settings),
             "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
@@ -385,4 +419,6 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
             "executor": executor, "operating_points": operating,
             "cached_points": sum(1 for o in outcomes if o.cached),
             "failed_points": sum(1 for o in outcomes if o.error)}
+    if mechanics is not None:
+        meta["mechanics"] = dataclasses.asdict(mechanics)
     return SweepResult(settings=settings, points=result_points, operating=operating, meta=meta)

@@ -28,6 +28,8 @@ def _add_plant_options(p: argparse.ArgumentParser) -> None:
                    help="inverter model [switched]")
     p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
     p.add_argument("--delay", action="store_true", help="one period of computation delay")
+    p.add_argument("--mechanics", metavar="FILE", help="two-mass shaft (TOML, [mechanics] "
+                   "J_L, B_L, K_sh, D_sh; the motor file's J, B_m are the motor side) [rigid]")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -185,6 +187,14 @@ def plant_from_args(args: argparse.Namespace):
     return motor, inverter, SimulationParams(**sim_changes)
 
 
+def mechanics_from_args(args: argparse.Namespace):
+    """The shaft of ``--mechanics FILE``, or None (rigid)."""
+    from pmsmlab.params import MechanicsParams, load_toml
+
+    path = getattr(args, "mechanics", None)
+    return load_toml(path, MechanicsParams, "mechanics") if path else None
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     from pmsmlab.api import run_simulation
 
@@ -194,7 +204,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     try:
         paths = run_simulation(args.scenario, args.controller, args.out, motor=motor,
                                inverter=inverter, sim=sim, t_end=args.t_end,
-                               plot=not args.no_plot, **options)
+                               plot=not args.no_plot, mechanics=mechanics_from_args(args),
+                               **options)
     except SimulationDiverged as exc:
         print(f"pmsmlab: {exc} (results up to then written to {args.out})", file=sys.stderr)
         return 3
@@ -211,7 +222,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     motor, inverter, sim = plant_from_args(args)
     res = compare(parse_names(args.controllers), get_scenario(args.scenario, args.t_end),
                   args.out, motor=motor, inverter=inverter, sim=sim,
-                  **controller_options(args))
+                  mechanics=mechanics_from_args(args), **controller_options(args))
     print(res.table())
     print(f"written to {args.out}")
     return 0 if res.ok else 3
@@ -236,7 +247,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                        executor=executor, workers=args.workers,
                        cache_dir=None if args.no_cache else out / ".cache",
                        progress=not args.quiet,
-                       trace_frequencies=_float_list(args.save_traces, "save-traces"))
+                       trace_frequencies=_float_list(args.save_traces, "save-traces"),
+                       mechanics=mechanics_from_args(args))
     write_sweep(result, out)
     table = rows(result)
     print(f"{args.kind}: {len(table)} points ({result.meta['cached_points']} from cache, "

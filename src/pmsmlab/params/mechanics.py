@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.validation import finite, non_negative
@@ -54,6 +56,20 @@ class MechanicsParams:
             raise ParameterError("mechanics.J_L", f"must be > 0 with an elastic shaft "
                                  f"(K_sh = {K:g} N m/rad), got {self.J_L:g}")
         finite("mechanics.D_sh", self.D_sh)
+
+    def rigid_equivalent(self, motor: Any) -> Any:
+        """The motor with the load side lumped in, ``J + J_L`` and ``B_m + B_L``: the
+        model a controller for this drive is designed on (the controllers see one
+        inertia), and exactly the plant of a rigid shaft.
+
+        Parameters
+        ----------
+        motor : Motor
+            Either motor form (motor-side ``J`` and ``B_m``).
+        """
+        if self.J_L == 0.0 and self.B_L == 0.0:
+            return motor
+        return dataclasses.replace(motor, J=motor.J + self.J_L, B_m=motor.B_m + self.B_L)
 
     @property
     def two_mass(self) -> bool:

@@ -24,6 +24,11 @@ from pmsmlab.params.mechanics import MechanicsParams
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.simulation import SimulationParams
 
+#: Largest RK4 sub-step of a two-mass shaft as a fraction of its resonance period
+#: ``1/ω_res`` (rad): ``h ≤ SHAFT_STEP/ω_res`` whatever ``h_max`` asks (the local error of
+#: the oscillation is then ~(0.1)^5/120 ≈ 1e-7 of its amplitude per step).
+SHAFT_STEP = 0.1
+
 
 class MotorRecord(NamedTuple):
     """dq motor (beyond.md, "Motor"): ``R`` (Ω), ``L_d``, ``L_q`` (H), ``lambda_m`` (V s,
@@ -176,11 +181,15 @@ def plant_record(motor: Motor, inverter: InverterParams, sim: SimulationParams,
     mechanics : MechanicsParams, optional
         Shaft; rigid when omitted.
     h_max, i_trip : float, optional
-        Override ``sim.h_max`` (s) and ``sim.i_trip`` (A).
+        Override ``sim.h_max`` (s) and ``sim.i_trip`` (A). With a two-mass shaft the
+        sub-step is at most ``SHAFT_STEP/ω_res`` (:data:`SHAFT_STEP`).
     """
-    solver = SolverRecord(h_max=float(sim.h_max if h_max is None else h_max),
-                          i_trip=float(sim.i_trip if i_trip is None else i_trip))
-    return PlantRecord(motor=motor_record(motor),
-                       mech=mechanics_record(motor, mechanics, sim.lock_rotor),
+    mech = mechanics_record(motor, mechanics, sim.lock_rotor)
+    h = float(sim.h_max if h_max is None else h_max)
+    if mech.two_mass:  # resolve the shaft's resonance: RK4 error ~ (h ω_res)^5 / 120
+        w_res = math.sqrt(mech.K_sh * (mech.J_M + mech.J_L) / (mech.J_M * mech.J_L))
+        h = min(h, SHAFT_STEP / w_res)
+    solver = SolverRecord(h_max=h, i_trip=float(sim.i_trip if i_trip is None else i_trip))
+    return PlantRecord(motor=motor_record(motor), mech=mech,
                        inverter=inverter_record(inverter, sim.modulation == "switched"),
                        load=load, solver=solver)

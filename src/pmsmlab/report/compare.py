@@ -38,7 +38,7 @@ from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
 from pmsmlab.report.figures import plot_tracking
 from pmsmlab.report.files import atomic_write_text
 
@@ -107,7 +107,8 @@ class CompareResult:
 def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str | Path,
             motor: MotorParams | None = None, inverter: InverterParams | None = None,
             sim: SimulationParams | None = None, formats: Sequence[str] = ("png", "svg"),
-            title: str | None = None, **options: Any) -> CompareResult:
+            title: str | None = None, mechanics: MechanicsParams | None = None,
+            **options: Any) -> CompareResult:
     """Simulate every controller on ``scenario``, write the runs, the overlay figure and the
     metrics table.
 
@@ -126,6 +127,9 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
         Figure formats of ``compare.<fmt>``.
     title : str, optional
         Figure title; default names the scenario.
+    mechanics : MechanicsParams, optional
+        A two-mass shaft (rigid when omitted); the controllers are designed on its rigid
+        equivalent, the runs carry both speeds.
     **options
         Controller options, passed to every :func:`~pmsmlab.control.registry.make_controller`
         (each controller ignores those it does not use).
@@ -149,13 +153,14 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     sc = get_scenario(scenario) if isinstance(scenario, str) else scenario
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
-    ctrls = {n: make_controller(n, motor, inverter, **options) for n in names}  # fail early
+    design = motor if mechanics is None else mechanics.rigid_equivalent(motor)
+    ctrls = {n: make_controller(n, design, inverter, **options) for n in names}  # fail early
     out = Path(out_dir)
     results: dict[str, SimulationResult] = {}
     paths: list[Path] = []
     for n in names:
         try:
-            r = simulate(ctrls[n], sc, motor, inverter, sim)
+            r = simulate(ctrls[n], sc, motor, inverter, sim, mechanics=mechanics)
         except SimulationDiverged as exc:
             if not isinstance(exc.result, SimulationResult):
                 raise

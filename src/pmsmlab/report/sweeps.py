@@ -59,7 +59,32 @@ def point_row(kind: str, p: SweepPoint) -> dict:
                limiters=p.limiters, t_settle_s=p.t_settle, window_s=p.window_s,
                delta_db=d_db, delta_deg=d_deg)
     row["flag"] = flag_reason(p, d_db, d_deg, gain_db)
+    if p.predicted_load is not None:
+        _add_load_side(kind, p, row)
     return row
+
+
+def _add_load_side(kind: str, p: SweepPoint, row: dict) -> None:
+    """Two-mass shaft: the load-side columns, ``T_L/ω_L`` (stiffness) or ``ω_L/ω_ref``
+    (Bode), measured and predicted, after the motor side's; a disagreement flags the row."""
+    meas = p.measured_load if p.measured_load is not None else complex(math.nan, math.nan)
+    pred = p.predicted_load
+    if kind == "stiffness":
+        meas = 1.0 / meas if meas else complex(math.nan)
+        pred = 1.0 / pred
+        name = "load_stiffness"
+    else:
+        name = "load_gain"
+    m_db, p_db = db(abs(meas)), db(abs(pred))
+    d_db = m_db - p_db
+    d_deg = _wrap_deg(math.degrees(np.angle(meas)) - math.degrees(np.angle(pred)))
+    row.update({f"{name}_db": m_db, "load_phase_deg": math.degrees(np.angle(meas)),
+                f"predicted_{name}_db": p_db,
+                "predicted_load_phase_deg": math.degrees(np.angle(pred)),
+                "load_delta_db": d_db, "load_delta_deg": d_deg})
+    if not row["flag"]:
+        why = flag_reason(p, d_db, d_deg, -m_db if kind == "stiffness" else m_db)
+        row["flag"] = f"load side: {why}" if why else ""
 
 
 def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str:
