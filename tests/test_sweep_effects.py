@@ -33,9 +33,10 @@ def test_nonlinear_effects_are_named_and_a_dominated_point_is_noted(tmp_path):
     (≈ 0.1 rad/s at 50 Hz), the fit residual is 15 % of the fundamental there: noted."""
     sens = SensorParams(N_lines=1024)
     res = _sweep(InverterParams(dead_time=5e-6), sens)
-    assert res.meta["prediction_leaves_out"] == ["dead time 5e-06 s", "encoder 1024 lines"]
+    named = ["dead time 5e-06 s", "encoder quantization (1024 lines)"]
+    assert res.meta["prediction_leaves_out"] == named
     table = rows(res)
-    assert all(r["leaves_out"] == "dead time 5e-06 s, encoder 1024 lines" for r in table)
+    assert all(r["leaves_out"] == ", ".join(named) for r in table)
     assert table[0]["quality"] == ""                 # 5 Hz: the residual is small
     assert table[1]["quality"].startswith("nonlinear: residual")
     assert table[1]["thd"] > 0.1
@@ -50,5 +51,30 @@ def test_what_the_prediction_leaves_out():
     assert prediction_leaves_out(InverterParams(delay=3, r_on=1.0), SensorParams()) == ()
     got = prediction_leaves_out(InverterParams(V_0=1.0),
                                 SensorParams(tau_w=1e-3, adc_bits=12, sigma_i=0.1))
-    assert got == ("device drop 1 V", "speed filter 0.001 s", "ADC 12 bits",
-                   "current noise 0.1 A")
+    assert got == ("device drop 1 V", "ADC 12 bits", "current noise 0.1 A")
+    assert prediction_leaves_out(InverterParams(), SensorParams(tau_w=1e-3)) == ()
+
+
+def test_m_method_and_speed_filter_are_predicted():
+    """A very fine encoder (2^22 lines: quantization negligible) and a 3 ms speed filter:
+    the M method's averaging and the lag are in the prediction, measured = predicted,
+    and the prediction differs from the ideal sensor's (the model matters)."""
+    sens = SensorParams(N_lines=2**22, tau_w=3e-3)
+    res = _sweep(InverterParams(), sens)
+    assert res.meta["prediction_leaves_out"] == ["encoder quantization (4194304 lines)"]
+    table = rows(res)
+    ideal = rows(_sweep(InverterParams()))
+    for r in table:
+        assert abs(r["delta_db"]) < TOL_DB and abs(r["delta_deg"]) < TOL_DEG, r
+        assert r["flag"] == ""
+    moved = [abs(r["predicted_stiffness_db"] - r0["predicted_stiffness_db"])
+             + abs(r["predicted_phase_deg"] - r0["predicted_phase_deg"]) / 10
+             for r, r0 in zip(table, ideal, strict=True)]
+    assert max(moved) > 0.5
+    # the MPC reads the filtered speed too: its 50 Hz stiffness falls by about 13 dB, and
+    # the prediction follows
+    s50 = SweepSettings(kind="stiffness", frequencies=(50.0,))
+    mpc, mpc0 = (rows(run_sweep(s50, ["mpc-1"], sensors=x, executor="serial",
+                                progress=False))[0] for x in (sens, None))
+    assert abs(mpc["delta_db"]) < TOL_DB and abs(mpc["delta_deg"]) < TOL_DEG
+    assert mpc0["stiffness_db"] - mpc["stiffness_db"] > 10.0

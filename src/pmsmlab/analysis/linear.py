@@ -30,9 +30,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pmsmlab.analysis.sensor_linear import closed_loop_with_sensor, speed_sensor_model
 from pmsmlab.control.base import Controller, LinearController
 from pmsmlab.control.mtpa import mtpa_currents, mtpa_i_d
-from pmsmlab.params import InverterParams, MechanicsParams, Motor, SimulationParams
+from pmsmlab.params import (
+    InverterParams,
+    MechanicsParams,
+    Motor,
+    SensorParams,
+    SimulationParams,
+)
 from pmsmlab.plant import kernel
 from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
@@ -89,7 +96,8 @@ class PeriodMap:
         angle ``θ_{k-N} + (N + ½) ω_r T_s`` equals ``θ_k + ω_r T_s/2``; its first-order
         dependence on speed changes within the delay is neglected. The inverter's dead time
         and threshold drop are left out (they are not smooth: ``sign(i)``); its
-        on-resistance, linear, is kept.
+        on-resistance, linear, is kept. The period's mean motor-side speed (what an
+        encoder's M method measures) is kept in :attr:`last_mean_speed`.
         """
         inv = self.inverter
         ideal = dataclasses.replace(inv, delay=0, dead_time=0.0, V_0=0.0)
@@ -101,6 +109,7 @@ class PeriodMap:
             s = initial_state(x[0], x[1], x[2])
         steps = np.array([[np.inf], [np.nan]])
         kernel.period_step(0, float(u[0]), float(u[1]), s, p, steps, self._fine, self._log, 0)
+        self.last_mean_speed = float(s[0]["theta_e"]) / (p.motor.n_p * inv.T_s)
         names = LINEAR_STATES[:self.n_x]
         return np.array([s[0][name] for name in names])
 
@@ -270,6 +279,9 @@ class ClosedLoop:
     plant: PlantModel
     delay: int
     T_s: float
+    #: The measured speed's model and its state index (last), with an encoder or a speed
+    #: filter (:mod:`pmsmlab.analysis.sensor_linear`); None: the ideal sampled speed.
+    sensor: object = None
 
     @property
     def n(self) -> int:
@@ -297,6 +309,8 @@ class ClosedLoop:
             b = np.zeros(self.n, dtype=complex)
             g = self.plant.G_d(f)
             b[:g.shape[0]] = g
+            if self.sensor is not None:
+                b[-1] = (1.0 - self.sensor.a) * self.sensor.Psi_d(f)
         else:
             b = self.B_ref @ (zf ** np.arange(self.B_ref.shape[1]))
         return np.linalg.solve(zf * np.eye(self.n) - self.A, b)
@@ -393,7 +407,8 @@ def closed_loop(plant: PlantModel, ctrl: LinearController, delay: int) -> Closed
 
 def linear_closed_loop(controller: Controller, motor: Motor, inverter: InverterParams,
                        w_m: float, T_L: float,
-                       mechanics: MechanicsParams | None = None) -> ClosedLoop:
+                       mechanics: MechanicsParams | None = None,
+                       sensors: SensorParams | None = None) -> ClosedLoop:
     """The closed loop of ``controller`` at speed ``w_m`` (rad/s) and load ``T_L`` (N m).
 
     Parameters
@@ -408,8 +423,17 @@ def linear_closed_loop(controller: Controller, motor: Motor, inverter: InverterP
         Operating speed (rad/s) and load (N m).
     mechanics : MechanicsParams, optional
         The shaft; rigid when omitted.
+    sensors : SensorParams, optional
+        With an encoder (its M-method speed) or a speed filter, the controller reads the
+        measured speed (:mod:`pmsmlab.analysis.sensor_linear`); quantization and noise are
+        left out.
     """
     op = operating_point(motor, inverter, w_m, T_L, mechanics=mechanics)
     plant = linearize_plant(motor, inverter, op, mechanics)
-    return closed_loop(plant, controller.linearize(op.i_d, op.i_q, op.w_m),
-                       inverter.n_delay)
+    lin = controller.linearize(op.i_d, op.i_q, op.w_m)
+    sensor = speed_sensor_model(plant, sensors) if sensors is not None else None
+    if sensor is None:
+        return closed_loop(plant, lin, inverter.n_delay)
+    A, B, _ = closed_loop_with_sensor(plant, lin, inverter.n_delay, sensor)
+    return ClosedLoop(A=A, B_ref=B, plant=plant, delay=inverter.n_delay, T_s=plant.T_s,
+                      sensor=sensor)

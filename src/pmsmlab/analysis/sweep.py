@@ -26,8 +26,9 @@ estimate between the two halves of the window. Frequencies at or above half the 
 rate are refused: the sampled loop cannot excite or observe them.
 
 Effects the linear prediction leaves out (:func:`prediction_leaves_out`): the inverter's
-dead time and threshold drop (``sign(i)``, not smooth) and the sensors (encoder and ADC
-quantization, noise, the M-method speed and its filter). They are simulated at every point;
+dead time and threshold drop (``sign(i)``, not smooth) and the sensors' quantization
+(encoder, ADC) and noise; the encoder's M-method speed and the speed filter are linear and
+in the prediction (:mod:`pmsmlab.analysis.sensor_linear`). They are simulated at every point;
 the sweep names them in its metadata and on every point, and a point whose fit residual
 exceeds ``NONLINEAR_THD`` of its fundamental while any of them is on carries a quality note
 (the nonlinearity dominates there). The on-resistance and the delay are linear and in the
@@ -102,9 +103,7 @@ def prediction_leaves_out(inverter: InverterParams,
         out.append(f"device drop {inverter.V_0:g} V")
     if sensors is not None:
         if sensors.N_lines:
-            out.append(f"encoder {sensors.N_lines} lines")
-        if sensors.tau_w:
-            out.append(f"speed filter {sensors.tau_w:g} s")
+            out.append(f"encoder quantization ({sensors.N_lines} lines)")
         if sensors.adc_bits:
             out.append(f"ADC {sensors.adc_bits} bits")
         if sensors.sigma_i:
@@ -442,7 +441,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     operating: dict[str, dict] = {}
     for name in controllers:
         ctrl = make_controller(name, _design_motor(motor, mechanics), inverter, **options)
-        cl = linear_closed_loop(ctrl, motor, inverter, settings.w_m, settings.T_L, mechanics)
+        cl = linear_closed_loop(ctrl, motor, inverter, settings.w_m, settings.T_L, mechanics,
+                                sensors)
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:
