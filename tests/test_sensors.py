@@ -209,3 +209,20 @@ def test_sensor_toml_and_cli(tmp_path, capsys):
         assert main(["simulate", *argv, "--no-plot", "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "sensors." in err
+
+
+def test_the_encoder_sees_the_motor_side_of_a_two_mass_shaft():
+    """With an elastic shaft the encoder counts the motor-side angle: the M-method speed
+    averages to ω_M over a window, not to ω_L, while the shaft rings."""
+    from pmsmlab.control.open_loop import OpenLoop
+    from pmsmlab.params import MechanicsParams
+
+    mech = MechanicsParams(J_L=0.15, K_sh=200.0, D_sh=0.05)
+    res = simulate(OpenLoop(0.0, 100.0), Scenario(name="s", t_end=0.3),
+                   sensors=SensorParams(N_lines=4096), mechanics=mech)
+    w_hat = res.measured[:, 2]
+    # M method: the mean motor-side speed over the previous period
+    mean_prev = np.diff(res.theta_e) / (MOTOR.n_p * T_S)
+    q = SensorParams(N_lines=4096).speed_quantum(T_S)
+    assert np.max(np.abs(w_hat[1:] - mean_prev)) < q * 1.001
+    assert np.max(np.abs(res.w_m - res.w_L)) > 5 * q  # the sides differ by far more
