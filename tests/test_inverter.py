@@ -187,9 +187,9 @@ def test_average_model_dead_time_agrees_with_switched_within_ripple():
     assert abs(sw.v_q[last].mean() - av.v_q[last].mean()) < 0.5
 
 
-@pytest.mark.parametrize("n_delay", [0, 1, 2, 3])
+@pytest.mark.parametrize("n_delay", [0, 1, 2, 3, 4, 5, 6, 7, 8])
 def test_delay_applies_the_voltage_n_periods_later(n_delay):
-    sc = Scenario(name="s", t_end=8e-3)
+    sc = Scenario(name="s", t_end=12e-3)
     res = simulate(OpenLoop(0.0, 100.0), sc, inverter=InverterParams(delay=n_delay))
     assert np.all(res.i_q[:n_delay + 1] == 0.0) and res.i_q[n_delay + 1] > 1.0
     base = simulate(OpenLoop(0.0, 100.0), sc)  # from rest: the first period is the same
@@ -206,6 +206,7 @@ def test_delay_one_keeps_the_compensated_mpc_working():
 @pytest.mark.parametrize("kwargs, field", [
     ({"dead_time": -1e-6}, "inverter.dead_time"), ({"dead_time": 2.5e-4}, "inverter.dead_time"),
     ({"delay": 1.5}, "inverter.delay"), ({"delay": -1}, "inverter.delay"),
+    ({"delay": 9}, "inverter.delay"),
     ({"V_0": -0.1}, "inverter.V_0"), ({"r_on": -1.0}, "inverter.r_on"),
 ])
 def test_inverter_validation(kwargs, field):

@@ -9,7 +9,7 @@ from pmsmlab.errors import ParameterError
 from pmsmlab.params import MechanicsParams, MotorParams, SalientMotorParams, load_toml
 from pmsmlab.plant.records import PlantRecord, plant_record
 from pmsmlab.plant.state import (
-    STATE_DTYPE,
+    STATE_FIELDS,
     initial_state,
     state_from_floats,
     state_to_floats,
@@ -92,7 +92,7 @@ def test_state_record_roundtrip():
     x = initial_state(1.0, 2.0, 3.0, 0.5)
     assert x[0]["w_L"] == 3.0
     vals = state_to_floats(x)
-    assert len(vals) == STATE_DTYPE.itemsize // 8  # the fields and the delay line
+    assert len(vals) == len(STATE_FIELDS)
     y = state_from_floats(vals)
     assert y.dtype == x.dtype and np.array_equal(y.view(np.float64), x.view(np.float64))
     with pytest.raises(ParameterError, match="snapshot.x"):

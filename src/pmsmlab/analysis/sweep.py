@@ -393,6 +393,27 @@ def _predicted(cl: ClosedLoop, kind: str, f: float) -> complex:
     return cl.speed_per_load(f) if kind == "stiffness" else cl.speed_per_reference(f)
 
 
+def _point_base(settings: SweepSettings, name: str, options: dict, motor: MotorParams,
+                inverter: InverterParams, mechanics: MechanicsParams | None,
+                sensors: SensorParams | None, snap: Snapshot) -> dict[str, Any]:
+    """What every point of one controller shares: its settings and the operating point's
+    snapshot, as plain data (it pickles, and keys the cache)."""
+    snap_d = {"k": snap.k, "x": state_to_floats(snap.x),
+              "controller_state": np.asarray(snap.controller_state).tolist()}
+    if snap.sensor_state is not None:
+        snap_d["sensor_state"] = snap.sensor_state.tolist()
+    base = {"kind": settings.kind, "controller": name, "options": options,
+            "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
+            "modulation": settings.modulation, "amplitude": settings.amplitude,
+            "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
+            "version": __version__}
+    if mechanics is not None:
+        base["mechanics"] = dataclasses.asdict(mechanics)
+    if sensors is not None and sensors.enabled:
+        base["sensors"] = dataclasses.asdict(sensors)
+    return base
+
+
 def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParams | None = None,
               inverter: InverterParams | None = None, options: dict | None = None, *,
               executor: str = "process", workers: int | None = None,
@@ -455,19 +476,8 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                                               options, mechanics, sensors)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name)
         operating[name] = summary
-        snap_d = {"k": snap.k, "x": state_to_floats(snap.x),
-                  "controller_state": np.asarray(snap.controller_state).tolist()}
-        if snap.sensor_state is not None:
-            snap_d["sensor_state"] = snap.sensor_state.tolist()
-        base = {"kind": settings.kind, "controller": name, "options": options,
-                "motor": dataclasses.asdict(motor), "inverter": dataclasses.asdict(inverter),
-                "modulation": settings.modulation, "amplitude": settings.amplitude,
-                "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
-                "version": __version__}
-        if mechanics is not None:
-            base["mechanics"] = dataclasses.asdict(mechanics)
-        if sensors is not None and sensors.enabled:
-            base["sensors"] = dataclasses.asdict(sensors)
+        base = _point_base(settings, name, options, motor, inverter, mechanics, sensors,
+                           snap)
         wanted = [(f, False) for f in settings.frequencies] + \
                  [(f, True) for f in trace_frequencies]
         for f, trace in wanted:

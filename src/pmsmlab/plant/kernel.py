@@ -28,7 +28,7 @@ each phase current's sign read at its leg's commanded edges from the state integ
 there; the average model subtracts the period-mean error with the signs at the sample. The
 devices' on-resistance is in the motor record's ``R``. A computation delay of ``N``
 periods holds the ``N`` voltages computed but not yet applied: the next in
-``pend_alpha, pend_beta``, the later ones in ``queue`` (:mod:`pmsmlab.plant.state`).
+``pend_alpha, pend_beta``, the later ones in ``queue_*_j`` (:mod:`pmsmlab.plant.state`).
 
 Arguments of :func:`period_step`:
 
@@ -263,20 +263,75 @@ def _phase_currents(s):
 
 @nb.njit(cache=True)
 def _delay_line(s, v_alpha, v_beta, n_delay):
-    """Push the new αβ voltage (V) into the delay line of ``n_delay`` periods and return the
-    one to apply now."""
+    """Push the new αβ voltage (V) into the delay line of ``n_delay`` periods (1 …
+    ``N_DELAY_MAX``) and return the one to apply now. The line is ``pend_*`` then
+    ``queue_*_1 … queue_*_7`` (scalar record fields, so written out)."""
     v_a, v_b = s["pend_alpha"], s["pend_beta"]
     if n_delay == 1:
         s["pend_alpha"], s["pend_beta"] = v_alpha, v_beta
         return v_a, v_b
-    q = s["queue"]
-    s["pend_alpha"], s["pend_beta"] = q[0, 0], q[0, 1]
-    for j in range(n_delay - 2):
-        q[j, 0] = q[j + 1, 0]
-        q[j, 1] = q[j + 1, 1]
-    q[n_delay - 2, 0] = v_alpha
-    q[n_delay - 2, 1] = v_beta
+    s["pend_alpha"], s["pend_beta"] = s["queue_alpha_1"], s["queue_beta_1"]
+    if n_delay == 2:
+        s["queue_alpha_1"], s["queue_beta_1"] = v_alpha, v_beta
+        return v_a, v_b
+    s["queue_alpha_1"], s["queue_beta_1"] = s["queue_alpha_2"], s["queue_beta_2"]
+    if n_delay == 3:
+        s["queue_alpha_2"], s["queue_beta_2"] = v_alpha, v_beta
+        return v_a, v_b
+    s["queue_alpha_2"], s["queue_beta_2"] = s["queue_alpha_3"], s["queue_beta_3"]
+    if n_delay == 4:
+        s["queue_alpha_3"], s["queue_beta_3"] = v_alpha, v_beta
+        return v_a, v_b
+    s["queue_alpha_3"], s["queue_beta_3"] = s["queue_alpha_4"], s["queue_beta_4"]
+    if n_delay == 5:
+        s["queue_alpha_4"], s["queue_beta_4"] = v_alpha, v_beta
+        return v_a, v_b
+    s["queue_alpha_4"], s["queue_beta_4"] = s["queue_alpha_5"], s["queue_beta_5"]
+    if n_delay == 6:
+        s["queue_alpha_5"], s["queue_beta_5"] = v_alpha, v_beta
+        return v_a, v_b
+    s["queue_alpha_5"], s["queue_beta_5"] = s["queue_alpha_6"], s["queue_beta_6"]
+    if n_delay == 7:
+        s["queue_alpha_6"], s["queue_beta_6"] = v_alpha, v_beta
+        return v_a, v_b
+    s["queue_alpha_6"], s["queue_beta_6"] = s["queue_alpha_7"], s["queue_beta_7"]
+    s["queue_alpha_7"], s["queue_beta_7"] = v_alpha, v_beta
     return v_a, v_b
+
+
+@nb.njit(cache=True)
+def _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
+    """One switched period of the ideal bridge: the seven SVM intervals; ``fine`` gets
+    their starts from ``7 row``. Returns True if the command was limited to the hexagon."""
+    inv = p.inverter
+    dt = np.empty(7)
+    v_ab = np.empty((7, 2))
+    limited = switching_intervals(v_alpha, v_beta, inv.V_dc, inv.T_s, dt, v_ab)
+    t = t0
+    for i in range(7):
+        _log_phase_currents(fine, 7 * row + i, t, x[0])
+        if dt[i] > 0.0:
+            integrate_interval(x, t, dt[i], v_ab[i, 0], v_ab[i, 1], p, steps)
+        t += dt[i]
+    return limited
+
+
+@nb.njit(cache=True)
+def _average_period(x, t0, v_alpha, v_beta, p, steps, fine, row):
+    """One period of the average model: the period-mean αβ voltage, limited to the hexagon,
+    less the dead-time and threshold error with the signs at the sample. Returns True if
+    the command was limited."""
+    inv = p.inverter
+    s = x[0]
+    v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, inv.V_dc)
+    if inv.nonideal:
+        e_al, e_be = deadtime.average_error(_phase_currents(s), inv.t_d, inv.T_s, inv.V_dc,
+                                            inv.V_0)
+        v_alpha += e_al
+        v_beta += e_be
+    _log_phase_currents(fine, row, t0, s)
+    integrate_interval(x, t0, inv.T_s, v_alpha, v_beta, p, steps)
+    return limited
 
 
 @nb.njit(cache=True)
@@ -360,32 +415,13 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
     if inv.n_delay > 0:
         v_alpha, v_beta = _delay_line(s, v_alpha, v_beta, inv.n_delay)
-    status = 0
-    if inv.switched and inv.nonideal:
-        if _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
-            status |= OVERMODULATION
-    elif inv.switched:
-        dt = np.empty(7)
-        v_ab = np.empty((7, 2))
-        if switching_intervals(v_alpha, v_beta, inv.V_dc, T_s, dt, v_ab):
-            status |= OVERMODULATION
-        t = t0
-        for i in range(7):
-            _log_phase_currents(fine, 7 * row + i, t, s)
-            if dt[i] > 0.0:
-                integrate_interval(x, t, dt[i], v_ab[i, 0], v_ab[i, 1], p, steps)
-            t += dt[i]
+    if not inv.switched:
+        limited = _average_period(x, t0, v_alpha, v_beta, p, steps, fine, row)
+    elif inv.nonideal:
+        limited = _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row)
     else:
-        v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, inv.V_dc)
-        if limited:
-            status |= OVERMODULATION
-        if inv.nonideal:
-            e_al, e_be = deadtime.average_error(_phase_currents(s), inv.t_d, T_s, inv.V_dc,
-                                                inv.V_0)
-            v_alpha += e_al
-            v_beta += e_be
-        _log_phase_currents(fine, row, t0, s)
-        integrate_interval(x, t0, T_s, v_alpha, v_beta, p, steps)
+        limited = _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row)
+    status = OVERMODULATION if limited else 0
     if not (math.isfinite(s["i_d"]) and math.isfinite(s["i_q"]) and math.isfinite(s["w_m"])
             and math.isfinite(s["theta_e"]) and math.isfinite(s["w_L"])
             and math.isfinite(s["theta_sh"])):
@@ -404,15 +440,33 @@ def specialized(x, p, steps, fine, log):
     resolves the overload once per run and calls its entry point. Call it with arguments
     of exactly these types (the engine's ``k, row`` are ints, ``v_d, v_q`` floats).
 
+    Typing the arguments (the state and log records' dtypes above all) costs about
+    0.2 ms, a few per cent of a 3 s run: the entry point is memoized on what the types
+    depend on (the record's class, the arrays' dtype, dimensions and flags).
+
     Parameters
     ----------
     x, p, steps, fine, log
         As for :func:`period_step`.
     """
-    sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, x, p, steps, fine, log, 0))
-    if sig not in period_step.overloads:
-        period_step.compile(sig)
-    return period_step.overloads[sig].entry_point
+    key = (type(p), *(_array_key(a) for a in (x, steps, fine, log)))
+    entry = _ENTRY_POINTS.get(key)
+    if entry is None:
+        sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, x, p, steps, fine, log, 0))
+        if sig not in period_step.overloads:
+            period_step.compile(sig)
+        entry = _ENTRY_POINTS[key] = period_step.overloads[sig].entry_point
+    return entry
+
+
+#: :func:`specialized`'s entry points by argument types.
+_ENTRY_POINTS: dict = {}
+
+
+def _array_key(a: np.ndarray) -> tuple:
+    """What numba's type of the array ``a`` depends on."""
+    f = a.flags
+    return (a.dtype, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
 
 
 def interpreted(user_load) -> types.SimpleNamespace:

@@ -15,8 +15,9 @@ Fields (SI units):
   (ω_M − ω_L)²``;
 - ``v_d, v_q``: the dq command of the present period (V), as the controller gave it;
 - ``pend_alpha, pend_beta``: the αβ voltage waiting to be applied with a delay (V), the next
-  one; ``queue`` (shape ``(N_DELAY_MAX − 1, 2)``): those behind it with a delay of more
-  than one period, oldest first.
+  one; ``queue_alpha_j, queue_beta_j`` (``j = 1 … N_DELAY_MAX − 1``): those behind it
+  with a delay of more than one period, ``j = 1`` next (scalar fields: a nested array in
+  the record made every logged sample about 4 % slower).
 """
 
 from __future__ import annotations
@@ -26,18 +27,21 @@ import numpy as np
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.inverter import MAX_DELAY
 
+#: Longest computation delay (periods) the state's delay line holds.
+N_DELAY_MAX = MAX_DELAY
+
+#: The delay line behind ``pend_alpha, pend_beta``, next first.
+DELAY_FIELDS: tuple[str, ...] = tuple(f"queue_{c}_{j}" for j in range(1, N_DELAY_MAX)
+                                      for c in ("alpha", "beta"))
+
 STATE_FIELDS: tuple[str, ...] = (
     "i_d", "i_q", "w_m", "theta_e", "w_L", "theta_sh",
     "E_in", "E_R", "E_B", "E_L", "E_D",
     "v_d", "v_q", "pend_alpha", "pend_beta",
-)
-
-#: Longest computation delay (periods) the state's delay line holds.
-N_DELAY_MAX = MAX_DELAY
+) + DELAY_FIELDS
 
 #: The structured dtype of the state record (all float64).
-STATE_DTYPE = np.dtype([(name, np.float64) for name in STATE_FIELDS]
-                       + [("queue", np.float64, (N_DELAY_MAX - 1, 2))])
+STATE_DTYPE = np.dtype([(name, np.float64) for name in STATE_FIELDS])
 
 
 def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
