@@ -7,6 +7,8 @@ Run: ``.venv/bin/python benchmarks/bench_engine.py [--repeats 5]``
    after one warm-up run that also fills the numba cache).
 2. Wall time of a fresh ``pmsmlab simulate`` process on the same scenario (writing CSV,
    JSON and PNG), median of ``--repeats``, with a warm numba cache.
+3. With ``--effects``: the switched throughput of PI-1 and MPC-1 with each plant effect
+   beyond the paper switched on alone (:data:`EFFECTS`), beside the paper's plant.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from pathlib import Path
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.params import SimulationParams
+from pmsmlab.params import InverterParams, SimulationParams
 
 #: The paper's controllers (mpc-1d/2d are meant for --delay).
 CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
@@ -37,6 +39,35 @@ def throughput(controller: str, modulation: str, repeats: int) -> float:
         ctrl = make_controller(controller)
         t0 = time.perf_counter()
         simulate(ctrl, sc, sim=sim)
+        times.append(time.perf_counter() - t0)
+    return sc.t_end / statistics.median(times)
+
+
+def _effects() -> dict:
+    """Plant effects to time, each alone: name -> (plant motor, design motor, simulate
+    keyword arguments). Imported lazily so that the script also runs on older code."""
+    from pmsmlab.params import MechanicsParams, MotorParams, SalientMotorParams
+
+    ipm = SalientMotorParams(L_d=30e-3, L_q=50e-3)
+    shaft = MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5)
+    motor_side = MotorParams(J=0.1066)
+    return {
+        "paper (none)": (MotorParams(), MotorParams(), {}),
+        "IPMSM + MTPA": (ipm, ipm, {}),
+        "two-mass": (motor_side, shaft.rigid_equivalent(motor_side), {"mechanics": shaft}),
+    }
+
+
+def effect_throughput(controller: str, effect: str, repeats: int) -> float:
+    motor, design, kwargs = _effects()[effect]
+    sc = tracking()
+    inv = InverterParams()
+    simulate(make_controller(controller, design, inv), sc, motor=motor, **kwargs)
+    times = []
+    for _ in range(repeats):
+        ctrl = make_controller(controller, design, inv)
+        t0 = time.perf_counter()
+        simulate(ctrl, sc, motor=motor, **kwargs)
         times.append(time.perf_counter() - t0)
     return sc.t_end / statistics.median(times)
 
@@ -59,7 +90,17 @@ def startup(controller: str, repeats: int) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--effects", action="store_true",
+                    help="only the per-effect throughput table (section 3)")
     args = ap.parse_args()
+    if args.effects:
+        print(f"switched throughput with one plant effect on, 3 s tracking, median of "
+              f"{args.repeats} (simulated s / wall s)")
+        print(f"{'effect':<16} {'pi-1':>10} {'mpc-1':>10}")
+        for effect in _effects():
+            print(f"{effect:<16} {effect_throughput('pi-1', effect, args.repeats):10.1f} "
+                  f"{effect_throughput('mpc-1', effect, args.repeats):10.1f}")
+        return
     print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs")
     print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / wall s)")
     for name in CONTROLLERS:

@@ -94,20 +94,47 @@ def mtpa_currents(T_ref: float, motor: Motor, tol: float = 1e-12,
     i_d, i_q : float
         On the MTPA curve; ``(0, T_ref/(1.5 n_p λ_m))`` for a surface motor.
     """
-    lam, dL = motor.lambda_m, motor.L_q - motor.L_d
-    c = 1.5 * motor.n_p
-    i_q = T_ref / (c * lam)
+    return mtpa_solve(T_ref, motor.lambda_m, motor.L_q - motor.L_d, 1.5 * motor.n_p,
+                      tol=tol, max_iter=max_iter)
+
+
+def mtpa_solve(T_ref: float, lambda_m: float, dL: float, c: float,
+               i_q_start: float = 0.0, tol: float = 1e-12,
+               max_iter: int = 30) -> tuple[float, float]:
+    """:func:`mtpa_currents` on plain numbers, optionally warm-started (for controllers).
+
+    Parameters
+    ----------
+    T_ref : float
+        Torque demand (N m).
+    lambda_m : float
+        Magnet flux linkage (V s).
+    dL : float
+        ``L_q − L_d`` (H).
+    c : float
+        ``1.5 n_p``.
+    i_q_start : float
+        A start for Newton's method with the sign of the solution (e.g. the previous
+        sample's ``i_q*``, A); 0 or the wrong sign: the surface-motor value, from which
+        the iterates are monotone. Newton's method converges from any start of the right
+        sign (``f`` convex there); the result agrees with the cold start to ``tol``.
+    tol, max_iter : float, int
+        As for :func:`mtpa_currents`.
+    """
+    i_q = T_ref / (c * lambda_m)
     if dL == 0.0:
         return 0.0, i_q
+    if i_q_start * i_q > 0.0:
+        i_q = i_q_start
     for _ in range(max_iter):
-        i_d = mtpa_i_d(i_q, lam, dL)
-        f = c * i_q * (lam - dL * i_d) - T_ref
-        df = c * ((lam - dL * i_d) - dL * i_q * mtpa_slope(i_q, lam, dL))
+        i_d = mtpa_i_d(i_q, lambda_m, dL)
+        f = c * i_q * (lambda_m - dL * i_d) - T_ref
+        df = c * ((lambda_m - dL * i_d) - dL * i_q * mtpa_slope(i_q, lambda_m, dL))
         step = f / df
         i_q -= step
         if abs(step) <= tol * max(abs(i_q), 1e-300):
             break
-    return mtpa_i_d(i_q, lam, dL), i_q
+    return mtpa_i_d(i_q, lambda_m, dL), i_q
 
 
 def mtpa_gains(i_q: float, motor: Motor) -> tuple[float, float]:

@@ -71,7 +71,7 @@ import math
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, Controller, LinearController
-from pmsmlab.control.mtpa import mtpa_currents, mtpa_gains
+from pmsmlab.control.mtpa import mtpa_gains, mtpa_solve
 from pmsmlab.control.pi_design import CascadeDesign
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
@@ -169,6 +169,8 @@ class CascadedPI(Controller):
         self._npLq = motor.n_p * motor.L_q
         self._ke = motor.k_e
         self.mtpa = motor.L_d != motor.L_q
+        self._ke15 = 1.5 * motor.k_e
+        self._lam_m, self._dL, self._c_T = motor.lambda_m, motor.L_q - motor.L_d, 1.5 * motor.n_p
         self.preview = 0
         self.reset()
 
@@ -185,8 +187,9 @@ class CascadedPI(Controller):
         # Plain floats throughout: this runs once per simulated millisecond.
         u, self._x_w, lim_w = pi_step(float(w_ref[k]) - w_m, self._x_w, self._kpe_w,
                                       self._kit_w, 0.0, self.i_q_max)
-        if self.mtpa:
-            i_d_ref, u = mtpa_currents(1.5 * self._ke * u, self.motor)
+        if self.mtpa:  # warm start from the last i_q* (kept in the state)
+            i_d_ref, u = mtpa_solve(self._ke15 * u, self._lam_m, self._dL, self._c_T,
+                                    self.i_q_ref)
         else:
             i_d_ref = 0.0
         self.i_q_ref = u

@@ -142,9 +142,11 @@ def _fmt(v) -> str:
 def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
                formats: tuple[str, ...]) -> list[Path]:
     """Stiffness (dB) or gain and phase against log frequency, one colour per controller;
-    measured as hollow markers, the linear prediction dashed, flagged points circled."""
+    measured as hollow markers, the linear prediction dashed, flagged points circled; with a
+    two-mass shaft the load-side stiffness as squares and dash-dotted lines."""
     kind = result.settings.kind
     names = list(dict.fromkeys(r["controller"] for r in table))
+    two_mass = False
     if kind == "stiffness":
         fig, axes = new_figure(1, 1, figsize=(7, 4.2), layout="constrained")
         ax = axes[0, 0]
@@ -156,11 +158,21 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
             ax.semilogx(f, [r["predicted_stiffness_db"] for r in rs], "--", color=color(n),
                         lw=1.2, label=f"{n} linear prediction")
             _circle_flags(ax, rs, "stiffness_db")
+            if "load_stiffness_db" in rs[0]:  # two-mass shaft: the load side too
+                ax.semilogx(f, [r["load_stiffness_db"] for r in rs], "s", ms=4, mfc="none",
+                            color=color(n), label=f"{n} load side measured")
+                ax.semilogx(f, [r["predicted_load_stiffness_db"] for r in rs], "-.",
+                            color=color(n), lw=1.0, label=f"{n} load side predicted")
         f_all = np.array(sorted({r["frequency_hz"] for r in table}))
+        two_mass = bool(table) and "load_stiffness_db" in table[0]
         if f_all.size:
             m = result.meta["motor"]
-            inertia = [db(abs(2j * math.pi * f * m["J"] + m["B_m"])) for f in f_all]
-            ax.semilogx(f_all, inertia, ":", color="0.4", label="|jωJ + B_m| (inertia)")
+            J, B, what = m["J"], m["B_m"], "|jωJ + B_m| (inertia)"
+            if two_mass:  # at high frequency the load side is its own inertia alone
+                sh = result.meta["mechanics"]
+                J, B, what = sh["J_L"], sh["B_L"], "|jωJ_L + B_L| (load inertia)"
+            inertia = [db(abs(2j * math.pi * f * J + B)) for f in f_all]
+            ax.semilogx(f_all, inertia, ":", color="0.4", label=what)
         ax.set_ylabel("dynamic stiffness (dB re 1 N m/(rad/s))")
         ax.set_title(f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
                      f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine")
@@ -187,8 +199,11 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
         ax.set_title(f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
                      f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s")
     ax.set_xlabel("frequency (Hz)")
-    # the free corner: below the curves (stiffness rises with f), left of the roll-off
-    ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
+    if kind == "stiffness" and two_mass:  # twice the curves: no free corner, legend below
+        fig.set_size_inches(7, 6)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize="small")
+    else:  # the free corner: below the curves (stiffness rises with f), left of the roll-off
+        ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
     return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
 
 
