@@ -97,3 +97,19 @@ def test_state_record_roundtrip():
     assert y.dtype == x.dtype and np.array_equal(y.view(np.float64), x.view(np.float64))
     with pytest.raises(ParameterError, match="snapshot.x"):
         state_from_floats(vals[:-1])
+
+
+def test_packed_record_carries_every_field_by_name():
+    """The compiled kernel gets the record as a structured array with the same names."""
+    from pmsmlab.params import InverterParams, SimulationParams
+    from pmsmlab.plant.records import load_record, pack
+
+    p = plant_record(SalientMotorParams(L_d=0.03, L_q=0.05), InverterParams(delay=True),
+                     SimulationParams(modulation="average"), load_record(T_0=4.0),
+                     MechanicsParams(J_L=0.05, K_sh=500.0))
+    a = pack(p)[0]
+    for part in p._fields:
+        for name in getattr(p, part)._fields:
+            assert a[part][name] == getattr(getattr(p, part), name), (part, name)
+    assert a["inverter"]["n_delay"] == 1 and not a["inverter"]["switched"]
+    assert a["mech"]["two_mass"]

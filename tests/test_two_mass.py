@@ -229,3 +229,21 @@ def test_cli_mechanics_file(tmp_path, capsys):
                      "--out", str(tmp_path / "s")]) == 2
         err = capsys.readouterr().err.strip()
         assert needle in err and "\n" not in err
+
+
+def test_bode_and_compare_carry_the_load_side(tmp_path):
+    from pmsmlab.analysis.sweep import SweepSettings, run_sweep
+    from pmsmlab.report.compare import compare
+    from pmsmlab.report.sweeps import TOL_DB, TOL_DEG, rows
+
+    m, sh = MotorParams(J=0.1066), MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5)
+    table = rows(run_sweep(SweepSettings(kind="bode", frequencies=(12.0,)), ["mpc-1"],
+                           motor=m, mechanics=sh, executor="serial", progress=False))
+    r = table[0]
+    assert abs(r["load_delta_db"]) < 0.1 * TOL_DB and abs(r["load_delta_deg"]) < 0.1 * TOL_DEG
+    assert abs(r["load_gain_db"] - r["gain_db"]) > 1.0  # the shaft shows near 15.9 Hz
+    res = compare(["pi-1"], Scenario(name="s", t_end=0.2), tmp_path, motor=m, mechanics=sh,
+                  formats=())
+    assert res.results["pi-1"].w_L is not None
+    head = (tmp_path / "pi-1.csv").read_text().splitlines()[0]
+    assert "load_speed_rad_s" in head

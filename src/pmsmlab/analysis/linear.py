@@ -33,7 +33,7 @@ from pmsmlab.control.base import Controller, LinearController
 from pmsmlab.control.mtpa import mtpa_currents, mtpa_i_d
 from pmsmlab.params import InverterParams, MechanicsParams, Motor, SimulationParams
 from pmsmlab.plant import kernel
-from pmsmlab.plant.records import load_record, plant_record
+from pmsmlab.plant.records import load_record, pack, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 #: State fields of the linear plant model, in order (the first three for a rigid shaft).
@@ -96,7 +96,8 @@ class PeriodMap:
         else:
             s = initial_state(x[0], x[1], x[2])
         steps = np.array([[np.inf], [np.nan]])
-        kernel.period_step(0, float(u[0]), float(u[1]), s, p, steps, self._fine, self._log, 0)
+        kernel.period_step(0, float(u[0]), float(u[1]), s, pack(p), steps, self._fine,
+                           self._log, 0)
         names = LINEAR_STATES[:self.n_x]
         return np.array([s[0][name] for name in names])
 

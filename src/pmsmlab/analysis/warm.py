@@ -13,7 +13,7 @@ import numpy as np
 from pmsmlab.control.mpc_model import mpc_increment, pack_params
 from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
 from pmsmlab.plant import kernel
-from pmsmlab.plant.records import load_record, plant_record
+from pmsmlab.plant.records import load_record, pack, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 
@@ -26,7 +26,7 @@ def warm() -> None:
         for mech in shafts:
             p = plant_record(motor, inv, SimulationParams(modulation=modulation),
                              load_record(), mech)
-            kernel.period_step(0, 0.0, 0.0, initial_state(), p, steps, np.zeros((7, 4)),
+            kernel.period_step(0, 0.0, 0.0, initial_state(), pack(p), steps, np.zeros((7, 4)),
                                np.zeros(1, dtype=STATE_DTYPE), 0)
     N, M = 8, 2
     params = pack_params(motor.R, motor.L_d, motor.J, motor.B_m, motor.k_e, motor.n_p,

@@ -188,7 +188,13 @@ def plant_from_args(args: argparse.Namespace):
 
 
 def mechanics_from_args(args: argparse.Namespace):
-    """The shaft of ``--mechanics FILE``, or None (rigid)."""
+    """The shaft of ``--mechanics FILE``, or None (rigid).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (``mechanics``: a TOML path with a ``[mechanics]`` table, or None).
+    """
     from pmsmlab.params import MechanicsParams, load_toml
 
     path = getattr(args, "mechanics", None)

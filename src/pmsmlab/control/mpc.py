@@ -209,7 +209,8 @@ class MPC(Controller):
              w_ref: np.ndarray) -> tuple[float, float]:
         x = self._measure(i_d, i_q, w_m)
         self._set_reference(w_ref, k, k + 1)
-        self._set_i_d_reference(i_q)
+        if self.mtpa:
+            self._set_i_d_reference(i_q)
         dv_d, dv_q = mpc_increment(self._n_p * w_m, self._params, x, self._Y, self.N,
                                    self.M, i_q)
         return self._apply(dv_d, dv_q, i_d, i_q, w_m)

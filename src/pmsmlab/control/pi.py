@@ -190,17 +190,18 @@ class CascadedPI(Controller):
         if self.mtpa:  # warm start from the last i_q* (kept in the state)
             i_d_ref, u = mtpa_solve(self._ke15 * u, self._lam_m, self._dL, self._c_T,
                                     self.i_q_ref)
-        else:
-            i_d_ref = 0.0
+            self.i_d_ref = i_d_ref
+            e_d = i_d_ref - i_d
+        else:  # i_d* = 0
+            e_d = -i_d
         self.i_q_ref = u
-        self.i_d_ref = i_d_ref
         if self.feedforward:
             ff_d = -self._npLq * w_m * i_q
             ff_q = self._npLd * w_m * i_d + self._ke * w_m
         else:
             ff_d = ff_q = 0.0
-        v_d, self._x_d, lim_d = pi_step(i_d_ref - i_d, self._x_d, self._kpe_i, self._kit_i,
-                                        ff_d, self.v_max)
+        v_d, self._x_d, lim_d = pi_step(e_d, self._x_d, self._kpe_i, self._kit_i, ff_d,
+                                        self.v_max)
         v_q, self._x_q, lim_q = pi_step(u - i_q, self._x_q, self._kpe_q, self._kit_q, ff_q,
                                         self.v_max)
         self.flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q
@@ -209,7 +210,8 @@ class CascadedPI(Controller):
 
     def get_state(self) -> np.ndarray:
         """``[x_ω, x_d, x_q, i_q*]``: the three integrator states of the state-space form
-        (module docstring) and the last ``i_q*`` (kept for logging only)."""
+        (module docstring) and the last ``i_q*`` (for logging, and the start of the next
+        MTPA solve)."""
         return np.array([self._x_w, self._x_d, self._x_q, self.i_q_ref])
 
     def set_state(self, state: np.ndarray) -> None:

@@ -30,7 +30,7 @@ from pmsmlab.params import (
     check_duration,
 )
 from pmsmlab.plant import kernel
-from pmsmlab.plant.records import plant_record
+from pmsmlab.plant.records import pack, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
 
 __all__ = ["initial_state", "simulate"]
@@ -89,22 +89,24 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
     fine = np.zeros((n * n_int, 4))
     log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
     if scenario.load.func is None:
+        p = pack(p)
         period_step = kernel.specialized(x, p, steps, fine, log)
     else:
+        p = (p,)
         period_step = kernel.interpreted(scenario.load.func).period_step
     flags = np.zeros(n, dtype=np.int64)
     step = controller.step
     status = 0
     k = 0
     i_d, i_q, w_m = float(x[0]["i_d"]), float(x[0]["i_q"]), float(x[0]["w_m"])
+    ovm = kernel.OVERMODULATION  # locals: this loop runs once per simulated period
     for k in range(n):
         v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
         i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
-        flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & kernel.OVERMODULATION
-                                       else 0)
-        if status > kernel.OVERMODULATION:
+        flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & ovm else 0)
+        if status > ovm:
             break
-    diverged = status > kernel.OVERMODULATION
+    diverged = status > ovm
     m = k + 1 if diverged else n
     result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
                           motor, inverter, sim, controller, x, k0 + m, mechanics)

@@ -27,7 +27,9 @@ Arguments of :func:`period_step`:
 - ``x``: the state record array (shape (1,), :data:`pmsmlab.plant.state.STATE_DTYPE`),
   advanced in place; fields are read and written by name (``x[0]["i_d"]``), which compiles
   and also runs interpreted;
-- ``p``: the :class:`pmsmlab.plant.records.PlantRecord`;
+- ``p``: the :class:`pmsmlab.plant.records.PlantRecord` packed by
+  :func:`pmsmlab.plant.records.pack` (compiled), or ``(record,)`` (interpreted): the kernel
+  reads ``p[0].motor.R`` etc. either way;
 - ``steps``: shape (2, m): load step times (s) and values (N m), ending with a +inf sentinel.
 """
 
@@ -258,8 +260,8 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         Controller output at sample k (V).
     x : numpy.ndarray
         State record array (module docstring), advanced in place to ``t_{k+1}``.
-    p : PlantRecord
-        Parameters (:mod:`pmsmlab.plant.records`).
+    p : numpy.ndarray or tuple
+        Parameters: ``records.pack(record)``, or ``(record,)`` when interpreted.
     steps : numpy.ndarray
         Load steps (module docstring).
     fine : numpy.ndarray
@@ -279,6 +281,7 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         OR of ``OVERMODULATION``, ``NOT_FINITE``, ``TRIPPED``, or ``BAD_COMMAND``.
     """
     s = x[0]
+    p = p[0]
     inv = p.inverter
     T_s = inv.T_s
     s["v_d"] = v_d
@@ -323,10 +326,10 @@ def specialized(x, p, steps, fine, log):
     """:func:`period_step` compiled for the types of these arguments, as a callable that
     skips numba's per-call dispatch.
 
-    The dispatcher types every argument on every call; for the nested record ``p`` that
-    costs more than the period's integration (about 4 µs against 2 µs here), so the engine
-    resolves the overload once per run and calls its entry point. Call it with arguments
-    of exactly these types (the engine's ``k, row`` are ints, ``v_d, v_q`` floats).
+    The dispatcher types every argument on every call (for a record array about 80 ns, for
+    a nested tuple 4 µs, against 2 µs for the period's integration), so the engine resolves
+    the overload once per run and calls its entry point. Call it with arguments of exactly
+    these types (the engine's ``k, row`` are ints, ``v_d, v_q`` floats, ``p`` packed).
 
     Parameters
     ----------

@@ -6,8 +6,14 @@ NamedTuples of plain numbers that numba compiles to a struct: every access is by
 builder below, and re-indexes nothing. Each record is built from its validated parameter
 dataclass by one function here; the kernel never sees a dataclass.
 
-Field types are fixed (float, bool, int as annotated): the builders cast, so that the
-compiled kernel is specialized once per record layout, not per call.
+Field types are fixed (float, bool, int as annotated, or another record): the builders
+cast, so that the compiled kernel is specialized once per record layout, not per call.
+
+The compiled kernel receives the record packed into a one-element NumPy structured array
+(:func:`pack`, its dtype derived from the annotations by :func:`record_dtype`): numba reads
+its fields by the same names (``p.motor.L_d``), and calling the kernel from Python unboxes
+one array instead of a tuple of tuples (110 ns against 230 ns per call here; the call
+happens once per simulated period). The interpreted kernel takes ``(record,)``.
 
 Adding an effect (e.g. an inverter's dead time, or sensors): add the fields to the record
 (or a new record as a new, last field of :class:`PlantRecord`, with its builder called from
@@ -17,7 +23,10 @@ Adding an effect (e.g. an inverter's dead time, or sensors): add the fields to t
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from functools import cache
+from typing import NamedTuple, get_type_hints
+
+import numpy as np
 
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.mechanics import MechanicsParams
@@ -193,3 +202,53 @@ def plant_record(motor: Motor, inverter: InverterParams, sim: SimulationParams,
     return PlantRecord(motor=motor_record(motor), mech=mech,
                        inverter=inverter_record(inverter, sim.modulation == "switched"),
                        load=load, solver=solver)
+
+
+#: NumPy types of the scalar field annotations allowed in a record.
+_SCALARS = {float: np.float64, bool: np.bool_, int: np.int64}
+
+
+@cache
+def record_dtype(cls: type) -> np.dtype:
+    """The structured dtype of a record class: one field per annotation, nested records as
+    nested structures (aligned, as numba prefers).
+
+    Parameters
+    ----------
+    cls : type
+        A record NamedTuple class (fields annotated ``float``, ``bool``, ``int`` or another
+        record class).
+    """
+    fields = []
+    for name, typ in get_type_hints(cls).items():
+        if isinstance(typ, type) and issubclass(typ, tuple) and hasattr(typ, "_fields"):
+            fields.append((name, record_dtype(typ)))
+        elif typ in _SCALARS:
+            fields.append((name, _SCALARS[typ]))
+        else:
+            raise TypeError(f"{cls.__name__}.{name}: a record field is float, bool, int or "
+                            f"a record, not {typ!r}")
+    return np.dtype(fields, align=True)
+
+
+def pack(record: NamedTuple) -> np.ndarray:
+    """A record as a one-element structured array of :func:`record_dtype`, for the
+    compiled kernel.
+
+    Parameters
+    ----------
+    record : NamedTuple
+        E.g. a :class:`PlantRecord` from :func:`plant_record`.
+    """
+    out = np.zeros(1, dtype=record_dtype(type(record)))
+    _fill(out[0], record)
+    return out
+
+
+def _fill(dst, record) -> None:
+    for name in record._fields:
+        value = getattr(record, name)
+        if isinstance(value, tuple):
+            _fill(dst[name], value)
+        else:
+            dst[name] = value
