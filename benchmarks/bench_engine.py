@@ -1,6 +1,10 @@
 """Engine throughput and start-up time.
 
-Run: ``.venv/bin/python benchmarks/bench_engine.py [--repeats 5]``
+Run: ``.venv/bin/python benchmarks/bench_engine.py [--repeats 5] [--clock cpu]``
+
+``--clock cpu`` times the simulations by the process's CPU time instead of the wall clock:
+on a shared, loaded machine the wall clock mostly measures the other jobs (the process's
+own CPU time is what the code costs; the start-up part stays on the wall clock).
 
 1. Simulated seconds per wall second on 3 s of the tracking scenario, switched and average
    modulation, with every registered controller in the loop (median of ``--repeats`` runs,
@@ -30,6 +34,10 @@ from pmsmlab.params import InverterParams, SimulationParams
 CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 
 
+CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
+clock = time.perf_counter
+
+
 def throughput(controller: str, modulation: str, repeats: int) -> float:
     sc = tracking()
     sim = SimulationParams(modulation=modulation)
@@ -37,9 +45,9 @@ def throughput(controller: str, modulation: str, repeats: int) -> float:
     times = []
     for _ in range(repeats):
         ctrl = make_controller(controller)
-        t0 = time.perf_counter()
+        t0 = clock()
         simulate(ctrl, sc, sim=sim)
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return sc.t_end / statistics.median(times)
 
 
@@ -66,9 +74,9 @@ def effect_throughput(controller: str, effect: str, repeats: int) -> float:
     times = []
     for _ in range(repeats):
         ctrl = make_controller(controller, design, inv)
-        t0 = time.perf_counter()
+        t0 = clock()
         simulate(ctrl, sc, motor=motor, **kwargs)
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return sc.t_end / statistics.median(times)
 
 
@@ -92,21 +100,29 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--effects", action="store_true",
                     help="only the per-effect throughput table (section 3)")
+    ap.add_argument("--clock", choices=tuple(CLOCK), default="wall",
+                    help="time the simulations by wall clock or process CPU time [wall]")
+    ap.add_argument("--no-startup", action="store_true", help="skip section 2")
     args = ap.parse_args()
+    global clock
+    clock = CLOCK[args.clock]
     if args.effects:
         print(f"switched throughput with one plant effect on, 3 s tracking, median of "
-              f"{args.repeats} (simulated s / wall s)")
+              f"{args.repeats} (simulated s per {args.clock} s)")
         print(f"{'effect':<16} {'pi-1':>10} {'mpc-1':>10}")
         for effect in _effects():
             print(f"{effect:<16} {effect_throughput('pi-1', effect, args.repeats):10.1f} "
                   f"{effect_throughput('mpc-1', effect, args.repeats):10.1f}")
         return
-    print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs")
+    print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
+          f"({args.clock} clock)")
     print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / wall s)")
     for name in CONTROLLERS:
         sw = throughput(name, "switched", args.repeats)
         av = throughput(name, "average", args.repeats)
         print(f"{name:<12} {sw:14.1f} {av:14.1f}")
+    if args.no_startup:
+        return
     print(f"\nfresh `pmsmlab simulate` process (3 s tracking, switched, CSV+JSON+PNG), "
           f"median of {args.repeats}")
     for name in CONTROLLERS:

@@ -336,10 +336,19 @@ def specialized(x, p, steps, fine, log):
     x, p, steps, fine, log
         As for :func:`period_step`.
     """
-    sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, x, p, steps, fine, log, 0))
-    if sig not in period_step.overloads:
-        period_step.compile(sig)
-    return period_step.overloads[sig].entry_point
+    arrays = (x, p, steps, fine, log)
+    key = tuple((a.dtype, a.ndim, a.flags.c_contiguous) for a in arrays)
+    entry = _ENTRIES.get(key)
+    if entry is None:  # nb.typeof of a record array takes ~0.2 ms: once per layout
+        sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, *arrays, 0))
+        if sig not in period_step.overloads:
+            period_step.compile(sig)
+        entry = _ENTRIES[key] = period_step.overloads[sig].entry_point
+    return entry
+
+
+#: Entry points of :func:`period_step` by the arrays' (dtype, ndim, C-contiguous).
+_ENTRIES: dict = {}
 
 
 def interpreted(user_load) -> types.SimpleNamespace:

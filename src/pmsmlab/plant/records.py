@@ -240,15 +240,6 @@ def pack(record: NamedTuple) -> np.ndarray:
     record : NamedTuple
         E.g. a :class:`PlantRecord` from :func:`plant_record`.
     """
-    out = np.zeros(1, dtype=record_dtype(type(record)))
-    _fill(out[0], record)
-    return out
-
-
-def _fill(dst, record) -> None:
-    for name in record._fields:
-        value = getattr(record, name)
-        if isinstance(value, tuple):
-            _fill(dst[name], value)
-        else:
-            dst[name] = value
+    # a NamedTuple of NamedTuples is a nested tuple in field order: NumPy fills the
+    # structure from it position by position
+    return np.array([record], dtype=record_dtype(type(record)))
