@@ -14,16 +14,20 @@ For a q current ``i_q`` the d current that maximizes torque per ampere is
 at ``ΔL = 0``: the surface PMSM's ``i_d = 0``; for ``ΔL < 0`` it gives the other root,
 ``i_d > 0``, the MTPA of a motor with ``L_d > L_q``). A torque demand ``T*`` maps to the
 point of that curve with ``T_e = T*``, found by Newton's method on ``i_q`` (the torque along
-the curve is odd and strictly increasing in ``i_q``).
+the curve is odd and strictly increasing in ``i_q``). The scalar functions are compiled
+by numba: the PI solves once per period.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba as nb
+
 from pmsmlab.params.motor import Motor
 
 
+@nb.njit(cache=True)
 def mtpa_i_d(i_q: float, lambda_m: float, dL: float) -> float:
     """MTPA d current (A) for the q current ``i_q`` (A).
 
@@ -40,6 +44,7 @@ def mtpa_i_d(i_q: float, lambda_m: float, dL: float) -> float:
                                                          + 4.0 * dL * dL * i_q * i_q))
 
 
+@nb.njit(cache=True)
 def mtpa_slope(i_q: float, lambda_m: float, dL: float) -> float:
     """Derivative ``d i_d / d i_q`` of :func:`mtpa_i_d` (A/A).
 
@@ -98,6 +103,7 @@ def mtpa_currents(T_ref: float, motor: Motor, tol: float = 1e-12,
                       tol=tol, max_iter=max_iter)
 
 
+@nb.njit(cache=True)
 def mtpa_solve(T_ref: float, lambda_m: float, dL: float, c: float,
                i_q_start: float = 0.0, tol: float = 1e-12,
                max_iter: int = 30) -> tuple[float, float]:
