@@ -1,15 +1,19 @@
 """Engine throughput and start-up time.
 
-Run: ``.venv/bin/python benchmarks/bench_engine.py [--repeats 5]``
+Run: ``.venv/bin/python benchmarks/bench_engine.py [--repeats 5] [--clock cpu]``
+
+``--clock cpu`` times the simulations by the process's CPU time instead of the wall clock:
+on a shared, loaded machine the wall clock mostly measures the other jobs (the process's
+own CPU time is what the code costs; the start-up part stays on the wall clock).
 
 1. Simulated seconds per wall second on 3 s of the tracking scenario, switched and average
    modulation, with every registered controller in the loop (median of ``--repeats`` runs,
    after one warm-up run that also fills the numba cache).
 2. Wall time of a fresh ``pmsmlab simulate`` process on the same scenario (writing CSV,
    JSON and PNG), median of ``--repeats``, with a warm numba cache.
-3. The cost of each effect beyond the paper when on (``--effects``): PI-1, switched, the
-   same scenario, with dead time, device drops, a two-period delay and real sensors, one
-   at a time and all together.
+3. With ``--effects``: the switched throughput of PI-1 and MPC-1 with each plant effect
+   beyond the paper switched on alone (:func:`_effects`: IPMSM, two-mass, dead time,
+   device drops, a two-period delay, real sensors), beside the paper's plant.
 """
 
 from __future__ import annotations
@@ -25,42 +29,68 @@ from pathlib import Path
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.params import InverterParams, SensorParams, SimulationParams
+from pmsmlab.params import InverterParams, SimulationParams
 
 #: The paper's controllers (mpc-1d/2d are meant for --delay).
 CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 
 
-#: Effects beyond the paper, as (label, inverter, sensors, PI options) for part 3. With two
-#: periods of delay the paper's PI-1 is unstable: its current loop is slowed to 250 rad/s.
-SENSORS = SensorParams(N_lines=1024, adc_bits=12, sigma_i=0.01, seed=1)
-EFFECTS = (
-    ("none (the paper)", InverterParams(), None, {}),
-    ("dead time 5 us", InverterParams(dead_time=5e-6), None, {}),
-    ("device drops 1 V + 0.1 ohm", InverterParams(V_0=1.0, r_on=0.1), None, {}),
-    ("none, w_ci 250 rad/s", InverterParams(), None, {"w_ci": 250.0}),
-    ("delay 2 periods, w_ci 250 rad/s", InverterParams(delay=2), None, {"w_ci": 250.0}),
-    ("sensors (1024 lines, 12 bit, noise)", InverterParams(), SENSORS, {}),
-    ("all of them (delay 1)",
-     InverterParams(dead_time=5e-6, V_0=1.0, r_on=0.1, delay=1), SENSORS, {}),
-)
+CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
+clock = time.perf_counter
 
 
-def throughput(controller: str, modulation: str, repeats: int,
-               inverter: InverterParams | None = None,
-               sensors: SensorParams | None = None, options: dict | None = None) -> float:
+def throughput(controller: str, modulation: str, repeats: int) -> float:
     sc = tracking()
     sim = SimulationParams(modulation=modulation)
-    inverter = inverter or InverterParams()
-    kw = {"inverter": inverter, "sim": sim, "sensors": sensors}
-    options = options or {}
-    simulate(make_controller(controller, inverter=inverter, **options), sc, **kw)  # warm-up
+    simulate(make_controller(controller), sc, sim=sim)  # warm-up / compile
     times = []
     for _ in range(repeats):
-        ctrl = make_controller(controller, inverter=inverter, **options)
-        t0 = time.perf_counter()
-        simulate(ctrl, sc, **kw)
-        times.append(time.perf_counter() - t0)
+        ctrl = make_controller(controller)
+        t0 = clock()
+        simulate(ctrl, sc, sim=sim)
+        times.append(clock() - t0)
+    return sc.t_end / statistics.median(times)
+
+
+def _effects() -> dict:
+    """Plant effects to time, each alone: name -> (plant motor, design motor, simulate
+    keyword arguments). Imported lazily so that the script also runs on older code."""
+    from pmsmlab.params import MechanicsParams, MotorParams, SalientMotorParams
+
+    ipm = SalientMotorParams(L_d=30e-3, L_q=50e-3)
+    shaft = MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5)
+    motor_side = MotorParams(J=0.1066)
+    paper = MotorParams()
+    effects = {
+        "paper (none)": (paper, paper, {}),
+        "IPMSM + MTPA": (ipm, ipm, {}),
+        "two-mass": (motor_side, shaft.rigid_equivalent(motor_side), {"mechanics": shaft}),
+    }
+    try:  # the inverter and sensor effects (issue 8, items 4-5)
+        from pmsmlab.params import SensorParams
+    except ImportError:
+        return effects
+    sensors = SensorParams(N_lines=1024, adc_bits=12, sigma_i=0.01, seed=1)
+    effects.update({
+        "dead time 5 us": (paper, paper, {"inverter": InverterParams(dead_time=5e-6)}),
+        "drops 1V+0.1ohm": (paper, paper, {"inverter": InverterParams(V_0=1.0, r_on=0.1)}),
+        "delay 2 periods": (paper, paper, {"inverter": InverterParams(delay=2)}),
+        "sensors": (paper, paper, {"sensors": sensors}),
+    })
+    return effects
+
+
+def effect_throughput(controller: str, effect: str, repeats: int) -> float:
+    motor, design, kwargs = _effects()[effect]
+    sc = tracking()
+    inv = kwargs.get("inverter", InverterParams())
+    simulate(make_controller(controller, design, inv), sc, motor=motor, **kwargs)
+    times = []
+    for _ in range(repeats):
+        ctrl = make_controller(controller, design, inv)
+        t0 = clock()
+        simulate(ctrl, sc, motor=motor, **kwargs)
+        times.append(clock() - t0)
     return sc.t_end / statistics.median(times)
 
 
@@ -83,21 +113,30 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--effects", action="store_true",
-                    help="only part 3: the cost of each effect beyond the paper")
+                    help="only the per-effect throughput table (section 3)")
+    ap.add_argument("--clock", choices=tuple(CLOCK), default="wall",
+                    help="time the simulations by wall clock or process CPU time [wall]")
+    ap.add_argument("--no-startup", action="store_true", help="skip section 2")
     args = ap.parse_args()
+    global clock
+    clock = CLOCK[args.clock]
     if args.effects:
-        print(f"pi-1, switched, 3 s tracking scenario, median of {args.repeats} runs")
-        print(f"{'effect':<40} {'sim s / wall s':>15}")
-        for label, inv, sens, opts in EFFECTS:
-            rate = throughput("pi-1", "switched", args.repeats, inv, sens, opts)
-            print(f"{label:<40} {rate:15.1f}")
+        print(f"switched throughput with one plant effect on, 3 s tracking, median of "
+              f"{args.repeats} (simulated s per {args.clock} s)")
+        print(f"{'effect':<16} {'pi-1':>10} {'mpc-1':>10}")
+        for effect in _effects():
+            print(f"{effect:<16} {effect_throughput('pi-1', effect, args.repeats):10.1f} "
+                  f"{effect_throughput('mpc-1', effect, args.repeats):10.1f}")
         return
-    print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs")
+    print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
+          f"({args.clock} clock)")
     print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / wall s)")
     for name in CONTROLLERS:
         sw = throughput(name, "switched", args.repeats)
         av = throughput(name, "average", args.repeats)
         print(f"{name:<12} {sw:14.1f} {av:14.1f}")
+    if args.no_startup:
+        return
     print(f"\nfresh `pmsmlab simulate` process (3 s tracking, switched, CSV+JSON+PNG), "
           f"median of {args.repeats}")
     for name in CONTROLLERS:

@@ -14,16 +14,20 @@ For a q current ``i_q`` the d current that maximizes torque per ampere is
 at ``ΔL = 0``: the surface PMSM's ``i_d = 0``; for ``ΔL < 0`` it gives the other root,
 ``i_d > 0``, the MTPA of a motor with ``L_d > L_q``). A torque demand ``T*`` maps to the
 point of that curve with ``T_e = T*``, found by Newton's method on ``i_q`` (the torque along
-the curve is odd and strictly increasing in ``i_q``).
+the curve is odd and strictly increasing in ``i_q``). The scalar functions are compiled
+by numba: the PI solves once per period.
 """
 
 from __future__ import annotations
 
 import math
 
+import numba as nb
+
 from pmsmlab.params.motor import Motor
 
 
+@nb.njit(cache=True)
 def mtpa_i_d(i_q: float, lambda_m: float, dL: float) -> float:
     """MTPA d current (A) for the q current ``i_q`` (A).
 
@@ -40,6 +44,7 @@ def mtpa_i_d(i_q: float, lambda_m: float, dL: float) -> float:
                                                          + 4.0 * dL * dL * i_q * i_q))
 
 
+@nb.njit(cache=True)
 def mtpa_slope(i_q: float, lambda_m: float, dL: float) -> float:
     """Derivative ``d i_d / d i_q`` of :func:`mtpa_i_d` (A/A).
 
@@ -94,20 +99,48 @@ def mtpa_currents(T_ref: float, motor: Motor, tol: float = 1e-12,
     i_d, i_q : float
         On the MTPA curve; ``(0, T_ref/(1.5 n_p λ_m))`` for a surface motor.
     """
-    lam, dL = motor.lambda_m, motor.L_q - motor.L_d
-    c = 1.5 * motor.n_p
-    i_q = T_ref / (c * lam)
+    return mtpa_solve(T_ref, motor.lambda_m, motor.L_q - motor.L_d, 1.5 * motor.n_p,
+                      tol=tol, max_iter=max_iter)
+
+
+@nb.njit(cache=True)
+def mtpa_solve(T_ref: float, lambda_m: float, dL: float, c: float,
+               i_q_start: float = 0.0, tol: float = 1e-12,
+               max_iter: int = 30) -> tuple[float, float]:
+    """:func:`mtpa_currents` on plain numbers, optionally warm-started (for controllers).
+
+    Parameters
+    ----------
+    T_ref : float
+        Torque demand (N m).
+    lambda_m : float
+        Magnet flux linkage (V s).
+    dL : float
+        ``L_q − L_d`` (H).
+    c : float
+        ``1.5 n_p``.
+    i_q_start : float
+        A start for Newton's method with the sign of the solution (e.g. the previous
+        sample's ``i_q*``, A); 0 or the wrong sign: the surface-motor value, from which
+        the iterates are monotone. Newton's method converges from any start of the right
+        sign (``f`` convex there); the result agrees with the cold start to ``tol``.
+    tol, max_iter : float, int
+        As for :func:`mtpa_currents`.
+    """
+    i_q = T_ref / (c * lambda_m)
     if dL == 0.0:
         return 0.0, i_q
+    if i_q_start * i_q > 0.0:
+        i_q = i_q_start
     for _ in range(max_iter):
-        i_d = mtpa_i_d(i_q, lam, dL)
-        f = c * i_q * (lam - dL * i_d) - T_ref
-        df = c * ((lam - dL * i_d) - dL * i_q * mtpa_slope(i_q, lam, dL))
+        i_d = mtpa_i_d(i_q, lambda_m, dL)
+        f = c * i_q * (lambda_m - dL * i_d) - T_ref
+        df = c * ((lambda_m - dL * i_d) - dL * i_q * mtpa_slope(i_q, lambda_m, dL))
         step = f / df
         i_q -= step
         if abs(step) <= tol * max(abs(i_q), 1e-300):
             break
-    return mtpa_i_d(i_q, lam, dL), i_q
+    return mtpa_i_d(i_q, lambda_m, dL), i_q
 
 
 def mtpa_gains(i_q: float, motor: Motor) -> tuple[float, float]:

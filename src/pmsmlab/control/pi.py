@@ -71,7 +71,7 @@ import math
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, Controller, LinearController
-from pmsmlab.control.mtpa import mtpa_currents, mtpa_gains
+from pmsmlab.control.mtpa import mtpa_gains, mtpa_solve
 from pmsmlab.control.pi_design import CascadeDesign
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
@@ -169,6 +169,8 @@ class CascadedPI(Controller):
         self._npLq = motor.n_p * motor.L_q
         self._ke = motor.k_e
         self.mtpa = motor.L_d != motor.L_q
+        self._ke15 = 1.5 * motor.k_e
+        self._lam_m, self._dL, self._c_T = motor.lambda_m, motor.L_q - motor.L_d, 1.5 * motor.n_p
         self.preview = 0
         self.reset()
 
@@ -185,19 +187,21 @@ class CascadedPI(Controller):
         # Plain floats throughout: this runs once per simulated millisecond.
         u, self._x_w, lim_w = pi_step(float(w_ref[k]) - w_m, self._x_w, self._kpe_w,
                                       self._kit_w, 0.0, self.i_q_max)
-        if self.mtpa:
-            i_d_ref, u = mtpa_currents(1.5 * self._ke * u, self.motor)
-        else:
-            i_d_ref = 0.0
+        if self.mtpa:  # warm start from the last i_q* (kept in the state)
+            i_d_ref, u = mtpa_solve(self._ke15 * u, self._lam_m, self._dL, self._c_T,
+                                    self.i_q_ref)
+            self.i_d_ref = i_d_ref
+            e_d = i_d_ref - i_d
+        else:  # i_d* = 0
+            e_d = -i_d
         self.i_q_ref = u
-        self.i_d_ref = i_d_ref
         if self.feedforward:
             ff_d = -self._npLq * w_m * i_q
             ff_q = self._npLd * w_m * i_d + self._ke * w_m
         else:
             ff_d = ff_q = 0.0
-        v_d, self._x_d, lim_d = pi_step(i_d_ref - i_d, self._x_d, self._kpe_i, self._kit_i,
-                                        ff_d, self.v_max)
+        v_d, self._x_d, lim_d = pi_step(e_d, self._x_d, self._kpe_i, self._kit_i, ff_d,
+                                        self.v_max)
         v_q, self._x_q, lim_q = pi_step(u - i_q, self._x_q, self._kpe_q, self._kit_q, ff_q,
                                         self.v_max)
         self.flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q
@@ -206,7 +210,8 @@ class CascadedPI(Controller):
 
     def get_state(self) -> np.ndarray:
         """``[x_ω, x_d, x_q, i_q*]``: the three integrator states of the state-space form
-        (module docstring) and the last ``i_q*`` (kept for logging only)."""
+        (module docstring) and the last ``i_q*`` (for logging, and the start of the next
+        MTPA solve)."""
         return np.array([self._x_w, self._x_d, self._x_q, self.i_q_ref])
 
     def set_state(self, state: np.ndarray) -> None:

@@ -34,7 +34,7 @@ from pmsmlab.params import (
 )
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
-from pmsmlab.plant.records import plant_record
+from pmsmlab.plant.records import pack, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
 
 __all__ = ["initial_state", "simulate"]
@@ -99,8 +99,10 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
     fine = np.zeros((n * n_int, 4)) if n_int != 13 else np.full((n * n_int, 4), np.nan)
     log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
     if scenario.load.func is None:
+        p = pack(p)
         period_step = kernel.specialized(x, p, steps, fine, log)
     else:
+        p = (p,)
         period_step = kernel.interpreted(scenario.load.func).period_step
     flags = np.zeros(n, dtype=np.int64)
     step = controller.step
@@ -121,12 +123,12 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
                                  w_ref, k0, n, rec, s_state, noise, measured)
     else:
         i_d, i_q, w_m = float(x[0]["i_d"]), float(x[0]["i_q"]), float(x[0]["w_m"])
+        ovm = kernel.OVERMODULATION  # locals: this loop runs once per simulated period
         for k in range(n):
             v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
             i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
-            flags[k] = controller.flags | (LIMIT_OVERMODULATION
-                                           if status & kernel.OVERMODULATION else 0)
-            if status > kernel.OVERMODULATION:
+            flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & ovm else 0)
+            if status > ovm:
                 break
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n

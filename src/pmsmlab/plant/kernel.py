@@ -35,7 +35,9 @@ Arguments of :func:`period_step`:
 - ``x``: the state record array (shape (1,), :data:`pmsmlab.plant.state.STATE_DTYPE`),
   advanced in place; fields are read and written by name (``x[0]["i_d"]``), which compiles
   and also runs interpreted;
-- ``p``: the :class:`pmsmlab.plant.records.PlantRecord`;
+- ``p``: the :class:`pmsmlab.plant.records.PlantRecord` packed by
+  :func:`pmsmlab.plant.records.pack` (compiled), or ``(record,)`` (interpreted): the kernel
+  reads ``p[0].motor.R`` etc. either way;
 - ``steps``: shape (2, m): load step times (s) and values (N m), ending with a +inf sentinel.
 """
 
@@ -382,8 +384,8 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         Controller output at sample k (V).
     x : numpy.ndarray
         State record array (module docstring), advanced in place to ``t_{k+1}``.
-    p : PlantRecord
-        Parameters (:mod:`pmsmlab.plant.records`).
+    p : numpy.ndarray or tuple
+        Parameters: ``records.pack(record)``, or ``(record,)`` when interpreted.
     steps : numpy.ndarray
         Load steps (module docstring).
     fine : numpy.ndarray
@@ -403,6 +405,7 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         OR of ``OVERMODULATION``, ``NOT_FINITE``, ``TRIPPED``, or ``BAD_COMMAND``.
     """
     s = x[0]
+    p = p[0]
     inv = p.inverter
     T_s = inv.T_s
     s["v_d"] = v_d
@@ -435,38 +438,29 @@ def specialized(x, p, steps, fine, log):
     """:func:`period_step` compiled for the types of these arguments, as a callable that
     skips numba's per-call dispatch.
 
-    The dispatcher types every argument on every call; for the nested record ``p`` that
-    costs more than the period's integration (about 4 µs against 2 µs here), so the engine
-    resolves the overload once per run and calls its entry point. Call it with arguments
-    of exactly these types (the engine's ``k, row`` are ints, ``v_d, v_q`` floats).
-
-    Typing the arguments (the state and log records' dtypes above all) costs about
-    0.2 ms, a few per cent of a 3 s run: the entry point is memoized on what the types
-    depend on (the record's class, the arrays' dtype, dimensions and flags).
+    The dispatcher types every argument on every call (for a record array about 80 ns, for
+    a nested tuple 4 µs, against 2 µs for the period's integration), so the engine resolves
+    the overload once per run and calls its entry point. Call it with arguments of exactly
+    these types (the engine's ``k, row`` are ints, ``v_d, v_q`` floats, ``p`` packed).
 
     Parameters
     ----------
     x, p, steps, fine, log
         As for :func:`period_step`.
     """
-    key = (type(p), *(_array_key(a) for a in (x, steps, fine, log)))
-    entry = _ENTRY_POINTS.get(key)
-    if entry is None:
-        sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, x, p, steps, fine, log, 0))
+    arrays = (x, p, steps, fine, log)
+    key = tuple((a.dtype, a.ndim, a.flags.c_contiguous) for a in arrays)
+    entry = _ENTRIES.get(key)
+    if entry is None:  # nb.typeof of a record array takes ~0.2 ms: once per layout
+        sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, *arrays, 0))
         if sig not in period_step.overloads:
             period_step.compile(sig)
-        entry = _ENTRY_POINTS[key] = period_step.overloads[sig].entry_point
+        entry = _ENTRIES[key] = period_step.overloads[sig].entry_point
     return entry
 
 
-#: :func:`specialized`'s entry points by argument types.
-_ENTRY_POINTS: dict = {}
-
-
-def _array_key(a: np.ndarray) -> tuple:
-    """What numba's type of the array ``a`` depends on."""
-    f = a.flags
-    return (a.dtype, a.ndim, f.c_contiguous, f.f_contiguous, f.writeable, f.aligned)
+#: Entry points of :func:`period_step` by the arrays' (dtype, ndim, C-contiguous).
+_ENTRIES: dict = {}
 
 
 def interpreted(user_load) -> types.SimpleNamespace:
