@@ -302,38 +302,12 @@ def _delay_line(s, v_alpha, v_beta, n_delay):
 
 
 @nb.njit(cache=True)
-def _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
-    """One switched period of the ideal bridge: the seven SVM intervals; ``fine`` gets
-    their starts from ``7 row``. Returns True if the command was limited to the hexagon."""
-    inv = p.inverter
-    dt = np.empty(7)
-    v_ab = np.empty((7, 2))
-    limited = switching_intervals(v_alpha, v_beta, inv.V_dc, inv.T_s, dt, v_ab)
-    t = t0
-    for i in range(7):
-        _log_phase_currents(fine, 7 * row + i, t, x[0])
-        if dt[i] > 0.0:
-            integrate_interval(x, t, dt[i], v_ab[i, 0], v_ab[i, 1], p, steps)
-        t += dt[i]
-    return limited
-
-
-@nb.njit(cache=True)
-def _average_period(x, t0, v_alpha, v_beta, p, steps, fine, row):
-    """One period of the average model: the period-mean αβ voltage, limited to the hexagon,
-    less the dead-time and threshold error with the signs at the sample. Returns True if
-    the command was limited."""
-    inv = p.inverter
-    s = x[0]
-    v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, inv.V_dc)
-    if inv.nonideal:
-        e_al, e_be = deadtime.average_error(_phase_currents(s), inv.t_d, inv.T_s, inv.V_dc,
-                                            inv.V_0)
-        v_alpha += e_al
-        v_beta += e_be
-    _log_phase_currents(fine, row, t0, s)
-    integrate_interval(x, t0, inv.T_s, v_alpha, v_beta, p, steps)
-    return limited
+def _with_average_error(s, v_alpha, v_beta, inv):
+    """The average model's αβ voltage (V) less the period-mean dead-time and threshold error,
+    with the phase currents' signs at the sample (:func:`deadtime.average_error`)."""
+    e_al, e_be = deadtime.average_error(_phase_currents(s), inv.t_d, inv.T_s, inv.V_dc,
+                                        inv.V_0)
+    return v_alpha + e_al, v_beta + e_be
 
 
 @nb.njit(cache=True)
@@ -418,13 +392,29 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
     if inv.n_delay > 0:
         v_alpha, v_beta = _delay_line(s, v_alpha, v_beta, inv.n_delay)
-    if not inv.switched:
-        limited = _average_period(x, t0, v_alpha, v_beta, p, steps, fine, row)
-    elif inv.nonideal:
-        limited = _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row)
+    status = 0
+    if inv.switched and inv.nonideal:
+        if _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
+            status |= OVERMODULATION
+    elif inv.switched:  # the paper's bridge, inline (a call here costs ~5 % of the run)
+        dt = np.empty(7)
+        v_ab = np.empty((7, 2))
+        if switching_intervals(v_alpha, v_beta, inv.V_dc, T_s, dt, v_ab):
+            status |= OVERMODULATION
+        t = t0
+        for i in range(7):
+            _log_phase_currents(fine, 7 * row + i, t, s)
+            if dt[i] > 0.0:
+                integrate_interval(x, t, dt[i], v_ab[i, 0], v_ab[i, 1], p, steps)
+            t += dt[i]
     else:
-        limited = _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row)
-    status = OVERMODULATION if limited else 0
+        v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, inv.V_dc)
+        if limited:
+            status |= OVERMODULATION
+        if inv.nonideal:
+            v_alpha, v_beta = _with_average_error(s, v_alpha, v_beta, inv)
+        _log_phase_currents(fine, row, t0, s)
+        integrate_interval(x, t0, T_s, v_alpha, v_beta, p, steps)
     if not (math.isfinite(s["i_d"]) and math.isfinite(s["i_q"]) and math.isfinite(s["w_m"])
             and math.isfinite(s["theta_e"]) and math.isfinite(s["w_L"])
             and math.isfinite(s["theta_sh"])):
