@@ -18,6 +18,7 @@ own CPU time is what the code costs; the start-up part stays on the wall clock).
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import subprocess
 import sys
@@ -80,19 +81,25 @@ def effect_throughput(controller: str, effect: str, repeats: int) -> float:
     return sc.t_end / statistics.median(times)
 
 
-def startup(controller: str, repeats: int) -> float:
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def startup(controller: str, repeats: int) -> tuple[float, float]:
     exe = Path(sys.executable).with_name("pmsmlab")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "pmsmlab.cli.main"]
-    times = []
+    times, cpus = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats + 1):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _children_cpu()
             subprocess.run(cmd + ["simulate", "--scenario", "tracking", "--controller",
                                   controller, "--out", tmp], check=True,
                            stdout=subprocess.DEVNULL)
             if i:  # the first run may fill caches
                 times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+                cpus.append(_children_cpu() - c0)
+    return statistics.median(times), statistics.median(cpus)
 
 
 def main() -> None:
@@ -116,7 +123,8 @@ def main() -> None:
         return
     print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
           f"({args.clock} clock)")
-    print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / wall s)")
+    print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / "
+          f"{args.clock} s)")
     for name in CONTROLLERS:
         sw = throughput(name, "switched", args.repeats)
         av = throughput(name, "average", args.repeats)
@@ -126,7 +134,8 @@ def main() -> None:
     print(f"\nfresh `pmsmlab simulate` process (3 s tracking, switched, CSV+JSON+PNG), "
           f"median of {args.repeats}")
     for name in CONTROLLERS:
-        print(f"{name:<12} {startup(name, args.repeats):8.2f} s wall")
+        wall, cpu = startup(name, args.repeats)
+        print(f"{name:<12} {wall:8.2f} s wall {cpu:8.2f} s CPU")
 
 
 if __name__ == "__main__":

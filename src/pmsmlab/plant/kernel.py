@@ -127,12 +127,10 @@ def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
 @nb.njit(cache=True)
 def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
     """``n`` RK4 steps of size ``h`` (s) from time ``t`` at constant αβ voltage, rigid
-    shaft, on the state record ``s`` in place."""
-    y = np.empty(8)
-    y[0], y[1], y[2], y[3] = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
-    y[4], y[5], y[6], y[7] = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
+    shaft, on the state record ``s`` in place (scalar locals: no allocation per call)."""
+    a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
+    e0, e1, e2, e3 = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
     for _ in range(n):
-        a0, a1, a2, a3 = y[0], y[1], y[2], y[3]
         s0 = math.sin(a3)
         c0 = math.cos(a3)
         k1 = _rhs(t, a0, a1, a2, s0, c0, v_alpha, v_beta, T_step, p)
@@ -147,12 +145,18 @@ def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
         k4 = _rhs(t + h, a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2], sn, cs,
                   v_alpha, v_beta, T_step, p)
         h6 = h / 6.0
-        for j in range(8):
-            y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        a2 += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        a3 += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        e0 += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+        e1 += h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+        e2 += h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
+        e3 += h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])
         t += h
-    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = y[0], y[1], y[2], y[3]
-    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = y[4], y[5], y[6], y[7]
-    s["w_L"] = y[2]
+    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = a0, a1, a2, a3
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = e0, e1, e2, e3
+    s["w_L"] = a2
 
 
 @nb.njit(cache=True, inline="always")
