@@ -144,3 +144,16 @@ def test_ipmsm_sweeps_measured_equal_predicted():
     cl_spm = linear_closed_loop(make_controller("pi-1"), MotorParams(), InverterParams(),
                                 10.0, 20.0)
     assert abs(cl.speed_per_load(60.0) - cl_spm.speed_per_load(60.0)) > 0.0
+
+
+def test_delay_compensated_mpc_on_an_ipmsm_measured_equals_predicted():
+    """MPC-1d (one period of computation delay) with the saliency model: the linear
+    prediction, with the MTPA reference slope and the torque linearization, against
+    switched-mode sweeps with the delay."""
+    inv = InverterParams(delay=True)
+    for kind in ("stiffness", "bode"):
+        s = SweepSettings(kind=kind, frequencies=(3.0, 30.0))
+        for r in rows(run_sweep(s, ["mpc-1d"], motor=IPM, inverter=inv, executor="serial",
+                                progress=False)):
+            assert abs(r["delta_db"]) < 0.1 * TOL_DB and abs(r["delta_deg"]) < 0.1 * TOL_DEG, r
+            assert not r["limiter_active"]

@@ -160,11 +160,10 @@ def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
 
 
 @nb.njit(cache=True, inline="always")
-def _rhs_two_mass(t, y, sn, cs, v_alpha, v_beta, T_step, p):
-    """Two-mass shaft: derivatives of ``y = [i_d, i_q, ω_M, θ_e, ω_L, θ_sh, E_in, E_R,
-    E_B, E_L, E_D]``."""
+def _rhs_two_mass(t, i_d, i_q, w_m, w_L, tw, sn, cs, v_alpha, v_beta, T_step, p):
+    """Two-mass shaft: derivatives of ``[i_d, i_q, ω_M, θ_e, ω_L, θ_sh]`` and of the
+    energy integrals ``E_in, E_R, E_B, E_L, E_D``."""
     me = p.mech
-    i_d, i_q, w_m, w_L, tw = y[0], y[1], y[2], y[4], y[5]
     di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, sn, cs, v_alpha, v_beta,
                                                   p.motor)
     T_L = load_torque(t, w_L, T_step, p.load)
@@ -178,36 +177,44 @@ def _rhs_two_mass(t, y, sn, cs, v_alpha, v_beta, T_step, p):
 
 @nb.njit(cache=True)
 def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
-    """As :func:`_rk4_rigid`, two-mass shaft (eleven integrated quantities)."""
-    y = np.empty(11)
-    y[0], y[1], y[2], y[3] = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
-    y[4], y[5] = s["w_L"], s["theta_sh"]
-    y[6], y[7], y[8], y[9], y[10] = s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"]
-    z = np.empty(11)
+    """As :func:`_rk4_rigid`, two-mass shaft (eleven integrated quantities, scalar
+    locals)."""
+    a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
+    a4, a5 = s["w_L"], s["theta_sh"]
+    e0, e1, e2, e3, e4 = s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"]
     for _ in range(n):
-        s0 = math.sin(y[3])
-        c0 = math.cos(y[3])
-        k1 = _rhs_two_mass(t, y, s0, c0, v_alpha, v_beta, T_step, p)
+        s0 = math.sin(a3)
+        c0 = math.cos(a3)
+        k1 = _rhs_two_mass(t, a0, a1, a2, a4, a5, s0, c0, v_alpha, v_beta, T_step, p)
         hh = 0.5 * h
-        for j in range(6):
-            z[j] = y[j] + hh * k1[j]
         sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs_two_mass(t + hh, z, sn, cs, v_alpha, v_beta, T_step, p)
-        for j in range(6):
-            z[j] = y[j] + hh * k2[j]
+        k2 = _rhs_two_mass(t + hh, a0 + hh * k1[0], a1 + hh * k1[1], a2 + hh * k1[2],
+                           a4 + hh * k1[4], a5 + hh * k1[5], sn, cs, v_alpha, v_beta,
+                           T_step, p)
         sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs_two_mass(t + hh, z, sn, cs, v_alpha, v_beta, T_step, p)
-        for j in range(6):
-            z[j] = y[j] + h * k3[j]
+        k3 = _rhs_two_mass(t + hh, a0 + hh * k2[0], a1 + hh * k2[1], a2 + hh * k2[2],
+                           a4 + hh * k2[4], a5 + hh * k2[5], sn, cs, v_alpha, v_beta,
+                           T_step, p)
         sn, cs = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs_two_mass(t + h, z, sn, cs, v_alpha, v_beta, T_step, p)
+        k4 = _rhs_two_mass(t + h, a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2],
+                           a4 + h * k3[4], a5 + h * k3[5], sn, cs, v_alpha, v_beta,
+                           T_step, p)
         h6 = h / 6.0
-        for j in range(11):
-            y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        a2 += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        a3 += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        a4 += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+        a5 += h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+        e0 += h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
+        e1 += h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])
+        e2 += h6 * (k1[8] + 2.0 * k2[8] + 2.0 * k3[8] + k4[8])
+        e3 += h6 * (k1[9] + 2.0 * k2[9] + 2.0 * k3[9] + k4[9])
+        e4 += h6 * (k1[10] + 2.0 * k2[10] + 2.0 * k3[10] + k4[10])
         t += h
-    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = y[0], y[1], y[2], y[3]
-    s["w_L"], s["theta_sh"] = y[4], y[5]
-    s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"] = y[6], y[7], y[8], y[9], y[10]
+    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = a0, a1, a2, a3
+    s["w_L"], s["theta_sh"] = a4, a5
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"] = e0, e1, e2, e3, e4
 
 
 @nb.njit(cache=True)
