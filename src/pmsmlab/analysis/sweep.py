@@ -200,7 +200,23 @@ def reach_operating_point(controller_name: str, motor: MotorParams, inverter: In
                           sim: SimulationParams, settings: SweepSettings, op_time: float,
                           options: dict,
                           mechanics: MechanicsParams | None = None) -> tuple[Snapshot, dict]:
-    """Run from rest to the operating point; returns the snapshot and a summary."""
+    """Run from rest to the operating point; returns the snapshot and a summary.
+
+    Parameters
+    ----------
+    controller_name : str
+        Registry name.
+    motor, inverter, sim : parameter dataclasses
+        The plant (motor side with a shaft) and the simulation settings.
+    settings : SweepSettings
+        Operating speed and load.
+    op_time : float
+        How long to run (s).
+    options : dict
+        Controller options.
+    mechanics : MechanicsParams, optional
+        The shaft; the controller is designed on its rigid equivalent.
+    """
     ctrl = make_controller(controller_name, _design_motor(motor, mechanics), inverter,
                            **options)
     sc = Scenario(name="operating-point", t_end=_periods_to_time(inverter.T_s, op_time),

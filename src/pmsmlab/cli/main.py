@@ -22,7 +22,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _add_plant_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
+    p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML; L, L_m or L_d, "
+                   "L_q) [paper Table I]")
     p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
     p.add_argument("--modulation", choices=("switched", "average"), default="switched",
                    help="inverter model [switched]")

@@ -219,6 +219,13 @@ class MPC(Controller):
         """The MPC's matrices at electrical speed ``w_r`` (rad/s) and, with saliency, the
         currents ``i_d, i_q`` (A) of the torque linearization, for inspection.
 
+        Parameters
+        ----------
+        w_r : float
+            Electrical speed (rad/s).
+        i_d, i_q : float
+            Currents of the torque linearization (A); unused without saliency.
+
         Returns
         -------
         dict

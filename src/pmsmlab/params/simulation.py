@@ -25,7 +25,8 @@ class SimulationParams:
     i_trip : float
         Trip limit on the current magnitude ``sqrt(i_d² + i_q²)`` (A); the run stops there.
     lock_rotor : bool
-        Hold ``ω_m`` at its initial value (locked-rotor test).
+        Hold ``ω_m`` at its initial value (locked-rotor test; with a two-mass shaft the
+        motor side, the load side stays free).
     """
 
     modulation: str = "switched"

@@ -61,7 +61,17 @@ def _user_load(t: float, w: float) -> float:
 
 @nb.njit(cache=True)
 def step_part(t: float, p, steps: np.ndarray) -> float:
-    """Piecewise-constant part of the load at time ``t`` (s): the last step with t_i <= t."""
+    """Piecewise-constant part of the load at time ``t`` (s): the last step with t_i <= t.
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    p : PlantRecord
+        Parameters (``p.load.T_0`` before the first step).
+    steps : numpy.ndarray
+        Shape (2, m): step times (s) and values (N m), +inf sentinel last.
+    """
     T = p.load.T_0
     for i in range(steps.shape[1]):
         if t >= steps[0, i]:
@@ -74,7 +84,19 @@ def step_part(t: float, p, steps: np.ndarray) -> float:
 @nb.njit(cache=True, inline="always")
 def load_torque(t: float, w: float, T_step: float, ld) -> float:
     """Full load torque (N m) at time ``t`` (s) and the speed ``w`` (rad/s) of the side it
-    acts on, given its step part ``T_step`` (N m) and the load record ``ld``."""
+    acts on, given its step part ``T_step`` (N m) and the load record ``ld``.
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    w : float
+        Speed of the side the load acts on (rad/s): the motor (rigid) or the load side.
+    T_step : float
+        Piecewise-constant part (N m), from :func:`step_part`.
+    ld : LoadRecord
+        Sinusoid and speed terms.
+    """
     return (T_step + ld.A * math.sin(2.0 * math.pi * ld.f * t + ld.phi)
             + ld.b_1 * w + ld.b_2 * w * abs(w) + _user_load(t, w))
 
@@ -220,7 +242,21 @@ def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
 @nb.njit(cache=True)
 def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
     """Integrate the plant over ``[t0, t0+dt]`` (s) at constant αβ voltage (V), in place,
-    splitting at load step times inside the interval."""
+    splitting at load step times inside the interval.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        State record array, advanced in place.
+    t0, dt : float
+        Interval start and length (s).
+    v_alpha, v_beta : float
+        Stationary-frame voltage held over the interval (V).
+    p : PlantRecord
+        Parameters (unpacked: ``pack(record)[0]`` compiled, the record interpreted).
+    steps : numpy.ndarray
+        Load steps.
+    """
     s = x[0]
     h_max = p.solver.h_max
     t = t0
@@ -245,7 +281,19 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
 def modulator_angle(theta_e: float, w_r: float, T_s: float, n_delay: int) -> float:
     """Angle (rad) at which the dq command is turned into αβ: the middle of the period in
     which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (beyond.md, "Computation
-    delay")."""
+    delay").
+
+    Parameters
+    ----------
+    theta_e : float
+        Electrical angle at the sample (rad).
+    w_r : float
+        Electrical speed (rad/s).
+    T_s : float
+        Period (s).
+    n_delay : int
+        Computation delay in whole periods.
+    """
     return theta_e + (n_delay + 0.5) * w_r * T_s
 
 
