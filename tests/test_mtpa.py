@@ -157,3 +157,17 @@ def test_delay_compensated_mpc_on_an_ipmsm_measured_equals_predicted():
                                 progress=False)):
             assert abs(r["delta_db"]) < 0.1 * TOL_DB and abs(r["delta_deg"]) < 0.1 * TOL_DEG, r
             assert not r["limiter_active"]
+
+
+@pytest.mark.parametrize("name", ["pi-1", "mpc-1", "mpc-2"])
+def test_saliency_form_without_saliency_is_the_paper_bit_for_bit(name):
+    """L_d = L_q = L_e in the saliency form: the same run as the paper's form, every sample
+    equal (the MTPA, per-axis and torque-linearization paths reduce exactly)."""
+    paper = MotorParams()
+    same = SalientMotorParams(L_d=paper.L_e, L_q=paper.L_e)
+    sc = Scenario(name="t", t_end=1.5, speed_ref=SpeedReference(w_0=10.0),
+                  load=LoadTorque.step_profile([(0.5, 20.0), (1.0, 30.0)]))
+    a = simulate(make_controller(name, paper, InverterParams()), sc, motor=paper)
+    b = simulate(make_controller(name, same, InverterParams()), sc, motor=same)
+    for attr in ("w_m", "i_d", "i_q", "v_d", "v_q"):
+        np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr))
