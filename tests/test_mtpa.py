@@ -144,3 +144,30 @@ def test_ipmsm_sweeps_measured_equal_predicted():
     cl_spm = linear_closed_loop(make_controller("pi-1"), MotorParams(), InverterParams(),
                                 10.0, 20.0)
     assert abs(cl.speed_per_load(60.0) - cl_spm.speed_per_load(60.0)) > 0.0
+
+
+def test_delay_compensated_mpc_on_an_ipmsm_measured_equals_predicted():
+    """MPC-1d (one period of computation delay) with the saliency model: the linear
+    prediction, with the MTPA reference slope and the torque linearization, against
+    switched-mode sweeps with the delay."""
+    inv = InverterParams(delay=True)
+    for kind in ("stiffness", "bode"):
+        s = SweepSettings(kind=kind, frequencies=(3.0, 30.0))
+        for r in rows(run_sweep(s, ["mpc-1d"], motor=IPM, inverter=inv, executor="serial",
+                                progress=False)):
+            assert abs(r["delta_db"]) < 0.1 * TOL_DB and abs(r["delta_deg"]) < 0.1 * TOL_DEG, r
+            assert not r["limiter_active"]
+
+
+@pytest.mark.parametrize("name", ["pi-1", "mpc-1", "mpc-2"])
+def test_saliency_form_without_saliency_is_the_paper_bit_for_bit(name):
+    """L_d = L_q = L_e in the saliency form: the same run as the paper's form, every sample
+    equal (the MTPA, per-axis and torque-linearization paths reduce exactly)."""
+    paper = MotorParams()
+    same = SalientMotorParams(L_d=paper.L_e, L_q=paper.L_e)
+    sc = Scenario(name="t", t_end=1.5, speed_ref=SpeedReference(w_0=10.0),
+                  load=LoadTorque.step_profile([(0.5, 20.0), (1.0, 30.0)]))
+    a = simulate(make_controller(name, paper, InverterParams()), sc, motor=paper)
+    b = simulate(make_controller(name, same, InverterParams()), sc, motor=same)
+    for attr in ("w_m", "i_d", "i_q", "v_d", "v_q"):
+        np.testing.assert_array_equal(getattr(a, attr), getattr(b, attr))

@@ -69,7 +69,17 @@ def _user_load(t: float, w: float) -> float:
 
 @nb.njit(cache=True)
 def step_part(t: float, p, steps: np.ndarray) -> float:
-    """Piecewise-constant part of the load at time ``t`` (s): the last step with t_i <= t."""
+    """Piecewise-constant part of the load at time ``t`` (s): the last step with t_i <= t.
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    p : PlantRecord
+        Parameters (``p.load.T_0`` before the first step).
+    steps : numpy.ndarray
+        Shape (2, m): step times (s) and values (N m), +inf sentinel last.
+    """
     T = p.load.T_0
     for i in range(steps.shape[1]):
         if t >= steps[0, i]:
@@ -82,7 +92,19 @@ def step_part(t: float, p, steps: np.ndarray) -> float:
 @nb.njit(cache=True, inline="always")
 def load_torque(t: float, w: float, T_step: float, ld) -> float:
     """Full load torque (N m) at time ``t`` (s) and the speed ``w`` (rad/s) of the side it
-    acts on, given its step part ``T_step`` (N m) and the load record ``ld``."""
+    acts on, given its step part ``T_step`` (N m) and the load record ``ld``.
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    w : float
+        Speed of the side the load acts on (rad/s): the motor (rigid) or the load side.
+    T_step : float
+        Piecewise-constant part (N m), from :func:`step_part`.
+    ld : LoadRecord
+        Sinusoid and speed terms.
+    """
     return (T_step + ld.A * math.sin(2.0 * math.pi * ld.f * t + ld.phi)
             + ld.b_1 * w + ld.b_2 * w * abs(w) + _user_load(t, w))
 
@@ -135,12 +157,10 @@ def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
 @nb.njit(cache=True)
 def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
     """``n`` RK4 steps of size ``h`` (s) from time ``t`` at constant αβ voltage, rigid
-    shaft, on the state record ``s`` in place."""
-    y = np.empty(8)
-    y[0], y[1], y[2], y[3] = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
-    y[4], y[5], y[6], y[7] = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
+    shaft, on the state record ``s`` in place (scalar locals: no allocation per call)."""
+    a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
+    e0, e1, e2, e3 = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
     for _ in range(n):
-        a0, a1, a2, a3 = y[0], y[1], y[2], y[3]
         s0 = math.sin(a3)
         c0 = math.cos(a3)
         k1 = _rhs(t, a0, a1, a2, s0, c0, v_alpha, v_beta, T_step, p)
@@ -155,20 +175,25 @@ def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
         k4 = _rhs(t + h, a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2], sn, cs,
                   v_alpha, v_beta, T_step, p)
         h6 = h / 6.0
-        for j in range(8):
-            y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        a2 += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        a3 += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        e0 += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+        e1 += h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+        e2 += h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
+        e3 += h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])
         t += h
-    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = y[0], y[1], y[2], y[3]
-    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = y[4], y[5], y[6], y[7]
-    s["w_L"] = y[2]
+    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = a0, a1, a2, a3
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = e0, e1, e2, e3
+    s["w_L"] = a2
 
 
 @nb.njit(cache=True, inline="always")
-def _rhs_two_mass(t, y, sn, cs, v_alpha, v_beta, T_step, p):
-    """Two-mass shaft: derivatives of ``y = [i_d, i_q, ω_M, θ_e, ω_L, θ_sh, E_in, E_R,
-    E_B, E_L, E_D]``."""
+def _rhs_two_mass(t, i_d, i_q, w_m, w_L, tw, sn, cs, v_alpha, v_beta, T_step, p):
+    """Two-mass shaft: derivatives of ``[i_d, i_q, ω_M, θ_e, ω_L, θ_sh]`` and of the
+    energy integrals ``E_in, E_R, E_B, E_L, E_D``."""
     me = p.mech
-    i_d, i_q, w_m, w_L, tw = y[0], y[1], y[2], y[4], y[5]
     di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, sn, cs, v_alpha, v_beta,
                                                   p.motor)
     T_L = load_torque(t, w_L, T_step, p.load)
@@ -182,42 +207,64 @@ def _rhs_two_mass(t, y, sn, cs, v_alpha, v_beta, T_step, p):
 
 @nb.njit(cache=True)
 def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
-    """As :func:`_rk4_rigid`, two-mass shaft (eleven integrated quantities)."""
-    y = np.empty(11)
-    y[0], y[1], y[2], y[3] = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
-    y[4], y[5] = s["w_L"], s["theta_sh"]
-    y[6], y[7], y[8], y[9], y[10] = s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"]
-    z = np.empty(11)
+    """As :func:`_rk4_rigid`, two-mass shaft (eleven integrated quantities, scalar
+    locals)."""
+    a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
+    a4, a5 = s["w_L"], s["theta_sh"]
+    e0, e1, e2, e3, e4 = s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"]
     for _ in range(n):
-        s0 = math.sin(y[3])
-        c0 = math.cos(y[3])
-        k1 = _rhs_two_mass(t, y, s0, c0, v_alpha, v_beta, T_step, p)
+        s0 = math.sin(a3)
+        c0 = math.cos(a3)
+        k1 = _rhs_two_mass(t, a0, a1, a2, a4, a5, s0, c0, v_alpha, v_beta, T_step, p)
         hh = 0.5 * h
-        for j in range(6):
-            z[j] = y[j] + hh * k1[j]
         sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs_two_mass(t + hh, z, sn, cs, v_alpha, v_beta, T_step, p)
-        for j in range(6):
-            z[j] = y[j] + hh * k2[j]
+        k2 = _rhs_two_mass(t + hh, a0 + hh * k1[0], a1 + hh * k1[1], a2 + hh * k1[2],
+                           a4 + hh * k1[4], a5 + hh * k1[5], sn, cs, v_alpha, v_beta,
+                           T_step, p)
         sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs_two_mass(t + hh, z, sn, cs, v_alpha, v_beta, T_step, p)
-        for j in range(6):
-            z[j] = y[j] + h * k3[j]
+        k3 = _rhs_two_mass(t + hh, a0 + hh * k2[0], a1 + hh * k2[1], a2 + hh * k2[2],
+                           a4 + hh * k2[4], a5 + hh * k2[5], sn, cs, v_alpha, v_beta,
+                           T_step, p)
         sn, cs = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs_two_mass(t + h, z, sn, cs, v_alpha, v_beta, T_step, p)
+        k4 = _rhs_two_mass(t + h, a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2],
+                           a4 + h * k3[4], a5 + h * k3[5], sn, cs, v_alpha, v_beta,
+                           T_step, p)
         h6 = h / 6.0
-        for j in range(11):
-            y[j] += h6 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        a2 += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        a3 += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        a4 += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+        a5 += h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+        e0 += h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
+        e1 += h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])
+        e2 += h6 * (k1[8] + 2.0 * k2[8] + 2.0 * k3[8] + k4[8])
+        e3 += h6 * (k1[9] + 2.0 * k2[9] + 2.0 * k3[9] + k4[9])
+        e4 += h6 * (k1[10] + 2.0 * k2[10] + 2.0 * k3[10] + k4[10])
         t += h
-    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = y[0], y[1], y[2], y[3]
-    s["w_L"], s["theta_sh"] = y[4], y[5]
-    s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"] = y[6], y[7], y[8], y[9], y[10]
+    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = a0, a1, a2, a3
+    s["w_L"], s["theta_sh"] = a4, a5
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"] = e0, e1, e2, e3, e4
 
 
 @nb.njit(cache=True)
 def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
     """Integrate the plant over ``[t0, t0+dt]`` (s) at constant αβ voltage (V), in place,
-    splitting at load step times inside the interval."""
+    splitting at load step times inside the interval.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        State record array, advanced in place.
+    t0, dt : float
+        Interval start and length (s).
+    v_alpha, v_beta : float
+        Stationary-frame voltage held over the interval (V).
+    p : PlantRecord
+        Parameters (unpacked: ``pack(record)[0]`` compiled, the record interpreted).
+    steps : numpy.ndarray
+        Load steps.
+    """
     s = x[0]
     h_max = p.solver.h_max
     t = t0
@@ -242,7 +289,19 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
 def modulator_angle(theta_e: float, w_r: float, T_s: float, n_delay: int) -> float:
     """Angle (rad) at which the dq command is turned into αβ: the middle of the period in
     which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (beyond.md, "Computation
-    delay")."""
+    delay").
+
+    Parameters
+    ----------
+    theta_e : float
+        Electrical angle at the sample (rad).
+    w_r : float
+        Electrical speed (rad/s).
+    T_s : float
+        Period (s).
+    n_delay : int
+        Computation delay in whole periods.
+    """
     return theta_e + (n_delay + 0.5) * w_r * T_s
 
 
