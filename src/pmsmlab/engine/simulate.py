@@ -159,22 +159,17 @@ def _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, 
     """The control loop with sensors between plant and controller; ``measured`` rows get
     the measured ``i_d, i_q, w_m, theta_e`` and the controller's own ``v_d, v_q``."""
     step = controller.step
-    measure, to_plant = sensor_models.compiled(rec, s_state)
-    s = x[0]
+    sample, command = sensor_models.compiled(rec, s_state, x, noise, measured)
+    ovm = kernel.OVERMODULATION
     status = 0
     k = 0
     for k in range(n):
-        th, w = float(s["theta_e"]), float(s["w_m"])
-        m_d, m_q, m_w, m_th = measure(float(s["i_d"]), float(s["i_q"]), th, w,
-                                      float(noise[k, 0]), float(noise[k, 1]), rec, s_state)
+        m_d, m_q, m_w, _ = sample(x, k, noise, rec, s_state, measured)
         v_d, v_q = step(k, m_d, m_q, m_w, w_ref)
-        measured[k] = m_d, m_q, m_w, m_th, v_d, v_q
-        if math.isfinite(v_d) and math.isfinite(v_q):
-            v_d, v_q = to_plant(v_d, v_q, m_th, m_w, th, w, rec)
-        status = period_step(k0 + k, float(v_d), float(v_q), x, p, steps, fine, log, k)[3]
-        flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & kernel.OVERMODULATION
-                                       else 0)
-        if status > kernel.OVERMODULATION:
+        v_d, v_q = command(float(v_d), float(v_q), x, k, rec, measured)
+        status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)[3]
+        flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & ovm else 0)
+        if status > ovm:
             break
     return k, status
 

@@ -221,11 +221,75 @@ def command_in_true_frame(v_d: float, v_q: float, theta_meas: float, w_meas: flo
     return park(v_al, v_be, theta_e + k * w_m)
 
 
-def compiled(rec: SensorRecord, state: np.ndarray):
-    """:func:`measure` and :func:`command_in_true_frame` compiled for ``rec`` and ``state``,
-    as callables that skip numba's per-call dispatch (typing the record costs about 3 µs
-    a call, six times the work; see :func:`pmsmlab.plant.kernel.specialized`). Call them
-    with floats for the scalars.
+@nb.njit(cache=True)
+def sample(x: np.ndarray, k: int, noise: np.ndarray, rec: SensorRecord, state: np.ndarray,
+           out: np.ndarray) -> tuple[float, float, float, float]:
+    """:func:`measure` on the plant's state record, storing the result in ``out[k, :4]``.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The plant state record array (:mod:`pmsmlab.plant.state`; motor side).
+    k : int
+        Row of this sample in ``noise`` and ``out``.
+    noise : numpy.ndarray
+        Shape (n, 2): current-sensor noise (A), :func:`noise`.
+    rec : SensorRecord
+        Settings.
+    state : numpy.ndarray
+        Sensor memory, updated in place.
+    out : numpy.ndarray
+        Shape (n, 6): rows ``[i_d, i_q, w_m, theta_e]`` measured, then the command.
+
+    Returns
+    -------
+    i_d, i_q, w_m, theta_e : float
+        What the controller sees (A, A, rad/s, rad).
+    """
+    s = x[0]
+    m_d, m_q, m_w, m_th = measure(s["i_d"], s["i_q"], s["theta_e"], s["w_m"], noise[k, 0],
+                                  noise[k, 1], rec, state)
+    out[k, 0] = m_d
+    out[k, 1] = m_q
+    out[k, 2] = m_w
+    out[k, 3] = m_th
+    return m_d, m_q, m_w, m_th
+
+
+@nb.njit(cache=True)
+def command(v_d: float, v_q: float, x: np.ndarray, k: int, rec: SensorRecord,
+            out: np.ndarray) -> tuple[float, float]:
+    """Store the controller's command in ``out[k, 4:6]`` and return it in the plant's frame
+    (:func:`command_in_true_frame`, with the measurement in ``out[k]``); a non-finite
+    command is returned as it is (the kernel reports it).
+
+    Parameters
+    ----------
+    v_d, v_q : float
+        Controller output (V, measured frame).
+    x : numpy.ndarray
+        The plant state record array.
+    k : int
+        Row in ``out``.
+    rec : SensorRecord
+        Settings.
+    out : numpy.ndarray
+        As for :func:`sample`.
+    """
+    out[k, 4] = v_d
+    out[k, 5] = v_q
+    if not (math.isfinite(v_d) and math.isfinite(v_q)):
+        return v_d, v_q
+    s = x[0]
+    return command_in_true_frame(v_d, v_q, out[k, 3], out[k, 2], s["theta_e"], s["w_m"], rec)
+
+
+def compiled(rec: SensorRecord, state: np.ndarray, x: np.ndarray, noise_: np.ndarray,
+             out: np.ndarray):
+    """:func:`sample` and :func:`command` compiled for these arguments, as callables that
+    skip numba's per-call dispatch (typing the records costs microseconds a call, more than
+    the work; see :func:`pmsmlab.plant.kernel.specialized`). Call them with ints for ``k``
+    and floats for the voltages.
 
     Parameters
     ----------
@@ -233,12 +297,18 @@ def compiled(rec: SensorRecord, state: np.ndarray):
         Settings.
     state : numpy.ndarray
         The sensor memory (:func:`initial_state`).
+    x : numpy.ndarray
+        The plant state record array.
+    noise_ : numpy.ndarray
+        The noise samples (:func:`noise`).
+    out : numpy.ndarray
+        Shape (n, 6), the measurements and commands.
     """
-    out = []
-    for fn, args in ((measure, (0.0,) * 6 + (rec, state)),
-                     (command_in_true_frame, (0.0,) * 6 + (rec,))):
+    entries = []
+    for fn, args in ((sample, (x, 0, noise_, rec, state, out)),
+                     (command, (0.0, 0.0, x, 0, rec, out))):
         sig = tuple(nb.typeof(a) for a in args)
         if sig not in fn.overloads:
             fn.compile(sig)
-        out.append(fn.overloads[sig].entry_point)
-    return tuple(out)
+        entries.append(fn.overloads[sig].entry_point)
+    return tuple(entries)
