@@ -247,3 +247,14 @@ def test_bode_and_compare_carry_the_load_side(tmp_path):
     assert res.results["pi-1"].w_L is not None
     head = (tmp_path / "pi-1.csv").read_text().splitlines()[0]
     assert "load_speed_rad_s" in head
+
+
+def test_callable_load_on_the_load_side_equals_the_builtin_terms():
+    """The interpreted kernel (a Python callable load) runs the two-mass path too, with the
+    load evaluated at the load-side speed."""
+    sc_b = Scenario(name="b", t_end=0.02, load=LoadTorque(T_0=2.0, b_1=0.3))
+    sc_c = Scenario(name="c", t_end=0.02, load=LoadTorque(func=lambda t, w: 2.0 + 0.3 * w))
+    a = simulate(OpenLoop(0.0, 150.0), sc_b, mechanics=SHAFT)
+    b = simulate(OpenLoop(0.0, 150.0), sc_c, mechanics=SHAFT)
+    np.testing.assert_allclose(b.w_L, a.w_L, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(b.T_L, 2.0 + 0.3 * b.w_L, rtol=1e-12)
