@@ -143,7 +143,7 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
                formats: tuple[str, ...]) -> list[Path]:
     """Stiffness (dB) or gain and phase against log frequency, one colour per controller;
     measured as hollow markers, the linear prediction dashed, flagged points circled; with a
-    two-mass shaft the load-side stiffness as squares and dash-dotted lines."""
+    two-mass shaft the load side (stiffness or gain) as squares and dash-dotted lines."""
     kind = result.settings.kind
     names = list(dict.fromkeys(r["controller"] for r in table))
     two_mass = False
@@ -187,6 +187,12 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
             ax.semilogx(f, [r["predicted_gain_db"] for r in rs], "--", lw=1.2, color=color(n),
                         label=f"{n} linear prediction")
             _circle_flags(ax, rs, "gain_db")
+            if "load_gain_db" in rs[0]:  # two-mass shaft: the load side too
+                two_mass = True
+                ax.semilogx(f, [r["load_gain_db"] for r in rs], "s", ms=4, mfc="none",
+                            color=color(n), label=f"{n} load side measured")
+                ax.semilogx(f, [r["predicted_load_gain_db"] for r in rs], "-.", lw=1.0,
+                            color=color(n), label=f"{n} load side predicted")
             ph = np.degrees(np.unwrap(np.radians([r["phase_deg"] for r in rs])))
             php = np.degrees(np.unwrap(np.radians([r["predicted_phase_deg"] for r in rs])))
             axp.semilogx(f, ph, "o", ms=4, mfc="none", color=color(n), label=f"{n} measured")
@@ -202,6 +208,8 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
     if kind == "stiffness" and two_mass:  # twice the curves: no free corner, legend below
         fig.set_size_inches(7, 6)
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize="small")
+    elif two_mass:
+        ax.legend(loc="lower left", ncol=2, fontsize="small")
     else:  # the free corner: below the curves (stiffness rises with f), left of the roll-off
         ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
     return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
@@ -209,9 +217,9 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
 
 def _circle_flags(ax, rs: list[dict], key: str) -> None:
     bad = [r for r in rs if r["flag"]]
-    if bad:
-        ax.plot([r["frequency_hz"] for r in bad], [r[key] for r in bad], "o", ms=9,
-                mfc="none", mec="k")
+    if bad:  # a load-side flag (two-mass shaft) circles the load-side point
+        y = [r[f"load_{key}"] if r["flag"].startswith("load side") else r[key] for r in bad]
+        ax.plot([r["frequency_hz"] for r in bad], y, "o", ms=9, mfc="none", mec="k")
 
 
 def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -> list[Path]:
