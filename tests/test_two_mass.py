@@ -258,3 +258,22 @@ def test_callable_load_on_the_load_side_equals_the_builtin_terms():
     b = simulate(OpenLoop(0.0, 150.0), sc_c, mechanics=SHAFT)
     np.testing.assert_allclose(b.w_L, a.w_L, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(b.T_L, 2.0 + 0.3 * b.w_L, rtol=1e-12)
+
+
+def test_settling_waits_for_the_load_side():
+    """At high frequency the load side's response is tiny while the shaft mode still rings:
+    the settling stretch must cover the load side too (else its fit is off by ~1 dB)."""
+    from pmsmlab.analysis.linear import linear_closed_loop
+
+    m, sh = MotorParams(J=0.1066), MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5)
+    design = sh.rigid_equivalent(m)
+    cl = linear_closed_loop(make_controller("mpc-1", design, INV), m, INV, 5.0, 20.0, sh)
+    rigid_view = linear_closed_loop(make_controller("mpc-1", design, INV), design, INV,
+                                    5.0, 20.0)
+    n = cl.transient_samples(120.0, load=False)
+    assert n > 3 * rigid_view.transient_samples(120.0, load=False)
+    z = cl._state_phasor(120.0, load=False)
+    e = -z
+    for _ in range(n):
+        e = cl.A @ e
+    assert abs(e[3]) < 1e-3 * abs(z[3])

@@ -329,15 +329,19 @@ class ClosedLoop:
     def transient_samples(self, f: float, tol: float = 1e-3, k_max: int = 20000,
                           load: bool = True) -> int:
         """Samples after switching the sinusoid on (from the operating point) until the
-        predicted transient falls below ``tol`` of the steady-state speed amplitude."""
+        predicted transient falls below ``tol`` of the steady-state speed amplitude (of
+        each side's, with a two-mass shaft: the load side's response can be far smaller
+        than the motor side's while the shaft mode rings on)."""
         z_ss = self._state_phasor(f, load)
-        amp = abs(z_ss[2])
-        if amp == 0.0:
+        speeds = [2, 3] if self.two_mass else [2]
+        amps = np.abs(z_ss[speeds])
+        if np.any(amps == 0.0):
             return 0
         e = -z_ss  # the transient starts at minus the steady state's initial value
         A = self.A
         for k in range(k_max):
-            if abs(e[2]) < tol * amp and np.linalg.norm(e) < tol * np.linalg.norm(z_ss) * 10:
+            if (np.all(np.abs(e[speeds]) < tol * amps)
+                    and np.linalg.norm(e) < tol * np.linalg.norm(z_ss) * 10):
                 return k
             e = A @ e
         return k_max
