@@ -247,3 +247,33 @@ def test_bode_and_compare_carry_the_load_side(tmp_path):
     assert res.results["pi-1"].w_L is not None
     head = (tmp_path / "pi-1.csv").read_text().splitlines()[0]
     assert "load_speed_rad_s" in head
+
+
+def test_callable_load_on_the_load_side_equals_the_builtin_terms():
+    """The interpreted kernel (a Python callable load) runs the two-mass path too, with the
+    load evaluated at the load-side speed."""
+    sc_b = Scenario(name="b", t_end=0.02, load=LoadTorque(T_0=2.0, b_1=0.3))
+    sc_c = Scenario(name="c", t_end=0.02, load=LoadTorque(func=lambda t, w: 2.0 + 0.3 * w))
+    a = simulate(OpenLoop(0.0, 150.0), sc_b, mechanics=SHAFT)
+    b = simulate(OpenLoop(0.0, 150.0), sc_c, mechanics=SHAFT)
+    np.testing.assert_allclose(b.w_L, a.w_L, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(b.T_L, 2.0 + 0.3 * b.w_L, rtol=1e-12)
+
+
+def test_settling_waits_for_the_load_side():
+    """At high frequency the load side's response is tiny while the shaft mode still rings:
+    the settling stretch must cover the load side too (else its fit is off by ~1 dB)."""
+    from pmsmlab.analysis.linear import linear_closed_loop
+
+    m, sh = MotorParams(J=0.1066), MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5)
+    design = sh.rigid_equivalent(m)
+    cl = linear_closed_loop(make_controller("mpc-1", design, INV), m, INV, 5.0, 20.0, sh)
+    rigid_view = linear_closed_loop(make_controller("mpc-1", design, INV), design, INV,
+                                    5.0, 20.0)
+    n = cl.transient_samples(120.0, load=False)
+    assert n > 3 * rigid_view.transient_samples(120.0, load=False)
+    z = cl._state_phasor(120.0, load=False)
+    e = -z
+    for _ in range(n):
+        e = cl.A @ e
+    assert abs(e[3]) < 1e-3 * abs(z[3])
