@@ -4,6 +4,9 @@ ones (dead time, sensors) are named, and a point they dominate carries a quality
 
 import json
 
+import numpy as np
+import pytest
+
 from pmsmlab.analysis.sweep import SweepSettings, prediction_leaves_out, run_sweep
 from pmsmlab.params import InverterParams, SensorParams
 from pmsmlab.report.sweeps import TOL_DB, TOL_DEG, rows, write_sweep
@@ -78,3 +81,34 @@ def test_m_method_and_speed_filter_are_predicted():
                                 progress=False))[0] for x in (sens, None))
     assert abs(mpc["delta_db"]) < TOL_DB and abs(mpc["delta_deg"]) < TOL_DEG
     assert mpc0["stiffness_db"] - mpc["stiffness_db"] > 10.0
+
+
+@pytest.mark.parametrize("delay", [0, 1, 2])
+def test_sensor_closed_loop_reduces_to_the_plain_one(delay):
+    """With the sampled speed as the source and no filter, the sensor state is the next
+    sample's speed: the closed loop is the plain one plus a pole at z = 0, and the
+    frequency responses are the same."""
+    from pmsmlab.analysis.linear import (
+        ClosedLoop,
+        closed_loop,
+        linearize_plant,
+        operating_point,
+    )
+    from pmsmlab.analysis.sensor_linear import SpeedSensorModel, closed_loop_with_sensor
+    from pmsmlab.control.registry import make_controller
+    from pmsmlab.params import MotorParams
+
+    motor, inv = MotorParams(), InverterParams(delay=delay)
+    op = operating_point(motor, inv, 10.0, 20.0)
+    plant = linearize_plant(motor, inv, op)
+    ctrl = make_controller("pi-1", motor, inv, w_ci=250.0).linearize(op.i_d, op.i_q, op.w_m)
+    plain = closed_loop(plant, ctrl, delay)
+    sensor = SpeedSensorModel(plant, 0.0, False, plant.Phi[2].copy(), plant.Gamma[2].copy())
+    A, B, _ = closed_loop_with_sensor(plant, ctrl, delay, sensor)
+    with_s = ClosedLoop(A=A, B_ref=B, plant=plant, delay=delay, T_s=plant.T_s, sensor=sensor)
+    p0 = np.sort_complex(np.append(plain.poles(), 0.0))
+    np.testing.assert_allclose(np.sort_complex(with_s.poles()), p0, atol=1e-9)
+    for f in (3.0, 30.0, 300.0):
+        assert with_s.speed_per_load(f) == pytest.approx(plain.speed_per_load(f), rel=1e-9)
+        assert with_s.speed_per_reference(f) == pytest.approx(plain.speed_per_reference(f),
+                                                              rel=1e-9)

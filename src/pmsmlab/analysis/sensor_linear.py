@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -39,13 +40,15 @@ class SpeedSensorModel:
     mean : bool
         True: the source is the period's mean speed (encoder, M method); False: the sampled
         speed.
+    Psi_x, Psi_u : numpy.ndarray
+        The source's derivatives with respect to the plant state and the applied voltage.
     """
 
-    plant: object
+    plant: Any
     a: float
     mean: bool
-    Psi_x: np.ndarray = field(default=None)
-    Psi_u: np.ndarray = field(default=None)
+    Psi_x: np.ndarray
+    Psi_u: np.ndarray
     _Psi_d: dict = field(default_factory=dict, repr=False, compare=False)
 
     def Psi_d(self, f: float) -> complex:
