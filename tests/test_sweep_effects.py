@@ -112,3 +112,20 @@ def test_sensor_closed_loop_reduces_to_the_plain_one(delay):
         assert with_s.speed_per_load(f) == pytest.approx(plain.speed_per_load(f), rel=1e-9)
         assert with_s.speed_per_reference(f) == pytest.approx(plain.speed_per_reference(f),
                                                               rel=1e-9)
+
+
+def test_sweep_cli_with_sensors_and_dead_time(tmp_path, capsys):
+    from pmsmlab.cli.main import main
+
+    out = tmp_path / "st"
+    code = main(["stiffness", "--controllers", "pi-1", "--points", "1", "--fmin", "50",
+                 "--fmax", "50", "--encoder-lines", "1024", "--dead-time", "5e-6",
+                 "--serial", "--no-cache", "--quiet", "--out", str(out)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    assert "the prediction leaves out dead time 5e-06 s, encoder quantization" in printed
+    assert "1 point(s) dominated by it" in printed
+    head = (out / "stiffness.csv").read_text().splitlines()[0].split(",")
+    assert head[-2:] == ["leaves_out", "quality"]
+    assert main(["stiffness", "--adc-bits", "40", "--out", str(out)]) == 2
+    assert "sensors.adc_bits" in capsys.readouterr().err
