@@ -325,3 +325,40 @@ def test_zero_current_clamping_left_out_costs_little():
         effect = np.max(np.abs(getattr(ideal, name) - ref[:, j])) / rng
         assert err < 0.2 * effect and err < 2e-2, (name, err, effect)
         assert np.max(np.abs(getattr(res, name) - plain[:, j])) / rng < 1e-8
+
+
+def test_dead_time_on_an_interior_pmsm_matches_the_flux_model():
+    """The same bridge on the saliency motor (L_d 30 mH, L_q 50 mH): the engine against
+    test_ipmsm's stationary-frame flux model (ψ_αβ as state) with this file's bridge,
+    solve_ivp per interval, 0.3 s open loop from rest, within 1e-6 of range."""
+    from test_ipmsm import IPM, _axes, _dq_of, _initial_flux, flux_rhs
+
+    inv = InverterParams(dead_time=10e-6, V_0=1.0)
+    v_dq, n = (-40.0, 120.0), 300
+    res = simulate(OpenLoop(*v_dq), Scenario(name="s", t_end=n * inv.T_s), motor=IPM,
+                   inverter=inv)
+
+    def phase(y):
+        i_d, i_q = _dq_of(y, IPM)
+        d, q = _axes(y[3])
+        return _phase((i_d * d[0] + i_q * q[0], i_d * d[1] + i_q * q[1]))
+
+    y = _initial_flux(IPM)
+    ref = np.zeros((n, 3))
+    for k in range(n):
+        ref[k] = (*_dq_of(y, IPM), y[2])
+        d, q = _axes(y[3] + 0.5 * IPM.n_p * y[2] * inv.T_s)
+        bridge = _Bridge(v_dq[0] * d[0] + v_dq[1] * q[0], v_dq[0] * d[1] + v_dq[1] * q[1],
+                         inv)
+        t = 0.0
+        while t < inv.T_s:
+            t_next = bridge.advance(t, phase(y))
+            v_al, v_be = bridge.voltage(phase(y))
+            if t_next > t:
+                y = solve_ivp(flux_rhs, (k * inv.T_s + t, k * inv.T_s + t_next), y,
+                              method="DOP853", rtol=1e-10, atol=1e-12,
+                              args=(v_al, v_be, IPM, lambda *_: 0.0)).y[:, -1]
+            t = t_next
+    for j, name in enumerate(("i_d", "i_q", "w_m")):
+        err = np.max(np.abs(getattr(res, name) - ref[:, j])) / np.ptp(ref[:, j])
+        assert err < 1e-6, (name, err)
