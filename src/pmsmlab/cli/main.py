@@ -44,16 +44,17 @@ def _add_plant_options(p: argparse.ArgumentParser) -> None:
 def _add_sensor_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("sensors (defaults: ideal)")
     g.add_argument("--sensors", metavar="FILE", help="sensor parameters (TOML, [sensors])")
-    g.add_argument("--encoder-lines", type=int, dest="N_lines",
+    g.add_argument("--encoder-lines", type=int, dest="N_lines", metavar="N",
                    help="encoder lines, quadrature-counted [ideal]")
     g.add_argument("--speed-filter", type=float, dest="tau_w", metavar="SECONDS",
                    help="low-pass time constant on the measured speed, s [none]")
-    g.add_argument("--adc-bits", type=int, help="current ADC resolution, bits [ideal]")
+    g.add_argument("--adc-bits", type=int, metavar="BITS",
+                   help="current ADC resolution, bits [ideal]")
     g.add_argument("--adc-range", type=float, dest="I_range", metavar="AMPS",
                    help="current ADC full scale ±AMPS [50]")
     g.add_argument("--current-noise", type=float, dest="sigma_i", metavar="AMPS",
                    help="Gaussian noise on each current sensor, A rms [0]")
-    g.add_argument("--seed", type=int, help="seed of the sensor noise [0]")
+    g.add_argument("--seed", type=int, metavar="N", help="seed of the sensor noise [0]")
 
 
 def sensors_from_args(args: argparse.Namespace):
