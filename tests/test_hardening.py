@@ -128,7 +128,7 @@ def test_memory_refused_before_any_work(monkeypatch):
 
     monkeypatch.setenv("PMSMLAB_MEMORY_LIMIT", "1M")
     t0 = time.perf_counter()
-    with pytest.raises(ParameterError, match=r"needs about 6.33 MiB of memory, above the "
+    with pytest.raises(ParameterError, match=r"needs about 7.78 MiB of memory, above the "
                                              r"limit of 1 MiB"):
         simulate(make_controller("pi-1"), tracking(t_end=10.0))
     assert time.perf_counter() - t0 < 1.0
@@ -225,9 +225,10 @@ def test_api_type_errors_name_the_argument():
         simulate(make_controller("pi-1"), tracking(), motor={"R": 1.0})
     with pytest.raises(TypeError, match="motor must be a MotorParams"):
         make_controller("pi-1", {"R": 1.0})
-    with pytest.raises(ValueError, match=r"x0 must have shape \(10,\)"):
+    with pytest.raises(ValueError, match=r"x0: must be a plant state from initial_state\(\)"
+                       r".*got dtype float64 shape \(4,\)"):
         simulate(make_controller("pi-1"), tracking(t_end=0.01), x0=np.zeros(4))
-    with pytest.raises(ValueError, match="x0 must be an array"):
+    with pytest.raises(ValueError, match=r"x0: must be a plant state .*got dtype <U4"):
         simulate(make_controller("pi-1"), tracking(t_end=0.01), x0="rest")
     assert MotorParams().R == 15.5
 

@@ -23,11 +23,13 @@ MOTOR = MotorParams()
 T_S = 1e-3
 DELAY = InverterParams(delay=True)
 ARGS = (MOTOR.R, MOTOR.L_e, MOTOR.J, MOTOR.B_m, MOTOR.k_e)
+#: The generator's parameters: the surface motor as L_d = L_q = L_e.
+CM_ARGS = (MOTOR.R, MOTOR.L_e, MOTOR.L_e, MOTOR.J, MOTOR.B_m, MOTOR.k_e)
 
 
 @pytest.mark.parametrize("w_r", [0.0, 120.0, -480.0, 720.0, 2400.0])
 def test_taylor_expm_equals_scipy(w_r: float) -> None:
-    X = T_S * continuous_matrix(w_r, *ARGS)
+    X = T_S * continuous_matrix(w_r, *CM_ARGS)
     E = expm(X)
     assert np.max(np.abs(expm_taylor(X) - E)) <= 1e-13 * max(1.0, np.max(np.abs(E)))
 
@@ -38,7 +40,7 @@ def test_exact_model_against_ode_with_the_voltage_held_in_alpha_beta(w_r: float)
     stationary frame at the mid-period angle (so turning at −ω_r in dq), integrated at
     rtol 1e-12."""
     A_D, B_D, _ = exact_model(w_r, *ARGS, 24.0, T_S)
-    Ac = continuous_matrix(w_r, *ARGS)[:3, :3]
+    Ac = continuous_matrix(w_r, *CM_ARGS)[:3, :3]
     rng = np.random.default_rng(int(abs(w_r)))
     for _ in range(3):
         x0 = rng.normal(0, [5.0, 5.0, 10.0])

@@ -15,10 +15,17 @@ from pmsmlab.engine.scenario import Scenario, get_scenario, large_step, tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, RunInterrupted, SimulationDiverged
 from pmsmlab.outdir import claim
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.params import (
+    InverterParams,
+    MechanicsParams,
+    MotorParams,
+    SensorParams,
+    SimulationParams,
+)
 
 __all__ = ["make_controller", "run_simulation", "simulate", "tracking", "large_step",
-           "get_scenario", "MotorParams", "InverterParams", "SimulationParams", "Scenario",
+           "get_scenario", "MotorParams", "InverterParams", "SimulationParams",
+           "MechanicsParams", "SensorParams", "Scenario",
            "SimulationResult"]
 
 
@@ -27,6 +34,8 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
                    sim: SimulationParams | None = None, t_end: float | None = None,
                    plot: bool = True, plant_motor: MotorParams | None = None,
                    force: bool = False, report: Callable[[str], None] | None = None,
+                   mechanics: MechanicsParams | None = None,
+                   sensors: SensorParams | None = None,
                    **options) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
     version), ``simulation_phase_currents.csv`` (switched mode) and ``simulation.png`` into
@@ -42,7 +51,7 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     out_dir : str or Path
         The output folder, claimed with :func:`pmsmlab.outdir.claim` (a folder holding
         another run's results is refused unless ``force``).
-    motor : MotorParams, optional
+    motor : MotorParams or SalientMotorParams, optional
         The nominal model the controller is designed from (paper Table I).
     inverter, sim : optional
         Inverter and simulation parameters; the paper's defaults when omitted.
@@ -50,13 +59,18 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
         Another duration (s).
     plot : bool
         Also draw ``simulation.png``.
-    plant_motor : MotorParams, optional
+    plant_motor : MotorParams or SalientMotorParams, optional
         The motor simulated; default ``motor`` (no model mismatch).
     force : bool
         Replace another run's results in ``out_dir``.
     report : callable, optional
         Called with a one-line summary of limiter use at the end of the run (a limiter
         active in most of the run is a :class:`~pmsmlab.errors.PmsmlabWarning` instead).
+    mechanics : MechanicsParams, optional
+        A two-mass shaft: the controller is designed on its rigid equivalent and the CSV
+        gains the load-side speed.
+    sensors : SensorParams, optional
+        An encoder, current ADC and noise between plant and controller.
     **options
         Controller options (:func:`pmsmlab.control.registry.make_controller`).
 
@@ -71,17 +85,20 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     sc = resolve_scenario(scenario, t_end)
-    ctrl = make_controller(controller, motor, inverter, **options)
+    design = motor if mechanics is None else mechanics.rigid_equivalent(motor)
+    ctrl = make_controller(controller, design, inverter, **options)
     record = run_record(controller, options, motor)
     plant = plant_motor or motor
     settings = {"scenario": sc.describe(), "controller": ctrl.describe(), "plot": plot,
-                "motor": plant, "design_motor": motor, "inverter": inverter, "sim": sim}
+                "motor": plant, "design_motor": motor, "inverter": inverter, "sim": sim,
+                "mechanics": mechanics, "sensors": sensors}
     with claim(out_dir, "simulate", settings, force=force) as od:
-        n = _check_budget(out_dir, ctrl, sc, inverter, sim or SimulationParams())
+        n = _check_budget(out_dir, ctrl, sc, inverter, sim or SimulationParams(), sensors)
         _check_replay_length(ctrl, n, options.get("replay"))
         warn_if_unstable(ctrl, plant, inverter, sc)
         try:
-            result = simulate(ctrl, sc, plant, inverter, sim)
+            result = simulate(ctrl, sc, plant, inverter, sim, mechanics=mechanics,
+                              sensors=sensors)
             result.settings["run"] = record
         except (SimulationDiverged, RunInterrupted) as exc:
             od.status = "diverged" if isinstance(exc, SimulationDiverged) else "interrupted"
@@ -151,7 +168,7 @@ def report_limiters(name: str, flags, report: Callable[[str], None] | None) -> N
 
 
 def _check_budget(out_dir: str | Path, ctrl, sc: Scenario, inverter: InverterParams,
-                  sim: SimulationParams) -> None:
+                  sim: SimulationParams, sensors: SensorParams | None = None) -> int:
     """Refuse a run whose arrays exceed the memory limit or whose files exceed the disk."""
     import shutil
 
@@ -159,8 +176,8 @@ def _check_budget(out_dir: str | Path, ctrl, sc: Scenario, inverter: InverterPar
     from pmsmlab.engine.result import file_bytes
     from pmsmlab.engine.simulate import check_run_memory
 
-    n = check_run_memory(ctrl, sc, inverter, sim)
-    need = file_bytes(n, 7 if sim.modulation == "switched" else 1)
+    n = check_run_memory(ctrl, sc, inverter, sim, sensors)
+    need = file_bytes(n, 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13))
     free = shutil.disk_usage(out_dir).free
     if need > free:
         raise PmsmlabError(f"--out {out_dir}: the files of a {sc.t_end:g} s run need about "

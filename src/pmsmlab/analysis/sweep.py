@@ -25,6 +25,15 @@ needs to trust it: the harmonic distortion of the speed in the window, which lim
 estimate between the two halves of the window. Frequencies at or above half the control
 rate are refused: the sampled loop cannot excite or observe them.
 
+Effects the linear prediction leaves out (:func:`prediction_leaves_out`): the inverter's
+dead time and threshold drop (``sign(i)``, not smooth) and the sensors' quantization
+(encoder, ADC) and noise; the encoder's M-method speed and the speed filter are linear and
+in the prediction (:mod:`pmsmlab.analysis.sensor_linear`). They are simulated at every point;
+the sweep names them in its metadata and on every point, and a point whose fit residual
+exceeds ``NONLINEAR_THD`` of its fundamental while any of them is on carries a quality note
+(the nonlinearity dominates there). The on-resistance and the delay are linear and in the
+prediction.
+
 Points run through :func:`pmsmlab.analysis.executor.run_points` (serial, processes, Dask)
 and are cached on disk by their full settings.
 """
@@ -56,9 +65,16 @@ from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.params import (
+    InverterParams,
+    MechanicsParams,
+    MotorParams,
+    SensorParams,
+    SimulationParams,
+)
 from pmsmlab.params.validation import positive
 from pmsmlab.plant.load import LoadTorque
+from pmsmlab.plant.state import state_from_floats, state_to_floats
 
 if TYPE_CHECKING:
     from pmsmlab.analysis.linear import ClosedLoop
@@ -69,6 +85,36 @@ DEFAULTS = {"stiffness": {"w_m": 10.0, "T_L": 20.0, "amplitude": 5.0},
             "bode": {"w_m": 5.0, "T_L": 20.0, "amplitude": 1.0}}
 LIMITER_NAMES = ((LIMIT_VOLTAGE, "voltage"), (LIMIT_CURRENT, "i_q*"),
                  (LIMIT_OVERMODULATION, "overmodulation"), (QP_FAILED, "qp-failed"))
+#: Fit residual over fundamental (``thd``) above which an effect the prediction leaves out
+#: is taken to dominate a point.
+NONLINEAR_THD = 0.1
+
+
+def prediction_leaves_out(inverter: InverterParams,
+                          sensors: SensorParams | None = None) -> tuple[str, ...]:
+    """The effects that are on and that the linear prediction does not model (module
+    docstring), by name.
+
+    Parameters
+    ----------
+    inverter : InverterParams
+        Dead time ``dead_time`` and threshold drop ``V_0``.
+    sensors : SensorParams, optional
+        Encoder, speed filter, ADC, noise.
+    """
+    out = []
+    if inverter.dead_time > 0.0:
+        out.append(f"dead time {inverter.dead_time:g} s")
+    if inverter.V_0 > 0.0:
+        out.append(f"device drop {inverter.V_0:g} V")
+    if sensors is not None:
+        if sensors.N_lines:
+            out.append(f"encoder quantization ({sensors.N_lines} lines)")
+        if sensors.adc_bits:
+            out.append(f"ADC {sensors.adc_bits} bits")
+        if sensors.sigma_i:
+            out.append(f"current noise {sensors.sigma_i:g} A")
+    return tuple(out)
 
 
 def limiter_names(flags: int) -> str:
@@ -218,6 +264,18 @@ class SweepPoint:
     error: str | None = None
     trace: dict | None = None
     trace_only: bool = False  # an extra point run for its time traces (--save-traces)
+    measured_load: complex | None = None  # load-side speed phasor (two-mass shaft)
+    predicted_load: complex | None = None
+    leaves_out: str = ""  # effects on that the prediction leaves out ("" if none)
+
+    @property
+    def quality(self) -> str:
+        """"" or a note that an effect the prediction leaves out dominates the point (its
+        fit residual over the fundamental above :data:`NONLINEAR_THD`)."""
+        if self.leaves_out and self.thd > NONLINEAR_THD:
+            return (f"nonlinear: residual {self.thd:.2g} of the fundamental with "
+                    f"{self.leaves_out}")
+        return ""
 
 
 @dataclass
@@ -310,7 +368,9 @@ def _periods_to_time(T_s: float, t: float) -> float:
 def reach_operating_point(controller_name: str, motor: MotorParams, inverter: InverterParams,
                           sim: SimulationParams, settings: SweepSettings, op_time: float,
                           options: dict, plant_motor: MotorParams | None = None,
-                          scenario: Scenario | None = None) -> tuple[Snapshot, dict]:
+                          scenario: Scenario | None = None,
+                          mechanics: MechanicsParams | None = None,
+                          sensors: SensorParams | None = None) -> tuple[Snapshot, dict]:
     """Run from rest to the operating point; returns the snapshot and a summary.
 
     Parameters
@@ -336,8 +396,14 @@ def reach_operating_point(controller_name: str, motor: MotorParams, inverter: In
         Run this scenario first and then hold its final values for ``op_time``
         (:func:`pmsmlab.engine.scenario_file.sweep_operating_point`); default: the
         constant ``w_m`` and ``T_L`` from rest.
+    mechanics : MechanicsParams, optional
+        The shaft; rigid when omitted (the controller is designed on the rigid
+        equivalent).
+    sensors : SensorParams, optional
+        Sensors between plant and controller (ideal when omitted).
     """
-    ctrl = make_controller(controller_name, motor, inverter, **options)
+    ctrl = make_controller(controller_name, _design_motor(motor, mechanics), inverter,
+                           **options)
     w_op, T_op = settings.operating_point()
     if scenario is None:
         sc = Scenario(name="operating-point", t_end=_periods_to_time(inverter.T_s, op_time),
@@ -346,7 +412,8 @@ def reach_operating_point(controller_name: str, motor: MotorParams, inverter: In
         sc = Scenario(name=f"{scenario.name}-operating-point",
                       t_end=_periods_to_time(inverter.T_s, scenario.t_end + op_time),
                       speed_ref=scenario.speed_ref, load=scenario.load)
-    res = simulate(ctrl, sc, plant_motor or motor, inverter, sim)
+    res = simulate(ctrl, sc, plant_motor or motor, inverter, sim, mechanics=mechanics,
+                   sensors=sensors)
     last = slice(-100, None)
     summary = {"t_s": float(sc.t_end), "w_m_rad_s": float(res.w_m[-1]),
                "i_d_A": float(res.i_d[-1]), "i_q_A": float(res.i_q[-1]),
@@ -354,6 +421,11 @@ def reach_operating_point(controller_name: str, motor: MotorParams, inverter: In
                "speed_error_last_0.1s_rad_s": float(np.max(np.abs(res.w_m[last]
                                                                    - settings.w_m)))}
     return res.snapshot, summary
+
+
+def _design_motor(motor, mechanics: MechanicsParams | None):
+    """The motor the controllers are designed on: the rigid equivalent of the drive."""
+    return motor if mechanics is None else mechanics.rigid_equivalent(motor)
 
 
 def sinestream_point(run: Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]],
@@ -402,13 +474,19 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     point : dict
         The JSON-able point: controller, settings, frequency, snapshot (module docstring).
     """
-    motor = MotorParams(**point["motor"])
-    design = MotorParams(**point["design_motor"]) if "design_motor" in point else motor
+    motor = MotorParams.from_mapping(point["motor"])
+    design = (MotorParams.from_mapping(point["design_motor"]) if "design_motor" in point
+              else motor)
     inverter = InverterParams(**point["inverter"])
+    mech = (MechanicsParams(**point["mechanics"]) if point.get("mechanics") is not None
+            else None)
     sim = SimulationParams(modulation=point["modulation"])
+    sensors = SensorParams(**point.get("sensors", {}))
     f, A = point["f"], point["amplitude"]
-    snap = Snapshot(k=point["snapshot"]["k"], x=np.array(point["snapshot"]["x"]),
-                    controller_state=np.array(point["snapshot"]["controller_state"]))
+    s_state = point["snapshot"].get("sensor_state")
+    snap = Snapshot(k=point["snapshot"]["k"], x=state_from_floats(point["snapshot"]["x"]),
+                    controller_state=np.array(point["snapshot"]["controller_state"]),
+                    sensor_state=None if s_state is None else np.array(s_state))
     t0 = snap.k * inverter.T_s
     phi = -2.0 * math.pi * f * t0  # the sinusoid starts at zero at the snapshot
     if point["kind"] == "stiffness":
@@ -421,12 +499,16 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
 
     def run(t_end: float):
         sc = Scenario(name=f"{point['kind']}-{f:g}Hz", t_end=t_end, speed_ref=ref, load=load)
-        ctrl = make_controller(point["controller"], design, inverter, **point["options"])
-        res = simulate(ctrl, sc, motor, inverter, sim, start=snap)
+        ctrl = make_controller(point["controller"], _design_motor(design, mech), inverter,
+                               **point["options"])
+        res = simulate(ctrl, sc, motor, inverter, sim, start=snap, mechanics=mech,
+                       sensors=sensors)
         results.append(res)
         return res.t - t0, res.w_m, res.flags
 
     out = sinestream_point(run, f, A, point["t_settle"], point["window_s"], inverter.T_s)
+    if results[0].w_L is not None:
+        out["load_side"] = _load_side(results[0], f, A, point["window_s"], t0)
     if point.get("trace"):
         res = results[0]
         out["trace"] = {"time_s": (res.t - t0).tolist(), "speed_ref_rad_s": res.w_ref.tolist(),
@@ -461,8 +543,63 @@ def _check_sweep_args(settings: SweepSettings, controllers: list[str],
         check_dask_scheduler(executor)  # before the operating points, not after
 
 
+def _load_side(res, f: float, A: float, window_s: float, t0: float) -> dict[str, float]:
+    """The load-side speed phasor per unit excitation, fitted on the same window as the
+    motor side (the last ``window_s`` of the run)."""
+    t = res.t - t0
+    win = t >= t[-1] + res.t[1] - res.t[0] - window_s - 1e-12
+    fit = fit_sinusoid(t[win], res.w_L[win], f)
+    return {"re": fit.phasor.real / A, "im": fit.phasor.imag / A, "thd": fit.thd}
+
+
 def _predicted(cl: ClosedLoop, kind: str, f: float) -> complex:
     return cl.speed_per_load(f) if kind == "stiffness" else cl.speed_per_reference(f)
+
+
+def _point_base(settings: SweepSettings, name: str, options: dict, motor: MotorParams,
+                design_motor: MotorParams, inverter: InverterParams,
+                mechanics: MechanicsParams | None, sensors: SensorParams | None,
+                snap: Snapshot) -> dict[str, Any]:
+    """What every point of one controller shares: its settings and the operating point's
+    snapshot, as plain data (it pickles, and keys the cache); ``motor`` is the plant,
+    ``design_motor`` the nominal model the controller is designed from."""
+    snap_d = {"k": snap.k, "x": state_to_floats(snap.x),
+              "controller_state": np.asarray(snap.controller_state).tolist()}
+    if snap.sensor_state is not None:
+        snap_d["sensor_state"] = snap.sensor_state.tolist()
+    base = {"kind": settings.kind, "controller": name, "options": options,
+            "motor": dataclasses.asdict(motor), "design_motor": dataclasses.asdict(design_motor),
+            "inverter": dataclasses.asdict(inverter),
+            "modulation": settings.modulation, "amplitude": settings.amplitude,
+            "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
+            "version": __version__}
+    if mechanics is not None:
+        base["mechanics"] = dataclasses.asdict(mechanics)
+    if sensors is not None and sensors.enabled:
+        base["sensors"] = dataclasses.asdict(sensors)
+    return base
+
+
+def _sweep_point(cl: ClosedLoop, display_name: str, kind: str, f: float, trace: bool,
+                 pt: dict[str, Any], oc: Any, leaves: str) -> SweepPoint:
+    """One point of the result: the measured outcome ``oc`` of point ``pt`` beside the
+    prediction of the closed loop ``cl`` (both sides with a two-mass shaft)."""
+    pred = _predicted(cl, kind, f)
+    if oc.result is None:
+        sp = SweepPoint(display_name, f, complex(math.nan, math.nan), pred, math.nan,
+                        math.nan, "", pt["t_settle"], pt["window_s"], error=oc.error,
+                        trace_only=trace, leaves_out=leaves)
+    else:
+        r = oc.result
+        sp = SweepPoint(display_name, f, complex(r["re"], r["im"]), pred, r["thd"],
+                        r["settling"], limiter_names(r["flags"]), pt["t_settle"],
+                        pt["window_s"], trace=r.get("trace"), trace_only=trace,
+                        leaves_out=leaves)
+        if "load_side" in r:
+            sp.measured_load = complex(r["load_side"]["re"], r["load_side"]["im"])
+    if cl.two_mass:
+        sp.predicted_load = cl.load_speed(f, kind == "stiffness")
+    return sp
 
 
 def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParams | None = None,
@@ -471,7 +608,9 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
               cache_dir: str | Path | None = None, progress: bool = True,
               trace_frequencies: tuple[float, ...] = (),
               plant_motor: MotorParams | None = None,
-              scenario: Scenario | None = None) -> SweepResult:
+              scenario: Scenario | None = None,
+              mechanics: MechanicsParams | None = None,
+              sensors: SensorParams | None = None) -> SweepResult:
     """Measure the sweep for every controller (see the module docstring).
 
     Parameters
@@ -501,6 +640,14 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         The operating point as a scenario: run from rest, its final reference and load
         held (:func:`pmsmlab.engine.scenario_file.sweep_operating_point`); replaces
         ``settings.w_m`` and ``settings.T_L``.
+    mechanics : MechanicsParams, optional
+        The shaft; rigid when omitted. With two masses every point also carries the
+        load-side speed response, measured and predicted (``measured_load``,
+        ``predicted_load``); the controllers are designed on the rigid equivalent.
+    sensors : SensorParams, optional
+        Sensors between plant and controllers (ideal when omitted). The measured response
+        is the true speed (the bench's reference sensor); the linear prediction leaves the
+        sensors out (module docstring).
     """
     from pmsmlab.analysis.linear import linear_closed_loop
     from pmsmlab.control.reference import point_reference
@@ -526,9 +673,10 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                        progress, f"{settings.kind}: preparing")
     for name in controllers:
         opts = options_for(name, options)
-        ctrl = make_controller(name, motor, inverter, **opts)
+        ctrl = make_controller(name, _design_motor(motor, mechanics), inverter, **opts)
         _check_linear(ctrl)
-        cl = linear_closed_loop(ctrl, plant, inverter, *settings.operating_point())
+        cl = linear_closed_loop(ctrl, plant, inverter, *settings.operating_point(), mechanics,
+                                sensors)
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:
@@ -541,18 +689,12 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
             bar.set_description(f"{settings.kind}: operating point of {name}")
         ref, source = point_reference(name, executor)
         snap, summary = reach_operating_point(ref, motor, inverter, sim, settings, op_time,
-                                              opts, plant, scenario)
+                                              opts, plant, scenario, mechanics, sensors)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name, reference=ref,
                        source_sha256=source)
         operating[name] = summary
-        snap_d = {"k": snap.k, "x": snap.x.tolist(),
-                  "controller_state": np.asarray(snap.controller_state).tolist()}
-        base = {"kind": settings.kind, "controller": ref, "options": opts,
-                "motor": dataclasses.asdict(plant), "design_motor": dataclasses.asdict(motor),
-                "inverter": dataclasses.asdict(inverter),
-                "modulation": settings.modulation, "amplitude": settings.amplitude,
-                "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
-                "version": __version__}
+        base = _point_base(settings, ref, opts, plant, motor, inverter, mechanics, sensors,
+                           snap)
         if source is not None:
             base["controller_source_sha256"] = source
         wanted = [(f, False) for f in settings.frequencies] + \
@@ -576,20 +718,14 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
                           cache=cache, progress=progress, desc=settings.kind,
                           preload=("pmsmlab.analysis.warm",))
     result_points = []
+    leaves = ", ".join(prediction_leaves_out(inverter, sensors))
     for (name, f, trace), pt, oc in zip(index, points, outcomes, strict=True):
-        pred = _predicted(loops[name], settings.kind, f)
-        disp = operating[name]["display_name"]
-        if oc.result is None:
-            sp = SweepPoint(disp, f, complex(math.nan, math.nan), pred, math.nan, math.nan,
-                            "", pt["t_settle"], pt["window_s"], error=oc.error,
-                            trace_only=trace)
-        else:
-            r = oc.result
-            sp = SweepPoint(disp, f, complex(r["re"], r["im"]), pred, r["thd"], r["settling"],
-                            limiter_names(r["flags"]), pt["t_settle"], pt["window_s"],
-                            trace=r.get("trace"), trace_only=trace)
-        result_points.append(sp)
+        result_points.append(_sweep_point(loops[name], operating[name]["display_name"],
+                                          settings.kind, f, trace, pt, oc, leaves))
     meta = {"pmsmlab_version": __version__, "settings": dataclasses.asdict(settings),
+            **({"sensors": dataclasses.asdict(sensors)} if sensors and sensors.enabled
+               else {}),
+            **({"prediction_leaves_out": leaves.split(", ")} if leaves else {}),
             "motor": dataclasses.asdict(plant), "design_motor": dataclasses.asdict(motor),
             "inverter": dataclasses.asdict(inverter),
             "scenario": None if scenario is None else scenario.describe(),
@@ -597,4 +733,6 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
             "executor": executor, "operating_points": operating,
             "cached_points": sum(1 for o in outcomes if o.cached),
             "failed_points": sum(1 for o in outcomes if o.error)}
+    if mechanics is not None:
+        meta["mechanics"] = dataclasses.asdict(mechanics)
     return SweepResult(settings=settings, points=result_points, operating=operating, meta=meta)

@@ -42,13 +42,60 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _add_plant_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
+    p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML; L, L_m or L_d, "
+                   "L_q) [paper Table I]")
     experiment.add_plant_motor_option(p)
     p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
     p.add_argument("--modulation", choices=("switched", "average"), default="switched",
                    help="inverter model [switched]")
     p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
-    p.add_argument("--delay", action="store_true", help="one period of computation delay")
+    p.add_argument("--mechanics", metavar="FILE", help="two-mass shaft (TOML, [mechanics] "
+                   "J_L, B_L, K_sh, D_sh; the motor file's J, B_m are the motor side) [rigid]")
+    p.add_argument("--delay", nargs="?", const=1, type=float, metavar="N",
+                   help="computation delay, whole periods (--delay alone: 1) [0]")
+    p.add_argument("--dead-time", type=float, metavar="SECONDS",
+                   help="inverter dead time, s (< T_s/4) [0]")
+    p.add_argument("--v-drop", type=float, dest="V_0", metavar="VOLTS",
+                   help="threshold drop of each conducting device, V [0]")
+    p.add_argument("--r-on", type=float, metavar="OHMS",
+                   help="on-state resistance of each conducting device, Ω [0]")
+    _add_sensor_options(p)
+
+
+def _add_sensor_options(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("sensors (defaults: ideal)")
+    g.add_argument("--sensors", metavar="FILE", help="sensor parameters (TOML, [sensors])")
+    g.add_argument("--encoder-lines", type=int, dest="N_lines", metavar="N",
+                   help="encoder lines, quadrature-counted [ideal]")
+    g.add_argument("--speed-filter", type=float, dest="tau_w", metavar="SECONDS",
+                   help="low-pass time constant on the measured speed, s [none]")
+    g.add_argument("--adc-bits", type=int, metavar="BITS",
+                   help="current ADC resolution, bits [ideal]")
+    g.add_argument("--adc-range", type=float, dest="I_range", metavar="AMPS",
+                   help="current ADC full scale ±AMPS [50]")
+    g.add_argument("--current-noise", type=float, dest="sigma_i", metavar="AMPS",
+                   help="Gaussian noise on each current sensor, A rms [0]")
+    g.add_argument("--seed", type=int, metavar="N", help="seed of the sensor noise [0]")
+
+
+def sensors_from_args(args: argparse.Namespace):
+    """Sensor parameters from ``--sensors FILE`` and the sensor options (which override the
+    file's values).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options of a command that has the sensor options.
+    """
+    import dataclasses
+
+    from pmsmlab.params import SensorParams, load_toml
+
+    sensors = (load_toml(args.sensors, SensorParams, "sensors")
+               if getattr(args, "sensors", None) else SensorParams())
+    names = ("N_lines", "tau_w", "adc_bits", "I_range", "sigma_i", "seed")
+    changes = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+    return dataclasses.replace(sensors, **changes) if changes else sensors
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -236,8 +283,9 @@ def plant_from_args(args: argparse.Namespace):
     changes: dict = {}
     if args.v_dc is not None:
         changes["V_dc"] = args.v_dc
-    if args.delay:
-        changes["delay"] = True
+    for name in ("delay", "dead_time", "V_0", "r_on"):
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
     if changes:
         inverter = dataclasses.replace(inverter, **changes)
     sim_changes = {"modulation": args.modulation}
@@ -290,6 +338,20 @@ def _note(line: str) -> None:
     print(f"pmsmlab: {line}", file=sys.stderr)
 
 
+def mechanics_from_args(args: argparse.Namespace):
+    """The shaft of ``--mechanics FILE``, or None (rigid).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (``mechanics``: a TOML path with a ``[mechanics]`` table, or None).
+    """
+    from pmsmlab.params import MechanicsParams, load_toml
+
+    path = getattr(args, "mechanics", None)
+    return load_toml(path, MechanicsParams, "mechanics") if path else None
+
+
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Run the ``pmsmlab simulate`` command.
 
@@ -320,7 +382,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                                          "gives v_d and v_q); give one or the other")
         run = {"scenario": experiment.scenario(args), "controller": args.controller,
                "motor": motor, "plant_motor": experiment.plant_motor(args),
-               "inverter": inverter, "sim": sim, **options}
+               "inverter": inverter, "sim": sim, "mechanics": mechanics_from_args(args),
+               "sensors": sensors_from_args(args), **options}
     with _claimed(args) as od:
         try:
             paths = run_simulation(out_dir=args.out, plot=not args.no_plot, report=_note,
@@ -362,10 +425,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     _check_controller_options(names, options)
     scenario = experiment.scenario(args)
     plant_motor = experiment.plant_motor(args)
+    mechanics = mechanics_from_args(args)
+    sensors = sensors_from_args(args)
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
     with _claimed(args) as od:
         res = compare(names, scenario, args.out, motor=motor, inverter=inverter, sim=sim,
-                      plant_motor=plant_motor, **options)
+                      plant_motor=plant_motor, mechanics=mechanics, sensors=sensors,
+                      **options)
         if not res.ok:
             od.status = "diverged"
     print(res.table())
@@ -437,13 +503,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     scenario = experiment.sweep_scenario(args)
     if scenario is not None:  # refuse a scenario without an end point before the folder
         sweep_operating_point(scenario)
+    mechanics, sensors = mechanics_from_args(args), sensors_from_args(args)
     out = Path(args.out)
     with _claimed(args) as od:
         result = run_sweep(settings, controllers, motor, inverter, options,
                            executor=executor, workers=args.workers,
                            cache_dir=None if args.no_cache else out / ".cache",
                            progress=not args.quiet, trace_frequencies=traces,
-                           plant_motor=plant_motor, scenario=scenario)
+                           plant_motor=plant_motor, scenario=scenario,
+                           mechanics=mechanics, sensors=sensors)
         write_sweep(result, out)
         failed = result.meta["failed_points"]
         if failed:
@@ -461,6 +529,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     for r in table:
         if r["flag"] and not r["flag"].startswith("failed"):
             print(f"  flagged: {r['controller']} {r['frequency_hz']:.3g} Hz: {r['flag']}")
+    if result.meta.get("prediction_leaves_out"):
+        noted = sum(1 for r in table if r.get("quality"))
+        print(f"  the prediction leaves out {', '.join(result.meta['prediction_leaves_out'])}"
+              f"; {noted} point(s) dominated by it (column quality)")
     if failed:
         print(f"pmsmlab: {failed} of {n_run} points failed; rerun the same command to compute "
               f"them (the {n_run - failed} finished are cached)" if not args.no_cache else
@@ -537,9 +609,12 @@ def cmd_tune(args: argparse.Namespace) -> int:
                           T_s=1.0 / args.f_sw) for f in factors]
     rows = [{"loop": f"{lab}_speed", "w_z_rad_s": d.w_z, "K_p": d.speed.K_p, "K_i": d.speed.K_i,
              "w_c_rad_s": d.w_cw} for lab, d in zip(labels, designs, strict=True)]
-    cur = designs[0].current
-    rows.append({"loop": "PI_current", "w_z_rad_s": cur.w_z, "K_p": cur.K_p, "K_i": cur.K_i,
-                 "w_c_rad_s": designs[0].w_ci})
+    d0 = designs[0]
+    axes = ([("PI_current", d0.current)] if d0.current_q is None
+            else [("PI_current_d", d0.current), ("PI_current_q", d0.current_q)])
+    for loop, cur in axes:
+        rows.append({"loop": loop, "w_z_rad_s": cur.w_z, "K_p": cur.K_p, "K_i": cur.K_i,
+                     "w_c_rad_s": d0.w_ci})
     if args.json:
         print(json.dumps({r["loop"]: {k: v for k, v in r.items() if k != "loop"} for r in rows},
                          indent=2))

@@ -235,9 +235,10 @@ class ConstrainedMPC(MPC):
         """
         x = self._measure(i_d, i_q, w_m)
         w_r = self._n_p * w_m
-        A, B, _ = self._augmented(w_r)
+        A, B, _ = self._augmented(w_r, i_d, i_q)
         x0 = self._start_state(x, A, B, i_d, i_q)
         self._set_reference(w_ref, k, k + 1 + self.n_delay)
+        self._set_i_d_reference(i_q)
         self._u_prev[0], self._u_prev[1] = self._v_d, self._v_q
         dtheta = w_r * self.T_s
         build_qp(A, B, x0, self._i_base, self._Y, self._u_prev,

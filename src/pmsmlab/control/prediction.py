@@ -75,34 +75,43 @@ def check_prediction(field: str, value: object) -> str:
 
 
 @numba.njit(cache=True)
-def continuous_matrix(w_r: float, R: float, L_e: float, J: float, B_m: float,
-                      k_e: float) -> np.ndarray:
+def continuous_matrix(w_r: float, R: float, L_d: float, L_q: float, J: float, B_m: float,
+                      k_e: float, n_p: float = 1.0, i_d0: float = 0.0,
+                      i_q0: float = 0.0) -> np.ndarray:
     """The 5×5 generator ``[[A_c(ω_r), B_c], [0, Ω(ω_r)]]`` of state and rotating voltage.
 
     Parameters
     ----------
     w_r : float
         Electrical speed (rad/s), frozen over the period.
-    R, L_e, J, B_m, k_e : float
-        Motor parameters (Ω, H, kg m², N m s/rad, N m/A).
+    R, L_d, L_q, J, B_m, k_e : float
+        Motor parameters (Ω, H, H, kg m², N m s/rad, N m/A); ``L_d = L_q = L_e`` for the
+        paper's surface motor.
+    n_p : float
+        Pole pairs (enter only the reluctance torque).
+    i_d0, i_q0 : float
+        Currents at which the reluctance torque is linearized (A; beyond.md, "Motor"); they
+        do not enter when ``L_d = L_q``.
 
     Returns
     -------
     numpy.ndarray, shape (5, 5)
-        Rows/columns ``[i_d, i_q, ω_m, v_d, v_q]``; ``A_c`` as in eq. (1) (see
-        :func:`pmsmlab.control.mpc_model.discrete_model`), ``B_c = I/L_e`` on the currents,
-        ``Ω = ω_r [[0, 1], [−1, 0]]``.
+        Rows/columns ``[i_d, i_q, ω_m, v_d, v_q]``; ``A_c`` as in
+        :func:`pmsmlab.control.mpc_model.discrete_model_dq` (eq. 1 when ``L_d = L_q``),
+        ``B_c = diag(1/L_d, 1/L_q)`` on the currents, ``Ω = ω_r [[0, 1], [−1, 0]]``.
     """
+    dL = L_d - L_q
     Mc = np.zeros((5, 5))
-    Mc[0, 0] = -R / L_e
-    Mc[0, 1] = w_r
-    Mc[1, 0] = -w_r
-    Mc[1, 1] = -R / L_e
-    Mc[1, 2] = -k_e / L_e
-    Mc[2, 1] = 1.5 * k_e / J
+    Mc[0, 0] = -R / L_d
+    Mc[0, 1] = w_r * (L_q / L_d)
+    Mc[1, 0] = -w_r * (L_d / L_q)
+    Mc[1, 1] = -R / L_q
+    Mc[1, 2] = -k_e / L_q
+    Mc[2, 0] = 1.5 * n_p * dL * i_q0 / J
+    Mc[2, 1] = 1.5 * (k_e + n_p * dL * i_d0) / J
     Mc[2, 2] = -B_m / J
-    Mc[0, 3] = 1.0 / L_e
-    Mc[1, 4] = 1.0 / L_e
+    Mc[0, 3] = 1.0 / L_d
+    Mc[1, 4] = 1.0 / L_q
     Mc[3, 4] = w_r
     Mc[4, 3] = -w_r
     return Mc
@@ -148,12 +157,59 @@ def expm_taylor(X: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
+def exact_model_dq(w_r: float, R: float, L_d: float, L_q: float, J: float, B_m: float,
+                   k_e: float, n_p: float, T_s: float, i_d0: float,
+                   i_q0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact one-period map of the dq model with saliency at electrical speed ``w_r``, the
+    torque linearized at ``(i_d0, i_q0)`` (module docstring).
+
+    Same signature and outputs as :func:`pmsmlab.control.mpc_model.discrete_model_dq`, so
+    the two are interchangeable in the MPC.
+
+    Parameters
+    ----------
+    w_r : float
+        Measured electrical speed ``ω_r = n_p ω_m`` (rad/s), frozen over the period.
+    R, L_d, L_q, J, B_m, k_e : float
+        Motor parameters (Ω, H, H, kg m², N m s/rad, N m/A).
+    n_p : float
+        Pole pairs (enter only the reluctance torque).
+    T_s : float
+        Sample period (s).
+    i_d0, i_q0 : float
+        Currents of the torque linearization (A); unused when ``L_d = L_q``.
+
+    Returns
+    -------
+    A_D : numpy.ndarray, shape (3, 3)
+        ``e^{A_c T_s}``.
+    B_D : numpy.ndarray, shape (3, 2)
+        ``Γ₁ Rot(−ω_r T_s/2)``: the response to a dq command held in the stationary frame
+        at the mid-period angle.
+    C_D : numpy.ndarray, shape (2, 3)
+        Picks ``y = [i_d, ω_m]``.
+    """
+    E = expm_taylor(T_s * continuous_matrix(w_r, R, L_d, L_q, J, B_m, k_e, n_p, i_d0, i_q0))
+    A_D = E[:3, :3].copy()
+    G1 = E[:3, 3:]
+    h = -0.5 * w_r * T_s
+    c = math.cos(h)
+    s = math.sin(h)
+    B_D = np.empty((3, 2))
+    for i in range(3):
+        B_D[i, 0] = G1[i, 0] * c - G1[i, 1] * s
+        B_D[i, 1] = G1[i, 0] * s + G1[i, 1] * c
+    C_D = np.zeros((2, 3))
+    C_D[0, 0] = 1.0
+    C_D[1, 2] = 1.0
+    return A_D, B_D, C_D
+
+
+@numba.njit(cache=True)
 def exact_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: float,
                 n_p: float, T_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact one-period map of the dq model at electrical speed ``w_r`` (module docstring).
-
-    Same signature and outputs as :func:`pmsmlab.control.mpc_model.discrete_model`, so the
-    two are interchangeable in the MPC.
+    """Exact one-period map of the surface motor (``L_d = L_q = L_e``), with the signature
+    of :func:`pmsmlab.control.mpc_model.discrete_model` (see :func:`exact_model_dq`).
 
     Parameters
     ----------
@@ -168,28 +224,10 @@ def exact_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: flo
 
     Returns
     -------
-    A_D : numpy.ndarray, shape (3, 3)
-        ``e^{A_c T_s}``.
-    B_D : numpy.ndarray, shape (3, 2)
-        ``Γ₁ Rot(−ω_r T_s/2)``: the response to a dq command held in the stationary frame
-        at the mid-period angle.
-    C_D : numpy.ndarray, shape (2, 3)
-        Picks ``y = [i_d, ω_m]``.
+    A_D, B_D, C_D : numpy.ndarray
+        As :func:`exact_model_dq`.
     """
-    E = expm_taylor(T_s * continuous_matrix(w_r, R, L_e, J, B_m, k_e))
-    A_D = E[:3, :3].copy()
-    G1 = E[:3, 3:]
-    h = -0.5 * w_r * T_s
-    c = math.cos(h)
-    s = math.sin(h)
-    B_D = np.empty((3, 2))
-    for i in range(3):
-        B_D[i, 0] = G1[i, 0] * c - G1[i, 1] * s
-        B_D[i, 1] = G1[i, 0] * s + G1[i, 1] * c
-    C_D = np.zeros((2, 3))
-    C_D[0, 0] = 1.0
-    C_D[1, 2] = 1.0
-    return A_D, B_D, C_D
+    return exact_model_dq(w_r, R, L_e, L_e, J, B_m, k_e, n_p, T_s, 0.0, 0.0)
 
 
 def model_increment(A_D: np.ndarray, B_D: np.ndarray, C_D: np.ndarray, x_aug: np.ndarray,

@@ -17,7 +17,7 @@ from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.pi import CascadedPI
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
-from pmsmlab.params import InverterParams, MotorParams
+from pmsmlab.params import InverterParams, MotorParams, SalientMotorParams
 
 Factory = Callable[..., Controller]
 
@@ -238,7 +238,7 @@ def make_controller(name: str, motor: MotorParams | None = None,
     from pmsmlab.control import reference
 
     key = _key(name)
-    motor = _params_arg("motor", motor, MotorParams)
+    motor = _params_arg("motor", motor, (MotorParams, SalientMotorParams))
     inverter = _params_arg("inverter", inverter, InverterParams)
     options = {k: v for k, v in options.items() if v is not None}
     if reference.is_reference(key):
@@ -251,12 +251,15 @@ def make_controller(name: str, motor: MotorParams | None = None,
     return FACTORIES[key](motor, inverter, **options)
 
 
-def _params_arg(arg: str, value: Any, cls: type) -> Any:
-    """``value`` or the default ``cls()``, refusing another type (a dict, a path...)."""
+def _params_arg(arg: str, value: Any, cls: type | tuple[type, ...]) -> Any:
+    """``value`` or the default (the first class's ``cls()``), refusing another type (a
+    dict, a path...)."""
+    classes = cls if isinstance(cls, tuple) else (cls,)
     if value is None:
-        return cls()
-    if not isinstance(value, cls):
-        raise TypeError(f"{arg} must be a {cls.__name__} (e.g. {cls.__name__}(**fields) or "
-                        f"load_toml(path, {cls.__name__}, {arg!r})), got "
-                        f"{type(value).__name__}")
+        return classes[0]()
+    if not isinstance(value, classes):
+        name = " or ".join(c.__name__ for c in classes)
+        first = classes[0].__name__
+        raise TypeError(f"{arg} must be a {name} (e.g. {first}(**fields) or "
+                        f"load_toml(path, {first}, {arg!r})), got {type(value).__name__}")
     return value

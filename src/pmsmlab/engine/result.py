@@ -18,17 +18,25 @@ CSV_COLUMNS = (
     ("i_q_A", "i_q"), ("v_d_V", "v_d"), ("v_q_V", "v_q"), ("load_torque_Nm", "T_L"),
     ("theta_e_rad", "theta_e"), ("limit_flags", "flags"),
 )
+#: Extra CSV columns when sensors are set: what the controller saw, columns of ``measured``.
+MEASURED_COLUMNS = ("i_d_meas_A", "i_q_meas_A", "speed_meas_rad_s", "theta_e_meas_rad")
+
+#: Columns written only when the run has them (the attribute is not None), after
+#: ``speed_rad_s``: the load-side speed of a two-mass shaft.
+OPTIONAL_CSV_COLUMNS = (("load_speed_rad_s", "w_L"),)
 
 
 @dataclass
 class Snapshot:
     """Everything needed to continue a run: the sample index ``k`` it stands at, the plant
-    state ``x`` (see :mod:`pmsmlab.plant.kernel`, including the pending delayed voltage) and
-    the controller's state."""
+    state ``x`` (a record of :mod:`pmsmlab.plant.state`, including the pending delayed
+    voltages), the controller's state and, with sensors, their memory (``[n(k−1), ω̂(k−1)]``,
+    see :func:`pmsmlab.plant.sensors.measure`)."""
 
     k: int
     x: np.ndarray
     controller_state: np.ndarray
+    sensor_state: np.ndarray | None = None
 
 
 @dataclass
@@ -45,7 +53,8 @@ class SimulationResult:
     i_d, i_q : numpy.ndarray
         Sampled dq currents (A).
     v_d, v_q : numpy.ndarray
-        dq voltage command computed at the sample (V).
+        dq voltage command computed at the sample (V), in the controller's (measured)
+        frame.
     T_L : numpy.ndarray
         Load torque at the sample (N m).
     theta_e : numpy.ndarray
@@ -63,6 +72,13 @@ class SimulationResult:
         Every parameter of the run (JSON-able).
     status : str
         ``"ok"`` or the divergence message.
+    w_L : numpy.ndarray or None
+        Load-side speed (rad/s) of a two-mass shaft; None for a rigid one (then it is
+        ``w_m``). ``w_m`` is always the motor side, the speed the encoder sees.
+    measured : numpy.ndarray or None
+        With sensors: shape (n, 4), what the controller saw at each sample, ``i_d, i_q``
+        (A), ``w_m`` (rad/s), ``theta_e`` (rad) (:data:`MEASURED_COLUMNS`); None with ideal
+        sensors (then it saw ``i_d, i_q, w_m, theta_e``).
     """
 
     t: np.ndarray
@@ -81,12 +97,35 @@ class SimulationResult:
     snapshot: Snapshot
     settings: dict = field(default_factory=dict)
     status: str = "ok"
+    w_L: np.ndarray | None = None
+    measured: np.ndarray | None = None
+
+    def columns(self) -> list[tuple[str, str]]:
+        """The CSV columns of this run: ``(header, attribute)`` pairs, the optional ones
+        (:data:`OPTIONAL_CSV_COLUMNS`) after the speed when present."""
+        cols = list(CSV_COLUMNS)
+        at = [name for name, _ in cols].index("speed_rad_s") + 1
+        extra = [c for c in OPTIONAL_CSV_COLUMNS if getattr(self, c[1]) is not None]
+        return cols[:at] + extra + cols[at:]
+
+    def _csv_parts(self) -> tuple[list[str], list[np.ndarray], list[str]]:
+        """Header names, column arrays and formats of the sampled-signal CSV."""
+        cols = self.columns()
+        data = [getattr(self, attr) for _, attr in cols]
+        names = [name for name, _ in cols]
+        fmt = ["%d" if attr == "flags" else "%.9g" for _, attr in cols]
+        if self.measured is not None:
+            data.append(self.measured)
+            names += MEASURED_COLUMNS
+            fmt += ["%.9g"] * len(MEASURED_COLUMNS)
+        return names, data, fmt
 
     def csv_text(self) -> str:
-        """The sampled signals as CSV text (header ``time_s,speed_ref_rad_s,...``)."""
-        data = np.column_stack([getattr(self, attr) for _, attr in CSV_COLUMNS])
-        header = ",".join(name for name, _ in CSV_COLUMNS)
-        return csv_text(header, data, ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"])
+        """The sampled signals as CSV text (header ``time_s,speed_ref_rad_s,...``), with the
+        measured columns (:data:`MEASURED_COLUMNS`) after the true ones when sensors were
+        set."""
+        names, data, fmt = self._csv_parts()
+        return csv_text(",".join(names), np.column_stack(data), fmt)
 
     def write(self, out_dir: str | Path, stem: str = "simulation") -> list[Path]:
         """Write ``stem.csv``, ``stem.json`` and (if any) ``stem_phase_currents.csv``.
@@ -103,9 +142,8 @@ class SimulationResult:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
         paths = [out / f"{stem}.csv", out / f"{stem}.json"]
-        stream_csv(paths[0], ",".join(name for name, _ in CSV_COLUMNS),
-                    [getattr(self, attr) for _, attr in CSV_COLUMNS],
-                    ["%.9g"] * (len(CSV_COLUMNS) - 1) + ["%d"])
+        names, data, fmt = self._csv_parts()
+        stream_csv(paths[0], ",".join(names), data, fmt)
         meta = dict(self.settings, status=self.status, samples=int(self.t.size))
         atomic_write_text(paths[1], json_text(meta, default=str))
         if self.t_fine.size > self.t.size:
@@ -113,7 +151,6 @@ class SimulationResult:
             stream_csv(p, "time_s,i_a_A,i_b_A,i_c_A", [self.t_fine, self.i_abc], "%.9g")
             paths.append(p)
         return paths
-
 
 
 def file_bytes(n: int, n_int: int) -> int:

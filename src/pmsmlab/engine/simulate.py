@@ -2,7 +2,9 @@
 
 Per control period k (``t_k = k T_s``):
 
-1. sample ``i_d, i_q, ω_m`` at ``t_k`` (centre of the zero vector: no ripple);
+1. sample ``i_d, i_q, ω_m`` at ``t_k`` (centre of the zero vector: no ripple), through the
+   sensors when any is set (:mod:`pmsmlab.plant.sensors`: encoder, speed filter, current
+   ADC and noise; the controller then sees the measured values, the result keeps both);
 2. the controller computes ``v_d, v_q``;
 3. the modulator turns them into αβ at the angle advanced to the middle of the application
    period, and (switched mode) into the seven SVM intervals;
@@ -22,50 +24,29 @@ from pmsmlab.engine.budget import check_memory
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import RunInterrupted, SimulationDiverged
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_duration
+from pmsmlab.params import (
+    InverterParams,
+    MechanicsParams,
+    Motor,
+    MotorParams,
+    SalientMotorParams,
+    SensorParams,
+    SimulationParams,
+    check_duration,
+)
 from pmsmlab.plant import kernel
+from pmsmlab.plant import sensors as sensor_models
+from pmsmlab.plant.records import pack, plant_record
+from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
+
+__all__ = ["initial_state", "simulate"]
 
 
-def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
-                  theta_e: float = 0.0) -> np.ndarray:
-    """Plant state vector ``[i_d, i_q, w_m, theta_e, E_in, E_R, E_B, E_L, pend_alpha,
-    pend_beta]`` (A, A, rad/s, rad, J x4, V x2) with the energy integrals and the pending
-    (delayed) voltage at zero.
-
-    Parameters
-    ----------
-    i_d : float
-        d-axis current (A).
-    i_q : float
-        q-axis current (A).
-    w_m : float
-        Mechanical speed (rad/s).
-    theta_e : float
-        Electrical angle (rad).
-    """
-    return np.array([i_d, i_q, w_m, theta_e, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-
-
-STATE_SIZE = 10
-
-
-def motor_array(motor: MotorParams, lock_rotor: bool = False) -> np.ndarray:
-    """Motor parameters packed for the kernel: ``[R, L_e, J, B_m, k_e, n_p, lock]``.
-
-    Parameters
-    ----------
-    motor : MotorParams
-        Motor parameters (Table I).
-    lock_rotor : bool
-        Hold the rotor at standstill.
-    """
-    return np.array([motor.R, motor.L_e, motor.J, motor.B_m, motor.k_e, float(motor.n_p),
-                     1.0 if lock_rotor else 0.0])
-
-
-def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | None = None,
+def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = None,
              inverter: InverterParams | None = None, sim: SimulationParams | None = None,
              start: Snapshot | None = None, x0: np.ndarray | None = None,
+             mechanics: MechanicsParams | None = None,
+             sensors: SensorParams | None = None,
              progress: bool | None = None) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
@@ -82,6 +63,11 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
         scenario's time axis then starts at the snapshot's time.
     x0 : numpy.ndarray, optional
         Initial plant state (see :func:`initial_state`); default at rest.
+    mechanics : MechanicsParams, optional
+        The shaft; rigid (the paper) when omitted.
+    sensors : SensorParams, optional
+        Encoder, speed filter, current ADC and noise; ideal sensors when omitted (the
+        controller then sees the plant's samples exactly, as in the paper).
     progress : bool, optional
         Progress bar on stderr; by default shown for runs of at least
         :data:`PROGRESS_PERIODS` periods when stderr is a terminal.
@@ -95,88 +81,206 @@ def simulate(controller: Controller, scenario: Scenario, motor: MotorParams | No
     ------
     SimulationDiverged
         On NaN or a current above ``sim.i_trip``; its ``result`` holds the run up to then.
+    RunInterrupted
+        On Ctrl-C; its ``result`` holds the periods completed.
     ParameterError
-        The run's arrays would exceed the memory limit (:mod:`pmsmlab.engine.budget`).
-    TypeError, ValueError
-        An argument of the wrong type, or an ``x0`` of the wrong shape.
+        The run's arrays would exceed the memory limit (:mod:`pmsmlab.engine.budget`), or
+        ``x0`` is not a plant state.
+    TypeError
+        An argument of the wrong type.
     """
-    motor, inverter, sim = _check_args(controller, scenario, motor, inverter, sim, start)
+    motor, inverter, sim, mechanics, sensors = _check_args(
+        controller, scenario, motor, inverter, sim, start, mechanics, sensors)
     T_s = inverter.T_s
     k0 = 0
-    n = check_run_memory(controller, scenario, inverter, sim)
-    n_int = 7 if sim.modulation == "switched" else 1
+    n = check_run_memory(controller, scenario, inverter, sim, sensors)
     if start is not None:
         k0 = start.k
-        x = start.x.astype(float).copy()
+        x = as_state(start.x)
         controller.set_state(start.controller_state)
     else:
-        x = initial_state() if x0 is None else _check_x0(x0)
+        x = initial_state() if x0 is None else as_state(x0)
         controller.reset()
     t = (k0 + np.arange(n + controller.preview + 1)) * T_s
     w_ref = scenario.speed_ref(t)
-    load_row, steps = scenario.load.packed()
-    p = kernel.pack_params(T_s, inverter.V_dc, sim.modulation == "switched", inverter.delay,
-                           sim.h_max, sim.i_trip, motor_array(motor, sim.lock_rotor),
-                           load_row)
-    kern = kernel if scenario.load.func is None else kernel.interpreted(scenario.load.func)
-    period_step = kern.period_step
-    fine = np.zeros((n * n_int, 4))
-    log = np.empty((n, 10))  # i_d i_q w_m theta_e | E_in E_R E_B E_L | v_d v_q
+    load, steps = scenario.load.packed()
+    p = plant_record(motor, inverter, sim, load, mechanics)
+    n_int = _logged_intervals(inverter, sim)
+    # dead time and drops: up to 13 intervals per period, the rows not used stay NaN
+    fine = np.zeros((n * n_int, 4)) if n_int != 13 else np.full((n * n_int, 4), np.nan)
+    log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
+    if scenario.load.func is None:
+        p = pack(p)
+        period_step = kernel.specialized(x, p, steps, fine, log)
+    else:
+        p = (p,)
+        period_step = kernel.interpreted(scenario.load.func).period_step
     flags = np.zeros(n, dtype=np.int64)
-    step = controller.step
-    status = 0
-    k = 0
-    i_d, i_q, w_m = float(x[0]), float(x[1]), float(x[2])
-    reads_angle = getattr(controller, "reads_angle", False)
-    bar = _progress(n, progress)
-    k_done = 0  # periods complete (a Ctrl-C may land inside period k_done)
+    measured = s_state = None
+    if sensors.enabled:
+        rec = sensor_models.make_record(
+            motor.n_p, T_s, sensors.N_lines, sensors.tau_w, sensors.adc_bits, sensors.I_range,
+            sensors.sigma_i, inverter.n_delay)
+        s_state = (start.sensor_state.astype(float).copy()
+                   if start is not None and start.sensor_state is not None
+                   else sensor_models.initial_state(rec, float(x[0]["theta_e"]),
+                                                    float(x[0]["w_m"])))
+        noise = sensor_models.noise(sensors.sigma_i, sensors.seed, k0, n)
+        measured = np.empty((n, 6))  # i_d i_q w_m theta_e (measured) | v_d v_q (command)
+        run = _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0,
+                           rec, s_state, noise, measured)
+    else:
+        run = _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0)
     try:
-        for k_from in range(0, n, _CHUNK):
-            for k in range(k_from, min(n, k_from + _CHUNK)):
+        k, status = _run_in_chunks(run, n, progress)
+    except _InterruptedError as stop:
+        m = stop.done
+        result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m],
+                              scenario, motor, inverter, sim, controller, x, k0 + m,
+                              mechanics, sensors, None if measured is None else measured[:m],
+                              s_state)
+        result.status = f"interrupted at t = {(k0 + m) * T_s:.6g} s"
+        raise RunInterrupted(result.status, result) from None
+    diverged = status > kernel.OVERMODULATION
+    m = k + 1 if diverged else n
+    result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
+                          motor, inverter, sim, controller, x, k0 + m, mechanics, sensors,
+                          None if measured is None else measured[:m], s_state)
+    if diverged:
+        t_trip = (k0 + m) * T_s
+        if status & kernel.BAD_COMMAND:
+            bad = [n_ for n_ in ("v_d", "v_q") if not math.isfinite(log[k][n_])]
+            msg = (f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
+                   f"{controller.name} returned a non-finite {', '.join(bad)}")
+        elif status & kernel.NOT_FINITE:
+            bad = [name for name in ("i_d", "i_q", "w_m", "theta_e", "w_L", "theta_sh")
+                   if not math.isfinite(x[0][name])]
+            msg = f"simulation diverged at t = {t_trip:.6g} s: {', '.join(bad)} not finite"
+        else:
+            i_mag = math.hypot(x[0]["i_d"], x[0]["i_q"])
+            msg = (f"current trip at t = {t_trip:.6g} s: |i_dq| = "
+                   f"{i_mag:.4g} A exceeds i_trip = {sim.i_trip:g} A")
+        result.status = msg
+        raise SimulationDiverged(msg, result)
+    return result
+
+
+class _InterruptedError(Exception):
+    """Ctrl-C inside a loop, with the number of periods completed."""
+
+    def __init__(self, done: int) -> None:
+        super().__init__(done)
+        self.done = done
+
+
+def _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0):
+    """The paper's loop (the controller sees the plant's samples): a function running the
+    periods ``[k_from, k_to)`` and returning the last period run and its status."""
+    step = controller.step
+    reads_angle = controller.reads_angle
+    ovm = kernel.OVERMODULATION  # locals: this loop runs once per simulated period
+    sample = [float(x[0]["i_d"]), float(x[0]["i_q"]), float(x[0]["w_m"])]
+
+    def run(k_from: int, k_to: int) -> tuple[int, int]:
+        i_d, i_q, w_m = sample
+        status = 0
+        k = k_from
+        try:
+            for k in range(k_from, k_to):
                 if reads_angle:
-                    controller.theta_e = float(x[3])
+                    controller.theta_e = float(x[0]["theta_e"])
                 v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
                 i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log,
                                                     k)
-                flags[k] = controller.flags | (LIMIT_OVERMODULATION
-                                               if status & kernel.OVERMODULATION else 0)
-                k_done = k + 1
-                if status > kernel.OVERMODULATION:
+                flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & ovm else 0)
+                if status > ovm:
                     break
+        except KeyboardInterrupt:
+            raise _InterruptedError(k) from None
+        sample[:] = i_d, i_q, w_m
+        return k, status
+    return run
+
+
+def _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0, rec,
+                 s_state, noise, measured):
+    """The loop with sensors between plant and controller (as :func:`_plain_loop`);
+    ``measured`` rows get the measured ``i_d, i_q, w_m, theta_e`` and the controller's own
+    ``v_d, v_q``."""
+    step = controller.step
+    reads_angle = controller.reads_angle
+    sample, command = sensor_models.compiled(rec, s_state, x, noise, measured)
+    ovm = kernel.OVERMODULATION
+
+    def run(k_from: int, k_to: int) -> tuple[int, int]:
+        status = 0
+        k = k_from
+        try:
+            for k in range(k_from, k_to):
+                m_d, m_q, m_w, m_theta = sample(x, k, noise, rec, s_state, measured)
+                if reads_angle:
+                    controller.theta_e = float(m_theta)
+                v_d, v_q = step(k, m_d, m_q, m_w, w_ref)
+                v_d, v_q = command(float(v_d), float(v_q), x, k, rec, measured)
+                status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)[3]
+                flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & ovm else 0)
+                if status > ovm:
+                    break
+        except KeyboardInterrupt:
+            raise _InterruptedError(k) from None
+        return k, status
+    return run
+
+
+def _run_in_chunks(run, n: int, progress: bool | None) -> tuple[int, int]:
+    """``run`` over ``n`` periods in chunks of :data:`_CHUNK` (a progress bar on long runs);
+    returns the last period run and its status (a stop status ends it early)."""
+    bar = _progress(n, progress)
+    k, status = 0, 0
+    try:
+        for k_from in range(0, n, _CHUNK):
+            k, status = run(k_from, min(n, k_from + _CHUNK))
             if status > kernel.OVERMODULATION:
                 break
             if bar is not None:
                 bar.update(min(n, k_from + _CHUNK) - k_from)
-    except KeyboardInterrupt:
-        m = k_done
-        result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m],
-                              scenario, motor, inverter, sim, controller, x, k0 + m)
-        result.status = f"interrupted at t = {(k0 + m) * T_s:.6g} s"
-        raise RunInterrupted(result.status, result) from None
     finally:
         if bar is not None:
             bar.close()
-    diverged = status > kernel.OVERMODULATION
-    m = k + 1 if diverged else n
-    result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
-                          motor, inverter, sim, controller, x, k0 + m)
-    if diverged:
-        t_trip = (k0 + m) * T_s
-        if status & kernel.BAD_COMMAND:
-            bad = [n_ for n_, v in (("v_d", log[k, 8]), ("v_q", log[k, 9]))
-                   if not math.isfinite(v)]
-            msg = (f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
-                   f"{controller.name} returned a non-finite {', '.join(bad)}")
-        elif status & kernel.NOT_FINITE:
-            bad = [name for name, v in zip(("i_d", "i_q", "w_m", "theta_e"), x[:4],
-                                           strict=True) if not math.isfinite(v)]
-            msg = f"simulation diverged at t = {t_trip:.6g} s: {', '.join(bad)} not finite"
-        else:
-            msg = (f"current trip at t = {t_trip:.6g} s: |i_dq| = "
-                   f"{math.hypot(x[0], x[1]):.4g} A exceeds i_trip = {sim.i_trip:g} A")
-        result.status = msg
-        raise SimulationDiverged(msg, result)
-    return result
+    return k, status
+
+
+def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, controller, x,
+                 k_end, mechanics=None, sensors=None, measured=None,
+                 sensor_state=None) -> SimulationResult:
+    settings = {
+        "pmsmlab_version": __version__,
+        "motor": dataclasses.asdict(motor),
+        "inverter": dataclasses.asdict(inverter),
+        "simulation": dataclasses.asdict(sim),
+        **({"sensors": dataclasses.asdict(sensors)} if sensors and sensors.enabled else {}),
+        "scenario": scenario.describe(),
+        "controller": controller.describe(),
+        "t_start": float(t[0]) if t.size else 0.0,
+    }
+    two_mass = mechanics is not None and mechanics.two_mass
+    if mechanics is not None:
+        settings["mechanics"] = dataclasses.asdict(mechanics)
+    w_m = log["w_m"].copy()
+    w_L = log["w_L"].copy() if two_mass else None
+    energy = np.column_stack([log[name] for name in ("E_in", "E_R", "E_B", "E_L")])
+    v_d, v_q = (log["v_d"], log["v_q"]) if measured is None else (measured[:, 4],
+                                                                   measured[:, 5])
+    keep = slice(None) if not np.isnan(fine[:, 0]).any() else ~np.isnan(fine[:, 0])
+    return SimulationResult(
+        t=t.copy(), w_ref=w_ref.copy(), w_m=w_m, i_d=log["i_d"].copy(),
+        i_q=log["i_q"].copy(), v_d=v_d.copy(), v_q=v_q.copy(),
+        T_L=scenario.load(t, w_m if w_L is None else w_L), theta_e=log["theta_e"].copy(),
+        flags=flags.copy(), energy=energy,
+        t_fine=fine[keep, 0].copy(), i_abc=fine[keep, 1:4].copy(),
+        snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state(),
+                          sensor_state=None if sensor_state is None else sensor_state.copy()),
+        settings=settings, w_L=w_L, measured=None if measured is None else measured[:, :4].copy())
 
 
 #: Periods between progress updates (a few ms of simulation; the bar shows on long runs only).
@@ -199,7 +303,7 @@ def _progress(n: int, progress: bool | None):
 
 
 def check_run_memory(controller: Controller, scenario: Scenario, inverter: InverterParams,
-                     sim: SimulationParams) -> int:
+                     sim: SimulationParams, sensors: SensorParams | None = None) -> int:
     """Refuse a run whose arrays would exceed the memory limit; returns its periods.
 
     Parameters
@@ -209,18 +313,27 @@ def check_run_memory(controller: Controller, scenario: Scenario, inverter: Inver
     scenario : Scenario
         Its ``t_end`` sets the periods.
     inverter, sim : InverterParams, SimulationParams
-        The control period and the modulation (7 logged intervals per period switched).
+        The control period, the modulation and the inverter's non-idealities (7 logged
+        intervals per period switched, 13 with dead time or drops, 1 average).
+    sensors : SensorParams, optional
+        With sensors the measured signals are kept too.
     """
     n = check_duration(scenario.t_end, inverter.T_s, "scenario.t_end")
-    n_int = 7 if sim.modulation == "switched" else 1
-    check_memory(run_bytes(n, n_int, controller.preview), f"a {scenario.t_end:g} s run "
-                 f"({n} periods, {sim.modulation} modulation)", "shorten scenario.t_end "
-                 "(--t-end), or use --modulation average (7x fewer phase-current rows)",
-                 field="scenario.t_end")
+    n_int = _logged_intervals(inverter, sim)
+    measured = 6 if sensors is not None and sensors.enabled else 0
+    check_memory(run_bytes(n, n_int, controller.preview, measured),
+                 f"a {scenario.t_end:g} s run ({n} periods, {sim.modulation} modulation)",
+                 "shorten scenario.t_end (--t-end), or use --modulation average (7x fewer "
+                 "phase-current rows)", field="scenario.t_end")
     return n
 
 
-def run_bytes(n: int, n_int: int, preview: int = 0) -> int:
+def _logged_intervals(inverter: InverterParams, sim: SimulationParams) -> int:
+    """Phase-current rows per period: 7 switched, 13 with dead time or drops, 1 average."""
+    return 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13)
+
+
+def run_bytes(n: int, n_int: int, preview: int = 0, measured: int = 0) -> int:
     """Memory (bytes) a run of ``n`` periods holds at its peak.
 
     Parameters
@@ -228,22 +341,29 @@ def run_bytes(n: int, n_int: int, preview: int = 0) -> int:
     n : int
         Control periods.
     n_int : int
-        Plant intervals logged per period (7 switched, 1 average).
+        Plant intervals logged per period (7 switched, 13 with dead time, 1 average).
     preview : int
         Extra reference samples the controller looks ahead.
+    measured : int
+        Columns of measured signals kept per period (6 with sensors, else 0).
 
     Notes
     -----
-    The loop fills ``fine`` (n n_int x 4 float64), ``log`` (n x 10), ``flags`` (n int64)
-    and the time axis and reference (2 (n + preview + 1)); the result then copies every
-    array once (``_make_result``) and adds the load torque: about twice the loop's arrays.
+    The loop fills ``fine`` (n n_int x 4 float64), ``log`` (n state records of
+    :data:`~pmsmlab.plant.state.STATE_DTYPE`), ``flags`` (n int64), the measured signals,
+    and the time axis and reference (2 (n + preview + 1)); the result then copies the
+    phase currents, the measured signals and 14 per-period signals (time, reference,
+    speeds, currents, voltages, load, angle, flags and four energies).
     """
-    loop = 8 * (4 * n * n_int + 10 * n + n + 2 * (n + preview + 1))
-    return 2 * loop + 8 * n
+    log_cols = STATE_DTYPE.itemsize // 8
+    loop = 8 * (4 * n * n_int + log_cols * n + n + measured * n + 2 * (n + preview + 1))
+    result = 8 * (4 * n * n_int + 14 * n + measured * n)
+    return loop + result
 
 
-def _check_args(controller, scenario, motor, inverter, sim, start):
-    """Type checks of :func:`simulate` (a wrong type is named, not an AttributeError)."""
+def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, sensors):
+    """Type checks of :func:`simulate` (a wrong type is named, not an AttributeError); the
+    parameters with their defaults filled in."""
     if not isinstance(controller, Controller):
         hint = f" (build one: make_controller({controller!r}))" if isinstance(
             controller, str) else ""
@@ -252,50 +372,18 @@ def _check_args(controller, scenario, motor, inverter, sim, start):
     if not isinstance(scenario, Scenario):
         hint = f" (get one: get_scenario({scenario!r}))" if isinstance(scenario, str) else ""
         raise TypeError(f"scenario must be a Scenario{hint}, got {type(scenario).__name__}")
-    out = []
-    for arg, value, cls in (("motor", motor, MotorParams), ("inverter", inverter,
-                            InverterParams), ("sim", sim, SimulationParams)):
+    if motor is not None and not isinstance(motor, MotorParams | SalientMotorParams):
+        raise TypeError(f"motor must be a MotorParams or SalientMotorParams (e.g. "
+                        f"MotorParams(**fields)), got {type(motor).__name__}")
+    out = [motor or MotorParams()]
+    for arg, value, cls in (("inverter", inverter, InverterParams),
+                            ("sim", sim, SimulationParams),
+                            ("mechanics", mechanics, MechanicsParams),
+                            ("sensors", sensors, SensorParams)):
         if value is not None and not isinstance(value, cls):
             raise TypeError(f"{arg} must be a {cls.__name__} (e.g. {cls.__name__}(**fields)), "
                             f"got {type(value).__name__}")
-        out.append(value if value is not None else cls())
+        out.append(value if value is not None or arg == "mechanics" else cls())
     if start is not None and not isinstance(start, Snapshot):
         raise TypeError(f"start must be a Snapshot, got {type(start).__name__}")
     return tuple(out)
-
-
-def _check_x0(x0) -> np.ndarray:
-    """``x0`` as a float state vector of :func:`initial_state`'s length."""
-    try:
-        x = np.array(x0, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ValueError(f"x0 must be an array of {STATE_SIZE} numbers (see "
-                         f"initial_state()), got {type(x0).__name__}") from None
-    if x.size != STATE_SIZE or np.ndim(x0) != 1:
-        raise ValueError(f"x0 must have shape ({STATE_SIZE},) (see initial_state()), "
-                         f"got shape {np.shape(x0)}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("x0 must be finite")
-    return x
-
-
-def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, controller, x,
-                 k_end) -> SimulationResult:
-    settings = {
-        "pmsmlab_version": __version__,
-        "motor": dataclasses.asdict(motor),
-        "inverter": dataclasses.asdict(inverter),
-        "simulation": dataclasses.asdict(sim),
-        "scenario": scenario.describe(),
-        "controller": controller.describe(),
-        "t_start": float(t[0]) if t.size else 0.0,
-    }
-    w_m = log[:, 2]
-    return SimulationResult(
-        t=t.copy(), w_ref=w_ref.copy(), w_m=w_m.copy(), i_d=log[:, 0].copy(),
-        i_q=log[:, 1].copy(), v_d=log[:, 8].copy(), v_q=log[:, 9].copy(),
-        T_L=scenario.load(t, w_m), theta_e=log[:, 3].copy(),
-        flags=flags.copy(), energy=log[:, 4:8].copy(),
-        t_fine=fine[:, 0].copy(), i_abc=fine[:, 1:4].copy(),
-        snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state()),
-        settings=settings)

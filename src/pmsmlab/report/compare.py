@@ -42,7 +42,13 @@ from pmsmlab.engine.scenario_file import resolve_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
 from pmsmlab.files import atomic_write_text, csv_rows_text, json_text
-from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.params import (
+    InverterParams,
+    MechanicsParams,
+    MotorParams,
+    SensorParams,
+    SimulationParams,
+)
 from pmsmlab.report.figures import plot_tracking
 from pmsmlab.runs import run_record
 
@@ -117,6 +123,7 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
             motor: MotorParams | None = None, inverter: InverterParams | None = None,
             sim: SimulationParams | None = None, formats: Sequence[str] = ("png", "svg"),
             title: str | None = None, plant_motor: MotorParams | None = None,
+            mechanics: MechanicsParams | None = None, sensors: SensorParams | None = None,
             **options: Any) -> CompareResult:
     """Simulate every controller on ``scenario``, write the runs, the overlay figure and the
     metrics table.
@@ -138,6 +145,11 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
         Figure title; default names the scenario.
     plant_motor : MotorParams, optional
         The motor simulated; default ``motor``, from which the controllers are designed.
+    mechanics : MechanicsParams, optional
+        A two-mass shaft (rigid when omitted); the controllers are designed on its rigid
+        equivalent, the runs carry both speeds.
+    sensors : SensorParams, optional
+        Sensors between plant and controllers (ideal when omitted).
     **options
         Controller options, passed to every :func:`~pmsmlab.control.registry.make_controller`
         (each controller ignores those it does not use).
@@ -165,14 +177,16 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     check_options(names, options)
-    ctrls = {n: make_controller(n, motor, inverter, **options_for(n, options))
+    design = motor if mechanics is None else mechanics.rigid_equivalent(motor)
+    ctrls = {n: make_controller(n, design, inverter, **options_for(n, options))
              for n in names}  # fail early
     out = Path(out_dir)
     results: dict[str, SimulationResult] = {}
     paths: list[Path] = []
     for n in names:
         try:
-            r = simulate(ctrls[n], sc, plant_motor or motor, inverter, sim)
+            r = simulate(ctrls[n], sc, plant_motor or motor, inverter, sim,
+                         mechanics=mechanics, sensors=sensors)
         except SimulationDiverged as exc:
             if not isinstance(exc.result, SimulationResult):
                 raise

@@ -74,7 +74,34 @@ def point_row(kind: str, p: SweepPoint) -> dict:
                limiters=p.limiters, t_settle_s=p.t_settle, window_s=p.window_s,
                delta_db=d_db, delta_deg=d_deg)
     row["flag"] = flag_reason(p, d_db, d_deg, gain_db)
+    if p.predicted_load is not None:
+        _add_load_side(kind, p, row)
+    if p.leaves_out:  # only then: the paper's files keep their columns
+        row.update(leaves_out=p.leaves_out, quality=p.quality)
     return row
+
+
+def _add_load_side(kind: str, p: SweepPoint, row: dict) -> None:
+    """Two-mass shaft: the load-side columns, ``T_L/ω_L`` (stiffness) or ``ω_L/ω_ref``
+    (Bode), measured and predicted, after the motor side's; a disagreement flags the row."""
+    meas = p.measured_load if p.measured_load is not None else complex(math.nan, math.nan)
+    pred = p.predicted_load if p.predicted_load is not None else complex(math.nan, math.nan)
+    if kind == "stiffness":
+        meas = 1.0 / meas if meas else complex(math.nan)
+        pred = 1.0 / pred
+        name = "load_stiffness"
+    else:
+        name = "load_gain"
+    m_db, p_db = db(abs(meas)), db(abs(pred))
+    d_db = m_db - p_db
+    d_deg = _wrap_deg(math.degrees(np.angle(meas)) - math.degrees(np.angle(pred)))
+    row.update({f"{name}_db": m_db, "load_phase_deg": math.degrees(np.angle(meas)),
+                f"predicted_{name}_db": p_db,
+                "predicted_load_phase_deg": math.degrees(np.angle(pred)),
+                "load_delta_db": d_db, "load_delta_deg": d_deg})
+    if not row["flag"]:
+        why = flag_reason(p, d_db, d_deg, -m_db if kind == "stiffness" else m_db)
+        row["flag"] = f"load side: {why}" if why else ""
 
 
 def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str:
@@ -97,12 +124,16 @@ def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str
         return ""
     if p.limiters:
         return f"differs from linear prediction: {p.limiters} limiter active (nonlinear)"
+    if p.quality:
+        return f"differs from linear prediction: {p.quality}"
     if p.settling > 1e-2:
         return "differs from linear prediction: not settled in the window"
     if p.thd > 0.1:
         return "differs from linear prediction: distorted response (thd)"
     if gain_db < -20.0:
         return "differs from linear prediction: response below -20 dB"
+    if p.leaves_out:
+        return f"differs from linear prediction, which leaves out {p.leaves_out}"
     return "differs from linear prediction: unexplained"
 
 
@@ -147,7 +178,8 @@ def write_sweep(result: SweepResult, out_dir: str | Path,
 def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
                formats: tuple[str, ...]) -> list[Path]:
     """Stiffness (dB) or gain and phase against log frequency, one colour per controller;
-    measured as hollow markers, the linear prediction dashed, flagged points circled.
+    measured as hollow markers, the linear prediction dashed, flagged points circled; with a
+    two-mass shaft the load side (stiffness or gain) as squares and dash-dotted lines.
 
     Parameters
     ----------
@@ -162,6 +194,7 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
     """
     kind = result.settings.kind
     names = list(dict.fromkeys(r["controller"] for r in table))
+    two_mass = False
     if kind == "stiffness":
         fig, axes = new_figure(1, 1, figsize=(7, 4.2), layout="constrained")
         ax = axes[0, 0]
@@ -173,11 +206,21 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
             ax.semilogx(f, [r["predicted_stiffness_db"] for r in rs], "--", color=color(n),
                         lw=1.2, label=f"{n} linear prediction")
             _circle_flags(ax, rs, "stiffness_db")
+            if "load_stiffness_db" in rs[0]:  # two-mass shaft: the load side too
+                ax.semilogx(f, [r["load_stiffness_db"] for r in rs], "s", ms=4, mfc="none",
+                            color=color(n), label=f"{n} load side measured")
+                ax.semilogx(f, [r["predicted_load_stiffness_db"] for r in rs], "-.",
+                            color=color(n), lw=1.0, label=f"{n} load side predicted")
         f_all = np.array(sorted({r["frequency_hz"] for r in table}))
+        two_mass = bool(table) and "load_stiffness_db" in table[0]
         if f_all.size:
             m = result.meta["motor"]
-            inertia = [db(abs(2j * math.pi * f * m["J"] + m["B_m"])) for f in f_all]
-            ax.semilogx(f_all, inertia, ":", color="0.4", label="|jωJ + B_m| (inertia)")
+            J, B, what = m["J"], m["B_m"], "|jωJ + B_m| (inertia)"
+            if two_mass:  # at high frequency the load side is its own inertia alone
+                sh = result.meta["mechanics"]
+                J, B, what = sh["J_L"], sh["B_L"], "|jωJ_L + B_L| (load inertia)"
+            inertia = [db(abs(2j * math.pi * f * J + B)) for f in f_all]
+            ax.semilogx(f_all, inertia, ":", color="0.4", label=what)
         ax.set_ylabel("dynamic stiffness (dB re 1 N m/(rad/s))")
         ax.set_title(f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
                      f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine")
@@ -192,6 +235,12 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
             ax.semilogx(f, [r["predicted_gain_db"] for r in rs], "--", lw=1.2, color=color(n),
                         label=f"{n} linear prediction")
             _circle_flags(ax, rs, "gain_db")
+            if "load_gain_db" in rs[0]:  # two-mass shaft: the load side too
+                two_mass = True
+                ax.semilogx(f, [r["load_gain_db"] for r in rs], "s", ms=4, mfc="none",
+                            color=color(n), label=f"{n} load side measured")
+                ax.semilogx(f, [r["predicted_load_gain_db"] for r in rs], "-.", lw=1.0,
+                            color=color(n), label=f"{n} load side predicted")
             ph = np.degrees(np.unwrap(np.radians([r["phase_deg"] for r in rs])))
             php = np.degrees(np.unwrap(np.radians([r["predicted_phase_deg"] for r in rs])))
             axp.semilogx(f, ph, "o", ms=4, mfc="none", color=color(n), label=f"{n} measured")
@@ -204,16 +253,21 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
         ax.set_title(f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
                      f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s")
     ax.set_xlabel("frequency (Hz)")
-    # the free corner: below the curves (stiffness rises with f), left of the roll-off
-    ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
+    if kind == "stiffness" and two_mass:  # twice the curves: no free corner, legend below
+        fig.set_size_inches(7, 6)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2, fontsize="small")
+    elif two_mass:
+        ax.legend(loc="lower left", ncol=2, fontsize="small")
+    else:  # the free corner: below the curves (stiffness rises with f), left of the roll-off
+        ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
     return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
 
 
 def _circle_flags(ax, rs: list[dict], key: str) -> None:
     bad = [r for r in rs if r["flag"]]
-    if bad:
-        ax.plot([r["frequency_hz"] for r in bad], [r[key] for r in bad], "o", ms=9,
-                mfc="none", mec="k")
+    if bad:  # a load-side flag (two-mass shaft) circles the load-side point
+        y = [r[f"load_{key}"] if r["flag"].startswith("load side") else r[key] for r in bad]
+        ax.plot([r["frequency_hz"] for r in bad], y, "o", ms=9, mfc="none", mec="k")
 
 
 def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -> list[Path]:
