@@ -124,7 +124,41 @@ def build_parser() -> argparse.ArgumentParser:
                    help="embed the figures in DIR/report.html (data: URIs): one file to mail")
     _add_executor_options(p, quiet_help="no progress bar or stage lines")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("study", help="studies beyond the paper (switching-frequency)")
+    studies = p.add_subparsers(dest="study", required=True, parser_class=_Parser)
+    _add_switching_parser(studies)
     return parser
+
+
+def _add_switching_parser(studies) -> None:
+    from pmsmlab.analysis.switching import StudySettings
+
+    d = StudySettings()
+    p = studies.add_parser("switching-frequency", help="each controller against the "
+                           "switching frequency (= control rate): bandwidth, stiffness, "
+                           "ripple, loss proxy, computation budget")
+    fsw = ",".join(f"{f:g}" for f in d.f_sw)
+    p.add_argument("--fsw", default=fsw, help=f"comma list of switching frequencies, Hz [{fsw}]")
+    p.add_argument("--controllers", default=",".join(d.controllers),
+                   help=f"comma list of pi-1, pi-2, mpc-1, mpc-2 [{','.join(d.controllers)}]")
+    p.add_argument("--tunings", default=",".join(d.tunings),
+                   help="held (the paper's gains) and/or redesigned (scaled with the rate) "
+                   "[held,redesigned]")
+    p.add_argument("--t-end", type=float, default=d.t_end,
+                   help=f"length of the switched run at 10 rad/s, 20 N m, s [{d.t_end:g}]")
+    p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
+    p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
+    p.add_argument("--out", default="out/switching", help="output folder [out/switching]")
+    _add_force(p)
+    p.add_argument("--report", action="store_true", help="also write DIR/report.html and .md")
+    p.add_argument("--dask", metavar="ADDR", help="run the points on a Dask cluster: "
+                   "tcp://host:8786, or 'local' for a local cluster")
+    p.add_argument("--workers", type=int, help="worker processes [all cores]")
+    p.add_argument("--serial", action="store_true", help="run the points in this process "
+                   "(the step timings then do not share the cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_study_switching, command="study switching-frequency")
 
 
 def _add_sweep_options(p: argparse.ArgumentParser, kind: str, default_ctrl: str) -> None:
@@ -509,6 +543,54 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print(f"pmsmlab: {result.failed_points} sweep points failed (see the report)",
               file=sys.stderr)
     return EXIT_DIVERGED if result.failed_points else EXIT_OK
+
+
+def _csv_list(text: str) -> tuple[str, ...]:
+    return tuple(t.strip().lower() for t in text.split(",") if t.strip())
+
+
+def cmd_study_switching(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab study switching-frequency`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    from pmsmlab.analysis.switching import StudySettings, run_study
+    from pmsmlab.params import MotorParams, load_toml
+    from pmsmlab.report.switching import write_study
+
+    f_sw = _float_list(args.fsw, "--fsw")
+    motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
+    V_dc = 540.0 if args.v_dc is None else positive("--v-dc", args.v_dc)
+    if args.workers is not None and args.workers < 1:
+        raise ParameterError("--workers", f"must be >= 1, got {args.workers}")
+    settings = StudySettings(f_sw=f_sw, controllers=_csv_list(args.controllers),
+                             tunings=_csv_list(args.tunings), t_end=positive("--t-end",
+                                                                             args.t_end))
+    executor = _executor(args)
+    if executor not in ("serial", "process", "local"):
+        from pmsmlab.analysis.executor import check_dask_scheduler
+
+        check_dask_scheduler(executor)
+    command = "pmsmlab " + " ".join(sys.argv[1:]) if sys.argv[1:] else "pmsmlab study"
+    with _claimed(args):
+        result = run_study(settings, motor, V_dc, executor=executor, workers=args.workers,
+                           progress=not args.quiet)
+        paths = write_study(result, args.out, report=args.report, command=command)
+    for r in result.rows:
+        if r["status"] != "ok":
+            print(f"  {r['controller']} {r['tuning']} {r['f_sw_hz']:g} Hz: {r['status']}")
+    print(f"switching-frequency: {len(result.rows)} points -> {paths[0]}")
+    if args.report:
+        print(f"report: {paths[-2]}")
+    return EXIT_OK
 
 
 def cmd_tune(args: argparse.Namespace) -> int:

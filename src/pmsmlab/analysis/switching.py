@@ -1,0 +1,556 @@
+"""The switching-frequency study: what the control rate buys each controller (issue 11).
+
+The control rate equals the switching frequency (``InverterParams(f_sw=...)``). Each
+controller is studied in two tunings at every rate:
+
+``held``
+    The paper's gains as printed for 1 kHz: PI with the same ω_ci = 628, ω_cω = 62.8 rad/s
+    and ω_z; MPC with the same N = 8, M = 2 and weights (its horizon *time* N T_s then
+    shrinks with the period).
+``redesigned``
+    Re-designed for the rate: PI by the IMC rule with every bandwidth scaled with the rate,
+    ω_ci = 628 rad/s · f_sw/1 kHz, ω_cω = 62.8 rad/s · f_sw/1 kHz and ω_z = factor · B_m/J ·
+    f_sw/1 kHz (so ω_ci T_s, ω_cω/ω_ci and ω_z/ω_cω stay the paper's); MPC with the paper's
+    horizon time, N = round(8 f_sw/1 kHz), M = round(2 f_sw/1 kHz) (at least 1), weights as
+    the paper's.
+
+Per point (:func:`study_point`):
+
+* the closed-loop speed bandwidth: the first downward crossing of −3 dB by
+  ``|ω_m/ω_ref|`` of the exact sampled-data linearization (:mod:`pmsmlab.analysis.linear`)
+  at the Bode sweep's operating point, scanned on a log grid up to Nyquist and refined by
+  ``brentq`` in log f (:func:`speed_bandwidth`);
+* the dynamic stiffness ``|δT_L/δω_m|`` at 2 and 20 Hz from the same linearization at the
+  stiffness sweep's operating point;
+* the current ripple RMS, the mean |i| and the switching-loss proxy
+  ``f_sw V_dc mean|i|`` from a switched run at 10 rad/s and 20 N m
+  (:mod:`pmsmlab.analysis.ripple`);
+* the computation budget: the controller's step time (``time.perf_counter`` around every
+  call of a replay of the run's samples, median) against the period T_s.
+
+A design that is invalid at a rate (a PI bandwidth at or above Nyquist, a closed loop with
+spectral radius >= 1, a run that trips) is a row with that status, not an error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pmsmlab.analysis.executor import run_points
+from pmsmlab.analysis.linear import ClosedLoop, linear_closed_loop
+from pmsmlab.analysis.ripple import current_ripple, switching_loss_proxy, window_periods
+from pmsmlab.analysis.sweep import DEFAULTS
+from pmsmlab.control.pi_design import PI_PRESETS
+from pmsmlab.errors import ParameterError, PmsmlabError, SimulationDiverged
+from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_duration
+
+#: The tunings (module docstring).
+TUNINGS = ("held", "redesigned")
+#: Controllers the study knows how to re-design.
+CONTROLLERS = ("pi-1", "pi-2", "mpc-1", "mpc-2")
+#: The paper's design rate (Hz) and gains.
+F_PAPER = 1000.0
+W_CI, W_CW, N_PAPER, M_PAPER = 628.0, 62.8, 8, 2
+#: Frequencies of the stiffness figures (Hz).
+STIFFNESS_HZ = (2.0, 20.0)
+#: The gain level of the bandwidth (dB).
+BANDWIDTH_DB = -3.0
+
+
+@dataclass(frozen=True)
+class StudySettings:
+    """What the study computes.
+
+    Parameters
+    ----------
+    f_sw : tuple of float
+        Switching (= control) frequencies (Hz), each > 0, each period dividing ``t_end``.
+    controllers : tuple of str
+        Registry names among :data:`CONTROLLERS`.
+    tunings : tuple of str
+        Among :data:`TUNINGS`.
+    t_end : float
+        Length of the steady switched run (s), from rest to the ripple operating point.
+    w_m, T_L : float
+        Operating point of the ripple run (rad/s, N m): the paper's 10 rad/s and 20 N m.
+    fundamentals : int
+        Electrical periods in the ripple window (the run's last ones).
+    """
+
+    f_sw: tuple[float, ...] = (500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0)
+    controllers: tuple[str, ...] = ("pi-1", "pi-2", "mpc-1")
+    tunings: tuple[str, ...] = TUNINGS
+    t_end: float = 1.0
+    w_m: float = 10.0
+    T_L: float = 20.0
+    fundamentals: int = 4
+
+    def __post_init__(self) -> None:
+        check_settings(self)
+
+
+def check_settings(s: StudySettings, motor: MotorParams | None = None) -> None:
+    """Refuse bad study settings before any work (one :class:`ParameterError`).
+
+    Parameters
+    ----------
+    s : StudySettings
+        The settings.
+    motor : MotorParams, optional
+        The motor (for the Nyquist check of the held PI; the paper's when omitted).
+
+    Raises
+    ------
+    ParameterError
+        An empty ``--fsw``, ``--controllers`` or ``--tunings`` list, an ``f_sw <= 0``, an
+        ``f_sw`` whose period does not divide ``t_end``, an unknown controller or tuning, or
+        held PI gains at or above an ``f_sw``'s Nyquist rate when only held gains are asked.
+    """
+    _check_fsw(s)
+    _check_names(s)
+    if s.w_m == 0.0 or s.fundamentals < 1:
+        raise ParameterError(
+            "study.w_m", "the ripple run needs a non-zero speed and at least one electrical period"
+        )
+    if s.tunings == ("held",):
+        _check_nyquist(s)
+
+
+def _check_fsw(s: StudySettings) -> None:
+    if not s.f_sw:
+        raise ParameterError("--fsw", "give at least one switching frequency")
+    for f in s.f_sw:
+        if not isinstance(f, int | float) or not math.isfinite(f) or f <= 0:
+            raise ParameterError("--fsw", f"every switching frequency must be > 0, got {f!r}")
+        try:
+            check_duration(s.t_end, 1.0 / f, "--fsw")
+        except ParameterError as exc:
+            raise ParameterError(
+                "--fsw",
+                f"the period of {f:g} Hz does not divide the run's "
+                f"--t-end {s.t_end:g} s ({exc.reason})",
+            ) from None
+
+
+def _check_names(s: StudySettings) -> None:
+    if not s.controllers:
+        raise ParameterError("--controllers", "give at least one controller")
+    for c in s.controllers:
+        if c not in CONTROLLERS:
+            raise ParameterError(
+                "--controllers", f"the study re-designs {', '.join(CONTROLLERS)}, got {c!r}"
+            )
+    if not s.tunings:
+        raise ParameterError("--tunings", f"give at least one of {', '.join(TUNINGS)}")
+    for t in s.tunings:
+        if t not in TUNINGS:
+            raise ParameterError("--tunings", f"must be among {', '.join(TUNINGS)}, got {t!r}")
+
+
+def _check_nyquist(s: StudySettings) -> None:
+    for c in s.controllers:
+        for f in s.f_sw:
+            why = nyquist_violation(c, "held", f)
+            if why:
+                raise ParameterError(
+                    "--fsw",
+                    f"{c} with the paper's gains at {f:g} Hz: {why}"
+                    " (add --tunings held,redesigned to record it)",
+                )
+
+
+def design_options(
+    controller: str, tuning: str, f_sw: float, motor: MotorParams | None = None
+) -> dict[str, Any]:
+    """The registry options of ``controller`` in ``tuning`` at ``f_sw`` (module docstring).
+
+    Parameters
+    ----------
+    controller : str
+        Among :data:`CONTROLLERS`.
+    tuning : str
+        Among :data:`TUNINGS`.
+    f_sw : float
+        Switching frequency (Hz).
+    motor : MotorParams, optional
+        Unused by the rules (they scale the paper's numbers); kept for symmetry.
+    """
+    scale = f_sw / F_PAPER if tuning == "redesigned" else 1.0
+    if controller.startswith("pi-"):
+        return {
+            "w_ci": W_CI * scale,
+            "w_cw": W_CW * scale,
+            "w_z_factor": PI_PRESETS[controller] * scale,
+        }
+    return {"N": max(1, round(N_PAPER * scale)), "M": max(1, round(M_PAPER * scale))}
+
+
+def nyquist_violation(controller: str, tuning: str, f_sw: float) -> str:
+    """Why a PI design cannot run at ``f_sw`` ("" if it can, and for the MPC).
+
+    Parameters
+    ----------
+    controller, tuning : str
+        As for :func:`design_options`.
+    f_sw : float
+        Switching frequency (Hz).
+    """
+    if not controller.startswith("pi-"):
+        return ""
+    o = design_options(controller, tuning, f_sw)
+    w_nyq = math.pi * f_sw
+    for name in ("w_ci", "w_cw"):
+        if o[name] >= w_nyq:
+            return (
+                f"{name} = {o[name]:g} rad/s is at or above the Nyquist rate "
+                f"pi f_sw = {w_nyq:.6g} rad/s"
+            )
+    return ""
+
+
+def speed_bandwidth(
+    cl: ClosedLoop, f_nyquist: float, f_min: float = 0.05, points: int = 400
+) -> float:
+    """First downward crossing of :data:`BANDWIDTH_DB` by ``|ω_m/ω_ref|`` (Hz), NaN if none
+    below ``f_nyquist`` (or if the gain starts below it).
+
+    Parameters
+    ----------
+    cl : ClosedLoop
+        The linear closed loop.
+    f_nyquist : float
+        Upper end of the search (Hz), the Nyquist frequency ``f_sw/2``.
+    f_min : float
+        Lower end (Hz).
+    points : int
+        Log-spaced scan points before the root is refined by ``brentq`` in log f.
+    """
+    from scipy.optimize import brentq
+
+    def g(log_f: float) -> float:
+        return 20.0 * math.log10(abs(cl.speed_per_reference(math.exp(log_f)))) - BANDWIDTH_DB
+
+    grid = np.linspace(math.log(f_min), math.log(0.999 * f_nyquist), points)
+    vals = [g(float(x)) for x in grid]
+    if vals[0] <= 0.0:
+        return math.nan
+    for a, b, ga, gb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:], strict=True):
+        if ga > 0.0 >= gb:
+            return math.exp(brentq(g, a, b, xtol=1e-12))
+    return math.nan
+
+
+def _linear_figures(ctrl: Any, motor: MotorParams, inverter: InverterParams) -> dict[str, Any]:
+    """Spectral radius, bandwidth and stiffness of one design (module docstring)."""
+    b, s = DEFAULTS["bode"], DEFAULTS["stiffness"]
+    cl_b = linear_closed_loop(ctrl, motor, inverter, b["w_m"], b["T_L"])
+    cl_s = linear_closed_loop(ctrl, motor, inverter, s["w_m"], s["T_L"])
+    rho = float(max(np.max(np.abs(cl_b.poles())), np.max(np.abs(cl_s.poles()))))
+    out: dict[str, Any] = {"spectral_radius": rho}
+    if rho >= 1.0:
+        return out
+    out["bandwidth_hz"] = speed_bandwidth(cl_b, inverter.f_sw / 2.0)
+    for f in STIFFNESS_HZ:
+        k = 1.0 / abs(cl_s.speed_per_load(f))
+        out[f"stiffness_{f:g}hz_nm_per_rad_s"] = k
+        out[f"stiffness_{f:g}hz_db"] = 20.0 * math.log10(k)
+    return out
+
+
+def step_times(
+    ctrl: Any, i_d: np.ndarray, i_q: np.ndarray, w_m: np.ndarray, w_ref: np.ndarray
+) -> np.ndarray:
+    """Wall time (s) of every ``ctrl.step`` call over a replay of a run's samples.
+
+    Parameters
+    ----------
+    ctrl : Controller
+        A controller (reset here).
+    i_d, i_q, w_m : numpy.ndarray
+        The run's samples (A, A, rad/s).
+    w_ref : numpy.ndarray
+        Speed reference samples, padded by ``ctrl.preview + 1`` (rad/s).
+    """
+    ctrl.reset()
+    step = ctrl.step
+    clock = time.perf_counter
+    out = np.empty(i_d.size)
+    for k in range(i_d.size):
+        t0 = clock()
+        step(k, float(i_d[k]), float(i_q[k]), float(w_m[k]), w_ref)
+        out[k] = clock() - t0
+    return out
+
+
+def _simulated_figures(
+    name: str, options: dict, motor: MotorParams, inverter: InverterParams, point: dict
+) -> dict[str, Any]:
+    """Ripple, loss proxy and computation budget from the steady switched run."""
+    from pmsmlab.control.registry import make_controller
+    from pmsmlab.engine.scenario import Scenario, SpeedReference
+    from pmsmlab.engine.simulate import simulate
+    from pmsmlab.plant.load import LoadTorque
+
+    sim = SimulationParams()
+    sc = Scenario(
+        name="switching-steady",
+        t_end=point["t_end"],
+        speed_ref=SpeedReference(w_0=point["w_m"]),
+        load=LoadTorque.constant(point["T_L"]),
+    )
+    ctrl = make_controller(name, motor, inverter, **options)
+    try:
+        res = simulate(ctrl, sc, motor, inverter, sim, progress=False)
+    except SimulationDiverged as exc:
+        return {"status": f"diverged: {exc}"}
+    n = window_periods(inverter.T_s, point["w_m"], motor.n_p, point["fundamentals"])
+    if n >= res.t.size:
+        raise ParameterError(
+            "--t-end",
+            f"the run of {point['t_end']:g} s is shorter than the "
+            f"ripple window of {point['fundamentals']} electrical periods",
+        )
+    rp = current_ripple(res, motor, inverter, sim, n)
+    w_ref = sc.speed_ref(np.arange(res.t.size + ctrl.preview + 1) * inverter.T_s)
+    times = step_times(
+        make_controller(name, motor, inverter, **options), res.i_d, res.i_q, res.w_m, w_ref
+    )
+    med = float(np.median(times))
+    return {
+        "ripple_rms_a": rp.ripple_rms_A,
+        "fundamental_a": rp.fundamental_A,
+        "mean_abs_a": rp.mean_abs_A,
+        "ripple_window_s": rp.window_s,
+        "replay_mismatch_a": rp.max_mismatch_A,
+        "loss_proxy_w_per_s": switching_loss_proxy(inverter.f_sw, inverter.V_dc, rp.mean_abs_A),
+        "speed_error_rad_s": float(abs(res.w_m[-1] - point["w_m"])),
+        "step_median_us": med * 1e6,
+        "budget_fraction": med / inverter.T_s,
+    }
+
+
+def study_point(point: dict[str, Any]) -> dict[str, Any]:
+    """All figures of one (f_sw, controller, tuning) point (module docstring).
+
+    Parameters
+    ----------
+    point : dict
+        ``f_sw``, ``controller``, ``tuning``, ``motor`` (fields of :class:`MotorParams`),
+        ``V_dc``, ``t_end``, ``w_m``, ``T_L``, ``fundamentals``.
+
+    Returns
+    -------
+    dict
+        The row: the design, ``status`` (``"ok"``, ``"invalid: ..."``, ``"unstable: ..."``
+        or ``"diverged: ..."``) and the figures (NaN where the status forbids them).
+    """
+    from pmsmlab.control.registry import make_controller
+
+    f, name, tuning = float(point["f_sw"]), point["controller"], point["tuning"]
+    motor = MotorParams(**point["motor"])
+    inverter = InverterParams(V_dc=point["V_dc"], f_sw=f)
+    options = design_options(name, tuning, f)
+    row: dict[str, Any] = {
+        "f_sw_hz": f,
+        "controller": name.upper(),
+        "tuning": tuning,
+        "status": "ok",
+        **design_columns(name, options, f, motor),
+    }
+    why = nyquist_violation(name, tuning, f)
+    if why:
+        row["status"] = f"invalid: {why}"
+        return _fill(row)
+    try:
+        ctrl = make_controller(name, motor, inverter, **options)
+    except PmsmlabError as exc:
+        row["status"] = f"invalid: {exc}"
+        return _fill(row)
+    row.update(_linear_figures(ctrl, motor, inverter))
+    if row["spectral_radius"] >= 1.0:
+        row["status"] = f"unstable: spectral radius {row['spectral_radius']:.6g} >= 1"
+        return _fill(row)
+    sim = _simulated_figures(name, options, motor, inverter, point)
+    row["status"] = sim.pop("status", "ok")
+    row.update(sim)
+    return _fill(row)
+
+
+#: The columns of a study row after the design columns, in order.
+FIGURES = (
+    "spectral_radius",
+    "bandwidth_hz",
+    "stiffness_2hz_db",
+    "stiffness_20hz_db",
+    "stiffness_2hz_nm_per_rad_s",
+    "stiffness_20hz_nm_per_rad_s",
+    "ripple_rms_a",
+    "fundamental_a",
+    "mean_abs_a",
+    "loss_proxy_w_per_s",
+    "loss_relative_1khz",
+    "step_median_us",
+    "budget_fraction",
+    "speed_error_rad_s",
+    "ripple_window_s",
+    "replay_mismatch_a",
+)
+
+
+def design_columns(name: str, options: dict, f_sw: float, motor: MotorParams) -> dict[str, Any]:
+    """The design of a row: PI bandwidths and zero, or MPC horizons and horizon time.
+
+    Parameters
+    ----------
+    name : str
+        Registry name.
+    options : dict
+        :func:`design_options`.
+    f_sw : float
+        Switching frequency (Hz).
+    motor : MotorParams
+        The motor (ω_z = factor B_m/J).
+    """
+    pi = name.startswith("pi-")
+    return {
+        "nyquist_rad_s": math.pi * f_sw,
+        "w_ci_rad_s": options["w_ci"] if pi else math.nan,
+        "w_cw_rad_s": options["w_cw"] if pi else math.nan,
+        "w_z_rad_s": options["w_z_factor"] * motor.B_m / motor.J if pi else math.nan,
+        "N": options.get("N", 0),
+        "M": options.get("M", 0),
+        "horizon_s": options["N"] / f_sw if not pi else math.nan,
+    }
+
+
+def _fill(row: dict[str, Any]) -> dict[str, Any]:
+    for k in FIGURES:
+        row.setdefault(k, math.nan)
+    return row
+
+
+@dataclass
+class StudyResult:
+    """The rows (one per f_sw, controller and tuning, in that order) and the settings."""
+
+    rows: list[dict[str, Any]]
+    meta: dict[str, Any] = field(default_factory=dict)
+
+
+def study_points(
+    settings: StudySettings, motor: MotorParams | None = None, V_dc: float = 540.0
+) -> list[dict[str, Any]]:
+    """The executor points of the study, in row order.
+
+    Parameters
+    ----------
+    settings : StudySettings
+        The study.
+    motor : MotorParams, optional
+        The paper's motor when omitted.
+    V_dc : float
+        DC-link voltage (V).
+    """
+    m = dataclasses.asdict(motor or MotorParams())
+    return [
+        {
+            "f_sw": float(f),
+            "controller": c,
+            "tuning": t,
+            "motor": m,
+            "V_dc": float(V_dc),
+            "t_end": settings.t_end,
+            "w_m": settings.w_m,
+            "T_L": settings.T_L,
+            "fundamentals": settings.fundamentals,
+        }
+        for f in settings.f_sw
+        for c in settings.controllers
+        for t in settings.tunings
+    ]
+
+
+def run_study(
+    settings: StudySettings,
+    motor: MotorParams | None = None,
+    V_dc: float = 540.0,
+    *,
+    executor: str = "process",
+    workers: int | None = None,
+    progress: bool = True,
+) -> StudyResult:
+    """Compute every point of the study.
+
+    Parameters
+    ----------
+    settings : StudySettings
+        The study.
+    motor : MotorParams, optional
+        The paper's motor when omitted.
+    V_dc : float
+        DC-link voltage (V).
+    executor : str
+        ``"process"``, ``"serial"``, ``"local"`` or a Dask address
+        (:func:`pmsmlab.analysis.executor.run_points`).
+    workers : int, optional
+        Worker processes.
+    progress : bool
+        Progress bar on a terminal.
+
+    Raises
+    ------
+    PmsmlabError
+        A point failed (its one-line error).
+    """
+    check_settings(settings, motor)
+    points = study_points(settings, motor, V_dc)
+    outcomes = run_points(
+        study_point, points, executor=executor, workers=workers, progress=progress, desc="switching"
+    )
+    for o in outcomes:
+        if not o.ok:
+            raise PmsmlabError(
+                f"switching study point {o.point['controller']} "
+                f"{o.point['tuning']} {o.point['f_sw']:g} Hz failed: {o.error}"
+            )
+    rows = [dict(o.result or {}) for o in outcomes]
+    add_relative_loss(rows)
+    meta = {
+        "settings": dataclasses.asdict(settings),
+        "motor": points[0]["motor"],
+        "V_dc": V_dc,
+        "bode_operating_point": DEFAULTS["bode"],
+        "stiffness_operating_point": DEFAULTS["stiffness"],
+        "stiffness_hz": list(STIFFNESS_HZ),
+        "bandwidth_db": BANDWIDTH_DB,
+        "executor": executor,
+    }
+    return StudyResult(rows=rows, meta=meta)
+
+
+def add_relative_loss(rows: Sequence[dict[str, Any]]) -> None:
+    """Set ``loss_relative_1khz``: the loss proxy over that of the same controller and
+    tuning at 1 kHz (NaN without a 1 kHz row), in place.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        Study rows.
+    """
+    ref = {
+        (r["controller"], r["tuning"]): r["loss_proxy_w_per_s"]
+        for r in rows
+        if r["f_sw_hz"] == F_PAPER
+    }
+    for r in rows:
+        base = ref.get((r["controller"], r["tuning"]), math.nan)
+        r["loss_relative_1khz"] = (
+            r["loss_proxy_w_per_s"] / base if base and math.isfinite(base) else math.nan
+        )
