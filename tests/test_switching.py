@@ -1,0 +1,378 @@
+"""The switching-frequency study (issue 11 item 3): designs, figures, ripple, claims, CLI."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pmsmlab.analysis import switching as sw
+from pmsmlab.analysis.linear import linear_closed_loop
+from pmsmlab.analysis.ripple import current_ripple, window_periods
+from pmsmlab.cli.main import main
+from pmsmlab.control.registry import make_controller
+from pmsmlab.engine.scenario import Scenario, SpeedReference
+from pmsmlab.engine.simulate import simulate
+from pmsmlab.errors import ParameterError
+from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.plant.load import LoadTorque
+from pmsmlab.plant.svm import switching_intervals
+from pmsmlab.plant.transforms import inverse_clarke, inverse_park
+from pmsmlab.report.claims import switching as claims
+from pmsmlab.report.claims.model import FAILS, HOLDS, NOT_COMPARABLE
+
+DATA = Path(__file__).parent / "data" / "baseline_predictions_1khz.csv"
+FSW = (500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0)
+
+
+@pytest.fixture(scope="module")
+def study():
+    s = sw.StudySettings(f_sw=FSW, controllers=("pi-1", "mpc-1"))
+    return sw.run_study(s, executor="serial", progress=False)
+
+
+def _row(study, f, name, tuning):
+    (r,) = [
+        r
+        for r in study.rows
+        if r["f_sw_hz"] == f and r["controller"] == name and r["tuning"] == tuning
+    ]
+    return r
+
+
+def _baseline(kind, controller):
+    with DATA.open() as fh:
+        rows = [
+            r
+            for r in csv.DictReader(line for line in fh if not line.startswith("#"))
+            if r["kind"] == kind and r["controller"] == controller
+        ]
+    return (
+        np.array([float(r["frequency_hz"]) for r in rows]),
+        np.array([float(r["predicted_db"]) for r in rows]),
+    )
+
+
+# ------------------------------------------------------------------ designs
+def test_mpc_same_horizon_time_at_2khz_has_N_16():
+    o = sw.design_options("mpc-1", "redesigned", 2000.0)
+    assert (o["N"], o["M"]) == (16, 4)
+    assert sw.design_options("mpc-1", "held", 2000.0) == {"N": 8, "M": 2}
+    row = sw.design_columns("mpc-1", o, 2000.0, MotorParams())
+    assert row["horizon_s"] == pytest.approx(8e-3)
+
+
+def test_pi_redesign_scales_with_the_rate():
+    o = sw.design_options("pi-1", "redesigned", 4000.0)
+    assert o == pytest.approx({"w_ci": 2512.0, "w_cw": 251.2, "w_z_factor": 24000.0})
+    assert sw.design_options("pi-2", "held", 4000.0) == {
+        "w_ci": 628.0,
+        "w_cw": 62.8,
+        "w_z_factor": 300.0,
+    }
+
+
+def test_held_pi_above_nyquist_is_flagged_not_a_crash():
+    m = {k: getattr(MotorParams(), k) for k in ("R", "L", "L_m", "J", "B_m", "P", "k_e", "T_L_nom")}
+    point = {
+        "f_sw": 100.0,
+        "controller": "pi-1",
+        "tuning": "held",
+        "motor": m,
+        "V_dc": 540.0,
+        "t_end": 1.0,
+        "w_m": 10.0,
+        "T_L": 20.0,
+        "fundamentals": 4,
+    }
+    row = sw.study_point(point)
+    assert row["status"].startswith("invalid: w_ci = 628 rad/s is at or above the Nyquist")
+    assert math.isnan(row["bandwidth_hz"]) and math.isnan(row["ripple_rms_a"])
+    assert sw.nyquist_violation("pi-1", "redesigned", 100.0) == ""
+    assert sw.nyquist_violation("pi-1", "held", 200.0) == ""  # 628 < 628.3
+
+
+def test_unstable_design_is_a_row(study):
+    r = _row(study, 16000.0, "MPC-1", "held")
+    assert r["status"].startswith("unstable: spectral radius") and r["spectral_radius"] >= 1
+    assert _row(study, 16000.0, "MPC-1", "redesigned")["status"] == "ok"
+
+
+# ------------------------------------------------------------------ against the sweeps
+@pytest.mark.parametrize("name", ["PI-1", "MPC-1"])
+def test_1khz_paper_gains_equal_the_bode_and_stiffness_predictions(study, name):
+    r = _row(study, 1000.0, name, "held")
+    # stiffness: the 2 Hz point is on the sweep grid; 20 Hz between two of its points
+    f, k_db = _baseline("stiffness", name)
+    assert r["stiffness_2hz_db"] == pytest.approx(k_db[f == 2.0][0], abs=1e-6)
+    ctrl = make_controller(name.lower(), MotorParams(), InverterParams())
+    cl = linear_closed_loop(ctrl, MotorParams(), InverterParams(), 10.0, 20.0)
+    pred = [20 * math.log10(1 / abs(cl.speed_per_load(x))) for x in f]
+    np.testing.assert_allclose(pred, k_db, atol=1e-6)
+    i = np.searchsorted(f, 20.0)
+    assert min(k_db[i - 1 : i + 1]) - 1e-9 <= r["stiffness_20hz_db"] <= max(k_db[i - 1 : i + 1])
+    # bandwidth: the study's root against the -3 dB crossing of the printed gains
+    # interpolated in log f (the 30-point grid is 17 % wide per step: 1 % agreement)
+    fb, g_db = _baseline("bode", name)
+    j = int(np.argmax(g_db < -3.0))
+    a = (-3.0 - g_db[j - 1]) / (g_db[j] - g_db[j - 1])
+    f_bw = math.exp(math.log(fb[j - 1]) + a * math.log(fb[j] / fb[j - 1]))
+    assert r["bandwidth_hz"] == pytest.approx(f_bw, rel=0.01)
+    clb = linear_closed_loop(ctrl, MotorParams(), InverterParams(), 5.0, 20.0)
+    assert 20 * math.log10(abs(clb.speed_per_reference(r["bandwidth_hz"]))) == pytest.approx(
+        -3.0, abs=1e-8
+    )
+
+
+def test_stiffness_spot_checked_by_simulated_sweep():
+    from pmsmlab.analysis.sweep import SweepSettings, run_sweep
+    from pmsmlab.report.sweeps import rows
+
+    f_sw = 4000.0
+    m = {k: getattr(MotorParams(), k) for k in ("R", "L", "L_m", "J", "B_m", "P", "k_e", "T_L_nom")}
+    point = {
+        "f_sw": f_sw,
+        "controller": "pi-1",
+        "tuning": "redesigned",
+        "motor": m,
+        "V_dc": 540.0,
+        "t_end": 1.0,
+        "w_m": 10.0,
+        "T_L": 20.0,
+        "fundamentals": 4,
+    }
+    row = sw.study_point(point)
+    res = run_sweep(
+        SweepSettings(kind="stiffness", frequencies=(2.0, 20.0)),
+        ["pi-1"],
+        MotorParams(),
+        InverterParams(f_sw=f_sw),
+        sw.design_options("pi-1", "redesigned", f_sw),
+        executor="serial",
+        progress=False,
+    )
+    meas = {r["frequency_hz"]: r["stiffness_db"] for r in rows(res)}
+    assert meas[2.0] == pytest.approx(row["stiffness_2hz_db"], abs=0.5)
+    assert meas[20.0] == pytest.approx(row["stiffness_20hz_db"], abs=0.5)
+    assert row["stiffness_2hz_db"] > 50.0  # the re-designed PI-1 at 4 kHz: +24 dB over 1 kHz
+
+
+# ------------------------------------------------------------------ ripple
+def test_ripple_falls_as_one_over_f_sw(study):
+    for name in ("PI-1", "MPC-1"):
+        e = claims.ripple_exponent(study.rows, name, "redesigned")
+        assert -1.1 <= e <= -0.9, (name, e)
+    r = [_row(study, f, "PI-1", "redesigned")["ripple_rms_a"] for f in FSW]
+    assert r[0] > 0.3 and r[-1] < 0.02  # 0.39 A at 500 Hz, 0.012 A at 16 kHz
+    assert all(a > b for a, b in zip(r[:-1], r[1:], strict=True))
+
+
+def _steady_run(f_sw):
+    m, inv, sim = MotorParams(), InverterParams(f_sw=f_sw), SimulationParams()
+    sc = Scenario(
+        name="steady", t_end=0.5, speed_ref=SpeedReference(w_0=10.0), load=LoadTorque.constant(20.0)
+    )
+    return simulate(make_controller("mpc-1", m, inv), sc, m, inv, sim), m, inv, sim
+
+
+def _ripple_by_solve_ivp(res, m, inv, n_periods, points=41):
+    """Independent: each switching interval integrated by solve_ivp (DOP853), Simpson's
+    rule on a dense grid, the fundamental fitted by least squares."""
+    from scipy.integrate import simpson, solve_ivp
+
+    T_s, n_p = inv.T_s, m.n_p
+
+    def rhs(t, x, v_al, v_be):
+        i_d, i_q, w, th = x
+        s, c = math.sin(th), math.cos(th)
+        v_d, v_q = v_al * s - v_be * c, v_al * c + v_be * s
+        w_r = n_p * w
+        return [
+            (v_d - m.R * i_d + w_r * m.L_e * i_q) / m.L_e,
+            (v_q - m.R * i_q - w_r * m.L_e * i_d - m.k_e * w) / m.L_e,
+            (1.5 * m.k_e * i_q - m.B_m * w - 20.0) / m.J,
+            w_r,
+        ]
+
+    k1 = res.t.size - 1
+    acc = np.zeros((3, 6))
+    abs_int, T_w = 0.0, 0.0
+    dt, v_ab = np.empty(7), np.empty((7, 2))
+    for k in range(k1 - n_periods, k1):
+        x = [res.i_d[k], res.i_q[k], res.w_m[k], res.theta_e[k]]
+        th_mod = x[3] + 0.5 * n_p * x[2] * T_s
+        switching_intervals(*inverse_park(res.v_d[k], res.v_q[k], th_mod), inv.V_dc, T_s, dt, v_ab)
+        for i in range(7):
+            if dt[i] <= 0:
+                continue
+            tt = np.linspace(0.0, dt[i], points)
+            sol = solve_ivp(
+                rhs,
+                (0.0, dt[i]),
+                x,
+                method="DOP853",
+                t_eval=tt,
+                rtol=1e-12,
+                atol=1e-12,
+                args=tuple(v_ab[i]),
+            )
+            x = list(sol.y[:, -1])
+            i_abc = np.array(
+                [
+                    inverse_clarke(*inverse_park(a, b, th))
+                    for a, b, th in zip(sol.y[0], sol.y[1], sol.y[3], strict=True)
+                ]
+            )
+            for ph in range(3):
+                cph = np.cos(sol.y[3] - 2 * np.pi * ph / 3)
+                sph = np.sin(sol.y[3] - 2 * np.pi * ph / 3)
+                cur = i_abc[:, ph]
+                for j, f in enumerate(
+                    (cur * cur, cur * cph, cur * sph, cph * cph, sph * sph, sph * cph)
+                ):
+                    acc[ph, j] += simpson(f, x=tt)
+            abs_int += simpson(np.abs(i_abc).sum(axis=1), x=tt)
+        T_w += T_s
+    rip = 0.0
+    for ph in range(3):
+        s = acc[ph]
+        G = np.array([[s[3], s[5]], [s[5], s[4]]])
+        c = np.array([s[1], s[2]])
+        rip += s[0] - c @ np.linalg.solve(G, c)
+    return math.sqrt(rip / (3 * T_w)), abs_int / T_w
+
+
+@pytest.mark.parametrize("f_sw", [500.0, 2000.0])
+def test_ripple_against_an_independent_integration(f_sw):
+    res, m, inv, sim = _steady_run(f_sw)
+    n = window_periods(inv.T_s, 10.0, m.n_p, 1)
+    rp = current_ripple(res, m, inv, sim, n)
+    assert rp.max_mismatch_A < 1e-7  # the replay lands on the engine's next samples
+    ripple, mean_abs = _ripple_by_solve_ivp(res, m, inv, n)
+    assert rp.ripple_rms_A == pytest.approx(ripple, rel=2e-4)
+    assert rp.mean_abs_A == pytest.approx(mean_abs, rel=1e-4)
+
+
+def test_ripple_refuses_a_window_longer_than_the_run():
+    res, m, inv, sim = _steady_run(1000.0)
+    with pytest.raises(ParameterError, match="ripple.n_periods"):
+        current_ripple(res, m, inv, sim, res.t.size)
+
+
+# ------------------------------------------------------------------ budget, loss
+def test_budget_and_loss_proxy(study):
+    r = _row(study, 16000.0, "MPC-1", "redesigned")
+    assert r["N"] == 128 and r["step_median_us"] > 0
+    assert r["budget_fraction"] == pytest.approx(r["step_median_us"] * 1e-6 * 16000.0)
+    for f in FSW:
+        q = _row(study, f, "PI-1", "redesigned")
+        assert q["loss_proxy_w_per_s"] == pytest.approx(f * 540.0 * q["mean_abs_a"])
+        assert q["loss_relative_1khz"] == pytest.approx(f / 1000.0, rel=0.02)
+
+
+# ------------------------------------------------------------------ claims
+def _rows(pi_bw, pi_k, f=(1000.0, 2000.0, 4000.0)):
+    out = [
+        {
+            "f_sw_hz": 1000.0,
+            "controller": "MPC-1",
+            "tuning": "held",
+            "status": "ok",
+            "bandwidth_hz": 40.0,
+            "stiffness_2hz_db": 60.0,
+            "ripple_rms_a": 0.2,
+        }
+    ]
+    for fi, b, k in zip(f, pi_bw, pi_k, strict=True):
+        out.append(
+            {
+                "f_sw_hz": fi,
+                "controller": "PI-1",
+                "tuning": "redesigned",
+                "status": "ok",
+                "bandwidth_hz": b,
+                "stiffness_2hz_db": k,
+                "ripple_rms_a": 0.2 * 1000 / fi,
+            }
+        )
+    return out
+
+
+def test_claim_pi_matches_mpc():
+    v = claims.check_pi_matches_mpc(_rows((20, 45, 90), (40, 58, 70)), "PI-1", "redesigned")
+    assert v.verdict == HOLDS and v.values["f_sw_match_hz"] == 4000.0
+    # bandwidth crosses 40 between 1 and 2 kHz at 45: log-interpolated
+    assert 1000 < v.values["bandwidth_crossing_f_sw_hz"] < 2000
+    v = claims.check_pi_matches_mpc(_rows((20, 45, 90), (40, 50, 59.9)), "PI-1", "redesigned")
+    assert v.verdict == FAILS and math.isnan(v.values["f_sw_match_hz"])
+    no_mpc = [r for r in _rows((20, 45, 90), (40, 58, 70)) if r["controller"] != "MPC-1"]
+    assert claims.check_pi_matches_mpc(no_mpc, "PI-1", "redesigned").verdict == NOT_COMPARABLE
+    assert (
+        claims.check_ripple_scaling(_rows((1, 1, 1), (1, 1, 1)), "PI-1", "redesigned").verdict
+        == HOLDS
+    )
+
+
+def test_study_answer_from_the_data(study):
+    by = {(c.statement.split(" matches")[0]): c for c in claims.switching_claims(study.rows)}
+    assert by["PI-1 (redesigned)"].verdict.verdict == HOLDS
+    assert by["PI-1 (redesigned)"].verdict.values["f_sw_match_hz"] == 8000.0
+    assert by["PI-1 (held)"].verdict.verdict == FAILS
+
+
+# ------------------------------------------------------------------ command line
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["--fsw", "333.3"], "--fsw"),  # period does not divide the 1 s run
+        (["--fsw", "100", "--tunings", "held"], "--fsw"),  # held PI above Nyquist
+        (["--fsw", "0"], "--fsw"),
+        (["--fsw", "-1000"], "--fsw"),
+        (["--fsw", ","], "--fsw"),
+        (["--controllers", ","], "--controllers"),
+        (["--tunings", "fast"], "--tunings"),
+    ],
+)
+def test_bad_input_one_line_exit_2_before_any_work(tmp_path, capsys, args, option):
+    out = tmp_path / "o"
+    assert main(["study", "switching-frequency", "--out", str(out), *args]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith(f"pmsmlab: error: {option}:")
+    assert not out.exists()
+
+
+def test_command_writes_csv_json_figures_and_report(tmp_path, capsys):
+    out = tmp_path / "sw"
+    assert (
+        main(
+            [
+                "study",
+                "switching-frequency",
+                "--fsw",
+                "1000,4000",
+                "--controllers",
+                "pi-1,mpc-1",
+                "--out",
+                str(out),
+                "--report",
+                "--serial",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    with (out / "switching.csv").open() as fh:
+        table = list(csv.DictReader(fh))
+    assert len(table) == 2 * 2 * 2
+    meta = json.loads((out / "switching.json").read_text())
+    assert {c["id"] for c in meta["claims"]} >= {"S1", "S2"}
+    for key in ("bandwidth_hz", "ripple_rms_a", "budget_fraction"):
+        assert (out / f"switching_{key}.png").stat().st_size > 0
+        assert (out / f"switching_{key}.svg").exists()
+    html = (out / "report.html").read_text()
+    assert "Switching-frequency study" in html and "PI-1 (redesigned)" in html
+    assert (out / "report.md").exists()
