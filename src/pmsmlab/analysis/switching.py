@@ -26,7 +26,8 @@ Per point (:func:`study_point`):
   ``f_sw V_dc mean|i|`` from a switched run at 10 rad/s and 20 N m
   (:mod:`pmsmlab.analysis.ripple`);
 * the computation budget: the controller's step time (``time.perf_counter`` around every
-  call of a replay of the run's samples, median) against the period T_s.
+  call of a replay of the run's last :data:`BUDGET_STEPS` samples, median) against the
+  period T_s.
 
 A design that is invalid at a rate (a PI bandwidth at or above Nyquist, a closed loop with
 spectral radius >= 1, a run that trips) is a row with that status, not an error.
@@ -60,6 +61,9 @@ F_PAPER = 1000.0
 W_CI, W_CW, N_PAPER, M_PAPER = 628.0, 62.8, 8, 2
 #: Frequencies of the stiffness figures (Hz).
 STIFFNESS_HZ = (2.0, 20.0)
+#: Controller steps timed per point: the run's last ones, replayed from a reset controller
+#: (the step's cost does not depend on the state for the built-in controllers).
+BUDGET_STEPS = 2000
 #: The gain level of the bandwidth (dB).
 BANDWIDTH_DB = -3.0
 
@@ -319,8 +323,13 @@ def _simulated_figures(
         )
     rp = current_ripple(res, motor, inverter, sim, n)
     w_ref = sc.speed_ref(np.arange(res.t.size + ctrl.preview + 1) * inverter.T_s)
+    last = slice(max(0, res.t.size - BUDGET_STEPS), None)
     times = step_times(
-        make_controller(name, motor, inverter, **options), res.i_d, res.i_q, res.w_m, w_ref
+        make_controller(name, motor, inverter, **options),
+        res.i_d[last],
+        res.i_q[last],
+        res.w_m[last],
+        w_ref[last],
     )
     med = float(np.median(times))
     return {

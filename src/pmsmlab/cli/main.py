@@ -154,9 +154,9 @@ def _add_switching_parser(studies) -> None:
     p.add_argument("--report", action="store_true", help="also write DIR/report.html and .md")
     p.add_argument("--dask", metavar="ADDR", help="run the points on a Dask cluster: "
                    "tcp://host:8786, or 'local' for a local cluster")
-    p.add_argument("--workers", type=int, help="worker processes [all cores]")
-    p.add_argument("--serial", action="store_true", help="run the points in this process "
-                   "(the step timings then do not share the cores)")
+    p.add_argument("--workers", type=int, help="run the points in this many worker "
+                   "processes [none: in this process, which is faster for the default study "
+                   "and keeps the step timings off a shared core]")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_study_switching, command="study switching-frequency")
 
@@ -574,7 +574,7 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
     settings = StudySettings(f_sw=f_sw, controllers=_csv_list(args.controllers),
                              tunings=_csv_list(args.tunings), t_end=positive("--t-end",
                                                                              args.t_end))
-    executor = _executor(args)
+    executor = args.dask or ("process" if args.workers else "serial")
     if executor not in ("serial", "process", "local"):
         from pmsmlab.analysis.executor import check_dask_scheduler
 
