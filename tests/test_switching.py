@@ -359,7 +359,6 @@ def test_command_writes_csv_json_figures_and_report(tmp_path, capsys):
                 "--out",
                 str(out),
                 "--report",
-                "--serial",
                 "--quiet",
             ]
         )
