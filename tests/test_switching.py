@@ -253,7 +253,7 @@ def test_ripple_against_an_independent_integration(f_sw):
     rp = current_ripple(res, m, inv, sim, n)
     assert rp.max_mismatch_A < 1e-7  # the replay lands on the engine's next samples
     ripple, mean_abs = _ripple_by_solve_ivp(res, m, inv, n)
-    assert rp.ripple_rms_A == pytest.approx(ripple, rel=2e-4)
+    assert rp.ripple_rms_A == pytest.approx(ripple, rel=1e-6)
     assert rp.mean_abs_A == pytest.approx(mean_abs, rel=1e-4)
 
 

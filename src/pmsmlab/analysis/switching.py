@@ -413,6 +413,22 @@ FIGURES = (
 )
 
 
+#: Every column of a study row, in the CSV's order.
+COLUMNS = (
+    "f_sw_hz",
+    "controller",
+    "tuning",
+    "status",
+    "nyquist_rad_s",
+    "w_ci_rad_s",
+    "w_cw_rad_s",
+    "w_z_rad_s",
+    "N",
+    "M",
+    "horizon_s",
+) + FIGURES
+
+
 def design_columns(name: str, options: dict, f_sw: float, motor: MotorParams) -> dict[str, Any]:
     """The design of a row: PI bandwidths and zero, or MPC horizons and horizon time.
 

@@ -4,7 +4,8 @@
 (:func:`pmsmlab.analysis.switching.study_point`); ``switching.json``: the settings, the rows
 and the claims; ``switching_<figure>.png/.svg``: each figure of merit against f_sw (log x),
 one colour per controller, solid for the re-designed tuning, dashed for the paper's gains
-held, the MPC's 1 kHz value as a dotted line where the PIs are held against it;
+held, the MPC's 1 kHz value as a dotted line where the PIs are held against it, a cross on the
+bottom edge at the rate of each invalid or unstable design;
 ``report.html`` / ``report.md`` with ``--report``.
 """
 
@@ -15,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from pmsmlab.analysis.switching import StudyResult
+from pmsmlab.analysis.switching import COLUMNS, StudyResult
 from pmsmlab.files import atomic_savefig, atomic_write_text, csv_rows_text, json_text
 from pmsmlab.report.claims.model import FAILS, HOLDS
 from pmsmlab.report.claims.switching import StudyClaim, reference_row, switching_claims
@@ -95,6 +96,17 @@ def plot_figure(
                 color=color(name),
                 label=f"{name} {tuning}",
             )
+    bad = [r for r in rows if r["status"] != "ok"]
+    if bad:  # invalid or unstable designs: a cross on the bottom edge at their f_sw
+        ax.plot(
+            [r["f_sw_hz"] for r in bad],
+            [0.03] * len(bad),
+            "x",
+            ms=7,
+            color="k",
+            transform=ax.get_xaxis_transform(),
+            label="invalid or unstable (see CSV)",
+        )
     if ref is not None and math.isfinite(ref[key]):
         ax.axhline(ref[key], color="0.3", ls=":", lw=1, label=f"{ref['controller']} at 1 kHz")
     ax.set_xscale("log")
@@ -133,7 +145,7 @@ def write_study(
     out = Path(out_dir)
     rows = result.rows
     claims = switching_claims(rows)
-    paths = [atomic_write_text(out / "switching.csv", csv_rows_text(rows))]
+    paths = [atomic_write_text(out / "switching.csv", csv_rows_text(rows, COLUMNS))]
     meta = dict(result.meta, rows=rows, claims=[c.row() for c in claims])
     paths.append(atomic_write_text(out / "switching.json", json_text(meta)))
     ref = _reference(rows)
