@@ -19,7 +19,9 @@ FORMATTED := $(filter-out $(NOT_YET),$(wildcard src/pmsmlab/report/*.py)) \
 	tests/test_claims.py tests/test_reproduce.py tests/test_design.py tests/test_metrics.py \
 	tests/test_executor.py tests/test_render.py tests/test_layers.py tests/test_docstrings.py \
 	tests/test_files.py \
-	benchmarks/compare_reproduce.py
+	benchmarks/compare_reproduce.py \
+	src/pmsmlab/analysis/switching.py src/pmsmlab/analysis/ripple.py tests/test_switching.py \
+	benchmarks/bench_switching.py
 
 $(BIN)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
