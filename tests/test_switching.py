@@ -335,6 +335,8 @@ def test_study_answer_from_the_data(study):
         (["--fsw", ","], "--fsw"),
         (["--controllers", ","], "--controllers"),
         (["--tunings", "fast"], "--tunings"),
+        (["--t-end", "0.2"], "--t-end"),  # not twice the 0.105 s ripple window
+        (["--t-end", "-1"], "--t-end"),
     ],
 )
 def test_bad_input_one_line_exit_2_before_any_work(tmp_path, capsys, args, option):
@@ -375,3 +377,32 @@ def test_command_writes_csv_json_figures_and_report(tmp_path, capsys):
     html = (out / "report.html").read_text()
     assert "Switching-frequency study" in html and "PI-1 (redesigned)" in html
     assert (out / "report.md").exists()
+
+
+def test_held_pi_above_nyquist_recorded_when_both_tunings_asked(tmp_path, capsys):
+    out = tmp_path / "sw100"
+    assert (
+        main(
+            [
+                "study",
+                "switching-frequency",
+                "--fsw",
+                "100",
+                "--controllers",
+                "pi-1",
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
+    with (out / "switching.csv").open() as fh:
+        rows = {r["tuning"]: r for r in csv.DictReader(fh)}
+    assert rows["held"]["status"].startswith("invalid: w_ci = 628 rad/s is at or above")
+    # the scaled IMC rule fails at 100 Hz too: T_s = 10 ms is four electrical time
+    # constants, the discrete current loop no longer cancels the plant's pole
+    assert rows["redesigned"]["status"].startswith("unstable: spectral radius")
+    assert float(rows["redesigned"]["w_ci_rad_s"]) == pytest.approx(62.8)
+    assert (out / "switching_bandwidth_hz.png").exists()
+    assert "PI-1 held 100 Hz: invalid" in capsys.readouterr().out

@@ -114,7 +114,8 @@ def check_settings(s: StudySettings, motor: MotorParams | None = None) -> None:
     ------
     ParameterError
         An empty ``--fsw``, ``--controllers`` or ``--tunings`` list, an ``f_sw <= 0``, an
-        ``f_sw`` whose period does not divide ``t_end``, an unknown controller or tuning, or
+        ``f_sw`` whose period does not divide ``t_end``, an unknown controller or tuning, a
+        ``t_end`` not longer than twice the ripple window, or
         held PI gains at or above an ``f_sw``'s Nyquist rate when only held gains are asked.
     """
     _check_fsw(s)
@@ -122,6 +123,14 @@ def check_settings(s: StudySettings, motor: MotorParams | None = None) -> None:
     if s.w_m == 0.0 or s.fundamentals < 1:
         raise ParameterError(
             "study.w_m", "the ripple run needs a non-zero speed and at least one electrical period"
+        )
+    n_p = (motor or MotorParams()).n_p
+    window = s.fundamentals * 2.0 * math.pi / abs(n_p * s.w_m)
+    if not s.t_end > 2.0 * window:
+        raise ParameterError(
+            "--t-end",
+            f"must exceed twice the ripple window of {s.fundamentals} electrical periods "
+            f"({window:.4g} s at {s.w_m:g} rad/s), got {s.t_end:g} s",
         )
     if s.tunings == ("held",):
         _check_nyquist(s)

@@ -80,6 +80,7 @@ def plot_figure(
     """
     fig, axes = new_figure(1, 1, figsize=(6.4, 4.0), layout="constrained")
     ax = axes[0, 0]
+    plotted = False
     for name in dict.fromkeys(r["controller"] for r in rows):
         for tuning in ("redesigned", "held"):
             rs = _finite(
@@ -87,6 +88,7 @@ def plot_figure(
             )
             if not rs:
                 continue
+            plotted = True
             ax.plot(
                 [r["f_sw_hz"] for r in rs],
                 [r[key] for r in rs],
@@ -110,7 +112,7 @@ def plot_figure(
     if ref is not None and math.isfinite(ref[key]):
         ax.axhline(ref[key], color="0.3", ls=":", lw=1, label=f"{ref['controller']} at 1 kHz")
     ax.set_xscale("log")
-    if logy:
+    if logy and plotted:  # (nothing finite to plot: every design invalid or unstable)
         ax.set_yscale("log")
     if key == "budget_fraction":
         ax.axhline(1.0, color="k", lw=0.8, label="step time = T_s")
