@@ -103,9 +103,9 @@ def test_unstable_design_is_a_row(study):
 
 
 # ------------------------------------------------------------------ against the sweeps
-@pytest.mark.parametrize("name", ["PI-1", "MPC-1"])
-def test_1khz_paper_gains_equal_the_bode_and_stiffness_predictions(study, name):
-    r = _row(study, 1000.0, name, "held")
+@pytest.mark.parametrize("name", ["PI-1", "PI-2", "MPC-1"])
+def test_1khz_paper_gains_equal_the_bode_and_stiffness_predictions(name):
+    r = sw.study_point(_point(1000.0, name.lower(), "held"))
     # stiffness: the 2 Hz point is on the sweep grid; 20 Hz between two of its points
     f, k_db = _baseline("stiffness", name)
     assert r["stiffness_2hz_db"] == pytest.approx(k_db[f == 2.0][0], abs=1e-6)
@@ -128,16 +128,12 @@ def test_1khz_paper_gains_equal_the_bode_and_stiffness_predictions(study, name):
     )
 
 
-def test_stiffness_spot_checked_by_simulated_sweep():
-    from pmsmlab.analysis.sweep import SweepSettings, run_sweep
-    from pmsmlab.report.sweeps import rows
-
-    f_sw = 4000.0
+def _point(f_sw, controller, tuning):
     m = {k: getattr(MotorParams(), k) for k in ("R", "L", "L_m", "J", "B_m", "P", "k_e", "T_L_nom")}
-    point = {
+    return {
         "f_sw": f_sw,
-        "controller": "pi-1",
-        "tuning": "redesigned",
+        "controller": controller,
+        "tuning": tuning,
         "motor": m,
         "V_dc": 540.0,
         "t_end": 1.0,
@@ -145,20 +141,42 @@ def test_stiffness_spot_checked_by_simulated_sweep():
         "T_L": 20.0,
         "fundamentals": 4,
     }
-    row = sw.study_point(point)
-    res = run_sweep(
-        SweepSettings(kind="stiffness", frequencies=(2.0, 20.0)),
-        ["pi-1"],
+
+
+@pytest.mark.parametrize(
+    "f_sw, controller, tuning",
+    [(4000.0, "pi-1", "redesigned"), (2000.0, "mpc-1", "redesigned"), (8000.0, "pi-2", "held")],
+)
+def test_stiffness_and_bandwidth_spot_checked_by_simulated_sweeps(f_sw, controller, tuning):
+    from pmsmlab.analysis.sweep import SweepSettings, run_sweep
+    from pmsmlab.report.sweeps import rows
+
+    row = sw.study_point(_point(f_sw, controller, tuning))
+    assert row["status"] == "ok"
+    args = (
+        [controller],
         MotorParams(),
         InverterParams(f_sw=f_sw),
-        sw.design_options("pi-1", "redesigned", f_sw),
+        sw.design_options(controller, tuning, f_sw),
+    )
+    res = run_sweep(
+        SweepSettings(kind="stiffness", frequencies=(2.0, 20.0)),
+        *args,
         executor="serial",
         progress=False,
     )
     meas = {r["frequency_hz"]: r["stiffness_db"] for r in rows(res)}
     assert meas[2.0] == pytest.approx(row["stiffness_2hz_db"], abs=0.5)
     assert meas[20.0] == pytest.approx(row["stiffness_20hz_db"], abs=0.5)
-    assert row["stiffness_2hz_db"] > 50.0  # the re-designed PI-1 at 4 kHz: +24 dB over 1 kHz
+    # a simulated Bode point at the study's bandwidth measures -3 dB
+    res = run_sweep(
+        SweepSettings(kind="bode", frequencies=(row["bandwidth_hz"],)),
+        *args,
+        executor="serial",
+        progress=False,
+    )
+    (b,) = rows(res)
+    assert b["gain_db"] == pytest.approx(-3.0, abs=0.5) and not b["limiter_active"]
 
 
 # ------------------------------------------------------------------ ripple
@@ -322,6 +340,28 @@ def test_study_answer_from_the_data(study):
     assert by["PI-1 (redesigned)"].verdict.verdict == HOLDS
     assert by["PI-1 (redesigned)"].verdict.values["f_sw_match_hz"] == 8000.0
     assert by["PI-1 (held)"].verdict.verdict == FAILS
+    # (the step times are this machine's: only their presence is checked here, the
+    # criterion on synthetic rows in test_claim_budget)
+    budget = [c for c in claims.switching_claims(study.rows) if "fits in the period" in c.statement]
+    assert len(budget) == 4 and all(c.verdict.verdict in (HOLDS, FAILS) for c in budget)
+
+
+def test_claim_budget():
+    rows = [
+        {
+            "f_sw_hz": f,
+            "controller": "MPC-1",
+            "tuning": "redesigned",
+            "status": "ok",
+            "budget_fraction": b,
+            "step_median_us": b * 1e6 / f,
+        }
+        for f, b in ((1000.0, 0.002), (8000.0, 0.2), (16000.0, 2.7))
+    ]
+    v = claims.check_budget(rows, "MPC-1", "redesigned")
+    assert v.verdict == FAILS and v.reason == "over the period at 16000 Hz"
+    assert claims.check_budget(rows[:2], "MPC-1", "redesigned").verdict == HOLDS
+    assert claims.check_budget([], "MPC-1", "redesigned").verdict == NOT_COMPARABLE
 
 
 # ------------------------------------------------------------------ command line

@@ -194,6 +194,52 @@ def check_ripple_scaling(rows: Rows, controller: str, tuning: str) -> Verdict:
     return Verdict(FAILS, measured, f"exponent outside [{lo:g}, {hi:g}]", values={"exponent": e})
 
 
+#: The step must take less than this fraction of the period (the rest is the plant's I/O).
+BUDGET_LIMIT = 1.0
+
+
+@check
+def check_budget(rows: Rows, controller: str, tuning: str) -> Verdict:
+    """Holds if the median step time is below :data:`BUDGET_LIMIT` T_s at every studied rate
+    where the design is valid and stable (this machine's Python implementation).
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Study rows.
+    controller, tuning : str
+        The display name and the tuning.
+
+    Returns
+    -------
+    Verdict
+    """
+    sel = [r for r in _ok(rows, controller, tuning) if math.isfinite(r["budget_fraction"])]
+    if not sel:
+        raise not_measured(f"the step time of {controller} ({tuning})")
+    worst = max(sel, key=lambda r: r["budget_fraction"])
+    measured = (
+        f"{controller} ({tuning}): at most {worst['budget_fraction']:.3g} T_s "
+        f"({worst['step_median_us']:.3g} µs at {worst['f_sw_hz']:g} Hz)"
+    )
+    over = [r for r in sel if r["budget_fraction"] >= BUDGET_LIMIT]
+    if not over:
+        return Verdict(
+            HOLDS,
+            measured,
+            f"below {BUDGET_LIMIT:g} T_s at every studied rate",
+            values={"worst_fraction": worst["budget_fraction"]},
+        )
+    return Verdict(
+        FAILS,
+        measured,
+        "over the period at " + ", ".join(f"{r['f_sw_hz']:g} Hz" for r in over),
+        tuple(dict(r) for r in over),
+        "switching",
+        {"worst_fraction": worst["budget_fraction"]},
+    )
+
+
 @dataclass(frozen=True)
 class StudyClaim:
     """One statement of the study with its verdict.
@@ -232,7 +278,7 @@ class StudyClaim:
 def switching_claims(rows: Rows, mpc: str = "MPC-1") -> list[StudyClaim]:
     """Every claim of the study on ``rows``: for each PI and tuning, whether (and from
     which f_sw) it matches the MPC at 1 kHz; for each controller and tuning, whether the
-    ripple falls as 1/f_sw.
+    ripple falls as 1/f_sw and whether its step fits in the period at every rate.
 
     Parameters
     ----------
@@ -267,6 +313,17 @@ def switching_claims(rows: Rows, mpc: str = "MPC-1") -> list[StudyClaim]:
                     f"{n} ({t}): the current ripple falls roughly as 1/f_sw",
                     f"log-log slope of ripple RMS against f_sw within [{lo:g}, {hi:g}]",
                     check_ripple_scaling(rows, n, t),
+                )
+            )
+    for n in names:
+        for t in tunings:
+            out.append(
+                StudyClaim(
+                    f"S{len(out) + 1}",
+                    f"{n} ({t}): the controller step fits in the period at every f_sw",
+                    f"median step time (Python, this machine) below {BUDGET_LIMIT:g} T_s at "
+                    "every studied rate where the design is valid and stable",
+                    check_budget(rows, n, t),
                 )
             )
     return out
