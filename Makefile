@@ -20,7 +20,8 @@ FORMATTED := $(filter-out $(NOT_YET),$(wildcard src/pmsmlab/report/*.py)) \
 	tests/test_executor.py tests/test_render.py tests/test_layers.py tests/test_docstrings.py \
 	tests/test_files.py \
 	benchmarks/compare_reproduce.py \
-	src/pmsmlab/analysis/switching.py src/pmsmlab/analysis/ripple.py tests/test_switching.py \
+	src/pmsmlab/analysis/switching.py src/pmsmlab/analysis/switching_design.py \
+	src/pmsmlab/analysis/ripple.py tests/test_switching.py \
 	benchmarks/bench_switching.py
 
 $(BIN)/.installed: pyproject.toml
