@@ -446,3 +446,15 @@ def test_held_pi_above_nyquist_recorded_when_both_tunings_asked(tmp_path, capsys
     assert float(rows["redesigned"]["w_ci_rad_s"]) == pytest.approx(62.8)
     assert (out / "switching_bandwidth_hz.png").exists()
     assert "PI-1 held 100 Hz: invalid" in capsys.readouterr().out
+
+
+def test_process_pool_gives_the_same_rows_but_the_timings():
+    s = sw.StudySettings(f_sw=(1000.0, 2000.0), controllers=("pi-1",), tunings=("held",))
+    a = sw.run_study(s, executor="serial", progress=False).rows
+    b = sw.run_study(s, executor="process", workers=2, progress=False).rows
+    timed = {"step_median_us", "budget_fraction"}
+
+    def text(rows):  # JSON text: NaN equals NaN there
+        return json.dumps([{k: v for k, v in r.items() if k not in timed} for r in rows])
+
+    assert text(a) == text(b)
