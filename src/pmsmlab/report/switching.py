@@ -268,9 +268,10 @@ def study_document(
                     png,
                     f"{label} against the switching frequency; solid "
                     "re-designed, dashed the paper's gains held.",
+                    paper=f"Study figure {i}",
                     data=data,
                 )
-                for key, label, png in figs
+                for i, (key, label, png) in enumerate(figs, start=1)
             ],
         ),
         Section(
