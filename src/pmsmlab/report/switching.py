@@ -118,7 +118,7 @@ def plot_figure(
         ax.axhline(1.0, color="k", lw=0.8, label="step time = T_s")
     ax.set_xlabel("switching frequency = control rate (Hz)")
     ax.set_ylabel(label)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=2, handlelength=3.5)
     return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
 
 
