@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import Any
 
 import daqp
 import numpy as np
@@ -326,9 +327,10 @@ class ConstrainedMPC(MPC):
     def unconstrained(self) -> MPC:
         """The same MPC without constraints (the paper's for ``n_delay = 0``, the
         delay-compensated one for ``n_delay = 1``), for :meth:`linearize` and tests."""
-        kw = {"N": self.N, "M": self.M, "lam_id": self.lam_id, "lam_w": self.lam_w,
-              "gam_vd": self.gam_vd, "gam_vq": self.gam_vq, "preview": self.use_preview,
-              "prediction": self.prediction, "v_max": 1e12}
+        kw: dict[str, Any] = {
+            "N": self.N, "M": self.M, "lam_id": self.lam_id, "lam_w": self.lam_w,
+            "gam_vd": self.gam_vd, "gam_vq": self.gam_vq, "preview": self.use_preview,
+            "prediction": self.prediction, "v_max": 1e12}
         if self.n_delay == 0:
             return MPC(self.motor, self.T_s, name=self.name, **kw)
         if self.n_delay == 1:

@@ -255,7 +255,7 @@ def _steps(value: Any, t_end: float, where: str) -> tuple[tuple[float, float], .
         if i and t <= rows[i - 1][0]:
             raise ParameterError(f"{where}[{i}]", "times must increase strictly, got "
                                  f"{rows[i - 1][0]:g} then {t:g} s")
-    return tuple(rows)  # type: ignore[return-value]
+    return tuple(rows)  # type: ignore[arg-type]  # rows of two, checked above
 
 
 def _ramps(value: Any, t_end: float, where: str) -> tuple:
@@ -398,7 +398,7 @@ def parse(data: dict, base: Path | None = None, source: str = "") -> FileScenari
     d_load = _check_keys(data.get("load", {}), SECTIONS["load"], "load")
     speed = _profile(d_speed, t_end, base, "speed_ref")
     load_profile = _profile(d_load, t_end, base, "load")
-    return FileScenario(name=name, t_end=t_end, speed_ref=speed,
+    return FileScenario(name=name, t_end=t_end, speed_ref=speed,  # type: ignore[arg-type]
                         load=_load(load_profile, d_load), events=_events(load_profile),
                         data=_canonical(name, t_end, speed, load_profile, d_load),
                         source=source)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import Any
 
 import numpy as np
 
@@ -104,7 +105,7 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
     t = (k0 + np.arange(n + controller.preview + 1)) * T_s
     w_ref = scenario.speed_ref(t)
     load, steps = scenario.load.packed()
-    p = plant_record(motor, inverter, sim, load, mechanics)
+    p: Any = plant_record(motor, inverter, sim, load, mechanics)
     n_int = _logged_intervals(inverter, sim)
     # dead time and drops: up to 13 intervals per period, the rows not used stay NaN
     fine = np.zeros((n * n_int, 4)) if n_int != 13 else np.full((n * n_int, 4), np.nan)

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 from functools import cache
-from typing import NamedTuple, get_type_hints
+from typing import Any, NamedTuple, get_type_hints
 
 import numpy as np
 
@@ -230,7 +230,7 @@ def record_dtype(cls: type) -> np.dtype:
         A record NamedTuple class (fields annotated ``float``, ``bool``, ``int`` or another
         record class).
     """
-    fields = []
+    fields: list[tuple[str, Any]] = []
     for name, typ in get_type_hints(cls).items():
         if isinstance(typ, type) and issubclass(typ, tuple) and hasattr(typ, "_fields"):
             fields.append((name, record_dtype(typ)))

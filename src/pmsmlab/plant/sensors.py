@@ -143,7 +143,7 @@ def adc(i: float, q_i: float, code_max: float) -> float:
     """
     if q_i == 0.0:
         return i
-    code = math.floor(i / q_i + 0.5)
+    code: float = math.floor(i / q_i + 0.5)
     code = min(code_max, max(-code_max - 1.0, code))
     return code * q_i
 
@@ -310,5 +310,5 @@ def compiled(rec: SensorRecord, state: np.ndarray, x: np.ndarray, noise_: np.nda
         sig = tuple(nb.typeof(a) for a in args)
         if sig not in fn.overloads:
             fn.compile(sig)
-        entries.append(fn.overloads[sig].entry_point)
+        entries.append(fn.overloads[sig].entry_point)  # type: ignore[attr-defined]
     return tuple(entries)
