@@ -239,11 +239,14 @@ def tracking_figures(
         ``sim_settles``.
     """
     from pmsmlab.analysis.metrics import tracking_metrics
+    from pmsmlab.engine.result import SimulationResult
     from pmsmlab.engine.simulate import simulate
 
     try:
         res = simulate(ctrl, scenario, plant, inverter, sim, progress=False)
-    except SimulationDiverged as exc:
+    except SimulationDiverged as exc:  # tripped or NaN: the run up to then is the result
+        if not isinstance(exc.result, SimulationResult):
+            raise
         res = exc.result
     m = tracking_metrics(res, scenario.events).as_dict()
     m.pop("controller")
