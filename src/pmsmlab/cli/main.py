@@ -111,6 +111,10 @@ def build_parser() -> argparse.ArgumentParser:
         _add_controller_options(p)
         p.set_defaults(func=cmd_sweep, kind=kind)
 
+    from pmsmlab.cli import robustness
+
+    robustness.add_parser(sub)
+
     p = sub.add_parser("scenarios", help="list the scenarios shipped with pmsmlab")
     p.set_defaults(func=experiment.cmd_scenarios)
 
@@ -603,8 +607,8 @@ def _run(args: argparse.Namespace) -> int:
         print(f"pmsmlab: error: {exc}", file=sys.stderr)
         return EXIT_USER
     except KeyboardInterrupt:
-        resumable = args.command in ("stiffness", "bode", "reproduce") and not getattr(
-            args, "no_cache", True)
+        resumable = args.command in ("stiffness", "bode", "reproduce", "robustness") and \
+            not getattr(args, "no_cache", True)
         print("pmsmlab: interrupted" + (" (finished sweep points are cached; rerun the same "
                                         "command to resume)" if resumable else ""),
               file=sys.stderr)

@@ -1,0 +1,264 @@
+"""``pmsmlab robustness``: controllers designed from the nominal motor, run on drawn plants
+(:mod:`pmsmlab.analysis.robustness`). Every option is checked before any work starts."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
+
+#: Field names of the analysis layer -> the command line's flags.
+FLAGS = {
+    "draws": "--draws",
+    "seed": "--seed",
+    "delay": "--delay",
+    "check-draws": "--check-draws",
+    "R": "--R",
+    "L": "--L",
+    "k_e": "--k-e",
+    "J": "--J",
+}
+RANGE_FLAGS = {"R": "R", "L": "L", "k_e": "k_e", "J": "J"}
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``robustness`` subcommand.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``pmsmlab`` parser.
+    """
+    from pmsmlab.cli import main
+
+    p = sub.add_parser(
+        "robustness",
+        help="controllers designed from the nominal motor on "
+        "drawn plants (R, L, k_e, J, delay): stability, tracking, stiffness and "
+        "Bode bands",
+    )
+    p.add_argument("--controllers", default="pi-1,pi-2,mpc-1", help="comma list [pi-1,pi-2,mpc-1]")
+    p.add_argument("--draws", type=int, default=1000, help="drawn plants [1000]")
+    p.add_argument("--seed", type=int, default=1, help="seed of the Latin hypercube [1]")
+    for name, dest, default in (
+        ("R", "R", "0.7:1.3"),
+        ("L", "L", "0.8:1.2"),
+        ("k-e", "k_e", "0.9:1.1"),
+        ("J", "J", "0.5:3"),
+    ):
+        p.add_argument(
+            f"--{name}",
+            dest=f"range_{dest}",
+            default=default,
+            metavar="LO:HI",
+            help=f"range of {dest} relative to the design motor [{default}]",
+        )
+    p.add_argument(
+        "--delay", default="0,1", help="computation delays, periods, each run with every draw [0,1]"
+    )
+    p.add_argument(
+        "--grid",
+        action="store_true",
+        help="the largest full grid with at most --draws points instead of the Latin hypercube",
+    )
+    p.add_argument(
+        "--check-draws",
+        type=int,
+        default=20,
+        help="drawn plants also swept by simulation (stiffness) [20]",
+    )
+    p.add_argument(
+        "--check-points", type=int, default=6, help="frequencies of those sweeps, 2-200 Hz [6]"
+    )
+    p.add_argument("--fmin", type=float, default=2.0, help="lowest frequency, Hz [2]")
+    p.add_argument("--fmax", type=float, default=200.0, help="highest frequency, Hz [200]")
+    p.add_argument(
+        "--points", type=int, default=30, help="log-spaced frequencies of the linear curves [30]"
+    )
+    p.add_argument("--report", action="store_true", help="also write DIR/report.html and .md")
+    p.add_argument("--out", default="out/robustness", help="output folder [out/robustness]")
+    main._add_force(p)
+    p.add_argument("--motor", metavar="FILE", help="design motor parameters (TOML) [paper Table I]")
+    p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
+    p.add_argument(
+        "--modulation",
+        choices=("switched", "average"),
+        default="switched",
+        help="inverter model [switched]",
+    )
+    p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
+    main._add_executor_options(p, quiet_help="no progress bar")
+    main._add_controller_options(p)
+    p.set_defaults(func=cmd_robustness)
+
+
+def _range(text: str, name: str) -> tuple[float, float]:
+    flag = FLAGS[name]
+    parts = text.split(":")
+    try:
+        lo, hi = (float(parts[0]), float(parts[-1])) if len(parts) in (1, 2) else (None, None)
+    except ValueError:
+        lo = hi = None
+    if lo is None or hi is None:
+        raise ParameterError(flag, f"expected LO:HI (e.g. 0.7:1.3), got {text!r}")
+    return lo, hi
+
+
+def _delays(text: str) -> tuple[int, ...]:
+    try:
+        return tuple(int(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise ParameterError(
+            "--delay", f"expected comma-separated whole numbers of periods (0,1), got {text!r}"
+        ) from None
+
+
+def settings_from_args(args: argparse.Namespace):
+    """The study's settings from the command line, every option checked.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    (RobustnessSettings, MotorParams, InverterParams, dict)
+        Settings, design motor, inverter, controller options.
+    """
+    from pmsmlab.analysis.robustness import RobustnessSettings
+    from pmsmlab.analysis.robustness_draws import DrawSettings
+    from pmsmlab.analysis.sweep import SweepSettings, _check_linear, log_frequencies
+    from pmsmlab.cli import main
+    from pmsmlab.control.registry import make_controller, options_for, parse_names
+
+    try:
+        ranges = {name: _range(getattr(args, f"range_{name}"), name) for name in RANGE_FLAGS}
+        draws = DrawSettings(
+            draws=args.draws,
+            seed=args.seed,
+            ranges=ranges,
+            delays=_delays(args.delay),
+            grid=args.grid,
+        )
+        if args.check_draws is not None and args.check_draws < 0:
+            raise ParameterError("check-draws", f"must be >= 0, got {args.check_draws}")
+    except ParameterError as exc:
+        raise ParameterError(FLAGS.get(exc.field, exc.field), exc.reason) from None
+    plain = argparse.Namespace(**vars(args))
+    plain.delay = False  # plant_from_args reads --delay as a flag; the draws add the delays
+    motor, inverter, _ = main.plant_from_args(plain)
+    controllers = parse_names(args.controllers, closed_loop_only=True)
+    options = main.controller_options(args)
+    main._check_controller_options(controllers, options)
+    with warnings.catch_warnings():  # mpc-1d runs with and without a delay: no warning
+        warnings.simplefilter("ignore", PmsmlabWarning)
+        for name in controllers:
+            _check_linear(make_controller(name, motor, inverter, **options_for(name, options)))
+    freqs = tuple(log_frequencies(args.fmin, args.fmax, args.points))
+    checks = tuple(log_frequencies(2.0, 200.0, args.check_points))
+    for fr in (freqs, checks):
+        SweepSettings(kind="stiffness", frequencies=fr).check_nyquist(inverter.T_s)
+    settings = RobustnessSettings(
+        controllers=tuple(controllers),
+        draws=draws,
+        frequencies=freqs,
+        check_draws=args.check_draws,
+        check_frequencies=checks,
+        modulation=args.modulation,
+    )
+    return settings, motor, inverter, options
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The command that repeats the study (its settings, not how it was executed).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    str
+    """
+    parts = [
+        "pmsmlab robustness",
+        f"--controllers {args.controllers}",
+        f"--draws {args.draws}",
+        f"--seed {args.seed}",
+        f"--R {args.range_R}",
+        f"--L {args.range_L}",
+        f"--k-e {args.range_k_e}",
+        f"--J {args.range_J}",
+        f"--delay {args.delay}",
+        f"--check-draws {args.check_draws}",
+    ]
+    if args.grid:
+        parts.append("--grid")
+    return " ".join(parts + [f"--out {args.out}"])
+
+
+def cmd_robustness(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab robustness`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    from pathlib import Path
+
+    from pmsmlab.analysis.executor import check_dask_scheduler
+    from pmsmlab.analysis.robustness import run_robustness
+    from pmsmlab.analysis.robustness_checks import stable_fractions
+    from pmsmlab.cli import main
+    from pmsmlab.report.robustness import CSV, write_robustness
+    from pmsmlab.report.robustness_claims import evaluate_claims
+    from pmsmlab.report.robustness_report import write_report
+
+    settings, motor, inverter, options = settings_from_args(args)
+    executor = main._executor(args)
+    if executor not in ("serial", "process", "local"):
+        check_dask_scheduler(executor)
+    out = Path(args.out)
+    with main._claimed(args) as od:
+        result = run_robustness(
+            settings,
+            motor,
+            inverter,
+            options,
+            executor=executor,
+            workers=args.workers,
+            cache_dir=None if args.no_cache else out / ".cache",
+            progress=not args.quiet,
+        )
+        claims = evaluate_claims(result.rows, result.checks, settings.frequencies)
+        _, pngs = write_robustness(result, out, claims)
+        if args.report:
+            write_report(result, claims, pngs, out, command_line(args))
+        failed = result.meta["failed_points"]
+        if failed:
+            od.status = "points failed"
+    print(f"robustness: {len(result.rows)} rows -> {out / CSV}")
+    for r in stable_fractions(result.rows):
+        print(
+            f"  {r['controller']:<8} delay {r['delay_periods']}: stable on "
+            f"{r['stable']}/{r['draws']} drawn plants ({100 * r['stable_fraction']:.1f} %), "
+            f"linear and simulated verdicts agree on {r['verdicts_agree']}"
+        )
+    for c in claims:
+        print(f"  [{c['verdict']}] {c['id']}: {c['measured'] or c['reason']}")
+    for f in failed:
+        print(f"pmsmlab: failed: draw {f['draw']}: {f['error']}", file=sys.stderr)
+    return main.EXIT_DIVERGED if failed else main.EXIT_OK
+
+
+__all__ = ["PmsmlabError", "add_parser", "cmd_robustness", "settings_from_args"]
