@@ -41,7 +41,9 @@ def run_checks(
 
     Only the (draw, delay, controller) combinations the linear verdict calls stable are
     swept (an unstable loop has no steady state to measure; its tracking run shows the
-    divergence).
+    divergence). One executor point per draw and delay (:func:`check_point`: a serial
+    :func:`pmsmlab.analysis.sweep.run_sweep` with ``plant_motor``), so that a process pool
+    or a Dask cluster is started once for the whole subset.
 
     Parameters
     ----------
@@ -59,8 +61,10 @@ def run_checks(
         Inverter without delay.
     options : dict
         Controller settings.
-    executor, workers, cache_dir
-        As :func:`pmsmlab.analysis.sweep.run_sweep`.
+    executor, workers : str, int
+        See :func:`pmsmlab.analysis.executor.run_points`.
+    cache_dir : path, optional
+        Point cache (None: none).
 
     Returns
     -------
@@ -69,17 +73,14 @@ def run_checks(
         predicted stiffness (dB) and phase (deg), ``delta_db``, ``delta_deg``, ``thd``,
         ``limiters``, ``error``.
     """
-    from pmsmlab.analysis.sweep import SweepSettings, run_sweep
+    from pmsmlab import __version__
+    from pmsmlab.analysis.cache import PointCache, code_version
+    from pmsmlab.analysis.executor import run_points
+    from pmsmlab.control.registry import options_for
 
     stable = {(r["draw"], r["delay_periods"], r["controller"]) for r in rows if r["stable"]}
-    out: list[dict[str, Any]] = []
-    sw = SweepSettings(
-        kind="stiffness",
-        frequencies=tuple(settings.check_frequencies),
-        modulation=settings.modulation,
-    )
+    points: list[dict[str, Any]] = []
     for i in subset:
-        plant = perturbed_motor(motor, factors[i])
         for delay in settings.draws.delays:
             inv = delayed_inverter(inverter, delay)
             names = [
@@ -87,24 +88,95 @@ def run_checks(
                 for n in settings.controllers
                 if (i, delay, _display(n, motor, inv, options)) in stable
             ]
-            if not names:
-                continue
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", PmsmlabWarning)
-                res = run_sweep(
-                    sw,
-                    names,
-                    motor,
-                    inv,
-                    options,
-                    executor=executor,
-                    workers=workers,
-                    cache_dir=cache_dir,
-                    progress=False,
-                    plant_motor=plant,
+            if names:
+                points.append(
+                    {
+                        "draw": i,
+                        "delay": delay,
+                        "factors": factors[i],
+                        "controllers": names,
+                        "options": {n: options_for(n, options) for n in names},
+                        "motor": dataclasses.asdict(motor),
+                        "inverter": dataclasses.asdict(inverter),
+                        "frequencies": list(settings.check_frequencies),
+                        "modulation": settings.modulation,
+                        "version": __version__,
+                    }
                 )
-            out.extend(_check_row(i, delay, p) for p in res.points if not p.trace_only)
+    if not points:
+        return []
+    cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
+    outcomes = run_points(
+        check_point,
+        points,
+        executor=executor,
+        workers=workers,
+        cache=cache,
+        progress=False,
+        desc="robustness checks",
+        preload=("pmsmlab.analysis.warm",),
+    )
+    out: list[dict[str, Any]] = []
+    for pt, oc in zip(points, outcomes, strict=True):
+        if oc.result is None:
+            out.extend(
+                {
+                    "draw": pt["draw"],
+                    "delay_periods": pt["delay"],
+                    "controller": n,
+                    "frequency_hz": math.nan,
+                    "error": oc.error,
+                }
+                for n in pt["controllers"]
+            )
+        else:
+            out.extend(oc.result["rows"])
     return out
+
+
+def check_point(point: dict[str, Any]) -> dict[str, Any]:
+    """The stiffness sweep of one drawn plant and delay (serial, in this process).
+
+    Top-level so that it pickles by name for worker processes and Dask.
+
+    Parameters
+    ----------
+    point : dict
+        ``draw, delay, factors, controllers, options, motor, inverter, frequencies,
+        modulation``.
+
+    Returns
+    -------
+    dict
+        ``{"rows": [...]}`` as :func:`run_checks` returns them.
+    """
+    from pmsmlab.analysis.sweep import SweepSettings, run_sweep
+
+    motor = MotorParams(**point["motor"])
+    inv = delayed_inverter(InverterParams(**point["inverter"]), point["delay"])
+    sw = SweepSettings(
+        kind="stiffness", frequencies=tuple(point["frequencies"]), modulation=point["modulation"]
+    )
+    opts: dict[str, Any] = {}
+    for o in point["options"].values():
+        opts.update(o)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", PmsmlabWarning)
+        res = run_sweep(
+            sw,
+            point["controllers"],
+            motor,
+            inv,
+            opts,
+            executor="serial",
+            progress=False,
+            plant_motor=perturbed_motor(motor, point["factors"]),
+        )
+    return {
+        "rows": [
+            _check_row(point["draw"], point["delay"], p) for p in res.points if not p.trace_only
+        ]
+    }
 
 
 def _display(name: str, motor: MotorParams, inverter: InverterParams, options: dict) -> str:
