@@ -101,7 +101,7 @@ def build_document(
             Table(
                 ("id", "statement", "criterion", "verdict", "measured"),
                 rows,
-                id="claims",
+                id="claims-table",
                 numeric_from=5,
             ),
         ],
@@ -129,7 +129,7 @@ def build_document(
             )
             for r in fr
         ),
-        id="stable",
+        id="stable-table",
         numeric_from=1,
     )
     figs: list[Block] = [Figure(k, p, _caption(k), data=(Path(CSV),)) for k, p in pngs.items()]
