@@ -4,8 +4,10 @@ Run: ``.venv/bin/python benchmarks/bench_robustness.py [--repeats 3] [--draws 10
 [--delay 0,1] [--check-draws 20] [--modulation switched]``
 
 A fresh ``pmsmlab robustness --no-cache --quiet`` process (pi-1, pi-2, mpc-1; default
-ranges), median of ``--repeats`` after one short warm-up run that fills the numba cache; the
-CPU time of the children (user + system) is printed too. ``--profile`` instead times the
+ranges), median of ``--repeats`` after one short warm-up run that fills the numba cache.
+``--serial`` runs every point in the one process, so that its CPU time (user + system,
+printed then) counts all the work: steadier than the wall time on a shared machine (the
+workers of a process pool are not children this script can account). ``--profile`` instead times the
 pieces of one draw in this process (operating points and linearization, closed loops and
 curves, tracking simulations), which says what dominates.
 """
@@ -102,6 +104,7 @@ def main() -> None:
     ap.add_argument("--check-draws", type=int, default=20)
     ap.add_argument("--modulation", default="switched")
     ap.add_argument("--profile", action="store_true")
+    ap.add_argument("--serial", action="store_true", help="one process; prints CPU time")
     args = ap.parse_args()
     if args.profile:
         profile(50, args.modulation)
@@ -112,11 +115,13 @@ def main() -> None:
         res = [run(out, args, args.draws) for _ in range(args.repeats)]
     walls = [w for w, _ in res]
     cpus = [c for _, c in res]
+    cpu = f", median CPU {statistics.median(cpus):.1f} s" if args.serial else ""
     print(
         f"robustness {args.draws} draws x 3 controllers, delays {args.delay}, "
-        f"check draws {args.check_draws}, {args.modulation}: median "
+        f"check draws {args.check_draws}, {args.modulation}"
+        f"{' --serial' if args.serial else ''}: median "
         f"{statistics.median(walls):.1f} s wall (runs: {', '.join(f'{w:.1f}' for w in walls)}"
-        f"), median CPU {statistics.median(cpus):.1f} s; target < 60 s"
+        f"){cpu}; target < 60 s"
     )
 
 
