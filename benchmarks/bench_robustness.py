@@ -45,6 +45,8 @@ def run(out: Path, args: argparse.Namespace, draws: int) -> tuple[float, float]:
         "--quiet",
         "--force",
     ]
+    if args.serial:
+        cmd.append("--serial")
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
