@@ -12,14 +12,7 @@ import pytest
 
 from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.metrics import tracking_metrics
-from pmsmlab.analysis.robustness import (
-    RobustnessSettings,
-    _plant_models,
-    linear_figures,
-    robustness_point,
-    run_robustness,
-    sim_settles,
-)
+from pmsmlab.analysis.robustness import RobustnessSettings, robustness_point, run_robustness
 from pmsmlab.analysis.robustness_checks import bands, stable_fractions
 from pmsmlab.analysis.robustness_draws import (
     PARAMETERS,
@@ -30,6 +23,7 @@ from pmsmlab.analysis.robustness_draws import (
     grid_levels,
     perturbed_motor,
 )
+from pmsmlab.analysis.robustness_loops import _plant_models, linear_figures, sim_settles
 from pmsmlab.cli.main import main
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario_file import resolve_scenario
