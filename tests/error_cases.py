@@ -84,8 +84,19 @@ CASES: list[Case] = [
          "design.w_ci: must be below the Nyquist rate"),
     Case("simulate --controller pi-1 --w-cw 1e5", 2,
          "design.w_cw: must be below the Nyquist rate"),
-    Case("simulate --controller pi-1 --w-ci -5", 2, "design.w_ci: must be > 0"),
-    Case("simulate --controller pi-1 --w-z-factor -1", 2, "design.w_z_factor: must be >= 0"),
+    Case("simulate --controller pi-1 --w-ci -5", 2, "pi.w_ci: must be > 0"),
+    Case("simulate --controller pi-1 --w-z-factor -1", 2, "pi.w_z_factor: must be >= 0"),
+    Case("simulate --controller pi-1 --controller-file ctrl_typo.toml", 2,
+         "controller.w_cii: unknown option"),
+    Case("simulate --controller pi-1 --controller-file ctrl_text.toml", 2,
+         "controller.w_ci: must be a number, got 'fast' (in ctrl_text.toml)"),
+    Case("simulate --controller pi-1 --controller-file ctrl_horizon.toml", 2,
+         "controller.N: must be a whole number >= 1, got 2.5"),
+    Case("simulate --controller pi-1 --controller-file nope.toml", 2, "nope.toml: cannot read"),
+    Case("simulate --controller pi-1 --controller-file ctrl_flat.toml", 2,
+         "ctrl_flat.toml: unknown key 'w_ci'"),
+    Case("simulate --controller mpc-1 --controller-file ctrl_pi.toml", 2,
+         "controller.w_ci: does not apply to mpc-1"),
     Case("simulate --controller pi-1 --i-q-max 0", 2, "i_q_max: must be > 0"),
     Case("simulate --controller mpc-1 --lam-w 1e12", 2,
          "is ill-conditioned (condition number"),
@@ -188,6 +199,11 @@ def make_files(d: Path) -> None:
     (d / "typo_inv.toml").write_text("[inverter]\nVdc = 540\n")
     (d / "partial.toml").write_text("[motor]\nR = 15.5\n")
     (d / "empty.toml").write_text("")
+    (d / "ctrl_typo.toml").write_text("[controller]\nw_cii = 3.0\n")
+    (d / "ctrl_text.toml").write_text("[controller]\nw_ci = \"fast\"\n")
+    (d / "ctrl_horizon.toml").write_text("[controller]\nN = 2.5\n")
+    (d / "ctrl_flat.toml").write_text("w_ci = 300.0\n")
+    (d / "ctrl_pi.toml").write_text("[controller]\nw_ci = 300.0\n")
     (d / "folder").mkdir()
     (d / "binary.csv").write_bytes(bytes(range(256)) * 4)
     (d / "noheader.csv").write_text("1,2\n3,4\n")

@@ -94,7 +94,7 @@ def test_tune_table_and_bad_bandwidth(capsys):
 @pytest.mark.parametrize("argv, needle", [
     (["simulate", "--controller", "mpc-1", "--horizon-m", "9"], "mpc.M"),
     (["simulate", "--controller", "mpc-1", "--lam-w", "-1"], "mpc.lam_w"),
-    (["simulate", "--controller", "pi-1", "--w-ci", "-5"], "design.w_ci: must be > 0"),
+    (["simulate", "--controller", "pi-1", "--w-ci", "-5"], "pi.w_ci: must be > 0"),
     (["compare", "--controllers", "pi-1,foo"], "valid: open-loop, pi-1, pi-2, mpc-1, mpc-2"),
 ])
 def test_controller_setting_errors(argv, needle, tmp_path, capsys):

@@ -12,10 +12,16 @@ import argparse
 from pmsmlab.errors import PmsmlabError
 
 #: ``simulate`` options that --from-result takes from the file instead.
-RUN_OPTIONS = ("scenario", "controller", "t_end", "v_d", "v_q", "replay", "i_trip", "motor",
-               "plant_motor", "inverter", "modulation", "v_dc", "delay", "w_ci", "w_cw",
-               "w_z_factor", "i_q_max", "discretization", "feedforward", "N", "M", "lam_id",
-               "lam_w", "gam_v", "v_max")
+#: (The controller flags' destinations come from the settings dataclasses.)
+RUN_OPTIONS = ("scenario", "controller", "t_end", "i_trip", "motor", "plant_motor",
+               "inverter", "modulation", "v_dc", "delay", "controller_file")
+
+
+def run_options() -> tuple[str, ...]:
+    """:data:`RUN_OPTIONS` and every controller flag's destination (``w_ci``, ``gam_v``)."""
+    from pmsmlab.cli.controller_options import option_specs
+
+    return RUN_OPTIONS + tuple(s.dest for s in option_specs(open_loop=True))
 
 
 def add_plant_motor_option(p: argparse.ArgumentParser) -> None:
@@ -93,7 +99,7 @@ def replay_arguments(args: argparse.Namespace, defaults: argparse.Namespace) -> 
     """
     from pmsmlab.runs import replay_arguments as read
 
-    given = [n for n in RUN_OPTIONS if getattr(args, n, None) != getattr(defaults, n, None)]
+    given = [n for n in run_options() if getattr(args, n, None) != getattr(defaults, n, None)]
     if given:
         raise PmsmlabError(f"from-result: the run is taken from the file; "
                            f"--{given[0].replace('_', '-')} cannot be given with it")

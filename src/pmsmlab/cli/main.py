@@ -100,6 +100,7 @@ def sensors_from_args(args: argparse.Namespace):
 
 def build_parser() -> argparse.ArgumentParser:
     from pmsmlab.control import registry
+    from pmsmlab.control.settings import PI_PRESETS, PISettings
 
     parser = _Parser(prog="pmsmlab", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"pmsmlab {__version__}")
@@ -115,13 +116,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/simulate", help="output folder [out/simulate]")
     _add_force(p)
     p.add_argument("--t-end", type=float, help="duration, s [scenario's]")
-    p.add_argument("--v-d", type=float, help="open loop: constant v_d, V [0]")
-    p.add_argument("--v-q", type=float, help="open loop: constant v_q, V [100]")
-    p.add_argument("--replay", metavar="CSV", help="open loop: replay v_d_V,v_q_V per period")
     p.add_argument("--i-trip", type=float, help="current trip limit, A [200]")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
     _add_plant_options(p)
-    _add_controller_options(p)
+    _add_controller_options(p, open_loop=True)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("compare", help="run several controllers on one scenario, overlay "
@@ -139,10 +137,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("tune", help="IMC design of the PI loops (Table II)")
     p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
-    p.add_argument("--w-ci", type=float, default=628.0, help="current bandwidth, rad/s [628]")
-    p.add_argument("--w-cw", type=float, default=62.8, help="speed bandwidth, rad/s [62.8]")
+    pi = PISettings()
+    p.add_argument("--w-ci", type=float, default=pi.w_ci,
+                   help=f"current bandwidth, rad/s [{pi.w_ci:g}]")
+    p.add_argument("--w-cw", type=float, default=pi.w_cw,
+                   help=f"speed bandwidth, rad/s [{pi.w_cw:g}]")
     p.add_argument("--w-z-factor", type=float, action="append",
-                   help="speed zero as a multiple of B_m/J; repeatable [6000 (PI-1), 300 (PI-2)]")
+                   help="speed zero as a multiple of B_m/J; repeatable ["
+                   + ", ".join(f"{v:g} ({k.upper()})" for k, v in PI_PRESETS.items()) + "]")
     p.add_argument("--f-sw", type=float, default=1000.0, help="control rate, Hz [1000]")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=cmd_tune)
@@ -260,43 +262,24 @@ def _float_list(text: str | None, field: str) -> tuple[float, ...]:
         raise PmsmlabError(f"{field}: expected comma-separated numbers, got {text!r}") from None
 
 
-def _add_controller_options(p: argparse.ArgumentParser) -> None:
-    g = p.add_argument_group("controller settings (defaults: the paper's)")
-    g.add_argument("--w-ci", type=float, help="PI: current bandwidth, rad/s [628]")
-    g.add_argument("--w-cw", type=float, help="PI: speed bandwidth, rad/s [62.8]")
-    g.add_argument("--w-z-factor", type=float, help="PI: speed zero / (B_m/J) [preset]")
-    g.add_argument("--i-q-max", type=float, help="PI: i_q* limit, A [20]")
-    g.add_argument("--discretization", choices=("forward", "backward", "tustin"),
-                   help="PI integrators [forward]")
-    g.add_argument("--feedforward", action="store_true", default=None,
-                   help="PI: add back-EMF/cross-coupling feed-forward")
-    g.add_argument("--horizon-n", type=int, dest="N", help="MPC: prediction horizon N [8]")
-    g.add_argument("--horizon-m", type=int, dest="M", help="MPC: control horizon M [2]")
-    g.add_argument("--lam-id", type=float, help="MPC: weight of the i_d error [1]")
-    g.add_argument("--lam-w", type=float, help="MPC: weight of the speed error [0.1]")
-    g.add_argument("--gam-v", type=float, help="MPC: weight of Δv_d and Δv_q [0.5/200²]")
-    g.add_argument("--v-max", type=float, help="voltage limit on v_d and v_q, V [200]")
-    g.add_argument("--prediction", choices=("euler", "exact"),
-                   help="MPC prediction model: the paper's Euler or the exact ZOH [euler]")
-    g.add_argument("--i-max", type=float, help="MPC-1c/2c: current limit |i_dq|, A [20]")
-    g.add_argument("--margin", type=float,
-                   help="MPC-1c/2c: hexagon tightening, fraction in [0, 1) [0]")
+def _add_controller_options(p: argparse.ArgumentParser, open_loop: bool = False) -> None:
+    from pmsmlab.cli.controller_options import add_arguments
+
+    add_arguments(p, open_loop=open_loop)
 
 
 def controller_options(args: argparse.Namespace) -> dict:
-    """The controller settings given on the command line (None = default).
+    """The controller settings given on the command line or in --controller-file (None =
+    default); the flags are generated from :mod:`pmsmlab.control.settings`.
 
     Parameters
     ----------
     args : argparse.Namespace
         The parsed command line.
     """
-    names = ("w_ci", "w_cw", "w_z_factor", "i_q_max", "discretization", "feedforward",
-             "N", "M", "lam_id", "lam_w", "v_max", "prediction", "i_max", "margin")
-    opts = {n: getattr(args, n, None) for n in names}
-    gam = getattr(args, "gam_v", None)
-    opts["gam_vd"] = opts["gam_vq"] = gam
-    return opts
+    from pmsmlab.cli.controller_options import options_from_args
+
+    return options_from_args(args)
 
 
 def plant_from_args(args: argparse.Namespace):
@@ -328,9 +311,6 @@ def plant_from_args(args: argparse.Namespace):
     return motor, inverter, SimulationParams(**sim_changes)
 
 
-_FLAGS = {"N": "--horizon-n", "M": "--horizon-m", "gam_vd": "--gam-v", "gam_vq": "--gam-v"}
-
-
 def flag(option: str) -> str:
     """The command-line flag of an API option name (``w_ci`` -> ``--w-ci``).
 
@@ -339,7 +319,9 @@ def flag(option: str) -> str:
     option : str
         The option's name in :func:`pmsmlab.control.registry.make_controller`.
     """
-    return _FLAGS.get(option, "--" + option.replace("_", "-"))
+    from pmsmlab.cli import controller_options as co
+
+    return co.flag(option)
 
 
 def run_settings(args: argparse.Namespace) -> dict:
@@ -406,10 +388,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         run = experiment.replay_arguments(args, defaults)
     else:
         motor, inverter, sim = plant_from_args(args)
-        options = {"v_d": args.v_d, "v_q": args.v_q, "replay": args.replay,
-                   **controller_options(args)}
+        options = controller_options(args)
         _check_controller_options([args.controller], options)
-        if args.replay is not None:
+        if options["replay"] is not None:
             for opt in ("v_d", "v_q"):
                 if options[opt] is not None:
                     raise ParameterError(flag(opt), "has no effect with --replay (the file "
@@ -685,7 +666,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
     positive("--f-sw", args.f_sw)
-    factors = args.w_z_factor or [6000.0, 300.0]
+    from pmsmlab.control.settings import PI_PRESETS
+
+    factors = args.w_z_factor or list(PI_PRESETS.values())
     labels = ["PI-1", "PI-2"] if not args.w_z_factor else [f"PI(w_z={f:g}B/J)" for f in factors]
     designs = [design_imc(motor, w_ci=args.w_ci, w_cw=args.w_cw, w_z_factor=f,
                           T_s=1.0 / args.f_sw) for f in factors]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -63,6 +64,9 @@ class Controller(ABC):
     flags: int = 0
     reads_angle: bool = False
     theta_e: float = 0.0
+    #: The settings object (:mod:`pmsmlab.control.settings`) ``make_controller`` built this
+    #: controller from; None for one constructed directly.
+    settings: Any = None
 
     @abstractmethod
     def reset(self) -> None:
@@ -121,4 +125,11 @@ class Controller(ABC):
 
     def describe(self) -> dict:
         """Settings as a JSON-able dict, written beside every result."""
-        return {"name": self.name}
+        return {"name": self.name} | self.settings_record()
+
+    def settings_record(self) -> dict:
+        """``{"settings": {...}}``: the full settings object the registry built this
+        controller from (:mod:`pmsmlab.control.settings`), or ``{}`` for one built directly."""
+        from pmsmlab.control.settings import as_dict
+
+        return {} if self.settings is None else {"settings": as_dict(self.settings)}

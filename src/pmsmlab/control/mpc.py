@@ -366,4 +366,4 @@ class MPC(Controller):
             "prediction_model": ("Euler" if self.prediction == "euler" else
                                  "exact ZOH (rotating voltage)") + " at measured w_r",
             "prediction": self.prediction, "constraints": "none (clipped)",
-        }
+        } | self.settings_record()

@@ -94,4 +94,4 @@ class OpenLoop(Controller):
             d.update(v_d=self.v_d, v_q=self.v_q)
         else:
             d["sequence_rows"] = int(self.sequence.shape[0])
-        return d
+        return d | self.settings_record()

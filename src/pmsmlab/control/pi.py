@@ -286,7 +286,7 @@ class CascadedPI(Controller):
 
     def describe(self) -> dict:
         d = self.design
-        return {
+        return ({
             "name": self.name, "type": "cascaded-pi", "T_s": self.T_s,
             "discretization": self.discretization, "anti_windup": "clamping",
             "v_max": self.v_max, "i_q_max": self.i_q_max, "feedforward": self.feedforward,
@@ -295,3 +295,4 @@ class CascadedPI(Controller):
             "current_K_p": d.current.K_p, "current_K_i": d.current.K_i,
         } | ({"mtpa": self.mtpa, "current_q_K_p": d.q_current.K_p,
               "current_q_K_i": d.q_current.K_i} if self.mtpa or d.current_q else {})
+            | self.settings_record())

@@ -22,12 +22,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from pmsmlab.control.settings import PI_PRESETS as PI_PRESETS  # re-exported; defined there
+from pmsmlab.control.settings import PISettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, non_negative, positive
-
-#: ω_z factors of the paper's two speed tunings: ω_z = factor · B_m/J (Table II).
-PI_PRESETS: dict[str, float] = {"pi-1": 6000.0, "pi-2": 300.0}
 
 
 @dataclass(frozen=True)
@@ -85,8 +84,8 @@ class CascadeDesign:
         return self.current if self.current_q is None else self.current_q
 
 
-def design_imc(motor: Motor, w_ci: float = 628.0, w_cw: float = 62.8,
-               w_z_factor: float = 6000.0, T_s: float = 1e-3) -> CascadeDesign:
+def design_imc(motor: Motor, w_ci: float = PISettings.w_ci, w_cw: float = PISettings.w_cw,
+               w_z_factor: float = PISettings.w_z_factor, T_s: float = 1e-3) -> CascadeDesign:
     """IMC design of the speed and current PIs (eqs. 8, 9 and Table II).
 
     Parameters

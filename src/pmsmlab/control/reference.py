@@ -18,6 +18,7 @@ From Python, :func:`register` gives a factory a short name.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import importlib
 import importlib.util
@@ -191,7 +192,8 @@ def build(ref: str, motor: Any, inverter: Any, **options: Any) -> Controller:
     return ctrl
 
 
-def register(name: str, factory: Factory, *, replace: bool = False) -> None:
+def register(name: str, factory: Factory, *, settings: Any = None,
+             replace: bool = False) -> None:
     """Offer ``factory`` under ``name`` wherever a registry name is accepted (Python API).
 
     Parameters
@@ -202,6 +204,12 @@ def register(name: str, factory: Factory, *, replace: bool = False) -> None:
         ``factory(motor, inverter, **options) -> Controller``. Sweeps with worker processes
         or Dask import it by ``factory.__module__:factory.__qualname__``, so for those it
         must be defined at the top level of an importable module.
+    settings : dataclass instance, optional
+        The controller's default settings (a frozen dataclass, best a
+        :class:`pmsmlab.control.settings.Settings` subclass, which validates its fields).
+        With it, ``make_controller`` refuses an option that is not one of its fields and
+        calls the factory with every field; without it, the factory receives the options
+        given.
     replace : bool
         Allow replacing an existing name (never a built-in one).
 
@@ -221,7 +229,14 @@ def register(name: str, factory: Factory, *, replace: bool = False) -> None:
         raise PmsmlabError(f"register {name}: a built-in controller has that name")
     if name in _REGISTERED and not replace:
         raise PmsmlabError(f"register {name}: already registered (pass replace=True)")
+    if settings is not None and (not dataclasses.is_dataclass(settings)
+                                 or isinstance(settings, type)):
+        raise PmsmlabError(f"register {name}: settings must be a dataclass instance (the "
+                           f"defaults), got {settings!r}")
     registry.FACTORIES[name] = factory
+    registry.SETTINGS.pop(name, None)
+    if settings is not None:
+        registry.SETTINGS[name] = settings
     _REGISTERED[name] = factory
 
 
@@ -237,6 +252,7 @@ def unregister(name: str) -> None:
 
     if _REGISTERED.pop(name, None) is not None:
         registry.FACTORIES.pop(name, None)
+        registry.SETTINGS.pop(name, None)
 
 
 def point_reference(name: str, executor: str = "serial") -> tuple[str, str | None]:

@@ -5,6 +5,7 @@ A new controller is one new module plus one entry here.
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 from collections.abc import Callable, Iterable, Mapping
 from typing import Any
@@ -15,56 +16,53 @@ from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_qp import ConstrainedMPC
 from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.pi import CascadedPI
-from pmsmlab.control.pi_design import PI_PRESETS, design_imc
+from pmsmlab.control.pi_design import design_imc
+from pmsmlab.control.settings import (
+    FAMILIES,
+    PI_PRESETS,
+    ConstrainedMPCSettings,
+    MPCSettings,
+    OpenLoopSettings,
+    PISettings,
+    option_names,
+)
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SalientMotorParams
 
 Factory = Callable[..., Controller]
 
 
-def _open_loop(motor: MotorParams, inverter: InverterParams, **options: Any) -> Controller:
-    if options.get("replay") is not None:
-        both = [k for k in ("v_d", "v_q") if k in options]
-        if both:
-            raise ParameterError(f"open_loop.{both[0]}", "has no effect with replay (the "
-                                 "replayed file gives v_d and v_q); give one or the other")
-        return OpenLoop.from_csv(options["replay"])
-    return OpenLoop(v_d=options.get("v_d", 0.0), v_q=options.get("v_q", 100.0))
-
-
-#: Options each family reads (the command line passes them through by these names).
-PI_OPTIONS = ("w_ci", "w_cw", "w_z_factor", "v_max", "i_q_max", "feedforward",
-              "discretization")
-MPC_OPTIONS = ("N", "M", "lam_id", "lam_w", "gam_vd", "gam_vq", "v_max", "prediction")
-#: Options the constrained MPC reads besides :data:`MPC_OPTIONS` (it has no ``v_max``: the
-#: hexagon of the inverter's V_dc replaces the clip).
-MPC_QP_OPTIONS = ("i_max", "margin")
-OPEN_LOOP_OPTIONS = ("v_d", "v_q", "replay")
-#: A user controller (:mod:`pmsmlab.control.reference`) receives the options given.
-ALL_OPTIONS = tuple(dict.fromkeys(PI_OPTIONS + MPC_OPTIONS + MPC_QP_OPTIONS
-                                  + OPEN_LOOP_OPTIONS))
+def _open_loop(motor: MotorParams, inverter: InverterParams,
+               settings: OpenLoopSettings) -> Controller:
+    if settings.replay is not None:
+        return OpenLoop.from_csv(settings.replay)
+    return OpenLoop(v_d=settings.v_d, v_q=settings.v_q)
 
 
 def _pi(preset: str) -> Factory:
-    def factory(motor: MotorParams, inverter: InverterParams, **options: Any) -> Controller:
-        design = design_imc(motor, w_ci=options.get("w_ci", 628.0),
-                            w_cw=options.get("w_cw", 62.8),
-                            w_z_factor=options.get("w_z_factor", PI_PRESETS[preset]),
-                            T_s=inverter.T_s)
-        kw = {k: options[k] for k in ("v_max", "i_q_max", "feedforward", "discretization")
-              if k in options}
-        return CascadedPI(motor, inverter.T_s, design, name=preset.upper(), **kw)
+    def factory(motor: MotorParams, inverter: InverterParams,
+                settings: PISettings) -> Controller:
+        design = design_imc(motor, w_ci=settings.w_ci, w_cw=settings.w_cw,
+                            w_z_factor=settings.w_z_factor, T_s=inverter.T_s)
+        return CascadedPI(motor, inverter.T_s, design, name=preset.upper(),
+                          v_max=settings.v_max, i_q_max=settings.i_q_max,
+                          feedforward=settings.feedforward,
+                          discretization=settings.discretization)
     factory.__doc__ = f"{preset.upper()}: IMC-designed cascade, w_z = {PI_PRESETS[preset]:g} B_m/J"
     return factory
+
+
+def _mpc_kwargs(settings: Any) -> dict[str, Any]:
+    return {f.name: getattr(settings, f.name) for f in dataclasses.fields(settings)}
 
 
 def _mpc(preview: bool, delay: bool = False) -> Factory:
     name = ("MPC-2" if preview else "MPC-1") + ("d" if delay else "")
     cls = DelayCompensatedMPC if delay else MPC
 
-    def factory(motor: MotorParams, inverter: InverterParams, **options: Any) -> Controller:
-        kw = {k: options[k] for k in MPC_OPTIONS if k in options}
-        return cls(motor, inverter.T_s, name=name, preview=preview, **kw)
+    def factory(motor: MotorParams, inverter: InverterParams,
+                settings: MPCSettings) -> Controller:
+        return cls(motor, inverter.T_s, name=name, preview=preview, **_mpc_kwargs(settings))
     factory.__doc__ = f"{name}: cascade-free MPC, " + (
         "future references over the horizon" if preview else "reference held over the horizon")
     if delay:
@@ -75,12 +73,11 @@ def _mpc(preview: bool, delay: bool = False) -> Factory:
 def _mpc_qp(preview: bool) -> Factory:
     name = "MPC-2c" if preview else "MPC-1c"
 
-    def factory(motor: MotorParams, inverter: InverterParams, **options: Any) -> Controller:
-        keys = tuple(k for k in MPC_OPTIONS if k != "v_max") + MPC_QP_OPTIONS
-        kw = {k: options[k] for k in keys if k in options}
+    def factory(motor: MotorParams, inverter: InverterParams,
+                settings: ConstrainedMPCSettings) -> Controller:
         n_delay = int(getattr(inverter, "n_delay", int(inverter.delay)))
         return ConstrainedMPC(motor, inverter.T_s, name=name, preview=preview,
-                              V_dc=inverter.V_dc, n_delay=n_delay, **kw)
+                              V_dc=inverter.V_dc, n_delay=n_delay, **_mpc_kwargs(settings))
     factory.__doc__ = (f"{name}: constrained MPC (SVM hexagon, soft |i_dq| limit, DAQP), "
                        + ("future references over the horizon" if preview
                           else "reference held over the horizon")
@@ -100,6 +97,28 @@ FACTORIES: dict[str, Factory] = {
     "mpc-2c": _mpc_qp(True),
 }
 
+#: The default settings of each controller (its family's dataclass; PI-2 differs from PI-1
+#: only in its speed zero). A new controller is a factory above plus an entry here.
+SETTINGS: dict[str, Any] = {
+    "open-loop": OpenLoopSettings(),
+    "pi-1": PISettings(w_z_factor=PI_PRESETS["pi-1"]),
+    "pi-2": PISettings(w_z_factor=PI_PRESETS["pi-2"]),
+    "mpc-1": MPCSettings(),
+    "mpc-2": MPCSettings(),
+    "mpc-1d": MPCSettings(),
+    "mpc-2d": MPCSettings(),
+    "mpc-1c": ConstrainedMPCSettings(),
+    "mpc-2c": ConstrainedMPCSettings(),
+}
+
+#: The names whose factories take ``(motor, inverter, settings)``; a controller added by
+#: :func:`pmsmlab.control.reference.register` takes ``(motor, inverter, **options)``.
+_BUILTIN = frozenset(FACTORIES)
+
+#: Every option some built-in controller reads; a user controller
+#: (:mod:`pmsmlab.control.reference`) receives those given.
+ALL_OPTIONS = tuple(dict.fromkeys(n for cls in FAMILIES for n in option_names(cls)))
+
 
 def options_of(name: str) -> tuple[str, ...]:
     """The options controller ``name`` reads.
@@ -113,19 +132,36 @@ def options_of(name: str) -> tuple[str, ...]:
     from pmsmlab.control.reference import is_reference
 
     key = _key(name)
-    if is_reference(key):
+    if is_reference(key) or key not in SETTINGS:  # a user controller without settings class
         return ALL_OPTIONS
-    if key == "open-loop":
-        return OPEN_LOOP_OPTIONS
-    if key.startswith("pi-"):
-        return PI_OPTIONS
-    if key in ("mpc-1c", "mpc-2c"):
-        return tuple(o for o in MPC_OPTIONS if o != "v_max") + MPC_QP_OPTIONS
-    return MPC_OPTIONS
+    return option_names(type(SETTINGS[key]))
+
+
+def settings_for(name: str, options: Mapping[str, Any] | None = None) -> Any:
+    """The settings object of controller ``name``: its defaults with ``options`` applied.
+
+    Parameters
+    ----------
+    name : str
+        A registry name.
+    options : mapping, optional
+        Option name to value (None values mean "default"); an unknown option, or one the
+        controller does not read, is an error naming the option and the controller.
+
+    Raises
+    ------
+    ParameterError
+        An unknown or inapplicable option, or an invalid value (``pi.w_ci: must be > 0``).
+    """
+    key = _key(name)
+    given = {k: v for k, v in (options or {}).items() if v is not None}
+    check_options([key], given)
+    return dataclasses.replace(SETTINGS[key], **given)
 
 
 def check_options(controllers: Iterable[str], options: Mapping[str, Any],
-                  label: Callable[[str], str] = str) -> None:
+                  label: Callable[[str], str] = str,
+                  takes_label: Callable[[str], str] | None = None) -> None:
     """Refuse an option (not None) that none of ``controllers`` reads.
 
     Parameters
@@ -136,6 +172,8 @@ def check_options(controllers: Iterable[str], options: Mapping[str, Any],
         Option name to value; None means "not given".
     label : callable, optional
         How to name an option in the message (the command line gives its flag).
+    takes_label : callable, optional
+        How to name the valid options in the message [``label``].
 
     Raises
     ------
@@ -147,8 +185,11 @@ def check_options(controllers: Iterable[str], options: Mapping[str, Any],
     for opt, value in options.items():
         if value is not None and opt not in used:
             which = names_[0] if len(names_) == 1 else ", ".join(names_)
-            takes = ", ".join(sorted({label(o) for o in used}, key=str.lower))
-            raise ParameterError(label(opt), f"does not apply to {which} (it takes: {takes})")
+            show = takes_label or label
+            takes = ", ".join(sorted({show(o) for o in used}, key=str.lower))
+            what = ("does not apply to" if opt in ALL_OPTIONS
+                    else "is not an option of")
+            raise ParameterError(label(opt), f"{what} {which} (it takes: {takes})")
 
 
 def options_for(name: str, options: Mapping[str, Any]) -> dict[str, Any]:
@@ -224,16 +265,16 @@ def make_controller(name: str, motor: MotorParams | None = None,
     inverter : InverterParams, optional
         The paper's inverter when omitted.
     **options
-        Controller settings (:data:`PI_OPTIONS`, :data:`MPC_OPTIONS`,
-        :data:`MPC_QP_OPTIONS`, :data:`OPEN_LOOP_OPTIONS`); ``None`` means "default".
+        Controller settings: the fields of the controller's settings dataclass
+        (:mod:`pmsmlab.control.settings`, :data:`SETTINGS`); ``None`` means "default".
 
     Raises
     ------
     TypeError
         ``name`` is not a string, or ``motor``/``inverter`` is not the parameter class.
     PmsmlabError
-        An unknown name, or an option the controller does not read (named, with the
-        controller).
+        An unknown name, an unknown option or one the controller does not read (named,
+        with the controller), or an invalid value (:class:`~pmsmlab.errors.ParameterError`).
     """
     from pmsmlab.control import reference
 
@@ -243,12 +284,27 @@ def make_controller(name: str, motor: MotorParams | None = None,
     options = {k: v for k, v in options.items() if v is not None}
     if reference.is_reference(key):
         return reference.build(key, motor, inverter, **options)
+    if key == "open-loop" and options.get("replay") is not None:
+        both = [k for k in ("v_d", "v_q") if k in options]
+        if both:
+            raise ParameterError(f"open_loop.{both[0]}", "has no effect with replay (the "
+                                 "replayed file gives v_d and v_q); give one or the other")
+    settings = settings_for(key, options) if key in SETTINGS else None
     check_options([key], options)
     if key in ("mpc-1d", "mpc-2d") and not inverter.delay:
         warnings.warn(f"{key} compensates one period of computation delay, but the inverter "
                       "has none (delay=False, --delay not given): it will predict a delay "
                       "that is not there", PmsmlabWarning, stacklevel=2)
-    return FACTORIES[key](motor, inverter, **options)
+    if key in _BUILTIN:
+        ctrl = FACTORIES[key](motor, inverter, settings)
+    elif settings is not None:  # registered with a settings class: every field, validated
+        fields = {f.name: getattr(settings, f.name) for f in dataclasses.fields(settings)}
+        ctrl = FACTORIES[key](motor, inverter, **fields)
+    else:
+        ctrl = FACTORIES[key](motor, inverter, **options)
+    if isinstance(ctrl, Controller) and settings is not None:
+        ctrl.settings = settings
+    return ctrl
 
 
 def _params_arg(arg: str, value: Any, cls: type | tuple[type, ...]) -> Any:

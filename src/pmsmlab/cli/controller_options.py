@@ -1,0 +1,239 @@
+"""The command line's controller options, generated from the settings dataclasses
+(:mod:`pmsmlab.control.settings`), and ``--controller-file FILE.toml``.
+
+Every field of a settings class is one flag (``w_ci`` -> ``--w-ci``, or the field's
+``flag`` metadata: ``--horizon-n`` for ``N``; fields sharing a flag, ``gam_vd`` and
+``gam_vq``, are both set by it). Help text, unit and default come from the field, so a new
+field is a new option with nothing else to edit.
+
+The controller file holds one ``[controller]`` table of options (the same names as the API's
+``make_controller`` keywords; no controller name: that is ``--controller`` /
+``--controllers``). Options given on the command line override the file's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pmsmlab.errors import ParameterError, PmsmlabError
+
+
+@dataclass(frozen=True)
+class OptionSpec:
+    """One command-line flag and the settings fields it sets.
+
+    Parameters
+    ----------
+    flag : str
+        ``--w-ci``.
+    dest : str
+        The argparse destination (the field's name, or the flag's for a shared flag).
+    fields : tuple of str
+        The settings fields the flag sets.
+    kwargs : dict
+        ``add_argument`` keywords (type, choices, action, help).
+    """
+
+    flag: str
+    dest: str
+    fields: tuple[str, ...]
+    kwargs: dict
+
+
+def flag(option: str) -> str:
+    """The command-line flag of an option name (``w_ci`` -> ``--w-ci``, ``N`` ->
+    ``--horizon-n``).
+
+    Parameters
+    ----------
+    option : str
+        The option's name in :func:`pmsmlab.control.registry.make_controller`.
+    """
+    from pmsmlab.control.settings import FAMILIES
+
+    for cls in FAMILIES:
+        for f in dataclasses.fields(cls):
+            if f.name == option and f.metadata.get("flag"):
+                return str(f.metadata["flag"])
+    return "--" + option.replace("_", "-")
+
+
+def _default_text(name: str) -> str:
+    """``[628]``, or ``[6000 (pi-1), 300 (pi-2)]`` where the presets differ."""
+    from pmsmlab.control.registry import SETTINGS
+
+    by_ctrl = {k: getattr(s, name) for k, s in SETTINGS.items() if hasattr(s, name)}
+    values = list(dict.fromkeys(by_ctrl.values()))
+
+    def show(v: Any) -> str:
+        return f"{v:g}" if isinstance(v, float) else ("none" if v is None else str(v))
+
+    if len(values) == 1:
+        return f"[{show(values[0])}]"
+    return "[" + ", ".join(f"{show(v)} ({k})" for k, v in by_ctrl.items()) + "]"
+
+
+def _kwargs(cls: type, f: dataclasses.Field, labels: list[str]) -> dict:
+    meta = f.metadata
+    hint = typing.get_type_hints(cls)[f.name]
+    unit = f", {meta['unit']}" if meta["unit"] else ""
+    help_ = f"{', '.join(labels)}: {meta['help']}{unit} {_default_text(f.name)}"
+    kw: dict[str, Any] = {"help": help_.replace("%", "%%")}
+    if hint is bool:
+        kw.update(action="store_true", default=None)
+    elif meta.get("choices"):
+        kw["choices"] = meta["choices"]
+    elif hint is int:
+        kw["type"] = int
+    elif hint is float:
+        kw["type"] = float
+    else:
+        kw.update(type=str, metavar="FILE")
+    return kw
+
+
+def option_specs(open_loop: bool = False) -> list[OptionSpec]:
+    """The controller flags, one per distinct flag of the settings classes' fields.
+
+    Parameters
+    ----------
+    open_loop : bool
+        Include the open-loop source's options (``--v-d``, ``--v-q``, ``--replay``).
+    """
+    from pmsmlab.control.settings import FAMILIES, OpenLoopSettings
+
+    families = [c for c in FAMILIES if open_loop or c is not OpenLoopSettings]
+    seen: dict[str, tuple[type, dataclasses.Field, list[str], list[str]]] = {}
+    for cls in families:
+        for f in dataclasses.fields(cls):
+            entry = seen.setdefault(flag(f.name), (cls, f, [], []))
+            if f.name not in entry[2]:
+                entry[2].append(f.name)
+            if cls.label not in entry[3] and not any(  # type: ignore[attr-defined]
+                cls.label.startswith(x) for x in entry[3]
+            ):  # type: ignore[attr-defined]
+                entry[3].append(cls.label)  # type: ignore[attr-defined]
+    specs = []
+    for fl, (cls, f, names, labels) in seen.items():
+        dest = names[0] if len(names) == 1 else fl[2:].replace("-", "_")
+        specs.append(OptionSpec(fl, dest, tuple(names), _kwargs(cls, f, labels)))
+    return specs
+
+
+def add_arguments(p: argparse.ArgumentParser, open_loop: bool = False) -> None:
+    """Add ``--controller-file`` and the generated controller flags to ``p``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    open_loop : bool
+        Include the open-loop source's options.
+    """
+    g = p.add_argument_group("controller settings (defaults: the paper's)")
+    g.add_argument(
+        "--controller-file",
+        metavar="FILE.toml",
+        help="controller options from a [controller] table (option = value); "
+        "the flags below override it",
+    )
+    for spec in option_specs(open_loop):
+        g.add_argument(spec.flag, dest=spec.dest, **spec.kwargs)
+
+
+def options_from_args(args: argparse.Namespace) -> dict[str, Any]:
+    """The controller settings of a command line: the file's, overridden by the flags
+    (None = not given, the controller's default).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    opts: dict[str, Any] = {}
+    for spec in option_specs(open_loop=True):
+        for name in spec.fields:
+            opts[name] = getattr(args, spec.dest, None)
+    path = getattr(args, "controller_file", None)
+    if path:
+        from_file = load_controller_file(path)
+        _check_applies(args, from_file, path)
+        opts.update({k: v for k, v in from_file.items() if opts.get(k) is None})
+    return opts
+
+
+def _check_applies(args: argparse.Namespace, from_file: dict[str, Any], path: str) -> None:
+    """Refuse a file option that none of the command's controllers reads, naming the file."""
+    from pmsmlab.control.registry import check_options, parse_names
+
+    text = getattr(args, "controllers", None) or getattr(args, "controller", None)
+    if not isinstance(text, str):
+        return
+    try:
+        check_options(parse_names(text), from_file, label=lambda o: f"controller.{o}",
+                      takes_label=str)
+    except ParameterError as exc:
+        raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None
+
+
+def load_controller_file(path: str | Path) -> dict[str, Any]:
+    """Controller options from a TOML file's ``[controller]`` table.
+
+    Every key must be an option of some controller (:data:`pmsmlab.control.registry.
+    ALL_OPTIONS`) and its value valid for that option (type and range, as the settings
+    dataclass checks it); whether it applies to the chosen controller is checked when the
+    controller is built (naming the controller).
+
+    Parameters
+    ----------
+    path : str or Path
+        The TOML file.
+
+    Raises
+    ------
+    PmsmlabError
+        A missing or unreadable file, invalid TOML, no ``[controller]`` table, a key outside
+        it, an unknown key or an invalid value (one line naming the file).
+    """
+    from pmsmlab.control.registry import ALL_OPTIONS
+    from pmsmlab.params.toml_io import _read
+
+    path = Path(path)
+    data = _read(path)
+    extra = sorted(set(data) - {"controller"})
+    if extra or not isinstance(data.get("controller"), dict):
+        what = f"unknown key {extra[0]!r}" if extra else "no [controller] table"
+        raise PmsmlabError(
+            f"{path}: {what} (the file holds one [controller] table of options, e.g. w_ci = 628.0)"
+        )
+    table = dict(data["controller"])
+    for key, value in table.items():
+        if key not in ALL_OPTIONS:
+            raise ParameterError(
+                f"controller.{key}",
+                f"unknown option (valid: "
+                f"{', '.join(sorted(ALL_OPTIONS, key=str.lower))}) (in {path})",
+            )
+        try:
+            _check_value(key, value)
+        except ParameterError as exc:
+            raise ParameterError(f"controller.{key}", f"{exc.reason} (in {path})") from None
+    if isinstance(table.get("replay"), str):  # a CSV path relative to the file
+        table["replay"] = str(path.parent / table["replay"])
+    return table
+
+
+def _check_value(key: str, value: Any) -> None:
+    """Validate ``value`` as the settings dataclasses validate field ``key``."""
+    from pmsmlab.control.settings import FAMILIES, check_field
+
+    for cls in FAMILIES:
+        for f in dataclasses.fields(cls):
+            if f.name == key:
+                check_field(cls.prefix, f, value)  # type: ignore[attr-defined]
+                return
