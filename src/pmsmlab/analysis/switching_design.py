@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from pmsmlab.control.pi_design import PI_PRESETS
+from pmsmlab.control.settings import MPCSettings, PISettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params import MotorParams, check_duration
 
@@ -19,7 +20,8 @@ TUNINGS = ("held", "redesigned")
 CONTROLLERS = ("pi-1", "pi-2", "mpc-1", "mpc-2")
 #: The paper's design rate (Hz) and gains.
 F_PAPER = 1000.0
-W_CI, W_CW, N_PAPER, M_PAPER = 628.0, 62.8, 8, 2
+W_CI, W_CW = PISettings.w_ci, PISettings.w_cw
+N_PAPER, M_PAPER = MPCSettings.N, MPCSettings.M
 
 
 @dataclass(frozen=True)

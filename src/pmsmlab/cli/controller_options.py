@@ -63,12 +63,12 @@ def flag(option: str) -> str:
     return "--" + option.replace("_", "-")
 
 
-def _default_text(name: str) -> str:
-    """``[628]``, or ``[6000 (pi-1), 300 (pi-2)]`` where the presets differ."""
+def _default_text(f: dataclasses.Field) -> str:
+    """The default for --help: one value, or one per preset where they differ (w_z_factor)."""
     from pmsmlab.control.registry import SETTINGS
 
-    by_ctrl = {k: getattr(s, name) for k, s in SETTINGS.items() if hasattr(s, name)}
-    values = list(dict.fromkeys(by_ctrl.values()))
+    by_ctrl = {k: getattr(s, f.name) for k, s in SETTINGS.items() if hasattr(s, f.name)}
+    values = list(dict.fromkeys(by_ctrl.values())) or [f.default]
 
     def show(v: Any) -> str:
         return f"{v:g}" if isinstance(v, float) else ("none" if v is None else str(v))
@@ -82,7 +82,7 @@ def _kwargs(cls: type, f: dataclasses.Field, labels: list[str]) -> dict:
     meta = f.metadata
     hint = typing.get_type_hints(cls)[f.name]
     unit = f", {meta['unit']}" if meta["unit"] else ""
-    help_ = f"{', '.join(labels)}: {meta['help']}{unit} {_default_text(f.name)}"
+    help_ = f"{', '.join(labels)}: {meta['help']}{unit} {_default_text(f)}"
     kw: dict[str, Any] = {"help": help_.replace("%", "%%")}
     if hint is bool:
         kw.update(action="store_true", default=None)
@@ -209,7 +209,7 @@ def load_controller_file(path: str | Path) -> dict[str, Any]:
     if extra or not isinstance(data.get("controller"), dict):
         what = f"unknown key {extra[0]!r}" if extra else "no [controller] table"
         raise PmsmlabError(
-            f"{path}: {what} (the file holds one [controller] table of options, e.g. w_ci = 628.0)"
+            f"{path}: {what} (the file holds one [controller] table of options, e.g. N = 10)"
         )
     table = dict(data["controller"])
     for key, value in table.items():

@@ -34,6 +34,7 @@ from pmsmlab.control.mpc_model import (
 )
 from pmsmlab.control.mtpa import mtpa_i_d, mtpa_slope
 from pmsmlab.control.prediction import check_prediction, exact_model_dq, model_increment
+from pmsmlab.control.settings import MPCSettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import non_negative, positive
@@ -104,11 +105,21 @@ class MPC(Controller):
         checked at ``ω_r = 0``).
     """
 
-    def __init__(self, motor: Motor, T_s: float, name: str = "MPC-1", N: int = 8,
-                 M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
-                 gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
-                 v_max: float = 200.0, preview: bool = False,
-                 prediction: str = "euler") -> None:
+    def __init__(
+        self,
+        motor: Motor,
+        T_s: float,
+        name: str = "MPC-1",
+        N: int = MPCSettings.N,
+        M: int = MPCSettings.M,
+        lam_id: float = MPCSettings.lam_id,
+        lam_w: float = MPCSettings.lam_w,
+        gam_vd: float = MPCSettings.gam_vd,
+        gam_vq: float = MPCSettings.gam_vq,
+        v_max: float = MPCSettings.v_max,
+        preview: bool = False,
+        prediction: str = MPCSettings.prediction,
+    ) -> None:
         self.motor = motor
         self.prediction = check_prediction("mpc.prediction", prediction)
         self.T_s = positive("mpc.T_s", T_s)

@@ -40,6 +40,7 @@ import numpy as np
 
 from pmsmlab.control.base import LinearController
 from pmsmlab.control.mpc import MPC
+from pmsmlab.control.settings import MPCSettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 
@@ -91,11 +92,21 @@ class DelayCompensatedMPC(MPC):
         As :class:`~pmsmlab.control.mpc.MPC`.
     """
 
-    def __init__(self, motor: Motor, T_s: float, name: str = "MPC-1d", N: int = 8,
-                 M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
-                 gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
-                 v_max: float = 200.0, preview: bool = False,
-                 prediction: str = "euler") -> None:
+    def __init__(
+        self,
+        motor: Motor,
+        T_s: float,
+        name: str = "MPC-1d",
+        N: int = MPCSettings.N,
+        M: int = MPCSettings.M,
+        lam_id: float = MPCSettings.lam_id,
+        lam_w: float = MPCSettings.lam_w,
+        gam_vd: float = MPCSettings.gam_vd,
+        gam_vq: float = MPCSettings.gam_vq,
+        v_max: float = MPCSettings.v_max,
+        preview: bool = False,
+        prediction: str = MPCSettings.prediction,
+    ) -> None:
         super().__init__(motor, T_s, name=name, N=N, M=M, lam_id=lam_id, lam_w=lam_w,
                          gam_vd=gam_vd, gam_vq=gam_vq, v_max=v_max, preview=preview,
                          prediction=prediction)

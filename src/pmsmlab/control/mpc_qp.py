@@ -50,6 +50,7 @@ from pmsmlab.control.constraints import (
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
+from pmsmlab.control.settings import ConstrainedMPCSettings, MPCSettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import MotorParams
 from pmsmlab.params.validation import positive
@@ -126,12 +127,26 @@ class ConstrainedMPC(MPC):
 
     reads_angle = True
 
-    def __init__(self, motor: MotorParams, T_s: float, name: str = "MPC-1c", N: int = 8,
-                 M: int = 2, lam_id: float = 1.0, lam_w: float = 0.1,
-                 gam_vd: float = 0.5 / 200**2, gam_vq: float = 0.5 / 200**2,
-                 v_max: float = 200.0, preview: bool = False, prediction: str = "euler",
-                 V_dc: float = 540.0, i_max: float = 20.0, margin: float = 0.0,
-                 n_delay: int = 0, n_sides: int = 12) -> None:
+    def __init__(
+        self,
+        motor: MotorParams,
+        T_s: float,
+        name: str = "MPC-1c",
+        N: int = ConstrainedMPCSettings.N,
+        M: int = ConstrainedMPCSettings.M,
+        lam_id: float = ConstrainedMPCSettings.lam_id,
+        lam_w: float = ConstrainedMPCSettings.lam_w,
+        gam_vd: float = ConstrainedMPCSettings.gam_vd,
+        gam_vq: float = ConstrainedMPCSettings.gam_vq,
+        v_max: float = MPCSettings.v_max,
+        preview: bool = False,
+        prediction: str = ConstrainedMPCSettings.prediction,
+        V_dc: float = 540.0,
+        i_max: float = ConstrainedMPCSettings.i_max,
+        margin: float = ConstrainedMPCSettings.margin,
+        n_delay: int = 0,
+        n_sides: int = 12,
+    ) -> None:
         super().__init__(motor, T_s, name=name, N=N, M=M, lam_id=lam_id, lam_w=lam_w,
                          gam_vd=gam_vd, gam_vq=gam_vq, v_max=v_max, preview=preview,
                          prediction=prediction)

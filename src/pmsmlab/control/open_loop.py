@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from pmsmlab.control.base import Controller
+from pmsmlab.control.settings import OpenLoopSettings
 from pmsmlab.errors import ParameterError, PmsmlabError
 from pmsmlab.params.validation import finite
 
@@ -26,7 +27,7 @@ class OpenLoop(Controller):
 
     name = "open-loop"
 
-    def __init__(self, v_d: float = 0.0, v_q: float = 100.0,
+    def __init__(self, v_d: float = OpenLoopSettings.v_d, v_q: float = OpenLoopSettings.v_q,
                  sequence: np.ndarray | None = None) -> None:
         self.v_d = finite("open_loop.v_d", v_d)
         self.v_q = finite("open_loop.v_q", v_q)

@@ -73,6 +73,7 @@ import numpy as np
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, Controller, LinearController
 from pmsmlab.control.mtpa import mtpa_gains, mtpa_solve
 from pmsmlab.control.pi_design import CascadeDesign
+from pmsmlab.control.settings import PISettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, positive
@@ -143,9 +144,17 @@ class CascadedPI(Controller):
         The ``i_d*`` of the last step (A): 0, or the MTPA value with saliency.
     """
 
-    def __init__(self, motor: Motor, T_s: float, design: CascadeDesign,
-                 name: str = "PI-1", v_max: float = 200.0, i_q_max: float = 20.0,
-                 feedforward: bool = False, discretization: str = "forward") -> None:
+    def __init__(
+        self,
+        motor: Motor,
+        T_s: float,
+        design: CascadeDesign,
+        name: str = "PI-1",
+        v_max: float = PISettings.v_max,
+        i_q_max: float = PISettings.i_q_max,
+        feedforward: bool = PISettings.feedforward,
+        discretization: str = PISettings.discretization,
+    ) -> None:
         if not isinstance(design, CascadeDesign):
             raise ParameterError("pi.design", f"must be a CascadeDesign, got {design!r}")
         if discretization not in DISCRETIZATIONS:

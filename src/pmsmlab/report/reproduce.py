@@ -87,6 +87,7 @@ from pmsmlab.analysis.cache import PointCache, code_version
 from pmsmlab.analysis.executor import check_executor
 from pmsmlab.analysis.sweep import SweepSettings, log_frequencies
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
+from pmsmlab.control.settings import PISettings
 from pmsmlab.files import csv_rows_text, json_text
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.report import claims as cl
@@ -222,8 +223,8 @@ def _table2(run: stages.Run, motor: MotorParams, inverter: InverterParams) -> tu
             {
                 "rows": wide,
                 "long": long,
-                "w_ci_rad_s": 628.0,
-                "w_cw_rad_s": 62.8,
+                "w_ci_rad_s": PISettings.w_ci,
+                "w_cw_rad_s": PISettings.w_cw,
                 "motor": dataclasses.asdict(motor),
             }
         ),
