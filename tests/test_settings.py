@@ -396,3 +396,26 @@ def test_controller_file_missing_and_inapplicable_on_the_cli(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "controller.w_ci: does not apply to mpc-1, mpc-2" in err and str(f) in err
     assert len(err.strip().splitlines()) == 1
+
+
+def test_the_model_doc_quotes_the_dataclass_defaults():
+    """docs/model.md states the paper's defaults in prose; they must be the dataclasses'."""
+    text = (SRC.parents[1] / "docs" / "model.md").read_text(encoding="utf-8")
+    pi, mpc = PISettings(), MPCSettings()
+    for quoted in (f"ω_ci = {pi.w_ci:g} rad/s", f"ω_cω = {pi.w_cw:g} rad/s",
+                   f"ω_z = {settings.PI_PRESETS['pi-1']:g} B_m/J (PI-1) or "
+                   f"{settings.PI_PRESETS['pi-2']:g} B_m/J (PI-2)",
+                   f"clipped at ±{pi.v_max:g} V each", f"i_q* clipped at\n  ±{pi.i_q_max:g} A",
+                   f"N = {mpc.N}, M = {mpc.M}, λ_id = {mpc.lam_id:g}, λ_ω = {mpc.lam_w:g}",
+                   f"saturated at ±{mpc.v_max:g} V"):
+        assert quoted in text, quoted
+    assert "γ_vd = γ_vq = 0.5/200²" in text and mpc.gam_vd == mpc.gam_vq == 0.5 / 200**2
+
+
+def test_make_controller_takes_a_settings_object():
+    s = PISettings(w_ci=300.0)
+    c = registry.make_controller("pi-2", settings=s, i_q_max=10.0)
+    assert c.settings == dataclasses.replace(s, i_q_max=10.0) and c.design.w_ci == 300.0
+    with pytest.raises(ParameterError, match=r"^settings: mpc-1 takes MPCSettings, got "
+                                             r"PISettings"):
+        registry.make_controller("mpc-1", settings=s)

@@ -114,15 +114,23 @@ def option_specs(open_loop: bool = False) -> list[OptionSpec]:
             entry = seen.setdefault(flag(f.name), (cls, f, [], []))
             if f.name not in entry[2]:
                 entry[2].append(f.name)
-            if cls.label not in entry[3] and not any(  # type: ignore[attr-defined]
-                cls.label.startswith(x) for x in entry[3]
-            ):  # type: ignore[attr-defined]
-                entry[3].append(cls.label)  # type: ignore[attr-defined]
+            label = _declared_by(cls, f.name).label  # type: ignore[attr-defined]
+            if label not in entry[3]:
+                entry[3].append(label)
     specs = []
     for fl, (cls, f, names, labels) in seen.items():
         dest = names[0] if len(names) == 1 else fl[2:].replace("-", "_")
         specs.append(OptionSpec(fl, dest, tuple(names), _kwargs(cls, f, labels)))
     return specs
+
+
+def _declared_by(cls: type, name: str) -> type:
+    """The class of ``cls``'s MRO that declares field ``name`` (its ``label`` heads the help:
+    a field of the MPC's common base is "MPC", not "MPC, MPC-1c/2c")."""
+    for c in cls.__mro__:
+        if name in c.__dict__.get("__annotations__", {}):
+            return c
+    return cls
 
 
 def add_arguments(p: argparse.ArgumentParser, open_loop: bool = False) -> None:
@@ -175,8 +183,9 @@ def _check_applies(args: argparse.Namespace, from_file: dict[str, Any], path: st
     if not isinstance(text, str):
         return
     try:
-        check_options(parse_names(text), from_file, label=lambda o: f"controller.{o}",
-                      takes_label=str)
+        check_options(
+            parse_names(text), from_file, label=lambda o: f"controller.{o}", takes_label=str
+        )
     except ParameterError as exc:
         raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None
 

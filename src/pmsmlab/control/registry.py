@@ -147,6 +147,8 @@ def settings_for(name: str, options: Mapping[str, Any] | None = None) -> Any:
     options : mapping, optional
         Option name to value (None values mean "default"); an unknown option, or one the
         controller does not read, is an error naming the option and the controller.
+        ``settings`` (an object of the controller's settings class) replaces the defaults
+        the other options apply to.
 
     Raises
     ------
@@ -155,8 +157,12 @@ def settings_for(name: str, options: Mapping[str, Any] | None = None) -> Any:
     """
     key = _key(name)
     given = {k: v for k, v in (options or {}).items() if v is not None}
+    base = given.pop("settings", SETTINGS[key])
+    if type(base) is not type(SETTINGS[key]):
+        raise ParameterError("settings", f"{key} takes {type(SETTINGS[key]).__name__}, got "
+                             f"{type(base).__name__}")
     check_options([key], given)
-    return dataclasses.replace(SETTINGS[key], **given)
+    return dataclasses.replace(base, **given)
 
 
 def check_options(controllers: Iterable[str], options: Mapping[str, Any],
@@ -267,6 +273,8 @@ def make_controller(name: str, motor: MotorParams | None = None,
     **options
         Controller settings: the fields of the controller's settings dataclass
         (:mod:`pmsmlab.control.settings`, :data:`SETTINGS`); ``None`` means "default".
+        ``settings=`` an object of that class gives them all at once (the other options
+        override its fields).
 
     Raises
     ------
@@ -289,8 +297,11 @@ def make_controller(name: str, motor: MotorParams | None = None,
         if both:
             raise ParameterError(f"open_loop.{both[0]}", "has no effect with replay (the "
                                  "replayed file gives v_d and v_q); give one or the other")
-    settings = settings_for(key, options) if key in SETTINGS else None
-    check_options([key], options)
+    if key in SETTINGS:
+        settings = settings_for(key, options)
+    else:  # registered without a settings class: the options given, if some controller reads them
+        check_options([key], options)
+        settings = None
     if key in ("mpc-1d", "mpc-2d") and not inverter.delay:
         warnings.warn(f"{key} compensates one period of computation delay, but the inverter "
                       "has none (delay=False, --delay not given): it will predict a delay "
