@@ -691,7 +691,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         snap, summary = reach_operating_point(ref, motor, inverter, sim, settings, op_time,
                                               opts, plant, scenario, mechanics, sensors)
         summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name, reference=ref,
-                       source_sha256=source)
+                       source_sha256=source, **ctrl.settings_record())
         operating[name] = summary
         base = _point_base(settings, ref, opts, plant, motor, inverter, mechanics, sensors,
                            snap)
