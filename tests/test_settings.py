@@ -402,12 +402,16 @@ def test_the_model_doc_quotes_the_dataclass_defaults():
     """docs/model.md states the paper's defaults in prose; they must be the dataclasses'."""
     text = (SRC.parents[1] / "docs" / "model.md").read_text(encoding="utf-8")
     pi, mpc = PISettings(), MPCSettings()
-    for quoted in (f"ω_ci = {pi.w_ci:g} rad/s", f"ω_cω = {pi.w_cw:g} rad/s",
-                   f"ω_z = {settings.PI_PRESETS['pi-1']:g} B_m/J (PI-1) or "
-                   f"{settings.PI_PRESETS['pi-2']:g} B_m/J (PI-2)",
-                   f"clipped at ±{pi.v_max:g} V each", f"i_q* clipped at\n  ±{pi.i_q_max:g} A",
-                   f"N = {mpc.N}, M = {mpc.M}, λ_id = {mpc.lam_id:g}, λ_ω = {mpc.lam_w:g}",
-                   f"saturated at ±{mpc.v_max:g} V"):
+    for quoted in (
+        f"ω_ci = {pi.w_ci:g} rad/s",
+        f"ω_cω = {pi.w_cw:g} rad/s",
+        f"ω_z = {settings.PI_PRESETS['pi-1']:g} B_m/J (PI-1) or "
+        f"{settings.PI_PRESETS['pi-2']:g} B_m/J (PI-2)",
+        f"clipped at ±{pi.v_max:g} V each",
+        f"i_q* clipped at\n  ±{pi.i_q_max:g} A",
+        f"N = {mpc.N}, M = {mpc.M}, λ_id = {mpc.lam_id:g}, λ_ω = {mpc.lam_w:g}",
+        f"saturated at ±{mpc.v_max:g} V",
+    ):
         assert quoted in text, quoted
     assert "γ_vd = γ_vq = 0.5/200²" in text and mpc.gam_vd == mpc.gam_vq == 0.5 / 200**2
 
@@ -416,6 +420,43 @@ def test_make_controller_takes_a_settings_object():
     s = PISettings(w_ci=300.0)
     c = registry.make_controller("pi-2", settings=s, i_q_max=10.0)
     assert c.settings == dataclasses.replace(s, i_q_max=10.0) and c.design.w_ci == 300.0
-    with pytest.raises(ParameterError, match=r"^settings: mpc-1 takes MPCSettings, got "
-                                             r"PISettings"):
+    with pytest.raises(
+        ParameterError,
+        match=r"^settings: mpc-1 takes MPCSettings, got "
+        r"PISettings",
+    ):
         registry.make_controller("mpc-1", settings=s)
+
+
+def test_controller_file_in_a_sweep_and_its_json_records_the_settings(tmp_path):
+    f = tmp_path / "pi.toml"
+    f.write_text("[controller]\nw_ci = 300.0\n")
+    out = tmp_path / "st"
+    assert (
+        main(
+            [
+                "stiffness",
+                "--controllers",
+                "pi-1,mpc-1",
+                "--points",
+                "1",
+                "--fmin",
+                "5",
+                "--serial",
+                "--quiet",
+                "--controller-file",
+                str(f),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    meta = json.loads((out / "stiffness.json").read_text())
+    ops = meta["operating_points"]
+    assert ops["pi-1"]["settings"] == {
+        "class": "PISettings",
+        **dataclasses.asdict(PISettings(w_ci=300.0)),
+    }
+    assert ops["mpc-1"]["settings"]["class"] == "MPCSettings"
+    assert meta["controller_options"] == {"w_ci": 300.0}
