@@ -73,6 +73,7 @@ import numpy as np
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, Controller, LinearController
 from pmsmlab.control.mtpa import mtpa_gains, mtpa_solve
 from pmsmlab.control.pi_design import CascadeDesign
+from pmsmlab.control.settings import PISettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, positive
@@ -143,9 +144,17 @@ class CascadedPI(Controller):
         The ``i_d*`` of the last step (A): 0, or the MTPA value with saliency.
     """
 
-    def __init__(self, motor: Motor, T_s: float, design: CascadeDesign,
-                 name: str = "PI-1", v_max: float = 200.0, i_q_max: float = 20.0,
-                 feedforward: bool = False, discretization: str = "forward") -> None:
+    def __init__(
+        self,
+        motor: Motor,
+        T_s: float,
+        design: CascadeDesign,
+        name: str = "PI-1",
+        v_max: float = PISettings.v_max,
+        i_q_max: float = PISettings.i_q_max,
+        feedforward: bool = PISettings.feedforward,
+        discretization: str = PISettings.discretization,
+    ) -> None:
         if not isinstance(design, CascadeDesign):
             raise ParameterError("pi.design", f"must be a CascadeDesign, got {design!r}")
         if discretization not in DISCRETIZATIONS:
@@ -286,7 +295,7 @@ class CascadedPI(Controller):
 
     def describe(self) -> dict:
         d = self.design
-        return {
+        return ({
             "name": self.name, "type": "cascaded-pi", "T_s": self.T_s,
             "discretization": self.discretization, "anti_windup": "clamping",
             "v_max": self.v_max, "i_q_max": self.i_q_max, "feedforward": self.feedforward,
@@ -295,3 +304,4 @@ class CascadedPI(Controller):
             "current_K_p": d.current.K_p, "current_K_i": d.current.K_i,
         } | ({"mtpa": self.mtpa, "current_q_K_p": d.q_current.K_p,
               "current_q_K_i": d.q_current.K_i} if self.mtpa or d.current_q else {})
+            | self.settings_record())
