@@ -17,6 +17,7 @@ from collections.abc import Iterator, Sequence
 
 from pmsmlab import __version__
 from pmsmlab.cli import experiment
+from pmsmlab.engine.compiled import ENGINE_ENV
 from pmsmlab.errors import (
     ParameterError,
     PmsmlabError,
@@ -31,7 +32,7 @@ EXIT_OK, EXIT_BUG, EXIT_USER, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: Options that change how a run is executed or shown, not what it computes (--single-file
 #: only embeds the same figures in report.html).
 _NOT_SETTINGS = ("func", "out", "force", "quiet", "workers", "serial", "dask", "dask_timeout",
-                 "no_cache", "single_file")
+                 "no_cache", "single_file", "python_loop")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -60,6 +61,9 @@ def _add_plant_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--r-on", type=float, metavar="OHMS",
                    help="on-state resistance of each conducting device, Ω [0]")
     _add_sensor_options(p)
+    p.add_argument("--python-loop", action="store_true",
+                   help="run the control loop in Python even for a controller with a "
+                   "compiled loop (same numbers; for checking) [compiled where possible]")
 
 
 def _add_sensor_options(p: argparse.ArgumentParser) -> None:
@@ -728,6 +732,8 @@ def _one_line(exc: BaseException) -> str:
 def _dispatch(args: argparse.Namespace) -> int:
     from pmsmlab.analysis.executor import dask_timeout
 
+    if getattr(args, "python_loop", False):  # read by simulate(engine="auto"), workers too
+        os.environ[ENGINE_ENV] = "python"
     timeout = getattr(args, "dask_timeout", None)
     if timeout is not None:
         positive("--dask-timeout", timeout)

@@ -358,6 +358,16 @@ class MPC(Controller):
         D = B[:2].copy()
         return LinearController(A=A, B=B, C=C, D=D, T_s=self.T_s, preview=self.preview)
 
+    def compiled(self):
+        """The compiled loop of this controller (:mod:`pmsmlab.control.mpc_compiled`), or
+        None where only the Python path exists: the exact prediction and the subclasses
+        (delay-compensated, constrained)."""
+        if type(self) is not MPC or self.prediction != "euler":
+            return None
+        from pmsmlab.control.mpc_compiled import CompiledMPC
+
+        return CompiledMPC(self)
+
     def describe(self) -> dict:
         return {
             "name": self.name, "type": "mpc", "T_s": self.T_s, "N": self.N, "M": self.M,

@@ -284,6 +284,15 @@ class CascadedPI(Controller):
             D[1] += np.array([0.0, self._npLd * w_m, 0.0, self._npLd * i_d + self._ke])
         return LinearController(A=A, B=B, C=C, D=D, T_s=self.T_s, preview=0)
 
+    def compiled(self):
+        """The compiled loop of this controller (:mod:`pmsmlab.control.pi_compiled`); None
+        for a subclass (which may change :meth:`step`)."""
+        if type(self) is not CascadedPI:
+            return None
+        from pmsmlab.control.pi_compiled import CompiledPI
+
+        return CompiledPI(self)
+
     def describe(self) -> dict:
         d = self.design
         return {

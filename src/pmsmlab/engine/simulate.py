@@ -21,6 +21,7 @@ import numpy as np
 from pmsmlab import __version__
 from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
 from pmsmlab.engine.budget import check_memory
+from pmsmlab.engine.compiled import check_engine, chunk_runner, compiled_loop
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import RunInterrupted, SimulationDiverged
@@ -47,7 +48,7 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
              start: Snapshot | None = None, x0: np.ndarray | None = None,
              mechanics: MechanicsParams | None = None,
              sensors: SensorParams | None = None,
-             progress: bool | None = None) -> SimulationResult:
+             progress: bool | None = None, engine: str = "auto") -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
     Parameters
@@ -71,6 +72,12 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
     progress : bool, optional
         Progress bar on stderr; by default shown for runs of at least
         :data:`PROGRESS_PERIODS` periods when stderr is a terminal.
+    engine : {"auto", "compiled", "python"}
+        The loop: ``"auto"`` (default) runs the controller and the plant in one compiled
+        loop (:mod:`pmsmlab.engine.compiled`) when the controller offers one and the run
+        has no sensors and no callable load, else the Python loop; ``"python"`` forces the
+        Python loop (for checking: both give the same numbers); ``"compiled"`` refuses a
+        run that cannot take the compiled loop.
 
     Returns
     -------
@@ -91,6 +98,7 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
     """
     motor, inverter, sim, mechanics, sensors = _check_args(
         controller, scenario, motor, inverter, sim, start, mechanics, sensors)
+    check_engine(engine, sensors.enabled)
     T_s = inverter.T_s
     k0 = 0
     n = check_run_memory(controller, scenario, inverter, sim, sensors)
@@ -130,7 +138,11 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
         run = _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0,
                            rec, s_state, noise, measured)
     else:
-        run = _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0)
+        fused = compiled_loop(controller, engine, scenario.load.func is None)
+        run = (_plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0)
+               if fused is None else
+               chunk_runner(fused, x, p, steps, fine, log, flags, w_ref, k0,
+                            _InterruptedError))
     try:
         k, status = _run_in_chunks(run, n, progress)
     except _InterruptedError as stop:

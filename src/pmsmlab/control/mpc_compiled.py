@@ -1,0 +1,225 @@
+"""The MPC of :mod:`pmsmlab.control.mpc` and the plant period in one compiled loop.
+
+:func:`mpc_loop` runs the periods ``[k_from, k_to)`` of a run without returning to Python:
+per period the same operations as :meth:`pmsmlab.control.mpc.MPC.step` (the augmented
+state of eq. 14 from the sample and the stored previous one, the reference over the
+horizon, the MTPA ``i_d`` reference with saliency, the first increment of eq. 19 by
+:func:`pmsmlab.control.mpc_model.mpc_increment`, ``u(k) = u(k−1) + Δu`` clipped at
+``±v_max``), then :func:`pmsmlab.plant.kernel.period_step`. The arithmetic is the same
+floating-point operations in the same order as the Python path, so the two paths give the
+same numbers bit for bit (checked in ``tests/test_compiled_loop.py``).
+
+The controller's state lives in a float array laid out as
+:meth:`pmsmlab.control.mpc.MPC.get_state`: ``[v_d(k−1), v_q(k−1), i_d(k−1), i_q(k−1),
+ω_m(k−1), started]``, so snapshots and sweeps see the same state on either path.
+
+Only the Euler prediction (the paper's, ``prediction="euler"``) is compiled; the exact
+prediction, the delay-compensated and the constrained MPC (DAQP, a C library called from
+Python, which numba cannot call) stay on the Python path.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+
+from pmsmlab.control.base import LIMIT_OVERMODULATION, LIMIT_VOLTAGE
+from pmsmlab.control.mpc_model import mpc_increment
+from pmsmlab.control.mtpa import mtpa_i_d
+from pmsmlab.plant.kernel import OVERMODULATION, period_step
+
+__all__ = ["CompiledMPC", "mpc_loop"]
+
+
+@nb.njit(cache=True)
+def _clip(v: float, lim: float) -> tuple[float, bool]:
+    """As :func:`pmsmlab.control.mpc.clip`."""
+    if v > lim:
+        return lim, True
+    if v < -lim:
+        return -lim, True
+    return v, False
+
+
+@nb.njit(cache=True)
+def _reference(Y: np.ndarray, w_ref: np.ndarray, k: int, N: int, preview: bool) -> None:
+    """Speed entries of ``Y_ref`` (as ``MPC._set_reference``): ``w_ref[k+1 .. k+N]`` with
+    preview (an unpadded end holds the last value), else ``w_ref[k]``."""
+    n_w = w_ref.shape[0]
+    for j in range(N):
+        if preview:
+            i = k + 1 + j
+            Y[2 * j + 1] = w_ref[i] if i < n_w else w_ref[n_w - 1]
+        else:
+            Y[2 * j + 1] = w_ref[k]
+
+
+@nb.njit(cache=True)
+def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y):
+    """One step of :meth:`pmsmlab.control.mpc.MPC.step` (Euler prediction) on the state
+    array ``cstate``.
+
+    Parameters
+    ----------
+    k : int
+        Sample index into ``w_ref``.
+    i_d, i_q, w_m : float
+        The sample (A, A, rad/s).
+    w_ref : numpy.ndarray
+        Speed reference (rad/s), padded by the horizon with preview.
+    cstate : numpy.ndarray
+        Shape (6,): the controller state (module docstring), updated in place.
+    params : numpy.ndarray
+        :func:`pmsmlab.control.mpc_model.pack_params` of the controller.
+    opts : numpy.ndarray
+        ``[N, M, v_max (V), preview, mtpa, n_p, λ_m (V s), L_q − L_d (H)]``.
+    x_aug, Y : numpy.ndarray
+        Work arrays of shapes (5,) and (2N,).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command (V).
+    flags : int
+        ``LIMIT_VOLTAGE`` when clipped.
+    """
+    N = int(opts[0])
+    M = int(opts[1])
+    if cstate[5] != 0.0:
+        x_aug[0] = i_d - cstate[2]
+        x_aug[1] = i_q - cstate[3]
+        x_aug[2] = w_m - cstate[4]
+    else:
+        x_aug[0] = 0.0
+        x_aug[1] = 0.0
+        x_aug[2] = 0.0
+        cstate[5] = 1.0
+    x_aug[3] = i_d
+    x_aug[4] = w_m
+    _reference(Y, w_ref, k, N, opts[3] != 0.0)
+    if opts[4] != 0.0:
+        i_d_ref = mtpa_i_d(i_q, opts[6], opts[7])
+        for j in range(N):
+            Y[2 * j] = i_d_ref
+    dv_d, dv_q = mpc_increment(opts[5] * w_m, params, x_aug, Y, N, M, i_q)
+    v_d, lim_d = _clip(cstate[0] + dv_d, opts[2])
+    v_q, lim_q = _clip(cstate[1] + dv_q, opts[2])
+    cstate[0] = v_d
+    cstate[1] = v_q
+    cstate[2] = i_d
+    cstate[3] = i_q
+    cstate[4] = w_m
+    return v_d, v_q, LIMIT_VOLTAGE if (lim_d or lim_q) else 0
+
+
+@nb.njit(cache=True)
+def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, params, opts):
+    """Run the periods ``[k_from, k_to)``: :func:`mpc_step`, then the plant period.
+
+    Parameters
+    ----------
+    k_from, k_to : int
+        Periods of this chunk (indices into ``log``, ``flags``, ``w_ref``).
+    k0 : int
+        Sample index of period 0 (a run continued from a snapshot).
+    x, p, steps, fine, log : numpy.ndarray
+        As for :func:`pmsmlab.plant.kernel.period_step` (``p`` packed).
+    flags : numpy.ndarray
+        Per-period flags (int64), written.
+    w_ref : numpy.ndarray
+        Speed reference (rad/s).
+    cstate, params, opts : numpy.ndarray
+        As for :func:`mpc_step`.
+
+    Returns
+    -------
+    k : int
+        The last period run.
+    status : int
+        Its kernel status (a stop status ends the chunk early).
+    """
+    N = int(opts[0])
+    x_aug = np.zeros(5)
+    Y = np.zeros(2 * N)
+    s = x[0]
+    i_d, i_q, w_m = s["i_d"], s["i_q"], s["w_m"]
+    status = 0
+    k = k_from
+    for k in range(k_from, k_to):
+        v_d, v_q, f = mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y)
+        i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
+        if status > OVERMODULATION:
+            break
+    return k, status
+
+
+class CompiledMPC:
+    """What the engine needs to run an :class:`~pmsmlab.control.mpc.MPC` compiled: the loop,
+    the controller's parameters and its state as arrays.
+
+    Parameters
+    ----------
+    controller : MPC
+        The controller (Euler prediction); its state is read now and written back by
+        :meth:`store`.
+    """
+
+    def __init__(self, controller) -> None:
+        self.controller = controller
+        m = controller.motor
+        self.params = np.asarray(controller._params, dtype=float)
+        self.opts = np.array(
+            [
+                controller.N,
+                controller.M,
+                controller.v_max,
+                1.0 if controller.use_preview else 0.0,
+                1.0 if controller.mtpa else 0.0,
+                controller._n_p,
+                m.lambda_m,
+                m.L_q - m.L_d,
+            ]
+        )
+        self.state = controller.get_state()
+
+    def run(
+        self, k_from: int, k_to: int, k0: int, x, p, steps, fine, log, flags, w_ref
+    ) -> tuple[int, int]:
+        """Periods ``[k_from, k_to)`` (:func:`mpc_loop`); the controller object is updated.
+
+        Parameters
+        ----------
+        k_from, k_to, k0 : int
+            As for :func:`mpc_loop`.
+        x, p, steps, fine, log, flags, w_ref : numpy.ndarray
+            As for :func:`mpc_loop`.
+        """
+        k, status = mpc_loop(
+            k_from,
+            k_to,
+            k0,
+            x,
+            p,
+            steps,
+            fine,
+            log,
+            flags,
+            w_ref,
+            self.state,
+            self.params,
+            self.opts,
+        )
+        self.store(int(flags[k]) & LIMIT_VOLTAGE)
+        return int(k), int(status)
+
+    def store(self, last_flags: int) -> None:
+        """Write the state array back into the controller object (and its ``flags``).
+
+        Parameters
+        ----------
+        last_flags : int
+            The controller's own flags of the last period run.
+        """
+        self.controller.set_state(self.state)
+        self.controller.flags = last_flags
