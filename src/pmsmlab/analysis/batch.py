@@ -19,7 +19,7 @@ import multiprocessing
 import os
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor
-from typing import Any
+from typing import Any, cast
 
 from pmsmlab.analysis.executor import START_METHOD
 from pmsmlab.control.registry import make_controller
@@ -84,7 +84,8 @@ def run_job(job: Job) -> SimulationResult:
     if not isinstance(job, Job):
         raise ParameterError("jobs", f"must be Job instances, got {type(job).__name__}")
     sc = job.scenario if isinstance(job.scenario, Scenario) else get_scenario(job.scenario)
-    ctrl = make_controller(job.controller, job.motor, job.inverter, **job.options)
+    design = cast(Any, job.motor)  # the registry takes either motor form
+    ctrl = make_controller(job.controller, design, job.inverter, **job.options)
     try:
         return simulate(
             ctrl,
@@ -98,7 +99,7 @@ def run_job(job: Job) -> SimulationResult:
             engine=job.engine,
         )
     except SimulationDiverged as exc:
-        return exc.result
+        return cast(SimulationResult, exc.result)
 
 
 def simulate_many(jobs: Sequence[Job], workers: int | None = None) -> list[SimulationResult]:
