@@ -8,7 +8,9 @@ own CPU time is what the code costs; the start-up part stays on the wall clock).
 
 1. Simulated seconds per wall second on 3 s of the tracking scenario, switched and average
    modulation, with every registered controller in the loop (median of ``--repeats`` runs,
-   after one warm-up run that also fills the numba cache).
+   after one warm-up run that also fills the numba cache); on the Python loop and on the
+   compiled loop (``simulate(engine="auto")``: the controller and plant in one numba loop
+   for PI-1/PI-2/MPC-1/MPC-2; open-loop has no compiled step and runs the Python loop).
 2. Wall time of a fresh ``pmsmlab simulate`` process on the same scenario (writing CSV,
    JSON and PNG), median of ``--repeats``, with a warm numba cache.
 3. With ``--effects``: the switched throughput of PI-1 and MPC-1 with each plant effect
@@ -40,17 +42,27 @@ CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
 clock = time.perf_counter
 
 
-def throughput(controller: str, modulation: str, repeats: int) -> float:
+def throughput(controller: str, modulation: str, repeats: int,
+               engine: str | None = None) -> float:
+    """Simulated s per second; ``engine`` is passed to simulate() when given (the code
+    before the compiled loop has no such argument)."""
     sc = tracking()
     sim = SimulationParams(modulation=modulation)
-    simulate(make_controller(controller), sc, sim=sim)  # warm-up / compile
+    kw = {} if engine is None else {"engine": engine}
+    simulate(make_controller(controller), sc, sim=sim, **kw)  # warm-up / compile
     times = []
     for _ in range(repeats):
         ctrl = make_controller(controller)
         t0 = clock()
-        simulate(ctrl, sc, sim=sim)
+        simulate(ctrl, sc, sim=sim, **kw)
         times.append(clock() - t0)
     return sc.t_end / statistics.median(times)
+
+
+def _has_compiled_loop() -> bool:
+    import inspect
+
+    return "engine" in inspect.signature(simulate).parameters
 
 
 def _effects() -> dict:
@@ -137,12 +149,21 @@ def main() -> None:
         return
     print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
           f"({args.clock} clock)")
-    print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / "
-          f"{args.clock} s)")
-    for name in CONTROLLERS:
-        sw = throughput(name, "switched", args.repeats)
-        av = throughput(name, "average", args.repeats)
-        print(f"{name:<12} {sw:14.1f} {av:14.1f}")
+    if _has_compiled_loop():  # Python loop and compiled loop (issue 11) side by side
+        print(f"{'controller':<12} {'switched py':>12} {'switched c':>11} {'average py':>11} "
+              f"{'average c':>10}   (simulated s / {args.clock} s; c = compiled loop where "
+              f"the controller has one)")
+        for name in CONTROLLERS:
+            row = [throughput(name, mod, args.repeats, eng)
+                   for mod in ("switched", "average") for eng in ("python", "auto")]
+            print(f"{name:<12} {row[0]:12.1f} {row[1]:11.1f} {row[2]:11.1f} {row[3]:10.1f}")
+    else:
+        print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / "
+              f"{args.clock} s)")
+        for name in CONTROLLERS:
+            sw = throughput(name, "switched", args.repeats)
+            av = throughput(name, "average", args.repeats)
+            print(f"{name:<12} {sw:14.1f} {av:14.1f}")
     if args.no_startup:
         return
     print(f"\nfresh `pmsmlab simulate` process (3 s tracking, switched, CSV+JSON+PNG), "
