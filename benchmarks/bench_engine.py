@@ -39,6 +39,8 @@ CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 
 
 CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
+#: RK4 sub-step bound of section 1 (``--h-max``; the default is the engine's).
+H_MAX = SimulationParams().h_max
 clock = time.perf_counter
 
 
@@ -47,7 +49,7 @@ def throughput(controller: str, modulation: str, repeats: int,
     """Simulated s per second; ``engine`` is passed to simulate() when given (the code
     before the compiled loop has no such argument)."""
     sc = tracking()
-    sim = SimulationParams(modulation=modulation)
+    sim = SimulationParams(modulation=modulation, h_max=H_MAX)
     kw = {} if engine is None else {"engine": engine}
     simulate(make_controller(controller), sc, sim=sim, **kw)  # warm-up / compile
     times = []
@@ -136,9 +138,13 @@ def main() -> None:
     ap.add_argument("--clock", choices=tuple(CLOCK), default="wall",
                     help="time the simulations by wall clock or process CPU time [wall]")
     ap.add_argument("--no-startup", action="store_true", help="skip section 2")
+    ap.add_argument("--h-max", type=float, default=H_MAX,
+                    help="RK4 sub-step bound of section 1, s (to see what the integrator "
+                    "costs) [the engine's]")
     args = ap.parse_args()
-    global clock
+    global clock, H_MAX
     clock = CLOCK[args.clock]
+    H_MAX = args.h_max
     if args.effects:
         print(f"switched throughput with one plant effect on, 3 s tracking, median of "
               f"{args.repeats} (simulated s per {args.clock} s)")
@@ -148,7 +154,7 @@ def main() -> None:
                   f"{effect_throughput('mpc-1', effect, args.repeats):10.1f}")
         return
     print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
-          f"({args.clock} clock)")
+          f"({args.clock} clock, h_max {H_MAX:g} s)")
     if _has_compiled_loop():  # Python loop and compiled loop (issue 11) side by side
         print(f"{'controller':<12} {'switched py':>12} {'switched c':>11} {'average py':>11} "
               f"{'average c':>10}   (simulated s / {args.clock} s; c = compiled loop where "
