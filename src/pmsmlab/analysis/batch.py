@@ -9,7 +9,9 @@ the results are the same bit for bit whatever the number of workers (tested).
 It lives in the analysis layer, not in the engine, because a job names its controller
 (the registry is :mod:`pmsmlab.control`, above the engine). The workers are processes of
 the forkserver context (:mod:`pmsmlab.analysis.executor` gives the reasons: threads in the
-parent make ``fork`` unsafe), preloaded with numpy, numba and this module.
+parent make ``fork`` unsafe), preloaded with numpy, numba, :mod:`pmsmlab.analysis.warm`
+(the compiled kernels and loops loaded once in the server, inherited by every worker) and
+this module.
 """
 
 from __future__ import annotations
@@ -137,6 +139,6 @@ def simulate_many(jobs: Sequence[Job], workers: int | None = None) -> list[Simul
         return [run_job(job) for job in jobs]
     ctx = multiprocessing.get_context(START_METHOD)
     if START_METHOD == "forkserver":
-        ctx.set_forkserver_preload(["numpy", "numba", __name__])
+        ctx.set_forkserver_preload(["numpy", "numba", "pmsmlab.analysis.warm", __name__])
     with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
         return list(pool.map(run_job, jobs, chunksize=max(1, len(jobs) // (4 * n))))

@@ -11,6 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from pmsmlab.control.mpc_model import mpc_increment, pack_params
+from pmsmlab.control.registry import make_controller
+from pmsmlab.engine.scenario import tracking
+from pmsmlab.engine.simulate import simulate
 from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
 from pmsmlab.plant import kernel
 from pmsmlab.plant.records import load_record, pack, plant_record
@@ -18,7 +21,8 @@ from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 
 def warm() -> None:
-    """One period of the plant (both modulations) and one MPC increment."""
+    """One period of the plant (both modulations), one MPC increment, and two periods of
+    the compiled PI and MPC loops."""
     motor, inv = MotorParams(), InverterParams()
     steps = np.array([[np.inf], [np.nan]])
     shafts = (None, MechanicsParams(J_L=0.1, K_sh=1e3))
@@ -32,6 +36,8 @@ def warm() -> None:
     params = pack_params(motor.R, motor.L_d, motor.J, motor.B_m, motor.k_e, motor.n_p,
                          inv.T_s, 1.0, 0.1, 1e-5, 1e-5)
     mpc_increment(0.0, params, np.zeros(5), np.zeros(2 * N), N, M, 0.0)
+    for name in ("pi-1", "mpc-1"):  # the compiled control loops (issue 11)
+        simulate(make_controller(name), tracking(t_end=2 * inv.T_s), progress=False)
 
 
 warm()
