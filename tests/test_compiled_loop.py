@@ -31,11 +31,14 @@ CASES = {
 }
 
 
-def _pair(name, motor, options, **kw):
+def _pair(name, motor, options, inverter=None, **kw):
     runs = {}
     for engine in ("python", "compiled"):
-        ctrl = make_controller(name, motor, **options)
-        runs[engine] = (simulate(ctrl, tracking(), motor=motor, engine=engine, **kw), ctrl)
+        ctrl = make_controller(name, motor, inverter, **options)
+        runs[engine] = (
+            simulate(ctrl, tracking(), motor=motor, inverter=inverter, engine=engine, **kw),
+            ctrl,
+        )
     return runs["python"], runs["compiled"]
 
 
@@ -48,6 +51,31 @@ def _assert_same(a, b):
         assert np.array_equal(x, y), (sig, np.max(np.abs(x - y)))
     assert np.array_equal(a.snapshot.x, b.snapshot.x)
     assert np.array_equal(a.snapshot.controller_state, b.snapshot.controller_state)
+
+
+DELAY = InverterParams(delay=1)
+
+
+@pytest.mark.parametrize("motor", [None, IPM], ids=["spm", "ipmsm"])
+@pytest.mark.parametrize("name", ["mpc-1d", "mpc-2d"])
+def test_compiled_delay_compensated_equals_python(name, motor):
+    """mpc-1d/2d on a one-period delay: the one-step prediction included, bit for bit."""
+    (a, ca), (b, cb) = _pair(name, motor, {}, DELAY)
+    _assert_same(a, b)
+    assert np.array_equal(ca.get_state(), cb.get_state())
+
+
+@pytest.mark.parametrize("motor", [None, IPM], ids=["spm", "ipmsm"])
+@pytest.mark.parametrize("name", ["mpc-1", "mpc-2", "mpc-1d"])
+def test_compiled_exact_prediction_agrees(name, motor):
+    """The exact prediction's matrix-vector products are numba's, not NumPy's: the last
+    bits may differ, so the two runs agree to 1e-9 of each signal's range, not exactly."""
+    inverter = DELAY if name.endswith("d") else None
+    (a, _), (b, _) = _pair(name, motor, {"prediction": "exact"}, inverter)
+    for sig in ("w_m", "i_d", "i_q", "v_d", "v_q"):
+        x, y = getattr(a, sig), getattr(b, sig)
+        assert np.max(np.abs(x - y)) <= 1e-9 * np.ptp(x), sig
+    assert np.array_equal(a.flags, b.flags)
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -96,10 +124,10 @@ def test_compiled_divergence_reports_the_same_run():
 
 @pytest.mark.parametrize(
     "name,options",
-    [("mpc-1d", {}), ("mpc-1c", {}), ("mpc-1", {"prediction": "exact"}), ("open-loop", {})],
+    [("mpc-1c", {}), ("mpc-2c", {}), ("open-loop", {})],
 )
 def test_python_only_controllers(name, options):
-    inverter = InverterParams(delay=1) if name.endswith("d") else InverterParams()
+    inverter = InverterParams()
     ctrl = make_controller(name, None, inverter, **options)
     assert getattr(ctrl, "compiled", lambda: None)() is None
     with pytest.raises(ParameterError, match="engine"):

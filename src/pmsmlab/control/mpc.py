@@ -360,13 +360,10 @@ class MPC(Controller):
 
     def compiled(self):
         """The compiled loop of this controller (:mod:`pmsmlab.control.mpc_compiled`), or
-        None where only the Python path exists: the exact prediction and the subclasses
-        (delay-compensated, constrained)."""
-        if type(self) is not MPC or self.prediction != "euler":
-            return None
-        from pmsmlab.control.mpc_compiled import CompiledMPC
+        None where only the Python path exists (the constrained MPC, other subclasses)."""
+        from pmsmlab.control.mpc_compiled import compiled_mpc
 
-        return CompiledMPC(self)
+        return compiled_mpc(self)
 
     def describe(self) -> dict:
         return {

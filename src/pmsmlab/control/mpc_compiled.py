@@ -13,9 +13,13 @@ The controller's state lives in a float array laid out as
 :meth:`pmsmlab.control.mpc.MPC.get_state`: ``[v_d(k−1), v_q(k−1), i_d(k−1), i_q(k−1),
 ω_m(k−1), started]``, so snapshots and sweeps see the same state on either path.
 
-Only the Euler prediction (the paper's, ``prediction="euler"``) is compiled; the exact
-prediction, the delay-compensated and the constrained MPC (DAQP, a C library called from
-Python, which numba cannot call) stay on the Python path.
+Both predictions are compiled: the paper's Euler one through the fused
+:func:`~pmsmlab.control.mpc_model.mpc_increment` (bit for bit the Python path), the exact
+one through the matrix path of :func:`pmsmlab.control.prediction.model_increment` (the
+same compiled model, ``H``, ``Φ`` and gain; the two matrix-vector products are numba's
+instead of NumPy's, so the last bits may differ: checked to 1e-9). The delay-compensated
+and the constrained MPC (DAQP, a C library called from Python, which numba cannot call)
+stay on the Python path.
 """
 
 from __future__ import annotations
@@ -24,11 +28,20 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_OVERMODULATION, LIMIT_VOLTAGE
-from pmsmlab.control.mpc_model import mpc_increment
+from pmsmlab.control.mpc import MPC
+from pmsmlab.control.mpc_delay import DelayCompensatedMPC
+from pmsmlab.control.mpc_model import (
+    augmented_model,
+    discrete_model_dq,
+    mpc_gain,
+    mpc_increment,
+    prediction_matrices,
+)
 from pmsmlab.control.mtpa import mtpa_i_d
+from pmsmlab.control.prediction import exact_model_dq
 from pmsmlab.plant.kernel import OVERMODULATION, period_step
 
-__all__ = ["CompiledMPC", "mpc_loop"]
+__all__ = ["CompiledMPC", "compiled_mpc", "mpc_loop"]
 
 
 @nb.njit(cache=True)
@@ -42,16 +55,84 @@ def _clip(v: float, lim: float) -> tuple[float, bool]:
 
 
 @nb.njit(cache=True)
-def _reference(Y: np.ndarray, w_ref: np.ndarray, k: int, N: int, preview: bool) -> None:
-    """Speed entries of ``Y_ref`` (as ``MPC._set_reference``): ``w_ref[k+1 .. k+N]`` with
-    preview (an unpadded end holds the last value), else ``w_ref[k]``."""
+def _reference(Y: np.ndarray, w_ref: np.ndarray, k: int, first: int, N: int, preview: bool) -> None:
+    """Speed entries of ``Y_ref`` (as ``MPC._set_reference``): ``w_ref[first ..
+    first+N-1]`` with preview (an unpadded end holds the last value), else ``w_ref[k]``."""
     n_w = w_ref.shape[0]
     for j in range(N):
         if preview:
-            i = k + 1 + j
+            i = first + j
             Y[2 * j + 1] = w_ref[i] if i < n_w else w_ref[n_w - 1]
         else:
             Y[2 * j + 1] = w_ref[k]
+
+
+@nb.njit(cache=True)
+def _exact_increment(w_r, params, x_aug, Y, N, M, i_q):
+    """As :func:`pmsmlab.control.prediction.model_increment` on the exact model of
+    :func:`pmsmlab.control.prediction.exact_model_dq` at ``w_r`` and the measured currents
+    ``(x_aug[3], i_q)`` (the matrix path: eqs. 14, 19-21)."""
+    L_q = params[11] if params.shape[0] > 11 else params[1]
+    A_D, B_D, C_D = exact_model_dq(
+        w_r,
+        params[0],
+        params[1],
+        L_q,
+        params[2],
+        params[3],
+        params[4],
+        params[5],
+        params[6],
+        x_aug[3],
+        i_q,
+    )
+    A, B, C = augmented_model(A_D, B_D, C_D)
+    H, Phi = prediction_matrices(A, B, C, N, M)
+    K = mpc_gain(H, params[7], params[8], params[9], params[10], N)
+    r = Y - Phi @ x_aug
+    du = np.ascontiguousarray(K[:2]) @ r
+    return du[0], du[1]
+
+
+@nb.njit(cache=True)
+def _one_step(w_r, i_d, i_q, params, x_aug, cstate, exact):
+    """The delay-compensated MPC's prediction across the delay (as
+    :meth:`pmsmlab.control.mpc_delay.DelayCompensatedMPC.step`): ``x(k+1|k) = A x(k) +
+    B (u(k−1) − u(k−2))`` with the augmented model at ``w_r`` and the measured currents."""
+    L_q = params[11] if params.shape[0] > 11 else params[1]
+    if exact:
+        A_D, B_D, C_D = exact_model_dq(
+            w_r,
+            params[0],
+            params[1],
+            L_q,
+            params[2],
+            params[3],
+            params[4],
+            params[5],
+            params[6],
+            i_d,
+            i_q,
+        )
+    else:
+        A_D, B_D, C_D = discrete_model_dq(
+            w_r,
+            params[0],
+            params[1],
+            L_q,
+            params[2],
+            params[3],
+            params[4],
+            params[5],
+            params[6],
+            i_d,
+            i_q,
+        )
+    A, B, _ = augmented_model(A_D, B_D, C_D)
+    du = np.empty(2)
+    du[0] = cstate[0] - cstate[6]
+    du[1] = cstate[1] - cstate[7]
+    return A @ x_aug + B @ du
 
 
 @nb.njit(cache=True)
@@ -68,11 +149,15 @@ def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y):
     w_ref : numpy.ndarray
         Speed reference (rad/s), padded by the horizon with preview.
     cstate : numpy.ndarray
-        Shape (6,): the controller state (module docstring), updated in place.
+        Shape (8,): ``[v_d(k−1), v_q(k−1), i_d(k−1), i_q(k−1), ω_m(k−1), started,
+        v_d(k−2), v_q(k−2)]`` (the last two used by the delay-compensated MPC only),
+        updated in place.
     params : numpy.ndarray
         :func:`pmsmlab.control.mpc_model.pack_params` of the controller.
     opts : numpy.ndarray
-        ``[N, M, v_max (V), preview, mtpa, n_p, λ_m (V s), L_q − L_d (H)]``.
+        ``[N, M, v_max (V), preview, mtpa, n_p, λ_m (V s), L_q − L_d (H), exact, delay]``
+        (``exact``: 1 for the exact prediction, 0 for the Euler one; ``delay``: 1 for the
+        delay-compensated MPC).
     x_aug, Y : numpy.ndarray
         Work arrays of shapes (5,) and (2N,).
 
@@ -96,12 +181,21 @@ def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y):
         cstate[5] = 1.0
     x_aug[3] = i_d
     x_aug[4] = w_m
-    _reference(Y, w_ref, k, N, opts[3] != 0.0)
+    w_r = opts[5] * w_m
+    delay = opts[9] != 0.0
+    x_p = _one_step(w_r, i_d, i_q, params, x_aug, cstate, opts[8] != 0.0) if delay else x_aug
+    _reference(Y, w_ref, k, k + 2 if delay else k + 1, N, opts[3] != 0.0)
     if opts[4] != 0.0:
         i_d_ref = mtpa_i_d(i_q, opts[6], opts[7])
         for j in range(N):
             Y[2 * j] = i_d_ref
-    dv_d, dv_q = mpc_increment(opts[5] * w_m, params, x_aug, Y, N, M, i_q)
+    if opts[8] != 0.0:
+        dv_d, dv_q = _exact_increment(w_r, params, x_p, Y, N, M, i_q)
+    else:
+        dv_d, dv_q = mpc_increment(w_r, params, x_p, Y, N, M, i_q)
+    if delay:
+        cstate[6] = cstate[0]
+        cstate[7] = cstate[1]
     v_d, lim_d = _clip(cstate[0] + dv_d, opts[2])
     v_q, lim_q = _clip(cstate[1] + dv_q, opts[2])
     cstate[0] = v_d
@@ -154,20 +248,35 @@ def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, par
     return k, status
 
 
+def compiled_mpc(controller) -> CompiledMPC | None:
+    """:class:`CompiledMPC` for the MPC and the delay-compensated MPC (not a subclass that
+    may change the step, e.g. the constrained MPC), else None.
+
+    Parameters
+    ----------
+    controller : MPC
+        The controller.
+    """
+    if type(controller) not in (MPC, DelayCompensatedMPC):
+        return None
+    return CompiledMPC(controller)
+
+
 class CompiledMPC:
     """What the engine needs to run an :class:`~pmsmlab.control.mpc.MPC` compiled: the loop,
     the controller's parameters and its state as arrays.
 
     Parameters
     ----------
-    controller : MPC
-        The controller (Euler prediction); its state is read now and written back by
+    controller : MPC or DelayCompensatedMPC
+        The controller (either prediction); its state is read now and written back by
         :meth:`store`.
     """
 
     def __init__(self, controller) -> None:
         self.controller = controller
         m = controller.motor
+        self.delay = isinstance(controller, DelayCompensatedMPC)
         self.params = np.asarray(controller._params, dtype=float)
         self.opts = np.array(
             [
@@ -179,9 +288,15 @@ class CompiledMPC:
                 controller._n_p,
                 m.lambda_m,
                 m.L_q - m.L_d,
+                1.0 if controller.prediction == "exact" else 0.0,
+                1.0 if self.delay else 0.0,
             ]
         )
-        self.state = controller.get_state()
+        if self.opts.shape != (10,):  # the loop reads opts[9] without a bounds check
+            raise AssertionError("opts layout")
+        s = controller.get_state()
+        # the loop's layout: [v_d, v_q, i_d, i_q, w_m, started, v_d2, v_q2]
+        self.state = s[[0, 1, 4, 5, 6, 7, 2, 3]] if self.delay else np.append(s, [0.0, 0.0])
 
     def run(
         self, k_from: int, k_to: int, k0: int, x, p, steps, fine, log, flags, w_ref
@@ -221,5 +336,6 @@ class CompiledMPC:
         last_flags : int
             The controller's own flags of the last period run.
         """
-        self.controller.set_state(self.state)
+        s = self.state
+        self.controller.set_state(s[[0, 1, 6, 7, 2, 3, 4, 5]] if self.delay else s[:6])
         self.controller.flags = last_flags
