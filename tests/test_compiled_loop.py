@@ -178,3 +178,39 @@ def test_cli_python_loop_flag(tmp_path, monkeypatch):
 
     assert os.environ[ENGINE_ENV] == "python"
     assert files[True] and files[True] == files[False]
+
+
+@pytest.mark.parametrize("name", ["pi-1", "mpc-1"])
+def test_ctrl_c_during_a_compiled_chunk_keeps_a_consistent_run(name, monkeypatch):
+    """Ctrl-C surfaces when the compiled chunk returns: the result holds the periods that
+    chunk completed, and its snapshot continues exactly into the uninterrupted run."""
+    from pmsmlab.engine import simulate as engine_simulate
+    from pmsmlab.errors import RunInterrupted
+
+    monkeypatch.setattr(engine_simulate, "_CHUNK", 1000)
+    full = simulate(make_controller(name), tracking(), engine="python")
+    ctrl = make_controller(name)
+    real = ctrl.compiled
+
+    def interrupting():
+        fused = real()
+        run = fused.run
+
+        def run_then_interrupt(*args):
+            run(*args)  # the chunk completes, then the signal is seen
+            raise KeyboardInterrupt
+
+        fused.run = run_then_interrupt
+        return fused
+
+    monkeypatch.setattr(ctrl, "compiled", interrupting)
+    with pytest.raises(RunInterrupted) as exc:
+        simulate(ctrl, tracking())
+    part = exc.value.result
+    assert part.t.size == 1000 and part.snapshot.k == 1000
+    assert np.array_equal(part.w_m, full.w_m[:1000])
+    rest = simulate(
+        make_controller(name), tracking(t_end=2.0), start=part.snapshot, engine="python"
+    )
+    assert np.array_equal(rest.w_m, full.w_m[1000:])
+    assert np.array_equal(rest.snapshot.controller_state, full.snapshot.controller_state)

@@ -207,7 +207,7 @@ def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y):
 
 
 @nb.njit(cache=True)
-def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, params, opts):
+def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, params, opts, done):
     """Run the periods ``[k_from, k_to)``: :func:`mpc_step`, then the plant period.
 
     Parameters
@@ -224,6 +224,9 @@ def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, par
         Speed reference (rad/s).
     cstate, params, opts : numpy.ndarray
         As for :func:`mpc_step`.
+    done : numpy.ndarray
+        Shape (1,), int64: set to the number of periods completed after each one (what a
+        Ctrl-C arriving during the call reports).
 
     Returns
     -------
@@ -243,6 +246,7 @@ def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, par
         v_d, v_q, f = mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y)
         i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
         flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
+        done[0] = k + 1
         if status > OVERMODULATION:
             break
     return k, status
@@ -270,7 +274,7 @@ class CompiledMPC:
     ----------
     controller : MPC or DelayCompensatedMPC
         The controller (either prediction); its state is read now and written back by
-        :meth:`store`.
+        :meth:`sync`.
     """
 
     def __init__(self, controller) -> None:
@@ -294,6 +298,7 @@ class CompiledMPC:
         )
         if self.opts.shape != (10,):  # the loop reads opts[9] without a bounds check
             raise AssertionError("opts layout")
+        self.done = np.zeros(1, dtype=np.int64)  # periods completed (Ctrl-C)
         s = controller.get_state()
         # the loop's layout: [v_d, v_q, i_d, i_q, w_m, started, v_d2, v_q2]
         self.state = s[[0, 1, 4, 5, 6, 7, 2, 3]] if self.delay else np.append(s, [0.0, 0.0])
@@ -324,18 +329,21 @@ class CompiledMPC:
             self.state,
             self.params,
             self.opts,
+            self.done,
         )
-        self.store(int(flags[k]) & LIMIT_VOLTAGE)
+        self.sync(flags)
         return int(k), int(status)
 
-    def store(self, last_flags: int) -> None:
-        """Write the state array back into the controller object (and its ``flags``).
+    def sync(self, flags) -> None:
+        """Write the state array back into the controller object, and its ``flags`` from
+        the last period completed (:attr:`done`).
 
         Parameters
         ----------
-        last_flags : int
-            The controller's own flags of the last period run.
+        flags : numpy.ndarray
+            The run's per-period flags.
         """
         s = self.state
         self.controller.set_state(s[[0, 1, 6, 7, 2, 3, 4, 5]] if self.delay else s[:6])
-        self.controller.flags = last_flags
+        k = int(self.done[0]) - 1
+        self.controller.flags = int(flags[k]) & LIMIT_VOLTAGE if k >= 0 else 0

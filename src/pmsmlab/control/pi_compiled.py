@@ -80,7 +80,7 @@ def pi_step(k, i_d, i_q, w_m, w_ref, cstate, c):
 
 
 @nb.njit(cache=True)
-def pi_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, c):
+def pi_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, c, done):
     """Run the periods ``[k_from, k_to)``: :func:`pi_step`, then the plant period.
 
     Parameters
@@ -97,6 +97,9 @@ def pi_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, c):
         Speed reference (rad/s).
     cstate, c : numpy.ndarray
         As for :func:`pi_step`.
+    done : numpy.ndarray
+        Shape (1,), int64: set to the number of periods completed after each one (what a
+        Ctrl-C arriving during the call reports).
 
     Returns
     -------
@@ -113,6 +116,7 @@ def pi_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, c):
         v_d, v_q, f = pi_step(k, i_d, i_q, w_m, w_ref, cstate, c)
         i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
         flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
+        done[0] = k + 1
         if status > OVERMODULATION:
             break
     return k, status
@@ -153,6 +157,7 @@ class CompiledPI:
             dtype=float,
         )
         self.state = np.append(ct.get_state(), ct.i_d_ref)
+        self.done = np.zeros(1, dtype=np.int64)  # periods completed (Ctrl-C)
 
     def run(
         self, k_from: int, k_to: int, k0: int, x, p, steps, fine, log, flags, w_ref
@@ -167,9 +172,33 @@ class CompiledPI:
             As for :func:`pi_loop`.
         """
         k, status = pi_loop(
-            k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, self.state, self.coef
+            k_from,
+            k_to,
+            k0,
+            x,
+            p,
+            steps,
+            fine,
+            log,
+            flags,
+            w_ref,
+            self.state,
+            self.coef,
+            self.done,
         )
+        self.sync(flags)
+        return int(k), int(status)
+
+    def sync(self, flags) -> None:
+        """Write the state array back into the controller object, and its ``flags`` from
+        the last period completed (:attr:`done`).
+
+        Parameters
+        ----------
+        flags : numpy.ndarray
+            The run's per-period flags.
+        """
         self.controller.set_state(self.state[:4])
         self.controller.i_d_ref = float(self.state[4])
-        self.controller.flags = int(flags[k]) & (LIMIT_CURRENT | LIMIT_VOLTAGE)
-        return int(k), int(status)
+        k = int(self.done[0]) - 1
+        self.controller.flags = int(flags[k]) & (LIMIT_CURRENT | LIMIT_VOLTAGE) if k >= 0 else 0

@@ -1,7 +1,9 @@
 """Choosing and driving the compiled control loop.
 
 A controller that can run compiled offers a ``compiled()`` method returning an object
-with ``run(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref) -> (k, status)``: one
+with ``run(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref) -> (k, status)``, a
+``done`` int64 array (periods completed, written by the loop after each period) and
+``sync(flags)`` (state back into the controller); ``run`` is one
 numba function over a chunk of periods that computes the controller's step and calls
 :func:`pmsmlab.plant.kernel.period_step`, with no Python call per period, and that
 writes its state back into the controller object at the end of the chunk (so
@@ -91,9 +93,13 @@ def chunk_runner(fused, x, p, steps, fine, log, flags, w_ref, k0, interrupted):
     """
 
     def run(k_from: int, k_to: int) -> tuple[int, int]:
+        fused.done[0] = k_from
         try:
             return fused.run(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref)
         except KeyboardInterrupt:
-            raise interrupted(k_from) from None
+            # a compiled call is not interrupted half-way: Ctrl-C surfaces when it returns,
+            # and ``done`` counts the periods it completed (the plant state's periods)
+            fused.sync(flags)
+            raise interrupted(int(fused.done[0])) from None
 
     return run
