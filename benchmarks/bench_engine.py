@@ -131,6 +131,7 @@ def startup(controller: str, repeats: int) -> tuple[float, float]:
 
 
 def main() -> None:
+    global clock, H_MAX
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--effects", action="store_true",
@@ -142,7 +143,6 @@ def main() -> None:
                     help="RK4 sub-step bound of section 1, s (to see what the integrator "
                     "costs) [the engine's]")
     args = ap.parse_args()
-    global clock, H_MAX
     clock = CLOCK[args.clock]
     H_MAX = args.h_max
     if args.effects:
