@@ -61,6 +61,12 @@ def _add_plant_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--r-on", type=float, metavar="OHMS",
                    help="on-state resistance of each conducting device, Ω [0]")
     _add_sensor_options(p)
+    _add_python_loop(p)
+
+
+def _add_python_loop(p: argparse.ArgumentParser) -> None:
+    if "--python-loop" in p._option_string_actions:  # sweeps get it twice (plant, executor)
+        return
     p.add_argument("--python-loop", action="store_true",
                    help="run the control loop in Python even for a controller with a "
                    "compiled loop (same numbers; for checking) [compiled where possible]")
@@ -245,6 +251,7 @@ def _add_force(p: argparse.ArgumentParser) -> None:
 
 def _add_executor_options(p: argparse.ArgumentParser, quiet_help: str) -> None:
     """Where sweep points run, and the point cache."""
+    _add_python_loop(p)
     p.add_argument("--dask", metavar="ADDR", help="run sweep points on a Dask cluster: "
                    "tcp://host:8786, or 'local' for a local cluster")
     p.add_argument("--dask-timeout", type=float, metavar="S", help="bound on connecting to "
