@@ -119,6 +119,11 @@ class Controller(ABC):
         """
         raise NotImplementedError(f"{self.name} has no linear model")
 
+    def compiled(self) -> object | None:
+        """The compiled control loop of this controller (:mod:`pmsmlab.engine.compiled`), or
+        None (the default): the engine then calls :meth:`step` once per period."""
+        return None
+
     def describe(self) -> dict:
         """Settings as a JSON-able dict, written beside every result."""
         return {"name": self.name}

@@ -75,9 +75,11 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
     engine : {"auto", "compiled", "python"}
         The loop: ``"auto"`` (default) runs the controller and the plant in one compiled
         loop (:mod:`pmsmlab.engine.compiled`) when the controller offers one and the run
-        has no sensors and no callable load, else the Python loop; ``"python"`` forces the
-        Python loop (for checking: both give the same numbers); ``"compiled"`` refuses a
-        run that cannot take the compiled loop.
+        has no sensors and no callable load, else the Python loop (also when the
+        environment variable ``PMSMLAB_ENGINE`` is ``python``, as the CLI's
+        ``--python-loop`` sets it); ``"python"`` forces the Python loop (for checking: both
+        give the same numbers); ``"compiled"`` refuses a run that cannot take the compiled
+        loop.
 
     Returns
     -------
