@@ -8,7 +8,9 @@ own CPU time is what the code costs; the start-up part stays on the wall clock).
 
 1. Simulated seconds per wall second on 3 s of the tracking scenario, switched and average
    modulation, with every registered controller in the loop (median of ``--repeats`` runs,
-   after one warm-up run that also fills the numba cache).
+   after one warm-up run that also fills the numba cache); on the Python loop and on the
+   compiled loop (``simulate(engine="auto")``: the controller and plant in one numba loop
+   for PI-1/PI-2/MPC-1/MPC-2; open-loop has no compiled step and runs the Python loop).
 2. Wall time of a fresh ``pmsmlab simulate`` process on the same scenario (writing CSV,
    JSON and PNG), median of ``--repeats``, with a warm numba cache.
 3. With ``--effects``: the switched throughput of PI-1 and MPC-1 with each plant effect
@@ -37,20 +39,32 @@ CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 
 
 CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
+#: RK4 sub-step bound of section 1 (``--h-max``; the default is the engine's).
+H_MAX = SimulationParams().h_max
 clock = time.perf_counter
 
 
-def throughput(controller: str, modulation: str, repeats: int) -> float:
+def throughput(controller: str, modulation: str, repeats: int,
+               engine: str | None = None) -> float:
+    """Simulated s per second; ``engine`` is passed to simulate() when given (the code
+    before the compiled loop has no such argument)."""
     sc = tracking()
-    sim = SimulationParams(modulation=modulation)
-    simulate(make_controller(controller), sc, sim=sim)  # warm-up / compile
+    sim = SimulationParams(modulation=modulation, h_max=H_MAX)
+    kw = {} if engine is None else {"engine": engine}
+    simulate(make_controller(controller), sc, sim=sim, **kw)  # warm-up / compile
     times = []
     for _ in range(repeats):
         ctrl = make_controller(controller)
         t0 = clock()
-        simulate(ctrl, sc, sim=sim)
+        simulate(ctrl, sc, sim=sim, **kw)
         times.append(clock() - t0)
     return sc.t_end / statistics.median(times)
+
+
+def _has_compiled_loop() -> bool:
+    import inspect
+
+    return "engine" in inspect.signature(simulate).parameters
 
 
 def _effects() -> dict:
@@ -117,6 +131,7 @@ def startup(controller: str, repeats: int) -> tuple[float, float]:
 
 
 def main() -> None:
+    global clock, H_MAX
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--effects", action="store_true",
@@ -124,9 +139,12 @@ def main() -> None:
     ap.add_argument("--clock", choices=tuple(CLOCK), default="wall",
                     help="time the simulations by wall clock or process CPU time [wall]")
     ap.add_argument("--no-startup", action="store_true", help="skip section 2")
+    ap.add_argument("--h-max", type=float, default=H_MAX,
+                    help="RK4 sub-step bound of section 1, s (to see what the integrator "
+                    "costs) [the engine's]")
     args = ap.parse_args()
-    global clock
     clock = CLOCK[args.clock]
+    H_MAX = args.h_max
     if args.effects:
         print(f"switched throughput with one plant effect on, 3 s tracking, median of "
               f"{args.repeats} (simulated s per {args.clock} s)")
@@ -136,13 +154,22 @@ def main() -> None:
                   f"{effect_throughput('mpc-1', effect, args.repeats):10.1f}")
         return
     print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
-          f"({args.clock} clock)")
-    print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / "
-          f"{args.clock} s)")
-    for name in CONTROLLERS:
-        sw = throughput(name, "switched", args.repeats)
-        av = throughput(name, "average", args.repeats)
-        print(f"{name:<12} {sw:14.1f} {av:14.1f}")
+          f"({args.clock} clock, h_max {H_MAX:g} s)")
+    if _has_compiled_loop():  # Python loop and compiled loop (issue 11) side by side
+        print(f"{'controller':<12} {'switched py':>12} {'switched c':>11} {'average py':>11} "
+              f"{'average c':>10}   (simulated s / {args.clock} s; c = compiled loop where "
+              f"the controller has one)")
+        for name in CONTROLLERS:
+            row = [throughput(name, mod, args.repeats, eng)
+                   for mod in ("switched", "average") for eng in ("python", "auto")]
+            print(f"{name:<12} {row[0]:12.1f} {row[1]:11.1f} {row[2]:11.1f} {row[3]:10.1f}")
+    else:
+        print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / "
+              f"{args.clock} s)")
+        for name in CONTROLLERS:
+            sw = throughput(name, "switched", args.repeats)
+            av = throughput(name, "average", args.repeats)
+            print(f"{name:<12} {sw:14.1f} {av:14.1f}")
     if args.no_startup:
         return
     print(f"\nfresh `pmsmlab simulate` process (3 s tracking, switched, CSV+JSON+PNG), "

@@ -369,6 +369,13 @@ class MPC(Controller):
         D = B[:2].copy()
         return LinearController(A=A, B=B, C=C, D=D, T_s=self.T_s, preview=self.preview)
 
+    def compiled(self):
+        """The compiled loop of this controller (:mod:`pmsmlab.control.mpc_compiled`), or
+        None where only the Python path exists (the constrained MPC, other subclasses)."""
+        from pmsmlab.control.mpc_compiled import compiled_mpc
+
+        return compiled_mpc(self)
+
     def describe(self) -> dict:
         return {
             "name": self.name, "type": "mpc", "T_s": self.T_s, "N": self.N, "M": self.M,
