@@ -147,7 +147,16 @@ def test_constructors_and_design_agree_with_the_dataclasses():
 
 
 @pytest.mark.parametrize(
-    "path", ["control/registry.py", "cli/main.py", "cli/controller_options.py", "cli/experiment.py"]
+    "path", [
+        "control/registry.py",
+        "cli/main.py",
+        "cli/parser.py",
+        "cli/common.py",
+        "cli/commands_run.py",
+        "cli/commands_sweep.py",
+        "cli/controller_options.py",
+        "cli/experiment.py",
+    ]
 )
 def test_no_default_is_written_twice(path):
     text = (SRC / path).read_text(encoding="utf-8")

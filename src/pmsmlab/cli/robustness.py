@@ -31,7 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     sub : argparse._SubParsersAction
         The subparsers of the ``pmsmlab`` parser.
     """
-    from pmsmlab.cli import main
+    from pmsmlab.cli import parser
 
     p = sub.add_parser(
         "robustness",
@@ -79,7 +79,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--report", action="store_true", help="also write DIR/report.html and .md")
     p.add_argument("--out", default="out/robustness", help="output folder [out/robustness]")
-    main._add_force(p)
+    parser._add_force(p)
     p.add_argument("--motor", metavar="FILE", help="design motor parameters (TOML) [paper Table I]")
     p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
     p.add_argument(
@@ -89,8 +89,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="inverter model [switched]",
     )
     p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
-    main._add_executor_options(p, quiet_help="no progress bar")
-    main._add_controller_options(p)
+    parser._add_executor_options(p, quiet_help="no progress bar")
+    parser._add_controller_options(p)
     p.set_defaults(func=cmd_robustness)
 
 
@@ -131,7 +131,7 @@ def settings_from_args(args: argparse.Namespace):
     from pmsmlab.analysis.robustness import RobustnessSettings
     from pmsmlab.analysis.robustness_draws import DrawSettings
     from pmsmlab.analysis.sweep import SweepSettings, _check_linear, log_frequencies
-    from pmsmlab.cli import main
+    from pmsmlab.cli import common
     from pmsmlab.control.registry import make_controller, options_for, parse_names
 
     try:
@@ -149,10 +149,10 @@ def settings_from_args(args: argparse.Namespace):
         raise ParameterError(FLAGS.get(exc.field, exc.field), exc.reason) from None
     plain = argparse.Namespace(**vars(args))
     plain.delay = False  # plant_from_args reads --delay as a flag; the draws add the delays
-    motor, inverter, _ = main.plant_from_args(plain)
+    motor, inverter, _ = common.plant_from_args(plain)
     controllers = parse_names(args.controllers, closed_loop_only=True)
-    options = main.controller_options(args)
-    main._check_controller_options(controllers, options)
+    options = common.controller_options(args)
+    common._check_controller_options(controllers, options)
     with warnings.catch_warnings():  # mpc-1d runs with and without a delay: no warning
         warnings.simplefilter("ignore", PmsmlabWarning)
         for name in controllers:
@@ -219,17 +219,17 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from pmsmlab.analysis.executor import check_dask_scheduler
     from pmsmlab.analysis.robustness import run_robustness
     from pmsmlab.analysis.robustness_checks import stable_fractions
-    from pmsmlab.cli import main
+    from pmsmlab.cli import common
     from pmsmlab.report.robustness import CSV, write_robustness
     from pmsmlab.report.robustness_claims import evaluate_claims
     from pmsmlab.report.robustness_report import write_report
 
     settings, motor, inverter, options = settings_from_args(args)
-    executor = main._executor(args)
+    executor = common._executor(args)
     if executor not in ("serial", "process", "local"):
         check_dask_scheduler(executor)
     out = Path(args.out)
-    with main._claimed(args) as od:
+    with common._claimed(args) as od:
         result = run_robustness(
             settings,
             motor,
@@ -258,7 +258,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
         print(f"  [{c['verdict']}] {c['id']}: {c['measured'] or c['reason']}")
     for f in failed:
         print(f"pmsmlab: failed: draw {f['draw']}: {f['error']}", file=sys.stderr)
-    return main.EXIT_DIVERGED if failed else main.EXIT_OK
+    return common.EXIT_DIVERGED if failed else common.EXIT_OK
 
 
 __all__ = ["PmsmlabError", "add_parser", "cmd_robustness", "settings_from_args"]

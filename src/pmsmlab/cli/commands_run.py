@@ -1,0 +1,215 @@
+"""The commands that run single simulations or designs: ``simulate``, ``compare``, ``tune``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from pmsmlab.cli import experiment
+from pmsmlab.cli.common import (
+    EXIT_DIVERGED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    _check_controller_options,
+    _claimed,
+    _note,
+    controller_options,
+    flag,
+    mechanics_from_args,
+    plant_from_args,
+    sensors_from_args,
+)
+from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
+from pmsmlab.params.validation import positive
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab simulate`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    from pmsmlab.api import run_simulation
+    from pmsmlab.cli.parser import build_parser
+
+    if args.from_result:
+        defaults = build_parser().parse_args(["simulate"])
+        run = experiment.replay_arguments(args, defaults)
+    else:
+        motor, inverter, sim = plant_from_args(args)
+        options = controller_options(args)
+        _check_controller_options([args.controller], options)
+        if options["replay"] is not None:
+            for opt in ("v_d", "v_q"):
+                if options[opt] is not None:
+                    raise ParameterError(
+                        flag(opt),
+                        "has no effect with --replay (the file "
+                        "gives v_d and v_q); give one or the other",
+                    )
+        run = {
+            "scenario": experiment.scenario(args),
+            "controller": args.controller,
+            "motor": motor,
+            "plant_motor": experiment.plant_motor(args),
+            "inverter": inverter,
+            "sim": sim,
+            "mechanics": mechanics_from_args(args),
+            "sensors": sensors_from_args(args),
+            **options,
+        }
+    with _claimed(args) as od:
+        try:
+            paths = run_simulation(out_dir=args.out, plot=not args.no_plot, report=_note, **run)
+        except SimulationDiverged as exc:
+            od.status = "diverged"
+            print(f"pmsmlab: {exc} (results up to then written to {args.out})", file=sys.stderr)
+            return EXIT_DIVERGED
+        except RunInterrupted as exc:
+            od.status = "interrupted"
+            print(f"pmsmlab: {exc} (the run up to then is written to {args.out})", file=sys.stderr)
+            return EXIT_INTERRUPTED
+    for path in paths:
+        print(path)
+    return EXIT_OK
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab compare`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    from pmsmlab.control.registry import parse_names
+    from pmsmlab.report.compare import compare
+
+    motor, inverter, sim = plant_from_args(args)
+    names = parse_names(args.controllers)
+    options = controller_options(args)
+    _check_controller_options(names, options)
+    scenario = experiment.scenario(args)
+    plant_motor = experiment.plant_motor(args)
+    mechanics = mechanics_from_args(args)
+    sensors = sensors_from_args(args)
+    _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
+    with _claimed(args) as od:
+        res = compare(
+            names,
+            scenario,
+            args.out,
+            motor=motor,
+            inverter=inverter,
+            sim=sim,
+            plant_motor=plant_motor,
+            mechanics=mechanics,
+            sensors=sensors,
+            **options,
+        )
+        if not res.ok:
+            od.status = "diverged"
+    print(res.table())
+    print(res.limits_table())
+    print(f"written to {args.out}")
+    from pmsmlab.api import report_limiters
+
+    for r in res.results.values():
+        name = r.settings["controller"]["name"]
+        if r.status == "ok":
+            report_limiters(name, r.flags, _note)
+        else:
+            print(f"pmsmlab: {name}: {r.status}", file=sys.stderr)
+    return EXIT_OK if res.ok else EXIT_DIVERGED
+
+
+def _warn_unstable(names, options, motor, inverter, scenario, plant_motor=None) -> None:
+    from pmsmlab.api import warn_if_unstable
+    from pmsmlab.control.registry import make_controller, options_for
+
+    for name in names:
+        ctrl = make_controller(name, motor, inverter, **options_for(name, options))
+        warn_if_unstable(ctrl, plant_motor or motor, inverter, scenario)
+
+
+def cmd_tune(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab tune`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    import json
+
+    from pmsmlab.control.pi_design import design_imc
+    from pmsmlab.params import MotorParams, load_toml
+
+    motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
+    positive("--f-sw", args.f_sw)
+    from pmsmlab.control.settings import PI_PRESETS
+
+    factors = args.w_z_factor or list(PI_PRESETS.values())
+    labels = ["PI-1", "PI-2"] if not args.w_z_factor else [f"PI(w_z={f:g}B/J)" for f in factors]
+    designs = [
+        design_imc(motor, w_ci=args.w_ci, w_cw=args.w_cw, w_z_factor=f, T_s=1.0 / args.f_sw)
+        for f in factors
+    ]
+    rows = [
+        {
+            "loop": f"{lab}_speed",
+            "w_z_rad_s": d.w_z,
+            "K_p": d.speed.K_p,
+            "K_i": d.speed.K_i,
+            "w_c_rad_s": d.w_cw,
+        }
+        for lab, d in zip(labels, designs, strict=True)
+    ]
+    d0 = designs[0]
+    axes = (
+        [("PI_current", d0.current)]
+        if d0.current_q is None
+        else [("PI_current_d", d0.current), ("PI_current_q", d0.current_q)]
+    )
+    for loop, cur in axes:
+        rows.append(
+            {
+                "loop": loop,
+                "w_z_rad_s": cur.w_z,
+                "K_p": cur.K_p,
+                "K_i": cur.K_i,
+                "w_c_rad_s": d0.w_ci,
+            }
+        )
+    if args.json:
+        print(
+            json.dumps(
+                {r["loop"]: {k: v for k, v in r.items() if k != "loop"} for r in rows}, indent=2
+            )
+        )
+        return 0
+    print(f"{'loop':<22}{'w_z (rad/s)':>13}{'K_p':>11}{'K_i':>11}{'w_c (rad/s)':>13}")
+    for r in rows:
+        print(
+            f"{r['loop']:<22}{r['w_z_rad_s']:13.5g}{r['K_p']:11.4g}{r['K_i']:11.5g}"
+            f"{r['w_c_rad_s']:13.4g}"
+        )
+    print("K_p in A/(rad/s) (speed) or V/A (current); K_i in the same per second.")
+    return 0

@@ -1,0 +1,170 @@
+"""What the ``pmsmlab`` commands share: exit statuses, parameters from the common options,
+the recorded run settings and the claim on the output folder."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+from collections.abc import Iterator, Sequence
+
+from pmsmlab.errors import PmsmlabError
+
+#: Exit statuses (documented in the README and docs/errors.md).
+EXIT_OK, EXIT_BUG, EXIT_USER, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+#: Options that change how a run is executed or shown, not what it computes (--single-file
+#: only embeds the same figures in report.html).
+_NOT_SETTINGS = (
+    "func",
+    "out",
+    "force",
+    "quiet",
+    "workers",
+    "serial",
+    "dask",
+    "dask_timeout",
+    "no_cache",
+    "single_file",
+)
+
+
+def flag(option: str) -> str:
+    """The command-line flag of an API option name (``w_ci`` -> ``--w-ci``).
+
+    Parameters
+    ----------
+    option : str
+        The option's name in :func:`pmsmlab.control.registry.make_controller`.
+    """
+    from pmsmlab.cli import controller_options as co
+
+    return co.flag(option)
+
+
+def run_settings(args: argparse.Namespace) -> dict:
+    """The options that decide what a command writes (recorded in the folder's manifest).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    return {k: v for k, v in sorted(vars(args).items()) if k not in _NOT_SETTINGS}
+
+
+@contextlib.contextmanager
+def _claimed(args: argparse.Namespace, subdirs: Sequence[str] = ()) -> Iterator:
+    from pmsmlab.outdir import claim
+
+    with claim(args.out, args.command, run_settings(args), force=args.force, subdirs=subdirs) as od:
+        yield od
+
+
+def _note(line: str) -> None:
+    print(f"pmsmlab: {line}", file=sys.stderr)
+
+
+def _executor(args: argparse.Namespace) -> str:
+    return "serial" if args.serial else (args.dask or "process")
+
+
+def _float_list(text: str | None, field: str) -> tuple[float, ...]:
+    if not text:
+        return ()
+    try:
+        return tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise PmsmlabError(f"{field}: expected comma-separated numbers, got {text!r}") from None
+
+
+def _csv_list(text: str) -> tuple[str, ...]:
+    return tuple(t.strip().lower() for t in text.split(",") if t.strip())
+
+
+def plant_from_args(args: argparse.Namespace):
+    """Motor, inverter and simulation parameters from the common options.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    import dataclasses
+
+    from pmsmlab.params import InverterParams, MotorParams, SimulationParams, load_toml
+
+    motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
+    inverter = (
+        load_toml(args.inverter, InverterParams, "inverter") if args.inverter else InverterParams()
+    )
+    changes: dict = {}
+    if args.v_dc is not None:
+        changes["V_dc"] = args.v_dc
+    for name in ("delay", "dead_time", "V_0", "r_on"):
+        if getattr(args, name, None) is not None:
+            changes[name] = getattr(args, name)
+    if changes:
+        inverter = dataclasses.replace(inverter, **changes)
+    sim_changes = {"modulation": args.modulation}
+    if getattr(args, "i_trip", None) is not None:
+        sim_changes["i_trip"] = args.i_trip
+    return motor, inverter, SimulationParams(**sim_changes)
+
+
+def mechanics_from_args(args: argparse.Namespace):
+    """The shaft of ``--mechanics FILE``, or None (rigid).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (``mechanics``: a TOML path with a ``[mechanics]`` table, or None).
+    """
+    from pmsmlab.params import MechanicsParams, load_toml
+
+    path = getattr(args, "mechanics", None)
+    return load_toml(path, MechanicsParams, "mechanics") if path else None
+
+
+def sensors_from_args(args: argparse.Namespace):
+    """Sensor parameters from ``--sensors FILE`` and the sensor options (which override the
+    file's values).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options of a command that has the sensor options.
+    """
+    import dataclasses
+
+    from pmsmlab.params import SensorParams, load_toml
+
+    sensors = (
+        load_toml(args.sensors, SensorParams, "sensors")
+        if getattr(args, "sensors", None)
+        else SensorParams()
+    )
+    names = ("N_lines", "tau_w", "adc_bits", "I_range", "sigma_i", "seed")
+    changes = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+    return dataclasses.replace(sensors, **changes) if changes else sensors
+
+
+def controller_options(args: argparse.Namespace) -> dict:
+    """The controller settings given on the command line or in --controller-file (None =
+    default); the flags are generated from :mod:`pmsmlab.control.settings`.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    from pmsmlab.cli.controller_options import options_from_args
+
+    return options_from_args(args)
+
+
+def _check_controller_options(names: Sequence[str], options: dict) -> None:
+    from pmsmlab.control.registry import check_options
+
+    check_options(names, options, label=flag)
