@@ -6,7 +6,7 @@ Run: ``.venv/bin/python benchmarks/bench_memory.py``
    while ``simulate`` runs (pi-1, tracking scenario, switched).
 2. The parent's memory per sweep point (the point dicts built by ``run_sweep`` and their
    JSON copies that ``run_points`` sends), as the difference between sweeps of 1000 and
-   5000 frequencies; :data:`pmsmlab.analysis.sweep.POINT_BYTES` must be above it.
+   5000 frequencies; :data:`pmsmlab.analysis.sweep_settings.POINT_BYTES` must be above it.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ import tracemalloc
 
 import pmsmlab.analysis.sweep as sw
 from pmsmlab.analysis.cache import to_jsonable
+from pmsmlab.analysis.sweep_settings import POINT_BYTES
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import run_bytes, simulate
@@ -64,7 +65,7 @@ def main() -> None:
               f"{est / 2**20:.2f} MiB (ratio {peak / est:.2f})")
     a, b = points_bytes(1000), points_bytes(5000)
     per = (b - a) / 4000
-    print(f"sweep: {per:.0f} bytes per point in the parent (POINT_BYTES = {sw.POINT_BYTES})")
+    print(f"sweep: {per:.0f} bytes per point in the parent (POINT_BYTES = {POINT_BYTES})")
 
 
 if __name__ == "__main__":

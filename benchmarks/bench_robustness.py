@@ -69,7 +69,7 @@ def profile(n: int, modulation: str) -> None:
         linear_figures,
         tracking_figures,
     )
-    from pmsmlab.analysis.sweep import log_frequencies
+    from pmsmlab.analysis.sweep_settings import log_frequencies
     from pmsmlab.control.registry import make_controller
     from pmsmlab.engine.scenario_file import resolve_scenario
     from pmsmlab.params import InverterParams, MotorParams, SimulationParams

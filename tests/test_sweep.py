@@ -11,7 +11,9 @@ import numpy as np
 import pytest
 from scipy.signal import dlsim
 
-from pmsmlab.analysis.sweep import SweepSettings, log_frequencies, run_sweep, sinestream_point
+from pmsmlab.analysis.sweep import SweepSettings, run_sweep
+from pmsmlab.analysis.sweep_point import sinestream_point
+from pmsmlab.analysis.sweep_settings import log_frequencies
 from pmsmlab.cli.main import main
 from pmsmlab.errors import ParameterError
 from pmsmlab.params import InverterParams, MotorParams

@@ -51,7 +51,7 @@ from pmsmlab.analysis.robustness_loops import (
     linear_figures,
     tracking_figures,
 )
-from pmsmlab.analysis.sweep import DEFAULTS, log_frequencies
+from pmsmlab.analysis.sweep_settings import DEFAULTS, log_frequencies
 from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 

@@ -47,7 +47,7 @@ import numpy as np
 from pmsmlab.analysis.executor import run_points
 from pmsmlab.analysis.linear import ClosedLoop, linear_closed_loop
 from pmsmlab.analysis.ripple import current_ripple, switching_loss_proxy, window_periods
-from pmsmlab.analysis.sweep import DEFAULTS
+from pmsmlab.analysis.sweep_settings import DEFAULTS
 from pmsmlab.analysis.switching_design import (
     COLUMNS,
     CONTROLLERS,

@@ -26,7 +26,7 @@ from pmsmlab.params.validation import positive
 
 
 def _sweep_frequencies(args: argparse.Namespace) -> tuple[float, ...]:
-    from pmsmlab.analysis.sweep import log_frequencies
+    from pmsmlab.analysis.sweep_settings import log_frequencies
 
     fmax = 200.0 if args.fmax is None else args.fmax
     if args.points == 1 and args.fmax is not None and args.fmax != args.fmin:

@@ -275,7 +275,7 @@ def _add_switching_parser(studies) -> None:
 
 
 def _add_sweep_options(p: argparse.ArgumentParser, kind: str, default_ctrl: str) -> None:
-    from pmsmlab.analysis.sweep import DEFAULTS
+    from pmsmlab.analysis.sweep_settings import DEFAULTS
 
     d = DEFAULTS[kind]
     unit = "N m" if kind == "stiffness" else "rad/s"

@@ -130,7 +130,8 @@ def settings_from_args(args: argparse.Namespace):
     """
     from pmsmlab.analysis.robustness import RobustnessSettings
     from pmsmlab.analysis.robustness_draws import DrawSettings
-    from pmsmlab.analysis.sweep import SweepSettings, _check_linear, log_frequencies
+    from pmsmlab.analysis.sweep import _check_linear
+    from pmsmlab.analysis.sweep_settings import SweepSettings, log_frequencies
     from pmsmlab.cli import common
     from pmsmlab.control.registry import make_controller, options_for, parse_names
 

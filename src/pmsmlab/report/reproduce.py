@@ -85,7 +85,7 @@ import numpy as np
 
 from pmsmlab.analysis.cache import PointCache, code_version
 from pmsmlab.analysis.executor import check_executor
-from pmsmlab.analysis.sweep import SweepSettings, log_frequencies
+from pmsmlab.analysis.sweep_settings import SweepSettings, log_frequencies
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
 from pmsmlab.control.settings import PISettings
 from pmsmlab.files import csv_rows_text, json_text

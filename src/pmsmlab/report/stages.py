@@ -19,7 +19,7 @@ import numpy as np
 
 from pmsmlab.analysis.cache import PointCache, array_digest, figure_point, to_jsonable
 from pmsmlab.analysis.metrics import load_step_rebounds, trace_stats
-from pmsmlab.analysis.sweep import SweepResult, SweepSettings
+from pmsmlab.analysis.sweep_settings import SweepResult, SweepSettings
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
 from pmsmlab.files import atomic_write_text, csv_rows_text
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams

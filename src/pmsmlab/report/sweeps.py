@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from pmsmlab.analysis.sweep import SweepPoint, SweepResult
+from pmsmlab.analysis.sweep_settings import SweepPoint, SweepResult
 from pmsmlab.files import atomic_savefig, atomic_write_text, csv_rows_text, csv_text, json_text
 from pmsmlab.report.style import color, new_figure
 
