@@ -258,7 +258,7 @@ def _free_port() -> int:
 
 
 def test_dask_scheduler_dies_mid_sweep(tmp_path):
-    from pmsmlab.analysis.executor import check_dask_scheduler
+    from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.errors import PmsmlabError
 
     port = _free_port()

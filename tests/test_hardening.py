@@ -202,7 +202,7 @@ def test_dask_is_checked_before_operating_points(monkeypatch):
 
 
 def test_dask_timeout_default_is_bounded():
-    from pmsmlab.analysis.executor import DASK_TIMEOUT, dask_timeout
+    from pmsmlab.analysis.dask_backend import DASK_TIMEOUT, dask_timeout
 
     assert DASK_TIMEOUT <= 15
     with pytest.raises(ParameterError, match="dask_timeout"), dask_timeout(-1):
@@ -446,7 +446,7 @@ def test_an_http_server_is_not_taken_for_a_dask_scheduler():
     import http.server
     import threading
 
-    from pmsmlab.analysis.executor import check_dask_scheduler
+    from pmsmlab.analysis.dask_backend import check_dask_scheduler
 
     server = http.server.HTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
     thread = threading.Thread(target=server.serve_forever, daemon=True)

@@ -49,7 +49,8 @@ import numpy as np
 
 from pmsmlab import __version__
 from pmsmlab.analysis.cache import PointCache, code_version
-from pmsmlab.analysis.executor import check_dask_scheduler, run_points
+from pmsmlab.analysis.dask_backend import check_dask_scheduler
+from pmsmlab.analysis.executor import run_points
 from pmsmlab.analysis.sweep_point import (
     _design_motor,
     _periods_to_time,

@@ -152,7 +152,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pmsmlab.analysis.executor import check_dask_scheduler
+    from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.report.reproduce import reproduce
 
     executor = _executor(args)
@@ -219,7 +219,7 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
     )
     executor = args.dask or ("process" if args.workers else "serial")
     if executor not in ("serial", "process", "local"):
-        from pmsmlab.analysis.executor import check_dask_scheduler
+        from pmsmlab.analysis.dask_backend import check_dask_scheduler
 
         check_dask_scheduler(executor)
     command = "pmsmlab " + " ".join(sys.argv[1:]) if sys.argv[1:] else "pmsmlab study"

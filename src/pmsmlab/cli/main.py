@@ -38,7 +38,7 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _dispatch(args: argparse.Namespace) -> int:
-    from pmsmlab.analysis.executor import dask_timeout
+    from pmsmlab.analysis.dask_backend import dask_timeout
 
     timeout = getattr(args, "dask_timeout", None)
     if timeout is not None:

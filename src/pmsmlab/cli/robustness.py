@@ -217,7 +217,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     """
     from pathlib import Path
 
-    from pmsmlab.analysis.executor import check_dask_scheduler
+    from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.analysis.robustness import run_robustness
     from pmsmlab.analysis.robustness_checks import stable_fractions
     from pmsmlab.cli import common
