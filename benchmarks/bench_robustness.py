@@ -71,7 +71,7 @@ def profile(n: int, modulation: str) -> None:
     )
     from pmsmlab.analysis.sweep_settings import log_frequencies
     from pmsmlab.control.registry import make_controller
-    from pmsmlab.engine.scenario_file import resolve_scenario
+    from pmsmlab.engine.scenario_refs import resolve_scenario
     from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 
     warnings.simplefilter("ignore")

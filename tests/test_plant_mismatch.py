@@ -21,7 +21,7 @@ from pmsmlab.analysis.metrics import tracking_metrics
 from pmsmlab.api import make_controller, run_simulation, simulate
 from pmsmlab.cli.main import main
 from pmsmlab.control.pi_design import design_imc
-from pmsmlab.engine.scenario_file import resolve_scenario
+from pmsmlab.engine.scenario_refs import resolve_scenario
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 
 NOMINAL = MotorParams()

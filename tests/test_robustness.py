@@ -26,7 +26,7 @@ from pmsmlab.analysis.robustness_draws import (
 from pmsmlab.analysis.robustness_loops import _plant_models, linear_figures, sim_settles
 from pmsmlab.cli.main import main
 from pmsmlab.control.registry import make_controller
-from pmsmlab.engine.scenario_file import resolve_scenario
+from pmsmlab.engine.scenario_refs import resolve_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams

@@ -12,10 +12,9 @@ from scipy.integrate import quad
 from pmsmlab.api import make_controller, simulate
 from pmsmlab.cli.main import main
 from pmsmlab.engine.scenario import SCENARIOS, tracking
-from pmsmlab.engine.scenario_file import (
+from pmsmlab.engine.scenario_file import load_scenario_file, parse
+from pmsmlab.engine.scenario_refs import (
     builtin_scenarios,
-    load_scenario_file,
-    parse,
     resolve_scenario,
     sweep_operating_point,
 )

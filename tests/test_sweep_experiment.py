@@ -11,7 +11,7 @@ from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.sweep import SweepSettings, run_sweep
 from pmsmlab.cli.main import main
 from pmsmlab.control.registry import make_controller
-from pmsmlab.engine.scenario_file import resolve_scenario
+from pmsmlab.engine.scenario_refs import resolve_scenario
 from pmsmlab.params import InverterParams, MotorParams
 
 NOMINAL = MotorParams()

@@ -79,7 +79,7 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     list of Path
         The files written.
     """
-    from pmsmlab.engine.scenario_file import resolve_scenario
+    from pmsmlab.engine.scenario_refs import resolve_scenario
     from pmsmlab.runs import run_record
 
     motor = motor or MotorParams()

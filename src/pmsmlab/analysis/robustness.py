@@ -125,7 +125,7 @@ def robustness_point(point: dict[str, Any]) -> dict[str, Any]:
         ``{"rows": [...]}``, one per delay and controller, in that order.
     """
     from pmsmlab.control.registry import make_controller
-    from pmsmlab.engine.scenario_file import resolve_scenario
+    from pmsmlab.engine.scenario_refs import resolve_scenario
 
     nominal = MotorParams(**point["motor"])
     plant = perturbed_motor(nominal, point["factors"])

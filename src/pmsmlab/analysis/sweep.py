@@ -207,7 +207,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
         then only the nominal model the controllers are designed from (default: the same).
     scenario : Scenario, optional
         The operating point as a scenario: run from rest, its final reference and load
-        held (:func:`pmsmlab.engine.scenario_file.sweep_operating_point`); replaces
+        held (:func:`pmsmlab.engine.scenario_refs.sweep_operating_point`); replaces
         ``settings.w_m`` and ``settings.T_L``.
     mechanics : MechanicsParams, optional
         The shaft; rigid when omitted. With two masses every point also carries the
@@ -220,7 +220,7 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     """
     from pmsmlab.analysis.linear import linear_closed_loop
     from pmsmlab.control.reference import point_reference
-    from pmsmlab.engine.scenario_file import sweep_operating_point
+    from pmsmlab.engine.scenario_refs import sweep_operating_point
 
     motor = motor or MotorParams()
     plant = plant_motor or motor

@@ -70,7 +70,7 @@ def reach_operating_point(
         The motor simulated (default ``motor``).
     scenario : Scenario, optional
         Run this scenario first and then hold its final values for ``op_time``
-        (:func:`pmsmlab.engine.scenario_file.sweep_operating_point`); default: the
+        (:func:`pmsmlab.engine.scenario_refs.sweep_operating_point`); default: the
         constant ``w_m`` and ``T_L`` from rest.
     mechanics : MechanicsParams, optional
         The shaft; rigid when omitted (the controller is designed on the rigid

@@ -57,7 +57,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     from pmsmlab.analysis.sweep import SweepSettings, run_sweep
     from pmsmlab.control.registry import parse_names
-    from pmsmlab.engine.scenario_file import sweep_operating_point
+    from pmsmlab.engine.scenario_refs import sweep_operating_point
     from pmsmlab.report.sweeps import rows, write_sweep
 
     motor, inverter, _ = plant_from_args(args)

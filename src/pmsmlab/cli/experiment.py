@@ -39,7 +39,7 @@ def add_plant_motor_option(p: argparse.ArgumentParser) -> None:
 
 def scenario_help() -> str:
     """The ``--scenario`` help text, naming the shipped scenarios."""
-    from pmsmlab.engine.scenario_file import builtin_scenarios
+    from pmsmlab.engine.scenario_refs import builtin_scenarios
 
     return f"{' | '.join(builtin_scenarios())} | FILE.toml [tracking]"
 
@@ -66,7 +66,7 @@ def scenario(args: argparse.Namespace):
     args : argparse.Namespace
         Parsed options.
     """
-    from pmsmlab.engine.scenario_file import resolve_scenario
+    from pmsmlab.engine.scenario_refs import resolve_scenario
 
     return resolve_scenario(args.scenario, getattr(args, "t_end", None))
 
@@ -114,7 +114,8 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     args : argparse.Namespace
         Parsed options (none used).
     """
-    from pmsmlab.engine.scenario_file import builtin_scenarios, load_scenario_file
+    from pmsmlab.engine.scenario_file import load_scenario_file
+    from pmsmlab.engine.scenario_refs import builtin_scenarios
 
     for name, path in builtin_scenarios().items():
         sc = load_scenario_file(path)

@@ -38,7 +38,7 @@ from pmsmlab.control.reference import file_stem, is_reference
 from pmsmlab.control.registry import check_options, make_controller, options_for
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario
-from pmsmlab.engine.scenario_file import resolve_scenario
+from pmsmlab.engine.scenario_refs import resolve_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
 from pmsmlab.files import atomic_write_text, csv_rows_text, json_text
