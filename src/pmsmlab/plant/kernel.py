@@ -50,7 +50,8 @@ import types
 import numba as nb
 import numpy as np
 
-from pmsmlab.plant import deadtime, svm, transforms
+from pmsmlab.plant import deadtime, delay, svm, transforms
+from pmsmlab.plant.delay import _delay_line
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, switching_intervals
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
@@ -323,44 +324,6 @@ def _phase_currents(s):
 
 
 @nb.njit(cache=True)
-def _delay_line(s, v_alpha, v_beta, n_delay):
-    """Push the new αβ voltage (V) into the delay line of ``n_delay`` periods (1 …
-    ``N_DELAY_MAX``) and return the one to apply now. The line is ``pend_*`` then
-    ``queue_*_1 … queue_*_7`` (scalar record fields, so written out)."""
-    v_a, v_b = s["pend_alpha"], s["pend_beta"]
-    if n_delay == 1:
-        s["pend_alpha"], s["pend_beta"] = v_alpha, v_beta
-        return v_a, v_b
-    s["pend_alpha"], s["pend_beta"] = s["queue_alpha_1"], s["queue_beta_1"]
-    if n_delay == 2:
-        s["queue_alpha_1"], s["queue_beta_1"] = v_alpha, v_beta
-        return v_a, v_b
-    s["queue_alpha_1"], s["queue_beta_1"] = s["queue_alpha_2"], s["queue_beta_2"]
-    if n_delay == 3:
-        s["queue_alpha_2"], s["queue_beta_2"] = v_alpha, v_beta
-        return v_a, v_b
-    s["queue_alpha_2"], s["queue_beta_2"] = s["queue_alpha_3"], s["queue_beta_3"]
-    if n_delay == 4:
-        s["queue_alpha_3"], s["queue_beta_3"] = v_alpha, v_beta
-        return v_a, v_b
-    s["queue_alpha_3"], s["queue_beta_3"] = s["queue_alpha_4"], s["queue_beta_4"]
-    if n_delay == 5:
-        s["queue_alpha_4"], s["queue_beta_4"] = v_alpha, v_beta
-        return v_a, v_b
-    s["queue_alpha_4"], s["queue_beta_4"] = s["queue_alpha_5"], s["queue_beta_5"]
-    if n_delay == 6:
-        s["queue_alpha_5"], s["queue_beta_5"] = v_alpha, v_beta
-        return v_a, v_b
-    s["queue_alpha_5"], s["queue_beta_5"] = s["queue_alpha_6"], s["queue_beta_6"]
-    if n_delay == 7:
-        s["queue_alpha_6"], s["queue_beta_6"] = v_alpha, v_beta
-        return v_a, v_b
-    s["queue_alpha_6"], s["queue_beta_6"] = s["queue_alpha_7"], s["queue_beta_7"]
-    s["queue_alpha_7"], s["queue_beta_7"] = v_alpha, v_beta
-    return v_a, v_b
-
-
-@nb.njit(cache=True)
 def _with_average_error(s, v_alpha, v_beta, inv):
     """The average model's αβ voltage (V) less the period-mean dead-time and threshold error,
     with the phase currents' signs at the sample (:func:`deadtime.average_error`)."""
@@ -516,8 +479,9 @@ def interpreted(user_load) -> types.SimpleNamespace:
     """The same kernel, run by the Python interpreter, with ``user_load(t, w_m)`` (N m)
     added to the load torque — for loads that are arbitrary Python callables.
 
-    Every compiled function of this module (and of the transforms and the modulator) is
-    rebuilt from its Python source with ``_user_load`` bound to the callable.
+    Every compiled function of this module (and of the transforms, the modulator, the
+    dead-time model and the delay line) is rebuilt from its Python source with
+    ``_user_load`` bound to the callable.
 
     Parameters
     ----------
@@ -525,7 +489,7 @@ def interpreted(user_load) -> types.SimpleNamespace:
         ``user_load(t, w_m) -> T_L`` (N m) added to the load.
     """
     g: dict = {}
-    modules = (transforms, svm, deadtime, sys.modules[__name__])
+    modules = (transforms, svm, deadtime, delay, sys.modules[__name__])
     for mod in modules:
         g.update({k: v for k, v in vars(mod).items() if not k.startswith("__")})
     for mod in modules:
