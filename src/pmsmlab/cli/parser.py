@@ -31,14 +31,7 @@ def _add_plant_options(p: argparse.ArgumentParser) -> None:
         help="motor parameters (TOML; L, L_m or L_d, L_q) [paper Table I]",
     )
     experiment.add_plant_motor_option(p)
-    p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
-    p.add_argument(
-        "--modulation",
-        choices=("switched", "average"),
-        default="switched",
-        help="inverter model [switched]",
-    )
-    p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
+    _add_inverter_options(p)
     p.add_argument(
         "--mechanics",
         metavar="FILE",
@@ -70,6 +63,18 @@ def _add_plant_options(p: argparse.ArgumentParser) -> None:
         help="on-state resistance of each conducting device, Ω [0]",
     )
     _add_sensor_options(p)
+
+
+def _add_inverter_options(p: argparse.ArgumentParser) -> None:
+    """The inverter file, its model and the DC-link voltage (shared with ``robustness``)."""
+    p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
+    p.add_argument(
+        "--modulation",
+        choices=("switched", "average"),
+        default="switched",
+        help="inverter model [switched]",
+    )
+    p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
 
 
 def _add_sensor_options(p: argparse.ArgumentParser) -> None:

@@ -81,14 +81,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="out/robustness", help="output folder [out/robustness]")
     parser._add_force(p)
     p.add_argument("--motor", metavar="FILE", help="design motor parameters (TOML) [paper Table I]")
-    p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
-    p.add_argument(
-        "--modulation",
-        choices=("switched", "average"),
-        default="switched",
-        help="inverter model [switched]",
-    )
-    p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
+    parser._add_inverter_options(p)
     parser._add_executor_options(p, quiet_help="no progress bar")
     parser._add_controller_options(p)
     p.set_defaults(func=cmd_robustness)
