@@ -51,7 +51,7 @@ from pmsmlab.analysis.robustness_loops import (
     linear_figures,
     tracking_figures,
 )
-from pmsmlab.analysis.sweep import DEFAULTS, log_frequencies
+from pmsmlab.analysis.sweep_settings import DEFAULTS, log_frequencies
 from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 
@@ -125,7 +125,7 @@ def robustness_point(point: dict[str, Any]) -> dict[str, Any]:
         ``{"rows": [...]}``, one per delay and controller, in that order.
     """
     from pmsmlab.control.registry import make_controller
-    from pmsmlab.engine.scenario_file import resolve_scenario
+    from pmsmlab.engine.scenario_refs import resolve_scenario
 
     nominal = MotorParams(**point["motor"])
     plant = perturbed_motor(nominal, point["factors"])
