@@ -56,8 +56,8 @@ PAPER_BUDGET_US = 100.0
 #: This project's target for one MPC step (µs).
 TARGET_US = 10.0
 
-W_OP = 10.0          # rad/s
-T_L_OP = 20.0        # N m
+W_OP = 10.0  # rad/s
+T_L_OP = 20.0  # N m
 
 
 def _operating_inputs(n: int = 1024) -> tuple[float, float, np.ndarray]:
@@ -68,8 +68,9 @@ def _operating_inputs(n: int = 1024) -> tuple[float, float, np.ndarray]:
     return 0.0, i_q, speeds
 
 
-def _per_call_us(run: Callable[[], None], calls_per_run: int, number: int,
-                 repeats: int) -> tuple[float, float]:
+def _per_call_us(
+    run: Callable[[], None], calls_per_run: int, number: int, repeats: int
+) -> tuple[float, float]:
     """Median and minimum over ``repeats`` of the time per call (µs)."""
     run()  # warm-up (compilation, caches)
     totals = timeit.repeat(run, number=number, repeat=repeats)
@@ -85,7 +86,7 @@ def bench_step(name: str, calls: int, repeats: int) -> tuple[float, float]:
     w_ref = np.full(k + 1 + ctrl.preview + 1, W_OP)
     step = ctrl.step
     ctrl.reset()
-    for w in speeds[:10]:           # leave the first-step branch behind
+    for w in speeds[:10]:  # leave the first-step branch behind
         step(k, i_d, i_q, w, w_ref)
     seq = [float(w) for w in speeds]
 
@@ -102,8 +103,7 @@ def bench_noop(calls: int, repeats: int) -> tuple[float, float]:
     w_ref = np.full(200, W_OP)
     seq = [float(w) for w in speeds]
 
-    def step(k: int, i_d: float, i_q: float, w_m: float,
-             w_ref: np.ndarray) -> tuple[float, float]:
+    def step(k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray) -> tuple[float, float]:
         return 0.0, 0.0
 
     def run() -> None:
@@ -163,11 +163,13 @@ def _timed_run(name: str, scenario: str, **options) -> tuple[list[int], list[int
     clock = time.perf_counter_ns
     model_solve = getattr(ctrl, "_solve", None)
     if model_solve is not None:
+
         def timed_solve():
             t0 = clock()
             out = model_solve()
             solves.append(clock() - t0)
             return out
+
         ctrl._solve = timed_solve
 
     def timed(k, i_d, i_q, w_m, w_ref):
@@ -175,6 +177,7 @@ def _timed_run(name: str, scenario: str, **options) -> tuple[list[int], list[int
         out = inner(k, i_d, i_q, w_m, w_ref)
         steps.append(clock() - t0)
         return out
+
     ctrl.step = timed
     simulate(ctrl, get_scenario(scenario))
     return steps, solves
@@ -182,8 +185,10 @@ def _timed_run(name: str, scenario: str, **options) -> tuple[list[int], list[int
 
 def bench_constrained(runs: int) -> None:
     """Print the median and p99 of the constrained step (section 3 of the docstring)."""
-    print(f"\nconstrained MPC step inside the engine loop (µs per call; all calls of {runs} "
-          "runs per scenario, after a warm-up run)")
+    print(
+        f"\nconstrained MPC step inside the engine loop (µs per call; all calls of {runs} "
+        "runs per scenario, after a warm-up run)"
+    )
     print(f"{'controller / scenario':<36} {'median':>8} {'p99':>8} {'max':>8}   target")
     for name, opts in (("mpc-1c", {}), ("mpc-1c", {"prediction": "exact"}), ("mpc-1", {})):
         label = name + (" exact" if opts else "")
@@ -191,7 +196,7 @@ def bench_constrained(runs: int) -> None:
         every: list[int] = []
         every_solve: list[int] = []
         for sc in ("tracking", "large-step"):
-            _timed_run(name, sc, **opts)                     # warm-up
+            _timed_run(name, sc, **opts)  # warm-up
             times: list[int] = []
             solves: list[int] = []
             for _ in range(runs):
@@ -213,8 +218,9 @@ def _print_row(label: str, ns: list[int], target: bool) -> None:
     note = ""
     if target:
         ok = med < QP_TARGET_US[0] and p99 < QP_TARGET_US[1]
-        note = (f"median < {QP_TARGET_US[0]:g}, p99 < {QP_TARGET_US[1]:g}: "
-                + ("meets" if ok else "MISSES"))
+        note = f"median < {QP_TARGET_US[0]:g}, p99 < {QP_TARGET_US[1]:g}: " + (
+            "meets" if ok else "MISSES"
+        )
     print(f"{label:<36} {med:8.2f} {p99:8.2f} {mx:8.1f}   {note}")
 
 
@@ -224,16 +230,21 @@ def main() -> None:
     ap.add_argument("--calls", type=int, default=20000, help="calls per timeit repeat")
     ap.add_argument("--engine-repeats", type=int, default=5)
     ap.add_argument("--qp-runs", type=int, default=3, help="timed runs per scenario (QP)")
-    ap.add_argument("--only-constrained", action="store_true",
-                    help="only the constrained-MPC section")
+    ap.add_argument(
+        "--only-constrained", action="store_true", help="only the constrained-MPC section"
+    )
     args = ap.parse_args()
-    print(f"python {platform.python_version()}, numpy {np.__version__}, "
-          f"{platform.machine()} {platform.processor() or ''}".rstrip())
+    print(
+        f"python {platform.python_version()}, numpy {np.__version__}, "
+        f"{platform.machine()} {platform.processor() or ''}".rstrip()
+    )
     if args.only_constrained:
         bench_constrained(args.qp_runs)
         return
-    print(f"\none controller step at 10 rad/s, 20 N m (µs per call; timeit, "
-          f"{args.repeats} repeats of ~{args.calls} calls)")
+    print(
+        f"\none controller step at 10 rad/s, 20 N m (µs per call; timeit, "
+        f"{args.repeats} repeats of ~{args.calls} calls)"
+    )
     print(f"{'controller':<36} {'median':>8} {'min':>8}   budget")
     rows: list[tuple[str, tuple[float, float], str]] = []
     for name in PRESETS:
@@ -243,15 +254,18 @@ def main() -> None:
         rows.append((f"{name}.step", bench_step(name, args.calls, args.repeats), note))
     rows.append(("(floor: no-op Python call)", bench_noop(args.calls, args.repeats), ""))
     rows.append(("(mpc_increment kernel alone)", bench_kernel(args.calls, args.repeats), ""))
-    rows.append(("(MPC with H, Phi, K formed each step)",
-                 bench_explicit(args.calls, args.repeats), ""))
+    rows.append(
+        ("(MPC with H, Phi, K formed each step)", bench_explicit(args.calls, args.repeats), "")
+    )
     for label, (med, lo), note in rows:
         if note:
             verdict = "meets target" if med < TARGET_US else "MISSES target"
             note = f"{note}: {verdict}, {med / PAPER_BUDGET_US:.1%} of the paper's budget"
         print(f"{label:<36} {med:8.2f} {lo:8.2f}   {note}")
-    print(f"\nengine throughput, 3 s tracking scenario, median of {args.engine_repeats} runs "
-          "(simulated s / wall s)")
+    print(
+        f"\nengine throughput, 3 s tracking scenario, median of {args.engine_repeats} runs "
+        "(simulated s / wall s)"
+    )
     print(f"{'controller':<12} {'switched':>10} {'average':>10}")
     for name in ("open-loop", *PRESETS):
         sw = throughput(name, "switched", args.engine_repeats)

@@ -44,8 +44,7 @@ H_MAX = SimulationParams().h_max
 clock = time.perf_counter
 
 
-def throughput(controller: str, modulation: str, repeats: int,
-               engine: str | None = None) -> float:
+def throughput(controller: str, modulation: str, repeats: int, engine: str | None = None) -> float:
     """Simulated s per second; ``engine`` is passed to simulate() when given (the code
     before the compiled loop has no such argument)."""
     sc = tracking()
@@ -86,12 +85,14 @@ def _effects() -> dict:
     except ImportError:
         return effects
     sensors = SensorParams(N_lines=1024, adc_bits=12, sigma_i=0.01, seed=1)
-    effects.update({
-        "dead time 5 us": (paper, paper, {"inverter": InverterParams(dead_time=5e-6)}),
-        "drops 1V+0.1ohm": (paper, paper, {"inverter": InverterParams(V_0=1.0, r_on=0.1)}),
-        "delay 2 periods": (paper, paper, {"inverter": InverterParams(delay=2)}),
-        "sensors": (paper, paper, {"sensors": sensors}),
-    })
+    effects.update(
+        {
+            "dead time 5 us": (paper, paper, {"inverter": InverterParams(dead_time=5e-6)}),
+            "drops 1V+0.1ohm": (paper, paper, {"inverter": InverterParams(V_0=1.0, r_on=0.1)}),
+            "delay 2 periods": (paper, paper, {"inverter": InverterParams(delay=2)}),
+            "sensors": (paper, paper, {"sensors": sensors}),
+        }
+    )
     return effects
 
 
@@ -121,9 +122,12 @@ def startup(controller: str, repeats: int) -> tuple[float, float]:
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(repeats + 1):
             t0, c0 = time.perf_counter(), _children_cpu()
-            subprocess.run(cmd + ["simulate", "--scenario", "tracking", "--controller",
-                                  controller, "--out", tmp], check=True,
-                           stdout=subprocess.DEVNULL)
+            subprocess.run(
+                cmd
+                + ["simulate", "--scenario", "tracking", "--controller", controller, "--out", tmp],
+                check=True,
+                stdout=subprocess.DEVNULL,
+            )
             if i:  # the first run may fill caches
                 times.append(time.perf_counter() - t0)
                 cpus.append(_children_cpu() - c0)
@@ -134,46 +138,68 @@ def main() -> None:
     global clock, H_MAX
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--effects", action="store_true",
-                    help="only the per-effect throughput table (section 3)")
-    ap.add_argument("--clock", choices=tuple(CLOCK), default="wall",
-                    help="time the simulations by wall clock or process CPU time [wall]")
+    ap.add_argument(
+        "--effects", action="store_true", help="only the per-effect throughput table (section 3)"
+    )
+    ap.add_argument(
+        "--clock",
+        choices=tuple(CLOCK),
+        default="wall",
+        help="time the simulations by wall clock or process CPU time [wall]",
+    )
     ap.add_argument("--no-startup", action="store_true", help="skip section 2")
-    ap.add_argument("--h-max", type=float, default=H_MAX,
-                    help="RK4 sub-step bound of section 1, s (to see what the integrator "
-                    "costs) [the engine's]")
+    ap.add_argument(
+        "--h-max",
+        type=float,
+        default=H_MAX,
+        help="RK4 sub-step bound of section 1, s (to see what the integrator costs) [the engine's]",
+    )
     args = ap.parse_args()
     clock = CLOCK[args.clock]
     H_MAX = args.h_max
     if args.effects:
-        print(f"switched throughput with one plant effect on, 3 s tracking, median of "
-              f"{args.repeats} (simulated s per {args.clock} s)")
+        print(
+            f"switched throughput with one plant effect on, 3 s tracking, median of "
+            f"{args.repeats} (simulated s per {args.clock} s)"
+        )
         print(f"{'effect':<16} {'pi-1':>10} {'mpc-1':>10}")
         for effect in _effects():
-            print(f"{effect:<16} {effect_throughput('pi-1', effect, args.repeats):10.1f} "
-                  f"{effect_throughput('mpc-1', effect, args.repeats):10.1f}")
+            print(
+                f"{effect:<16} {effect_throughput('pi-1', effect, args.repeats):10.1f} "
+                f"{effect_throughput('mpc-1', effect, args.repeats):10.1f}"
+            )
         return
-    print(f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
-          f"({args.clock} clock, h_max {H_MAX:g} s)")
+    print(
+        f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
+        f"({args.clock} clock, h_max {H_MAX:g} s)"
+    )
     if _has_compiled_loop():  # Python loop and compiled loop (issue 11) side by side
-        print(f"{'controller':<12} {'switched py':>12} {'switched c':>11} {'average py':>11} "
-              f"{'average c':>10}   (simulated s / {args.clock} s; c = compiled loop where "
-              f"the controller has one)")
+        print(
+            f"{'controller':<12} {'switched py':>12} {'switched c':>11} {'average py':>11} "
+            f"{'average c':>10}   (simulated s / {args.clock} s; c = compiled loop where "
+            f"the controller has one)"
+        )
         for name in CONTROLLERS:
-            row = [throughput(name, mod, args.repeats, eng)
-                   for mod in ("switched", "average") for eng in ("python", "auto")]
+            row = [
+                throughput(name, mod, args.repeats, eng)
+                for mod in ("switched", "average")
+                for eng in ("python", "auto")
+            ]
             print(f"{name:<12} {row[0]:12.1f} {row[1]:11.1f} {row[2]:11.1f} {row[3]:10.1f}")
     else:
-        print(f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / "
-              f"{args.clock} s)")
+        print(
+            f"{'controller':<12} {'switched':>14} {'average':>14}   (simulated s / {args.clock} s)"
+        )
         for name in CONTROLLERS:
             sw = throughput(name, "switched", args.repeats)
             av = throughput(name, "average", args.repeats)
             print(f"{name:<12} {sw:14.1f} {av:14.1f}")
     if args.no_startup:
         return
-    print(f"\nfresh `pmsmlab simulate` process (3 s tracking, switched, CSV+JSON+PNG), "
-          f"median of {args.repeats}")
+    print(
+        f"\nfresh `pmsmlab simulate` process (3 s tracking, switched, CSV+JSON+PNG), "
+        f"median of {args.repeats}"
+    )
     for name in CONTROLLERS:
         wall, cpu = startup(name, args.repeats)
         print(f"{name:<12} {wall:8.2f} s wall {cpu:8.2f} s CPU")

@@ -40,10 +40,10 @@ def points_bytes(n: int) -> int:
     def capture(fn, points, **kwargs):
         captured["points"] = points
         raise _CapturedError
+
     real = sw.run_points
     sw.run_points = capture
-    settings = sw.SweepSettings(kind="stiffness",
-                                frequencies=tuple(sw.log_frequencies(2, 200, n)))
+    settings = sw.SweepSettings(kind="stiffness", frequencies=tuple(sw.log_frequencies(2, 200, n)))
     tracemalloc.start()
     try:
         sw.run_sweep(settings, ["pi-1"], executor="serial", progress=False)
@@ -61,8 +61,10 @@ def points_bytes(n: int) -> int:
 def main() -> None:
     for t_end in (2.0, 10.0):
         peak, est = simulate_peak(t_end)
-        print(f"simulate {t_end:g} s: traced peak {peak / 2**20:.2f} MiB, run_bytes "
-              f"{est / 2**20:.2f} MiB (ratio {peak / est:.2f})")
+        print(
+            f"simulate {t_end:g} s: traced peak {peak / 2**20:.2f} MiB, run_bytes "
+            f"{est / 2**20:.2f} MiB (ratio {peak / est:.2f})"
+        )
     a, b = points_bytes(1000), points_bytes(5000)
     per = (b - a) / 4000
     print(f"sweep: {per:.0f} bytes per point in the parent (POINT_BYTES = {POINT_BYTES})")

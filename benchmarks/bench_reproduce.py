@@ -29,8 +29,12 @@ def run(out: Path, *extra: str) -> float:
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "pmsmlab.cli.main"]
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(cmd + ["reproduce", "--out", str(out), "--quiet", *extra], check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(
+        cmd + ["reproduce", "--out", str(out), "--quiet", *extra],
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     wall = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     CPU.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
@@ -54,12 +58,17 @@ def main() -> None:
         run(out, *q)  # fills DIR/.cache (the --no-cache runs neither read nor write it)
         cached = run(out, *q)
     label = ("reproduce --quick" if args.quick else "reproduce (full)") + (
-        " --serial" if args.serial else "")
-    print(f"{label}, no cache: median {statistics.median(times):.1f} s wall "
-          f"(runs: {', '.join(f'{t:.1f}' for t in times)}); target < 60 s")
+        " --serial" if args.serial else ""
+    )
+    print(
+        f"{label}, no cache: median {statistics.median(times):.1f} s wall "
+        f"(runs: {', '.join(f'{t:.1f}' for t in times)}); target < 60 s"
+    )
     if args.serial:
-        print(f"{label}, no cache: median {statistics.median(cpu):.2f} s CPU "
-              f"(runs: {', '.join(f'{c:.2f}' for c in cpu)})")
+        print(
+            f"{label}, no cache: median {statistics.median(cpu):.2f} s CPU "
+            f"(runs: {', '.join(f'{c:.2f}' for c in cpu)})"
+        )
     print(f"{label}, rerun from the cache: {cached:.1f} s wall")
 
 

@@ -22,8 +22,13 @@ def scenario(ramp: bool):
     load = {"steps": [[1.0, 20.0], [2.0, 30.0]]}
     if ramp:
         load["ramps"] = [[0.5, 0.6, 0.0, 0.0]]
-    return parse({"scenario": {"name": "bench", "t_end": 3.0},
-                  "speed_ref": {"steps": [[0.0, 10.0]]}, "load": load})
+    return parse(
+        {
+            "scenario": {"name": "bench", "t_end": 3.0},
+            "speed_ref": {"steps": [[0.0, 10.0]]},
+            "load": load,
+        }
+    )
 
 
 def median_time(ramp: bool, repeats: int) -> float:
@@ -45,8 +50,10 @@ def main() -> None:
     compiled = median_time(False, args.repeats)
     interpreted = median_time(True, args.repeats)
     print(f"steps only (compiled kernel):      {compiled * 1e3:8.1f} ms per 3 s run")
-    print(f"steps + ramp (interpreted kernel): {interpreted * 1e3:8.1f} ms per 3 s run "
-          f"({interpreted / compiled:.0f}x)")
+    print(
+        f"steps + ramp (interpreted kernel): {interpreted * 1e3:8.1f} ms per 3 s run "
+        f"({interpreted / compiled:.0f}x)"
+    )
 
 
 if __name__ == "__main__":

@@ -24,8 +24,11 @@ def run_pair(out: Path) -> float:
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "pmsmlab.cli.main"]
     t0 = time.perf_counter()
     for kind, ctrl in (("stiffness", "pi-1,pi-2,mpc-1"), ("bode", "pi-1,pi-2,mpc-1,mpc-2")):
-        subprocess.run(cmd + [kind, "--controllers", ctrl, "--out", str(out / kind),
-                              "--no-cache", "--quiet"], check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(
+            cmd + [kind, "--controllers", ctrl, "--out", str(out / kind), "--no-cache", "--quiet"],
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
     return time.perf_counter() - t0
 
 
@@ -36,10 +39,14 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         run_pair(Path(tmp))  # warm-up
         times = [run_pair(Path(tmp)) for _ in range(args.repeats)]
-    print("paper's pair of sweeps (stiffness x3 + Bode x4 controllers, 30 frequencies, "
-          "switched, no cache)")
-    print(f"wall time incl. start-up: median {statistics.median(times):.1f} s "
-          f"(runs: {', '.join(f'{t:.1f}' for t in times)}); target < 30 s")
+    print(
+        "paper's pair of sweeps (stiffness x3 + Bode x4 controllers, 30 frequencies, "
+        "switched, no cache)"
+    )
+    print(
+        f"wall time incl. start-up: median {statistics.median(times):.1f} s "
+        f"(runs: {', '.join(f'{t:.1f}' for t in times)}); target < 30 s"
+    )
 
 
 if __name__ == "__main__":

@@ -70,47 +70,66 @@ CASES: list[Case] = [
     Case("simulate --replay short.csv --v-d 1", 2, "--v-d: has no effect with --replay"),
     # simulate: options that do not apply
     Case("simulate --controller pi-1 --v-d 1", 2, "--v-d: does not apply to pi-1"),
-    Case("simulate --controller pi-1 --replay short.csv", 2,
-         "--replay: does not apply to pi-1"),
+    Case("simulate --controller pi-1 --replay short.csv", 2, "--replay: does not apply to pi-1"),
     Case("simulate --controller mpc-1 --w-ci 100", 2, "--w-ci: does not apply to mpc-1"),
-    Case("simulate --controller mpc-1 --feedforward", 2,
-         "--feedforward: does not apply to mpc-1"),
-    Case("simulate --controller pi-2 --horizon-n 4", 2,
-         "--horizon-n: does not apply to pi-2"),
-    Case("simulate --controller open-loop --lam-w 1", 2,
-         "--lam-w: does not apply to open-loop"),
+    Case("simulate --controller mpc-1 --feedforward", 2, "--feedforward: does not apply to mpc-1"),
+    Case("simulate --controller pi-2 --horizon-n 4", 2, "--horizon-n: does not apply to pi-2"),
+    Case("simulate --controller open-loop --lam-w 1", 2, "--lam-w: does not apply to open-loop"),
     # simulate: designs that cannot work
-    Case("simulate --controller pi-1 --w-ci 1e5", 2,
-         "design.w_ci: must be below the Nyquist rate"),
-    Case("simulate --controller pi-1 --w-cw 1e5", 2,
-         "design.w_cw: must be below the Nyquist rate"),
+    Case("simulate --controller pi-1 --w-ci 1e5", 2, "design.w_ci: must be below the Nyquist rate"),
+    Case("simulate --controller pi-1 --w-cw 1e5", 2, "design.w_cw: must be below the Nyquist rate"),
     Case("simulate --controller pi-1 --w-ci -5", 2, "pi.w_ci: must be > 0"),
     Case("simulate --controller pi-1 --w-z-factor -1", 2, "pi.w_z_factor: must be >= 0"),
-    Case("simulate --controller pi-1 --controller-file ctrl_typo.toml", 2,
-         "controller.w_cii: unknown option"),
-    Case("simulate --controller pi-1 --controller-file ctrl_text.toml", 2,
-         "controller.w_ci: must be a number, got 'fast' (in ctrl_text.toml)"),
-    Case("simulate --controller pi-1 --controller-file ctrl_horizon.toml", 2,
-         "controller.N: must be a whole number >= 1, got 2.5"),
+    Case(
+        "simulate --controller pi-1 --controller-file ctrl_typo.toml",
+        2,
+        "controller.w_cii: unknown option",
+    ),
+    Case(
+        "simulate --controller pi-1 --controller-file ctrl_text.toml",
+        2,
+        "controller.w_ci: must be a number, got 'fast' (in ctrl_text.toml)",
+    ),
+    Case(
+        "simulate --controller pi-1 --controller-file ctrl_horizon.toml",
+        2,
+        "controller.N: must be a whole number >= 1, got 2.5",
+    ),
     Case("simulate --controller pi-1 --controller-file nope.toml", 2, "nope.toml: cannot read"),
-    Case("simulate --controller pi-1 --controller-file ctrl_flat.toml", 2,
-         "ctrl_flat.toml: unknown key 'w_ci'"),
-    Case("simulate --controller mpc-1 --controller-file ctrl_pi.toml", 2,
-         "controller.w_ci: does not apply to mpc-1"),
+    Case(
+        "simulate --controller pi-1 --controller-file ctrl_flat.toml",
+        2,
+        "ctrl_flat.toml: unknown key 'w_ci'",
+    ),
+    Case(
+        "simulate --controller mpc-1 --controller-file ctrl_pi.toml",
+        2,
+        "controller.w_ci: does not apply to mpc-1",
+    ),
     Case("simulate --controller pi-1 --i-q-max 0", 2, "i_q_max: must be > 0"),
-    Case("simulate --controller mpc-1 --lam-w 1e12", 2,
-         "is ill-conditioned (condition number"),
+    Case("simulate --controller mpc-1 --lam-w 1e12", 2, "is ill-conditioned (condition number"),
     Case("simulate --controller mpc-1 --horizon-n 0", 2, "mpc.N"),
     Case("simulate --controller mpc-1 --horizon-m 9", 2, "mpc.M"),
     Case("simulate --controller mpc-1 --gam-v -1", 2, "mpc.gam_vd: must be >= 0"),
     # simulate: size and faults
-    Case("simulate --t-end 1e5 --no-plot", 2,
-         "scenario.t_end: a 100000 s run (100000000 periods, switched modulation) needs about"),
+    Case(
+        "simulate --t-end 1e5 --no-plot",
+        2,
+        "scenario.t_end: a 100000 s run (100000000 periods, switched modulation) needs about",
+    ),
     Case("simulate --t-end 1e6 --no-plot", 2, "needs about"),
-    Case("simulate --t-end 10 --no-plot", 2, "PMSMLAB_MEMORY_LIMIT: must be a size",
-         env={"PMSMLAB_MEMORY_LIMIT": "lots"}),
-    Case("simulate --t-end 10 --no-plot", 2, "of memory, above the limit of 1 MiB",
-         env={"PMSMLAB_MEMORY_LIMIT": "1M"}),
+    Case(
+        "simulate --t-end 10 --no-plot",
+        2,
+        "PMSMLAB_MEMORY_LIMIT: must be a size",
+        env={"PMSMLAB_MEMORY_LIMIT": "lots"},
+    ),
+    Case(
+        "simulate --t-end 10 --no-plot",
+        2,
+        "of memory, above the limit of 1 MiB",
+        env={"PMSMLAB_MEMORY_LIMIT": "1M"},
+    ),
     Case("simulate --i-trip 1 --no-plot", 3, "current trip at t ="),
     # output folders
     Case(f"{S} --out afile", 2, "--out afile: is a file; give a folder"),
@@ -119,8 +138,11 @@ CASES: list[Case] = [
     Case(f"{S} --out foreign", 2, "--out foreign: holds files not written by a pmsmlab run"),
     Case(f"{S} --out earlier", 2, "--out earlier: holds the results of `pmsmlab bode`"),
     Case(f"{S} --out nested/stiffness", 2, "holds part of the results of `pmsmlab reproduce`"),
-    Case("reproduce --quick --out nested2", 2,
-         "nested2/tracking holds the results of `pmsmlab simulate`"),
+    Case(
+        "reproduce --quick --out nested2",
+        2,
+        "nested2/tracking holds the results of `pmsmlab simulate`",
+    ),
     # warnings (the run goes ahead, exit 0)
     Case(f"{S} --out stale", 0, "removed the stale lock of process"),
     Case(f"{S} --controller mpc-1d", 0, "mpc-1d compensates one period of computation delay"),
@@ -130,12 +152,21 @@ CASES: list[Case] = [
     Case(f"{S} --motor empty.toml", 0, "take the paper's values: R, L, L_m"),
     Case(f"{S} --controller pi-1 --w-cw 1000", 0, "design.w_cw = 1000 rad/s is not below"),
     Case(f"{S} --controller mpc-1 --delay", 0, "MPC-1: its linear closed loop is unstable"),
-    Case("compare --t-end 0.01 --controllers pi-1,mpc-1 --delay", 0,
-         "MPC-1: its linear closed loop is unstable at w_m = 10 rad/s"),
-    Case("simulate --t-end 0.05 --no-plot --controller pi-1 --i-q-max 0.01", 0,
-         "the limiter, not the design, controls most of the run"),
-    Case(f"{SW} --points 1 --fmin 150 --fmax 180 --window-periods 1 --settle-max 0.05", 0,
-         "--fmax 180 is not used with --points 1"),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1,mpc-1 --delay",
+        0,
+        "MPC-1: its linear closed loop is unstable at w_m = 10 rad/s",
+    ),
+    Case(
+        "simulate --t-end 0.05 --no-plot --controller pi-1 --i-q-max 0.01",
+        0,
+        "the limiter, not the design, controls most of the run",
+    ),
+    Case(
+        f"{SW} --points 1 --fmin 150 --fmax 180 --window-periods 1 --settle-max 0.05",
+        0,
+        "--fmax 180 is not used with --points 1",
+    ),
     # tune
     Case("tune --f-sw nan", 2, "--f-sw: must be finite"),
     Case("tune --f-sw 0", 2, "--f-sw: must be > 0"),
@@ -147,8 +178,9 @@ CASES: list[Case] = [
     Case("compare --controllers ''", 2, "valid: open-loop, pi-1"),
     Case("compare --controllers pi-1,pi-1", 2, "pi-1 given more than once"),
     Case("compare --controllers pi-1,nope", 2, "controller: unknown 'nope'"),
-    Case("compare --controllers mpc-1,mpc-2 --w-ci 100", 2,
-         "--w-ci: does not apply to mpc-1, mpc-2"),
+    Case(
+        "compare --controllers mpc-1,mpc-2 --w-ci 100", 2, "--w-ci: does not apply to mpc-1, mpc-2"
+    ),
     Case("compare --controllers pi-1 --t-end 0.01 --i-trip 1", 3, "PI-1: current trip"),
     # sweeps
     Case("stiffness --controllers open-loop", 2, "open-loop cannot be swept"),
@@ -161,27 +193,36 @@ CASES: list[Case] = [
     Case("stiffness --save-traces=-5", 2, "--save-traces: must be > 0, got -5"),
     Case("stiffness --save-traces abc", 2, "--save-traces: expected comma-separated numbers"),
     Case("stiffness --save-traces 600", 2, "600 Hz is at or above half the control rate"),
-    Case("stiffness --fmin 1e-6 --fmax 1e-6 --points 1", 2,
-         "sweep.frequency: one point at 1e-06 Hz"),
+    Case(
+        "stiffness --fmin 1e-6 --fmax 1e-6 --points 1", 2, "sweep.frequency: one point at 1e-06 Hz"
+    ),
     Case("stiffness --points 1000000", 2, "sweep.frequencies: a sweep of 3000000 points"),
     Case("stiffness --amplitude 0", 2, "sweep.amplitude: must be > 0"),
     Case("stiffness --speed nan", 2, "sweep.w_m: must be a finite number"),
     Case("stiffness --window-periods 0", 2, "sweep.window_periods: must be a whole number"),
     Case("stiffness --settle-max -1", 2, "sweep.settle_max: must be > 0"),
     Case("stiffness --workers 0", 2, "workers: must be an integer >= 1"),
-    Case("stiffness --controllers pi-1 --load 1e6", 2,
-         "operating point: the sampled plant has no equilibrium at w_m = 10 rad/s"),
+    Case(
+        "stiffness --controllers pi-1 --load 1e6",
+        2,
+        "operating point: the sampled plant has no equilibrium at w_m = 10 rad/s",
+    ),
     Case("bode --controllers mpc-1 --w-cw 5", 2, "--w-cw: does not apply to mpc-1"),
     Case("bode --controllers mpc-1 --delay", 2, "its linear closed loop is unstable"),
     # Dask
     Case("stiffness --dask nonsense", 2, "executor: must be 'process', 'serial', 'local'"),
-    Case("stiffness --dask tcp://127.0.0.1:{refused}", 2,
-         "cannot connect to the Dask scheduler at tcp://127.0.0.1:PORT: Connection refused"),
-    Case("stiffness --dask tcp://127.0.0.1:{silent} --dask-timeout 1", 2,
-         "the handshake got no answer within 1 s"),
+    Case(
+        "stiffness --dask tcp://127.0.0.1:{refused}",
+        2,
+        "cannot connect to the Dask scheduler at tcp://127.0.0.1:PORT: Connection refused",
+    ),
+    Case(
+        "stiffness --dask tcp://127.0.0.1:{silent} --dask-timeout 1",
+        2,
+        "the handshake got no answer within 1 s",
+    ),
     Case("stiffness --dask-timeout 0", 2, "--dask-timeout: must be > 0, got 0"),
-    Case("reproduce --quick --dask tcp://127.0.0.1:{refused} --out r", 2,
-         "Connection refused"),
+    Case("reproduce --quick --dask tcp://127.0.0.1:{refused} --out r", 2, "Connection refused"),
     # reproduce
     Case("reproduce --quick --workers 0 --out r", 2, "workers: must be an integer >= 1"),
     Case("reproduce --quick --out afile", 2, "--out afile: is a file"),
@@ -193,14 +234,14 @@ def make_files(d: Path) -> None:
     (d / "latin1.toml").write_bytes(b"# r\xe9sistance\n[motor]\nR = 15.5\n")
     (d / "broken.toml").write_text("[motor\nR = 1\n")
     (d / "typo.toml").write_text("[motor]\nR = 1.0\nLm = 0.01\n")
-    (d / "negative.toml").write_text("base = \"paper\"\n[motor]\nR = -1\n")
-    (d / "text.toml").write_text("base = \"paper\"\n[motor]\nR = \"x\"\n")
-    (d / "wrongbase.toml").write_text("base = \"other\"\n[motor]\nR = 15.5\n")
+    (d / "negative.toml").write_text('base = "paper"\n[motor]\nR = -1\n')
+    (d / "text.toml").write_text('base = "paper"\n[motor]\nR = "x"\n')
+    (d / "wrongbase.toml").write_text('base = "other"\n[motor]\nR = 15.5\n')
     (d / "typo_inv.toml").write_text("[inverter]\nVdc = 540\n")
     (d / "partial.toml").write_text("[motor]\nR = 15.5\n")
     (d / "empty.toml").write_text("")
     (d / "ctrl_typo.toml").write_text("[controller]\nw_cii = 3.0\n")
-    (d / "ctrl_text.toml").write_text("[controller]\nw_ci = \"fast\"\n")
+    (d / "ctrl_text.toml").write_text('[controller]\nw_ci = "fast"\n')
     (d / "ctrl_horizon.toml").write_text("[controller]\nN = 2.5\n")
     (d / "ctrl_flat.toml").write_text("w_ci = 300.0\n")
     (d / "ctrl_pi.toml").write_text("[controller]\nw_ci = 300.0\n")
@@ -228,16 +269,31 @@ def make_files(d: Path) -> None:
 
 def _manifest(folder: Path, command: str, files: list[str]) -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / ".pmsmlab-run.json").write_text(json.dumps(
-        {"command": command, "settings": {}, "status": "ok",
-         "finished": "2026-01-01T00:00:00+00:00", "files": files}))
+    (folder / ".pmsmlab-run.json").write_text(
+        json.dumps(
+            {
+                "command": command,
+                "settings": {},
+                "status": "ok",
+                "finished": "2026-01-01T00:00:00+00:00",
+                "files": files,
+            }
+        )
+    )
 
 
 def _lock(folder: Path, pid: int) -> None:
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / ".pmsmlab.lock").write_text(json.dumps(
-        {"pid": pid, "host": socket.gethostname(), "command": "bode",
-         "since": "2026-01-01T00:00:00+00:00"}))
+    (folder / ".pmsmlab.lock").write_text(
+        json.dumps(
+            {
+                "pid": pid,
+                "host": socket.gethostname(),
+                "command": "bode",
+                "since": "2026-01-01T00:00:00+00:00",
+            }
+        )
+    )
 
 
 @contextlib.contextmanager
@@ -321,16 +377,21 @@ def run_case(case: Case, folder: Path, port_map: dict) -> tuple[int, str]:
 def main() -> None:
     import tempfile
 
-    out = ["# Errors and warnings: what a user sees", "",
-           "Every row is a case `tests/test_errors.py` runs (regenerated with "
-           "`.venv/bin/python tests/error_cases.py > docs/errors.md`): the command (in a "
-           "folder holding the files of `make_files` in `tests/error_cases.py`), the exit "
-           "status and the one line on stderr. Exit status: 0 success (warnings, if any, "
-           "one line each), 2 a user error or an unusable output folder, 3 a simulation "
-           "that diverged or tripped or sweep points that failed (what was computed is "
-           "written), 130 interrupted (Ctrl-C), 1 an internal error (a bug). PORT, PID and "
-           "sizes of this machine are replaced.", "",
-           "| # | command | exit | line on stderr |", "|---|---|---|---|"]
+    out = [
+        "# Errors and warnings: what a user sees",
+        "",
+        "Every row is a case `tests/test_errors.py` runs (regenerated with "
+        "`.venv/bin/python tests/error_cases.py > docs/errors.md`): the command (in a "
+        "folder holding the files of `make_files` in `tests/error_cases.py`), the exit "
+        "status and the one line on stderr. Exit status: 0 success (warnings, if any, "
+        "one line each), 2 a user error or an unusable output folder, 3 a simulation "
+        "that diverged or tripped or sweep points that failed (what was computed is "
+        "written), 130 interrupted (Ctrl-C), 1 an internal error (a bug). PORT, PID and "
+        "sizes of this machine are replaced.",
+        "",
+        "| # | command | exit | line on stderr |",
+        "|---|---|---|---|",
+    ]
     with ports() as port_map:
         for i, case in enumerate(CASES, 1):
             with tempfile.TemporaryDirectory() as tmp:
@@ -338,8 +399,11 @@ def main() -> None:
                 code, err = run_case(case, Path(tmp), port_map)
             line = the_line(case, err).replace("|", "\\|")
             env = " ".join(f"{k}={v}" for k, v in case.env.items())
-            cmd = (env + " " if env else "") + "pmsmlab " + case.args.replace(
-                "{refused}", "PORT").replace("{silent}", "PORT")
+            cmd = (
+                (env + " " if env else "")
+                + "pmsmlab "
+                + case.args.replace("{refused}", "PORT").replace("{silent}", "PORT")
+            )
             out.append(f"| {i} | `{cmd}` | {code} | {line} |")
     print("\n".join(out))
 

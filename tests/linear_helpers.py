@@ -9,7 +9,7 @@ from pmsmlab.control.base import LinearController
 
 def linear_inputs(w_ref: np.ndarray, x_D: np.ndarray, preview: int) -> np.ndarray:
     """Rows ``[w_ref(k), ..., w_ref(k+preview), i_d(k), i_q(k), w_m(k)]``."""
-    refs = np.stack([w_ref[k:k + preview + 1] for k in range(x_D.shape[0])])
+    refs = np.stack([w_ref[k : k + preview + 1] for k in range(x_D.shape[0])])
     return np.hstack([refs, x_D])
 
 

@@ -23,10 +23,12 @@ def rhs_alpha_beta(t, y, v_alpha, v_beta, motor, T_L):
     e_al = w_r * lam * math.cos(th)
     e_be = w_r * lam * math.sin(th)
     T_e = 1.5 * motor.k_e * (i_al * math.cos(th) + i_be * math.sin(th))
-    return [(v_alpha - motor.R * i_al - e_al) / motor.L_e,
-            (v_beta - motor.R * i_be - e_be) / motor.L_e,
-            (T_e - motor.B_m * w_m - T_L(t, w_m)) / motor.J,
-            w_r]
+    return [
+        (v_alpha - motor.R * i_al - e_al) / motor.L_e,
+        (v_beta - motor.R * i_be - e_be) / motor.L_e,
+        (T_e - motor.B_m * w_m - T_L(t, w_m)) / motor.J,
+        w_r,
+    ]
 
 
 def reference_run(motor, inverter, v_dq, T_L, n_periods, switched=True, rtol=1e-10):
@@ -51,8 +53,15 @@ def reference_run(motor, inverter, v_dq, T_L, n_periods, switched=True, rtol=1e-
             segments = [(T_s, v_al, v_be)]
         t = k * T_s
         for d, va, vb in segments:
-            sol = solve_ivp(rhs_alpha_beta, (t, t + d), y, method="DOP853", rtol=rtol,
-                            atol=1e-12, args=(va, vb, motor, T_L))
+            sol = solve_ivp(
+                rhs_alpha_beta,
+                (t, t + d),
+                y,
+                method="DOP853",
+                rtol=rtol,
+                atol=1e-12,
+                args=(va, vb, motor, T_L),
+            )
             y = sol.y[:, -1]
             t += d
     return out

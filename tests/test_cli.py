@@ -13,8 +13,22 @@ HEADER = "time_s,speed_ref_rad_s,speed_rad_s,i_d_A,i_q_A,v_d_V,v_q_V,load_torque
 
 def test_simulate_writes_csv_json_png(tmp_path, capsys):
     out = tmp_path / "run"
-    assert main(["simulate", "--scenario", "tracking", "--controller", "open-loop",
-                 "--out", str(out), "--t-end", "0.2"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "tracking",
+                "--controller",
+                "open-loop",
+                "--out",
+                str(out),
+                "--t-end",
+                "0.2",
+            ]
+        )
+        == 0
+    )
     csv = (out / "simulation.csv").read_text().splitlines()
     assert csv[0].startswith(HEADER)
     assert len(csv) == 201
@@ -26,16 +40,19 @@ def test_simulate_writes_csv_json_png(tmp_path, capsys):
     assert not list(out.glob(".*.tmp"))
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["simulate", "--controller", "nope"], "controller: unknown 'nope' (valid: open-loop"),
-    (["simulate", "--scenario", "nope"], "scenario: unknown 'nope'"),
-    (["simulate", "--t-end", "0.0005"], "scenario.t_end: must be a whole number"),
-    (["simulate", "--t-end", "-1"], "t_end: must be > 0"),
-    (["simulate", "--modulation", "pwm"], "invalid choice: 'pwm'"),
-    (["simulate", "--v-dc", "0"], "inverter.V_dc: must be > 0"),
-    (["simulate", "--v-q", "nan"], "open_loop.v_q: must be finite"),
-    (["simulate", "--motor", "/nonexistent.toml"], "cannot read"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["simulate", "--controller", "nope"], "controller: unknown 'nope' (valid: open-loop"),
+        (["simulate", "--scenario", "nope"], "scenario: unknown 'nope'"),
+        (["simulate", "--t-end", "0.0005"], "scenario.t_end: must be a whole number"),
+        (["simulate", "--t-end", "-1"], "t_end: must be > 0"),
+        (["simulate", "--modulation", "pwm"], "invalid choice: 'pwm'"),
+        (["simulate", "--v-dc", "0"], "inverter.V_dc: must be > 0"),
+        (["simulate", "--v-q", "nan"], "open_loop.v_q: must be finite"),
+        (["simulate", "--motor", "/nonexistent.toml"], "cannot read"),
+    ],
+)
 def test_user_errors_are_one_line_exit_2(argv, needle, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         code = main(argv + ["--out", str(tmp_path), "--no-plot"])
@@ -64,9 +81,20 @@ def test_divergence_exit_3_keeps_results(tmp_path, capsys):
 
 
 def test_console_script_runs_without_traceback(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "pmsmlab.cli.main", "simulate",
-                           "--controller", "bad", "--out", str(tmp_path)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pmsmlab.cli.main",
+            "simulate",
+            "--controller",
+            "bad",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
 
@@ -91,12 +119,15 @@ def test_tune_table_and_bad_bandwidth(capsys):
     assert "design.w_cw: must be > 0" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["simulate", "--controller", "mpc-1", "--horizon-m", "9"], "mpc.M"),
-    (["simulate", "--controller", "mpc-1", "--lam-w", "-1"], "mpc.lam_w"),
-    (["simulate", "--controller", "pi-1", "--w-ci", "-5"], "pi.w_ci: must be > 0"),
-    (["compare", "--controllers", "pi-1,foo"], "valid: open-loop, pi-1, pi-2, mpc-1, mpc-2"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["simulate", "--controller", "mpc-1", "--horizon-m", "9"], "mpc.M"),
+        (["simulate", "--controller", "mpc-1", "--lam-w", "-1"], "mpc.lam_w"),
+        (["simulate", "--controller", "pi-1", "--w-ci", "-5"], "pi.w_ci: must be > 0"),
+        (["compare", "--controllers", "pi-1,foo"], "valid: open-loop, pi-1, pi-2, mpc-1, mpc-2"),
+    ],
+)
 def test_controller_setting_errors(argv, needle, tmp_path, capsys):
     assert main(argv + ["--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
@@ -104,8 +135,10 @@ def test_controller_setting_errors(argv, needle, tmp_path, capsys):
 
 
 def test_compare_writes_overlay_and_metrics(tmp_path, capsys):
-    assert main(["compare", "--controllers", "pi-1,mpc-1", "--t-end", "1.2", "--out",
-                 str(tmp_path)]) == 0
+    assert (
+        main(["compare", "--controllers", "pi-1,mpc-1", "--t-end", "1.2", "--out", str(tmp_path)])
+        == 0
+    )
     assert "PI-1" in capsys.readouterr().out
     head = (tmp_path / "metrics.csv").read_text().splitlines()
     assert head[0].startswith("controller") and len(head) == 3
@@ -115,24 +148,78 @@ def test_compare_writes_overlay_and_metrics(tmp_path, capsys):
 def test_replay_inverter_file_and_controller_options_reach_the_run(tmp_path, capsys):
     """--replay, --inverter and the PI settings arrive in the run (and in its JSON)."""
     base = tmp_path / "base"
-    assert main(["simulate", "--controller", "open-loop", "--v-q", "80", "--t-end", "0.05",
-                 "--out", str(base), "--no-plot"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "open-loop",
+                "--v-q",
+                "80",
+                "--t-end",
+                "0.05",
+                "--out",
+                str(base),
+                "--no-plot",
+            ]
+        )
+        == 0
+    )
     rep = tmp_path / "rep"
-    assert main(["simulate", "--controller", "open-loop", "--replay",
-                 str(base / "simulation.csv"), "--t-end", "0.05", "--out", str(rep),
-                 "--no-plot"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "open-loop",
+                "--replay",
+                str(base / "simulation.csv"),
+                "--t-end",
+                "0.05",
+                "--out",
+                str(rep),
+                "--no-plot",
+            ]
+        )
+        == 0
+    )
     a = (base / "simulation.csv").read_text().splitlines()
     b = (rep / "simulation.csv").read_text().splitlines()
     assert a[1:] == b[1:]
     inv = tmp_path / "inv.toml"
     inv.write_text("[inverter]\nV_dc = 600.0\ndelay = true\n")
     pi = tmp_path / "pi"
-    assert main(["simulate", "--controller", "pi-1", "--inverter", str(inv), "--t-end", "0.1",
-                 "--discretization", "tustin", "--feedforward", "--i-q-max", "15",
-                 "--out", str(pi), "--no-plot"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "pi-1",
+                "--inverter",
+                str(inv),
+                "--t-end",
+                "0.1",
+                "--discretization",
+                "tustin",
+                "--feedforward",
+                "--i-q-max",
+                "15",
+                "--out",
+                str(pi),
+                "--no-plot",
+            ]
+        )
+        == 0
+    )
     meta = json.loads((pi / "simulation.json").read_text())
-    assert meta["inverter"] == {"V_dc": 600.0, "f_sw": 1000.0, "delay": 1, "dead_time": 0.0,
-                                "V_0": 0.0, "r_on": 0.0}  # delay = true means one period
+    assert meta["inverter"] == {
+        "V_dc": 600.0,
+        "f_sw": 1000.0,
+        "delay": 1,
+        "dead_time": 0.0,
+        "V_0": 0.0,
+        "r_on": 0.0,
+    }  # delay = true means one period
     ctrl = meta["controller"]
     assert ctrl["discretization"] == "tustin" and ctrl["feedforward"] is True
     assert ctrl["i_q_max"] == 15.0

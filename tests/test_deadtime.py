@@ -24,8 +24,9 @@ def period_pattern(duty, i_abc, t_d, V_0=0.0):
     dt_mod.initial_legs(np.asarray(duty, float), s, pend_t)
     t, ie, out = 0.0, 0, []
     while t < T_S:
-        ie = dt_mod.process_events(t, ie, n_ev, ev_t, ev_leg, ev_kind, s, pend_t, pend_s,
-                                   current(t), t_d, T_S)
+        ie = dt_mod.process_events(
+            t, ie, n_ev, ev_t, ev_leg, ev_kind, s, pend_t, pend_s, current(t), t_d, T_S
+        )
         t_next = dt_mod.next_time(ie, n_ev, ev_t, pend_t, T_S)
         va, vb = dt_mod.leg_voltage(s, current(t), V_DC, V_0)
         out.append((t_next - t, s.copy(), va, vb))
@@ -70,8 +71,9 @@ def test_edges_move_by_the_rule_and_a_period_has_up_to_13_intervals():
     # the sign pattern with the most edges (only signs enter, so the currents need not sum
     # to zero here): positive at every turn-on, negative at every turn-off, both edges of
     # every leg delayed: 12 edges, 13 intervals, each leg's pulse shifted by t_d
-    pat = period_pattern(duty, lambda t: (3.0, 1.0, 2.0) if t < T_S / 2
-                         else (-3.0, -1.0, -2.0), t_d)
+    pat = period_pattern(
+        duty, lambda t: (3.0, 1.0, 2.0) if t < T_S / 2 else (-3.0, -1.0, -2.0), t_d
+    )
     assert len(pat) == 13
     np.testing.assert_allclose(mean_legs(pat), duty, atol=1e-12)
     assert dt_mod.actual_edge(1e-4, dt_mod.RISE, 1.0, t_d) == pytest.approx(1e-4 + t_d)

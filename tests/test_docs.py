@@ -28,12 +28,12 @@ def test_extending_example_runs(capsys):
     assert "registered: P-v" in out
 
 
-def test_extending_user_controller_file_runs_on_the_command_line(tmp_path, monkeypatch,
-                                                                 capsys):
+def test_extending_user_controller_file_runs_on_the_command_line(tmp_path, monkeypatch, capsys):
     text = (DOCS / "extending.md").read_text(encoding="utf-8")
     (source,) = re.findall(r"```python my_ctrl.py\n(.*?)```", text, flags=re.S)
-    (commands,) = re.findall(r"```sh\n(pmsmlab simulate --controller my_ctrl.*?)```", text,
-                             flags=re.S)
+    (commands,) = re.findall(
+        r"```sh\n(pmsmlab simulate --controller my_ctrl.*?)```", text, flags=re.S
+    )
     (tmp_path / "my_ctrl.py").write_text(source)
     monkeypatch.chdir(tmp_path)
     lines = [ln for ln in commands.splitlines() if ln.strip()]
@@ -46,7 +46,12 @@ def test_extending_user_controller_file_runs_on_the_command_line(tmp_path, monke
     assert "P-v" in (tmp_path / "out/mine-vs-pi1/metrics.csv").read_text()
     rows = (tmp_path / "out/mine-stiffness/stiffness.csv").read_text().splitlines()
     assert len(rows) == 5 and all(r.startswith("P-v,") for r in rows[1:])
-    assert main(["simulate", "--from-result", "out/mine/simulation.json", "--out", "again",
-                 "--no-plot"]) == 0
-    assert ((tmp_path / "again/simulation.csv").read_bytes()
-            == (tmp_path / "out/mine/simulation.csv").read_bytes())
+    assert (
+        main(
+            ["simulate", "--from-result", "out/mine/simulation.json", "--out", "again", "--no-plot"]
+        )
+        == 0
+    )
+    assert (tmp_path / "again/simulation.csv").read_bytes() == (
+        tmp_path / "out/mine/simulation.csv"
+    ).read_bytes()

@@ -35,8 +35,11 @@ def test_replay_sequence_equals_constant_and_csv(tmp_path):
 def test_callable_load_equals_builtin_terms():
     """A Python callable runs through the same integrator, interpreted."""
     sc_b = Scenario(name="b", t_end=0.02, load=LoadTorque(T_0=2.0, A=5.0, f=30.0, b_1=0.1))
-    sc_c = Scenario(name="c", t_end=0.02, load=LoadTorque(
-        func=lambda t, w: 2.0 + 5.0 * math.sin(2 * math.pi * 30.0 * t) + 0.1 * w))
+    sc_c = Scenario(
+        name="c",
+        t_end=0.02,
+        load=LoadTorque(func=lambda t, w: 2.0 + 5.0 * math.sin(2 * math.pi * 30.0 * t) + 0.1 * w),
+    )
     a = simulate(OpenLoop(0.0, 150.0), sc_b)
     b = simulate(OpenLoop(0.0, 150.0), sc_c)
     np.testing.assert_allclose(b.w_m, a.w_m, rtol=1e-12, atol=1e-12)
@@ -74,11 +77,18 @@ def test_nan_reports_time_and_quantity():
 
 
 def test_snapshot_continuation_is_seamless():
-    sc = Scenario(name="s", t_end=0.4, speed_ref=SpeedReference(w_0=3.0),
-                  load=LoadTorque.step_profile([(0.3, 10.0)]))
+    sc = Scenario(
+        name="s",
+        t_end=0.4,
+        speed_ref=SpeedReference(w_0=3.0),
+        load=LoadTorque.step_profile([(0.3, 10.0)]),
+    )
     whole = simulate(OpenLoop(), sc)
     half = simulate(OpenLoop(), Scenario(name="s", t_end=0.2, load=sc.load))
-    rest = simulate(OpenLoop(), Scenario(name="s", t_end=0.2, speed_ref=sc.speed_ref,
-                                         load=sc.load), start=half.snapshot)
+    rest = simulate(
+        OpenLoop(),
+        Scenario(name="s", t_end=0.2, speed_ref=sc.speed_ref, load=sc.load),
+        start=half.snapshot,
+    )
     np.testing.assert_array_equal(np.concatenate([half.w_m, rest.w_m]), whole.w_m)
     np.testing.assert_array_equal(rest.t, whole.t[200:])

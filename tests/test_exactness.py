@@ -54,8 +54,9 @@ def test_locked_rotor_step_is_the_rl_response(modulation):
     v_d = 120.0
     n = 20
     sc = Scenario(name="locked", t_end=n * INV.T_s)
-    res = simulate(OpenLoop(v_d, 0.0), sc, sim=SimulationParams(modulation=modulation,
-                                                               lock_rotor=True))
+    res = simulate(
+        OpenLoop(v_d, 0.0), sc, sim=SimulationParams(modulation=modulation, lock_rotor=True)
+    )
     tau = MOTOR.L_e / MOTOR.R
     if modulation == "average":
         k = np.arange(n)

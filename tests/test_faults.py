@@ -25,13 +25,28 @@ from pmsmlab.cli.main import main
 BIN = Path(sys.executable).parent
 PMSMLAB = [sys.executable, "-m", "pmsmlab.cli.main"]
 # A short stiffness sweep whose points take a fraction of a second each.
-SWEEP = ["stiffness", "--controllers", "pi-1", "--points", "8", "--fmin", "2", "--fmax", "20",
-         "--settle-max", "4", "--window-periods", "8", "--quiet"]
+SWEEP = [
+    "stiffness",
+    "--controllers",
+    "pi-1",
+    "--points",
+    "8",
+    "--fmin",
+    "2",
+    "--fmax",
+    "20",
+    "--settle-max",
+    "4",
+    "--window-periods",
+    "8",
+    "--quiet",
+]
 
 
 def _start(args: list[str], cwd: Path) -> subprocess.Popen:
-    return subprocess.Popen(PMSMLAB + args, cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        PMSMLAB + args, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
 
 
 def _wait_for(predicate, timeout: float = 60.0) -> None:
@@ -70,14 +85,18 @@ def _children(pid: int) -> list[int]:
 def _mount_tmpfs(path: Path, options: str) -> bool:
     path.mkdir(parents=True, exist_ok=True)
     try:
-        done = subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)],
-                              capture_output=True, timeout=10)
+        done = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(path)],
+            capture_output=True,
+            timeout=10,
+        )
     except (OSError, subprocess.TimeoutExpired):
         return False
     return done.returncode == 0
 
 
 # --- unwritable output -------------------------------------------------------------------
+
 
 def test_output_under_a_regular_file(tmp_path, capsys):
     (tmp_path / "file").write_text("x")
@@ -105,6 +124,7 @@ def test_unwritable_file_in_the_folder_patched_writer(tmp_path, capsys, monkeypa
 
     def refuse(*args, **kwargs):
         raise PermissionError(errno.EACCES, "Permission denied", str(tmp_path / "run"))
+
     monkeypatch.setattr(files.tempfile, "mkstemp", refuse)
     code = main(["simulate", "--t-end", "0.01", "--no-plot", "--out", str(tmp_path / "run")])
     err = capsys.readouterr().err
@@ -114,6 +134,7 @@ def test_unwritable_file_in_the_folder_patched_writer(tmp_path, capsys, monkeypa
 
 
 # --- full disk -------------------------------------------------------------------------
+
 
 def test_small_disk_refused_before_the_run(tmp_path, capsys):
     disk = tmp_path / "disk"
@@ -138,6 +159,7 @@ def test_disk_full_while_writing_keeps_the_earlier_files(tmp_path, capsys, monke
 
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")
+
     monkeypatch.setattr(os, "fsync", full)
     code = main(args)  # same settings: a rerun, allowed; the disk is now full
     err = capsys.readouterr().err
@@ -151,12 +173,16 @@ def test_disk_full_while_writing_keeps_the_earlier_files(tmp_path, capsys, monke
 
 # --- a killed worker process -------------------------------------------------------------
 
+
 def test_killed_worker_fails_cleanly_and_the_rerun_resumes(tmp_path):
     out = tmp_path / "sweep"
     proc = _start(SWEEP + ["--workers", "2", "--out", str(out)], tmp_path)
     _wait_for(lambda: _cached(out) >= 1 or proc.poll() is not None)
-    servers = [c for c in _children(proc.pid)
-               if "forkserver" in Path(f"/proc/{c}/cmdline").read_text(errors="replace")]
+    servers = [
+        c
+        for c in _children(proc.pid)
+        if "forkserver" in Path(f"/proc/{c}/cmdline").read_text(errors="replace")
+    ]
     workers = [w for s in servers for w in _children(s)]
     if proc.poll() is not None or not workers:
         proc.communicate()
@@ -177,6 +203,7 @@ def test_killed_worker_fails_cleanly_and_the_rerun_resumes(tmp_path):
 
 
 # --- Ctrl-C ------------------------------------------------------------------------------
+
 
 def test_ctrl_c_in_simulate_writes_the_run_so_far(tmp_path):
     out = tmp_path / "run"
@@ -215,8 +242,9 @@ def test_ctrl_c_in_a_sweep_then_resume(tmp_path):
 
 def test_ctrl_c_in_compare(tmp_path):
     out = tmp_path / "cmp"
-    proc = _start(["compare", "--controllers", "pi-1,pi-2", "--t-end", "300", "--out",
-                   str(out)], tmp_path)
+    proc = _start(
+        ["compare", "--controllers", "pi-1,pi-2", "--t-end", "300", "--out", str(out)], tmp_path
+    )
     _wait_for(lambda: (out / ".pmsmlab.lock").exists())
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
@@ -228,8 +256,9 @@ def test_ctrl_c_in_compare(tmp_path):
 
 def test_ctrl_c_in_reproduce_keeps_the_points(tmp_path):
     out = tmp_path / "repro"
-    proc = _start(["reproduce", "--quick", "--quiet", "--workers", "1", "--out", str(out)],
-                  tmp_path)
+    proc = _start(
+        ["reproduce", "--quick", "--quiet", "--workers", "1", "--out", str(out)], tmp_path
+    )
     _wait_for(lambda: _cached(out) >= 1 or proc.poll() is not None, timeout=120)
     proc.send_signal(signal.SIGINT)
     code, _, err = _finish(proc, timeout=120)
@@ -243,11 +272,13 @@ def test_ctrl_c_in_reproduce_keeps_the_points(tmp_path):
     assert manifest["status"] == "interrupted"
     # The rerun is the same run (resume), so the folder is not refused.
     from pmsmlab.outdir import claim
+
     with claim(out, "reproduce", manifest["settings"]):
         pass
 
 
 # --- a Dask scheduler that dies mid-sweep ------------------------------------------------
+
 
 def _free_port() -> int:
     s = socket.socket()
@@ -263,23 +294,46 @@ def test_dask_scheduler_dies_mid_sweep(tmp_path):
 
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL,
-             "start_new_session": True}
-    sched = subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port",
-                              str(port), "--no-dashboard"], **quiet)
-    worker = subprocess.Popen([str(BIN / "dask"), "worker", address, "--nworkers", "1",
-                               "--nthreads", "1", "--no-dashboard"], **quiet)
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
+    sched = subprocess.Popen(
+        [
+            str(BIN / "dask"),
+            "scheduler",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--no-dashboard",
+        ],
+        **quiet,
+    )
+    worker = subprocess.Popen(
+        [
+            str(BIN / "dask"),
+            "worker",
+            address,
+            "--nworkers",
+            "1",
+            "--nthreads",
+            "1",
+            "--no-dashboard",
+        ],
+        **quiet,
+    )
     try:
+
         def up() -> bool:
             try:
                 check_dask_scheduler(address, 1.0)
                 return True
             except PmsmlabError:
                 return False
+
         _wait_for(up, timeout=60)
         out = tmp_path / "sweep"
-        proc = _start(SWEEP + ["--dask", address, "--dask-timeout", "3", "--out", str(out)],
-                      tmp_path)
+        proc = _start(
+            SWEEP + ["--dask", address, "--dask-timeout", "3", "--out", str(out)], tmp_path
+        )
         _wait_for(lambda: _cached(out) >= 1 or proc.poll() is not None, timeout=90)
         os.killpg(sched.pid, signal.SIGKILL)
         t0 = time.monotonic()

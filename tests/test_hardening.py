@@ -30,10 +30,13 @@ def _err_lines(capsys) -> list[str]:
 
 # --- item 1: default folders and reuse of a folder -----------------------------------------
 
+
 def test_each_command_has_its_own_default_folder():
     parser = build_parser()
-    defaults = {c: parser.parse_args([c]).out for c in
-                ("simulate", "compare", "stiffness", "bode", "reproduce")}
+    defaults = {
+        c: parser.parse_args([c]).out
+        for c in ("simulate", "compare", "stiffness", "bode", "reproduce")
+    }
     assert defaults["reproduce"] == "out"  # item 10: as the README and `make run` say
     assert len(set(defaults.values())) == 5
     written_by_reproduce = {"out/tracking", "out/stiffness", "out/bode", "out/evidence"}
@@ -70,8 +73,10 @@ def test_another_command_is_refused_and_force_keeps_the_cache(tmp_path, capsys):
     capsys.readouterr()
     assert main(["compare", "--controllers", "pi-1", "--t-end", "0.05", "--out", str(out)]) == 2
     assert "holds the results of `pmsmlab simulate`" in _err_lines(capsys)[0]
-    assert main(["compare", "--controllers", "pi-1", "--t-end", "0.05", "--out", str(out),
-                 "--force"]) == 0
+    assert (
+        main(["compare", "--controllers", "pi-1", "--t-end", "0.05", "--out", str(out), "--force"])
+        == 0
+    )
     assert not (out / "simulation.csv").exists() and (out / "metrics.csv").exists()
     assert (out / ".cache" / "point.json").exists()
 
@@ -87,11 +92,31 @@ def test_api_claims_the_folder_too(tmp_path):
 
 # --- item 7: two runs into one folder --------------------------------------------------------
 
+
 def test_concurrent_bode_runs_one_is_refused(tmp_path):
     out = tmp_path / "bode"
-    args = [sys.executable, "-m", "pmsmlab.cli.main", "bode", "--controllers", "pi-1",
-            "--points", "3", "--fmin", "2", "--fmax", "5", "--serial", "--quiet",
-            "--window-periods", "8", "--settle-max", "3", "--out", str(out)]  # a few s
+    args = [
+        sys.executable,
+        "-m",
+        "pmsmlab.cli.main",
+        "bode",
+        "--controllers",
+        "pi-1",
+        "--points",
+        "3",
+        "--fmin",
+        "2",
+        "--fmax",
+        "5",
+        "--serial",
+        "--quiet",
+        "--window-periods",
+        "8",
+        "--settle-max",
+        "3",
+        "--out",
+        str(out),
+    ]  # a few s
     first = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     end = time.monotonic() + 60
     while not (out / ".pmsmlab.lock").exists() and first.poll() is None:
@@ -113,8 +138,8 @@ def test_stale_lock_of_a_dead_process_is_removed(tmp_path, capsys):
     out = tmp_path / "run"
     out.mkdir()
     import socket
-    (out / ".pmsmlab.lock").write_text(json.dumps({"pid": dead.pid,
-                                                   "host": socket.gethostname()}))
+
+    (out / ".pmsmlab.lock").write_text(json.dumps({"pid": dead.pid, "host": socket.gethostname()}))
     assert main(SIM + ["--no-plot", "--out", str(out)]) == 0
     err = _err_lines(capsys)
     assert any(f"removed the stale lock of process {dead.pid}" in e for e in err)
@@ -123,13 +148,17 @@ def test_stale_lock_of_a_dead_process_is_removed(tmp_path, capsys):
 
 # --- item 2: memory and progress --------------------------------------------------------------
 
+
 def test_memory_refused_before_any_work(monkeypatch):
     from pmsmlab.api import make_controller, simulate, tracking
 
     monkeypatch.setenv("PMSMLAB_MEMORY_LIMIT", "1M")
     t0 = time.perf_counter()
-    with pytest.raises(ParameterError, match=r"needs about 7.78 MiB of memory, above the "
-                                             r"limit of 1 MiB"):
+    with pytest.raises(
+        ParameterError,
+        match=r"needs about 7.78 MiB of memory, above the "
+        r"limit of 1 MiB",
+    ):
         simulate(make_controller("pi-1"), tracking(t_end=10.0))
     assert time.perf_counter() - t0 < 1.0
 
@@ -174,6 +203,7 @@ def test_sweep_preparation_shows_progress(monkeypatch):
 
     def stop(*args, **kwargs):
         raise KeyboardInterrupt
+
     monkeypatch.setattr(sw, "run_points", stop)
     settings = sw.SweepSettings(kind="stiffness", frequencies=(10.0, 20.0), settle_max=0.2)
     with pytest.raises(KeyboardInterrupt):
@@ -183,6 +213,7 @@ def test_sweep_preparation_shows_progress(monkeypatch):
 
 # --- item 3: Dask is checked before the operating points --------------------------------------
 
+
 def test_dask_is_checked_before_operating_points(monkeypatch):
     import socket
 
@@ -190,6 +221,7 @@ def test_dask_is_checked_before_operating_points(monkeypatch):
 
     def never(*args, **kwargs):
         raise AssertionError("an operating point was computed")
+
     monkeypatch.setattr(sw, "reach_operating_point", never)
     s = socket.socket()
     s.bind(("127.0.0.1", 0))
@@ -211,13 +243,17 @@ def test_dask_timeout_default_is_bounded():
 
 # --- item 4: the Python API names the argument ------------------------------------------------
 
+
 def test_api_type_errors_name_the_argument():
     from pmsmlab.api import MotorParams, make_controller, simulate, tracking
 
     with pytest.raises(TypeError, match="controller name must be a str"):
         make_controller(None)
-    with pytest.raises(TypeError, match=r"controller must be a Controller \(build one: "
-                                        r"make_controller\('mpc-1'\)\), got str"):
+    with pytest.raises(
+        TypeError,
+        match=r"controller must be a Controller \(build one: "
+        r"make_controller\('mpc-1'\)\), got str",
+    ):
         simulate("mpc-1", tracking())
     with pytest.raises(TypeError, match=r"scenario must be a Scenario \(get one: "):
         simulate(make_controller("pi-1"), "tracking")
@@ -225,8 +261,11 @@ def test_api_type_errors_name_the_argument():
         simulate(make_controller("pi-1"), tracking(), motor={"R": 1.0})
     with pytest.raises(TypeError, match="motor must be a MotorParams"):
         make_controller("pi-1", {"R": 1.0})
-    with pytest.raises(ValueError, match=r"x0: must be a plant state from initial_state\(\)"
-                       r".*got dtype float64 shape \(4,\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"x0: must be a plant state from initial_state\(\)"
+        r".*got dtype float64 shape \(4,\)",
+    ):
         simulate(make_controller("pi-1"), tracking(t_end=0.01), x0=np.zeros(4))
     with pytest.raises(ValueError, match=r"x0: must be a plant state .*got dtype <U4"):
         simulate(make_controller("pi-1"), tracking(t_end=0.01), x0="rest")
@@ -256,6 +295,7 @@ def test_api_sweep_of_open_loop_is_a_user_error():
 
 # --- item 5: options a controller does not read -----------------------------------------------
 
+
 def test_make_controller_refuses_an_option_it_does_not_read():
     from pmsmlab.api import make_controller
 
@@ -272,12 +312,14 @@ def test_mpc_1d_without_delay_warns():
     with pytest.warns(PmsmlabWarning, match="mpc-1d compensates one period"):
         make_controller("mpc-1d")
     import warnings
+
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         make_controller("mpc-1d", inverter=InverterParams(delay=True))
 
 
 # --- item 6: Nyquist and limiter use ----------------------------------------------------------
+
 
 def test_every_pi_bandwidth_is_checked_against_nyquist():
     from pmsmlab.control.pi_design import check_bandwidths
@@ -300,18 +342,34 @@ def test_limiter_summary_counts_exactly():
     line, mostly = limiter_summary("PI-1", flags)
     assert mostly and line.startswith("PI-1: limiters active: voltage 1.5 %, current 75 %")
     assert limiter_summary("X", np.zeros(5, dtype=np.int64)) == (
-        "X: no limiter active in 5 periods", False)
+        "X: no limiter active in 5 periods",
+        False,
+    )
 
 
 def test_simulate_prints_the_limiter_summary_on_stderr(tmp_path, capsys):
-    assert main(["simulate", "--controller", "pi-1", "--t-end", "0.5", "--no-plot", "--out",
-                 str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "pi-1",
+                "--t-end",
+                "0.5",
+                "--no-plot",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     cap = capsys.readouterr()
     assert "pmsmlab: PI-1: limiters active: voltage 0.4 % of 500 periods" in cap.err
     assert "limiters" not in cap.out
 
 
 # --- item 8: exit statuses and streams ---------------------------------------------------------
+
 
 def test_sweep_with_a_failed_point_exits_3_on_stderr(tmp_path, capsys, monkeypatch):
     import pmsmlab.analysis.sweep as sw
@@ -322,10 +380,29 @@ def test_sweep_with_a_failed_point_exits_3_on_stderr(tmp_path, capsys, monkeypat
         if point["f"] > 150:
             raise RuntimeError("boom")
         return real(point)
+
     monkeypatch.setattr(sw, "measure_point", flaky)
-    code = main(["stiffness", "--controllers", "pi-1", "--points", "2", "--fmin", "100",
-                 "--fmax", "200", "--serial", "--quiet", "--window-periods", "1",
-                 "--settle-max", "0.1", "--out", str(tmp_path / "s")])
+    code = main(
+        [
+            "stiffness",
+            "--controllers",
+            "pi-1",
+            "--points",
+            "2",
+            "--fmin",
+            "100",
+            "--fmax",
+            "200",
+            "--serial",
+            "--quiet",
+            "--window-periods",
+            "1",
+            "--settle-max",
+            "0.1",
+            "--out",
+            str(tmp_path / "s"),
+        ]
+    )
     cap = capsys.readouterr()
     assert code == 3
     assert "pmsmlab: failed: PI-1 200 Hz: RuntimeError: boom" in cap.err
@@ -334,8 +411,22 @@ def test_sweep_with_a_failed_point_exits_3_on_stderr(tmp_path, capsys, monkeypat
 
 
 def test_compare_labels_a_trip_tripped(tmp_path, capsys):
-    assert main(["compare", "--controllers", "pi-1", "--t-end", "0.01", "--i-trip", "1",
-                 "--out", str(tmp_path)]) == 3
+    assert (
+        main(
+            [
+                "compare",
+                "--controllers",
+                "pi-1",
+                "--t-end",
+                "0.01",
+                "--i-trip",
+                "1",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 3
+    )
     cap = capsys.readouterr()
     assert "TRIPPED" in cap.out and "DIVERGED" not in cap.out
 
@@ -345,29 +436,50 @@ def test_internal_errors_are_one_line_exit_1(capsys, monkeypatch):
 
     def bug(args):
         raise ZeroDivisionError("oops")
+
     parser = cli.build_parser()
     args = parser.parse_args(["tune"])
     args.func = bug
     monkeypatch.delenv("PMSMLAB_DEBUG", raising=False)
     assert cli._run(args) == 1
     err = _err_lines(capsys)
-    assert err == ["pmsmlab: internal error: ZeroDivisionError: oops (a bug; PMSMLAB_DEBUG=1 "
-                   "shows the traceback)"]
+    assert err == [
+        "pmsmlab: internal error: ZeroDivisionError: oops (a bug; PMSMLAB_DEBUG=1 "
+        "shows the traceback)"
+    ]
 
 
 # --- item 9: messages that mislead ---------------------------------------------------------------
 
+
 def test_recovery_is_na_for_load_steps_after_the_end(tmp_path, capsys):
-    assert main(["compare", "--controllers", "pi-1", "--t-end", "0.5", "--out",
-                 str(tmp_path)]) == 0
+    assert main(["compare", "--controllers", "pi-1", "--t-end", "0.5", "--out", str(tmp_path)]) == 0
     row = [r for r in capsys.readouterr().out.splitlines() if r.startswith("PI-1")][0]
     assert row.split().count("n/a") == 4  # dip and recovery of both load steps
 
 
 def test_cached_count_never_exceeds_the_points(tmp_path, capsys):
-    args = ["stiffness", "--controllers", "pi-1", "--points", "2", "--fmin", "100", "--fmax",
-            "200", "--serial", "--quiet", "--window-periods", "1", "--settle-max", "0.1",
-            "--save-traces", "150", "--out", str(tmp_path)]
+    args = [
+        "stiffness",
+        "--controllers",
+        "pi-1",
+        "--points",
+        "2",
+        "--fmin",
+        "100",
+        "--fmax",
+        "200",
+        "--serial",
+        "--quiet",
+        "--window-periods",
+        "1",
+        "--settle-max",
+        "0.1",
+        "--save-traces",
+        "150",
+        "--out",
+        str(tmp_path),
+    ]
     assert main(args) == 0
     capsys.readouterr()
     assert main(args) == 0
@@ -384,6 +496,7 @@ def test_hessian_message_names_the_weight_to_change():
 
 # --- item 10: partial TOML and replay length ------------------------------------------------------
 
+
 def test_partial_motor_toml_names_the_defaults_or_says_base(tmp_path):
     from pmsmlab.params import MotorParams, load_toml
 
@@ -391,14 +504,16 @@ def test_partial_motor_toml_names_the_defaults_or_says_base(tmp_path):
     f.write_text("[motor]\nR = 12.0\n")
     with pytest.warns(PmsmlabWarning, match="take the paper's values: L, L_m, J"):
         assert load_toml(f, MotorParams, "motor").R == 12.0
-    f.write_text("base = \"paper\"\n[motor]\nR = 12.0\n")
+    f.write_text('base = "paper"\n[motor]\nR = 12.0\n')
     import warnings
+
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert load_toml(f, MotorParams, "motor").L == MotorParams().L
 
 
 # --- item 11: packaging metadata ------------------------------------------------------------------
+
 
 def test_license_is_an_spdx_string_and_setuptools_knows_it():
     meta = tomllib.loads((ROOT / "pyproject.toml").read_text())
@@ -415,10 +530,16 @@ def test_a_folder_of_an_earlier_pmsmlab_reproduce_is_recognised(tmp_path):
     (out / "bode" / "bode.csv").write_text("x\n")
     (out / "report.html").write_text("<html>")
     (out / "notes.txt").write_text("mine\n")  # not listed by run.json: not ours to delete
-    (out / "run.json").write_text(json.dumps({
-        "command": ["pmsmlab", "reproduce", "--out", "out"], "quick": False,
-        "started": "2026-01-01T00:00:00+0000",
-        "files": ["bode/bode.csv", "report.html", "run.json"]}))
+    (out / "run.json").write_text(
+        json.dumps(
+            {
+                "command": ["pmsmlab", "reproduce", "--out", "out"],
+                "quick": False,
+                "started": "2026-01-01T00:00:00+0000",
+                "files": ["bode/bode.csv", "report.html", "run.json"],
+            }
+        )
+    )
     with claim(out, "reproduce", {"command": "reproduce", "quick": False}):
         pass  # the same run (`make run` again): allowed, nothing removed
     assert (out / "bode" / "bode.csv").exists()
@@ -454,8 +575,11 @@ def test_an_http_server_is_not_taken_for_a_dask_scheduler():
     address = f"tcp://127.0.0.1:{server.server_address[1]}"
     try:
         t0 = time.perf_counter()
-        with pytest.raises(PmsmlabError, match=f"cannot connect to the Dask scheduler at "
-                                               f"{address}: (not a Dask scheduler|the handsh)"):
+        with pytest.raises(
+            PmsmlabError,
+            match=f"cannot connect to the Dask scheduler at "
+            f"{address}: (not a Dask scheduler|the handsh)",
+        ):
             check_dask_scheduler(address, 2.0)
         assert time.perf_counter() - t0 < 5
     finally:

@@ -27,9 +27,12 @@ def _rhs(t, y, v_al, v_be, R, m, T_L):
     lam = m.k_e / m.n_p
     w_r = m.n_p * w
     T_e = 1.5 * m.k_e * (i_al * math.cos(th) + i_be * math.sin(th))
-    return [(v_al - R * i_al - w_r * lam * math.cos(th)) / m.L_e,
-            (v_be - R * i_be - w_r * lam * math.sin(th)) / m.L_e,
-            (T_e - m.B_m * w - T_L(t, w)) / m.J, w_r]
+    return [
+        (v_al - R * i_al - w_r * lam * math.cos(th)) / m.L_e,
+        (v_be - R * i_be - w_r * lam * math.sin(th)) / m.L_e,
+        (T_e - m.B_m * w - T_L(t, w)) / m.J,
+        w_r,
+    ]
 
 
 def _phase(y):
@@ -53,10 +56,11 @@ class _Bridge:
         self.inv = inv
         duty = [min(1.0, max(0.0, 0.5 + (vx + v0) / inv.V_dc)) for vx in v]
         self.legs = [1 if d >= 1.0 else 0 for d in duty]
-        self.cmds = sorted([(0.5 * (1 - d) * self.T, x, 1) for x, d in enumerate(duty)
-                            if 0 < d < 1] +
-                           [(0.5 * (1 + d) * self.T, x, 0) for x, d in enumerate(duty)
-                            if 0 < d < 1], key=lambda c: (c[0], -c[2]))
+        self.cmds = sorted(
+            [(0.5 * (1 - d) * self.T, x, 1) for x, d in enumerate(duty) if 0 < d < 1]
+            + [(0.5 * (1 + d) * self.T, x, 0) for x, d in enumerate(duty) if 0 < d < 1],
+            key=lambda c: (c[0], -c[2]),
+        )
         self.pending = {}
 
     def advance(self, t, i_abc):
@@ -73,8 +77,11 @@ class _Bridge:
                 continue
             i = i_abc[x]
             rising = target == 1
-            wait = 0.5 * self.inv.dead_time if i == 0 else (
-                self.inv.dead_time if (i > 0) == rising else 0.0)
+            wait = (
+                0.5 * self.inv.dead_time
+                if i == 0
+                else (self.inv.dead_time if (i > 0) == rising else 0.0)
+            )
             t_act = min(t + wait, self.T)
             if t_act <= t:
                 self.legs[x] = target
@@ -103,16 +110,27 @@ def reference_run(inv, v_dq, n_periods, T_L=lambda t, w: 0.0):
         s, c = math.sin(y[3]), math.cos(y[3])
         out[k] = y[0] * s - y[1] * c, y[0] * c + y[1] * s, y[2]
         th = y[3] + (inv.delay + 0.5) * n_p * y[2] * T_s
-        queue.append((v_dq[0] * math.sin(th) + v_dq[1] * math.cos(th),
-                      -v_dq[0] * math.cos(th) + v_dq[1] * math.sin(th)))
+        queue.append(
+            (
+                v_dq[0] * math.sin(th) + v_dq[1] * math.cos(th),
+                -v_dq[0] * math.cos(th) + v_dq[1] * math.sin(th),
+            )
+        )
         bridge = _Bridge(*queue.pop(0), inv)
         t, count = 0.0, 0
         while t < T_s:
             t_next = bridge.advance(t, _phase(y))
             v_al, v_be = bridge.voltage(_phase(y))
             if t_next > t:
-                sol = solve_ivp(_rhs, (k * T_s + t, k * T_s + t_next), y, method="DOP853",
-                                rtol=1e-10, atol=1e-12, args=(v_al, v_be, R, MOTOR, T_L))
+                sol = solve_ivp(
+                    _rhs,
+                    (k * T_s + t, k * T_s + t_next),
+                    y,
+                    method="DOP853",
+                    rtol=1e-10,
+                    atol=1e-12,
+                    args=(v_al, v_be, R, MOTOR, T_L),
+                )
                 y = sol.y[:, -1]
                 count += 1
             t = t_next
@@ -120,11 +138,15 @@ def reference_run(inv, v_dq, n_periods, T_L=lambda t, w: 0.0):
     return out, most
 
 
-@pytest.mark.parametrize("inv", [
-    InverterParams(dead_time=20e-6),
-    InverterParams(dead_time=5e-6, V_0=1.5, r_on=0.4),
-    InverterParams(delay=2),
-], ids=["dead-time", "dead-time+drops", "delay-2"])
+@pytest.mark.parametrize(
+    "inv",
+    [
+        InverterParams(dead_time=20e-6),
+        InverterParams(dead_time=5e-6, V_0=1.5, r_on=0.4),
+        InverterParams(delay=2),
+    ],
+    ids=["dead-time", "dead-time+drops", "delay-2"],
+)
 def test_switched_inverter_matches_an_independent_reference(inv):
     """Open loop from rest (the currents cross zero every electrical half period) for 0.3 s:
     the engine against solve_ivp on its own bridge, within 1e-6 of the range."""
@@ -151,14 +173,17 @@ def test_power_balance_with_dead_time_and_drops(modulation):
     + magnetic + kinetic energy + friction + load work, to 1e-6 of E_in."""
     inv = InverterParams(dead_time=5e-6, V_0=1.5, r_on=0.4)
     sc = tracking(t_end=1.5)
-    res = simulate(make_controller("pi-1", inverter=inv), sc, inverter=inv,
-                   sim=SimulationParams(modulation=modulation))
+    res = simulate(
+        make_controller("pi-1", inverter=inv),
+        sc,
+        inverter=inv,
+        sim=SimulationParams(modulation=modulation),
+    )
     x = res.snapshot.x
     E_mag = 0.75 * MOTOR.L_e * (_energy(x, "i_d") ** 2 + _energy(x, "i_q") ** 2)
     E_kin = 0.5 * MOTOR.J * _energy(x, "w_m") ** 2
     E_in = _energy(x, "E_in")
-    residual = E_in - (_energy(x, "E_R") + _energy(x, "E_B") + _energy(x, "E_L") + E_mag
-                       + E_kin)
+    residual = E_in - (_energy(x, "E_R") + _energy(x, "E_B") + _energy(x, "E_L") + E_mag + E_kin)
     assert E_in > 50.0
     assert abs(residual) < 1e-6 * E_in
 
@@ -168,8 +193,10 @@ def test_pi_commands_about_4_over_pi_td_fsw_vdc_more_v_q():
     about (4/π) t_d f_sw V_dc = 3.44 V more v_q on average (beyond.md)."""
     t_d = 5e-6
     ideal, dead = InverterParams(), InverterParams(dead_time=t_d)
-    runs = [simulate(make_controller("pi-1", inverter=inv), tracking(), inverter=inv)
-            for inv in (ideal, dead)]
+    runs = [
+        simulate(make_controller("pi-1", inverter=inv), tracking(), inverter=inv)
+        for inv in (ideal, dead)
+    ]
     last = runs[0].t >= 2.5
     dv_q = runs[1].v_q[last].mean() - runs[0].v_q[last].mean()
     expected = 4 / math.pi * t_d * ideal.f_sw * ideal.V_dc
@@ -181,8 +208,15 @@ def test_pi_commands_about_4_over_pi_td_fsw_vdc_more_v_q():
 
 def test_average_model_dead_time_agrees_with_switched_within_ripple():
     inv = InverterParams(dead_time=5e-6)
-    sw, av = (simulate(make_controller("pi-1", inverter=inv), tracking(), inverter=inv,
-                       sim=SimulationParams(modulation=m)) for m in ("switched", "average"))
+    sw, av = (
+        simulate(
+            make_controller("pi-1", inverter=inv),
+            tracking(),
+            inverter=inv,
+            sim=SimulationParams(modulation=m),
+        )
+        for m in ("switched", "average")
+    )
     last = sw.t >= 2.5
     assert abs(sw.v_q[last].mean() - av.v_q[last].mean()) < 0.5
 
@@ -191,7 +225,7 @@ def test_average_model_dead_time_agrees_with_switched_within_ripple():
 def test_delay_applies_the_voltage_n_periods_later(n_delay):
     sc = Scenario(name="s", t_end=12e-3)
     res = simulate(OpenLoop(0.0, 100.0), sc, inverter=InverterParams(delay=n_delay))
-    assert np.all(res.i_q[:n_delay + 1] == 0.0) and res.i_q[n_delay + 1] > 1.0
+    assert np.all(res.i_q[: n_delay + 1] == 0.0) and res.i_q[n_delay + 1] > 1.0
     base = simulate(OpenLoop(0.0, 100.0), sc)  # from rest: the first period is the same
     assert res.i_q[n_delay + 1] == pytest.approx(base.i_q[1], rel=1e-12)
 
@@ -203,12 +237,18 @@ def test_delay_one_keeps_the_compensated_mpc_working():
     assert abs(res.w_m[res.t >= 2.5].mean() - 10.0) < 0.05
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"dead_time": -1e-6}, "inverter.dead_time"), ({"dead_time": 2.5e-4}, "inverter.dead_time"),
-    ({"delay": 1.5}, "inverter.delay"), ({"delay": -1}, "inverter.delay"),
-    ({"delay": 9}, "inverter.delay"),
-    ({"V_0": -0.1}, "inverter.V_0"), ({"r_on": -1.0}, "inverter.r_on"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"dead_time": -1e-6}, "inverter.dead_time"),
+        ({"dead_time": 2.5e-4}, "inverter.dead_time"),
+        ({"delay": 1.5}, "inverter.delay"),
+        ({"delay": -1}, "inverter.delay"),
+        ({"delay": 9}, "inverter.delay"),
+        ({"V_0": -0.1}, "inverter.V_0"),
+        ({"r_on": -1.0}, "inverter.r_on"),
+    ],
+)
 def test_inverter_validation(kwargs, field):
     with pytest.raises(ParameterError) as exc:
         InverterParams(**kwargs)
@@ -219,20 +259,52 @@ def test_cli_dead_time_and_delay(tmp_path, capsys):
     import json
 
     out = tmp_path / "run"
-    assert main(["simulate", "--controller", "pi-1", "--dead-time", "5e-6", "--delay",
-                 "--t-end", "0.05", "--no-plot", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "pi-1",
+                "--dead-time",
+                "5e-6",
+                "--delay",
+                "--t-end",
+                "0.05",
+                "--no-plot",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     meta = json.loads((out / "simulation.json").read_text())
     assert meta["inverter"]["dead_time"] == 5e-6 and meta["inverter"]["delay"] == 1
-    assert main(["simulate", "--delay", "2", "--t-end", "0.05", "--no-plot", "--out",
-                 str(out), "--force"]) == 0  # other settings: replace the first run
+    assert (
+        main(
+            [
+                "simulate",
+                "--delay",
+                "2",
+                "--t-end",
+                "0.05",
+                "--no-plot",
+                "--out",
+                str(out),
+                "--force",
+            ]
+        )
+        == 0
+    )  # other settings: replace the first run
     assert json.loads((out / "simulation.json").read_text())["inverter"]["delay"] == 2
     capsys.readouterr()
     inv = tmp_path / "inv.toml"
     inv.write_text("[inverter]\ndead_time = 1e-6\ndeadtime = 2e-6\n")
-    for argv, field in ((["--dead-time", "3e-4"], "inverter.dead_time"),
-                        (["--dead-time=-1e-6"], "inverter.dead_time"),
-                        (["--delay", "1.5"], "inverter.delay"),
-                        (["--inverter", str(inv)], "inverter.deadtime")):
+    for argv, field in (
+        (["--dead-time", "3e-4"], "inverter.dead_time"),
+        (["--dead-time=-1e-6"], "inverter.dead_time"),
+        (["--delay", "1.5"], "inverter.delay"),
+        (["--inverter", str(inv)], "inverter.deadtime"),
+    ):
         assert main(["simulate", *argv, "--no-plot", "--out", str(out)]) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and field in err, err
@@ -254,9 +326,12 @@ def _clamped_reference(inv, v_dq, n_periods, clamp=True):
         s, c = math.sin(y[3]), math.cos(y[3])
         out[k] = y[0] * s - y[1] * c, y[0] * c + y[1] * s, y[2]
         th = y[3] + 0.5 * n_p * y[2] * T_s
-        bridge = _Bridge(v_dq[0] * math.sin(th) + v_dq[1] * math.cos(th),
-                         -v_dq[0] * math.cos(th) + v_dq[1] * math.sin(th), inv)
-        windows = {}          # leg -> end of its dead window
+        bridge = _Bridge(
+            v_dq[0] * math.sin(th) + v_dq[1] * math.cos(th),
+            -v_dq[0] * math.cos(th) + v_dq[1] * math.sin(th),
+            inv,
+        )
+        windows = {}  # leg -> end of its dead window
         floating = set()
         t = 0.0
         while t < T_s:
@@ -272,8 +347,11 @@ def _clamped_reference(inv, v_dq, n_periods, clamp=True):
 
             def rhs(tt, yy, legs=legs, floating=frozenset(floating)):
                 th_ = yy[3]
-                e = (math.cos(th_), -0.5 * math.cos(th_) + 0.5 * SQ3 * math.sin(th_),
-                     -0.5 * math.cos(th_) - 0.5 * SQ3 * math.sin(th_))
+                e = (
+                    math.cos(th_),
+                    -0.5 * math.cos(th_) + 0.5 * SQ3 * math.sin(th_),
+                    -0.5 * math.cos(th_) - 0.5 * SQ3 * math.sin(th_),
+                )
                 e = [n_p * yy[2] * lam * ex for ex in e]
                 i_abc = _phase(yy)
                 v = [inv.V_dc * legs[x] - _sign(i_abc[x]) * inv.V_0 for x in range(3)]
@@ -286,15 +364,27 @@ def _clamped_reference(inv, v_dq, n_periods, clamp=True):
             events = []
             for x in windows if clamp else ():
                 if x not in floating:
+
                     def ev(tt, yy, x=x):
                         return _phase(yy)[x]
+
                     ev.terminal = True
                     events.append((x, ev))
-            sol = solve_ivp(rhs, (k * T_s + t, k * T_s + t_next), y, method="DOP853",
-                            rtol=1e-10, atol=1e-12, events=[e for _, e in events] or None)
+            sol = solve_ivp(
+                rhs,
+                (k * T_s + t, k * T_s + t_next),
+                y,
+                method="DOP853",
+                rtol=1e-10,
+                atol=1e-12,
+                events=[e for _, e in events] or None,
+            )
             y = sol.y[:, -1]
-            hit = [x for (x, _), te in zip(events, sol.t_events or [], strict=False)
-                   if len(te) and te[0] > k * T_s + t + 1e-12]
+            hit = [
+                x
+                for (x, _), te in zip(events, sol.t_events or [], strict=False)
+                if len(te) and te[0] > k * T_s + t + 1e-12
+            ]
             if sol.status == 1 and hit:
                 floating.add(hit[0])
                 clamps += 1
@@ -335,8 +425,7 @@ def test_dead_time_on_an_interior_pmsm_matches_the_flux_model():
 
     inv = InverterParams(dead_time=10e-6, V_0=1.0)
     v_dq, n = (-40.0, 120.0), 300
-    res = simulate(OpenLoop(*v_dq), Scenario(name="s", t_end=n * inv.T_s), motor=IPM,
-                   inverter=inv)
+    res = simulate(OpenLoop(*v_dq), Scenario(name="s", t_end=n * inv.T_s), motor=IPM, inverter=inv)
 
     def phase(y):
         i_d, i_q = _dq_of(y, IPM)
@@ -348,16 +437,21 @@ def test_dead_time_on_an_interior_pmsm_matches_the_flux_model():
     for k in range(n):
         ref[k] = (*_dq_of(y, IPM), y[2])
         d, q = _axes(y[3] + 0.5 * IPM.n_p * y[2] * inv.T_s)
-        bridge = _Bridge(v_dq[0] * d[0] + v_dq[1] * q[0], v_dq[0] * d[1] + v_dq[1] * q[1],
-                         inv)
+        bridge = _Bridge(v_dq[0] * d[0] + v_dq[1] * q[0], v_dq[0] * d[1] + v_dq[1] * q[1], inv)
         t = 0.0
         while t < inv.T_s:
             t_next = bridge.advance(t, phase(y))
             v_al, v_be = bridge.voltage(phase(y))
             if t_next > t:
-                y = solve_ivp(flux_rhs, (k * inv.T_s + t, k * inv.T_s + t_next), y,
-                              method="DOP853", rtol=1e-10, atol=1e-12,
-                              args=(v_al, v_be, IPM, lambda *_: 0.0)).y[:, -1]
+                y = solve_ivp(
+                    flux_rhs,
+                    (k * inv.T_s + t, k * inv.T_s + t_next),
+                    y,
+                    method="DOP853",
+                    rtol=1e-10,
+                    atol=1e-12,
+                    args=(v_al, v_be, IPM, lambda *_: 0.0),
+                ).y[:, -1]
             t = t_next
     for j, name in enumerate(("i_d", "i_q", "w_m")):
         err = np.max(np.abs(getattr(res, name) - ref[:, j])) / np.ptp(ref[:, j])

@@ -40,8 +40,12 @@ def flux_rhs(t, y, v_al, v_be, m, T_L):
     i_a = i_d * d[0] + i_q * q[0]
     i_b = i_d * d[1] + i_q * q[1]
     T_e = 1.5 * m.n_p * (psi_a * i_b - psi_b * i_a)
-    return [v_al - m.R * i_a, v_be - m.R * i_b,
-            (T_e - m.B_m * w_m - T_L(t, w_m)) / m.J, m.n_p * w_m]
+    return [
+        v_al - m.R * i_a,
+        v_be - m.R * i_b,
+        (T_e - m.B_m * w_m - T_L(t, w_m)) / m.J,
+        m.n_p * w_m,
+    ]
 
 
 def _dq_of(y, m):
@@ -71,8 +75,15 @@ def flux_reference(m, v_seq, n, segments_of, rtol=1e-10):
         v_al, v_be = v_d * d[0] + v_q * q[0], v_d * d[1] + v_q * q[1]
         t = k * T_s
         for dur, va, vb in segments_of(v_al, v_be):
-            sol = solve_ivp(flux_rhs, (t, t + dur), y, method="DOP853", rtol=rtol,
-                            atol=1e-12, args=(va, vb, m, lambda t_, w: float(LOAD(t_, w))))
+            sol = solve_ivp(
+                flux_rhs,
+                (t, t + dur),
+                y,
+                method="DOP853",
+                rtol=rtol,
+                atol=1e-12,
+                args=(va, vb, m, lambda t_, w: float(LOAD(t_, w))),
+            )
             y = sol.y[:, -1]
             t += dur
     return out
@@ -92,8 +103,9 @@ def carrier_segments(v_al, v_be):
     v = [v_al, -0.5 * v_al + math.sqrt(3) / 2 * v_be, -0.5 * v_al - math.sqrt(3) / 2 * v_be]
     v0 = -0.5 * (max(v) + min(v))
     duty = [min(1.0, max(0.0, 0.5 + (vx + v0) / V_dc)) for vx in v]
-    events = sorted({0.0, T_s} | {0.5 * (1 - dx) * T_s for dx in duty}
-                    | {0.5 * (1 + dx) * T_s for dx in duty})
+    events = sorted(
+        {0.0, T_s} | {0.5 * (1 - dx) * T_s for dx in duty} | {0.5 * (1 + dx) * T_s for dx in duty}
+    )
     segs = []
     for a, b in zip(events[:-1], events[1:], strict=True):
         if b - a <= 0.0:
@@ -144,10 +156,12 @@ def test_ipmsm_replay_matches_an_independent_simulator():
     range for the currents)."""
     n = 300
     k = np.arange(n)
-    seq = np.column_stack([-30.0 + 20.0 * np.sin(2 * np.pi * k / 97),
-                           80.0 + 60.0 * np.sin(2 * np.pi * k / 151)])
-    res = simulate(OpenLoop(sequence=seq), Scenario(name="replay", t_end=n * INV.T_s,
-                                                     load=LOAD), motor=IPM)
+    seq = np.column_stack(
+        [-30.0 + 20.0 * np.sin(2 * np.pi * k / 97), 80.0 + 60.0 * np.sin(2 * np.pi * k / 151)]
+    )
+    res = simulate(
+        OpenLoop(sequence=seq), Scenario(name="replay", t_end=n * INV.T_s, load=LOAD), motor=IPM
+    )
     ref = flux_reference(IPM, seq, n, carrier_segments, rtol=1e-8)
     for j, name in enumerate(("i_d", "i_q", "w_m")):
         err = np.max(np.abs(getattr(res, name) - ref[:, j])) / np.ptp(ref[:, j])
@@ -162,13 +176,18 @@ def test_ipmsm_torque_at_a_known_point():
     from pmsmlab.plant.state import initial_state
 
     T = torque(-2.0, 4.0, IPM)
-    assert T == pytest.approx(1.5 * 5.6 * 4.0 + 1.5 * 24 * (30e-3 - 50e-3) * (-2.0) * 4.0,
-                              rel=1e-14)
+    assert T == pytest.approx(
+        1.5 * 5.6 * 4.0 + 1.5 * 24 * (30e-3 - 50e-3) * (-2.0) * 4.0, rel=1e-14
+    )
     assert T == pytest.approx(39.36, rel=1e-12)
     sc = Scenario(name="t", t_end=INV.T_s)
-    res = simulate(OpenLoop(IPM.R * -2.0, IPM.R * 4.0), sc, motor=IPM,
-                   sim=SimulationParams(modulation="average", h_max=1e-6),
-                   x0=initial_state(-2.0, 4.0))
+    res = simulate(
+        OpenLoop(IPM.R * -2.0, IPM.R * 4.0),
+        sc,
+        motor=IPM,
+        sim=SimulationParams(modulation="average", h_max=1e-6),
+        x0=initial_state(-2.0, 4.0),
+    )
     w1 = res.snapshot.x[0]["w_m"]
     # the speed rises to 0.25 rad/s in the period; the back-EMF it induces moves the
     # currents by < 0.1 %, hence the tolerance

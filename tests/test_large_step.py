@@ -17,8 +17,12 @@ I_MAX = 20.0
 
 @pytest.fixture(scope="module")
 def large(tmp_path_factory):
-    return compare(["pi-1", "mpc-1", "mpc-1c"], "large-step",
-                   tmp_path_factory.mktemp("large"), formats=("png",))
+    return compare(
+        ["pi-1", "mpc-1", "mpc-1c"],
+        "large-step",
+        tmp_path_factory.mktemp("large"),
+        formats=("png",),
+    )
 
 
 def test_scenario() -> None:
@@ -39,7 +43,7 @@ def test_constrained_mpc_uses_the_hexagon_without_overmodulating(large) -> None:
 
 def test_constrained_mpc_keeps_the_current_limit(large) -> None:
     r = large.results["mpc-1c"]
-    assert np.max(np.hypot(r.i_d, r.i_q)) <= 1.01 * I_MAX      # measured 18.38 A
+    assert np.max(np.hypot(r.i_d, r.i_q)) <= 1.01 * I_MAX  # measured 18.38 A
 
 
 def test_constrained_mpc_is_faster_without_overshoot(large) -> None:
@@ -55,8 +59,9 @@ def test_small_signal_sweeps_equal_mpc_1(kind: str) -> None:
     """Where no constraint is active in the window, MPC-1c's sweep is MPC-1's (0.05 dB);
     the limiters column says where one was."""
     s = SweepSettings(kind=kind, frequencies=(3.0, 20.0, 80.0))
-    table = rows(run_sweep(s, ["mpc-1", "mpc-1c"], MotorParams(), executor="serial",
-                           progress=False))
+    table = rows(
+        run_sweep(s, ["mpc-1", "mpc-1c"], MotorParams(), executor="serial", progress=False)
+    )
     by = {(r["controller"], r["frequency_hz"]): r for r in table}
     for f in s.frequencies:
         a, b = by[("MPC-1", f)], by[("MPC-1c", f)]
@@ -70,8 +75,7 @@ def test_sweep_reports_where_constraints_were_active() -> None:
     """A Bode point too large for the limits (10 rad/s at 20 Hz needs ~200 N m): the row's
     limiters name the constrained MPC's voltage and current constraints."""
     s = SweepSettings(kind="bode", frequencies=(20.0,), amplitude=10.0)
-    (row,) = rows(run_sweep(s, ["mpc-1c"], MotorParams(), executor="serial",
-                            progress=False))
+    (row,) = rows(run_sweep(s, ["mpc-1c"], MotorParams(), executor="serial", progress=False))
     assert row["limiter_active"]
     assert set(row["limiters"].split("+")) >= {"voltage", "i_q*"}
 

@@ -17,9 +17,13 @@ M, INV = MotorParams(), InverterParams()
 
 def _A_c(w_m):
     w_r = M.n_p * w_m
-    return np.array([[-M.R / M.L_e, w_r, 0.0],
-                     [-w_r, -M.R / M.L_e, -M.k_e / M.L_e],
-                     [0.0, 1.5 * M.k_e / M.J, -M.B_m / M.J]])
+    return np.array(
+        [
+            [-M.R / M.L_e, w_r, 0.0],
+            [-w_r, -M.R / M.L_e, -M.k_e / M.L_e],
+            [0.0, 1.5 * M.k_e / M.J, -M.B_m / M.J],
+        ]
+    )
 
 
 def test_plant_at_standstill_is_the_exact_zoh_discretization():
@@ -81,8 +85,8 @@ def test_load_input_vector_within_the_period_is_exact(f):
     w = 2 * np.pi * f
     big = np.zeros((5, 5))
     big[:3, :3] = _A_c(0.0)
-    big[2, 3] = -1.0 / M.J          # the load torque is the oscillator's cos state
-    big[3, 4], big[4, 3] = -w, w    # c' = -w s, s' = w c
+    big[2, 3] = -1.0 / M.J  # the load torque is the oscillator's cos state
+    big[3, 4], big[4, 3] = -w, w  # c' = -w s, s' = w c
     ex = expm(big * INV.T_s)
     # c(τ) = c0 cos wτ − s0 sin wτ: start (1, 0) gives cos, start (0, -1) gives sin
     g_cos, g_sin = ex[:3, 3], -ex[:3, 4]

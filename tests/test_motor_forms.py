@@ -42,22 +42,35 @@ def test_either_form_from_toml_and_not_both(tmp_path):
         load_toml(f, MotorParams, "motor")
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"L_d": 0.0}, "motor.L_d"), ({"L_d": -0.03}, "motor.L_d"), ({"L_q": 0.0}, "motor.L_q"),
-    ({"L_q": math.nan}, "motor.L_q"), ({"R": 0.0}, "motor.R"), ({"P": 7}, "motor.P"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"L_d": 0.0}, "motor.L_d"),
+        ({"L_d": -0.03}, "motor.L_d"),
+        ({"L_q": 0.0}, "motor.L_q"),
+        ({"L_q": math.nan}, "motor.L_q"),
+        ({"R": 0.0}, "motor.R"),
+        ({"P": 7}, "motor.P"),
+    ],
+)
 def test_saliency_form_validation(kwargs, field):
     with pytest.raises(ParameterError) as exc:
         SalientMotorParams(**kwargs)
     assert exc.value.field == field
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"K_sh": 0.0, "J_L": 0.1}, "mechanics.K_sh"), ({"K_sh": -5.0, "J_L": 0.1}, "mechanics.K_sh"),
-    ({"K_sh": math.nan, "J_L": 0.1}, "mechanics.K_sh"), ({"K_sh": 100.0}, "mechanics.J_L"),
-    ({"J_L": -1.0}, "mechanics.J_L"), ({"D_sh": -1.0}, "mechanics.D_sh"),
-    ({"B_L": math.inf}, "mechanics.B_L"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"K_sh": 0.0, "J_L": 0.1}, "mechanics.K_sh"),
+        ({"K_sh": -5.0, "J_L": 0.1}, "mechanics.K_sh"),
+        ({"K_sh": math.nan, "J_L": 0.1}, "mechanics.K_sh"),
+        ({"K_sh": 100.0}, "mechanics.J_L"),
+        ({"J_L": -1.0}, "mechanics.J_L"),
+        ({"D_sh": -1.0}, "mechanics.D_sh"),
+        ({"B_L": math.inf}, "mechanics.B_L"),
+    ],
+)
 def test_mechanics_validation(kwargs, field):
     with pytest.raises(ParameterError) as exc:
         MechanicsParams(**kwargs)
@@ -79,8 +92,9 @@ def test_rigid_record_lumps_the_load_side():
     from pmsmlab.plant.records import load_record
 
     m = MotorParams()
-    p = plant_record(m, InverterParams(), SimulationParams(), load_record(),
-                     MechanicsParams(J_L=0.05, B_L=1e-3))
+    p = plant_record(
+        m, InverterParams(), SimulationParams(), load_record(), MechanicsParams(J_L=0.05, B_L=1e-3)
+    )
     assert isinstance(p, PlantRecord)
     assert not p.mech.two_mass
     assert p.mech.J_M == m.J + 0.05 and p.mech.B_M == m.B_m + 1e-3
@@ -104,9 +118,13 @@ def test_packed_record_carries_every_field_by_name():
     from pmsmlab.params import InverterParams, SimulationParams
     from pmsmlab.plant.records import load_record, pack
 
-    p = plant_record(SalientMotorParams(L_d=0.03, L_q=0.05), InverterParams(delay=True),
-                     SimulationParams(modulation="average"), load_record(T_0=4.0),
-                     MechanicsParams(J_L=0.05, K_sh=500.0))
+    p = plant_record(
+        SalientMotorParams(L_d=0.03, L_q=0.05),
+        InverterParams(delay=True),
+        SimulationParams(modulation="average"),
+        load_record(T_0=4.0),
+        MechanicsParams(J_L=0.05, K_sh=500.0),
+    )
     a = pack(p)[0]
     for part in p._fields:
         for name in getattr(p, part)._fields:

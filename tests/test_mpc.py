@@ -32,9 +32,13 @@ def model(w_r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def test_discrete_model_is_euler_of_a_c() -> None:
     m = MOTOR
     w_r = 240.0
-    A_c = np.array([[-m.R / m.L_e, w_r, 0.0],
-                    [-w_r, -m.R / m.L_e, -m.k_e / m.L_e],
-                    [0.0, 1.5 * m.k_e / m.J, -m.B_m / m.J]])
+    A_c = np.array(
+        [
+            [-m.R / m.L_e, w_r, 0.0],
+            [-w_r, -m.R / m.L_e, -m.k_e / m.L_e],
+            [0.0, 1.5 * m.k_e / m.J, -m.B_m / m.J],
+        ]
+    )
     B_c = np.array([[1 / m.L_e, 0.0], [0.0, 1 / m.L_e], [0.0, 0.0]])
     A_D, B_D, C_D = model(w_r)
     np.testing.assert_allclose(A_D, np.eye(3) + T_S * A_c, rtol=1e-15, atol=1e-15)
@@ -45,8 +49,7 @@ def test_discrete_model_is_euler_of_a_c() -> None:
 def test_augmented_model_eq14() -> None:
     A_D, B_D, C_D = model(100.0)
     A, B, C = augmented_model(A_D, B_D, C_D)
-    np.testing.assert_array_equal(A, np.block([[A_D, np.zeros((3, 2))],
-                                               [C_D @ A_D, np.eye(2)]]))
+    np.testing.assert_array_equal(A, np.block([[A_D, np.zeros((3, 2))], [C_D @ A_D, np.eye(2)]]))
     np.testing.assert_array_equal(B, np.vstack([B_D, C_D @ B_D]))
     np.testing.assert_array_equal(C, np.hstack([np.zeros((2, 3)), np.eye(2)]))
 
@@ -61,12 +64,14 @@ def test_prediction_matrices_by_hand() -> None:
     Z = np.zeros((2, 2))
     expected = np.block([[C @ B, Z], [C @ A @ B, C @ B], [C @ A @ A @ B, C @ A @ B]])
     np.testing.assert_allclose(H, expected, rtol=1e-14, atol=1e-18)
-    np.testing.assert_allclose(Phi, np.vstack([C @ A, C @ A @ A, C @ A @ A @ A]),
-                               rtol=1e-14, atol=1e-18)
+    np.testing.assert_allclose(
+        Phi, np.vstack([C @ A, C @ A @ A, C @ A @ A @ A]), rtol=1e-14, atol=1e-18
+    )
 
 
-def lstsq_increment(H: np.ndarray, err: np.ndarray, N: int, M: int, lam: tuple,
-                    gam: tuple) -> np.ndarray:
+def lstsq_increment(
+    H: np.ndarray, err: np.ndarray, N: int, M: int, lam: tuple, gam: tuple
+) -> np.ndarray:
     """argmin |sqrt(Λ̄)(H ΔU − err)|² + |sqrt(Γ̄) ΔU|² by least squares on stacked rows."""
     sl = np.sqrt(np.tile(lam, N))
     sg = np.sqrt(np.tile(gam, M))
@@ -85,8 +90,9 @@ def test_gain_is_least_squares_solution(N: int, M: int, w_r: float) -> None:
     rng = np.random.default_rng(5)
     for _ in range(3):
         err = rng.normal(0.0, 1.0, 2 * N)
-        np.testing.assert_allclose(K @ err, lstsq_increment(H, err, N, M, lam, gam),
-                                   rtol=1e-7, atol=1e-9)
+        np.testing.assert_allclose(
+            K @ err, lstsq_increment(H, err, N, M, lam, gam), rtol=1e-7, atol=1e-9
+        )
 
 
 @pytest.mark.parametrize("N, M", [(8, 2), (1, 1), (4, 3), (6, 6)])
@@ -116,8 +122,17 @@ def test_fused_increment_refuses_singular_hessian() -> None:
 def test_matrices_and_describe() -> None:
     c = MPC(MOTOR, T_S)
     mats = c.matrices(240.0)
-    shapes = {"A_D": (3, 3), "B_D": (3, 2), "C_D": (2, 3), "A": (5, 5), "B": (5, 2),
-              "C": (2, 5), "H": (16, 4), "Phi": (16, 5), "K": (4, 16)}
+    shapes = {
+        "A_D": (3, 3),
+        "B_D": (3, 2),
+        "C_D": (2, 3),
+        "A": (5, 5),
+        "B": (5, 2),
+        "C": (2, 5),
+        "H": (16, 4),
+        "Phi": (16, 5),
+        "K": (4, 16),
+    }
     assert {k: v.shape for k, v in mats.items()} == shapes
     d = c.describe()
     assert d["N"] == 8 and d["M"] == 2 and d["lam_id"] == 1.0 and d["lam_w"] == 0.1
@@ -135,9 +150,9 @@ def test_first_step_and_saturation() -> None:
     Y = np.tile([0.0, 1.0], 8)
     np.testing.assert_allclose(v, (mats["K"] @ Y)[:2], rtol=1e-9)
     c.reset()
-    v = c.step(0, 0.0, 0.0, 0.0, np.full(10, 10.0))   # the paper's step asks for 560 V
+    v = c.step(0, 0.0, 0.0, 0.0, np.full(10, 10.0))  # the paper's step asks for 560 V
     assert c.flags & LIMIT_VOLTAGE and abs(v[1]) == 200.0
-    np.testing.assert_array_equal(c.get_state()[:2], v)   # stored input is the applied one
+    np.testing.assert_array_equal(c.get_state()[:2], v)  # stored input is the applied one
 
 
 def test_state_round_trip() -> None:
@@ -158,8 +173,7 @@ def steady_mpc(preview: bool, op: tuple[float, float, float]) -> tuple[MPC, np.n
     c = MPC(MOTOR, T_S, preview=preview)
     i_d, i_q, w_m = op
     w_r = m.n_p * w_m
-    u_op = np.array([m.R * i_d - w_r * m.L_e * i_q,
-                     m.R * i_q + w_r * m.L_e * i_d + m.k_e * w_m])
+    u_op = np.array([m.R * i_d - w_r * m.L_e * i_q, m.R * i_q + w_r * m.L_e * i_d + m.k_e * w_m])
     c.set_state(np.array([*u_op, i_d, i_q, w_m, 1.0]))
     return c, u_op
 
@@ -189,7 +203,7 @@ def test_linearize_matches_step(preview: bool) -> None:
     assert lin.A.shape == (5, 5) and lin.B.shape == (5, n_ref + 3)
     assert lin.C.shape == (2, 5) and lin.D.shape == (2, n_ref + 3)
     if preview:
-        np.testing.assert_array_equal(lin.D[:, 0], 0.0)    # MPC-2 ignores ω_ref(k)
+        np.testing.assert_array_equal(lin.D[:, 0], 0.0)  # MPC-2 ignores ω_ref(k)
     # Small signals: step() rebuilds the gain at the measured speed, which is a
     # second-order effect (it multiplies the predicted error, zero at the steady state).
     got, y = run_deviation(preview, 1e-5)
@@ -216,7 +230,7 @@ def test_linearize_exact_with_frozen_gain(preview: bool) -> None:
     u_prev, x_prev = u_op.copy(), np.array(op)
     got = np.empty((n, 2))
     for k in range(n):
-        refs = w_ref[k + 1:k + N + 1] if preview else np.full(N, w_ref[k])
+        refs = w_ref[k + 1 : k + N + 1] if preview else np.full(N, w_ref[k])
         Y = np.zeros(2 * N)
         Y[1::2] = refs
         xa = np.concatenate([x[k] - x_prev, [x[k, 0], x[k, 2]]])
@@ -250,7 +264,7 @@ def test_closed_loop_no_steady_state_error(preview: bool) -> None:
     c = MPC(MOTOR, T_S, preview=preview)
     w_ref = np.full(n + c.preview, 10.0)
     xs = run_on_euler_model(c, w_ref, T_L)
-    for k in (999, 1999, 2999):               # just before each load change and at the end
+    for k in (999, 1999, 2999):  # just before each load change and at the end
         assert xs[k, 2] == pytest.approx(10.0, abs=1e-6)
         assert xs[k, 0] == pytest.approx(0.0, abs=1e-6)
     i_q_ss = (30.0 + MOTOR.B_m * 10.0) / (1.5 * MOTOR.k_e)
@@ -260,7 +274,7 @@ def test_closed_loop_no_steady_state_error(preview: bool) -> None:
 def test_preview_reduces_ramp_lag() -> None:
     n = 1000
     t = np.arange(n + 8) * T_S
-    w_ref = 20.0 * t                           # 20 rad/s²
+    w_ref = 20.0 * t  # 20 rad/s²
     T_L = np.full(n, 20.0)
     errs = {}
     for preview in (False, True):
@@ -272,19 +286,22 @@ def test_preview_reduces_ramp_lag() -> None:
     assert errs[False].max() < 1.0
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"N": 2, "M": 3}, "mpc.M"),
-    ({"M": 0}, "mpc.M"),
-    ({"N": 0}, "mpc.N"),
-    ({"N": 2.5}, "mpc.N"),
-    ({"lam_id": -1.0}, "mpc.lam_id"),
-    ({"lam_w": -0.1}, "mpc.lam_w"),
-    ({"gam_vd": -1e-6}, "mpc.gam_vd"),
-    ({"gam_vq": -1e-6}, "mpc.gam_vq"),
-    ({"v_max": 0.0}, "mpc.v_max"),
-    ({"preview": 1}, "mpc.preview"),
-    ({"N": 1, "M": 1, "gam_vq": 0.0}, "mpc.weights"),   # v_q cannot move y in one step
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"N": 2, "M": 3}, "mpc.M"),
+        ({"M": 0}, "mpc.M"),
+        ({"N": 0}, "mpc.N"),
+        ({"N": 2.5}, "mpc.N"),
+        ({"lam_id": -1.0}, "mpc.lam_id"),
+        ({"lam_w": -0.1}, "mpc.lam_w"),
+        ({"gam_vd": -1e-6}, "mpc.gam_vd"),
+        ({"gam_vq": -1e-6}, "mpc.gam_vq"),
+        ({"v_max": 0.0}, "mpc.v_max"),
+        ({"preview": 1}, "mpc.preview"),
+        ({"N": 1, "M": 1, "gam_vq": 0.0}, "mpc.weights"),  # v_q cannot move y in one step
+    ],
+)
 def test_bad_mpc_input(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError) as exc:
         MPC(MOTOR, T_S, **kwargs)
@@ -300,8 +317,8 @@ def test_zero_input_weights_allowed_when_hessian_definite() -> None:
     H = mats["H"]
     assert np.linalg.matrix_rank(H) == H.shape[1] == 4
     err = np.random.default_rng(3).normal(0.0, 1.0, H.shape[0])
-    np.testing.assert_allclose(mats["K"] @ err, lstsq_increment(H, err, 8, 2, (1.0, 0.1),
-                                                                (0.0, 0.0)),
-                               rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(
+        mats["K"] @ err, lstsq_increment(H, err, 8, 2, (1.0, 0.1), (0.0, 0.0)), rtol=1e-7, atol=1e-9
+    )
     v = c.step(0, 0.0, 0.0, 0.0, np.full(10, 0.01))
     assert np.all(np.isfinite(v))

@@ -41,6 +41,7 @@ def max_pole(name: str, inverter: InverterParams, w_m: float, T_L: float) -> flo
 # The controller and its linear model
 # --------------------------------------------------------------------------------------
 
+
 def test_registry_and_describe() -> None:
     assert {"mpc-1d", "mpc-2d"} <= set(names(closed_loop_only=True))
     c1 = make_controller("mpc-1d", MOTOR, DELAY, N=6, M=3)
@@ -48,7 +49,7 @@ def test_registry_and_describe() -> None:
     assert isinstance(c1, DelayCompensatedMPC) and isinstance(c2, DelayCompensatedMPC)
     assert (c1.name, c2.name) == ("MPC-1d", "MPC-2d")
     assert (c1.N, c1.M, c1.preview) == (6, 3, 0)
-    assert c2.preview == c2.N + 1 == 9           # reads w_ref[k+2 .. k+1+N]
+    assert c2.preview == c2.N + 1 == 9  # reads w_ref[k+2 .. k+1+N]
     d = c2.describe()
     assert d["preview"] is True and d["N"] == 8 and "delay_compensation" in d
 
@@ -64,7 +65,7 @@ def test_first_step_predicts_from_the_committed_voltage() -> None:
     v = c.step(0, 0.0, 0.0, 0.0, np.full(10, 10.0))
     assert c.flags & LIMIT_VOLTAGE and abs(v[1]) == 200.0
     np.testing.assert_array_equal(c.get_state()[:2], v)
-    np.testing.assert_array_equal(c.get_state()[2:4], 0.0)   # u(k−2): nothing before
+    np.testing.assert_array_equal(c.get_state()[2:4], 0.0)  # u(k−2): nothing before
 
 
 def test_state_round_trip_and_bad_state() -> None:
@@ -91,8 +92,7 @@ def steady(preview: bool) -> tuple[DelayCompensatedMPC, np.ndarray]:
     c = DelayCompensatedMPC(MOTOR, T_S, preview=preview)
     i_d, i_q, w_m = OP
     w_r = m.n_p * w_m
-    u_op = np.array([m.R * i_d - w_r * m.L_e * i_q,
-                     m.R * i_q + w_r * m.L_e * i_d + m.k_e * w_m])
+    u_op = np.array([m.R * i_d - w_r * m.L_e * i_q, m.R * i_q + w_r * m.L_e * i_d + m.k_e * w_m])
     c.set_state(np.array([*u_op, *u_op, i_d, i_q, w_m, 1.0]))
     return c, u_op
 
@@ -125,7 +125,7 @@ def test_linearize_matches_step(preview: bool) -> None:
     assert lin.preview == c.preview
     assert lin.A.shape == (7, 7) and lin.B.shape == (7, n_ref + 3)
     assert lin.C.shape == (2, 7) and lin.D.shape == (2, n_ref + 3)
-    if preview:                                   # MPC-2d reads w_ref(k+2) on
+    if preview:  # MPC-2d reads w_ref(k+2) on
         np.testing.assert_array_equal(lin.D[:, :2], 0.0)
     # Measured: output up to 1e-2 V, residual 4e-11 V.
     got, y = run_deviation(preview, 1e-6)
@@ -154,7 +154,7 @@ def test_linearize_exact_with_frozen_gain(preview: bool) -> None:
     got = np.empty((n, 2))
     for k in range(n):
         Y = np.zeros(2 * N)
-        Y[1::2] = w_ref[k + 2:k + 2 + N] if preview else w_ref[k]
+        Y[1::2] = w_ref[k + 2 : k + 2 + N] if preview else w_ref[k]
         xa = np.concatenate([x[k] - x_prev, [x[k, 0], x[k, 2]]])
         x_next = A @ xa + B @ (u1 - u2)
         u1, u2 = u1 + K1 @ (Y - Phi @ x_next), u1
@@ -181,8 +181,7 @@ def test_offset_free_on_the_delayed_euler_model(preview: bool) -> None:
     for k in range(n):
         xs[k] = x
         u = np.array(c.step(k, *x, w_ref))
-        A_D, B_D, _ = discrete_model(m.n_p * x[2], m.R, m.L_e, m.J, m.B_m, m.k_e,
-                                     float(m.n_p), T_S)
+        A_D, B_D, _ = discrete_model(m.n_p * x[2], m.R, m.L_e, m.J, m.B_m, m.k_e, float(m.n_p), T_S)
         x = A_D @ x + B_D @ u_applied + np.array([0.0, 0.0, -T_S * T_L[k] / m.J])
         u_applied = u
     for k in (999, 1999, 2999):
@@ -193,6 +192,7 @@ def test_offset_free_on_the_delayed_euler_model(preview: bool) -> None:
 # --------------------------------------------------------------------------------------
 # One period of computation delay: linear closed loop, engine, sweep
 # --------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("w_m, T_L", [(5.0, 20.0), (10.0, 20.0)])
 def test_compensation_stabilizes_the_delayed_loop(w_m: float, T_L: float) -> None:
@@ -226,8 +226,7 @@ def test_delayed_tracking_recovers_before_the_next_event(delayed_tracking) -> No
     r, m = delayed_tracking
     for i, (lo, hi) in enumerate(((1.0, 2.0), (2.0, 3.0))):
         assert m.recovered(i) and m.recoveries_s[i] < hi - lo
-        assert np.all(np.abs(r.w_m[window(r.t, lo + m.recoveries_s[i] + T_S, hi)] - W_REF)
-                      <= BAND)
+        assert np.all(np.abs(r.w_m[window(r.t, lo + m.recoveries_s[i] + T_S, hi)] - W_REF) <= BAND)
     # Measured: dips 0.329 and 0.164 rad/s, recoveries 10.5 and 7.3 ms (MPC-1 without
     # delay: 0.228 / 0.113 rad/s, 8.0 / 4.5 ms).
     assert m.recoveries_s[0] < 0.05 and m.recoveries_s[1] < 0.05
@@ -243,8 +242,9 @@ def test_delayed_tracking_limiter_only_at_start_up(delayed_tracking) -> None:
 
 def test_delayed_sweep_agrees_with_the_linear_prediction() -> None:
     s = SweepSettings(kind="bode", frequencies=(5.0, 40.0))
-    table = rows(run_sweep(s, ["mpc-1d", "mpc-2d"], MOTOR, DELAY, executor="serial",
-                           progress=False))
+    table = rows(
+        run_sweep(s, ["mpc-1d", "mpc-2d"], MOTOR, DELAY, executor="serial", progress=False)
+    )
     assert len(table) == 4
     # Measured: |Δ| <= 0.004 dB and 0.05°.
     for r in table:
@@ -256,6 +256,7 @@ def test_delayed_sweep_agrees_with_the_linear_prediction() -> None:
 # --------------------------------------------------------------------------------------
 # Without the delay it compensates: the wrong controller
 # --------------------------------------------------------------------------------------
+
 
 def test_without_delay_the_compensation_destabilizes() -> None:
     """MPC-1d on an inverter without delay predicts a delay that is not there: its linear

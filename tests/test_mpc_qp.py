@@ -48,7 +48,7 @@ class Twin(Controller):
 
     def step(self, k, i_d, i_q, w_m, w_ref):
         s = self.ctrl.get_state()
-        self.free.set_state(s)          # same layout: u(k-1) [, u(k-2)], x_D(k-1), started
+        self.free.set_state(s)  # same layout: u(k-1) [, u(k-2)], x_D(k-1), started
         u_prev = s[:2].copy()
         vf = self.free.step(k, i_d, i_q, w_m, w_ref)
         self.ctrl.theta_e = self.theta_e
@@ -70,6 +70,7 @@ class Twin(Controller):
 # --------------------------------------------------------------------------------------
 # Geometry
 # --------------------------------------------------------------------------------------
+
 
 def test_hexagon_rows_agree_with_the_modulator() -> None:
     """A dq command is inside the rotated hexagon iff the modulator does not limit it, and
@@ -110,13 +111,15 @@ def test_polygon_is_inscribed() -> None:
 # The QP: random problems from the builder, DAQP against Clarabel, KKT
 # --------------------------------------------------------------------------------------
 
+
 def random_qp(rng: np.random.Generator, N: int = 8, M: int = 2):
     """One QP of the constrained MPC at a random operating state: speed, angle, currents,
     previous input and references drawn so that constraints are often active."""
     w_m = rng.uniform(-35, 35)
     w_r = MOTOR.n_p * w_m
-    A, B, _ = augmented_model(*discrete_model(w_r, MOTOR.R, MOTOR.L_e, MOTOR.J, MOTOR.B_m,
-                                              MOTOR.k_e, 24.0, T_S))
+    A, B, _ = augmented_model(
+        *discrete_model(w_r, MOTOR.R, MOTOR.L_e, MOTOR.J, MOTOR.B_m, MOTOR.k_e, 24.0, T_S)
+    )
     i = rng.uniform(-15, 15, 2)
     x0 = np.array([*rng.normal(0, 0.5, 3), i[0], w_m])
     Y = np.zeros(2 * N)
@@ -126,9 +129,26 @@ def random_qp(rng: np.random.Generator, N: int = 8, M: int = 2):
     G, f = np.zeros((nz, nz)), np.zeros(nz)
     Ac, bu = np.zeros((rows, nz)), np.zeros(nz + rows)
     w = np.array([1.0, 0.1, 0.5 / 200**2, 0.5 / 200**2, 1e4, 1e5])
-    build_qp(A, B, x0, i, Y, u_prev, rng.uniform(-np.pi, np.pi), w_r * T_S, w,
-             hexagon_bound(540.0), polygon_rows(12), polygon_bound(20.0, 12), N, M, G, f, Ac,
-             bu)
+    build_qp(
+        A,
+        B,
+        x0,
+        i,
+        Y,
+        u_prev,
+        rng.uniform(-np.pi, np.pi),
+        w_r * T_S,
+        w,
+        hexagon_bound(540.0),
+        polygon_rows(12),
+        polygon_bound(20.0, 12),
+        N,
+        M,
+        G,
+        f,
+        Ac,
+        bu,
+    )
     bl = np.full(nz + rows, -INF)
     bl[0] = 0.0
     return G, f, Ac, bu, bl
@@ -142,7 +162,7 @@ def clarabel_solve(G, f, Ac, bu, bl):
 
     nz = G.shape[0]
     D = 1.0 / np.sqrt(np.diag(G))
-    A = np.vstack([Ac, -np.eye(nz)[:1]]) * D          # rows: Ac z <= bu[nz:], -s <= 0
+    A = np.vstack([Ac, -np.eye(nz)[:1]]) * D  # rows: Ac z <= bu[nz:], -s <= 0
     b = np.concatenate([bu[nz:], [0.0]])
     r = 1.0 / np.linalg.norm(A, axis=1)
     st = clarabel.DefaultSettings()
@@ -152,8 +172,9 @@ def clarabel_solve(G, f, Ac, bu, bl):
     st.static_regularization_constant = 1e-12
     st.max_iter = 400
     Gs = sparse.triu(sparse.csc_matrix(G * D[:, None] * D[None, :])).tocsc()
-    sol = clarabel.DefaultSolver(Gs, f * D, sparse.csc_matrix(A * r[:, None]), b * r,
-                                 [clarabel.NonnegativeConeT(len(b))], st).solve()
+    sol = clarabel.DefaultSolver(
+        Gs, f * D, sparse.csc_matrix(A * r[:, None]), b * r, [clarabel.NonnegativeConeT(len(b))], st
+    ).solve()
     assert str(sol.status) in ("Solved", "AlmostSolved")
     return np.array(sol.x) * D
 
@@ -181,7 +202,7 @@ def test_daqp_matches_clarabel_and_kkt_on_random_problems() -> None:
         z, _, flag, info = daqp.solve(G, f, Ac, bu, bl)
         assert flag >= 1
         lam = info["lam"]
-        n_active += int(np.any(lam[G.shape[0]:] != 0))
+        n_active += int(np.any(lam[G.shape[0] :] != 0))
         zc = clarabel_solve(G, f, Ac, bu, bl)
         # 1e-6 relative to the solution's size (increments of up to ~500 V): the
         # interior-point answer is the less accurate of the two (measured worst absolute
@@ -191,22 +212,28 @@ def test_daqp_matches_clarabel_and_kkt_on_random_problems() -> None:
         assert stat <= 1e-9 * max(1.0, np.max(np.abs(f)))
         assert primal <= 1e-6
         assert bad_sign == 0
-    assert n_active >= 100          # the set exercises the constraints, not only eq. (19)
+    assert n_active >= 100  # the set exercises the constraints, not only eq. (19)
 
 
 # --------------------------------------------------------------------------------------
 # No constraint active: the QP's increment is eq. (19)
 # --------------------------------------------------------------------------------------
 
+
 def _free_rows(rows, start: int = 0) -> np.ndarray:
     r = np.array(rows[start:])
     return r[r[:, 0] == 0]
 
 
-@pytest.mark.parametrize(("name", "delay", "prediction"), [
-    ("mpc-1c", False, "euler"), ("mpc-2c", False, "euler"), ("mpc-1c", True, "euler"),
-    ("mpc-2c", True, "exact"),
-])
+@pytest.mark.parametrize(
+    ("name", "delay", "prediction"),
+    [
+        ("mpc-1c", False, "euler"),
+        ("mpc-2c", False, "euler"),
+        ("mpc-1c", True, "euler"),
+        ("mpc-2c", True, "exact"),
+    ],
+)
 def test_unconstrained_increment_on_tracking_after_start_up(name, delay, prediction) -> None:
     """Eq. (19) of the unconstrained twin (MPC-1/2, or MPC-1d/2d with the delay) from the
     same stored state, at every sample without an active constraint."""
@@ -214,10 +241,10 @@ def test_unconstrained_increment_on_tracking_after_start_up(name, delay, predict
     twin = Twin(make_controller(name, MOTOR, inv, prediction=prediction))
     simulate(twin, tracking(), inverter=inv)
     free = _free_rows(twin.rows, start=50)
-    assert free.shape[0] >= 2900                     # constraints act only at start-up
+    assert free.shape[0] >= 2900  # constraints act only at start-up
     err = np.abs(free[:, 1:3] - free[:, 3:5])
     assert np.max(err) <= 1e-9
-    assert np.max(np.abs(free[:, 3:5])) > 1.0        # real increments (load steps), not 0
+    assert np.max(np.abs(free[:, 3:5])) > 1.0  # real increments (load steps), not 0
 
 
 def test_start_state_across_two_periods_of_delay() -> None:
@@ -225,12 +252,12 @@ def test_start_state_across_two_periods_of_delay() -> None:
     and the base of the current predictions the currents of that state."""
     c = ConstrainedMPC(MOTOR, T_S, n_delay=2)
     assert c.preview == 0 and c.get_state().shape == (10,)
-    c._hist[:] = [[10.0, 50.0], [4.0, 30.0], [1.0, 20.0]]   # u(k-1), u(k-2), u(k-3)
+    c._hist[:] = [[10.0, 50.0], [4.0, 30.0], [1.0, 20.0]]  # u(k-1), u(k-2), u(k-3)
     A, B, _ = c._augmented(240.0)
     x = np.array([0.1, -0.2, 0.05, 0.3, 10.0])
     x0 = c._start_state(x, A, B, 0.3, 2.0)
-    x1 = A @ x + B @ np.array([3.0, 10.0])                 # u(k-2) - u(k-3)
-    x2 = A @ x1 + B @ np.array([6.0, 20.0])                # u(k-1) - u(k-2)
+    x1 = A @ x + B @ np.array([3.0, 10.0])  # u(k-2) - u(k-3)
+    x2 = A @ x1 + B @ np.array([6.0, 20.0])  # u(k-1) - u(k-2)
     assert np.allclose(x0, x2, rtol=1e-14, atol=1e-12)
     assert np.allclose(c._i_base, [0.3 + x1[0] + x2[0], 2.0 + x1[1] + x2[1]], rtol=1e-14)
     with pytest.raises(NotImplementedError):
@@ -242,8 +269,7 @@ def test_unconstrained_increment_at_a_sweep_point() -> None:
     from pmsmlab.engine.scenario import Scenario, SpeedReference
     from pmsmlab.plant.load import LoadTorque
 
-    sc = Scenario("point", 1.5, SpeedReference(w_0=10.0),
-                  LoadTorque(T_0=20.0, A=2.0, f=10.0))
+    sc = Scenario("point", 1.5, SpeedReference(w_0=10.0), LoadTorque(T_0=20.0, A=2.0, f=10.0))
     twin = Twin(make_controller("mpc-1c", MOTOR))
     simulate(twin, sc)
     free = _free_rows(twin.rows, start=500)
@@ -254,6 +280,7 @@ def test_unconstrained_increment_at_a_sweep_point() -> None:
 # --------------------------------------------------------------------------------------
 # The controller on the engine
 # --------------------------------------------------------------------------------------
+
 
 def test_registry_describe_and_flags() -> None:
     c1 = make_controller("mpc-1c", MOTOR, i_max=15.0, margin=0.05, prediction="exact")
@@ -267,7 +294,8 @@ def test_registry_describe_and_flags() -> None:
     assert d["qp_stats"]["not_converged"] == 0
     assert np.all(np.hypot(r.i_d, r.i_q) <= 15.0 * 1.01)
     from pmsmlab.analysis.limits import voltage_use
-    assert np.max(voltage_use(r)) == pytest.approx(0.95, abs=1e-6)   # the margin binds
+
+    assert np.max(voltage_use(r)) == pytest.approx(0.95, abs=1e-6)  # the margin binds
     assert r.flags[0] & LIMIT_VOLTAGE or r.flags[1] & LIMIT_VOLTAGE
     assert np.any(r.flags & LIMIT_CURRENT)
 
@@ -280,11 +308,11 @@ def test_not_converged_holds_the_previous_input() -> None:
     c._model.settings = {"iter_limit": 1}
     c.theta_e = 0.3
     with pytest.warns(RuntimeWarning, match="no optimum at sample 1"):
-        v1 = c.step(1, 5.0, 12.0, 0.5, w_ref)        # needs several active-set changes
+        v1 = c.step(1, 5.0, 12.0, 0.5, w_ref)  # needs several active-set changes
     assert c.flags == QP_FAILED and v1 == v0
     assert c.stats["not_converged"] == 1 and c.stats["first_not_converged_k"] == 1
     assert c.describe()["qp_stats"]["not_converged"] == 1
-    c._model.settings = {"iter_limit": 1000}       # the next sample starts cold and solves
+    c._model.settings = {"iter_limit": 1000}  # the next sample starts cold and solves
     c.step(2, 5.0, 12.0, 0.5, w_ref)
     assert c.flags != QP_FAILED and c.stats["not_converged"] == 1
 
@@ -301,28 +329,39 @@ def test_state_round_trip() -> None:
     assert r.status == "ok"
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [
-    ({"i_max": 0.0}, "mpc.i_max"), ({"i_max": -3.0}, "mpc.i_max"),
-    ({"margin": 1.0}, "mpc.margin"), ({"margin": -0.1}, "mpc.margin"),
-    ({"margin": float("nan")}, "mpc.margin"), ({"M": 21, "N": 30}, "mpc.M"),
-    ({"N": 90, "M": 2}, "mpc.N"), ({"prediction": "rk4"}, "mpc.prediction"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"i_max": 0.0}, "mpc.i_max"),
+        ({"i_max": -3.0}, "mpc.i_max"),
+        ({"margin": 1.0}, "mpc.margin"),
+        ({"margin": -0.1}, "mpc.margin"),
+        ({"margin": float("nan")}, "mpc.margin"),
+        ({"M": 21, "N": 30}, "mpc.M"),
+        ({"N": 90, "M": 2}, "mpc.N"),
+        ({"prediction": "rk4"}, "mpc.prediction"),
+    ],
+)
 def test_bad_input(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError, match=field):
         ConstrainedMPC(MOTOR, T_S, **kwargs)
 
 
-@pytest.mark.parametrize(("args", "field"), [
-    (["--i-max", "0"], "mpc.i_max"), (["--i-max", "-5"], "mpc.i_max"),
-    (["--margin", "1"], "mpc.margin"), (["--margin", "-0.2"], "mpc.margin"),
-    (["--horizon-n", "40", "--horizon-m", "25"], "mpc.M"),
-    (["--horizon-n", "100"], "mpc.N"),
-])
+@pytest.mark.parametrize(
+    ("args", "field"),
+    [
+        (["--i-max", "0"], "mpc.i_max"),
+        (["--i-max", "-5"], "mpc.i_max"),
+        (["--margin", "1"], "mpc.margin"),
+        (["--margin", "-0.2"], "mpc.margin"),
+        (["--horizon-n", "40", "--horizon-m", "25"], "mpc.M"),
+        (["--horizon-n", "100"], "mpc.N"),
+    ],
+)
 def test_cli_bad_input_one_line_exit_2(args, field, tmp_path, capsys) -> None:
     from pmsmlab.cli.main import main
 
-    code = main(["simulate", "--controller", "mpc-1c", "--out", str(tmp_path), "--no-plot",
-                 *args])
+    code = main(["simulate", "--controller", "mpc-1c", "--out", str(tmp_path), "--no-plot", *args])
     err = capsys.readouterr().err.strip()
     assert code == 2 and field in err and len(err.splitlines()) == 1, err
 
@@ -330,8 +369,25 @@ def test_cli_bad_input_one_line_exit_2(args, field, tmp_path, capsys) -> None:
 def test_cli_large_step_compare(tmp_path, capsys) -> None:
     from pmsmlab.cli.main import main
 
-    assert main(["compare", "--scenario", "large-step", "--controllers", "mpc-1c",
-                 "--modulation", "average", "--out", str(tmp_path), "--i-max", "15",
-                 "--prediction", "exact"]) == 0
+    assert (
+        main(
+            [
+                "compare",
+                "--scenario",
+                "large-step",
+                "--controllers",
+                "mpc-1c",
+                "--modulation",
+                "average",
+                "--out",
+                str(tmp_path),
+                "--i-max",
+                "15",
+                "--prediction",
+                "exact",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "hexagon use max" in out and (tmp_path / "limits.csv").exists()

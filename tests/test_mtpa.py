@@ -33,8 +33,9 @@ LAM, DL = IPM.lambda_m, IPM.L_q - IPM.L_d
 @pytest.mark.parametrize("i_q", [1e-4, 0.3, 3.6, 12.0, -7.0])
 def test_mtpa_i_d_is_the_closed_form(i_q):
     a = LAM / (2 * DL)
-    assert mtpa_i_d(i_q, LAM, DL) == pytest.approx(a - math.sqrt(a * a + i_q * i_q),
-                                                   rel=1e-9, abs=1e-15)
+    assert mtpa_i_d(i_q, LAM, DL) == pytest.approx(
+        a - math.sqrt(a * a + i_q * i_q), rel=1e-9, abs=1e-15
+    )
 
 
 @pytest.mark.parametrize("amps", [2.0, 8.0, 25.0])
@@ -98,15 +99,18 @@ def test_mpc_increment_equals_the_matrix_form_with_saliency():
     eq. (19) built from :func:`discrete_model_dq`."""
     rng = np.random.default_rng(3)
     N, M, T_s = 8, 2, 1e-3
-    params = pack_params(IPM.R, IPM.L_d, IPM.J, IPM.B_m, IPM.k_e, IPM.n_p, T_s, 1.0, 0.1,
-                         1e-5, 2e-5, L_q=IPM.L_q)
+    params = pack_params(
+        IPM.R, IPM.L_d, IPM.J, IPM.B_m, IPM.k_e, IPM.n_p, T_s, 1.0, 0.1, 1e-5, 2e-5, L_q=IPM.L_q
+    )
     for _ in range(5):
         w_r, i_q0 = rng.uniform(-300, 300), rng.uniform(-10, 10)
         x = rng.normal(size=5)
         Y = rng.normal(size=2 * N)
-        A, B, C = augmented_model(*discrete_model_dq(w_r, IPM.R, IPM.L_d, IPM.L_q, IPM.J,
-                                                     IPM.B_m, IPM.k_e, IPM.n_p, T_s, x[3],
-                                                     i_q0))
+        A, B, C = augmented_model(
+            *discrete_model_dq(
+                w_r, IPM.R, IPM.L_d, IPM.L_q, IPM.J, IPM.B_m, IPM.k_e, IPM.n_p, T_s, x[3], i_q0
+            )
+        )
         H, Phi = prediction_matrices(A, B, C, N, M)
         want = (mpc_gain(H, 1.0, 0.1, 1e-5, 2e-5, N) @ (Y - Phi @ x))[:2]
         got = mpc_increment(w_r, params, x, Y, N, M, i_q0)
@@ -117,8 +121,9 @@ def test_mpc_increment_equals_the_matrix_form_with_saliency():
 def test_closed_loop_settles_on_the_mtpa_point(name):
     """10 rad/s, 30 N m: both controllers hold the speed with the MTPA currents, which equal
     the linear model's operating point."""
-    sc = Scenario(name="op", t_end=3.0, speed_ref=SpeedReference(w_0=10.0),
-                  load=LoadTorque.constant(30.0))
+    sc = Scenario(
+        name="op", t_end=3.0, speed_ref=SpeedReference(w_0=10.0), load=LoadTorque.constant(30.0)
+    )
     res = simulate(make_controller(name, IPM, InverterParams()), sc, motor=IPM)
     op = operating_point(IPM, InverterParams(), 10.0, 30.0)
     assert op.i_d == pytest.approx(mtpa_i_d(op.i_q, LAM, DL), rel=1e-12)
@@ -133,16 +138,17 @@ def test_ipmsm_sweeps_measured_equal_predicted():
     controllers' models) against switched-mode sinestream measurements."""
     for kind in ("stiffness", "bode"):
         s = SweepSettings(kind=kind, frequencies=(2.0, 10.0, 60.0))
-        table = rows(run_sweep(s, ["pi-1", "mpc-1"], motor=IPM, executor="serial",
-                               progress=False))
+        table = rows(run_sweep(s, ["pi-1", "mpc-1"], motor=IPM, executor="serial", progress=False))
         assert len(table) == 6
         for r in table:
             assert abs(r["delta_db"]) < 0.1 * TOL_DB and abs(r["delta_deg"]) < 0.2 * TOL_DEG, r
             assert not r["limiter_active"]
-    cl = linear_closed_loop(make_controller("pi-1", IPM, InverterParams()), IPM,
-                            InverterParams(), 10.0, 20.0)
-    cl_spm = linear_closed_loop(make_controller("pi-1"), MotorParams(), InverterParams(),
-                                10.0, 20.0)
+    cl = linear_closed_loop(
+        make_controller("pi-1", IPM, InverterParams()), IPM, InverterParams(), 10.0, 20.0
+    )
+    cl_spm = linear_closed_loop(
+        make_controller("pi-1"), MotorParams(), InverterParams(), 10.0, 20.0
+    )
     assert abs(cl.speed_per_load(60.0) - cl_spm.speed_per_load(60.0)) > 0.0
 
 
@@ -153,8 +159,9 @@ def test_delay_compensated_mpc_on_an_ipmsm_measured_equals_predicted():
     inv = InverterParams(delay=True)
     for kind in ("stiffness", "bode"):
         s = SweepSettings(kind=kind, frequencies=(3.0, 30.0))
-        for r in rows(run_sweep(s, ["mpc-1d"], motor=IPM, inverter=inv, executor="serial",
-                                progress=False)):
+        for r in rows(
+            run_sweep(s, ["mpc-1d"], motor=IPM, inverter=inv, executor="serial", progress=False)
+        ):
             assert abs(r["delta_db"]) < 0.1 * TOL_DB and abs(r["delta_deg"]) < 0.1 * TOL_DEG, r
             assert not r["limiter_active"]
 
@@ -165,8 +172,12 @@ def test_saliency_form_without_saliency_is_the_paper_bit_for_bit(name):
     equal (the MTPA, per-axis and torque-linearization paths reduce exactly)."""
     paper = MotorParams()
     same = SalientMotorParams(L_d=paper.L_e, L_q=paper.L_e)
-    sc = Scenario(name="t", t_end=1.5, speed_ref=SpeedReference(w_0=10.0),
-                  load=LoadTorque.step_profile([(0.5, 20.0), (1.0, 30.0)]))
+    sc = Scenario(
+        name="t",
+        t_end=1.5,
+        speed_ref=SpeedReference(w_0=10.0),
+        load=LoadTorque.step_profile([(0.5, 20.0), (1.0, 30.0)]),
+    )
     a = simulate(make_controller(name, paper, InverterParams()), sc, motor=paper)
     b = simulate(make_controller(name, same, InverterParams()), sc, motor=same)
     for attr in ("w_m", "i_d", "i_q", "v_d", "v_q"):

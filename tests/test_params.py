@@ -10,8 +10,15 @@ from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_
 
 def test_paper_defaults():
     m = MotorParams()
-    assert (m.R, m.L, m.L_m, m.J, m.B_m, m.P, m.k_e) == (15.5, 76e-3, 38e-3, 0.1566, 0.98e-3,
-                                                          48, 5.6)
+    assert (m.R, m.L, m.L_m, m.J, m.B_m, m.P, m.k_e) == (
+        15.5,
+        76e-3,
+        38e-3,
+        0.1566,
+        0.98e-3,
+        48,
+        5.6,
+    )
     assert m.L_e == pytest.approx(38e-3)
     assert m.n_p == 24
     assert InverterParams().T_s == 1e-3
@@ -19,13 +26,24 @@ def test_paper_defaults():
     assert math.hypot(200, 200) < InverterParams().v_linear_max
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"R": 0.0}, "motor.R"), ({"R": -1.0}, "motor.R"), ({"L": 0.03}, "motor.L"),
-    ({"L": 0.038}, "motor.L"), ({"J": 0.0}, "motor.J"), ({"B_m": -1e-3}, "motor.B_m"),
-    ({"P": 47}, "motor.P"), ({"P": 0}, "motor.P"), ({"P": -4}, "motor.P"),
-    ({"P": 4.5}, "motor.P"), ({"R": math.nan}, "motor.R"), ({"J": math.inf}, "motor.J"),
-    ({"k_e": "5.6"}, "motor.k_e"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"R": 0.0}, "motor.R"),
+        ({"R": -1.0}, "motor.R"),
+        ({"L": 0.03}, "motor.L"),
+        ({"L": 0.038}, "motor.L"),
+        ({"J": 0.0}, "motor.J"),
+        ({"B_m": -1e-3}, "motor.B_m"),
+        ({"P": 47}, "motor.P"),
+        ({"P": 0}, "motor.P"),
+        ({"P": -4}, "motor.P"),
+        ({"P": 4.5}, "motor.P"),
+        ({"R": math.nan}, "motor.R"),
+        ({"J": math.inf}, "motor.J"),
+        ({"k_e": "5.6"}, "motor.k_e"),
+    ],
+)
 def test_motor_validation(kwargs, field):
     with pytest.raises(ParameterError) as exc:
         MotorParams(**kwargs)
@@ -33,10 +51,15 @@ def test_motor_validation(kwargs, field):
     assert str(exc.value).startswith(field + ":")
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"V_dc": 0.0}, "inverter.V_dc"), ({"V_dc": -540.0}, "inverter.V_dc"),
-    ({"f_sw": 0.0}, "inverter.f_sw"), ({"f_sw": math.nan}, "inverter.f_sw"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"V_dc": 0.0}, "inverter.V_dc"),
+        ({"V_dc": -540.0}, "inverter.V_dc"),
+        ({"f_sw": 0.0}, "inverter.f_sw"),
+        ({"f_sw": math.nan}, "inverter.f_sw"),
+    ],
+)
 def test_inverter_validation(kwargs, field):
     with pytest.raises(ParameterError, match=field):
         InverterParams(**kwargs)

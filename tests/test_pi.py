@@ -24,7 +24,7 @@ def make(disc: str = "forward", **kw: object) -> CascadedPI:
 def reference_pi(e: np.ndarray, K_p: float, K_i: float, disc: str) -> np.ndarray:
     """The difference equations of the module docstring, in their natural form, no limit."""
     u = np.empty_like(e)
-    integ = 0.0       # forward: I(k); backward/tustin: I(k-1)
+    integ = 0.0  # forward: I(k); backward/tustin: I(k-1)
     e_prev = 0.0
     for k, ek in enumerate(e):
         if disc == "forward":
@@ -40,8 +40,9 @@ def reference_pi(e: np.ndarray, K_p: float, K_i: float, disc: str) -> np.ndarray
     return u
 
 
-def run(c: CascadedPI, i_d: np.ndarray, i_q: np.ndarray, w_m: np.ndarray,
-        w_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def run(
+    c: CascadedPI, i_d: np.ndarray, i_q: np.ndarray, w_m: np.ndarray, w_ref: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Step the controller over the sequences; returns v (n, 2), i_q* (n,), flags (n,)."""
     n = len(i_d)
     v = np.empty((n, 2))
@@ -59,7 +60,7 @@ def test_current_pi_matches_difference_equation(disc: str) -> None:
     """The d-axis PI alone (i_d* = 0, no feed-forward): v_d = PI(-i_d)."""
     n = 20
     rng = np.random.default_rng(1)
-    for e in (np.full(n, 0.5), rng.uniform(-0.5, 0.5, n)):   # step, then a random error
+    for e in (np.full(n, 0.5), rng.uniform(-0.5, 0.5, n)):  # step, then a random error
         c = make(disc)
         z = np.zeros(n)
         v, _, flags = run(c, -e, z, z, z)
@@ -94,12 +95,14 @@ def test_discretizations_differ() -> None:
         outs.append(run(c, -e, z, z, z)[0][:, 0])
     # First sample: K_p e, (K_p + K_i T_s) e, (K_p + K_i T_s / 2) e.
     K_p, KiTs = DESIGN.current.K_p, DESIGN.current.K_i * T_S
-    assert [o[0] for o in outs] == pytest.approx([K_p * 0.5, (K_p + KiTs) * 0.5,
-                                                  (K_p + KiTs / 2) * 0.5])
+    assert [o[0] for o in outs] == pytest.approx(
+        [K_p * 0.5, (K_p + KiTs) * 0.5, (K_p + KiTs / 2) * 0.5]
+    )
 
 
-def saturated_run_then_reverse(c: CascadedPI, loop: str, e1: float, e2: float,
-                               n1: int, n2: int) -> np.ndarray:
+def saturated_run_then_reverse(
+    c: CascadedPI, loop: str, e1: float, e2: float, n1: int, n2: int
+) -> np.ndarray:
     """Error e1 for n1 samples, then e2 for n2 samples, on one loop; returns its output."""
     n = n1 + n2
     e = np.r_[np.full(n1, e1), np.full(n2, e2)]
@@ -107,12 +110,13 @@ def saturated_run_then_reverse(c: CascadedPI, loop: str, e1: float, e2: float,
     if loop == "d":
         v, _, _ = run(c, -e, z, z, z)
         return v[:, 0]
-    _, iqr, _ = run(c, z, z, -e, z)    # speed loop: w_ref = 0, w_m = -e
+    _, iqr, _ = run(c, z, z, -e, z)  # speed loop: w_ref = 0, w_m = -e
     return iqr
 
 
-def windup_samples(K_p: float, K_i: float, alpha: float, e1: float, e2: float,
-                   n1: int, limit: float, clamp: bool) -> int:
+def windup_samples(
+    K_p: float, K_i: float, alpha: float, e1: float, e2: float, n1: int, limit: float, clamp: bool
+) -> int:
     """Samples after the reversal for which the output stays at +limit, from the closed form
     of the state-space PI: u = (K_p + α K_i T_s) e + x, x += K_i T_s e (frozen if clamped)."""
     kit = K_i * T_S
@@ -125,7 +129,7 @@ def windup_samples(K_p: float, K_i: float, alpha: float, e1: float, e2: float,
     k = 0
     while kpe * e2 + x >= limit:
         k += 1
-        x += kit * e2          # e2 < 0 pulls back: integrates with or without clamping
+        x += kit * e2  # e2 < 0 pulls back: integrates with or without clamping
     return k
 
 
@@ -140,10 +144,10 @@ def test_anti_windup_leaves_saturation_at_once(disc: str, loop: str) -> None:
     n1, n2 = 200, 10
     c = make(disc)
     out = saturated_run_then_reverse(c, loop, e1, e2, n1, n2)
-    assert out[n1 - 1] == limit                                 # it was saturated
+    assert out[n1 - 1] == limit  # it was saturated
     after = out[n1:]
     left = int(np.argmax(after < limit))
-    assert after[left] < limit and left <= 1                    # out within two samples
+    assert after[left] < limit and left <= 1  # out within two samples
     # Independent counts: with clamping 0 samples, without clamping hundreds.
     assert windup_samples(gains.K_p, gains.K_i, alpha, e1, e2, n1, limit, True) == left
     assert windup_samples(gains.K_p, gains.K_i, alpha, e1, e2, n1, limit, False) > 50
@@ -175,7 +179,7 @@ def test_limits_and_flags() -> None:
 
 def test_feedforward_terms() -> None:
     c = make(feedforward=True)
-    i_d, i_q, w_m = 0.0, 0.0, 5.0   # zero current errors
+    i_d, i_q, w_m = 0.0, 0.0, 5.0  # zero current errors
     v = c.step(0, i_d, i_q, w_m, np.array([5.0]))
     assert v == pytest.approx((0.0, MOTOR.k_e * w_m))
     c.reset()
@@ -196,16 +200,16 @@ def simulate_linear(lin: LinearController, u: np.ndarray) -> np.ndarray:
     return y
 
 
-def step_deviation(c: CascadedPI, op: np.ndarray, du: np.ndarray,
-                   state: np.ndarray) -> np.ndarray:
+def step_deviation(c: CascadedPI, op: np.ndarray, du: np.ndarray, state: np.ndarray) -> np.ndarray:
     """step(op + du) - step(op), both runs from the same state; u = [w_ref, i_d, i_q, w_m]."""
     outs = []
     for d in (du, np.zeros_like(du)):
         c.set_state(state)
         u = op + d
         w_ref = u[:, 0].copy()
-        outs.append(np.array([c.step(k, u[k, 1], u[k, 2], u[k, 3], w_ref)
-                              for k in range(u.shape[0])]))
+        outs.append(
+            np.array([c.step(k, u[k, 1], u[k, 2], u[k, 3], w_ref) for k in range(u.shape[0])])
+        )
         assert c.flags == 0
     return outs[0] - outs[1]
 
@@ -258,19 +262,21 @@ def test_state_round_trip_and_describe() -> None:
     assert d["name"] == "PI-1" and d["discretization"] == "tustin"
     assert d["feedforward"] is True and d["anti_windup"] == "clamping"
     assert d["speed_K_p"] == DESIGN.speed.K_p and d["current_K_i"] == DESIGN.current.K_i
-    for key in ("v_max", "i_q_max", "T_s", "w_ci", "w_cw", "w_z", "speed_K_i",
-                "current_K_p"):
+    for key in ("v_max", "i_q_max", "T_s", "w_ci", "w_cw", "w_z", "speed_K_i", "current_K_p"):
         assert key in d
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"discretization": "zoh"}, "pi.discretization"),
-    ({"v_max": 0.0}, "pi.v_max"),
-    ({"i_q_max": -1.0}, "pi.i_q_max"),
-    ({"T_s": 0.0}, "pi.T_s"),
-    ({"T_s": 0.01}, "design.w_ci"),      # 628 rad/s is above pi/0.01 = 314 rad/s
-    ({"feedforward": 1}, "pi.feedforward"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"discretization": "zoh"}, "pi.discretization"),
+        ({"v_max": 0.0}, "pi.v_max"),
+        ({"i_q_max": -1.0}, "pi.i_q_max"),
+        ({"T_s": 0.0}, "pi.T_s"),
+        ({"T_s": 0.01}, "design.w_ci"),  # 628 rad/s is above pi/0.01 = 314 rad/s
+        ({"feedforward": 1}, "pi.feedforward"),
+    ],
+)
 def test_bad_pi_input(kwargs: dict, field: str) -> None:
     args = {"T_s": T_S, **kwargs}
     T_s = args.pop("T_s")
@@ -279,8 +285,9 @@ def test_bad_pi_input(kwargs: dict, field: str) -> None:
     assert exc.value.field == field
 
 
-def euler_plant_step(x: np.ndarray, v: tuple[float, float], T_L: float,
-                     n_sub: int = 20) -> np.ndarray:
+def euler_plant_step(
+    x: np.ndarray, v: tuple[float, float], T_L: float, n_sub: int = 20
+) -> np.ndarray:
     """The bilinear dq model of model.md, integrated over one period by sub-stepped Euler."""
     m = MOTOR
     h = T_S / n_sub

@@ -31,8 +31,10 @@ TABLE_II = {
 # likewise), so every printed value is checked to a relative 1e-3: the 2π rounding plus
 # half a unit of the last printed digit, for either choice of bandwidths.
 REL_TOL = 1e-3
-BANDWIDTHS = {"text values 62.8/628": (62.8, 628.0),
-              "2*pi*10 / 2*pi*100": (2 * math.pi * 10, 2 * math.pi * 100)}
+BANDWIDTHS = {
+    "text values 62.8/628": (62.8, 628.0),
+    "2*pi*10 / 2*pi*100": (2 * math.pi * 10, 2 * math.pi * 100),
+}
 
 
 @pytest.mark.parametrize("w_cw, w_ci", BANDWIDTHS.values(), ids=BANDWIDTHS.keys())
@@ -83,16 +85,19 @@ def test_design_table_rows() -> None:
     assert rows[1]["w_z_rad_s"] == pytest.approx(15.5 / 38e-3)
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"w_ci": 0.0}, "design.w_ci"),
-    ({"w_ci": -628.0}, "design.w_ci"),
-    ({"w_cw": 0.0}, "design.w_cw"),
-    ({"w_cw": float("nan")}, "design.w_cw"),
-    ({"w_z_factor": -1.0}, "design.w_z_factor"),
-    ({"T_s": 0.0}, "design.T_s"),
-    ({"w_ci": math.pi / 1e-3}, "design.w_ci"),          # exactly Nyquist at 1 ms
-    ({"w_ci": 5000.0}, "design.w_ci"),                  # above Nyquist at 1 ms
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"w_ci": 0.0}, "design.w_ci"),
+        ({"w_ci": -628.0}, "design.w_ci"),
+        ({"w_cw": 0.0}, "design.w_cw"),
+        ({"w_cw": float("nan")}, "design.w_cw"),
+        ({"w_z_factor": -1.0}, "design.w_z_factor"),
+        ({"T_s": 0.0}, "design.T_s"),
+        ({"w_ci": math.pi / 1e-3}, "design.w_ci"),  # exactly Nyquist at 1 ms
+        ({"w_ci": 5000.0}, "design.w_ci"),  # above Nyquist at 1 ms
+    ],
+)
 def test_bad_design_input(kwargs: dict, field: str) -> None:
     with pytest.raises(ParameterError) as exc:
         design_imc(MotorParams(), **kwargs)

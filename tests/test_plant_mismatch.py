@@ -58,25 +58,60 @@ def reference_tracking(plant, design, T_s, w_ref, T_L_steps, n):
         T_L = 0.0
         for t_i, v in T_L_steps:  # totals from t_i on; the steps fall on period starts
             T_L = v if t >= t_i - 1e-12 else T_L
-        sol = solve_ivp(rhs_alpha_beta, (t, t + T_s), y, method="DOP853", rtol=1e-10,
-                        atol=1e-12, args=(v_al, v_be, plant, lambda t_, w_, T=T_L: T))
+        sol = solve_ivp(
+            rhs_alpha_beta,
+            (t, t + T_s),
+            y,
+            method="DOP853",
+            rtol=1e-10,
+            atol=1e-12,
+            args=(v_al, v_be, plant, lambda t_, w_, T=T_L: T),
+        )
         y = sol.y[:, -1]
     return w
 
 
 def test_equal_plant_is_the_same_run_to_the_bit(tmp_path):
     a = run_simulation("tracking", "pi-1", tmp_path / "a", plot=False)
-    b = run_simulation("tracking", "pi-1", tmp_path / "b", plot=False,
-                       plant_motor=MotorParams())
+    b = run_simulation("tracking", "pi-1", tmp_path / "b", plot=False, plant_motor=MotorParams())
     assert a[0].read_bytes() == b[0].read_bytes()
     f = tmp_path / "plant.toml"
     f.write_text("[motor]\nR = 15.5\n")
-    assert main(["simulate", "--controller", "mpc-1", "--plant-motor", str(f), "--out",
-                 str(tmp_path / "c"), "--no-plot", "--t-end", "1.5"]) == 0
-    assert main(["simulate", "--controller", "mpc-1", "--out", str(tmp_path / "d"),
-                 "--no-plot", "--t-end", "1.5"]) == 0
-    assert ((tmp_path / "c" / "simulation.csv").read_bytes()
-            == (tmp_path / "d" / "simulation.csv").read_bytes())
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "mpc-1",
+                "--plant-motor",
+                str(f),
+                "--out",
+                str(tmp_path / "c"),
+                "--no-plot",
+                "--t-end",
+                "1.5",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "mpc-1",
+                "--out",
+                str(tmp_path / "d"),
+                "--no-plot",
+                "--t-end",
+                "1.5",
+            ]
+        )
+        == 0
+    )
+    assert (tmp_path / "c" / "simulation.csv").read_bytes() == (
+        tmp_path / "d" / "simulation.csv"
+    ).read_bytes()
 
 
 def test_mismatched_plant_dips_move_the_right_way_and_match_a_reference(tmp_path):
@@ -96,6 +131,5 @@ def test_mismatched_plant_dips_move_the_right_way_and_match_a_reference(tmp_path
     engine = simulate(make_controller("pi-1", NOMINAL), sc, PLANT, sim=avg)
     T_s = InverterParams().T_s
     design = design_imc(NOMINAL, w_ci=628.0, w_cw=62.8, w_z_factor=6000.0, T_s=T_s)
-    ref = reference_tracking(PLANT, design, T_s, 10.0, [(1.0, 20.0), (2.0, 30.0)],
-                             engine.t.size)
+    ref = reference_tracking(PLANT, design, T_s, 10.0, [(1.0, 20.0), (2.0, 30.0)], engine.t.size)
     assert np.max(np.abs(engine.w_m - ref)) < 1e-6

@@ -48,8 +48,9 @@ def test_exact_model_against_ode_with_the_voltage_held_in_alpha_beta(w_r: float)
 
         def rhs(t, x, u=u):
             phi = w_r * (t - 0.5 * T_S)
-            v = np.array([np.cos(phi) * u[0] + np.sin(phi) * u[1],
-                          -np.sin(phi) * u[0] + np.cos(phi) * u[1]])
+            v = np.array(
+                [np.cos(phi) * u[0] + np.sin(phi) * u[1], -np.sin(phi) * u[0] + np.cos(phi) * u[1]]
+            )
             return Ac @ x + np.array([v[0], v[1], 0.0]) / MOTOR.L_e
 
         ref = solve_ivp(rhs, (0, T_S), x0, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
@@ -99,11 +100,14 @@ def test_exact_delay_compensation_stable_and_offset_free(w_m: float) -> None:
     """With one period of delay, no load: the exact-prediction MPC-1d is linearly stable
     (measured |z| 0.780, 0.794, 0.792) and settles on the reference (switched SVM)."""
     assert _radius("mpc-1d", w_m, "exact") < 0.85
-    r = simulate(make_controller("mpc-1d", MOTOR, DELAY, prediction="exact"),
-                 tracking(t_end=1.5, w_ref=w_m, T_1=0.0, T_2=0.0), inverter=DELAY)
+    r = simulate(
+        make_controller("mpc-1d", MOTOR, DELAY, prediction="exact"),
+        tracking(t_end=1.5, w_ref=w_m, T_1=0.0, T_2=0.0),
+        inverter=DELAY,
+    )
     tail = r.w_m[-500:]
-    assert abs(np.mean(tail) - w_m) <= 1e-4 * w_m           # offset-free
-    assert np.max(np.abs(tail - w_m)) <= 5e-5 * w_m          # ripple only (switching)
+    assert abs(np.mean(tail) - w_m) <= 1e-4 * w_m  # offset-free
+    assert np.max(np.abs(tail - w_m)) <= 5e-5 * w_m  # ripple only (switching)
     assert not np.any(r.flags[-1000:])
 
 
@@ -114,7 +118,8 @@ def test_euler_delay_compensation_limit() -> None:
     from pmsmlab.analysis.stability import radius_table, stability_limit
 
     assert stability_limit("mpc-1d", 5.0, 60.0, prediction="euler") == pytest.approx(
-        21.47, abs=0.02)
+        21.47, abs=0.02
+    )
     assert np.isnan(stability_limit("mpc-1d", 5.0, 60.0, prediction="exact"))
     table = radius_table("mpc-1d", [25.0, 40.0, 55.0])
     assert min(table["euler"]) > 1.05

@@ -73,15 +73,26 @@ def _ramp(t, t0, t1, a, b):
 def speed_by_hand(t):
     step = 8.0 if t >= 0.3 else 5.0
     table = _interp([(0.0, 0.0), (0.15, 1.5), (0.35, -0.5), (0.5, 0.25)], t)
-    return (step + _ramp(t, 0.1, 0.25, 0.0, 4.0) + _ramp(t, 0.4, 0.5, 1.0, -1.0)
-            + 0.5 * math.sin(2 * math.pi * 7.0 * t + 0.3) + table)
+    return (
+        step
+        + _ramp(t, 0.1, 0.25, 0.0, 4.0)
+        + _ramp(t, 0.4, 0.5, 1.0, -1.0)
+        + 0.5 * math.sin(2 * math.pi * 7.0 * t + 0.3)
+        + table
+    )
 
 
 def load_by_hand(t, w):
     step = 15.0 if t >= 0.45 else 10.0 if t >= 0.2 else 0.0
     table = _interp([(0.1, 2.0), (0.3, 4.0), (0.55, -1.0)], t)
-    return (step + _ramp(t, 0.05, 0.35, 0.0, 6.0) + 2.0 * math.sin(2 * math.pi * 3.0 * t - 0.2)
-            + table + 0.05 * w + 0.001 * w * abs(w))
+    return (
+        step
+        + _ramp(t, 0.05, 0.35, 0.0, 6.0)
+        + 2.0 * math.sin(2 * math.pi * 3.0 * t - 0.2)
+        + table
+        + 0.05 * w
+        + 0.001 * w * abs(w)
+    )
 
 
 def test_tracking_file_gives_todays_run_to_the_bit():
@@ -95,8 +106,21 @@ def test_tracking_file_gives_todays_run_to_the_bit():
 
 
 def test_cli_tracking_writes_the_csv_of_the_python_scenario(tmp_path):
-    assert main(["simulate", "--scenario", "tracking", "--controller", "mpc-1", "--out",
-                 str(tmp_path / "cli"), "--no-plot"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                "tracking",
+                "--controller",
+                "mpc-1",
+                "--out",
+                str(tmp_path / "cli"),
+                "--no-plot",
+            ]
+        )
+        == 0
+    )
     simulate(make_controller("mpc-1"), tracking()).write(tmp_path / "py")
     for name in ("simulation.csv", "simulation_phase_currents.csv"):
         assert (tmp_path / "cli" / name).read_bytes() == (tmp_path / "py" / name).read_bytes()
@@ -135,11 +159,19 @@ def test_the_load_reaches_the_plant(tmp_path):
     data["load"].pop("b_2")
     sc = parse(data)
     motor = MotorParams(k_e=1e-12, B_m=0.0)
-    res = simulate(make_controller("open-loop", v_d=0.0, v_q=0.0), sc, motor,
-                   sim=SimulationParams(modulation="average", h_max=1e-5))
+    res = simulate(
+        make_controller("open-loop", v_d=0.0, v_q=0.0),
+        sc,
+        motor,
+        sim=SimulationParams(modulation="average", h_max=1e-5),
+    )
     breaks = [0.05, 0.1, 0.2, 0.3, 0.35, 0.45, 0.55]
-    pieces = [quad(load_by_hand, a, b, args=(0.0,), points=[x for x in breaks if a < x < b],
-                   epsabs=1e-13)[0] for a, b in zip(res.t[:-1], res.t[1:], strict=True)]
+    pieces = [
+        quad(
+            load_by_hand, a, b, args=(0.0,), points=[x for x in breaks if a < x < b], epsabs=1e-13
+        )[0]
+        for a, b in zip(res.t[:-1], res.t[1:], strict=True)
+    ]
     w = -np.concatenate([[0.0], np.cumsum(pieces)]) / motor.J
     assert np.max(np.abs(res.w_m - w)) < 1e-9  # measured 6e-13
 
@@ -152,28 +184,33 @@ def _err(argv, capsys):
     return err
 
 
-@pytest.mark.parametrize("edit, needle", [
-    (("[load]\n", "[load]\nstep = [[1.0, 2.0]]\n"), "load.step: unknown key"),
-    (("[speed_ref]\n", "[speed_ref]\nspeed = 1\n"), "speed_ref.speed: unknown key"),
-    (("name = ", "nmae = 1\nname = "), "scenario.nmae: unknown key"),
-    (("[[0.1, 0.25, 0.0, 4.0]", "[[0.3, 0.25, 0.0, 4.0]"), "t_end must be > t_start"),
-    (("[0.45, 15.0]", "[0.75, 15.0]"), "after the scenario's t_end = 0.6 s"),
-    (('"data/load.csv"', '"data/nope.csv"'), "cannot read table file"),
-    (("sine = { amplitude = 2.0", "sine = { amp = 2.0"), "load.sine.amp: unknown key"),
-])
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        (("[load]\n", "[load]\nstep = [[1.0, 2.0]]\n"), "load.step: unknown key"),
+        (("[speed_ref]\n", "[speed_ref]\nspeed = 1\n"), "speed_ref.speed: unknown key"),
+        (("name = ", "nmae = 1\nname = "), "scenario.nmae: unknown key"),
+        (("[[0.1, 0.25, 0.0, 4.0]", "[[0.3, 0.25, 0.0, 4.0]"), "t_end must be > t_start"),
+        (("[0.45, 15.0]", "[0.75, 15.0]"), "after the scenario's t_end = 0.6 s"),
+        (('"data/load.csv"', '"data/nope.csv"'), "cannot read table file"),
+        (("sine = { amplitude = 2.0", "sine = { amp = 2.0"), "load.sine.amp: unknown key"),
+    ],
+)
 def test_bad_scenario_files(tmp_path, capsys, edit, needle):
     f = _write_full(tmp_path)
     f.write_text(FULL.replace(*edit, 1))
-    err = _err(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o"), "--no-plot"],
-               capsys)
+    err = _err(
+        ["simulate", "--scenario", str(f), "--out", str(tmp_path / "o"), "--no-plot"], capsys
+    )
     assert needle in err and str(f) in err
 
 
 def test_non_monotone_table(tmp_path, capsys):
     f = _write_full(tmp_path)
     (tmp_path / "speed.csv").write_text("time_s,value\n0.0,0.0\n0.2,1.0\n0.1,2.0\n")
-    err = _err(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o"), "--no-plot"],
-               capsys)
+    err = _err(
+        ["simulate", "--scenario", str(f), "--out", str(tmp_path / "o"), "--no-plot"], capsys
+    )
     assert "speed_ref.table: times must increase strictly" in err and str(f) in err
 
 
@@ -194,21 +231,52 @@ def test_scenarios_command_lists_the_shipped_files(capsys):
 def test_from_result_repeats_the_run_to_the_bit(tmp_path, capsys):
     f = _write_full(tmp_path)
     a, b = tmp_path / "a", tmp_path / "b"
-    assert main(["simulate", "--scenario", str(f), "--controller", "pi-2", "--w-cw", "50",
-                 "--modulation", "average", "--out", str(a), "--no-plot"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--scenario",
+                str(f),
+                "--controller",
+                "pi-2",
+                "--w-cw",
+                "50",
+                "--modulation",
+                "average",
+                "--out",
+                str(a),
+                "--no-plot",
+            ]
+        )
+        == 0
+    )
     meta = json.loads((a / "simulation.json").read_text())
     assert meta["scenario"]["data"]["speed_ref"]["table"]["time_s"] == [0.0, 0.15, 0.35, 0.5]
     assert meta["run"]["controller"] == "pi-2"
     assert meta["run"]["controller_options"] == {"w_cw": 50.0}
     assert meta["run"]["design_motor"] == meta["motor"]
     (tmp_path / "speed.csv").unlink()  # the result holds the table: no file needed
-    assert main(["simulate", "--from-result", str(a / "simulation.json"), "--out", str(b),
-                 "--no-plot"]) == 0
+    assert (
+        main(
+            ["simulate", "--from-result", str(a / "simulation.json"), "--out", str(b), "--no-plot"]
+        )
+        == 0
+    )
     assert (a / "simulation.csv").read_bytes() == (b / "simulation.csv").read_bytes()
     assert (a / "simulation_phase_currents.csv").exists() is False
     capsys.readouterr()  # the two runs' limiter summaries
-    err = _err(["simulate", "--from-result", str(a / "simulation.json"), "--controller",
-                "pi-1", "--out", str(b)], capsys)
+    err = _err(
+        [
+            "simulate",
+            "--from-result",
+            str(a / "simulation.json"),
+            "--controller",
+            "pi-1",
+            "--out",
+            str(b),
+        ],
+        capsys,
+    )
     assert "--controller cannot be given with it" in err
 
 

@@ -100,8 +100,9 @@ def test_command_turned_at_the_measured_angle(n_delay):
     th_m, w_mm, th, w = 1.0, 9.0, 1.02, 10.0
     v_pl = sensors.command_in_true_frame(30.0, -40.0, th_m, w_mm, th, w, rec)
     adv = (n_delay + 0.5) * MOTOR.n_p * T_S
-    np.testing.assert_allclose(inverse_park(*v_pl, th + adv * w),
-                               inverse_park(30.0, -40.0, th_m + adv * w_mm), rtol=1e-13)
+    np.testing.assert_allclose(
+        inverse_park(*v_pl, th + adv * w), inverse_park(30.0, -40.0, th_m + adv * w_mm), rtol=1e-13
+    )
 
 
 def test_noise_is_seeded_and_indexed_by_sample():
@@ -113,18 +114,23 @@ def test_noise_is_seeded_and_indexed_by_sample():
     assert not sensors.noise(0.0, 7, 0, 5).any()
 
 
-SENSED = SensorParams(N_lines=1024, adc_bits=12, I_range=25.0, sigma_i=0.02, seed=11,
-                      tau_w=2e-3)
+SENSED = SensorParams(N_lines=1024, adc_bits=12, I_range=25.0, sigma_i=0.02, seed=11, tau_w=2e-3)
 
 
 def _short():
-    return Scenario(name="short", t_end=0.4, speed_ref=SpeedReference(w_0=10.0),
-                    load=LoadTorque.step_profile([(0.2, 20.0)]))
+    return Scenario(
+        name="short",
+        t_end=0.4,
+        speed_ref=SpeedReference(w_0=10.0),
+        load=LoadTorque.step_profile([(0.2, 20.0)]),
+    )
 
 
 def test_same_seed_same_run_bit_for_bit_another_seed_not():
-    runs = [simulate(make_controller("pi-1"), _short(), sensors=s)
-            for s in (SENSED, SENSED, SensorParams(**{**SENSED.__dict__, "seed": 12}))]
+    runs = [
+        simulate(make_controller("pi-1"), _short(), sensors=s)
+        for s in (SENSED, SENSED, SensorParams(**{**SENSED.__dict__, "seed": 12}))
+    ]
     for name in ("w_m", "i_d", "i_q", "v_d", "v_q", "measured"):
         np.testing.assert_array_equal(getattr(runs[0], name), getattr(runs[1], name))
     assert not np.array_equal(runs[0].measured, runs[2].measured)
@@ -138,8 +144,7 @@ def test_continued_run_equals_the_uninterrupted_one():
     first = simulate(make_controller("pi-1"), half, sensors=SENSED)
     second = simulate(make_controller("pi-1"), half, start=first.snapshot, sensors=SENSED)
     np.testing.assert_array_equal(np.concatenate([first.w_m, second.w_m]), whole.w_m)
-    np.testing.assert_array_equal(np.concatenate([first.measured, second.measured]),
-                                  whole.measured)
+    np.testing.assert_array_equal(np.concatenate([first.measured, second.measured]), whole.measured)
 
 
 class _Recorder(Controller):
@@ -162,7 +167,7 @@ def test_the_controller_sees_the_sensor_output_and_results_keep_both():
     ctrl = _Recorder()
     res = simulate(ctrl, Scenario(name="s", t_end=0.05), sensors=SENSED)
     np.testing.assert_array_equal(np.array(ctrl.seen), res.measured[:, :3])
-    assert np.max(np.abs(res.measured[:, 2] - res.w_m)) > 0.1       # quantized speed
+    assert np.max(np.abs(res.measured[:, 2] - res.w_m)) > 0.1  # quantized speed
     assert np.max(np.abs(res.measured[:, 1] - res.i_q)) < 0.2
     header = res.csv_text().splitlines()[0].split(",")
     assert header[-4:] == ["i_d_meas_A", "i_q_meas_A", "speed_meas_rad_s", "theta_e_meas_rad"]
@@ -179,13 +184,20 @@ def test_encoder_in_closed_loop_keeps_the_speed_near_the_reference():
     assert abs(res.w_m[last].mean() - 10.0) < 0.15
 
 
-@pytest.mark.parametrize("kwargs, field", [
-    ({"N_lines": -1}, "sensors.N_lines"), ({"N_lines": 100.5}, "sensors.N_lines"),
-    ({"N_lines": True}, "sensors.N_lines"), ({"adc_bits": 33}, "sensors.adc_bits"),
-    ({"adc_bits": -2}, "sensors.adc_bits"), ({"I_range": 0.0}, "sensors.I_range"),
-    ({"sigma_i": -0.1}, "sensors.sigma_i"), ({"tau_w": -1e-3}, "sensors.tau_w"),
-    ({"seed": -1}, "sensors.seed"),
-])
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"N_lines": -1}, "sensors.N_lines"),
+        ({"N_lines": 100.5}, "sensors.N_lines"),
+        ({"N_lines": True}, "sensors.N_lines"),
+        ({"adc_bits": 33}, "sensors.adc_bits"),
+        ({"adc_bits": -2}, "sensors.adc_bits"),
+        ({"I_range": 0.0}, "sensors.I_range"),
+        ({"sigma_i": -0.1}, "sensors.sigma_i"),
+        ({"tau_w": -1e-3}, "sensors.tau_w"),
+        ({"seed": -1}, "sensors.seed"),
+    ],
+)
 def test_sensor_validation(kwargs, field):
     with pytest.raises(ParameterError) as exc:
         SensorParams(**kwargs)
@@ -195,11 +207,29 @@ def test_sensor_validation(kwargs, field):
 def test_sensor_toml_and_cli(tmp_path, capsys):
     f = tmp_path / "s.toml"
     f.write_text("[sensors]\nN_lines = 2048\nadc_bits = 12\nsigma_i = 0.01\n")
-    assert load_toml(f, SensorParams, "sensors") == SensorParams(N_lines=2048, adc_bits=12,
-                                                                 sigma_i=0.01)
+    assert load_toml(f, SensorParams, "sensors") == SensorParams(
+        N_lines=2048, adc_bits=12, sigma_i=0.01
+    )
     out = tmp_path / "run"
-    assert main(["simulate", "--controller", "pi-1", "--sensors", str(f), "--seed", "3",
-                 "--t-end", "0.05", "--no-plot", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "pi-1",
+                "--sensors",
+                str(f),
+                "--seed",
+                "3",
+                "--t-end",
+                "0.05",
+                "--no-plot",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     text = (out / "simulation.csv").read_text()
     assert "speed_meas_rad_s" in text.splitlines()[0]
     bad = tmp_path / "bad.toml"
@@ -218,8 +248,12 @@ def test_the_encoder_sees_the_motor_side_of_a_two_mass_shaft():
     from pmsmlab.params import MechanicsParams
 
     mech = MechanicsParams(J_L=0.15, K_sh=200.0, D_sh=0.05)
-    res = simulate(OpenLoop(0.0, 100.0), Scenario(name="s", t_end=0.3),
-                   sensors=SensorParams(N_lines=4096), mechanics=mech)
+    res = simulate(
+        OpenLoop(0.0, 100.0),
+        Scenario(name="s", t_end=0.3),
+        sensors=SensorParams(N_lines=4096),
+        mechanics=mech,
+    )
     w_hat = res.measured[:, 2]
     # M method: the mean motor-side speed over the previous period
     mean_prev = np.diff(res.theta_e) / (MOTOR.n_p * T_S)

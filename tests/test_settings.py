@@ -147,7 +147,8 @@ def test_constructors_and_design_agree_with_the_dataclasses():
 
 
 @pytest.mark.parametrize(
-    "path", [
+    "path",
+    [
         "control/registry.py",
         "cli/main.py",
         "cli/parser.py",
@@ -156,7 +157,7 @@ def test_constructors_and_design_agree_with_the_dataclasses():
         "cli/commands_sweep.py",
         "cli/controller_options.py",
         "cli/experiment.py",
-    ]
+    ],
 )
 def test_no_default_is_written_twice(path):
     text = (SRC / path).read_text(encoding="utf-8")

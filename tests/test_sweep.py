@@ -28,11 +28,13 @@ def test_machinery_on_an_lti_stand_in_matches_the_closed_form():
     a1, a2, b0, b1 = -1.6, 0.7, 0.05, 0.04
     num, den = [b0, b1, 0.0], [1.0, a1, a2]
     for f in (2.0, 17.3, 120.0, 333.0):
+
         def run(t_end, f=f):
             n = round(t_end / T_s)
             t = np.arange(n) * T_s
             _, y = dlsim((num, den, T_s), 2.5 * np.sin(2 * np.pi * f * t))
             return t, y[:, 0], np.zeros(n, dtype=int)
+
         r = sinestream_point(run, f, 2.5, t_settle=0.2, window_s=max(4 / f, 0.1), T_s=T_s)
         z = np.exp(2j * np.pi * f * T_s)
         exact = (b0 + b1 / z) / (1 + a1 / z + a2 / z**2)
@@ -51,8 +53,9 @@ def stiffness():
 @pytest.fixture(scope="module")
 def bode():
     s = SweepSettings(kind="bode", frequencies=log_frequencies(2, 200, 12))
-    return rows(run_sweep(s, ["pi-1", "pi-2", "mpc-1", "mpc-2"], executor="process",
-                          progress=False))
+    return rows(
+        run_sweep(s, ["pi-1", "pi-2", "mpc-1", "mpc-2"], executor="process", progress=False)
+    )
 
 
 def _check_agreement(table):
@@ -87,8 +90,12 @@ def test_high_frequency_stiffness_is_inertia_alone(stiffness):
 
 def test_paper_claims_on_the_measured_sweeps(stiffness, bode):
     def st(name, f):
-        return next(r["stiffness_db"] for r in stiffness
-                    if r["controller"] == name and r["frequency_hz"] == f)
+        return next(
+            r["stiffness_db"]
+            for r in stiffness
+            if r["controller"] == name and r["frequency_hz"] == f
+        )
+
     for f in (2.0, 3.5):  # low frequency: MPC stiffest, PI-1 over PI-2
         assert st("MPC-1", f) > st("PI-1", f) > st("PI-2", f)
 
@@ -96,12 +103,13 @@ def test_paper_claims_on_the_measured_sweeps(stiffness, bode):
         rs = [r for r in bode if r["controller"] == name]
         above = [r["frequency_hz"] for r in rs if r["gain_db"] >= -3.0]
         return max(above)
-    assert min(bandwidth("MPC-1"), bandwidth("MPC-2")) > max(bandwidth("PI-1"),
-                                                             bandwidth("PI-2"))
+
+    assert min(bandwidth("MPC-1"), bandwidth("MPC-2")) > max(bandwidth("PI-1"), bandwidth("PI-2"))
 
     def lag(name, f):
         r = next(r for r in bode if r["controller"] == name and r["frequency_hz"] == f)
         return -r["phase_deg"]
+
     for f in sorted({r["frequency_hz"] for r in bode}):
         if f <= 50.0:
             assert lag("MPC-2", f) < lag("MPC-1", f)
@@ -118,8 +126,22 @@ def test_dask_local_cluster_gives_the_serial_numbers():
 def test_sweep_killed_half_way_resumes(tmp_path):
     out = tmp_path / "st"
     n = 30  # enough points (a few seconds) that the kill lands half-way even on a busy machine
-    cmd = [sys.executable, "-m", "pmsmlab.cli.main", "stiffness", "--controllers", "pi-1",
-           "--points", str(n), "--fmin", "2", "--serial", "--quiet", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pmsmlab.cli.main",
+        "stiffness",
+        "--controllers",
+        "pi-1",
+        "--points",
+        str(n),
+        "--fmin",
+        "2",
+        "--serial",
+        "--quiet",
+        "--out",
+        str(out),
+    ]
     proc = subprocess.Popen(cmd)
     cache = out / ".cache"
     deadline = time.time() + 120
@@ -138,18 +160,20 @@ def test_sweep_killed_half_way_resumes(tmp_path):
 
 def test_frequencies_at_or_above_nyquist_are_refused():
     with pytest.raises(ParameterError, match="half the control rate"):
-        run_sweep(SweepSettings(kind="bode", frequencies=(500.0,)), ["pi-1"],
-                  progress=False)
+        run_sweep(SweepSettings(kind="bode", frequencies=(500.0,)), ["pi-1"], progress=False)
 
 
-@pytest.mark.parametrize("argv, needle", [
-    (["bode", "--fmax", "600"], "at or above half the control rate (500 Hz)"),
-    (["stiffness", "--controllers", "pi-9"], "controller: unknown 'pi-9'"),
-    (["stiffness", "--points", "0"], "points: must be a whole number >= 1"),
-    (["bode", "--fmin", "-1"], "fmin: must be > 0"),
-    (["bode", "--amplitude", "0"], "sweep.amplitude: must be > 0"),
-    (["bode", "--save-traces", "ten"], "save-traces: expected comma-separated numbers"),
-])
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["bode", "--fmax", "600"], "at or above half the control rate (500 Hz)"),
+        (["stiffness", "--controllers", "pi-9"], "controller: unknown 'pi-9'"),
+        (["stiffness", "--points", "0"], "points: must be a whole number >= 1"),
+        (["bode", "--fmin", "-1"], "fmin: must be > 0"),
+        (["bode", "--amplitude", "0"], "sweep.amplitude: must be > 0"),
+        (["bode", "--save-traces", "ten"], "save-traces: expected comma-separated numbers"),
+    ],
+)
 def test_sweep_user_errors(argv, needle, tmp_path, capsys):
     assert main(argv + ["--out", str(tmp_path), "--quiet", "--serial"]) == 2
     err = capsys.readouterr().err
@@ -157,12 +181,40 @@ def test_sweep_user_errors(argv, needle, tmp_path, capsys):
 
 
 def test_cli_writes_files_and_traces(tmp_path, capsys):
-    assert main(["bode", "--controllers", "mpc-1", "--points", "2", "--fmin", "10",
-                 "--fmax", "20", "--save-traces", "15", "--out", str(tmp_path), "--quiet",
-                 "--serial"]) == 0
+    assert (
+        main(
+            [
+                "bode",
+                "--controllers",
+                "mpc-1",
+                "--points",
+                "2",
+                "--fmin",
+                "10",
+                "--fmax",
+                "20",
+                "--save-traces",
+                "15",
+                "--out",
+                str(tmp_path),
+                "--quiet",
+                "--serial",
+            ]
+        )
+        == 0
+    )
     head = (tmp_path / "bode.csv").read_text().splitlines()[0].split(",")
-    for col in ("controller", "frequency_hz", "gain_db", "phase_deg", "predicted_gain_db",
-                "thd", "settling", "limiter_active", "flag"):
+    for col in (
+        "controller",
+        "frequency_hz",
+        "gain_db",
+        "phase_deg",
+        "predicted_gain_db",
+        "thd",
+        "settling",
+        "limiter_active",
+        "flag",
+    ):
         assert col in head
     meta = json.loads((tmp_path / "bode.json").read_text())
     assert meta["settings"]["kind"] == "bode" and meta["settings"]["amplitude"] == 1.0
@@ -184,8 +236,11 @@ def test_delay_option_measured_equals_predicted():
 def test_unstable_closed_loop_is_refused_with_its_pole():
     """The paper's MPC does not model a computation delay; with one it is unstable."""
     s = SweepSettings(kind="bode", frequencies=(5.0,))
-    with pytest.raises(ParameterError, match=r"controller MPC-1: its linear closed loop is "
-                                             r"unstable at 5 rad/s \(pole \|z\| = 1\.1"):
+    with pytest.raises(
+        ParameterError,
+        match=r"controller MPC-1: its linear closed loop is "
+        r"unstable at 5 rad/s \(pole \|z\| = 1\.1",
+    ):
         run_sweep(s, ["mpc-1"], inverter=InverterParams(delay=True), progress=False)
 
 

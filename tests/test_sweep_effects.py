@@ -15,8 +15,15 @@ SETTINGS = SweepSettings(kind="stiffness", frequencies=(5.0, 50.0))
 
 
 def _sweep(inv, sensors=None, options=None):
-    return run_sweep(SETTINGS, ["pi-1"], inverter=inv, options=options, sensors=sensors,
-                     executor="serial", progress=False)
+    return run_sweep(
+        SETTINGS,
+        ["pi-1"],
+        inverter=inv,
+        options=options,
+        sensors=sensors,
+        executor="serial",
+        progress=False,
+    )
 
 
 def test_two_period_delay_and_on_resistance_are_predicted():
@@ -40,7 +47,7 @@ def test_nonlinear_effects_are_named_and_a_dominated_point_is_noted(tmp_path):
     assert res.meta["prediction_leaves_out"] == named
     table = rows(res)
     assert all(r["leaves_out"] == ", ".join(named) for r in table)
-    assert table[0]["quality"] == ""                 # 5 Hz: the residual is small
+    assert table[0]["quality"] == ""  # 5 Hz: the residual is small
     assert table[1]["quality"].startswith("nonlinear: residual")
     assert table[1]["thd"] > 0.1
     write_sweep(res, tmp_path, formats=())
@@ -52,8 +59,9 @@ def test_nonlinear_effects_are_named_and_a_dominated_point_is_noted(tmp_path):
 
 def test_what_the_prediction_leaves_out():
     assert prediction_leaves_out(InverterParams(delay=3, r_on=1.0), SensorParams()) == ()
-    got = prediction_leaves_out(InverterParams(V_0=1.0),
-                                SensorParams(tau_w=1e-3, adc_bits=12, sigma_i=0.1))
+    got = prediction_leaves_out(
+        InverterParams(V_0=1.0), SensorParams(tau_w=1e-3, adc_bits=12, sigma_i=0.1)
+    )
     assert got == ("device drop 1 V", "ADC 12 bits", "current noise 0.1 A")
     assert prediction_leaves_out(InverterParams(), SensorParams(tau_w=1e-3)) == ()
 
@@ -70,15 +78,19 @@ def test_m_method_and_speed_filter_are_predicted():
     for r in table:
         assert abs(r["delta_db"]) < TOL_DB and abs(r["delta_deg"]) < TOL_DEG, r
         assert r["flag"] == ""
-    moved = [abs(r["predicted_stiffness_db"] - r0["predicted_stiffness_db"])
-             + abs(r["predicted_phase_deg"] - r0["predicted_phase_deg"]) / 10
-             for r, r0 in zip(table, ideal, strict=True)]
+    moved = [
+        abs(r["predicted_stiffness_db"] - r0["predicted_stiffness_db"])
+        + abs(r["predicted_phase_deg"] - r0["predicted_phase_deg"]) / 10
+        for r, r0 in zip(table, ideal, strict=True)
+    ]
     assert max(moved) > 0.5
     # the MPC reads the filtered speed too: its 50 Hz stiffness falls by about 13 dB, and
     # the prediction follows
     s50 = SweepSettings(kind="stiffness", frequencies=(50.0,))
-    mpc, mpc0 = (rows(run_sweep(s50, ["mpc-1"], sensors=x, executor="serial",
-                                progress=False))[0] for x in (sens, None))
+    mpc, mpc0 = (
+        rows(run_sweep(s50, ["mpc-1"], sensors=x, executor="serial", progress=False))[0]
+        for x in (sens, None)
+    )
     assert abs(mpc["delta_db"]) < TOL_DB and abs(mpc["delta_deg"]) < TOL_DEG
     assert mpc0["stiffness_db"] - mpc["stiffness_db"] > 10.0
 
@@ -110,17 +122,37 @@ def test_sensor_closed_loop_reduces_to_the_plain_one(delay):
     np.testing.assert_allclose(np.sort_complex(with_s.poles()), p0, atol=1e-9)
     for f in (3.0, 30.0, 300.0):
         assert with_s.speed_per_load(f) == pytest.approx(plain.speed_per_load(f), rel=1e-9)
-        assert with_s.speed_per_reference(f) == pytest.approx(plain.speed_per_reference(f),
-                                                              rel=1e-9)
+        assert with_s.speed_per_reference(f) == pytest.approx(
+            plain.speed_per_reference(f), rel=1e-9
+        )
 
 
 def test_sweep_cli_with_sensors_and_dead_time(tmp_path, capsys):
     from pmsmlab.cli.main import main
 
     out = tmp_path / "st"
-    code = main(["stiffness", "--controllers", "pi-1", "--points", "1", "--fmin", "50",
-                 "--fmax", "50", "--encoder-lines", "1024", "--dead-time", "5e-6",
-                 "--serial", "--no-cache", "--quiet", "--out", str(out)])
+    code = main(
+        [
+            "stiffness",
+            "--controllers",
+            "pi-1",
+            "--points",
+            "1",
+            "--fmin",
+            "50",
+            "--fmax",
+            "50",
+            "--encoder-lines",
+            "1024",
+            "--dead-time",
+            "5e-6",
+            "--serial",
+            "--no-cache",
+            "--quiet",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     printed = capsys.readouterr().out
     assert "the prediction leaves out dead time 5e-06 s, encoder quantization" in printed

@@ -36,7 +36,7 @@ from pmsmlab.report.compare import compare, format_table
 
 T_S = 1e-3
 W_REF = 10.0
-BAND = 0.01 * W_REF          # ±1 % of 10 rad/s
+BAND = 0.01 * W_REF  # ±1 % of 10 rad/s
 #: Settled i_d threshold (A). i_d* = 0 and every controller integrates the i_d error, so the
 #: sampled i_d only keeps the residue of the switching pattern at the sample instants
 #: (measured <= 4.5 mA for the PIs, <= 2.6 mA for the MPC); 10 mA is 0.3 % of the 3.6 A of
@@ -51,20 +51,38 @@ SETTLED = ((0.5, 1.0), (1.5, 2.0), (2.5, 3.0))
 # Part 1: metrics on synthetic signals
 # --------------------------------------------------------------------------------------
 
-def synthetic(t: np.ndarray, w_m: np.ndarray, w_ref: np.ndarray | float = W_REF,
-              i_d: np.ndarray | None = None, i_q: np.ndarray | None = None,
-              v_d: np.ndarray | None = None, v_q: np.ndarray | None = None,
-              flags: np.ndarray | None = None, status: str = "ok") -> SimulationResult:
+
+def synthetic(
+    t: np.ndarray,
+    w_m: np.ndarray,
+    w_ref: np.ndarray | float = W_REF,
+    i_d: np.ndarray | None = None,
+    i_q: np.ndarray | None = None,
+    v_d: np.ndarray | None = None,
+    v_q: np.ndarray | None = None,
+    flags: np.ndarray | None = None,
+    status: str = "ok",
+) -> SimulationResult:
     n = t.size
     z = np.zeros(n)
     return SimulationResult(
-        t=t, w_ref=np.broadcast_to(w_ref, t.shape).astype(float), w_m=w_m,
-        i_d=z if i_d is None else i_d, i_q=z if i_q is None else i_q,
-        v_d=z if v_d is None else v_d, v_q=z if v_q is None else v_q, T_L=z, theta_e=z,
+        t=t,
+        w_ref=np.broadcast_to(w_ref, t.shape).astype(float),
+        w_m=w_m,
+        i_d=z if i_d is None else i_d,
+        i_q=z if i_q is None else i_q,
+        v_d=z if v_d is None else v_d,
+        v_q=z if v_q is None else v_q,
+        T_L=z,
+        theta_e=z,
         flags=np.zeros(n, dtype=np.int64) if flags is None else flags,
-        energy=np.zeros((n, 4)), t_fine=t, i_abc=np.zeros((n, 3)),
+        energy=np.zeros((n, 4)),
+        t_fine=t,
+        i_abc=np.zeros((n, 3)),
         snapshot=Snapshot(k=n, x=np.zeros(10), controller_state=np.zeros(0)),
-        settings={"controller": {"name": "SYN"}}, status=status)
+        settings={"controller": {"name": "SYN"}},
+        status=status,
+    )
 
 
 def test_rise_time_of_a_first_order_step_is_ln9_tau() -> None:
@@ -89,9 +107,10 @@ def test_overshoot_of_a_second_order_step() -> None:
     zeta, w_n = 0.3, 60.0
     t = np.arange(0, 1.0, 1e-5)
     w_d = w_n * math.sqrt(1 - zeta**2)
-    y = 1 - np.exp(-zeta * w_n * t) * (np.cos(w_d * t)
-                                       + zeta / math.sqrt(1 - zeta**2) * np.sin(w_d * t))
-    expected = 100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))   # 37.23 %
+    y = 1 - np.exp(-zeta * w_n * t) * (
+        np.cos(w_d * t) + zeta / math.sqrt(1 - zeta**2) * np.sin(w_d * t)
+    )
+    expected = 100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))  # 37.23 %
     assert overshoot_pct(W_REF * y, 0.0, W_REF) == pytest.approx(expected, rel=1e-6)
 
 
@@ -111,8 +130,7 @@ def test_dip_and_recovery_of_a_known_disturbance_response() -> None:
     assert recovery_time(t, w, w_ref, t_e) == pytest.approx(expected, abs=1e-8)
     # Sampled at 1 ms the interpolated crossing is still within a fraction of a sample.
     ts = t[::100]
-    assert recovery_time(ts, w[::100], w_ref[::100], t_e) == pytest.approx(expected,
-                                                                           abs=2e-5)
+    assert recovery_time(ts, w[::100], w_ref[::100], t_e) == pytest.approx(expected, abs=2e-5)
 
 
 def test_recovery_requires_staying_in_the_band() -> None:
@@ -120,9 +138,9 @@ def test_recovery_requires_staying_in_the_band() -> None:
     w_ref = np.full_like(t, W_REF)
     w = w_ref.copy()
     assert recovery_time(t, w, w_ref, 0.0) == 0.0
-    w[100] = W_REF - 0.2                     # one excursion at 0.1 s
+    w[100] = W_REF - 0.2  # one excursion at 0.1 s
     assert recovery_time(t, w, w_ref, 0.0) == pytest.approx(0.1 + 0.5e-3, abs=1e-12)
-    w[-1] = W_REF + 0.2                      # outside at the very end: not recovered
+    w[-1] = W_REF + 0.2  # outside at the very end: not recovered
     assert math.isnan(recovery_time(t, w, w_ref, 0.0))
     # Exactly on the edge counts as inside.
     w[-1] = W_REF - BAND
@@ -133,18 +151,19 @@ def test_tracking_metrics_on_a_synthetic_run() -> None:
     tau = 0.05
     t = np.arange(0, 3.0, T_S)
     w = W_REF * (1 - np.exp(-t / tau))
-    for t_e, d in ((1.0, 1.0), (2.0, 3.0)):   # dips of 1 and 3 rad/s, exponential recovery
+    for t_e, d in ((1.0, 1.0), (2.0, 3.0)):  # dips of 1 and 3 rad/s, exponential recovery
         after = t >= t_e
         w[after] -= d * np.exp(-(t[after] - t_e) / tau)
     i_d = np.where(t < 0.5, 0.2, 0.0)
     i_q = np.where(t < 1.0, 1.0, np.where(t < 2.0, 2.0, -4.0))
     v_d = np.full_like(t, -30.0)
     v_q = np.full_like(t, 40.0)
-    v_q[1500] = 200.0                         # one peak at 1.5 s, after the first event
+    v_q[1500] = 200.0  # one peak at 1.5 s, after the first event
     flags = np.zeros(t.size, dtype=np.int64)
     flags[[10, 20]] = [LIMIT_VOLTAGE, LIMIT_CURRENT]
-    m = tracking_metrics(synthetic(t, w, i_d=i_d, i_q=i_q, v_d=v_d, v_q=v_q, flags=flags),
-                         (1.0, 2.0))
+    m = tracking_metrics(
+        synthetic(t, w, i_d=i_d, i_q=i_q, v_d=v_d, v_q=v_q, flags=flags), (1.0, 2.0)
+    )
     assert m.controller == "SYN"
     assert m.rise_time_s == pytest.approx(math.log(9) * tau, rel=1e-4)
     assert m.overshoot_pct == 0.0
@@ -162,8 +181,18 @@ def test_tracking_metrics_on_a_synthetic_run() -> None:
     assert m.limiter_active and m.limiter_flags == LIMIT_VOLTAGE | LIMIT_CURRENT
     assert (m.limiter_samples, m.limiter_last_s) == (2, pytest.approx(0.02))
     d = m.as_dict()
-    for key in ("rise_time_s", "overshoot_pct", "dip_1_rad_s", "recovery_1_s", "dip_2_rad_s",
-                "recovery_2_s", "peak_v_V", "peak_i_q_A", "rms_i_d_A", "limiter_active"):
+    for key in (
+        "rise_time_s",
+        "overshoot_pct",
+        "dip_1_rad_s",
+        "recovery_1_s",
+        "dip_2_rad_s",
+        "recovery_2_s",
+        "peak_v_V",
+        "peak_i_q_A",
+        "rms_i_d_A",
+        "limiter_active",
+    ):
         assert key in d
     assert d["dip_2_rad_s"] == m.dips_rad_s[1]
 
@@ -181,6 +210,7 @@ def test_tracking_metrics_of_a_stopped_run_do_not_claim_recovery() -> None:
 # --------------------------------------------------------------------------------------
 # Part 2: the paper's tracking experiment on the engine
 # --------------------------------------------------------------------------------------
+
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
@@ -202,14 +232,24 @@ def test_compare_writes_runs_figure_and_table(runs) -> None:
         assert (out / f).stat().st_size > 0
     lines = (out / "metrics.csv").read_text().splitlines()
     head = lines[0].split(",")
-    for col in ("controller", "rise_time_s", "overshoot_pct", "dip_1_rad_s", "recovery_1_s",
-                "dip_2_rad_s", "recovery_2_s", "peak_v_V", "peak_i_q_A", "rms_i_d_A",
-                "limiter_active"):
+    for col in (
+        "controller",
+        "rise_time_s",
+        "overshoot_pct",
+        "dip_1_rad_s",
+        "recovery_1_s",
+        "dip_2_rad_s",
+        "recovery_2_s",
+        "peak_v_V",
+        "peak_i_q_A",
+        "rms_i_d_A",
+        "limiter_active",
+    ):
         assert col in head
     assert [ln.split(",")[0] for ln in lines[1:]] == ["PI-1", "PI-2", "MPC-1"]
     doc = json.loads((out / "metrics.json").read_text())
     pi2 = doc["controllers"][1]
-    assert pi2["controller"] == "PI-2" and pi2["recovery_1_s"] is None   # NaN -> null
+    assert pi2["controller"] == "PI-2" and pi2["recovery_1_s"] is None  # NaN -> null
     table = format_table(res.metrics.values())
     assert "PI-1" in table and "MPC-1" in table and res.table() == table
 
@@ -217,7 +257,7 @@ def test_compare_writes_runs_figure_and_table(runs) -> None:
 @pytest.mark.parametrize("name", ["pi-1", "pi-2", "mpc-1"])
 def test_every_controller_reaches_the_reference_with_i_d_near_zero(runs, name) -> None:
     r = runs[0].results[name]
-    sel = window(r, 0.9, 1.0)                 # last 100 ms before the first load step
+    sel = window(r, 0.9, 1.0)  # last 100 ms before the first load step
     assert np.all(np.abs(r.w_m[sel] - W_REF) <= BAND)
     for lo, hi in SETTLED:
         assert np.max(np.abs(r.i_d[window(r, lo, hi)])) < I_D_SETTLED, (lo, hi)
@@ -271,6 +311,7 @@ def test_limiters_bind_only_at_start_up(runs) -> None:
 # Part 3: the unconstrained MPC is offset-free under a constant load
 # --------------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("name", ["mpc-1", "mpc-2"])
 @pytest.mark.parametrize("modulation", ["switched", "average"])
 def test_mpc_has_no_steady_state_error_under_constant_load(name, modulation) -> None:
@@ -286,15 +327,23 @@ def test_mpc_has_no_steady_state_error_under_constant_load(name, modulation) -> 
     i_q = (T_L + m.B_m * W_REF) / (1.5 * m.k_e)
     v_d = -m.n_p * W_REF * m.L_e * i_q
     v_q = m.R * i_q + m.k_e * W_REF
-    sc = Scenario("small-step", 2.0, SpeedReference(w_0=W_REF, steps=((0.1, W_REF + 0.5),)),
-                  LoadTorque.constant(T_L))
-    start = Snapshot(k=0, x=initial_state(0.0, i_q, W_REF),
-                     controller_state=np.array([v_d, v_q, 0.0, i_q, W_REF, 1.0]))
-    r = simulate(make_controller(name), sc, sim=SimulationParams(modulation=modulation),
-                 start=start)
+    sc = Scenario(
+        "small-step",
+        2.0,
+        SpeedReference(w_0=W_REF, steps=((0.1, W_REF + 0.5),)),
+        LoadTorque.constant(T_L),
+    )
+    start = Snapshot(
+        k=0,
+        x=initial_state(0.0, i_q, W_REF),
+        controller_state=np.array([v_d, v_q, 0.0, i_q, W_REF, 1.0]),
+    )
+    r = simulate(
+        make_controller(name), sc, sim=SimulationParams(modulation=modulation), start=start
+    )
     final = window(r, 1.5, 2.0)
     assert np.all(r.flags[final] == 0)
-    assert np.all(r.flags == 0)              # nowhere, so the MPC is the linear law
+    assert np.all(r.flags == 0)  # nowhere, so the MPC is the linear law
     err = r.w_ref[final] - r.w_m[final]
     if modulation == "switched":
         assert abs(np.mean(err)) < 1e-5

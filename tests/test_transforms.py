@@ -16,8 +16,9 @@ from pmsmlab.plant.transforms import (
 def test_eq4_magnet_flux_maps_to_d_axis():
     th = np.linspace(0, 4 * np.pi, 37)
     lam = 0.7
-    abc = lam * np.stack([np.sin(th), np.sin(th - 2 * np.pi / 3), np.sin(th + 2 * np.pi / 3)],
-                         axis=-1)
+    abc = lam * np.stack(
+        [np.sin(th), np.sin(th - 2 * np.pi / 3), np.sin(th + 2 * np.pi / 3)], axis=-1
+    )
     dq = abc_to_dq(abc, th)
     np.testing.assert_allclose(dq[:, 0], lam, atol=1e-14)
     np.testing.assert_allclose(dq[:, 1], 0.0, atol=1e-14)
@@ -40,5 +41,6 @@ def test_scalar_kernels_match_eq4(theta):
     np.testing.assert_allclose([d, q], abc_to_dq(np.array([a, b, c]), theta), atol=1e-14)
     np.testing.assert_allclose(inverse_park(d, q, theta), (al, be), atol=1e-14)
     zero_seq = (a + b + c) / 3
-    np.testing.assert_allclose(inverse_clarke(al, be), (a - zero_seq, b - zero_seq,
-                                                        c - zero_seq), atol=1e-14)
+    np.testing.assert_allclose(
+        inverse_clarke(al, be), (a - zero_seq, b - zero_seq, c - zero_seq), atol=1e-14
+    )

@@ -52,10 +52,15 @@ def two_mass_rhs(t, y, v_al, v_be, m, sh, T_L):
     i_a, i_b = i_d * s + i_q * c, -i_d * c + i_q * s
     T_e = 1.5 * m.n_p * (psi_a * i_b - psi_b * i_a)
     T_sh = sh.K_sh * (th_M - th_L) + sh.D_sh * (w_M - w_L)
-    return [v_al - m.R * i_a, v_be - m.R * i_b,
-            (T_e - T_sh - m.B_m * w_M) / m.J,
-            (T_sh - T_L(t, w_L) - sh.B_L * w_L) / sh.J_L,
-            w_M, w_L, m.n_p * w_M]
+    return [
+        v_al - m.R * i_a,
+        v_be - m.R * i_b,
+        (T_e - T_sh - m.B_m * w_M) / m.J,
+        (T_sh - T_L(t, w_L) - sh.B_L * w_L) / sh.J_L,
+        w_M,
+        w_L,
+        m.n_p * w_M,
+    ]
 
 
 def reference(m, sh, v_dq, n):
@@ -74,9 +79,15 @@ def reference(m, sh, v_dq, n):
         t = k * T_s
         for i in range(7):
             if dt[i] > 0:
-                sol = solve_ivp(two_mass_rhs, (t, t + dt[i]), y, method="DOP853", rtol=1e-10,
-                                atol=1e-12, args=(v_ab[i, 0], v_ab[i, 1], m, sh,
-                                                  lambda t_, w: float(LOAD(t_, w))))
+                sol = solve_ivp(
+                    two_mass_rhs,
+                    (t, t + dt[i]),
+                    y,
+                    method="DOP853",
+                    rtol=1e-10,
+                    atol=1e-12,
+                    args=(v_ab[i, 0], v_ab[i, 1], m, sh, lambda t_, w: float(LOAD(t_, w))),
+                )
                 y = sol.y[:, -1]
                 t += dt[i]
     return out
@@ -102,9 +113,12 @@ def test_two_mass_switched_matches_solve_ivp(open_loop_run):
 
 def test_two_mass_power_balance_closes(open_loop_run):
     x = open_loop_run.snapshot.x[0]
-    stored = (0.75 * (MOTOR.L_d * x["i_d"] ** 2 + MOTOR.L_q * x["i_q"] ** 2)
-              + 0.5 * MOTOR.J * x["w_m"] ** 2 + 0.5 * SHAFT.J_L * x["w_L"] ** 2
-              + 0.5 * SHAFT.K_sh * x["theta_sh"] ** 2)
+    stored = (
+        0.75 * (MOTOR.L_d * x["i_d"] ** 2 + MOTOR.L_q * x["i_q"] ** 2)
+        + 0.5 * MOTOR.J * x["w_m"] ** 2
+        + 0.5 * SHAFT.J_L * x["w_L"] ** 2
+        + 0.5 * SHAFT.K_sh * x["theta_sh"] ** 2
+    )
     residual = x["E_in"] - (x["E_R"] + x["E_B"] + x["E_L"] + x["E_D"] + stored)
     assert x["E_in"] > 100.0 and x["E_D"] > 0.0
     assert abs(residual) < 1e-6 * x["E_in"]
@@ -114,8 +128,14 @@ def test_locked_motor_side_rings_at_the_anti_resonance():
     """Motor side held still, shaft twisted: the load oscillates at sqrt(K_sh/J_L)."""
     sh = MechanicsParams(J_L=0.05, K_sh=500.0)
     sc = Scenario(name="ring", t_end=0.5)
-    res = simulate(OpenLoop(0.0, 0.0), sc, motor=MOTOR, mechanics=sh,
-                   sim=SimulationParams(lock_rotor=True), x0=initial_state(theta_sh=0.01))
+    res = simulate(
+        OpenLoop(0.0, 0.0),
+        sc,
+        motor=MOTOR,
+        mechanics=sh,
+        sim=SimulationParams(lock_rotor=True),
+        x0=initial_state(theta_sh=0.01),
+    )
     w = _frequency(res.t, res.w_L)
     assert w == pytest.approx(sh.resonances(MOTOR.J)[0], rel=0.02)
     assert np.all(res.w_m == 0.0)
@@ -127,8 +147,13 @@ def test_free_unpowered_pair_rings_at_the_resonance():
     zero."""
     m = MotorParams(k_e=1e-9, J=0.1, B_m=0.0)
     sh = MechanicsParams(J_L=0.05, K_sh=500.0)
-    res = simulate(OpenLoop(0.0, 0.0), Scenario(name="ring", t_end=0.5), motor=m,
-                   mechanics=sh, x0=initial_state(theta_sh=0.01))
+    res = simulate(
+        OpenLoop(0.0, 0.0),
+        Scenario(name="ring", t_end=0.5),
+        motor=m,
+        mechanics=sh,
+        x0=initial_state(theta_sh=0.01),
+    )
     w = _frequency(res.t, res.w_m - res.w_L)
     assert w == pytest.approx(sh.resonances(m.J)[1], rel=0.02)
     momentum = m.J * res.w_m + sh.J_L * res.w_L
@@ -146,17 +171,22 @@ def test_stiff_shaft_tends_to_the_rigid_run():
     design = lumped_shaft.rigid_equivalent(m)  # the controllers see one inertia
     assert design == MotorParams(J=0.1066 + J_L, B_m=MotorParams().B_m + B_L)
     ref = simulate(make_controller("pi-1", design, INV), sc, motor=design)
-    lumped = simulate(make_controller("pi-1", design, INV), sc, motor=m,
-                      mechanics=lumped_shaft)
+    lumped = simulate(make_controller("pi-1", design, INV), sc, motor=m, mechanics=lumped_shaft)
     np.testing.assert_array_equal(lumped.w_m, ref.w_m)
     assert lumped.w_L is None and ref.w_L is None
     errors = []
     for K_sh in (2e5, 2e7):
         shaft = MechanicsParams(J_L=J_L, B_L=B_L, K_sh=K_sh, D_sh=50.0)
         r = simulate(make_controller("pi-1", design, INV), sc, motor=m, mechanics=shaft)
-        errors.append(np.array([np.max(np.abs(r.w_m - ref.w_m)) / np.ptp(ref.w_m),
-                                np.max(np.abs(r.w_L - ref.w_m)) / np.ptp(ref.w_m),
-                                np.max(np.abs(r.i_q - ref.i_q)) / np.ptp(ref.i_q)]))
+        errors.append(
+            np.array(
+                [
+                    np.max(np.abs(r.w_m - ref.w_m)) / np.ptp(ref.w_m),
+                    np.max(np.abs(r.w_L - ref.w_m)) / np.ptp(ref.w_m),
+                    np.max(np.abs(r.i_q - ref.i_q)) / np.ptp(ref.i_q),
+                ]
+            )
+        )
     assert np.all(errors[1] < errors[0] / 3)
     assert np.all(errors[1] < [2e-4, 1e-3, 2e-4]), errors[1]
 
@@ -179,15 +209,19 @@ def test_closed_loop_stiffness_of_both_sides_equals_the_prediction():
 
     m, sh = MotorParams(J=0.1066), MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5)
     s = SweepSettings(kind="stiffness", frequencies=(2.0, 16.0, 40.0))
-    table = rows(run_sweep(s, ["pi-1", "mpc-1"], motor=m, mechanics=sh, executor="serial",
-                           progress=False))
+    table = rows(
+        run_sweep(s, ["pi-1", "mpc-1"], motor=m, mechanics=sh, executor="serial", progress=False)
+    )
     for r in table:
         assert abs(r["delta_db"]) < 0.1 * TOL_DB and abs(r["delta_deg"]) < 0.1 * TOL_DEG, r
         assert abs(r["load_delta_db"]) < 0.1 * TOL_DB, r
         assert abs(r["load_delta_deg"]) < 0.1 * TOL_DEG, r
         assert r["flag"] == ""
-    at16 = {r["controller"]: r["stiffness_db"] - r["load_stiffness_db"] for r in table
-            if r["frequency_hz"] == 16.0}
+    at16 = {
+        r["controller"]: r["stiffness_db"] - r["load_stiffness_db"]
+        for r in table
+        if r["frequency_hz"] == 16.0
+    }
     # the stiff MPC holds the motor side and the load rings on the shaft (about 29 dB
     # apart here); the softer PI-1 lets the pair move together (about 6 dB)
     assert at16["MPC-1"] > 20.0 and at16["PI-1"] > 3.0, at16
@@ -199,8 +233,14 @@ def test_linear_model_of_a_stiff_shaft_tends_to_the_rigid_one():
     m = MotorParams(J=0.1066)
     design = MechanicsParams(J_L=0.05).rigid_equivalent(m)
     rigid = linear_closed_loop(make_controller("pi-1", design, INV), design, INV, 10.0, 20.0)
-    stiff = linear_closed_loop(make_controller("pi-1", design, INV), m, INV, 10.0, 20.0,
-                               MechanicsParams(J_L=0.05, K_sh=1e7, D_sh=20.0))
+    stiff = linear_closed_loop(
+        make_controller("pi-1", design, INV),
+        m,
+        INV,
+        10.0,
+        20.0,
+        MechanicsParams(J_L=0.05, K_sh=1e7, D_sh=20.0),
+    )
     for f in (2.0, 10.0, 50.0):
         want = rigid.speed_per_load(f)
         assert abs(stiff.speed_per_load(f) - want) < 1e-3 * abs(want)
@@ -215,18 +255,52 @@ def test_cli_mechanics_file(tmp_path, capsys):
     motor = tmp_path / "motor.toml"
     motor.write_text("J = 0.1066\n")
     out = tmp_path / "st"
-    assert main(["stiffness", "--motor", str(motor), "--mechanics", str(shaft),
-                 "--controllers", "pi-1", "--points", "1", "--fmin", "16", "--serial",
-                 "--quiet", "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "stiffness",
+                "--motor",
+                str(motor),
+                "--mechanics",
+                str(shaft),
+                "--controllers",
+                "pi-1",
+                "--points",
+                "1",
+                "--fmin",
+                "16",
+                "--serial",
+                "--quiet",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     head = (out / "stiffness.csv").read_text().splitlines()[0].split(",")
     assert "load_stiffness_db" in head and "predicted_load_stiffness_db" in head
     capsys.readouterr()
-    for text, needle in (("[mechanics]\nJ_L = 0.05\nKsh = 5.0\n", "mechanics.Ksh: unknown key"),
-                         ("[mechanics]\nJ_L = 0.05\nK_sh = 0\n", "mechanics.K_sh: must be > 0"),
-                         ("[mechanics]\nK_sh = 50.0\n", "mechanics.J_L: must be > 0")):
+    for text, needle in (
+        ("[mechanics]\nJ_L = 0.05\nKsh = 5.0\n", "mechanics.Ksh: unknown key"),
+        ("[mechanics]\nJ_L = 0.05\nK_sh = 0\n", "mechanics.K_sh: must be > 0"),
+        ("[mechanics]\nK_sh = 50.0\n", "mechanics.J_L: must be > 0"),
+    ):
         shaft.write_text(text)
-        assert main(["simulate", "--mechanics", str(shaft), "--no-plot", "--t-end", "0.01",
-                     "--out", str(tmp_path / "s")]) == 2
+        assert (
+            main(
+                [
+                    "simulate",
+                    "--mechanics",
+                    str(shaft),
+                    "--no-plot",
+                    "--t-end",
+                    "0.01",
+                    "--out",
+                    str(tmp_path / "s"),
+                ]
+            )
+            == 2
+        )
         err = capsys.readouterr().err.strip()
         assert needle in err and "\n" not in err
 
@@ -237,13 +311,22 @@ def test_bode_and_compare_carry_the_load_side(tmp_path):
     from pmsmlab.report.sweeps import TOL_DB, TOL_DEG, rows
 
     m, sh = MotorParams(J=0.1066), MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5)
-    table = rows(run_sweep(SweepSettings(kind="bode", frequencies=(12.0,)), ["mpc-1"],
-                           motor=m, mechanics=sh, executor="serial", progress=False))
+    table = rows(
+        run_sweep(
+            SweepSettings(kind="bode", frequencies=(12.0,)),
+            ["mpc-1"],
+            motor=m,
+            mechanics=sh,
+            executor="serial",
+            progress=False,
+        )
+    )
     r = table[0]
     assert abs(r["load_delta_db"]) < 0.1 * TOL_DB and abs(r["load_delta_deg"]) < 0.1 * TOL_DEG
     assert abs(r["load_gain_db"] - r["gain_db"]) > 1.0  # the shaft shows near 15.9 Hz
-    res = compare(["pi-1"], Scenario(name="s", t_end=0.2), tmp_path, motor=m, mechanics=sh,
-                  formats=())
+    res = compare(
+        ["pi-1"], Scenario(name="s", t_end=0.2), tmp_path, motor=m, mechanics=sh, formats=()
+    )
     assert res.results["pi-1"].w_L is not None
     head = (tmp_path / "pi-1.csv").read_text().splitlines()[0]
     assert "load_speed_rad_s" in head
@@ -268,8 +351,7 @@ def test_settling_waits_for_the_load_side():
     m, sh = MotorParams(J=0.1066), MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5)
     design = sh.rigid_equivalent(m)
     cl = linear_closed_loop(make_controller("mpc-1", design, INV), m, INV, 5.0, 20.0, sh)
-    rigid_view = linear_closed_loop(make_controller("mpc-1", design, INV), design, INV,
-                                    5.0, 20.0)
+    rigid_view = linear_closed_loop(make_controller("mpc-1", design, INV), design, INV, 5.0, 20.0)
     n = cl.transient_samples(120.0, load=False)
     assert n > 3 * rigid_view.transient_samples(120.0, load=False)
     z = cl._state_phasor(120.0, load=False)

@@ -32,8 +32,22 @@ def broken(motor, inverter, **options):
     raise ValueError("gain table missing")
 '''
 
-SWEEP = ["stiffness", "--fmin", "4", "--fmax", "30", "--points", "2", "--window-periods", "2",
-         "--settle-max", "0.3", "--modulation", "average", "--quiet"]
+SWEEP = [
+    "stiffness",
+    "--fmin",
+    "4",
+    "--fmax",
+    "30",
+    "--points",
+    "2",
+    "--window-periods",
+    "2",
+    "--settle-max",
+    "0.3",
+    "--modulation",
+    "average",
+    "--quiet",
+]
 
 
 @pytest.fixture
@@ -50,25 +64,58 @@ def _rows(out):
 
 def test_file_controller_equals_the_same_design_built_in(ctrl_file, tmp_path):
     a, b = tmp_path / "a", tmp_path / "b"
-    assert main(["simulate", "--controller", f"{ctrl_file}:make", "--w-z-factor", "6000",
-                 "--out", str(a), "--no-plot", "--t-end", "1.5"]) == 0
-    assert main(["simulate", "--controller", "pi-1", "--out", str(b), "--no-plot",
-                 "--t-end", "1.5"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                f"{ctrl_file}:make",
+                "--w-z-factor",
+                "6000",
+                "--out",
+                str(a),
+                "--no-plot",
+                "--t-end",
+                "1.5",
+            ]
+        )
+        == 0
+    )
+    assert (
+        main(["simulate", "--controller", "pi-1", "--out", str(b), "--no-plot", "--t-end", "1.5"])
+        == 0
+    )
     assert (a / "simulation.csv").read_bytes() == (b / "simulation.csv").read_bytes()
     meta = json.loads((a / "simulation.json").read_text())
     assert meta["controller"]["name"] == "MY-PI"
     assert meta["run"]["controller"] == f"{ctrl_file.resolve()}:make"
     assert len(meta["run"]["controller_source_sha256"]) == 64
     c = tmp_path / "c"
-    assert main(["simulate", "--from-result", str(a / "simulation.json"), "--out", str(c),
-                 "--no-plot"]) == 0
+    assert (
+        main(
+            ["simulate", "--from-result", str(a / "simulation.json"), "--out", str(c), "--no-plot"]
+        )
+        == 0
+    )
     assert (a / "simulation.csv").read_bytes() == (c / "simulation.csv").read_bytes()
 
 
 def test_compare_with_a_file_controller(ctrl_file, tmp_path, capsys):
     out = tmp_path / "cmp"
-    assert main(["compare", "--controllers", f"pi-2,{ctrl_file}:make", "--out", str(out),
-                 "--t-end", "1.5"]) == 0
+    assert (
+        main(
+            [
+                "compare",
+                "--controllers",
+                f"pi-2,{ctrl_file}:make",
+                "--out",
+                str(out),
+                "--t-end",
+                "1.5",
+            ]
+        )
+        == 0
+    )
     assert (out / "my_ctrl-make.csv").exists() and (out / "pi-2.csv").exists()
     assert "MY-PI" in (out / "metrics.csv").read_text()
 
@@ -78,18 +125,27 @@ def test_sweep_workers_and_dask_give_the_serial_numbers(ctrl_file, tmp_path):
     the API the same doubles."""
     ref = f"{ctrl_file}:make"
     csvs = {}
-    for name, extra in (("serial", ["--serial"]), ("process", ["--workers", "2"]),
-                        ("dask", ["--dask", "local", "--workers", "2"])):
+    for name, extra in (
+        ("serial", ["--serial"]),
+        ("process", ["--workers", "2"]),
+        ("dask", ["--dask", "local", "--workers", "2"]),
+    ):
         out = tmp_path / name
-        assert main(SWEEP + ["--controllers", ref, "--no-cache", "--out", str(out)]
-                    + extra) == 0
+        assert main(SWEEP + ["--controllers", ref, "--no-cache", "--out", str(out)] + extra) == 0
         csvs[name] = (out / "stiffness.csv").read_bytes()
     assert csvs["serial"].count(b"\nMY-PI,") == 2
     assert csvs["serial"] == csvs["process"] == csvs["dask"]
-    settings = SweepSettings(kind="stiffness", frequencies=(4.0, 30.0), window_periods=2,
-                             settle_max=0.3, modulation="average")
-    results = [run_sweep(settings, [ref], executor=ex, workers=2, progress=False)
-               for ex in ("serial", "process")]
+    settings = SweepSettings(
+        kind="stiffness",
+        frequencies=(4.0, 30.0),
+        window_periods=2,
+        settle_max=0.3,
+        modulation="average",
+    )
+    results = [
+        run_sweep(settings, [ref], executor=ex, workers=2, progress=False)
+        for ex in ("serial", "process")
+    ]
     a, b = ([(p.measured, p.thd) for p in r.points] for r in results)
     assert a == b
     op = results[0].operating[ref]
@@ -132,23 +188,26 @@ def _check_register(mod):
 
     def local(motor, inverter, **options):
         return mod.make(motor, inverter, **options)
+
     reference.register("my-local", local)
     with pytest.raises(PmsmlabError, match="worker processes cannot import"):
         reference.point_reference("my-local", "process")
     assert reference.point_reference("my-local", "serial")[0] == "my-local"
 
 
-@pytest.mark.parametrize("target, needle", [
-    ("nope.py:make", "file nope.py does not exist"),
-    ("{f}:not_a_controller", "the factory returned int, not a pmsmlab Controller"),
-    ("{f}:broken", "the factory raised ValueError: gain table missing"),
-    ("{f}:missing", "'missing' is not a callable"),
-    ("no_such_module_xyz:make", "cannot import no_such_module_xyz: ModuleNotFoundError"),
-])
+@pytest.mark.parametrize(
+    "target, needle",
+    [
+        ("nope.py:make", "file nope.py does not exist"),
+        ("{f}:not_a_controller", "the factory returned int, not a pmsmlab Controller"),
+        ("{f}:broken", "the factory raised ValueError: gain table missing"),
+        ("{f}:missing", "'missing' is not a callable"),
+        ("no_such_module_xyz:make", "cannot import no_such_module_xyz: ModuleNotFoundError"),
+    ],
+)
 def test_bad_references_are_one_line_errors(ctrl_file, tmp_path, capsys, target, needle):
     target = target.format(f=ctrl_file)
-    code = main(["simulate", "--controller", target, "--out", str(tmp_path / "o"),
-                 "--no-plot"])
+    code = main(["simulate", "--controller", target, "--out", str(tmp_path / "o"), "--no-plot"])
     err = capsys.readouterr().err
     assert code == 2
     assert needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err

@@ -23,20 +23,39 @@ from pmsmlab.params import (
     SimulationParams,
 )
 
-__all__ = ["make_controller", "run_simulation", "simulate", "tracking", "large_step",
-           "get_scenario", "MotorParams", "InverterParams", "SimulationParams",
-           "MechanicsParams", "SensorParams", "Scenario",
-           "SimulationResult"]
+__all__ = [
+    "make_controller",
+    "run_simulation",
+    "simulate",
+    "tracking",
+    "large_step",
+    "get_scenario",
+    "MotorParams",
+    "InverterParams",
+    "SimulationParams",
+    "MechanicsParams",
+    "SensorParams",
+    "Scenario",
+    "SimulationResult",
+]
 
 
-def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Path,
-                   motor: MotorParams | None = None, inverter: InverterParams | None = None,
-                   sim: SimulationParams | None = None, t_end: float | None = None,
-                   plot: bool = True, plant_motor: MotorParams | None = None,
-                   force: bool = False, report: Callable[[str], None] | None = None,
-                   mechanics: MechanicsParams | None = None,
-                   sensors: SensorParams | None = None,
-                   **options) -> list[Path]:
+def run_simulation(
+    scenario: str | Scenario,
+    controller: str,
+    out_dir: str | Path,
+    motor: MotorParams | None = None,
+    inverter: InverterParams | None = None,
+    sim: SimulationParams | None = None,
+    t_end: float | None = None,
+    plot: bool = True,
+    plant_motor: MotorParams | None = None,
+    force: bool = False,
+    report: Callable[[str], None] | None = None,
+    mechanics: MechanicsParams | None = None,
+    sensors: SensorParams | None = None,
+    **options,
+) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
     version), ``simulation_phase_currents.csv`` (switched mode) and ``simulation.png`` into
     ``out_dir``. On divergence or Ctrl-C (:class:`~pmsmlab.errors.RunInterrupted`) the
@@ -89,16 +108,23 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     ctrl = make_controller(controller, design, inverter, **options)
     record = run_record(controller, options, motor)
     plant = plant_motor or motor
-    settings = {"scenario": sc.describe(), "controller": ctrl.describe(), "plot": plot,
-                "motor": plant, "design_motor": motor, "inverter": inverter, "sim": sim,
-                "mechanics": mechanics, "sensors": sensors}
+    settings = {
+        "scenario": sc.describe(),
+        "controller": ctrl.describe(),
+        "plot": plot,
+        "motor": plant,
+        "design_motor": motor,
+        "inverter": inverter,
+        "sim": sim,
+        "mechanics": mechanics,
+        "sensors": sensors,
+    }
     with claim(out_dir, "simulate", settings, force=force) as od:
         n = _check_budget(out_dir, ctrl, sc, inverter, sim or SimulationParams(), sensors)
         _check_replay_length(ctrl, n, options.get("replay"))
         warn_if_unstable(ctrl, plant, inverter, sc)
         try:
-            result = simulate(ctrl, sc, plant, inverter, sim, mechanics=mechanics,
-                              sensors=sensors)
+            result = simulate(ctrl, sc, plant, inverter, sim, mechanics=mechanics, sensors=sensors)
             result.settings["run"] = record
         except (SimulationDiverged, RunInterrupted) as exc:
             od.status = "diverged" if isinstance(exc, SimulationDiverged) else "interrupted"
@@ -115,8 +141,7 @@ def run_simulation(scenario: str | Scenario, controller: str, out_dir: str | Pat
     return paths
 
 
-def warn_if_unstable(ctrl, motor: MotorParams, inverter: InverterParams,
-                     sc: Scenario) -> None:
+def warn_if_unstable(ctrl, motor: MotorParams, inverter: InverterParams, sc: Scenario) -> None:
     """Warn when the controller's linear closed loop is unstable at the scenario's end point
     (final speed reference and load).
 
@@ -167,8 +192,14 @@ def report_limiters(name: str, flags, report: Callable[[str], None] | None) -> N
         report(line)
 
 
-def _check_budget(out_dir: str | Path, ctrl, sc: Scenario, inverter: InverterParams,
-                  sim: SimulationParams, sensors: SensorParams | None = None) -> int:
+def _check_budget(
+    out_dir: str | Path,
+    ctrl,
+    sc: Scenario,
+    inverter: InverterParams,
+    sim: SimulationParams,
+    sensors: SensorParams | None = None,
+) -> int:
     """Refuse a run whose arrays exceed the memory limit or whose files exceed the disk."""
     import shutil
 
@@ -180,9 +211,11 @@ def _check_budget(out_dir: str | Path, ctrl, sc: Scenario, inverter: InverterPar
     need = file_bytes(n, 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13))
     free = shutil.disk_usage(out_dir).free
     if need > free:
-        raise PmsmlabError(f"--out {out_dir}: the files of a {sc.t_end:g} s run need about "
-                           f"{gib(need)}, the disk has {gib(free)} free; shorten --t-end or "
-                           "use --modulation average")
+        raise PmsmlabError(
+            f"--out {out_dir}: the files of a {sc.t_end:g} s run need about "
+            f"{gib(need)}, the disk has {gib(free)} free; shorten --t-end or "
+            "use --modulation average"
+        )
     return n
 
 
@@ -197,15 +230,25 @@ def _check_replay_length(ctrl, n: int, source) -> None:
     if seq is None or seq.shape[0] == n:
         return
     rows = seq.shape[0]
-    what = (f"the last row is held for the remaining {n - rows} periods" if rows < n
-            else f"the last {rows - n} rows are not used")
-    warnings.warn(f"replay {source or 'sequence'}: {rows} rows for a run of {n} periods; "
-                  f"{what}", PmsmlabWarning, stacklevel=3)
+    what = (
+        f"the last row is held for the remaining {n - rows} periods"
+        if rows < n
+        else f"the last {rows - n} rows are not used"
+    )
+    warnings.warn(
+        f"replay {source or 'sequence'}: {rows} rows for a run of {n} periods; {what}",
+        PmsmlabWarning,
+        stacklevel=3,
+    )
 
 
 def _plot(result: SimulationResult, out_dir: str | Path, sc: Scenario) -> list[Path]:
     from pmsmlab.report.figures import plot_tracking
 
     name = result.settings["controller"]["name"]
-    return plot_tracking([result], Path(out_dir) / "simulation", events=sc.events,
-                         title=f"{name}, {sc.name} scenario")
+    return plot_tracking(
+        [result],
+        Path(out_dir) / "simulation",
+        events=sc.events,
+        title=f"{name}, {sc.name} scenario",
+    )

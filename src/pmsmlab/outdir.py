@@ -99,8 +99,9 @@ def _make_folder(path: Path) -> bool:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise PmsmlabError(f"--out {path}: cannot create the folder "
-                           f"({exc.strerror or exc})") from None
+        raise PmsmlabError(
+            f"--out {path}: cannot create the folder ({exc.strerror or exc})"
+        ) from None
     return not existed
 
 
@@ -127,8 +128,7 @@ def _read_json(path: Path) -> dict | None:
 def _lock(path: Path, command: str) -> Path:
     """Create ``path/LOCK`` exclusively, removing a stale one; refuse a live one."""
     lock = path / LOCK
-    info = {"pid": os.getpid(), "host": socket.gethostname(), "command": command,
-            "since": _now()}
+    info = {"pid": os.getpid(), "host": socket.gethostname(), "command": command, "since": _now()}
     for _ in range(3):
         try:
             fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
@@ -136,8 +136,9 @@ def _lock(path: Path, command: str) -> Path:
             _handle_existing_lock(lock, path)
             continue
         except OSError as exc:
-            raise PmsmlabError(f"--out {path}: cannot write in the folder "
-                               f"({exc.strerror or exc})") from None
+            raise PmsmlabError(
+                f"--out {path}: cannot write in the folder ({exc.strerror or exc})"
+            ) from None
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             json.dump(info, fh)
         return lock
@@ -148,9 +149,12 @@ def _handle_existing_lock(lock: Path, path: Path) -> None:
     held = _read_json(lock) or {}
     pid, host = held.get("pid"), held.get("host")
     if isinstance(pid, int) and host == socket.gethostname() and not _pid_alive(pid):
-        warnings.warn(f"{path}: removed the stale lock of process {pid} "
-                      f"(pmsmlab {held.get('command', '?')}, no longer running)",
-                      PmsmlabWarning, stacklevel=4)
+        warnings.warn(
+            f"{path}: removed the stale lock of process {pid} "
+            f"(pmsmlab {held.get('command', '?')}, no longer running)",
+            PmsmlabWarning,
+            stacklevel=4,
+        )
         with contextlib.suppress(FileNotFoundError):
             lock.unlink()
         return
@@ -162,7 +166,8 @@ def _handle_existing_lock(lock: Path, path: Path) -> None:
     raise PmsmlabError(
         f"--out {path}: in use by {who} (pmsmlab {held.get('command', '?')} since "
         f"{held.get('since', '?')}); wait for it to finish or give another --out "
-        f"(if no such run exists, delete {lock})")
+        f"(if no such run exists, delete {lock})"
+    )
 
 
 def _foreign_entries(path: Path) -> list[str]:
@@ -180,34 +185,45 @@ def _foreign_entries(path: Path) -> list[str]:
 def _describe(manifest: dict) -> str:
     status = manifest.get("status", "?")
     status = "unfinished" if status == "running" else status
-    return (f"the results of `pmsmlab {manifest.get('command', '?')}` "
-            f"({status}, {manifest.get('finished') or manifest.get('started', '?')})")
+    return (
+        f"the results of `pmsmlab {manifest.get('command', '?')}` "
+        f"({status}, {manifest.get('finished') or manifest.get('started', '?')})"
+    )
 
 
-def _check_reuse(path: Path, command: str, settings: dict, force: bool,
-                 subdirs: Sequence[str]) -> dict | None:
+def _check_reuse(
+    path: Path, command: str, settings: dict, force: bool, subdirs: Sequence[str]
+) -> dict | None:
     """Refuse or allow writing ``command`` into ``path``; returns the manifest to replace."""
     old = _read_json(path / MANIFEST) or _legacy_manifest(path)
     if old is None:
         foreign = _foreign_entries(path)
         owner = _parent_owner(path) if foreign else None
         if owner is not None and not force:
-            raise PmsmlabError(f"--out {path}: holds part of {_describe(owner[1])} in "
-                               f"{owner[0]}; give another --out, or --force to write there")
+            raise PmsmlabError(
+                f"--out {path}: holds part of {_describe(owner[1])} in "
+                f"{owner[0]}; give another --out, or --force to write there"
+            )
         if foreign and not force:
             raise PmsmlabError(
                 f"--out {path}: holds files not written by a pmsmlab run ({foreign[0]}"
                 f"{', ...' if len(foreign) > 1 else ''}); give an empty or new folder, or "
-                "--force to write beside them")
+                "--force to write beside them"
+            )
         if foreign:
-            warnings.warn(f"{path}: writing beside {len(foreign)} earlier files that no "
-                          "pmsmlab manifest names (left in place)", PmsmlabWarning,
-                          stacklevel=4)
+            warnings.warn(
+                f"{path}: writing beside {len(foreign)} earlier files that no "
+                "pmsmlab manifest names (left in place)",
+                PmsmlabWarning,
+                stacklevel=4,
+            )
         for sub in subdirs:
             nested = _read_json(path / sub / MANIFEST)
             if nested is not None and not force:
-                raise PmsmlabError(f"--out {path}: {path / sub} holds {_describe(nested)}; "
-                                   "give another --out, or --force to replace them")
+                raise PmsmlabError(
+                    f"--out {path}: {path / sub} holds {_describe(nested)}; "
+                    "give another --out, or --force to replace them"
+                )
         return None
     same = old.get("command") == command and old.get("settings") == settings
     if same:
@@ -216,7 +232,8 @@ def _check_reuse(path: Path, command: str, settings: dict, force: bool,
         what = "other settings" if old.get("command") == command else "another command"
         raise PmsmlabError(
             f"--out {path}: holds {_describe(old)}, a run with {what}; give another --out, "
-            "or --force to replace them")
+            "or --force to replace them"
+        )
     return old
 
 
@@ -229,10 +246,13 @@ def _legacy_manifest(path: Path) -> dict | None:
     command = run.get("command")
     if not (isinstance(command, list) and command[:2] == ["pmsmlab", "reproduce"]):
         return None
-    return {"command": "reproduce", "settings": {"command": "reproduce",
-                                                 "quick": bool(run.get("quick"))},
-            "files": [str(f) for f in run["files"]], "status": "ok",
-            "finished": run.get("started", "?")}
+    return {
+        "command": "reproduce",
+        "settings": {"command": "reproduce", "quick": bool(run.get("quick"))},
+        "files": [str(f) for f in run["files"]],
+        "status": "ok",
+        "finished": run.get("started", "?"),
+    }
 
 
 def _parent_owner(path: Path) -> tuple[Path, dict] | None:
@@ -306,6 +326,7 @@ def _files_of_run(path: Path) -> list[str]:
                 walk(entry)
             else:
                 files.append(entry.relative_to(path).as_posix())
+
     walk(path)
     return files
 
@@ -314,16 +335,27 @@ def _write_manifest(od: OutputDir, files: list[str] | None) -> None:
     from pmsmlab import __version__
     from pmsmlab.files import atomic_write_text
 
-    data = {"command": od.command, "settings": od.settings, "status": od.status,
-            "started": od.started, "pmsmlab_version": __version__}
+    data = {
+        "command": od.command,
+        "settings": od.settings,
+        "status": od.status,
+        "started": od.started,
+        "pmsmlab_version": __version__,
+    }
     if files is not None:
         data.update(finished=_now(), files=files)
     atomic_write_text(od.path / MANIFEST, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 @contextlib.contextmanager
-def claim(out: str | Path, command: str, settings: Mapping[str, Any], *,
-          force: bool = False, subdirs: Sequence[str] = ()) -> Iterator[OutputDir]:
+def claim(
+    out: str | Path,
+    command: str,
+    settings: Mapping[str, Any],
+    *,
+    force: bool = False,
+    subdirs: Sequence[str] = (),
+) -> Iterator[OutputDir]:
     """Claim the output folder ``out`` for one run of ``command`` (module docstring).
 
     Parameters
@@ -394,8 +426,9 @@ def _read_text(path: Path) -> str | None:
         return None
 
 
-def _finish(od: OutputDir, lock: Path, created: bool, previous: str | None,
-            aside: Path | None) -> None:
+def _finish(
+    od: OutputDir, lock: Path, created: bool, previous: str | None, aside: Path | None
+) -> None:
     """Record the run in the manifest, unlock.
 
     A run that failed or was interrupted before writing any file leaves the folder as it

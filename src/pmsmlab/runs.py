@@ -42,9 +42,12 @@ def run_record(controller: str, options: dict[str, Any], design_motor: Any) -> d
     given = {k: v for k, v in options.items() if v is not None}
     if isinstance(given.get("replay"), str | Path):  # repeatable from another folder
         given["replay"] = str(Path(given["replay"]).resolve())
-    return {"controller": ref, "controller_options": given,
-            "controller_source_sha256": source_hash(ref) if is_reference(ref) else None,
-            "design_motor": dataclasses.asdict(design_motor)}
+    return {
+        "controller": ref,
+        "controller_options": given,
+        "controller_source_sha256": source_hash(ref) if is_reference(ref) else None,
+        "design_motor": dataclasses.asdict(design_motor),
+    }
 
 
 def _read(path: Path) -> dict:
@@ -54,12 +57,13 @@ def _read(path: Path) -> dict:
         raise PmsmlabError(f"{path}: cannot read ({exc.strerror or exc})") from None
     except ValueError as exc:
         raise PmsmlabError(f"{path}: not valid JSON ({exc})") from None
-    missing = [k for k in ("run", "scenario", "motor", "inverter", "simulation")
-               if k not in data]
+    missing = [k for k in ("run", "scenario", "motor", "inverter", "simulation") if k not in data]
     if missing or "data" not in data.get("scenario", {}):
         what = missing[0] if missing else "scenario.data"
-        raise PmsmlabError(f"{path}: not a result this version can repeat (no {what!r}; "
-                           "written by an older pmsmlab or from a Python scenario)")
+        raise PmsmlabError(
+            f"{path}: not a result this version can repeat (no {what!r}; "
+            "written by an older pmsmlab or from a Python scenario)"
+        )
     return data
 
 
@@ -91,16 +95,21 @@ def replay_arguments(path: str | Path) -> dict[str, Any]:
     run = data["run"]
     ref = run["controller"]
     if is_reference(ref) and source_hash(ref) != run.get("controller_source_sha256"):
-        raise PmsmlabError(f"{path}: controller file of {ref} has changed since the run "
-                           "(SHA-256 differs); it would not repeat")
+        raise PmsmlabError(
+            f"{path}: controller file of {ref} has changed since the run "
+            "(SHA-256 differs); it would not repeat"
+        )
     try:
         scenario = parse(data["scenario"]["data"], source=f"{path}")
         scenario = scenario.with_t_end(data["scenario"]["t_end"])
-        return {"scenario": scenario, "controller": ref,
-                "motor": from_mapping(MotorParams, run["design_motor"], "design_motor"),
-                "plant_motor": from_mapping(MotorParams, data["motor"], "motor"),
-                "inverter": from_mapping(InverterParams, data["inverter"], "inverter"),
-                "sim": from_mapping(SimulationParams, data["simulation"], "simulation"),
-                **run["controller_options"]}
+        return {
+            "scenario": scenario,
+            "controller": ref,
+            "motor": from_mapping(MotorParams, run["design_motor"], "design_motor"),
+            "plant_motor": from_mapping(MotorParams, data["motor"], "motor"),
+            "inverter": from_mapping(InverterParams, data["inverter"], "inverter"),
+            "sim": from_mapping(SimulationParams, data["simulation"], "simulation"),
+            **run["controller_options"],
+        }
     except PmsmlabError as exc:
         raise PmsmlabError(f"{path}: {exc}") from None

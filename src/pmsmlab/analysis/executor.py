@@ -321,20 +321,17 @@ def run_points(
                 for i in todo:
                     finish(i, *_call_point(fn, sent[i]))
             elif executor == "process":
-                _run_process_pool(fn, sent, todo, min(n_workers, len(todo)), finish,
-                                  preload)
+                _run_process_pool(fn, sent, todo, min(n_workers, len(todo)), finish, preload)
             else:
                 from pmsmlab.analysis.dask_backend import _run_dask
 
-                _run_dask(fn, sent, todo, executor, min(n_workers, len(todo)), finish,
-                          dask_timeout)
+                _run_dask(fn, sent, todo, executor, min(n_workers, len(todo)), finish, dask_timeout)
     finally:
         bar.close()
     return [outcome for outcome in outcomes if outcome is not None]
 
 
-def _process_context(fn: PointFn,
-                     extra: Sequence[str] = ()) -> multiprocessing.context.BaseContext:
+def _process_context(fn: PointFn, extra: Sequence[str] = ()) -> multiprocessing.context.BaseContext:
     ctx = multiprocessing.get_context(START_METHOD)
     if START_METHOD == "forkserver":
         module = getattr(fn, "__module__", None)
@@ -365,8 +362,7 @@ def _run_process_pool(
         ) from exc
     before = set(multiprocessing.active_children())
     pool = ProcessPoolExecutor(
-        max_workers=n_workers, mp_context=_process_context(fn, preload),
-        initializer=_ignore_sigint
+        max_workers=n_workers, mp_context=_process_context(fn, preload), initializer=_ignore_sigint
     )
     pending: dict[Future[tuple[dict[str, Any] | None, str | None]], int] = {}
     try:
@@ -387,8 +383,7 @@ def _run_process_pool(
     pool.shutdown(wait=True)
 
 
-def _terminate(pool: ProcessPoolExecutor, before: set[multiprocessing.process.BaseProcess]
-               ) -> None:
+def _terminate(pool: ProcessPoolExecutor, before: set[multiprocessing.process.BaseProcess]) -> None:
     """Stop a pool now: cancel what has not started and kill the running workers.
 
     ``shutdown(wait=False)`` alone would leave running points to finish (the interpreter

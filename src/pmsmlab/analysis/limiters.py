@@ -65,8 +65,10 @@ def limiter_summary(name: str, flags: np.ndarray) -> tuple[str, bool]:
     mostly = max(usage.values()) > MOSTLY
     line = f"{name}: limiters active: {parts} of {n} periods"
     if mostly:
-        line += ("; the limiter, not the design, controls most of the run (check the "
-                 "bandwidths and limits)")
+        line += (
+            "; the limiter, not the design, controls most of the run (check the "
+            "bandwidths and limits)"
+        )
     return line, mostly
 
 
@@ -102,6 +104,8 @@ def unstable_design(controller, motor, inverter, w_m: float, T_L: float) -> str 
         return None
     if z_max < 1.0:
         return None
-    return (f"{controller.name}: its linear closed loop is unstable at w_m = {w_m:g} rad/s, "
-            f"T_L = {T_L:g} N m (pole |z| = {z_max:.4g}); expect the limiters to act or the "
-            "run to diverge")
+    return (
+        f"{controller.name}: its linear closed loop is unstable at w_m = {w_m:g} rad/s, "
+        f"T_L = {T_L:g} N m (pole |z| = {z_max:.4g}); expect the limiters to act or the "
+        "run to diverge"
+    )

@@ -119,10 +119,12 @@ def limit_metrics(result: SimulationResult) -> LimitMetrics:
         peak_i_A=float(np.max(np.hypot(result.i_d, result.i_q))) if t.size else math.nan,
         hexagon_use_max=float(np.max(use)) if use.size else math.nan,
         hexagon_edge_pct=float(100.0 * np.mean(use >= EDGE)) if use.size else math.nan,
-        overmodulation_samples=int(np.count_nonzero(
-            np.asarray(result.flags) & LIMIT_OVERMODULATION)),
+        overmodulation_samples=int(
+            np.count_nonzero(np.asarray(result.flags) & LIMIT_OVERMODULATION)
+        ),
         qp_not_converged=int(qp.get("not_converged", 0)),
-        qp_max_iterations=int(qp.get("max_iterations", 0)))
+        qp_max_iterations=int(qp.get("max_iterations", 0)),
+    )
 
 
 def format_limits(rows: list[LimitMetrics]) -> str:
@@ -138,15 +140,36 @@ def format_limits(rows: list[LimitMetrics]) -> str:
     str
         The table.
     """
-    head = ["controller", "t_90 ms", "peak |i| A", "hexagon use max", "on edge %",
-            "overmod periods", "QP failed", "QP iter max"]
-    body = [[m.controller, f"{1e3 * m.t_90_s:.1f}", f"{m.peak_i_A:.2f}",
-             f"{m.hexagon_use_max:.3f}", f"{m.hexagon_edge_pct:.1f}",
-             str(m.overmodulation_samples), str(m.qp_not_converged),
-             str(m.qp_max_iterations)] for m in rows]
+    head = [
+        "controller",
+        "t_90 ms",
+        "peak |i| A",
+        "hexagon use max",
+        "on edge %",
+        "overmod periods",
+        "QP failed",
+        "QP iter max",
+    ]
+    body = [
+        [
+            m.controller,
+            f"{1e3 * m.t_90_s:.1f}",
+            f"{m.peak_i_A:.2f}",
+            f"{m.hexagon_use_max:.3f}",
+            f"{m.hexagon_edge_pct:.1f}",
+            str(m.overmodulation_samples),
+            str(m.qp_not_converged),
+            str(m.qp_max_iterations),
+        ]
+        for m in rows
+    ]
     widths = [max(len(r[j]) for r in [head, *body]) for j in range(len(head))]
-    lines = ["  ".join(c.ljust(w) if j == 0 else c.rjust(w)
-                       for j, (c, w) in enumerate(zip(r, widths, strict=True)))
-             for r in [head, *body]]
+    lines = [
+        "  ".join(
+            c.ljust(w) if j == 0 else c.rjust(w)
+            for j, (c, w) in enumerate(zip(r, widths, strict=True))
+        )
+        for r in [head, *body]
+    ]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)

@@ -77,8 +77,13 @@ class OperatingPoint:
 class PeriodMap:
     """The engine's one-period map of the plant with average modulation, as a function."""
 
-    def __init__(self, motor: Motor, inverter: InverterParams, h_max: float = 50e-6,
-                 mechanics: MechanicsParams | None = None):
+    def __init__(
+        self,
+        motor: Motor,
+        inverter: InverterParams,
+        h_max: float = 50e-6,
+        mechanics: MechanicsParams | None = None,
+    ):
         self.motor = motor
         self.inverter = inverter
         self.h_max = h_max
@@ -89,8 +94,15 @@ class PeriodMap:
         self._log = np.zeros(1, dtype=STATE_DTYPE)
         self._sim = SimulationParams(modulation="average", h_max=h_max)
 
-    def __call__(self, x: np.ndarray, u: np.ndarray, T_L: float, A: float = 0.0,
-                 f: float = 0.0, phi: float = 0.0) -> np.ndarray:
+    def __call__(
+        self,
+        x: np.ndarray,
+        u: np.ndarray,
+        T_L: float,
+        A: float = 0.0,
+        f: float = 0.0,
+        phi: float = 0.0,
+    ) -> np.ndarray:
         """``[i_d, i_q, w_m]`` one period after ``x`` (A, A, rad/s; with a two-mass shaft
         ``[i_d, i_q, w_m, w_L, theta_sh]``) with the command ``u`` (V)
         applied over it, under the load ``T_L + A sin(2π f τ + φ)`` (N m), τ the time
@@ -106,23 +118,28 @@ class PeriodMap:
         """
         inv = self.inverter
         ideal = dataclasses.replace(inv, delay=0, dead_time=0.0, V_0=0.0)
-        p = plant_record(self.motor, ideal, self._sim,
-                         load_record(T_L, A, f, phi), self.mechanics, i_trip=np.inf)
+        p = plant_record(
+            self.motor, ideal, self._sim, load_record(T_L, A, f, phi), self.mechanics, i_trip=np.inf
+        )
         if self.two_mass:
             s = initial_state(x[0], x[1], x[2], w_L=x[3], theta_sh=x[4])
         else:
             s = initial_state(x[0], x[1], x[2])
         steps = np.array([[np.inf], [np.nan]])
-        kernel.period_step(0, float(u[0]), float(u[1]), s, pack(p), steps, self._fine,
-                           self._log, 0)
+        kernel.period_step(0, float(u[0]), float(u[1]), s, pack(p), steps, self._fine, self._log, 0)
         self.last_mean_speed = float(s[0]["theta_e"]) / (p.motor.n_p * inv.T_s)
-        names = LINEAR_STATES[:self.n_x]
+        names = LINEAR_STATES[: self.n_x]
         return np.array([s[0][name] for name in names])
 
 
-def operating_point(motor: Motor, inverter: InverterParams, w_m: float, T_L: float,
-                    i_d: float | None = None,
-                    mechanics: MechanicsParams | None = None) -> OperatingPoint:
+def operating_point(
+    motor: Motor,
+    inverter: InverterParams,
+    w_m: float,
+    T_L: float,
+    i_d: float | None = None,
+    mechanics: MechanicsParams | None = None,
+) -> OperatingPoint:
     """The equilibrium of the sampled plant at speed ``w_m`` (rad/s) and load ``T_L`` (N m):
     solves ``F(x, u) = x`` for ``i_q, v_d, v_q``.
 
@@ -153,8 +170,10 @@ def operating_point(motor: Motor, inverter: InverterParams, w_m: float, T_L: flo
         i_d, i_q0 = mtpa_currents(T_L + motor.B_m * w_m, motor)
     else:
         i_q0 = (T_L + motor.B_m * w_m) / (1.5 * motor.k_e)
-    v0 = [motor.R * i_d - w_r * motor.L_q * i_q0,
-          motor.R * i_q0 + w_r * motor.L_d * i_d + motor.k_e * w_m]
+    v0 = [
+        motor.R * i_d - w_r * motor.L_q * i_q0,
+        motor.R * i_q0 + w_r * motor.L_d * i_d + motor.k_e * w_m,
+    ]
     lam, dL = motor.lambda_m, motor.L_q - motor.L_d
 
     # Start inside the linear range of SVM: beyond it the period map is limited (flat in the
@@ -177,20 +196,23 @@ def operating_point(motor: Motor, inverter: InverterParams, w_m: float, T_L: flo
     # (e.g. J x2, R x1.3: 4e-15; or with the MTPA coupling): accept that, refuse more.
     if ier != 1 and not np.max(np.abs(info["fvec"])) < 1e-9:
         raise ParameterError(
-            "operating point", f"the sampled plant has no equilibrium at w_m = {w_m:g} rad/s, "
+            "operating point",
+            f"the sampled plant has no equilibrium at w_m = {w_m:g} rad/s, "
             f"T_L = {T_L:g} N m (it would need i_q ~ {i_q0:.4g} A, v_q ~ {v0[1]:.4g} V; "
-            f"fsolve: {' '.join(msg.split())[:80]})")
+            f"fsolve: {' '.join(msg.split())[:80]})",
+        )
     v_abs = float(np.hypot(sol[1], sol[2]))
     if v_abs > inverter.v_linear_max * (1.0 + 1e-9):
         raise ParameterError(
-            "operating point", f"w_m = {w_m:g} rad/s, T_L = {T_L:g} N m needs |v_dq| = "
+            "operating point",
+            f"w_m = {w_m:g} rad/s, T_L = {T_L:g} N m needs |v_dq| = "
             f"{v_abs:.4g} V, beyond the linear range of SVM V_dc/sqrt(3) = "
-            f"{inverter.v_linear_max:.4g} V (raise V_dc or lower the speed)")
+            f"{inverter.v_linear_max:.4g} V (raise V_dc or lower the speed)",
+        )
     i_q = float(sol[0])
     if mtpa:
         i_d = mtpa_i_d(i_q, lam, dL)
-    return OperatingPoint(i_d=i_d, i_q=i_q, w_m=w_m, v_d=float(sol[1]),
-                          v_q=float(sol[2]), T_L=T_L)
+    return OperatingPoint(i_d=i_d, i_q=i_q, w_m=w_m, v_d=float(sol[1]), v_q=float(sol[2]), T_L=T_L)
 
 
 def _two_mass_operating_point(motor, inverter, w_m, T_L, i_d, mech) -> OperatingPoint:
@@ -218,8 +240,16 @@ def _two_mass_operating_point(motor, inverter, w_m, T_L, i_d, mech) -> Operating
     if ier != 1 and not np.max(np.abs(info["fvec"])) < 1e-9:
         raise RuntimeError(f"operating point not found: {msg}")
     x = state(sol)
-    return OperatingPoint(i_d=float(x[0]), i_q=float(sol[0]), w_m=w_m, v_d=float(sol[1]),
-                          v_q=float(sol[2]), T_L=T_L, theta_sh=float(sol[3]), two_mass=True)
+    return OperatingPoint(
+        i_d=float(x[0]),
+        i_q=float(sol[0]),
+        w_m=w_m,
+        v_d=float(sol[1]),
+        v_q=float(sol[2]),
+        T_L=T_L,
+        theta_sh=float(sol[3]),
+        two_mass=True,
+    )
 
 
 @dataclass(frozen=True)
@@ -261,8 +291,12 @@ class PlantModel:
         return cols[0] + 1j * cols[1]
 
 
-def linearize_plant(motor: Motor, inverter: InverterParams, op: OperatingPoint,
-                    mechanics: MechanicsParams | None = None) -> PlantModel:
+def linearize_plant(
+    motor: Motor,
+    inverter: InverterParams,
+    op: OperatingPoint,
+    mechanics: MechanicsParams | None = None,
+) -> PlantModel:
     """Jacobians ``Φ = ∂F/∂x``, ``Γ = ∂F/∂u`` of the period map at ``op`` by central
     differences (the map is smooth; steps of 1e-4 A, 1e-4 rad/s, 1e-3 V give ~1e-9; 1e-6 rad
     of shaft twist).
@@ -337,7 +371,7 @@ class ClosedLoop:
         if load:
             b = np.zeros(self.n, dtype=complex)
             g = self.plant.G_d(f)
-            b[:g.shape[0]] = g
+            b[: g.shape[0]] = g
             if self.sensor is not None:
                 b[-1] = (1.0 - self.sensor.a) * self.sensor.Psi_d(f)
         else:
@@ -384,8 +418,9 @@ class ClosedLoop:
             raise ValueError("load_speed: the plant has a rigid shaft (w_L = w_m)")
         return complex(self._state_phasor(f, load)[3])
 
-    def transient_samples(self, f: float, tol: float = 1e-3, k_max: int = 20000,
-                          load: bool = True) -> int:
+    def transient_samples(
+        self, f: float, tol: float = 1e-3, k_max: int = 20000, load: bool = True
+    ) -> int:
         """Samples after switching the sinusoid on (from the operating point) until the
         predicted transient falls below ``tol`` of the steady-state speed amplitude (of
         each side's, with a two-mass shaft: the load side's response can be far smaller
@@ -410,8 +445,10 @@ class ClosedLoop:
         e = -z_ss  # the transient starts at minus the steady state's initial value
         A = self.A
         for k in range(k_max):
-            if (np.all(np.abs(e[speeds]) < tol * amps)
-                    and np.linalg.norm(e) < tol * np.linalg.norm(z_ss) * 10):
+            if (
+                np.all(np.abs(e[speeds]) < tol * amps)
+                and np.linalg.norm(e) < tol * np.linalg.norm(z_ss) * 10
+            ):
                 return k
             e = A @ e
         return k_max
@@ -451,21 +488,26 @@ def closed_loop(plant: PlantModel, ctrl: LinearController, delay: int) -> Closed
         A = np.zeros((n, n))
         q0 = n_x + nc
         A[:n_x, :n_x] = Phi
-        A[:n_x, n - 2:] = Gam
+        A[:n_x, n - 2 :] = Gam
         A[n_x:q0, :n_x] = Bc_y
         A[n_x:q0, n_x:q0] = ctrl.A
-        A[q0:q0 + 2, :n_x] = Dc_y
-        A[q0:q0 + 2, n_x:q0] = ctrl.C
+        A[q0 : q0 + 2, :n_x] = Dc_y
+        A[q0 : q0 + 2, n_x:q0] = ctrl.C
         for j in range(1, N):
-            A[q0 + 2 * j:q0 + 2 * j + 2, q0 + 2 * (j - 1):q0 + 2 * j] = np.eye(2)
+            A[q0 + 2 * j : q0 + 2 * j + 2, q0 + 2 * (j - 1) : q0 + 2 * j] = np.eye(2)
         B = np.vstack([np.zeros((n_x, n_r)), Bc_r, Dc_r, np.zeros((2 * (N - 1), n_r))])
     return ClosedLoop(A=A, B_ref=B, plant=plant, delay=N, T_s=plant.T_s)
 
 
-def linear_closed_loop(controller: Controller, motor: Motor, inverter: InverterParams,
-                       w_m: float, T_L: float,
-                       mechanics: MechanicsParams | None = None,
-                       sensors: SensorParams | None = None) -> ClosedLoop:
+def linear_closed_loop(
+    controller: Controller,
+    motor: Motor,
+    inverter: InverterParams,
+    w_m: float,
+    T_L: float,
+    mechanics: MechanicsParams | None = None,
+    sensors: SensorParams | None = None,
+) -> ClosedLoop:
     """The closed loop of ``controller`` at speed ``w_m`` (rad/s) and load ``T_L`` (N m).
 
     Parameters
@@ -492,5 +534,6 @@ def linear_closed_loop(controller: Controller, motor: Motor, inverter: InverterP
     if sensor is None:
         return closed_loop(plant, lin, inverter.n_delay)
     A, B, _ = closed_loop_with_sensor(plant, lin, inverter.n_delay, sensor)
-    return ClosedLoop(A=A, B_ref=B, plant=plant, delay=inverter.n_delay, T_s=plant.T_s,
-                      sensor=sensor)
+    return ClosedLoop(
+        A=A, B_ref=B, plant=plant, delay=inverter.n_delay, T_s=plant.T_s, sensor=sensor
+    )

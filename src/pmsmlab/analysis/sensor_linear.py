@@ -117,8 +117,9 @@ def _mean_speed_load(plant, f: float) -> complex:
     return complex(out[0], out[1])
 
 
-def closed_loop_with_sensor(plant, ctrl: LinearController, delay: int,
-                            sensor: SpeedSensorModel) -> tuple[np.ndarray, np.ndarray, int]:
+def closed_loop_with_sensor(
+    plant, ctrl: LinearController, delay: int, sensor: SpeedSensorModel
+) -> tuple[np.ndarray, np.ndarray, int]:
     """The closed loop with the controller reading the measured speed ``s``.
 
     State ``z = [δx (n_x), controller (n_c), delay line (2N), s]``.
@@ -150,13 +151,13 @@ def closed_loop_with_sensor(plant, ctrl: LinearController, delay: int,
     S[0, 0] = S[1, 1] = S[2, i_s] = 1.0
     Bc_r, Bc_y = ctrl.B[:, :n_r], ctrl.B[:, n_r:]
     Dc_r, Dc_y = ctrl.D[:, :n_r], ctrl.D[:, n_r:]
-    U = Dc_y @ S                       # u(k) = U z + Dc_r r
+    U = Dc_y @ S  # u(k) = U z + Dc_r r
     U[:, i_c:i_q] += ctrl.C
     if N == 0:
-        W, W_r = U, Dc_r              # the applied voltage w(k)
+        W, W_r = U, Dc_r  # the applied voltage w(k)
     else:
         W = np.zeros((2, n))
-        W[:, i_s - 2:i_s] = np.eye(2)
+        W[:, i_s - 2 : i_s] = np.eye(2)
         W_r = np.zeros((2, n_r))
     A = np.zeros((n, n))
     B = np.zeros((n, n_r))
@@ -167,10 +168,10 @@ def closed_loop_with_sensor(plant, ctrl: LinearController, delay: int,
     A[i_c:i_q, i_c:i_q] += ctrl.A
     B[i_c:i_q] = Bc_r
     if N:
-        A[i_q:i_q + 2] = U
-        B[i_q:i_q + 2] = Dc_r
+        A[i_q : i_q + 2] = U
+        B[i_q : i_q + 2] = Dc_r
         for j in range(1, N):
-            A[i_q + 2 * j:i_q + 2 * j + 2, i_q + 2 * (j - 1):i_q + 2 * j] = np.eye(2)
+            A[i_q + 2 * j : i_q + 2 * j + 2, i_q + 2 * (j - 1) : i_q + 2 * j] = np.eye(2)
     g = 1.0 - sensor.a
     A[i_s, :n_x] = g * sensor.Psi_x
     A[i_s] += g * sensor.Psi_u @ W

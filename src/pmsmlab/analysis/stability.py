@@ -25,9 +25,14 @@ from pmsmlab.control.registry import make_controller
 from pmsmlab.params import InverterParams, MotorParams
 
 
-def spectral_radius(name: str, w_m: float, motor: MotorParams | None = None,
-                    inverter: InverterParams | None = None, T_L: float = 0.0,
-                    **options) -> float:
+def spectral_radius(
+    name: str,
+    w_m: float,
+    motor: MotorParams | None = None,
+    inverter: InverterParams | None = None,
+    T_L: float = 0.0,
+    **options,
+) -> float:
     """Largest closed-loop pole modulus of controller ``name`` at speed ``w_m``.
 
     Parameters
@@ -55,9 +60,13 @@ def spectral_radius(name: str, w_m: float, motor: MotorParams | None = None,
     return float(np.max(np.abs(loop.poles())))
 
 
-def radius_table(name: str, speeds: Sequence[float], predictions: Sequence[str] = (
-        "euler", "exact"), inverter: InverterParams | None = None,
-        T_L: float = 0.0) -> dict[str, list[float]]:
+def radius_table(
+    name: str,
+    speeds: Sequence[float],
+    predictions: Sequence[str] = ("euler", "exact"),
+    inverter: InverterParams | None = None,
+    T_L: float = 0.0,
+) -> dict[str, list[float]]:
     """:func:`spectral_radius` of ``name`` at each speed, for each prediction model.
 
     Parameters
@@ -79,13 +88,21 @@ def radius_table(name: str, speeds: Sequence[float], predictions: Sequence[str] 
         ``{prediction: [radius per speed]}``.
     """
     inverter = inverter or InverterParams(delay=True)
-    return {p: [spectral_radius(name, w, None, inverter, T_L, prediction=p) for w in speeds]
-            for p in predictions}
+    return {
+        p: [spectral_radius(name, w, None, inverter, T_L, prediction=p) for w in speeds]
+        for p in predictions
+    }
 
 
-def stability_limit(name: str, lo: float, hi: float, tol: float = 0.01,
-                    inverter: InverterParams | None = None, T_L: float = 0.0,
-                    **options) -> float:
+def stability_limit(
+    name: str,
+    lo: float,
+    hi: float,
+    tol: float = 0.01,
+    inverter: InverterParams | None = None,
+    T_L: float = 0.0,
+    **options,
+) -> float:
     """Speed (rad/s) in ``[lo, hi]`` where the spectral radius crosses 1, by bisection.
 
     Parameters
@@ -134,7 +151,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         Command-line arguments (``--controller``, ``--speeds``).
     """
     ap = argparse.ArgumentParser(
-        description="Spectral radius of a controller's linear closed loop against speed.")
+        description="Spectral radius of a controller's linear closed loop against speed."
+    )
     ap.add_argument("--controller", default="mpc-1d")
     ap.add_argument("--speeds", default="5,10,15,20,21,22,25,30,40,50,60")
     args = ap.parse_args(argv)
@@ -147,8 +165,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     lim = stability_limit(args.controller, 5.0, 60.0, prediction="euler")
     print(f"euler prediction: stable below {lim:.2f} rad/s (bisection to 0.01 rad/s)")
     lim = stability_limit(args.controller, 5.0, 60.0, prediction="exact")
-    print("exact prediction: " + ("no crossing in 5-60 rad/s" if math.isnan(lim) else
-                                  f"stable below {lim:.2f} rad/s"))
+    print(
+        "exact prediction: "
+        + ("no crossing in 5-60 rad/s" if math.isnan(lim) else f"stable below {lim:.2f} rad/s")
+    )
 
 
 if __name__ == "__main__":

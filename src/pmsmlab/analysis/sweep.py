@@ -94,26 +94,41 @@ def _prepare_bar(total: int, enabled: bool, desc: str):
     isatty = getattr(sys.stderr, "isatty", None)
     if not (enabled and callable(isatty) and isatty()):
         return None
-    return tqdm(total=total, desc=desc, unit="pt", file=sys.stderr, dynamic_ncols=True,
-                mininterval=0.25, leave=False)
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit="pt",
+        file=sys.stderr,
+        dynamic_ncols=True,
+        mininterval=0.25,
+        leave=False,
+    )
 
 
 def _check_linear(ctrl: Controller) -> None:
     """A sweep sets its settling time from the controller's linear model: refuse one without."""
     if type(ctrl).linearize is Controller.linearize:
-        raise ParameterError("controllers", f"{ctrl.name} cannot be swept: a sweep needs a "
-                             "closed loop with a linear model (pi-1, pi-2, mpc-1, ...)")
+        raise ParameterError(
+            "controllers",
+            f"{ctrl.name} cannot be swept: a sweep needs a "
+            "closed loop with a linear model (pi-1, pi-2, mpc-1, ...)",
+        )
 
 
-def _check_sweep_args(settings: SweepSettings, controllers: list[str],
-                      inverter: InverterParams, executor: str,
-                      trace_frequencies: tuple[float, ...]) -> None:
+def _check_sweep_args(
+    settings: SweepSettings,
+    controllers: list[str],
+    inverter: InverterParams,
+    executor: str,
+    trace_frequencies: tuple[float, ...],
+) -> None:
     """Argument checks of :func:`run_sweep` that need no simulation (run first)."""
     if not isinstance(settings, SweepSettings):
         raise TypeError(f"settings must be a SweepSettings, got {type(settings).__name__}")
     if isinstance(controllers, str) or not all(isinstance(c, str) for c in controllers):
-        raise TypeError(f"controllers must be a list of names such as ['pi-1'], got "
-                        f"{controllers!r}")
+        raise TypeError(
+            f"controllers must be a list of names such as ['pi-1'], got {controllers!r}"
+        )
     settings.check_nyquist(inverter.T_s)
     for f in trace_frequencies:
         dataclasses.replace(settings, frequencies=(f,)).check_nyquist(inverter.T_s)
@@ -125,23 +140,41 @@ def _predicted(cl: ClosedLoop, kind: str, f: float) -> complex:
     return cl.speed_per_load(f) if kind == "stiffness" else cl.speed_per_reference(f)
 
 
-def _point_base(settings: SweepSettings, name: str, options: dict, motor: MotorParams,
-                design_motor: MotorParams, inverter: InverterParams,
-                mechanics: MechanicsParams | None, sensors: SensorParams | None,
-                snap: Snapshot) -> dict[str, Any]:
+def _point_base(
+    settings: SweepSettings,
+    name: str,
+    options: dict,
+    motor: MotorParams,
+    design_motor: MotorParams,
+    inverter: InverterParams,
+    mechanics: MechanicsParams | None,
+    sensors: SensorParams | None,
+    snap: Snapshot,
+) -> dict[str, Any]:
     """What every point of one controller shares: its settings and the operating point's
     snapshot, as plain data (it pickles, and keys the cache); ``motor`` is the plant,
     ``design_motor`` the nominal model the controller is designed from."""
-    snap_d = {"k": snap.k, "x": state_to_floats(snap.x),
-              "controller_state": np.asarray(snap.controller_state).tolist()}
+    snap_d = {
+        "k": snap.k,
+        "x": state_to_floats(snap.x),
+        "controller_state": np.asarray(snap.controller_state).tolist(),
+    }
     if snap.sensor_state is not None:
         snap_d["sensor_state"] = snap.sensor_state.tolist()
-    base = {"kind": settings.kind, "controller": name, "options": options,
-            "motor": dataclasses.asdict(motor), "design_motor": dataclasses.asdict(design_motor),
-            "inverter": dataclasses.asdict(inverter),
-            "modulation": settings.modulation, "amplitude": settings.amplitude,
-            "w_m": settings.w_m, "T_L": settings.T_L, "snapshot": snap_d,
-            "version": __version__}
+    base = {
+        "kind": settings.kind,
+        "controller": name,
+        "options": options,
+        "motor": dataclasses.asdict(motor),
+        "design_motor": dataclasses.asdict(design_motor),
+        "inverter": dataclasses.asdict(inverter),
+        "modulation": settings.modulation,
+        "amplitude": settings.amplitude,
+        "w_m": settings.w_m,
+        "T_L": settings.T_L,
+        "snapshot": snap_d,
+        "version": __version__,
+    }
     if mechanics is not None:
         base["mechanics"] = dataclasses.asdict(mechanics)
     if sensors is not None and sensors.enabled:
@@ -149,21 +182,50 @@ def _point_base(settings: SweepSettings, name: str, options: dict, motor: MotorP
     return base
 
 
-def _sweep_point(cl: ClosedLoop, display_name: str, kind: str, f: float, trace: bool,
-                 pt: dict[str, Any], oc: Any, leaves: str) -> SweepPoint:
+def _sweep_point(
+    cl: ClosedLoop,
+    display_name: str,
+    kind: str,
+    f: float,
+    trace: bool,
+    pt: dict[str, Any],
+    oc: Any,
+    leaves: str,
+) -> SweepPoint:
     """One point of the result: the measured outcome ``oc`` of point ``pt`` beside the
     prediction of the closed loop ``cl`` (both sides with a two-mass shaft)."""
     pred = _predicted(cl, kind, f)
     if oc.result is None:
-        sp = SweepPoint(display_name, f, complex(math.nan, math.nan), pred, math.nan,
-                        math.nan, "", pt["t_settle"], pt["window_s"], error=oc.error,
-                        trace_only=trace, leaves_out=leaves)
+        sp = SweepPoint(
+            display_name,
+            f,
+            complex(math.nan, math.nan),
+            pred,
+            math.nan,
+            math.nan,
+            "",
+            pt["t_settle"],
+            pt["window_s"],
+            error=oc.error,
+            trace_only=trace,
+            leaves_out=leaves,
+        )
     else:
         r = oc.result
-        sp = SweepPoint(display_name, f, complex(r["re"], r["im"]), pred, r["thd"],
-                        r["settling"], limiter_names(r["flags"]), pt["t_settle"],
-                        pt["window_s"], trace=r.get("trace"), trace_only=trace,
-                        leaves_out=leaves)
+        sp = SweepPoint(
+            display_name,
+            f,
+            complex(r["re"], r["im"]),
+            pred,
+            r["thd"],
+            r["settling"],
+            limiter_names(r["flags"]),
+            pt["t_settle"],
+            pt["window_s"],
+            trace=r.get("trace"),
+            trace_only=trace,
+            leaves_out=leaves,
+        )
         if "load_side" in r:
             sp.measured_load = complex(r["load_side"]["re"], r["load_side"]["im"])
     if cl.two_mass:
@@ -171,15 +233,23 @@ def _sweep_point(cl: ClosedLoop, display_name: str, kind: str, f: float, trace: 
     return sp
 
 
-def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParams | None = None,
-              inverter: InverterParams | None = None, options: dict | None = None, *,
-              executor: str = "process", workers: int | None = None,
-              cache_dir: str | Path | None = None, progress: bool = True,
-              trace_frequencies: tuple[float, ...] = (),
-              plant_motor: MotorParams | None = None,
-              scenario: Scenario | None = None,
-              mechanics: MechanicsParams | None = None,
-              sensors: SensorParams | None = None) -> SweepResult:
+def run_sweep(
+    settings: SweepSettings,
+    controllers: list[str],
+    motor: MotorParams | None = None,
+    inverter: InverterParams | None = None,
+    options: dict | None = None,
+    *,
+    executor: str = "process",
+    workers: int | None = None,
+    cache_dir: str | Path | None = None,
+    progress: bool = True,
+    trace_frequencies: tuple[float, ...] = (),
+    plant_motor: MotorParams | None = None,
+    scenario: Scenario | None = None,
+    mechanics: MechanicsParams | None = None,
+    sensors: SensorParams | None = None,
+) -> SweepResult:
     """Measure the sweep for every controller (see the module docstring).
 
     Parameters
@@ -238,70 +308,109 @@ def run_sweep(settings: SweepSettings, controllers: list[str], motor: MotorParam
     operating: dict[str, dict] = {}
     check_options(controllers, options)
     check_sweep_memory(settings, len(controllers), T_s, workers, tuple(trace_frequencies))
-    bar = _prepare_bar(len(controllers) * (len(settings.frequencies) + len(trace_frequencies)),
-                       progress, f"{settings.kind}: preparing")
+    bar = _prepare_bar(
+        len(controllers) * (len(settings.frequencies) + len(trace_frequencies)),
+        progress,
+        f"{settings.kind}: preparing",
+    )
     for name in controllers:
         opts = options_for(name, options)
         ctrl = make_controller(name, _design_motor(motor, mechanics), inverter, **opts)
         _check_linear(ctrl)
-        cl = linear_closed_loop(ctrl, plant, inverter, *settings.operating_point(), mechanics,
-                                sensors)
+        cl = linear_closed_loop(
+            ctrl, plant, inverter, *settings.operating_point(), mechanics, sensors
+        )
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
         if z_max >= 1.0:
-            raise ParameterError(f"controller {ctrl.name}",
-                                 f"its linear closed loop is unstable at {settings.w_m:g} "
-                                 f"rad/s (pole |z| = {z_max:.4f})")
+            raise ParameterError(
+                f"controller {ctrl.name}",
+                f"its linear closed loop is unstable at {settings.w_m:g} "
+                f"rad/s (pole |z| = {z_max:.4f})",
+            )
         tau = -T_s / math.log(z_max) if z_max > 0 else T_s
         op_time = settings.op_time or min(10.0, max(1.0, 8.0 * tau))
         if bar is not None:
             bar.set_description(f"{settings.kind}: operating point of {name}")
         ref, source = point_reference(name, executor)
-        snap, summary = reach_operating_point(ref, motor, inverter, sim, settings, op_time,
-                                              opts, plant, scenario, mechanics, sensors)
-        summary.update(slowest_pole_tau_s=tau, display_name=ctrl.name, reference=ref,
-                       source_sha256=source, **ctrl.settings_record())
+        snap, summary = reach_operating_point(
+            ref, motor, inverter, sim, settings, op_time, opts, plant, scenario, mechanics, sensors
+        )
+        summary.update(
+            slowest_pole_tau_s=tau,
+            display_name=ctrl.name,
+            reference=ref,
+            source_sha256=source,
+            **ctrl.settings_record(),
+        )
         operating[name] = summary
-        base = _point_base(settings, ref, opts, plant, motor, inverter, mechanics, sensors,
-                           snap)
+        base = _point_base(settings, ref, opts, plant, motor, inverter, mechanics, sensors, snap)
         if source is not None:
             base["controller_source_sha256"] = source
-        wanted = [(f, False) for f in settings.frequencies] + \
-                 [(f, True) for f in trace_frequencies]
+        wanted = [(f, False) for f in settings.frequencies] + [(f, True) for f in trace_frequencies]
         if bar is not None:
             bar.set_description(f"{settings.kind}: settling times of {name}")
         for f, trace in wanted:
-            n_tr = cl.transient_samples(f, tol=settings.settle_tol,
-                                        load=settings.kind == "stiffness")
-            t_settle = min(settings.settle_max,
-                           max(settings.settle_min_periods / f, n_tr * T_s))
-            points.append(dict(base, f=f, t_settle=_periods_to_time(T_s, t_settle),
-                               window_s=_window_s(settings, f), trace=trace))
+            n_tr = cl.transient_samples(
+                f, tol=settings.settle_tol, load=settings.kind == "stiffness"
+            )
+            t_settle = min(settings.settle_max, max(settings.settle_min_periods / f, n_tr * T_s))
+            points.append(
+                dict(
+                    base,
+                    f=f,
+                    t_settle=_periods_to_time(T_s, t_settle),
+                    window_s=_window_s(settings, f),
+                    trace=trace,
+                )
+            )
             index.append((name, f, trace))
             if bar is not None:
                 bar.update(1)
     if bar is not None:
         bar.close()
     cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
-    outcomes = run_points(measure_point, points, executor=executor, workers=workers,
-                          cache=cache, progress=progress, desc=settings.kind,
-                          preload=("pmsmlab.analysis.warm",))
+    outcomes = run_points(
+        measure_point,
+        points,
+        executor=executor,
+        workers=workers,
+        cache=cache,
+        progress=progress,
+        desc=settings.kind,
+        preload=("pmsmlab.analysis.warm",),
+    )
     result_points = []
     leaves = ", ".join(prediction_leaves_out(inverter, sensors))
     for (name, f, trace), pt, oc in zip(index, points, outcomes, strict=True):
-        result_points.append(_sweep_point(loops[name], operating[name]["display_name"],
-                                          settings.kind, f, trace, pt, oc, leaves))
-    meta = {"pmsmlab_version": __version__, "settings": dataclasses.asdict(settings),
-            **({"sensors": dataclasses.asdict(sensors)} if sensors and sensors.enabled
-               else {}),
-            **({"prediction_leaves_out": leaves.split(", ")} if leaves else {}),
-            "motor": dataclasses.asdict(plant), "design_motor": dataclasses.asdict(motor),
-            "inverter": dataclasses.asdict(inverter),
-            "scenario": None if scenario is None else scenario.describe(),
-            "controller_options": options, "controllers": controllers,
-            "executor": executor, "operating_points": operating,
-            "cached_points": sum(1 for o in outcomes if o.cached),
-            "failed_points": sum(1 for o in outcomes if o.error)}
+        result_points.append(
+            _sweep_point(
+                loops[name],
+                operating[name]["display_name"],
+                settings.kind,
+                f,
+                trace,
+                pt,
+                oc,
+                leaves,
+            )
+        )
+    meta = {
+        "pmsmlab_version": __version__,
+        "settings": dataclasses.asdict(settings),
+        **({"sensors": dataclasses.asdict(sensors)} if sensors and sensors.enabled else {}),
+        **({"prediction_leaves_out": leaves.split(", ")} if leaves else {}),
+        "motor": dataclasses.asdict(plant),
+        "design_motor": dataclasses.asdict(motor),
+        "inverter": dataclasses.asdict(inverter),
+        "scenario": None if scenario is None else scenario.describe(),
+        "controller_options": options,
+        "controllers": controllers,
+        "executor": executor,
+        "operating_points": operating,
+        "cached_points": sum(1 for o in outcomes if o.cached),
+        "failed_points": sum(1 for o in outcomes if o.error),
+    }
     if mechanics is not None:
         meta["mechanics"] = dataclasses.asdict(mechanics)
     return SweepResult(settings=settings, points=result_points, operating=operating, meta=meta)

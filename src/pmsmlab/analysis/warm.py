@@ -28,13 +28,24 @@ def warm() -> None:
     shafts = (None, MechanicsParams(J_L=0.1, K_sh=1e3))
     for modulation in ("switched", "average"):
         for mech in shafts:
-            p = plant_record(motor, inv, SimulationParams(modulation=modulation),
-                             load_record(), mech)
-            kernel.period_step(0, 0.0, 0.0, initial_state(), pack(p), steps, np.zeros((7, 4)),
-                               np.zeros(1, dtype=STATE_DTYPE), 0)
+            p = plant_record(
+                motor, inv, SimulationParams(modulation=modulation), load_record(), mech
+            )
+            kernel.period_step(
+                0,
+                0.0,
+                0.0,
+                initial_state(),
+                pack(p),
+                steps,
+                np.zeros((7, 4)),
+                np.zeros(1, dtype=STATE_DTYPE),
+                0,
+            )
     N, M = 8, 2
-    params = pack_params(motor.R, motor.L_d, motor.J, motor.B_m, motor.k_e, motor.n_p,
-                         inv.T_s, 1.0, 0.1, 1e-5, 1e-5)
+    params = pack_params(
+        motor.R, motor.L_d, motor.J, motor.B_m, motor.k_e, motor.n_p, inv.T_s, 1.0, 0.1, 1e-5, 1e-5
+    )
     mpc_increment(0.0, params, np.zeros(5), np.zeros(2 * N), N, M, 0.0)
     for name in ("pi-1", "mpc-1"):  # the compiled control loops (issue 11)
         simulate(make_controller(name), tracking(t_end=2 * inv.T_s), progress=False)

@@ -13,8 +13,19 @@ from pmsmlab.errors import PmsmlabError
 
 #: ``simulate`` options that --from-result takes from the file instead.
 #: (The controller flags' destinations come from the settings dataclasses.)
-RUN_OPTIONS = ("scenario", "controller", "t_end", "i_trip", "motor", "plant_motor",
-               "inverter", "modulation", "v_dc", "delay", "controller_file")
+RUN_OPTIONS = (
+    "scenario",
+    "controller",
+    "t_end",
+    "i_trip",
+    "motor",
+    "plant_motor",
+    "inverter",
+    "modulation",
+    "v_dc",
+    "delay",
+    "controller_file",
+)
 
 
 def run_options() -> tuple[str, ...]:
@@ -32,9 +43,12 @@ def add_plant_motor_option(p: argparse.ArgumentParser) -> None:
     p : argparse.ArgumentParser
         The subcommand's parser.
     """
-    p.add_argument("--plant-motor", metavar="FILE",
-                   help="motor parameters of the simulated plant (TOML); the controllers are "
-                   "designed from --motor [the same as --motor]")
+    p.add_argument(
+        "--plant-motor",
+        metavar="FILE",
+        help="motor parameters of the simulated plant (TOML); the controllers are "
+        "designed from --motor [the same as --motor]",
+    )
 
 
 def scenario_help() -> str:
@@ -82,8 +96,10 @@ def sweep_scenario(args: argparse.Namespace):
     if args.scenario is None:
         return None
     if args.speed is not None or args.load is not None:
-        raise PmsmlabError("scenario: give either --scenario or --speed/--load (the "
-                           "scenario sets the operating point)")
+        raise PmsmlabError(
+            "scenario: give either --scenario or --speed/--load (the "
+            "scenario sets the operating point)"
+        )
     return scenario(args)
 
 
@@ -101,8 +117,10 @@ def replay_arguments(args: argparse.Namespace, defaults: argparse.Namespace) -> 
 
     given = [n for n in run_options() if getattr(args, n, None) != getattr(defaults, n, None)]
     if given:
-        raise PmsmlabError(f"from-result: the run is taken from the file; "
-                           f"--{given[0].replace('_', '-')} cannot be given with it")
+        raise PmsmlabError(
+            f"from-result: the run is taken from the file; "
+            f"--{given[0].replace('_', '-')} cannot be given with it"
+        )
     return read(args.from_result)
 
 
@@ -119,7 +137,10 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
     for name, path in builtin_scenarios().items():
         sc = load_scenario_file(path)
-        events = (f"load events at {', '.join(f'{t:g}' for t in sc.events)} s" if sc.events
-                  else "no load events")
+        events = (
+            f"load events at {', '.join(f'{t:g}' for t in sc.events)} s"
+            if sc.events
+            else "no load events"
+        )
         print(f"{name:<12} t_end {sc.t_end:g} s, {events}   {path}")
     return 0

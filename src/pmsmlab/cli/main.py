@@ -75,26 +75,38 @@ def _run(args: argparse.Namespace) -> int:
         print(f"pmsmlab: error: {exc}", file=sys.stderr)
         return EXIT_USER
     except KeyboardInterrupt:
-        resumable = args.command in ("stiffness", "bode", "reproduce", "robustness") and \
-            not getattr(args, "no_cache", True)
-        print("pmsmlab: interrupted" + (" (finished sweep points are cached; rerun the same "
-                                        "command to resume)" if resumable else ""),
-              file=sys.stderr)
+        resumable = args.command in (
+            "stiffness",
+            "bode",
+            "reproduce",
+            "robustness",
+        ) and not getattr(args, "no_cache", True)
+        print(
+            "pmsmlab: interrupted"
+            + (
+                " (finished sweep points are cached; rerun the same command to resume)"
+                if resumable
+                else ""
+            ),
+            file=sys.stderr,
+        )
         return EXIT_INTERRUPTED
     except OSError as exc:
         print(f"pmsmlab: error: cannot write or read {_one_line(exc)}", file=sys.stderr)
         return EXIT_USER
     except MemoryError as exc:
-        print(f"pmsmlab: error: out of memory ({_one_line(exc)}); shorten the run",
-              file=sys.stderr)
+        print(f"pmsmlab: error: out of memory ({_one_line(exc)}); shorten the run", file=sys.stderr)
         return EXIT_USER
     except Exception as exc:  # a bug: one line, the traceback on request
         if os.environ.get("PMSMLAB_DEBUG"):
             raise
         from pmsmlab.analysis.executor import format_error
 
-        print(f"pmsmlab: internal error: {format_error(exc)} (a bug; PMSMLAB_DEBUG=1 shows "
-              "the traceback)", file=sys.stderr)
+        print(
+            f"pmsmlab: internal error: {format_error(exc)} (a bug; PMSMLAB_DEBUG=1 shows "
+            "the traceback)",
+            file=sys.stderr,
+        )
         return EXIT_BUG
 
 

@@ -73,8 +73,9 @@ class Controller(ABC):
         """Return to the initial (zero) internal state."""
 
     @abstractmethod
-    def step(self, k: int, i_d: float, i_q: float, w_m: float,
-             w_ref: np.ndarray) -> tuple[float, float]:
+    def step(
+        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
+    ) -> tuple[float, float]:
         """One control step.
 
         Parameters

@@ -62,8 +62,7 @@ def hexagon_bound(V_dc: float, margin: float = 0.0) -> float:
     return (1.0 - margin) * V_dc / math.sqrt(3.0)
 
 
-def hexagon_use(v_d: np.ndarray, v_q: np.ndarray, theta: np.ndarray,
-                V_dc: float) -> np.ndarray:
+def hexagon_use(v_d: np.ndarray, v_q: np.ndarray, theta: np.ndarray, V_dc: float) -> np.ndarray:
     """Fraction of the hexagon a dq command uses: ``max_m n_mᵀ T(θ) u / (V_dc/√3)``.
 
     1 on the hexagon's edge, > 1 outside (where the modulator scales it back), whatever the

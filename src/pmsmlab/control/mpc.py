@@ -128,8 +128,10 @@ class MPC(Controller):
         self.M = _horizon("mpc.M", M)
         if self.M > self.N:
             raise ParameterError(
-                "mpc.M", f"the control horizon must not exceed the prediction horizon "
-                f"N = {self.N}, got M = {self.M}")
+                "mpc.M",
+                f"the control horizon must not exceed the prediction horizon "
+                f"N = {self.N}, got M = {self.M}",
+            )
         self.lam_id = non_negative("mpc.lam_id", lam_id)
         self.lam_w = non_negative("mpc.lam_w", lam_w)
         self.gam_vd = non_negative("mpc.gam_vd", gam_vd)
@@ -140,15 +142,26 @@ class MPC(Controller):
         self.use_preview = preview
         self.preview = self.N if preview else 0
         self._n_p = float(motor.n_p)
-        self._params = pack_params(motor.R, motor.L_d, motor.J, motor.B_m, motor.k_e,
-                                   motor.n_p, self.T_s, self.lam_id, self.lam_w,
-                                   self.gam_vd, self.gam_vq, L_q=motor.L_q)
+        self._params = pack_params(
+            motor.R,
+            motor.L_d,
+            motor.J,
+            motor.B_m,
+            motor.k_e,
+            motor.n_p,
+            self.T_s,
+            self.lam_id,
+            self.lam_w,
+            self.gam_vd,
+            self.gam_vq,
+            L_q=motor.L_q,
+        )
         self.mtpa = motor.L_d != motor.L_q
         self._lam_m = motor.lambda_m
         self._dL = motor.L_q - motor.L_d
         self._check_hessian()
-        self._x = np.zeros(5)                 # augmented state, reused every step
-        self._Y = np.zeros(2 * self.N)        # Y_ref; the i_d entries stay 0 without MTPA
+        self._x = np.zeros(5)  # augmented state, reused every step
+        self._Y = np.zeros(2 * self.N)  # Y_ref; the i_d entries stay 0 without MTPA
         self._w_ref_view = self._Y[1::2]
         self._i_d_ref_view = self._Y[0::2]
         self.reset()
@@ -165,27 +178,46 @@ class MPC(Controller):
 
     def _hessian_reason(self, eig: np.ndarray) -> str:
         """Why the Hessian of eq. (19) is refused, and which weights to change."""
-        weights = (f"N={self.N}, M={self.M}, lam_id={self.lam_id:g}, lam_w={self.lam_w:g}, "
-                   f"gam_vd={self.gam_vd:g}, gam_vq={self.gam_vq:g}")
+        weights = (
+            f"N={self.N}, M={self.M}, lam_id={self.lam_id:g}, lam_w={self.lam_w:g}, "
+            f"gam_vd={self.gam_vd:g}, gam_vq={self.gam_vq:g}"
+        )
         if min(self.gam_vd, self.gam_vq) == 0.0 and not eig[0] > 0.0:
-            return (f"the Hessian H'ΛH + Γ of eq. (19) is singular (smallest eigenvalue "
-                    f"{eig[0]:.3g}) with {weights}: make gam_vd and gam_vq > 0")
+            return (
+                f"the Hessian H'ΛH + Γ of eq. (19) is singular (smallest eigenvalue "
+                f"{eig[0]:.3g}) with {weights}: make gam_vd and gam_vq > 0"
+            )
         big = "lam_w" if self.lam_w >= self.lam_id else "lam_id"
-        return (f"the Hessian H'ΛH + Γ of eq. (19) is ill-conditioned (condition number "
-                f"{eig[-1] / max(eig[0], 1e-300):.3g} > 1e12) with {weights}: the weights "
-                f"span too many decades; lower {big} or raise gam_vd and gam_vq")
+        return (
+            f"the Hessian H'ΛH + Γ of eq. (19) is ill-conditioned (condition number "
+            f"{eig[-1] / max(eig[0], 1e-300):.3g} > 1e12) with {weights}: the weights "
+            f"span too many decades; lower {big} or raise gam_vd and gam_vq"
+        )
 
-    def _discrete(self, w_r: float, i_d: float = 0.0,
-                  i_q: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _discrete(
+        self, w_r: float, i_d: float = 0.0, i_q: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``A_D, B_D, C_D`` of the chosen prediction model (Euler or exact) at ``w_r``
         (rad/s), the torque linearized at ``(i_d, i_q)`` (A) with saliency."""
         m = self.motor
         model = exact_model_dq if self.prediction == "exact" else discrete_model_dq
-        return model(float(w_r), m.R, m.L_d, m.L_q, m.J, m.B_m, m.k_e, float(m.n_p),
-                     self.T_s, float(i_d), float(i_q))
+        return model(
+            float(w_r),
+            m.R,
+            m.L_d,
+            m.L_q,
+            m.J,
+            m.B_m,
+            m.k_e,
+            float(m.n_p),
+            self.T_s,
+            float(i_d),
+            float(i_q),
+        )
 
-    def _augmented(self, w_r: float, i_d: float = 0.0,
-                   i_q: float = 0.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _augmented(
+        self, w_r: float, i_d: float = 0.0, i_q: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return augmented_model(*self._discrete(w_r, i_d, i_q))
 
     def _increment(self, w_r: float, x: np.ndarray, i_q: float = 0.0) -> tuple[float, float]:
@@ -193,9 +225,14 @@ class MPC(Controller):
         torque linearized at ``(x[3], i_q)`` with saliency."""
         if self.prediction == "euler":
             return mpc_increment(w_r, self._params, x, self._Y, self.N, self.M, i_q)
-        return model_increment(*self._discrete(w_r, x[3], i_q), x, self._Y,
-                               (self.lam_id, self.lam_w, self.gam_vd, self.gam_vq),
-                               self.N, self.M)
+        return model_increment(
+            *self._discrete(w_r, x[3], i_q),
+            x,
+            self._Y,
+            (self.lam_id, self.lam_w, self.gam_vd, self.gam_vq),
+            self.N,
+            self.M,
+        )
 
     def _set_i_d_reference(self, i_q: float) -> None:
         """The i_d entries of ``Y_ref``: the MTPA value of the measured ``i_q`` (A) over the
@@ -231,15 +268,16 @@ class MPC(Controller):
         """Speed entries of ``Y_ref``: ``w_ref[first .. first+N-1]`` with preview (an
         unpadded end holds the last value), else ``w_ref[k]`` over the whole horizon."""
         if self.use_preview:
-            seg = w_ref[first:first + self.N]
+            seg = w_ref[first : first + self.N]
             if seg.shape[0] < self.N:
                 seg = np.concatenate([seg, np.full(self.N - seg.shape[0], w_ref[-1])])
             self._w_ref_view[:] = seg
         else:
             self._w_ref_view[:] = w_ref[k]
 
-    def _apply(self, dv_d: float, dv_q: float, i_d: float, i_q: float,
-               w_m: float) -> tuple[float, float]:
+    def _apply(
+        self, dv_d: float, dv_q: float, i_d: float, i_q: float, w_m: float
+    ) -> tuple[float, float]:
         """``u(k) = u(k−1) + Δu`` clipped at ±v_max; stores the applied (clipped) input
         and the sample for the next step, sets ``flags``."""
         v_d, lim_d = clip(self._v_d + dv_d, self.v_max)
@@ -249,8 +287,9 @@ class MPC(Controller):
         self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
         return v_d, v_q
 
-    def step(self, k: int, i_d: float, i_q: float, w_m: float,
-             w_ref: np.ndarray) -> tuple[float, float]:
+    def step(
+        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
+    ) -> tuple[float, float]:
         x = self._measure(i_d, i_q, w_m)
         self._set_reference(w_ref, k, k + 1)
         if self.mtpa:
@@ -286,8 +325,17 @@ class MPC(Controller):
         A, B, C = augmented_model(A_D, B_D, C_D)
         H, Phi = prediction_matrices(A, B, C, self.N, self.M)
         K = mpc_gain(H, self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, self.N)
-        return {"A_D": A_D, "B_D": B_D, "C_D": C_D, "A": A, "B": B, "C": C, "H": H,
-                "Phi": Phi, "K": K}
+        return {
+            "A_D": A_D,
+            "B_D": B_D,
+            "C_D": C_D,
+            "A": A,
+            "B": B,
+            "C": C,
+            "H": H,
+            "Phi": Phi,
+            "K": K,
+        }
 
     def _reference_slope(self, K1: np.ndarray, i_q: float) -> np.ndarray:
         """``s K₁ E_d``: the first-order change of ``Δu(k)`` per A of ``i_q(k)`` through the
@@ -299,8 +347,9 @@ class MPC(Controller):
     def get_state(self) -> np.ndarray:
         """``[v_d(k−1), v_q(k−1), i_d(k−1), i_q(k−1), ω_m(k−1), started]``: the applied
         input and the measurement of the previous step, and 1.0 once a step has run."""
-        return np.array([self._v_d, self._v_q, self._i_d, self._i_q, self._w_m,
-                         1.0 if self._started else 0.0])
+        return np.array(
+            [self._v_d, self._v_q, self._i_d, self._i_q, self._w_m, 1.0 if self._started else 0.0]
+        )
 
     def set_state(self, state: np.ndarray) -> None:
         s = np.asarray(state, dtype=float)
@@ -354,8 +403,8 @@ class MPC(Controller):
         E = np.zeros((2 * N, n_ref))
         for j in range(N):
             E[2 * j + 1, j + 1 if self.preview else 0] = 1.0
-        Kx = K1 @ P_d                          # coefficient of x_D(k−1)
-        Km = -K1 @ (P_d + P_y @ C_D)           # coefficient of x_D(k)
+        Kx = K1 @ P_d  # coefficient of x_D(k−1)
+        Km = -K1 @ (P_d + P_y @ C_D)  # coefficient of x_D(k)
         Km[:, 1] += self._reference_slope(K1, i_q)
         Kr = K1 @ E
         A = np.zeros((5, 5))
@@ -378,10 +427,21 @@ class MPC(Controller):
 
     def describe(self) -> dict:
         return {
-            "name": self.name, "type": "mpc", "T_s": self.T_s, "N": self.N, "M": self.M,
-            "lam_id": self.lam_id, "lam_w": self.lam_w, "gam_vd": self.gam_vd,
-            "gam_vq": self.gam_vq, "v_max": self.v_max, "preview": self.use_preview,
-            "prediction_model": ("Euler" if self.prediction == "euler" else
-                                 "exact ZOH (rotating voltage)") + " at measured w_r",
-            "prediction": self.prediction, "constraints": "none (clipped)",
+            "name": self.name,
+            "type": "mpc",
+            "T_s": self.T_s,
+            "N": self.N,
+            "M": self.M,
+            "lam_id": self.lam_id,
+            "lam_w": self.lam_w,
+            "gam_vd": self.gam_vd,
+            "gam_vq": self.gam_vq,
+            "v_max": self.v_max,
+            "preview": self.use_preview,
+            "prediction_model": (
+                "Euler" if self.prediction == "euler" else "exact ZOH (rotating voltage)"
+            )
+            + " at measured w_r",
+            "prediction": self.prediction,
+            "constraints": "none (clipped)",
         } | self.settings_record()

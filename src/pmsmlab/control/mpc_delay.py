@@ -107,19 +107,31 @@ class DelayCompensatedMPC(MPC):
         preview: bool = False,
         prediction: str = MPCSettings.prediction,
     ) -> None:
-        super().__init__(motor, T_s, name=name, N=N, M=M, lam_id=lam_id, lam_w=lam_w,
-                         gam_vd=gam_vd, gam_vq=gam_vq, v_max=v_max, preview=preview,
-                         prediction=prediction)
+        super().__init__(
+            motor,
+            T_s,
+            name=name,
+            N=N,
+            M=M,
+            lam_id=lam_id,
+            lam_w=lam_w,
+            gam_vd=gam_vd,
+            gam_vq=gam_vq,
+            v_max=v_max,
+            preview=preview,
+            prediction=prediction,
+        )
         self.preview = self.N + 1 if self.use_preview else 0
-        self._du = np.zeros(2)              # u(k−1) − u(k−2), reused every step
+        self._du = np.zeros(2)  # u(k−1) − u(k−2), reused every step
 
     def reset(self) -> None:
         super().reset()
-        self._v_d2 = 0.0                    # u(k−2): the voltage applied during [k−1, k]
+        self._v_d2 = 0.0  # u(k−2): the voltage applied during [k−1, k]
         self._v_q2 = 0.0
 
-    def step(self, k: int, i_d: float, i_q: float, w_m: float,
-             w_ref: np.ndarray) -> tuple[float, float]:
+    def step(
+        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
+    ) -> tuple[float, float]:
         """One control step; returns ``u(k) = [v_d, v_q]`` (V), applied from ``t_{k+1}``.
 
         Parameters as :meth:`pmsmlab.control.base.Controller.step` (A, A, rad/s, rad/s).
@@ -142,7 +154,7 @@ class DelayCompensatedMPC(MPC):
         A, B, _ = self._augmented(w_r, i_d, i_q)
         self._du[0] = self._v_d - self._v_d2
         self._du[1] = self._v_q - self._v_q2
-        x_next = A @ x + B @ self._du       # x(k+1|k)
+        x_next = A @ x + B @ self._du  # x(k+1|k)
         self._set_reference(w_ref, k, k + 2)
         self._set_i_d_reference(i_q)
         dv_d, dv_q = self._increment(w_r, x_next, i_q)
@@ -157,15 +169,26 @@ class DelayCompensatedMPC(MPC):
         With the delay, ``u(k−1)`` is the voltage the inverter holds pending; a snapshot of
         a consistent drive has it equal to the plant's pending voltage.
         """
-        return np.array([self._v_d, self._v_q, self._v_d2, self._v_q2, self._i_d, self._i_q,
-                         self._w_m, 1.0 if self._started else 0.0])
+        return np.array(
+            [
+                self._v_d,
+                self._v_q,
+                self._v_d2,
+                self._v_q2,
+                self._i_d,
+                self._i_q,
+                self._w_m,
+                1.0 if self._started else 0.0,
+            ]
+        )
 
     def set_state(self, state: np.ndarray) -> None:
         s = np.asarray(state, dtype=float)
         if s.shape != (8,):
             raise ParameterError("mpc.state", f"must have 8 entries, got shape {s.shape}")
-        (self._v_d, self._v_q, self._v_d2, self._v_q2, self._i_d, self._i_q,
-         self._w_m) = (float(v) for v in s[:7])
+        (self._v_d, self._v_q, self._v_d2, self._v_q2, self._i_d, self._i_q, self._w_m) = (
+            float(v) for v in s[:7]
+        )
         self._started = bool(s[7])
 
     def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
@@ -221,13 +244,16 @@ class DelayCompensatedMPC(MPC):
         B[:2, n_ref:] = -P_A @ T_m
         B[:2, n_ref + 1] += self._reference_slope(K1, i_q)
         B[4:, n_ref:] = np.eye(3)
-        return LinearController(A=A, B=B, C=A[:2].copy(), D=B[:2].copy(), T_s=self.T_s,
-                                preview=self.preview)
+        return LinearController(
+            A=A, B=B, C=A[:2].copy(), D=B[:2].copy(), T_s=self.T_s, preview=self.preview
+        )
 
     def describe(self) -> dict:
         d = super().describe()
-        d.update(type="mpc-delay",
-                 prediction_model=d["prediction_model"] + ", one-step prediction "
-                                  "x(k+1|k) = A x(k) + B (u(k-1) - u(k-2))",
-                 delay_compensation="one period (for InverterParams(delay=True))")
+        d.update(
+            type="mpc-delay",
+            prediction_model=d["prediction_model"] + ", one-step prediction "
+            "x(k+1|k) = A x(k) + B (u(k-1) - u(k-2))",
+            delay_compensation="one period (for InverterParams(delay=True))",
+        )
         return d

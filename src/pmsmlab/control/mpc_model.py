@@ -31,13 +31,36 @@ import numba
 import numpy as np
 
 #: Order of the entries of the ``params`` vector of :func:`mpc_increment`.
-PARAMS_ORDER: tuple[str, ...] = ("R", "L_e", "J", "B_m", "k_e", "n_p", "T_s",
-                                 "lam_id", "lam_w", "gam_vd", "gam_vq", "L_q")
+PARAMS_ORDER: tuple[str, ...] = (
+    "R",
+    "L_e",
+    "J",
+    "B_m",
+    "k_e",
+    "n_p",
+    "T_s",
+    "lam_id",
+    "lam_w",
+    "gam_vd",
+    "gam_vq",
+    "L_q",
+)
 
 
-def pack_params(R: float, L_e: float, J: float, B_m: float, k_e: float, n_p: float,
-                T_s: float, lam_id: float, lam_w: float, gam_vd: float,
-                gam_vq: float, L_q: float | None = None) -> np.ndarray:
+def pack_params(
+    R: float,
+    L_e: float,
+    J: float,
+    B_m: float,
+    k_e: float,
+    n_p: float,
+    T_s: float,
+    lam_id: float,
+    lam_w: float,
+    gam_vd: float,
+    gam_vq: float,
+    L_q: float | None = None,
+) -> np.ndarray:
     """The ``params`` vector of :func:`mpc_increment`, in :data:`PARAMS_ORDER`.
 
     Parameters
@@ -50,14 +73,26 @@ def pack_params(R: float, L_e: float, J: float, B_m: float, k_e: float, n_p: flo
     L_q : float, optional
         q-axis inductance (H); ``L_e`` when omitted (surface motor).
     """
-    return np.array([R, L_e, J, B_m, k_e, n_p, T_s, lam_id, lam_w, gam_vd, gam_vq,
-                     L_e if L_q is None else L_q], dtype=np.float64)
+    return np.array(
+        [R, L_e, J, B_m, k_e, n_p, T_s, lam_id, lam_w, gam_vd, gam_vq, L_e if L_q is None else L_q],
+        dtype=np.float64,
+    )
 
 
 @numba.njit(cache=True)
-def discrete_model_dq(w_r: float, R: float, L_d: float, L_q: float, J: float, B_m: float,
-                      k_e: float, n_p: float, T_s: float, i_d0: float,
-                      i_q0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def discrete_model_dq(
+    w_r: float,
+    R: float,
+    L_d: float,
+    L_q: float,
+    J: float,
+    B_m: float,
+    k_e: float,
+    n_p: float,
+    T_s: float,
+    i_d0: float,
+    i_q0: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Euler discretization of the dq model with saliency at electrical speed ``w_r`` and
     the torque linearized at ``(i_d0, i_q0)`` (beyond.md, "Motor"; eqs. 10, 11).
 
@@ -106,8 +141,9 @@ def discrete_model_dq(w_r: float, R: float, L_d: float, L_q: float, J: float, B_
 
 
 @numba.njit(cache=True)
-def discrete_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: float,
-                   n_p: float, T_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def discrete_model(
+    w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: float, n_p: float, T_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Euler discretization of the dq model at electrical speed ``w_r`` (eqs. 1, 10, 11).
 
     Parameters
@@ -135,8 +171,9 @@ def discrete_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: 
 
 
 @numba.njit(cache=True)
-def augmented_model(A_D: np.ndarray, B_D: np.ndarray,
-                    C_D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def augmented_model(
+    A_D: np.ndarray, B_D: np.ndarray, C_D: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The incremental model of eqs. (12)-(14).
 
     Parameters
@@ -172,8 +209,9 @@ def augmented_model(A_D: np.ndarray, B_D: np.ndarray,
 
 
 @numba.njit(cache=True)
-def prediction_matrices(A: np.ndarray, B: np.ndarray, C: np.ndarray, N: int,
-                        M: int) -> tuple[np.ndarray, np.ndarray]:
+def prediction_matrices(
+    A: np.ndarray, B: np.ndarray, C: np.ndarray, N: int, M: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Prediction matrices of eqs. (20), (21): ``Y = Φ x(k) + H ΔU``.
 
     Parameters
@@ -199,20 +237,21 @@ def prediction_matrices(A: np.ndarray, B: np.ndarray, C: np.ndarray, N: int,
     m = B.shape[1]
     H = np.zeros((p * N, m * M))
     Phi = np.zeros((p * N, n))
-    CAj = C.copy()                      # C A^j, starting at j = 0
+    CAj = C.copy()  # C A^j, starting at j = 0
     for j in range(N):
-        S = CAj @ B                     # C A^j B
+        S = CAj @ B  # C A^j B
         for col in range(min(M, N - j)):
             row = j + col
-            H[p * row:p * row + p, m * col:m * col + m] = S
-        CAj = CAj @ A                   # C A^{j+1}
-        Phi[p * j:p * j + p, :] = CAj
+            H[p * row : p * row + p, m * col : m * col + m] = S
+        CAj = CAj @ A  # C A^{j+1}
+        Phi[p * j : p * j + p, :] = CAj
     return H, Phi
 
 
 @numba.njit(cache=True)
-def mpc_gain(H: np.ndarray, lam_id: float, lam_w: float, gam_vd: float, gam_vq: float,
-             N: int) -> np.ndarray:
+def mpc_gain(
+    H: np.ndarray, lam_id: float, lam_w: float, gam_vd: float, gam_vq: float, N: int
+) -> np.ndarray:
     """The unconstrained MPC gain of eq. (19), ``K = (Hᵀ Λ̄ H + Γ̄)⁻¹ Hᵀ Λ̄``.
 
     Parameters
@@ -238,7 +277,7 @@ def mpc_gain(H: np.ndarray, lam_id: float, lam_w: float, gam_vd: float, gam_vq: 
     for i in range(N):
         lam[2 * i] = lam_id
         lam[2 * i + 1] = lam_w
-    HtL = H.T * lam                     # Hᵀ Λ̄ (scales column i of Hᵀ by Λ̄_ii)
+    HtL = H.T * lam  # Hᵀ Λ̄ (scales column i of Hᵀ by Λ̄_ii)
     G = HtL @ H
     for a in range(twoM // 2):
         G[2 * a, 2 * a] += gam_vd
@@ -247,8 +286,15 @@ def mpc_gain(H: np.ndarray, lam_id: float, lam_w: float, gam_vd: float, gam_vq: 
 
 
 @numba.njit(cache=True)
-def mpc_increment(w_r: float, params: np.ndarray, x_aug: np.ndarray, Y_ref: np.ndarray,
-                  N: int, M: int, i_q0: float = 0.0) -> tuple[float, float]:
+def mpc_increment(
+    w_r: float,
+    params: np.ndarray,
+    x_aug: np.ndarray,
+    Y_ref: np.ndarray,
+    N: int,
+    M: int,
+    i_q0: float = 0.0,
+) -> tuple[float, float]:
     """First optimal increment ``Δu(k) = [Δv_d, Δv_q]`` of eq. (19), gain rebuilt at ``w_r``.
 
     Equivalent to ``(mpc_gain(H, ...) @ (Y_ref − Phi @ x_aug))[:2]`` with ``A_D, B_D, C_D`` of
@@ -367,8 +413,9 @@ def mpc_increment(w_r: float, params: np.ndarray, x_aug: np.ndarray, Y_ref: np.n
                 Sb = i - bb
                 for p in range(2):
                     for q in range(2):
-                        G[2 * a + p, 2 * bb + q] += (S[Sa, 0, p] * lam0 * S[Sb, 0, q]
-                                                     + S[Sa, 1, p] * lam1 * S[Sb, 1, q])
+                        G[2 * a + p, 2 * bb + q] += (
+                            S[Sa, 0, p] * lam0 * S[Sb, 0, q] + S[Sa, 1, p] * lam1 * S[Sb, 1, q]
+                        )
         G[2 * a, 2 * a] += gam0
         G[2 * a + 1, 2 * a + 1] += gam1
     # Cholesky G = L Lᵀ on the upper triangle just filled (L stored in the lower one).

@@ -70,13 +70,17 @@ def _daqp_version() -> str:
 
     try:
         return version("daqp")
-    except PackageNotFoundError:        # pragma: no cover - built from source
+    except PackageNotFoundError:  # pragma: no cover - built from source
         return "unknown version"
 
 
 def _margin(value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or \
-            not math.isfinite(value) or not 0.0 <= value < 1.0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or not 0.0 <= value < 1.0
+    ):
         raise ParameterError("mpc.margin", f"must be in [0, 1), got {value!r}")
     return float(value)
 
@@ -89,7 +93,8 @@ def _check_size(N: int, M: int, n_sides: int) -> None:
             "mpc.M" if nz > MAX_QP_VARIABLES else "mpc.N",
             f"the QP would have {nz} variables and {rows} constraint rows (N={N}, M={M}); "
             f"this controller supports at most {MAX_QP_VARIABLES} and {MAX_QP_ROWS} "
-            f"(M <= {(MAX_QP_VARIABLES - 1) // 2}) per sample")
+            f"(M <= {(MAX_QP_VARIABLES - 1) // 2}) per sample",
+        )
 
 
 class ConstrainedMPC(MPC):
@@ -148,9 +153,20 @@ class ConstrainedMPC(MPC):
         n_delay: int = 0,
         n_sides: int = 12,
     ) -> None:
-        super().__init__(motor, T_s, name=name, N=N, M=M, lam_id=lam_id, lam_w=lam_w,
-                         gam_vd=gam_vd, gam_vq=gam_vq, v_max=v_max, preview=preview,
-                         prediction=prediction)
+        super().__init__(
+            motor,
+            T_s,
+            name=name,
+            N=N,
+            M=M,
+            lam_id=lam_id,
+            lam_w=lam_w,
+            gam_vd=gam_vd,
+            gam_vq=gam_vq,
+            v_max=v_max,
+            preview=preview,
+            prediction=prediction,
+        )
         self.V_dc = positive("mpc.V_dc", V_dc)
         self.i_max = positive("mpc.i_max", i_max)
         self.margin = _margin(margin)
@@ -175,16 +191,15 @@ class ConstrainedMPC(MPC):
         self._Acon = np.zeros((rows, nz))
         self._bu = np.zeros(nz + rows)
         self._bl = np.full(nz + rows, -INF)
-        self._bl[0] = 0.0                               # s >= 0
+        self._bl[0] = 0.0  # s >= 0
         self._poly = polygon_rows(self.n_sides)
         self._poly_b = polygon_bound(self.i_max, self.n_sides)
         self._hex_b = hexagon_bound(self.V_dc, self.margin) * (1.0 - 1e-9)
-        self._weights = np.array([self.lam_id, self.lam_w, self.gam_vd, self.gam_vq,
-                                  RHO_Q, RHO_L])
+        self._weights = np.array([self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, RHO_Q, RHO_L])
         self._u_prev = np.zeros(2)
         self._i_base = np.zeros(2)
         self._model = daqp.Model()
-        self._ready = False                             # set up the workspace at next solve
+        self._ready = False  # set up the workspace at next solve
 
     def reset(self) -> None:
         super().reset()
@@ -199,8 +214,9 @@ class ConstrainedMPC(MPC):
 
     # ---- the per-sample QP -----------------------------------------------------------
 
-    def _start_state(self, x: np.ndarray, A: np.ndarray, B: np.ndarray, i_d: float,
-                     i_q: float) -> np.ndarray:
+    def _start_state(
+        self, x: np.ndarray, A: np.ndarray, B: np.ndarray, i_d: float, i_q: float
+    ) -> np.ndarray:
         """``x(k+d|k)`` from the measured augmented state and the ``d`` committed commands;
         sets ``i(k+d|k)`` (the measured currents plus the predicted Δ currents) as the
         base of the current predictions."""
@@ -223,12 +239,13 @@ class ConstrainedMPC(MPC):
             m.update(H=self._G, f=self._f, A=self._Acon, bupper=self._bu)
         z, _, exitflag, info = m.solve()
         if exitflag < 1:
-            self._ready = False                         # next sample starts cold
+            self._ready = False  # next sample starts cold
             return None, int(info["iterations"]), info["lam"]
         return z, int(info["iterations"]), info["lam"]
 
-    def step(self, k: int, i_d: float, i_q: float, w_m: float,
-             w_ref: np.ndarray) -> tuple[float, float]:
+    def step(
+        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
+    ) -> tuple[float, float]:
         """One control step: build the QP at the measured state and solve it.
 
         Parameters
@@ -257,10 +274,26 @@ class ConstrainedMPC(MPC):
         self._set_i_d_reference(i_q)
         self._u_prev[0], self._u_prev[1] = self._v_d, self._v_q
         dtheta = w_r * self.T_s
-        build_qp(A, B, x0, self._i_base, self._Y, self._u_prev,
-                 self.theta_e + (self.n_delay + 0.5) * dtheta, dtheta, self._weights,
-                 self._hex_b, self._poly, self._poly_b, self.N, self.M, self._G, self._f,
-                 self._Acon, self._bu)
+        build_qp(
+            A,
+            B,
+            x0,
+            self._i_base,
+            self._Y,
+            self._u_prev,
+            self.theta_e + (self.n_delay + 0.5) * dtheta,
+            dtheta,
+            self._weights,
+            self._hex_b,
+            self._poly,
+            self._poly_b,
+            self.N,
+            self.M,
+            self._G,
+            self._f,
+            self._Acon,
+            self._bu,
+        )
         z, iters, lam = self._solve()
         return self._record(k, z, iters, lam, i_d, i_q, w_m)
 
@@ -270,14 +303,29 @@ class ConstrainedMPC(MPC):
         (total), ``max_iterations``, samples with a ``voltage_active`` / ``current_active``
         constraint, with the current ``slack_used`` (> 1e-9 A), ``not_converged`` samples
         and the first of them (``first_not_converged_k``, None if none)."""
-        keys = ("samples", "iterations", "max_iterations", "voltage_active",
-                "current_active", "slack_used", "not_converged")
+        keys = (
+            "samples",
+            "iterations",
+            "max_iterations",
+            "voltage_active",
+            "current_active",
+            "slack_used",
+            "not_converged",
+        )
         d: dict = {k: int(v) for k, v in zip(keys, self._counts, strict=True)}
         d["first_not_converged_k"] = self._first_failed
         return d
 
-    def _record(self, k: int, z: np.ndarray | None, iters: int, lam: np.ndarray,
-                i_d: float, i_q: float, w_m: float) -> tuple[float, float]:
+    def _record(
+        self,
+        k: int,
+        z: np.ndarray | None,
+        iters: int,
+        lam: np.ndarray,
+        i_d: float,
+        i_q: float,
+        w_m: float,
+    ) -> tuple[float, float]:
         c = self._counts
         c[0] += 1
         c[1] += iters
@@ -287,12 +335,15 @@ class ConstrainedMPC(MPC):
             c[6] += 1
             if self._first_failed is None:
                 self._first_failed = int(k)
-                warnings.warn(f"{self.name}: the QP solver returned no optimum at sample {k} "
-                              "(previous input held; every such sample is flagged "
-                              "qp-failed and counted in qp_stats)", RuntimeWarning,
-                              stacklevel=3)
+                warnings.warn(
+                    f"{self.name}: the QP solver returned no optimum at sample {k} "
+                    "(previous input held; every such sample is flagged "
+                    "qp-failed and counted in qp_stats)",
+                    RuntimeWarning,
+                    stacklevel=3,
+                )
             self.flags = QP_FAILED
-            v_d, v_q = self._v_d, self._v_q             # hold the previous input
+            v_d, v_q = self._v_d, self._v_q  # hold the previous input
         else:
             n_v, n_i = active_summary(lam, self._f.shape[0], self._n_volt)
             self.flags = (LIMIT_VOLTAGE if n_v else 0) | (LIMIT_CURRENT if n_i else 0)
@@ -317,9 +368,9 @@ class ConstrainedMPC(MPC):
         """``[u(k−1), ..., u(k−d−1) (2 each), i_d(k−1), i_q(k−1), ω_m(k−1), started]``
         (V, A, A, rad/s); the solver's warm start is not part of it (the next solve after a
         :meth:`set_state` starts cold, with the same solution)."""
-        return np.concatenate([self._hist.ravel(),
-                               [self._i_d, self._i_q, self._w_m,
-                                1.0 if self._started else 0.0]])
+        return np.concatenate(
+            [self._hist.ravel(), [self._i_d, self._i_q, self._w_m, 1.0 if self._started else 0.0]]
+        )
 
     def set_state(self, state: np.ndarray) -> None:
         """Restore a state of :meth:`get_state` (the next solve starts cold).
@@ -333,9 +384,9 @@ class ConstrainedMPC(MPC):
         n = 2 * (self.n_delay + 1) + 4
         if s.shape != (n,):
             raise ParameterError("mpc.state", f"must have {n} entries, got shape {s.shape}")
-        self._hist[:] = s[:n - 4].reshape(-1, 2)
+        self._hist[:] = s[: n - 4].reshape(-1, 2)
         self._v_d, self._v_q = float(self._hist[0, 0]), float(self._hist[0, 1])
-        self._i_d, self._i_q, self._w_m = (float(v) for v in s[n - 4:n - 1])
+        self._i_d, self._i_q, self._w_m = (float(v) for v in s[n - 4 : n - 1])
         self._started = bool(s[n - 1])
         self._ready = False
 
@@ -343,9 +394,16 @@ class ConstrainedMPC(MPC):
         """The same MPC without constraints (the paper's for ``n_delay = 0``, the
         delay-compensated one for ``n_delay = 1``), for :meth:`linearize` and tests."""
         kw: dict[str, Any] = {
-            "N": self.N, "M": self.M, "lam_id": self.lam_id, "lam_w": self.lam_w,
-            "gam_vd": self.gam_vd, "gam_vq": self.gam_vq, "preview": self.use_preview,
-            "prediction": self.prediction, "v_max": 1e12}
+            "N": self.N,
+            "M": self.M,
+            "lam_id": self.lam_id,
+            "lam_w": self.lam_w,
+            "gam_vd": self.gam_vd,
+            "gam_vq": self.gam_vq,
+            "preview": self.use_preview,
+            "prediction": self.prediction,
+            "v_max": 1e12,
+        }
         if self.n_delay == 0:
             return MPC(self.motor, self.T_s, name=self.name, **kw)
         if self.n_delay == 1:
@@ -372,13 +430,22 @@ class ConstrainedMPC(MPC):
 
     def describe(self) -> dict:
         d = super().describe()
-        d.update(type="mpc-qp", preview=self.use_preview, v_max=None, V_dc=self.V_dc,
-                 i_max=self.i_max, margin=self.margin, n_delay=self.n_delay,
-                 n_sides=self.n_sides,
-                 constraints=(f"SVM hexagon of V_dc (margin {self.margin:g}) over M steps; "
-                              f"|i_dq| <= {self.i_max:g} A ({self.n_sides}-gon, soft) over "
-                              "N steps"),
-                 solver=f"DAQP {_daqp_version()}",
-                 slack_weights={"rho_q": RHO_Q, "rho_l": RHO_L},
-                 qp_stats=self.stats)
+        d.update(
+            type="mpc-qp",
+            preview=self.use_preview,
+            v_max=None,
+            V_dc=self.V_dc,
+            i_max=self.i_max,
+            margin=self.margin,
+            n_delay=self.n_delay,
+            n_sides=self.n_sides,
+            constraints=(
+                f"SVM hexagon of V_dc (margin {self.margin:g}) over M steps; "
+                f"|i_dq| <= {self.i_max:g} A ({self.n_sides}-gon, soft) over "
+                "N steps"
+            ),
+            solver=f"DAQP {_daqp_version()}",
+            slack_weights={"rho_q": RHO_Q, "rho_l": RHO_L},
+            qp_stats=self.stats,
+        )
         return d

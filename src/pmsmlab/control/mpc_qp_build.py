@@ -91,16 +91,17 @@ def _add_current_rows(Ci, cf0, cf1, poly, poly_b, Acon, bu, nz, row):
 
 
 @numba.njit(cache=True)
-def _cost_and_current_rows(A, B, x0, i_base, Y, lam0, lam1, poly, poly_b, N, M, G, f,
-                           Acon, bu, row0):
+def _cost_and_current_rows(
+    A, B, x0, i_base, Y, lam0, lam1, poly, poly_b, N, M, G, f, Acon, bu, row0
+):
     """Walk the horizon: free response, responses to ΔU, cost terms and current rows."""
     nz = 2 * M + 1
     xf = x0.copy()
     xn = np.empty(5)
-    T = np.zeros((M, 5, 2))          # response of the state to Δu_i at the present step
+    T = np.zeros((M, 5, 2))  # response of the state to Δu_i at the present step
     Tn = np.empty(5)
-    Ci = np.zeros((2, 2 * M))        # response of the summed currents
-    Hl = np.zeros((2, 2 * M))        # H_l: response of y(l)
+    Ci = np.zeros((2, 2 * M))  # response of the summed currents
+    Hl = np.zeros((2, 2 * M))  # H_l: response of y(l)
     cf0 = i_base[0]
     cf1 = i_base[1]
     row = row0
@@ -115,10 +116,26 @@ def _cost_and_current_rows(A, B, x0, i_base, Y, lam0, lam1, poly, poly_b, N, M, 
 
 
 @numba.njit(cache=True)
-def build_qp(A: np.ndarray, B: np.ndarray, x0: np.ndarray, i_base: np.ndarray,
-             Y: np.ndarray, u_prev: np.ndarray, theta0: float, dtheta: float,
-             weights: np.ndarray, hex_b: float, poly: np.ndarray, poly_b: float, N: int,
-             M: int, G: np.ndarray, f: np.ndarray, Acon: np.ndarray, bu: np.ndarray) -> None:
+def build_qp(
+    A: np.ndarray,
+    B: np.ndarray,
+    x0: np.ndarray,
+    i_base: np.ndarray,
+    Y: np.ndarray,
+    u_prev: np.ndarray,
+    theta0: float,
+    dtheta: float,
+    weights: np.ndarray,
+    hex_b: float,
+    poly: np.ndarray,
+    poly_b: float,
+    N: int,
+    M: int,
+    G: np.ndarray,
+    f: np.ndarray,
+    Acon: np.ndarray,
+    bu: np.ndarray,
+) -> None:
     """Fill ``G, f, Acon, bu`` of the QP (module docstring) in place.
 
     Parameters
@@ -169,8 +186,9 @@ def build_qp(A: np.ndarray, B: np.ndarray, x0: np.ndarray, i_base: np.ndarray,
                 Acon[row, 1 + 2 * i] = hexbuf[m, 0]
                 Acon[row, 2 + 2 * i] = hexbuf[m, 1]
             bu[nz + row] = hex_b - (hexbuf[m, 0] * u_prev[0] + hexbuf[m, 1] * u_prev[1])
-    _cost_and_current_rows(A, B, x0, i_base, Y, weights[0], weights[1], poly, poly_b, N, M,
-                           G, f, Acon, bu, 6 * M)
+    _cost_and_current_rows(
+        A, B, x0, i_base, Y, weights[0], weights[1], poly, poly_b, N, M, G, f, Acon, bu, 6 * M
+    )
 
 
 @numba.njit(cache=True)

@@ -40,8 +40,13 @@ def mtpa_i_d(i_q: float, lambda_m: float, dL: float) -> float:
     dL : float
         Saliency ``ΔL = L_q − L_d`` (H); 0 gives ``i_d = 0``.
     """
-    return -2.0 * dL * i_q * i_q / (lambda_m + math.sqrt(lambda_m * lambda_m
-                                                         + 4.0 * dL * dL * i_q * i_q))
+    return (
+        -2.0
+        * dL
+        * i_q
+        * i_q
+        / (lambda_m + math.sqrt(lambda_m * lambda_m + 4.0 * dL * dL * i_q * i_q))
+    )
 
 
 @nb.njit(cache=True)
@@ -75,8 +80,9 @@ def torque(i_d: float, i_q: float, motor: Motor) -> float:
     return 1.5 * motor.n_p * (motor.lambda_m * i_q + (motor.L_d - motor.L_q) * i_d * i_q)
 
 
-def mtpa_currents(T_ref: float, motor: Motor, tol: float = 1e-12,
-                  max_iter: int = 30) -> tuple[float, float]:
+def mtpa_currents(
+    T_ref: float, motor: Motor, tol: float = 1e-12, max_iter: int = 30
+) -> tuple[float, float]:
     """The MTPA currents ``(i_d*, i_q*)`` (A) that produce the torque ``T_ref`` (N m).
 
     Newton's method on ``f(i_q) = T_e(i_d(i_q), i_q) − T_ref`` from the surface-motor value
@@ -99,14 +105,21 @@ def mtpa_currents(T_ref: float, motor: Motor, tol: float = 1e-12,
     i_d, i_q : float
         On the MTPA curve; ``(0, T_ref/(1.5 n_p λ_m))`` for a surface motor.
     """
-    return mtpa_solve(T_ref, motor.lambda_m, motor.L_q - motor.L_d, 1.5 * motor.n_p,
-                      tol=tol, max_iter=max_iter)
+    return mtpa_solve(
+        T_ref, motor.lambda_m, motor.L_q - motor.L_d, 1.5 * motor.n_p, tol=tol, max_iter=max_iter
+    )
 
 
 @nb.njit(cache=True)
-def mtpa_solve(T_ref: float, lambda_m: float, dL: float, c: float,
-               i_q_start: float = 0.0, tol: float = 1e-12,
-               max_iter: int = 30) -> tuple[float, float]:
+def mtpa_solve(
+    T_ref: float,
+    lambda_m: float,
+    dL: float,
+    c: float,
+    i_q_start: float = 0.0,
+    tol: float = 1e-12,
+    max_iter: int = 30,
+) -> tuple[float, float]:
     """:func:`mtpa_currents` on plain numbers, optionally warm-started (for controllers).
 
     Parameters

@@ -27,15 +27,20 @@ class OpenLoop(Controller):
 
     name = "open-loop"
 
-    def __init__(self, v_d: float = OpenLoopSettings.v_d, v_q: float = OpenLoopSettings.v_q,
-                 sequence: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        v_d: float = OpenLoopSettings.v_d,
+        v_q: float = OpenLoopSettings.v_q,
+        sequence: np.ndarray | None = None,
+    ) -> None:
         self.v_d = finite("open_loop.v_d", v_d)
         self.v_q = finite("open_loop.v_q", v_q)
         if sequence is not None:
             seq = np.asarray(sequence, dtype=float)
             if seq.ndim != 2 or seq.shape[1] != 2 or seq.shape[0] < 1:
-                raise ParameterError("open_loop.sequence",
-                                     f"must have shape (n, 2) of [v_d, v_q], got {seq.shape}")
+                raise ParameterError(
+                    "open_loop.sequence", f"must have shape (n, 2) of [v_d, v_q], got {seq.shape}"
+                )
             if not np.all(np.isfinite(seq)):
                 row = int(np.argwhere(~np.isfinite(seq))[0, 0])
                 raise ParameterError("open_loop.sequence", f"row {row} is not finite")
@@ -59,13 +64,16 @@ class OpenLoop(Controller):
         except OSError as exc:
             raise PmsmlabError(f"{path}: cannot read ({exc.strerror or exc})") from None
         except UnicodeDecodeError as exc:
-            raise PmsmlabError(f"{path}: not a text CSV (byte {exc.object[exc.start]:#04x} at "
-                               f"offset {exc.start} is not UTF-8)") from None
+            raise PmsmlabError(
+                f"{path}: not a text CSV (byte {exc.object[exc.start]:#04x} at "
+                f"offset {exc.start} is not UTF-8)"
+            ) from None
         try:
             cols = [header.index("v_d_V"), header.index("v_q_V")]
         except ValueError:
-            raise PmsmlabError(f"{path}: needs columns v_d_V and v_q_V in its header, "
-                               f"found {','.join(header)}") from None
+            raise PmsmlabError(
+                f"{path}: needs columns v_d_V and v_q_V in its header, found {','.join(header)}"
+            ) from None
         try:
             with warnings.catch_warnings():  # "input contained no data": said below
                 warnings.simplefilter("ignore", UserWarning)
@@ -73,8 +81,9 @@ class OpenLoop(Controller):
         except ValueError as exc:
             raise PmsmlabError(f"{path}: bad number ({' '.join(str(exc).split())})") from None
         except UnicodeDecodeError as exc:  # a text header over binary rows
-            raise PmsmlabError(f"{path}: not a text CSV (offset {exc.start} is not UTF-8)"
-                               ) from None
+            raise PmsmlabError(
+                f"{path}: not a text CSV (offset {exc.start} is not UTF-8)"
+            ) from None
         if data.shape[0] == 0:
             raise PmsmlabError(f"{path}: no rows of v_d_V, v_q_V after the header")
         return cls(sequence=data)
@@ -82,8 +91,9 @@ class OpenLoop(Controller):
     def reset(self) -> None:
         self.flags = 0
 
-    def step(self, k: int, i_d: float, i_q: float, w_m: float,
-             w_ref: np.ndarray) -> tuple[float, float]:
+    def step(
+        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
+    ) -> tuple[float, float]:
         if self.sequence is None:
             return self.v_d, self.v_q
         row = self.sequence[min(k, self.sequence.shape[0] - 1)]

@@ -82,8 +82,9 @@ from pmsmlab.params.validation import finite, positive
 DISCRETIZATIONS: dict[str, float] = {"forward": 0.0, "backward": 1.0, "tustin": 0.5}
 
 
-def pi_step(e: float, x: float, kpe: float, kit: float, ff: float,
-             lim: float) -> tuple[float, float, bool]:
+def pi_step(
+    e: float, x: float, kpe: float, kit: float, ff: float, lim: float
+) -> tuple[float, float, bool]:
     """One PI in the state form of the module docstring, with clamping anti-windup.
 
     ``u = kpe e + x + ff`` clipped to ``±lim``; ``x`` integrates ``kit e`` unless ``u`` is
@@ -160,10 +161,10 @@ class CascadedPI(Controller):
         if discretization not in DISCRETIZATIONS:
             raise ParameterError(
                 "pi.discretization",
-                f"must be one of {', '.join(DISCRETIZATIONS)}, got {discretization!r}")
+                f"must be one of {', '.join(DISCRETIZATIONS)}, got {discretization!r}",
+            )
         if not isinstance(feedforward, bool):
-            raise ParameterError("pi.feedforward",
-                                 f"must be true or false, got {feedforward!r}")
+            raise ParameterError("pi.feedforward", f"must be true or false, got {feedforward!r}")
         self.motor = motor
         self.T_s = positive("pi.T_s", T_s)
         self.design = design
@@ -174,10 +175,15 @@ class CascadedPI(Controller):
         self.discretization = discretization
         if design.w_ci >= math.pi / self.T_s:
             raise ParameterError(
-                "design.w_ci", f"{design.w_ci:g} rad/s is at or above the Nyquist rate "
-                f"pi/T_s = {math.pi / self.T_s:.6g} rad/s of this controller's period")
-        for loop, gains in (("speed", design.speed), ("current", design.current),
-                            ("current_q", design.q_current)):
+                "design.w_ci",
+                f"{design.w_ci:g} rad/s is at or above the Nyquist rate "
+                f"pi/T_s = {math.pi / self.T_s:.6g} rad/s of this controller's period",
+            )
+        for loop, gains in (
+            ("speed", design.speed),
+            ("current", design.current),
+            ("current_q", design.q_current),
+        ):
             finite(f"design.{loop}.K_p", gains.K_p)
             finite(f"design.{loop}.K_i", gains.K_i)
         alpha = DISCRETIZATIONS[discretization]
@@ -206,14 +212,15 @@ class CascadedPI(Controller):
         self.i_d_ref = 0.0
         self.flags = 0
 
-    def step(self, k: int, i_d: float, i_q: float, w_m: float,
-             w_ref: np.ndarray) -> tuple[float, float]:
+    def step(
+        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
+    ) -> tuple[float, float]:
         # Plain floats throughout: this runs once per simulated millisecond.
-        u, self._x_w, lim_w = pi_step(float(w_ref[k]) - w_m, self._x_w, self._kpe_w,
-                                      self._kit_w, 0.0, self.i_q_max)
+        u, self._x_w, lim_w = pi_step(
+            float(w_ref[k]) - w_m, self._x_w, self._kpe_w, self._kit_w, 0.0, self.i_q_max
+        )
         if self.mtpa:  # warm start from the last i_q* (kept in the state)
-            i_d_ref, u = mtpa_solve(self._ke15 * u, self._lam_m, self._dL, self._c_T,
-                                    self.i_q_ref)
+            i_d_ref, u = mtpa_solve(self._ke15 * u, self._lam_m, self._dL, self._c_T, self.i_q_ref)
             self.i_d_ref = i_d_ref
             e_d = i_d_ref - i_d
         else:  # i_d* = 0
@@ -224,12 +231,11 @@ class CascadedPI(Controller):
             ff_q = self._npLd * w_m * i_d + self._ke * w_m
         else:
             ff_d = ff_q = 0.0
-        v_d, self._x_d, lim_d = pi_step(e_d, self._x_d, self._kpe_i, self._kit_i, ff_d,
-                                        self.v_max)
-        v_q, self._x_q, lim_q = pi_step(u - i_q, self._x_q, self._kpe_q, self._kit_q, ff_q,
-                                        self.v_max)
-        self.flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q
-                                                        else 0)
+        v_d, self._x_d, lim_d = pi_step(e_d, self._x_d, self._kpe_i, self._kit_i, ff_d, self.v_max)
+        v_q, self._x_q, lim_q = pi_step(
+            u - i_q, self._x_q, self._kpe_q, self._kit_q, ff_q, self.v_max
+        )
+        self.flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q else 0)
         return v_d, v_q
 
     def get_state(self) -> np.ndarray:
@@ -285,8 +291,12 @@ class CascadedPI(Controller):
         B[0] = kit_w * np.array([1.0, 0.0, 0.0, -1.0])
         B[1] = self._kit_i * ed_u
         B[2] = self._kit_q * eq_u
-        C = np.array([self._kpe_i * ed_x + np.array([0.0, 1.0, 0.0]),
-                      self._kpe_q * eq_x + np.array([0.0, 0.0, 1.0])])
+        C = np.array(
+            [
+                self._kpe_i * ed_x + np.array([0.0, 1.0, 0.0]),
+                self._kpe_q * eq_x + np.array([0.0, 0.0, 1.0]),
+            ]
+        )
         D = np.vstack([self._kpe_i * ed_u, self._kpe_q * eq_u])
         if self.feedforward:
             D[0] += np.array([0.0, 0.0, -self._npLq * w_m, -self._npLq * i_q])
@@ -304,13 +314,32 @@ class CascadedPI(Controller):
 
     def describe(self) -> dict:
         d = self.design
-        return ({
-            "name": self.name, "type": "cascaded-pi", "T_s": self.T_s,
-            "discretization": self.discretization, "anti_windup": "clamping",
-            "v_max": self.v_max, "i_q_max": self.i_q_max, "feedforward": self.feedforward,
-            "w_ci": d.w_ci, "w_cw": d.w_cw, "w_z": d.w_z,
-            "speed_K_p": d.speed.K_p, "speed_K_i": d.speed.K_i,
-            "current_K_p": d.current.K_p, "current_K_i": d.current.K_i,
-        } | ({"mtpa": self.mtpa, "current_q_K_p": d.q_current.K_p,
-              "current_q_K_i": d.q_current.K_i} if self.mtpa or d.current_q else {})
-            | self.settings_record())
+        return (
+            {
+                "name": self.name,
+                "type": "cascaded-pi",
+                "T_s": self.T_s,
+                "discretization": self.discretization,
+                "anti_windup": "clamping",
+                "v_max": self.v_max,
+                "i_q_max": self.i_q_max,
+                "feedforward": self.feedforward,
+                "w_ci": d.w_ci,
+                "w_cw": d.w_cw,
+                "w_z": d.w_z,
+                "speed_K_p": d.speed.K_p,
+                "speed_K_i": d.speed.K_i,
+                "current_K_p": d.current.K_p,
+                "current_K_i": d.current.K_i,
+            }
+            | (
+                {
+                    "mtpa": self.mtpa,
+                    "current_q_K_p": d.q_current.K_p,
+                    "current_q_K_i": d.q_current.K_i,
+                }
+                if self.mtpa or d.current_q
+                else {}
+            )
+            | self.settings_record()
+        )

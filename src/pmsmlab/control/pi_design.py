@@ -84,8 +84,13 @@ class CascadeDesign:
         return self.current if self.current_q is None else self.current_q
 
 
-def design_imc(motor: Motor, w_ci: float = PISettings.w_ci, w_cw: float = PISettings.w_cw,
-               w_z_factor: float = PISettings.w_z_factor, T_s: float = 1e-3) -> CascadeDesign:
+def design_imc(
+    motor: Motor,
+    w_ci: float = PISettings.w_ci,
+    w_cw: float = PISettings.w_cw,
+    w_z_factor: float = PISettings.w_z_factor,
+    T_s: float = 1e-3,
+) -> CascadeDesign:
     """IMC design of the speed and current PIs (eqs. 8, 9 and Table II).
 
     Parameters
@@ -122,13 +127,15 @@ def design_imc(motor: Motor, w_ci: float = PISettings.w_ci, w_cw: float = PISett
     T_s = positive("design.T_s", T_s)
     check_bandwidths(w_ci, w_cw, T_s)
     current = PIGains(K_p=w_ci * motor.L_d, K_i=w_ci * motor.R)
-    current_q = (None if motor.L_q == motor.L_d
-                 else PIGains(K_p=w_ci * motor.L_q, K_i=w_ci * motor.R))
+    current_q = (
+        None if motor.L_q == motor.L_d else PIGains(K_p=w_ci * motor.L_q, K_i=w_ci * motor.R)
+    )
     w_z = finite("design.w_z", w_z_factor * motor.B_m / motor.J)
     K_p_w = w_cw * motor.J / (1.5 * motor.k_e)
     speed = PIGains(K_p=K_p_w, K_i=K_p_w * w_z)
-    return CascadeDesign(speed=speed, current=current, w_ci=w_ci, w_cw=w_cw, w_z=w_z,
-                         current_q=current_q)
+    return CascadeDesign(
+        speed=speed, current=current, w_ci=w_ci, w_cw=w_cw, w_z=w_z, current_q=current_q
+    )
 
 
 def check_bandwidths(w_ci: float, w_cw: float, T_s: float) -> None:
@@ -163,12 +170,17 @@ def check_bandwidths(w_ci: float, w_cw: float, T_s: float) -> None:
                 field,
                 f"must be below the Nyquist rate pi/T_s = {w_nyq:.6g} rad/s of the {T_s:g} s "
                 f"control loop, got {w:g} rad/s: a discrete PI cannot reach that bandwidth "
-                f"(the paper uses 628 and 62.8 rad/s at T_s = 1 ms)")
+                f"(the paper uses 628 and 62.8 rad/s at T_s = 1 ms)",
+            )
     if w_cw >= w_ci:
-        warnings.warn(f"design.w_cw = {w_cw:g} rad/s is not below design.w_ci = {w_ci:g} "
-                      "rad/s: the cascade design assumes a speed loop much slower than the "
-                      "current loop (the paper: w_cw = w_ci/10); expect limiter action or "
-                      "oscillation", PmsmlabWarning, stacklevel=3)
+        warnings.warn(
+            f"design.w_cw = {w_cw:g} rad/s is not below design.w_ci = {w_ci:g} "
+            "rad/s: the cascade design assumes a speed loop much slower than the "
+            "current loop (the paper: w_cw = w_ci/10); expect limiter action or "
+            "oscillation",
+            PmsmlabWarning,
+            stacklevel=3,
+        )
 
 
 def design_table(design: CascadeDesign) -> list[dict]:
@@ -186,11 +198,22 @@ def design_table(design: CascadeDesign) -> list[dict]:
         ``"speed"`` (the speed PI) and ``"current"`` (the PI of both current loops, whose zero
         is ``R/L_e``), or ``"current_d"`` and ``"current_q"`` when the axes differ.
     """
-    rows = [{"loop": "speed", "w_z_rad_s": design.w_z, "K_p": design.speed.K_p,
-             "K_i": design.speed.K_i, "w_c_rad_s": design.w_cw}]
-    axes = [("current", design.current)] if design.current_q is None else \
-        [("current_d", design.current), ("current_q", design.current_q)]
+    rows = [
+        {
+            "loop": "speed",
+            "w_z_rad_s": design.w_z,
+            "K_p": design.speed.K_p,
+            "K_i": design.speed.K_i,
+            "w_c_rad_s": design.w_cw,
+        }
+    ]
+    axes = (
+        [("current", design.current)]
+        if design.current_q is None
+        else [("current_d", design.current), ("current_q", design.current_q)]
+    )
     for loop, g in axes:
-        rows.append({"loop": loop, "w_z_rad_s": g.w_z, "K_p": g.K_p, "K_i": g.K_i,
-                     "w_c_rad_s": design.w_ci})
+        rows.append(
+            {"loop": loop, "w_z_rad_s": g.w_z, "K_p": g.K_p, "K_i": g.K_i, "w_c_rad_s": design.w_ci}
+        )
     return rows

@@ -75,9 +75,18 @@ def check_prediction(field: str, value: object) -> str:
 
 
 @numba.njit(cache=True)
-def continuous_matrix(w_r: float, R: float, L_d: float, L_q: float, J: float, B_m: float,
-                      k_e: float, n_p: float = 1.0, i_d0: float = 0.0,
-                      i_q0: float = 0.0) -> np.ndarray:
+def continuous_matrix(
+    w_r: float,
+    R: float,
+    L_d: float,
+    L_q: float,
+    J: float,
+    B_m: float,
+    k_e: float,
+    n_p: float = 1.0,
+    i_d0: float = 0.0,
+    i_q0: float = 0.0,
+) -> np.ndarray:
     """The 5×5 generator ``[[A_c(ω_r), B_c], [0, Ω(ω_r)]]`` of state and rotating voltage.
 
     Parameters
@@ -145,7 +154,7 @@ def expm_taylor(X: np.ndarray) -> np.ndarray:
     s = 0
     if norm > 0.25:
         s = int(math.ceil(math.log2(norm / 0.25)))
-    Y = X / (2.0 ** s)
+    Y = X / (2.0**s)
     E = np.eye(n)
     term = np.eye(n)
     for j in range(1, 17):
@@ -157,9 +166,19 @@ def expm_taylor(X: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True)
-def exact_model_dq(w_r: float, R: float, L_d: float, L_q: float, J: float, B_m: float,
-                   k_e: float, n_p: float, T_s: float, i_d0: float,
-                   i_q0: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def exact_model_dq(
+    w_r: float,
+    R: float,
+    L_d: float,
+    L_q: float,
+    J: float,
+    B_m: float,
+    k_e: float,
+    n_p: float,
+    T_s: float,
+    i_d0: float,
+    i_q0: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact one-period map of the dq model with saliency at electrical speed ``w_r``, the
     torque linearized at ``(i_d0, i_q0)`` (module docstring).
 
@@ -206,8 +225,9 @@ def exact_model_dq(w_r: float, R: float, L_d: float, L_q: float, J: float, B_m: 
 
 
 @numba.njit(cache=True)
-def exact_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: float,
-                n_p: float, T_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def exact_model(
+    w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: float, n_p: float, T_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Exact one-period map of the surface motor (``L_d = L_q = L_e``), with the signature
     of :func:`pmsmlab.control.mpc_model.discrete_model` (see :func:`exact_model_dq`).
 
@@ -230,9 +250,16 @@ def exact_model(w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: flo
     return exact_model_dq(w_r, R, L_e, L_e, J, B_m, k_e, n_p, T_s, 0.0, 0.0)
 
 
-def model_increment(A_D: np.ndarray, B_D: np.ndarray, C_D: np.ndarray, x_aug: np.ndarray,
-                    Y_ref: np.ndarray, weights: tuple[float, float, float, float], N: int,
-                    M: int) -> tuple[float, float]:
+def model_increment(
+    A_D: np.ndarray,
+    B_D: np.ndarray,
+    C_D: np.ndarray,
+    x_aug: np.ndarray,
+    Y_ref: np.ndarray,
+    weights: tuple[float, float, float, float],
+    N: int,
+    M: int,
+) -> tuple[float, float]:
     """First increment of eq. (19) for any discrete model (here: the exact one).
 
     The matrix path of :mod:`pmsmlab.control.mpc_model`: augmented model (eq. 14),

@@ -52,8 +52,7 @@ def is_reference(name: str) -> bool:
 def _split(ref: str) -> tuple[str, str]:
     where, _, attr = ref.rpartition(":")
     if not where or not attr.isidentifier():
-        raise PmsmlabError(f"controller {ref}: expected FILE.py:FACTORY or "
-                           "package.module:FACTORY")
+        raise PmsmlabError(f"controller {ref}: expected FILE.py:FACTORY or package.module:FACTORY")
     return where, attr
 
 
@@ -113,8 +112,9 @@ def _load_file(path: Path, ref: str) -> ModuleType:
         spec.loader.exec_module(module)  # type: ignore[union-attr]
     except Exception as exc:
         del sys.modules[name]
-        raise PmsmlabError(f"controller {ref}: cannot import {path.name}: "
-                           f"{_one_line(exc)}") from None
+        raise PmsmlabError(
+            f"controller {ref}: cannot import {path.name}: {_one_line(exc)}"
+        ) from None
     _FILE_MODULES[key] = module
     return module
 
@@ -126,8 +126,7 @@ def _import(ref: str) -> ModuleType:
     try:
         return importlib.import_module(where)
     except Exception as exc:
-        raise PmsmlabError(f"controller {ref}: cannot import {where}: "
-                           f"{_one_line(exc)}") from None
+        raise PmsmlabError(f"controller {ref}: cannot import {where}: {_one_line(exc)}") from None
 
 
 def _one_line(exc: BaseException) -> str:
@@ -154,8 +153,10 @@ def load_factory(ref: str) -> Factory:
     _, attr = _split(ref)
     factory = getattr(module, attr, None)
     if not callable(factory):
-        raise PmsmlabError(f"controller {ref}: {attr!r} is not a callable of "
-                           f"{getattr(module, '__file__', module.__name__)}")
+        raise PmsmlabError(
+            f"controller {ref}: {attr!r} is not a callable of "
+            f"{getattr(module, '__file__', module.__name__)}"
+        )
     return factory
 
 
@@ -187,13 +188,14 @@ def build(ref: str, motor: Any, inverter: Any, **options: Any) -> Controller:
     except Exception as exc:
         raise PmsmlabError(f"controller {ref}: the factory raised {_one_line(exc)}") from None
     if not isinstance(ctrl, Controller):
-        raise PmsmlabError(f"controller {ref}: the factory returned "
-                           f"{type(ctrl).__name__}, not a pmsmlab Controller")
+        raise PmsmlabError(
+            f"controller {ref}: the factory returned "
+            f"{type(ctrl).__name__}, not a pmsmlab Controller"
+        )
     return ctrl
 
 
-def register(name: str, factory: Factory, *, settings: Any = None,
-             replace: bool = False) -> None:
+def register(name: str, factory: Factory, *, settings: Any = None, replace: bool = False) -> None:
     """Offer ``factory`` under ``name`` wherever a registry name is accepted (Python API).
 
     Parameters
@@ -229,10 +231,13 @@ def register(name: str, factory: Factory, *, settings: Any = None,
         raise PmsmlabError(f"register {name}: a built-in controller has that name")
     if name in _REGISTERED and not replace:
         raise PmsmlabError(f"register {name}: already registered (pass replace=True)")
-    if settings is not None and (not dataclasses.is_dataclass(settings)
-                                 or isinstance(settings, type)):
-        raise PmsmlabError(f"register {name}: settings must be a dataclass instance (the "
-                           f"defaults), got {settings!r}")
+    if settings is not None and (
+        not dataclasses.is_dataclass(settings) or isinstance(settings, type)
+    ):
+        raise PmsmlabError(
+            f"register {name}: settings must be a dataclass instance (the "
+            f"defaults), got {settings!r}"
+        )
     registry.FACTORIES[name] = factory
     registry.SETTINGS.pop(name, None)
     if settings is not None:
@@ -287,9 +292,11 @@ def point_reference(name: str, executor: str = "serial") -> tuple[str, str | Non
     if importable:
         return f"{module}:{qual}", digest
     if executor != "serial":
-        raise PmsmlabError(f"controller {name}: its factory {qual or factory!r} is defined "
-                           f"in {module or '?'}, which worker processes cannot import; run "
-                           "serially or register a top-level function of a module")
+        raise PmsmlabError(
+            f"controller {name}: its factory {qual or factory!r} is defined "
+            f"in {module or '?'}, which worker processes cannot import; run "
+            "serially or register a top-level function of a module"
+        )
     return name, digest
 
 

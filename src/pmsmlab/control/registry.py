@@ -32,22 +32,34 @@ from pmsmlab.params import InverterParams, MotorParams, SalientMotorParams
 Factory = Callable[..., Controller]
 
 
-def _open_loop(motor: MotorParams, inverter: InverterParams,
-               settings: OpenLoopSettings) -> Controller:
+def _open_loop(
+    motor: MotorParams, inverter: InverterParams, settings: OpenLoopSettings
+) -> Controller:
     if settings.replay is not None:
         return OpenLoop.from_csv(settings.replay)
     return OpenLoop(v_d=settings.v_d, v_q=settings.v_q)
 
 
 def _pi(preset: str) -> Factory:
-    def factory(motor: MotorParams, inverter: InverterParams,
-                settings: PISettings) -> Controller:
-        design = design_imc(motor, w_ci=settings.w_ci, w_cw=settings.w_cw,
-                            w_z_factor=settings.w_z_factor, T_s=inverter.T_s)
-        return CascadedPI(motor, inverter.T_s, design, name=preset.upper(),
-                          v_max=settings.v_max, i_q_max=settings.i_q_max,
-                          feedforward=settings.feedforward,
-                          discretization=settings.discretization)
+    def factory(motor: MotorParams, inverter: InverterParams, settings: PISettings) -> Controller:
+        design = design_imc(
+            motor,
+            w_ci=settings.w_ci,
+            w_cw=settings.w_cw,
+            w_z_factor=settings.w_z_factor,
+            T_s=inverter.T_s,
+        )
+        return CascadedPI(
+            motor,
+            inverter.T_s,
+            design,
+            name=preset.upper(),
+            v_max=settings.v_max,
+            i_q_max=settings.i_q_max,
+            feedforward=settings.feedforward,
+            discretization=settings.discretization,
+        )
+
     factory.__doc__ = f"{preset.upper()}: IMC-designed cascade, w_z = {PI_PRESETS[preset]:g} B_m/J"
     return factory
 
@@ -60,11 +72,12 @@ def _mpc(preview: bool, delay: bool = False) -> Factory:
     name = ("MPC-2" if preview else "MPC-1") + ("d" if delay else "")
     cls = DelayCompensatedMPC if delay else MPC
 
-    def factory(motor: MotorParams, inverter: InverterParams,
-                settings: MPCSettings) -> Controller:
+    def factory(motor: MotorParams, inverter: InverterParams, settings: MPCSettings) -> Controller:
         return cls(motor, inverter.T_s, name=name, preview=preview, **_mpc_kwargs(settings))
+
     factory.__doc__ = f"{name}: cascade-free MPC, " + (
-        "future references over the horizon" if preview else "reference held over the horizon")
+        "future references over the horizon" if preview else "reference held over the horizon"
+    )
     if delay:
         factory.__doc__ += ", one period of computation delay compensated (inverter delay=True)"
     return factory
@@ -73,15 +86,25 @@ def _mpc(preview: bool, delay: bool = False) -> Factory:
 def _mpc_qp(preview: bool) -> Factory:
     name = "MPC-2c" if preview else "MPC-1c"
 
-    def factory(motor: MotorParams, inverter: InverterParams,
-                settings: ConstrainedMPCSettings) -> Controller:
+    def factory(
+        motor: MotorParams, inverter: InverterParams, settings: ConstrainedMPCSettings
+    ) -> Controller:
         n_delay = int(getattr(inverter, "n_delay", int(inverter.delay)))
-        return ConstrainedMPC(motor, inverter.T_s, name=name, preview=preview,
-                              V_dc=inverter.V_dc, n_delay=n_delay, **_mpc_kwargs(settings))
-    factory.__doc__ = (f"{name}: constrained MPC (SVM hexagon, soft |i_dq| limit, DAQP), "
-                       + ("future references over the horizon" if preview
-                          else "reference held over the horizon")
-                       + "; the inverter's computation delay compensated")
+        return ConstrainedMPC(
+            motor,
+            inverter.T_s,
+            name=name,
+            preview=preview,
+            V_dc=inverter.V_dc,
+            n_delay=n_delay,
+            **_mpc_kwargs(settings),
+        )
+
+    factory.__doc__ = (
+        f"{name}: constrained MPC (SVM hexagon, soft |i_dq| limit, DAQP), "
+        + ("future references over the horizon" if preview else "reference held over the horizon")
+        + "; the inverter's computation delay compensated"
+    )
     return factory
 
 
@@ -159,15 +182,19 @@ def settings_for(name: str, options: Mapping[str, Any] | None = None) -> Any:
     given = {k: v for k, v in (options or {}).items() if v is not None}
     base = given.pop("settings", SETTINGS[key])
     if type(base) is not type(SETTINGS[key]):
-        raise ParameterError("settings", f"{key} takes {type(SETTINGS[key]).__name__}, got "
-                             f"{type(base).__name__}")
+        raise ParameterError(
+            "settings", f"{key} takes {type(SETTINGS[key]).__name__}, got {type(base).__name__}"
+        )
     check_options([key], given)
     return dataclasses.replace(base, **given)
 
 
-def check_options(controllers: Iterable[str], options: Mapping[str, Any],
-                  label: Callable[[str], str] = str,
-                  takes_label: Callable[[str], str] | None = None) -> None:
+def check_options(
+    controllers: Iterable[str],
+    options: Mapping[str, Any],
+    label: Callable[[str], str] = str,
+    takes_label: Callable[[str], str] | None = None,
+) -> None:
     """Refuse an option (not None) that none of ``controllers`` reads.
 
     Parameters
@@ -193,8 +220,7 @@ def check_options(controllers: Iterable[str], options: Mapping[str, Any],
             which = names_[0] if len(names_) == 1 else ", ".join(names_)
             show = takes_label or label
             takes = ", ".join(sorted({show(o) for o in used}, key=str.lower))
-            what = ("does not apply to" if opt in ALL_OPTIONS
-                    else "is not an option of")
+            what = "does not apply to" if opt in ALL_OPTIONS else "is not an option of"
             raise ParameterError(label(opt), f"{what} {which} (it takes: {takes})")
 
 
@@ -217,8 +243,9 @@ def _key(name: Any) -> str:
     from pmsmlab.control.reference import is_reference
 
     if not isinstance(name, str):
-        raise TypeError(f"controller name must be a str such as 'pi-1', got "
-                        f"{type(name).__name__} {name!r}")
+        raise TypeError(
+            f"controller name must be a str such as 'pi-1', got {type(name).__name__} {name!r}"
+        )
     if is_reference(name.strip()):
         return name.strip()
     key = name.strip().lower()
@@ -251,13 +278,18 @@ def parse_names(text: str, closed_loop_only: bool = False) -> list[str]:
     """
     out = [t.strip() for t in text.split(",") if t.strip()]
     if not out:
-        raise PmsmlabError("controllers: give at least one name (valid: "
-                           f"{', '.join(names(closed_loop_only))})")
+        raise PmsmlabError(
+            f"controllers: give at least one name (valid: {', '.join(names(closed_loop_only))})"
+        )
     return [_key(n) for n in out]
 
 
-def make_controller(name: str, motor: MotorParams | None = None,
-                    inverter: InverterParams | None = None, **options: Any) -> Controller:
+def make_controller(
+    name: str,
+    motor: MotorParams | None = None,
+    inverter: InverterParams | None = None,
+    **options: Any,
+) -> Controller:
     """Build the controller ``name`` for ``motor`` at the inverter's control period.
 
     Parameters
@@ -295,17 +327,24 @@ def make_controller(name: str, motor: MotorParams | None = None,
     if key == "open-loop" and options.get("replay") is not None:
         both = [k for k in ("v_d", "v_q") if k in options]
         if both:
-            raise ParameterError(f"open_loop.{both[0]}", "has no effect with replay (the "
-                                 "replayed file gives v_d and v_q); give one or the other")
+            raise ParameterError(
+                f"open_loop.{both[0]}",
+                "has no effect with replay (the "
+                "replayed file gives v_d and v_q); give one or the other",
+            )
     if key in SETTINGS:
         settings = settings_for(key, options)
     else:  # registered without a settings class: the options given, if some controller reads them
         check_options([key], options)
         settings = None
     if key in ("mpc-1d", "mpc-2d") and not inverter.delay:
-        warnings.warn(f"{key} compensates one period of computation delay, but the inverter "
-                      "has none (delay=False, --delay not given): it will predict a delay "
-                      "that is not there", PmsmlabWarning, stacklevel=2)
+        warnings.warn(
+            f"{key} compensates one period of computation delay, but the inverter "
+            "has none (delay=False, --delay not given): it will predict a delay "
+            "that is not there",
+            PmsmlabWarning,
+            stacklevel=2,
+        )
     if key in _BUILTIN:
         ctrl = FACTORIES[key](motor, inverter, settings)
     elif settings is not None:  # registered with a settings class: every field, validated
@@ -327,6 +366,8 @@ def _params_arg(arg: str, value: Any, cls: type | tuple[type, ...]) -> Any:
     if not isinstance(value, classes):
         name = " or ".join(c.__name__ for c in classes)
         first = classes[0].__name__
-        raise TypeError(f"{arg} must be a {name} (e.g. {first}(**fields) or "
-                        f"load_toml(path, {first}, {arg!r})), got {type(value).__name__}")
+        raise TypeError(
+            f"{arg} must be a {name} (e.g. {first}(**fields) or "
+            f"load_toml(path, {first}, {arg!r})), got {type(value).__name__}"
+        )
     return value

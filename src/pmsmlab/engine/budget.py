@@ -75,5 +75,8 @@ def check_memory(n_bytes: float, what: str, remedy: str, field: str = "memory") 
     """
     limit = memory_limit()
     if n_bytes > limit:
-        raise ParameterError(field, f"{what} needs about {gib(n_bytes)} of memory, above the "
-                             f"limit of {gib(limit)} (half the RAM, or {ENV}); {remedy}")
+        raise ParameterError(
+            field,
+            f"{what} needs about {gib(n_bytes)} of memory, above the "
+            f"limit of {gib(limit)} (half the RAM, or {ENV}); {remedy}",
+        )

@@ -14,9 +14,16 @@ ROW_BYTES, FINE_ROW_BYTES = 10 * 17, 4 * 17
 
 #: CSV columns, with the attribute each comes from.
 CSV_COLUMNS = (
-    ("time_s", "t"), ("speed_ref_rad_s", "w_ref"), ("speed_rad_s", "w_m"), ("i_d_A", "i_d"),
-    ("i_q_A", "i_q"), ("v_d_V", "v_d"), ("v_q_V", "v_q"), ("load_torque_Nm", "T_L"),
-    ("theta_e_rad", "theta_e"), ("limit_flags", "flags"),
+    ("time_s", "t"),
+    ("speed_ref_rad_s", "w_ref"),
+    ("speed_rad_s", "w_m"),
+    ("i_d_A", "i_d"),
+    ("i_q_A", "i_q"),
+    ("v_d_V", "v_d"),
+    ("v_q_V", "v_q"),
+    ("load_torque_Nm", "T_L"),
+    ("theta_e_rad", "theta_e"),
+    ("limit_flags", "flags"),
 )
 #: Extra CSV columns when sensors are set: what the controller saw, columns of ``measured``.
 MEASURED_COLUMNS = ("i_d_meas_A", "i_q_meas_A", "speed_meas_rad_s", "theta_e_meas_rad")

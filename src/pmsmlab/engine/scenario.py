@@ -30,8 +30,10 @@ class SpeedReference:
         for name in ("w_0", "A", "phi"):
             object.__setattr__(self, name, finite(f"speed_ref.{name}", getattr(self, name)))
         object.__setattr__(self, "f", non_negative("speed_ref.f", self.f))
-        steps = tuple((finite("speed_ref.steps time", t), finite("speed_ref.steps value", w))
-                      for t, w in self.steps)
+        steps = tuple(
+            (finite("speed_ref.steps time", t), finite("speed_ref.steps value", w))
+            for t, w in self.steps
+        )
         object.__setattr__(self, "steps", steps)
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
@@ -43,8 +45,13 @@ class SpeedReference:
         return w + self.A * np.sin(2 * math.pi * self.f * t + self.phi)
 
     def describe(self) -> dict:
-        return {"w_0": self.w_0, "steps": [list(s) for s in self.steps], "A": self.A,
-                "f": self.f, "phi": self.phi}
+        return {
+            "w_0": self.w_0,
+            "steps": [list(s) for s in self.steps],
+            "A": self.A,
+            "f": self.f,
+            "phi": self.phi,
+        }
 
 
 @dataclass(frozen=True)
@@ -75,12 +82,18 @@ class Scenario:
         object.__setattr__(self, "t_end", positive("scenario.t_end", self.t_end))
 
     def describe(self) -> dict:
-        return {"name": self.name, "t_end": self.t_end, "speed_ref": self.speed_ref.describe(),
-                "load": self.load.describe(), "events": list(self.events)}
+        return {
+            "name": self.name,
+            "t_end": self.t_end,
+            "speed_ref": self.speed_ref.describe(),
+            "load": self.load.describe(),
+            "events": list(self.events),
+        }
 
 
-def tracking(t_end: float = 3.0, w_ref: float = 10.0, T_1: float = 20.0,
-             T_2: float = 30.0) -> Scenario:
+def tracking(
+    t_end: float = 3.0, w_ref: float = 10.0, T_1: float = 20.0, T_2: float = 30.0
+) -> Scenario:
     """The paper's tracking experiment (Figs. 2, 3, 5; model.md "Experiments").
 
     Speed reference step 0 → ``w_ref`` (rad/s) at t = 0; load torque ``T_1`` (N m) from
@@ -98,8 +111,12 @@ def tracking(t_end: float = 3.0, w_ref: float = 10.0, T_1: float = 20.0,
         Load from 2 s (N m).
     """
     return Scenario(
-        name="tracking", t_end=t_end, speed_ref=SpeedReference(w_0=w_ref),
-        load=LoadTorque.step_profile([(1.0, T_1), (2.0, T_2)]), events=(1.0, 2.0))
+        name="tracking",
+        t_end=t_end,
+        speed_ref=SpeedReference(w_0=w_ref),
+        load=LoadTorque.step_profile([(1.0, T_1), (2.0, T_2)]),
+        events=(1.0, 2.0),
+    )
 
 
 def startup(t_end: float = 3.0) -> Scenario:
@@ -133,8 +150,12 @@ def large_step(t_end: float = 1.5, w_ref: float = 25.0, T_L: float = 30.0) -> Sc
         Named ``"large-step"``, one event at 1 s.
     """
     return Scenario(
-        name="large-step", t_end=t_end, speed_ref=SpeedReference(w_0=w_ref),
-        load=LoadTorque.step_profile([(1.0, T_L)]), events=(1.0,))
+        name="large-step",
+        t_end=t_end,
+        speed_ref=SpeedReference(w_0=w_ref),
+        load=LoadTorque.step_profile([(1.0, T_L)]),
+        events=(1.0,),
+    )
 
 
 SCENARIOS = {"tracking": tracking, "startup": startup, "large-step": large_step}
@@ -153,8 +174,7 @@ def get_scenario(name: str, t_end: float | None = None) -> Scenario:
     try:
         factory = SCENARIOS[name]
     except KeyError:
-        raise PmsmlabError(f"scenario: unknown {name!r} (valid: {', '.join(SCENARIOS)})") \
-            from None
+        raise PmsmlabError(f"scenario: unknown {name!r} (valid: {', '.join(SCENARIOS)})") from None
     if t_end is None:
         return factory()
     from pmsmlab.params.validation import positive

@@ -60,8 +60,11 @@ PART_KEYS = ("steps", "ramps", "sine", "table")
 SINE_KEYS = ("amplitude", "frequency", "phase")
 
 
-SECTIONS = {"scenario": ("name", "t_end"), "speed_ref": PART_KEYS,
-            "load": PART_KEYS + ("b_1", "b_2")}
+SECTIONS = {
+    "scenario": ("name", "t_end"),
+    "speed_ref": PART_KEYS,
+    "load": PART_KEYS + ("b_1", "b_2"),
+}
 
 
 @dataclass(frozen=True)
@@ -223,9 +226,15 @@ class FileScenario(Scenario):
             New duration (s), > 0.
         """
         t_end = positive("t_end", t_end)
-        return FileScenario(name=self.name, t_end=t_end, speed_ref=self.speed_ref,
-                            load=self.load, events=self.events, data=self.data,
-                            source=self.source)
+        return FileScenario(
+            name=self.name,
+            t_end=t_end,
+            speed_ref=self.speed_ref,
+            load=self.load,
+            events=self.events,
+            data=self.data,
+            source=self.source,
+        )
 
 
 def _check_keys(table: Any, valid: tuple[str, ...], where: str) -> dict:
@@ -233,8 +242,9 @@ def _check_keys(table: Any, valid: tuple[str, ...], where: str) -> dict:
         raise ParameterError(where, f"must be a table, got {table!r}")
     unknown = sorted(set(table) - set(valid))
     if unknown:
-        raise ParameterError(f"{where}.{unknown[0]}",
-                             f"unknown key (valid keys: {', '.join(valid)})")
+        raise ParameterError(
+            f"{where}.{unknown[0]}", f"unknown key (valid keys: {', '.join(valid)})"
+        )
     return table
 
 
@@ -254,11 +264,14 @@ def _steps(value: Any, t_end: float, where: str) -> tuple[tuple[float, float], .
     for i, (t, _) in enumerate(rows):
         non_negative(f"{where}[{i}] time", t)
         if t > t_end:
-            raise ParameterError(f"{where}[{i}]", f"time {t:g} s is after the scenario's "
-                                 f"t_end = {t_end:g} s")
+            raise ParameterError(
+                f"{where}[{i}]", f"time {t:g} s is after the scenario's t_end = {t_end:g} s"
+            )
         if i and t <= rows[i - 1][0]:
-            raise ParameterError(f"{where}[{i}]", "times must increase strictly, got "
-                                 f"{rows[i - 1][0]:g} then {t:g} s")
+            raise ParameterError(
+                f"{where}[{i}]",
+                f"times must increase strictly, got {rows[i - 1][0]:g} then {t:g} s",
+            )
     return tuple(rows)  # type: ignore[arg-type]  # rows of two, checked above
 
 
@@ -267,19 +280,24 @@ def _ramps(value: Any, t_end: float, where: str) -> tuple:
     for i, (t0, t1, _, _) in enumerate(rows):
         non_negative(f"{where}[{i}] t_start", t0)
         if t1 <= t0:
-            raise ParameterError(f"{where}[{i}]", f"t_end must be > t_start, got t_start = "
-                                 f"{t0:g} s, t_end = {t1:g} s")
+            raise ParameterError(
+                f"{where}[{i}]",
+                f"t_end must be > t_start, got t_start = {t0:g} s, t_end = {t1:g} s",
+            )
         if t0 > t_end:
-            raise ParameterError(f"{where}[{i}]", f"starts at {t0:g} s, after the "
-                                 f"scenario's t_end = {t_end:g} s")
+            raise ParameterError(
+                f"{where}[{i}]", f"starts at {t0:g} s, after the scenario's t_end = {t_end:g} s"
+            )
     return tuple(rows)
 
 
 def _sine(value: Any, where: str) -> tuple[float, float, float]:
     d = _check_keys(value, SINE_KEYS, where)
-    return (finite(f"{where}.amplitude", d.get("amplitude", 0.0)),
-            non_negative(f"{where}.frequency", d.get("frequency", 0.0)),
-            finite(f"{where}.phase", d.get("phase", 0.0)))
+    return (
+        finite(f"{where}.amplitude", d.get("amplitude", 0.0)),
+        non_negative(f"{where}.frequency", d.get("frequency", 0.0)),
+        finite(f"{where}.phase", d.get("phase", 0.0)),
+    )
 
 
 def read_table_csv(path: Path, where: str) -> tuple[list, list]:
@@ -295,20 +313,19 @@ def read_table_csv(path: Path, where: str) -> tuple[list, list]:
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as exc:
-        raise ParameterError(where, f"cannot read table file {str(path)!r} "
-                             f"({exc.strerror or exc})") from None
+        raise ParameterError(
+            where, f"cannot read table file {str(path)!r} ({exc.strerror or exc})"
+        ) from None
     rows = [ln for ln in lines if ln.strip() and not ln.lstrip().startswith("#")]
     if not rows or [c.strip() for c in rows[0].split(",")] != ["time_s", "value"]:
-        raise ParameterError(where, f"{path}: the first line must be the header "
-                             "'time_s,value'")
+        raise ParameterError(where, f"{path}: the first line must be the header 'time_s,value'")
     ts, vs = [], []
     for n, line in enumerate(rows[1:], start=2):
         cells = line.split(",")
         try:
             t, v = (float(c) for c in cells)
         except ValueError:
-            raise ParameterError(where, f"{path}: row {n} is not two numbers: "
-                                 f"{line!r}") from None
+            raise ParameterError(where, f"{path}: row {n} is not two numbers: {line!r}") from None
         ts.append(t)
         vs.append(v)
     return ts, vs
@@ -324,16 +341,18 @@ def _table(value: Any, base: Path | None, where: str) -> tuple[tuple, tuple]:
         if not isinstance(ts, list) or not isinstance(vs, list) or len(ts) != len(vs):
             raise ParameterError(where, "time_s and value must be lists of equal length")
     else:
-        raise ParameterError(where, f"must be a CSV file name or {{time_s, value}}, "
-                             f"got {value!r}")
+        raise ParameterError(where, f"must be a CSV file name or {{time_s, value}}, got {value!r}")
     ts = [finite(f"{where} time", t) for t in ts]
     vs = [finite(f"{where} value", v) for v in vs]
     if not ts:
         raise ParameterError(where, "the table has no rows")
     for i in range(1, len(ts)):
         if ts[i] <= ts[i - 1]:
-            raise ParameterError(where, f"times must increase strictly (non-monotone at row "
-                                 f"{i + 1}: {ts[i - 1]:g} then {ts[i]:g} s)")
+            raise ParameterError(
+                where,
+                f"times must increase strictly (non-monotone at row "
+                f"{i + 1}: {ts[i - 1]:g} then {ts[i]:g} s)",
+            )
     return tuple(ts), tuple(vs)
 
 
@@ -342,15 +361,23 @@ def _profile(d: dict, t_end: float, base: Path | None, where: str) -> Profile:
         steps=_steps(d.get("steps", []), t_end, f"{where}.steps"),
         ramps=_ramps(d.get("ramps", []), t_end, f"{where}.ramps"),
         sine=_sine(d["sine"], f"{where}.sine") if "sine" in d else None,
-        table=_table(d["table"], base, f"{where}.table") if "table" in d else None)
+        table=_table(d["table"], base, f"{where}.table") if "table" in d else None,
+    )
 
 
 def _load(profile: Profile, d: dict) -> LoadTorque:
     A, f, phi = profile.sine or (0.0, 0.0, 0.0)
     func = RampsAndTable(profile) if (profile.ramps or profile.table) else None
-    return LoadTorque(T_0=0.0, steps=profile.steps, A=A, f=f, phi=phi,
-                      b_1=finite("load.b_1", d.get("b_1", 0.0)),
-                      b_2=finite("load.b_2", d.get("b_2", 0.0)), func=func)
+    return LoadTorque(
+        T_0=0.0,
+        steps=profile.steps,
+        A=A,
+        f=f,
+        phi=phi,
+        b_1=finite("load.b_1", d.get("b_1", 0.0)),
+        b_2=finite("load.b_2", d.get("b_2", 0.0)),
+        func=func,
+    )
 
 
 def _events(load: Profile) -> tuple[float, ...]:
@@ -363,8 +390,11 @@ def _canonical(name: str, t_end: float, speed: Profile, load: Profile, d_load: d
     for k in ("b_1", "b_2"):
         if k in d_load:
             load_data[k] = float(d_load[k])
-    return {"scenario": {"name": name, "t_end": t_end}, "speed_ref": speed.data(),
-            "load": load_data}
+    return {
+        "scenario": {"name": name, "t_end": t_end},
+        "speed_ref": speed.data(),
+        "load": load_data,
+    }
 
 
 def parse(data: dict, base: Path | None = None, source: str = "") -> FileScenario:
@@ -402,10 +432,15 @@ def parse(data: dict, base: Path | None = None, source: str = "") -> FileScenari
     d_load = _check_keys(data.get("load", {}), SECTIONS["load"], "load")
     speed = _profile(d_speed, t_end, base, "speed_ref")
     load_profile = _profile(d_load, t_end, base, "load")
-    return FileScenario(name=name, t_end=t_end, speed_ref=speed,  # type: ignore[arg-type]
-                        load=_load(load_profile, d_load), events=_events(load_profile),
-                        data=_canonical(name, t_end, speed, load_profile, d_load),
-                        source=source)
+    return FileScenario(
+        name=name,
+        t_end=t_end,
+        speed_ref=speed,  # type: ignore[arg-type]
+        load=_load(load_profile, d_load),
+        events=_events(load_profile),
+        data=_canonical(name, t_end, speed, load_profile, d_load),
+        source=source,
+    )
 
 
 def load_scenario_file(path: str | Path) -> FileScenario:
@@ -425,8 +460,7 @@ def load_scenario_file(path: str | Path) -> FileScenario:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
-        raise PmsmlabError(f"{path}: cannot read scenario file "
-                           f"({exc.strerror or exc})") from None
+        raise PmsmlabError(f"{path}: cannot read scenario file ({exc.strerror or exc})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -44,12 +44,19 @@ from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
 __all__ = ["initial_state", "simulate"]
 
 
-def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = None,
-             inverter: InverterParams | None = None, sim: SimulationParams | None = None,
-             start: Snapshot | None = None, x0: np.ndarray | None = None,
-             mechanics: MechanicsParams | None = None,
-             sensors: SensorParams | None = None,
-             progress: bool | None = None, engine: str = "auto") -> SimulationResult:
+def simulate(
+    controller: Controller,
+    scenario: Scenario,
+    motor: Motor | None = None,
+    inverter: InverterParams | None = None,
+    sim: SimulationParams | None = None,
+    start: Snapshot | None = None,
+    x0: np.ndarray | None = None,
+    mechanics: MechanicsParams | None = None,
+    sensors: SensorParams | None = None,
+    progress: bool | None = None,
+    engine: str = "auto",
+) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
     Parameters
@@ -100,7 +107,8 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
         An argument of the wrong type.
     """
     motor, inverter, sim, mechanics, sensors = _check_args(
-        controller, scenario, motor, inverter, sim, start, mechanics, sensors)
+        controller, scenario, motor, inverter, sim, start, mechanics, sensors
+    )
     check_engine(engine, sensors.enabled)
     T_s = inverter.T_s
     k0 = 0
@@ -130,51 +138,110 @@ def simulate(controller: Controller, scenario: Scenario, motor: Motor | None = N
     measured = s_state = None
     if sensors.enabled:
         rec = sensor_models.make_record(
-            motor.n_p, T_s, sensors.N_lines, sensors.tau_w, sensors.adc_bits, sensors.I_range,
-            sensors.sigma_i, inverter.n_delay)
-        s_state = (start.sensor_state.astype(float).copy()
-                   if start is not None and start.sensor_state is not None
-                   else sensor_models.initial_state(rec, float(x[0]["theta_e"]),
-                                                    float(x[0]["w_m"])))
+            motor.n_p,
+            T_s,
+            sensors.N_lines,
+            sensors.tau_w,
+            sensors.adc_bits,
+            sensors.I_range,
+            sensors.sigma_i,
+            inverter.n_delay,
+        )
+        s_state = (
+            start.sensor_state.astype(float).copy()
+            if start is not None and start.sensor_state is not None
+            else sensor_models.initial_state(rec, float(x[0]["theta_e"]), float(x[0]["w_m"]))
+        )
         noise = sensor_models.noise(sensors.sigma_i, sensors.seed, k0, n)
         measured = np.empty((n, 6))  # i_d i_q w_m theta_e (measured) | v_d v_q (command)
-        run = _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0,
-                           rec, s_state, noise, measured)
+        run = _sensed_loop(
+            controller,
+            period_step,
+            x,
+            p,
+            steps,
+            fine,
+            log,
+            flags,
+            w_ref,
+            k0,
+            rec,
+            s_state,
+            noise,
+            measured,
+        )
     else:
         fused = compiled_loop(controller, engine, scenario.load.func is None)
-        run = (_plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0)
-               if fused is None else
-               chunk_runner(fused, x, p, steps, fine, log, flags, w_ref, k0,
-                            _InterruptedError))
+        run = (
+            _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0)
+            if fused is None
+            else chunk_runner(fused, x, p, steps, fine, log, flags, w_ref, k0, _InterruptedError)
+        )
     try:
         k, status = _run_in_chunks(run, n, progress)
     except _InterruptedError as stop:
         m = stop.done
-        result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m],
-                              scenario, motor, inverter, sim, controller, x, k0 + m,
-                              mechanics, sensors, None if measured is None else measured[:m],
-                              s_state)
+        result = _make_result(
+            log[:m],
+            flags[:m],
+            fine[: m * n_int],
+            t[:m],
+            w_ref[:m],
+            scenario,
+            motor,
+            inverter,
+            sim,
+            controller,
+            x,
+            k0 + m,
+            mechanics,
+            sensors,
+            None if measured is None else measured[:m],
+            s_state,
+        )
         result.status = f"interrupted at t = {(k0 + m) * T_s:.6g} s"
         raise RunInterrupted(result.status, result) from None
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
-    result = _make_result(log[:m], flags[:m], fine[:m * n_int], t[:m], w_ref[:m], scenario,
-                          motor, inverter, sim, controller, x, k0 + m, mechanics, sensors,
-                          None if measured is None else measured[:m], s_state)
+    result = _make_result(
+        log[:m],
+        flags[:m],
+        fine[: m * n_int],
+        t[:m],
+        w_ref[:m],
+        scenario,
+        motor,
+        inverter,
+        sim,
+        controller,
+        x,
+        k0 + m,
+        mechanics,
+        sensors,
+        None if measured is None else measured[:m],
+        s_state,
+    )
     if diverged:
         t_trip = (k0 + m) * T_s
         if status & kernel.BAD_COMMAND:
             bad = [n_ for n_ in ("v_d", "v_q") if not math.isfinite(log[k][n_])]
-            msg = (f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
-                   f"{controller.name} returned a non-finite {', '.join(bad)}")
+            msg = (
+                f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
+                f"{controller.name} returned a non-finite {', '.join(bad)}"
+            )
         elif status & kernel.NOT_FINITE:
-            bad = [name for name in ("i_d", "i_q", "w_m", "theta_e", "w_L", "theta_sh")
-                   if not math.isfinite(x[0][name])]
+            bad = [
+                name
+                for name in ("i_d", "i_q", "w_m", "theta_e", "w_L", "theta_sh")
+                if not math.isfinite(x[0][name])
+            ]
             msg = f"simulation diverged at t = {t_trip:.6g} s: {', '.join(bad)} not finite"
         else:
             i_mag = math.hypot(x[0]["i_d"], x[0]["i_q"])
-            msg = (f"current trip at t = {t_trip:.6g} s: |i_dq| = "
-                   f"{i_mag:.4g} A exceeds i_trip = {sim.i_trip:g} A")
+            msg = (
+                f"current trip at t = {t_trip:.6g} s: |i_dq| = "
+                f"{i_mag:.4g} A exceeds i_trip = {sim.i_trip:g} A"
+            )
         result.status = msg
         raise SimulationDiverged(msg, result)
     return result
@@ -205,8 +272,7 @@ def _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k
                 if reads_angle:
                     controller.theta_e = float(x[0]["theta_e"])
                 v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
-                i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log,
-                                                    k)
+                i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
                 flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & ovm else 0)
                 if status > ovm:
                     break
@@ -214,11 +280,13 @@ def _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k
             raise _InterruptedError(k) from None
         sample[:] = i_d, i_q, w_m
         return k, status
+
     return run
 
 
-def _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0, rec,
-                 s_state, noise, measured):
+def _sensed_loop(
+    controller, period_step, x, p, steps, fine, log, flags, w_ref, k0, rec, s_state, noise, measured
+):
     """The loop with sensors between plant and controller (as :func:`_plain_loop`);
     ``measured`` rows get the measured ``i_d, i_q, w_m, theta_e`` and the controller's own
     ``v_d, v_q``."""
@@ -244,6 +312,7 @@ def _sensed_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, 
         except KeyboardInterrupt:
             raise _InterruptedError(k) from None
         return k, status
+
     return run
 
 
@@ -265,9 +334,24 @@ def _run_in_chunks(run, n: int, progress: bool | None) -> tuple[int, int]:
     return k, status
 
 
-def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, controller, x,
-                 k_end, mechanics=None, sensors=None, measured=None,
-                 sensor_state=None) -> SimulationResult:
+def _make_result(
+    log,
+    flags,
+    fine,
+    t,
+    w_ref,
+    scenario,
+    motor,
+    inverter,
+    sim,
+    controller,
+    x,
+    k_end,
+    mechanics=None,
+    sensors=None,
+    measured=None,
+    sensor_state=None,
+) -> SimulationResult:
     settings = {
         "pmsmlab_version": __version__,
         "motor": dataclasses.asdict(motor),
@@ -284,18 +368,32 @@ def _make_result(log, flags, fine, t, w_ref, scenario, motor, inverter, sim, con
     w_m = log["w_m"].copy()
     w_L = log["w_L"].copy() if two_mass else None
     energy = np.column_stack([log[name] for name in ("E_in", "E_R", "E_B", "E_L")])
-    v_d, v_q = (log["v_d"], log["v_q"]) if measured is None else (measured[:, 4],
-                                                                   measured[:, 5])
+    v_d, v_q = (log["v_d"], log["v_q"]) if measured is None else (measured[:, 4], measured[:, 5])
     keep = slice(None) if not np.isnan(fine[:, 0]).any() else ~np.isnan(fine[:, 0])
     return SimulationResult(
-        t=t.copy(), w_ref=w_ref.copy(), w_m=w_m, i_d=log["i_d"].copy(),
-        i_q=log["i_q"].copy(), v_d=v_d.copy(), v_q=v_q.copy(),
-        T_L=scenario.load(t, w_m if w_L is None else w_L), theta_e=log["theta_e"].copy(),
-        flags=flags.copy(), energy=energy,
-        t_fine=fine[keep, 0].copy(), i_abc=fine[keep, 1:4].copy(),
-        snapshot=Snapshot(k=k_end, x=x.copy(), controller_state=controller.get_state(),
-                          sensor_state=None if sensor_state is None else sensor_state.copy()),
-        settings=settings, w_L=w_L, measured=None if measured is None else measured[:, :4].copy())
+        t=t.copy(),
+        w_ref=w_ref.copy(),
+        w_m=w_m,
+        i_d=log["i_d"].copy(),
+        i_q=log["i_q"].copy(),
+        v_d=v_d.copy(),
+        v_q=v_q.copy(),
+        T_L=scenario.load(t, w_m if w_L is None else w_L),
+        theta_e=log["theta_e"].copy(),
+        flags=flags.copy(),
+        energy=energy,
+        t_fine=fine[keep, 0].copy(),
+        i_abc=fine[keep, 1:4].copy(),
+        snapshot=Snapshot(
+            k=k_end,
+            x=x.copy(),
+            controller_state=controller.get_state(),
+            sensor_state=None if sensor_state is None else sensor_state.copy(),
+        ),
+        settings=settings,
+        w_L=w_L,
+        measured=None if measured is None else measured[:, :4].copy(),
+    )
 
 
 #: Periods between progress updates (a few ms of simulation; the bar shows on long runs only).
@@ -313,12 +411,24 @@ def _progress(n: int, progress: bool | None):
         return None
     from tqdm import tqdm
 
-    return tqdm(total=n, desc="simulate", unit="period", unit_scale=True, file=sys.stderr,
-                dynamic_ncols=True, mininterval=0.5)
+    return tqdm(
+        total=n,
+        desc="simulate",
+        unit="period",
+        unit_scale=True,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        mininterval=0.5,
+    )
 
 
-def check_run_memory(controller: Controller, scenario: Scenario, inverter: InverterParams,
-                     sim: SimulationParams, sensors: SensorParams | None = None) -> int:
+def check_run_memory(
+    controller: Controller,
+    scenario: Scenario,
+    inverter: InverterParams,
+    sim: SimulationParams,
+    sensors: SensorParams | None = None,
+) -> int:
     """Refuse a run whose arrays would exceed the memory limit; returns its periods.
 
     Parameters
@@ -336,10 +446,13 @@ def check_run_memory(controller: Controller, scenario: Scenario, inverter: Inver
     n = check_duration(scenario.t_end, inverter.T_s, "scenario.t_end")
     n_int = _logged_intervals(inverter, sim)
     measured = 6 if sensors is not None and sensors.enabled else 0
-    check_memory(run_bytes(n, n_int, controller.preview, measured),
-                 f"a {scenario.t_end:g} s run ({n} periods, {sim.modulation} modulation)",
-                 "shorten scenario.t_end (--t-end), or use --modulation average (7x fewer "
-                 "phase-current rows)", field="scenario.t_end")
+    check_memory(
+        run_bytes(n, n_int, controller.preview, measured),
+        f"a {scenario.t_end:g} s run ({n} periods, {sim.modulation} modulation)",
+        "shorten scenario.t_end (--t-end), or use --modulation average (7x fewer "
+        "phase-current rows)",
+        field="scenario.t_end",
+    )
     return n
 
 
@@ -380,24 +493,30 @@ def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, se
     """Type checks of :func:`simulate` (a wrong type is named, not an AttributeError); the
     parameters with their defaults filled in."""
     if not isinstance(controller, Controller):
-        hint = f" (build one: make_controller({controller!r}))" if isinstance(
-            controller, str) else ""
-        raise TypeError(f"controller must be a Controller{hint}, got "
-                        f"{type(controller).__name__}")
+        hint = (
+            f" (build one: make_controller({controller!r}))" if isinstance(controller, str) else ""
+        )
+        raise TypeError(f"controller must be a Controller{hint}, got {type(controller).__name__}")
     if not isinstance(scenario, Scenario):
         hint = f" (get one: get_scenario({scenario!r}))" if isinstance(scenario, str) else ""
         raise TypeError(f"scenario must be a Scenario{hint}, got {type(scenario).__name__}")
     if motor is not None and not isinstance(motor, MotorParams | SalientMotorParams):
-        raise TypeError(f"motor must be a MotorParams or SalientMotorParams (e.g. "
-                        f"MotorParams(**fields)), got {type(motor).__name__}")
+        raise TypeError(
+            f"motor must be a MotorParams or SalientMotorParams (e.g. "
+            f"MotorParams(**fields)), got {type(motor).__name__}"
+        )
     out = [motor or MotorParams()]
-    for arg, value, cls in (("inverter", inverter, InverterParams),
-                            ("sim", sim, SimulationParams),
-                            ("mechanics", mechanics, MechanicsParams),
-                            ("sensors", sensors, SensorParams)):
+    for arg, value, cls in (
+        ("inverter", inverter, InverterParams),
+        ("sim", sim, SimulationParams),
+        ("mechanics", mechanics, MechanicsParams),
+        ("sensors", sensors, SensorParams),
+    ):
         if value is not None and not isinstance(value, cls):
-            raise TypeError(f"{arg} must be a {cls.__name__} (e.g. {cls.__name__}(**fields)), "
-                            f"got {type(value).__name__}")
+            raise TypeError(
+                f"{arg} must be a {cls.__name__} (e.g. {cls.__name__}(**fields)), "
+                f"got {type(value).__name__}"
+            )
         out.append(value if value is not None or arg == "mechanics" else cls())
     if start is not None and not isinstance(start, Snapshot):
         raise TypeError(f"start must be a Snapshot, got {type(start).__name__}")

@@ -7,6 +7,15 @@ from pmsmlab.params.sensors import SensorParams
 from pmsmlab.params.simulation import SimulationParams, check_duration
 from pmsmlab.params.toml_io import from_mapping, load_toml
 
-__all__ = ["InverterParams", "MechanicsParams", "Motor", "MotorParams", "SalientMotorParams",
-           "SensorParams", "SimulationParams", "check_duration",
-           "from_mapping", "load_toml"]
+__all__ = [
+    "InverterParams",
+    "MechanicsParams",
+    "Motor",
+    "MotorParams",
+    "SalientMotorParams",
+    "SensorParams",
+    "SimulationParams",
+    "check_duration",
+    "from_mapping",
+    "load_toml",
+]

@@ -45,18 +45,28 @@ class InverterParams:
     r_on: float = 0.0
 
     def __post_init__(self) -> None:
-        check_fields(self, "inverter", {"V_dc": "positive", "f_sw": "positive",
-                                        "dead_time": "non_negative", "V_0": "non_negative",
-                                        "r_on": "non_negative"})
+        check_fields(
+            self,
+            "inverter",
+            {
+                "V_dc": "positive",
+                "f_sw": "positive",
+                "dead_time": "non_negative",
+                "V_0": "non_negative",
+                "r_on": "non_negative",
+            },
+        )
         delay = int(self.delay) if isinstance(self.delay, bool) else self.delay
         object.__setattr__(self, "delay", whole("inverter.delay", delay))
         if self.delay > MAX_DELAY:
-            raise ParameterError("inverter.delay",
-                                 f"must be <= {MAX_DELAY} periods, got {self.delay}")
+            raise ParameterError(
+                "inverter.delay", f"must be <= {MAX_DELAY} periods, got {self.delay}"
+            )
         if self.dead_time >= 0.25 * self.T_s:
-            raise ParameterError("inverter.dead_time",
-                                 f"must be < T_s/4 = {0.25 * self.T_s:g} s, got "
-                                 f"{self.dead_time:g} s")
+            raise ParameterError(
+                "inverter.dead_time",
+                f"must be < T_s/4 = {0.25 * self.T_s:g} s, got {self.dead_time:g} s",
+            )
 
     @property
     def T_s(self) -> float:

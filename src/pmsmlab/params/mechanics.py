@@ -42,19 +42,21 @@ class MechanicsParams:
 
     def __post_init__(self) -> None:
         for name in ("J_L", "B_L", "D_sh"):
-            object.__setattr__(self, name, non_negative(f"mechanics.{name}",
-                                                        getattr(self, name)))
+            object.__setattr__(self, name, non_negative(f"mechanics.{name}", getattr(self, name)))
         K = self.K_sh
         if isinstance(K, bool) or not isinstance(K, int | float) or math.isnan(K):
             raise ParameterError("mechanics.K_sh", f"must be a number, got {K!r}")
         K = float(K)
         if K <= 0.0:
-            raise ParameterError("mechanics.K_sh", f"must be > 0 (or inf for a rigid shaft), "
-                                 f"got {K:g}")
+            raise ParameterError(
+                "mechanics.K_sh", f"must be > 0 (or inf for a rigid shaft), got {K:g}"
+            )
         object.__setattr__(self, "K_sh", K)
         if math.isfinite(K) and self.J_L <= 0.0:
-            raise ParameterError("mechanics.J_L", f"must be > 0 with an elastic shaft "
-                                 f"(K_sh = {K:g} N m/rad), got {self.J_L:g}")
+            raise ParameterError(
+                "mechanics.J_L",
+                f"must be > 0 with an elastic shaft (K_sh = {K:g} N m/rad), got {self.J_L:g}",
+            )
         finite("mechanics.D_sh", self.D_sh)
 
     def rigid_equivalent(self, motor: Any) -> Any:

@@ -61,8 +61,17 @@ class Motor(Protocol):
 
 def _check_common(obj: Any) -> None:
     """Validate the fields both forms share (``R, J, B_m, k_e, T_L_nom, P``)."""
-    check_fields(obj, "motor", {"R": "positive", "J": "positive", "B_m": "non_negative",
-                                "k_e": "positive", "T_L_nom": "non_negative"})
+    check_fields(
+        obj,
+        "motor",
+        {
+            "R": "positive",
+            "J": "positive",
+            "B_m": "non_negative",
+            "k_e": "positive",
+            "T_L_nom": "non_negative",
+        },
+    )
     P = obj.P
     if isinstance(P, float) and P.is_integer():
         P = int(P)
@@ -129,13 +138,14 @@ class MotorParams(_MotorProperties):
     T_L_nom: float = 20.0
 
     def __post_init__(self) -> None:
-        check_fields(self, "motor", {"R": "positive", "L": "positive",
-                                     "L_m": "non_negative"})
+        check_fields(self, "motor", {"R": "positive", "L": "positive", "L_m": "non_negative"})
         _check_common(self)
         if self.L <= self.L_m:
             raise ParameterError(
-                "motor.L", f"must exceed L_m so that L_e = L - L_m > 0, got L={self.L:g} H, "
-                f"L_m={self.L_m:g} H")
+                "motor.L",
+                f"must exceed L_m so that L_e = L - L_m > 0, got L={self.L:g} H, "
+                f"L_m={self.L_m:g} H",
+            )
 
     @classmethod
     def from_mapping(cls, data: dict[str, Any], section: str = "motor") -> Motor:
@@ -159,14 +169,16 @@ class MotorParams(_MotorProperties):
             raise ParameterError(
                 f"{section}.{saliency[0]}",
                 f"gives the saliency form (L_d, L_q) beside the paper's form "
-                f"({', '.join(paper)}): give one of the two")
+                f"({', '.join(paper)}): give one of the two",
+            )
         target: type = SalientMotorParams if saliency else cls
         names = {f.name for f in dataclasses.fields(target)}
         unknown = sorted(set(data) - names)
         if unknown:
             raise ParameterError(
                 f"{section}.{unknown[0]}",
-                f"unknown key (valid keys: {', '.join(sorted(names | set(PAPER_FORM)))})")
+                f"unknown key (valid keys: {', '.join(sorted(names | set(PAPER_FORM)))})",
+            )
         return target(**data)
 
     @property

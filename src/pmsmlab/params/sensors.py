@@ -38,8 +38,11 @@ class SensorParams:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        check_fields(self, "sensors", {"tau_w": "non_negative", "I_range": "positive",
-                                       "sigma_i": "non_negative"})
+        check_fields(
+            self,
+            "sensors",
+            {"tau_w": "non_negative", "I_range": "positive", "sigma_i": "non_negative"},
+        )
         for name in ("N_lines", "adc_bits", "seed"):
             object.__setattr__(self, name, whole(f"sensors.{name}", getattr(self, name)))
         if self.adc_bits > 32:

@@ -38,11 +38,13 @@ class SimulationParams:
         if self.modulation not in MODULATIONS:
             raise ParameterError(
                 "simulation.modulation",
-                f"must be one of {', '.join(MODULATIONS)}, got {self.modulation!r}")
+                f"must be one of {', '.join(MODULATIONS)}, got {self.modulation!r}",
+            )
         check_fields(self, "simulation", {"h_max": "positive", "i_trip": "positive"})
         if not isinstance(self.lock_rotor, bool):
-            raise ParameterError("simulation.lock_rotor",
-                                 f"must be true or false, got {self.lock_rotor!r}")
+            raise ParameterError(
+                "simulation.lock_rotor", f"must be true or false, got {self.lock_rotor!r}"
+            )
 
 
 def check_duration(t_end: float, T_s: float, field: str = "t_end") -> int:
@@ -65,6 +67,8 @@ def check_duration(t_end: float, T_s: float, field: str = "t_end") -> int:
     n_round = round(n)
     if n_round < 1 or abs(n - n_round) > 1e-9 * max(1.0, n):
         raise ParameterError(
-            field, f"must be a whole number of switching periods T_s = {T_s:g} s, "
-            f"got {t_end:g} s = {n:g} periods")
+            field,
+            f"must be a whole number of switching periods T_s = {T_s:g} s, "
+            f"got {t_end:g} s = {n:g} periods",
+        )
     return int(n_round)

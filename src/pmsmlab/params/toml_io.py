@@ -37,8 +37,8 @@ def from_mapping(cls: type[T], data: dict[str, Any], section: str) -> T:
     unknown = sorted(set(data) - names)
     if unknown:
         raise ParameterError(
-            f"{section}.{unknown[0]}",
-            f"unknown key (valid keys: {', '.join(sorted(names))})")
+            f"{section}.{unknown[0]}", f"unknown key (valid keys: {', '.join(sorted(names))})"
+        )
     return cls(**data)
 
 
@@ -69,8 +69,9 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
         data = dict(data[section])
         base = data.pop("base", base)
     if base is not None and base != "paper":
-        raise ParameterError(f"{section}.base", f"must be \"paper\" (the only base), got "
-                             f"{base!r} (in {path})")
+        raise ParameterError(
+            f"{section}.base", f'must be "paper" (the only base), got {base!r} (in {path})'
+        )
     try:
         obj = from_mapping(cls, data, section)
     except ParameterError as exc:
@@ -79,9 +80,12 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
         raise PmsmlabError(f"{path}: {exc}") from None
     missing = [f.name for f in dataclasses.fields(cls) if f.name not in data]  # type: ignore
     if missing and base is None:
-        warnings.warn(f"{path}: {section} fields not in the file take the paper's values: "
-                      f"{', '.join(missing)} (add base = \"paper\" to the file to say so)",
-                      PmsmlabWarning, stacklevel=2)
+        warnings.warn(
+            f"{path}: {section} fields not in the file take the paper's values: "
+            f'{", ".join(missing)} (add base = "paper" to the file to say so)',
+            PmsmlabWarning,
+            stacklevel=2,
+        )
     return obj
 
 
@@ -94,8 +98,10 @@ def _read(path: Path) -> dict[str, Any]:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         line = raw.count(b"\n", 0, exc.start) + 1
-        raise PmsmlabError(f"{path}: not UTF-8 text (byte {raw[exc.start]:#04x} on line "
-                           f"{line}); save the file as UTF-8") from None
+        raise PmsmlabError(
+            f"{path}: not UTF-8 text (byte {raw[exc.start]:#04x} on line "
+            f"{line}); save the file as UTF-8"
+        ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -75,8 +75,12 @@ def whole(field: str, value: Any, minimum: int = 0) -> int:
     minimum : int
         Smallest allowed value.
     """
-    if (isinstance(value, bool) or not isinstance(value, int | float)
-            or not math.isfinite(value) or value != int(value)):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, int | float)
+        or not math.isfinite(value)
+        or value != int(value)
+    ):
         raise ParameterError(field, f"must be a whole number, got {value!r}")
     if value < minimum:
         raise ParameterError(field, f"must be >= {minimum}, got {int(value)}")

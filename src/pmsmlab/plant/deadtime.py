@@ -46,8 +46,9 @@ RISE, FALL = 1, -1
 
 
 @nb.njit(cache=True)
-def commanded_edges(duty: np.ndarray, T_s: float, ev_t: np.ndarray, ev_leg: np.ndarray,
-                    ev_kind: np.ndarray) -> int:
+def commanded_edges(
+    duty: np.ndarray, T_s: float, ev_t: np.ndarray, ev_leg: np.ndarray, ev_kind: np.ndarray
+) -> int:
     """The commanded edges of one symmetric period, in time order.
 
     Parameters
@@ -126,9 +127,20 @@ def initial_legs(duty: np.ndarray, s: np.ndarray, pend_t: np.ndarray) -> None:
 
 
 @nb.njit(cache=True)
-def process_events(t: float, ie: int, n_ev: int, ev_t: np.ndarray, ev_leg: np.ndarray,
-                   ev_kind: np.ndarray, s: np.ndarray, pend_t: np.ndarray,
-                   pend_s: np.ndarray, i_abc: tuple, t_d: float, T_s: float) -> int:
+def process_events(
+    t: float,
+    ie: int,
+    n_ev: int,
+    ev_t: np.ndarray,
+    ev_leg: np.ndarray,
+    ev_kind: np.ndarray,
+    s: np.ndarray,
+    pend_t: np.ndarray,
+    pend_s: np.ndarray,
+    i_abc: tuple,
+    t_d: float,
+    T_s: float,
+) -> int:
     """Apply everything due at time ``t``: pending switches, then commanded edges (reading
     the phase currents ``i_abc`` at ``t``). Returns the index of the next commanded edge.
 
@@ -157,7 +169,7 @@ def process_events(t: float, ie: int, n_ev: int, ev_t: np.ndarray, ev_leg: np.nd
         x, kind = ev_leg[ie], ev_kind[ie]
         ie += 1
         if kind == FALL and pend_t[x] < math.inf:
-            pend_t[x] = math.inf   # the turn-on never happened: the pulse vanishes
+            pend_t[x] = math.inf  # the turn-on never happened: the pulse vanishes
             continue
         target = 1.0 if kind == RISE else 0.0
         if s[x] == target:
@@ -215,8 +227,9 @@ def leg_voltage(s: np.ndarray, i_abc: tuple, V_dc: float, V_0: float) -> tuple[f
 
 
 @nb.njit(cache=True)
-def average_error(i_abc: tuple, t_d: float, T_s: float, V_dc: float,
-                  V_0: float) -> tuple[float, float]:
+def average_error(
+    i_abc: tuple, t_d: float, T_s: float, V_dc: float, V_0: float
+) -> tuple[float, float]:
     """Stationary-frame voltage error (V) of dead time and threshold drop averaged over a
     period, the phase currents' signs held: ``−sign(i_x) (t_d V_dc / T_s + V_0)`` per
     phase (the average-modulation model uses it).

@@ -106,8 +106,13 @@ def load_torque(t: float, w: float, T_step: float, ld) -> float:
     ld : LoadRecord
         Sinusoid and speed terms.
     """
-    return (T_step + ld.A * math.sin(2.0 * math.pi * ld.f * t + ld.phi)
-            + ld.b_1 * w + ld.b_2 * w * abs(w) + _user_load(t, w))
+    return (
+        T_step
+        + ld.A * math.sin(2.0 * math.pi * ld.f * t + ld.phi)
+        + ld.b_1 * w
+        + ld.b_2 * w * abs(w)
+        + _user_load(t, w)
+    )
 
 
 @nb.njit(cache=True, inline="always")
@@ -122,8 +127,9 @@ def _sin_cos_near(s0: float, c0: float, d: float) -> tuple[float, float]:
         return s0 * math.cos(d) + c0 * math.sin(d), c0 * math.cos(d) - s0 * math.sin(d)
     d2 = d * d
     sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))))
-    cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0
-                                                                     * (1.0 - d2 / 90.0))))
+    cd = 1.0 - d2 / 2.0 * (
+        1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0)))
+    )
     return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
 
@@ -148,8 +154,7 @@ def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
     """Rigid shaft: derivatives of ``[i_d, i_q, ω_m, θ_e]`` and of the energy integrals
     ``E_in, E_R, E_B, E_L``."""
     me = p.mech
-    di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, s, c, v_alpha, v_beta,
-                                                  p.motor)
+    di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, s, c, v_alpha, v_beta, p.motor)
     T_L = load_torque(t, w_m, T_step, p.load)
     dw_m = 0.0 if me.lock else (T_e - me.B_M * w_m - T_L) / me.J_M
     return di_d, di_q, dw_m, w_r, p_in, p_R, me.B_M * w_m * w_m, T_L * w_m
@@ -167,14 +172,44 @@ def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
         k1 = _rhs(t, a0, a1, a2, s0, c0, v_alpha, v_beta, T_step, p)
         hh = 0.5 * h
         sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs(t + hh, a0 + hh * k1[0], a1 + hh * k1[1], a2 + hh * k1[2], sn, cs,
-                  v_alpha, v_beta, T_step, p)
+        k2 = _rhs(
+            t + hh,
+            a0 + hh * k1[0],
+            a1 + hh * k1[1],
+            a2 + hh * k1[2],
+            sn,
+            cs,
+            v_alpha,
+            v_beta,
+            T_step,
+            p,
+        )
         sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs(t + hh, a0 + hh * k2[0], a1 + hh * k2[1], a2 + hh * k2[2], sn, cs,
-                  v_alpha, v_beta, T_step, p)
+        k3 = _rhs(
+            t + hh,
+            a0 + hh * k2[0],
+            a1 + hh * k2[1],
+            a2 + hh * k2[2],
+            sn,
+            cs,
+            v_alpha,
+            v_beta,
+            T_step,
+            p,
+        )
         sn, cs = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs(t + h, a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2], sn, cs,
-                  v_alpha, v_beta, T_step, p)
+        k4 = _rhs(
+            t + h,
+            a0 + h * k3[0],
+            a1 + h * k3[1],
+            a2 + h * k3[2],
+            sn,
+            cs,
+            v_alpha,
+            v_beta,
+            T_step,
+            p,
+        )
         h6 = h / 6.0
         a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
         a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
@@ -195,15 +230,25 @@ def _rhs_two_mass(t, i_d, i_q, w_m, w_L, tw, sn, cs, v_alpha, v_beta, T_step, p)
     """Two-mass shaft: derivatives of ``[i_d, i_q, ω_M, θ_e, ω_L, θ_sh]`` and of the
     energy integrals ``E_in, E_R, E_B, E_L, E_D``."""
     me = p.mech
-    di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, sn, cs, v_alpha, v_beta,
-                                                  p.motor)
+    di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, sn, cs, v_alpha, v_beta, p.motor)
     T_L = load_torque(t, w_L, T_step, p.load)
     slip = w_m - w_L
     T_sh = me.K_sh * tw + me.D_sh * slip
     dw_m = 0.0 if me.lock else (T_e - T_sh - me.B_M * w_m) / me.J_M
     dw_L = (T_sh - T_L - me.B_L * w_L) / me.J_L
-    return (di_d, di_q, dw_m, w_r, dw_L, slip, p_in, p_R,
-            me.B_M * w_m * w_m + me.B_L * w_L * w_L, T_L * w_L, me.D_sh * slip * slip)
+    return (
+        di_d,
+        di_q,
+        dw_m,
+        w_r,
+        dw_L,
+        slip,
+        p_in,
+        p_R,
+        me.B_M * w_m * w_m + me.B_L * w_L * w_L,
+        T_L * w_L,
+        me.D_sh * slip * slip,
+    )
 
 
 @nb.njit(cache=True)
@@ -219,17 +264,50 @@ def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
         k1 = _rhs_two_mass(t, a0, a1, a2, a4, a5, s0, c0, v_alpha, v_beta, T_step, p)
         hh = 0.5 * h
         sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs_two_mass(t + hh, a0 + hh * k1[0], a1 + hh * k1[1], a2 + hh * k1[2],
-                           a4 + hh * k1[4], a5 + hh * k1[5], sn, cs, v_alpha, v_beta,
-                           T_step, p)
+        k2 = _rhs_two_mass(
+            t + hh,
+            a0 + hh * k1[0],
+            a1 + hh * k1[1],
+            a2 + hh * k1[2],
+            a4 + hh * k1[4],
+            a5 + hh * k1[5],
+            sn,
+            cs,
+            v_alpha,
+            v_beta,
+            T_step,
+            p,
+        )
         sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs_two_mass(t + hh, a0 + hh * k2[0], a1 + hh * k2[1], a2 + hh * k2[2],
-                           a4 + hh * k2[4], a5 + hh * k2[5], sn, cs, v_alpha, v_beta,
-                           T_step, p)
+        k3 = _rhs_two_mass(
+            t + hh,
+            a0 + hh * k2[0],
+            a1 + hh * k2[1],
+            a2 + hh * k2[2],
+            a4 + hh * k2[4],
+            a5 + hh * k2[5],
+            sn,
+            cs,
+            v_alpha,
+            v_beta,
+            T_step,
+            p,
+        )
         sn, cs = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs_two_mass(t + h, a0 + h * k3[0], a1 + h * k3[1], a2 + h * k3[2],
-                           a4 + h * k3[4], a5 + h * k3[5], sn, cs, v_alpha, v_beta,
-                           T_step, p)
+        k4 = _rhs_two_mass(
+            t + h,
+            a0 + h * k3[0],
+            a1 + h * k3[1],
+            a2 + h * k3[2],
+            a4 + h * k3[4],
+            a5 + h * k3[5],
+            sn,
+            cs,
+            v_alpha,
+            v_beta,
+            T_step,
+            p,
+        )
         h6 = h / 6.0
         a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
         a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
@@ -327,8 +405,7 @@ def _phase_currents(s):
 def _with_average_error(s, v_alpha, v_beta, inv):
     """The average model's αβ voltage (V) less the period-mean dead-time and threshold error,
     with the phase currents' signs at the sample (:func:`deadtime.average_error`)."""
-    e_al, e_be = deadtime.average_error(_phase_currents(s), inv.t_d, inv.T_s, inv.V_dc,
-                                        inv.V_0)
+    e_al, e_be = deadtime.average_error(_phase_currents(s), inv.t_d, inv.T_s, inv.V_dc, inv.V_0)
     return v_alpha + e_al, v_beta + e_be
 
 
@@ -356,8 +433,9 @@ def _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     r = 13 * row
     while t < T_s:
         i_abc = _phase_currents(s_x)
-        ie = deadtime.process_events(t, ie, n_ev, ev_t, ev_leg, ev_kind, legs, pend_t,
-                                     pend_s, i_abc, inv.t_d, T_s)
+        ie = deadtime.process_events(
+            t, ie, n_ev, ev_t, ev_leg, ev_kind, legs, pend_t, pend_s, i_abc, inv.t_d, T_s
+        )
         t_next = deadtime.next_time(ie, n_ev, ev_t, pend_t, T_s)
         if t_next > t:
             va, vb = deadtime.leg_voltage(legs, i_abc, V_dc, inv.V_0)
@@ -437,9 +515,14 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
             v_alpha, v_beta = _with_average_error(s, v_alpha, v_beta, inv)
         _log_phase_currents(fine, row, t0, s)
         integrate_interval(x, t0, T_s, v_alpha, v_beta, p, steps)
-    if not (math.isfinite(s["i_d"]) and math.isfinite(s["i_q"]) and math.isfinite(s["w_m"])
-            and math.isfinite(s["theta_e"]) and math.isfinite(s["w_L"])
-            and math.isfinite(s["theta_sh"])):
+    if not (
+        math.isfinite(s["i_d"])
+        and math.isfinite(s["i_q"])
+        and math.isfinite(s["w_m"])
+        and math.isfinite(s["theta_e"])
+        and math.isfinite(s["w_L"])
+        and math.isfinite(s["theta_sh"])
+    ):
         status |= NOT_FINITE
     if math.sqrt(s["i_d"] * s["i_d"] + s["i_q"] * s["i_q"]) > p.solver.i_trip:
         status |= TRIPPED
@@ -497,5 +580,6 @@ def interpreted(user_load) -> types.SimpleNamespace:
             if isinstance(obj, nb.core.registry.CPUDispatcher):
                 g[name] = types.FunctionType(obj.py_func.__code__, g, name)
     g["_user_load"] = lambda t, w_m: float(user_load(t, w_m))
-    return types.SimpleNamespace(period_step=g["period_step"], load_torque=g["load_torque"],
-                                 step_part=g["step_part"])
+    return types.SimpleNamespace(
+        period_step=g["period_step"], load_torque=g["load_torque"], step_part=g["step_part"]
+    )

@@ -57,8 +57,9 @@ class LoadTorque:
         for name in ("T_0", "A", "phi", "b_1", "b_2"):
             object.__setattr__(self, name, finite(f"load.{name}", getattr(self, name)))
         object.__setattr__(self, "f", non_negative("load.f", self.f))
-        steps = tuple((finite("load.steps time", t), finite("load.steps torque", T))
-                      for t, T in self.steps)
+        steps = tuple(
+            (finite("load.steps time", t), finite("load.steps torque", T)) for t, T in self.steps
+        )
         times = [t for t, _ in steps]
         if any(b <= a for a, b in zip(times, times[1:], strict=False)):
             raise ParameterError("load.steps", f"times must increase strictly, got {times}")
@@ -131,14 +132,22 @@ class LoadTorque:
             Shape (2, m): step times (s) and values (N m), ending with a sentinel at +inf.
         """
         record = load_record(self.T_0, self.A, self.f, self.phi, self.b_1, self.b_2)
-        steps = np.array([[t for t, _ in self.steps] + [math.inf],
-                          [T for _, T in self.steps] + [math.nan]])
+        steps = np.array(
+            [[t for t, _ in self.steps] + [math.inf], [T for _, T in self.steps] + [math.nan]]
+        )
         return record, steps
 
     def describe(self) -> dict:
         """JSON-able description."""
-        d = {"T_0": self.T_0, "steps": [list(s) for s in self.steps], "A": self.A, "f": self.f,
-             "phi": self.phi, "b_1": self.b_1, "b_2": self.b_2}
+        d = {
+            "T_0": self.T_0,
+            "steps": [list(s) for s in self.steps],
+            "A": self.A,
+            "f": self.f,
+            "phi": self.phi,
+            "b_1": self.b_1,
+            "b_2": self.b_2,
+        }
         if self.func is not None:
             d["func"] = getattr(self.func, "__qualname__", repr(self.func))
         return d

@@ -128,13 +128,19 @@ def motor_record(motor: Motor, r_on: float = 0.0) -> MotorRecord:
         kernel's ``R`` is ``motor.R + r_on`` (beyond.md, "Inverter": ``sign(i) r_on |i|``
         is ``r_on i``).
     """
-    return MotorRecord(R=float(motor.R) + float(r_on), L_d=float(motor.L_d), L_q=float(motor.L_q),
-                       lambda_m=float(motor.lambda_m), k_e=float(motor.k_e),
-                       n_p=float(motor.n_p))
+    return MotorRecord(
+        R=float(motor.R) + float(r_on),
+        L_d=float(motor.L_d),
+        L_q=float(motor.L_q),
+        lambda_m=float(motor.lambda_m),
+        k_e=float(motor.k_e),
+        n_p=float(motor.n_p),
+    )
 
 
-def mechanics_record(motor: Motor, mechanics: MechanicsParams | None = None,
-                     lock: bool = False) -> MechanicsRecord:
+def mechanics_record(
+    motor: Motor, mechanics: MechanicsParams | None = None, lock: bool = False
+) -> MechanicsRecord:
     """The kernel's mechanics record.
 
     Parameters
@@ -152,9 +158,16 @@ def mechanics_record(motor: Motor, mechanics: MechanicsParams | None = None,
     J_M, B_M = float(motor.J), float(motor.B_m)
     if not two_mass:
         J_M, B_M = J_M + mech.J_L, B_M + mech.B_L
-    return MechanicsRecord(J_M=J_M, B_M=B_M, J_L=float(mech.J_L), B_L=float(mech.B_L),
-                           K_sh=float(mech.K_sh), D_sh=float(mech.D_sh),
-                           two_mass=bool(two_mass), lock=bool(lock))
+    return MechanicsRecord(
+        J_M=J_M,
+        B_M=B_M,
+        J_L=float(mech.J_L),
+        B_L=float(mech.B_L),
+        K_sh=float(mech.K_sh),
+        D_sh=float(mech.D_sh),
+        two_mass=bool(two_mass),
+        lock=bool(lock),
+    )
 
 
 def inverter_record(inverter: InverterParams, switched: bool) -> InverterRecord:
@@ -167,14 +180,25 @@ def inverter_record(inverter: InverterParams, switched: bool) -> InverterRecord:
     switched : bool
         Switched (seven intervals, up to 13 with dead time or drops) or average modulation.
     """
-    return InverterRecord(T_s=float(inverter.T_s), V_dc=float(inverter.V_dc),
-                          switched=bool(switched), n_delay=int(inverter.delay),
-                          t_d=float(inverter.dead_time), V_0=float(inverter.V_0),
-                          nonideal=bool(inverter.dead_time > 0.0 or inverter.V_0 > 0.0))
+    return InverterRecord(
+        T_s=float(inverter.T_s),
+        V_dc=float(inverter.V_dc),
+        switched=bool(switched),
+        n_delay=int(inverter.delay),
+        t_d=float(inverter.dead_time),
+        V_0=float(inverter.V_0),
+        nonideal=bool(inverter.dead_time > 0.0 or inverter.V_0 > 0.0),
+    )
 
 
-def load_record(T_0: float = 0.0, A: float = 0.0, f: float = 0.0, phi: float = 0.0,
-                b_1: float = 0.0, b_2: float = 0.0) -> LoadRecord:
+def load_record(
+    T_0: float = 0.0,
+    A: float = 0.0,
+    f: float = 0.0,
+    phi: float = 0.0,
+    b_1: float = 0.0,
+    b_2: float = 0.0,
+) -> LoadRecord:
     """The kernel's load record (module :mod:`pmsmlab.plant.load` for the terms).
 
     Parameters
@@ -186,9 +210,15 @@ def load_record(T_0: float = 0.0, A: float = 0.0, f: float = 0.0, phi: float = 0
     return LoadRecord(float(T_0), float(A), float(f), float(phi), float(b_1), float(b_2))
 
 
-def plant_record(motor: Motor, inverter: InverterParams, sim: SimulationParams,
-                 load: LoadRecord, mechanics: MechanicsParams | None = None,
-                 h_max: float | None = None, i_trip: float | None = None) -> PlantRecord:
+def plant_record(
+    motor: Motor,
+    inverter: InverterParams,
+    sim: SimulationParams,
+    load: LoadRecord,
+    mechanics: MechanicsParams | None = None,
+    h_max: float | None = None,
+    i_trip: float | None = None,
+) -> PlantRecord:
     """The kernel's whole parameter record.
 
     Parameters
@@ -210,9 +240,13 @@ def plant_record(motor: Motor, inverter: InverterParams, sim: SimulationParams,
         w_res = math.sqrt(mech.K_sh * (mech.J_M + mech.J_L) / (mech.J_M * mech.J_L))
         h = min(h, SHAFT_STEP / w_res)
     solver = SolverRecord(h_max=h, i_trip=float(sim.i_trip if i_trip is None else i_trip))
-    return PlantRecord(motor=motor_record(motor, inverter.r_on), mech=mech,
-                       inverter=inverter_record(inverter, sim.modulation == "switched"),
-                       load=load, solver=solver)
+    return PlantRecord(
+        motor=motor_record(motor, inverter.r_on),
+        mech=mech,
+        inverter=inverter_record(inverter, sim.modulation == "switched"),
+        load=load,
+        solver=solver,
+    )
 
 
 #: NumPy types of the scalar field annotations allowed in a record.
@@ -237,8 +271,10 @@ def record_dtype(cls: type) -> np.dtype:
         elif typ in _SCALARS:
             fields.append((name, _SCALARS[typ]))
         else:
-            raise TypeError(f"{cls.__name__}.{name}: a record field is float, bool, int or "
-                            f"a record, not {typ!r}")
+            raise TypeError(
+                f"{cls.__name__}.{name}: a record field is float, bool, int or "
+                f"a record, not {typ!r}"
+            )
     return np.dtype(fields, align=True)
 
 

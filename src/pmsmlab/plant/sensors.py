@@ -46,18 +46,26 @@ class SensorRecord(NamedTuple):
     respective sensor off.
     """
 
-    n_p: float       #: pole pairs
-    T_s: float       #: sample period (s)
-    q_theta: float   #: encoder step 2π/(4 N_lines) (rad, mechanical)
-    a_w: float       #: filter pole exp(−T_s/τ_ω)
-    q_i: float       #: ADC quantum (A)
+    n_p: float  #: pole pairs
+    T_s: float  #: sample period (s)
+    q_theta: float  #: encoder step 2π/(4 N_lines) (rad, mechanical)
+    a_w: float  #: filter pole exp(−T_s/τ_ω)
+    q_i: float  #: ADC quantum (A)
     code_max: float  #: largest positive ADC code 2^(b−1) − 1
-    sigma_i: float   #: current noise standard deviation (A)
-    advance: float   #: modulator advance in periods, N_delay + 0.5
+    sigma_i: float  #: current noise standard deviation (A)
+    advance: float  #: modulator advance in periods, N_delay + 0.5
 
 
-def make_record(n_p: int, T_s: float, N_lines: int = 0, tau_w: float = 0.0, adc_bits: int = 0,
-                I_range: float = 1.0, sigma_i: float = 0.0, n_delay: int = 0) -> SensorRecord:
+def make_record(
+    n_p: int,
+    T_s: float,
+    N_lines: int = 0,
+    tau_w: float = 0.0,
+    adc_bits: int = 0,
+    I_range: float = 1.0,
+    sigma_i: float = 0.0,
+    n_delay: int = 0,
+) -> SensorRecord:
     """The compiled record from physical settings.
 
     Parameters
@@ -83,8 +91,9 @@ def make_record(n_p: int, T_s: float, N_lines: int = 0, tau_w: float = 0.0, adc_
     a_w = math.exp(-T_s / tau_w) if tau_w > 0.0 else 0.0
     q_i = 2.0 * I_range / 2.0**adc_bits if adc_bits > 0 else 0.0
     code_max = 2.0 ** (adc_bits - 1) - 1.0 if adc_bits > 0 else 0.0
-    return SensorRecord(float(n_p), float(T_s), q_theta, a_w, q_i, code_max, float(sigma_i),
-                        n_delay + 0.5)
+    return SensorRecord(
+        float(n_p), float(T_s), q_theta, a_w, q_i, code_max, float(sigma_i), n_delay + 0.5
+    )
 
 
 def initial_state(rec: SensorRecord, theta_e: float, w_m: float) -> np.ndarray:
@@ -101,8 +110,9 @@ def initial_state(rec: SensorRecord, theta_e: float, w_m: float) -> np.ndarray:
     w_m : float
         Mechanical speed at the first sample (rad/s).
     """
-    n_prev = (math.floor((theta_e / rec.n_p - w_m * rec.T_s) / rec.q_theta)
-              if rec.q_theta > 0.0 else 0.0)
+    n_prev = (
+        math.floor((theta_e / rec.n_p - w_m * rec.T_s) / rec.q_theta) if rec.q_theta > 0.0 else 0.0
+    )
     return np.array([float(n_prev), float(w_m)])
 
 
@@ -149,8 +159,16 @@ def adc(i: float, q_i: float, code_max: float) -> float:
 
 
 @nb.njit(cache=True)
-def measure(i_d: float, i_q: float, theta_e: float, w_m: float, n_a: float, n_b: float,
-            rec: SensorRecord, state: np.ndarray) -> tuple[float, float, float, float]:
+def measure(
+    i_d: float,
+    i_q: float,
+    theta_e: float,
+    w_m: float,
+    n_a: float,
+    n_b: float,
+    rec: SensorRecord,
+    state: np.ndarray,
+) -> tuple[float, float, float, float]:
     """The sampled sensor outputs at one instant (module docstring).
 
     Parameters
@@ -196,8 +214,15 @@ def measure(i_d: float, i_q: float, theta_e: float, w_m: float, n_a: float, n_b:
 
 
 @nb.njit(cache=True)
-def command_in_true_frame(v_d: float, v_q: float, theta_meas: float, w_meas: float,
-                          theta_e: float, w_m: float, rec: SensorRecord) -> tuple[float, float]:
+def command_in_true_frame(
+    v_d: float,
+    v_q: float,
+    theta_meas: float,
+    w_meas: float,
+    theta_e: float,
+    w_m: float,
+    rec: SensorRecord,
+) -> tuple[float, float]:
     """The controller's command (V, in its measured frame) as the dq voltage in the plant's
     frame that the modulator's αβ output equals.
 
@@ -222,8 +247,9 @@ def command_in_true_frame(v_d: float, v_q: float, theta_meas: float, w_meas: flo
 
 
 @nb.njit(cache=True)
-def sample(x: np.ndarray, k: int, noise: np.ndarray, rec: SensorRecord, state: np.ndarray,
-           out: np.ndarray) -> tuple[float, float, float, float]:
+def sample(
+    x: np.ndarray, k: int, noise: np.ndarray, rec: SensorRecord, state: np.ndarray, out: np.ndarray
+) -> tuple[float, float, float, float]:
     """:func:`measure` on the plant's state record, storing the result in ``out[k, :4]``.
 
     Parameters
@@ -247,8 +273,9 @@ def sample(x: np.ndarray, k: int, noise: np.ndarray, rec: SensorRecord, state: n
         What the controller sees (A, A, rad/s, rad).
     """
     s = x[0]
-    m_d, m_q, m_w, m_th = measure(s["i_d"], s["i_q"], s["theta_e"], s["w_m"], noise[k, 0],
-                                  noise[k, 1], rec, state)
+    m_d, m_q, m_w, m_th = measure(
+        s["i_d"], s["i_q"], s["theta_e"], s["w_m"], noise[k, 0], noise[k, 1], rec, state
+    )
     out[k, 0] = m_d
     out[k, 1] = m_q
     out[k, 2] = m_w
@@ -257,8 +284,9 @@ def sample(x: np.ndarray, k: int, noise: np.ndarray, rec: SensorRecord, state: n
 
 
 @nb.njit(cache=True)
-def command(v_d: float, v_q: float, x: np.ndarray, k: int, rec: SensorRecord,
-            out: np.ndarray) -> tuple[float, float]:
+def command(
+    v_d: float, v_q: float, x: np.ndarray, k: int, rec: SensorRecord, out: np.ndarray
+) -> tuple[float, float]:
     """Store the controller's command in ``out[k, 4:6]`` and return it in the plant's frame
     (:func:`command_in_true_frame`, with the measurement in ``out[k]``); a non-finite
     command is returned as it is (the kernel reports it).
@@ -284,8 +312,9 @@ def command(v_d: float, v_q: float, x: np.ndarray, k: int, rec: SensorRecord,
     return command_in_true_frame(v_d, v_q, out[k, 3], out[k, 2], s["theta_e"], s["w_m"], rec)
 
 
-def compiled(rec: SensorRecord, state: np.ndarray, x: np.ndarray, noise_: np.ndarray,
-             out: np.ndarray):
+def compiled(
+    rec: SensorRecord, state: np.ndarray, x: np.ndarray, noise_: np.ndarray, out: np.ndarray
+):
     """:func:`sample` and :func:`command` compiled for these arguments, as callables that
     skip numba's per-call dispatch (typing the records costs microseconds a call, more than
     the work; see :func:`pmsmlab.plant.kernel.specialized`). Call them with ints for ``k``
@@ -305,8 +334,10 @@ def compiled(rec: SensorRecord, state: np.ndarray, x: np.ndarray, noise_: np.nda
         Shape (n, 6), the measurements and commands.
     """
     entries = []
-    for fn, args in ((sample, (x, 0, noise_, rec, state, out)),
-                     (command, (0.0, 0.0, x, 0, rec, out))):
+    for fn, args in (
+        (sample, (x, 0, noise_, rec, state, out)),
+        (command, (0.0, 0.0, x, 0, rec, out)),
+    ):
         sig = tuple(nb.typeof(a) for a in args)
         if sig not in fn.overloads:
             fn.compile(sig)

@@ -31,22 +31,40 @@ from pmsmlab.params.inverter import MAX_DELAY
 N_DELAY_MAX = MAX_DELAY
 
 #: The delay line behind ``pend_alpha, pend_beta``, next first.
-DELAY_FIELDS: tuple[str, ...] = tuple(f"queue_{c}_{j}" for j in range(1, N_DELAY_MAX)
-                                      for c in ("alpha", "beta"))
+DELAY_FIELDS: tuple[str, ...] = tuple(
+    f"queue_{c}_{j}" for j in range(1, N_DELAY_MAX) for c in ("alpha", "beta")
+)
 
 STATE_FIELDS: tuple[str, ...] = (
-    "i_d", "i_q", "w_m", "theta_e", "w_L", "theta_sh",
-    "E_in", "E_R", "E_B", "E_L", "E_D",
-    "v_d", "v_q", "pend_alpha", "pend_beta",
+    "i_d",
+    "i_q",
+    "w_m",
+    "theta_e",
+    "w_L",
+    "theta_sh",
+    "E_in",
+    "E_R",
+    "E_B",
+    "E_L",
+    "E_D",
+    "v_d",
+    "v_q",
+    "pend_alpha",
+    "pend_beta",
 ) + DELAY_FIELDS
 
 #: The structured dtype of the state record (all float64).
 STATE_DTYPE = np.dtype([(name, np.float64) for name in STATE_FIELDS])
 
 
-def initial_state(i_d: float = 0.0, i_q: float = 0.0, w_m: float = 0.0,
-                  theta_e: float = 0.0, w_L: float | None = None,
-                  theta_sh: float = 0.0) -> np.ndarray:
+def initial_state(
+    i_d: float = 0.0,
+    i_q: float = 0.0,
+    w_m: float = 0.0,
+    theta_e: float = 0.0,
+    w_L: float | None = None,
+    theta_sh: float = 0.0,
+) -> np.ndarray:
     """A plant state at the given values, everything else zero.
 
     Parameters
@@ -85,9 +103,12 @@ def as_state(x: np.ndarray) -> np.ndarray:
     """
     x = np.asarray(x)
     if x.dtype != STATE_DTYPE or x.shape != (1,):
-        raise ParameterError("x0", f"must be a plant state from initial_state() (a record "
-                             f"array of shape (1,) with the fields i_d, i_q, w_m, theta_e, "
-                             f"...), got dtype {x.dtype} shape {x.shape}")
+        raise ParameterError(
+            "x0",
+            f"must be a plant state from initial_state() (a record "
+            f"array of shape (1,) with the fields i_d, i_q, w_m, theta_e, "
+            f"...), got dtype {x.dtype} shape {x.shape}",
+        )
     return x.copy()
 
 
@@ -114,6 +135,7 @@ def state_from_floats(values) -> np.ndarray:
     v = np.array(values, dtype=np.float64)
     n = STATE_DTYPE.itemsize // 8
     if v.shape != (n,):
-        raise ParameterError("snapshot.x", f"must have {n} numbers ({', '.join(STATE_FIELDS)}),"
-                             f" got shape {v.shape}")
+        raise ParameterError(
+            "snapshot.x", f"must have {n} numbers ({', '.join(STATE_FIELDS)}), got shape {v.shape}"
+        )
     return v.view(STATE_DTYPE).copy()

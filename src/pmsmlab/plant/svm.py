@@ -70,8 +70,9 @@ def leg_duties(v_alpha: float, v_beta: float, V_dc: float, duty: np.ndarray) -> 
 
 
 @nb.njit(cache=True)
-def switching_intervals(v_alpha: float, v_beta: float, V_dc: float, T_s: float,
-                        dt: np.ndarray, v_ab: np.ndarray) -> bool:
+def switching_intervals(
+    v_alpha: float, v_beta: float, V_dc: float, T_s: float, dt: np.ndarray, v_ab: np.ndarray
+) -> bool:
     """The seven intervals of one symmetric SVM period.
 
     Parameters
@@ -96,9 +97,16 @@ def switching_intervals(v_alpha: float, v_beta: float, V_dc: float, T_s: float,
     limited = leg_duties(v_alpha, v_beta, V_dc, duty)
     order = np.argsort(-duty)  # phase that is on longest first
     d_hi, d_mid, d_lo = duty[order[0]], duty[order[1]], duty[order[2]]
-    edges = (0.0, 0.5 * (1.0 - d_hi) * T_s, 0.5 * (1.0 - d_mid) * T_s,
-             0.5 * (1.0 - d_lo) * T_s, 0.5 * (1.0 + d_lo) * T_s,
-             0.5 * (1.0 + d_mid) * T_s, 0.5 * (1.0 + d_hi) * T_s, T_s)
+    edges = (
+        0.0,
+        0.5 * (1.0 - d_hi) * T_s,
+        0.5 * (1.0 - d_mid) * T_s,
+        0.5 * (1.0 - d_lo) * T_s,
+        0.5 * (1.0 + d_lo) * T_s,
+        0.5 * (1.0 + d_mid) * T_s,
+        0.5 * (1.0 + d_hi) * T_s,
+        T_s,
+    )
     # number of phases on (by rank) in each interval: 0,1,2,3,2,1,0
     n_on = (0, 1, 2, 3, 2, 1, 0)
     for i in range(7):

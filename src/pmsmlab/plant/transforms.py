@@ -58,9 +58,7 @@ def inverse_clarke(f_alpha: float, f_beta: float) -> tuple[float, float, float]:
     f_beta : float
         β component.
     """
-    return (f_alpha,
-            -0.5 * f_alpha + 0.5 * SQRT3 * f_beta,
-            -0.5 * f_alpha - 0.5 * SQRT3 * f_beta)
+    return (f_alpha, -0.5 * f_alpha + 0.5 * SQRT3 * f_beta, -0.5 * f_alpha - 0.5 * SQRT3 * f_beta)
 
 
 @nb.njit(cache=True, inline="always")
@@ -111,9 +109,17 @@ def abc_to_dq(f_abc: np.ndarray, theta_e: np.ndarray | float) -> np.ndarray:
     """
     f_abc = np.asarray(f_abc, dtype=float)
     th = np.asarray(theta_e, dtype=float)
-    rows = np.stack([np.sin(th), np.sin(th - 2 * np.pi / 3), np.sin(th + 2 * np.pi / 3),
-                     np.cos(th), np.cos(th - 2 * np.pi / 3), np.cos(th + 2 * np.pi / 3)],
-                    axis=-1).reshape(th.shape + (2, 3))
+    rows = np.stack(
+        [
+            np.sin(th),
+            np.sin(th - 2 * np.pi / 3),
+            np.sin(th + 2 * np.pi / 3),
+            np.cos(th),
+            np.cos(th - 2 * np.pi / 3),
+            np.cos(th + 2 * np.pi / 3),
+        ],
+        axis=-1,
+    ).reshape(th.shape + (2, 3))
     return 2.0 / 3.0 * np.einsum("...ij,...j->...i", rows, f_abc)
 
 

@@ -58,18 +58,16 @@ COLUMN_DEFINITIONS: dict[str, str] = {
     "rise_time_s": "10 % -> 90 % rise time of the speed step (s)",
     "overshoot_pct": "speed overshoot of the step, % of the step",
     "settling_time_s": "time after the step until |w_m - w_ref| <= band |w_ref| holds until "
-                       "the first load event (s); NaN: not settled",
-    "dip_{i}_rad_s": "largest speed deviation below the reference after load event i "
-                     "(rad/s)",
+    "the first load event (s); NaN: not settled",
+    "dip_{i}_rad_s": "largest speed deviation below the reference after load event i (rad/s)",
     "recovery_{i}_s": "time after load event i until |w_m - w_ref| <= band |w_ref| holds "
-                      "until the next event or the end (s); NaN: not recovered",
+    "until the next event or the end (s); NaN: not recovered",
     "peak_v_V": "max sqrt(v_d^2 + v_q^2) over the run (V)",
     "peak_v_d_V": "max |v_d| over the run (V)",
     "peak_v_q_V": "max |v_q| over the run (V)",
     "peak_i_q_A": "max |i_q| over the run (A)",
     "peak_i_q_{i}_A": "max |i_q| from load event i to the next event or the end (A)",
-    "peak_v_{i}_V": "max sqrt(v_d^2 + v_q^2) from load event i to the next event or the "
-                    "end (V)",
+    "peak_v_{i}_V": "max sqrt(v_d^2 + v_q^2) from load event i to the next event or the end (V)",
     "rms_i_d_A": "RMS of the i_d error (i_d* = 0) over the run (A)",
     "limiter_active": "a limiter flag (voltage, i_q or overmodulation) was set in any period",
     "limiter_flags": "OR of the LIMIT_* bits: 1 voltage, 2 i_q, 4 overmodulation",
@@ -119,12 +117,20 @@ class CompareResult:
         return format_limits([self.limits[n] for n in self.names]) if self.limits else ""
 
 
-def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str | Path,
-            motor: MotorParams | None = None, inverter: InverterParams | None = None,
-            sim: SimulationParams | None = None, formats: Sequence[str] = ("png", "svg"),
-            title: str | None = None, plant_motor: MotorParams | None = None,
-            mechanics: MechanicsParams | None = None, sensors: SensorParams | None = None,
-            **options: Any) -> CompareResult:
+def compare(
+    controllers: Sequence[str],
+    scenario: str | Scenario,
+    out_dir: str | Path,
+    motor: MotorParams | None = None,
+    inverter: InverterParams | None = None,
+    sim: SimulationParams | None = None,
+    formats: Sequence[str] = ("png", "svg"),
+    title: str | None = None,
+    plant_motor: MotorParams | None = None,
+    mechanics: MechanicsParams | None = None,
+    sensors: SensorParams | None = None,
+    **options: Any,
+) -> CompareResult:
     """Simulate every controller on ``scenario``, write the runs, the overlay figure and the
     metrics table.
 
@@ -165,8 +171,9 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
         No controller, a name given twice, or an unknown name or scenario.
     """
     if isinstance(controllers, str):
-        raise TypeError(f"controllers must be a list of names such as ['pi-1'], got "
-                        f"{controllers!r}")
+        raise TypeError(
+            f"controllers must be a list of names such as ['pi-1'], got {controllers!r}"
+        )
     names = tuple(str(n) if is_reference(str(n)) else str(n).lower() for n in controllers)
     if not names:
         raise PmsmlabError("controllers: give at least one name")
@@ -178,15 +185,23 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
     inverter = inverter or InverterParams()
     check_options(names, options)
     design = motor if mechanics is None else mechanics.rigid_equivalent(motor)
-    ctrls = {n: make_controller(n, design, inverter, **options_for(n, options))
-             for n in names}  # fail early
+    ctrls = {
+        n: make_controller(n, design, inverter, **options_for(n, options)) for n in names
+    }  # fail early
     out = Path(out_dir)
     results: dict[str, SimulationResult] = {}
     paths: list[Path] = []
     for n in names:
         try:
-            r = simulate(ctrls[n], sc, plant_motor or motor, inverter, sim,
-                         mechanics=mechanics, sensors=sensors)
+            r = simulate(
+                ctrls[n],
+                sc,
+                plant_motor or motor,
+                inverter,
+                sim,
+                mechanics=mechanics,
+                sensors=sensors,
+            )
         except SimulationDiverged as exc:
             if not isinstance(exc.result, SimulationResult):
                 raise
@@ -196,22 +211,30 @@ def compare(controllers: Sequence[str], scenario: str | Scenario, out_dir: str |
         paths += r.write(out, stem=file_stem(n))
     mets = {n: tracking_metrics(results[n], sc.events) for n in names}
     shown = ", ".join(m.controller for m in mets.values())
-    paths += plot_tracking([results[n] for n in names], out / "compare", formats=formats,
-                           title=title or f"{shown}: {sc.name} scenario", events=sc.events,
-                           phase_currents=False)
+    paths += plot_tracking(
+        [results[n] for n in names],
+        out / "compare",
+        formats=formats,
+        title=title or f"{shown}: {sc.name} scenario",
+        events=sc.events,
+        phase_currents=False,
+    )
     rows = [mets[n] for n in names]
     paths.append(atomic_write_text(out / "metrics.csv", metrics_csv(rows)))
     paths.append(atomic_write_text(out / "metrics.json", metrics_json(rows, sc)))
     lims = {n: limit_metrics(results[n]) for n in names}
     paths += _write_limits(out, [lims[n] for n in names])
-    return CompareResult(scenario=sc, names=names, results=results, metrics=mets,
-                         paths=tuple(paths), limits=lims)
+    return CompareResult(
+        scenario=sc, names=names, results=results, metrics=mets, paths=tuple(paths), limits=lims
+    )
 
 
 def _write_limits(out: Path, rows: list[LimitMetrics]) -> list[Path]:
     dicts = [m.as_dict() for m in rows]
-    return [atomic_write_text(out / "limits.csv", csv_rows_text(dicts)),
-            atomic_write_text(out / "limits.json", json_text({"controllers": dicts}))]
+    return [
+        atomic_write_text(out / "limits.csv", csv_rows_text(dicts)),
+        atomic_write_text(out / "limits.json", json_text({"controllers": dicts})),
+    ]
 
 
 def metrics_csv(rows: Iterable[TrackingMetrics]) -> str:
@@ -283,31 +306,41 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
     head += ["peak |v| V", "peak i_q A", "rms i_d A", "limiter"]
     body = []
     for m in rows:
-        line = [m.controller, _fmt(1e3 * m.rise_time_s, ".1f"),
-                _fmt(1e3 * m.settling_time_s, ".0f", "no"), _fmt(m.overshoot_pct, ".2f")]
+        line = [
+            m.controller,
+            _fmt(1e3 * m.rise_time_s, ".1f"),
+            _fmt(1e3 * m.settling_time_s, ".0f", "no"),
+            _fmt(m.overshoot_pct, ".2f"),
+        ]
         for i in range(n_ev):
             if i < len(m.events) and math.isnan(m.event_peak_i_q_A[i]):
                 line += ["n/a", "n/a"]  # the run ended before this load step
             elif i < len(m.events):
-                line += [_fmt(m.dips_rad_s[i], ".3f"),
-                         _fmt(1e3 * m.recoveries_s[i], ".0f", "no")]
+                line += [_fmt(m.dips_rad_s[i], ".3f"), _fmt(1e3 * m.recoveries_s[i], ".0f", "no")]
             else:
                 line += ["-", "-"]
         lim = "no"
         if m.limiter_active:
-            lim = (f"{'+'.join(flag_names(m.limiter_flags))} x{m.limiter_samples} "
-                   f"(last {m.limiter_last_s:.3f} s)")
-        line += [_fmt(m.peak_v_V, ".1f"), _fmt(m.peak_i_q_A, ".2f"), _fmt(m.rms_i_d_A, ".4f"),
-                 lim]
+            lim = (
+                f"{'+'.join(flag_names(m.limiter_flags))} x{m.limiter_samples} "
+                f"(last {m.limiter_last_s:.3f} s)"
+            )
+        line += [_fmt(m.peak_v_V, ".1f"), _fmt(m.peak_i_q_A, ".2f"), _fmt(m.rms_i_d_A, ".4f"), lim]
         if m.status != "ok":
             line[-1] += " TRIPPED" if m.status.startswith("current trip") else " DIVERGED"
         body.append(line)
     widths = [max(len(r[j]) for r in [head, *body]) for j in range(len(head))]
-    lines = ["  ".join(c.ljust(wd) if j == 0 or j == len(head) - 1 else c.rjust(wd)
-                       for j, (c, wd) in enumerate(zip(r, widths, strict=True))).rstrip()
-             for r in [head, *body]]
+    lines = [
+        "  ".join(
+            c.ljust(wd) if j == 0 or j == len(head) - 1 else c.rjust(wd)
+            for j, (c, wd) in enumerate(zip(r, widths, strict=True))
+        ).rstrip()
+        for r in [head, *body]
+    ]
     lines.insert(1, "  ".join("-" * wd for wd in widths))
     band = rows[0].band if rows else _metrics.BAND
-    lines.append(f"settling/recovery: within ±{100 * band:g} % of the reference until the "
-                 "next event or the end; 'no' = not recovered")
+    lines.append(
+        f"settling/recovery: within ±{100 * band:g} % of the reference until the "
+        "next event or the end; 'no' = not recovered"
+    )
     return "\n".join(lines)

@@ -10,9 +10,14 @@ from pmsmlab.files import atomic_savefig
 from pmsmlab.report.style import color, new_figure
 
 
-def plot_tracking(results: Sequence[SimulationResult], path_stem: str | Path,
-                  formats: Sequence[str] = ("png",), title: str | None = None,
-                  events: Sequence[float] = (), phase_currents: bool = True) -> list[Path]:
+def plot_tracking(
+    results: Sequence[SimulationResult],
+    path_stem: str | Path,
+    formats: Sequence[str] = ("png",),
+    title: str | None = None,
+    events: Sequence[float] = (),
+    phase_currents: bool = True,
+) -> list[Path]:
     """Speed with reference, i_d and i_q, v_d and v_q against time, one colour per
     controller; load events marked by dotted lines.
 
@@ -32,8 +37,7 @@ def plot_tracking(results: Sequence[SimulationResult], path_stem: str | Path,
     title : str, optional
         Title of the figure.
     """
-    n_rows = 4 if phase_currents and results and results[0].t_fine.size > results[0].t.size \
-        else 3
+    n_rows = 4 if phase_currents and results and results[0].t_fine.size > results[0].t.size else 3
     fig, axes = new_figure(n_rows, 1, figsize=(9.5, 2.1 * n_rows + 0.6))
     fig.subplots_adjust(right=0.80)  # legends outside, right: they never hide a trace
     axes = axes[:, 0]
@@ -70,4 +74,3 @@ def plot_tracking(results: Sequence[SimulationResult], path_stem: str | Path,
     if title:
         fig.suptitle(title)
     return [atomic_savefig(fig, Path(f"{path_stem}.{fmt}")) for fmt in formats]
-

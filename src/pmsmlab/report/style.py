@@ -26,8 +26,13 @@ def color(name: str) -> str:
     return _EXTRA[sum(map(ord, name)) % len(_EXTRA)]
 
 
-def new_figure(n_rows: int, n_cols: int = 1, figsize: tuple[float, float] = (8, 6),
-               layout: str | None = None, **kwargs):
+def new_figure(
+    n_rows: int,
+    n_cols: int = 1,
+    figsize: tuple[float, float] = (8, 6),
+    layout: str | None = None,
+    **kwargs,
+):
     """A figure and its axes on the Agg canvas, without pyplot (faster to import, no
     display, nothing global to close).
 

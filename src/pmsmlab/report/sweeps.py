@@ -53,26 +53,41 @@ def point_row(kind: str, p: SweepPoint) -> dict:
     if kind == "stiffness":  # stiffness = excitation / response = 1 / H_d
         meas = 1.0 / p.measured if p.measured else complex(math.nan)
         pred = 1.0 / p.predicted
-        row = {"controller": p.controller, "frequency_hz": p.frequency_hz,
-               "stiffness_nm_per_rad_s": abs(meas), "stiffness_db": db(abs(meas)),
-               "phase_deg": math.degrees(np.angle(meas)),
-               "predicted_stiffness_nm_per_rad_s": abs(pred),
-               "predicted_stiffness_db": db(abs(pred)),
-               "predicted_phase_deg": math.degrees(np.angle(pred))}
+        row = {
+            "controller": p.controller,
+            "frequency_hz": p.frequency_hz,
+            "stiffness_nm_per_rad_s": abs(meas),
+            "stiffness_db": db(abs(meas)),
+            "phase_deg": math.degrees(np.angle(meas)),
+            "predicted_stiffness_nm_per_rad_s": abs(pred),
+            "predicted_stiffness_db": db(abs(pred)),
+            "predicted_phase_deg": math.degrees(np.angle(pred)),
+        }
         d_db = row["stiffness_db"] - row["predicted_stiffness_db"]
         gain_db = -row["stiffness_db"]
     else:
         meas, pred = p.measured, p.predicted
-        row = {"controller": p.controller, "frequency_hz": p.frequency_hz,
-               "gain_db": db(abs(meas)), "phase_deg": math.degrees(np.angle(meas)),
-               "predicted_gain_db": db(abs(pred)),
-               "predicted_phase_deg": math.degrees(np.angle(pred))}
+        row = {
+            "controller": p.controller,
+            "frequency_hz": p.frequency_hz,
+            "gain_db": db(abs(meas)),
+            "phase_deg": math.degrees(np.angle(meas)),
+            "predicted_gain_db": db(abs(pred)),
+            "predicted_phase_deg": math.degrees(np.angle(pred)),
+        }
         d_db = row["gain_db"] - row["predicted_gain_db"]
         gain_db = row["gain_db"]
     d_deg = _wrap_deg(row["phase_deg"] - row["predicted_phase_deg"])
-    row.update(thd=p.thd, settling=p.settling, limiter_active=bool(p.limiters),
-               limiters=p.limiters, t_settle_s=p.t_settle, window_s=p.window_s,
-               delta_db=d_db, delta_deg=d_deg)
+    row.update(
+        thd=p.thd,
+        settling=p.settling,
+        limiter_active=bool(p.limiters),
+        limiters=p.limiters,
+        t_settle_s=p.t_settle,
+        window_s=p.window_s,
+        delta_db=d_db,
+        delta_deg=d_deg,
+    )
     row["flag"] = flag_reason(p, d_db, d_deg, gain_db)
     if p.predicted_load is not None:
         _add_load_side(kind, p, row)
@@ -95,10 +110,16 @@ def _add_load_side(kind: str, p: SweepPoint, row: dict) -> None:
     m_db, p_db = db(abs(meas)), db(abs(pred))
     d_db = m_db - p_db
     d_deg = _wrap_deg(math.degrees(np.angle(meas)) - math.degrees(np.angle(pred)))
-    row.update({f"{name}_db": m_db, "load_phase_deg": math.degrees(np.angle(meas)),
-                f"predicted_{name}_db": p_db,
-                "predicted_load_phase_deg": math.degrees(np.angle(pred)),
-                "load_delta_db": d_db, "load_delta_deg": d_deg})
+    row.update(
+        {
+            f"{name}_db": m_db,
+            "load_phase_deg": math.degrees(np.angle(meas)),
+            f"predicted_{name}_db": p_db,
+            "predicted_load_phase_deg": math.degrees(np.angle(pred)),
+            "load_delta_db": d_db,
+            "load_delta_deg": d_deg,
+        }
+    )
     if not row["flag"]:
         why = flag_reason(p, d_db, d_deg, -m_db if kind == "stiffness" else m_db)
         row["flag"] = f"load side: {why}" if why else ""
@@ -148,8 +169,9 @@ def rows(result: SweepResult) -> list[dict]:
     return [point_row(result.settings.kind, p) for p in result.points if not p.trace_only]
 
 
-def write_sweep(result: SweepResult, out_dir: str | Path,
-                formats: tuple[str, ...] = ("png", "svg")) -> list[Path]:
+def write_sweep(
+    result: SweepResult, out_dir: str | Path, formats: tuple[str, ...] = ("png", "svg")
+) -> list[Path]:
     """Write the CSV, JSON, figures and traces of ``result`` into ``out_dir``.
 
     Parameters
@@ -165,8 +187,12 @@ def write_sweep(result: SweepResult, out_dir: str | Path,
     kind = result.settings.kind
     table = rows(result)
     paths = [atomic_write_text(out / f"{kind}.csv", csv_rows_text(table))]
-    meta = dict(result.meta, tolerance_db=TOL_DB, tolerance_deg=TOL_DEG,
-                flagged_points=sum(1 for r in table if r["flag"]))
+    meta = dict(
+        result.meta,
+        tolerance_db=TOL_DB,
+        tolerance_deg=TOL_DEG,
+        flagged_points=sum(1 for r in table if r["flag"]),
+    )
     paths.append(atomic_write_text(out / f"{kind}.json", json_text(meta)))
     paths += plot_sweep(result, table, out / kind, formats)
     for p in result.points:
@@ -175,8 +201,9 @@ def write_sweep(result: SweepResult, out_dir: str | Path,
     return paths
 
 
-def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
-               formats: tuple[str, ...]) -> list[Path]:
+def plot_sweep(
+    result: SweepResult, table: list[dict], stem: Path, formats: tuple[str, ...]
+) -> list[Path]:
     """Stiffness (dB) or gain and phase against log frequency, one colour per controller;
     measured as hollow markers, the linear prediction dashed, flagged points circled; with a
     two-mass shaft the load side (stiffness or gain) as squares and dash-dotted lines.
@@ -201,16 +228,42 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
         for n in names:
             rs = [r for r in table if r["controller"] == n]
             f = [r["frequency_hz"] for r in rs]
-            ax.semilogx(f, [r["stiffness_db"] for r in rs], "o", ms=4, mfc="none",
-                        color=color(n), label=f"{n} measured")
-            ax.semilogx(f, [r["predicted_stiffness_db"] for r in rs], "--", color=color(n),
-                        lw=1.2, label=f"{n} linear prediction")
+            ax.semilogx(
+                f,
+                [r["stiffness_db"] for r in rs],
+                "o",
+                ms=4,
+                mfc="none",
+                color=color(n),
+                label=f"{n} measured",
+            )
+            ax.semilogx(
+                f,
+                [r["predicted_stiffness_db"] for r in rs],
+                "--",
+                color=color(n),
+                lw=1.2,
+                label=f"{n} linear prediction",
+            )
             _circle_flags(ax, rs, "stiffness_db")
             if "load_stiffness_db" in rs[0]:  # two-mass shaft: the load side too
-                ax.semilogx(f, [r["load_stiffness_db"] for r in rs], "s", ms=4, mfc="none",
-                            color=color(n), label=f"{n} load side measured")
-                ax.semilogx(f, [r["predicted_load_stiffness_db"] for r in rs], "-.",
-                            color=color(n), lw=1.0, label=f"{n} load side predicted")
+                ax.semilogx(
+                    f,
+                    [r["load_stiffness_db"] for r in rs],
+                    "s",
+                    ms=4,
+                    mfc="none",
+                    color=color(n),
+                    label=f"{n} load side measured",
+                )
+                ax.semilogx(
+                    f,
+                    [r["predicted_load_stiffness_db"] for r in rs],
+                    "-.",
+                    color=color(n),
+                    lw=1.0,
+                    label=f"{n} load side predicted",
+                )
         f_all = np.array(sorted({r["frequency_hz"] for r in table}))
         two_mass = bool(table) and "load_stiffness_db" in table[0]
         if f_all.size:
@@ -222,25 +275,53 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
             inertia = [db(abs(2j * math.pi * f * J + B)) for f in f_all]
             ax.semilogx(f_all, inertia, ":", color="0.4", label=what)
         ax.set_ylabel("dynamic stiffness (dB re 1 N m/(rad/s))")
-        ax.set_title(f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
-                     f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine")
+        ax.set_title(
+            f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
+            f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine"
+        )
     else:
         fig, axes = new_figure(2, 1, figsize=(7, 6), layout="constrained")
         ax, axp = axes[0, 0], axes[1, 0]
         for n in names:
             rs = [r for r in table if r["controller"] == n]
             f = [r["frequency_hz"] for r in rs]
-            ax.semilogx(f, [r["gain_db"] for r in rs], "o", ms=4, mfc="none", color=color(n),
-                        label=f"{n} measured")
-            ax.semilogx(f, [r["predicted_gain_db"] for r in rs], "--", lw=1.2, color=color(n),
-                        label=f"{n} linear prediction")
+            ax.semilogx(
+                f,
+                [r["gain_db"] for r in rs],
+                "o",
+                ms=4,
+                mfc="none",
+                color=color(n),
+                label=f"{n} measured",
+            )
+            ax.semilogx(
+                f,
+                [r["predicted_gain_db"] for r in rs],
+                "--",
+                lw=1.2,
+                color=color(n),
+                label=f"{n} linear prediction",
+            )
             _circle_flags(ax, rs, "gain_db")
             if "load_gain_db" in rs[0]:  # two-mass shaft: the load side too
                 two_mass = True
-                ax.semilogx(f, [r["load_gain_db"] for r in rs], "s", ms=4, mfc="none",
-                            color=color(n), label=f"{n} load side measured")
-                ax.semilogx(f, [r["predicted_load_gain_db"] for r in rs], "-.", lw=1.0,
-                            color=color(n), label=f"{n} load side predicted")
+                ax.semilogx(
+                    f,
+                    [r["load_gain_db"] for r in rs],
+                    "s",
+                    ms=4,
+                    mfc="none",
+                    color=color(n),
+                    label=f"{n} load side measured",
+                )
+                ax.semilogx(
+                    f,
+                    [r["predicted_load_gain_db"] for r in rs],
+                    "-.",
+                    lw=1.0,
+                    color=color(n),
+                    label=f"{n} load side predicted",
+                )
             ph = np.degrees(np.unwrap(np.radians([r["phase_deg"] for r in rs])))
             php = np.degrees(np.unwrap(np.radians([r["predicted_phase_deg"] for r in rs])))
             axp.semilogx(f, ph, "o", ms=4, mfc="none", color=color(n), label=f"{n} measured")
@@ -250,8 +331,10 @@ def plot_sweep(result: SweepResult, table: list[dict], stem: Path,
         axp.set_ylabel("phase (deg)")
         axp.set_xlabel("frequency (Hz)")
         axp.legend(loc="lower left")
-        ax.set_title(f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
-                     f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s")
+        ax.set_title(
+            f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
+            f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s"
+        )
     ax.set_xlabel("frequency (Hz)")
     if kind == "stiffness" and two_mass:  # twice the curves: no free corner, legend below
         fig.set_size_inches(7, 6)
@@ -288,8 +371,16 @@ def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -
     assert tr is not None
     name = p.controller
     stem = out / f"{kind}_{name.lower()}_{p.frequency_hz:g}Hz"
-    cols = ["time_s", "speed_ref_rad_s", "speed_rad_s", "load_torque_Nm", "i_d_A", "i_q_A",
-            "v_d_V", "v_q_V"]
+    cols = [
+        "time_s",
+        "speed_ref_rad_s",
+        "speed_rad_s",
+        "load_torque_Nm",
+        "i_d_A",
+        "i_q_A",
+        "v_d_V",
+        "v_q_V",
+    ]
     data = np.column_stack([tr[c] for c in cols])
     paths = [atomic_write_text(stem.with_suffix(".csv"), csv_text(",".join(cols), data))]
     fig, axes = new_figure(3, 1, figsize=(7, 6.5), layout="constrained")
