@@ -28,6 +28,7 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_OVERMODULATION, LIMIT_VOLTAGE
+from pmsmlab.control.fused import FusedLoop
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_model import (
@@ -266,7 +267,7 @@ def compiled_mpc(controller) -> CompiledMPC | None:
     return CompiledMPC(controller)
 
 
-class CompiledMPC:
+class CompiledMPC(FusedLoop):
     """What the engine needs to run an :class:`~pmsmlab.control.mpc.MPC` compiled: the loop,
     the controller's parameters and its state as arrays.
 
@@ -303,47 +304,13 @@ class CompiledMPC:
         # the loop's layout: [v_d, v_q, i_d, i_q, w_m, started, v_d2, v_q2]
         self.state = s[[0, 1, 4, 5, 6, 7, 2, 3]] if self.delay else np.append(s, [0.0, 0.0])
 
-    def run(
-        self, k_from: int, k_to: int, k0: int, x, p, steps, fine, log, flags, w_ref
-    ) -> tuple[int, int]:
-        """Periods ``[k_from, k_to)`` (:func:`mpc_loop`); the controller object is updated.
+    flag_mask = LIMIT_VOLTAGE
 
-        Parameters
-        ----------
-        k_from, k_to, k0 : int
-            As for :func:`mpc_loop`.
-        x, p, steps, fine, log, flags, w_ref : numpy.ndarray
-            As for :func:`mpc_loop`.
-        """
-        k, status = mpc_loop(
-            k_from,
-            k_to,
-            k0,
-            x,
-            p,
-            steps,
-            fine,
-            log,
-            flags,
-            w_ref,
-            self.state,
-            self.params,
-            self.opts,
-            self.done,
-        )
-        self.sync(flags)
-        return int(k), int(status)
+    def kernel(self):
+        """The compiled loop and the arrays it takes after the engine's ones."""
+        return mpc_loop, (self.state, self.params, self.opts, self.done)
 
-    def sync(self, flags) -> None:
-        """Write the state array back into the controller object, and its ``flags`` from
-        the last period completed (:attr:`done`).
-
-        Parameters
-        ----------
-        flags : numpy.ndarray
-            The run's per-period flags.
-        """
+    def write_back(self) -> None:
+        """Write the loop's state arrays into the controller object."""
         s = self.state
         self.controller.set_state(s[[0, 1, 6, 7, 2, 3, 4, 5]] if self.delay else s[:6])
-        k = int(self.done[0]) - 1
-        self.controller.flags = int(flags[k]) & LIMIT_VOLTAGE if k >= 0 else 0

@@ -17,6 +17,7 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE
+from pmsmlab.control.fused import FusedLoop
 from pmsmlab.control.mtpa import mtpa_solve
 from pmsmlab.plant.kernel import OVERMODULATION, period_step
 
@@ -122,7 +123,7 @@ def pi_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, c, d
     return k, status
 
 
-class CompiledPI:
+class CompiledPI(FusedLoop):
     """What the engine needs to run a :class:`~pmsmlab.control.pi.CascadedPI` compiled.
 
     Parameters
@@ -159,46 +160,13 @@ class CompiledPI:
         self.state = np.append(ct.get_state(), ct.i_d_ref)
         self.done = np.zeros(1, dtype=np.int64)  # periods completed (Ctrl-C)
 
-    def run(
-        self, k_from: int, k_to: int, k0: int, x, p, steps, fine, log, flags, w_ref
-    ) -> tuple[int, int]:
-        """Periods ``[k_from, k_to)`` (:func:`pi_loop`); the controller object is updated.
+    flag_mask = LIMIT_CURRENT | LIMIT_VOLTAGE
 
-        Parameters
-        ----------
-        k_from, k_to, k0 : int
-            As for :func:`pi_loop`.
-        x, p, steps, fine, log, flags, w_ref : numpy.ndarray
-            As for :func:`pi_loop`.
-        """
-        k, status = pi_loop(
-            k_from,
-            k_to,
-            k0,
-            x,
-            p,
-            steps,
-            fine,
-            log,
-            flags,
-            w_ref,
-            self.state,
-            self.coef,
-            self.done,
-        )
-        self.sync(flags)
-        return int(k), int(status)
+    def kernel(self):
+        """The compiled loop and the arrays it takes after the engine's ones."""
+        return pi_loop, (self.state, self.coef, self.done)
 
-    def sync(self, flags) -> None:
-        """Write the state array back into the controller object, and its ``flags`` from
-        the last period completed (:attr:`done`).
-
-        Parameters
-        ----------
-        flags : numpy.ndarray
-            The run's per-period flags.
-        """
+    def write_back(self) -> None:
+        """Write the loop's state arrays into the controller object."""
         self.controller.set_state(self.state[:4])
         self.controller.i_d_ref = float(self.state[4])
-        k = int(self.done[0]) - 1
-        self.controller.flags = int(flags[k]) & (LIMIT_CURRENT | LIMIT_VOLTAGE) if k >= 0 else 0
