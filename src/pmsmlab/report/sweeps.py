@@ -227,43 +227,10 @@ def plot_sweep(
         ax = axes[0, 0]
         for n in names:
             rs = [r for r in table if r["controller"] == n]
-            f = [r["frequency_hz"] for r in rs]
-            ax.semilogx(
-                f,
-                [r["stiffness_db"] for r in rs],
-                "o",
-                ms=4,
-                mfc="none",
-                color=color(n),
-                label=f"{n} measured",
-            )
-            ax.semilogx(
-                f,
-                [r["predicted_stiffness_db"] for r in rs],
-                "--",
-                color=color(n),
-                lw=1.2,
-                label=f"{n} linear prediction",
-            )
+            _plot_pair(ax, n, rs, "stiffness_db")
             _circle_flags(ax, rs, "stiffness_db")
             if "load_stiffness_db" in rs[0]:  # two-mass shaft: the load side too
-                ax.semilogx(
-                    f,
-                    [r["load_stiffness_db"] for r in rs],
-                    "s",
-                    ms=4,
-                    mfc="none",
-                    color=color(n),
-                    label=f"{n} load side measured",
-                )
-                ax.semilogx(
-                    f,
-                    [r["predicted_load_stiffness_db"] for r in rs],
-                    "-.",
-                    color=color(n),
-                    lw=1.0,
-                    label=f"{n} load side predicted",
-                )
+                _plot_pair(ax, n, rs, "load_stiffness_db", load=True)
         f_all = np.array(sorted({r["frequency_hz"] for r in table}))
         two_mass = bool(table) and "load_stiffness_db" in table[0]
         if f_all.size:
@@ -285,43 +252,11 @@ def plot_sweep(
         for n in names:
             rs = [r for r in table if r["controller"] == n]
             f = [r["frequency_hz"] for r in rs]
-            ax.semilogx(
-                f,
-                [r["gain_db"] for r in rs],
-                "o",
-                ms=4,
-                mfc="none",
-                color=color(n),
-                label=f"{n} measured",
-            )
-            ax.semilogx(
-                f,
-                [r["predicted_gain_db"] for r in rs],
-                "--",
-                lw=1.2,
-                color=color(n),
-                label=f"{n} linear prediction",
-            )
+            _plot_pair(ax, n, rs, "gain_db")
             _circle_flags(ax, rs, "gain_db")
             if "load_gain_db" in rs[0]:  # two-mass shaft: the load side too
                 two_mass = True
-                ax.semilogx(
-                    f,
-                    [r["load_gain_db"] for r in rs],
-                    "s",
-                    ms=4,
-                    mfc="none",
-                    color=color(n),
-                    label=f"{n} load side measured",
-                )
-                ax.semilogx(
-                    f,
-                    [r["predicted_load_gain_db"] for r in rs],
-                    "-.",
-                    lw=1.0,
-                    color=color(n),
-                    label=f"{n} load side predicted",
-                )
+                _plot_pair(ax, n, rs, "load_gain_db", load=True)
             ph = np.degrees(np.unwrap(np.radians([r["phase_deg"] for r in rs])))
             php = np.degrees(np.unwrap(np.radians([r["predicted_phase_deg"] for r in rs])))
             axp.semilogx(f, ph, "o", ms=4, mfc="none", color=color(n), label=f"{n} measured")
@@ -344,6 +279,31 @@ def plot_sweep(
     else:  # the free corner: below the curves (stiffness rises with f), left of the roll-off
         ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
     return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
+
+
+def _plot_pair(ax, n: str, rs: list[dict], key: str, load: bool = False) -> None:
+    """Controller ``n``'s measured ``key`` as hollow markers on its prediction
+    (``predicted_<key>``) as a dashed line; the load side of a two-mass shaft as squares on
+    a dash-dotted line."""
+    f = [r["frequency_hz"] for r in rs]
+    side = "load side " if load else ""
+    ax.semilogx(
+        f,
+        [r[key] for r in rs],
+        "s" if load else "o",
+        ms=4,
+        mfc="none",
+        color=color(n),
+        label=f"{n} {side}measured",
+    )
+    ax.semilogx(
+        f,
+        [r[f"predicted_{key}"] for r in rs],
+        "-." if load else "--",
+        lw=1.0 if load else 1.2,
+        color=color(n),
+        label=f"{n} load side predicted" if load else f"{n} linear prediction",
+    )
 
 
 def _circle_flags(ax, rs: list[dict], key: str) -> None:
