@@ -204,7 +204,7 @@ def test_sweep_preparation_shows_progress(monkeypatch):
     def stop(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(sw, "run_points", stop)
+    monkeypatch.setattr(sw, "run_simulation_points", stop)
     settings = sw.SweepSettings(kind="stiffness", frequencies=(10.0, 20.0), settle_max=0.2)
     with pytest.raises(KeyboardInterrupt):
         sw.run_sweep(settings, ["pi-1"], executor="serial")

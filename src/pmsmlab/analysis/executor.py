@@ -62,10 +62,17 @@ from typing import Any
 
 from tqdm import tqdm
 
-from pmsmlab.analysis.cache import PointCache, to_jsonable
+from pmsmlab.analysis.cache import PointCache, code_version, to_jsonable
 from pmsmlab.errors import ParameterError
 
-__all__ = ["START_METHOD", "PointOutcome", "check_executor", "format_error", "run_points"]
+__all__ = [
+    "START_METHOD",
+    "PointOutcome",
+    "check_executor",
+    "format_error",
+    "run_points",
+    "run_simulation_points",
+]
 
 
 #: multiprocessing start method of the ``"process"`` executor (see the module docstring).
@@ -329,6 +336,54 @@ def run_points(
     finally:
         bar.close()
     return [outcome for outcome in outcomes if outcome is not None]
+
+
+#: The module a simulation's forkserver imports first: it warms the compiled kernels once,
+#: and every worker inherits them (:mod:`pmsmlab.analysis.warm`).
+WARM_MODULE = "pmsmlab.analysis.warm"
+
+
+def run_simulation_points(
+    fn: PointFn,
+    points: Sequence[dict[str, Any]],
+    *,
+    cache_dir: str | os.PathLike[str] | None,
+    executor: str = "process",
+    workers: int | None = None,
+    progress: bool = True,
+    desc: str = "sweep",
+) -> list[PointOutcome]:
+    """:func:`run_points` as every simulation study calls it: the point cache in
+    ``cache_dir``, versioned by :func:`~pmsmlab.analysis.cache.code_version` (results of
+    other code are never served), and the workers forked with the kernels warmed.
+
+    Parameters
+    ----------
+    fn : callable
+        Top-level point function (see :func:`run_points`).
+    points : sequence of dict
+        JSON-able points, the cache keys.
+    cache_dir : path or None
+        The point cache's directory; None: no cache.
+    executor, workers, progress, desc
+        As for :func:`run_points`.
+
+    Returns
+    -------
+    list of PointOutcome
+        One per point, in the order of ``points``.
+    """
+    cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
+    return run_points(
+        fn,
+        points,
+        executor=executor,
+        workers=workers,
+        cache=cache,
+        progress=progress,
+        desc=desc,
+        preload=(WARM_MODULE,),
+    )
 
 
 def _process_context(fn: PointFn, extra: Sequence[str] = ()) -> multiprocessing.context.BaseContext:

@@ -36,8 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from pmsmlab import __version__
-from pmsmlab.analysis.cache import PointCache, code_version
-from pmsmlab.analysis.executor import run_points
+from pmsmlab.analysis.executor import run_simulation_points
 from pmsmlab.analysis.robustness_draws import (
     PARAMETERS,
     DrawSettings,
@@ -244,16 +243,14 @@ def run_robustness(
     options = {k: v for k, v in (options or {}).items() if v is not None}
     factors = draw_factors(settings.draws)
     points = _points(settings, factors, motor, inverter, options)
-    cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
-    outcomes = run_points(
+    outcomes = run_simulation_points(
         robustness_point,
         points,
+        cache_dir=cache_dir,
         executor=executor,
         workers=workers,
-        cache=cache,
         progress=progress,
         desc="robustness",
-        preload=("pmsmlab.analysis.warm",),
     )
     rows: list[dict[str, Any]] = []
     failed = []

@@ -74,8 +74,7 @@ def run_checks(
         ``limiters``, ``error``.
     """
     from pmsmlab import __version__
-    from pmsmlab.analysis.cache import PointCache, code_version
-    from pmsmlab.analysis.executor import run_points
+    from pmsmlab.analysis.executor import run_simulation_points
     from pmsmlab.control.registry import options_for
 
     stable = {(r["draw"], r["delay_periods"], r["controller"]) for r in rows if r["stable"]}
@@ -105,16 +104,14 @@ def run_checks(
                 )
     if not points:
         return []
-    cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
-    outcomes = run_points(
+    outcomes = run_simulation_points(
         check_point,
         points,
+        cache_dir=cache_dir,
         executor=executor,
         workers=workers,
-        cache=cache,
         progress=False,
         desc="robustness checks",
-        preload=("pmsmlab.analysis.warm",),
     )
     out: list[dict[str, Any]] = []
     for pt, oc in zip(points, outcomes, strict=True):

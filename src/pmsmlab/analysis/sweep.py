@@ -48,9 +48,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pmsmlab import __version__
-from pmsmlab.analysis.cache import PointCache, code_version
 from pmsmlab.analysis.dask_backend import check_dask_scheduler
-from pmsmlab.analysis.executor import run_points
+from pmsmlab.analysis.executor import run_simulation_points
 from pmsmlab.analysis.sweep_point import (
     _design_motor,
     _periods_to_time,
@@ -369,16 +368,14 @@ def run_sweep(
                 bar.update(1)
     if bar is not None:
         bar.close()
-    cache = PointCache(cache_dir, version=code_version()) if cache_dir else None
-    outcomes = run_points(
+    outcomes = run_simulation_points(
         measure_point,
         points,
+        cache_dir=cache_dir,
         executor=executor,
         workers=workers,
-        cache=cache,
         progress=progress,
         desc=settings.kind,
-        preload=("pmsmlab.analysis.warm",),
     )
     result_points = []
     leaves = ", ".join(prediction_leaves_out(inverter, sensors))
