@@ -19,6 +19,7 @@ from pmsmlab.cli.common import (
     controller_options,
     mechanics_from_args,
     plant_from_args,
+    point_run_options,
     sensors_from_args,
 )
 from pmsmlab.errors import ParameterError, PmsmlabWarning
@@ -91,10 +92,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             motor,
             inverter,
             options,
-            executor=executor,
-            workers=args.workers,
-            cache_dir=None if args.no_cache else out / ".cache",
-            progress=not args.quiet,
+            **point_run_options(args, executor),
             trace_frequencies=traces,
             plant_motor=plant_motor,
             scenario=scenario,

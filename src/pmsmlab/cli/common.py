@@ -71,6 +71,28 @@ def _executor(args: argparse.Namespace) -> str:
     return "serial" if args.serial else (args.dask or "process")
 
 
+def point_run_options(args: argparse.Namespace, executor: str) -> dict:
+    """How a command's points run: the ``executor``, ``workers``, ``cache_dir`` and
+    ``progress`` arguments of the point-running studies (the point cache is ``--out/.cache``
+    unless ``--no-cache``; no progress bar with ``--quiet``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``workers``, ``no_cache``, ``out``, ``quiet``).
+    executor : str
+        The checked executor (:func:`_executor`).
+    """
+    from pathlib import Path
+
+    return {
+        "executor": executor,
+        "workers": args.workers,
+        "cache_dir": None if args.no_cache else Path(args.out) / ".cache",
+        "progress": not args.quiet,
+    }
+
+
 def _float_list(text: str | None, field: str) -> tuple[float, ...]:
     if not text:
         return ()

@@ -229,10 +229,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             motor,
             inverter,
             options,
-            executor=executor,
-            workers=args.workers,
-            cache_dir=None if args.no_cache else out / ".cache",
-            progress=not args.quiet,
+            **common.point_run_options(args, executor),
         )
         claims = evaluate_claims(result.rows, result.checks, settings.frequencies)
         _, pngs = write_robustness(result, out, claims)
