@@ -107,25 +107,11 @@ def scatter_figure(result: RobustnessResult, delay: int, stem: Path) -> list[Pat
         ax = axes[0, j]
         for n in names:
             rs = [r for r in rows if r["controller"] == n]
-            ok = [r for r in rs if r["stable"]]
-            bad = [r for r in rs if not r["stable"]]
-            ax.plot(
-                [r[f"{p}_factor"] for r in ok],
-                [r[key] for r in ok],
-                ".",
-                ms=3,
-                color=color(n),
-                label=n,
-            )
-            if bad:
-                ax.plot(
-                    [r[f"{p}_factor"] for r in bad],
-                    [r[key] for r in bad],
-                    "x",
-                    ms=4,
-                    color=color(n),
-                    label=f"{n} unstable",
-                )
+            for stable, marker, ms, tag in ((True, ".", 3, n), (False, "x", 4, f"{n} unstable")):
+                pts = [r for r in rs if bool(r["stable"]) is stable]
+                if pts or stable:  # the stable series always (its legend entry)
+                    xs = [r[f"{p}_factor"] for r in pts]
+                    ax.plot(xs, [r[key] for r in pts], marker, ms=ms, color=color(n), label=tag)
         ax.set_xlabel(f"{p} / nominal")
         if j == 0:
             ax.set_ylabel(label)
