@@ -251,29 +251,24 @@ def _evidence(
     sw.amplitude = dataclasses.replace(
         sw.bode, frequencies=tuple(near), amplitude=ps.amplitude_check
     )
-    amp = stages.sweep(
-        run,
-        ("pi-1",),
-        sw.amplitude,
-        layout.AMPLITUDE_DIR,
-        serial=True,
-        extra_cols={"amplitude_rad_s": ps.amplitude_check},
-    )
+    amp = _pi1_check(run, sw.amplitude, layout.AMPLITUDE_DIR, "amplitude_rad_s", ps.amplitude_check)
     sw.high_speed = dataclasses.replace(
         sw.bode, frequencies=ps.high_speed_frequencies, w_m=ps.high_speed
     )
-    sw.tables["high_speed"] = stages.sweep(
-        run,
-        ("pi-1",),
-        sw.high_speed,
-        layout.HIGH_SPEED_DIR,
-        serial=True,
-        extra_cols={"speed_rad_s": ps.high_speed},
+    sw.tables["high_speed"] = _pi1_check(
+        run, sw.high_speed, layout.HIGH_SPEED_DIR, "speed_rad_s", ps.high_speed
     )
     sw.tables["amplitude"] = amp
     analysis, ct_curves = evidence.ct_evidence(run, ct_inputs)
     curves = evidence.peak_curves(dense_f, dense_lin, ct_curves)
     return evidence.peak_evidence(run, motor, bode, amp.rows, curves, analysis)
+
+
+def _pi1_check(
+    run: stages.Run, settings: SweepSettings, rel: Path, column: str, value: float
+) -> stages.SweepTables:
+    """A serial PI-1 sweep that checks one condition, its value as an extra column."""
+    return stages.sweep(run, ("pi-1",), settings, rel, serial=True, extra_cols={column: value})
 
 
 def _ct_inputs(
