@@ -17,6 +17,28 @@ from pmsmlab.report.claims.tables import as_inf, events, finite, fmt, runs, tagg
 Tracking = Mapping[str, Mapping]
 
 
+def _step_peaks(
+    tracking: Tracking, a: str, b: str
+) -> tuple[list[float], list[float], list[float], list[float]]:
+    """Peak ``|i_q|`` (A) and peak ``|v|`` (V) at each load step of runs ``a`` and ``b``:
+    ``(i_a, i_b, v_a, v_b)``; not comparable if a run or its events are missing."""
+    rows = runs(tracking, a, b)
+    i_a, i_b = events(rows, "peak_i_q", "A", "load-step windows")
+    v_a, v_b = events(rows, "peak_v", "V", "load-step windows")
+    return i_a, i_b, v_a, v_b
+
+
+def _peaks_text(
+    i_1: Sequence[float], i_2: Sequence[float], v_1: Sequence[float], v_2: Sequence[float]
+) -> str:
+    """``"step 1: i_q 2.99 vs 2.44 A, |v| 101.5 vs 93.8 V; ..."``: the first run's peaks
+    against the second's, per load step."""
+    return "; ".join(
+        f"step {i + 1}: i_q {i_1[i]:.2f} vs {i_2[i]:.2f} A, |v| {v_1[i]:.1f} vs {v_2[i]:.1f} V"
+        for i in range(len(i_1))
+    )
+
+
 @check
 def check_table2(table2: Sequence[Mapping]) -> Verdict:
     """Holds if every computed value of Table II is within :data:`TABLE2_REL_TOL` of the
@@ -138,13 +160,8 @@ def check_pi1_peaks(tracking: Tracking) -> Verdict:
     -------
     Verdict
     """
-    rows = runs(tracking, "PI-1", "PI-2")
-    ia, ib = events(rows, "peak_i_q", "A", "load-step windows")
-    va, vb = events(rows, "peak_v", "V", "load-step windows")
-    measured = "; ".join(
-        f"step {i + 1}: i_q {ia[i]:.2f} vs {ib[i]:.2f} A, |v| {va[i]:.1f} vs {vb[i]:.1f} V"
-        for i in range(len(ia))
-    )
+    ia, ib, va, vb = _step_peaks(tracking, "PI-1", "PI-2")
+    measured = _peaks_text(ia, ib, va, vb)
     bad = [i + 1 for i in range(len(ia)) if not (ia[i] > ib[i] and va[i] > vb[i])]
     if bad:
         return fails(
@@ -323,13 +340,8 @@ def check_mpc_lower_peaks(tracking: Tracking, mpc: str = "MPC-1") -> Verdict:
     -------
     Verdict
     """
-    rows = runs(tracking, "PI-1", mpc)
-    ia, im = events(rows, "peak_i_q", "A", "load-step windows")
-    va, vm = events(rows, "peak_v", "V", "load-step windows")
-    measured = "; ".join(
-        f"step {i + 1}: i_q {im[i]:.2f} vs {ia[i]:.2f} A, |v| {vm[i]:.1f} vs {va[i]:.1f} V"
-        for i in range(len(im))
-    )
+    ia, im, va, vm = _step_peaks(tracking, "PI-1", mpc)
+    measured = _peaks_text(im, ia, vm, va)
     bad_i = [i + 1 for i in range(len(im)) if not im[i] < ia[i]]
     bad_v = [i + 1 for i in range(len(im)) if not vm[i] < va[i]]
     if not bad_i and not bad_v:
