@@ -458,3 +458,22 @@ def test_process_pool_gives_the_same_rows_but_the_timings():
         return json.dumps([{k: v for k, v in r.items() if k not in timed} for r in rows])
 
     assert text(a) == text(b)
+
+
+def test_python_loop_flag_gives_the_same_rows_but_the_timings(tmp_path, monkeypatch):
+    """``--python-loop`` reaches the study (the option every simulating command takes):
+    the same table as the compiled loop, apart from the measured step timings."""
+    from pmsmlab.engine.compiled import ENGINE_ENV
+
+    monkeypatch.setenv(ENGINE_ENV, "")  # restored after the test
+    timed = {"step_median_us", "budget_fraction"}
+    tables = []
+    for flag in ([], ["--python-loop"]):
+        out = tmp_path / ("py" if flag else "c")
+        args = ["study", "switching-frequency", "--fsw", "2000", "--controllers", "mpc-1"]
+        assert main([*args, "--tunings", "held", "--out", str(out), "--quiet", *flag]) == 0
+        with (out / "switching.csv").open() as fh:
+            tables.append(
+                [{k: v for k, v in r.items() if k not in timed} for r in csv.DictReader(fh)]
+            )
+    assert tables[0] and tables[0] == tables[1]

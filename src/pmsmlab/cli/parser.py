@@ -288,6 +288,7 @@ def _add_switching_parser(studies) -> None:
         "and keeps the step timings off a shared core]",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    _add_python_loop(p)
     p.set_defaults(func=cmd_study_switching, command="study switching-frequency")
 
 
