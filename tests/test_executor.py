@@ -506,3 +506,31 @@ def test_check_executor_refuses_before_any_work() -> None:
         with pytest.raises(ParameterError) as info:
             check_executor("process", workers)  # type: ignore[arg-type]
         assert info.value.field == "workers"
+
+
+def _hang_at_exit() -> None:
+    """Worker initializer: the worker never exits by itself (a finalizer run at its exit
+    sleeps for an hour), like a worker wedged on a queue lock that a killed sibling held."""
+    import multiprocessing.util
+
+    multiprocessing.util.Finalize(None, time.sleep, args=(3600.0,), exitpriority=100)
+
+
+def test_pool_shutdown_is_bounded_when_a_worker_does_not_exit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Every result is in, but a worker does not exit: the pool's exit terminates it after
+    SHUTDOWN_TIMEOUT instead of waiting for it (CPython's shutdown(wait=True) would)."""
+    import multiprocessing
+
+    monkeypatch.setattr(executor_module, "SHUTDOWN_TIMEOUT", 1.0)
+    ctx = multiprocessing.get_context(executor_module.START_METHOD)
+    before = set(multiprocessing.active_children())
+    start = time.monotonic()
+    with executor_module.process_pool(2, ctx, _hang_at_exit) as pool:
+        ys = [r["y"] for r in pool.map(square, _points(4))]
+        workers = [p for p in multiprocessing.active_children() if p not in before]
+    elapsed = time.monotonic() - start
+    assert ys == [p["x"] ** 2 for p in _points(4)]
+    assert workers and not any(p.is_alive() for p in workers)
+    assert 1.0 <= elapsed < 30.0, elapsed  # waited for the bound, not the hour

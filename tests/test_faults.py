@@ -188,7 +188,7 @@ def test_killed_worker_fails_cleanly_and_the_rerun_resumes(tmp_path):
         proc.communicate()
         pytest.skip("the sweep finished before a worker could be killed")
     os.kill(workers[0], signal.SIGKILL)
-    code, _, err = _finish_or_xfail(proc, "the sweep whose worker was killed")
+    code, _, err = _finish_or_fail(proc, "the sweep whose worker was killed")
     done = _cached(out)
     if code == 0 and done == 8:  # on a loaded machine the last points may beat the kill
         pytest.skip("the sweep finished before the killed worker was missed")
@@ -198,16 +198,15 @@ def test_killed_worker_fails_cleanly_and_the_rerun_resumes(tmp_path):
     _assert_one_line_errors(err)
     assert 1 <= done < 8
     rerun = _start(SWEEP + ["--workers", "2", "--out", str(out)], tmp_path)
-    code, stdout, err = _finish_or_xfail(rerun, "the rerun")
+    code, stdout, err = _finish_or_fail(rerun, "the rerun")
     assert code == 0, err
     assert f"{done} from cache" in stdout and "0 failed" in stdout
 
 
-def _finish_or_xfail(proc: subprocess.Popen, stage: str) -> tuple[int, str, str]:
-    """:func:`_finish`, but a run still going after 60 s is killed and the test marked as
-    the known open defect: on CPython 3.11 a sweep whose process-pool worker was SIGKILLed
-    has been seen (2 of about 8 full-suite runs, never when run alone) to hang instead of
-    failing cleanly. Kept visible as an xfail with its stderr until it is fixed."""
+def _finish_or_fail(proc: subprocess.Popen, stage: str) -> tuple[int, str, str]:
+    """:func:`_finish`, but a run still going after 60 s is killed (with its workers) and
+    the test fails: the sweep's waits are bounded (``executor._shutdown``), so a hang is a
+    defect, not a slow machine."""
     try:
         return _finish(proc)
     except subprocess.TimeoutExpired:
@@ -217,7 +216,7 @@ def _finish_or_xfail(proc: subprocess.Popen, stage: str) -> tuple[int, str, str]
                 os.kill(pid, signal.SIGKILL)
         proc.kill()
         _, err = proc.communicate(timeout=30)
-        pytest.xfail(f"open defect: {stage} hung after a killed worker; stderr: {err[-300:]!r}")
+        pytest.fail(f"{stage} hung after a killed worker; stderr: {err[-300:]!r}")
 
 
 # --- Ctrl-C ------------------------------------------------------------------------------

@@ -20,10 +20,9 @@ import dataclasses
 import multiprocessing
 import os
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any, cast
 
-from pmsmlab.analysis.executor import START_METHOD
+from pmsmlab.analysis.executor import START_METHOD, process_pool
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario
@@ -140,5 +139,5 @@ def simulate_many(jobs: Sequence[Job], workers: int | None = None) -> list[Simul
     ctx = multiprocessing.get_context(START_METHOD)
     if START_METHOD == "forkserver":
         ctx.set_forkserver_preload(["numpy", "numba", "pmsmlab.analysis.warm", __name__])
-    with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+    with process_pool(n, ctx) as pool:
         return list(pool.map(run_job, jobs, chunksize=max(1, len(jobs) // (4 * n))))
