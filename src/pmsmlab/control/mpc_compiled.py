@@ -4,7 +4,7 @@
 per period the same operations as :meth:`pmsmlab.control.mpc.MPC.step` (the augmented
 state of eq. 14 from the sample and the stored previous one, the reference over the
 horizon, the MTPA ``i_d`` reference with saliency, the first increment of eq. 19 by
-:func:`pmsmlab.control.mpc_model.mpc_increment`, ``u(k) = u(k−1) + Δu`` clipped at
+:func:`pmsmlab.control.mpc_model.mpc_increment_into`, ``u(k) = u(k−1) + Δu`` clipped at
 ``±v_max``), then :func:`pmsmlab.plant.kernel.period_step`. The arithmetic is the same
 floating-point operations in the same order as the Python path, so the two paths give the
 same numbers bit for bit (checked in ``tests/test_compiled_loop.py``).
@@ -34,8 +34,9 @@ from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_model import (
     augmented_model,
     discrete_model_dq,
+    increment_work,
     mpc_gain,
-    mpc_increment,
+    mpc_increment_into,
     prediction_matrices,
 )
 from pmsmlab.control.mtpa import mtpa_i_d
@@ -137,7 +138,7 @@ def _one_step(w_r, i_d, i_q, params, x_aug, cstate, exact):
 
 
 @nb.njit(cache=True)
-def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y):
+def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work):
     """One step of :meth:`pmsmlab.control.mpc.MPC.step` (Euler prediction) on the state
     array ``cstate``.
 
@@ -161,6 +162,9 @@ def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y):
         delay-compensated MPC).
     x_aug, Y : numpy.ndarray
         Work arrays of shapes (5,) and (2N,).
+    work : tuple of numpy.ndarray
+        :func:`pmsmlab.control.mpc_model.increment_work` for ``N, M`` (the Euler
+        prediction's work arrays: no allocation per period).
 
     Returns
     -------
@@ -193,7 +197,7 @@ def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y):
     if opts[8] != 0.0:
         dv_d, dv_q = _exact_increment(w_r, params, x_p, Y, N, M, i_q)
     else:
-        dv_d, dv_q = mpc_increment(w_r, params, x_p, Y, N, M, i_q)
+        dv_d, dv_q = mpc_increment_into(w_r, params, x_p, Y, N, M, i_q, work)
     if delay:
         cstate[6] = cstate[0]
         cstate[7] = cstate[1]
@@ -239,12 +243,13 @@ def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, par
     N = int(opts[0])
     x_aug = np.zeros(5)
     Y = np.zeros(2 * N)
+    work = increment_work(N, int(opts[1]))
     s = x[0]
     i_d, i_q, w_m = s["i_d"], s["i_q"], s["w_m"]
     status = 0
     k = k_from
     for k in range(k_from, k_to):
-        v_d, v_q, f = mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y)
+        v_d, v_q, f = mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work)
         i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
         flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
         done[0] = k + 1

@@ -332,6 +332,42 @@ def mpc_increment(
     ValueError
         The Hessian ``Hᵀ Λ̄ H + Γ̄`` is not positive definite at this ``w_r``.
     """
+    return mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, increment_work(N, M))
+
+
+@numba.njit(cache=True)
+def increment_work(N: int, M: int):
+    """The work arrays of :func:`mpc_increment_into` for horizons ``N, M``: ``S_j`` (N, 2,
+    2), the free-response residuals (N, 2), ``P = C A^j`` (2, 5), the Hessian (2M, 2M) and
+    the gradient (2M,).
+
+    Parameters
+    ----------
+    N, M : int
+        Horizons, ``1 <= M <= N``.
+    """
+    n = 2 * M
+    return (np.empty((N, 2, 2)), np.empty((N, 2)), np.empty((2, 5)), np.empty((n, n)), np.empty(n))
+
+
+@numba.njit(cache=True)
+def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
+    """:func:`mpc_increment` in the work arrays ``work`` of :func:`increment_work` (the
+    same operations in the same order: the same bits), for a loop that calls it every
+    period without allocating.
+
+    Parameters
+    ----------
+    w_r, params, x_aug, Y_ref, N, M, i_q0
+        As for :func:`mpc_increment`.
+    work : tuple of numpy.ndarray
+        From :func:`increment_work` with the same ``N, M``; overwritten.
+
+    Returns
+    -------
+    dv_d, dv_q : float
+        The increment (V).
+    """
     R = params[0]
     L_d = params[1]
     J = params[2]
@@ -356,52 +392,36 @@ def mpc_increment(
     a_ww = 1.0 - T_s * B_m / J
     b_d = T_s / L_d
     b_q = T_s / L_q
-    # A = [[A_D, 0], [C_D A_D, I]] (eq. 14), written out.
-    A = np.zeros((5, 5))
-    A[0, 0] = a_d
-    A[0, 1] = a_dq
-    A[1, 0] = a_qd
-    A[1, 1] = a_q
-    A[1, 2] = a_qw
-    A[2, 0] = a_wd
-    A[2, 1] = a_wq
-    A[2, 2] = a_ww
-    A[3, 0] = a_d
-    A[3, 1] = a_dq
-    A[3, 3] = 1.0
-    A[4, 0] = a_wd
-    A[4, 1] = a_wq
-    A[4, 2] = a_ww
-    A[4, 4] = 1.0
+    # A = [[A_D, 0], [C_D A_D, I]] (eq. 14): rows [a_d, a_dq, 0, 0, 0], [a_qd, a_q, a_qw, 0,
+    # 0], [a_wd, a_wq, a_ww, 0, 0], [a_d, a_dq, 0, 1, 0], [a_wd, a_wq, a_ww, 0, 1].
     # Walk P = C A^j: S_j = P B (B has b_d at (0,0), (3,0), b_q at (1,1)), free response
-    # P A x.
-    S = np.empty((N, 2, 2))
-    r = np.empty((N, 2))
-    P = np.zeros((2, 5))
-    Pn = np.empty((2, 5))
+    # P A x. The product P A is written out without A's structural zeros: each entry is the
+    # same sum from +0.0 in the same order, and a term P_im · 0 (= ±0 for finite P) leaves a
+    # sum that started at +0.0 unchanged, so the bits are those of the full 5 × 5 product.
+    x0, x1, x2, x3, x4 = x_aug[0], x_aug[1], x_aug[2], x_aug[3], x_aug[4]
+    S, r, P, G, g = work
+    P.fill(0.0)
     P[0, 3] = 1.0
     P[1, 4] = 1.0
     for j in range(N):
         for i in range(2):
-            S[j, i, 0] = b_d * (P[i, 0] + P[i, 3])
-            S[j, i, 1] = b_q * P[i, 1]
-        for i in range(2):
-            for c in range(5):
-                acc = 0.0
-                for m in range(5):
-                    acc += P[i, m] * A[m, c]
-                Pn[i, c] = acc
-        for i in range(2):
-            for c in range(5):
-                P[i, c] = Pn[i, c]
-            acc = 0.0
-            for c in range(5):
-                acc += P[i, c] * x_aug[c]
+            p0, p1, p2, p3, p4 = P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4]
+            S[j, i, 0] = b_d * (p0 + p3)
+            S[j, i, 1] = b_q * p1
+            p0, p1, p2, p3, p4 = (
+                0.0 + p0 * a_d + p1 * a_qd + p2 * a_wd + p3 * a_d + p4 * a_wd,
+                0.0 + p0 * a_dq + p1 * a_q + p2 * a_wq + p3 * a_dq + p4 * a_wq,
+                0.0 + p1 * a_qw + p2 * a_ww + p4 * a_ww,
+                0.0 + p3,
+                0.0 + p4,
+            )
+            P[i, 0], P[i, 1], P[i, 2], P[i, 3], P[i, 4] = p0, p1, p2, p3, p4
+            acc = 0.0 + p0 * x0 + p1 * x1 + p2 * x2 + p3 * x3 + p4 * x4
             r[j, i] = Y_ref[2 * j + i] - acc
     # Hessian G and gradient g of the 2M unknowns.
     n = 2 * M
-    G = np.zeros((n, n))
-    g = np.zeros(n)
+    G.fill(0.0)
+    g.fill(0.0)
     for a in range(M):
         for i in range(a, N):
             Sa = i - a

@@ -52,7 +52,7 @@ import numpy as np
 
 from pmsmlab.plant import deadtime, delay, svm, transforms
 from pmsmlab.plant.delay import _delay_line
-from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, switching_intervals
+from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
 #: Status bits returned by :func:`period_step`.
@@ -497,16 +497,16 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         if _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
             status |= OVERMODULATION
     elif inv.switched:  # the paper's bridge, inline (a call here costs ~5 % of the run)
-        dt = np.empty(7)
-        v_ab = np.empty((7, 2))
-        if switching_intervals(v_alpha, v_beta, inv.V_dc, T_s, dt, v_ab):
+        limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, inv.V_dc, T_s)
+        if limited:
             status |= OVERMODULATION
         t = t0
         for i in range(7):
+            dt = edges[i + 1] - edges[i]
             _log_phase_currents(fine, 7 * row + i, t, s)
-            if dt[i] > 0.0:
-                integrate_interval(x, t, dt[i], v_ab[i, 0], v_ab[i, 1], p, steps)
-            t += dt[i]
+            if dt > 0.0:
+                integrate_interval(x, t, dt, v_a[i], v_b[i], p, steps)
+            t += dt
     else:
         v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, inv.V_dc)
         if limited:

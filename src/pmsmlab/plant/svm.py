@@ -40,6 +40,18 @@ def limit_to_hexagon(v_alpha: float, v_beta: float, V_dc: float) -> tuple[float,
     return v_alpha, v_beta, False
 
 
+@nb.njit(cache=True, inline="always")
+def _duties(v_alpha: float, v_beta: float, V_dc: float) -> tuple[float, float, float, bool]:
+    """:func:`leg_duties` as scalars ``(d_a, d_b, d_c, limited)`` (no output array)."""
+    v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, V_dc)
+    v = inverse_clarke(v_alpha, v_beta)
+    v_0 = -0.5 * (max(v[0], v[1], v[2]) + min(v[0], v[1], v[2]))
+    d_a = min(1.0, max(0.0, 0.5 + (v[0] + v_0) / V_dc))
+    d_b = min(1.0, max(0.0, 0.5 + (v[1] + v_0) / V_dc))
+    d_c = min(1.0, max(0.0, 0.5 + (v[2] + v_0) / V_dc))
+    return d_a, d_b, d_c, limited
+
+
 @nb.njit(cache=True)
 def leg_duties(v_alpha: float, v_beta: float, V_dc: float, duty: np.ndarray) -> bool:
     """Duty of each leg (0..1) for an αβ command (V): min–max zero-sequence injection,
@@ -60,20 +72,80 @@ def leg_duties(v_alpha: float, v_beta: float, V_dc: float, duty: np.ndarray) -> 
     bool
         True if the command was limited to the hexagon.
     """
-    v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, V_dc)
-    v = inverse_clarke(v_alpha, v_beta)
-    v_0 = -0.5 * (max(v[0], v[1], v[2]) + min(v[0], v[1], v[2]))
-    for x in range(3):
-        d = 0.5 + (v[x] + v_0) / V_dc
-        duty[x] = min(1.0, max(0.0, d))
+    duty[0], duty[1], duty[2], limited = _duties(v_alpha, v_beta, V_dc)
     return limited
+
+
+@nb.njit(cache=True, inline="always")
+def _active_vector(on_a: float, on_b: float, on_c: float, V_dc: float) -> tuple[float, float]:
+    """αβ phase-to-neutral voltage (V) of the bridge with legs ``on_x`` (1.0 high, 0.0 low)."""
+    mean = (on_a + on_b + on_c) / 3.0
+    return clarke(V_dc * (on_a - mean), V_dc * (on_b - mean), V_dc * (on_c - mean))
+
+
+@nb.njit(cache=True, inline="always")
+def svm_period(v_alpha: float, v_beta: float, V_dc: float, T_s: float):
+    """The seven intervals of one symmetric SVM period as scalars (no array: the kernel's
+    period allocates nothing).
+
+    Parameters
+    ----------
+    v_alpha, v_beta : float
+        Commanded stationary-frame voltage (V), held over the period.
+    V_dc : float
+        DC-link voltage (V).
+    T_s : float
+        Switching period (s).
+
+    Returns
+    -------
+    limited : bool
+        True if the command was limited to the hexagon.
+    edges : tuple of 8 float
+        Interval boundaries (s), ``0`` to ``T_s``; interval ``i`` lasts ``edges[i+1] −
+        edges[i]``.
+    v_a, v_b : tuple of 7 float
+        The α and β voltage in each interval (V): zero, the first active vector (the leg
+        on longest high), the second (two legs high), zero, the second, the first, zero.
+    """
+    d_a, d_b, d_c, limited = _duties(v_alpha, v_beta, V_dc)
+    # legs ordered by duty, longest first; equal duties keep the leg order (a stable sort,
+    # as numpy's argsort of three values)
+    i0, i1, i2 = 0, 1, 2
+    k0, k1, k2 = d_a, d_b, d_c
+    if k1 > k0:
+        i0, i1, k0, k1 = i1, i0, k1, k0
+    if k2 > k1:
+        i1, i2, k1, k2 = i2, i1, k2, k1
+        if k1 > k0:
+            i0, i1, k0, k1 = i1, i0, k1, k0
+    edges = (
+        0.0,
+        0.5 * (1.0 - k0) * T_s,
+        0.5 * (1.0 - k1) * T_s,
+        0.5 * (1.0 - k2) * T_s,
+        0.5 * (1.0 + k2) * T_s,
+        0.5 * (1.0 + k1) * T_s,
+        0.5 * (1.0 + k0) * T_s,
+        T_s,
+    )
+    # one leg high (the first by rank), then two (the first two by rank)
+    a1, b1 = _active_vector(
+        1.0 if i0 == 0 else 0.0, 1.0 if i0 == 1 else 0.0, 1.0 if i0 == 2 else 0.0, V_dc
+    )
+    a2, b2 = _active_vector(
+        0.0 if i2 == 0 else 1.0, 0.0 if i2 == 1 else 1.0, 0.0 if i2 == 2 else 1.0, V_dc
+    )
+    z_a, z_b = _active_vector(0.0, 0.0, 0.0, V_dc)
+    f_a, f_b = _active_vector(1.0, 1.0, 1.0, V_dc)
+    return limited, edges, (z_a, a1, a2, f_a, a2, a1, z_a), (z_b, b1, b2, f_b, b2, b1, z_b)
 
 
 @nb.njit(cache=True)
 def switching_intervals(
     v_alpha: float, v_beta: float, V_dc: float, T_s: float, dt: np.ndarray, v_ab: np.ndarray
 ) -> bool:
-    """The seven intervals of one symmetric SVM period.
+    """The seven intervals of one symmetric SVM period (:func:`svm_period` into arrays).
 
     Parameters
     ----------
@@ -93,29 +165,9 @@ def switching_intervals(
     bool
         True if the command was limited to the hexagon.
     """
-    duty = np.empty(3)
-    limited = leg_duties(v_alpha, v_beta, V_dc, duty)
-    order = np.argsort(-duty)  # phase that is on longest first
-    d_hi, d_mid, d_lo = duty[order[0]], duty[order[1]], duty[order[2]]
-    edges = (
-        0.0,
-        0.5 * (1.0 - d_hi) * T_s,
-        0.5 * (1.0 - d_mid) * T_s,
-        0.5 * (1.0 - d_lo) * T_s,
-        0.5 * (1.0 + d_lo) * T_s,
-        0.5 * (1.0 + d_mid) * T_s,
-        0.5 * (1.0 + d_hi) * T_s,
-        T_s,
-    )
-    # number of phases on (by rank) in each interval: 0,1,2,3,2,1,0
-    n_on = (0, 1, 2, 3, 2, 1, 0)
+    limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, V_dc, T_s)
     for i in range(7):
         dt[i] = edges[i + 1] - edges[i]
-        s = np.zeros(3)
-        for r in range(n_on[i]):
-            s[order[r]] = 1.0
-        mean = (s[0] + s[1] + s[2]) / 3.0
-        a, b = clarke(V_dc * (s[0] - mean), V_dc * (s[1] - mean), V_dc * (s[2] - mean))
-        v_ab[i, 0] = a
-        v_ab[i, 1] = b
+        v_ab[i, 0] = v_a[i]
+        v_ab[i, 1] = v_b[i]
     return limited

@@ -1,0 +1,222 @@
+"""Where the compiled loop's period goes: the MPC-1 (or PI-1) loop on the 3 s tracking
+run, switched, with pieces of the period switched off.
+
+Run: ``.venv/bin/python benchmarks/bench_period.py [--controller mpc-1] [--repeats 15]``
+
+The run's arrays are taken from one ``simulate()`` call; each variant is a copy of the
+compiled loop (:func:`pmsmlab.control.mpc_compiled.mpc_loop` /
+:func:`pmsmlab.control.pi_compiled.pi_loop`) around a copy of the switched path of
+:func:`pmsmlab.plant.kernel.period_step` in which the named pieces are left out, timed
+over the whole run by the process's CPU time (median of ``--repeats``, from the same
+initial state each time). Leaving a piece out changes the trajectory a little (no
+controller increment, no integration), not the work of the others; the figures split the
+cost, they are not runs to look at.
+
+Pieces: ``fine`` (the interval-start rows of the phase-current log), ``record`` (the
+state record copied into the sample log), ``svm`` (the seven SVM intervals, computed
+once before the loop instead), ``integrate`` (the plant's integration of the seven
+intervals), ``control`` (the controller's step; the run's recorded commands are applied
+instead, so the plant follows the same trajectory).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numba as nb
+import numpy as np
+
+from pmsmlab.control import mpc_compiled, pi_compiled
+from pmsmlab.control.mpc_model import increment_work
+from pmsmlab.control.registry import make_controller
+from pmsmlab.engine import simulate as engine_simulate
+from pmsmlab.engine.scenario import tracking
+from pmsmlab.plant import kernel
+from pmsmlab.plant.svm import svm_period
+from pmsmlab.plant.transforms import inverse_park
+
+PIECES = ("fine", "record", "svm", "integrate", "control")
+#: The variants timed: the pieces left out of each ("fine" alone keeps the rows
+#: ``[t, i_d, i_q, θ_e]`` without the trigonometry; "fine-dq" leaves out the rows too).
+
+
+def capture(controller: str) -> dict:
+    """The arrays of the compiled run of ``controller`` (3 s tracking, switched)."""
+    got: dict = {}
+    original = engine_simulate.chunk_runner
+
+    def spy(fused, x, p, steps, fine, log, flags, w_ref, k0, interrupted):
+        got.update(
+            fused=fused,
+            x=x.copy(),
+            state=fused.state.copy(),
+            p=p,
+            steps=steps,
+            fine=fine,
+            log=log,
+            flags=flags,
+            w_ref=w_ref,
+            k0=k0,
+            n=log.shape[0],
+        )
+        return original(fused, x, p, steps, fine, log, flags, w_ref, k0, interrupted)
+
+    engine_simulate.chunk_runner = spy
+    try:
+        engine_simulate.simulate(make_controller(controller), tracking(), progress=False)
+    finally:
+        engine_simulate.chunk_runner = original
+    return got
+
+
+def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
+    """A compiled loop over the whole run with the pieces ``off`` left out."""
+    fine_on = "fine" not in off
+    record_on = "record" not in off
+    svm_on = "svm" not in off
+    integrate_on = "integrate" not in off
+    control_on = "control" not in off
+    step_mpc = mpc_compiled.mpc_step
+    step_pi = pi_compiled.pi_step
+    log_phase = kernel._log_phase_currents
+    integrate = kernel.integrate_interval
+    fine_dq = "fine" in off and "fine-dq" not in off
+    _, edges0, v_a0, v_b0 = svm_period(100.0, 50.0, 300.0, 1e-3)
+
+    @nb.njit
+    def period(k, v_d, v_q, x, p, steps, fine, log, row):
+        s = x[0]
+        p = p[0]
+        inv = p.inverter
+        T_s = inv.T_s
+        s["v_d"] = v_d
+        s["v_q"] = v_q
+        if record_on:
+            log[row] = s
+        t0 = k * T_s
+        theta_mod = kernel.modulator_angle(s["theta_e"], p.motor.n_p * s["w_m"], T_s, 0)
+        v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
+        status = 0
+        if svm_on:
+            limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, inv.V_dc, T_s)
+            if limited:
+                status |= kernel.OVERMODULATION
+        else:
+            edges, v_a, v_b = edges0, v_a0, v_b0
+        t = t0
+        for i in range(7):
+            dt = edges[i + 1] - edges[i]
+            if fine_on:
+                log_phase(fine, 7 * row + i, t, s)
+            elif fine_dq:
+                r = 7 * row + i
+                fine[r, 0] = t
+                fine[r, 1] = s["i_d"]
+                fine[r, 2] = s["i_q"]
+                fine[r, 3] = s["theta_e"]
+            if integrate_on and dt > 0.0:
+                integrate(x, t, dt, v_a[i], v_b[i], p, steps)
+            t += dt
+        if not (
+            math.isfinite(s["i_d"])
+            and math.isfinite(s["i_q"])
+            and math.isfinite(s["w_m"])
+            and math.isfinite(s["theta_e"])
+            and math.isfinite(s["w_L"])
+            and math.isfinite(s["theta_sh"])
+        ):
+            status |= kernel.NOT_FINITE
+        if math.sqrt(s["i_d"] * s["i_d"] + s["i_q"] * s["i_q"]) > p.solver.i_trip:
+            status |= kernel.TRIPPED
+        return s["i_d"], s["i_q"], s["w_m"], status
+
+    @nb.njit
+    def loop(n, k0, x, p, steps, fine, log, flags, w_ref, cstate, a, b, cmd):
+        s = x[0]
+        i_d, i_q, w_m = s["i_d"], s["i_q"], s["w_m"]
+        x_aug = np.zeros(5)
+        Y = np.zeros(2 * 8)
+        work = increment_work(8, 2)
+        status = 0
+        for k in range(n):
+            v_d = cmd[k, 0]
+            v_q = cmd[k, 1]
+            f = 0
+            if control_on:
+                if is_mpc:
+                    v_d, v_q, f = step_mpc(k, i_d, i_q, w_m, w_ref, cstate, a, b, x_aug, Y, work)
+                else:
+                    v_d, v_q, f = step_pi(k, i_d, i_q, w_m, w_ref, cstate, a)
+            i_d, i_q, w_m, status = period(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+            flags[k] = f | status
+            if status > kernel.OVERMODULATION:
+                break
+        return status
+
+    return loop
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--controller", default="mpc-1", choices=("mpc-1", "pi-1"))
+    ap.add_argument("--repeats", type=int, default=15)
+    args = ap.parse_args()
+    is_mpc = args.controller.startswith("mpc")
+    g = capture(args.controller)
+    fused = g["fused"]
+    a, b = (fused.params, fused.opts) if is_mpc else (fused.coef, np.zeros(1))
+    variants = [
+        (),
+        ("fine",),
+        ("fine", "fine-dq"),
+        ("record",),
+        ("svm",),
+        ("control",),
+        ("integrate",),
+        ("fine", "fine-dq", "record", "integrate", "control"),
+        ("fine", "fine-dq", "record", "svm", "integrate", "control"),
+    ]
+    n = g["n"]
+    cmd = np.column_stack([g["log"]["v_d"], g["log"]["v_q"]])  # the run's commands
+    print(f"{args.controller}, switched, 3 s tracking ({n} periods), CPU µs per period")
+    engine_loop, extra = fused.kernel()
+    times = []
+    for _ in range(args.repeats + 1):
+        x = g["x"].copy()
+        state = extra[0].copy()
+        t0 = time.process_time()
+        engine_loop(0, n, g["k0"], x, g["p"], g["steps"], g["fine"], g["log"], g["flags"],
+                    g["w_ref"], state, *extra[1:])  # fmt: skip
+        times.append(time.process_time() - t0)
+    print(f"  {'the engine loop (' + engine_loop.__name__ + ')':<60s} "
+          f"{statistics.median(times[1:]) / n * 1e6:6.3f} µs")  # fmt: skip
+    times = []
+    for _ in range(args.repeats):
+        ctrl = make_controller(args.controller)
+        t0 = time.process_time()
+        engine_simulate.simulate(ctrl, tracking(), progress=False)
+        times.append(time.process_time() - t0)
+    print(f"  {'simulate(), all of it':<60s} {statistics.median(times) / n * 1e6:6.3f} µs")
+    base = None
+    for off in variants:
+        loop = make_loop(is_mpc, frozenset(off))
+        times = []
+        for r in range(args.repeats + 1):
+            x = g["x"].copy()
+            cstate = g["state"].copy()
+            t0 = time.process_time()
+            loop(n, g["k0"], x, g["p"], g["steps"], g["fine"], g["log"], g["flags"],
+                 g["w_ref"], cstate, a, b, cmd)  # fmt: skip
+            if r:  # the first call compiles
+                times.append(time.process_time() - t0)
+        us = statistics.median(times) / n * 1e6
+        base = us if base is None else base
+        name = "everything" if not off else "without " + " + ".join(off)
+        print(f"  {name:<60s} {us:6.3f} µs  ({base - us:+.3f}; min {min(times) / n * 1e6:.3f})")
+
+
+if __name__ == "__main__":
+    main()
