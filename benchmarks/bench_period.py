@@ -72,6 +72,29 @@ def capture(controller: str) -> dict:
     return got
 
 
+def make_step_alone(is_mpc: bool):
+    """The controller's compiled step over the run's recorded samples, nothing else."""
+    step_mpc = mpc_compiled.mpc_step
+    step_pi = pi_compiled.pi_step
+
+    @nb.njit
+    def run(samples, w_ref, cstate, a, b):
+        x_aug = np.zeros(5)
+        Y = np.zeros(2 * 8)
+        work = increment_work(8, 2)
+        acc = 0.0
+        for k in range(samples.shape[0]):
+            i_d, i_q, w_m = samples[k, 0], samples[k, 1], samples[k, 2]
+            if is_mpc:
+                v_d, v_q, f = step_mpc(k, i_d, i_q, w_m, w_ref, cstate, a, b, x_aug, Y, work)
+            else:
+                v_d, v_q, f = step_pi(k, i_d, i_q, w_m, w_ref, cstate, a)
+            acc += v_d + v_q + f
+        return acc
+
+    return run
+
+
 def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
     """A compiled loop over the whole run with the pieces ``off`` left out."""
     fine_on = "fine" not in off
@@ -176,6 +199,8 @@ def main() -> None:
         ("svm",),
         ("control",),
         ("integrate",),
+        ("integrate", "control"),
+        ("integrate", "control", "fine", "fine-dq"),
         ("fine", "fine-dq", "record", "integrate", "control"),
         ("fine", "fine-dq", "record", "svm", "integrate", "control"),
     ]
@@ -192,6 +217,16 @@ def main() -> None:
                     g["w_ref"], state, *extra[1:])  # fmt: skip
         times.append(time.process_time() - t0)
     print(f"  {'the engine loop (' + engine_loop.__name__ + ')':<60s} "
+          f"{statistics.median(times[1:]) / n * 1e6:6.3f} µs")  # fmt: skip
+    samples = np.column_stack([g["log"][f] for f in ("i_d", "i_q", "w_m")])
+    step_alone = make_step_alone(is_mpc)
+    times = []
+    for _ in range(args.repeats + 1):
+        cstate = g["state"].copy()
+        t0 = time.process_time()
+        step_alone(samples, g["w_ref"], cstate, a, b)
+        times.append(time.process_time() - t0)
+    print(f"  {'the controller step alone (the run samples)':<60s} "
           f"{statistics.median(times[1:]) / n * 1e6:6.3f} µs")  # fmt: skip
     times = []
     for _ in range(args.repeats):

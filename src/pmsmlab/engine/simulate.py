@@ -369,6 +369,8 @@ def _make_result(
     w_L = log["w_L"].copy() if two_mass else None
     energy = np.column_stack([log[name] for name in ("E_in", "E_R", "E_B", "E_L")])
     v_d, v_q = (log["v_d"], log["v_q"]) if measured is None else (measured[:, 4], measured[:, 5])
+    # the phase-current log's columns as views (no copy) where every row was written;
+    # with dead time the unused rows (NaN) are dropped, a copy
     keep = slice(None) if not np.isnan(fine[:, 0]).any() else ~np.isnan(fine[:, 0])
     return SimulationResult(
         t=t.copy(),
@@ -382,8 +384,8 @@ def _make_result(
         theta_e=log["theta_e"].copy(),
         flags=flags.copy(),
         energy=energy,
-        t_fine=fine[keep, 0].copy(),
-        i_abc=fine[keep, 1:4].copy(),
+        t_fine=fine[keep, 0],
+        i_abc=fine[keep, 1:4],
         snapshot=Snapshot(
             k=k_end,
             x=x.copy(),
