@@ -350,7 +350,7 @@ def increment_work(N: int, M: int):
     return (np.empty((N, 2, 2)), np.empty((N, 2)), np.empty((2, 5)), np.empty((n, n)), np.empty(n))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
     """:func:`mpc_increment` in the work arrays ``work`` of :func:`increment_work` (the
     same operations in the same order: the same bits), for a loop that calls it every
