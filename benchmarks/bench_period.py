@@ -8,15 +8,17 @@ compiled loop (:func:`pmsmlab.control.mpc_compiled.mpc_loop` /
 :func:`pmsmlab.control.pi_compiled.pi_loop`) around a copy of the switched path of
 :func:`pmsmlab.plant.kernel.period_step` in which the named pieces are left out, timed
 over the whole run by the process's CPU time (median of ``--repeats``, from the same
-initial state each time). Leaving a piece out changes the trajectory a little (no
-controller increment, no integration), not the work of the others; the figures split the
-cost, they are not runs to look at.
+initial state each time). Without the integration the plant stands still; that changes
+what the controller computes with, not how much. The figures split the cost, they are
+not runs to look at. Before them: the engine's own loop over the same arrays, the
+controller's step alone over the run's samples, and a whole ``simulate()``.
 
-Pieces: ``fine`` (the interval-start rows of the phase-current log), ``record`` (the
-state record copied into the sample log), ``svm`` (the seven SVM intervals, computed
-once before the loop instead), ``integrate`` (the plant's integration of the seven
-intervals), ``control`` (the controller's step; the run's recorded commands are applied
-instead, so the plant follows the same trajectory).
+Pieces: ``fine`` (the interval-start rows of the phase-current log: without it the rows
+``[t, i_d, i_q, θ_e]`` are still written, without the trigonometry; ``fine-dq`` leaves
+the rows out too), ``record`` (the state record copied into the sample log),
+``integrate`` (the plant's integration of the seven intervals, with
+``integrate_interval``'s own per-call work), ``control`` (the controller's step; the
+run's recorded commands are applied instead, so the plant follows the same trajectory).
 """
 
 from __future__ import annotations
@@ -38,9 +40,7 @@ from pmsmlab.plant import kernel
 from pmsmlab.plant.svm import svm_period
 from pmsmlab.plant.transforms import inverse_park
 
-PIECES = ("fine", "record", "svm", "integrate", "control")
-#: The variants timed: the pieces left out of each ("fine" alone keeps the rows
-#: ``[t, i_d, i_q, θ_e]`` without the trigonometry; "fine-dq" leaves out the rows too).
+PIECES = ("fine", "record", "integrate", "control")
 
 
 def capture(controller: str) -> dict:
@@ -99,7 +99,6 @@ def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
     """A compiled loop over the whole run with the pieces ``off`` left out."""
     fine_on = "fine" not in off
     record_on = "record" not in off
-    svm_on = "svm" not in off
     integrate_on = "integrate" not in off
     control_on = "control" not in off
     step_mpc = mpc_compiled.mpc_step
@@ -107,7 +106,6 @@ def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
     log_phase = kernel._log_phase_currents
     integrate = kernel.integrate_interval
     fine_dq = "fine" in off and "fine-dq" not in off
-    _, edges0, v_a0, v_b0 = svm_period(100.0, 50.0, 300.0, 1e-3)
 
     @nb.njit
     def period(k, v_d, v_q, x, p, steps, fine, log, row):
@@ -123,12 +121,9 @@ def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
         theta_mod = kernel.modulator_angle(s["theta_e"], p.motor.n_p * s["w_m"], T_s, 0)
         v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
         status = 0
-        if svm_on:
-            limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, inv.V_dc, T_s)
-            if limited:
-                status |= kernel.OVERMODULATION
-        else:
-            edges, v_a, v_b = edges0, v_a0, v_b0
+        limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, inv.V_dc, T_s)
+        if limited:
+            status |= kernel.OVERMODULATION
         t = t0
         for i in range(7):
             dt = edges[i + 1] - edges[i]
@@ -196,13 +191,11 @@ def main() -> None:
         ("fine",),
         ("fine", "fine-dq"),
         ("record",),
-        ("svm",),
         ("control",),
         ("integrate",),
         ("integrate", "control"),
         ("integrate", "control", "fine", "fine-dq"),
         ("fine", "fine-dq", "record", "integrate", "control"),
-        ("fine", "fine-dq", "record", "svm", "integrate", "control"),
     ]
     n = g["n"]
     cmd = np.column_stack([g["log"]["v_d"], g["log"]["v_q"]])  # the run's commands
