@@ -1,7 +1,13 @@
 """Where the compiled loop's period goes: the MPC-1 (or PI-1) loop on the 3 s tracking
 run, switched, with pieces of the period switched off.
 
-Run: ``.venv/bin/python benchmarks/bench_period.py [--controller mpc-1] [--repeats 15]``
+Run: ``.venv/bin/python benchmarks/bench_period.py [--controller mpc-1] [--repeats 15]
+[--parts]``
+
+``--parts`` instead times pieces alone: :func:`pmsmlab.plant.svm.svm_period`, the
+interval-start phase-current rows with and without their trigonometry, the record copy,
+and one RK4 sub-step through ``integrate_interval`` against a direct ``_rk4_rigid`` call
+(the interval call's own cost).
 
 The run's arrays are taken from one ``simulate()`` call; each variant is a copy of the
 compiled loop (:func:`pmsmlab.control.mpc_compiled.mpc_loop` /
@@ -177,13 +183,103 @@ def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
     return loop
 
 
+@nb.njit
+def _svm_loop(n):
+    acc = 0.0
+    for k in range(n):
+        limited, e, v_a, v_b = svm_period(
+            200.0 * math.cos(k * 0.01), 200.0 * math.sin(k * 0.01), 540.0, 1e-3
+        )
+        for i in range(7):
+            acc += (e[i + 1] - e[i]) * v_a[i] + v_b[i]
+    return acc
+
+
+@nb.njit
+def _rows_trig(fine, x, n):
+    s = x[0]
+    for k in range(n):
+        for i in range(7):
+            s["theta_e"] += 0.05
+            kernel._log_phase_currents(fine, 7 * k + i, k * 1e-3, s)
+
+
+@nb.njit
+def _rows_dq(fine, x, n):
+    s = x[0]
+    for k in range(n):
+        for i in range(7):
+            s["theta_e"] += 0.05
+            r = 7 * k + i
+            fine[r, 0] = k * 1e-3
+            fine[r, 1] = s["i_d"]
+            fine[r, 2] = s["i_q"]
+            fine[r, 3] = s["theta_e"]
+
+
+@nb.njit
+def _record(log, x, n):
+    s = x[0]
+    for k in range(n):
+        s["theta_e"] += 0.05
+        log[k] = s
+
+
+@nb.njit
+def _one_step_via_interval(x, p, steps, n):
+    for k in range(n):
+        kernel.integrate_interval(x, 0.1 + k * 1e-9, 1e-6, 10.0, 5.0, p[0], steps)
+
+
+@nb.njit
+def _one_step_direct(x, p, steps, n):
+    q = p[0]
+    for k in range(n):
+        kernel._rk4_rigid(x[0], 0.1 + k * 1e-9, 1e-6, 1, 10.0, 5.0, 0.0, q)
+
+
+def parts(g: dict, repeats: int) -> None:
+    """Pieces of the period timed alone (ns per call or per period, CPU, median)."""
+    from pmsmlab.plant.state import initial_state
+
+    def per(f, args, calls):
+        f(*args)
+        times = []
+        for _ in range(repeats):
+            t0 = time.process_time()
+            f(*args)
+            times.append(time.process_time() - t0)
+        return statistics.median(times) / calls * 1e9
+
+    n = 3000
+    fine = np.zeros((7 * n, 4))
+    log = np.zeros(n, dtype=g["log"].dtype)
+    x = initial_state(1.0, 2.0, 50.0)
+    args = (initial_state(1.0, 2.0, 50.0), g["p"], g["steps"], 100_000)
+    rows = [
+        ("svm_period, one period (with 20 ns of test-input trig)", _svm_loop, (100_000,), 1e5),
+        ("7 phase-current rows with trigonometry, per period", _rows_trig, (fine, x, n), n),
+        ("7 rows [t, i_d, i_q, θ_e] without it, per period", _rows_dq, (fine, x, n), n),
+        ("the state record into the sample log, per period", _record, (log, x, n), n),
+        ("integrate_interval of one RK4 sub-step, per call", _one_step_via_interval, args, 1e5),
+        ("_rk4_rigid of one sub-step, direct, per call", _one_step_direct, args, 1e5),
+    ]
+    print("pieces alone, CPU ns")
+    for name, f, f_args, calls in rows:
+        print(f"  {name:<58s} {per(f, f_args, calls):7.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controller", default="mpc-1", choices=("mpc-1", "pi-1"))
     ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--parts", action="store_true", help="only the pieces timed alone")
     args = ap.parse_args()
     is_mpc = args.controller.startswith("mpc")
     g = capture(args.controller)
+    if args.parts:
+        parts(g, args.repeats)
+        return
     fused = g["fused"]
     a, b = (fused.params, fused.opts) if is_mpc else (fused.coef, np.zeros(1))
     variants = [
