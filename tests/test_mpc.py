@@ -11,8 +11,10 @@ from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_model import (
     augmented_model,
     discrete_model,
+    increment_work,
     mpc_gain,
     mpc_increment,
+    mpc_increment_into,
     pack_params,
     prediction_matrices,
 )
@@ -110,6 +112,25 @@ def test_fused_increment_equals_matrix_formula(N: int, M: int) -> None:
         expected = (K @ (Y - Phi @ x))[:2]
         got = mpc_increment(w_r, params, x, Y, N, M)
         np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("N, M", [(8, 2), (1, 1), (4, 3), (6, 6)])
+def test_increment_in_reused_work_arrays_is_bitwise_the_fresh_one(N: int, M: int) -> None:
+    """The compiled loop's increment (one set of work arrays for the whole run) gives the
+    bits of a fresh call, whatever the work arrays held before (saliency included)."""
+    m = MOTOR
+    rng = np.random.default_rng(7)
+    work = increment_work(N, M)
+    for L_q in (m.L_e, 1.6 * m.L_e):
+        params = pack_params(
+            m.R, m.L_e, m.J, m.B_m, m.k_e, m.n_p, T_S, 1.0, 0.1, GAM, 2 * GAM, L_q=L_q
+        )
+        for w_r in (0.0, 240.0, -513.0, 1e-3):
+            x = rng.normal(0.0, 1.0, 5)
+            Y = rng.normal(0.0, 5.0, 2 * N)
+            i_q0 = float(rng.normal(0.0, 3.0))
+            fresh = mpc_increment(w_r, params, x, Y, N, M, i_q0)
+            assert mpc_increment_into(w_r, params, x, Y, N, M, i_q0, work) == fresh
 
 
 def test_fused_increment_refuses_singular_hessian() -> None:
