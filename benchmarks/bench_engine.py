@@ -1,6 +1,7 @@
 """Engine throughput and start-up time.
 
-Run: ``.venv/bin/python benchmarks/bench_engine.py [--repeats 5] [--clock cpu]``
+Run: ``.venv/bin/python benchmarks/bench_engine.py [--repeats 5] [--clock cpu]
+[--integrator rk4|exact]``
 
 ``--clock cpu`` times the simulations by the process's CPU time instead of the wall clock:
 on a shared, loaded machine the wall clock mostly measures the other jobs (the process's
@@ -41,6 +42,9 @@ CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
 #: RK4 sub-step bound of section 1 (``--h-max``; the default is the engine's).
 H_MAX = SimulationParams().h_max
+#: Interval integrator of section 1 (``--integrator``; None: the engine's default, and the
+#: script still runs on code without the option).
+INTEGRATOR: str | None = None
 clock = time.perf_counter
 
 
@@ -48,7 +52,8 @@ def throughput(controller: str, modulation: str, repeats: int, engine: str | Non
     """Simulated s per second; ``engine`` is passed to simulate() when given (the code
     before the compiled loop has no such argument)."""
     sc = tracking()
-    sim = SimulationParams(modulation=modulation, h_max=H_MAX)
+    extra = {} if INTEGRATOR is None else {"integrator": INTEGRATOR}
+    sim = SimulationParams(modulation=modulation, h_max=H_MAX, **extra)
     kw = {} if engine is None else {"engine": engine}
     simulate(make_controller(controller), sc, sim=sim, **kw)  # warm-up / compile
     times = []
@@ -135,7 +140,7 @@ def startup(controller: str, repeats: int) -> tuple[float, float]:
 
 
 def main() -> None:
-    global clock, H_MAX
+    global clock, H_MAX, INTEGRATOR
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument(
@@ -154,9 +159,15 @@ def main() -> None:
         default=H_MAX,
         help="RK4 sub-step bound of section 1, s (to see what the integrator costs) [the engine's]",
     )
+    ap.add_argument(
+        "--integrator",
+        choices=("rk4", "exact"),
+        help="interval integrator of section 1 (SimulationParams.integrator) [the engine's]",
+    )
     args = ap.parse_args()
     clock = CLOCK[args.clock]
     H_MAX = args.h_max
+    INTEGRATOR = args.integrator
     if args.effects:
         print(
             f"switched throughput with one plant effect on, 3 s tracking, median of "
@@ -171,7 +182,7 @@ def main() -> None:
         return
     print(
         f"engine throughput, 3 s tracking scenario, median of {args.repeats} runs "
-        f"({args.clock} clock, h_max {H_MAX:g} s)"
+        f"({args.clock} clock, h_max {H_MAX:g} s, integrator {INTEGRATOR or 'default'})"
     )
     if _has_compiled_loop():  # Python loop and compiled loop (issue 11) side by side
         print(

@@ -16,19 +16,34 @@ MOTOR, INV = MotorParams(), InverterParams()
 V_DQ = (0.0, 100.0)
 
 
-@pytest.fixture(scope="module")
-def tracking_runs():
+@pytest.fixture(scope="module", params=["rk4", "exact"])
+def tracking_runs(request):
+    """The open-loop tracking run, switched and average, with each interval integrator."""
     sc = tracking()
-    sw = simulate(OpenLoop(*V_DQ), sc, sim=SimulationParams(modulation="switched"))
-    av = simulate(OpenLoop(*V_DQ), sc, sim=SimulationParams(modulation="average"))
+    integrator = request.param
+    sw = simulate(
+        OpenLoop(*V_DQ), sc, sim=SimulationParams(modulation="switched", integrator=integrator)
+    )
+    av = simulate(
+        OpenLoop(*V_DQ), sc, sim=SimulationParams(modulation="average", integrator=integrator)
+    )
     return sc, sw, av
 
 
-def test_switched_run_matches_tight_reference(tracking_runs):
+@pytest.fixture(scope="module")
+def tracking_reference():
+    """solve_ivp on the open-loop tracking run (computed once for both integrators)."""
+    sc = tracking()
+    n = round(sc.t_end / INV.T_s)
+    return reference_run(MOTOR, INV, V_DQ, lambda t, w: float(sc.load(t, w)), n)
+
+
+def test_switched_run_matches_tight_reference(tracking_runs, tracking_reference):
     """3 s of the tracking load profile, open-loop voltage, switched: solve_ivp (DOP853,
     rtol 1e-10, one call per switching interval) on the αβ-frame model."""
     sc, sw, _ = tracking_runs
-    ref = reference_run(MOTOR, INV, V_DQ, lambda t, w: float(sc.load(t, w)), sw.t.size)
+    ref = tracking_reference
+    assert ref.shape[0] == sw.t.size
     for j, name in enumerate(("i_d", "i_q", "w_m")):
         got = getattr(sw, name)
         err = np.max(np.abs(got - ref[:, j])) / np.ptp(ref[:, j])
@@ -47,16 +62,16 @@ def test_power_balance_closes(tracking_runs):
     assert abs(residual) < 1e-6 * E_in
 
 
+@pytest.mark.parametrize("integrator", ["rk4", "exact"])
 @pytest.mark.parametrize("modulation", ["average", "switched"])
-def test_locked_rotor_step_is_the_rl_response(modulation):
+def test_locked_rotor_step_is_the_rl_response(modulation, integrator):
     """ω_m held at 0: each phase is an RL circuit; with the period-constant (average) or
     piecewise-constant (switched) voltage the response is known in closed form."""
     v_d = 120.0
     n = 20
     sc = Scenario(name="locked", t_end=n * INV.T_s)
-    res = simulate(
-        OpenLoop(v_d, 0.0), sc, sim=SimulationParams(modulation=modulation, lock_rotor=True)
-    )
+    sim = SimulationParams(modulation=modulation, lock_rotor=True, integrator=integrator)
+    res = simulate(OpenLoop(v_d, 0.0), sc, sim=sim)
     tau = MOTOR.L_e / MOTOR.R
     if modulation == "average":
         k = np.arange(n)

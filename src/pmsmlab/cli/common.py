@@ -111,6 +111,8 @@ def plant_from_args(args: argparse.Namespace):
     sim_changes = {"modulation": args.modulation}
     if getattr(args, "i_trip", None) is not None:
         sim_changes["i_trip"] = args.i_trip
+    if getattr(args, "integrator", None) is not None:
+        sim_changes["integrator"] = args.integrator
     return motor, inverter, SimulationParams(**sim_changes)
 
 

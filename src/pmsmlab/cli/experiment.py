@@ -18,6 +18,7 @@ RUN_OPTIONS = (
     "controller",
     "t_end",
     "i_trip",
+    "integrator",
     "motor",
     "plant_motor",
     "inverter",

@@ -77,6 +77,16 @@ def _add_python_loop(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_integrator_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--integrator",
+        choices=("rk4", "exact"),
+        help="interval integrator of the plant: rk4 (sub-steps of h_max) or exact (closed-form "
+        "currents, Gauss collocation of the shaft; salient or two-mass plants stay on rk4) "
+        "[rk4, or $PMSMLAB_INTEGRATOR]",
+    )
+
+
 def _add_inverter_options(p: argparse.ArgumentParser) -> None:
     """The inverter file, its model and the DC-link voltage (shared with ``robustness``)."""
     p.add_argument("--inverter", metavar="FILE", help="inverter parameters (TOML)")
@@ -152,6 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_force(p)
     p.add_argument("--t-end", type=float, help="duration, s [scenario's]")
     p.add_argument("--i-trip", type=float, help="current trip limit, A [200]")
+    _add_integrator_option(p)
     p.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
     _add_plant_options(p)
     _add_controller_options(p, open_loop=True)
@@ -169,6 +180,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_plant_options(p)
     _add_controller_options(p)
     p.add_argument("--i-trip", type=float, help="current trip limit, A [200]")
+    _add_integrator_option(p)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("tune", help="IMC design of the PI loops (Table II)")

@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+from dataclasses import dataclass, field
 
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.validation import check_fields
 
 MODULATIONS = ("switched", "average")
+#: Interval integrators (:mod:`pmsmlab.plant.kernel`, :mod:`pmsmlab.plant.exact`).
+INTEGRATORS = ("rk4", "exact")
+#: Environment variable that sets the default integrator of every run of the process and
+#: its workers (for checking a whole command, e.g. ``pmsmlab reproduce``, with the other
+#: integrator); unset: ``"rk4"``.
+INTEGRATOR_ENV = "PMSMLAB_INTEGRATOR"
+
+
+def _default_integrator() -> str:
+    return os.environ.get(INTEGRATOR_ENV, "rk4")
 
 
 @dataclass(frozen=True)
@@ -27,18 +38,29 @@ class SimulationParams:
     lock_rotor : bool
         Hold ``ω_m`` at its initial value (locked-rotor test; with a two-mass shaft the
         motor side, the load side stays free).
+    integrator : str
+        ``"rk4"`` (classical RK4 on sub-steps of at most ``h_max``, the paper's
+        reproduction) or ``"exact"`` (closed-form currents and a Gauss collocation of the
+        shaft, :mod:`pmsmlab.plant.exact`; a salient motor or a two-mass shaft stays on
+        RK4). Default ``"rk4"``, or the environment variable ``PMSMLAB_INTEGRATOR``.
     """
 
     modulation: str = "switched"
     h_max: float = 50e-6
     i_trip: float = 200.0
     lock_rotor: bool = False
+    integrator: str = field(default_factory=_default_integrator)
 
     def __post_init__(self) -> None:
         if self.modulation not in MODULATIONS:
             raise ParameterError(
                 "simulation.modulation",
                 f"must be one of {', '.join(MODULATIONS)}, got {self.modulation!r}",
+            )
+        if self.integrator not in INTEGRATORS:
+            raise ParameterError(
+                "simulation.integrator",
+                f"must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}",
             )
         check_fields(self, "simulation", {"h_max": "positive", "i_trip": "positive"})
         if not isinstance(self.lock_rotor, bool):

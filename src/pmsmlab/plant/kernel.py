@@ -19,8 +19,11 @@ coupling is kept exactly. Inside each switching interval the inverter holds a co
 stationary-frame voltage; the rotor-frame voltage ``v_dq = park(v_αβ, θ_e(t))`` is
 re-evaluated at every stage, so the rotation during the interval is exact. Each interval is
 integrated by classical RK4 on a uniform grid of ``ceil(Δt/h_max)`` sub-steps, split at the
-load's step times. The energy integrals of :mod:`pmsmlab.plant.state` ride along (same RK4),
-so the power balance of model.md can be checked on any run.
+load's step times; with ``integrator = "exact"`` (``p.solver.exact``), a surface motor on a
+rigid shaft is integrated by :func:`pmsmlab.plant.exact.exact_rigid` instead (closed-form
+currents, Gauss collocation of the shaft; a salient motor or a two-mass shaft stays on
+RK4). The energy integrals of :mod:`pmsmlab.plant.state` ride along (with either
+integrator), so the power balance of model.md can be checked on any run.
 
 The inverter (beyond.md, "Inverter"): with dead time or device drops
 (:mod:`pmsmlab.plant.deadtime`) a switched period is integrated across up to 13 intervals,
@@ -50,8 +53,9 @@ import types
 import numba as nb
 import numpy as np
 
-from pmsmlab.plant import deadtime, delay, svm, transforms
+from pmsmlab.plant import deadtime, delay, exact, svm, transforms
 from pmsmlab.plant.delay import _delay_line
+from pmsmlab.plant.exact import exact_rigid
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, switching_intervals
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
@@ -359,6 +363,8 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
         T_step = step_part(0.5 * (t + t_next), p, steps)
         if p.mech.two_mass:
             _rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
+        elif p.solver.exact and p.motor.L_d == p.motor.L_q:  # plant/exact.py; else RK4
+            exact_rigid(s, t, span, v_alpha, v_beta, T_step, p)
         else:
             _rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         t = t_next
@@ -572,7 +578,7 @@ def interpreted(user_load) -> types.SimpleNamespace:
         ``user_load(t, w_m) -> T_L`` (N m) added to the load.
     """
     g: dict = {}
-    modules = (transforms, svm, deadtime, delay, sys.modules[__name__])
+    modules = (transforms, svm, deadtime, delay, exact, sys.modules[__name__])
     for mod in modules:
         g.update({k: v for k, v in vars(mod).items() if not k.startswith("__")})
     for mod in modules:

@@ -100,10 +100,12 @@ class LoadRecord(NamedTuple):
 
 class SolverRecord(NamedTuple):
     """Integration settings: largest RK4 sub-step ``h_max`` (s), current trip ``i_trip``
-    (A)."""
+    (A), ``exact``: integrate a surface motor on a rigid shaft by
+    :func:`pmsmlab.plant.exact.exact_rigid` instead of RK4 (``integrator = "exact"``)."""
 
     h_max: float
     i_trip: float
+    exact: bool
 
 
 class PlantRecord(NamedTuple):
@@ -225,7 +227,7 @@ def plant_record(
     ----------
     motor, inverter, sim : parameter dataclasses
         Motor, inverter, simulation settings (modulation, ``h_max``, ``i_trip``,
-        ``lock_rotor``).
+        ``lock_rotor``, ``integrator``).
     load : LoadRecord
         From :meth:`pmsmlab.plant.load.LoadTorque.packed` or :func:`load_record`.
     mechanics : MechanicsParams, optional
@@ -239,7 +241,11 @@ def plant_record(
     if mech.two_mass:  # resolve the shaft's resonance: RK4 error ~ (h ω_res)^5 / 120
         w_res = math.sqrt(mech.K_sh * (mech.J_M + mech.J_L) / (mech.J_M * mech.J_L))
         h = min(h, SHAFT_STEP / w_res)
-    solver = SolverRecord(h_max=h, i_trip=float(sim.i_trip if i_trip is None else i_trip))
+    solver = SolverRecord(
+        h_max=h,
+        i_trip=float(sim.i_trip if i_trip is None else i_trip),
+        exact=sim.integrator == "exact",
+    )
     return PlantRecord(
         motor=motor_record(motor, inverter.r_on),
         mech=mech,

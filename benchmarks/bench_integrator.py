@@ -1,0 +1,96 @@
+"""Cost of the plant's interval integration per switched period, by integrator.
+
+Run: ``.venv/bin/python benchmarks/bench_integrator.py [--repeats 7] [--periods 20000]``
+
+A compiled loop over ``--periods`` periods of the paper's plant under an open-loop dq
+command ``(0, 100) V`` turned into αβ at the period's modulator angle (as the engine does),
+its seven SVM intervals each integrated by :func:`pmsmlab.plant.kernel.integrate_interval`
+(``switched``; ``average``: one interval of ``T_s``). The same loop without the
+integration (SVM only) is timed too and subtracted, so "integration" is what the
+integrator costs per period. Process CPU time (the machine is shared), median of
+``--repeats``, after a warm-up that compiles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numba as nb
+import numpy as np
+
+from pmsmlab.engine.scenario import tracking
+from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.plant import records
+from pmsmlab.plant.kernel import integrate_interval
+from pmsmlab.plant.state import initial_state
+from pmsmlab.plant.svm import switching_intervals
+from pmsmlab.plant.transforms import inverse_park
+
+
+@nb.njit(cache=True)
+def _loop(x, p, steps, n, switched, integrate):
+    p = p[0]
+    T_s, V_dc = p.inverter.T_s, p.inverter.V_dc
+    dt = np.empty(7)
+    v_ab = np.empty((7, 2))
+    acc = 0.0
+    for k in range(n):
+        s = x[0]
+        theta = s["theta_e"] + 0.5 * p.motor.n_p * s["w_m"] * T_s
+        v_al, v_be = inverse_park(0.0, 100.0, theta)
+        t = k * T_s
+        if switched:
+            switching_intervals(v_al, v_be, V_dc, T_s, dt, v_ab)
+            for i in range(7):
+                if integrate and dt[i] > 0.0:
+                    integrate_interval(x, t, dt[i], v_ab[i, 0], v_ab[i, 1], p, steps)
+                acc += v_ab[i, 0] * dt[i]
+                t += dt[i]
+        elif integrate:
+            integrate_interval(x, t, T_s, v_al, v_be, p, steps)
+        if not integrate:  # advance the angle so the SVM sees the same sectors
+            s["theta_e"] += 0.02
+    return acc
+
+
+def per_period(integrator: str, modulation: str, n: int, repeats: int, integrate: bool) -> float:
+    """CPU µs per period (median of ``repeats``)."""
+    sim = SimulationParams(modulation=modulation, integrator=integrator)
+    load, steps = tracking().load.packed()
+    rec = records.pack(records.plant_record(MotorParams(), InverterParams(), sim, load))
+    _loop(initial_state(), rec, steps, 10, modulation == "switched", integrate)
+    times = []
+    for _ in range(repeats):
+        x = initial_state()
+        t0 = time.process_time()
+        _loop(x, rec, steps, n, modulation == "switched", integrate)
+        times.append(time.process_time() - t0)
+    return 1e6 * statistics.median(times) / n
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--periods", type=int, default=20000)
+    args = ap.parse_args()
+    print(
+        f"interval integration per period, paper's plant, open-loop (0, 100) V, "
+        f"{args.periods} periods, CPU µs, median of {args.repeats}"
+    )
+    print(f"{'modulation':<10} {'integrator':<10} {'loop':>8} {'SVM only':>9} {'integration':>12}")
+    for modulation in ("switched", "average"):
+        bare = per_period("rk4", modulation, args.periods, args.repeats, False)
+        for integrator in ("rk4", "exact"):
+            full = per_period(integrator, modulation, args.periods, args.repeats, True)
+            print(
+                f"{modulation:<10} {integrator:<10} {full:8.3f} {bare:9.3f} "
+                f"{max(full - bare, 0.0):12.3f}"
+            )
+    assert math.isfinite(bare)
+
+
+if __name__ == "__main__":
+    main()

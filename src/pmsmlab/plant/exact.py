@@ -1,0 +1,348 @@
+"""A cheaper exact integrator for one interval of constant stationary-frame voltage:
+closed-form currents at a frozen speed, a Gauss collocation of the shaft, and a
+first-order correction of the currents for the speed change (``integrator = "exact"``).
+
+Scope: the surface motor (``L_d = L_q = L_e``) on a rigid shaft, the paper's plant. A
+salient motor (``L_d ≠ L_q``) or a two-mass shaft falls back to RK4 in
+:func:`pmsmlab.plant.kernel.integrate_interval` (no closed form is used there).
+
+Derivation (model.md, "Plant"; the kernel's equations with ``L_d = L_q = L``). In the
+stationary frame with the complex current ``z = i_α + j i_β = (i_q − j i_d) e^{jθ_e}`` the
+magnet flux is ``−j λ_m e^{jθ_e}`` (``λ_m = k_e/n_p``, the convention of
+``tests/reference.py``) and the total flux ``λ = L z − j λ_m e^{jθ_e}`` obeys::
+
+    dλ/dt = v − R z = v − a λ − j a λ_m e^{jθ_e(t)},        a = R/L            (E1)
+
+with ``v = v_α + j v_β`` constant over the interval. In the frame of the interval's start
+angle θ_0 (``Λ = λ e^{−jθ_0}``, ``V = v e^{−jθ_0}``, ``Λ_0 = L i_q − j (L i_d + λ_m)``)
+and with ``θ_e(θ_0 + u) = θ_0 + ω_r u + p(u)``, ``ω_r = n_p ω_m(0)`` the speed at the
+start and ``p`` the phase of the speed change, (E1) is solved exactly for ``p = 0``
+(frozen speed)::
+
+    Λ_f(u) = U + e^{−a u} K + D e^{j ω_r u},   U = V/a,  D = −j a λ_m/(a + j ω_r),
+                                               K = Λ_0 − U − D                      (E2)
+
+and the speed change enters as ``Λ = Λ_f + C`` with::
+
+    C(u) = −j a λ_m ∫_0^u e^{−a(u−r)} e^{j ω_r r} (e^{j p(r)} − 1) dr              (E3)
+
+The shaft ``J dω_m/dt = f = T_e − B_M ω_m − T_L(t, ω_m)`` with
+``T_e = 1.5 k_e i_q = 1.5 (k_e/L) Re(Λ e^{−j(ω_r u + p)})`` is integrated by the
+three-stage Gauss–Legendre collocation (order 6) on the nodes ``u_k = c_k h``::
+
+    ω_k = ω_0 + (h/J) Σ_j A_kj f_j,     p_k = (n_p h²/J) Σ_j Ā_kj f_j,
+    ω(h) = ω_0 + (h/J) Σ_j w_j f_j,     p(h) = (n_p h²/J) Σ_j w_j (1 − c_j) f_j      (E4)
+
+(``A_kj = ∫_0^{c_k} ℓ_j``, ``Ā_kj = ∫_0^{c_k} (c_k − y) ℓ_j(y) dy``, ``ℓ_j`` the Lagrange
+basis of the nodes, ``w_j`` the Gauss weights). The stage values need the currents at the
+nodes, hence ``C(u_k)``: to first order in ``p`` (``e^{jp} − 1 ≈ j p``, ``p`` the
+collocation polynomial of (E4)) and with the kernel ``e^{−(a + jω_r)(u_k − r)}`` expanded
+to third order::
+
+    C(u_k) ≈ a λ_m e^{j ω_r u_k} (n_p h³/J) Σ_{m=0}^{3} ((−(a + jω_r) h)^m / m!)
+             Σ_j f_j K_kjm,    K_kjm = ∫_0^{c_k} (c_k − y)^m Q_j(y) dy,
+             Q_j(y) = ∫_0^y (y − x) ℓ_j(x) dx                                       (E5)
+
+The stages are found by fixed-point passes from the frozen speed (``f`` at ``p = 0``,
+``ω = ω_0``), :data:`N_PASS` passes after it: each contracts the error by about
+``(∂T_e/∂θ) n_p h²/(2J)`` (< 1e-3 on the paper's motor at 0.5 ms). The end state uses the
+full phase: ``C(h)`` by the Gauss quadrature of (E3) with ``e^{j p_k} − 1`` exact, the
+current ``Λ(h) e^{−j(ω_r h + p(h))}``, ``θ_e(h) = θ_0 + ω_r h + p(h)``.
+
+Energy integrals (:mod:`pmsmlab.plant.state`): ``∫ z du = (V h − (Λ(h) − Λ_0))/R`` exactly
+from (E1), so ``ΔE_in = 1.5 Re(V̄ ∫z)/R``; ``ΔE_R = 1.5 R h Σ w_k |z_k|²``,
+``ΔE_B = B_M h Σ w_k ω_k²``, ``ΔE_L = h Σ w_k T_L,k ω_k`` by the same quadrature.
+
+Step control: each interval is split into ``n`` equal steps such that
+``h |a + jω_r| ≤`` :data:`Z_STEP` (the quadrature's error is ~5e-7 (h|a + jω_r|)^6 of
+the integral) and the phase of the speed change estimated from the start,
+``½ n_p |f_0|/J h²``, stays below :data:`P_STEP` rad (the neglected ``p²`` terms of (E5)).
+``h_max`` is not used (it is RK4's).
+
+Load: the step part is constant per call (the kernel splits at the steps); the sinusoid
+is evaluated at the nodes (once per step), ``b_1 ω``, ``b_2 ω|ω|`` and a Python-callable
+load (interpreted kernel) at the stage speeds of every pass.
+
+Checked in ``tests/test_exact_integrator.py`` and ``tests/test_exactness.py``
+(docs/methods.md, "The exact interval integrator").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+from numpy.polynomial import Polynomial
+
+#: Largest ``h |a + jω_r|`` of one step (dimensionless).
+Z_STEP = 0.4
+#: Largest phase of the speed change over one step, estimated at its start (rad).
+P_STEP = 1e-3
+#: Fixed-point passes after the frozen-speed one.
+N_PASS = 2
+
+
+def _collocation() -> tuple:
+    """Nodes, weights and the integrals (E4), (E5) of the three-stage Gauss collocation."""
+    c = 0.5 + np.array([-1.0, 0.0, 1.0]) * math.sqrt(15.0) / 10.0
+    w = np.array([5.0, 8.0, 5.0]) / 18.0
+    A = np.zeros((3, 3))
+    Ab = np.zeros((3, 3))
+    K = np.zeros((3, 3, 4))
+    y = Polynomial([0.0, 1.0])
+    for j in range(3):
+        ell = Polynomial([1.0])
+        for m in range(3):
+            if m != j:
+                ell = ell * (y - c[m]) / (c[j] - c[m])
+        first = ell.integ()  # ∫_0^y ℓ_j
+        Q = first.integ()  # ∫_0^y (y − x) ℓ_j(x) dx = ∫_0^y ∫_0^x ℓ_j
+        for k in range(3):
+            A[k, j] = first(c[k])
+            Ab[k, j] = Q(c[k])
+            for m in range(4):
+                K[k, j, m] = ((Polynomial([c[k], -1.0]) ** m) * Q).integ()(c[k])
+    return c, w, A, Ab, K
+
+
+_c, _w, _A, _Ab, _K = _collocation()
+C1, C2, C3 = (float(v) for v in _c)
+W1, W2, W3 = (float(v) for v in _w)
+#: Collocation matrices (E4) and the moments (E5), as constants of the compiled code.
+A_GL = _A
+AB_GL = _Ab
+K_GL = _K
+
+
+@nb.njit(cache=True)
+def _user_load(t: float, w: float) -> float:
+    """Placeholder for a Python callable load; the interpreted kernel swaps it in (the
+    same name as the kernel's, so one binding serves both)."""
+    return 0.0
+
+
+@nb.njit(cache=True, inline="always")
+def _unit(x: float) -> complex:
+    """``e^{jx}``."""
+    return complex(math.cos(x), math.sin(x))
+
+
+#: Taylor coefficients ``1/k!`` (multiplications: a division by a constant is not folded
+#: and costs ~15 cycles of latency each).
+F2, F3, F4, F5, F6 = (1.0 / math.factorial(k) for k in range(2, 7))
+F7, F8, F9, F10, F11, F12 = (1.0 / math.factorial(k) for k in range(7, 13))
+
+
+@nb.njit(cache=True, inline="always")
+def _unit_near(x: float) -> complex:
+    """``e^{jx}`` for ``|x| ≤ 0.25`` rad by the Taylor series to ``x^10`` (error below
+    ``|x|^11/11! < 3e-15 |x|``); larger angles by the library."""
+    if abs(x) > 0.25:
+        return _unit(x)
+    x2 = x * x
+    sn = x * (1.0 - x2 * (F3 - x2 * (F5 - x2 * (F7 - x2 * F9))))
+    cs = 1.0 - x2 * (F2 - x2 * (F4 - x2 * (F6 - x2 * (F8 - x2 * F10))))
+    return complex(cs, sn)
+
+
+@nb.njit(cache=True, inline="always")
+def _exp_near(x: float) -> float:
+    """``e^{−x}`` for ``0 ≤ x ≤ 0.25`` by the Taylor series to ``x^12`` (error below
+    ``x^13/13! < 3e-18``); other arguments by the library."""
+    if x > 0.25 or x < 0.0:
+        return math.exp(-x)
+    y = x * x
+    even = 1.0 + y * (F2 + y * (F4 + y * (F6 + y * (F8 + y * (F10 + y * F12)))))
+    odd = x * (1.0 + y * (F3 + y * (F5 + y * (F7 + y * (F9 + y * F11)))))
+    return even - odd
+
+
+@nb.njit(cache=True, inline="always")
+def _unit_small(x: float) -> complex:
+    """``e^{jx}`` for a small angle ``x`` (rad): Taylor to ``x^5``, error < ``x^6/720``
+    (< 2e-15 at 1e-2 rad); larger angles by the library."""
+    if abs(x) > 1e-2:
+        return _unit(x)
+    x2 = x * x
+    return complex(1.0 - x2 * (F2 - x2 * F4), x * (1.0 - x2 * (F3 - x2 * F5)))
+
+
+@nb.njit(cache=True, inline="always")
+def _unit_small_m1(x: float) -> complex:
+    """``e^{jx} − 1`` for a small angle ``x`` (rad), Taylor to ``x^3`` (error below
+    ``x^4/24``: 4e-14 at 1e-3 rad, the size :data:`P_STEP` aims at)."""
+    x2 = x * x
+    return complex(-0.5 * x2, x * (1.0 - F3 * x2))
+
+
+@nb.njit(cache=True, inline="always")
+def _time_load(t: float, T_step: float, ld) -> float:
+    """The load's terms that depend on time only (N m): the step part and the sinusoid."""
+    if ld.A != 0.0:
+        return T_step + ld.A * math.sin(2.0 * math.pi * ld.f * t + ld.phi)
+    return T_step
+
+
+@nb.njit(cache=True, inline="always")
+def _force(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
+    """Shaft force ``f = T_e − B_M ω − T_L`` and load ``T_L`` (N m) at one node.
+
+    ``X = Λ_f(u_k) e^{−jω_r u_k}`` (frozen flux in the frozen rotor frame, V s), ``p_k``
+    the phase of the speed change (rad), ``c = C(u_k) e^{−jω_r u_k}`` (V s), ``w_k`` the
+    stage speed (rad/s), ``t_k`` the time (s), ``T_t`` the time-only load (N m),
+    ``g_e = 1.5 k_e/L``: ``T_e = g_e Re((X + c) e^{−j p_k})``, to second order in ``p_k``
+    (error ``|p_k|³/6`` of ``|X|``: < 2e-10 at :data:`P_STEP`)."""
+    y = X + c
+    T_e = g_e * (y.real + p_k * (y.imag - 0.5 * p_k * y.real))
+    T_L = T_t + ld.b_1 * w_k + ld.b_2 * w_k * abs(w_k) + _user_load(t_k, w_k)
+    return T_e - B_M * w_k - T_L, T_L
+
+
+@nb.njit(cache=True, inline="always")
+def _flux_sq(y, p_k, lam):
+    """``L² |i|² = |y e^{−j p_k} + j λ_m|²`` (V² s²) for the flux ``y`` in the frozen rotor
+    frame, to second order in ``p_k`` (error ``|p_k|³/3`` of ``λ_m |y|``)."""
+    im = y.imag - p_k * (y.real + 0.5 * p_k * y.imag)
+    return y.real * y.real + y.imag * y.imag + lam * (lam + 2.0 * im)
+
+
+@nb.njit(cache=True, inline="always")
+def _moments(f1, f2, f3, k):
+    """``Σ_j f_j K_kjm``, ``m = 0 … 3``, of (E5) for node ``k``."""
+    return (
+        f1 * K_GL[k, 0, 0] + f2 * K_GL[k, 1, 0] + f3 * K_GL[k, 2, 0],
+        f1 * K_GL[k, 0, 1] + f2 * K_GL[k, 1, 1] + f3 * K_GL[k, 2, 1],
+        F2 * (f1 * K_GL[k, 0, 2] + f2 * K_GL[k, 1, 2] + f3 * K_GL[k, 2, 2]),
+        F3 * (f1 * K_GL[k, 0, 3] + f2 * K_GL[k, 1, 3] + f3 * K_GL[k, 2, 3]),
+    )
+
+
+@nb.njit(cache=True)
+def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
+    """Advance the state record ``s`` in place over ``[t, t + span]`` (s) at the constant
+    stationary-frame voltage ``v_alpha, v_beta`` (V) and step load ``T_step`` (N m):
+    surface motor, rigid shaft, equations (E1)-(E5) of the module docstring.
+
+    Parameters
+    ----------
+    s : record
+        ``x[0]`` of a state array (:mod:`pmsmlab.plant.state`).
+    t, span : float
+        Start time and length (s).
+    v_alpha, v_beta : float
+        Voltage held (V).
+    T_step : float
+        Step part of the load over the interval (N m).
+    p : PlantRecord
+        Parameters (``L_d`` is taken as ``L_e``: the caller checks ``L_d = L_q``).
+    """
+    m, me, ld = p.motor, p.mech, p.load
+    R, L, n_p, k_e, J, B_M = m.R, m.L_d, m.n_p, m.k_e, me.J_M, me.B_M
+    iL = 1.0 / L
+    iJ = 1.0 / J
+    lam = k_e / n_p
+    a = R * iL
+    g_e = 1.5 * k_e * iL
+    lock = me.lock
+    i_d, i_q, w, th = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
+    e_in, e_R, e_B, e_L = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
+    # steps: |a + jω_r| h ≤ Z_STEP and ½ (n_p |f|/J) h² ≤ P_STEP, f estimated at the start
+    w_r = n_p * w
+    rate2 = a * a + w_r * w_r
+    if not lock:
+        f_0 = abs(1.5 * k_e * i_q - B_M * w - T_step - ld.b_1 * w - ld.b_2 * w * abs(w))
+        rate2 = max(rate2, 0.5 * n_p * (f_0 + abs(ld.A)) * iJ * (Z_STEP * Z_STEP / P_STEP))
+    n = max(1, int(math.ceil(span * math.sqrt(rate2) * (1.0 / Z_STEP) - 1e-9)))
+    h = span / n
+    hJ = h * iJ
+    ph = n_p * h * hJ
+    cC = a * lam * ph * h
+    e0 = _unit(th)  # e^{jθ_0}, carried from step to step
+    v = complex(v_alpha, v_beta)
+    for _ in range(n):
+        w_r = n_p * w
+        V = v * e0.conjugate()
+        Lam0 = complex(L * i_q, -(L * i_d + lam))
+        b = complex(a, w_r)
+        U = V * (1.0 / a)
+        D = complex(0.0, -a * lam) * b.conjugate() * (1.0 / (a * a + w_r * w_r))
+        K = Lam0 - U - D
+        E1 = _exp_near(a * C1 * h)
+        E2 = _exp_near(0.5 * a * h)
+        Ee = E2 * E2
+        E3 = Ee / E1
+        R1 = _unit_near(w_r * C1 * h)
+        R2 = _unit_near(0.5 * w_r * h)
+        Re = R2 * R2
+        R3 = Re * R1.conjugate()
+        # frozen flux at the nodes in the frozen rotor frame: U e^{−jω_r u} + e^{−bu} K + D
+        X1 = (U + E1 * K) * R1.conjugate() + D
+        X2 = (U + E2 * K) * R2.conjugate() + D
+        X3 = (U + E3 * K) * R3.conjugate() + D
+        t1, t2, t3 = t + C1 * h, t + C2 * h, t + C3 * h
+        T1 = _time_load(t1, T_step, ld)
+        T2 = _time_load(t2, T_step, ld)
+        T3 = _time_load(t3, T_step, ld)
+        # pass 0: frozen speed
+        w1 = w2 = w3 = w
+        p1 = p2 = p3 = 0.0
+        c1 = c2 = c3 = 0.0 + 0.0j
+        f1, TL1 = _force(X1, 0.0, 0.0j, w, t1, T1, B_M, ld, g_e)
+        f2, TL2 = _force(X2, 0.0, 0.0j, w, t2, T2, B_M, ld, g_e)
+        f3, TL3 = _force(X3, 0.0, 0.0j, w, t3, T3, B_M, ld, g_e)
+        if not lock:
+            bh = b * h  # powers of −bh for (E5)
+            q1 = -bh
+            q2 = q1 * q1
+            q3 = q2 * q1
+            for _pass in range(N_PASS):
+                w1 = w + hJ * (A_GL[0, 0] * f1 + A_GL[0, 1] * f2 + A_GL[0, 2] * f3)
+                w2 = w + hJ * (A_GL[1, 0] * f1 + A_GL[1, 1] * f2 + A_GL[1, 2] * f3)
+                w3 = w + hJ * (A_GL[2, 0] * f1 + A_GL[2, 1] * f2 + A_GL[2, 2] * f3)
+                p1 = ph * (AB_GL[0, 0] * f1 + AB_GL[0, 1] * f2 + AB_GL[0, 2] * f3)
+                p2 = ph * (AB_GL[1, 0] * f1 + AB_GL[1, 1] * f2 + AB_GL[1, 2] * f3)
+                p3 = ph * (AB_GL[2, 0] * f1 + AB_GL[2, 1] * f2 + AB_GL[2, 2] * f3)
+                m10, m11, m12, m13 = _moments(f1, f2, f3, 0)
+                m20, m21, m22, m23 = _moments(f1, f2, f3, 1)
+                m30, m31, m32, m33 = _moments(f1, f2, f3, 2)
+                c1 = cC * (m10 + m11 * q1 + m12 * q2 + m13 * q3)  # C(u_k) e^{−jω_r u_k}
+                c2 = cC * (m20 + m21 * q1 + m22 * q2 + m23 * q3)
+                c3 = cC * (m30 + m31 * q1 + m32 * q2 + m33 * q3)
+                f1, TL1 = _force(X1, p1, c1, w1, t1, T1, B_M, ld, g_e)
+                f2, TL2 = _force(X2, p2, c2, w2, t2, T2, B_M, ld, g_e)
+                f3, TL3 = _force(X3, p3, c3, w3, t3, T3, B_M, ld, g_e)
+            w_end = w + hJ * (W1 * f1 + W2 * f2 + W3 * f3)
+            p_end = ph * (W1 * (1.0 - C1) * f1 + W2 * (1.0 - C2) * f2 + W3 * (1.0 - C3) * f3)
+            # (E3) at the end by the Gauss quadrature, e^{jp} − 1 exact
+            Cq = (
+                (W1 * E3) * R1 * _unit_small_m1(p1)
+                + (W2 * E2) * R2 * _unit_small_m1(p2)
+                + (W3 * E1) * R3 * _unit_small_m1(p3)
+            )
+            Lam_end = U + Ee * K + D * Re + complex(0.0, -a * lam * h) * Cq
+        else:
+            w_end = w
+            p_end = 0.0
+            Lam_end = U + Ee * K + D * Re
+        rot = Re * _unit_small(p_end)
+        x = Lam_end * rot.conjugate()
+        e0 = e0 * rot
+        # energies: ∫z = (V h − ΔΛ)/R exactly by (E1); |i|² at the nodes from the flux in
+        # the rotor frame (L i_q − j (L i_d + λ_m)), the rest by the Gauss quadrature
+        Z = (V * h - (Lam_end - Lam0)) * (1.0 / R)
+        e_in += 1.5 * (V.real * Z.real + V.imag * Z.imag)
+        sq1 = _flux_sq(X1 + c1, p1, lam)
+        sq2 = _flux_sq(X2 + c2, p2, lam)
+        sq3 = _flux_sq(X3 + c3, p3, lam)
+        e_R += 1.5 * R * h * (iL * iL) * (W1 * sq1 + W2 * sq2 + W3 * sq3)
+        e_B += B_M * h * (W1 * w1 * w1 + W2 * w2 * w2 + W3 * w3 * w3)
+        e_L += h * (W1 * TL1 * w1 + W2 * TL2 * w2 + W3 * TL3 * w3)
+        i_q = x.real * iL
+        i_d = -(x.imag + lam) * iL
+        th += w_r * h + p_end
+        w = w_end
+        t += h
+    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = i_d, i_q, w, th
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = e_in, e_R, e_B, e_L
+    s["w_L"] = w
