@@ -200,3 +200,20 @@ def test_integrator_setting_is_validated(monkeypatch):
         SimulationParams()
     monkeypatch.delenv(INTEGRATOR_ENV)
     assert SimulationParams().integrator == "rk4"
+
+
+def test_cli_integrator_option(tmp_path, capsys):
+    """``--integrator exact`` reaches the run's record; a bad value is one line, exit 2."""
+    import json
+
+    from pmsmlab.cli.main import main
+
+    out = tmp_path / "run"
+    args = ["simulate", "--controller", "pi-1", "--t-end", "0.05", "--no-plot"]
+    assert main([*args, "--integrator", "exact", "--out", str(out)]) == 0
+    record = json.loads((out / "simulation.json").read_text())
+    assert record["simulation"]["integrator"] == "exact"
+    with pytest.raises(SystemExit) as exc:
+        main([*args, "--integrator", "euler", "--out", str(tmp_path / "bad")])
+    assert exc.value.code == 2
+    assert "--integrator" in capsys.readouterr().err
