@@ -229,3 +229,18 @@ def test_cache_version_names_the_environment_integrator(tmp_path, monkeypatch):
     plain = code_version(tmp_path)
     monkeypatch.setenv(INTEGRATOR_ENV, "exact")
     assert code_version(tmp_path) == plain + "+exact"
+
+
+@pytest.mark.parametrize("i_q", [1e20, math.inf])
+def test_absurd_state_trips_without_stalling(i_q):
+    """The step count grows with the current (the speed-change phase bound): it is capped,
+    so a state far beyond the trip (or not finite) ends the run at once as for RK4."""
+    from pmsmlab.errors import SimulationDiverged
+    from pmsmlab.plant.state import initial_state
+
+    sc = Scenario(name="s", t_end=0.01)
+    with pytest.raises(SimulationDiverged) as exc:
+        simulate(
+            OpenLoop(*V_DQ), sc, sim=SimulationParams(integrator="exact"), x0=initial_state(i_q=i_q)
+        )
+    assert exc.value.result.t.size == 1

@@ -56,8 +56,8 @@ from (E1), so ``ΔE_in = 1.5 Re(V̄ ∫z)/R``; ``ΔE_R = 1.5 R h Σ w_k |z_k|²`
 Step control: each interval is split into ``n`` equal steps such that
 ``h |a + jω_r| ≤`` :data:`Z_STEP` (the quadrature's error is ~5e-7 (h|a + jω_r|)^6 of
 the integral) and the phase of the speed change estimated from the start,
-``½ n_p |f_0|/J h²``, stays below :data:`P_STEP` rad (the neglected ``p²`` terms of (E5)).
-``h_max`` is not used (it is RK4's).
+``½ n_p |f_0|/J h²``, stays below :data:`P_STEP` rad (the neglected ``p²`` terms of (E5)),
+at most :data:`N_STEP_MAX` steps. ``h_max`` is not used (it is RK4's).
 
 Load: the step part is constant per call (the kernel splits at the steps); the sinusoid
 is evaluated at the nodes (once per step), ``b_1 ω``, ``b_2 ω|ω|`` and a Python-callable
@@ -81,6 +81,8 @@ Z_STEP = 0.4
 P_STEP = 1e-3
 #: Fixed-point passes after the frozen-speed one.
 N_PASS = 2
+#: Most steps of one call (reached only by a state far beyond the trip current).
+N_STEP_MAX = 1000
 
 
 def _collocation() -> tuple:
@@ -253,7 +255,9 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     if not lock:
         f_0 = abs(1.5 * k_e * i_q - B_M * w - T_step - ld.b_1 * w - ld.b_2 * w * abs(w))
         rate2 = max(rate2, 0.5 * n_p * (f_0 + abs(ld.A)) * iJ * (Z_STEP * Z_STEP / P_STEP))
-    n = max(1, int(math.ceil(span * math.sqrt(rate2) * (1.0 / Z_STEP) - 1e-9)))
+    steps = span * math.sqrt(rate2) * (1.0 / Z_STEP)
+    # a non-finite or absurd state (it trips after the period) must not stall the loop
+    n = max(1, int(math.ceil(steps - 1e-9))) if steps < N_STEP_MAX else N_STEP_MAX
     h = span / n
     hJ = h * iJ
     ph = n_p * h * hJ
