@@ -30,7 +30,7 @@ from pmsmlab.plant.svm import switching_intervals
 from pmsmlab.plant.transforms import inverse_park
 
 
-@nb.njit(cache=True)
+@nb.njit  # not cached: a cached caller keeps the kernel code it was compiled with
 def _loop(x, p, steps, n, switched, integrate):
     p = p[0]
     T_s, V_dc = p.inverter.T_s, p.inverter.V_dc
