@@ -18,8 +18,9 @@ the same floating-point operations as before the records (bit for bit). The bili
 coupling is kept exactly. Inside each switching interval the inverter holds a constant
 stationary-frame voltage; the rotor-frame voltage ``v_dq = park(v_αβ, θ_e(t))`` is
 re-evaluated at every stage, so the rotation during the interval is exact. Each interval is
-integrated by classical RK4 on a uniform grid of ``ceil(Δt/h_max)`` sub-steps, split at the
-load's step times; with ``integrator = "exact"`` (``p.solver.exact``), a surface motor on a
+integrated by classical RK4 (:mod:`pmsmlab.plant.rk4`) on a uniform grid of
+``ceil(Δt/h_max)`` sub-steps, split at the load's step times (the load as
+:mod:`pmsmlab.plant.load_eval` evaluates it); with ``integrator = "exact"`` (``p.solver.exact``), a surface motor on a
 rigid shaft is integrated by :func:`pmsmlab.plant.exact.exact_rigid` instead (closed-form
 currents, Gauss collocation of the shaft; a salient motor or a two-mass shaft stays on
 RK4). The energy integrals of :mod:`pmsmlab.plant.state` ride along (with either
@@ -53,9 +54,11 @@ import types
 import numba as nb
 import numpy as np
 
-from pmsmlab.plant import deadtime, delay, exact, svm, transforms
+from pmsmlab.plant import deadtime, delay, exact, load_eval, rk4, svm, transforms
 from pmsmlab.plant.delay import _delay_line
 from pmsmlab.plant.exact import exact_rigid
+from pmsmlab.plant.load_eval import step_part
+from pmsmlab.plant.rk4 import _rk4_rigid, _rk4_two_mass
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
@@ -64,270 +67,6 @@ OVERMODULATION = 4
 NOT_FINITE = 8
 TRIPPED = 16
 BAD_COMMAND = 32  # the controller returned a non-finite voltage; nothing integrated
-
-
-@nb.njit(cache=True)
-def _user_load(t: float, w: float) -> float:
-    """Placeholder for a Python callable load; the interpreted kernel swaps it in."""
-    return 0.0
-
-
-@nb.njit(cache=True)
-def step_part(t: float, p, steps: np.ndarray) -> float:
-    """Piecewise-constant part of the load at time ``t`` (s): the last step with t_i <= t.
-
-    Parameters
-    ----------
-    t : float
-        Time (s).
-    p : PlantRecord
-        Parameters (``p.load.T_0`` before the first step).
-    steps : numpy.ndarray
-        Shape (2, m): step times (s) and values (N m), +inf sentinel last.
-    """
-    T = p.load.T_0
-    for i in range(steps.shape[1]):
-        if t >= steps[0, i]:
-            T = steps[1, i]
-        else:
-            break
-    return T
-
-
-@nb.njit(cache=True, inline="always")
-def load_torque(t: float, w: float, T_step: float, ld) -> float:
-    """Full load torque (N m) at time ``t`` (s) and the speed ``w`` (rad/s) of the side it
-    acts on, given its step part ``T_step`` (N m) and the load record ``ld``.
-
-    Parameters
-    ----------
-    t : float
-        Time (s).
-    w : float
-        Speed of the side the load acts on (rad/s): the motor (rigid) or the load side.
-    T_step : float
-        Piecewise-constant part (N m), from :func:`step_part`.
-    ld : LoadRecord
-        Sinusoid and speed terms.
-    """
-    return (
-        T_step
-        + ld.A * math.sin(2.0 * math.pi * ld.f * t + ld.phi)
-        + ld.b_1 * w
-        + ld.b_2 * w * abs(w)
-        + _user_load(t, w)
-    )
-
-
-@nb.njit(cache=True, inline="always")
-def _sin_cos_near(s0: float, c0: float, d: float) -> tuple[float, float]:
-    """``sin, cos`` of ``θ0 + d`` from those of ``θ0``, for a small offset ``d`` (rad).
-
-    Taylor series of sin d and cos d to order 9/10: error below ``|d|^11/11!`` (< 1e-16
-    for |d| < 0.1 rad, i.e. ω_r up to 2000 rad/s at the 50 µs sub-step); larger offsets
-    fall back to the library functions.
-    """
-    if abs(d) > 0.1:
-        return s0 * math.cos(d) + c0 * math.sin(d), c0 * math.cos(d) - s0 * math.sin(d)
-    d2 = d * d
-    sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))))
-    cd = 1.0 - d2 / 2.0 * (
-        1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0)))
-    )
-    return s0 * cd + c0 * sd, c0 * cd - s0 * sd
-
-
-@nb.njit(cache=True, inline="always")
-def _electrical(i_d, i_q, w_m, s, c, v_alpha, v_beta, m):
-    """Current derivatives (A/s), ``ω_r``, torque ``T_e`` (N m), input and copper power (W)
-    of the dq motor ``m`` (a MotorRecord); ``s, c`` = sin, cos θ_e."""
-    R, L_d, L_q, k_e = m.R, m.L_d, m.L_q, m.k_e
-    v_d = v_alpha * s - v_beta * c  # park(), eq. (4), with the trig precomputed
-    v_q = v_alpha * c + v_beta * s
-    w_r = m.n_p * w_m
-    di_d = (v_d - R * i_d + w_r * L_q * i_q) / L_d
-    di_q = (v_q - R * i_q - w_r * L_d * i_d - k_e * w_m) / L_q
-    T_e = 1.5 * k_e * i_q + 1.5 * m.n_p * (L_d - L_q) * i_d * i_q
-    p_in = 1.5 * (v_d * i_d + v_q * i_q)
-    p_R = 1.5 * R * (i_d * i_d + i_q * i_q)
-    return di_d, di_q, w_r, T_e, p_in, p_R
-
-
-@nb.njit(cache=True, inline="always")
-def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
-    """Rigid shaft: derivatives of ``[i_d, i_q, ω_m, θ_e]`` and of the energy integrals
-    ``E_in, E_R, E_B, E_L``."""
-    me = p.mech
-    di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, s, c, v_alpha, v_beta, p.motor)
-    T_L = load_torque(t, w_m, T_step, p.load)
-    dw_m = 0.0 if me.lock else (T_e - me.B_M * w_m - T_L) / me.J_M
-    return di_d, di_q, dw_m, w_r, p_in, p_R, me.B_M * w_m * w_m, T_L * w_m
-
-
-@nb.njit(cache=True)
-def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
-    """``n`` RK4 steps of size ``h`` (s) from time ``t`` at constant αβ voltage, rigid
-    shaft, on the state record ``s`` in place (scalar locals: no allocation per call)."""
-    a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
-    e0, e1, e2, e3 = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
-    for _ in range(n):
-        s0 = math.sin(a3)
-        c0 = math.cos(a3)
-        k1 = _rhs(t, a0, a1, a2, s0, c0, v_alpha, v_beta, T_step, p)
-        hh = 0.5 * h
-        sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs(
-            t + hh,
-            a0 + hh * k1[0],
-            a1 + hh * k1[1],
-            a2 + hh * k1[2],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs(
-            t + hh,
-            a0 + hh * k2[0],
-            a1 + hh * k2[1],
-            a2 + hh * k2[2],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        sn, cs = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs(
-            t + h,
-            a0 + h * k3[0],
-            a1 + h * k3[1],
-            a2 + h * k3[2],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        h6 = h / 6.0
-        a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-        a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-        a2 += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-        a3 += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
-        e0 += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
-        e1 += h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
-        e2 += h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
-        e3 += h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])
-        t += h
-    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = a0, a1, a2, a3
-    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = e0, e1, e2, e3
-    s["w_L"] = a2
-
-
-@nb.njit(cache=True, inline="always")
-def _rhs_two_mass(t, i_d, i_q, w_m, w_L, tw, sn, cs, v_alpha, v_beta, T_step, p):
-    """Two-mass shaft: derivatives of ``[i_d, i_q, ω_M, θ_e, ω_L, θ_sh]`` and of the
-    energy integrals ``E_in, E_R, E_B, E_L, E_D``."""
-    me = p.mech
-    di_d, di_q, w_r, T_e, p_in, p_R = _electrical(i_d, i_q, w_m, sn, cs, v_alpha, v_beta, p.motor)
-    T_L = load_torque(t, w_L, T_step, p.load)
-    slip = w_m - w_L
-    T_sh = me.K_sh * tw + me.D_sh * slip
-    dw_m = 0.0 if me.lock else (T_e - T_sh - me.B_M * w_m) / me.J_M
-    dw_L = (T_sh - T_L - me.B_L * w_L) / me.J_L
-    return (
-        di_d,
-        di_q,
-        dw_m,
-        w_r,
-        dw_L,
-        slip,
-        p_in,
-        p_R,
-        me.B_M * w_m * w_m + me.B_L * w_L * w_L,
-        T_L * w_L,
-        me.D_sh * slip * slip,
-    )
-
-
-@nb.njit(cache=True)
-def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
-    """As :func:`_rk4_rigid`, two-mass shaft (eleven integrated quantities, scalar
-    locals)."""
-    a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
-    a4, a5 = s["w_L"], s["theta_sh"]
-    e0, e1, e2, e3, e4 = s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"]
-    for _ in range(n):
-        s0 = math.sin(a3)
-        c0 = math.cos(a3)
-        k1 = _rhs_two_mass(t, a0, a1, a2, a4, a5, s0, c0, v_alpha, v_beta, T_step, p)
-        hh = 0.5 * h
-        sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs_two_mass(
-            t + hh,
-            a0 + hh * k1[0],
-            a1 + hh * k1[1],
-            a2 + hh * k1[2],
-            a4 + hh * k1[4],
-            a5 + hh * k1[5],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs_two_mass(
-            t + hh,
-            a0 + hh * k2[0],
-            a1 + hh * k2[1],
-            a2 + hh * k2[2],
-            a4 + hh * k2[4],
-            a5 + hh * k2[5],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        sn, cs = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs_two_mass(
-            t + h,
-            a0 + h * k3[0],
-            a1 + h * k3[1],
-            a2 + h * k3[2],
-            a4 + h * k3[4],
-            a5 + h * k3[5],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        h6 = h / 6.0
-        a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-        a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
-        a2 += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
-        a3 += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
-        a4 += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
-        a5 += h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
-        e0 += h6 * (k1[6] + 2.0 * k2[6] + 2.0 * k3[6] + k4[6])
-        e1 += h6 * (k1[7] + 2.0 * k2[7] + 2.0 * k3[7] + k4[7])
-        e2 += h6 * (k1[8] + 2.0 * k2[8] + 2.0 * k3[8] + k4[8])
-        e3 += h6 * (k1[9] + 2.0 * k2[9] + 2.0 * k3[9] + k4[9])
-        e4 += h6 * (k1[10] + 2.0 * k2[10] + 2.0 * k3[10] + k4[10])
-        t += h
-    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = a0, a1, a2, a3
-    s["w_L"], s["theta_sh"] = a4, a5
-    s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"] = e0, e1, e2, e3, e4
 
 
 @nb.njit(cache=True)
@@ -578,7 +317,7 @@ def interpreted(user_load) -> types.SimpleNamespace:
         ``user_load(t, w_m) -> T_L`` (N m) added to the load.
     """
     g: dict = {}
-    modules = (transforms, svm, deadtime, delay, exact, sys.modules[__name__])
+    modules = (transforms, svm, deadtime, delay, load_eval, rk4, exact, sys.modules[__name__])
     for mod in modules:
         g.update({k: v for k, v in vars(mod).items() if not k.startswith("__")})
     for mod in modules:
