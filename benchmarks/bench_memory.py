@@ -17,8 +17,9 @@ import pmsmlab.analysis.sweep as sw
 from pmsmlab.analysis.cache import to_jsonable
 from pmsmlab.analysis.sweep_settings import POINT_BYTES
 from pmsmlab.control.registry import make_controller
+from pmsmlab.engine.budget import run_bytes
 from pmsmlab.engine.scenario import tracking
-from pmsmlab.engine.simulate import run_bytes, simulate
+from pmsmlab.engine.simulate import simulate
 
 
 def simulate_peak(t_end: float) -> tuple[int, int]:

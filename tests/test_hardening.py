@@ -167,7 +167,7 @@ def test_run_bytes_bounds_the_real_allocation():
     import tracemalloc
 
     from pmsmlab.api import make_controller, simulate, tracking
-    from pmsmlab.engine.simulate import run_bytes
+    from pmsmlab.engine.budget import run_bytes
 
     simulate(make_controller("pi-1"), tracking(t_end=0.01))  # warm up (compilation)
     tracemalloc.start()

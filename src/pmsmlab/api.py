@@ -203,9 +203,8 @@ def _check_budget(
     """Refuse a run whose arrays exceed the memory limit or whose files exceed the disk."""
     import shutil
 
-    from pmsmlab.engine.budget import gib
+    from pmsmlab.engine.budget import check_run_memory, gib
     from pmsmlab.engine.result import file_bytes
-    from pmsmlab.engine.simulate import check_run_memory
 
     n = check_run_memory(ctrl, sc, inverter, sim, sensors)
     need = file_bytes(n, 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13))

@@ -293,8 +293,7 @@ def check_sweep_memory(
     """
     import os
 
-    from pmsmlab.engine.budget import check_memory, memory_limit
-    from pmsmlab.engine.simulate import run_bytes
+    from pmsmlab.engine.budget import check_memory, memory_limit, run_bytes
 
     n_int = 7 if settings.modulation == "switched" else 1
     freqs = [*settings.frequencies, *trace_frequencies]

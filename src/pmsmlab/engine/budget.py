@@ -9,8 +9,16 @@ whose estimate exceeds it is refused with the estimate in the message, before an
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 from pmsmlab.errors import ParameterError
+from pmsmlab.params.simulation import check_duration
+from pmsmlab.plant.state import STATE_DTYPE
+
+if TYPE_CHECKING:
+    from pmsmlab.control.base import Controller
+    from pmsmlab.engine.scenario import Scenario
+    from pmsmlab.params import InverterParams, SensorParams, SimulationParams
 
 ENV = "PMSMLAB_MEMORY_LIMIT"
 _SUFFIX = {"K": 1024, "M": 1024**2, "G": 1024**3, "T": 1024**4}
@@ -80,3 +88,78 @@ def check_memory(n_bytes: float, what: str, remedy: str, field: str = "memory") 
             f"{what} needs about {gib(n_bytes)} of memory, above the "
             f"limit of {gib(limit)} (half the RAM, or {ENV}); {remedy}",
         )
+
+
+def check_run_memory(
+    controller: Controller,
+    scenario: Scenario,
+    inverter: InverterParams,
+    sim: SimulationParams,
+    sensors: SensorParams | None = None,
+) -> int:
+    """Refuse a run whose arrays would exceed the memory limit; returns its periods.
+
+    Parameters
+    ----------
+    controller : Controller
+        Its ``preview`` adds reference samples.
+    scenario : Scenario
+        Its ``t_end`` sets the periods.
+    inverter, sim : InverterParams, SimulationParams
+        The control period, the modulation and the inverter's non-idealities (7 logged
+        intervals per period switched, 13 with dead time or drops, 1 average).
+    sensors : SensorParams, optional
+        With sensors the measured signals are kept too.
+    """
+    n = check_duration(scenario.t_end, inverter.T_s, "scenario.t_end")
+    n_int = logged_intervals(inverter, sim)
+    measured = 6 if sensors is not None and sensors.enabled else 0
+    check_memory(
+        run_bytes(n, n_int, controller.preview, measured),
+        f"a {scenario.t_end:g} s run ({n} periods, {sim.modulation} modulation)",
+        "shorten scenario.t_end (--t-end), or use --modulation average (7x fewer "
+        "phase-current rows)",
+        field="scenario.t_end",
+    )
+    return n
+
+
+def logged_intervals(inverter: InverterParams, sim: SimulationParams) -> int:
+    """Phase-current rows per period: 7 switched, 13 with dead time or drops, 1 average.
+
+    Parameters
+    ----------
+    inverter : InverterParams
+        Ideal or not (dead time, drops).
+    sim : SimulationParams
+        The modulation.
+    """
+    return 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13)
+
+
+def run_bytes(n: int, n_int: int, preview: int = 0, measured: int = 0) -> int:
+    """Memory (bytes) a run of ``n`` periods holds at its peak.
+
+    Parameters
+    ----------
+    n : int
+        Control periods.
+    n_int : int
+        Plant intervals logged per period (7 switched, 13 with dead time, 1 average).
+    preview : int
+        Extra reference samples the controller looks ahead.
+    measured : int
+        Columns of measured signals kept per period (6 with sensors, else 0).
+
+    Notes
+    -----
+    The loop fills ``fine`` (n n_int x 4 float64), ``log`` (n state records of
+    :data:`~pmsmlab.plant.state.STATE_DTYPE`), ``flags`` (n int64), the measured signals,
+    and the time axis and reference (2 (n + preview + 1)); the result then copies the
+    phase currents, the measured signals and 14 per-period signals (time, reference,
+    speeds, currents, voltages, load, angle, flags and four energies).
+    """
+    log_cols = STATE_DTYPE.itemsize // 8
+    loop = 8 * (4 * n * n_int + log_cols * n + n + measured * n + 2 * (n + preview + 1))
+    result = 8 * (4 * n * n_int + 14 * n + measured * n)
+    return loop + result

@@ -21,7 +21,7 @@ import numpy as np
 
 from pmsmlab import __version__
 from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
-from pmsmlab.engine.budget import check_memory
+from pmsmlab.engine.budget import check_run_memory, logged_intervals
 from pmsmlab.engine.compiled import check_engine, chunk_runner, compiled_loop
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
@@ -34,7 +34,6 @@ from pmsmlab.params import (
     SalientMotorParams,
     SensorParams,
     SimulationParams,
-    check_duration,
 )
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
@@ -124,7 +123,7 @@ def simulate(
     w_ref = scenario.speed_ref(t)
     load, steps = scenario.load.packed()
     p: Any = plant_record(motor, inverter, sim, load, mechanics)
-    n_int = _logged_intervals(inverter, sim)
+    n_int = logged_intervals(inverter, sim)
     # dead time and drops: up to 13 intervals per period, the rows not used stay NaN
     fine = np.zeros((n * n_int, 4)) if n_int != 13 else np.full((n * n_int, 4), np.nan)
     log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
@@ -422,73 +421,6 @@ def _progress(n: int, progress: bool | None):
         dynamic_ncols=True,
         mininterval=0.5,
     )
-
-
-def check_run_memory(
-    controller: Controller,
-    scenario: Scenario,
-    inverter: InverterParams,
-    sim: SimulationParams,
-    sensors: SensorParams | None = None,
-) -> int:
-    """Refuse a run whose arrays would exceed the memory limit; returns its periods.
-
-    Parameters
-    ----------
-    controller : Controller
-        Its ``preview`` adds reference samples.
-    scenario : Scenario
-        Its ``t_end`` sets the periods.
-    inverter, sim : InverterParams, SimulationParams
-        The control period, the modulation and the inverter's non-idealities (7 logged
-        intervals per period switched, 13 with dead time or drops, 1 average).
-    sensors : SensorParams, optional
-        With sensors the measured signals are kept too.
-    """
-    n = check_duration(scenario.t_end, inverter.T_s, "scenario.t_end")
-    n_int = _logged_intervals(inverter, sim)
-    measured = 6 if sensors is not None and sensors.enabled else 0
-    check_memory(
-        run_bytes(n, n_int, controller.preview, measured),
-        f"a {scenario.t_end:g} s run ({n} periods, {sim.modulation} modulation)",
-        "shorten scenario.t_end (--t-end), or use --modulation average (7x fewer "
-        "phase-current rows)",
-        field="scenario.t_end",
-    )
-    return n
-
-
-def _logged_intervals(inverter: InverterParams, sim: SimulationParams) -> int:
-    """Phase-current rows per period: 7 switched, 13 with dead time or drops, 1 average."""
-    return 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13)
-
-
-def run_bytes(n: int, n_int: int, preview: int = 0, measured: int = 0) -> int:
-    """Memory (bytes) a run of ``n`` periods holds at its peak.
-
-    Parameters
-    ----------
-    n : int
-        Control periods.
-    n_int : int
-        Plant intervals logged per period (7 switched, 13 with dead time, 1 average).
-    preview : int
-        Extra reference samples the controller looks ahead.
-    measured : int
-        Columns of measured signals kept per period (6 with sensors, else 0).
-
-    Notes
-    -----
-    The loop fills ``fine`` (n n_int x 4 float64), ``log`` (n state records of
-    :data:`~pmsmlab.plant.state.STATE_DTYPE`), ``flags`` (n int64), the measured signals,
-    and the time axis and reference (2 (n + preview + 1)); the result then copies the
-    phase currents, the measured signals and 14 per-period signals (time, reference,
-    speeds, currents, voltages, load, angle, flags and four energies).
-    """
-    log_cols = STATE_DTYPE.itemsize // 8
-    loop = 8 * (4 * n * n_int + log_cols * n + n + measured * n + 2 * (n + preview + 1))
-    result = 8 * (4 * n * n_int + 14 * n + measured * n)
-    return loop + result
 
 
 def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, sensors):

@@ -20,11 +20,12 @@ stationary-frame voltage; the rotor-frame voltage ``v_dq = park(v_αβ, θ_e(t))
 re-evaluated at every stage, so the rotation during the interval is exact. Each interval is
 integrated by classical RK4 (:mod:`pmsmlab.plant.rk4`) on a uniform grid of
 ``ceil(Δt/h_max)`` sub-steps, split at the load's step times (the load as
-:mod:`pmsmlab.plant.load_eval` evaluates it); with ``integrator = "exact"`` (``p.solver.exact``), a surface motor on a
-rigid shaft is integrated by :func:`pmsmlab.plant.exact.exact_rigid` instead (closed-form
-currents, Gauss collocation of the shaft; a salient motor or a two-mass shaft stays on
-RK4). The energy integrals of :mod:`pmsmlab.plant.state` ride along (with either
-integrator), so the power balance of model.md can be checked on any run.
+:mod:`pmsmlab.plant.load_eval` evaluates it); with ``integrator = "exact"``
+(``p.solver.exact``), a surface motor on a rigid shaft is integrated by
+:func:`pmsmlab.plant.exact.exact_rigid` instead (closed-form currents, Gauss collocation
+of the shaft; a salient motor or a two-mass shaft stays on RK4). The energy integrals of
+:mod:`pmsmlab.plant.state` ride along (with either integrator), so the power balance of
+model.md can be checked on any run.
 
 The inverter (beyond.md, "Inverter"): with dead time or device drops
 (:mod:`pmsmlab.plant.deadtime`) a switched period is integrated across up to 13 intervals,
