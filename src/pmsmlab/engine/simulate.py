@@ -176,11 +176,9 @@ def simulate(
             if fused is None
             else chunk_runner(fused, x, p, steps, fine, log, flags, w_ref, k0, _InterruptedError)
         )
-    try:
-        k, status = _run_in_chunks(run, n, progress)
-    except _InterruptedError as stop:
-        m = stop.done
-        result = _make_result(
+
+    def result_of(m: int) -> SimulationResult:  # the first m periods of the run
+        return _make_result(
             log[:m],
             flags[:m],
             fine[: m * n_int],
@@ -198,28 +196,17 @@ def simulate(
             None if measured is None else measured[:m],
             s_state,
         )
+
+    try:
+        k, status = _run_in_chunks(run, n, progress)
+    except _InterruptedError as stop:
+        m = stop.done
+        result = result_of(m)
         result.status = f"interrupted at t = {(k0 + m) * T_s:.6g} s"
         raise RunInterrupted(result.status, result) from None
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
-    result = _make_result(
-        log[:m],
-        flags[:m],
-        fine[: m * n_int],
-        t[:m],
-        w_ref[:m],
-        scenario,
-        motor,
-        inverter,
-        sim,
-        controller,
-        x,
-        k0 + m,
-        mechanics,
-        sensors,
-        None if measured is None else measured[:m],
-        s_state,
-    )
+    result = result_of(m)
     if diverged:
         t_trip = (k0 + m) * T_s
         if status & kernel.BAD_COMMAND:

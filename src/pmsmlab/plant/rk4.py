@@ -63,6 +63,17 @@ def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
     return di_d, di_q, dw_m, w_r, p_in, p_R, me.B_M * w_m * w_m, T_L * w_m
 
 
+@nb.njit(cache=True, inline="always")
+def _rigid_stage(t, h, a0, a1, a2, k, s0, c0, v_alpha, v_beta, T_step, p):
+    """An RK4 stage of :func:`_rk4_rigid`: :func:`_rhs` at ``t + h`` and the state advanced
+    by ``h k`` from ``a0, a1, a2`` (θ_e by ``h k[3]`` from its sine ``s0`` and cosine
+    ``c0``)."""
+    sn, cs = _sin_cos_near(s0, c0, h * k[3])
+    return _rhs(
+        t + h, a0 + h * k[0], a1 + h * k[1], a2 + h * k[2], sn, cs, v_alpha, v_beta, T_step, p
+    )
+
+
 @nb.njit(cache=True)
 def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
     """``n`` RK4 steps of size ``h`` (s) from time ``t`` at constant αβ voltage, rigid
@@ -74,45 +85,9 @@ def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
         c0 = math.cos(a3)
         k1 = _rhs(t, a0, a1, a2, s0, c0, v_alpha, v_beta, T_step, p)
         hh = 0.5 * h
-        sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs(
-            t + hh,
-            a0 + hh * k1[0],
-            a1 + hh * k1[1],
-            a2 + hh * k1[2],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs(
-            t + hh,
-            a0 + hh * k2[0],
-            a1 + hh * k2[1],
-            a2 + hh * k2[2],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        sn, cs = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs(
-            t + h,
-            a0 + h * k3[0],
-            a1 + h * k3[1],
-            a2 + h * k3[2],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
+        k2 = _rigid_stage(t, hh, a0, a1, a2, k1, s0, c0, v_alpha, v_beta, T_step, p)
+        k3 = _rigid_stage(t, hh, a0, a1, a2, k2, s0, c0, v_alpha, v_beta, T_step, p)
+        k4 = _rigid_stage(t, h, a0, a1, a2, k3, s0, c0, v_alpha, v_beta, T_step, p)
         h6 = h / 6.0
         a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
         a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
@@ -154,6 +129,27 @@ def _rhs_two_mass(t, i_d, i_q, w_m, w_L, tw, sn, cs, v_alpha, v_beta, T_step, p)
     )
 
 
+@nb.njit(cache=True, inline="always")
+def _two_mass_stage(t, h, a0, a1, a2, a4, a5, k, s0, c0, v_alpha, v_beta, T_step, p):
+    """An RK4 stage of :func:`_rk4_two_mass`, as :func:`_rigid_stage` with the load side's
+    speed ``a4`` and the shaft's twist ``a5``."""
+    sn, cs = _sin_cos_near(s0, c0, h * k[3])
+    return _rhs_two_mass(
+        t + h,
+        a0 + h * k[0],
+        a1 + h * k[1],
+        a2 + h * k[2],
+        a4 + h * k[4],
+        a5 + h * k[5],
+        sn,
+        cs,
+        v_alpha,
+        v_beta,
+        T_step,
+        p,
+    )
+
+
 @nb.njit(cache=True)
 def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
     """As :func:`_rk4_rigid`, two-mass shaft (eleven integrated quantities, scalar
@@ -166,51 +162,9 @@ def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
         c0 = math.cos(a3)
         k1 = _rhs_two_mass(t, a0, a1, a2, a4, a5, s0, c0, v_alpha, v_beta, T_step, p)
         hh = 0.5 * h
-        sn, cs = _sin_cos_near(s0, c0, hh * k1[3])
-        k2 = _rhs_two_mass(
-            t + hh,
-            a0 + hh * k1[0],
-            a1 + hh * k1[1],
-            a2 + hh * k1[2],
-            a4 + hh * k1[4],
-            a5 + hh * k1[5],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        sn, cs = _sin_cos_near(s0, c0, hh * k2[3])
-        k3 = _rhs_two_mass(
-            t + hh,
-            a0 + hh * k2[0],
-            a1 + hh * k2[1],
-            a2 + hh * k2[2],
-            a4 + hh * k2[4],
-            a5 + hh * k2[5],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
-        sn, cs = _sin_cos_near(s0, c0, h * k3[3])
-        k4 = _rhs_two_mass(
-            t + h,
-            a0 + h * k3[0],
-            a1 + h * k3[1],
-            a2 + h * k3[2],
-            a4 + h * k3[4],
-            a5 + h * k3[5],
-            sn,
-            cs,
-            v_alpha,
-            v_beta,
-            T_step,
-            p,
-        )
+        k2 = _two_mass_stage(t, hh, a0, a1, a2, a4, a5, k1, s0, c0, v_alpha, v_beta, T_step, p)
+        k3 = _two_mass_stage(t, hh, a0, a1, a2, a4, a5, k2, s0, c0, v_alpha, v_beta, T_step, p)
+        k4 = _two_mass_stage(t, h, a0, a1, a2, a4, a5, k3, s0, c0, v_alpha, v_beta, T_step, p)
         h6 = h / 6.0
         a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
         a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
