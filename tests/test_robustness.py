@@ -36,7 +36,9 @@ OPS = {"stiffness": [10.0, 20.0], "bode": [5.0, 20.0]}
 FREQS = [2.0, 10.0, 50.0]
 
 
-def _point(factors, controllers=("pi-1", "mpc-1"), delays=(0,), modulation="switched"):
+def _point(
+    factors, controllers=("pi-1", "mpc-1"), delays=(0,), modulation="switched", integrator="exact"
+):
     return {
         "motor": dataclasses.asdict(MotorParams()),
         "inverter": dataclasses.asdict(InverterParams()),
@@ -45,6 +47,7 @@ def _point(factors, controllers=("pi-1", "mpc-1"), delays=(0,), modulation="swit
         "controllers": list(controllers),
         "options": {},
         "modulation": modulation,
+        "integrator": integrator,
         "scenario": "tracking",
         "frequencies": FREQS,
         "ops": OPS,
@@ -117,7 +120,8 @@ def test_nominal_draw_equals_the_nominal_run():
     m, inv = MotorParams(), InverterParams()
     sc = resolve_scenario("tracking")
     for row, name in zip(out["rows"], ("pi-1", "mpc-1"), strict=True):
-        res = simulate(make_controller(name, m, inv), sc, m, inv, SimulationParams())
+        sim = SimulationParams(integrator="exact")  # the study's default
+        res = simulate(make_controller(name, m, inv), sc, m, inv, sim)
         ref = tracking_metrics(res, sc.events).as_dict()
         for k in (
             "rise_time_s",
@@ -342,3 +346,33 @@ def test_command_writes_csv_json_figures_and_report(tmp_path, capsys):
     assert len(rows) == 3 * 2 * 2  # (nominal + 2 draws) x delays x controllers
     md = (out / "report.md").read_text()
     assert "R-mpc1-delay" in md and "holds" in md
+
+
+@pytest.mark.parametrize("command", [["robustness"], ["study", "switching-frequency"]])
+def test_studies_refuse_an_unknown_integrator_in_one_line(tmp_path, capsys, command):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as stop:
+        main([*command, "--integrator", "euler", "--out", str(out)])
+    assert stop.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--integrator: invalid choice: 'euler'" in err
+    assert not out.exists()
+
+
+def test_study_integrator_reaches_every_simulation():
+    """The robustness study runs its tracking simulations with its integrator (exact by
+    default): a draw's figures equal those of the same run simulated with that integrator,
+    and differ (slightly) from RK4's."""
+    point = _point({p: 1.0 for p in PARAMETERS}, controllers=("mpc-1",))
+    m, inv = MotorParams(), InverterParams()
+    sc = resolve_scenario("tracking")
+    rows = {}
+    for integrator in ("exact", "rk4"):
+        row = robustness_point(dict(point, integrator=integrator))["rows"][0]
+        sim = SimulationParams(integrator=integrator)
+        res = simulate(make_controller("mpc-1", m, inv), sc, m, inv, sim)
+        assert row["rms_i_d_A"] == tracking_metrics(res, sc.events).as_dict()["rms_i_d_A"]
+        rows[integrator] = row
+    assert rows["exact"]["rms_i_d_A"] != rows["rk4"]["rms_i_d_A"]
+    assert rows["exact"]["rms_i_d_A"] == pytest.approx(rows["rk4"]["rms_i_d_A"], rel=1e-6)
+    assert RobustnessSettings().integrator == "exact"

@@ -254,3 +254,25 @@ def test_cache_version_follows_the_source(tmp_path):
     (tmp_path / "a.py").write_text("x = 2\n")
     assert code_version(tmp_path) != v1
     assert code_version() != v1  # the real package
+
+
+def test_sweep_integrator_reaches_the_points_and_moves_only_last_digits(monkeypatch):
+    """``SweepSettings.integrator`` (default rk4, or $PMSMLAB_INTEGRATOR) is what the points
+    simulate with: the exact integrator's gain differs from RK4's, by far less than the
+    sweep's tolerance; an unknown integrator is refused by name."""
+    from pmsmlab.params.simulation import INTEGRATOR_ENV
+
+    monkeypatch.delenv(INTEGRATOR_ENV, raising=False)
+    assert SweepSettings(kind="bode").integrator == "rk4"
+    monkeypatch.setenv(INTEGRATOR_ENV, "exact")
+    assert SweepSettings(kind="bode").integrator == "exact"
+    with pytest.raises(ParameterError, match="simulation.integrator"):
+        SweepSettings(kind="bode", integrator="euler")
+    gains = {}
+    for integrator in ("rk4", "exact"):
+        s = SweepSettings(kind="bode", frequencies=(40.0,), integrator=integrator)
+        gains[integrator] = rows(run_sweep(s, ["pi-1"], executor="serial", progress=False))[0][
+            "gain_db"
+        ]
+    assert gains["rk4"] != gains["exact"]
+    assert gains["rk4"] == pytest.approx(gains["exact"], abs=1e-4)

@@ -88,6 +88,7 @@ def test_held_pi_above_nyquist_is_flagged_not_a_crash():
         "w_m": 10.0,
         "T_L": 20.0,
         "fundamentals": 4,
+        "integrator": "exact",
     }
     row = sw.study_point(point)
     assert row["status"].startswith("invalid: w_ci = 628 rad/s is at or above the Nyquist")
@@ -140,6 +141,7 @@ def _point(f_sw, controller, tuning):
         "w_m": 10.0,
         "T_L": 20.0,
         "fundamentals": 4,
+        "integrator": "exact",
     }
 
 

@@ -73,6 +73,11 @@ class RobustnessSettings:
         Frequencies of those stiffness sweeps (Hz).
     modulation : str
         ``"switched"`` or ``"average"`` for every simulation.
+    integrator : str
+        Interval integrator of every simulation (:class:`pmsmlab.params.SimulationParams`):
+        ``"exact"`` (the default here: 10-100x closer to the exact solution than RK4 and
+        cheaper, which a study of thousands of runs needs) or ``"rk4"`` (the paper's
+        reproduction).
     scenario : str
         The tracking scenario (a built-in name or a TOML file).
     """
@@ -85,13 +90,14 @@ class RobustnessSettings:
         default_factory=lambda: tuple(log_frequencies(2.0, 200.0, 6))
     )
     modulation: str = "switched"
+    integrator: str = "exact"
     scenario: str = "tracking"
 
     def __post_init__(self) -> None:
         cd = self.check_draws
         if isinstance(cd, bool) or not isinstance(cd, int) or cd < 0:
             raise ParameterError("check-draws", f"must be a whole number >= 0, got {cd!r}")
-        SimulationParams(modulation=self.modulation)
+        SimulationParams(modulation=self.modulation, integrator=self.integrator)
         object.__setattr__(self, "controllers", tuple(self.controllers))
 
 
@@ -129,7 +135,7 @@ def robustness_point(point: dict[str, Any]) -> dict[str, Any]:
     nominal = MotorParams(**point["motor"])
     plant = perturbed_motor(nominal, point["factors"])
     inverter = InverterParams(**point["inverter"])
-    sim = SimulationParams(modulation=point["modulation"])
+    sim = SimulationParams(modulation=point["modulation"], integrator=point["integrator"])
     scenario = resolve_scenario(point["scenario"])
     plants = _plant_models(plant, inverter, point["ops"])  # a delay is a closed-loop state
     rows = []
@@ -165,6 +171,7 @@ def _points(
         "controllers": list(settings.controllers),
         "options": {n: options_for(n, options) for n in settings.controllers},
         "modulation": settings.modulation,
+        "integrator": settings.integrator,
         "scenario": settings.scenario,
         "frequencies": list(settings.frequencies),
         "ops": ops,

@@ -99,6 +99,7 @@ def run_checks(
                         "inverter": dataclasses.asdict(inverter),
                         "frequencies": list(settings.check_frequencies),
                         "modulation": settings.modulation,
+                        "integrator": settings.integrator,
                         "version": __version__,
                     }
                 )
@@ -140,7 +141,7 @@ def check_point(point: dict[str, Any]) -> dict[str, Any]:
     ----------
     point : dict
         ``draw, delay, factors, controllers, options, motor, inverter, frequencies,
-        modulation``.
+        modulation, integrator``.
 
     Returns
     -------
@@ -152,7 +153,10 @@ def check_point(point: dict[str, Any]) -> dict[str, Any]:
     motor = MotorParams(**point["motor"])
     inv = delayed_inverter(InverterParams(**point["inverter"]), point["delay"])
     sw = SweepSettings(
-        kind="stiffness", frequencies=tuple(point["frequencies"]), modulation=point["modulation"]
+        kind="stiffness",
+        frequencies=tuple(point["frequencies"]),
+        modulation=point["modulation"],
+        integrator=point["integrator"],
     )
     opts: dict[str, Any] = {}
     for o in point["options"].values():

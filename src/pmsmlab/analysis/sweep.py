@@ -168,6 +168,7 @@ def _point_base(
         "design_motor": dataclasses.asdict(design_motor),
         "inverter": dataclasses.asdict(inverter),
         "modulation": settings.modulation,
+        "integrator": settings.integrator,
         "amplitude": settings.amplitude,
         "w_m": settings.w_m,
         "T_L": settings.T_L,
@@ -299,7 +300,7 @@ def run_sweep(
         w_op, T_op = sweep_operating_point(scenario)
         settings = dataclasses.replace(settings, w_m=w_op, T_L=T_op)
     _check_sweep_args(settings, controllers, inverter, executor, trace_frequencies)
-    sim = SimulationParams(modulation=settings.modulation)
+    sim = SimulationParams(modulation=settings.modulation, integrator=settings.integrator)
     T_s = inverter.T_s
     points: list[dict] = []
     index: list[tuple[str, float, bool]] = []

@@ -174,7 +174,7 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     design = MotorParams.from_mapping(point["design_motor"]) if "design_motor" in point else motor
     inverter = InverterParams(**point["inverter"])
     mech = MechanicsParams(**point["mechanics"]) if point.get("mechanics") is not None else None
-    sim = SimulationParams(modulation=point["modulation"])
+    sim = SimulationParams(modulation=point["modulation"], integrator=point["integrator"])
     sensors = SensorParams(**point.get("sensors", {}))
     f, A = point["f"], point["amplitude"]
     s_state = point["snapshot"].get("sensor_state")

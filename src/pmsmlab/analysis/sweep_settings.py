@@ -23,6 +23,7 @@ from pmsmlab.params import (
     SensorParams,
     SimulationParams,
 )
+from pmsmlab.params.simulation import default_integrator
 from pmsmlab.params.validation import positive
 
 KINDS = ("stiffness", "bode")
@@ -128,6 +129,9 @@ class SweepSettings:
         Constant load torque at the operating point (N m).
     modulation : str
         ``"switched"`` or ``"average"``.
+    integrator : str
+        ``"rk4"`` or ``"exact"`` (:class:`pmsmlab.params.SimulationParams`); default
+        ``"rk4"``, or the environment variable ``PMSMLAB_INTEGRATOR``.
     window_periods, window_min : int, float
         Estimation window: at least this many whole periods and this long (s).
     settle_min_periods, settle_tol, settle_max : int, float, float
@@ -142,6 +146,7 @@ class SweepSettings:
     w_m: float | None = None
     T_L: float | None = None
     modulation: str = "switched"
+    integrator: str = field(default_factory=default_integrator)
     window_periods: int = 4
     window_min: float = 0.1
     settle_min_periods: int = 2
@@ -162,7 +167,7 @@ class SweepSettings:
             v = getattr(self, name)
             if not isinstance(v, int | float) or not math.isfinite(v):
                 raise ParameterError(f"sweep.{name}", f"must be a finite number, got {v!r}")
-        SimulationParams(modulation=self.modulation)
+        SimulationParams(modulation=self.modulation, integrator=self.integrator)
         if isinstance(self.frequencies, str) or not hasattr(self.frequencies, "__iter__"):
             raise ParameterError(
                 "sweep.frequencies",

@@ -177,7 +177,7 @@ def _simulated_figures(
     from pmsmlab.engine.simulate import simulate
     from pmsmlab.plant.load import LoadTorque
 
-    sim = SimulationParams()
+    sim = SimulationParams(integrator=point["integrator"])
     sc = Scenario(
         name="switching-steady",
         t_end=point["t_end"],
@@ -307,6 +307,7 @@ def study_points(
             "w_m": settings.w_m,
             "T_L": settings.T_L,
             "fundamentals": settings.fundamentals,
+            "integrator": settings.integrator,
         }
         for f in settings.f_sw
         for c in settings.controllers

@@ -13,6 +13,7 @@ from pmsmlab.control.pi_design import PI_PRESETS
 from pmsmlab.control.settings import MPCSettings, PISettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params import MotorParams, check_duration
+from pmsmlab.params.simulation import INTEGRATORS
 
 #: The tunings (:mod:`pmsmlab.analysis.switching`).
 TUNINGS = ("held", "redesigned")
@@ -42,6 +43,9 @@ class StudySettings:
         Operating point of the ripple run (rad/s, N m): the paper's 10 rad/s and 20 N m.
     fundamentals : int
         Electrical periods in the ripple window (the run's last ones).
+    integrator : str
+        Interval integrator of the ripple runs (:class:`pmsmlab.params.SimulationParams`):
+        ``"exact"`` (the default here) or ``"rk4"``.
     """
 
     f_sw: tuple[float, ...] = (500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0)
@@ -51,6 +55,7 @@ class StudySettings:
     w_m: float = 10.0
     T_L: float = 20.0
     fundamentals: int = 4
+    integrator: str = "exact"
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -71,11 +76,15 @@ def check_settings(s: StudySettings, motor: MotorParams | None = None) -> None:
     ParameterError
         An empty ``--fsw``, ``--controllers`` or ``--tunings`` list, an ``f_sw <= 0``, an
         ``f_sw`` whose period does not divide ``t_end``, an unknown controller or tuning, a
-        ``t_end`` not longer than twice the ripple window, or
+        ``t_end`` not longer than twice the ripple window, an unknown integrator, or
         held PI gains at or above an ``f_sw``'s Nyquist rate when only held gains are asked.
     """
     _check_fsw(s)
     _check_names(s)
+    if s.integrator not in INTEGRATORS:
+        raise ParameterError(
+            "--integrator", f"must be one of {', '.join(INTEGRATORS)}, got {s.integrator!r}"
+        )
     if s.w_m == 0.0 or s.fundamentals < 1:
         raise ParameterError(
             "study.w_m", "the ripple run needs a non-zero speed and at least one electrical period"

@@ -74,6 +74,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         modulation=args.modulation,
         window_periods=args.window_periods,
         settle_max=args.settle_max,
+        **({"integrator": args.integrator} if args.integrator else {}),
     )
     traces = tuple(
         positive("--save-traces", f) for f in _float_list(args.save_traces, "--save-traces")
@@ -214,6 +215,7 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
         controllers=_csv_list(args.controllers),
         tunings=_csv_list(args.tunings),
         t_end=positive("--t-end", args.t_end),
+        integrator=args.integrator,
     )
     executor = args.dask or ("process" if args.workers else "serial")
     if executor not in ("serial", "process", "local"):

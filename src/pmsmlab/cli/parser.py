@@ -77,13 +77,15 @@ def _add_python_loop(p: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_integrator_option(p: argparse.ArgumentParser) -> None:
+def _add_integrator_option(p: argparse.ArgumentParser, default: str | None = None) -> None:
+    """``--integrator``; ``default`` None: the settings' default (rk4 or the environment)."""
     p.add_argument(
         "--integrator",
         choices=("rk4", "exact"),
+        default=default,
         help="interval integrator of the plant: rk4 (sub-steps of h_max) or exact (closed-form "
         "currents, Gauss collocation of the shaft; salient or two-mass plants stay on rk4) "
-        "[rk4, or $PMSMLAB_INTEGRATOR]",
+        f"[{default or 'rk4, or $PMSMLAB_INTEGRATOR'}]",
     )
 
 
@@ -301,6 +303,7 @@ def _add_switching_parser(studies) -> None:
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     _add_python_loop(p)
+    _add_integrator_option(p, default="exact")
     p.set_defaults(func=cmd_study_switching, command="study switching-frequency")
 
 
@@ -310,6 +313,7 @@ def _add_sweep_options(p: argparse.ArgumentParser, kind: str, default_ctrl: str)
     d = DEFAULTS[kind]
     unit = "N m" if kind == "stiffness" else "rad/s"
     p.add_argument("--controllers", default=default_ctrl, help=f"comma list [{default_ctrl}]")
+    _add_integrator_option(p)
     p.add_argument(
         "--scenario",
         help="operating point as a scenario (name or FILE.toml): "

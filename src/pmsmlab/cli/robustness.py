@@ -82,6 +82,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     parser._add_force(p)
     p.add_argument("--motor", metavar="FILE", help="design motor parameters (TOML) [paper Table I]")
     parser._add_inverter_options(p)
+    parser._add_integrator_option(p, default="exact")
     parser._add_executor_options(p, quiet_help="no progress bar")
     parser._add_controller_options(p)
     p.set_defaults(func=cmd_robustness)
@@ -162,6 +163,7 @@ def settings_from_args(args: argparse.Namespace):
         check_draws=args.check_draws,
         check_frequencies=checks,
         modulation=args.modulation,
+        integrator=args.integrator,
     )
     return settings, motor, inverter, options
 

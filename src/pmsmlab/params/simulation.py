@@ -17,7 +17,8 @@ INTEGRATORS = ("rk4", "exact")
 INTEGRATOR_ENV = "PMSMLAB_INTEGRATOR"
 
 
-def _default_integrator() -> str:
+def default_integrator() -> str:
+    """The default interval integrator: ``$PMSMLAB_INTEGRATOR``, else ``"rk4"``."""
     return os.environ.get(INTEGRATOR_ENV, "rk4")
 
 
@@ -49,7 +50,7 @@ class SimulationParams:
     h_max: float = 50e-6
     i_trip: float = 200.0
     lock_rotor: bool = False
-    integrator: str = field(default_factory=_default_integrator)
+    integrator: str = field(default_factory=default_integrator)
 
     def __post_init__(self) -> None:
         if self.modulation not in MODULATIONS:
