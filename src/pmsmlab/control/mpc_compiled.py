@@ -69,25 +69,24 @@ def _reference(Y: np.ndarray, w_ref: np.ndarray, k: int, first: int, N: int, pre
             Y[2 * j + 1] = w_ref[k]
 
 
+@nb.njit(cache=True, inline="always")
+def _model_dq(w_r, p, i_d, i_q, exact):
+    """The discrete model ``A_D, B_D, C_D`` at ``w_r`` and the currents ``(i_d, i_q)``,
+    from the array ``p`` of :func:`pmsmlab.control.mpc_model.pack_params` (``L_q`` is entry
+    11 when present, else ``L_d``): :func:`pmsmlab.control.prediction.exact_model_dq` if
+    ``exact``, else :func:`pmsmlab.control.mpc_model.discrete_model_dq` (eqs. 10, 11)."""
+    L_q = p[11] if p.shape[0] > 11 else p[1]
+    if exact:
+        return exact_model_dq(w_r, p[0], p[1], L_q, p[2], p[3], p[4], p[5], p[6], i_d, i_q)
+    return discrete_model_dq(w_r, p[0], p[1], L_q, p[2], p[3], p[4], p[5], p[6], i_d, i_q)
+
+
 @nb.njit(cache=True)
 def _exact_increment(w_r, params, x_aug, Y, N, M, i_q):
     """As :func:`pmsmlab.control.prediction.model_increment` on the exact model of
     :func:`pmsmlab.control.prediction.exact_model_dq` at ``w_r`` and the measured currents
     ``(x_aug[3], i_q)`` (the matrix path: eqs. 14, 19-21)."""
-    L_q = params[11] if params.shape[0] > 11 else params[1]
-    A_D, B_D, C_D = exact_model_dq(
-        w_r,
-        params[0],
-        params[1],
-        L_q,
-        params[2],
-        params[3],
-        params[4],
-        params[5],
-        params[6],
-        x_aug[3],
-        i_q,
-    )
+    A_D, B_D, C_D = _model_dq(w_r, params, x_aug[3], i_q, True)
     A, B, C = augmented_model(A_D, B_D, C_D)
     H, Phi = prediction_matrices(A, B, C, N, M)
     K = mpc_gain(H, params[7], params[8], params[9], params[10], N)
@@ -101,35 +100,7 @@ def _one_step(w_r, i_d, i_q, params, x_aug, cstate, exact):
     """The delay-compensated MPC's prediction across the delay (as
     :meth:`pmsmlab.control.mpc_delay.DelayCompensatedMPC.step`): ``x(k+1|k) = A x(k) +
     B (u(k−1) − u(k−2))`` with the augmented model at ``w_r`` and the measured currents."""
-    L_q = params[11] if params.shape[0] > 11 else params[1]
-    if exact:
-        A_D, B_D, C_D = exact_model_dq(
-            w_r,
-            params[0],
-            params[1],
-            L_q,
-            params[2],
-            params[3],
-            params[4],
-            params[5],
-            params[6],
-            i_d,
-            i_q,
-        )
-    else:
-        A_D, B_D, C_D = discrete_model_dq(
-            w_r,
-            params[0],
-            params[1],
-            L_q,
-            params[2],
-            params[3],
-            params[4],
-            params[5],
-            params[6],
-            i_d,
-            i_q,
-        )
+    A_D, B_D, C_D = _model_dq(w_r, params, i_d, i_q, exact)
     A, B, _ = augmented_model(A_D, B_D, C_D)
     du = np.empty(2)
     du[0] = cstate[0] - cstate[6]
