@@ -29,7 +29,7 @@ import numpy as np
 
 from pmsmlab.control.base import LIMIT_OVERMODULATION, LIMIT_VOLTAGE
 from pmsmlab.control.fused import FusedLoop
-from pmsmlab.control.mpc import MPC
+from pmsmlab.control.mpc import MPC, clip
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_model import (
     augmented_model,
@@ -46,14 +46,8 @@ from pmsmlab.plant.kernel import OVERMODULATION, period_step
 __all__ = ["CompiledMPC", "compiled_mpc", "mpc_loop"]
 
 
-@nb.njit(cache=True)
-def _clip(v: float, lim: float) -> tuple[float, bool]:
-    """As :func:`pmsmlab.control.mpc.clip`."""
-    if v > lim:
-        return lim, True
-    if v < -lim:
-        return -lim, True
-    return v, False
+#: :func:`pmsmlab.control.mpc.clip` compiled from its own source (one definition).
+_clip = nb.njit(cache=True)(clip)
 
 
 @nb.njit(cache=True)

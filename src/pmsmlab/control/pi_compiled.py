@@ -16,6 +16,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from pmsmlab.control import pi
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE
 from pmsmlab.control.fused import FusedLoop
 from pmsmlab.control.mtpa import mtpa_solve
@@ -24,15 +25,8 @@ from pmsmlab.plant.kernel import OVERMODULATION, period_step
 __all__ = ["CompiledPI", "pi_loop"]
 
 
-@nb.njit(cache=True, inline="always")
-def _pi(e: float, x: float, kpe: float, kit: float, ff: float, lim: float):
-    """As :func:`pmsmlab.control.pi.pi_step`."""
-    u = kpe * e + x + ff
-    if u > lim:
-        return lim, (x + kit * e if e < 0.0 else x), True
-    if u < -lim:
-        return -lim, (x + kit * e if e > 0.0 else x), True
-    return u, x + kit * e, False
+#: :func:`pmsmlab.control.pi.pi_step` compiled from its own source (one definition).
+_pi = nb.njit(cache=True, inline="always")(pi.pi_step)
 
 
 @nb.njit(cache=True)
