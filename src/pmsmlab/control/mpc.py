@@ -34,7 +34,7 @@ from pmsmlab.control.mpc_model import (
 )
 from pmsmlab.control.mtpa import mtpa_i_d, mtpa_slope
 from pmsmlab.control.prediction import check_prediction, exact_model_dq, model_increment
-from pmsmlab.control.settings import MPCSettings
+from pmsmlab.control.settings import MPCSettings, check_horizons
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import non_negative, positive
@@ -126,12 +126,7 @@ class MPC(Controller):
         self.name = str(name)
         self.N = _horizon("mpc.N", N)
         self.M = _horizon("mpc.M", M)
-        if self.M > self.N:
-            raise ParameterError(
-                "mpc.M",
-                f"the control horizon must not exceed the prediction horizon "
-                f"N = {self.N}, got M = {self.M}",
-            )
+        check_horizons(self.N, self.M)
         self.lam_id = non_negative("mpc.lam_id", lam_id)
         self.lam_w = non_negative("mpc.lam_w", lam_w)
         self.gam_vd = non_negative("mpc.gam_vd", gam_vd)
@@ -307,11 +302,6 @@ class MPC(Controller):
             Electrical speed (rad/s).
         i_d, i_q : float
             Currents of the torque linearization (A); unused without saliency.
-
-        Parameters
-        ----------
-        w_r : float
-            Electrical speed (rad/s).
 
         Returns
         -------

@@ -61,6 +61,26 @@ def option(
     return field(default=default, metadata=meta)
 
 
+def check_horizons(N: int, M: int) -> None:
+    """Refuse a control horizon longer than the prediction horizon (eq. 19: ``M <= N``).
+
+    Parameters
+    ----------
+    N, M : int
+        Prediction and control horizons (samples).
+
+    Raises
+    ------
+    ParameterError
+        ``mpc.M`` when ``M > N``.
+    """
+    if M > N:
+        raise ParameterError(
+            "mpc.M",
+            f"the control horizon must not exceed the prediction horizon N = {N}, got M = {M}",
+        )
+
+
 def check_field(prefix: str, f: dataclasses.Field, value: Any) -> Any:
     """``value`` of field ``f`` validated by its ``check`` metadata (numbers become float).
 
@@ -181,12 +201,7 @@ class _MPCCommon(Settings):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.M > self.N:
-            raise ParameterError(
-                "mpc.M",
-                f"the control horizon must not exceed the prediction horizon "
-                f"N = {self.N}, got M = {self.M}",
-            )
+        check_horizons(self.N, self.M)
 
 
 @dataclass(frozen=True)
