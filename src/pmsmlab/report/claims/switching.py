@@ -10,7 +10,7 @@ that returns a :class:`~pmsmlab.report.claims.model.Verdict`.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -287,43 +287,36 @@ def switching_claims(rows: Rows, mpc: str = "MPC-1") -> list[StudyClaim]:
     mpc : str
         The MPC the PIs are held against.
     """
-    out: list[StudyClaim] = []
     names = list(dict.fromkeys(r["controller"] for r in rows))
     tunings = list(dict.fromkeys(r["tuning"] for r in rows))
-    crit = (
-        "bandwidth (−3 dB) and 2 Hz stiffness both at least the MPC's at 1 kHz with the "
-        "paper's gains, at a studied f_sw (linearization)"
-    )
-    for pi in (n for n in names if n.startswith("PI")):
-        for t in tunings:
-            out.append(
-                StudyClaim(
-                    f"S{len(out) + 1}",
-                    f"{pi} ({t}) matches {mpc} at 1 kHz at some switching frequency",
-                    crit,
-                    check_pi_matches_mpc(rows, pi, t, mpc),
-                )
-            )
     lo, hi = RIPPLE_EXPONENT_BAND
-    for n in names:
-        for t in tunings:
-            out.append(
-                StudyClaim(
-                    f"S{len(out) + 1}",
-                    f"{n} ({t}): the current ripple falls roughly as 1/f_sw",
-                    f"log-log slope of ripple RMS against f_sw within [{lo:g}, {hi:g}]",
-                    check_ripple_scaling(rows, n, t),
-                )
-            )
-    for n in names:
-        for t in tunings:
-            out.append(
-                StudyClaim(
-                    f"S{len(out) + 1}",
-                    f"{n} ({t}): the controller step fits in the period at every f_sw",
-                    f"median step time (Python, this machine) below {BUDGET_LIMIT:g} T_s at "
-                    "every studied rate where the design is valid and stable",
-                    check_budget(rows, n, t),
-                )
-            )
+    # (controllers, statement, criterion, check) of each kind, in the order of the ids
+    kinds: list[tuple[list[str], Callable[[str, str], str], str, Callable[..., Verdict]]] = [
+        (
+            [n for n in names if n.startswith("PI")],
+            lambda n, t: f"{n} ({t}) matches {mpc} at 1 kHz at some switching frequency",
+            "bandwidth (−3 dB) and 2 Hz stiffness both at least the MPC's at 1 kHz with the "
+            "paper's gains, at a studied f_sw (linearization)",
+            lambda rs, n, t: check_pi_matches_mpc(rs, n, t, mpc),
+        ),
+        (
+            names,
+            lambda n, t: f"{n} ({t}): the current ripple falls roughly as 1/f_sw",
+            f"log-log slope of ripple RMS against f_sw within [{lo:g}, {hi:g}]",
+            check_ripple_scaling,
+        ),
+        (
+            names,
+            lambda n, t: f"{n} ({t}): the controller step fits in the period at every f_sw",
+            f"median step time (Python, this machine) below {BUDGET_LIMIT:g} T_s at "
+            "every studied rate where the design is valid and stable",
+            check_budget,
+        ),
+    ]
+    out: list[StudyClaim] = []
+    for controllers, statement, criterion, check_kind in kinds:
+        for n in controllers:
+            for t in tunings:
+                verdict = check_kind(rows, n, t)
+                out.append(StudyClaim(f"S{len(out) + 1}", statement(n, t), criterion, verdict))
     return out
