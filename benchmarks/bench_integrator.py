@@ -5,10 +5,12 @@ Run: ``.venv/bin/python benchmarks/bench_integrator.py [--repeats 7] [--periods 
 A compiled loop over ``--periods`` periods of the paper's plant under an open-loop dq
 command ``(0, 100) V`` turned into αβ at the period's modulator angle (as the engine does),
 its seven SVM intervals each integrated by :func:`pmsmlab.plant.kernel.integrate_interval`
-(``switched``; ``average``: one interval of ``T_s``). The same loop without the
-integration (SVM only) is timed too and subtracted, so "integration" is what the
-integrator costs per period. Process CPU time (the machine is shared), median of
-``--repeats``, after a warm-up that compiles.
+(``switched``; ``average``: one interval of ``T_s``). ``exact/per``: the period through
+:func:`pmsmlab.plant.exact.exact_period`, the engine's switched path with the exact
+integrator, which also writes the seven phase-current rows (the other rows leave them
+out). The same loop without the integration (SVM only) is timed too and subtracted, so
+"integration" is what the integrator costs per period. Process CPU time (the machine is
+shared), median of ``--repeats``, after a warm-up that compiles.
 """
 
 from __future__ import annotations
@@ -24,9 +26,10 @@ import numpy as np
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import records
+from pmsmlab.plant.exact import exact_period
 from pmsmlab.plant.kernel import integrate_interval
 from pmsmlab.plant.state import initial_state
-from pmsmlab.plant.svm import switching_intervals
+from pmsmlab.plant.svm import svm_period, switching_intervals
 from pmsmlab.plant.transforms import inverse_park
 
 
@@ -56,17 +59,43 @@ def _loop(x, p, steps, n, switched, integrate):
     return acc
 
 
-def per_period(integrator: str, modulation: str, n: int, repeats: int, integrate: bool) -> float:
-    """CPU µs per period (median of ``repeats``)."""
+@nb.njit  # not cached (see _loop)
+def _loop_period(x, p, steps, n, fine):
+    """The switched loop through :func:`exact_period` (what ``period_step`` calls with
+    ``integrator = "exact"``): the seven intervals and their phase-current rows."""
+    p = p[0]
+    T_s, V_dc = p.inverter.T_s, p.inverter.V_dc
+    acc = 0.0
+    for k in range(n):
+        s = x[0]
+        theta = s["theta_e"] + 0.5 * p.motor.n_p * s["w_m"] * T_s
+        v_al, v_be = inverse_park(0.0, 100.0, theta)
+        limited, edges, v_a, v_b = svm_period(v_al, v_be, V_dc, T_s)
+        exact_period(x, k * T_s, edges, v_a, v_b, p, steps, fine, 0)
+        acc += v_a[0]
+    return acc
+
+
+def per_period(
+    integrator: str, modulation: str, n: int, repeats: int, integrate: bool, period: bool = False
+) -> float:
+    """CPU µs per period (median of ``repeats``); ``period``: through :func:`exact_period`."""
     sim = SimulationParams(modulation=modulation, integrator=integrator)
     load, steps = tracking().load.packed()
     rec = records.pack(records.plant_record(MotorParams(), InverterParams(), sim, load))
-    _loop(initial_state(), rec, steps, 10, modulation == "switched", integrate)
+    fine = np.empty((7, 4))
+    if period:
+        _loop_period(initial_state(), rec, steps, 10, fine)
+    else:
+        _loop(initial_state(), rec, steps, 10, modulation == "switched", integrate)
     times = []
     for _ in range(repeats):
         x = initial_state()
         t0 = time.process_time()
-        _loop(x, rec, steps, n, modulation == "switched", integrate)
+        if period:
+            _loop_period(x, rec, steps, n, fine)
+        else:
+            _loop(x, rec, steps, n, modulation == "switched", integrate)
         times.append(time.process_time() - t0)
     return 1e6 * statistics.median(times) / n
 
@@ -87,6 +116,12 @@ def main() -> None:
             full = per_period(integrator, modulation, args.periods, args.repeats, True)
             print(
                 f"{modulation:<10} {integrator:<10} {full:8.3f} {bare:9.3f} "
+                f"{max(full - bare, 0.0):12.3f}"
+            )
+        if modulation == "switched":  # the engine's exact path: per period, rows logged
+            full = per_period("exact", modulation, args.periods, args.repeats, True, True)
+            print(
+                f"{modulation:<10} {'exact/per':<10} {full:8.3f} {bare:9.3f} "
                 f"{max(full - bare, 0.0):12.3f}"
             )
     assert math.isfinite(bare)

@@ -83,6 +83,11 @@ P_STEP = 1e-3
 N_PASS = 2
 #: Most steps of one call (reached only by a state far beyond the trip current).
 N_STEP_MAX = 1000
+#: Compiler options of this module: no zero-division checks (``error_model="numpy"``: a
+#: division by zero gives inf/nan, which the kernel's finiteness check reports) and fused
+#: multiply-adds (``contract``: each ``a*b + c`` rounded once, as accurate or more; no
+#: reassociation). The RK4 code keeps the default flags, so its bits do not move.
+_FLAGS = {"error_model": "numpy", "fastmath": {"contract"}}
 
 
 def _collocation() -> tuple:
@@ -110,6 +115,11 @@ def _collocation() -> tuple:
 
 _c, _w, _A, _Ab, _K = _collocation()
 C1, C2, C3 = (float(v) for v in _c)
+#: Offset of the outer nodes from the middle: ``c_{1,3} = 1/2 ∓ S15``.
+S15 = math.sqrt(15.0) / 10.0
+#: ``(h |a + jω_r|)²`` below which a call is one step (the step rule's bound with its
+#: ``1e-9`` slack, squared).
+_ONE_STEP = (Z_STEP * (1.0 + 1e-9)) ** 2
 W1, W2, W3 = (float(v) for v in _w)
 #: Collocation matrices (E4) and the moments (E5), as constants of the compiled code.
 A_GL = _A
@@ -117,14 +127,14 @@ AB_GL = _Ab
 K_GL = _K
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **_FLAGS)
 def _user_load(t: float, w: float) -> float:
     """Placeholder for a Python callable load; the interpreted kernel swaps it in (the
     same name as the kernel's, so one binding serves both)."""
     return 0.0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _unit(x: float) -> complex:
     """``e^{jx}``."""
     return complex(math.cos(x), math.sin(x))
@@ -136,7 +146,7 @@ F2, F3, F4, F5, F6 = (1.0 / math.factorial(k) for k in range(2, 7))
 F7, F8, F9, F10, F11, F12 = (1.0 / math.factorial(k) for k in range(7, 13))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _unit_near(x: float) -> complex:
     """``e^{jx}`` for ``|x| ≤ 0.25`` rad by the Taylor series to ``x^10`` (error below
     ``|x|^11/11! < 3e-15 |x|``); larger angles by the library."""
@@ -148,7 +158,7 @@ def _unit_near(x: float) -> complex:
     return complex(cs, sn)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _exp_near(x: float) -> float:
     """``e^{−x}`` for ``0 ≤ x ≤ 0.25`` by the Taylor series to ``x^12`` (error below
     ``x^13/13! < 3e-18``); other arguments by the library."""
@@ -160,7 +170,19 @@ def _exp_near(x: float) -> float:
     return even - odd
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
+def _exp_pair(x: float) -> tuple[float, float]:
+    """``(e^{−x}, e^{x})`` for ``0 ≤ x ≤ 0.25`` from one pair of even/odd Taylor series to
+    ``x^12`` (error below ``x^13/13! < 3e-18`` of each); other arguments by the library."""
+    if x > 0.25 or x < 0.0:
+        return math.exp(-x), math.exp(x)
+    y = x * x
+    even = 1.0 + y * (F2 + y * (F4 + y * (F6 + y * (F8 + y * (F10 + y * F12)))))
+    odd = x * (1.0 + y * (F3 + y * (F5 + y * (F7 + y * (F9 + y * F11)))))
+    return even - odd, even + odd
+
+
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _unit_small(x: float) -> complex:
     """``e^{jx}`` for a small angle ``x`` (rad): Taylor to ``x^5``, error < ``x^6/720``
     (< 2e-15 at 1e-2 rad); larger angles by the library."""
@@ -170,7 +192,7 @@ def _unit_small(x: float) -> complex:
     return complex(1.0 - x2 * (F2 - x2 * F4), x * (1.0 - x2 * (F3 - x2 * F5)))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _unit_small_m1(x: float) -> complex:
     """``e^{jx} − 1`` for a small angle ``x`` (rad), Taylor to ``x^3`` (error below
     ``x^4/24``: 4e-14 at 1e-3 rad, the size :data:`P_STEP` aims at)."""
@@ -178,7 +200,7 @@ def _unit_small_m1(x: float) -> complex:
     return complex(-0.5 * x2, x * (1.0 - F3 * x2))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _time_load(t: float, T_step: float, ld) -> float:
     """The load's terms that depend on time only (N m): the step part and the sinusoid."""
     if ld.A != 0.0:
@@ -186,7 +208,7 @@ def _time_load(t: float, T_step: float, ld) -> float:
     return T_step
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _force(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     """Shaft force ``f = T_e − B_M ω − T_L`` and load ``T_L`` (N m) at one node.
 
@@ -201,7 +223,7 @@ def _force(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     return T_e - B_M * w_k - T_L, T_L
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _flux_sq(y, p_k, lam):
     """``L² |i|² = |y e^{−j p_k} + j λ_m|²`` (V² s²) for the flux ``y`` in the frozen rotor
     frame, to second order in ``p_k`` (error ``|p_k|³/3`` of ``λ_m |y|``)."""
@@ -209,7 +231,7 @@ def _flux_sq(y, p_k, lam):
     return y.real * y.real + y.imag * y.imag + lam * (lam + 2.0 * im)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", **_FLAGS)
 def _moments(f1, f2, f3, k):
     """``Σ_j f_j K_kjm``, ``m = 0 … 3``, of (E5) for node ``k``."""
     return (
@@ -220,7 +242,7 @@ def _moments(f1, f2, f3, k):
     )
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, **_FLAGS)
 def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     """Advance the state record ``s`` in place over ``[t, t + span]`` (s) at the constant
     stationary-frame voltage ``v_alpha, v_beta`` (V) and step load ``T_step`` (N m):
@@ -239,6 +261,14 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     p : PlantRecord
         Parameters (``L_d`` is taken as ``L_e``: the caller checks ``L_d = L_q``).
     """
+    _span(s, t, span, v_alpha, v_beta, T_step, p, _unit(s["theta_e"]))
+
+
+@nb.njit(cache=True, **_FLAGS)
+def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
+    """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
+    caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,
+    carried as the product of the steps' rotations."""
     m, me, ld = p.motor, p.mech, p.load
     R, L, n_p, k_e, J, B_M = m.R, m.L_d, m.n_p, m.k_e, me.J_M, me.B_M
     iL = 1.0 / L
@@ -255,14 +285,17 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     if not lock:
         f_0 = abs(1.5 * k_e * i_q - B_M * w - T_step - ld.b_1 * w - ld.b_2 * w * abs(w))
         rate2 = max(rate2, 0.5 * n_p * (f_0 + abs(ld.A)) * iJ * (Z_STEP * Z_STEP / P_STEP))
-    steps = span * math.sqrt(rate2) * (1.0 / Z_STEP)
-    # a non-finite or absurd state (it trips after the period) must not stall the loop
-    n = max(1, int(math.ceil(steps - 1e-9))) if steps < N_STEP_MAX else N_STEP_MAX
-    h = span / n
+    if span * span * rate2 <= _ONE_STEP:  # one step: no square root, no division
+        n = 1
+        h = span
+    else:
+        steps = span * math.sqrt(rate2) * (1.0 / Z_STEP)
+        # a non-finite or absurd state (it trips after the period) must not stall the loop
+        n = max(1, int(math.ceil(steps - 1e-9))) if steps < N_STEP_MAX else N_STEP_MAX
+        h = span / n
     hJ = h * iJ
     ph = n_p * h * hJ
     cC = a * lam * ph * h
-    e0 = _unit(th)  # e^{jθ_0}, carried from step to step
     v = complex(v_alpha, v_beta)
     for _ in range(n):
         w_r = n_p * w
@@ -272,14 +305,18 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
         U = V * (1.0 / a)
         D = complex(0.0, -a * lam) * b.conjugate() * (1.0 / (a * a + w_r * w_r))
         K = Lam0 - U - D
-        E1 = _exp_near(a * C1 * h)
+        # the outer nodes are symmetric about the middle, c_{1,3} = 1/2 ∓ S15: one series
+        # for the middle and one for the offset give all three (no division)
         E2 = _exp_near(0.5 * a * h)
+        Em, Ep = _exp_pair(a * S15 * h)
+        E1 = E2 * Ep
+        E3 = E2 * Em
         Ee = E2 * E2
-        E3 = Ee / E1
-        R1 = _unit_near(w_r * C1 * h)
         R2 = _unit_near(0.5 * w_r * h)
+        Rs = _unit_near(w_r * S15 * h)
+        R1 = R2 * Rs.conjugate()
+        R3 = R2 * Rs
         Re = R2 * R2
-        R3 = Re * R1.conjugate()
         # frozen flux at the nodes in the frozen rotor frame: U e^{−jω_r u} + e^{−bu} K + D
         X1 = (U + E1 * K) * R1.conjugate() + D
         X2 = (U + E2 * K) * R2.conjugate() + D
@@ -350,3 +387,73 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = i_d, i_q, w, th
     s["E_in"], s["E_R"], s["E_B"], s["E_L"] = e_in, e_R, e_B, e_L
     s["w_L"] = w
+    return e0
+
+
+@nb.njit(cache=True, inline="always", **_FLAGS)
+def _step_value(t: float, T_0: float, steps: np.ndarray) -> float:
+    """The load's step part at ``t`` (s): the last step with ``t_i ≤ t`` (the lookup of
+    :func:`pmsmlab.plant.kernel.step_part`, here so this module does not import the
+    kernel)."""
+    T = T_0
+    for i in range(steps.shape[1]):
+        if t >= steps[0, i]:
+            T = steps[1, i]
+        else:
+            break
+    return T
+
+
+@nb.njit(cache=True, **_FLAGS)
+def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
+    """One switched SVM period of the surface motor on a rigid shaft: the seven intervals
+    of :func:`pmsmlab.plant.svm.svm_period` by :func:`exact_rigid`'s steps, with
+    ``e^{jθ_e}`` computed once (at the period's start) and carried across the intervals
+    as the product of the steps' rotations, and the phase currents logged at each
+    interval's start from it (``i_α + j i_β = (i_q − j i_d) e^{jθ_e}``, no
+    trigonometric call). Each interval is split at the load's step times as
+    :func:`pmsmlab.plant.kernel.integrate_interval` does.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        State record array, advanced in place.
+    t0 : float
+        Period start (s).
+    edges, v_a, v_b : tuple of float
+        The period's 8 interval edges (s, from 0) and 7 αβ voltages (V).
+    p : PlantRecord
+        Parameters (the caller checks surface motor, rigid shaft).
+    steps : numpy.ndarray
+        Load steps (s, N m), +inf sentinel last.
+    fine : numpy.ndarray
+        Rows ``[t, i_a, i_b, i_c]`` from ``7 row``.
+    row : int
+        Row of the period.
+    """
+    s = x[0]
+    e0 = _unit(s["theta_e"])
+    T_0 = p.load.T_0
+    half_sqrt3 = 0.5 * math.sqrt(3.0)
+    t = t0
+    for i in range(7):
+        dt = edges[i + 1] - edges[i]
+        z = complex(s["i_q"], -s["i_d"]) * e0
+        r = 7 * row + i
+        fine[r, 0] = t
+        fine[r, 1] = z.real
+        fine[r, 2] = -0.5 * z.real + half_sqrt3 * z.imag
+        fine[r, 3] = -0.5 * z.real - half_sqrt3 * z.imag
+        if dt > 0.0:
+            t_i = t
+            t_end = t + dt
+            while t_end - t_i > 1e-15:
+                t_next = t_end
+                for j in range(steps.shape[1]):
+                    if t_i < steps[0, j] < t_end:
+                        t_next = steps[0, j]
+                        break
+                T_step = _step_value(0.5 * (t_i + t_next), T_0, steps)
+                e0 = _span(s, t_i, t_next - t_i, v_a[i], v_b[i], T_step, p, e0)
+                t_i = t_next
+        t += dt

@@ -55,7 +55,7 @@ import numpy as np
 
 from pmsmlab.plant import deadtime, delay, exact, svm, transforms
 from pmsmlab.plant.delay import _delay_line
-from pmsmlab.plant.exact import exact_rigid
+from pmsmlab.plant.exact import exact_period, exact_rigid
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
@@ -452,6 +452,28 @@ def _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     return limited
 
 
+@nb.njit(cache=True, inline="always")
+def _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
+    """One switched period of the ideal bridge: the seven SVM intervals, each integrated by
+    :func:`integrate_interval` after its phase-current row; with ``integrator = "exact"`` on
+    a surface motor and a rigid shaft the whole period by
+    :func:`pmsmlab.plant.exact.exact_period`. Returns True if the command was limited to
+    the hexagon. Inlined into :func:`period_step` (a call costs ~5 % of the run)."""
+    limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, p.inverter.V_dc, p.inverter.T_s)
+    if p.solver.exact and p.motor.L_d == p.motor.L_q and not p.mech.two_mass:
+        exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row)
+    else:
+        s = x[0]
+        t = t0
+        for i in range(7):
+            dt = edges[i + 1] - edges[i]
+            _log_phase_currents(fine, 7 * row + i, t, s)
+            if dt > 0.0:
+                integrate_interval(x, t, dt, v_a[i], v_b[i], p, steps)
+            t += dt
+    return limited
+
+
 @nb.njit(cache=True)
 def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     """Advance the plant by one control period from sample ``k``.
@@ -503,16 +525,8 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         if _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
             status |= OVERMODULATION
     elif inv.switched:  # the paper's bridge, inline (a call here costs ~5 % of the run)
-        limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, inv.V_dc, T_s)
-        if limited:
+        if _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
             status |= OVERMODULATION
-        t = t0
-        for i in range(7):
-            dt = edges[i + 1] - edges[i]
-            _log_phase_currents(fine, 7 * row + i, t, s)
-            if dt > 0.0:
-                integrate_interval(x, t, dt, v_a[i], v_b[i], p, steps)
-            t += dt
     else:
         v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, inv.V_dc)
         if limited:
