@@ -63,8 +63,14 @@ Load: the step part is constant per call (the kernel splits at the steps); the s
 is evaluated at the nodes (once per step), ``b_1 ω``, ``b_2 ω|ω|`` and a Python-callable
 load (interpreted kernel) at the stage speeds of every pass.
 
-Checked in ``tests/test_exact_integrator.py`` and ``tests/test_exactness.py``
-(docs/methods.md, "The exact interval integrator").
+The ideal switched period in one call (:func:`exact_period`, from the kernel's
+``period_step``): ``e^{jθ_e}`` once per period, carried across the seven intervals as the
+product of the steps' end rotations ``e^{j(ω_r h + p(h))}``, and the phase-current rows
+from it. The module is compiled with fused multiply-adds and numba's NumPy error model
+(:data:`_FLAGS`); the RK4 code keeps the defaults.
+
+Checked in ``tests/test_exact_integrator.py``, ``tests/test_exactness.py`` and
+``tests/test_exact_period.py`` (docs/methods.md, "The exact interval integrator").
 """
 
 from __future__ import annotations

@@ -22,7 +22,8 @@ integrated by classical RK4 on a uniform grid of ``ceil(Δt/h_max)`` sub-steps, 
 load's step times; with ``integrator = "exact"`` (``p.solver.exact``), a surface motor on a
 rigid shaft is integrated by :func:`pmsmlab.plant.exact.exact_rigid` instead (closed-form
 currents, Gauss collocation of the shaft; a salient motor or a two-mass shaft stays on
-RK4). The energy integrals of :mod:`pmsmlab.plant.state` ride along (with either
+RK4), and the ideal switched period by :func:`pmsmlab.plant.exact.exact_period` in one
+call. The energy integrals of :mod:`pmsmlab.plant.state` ride along (with either
 integrator), so the power balance of model.md can be checked on any run.
 
 The inverter (beyond.md, "Inverter"): with dead time or device drops
