@@ -67,7 +67,7 @@ The ideal switched period in one call (:func:`exact_period`, from the kernel's
 ``period_step``): ``e^{jθ_e}`` once per period, carried across the seven intervals as the
 product of the steps' end rotations ``e^{j(ω_r h + p(h))}``, and the phase-current rows
 from it. The module is compiled with fused multiply-adds and numba's NumPy error model
-(:data:`_FLAGS`); the RK4 code keeps the defaults.
+(:data:`_FASTMATH`); the RK4 code keeps the defaults.
 
 Checked in ``tests/test_exact_integrator.py``, ``tests/test_exactness.py`` and
 ``tests/test_exact_period.py`` (docs/methods.md, "The exact interval integrator").
@@ -89,11 +89,12 @@ P_STEP = 1e-3
 N_PASS = 2
 #: Most steps of one call (reached only by a state far beyond the trip current).
 N_STEP_MAX = 1000
-#: Compiler options of this module: no zero-division checks (``error_model="numpy"``: a
-#: division by zero gives inf/nan, which the kernel's finiteness check reports) and fused
-#: multiply-adds (``contract``: each ``a*b + c`` rounded once, as accurate or more; no
-#: reassociation). The RK4 code keeps the default flags, so its bits do not move.
-_FLAGS = {"error_model": "numpy", "fastmath": {"contract"}}
+#: Fast-math flags of this module's functions: fused multiply-adds only (``contract``:
+#: each ``a*b + c`` rounded once, as accurate or more; no reassociation). With
+#: ``error_model="numpy"`` (no zero-division checks: a division by zero gives inf/nan,
+#: which the kernel's finiteness check reports). The RK4 code keeps numba's defaults, so
+#: its bits do not move.
+_FASTMATH = {"contract"}
 
 
 def _collocation() -> tuple:
@@ -133,14 +134,14 @@ AB_GL = _Ab
 K_GL = _K
 
 
-@nb.njit(cache=True, **_FLAGS)
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def _user_load(t: float, w: float) -> float:
     """Placeholder for a Python callable load; the interpreted kernel swaps it in (the
     same name as the kernel's, so one binding serves both)."""
     return 0.0
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _unit(x: float) -> complex:
     """``e^{jx}``."""
     return complex(math.cos(x), math.sin(x))
@@ -152,7 +153,7 @@ F2, F3, F4, F5, F6 = (1.0 / math.factorial(k) for k in range(2, 7))
 F7, F8, F9, F10, F11, F12 = (1.0 / math.factorial(k) for k in range(7, 13))
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _unit_near(x: float) -> complex:
     """``e^{jx}`` for ``|x| ≤ 0.25`` rad by the Taylor series to ``x^10`` (error below
     ``|x|^11/11! < 3e-15 |x|``); larger angles by the library."""
@@ -164,7 +165,7 @@ def _unit_near(x: float) -> complex:
     return complex(cs, sn)
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _exp_near(x: float) -> float:
     """``e^{−x}`` for ``0 ≤ x ≤ 0.25`` by the Taylor series to ``x^12`` (error below
     ``x^13/13! < 3e-18``); other arguments by the library."""
@@ -176,7 +177,7 @@ def _exp_near(x: float) -> float:
     return even - odd
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _exp_pair(x: float) -> tuple[float, float]:
     """``(e^{−x}, e^{x})`` for ``0 ≤ x ≤ 0.25`` from one pair of even/odd Taylor series to
     ``x^12`` (error below ``x^13/13! < 3e-18`` of each); other arguments by the library."""
@@ -188,7 +189,7 @@ def _exp_pair(x: float) -> tuple[float, float]:
     return even - odd, even + odd
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _unit_small(x: float) -> complex:
     """``e^{jx}`` for a small angle ``x`` (rad): Taylor to ``x^5``, error < ``x^6/720``
     (< 2e-15 at 1e-2 rad); larger angles by the library."""
@@ -198,7 +199,7 @@ def _unit_small(x: float) -> complex:
     return complex(1.0 - x2 * (F2 - x2 * F4), x * (1.0 - x2 * (F3 - x2 * F5)))
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _unit_small_m1(x: float) -> complex:
     """``e^{jx} − 1`` for a small angle ``x`` (rad), Taylor to ``x^3`` (error below
     ``x^4/24``: 4e-14 at 1e-3 rad, the size :data:`P_STEP` aims at)."""
@@ -206,7 +207,7 @@ def _unit_small_m1(x: float) -> complex:
     return complex(-0.5 * x2, x * (1.0 - F3 * x2))
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _time_load(t: float, T_step: float, ld) -> float:
     """The load's terms that depend on time only (N m): the step part and the sinusoid."""
     if ld.A != 0.0:
@@ -214,7 +215,7 @@ def _time_load(t: float, T_step: float, ld) -> float:
     return T_step
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _force(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     """Shaft force ``f = T_e − B_M ω − T_L`` and load ``T_L`` (N m) at one node.
 
@@ -229,7 +230,7 @@ def _force(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     return T_e - B_M * w_k - T_L, T_L
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _flux_sq(y, p_k, lam):
     """``L² |i|² = |y e^{−j p_k} + j λ_m|²`` (V² s²) for the flux ``y`` in the frozen rotor
     frame, to second order in ``p_k`` (error ``|p_k|³/3`` of ``λ_m |y|``)."""
@@ -237,7 +238,7 @@ def _flux_sq(y, p_k, lam):
     return y.real * y.real + y.imag * y.imag + lam * (lam + 2.0 * im)
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _moments(f1, f2, f3, k):
     """``Σ_j f_j K_kjm``, ``m = 0 … 3``, of (E5) for node ``k``."""
     return (
@@ -248,7 +249,7 @@ def _moments(f1, f2, f3, k):
     )
 
 
-@nb.njit(cache=True, **_FLAGS)
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     """Advance the state record ``s`` in place over ``[t, t + span]`` (s) at the constant
     stationary-frame voltage ``v_alpha, v_beta`` (V) and step load ``T_step`` (N m):
@@ -270,7 +271,7 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     _span(s, t, span, v_alpha, v_beta, T_step, p, _unit(s["theta_e"]))
 
 
-@nb.njit(cache=True, **_FLAGS)
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
     """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
     caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,
@@ -396,7 +397,7 @@ def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
     return e0
 
 
-@nb.njit(cache=True, inline="always", **_FLAGS)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _step_value(t: float, T_0: float, steps: np.ndarray) -> float:
     """The load's step part at ``t`` (s): the last step with ``t_i ≤ t`` (the lookup of
     :func:`pmsmlab.plant.kernel.step_part`, here so this module does not import the
@@ -410,7 +411,7 @@ def _step_value(t: float, T_0: float, steps: np.ndarray) -> float:
     return T
 
 
-@nb.njit(cache=True, **_FLAGS)
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
     """One switched SVM period of the surface motor on a rigid shaft: the seven intervals
     of :func:`pmsmlab.plant.svm.svm_period` by :func:`exact_rigid`'s steps, with
