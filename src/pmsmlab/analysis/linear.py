@@ -168,16 +168,19 @@ class ClosedLoop:
             A load-torque sinusoid (True) or a speed-reference one (False).
         """
         z_ss = self._state_phasor(f, load)
-        speeds = [2, 3] if self.two_mass else [2]
-        amps = np.abs(z_ss[speeds])
-        if np.any(amps == 0.0):
+        two = self.two_mass
+        amp_m, amp_l = abs(z_ss[2]), (abs(z_ss[3]) if two else 1.0)
+        if amp_m == 0.0 or amp_l == 0.0:
             return 0
+        lim_m, lim_l = tol * amp_m, tol * amp_l  # scalars: the loop runs thousands of times
+        lim_norm = tol * np.linalg.norm(z_ss) * 10
         e = -z_ss  # the transient starts at minus the steady state's initial value
         A = self.A
         for k in range(k_max):
             if (
-                np.all(np.abs(e[speeds]) < tol * amps)
-                and np.linalg.norm(e) < tol * np.linalg.norm(z_ss) * 10
+                abs(e[2]) < lim_m
+                and (not two or abs(e[3]) < lim_l)
+                and np.linalg.norm(e) < lim_norm
             ):
                 return k
             e = A @ e
