@@ -523,11 +523,13 @@ def test_pool_shutdown_is_bounded_when_a_worker_does_not_exit(
     SHUTDOWN_TIMEOUT instead of waiting for it (CPython's shutdown(wait=True) would)."""
     import multiprocessing
 
-    monkeypatch.setattr(executor_module, "SHUTDOWN_TIMEOUT", 1.0)
+    from pmsmlab.analysis import pool as pool_module
+
+    monkeypatch.setattr(pool_module, "SHUTDOWN_TIMEOUT", 1.0)
     ctx = multiprocessing.get_context(executor_module.START_METHOD)
     before = set(multiprocessing.active_children())
     start = time.monotonic()
-    with executor_module.process_pool(2, ctx, _hang_at_exit) as pool:
+    with pool_module.process_pool(2, ctx, _hang_at_exit) as pool:
         ys = [r["y"] for r in pool.map(square, _points(4))]
         workers = [p for p in multiprocessing.active_children() if p not in before]
     elapsed = time.monotonic() - start

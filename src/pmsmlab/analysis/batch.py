@@ -22,7 +22,8 @@ import os
 from collections.abc import Sequence
 from typing import Any, cast
 
-from pmsmlab.analysis.executor import START_METHOD, process_pool
+from pmsmlab.analysis.executor import START_METHOD
+from pmsmlab.analysis.pool import process_pool
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, get_scenario
