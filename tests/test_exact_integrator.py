@@ -219,18 +219,6 @@ def test_cli_integrator_option(tmp_path, capsys):
     assert "--integrator" in capsys.readouterr().err
 
 
-def test_cache_version_names_the_environment_integrator(tmp_path, monkeypatch):
-    """Sweep points do not name the integrator: an environment default other than RK4 gives
-    another cache version, so points computed with the other integrator are never reused."""
-    from pmsmlab.analysis.cache import code_version
-
-    (tmp_path / "m.py").write_text("x = 1\n")
-    monkeypatch.delenv(INTEGRATOR_ENV, raising=False)
-    plain = code_version(tmp_path)
-    monkeypatch.setenv(INTEGRATOR_ENV, "exact")
-    assert code_version(tmp_path) == plain + "+exact"
-
-
 @pytest.mark.parametrize("i_q", [1e20, math.inf])
 def test_absurd_state_trips_without_stalling(i_q):
     """The step count grows with the current (the speed-change phase bound): it is capped,

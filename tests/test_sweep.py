@@ -256,10 +256,11 @@ def test_cache_version_follows_the_source(tmp_path):
     assert code_version() != v1  # the real package
 
 
-def test_sweep_integrator_reaches_the_points_and_moves_only_last_digits(monkeypatch):
+def test_sweep_integrator_reaches_the_points_and_moves_only_last_digits(monkeypatch, tmp_path):
     """``SweepSettings.integrator`` (default rk4, or $PMSMLAB_INTEGRATOR) is what the points
-    simulate with: the exact integrator's gain differs from RK4's, by far less than the
-    sweep's tolerance; an unknown integrator is refused by name."""
+    simulate with and part of their cache key: with one cache folder, the exact run is not
+    served RK4's point, and its gain differs from RK4's by far less than the sweep's
+    tolerance; an unknown integrator is refused by name."""
     from pmsmlab.params.simulation import INTEGRATOR_ENV
 
     monkeypatch.delenv(INTEGRATOR_ENV, raising=False)
@@ -271,8 +272,7 @@ def test_sweep_integrator_reaches_the_points_and_moves_only_last_digits(monkeypa
     gains = {}
     for integrator in ("rk4", "exact"):
         s = SweepSettings(kind="bode", frequencies=(40.0,), integrator=integrator)
-        gains[integrator] = rows(run_sweep(s, ["pi-1"], executor="serial", progress=False))[0][
-            "gain_db"
-        ]
+        res = run_sweep(s, ["pi-1"], executor="serial", progress=False, cache_dir=tmp_path)
+        gains[integrator] = rows(res)[0]["gain_db"]
     assert gains["rk4"] != gains["exact"]
     assert gains["rk4"] == pytest.approx(gains["exact"], abs=1e-4)

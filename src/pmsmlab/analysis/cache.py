@@ -223,9 +223,7 @@ def code_version(root: str | os.PathLike[str] | None = None) -> str:
     """``"<pmsmlab version>+<sha256 of the source>"``: a cache version that changes whenever
     any module under ``root`` (default: the installed pmsmlab package) changes, so results
     computed by older code are never served as current (reading ~70 small files takes a few
-    milliseconds). With the environment's default interval integrator changed
-    (``PMSMLAB_INTEGRATOR``, :mod:`pmsmlab.params.simulation`) it ends in ``+<integrator>``:
-    sweep points do not name the integrator, the environment sets it.
+    milliseconds). Settings such as the interval integrator are in the points themselves.
 
     Parameters
     ----------
@@ -239,11 +237,7 @@ def code_version(root: str | os.PathLike[str] | None = None) -> str:
     for path in sorted(root.rglob("*.py")):
         h.update(str(path.relative_to(root)).encode())
         h.update(path.read_bytes())
-    from pmsmlab.params.simulation import SimulationParams
-
-    integrator = SimulationParams().integrator
-    tail = "" if integrator == "rk4" else f"+{integrator}"
-    return f"{pmsmlab.__version__}+{h.hexdigest()[:16]}{tail}"
+    return f"{pmsmlab.__version__}+{h.hexdigest()[:16]}"
 
 
 def array_digest(*arrays: Any) -> str:
