@@ -104,7 +104,7 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
         T_step = step_part(0.5 * (t + t_next), p, steps)
         if p.mech.two_mass:
             _rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
-        elif p.solver.exact and p.motor.L_d == p.motor.L_q:  # plant/exact.py; else RK4
+        elif p.solver.exact:  # plant/exact.py (surface motor, rigid shaft); else RK4
             exact_rigid(s, t, span, v_alpha, v_beta, T_step, p)
         else:
             _rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
@@ -201,7 +201,7 @@ def _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     :func:`pmsmlab.plant.exact.exact_period`. Returns True if the command was limited to
     the hexagon. Inlined into :func:`period_step` (a call costs ~5 % of the run)."""
     limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, p.inverter.V_dc, p.inverter.T_s)
-    if p.solver.exact and p.motor.L_d == p.motor.L_q and not p.mech.two_mass:
+    if p.solver.exact:
         exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row)
     else:
         s = x[0]

@@ -100,8 +100,9 @@ class LoadRecord(NamedTuple):
 
 class SolverRecord(NamedTuple):
     """Integration settings: largest RK4 sub-step ``h_max`` (s), current trip ``i_trip``
-    (A), ``exact``: integrate a surface motor on a rigid shaft by
-    :func:`pmsmlab.plant.exact.exact_rigid` instead of RK4 (``integrator = "exact"``)."""
+    (A), ``exact``: integrate by :mod:`pmsmlab.plant.exact` instead of RK4
+    (``integrator = "exact"`` on a surface motor and a rigid shaft, the plant its closed form
+    covers; decided once here, so the kernel reads one flag)."""
 
     h_max: float
     i_trip: float
@@ -241,13 +242,15 @@ def plant_record(
     if mech.two_mass:  # resolve the shaft's resonance: RK4 error ~ (h ω_res)^5 / 120
         w_res = math.sqrt(mech.K_sh * (mech.J_M + mech.J_L) / (mech.J_M * mech.J_L))
         h = min(h, SHAFT_STEP / w_res)
+    m = motor_record(motor, inverter.r_on)
     solver = SolverRecord(
         h_max=h,
         i_trip=float(sim.i_trip if i_trip is None else i_trip),
-        exact=sim.integrator == "exact",
+        # the closed form covers a surface motor on a rigid shaft; anything else is RK4's
+        exact=sim.integrator == "exact" and m.L_d == m.L_q and not mech.two_mass,
     )
     return PlantRecord(
-        motor=motor_record(motor, inverter.r_on),
+        motor=m,
         mech=mech,
         inverter=inverter_record(inverter, sim.modulation == "switched"),
         load=load,
