@@ -399,6 +399,14 @@ def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
     # same sum from +0.0 in the same order, and a term P_im · 0 (= ±0 for finite P) leaves a
     # sum that started at +0.0 unchanged, so the bits are those of the full 5 × 5 product.
     x0, x1, x2, x3, x4 = x_aug[0], x_aug[1], x_aug[2], x_aug[3], x_aug[4]
+    if M == 2 and N >= 2:  # the paper's control horizon, written out in scalars
+        return _increment_m2(
+            (a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q),
+            (lam0, lam1, gam0, gam1),
+            (x0, x1, x2, x3, x4),
+            Y_ref,
+            N,
+        )
     S, r, P, G, g = work
     P.fill(0.0)
     P[0, 3] = 1.0
@@ -464,3 +472,136 @@ def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
             s -= G[m, i] * g[m]
         g[i] = s / G[i, i]
     return g[0], g[1]
+
+
+@numba.njit(cache=True, inline="always")
+def _increment_m2(a, w, x, Y_ref, N):
+    """The general path of :func:`mpc_increment_into` for ``M = 2``, ``N >= 2``, in
+    scalars: the same floating-point operations in the same order (the same bits), laid
+    out without the work arrays.
+
+    What is the same and why (each point an identity of IEEE arithmetic, no reordering):
+
+    - ``P = C A^j`` has the constant columns 3, 4 (``[1, 0]`` in row 0, ``[0, 1]`` in row
+      1: ``0.0 + 1.0`` and ``0.0 + 0.0`` are exact), so they are literals here; the
+      products with them are kept, as in the general path (``1.0 · a`` is exact, ``0.0 ·
+      a`` is the same product).
+    - ``S_j[1, 0] = b_d (p0 + 0.0)`` is ``b_d p0``: ``p0`` is ``+0.0`` or a sum that began
+      at ``+0.0``, never ``−0.0``, and for any other value ``p0 + 0.0 = p0``.
+    - ``S_j[i, p] λ_i`` is formed once per ``j`` and reused: each Hessian and gradient term
+      is ``(S λ) S'`` or ``(S λ) r`` evaluated left to right, the same product each time.
+    - Each Hessian and gradient entry is a sum over ``i`` from ``+0.0`` in increasing ``i``
+      (a local here, an array element there). Block ``(1, 1)`` sums the terms
+      ``S_{i−1}ᵀ Λ S_{i−1}``, ``i = 1 .. N−1``: those of block ``(0, 0)`` for ``i = 0 ..
+      N−2`` in the same order, so it is block ``(0, 0)``'s sum after ``N − 1`` terms. The
+      lower triangle of block ``(0, 0)`` is never read by the Cholesky, so it is not formed.
+    - The Cholesky factorization and both substitutions for ``n = 4`` are the loops of the
+      general path unrolled (the same subtractions in the same order, the same divisions).
+
+    Parameters
+    ----------
+    a : tuple of float
+        ``(a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q)``: the entries of
+        ``A_D`` and ``B_D`` as in :func:`mpc_increment_into`.
+    w : tuple of float
+        ``(λ_id, λ_ω, γ_vd, γ_vq)``.
+    x : tuple of float
+        The augmented state (eq. 14).
+    Y_ref : numpy.ndarray, shape (2N,)
+        Reference over the horizon.
+    N : int
+        Prediction horizon, ``>= 2``.
+
+    Returns
+    -------
+    dv_d, dv_q : float
+        The increment (V).
+    """
+    a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q = a
+    lam0, lam1, gam0, gam1 = w
+    x0, x1, x2, x3, x4 = x
+    # P rows: [u0, u1, u2, 1, 0] and [v0, v1, v2, 0, 1].
+    u0 = u1 = u2 = 0.0
+    v0 = v1 = v2 = 0.0
+    # Hessian: h.. the block (0, 0) sums, k.. block (0, 1), e.. block (1, 1); gradient g0..g3.
+    h00 = h01 = h11 = 0.0
+    e00 = e01 = e11 = 0.0
+    k02 = k03 = k12 = k13 = 0.0
+    g0 = g1 = g2 = g3 = 0.0
+    # S_{j-1} and S_{j-1} Λ of the previous step.
+    q00 = q01 = q10 = q11 = 0.0
+    t00p = t01p = t10p = t11p = 0.0
+    for j in range(N):
+        s00 = b_d * (u0 + 1.0)
+        s01 = b_q * u1
+        s10 = b_d * v0
+        s11 = b_q * v1
+        u0, u1, u2 = (
+            0.0 + u0 * a_d + u1 * a_qd + u2 * a_wd + 1.0 * a_d + 0.0 * a_wd,
+            0.0 + u0 * a_dq + u1 * a_q + u2 * a_wq + 1.0 * a_dq + 0.0 * a_wq,
+            0.0 + u1 * a_qw + u2 * a_ww + 0.0 * a_ww,
+        )
+        v0, v1, v2 = (
+            0.0 + v0 * a_d + v1 * a_qd + v2 * a_wd + 0.0 * a_d + 1.0 * a_wd,
+            0.0 + v0 * a_dq + v1 * a_q + v2 * a_wq + 0.0 * a_dq + 1.0 * a_wq,
+            0.0 + v1 * a_qw + v2 * a_ww + 1.0 * a_ww,
+        )
+        r0 = Y_ref[2 * j] - (0.0 + u0 * x0 + u1 * x1 + u2 * x2 + 1.0 * x3 + 0.0 * x4)
+        r1 = Y_ref[2 * j + 1] - (0.0 + v0 * x0 + v1 * x1 + v2 * x2 + 0.0 * x3 + 1.0 * x4)
+        t00 = s00 * lam0
+        t01 = s01 * lam0
+        t10 = s10 * lam1
+        t11 = s11 * lam1
+        g0 += t00 * r0 + t10 * r1
+        g1 += t01 * r0 + t11 * r1
+        h00 += t00 * s00 + t10 * s10
+        h01 += t00 * s01 + t10 * s11
+        h11 += t01 * s01 + t11 * s11
+        if j > 0:
+            g2 += t00p * r0 + t10p * r1
+            g3 += t01p * r0 + t11p * r1
+            k02 += t00 * q00 + t10 * q10
+            k03 += t00 * q01 + t10 * q11
+            k12 += t01 * q00 + t11 * q10
+            k13 += t01 * q01 + t11 * q11
+        if j == N - 2:
+            e00, e01, e11 = h00, h01, h11
+        q00, q01, q10, q11 = s00, s01, s10, s11
+        t00p, t01p, t10p, t11p = t00, t01, t10, t11
+    h00 += gam0
+    h11 += gam1
+    e00 += gam0
+    e11 += gam1
+    # Cholesky of [[h00, h01, k02, k03], [., h11, k12, k13], [., ., e00, e01], [., ., ., e11]].
+    d = h00
+    if not d > 0.0:
+        raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+    l00 = np.sqrt(d)
+    l10 = h01 / l00
+    l20 = k02 / l00
+    l30 = k03 / l00
+    d = h11 - l10 * l10
+    if not d > 0.0:
+        raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+    l11 = np.sqrt(d)
+    l21 = (k12 - l20 * l10) / l11
+    l31 = (k13 - l30 * l10) / l11
+    d = e00 - l20 * l20 - l21 * l21
+    if not d > 0.0:
+        raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+    l22 = np.sqrt(d)
+    l32 = (e01 - l30 * l20 - l31 * l21) / l22
+    d = e11 - l30 * l30 - l31 * l31 - l32 * l32
+    if not d > 0.0:
+        raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+    l33 = np.sqrt(d)
+    # Forward then back substitution.
+    y0 = g0 / l00
+    y1 = (g1 - l10 * y0) / l11
+    y2 = (g2 - l20 * y0 - l21 * y1) / l22
+    y3 = (g3 - l30 * y0 - l31 * y1 - l32 * y2) / l33
+    z3 = y3 / l33
+    z2 = (y2 - l32 * z3) / l22
+    z1 = (y1 - l21 * z2 - l31 * z3) / l11
+    z0 = (y0 - l10 * z1 - l20 * z2 - l30 * z3) / l00
+    return z0, z1
