@@ -78,9 +78,16 @@ def capture(controller: str) -> dict:
     return got
 
 
+def loop_step_mpc():
+    """The step :func:`~pmsmlab.control.mpc_compiled.mpc_loop` runs per period for MPC-1
+    (Euler, M = 2): ``euler_step`` where the tree has it, else ``mpc_step`` (an older tree,
+    for A/B runs)."""
+    return getattr(mpc_compiled, "euler_step", mpc_compiled.mpc_step)
+
+
 def make_step_alone(is_mpc: bool):
     """The controller's compiled step over the run's recorded samples, nothing else."""
-    step_mpc = mpc_compiled.mpc_step
+    step_mpc = loop_step_mpc()
     step_pi = pi_compiled.pi_step
 
     @nb.njit
@@ -107,7 +114,7 @@ def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
     record_on = "record" not in off
     integrate_on = "integrate" not in off
     control_on = "control" not in off
-    step_mpc = mpc_compiled.mpc_step
+    step_mpc = loop_step_mpc()
     step_pi = pi_compiled.pi_step
     log_phase = kernel._log_phase_currents
     integrate = kernel.integrate_interval

@@ -9,6 +9,10 @@ horizon, the MTPA ``i_d`` reference with saliency, the first increment of eq. 19
 floating-point operations in the same order as the Python path, so the two paths give the
 same numbers bit for bit (checked in ``tests/test_compiled_loop.py``).
 
+For the Euler prediction with ``M = 2`` (MPC-1, MPC-2) the loop calls :func:`euler_step`,
+the same step laid out so that its array arguments cost no reference counting per call
+(the same bits as :func:`mpc_step`, checked in ``tests/test_mpc_compiled_step.py``).
+
 The controller's state lives in a float array laid out as
 :meth:`pmsmlab.control.mpc.MPC.get_state`: ``[v_d(k−1), v_q(k−1), i_d(k−1), i_q(k−1),
 ω_m(k−1), started]``, so snapshots and sweeps see the same state on either path.
@@ -32,6 +36,9 @@ from pmsmlab.control.fused import FusedLoop
 from pmsmlab.control.mpc import MPC, clip
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_model import (
+    NOT_POSITIVE_DEFINITE,
+    _increment_m2,
+    _model_entries,
     augmented_model,
     discrete_model_dq,
     increment_work,
@@ -48,6 +55,14 @@ __all__ = ["CompiledMPC", "compiled_mpc", "mpc_loop"]
 
 #: :func:`pmsmlab.control.mpc.clip` compiled from its own source (one definition).
 _clip = nb.njit(cache=True)(clip)
+
+#: :func:`pmsmlab.control.mtpa.mtpa_i_d` from its own source, inlined into
+#: :func:`euler_step` (compiled there without a zero-divisor branch: its divisor
+#: ``λ_m + sqrt(...)`` is positive for a motor's ``λ_m > 0``).
+_mtpa_i_d = nb.njit(cache=True, inline="always")(mtpa_i_d.py_func)
+
+#: ``flags`` of :func:`euler_step` when the Hessian is not positive definite.
+NOT_PD = -1
 
 
 @nb.njit(cache=True)
@@ -176,9 +191,76 @@ def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work):
     return v_d, v_q, LIMIT_VOLTAGE if (lim_d or lim_q) else 0
 
 
+def euler_m2(opts: np.ndarray) -> bool:
+    """Whether :func:`euler_step` applies to the options ``opts`` of :func:`mpc_step`: the
+    Euler prediction, no delay compensation, ``M = 2`` and ``N >= 2``."""
+    return opts[8] == 0.0 and opts[9] == 0.0 and opts[1] == 2.0 and opts[0] >= 2.0
+
+
+_euler_m2 = nb.njit(cache=True)(euler_m2)
+
+
+@nb.njit(cache=True, error_model="numpy")
+def euler_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work):
+    """:func:`mpc_step` for the options of :func:`euler_m2` (MPC-1 and MPC-2 of the paper):
+    the same operations in the same order, so the same bits (``x_aug`` and ``work`` are not
+    used: the augmented state stays in scalars and the increment is
+    :func:`pmsmlab.control.mpc_model._increment_m2`).
+
+    Why a second function: every array argument of a numba function is reference-counted
+    on entry and exit (an atomic increment and decrement each) unless LLVM's reference-count
+    pruning proves the pair redundant, which it cannot across a call that may raise (the
+    exact prediction, the delay compensation) or a long chain of raising branches. This
+    step has neither: no call that stays a call and, with ``error_model="numpy"``, no
+    zero-divisor branch per division (the divisors are ``L_d, L_q, J > 0`` of a validated
+    :class:`~pmsmlab.control.mpc.MPC` and the Cholesky pivots, each checked ``> 0`` before
+    it divides), so its eleven arrays cost nothing per call.
+
+    Parameters and returns as for :func:`mpc_step`, except that a Hessian that is not
+    positive definite returns ``flags = NOT_PD`` (and NaN) instead of raising, with
+    ``cstate`` as :func:`mpc_step` leaves it when it raises: :func:`mpc_loop` raises.
+    """
+    # Every read of opts and cstate first, every write of cstate last, one exit: each array
+    # then has one incref and one decref that LLVM's pruning removes.
+    N = int(opts[0])
+    v_max, preview, mtpa, n_p, lambda_m, dL = opts[2], opts[3], opts[4], opts[5], opts[6], opts[7]
+    s0, s1, s2, s3, s4, started = cstate[0], cstate[1], cstate[2], cstate[3], cstate[4], cstate[5]
+    if started != 0.0:
+        x0 = i_d - s2
+        x1 = i_q - s3
+        x2 = w_m - s4
+    else:
+        x0 = 0.0
+        x1 = 0.0
+        x2 = 0.0
+    w_r = n_p * w_m
+    _reference(Y, w_ref, k, k + 1, N, preview != 0.0)
+    if mtpa != 0.0:
+        i_d_ref = _mtpa_i_d(i_q, lambda_m, dL)
+        for j in range(N):
+            Y[2 * j] = i_d_ref
+    a, w = _model_entries(w_r, params, i_d, i_q)
+    dv_d, dv_q, ok = _increment_m2(a, w, (x0, x1, x2, i_d, w_m), Y, N)
+    v_d = v_q = np.nan
+    flags = NOT_PD
+    if ok:  # else cstate as mpc_step leaves it when it raises (only `started` set)
+        v_d, lim_d = _clip(s0 + dv_d, v_max)
+        v_q, lim_q = _clip(s1 + dv_q, v_max)
+        s0, s1, s2, s3, s4 = v_d, v_q, i_d, i_q, w_m
+        flags = LIMIT_VOLTAGE if (lim_d or lim_q) else 0
+    cstate[0] = s0
+    cstate[1] = s1
+    cstate[2] = s2
+    cstate[3] = s3
+    cstate[4] = s4
+    cstate[5] = 1.0 if started == 0.0 else started
+    return v_d, v_q, flags
+
+
 @nb.njit(cache=True)
 def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, params, opts, done):
-    """Run the periods ``[k_from, k_to)``: :func:`mpc_step`, then the plant period.
+    """Run the periods ``[k_from, k_to)``: :func:`mpc_step` (:func:`euler_step` where
+    :func:`euler_m2` holds), then the plant period.
 
     Parameters
     ----------
@@ -213,8 +295,14 @@ def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, par
     i_d, i_q, w_m = s["i_d"], s["i_q"], s["w_m"]
     status = 0
     k = k_from
+    fast = _euler_m2(opts)
     for k in range(k_from, k_to):
-        v_d, v_q, f = mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work)
+        if fast:
+            v_d, v_q, f = euler_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work)
+            if f == NOT_PD:
+                raise ValueError(NOT_POSITIVE_DEFINITE)
+        else:
+            v_d, v_q, f = mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work)
         i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
         flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
         done[0] = k + 1

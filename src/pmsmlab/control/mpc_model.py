@@ -30,6 +30,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+#: The error of :func:`mpc_increment` when the Hessian is not positive definite.
+NOT_POSITIVE_DEFINITE = "mpc_increment: Hessian H'LH + G is not positive definite"
+
 #: Order of the entries of the ``params`` vector of :func:`mpc_increment`.
 PARAMS_ORDER: tuple[str, ...] = (
     "R",
@@ -368,47 +371,26 @@ def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
     dv_d, dv_q : float
         The increment (V).
     """
-    R = params[0]
-    L_d = params[1]
-    J = params[2]
-    B_m = params[3]
-    k_e = params[4]
-    n_p = params[5]
-    T_s = params[6]
-    lam0 = params[7]
-    lam1 = params[8]
-    gam0 = params[9]
-    gam1 = params[10]
-    L_q = params[11] if params.shape[0] > 11 else L_d
-    dL = L_d - L_q
-    # A_D entries (discrete_model_dq); B_D = diag(b_d, b_q) on the current rows.
-    a_d = 1.0 - T_s * R / L_d
-    a_q = 1.0 - T_s * R / L_q
-    a_dq = T_s * w_r * (L_q / L_d)
-    a_qd = -T_s * w_r * (L_d / L_q)
-    a_qw = -T_s * k_e / L_q
-    a_wd = T_s * 1.5 * n_p * dL * i_q0 / J
-    a_wq = T_s * 1.5 * (k_e + n_p * dL * x_aug[3]) / J
-    a_ww = 1.0 - T_s * B_m / J
-    b_d = T_s / L_d
-    b_q = T_s / L_q
+    a, w = _model_entries(w_r, params, x_aug[3], i_q0)
+    x = (x_aug[0], x_aug[1], x_aug[2], x_aug[3], x_aug[4])
+    if M == 2 and N >= 2:  # the paper's control horizon, written out in scalars
+        dv_d, dv_q, ok = _increment_m2(a, w, x, Y_ref, N)
+        if not ok:
+            raise ValueError(NOT_POSITIVE_DEFINITE)
+        return dv_d, dv_q
+    a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q = a
+    lam0, lam1, gam0, gam1 = w
+    x0, x1, x2, x3, x4 = x
     # A = [[A_D, 0], [C_D A_D, I]] (eq. 14): rows [a_d, a_dq, 0, 0, 0], [a_qd, a_q, a_qw, 0,
     # 0], [a_wd, a_wq, a_ww, 0, 0], [a_d, a_dq, 0, 1, 0], [a_wd, a_wq, a_ww, 0, 1].
     # Walk P = C A^j: S_j = P B (B has b_d at (0,0), (3,0), b_q at (1,1)), free response
     # P A x. The product P A is written out without A's structural zeros: each entry is the
     # same sum from +0.0 in the same order, and a term P_im · 0 (= ±0 for finite P) leaves a
     # sum that started at +0.0 unchanged, so the bits are those of the full 5 × 5 product.
-    x0, x1, x2, x3, x4 = x_aug[0], x_aug[1], x_aug[2], x_aug[3], x_aug[4]
-    if M == 2 and N >= 2:  # the paper's control horizon, written out in scalars
-        return _increment_m2(
-            (a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q),
-            (lam0, lam1, gam0, gam1),
-            (x0, x1, x2, x3, x4),
-            Y_ref,
-            N,
-        )
     S, r, P, G, g = work
-    P.fill(0.0)
+    for i in range(2):  # loops, not .fill: no call left in the compiled step (see mpc_step)
+        for m in range(5):
+            P[i, m] = 0.0
     P[0, 3] = 1.0
     P[1, 4] = 1.0
     for j in range(N):
@@ -428,8 +410,10 @@ def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
             r[j, i] = Y_ref[2 * j + i] - acc
     # Hessian G and gradient g of the 2M unknowns.
     n = 2 * M
-    G.fill(0.0)
-    g.fill(0.0)
+    for i in range(n):
+        g[i] = 0.0
+        for m in range(n):
+            G[i, m] = 0.0
     for a in range(M):
         for i in range(a, N):
             Sa = i - a
@@ -452,7 +436,7 @@ def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
         for m in range(j):
             d -= G[j, m] * G[j, m]
         if not d > 0.0:
-            raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+            raise ValueError(NOT_POSITIVE_DEFINITE)
         d = np.sqrt(d)
         G[j, j] = d
         for i in range(j + 1, n):
@@ -472,6 +456,51 @@ def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
             s -= G[m, i] * g[m]
         g[i] = s / G[i, i]
     return g[0], g[1]
+
+
+@numba.njit(cache=True, inline="always")
+def _model_entries(w_r, params, i_d0, i_q0):
+    """The entries of ``A_D`` and ``B_D`` (:func:`discrete_model_dq`, the same operations)
+    and the weights, from ``params`` of :func:`pack_params`, for :func:`mpc_increment_into`.
+
+    Parameters
+    ----------
+    w_r : float
+        Electrical speed (rad/s).
+    params : numpy.ndarray
+        As for :func:`mpc_increment`.
+    i_d0, i_q0 : float
+        Currents at which the reluctance torque is linearized (A).
+
+    Returns
+    -------
+    a : tuple of float
+        ``(a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q)``: ``A_D`` by entry
+        (``a_dq`` is row d, column q) and ``B_D = diag(b_d, b_q)`` on the current rows.
+    w : tuple of float
+        ``(λ_id, λ_ω, γ_vd, γ_vq)``.
+    """
+    R = params[0]
+    L_d = params[1]
+    J = params[2]
+    B_m = params[3]
+    k_e = params[4]
+    n_p = params[5]
+    T_s = params[6]
+    L_q = params[11] if params.shape[0] > 11 else L_d
+    dL = L_d - L_q
+    a_d = 1.0 - T_s * R / L_d
+    a_q = 1.0 - T_s * R / L_q
+    a_dq = T_s * w_r * (L_q / L_d)
+    a_qd = -T_s * w_r * (L_d / L_q)
+    a_qw = -T_s * k_e / L_q
+    a_wd = T_s * 1.5 * n_p * dL * i_q0 / J
+    a_wq = T_s * 1.5 * (k_e + n_p * dL * i_d0) / J
+    a_ww = 1.0 - T_s * B_m / J
+    b_d = T_s / L_d
+    b_q = T_s / L_q
+    a = (a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q)
+    return a, (params[7], params[8], params[9], params[10])
 
 
 @numba.njit(cache=True, inline="always")
@@ -515,7 +544,11 @@ def _increment_m2(a, w, x, Y_ref, N):
     Returns
     -------
     dv_d, dv_q : float
-        The increment (V).
+        The increment (V); 0 when ``ok`` is false.
+    ok : bool
+        False if the Hessian is not positive definite (a pivot ``<= 0``, found before it
+        divides): the caller raises, so that this function has no raising exit (see
+        :func:`pmsmlab.control.mpc_compiled.euler_step`).
     """
     a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q = a
     lam0, lam1, gam0, gam1 = w
@@ -575,25 +608,25 @@ def _increment_m2(a, w, x, Y_ref, N):
     # Cholesky of [[h00, h01, k02, k03], [., h11, k12, k13], [., ., e00, e01], [., ., ., e11]].
     d = h00
     if not d > 0.0:
-        raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+        return 0.0, 0.0, False
     l00 = np.sqrt(d)
     l10 = h01 / l00
     l20 = k02 / l00
     l30 = k03 / l00
     d = h11 - l10 * l10
     if not d > 0.0:
-        raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+        return 0.0, 0.0, False
     l11 = np.sqrt(d)
     l21 = (k12 - l20 * l10) / l11
     l31 = (k13 - l30 * l10) / l11
     d = e00 - l20 * l20 - l21 * l21
     if not d > 0.0:
-        raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+        return 0.0, 0.0, False
     l22 = np.sqrt(d)
     l32 = (e01 - l30 * l20 - l31 * l21) / l22
     d = e11 - l30 * l30 - l31 * l31 - l32 * l32
     if not d > 0.0:
-        raise ValueError("mpc_increment: Hessian H'LH + G is not positive definite")
+        return 0.0, 0.0, False
     l33 = np.sqrt(d)
     # Forward then back substitution.
     y0 = g0 / l00
@@ -604,4 +637,4 @@ def _increment_m2(a, w, x, Y_ref, N):
     z2 = (y2 - l32 * z3) / l22
     z1 = (y1 - l21 * z2 - l31 * z3) / l11
     z0 = (y0 - l10 * z1 - l20 * z2 - l30 * z3) / l00
-    return z0, z1
+    return z0, z1, True
