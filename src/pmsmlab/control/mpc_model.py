@@ -335,6 +335,8 @@ def mpc_increment(
     ValueError
         The Hessian ``Hᵀ Λ̄ H + Γ̄`` is not positive definite at this ``w_r``.
     """
+    if M == 2 and N >= 2:  # the M = 2 kernel of mpc_increment_into, without work arrays
+        return _increment_m2_checked(w_r, params, x_aug, Y_ref, N, i_q0)
     return mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, increment_work(N, M))
 
 
@@ -371,13 +373,10 @@ def mpc_increment_into(w_r, params, x_aug, Y_ref, N, M, i_q0, work):
     dv_d, dv_q : float
         The increment (V).
     """
+    if M == 2 and N >= 2:  # the paper's control horizon, written out in scalars
+        return _increment_m2_checked(w_r, params, x_aug, Y_ref, N, i_q0)
     a, w = _model_entries(w_r, params, x_aug[3], i_q0)
     x = (x_aug[0], x_aug[1], x_aug[2], x_aug[3], x_aug[4])
-    if M == 2 and N >= 2:  # the paper's control horizon, written out in scalars
-        dv_d, dv_q, ok = _increment_m2(a, w, x, Y_ref, N)
-        if not ok:
-            raise ValueError(NOT_POSITIVE_DEFINITE)
-        return dv_d, dv_q
     a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q = a
     lam0, lam1, gam0, gam1 = w
     x0, x1, x2, x3, x4 = x
@@ -501,6 +500,18 @@ def _model_entries(w_r, params, i_d0, i_q0):
     b_q = T_s / L_q
     a = (a_d, a_q, a_dq, a_qd, a_qw, a_wd, a_wq, a_ww, b_d, b_q)
     return a, (params[7], params[8], params[9], params[10])
+
+
+@numba.njit(cache=True, inline="always")
+def _increment_m2_checked(w_r, params, x_aug, Y_ref, N, i_q0):
+    """:func:`mpc_increment` for ``M = 2``, ``N >= 2`` by :func:`_increment_m2`, raising
+    its ``ValueError`` when the Hessian is not positive definite."""
+    a, w = _model_entries(w_r, params, x_aug[3], i_q0)
+    x = (x_aug[0], x_aug[1], x_aug[2], x_aug[3], x_aug[4])
+    dv_d, dv_q, ok = _increment_m2(a, w, x, Y_ref, N)
+    if not ok:
+        raise ValueError(NOT_POSITIVE_DEFINITE)
+    return dv_d, dv_q
 
 
 @numba.njit(cache=True, inline="always")
