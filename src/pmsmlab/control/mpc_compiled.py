@@ -193,7 +193,13 @@ def mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work):
 
 def euler_m2(opts: np.ndarray) -> bool:
     """Whether :func:`euler_step` applies to the options ``opts`` of :func:`mpc_step`: the
-    Euler prediction, no delay compensation, ``M = 2`` and ``N >= 2``."""
+    Euler prediction, no delay compensation, ``M = 2`` and ``N >= 2``.
+
+    Parameters
+    ----------
+    opts : numpy.ndarray
+        As for :func:`mpc_step`.
+    """
     return opts[8] == 0.0 and opts[9] == 0.0 and opts[1] == 2.0 and opts[0] >= 2.0
 
 
@@ -216,9 +222,35 @@ def euler_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work):
     :class:`~pmsmlab.control.mpc.MPC` and the Cholesky pivots, each checked ``> 0`` before
     it divides), so its eleven arrays cost nothing per call.
 
-    Parameters and returns as for :func:`mpc_step`, except that a Hessian that is not
-    positive definite returns ``flags = NOT_PD`` (and NaN) instead of raising, with
-    ``cstate`` as :func:`mpc_step` leaves it when it raises: :func:`mpc_loop` raises.
+    Parameters
+    ----------
+    k : int
+        Sample index into ``w_ref``.
+    i_d, i_q, w_m : float
+        The sample (A, A, rad/s).
+    w_ref : numpy.ndarray
+        Speed reference (rad/s), padded by the horizon with preview.
+    cstate : numpy.ndarray
+        As for :func:`mpc_step` (entries 6, 7 not used), updated in place.
+    params : numpy.ndarray
+        :func:`pmsmlab.control.mpc_model.pack_params` of a validated controller.
+    opts : numpy.ndarray
+        As for :func:`mpc_step`, with :func:`euler_m2` true.
+    x_aug : numpy.ndarray
+        Not used (the signature of :func:`mpc_step`).
+    Y : numpy.ndarray
+        Work array of shape (2N,), written as by :func:`mpc_step`.
+    work : tuple of numpy.ndarray
+        Not used (the signature of :func:`mpc_step`).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command (V); NaN when the Hessian is not positive definite.
+    flags : int
+        ``LIMIT_VOLTAGE`` when clipped; ``NOT_PD`` when the Hessian is not positive
+        definite, instead of raising, with ``cstate`` as :func:`mpc_step` leaves it when it
+        raises (only ``started`` set): :func:`mpc_loop` raises.
     """
     # Every read of opts and cstate first, every write of cstate last, one exit: each array
     # then has one incref and one decref that LLVM's pruning removes.
