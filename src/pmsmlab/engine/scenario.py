@@ -9,7 +9,7 @@ import numpy as np
 
 from pmsmlab.errors import PmsmlabError
 from pmsmlab.params.validation import finite, non_negative, positive
-from pmsmlab.plant.load import LoadTorque
+from pmsmlab.plant.load import LoadTorque, vanishing_sinusoid
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,8 @@ class SpeedReference:
         w = np.full(t.shape, self.w_0)
         for t_i, w_i in self.steps:
             w = np.where(t >= t_i, w_i, w)
+        if vanishing_sinusoid(self.A, self.f, (self.w_0, *(v for _, v in self.steps)), t):
+            return w if w.ndim else w[()]  # a 0-d input: a NumPy scalar, as the sum gives
         return w + self.A * np.sin(2 * math.pi * self.f * t + self.phi)
 
     def describe(self) -> dict:

@@ -21,6 +21,45 @@ from pmsmlab.plant.records import LoadRecord, load_record
 LoadFunction = Callable[[float, float], float]
 
 
+def all_finite(a: np.ndarray) -> bool:
+    """Whether every element of ``a`` is finite.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        Float array.
+    """
+    return bool(np.isfinite(a).all())
+
+
+def vanishing_sinusoid(A: float, f: float, values: Sequence[float], t: np.ndarray) -> bool:
+    """Whether ``x + A sin(2π f t + φ)`` is exactly ``x`` (bit for bit) at every time of
+    ``t`` for every ``x`` in ``values``, whatever the phase ``φ`` (finite): true when
+    ``A = f = 0``, ``t`` is finite and no value is ``−0.0``.
+
+    Then the argument ``0·t + φ`` is finite, its sine finite, and ``0 · sin`` is ``±0``;
+    ``x + (±0)`` is ``x`` for every ``x`` except ``−0.0`` (``−0.0 + 0.0 = +0.0``). The
+    speed reference and the load skip the sine in that case (the paper's scenarios have
+    none): evaluating it over a run's samples costs more than the rest of the reference.
+    The same argument covers the load's speed terms ``0·ω + 0·ω|ω|`` for finite ``ω``.
+
+    Parameters
+    ----------
+    A, f : float
+        Amplitude and frequency (Hz) of the sinusoid.
+    values : sequence of float
+        Every value ``x`` can take (the step levels).
+    t : numpy.ndarray
+        The times (s).
+    """
+    return (
+        A == 0.0
+        and f == 0.0
+        and not any(x == 0.0 and math.copysign(1.0, x) < 0.0 for x in values)
+        and all_finite(t)
+    )
+
+
 @dataclass(frozen=True)
 class LoadTorque:
     """Load torque on the shaft (N m), opposing positive speed when positive.
@@ -115,6 +154,16 @@ class LoadTorque:
         T = np.full(np.broadcast(t, w_m).shape, self.T_0)
         for t_i, T_i in self.steps:
             T = np.where(t >= t_i, T_i, T)
+        if (
+            self.func is None
+            and self.b_1 == 0.0
+            and self.b_2 == 0.0
+            and vanishing_sinusoid(self.A, self.f, (self.T_0, *(v for _, v in self.steps)), t)
+            and all_finite(w_m)
+        ):
+            # the terms below are all ±0 and add nothing (vanishing_sinusoid); a 0-d
+            # input gives a NumPy scalar, as the sums below do
+            return T if T.ndim else T[()]
         T = T + self.A * np.sin(2 * math.pi * self.f * t + self.phi)
         T = T + self.b_1 * w_m + self.b_2 * w_m * np.abs(w_m)
         if self.func is not None:
