@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from pmsmlab.errors import ParameterError
+from pmsmlab.params.plain import plain_dict
 from pmsmlab.params.validation import finite, non_negative, positive
 
 #: Speed-zero factor ``ω_z / (B_m/J)`` of the two PI presets (Table II).
@@ -290,6 +291,6 @@ def as_dict(settings: Any) -> dict[str, Any]:
         One of the :data:`FAMILIES` classes.
     """
     out: dict[str, Any] = {"class": type(settings).__name__}
-    for k, v in dataclasses.asdict(settings).items():
+    for k, v in plain_dict(settings).items():
         out[k] = None if isinstance(v, float) and not math.isfinite(v) else v
     return out

@@ -13,16 +13,20 @@ Per control period k (``t_k = k T_s``):
 
 from __future__ import annotations
 
-import dataclasses
 import math
+import os
+from functools import cache
 from typing import Any
 
 import numpy as np
 
 from pmsmlab import __version__
 from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
-from pmsmlab.engine.budget import check_run_memory, logged_intervals
+from pmsmlab.engine import buffers
+from pmsmlab.engine.budget import check_run_memory
+from pmsmlab.engine.collect import any_nan_time, collect
 from pmsmlab.engine.compiled import check_engine, chunk_runner, compiled_loop
+from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import RunInterrupted, SimulationDiverged
@@ -35,9 +39,9 @@ from pmsmlab.params import (
     SensorParams,
     SimulationParams,
 )
+from pmsmlab.params.simulation import INTEGRATOR_ENV
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
-from pmsmlab.plant.records import pack, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
 
 __all__ = ["initial_state", "simulate"]
@@ -117,25 +121,24 @@ def simulate(
         x = as_state(start.x)
         controller.set_state(start.controller_state)
     else:
-        x = initial_state() if x0 is None else as_state(x0)
+        # at rest: initial_state() with its defaults, every field +0.0
+        x = np.zeros(1, dtype=STATE_DTYPE) if x0 is None else as_state(x0)
         controller.reset()
-    t = (k0 + np.arange(n + controller.preview + 1)) * T_s
-    w_ref = scenario.speed_ref(t)
-    load, steps = scenario.load.packed()
-    p: Any = plant_record(motor, inverter, sim, load, mechanics)
-    n_int = logged_intervals(inverter, sim)
+    plan = run_plan(motor, inverter, sim, mechanics, sensors, scenario, n, k0, controller.preview)
+    t = plan.t  # read-only; the result copies it
+    w_ref = plan.w_ref.copy()  # the controller's own
+    steps = plan.steps.copy()
+    n_int = plan.n_int
     # dead time and drops: up to 13 intervals per period, the rows not used stay NaN
-    fine = np.zeros((n * n_int, 4)) if n_int != 13 else np.full((n * n_int, 4), np.nan)
-    log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
-    if scenario.load.func is None:
-        p = pack(p)
-        period_step = kernel.specialized(x, p, steps, fine, log)
-    else:
-        p = (p,)
-        period_step = kernel.interpreted(scenario.load.func).period_step
+    fine = buffers.take((n * n_int, 4), np.float64, 0.0 if n_int != 13 else np.nan)
+    # the state at each sample, with its command: every row the result reads is written
+    # by the run first (each period logs its sample before anything else)
+    log = buffers.take((n,), STATE_DTYPE, None)
+    p: Any = (plan.record,) if plan.packed is None else _copy_record(plan.packed)
     flags = np.zeros(n, dtype=np.int64)
     measured = s_state = None
     if sensors.enabled:
+        period_step = _period_step(scenario, x, p, steps, fine, log)
         rec = sensor_models.make_record(
             motor.n_p,
             T_s,
@@ -171,11 +174,11 @@ def simulate(
         )
     else:
         fused = compiled_loop(controller, engine, scenario.load.func is None)
-        run = (
-            _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0)
-            if fused is None
-            else chunk_runner(fused, x, p, steps, fine, log, flags, w_ref, k0, _InterruptedError)
-        )
+        if fused is None:
+            period_step = _period_step(scenario, x, p, steps, fine, log)
+            run = _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0)
+        else:
+            run = chunk_runner(fused, x, p, steps, fine, log, flags, w_ref, k0, _InterruptedError)
 
     def result_of(m: int) -> SimulationResult:  # the first m periods of the run
         return _make_result(
@@ -185,14 +188,11 @@ def simulate(
             t[:m],
             w_ref[:m],
             scenario,
-            motor,
-            inverter,
-            sim,
+            plan,
             controller,
             x,
             k0 + m,
-            mechanics,
-            sensors,
+            mechanics is not None and mechanics.two_mass,
             None if measured is None else measured[:m],
             s_state,
         )
@@ -231,6 +231,14 @@ def simulate(
         result.status = msg
         raise SimulationDiverged(msg, result)
     return result
+
+
+def _period_step(scenario, x, p, steps, fine, log):
+    """The plant's period for the Python loops: the compiled kernel's entry point, or the
+    interpreted kernel with a Python-callable load."""
+    if scenario.load.func is None:
+        return kernel.specialized(x, p, steps, fine, log)
+    return kernel.interpreted(scenario.load.func).period_step
 
 
 class _InterruptedError(Exception):
@@ -327,54 +335,54 @@ def _make_result(
     t,
     w_ref,
     scenario,
-    motor,
-    inverter,
-    sim,
+    plan,
     controller,
     x,
     k_end,
-    mechanics=None,
-    sensors=None,
+    two_mass,
     measured=None,
     sensor_state=None,
 ) -> SimulationResult:
+    """The result of the first ``m`` periods (the arrays' length): its own copy of every
+    signal (the phase currents as views of the run's own ``fine``), and its settings."""
     settings = {
         "pmsmlab_version": __version__,
-        "motor": dataclasses.asdict(motor),
-        "inverter": dataclasses.asdict(inverter),
-        "simulation": dataclasses.asdict(sim),
-        **({"sensors": dataclasses.asdict(sensors)} if sensors and sensors.enabled else {}),
+        "motor": plan.settings_of("motor"),
+        "inverter": plan.settings_of("inverter"),
+        "simulation": plan.settings_of("simulation"),
+        **({"sensors": plan.settings_of("sensors")} if "sensors" in plan.settings else {}),
         "scenario": scenario.describe(),
         "controller": controller.describe(),
         "t_start": float(t[0]) if t.size else 0.0,
     }
-    two_mass = mechanics is not None and mechanics.two_mass
-    if mechanics is not None:
-        settings["mechanics"] = dataclasses.asdict(mechanics)
-    w_m = log["w_m"].copy()
-    w_L = log["w_L"].copy() if two_mass else None
-    energy = np.column_stack([log[name] for name in ("E_in", "E_R", "E_B", "E_L")])
-    v_d, v_q = (log["v_d"], log["v_q"]) if measured is None else (measured[:, 4], measured[:, 5])
+    if "mechanics" in plan.settings:
+        settings["mechanics"] = plan.settings_of("mechanics")
+    sig = collect(log, two_mass)
+    w_m, w_L = sig.w_m, sig.w_L
+    # with sensors the command in the controller's (measured) frame
+    v_d, v_q = (
+        (sig.v_d, sig.v_q) if measured is None else (measured[:, 4].copy(), measured[:, 5].copy())
+    )
     # the phase-current log's columns as views (no copy) where every row was written;
     # with dead time the unused rows (NaN) are dropped, a copy
-    keep = slice(None) if not np.isnan(fine[:, 0]).any() else ~np.isnan(fine[:, 0])
+    keep = slice(None) if not any_nan_time(fine) else ~np.isnan(fine[:, 0])
     return SimulationResult(
         t=t.copy(),
         w_ref=w_ref.copy(),
         w_m=w_m,
-        i_d=log["i_d"].copy(),
-        i_q=log["i_q"].copy(),
-        v_d=v_d.copy(),
-        v_q=v_q.copy(),
+        i_d=sig.i_d,
+        i_q=sig.i_q,
+        v_d=v_d,
+        v_q=v_q,
         T_L=scenario.load(t, w_m if w_L is None else w_L),
-        theta_e=log["theta_e"].copy(),
+        theta_e=sig.theta_e,
         flags=flags.copy(),
-        energy=energy,
+        energy=sig.energy,
         t_fine=fine[keep, 0],
         i_abc=fine[keep, 1:4],
         snapshot=Snapshot(
             k=k_end,
-            x=x.copy(),
+            x=_copy_record(x),
             controller_state=controller.get_state(),
             sensor_state=None if sensor_state is None else sensor_state.copy(),
         ),
@@ -382,6 +390,14 @@ def _make_result(
         w_L=w_L,
         measured=None if measured is None else measured[:, :4].copy(),
     )
+
+
+def _copy_record(a: np.ndarray) -> np.ndarray:
+    """``a.copy()`` of a structured array, byte for byte: NumPy copies a record field by
+    field (about 9 µs for the plant's record), bytes take well under one."""
+    out = np.empty(a.shape, a.dtype)
+    out.view(np.uint8)[...] = a.view(np.uint8)
+    return out
 
 
 #: Periods between progress updates (a few ms of simulation; the bar shows on long runs only).
@@ -426,7 +442,7 @@ def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, se
             f"motor must be a MotorParams or SalientMotorParams (e.g. "
             f"MotorParams(**fields)), got {type(motor).__name__}"
         )
-    out = [motor or MotorParams()]
+    out = [motor or _default(MotorParams)]
     for arg, value, cls in (
         ("inverter", inverter, InverterParams),
         ("sim", sim, SimulationParams),
@@ -438,7 +454,19 @@ def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, se
                 f"{arg} must be a {cls.__name__} (e.g. {cls.__name__}(**fields)), "
                 f"got {type(value).__name__}"
             )
-        out.append(value if value is not None or arg == "mechanics" else cls())
+        out.append(value if value is not None or arg == "mechanics" else _default(cls))
     if start is not None and not isinstance(start, Snapshot):
         raise TypeError(f"start must be a Snapshot, got {type(start).__name__}")
     return tuple(out)
+
+
+def _default(cls: type) -> Any:
+    """The default instance of a (frozen) parameter class, built once: validating the
+    paper's defaults costs several µs per class and run. ``SimulationParams``' default
+    integrator follows ``$PMSMLAB_INTEGRATOR``, so the environment is part of the key."""
+    return _default_for(cls, os.environ.get(INTEGRATOR_ENV))
+
+
+@cache
+def _default_for(cls: type, integrator_env: str | None) -> Any:
+    return cls()

@@ -1,0 +1,144 @@
+"""What a run derives from its (frozen) parameters alone, built once per parameter set.
+
+Every ``simulate()`` call with the same parameter objects (the same motor, inverter,
+simulation settings, shaft, sensors and scenario, as a benchmark, a sweep over
+controllers or a repeated run passes them) derives the same number of periods, time axis,
+speed reference, packed plant record and load steps, and the same settings dicts of the
+parameter dataclasses. :func:`run_plan` builds these once and keeps them for the
+following calls, keyed by the objects' identity (the cache holds the objects, so an id is
+never reused while its entry lives): equal but distinct objects build their own plan, so
+nothing here depends on ``__eq__`` (``0.0 == -0.0``, ``1 == 1.0``).
+
+The plan's arrays are read-only; the run takes copies of those it hands to the loop or
+the controller (the reference, the record, the steps), so no two runs or results share a
+mutable array. The memory check is not cached: its limit can change between calls
+(``PMSMLAB_MEMORY_LIMIT``).
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from pmsmlab.engine.budget import logged_intervals
+from pmsmlab.params.plain import ATOMS, plain_dict
+from pmsmlab.plant.records import pack, plant_record
+
+#: Plans kept (the oldest is dropped first).
+MAX_PLANS = 16
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """The parameter-only part of a run.
+
+    Attributes
+    ----------
+    n : int
+        Control periods.
+    n_int : int
+        Phase-current rows per period (:func:`pmsmlab.engine.budget.logged_intervals`).
+    t : numpy.ndarray
+        Sample times ``(k0 + k) T_s`` (s), ``n + preview + 1`` of them, read-only.
+    w_ref : numpy.ndarray
+        The speed reference at ``t`` (rad/s), read-only.
+    record : PlantRecord
+        The kernel's parameter record (:func:`pmsmlab.plant.records.plant_record`).
+    packed : numpy.ndarray or None
+        ``pack(record)`` for the compiled kernel (None with a Python-callable load),
+        read-only.
+    steps : numpy.ndarray
+        The load steps (:meth:`pmsmlab.plant.load.LoadTorque.packed`), read-only.
+    settings : dict
+        ``plain_dict`` of the motor, inverter, simulation settings and (when given) shaft
+        and enabled sensors, by their settings key (:meth:`settings_of` gives copies).
+    flat : frozenset
+        The keys of :attr:`settings` whose dicts hold only numbers, strings and None
+        (a shallow copy is a full copy).
+    """
+
+    n: int
+    n_int: int
+    t: np.ndarray
+    w_ref: np.ndarray
+    record: Any
+    packed: np.ndarray | None
+    steps: np.ndarray
+    settings: dict[str, dict[str, Any]]
+    flat: frozenset[str]
+
+    def settings_of(self, key: str) -> dict[str, Any]:
+        """A new copy of one settings dict.
+
+        Parameters
+        ----------
+        key : str
+            ``"motor"``, ``"inverter"``, ``"simulation"``, ``"sensors"`` or ``"mechanics"``.
+        """
+        d = self.settings[key]
+        return dict(d) if key in self.flat else copy.deepcopy(d)
+
+
+_plans: dict[tuple, tuple[tuple, RunPlan]] = {}
+_lock = threading.Lock()
+
+
+def run_plan(
+    motor, inverter, sim, mechanics, sensors, scenario, n: int, k0: int, preview: int
+) -> RunPlan:
+    """The plan of a run with these parameters, from the cache or built.
+
+    Parameters
+    ----------
+    motor, inverter, sim, mechanics, sensors
+        The run's parameters (``mechanics`` may be None), defaults filled in.
+    scenario : Scenario
+        Duration, speed reference and load.
+    n : int
+        The run's periods, checked (:func:`pmsmlab.engine.budget.check_run_memory`).
+    k0 : int
+        Sample index of the run's first period.
+    preview : int
+        Reference samples the controller reads beyond the run.
+    """
+    objs = (motor, inverter, sim, mechanics, sensors, scenario)
+    key = (*map(id, objs), n, k0, preview)
+    hit = _plans.get(key)
+    if hit is not None and all(a is b for a, b in zip(hit[0], objs, strict=True)):
+        return hit[1]
+    plan = _build(motor, inverter, sim, mechanics, sensors, scenario, n, k0, preview)
+    with _lock:
+        _plans[key] = (objs, plan)
+        while len(_plans) > MAX_PLANS:
+            del _plans[next(iter(_plans))]
+    return plan
+
+
+def _build(motor, inverter, sim, mechanics, sensors, scenario, n, k0, preview) -> RunPlan:
+    t = (k0 + np.arange(n + preview + 1)) * inverter.T_s
+    w_ref = scenario.speed_ref(t)
+    load, steps = scenario.load.packed()
+    record = plant_record(motor, inverter, sim, load, mechanics)
+    packed = pack(record) if scenario.load.func is None else None
+    settings = {"motor": plain_dict(motor), "inverter": plain_dict(inverter)}
+    settings["simulation"] = plain_dict(sim)
+    if sensors.enabled:
+        settings["sensors"] = plain_dict(sensors)
+    if mechanics is not None:
+        settings["mechanics"] = plain_dict(mechanics)
+    flat = frozenset(k for k, d in settings.items() if all(type(v) in ATOMS for v in d.values()))
+    for a in (t, w_ref, steps, packed):
+        if a is not None:
+            a.flags.writeable = False
+    n_int = logged_intervals(inverter, sim)
+    return RunPlan(n, n_int, t, w_ref, record, packed, steps, settings, flat)
+
+
+def clear() -> None:
+    """Drop every plan."""
+    with _lock:
+        _plans.clear()
