@@ -20,7 +20,7 @@ import pytest
 from pmsmlab.control.registry import make_controller
 from pmsmlab.control.settings import MPCSettings
 from pmsmlab.engine import buffers
-from pmsmlab.engine.collect import any_nan_time, collect
+from pmsmlab.engine.collect import collect
 from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.scenario import Scenario, SpeedReference, tracking
 from pmsmlab.engine.simulate import simulate
@@ -122,8 +122,9 @@ def test_collect_is_the_field_copies():
     rng = np.random.default_rng(3)
     log = rng.normal(size=50 * len(STATE_DTYPE.names)).view(STATE_DTYPE)
     log["E_R"][5] = np.nan
+    fine = np.zeros((350, 4))
     for two_mass in (True, False):
-        got = collect(log, two_mass)
+        got = collect(log, fine, two_mass)
         for name in ("w_m", "i_d", "i_q", "theta_e", "v_d", "v_q"):
             assert getattr(got, name).tobytes() == log[name].copy().tobytes()
         assert (got.w_L is None) is not two_mass
@@ -131,10 +132,28 @@ def test_collect_is_the_field_copies():
             assert got.w_L.tobytes() == log["w_L"].copy().tobytes()
         energy = np.column_stack([log[n] for n in ("E_in", "E_R", "E_B", "E_L")])
         assert got.energy.tobytes() == energy.tobytes() and got.energy.flags.c_contiguous
-    fine = np.zeros((20, 4))
-    assert not any_nan_time(fine)
-    fine[13, 0] = np.nan
-    assert any_nan_time(fine) and not any_nan_time(fine[:13])
+        assert got.speed_finite and not got.nan_time
+    log["w_L"][7] = np.inf
+    assert collect(log, fine, False).speed_finite and not collect(log, fine, True).speed_finite
+    log["w_m"][9] = np.nan
+    assert not collect(log, fine, False).speed_finite
+    fine[213, 0] = np.nan
+    assert collect(log, fine, False).nan_time and not collect(log, fine[:213], False).nan_time
+
+
+def test_load_at_times_is_the_load_at_any_finite_speed():
+    t = np.arange(500) * 1e-3
+    w = np.random.default_rng(5).normal(size=500) * 100
+    loads = [
+        LoadTorque.step_profile([(0.1, 20.0), (0.2, 30.0)]),
+        LoadTorque(T_0=1.0, b_1=0.1),
+        LoadTorque(T_0=1.0, A=1.0, f=5.0),
+        LoadTorque(T_0=-0.0),
+        LoadTorque(T_0=1.0, func=lambda t, w: 0.0),
+    ]
+    got = [load.at_times(t) for load in loads]
+    assert [g is not None for g in got] == [True, False, False, False, False]
+    assert got[0] is not None and got[0].tobytes() == loads[0](t, w).tobytes()
 
 
 def _arrays(r):

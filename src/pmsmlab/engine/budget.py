@@ -9,6 +9,7 @@ whose estimate exceeds it is refused with the estimate in the message, before an
 from __future__ import annotations
 
 import os
+from functools import cache
 from typing import TYPE_CHECKING
 
 from pmsmlab.errors import ParameterError
@@ -56,6 +57,12 @@ def memory_limit() -> int:
         if not value > 0:
             raise ParameterError(ENV, f"must be a size such as 4G or 500M, got {text!r}")
         return int(value)
+    return _half_the_ram()
+
+
+@cache
+def _half_the_ram() -> int:
+    """Half of the machine's physical memory (bytes), asked once per process."""
     try:
         return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2)
     except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
@@ -114,8 +121,11 @@ def check_run_memory(
     n = check_duration(scenario.t_end, inverter.T_s, "scenario.t_end")
     n_int = logged_intervals(inverter, sim)
     measured = 6 if sensors is not None and sensors.enabled else 0
+    need = run_bytes(n, n_int, controller.preview, measured)
+    if need <= memory_limit():  # the usual case: no message to format
+        return n
     check_memory(
-        run_bytes(n, n_int, controller.preview, measured),
+        need,
         f"a {scenario.t_end:g} s run ({n} periods, {sim.modulation} modulation)",
         "shorten scenario.t_end (--t-end), or use --modulation average (7x fewer "
         "phase-current rows)",

@@ -53,6 +53,9 @@ class RunPlan:
         read-only.
     steps : numpy.ndarray
         The load steps (:meth:`pmsmlab.plant.load.LoadTorque.packed`), read-only.
+    T_L : numpy.ndarray or None
+        The load torque at ``t`` (N m) where it does not depend on the speed
+        (:meth:`pmsmlab.plant.load.LoadTorque.at_times`), read-only; else None.
     settings : dict
         ``plain_dict`` of the motor, inverter, simulation settings and (when given) shaft
         and enabled sensors, by their settings key (:meth:`settings_of` gives copies).
@@ -68,6 +71,7 @@ class RunPlan:
     record: Any
     packed: np.ndarray | None
     steps: np.ndarray
+    T_L: np.ndarray | None
     settings: dict[str, dict[str, Any]]
     flat: frozenset[str]
 
@@ -124,6 +128,7 @@ def _build(motor, inverter, sim, mechanics, sensors, scenario, n, k0, preview) -
     load, steps = scenario.load.packed()
     record = plant_record(motor, inverter, sim, load, mechanics)
     packed = pack(record) if scenario.load.func is None else None
+    T_L = scenario.load.at_times(t)
     settings = {"motor": plain_dict(motor), "inverter": plain_dict(inverter)}
     settings["simulation"] = plain_dict(sim)
     if sensors.enabled:
@@ -131,11 +136,11 @@ def _build(motor, inverter, sim, mechanics, sensors, scenario, n, k0, preview) -
     if mechanics is not None:
         settings["mechanics"] = plain_dict(mechanics)
     flat = frozenset(k for k, d in settings.items() if all(type(v) in ATOMS for v in d.values()))
-    for a in (t, w_ref, steps, packed):
+    for a in (t, w_ref, steps, packed, T_L):
         if a is not None:
             a.flags.writeable = False
     n_int = logged_intervals(inverter, sim)
-    return RunPlan(n, n_int, t, w_ref, record, packed, steps, settings, flat)
+    return RunPlan(n, n_int, t, w_ref, record, packed, steps, T_L, settings, flat)
 
 
 def clear() -> None:

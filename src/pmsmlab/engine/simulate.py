@@ -24,7 +24,7 @@ from pmsmlab import __version__
 from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
 from pmsmlab.engine import buffers
 from pmsmlab.engine.budget import check_run_memory
-from pmsmlab.engine.collect import any_nan_time, collect
+from pmsmlab.engine.collect import collect
 from pmsmlab.engine.compiled import check_engine, chunk_runner, compiled_loop
 from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.result import SimulationResult, Snapshot
@@ -357,7 +357,8 @@ def _make_result(
     }
     if "mechanics" in plan.settings:
         settings["mechanics"] = plan.settings_of("mechanics")
-    sig = collect(log, two_mass)
+    m = log.shape[0]
+    sig = collect(log, fine, two_mass)
     w_m, w_L = sig.w_m, sig.w_L
     # with sensors the command in the controller's (measured) frame
     v_d, v_q = (
@@ -365,7 +366,7 @@ def _make_result(
     )
     # the phase-current log's columns as views (no copy) where every row was written;
     # with dead time the unused rows (NaN) are dropped, a copy
-    keep = slice(None) if not any_nan_time(fine) else ~np.isnan(fine[:, 0])
+    keep = slice(None) if not sig.nan_time else ~np.isnan(fine[:, 0])
     return SimulationResult(
         t=t.copy(),
         w_ref=w_ref.copy(),
@@ -374,7 +375,11 @@ def _make_result(
         i_q=sig.i_q,
         v_d=v_d,
         v_q=v_q,
-        T_L=scenario.load(t, w_m if w_L is None else w_L),
+        T_L=(  # the plan's copy where the load does not depend on a finite speed
+            plan.T_L[:m].copy()
+            if plan.T_L is not None and sig.speed_finite
+            else scenario.load(t, w_m if w_L is None else w_L)
+        ),
         theta_e=sig.theta_e,
         flags=flags.copy(),
         energy=sig.energy,

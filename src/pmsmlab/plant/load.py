@@ -151,16 +151,8 @@ class LoadTorque:
         """Evaluate ``T_L`` (N m) at time(s) ``t`` (s) and speed ``w_m`` (rad/s)."""
         t = np.asarray(t, dtype=float)
         w_m = np.asarray(w_m, dtype=float)
-        T = np.full(np.broadcast(t, w_m).shape, self.T_0)
-        for t_i, T_i in self.steps:
-            T = np.where(t >= t_i, T_i, T)
-        if (
-            self.func is None
-            and self.b_1 == 0.0
-            and self.b_2 == 0.0
-            and vanishing_sinusoid(self.A, self.f, (self.T_0, *(v for _, v in self.steps)), t)
-            and all_finite(w_m)
-        ):
+        T = self._step_part(t, np.broadcast(t, w_m).shape)
+        if self._speed_free(t) and all_finite(w_m):
             # the terms below are all ±0 and add nothing (vanishing_sinusoid); a 0-d
             # input gives a NumPy scalar, as the sums below do
             return T if T.ndim else T[()]
@@ -169,6 +161,34 @@ class LoadTorque:
         if self.func is not None:
             T = T + np.vectorize(self.func, otypes=[float])(t, w_m)
         return T
+
+    def _step_part(self, t: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+        T = np.full(shape, self.T_0)
+        for t_i, T_i in self.steps:
+            T = np.where(t >= t_i, T_i, T)
+        return T
+
+    def _speed_free(self, t: np.ndarray) -> bool:
+        """Whether the terms after the steps add nothing at ``t`` for every finite speed."""
+        return (
+            self.func is None
+            and self.b_1 == 0.0
+            and self.b_2 == 0.0
+            and vanishing_sinusoid(self.A, self.f, (self.T_0, *(v for _, v in self.steps)), t)
+        )
+
+    def at_times(self, t: np.ndarray) -> np.ndarray | None:
+        """``T_L`` (N m) at the times ``t`` (s) where it does not depend on the speed: then
+        ``self(t, w_m)`` is this array bit for bit for every finite ``w_m`` of ``t``'s
+        shape; None where it may depend on it (speed terms, a callable, a sinusoid).
+
+        Parameters
+        ----------
+        t : numpy.ndarray
+            Times (s).
+        """
+        t = np.asarray(t, dtype=float)
+        return self._step_part(t, t.shape) if t.ndim and self._speed_free(t) else None
 
     def packed(self) -> tuple[LoadRecord, np.ndarray]:
         """The built-in terms for the compiled plant.
