@@ -21,7 +21,7 @@ from pmsmlab.control.registry import make_controller
 from pmsmlab.control.settings import MPCSettings
 from pmsmlab.engine import buffers
 from pmsmlab.engine.collect import collect
-from pmsmlab.engine.plan import run_plan
+from pmsmlab.engine.plan import run_plan, strict_key
 from pmsmlab.engine.scenario import Scenario, SpeedReference, tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.params import (
@@ -210,6 +210,20 @@ def test_plan_is_keyed_by_identity_not_equality():
     d = p_plus.settings_of("motor")
     d["R"] = -1.0
     assert p_plus.settings_of("motor")["R"] == MotorParams().R
+
+
+def test_an_identical_new_scenario_finds_the_plan():
+    args = (MotorParams(), InverterParams(), SimulationParams(), None, SensorParams())
+    assert run_plan(*args, tracking(0.01), 10, 0, 0) is run_plan(*args, tracking(0.01), 10, 0, 0)
+    assert run_plan(*args, tracking(0.01), 10, 0, 0) is not run_plan(
+        *args, tracking(0.01), 10, 0, 1
+    )
+    assert strict_key((1, True, 0.0)) != strict_key((1.0, 1, -0.0))
+    assert strict_key(tracking()) == strict_key(tracking()) != strict_key(tracking(T_1=21.0))
+    f = lambda t, w: 0.0  # noqa: E731
+    g = lambda t, w: 0.0  # noqa: E731
+    assert strict_key(LoadTorque(func=f)) == strict_key(LoadTorque(func=f))
+    assert strict_key(LoadTorque(func=f)) != strict_key(LoadTorque(func=g))
 
 
 def test_results_settings_are_their_own():

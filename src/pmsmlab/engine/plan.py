@@ -5,9 +5,10 @@ simulation settings, shaft, sensors and scenario, as a benchmark, a sweep over
 controllers or a repeated run passes them) derives the same number of periods, time axis,
 speed reference, packed plant record and load steps, and the same settings dicts of the
 parameter dataclasses. :func:`run_plan` builds these once and keeps them for the
-following calls, keyed by the objects' identity (the cache holds the objects, so an id is
-never reused while its entry lives): equal but distinct objects build their own plan, so
-nothing here depends on ``__eq__`` (``0.0 == -0.0``, ``1 == 1.0``).
+following calls, keyed by the parameter objects' identity (the cache holds the objects,
+so an id is never reused while its entry lives) and by the scenario's value, compared
+strictly (:func:`strict_key`): nothing here depends on ``__eq__``, for which
+``0.0 == -0.0`` and ``1 == 1.0``.
 
 The plan's arrays are read-only; the run takes copies of those it hands to the loop or
 the controller (the reference, the record, the steps), so no two runs or results share a
@@ -18,6 +19,8 @@ mutable array. The memory check is not cached: its limit can change between call
 from __future__ import annotations
 
 import copy
+import dataclasses
+import math
 import threading
 from dataclasses import dataclass
 from typing import Any
@@ -25,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.engine.budget import logged_intervals
-from pmsmlab.params.plain import ATOMS, plain_dict
+from pmsmlab.params.plain import ATOMS, plain_dict, plain_values
 from pmsmlab.plant.records import pack, plant_record
 
 #: Plans kept (the oldest is dropped first).
@@ -88,6 +91,7 @@ class RunPlan:
 
 
 _plans: dict[tuple, tuple[tuple, RunPlan]] = {}
+_scenario_keys: dict[int, tuple[Any, tuple]] = {}
 _lock = threading.Lock()
 
 
@@ -109,17 +113,63 @@ def run_plan(
     preview : int
         Reference samples the controller reads beyond the run.
     """
-    objs = (motor, inverter, sim, mechanics, sensors, scenario)
-    key = (*map(id, objs), n, k0, preview)
+    params = (motor, inverter, sim, mechanics, sensors)
+    key = (*map(id, params), scenario_key(scenario), n, k0, preview)
     hit = _plans.get(key)
-    if hit is not None and all(a is b for a, b in zip(hit[0], objs, strict=True)):
+    if hit is not None and all(a is b for a, b in zip(hit[0][:5], params, strict=True)):
         return hit[1]
     plan = _build(motor, inverter, sim, mechanics, sensors, scenario, n, k0, preview)
     with _lock:
-        _plans[key] = (objs, plan)
+        _plans[key] = ((*params, scenario), plan)
         while len(_plans) > MAX_PLANS:
             del _plans[next(iter(_plans))]
     return plan
+
+
+def scenario_key(scenario) -> tuple:
+    """A key equal for two scenarios exactly when every field is the same value of the same
+    type, bit for bit (:func:`strict_key`); remembered per scenario object (most runs pass
+    the same one), so a new but identical scenario (``tracking()`` built for every run)
+    finds the plan of the first.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The run's scenario.
+    """
+    hit = _scenario_keys.get(id(scenario))
+    if hit is not None and hit[0] is scenario:
+        return hit[1]
+    key = strict_key(scenario)
+    with _lock:
+        _scenario_keys[id(scenario)] = (scenario, key)  # held: its id is not reused
+        while len(_scenario_keys) > MAX_PLANS:
+            del _scenario_keys[next(iter(_scenario_keys))]
+    return key
+
+
+def strict_key(value: Any) -> Any:
+    """A hashable key of a frozen dataclass (or a tuple, a number ...) that, unlike ``==``,
+    tells ``0.0`` from ``-0.0``, ``1`` from ``1.0`` and ``True`` from ``1``: floats by
+    value and sign, other numbers, strings and None by type and value, tuples and
+    dataclasses field by field, anything else (a load's callable) by identity (the plan
+    cache holds the scenario, so the object lives while the key does).
+
+    Parameters
+    ----------
+    value : object
+        E.g. a :class:`~pmsmlab.engine.scenario.Scenario`.
+    """
+    kind = type(value)
+    if kind is float:
+        return (value, math.copysign(1.0, value))
+    if kind in ATOMS:
+        return (kind, value)
+    if kind is tuple:
+        return tuple(strict_key(v) for v in value)
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return (kind, tuple(strict_key(v) for v in plain_values(value)))
+    return (kind, id(value))
 
 
 def _build(motor, inverter, sim, mechanics, sensors, scenario, n, k0, preview) -> RunPlan:
@@ -147,3 +197,4 @@ def clear() -> None:
     """Drop every plan."""
     with _lock:
         _plans.clear()
+        _scenario_keys.clear()
