@@ -54,6 +54,9 @@ class RunPlan:
     packed : numpy.ndarray or None
         ``pack(record)`` for the compiled kernel (None with a Python-callable load),
         read-only.
+    packed_bytes : numpy.ndarray or None
+        ``packed`` seen as bytes (uint8): copying those and viewing the copy as the record
+        takes one NumPy call; ``packed.copy()`` copies field by field (~9 µs).
     steps : numpy.ndarray
         The load steps (:meth:`pmsmlab.plant.load.LoadTorque.packed`), read-only.
     T_L : numpy.ndarray or None
@@ -73,6 +76,7 @@ class RunPlan:
     w_ref: np.ndarray
     record: Any
     packed: np.ndarray | None
+    packed_bytes: np.ndarray | None
     steps: np.ndarray
     T_L: np.ndarray | None
     settings: dict[str, dict[str, Any]]
@@ -190,7 +194,8 @@ def _build(motor, inverter, sim, mechanics, sensors, scenario, n, k0, preview) -
         if a is not None:
             a.flags.writeable = False
     n_int = logged_intervals(inverter, sim)
-    return RunPlan(n, n_int, t, w_ref, record, packed, steps, T_L, settings, flat)
+    packed_bytes = None if packed is None else packed.view(np.uint8)
+    return RunPlan(n, n_int, t, w_ref, record, packed, packed_bytes, steps, T_L, settings, flat)
 
 
 def clear() -> None:

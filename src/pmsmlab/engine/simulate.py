@@ -134,7 +134,10 @@ def simulate(
     # the state at each sample, with its command: every row the result reads is written
     # by the run first (each period logs its sample before anything else)
     log = buffers.take((n,), STATE_DTYPE, None)
-    p: Any = (plan.record,) if plan.packed is None else _copy_record(plan.packed)
+    # the compiled kernel's record, the run's own copy (bytes: see RunPlan.packed_bytes)
+    p: Any = (plan.record,)
+    if plan.packed is not None and plan.packed_bytes is not None:
+        p = plan.packed_bytes.copy().view(plan.packed.dtype)
     flags = np.zeros(n, dtype=np.int64)
     measured = s_state = None
     if sensors.enabled:
@@ -468,8 +471,8 @@ def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, se
 def _default(cls: type) -> Any:
     """The default instance of a (frozen) parameter class, built once: validating the
     paper's defaults costs several µs per class and run. ``SimulationParams``' default
-    integrator follows ``$PMSMLAB_INTEGRATOR``, so the environment is part of the key."""
-    return _default_for(cls, os.environ.get(INTEGRATOR_ENV))
+    integrator follows ``$PMSMLAB_INTEGRATOR``, so the environment is part of its key."""
+    return _default_for(cls, os.environ.get(INTEGRATOR_ENV) if cls is SimulationParams else None)
 
 
 @cache
