@@ -18,6 +18,7 @@ between threads.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import threading
 
@@ -31,6 +32,15 @@ MAX_KEPT = 4
 
 _kept: list[np.ndarray] = []
 _lock = threading.Lock()
+
+
+def _new_lock() -> None:  # a fork while another thread held the lock would leave it held
+    global _lock
+    _lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_new_lock)
 #: ``sys.getrefcount`` of a kept array nothing else holds: the list, the loop variable
 #: and the call's argument.
 _FREE = 3

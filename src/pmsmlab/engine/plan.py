@@ -21,6 +21,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
+import os
 import threading
 from dataclasses import dataclass
 from typing import Any
@@ -97,6 +98,15 @@ class RunPlan:
 _plans: dict[tuple, tuple[tuple, RunPlan]] = {}
 _scenario_keys: dict[int, tuple[Any, tuple]] = {}
 _lock = threading.Lock()
+
+
+def _new_lock() -> None:  # a fork while another thread held the lock would leave it held
+    global _lock
+    _lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_new_lock)
 
 
 def run_plan(
