@@ -3,14 +3,12 @@
 Each is checked against the computation it replaces: the settings dicts against
 ``dataclasses.asdict``, the skipped sinusoid and speed terms against the full formula (bit
 for bit, signed zeros and non-finite inputs included), the one-pass signal copy against the
-field copies, and the reused memory against sharing: two live results never share an
-array, and a result's memory is reused only after it is gone.
+field copies; and two results never share an array.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import gc
 import itertools
 import math
 
@@ -19,7 +17,6 @@ import pytest
 
 from pmsmlab.control.registry import make_controller
 from pmsmlab.control.settings import MPCSettings
-from pmsmlab.engine import buffers
 from pmsmlab.engine.collect import collect
 from pmsmlab.engine.plan import run_plan, strict_key
 from pmsmlab.engine.scenario import Scenario, SpeedReference, tracking
@@ -160,7 +157,7 @@ def _arrays(r):
     return [getattr(r, n) for n in _ARRAYS] + [r.t_fine, r.i_abc, r.snapshot.x]
 
 
-def test_results_never_share_memory_and_memory_is_reused_after():
+def test_results_never_share_memory():
     sc = tracking(0.05)
     first = simulate(make_controller("mpc-1"), sc, progress=False)
     second = simulate(make_controller("mpc-1"), sc, progress=False)
@@ -168,29 +165,9 @@ def test_results_never_share_memory_and_memory_is_reused_after():
         assert not np.shares_memory(a, b)
     for name in _ARRAYS:  # the same run twice: the same numbers
         assert getattr(first, name).tobytes() == getattr(second, name).tobytes()
-    assert second.t_fine.base is not None and second.t_fine.base.base is None
-    address = second.t_fine.base.ctypes.data
-    ref = first.i_abc.copy()
-    del second
-    gc.collect()
+    first.w_ref[:] = -1.0  # a result's arrays are its own: the plan's reference is intact
     third = simulate(make_controller("mpc-1"), sc, progress=False)
-    assert third.t_fine.base.ctypes.data == address  # the dropped result's memory
-    assert np.array_equal(first.i_abc, ref)  # the live result is untouched
-    assert np.array_equal(first.i_abc, third.i_abc)
-
-
-def test_taken_memory_is_filled_and_busy_while_held():
-    a = buffers.take((64, 4), np.float64, 0.0)
-    a[:] = 5.0
-    b = buffers.take((64, 4), np.float64, np.nan)  # a is held: a different array
-    assert not np.shares_memory(a, b) and np.isnan(b).all()
-    view = a[3:]
-    del a
-    c = buffers.take((64, 4), np.float64, 1.0)  # a's view still holds a's memory
-    assert not np.shares_memory(c, view) and (view == 5.0).all()
-    del view, b, c
-    d = buffers.take((64, 4), np.float64, 2.0)
-    assert (d == 2.0).all()
+    assert np.array_equal(third.w_ref, second.w_ref)
 
 
 def test_plan_is_keyed_by_identity_not_equality():

@@ -22,7 +22,6 @@ import numpy as np
 
 from pmsmlab import __version__
 from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
-from pmsmlab.engine import buffers
 from pmsmlab.engine.budget import check_run_memory
 from pmsmlab.engine.collect import collect
 from pmsmlab.engine.compiled import check_engine, chunk_runner, compiled_loop
@@ -130,10 +129,8 @@ def simulate(
     steps = plan.steps.copy()
     n_int = plan.n_int
     # dead time and drops: up to 13 intervals per period, the rows not used stay NaN
-    fine = buffers.take((n * n_int, 4), np.float64, 0.0 if n_int != 13 else np.nan)
-    # the state at each sample, with its command: every row the result reads is written
-    # by the run first (each period logs its sample before anything else)
-    log = buffers.take((n,), STATE_DTYPE, None)
+    fine = np.zeros((n * n_int, 4)) if n_int != 13 else np.full((n * n_int, 4), np.nan)
+    log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
     # the compiled kernel's record, the run's own copy (bytes: see RunPlan.packed_bytes)
     p: Any = (plan.record,)
     if plan.packed is not None and plan.packed_bytes is not None:
