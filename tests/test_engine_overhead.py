@@ -15,12 +15,15 @@ import math
 import numpy as np
 import pytest
 
+from pmsmlab.control.base import Controller
 from pmsmlab.control.registry import make_controller
 from pmsmlab.control.settings import MPCSettings
+from pmsmlab.engine import simulate as engine_simulate
 from pmsmlab.engine.collect import collect
 from pmsmlab.engine.plan import run_plan, strict_key
 from pmsmlab.engine.scenario import Scenario, SpeedReference, tracking
 from pmsmlab.engine.simulate import simulate
+from pmsmlab.errors import SimulationDiverged
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -168,6 +171,71 @@ def test_results_never_share_memory():
     first.w_ref[:] = -1.0  # a result's arrays are its own: the plan's reference is intact
     third = simulate(make_controller("mpc-1"), sc, progress=False)
     assert np.array_equal(third.w_ref, second.w_ref)
+
+
+class _NaNAtStep(Controller):
+    """Zero voltage, then a NaN command at step 5 (the run stops: BAD_COMMAND)."""
+
+    name = "nan-at-5"
+
+    def reset(self) -> None:
+        pass
+
+    def step(self, k, i_d, i_q, w_m, w_ref):
+        return (math.nan, 0.0) if k == 5 else (0.0, 1.0)
+
+
+_RUNS = {
+    "mpc-1 exact": (
+        lambda: make_controller("mpc-1"),
+        {"sim": SimulationParams(integrator="exact")},
+    ),
+    "mpc-1 python": (lambda: make_controller("mpc-1"), {"engine": "python"}),
+    "pi-1 average": (
+        lambda: make_controller("pi-1"),
+        {"sim": SimulationParams(modulation="average")},
+    ),
+    "pi-2 sensors": (lambda: make_controller("pi-2"), {"sensors": SensorParams(N_lines=512)}),
+    "mpc-1 delay": (lambda: make_controller("mpc-1"), {"inverter": InverterParams(delay=2)}),
+    "pi-1 shaft": (
+        lambda: make_controller("pi-1"),
+        {"mechanics": MechanicsParams(K_sh=300.0, J_L=1e-3)},
+    ),
+    "pi-1 dead time": (
+        lambda: make_controller("pi-1"),
+        {"inverter": InverterParams(dead_time=2e-6)},
+    ),
+    "pi-1 trip": (lambda: make_controller("pi-1"), {"sim": SimulationParams(i_trip=2.0)}),
+    "bad command": (_NaNAtStep, {}),
+    "bad command average": (_NaNAtStep, {"sim": SimulationParams(modulation="average")}),
+}
+
+
+@pytest.mark.parametrize("run", sorted(_RUNS))
+def test_every_row_a_result_reads_is_written(run, monkeypatch):
+    """The logs start uninitialized: filled with NaN instead of zeros, no result changes."""
+    make, kw = _RUNS[run]
+
+    def result(fill):
+        monkeypatch.setattr(
+            engine_simulate,
+            "_uninitialized",
+            lambda shape, dtype: (
+                np.full(shape + (np.dtype(dtype).itemsize // 8,), fill).view(dtype).reshape(shape)
+            ),
+        )
+        try:
+            return simulate(make(), tracking(0.02), progress=False, **kw)
+        except SimulationDiverged as stop:
+            return stop.result
+
+    zeros, nans = result(0.0), result(np.nan)
+    for name in _ARRAYS + ("t_fine", "i_abc", "w_L", "measured"):
+        a, b = getattr(zeros, name), getattr(nans, name)
+        assert (a is None) == (b is None)
+        if a is not None:
+            assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    assert zeros.status == nans.status
 
 
 def test_plan_is_keyed_by_identity_not_equality():

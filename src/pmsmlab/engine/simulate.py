@@ -128,9 +128,7 @@ def simulate(
     w_ref = plan.w_ref.copy()  # the controller's own
     steps = plan.steps.copy()
     n_int = plan.n_int
-    # dead time and drops: up to 13 intervals per period, the rows not used stay NaN
-    fine = np.zeros((n * n_int, 4)) if n_int != 13 else np.full((n * n_int, 4), np.nan)
-    log = np.zeros(n, dtype=STATE_DTYPE)  # the state at each sample, with its command
+    fine, log = _logs(n, n_int)
     # the compiled kernel's record, the run's own copy (bytes: see RunPlan.packed_bytes)
     p: Any = (plan.record,)
     if plan.packed is not None and plan.packed_bytes is not None:
@@ -206,6 +204,8 @@ def simulate(
         raise RunInterrupted(result.status, result) from None
     diverged = status > kernel.OVERMODULATION
     m = k + 1 if diverged else n
+    if status & kernel.BAD_COMMAND and n_int != 13:  # the period stopped before its rows
+        fine[k * n_int : m * n_int] = 0.0
     result = result_of(m)
     if diverged:
         t_trip = (k0 + m) * T_s
@@ -231,6 +231,27 @@ def simulate(
         result.status = msg
         raise SimulationDiverged(msg, result)
     return result
+
+
+def _logs(n: int, n_int: int) -> tuple[np.ndarray, np.ndarray]:
+    """The run's phase-current rows (``n n_int`` of ``[t, i_a, i_b, i_c]``) and sample log
+    (``n`` state records).
+
+    A period logs its sample record first and then all its phase-current rows (7 switched,
+    1 average), except a period whose command is not finite, whose rows ``simulate``
+    zeroes after the run: every row a result reads is written by the run, so both start
+    uninitialized (filling them with zeros was 40 µs of a 3 s run). With dead time or
+    drops (13 rows a period, those not used dropped from the result) the rows start NaN.
+    """
+    if n_int == 13:
+        fine = np.full((n * n_int, 4), np.nan)
+    else:
+        fine = _uninitialized((n * n_int, 4), np.float64)
+    return fine, _uninitialized((n,), STATE_DTYPE)
+
+
+#: Allocates the logs (a test fills them with NaN to check that every row read is written).
+_uninitialized = np.empty
 
 
 def _period_step(scenario, x, p, steps, fine, log):
