@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from pmsmlab.control.settings import as_dict
+
 #: ``flags`` bit: a voltage limiter (±v_max on v_d or v_q) clipped the output this step.
 LIMIT_VOLTAGE = 1
 #: ``flags`` bit: the i_q* limit clipped the speed controller's output this step.
@@ -136,6 +138,4 @@ class Controller(ABC):
     def settings_record(self) -> dict:
         """``{"settings": {...}}``: the full settings object the registry built this
         controller from (:mod:`pmsmlab.control.settings`), or ``{}`` for one built directly."""
-        from pmsmlab.control.settings import as_dict
-
         return {} if self.settings is None else {"settings": as_dict(self.settings)}
