@@ -271,6 +271,16 @@ def test_an_identical_new_scenario_finds_the_plan():
     assert strict_key(LoadTorque(func=f)) != strict_key(LoadTorque(func=g))
 
 
+def test_long_runs_are_not_kept(monkeypatch):
+    from pmsmlab.engine import plan as plan_module
+
+    args = (MotorParams(), InverterParams(), SimulationParams(), None, SensorParams())
+    monkeypatch.setattr(plan_module, "MAX_PLAN_BYTES", 1000)
+    sc = tracking(0.5)
+    first = run_plan(*args, sc, 500, 0, 0)
+    assert first.nbytes > 1000 and run_plan(*args, sc, 500, 0, 0) is not first
+
+
 def test_results_settings_are_their_own():
     sc = tracking(0.02)
     a = simulate(make_controller("pi-1"), sc, mechanics=MechanicsParams(), progress=False)

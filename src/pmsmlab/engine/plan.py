@@ -34,6 +34,9 @@ from pmsmlab.plant.records import pack, plant_record
 
 #: Plans kept (the oldest is dropped first).
 MAX_PLANS = 16
+#: Largest plan kept (bytes of its arrays, about 90 s of a 1 ms period): a longer run's
+#: set-up is a small part of it, and 16 plans of long runs would hold much memory.
+MAX_PLAN_BYTES = 2 * 1024**2
 
 
 @dataclass(frozen=True)
@@ -82,6 +85,12 @@ class RunPlan:
     T_L: np.ndarray | None
     settings: dict[str, dict[str, Any]]
     flat: frozenset[str]
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the plan's arrays."""
+        arrays = (self.t, self.w_ref, self.steps, self.packed, self.T_L)
+        return sum(a.nbytes for a in arrays if a is not None)
 
     def settings_of(self, key: str) -> dict[str, Any]:
         """A new copy of one settings dict.
@@ -133,6 +142,8 @@ def run_plan(
     if hit is not None and all(a is b for a, b in zip(hit[0][:5], params, strict=True)):
         return hit[1]
     plan = _build(motor, inverter, sim, mechanics, sensors, scenario, n, k0, preview)
+    if plan.nbytes > MAX_PLAN_BYTES:
+        return plan
     with _lock:
         _plans[key] = ((*params, scenario), plan)
         while len(_plans) > MAX_PLANS:
