@@ -281,6 +281,16 @@ def test_long_runs_are_not_kept(monkeypatch):
     assert first.nbytes > 1000 and run_plan(*args, sc, 500, 0, 0) is not first
 
 
+def test_default_simulation_settings_follow_the_environment(monkeypatch):
+    sc = tracking(0.01)
+    for integrator in ("exact", "rk4"):
+        monkeypatch.setenv("PMSMLAB_INTEGRATOR", integrator)
+        r = simulate(make_controller("pi-1"), sc, progress=False)
+        assert r.settings["simulation"]["integrator"] == integrator
+    monkeypatch.delenv("PMSMLAB_INTEGRATOR")
+    assert simulate(make_controller("pi-1"), sc).settings["simulation"]["integrator"] == "rk4"
+
+
 def test_results_settings_are_their_own():
     sc = tracking(0.02)
     a = simulate(make_controller("pi-1"), sc, mechanics=MechanicsParams(), progress=False)
