@@ -10,8 +10,7 @@ work outside the loop (argument checks, the plant record, the arrays, the result
 settings), per run. ``make_controller`` is outside the timer, as in ``bench_engine.py``.
 Medians of ``--repeats`` runs after two warm-up runs. The scenario and the simulation
 settings are built once and passed to every run, as ``bench_engine.py`` does; ``--fresh``
-builds a new (equal) scenario for every run instead, as ``bench_period.py`` does (the
-engine's per-parameter-set work is then redone every run: it is keyed by the objects).
+builds a new (equal) scenario for every run instead, as ``bench_period.py`` does.
 ``--profile`` prints a cProfile of 50 runs instead (sorted by internal time).
 
 The loop line includes what the compiled loop costs on the run's fresh arrays (first

@@ -20,7 +20,7 @@ from pmsmlab.control.registry import make_controller
 from pmsmlab.control.settings import MPCSettings
 from pmsmlab.engine import simulate as engine_simulate
 from pmsmlab.engine.collect import collect
-from pmsmlab.engine.plan import run_plan, strict_key
+from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.scenario import Scenario, SpeedReference, tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import SimulationDiverged
@@ -168,7 +168,7 @@ def test_results_never_share_memory():
         assert not np.shares_memory(a, b)
     for name in _ARRAYS:  # the same run twice: the same numbers
         assert getattr(first, name).tobytes() == getattr(second, name).tobytes()
-    first.w_ref[:] = -1.0  # a result's arrays are its own: the plan's reference is intact
+    first.w_ref[:] = -1.0  # a result's arrays are its own
     third = simulate(make_controller("mpc-1"), sc, progress=False)
     assert np.array_equal(third.w_ref, second.w_ref)
 
@@ -238,7 +238,7 @@ def test_every_row_a_result_reads_is_written(run, monkeypatch):
     assert zeros.status == nans.status
 
 
-def test_plan_is_keyed_by_identity_not_equality():
+def test_plan_keeps_the_sign_of_zero():
     """``LoadTorque(T_0=-0.0) == LoadTorque(T_0=0.0)``, yet each run keeps its own zero."""
     args = (MotorParams(), InverterParams(), SimulationParams(), None, SensorParams())
     plus = Scenario("s", 0.01, SpeedReference(-0.0), LoadTorque(T_0=0.0))
@@ -246,39 +246,12 @@ def test_plan_is_keyed_by_identity_not_equality():
     assert plus == minus
     p_plus = run_plan(*args, plus, 10, 0, 0)
     p_minus = run_plan(*args, minus, 10, 0, 0)
-    assert p_plus is not p_minus
     assert (
         math.copysign(1.0, p_plus.record.load.T_0) > 0 > math.copysign(1.0, p_minus.record.load.T_0)
     )
-    assert run_plan(*args, plus, 10, 0, 0) is p_plus
-    assert not p_plus.t.flags.writeable and not p_plus.w_ref.flags.writeable
     d = p_plus.settings_of("motor")
     d["R"] = -1.0
     assert p_plus.settings_of("motor")["R"] == MotorParams().R
-
-
-def test_an_identical_new_scenario_finds_the_plan():
-    args = (MotorParams(), InverterParams(), SimulationParams(), None, SensorParams())
-    assert run_plan(*args, tracking(0.01), 10, 0, 0) is run_plan(*args, tracking(0.01), 10, 0, 0)
-    assert run_plan(*args, tracking(0.01), 10, 0, 0) is not run_plan(
-        *args, tracking(0.01), 10, 0, 1
-    )
-    assert strict_key((1, True, 0.0)) != strict_key((1.0, 1, -0.0))
-    assert strict_key(tracking()) == strict_key(tracking()) != strict_key(tracking(T_1=21.0))
-    f = lambda t, w: 0.0  # noqa: E731
-    g = lambda t, w: 0.0  # noqa: E731
-    assert strict_key(LoadTorque(func=f)) == strict_key(LoadTorque(func=f))
-    assert strict_key(LoadTorque(func=f)) != strict_key(LoadTorque(func=g))
-
-
-def test_long_runs_are_not_kept(monkeypatch):
-    from pmsmlab.engine import plan as plan_module
-
-    args = (MotorParams(), InverterParams(), SimulationParams(), None, SensorParams())
-    monkeypatch.setattr(plan_module, "MAX_PLAN_BYTES", 1000)
-    sc = tracking(0.5)
-    first = run_plan(*args, sc, 500, 0, 0)
-    assert first.nbytes > 1000 and run_plan(*args, sc, 500, 0, 0) is not first
 
 
 def test_default_simulation_settings_follow_the_environment(monkeypatch):

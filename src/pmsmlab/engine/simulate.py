@@ -124,15 +124,9 @@ def simulate(
         x = np.zeros(1, dtype=STATE_DTYPE) if x0 is None else as_state(x0)
         controller.reset()
     plan = run_plan(motor, inverter, sim, mechanics, sensors, scenario, n, k0, controller.preview)
-    t = plan.t  # read-only; the result copies it
-    w_ref = plan.w_ref.copy()  # the controller's own
-    steps = plan.steps.copy()
-    n_int = plan.n_int
+    t, w_ref, steps, n_int = plan.t, plan.w_ref, plan.steps, plan.n_int
     fine, log = _logs(n, n_int)
-    # the compiled kernel's record, the run's own copy (bytes: see RunPlan.packed_bytes)
-    p: Any = (plan.record,)
-    if plan.packed is not None and plan.packed_bytes is not None:
-        p = plan.packed_bytes.copy().view(plan.packed.dtype)
+    p: Any = (plan.record,) if plan.packed is None else plan.packed  # the kernel's record
     flags = np.zeros(n, dtype=np.int64)
     measured = s_state = None
     if sensors.enabled:
@@ -396,7 +390,7 @@ def _make_result(
         i_q=sig.i_q,
         v_d=v_d,
         v_q=v_q,
-        T_L=(  # the plan's copy where the load does not depend on a finite speed
+        T_L=(  # from the plan where the load does not depend on a finite speed
             plan.T_L[:m].copy()
             if plan.T_L is not None and sig.speed_finite
             else scenario.load(t, w_m if w_L is None else w_L)

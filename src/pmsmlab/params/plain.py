@@ -39,14 +39,3 @@ def plain_dict(obj: Any) -> dict[str, Any]:
         if type(value) not in ATOMS:
             return dataclasses.asdict(obj)
     return out
-
-
-def plain_values(obj: Any) -> tuple[Any, ...]:
-    """The field values of a dataclass instance, in field order (not converted).
-
-    Parameters
-    ----------
-    obj : dataclass instance
-        E.g. a :class:`~pmsmlab.params.MotorParams`.
-    """
-    return tuple(getattr(obj, name) for name in _field_names(obj))
