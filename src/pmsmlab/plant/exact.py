@@ -43,9 +43,19 @@ to third order::
              Σ_j f_j K_kjm,    K_kjm = ∫_0^{c_k} (c_k − y)^m Q_j(y) dy,
              Q_j(y) = ∫_0^y (y − x) ℓ_j(x) dx                                       (E5)
 
-The stages are found by fixed-point passes from the frozen speed (``f`` at ``p = 0``,
-``ω = ω_0``), :data:`N_PASS` passes after it: each contracts the error by about
-``(∂T_e/∂θ) n_p h²/(2J)`` (< 1e-3 on the paper's motor at 0.5 ms). The end state uses the
+The stages are found by two fixed-point passes from the frozen speed (``f⁽⁰⁾`` at
+``p = 0``, ``ω = ω_0``); each contracts the error by about ``κ = (∂T_e/∂θ) n_p h²/(2J) +
+h (B_M + b_1 + 2 b_2|ω|)/J`` (< 1e-3 on the paper's motor at 0.5 ms). Pass 1 evaluates the
+forces ``f⁽¹⁾`` at the stages of ``f⁽⁰⁾`` in full. Pass 2 is linear in the change
+``d = f⁽¹⁾ − f⁽⁰⁾``: the stages move by ``δω_k = (h/J) Σ_j A_kj d_j``, ``δp_k = (n_p h²/J)
+Σ_j Ā_kj d_j``, ``δc_k = Σ_j κ_kj d_j`` (below) and the forces by the derivatives at
+pass 1, ``f⁽²⁾_k = f⁽¹⁾_k + g_e (Im y_k − p_k Re y_k) δp_k + g_e (Re δc_k + p_k Im δc_k)
+− (B_M + b_1 + 2 b_2|ω_k|) δω_k`` (``y_k = X_k + c_k``): what the full second pass gives
+up to the second-order terms ``~ g_e |y| δp² ≈ 1e-16 N m``, with no force evaluation and
+a shorter chain of dependent operations. (E5) is applied as a matrix of the forces,
+``c_k = Σ_j κ_kj f_j``, ``κ_kj = (a λ_m n_p h³/J) Σ_m K_kjm (−bh)^m/m!`` formed once per
+step. A Python-callable load (interpreted kernel, :data:`_USER_LOAD`) has no slope to
+linearize: there pass 2 evaluates the forces in full. The end state uses the
 full phase: ``C(h)`` by the Gauss quadrature of (E3) with ``e^{j p_k} − 1`` exact, the
 current ``Λ(h) e^{−j(ω_r h + p(h))}``, ``θ_e(h) = θ_0 + ω_r h + p(h)``.
 
@@ -87,8 +97,10 @@ from pmsmlab.plant.load_eval import _user_load, step_part
 Z_STEP = 0.4
 #: Largest phase of the speed change over one step, estimated at its start (rad).
 P_STEP = 1e-3
-#: Fixed-point passes after the frozen-speed one.
-N_PASS = 2
+#: True only in the interpreted kernel with a Python-callable load
+#: (:func:`pmsmlab.plant.kernel.interpreted` binds it): that load's speed slope is unknown,
+#: so the second pass is evaluated in full there.
+_USER_LOAD = False
 #: Most steps of one call (reached only by a state far beyond the trip current).
 N_STEP_MAX = 1000
 #: Fast-math flags of this module's functions: fused multiply-adds only (``contract``:
@@ -134,6 +146,16 @@ W1, W2, W3 = (float(v) for v in _w)
 A_GL = _A
 AB_GL = _Ab
 K_GL = _K
+#: The moments with the Taylor factors ``1/m!`` folded in.
+KF_GL = _K / np.array([1.0, 1.0, 2.0, 6.0])
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _rc(x: float, z: complex) -> complex:
+    """``x z`` for a real ``x``: two multiplications (numba promotes ``x`` to a complex
+    number and multiplies in full, four multiplications and two additions, the same bits
+    for finite operands)."""
+    return complex(x * z.real, x * z.imag)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
@@ -234,13 +256,42 @@ def _flux_sq(y, p_k, lam):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _moments(f1, f2, f3, k):
-    """``Σ_j f_j K_kjm``, ``m = 0 … 3``, of (E5) for node ``k``."""
+def _force_dp(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
+    """:func:`_force` and ``∂T_e/∂p_k = g_e (Im y − p_k Re y)`` (N m/rad), ``y = X + c``."""
+    y = X + c
+    T_e = g_e * (y.real + p_k * (y.imag - 0.5 * p_k * y.real))
+    T_L = T_t + ld.b_1 * w_k + ld.b_2 * w_k * abs(w_k) + _user_load(t_k, w_k)
+    return T_e - B_M * w_k - T_L, T_L, g_e * (y.imag - p_k * y.real)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _kappa_kj(cC, cq1, cq2, cq3, k, j):
+    """``κ_kj`` of :func:`_kappa`."""
+    return complex(
+        cC * KF_GL[k, j, 0]
+        + KF_GL[k, j, 1] * cq1.real
+        + KF_GL[k, j, 2] * cq2.real
+        + KF_GL[k, j, 3] * cq3.real,
+        KF_GL[k, j, 1] * cq1.imag + KF_GL[k, j, 2] * cq2.imag + KF_GL[k, j, 3] * cq3.imag,
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _kappa(cC, cq1, cq2, cq3, k):
+    """Row ``k`` of (E5)'s matrix ``κ_kj = cC Σ_m K_kjm (−bh)^m/m!`` (V s/(N m)), from
+    ``cq_m = cC (−bh)^m``."""
     return (
-        f1 * K_GL[k, 0, 0] + f2 * K_GL[k, 1, 0] + f3 * K_GL[k, 2, 0],
-        f1 * K_GL[k, 0, 1] + f2 * K_GL[k, 1, 1] + f3 * K_GL[k, 2, 1],
-        F2 * (f1 * K_GL[k, 0, 2] + f2 * K_GL[k, 1, 2] + f3 * K_GL[k, 2, 2]),
-        F3 * (f1 * K_GL[k, 0, 3] + f2 * K_GL[k, 1, 3] + f3 * K_GL[k, 2, 3]),
+        _kappa_kj(cC, cq1, cq2, cq3, k, 0),
+        _kappa_kj(cC, cq1, cq2, cq3, k, 1),
+        _kappa_kj(cC, cq1, cq2, cq3, k, 2),
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _cdot(k1, k2, k3, f1, f2, f3):
+    """``κ_k1 f_1 + κ_k2 f_2 + κ_k3 f_3`` for complex ``κ`` and real ``f``."""
+    return complex(
+        k1.real * f1 + k2.real * f2 + k3.real * f3, k1.imag * f1 + k2.imag * f2 + k3.imag * f3
     )
 
 
@@ -266,130 +317,212 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     _span(s, t, span, v_alpha, v_beta, T_step, p, _unit(s["theta_e"]))
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
-def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
-    """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
-    caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,
-    carried as the product of the steps' rotations."""
-    m, me, ld = p.motor, p.mech, p.load
-    R, L, n_p, k_e, J, B_M = m.R, m.L_d, m.n_p, m.k_e, me.J_M, me.B_M
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _constants(p):
+    """The motor's and shaft's constants of (E1)-(E5), once per call (or per period):
+    ``R, L, n_p, k_e, B_M, 1/L, 1/J, λ_m, a, g_e, 1/a, 1/R, lock``."""
+    m, me = p.motor, p.mech
+    R, L, n_p, k_e = m.R, m.L_d, m.n_p, m.k_e
     iL = 1.0 / L
-    iJ = 1.0 / J
-    lam = k_e / n_p
     a = R * iL
-    g_e = 1.5 * k_e * iL
-    lock = me.lock
-    i_d, i_q, w, th = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
-    e_in, e_R, e_B, e_L = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
-    # steps: |a + jω_r| h ≤ Z_STEP and ½ (n_p |f|/J) h² ≤ P_STEP, f estimated at the start
+    return (R, L, n_p, k_e, me.B_M, iL, 1.0 / me.J_M, k_e / n_p, a, 1.5 * k_e * iL,
+            1.0 / a, 1.0 / R, me.lock)  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _exp_nodes(a, h):
+    """``e^{−a c_k h}`` at the three nodes and ``e^{−a h}``. The outer nodes are symmetric
+    about the middle, ``c_{1,3} = 1/2 ∓ S15``: one series for the middle and one for the
+    offset give all three (no division)."""
+    E2 = _exp_near(0.5 * a * h)
+    Em, Ep = _exp_pair(a * S15 * h)
+    return E2 * Ep, E2, E2 * Em, E2 * E2
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _n_steps(span, i_q, w, T_step, k, ld):
+    """Steps of a call: ``|a + jω_r| h ≤ Z_STEP`` and ``½ (n_p |f|/J) h² ≤ P_STEP``, ``f``
+    estimated at the start; returns ``(n, h)``."""
+    n_p, k_e, B_M, iJ, a, lock = k[2], k[3], k[4], k[6], k[8], k[12]
     w_r = n_p * w
     rate2 = a * a + w_r * w_r
     if not lock:
         f_0 = abs(1.5 * k_e * i_q - B_M * w - T_step - ld.b_1 * w - ld.b_2 * w * abs(w))
         rate2 = max(rate2, 0.5 * n_p * (f_0 + abs(ld.A)) * iJ * (Z_STEP * Z_STEP / P_STEP))
     if span * span * rate2 <= _ONE_STEP:  # one step: no square root, no division
-        n = 1
-        h = span
-    else:
-        steps = span * math.sqrt(rate2) * (1.0 / Z_STEP)
-        # a non-finite or absurd state (it trips after the period) must not stall the loop
-        n = max(1, int(math.ceil(steps - 1e-9))) if steps < N_STEP_MAX else N_STEP_MAX
-        h = span / n
+        return 1, span
+    steps = span * math.sqrt(rate2) * (1.0 / Z_STEP)
+    # a non-finite or absurd state (it trips after the period) must not stall the loop
+    n = max(1, int(math.ceil(steps - 1e-9))) if steps < N_STEP_MAX else N_STEP_MAX
+    return n, span / n
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
+    """One step of (E1)-(E5) from the state ``st = (i_d, i_q, ω_m, θ_e, E_in, E_R, E_B,
+    E_L)`` over ``[t, t + h]``, with ``e0 = e^{jθ_e}`` and the node exponentials of
+    :func:`_exp_nodes`; returns the new state and ``e^{jθ_e}`` of the end."""
+    R, L, n_p, B_M, iL, iJ, lam, a, g_e, ia, iR = (
+        k[0],
+        k[1],
+        k[2],
+        k[4],
+        k[5],
+        k[6],
+        k[7],
+        k[8],
+        k[9],
+        k[10],
+        k[11],
+    )  # noqa: E501
+    lock = k[12]
+    i_d, i_q, w, th, e_in, e_R, e_B, e_L = st
     hJ = h * iJ
     ph = n_p * h * hJ
     cC = a * lam * ph * h
-    v = complex(v_alpha, v_beta)
+    w_r = n_p * w
+    V = v * e0.conjugate()
+    Lam0 = complex(L * i_q, -(L * i_d + lam))
+    b = complex(a, w_r)
+    U = _rc(ia, V)
+    D = _rc(-a * lam * (1.0 / (a * a + w_r * w_r)), complex(w_r, a))  # −jaλ_m/(a + jω_r)
+    K = Lam0 - U - D
+    R2 = _unit_near(0.5 * w_r * h)
+    Rs = _unit_near(w_r * S15 * h)
+    R1 = R2 * Rs.conjugate()
+    R3 = R2 * Rs
+    Re = R2 * R2
+    # frozen flux at the nodes in the frozen rotor frame: U e^{−jω_r u} + e^{−bu} K + D
+    X1 = (U + _rc(E1, K)) * R1.conjugate() + D
+    X2 = (U + _rc(E2, K)) * R2.conjugate() + D
+    X3 = (U + _rc(E3, K)) * R3.conjugate() + D
+    t1, t2, t3 = t + C1 * h, t + C2 * h, t + C3 * h
+    T1 = _time_load(t1, T_step, ld)
+    T2 = _time_load(t2, T_step, ld)
+    T3 = _time_load(t3, T_step, ld)
+    # pass 0: frozen speed
+    w1 = w2 = w3 = w
+    p1 = p2 = p3 = 0.0
+    c1 = c2 = c3 = 0.0 + 0.0j
+    f1, TL1 = _force(X1, 0.0, 0.0j, w, t1, T1, B_M, ld, g_e)
+    f2, TL2 = _force(X2, 0.0, 0.0j, w, t2, T2, B_M, ld, g_e)
+    f3, TL3 = _force(X3, 0.0, 0.0j, w, t3, T3, B_M, ld, g_e)
+    if not lock:
+        bh = _rc(h, b)  # powers of −bh for (E5)
+        q1 = -bh
+        q2 = q1 * q1
+        q3 = q2 * q1
+        # (E5) as a matrix of the forces: c_k = Σ_j κ_kj f_j, κ_kj = cC Σ_m K_kjm (−bh)^m/m!
+        cq1, cq2, cq3 = _rc(cC, q1), _rc(cC, q2), _rc(cC, q3)
+        k11, k12, k13 = _kappa(cC, cq1, cq2, cq3, 0)
+        k21, k22, k23 = _kappa(cC, cq1, cq2, cq3, 1)
+        k31, k32, k33 = _kappa(cC, cq1, cq2, cq3, 2)
+        # pass 1: the stages of the frozen-speed forces
+        w1 = w + hJ * (A_GL[0, 0] * f1 + A_GL[0, 1] * f2 + A_GL[0, 2] * f3)
+        w2 = w + hJ * (A_GL[1, 0] * f1 + A_GL[1, 1] * f2 + A_GL[1, 2] * f3)
+        w3 = w + hJ * (A_GL[2, 0] * f1 + A_GL[2, 1] * f2 + A_GL[2, 2] * f3)
+        p1 = ph * (AB_GL[0, 0] * f1 + AB_GL[0, 1] * f2 + AB_GL[0, 2] * f3)
+        p2 = ph * (AB_GL[1, 0] * f1 + AB_GL[1, 1] * f2 + AB_GL[1, 2] * f3)
+        p3 = ph * (AB_GL[2, 0] * f1 + AB_GL[2, 1] * f2 + AB_GL[2, 2] * f3)
+        c1 = _cdot(k11, k12, k13, f1, f2, f3)  # C(u_k) e^{−jω_r u_k}
+        c2 = _cdot(k21, k22, k23, f1, f2, f3)
+        c3 = _cdot(k31, k32, k33, f1, f2, f3)
+        g1, TL1, G1 = _force_dp(X1, p1, c1, w1, t1, T1, B_M, ld, g_e)
+        g2, TL2, G2 = _force_dp(X2, p2, c2, w2, t2, T2, B_M, ld, g_e)
+        g3, TL3, G3 = _force_dp(X3, p3, c3, w3, t3, T3, B_M, ld, g_e)
+        # pass 2, linearized at pass 1: the change d of the forces moves the stages by
+        # (h/J) A d, (n_p h²/J) Ā d and κ d, and the forces by ∂f/∂p δp + ∂f/∂c δc + ∂f/∂ω δω
+        d1, d2, d3 = g1 - f1, g2 - f2, g3 - f3
+        dw1 = hJ * (A_GL[0, 0] * d1 + A_GL[0, 1] * d2 + A_GL[0, 2] * d3)
+        dw2 = hJ * (A_GL[1, 0] * d1 + A_GL[1, 1] * d2 + A_GL[1, 2] * d3)
+        dw3 = hJ * (A_GL[2, 0] * d1 + A_GL[2, 1] * d2 + A_GL[2, 2] * d3)
+        dp1 = ph * (AB_GL[0, 0] * d1 + AB_GL[0, 1] * d2 + AB_GL[0, 2] * d3)
+        dp2 = ph * (AB_GL[1, 0] * d1 + AB_GL[1, 1] * d2 + AB_GL[1, 2] * d3)
+        dp3 = ph * (AB_GL[2, 0] * d1 + AB_GL[2, 1] * d2 + AB_GL[2, 2] * d3)
+        dc1 = _cdot(k11, k12, k13, d1, d2, d3)
+        dc2 = _cdot(k21, k22, k23, d1, d2, d3)
+        dc3 = _cdot(k31, k32, k33, d1, d2, d3)
+        s1 = ld.b_1 + 2.0 * ld.b_2 * abs(w1)  # ∂T_L/∂ω at the stage speeds
+        s2 = ld.b_1 + 2.0 * ld.b_2 * abs(w2)
+        s3 = ld.b_1 + 2.0 * ld.b_2 * abs(w3)
+        f1 = g1 + G1 * dp1 + g_e * (dc1.real + p1 * dc1.imag) - (B_M + s1) * dw1
+        f2 = g2 + G2 * dp2 + g_e * (dc2.real + p2 * dc2.imag) - (B_M + s2) * dw2
+        f3 = g3 + G3 * dp3 + g_e * (dc3.real + p3 * dc3.imag) - (B_M + s3) * dw3
+        w1, w2, w3 = w1 + dw1, w2 + dw2, w3 + dw3
+        p1, p2, p3 = p1 + dp1, p2 + dp2, p3 + dp3
+        c1, c2, c3 = c1 + dc1, c2 + dc2, c3 + dc3
+        TL1, TL2, TL3 = TL1 + s1 * dw1, TL2 + s2 * dw2, TL3 + s3 * dw3
+        if _USER_LOAD:  # a Python load's speed slope is unknown: pass 2 in full
+            f1, TL1 = _force(X1, p1, c1, w1, t1, T1, B_M, ld, g_e)
+            f2, TL2 = _force(X2, p2, c2, w2, t2, T2, B_M, ld, g_e)
+            f3, TL3 = _force(X3, p3, c3, w3, t3, T3, B_M, ld, g_e)
+        w_end = w + hJ * (W1 * f1 + W2 * f2 + W3 * f3)
+        p_end = ph * (W1 * (1.0 - C1) * f1 + W2 * (1.0 - C2) * f2 + W3 * (1.0 - C3) * f3)
+        # (E3) at the end by the Gauss quadrature, e^{jp} − 1 exact
+        Cq = (
+            _rc(W1 * E3, R1) * _unit_small_m1(p1)
+            + _rc(W2 * E2, R2) * _unit_small_m1(p2)
+            + _rc(W3 * E1, R3) * _unit_small_m1(p3)
+        )
+        y = -a * lam * h  # j y Cq
+        Lam_end = U + _rc(Ee, K) + D * Re + complex(-y * Cq.imag, y * Cq.real)
+    else:
+        w_end = w
+        p_end = 0.0
+        Lam_end = U + _rc(Ee, K) + D * Re
+    rot = Re * _unit_small(p_end)
+    x = Lam_end * rot.conjugate()
+    e0 = e0 * rot
+    # energies: ∫z = (V h − ΔΛ)/R exactly by (E1); |i|² at the nodes from the flux in
+    # the rotor frame (L i_q − j (L i_d + λ_m)), the rest by the Gauss quadrature
+    Z = _rc(iR, _rc(h, V) - (Lam_end - Lam0))
+    e_in += 1.5 * (V.real * Z.real + V.imag * Z.imag)
+    sq1 = _flux_sq(X1 + c1, p1, lam)
+    sq2 = _flux_sq(X2 + c2, p2, lam)
+    sq3 = _flux_sq(X3 + c3, p3, lam)
+    e_R += 1.5 * R * h * (iL * iL) * (W1 * sq1 + W2 * sq2 + W3 * sq3)
+    e_B += B_M * h * (W1 * w1 * w1 + W2 * w2 * w2 + W3 * w3 * w3)
+    e_L += h * (W1 * TL1 * w1 + W2 * TL2 * w2 + W3 * TL3 * w3)
+    i_q = x.real * iL
+    i_d = -(x.imag + lam) * iL
+    th += w_r * h + p_end
+    w = w_end
+    return (i_d, i_q, w, th, e_in, e_R, e_B, e_L), e0
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _span_k(s, t, span, v, T_step, k, ld, e0):
+    """:func:`_span` with the constants ``k`` of :func:`_constants` given."""
+    st = _load(s)
+    n, h = _n_steps(span, st[1], st[2], T_step, k, ld)
+    E1, E2, E3, Ee = _exp_nodes(k[8], h)
     for _ in range(n):
-        w_r = n_p * w
-        V = v * e0.conjugate()
-        Lam0 = complex(L * i_q, -(L * i_d + lam))
-        b = complex(a, w_r)
-        U = V * (1.0 / a)
-        D = complex(0.0, -a * lam) * b.conjugate() * (1.0 / (a * a + w_r * w_r))
-        K = Lam0 - U - D
-        # the outer nodes are symmetric about the middle, c_{1,3} = 1/2 ∓ S15: one series
-        # for the middle and one for the offset give all three (no division)
-        E2 = _exp_near(0.5 * a * h)
-        Em, Ep = _exp_pair(a * S15 * h)
-        E1 = E2 * Ep
-        E3 = E2 * Em
-        Ee = E2 * E2
-        R2 = _unit_near(0.5 * w_r * h)
-        Rs = _unit_near(w_r * S15 * h)
-        R1 = R2 * Rs.conjugate()
-        R3 = R2 * Rs
-        Re = R2 * R2
-        # frozen flux at the nodes in the frozen rotor frame: U e^{−jω_r u} + e^{−bu} K + D
-        X1 = (U + E1 * K) * R1.conjugate() + D
-        X2 = (U + E2 * K) * R2.conjugate() + D
-        X3 = (U + E3 * K) * R3.conjugate() + D
-        t1, t2, t3 = t + C1 * h, t + C2 * h, t + C3 * h
-        T1 = _time_load(t1, T_step, ld)
-        T2 = _time_load(t2, T_step, ld)
-        T3 = _time_load(t3, T_step, ld)
-        # pass 0: frozen speed
-        w1 = w2 = w3 = w
-        p1 = p2 = p3 = 0.0
-        c1 = c2 = c3 = 0.0 + 0.0j
-        f1, TL1 = _force(X1, 0.0, 0.0j, w, t1, T1, B_M, ld, g_e)
-        f2, TL2 = _force(X2, 0.0, 0.0j, w, t2, T2, B_M, ld, g_e)
-        f3, TL3 = _force(X3, 0.0, 0.0j, w, t3, T3, B_M, ld, g_e)
-        if not lock:
-            bh = b * h  # powers of −bh for (E5)
-            q1 = -bh
-            q2 = q1 * q1
-            q3 = q2 * q1
-            for _pass in range(N_PASS):
-                w1 = w + hJ * (A_GL[0, 0] * f1 + A_GL[0, 1] * f2 + A_GL[0, 2] * f3)
-                w2 = w + hJ * (A_GL[1, 0] * f1 + A_GL[1, 1] * f2 + A_GL[1, 2] * f3)
-                w3 = w + hJ * (A_GL[2, 0] * f1 + A_GL[2, 1] * f2 + A_GL[2, 2] * f3)
-                p1 = ph * (AB_GL[0, 0] * f1 + AB_GL[0, 1] * f2 + AB_GL[0, 2] * f3)
-                p2 = ph * (AB_GL[1, 0] * f1 + AB_GL[1, 1] * f2 + AB_GL[1, 2] * f3)
-                p3 = ph * (AB_GL[2, 0] * f1 + AB_GL[2, 1] * f2 + AB_GL[2, 2] * f3)
-                m10, m11, m12, m13 = _moments(f1, f2, f3, 0)
-                m20, m21, m22, m23 = _moments(f1, f2, f3, 1)
-                m30, m31, m32, m33 = _moments(f1, f2, f3, 2)
-                c1 = cC * (m10 + m11 * q1 + m12 * q2 + m13 * q3)  # C(u_k) e^{−jω_r u_k}
-                c2 = cC * (m20 + m21 * q1 + m22 * q2 + m23 * q3)
-                c3 = cC * (m30 + m31 * q1 + m32 * q2 + m33 * q3)
-                f1, TL1 = _force(X1, p1, c1, w1, t1, T1, B_M, ld, g_e)
-                f2, TL2 = _force(X2, p2, c2, w2, t2, T2, B_M, ld, g_e)
-                f3, TL3 = _force(X3, p3, c3, w3, t3, T3, B_M, ld, g_e)
-            w_end = w + hJ * (W1 * f1 + W2 * f2 + W3 * f3)
-            p_end = ph * (W1 * (1.0 - C1) * f1 + W2 * (1.0 - C2) * f2 + W3 * (1.0 - C3) * f3)
-            # (E3) at the end by the Gauss quadrature, e^{jp} − 1 exact
-            Cq = (
-                (W1 * E3) * R1 * _unit_small_m1(p1)
-                + (W2 * E2) * R2 * _unit_small_m1(p2)
-                + (W3 * E1) * R3 * _unit_small_m1(p3)
-            )
-            Lam_end = U + Ee * K + D * Re + complex(0.0, -a * lam * h) * Cq
-        else:
-            w_end = w
-            p_end = 0.0
-            Lam_end = U + Ee * K + D * Re
-        rot = Re * _unit_small(p_end)
-        x = Lam_end * rot.conjugate()
-        e0 = e0 * rot
-        # energies: ∫z = (V h − ΔΛ)/R exactly by (E1); |i|² at the nodes from the flux in
-        # the rotor frame (L i_q − j (L i_d + λ_m)), the rest by the Gauss quadrature
-        Z = (V * h - (Lam_end - Lam0)) * (1.0 / R)
-        e_in += 1.5 * (V.real * Z.real + V.imag * Z.imag)
-        sq1 = _flux_sq(X1 + c1, p1, lam)
-        sq2 = _flux_sq(X2 + c2, p2, lam)
-        sq3 = _flux_sq(X3 + c3, p3, lam)
-        e_R += 1.5 * R * h * (iL * iL) * (W1 * sq1 + W2 * sq2 + W3 * sq3)
-        e_B += B_M * h * (W1 * w1 * w1 + W2 * w2 * w2 + W3 * w3 * w3)
-        e_L += h * (W1 * TL1 * w1 + W2 * TL2 * w2 + W3 * TL3 * w3)
-        i_q = x.real * iL
-        i_d = -(x.imag + lam) * iL
-        th += w_r * h + p_end
-        w = w_end
+        st, e0 = _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee)
         t += h
-    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = i_d, i_q, w, th
-    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = e_in, e_R, e_B, e_L
-    s["w_L"] = w
+    _store(s, st)
     return e0
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _load(s):
+    """The state ``(i_d, i_q, ω_m, θ_e, E_in, E_R, E_B, E_L)`` of the record ``s``."""
+    return (s["i_d"], s["i_q"], s["w_m"], s["theta_e"], s["E_in"], s["E_R"], s["E_B"], s["E_L"])
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _store(s, st):
+    """Write the state ``st`` of :func:`_step` into the record ``s``."""
+    s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = st[0], st[1], st[2], st[3]
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = st[4], st[5], st[6], st[7]
+    s["w_L"] = st[2]
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
+    """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
+    caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,
+    carried as the product of the steps' rotations."""
+    return _span_k(s, t, span, complex(v_alpha, v_beta), T_step, _constants(p), p.load, e0)
 
 
 @nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
@@ -421,26 +554,54 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
     """
     s = x[0]
     e0 = _unit(s["theta_e"])
+    k = _constants(p)
+    ld = p.load
     half_sqrt3 = 0.5 * math.sqrt(3.0)
+    T_s = edges[7]
+    # no load step inside the period (with a margin): one step load for all seven intervals
+    whole = True
+    for j in range(steps.shape[1]):
+        if t0 - 1e-9 * T_s < steps[0, j] < t0 + T_s * (1.0 + 1e-9):
+            whole = False
+            break
+    T_whole = step_part(t0 + 0.5 * T_s, p, steps)
+    # node exponentials: intervals i and 6 − i of the symmetric period have the same length
+    Ex0 = _exp_nodes(k[8], edges[1] - edges[0])
+    Ex1 = _exp_nodes(k[8], edges[2] - edges[1])
+    Ex2 = _exp_nodes(k[8], edges[3] - edges[2])
+    Ex3 = _exp_nodes(k[8], edges[4] - edges[3])
+    st = _load(s)
     t = t0
     for i in range(7):
         dt = edges[i + 1] - edges[i]
-        z = complex(s["i_q"], -s["i_d"]) * e0
+        z = complex(st[1], -st[0]) * e0
         r = 7 * row + i
         fine[r, 0] = t
         fine[r, 1] = z.real
         fine[r, 2] = -0.5 * z.real + half_sqrt3 * z.imag
         fine[r, 3] = -0.5 * z.real - half_sqrt3 * z.imag
         if dt > 0.0:
-            t_i = t
-            t_end = t + dt
-            while t_end - t_i > 1e-15:
-                t_next = t_end
-                for j in range(steps.shape[1]):
-                    if t_i < steps[0, j] < t_end:
-                        t_next = steps[0, j]
-                        break
-                T_step = step_part(0.5 * (t_i + t_next), p, steps)
-                e0 = _span(s, t_i, t_next - t_i, v_a[i], v_b[i], T_step, p, e0)
-                t_i = t_next
+            n = 0
+            if whole:
+                n, _h = _n_steps(dt, st[1], st[2], T_whole, k, ld)
+            if n == 1:
+                j = min(i, 6 - i)
+                E = Ex0 if j == 0 else (Ex1 if j == 1 else (Ex2 if j == 2 else Ex3))
+                v = complex(v_a[i], v_b[i])
+                st, e0 = _step(st, e0, t, dt, v, T_whole, k, ld, E[0], E[1], E[2], E[3])
+            else:  # several steps, or split at the load's steps as integrate_interval does
+                _store(s, st)
+                t_i = t
+                t_end = t + dt
+                while t_end - t_i > 1e-15:
+                    t_next = t_end
+                    for j in range(steps.shape[1]):
+                        if t_i < steps[0, j] < t_end:
+                            t_next = steps[0, j]
+                            break
+                    T_step = step_part(0.5 * (t_i + t_next), p, steps)
+                    e0 = _span(s, t_i, t_next - t_i, v_a[i], v_b[i], T_step, p, e0)
+                    t_i = t_next
+                st = _load(s)
         t += dt
+    _store(s, st)

@@ -341,6 +341,8 @@ def interpreted(user_load) -> types.SimpleNamespace:
             if isinstance(obj, nb.core.registry.CPUDispatcher):
                 g[name] = types.FunctionType(obj.py_func.__code__, g, name)
     g["_user_load"] = lambda t, w_m: float(user_load(t, w_m))
+    g["_USER_LOAD"] = True  # exact.py: its second pass in full (the slope is unknown)
+    g["_USER_LOAD"] = True  # exact.py: the second pass in full (the slope is unknown)
     return types.SimpleNamespace(
         period_step=g["period_step"], load_torque=g["load_torque"], step_part=g["step_part"]
     )
