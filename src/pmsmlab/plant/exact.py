@@ -256,6 +256,14 @@ def _flux_sq(y, p_k, lam):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+def _force0(X, w, t_k, T_t, B_M, ld, g_e):
+    """:func:`_force` at the frozen speed (``p_k = 0``, ``c = 0``: no operations on zeros,
+    which the compiler keeps)."""
+    T_L = T_t + ld.b_1 * w + ld.b_2 * w * abs(w) + _user_load(t_k, w)
+    return g_e * X.real - B_M * w - T_L, T_L
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _force_dp(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     """:func:`_force` and ``∂T_e/∂p_k = g_e (Im y − p_k Re y)`` (N m/rad), ``y = X + c``."""
     y = X + c
@@ -404,9 +412,9 @@ def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     w1 = w2 = w3 = w
     p1 = p2 = p3 = 0.0
     c1 = c2 = c3 = 0.0 + 0.0j
-    f1, TL1 = _force(X1, 0.0, 0.0j, w, t1, T1, B_M, ld, g_e)
-    f2, TL2 = _force(X2, 0.0, 0.0j, w, t2, T2, B_M, ld, g_e)
-    f3, TL3 = _force(X3, 0.0, 0.0j, w, t3, T3, B_M, ld, g_e)
+    f1, TL1 = _force0(X1, w, t1, T1, B_M, ld, g_e)
+    f2, TL2 = _force0(X2, w, t2, T2, B_M, ld, g_e)
+    f3, TL3 = _force0(X3, w, t3, T3, B_M, ld, g_e)
     if not lock:
         bh = _rc(h, b)  # powers of −bh for (E5)
         q1 = -bh
