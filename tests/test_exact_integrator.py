@@ -232,3 +232,23 @@ def test_absurd_state_trips_without_stalling(i_q):
             OpenLoop(*V_DQ), sc, sim=SimulationParams(integrator="exact"), x0=initial_state(i_q=i_q)
         )
     assert exc.value.result.t.size == 1
+
+
+def test_linearized_second_pass_equals_the_full_pass():
+    """Pass 2 is linearized at pass 1 in the compiled kernel; the interpreted kernel with a
+    Python load (here zero) evaluates it in full. With the speed terms, a sinusoid and load
+    steps (where the linearization carries the most: ∂T_L/∂ω and ∂T_e/∂θ), the two agree
+    to rounding (measured 5e-14 to 9e-14 of range), and the linearized run keeps 1e-9 against
+    solve_ivp (test_exact_matches_a_tighter_reference_with_every_load_term)."""
+    kw = dict(T_0=2.0, steps=((0.05, 20.0), (0.1, 8.0)), A=3.0, f=37.0, phi=0.4, b_1=0.3, b_2=0.02)
+    sim = SimulationParams(modulation="switched", integrator="exact")
+    lin = simulate(OpenLoop(*V_DQ), Scenario(name="l", t_end=0.15, load=LoadTorque(**kw)), sim=sim)
+    full = simulate(
+        OpenLoop(*V_DQ),
+        Scenario(name="f", t_end=0.15, load=LoadTorque(**kw, func=lambda t, w: 0.0)),
+        sim=sim,
+    )
+    assert np.ptp(lin.w_m) > 1.0
+    for name in ("i_d", "i_q", "w_m"):
+        a, b = getattr(lin, name), getattr(full, name)
+        assert np.max(np.abs(a - b)) < 1e-12 * np.ptp(b), name
