@@ -65,8 +65,11 @@ def _run(load, n, per_period):
         LoadTorque(
             T_0=2.0, steps=((0.01234, 20.0), (0.0306, 8.0)), A=3.0, f=37.0, b_1=0.3, b_2=0.02
         ),
+        # 300 N m against the motor: |f| ~ 250 N m splits the longer intervals in two steps
+        # (the speed-change phase bound), through the period's several-step branch
+        LoadTorque(T_0=300.0),
     ],
-    ids=["tracking", "steps-inside"],
+    ids=["tracking", "steps-inside", "two-steps"],
 )
 def test_period_call_equals_the_interval_calls(load):
     """50 ms: the state (currents, speed, angle, energies) to ~1e-13 relative and the
