@@ -44,7 +44,7 @@ to third order::
              Q_j(y) = ∫_0^y (y − x) ℓ_j(x) dx                                       (E5)
 
 The stages are found by two fixed-point passes from the frozen speed (``f⁽⁰⁾`` at
-``p = 0``, ``ω = ω_0``); each contracts the error by about ``κ = (∂T_e/∂θ) n_p h²/(2J) +
+``p = 0``, ``ω = ω_0``); each contracts the error by about ``ρ = (∂T_e/∂θ) n_p h²/(2J) +
 h (B_M + b_1 + 2 b_2|ω|)/J`` (< 1e-3 on the paper's motor at 0.5 ms). Pass 1 evaluates the
 forces ``f⁽¹⁾`` at the stages of ``f⁽⁰⁾`` in full. Pass 2 is linear in the change
 ``d = f⁽¹⁾ − f⁽⁰⁾``: the stages move by ``δω_k = (h/J) Σ_j A_kj d_j``, ``δp_k = (n_p h²/J)
