@@ -6,7 +6,7 @@ A compiled loop over ``--periods`` periods of the paper's plant under an open-lo
 command ``(0, 100) V`` turned into αβ at the period's modulator angle (as the engine does),
 its seven SVM intervals each integrated by :func:`pmsmlab.plant.kernel.integrate_interval`
 (``switched``; ``average``: one interval of ``T_s``). ``exact/per``: the period through
-:func:`pmsmlab.plant.exact.exact_period`, the engine's switched path with the exact
+:func:`pmsmlab.plant.exact_period.exact_period`, the engine's switched path with the exact
 integrator, which also writes the seven phase-current rows (the other rows leave them
 out). The same loop without the integration (SVM only) is timed too and subtracted, so
 "integration" is what the integrator costs per period. Process CPU time (the machine is
@@ -26,7 +26,7 @@ import numpy as np
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import records
-from pmsmlab.plant.exact import exact_period
+from pmsmlab.plant.exact_period import exact_period
 from pmsmlab.plant.kernel import integrate_interval
 from pmsmlab.plant.state import initial_state
 from pmsmlab.plant.svm import svm_period, switching_intervals

@@ -1,4 +1,4 @@
-"""The switched period in one call (:func:`pmsmlab.plant.exact.exact_period`): the same
+"""The switched period in one call (:func:`pmsmlab.plant.exact_period.exact_period`): the same
 numbers as the seven intervals through ``integrate_interval`` one by one, the rotation
 carried across the intervals and the phase-current rows taken from it.
 """
@@ -10,7 +10,7 @@ import pytest
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import records
-from pmsmlab.plant.exact import exact_period
+from pmsmlab.plant.exact_period import exact_period
 from pmsmlab.plant.kernel import integrate_interval
 from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.state import initial_state

@@ -73,8 +73,8 @@ Load: the step part is constant per call (the kernel splits at the steps); the s
 is evaluated at the nodes (once per step), ``b_1 ω``, ``b_2 ω|ω|`` and a Python-callable
 load (interpreted kernel) at the stage speeds of every pass.
 
-The ideal switched period in one call (:func:`exact_period`, from the kernel's
-``period_step``): ``e^{jθ_e}`` once per period, carried across the seven intervals as the
+The ideal switched period in one call (:mod:`pmsmlab.plant.exact_period`, from the
+kernel's ``period_step``): ``e^{jθ_e}`` once per period, carried across the seven intervals as the
 product of the steps' end rotations ``e^{j(ω_r h + p(h))}``, and the phase-current rows
 from it. Work shared across the period: the motor's constants (:func:`_constants`) once;
 the step load once when no load step falls inside the period (with a margin of 1e-9 T_s;
@@ -96,10 +96,19 @@ from __future__ import annotations
 import math
 
 import numba as nb
-import numpy as np
-from numpy.polynomial import Polynomial
 
-from pmsmlab.plant.load_eval import _user_load, step_part
+from pmsmlab.plant.collocation import A_GL, AB_GL, C1, C2, C3, KF_GL, S15, W1, W2, W3
+from pmsmlab.plant.load_eval import _user_load
+from pmsmlab.plant.series import (
+    FASTMATH,
+    exp_near,
+    exp_pair,
+    rc,
+    unit,
+    unit_near,
+    unit_small,
+    unit_small_m1,
+)
 
 #: Largest ``h |a + jω_r|`` of one step (dimensionless).
 Z_STEP = 0.4
@@ -111,125 +120,13 @@ P_STEP = 1e-3
 _USER_LOAD = False
 #: Most steps of one call (reached only by a state far beyond the trip current).
 N_STEP_MAX = 1000
-#: Fast-math flags of this module's functions: fused multiply-adds only (``contract``:
-#: each ``a*b + c`` rounded once, as accurate or more; no reassociation). With
-#: ``error_model="numpy"`` (no zero-division checks: a division by zero gives inf/nan,
-#: which the kernel's finiteness check reports). The RK4 code keeps numba's defaults, so
-#: its bits do not move.
-_FASTMATH = {"contract"}
+#: Fast-math flags of this module's functions (:data:`pmsmlab.plant.series.FASTMATH`).
+_FASTMATH = FASTMATH
 
 
-def _collocation() -> tuple:
-    """Nodes, weights and the integrals (E4), (E5) of the three-stage Gauss collocation."""
-    c = 0.5 + np.array([-1.0, 0.0, 1.0]) * math.sqrt(15.0) / 10.0
-    w = np.array([5.0, 8.0, 5.0]) / 18.0
-    A = np.zeros((3, 3))
-    Ab = np.zeros((3, 3))
-    K = np.zeros((3, 3, 4))
-    y = Polynomial([0.0, 1.0])
-    for j in range(3):
-        ell = Polynomial([1.0])
-        for m in range(3):
-            if m != j:
-                ell = ell * (y - c[m]) / (c[j] - c[m])
-        first = ell.integ()  # ∫_0^y ℓ_j
-        Q = first.integ()  # ∫_0^y (y − x) ℓ_j(x) dx = ∫_0^y ∫_0^x ℓ_j
-        for k in range(3):
-            A[k, j] = first(c[k])
-            Ab[k, j] = Q(c[k])
-            for m in range(4):
-                K[k, j, m] = ((Polynomial([c[k], -1.0]) ** m) * Q).integ()(c[k])
-    return c, w, A, Ab, K
-
-
-_c, _w, _A, _Ab, _K = _collocation()
-C1, C2, C3 = (float(v) for v in _c)
-#: Offset of the outer nodes from the middle: ``c_{1,3} = 1/2 ∓ S15``.
-S15 = math.sqrt(15.0) / 10.0
 #: ``(h |a + jω_r|)²`` below which a call is one step (the step rule's bound with its
 #: ``1e-9`` slack, squared).
 _ONE_STEP = (Z_STEP * (1.0 + 1e-9)) ** 2
-W1, W2, W3 = (float(v) for v in _w)
-#: Collocation matrices (E4) and the moments (E5), as constants of the compiled code.
-A_GL = _A
-AB_GL = _Ab
-K_GL = _K
-#: The moments with the Taylor factors ``1/m!`` folded in.
-KF_GL = _K / np.array([1.0, 1.0, 2.0, 6.0])
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _rc(x: float, z: complex) -> complex:
-    """``x z`` for a real ``x``: two multiplications (numba promotes ``x`` to a complex
-    number and multiplies in full, four multiplications and two additions, the same bits
-    for finite operands)."""
-    return complex(x * z.real, x * z.imag)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _unit(x: float) -> complex:
-    """``e^{jx}``."""
-    return complex(math.cos(x), math.sin(x))
-
-
-#: Taylor coefficients ``1/k!`` (multiplications: a division by a constant is not folded
-#: and costs ~15 cycles of latency each).
-F2, F3, F4, F5, F6 = (1.0 / math.factorial(k) for k in range(2, 7))
-F7, F8, F9, F10, F11, F12 = (1.0 / math.factorial(k) for k in range(7, 13))
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _unit_near(x: float) -> complex:
-    """``e^{jx}`` for ``|x| ≤ 0.25`` rad by the Taylor series to ``x^10`` (error below
-    ``|x|^11/11! < 3e-15 |x|``); larger angles by the library."""
-    if abs(x) > 0.25:
-        return _unit(x)
-    x2 = x * x
-    sn = x * (1.0 - x2 * (F3 - x2 * (F5 - x2 * (F7 - x2 * F9))))
-    cs = 1.0 - x2 * (F2 - x2 * (F4 - x2 * (F6 - x2 * (F8 - x2 * F10))))
-    return complex(cs, sn)
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _exp_near(x: float) -> float:
-    """``e^{−x}`` for ``0 ≤ x ≤ 0.25`` by the Taylor series to ``x^12`` (error below
-    ``x^13/13! < 3e-18``); other arguments by the library."""
-    if x > 0.25 or x < 0.0:
-        return math.exp(-x)
-    y = x * x
-    even = 1.0 + y * (F2 + y * (F4 + y * (F6 + y * (F8 + y * (F10 + y * F12)))))
-    odd = x * (1.0 + y * (F3 + y * (F5 + y * (F7 + y * (F9 + y * F11)))))
-    return even - odd
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _exp_pair(x: float) -> tuple[float, float]:
-    """``(e^{−x}, e^{x})`` for ``0 ≤ x ≤ 0.25`` from one pair of even/odd Taylor series to
-    ``x^12`` (error below ``x^13/13! < 3e-18`` of each); other arguments by the library."""
-    if x > 0.25 or x < 0.0:
-        return math.exp(-x), math.exp(x)
-    y = x * x
-    even = 1.0 + y * (F2 + y * (F4 + y * (F6 + y * (F8 + y * (F10 + y * F12)))))
-    odd = x * (1.0 + y * (F3 + y * (F5 + y * (F7 + y * (F9 + y * F11)))))
-    return even - odd, even + odd
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _unit_small(x: float) -> complex:
-    """``e^{jx}`` for a small angle ``x`` (rad): Taylor to ``x^5``, error < ``x^6/720``
-    (< 2e-15 at 1e-2 rad); larger angles by the library."""
-    if abs(x) > 1e-2:
-        return _unit(x)
-    x2 = x * x
-    return complex(1.0 - x2 * (F2 - x2 * F4), x * (1.0 - x2 * (F3 - x2 * F5)))
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _unit_small_m1(x: float) -> complex:
-    """``e^{jx} − 1`` for a small angle ``x`` (rad), Taylor to ``x^3`` (error below
-    ``x^4/24``: 4e-14 at 1e-3 rad, the size :data:`P_STEP` aims at)."""
-    x2 = x * x
-    return complex(-0.5 * x2, x * (1.0 - F3 * x2))
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
@@ -330,7 +227,7 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     p : PlantRecord
         Parameters (``L_d`` is taken as ``L_e``: the caller checks ``L_d = L_q``).
     """
-    _span(s, t, span, v_alpha, v_beta, T_step, p, _unit(s["theta_e"]))
+    _span(s, t, span, v_alpha, v_beta, T_step, p, unit(s["theta_e"]))
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
@@ -350,8 +247,8 @@ def _exp_nodes(a, h):
     """``e^{−a c_k h}`` at the three nodes and ``e^{−a h}``. The outer nodes are symmetric
     about the middle, ``c_{1,3} = 1/2 ∓ S15``: one series for the middle and one for the
     offset give all three (no division)."""
-    E2 = _exp_near(0.5 * a * h)
-    Em, Ep = _exp_pair(a * S15 * h)
+    E2 = exp_near(0.5 * a * h)
+    Em, Ep = exp_pair(a * S15 * h)
     return E2 * Ep, E2, E2 * Em, E2 * E2
 
 
@@ -400,18 +297,18 @@ def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     V = v * e0.conjugate()
     Lam0 = complex(L * i_q, -(L * i_d + lam))
     b = complex(a, w_r)
-    U = _rc(ia, V)
-    D = _rc(-a * lam * (1.0 / (a * a + w_r * w_r)), complex(w_r, a))  # −jaλ_m/(a + jω_r)
+    U = rc(ia, V)
+    D = rc(-a * lam * (1.0 / (a * a + w_r * w_r)), complex(w_r, a))  # −jaλ_m/(a + jω_r)
     K = Lam0 - U - D
-    R2 = _unit_near(0.5 * w_r * h)
-    Rs = _unit_near(w_r * S15 * h)
+    R2 = unit_near(0.5 * w_r * h)
+    Rs = unit_near(w_r * S15 * h)
     R1 = R2 * Rs.conjugate()
     R3 = R2 * Rs
     Re = R2 * R2
     # frozen flux at the nodes in the frozen rotor frame: U e^{−jω_r u} + e^{−bu} K + D
-    X1 = (U + _rc(E1, K)) * R1.conjugate() + D
-    X2 = (U + _rc(E2, K)) * R2.conjugate() + D
-    X3 = (U + _rc(E3, K)) * R3.conjugate() + D
+    X1 = (U + rc(E1, K)) * R1.conjugate() + D
+    X2 = (U + rc(E2, K)) * R2.conjugate() + D
+    X3 = (U + rc(E3, K)) * R3.conjugate() + D
     t1, t2, t3 = t + C1 * h, t + C2 * h, t + C3 * h
     T1 = _time_load(t1, T_step, ld)
     T2 = _time_load(t2, T_step, ld)
@@ -424,12 +321,12 @@ def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     f2, TL2 = _force0(X2, w, t2, T2, B_M, ld, g_e)
     f3, TL3 = _force0(X3, w, t3, T3, B_M, ld, g_e)
     if not lock:
-        bh = _rc(h, b)  # powers of −bh for (E5)
+        bh = rc(h, b)  # powers of −bh for (E5)
         q1 = -bh
         q2 = q1 * q1
         q3 = q2 * q1
         # (E5) as a matrix of the forces: c_k = Σ_j κ_kj f_j, κ_kj = cC Σ_m K_kjm (−bh)^m/m!
-        cq1, cq2, cq3 = _rc(cC, q1), _rc(cC, q2), _rc(cC, q3)
+        cq1, cq2, cq3 = rc(cC, q1), rc(cC, q2), rc(cC, q3)
         k11, k12, k13 = _kappa(cC, cq1, cq2, cq3, 0)
         k21, k22, k23 = _kappa(cC, cq1, cq2, cq3, 1)
         k31, k32, k33 = _kappa(cC, cq1, cq2, cq3, 2)
@@ -476,22 +373,22 @@ def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
         p_end = ph * (W1 * (1.0 - C1) * f1 + W2 * (1.0 - C2) * f2 + W3 * (1.0 - C3) * f3)
         # (E3) at the end by the Gauss quadrature, e^{jp} − 1 exact
         Cq = (
-            _rc(W1 * E3, R1) * _unit_small_m1(p1)
-            + _rc(W2 * E2, R2) * _unit_small_m1(p2)
-            + _rc(W3 * E1, R3) * _unit_small_m1(p3)
+            rc(W1 * E3, R1) * unit_small_m1(p1)
+            + rc(W2 * E2, R2) * unit_small_m1(p2)
+            + rc(W3 * E1, R3) * unit_small_m1(p3)
         )
         y = -a * lam * h  # j y Cq
-        Lam_end = U + _rc(Ee, K) + D * Re + complex(-y * Cq.imag, y * Cq.real)
+        Lam_end = U + rc(Ee, K) + D * Re + complex(-y * Cq.imag, y * Cq.real)
     else:
         w_end = w
         p_end = 0.0
-        Lam_end = U + _rc(Ee, K) + D * Re
-    rot = Re * _unit_small(p_end)
+        Lam_end = U + rc(Ee, K) + D * Re
+    rot = Re * unit_small(p_end)
     x = Lam_end * rot.conjugate()
     e0 = e0 * rot
     # energies: ∫z = (V h − ΔΛ)/R exactly by (E1); |i|² at the nodes from the flux in
     # the rotor frame (L i_q − j (L i_d + λ_m)), the rest by the Gauss quadrature
-    Z = _rc(iR, _rc(h, V) - (Lam_end - Lam0))
+    Z = rc(iR, rc(h, V) - (Lam_end - Lam0))
     e_in += 1.5 * (V.real * Z.real + V.imag * Z.imag)
     sq1 = _flux_sq(X1 + c1, p1, lam)
     sq2 = _flux_sq(X2 + c2, p2, lam)
@@ -539,85 +436,3 @@ def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
     caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,
     carried as the product of the steps' rotations."""
     return _span_k(s, t, span, complex(v_alpha, v_beta), T_step, _constants(p), p.load, e0)
-
-
-@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
-def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
-    """One switched SVM period of the surface motor on a rigid shaft: the seven intervals
-    of :func:`pmsmlab.plant.svm.svm_period` by :func:`exact_rigid`'s steps, with
-    ``e^{jθ_e}`` computed once (at the period's start) and carried across the intervals
-    as the product of the steps' rotations, and the phase currents logged at each
-    interval's start from it (``i_α + j i_β = (i_q − j i_d) e^{jθ_e}``, no
-    trigonometric call). Each interval is split at the load's step times as
-    :func:`pmsmlab.plant.kernel.integrate_interval` does.
-
-    Parameters
-    ----------
-    x : numpy.ndarray
-        State record array, advanced in place.
-    t0 : float
-        Period start (s).
-    edges, v_a, v_b : tuple of float
-        The period's 8 interval edges (s, from 0) and 7 αβ voltages (V).
-    p : PlantRecord
-        Parameters (the caller checks surface motor, rigid shaft).
-    steps : numpy.ndarray
-        Load steps (s, N m), +inf sentinel last.
-    fine : numpy.ndarray
-        Rows ``[t, i_a, i_b, i_c]`` from ``7 row``.
-    row : int
-        Row of the period.
-    """
-    s = x[0]
-    e0 = _unit(s["theta_e"])
-    k = _constants(p)
-    ld = p.load
-    half_sqrt3 = 0.5 * math.sqrt(3.0)
-    T_s = edges[7]
-    # no load step inside the period (with a margin): one step load for all seven intervals
-    whole = True
-    for j in range(steps.shape[1]):
-        if t0 - 1e-9 * T_s < steps[0, j] < t0 + T_s * (1.0 + 1e-9):
-            whole = False
-            break
-    T_whole = step_part(t0 + 0.5 * T_s, p, steps)
-    # node exponentials: intervals i and 6 − i of the symmetric period have the same length
-    Ex0 = _exp_nodes(k[8], edges[1] - edges[0])
-    Ex1 = _exp_nodes(k[8], edges[2] - edges[1])
-    Ex2 = _exp_nodes(k[8], edges[3] - edges[2])
-    Ex3 = _exp_nodes(k[8], edges[4] - edges[3])
-    st = _load(s)
-    t = t0
-    for i in range(7):
-        dt = edges[i + 1] - edges[i]
-        z = complex(st[1], -st[0]) * e0
-        r = 7 * row + i
-        fine[r, 0] = t
-        fine[r, 1] = z.real
-        fine[r, 2] = -0.5 * z.real + half_sqrt3 * z.imag
-        fine[r, 3] = -0.5 * z.real - half_sqrt3 * z.imag
-        if dt > 0.0:
-            n = 0
-            if whole:
-                n, _h = _n_steps(dt, st[1], st[2], T_whole, k, ld)
-            if n == 1:
-                j = min(i, 6 - i)
-                E = Ex0 if j == 0 else (Ex1 if j == 1 else (Ex2 if j == 2 else Ex3))
-                v = complex(v_a[i], v_b[i])
-                st, e0 = _step(st, e0, t, dt, v, T_whole, k, ld, E[0], E[1], E[2], E[3])
-            else:  # several steps, or split at the load's steps as integrate_interval does
-                _store(s, st)
-                t_i = t
-                t_end = t + dt
-                while t_end - t_i > 1e-15:
-                    t_next = t_end
-                    for j in range(steps.shape[1]):
-                        if t_i < steps[0, j] < t_end:
-                            t_next = steps[0, j]
-                            break
-                    T_step = step_part(0.5 * (t_i + t_next), p, steps)
-                    e0 = _span(s, t_i, t_next - t_i, v_a[i], v_b[i], T_step, p, e0)
-                    t_i = t_next
-                st = _load(s)
-        t += dt
-    _store(s, st)

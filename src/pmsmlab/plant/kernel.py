@@ -24,7 +24,7 @@ integrated by classical RK4 (:mod:`pmsmlab.plant.rk4`) on a uniform grid of
 (``p.solver.exact``), a surface motor on a rigid shaft is integrated by
 :func:`pmsmlab.plant.exact.exact_rigid` instead (closed-form currents, Gauss collocation
 of the shaft; a salient motor or a two-mass shaft stays on RK4), and the ideal switched
-period by :func:`pmsmlab.plant.exact.exact_period` in one call. The energy integrals of
+period by :func:`pmsmlab.plant.exact_period.exact_period` in one call. The energy integrals of
 :mod:`pmsmlab.plant.state` ride along (with either integrator), so the power balance of
 model.md can be checked on any run.
 
@@ -58,7 +58,8 @@ import numpy as np
 
 from pmsmlab.plant import deadtime, delay, exact, load_eval, rk4, svm, transforms
 from pmsmlab.plant.delay import _delay_line
-from pmsmlab.plant.exact import exact_period, exact_rigid
+from pmsmlab.plant.exact import exact_rigid
+from pmsmlab.plant.exact_period import exact_period
 from pmsmlab.plant.load_eval import step_part
 from pmsmlab.plant.rk4 import _rk4_rigid, _rk4_two_mass
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
@@ -198,7 +199,7 @@ def _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     """One switched period of the ideal bridge: the seven SVM intervals, each integrated by
     :func:`integrate_interval` after its phase-current row; with ``integrator = "exact"`` on
     a surface motor and a rigid shaft the whole period by
-    :func:`pmsmlab.plant.exact.exact_period`. Returns True if the command was limited to
+    :func:`pmsmlab.plant.exact_period.exact_period`. Returns True if the command was limited to
     the hexagon. Inlined into :func:`period_step` (a call costs ~5 % of the run)."""
     limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, p.inverter.V_dc, p.inverter.T_s)
     if p.solver.exact:
