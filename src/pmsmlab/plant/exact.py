@@ -74,9 +74,9 @@ is evaluated at the nodes (once per step), ``b_1 ω``, ``b_2 ω|ω|`` and a Pyth
 load (interpreted kernel) at the stage speeds of every pass.
 
 The ideal switched period in one call (:mod:`pmsmlab.plant.exact_period`, from the
-kernel's ``period_step``): ``e^{jθ_e}`` once per period, carried across the seven intervals as the
-product of the steps' end rotations ``e^{j(ω_r h + p(h))}``, and the phase-current rows
-from it. Work shared across the period: the motor's constants (:func:`_constants`) once;
+kernel's ``period_step``): ``e^{jθ_e}`` once per period, carried across the seven
+intervals as the product of the steps' end rotations ``e^{j(ω_r h + p(h))}``, and the
+phase-current rows from it. Work shared across the period: the motor's constants (:func:`_constants`) once;
 the step load once when no load step falls inside the period (with a margin of 1e-9 T_s;
 otherwise each interval is split at the steps as ``integrate_interval`` does); the node
 exponentials ``e^{−a c_k h}`` (:func:`_exp_nodes`) once per distinct interval length,
@@ -84,8 +84,9 @@ since the symmetric SVM period's intervals ``i`` and ``6 − i`` have the same l
 to the rounding of the edges, ~1e-19 s, a relative 1e-16 of the exponentials). Both
 paths run the same step (:func:`_step`). The module is compiled with fused
 multiply-adds and numba's NumPy error model (:data:`_FASTMATH`); the RK4 code keeps the
-defaults. A real factor of a complex number is applied by :func:`_rc` (numba would
-promote it to a complex number and multiply in full: the same bits, twice the work).
+defaults. A real factor of a complex number is applied by
+:func:`pmsmlab.plant.series.rc` (numba would promote it to a complex number and multiply
+in full: the same bits, twice the work).
 
 Checked in ``tests/test_exact_integrator.py``, ``tests/test_exactness.py`` and
 ``tests/test_exact_period.py`` (docs/methods.md, "The exact interval integrator").
