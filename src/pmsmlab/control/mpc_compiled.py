@@ -28,6 +28,8 @@ stay on the Python path.
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -48,7 +50,12 @@ from pmsmlab.control.mpc_model import (
 )
 from pmsmlab.control.mtpa import mtpa_i_d
 from pmsmlab.control.prediction import exact_model_dq
-from pmsmlab.plant.kernel import OVERMODULATION, period_step
+from pmsmlab.plant.kernel import (
+    OVERMODULATION,
+    exact_switched,
+    exact_switched_step,
+    period_step,
+)
 
 __all__ = ["CompiledMPC", "compiled_mpc", "mpc_loop"]
 
@@ -328,6 +335,7 @@ def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, par
     status = 0
     k = k_from
     fast = _euler_m2(opts)
+    exact_plant = exact_switched(p)
     for k in range(k_from, k_to):
         if fast:
             v_d, v_q, f = euler_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work)
@@ -335,7 +343,10 @@ def mpc_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, par
                 raise ValueError(NOT_POSITIVE_DEFINITE)
         else:
             v_d, v_q, f = mpc_step(k, i_d, i_q, w_m, w_ref, cstate, params, opts, x_aug, Y, work)
-        i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        if exact_plant and math.isfinite(v_d) and math.isfinite(v_q):
+            i_d, i_q, w_m, status = exact_switched_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        else:
+            i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
         flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
         done[0] = k + 1
         if status > OVERMODULATION:

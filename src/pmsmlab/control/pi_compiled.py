@@ -13,6 +13,8 @@ are :meth:`pmsmlab.control.pi.CascadedPI.get_state`, the last the attribute ``i_
 
 from __future__ import annotations
 
+import math
+
 import numba as nb
 import numpy as np
 
@@ -20,7 +22,12 @@ from pmsmlab.control import pi
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_OVERMODULATION, LIMIT_VOLTAGE
 from pmsmlab.control.fused import FusedLoop
 from pmsmlab.control.mtpa import mtpa_solve
-from pmsmlab.plant.kernel import OVERMODULATION, period_step
+from pmsmlab.plant.kernel import (
+    OVERMODULATION,
+    exact_switched,
+    exact_switched_step,
+    period_step,
+)
 
 __all__ = ["CompiledPI", "pi_loop"]
 
@@ -107,9 +114,13 @@ def pi_loop(k_from, k_to, k0, x, p, steps, fine, log, flags, w_ref, cstate, c, d
     i_d, i_q, w_m = s["i_d"], s["i_q"], s["w_m"]
     status = 0
     k = k_from
+    exact_plant = exact_switched(p)
     for k in range(k_from, k_to):
         v_d, v_q, f = pi_step(k, i_d, i_q, w_m, w_ref, cstate, c)
-        i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        if exact_plant and math.isfinite(v_d) and math.isfinite(v_q):
+            i_d, i_q, w_m, status = exact_switched_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        else:
+            i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
         flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
         done[0] = k + 1
         if status > OVERMODULATION:

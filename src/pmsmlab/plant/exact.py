@@ -430,7 +430,7 @@ def _store(s, st):
     s["w_L"] = st[2]
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
     """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
     caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,

@@ -29,7 +29,19 @@ from pmsmlab.plant.load_eval import step_part
 from pmsmlab.plant.series import unit
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, inline="always")
+def _pick(t, i: int) -> float:
+    """``t[i]`` of a 7-tuple by comparisons: a tuple indexed at run time compiles to a
+    switch whose default raises IndexError, and a raising exit keeps numba's reference
+    counts of the caller's arrays (an atomic pair each per call)."""
+    if i < 3:
+        return t[0] if i == 0 else (t[1] if i == 1 else t[2])
+    if i < 5:
+        return t[3] if i == 3 else t[4]
+    return t[5] if i == 5 else t[6]
+
+
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH, forceinline=True)
 def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
     """One switched SVM period of the surface motor on a rigid shaft: the seven intervals
     of :func:`pmsmlab.plant.svm.svm_period` by :func:`exact_rigid`'s steps, with
@@ -63,21 +75,35 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
     half_sqrt3 = 0.5 * math.sqrt(3.0)
     T_s = edges[7]
     # no load step inside the period (with a margin): one step load for all seven intervals
+    # (while loops, not for loops with break: see load_eval.step_part)
+    m = steps.shape[1]
     whole = True
-    for j in range(steps.shape[1]):
+    j = 0
+    while whole and j < m:
         if t0 - 1e-9 * T_s < steps[0, j] < t0 + T_s * (1.0 + 1e-9):
             whole = False
-            break
+        j += 1
     T_whole = step_part(t0 + 0.5 * T_s, p, steps)
     # node exponentials: intervals i and 6 − i of the symmetric period have the same length
     Ex0 = _exp_nodes(k[8], edges[1] - edges[0])
     Ex1 = _exp_nodes(k[8], edges[2] - edges[1])
     Ex2 = _exp_nodes(k[8], edges[3] - edges[2])
     Ex3 = _exp_nodes(k[8], edges[4] - edges[3])
+    lengths = (
+        edges[1] - edges[0],
+        edges[2] - edges[1],
+        edges[3] - edges[2],
+        edges[4] - edges[3],
+        edges[5] - edges[4],
+        edges[6] - edges[5],
+        edges[7] - edges[6],
+    )
     st = _load(s)
     t = t0
     for i in range(7):
-        dt = edges[i + 1] - edges[i]
+        dt = _pick(lengths, i)
+        v_ai = _pick(v_a, i)
+        v_bi = _pick(v_b, i)
         z = complex(st[1], -st[0]) * e0
         r = 7 * row + i
         fine[r, 0] = t
@@ -91,7 +117,7 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
             if n == 1:
                 j = min(i, 6 - i)
                 E = Ex0 if j == 0 else (Ex1 if j == 1 else (Ex2 if j == 2 else Ex3))
-                v = complex(v_a[i], v_b[i])
+                v = complex(v_ai, v_bi)
                 st, e0 = _step(st, e0, t, dt, v, T_whole, k, ld, E[0], E[1], E[2], E[3])
             else:  # several steps, or split at the load's steps as integrate_interval does
                 _store(s, st)
@@ -99,12 +125,15 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
                 t_end = t + dt
                 while t_end - t_i > 1e-15:
                     t_next = t_end
-                    for j in range(steps.shape[1]):
+                    found = False
+                    j = 0
+                    while not found and j < m:
                         if t_i < steps[0, j] < t_end:
                             t_next = steps[0, j]
-                            break
+                            found = True
+                        j += 1
                     T_step = step_part(0.5 * (t_i + t_next), p, steps)
-                    e0 = _span(s, t_i, t_next - t_i, v_a[i], v_b[i], T_step, p, e0)
+                    e0 = _span(s, t_i, t_next - t_i, v_ai, v_bi, T_step, p, e0)
                     t_i = t_next
                 st = _load(s)
         t += dt

@@ -252,16 +252,10 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     p = p[0]
     inv = p.inverter
     T_s = inv.T_s
-    s["v_d"] = v_d
-    s["v_q"] = v_q
-    log[row] = s
+    _log_command(v_d, v_q, s, log, row)
     if not (math.isfinite(v_d) and math.isfinite(v_q)):
         return s["i_d"], s["i_q"], s["w_m"], BAD_COMMAND
-    t0 = k * T_s
-    theta_mod = modulator_angle(s["theta_e"], p.motor.n_p * s["w_m"], T_s, inv.n_delay)
-    v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
-    if inv.n_delay > 0:
-        v_alpha, v_beta = _delay_line(s, v_alpha, v_beta, inv.n_delay)
+    t0, v_alpha, v_beta = _alpha_beta(k, v_d, v_q, s, p)
     status = 0
     if inv.switched and inv.nonideal:
         if _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
@@ -277,6 +271,36 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
             v_alpha, v_beta = _with_average_error(s, v_alpha, v_beta, inv)
         _log_phase_currents(fine, row, t0, s)
         integrate_interval(x, t0, T_s, v_alpha, v_beta, p, steps)
+    return _finish(s, p, status)
+
+
+@nb.njit(cache=True, inline="always")
+def _log_command(v_d, v_q, s, log, row):
+    """The start of :func:`period_step`: the command ``v_d, v_q`` (V) into the state record
+    ``s``, and ``s`` into the sample log ``log[row]``."""
+    s["v_d"] = v_d
+    s["v_q"] = v_q
+    log[row] = s
+
+
+@nb.njit(cache=True, inline="always")
+def _alpha_beta(k, v_d, v_q, s, p):
+    """The period's start ``t_k`` (s) and the αβ voltage (V) to apply for the finite command
+    ``v_d, v_q``: turned at :func:`modulator_angle`, through the delay line."""
+    inv = p.inverter
+    T_s = inv.T_s
+    t0 = k * T_s
+    theta_mod = modulator_angle(s["theta_e"], p.motor.n_p * s["w_m"], T_s, inv.n_delay)
+    v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
+    if inv.n_delay > 0:
+        v_alpha, v_beta = _delay_line(s, v_alpha, v_beta, inv.n_delay)
+    return t0, v_alpha, v_beta
+
+
+@nb.njit(cache=True, inline="always")
+def _finish(s, p, status):
+    """The end of :func:`period_step`: the next sample of the state record ``s`` and
+    ``status`` with ``NOT_FINITE`` and ``TRIPPED`` added as they apply."""
     if not (
         math.isfinite(s["i_d"])
         and math.isfinite(s["i_q"])
@@ -289,6 +313,60 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     if math.sqrt(s["i_d"] * s["i_d"] + s["i_q"] * s["i_q"]) > p.solver.i_trip:
         status |= TRIPPED
     return s["i_d"], s["i_q"], s["w_m"], status
+
+
+@nb.njit(cache=True)
+def exact_switched(p) -> bool:
+    """Whether :func:`exact_switched_step` applies to the packed record ``p``: the ideal
+    switched bridge and ``integrator = "exact"`` (a surface motor on a rigid shaft).
+
+    Parameters
+    ----------
+    p : numpy.ndarray
+        ``records.pack(record)``.
+    """
+    inv = p[0].inverter
+    return inv.switched and not inv.nonideal and p[0].solver.exact
+
+
+@nb.njit(cache=True, error_model="numpy")
+def exact_switched_step(k, v_d, v_q, x, p, steps, fine, log, row):
+    """:func:`period_step` for a finite command where :func:`exact_switched` holds: the same
+    operations (its ideal switched branch with
+    :func:`pmsmlab.plant.exact_period.exact_period`), so the same bits, laid out with no call
+    that stays a call and one exit (the caller sends a non-finite command to
+    :func:`period_step`, which returns ``BAD_COMMAND``).
+
+    Why a second function: every array argument of a numba function is reference-counted on
+    entry and exit (an atomic increment and decrement each) unless LLVM's reference-count
+    pruning proves the pair redundant, which it cannot across a call that may return an
+    error (in :func:`period_step`: the dead-time period, the RK4 interval, the average
+    model's error), a raising branch far from the entry, or when the decrefs are split over
+    several exits. Here the only callee, ``exact_period``, is inlined by LLVM
+    (``forceinline``, each instruction keeping its own floating-point flags) with its
+    several-step path, nothing raises (``error_model="numpy"``: the only divisors are
+    ``V_dc > 0`` and the hexagon's span when it exceeds ``V_dc``), and there is one exit; so
+    ``x, steps, fine, log`` cost nothing per period.
+
+    Parameters
+    ----------
+    k, v_d, v_q, x, p, steps, fine, log, row
+        As for :func:`period_step` (``p`` packed, with :func:`exact_switched` true).
+
+    Returns
+    -------
+    i_d, i_q, w_m : float
+        The next sample (A, A, rad/s).
+    status : int
+        As for :func:`period_step`.
+    """
+    s = x[0]
+    p = p[0]
+    _log_command(v_d, v_q, s, log, row)
+    t0, v_alpha, v_beta = _alpha_beta(k, v_d, v_q, s, p)
+    limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, p.inverter.V_dc, p.inverter.T_s)
+    exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row)
+    return _finish(s, p, OVERMODULATION if limited else 0)
 
 
 def specialized(x, p, steps, fine, log):

@@ -33,12 +33,14 @@ def step_part(t: float, p, steps: np.ndarray) -> float:
     steps : numpy.ndarray
         Shape (2, m): step times (s) and values (N m), +inf sentinel last.
     """
+    # a while loop, not a for loop with break: numba's break leaves the array's reference
+    # count on two paths, which LLVM's pruning cannot pair (an atomic pair per call)
     T = p.load.T_0
-    for i in range(steps.shape[1]):
-        if t >= steps[0, i]:
-            T = steps[1, i]
-        else:
-            break
+    m = steps.shape[1]
+    i = 0
+    while i < m and t >= steps[0, i]:
+        T = steps[1, i]
+        i += 1
     return T
 
 
