@@ -56,7 +56,17 @@ import types
 import numba as nb
 import numpy as np
 
-from pmsmlab.plant import deadtime, delay, exact, load_eval, rk4, svm, transforms
+from pmsmlab.plant import (
+    deadtime,
+    delay,
+    exact,
+    load_eval,
+    rk4,
+    series,
+    svm,
+    transforms,
+)
+from pmsmlab.plant import exact_period as _exact_period_mod
 from pmsmlab.plant.delay import _delay_line
 from pmsmlab.plant.exact import exact_rigid
 from pmsmlab.plant.exact_period import exact_period
@@ -412,7 +422,18 @@ def interpreted(user_load) -> types.SimpleNamespace:
         ``user_load(t, w_m) -> T_L`` (N m) added to the load.
     """
     g: dict = {}
-    modules = (transforms, svm, deadtime, delay, load_eval, rk4, exact, sys.modules[__name__])
+    modules = (
+        transforms,
+        svm,
+        deadtime,
+        delay,
+        load_eval,
+        rk4,
+        series,
+        exact,
+        _exact_period_mod,
+        sys.modules[__name__],
+    )
     for mod in modules:
         g.update({k: v for k, v in vars(mod).items() if not k.startswith("__")})
     for mod in modules:
@@ -420,7 +441,6 @@ def interpreted(user_load) -> types.SimpleNamespace:
             if isinstance(obj, nb.core.registry.CPUDispatcher):
                 g[name] = types.FunctionType(obj.py_func.__code__, g, name)
     g["_user_load"] = lambda t, w_m: float(user_load(t, w_m))
-    g["_USER_LOAD"] = True  # exact.py: its second pass in full (the slope is unknown)
     g["_USER_LOAD"] = True  # exact.py: the second pass in full (the slope is unknown)
     return types.SimpleNamespace(
         period_step=g["period_step"], load_torque=g["load_torque"], step_part=g["step_part"]

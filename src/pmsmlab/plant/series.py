@@ -22,13 +22,27 @@ FASTMATH = {"contract"}
 def rc(x: float, z: complex) -> complex:
     """``x z`` for a real ``x``: two multiplications (numba promotes ``x`` to a complex
     number and multiplies in full, four multiplications and two additions, the same bits
-    for finite operands)."""
+    for finite operands).
+
+    Parameters
+    ----------
+    x : float
+        The real factor.
+    z : complex
+        The complex factor.
+    """
     return complex(x * z.real, x * z.imag)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def unit(x: float) -> complex:
-    """``e^{jx}``."""
+    """``e^{jx}``.
+
+    Parameters
+    ----------
+    x : float
+        Angle (rad).
+    """
     return complex(math.cos(x), math.sin(x))
 
 
@@ -41,7 +55,13 @@ F7, F8, F9, F10, F11, F12 = (1.0 / math.factorial(k) for k in range(7, 13))
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def unit_near(x: float) -> complex:
     """``e^{jx}`` for ``|x| ≤ 0.25`` rad by the Taylor series to ``x^10`` (error below
-    ``|x|^11/11! < 3e-15 |x|``); larger angles by the library."""
+    ``|x|^11/11! < 3e-15 |x|``); larger angles by the library.
+
+    Parameters
+    ----------
+    x : float
+        Angle (rad).
+    """
     if abs(x) > 0.25:
         return unit(x)
     x2 = x * x
@@ -53,7 +73,13 @@ def unit_near(x: float) -> complex:
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def exp_near(x: float) -> float:
     """``e^{−x}`` for ``0 ≤ x ≤ 0.25`` by the Taylor series to ``x^12`` (error below
-    ``x^13/13! < 3e-18``); other arguments by the library."""
+    ``x^13/13! < 3e-18``); other arguments by the library.
+
+    Parameters
+    ----------
+    x : float
+        Exponent (1).
+    """
     if x > 0.25 or x < 0.0:
         return math.exp(-x)
     y = x * x
@@ -65,7 +91,13 @@ def exp_near(x: float) -> float:
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def exp_pair(x: float) -> tuple[float, float]:
     """``(e^{−x}, e^{x})`` for ``0 ≤ x ≤ 0.25`` from one pair of even/odd Taylor series to
-    ``x^12`` (error below ``x^13/13! < 3e-18`` of each); other arguments by the library."""
+    ``x^12`` (error below ``x^13/13! < 3e-18`` of each); other arguments by the library.
+
+    Parameters
+    ----------
+    x : float
+        Exponent (1).
+    """
     if x > 0.25 or x < 0.0:
         return math.exp(-x), math.exp(x)
     y = x * x
@@ -77,7 +109,13 @@ def exp_pair(x: float) -> tuple[float, float]:
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def unit_small(x: float) -> complex:
     """``e^{jx}`` for a small angle ``x`` (rad): Taylor to ``x^5``, error < ``x^6/720``
-    (< 2e-15 at 1e-2 rad); larger angles by the library."""
+    (< 2e-15 at 1e-2 rad); larger angles by the library.
+
+    Parameters
+    ----------
+    x : float
+        Angle (rad).
+    """
     if abs(x) > 1e-2:
         return unit(x)
     x2 = x * x
@@ -87,6 +125,12 @@ def unit_small(x: float) -> complex:
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def unit_small_m1(x: float) -> complex:
     """``e^{jx} − 1`` for a small angle ``x`` (rad), Taylor to ``x^3`` (error below
-    ``x^4/24``: 4e-14 at 1e-3 rad, the size :data:`pmsmlab.plant.exact.P_STEP` aims at)."""
+    ``x^4/24``: 4e-14 at 1e-3 rad, the size :data:`pmsmlab.plant.exact.P_STEP` aims at).
+
+    Parameters
+    ----------
+    x : float
+        Angle (rad).
+    """
     x2 = x * x
     return complex(-0.5 * x2, x * (1.0 - F3 * x2))
