@@ -132,28 +132,9 @@ def test_collect_is_the_field_copies():
             assert got.w_L.tobytes() == log["w_L"].copy().tobytes()
         energy = np.column_stack([log[n] for n in ("E_in", "E_R", "E_B", "E_L")])
         assert got.energy.tobytes() == energy.tobytes() and got.energy.flags.c_contiguous
-        assert got.speed_finite and not got.nan_time
-    log["w_L"][7] = np.inf
-    assert collect(log, fine, False).speed_finite and not collect(log, fine, True).speed_finite
-    log["w_m"][9] = np.nan
-    assert not collect(log, fine, False).speed_finite
+        assert not got.nan_time
     fine[213, 0] = np.nan
     assert collect(log, fine, False).nan_time and not collect(log, fine[:213], False).nan_time
-
-
-def test_load_at_times_is_the_load_at_any_finite_speed():
-    t = np.arange(500) * 1e-3
-    w = np.random.default_rng(5).normal(size=500) * 100
-    loads = [
-        LoadTorque.step_profile([(0.1, 20.0), (0.2, 30.0)]),
-        LoadTorque(T_0=1.0, b_1=0.1),
-        LoadTorque(T_0=1.0, A=1.0, f=5.0),
-        LoadTorque(T_0=-0.0),
-        LoadTorque(T_0=1.0, func=lambda t, w: 0.0),
-    ]
-    got = [load.at_times(t) for load in loads]
-    assert [g is not None for g in got] == [True, False, False, False, False]
-    assert got[0] is not None and got[0].tobytes() == loads[0](t, w).tobytes()
 
 
 def _arrays(r):

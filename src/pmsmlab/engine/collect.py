@@ -5,14 +5,12 @@ The sample log holds one state record per period (:data:`pmsmlab.plant.state.STA
 their own. Taken out field by field (``log["w_m"].copy()`` ...), that is eight passes
 over the log, each with NumPy's per-call work on a structured array (a few µs each right
 after the compiled loop, whose data has pushed NumPy's own out of the caches).
-:func:`collect` copies them in one loop, and in the same call tells whether the speed the
-load sees is finite and whether the phase-current log's time column holds a NaN (the rows
-a run with dead time left unused).
+:func:`collect` copies them in one loop, and in the same call tells whether the
+phase-current log's time column holds a NaN (the rows a run with dead time left unused).
 """
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numba as nb
@@ -21,7 +19,6 @@ import numpy as np
 
 @nb.njit(cache=True)
 def _collect(log, fine, w_m, i_d, i_q, theta_e, v_d, v_q, w_L, energy, two_mass):
-    finite = True
     for k in range(log.shape[0]):
         s = log[k]
         w_m[k] = s["w_m"]
@@ -32,9 +29,6 @@ def _collect(log, fine, w_m, i_d, i_q, theta_e, v_d, v_q, w_L, energy, two_mass)
         v_q[k] = s["v_q"]
         if two_mass:
             w_L[k] = s["w_L"]
-            finite &= math.isfinite(s["w_L"])
-        else:
-            finite &= math.isfinite(s["w_m"])
         energy[k, 0] = s["E_in"]
         energy[k, 1] = s["E_R"]
         energy[k, 2] = s["E_B"]
@@ -42,16 +36,15 @@ def _collect(log, fine, w_m, i_d, i_q, theta_e, v_d, v_q, w_L, energy, two_mass)
     nan_time = False
     for i in range(fine.shape[0]):  # no early exit: a branch-free OR is twice as fast
         nan_time |= fine[i, 0] != fine[i, 0]
-    return finite, nan_time
+    return nan_time
 
 
 class Signals(NamedTuple):
     """The per-sample signals of a run's log (float64, C-ordered, each its own array):
     speed ``w_m`` (rad/s), currents ``i_d, i_q`` (A), angle ``theta_e`` (rad), command
     ``v_d, v_q`` (V), load-side speed ``w_L`` (rad/s; None on a rigid shaft) and
-    ``energy`` (shape (m, 4): ``E_in, E_R, E_B, E_L``, J); ``speed_finite``: every sample
-    of the speed the load sees (``w_L``, or ``w_m`` on a rigid shaft) is finite;
-    ``nan_time``: ``np.isnan(fine[:, 0]).any()``."""
+    ``energy`` (shape (m, 4): ``E_in, E_R, E_B, E_L``, J); ``nan_time``:
+    ``np.isnan(fine[:, 0]).any()``."""
 
     w_m: np.ndarray
     i_d: np.ndarray
@@ -61,13 +54,12 @@ class Signals(NamedTuple):
     v_q: np.ndarray
     w_L: np.ndarray | None
     energy: np.ndarray
-    speed_finite: bool
     nan_time: bool
 
 
 def collect(log: np.ndarray, fine: np.ndarray, two_mass: bool) -> Signals:
     """The per-sample signals of the log, each a new array (values as the fields'), and
-    the two checks of :class:`Signals`.
+    the check of :class:`Signals`.
 
     Parameters
     ----------
@@ -82,7 +74,7 @@ def collect(log: np.ndarray, fine: np.ndarray, two_mass: bool) -> Signals:
     w_m, i_d, i_q, theta_e, v_d, v_q = (np.empty(m) for _ in range(6))
     w_L = np.empty(m) if two_mass else None
     energy = np.empty((m, 4))
-    finite, nan_time = _collect(
+    nan_time = _collect(
         log,
         fine,
         w_m,
@@ -95,4 +87,4 @@ def collect(log: np.ndarray, fine: np.ndarray, two_mass: bool) -> Signals:
         energy,
         two_mass,
     )
-    return Signals(w_m, i_d, i_q, theta_e, v_d, v_q, w_L, energy, bool(finite), bool(nan_time))
+    return Signals(w_m, i_d, i_q, theta_e, v_d, v_q, w_L, energy, bool(nan_time))

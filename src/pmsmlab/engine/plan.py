@@ -2,11 +2,11 @@
 
 :func:`run_plan` gathers what ``simulate()`` needs before the loop and what depends only
 on the parameters: the number of periods, the time axis, the speed reference, the packed
-plant record and load steps, the load torque where it does not depend on the speed, and
-the settings dicts of the parameter dataclasses (:func:`pmsmlab.params.plain.plain_dict`,
-a faster ``dataclasses.asdict``). Built afresh for every run: a cache keyed by the
-parameter objects was tried and saved 0.07 ms of a 4 ms run only when the same objects
-repeat (a benchmark; a sweep's points differ), so it was not kept (docs/benchmarks.md).
+plant record and load steps, and the settings dicts of the parameter dataclasses
+(:func:`pmsmlab.params.plain.plain_dict`, a faster ``dataclasses.asdict``). Built afresh
+for every run: a cache keyed by the parameter objects was tried and saved 0.07 ms of a
+4 ms run only when the same objects repeat (a benchmark; a sweep's points differ), so it
+was not kept (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -42,9 +42,6 @@ class RunPlan:
         ``pack(record)`` for the compiled kernel (None with a Python-callable load).
     steps : numpy.ndarray
         The load steps (:meth:`pmsmlab.plant.load.LoadTorque.packed`).
-    T_L : numpy.ndarray or None
-        The load torque at ``t`` (N m) where it does not depend on the speed
-        (:meth:`pmsmlab.plant.load.LoadTorque.at_times`); else None.
     settings : dict
         ``plain_dict`` of the motor, inverter, simulation settings and (when given) shaft
         and enabled sensors, by their settings key (:meth:`settings_of` gives copies: a
@@ -61,7 +58,6 @@ class RunPlan:
     record: Any
     packed: np.ndarray | None
     steps: np.ndarray
-    T_L: np.ndarray | None
     settings: dict[str, dict[str, Any]]
     flat: frozenset[str]
 
@@ -100,7 +96,6 @@ def run_plan(
     load, steps = scenario.load.packed()
     record = plant_record(motor, inverter, sim, load, mechanics)
     packed = pack(record) if scenario.load.func is None else None
-    T_L = scenario.load.at_times(t)
     settings = {"motor": plain_dict(motor), "inverter": plain_dict(inverter)}
     settings["simulation"] = plain_dict(sim)
     if sensors.enabled:
@@ -109,4 +104,4 @@ def run_plan(
         settings["mechanics"] = plain_dict(mechanics)
     flat = frozenset(k for k, d in settings.items() if all(type(v) in ATOMS for v in d.values()))
     n_int = logged_intervals(inverter, sim)
-    return RunPlan(n, n_int, t, w_ref, record, packed, steps, T_L, settings, flat)
+    return RunPlan(n, n_int, t, w_ref, record, packed, steps, settings, flat)

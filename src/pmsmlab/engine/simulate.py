@@ -14,8 +14,6 @@ Per control period k (``t_k = k T_s``):
 from __future__ import annotations
 
 import math
-import os
-from functools import cache
 from typing import Any
 
 import numpy as np
@@ -38,7 +36,6 @@ from pmsmlab.params import (
     SensorParams,
     SimulationParams,
 )
-from pmsmlab.params.simulation import INTEGRATOR_ENV
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
 from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
@@ -120,8 +117,7 @@ def simulate(
         x = as_state(start.x)
         controller.set_state(start.controller_state)
     else:
-        # at rest: initial_state() with its defaults, every field +0.0
-        x = np.zeros(1, dtype=STATE_DTYPE) if x0 is None else as_state(x0)
+        x = initial_state() if x0 is None else as_state(x0)
         controller.reset()
     plan = run_plan(motor, inverter, sim, mechanics, sensors, scenario, n, k0, controller.preview)
     t, w_ref, steps, n_int = plan.t, plan.w_ref, plan.steps, plan.n_int
@@ -372,7 +368,6 @@ def _make_result(
     }
     if "mechanics" in plan.settings:
         settings["mechanics"] = plan.settings_of("mechanics")
-    m = log.shape[0]
     sig = collect(log, fine, two_mass)
     w_m, w_L = sig.w_m, sig.w_L
     # with sensors the command in the controller's (measured) frame
@@ -390,11 +385,7 @@ def _make_result(
         i_q=sig.i_q,
         v_d=v_d,
         v_q=v_q,
-        T_L=(  # from the plan where the load does not depend on a finite speed
-            plan.T_L[:m].copy()
-            if plan.T_L is not None and sig.speed_finite
-            else scenario.load(t, w_m if w_L is None else w_L)
-        ),
+        T_L=scenario.load(t, w_m if w_L is None else w_L),
         theta_e=sig.theta_e,
         flags=flags.copy(),
         energy=sig.energy,
@@ -462,7 +453,7 @@ def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, se
             f"motor must be a MotorParams or SalientMotorParams (e.g. "
             f"MotorParams(**fields)), got {type(motor).__name__}"
         )
-    out = [motor or _default(MotorParams)]
+    out = [motor or MotorParams()]
     for arg, value, cls in (
         ("inverter", inverter, InverterParams),
         ("sim", sim, SimulationParams),
@@ -474,19 +465,7 @@ def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, se
                 f"{arg} must be a {cls.__name__} (e.g. {cls.__name__}(**fields)), "
                 f"got {type(value).__name__}"
             )
-        out.append(value if value is not None or arg == "mechanics" else _default(cls))
+        out.append(value if value is not None or arg == "mechanics" else cls())
     if start is not None and not isinstance(start, Snapshot):
         raise TypeError(f"start must be a Snapshot, got {type(start).__name__}")
     return tuple(out)
-
-
-def _default(cls: type) -> Any:
-    """The default instance of a (frozen) parameter class, built once: validating the
-    paper's defaults costs several µs per class and run. ``SimulationParams``' default
-    integrator follows ``$PMSMLAB_INTEGRATOR``, so the environment is part of its key."""
-    return _default_for(cls, os.environ.get(INTEGRATOR_ENV) if cls is SimulationParams else None)
-
-
-@cache
-def _default_for(cls: type, integrator_env: str | None) -> Any:
-    return cls()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.validation import check_fields
@@ -84,13 +83,6 @@ def check_duration(t_end: float, T_s: float, field: str = "t_end") -> int:
     field : str
         Name of the field in the error message.
     """
-    if type(t_end) is float and type(T_s) is float:  # every run asks the same few: cached
-        return _duration(t_end, T_s, field)
-    return _duration.__wrapped__(t_end, T_s, field)
-
-
-@lru_cache(maxsize=64)
-def _duration(t_end: float, T_s: float, field: str) -> int:
     from pmsmlab.params.validation import positive
 
     t_end = positive(field, t_end)

@@ -177,19 +177,6 @@ class LoadTorque:
             and vanishing_sinusoid(self.A, self.f, (self.T_0, *(v for _, v in self.steps)), t)
         )
 
-    def at_times(self, t: np.ndarray) -> np.ndarray | None:
-        """``T_L`` (N m) at the times ``t`` (s) where it does not depend on the speed: then
-        ``self(t, w_m)`` is this array bit for bit for every finite ``w_m`` of ``t``'s
-        shape; None where it may depend on it (speed terms, a callable, a sinusoid).
-
-        Parameters
-        ----------
-        t : numpy.ndarray
-            Times (s).
-        """
-        t = np.asarray(t, dtype=float)
-        return self._step_part(t, t.shape) if t.ndim and self._speed_free(t) else None
-
     def packed(self) -> tuple[LoadRecord, np.ndarray]:
         """The built-in terms for the compiled plant.
 
