@@ -5,12 +5,13 @@ Each observer's ``error_dynamics`` linearizes its own discrete step about an ope
 (constant electrical speed ``ω_r``, sampled dq current ``I = i_d + j i_q``, nominal
 parameters) into an :class:`ErrorDynamics`::
 
-    x_{k+1} = A x_k + B f_k,    y_k = C x_k,
+    x_{k+1} = A x_k + B f_k,    y_k = C x_k + D f_k,
 
-``x`` the error states at sample ``k`` (listed in ``states``), ``f`` a flux forcing per
-period in true rotor coordinates at ``t_{k+1}`` (V s, ``[d, q]``: what a model error adds to
-the flux estimate's error over one period), ``y = [δ, Δω_m]`` the angle error (rad,
-estimate minus truth) and the mechanical speed error (rad/s).
+``x`` the error states at sample ``k`` (listed in ``states``), ``y = [δ, Δω_m]`` the angle
+error (rad, estimate minus truth) and the mechanical speed error (rad/s). For the flux
+observers ``f`` is a flux forcing per period in true rotor coordinates at ``t_{k+1}``
+(V s, ``[d, q]``: what a model error adds to the flux estimate's error over one period) and
+``D = 0``; the mechanical observer's inputs are its own (its ``error_dynamics``).
 
 Two forcings are computed here: a resistance error (:func:`resistance_forcing`) and the
 sampled model's own error with exact parameters (:func:`sampled_steady_state`): the
@@ -55,6 +56,8 @@ class ErrorDynamics(NamedTuple):
         Sampling period (s).
     states : tuple of str
         Names of the states.
+    D : numpy.ndarray or None
+        Shape (2, 2), direct feed-through of the inputs; None is zero.
     """
 
     A: np.ndarray
@@ -62,6 +65,7 @@ class ErrorDynamics(NamedTuple):
     C: np.ndarray
     T_s: float
     states: tuple[str, ...]
+    D: np.ndarray | None = None
 
     def poles(self) -> np.ndarray:
         """Eigenvalues of ``A`` (the discrete poles)."""
@@ -72,10 +76,11 @@ class ErrorDynamics(NamedTuple):
         return np.log(self.poles().astype(complex)) / self.T_s
 
     def gain(self) -> np.ndarray:
-        """Steady-state gain ``C (I − A)^{-1} B`` from a constant forcing to the outputs,
-        shape (2, 2) (rad per V s, rad/s per V s)."""
+        """Steady-state gain ``C (I − A)^{-1} B + D`` from a constant forcing to the outputs,
+        shape (2, 2) (for a flux forcing: rad per V s, rad/s per V s)."""
         n = self.A.shape[0]
-        return self.C @ np.linalg.solve(np.eye(n) - self.A, self.B)
+        G = self.C @ np.linalg.solve(np.eye(n) - self.A, self.B)
+        return G if self.D is None else G + self.D
 
     def steady_state(self, f: np.ndarray) -> np.ndarray:
         """The outputs ``[δ, Δω_m]`` a constant forcing leaves in steady state.
