@@ -108,3 +108,36 @@ class KernelPlant:
 def wrap(x):
     """Angle(s) wrapped to [-pi, pi)."""
     return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
+
+
+def run_steady(mod, c, motor, w_m, i_d, i_q, n, delta0=0.0, T_s=1e-3, theta0=0.3):
+    """Run an observer module's ``step`` on the sampled steady state of ``motor`` at the
+    constant speed ``w_m`` (rad/s) and sampled current ``i_d, i_q`` (A) for ``n`` samples,
+    its initial estimate off by ``delta0`` (rad).
+
+    Returns
+    -------
+    err : numpy.ndarray
+        Shape (n − 1, 2): angle error (rad) and speed error (rad/s) at samples 1 … n − 1.
+    x1 : numpy.ndarray
+        The observer's error state after sample 1 (``mod.error_state``).
+    s : numpy.ndarray
+        The final state.
+    """
+    from pmsmlab.observers.linear import sampled_steady_state
+
+    ss = sampled_steady_state(motor, motor.n_p * w_m, i_d, i_q, T_s)
+    pl = KernelPlant(motor, T_s=T_s, w_m=w_m, theta_e=theta0, i_d=i_d, i_q=i_q, lock=True)
+    ia, ib = pl.current()
+    s = mod.initial_state(c, theta0 + delta0, w_m, ia, ib)
+    u = pl.apply_dq(ss.v_d, ss.v_q)
+    err = np.empty((n - 1, 2))
+    x1 = None
+    for k in range(1, n):
+        ia, ib = pl.current()
+        th, w = mod.step(c, s, ia, ib, *u)
+        if k == 1:
+            x1 = mod.error_state(c, s, pl.theta_e, w_m)
+        err[k - 1] = wrap(th - pl.theta_e), w - w_m
+        u = pl.apply_dq(ss.v_d, ss.v_q)
+    return err, x1, s

@@ -20,6 +20,8 @@ ALLOWED = {
     "outdir": set(),
     "params": set(),
     "plant": {"params"},
+    # the observers: settings, records and compiled steps on the plant's records
+    "observers": {"params", "plant"},
     # the engine drives the Controller interface, which lives in control/base.py
     "engine": {"params", "plant", "control.base"},
     "control": {"params", "plant"},
@@ -66,5 +68,14 @@ def test_imports_point_down(path: Path) -> None:
 
 def test_engine_and_below_never_import_report_or_cli() -> None:
     for path in MODULES:
-        if _layer(path) in ("files", "errors", "params", "plant", "engine", "control", "analysis"):
+        if _layer(path) in (
+            "files",
+            "errors",
+            "params",
+            "plant",
+            "observers",
+            "engine",
+            "control",
+            "analysis",
+        ):
             assert not {m.split(".")[0] for m in _imports(path)} & {"report", "cli", "api"}, path

@@ -74,7 +74,7 @@ class ObserverSettings:
         data : dict
             Field names to values; missing fields take their defaults.
         """
-        names = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
+        names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(data) - set(names))
         if unknown:
             raise ParameterError(

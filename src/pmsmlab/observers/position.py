@@ -113,13 +113,13 @@ class PositionCoefficients(NamedTuple):
 
 class PositionState(NamedTuple):
     """The injection observer's state ``inj`` and the start-up's: ``stage`` (0-5, module
-    docstring), ``count`` (periods in the stage), ``theta_0`` (rad, the estimate when the
+    docstring), ``periods`` (periods in the stage), ``theta_0`` (rad, the estimate when the
     pulse began), ``motion`` (rad, its change over the pulse), ``flipped`` (1 when the
     polarity was turned)."""
 
     inj: InjectionState
     stage: float
-    count: float
+    periods: float
     theta_0: float
     motion: float
     flipped: float
@@ -206,20 +206,20 @@ def update(c, s, i_a, i_b, u_a, u_b):
         As :func:`step`.
     """
     theta, w_m = injection.update(c.inj, s.inj, i_a, i_b, u_a, u_b)
-    s.count += 1.0
-    if s.stage == 0.0 and s.count >= c.n_converge:
-        s.stage, s.count, s.theta_0 = 1.0, 0.0, theta
-    elif s.stage == 1.0 and s.count >= c.n_pulse:
+    s.periods += 1.0
+    if s.stage == 0.0 and s.periods >= c.n_converge:
+        s.stage, s.periods, s.theta_0 = 1.0, 0.0, theta
+    elif s.stage == 1.0 and s.periods >= c.n_pulse:
         s.motion = wrap(theta - s.theta_0)
-        s.stage, s.count = 2.0, 0.0
+        s.stage, s.periods = 2.0, 0.0
         if abs(s.motion) < c.min_motion:
             s.stage = float(FAILED)
         elif s.motion < 0.0:
             _flip(c, s, i_a, i_b)
             theta = s.inj.ro.theta
-    elif s.stage == 2.0 and s.count >= c.n_pulse:
-        s.stage, s.count = 3.0, 0.0
-    elif s.stage == 3.0 and s.count >= c.n_rest:
+    elif s.stage == 2.0 and s.periods >= c.n_pulse:
+        s.stage, s.periods = 3.0, 0.0
+    elif s.stage == 3.0 and s.periods >= c.n_rest:
         s.stage = float(DONE)
     v_q = c.u_p if s.stage == 1.0 else (-c.u_p if s.stage == 2.0 else 0.0)
     p_a, p_b = inverse_park(0.0, v_q, theta + 0.5 * c.inj.ro.T_s * s.inj.ro.w)
