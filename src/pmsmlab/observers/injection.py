@@ -27,10 +27,9 @@ between (on ``|ω̂_r|``), the angle loop of the reduced-order observer is drive
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, ClassVar, NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numba as nb
 import numpy as np
@@ -103,23 +102,6 @@ class InjectionSettings(ObserverSettings):
                 f"{self.prefix}.w_r_hi",
                 f"must exceed w_r_lo = {self.w_r_lo:g} rad/s, got {self.w_r_hi:g} rad/s",
             )
-
-    @classmethod
-    def from_mapping(cls, data: dict[str, Any]) -> Any:
-        """Settings from a mapping (a TOML table; ``model`` a nested table).
-
-        Parameters
-        ----------
-        data : dict
-            Field names to values.
-        """
-        names = [f.name for f in dataclasses.fields(cls)]
-        unknown = sorted(set(data) - set(names))
-        if unknown:
-            raise ParameterError(
-                f"{cls.prefix}.{unknown[0]}", f"unknown key (valid keys: {', '.join(names)})"
-            )
-        return cls(**data)
 
 
 class InjectionCoefficients(NamedTuple):
