@@ -44,7 +44,7 @@ from collections.abc import Callable
 import numpy as np
 from bench_engine import throughput  # same folder: one definition of throughput
 
-from pmsmlab.control.mpc_model import mpc_increment
+from pmsmlab.control.mpc_increment import first_increment
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import get_scenario
 from pmsmlab.engine.simulate import simulate
@@ -128,11 +128,12 @@ def _mpc_at_operating_point():
 def bench_kernel(calls: int, repeats: int) -> tuple[float, float]:
     """The compiled increment of eq. (19) alone, gain rebuilt at each ω_r (µs)."""
     ctrl, x, Y, seq = _mpc_at_operating_point()
-    params, N, M = ctrl._params, ctrl.N, ctrl.M
+    c = ctrl.coefficients[0]
+    x_t = tuple(float(v) for v in x)
 
     def run() -> None:
         for w_r in seq:
-            mpc_increment(w_r, params, x, Y, N, M)
+            first_increment(c, w_r, x_t, Y, 0.0)
 
     return _per_call_us(run, len(seq), max(1, calls // len(seq)), repeats)
 
@@ -253,7 +254,7 @@ def main() -> None:
             note = f"paper {PAPER_BUDGET_US:g} µs, target < {TARGET_US:g} µs"
         rows.append((f"{name}.step", bench_step(name, args.calls, args.repeats), note))
     rows.append(("(floor: no-op Python call)", bench_noop(args.calls, args.repeats), ""))
-    rows.append(("(mpc_increment kernel alone)", bench_kernel(args.calls, args.repeats), ""))
+    rows.append(("(first_increment kernel alone)", bench_kernel(args.calls, args.repeats), ""))
     rows.append(
         ("(MPC with H, Phi, K formed each step)", bench_explicit(args.calls, args.repeats), "")
     )

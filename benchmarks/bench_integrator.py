@@ -24,6 +24,7 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.engine.scenario import tracking
+from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import records
 from pmsmlab.plant.exact_period import exact_period
@@ -82,7 +83,7 @@ def per_period(
     """CPU µs per period (median of ``repeats``); ``period``: through :func:`exact_period`."""
     sim = SimulationParams(modulation=modulation, integrator=integrator)
     load, steps = tracking().load.packed()
-    rec = records.pack(records.plant_record(MotorParams(), InverterParams(), sim, load))
+    rec = pack(records.plant_record(MotorParams(), InverterParams(), sim, load))
     fine = np.empty((7, 4))
     if period:
         _loop_period(initial_state(), rec, steps, 10, fine)

@@ -10,8 +10,8 @@ and one RK4 sub-step through ``integrate_interval`` against a direct ``_rk4_rigi
 (the interval call's own cost).
 
 The run's arrays are taken from one ``simulate()`` call; each variant is a copy of the
-compiled loop (:func:`pmsmlab.control.mpc_compiled.mpc_loop` /
-:func:`pmsmlab.control.pi_compiled.pi_loop`) around a copy of the switched path of
+engine's compiled loop (:func:`pmsmlab.engine.loop.run_periods` with the controller's
+step) around a copy of the switched path of
 :func:`pmsmlab.plant.kernel.period_step` in which the named pieces are left out, timed
 over the whole run by the process's CPU time (median of ``--repeats``, from the same
 initial state each time). Without the integration the plant stands still; that changes
@@ -37,8 +37,6 @@ import time
 import numba as nb
 import numpy as np
 
-from pmsmlab.control import mpc_compiled, pi_compiled
-from pmsmlab.control.mpc_model import increment_work
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine import simulate as engine_simulate
 from pmsmlab.engine.scenario import tracking
@@ -52,13 +50,17 @@ PIECES = ("fine", "record", "integrate", "control")
 def capture(controller: str) -> dict:
     """The arrays of the compiled run of ``controller`` (3 s tracking, switched)."""
     got: dict = {}
-    original = engine_simulate.chunk_runner
+    original = engine_simulate._chunks
 
-    def spy(fused, x, p, steps, fine, log, flags, w_ref, k0, interrupted):
+    def spy(loop, ctrl, compiled, args):
+        k0, x, p, steps, fine, log, flags, w_ref, c, s = args[:10]
         got.update(
-            fused=fused,
+            loop=loop,
+            step=ctrl.compiled_step().step,
+            args=args,
             x=x.copy(),
-            state=fused.state.copy(),
+            c=c,
+            state=s.copy(),
             p=p,
             steps=steps,
             fine=fine,
@@ -68,54 +70,37 @@ def capture(controller: str) -> dict:
             k0=k0,
             n=log.shape[0],
         )
-        return original(fused, x, p, steps, fine, log, flags, w_ref, k0, interrupted)
+        return original(loop, ctrl, compiled, args)
 
-    engine_simulate.chunk_runner = spy
+    engine_simulate._chunks = spy
     try:
         engine_simulate.simulate(make_controller(controller), tracking(), progress=False)
     finally:
-        engine_simulate.chunk_runner = original
+        engine_simulate._chunks = original
     return got
 
 
-def loop_step_mpc():
-    """The step :func:`~pmsmlab.control.mpc_compiled.mpc_loop` runs per period for MPC-1
-    (Euler, M = 2): ``euler_step`` where the tree has it, else ``mpc_step`` (an older tree,
-    for A/B runs)."""
-    return getattr(mpc_compiled, "euler_step", mpc_compiled.mpc_step)
-
-
-def make_step_alone(is_mpc: bool):
+def make_step_alone(step):
     """The controller's compiled step over the run's recorded samples, nothing else."""
-    step_mpc = loop_step_mpc()
-    step_pi = pi_compiled.pi_step
 
     @nb.njit
-    def run(samples, w_ref, cstate, a, b):
-        x_aug = np.zeros(5)
-        Y = np.zeros(2 * 8)
-        work = increment_work(8, 2)
+    def run(samples, w_ref, c, s):
         acc = 0.0
         for k in range(samples.shape[0]):
-            i_d, i_q, w_m = samples[k, 0], samples[k, 1], samples[k, 2]
-            if is_mpc:
-                v_d, v_q, f = step_mpc(k, i_d, i_q, w_m, w_ref, cstate, a, b, x_aug, Y, work)
-            else:
-                v_d, v_q, f = step_pi(k, i_d, i_q, w_m, w_ref, cstate, a)
+            i_d, i_q, w_m, theta = samples[k, 0], samples[k, 1], samples[k, 2], samples[k, 3]
+            v_d, v_q, f = step(c, s, k, i_d, i_q, w_m, theta, w_ref)
             acc += v_d + v_q + f
         return acc
 
     return run
 
 
-def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
+def make_loop(step, off: frozenset):  # noqa: C901 (one flag per piece)
     """A compiled loop over the whole run with the pieces ``off`` left out."""
     fine_on = "fine" not in off
     record_on = "record" not in off
     integrate_on = "integrate" not in off
     control_on = "control" not in off
-    step_mpc = loop_step_mpc()
-    step_pi = pi_compiled.pi_step
     log_phase = kernel._log_phase_currents
     integrate = kernel.integrate_interval
     fine_dq = "fine" in off and "fine-dq" not in off
@@ -165,22 +150,16 @@ def make_loop(is_mpc: bool, off: frozenset):  # noqa: C901 (one flag per piece)
         return s["i_d"], s["i_q"], s["w_m"], status
 
     @nb.njit
-    def loop(n, k0, x, p, steps, fine, log, flags, w_ref, cstate, a, b, cmd):
+    def loop(n, k0, x, p, steps, fine, log, flags, w_ref, c, cs, cmd):
         s = x[0]
         i_d, i_q, w_m = s["i_d"], s["i_q"], s["w_m"]
-        x_aug = np.zeros(5)
-        Y = np.zeros(2 * 8)
-        work = increment_work(8, 2)
         status = 0
         for k in range(n):
             v_d = cmd[k, 0]
             v_q = cmd[k, 1]
             f = 0
             if control_on:
-                if is_mpc:
-                    v_d, v_q, f = step_mpc(k, i_d, i_q, w_m, w_ref, cstate, a, b, x_aug, Y, work)
-                else:
-                    v_d, v_q, f = step_pi(k, i_d, i_q, w_m, w_ref, cstate, a)
+                v_d, v_q, f = step(c, cs, k, i_d, i_q, w_m, s["theta_e"], w_ref)
             i_d, i_q, w_m, status = period(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
             flags[k] = f | status
             if status > kernel.OVERMODULATION:
@@ -282,13 +261,11 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=15)
     ap.add_argument("--parts", action="store_true", help="only the pieces timed alone")
     args = ap.parse_args()
-    is_mpc = args.controller.startswith("mpc")
     g = capture(args.controller)
     if args.parts:
         parts(g, args.repeats)
         return
-    fused = g["fused"]
-    a, b = (fused.params, fused.opts) if is_mpc else (fused.coef, np.zeros(1))
+    step = g["step"]
     variants = [
         (),
         ("fine",),
@@ -303,24 +280,25 @@ def main() -> None:
     n = g["n"]
     cmd = np.column_stack([g["log"]["v_d"], g["log"]["v_q"]])  # the run's commands
     print(f"{args.controller}, switched, 3 s tracking ({n} periods), CPU µs per period")
-    engine_loop, extra = fused.kernel()
+    engine_loop = g["loop"]
+    rest = g["args"][10:]
     times = []
     for _ in range(args.repeats + 1):
         x = g["x"].copy()
-        state = extra[0].copy()
+        state = g["state"].copy()
         t0 = time.process_time()
         engine_loop(0, n, g["k0"], x, g["p"], g["steps"], g["fine"], g["log"], g["flags"],
-                    g["w_ref"], state, *extra[1:])  # fmt: skip
+                    g["w_ref"], g["c"], state, *rest, np.zeros(2, np.int64))  # fmt: skip
         times.append(time.process_time() - t0)
-    print(f"  {'the engine loop (' + engine_loop.__name__ + ')':<60s} "
+    print(f"  {'the engine loop (' + engine_loop.__name__[:40] + ')':<60s} "
           f"{statistics.median(times[1:]) / n * 1e6:6.3f} µs")  # fmt: skip
-    samples = np.column_stack([g["log"][f] for f in ("i_d", "i_q", "w_m")])
-    step_alone = make_step_alone(is_mpc)
+    samples = np.column_stack([g["log"][f] for f in ("i_d", "i_q", "w_m", "theta_e")])
+    step_alone = make_step_alone(step)
     times = []
     for _ in range(args.repeats + 1):
-        cstate = g["state"].copy()
+        state = g["state"].copy()
         t0 = time.process_time()
-        step_alone(samples, g["w_ref"], cstate, a, b)
+        step_alone(samples, g["w_ref"], g["c"], state)
         times.append(time.process_time() - t0)
     print(f"  {'the controller step alone (the run samples)':<60s} "
           f"{statistics.median(times[1:]) / n * 1e6:6.3f} µs")  # fmt: skip
@@ -333,14 +311,14 @@ def main() -> None:
     print(f"  {'simulate(), all of it':<60s} {statistics.median(times) / n * 1e6:6.3f} µs")
     base = None
     for off in variants:
-        loop = make_loop(is_mpc, frozenset(off))
+        loop = make_loop(step, frozenset(off))
         times = []
         for r in range(args.repeats + 1):
             x = g["x"].copy()
             cstate = g["state"].copy()
             t0 = time.process_time()
             loop(n, g["k0"], x, g["p"], g["steps"], g["fine"], g["log"], g["flags"],
-                 g["w_ref"], cstate, a, b, cmd)  # fmt: skip
+                 g["w_ref"], g["c"], cstate, cmd)  # fmt: skip
             if r:  # the first call compiles
                 times.append(time.process_time() - t0)
         us = statistics.median(times) / n * 1e6

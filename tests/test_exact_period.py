@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pmsmlab.engine.scenario import tracking
+from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import records
 from pmsmlab.plant.exact_period import exact_period
@@ -50,7 +51,7 @@ def _run(load, n, per_period):
     """``n`` periods under (0, 100) V dq at the modulator angle; state and phase rows."""
     sim = SimulationParams(modulation="switched", integrator="exact")
     rec, steps = load.packed()
-    p = records.pack(records.plant_record(MotorParams(), INV, sim, rec))
+    p = pack(records.plant_record(MotorParams(), INV, sim, rec))
     x = initial_state()
     fine = np.empty((7 * n, 4))
     _loop(x, p, steps, n, fine, per_period)

@@ -8,6 +8,7 @@ several-step branch and a computation delay; and when it applies.
 import numpy as np
 import pytest
 
+from pmsmlab.packed import pack
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -24,7 +25,7 @@ from pmsmlab.plant.state import initial_state
 def _packed(load, inverter=None, motor=None, sim=None, mechanics=None):
     sim = sim or SimulationParams(modulation="switched", integrator="exact")
     rec, steps = load.packed()
-    p = records.pack(
+    p = pack(
         records.plant_record(
             motor or MotorParams(), inverter or InverterParams(), sim, rec, mechanics
         )

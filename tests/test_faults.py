@@ -223,8 +223,11 @@ def _finish_or_fail(proc: subprocess.Popen, stage: str) -> tuple[int, str, str]:
 
 
 def test_ctrl_c_in_simulate_writes_the_run_so_far(tmp_path):
+    # the interpreted loop (about 3 µs a period): 600 s of simulation take longer than the
+    # 1.5 s before the signal (the compiled loop would finish them in half a second)
     out = tmp_path / "run"
-    proc = _start(["simulate", "--t-end", "600", "--no-plot", "--out", str(out)], tmp_path)
+    args = ["simulate", "--t-end", "600", "--python-loop", "--no-plot", "--out", str(out)]
+    proc = _start(args, tmp_path)
     _wait_for(lambda: (out / ".pmsmlab.lock").exists())
     time.sleep(1.5)
     proc.send_signal(signal.SIGINT)

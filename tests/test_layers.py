@@ -1,6 +1,8 @@
-"""Layers point down (architecture.md): params < plant < engine < control < analysis <
-report < cli, with pmsmlab.files, pmsmlab.outdir and pmsmlab.errors at the bottom. Checked on
-the imports of every module's source (also the ones inside functions)."""
+"""Layers point down: params < plant < control < engine < analysis < report < cli (the
+engine drives controllers through the interface of control/base.py only), with
+pmsmlab.files, pmsmlab.outdir, pmsmlab.errors and pmsmlab.packed at the bottom (the README's
+layout section). Checked on the imports of every module's source (also the ones inside
+functions)."""
 
 from __future__ import annotations
 
@@ -16,6 +18,8 @@ SRC = Path(pmsmlab.__file__).parent
 ALLOWED = {
     "files": set(),
     "errors": set(),
+    # records packed into structured arrays for numba (the plant's and the controllers')
+    "packed": set(),
     # output folders: manifests and locks (a bottom layer like files)
     "outdir": set(),
     "params": set(),
@@ -59,7 +63,7 @@ MODULES = sorted(p for p in SRC.rglob("*.py") if _layer(p))
 @pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(SRC)) for p in MODULES])
 def test_imports_point_down(path: Path) -> None:
     layer = _layer(path)
-    ok = ALLOWED[layer] | {layer, "files", "errors"}
+    ok = ALLOWED[layer] | {layer, "files", "errors", "packed"}
     bad = {m for m in _imports(path) if m not in ok and m.split(".")[0] not in ok}
     assert not bad, f"{path.relative_to(SRC)} ({layer}) imports {sorted(bad)}"
 

@@ -115,8 +115,9 @@ def test_state_record_roundtrip():
 
 def test_packed_record_carries_every_field_by_name():
     """The compiled kernel gets the record as a structured array with the same names."""
+    from pmsmlab.packed import pack
     from pmsmlab.params import InverterParams, SimulationParams
-    from pmsmlab.plant.records import load_record, pack
+    from pmsmlab.plant.records import load_record
 
     p = plant_record(
         SalientMotorParams(L_d=0.03, L_q=0.05),

@@ -7,23 +7,30 @@ import pytest
 from linear_helpers import linear_inputs, simulate_linear
 
 from pmsmlab.control.base import LIMIT_VOLTAGE
-from pmsmlab.control.mpc import MPC
+from pmsmlab.control.mpc import MPC, mpc_coefficients
+from pmsmlab.control.mpc_increment import first_increment
 from pmsmlab.control.mpc_model import (
     augmented_model,
     discrete_model,
-    increment_work,
     mpc_gain,
-    mpc_increment,
-    mpc_increment_into,
-    pack_params,
     prediction_matrices,
 )
-from pmsmlab.errors import ParameterError
+from pmsmlab.control.settings import MPCSettings
+from pmsmlab.engine.scenario import tracking
+from pmsmlab.engine.simulate import simulate
+from pmsmlab.errors import ParameterError, SimulationDiverged
+from pmsmlab.packed import pack
 from pmsmlab.params.motor import MotorParams
 
 MOTOR = MotorParams()
 T_S = 1e-3
 GAM = 0.5 / 200**2
+
+
+def coefficients(motor, N, M, lam_id, lam_w, gam_vd, gam_vq):
+    """The MPC's coefficient record (as its step reads it) for these horizons and weights."""
+    s = MPCSettings(N=N, M=M, lam_id=lam_id, lam_w=lam_w, gam_vd=gam_vd, gam_vq=gam_vq)
+    return pack(mpc_coefficients(motor, T_S, s, preview=False))[0]
 
 
 def model(w_r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -99,9 +106,10 @@ def test_gain_is_least_squares_solution(N: int, M: int, w_r: float) -> None:
 
 @pytest.mark.parametrize("N, M", [(8, 2), (1, 1), (4, 3), (6, 6)])
 def test_fused_increment_equals_matrix_formula(N: int, M: int) -> None:
-    m = MOTOR
+    """The step's increment (the normal equations written out; for M = 2 in scalars)
+    against eq. (19) built from H, Φ and the gain."""
     lam_id, lam_w, g_d, g_q = 1.0, 0.1, GAM, 2 * GAM
-    params = pack_params(m.R, m.L_e, m.J, m.B_m, m.k_e, m.n_p, T_S, lam_id, lam_w, g_d, g_q)
+    c = coefficients(MOTOR, N, M, lam_id, lam_w, g_d, g_q)
     rng = np.random.default_rng(6)
     for w_r in (0.0, 240.0, -513.0):
         A, B, C = augmented_model(*model(w_r))
@@ -110,34 +118,27 @@ def test_fused_increment_equals_matrix_formula(N: int, M: int) -> None:
         x = rng.normal(0.0, 1.0, 5)
         Y = rng.normal(0.0, 5.0, 2 * N)
         expected = (K @ (Y - Phi @ x))[:2]
-        got = mpc_increment(w_r, params, x, Y, N, M)
-        np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
-
-
-@pytest.mark.parametrize("N, M", [(8, 2), (1, 1), (4, 3), (6, 6)])
-def test_increment_in_reused_work_arrays_is_bitwise_the_fresh_one(N: int, M: int) -> None:
-    """The compiled loop's increment (one set of work arrays for the whole run) gives the
-    bits of a fresh call, whatever the work arrays held before (saliency included)."""
-    m = MOTOR
-    rng = np.random.default_rng(7)
-    work = increment_work(N, M)
-    for L_q in (m.L_e, 1.6 * m.L_e):
-        params = pack_params(
-            m.R, m.L_e, m.J, m.B_m, m.k_e, m.n_p, T_S, 1.0, 0.1, GAM, 2 * GAM, L_q=L_q
-        )
-        for w_r in (0.0, 240.0, -513.0, 1e-3):
-            x = rng.normal(0.0, 1.0, 5)
-            Y = rng.normal(0.0, 5.0, 2 * N)
-            i_q0 = float(rng.normal(0.0, 3.0))
-            fresh = mpc_increment(w_r, params, x, Y, N, M, i_q0)
-            assert mpc_increment_into(w_r, params, x, Y, N, M, i_q0, work) == fresh
+        dv_d, dv_q, ok = first_increment(c, w_r, tuple(x), Y, 0.0)
+        assert ok
+        np.testing.assert_allclose((dv_d, dv_q), expected, rtol=1e-9, atol=1e-9)
 
 
 def test_fused_increment_refuses_singular_hessian() -> None:
-    m = MOTOR
-    params = pack_params(m.R, m.L_e, m.J, m.B_m, m.k_e, m.n_p, T_S, 1.0, 0.1, GAM, 0.0)
+    c = coefficients(MOTOR, 1, 1, 1.0, 0.1, GAM, 0.0)
+    assert not first_increment(c, 0.0, (0.0,) * 5, np.zeros(2), 0.0)[2]
+
+
+def test_a_step_that_cannot_compute_stops_the_run_with_its_reason() -> None:
+    """A Hessian that is not positive definite at the measured speed: the Python step
+    raises, a run stops with the result so far and says why."""
+    c = MPC(MOTOR, T_S)
+    c._c[0]["gam_vq"] = -1e3  # past the constructor's check
     with pytest.raises(ValueError, match="positive definite"):
-        mpc_increment(0.0, params, np.zeros(5), np.zeros(2), 1, 1)
+        c.step(0, 0.0, 0.0, 0.0, np.zeros(10))
+    for engine in ("compiled", "python"):
+        with pytest.raises(SimulationDiverged, match="MPC-1 could not compute") as exc:
+            simulate(c, tracking(t_end=0.01), engine=engine)
+        assert "positive definite" in str(exc.value) and exc.value.result.t.size == 1
 
 
 def test_matrices_and_describe() -> None:

@@ -9,19 +9,21 @@ import pytest
 from pmsmlab.analysis.linear import linear_closed_loop, operating_point
 from pmsmlab.analysis.sweep import SweepSettings, run_sweep
 from pmsmlab.cli.main import main
+from pmsmlab.control.mpc import mpc_coefficients
+from pmsmlab.control.mpc_increment import first_increment
 from pmsmlab.control.mpc_model import (
     augmented_model,
     discrete_model_dq,
     mpc_gain,
-    mpc_increment,
-    pack_params,
     prediction_matrices,
 )
 from pmsmlab.control.mtpa import mtpa_currents, mtpa_gains, mtpa_i_d, torque
 from pmsmlab.control.pi_design import design_imc, design_table
 from pmsmlab.control.registry import make_controller
+from pmsmlab.control.settings import MPCSettings
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
+from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MotorParams, SalientMotorParams
 from pmsmlab.plant.load import LoadTorque
 from pmsmlab.report.sweeps import TOL_DB, TOL_DEG, rows
@@ -99,9 +101,8 @@ def test_mpc_increment_equals_the_matrix_form_with_saliency():
     eq. (19) built from :func:`discrete_model_dq`."""
     rng = np.random.default_rng(3)
     N, M, T_s = 8, 2, 1e-3
-    params = pack_params(
-        IPM.R, IPM.L_d, IPM.J, IPM.B_m, IPM.k_e, IPM.n_p, T_s, 1.0, 0.1, 1e-5, 2e-5, L_q=IPM.L_q
-    )
+    settings = MPCSettings(N=N, M=M, lam_id=1.0, lam_w=0.1, gam_vd=1e-5, gam_vq=2e-5)
+    c = pack(mpc_coefficients(IPM, T_s, settings, preview=False))[0]
     for _ in range(5):
         w_r, i_q0 = rng.uniform(-300, 300), rng.uniform(-10, 10)
         x = rng.normal(size=5)
@@ -113,8 +114,9 @@ def test_mpc_increment_equals_the_matrix_form_with_saliency():
         )
         H, Phi = prediction_matrices(A, B, C, N, M)
         want = (mpc_gain(H, 1.0, 0.1, 1e-5, 2e-5, N) @ (Y - Phi @ x))[:2]
-        got = mpc_increment(w_r, params, x, Y, N, M, i_q0)
-        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12)
+        dv_d, dv_q, ok = first_increment(c, w_r, tuple(x), Y, i_q0)
+        assert ok
+        np.testing.assert_allclose((dv_d, dv_q), want, rtol=1e-9, atol=1e-12)
 
 
 @pytest.mark.parametrize("name", ["pi-1", "mpc-1"])

@@ -23,7 +23,6 @@ from pmsmlab.control.mpc_qp import ConstrainedMPC
 from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.pi import DISCRETIZATIONS, CascadedPI
 from pmsmlab.control.pi_design import design_imc
-from pmsmlab.control.prediction import PREDICTIONS
 from pmsmlab.control.reference import register, unregister
 from pmsmlab.control.settings import (
     ConstrainedMPCSettings,
@@ -34,6 +33,7 @@ from pmsmlab.control.settings import (
     option,
 )
 from pmsmlab.errors import ParameterError, PmsmlabError
+from pmsmlab.params import MotorParams
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "pmsmlab"
 
@@ -118,9 +118,9 @@ def test_a_new_field_is_a_new_flag(monkeypatch):
         Extra(k_gain=-1.0)
 
 
-def test_constructors_and_design_agree_with_the_dataclasses():
-    """The classes' own keyword defaults (for direct construction) are checked against the
-    one definition."""
+def test_constructors_and_design_take_the_dataclasses_defaults():
+    """The settings' defaults are written once, in the dataclasses: a controller built
+    directly has them, and so has the design."""
 
     def kw(func) -> dict:
         return {
@@ -133,17 +133,17 @@ def test_constructors_and_design_agree_with_the_dataclasses():
     assert {k: kw(design_imc)[k] for k in ("w_ci", "w_cw", "w_z_factor")} == {
         k: pi[k] for k in ("w_ci", "w_cw", "w_z_factor")
     }
-    for k in ("v_max", "i_q_max", "feedforward", "discretization"):
-        assert kw(CascadedPI.__init__)[k] == pi[k], k
-    for cls in (MPC, DelayCompensatedMPC):
-        for k, v in _defaults(MPCSettings).items():
-            assert kw(cls.__init__)[k] == v, (cls.__name__, k)
-    for k, v in _defaults(ConstrainedMPCSettings).items():
-        assert kw(ConstrainedMPC.__init__)[k] == v, k
+    motor = MotorParams()
+    design = design_imc(motor)
+    assert CascadedPI(motor, 1e-3, design).options == PISettings()
+    assert MPC(motor, 1e-3).options == DelayCompensatedMPC(motor, 1e-3).options == MPCSettings()
+    assert ConstrainedMPC(motor, 1e-3).options == ConstrainedMPCSettings()
+    for cls in (CascadedPI, MPC, DelayCompensatedMPC, ConstrainedMPC):
+        assert not set(kw(cls.__init__)) & set(_defaults(cls.settings_class)), cls
     ol = _defaults(OpenLoopSettings)
     assert (kw(OpenLoop.__init__)["v_d"], kw(OpenLoop.__init__)["v_q"]) == (ol["v_d"], ol["v_q"])
     assert settings.PI_DISCRETIZATIONS == tuple(DISCRETIZATIONS)
-    assert settings.MPC_PREDICTIONS == tuple(PREDICTIONS)
+    assert CascadedPI(motor, 1e-3, design, discretization="tustin").alpha == 0.5
 
 
 @pytest.mark.parametrize(

@@ -465,7 +465,7 @@ def test_process_pool_gives_the_same_rows_but_the_timings():
 def test_python_loop_flag_gives_the_same_rows_but_the_timings(tmp_path, monkeypatch):
     """``--python-loop`` reaches the study (the option every simulating command takes):
     the same table as the compiled loop, apart from the measured step timings."""
-    from pmsmlab.engine.compiled import ENGINE_ENV
+    from pmsmlab.engine.loop import ENGINE_ENV
 
     monkeypatch.setenv(ENGINE_ENV, "")  # restored after the test
     timed = {"step_median_us", "budget_fraction"}

@@ -18,9 +18,10 @@ import numpy as np
 
 from pmsmlab.control.mtpa import mtpa_currents, mtpa_i_d
 from pmsmlab.errors import ParameterError
+from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MechanicsParams, Motor, SimulationParams
 from pmsmlab.plant import kernel
-from pmsmlab.plant.records import load_record, pack, plant_record
+from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 __all__ = [

@@ -35,9 +35,10 @@ import numpy as np
 
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.errors import ParameterError
+from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import kernel
-from pmsmlab.plant.records import load_record, pack, plant_record
+from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import initial_state
 from pmsmlab.plant.svm import switching_intervals
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park

@@ -10,19 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from pmsmlab.control.mpc_model import mpc_increment, pack_params
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
+from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
 from pmsmlab.plant import kernel
-from pmsmlab.plant.records import load_record, pack, plant_record
+from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 
 def warm() -> None:
-    """One period of the plant (both modulations), one MPC increment, and two periods of
-    the compiled PI and MPC loops."""
+    """One period of the plant (both modulations and shafts), and two periods of the
+    engine's loop compiled with the PI and with the MPC."""
     motor, inv = MotorParams(), InverterParams()
     steps = np.array([[np.inf], [np.nan]])
     shafts = (None, MechanicsParams(J_L=0.1, K_sh=1e3))
@@ -42,12 +42,7 @@ def warm() -> None:
                 np.zeros(1, dtype=STATE_DTYPE),
                 0,
             )
-    N, M = 8, 2
-    params = pack_params(
-        motor.R, motor.L_d, motor.J, motor.B_m, motor.k_e, motor.n_p, inv.T_s, 1.0, 0.1, 1e-5, 1e-5
-    )
-    mpc_increment(0.0, params, np.zeros(5), np.zeros(2 * N), N, M, 0.0)
-    for name in ("pi-1", "mpc-1"):  # the compiled control loops (issue 11)
+    for name in ("pi-1", "mpc-1"):  # the compiled loops of the two controllers
         simulate(make_controller(name), tracking(t_end=2 * inv.T_s), progress=False)
 
 

@@ -39,7 +39,7 @@ def _one_line(exc: BaseException) -> str:
 
 def _dispatch(args: argparse.Namespace) -> int:
     from pmsmlab.analysis.dask_backend import dask_timeout
-    from pmsmlab.engine.compiled import ENGINE_ENV
+    from pmsmlab.engine.loop import ENGINE_ENV
 
     if getattr(args, "python_loop", False):  # read by simulate(engine="auto"), workers too
         os.environ[ENGINE_ENV] = "python"

@@ -1,21 +1,41 @@
-"""The one interface every controller implements.
+"""The one interface every controller implements, and the form of a compiled step.
 
-The engine calls :meth:`Controller.step` once per control period, at the sample instant
+The engine runs one step of the controller per control period, at the sample instant
 ``t_k = k T_s`` (the centre of the zero vector, so the samples carry no switching ripple),
 and applies the returned dq voltage over the period (model.md, "Inverter and modulation").
-A new controller is one new module with one subclass of :class:`Controller`, registered in
-:mod:`pmsmlab.control.registry`.
+
+A built-in controller is a :class:`RecordController`: its settings dataclass
+(:mod:`pmsmlab.control.settings`), a coefficient record and a state record (NamedTuples of
+numbers, packed by :mod:`pmsmlab.packed`) and ONE compiled step function over them::
+
+    step(c, s, k, i_d, i_q, w_m, theta_e, w_ref) -> (v_d, v_q, flags)
+
+``c`` the packed coefficient record (read only, fields by name: ``c[0].kit_w``), ``s`` the
+packed state record (advanced in place: ``s[0].x_w = ...``), ``k`` the sample index, the
+measured currents ``i_d, i_q`` (A), speed ``w_m`` (rad/s) and electrical angle ``theta_e``
+(rad), ``w_ref`` the speed reference at every sample (rad/s, padded by ``preview``); it
+returns the command (V) and the ``LIMIT_*`` bits of this step (:data:`STEP_FAILED` with a
+NaN command when it could not compute one). The engine's loop calls that function
+(:mod:`pmsmlab.engine.loop`); :meth:`RecordController.step` calls the same function from
+Python, so both paths give the same numbers by construction.
+
+A controller written in Python implements :meth:`Controller.step` instead; the engine then
+runs the same loop through the interpreter. A new controller is one new module with one
+subclass, registered in :mod:`pmsmlab.control.registry`.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar, NamedTuple
 
+import numba as nb
 import numpy as np
 
 from pmsmlab.control.settings import as_dict
+from pmsmlab.packed import floats_of, pack, set_floats
 
 #: ``flags`` bit: a voltage limiter (±v_max on v_d or v_q) clipped the output this step.
 LIMIT_VOLTAGE = 1
@@ -25,6 +45,9 @@ LIMIT_CURRENT = 2
 LIMIT_OVERMODULATION = 4
 #: ``flags`` bit: the controller's QP solver returned no optimum; the previous input was held.
 QP_FAILED = 8
+#: ``flags`` bit: the step could not compute a command (its own check failed, e.g. a
+#: Hessian that is not positive definite); the command is NaN and the run stops there.
+STEP_FAILED = 16
 
 
 @dataclass(frozen=True)
@@ -126,9 +149,9 @@ class Controller(ABC):
         """
         raise NotImplementedError(f"{self.name} has no linear model")
 
-    def compiled(self) -> object | None:
-        """The compiled control loop of this controller (:mod:`pmsmlab.engine.compiled`), or
-        None (the default): the engine then calls :meth:`step` once per period."""
+    def compiled_step(self) -> CompiledStep | None:
+        """The compiled step and its records (module docstring), or None (the default): the
+        engine then calls :meth:`step` once per period."""
         return None
 
     def describe(self) -> dict:
@@ -139,3 +162,128 @@ class Controller(ABC):
         """``{"settings": {...}}``: the full settings object the registry built this
         controller from (:mod:`pmsmlab.control.settings`), or ``{}`` for one built directly."""
         return {} if self.settings is None else {"settings": as_dict(self.settings)}
+
+
+class CompiledStep(NamedTuple):
+    """What the engine's loop runs for a controller with a compiled step.
+
+    Attributes
+    ----------
+    step : numba dispatcher
+        ``step(c, s, k, i_d, i_q, w_m, theta_e, w_ref) -> (v_d, v_q, flags)`` (module
+        docstring), compiled with ``cache=True``.
+    c : numpy.ndarray
+        The coefficients it reads (a packed record; the open loop: its voltage table).
+    s : numpy.ndarray
+        The packed state record it advances in place (the controller's own array, so a run
+        leaves the controller in its final state).
+    """
+
+    step: Any
+    c: np.ndarray
+    s: np.ndarray
+
+
+class RecordController(Controller):
+    """A controller whose step is one compiled function over a coefficient record and a
+    state record (module docstring).
+
+    Subclasses set :attr:`step_function` and call :meth:`_set_records` from their
+    constructor. :meth:`step`, :meth:`reset`, :meth:`get_state` and :meth:`set_state` work
+    on the records; the engine's loop runs :attr:`step_function` on the same arrays. A
+    subclass that overrides :meth:`step` gets no compiled step (the engine calls its
+    :meth:`step`).
+
+    Attributes
+    ----------
+    step_function : numba dispatcher
+        The controller's compiled step.
+    step_failure : str
+        What :data:`STEP_FAILED` means for this controller (the error :meth:`step` raises).
+    state_field : str
+        The field named when :meth:`set_state` is given a vector of the wrong length.
+    """
+
+    step_function: ClassVar[Any]
+    step_failure: ClassVar[str] = "the step could not compute a command"
+    state_field: ClassVar[str] = "controller.state"
+
+    def _set_records(self, coefficients: Any, state: NamedTuple) -> None:
+        """Pack the coefficients (a record, or an array taken as it is) and the initial
+        state record (all fields float); the state starts there."""
+        self._c = coefficients if isinstance(coefficients, np.ndarray) else pack(coefficients)
+        self._s0 = pack(state)
+        self._s = self._s0.copy()
+        self._entry: Callable[..., tuple[float, float, int]] | None = None
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """The packed coefficient record (a copy)."""
+        return self._c.copy()
+
+    @property
+    def state(self) -> np.ndarray:
+        """The packed state record (a copy)."""
+        return self._s.copy()
+
+    def reset(self) -> None:
+        self._s[:] = self._s0
+        self.flags = 0
+
+    def step(
+        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
+    ) -> tuple[float, float]:
+        v_d, v_q, flags = self.step_with_flags(k, i_d, i_q, w_m, self.theta_e, w_ref)
+        if flags & STEP_FAILED:
+            raise ValueError(f"{self.name}: {self.step_failure}")
+        return v_d, v_q
+
+    def step_with_flags(
+        self, k: int, i_d: float, i_q: float, w_m: float, theta_e: float, w_ref: np.ndarray
+    ) -> tuple[float, float, int]:
+        """:attr:`step_function` on the records, as the engine's loop calls it: the command
+        (V) and the flags (also in :attr:`flags`), a failed step reported by
+        :data:`STEP_FAILED` (with a NaN command) instead of an error.
+
+        Parameters
+        ----------
+        k : int
+            Sample index.
+        i_d, i_q, w_m, theta_e : float
+            The sample (A, A, rad/s, rad).
+        w_ref : numpy.ndarray
+            Speed reference (rad/s), padded by :attr:`preview`.
+        """
+        w = np.ascontiguousarray(w_ref, dtype=np.float64)
+        entry = self._entry or self._resolve(w)
+        v_d, v_q, flags = entry(
+            self._c, self._s, int(k), float(i_d), float(i_q), float(w_m), float(theta_e), w
+        )
+        self.flags = int(flags)
+        return v_d, v_q, self.flags
+
+    def _resolve(self, w_ref: np.ndarray) -> Callable[..., tuple[float, float, int]]:
+        """The step's compiled entry point for these arrays (numba's dispatch types every
+        argument on every call, which costs more than the step)."""
+        fn = self.step_function
+        sig = tuple(nb.typeof(a) for a in (self._c, self._s, 0, 0.0, 0.0, 0.0, 0.0, w_ref))
+        if sig not in fn.overloads:
+            fn.compile(sig)
+        self._entry = fn.overloads[sig].entry_point
+        return self._entry
+
+    def __getstate__(self) -> dict:
+        """Pickled without the resolved entry point (a process-local function)."""
+        return self.__dict__ | {"_entry": None}
+
+    def get_state(self) -> np.ndarray:
+        """The state record's fields as a flat float array, in field order."""
+        return floats_of(self._s)
+
+    def set_state(self, state: np.ndarray) -> None:
+        set_floats(self._s, state, self.state_field)
+
+    def compiled_step(self) -> CompiledStep | None:
+        if type(self).step is not RecordController.step:
+            return None
+        return CompiledStep(type(self).step_function, self._c, self._s)

@@ -16,40 +16,127 @@ At every sample ``k`` it
 4. applies ``u(k) = u(k−1) + Δu(k)`` clipped to ``±v_max`` on each axis (flag
    ``LIMIT_VOLTAGE``); the stored ``u(k−1)`` for the next step is the clipped, applied input.
 
-The math lives in :mod:`pmsmlab.control.mpc_model`.
+The matrices are in :mod:`pmsmlab.control.mpc_model`, the per-sample increment in
+:mod:`pmsmlab.control.mpc_increment`; :func:`mpc_coefficients` builds the coefficient record
+:class:`MPCCoefficients`, and :func:`horizon_step` is the one compiled step over it and the
+state record :class:`MPCState` (:mod:`pmsmlab.control.base`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Any, NamedTuple
+
+import numba as nb
 import numpy as np
 
-from pmsmlab.control.base import LIMIT_VOLTAGE, Controller, LinearController
+from pmsmlab.control.base import LIMIT_VOLTAGE, STEP_FAILED, LinearController, RecordController
+from pmsmlab.control.mpc_increment import first_increment
 from pmsmlab.control.mpc_model import (
     augmented_model,
     discrete_model_dq,
     mpc_gain,
-    mpc_increment,
-    pack_params,
     prediction_matrices,
 )
 from pmsmlab.control.mtpa import mtpa_i_d, mtpa_slope
-from pmsmlab.control.prediction import check_prediction, exact_model_dq, model_increment
-from pmsmlab.control.settings import MPCSettings, check_horizons
+from pmsmlab.control.prediction import exact_model_dq
+from pmsmlab.control.settings import MPCSettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
-from pmsmlab.params.validation import non_negative, positive
+from pmsmlab.params.validation import positive
+
+#: What :data:`~pmsmlab.control.base.STEP_FAILED` means for the MPC.
+NOT_POSITIVE_DEFINITE = (
+    "the Hessian H'ΛH + Γ of eq. (19) is not positive definite at the measured speed"
+)
 
 
-def _horizon(field: str, value: object) -> int:
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise ParameterError(field, f"must be a whole number of samples, got {value!r}")
-    if value < 1:
-        raise ParameterError(field, f"must be >= 1, got {value}")
-    return value
+class MPCCoefficients(NamedTuple):
+    """What the MPC's step reads: the motor (``R`` Ω, ``L_d, L_q`` H, ``J`` kg m², ``B_m``
+    N m s/rad, ``k_e`` N m/A, ``n_p``), the period ``T_s`` (s), the weights of eqs. (15)-(18),
+    the horizons ``N, M``, the clip ``v_max`` (V), ``preview`` (the references over the
+    horizon are the future samples), ``mtpa`` with ``lambda_m`` (V s) and ``dL = L_q − L_d``
+    (H) for the MTPA ``i_d`` reference, and ``exact`` (the exact prediction model instead
+    of the paper's Euler one)."""
+
+    R: float
+    L_d: float
+    L_q: float
+    J: float
+    B_m: float
+    k_e: float
+    n_p: float
+    T_s: float
+    lam_id: float
+    lam_w: float
+    gam_vd: float
+    gam_vq: float
+    N: int
+    M: int
+    v_max: float
+    preview: bool
+    mtpa: bool
+    lambda_m: float
+    dL: float
+    exact: bool
 
 
+class MPCState(NamedTuple):
+    """The MPC's state: the applied input ``u(k−1)`` (V), the previous measurement
+    ``x_D(k−1) = [i_d, i_q, ω_m]`` (A, A, rad/s), and ``started`` (1.0 once a step has run:
+    the first step's Δ states are zero)."""
+
+    v_d: float = 0.0
+    v_q: float = 0.0
+    i_d: float = 0.0
+    i_q: float = 0.0
+    w_m: float = 0.0
+    started: float = 0.0
+
+
+def mpc_coefficients(
+    motor: Motor, T_s: float, settings: Any, preview: bool, v_max: float | None = None
+) -> MPCCoefficients:
+    """The coefficient record of an MPC on ``motor`` at the period ``T_s``.
+
+    Parameters
+    ----------
+    motor : Motor
+        Either form; its model is the prediction model.
+    T_s : float
+        Control period (s).
+    settings : MPCSettings or ConstrainedMPCSettings
+        Horizons, weights, prediction model.
+    preview : bool
+        Future references over the horizon (MPC-2) or the present one held (MPC-1).
+    v_max : float, optional
+        The clip (V); ``settings.v_max`` when omitted.
+    """
+    return MPCCoefficients(
+        R=float(motor.R),
+        L_d=float(motor.L_d),
+        L_q=float(motor.L_q),
+        J=float(motor.J),
+        B_m=float(motor.B_m),
+        k_e=float(motor.k_e),
+        n_p=float(motor.n_p),
+        T_s=float(T_s),
+        lam_id=float(settings.lam_id),
+        lam_w=float(settings.lam_w),
+        gam_vd=float(settings.gam_vd),
+        gam_vq=float(settings.gam_vq),
+        N=int(settings.N),
+        M=int(settings.M),
+        v_max=float(settings.v_max if v_max is None else v_max),
+        preview=bool(preview),
+        mtpa=bool(motor.L_d != motor.L_q),
+        lambda_m=float(motor.lambda_m),
+        dL=motor.L_q - motor.L_d,
+        exact=settings.prediction == "exact",
+    )
+
+
+@nb.njit(cache=True, inline="always")
 def clip(v: float, lim: float) -> tuple[float, bool]:
     """``v`` clipped to ``[−lim, lim]`` (V) and whether it was clipped.
 
@@ -67,7 +154,101 @@ def clip(v: float, lim: float) -> tuple[float, bool]:
     return v, False
 
 
-class MPC(Controller):
+@nb.njit(cache=True, inline="always")
+def references(c, w_ref, k, first, i_q):
+    """``Y_ref`` over the horizon (shape (2N,)): the speed entries ``w_ref[first ..
+    first+N-1]`` with preview (an unpadded end holds the last value), else ``w_ref[k]``;
+    the i_d entries the MTPA value of the measured ``i_q`` (A) with saliency, else 0.
+
+    Parameters
+    ----------
+    c : record
+        :class:`MPCCoefficients`.
+    w_ref : numpy.ndarray
+        Speed reference (rad/s).
+    k, first : int
+        The present sample and the first predicted one.
+    i_q : float
+        Measured q current (A).
+    """
+    N = c.N
+    Y = np.zeros(2 * N)
+    n_w = w_ref.shape[0]
+    for j in range(N):
+        if c.preview:
+            i = first + j
+            Y[2 * j + 1] = w_ref[i] if i < n_w else w_ref[n_w - 1]
+        else:
+            Y[2 * j + 1] = w_ref[k]
+    if c.mtpa:
+        i_d_ref = mtpa_i_d(i_q, c.lambda_m, c.dL)
+        for j in range(N):
+            Y[2 * j] = i_d_ref
+    return Y
+
+
+@nb.njit(cache=True, inline="always")
+def delta_state(s, i_d, i_q, w_m):
+    """The Δ part of the augmented state ``x(k) = [x_D(k) − x_D(k−1), i_d(k), ω_m(k)]``
+    (eq. 14) from the sample and the state record (zero at the first step).
+
+    Parameters
+    ----------
+    s : record
+        :class:`MPCState` (or the delay-compensated one): ``x_D(k−1)`` and ``started``.
+    i_d, i_q, w_m : float
+        The sample ``x_D(k)`` (A, A, rad/s).
+    """
+    if s.started != 0.0:
+        return i_d - s.i_d, i_q - s.i_q, w_m - s.w_m
+    return 0.0, 0.0, 0.0
+
+
+@nb.njit(cache=True, error_model="numpy")
+def horizon_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
+    """One step of the MPC (module docstring; the convention of
+    :mod:`pmsmlab.control.base`).
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Packed :class:`MPCCoefficients`.
+    s : numpy.ndarray
+        Packed :class:`MPCState`, advanced in place.
+    k : int
+        Sample index into ``w_ref``.
+    i_d, i_q, w_m, theta_e : float
+        The sample (A, A, rad/s, rad; the angle is not used).
+    w_ref : numpy.ndarray
+        Speed reference (rad/s), padded by the horizon with preview.
+
+    Returns
+    -------
+    v_d, v_q : float
+        ``u(k) = u(k−1) + Δu(k)`` clipped to ``±v_max`` (V); NaN when the Hessian is not
+        positive definite (``STEP_FAILED``, the state untouched).
+    flags : int
+        ``LIMIT_VOLTAGE`` when clipped.
+    """
+    c = c[0]
+    s = s[0]
+    x0, x1, x2 = delta_state(s, i_d, i_q, w_m)
+    Y = references(c, w_ref, k, k + 1, i_q)
+    dv_d, dv_q, ok = first_increment(c, c.n_p * w_m, (x0, x1, x2, i_d, w_m), Y, i_q)
+    if not ok:
+        return np.nan, np.nan, STEP_FAILED
+    v_d, lim_d = clip(s.v_d + dv_d, c.v_max)
+    v_q, lim_q = clip(s.v_q + dv_q, c.v_max)
+    s.v_d = v_d
+    s.v_q = v_q
+    s.i_d = i_d
+    s.i_q = i_q
+    s.w_m = w_m
+    s.started = 1.0
+    return v_d, v_q, LIMIT_VOLTAGE if (lim_d or lim_q) else 0
+
+
+class MPC(RecordController):
     """Unconstrained state-space MPC on the augmented Δu model, receding horizon.
 
     Parameters
@@ -78,88 +259,73 @@ class MPC(Controller):
         Control period (s).
     name : str
         Display name (``"MPC-1"``, ``"MPC-2"``).
-    N, M : int
-        Prediction and control horizons, ``1 <= M <= N`` (paper: 8 and 2).
-    lam_id, lam_w : float
-        Weights of the i_d and speed prediction errors, ``Λ = diag(λ_id, λ_ω)`` (eq. 15),
-        >= 0 (paper: 1 and 0.1).
-    gam_vd, gam_vq : float
-        Weights of the input increments, ``Γ = diag(γ_vd, γ_vq)``, >= 0
-        (paper: 0.5/200² each).
-    v_max : float
-        Limit on each of ``|v_d|`` and ``|v_q|`` (V).
     preview : bool
         False (MPC-1): the reference is held over the horizon. True (MPC-2): the controller
         reads ``ω_ref[k+1 .. k+N]`` and :attr:`preview` is set to N so that the engine pads
         the reference.
-    prediction : {"euler", "exact"}
-        Prediction model: the paper's Euler model (eqs. 10-11, default, the compiled fused
-        path) or the exact one-period map of :mod:`pmsmlab.control.prediction`.
+    settings : MPCSettings, optional
+        Horizons ``N, M`` (paper: 8 and 2), weights ``λ_id, λ_ω`` of the i_d and speed
+        errors (eq. 15; 1 and 0.1) and ``γ_vd, γ_vq`` of the input increments (0.5/200²
+        each), the clip ``v_max`` (V) and the prediction model (``"euler"``, the paper's,
+        or ``"exact"``, :mod:`pmsmlab.control.prediction`); the defaults when omitted.
+    **options
+        Fields of :class:`~pmsmlab.control.settings.MPCSettings` replacing those of
+        ``settings``, validated by the dataclass.
 
     Raises
     ------
     ParameterError
-        Horizons not whole numbers >= 1 or ``M > N`` (``mpc.N``, ``mpc.M``), a negative
-        weight (``mpc.lam_id`` ...), a non-positive ``T_s`` or ``v_max``, or weights for
-        which the Hessian ``Hᵀ Λ̄ H + Γ̄`` is not positive definite (``mpc.weights``,
-        checked at ``ω_r = 0``).
+        An invalid setting (by the dataclass: ``mpc.N``, ``mpc.M``, ``mpc.lam_id`` ...), a
+        non-positive ``T_s``, ``preview`` not a bool, or weights for which the Hessian
+        ``Hᵀ Λ̄ H + Γ̄`` is not positive definite (``mpc.weights``, checked at ``ω_r = 0``).
     """
+
+    step_function = horizon_step
+    step_failure = NOT_POSITIVE_DEFINITE
+    state_field = "mpc.state"
+    settings_class: type = MPCSettings
 
     def __init__(
         self,
         motor: Motor,
         T_s: float,
         name: str = "MPC-1",
-        N: int = MPCSettings.N,
-        M: int = MPCSettings.M,
-        lam_id: float = MPCSettings.lam_id,
-        lam_w: float = MPCSettings.lam_w,
-        gam_vd: float = MPCSettings.gam_vd,
-        gam_vq: float = MPCSettings.gam_vq,
-        v_max: float = MPCSettings.v_max,
         preview: bool = False,
-        prediction: str = MPCSettings.prediction,
+        settings: Any = None,
+        **options: Any,
     ) -> None:
+        self.options = dataclasses.replace(settings or self.settings_class(), **options)
+        self.settings = settings
         self.motor = motor
-        self.prediction = check_prediction("mpc.prediction", prediction)
         self.T_s = positive("mpc.T_s", T_s)
         self.name = str(name)
-        self.N = _horizon("mpc.N", N)
-        self.M = _horizon("mpc.M", M)
-        check_horizons(self.N, self.M)
-        self.lam_id = non_negative("mpc.lam_id", lam_id)
-        self.lam_w = non_negative("mpc.lam_w", lam_w)
-        self.gam_vd = non_negative("mpc.gam_vd", gam_vd)
-        self.gam_vq = non_negative("mpc.gam_vq", gam_vq)
-        self.v_max = positive("mpc.v_max", v_max)
         if not isinstance(preview, bool):
             raise ParameterError("mpc.preview", f"must be true or false, got {preview!r}")
         self.use_preview = preview
         self.preview = self.N if preview else 0
-        self._n_p = float(motor.n_p)
-        self._params = pack_params(
-            motor.R,
-            motor.L_d,
-            motor.J,
-            motor.B_m,
-            motor.k_e,
-            motor.n_p,
-            self.T_s,
-            self.lam_id,
-            self.lam_w,
-            self.gam_vd,
-            self.gam_vq,
-            L_q=motor.L_q,
-        )
-        self.mtpa = motor.L_d != motor.L_q
-        self._lam_m = motor.lambda_m
-        self._dL = motor.L_q - motor.L_d
+        self.coef = mpc_coefficients(motor, self.T_s, self.options, preview, self._v_max())
         self._check_hessian()
-        self._x = np.zeros(5)  # augmented state, reused every step
-        self._Y = np.zeros(2 * self.N)  # Y_ref; the i_d entries stay 0 without MTPA
-        self._w_ref_view = self._Y[1::2]
-        self._i_d_ref_view = self._Y[0::2]
+        self._set_records(self.coef, self._initial_state())
         self.reset()
+
+    def _v_max(self) -> float:
+        return self.options.v_max
+
+    def _initial_state(self) -> NamedTuple:
+        return MPCState()
+
+    def __getattr__(self, name: str) -> Any:
+        """The settings' fields as attributes (``N``, ``M``, ``lam_id``, ..., ``v_max``,
+        ``prediction``)."""
+        options = self.__dict__.get("options")
+        if options is not None and name in getattr(options, "__dataclass_fields__", ()):
+            return getattr(options, name)
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    @property
+    def mtpa(self) -> bool:
+        """Whether the i_d reference is the MTPA value (a motor with saliency)."""
+        return self.coef.mtpa
 
     def _check_hessian(self) -> None:
         A, B, C = self._augmented(0.0)
@@ -215,83 +381,6 @@ class MPC(Controller):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return augmented_model(*self._discrete(w_r, i_d, i_q))
 
-    def _increment(self, w_r: float, x: np.ndarray, i_q: float = 0.0) -> tuple[float, float]:
-        """First increment of eq. (19) from the augmented state ``x`` and ``Y_ref``, the
-        torque linearized at ``(x[3], i_q)`` with saliency."""
-        if self.prediction == "euler":
-            return mpc_increment(w_r, self._params, x, self._Y, self.N, self.M, i_q)
-        return model_increment(
-            *self._discrete(w_r, x[3], i_q),
-            x,
-            self._Y,
-            (self.lam_id, self.lam_w, self.gam_vd, self.gam_vq),
-            self.N,
-            self.M,
-        )
-
-    def _set_i_d_reference(self, i_q: float) -> None:
-        """The i_d entries of ``Y_ref``: the MTPA value of the measured ``i_q`` (A) over the
-        horizon with saliency; they stay 0 without."""
-        if self.mtpa:
-            self._i_d_ref_view[:] = mtpa_i_d(i_q, self._lam_m, self._dL)
-
-    def reset(self) -> None:
-        self._v_d = 0.0
-        self._v_q = 0.0
-        self._i_d = 0.0
-        self._i_q = 0.0
-        self._w_m = 0.0
-        self._started = False
-        self.flags = 0
-
-    def _measure(self, i_d: float, i_q: float, w_m: float) -> np.ndarray:
-        """Fill the augmented state ``x(k) = [Δi_d, Δi_q, Δω_m, i_d, ω_m]`` (eq. 14) from the
-        new sample and the stored previous one (Δ = 0 at the first step); returns it."""
-        x = self._x
-        if self._started:
-            x[0] = i_d - self._i_d
-            x[1] = i_q - self._i_q
-            x[2] = w_m - self._w_m
-        else:
-            x[0] = x[1] = x[2] = 0.0
-            self._started = True
-        x[3] = i_d
-        x[4] = w_m
-        return x
-
-    def _set_reference(self, w_ref: np.ndarray, k: int, first: int) -> None:
-        """Speed entries of ``Y_ref``: ``w_ref[first .. first+N-1]`` with preview (an
-        unpadded end holds the last value), else ``w_ref[k]`` over the whole horizon."""
-        if self.use_preview:
-            seg = w_ref[first : first + self.N]
-            if seg.shape[0] < self.N:
-                seg = np.concatenate([seg, np.full(self.N - seg.shape[0], w_ref[-1])])
-            self._w_ref_view[:] = seg
-        else:
-            self._w_ref_view[:] = w_ref[k]
-
-    def _apply(
-        self, dv_d: float, dv_q: float, i_d: float, i_q: float, w_m: float
-    ) -> tuple[float, float]:
-        """``u(k) = u(k−1) + Δu`` clipped at ±v_max; stores the applied (clipped) input
-        and the sample for the next step, sets ``flags``."""
-        v_d, lim_d = clip(self._v_d + dv_d, self.v_max)
-        v_q, lim_q = clip(self._v_q + dv_q, self.v_max)
-        self.flags = LIMIT_VOLTAGE if (lim_d or lim_q) else 0
-        self._v_d, self._v_q = v_d, v_q
-        self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
-        return v_d, v_q
-
-    def step(
-        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
-    ) -> tuple[float, float]:
-        x = self._measure(i_d, i_q, w_m)
-        self._set_reference(w_ref, k, k + 1)
-        if self.mtpa:
-            self._set_i_d_reference(i_q)
-        dv_d, dv_q = self._increment(self._n_p * w_m, x, i_q)
-        return self._apply(dv_d, dv_q, i_d, i_q, w_m)
-
     def matrices(self, w_r: float, i_d: float = 0.0, i_q: float = 0.0) -> dict[str, np.ndarray]:
         """The MPC's matrices at electrical speed ``w_r`` (rad/s) and, with saliency, the
         currents ``i_d, i_q`` (A) of the torque linearization, for inspection.
@@ -332,21 +421,12 @@ class MPC(Controller):
         MTPA i_d reference (zero without saliency)."""
         if not self.mtpa:
             return np.zeros(2)
-        return mtpa_slope(float(i_q), self._lam_m, self._dL) * K1[:, 0::2].sum(axis=1)
+        return mtpa_slope(float(i_q), self.coef.lambda_m, self.coef.dL) * K1[:, 0::2].sum(axis=1)
 
     def get_state(self) -> np.ndarray:
         """``[v_d(k−1), v_q(k−1), i_d(k−1), i_q(k−1), ω_m(k−1), started]``: the applied
         input and the measurement of the previous step, and 1.0 once a step has run."""
-        return np.array(
-            [self._v_d, self._v_q, self._i_d, self._i_q, self._w_m, 1.0 if self._started else 0.0]
-        )
-
-    def set_state(self, state: np.ndarray) -> None:
-        s = np.asarray(state, dtype=float)
-        if s.shape != (6,):
-            raise ParameterError("mpc.state", f"must have 6 entries, got shape {s.shape}")
-        self._v_d, self._v_q, self._i_d, self._i_q, self._w_m = (float(v) for v in s[:5])
-        self._started = bool(s[5])
+        return super().get_state()
 
     def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
         """The MPC as a discrete LTI system around a steady state, limiter inactive.
@@ -382,7 +462,7 @@ class MPC(Controller):
         w_m : float
             Mechanical speed of the operating point (rad/s).
         """
-        w_r = self._n_p * float(w_m)
+        w_r = self.coef.n_p * float(w_m)
         mats = self.matrices(w_r, i_d, i_q)
         K1 = mats["K"][:2]
         Phi = mats["Phi"]
@@ -408,13 +488,6 @@ class MPC(Controller):
         D = B[:2].copy()
         return LinearController(A=A, B=B, C=C, D=D, T_s=self.T_s, preview=self.preview)
 
-    def compiled(self):
-        """The compiled loop of this controller (:mod:`pmsmlab.control.mpc_compiled`), or
-        None where only the Python path exists (the constrained MPC, other subclasses)."""
-        from pmsmlab.control.mpc_compiled import compiled_mpc
-
-        return compiled_mpc(self)
-
     def describe(self) -> dict:
         return {
             "name": self.name,
@@ -426,7 +499,7 @@ class MPC(Controller):
             "lam_w": self.lam_w,
             "gam_vd": self.gam_vd,
             "gam_vq": self.gam_vq,
-            "v_max": self.v_max,
+            "v_max": self.coef.v_max,
             "preview": self.use_preview,
             "prediction_model": (
                 "Euler" if self.prediction == "euler" else "exact ZOH (rotating voltage)"

@@ -36,13 +36,116 @@ the loop stays offset-free.
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
+import numba as nb
 import numpy as np
 
-from pmsmlab.control.base import LinearController
-from pmsmlab.control.mpc import MPC
-from pmsmlab.control.settings import MPCSettings
-from pmsmlab.errors import ParameterError
+from pmsmlab.control.base import LIMIT_VOLTAGE, STEP_FAILED, LinearController
+from pmsmlab.control.mpc import MPC, clip, delta_state, references
+from pmsmlab.control.mpc_increment import first_increment
+from pmsmlab.control.mpc_model import augmented_model, discrete_model_dq
+from pmsmlab.control.prediction import exact_model_dq
 from pmsmlab.params.motor import Motor
+
+
+class DelayMPCState(NamedTuple):
+    """The compensated MPC's state as seen from the next sample ``k``: the last two applied
+    (clipped) commands ``u(k−1)``, ``u(k−2)`` (V), the previous measurement (A, A, rad/s),
+    and ``started`` (1.0 once a step has run)."""
+
+    v_d: float = 0.0
+    v_q: float = 0.0
+    v_d2: float = 0.0
+    v_q2: float = 0.0
+    i_d: float = 0.0
+    i_q: float = 0.0
+    w_m: float = 0.0
+    started: float = 0.0
+
+
+@nb.njit(cache=True)
+def one_step_prediction(c, w_r, i_d, i_q, x_aug, dv_d, dv_q):
+    """``x(k+1|k) = A x(k) + B (u(k−1) − u(k−2))`` (module docstring, step 2) with the
+    augmented model (eq. 14) of the prediction model at ``w_r`` (rad/s) and the measured
+    currents (A).
+
+    Parameters
+    ----------
+    c : record
+        :class:`pmsmlab.control.mpc.MPCCoefficients`.
+    w_r : float
+        Measured electrical speed (rad/s).
+    i_d, i_q : float
+        Measured currents (A).
+    x_aug : numpy.ndarray, shape (5,)
+        ``x(k)``.
+    dv_d, dv_q : float
+        ``u(k−1) − u(k−2)`` (V).
+    """
+    if c.exact:
+        A_D, B_D, C_D = exact_model_dq(
+            w_r, c.R, c.L_d, c.L_q, c.J, c.B_m, c.k_e, c.n_p, c.T_s, i_d, i_q
+        )
+    else:
+        A_D, B_D, C_D = discrete_model_dq(
+            w_r, c.R, c.L_d, c.L_q, c.J, c.B_m, c.k_e, c.n_p, c.T_s, i_d, i_q
+        )
+    A, B, _ = augmented_model(A_D, B_D, C_D)
+    du = np.empty(2)
+    du[0] = dv_d
+    du[1] = dv_q
+    return A @ x_aug + B @ du
+
+
+@nb.njit(cache=True)
+def delayed_horizon_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
+    """One step of the compensated MPC (module docstring; the convention of
+    :mod:`pmsmlab.control.base`).
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Packed :class:`pmsmlab.control.mpc.MPCCoefficients`.
+    s : numpy.ndarray
+        Packed :class:`DelayMPCState`, advanced in place.
+    k : int
+        Sample index into ``w_ref``.
+    i_d, i_q, w_m, theta_e : float
+        The sample (A, A, rad/s, rad; the angle is not used).
+    w_ref : numpy.ndarray
+        Speed reference (rad/s), padded by ``N + 1`` with preview.
+
+    Returns
+    -------
+    v_d, v_q : float
+        ``u(k)`` (V), applied from ``t_{k+1}``; NaN with ``STEP_FAILED`` when the Hessian
+        is not positive definite.
+    flags : int
+        ``LIMIT_VOLTAGE`` when clipped.
+    """
+    c = c[0]
+    s = s[0]
+    x0, x1, x2 = delta_state(s, i_d, i_q, w_m)
+    w_r = c.n_p * w_m
+    x = np.empty(5)
+    x[0], x[1], x[2], x[3], x[4] = x0, x1, x2, i_d, w_m
+    x_p = one_step_prediction(c, w_r, i_d, i_q, x, s.v_d - s.v_d2, s.v_q - s.v_q2)
+    Y = references(c, w_ref, k, k + 2, i_q)
+    dv_d, dv_q, ok = first_increment(c, w_r, (x_p[0], x_p[1], x_p[2], x_p[3], x_p[4]), Y, i_q)
+    if not ok:
+        return np.nan, np.nan, STEP_FAILED
+    s.v_d2 = s.v_d
+    s.v_q2 = s.v_q
+    v_d, lim_d = clip(s.v_d + dv_d, c.v_max)
+    v_q, lim_q = clip(s.v_q + dv_q, c.v_max)
+    s.v_d = v_d
+    s.v_q = v_q
+    s.i_d = i_d
+    s.i_q = i_q
+    s.w_m = w_m
+    s.started = 1.0
+    return v_d, v_q, LIMIT_VOLTAGE if (lim_d or lim_q) else 0
 
 
 class DelayCompensatedMPC(MPC):
@@ -63,8 +166,8 @@ class DelayCompensatedMPC(MPC):
 
     The law (module docstring): ``x(k+1|k) = A x(k) + B (u(k−1) − u(k−2))``, then eq. (19)
     from ``x(k+1|k)`` for ``Δu = u(k) − u(k−1)``, ``u(k) = sat(u(k−1) + Δu)``. The model
-    ``A, B`` (eq. 14), the horizons and weights are the parent's, and the increment is the
-    parent's compiled :func:`~pmsmlab.control.mpc_model.mpc_increment`. Both the one-step
+    ``A, B`` (eq. 14), the horizons and weights are the parent's, and so is the increment
+    (:func:`~pmsmlab.control.mpc_increment.first_increment`). Both the one-step
     prediction and the gain use the speed measured at ``k`` (``ω_r = n_p ω_m(k)``), not the
     predicted ``ω_m(k+1|k)``: within one period the speed changes by a small fraction, and
     the difference is a second-order effect at a steady state (see :meth:`linearize`).
@@ -77,14 +180,13 @@ class DelayCompensatedMPC(MPC):
         Control period (s).
     name : str
         Display name (``"MPC-1d"``, ``"MPC-2d"``).
-    N, M, lam_id, lam_w, gam_vd, gam_vq, v_max
-        As for :class:`~pmsmlab.control.mpc.MPC` (horizons in samples, weights, limit in V).
     preview : bool
         False (MPC-1d): the speed reference ``ω_ref(k)`` is held over the horizon. True
         (MPC-2d): the controller reads ``ω_ref(k+2 .. k+1+N)``, the samples at which its
         predictions fall, and :attr:`preview` is ``N + 1`` so the engine pads the reference.
-    prediction : {"euler", "exact"}
-        Model of the one-step prediction and of the horizon (as for the parent).
+    settings : MPCSettings, optional
+        As for :class:`~pmsmlab.control.mpc.MPC` (horizons, weights, the clip, the model of
+        the one-step prediction and of the horizon); ``**options`` replace its fields.
 
     Raises
     ------
@@ -92,74 +194,22 @@ class DelayCompensatedMPC(MPC):
         As :class:`~pmsmlab.control.mpc.MPC`.
     """
 
+    step_function = delayed_horizon_step
+
     def __init__(
         self,
         motor: Motor,
         T_s: float,
         name: str = "MPC-1d",
-        N: int = MPCSettings.N,
-        M: int = MPCSettings.M,
-        lam_id: float = MPCSettings.lam_id,
-        lam_w: float = MPCSettings.lam_w,
-        gam_vd: float = MPCSettings.gam_vd,
-        gam_vq: float = MPCSettings.gam_vq,
-        v_max: float = MPCSettings.v_max,
         preview: bool = False,
-        prediction: str = MPCSettings.prediction,
+        settings: Any = None,
+        **options: Any,
     ) -> None:
-        super().__init__(
-            motor,
-            T_s,
-            name=name,
-            N=N,
-            M=M,
-            lam_id=lam_id,
-            lam_w=lam_w,
-            gam_vd=gam_vd,
-            gam_vq=gam_vq,
-            v_max=v_max,
-            preview=preview,
-            prediction=prediction,
-        )
+        super().__init__(motor, T_s, name=name, preview=preview, settings=settings, **options)
         self.preview = self.N + 1 if self.use_preview else 0
-        self._du = np.zeros(2)  # u(k−1) − u(k−2), reused every step
 
-    def reset(self) -> None:
-        super().reset()
-        self._v_d2 = 0.0  # u(k−2): the voltage applied during [k−1, k]
-        self._v_q2 = 0.0
-
-    def step(
-        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
-    ) -> tuple[float, float]:
-        """One control step; returns ``u(k) = [v_d, v_q]`` (V), applied from ``t_{k+1}``.
-
-        Parameters as :meth:`pmsmlab.control.base.Controller.step` (A, A, rad/s, rad/s).
-
-        Parameters
-        ----------
-        k : int
-            Control period index.
-        i_d : float
-            Measured d-axis current (A).
-        i_q : float
-            Measured q-axis current (A).
-        w_m : float
-            Measured mechanical speed (rad/s).
-        w_ref : numpy.ndarray
-            Speed reference over the horizon (rad/s).
-        """
-        x = self._measure(i_d, i_q, w_m)
-        w_r = self._n_p * w_m
-        A, B, _ = self._augmented(w_r, i_d, i_q)
-        self._du[0] = self._v_d - self._v_d2
-        self._du[1] = self._v_q - self._v_q2
-        x_next = A @ x + B @ self._du  # x(k+1|k)
-        self._set_reference(w_ref, k, k + 2)
-        self._set_i_d_reference(i_q)
-        dv_d, dv_q = self._increment(w_r, x_next, i_q)
-        self._v_d2, self._v_q2 = self._v_d, self._v_q
-        return self._apply(dv_d, dv_q, i_d, i_q, w_m)
+    def _initial_state(self) -> NamedTuple:
+        return DelayMPCState()
 
     def get_state(self) -> np.ndarray:
         """``[v_d(k−1), v_q(k−1), v_d(k−2), v_q(k−2), i_d(k−1), i_q(k−1), ω_m(k−1),
@@ -169,27 +219,7 @@ class DelayCompensatedMPC(MPC):
         With the delay, ``u(k−1)`` is the voltage the inverter holds pending; a snapshot of
         a consistent drive has it equal to the plant's pending voltage.
         """
-        return np.array(
-            [
-                self._v_d,
-                self._v_q,
-                self._v_d2,
-                self._v_q2,
-                self._i_d,
-                self._i_q,
-                self._w_m,
-                1.0 if self._started else 0.0,
-            ]
-        )
-
-    def set_state(self, state: np.ndarray) -> None:
-        s = np.asarray(state, dtype=float)
-        if s.shape != (8,):
-            raise ParameterError("mpc.state", f"must have 8 entries, got shape {s.shape}")
-        (self._v_d, self._v_q, self._v_d2, self._v_q2, self._i_d, self._i_q, self._w_m) = (
-            float(v) for v in s[:7]
-        )
-        self._started = bool(s[7])
+        return super().get_state()
 
     def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
         """The compensated MPC as a discrete LTI system around a steady state, limiter
@@ -222,7 +252,7 @@ class DelayCompensatedMPC(MPC):
         w_m : float
             Mechanical speed of the operating point (rad/s).
         """
-        mats = self.matrices(self._n_p * float(w_m), i_d, i_q)
+        mats = self.matrices(self.coef.n_p * float(w_m), i_d, i_q)
         K1, Phi = mats["K"][:2], mats["Phi"]
         A_aug, B_aug, C_D = mats["A"], mats["B"], mats["C_D"]
         N = self.N

@@ -51,9 +51,10 @@ from pmsmlab.control.constraints import (
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
-from pmsmlab.control.settings import ConstrainedMPCSettings, MPCSettings
+from pmsmlab.control.mtpa import mtpa_i_d
+from pmsmlab.control.settings import ConstrainedMPCSettings
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.motor import MotorParams
+from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import positive
 
 #: Largest QP this controller hands to DAQP per sample (variables, constraint rows).
@@ -74,17 +75,6 @@ def _daqp_version() -> str:
         return "unknown version"
 
 
-def _margin(value: object) -> float:
-    if (
-        isinstance(value, bool)
-        or not isinstance(value, int | float)
-        or not math.isfinite(value)
-        or not 0.0 <= value < 1.0
-    ):
-        raise ParameterError("mpc.margin", f"must be in [0, 1), got {value!r}")
-    return float(value)
-
-
 def _check_size(N: int, M: int, n_sides: int) -> None:
     nz = 2 * M + 1
     rows = 6 * M + n_sides * N
@@ -100,76 +90,56 @@ def _check_size(N: int, M: int, n_sides: int) -> None:
 class ConstrainedMPC(MPC):
     """The paper's MPC with hexagon voltage and soft current constraints (module docstring).
 
+    Its step is written in Python (DAQP is called through its Python interface), so the
+    engine runs it through the interpreted loop; the parent gives the model, the settings
+    and the linear model of the unconstrained law.
+
     Parameters
     ----------
-    motor : MotorParams
+    motor : Motor
         Motor whose model is the prediction model.
     T_s : float
         Control period (s).
     name : str
         Display name (``"MPC-1c"``, ``"MPC-2c"``).
-    N, M, lam_id, lam_w, gam_vd, gam_vq, preview, prediction
-        As for :class:`~pmsmlab.control.mpc.MPC` (horizons in samples, weights).
+    preview : bool
+        As for :class:`~pmsmlab.control.mpc.MPC`.
+    settings : ConstrainedMPCSettings, optional
+        Horizons, weights, prediction, the current limit ``i_max`` (A) and the hexagon
+        ``margin`` in ``[0, 1)`` (the edges at ``(1 − margin) V_dc/√3``); ``**options``
+        replace its fields (validated by the dataclass).
     V_dc : float
         DC-link voltage of the hexagon (V).
-    i_max : float
-        Current limit ``|i_dq| <= I_max`` (A), > 0; default the PI's 20 A ``i_q*`` limit.
-    margin : float
-        Hexagon tightening in ``[0, 1)``: the edges at ``(1 − margin) V_dc/√3``.
     n_delay : int
         Periods of computation delay of the inverter (0 or more).
     n_sides : int
         Sides of the inscribed current polygon, >= 3 (default 12).
-    v_max : float
-        Kept for the parent's interface; not used (the hexagon replaces the ±v_max clip).
 
     Raises
     ------
     ParameterError
-        As :class:`~pmsmlab.control.mpc.MPC`; ``mpc.i_max`` <= 0, ``mpc.margin`` outside
-        [0, 1), ``mpc.n_delay`` negative, ``mpc.n_sides`` < 3, or a QP larger than
-        :data:`MAX_QP_VARIABLES` / :data:`MAX_QP_ROWS` (``mpc.M`` / ``mpc.N``).
+        An invalid setting (by the dataclass), ``mpc.V_dc`` <= 0, ``mpc.n_delay``
+        negative, ``mpc.n_sides`` < 3, or a QP larger than :data:`MAX_QP_VARIABLES` /
+        :data:`MAX_QP_ROWS` (``mpc.M`` / ``mpc.N``).
     """
 
     reads_angle = True
+    settings_class = ConstrainedMPCSettings
 
     def __init__(
         self,
-        motor: MotorParams,
+        motor: Motor,
         T_s: float,
         name: str = "MPC-1c",
-        N: int = ConstrainedMPCSettings.N,
-        M: int = ConstrainedMPCSettings.M,
-        lam_id: float = ConstrainedMPCSettings.lam_id,
-        lam_w: float = ConstrainedMPCSettings.lam_w,
-        gam_vd: float = ConstrainedMPCSettings.gam_vd,
-        gam_vq: float = ConstrainedMPCSettings.gam_vq,
-        v_max: float = MPCSettings.v_max,
         preview: bool = False,
-        prediction: str = ConstrainedMPCSettings.prediction,
+        settings: Any = None,
         V_dc: float = 540.0,
-        i_max: float = ConstrainedMPCSettings.i_max,
-        margin: float = ConstrainedMPCSettings.margin,
         n_delay: int = 0,
         n_sides: int = 12,
+        **options: Any,
     ) -> None:
-        super().__init__(
-            motor,
-            T_s,
-            name=name,
-            N=N,
-            M=M,
-            lam_id=lam_id,
-            lam_w=lam_w,
-            gam_vd=gam_vd,
-            gam_vq=gam_vq,
-            v_max=v_max,
-            preview=preview,
-            prediction=prediction,
-        )
+        super().__init__(motor, T_s, name=name, preview=preview, settings=settings, **options)
         self.V_dc = positive("mpc.V_dc", V_dc)
-        self.i_max = positive("mpc.i_max", i_max)
-        self.margin = _margin(margin)
         if isinstance(n_delay, bool) or not isinstance(n_delay, int) or n_delay < 0:
             raise ParameterError("mpc.n_delay", f"must be a whole number >= 0, got {n_delay!r}")
         if isinstance(n_sides, bool) or not isinstance(n_sides, int) or n_sides < 3:
@@ -178,8 +148,13 @@ class ConstrainedMPC(MPC):
         self.n_delay = n_delay
         self.n_sides = n_sides
         self.preview = self.N + n_delay if self.use_preview else 0
+        self._x = np.zeros(5)  # augmented state, reused every step
+        self._Y = np.zeros(2 * self.N)  # Y_ref; the i_d entries stay 0 without MTPA
         self._setup_qp()
         self.reset()
+
+    def _v_max(self) -> float:
+        return math.inf  # the hexagon replaces the clip
 
     def _setup_qp(self) -> None:
         N, M = self.N, self.M
@@ -202,7 +177,10 @@ class ConstrainedMPC(MPC):
         self._ready = False  # set up the workspace at next solve
 
     def reset(self) -> None:
-        super().reset()
+        self._v_d = self._v_q = 0.0  # u(k−1)
+        self._i_d = self._i_q = self._w_m = 0.0  # x_D(k−1)
+        self._started = False
+        self.flags = 0
         d = getattr(self, "n_delay", 0)
         self._hist = np.zeros((d + 1, 2))  # u(k−1), u(k−2), ..., u(k−d−1): applied commands
         self.theta_e = 0.0
@@ -213,6 +191,35 @@ class ConstrainedMPC(MPC):
         self._first_failed: int | None = None
 
     # ---- the per-sample QP -----------------------------------------------------------
+
+    def _measure(self, i_d: float, i_q: float, w_m: float) -> np.ndarray:
+        """Fill the augmented state ``x(k) = [Δi_d, Δi_q, Δω_m, i_d, ω_m]`` (eq. 14) from the
+        new sample and the stored previous one (Δ = 0 at the first step); returns it."""
+        x = self._x
+        if self._started:
+            x[0] = i_d - self._i_d
+            x[1] = i_q - self._i_q
+            x[2] = w_m - self._w_m
+        else:
+            x[0] = x[1] = x[2] = 0.0
+            self._started = True
+        x[3] = i_d
+        x[4] = w_m
+        return x
+
+    def _set_reference(self, w_ref: np.ndarray, k: int, first: int, i_q: float) -> None:
+        """``Y_ref``: the speed entries ``w_ref[first .. first+N-1]`` with preview (an
+        unpadded end holds the last value), else ``w_ref[k]`` over the whole horizon; the
+        i_d entries the MTPA value of the measured ``i_q`` (A) with saliency, else 0."""
+        if self.use_preview:
+            seg = w_ref[first : first + self.N]
+            if seg.shape[0] < self.N:
+                seg = np.concatenate([seg, np.full(self.N - seg.shape[0], w_ref[-1])])
+            self._Y[1::2] = seg
+        else:
+            self._Y[1::2] = w_ref[k]
+        if self.mtpa:
+            self._Y[0::2] = mtpa_i_d(i_q, self.coef.lambda_m, self.coef.dL)
 
     def _start_state(
         self, x: np.ndarray, A: np.ndarray, B: np.ndarray, i_d: float, i_q: float
@@ -267,11 +274,10 @@ class ConstrainedMPC(MPC):
             the engine.
         """
         x = self._measure(i_d, i_q, w_m)
-        w_r = self._n_p * w_m
+        w_r = self.coef.n_p * w_m
         A, B, _ = self._augmented(w_r, i_d, i_q)
         x0 = self._start_state(x, A, B, i_d, i_q)
-        self._set_reference(w_ref, k, k + 1 + self.n_delay)
-        self._set_i_d_reference(i_q)
+        self._set_reference(w_ref, k, k + 1 + self.n_delay, i_q)
         self._u_prev[0], self._u_prev[1] = self._v_d, self._v_q
         dtheta = w_r * self.T_s
         build_qp(

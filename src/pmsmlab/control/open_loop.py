@@ -1,19 +1,59 @@
-"""Open-loop voltage source: a constant dq voltage or a replayed per-period sequence."""
+"""Open-loop voltage source: a constant dq voltage or a replayed per-period sequence.
+
+Its coefficients are the voltage table itself (shape (n, 2), ``[v_d, v_q]`` per period; one
+row for a constant voltage) and it has no state: :func:`table_step` is its compiled step.
+"""
 
 from __future__ import annotations
 
 import warnings
 from pathlib import Path
+from typing import NamedTuple
 
+import numba as nb
 import numpy as np
 
-from pmsmlab.control.base import Controller
+from pmsmlab.control.base import RecordController
 from pmsmlab.control.settings import OpenLoopSettings
 from pmsmlab.errors import ParameterError, PmsmlabError
 from pmsmlab.params.validation import finite
 
 
-class OpenLoop(Controller):
+class NoState(NamedTuple):
+    """The state record of a controller without state (no fields)."""
+
+
+@nb.njit(cache=True)
+def table_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
+    """The open loop's step (the convention of :mod:`pmsmlab.control.base`): row ``k`` of
+    the voltage table ``c`` (shape (n, 2), V), the last row after the end; the measurements
+    and the state ``s`` (no fields) are not read.
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Shape (n, 2): ``[v_d, v_q]`` per period (V).
+    s : numpy.ndarray
+        Packed :class:`NoState`.
+    k : int
+        Sample index.
+    i_d, i_q, w_m, theta_e : float
+        The sample (not used).
+    w_ref : numpy.ndarray
+        Speed reference (not used).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command (V).
+    flags : int
+        0.
+    """
+    row = min(k, c.shape[0] - 1)
+    return c[row, 0], c[row, 1], 0
+
+
+class OpenLoop(RecordController):
     """Applies prescribed dq voltages, ignoring the measurements.
 
     Parameters
@@ -26,6 +66,7 @@ class OpenLoop(Controller):
     """
 
     name = "open-loop"
+    step_function = table_step
 
     def __init__(
         self,
@@ -46,6 +87,9 @@ class OpenLoop(Controller):
                 raise ParameterError("open_loop.sequence", f"row {row} is not finite")
             sequence = seq
         self.sequence = sequence
+        table = np.array([[self.v_d, self.v_q]]) if sequence is None else sequence
+        self._set_records(np.ascontiguousarray(table, dtype=np.float64), NoState())
+        self.reset()
 
     @classmethod
     def from_csv(cls, path: str | Path) -> OpenLoop:
@@ -87,17 +131,6 @@ class OpenLoop(Controller):
         if data.shape[0] == 0:
             raise PmsmlabError(f"{path}: no rows of v_d_V, v_q_V after the header")
         return cls(sequence=data)
-
-    def reset(self) -> None:
-        self.flags = 0
-
-    def step(
-        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
-    ) -> tuple[float, float]:
-        if self.sequence is None:
-            return self.v_d, self.v_q
-        row = self.sequence[min(k, self.sequence.shape[0] - 1)]
-        return float(row[0]), float(row[1])
 
     def describe(self) -> dict:
         d: dict = {"name": self.name}

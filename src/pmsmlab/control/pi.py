@@ -2,7 +2,11 @@
 
 The speed PI turns the speed error into the q-current reference ``i_q*`` (the d reference is
 ``i_d* = 0``, MTPA for a surface PMSM); two current PIs with the same gains turn the current
-errors into ``v_d`` and ``v_q``. Gains come from :func:`pmsmlab.control.pi_design.design_imc`.
+errors into ``v_d`` and ``v_q``. Gains come from :func:`pmsmlab.control.pi_design.design_imc`;
+:func:`pi_coefficients` turns them and the settings into the coefficient record
+:class:`PICoefficients`, and
+:func:`cascade_step` is the one compiled step (:mod:`pmsmlab.control.base`) over it and the
+state record :class:`PIState`.
 
 With saliency (``L_d != L_q``, beyond.md) the speed PI's output ``u`` is the torque demand
 ``T* = 1.5 k_e u`` (the speed loop is designed on that plant, eq. 6), mapped to the MTPA
@@ -66,12 +70,15 @@ plant are added to the current PI outputs, from the measured currents and speed:
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import Any, NamedTuple
 
+import numba as nb
 import numpy as np
 
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, Controller, LinearController
-from pmsmlab.control.mtpa import mtpa_gains, mtpa_solve
+from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, LinearController, RecordController
+from pmsmlab.control.mtpa import mtpa_gains, mtpa_i_d, mtpa_solve
 from pmsmlab.control.pi_design import CascadeDesign
 from pmsmlab.control.settings import PISettings
 from pmsmlab.errors import ParameterError
@@ -82,7 +89,86 @@ from pmsmlab.params.validation import finite, positive
 DISCRETIZATIONS: dict[str, float] = {"forward": 0.0, "backward": 1.0, "tustin": 0.5}
 
 
-def pi_step(
+class PICoefficients(NamedTuple):
+    """What :func:`cascade_step` reads: per PI ``u = kpe e + x``, ``x += kit e`` (speed
+    ``_w``, current d ``_d``, current q ``_q``; module docstring), the limits ``i_q_max``
+    (A) and ``v_max`` (V), whether the MTPA map and the feed-forward are on, and the motor
+    terms they use: ``ke15 = 1.5 k_e`` (N m/A), ``lambda_m`` (V s), ``dL = L_q − L_d`` (H),
+    ``c_T = 1.5 n_p``, ``npLd = n_p L_d``, ``npLq = n_p L_q`` (H), ``k_e`` (V s/rad)."""
+
+    kpe_w: float
+    kit_w: float
+    kpe_d: float
+    kit_d: float
+    kpe_q: float
+    kit_q: float
+    i_q_max: float
+    v_max: float
+    mtpa: bool
+    feedforward: bool
+    ke15: float
+    lambda_m: float
+    dL: float
+    c_T: float
+    npLd: float
+    npLq: float
+    k_e: float
+
+
+class PIState(NamedTuple):
+    """The cascade's state: the integrator states ``x_w`` (A), ``x_d``, ``x_q`` (V) of the
+    state-space form (module docstring) and the last ``i_q*`` (A; the start of the next
+    MTPA solve)."""
+
+    x_w: float = 0.0
+    x_d: float = 0.0
+    x_q: float = 0.0
+    i_q_ref: float = 0.0
+
+
+def pi_coefficients(
+    motor: Motor, T_s: float, design: CascadeDesign, settings: PISettings
+) -> PICoefficients:
+    """The coefficient record of the cascade designed by ``design`` at the period ``T_s``.
+
+    Parameters
+    ----------
+    motor : Motor
+        Either form; gives the feed-forward terms and, with saliency, the MTPA map.
+    T_s : float
+        Control period (s).
+    design : CascadeDesign
+        Continuous-time gains (:func:`pmsmlab.control.pi_design.design_imc`).
+    settings : PISettings
+        Discretization, limits and feed-forward.
+    """
+    alpha = DISCRETIZATIONS[settings.discretization]
+    kit_w = design.speed.K_i * T_s
+    kit_d = design.current.K_i * T_s
+    kit_q = design.q_current.K_i * T_s
+    return PICoefficients(
+        kpe_w=design.speed.K_p + alpha * kit_w,
+        kit_w=kit_w,
+        kpe_d=design.current.K_p + alpha * kit_d,
+        kit_d=kit_d,
+        kpe_q=design.q_current.K_p + alpha * kit_q,
+        kit_q=kit_q,
+        i_q_max=float(settings.i_q_max),
+        v_max=float(settings.v_max),
+        mtpa=bool(motor.L_d != motor.L_q),
+        feedforward=bool(settings.feedforward),
+        ke15=1.5 * motor.k_e,
+        lambda_m=float(motor.lambda_m),
+        dL=motor.L_q - motor.L_d,
+        c_T=1.5 * motor.n_p,
+        npLd=motor.n_p * motor.L_d,
+        npLq=motor.n_p * motor.L_q,
+        k_e=float(motor.k_e),
+    )
+
+
+@nb.njit(cache=True, inline="always")
+def pi_update(
     e: float, x: float, kpe: float, kit: float, ff: float, lim: float
 ) -> tuple[float, float, bool]:
     """One PI in the state form of the module docstring, with clamping anti-windup.
@@ -113,7 +199,56 @@ def pi_step(
     return u, x + kit * e, False
 
 
-class CascadedPI(Controller):
+@nb.njit(cache=True)
+def cascade_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
+    """One step of the cascade (the step convention of :mod:`pmsmlab.control.base`).
+
+    Speed PI on ``w_ref[k] − w_m`` → ``i_q*`` (clipped to ``±i_q_max``; with saliency the
+    torque demand, mapped to the MTPA currents warm-started from the last ``i_q*``), then
+    the d and q current PIs with the optional feed-forward, clipped to ``±v_max``.
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        Packed :class:`PICoefficients`.
+    s : numpy.ndarray
+        Packed :class:`PIState`, advanced in place.
+    k : int
+        Sample index into ``w_ref``.
+    i_d, i_q, w_m, theta_e : float
+        The sample (A, A, rad/s, rad; the angle is not used).
+    w_ref : numpy.ndarray
+        Speed reference (rad/s).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command (V).
+    flags : int
+        ``LIMIT_CURRENT`` and ``LIMIT_VOLTAGE`` bits.
+    """
+    c = c[0]
+    s = s[0]
+    u, s.x_w, lim_w = pi_update(w_ref[k] - w_m, s.x_w, c.kpe_w, c.kit_w, 0.0, c.i_q_max)
+    if c.mtpa:  # warm start from the last i_q* (kept in the state)
+        i_d_ref, u = mtpa_solve(c.ke15 * u, c.lambda_m, c.dL, c.c_T, s.i_q_ref)
+        e_d = i_d_ref - i_d
+    else:  # i_d* = 0
+        e_d = -i_d
+    s.i_q_ref = u
+    if c.feedforward:
+        ff_d = -c.npLq * w_m * i_q
+        ff_q = c.npLd * w_m * i_d + c.k_e * w_m
+    else:
+        ff_d = 0.0
+        ff_q = 0.0
+    v_d, s.x_d, lim_d = pi_update(e_d, s.x_d, c.kpe_d, c.kit_d, ff_d, c.v_max)
+    v_q, s.x_q, lim_q = pi_update(u - i_q, s.x_q, c.kpe_q, c.kit_q, ff_q, c.v_max)
+    flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q else 0)
+    return v_d, v_q, flags
+
+
+class CascadedPI(RecordController):
     """Speed PI → i_q*, i_d* = 0 (MTPA with saliency), current PIs → v_d, v_q (section III).
 
     Parameters
@@ -127,23 +262,26 @@ class CascadedPI(Controller):
         Speed and current PI gains (:func:`~pmsmlab.control.pi_design.design_imc`).
     name : str
         Display name (``"PI-1"``, ``"PI-2"``).
-    v_max : float
-        Limit on each of ``|v_d|`` and ``|v_q|`` (V).
-    i_q_max : float
-        Limit on ``|i_q*|`` (A). The paper gives none; 20 A does not bind in its
-        experiments (30 N m needs 3.6 A).
-    feedforward : bool
-        Add the decoupling and back-EMF feed-forward (module docstring).
-    discretization : str
-        ``"forward"``, ``"backward"`` or ``"tustin"`` (module docstring).
+    settings : PISettings, optional
+        Discretization, limits and feed-forward (its bandwidths are the design's inputs and
+        are not read here); the defaults when omitted.
+    **options
+        Fields of :class:`~pmsmlab.control.settings.PISettings` replacing those of
+        ``settings`` (``v_max`` (V), ``i_q_max`` (A), ``feedforward``, ``discretization``),
+        validated by the dataclass. ``i_q_max``: the paper gives none; 20 A does not bind in
+        its experiments (30 N m needs 3.6 A).
 
     Attributes
     ----------
     i_q_ref : float
         The (clipped) ``i_q*`` of the last step (A).
     i_d_ref : float
-        The ``i_d*`` of the last step (A): 0, or the MTPA value with saliency.
+        The ``i_d*`` on the MTPA curve at that ``i_q*`` (A): 0 without saliency.
     """
+
+    step_function = cascade_step
+    state_field = "pi.state"
+    settings_class = PISettings
 
     def __init__(
         self,
@@ -151,28 +289,17 @@ class CascadedPI(Controller):
         T_s: float,
         design: CascadeDesign,
         name: str = "PI-1",
-        v_max: float = PISettings.v_max,
-        i_q_max: float = PISettings.i_q_max,
-        feedforward: bool = PISettings.feedforward,
-        discretization: str = PISettings.discretization,
+        settings: PISettings | None = None,
+        **options: Any,
     ) -> None:
         if not isinstance(design, CascadeDesign):
             raise ParameterError("pi.design", f"must be a CascadeDesign, got {design!r}")
-        if discretization not in DISCRETIZATIONS:
-            raise ParameterError(
-                "pi.discretization",
-                f"must be one of {', '.join(DISCRETIZATIONS)}, got {discretization!r}",
-            )
-        if not isinstance(feedforward, bool):
-            raise ParameterError("pi.feedforward", f"must be true or false, got {feedforward!r}")
+        self.options = dataclasses.replace(settings or self.settings_class(), **options)
+        self.settings = settings
         self.motor = motor
         self.T_s = positive("pi.T_s", T_s)
         self.design = design
         self.name = str(name)
-        self.v_max = positive("pi.v_max", v_max)
-        self.i_q_max = positive("pi.i_q_max", i_q_max)
-        self.feedforward = feedforward
-        self.discretization = discretization
         if design.w_ci >= math.pi / self.T_s:
             raise ParameterError(
                 "design.w_ci",
@@ -186,69 +313,51 @@ class CascadedPI(Controller):
         ):
             finite(f"design.{loop}.K_p", gains.K_p)
             finite(f"design.{loop}.K_i", gains.K_i)
-        alpha = DISCRETIZATIONS[discretization]
-        self.alpha = alpha
-        # Discrete coefficients: u = kpe e + x, x += kit e.
-        self._kit_w = design.speed.K_i * self.T_s
-        self._kpe_w = design.speed.K_p + alpha * self._kit_w
-        self._kit_i = design.current.K_i * self.T_s
-        self._kpe_i = design.current.K_p + alpha * self._kit_i
-        self._kit_q = design.q_current.K_i * self.T_s
-        self._kpe_q = design.q_current.K_p + alpha * self._kit_q
-        self._npLd = motor.n_p * motor.L_d
-        self._npLq = motor.n_p * motor.L_q
-        self._ke = motor.k_e
-        self.mtpa = motor.L_d != motor.L_q
-        self._ke15 = 1.5 * motor.k_e
-        self._lam_m, self._dL, self._c_T = motor.lambda_m, motor.L_q - motor.L_d, 1.5 * motor.n_p
+        self.coef = pi_coefficients(motor, self.T_s, design, self.options)
+        self.alpha = DISCRETIZATIONS[self.options.discretization]
         self.preview = 0
+        self._set_records(self.coef, PIState())
         self.reset()
 
-    def reset(self) -> None:
-        self._x_w = 0.0
-        self._x_d = 0.0
-        self._x_q = 0.0
-        self.i_q_ref = 0.0
-        self.i_d_ref = 0.0
-        self.flags = 0
+    @property
+    def v_max(self) -> float:
+        """Limit on each of ``|v_d|`` and ``|v_q|`` (V)."""
+        return self.options.v_max
 
-    def step(
-        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
-    ) -> tuple[float, float]:
-        # Plain floats throughout: this runs once per simulated millisecond.
-        u, self._x_w, lim_w = pi_step(
-            float(w_ref[k]) - w_m, self._x_w, self._kpe_w, self._kit_w, 0.0, self.i_q_max
-        )
-        if self.mtpa:  # warm start from the last i_q* (kept in the state)
-            i_d_ref, u = mtpa_solve(self._ke15 * u, self._lam_m, self._dL, self._c_T, self.i_q_ref)
-            self.i_d_ref = i_d_ref
-            e_d = i_d_ref - i_d
-        else:  # i_d* = 0
-            e_d = -i_d
-        self.i_q_ref = u
-        if self.feedforward:
-            ff_d = -self._npLq * w_m * i_q
-            ff_q = self._npLd * w_m * i_d + self._ke * w_m
-        else:
-            ff_d = ff_q = 0.0
-        v_d, self._x_d, lim_d = pi_step(e_d, self._x_d, self._kpe_i, self._kit_i, ff_d, self.v_max)
-        v_q, self._x_q, lim_q = pi_step(
-            u - i_q, self._x_q, self._kpe_q, self._kit_q, ff_q, self.v_max
-        )
-        self.flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q else 0)
-        return v_d, v_q
+    @property
+    def i_q_max(self) -> float:
+        """Limit on ``|i_q*|`` (A)."""
+        return self.options.i_q_max
+
+    @property
+    def feedforward(self) -> bool:
+        """Whether the decoupling and back-EMF feed-forward is added."""
+        return self.options.feedforward
+
+    @property
+    def discretization(self) -> str:
+        """``"forward"``, ``"backward"`` or ``"tustin"``."""
+        return self.options.discretization
+
+    @property
+    def mtpa(self) -> bool:
+        """Whether the MTPA map is on (a motor with saliency)."""
+        return self.coef.mtpa
+
+    @property
+    def i_q_ref(self) -> float:
+        return float(self._s[0]["i_q_ref"])
+
+    @property
+    def i_d_ref(self) -> float:
+        c = self.coef
+        return float(mtpa_i_d(self.i_q_ref, c.lambda_m, c.dL)) if c.mtpa else 0.0
 
     def get_state(self) -> np.ndarray:
         """``[x_ω, x_d, x_q, i_q*]``: the three integrator states of the state-space form
         (module docstring) and the last ``i_q*`` (for logging, and the start of the next
         MTPA solve)."""
-        return np.array([self._x_w, self._x_d, self._x_q, self.i_q_ref])
-
-    def set_state(self, state: np.ndarray) -> None:
-        s = np.asarray(state, dtype=float)
-        if s.shape != (4,):
-            raise ParameterError("pi.state", f"must have 4 entries, got shape {s.shape}")
-        self._x_w, self._x_d, self._x_q, self.i_q_ref = (float(v) for v in s)
+        return super().get_state()
 
     def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
         """The controller as a discrete LTI system when no limiter is active.
@@ -277,40 +386,32 @@ class CascadedPI(Controller):
         w_m : float
             Mechanical speed of the operating point (rad/s).
         """
-        kpe_w, kit_w = self._kpe_w, self._kit_w
-        c_d, c_q = mtpa_gains(i_q, self.motor) if self.mtpa else (0.0, 1.0)
+        c = self.coef
+        kpe_w, kit_w = c.kpe_w, c.kit_w
+        c_d, c_q = mtpa_gains(i_q, self.motor) if c.mtpa else (0.0, 1.0)
         # δu = kpe_w (δw_ref - δw_m) + δx_w; e_d = c_d δu - δi_d; e_q = c_q δu - δi_q
         u_x = np.array([1.0, 0.0, 0.0])
         u_u = np.array([kpe_w, 0.0, 0.0, -kpe_w])
         ed_x, ed_u = c_d * u_x, c_d * u_u + np.array([0.0, -1.0, 0.0, 0.0])
         eq_x, eq_u = c_q * u_x, c_q * u_u + np.array([0.0, 0.0, -1.0, 0.0])
         A = np.eye(3)
-        A[1] += self._kit_i * ed_x
-        A[2] += self._kit_q * eq_x
+        A[1] += c.kit_d * ed_x
+        A[2] += c.kit_q * eq_x
         B = np.zeros((3, 4))
         B[0] = kit_w * np.array([1.0, 0.0, 0.0, -1.0])
-        B[1] = self._kit_i * ed_u
-        B[2] = self._kit_q * eq_u
+        B[1] = c.kit_d * ed_u
+        B[2] = c.kit_q * eq_u
         C = np.array(
             [
-                self._kpe_i * ed_x + np.array([0.0, 1.0, 0.0]),
-                self._kpe_q * eq_x + np.array([0.0, 0.0, 1.0]),
+                c.kpe_d * ed_x + np.array([0.0, 1.0, 0.0]),
+                c.kpe_q * eq_x + np.array([0.0, 0.0, 1.0]),
             ]
         )
-        D = np.vstack([self._kpe_i * ed_u, self._kpe_q * eq_u])
-        if self.feedforward:
-            D[0] += np.array([0.0, 0.0, -self._npLq * w_m, -self._npLq * i_q])
-            D[1] += np.array([0.0, self._npLd * w_m, 0.0, self._npLd * i_d + self._ke])
+        D = np.vstack([c.kpe_d * ed_u, c.kpe_q * eq_u])
+        if c.feedforward:
+            D[0] += np.array([0.0, 0.0, -c.npLq * w_m, -c.npLq * i_q])
+            D[1] += np.array([0.0, c.npLd * w_m, 0.0, c.npLd * i_d + c.k_e])
         return LinearController(A=A, B=B, C=C, D=D, T_s=self.T_s, preview=0)
-
-    def compiled(self):
-        """The compiled loop of this controller (:mod:`pmsmlab.control.pi_compiled`); None
-        for a subclass (which may change :meth:`step`)."""
-        if type(self) is not CascadedPI:
-            return None
-        from pmsmlab.control.pi_compiled import CompiledPI
-
-        return CompiledPI(self)
 
     def describe(self) -> dict:
         d = self.design

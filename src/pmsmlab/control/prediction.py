@@ -38,41 +38,6 @@ import math
 import numba
 import numpy as np
 
-from pmsmlab.control.mpc_model import (
-    augmented_model,
-    mpc_gain,
-    prediction_matrices,
-)
-from pmsmlab.errors import ParameterError
-
-#: Names accepted by the ``prediction`` option of the MPC presets.
-PREDICTIONS = ("euler", "exact")
-
-
-def check_prediction(field: str, value: object) -> str:
-    """``value`` as one of :data:`PREDICTIONS`.
-
-    Parameters
-    ----------
-    field : str
-        Field name for the error message (``"mpc.prediction"``).
-    value : object
-        The user's choice.
-
-    Returns
-    -------
-    str
-        ``"euler"`` or ``"exact"``.
-
-    Raises
-    ------
-    ParameterError
-        Not one of them.
-    """
-    if not isinstance(value, str) or value.lower() not in PREDICTIONS:
-        raise ParameterError(field, f"must be one of {', '.join(PREDICTIONS)}, got {value!r}")
-    return value.lower()
-
 
 @numba.njit(cache=True)
 def continuous_matrix(
@@ -248,44 +213,3 @@ def exact_model(
         As :func:`exact_model_dq`.
     """
     return exact_model_dq(w_r, R, L_e, L_e, J, B_m, k_e, n_p, T_s, 0.0, 0.0)
-
-
-def model_increment(
-    A_D: np.ndarray,
-    B_D: np.ndarray,
-    C_D: np.ndarray,
-    x_aug: np.ndarray,
-    Y_ref: np.ndarray,
-    weights: tuple[float, float, float, float],
-    N: int,
-    M: int,
-) -> tuple[float, float]:
-    """First increment of eq. (19) for any discrete model (here: the exact one).
-
-    The matrix path of :mod:`pmsmlab.control.mpc_model`: augmented model (eq. 14),
-    ``H, Φ`` (eqs. 20-21), gain ``K`` (eq. 19), ``Δu = K[:2] (Y_ref − Φ x)``. For the Euler
-    model :func:`~pmsmlab.control.mpc_model.mpc_increment` gives the same in one fused call.
-
-    Parameters
-    ----------
-    A_D, B_D, C_D : numpy.ndarray
-        Discrete model (3×3, 3×2, 2×3).
-    x_aug : numpy.ndarray, shape (5,)
-        Augmented state ``[Δi_d, Δi_q, Δω_m, i_d, ω_m]``.
-    Y_ref : numpy.ndarray, shape (2N,)
-        Stacked references.
-    weights : tuple of float
-        ``(λ_id, λ_ω, γ_vd, γ_vq)``.
-    N, M : int
-        Horizons.
-
-    Returns
-    -------
-    dv_d, dv_q : float
-        The increment (V).
-    """
-    A, B, C = augmented_model(A_D, B_D, C_D)
-    H, Phi = prediction_matrices(A, B, C, N, M)
-    K = mpc_gain(H, weights[0], weights[1], weights[2], weights[3], N)
-    du = K[:2] @ (Y_ref - Phi @ x_aug)
-    return float(du[0]), float(du[1])

@@ -49,23 +49,10 @@ def _pi(preset: str) -> Factory:
             w_z_factor=settings.w_z_factor,
             T_s=inverter.T_s,
         )
-        return CascadedPI(
-            motor,
-            inverter.T_s,
-            design,
-            name=preset.upper(),
-            v_max=settings.v_max,
-            i_q_max=settings.i_q_max,
-            feedforward=settings.feedforward,
-            discretization=settings.discretization,
-        )
+        return CascadedPI(motor, inverter.T_s, design, name=preset.upper(), settings=settings)
 
     factory.__doc__ = f"{preset.upper()}: IMC-designed cascade, w_z = {PI_PRESETS[preset]:g} B_m/J"
     return factory
-
-
-def _mpc_kwargs(settings: Any) -> dict[str, Any]:
-    return {f.name: getattr(settings, f.name) for f in dataclasses.fields(settings)}
 
 
 def _mpc(preview: bool, delay: bool = False) -> Factory:
@@ -73,7 +60,7 @@ def _mpc(preview: bool, delay: bool = False) -> Factory:
     cls = DelayCompensatedMPC if delay else MPC
 
     def factory(motor: MotorParams, inverter: InverterParams, settings: MPCSettings) -> Controller:
-        return cls(motor, inverter.T_s, name=name, preview=preview, **_mpc_kwargs(settings))
+        return cls(motor, inverter.T_s, name=name, preview=preview, settings=settings)
 
     factory.__doc__ = f"{name}: cascade-free MPC, " + (
         "future references over the horizon" if preview else "reference held over the horizon"
@@ -95,9 +82,9 @@ def _mpc_qp(preview: bool) -> Factory:
             inverter.T_s,
             name=name,
             preview=preview,
+            settings=settings,
             V_dc=inverter.V_dc,
             n_delay=n_delay,
-            **_mpc_kwargs(settings),
         )
 
     factory.__doc__ = (

@@ -18,8 +18,9 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.engine.budget import logged_intervals
+from pmsmlab.packed import pack
 from pmsmlab.params.plain import ATOMS, plain_dict
-from pmsmlab.plant.records import pack, plant_record
+from pmsmlab.plant.records import plant_record
 
 
 @dataclass(frozen=True)

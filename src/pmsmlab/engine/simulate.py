@@ -1,32 +1,48 @@
-"""The discrete-time control loop around the continuous plant.
+"""A run: the discrete-time control loop around the continuous plant, and its result.
 
-Per control period k (``t_k = k T_s``):
+Per control period k (``t_k = k T_s``), in the engine's one loop
+(:func:`pmsmlab.engine.loop.run_periods`):
 
-1. sample ``i_d, i_q, ω_m`` at ``t_k`` (centre of the zero vector: no ripple), through the
-   sensors when any is set (:mod:`pmsmlab.plant.sensors`: encoder, speed filter, current
-   ADC and noise; the controller then sees the measured values, the result keeps both);
-2. the controller computes ``v_d, v_q``;
+1. sample ``i_d, i_q, ω_m, θ_e`` at ``t_k`` (centre of the zero vector: no ripple), through
+   the sensors when any is set (:mod:`pmsmlab.plant.sensors`: encoder, speed filter,
+   current ADC and noise; the controller then sees the measured values, the result keeps
+   both);
+2. the controller's step computes ``v_d, v_q``;
 3. the modulator turns them into αβ at the angle advanced to the middle of the application
    period, and (switched mode) into the seven SVM intervals;
 4. the plant is integrated across each interval between switching instants.
+
+:func:`simulate` checks the arguments and the memory, builds the run's arrays, chooses the
+compiled or the interpreted form of the loop, runs it in chunks (a progress bar, Ctrl-C)
+and makes the result.
 """
 
 from __future__ import annotations
 
 import math
+import os
+import sys
 from typing import Any
 
 import numpy as np
 
 from pmsmlab import __version__
-from pmsmlab.control.base import LIMIT_OVERMODULATION, Controller
+from pmsmlab.control.base import STEP_FAILED, Controller
 from pmsmlab.engine.budget import check_run_memory
 from pmsmlab.engine.collect import collect
-from pmsmlab.engine.compiled import check_engine, chunk_runner, compiled_loop
+from pmsmlab.engine.loop import (
+    ENGINE_ENV,
+    ENGINES,
+    compiled_loop,
+    interpreted_loop,
+    no_sensors,
+    python_step,
+    record_step,
+)
 from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
-from pmsmlab.errors import RunInterrupted, SimulationDiverged
+from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -80,13 +96,14 @@ def simulate(
         Progress bar on stderr; by default shown for runs of at least
         :data:`PROGRESS_PERIODS` periods when stderr is a terminal.
     engine : {"auto", "compiled", "python"}
-        The loop: ``"auto"`` (default) runs the controller and the plant in one compiled
-        loop (:mod:`pmsmlab.engine.compiled`) when the controller offers one and the run
-        has no sensors and no callable load, else the Python loop (also when the
+        The form of the loop (:mod:`pmsmlab.engine.loop`): ``"auto"`` (default) compiles it
+        with the controller's step when the controller has a compiled step and the load is
+        not a Python callable, else runs it through the interpreter (also when the
         environment variable ``PMSMLAB_ENGINE`` is ``python``, as the CLI's
-        ``--python-loop`` sets it); ``"python"`` forces the Python loop (for checking: both
-        give the same numbers); ``"compiled"`` refuses a run that cannot take the compiled
-        loop.
+        ``--python-loop`` sets it); ``"python"`` always runs it through the interpreter,
+        calling :meth:`~pmsmlab.control.base.Controller.step` (the same numbers: a built-in
+        controller's ``step`` is its compiled step); ``"compiled"`` refuses a run that cannot
+        be compiled.
 
     Returns
     -------
@@ -108,7 +125,8 @@ def simulate(
     motor, inverter, sim, mechanics, sensors = _check_args(
         controller, scenario, motor, inverter, sim, start, mechanics, sensors
     )
-    check_engine(engine, sensors.enabled)
+    if engine not in ENGINES:
+        raise ParameterError("engine", f"must be one of {', '.join(ENGINES)}, got {engine!r}")
     T_s = inverter.T_s
     k0 = 0
     n = check_run_memory(controller, scenario, inverter, sim, sensors)
@@ -126,7 +144,6 @@ def simulate(
     flags = np.zeros(n, dtype=np.int64)
     measured = s_state = None
     if sensors.enabled:
-        period_step = _period_step(scenario, x, p, steps, fine, log)
         rec = sensor_models.make_record(
             motor.n_p,
             T_s,
@@ -142,31 +159,20 @@ def simulate(
             if start is not None and start.sensor_state is not None
             else sensor_models.initial_state(rec, float(x[0]["theta_e"]), float(x[0]["w_m"]))
         )
-        noise = sensor_models.noise(sensors.sigma_i, sensors.seed, k0, n)
         measured = np.empty((n, 6))  # i_d i_q w_m theta_e (measured) | v_d v_q (command)
-        run = _sensed_loop(
-            controller,
-            period_step,
-            x,
-            p,
-            steps,
-            fine,
-            log,
-            flags,
-            w_ref,
-            k0,
+        sens: tuple = (
+            True,
             rec,
             s_state,
-            noise,
+            sensor_models.noise(sensors.sigma_i, sensors.seed, k0, n),
             measured,
         )
     else:
-        fused = compiled_loop(controller, engine, scenario.load.func is None)
-        if fused is None:
-            period_step = _period_step(scenario, x, p, steps, fine, log)
-            run = _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0)
-        else:
-            run = chunk_runner(fused, x, p, steps, fine, log, flags, w_ref, k0, _InterruptedError)
+        sens = no_sensors()
+    loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens)
+    run = _chunks(
+        loop, controller, compiled, (k0, x, p, steps, fine, log, flags, w_ref, c, s, *sens)
+    )
 
     def result_of(m: int) -> SimulationResult:  # the first m periods of the run
         return _make_result(
@@ -199,7 +205,13 @@ def simulate(
     result = result_of(m)
     if diverged:
         t_trip = (k0 + m) * T_s
-        if status & kernel.BAD_COMMAND:
+        if status & kernel.BAD_COMMAND and flags[k] & STEP_FAILED:
+            reason = getattr(controller, "step_failure", "its step failed")
+            msg = (
+                f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
+                f"{controller.name} could not compute a command: {reason}"
+            )
+        elif status & kernel.BAD_COMMAND:
             bad = [n_ for n_ in ("v_d", "v_q") if not math.isfinite(log[k][n_])]
             msg = (
                 f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
@@ -244,14 +256,6 @@ def _logs(n: int, n_int: int) -> tuple[np.ndarray, np.ndarray]:
 _uninitialized = np.empty
 
 
-def _period_step(scenario, x, p, steps, fine, log):
-    """The plant's period for the Python loops: the compiled kernel's entry point, or the
-    interpreted kernel with a Python-callable load."""
-    if scenario.load.func is None:
-        return kernel.specialized(x, p, steps, fine, log)
-    return kernel.interpreted(scenario.load.func).period_step
-
-
 class _InterruptedError(Exception):
     """Ctrl-C inside a loop, with the number of periods completed."""
 
@@ -260,62 +264,68 @@ class _InterruptedError(Exception):
         self.done = done
 
 
-def _plain_loop(controller, period_step, x, p, steps, fine, log, flags, w_ref, k0):
-    """The paper's loop (the controller sees the plant's samples): a function running the
-    periods ``[k_from, k_to)`` and returning the last period run and its status."""
-    step = controller.step
-    reads_angle = controller.reads_angle
-    ovm = kernel.OVERMODULATION  # locals: this loop runs once per simulated period
-    sample = [float(x[0]["i_d"]), float(x[0]["i_q"]), float(x[0]["w_m"])]
+def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
+    """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``,
+    the compiled loop with the controller's compiled step where there is one (and the load
+    is not a Python callable), else the interpreted one calling ``controller.step``."""
+    compiled = controller.compiled_step()
+    callable_load = scenario.load.func is not None
+    interpreted = engine == "python" or (
+        engine == "auto" and os.environ.get(ENGINE_ENV) == "python"
+    )
+    if compiled is not None and not callable_load and not interpreted:
+        return compiled_loop(compiled.step), compiled.c, compiled.s, True
+    if engine == "compiled":
+        why = (
+            "a callable load runs interpreted"
+            if callable_load
+            else f"controller {controller.name} has no compiled step"
+        )
+        raise ParameterError(
+            "engine", f"no compiled loop for this run: {why}; use engine='auto' or 'python'"
+        )
+    if callable_load:
+        ik = kernel.interpreted(scenario.load.func)
+        fns = {
+            "period_step": ik.period_step,
+            "exact_switched_step": ik.exact_switched_step,
+            "exact_switched": ik.exact_switched,
+        }
+    else:
+        fns = {
+            "period_step": kernel.specialized(x, p, steps, fine, log),
+            "exact_switched_step": kernel.specialized(
+                x, p, steps, fine, log, kernel.exact_switched_step
+            ),
+            "exact_switched": lambda p: bool(kernel.exact_switched(p)),
+        }
+    sensed, rec, s_state, noise, measured = sens
+    if sensed:
+        fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)
+    step = python_step if compiled is None else record_step
+    return interpreted_loop(step, x, fns), controller, None, False
+
+
+def _chunks(loop, controller, compiled: bool, args: tuple):
+    """``run(k_from, k_to) -> (k, status)``: the loop over one chunk of periods; a compiled
+    step's last flags go to ``controller.flags``; Ctrl-C raises :class:`_InterruptedError`
+    with the periods completed."""
+    k0, *rest = args
+    done: Any = np.zeros(2, dtype=np.int64) if compiled else [0, 0]
 
     def run(k_from: int, k_to: int) -> tuple[int, int]:
-        i_d, i_q, w_m = sample
-        status = 0
-        k = k_from
+        done[0] = k_from
         try:
-            for k in range(k_from, k_to):
-                if reads_angle:
-                    controller.theta_e = float(x[0]["theta_e"])
-                v_d, v_q = step(k, i_d, i_q, w_m, w_ref)
-                i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
-                flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & ovm else 0)
-                if status > ovm:
-                    break
+            k, status = loop(k_from, k_to, k0, *rest, done)
+            # calls inside the try: a Ctrl-C that came during the compiled call (seen when
+            # it returns, at the next call) is caught here, with ``done`` complete
+            k, status = int(k), int(status)
+            if compiled:
+                controller.flags = int(done[1])
         except KeyboardInterrupt:
-            raise _InterruptedError(k) from None
-        sample[:] = i_d, i_q, w_m
-        return k, status
-
-    return run
-
-
-def _sensed_loop(
-    controller, period_step, x, p, steps, fine, log, flags, w_ref, k0, rec, s_state, noise, measured
-):
-    """The loop with sensors between plant and controller (as :func:`_plain_loop`);
-    ``measured`` rows get the measured ``i_d, i_q, w_m, theta_e`` and the controller's own
-    ``v_d, v_q``."""
-    step = controller.step
-    reads_angle = controller.reads_angle
-    sample, command = sensor_models.compiled(rec, s_state, x, noise, measured)
-    ovm = kernel.OVERMODULATION
-
-    def run(k_from: int, k_to: int) -> tuple[int, int]:
-        status = 0
-        k = k_from
-        try:
-            for k in range(k_from, k_to):
-                m_d, m_q, m_w, m_theta = sample(x, k, noise, rec, s_state, measured)
-                if reads_angle:
-                    controller.theta_e = float(m_theta)
-                v_d, v_q = step(k, m_d, m_q, m_w, w_ref)
-                v_d, v_q = command(float(v_d), float(v_q), x, k, rec, measured)
-                status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)[3]
-                flags[k] = controller.flags | (LIMIT_OVERMODULATION if status & ovm else 0)
-                if status > ovm:
-                    break
-        except KeyboardInterrupt:
-            raise _InterruptedError(k) from None
+            if compiled:
+                controller.flags = int(done[1]) if done[0] > k_from else 0
+            raise _InterruptedError(int(done[0])) from None
         return k, status
 
     return run
@@ -419,8 +429,6 @@ PROGRESS_PERIODS = 200_000
 
 def _progress(n: int, progress: bool | None):
     """A tqdm bar on stderr for a long run on a terminal (None: no bar)."""
-    import sys
-
     isatty = getattr(sys.stderr, "isatty", None)
     if progress is False or n < PROGRESS_PERIODS or not (callable(isatty) and isatty()):
         return None

@@ -42,7 +42,7 @@ Arguments of :func:`period_step`:
   advanced in place; fields are read and written by name (``x[0]["i_d"]``), which compiles
   and also runs interpreted;
 - ``p``: the :class:`pmsmlab.plant.records.PlantRecord` packed by
-  :func:`pmsmlab.plant.records.pack` (compiled), or ``(record,)`` (interpreted): the kernel
+  :func:`pmsmlab.packed.pack` (compiled), or ``(record,)`` (interpreted): the kernel
   reads ``p[0].motor.R`` etc. either way;
 - ``steps``: shape (2, m): load step times (s) and values (N m), ending with a +inf sentinel.
 """
@@ -239,7 +239,7 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     x : numpy.ndarray
         State record array (module docstring), advanced in place to ``t_{k+1}``.
     p : numpy.ndarray or tuple
-        Parameters: ``records.pack(record)``, or ``(record,)`` when interpreted.
+        Parameters: ``pmsmlab.packed.pack(record)``, or ``(record,)`` when interpreted.
     steps : numpy.ndarray
         Load steps (module docstring).
     fine : numpy.ndarray
@@ -333,7 +333,7 @@ def exact_switched(p) -> bool:
     Parameters
     ----------
     p : numpy.ndarray
-        ``records.pack(record)``.
+        ``pmsmlab.packed.pack(record)``.
     """
     inv = p[0].inverter
     return inv.switched and not inv.nonideal and p[0].solver.exact
@@ -379,32 +379,35 @@ def exact_switched_step(k, v_d, v_q, x, p, steps, fine, log, row):
     return _finish(s, p, OVERMODULATION if limited else 0)
 
 
-def specialized(x, p, steps, fine, log):
-    """:func:`period_step` compiled for the types of these arguments, as a callable that
-    skips numba's per-call dispatch.
+def specialized(x, p, steps, fine, log, fn=None):
+    """:func:`period_step` (or ``fn``, another function of the same arguments) compiled for
+    the types of these arguments, as a callable that skips numba's per-call dispatch.
 
     The dispatcher types every argument on every call (for a record array about 80 ns, for
-    a nested tuple 4 µs, against 2 µs for the period's integration), so the engine resolves
-    the overload once per run and calls its entry point. Call it with arguments of exactly
-    these types (the engine's ``k, row`` are ints, ``v_d, v_q`` floats, ``p`` packed).
+    a nested tuple 4 µs, against 2 µs for the period's integration), so an interpreted
+    loop resolves the overload once per run and calls its entry point. Call it with
+    arguments of exactly these types (``k, row`` ints, ``v_d, v_q`` floats, ``p`` packed).
 
     Parameters
     ----------
     x, p, steps, fine, log
         As for :func:`period_step`.
+    fn : numba dispatcher, optional
+        :func:`period_step` (default) or :func:`exact_switched_step`.
     """
+    fn = period_step if fn is None else fn
     arrays = (x, p, steps, fine, log)
-    key = tuple((a.dtype, a.ndim, a.flags.c_contiguous) for a in arrays)
+    key = (fn.__name__, *((a.dtype, a.ndim, a.flags.c_contiguous) for a in arrays))
     entry = _ENTRIES.get(key)
     if entry is None:  # nb.typeof of a record array takes ~0.2 ms: once per layout
         sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, *arrays, 0))
-        if sig not in period_step.overloads:
-            period_step.compile(sig)
-        entry = _ENTRIES[key] = period_step.overloads[sig].entry_point
+        if sig not in fn.overloads:
+            fn.compile(sig)
+        entry = _ENTRIES[key] = fn.overloads[sig].entry_point
     return entry
 
 
-#: Entry points of :func:`period_step` by the arrays' (dtype, ndim, C-contiguous).
+#: Entry points by function name and the arrays' (dtype, ndim, C-contiguous).
 _ENTRIES: dict = {}
 
 
@@ -444,5 +447,9 @@ def interpreted(user_load) -> types.SimpleNamespace:
     g["_user_load"] = lambda t, w_m: float(user_load(t, w_m))
     g["_USER_LOAD"] = True  # exact.py: its second pass in full (the slope is unknown)
     return types.SimpleNamespace(
-        period_step=g["period_step"], load_torque=g["load_torque"], step_part=g["step_part"]
+        period_step=g["period_step"],
+        exact_switched_step=g["exact_switched_step"],
+        exact_switched=g["exact_switched"],
+        load_torque=g["load_torque"],
+        step_part=g["step_part"],
     )

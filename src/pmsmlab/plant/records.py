@@ -10,10 +10,8 @@ Field types are fixed (float, bool, int as annotated, or another record): the bu
 cast, so that the compiled kernel is specialized once per record layout, not per call.
 
 The compiled kernel receives the record packed into a one-element NumPy structured array
-(:func:`pack`, its dtype derived from the annotations by :func:`record_dtype`): numba reads
-its fields by the same names (``p.motor.L_d``), and calling the kernel from Python unboxes
-one array instead of a tuple of tuples (110 ns against 230 ns per call here; the call
-happens once per simulated period). The interpreted kernel takes ``(record,)``.
+(:func:`pmsmlab.packed.pack`, its dtype derived from the annotations): numba reads its
+fields by the same names (``p.motor.L_d``). The interpreted kernel takes ``(record,)``.
 
 Adding an effect (e.g. an inverter's dead time, or sensors): add the fields to the record
 (or a new record as a new, last field of :class:`PlantRecord`, with its builder called from
@@ -23,10 +21,7 @@ Adding an effect (e.g. an inverter's dead time, or sensors): add the fields to t
 from __future__ import annotations
 
 import math
-from functools import cache
-from typing import Any, NamedTuple, get_type_hints
-
-import numpy as np
+from typing import NamedTuple
 
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.mechanics import MechanicsParams
@@ -256,46 +251,3 @@ def plant_record(
         load=load,
         solver=solver,
     )
-
-
-#: NumPy types of the scalar field annotations allowed in a record.
-_SCALARS = {float: np.float64, bool: np.bool_, int: np.int64}
-
-
-@cache
-def record_dtype(cls: type) -> np.dtype:
-    """The structured dtype of a record class: one field per annotation, nested records as
-    nested structures (aligned, as numba prefers).
-
-    Parameters
-    ----------
-    cls : type
-        A record NamedTuple class (fields annotated ``float``, ``bool``, ``int`` or another
-        record class).
-    """
-    fields: list[tuple[str, Any]] = []
-    for name, typ in get_type_hints(cls).items():
-        if isinstance(typ, type) and issubclass(typ, tuple) and hasattr(typ, "_fields"):
-            fields.append((name, record_dtype(typ)))
-        elif typ in _SCALARS:
-            fields.append((name, _SCALARS[typ]))
-        else:
-            raise TypeError(
-                f"{cls.__name__}.{name}: a record field is float, bool, int or "
-                f"a record, not {typ!r}"
-            )
-    return np.dtype(fields, align=True)
-
-
-def pack(record: NamedTuple) -> np.ndarray:
-    """A record as a one-element structured array of :func:`record_dtype`, for the
-    compiled kernel.
-
-    Parameters
-    ----------
-    record : NamedTuple
-        E.g. a :class:`PlantRecord` from :func:`plant_record`.
-    """
-    # a NamedTuple of NamedTuples is a nested tuple in field order: NumPy fills the
-    # structure from it position by position
-    return np.array([record], dtype=record_dtype(type(record)))

@@ -1,0 +1,288 @@
+"""The engine's one loop: sample, sensors, controller step, command, plant period.
+
+:func:`run_periods` is the loop's only definition. Per period ``k`` of a chunk it
+
+1. samples the plant state record at ``t_k`` (``i_d, i_q, ω_m, θ_e``), through the sensors
+   when the run has any (:mod:`pmsmlab.plant.sensors`: encoder, speed filter, ADC, noise;
+   ``measured`` keeps what the controller saw);
+2. passes the sample through ``observe`` (the place of a state observer between the sensors
+   and the controller: the identity :func:`no_observer` today);
+3. runs the controller's step, ``step(c, s, k, i_d, i_q, w_m, theta_e, w_ref) -> (v_d, v_q,
+   flags)`` (the convention of :mod:`pmsmlab.control.base`);
+4. turns a sensed run's command from the measured into the plant's frame, and integrates
+   the plant over the period (:func:`pmsmlab.plant.kernel.period_step`, or its layout for
+   the ideal switched bridge with the exact integrator,
+   :func:`pmsmlab.plant.kernel.exact_switched_step`: the same operations);
+5. stores the period's flags and stops on a stop status (a trip, a non-finite state or
+   command).
+
+``step`` and ``observe`` are names the loop's source reads from its globals. For a
+controller with a compiled step, :func:`compiled_loop` builds the loop from this one source
+with the step bound, and compiles it with numba (``cache=True``, one cache entry per step:
+a jitted function passed as an argument would be cached but never found again by another
+process). For a controller written in Python, or a run whose load is a Python callable,
+:func:`interpreted_loop` runs the same source through the interpreter with the Python
+counterparts bound (the controller's :meth:`~pmsmlab.control.base.Controller.step` through
+:func:`python_step`, the compiled kernel's entry points or the interpreted kernel).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import types
+from collections.abc import Callable
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from pmsmlab.control.base import LIMIT_OVERMODULATION
+from pmsmlab.plant.kernel import OVERMODULATION, exact_switched, exact_switched_step, period_step
+from pmsmlab.plant.sensors import command, make_record, sample
+
+#: Values of ``simulate(..., engine=)``.
+ENGINES = ("auto", "compiled", "python")
+#: Environment variable read by ``engine="auto"``: ``python`` forces the interpreted loop
+#: (set by the CLI's ``--python-loop``, so that process workers inherit it).
+ENGINE_ENV = "PMSMLAB_ENGINE"
+
+
+@nb.njit(cache=True, inline="always")
+def angle(x):
+    """The electrical angle (rad) of the plant state.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        The plant state record array (:mod:`pmsmlab.plant.state`).
+    """
+    return x[0]["theta_e"]
+
+
+@nb.njit(cache=True, inline="always")
+def no_observer(k, i_d, i_q, w_m, theta_e):
+    """The loop's observer when there is none: the sample as it is (A, A, rad/s, rad).
+
+    Parameters
+    ----------
+    k : int
+        Sample index.
+    i_d, i_q, w_m, theta_e : float
+        The (sensed) sample.
+    """
+    return i_d, i_q, w_m, theta_e
+
+
+def run_periods(
+    k_from,
+    k_to,
+    k0,
+    x,
+    p,
+    steps,
+    fine,
+    log,
+    flags,
+    w_ref,
+    c,
+    s,
+    sensed,
+    sens,
+    sens_state,
+    noise,
+    measured,
+    done,
+):
+    """Run the periods ``[k_from, k_to)`` of a run (module docstring).
+
+    Parameters
+    ----------
+    k_from, k_to : int
+        The chunk's periods (indices into ``log``, ``flags``, ``w_ref``).
+    k0 : int
+        Sample index of period 0 (a run continued from a snapshot).
+    x, p, steps, fine, log : numpy.ndarray
+        The plant state record, the packed plant record, load steps, phase-current rows and
+        sample log (:func:`pmsmlab.plant.kernel.period_step`).
+    flags : numpy.ndarray
+        Per-period flags (int64), written: the step's bits and ``LIMIT_OVERMODULATION``.
+    w_ref : numpy.ndarray
+        Speed reference (rad/s), padded by the controller's preview.
+    c, s : object
+        The controller's coefficients and state, passed to ``step`` as they are.
+    sensed : bool
+        Whether the sensors are in the loop.
+    sens : SensorRecord
+        :func:`pmsmlab.plant.sensors.make_record` (not read when ``sensed`` is false).
+    sens_state, noise, measured : numpy.ndarray
+        Sensor memory, current noise (n, 2) and the measured rows (n, 6)
+        (:func:`pmsmlab.plant.sensors.sample`).
+    done : numpy.ndarray
+        Shape (2,), int64: the number of periods completed, after each period (what a
+        Ctrl-C arriving during the call reports), and the step's own flags of the last
+        one, at the end.
+
+    Returns
+    -------
+    k : int
+        The last period run.
+    status : int
+        Its kernel status (a stop status ends the chunk early).
+    """
+    xs = x[0]
+    exact_plant = exact_switched(p)
+    i_d, i_q, w_m = xs["i_d"], xs["i_q"], xs["w_m"]  # then the plant's next sample
+    status = 0
+    f = 0
+    k = k_from
+    for k in range(k_from, k_to):
+        if sensed:
+            i_d, i_q, w_m, theta_e = sample(x, k, noise, sens, sens_state, measured)
+        else:
+            theta_e = angle(x)
+        i_d, i_q, w_m, theta_e = observe(k, i_d, i_q, w_m, theta_e)  # noqa: F821
+        v_d, v_q, f = step(c, s, k, i_d, i_q, w_m, theta_e, w_ref)  # noqa: F821
+        if sensed:
+            v_d, v_q = command(v_d, v_q, x, k, sens, measured)
+        if exact_plant and math.isfinite(v_d) and math.isfinite(v_q):
+            i_d, i_q, w_m, status = exact_switched_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        else:
+            i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
+        done[0] = k + 1
+        if status > OVERMODULATION:
+            break
+    done[1] = f
+    return k, status
+
+
+def _bound(name: str, **names: Any) -> types.FunctionType:
+    """:func:`run_periods` from its own code with ``names`` bound in its globals."""
+    g = dict(globals()) | {"observe": no_observer} | names
+    fn = types.FunctionType(run_periods.__code__, g, name)
+    fn.__qualname__ = name
+    fn.__doc__ = run_periods.__doc__
+    return fn
+
+
+def compiled_loop(step) -> Callable[..., tuple[int, int]]:
+    """:func:`run_periods` with the compiled ``step`` bound, compiled (once per step and
+    process; numba's cache keeps it across processes).
+
+    Parameters
+    ----------
+    step : numba dispatcher
+        A compiled step (:class:`pmsmlab.control.base.CompiledStep`).
+    """
+    loop = _COMPILED.get(step)
+    if loop is None:
+        py = step.py_func
+        digest = hashlib.sha256(py.__code__.co_code + repr(py.__code__.co_consts).encode())
+        name = f"run_periods__{py.__module__.replace('.', '_')}__{py.__name__}"
+        fn = _bound(f"{name}__{digest.hexdigest()[:8]}", step=step)
+        loop = _COMPILED[step] = nb.njit(cache=True)(fn)
+    return loop
+
+
+def interpreted_loop(
+    step, x: np.ndarray, kernel_functions: dict[str, Any]
+) -> Callable[..., tuple[int, int]]:
+    """:func:`run_periods` run by the interpreter, with Python callables bound (pass it a
+    list as ``done``: cheaper to write from Python than an array).
+
+    Parameters
+    ----------
+    step : callable
+        ``step(c, s, k, i_d, i_q, w_m, theta_e, w_ref) -> (v_d, v_q, flags)``, e.g.
+        :func:`python_step`.
+    x : numpy.ndarray
+        The run's plant state record array (its angle is read through a float view: a
+        NumPy record's field by name costs more than a period's integration).
+    kernel_functions : dict
+        ``period_step``, ``exact_switched_step``, ``exact_switched``, ``sample`` and
+        ``command`` as the interpreter calls them (the compiled kernel's entry points, or
+        the interpreted kernel for a Python-callable load).
+    """
+    floats = x.view(np.float64)
+    i_theta = (x.dtype.names or ()).index("theta_e")
+
+    def angle_of(x_: np.ndarray) -> float:
+        return float(floats[i_theta])
+
+    return _bound(
+        "run_periods_interpreted",
+        step=step,
+        observe=python_observer,
+        angle=angle_of,
+        **kernel_functions,
+    )
+
+
+def python_observer(k, i_d, i_q, w_m, theta_e):
+    """:func:`no_observer` for the interpreted loop (a compiled call from Python would cost
+    more than the period's work).
+
+    Parameters
+    ----------
+    k : int
+        Sample index.
+    i_d, i_q, w_m, theta_e : float
+        The (sensed) sample (A, A, rad/s, rad).
+    """
+    return i_d, i_q, w_m, theta_e
+
+
+def python_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
+    """A :class:`~pmsmlab.control.base.Controller`'s Python step in the loop's convention:
+    ``c`` is the controller (``s`` is not used); a controller that reads the angle gets
+    ``theta_e`` (rad) first.
+
+    Parameters
+    ----------
+    c : Controller
+        The controller.
+    s : None
+        Not used.
+    k : int
+        Sample index.
+    i_d, i_q, w_m, theta_e : float
+        The sample (A, A, rad/s, rad).
+    w_ref : numpy.ndarray
+        Speed reference (rad/s).
+    """
+    if c.reads_angle:
+        c.theta_e = float(theta_e)
+    v_d, v_q = c.step(k, i_d, i_q, w_m, w_ref)
+    return float(v_d), float(v_q), c.flags
+
+
+def record_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
+    """A :class:`~pmsmlab.control.base.RecordController`'s compiled step called from
+    Python in the loop's convention (``c`` is the controller, ``s`` not used), a failed step
+    reported by its flags as in the compiled loop.
+
+    Parameters
+    ----------
+    c : RecordController
+        The controller.
+    s : None
+        Not used.
+    k : int
+        Sample index.
+    i_d, i_q, w_m, theta_e : float
+        The sample (A, A, rad/s, rad).
+    w_ref : numpy.ndarray
+        Speed reference (rad/s).
+    """
+    return c.step_with_flags(k, i_d, i_q, w_m, theta_e, w_ref)
+
+
+#: The loops compiled in this process, by step.
+_COMPILED: dict[Any, Any] = {}
+
+
+def no_sensors() -> tuple:
+    """The sensor arguments of :func:`run_periods` for a run without sensors: ``sensed``
+    false, a record with every sensor off, and empty memory, noise and measured rows."""
+    return False, make_record(1, 1.0), np.zeros(2), np.zeros((0, 2)), np.zeros((0, 6))
