@@ -5,7 +5,7 @@ import shlex
 from pathlib import Path
 
 from pmsmlab.cli.main import main
-from pmsmlab.control.reference import unregister
+from pmsmlab.control.registry import unregister
 
 DOCS = Path(__file__).parent.parent / "docs"
 

@@ -23,7 +23,7 @@ from pmsmlab.control.mpc_qp import ConstrainedMPC
 from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.pi import DISCRETIZATIONS, CascadedPI
 from pmsmlab.control.pi_design import design_imc
-from pmsmlab.control.reference import register, unregister
+from pmsmlab.control.registry import register, unregister
 from pmsmlab.control.settings import (
     ConstrainedMPCSettings,
     MPCSettings,

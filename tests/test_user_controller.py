@@ -8,7 +8,7 @@ import pytest
 
 from pmsmlab.analysis.sweep import SweepSettings, run_sweep
 from pmsmlab.cli.main import main
-from pmsmlab.control import reference
+from pmsmlab.control import registry
 from pmsmlab.control.registry import make_controller, names
 from pmsmlab.errors import PmsmlabError
 
@@ -174,25 +174,25 @@ def test_module_reference_and_register(ctrl_file, monkeypatch):
     try:
         _check_register(mod)
     finally:
-        reference.unregister("my-pi")
-        reference.unregister("my-local")
+        registry.unregister("my-pi")
+        registry.unregister("my-local")
     assert "my-pi" not in names()
 
 
 def _check_register(mod):
-    reference.register("my-pi", mod.make)
+    registry.register("my-pi", mod.make)
     assert make_controller("my-pi").name == "MY-PI"
-    assert reference.point_reference("my-pi", "process")[0] == "my_ctrl:make"
+    assert registry.point_reference("my-pi", "process")[0] == "my_ctrl:make"
     with pytest.raises(PmsmlabError, match="a built-in controller has that name"):
-        reference.register("pi-1", mod.make)
+        registry.register("pi-1", mod.make)
 
     def local(motor, inverter, **options):
         return mod.make(motor, inverter, **options)
 
-    reference.register("my-local", local)
+    registry.register("my-local", local)
     with pytest.raises(PmsmlabError, match="worker processes cannot import"):
-        reference.point_reference("my-local", "process")
-    assert reference.point_reference("my-local", "serial")[0] == "my-local"
+        registry.point_reference("my-local", "process")
+    assert registry.point_reference("my-local", "serial")[0] == "my-local"
 
 
 @pytest.mark.parametrize(

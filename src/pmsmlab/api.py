@@ -203,11 +203,11 @@ def _check_budget(
     """Refuse a run whose arrays exceed the memory limit or whose files exceed the disk."""
     import shutil
 
-    from pmsmlab.engine.budget import check_run_memory, gib
+    from pmsmlab.engine.budget import check_run_memory, gib, logged_intervals
     from pmsmlab.engine.result import file_bytes
 
     n = check_run_memory(ctrl, sc, inverter, sim, sensors)
-    need = file_bytes(n, 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13))
+    need = file_bytes(n, logged_intervals(inverter, sim.modulation))
     free = shutil.disk_usage(out_dir).free
     if need > free:
         raise PmsmlabError(

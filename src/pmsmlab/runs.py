@@ -36,7 +36,7 @@ def run_record(controller: str, options: dict[str, Any], design_motor: Any) -> d
     design_motor : MotorParams
         The nominal model the controller was designed from.
     """
-    from pmsmlab.control.reference import canonical, is_reference, source_hash
+    from pmsmlab.control.user_controller import canonical, is_reference, source_hash
 
     ref = canonical(controller) if is_reference(controller) else controller
     given = {k: v for k, v in options.items() if v is not None}
@@ -86,7 +86,7 @@ def replay_arguments(path: str | Path) -> dict[str, Any]:
         The file is not a repeatable result, or a user controller's file has changed
         since (its SHA-256 differs), which would not repeat the run.
     """
-    from pmsmlab.control.reference import is_reference, source_hash
+    from pmsmlab.control.user_controller import is_reference, source_hash
     from pmsmlab.engine.scenario_file import parse
     from pmsmlab.params import InverterParams, MotorParams, SimulationParams, from_mapping
 

@@ -289,7 +289,7 @@ def run_sweep(
         sensors out (module docstring).
     """
     from pmsmlab.analysis.linear import linear_closed_loop
-    from pmsmlab.control.reference import point_reference
+    from pmsmlab.control.registry import point_reference
     from pmsmlab.engine.scenario_refs import sweep_operating_point
 
     motor = motor or MotorParams()
@@ -307,7 +307,7 @@ def run_sweep(
     loops: dict[str, ClosedLoop] = {}
     operating: dict[str, dict] = {}
     check_options(controllers, options)
-    check_sweep_memory(settings, len(controllers), T_s, workers, tuple(trace_frequencies))
+    check_sweep_memory(settings, len(controllers), inverter, workers, tuple(trace_frequencies))
     bar = _prepare_bar(
         len(controllers) * (len(settings.frequencies) + len(trace_frequencies)),
         progress,

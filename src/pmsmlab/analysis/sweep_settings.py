@@ -6,6 +6,7 @@ simulation (Nyquist, memory). The procedure is in :mod:`pmsmlab.analysis.sweep`.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,6 +18,7 @@ from pmsmlab.control.base import (
     LIMIT_VOLTAGE,
     QP_FAILED,
 )
+from pmsmlab.engine.budget import check_memory, logged_intervals, memory_limit, run_bytes
 from pmsmlab.errors import ParameterError
 from pmsmlab.params import (
     InverterParams,
@@ -271,7 +273,7 @@ def _window_s(settings: SweepSettings, f: float) -> float:
 def check_sweep_memory(
     settings: SweepSettings,
     n_controllers: int,
-    T_s: float,
+    inverter: InverterParams,
     workers: int | None = None,
     trace_frequencies: tuple = (),
 ) -> None:
@@ -283,8 +285,9 @@ def check_sweep_memory(
         The frequencies, windows and the settling cap.
     n_controllers : int
         Controllers swept.
-    T_s : float
-        Control period (s).
+    inverter : InverterParams
+        The control period and the phase-current rows a period logs (more with dead time
+        or threshold drops, :func:`pmsmlab.engine.budget.logged_intervals`).
     workers : int, optional
         Points simulated at once (default: the cores).
     trace_frequencies : tuple of float
@@ -296,14 +299,10 @@ def check_sweep_memory(
         Naming the lowest frequency (the longest point) or the number of points, with the
         estimate.
     """
-    import os
-
-    from pmsmlab.engine.budget import check_memory, memory_limit, run_bytes
-
-    n_int = 7 if settings.modulation == "switched" else 1
+    n_int = logged_intervals(inverter, settings.modulation)
     freqs = [*settings.frequencies, *trace_frequencies]
     f_low = min(freqs)
-    n = math.ceil((settings.settle_max + _window_s(settings, f_low)) / T_s)
+    n = math.ceil((settings.settle_max + _window_s(settings, f_low)) / inverter.T_s)
     per_point = run_bytes(n, n_int) + (8 * 32 * n if f_low in trace_frequencies else 0)
     if per_point > memory_limit():
         check_memory(

@@ -2,7 +2,7 @@
 repeated from its result, and the ``scenarios`` listing.
 
 Controller references (``my_ctrl.py:make``) need nothing here: every place that takes a
-controller name resolves them (:mod:`pmsmlab.control.reference`).
+controller name resolves them (:mod:`pmsmlab.control.user_controller`).
 """
 
 from __future__ import annotations

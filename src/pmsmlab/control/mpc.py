@@ -34,6 +34,7 @@ from pmsmlab.control.base import LIMIT_VOLTAGE, STEP_FAILED, LinearController, R
 from pmsmlab.control.mpc_increment import first_increment
 from pmsmlab.control.mpc_model import (
     augmented_model,
+    check_hessian,
     discrete_model_dq,
     mpc_gain,
     prediction_matrices,
@@ -329,31 +330,7 @@ class MPC(RecordController):
 
     def _check_hessian(self) -> None:
         A, B, C = self._augmented(0.0)
-        H, _ = prediction_matrices(A, B, C, self.N, self.M)
-        lam = np.tile([self.lam_id, self.lam_w], self.N)
-        gam = np.tile([self.gam_vd, self.gam_vq], self.M)
-        G = H.T @ (lam[:, None] * H) + np.diag(gam)
-        eig = np.linalg.eigvalsh(G)
-        if not eig[0] > 1e-12 * max(eig[-1], 1e-300):
-            raise ParameterError("mpc.weights", self._hessian_reason(eig))
-
-    def _hessian_reason(self, eig: np.ndarray) -> str:
-        """Why the Hessian of eq. (19) is refused, and which weights to change."""
-        weights = (
-            f"N={self.N}, M={self.M}, lam_id={self.lam_id:g}, lam_w={self.lam_w:g}, "
-            f"gam_vd={self.gam_vd:g}, gam_vq={self.gam_vq:g}"
-        )
-        if min(self.gam_vd, self.gam_vq) == 0.0 and not eig[0] > 0.0:
-            return (
-                f"the Hessian H'ΛH + Γ of eq. (19) is singular (smallest eigenvalue "
-                f"{eig[0]:.3g}) with {weights}: make gam_vd and gam_vq > 0"
-            )
-        big = "lam_w" if self.lam_w >= self.lam_id else "lam_id"
-        return (
-            f"the Hessian H'ΛH + Γ of eq. (19) is ill-conditioned (condition number "
-            f"{eig[-1] / max(eig[0], 1e-300):.3g} > 1e12) with {weights}: the weights "
-            f"span too many decades; lower {big} or raise gam_vd and gam_vq"
-        )
+        check_hessian(prediction_matrices(A, B, C, self.N, self.M)[0], self.options)
 
     def _discrete(
         self, w_r: float, i_d: float = 0.0, i_q: float = 0.0

@@ -28,8 +28,12 @@ without forming them.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numba
 import numpy as np
+
+from pmsmlab.errors import ParameterError
 
 
 @numba.njit(cache=True)
@@ -236,3 +240,45 @@ def mpc_gain(
         G[2 * a, 2 * a] += gam_vd
         G[2 * a + 1, 2 * a + 1] += gam_vq
     return np.linalg.solve(G, HtL)
+
+
+def check_hessian(H: np.ndarray, settings: Any) -> None:
+    """Refuse weights for which the Hessian ``Hᵀ Λ̄ H + Γ̄`` of eq. (19) is not safely
+    positive definite (condition number above 1e12).
+
+    Parameters
+    ----------
+    H : numpy.ndarray, shape (2N, 2M)
+        Eq. (20) (the MPC checks it at ``ω_r = 0``).
+    settings : MPCSettings or ConstrainedMPCSettings
+        Horizons ``N, M`` and weights ``lam_id, lam_w, gam_vd, gam_vq``.
+
+    Raises
+    ------
+    ParameterError
+        ``mpc.weights``: singular (with the input weights to raise) or ill-conditioned
+        (with the weight to lower).
+    """
+    s = settings
+    lam = np.tile([s.lam_id, s.lam_w], s.N)
+    gam = np.tile([s.gam_vd, s.gam_vq], s.M)
+    eig = np.linalg.eigvalsh(H.T @ (lam[:, None] * H) + np.diag(gam))
+    if eig[0] > 1e-12 * max(eig[-1], 1e-300):
+        return
+    weights = (
+        f"N={s.N}, M={s.M}, lam_id={s.lam_id:g}, lam_w={s.lam_w:g}, "
+        f"gam_vd={s.gam_vd:g}, gam_vq={s.gam_vq:g}"
+    )
+    if min(s.gam_vd, s.gam_vq) == 0.0 and not eig[0] > 0.0:
+        raise ParameterError(
+            "mpc.weights",
+            f"the Hessian H'ΛH + Γ of eq. (19) is singular (smallest eigenvalue "
+            f"{eig[0]:.3g}) with {weights}: make gam_vd and gam_vq > 0",
+        )
+    big = "lam_w" if s.lam_w >= s.lam_id else "lam_id"
+    raise ParameterError(
+        "mpc.weights",
+        f"the Hessian H'ΛH + Γ of eq. (19) is ill-conditioned (condition number "
+        f"{eig[-1] / max(eig[0], 1e-300):.3g} > 1e12) with {weights}: the weights "
+        f"span too many decades; lower {big} or raise gam_vd and gam_vq",
+    )

@@ -1,4 +1,5 @@
-"""Controllers by name: the presets the command line offers.
+"""Controllers by name: the presets the command line offers, and the names a user gives
+a factory of their own (:func:`register`).
 
 A new controller is one new module plus one entry here.
 """
@@ -6,8 +7,11 @@ A new controller is one new module plus one entry here.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import inspect
 import warnings
 from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
 from typing import Any
 
 from pmsmlab.control.base import Controller
@@ -26,6 +30,7 @@ from pmsmlab.control.settings import (
     PISettings,
     option_names,
 )
+from pmsmlab.control.user_controller import build, canonical, is_reference, source_hash
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SalientMotorParams
 
@@ -122,11 +127,13 @@ SETTINGS: dict[str, Any] = {
 }
 
 #: The names whose factories take ``(motor, inverter, settings)``; a controller added by
-#: :func:`pmsmlab.control.reference.register` takes ``(motor, inverter, **options)``.
+#: :func:`register` takes ``(motor, inverter, **options)``.
 _BUILTIN = frozenset(FACTORIES)
+#: The factories given by :func:`register`, by name.
+_REGISTERED: dict[str, Factory] = {}
 
 #: Every option some built-in controller reads; a user controller
-#: (:mod:`pmsmlab.control.reference`) receives those given.
+#: (:mod:`pmsmlab.control.user_controller`) receives those given.
 ALL_OPTIONS = tuple(dict.fromkeys(n for cls in FAMILIES for n in option_names(cls)))
 
 
@@ -139,8 +146,6 @@ def options_of(name: str) -> tuple[str, ...]:
         A registry name (``"pi-1"``, ``"mpc-1d"``, ``"open-loop"``, ...) or a user
         controller reference (which may read any option).
     """
-    from pmsmlab.control.reference import is_reference
-
     key = _key(name)
     if is_reference(key) or key not in SETTINGS:  # a user controller without settings class
         return ALL_OPTIONS
@@ -227,8 +232,6 @@ def options_for(name: str, options: Mapping[str, Any]) -> dict[str, Any]:
 
 def _key(name: Any) -> str:
     """The registry key of ``name`` (lower case), or a user reference as written."""
-    from pmsmlab.control.reference import is_reference
-
     if not isinstance(name, str):
         raise TypeError(
             f"controller name must be a str such as 'pi-1', got {type(name).__name__} {name!r}"
@@ -283,7 +286,7 @@ def make_controller(
     ----------
     name : str
         A registry name, see :func:`names`, or a user controller, ``file.py:factory`` or
-        ``package.module:factory`` (:mod:`pmsmlab.control.reference`), which receives the
+        ``package.module:factory`` (:mod:`pmsmlab.control.user_controller`), which receives the
         options given.
     motor : MotorParams, optional
         The paper's motor when omitted.
@@ -303,14 +306,12 @@ def make_controller(
         An unknown name, an unknown option or one the controller does not read (named,
         with the controller), or an invalid value (:class:`~pmsmlab.errors.ParameterError`).
     """
-    from pmsmlab.control import reference
-
     key = _key(name)
     motor = _params_arg("motor", motor, (MotorParams, SalientMotorParams))
     inverter = _params_arg("inverter", inverter, InverterParams)
     options = {k: v for k, v in options.items() if v is not None}
-    if reference.is_reference(key):
-        return reference.build(key, motor, inverter, **options)
+    if is_reference(key):
+        return build(key, motor, inverter, **options)
     if key == "open-loop" and options.get("replay") is not None:
         both = [k for k in ("v_d", "v_q") if k in options]
         if both:
@@ -358,3 +359,104 @@ def _params_arg(arg: str, value: Any, cls: type | tuple[type, ...]) -> Any:
             f"load_toml(path, {first}, {arg!r})), got {type(value).__name__}"
         )
     return value
+
+
+def register(name: str, factory: Factory, *, settings: Any = None, replace: bool = False) -> None:
+    """Offer ``factory`` under ``name`` wherever a registry name is accepted (Python API).
+
+    Parameters
+    ----------
+    name : str
+        Short name, e.g. ``"my-pi"`` (lower case, no ``:``).
+    factory : callable
+        ``factory(motor, inverter, **options) -> Controller``. Sweeps with worker processes
+        or Dask import it by ``factory.__module__:factory.__qualname__``, so for those it
+        must be defined at the top level of an importable module.
+    settings : dataclass instance, optional
+        The controller's default settings (a frozen dataclass, best a
+        :class:`pmsmlab.control.settings.Settings` subclass, which validates its fields).
+        With it, ``make_controller`` refuses an option that is not one of its fields and
+        calls the factory with every field; without it, the factory receives the options
+        given.
+    replace : bool
+        Allow replacing an existing name (never a built-in one).
+
+    Raises
+    ------
+    PmsmlabError
+        A bad name, a built-in name, an existing name without ``replace``, or a factory
+        that is not callable.
+    """
+    if not isinstance(name, str) or not name or ":" in name or name != name.lower():
+        raise PmsmlabError(f"register: name must be lower case without ':', got {name!r}")
+    if not callable(factory):
+        raise PmsmlabError(f"register {name}: factory must be callable, got {factory!r}")
+    if name in FACTORIES and name not in _REGISTERED:
+        raise PmsmlabError(f"register {name}: a built-in controller has that name")
+    if name in _REGISTERED and not replace:
+        raise PmsmlabError(f"register {name}: already registered (pass replace=True)")
+    if settings is not None and (
+        not dataclasses.is_dataclass(settings) or isinstance(settings, type)
+    ):
+        raise PmsmlabError(
+            f"register {name}: settings must be a dataclass instance (the "
+            f"defaults), got {settings!r}"
+        )
+    FACTORIES[name] = factory
+    SETTINGS.pop(name, None)
+    if settings is not None:
+        SETTINGS[name] = settings
+    _REGISTERED[name] = factory
+
+
+def unregister(name: str) -> None:
+    """Remove a name given by :func:`register` (built-in names stay).
+
+    Parameters
+    ----------
+    name : str
+        A registered name; unknown names are ignored.
+    """
+    if _REGISTERED.pop(name, None) is not None:
+        FACTORIES.pop(name, None)
+        SETTINGS.pop(name, None)
+
+
+def point_reference(name: str, executor: str = "serial") -> tuple[str, str | None]:
+    """How a sweep point names its controller, and the source hash that keys its cache.
+
+    Parameters
+    ----------
+    name : str
+        A registry name, a registered name or a reference.
+    executor : str
+        ``"serial"`` or another executor (worker processes, Dask), whose workers must be
+        able to import a registered factory.
+
+    Returns
+    -------
+    reference : str
+        A built-in name unchanged; a registered factory as ``module:qualname`` (as the name
+        itself when running serially and it is not importable); a reference made absolute.
+    source_sha256 : str or None
+        :func:`source_hash` for user controllers, None for built-in ones.
+    """
+    if is_reference(name):
+        ref = canonical(name)
+        return ref, source_hash(ref)
+    factory = _REGISTERED.get(name)
+    if factory is None:
+        return name, None
+    module, qual = getattr(factory, "__module__", None), getattr(factory, "__qualname__", "")
+    importable = module not in (None, "__main__") and qual.isidentifier()
+    source = inspect.getsourcefile(factory)
+    digest = hashlib.sha256(Path(source).read_bytes()).hexdigest() if source else None
+    if importable:
+        return f"{module}:{qual}", digest
+    if executor != "serial":
+        raise PmsmlabError(
+            f"controller {name}: its factory {qual or factory!r} is defined "
+            f"in {module or '?'}, which worker processes cannot import; run "
+            "serially or register a top-level function of a module"
+        )
+    return name, digest

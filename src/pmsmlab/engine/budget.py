@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.simulation import check_duration
+from pmsmlab.plant.kernel import phase_current_rows
+from pmsmlab.plant.records import inverter_record
 from pmsmlab.plant.state import STATE_DTYPE
 
 if TYPE_CHECKING:
@@ -119,7 +121,7 @@ def check_run_memory(
         With sensors the measured signals are kept too.
     """
     n = check_duration(scenario.t_end, inverter.T_s, "scenario.t_end")
-    n_int = logged_intervals(inverter, sim)
+    n_int = logged_intervals(inverter, sim.modulation)
     measured = 6 if sensors is not None and sensors.enabled else 0
     need = run_bytes(n, n_int, controller.preview, measured)
     if need <= memory_limit():  # the usual case: no message to format
@@ -134,17 +136,20 @@ def check_run_memory(
     return n
 
 
-def logged_intervals(inverter: InverterParams, sim: SimulationParams) -> int:
-    """Phase-current rows per period: 7 switched, 13 with dead time or drops, 1 average.
+def logged_intervals(inverter: InverterParams, modulation: str) -> int:
+    """Phase-current rows per period of a run (:func:`pmsmlab.plant.kernel.phase_current_rows`
+    on the inverter's record): 7 switched, 13 with dead time or threshold drops (not with
+    the on-resistance alone: it adds no interval), 1 average.
 
     Parameters
     ----------
     inverter : InverterParams
-        Ideal or not (dead time, drops).
-    sim : SimulationParams
-        The modulation.
+        Dead time and drops.
+    modulation : str
+        ``"switched"`` or ``"average"`` (``SimulationParams.modulation``).
     """
-    return 1 if sim.modulation != "switched" else (7 if inverter.ideal else 13)
+    rec = inverter_record(inverter, modulation == "switched")
+    return phase_current_rows(rec.switched, rec.nonideal)
 
 
 def run_bytes(n: int, n_int: int, preview: int = 0, measured: int = 0) -> int:

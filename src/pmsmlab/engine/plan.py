@@ -104,5 +104,5 @@ def run_plan(
     if mechanics is not None:
         settings["mechanics"] = plain_dict(mechanics)
     flat = frozenset(k for k, d in settings.items() if all(type(v) in ATOMS for v in d.values()))
-    n_int = logged_intervals(inverter, sim)
+    n_int = logged_intervals(inverter, sim.modulation)
     return RunPlan(n, n_int, t, w_ref, record, packed, steps, settings, flat)

@@ -75,6 +75,31 @@ from pmsmlab.plant.rk4 import _rk4_rigid, _rk4_two_mass
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
+#: Rows ``[t, i_a, i_b, i_c]`` a switched period writes into ``fine``: one per SVM interval
+#: of the ideal bridge, and room for the up to 13 intervals of a bridge with dead time or
+#: device drops (those not used stay NaN); an average-model period writes one.
+ROWS_SWITCHED = 7
+ROWS_NONIDEAL = 13
+
+
+def phase_current_rows(switched: bool, nonideal: bool) -> int:
+    """The phase-current rows one period takes in ``fine`` (:data:`ROWS_SWITCHED`,
+    :data:`ROWS_NONIDEAL`, or 1 for the average model): the one rule the engine allocates
+    by and the kernel writes by.
+
+    Parameters
+    ----------
+    switched : bool
+        Switched (SVM intervals) or average modulation.
+    nonideal : bool
+        Dead time or device threshold drops (``InverterRecord.nonideal``; the devices'
+        on-resistance adds no interval).
+    """
+    if not switched:
+        return 1
+    return ROWS_NONIDEAL if nonideal else ROWS_SWITCHED
+
+
 #: Status bits returned by :func:`period_step`.
 OVERMODULATION = 4
 NOT_FINITE = 8
@@ -171,7 +196,8 @@ def _with_average_error(s, v_alpha, v_beta, inv):
 def _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     """One switched period with dead time and device drops (:mod:`pmsmlab.plant.deadtime`):
     up to 13 intervals, each phase current's sign read at its leg's commanded edges from the
-    state integrated up to there; ``fine`` gets one row per interval from ``13 row``.
+    state integrated up to there; ``fine`` gets one row per interval from
+    ``ROWS_NONIDEAL row``.
     Returns True if the command was limited to the hexagon."""
     inv = p.inverter
     T_s, V_dc = inv.T_s, inv.V_dc
@@ -188,7 +214,7 @@ def _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     deadtime.initial_legs(duty, legs, pend_t)
     t = 0.0
     ie = 0
-    r = 13 * row
+    r = ROWS_NONIDEAL * row
     while t < T_s:
         i_abc = _phase_currents(s_x)
         ie = deadtime.process_events(
@@ -219,7 +245,7 @@ def _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
         t = t0
         for i in range(7):
             dt = edges[i + 1] - edges[i]
-            _log_phase_currents(fine, 7 * row + i, t, s)
+            _log_phase_currents(fine, ROWS_SWITCHED * row + i, t, s)
             if dt > 0.0:
                 integrate_interval(x, t, dt, v_a[i], v_b[i], p, steps)
             t += dt
@@ -243,8 +269,8 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     steps : numpy.ndarray
         Load steps (module docstring).
     fine : numpy.ndarray
-        Output rows ``[t, i_a, i_b, i_c]`` at the start of each switching interval (7 rows
-        per period, switched) or of the period (1 row, average), from row ``7 row`` / ``row``.
+        Output rows ``[t, i_a, i_b, i_c]`` at the start of each switching interval or of the
+        period (average), :func:`phase_current_rows` per period from row ``rows · row``.
     log : numpy.ndarray
         State records, one per sample: ``log[row]`` gets the state at the sample with the
         command ``v_d, v_q``.

@@ -34,8 +34,8 @@ from typing import Any
 from pmsmlab.analysis import metrics as _metrics
 from pmsmlab.analysis.limits import LimitMetrics, format_limits, limit_metrics
 from pmsmlab.analysis.metrics import TrackingMetrics, flag_names, tracking_metrics
-from pmsmlab.control.reference import file_stem, is_reference
 from pmsmlab.control.registry import check_options, make_controller, options_for
+from pmsmlab.control.user_controller import file_stem, is_reference
 from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.engine.scenario_refs import resolve_scenario

@@ -13,12 +13,11 @@ edited file is imported afresh; the same hash keys the user controller's sweep p
 point cache (:func:`source_hash`), so an edited controller is never served stale points.
 Only the factory's own file is hashed, not modules it imports.
 
-From Python, :func:`register` gives a factory a short name.
+From Python, :func:`pmsmlab.control.registry.register` gives a factory a short name.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import importlib
 import importlib.util
@@ -35,7 +34,6 @@ from pmsmlab.errors import PmsmlabError
 Factory = Callable[..., Controller]
 
 _FILE_MODULES: dict[tuple[str, str], ModuleType] = {}
-_REGISTERED: dict[str, Factory] = {}
 
 
 def is_reference(name: str) -> bool:
@@ -193,111 +191,6 @@ def build(ref: str, motor: Any, inverter: Any, **options: Any) -> Controller:
             f"{type(ctrl).__name__}, not a pmsmlab Controller"
         )
     return ctrl
-
-
-def register(name: str, factory: Factory, *, settings: Any = None, replace: bool = False) -> None:
-    """Offer ``factory`` under ``name`` wherever a registry name is accepted (Python API).
-
-    Parameters
-    ----------
-    name : str
-        Short name, e.g. ``"my-pi"`` (lower case, no ``:``).
-    factory : callable
-        ``factory(motor, inverter, **options) -> Controller``. Sweeps with worker processes
-        or Dask import it by ``factory.__module__:factory.__qualname__``, so for those it
-        must be defined at the top level of an importable module.
-    settings : dataclass instance, optional
-        The controller's default settings (a frozen dataclass, best a
-        :class:`pmsmlab.control.settings.Settings` subclass, which validates its fields).
-        With it, ``make_controller`` refuses an option that is not one of its fields and
-        calls the factory with every field; without it, the factory receives the options
-        given.
-    replace : bool
-        Allow replacing an existing name (never a built-in one).
-
-    Raises
-    ------
-    PmsmlabError
-        A bad name, a built-in name, an existing name without ``replace``, or a factory
-        that is not callable.
-    """
-    from pmsmlab.control import registry
-
-    if not isinstance(name, str) or not name or ":" in name or name != name.lower():
-        raise PmsmlabError(f"register: name must be lower case without ':', got {name!r}")
-    if not callable(factory):
-        raise PmsmlabError(f"register {name}: factory must be callable, got {factory!r}")
-    if name in registry.FACTORIES and name not in _REGISTERED:
-        raise PmsmlabError(f"register {name}: a built-in controller has that name")
-    if name in _REGISTERED and not replace:
-        raise PmsmlabError(f"register {name}: already registered (pass replace=True)")
-    if settings is not None and (
-        not dataclasses.is_dataclass(settings) or isinstance(settings, type)
-    ):
-        raise PmsmlabError(
-            f"register {name}: settings must be a dataclass instance (the "
-            f"defaults), got {settings!r}"
-        )
-    registry.FACTORIES[name] = factory
-    registry.SETTINGS.pop(name, None)
-    if settings is not None:
-        registry.SETTINGS[name] = settings
-    _REGISTERED[name] = factory
-
-
-def unregister(name: str) -> None:
-    """Remove a name given by :func:`register` (built-in names stay).
-
-    Parameters
-    ----------
-    name : str
-        A registered name; unknown names are ignored.
-    """
-    from pmsmlab.control import registry
-
-    if _REGISTERED.pop(name, None) is not None:
-        registry.FACTORIES.pop(name, None)
-        registry.SETTINGS.pop(name, None)
-
-
-def point_reference(name: str, executor: str = "serial") -> tuple[str, str | None]:
-    """How a sweep point names its controller, and the source hash that keys its cache.
-
-    Parameters
-    ----------
-    name : str
-        A registry name, a registered name or a reference.
-    executor : str
-        ``"serial"`` or another executor (worker processes, Dask), whose workers must be
-        able to import a registered factory.
-
-    Returns
-    -------
-    reference : str
-        A built-in name unchanged; a registered factory as ``module:qualname`` (as the name
-        itself when running serially and it is not importable); a reference made absolute.
-    source_sha256 : str or None
-        :func:`source_hash` for user controllers, None for built-in ones.
-    """
-    if is_reference(name):
-        ref = canonical(name)
-        return ref, source_hash(ref)
-    factory = _REGISTERED.get(name)
-    if factory is None:
-        return name, None
-    module, qual = getattr(factory, "__module__", None), getattr(factory, "__qualname__", "")
-    importable = module not in (None, "__main__") and qual.isidentifier()
-    source = inspect.getsourcefile(factory)
-    digest = hashlib.sha256(Path(source).read_bytes()).hexdigest() if source else None
-    if importable:
-        return f"{module}:{qual}", digest
-    if executor != "serial":
-        raise PmsmlabError(
-            f"controller {name}: its factory {qual or factory!r} is defined "
-            f"in {module or '?'}, which worker processes cannot import; run "
-            "serially or register a top-level function of a module"
-        )
-    return name, digest
 
 
 def file_stem(name: str) -> str:
