@@ -49,9 +49,7 @@ def test_a_run_allocates_the_rows_its_periods_write(inverter, rows, monkeypatch)
 def test_the_sweep_budget_counts_the_rows_of_dead_time(monkeypatch):
     """A sweep whose points fit with the ideal bridge's 7 rows a period but not with the
     13 of a bridge with dead time is refused before any work."""
-    settings = SweepSettings(
-        kind="stiffness", frequencies=(2.0,), window_periods=2, settle_max=0.5
-    )
+    settings = SweepSettings(kind="stiffness", frequencies=(2.0,), window_periods=2, settle_max=0.5)
     n = int(np.ceil((settings.settle_max + 1.0) / 1e-3))  # settling + the 2 Hz window
     ideal, dead = run_bytes(n, 7), run_bytes(n, 13)
     assert dead > 1.5 * ideal
