@@ -18,8 +18,9 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.engine.budget import logged_intervals
+from pmsmlab.packed import pack
 from pmsmlab.params.plain import ATOMS, plain_dict
-from pmsmlab.plant.records import pack, plant_record
+from pmsmlab.plant.records import plant_record
 
 
 @dataclass(frozen=True)
@@ -103,5 +104,5 @@ def run_plan(
     if mechanics is not None:
         settings["mechanics"] = plain_dict(mechanics)
     flat = frozenset(k for k, d in settings.items() if all(type(v) in ATOMS for v in d.values()))
-    n_int = logged_intervals(inverter, sim)
+    n_int = logged_intervals(inverter, sim.modulation)
     return RunPlan(n, n_int, t, w_ref, record, packed, steps, settings, flat)

@@ -42,7 +42,7 @@ Arguments of :func:`period_step`:
   advanced in place; fields are read and written by name (``x[0]["i_d"]``), which compiles
   and also runs interpreted;
 - ``p``: the :class:`pmsmlab.plant.records.PlantRecord` packed by
-  :func:`pmsmlab.plant.records.pack` (compiled), or ``(record,)`` (interpreted): the kernel
+  :func:`pmsmlab.packed.pack` (compiled), or ``(record,)`` (interpreted): the kernel
   reads ``p[0].motor.R`` etc. either way;
 - ``steps``: shape (2, m): load step times (s) and values (N m), ending with a +inf sentinel.
 """
@@ -74,6 +74,31 @@ from pmsmlab.plant.load_eval import step_part
 from pmsmlab.plant.rk4 import _rk4_rigid, _rk4_two_mass
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
+
+#: Rows ``[t, i_a, i_b, i_c]`` a switched period writes into ``fine``: one per SVM interval
+#: of the ideal bridge, and room for the up to 13 intervals of a bridge with dead time or
+#: device drops (those not used stay NaN); an average-model period writes one.
+ROWS_SWITCHED = 7
+ROWS_NONIDEAL = 13
+
+
+def phase_current_rows(switched: bool, nonideal: bool) -> int:
+    """The phase-current rows one period takes in ``fine`` (:data:`ROWS_SWITCHED`,
+    :data:`ROWS_NONIDEAL`, or 1 for the average model): the one rule the engine allocates
+    by and the kernel writes by.
+
+    Parameters
+    ----------
+    switched : bool
+        Switched (SVM intervals) or average modulation.
+    nonideal : bool
+        Dead time or device threshold drops (``InverterRecord.nonideal``; the devices'
+        on-resistance adds no interval).
+    """
+    if not switched:
+        return 1
+    return ROWS_NONIDEAL if nonideal else ROWS_SWITCHED
+
 
 #: Status bits returned by :func:`period_step`.
 OVERMODULATION = 4
@@ -171,7 +196,8 @@ def _with_average_error(s, v_alpha, v_beta, inv):
 def _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     """One switched period with dead time and device drops (:mod:`pmsmlab.plant.deadtime`):
     up to 13 intervals, each phase current's sign read at its leg's commanded edges from the
-    state integrated up to there; ``fine`` gets one row per interval from ``13 row``.
+    state integrated up to there; ``fine`` gets one row per interval from
+    ``ROWS_NONIDEAL row``.
     Returns True if the command was limited to the hexagon."""
     inv = p.inverter
     T_s, V_dc = inv.T_s, inv.V_dc
@@ -188,7 +214,7 @@ def _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     deadtime.initial_legs(duty, legs, pend_t)
     t = 0.0
     ie = 0
-    r = 13 * row
+    r = ROWS_NONIDEAL * row
     while t < T_s:
         i_abc = _phase_currents(s_x)
         ie = deadtime.process_events(
@@ -219,7 +245,7 @@ def _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
         t = t0
         for i in range(7):
             dt = edges[i + 1] - edges[i]
-            _log_phase_currents(fine, 7 * row + i, t, s)
+            _log_phase_currents(fine, ROWS_SWITCHED * row + i, t, s)
             if dt > 0.0:
                 integrate_interval(x, t, dt, v_a[i], v_b[i], p, steps)
             t += dt
@@ -239,12 +265,12 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
     x : numpy.ndarray
         State record array (module docstring), advanced in place to ``t_{k+1}``.
     p : numpy.ndarray or tuple
-        Parameters: ``records.pack(record)``, or ``(record,)`` when interpreted.
+        Parameters: ``pmsmlab.packed.pack(record)``, or ``(record,)`` when interpreted.
     steps : numpy.ndarray
         Load steps (module docstring).
     fine : numpy.ndarray
-        Output rows ``[t, i_a, i_b, i_c]`` at the start of each switching interval (7 rows
-        per period, switched) or of the period (1 row, average), from row ``7 row`` / ``row``.
+        Output rows ``[t, i_a, i_b, i_c]`` at the start of each switching interval or of the
+        period (average), :func:`phase_current_rows` per period from row ``rows · row``.
     log : numpy.ndarray
         State records, one per sample: ``log[row]`` gets the state at the sample with the
         command ``v_d, v_q``.
@@ -333,7 +359,7 @@ def exact_switched(p) -> bool:
     Parameters
     ----------
     p : numpy.ndarray
-        ``records.pack(record)``.
+        ``pmsmlab.packed.pack(record)``.
     """
     inv = p[0].inverter
     return inv.switched and not inv.nonideal and p[0].solver.exact
@@ -379,32 +405,35 @@ def exact_switched_step(k, v_d, v_q, x, p, steps, fine, log, row):
     return _finish(s, p, OVERMODULATION if limited else 0)
 
 
-def specialized(x, p, steps, fine, log):
-    """:func:`period_step` compiled for the types of these arguments, as a callable that
-    skips numba's per-call dispatch.
+def specialized(x, p, steps, fine, log, fn=None):
+    """:func:`period_step` (or ``fn``, another function of the same arguments) compiled for
+    the types of these arguments, as a callable that skips numba's per-call dispatch.
 
     The dispatcher types every argument on every call (for a record array about 80 ns, for
-    a nested tuple 4 µs, against 2 µs for the period's integration), so the engine resolves
-    the overload once per run and calls its entry point. Call it with arguments of exactly
-    these types (the engine's ``k, row`` are ints, ``v_d, v_q`` floats, ``p`` packed).
+    a nested tuple 4 µs, against 2 µs for the period's integration), so an interpreted
+    loop resolves the overload once per run and calls its entry point. Call it with
+    arguments of exactly these types (``k, row`` ints, ``v_d, v_q`` floats, ``p`` packed).
 
     Parameters
     ----------
     x, p, steps, fine, log
         As for :func:`period_step`.
+    fn : numba dispatcher, optional
+        :func:`period_step` (default) or :func:`exact_switched_step`.
     """
+    fn = period_step if fn is None else fn
     arrays = (x, p, steps, fine, log)
-    key = tuple((a.dtype, a.ndim, a.flags.c_contiguous) for a in arrays)
+    key = (fn.__name__, *((a.dtype, a.ndim, a.flags.c_contiguous) for a in arrays))
     entry = _ENTRIES.get(key)
     if entry is None:  # nb.typeof of a record array takes ~0.2 ms: once per layout
         sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, *arrays, 0))
-        if sig not in period_step.overloads:
-            period_step.compile(sig)
-        entry = _ENTRIES[key] = period_step.overloads[sig].entry_point
+        if sig not in fn.overloads:
+            fn.compile(sig)
+        entry = _ENTRIES[key] = fn.overloads[sig].entry_point
     return entry
 
 
-#: Entry points of :func:`period_step` by the arrays' (dtype, ndim, C-contiguous).
+#: Entry points by function name and the arrays' (dtype, ndim, C-contiguous).
 _ENTRIES: dict = {}
 
 
@@ -444,5 +473,9 @@ def interpreted(user_load) -> types.SimpleNamespace:
     g["_user_load"] = lambda t, w_m: float(user_load(t, w_m))
     g["_USER_LOAD"] = True  # exact.py: its second pass in full (the slope is unknown)
     return types.SimpleNamespace(
-        period_step=g["period_step"], load_torque=g["load_torque"], step_part=g["step_part"]
+        period_step=g["period_step"],
+        exact_switched_step=g["exact_switched_step"],
+        exact_switched=g["exact_switched"],
+        load_torque=g["load_torque"],
+        step_part=g["step_part"],
     )
