@@ -95,7 +95,7 @@ def test_every_quote_is_verbatim_from_the_paper():
 
 
 def test_evaluate_with_nothing_measured_is_not_comparable_everywhere():
-    results = cl.evaluate(cl.Measured())
+    results = cl.evaluate(cl.Measured(), cl.CLAIMS)
     assert [r.claim.id for r in results] == [c.id for c in cl.CLAIMS]
     assert all(r.verdict.verdict == NC for r in results)
     assert cl.counts(results) == {HOLDS: 0, FAILS: 0, NC: len(cl.CLAIMS)}

@@ -49,7 +49,7 @@ def doc():
         "peak_i_q_A": 10.5,
     }
     tracking = {"PI-1": row, "PI-2 <b>|x|</b>": dict(row, rise_time_s=0.03)}
-    results = cl.evaluate(cl.Measured(table2=long, tracking=tracking))
+    results = cl.evaluate(cl.Measured(table2=long, tracking=tracking), cl.CLAIMS)
     meta = {
         "pmsmlab_version": "0.1.0",
         "quick": True,

@@ -281,7 +281,7 @@ def _ct_inputs(
 
 
 def _claims(run: stages.Run, measured: cl.Measured) -> list[cl.ClaimResult]:
-    results = cl.evaluate(measured)
+    results = cl.evaluate(measured, cl.CLAIMS)
     run.write(layout.CLAIMS_CSV, csv_rows_text([r.row() for r in results]))
     run.write(
         layout.CLAIMS_JSON,
@@ -289,15 +289,7 @@ def _claims(run: stages.Run, measured: cl.Measured) -> list[cl.ClaimResult]:
             {
                 "criteria": cl.criteria_constants(),
                 "counts": cl.counts(results),
-                "claims": [
-                    dict(
-                        r.row(),
-                        values=r.verdict.values,
-                        evidence_table=r.verdict.evidence_table,
-                        evidence_rows=list(r.verdict.evidence_rows),
-                    )
-                    for r in results
-                ],
+                "claims": [r.record() for r in results],
             }
         ),
     )

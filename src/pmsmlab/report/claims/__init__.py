@@ -1,16 +1,18 @@
 """The paper's statements, each with an explicit criterion evaluated on the measured tables.
 
-A package of small modules with one job each: :mod:`.model` (what a claim and a verdict are,
-:func:`evaluate`), :mod:`.criteria` (the numbers of the criteria), :mod:`.tables` (the
-helpers that select rows, curves and bandwidths), the checks by experiment
-(:mod:`.tracking`, :mod:`.stiffness`, :mod:`.bode`) and :mod:`.catalogue` (the 24 claims).
-Everything is re-exported here.
+A package of small modules with one job each: :mod:`.criteria` (the numbers of the
+criteria), :mod:`.selection` (the helpers that select rows, curves and bandwidths), the
+checks by experiment (:mod:`.tracking`, :mod:`.stiffness`, :mod:`.bode`, :mod:`.phase`,
+:mod:`.peak`) and :mod:`.catalogue` (the 24 claims and the :class:`Measured` tables).
+Everything is re-exported here, with the study model's names
+(:mod:`pmsmlab.report.study`).
 
 Every statement of Negri et al. (2018) that this project's experiments can test is one
-:class:`Claim`: the paper's words (quoted verbatim from the paper's text, LaTeX rendered as
-Unicode), a short statement, the criterion in words, and a *check*: a pure function of the
-measured tables that returns a :class:`Verdict` — ``"holds"``, ``"does not hold"`` or
-``"not comparable"`` (the data needed are not in the run, e.g. no measured frequency in the
+:class:`~pmsmlab.report.study.Claim` of the study model: the paper's words (quoted
+verbatim from the paper's text, LaTeX rendered as Unicode), a short statement, the
+criterion in words, and a *check*: a pure function of the measured tables that returns a
+:class:`~pmsmlab.report.study.Verdict` — ``"holds"``, ``"does not hold"`` or ``"not
+comparable"`` (the data needed are not in the run, e.g. no measured frequency in the
 band) — with the numbers it looked at and a one-line reason. Nothing here simulates: the
 checks read plain rows (dicts) such as :func:`pmsmlab.report.sweeps.rows` and
 :meth:`pmsmlab.analysis.metrics.TrackingMetrics.as_dict` produce, so each criterion can be
@@ -54,17 +56,16 @@ from pmsmlab.report.claims.bode import (
     check_pi_alike_above_30,
     check_unit_gain_15hz,
 )
-from pmsmlab.report.claims.catalogue import CLAIMS
+from pmsmlab.report.claims.catalogue import CLAIMS, Measured
 from pmsmlab.report.claims.criteria import *  # noqa: F403 -- the criteria constants, by name
 from pmsmlab.report.claims.criteria import criteria_constants
-from pmsmlab.report.claims.model import (
+from pmsmlab.report.study import (
     FAILS,
     HOLDS,
     NOT_COMPARABLE,
     VERDICTS,
     Claim,
     ClaimResult,
-    Measured,
     NotComparableError,
     Verdict,
     counts,
@@ -83,7 +84,7 @@ from pmsmlab.report.claims.stiffness import (
     check_mid_frequency_stiffness,
     check_mpc_10hz,
 )
-from pmsmlab.report.claims.tables import (
+from pmsmlab.report.claims.selection import (
     bandwidth_hz,
     common,
     curve,

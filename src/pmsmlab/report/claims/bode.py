@@ -15,8 +15,8 @@ from pmsmlab.report.claims.criteria import (
     ID_ZERO_TRACE_FRACTION,
     UNITY_TOL_DB,
 )
-from pmsmlab.report.claims.model import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
-from pmsmlab.report.claims.tables import (
+from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
+from pmsmlab.report.claims.selection import (
     band_text,
     bandwidth_hz,
     bandwidth_text,

@@ -1,7 +1,12 @@
 """The paper's statements: its words, this project's criterion, the check and the files that
-show the evidence (the 24 claims, in the paper's order)."""
+show the evidence (the 24 claims, in the paper's order), and the tables they read
+(:class:`Measured`)."""
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
 from pmsmlab.report import layout
 from pmsmlab.report.claims.bode import (
@@ -40,7 +45,7 @@ from pmsmlab.report.claims.criteria import (
     TABLE2_REL_TOL,
     UNITY_TOL_DB,
 )
-from pmsmlab.report.claims.model import Claim
+from pmsmlab.report.study import Claim, Verdict
 from pmsmlab.report.claims.peak import check_high_speed_instability, check_pi1_peak, peak_notes
 from pmsmlab.report.claims.phase import (
     check_mpc2_less_lag,
@@ -66,13 +71,64 @@ from pmsmlab.report.claims.tracking import (
 )
 
 
+@dataclass
+class Measured:
+    """The measured tables the checks read (package docstring); None = not measured."""
+
+    table2: list[dict] | None = None
+    tracking: dict[str, dict] | None = None
+    stiffness: list[dict] | None = None
+    bode: list[dict] | None = None
+    stiffness_traces: list[dict] | None = None
+    bode_traces: list[dict] | None = None
+    peak: dict | None = None
+    bode_amplitude: list[dict] | None = None
+    bode_high_speed: list[dict] | None = None
+    motor: dict | None = None
+
+
+def _paper(
+    id: str,
+    slug: str,
+    section: str,
+    figures: str,
+    statement: str,
+    quote: str,
+    criterion: str,
+    needs: tuple[str, ...],
+    check: Callable[..., Verdict],
+    artifacts: tuple[Path, ...] = (),
+    optional: tuple[str, ...] = (),
+    explain: Callable[[dict], list[str]] | None = None,
+) -> Claim:
+    """A claim of the paper whose check reads the :class:`Measured` fields ``needs`` and
+    then ``optional`` (None when not measured) as positional arguments."""
+
+    def on_tables(m: Measured) -> Verdict:
+        return check(*(getattr(m, n) for n in (*needs, *optional)))
+
+    return Claim(
+        id,
+        statement,
+        criterion,
+        on_tables,
+        needs=needs,
+        quote=quote,
+        section=section,
+        figures=figures,
+        slug=slug,
+        artifacts=artifacts,
+        explain=explain,
+    )
+
+
 def _q(text: str) -> str:
     """The paper's words on one line (the source text wraps them)."""
     return " ".join(text.split())
 
 
 CLAIMS: tuple[Claim, ...] = (
-    Claim(
+    _paper(
         "C1",
         "table2",
         "III",
@@ -88,7 +144,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_table2,
         (layout.TABLE2_CSV,),
     ),
-    Claim(
+    _paper(
         "C2",
         "pi-id-zero",
         "III",
@@ -104,7 +160,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_pi_id_zero,
         (layout.FIG2, layout.FIG3, layout.TRACKING_METRICS),
     ),
-    Claim(
+    _paper(
         "C3",
         "pi1-faster",
         "III",
@@ -117,7 +173,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_pi1_faster,
         (layout.FIG2, layout.FIG3, layout.TRACKING_METRICS),
     ),
-    Claim(
+    _paper(
         "C4",
         "pi1-peaks",
         "III",
@@ -133,7 +189,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_pi1_peaks,
         (layout.FIG2, layout.FIG3, layout.TRACKING_METRICS),
     ),
-    Claim(
+    _paper(
         "C5",
         "pi1-oscillations",
         "III",
@@ -149,7 +205,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_pi1_oscillations,
         (layout.FIG2, layout.FIG3, layout.TRACKING_LOAD_STEPS),
     ),
-    Claim(
+    _paper(
         "C6",
         "pi2-slow",
         "III",
@@ -162,7 +218,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_pi2_slow,
         (layout.FIG3, layout.TRACKING_METRICS),
     ),
-    Claim(
+    _paper(
         "C7",
         "mpc-similar",
         "IV",
@@ -174,7 +230,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_mpc_similar,
         (layout.FIG2, layout.FIG5, layout.TRACKING_METRICS),
     ),
-    Claim(
+    _paper(
         "C8",
         "mpc-smaller-oscillations",
         "IV",
@@ -190,7 +246,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_mpc_smaller_oscillations,
         (layout.FIG2, layout.FIG5, layout.TRACKING_METRICS, layout.TRACKING_LOAD_STEPS),
     ),
-    Claim(
+    _paper(
         "C9",
         "mpc-lower-peaks",
         "IV",
@@ -203,7 +259,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_mpc_lower_peaks,
         (layout.FIG2, layout.FIG5, layout.TRACKING_METRICS),
     ),
-    Claim(
+    _paper(
         "C10",
         "mpc-10hz",
         "V-A",
@@ -219,7 +275,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_mpc_10hz,
         (layout.FIG6, layout.FIG7, layout.STIFFNESS_TRACES_CSV),
     ),
-    Claim(
+    _paper(
         "C11",
         "low-frequency-stiffness",
         "V-A",
@@ -236,7 +292,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_low_frequency_stiffness,
         (layout.FIG8, layout.STIFFNESS_CSV),
     ),
-    Claim(
+    _paper(
         "C12",
         "mid-frequency-stiffness",
         "V-A",
@@ -252,7 +308,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_mid_frequency_stiffness,
         (layout.FIG8, layout.STIFFNESS_CSV),
     ),
-    Claim(
+    _paper(
         "C13",
         "high-frequency-inertia",
         "V-A",
@@ -269,7 +325,7 @@ CLAIMS: tuple[Claim, ...] = (
         lambda st, m: check_high_frequency_inertia(st, m["J"], m["B_m"]),
         (layout.FIG8, layout.STIFFNESS_CSV),
     ),
-    Claim(
+    _paper(
         "C14",
         "id-zero-15hz",
         "V-B",
@@ -282,7 +338,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_id_zero_15hz,
         (layout.FIG9, layout.FIG10, layout.BODE_TRACES_CSV),
     ),
-    Claim(
+    _paper(
         "C15",
         "unit-gain-15hz",
         "V-B",
@@ -298,7 +354,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_unit_gain_15hz,
         (layout.FIG9, layout.FIG10, layout.BODE_TRACES_CSV),
     ),
-    Claim(
+    _paper(
         "C16",
         "bandwidth",
         "V-B",
@@ -315,7 +371,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_bandwidth,
         (layout.FIG11, layout.BODE_CSV),
     ),
-    Claim(
+    _paper(
         "C17",
         "pi1-starts-higher",
         "V-B",
@@ -327,7 +383,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_pi1_starts_higher,
         (layout.FIG11, layout.BODE_CSV),
     ),
-    Claim(
+    _paper(
         "C18",
         "pi1-peak",
         "V-B",
@@ -342,7 +398,7 @@ CLAIMS: tuple[Claim, ...] = (
         optional=("peak", "bode_amplitude"),
         explain=peak_notes,
     ),
-    Claim(
+    _paper(
         "C19",
         "pi-alike-above-30",
         "V-B",
@@ -355,7 +411,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_pi_alike_above_30,
         (layout.FIG11, layout.BODE_CSV),
     ),
-    Claim(
+    _paper(
         "C20",
         "mpc2-less-lag",
         "V-B",
@@ -372,7 +428,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_mpc2_less_lag,
         (layout.FIG12, layout.BODE_CSV),
     ),
-    Claim(
+    _paper(
         "C21",
         "pi-phase-path",
         "V-B",
@@ -390,7 +446,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_pi_phase_path,
         (layout.FIG12, layout.BODE_CSV),
     ),
-    Claim(
+    _paper(
         "C22",
         "mpc2-phase-rises",
         "V-B",
@@ -406,7 +462,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_mpc2_phase_rises,
         (layout.FIG12, layout.BODE_CSV),
     ),
-    Claim(
+    _paper(
         "C23",
         "mpc2-attenuation",
         "V-B",
@@ -419,7 +475,7 @@ CLAIMS: tuple[Claim, ...] = (
         check_mpc2_attenuation,
         (layout.FIG11, layout.BODE_CSV),
     ),
-    Claim(
+    _paper(
         "C24",
         "high-speed-instability",
         "V-B",
@@ -438,5 +494,3 @@ CLAIMS: tuple[Claim, ...] = (
         (layout.HIGH_SPEED_CSV, layout.HIGH_SPEED_FIGURE),
     ),
 )
-
-#: Optional tables a check accepts after its required ones (by claim slug).

@@ -13,8 +13,8 @@ from pmsmlab.report.claims.criteria import (
     PAPER_PEAK_DB,
     PEAK_TOL_DB,
 )
-from pmsmlab.report.claims.model import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
-from pmsmlab.report.claims.tables import (
+from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
+from pmsmlab.report.claims.selection import (
     band_text,
     finite,
     measured_curve,

@@ -16,8 +16,8 @@ from pmsmlab.report.claims.criteria import (
     START_PHASE_DEG,
     UNWRAP_MAX_STEP_DEG,
 )
-from pmsmlab.report.claims.model import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
-from pmsmlab.report.claims.tables import (
+from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
+from pmsmlab.report.claims.selection import (
     band_text,
     fkey,
     measured_curve,

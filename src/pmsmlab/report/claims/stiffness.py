@@ -13,8 +13,8 @@ from pmsmlab.report.claims.criteria import (
     MORE_ATTENUATION_DB,
     SLIGHTLY_DB,
 )
-from pmsmlab.report.claims.model import FAILS, HOLDS, Verdict, check, not_measured
-from pmsmlab.report.claims.tables import (
+from pmsmlab.report.study import FAILS, HOLDS, Verdict, check, not_measured
+from pmsmlab.report.claims.selection import (
     band_text,
     common,
     inertia_db,

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from pmsmlab.report.claims.model import FAILS, HOLDS, Verdict, check, not_measured
+from pmsmlab.report.study import FAILS, HOLDS, Verdict, check, not_measured
 
 Rows = Sequence[Mapping[str, Any]]
 

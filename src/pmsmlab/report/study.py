@@ -1,8 +1,23 @@
-"""What a claim is, what its check returns, and how the claims are evaluated."""
+"""The study model: what every study (the reproduction, robustness, the switching-frequency
+study, and any new one) states and how a statement is decided.
+
+A study measures *tables* (any object: a dataclass of rows, a list of rows ...). Each of its
+statements is one :class:`Claim`: the words, the criterion in words, and a *check*: a pure
+function of the tables that returns a :class:`Verdict` — :data:`HOLDS`, :data:`FAILS` or
+:data:`NOT_COMPARABLE` (the tables lack what the check needs) — with the numbers it looked at
+and a one-line reason. :func:`evaluate` runs the checks and pairs each claim with its verdict
+(:class:`ClaimResult`); the report builder (:mod:`pmsmlab.report.builder`) and the terminal
+(:func:`format_claims`) show them the same way for every study. Nothing here simulates, so
+every criterion can be unit-tested on small synthetic tables.
+
+A missing value is written :data:`NOT_AVAILABLE` in every table and line a study prints
+(:func:`number`); the CSV and JSON files keep ``nan`` and ``null``.
+"""
 
 from __future__ import annotations
 
 import functools
+import math
 import textwrap
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
@@ -13,6 +28,30 @@ HOLDS = "holds"
 FAILS = "does not hold"
 NOT_COMPARABLE = "not comparable"
 VERDICTS = (HOLDS, FAILS, NOT_COMPARABLE)
+#: The one spelling of a value that is not available (not measured, not defined).
+NOT_AVAILABLE = "-"
+
+
+def number(x: Any, spec: str = ".4g") -> str:
+    """A value for a table or a line of text: numbers by ``spec``, NaN and None as
+    :data:`NOT_AVAILABLE`, anything else as ``str``.
+
+    Parameters
+    ----------
+    x : object
+        The value.
+    spec : str
+        Format of a finite number.
+
+    Returns
+    -------
+    str
+    """
+    if x is None:
+        return NOT_AVAILABLE
+    if isinstance(x, int | float) and not isinstance(x, bool):
+        return format(x, spec) if math.isfinite(x) else NOT_AVAILABLE
+    return str(x)
 
 
 @dataclass(frozen=True)
@@ -24,16 +63,16 @@ class Verdict:
     verdict : str
         :data:`HOLDS`, :data:`FAILS` or :data:`NOT_COMPARABLE`.
     measured : str
-        This project's numbers the verdict rests on, short.
+        The study's numbers the verdict rests on, short.
     reason : str
         One line: why the criterion is met or not.
     evidence_rows : tuple of dict
-        The rows of the measured table that contradict the statement (or, for a claim that
-        holds, none); shown in the report beside links to the figure and the CSV.
+        The rows of the measured table that contradict the statement (none for a claim that
+        holds); the report shows them under the claim's evidence.
     evidence_table : str
-        Which table ``evidence_rows`` come from (``"stiffness"``, ``"bode"``, ...).
+        Which table ``evidence_rows`` come from (``"stiffness"``, ``"robustness"`` ...).
     values : dict
-        The numbers, for ``claims.json``.
+        The numbers, for the study's JSON file.
     """
 
     verdict: str
@@ -63,7 +102,7 @@ class NotComparableError(Exception):
 
 
 def not_measured(what: str) -> NotComparableError:
-    """The exception for a table that lacks what a check needs.
+    """The exception for tables that lack what a check needs.
 
     Parameters
     ----------
@@ -97,7 +136,7 @@ def check(fn: Callable[..., Verdict]) -> Callable[..., Verdict]:
         try:
             return fn(*args, **kwargs)
         except NotComparableError as exc:
-            return Verdict(NOT_COMPARABLE, "-", exc.reason)
+            return Verdict(NOT_COMPARABLE, NOT_AVAILABLE, exc.reason)
 
     return wrapper
 
@@ -110,7 +149,7 @@ def holds(measured: str, reason: str, **values: Any) -> Verdict:
     measured, reason : str
         As in :class:`Verdict`.
     **values
-        The numbers for ``claims.json``.
+        The numbers for the JSON file.
 
     Returns
     -------
@@ -133,7 +172,7 @@ def fails(
     table : str
         The table they come from.
     **values
-        The numbers for ``claims.json``.
+        The numbers for the JSON file.
 
     Returns
     -------
@@ -142,70 +181,73 @@ def fails(
     return Verdict(FAILS, measured, reason, tuple(rows), table, values=values)
 
 
-@dataclass
-class Measured:
-    """The measured tables the checks read (package docstring); None = not measured."""
+def decide(ok: bool, measured: str, reason_ok: str, reason_not: str, **values: Any) -> Verdict:
+    """:data:`HOLDS` with ``reason_ok`` if ``ok``, else :data:`FAILS` with ``reason_not``.
 
-    table2: list[dict] | None = None
-    tracking: dict[str, dict] | None = None
-    stiffness: list[dict] | None = None
-    bode: list[dict] | None = None
-    stiffness_traces: list[dict] | None = None
-    bode_traces: list[dict] | None = None
-    peak: dict | None = None
-    bode_amplitude: list[dict] | None = None
-    bode_high_speed: list[dict] | None = None
-    motor: dict | None = None
+    Parameters
+    ----------
+    ok : bool
+        The criterion's outcome.
+    measured : str
+        As in :class:`Verdict`.
+    reason_ok, reason_not : str
+        The reason in either case.
+    **values
+        The numbers for the JSON file.
+
+    Returns
+    -------
+    Verdict
+    """
+    return Verdict(HOLDS if ok else FAILS, measured, reason_ok if ok else reason_not, values=values)
 
 
 @dataclass(frozen=True)
 class Claim:
-    """One statement of the paper and how it is checked.
+    """One statement of a study and how it is decided.
 
     Attributes
     ----------
     id : str
-        ``"C1"``, ``"C2"``, ... in the paper's order.
-    slug : str
-        Stable short name (file anchors, tests).
-    section : str
-        Where in the paper (``"III"``, ``"V-A"``, ...).
-    figures : str
-        The paper's table or figures the statement is about.
+        Short id, unique in its study (``"C1"``, ``"R-agree"``, ``"S3"``).
     statement : str
-        The statement, short, in this project's words.
-    quote : str
-        The paper's words.
+        The statement, in this project's words.
     criterion : str
-        The criterion, in words (the numbers are in :mod:`.criteria`).
-    needs : tuple of str
-        The :class:`Measured` fields the check reads; if one is None the claim is
-        "not comparable".
+        The criterion, in words (its numbers are named constants of the study's module).
     check : callable
-        ``check(*needs, *optional) -> Verdict``.
+        ``check(tables) -> Verdict``; it may raise :class:`NotComparableError`.
+    needs : tuple of str
+        Attributes of the tables the check reads; a claim whose attribute is None is
+        "not comparable" without running the check.
+    quote : str
+        The source's words (the paper's), ``""`` for this project's own questions.
+    section, figures : str
+        Where in the source (``"V-B"``, ``"Fig. 11"``), ``""`` if none.
+    slug : str
+        Stable short name for anchors and tests (default: the id in lower case).
     artifacts : tuple of Path
-        The files that show the evidence, relative to the output folder
-        (:mod:`pmsmlab.report.layout`).
-    optional : tuple of str
-        :class:`Measured` fields passed after ``needs`` (None when not measured); they
-        explain a verdict without deciding it.
+        Files that show the evidence, relative to the study's folder.
     explain : callable, optional
-        ``explain(verdict.values) -> list of str``: notes the report shows with the
-        evidence of a claim that does not hold.
+        ``explain(verdict.values) -> list of str``: notes shown with the evidence of a claim
+        that does not hold.
     """
 
     id: str
-    slug: str
-    section: str
-    figures: str
     statement: str
-    quote: str
     criterion: str
-    needs: tuple[str, ...]
-    check: Callable[..., Verdict]
+    check: Callable[[Any], Verdict]
+    needs: tuple[str, ...] = ()
+    quote: str = ""
+    section: str = ""
+    figures: str = ""
+    slug: str = ""
     artifacts: tuple[Path, ...] = ()
-    optional: tuple[str, ...] = ()
     explain: Callable[[dict], list[str]] | None = None
+
+    @property
+    def anchor(self) -> str:
+        """The claim's stable name: :attr:`slug`, or the id in lower case."""
+        return self.slug or self.id.lower()
 
     def notes(self, verdict: Verdict) -> list[str]:
         """The explanatory notes of ``verdict`` (empty without :attr:`explain`).
@@ -230,11 +272,18 @@ class ClaimResult:
     verdict: Verdict
 
     def row(self) -> dict[str, str]:
-        """The ``claims.csv`` row (text)."""
+        """The claim as a flat text row (the ``claims.csv`` columns).
+
+        Returns
+        -------
+        dict
+            ``id, slug, section, figures, statement, quote, criterion, measured, verdict,
+            reason``.
+        """
         c, v = self.claim, self.verdict
         return {
             "id": c.id,
-            "slug": c.slug,
+            "slug": c.anchor,
             "section": c.section,
             "figures": c.figures,
             "statement": c.statement,
@@ -245,33 +294,44 @@ class ClaimResult:
             "reason": v.reason,
         }
 
+    def record(self) -> dict[str, Any]:
+        """:meth:`row` with the numbers and the evidence (the study's JSON file).
 
-def evaluate(measured: Measured, claims: Sequence[Claim] | None = None) -> list[ClaimResult]:
-    """Check every claim on ``measured``.
+        Returns
+        -------
+        dict
+        """
+        v = self.verdict
+        return dict(
+            self.row(),
+            values=v.values,
+            evidence_table=v.evidence_table,
+            evidence_rows=list(v.evidence_rows),
+        )
+
+
+def evaluate(tables: Any, claims: Sequence[Claim]) -> list[ClaimResult]:
+    """Check every claim on ``tables``.
 
     Parameters
     ----------
-    measured : Measured
-        The tables.
-    claims : sequence of Claim, optional
-        The claims (default: all of :data:`pmsmlab.report.claims.CLAIMS`).
+    tables : object
+        What the checks read.
+    claims : sequence of Claim
+        The study's claims.
 
     Returns
     -------
     list of ClaimResult
         In the order of ``claims``; a claim whose tables are missing is "not comparable".
     """
-    if claims is None:
-        from pmsmlab.report.claims.catalogue import CLAIMS
-
-        claims = CLAIMS
     out = []
     for c in claims:
-        missing = [n for n in c.needs if getattr(measured, n) is None]
+        missing = [n for n in c.needs if getattr(tables, n) is None]
         if missing:
-            v = Verdict(NOT_COMPARABLE, "-", f"not measured in this run: {', '.join(missing)}")
+            v = Verdict(NOT_COMPARABLE, NOT_AVAILABLE, f"not measured in this run: {', '.join(missing)}")
         else:
-            v = c.check(*(getattr(measured, n) for n in (*c.needs, *c.optional)))
+            v = check(c.check)(tables)
         out.append(ClaimResult(c, v))
     return out
 
@@ -296,26 +356,27 @@ def counts(results: Iterable[ClaimResult]) -> dict[str, int]:
 
 
 def format_claims(results: Sequence[ClaimResult], width: int = 100) -> str:
-    """The claims as a plain-text table for the terminal.
+    """The claims as plain text for the terminal: each with its statement, measured numbers
+    and reason, then the counts.
 
     Parameters
     ----------
     results : sequence of ClaimResult
         The verdicts.
     width : int
-        Line width of the wrapped measured numbers and reasons.
+        Line width of the wrapped text.
 
     Returns
     -------
     str
-        Id, verdict and statement per claim, then the measured numbers and the reason
-        indented on the following lines, and the counts.
     """
-    lines = [f"{'id':<4} {'verdict':<15} statement", f"{'-' * 4} {'-' * 15} {'-' * 60}"]
-    indent = " " * 21
+    w_id = max([4, *(len(r.claim.id) for r in results)])
+    lines = [f"{'id':<{w_id}} {'verdict':<15} statement", f"{'-' * w_id} {'-' * 15} {'-' * 60}"]
+    indent = " " * (w_id + 17)
     for r in results:
         c, v = r.claim, r.verdict
-        lines.append(f"{c.id:<4} {v.verdict:<15} {c.statement} [{c.figures}]")
+        where = f" [{c.figures}]" if c.figures else ""
+        lines.append(f"{c.id:<{w_id}} {v.verdict:<15} {c.statement}{where}")
         for label, text in (("measured", v.measured), ("reason", v.reason)):
             lines.extend(
                 textwrap.wrap(

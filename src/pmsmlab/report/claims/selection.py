@@ -1,8 +1,8 @@
 """Shared helpers of the checks: rows of the measured tables, curves, bandwidths, phases,
 and the short texts of the measured numbers.
 
-The helpers that select data raise :class:`~.model.NotComparableError` (via
-:func:`~.model.not_measured`) when the data are not there, so a check reads only its
+The helpers that select data raise :class:`~pmsmlab.report.study.NotComparableError` (via
+:func:`~pmsmlab.report.study.not_measured`) when the data are not there, so a check reads only its
 criterion.
 """
 
@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pmsmlab.report.claims.criteria import BANDWIDTH_LEVEL_DB, UNWRAP_MAX_STEP_DEG
-from pmsmlab.report.claims.model import not_measured
+from pmsmlab.report.study import not_measured
 
 
 def finite(x: Any) -> bool:
