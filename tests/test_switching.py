@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pmsmlab.report.claims.model import FAILS, HOLDS, NOT_COMPARABLE
 
 from pmsmlab.analysis import switching as sw
 from pmsmlab.analysis.linear import linear_closed_loop
@@ -23,7 +24,6 @@ from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.svm import switching_intervals
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 from pmsmlab.report.claims import switching as claims
-from pmsmlab.report.claims.model import FAILS, HOLDS, NOT_COMPARABLE
 
 DATA = Path(__file__).parent / "data" / "baseline_predictions_1khz.csv"
 FSW = (500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0)

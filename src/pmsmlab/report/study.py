@@ -329,7 +329,9 @@ def evaluate(tables: Any, claims: Sequence[Claim]) -> list[ClaimResult]:
     for c in claims:
         missing = [n for n in c.needs if getattr(tables, n) is None]
         if missing:
-            v = Verdict(NOT_COMPARABLE, NOT_AVAILABLE, f"not measured in this run: {', '.join(missing)}")
+            v = Verdict(
+                NOT_COMPARABLE, NOT_AVAILABLE, f"not measured in this run: {', '.join(missing)}"
+            )
         else:
             v = check(c.check)(tables)
         out.append(ClaimResult(c, v))

@@ -59,6 +59,37 @@ from pmsmlab.report.claims.bode import (
 from pmsmlab.report.claims.catalogue import CLAIMS, Measured
 from pmsmlab.report.claims.criteria import *  # noqa: F403 -- the criteria constants, by name
 from pmsmlab.report.claims.criteria import criteria_constants
+from pmsmlab.report.claims.peak import check_high_speed_instability, check_pi1_peak, peak_notes
+from pmsmlab.report.claims.phase import (
+    check_mpc2_less_lag,
+    check_mpc2_phase_rises,
+    check_pi_phase_path,
+)
+from pmsmlab.report.claims.selection import (
+    bandwidth_hz,
+    common,
+    curve,
+    inertia_db,
+    unwrap_ambiguous,
+    unwrap_deg,
+)
+from pmsmlab.report.claims.stiffness import (
+    check_high_frequency_inertia,
+    check_low_frequency_stiffness,
+    check_mid_frequency_stiffness,
+    check_mpc_10hz,
+)
+from pmsmlab.report.claims.tracking import (
+    check_mpc_lower_peaks,
+    check_mpc_similar,
+    check_mpc_smaller_oscillations,
+    check_pi1_faster,
+    check_pi1_oscillations,
+    check_pi1_peaks,
+    check_pi2_slow,
+    check_pi_id_zero,
+    check_table2,
+)
 from pmsmlab.report.study import (
     FAILS,
     HOLDS,
@@ -71,37 +102,6 @@ from pmsmlab.report.study import (
     counts,
     evaluate,
     format_claims,
-)
-from pmsmlab.report.claims.peak import check_high_speed_instability, check_pi1_peak, peak_notes
-from pmsmlab.report.claims.phase import (
-    check_mpc2_less_lag,
-    check_mpc2_phase_rises,
-    check_pi_phase_path,
-)
-from pmsmlab.report.claims.stiffness import (
-    check_high_frequency_inertia,
-    check_low_frequency_stiffness,
-    check_mid_frequency_stiffness,
-    check_mpc_10hz,
-)
-from pmsmlab.report.claims.selection import (
-    bandwidth_hz,
-    common,
-    curve,
-    inertia_db,
-    unwrap_ambiguous,
-    unwrap_deg,
-)
-from pmsmlab.report.claims.tracking import (
-    check_mpc_lower_peaks,
-    check_mpc_similar,
-    check_mpc_smaller_oscillations,
-    check_pi1_faster,
-    check_pi1_oscillations,
-    check_pi1_peaks,
-    check_pi2_slow,
-    check_pi_id_zero,
-    check_table2,
 )
 
 __all__ = [  # noqa: F405 -- with the criteria constants

@@ -15,7 +15,6 @@ from pmsmlab.report.claims.criteria import (
     ID_ZERO_TRACE_FRACTION,
     UNITY_TOL_DB,
 )
-from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
 from pmsmlab.report.claims.selection import (
     band_text,
     bandwidth_hz,
@@ -27,6 +26,7 @@ from pmsmlab.report.claims.selection import (
     measured_curve,
     rows_at,
 )
+from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
 
 Rows = Sequence[Mapping]
 

@@ -45,7 +45,6 @@ from pmsmlab.report.claims.criteria import (
     TABLE2_REL_TOL,
     UNITY_TOL_DB,
 )
-from pmsmlab.report.study import Claim, Verdict
 from pmsmlab.report.claims.peak import check_high_speed_instability, check_pi1_peak, peak_notes
 from pmsmlab.report.claims.phase import (
     check_mpc2_less_lag,
@@ -69,6 +68,7 @@ from pmsmlab.report.claims.tracking import (
     check_pi_id_zero,
     check_table2,
 )
+from pmsmlab.report.study import Claim, Verdict
 
 
 @dataclass

@@ -13,7 +13,6 @@ from pmsmlab.report.claims.criteria import (
     PAPER_PEAK_DB,
     PEAK_TOL_DB,
 )
-from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
 from pmsmlab.report.claims.selection import (
     band_text,
     finite,
@@ -21,6 +20,7 @@ from pmsmlab.report.claims.selection import (
     rows_at,
     value_range,
 )
+from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
 
 Rows = Sequence[Mapping]
 

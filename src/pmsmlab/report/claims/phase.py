@@ -16,7 +16,6 @@ from pmsmlab.report.claims.criteria import (
     START_PHASE_DEG,
     UNWRAP_MAX_STEP_DEG,
 )
-from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
 from pmsmlab.report.claims.selection import (
     band_text,
     fkey,
@@ -26,6 +25,7 @@ from pmsmlab.report.claims.selection import (
     unwrap_deg,
     value_range,
 )
+from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, not_measured
 
 Rows = Sequence[Mapping]
 

@@ -13,7 +13,6 @@ from pmsmlab.report.claims.criteria import (
     MORE_ATTENUATION_DB,
     SLIGHTLY_DB,
 )
-from pmsmlab.report.study import FAILS, HOLDS, Verdict, check, not_measured
 from pmsmlab.report.claims.selection import (
     band_text,
     common,
@@ -22,6 +21,7 @@ from pmsmlab.report.claims.selection import (
     rows_at,
     value_range,
 )
+from pmsmlab.report.study import FAILS, HOLDS, Verdict, check, not_measured
 
 Rows = Sequence[Mapping]
 

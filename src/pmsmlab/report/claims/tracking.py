@@ -11,8 +11,8 @@ from pmsmlab.report.claims.criteria import (
     SLOW_RECOVERY_RATIO,
     TABLE2_REL_TOL,
 )
-from pmsmlab.report.study import Verdict, check, fails, holds, not_measured
 from pmsmlab.report.claims.selection import as_inf, events, finite, fmt, runs, tagged
+from pmsmlab.report.study import Verdict, check, fails, holds, not_measured
 
 Tracking = Mapping[str, Mapping]
 
