@@ -453,9 +453,11 @@ def test_internal_errors_are_one_line_exit_1(capsys, monkeypatch):
 
 
 def test_recovery_is_na_for_load_steps_after_the_end(tmp_path, capsys):
+    from pmsmlab.report.study import NOT_AVAILABLE
+
     assert main(["compare", "--controllers", "pi-1", "--t-end", "0.5", "--out", str(tmp_path)]) == 0
     row = [r for r in capsys.readouterr().out.splitlines() if r.startswith("PI-1")][0]
-    assert row.split().count("n/a") == 4  # dip and recovery of both load steps
+    assert row.split().count(NOT_AVAILABLE) == 4  # dip and recovery of both load steps
 
 
 def test_cached_count_never_exceeds_the_points(tmp_path, capsys):

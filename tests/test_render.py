@@ -17,9 +17,9 @@ import pytest
 from pmsmlab.params import InverterParams, MotorParams
 from pmsmlab.report import claims as cl
 from pmsmlab.report import layout, stages
-from pmsmlab.report.content import build_document
 from pmsmlab.report.document import Link, Styled, plain
 from pmsmlab.report.render import render_html, render_markdown
+from pmsmlab.report.reproduction_report import build_document
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a 1x1 PNG

@@ -50,7 +50,17 @@ from pmsmlab.params import (
     SimulationParams,
 )
 from pmsmlab.report.figures import plot_tracking
+from pmsmlab.report.study import NOT_AVAILABLE
 from pmsmlab.runs import run_record
+
+#: The label of each peak figure of merit wherever it is shown (the terminal table, the
+#: reports); two peaks with different windows are two figures, never one unlabelled "peak".
+FIGURE_LABELS: dict[str, str] = {
+    "peak_v_V": "peak |v| over the run (V)",
+    "peak_v_{i}_V": "peak |v| after load step {i} (V)",
+    "peak_i_q_A": "peak |i_q| over the run (A)",
+    "peak_i_q_{i}_A": "peak |i_q| after load step {i} (A)",
+}
 
 #: Meaning of every ``metrics.csv`` column (``{i}``: load event number from 1).
 COLUMN_DEFINITIONS: dict[str, str] = {
@@ -280,7 +290,7 @@ def metrics_json(rows: Iterable[TrackingMetrics], scenario: Scenario | None = No
     return json_text(doc)
 
 
-def _fmt(v: float, spec: str, nan: str = "-") -> str:
+def _fmt(v: float, spec: str, nan: str = NOT_AVAILABLE) -> str:
     return nan if math.isnan(v) else format(v, spec)
 
 
@@ -288,10 +298,11 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
     """A plain-text table of the metrics for the terminal, one line per controller.
 
     Columns: rise time and settling time (ms), overshoot (%), per load event the speed dip
-    (rad/s) and recovery time (ms, ``"no"`` if not recovered, ``"n/a"`` for a load step
-    after the end of the run), peak voltage magnitude (V),
-    peak |i_q| (A), RMS i_d error (A) and the limiter (``"no"``, or the limiters that acted,
-    with the number of periods and the last time).
+    (rad/s) and recovery time (ms, ``"no"`` if not recovered,
+    :data:`~pmsmlab.report.study.NOT_AVAILABLE` for a load step after the end of the run),
+    peak voltage magnitude and peak |i_q| over the whole run (:data:`FIGURE_LABELS`, V and
+    A), RMS i_d error (A) and the limiter (``"no"``, or the limiters that acted, with the
+    number of periods and the last time).
 
     Parameters
     ----------
@@ -303,7 +314,7 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
     head = ["controller", "rise ms", "settle ms", "overshoot %"]
     for i in range(n_ev):
         head += [f"dip {i + 1} rad/s", f"recovery {i + 1} ms"]
-    head += ["peak |v| V", "peak i_q A", "rms i_d A", "limiter"]
+    head += [FIGURE_LABELS["peak_v_V"], FIGURE_LABELS["peak_i_q_A"], "rms i_d A", "limiter"]
     body = []
     for m in rows:
         line = [
@@ -314,11 +325,11 @@ def format_table(metrics: Iterable[TrackingMetrics]) -> str:
         ]
         for i in range(n_ev):
             if i < len(m.events) and math.isnan(m.event_peak_i_q_A[i]):
-                line += ["n/a", "n/a"]  # the run ended before this load step
+                line += [NOT_AVAILABLE, NOT_AVAILABLE]  # the run ended before this load step
             elif i < len(m.events):
                 line += [_fmt(m.dips_rad_s[i], ".3f"), _fmt(1e3 * m.recoveries_s[i], ".0f", "no")]
             else:
-                line += ["-", "-"]
+                line += [NOT_AVAILABLE, NOT_AVAILABLE]
         lim = "no"
         if m.limiter_active:
             lim = (

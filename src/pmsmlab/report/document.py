@@ -1,6 +1,6 @@
 """The report as data: sections of paragraphs, tables, figures and lists.
 
-:func:`pmsmlab.report.content.build_document` fills a :class:`Document`;
+:mod:`pmsmlab.report.builder` fills a :class:`Document` for every study;
 :mod:`pmsmlab.report.render` turns the same document into HTML and Markdown with Jinja2
 templates, so both formats carry the same tables, figures and claims. Text is plain here
 (no markup, no escaping): the templates escape it for their format.

@@ -21,7 +21,8 @@ registry's PI-1/PI-2/MPC-1/MPC-2 presets) it runs, in this order:
    PI-1 around its peak at 5 rad/s amplitude (does a limiter act?); PI-1 at a 10 rad/s
    operating point, 10-25 Hz (the paper reports saturation and instability there).
 6. **Claims** (:mod:`pmsmlab.report.claims`) and the report: one document
-   (:mod:`pmsmlab.report.content`) rendered to HTML and Markdown (:mod:`pmsmlab.report.render`).
+   (:mod:`pmsmlab.report.reproduction_report`, built by :mod:`pmsmlab.report.builder`)
+   and written by :mod:`pmsmlab.report.writer`.
 
 The two large sweeps run on ``executor`` (default: a process pool; one pool per sweep,
 since :func:`~pmsmlab.analysis.sweep.run_sweep` starts its own); the evidence sweeps have a
@@ -92,9 +93,9 @@ from pmsmlab.files import csv_rows_text, json_text
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.report import claims as cl
 from pmsmlab.report import evidence, layout, stages
-from pmsmlab.report.content import build_document
-from pmsmlab.report.render import render_html, render_markdown
+from pmsmlab.report.reproduction_report import build_document
 from pmsmlab.report.run_info import run_meta
+from pmsmlab.report.writer import write_report
 
 
 @dataclass(frozen=True)
@@ -447,8 +448,8 @@ def _report(
     """Write report.html and report.md; the report shows the stage times up to itself."""
     clock.stop("report")
     doc = build_document(meta, table2, results, tracking, stages=dict(clock.times))
-    html = run.write(layout.REPORT_HTML, render_html(doc, run.out, inline_images=single_file))
-    md = run.write(layout.REPORT_MD, render_markdown(doc))
+    html, md = write_report(doc, run.out, single_file)
+    run.paths += [html, md]
     clock.stop("report")
     meta["stages_s"] = dict(clock.times)
     return html, md
