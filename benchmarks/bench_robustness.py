@@ -58,16 +58,17 @@ def run(out: Path, args: argparse.Namespace, draws: int) -> tuple[float, float]:
 def profile(n: int, modulation: str) -> None:
     import warnings
 
+    from pmsmlab.analysis.robustness_loops import (
+        _plant_models,
+        linear_figures,
+        tracking_figures,
+    )
+
     from pmsmlab.analysis.robustness_draws import (
         DrawSettings,
         delayed_inverter,
         draw_factors,
         perturbed_motor,
-    )
-    from pmsmlab.analysis.robustness_loops import (
-        _plant_models,
-        linear_figures,
-        tracking_figures,
     )
     from pmsmlab.analysis.sweep_settings import log_frequencies
     from pmsmlab.control.registry import make_controller

@@ -12,8 +12,13 @@ import pytest
 
 from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.metrics import tracking_metrics
-from pmsmlab.analysis.robustness import RobustnessSettings, robustness_point, run_robustness
-from pmsmlab.analysis.robustness_checks import bands, stable_fractions
+from pmsmlab.analysis.robustness import (
+    RobustnessSettings,
+    bands,
+    robustness_point,
+    run_robustness,
+    stable_fractions,
+)
 from pmsmlab.analysis.robustness_draws import (
     PARAMETERS,
     DrawSettings,
@@ -23,14 +28,14 @@ from pmsmlab.analysis.robustness_draws import (
     grid_levels,
     perturbed_motor,
 )
-from pmsmlab.analysis.robustness_loops import _plant_models, linear_figures, sim_settles
+from pmsmlab.analysis.robustness_points import linear_figures, plant_models, sim_settles
 from pmsmlab.cli.main import main
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario_refs import resolve_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
-from pmsmlab.report.robustness_claims import evaluate_claims
+from pmsmlab.report.robustness import robustness_claims
 
 OPS = {"stiffness": [10.0, 20.0], "bode": [5.0, 20.0]}
 FREQS = [2.0, 10.0, 50.0]
@@ -60,7 +65,7 @@ def _linear(name, factors, delay, freqs=(2.0,)):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PmsmlabWarning)
         ctrl = make_controller(name, m, inv)
-    plants = _plant_models(perturbed_motor(m, factors), InverterParams(), OPS)
+    plants = plant_models(perturbed_motor(m, factors), InverterParams(), OPS)
     return linear_figures(ctrl, plants, delay, list(freqs))
 
 
@@ -163,7 +168,7 @@ def test_linear_verdict_agrees_with_simulation_and_prediction_with_measurement()
     assert r.checks and {c["draw"] for c in r.checks} == set(r.meta["check_subset"])
     for c in r.checks:
         assert abs(c["delta_db"]) < 0.5 and abs(c["delta_deg"]) < 5.0, c
-    claims = {c["id"]: c["verdict"] for c in evaluate_claims(r.rows, r.checks, FREQS)}
+    claims = {c.claim.id: c.verdict.verdict for c in robustness_claims(r)}
     assert claims["R-agree"] == "holds" and claims["R-prediction"] == "holds"
 
 
@@ -330,10 +335,17 @@ def test_command_writes_csv_json_figures_and_report(tmp_path, capsys):
         == 0
     )
     text = capsys.readouterr().out
-    assert "MPC-1    delay 1: stable on 0/2" in text
+    assert text.startswith("pmsmlab robustness: 2 drawn plants + the nominal one")
+    assert "12 rows (3 plants x 4 loops)" in text
+    assert "MPC-1    delay 1: stable on 0 of 2 (0.0 %)" in text
+    statement = "With a one-period delay, the paper's MPC (MPC-1) is unstable on every drawn plant."
+    line = next(x for x in text.splitlines() if x.startswith("R-mpc1-delay "))
+    assert line.split()[1] == "holds" and line.endswith(statement)
+    assert "bandwidth of the nominal plant, small signal and at the bench amplitude" in text
     for name in (
         "robustness.csv",
         "robustness.json",
+        "bench.csv",
         "report.html",
         "report.md",
         "bands_delay0.png",

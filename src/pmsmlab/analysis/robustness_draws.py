@@ -2,7 +2,7 @@
 function that applies a draw to the nominal motor.
 
 A draw is a set of *factors* relative to the design (nominal) model, one per uncertain
-parameter (beyond.md, "parameter error"):
+parameter (the uncertainty a drive faces in service):
 
 ``R``
     Stator resistance ``R`` (temperature: copper +0.39 %/K).

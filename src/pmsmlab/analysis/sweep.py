@@ -104,8 +104,20 @@ def _prepare_bar(total: int, enabled: bool, desc: str):
     )
 
 
-def _check_linear(ctrl: Controller) -> None:
-    """A sweep sets its settling time from the controller's linear model: refuse one without."""
+def check_linear(ctrl: Controller) -> None:
+    """Refuse a controller without a linear model: a sweep (and every study) sets its
+    settling time and its prediction from it.
+
+    Parameters
+    ----------
+    ctrl : Controller
+        The controller.
+
+    Raises
+    ------
+    ParameterError
+        Naming ``controllers``.
+    """
     if type(ctrl).linearize is Controller.linearize:
         raise ParameterError(
             "controllers",
@@ -316,7 +328,7 @@ def run_sweep(
     for name in controllers:
         opts = options_for(name, options)
         ctrl = make_controller(name, _design_motor(motor, mechanics), inverter, **opts)
-        _check_linear(ctrl)
+        check_linear(ctrl)
         cl = linear_closed_loop(
             ctrl, plant, inverter, *settings.operating_point(), mechanics, sensors
         )

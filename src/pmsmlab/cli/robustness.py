@@ -124,7 +124,7 @@ def settings_from_args(args: argparse.Namespace):
     """
     from pmsmlab.analysis.robustness import RobustnessSettings
     from pmsmlab.analysis.robustness_draws import DrawSettings
-    from pmsmlab.analysis.sweep import _check_linear
+    from pmsmlab.analysis.sweep import check_linear
     from pmsmlab.analysis.sweep_settings import SweepSettings, log_frequencies
     from pmsmlab.cli import common
     from pmsmlab.control.registry import make_controller, options_for, parse_names
@@ -151,7 +151,7 @@ def settings_from_args(args: argparse.Namespace):
     with warnings.catch_warnings():  # mpc-1d runs with and without a delay: no warning
         warnings.simplefilter("ignore", PmsmlabWarning)
         for name in controllers:
-            _check_linear(make_controller(name, motor, inverter, **options_for(name, options)))
+            check_linear(make_controller(name, motor, inverter, **options_for(name, options)))
     freqs = tuple(log_frequencies(args.fmin, args.fmax, args.points))
     checks = tuple(log_frequencies(2.0, 200.0, args.check_points))
     for fr in (freqs, checks):
@@ -213,15 +213,14 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from pmsmlab.analysis.dask_backend import check_dask_scheduler
-    from pmsmlab.analysis.robustness import run_robustness
-    from pmsmlab.analysis.robustness_checks import stable_fractions
+    from pmsmlab.analysis.robustness import robustness_budget, run_robustness
     from pmsmlab.cli import common
-    from pmsmlab.report.robustness import CSV, write_robustness
-    from pmsmlab.report.robustness_claims import evaluate_claims
-    from pmsmlab.report.robustness_report import write_report
+    from pmsmlab.report.robustness import robustness_report, terminal_summary
+    from pmsmlab.report.writer import write_study
 
     settings, motor, inverter, options = settings_from_args(args)
     executor = common._executor(args)
+    robustness_budget(settings, executor, args.workers).check()  # before any file or worker
     if executor not in ("serial", "process", "local"):
         check_dask_scheduler(executor)
     out = Path(args.out)
@@ -233,22 +232,14 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             options,
             **common.point_run_options(args, executor),
         )
-        claims = evaluate_claims(result.rows, result.checks, settings.frequencies)
-        _, pngs = write_robustness(result, out, claims)
-        if args.report:
-            write_report(result, claims, pngs, out, command_line(args))
+        study, claims = robustness_report(result, command_line(args))
+        paths = write_study(study, out, report=args.report)
         failed = result.meta["failed_points"]
         if failed:
             od.status = "points failed"
-    print(f"robustness: {len(result.rows)} rows -> {out / CSV}")
-    for r in stable_fractions(result.rows):
-        print(
-            f"  {r['controller']:<8} delay {r['delay_periods']}: stable on "
-            f"{r['stable']}/{r['draws']} drawn plants ({100 * r['stable_fraction']:.1f} %), "
-            f"linear and simulated verdicts agree on {r['verdicts_agree']}"
-        )
-    for c in claims:
-        print(f"  [{c['verdict']}] {c['id']}: {c['measured'] or c['reason']}")
+    print(terminal_summary(result, claims, out))
+    if args.report:
+        print(f"report: {paths[-2]}")
     for f in failed:
         print(f"pmsmlab: failed: draw {f['draw']}: {f['error']}", file=sys.stderr)
     return common.EXIT_DIVERGED if failed else common.EXIT_OK

@@ -257,8 +257,11 @@ def evidence_blocks(results: Sequence[ClaimResult], figures: Sequence[Figure]) -
         c, v = r.claim, r.verdict
         blocks: list[Block] = [Paragraph((v.reason + ".",))]
         if c.artifacts:
-            cited = [Link(f.paper or f.key, anchor=f"fig-{f.key}") for p in c.artifacts
-                     if (f := by_png.get(p)) is not None]  # fmt: skip
+            cited = [
+                Link(f.paper or f.key, anchor=f"fig-{f.key}")
+                for p in c.artifacts
+                if (f := by_png.get(p)) is not None
+            ]
             parts = ["Files: ", *_join(file_link(p) for p in c.artifacts), "; figures: "]
             blocks.append(Paragraph((*parts, *(_join(cited) if cited else ["none"]), ".")))
         if v.evidence_rows:

@@ -12,11 +12,14 @@ import numpy as np
 
 from pmsmlab.analysis.cache import array_digest
 from pmsmlab.analysis.design import ct_closed_loop, peak_analysis
-from pmsmlab.files import atomic_savefig, csv_rows_text, json_text
+from pmsmlab.analysis.linear import linear_closed_loop
+from pmsmlab.control.registry import make_controller
+from pmsmlab.files import csv_rows_text, json_text
 from pmsmlab.params import InverterParams, MotorParams
 from pmsmlab.report import layout
 from pmsmlab.report.claims import PAPER_PEAK_DB
 from pmsmlab.report.stages import Run, figure_files
+from pmsmlab.report.style import color, new_figure, save_figure
 
 
 def dense_linear(
@@ -45,8 +48,6 @@ def dense_linear(
     numpy.ndarray
         Complex responses.
     """
-    from pmsmlab.analysis.linear import linear_closed_loop
-    from pmsmlab.control.registry import make_controller
 
     loop = linear_closed_loop(
         make_controller(controller, motor, inverter), motor, inverter, w_m, T_L
@@ -234,8 +235,6 @@ def peak_evidence(
 def _draw_peak(
     stem: Path, curves: dict[str, np.ndarray], analysis: dict, pi1: list[dict], amp_rows: list[dict]
 ) -> list[Path]:
-    from pmsmlab.report.style import color, new_figure
-
     dense_f, lin_db = curves["frequency_hz"], curves["linear_gain_db"]
     fig, axes = new_figure(1, 1, figsize=(7.5, 4.5), layout="constrained")
     ax = axes[0, 0]
@@ -302,4 +301,4 @@ def _draw_peak(
     ax.set_ylabel("gain ω_m/ω_ref (dB)")
     ax.set_title("PI-1 closed-loop gain: why the peak is not 7.88 dB")
     ax.legend(loc="lower left", fontsize=7)
-    return [atomic_savefig(fig, p) for p in figure_files(stem)]
+    return save_figure(fig, stem, [p.suffix.lstrip(".") for p in figure_files(stem)])

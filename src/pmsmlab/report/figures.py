@@ -6,8 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from pmsmlab.engine.result import SimulationResult
-from pmsmlab.files import atomic_savefig
-from pmsmlab.report.style import color, new_figure
+from pmsmlab.report.style import color, new_figure, plant_note, save_figure
 
 
 def plot_tracking(
@@ -35,7 +34,8 @@ def plot_tracking(
         Add a panel with the phase currents of the first run around the first event
         (switched mode shows the ripple).
     title : str, optional
-        Title of the figure.
+        Title of the figure; the plant is named after it when it is not the paper's
+        (:func:`~pmsmlab.report.style.plant_note`).
     """
     n_rows = 4 if phase_currents and results and results[0].t_fine.size > results[0].t.size else 3
     fig, axes = new_figure(n_rows, 1, figsize=(9.5, 2.1 * n_rows + 0.6))
@@ -71,6 +71,12 @@ def plot_tracking(
         ax.set_xlabel("time (s)")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         ax.set_title("phase currents at the switching instants (ripple)", fontsize=8)
+    if results:
+        st = results[0].settings
+        note = plant_note(
+            st.get("motor"), st.get("run", {}).get("design_motor"), st.get("mechanics")
+        )
+        title = "; ".join(t for t in (title, note) if t)
     if title:
         fig.suptitle(title)
-    return [atomic_savefig(fig, Path(f"{path_stem}.{fmt}")) for fmt in formats]
+    return save_figure(fig, Path(path_stem), formats)

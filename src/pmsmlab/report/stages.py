@@ -19,11 +19,15 @@ import numpy as np
 
 from pmsmlab.analysis.cache import PointCache, array_digest, figure_point, to_jsonable
 from pmsmlab.analysis.metrics import load_step_rebounds, trace_stats
+from pmsmlab.analysis.sweep import run_sweep
 from pmsmlab.analysis.sweep_settings import SweepResult, SweepSettings
 from pmsmlab.control.pi_design import PI_PRESETS, design_imc
 from pmsmlab.files import atomic_write_text, csv_rows_text
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.report import layout
+from pmsmlab.report.compare import compare
+from pmsmlab.report.figures import plot_tracking
+from pmsmlab.report.sweeps import point_row, rows, write_sweep
 
 #: Table II as printed: ω_z as written and as a factor of B_m/J (None: R/L_e), K_p, K_i, ω_c.
 TABLE2_PRINTED: tuple[dict[str, Any], ...] = (
@@ -266,8 +270,6 @@ def tracking(
     dict
         ``{display name: metrics row + rebound_{i}_rad_s + w_ref_rad_s}``.
     """
-    from pmsmlab.report.compare import compare
-    from pmsmlab.report.figures import plot_tracking
 
     out = run.out / layout.TRACKING_DIR
     # compare() draws its overlay unless told no formats; it is drawn below, if stale.
@@ -404,8 +406,6 @@ def sweep(
     -------
     SweepTables
     """
-    from pmsmlab.analysis.sweep import run_sweep
-    from pmsmlab.report.sweeps import point_row, rows, write_sweep
 
     out = run.out / rel
     kind = settings.kind

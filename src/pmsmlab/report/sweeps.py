@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.analysis.sweep_settings import SweepPoint, SweepResult
-from pmsmlab.files import atomic_savefig, atomic_write_text, csv_rows_text, csv_text, json_text
-from pmsmlab.report.style import color, new_figure
+from pmsmlab.files import atomic_write_text, csv_rows_text, csv_text, json_text
+from pmsmlab.report.style import color, new_figure, plant_note, save_figure
 
 #: Agreement required between measurement and linear prediction before a point is flagged.
 TOL_DB = 0.5
@@ -242,7 +242,7 @@ def plot_sweep(
             inertia = [db(abs(2j * math.pi * f * J + B)) for f in f_all]
             ax.semilogx(f_all, inertia, ":", color="0.4", label=what)
         ax.set_ylabel("dynamic stiffness (dB re 1 N m/(rad/s))")
-        ax.set_title(
+        title = (
             f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
             f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine"
         )
@@ -266,10 +266,13 @@ def plot_sweep(
         axp.set_ylabel("phase (deg)")
         axp.set_xlabel("frequency (Hz)")
         axp.legend(loc="lower left")
-        ax.set_title(
+        title = (
             f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
             f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s"
         )
+    m = result.meta
+    note = plant_note(m.get("motor"), m.get("design_motor"), m.get("mechanics"))
+    ax.set_title(f"{title}\n{note}" if note else title, fontsize=10 if note else None)
     ax.set_xlabel("frequency (Hz)")
     if kind == "stiffness" and two_mass:  # twice the curves: no free corner, legend below
         fig.set_size_inches(7, 6)
@@ -278,7 +281,7 @@ def plot_sweep(
         ax.legend(loc="lower left", ncol=2, fontsize="small")
     else:  # the free corner: below the curves (stiffness rises with f), left of the roll-off
         ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
-    return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
+    return save_figure(fig, stem, formats)
 
 
 def _plot_pair(ax, n: str, rs: list[dict], key: str, load: bool = False) -> None:
@@ -362,11 +365,11 @@ def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -
     ax3.plot(t, tr["v_q_V"], color=color(name), label="v_q")
     ax3.plot(t, tr["v_d_V"], color=color(name), ls="--", label="v_d")
     ax3.set_ylabel("voltage (V)")
-    for a in (ax, ax2, ax3):
+    for a in (ax, ax2, ax3):  # a trace fills its axes: the legends go outside, right
         a.axvline(tr["window_start_s"], color="0.5", ls=":", lw=0.8)
         a.set_xlabel("time since the sine started (s)")
-        a.legend(loc="upper right")
+        a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     what = "load-torque" if kind == "stiffness" else "speed-reference"
     ax.set_title(f"{name}: {what} sine at {p.frequency_hz:g} Hz (window after the dotted line)")
-    paths += [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
+    paths += save_figure(fig, stem, formats)
     return paths
