@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from pmsmlab.report.claims.model import FAILS, HOLDS, NOT_COMPARABLE
 
 from pmsmlab.analysis import switching as sw
 from pmsmlab.analysis.linear import linear_closed_loop
@@ -23,7 +22,8 @@ from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.svm import switching_intervals
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
-from pmsmlab.report.claims import switching as claims
+from pmsmlab.report import switching_claims as claims
+from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE
 
 DATA = Path(__file__).parent / "data" / "baseline_predictions_1khz.csv"
 FSW = (500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0)
@@ -303,6 +303,8 @@ def _rows(pi_bw, pi_k, f=(1000.0, 2000.0, 4000.0)):
             "tuning": "held",
             "status": "ok",
             "bandwidth_hz": 40.0,
+            "resonance_peak_db": 0.5,
+            "resonance_hz": 5.0,
             "stiffness_2hz_db": 60.0,
             "ripple_rms_a": 0.2,
         }
@@ -315,6 +317,8 @@ def _rows(pi_bw, pi_k, f=(1000.0, 2000.0, 4000.0)):
                 "tuning": "redesigned",
                 "status": "ok",
                 "bandwidth_hz": b,
+                "resonance_peak_db": 2.0,
+                "resonance_hz": b / 3,
                 "stiffness_2hz_db": k,
                 "ripple_rms_a": 0.2 * 1000 / fi,
             }
@@ -338,13 +342,14 @@ def test_claim_pi_matches_mpc():
 
 
 def test_study_answer_from_the_data(study):
-    by = {(c.statement.split(" matches")[0]): c for c in claims.switching_claims(study.rows)}
+    by = {c.claim.statement.split(" matches")[0]: c for c in claims.switching_claims(study.rows)}
     assert by["PI-1 (redesigned)"].verdict.verdict == HOLDS
     assert by["PI-1 (redesigned)"].verdict.values["f_sw_match_hz"] == 8000.0
     assert by["PI-1 (held)"].verdict.verdict == FAILS
     # (the step times are this machine's: only their presence is checked here, the
     # criterion on synthetic rows in test_claim_budget)
-    budget = [c for c in claims.switching_claims(study.rows) if "fits in the period" in c.statement]
+    results = claims.switching_claims(study.rows)
+    budget = [c for c in results if "fits in the period" in c.claim.statement]
     assert len(budget) == 4 and all(c.verdict.verdict in (HOLDS, FAILS) for c in budget)
 
 
@@ -447,7 +452,7 @@ def test_held_pi_above_nyquist_recorded_when_both_tunings_asked(tmp_path, capsys
     assert rows["redesigned"]["status"].startswith("unstable: spectral radius")
     assert float(rows["redesigned"]["w_ci_rad_s"]) == pytest.approx(62.8)
     assert (out / "switching_bandwidth_hz.png").exists()
-    assert "PI-1 held 100 Hz: invalid" in capsys.readouterr().out
+    assert "100 Hz PI-1   held       invalid: w_ci" in capsys.readouterr().out
 
 
 def test_process_pool_gives_the_same_rows_but_the_timings():
@@ -479,3 +484,71 @@ def test_python_loop_flag_gives_the_same_rows_but_the_timings(tmp_path, monkeypa
                 [{k: v for k, v in r.items() if k not in timed} for r in csv.DictReader(fh)]
             )
     assert tables[0] and tables[0] == tables[1]
+
+
+# ------------------------------------------------------------------ bandwidth with its peak
+def test_4khz_mpc_held_row_shows_its_resonance_and_the_bench_check(study):
+    """The small-signal bandwidth of MPC-1 with the paper's gains at 4 kHz (122.5 Hz) sits
+    above a resonance near 86 Hz; at the bench's ±1 rad/s the voltage limiter acts around
+    it and the measured −3 dB point is lower."""
+    r = _row(study, 4000.0, "MPC-1", "held")
+    assert r["bandwidth_hz"] == pytest.approx(122.546, rel=1e-4)
+    assert r["resonance_peak_db"] > 10.0 and 80.0 < r["resonance_hz"] < 95.0
+    assert "voltage" in r["bench_limiters"]
+    assert r["bench_limiter_from_hz"] < r["resonance_hz"] < r["bench_limiter_to_hz"]
+    assert 85.0 < r["bench_bandwidth_hz"] < 100.0
+    from pmsmlab.report.switching import switching_report
+
+    study_report, _ = switching_report(study, "pmsmlab study switching-frequency")
+    table = next(s for s in study_report.sections if s.id == "table").blocks[1]
+    cell = next(
+        c for c in table.rows if c[0] == ("4000",) and c[1] == ("MPC-1",) and c[2] == ("held",)
+    )
+    assert cell[3][0].startswith("122.5 Hz (peak +") and "dB at" in cell[3][0]
+    assert "voltage limiter acts at" in cell[4][0]
+
+
+def test_bench_check_agrees_with_the_small_signal_bandwidth_where_no_limiter_acts(study):
+    for r in study.rows:
+        if r["status"] == "ok" and not r["bench_limiters"]:
+            assert r["bench_bandwidth_hz"] == pytest.approx(r["bandwidth_hz"], rel=0.02), r
+
+
+def _resonant_bandwidths_named(text: str, rows) -> None:
+    """Every place ``text`` prints the bandwidth of a resonant curve names its peak."""
+    for r in rows:
+        if r["status"] == "ok" and r["resonance_peak_db"] > 3.0:
+            shown = f"{r['bandwidth_hz']:.1f} Hz"
+            at = [i for i in range(len(text)) if text.startswith(shown, i)]
+            assert at, shown
+            for i in at:
+                assert text[i + len(shown) :].startswith(" (peak +"), text[i - 80 : i + 40]
+
+
+def test_no_bandwidth_of_a_resonant_curve_without_its_peak(study, tmp_path, capsys):
+    from pmsmlab.report.builder import build_document
+    from pmsmlab.report.render import render_markdown
+    from pmsmlab.report.switching import switching_report, terminal_summary
+
+    report, results = switching_report(study, "cmd")
+    assert any(r["resonance_peak_db"] > 3.0 for r in study.rows)  # the guard has work
+    _resonant_bandwidths_named(render_markdown(build_document(report)), study.rows)
+    _resonant_bandwidths_named(terminal_summary(study, results, tmp_path), study.rows)
+
+
+def test_the_guard_catches_a_bandwidth_printed_without_its_peak():
+    row = {"status": "ok", "bandwidth_hz": 122.5, "resonance_peak_db": 11.8}
+    with pytest.raises(AssertionError):
+        _resonant_bandwidths_named("MPC-1: 122.5 Hz bandwidth", [row])
+    _resonant_bandwidths_named("MPC-1: 122.5 Hz (peak +11.8 dB at 86 Hz)", [row])
+
+
+def test_estimate_refuses_a_study_past_the_memory_limit(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("PMSMLAB_MEMORY_LIMIT", "50M")
+    out = tmp_path / "o"
+    args = ["study", "switching-frequency", "--fsw", "16000", "--t-end", "100", "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pmsmlab: error: --t-end: the switching-frequency study (")
+    assert "needs about" in err and "above the limit of 50 MiB" in err and err.count("\n") == 0
+    assert not out.exists()

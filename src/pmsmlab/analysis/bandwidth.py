@@ -6,7 +6,7 @@ sampled-data linearization (:class:`~pmsmlab.analysis.linear.ClosedLoop`) on a l
 :data:`GRID_POINTS` frequencies up to ``f_max``. The bandwidth is its first downward
 crossing of :data:`BANDWIDTH_DB` (−3 dB), refined by ``brentq`` in log f; NaN if the gain
 starts below the level or never falls to it. The resonance peak is the largest gain on the
-grid, refined by a parabola through the three grid points around it in log f (dB). With a
+grid, refined on a finer grid between its neighbours and by a parabola in log f (dB). With a
 peak above :data:`RESONANT_DB` the −3 dB point alone misrepresents the loop (it can sit
 above a +10 dB resonance), so :meth:`Bandwidth.text` always states the peak then.
 
@@ -144,13 +144,7 @@ def speed_bandwidth(
 
     log_f = np.linspace(math.log(f_min), math.log(0.999 * f_max), points)
     g = gains_db(cl, np.exp(log_f))
-    k = int(np.argmax(g))
-    peak_db, peak_hz = float(g[k]), float(math.exp(log_f[k]))
-    if 0 < k < points - 1:  # the parabola through the three points around the maximum
-        a, b, c = g[k - 1 : k + 2]
-        d = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
-        peak_db = float(b - 0.25 * (a - c) * d)
-        peak_hz = float(math.exp(log_f[k] + d * (log_f[1] - log_f[0])))
+    peak_db, peak_hz = _peak(cl, log_f, g)
 
     def above(x: float) -> float:
         return 20.0 * math.log10(abs(cl.speed_per_reference(math.exp(x)))) - BANDWIDTH_DB
@@ -161,6 +155,20 @@ def speed_bandwidth(
         i = int(crossing[0])
         f_3db = math.exp(brentq(above, log_f[i], log_f[i + 1], xtol=1e-12))
     return Bandwidth(f_3db, peak_db, peak_hz)
+
+
+def _peak(cl: ClosedLoop, log_f: np.ndarray, g: np.ndarray) -> tuple[float, float]:
+    """The largest gain (dB) and where (Hz): the grid's maximum, refined on 65 points
+    between its neighbours and by the parabola through the three around the best of them."""
+    k = int(np.argmax(g))
+    if not 0 < k < g.size - 1:
+        return float(g[k]), float(math.exp(log_f[k]))
+    x = np.linspace(log_f[k - 1], log_f[k + 1], 65)
+    y = gains_db(cl, np.exp(x))
+    j = min(max(int(np.argmax(y)), 1), x.size - 2)
+    a, b, c = y[j - 1 : j + 2]
+    d = 0.5 * (a - c) / (a - 2 * b + c) if a - 2 * b + c < 0 else 0.0
+    return float(b - 0.25 * (a - c) * d), float(math.exp(x[j] + d * (x[1] - x[0])))
 
 
 def check_frequencies(bw: Bandwidth, f_nyquist: float, points: int = CHECK_POINTS) -> list[float]:

@@ -1,4 +1,4 @@
-"""The switching-frequency study: what the control rate buys each controller (issue 11).
+"""The switching-frequency study: what the control rate buys each controller.
 
 The control rate equals the switching frequency (``InverterParams(f_sw=...)``). Each
 controller is studied in two tunings at every rate:
@@ -16,10 +16,12 @@ controller is studied in two tunings at every rate:
 
 Per point (:func:`study_point`):
 
-* the closed-loop speed bandwidth: the first downward crossing of −3 dB by
-  ``|ω_m/ω_ref|`` of the exact sampled-data linearization (:mod:`pmsmlab.analysis.linear`)
-  at the Bode sweep's operating point, scanned on a log grid up to Nyquist and refined by
-  ``brentq`` in log f (:func:`speed_bandwidth`);
+* the closed-loop speed bandwidth and the resonance peak of the same curve: the first
+  downward crossing of −3 dB by ``|ω_m/ω_ref|`` of the exact sampled-data linearization
+  (:mod:`pmsmlab.analysis.linear`) at the Bode sweep's operating point, up to Nyquist
+  (:func:`pmsmlab.analysis.bandwidth.speed_bandwidth`), and the same bandwidth measured by
+  a simulated sweep at the bench amplitude, with the frequencies at which a limiter acts
+  (:func:`pmsmlab.analysis.bandwidth.bench_check`);
 * the dynamic stiffness ``|δT_L/δω_m|`` at 2 and 20 Hz from the same linearization at the
   stiffness sweep's operating point;
 * the current ripple RMS, the mean |i| and the switching-loss proxy
@@ -37,6 +39,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -44,9 +47,17 @@ from typing import Any
 
 import numpy as np
 
+from pmsmlab.analysis.bandwidth import (
+    BANDWIDTH_DB,
+    RESONANT_DB,
+    Bandwidth,
+    bench_check,
+    speed_bandwidth,
+)
 from pmsmlab.analysis.executor import run_points
-from pmsmlab.analysis.linear import ClosedLoop, linear_closed_loop
+from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.ripple import current_ripple, switching_loss_proxy, window_periods
+from pmsmlab.analysis.study_budget import StudyBudget, workers_of
 from pmsmlab.analysis.sweep_settings import DEFAULTS
 from pmsmlab.analysis.switching_design import (
     COLUMNS,
@@ -60,11 +71,15 @@ from pmsmlab.analysis.switching_design import (
     design_options,
     nyquist_violation,
 )
+from pmsmlab.control.registry import make_controller
+from pmsmlab.engine.budget import run_bytes
+from pmsmlab.engine.scenario import Scenario, SpeedReference
+from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError, PmsmlabError, SimulationDiverged
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
+from pmsmlab.plant.load import LoadTorque
 
 __all__ = [
-    "BANDWIDTH_DB",
     "BUDGET_STEPS",
     "COLUMNS",
     "CONTROLLERS",
@@ -79,7 +94,6 @@ __all__ = [
     "design_options",
     "nyquist_violation",
     "run_study",
-    "speed_bandwidth",
     "step_times",
     "study_point",
     "study_points",
@@ -90,40 +104,6 @@ STIFFNESS_HZ = (2.0, 20.0)
 #: Controller steps timed per point: the run's last ones, replayed from a reset controller
 #: (the step's cost does not depend on the state for the built-in controllers).
 BUDGET_STEPS = 2000
-#: The gain level of the bandwidth (dB).
-BANDWIDTH_DB = -3.0
-
-
-def speed_bandwidth(
-    cl: ClosedLoop, f_nyquist: float, f_min: float = 0.05, points: int = 400
-) -> float:
-    """First downward crossing of :data:`BANDWIDTH_DB` by ``|ω_m/ω_ref|`` (Hz), NaN if none
-    below ``f_nyquist`` (or if the gain starts below it).
-
-    Parameters
-    ----------
-    cl : ClosedLoop
-        The linear closed loop.
-    f_nyquist : float
-        Upper end of the search (Hz), the Nyquist frequency ``f_sw/2``.
-    f_min : float
-        Lower end (Hz).
-    points : int
-        Log-spaced scan points before the root is refined by ``brentq`` in log f.
-    """
-    from scipy.optimize import brentq
-
-    def g(log_f: float) -> float:
-        return 20.0 * math.log10(abs(cl.speed_per_reference(math.exp(log_f)))) - BANDWIDTH_DB
-
-    grid = np.linspace(math.log(f_min), math.log(0.999 * f_nyquist), points)
-    vals = [g(float(x)) for x in grid]
-    if vals[0] <= 0.0:
-        return math.nan
-    for a, b, ga, gb in zip(grid[:-1], grid[1:], vals[:-1], vals[1:], strict=True):
-        if ga > 0.0 >= gb:
-            return math.exp(brentq(g, a, b, xtol=1e-12))
-    return math.nan
 
 
 def _linear_figures(ctrl: Any, motor: MotorParams, inverter: InverterParams) -> dict[str, Any]:
@@ -135,7 +115,8 @@ def _linear_figures(ctrl: Any, motor: MotorParams, inverter: InverterParams) -> 
     out: dict[str, Any] = {"spectral_radius": rho}
     if rho >= 1.0:
         return out
-    out["bandwidth_hz"] = speed_bandwidth(cl_b, inverter.f_sw / 2.0)
+    bw = speed_bandwidth(cl_b, inverter.f_sw / 2.0)
+    out.update(bandwidth_hz=bw.f_3db_hz, resonance_peak_db=bw.peak_db, resonance_hz=bw.peak_hz)
     for f in STIFFNESS_HZ:
         k = 1.0 / abs(cl_s.speed_per_load(f))
         out[f"stiffness_{f:g}hz_nm_per_rad_s"] = k
@@ -172,10 +153,6 @@ def _simulated_figures(
     name: str, options: dict, motor: MotorParams, inverter: InverterParams, point: dict
 ) -> dict[str, Any]:
     """Ripple, loss proxy and computation budget from the steady switched run."""
-    from pmsmlab.control.registry import make_controller
-    from pmsmlab.engine.scenario import Scenario, SpeedReference
-    from pmsmlab.engine.simulate import simulate
-    from pmsmlab.plant.load import LoadTorque
 
     sim = SimulationParams(integrator=point["integrator"])
     sc = Scenario(
@@ -235,7 +212,6 @@ def study_point(point: dict[str, Any]) -> dict[str, Any]:
         The row: the design, ``status`` (``"ok"``, ``"invalid: ..."``, ``"unstable: ..."``
         or ``"diverged: ..."``) and the figures (NaN where the status forbids them).
     """
-    from pmsmlab.control.registry import make_controller
 
     f, name, tuning = float(point["f_sw"]), point["controller"], point["tuning"]
     motor = MotorParams(**point["motor"])
@@ -264,12 +240,18 @@ def study_point(point: dict[str, Any]) -> dict[str, Any]:
     sim = _simulated_figures(name, options, motor, inverter, point)
     row["status"] = sim.pop("status", "ok")
     row.update(sim)
+    if point.get("bench_check", True) and row["status"] == "ok":
+        bw = Bandwidth(row["bandwidth_hz"], row["resonance_peak_db"], row["resonance_hz"])
+        sim_int = point["integrator"]
+        row.update(bench_check(name, options, motor, inverter, bw, integrator=sim_int))
     return _fill(row)
 
 
 def _fill(row: dict[str, Any]) -> dict[str, Any]:
     for k in FIGURES:
         row.setdefault(k, math.nan)
+    row.setdefault("bench_limiters", "")
+    row.setdefault("bench_points", [])
     return row
 
 
@@ -308,11 +290,67 @@ def study_points(
             "T_L": settings.T_L,
             "fundamentals": settings.fundamentals,
             "integrator": settings.integrator,
+            "bench_check": settings.bench_check,
         }
         for f in settings.f_sw
         for c in settings.controllers
         for t in settings.tunings
     ]
+
+
+#: CPU time of a point besides its simulations (linearization, ripple and step-time replays,
+#: s) and of one simulated period (s): a PI step, an MPC step with the paper's horizons
+#: (N M = 16; a longer horizon costs about sqrt(N M / 16) times more). Measured by
+#: benchmarks/bench_switching.py; the bench check simulates about this many seconds.
+POINT_CPU_S = 0.05
+PERIOD_CPU_S = {"pi": 1.5e-6, "mpc": 4e-6}
+BENCH_SIM_S = 7.0
+#: Memory this process holds per point (its row and its bench-check points, bytes).
+POINT_BYTES = 32_768
+
+
+def study_budget(
+    settings: StudySettings, executor: str = "serial", workers: int | None = None
+) -> StudyBudget:
+    """The study's time and memory before it starts (:mod:`pmsmlab.analysis.study_budget`).
+
+    Parameters
+    ----------
+    settings : StudySettings
+        The study.
+    executor, workers : str, int
+        As for :func:`run_study`.
+
+    Returns
+    -------
+    StudyBudget
+        Its memory: the rows, plus the largest switched run (7 intervals a period) of each
+        worker.
+    """
+    cpu, periods = 0.0, 0
+    for f in settings.f_sw:
+        n = round(settings.t_end * f)
+        periods = max(periods, n)
+        sim_s = settings.t_end + (BENCH_SIM_S if settings.bench_check else 0.0)
+        for c in settings.controllers:
+            kind = "pi" if c.startswith("pi") else "mpc"
+            for t in settings.tunings:
+                o = design_options(c, t, f)
+                scale = math.sqrt(o.get("N", 8) * o.get("M", 2) / 16.0) if kind == "mpc" else 1.0
+                cpu += POINT_CPU_S + sim_s * f * PERIOD_CPU_S[kind] * scale
+    n_points = len(settings.f_sw) * len(settings.controllers) * len(settings.tunings)
+    return StudyBudget(
+        name="switching-frequency",
+        what=f"{len(settings.f_sw)} rates x {len(settings.controllers)} controllers x "
+        f"{len(settings.tunings)} tunings",
+        points=n_points,
+        cpu_s_per_point=cpu / n_points,
+        parent_bytes_per_point=POINT_BYTES,
+        worker_bytes=run_bytes(periods, 7),
+        workers=workers_of(executor, workers),
+        field="--t-end",
+        remedy="shorten --t-end or give fewer or lower --fsw",
+    )
 
 
 def run_study(
@@ -340,14 +378,17 @@ def run_study(
     workers : int, optional
         Worker processes.
     progress : bool
-        Progress bar on a terminal.
+        The estimate line on stderr and a progress bar (on a terminal).
 
     Raises
     ------
+    ParameterError
+        The study's memory estimate exceeds the limit (before any work).
     PmsmlabError
         A point failed (its one-line error).
     """
     check_settings(settings, motor)
+    study_budget(settings, executor, workers).start(_stderr if progress else None)
     points = study_points(settings, motor, V_dc)
     outcomes = run_points(
         study_point, points, executor=executor, workers=workers, progress=progress, desc="switching"
@@ -368,9 +409,14 @@ def run_study(
         "stiffness_operating_point": DEFAULTS["stiffness"],
         "stiffness_hz": list(STIFFNESS_HZ),
         "bandwidth_db": BANDWIDTH_DB,
+        "resonant_db": RESONANT_DB,
         "executor": executor,
     }
     return StudyResult(rows=rows, meta=meta)
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
 
 
 def add_relative_loss(rows: Sequence[dict[str, Any]]) -> None:

@@ -46,6 +46,9 @@ class StudySettings:
     integrator : str
         Interval integrator of the ripple runs (:class:`pmsmlab.params.SimulationParams`):
         ``"exact"`` (the default here) or ``"rk4"``.
+    bench_check : bool
+        Check each small-signal bandwidth against a simulated sweep at the bench amplitude
+        (:func:`pmsmlab.analysis.bandwidth.bench_check`).
     """
 
     f_sw: tuple[float, ...] = (500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0)
@@ -56,6 +59,7 @@ class StudySettings:
     T_L: float = 20.0
     fundamentals: int = 4
     integrator: str = "exact"
+    bench_check: bool = True
 
     def __post_init__(self) -> None:
         check_settings(self)
@@ -195,6 +199,8 @@ def nyquist_violation(controller: str, tuning: str, f_sw: float) -> str:
 FIGURES = (
     "spectral_radius",
     "bandwidth_hz",
+    "resonance_peak_db",
+    "resonance_hz",
     "stiffness_2hz_db",
     "stiffness_20hz_db",
     "stiffness_2hz_nm_per_rad_s",
@@ -209,6 +215,11 @@ FIGURES = (
     "speed_error_rad_s",
     "ripple_window_s",
     "replay_mismatch_a",
+    "bench_amplitude_rad_s",
+    "bench_bandwidth_hz",
+    "bench_gain_max_db",
+    "bench_limiter_from_hz",
+    "bench_limiter_to_hz",
 )
 
 
@@ -225,6 +236,7 @@ COLUMNS = (
     "N",
     "M",
     "horizon_s",
+    "bench_limiters",
 ) + FIGURES
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from pathlib import Path
 
 from pmsmlab.cli import experiment
 from pmsmlab.cli.common import (
@@ -201,9 +202,10 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pmsmlab.analysis.switching import StudySettings, run_study
+    from pmsmlab.analysis.switching import StudySettings, run_study, study_budget
     from pmsmlab.params import MotorParams, load_toml
-    from pmsmlab.report.switching import write_study
+    from pmsmlab.report.switching import switching_report, terminal_summary
+    from pmsmlab.report.writer import write_study
 
     f_sw = _float_list(args.fsw, "--fsw")
     motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
@@ -216,22 +218,23 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
         tunings=_csv_list(args.tunings),
         t_end=positive("--t-end", args.t_end),
         integrator=args.integrator,
+        bench_check=not args.no_bench_check,
     )
     executor = args.dask or ("process" if args.workers else "serial")
+    study_budget(settings, executor, args.workers).check()  # before any file or worker
     if executor not in ("serial", "process", "local"):
         from pmsmlab.analysis.dask_backend import check_dask_scheduler
 
         check_dask_scheduler(executor)
     command = "pmsmlab " + " ".join(sys.argv[1:]) if sys.argv[1:] else "pmsmlab study"
+    out = Path(args.out)
     with _claimed(args):
         result = run_study(
             settings, motor, V_dc, executor=executor, workers=args.workers, progress=not args.quiet
         )
-        paths = write_study(result, args.out, report=args.report, command=command)
-    for r in result.rows:
-        if r["status"] != "ok":
-            print(f"  {r['controller']} {r['tuning']} {r['f_sw_hz']:g} Hz: {r['status']}")
-    print(f"switching-frequency: {len(result.rows)} points -> {paths[0]}")
+        study, claims = switching_report(result, command)
+        paths = write_study(study, out, report=args.report)
+    print(terminal_summary(result, claims, out))
     if args.report:
         print(f"report: {paths[-2]}")
     return EXIT_OK

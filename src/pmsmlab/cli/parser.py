@@ -286,6 +286,11 @@ def _add_switching_parser(studies) -> None:
     )
     p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
     p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
+    p.add_argument(
+        "--no-bench-check",
+        action="store_true",
+        help="skip the simulated sweep at ±1 rad/s that checks each small-signal bandwidth",
+    )
     p.add_argument("--out", default="out/switching", help="output folder [out/switching]")
     _add_force(p)
     p.add_argument("--report", action="store_true", help="also write DIR/report.html and .md")

@@ -1,22 +1,32 @@
-"""Claims of the switching-frequency study (issue 11): the paper's motivation from the data.
+"""Claims of the switching-frequency study: the paper's motivation from the data.
 
 The paper compares the controllers at 1 kHz because high-power drives switch that slowly.
 The question it leaves open: at which switching frequency would each PI tuning reach what
-the MPC reaches at 1 kHz? Each statement here is made from the study's rows
-(:func:`pmsmlab.analysis.switching.study_point`) by an explicit criterion, in a pure check
-that returns a :class:`~pmsmlab.report.claims.model.Verdict`.
+the MPC reaches at 1 kHz? Each statement here is a :class:`~pmsmlab.report.study.Claim`
+decided from the study's rows (:func:`pmsmlab.analysis.switching.study_point`) by an
+explicit criterion. Every bandwidth a verdict quotes comes with its curve's resonance peak
+when that peak exceeds :data:`~pmsmlab.analysis.bandwidth.RESONANT_DB`.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from pmsmlab.report.study import FAILS, HOLDS, Verdict, check, not_measured
+from pmsmlab.analysis.bandwidth import bandwidth_text, bench_text
+from pmsmlab.report.study import (
+    FAILS,
+    HOLDS,
+    Claim,
+    ClaimResult,
+    Verdict,
+    check,
+    evaluate,
+    not_measured,
+)
 
 Rows = Sequence[Mapping[str, Any]]
 
@@ -115,10 +125,7 @@ def check_pi_matches_mpc(rows: Rows, pi: str, tuning: str, mpc: str = "MPC-1") -
         raise not_measured(f"{pi} ({tuning}) at a rate where its design is valid and stable")
     fs = [r["f_sw_hz"] for r in cand]
     cross = {k: crossing_f_sw(fs, [r[k] for r in cand], ref[k]) for k in MATCH_FIGURES}
-    target = (
-        f"{mpc} at 1 kHz: {ref['bandwidth_hz']:.1f} Hz bandwidth, "
-        f"{ref['stiffness_2hz_db']:.1f} dB at 2 Hz"
-    )
+    target = f"{mpc} at 1 kHz: {_bw(ref)} bandwidth, {ref['stiffness_2hz_db']:.1f} dB at 2 Hz"
     both = [r for r in cand if all(r[k] >= ref[k] for k in MATCH_FIGURES)]
     values = {
         "f_sw_match_hz": both[0]["f_sw_hz"] if both else math.nan,
@@ -132,19 +139,19 @@ def check_pi_matches_mpc(rows: Rows, pi: str, tuning: str, mpc: str = "MPC-1") -
         return Verdict(
             HOLDS,
             f"{target}; {pi} ({tuning}) at {r['f_sw_hz']:g} Hz: "
-            f"{r['bandwidth_hz']:.1f} Hz, {r['stiffness_2hz_db']:.1f} dB",
-            f"{pi} ({tuning}) matches from f_sw = {r['f_sw_hz']:g} Hz (bandwidth "
-            f"crosses at ~{cross['bandwidth_hz']:.0f} Hz, stiffness at "
-            f"~{cross['stiffness_2hz_db']:.0f} Hz)",
+            f"{_bw(r)}, {r['stiffness_2hz_db']:.1f} dB",
+            f"{pi} ({tuning}) matches from f_sw = {r['f_sw_hz']:g} Hz (its bandwidth reaches "
+            f"the MPC's from f_sw ≈ {cross['bandwidth_hz']:.0f} Hz, its 2 Hz stiffness from "
+            f"f_sw ≈ {cross['stiffness_2hz_db']:.0f} Hz)",
             values=values,
         )
     best = cand[-1]
     return Verdict(
         FAILS,
         f"{target}; {pi} ({tuning}) at {best['f_sw_hz']:g} Hz: "
-        f"{best['bandwidth_hz']:.1f} Hz, {best['stiffness_2hz_db']:.1f} dB",
+        f"{_bw(best)}, {best['stiffness_2hz_db']:.1f} dB",
         f"{pi} ({tuning}) reaches both at no studied rate up to {fs[-1]:g} Hz",
-        tuple(dict(r) for r in cand),
+        tuple(_evidence(r) for r in cand),
         "switching",
         values,
     )
@@ -234,51 +241,155 @@ def check_budget(rows: Rows, controller: str, tuning: str) -> Verdict:
         FAILS,
         measured,
         "over the period at " + ", ".join(f"{r['f_sw_hz']:g} Hz" for r in over),
-        tuple(dict(r) for r in over),
+        tuple(_evidence(r) for r in over),
         "switching",
         {"worst_fraction": worst["budget_fraction"]},
     )
 
 
-@dataclass(frozen=True)
-class StudyClaim:
-    """One statement of the study with its verdict.
+#: The bench bandwidth agrees with the small-signal one within this fraction.
+BENCH_TOL = 0.10
 
-    Attributes
+
+@check
+def check_bench(rows: Rows, controller: str, tuning: str) -> Verdict:
+    """Holds if at every studied rate the bandwidth measured at the bench amplitude is
+    within :data:`BENCH_TOL` of the small-signal one; the verdict names where a limiter
+    acts.
+
+    Parameters
     ----------
-    id : str
-        ``"S1"``, ``"S2"``, ...
-    statement : str
-        The statement.
-    criterion : str
-        The criterion in words.
-    verdict : Verdict
-        Its check's verdict.
+    rows : sequence of mapping
+        Study rows.
+    controller, tuning : str
+        The display name and the tuning.
+
+    Returns
+    -------
+    Verdict
     """
+    sel = [r for r in _ok(rows, controller, tuning) if r.get("bench_points")]
+    if not sel:
+        raise not_measured(f"the bench-amplitude check of {controller} ({tuning})")
+    off = []
+    for r in sel:
+        ratio = r["bench_bandwidth_hz"] / r["bandwidth_hz"]
+        if not (math.isfinite(ratio) and abs(ratio - 1.0) <= BENCH_TOL):
+            off.append(r)
+    worst = off[0] if off else sel[-1]
+    measured = (
+        f"{controller} ({tuning}) at {worst['f_sw_hz']:g} Hz: small signal {_bw(worst)}; "
+        f"{bench_text(worst)}"
+    )
+    if not off:
+        return Verdict(HOLDS, measured, f"within {100 * BENCH_TOL:g} % at every studied rate")
+    rates = ", ".join(f"{r['f_sw_hz']:g} Hz" for r in off)
+    return Verdict(
+        FAILS,
+        measured,
+        f"differs by more than {100 * BENCH_TOL:g} % at {rates}",
+        tuple(_evidence(r) for r in off),
+        "switching",
+    )
 
-    id: str
-    statement: str
-    criterion: str
-    verdict: Verdict
 
-    def row(self) -> dict[str, Any]:
-        """The claim as a flat row (JSON, report)."""
-        v = self.verdict
-        return {
-            "id": self.id,
-            "statement": self.statement,
-            "criterion": self.criterion,
-            "measured": v.measured,
-            "verdict": v.verdict,
-            "reason": v.reason,
-            "values": v.values,
-        }
+def _bw(r: Mapping[str, Any]) -> str:
+    """A row's small-signal bandwidth with its resonance peak (when resonant)."""
+    return bandwidth_text(r["bandwidth_hz"], r["resonance_peak_db"], r["resonance_hz"])
 
 
-def switching_claims(rows: Rows, mpc: str = "MPC-1") -> list[StudyClaim]:
-    """Every claim of the study on ``rows``: for each PI and tuning, whether (and from
-    which f_sw) it matches the MPC at 1 kHz; for each controller and tuning, whether the
-    ripple falls as 1/f_sw and whether its step fits in the period at every rate.
+#: The columns of a row shown as evidence.
+EVIDENCE = (
+    "f_sw_hz",
+    "controller",
+    "tuning",
+    "bandwidth_hz",
+    "resonance_peak_db",
+    "resonance_hz",
+    "bench_bandwidth_hz",
+    "bench_limiters",
+    "stiffness_2hz_db",
+    "budget_fraction",
+    "status",
+)
+
+
+def _evidence(r: Mapping[str, Any]) -> dict[str, Any]:
+    return {k: r[k] for k in EVIDENCE if k in r}
+
+
+def _bound(fn: Callable[..., Verdict], name: str, tuning: str) -> Callable[[Rows], Verdict]:
+    """``fn`` with its controller and tuning bound: a check of the rows alone."""
+    return lambda rows: fn(rows, name, tuning)
+
+
+def catalogue(rows: Rows, mpc: str = "MPC-1") -> list[Claim]:
+    """Every claim of the study on ``rows``: for each PI and tuning, whether (and from which
+    f_sw) it matches the MPC at 1 kHz; for each controller and tuning, whether the ripple
+    falls as 1/f_sw, whether its step fits in the period at every rate, and whether its
+    small-signal bandwidth holds at the bench amplitude.
+
+    Parameters
+    ----------
+    rows : sequence of mapping
+        Study rows (the controllers and tunings they hold).
+    mpc : str
+        The MPC the PIs are held against.
+
+    Returns
+    -------
+    list of Claim
+        ``S1``, ``S2`` ...; each check reads the rows.
+    """
+    names = list(dict.fromkeys(r["controller"] for r in rows))
+    tunings = list(dict.fromkeys(r["tuning"] for r in rows))
+    lo, hi = RIPPLE_EXPONENT_BAND
+    kinds: list[tuple[list[str], str, str, Callable[..., Verdict]]] = [
+        (
+            [n for n in names if n.startswith("PI")],
+            "{n} ({t}) matches " + mpc + " at 1 kHz at some switching frequency",
+            "small-signal bandwidth (−3 dB) and 2 Hz stiffness both at least the MPC's at "
+            "1 kHz with the paper's gains, at a studied f_sw (linearization)",
+            lambda rs, n, t: check_pi_matches_mpc(rs, n, t, mpc),
+        ),
+        (
+            names,
+            "{n} ({t}): the current ripple falls roughly as 1/f_sw",
+            f"log-log slope of ripple RMS against f_sw within [{lo:g}, {hi:g}]",
+            check_ripple_scaling,
+        ),
+        (
+            names,
+            "{n} ({t}): the controller step fits in the period at every f_sw",
+            f"median step time (Python, this machine) below {BUDGET_LIMIT:g} T_s at "
+            "every studied rate where the design is valid and stable",
+            check_budget,
+        ),
+        (
+            names,
+            "{n} ({t}): the small-signal bandwidth holds at the bench amplitude",
+            f"the −3 dB point of a simulated sweep at ±1 rad/s within {100 * BENCH_TOL:g} % "
+            "of the small-signal one at every studied rate",
+            check_bench,
+        ),
+    ]
+    out: list[Claim] = []
+    for controllers, statement, criterion, fn in kinds:
+        for n in controllers:
+            for t in tunings:
+                out.append(
+                    Claim(
+                        f"S{len(out) + 1}",
+                        statement.format(n=n, t=t),
+                        criterion,
+                        _bound(fn, n, t),
+                    )
+                )
+    return out
+
+
+def switching_claims(rows: Rows, mpc: str = "MPC-1") -> list[ClaimResult]:
+    """:func:`catalogue` evaluated on ``rows``.
 
     Parameters
     ----------
@@ -286,37 +397,9 @@ def switching_claims(rows: Rows, mpc: str = "MPC-1") -> list[StudyClaim]:
         Study rows.
     mpc : str
         The MPC the PIs are held against.
+
+    Returns
+    -------
+    list of ClaimResult
     """
-    names = list(dict.fromkeys(r["controller"] for r in rows))
-    tunings = list(dict.fromkeys(r["tuning"] for r in rows))
-    lo, hi = RIPPLE_EXPONENT_BAND
-    # (controllers, statement, criterion, check) of each kind, in the order of the ids
-    kinds: list[tuple[list[str], Callable[[str, str], str], str, Callable[..., Verdict]]] = [
-        (
-            [n for n in names if n.startswith("PI")],
-            lambda n, t: f"{n} ({t}) matches {mpc} at 1 kHz at some switching frequency",
-            "bandwidth (−3 dB) and 2 Hz stiffness both at least the MPC's at 1 kHz with the "
-            "paper's gains, at a studied f_sw (linearization)",
-            lambda rs, n, t: check_pi_matches_mpc(rs, n, t, mpc),
-        ),
-        (
-            names,
-            lambda n, t: f"{n} ({t}): the current ripple falls roughly as 1/f_sw",
-            f"log-log slope of ripple RMS against f_sw within [{lo:g}, {hi:g}]",
-            check_ripple_scaling,
-        ),
-        (
-            names,
-            lambda n, t: f"{n} ({t}): the controller step fits in the period at every f_sw",
-            f"median step time (Python, this machine) below {BUDGET_LIMIT:g} T_s at "
-            "every studied rate where the design is valid and stable",
-            check_budget,
-        ),
-    ]
-    out: list[StudyClaim] = []
-    for controllers, statement, criterion, check_kind in kinds:
-        for n in controllers:
-            for t in tunings:
-                verdict = check_kind(rows, n, t)
-                out.append(StudyClaim(f"S{len(out) + 1}", statement(n, t), criterion, verdict))
-    return out
+    return evaluate(rows, catalogue(rows, mpc))
