@@ -86,7 +86,7 @@ def test_constrained_mpc_with_delay_needs_the_exact_prediction(prediction: str) 
     the exact prediction settles (measured tail error 1.1e-3 rad/s, t_90 32.2 ms, on the
     hexagon's edge in 1.9 % of the periods); the Euler one rides the hexagon in a limit
     cycle (0.75 rad/s, on the edge 68 % of the time)."""
-    from pmsmlab.analysis.limits import limit_metrics
+    from pmsmlab.analysis.large_signal import limit_metrics
     from pmsmlab.control.registry import make_controller
     from pmsmlab.engine.scenario import large_step
     from pmsmlab.engine.simulate import simulate

@@ -293,7 +293,7 @@ def test_registry_describe_and_flags() -> None:
     assert d["type"] == "mpc-qp" and d["qp_stats"]["samples"] == 300
     assert d["qp_stats"]["not_converged"] == 0
     assert np.all(np.hypot(r.i_d, r.i_q) <= 15.0 * 1.01)
-    from pmsmlab.analysis.limits import voltage_use
+    from pmsmlab.analysis.large_signal import voltage_use
 
     assert np.max(voltage_use(r)) == pytest.approx(0.95, abs=1e-6)  # the margin binds
     assert r.flags[0] & LIMIT_VOLTAGE or r.flags[1] & LIMIT_VOLTAGE

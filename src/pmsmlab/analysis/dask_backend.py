@@ -11,7 +11,13 @@ import functools
 from collections.abc import Iterator
 from typing import Any
 
-from pmsmlab.analysis.executor import Finish, PointFn, _call_point, _check_executor, format_error
+from pmsmlab.analysis.point_call import (
+    Finish,
+    PointFn,
+    call_point,
+    check_executor_name,
+    format_error,
+)
 from pmsmlab.errors import ParameterError, PmsmlabError
 
 #: Default bound (s) on connecting to a Dask scheduler and on its handshake; see
@@ -94,7 +100,7 @@ def check_dask_scheduler(address: str, timeout: float | None = None) -> None:
     import asyncio
     import socket
 
-    _check_executor(address)
+    check_executor_name(address)
     timeout = _check_timeout(timeout)
     where = f"cannot connect to the Dask scheduler at {address}"
     hp = _tcp_host_port(address)
@@ -191,7 +197,7 @@ def _dask_point_error(exc: BaseException, executor: str) -> str:
     return text
 
 
-def _run_dask(
+def run_dask(
     fn: PointFn,
     sent: list[dict[str, Any]],
     todo: list[int],
@@ -200,10 +206,30 @@ def _run_dask(
     finish: Finish,
     timeout: float | None = None,
 ) -> None:
+    """Run ``fn`` on the points ``sent[i]`` for ``i`` in ``todo`` on a Dask cluster, calling
+    ``finish(i, result, error)`` as each ends.
+
+    Parameters
+    ----------
+    fn : callable
+        The point function (importable by name on the workers).
+    sent : list of dict
+        The points as sent (JSON types).
+    todo : list of int
+        The indices to run.
+    executor : str
+        ``"local"`` or a scheduler address.
+    n_workers : int
+        Workers of a local cluster.
+    finish : callable
+        Called once per point.
+    timeout : float, optional
+        Bound (s) on connecting and on the handshake.
+    """
     import distributed
 
     with _dask_client(executor, n_workers, _check_timeout(timeout)) as client:
-        call = functools.partial(_call_point, fn)
+        call = functools.partial(call_point, fn)
         futures = client.map(call, [sent[i] for i in todo], pure=False)
         index = {future.key: i for future, i in zip(futures, todo, strict=True)}
         try:

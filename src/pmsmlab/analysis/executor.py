@@ -25,19 +25,15 @@ An exception raised by ``fn`` fails only its own point: the point's
 go on. :class:`KeyboardInterrupt` (Ctrl-C) is not a point failure: it stops the sweep,
 terminates the workers and propagates; points finished until then are in the cache.
 
-Start method of the process pool: **forkserver**. Measured on Linux with numpy and numba
-imported, two workers, trivial tasks: ``fork`` 0.02 s per pool, ``forkserver`` 0.57 s for the
-first pool (the server starts and imports numpy and numba once) and 0.04 s for each later
-pool, ``spawn`` 0.8 s for every pool. Against points that simulate seconds of a drive the
-one-off half second does not matter, while ``fork`` is only safe if the parent has started no
-threads, which this module cannot know: tqdm's monitor thread, a Dask client, BLAS pools and
-numba's OpenMP/TBB threading layers all start threads, and a child forked while one of them
-holds a lock can deadlock. A forkserver is itself started from a clean single-threaded
-process. It is also the default of Python >= 3.14 on Linux. Consequences: as with
-``spawn``, ``fn`` must be importable by name (not a lambda or a function defined in
-``__main__`` without an ``if __name__ == "__main__":`` guard), and numba functions are
-compiled in each worker, which is why the kernels use ``cache=True``. The server preloads
-numpy, numba and the module defining ``fn`` so workers start with them imported.
+Start method of the process pool: **forkserver**. ``fork`` is only safe if the parent has
+started no threads, which this module cannot know: tqdm's monitor thread, a Dask client,
+BLAS pools and numba's threading layers all start threads, and a child forked while one of
+them holds a lock can deadlock; a forkserver is started from a clean single-threaded process
+(and is the default of Python >= 3.14 on Linux). Consequences: as with ``spawn``, ``fn``
+must be importable by name (not a lambda or a function defined in ``__main__`` without an
+``if __name__ == "__main__":`` guard), and numba functions are compiled in each worker, which
+is why the kernels use ``cache=True``. The server preloads numpy, numba and the module
+defining ``fn`` so workers start with them imported.
 
 Workers ignore SIGINT, so Ctrl-C in a terminal reaches only the parent, which cancels what
 has not started and terminates the workers.
@@ -57,7 +53,7 @@ import os
 import pickle
 import signal
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from dataclasses import dataclass
 from typing import Any
@@ -65,6 +61,14 @@ from typing import Any
 from tqdm import tqdm
 
 from pmsmlab.analysis.cache import PointCache, code_version, to_jsonable
+from pmsmlab.analysis.dask_backend import run_dask
+from pmsmlab.analysis.point_call import (
+    Finish,
+    PointFn,
+    call_point,
+    check_executor_name,
+    format_error,
+)
 from pmsmlab.analysis.pool import process_pool
 from pmsmlab.errors import ParameterError
 
@@ -85,12 +89,6 @@ START_METHOD = "forkserver"
 #: Modules the forkserver imports once so that forked workers start with them
 #: (``"__main__"`` is multiprocessing's own default: the main script, if there is one).
 _PRELOAD = ("__main__", "numpy", "numba")
-
-
-PointFn = Callable[[dict[str, Any]], dict[str, Any]]
-
-
-Finish = Callable[[int, dict[str, Any] | None, str | None], None]
 
 
 @dataclass(frozen=True)
@@ -120,40 +118,6 @@ class PointOutcome:
         return self.error is None
 
 
-def format_error(exc: BaseException) -> str:
-    """Describe an exception on one line, ``"ExceptionType: message"``.
-
-    Parameters
-    ----------
-    exc : BaseException
-        The exception.
-
-    Returns
-    -------
-    str
-        The type name and the message with all whitespace runs (newlines included) collapsed
-        to single spaces; just the type name if the message is empty.
-    """
-    message = " ".join(str(exc).split())
-    name = type(exc).__name__
-    return f"{name}: {message}" if message else name
-
-
-def _call_point(fn: PointFn, point: dict[str, Any]) -> tuple[dict[str, Any] | None, str | None]:
-    """Run ``fn`` on one point wherever the executor puts it; never raises for a point error.
-
-    Exceptions are turned into strings here, in the worker, so that an exception that does
-    not pickle cannot break the transport back to the parent.
-    """
-    try:
-        result = fn(point)
-        if not isinstance(result, dict):
-            raise TypeError(f"fn returned {type(result).__name__}, expected a dict")
-        return to_jsonable(result), None
-    except Exception as exc:  # any failure of fn belongs to its point
-        return None, format_error(exc)
-
-
 def _ignore_sigint() -> None:
     """Worker initializer: leave Ctrl-C to the parent, which terminates the workers."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -165,25 +129,6 @@ def _check_workers(workers: int | None) -> int:
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError("workers", f"must be an integer >= 1, got {workers!r}")
     return workers
-
-
-def _check_executor(executor: str) -> str:
-    if not isinstance(executor, str) or not executor:
-        raise ParameterError(
-            "executor",
-            "must be 'process', 'serial', 'local' or a Dask scheduler address "
-            f"such as tcp://host:8786, got {executor!r}",
-        )
-    if executor in ("process", "serial", "local") or "://" in executor:
-        return executor
-    host, sep, port = executor.rpartition(":")
-    if sep and host and port.isdigit():
-        return executor
-    raise ParameterError(
-        "executor",
-        "must be 'process', 'serial', 'local' or a Dask scheduler address "
-        f"such as tcp://host:8786, got {executor!r}",
-    )
 
 
 def check_executor(executor: str, workers: int | None = None) -> None:
@@ -201,7 +146,7 @@ def check_executor(executor: str, workers: int | None = None) -> None:
     ParameterError
         Naming ``executor`` or ``workers``.
     """
-    _check_executor(executor)
+    check_executor_name(executor)
     _check_workers(workers)
 
 
@@ -295,7 +240,7 @@ def run_points(
     KeyboardInterrupt
         On Ctrl-C; points finished until then are in the cache.
     """
-    executor = _check_executor(executor)
+    executor = check_executor_name(executor)
     n_workers = _check_workers(workers)
     if not callable(fn):
         raise ParameterError("fn", f"must be callable, got {fn!r}")
@@ -329,13 +274,11 @@ def run_points(
         if todo:
             if executor == "serial":
                 for i in todo:
-                    finish(i, *_call_point(fn, sent[i]))
+                    finish(i, *call_point(fn, sent[i]))
             elif executor == "process":
                 _run_process_pool(fn, sent, todo, min(n_workers, len(todo)), finish, preload)
             else:
-                from pmsmlab.analysis.dask_backend import _run_dask
-
-                _run_dask(fn, sent, todo, executor, min(n_workers, len(todo)), finish, dask_timeout)
+                run_dask(fn, sent, todo, executor, min(n_workers, len(todo)), finish, dask_timeout)
     finally:
         bar.close()
     return [outcome for outcome in outcomes if outcome is not None]
@@ -421,7 +364,7 @@ def _run_process_pool(
     pending: dict[Future[tuple[dict[str, Any] | None, str | None]], int] = {}
     with process_pool(n_workers, _process_context(fn, preload), _ignore_sigint) as pool:
         for i in todo:
-            pending[pool.submit(_call_point, fn, sent[i])] = i
+            pending[pool.submit(call_point, fn, sent[i])] = i
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pmsmlab.analysis.metrics import _FLAG_NAMES
+from pmsmlab.analysis.metrics import FLAG_NAMES
 
 #: Fraction of the periods above which a limiter counts as active "in most of the run".
 MOSTLY = 0.5
@@ -33,7 +33,7 @@ def limiter_usage(flags: np.ndarray) -> dict[str, float]:
     if flags.size == 0:
         return {}
     out = {}
-    for bit, name in _FLAG_NAMES:
+    for bit, name in FLAG_NAMES:
         frac = float(np.count_nonzero(flags & bit)) / flags.size
         if frac > 0.0:
             out[name] = frac

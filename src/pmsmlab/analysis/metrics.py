@@ -68,7 +68,8 @@ from pmsmlab.engine.result import SimulationResult
 #: Default tolerance band of the settling and recovery times: ±1 % of the reference.
 BAND = 0.01
 
-_FLAG_NAMES = (
+#: The limiter bits of a period and their names.
+FLAG_NAMES = (
     (LIMIT_VOLTAGE, "voltage"),
     (LIMIT_CURRENT, "current"),
     (LIMIT_OVERMODULATION, "overmodulation"),
@@ -84,7 +85,7 @@ def flag_names(bits: int) -> list[str]:
     bits : int
         OR of ``LIMIT_*`` bits of :mod:`pmsmlab.control.base`.
     """
-    return [name for bit, name in _FLAG_NAMES if bits & bit]
+    return [name for bit, name in FLAG_NAMES if bits & bit]
 
 
 def _crossing(t: np.ndarray, y: np.ndarray, level: float) -> float:

@@ -15,7 +15,7 @@ Files written into ``out_dir`` (each atomically):
   as ``nan``, booleans as ``true``/``false``);
 * ``metrics.json``: the same rows (NaN as ``null``), the scenario and the definitions;
 * ``limits.csv``, ``limits.json``: the large-signal figures of
-  :mod:`pmsmlab.analysis.limits` (time to 90 %, peak current, voltage-vector use of the
+  :mod:`pmsmlab.analysis.large_signal` (time to 90 %, peak current, voltage-vector use of the
   hexagon, overmodulated periods, QP solver failures and iterations).
 
 A controller whose run diverges is kept: its partial run is written and plotted, its metrics
@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from pmsmlab.analysis import metrics as _metrics
-from pmsmlab.analysis.limits import LimitMetrics, format_limits, limit_metrics
+from pmsmlab.analysis.large_signal import LimitMetrics, format_limits, limit_metrics
 from pmsmlab.analysis.metrics import TrackingMetrics, flag_names, tracking_metrics
 from pmsmlab.control.reference import file_stem, is_reference
 from pmsmlab.control.registry import check_options, make_controller, options_for
@@ -123,7 +123,7 @@ class CompareResult:
         return format_table([self.metrics[n] for n in self.names])
 
     def limits_table(self) -> str:
-        """:func:`pmsmlab.analysis.limits.format_limits` of the runs, in order."""
+        """:func:`pmsmlab.analysis.large_signal.format_limits` of the runs, in order."""
         return format_limits([self.limits[n] for n in self.names]) if self.limits else ""
 
 

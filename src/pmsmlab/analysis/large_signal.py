@@ -1,5 +1,5 @@
 """Large-signal figures of merit: how much of the inverter and of the current limit a run
-uses (issue 10, the ``large-step`` scenario).
+uses (the ``large-step`` scenario).
 
 Pure functions on a :class:`~pmsmlab.engine.result.SimulationResult` (one sample per
 control period). The voltage-vector use of a period is the fraction of the SVM hexagon its
