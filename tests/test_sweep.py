@@ -276,3 +276,23 @@ def test_sweep_integrator_reaches_the_points_and_moves_only_last_digits(monkeypa
         gains[integrator] = rows(res)[0]["gain_db"]
     assert gains["rk4"] != gains["exact"]
     assert gains["rk4"] == pytest.approx(gains["exact"], abs=1e-4)
+
+
+def test_flag_text_names_the_quantity_measured():
+    """A stiffness point at +25 dB that departs from its prediction is a small speed
+    response: the flag says "stiffness above", never "response below"."""
+    from pmsmlab.analysis.sweep_settings import SweepPoint
+    from pmsmlab.report.sweeps import point_row
+
+    def point(measured: complex) -> SweepPoint:
+        return SweepPoint("PI-1", 100.0, measured, 1.0 / 17.78, 0.01, 1e-4, "", 1.0, 0.1)
+
+    stiff = point_row("stiffness", point(1.0 / 20.0))  # 26.0 dB measured, 25.0 predicted
+    assert stiff["stiffness_db"] == pytest.approx(26.02, abs=0.01)
+    assert (
+        stiff["flag"]
+        == "differs from linear prediction: stiffness above +20 dB (a small speed response)"
+    )
+    gain = point_row("bode", point(0.05))  # -26 dB against -25 dB
+    assert gain["flag"] == "differs from linear prediction: gain below -20 dB"
+    assert point_row("bode", point(1.0 / 17.78))["flag"] == ""

@@ -64,7 +64,7 @@ def point_row(kind: str, p: SweepPoint) -> dict:
             "predicted_phase_deg": math.degrees(np.angle(pred)),
         }
         d_db = row["stiffness_db"] - row["predicted_stiffness_db"]
-        gain_db = -row["stiffness_db"]
+        level_db = row["stiffness_db"]
     else:
         meas, pred = p.measured, p.predicted
         row = {
@@ -76,7 +76,7 @@ def point_row(kind: str, p: SweepPoint) -> dict:
             "predicted_phase_deg": math.degrees(np.angle(pred)),
         }
         d_db = row["gain_db"] - row["predicted_gain_db"]
-        gain_db = row["gain_db"]
+        level_db = row["gain_db"]
     d_deg = _wrap_deg(row["phase_deg"] - row["predicted_phase_deg"])
     row.update(
         thd=p.thd,
@@ -88,7 +88,7 @@ def point_row(kind: str, p: SweepPoint) -> dict:
         delta_db=d_db,
         delta_deg=d_deg,
     )
-    row["flag"] = flag_reason(p, d_db, d_deg, gain_db)
+    row["flag"] = flag_reason(p, d_db, d_deg, level_db, kind)
     if p.predicted_load is not None:
         _add_load_side(kind, p, row)
     if p.leaves_out:  # only then: the paper's files keep their columns
@@ -121,23 +121,35 @@ def _add_load_side(kind: str, p: SweepPoint, row: dict) -> None:
         }
     )
     if not row["flag"]:
-        why = flag_reason(p, d_db, d_deg, -m_db if kind == "stiffness" else m_db)
+        why = flag_reason(p, d_db, d_deg, m_db, kind)
         row["flag"] = f"load side: {why}" if why else ""
 
 
-def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str:
-    """Why a point's measurement and prediction part, "" if they agree (0.5 dB, 5°).
+#: Level beyond which a measured response is small against the switching ripple (dB): a
+#: gain ω_m/ω_ref below −20 dB, a stiffness above +20 dB re 1 N m/(rad/s).
+SMALL_RESPONSE_DB = 20.0
+
+
+def flag_reason(p: SweepPoint, d_db: float, d_deg: float, level_db: float, kind: str) -> str:
+    """Why a point's measurement and prediction part, "" if they agree (0.5 dB, 5°); the
+    text names the quantity that was measured.
 
     Parameters
     ----------
     p : SweepPoint
         The point.
     d_db : float
-        Measured − predicted gain (dB).
+        Measured − predicted (dB).
     d_deg : float
         Measured − predicted phase (deg, wrapped).
-    gain_db : float
-        The gain ω_m/ω_ref or 1/stiffness (dB).
+    level_db : float
+        The measured level: the stiffness (dB re 1 N m/(rad/s)) or the gain ω_m/ω_ref (dB).
+    kind : str
+        ``"stiffness"`` or ``"bode"``.
+
+    Returns
+    -------
+    str
     """
     if p.error:
         return f"failed: {p.error}"
@@ -151,8 +163,13 @@ def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str
         return "differs from linear prediction: not settled in the window"
     if p.thd > 0.1:
         return "differs from linear prediction: distorted response (thd)"
-    if gain_db < -20.0:
-        return "differs from linear prediction: response below -20 dB"
+    if kind == "stiffness" and level_db > SMALL_RESPONSE_DB:
+        return (
+            f"differs from linear prediction: stiffness above +{SMALL_RESPONSE_DB:g} dB "
+            "(a small speed response)"
+        )
+    if kind != "stiffness" and level_db < -SMALL_RESPONSE_DB:
+        return f"differs from linear prediction: gain below -{SMALL_RESPONSE_DB:g} dB"
     if p.leaves_out:
         return f"differs from linear prediction, which leaves out {p.leaves_out}"
     return "differs from linear prediction: unexplained"
