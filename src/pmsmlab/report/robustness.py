@@ -190,6 +190,7 @@ def stable_figure(result: RobustnessResult, stem: Path) -> list[Path]:
     ax.set_xticks(np.arange(len(names)), names)
     ax.set_ylabel("stable drawn plants (%)")
     ax.set_ylim(0, 125)  # room above the bars for the legend
+    ax.set_yticks(range(0, 101, 20))
     ax.legend(loc="upper center", ncol=len(delays), fontsize=8)
     ax.set_title("Closed-loop stability (spectral radius < 1) over the drawn plants")
     return save_figure(fig, stem, FORMATS)

@@ -95,24 +95,31 @@ def new_figure(
     return fig, axes
 
 
+def _plain_log_formatter(minor: bool) -> Any:
+    """matplotlib's choice of which log ticks to label, written as plain numbers."""
+    from matplotlib.ticker import LogFormatter
+
+    class PlainLogFormatter(LogFormatter):
+        def __call__(self, x: float, pos: int | None = None) -> str:
+            return f"{x:g}" if super().__call__(x, pos) else ""
+
+    return PlainLogFormatter(labelOnlyBase=not minor, minor_thresholds=(2, 0.5))
+
+
 def plain_log_ticks(fig: Any) -> None:
-    """Plain numbers (``2``, ``30``, ``1000``) on every log axis of ``fig``, major and minor
-    ticks, instead of ``3×10^0``.
+    """Plain numbers (``0.6``, ``2``, ``30``, ``1000``) on every log axis of ``fig``, major
+    and minor ticks, instead of ``3×10^0`` or ``6e-01``.
 
     Parameters
     ----------
     fig : matplotlib.figure.Figure
         The figure.
     """
-    from matplotlib.ticker import FuncFormatter, LogFormatter
-
     for ax in fig.axes:
         for axis in (ax.xaxis, ax.yaxis):
             if axis.get_scale() == "log":
-                axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-                axis.set_minor_formatter(
-                    LogFormatter(labelOnlyBase=False, minor_thresholds=(2, 0.5))
-                )
+                axis.set_major_formatter(_plain_log_formatter(minor=False))
+                axis.set_minor_formatter(_plain_log_formatter(minor=True))
 
 
 def data_points(ax: Any) -> np.ndarray:
@@ -202,7 +209,7 @@ def _clear_location(ax: Any) -> str | None:
 def save_figure(fig: Any, stem: Path, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
     """Save ``fig`` to ``stem`` + each format, atomically: plain log ticks, and every legend
     that covers a data point moved to a clear corner of its axes or, if none is clear,
-    outside them on the right.
+    outside them: below a legend wider than half the axes, else on the right.
 
     Parameters
     ----------
@@ -224,6 +231,11 @@ def save_figure(fig: Any, stem: Path, formats: Sequence[str] = ("png", "svg")) -
         leg = ax.get_legend()
         if loc is not None:
             leg.set_loc(loc)
+        elif leg.get_window_extent().width > 0.5 * ax.get_window_extent().width:
+            box, tight = ax.get_window_extent(), ax.get_tightbbox()  # wide: below the labels
+            below = (tight.y0 - box.y0) / box.height - 0.02
+            leg.set_bbox_to_anchor((0.5, below), transform=ax.transAxes)
+            leg.set_loc("upper center")
         else:
             leg.set_bbox_to_anchor((1.01, 1.0), transform=ax.transAxes)
             leg.set_loc("upper left")

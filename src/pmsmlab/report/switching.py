@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from pmsmlab.analysis.bandwidth import bandwidth_text, bench_text
+from pmsmlab.analysis.bandwidth import RESONANT_DB, bandwidth_text, bench_text
 from pmsmlab.analysis.switching import COLUMNS, StudyResult
 from pmsmlab.files import csv_rows_text, json_text
 from pmsmlab.report.builder import DataFile, StudyFigure, StudyReport, cells
@@ -89,6 +89,18 @@ def plot_figure(
                     ms=4,
                     color=color(name),
                     label=f"{name} {tuning}",
+                )
+    if key == "bandwidth_hz":  # a bandwidth above a resonance: its peak beside the point
+        for r in _finite(rows, key):
+            if r["resonance_peak_db"] > RESONANT_DB:
+                ax.annotate(
+                    f"peak {r['resonance_peak_db']:+.1f} dB",
+                    (r["f_sw_hz"], r[key]),
+                    xytext=(-6, 6),
+                    textcoords="offset points",
+                    ha="right",
+                    fontsize=7,
+                    color=color(r["controller"]),
                 )
     bad = [r for r in rows if r["status"] != "ok"]
     if bad:  # invalid or unstable designs: a cross on the bottom edge at their f_sw
