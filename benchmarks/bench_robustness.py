@@ -1,4 +1,4 @@
-"""Wall time of ``pmsmlab robustness``: 1000 draws of three controllers (issue 11: < 60 s).
+"""Wall time of ``pmsmlab robustness``: 1000 draws of three controllers (target: < 60 s).
 
 Run: ``.venv/bin/python benchmarks/bench_robustness.py [--repeats 3] [--draws 1000]
 [--delay 0,1] [--check-draws 20] [--modulation switched]``
@@ -58,17 +58,16 @@ def run(out: Path, args: argparse.Namespace, draws: int) -> tuple[float, float]:
 def profile(n: int, modulation: str) -> None:
     import warnings
 
-    from pmsmlab.analysis.robustness_loops import (
-        _plant_models,
-        linear_figures,
-        tracking_figures,
-    )
-
     from pmsmlab.analysis.robustness_draws import (
         DrawSettings,
         delayed_inverter,
         draw_factors,
         perturbed_motor,
+    )
+    from pmsmlab.analysis.robustness_points import (
+        linear_figures,
+        plant_models,
+        tracking_figures,
     )
     from pmsmlab.analysis.sweep_settings import log_frequencies
     from pmsmlab.control.registry import make_controller
@@ -84,7 +83,7 @@ def profile(n: int, modulation: str) -> None:
     for f in draw_factors(DrawSettings(draws=n))[1:]:
         plant = perturbed_motor(m, f)
         t0 = time.perf_counter()
-        plants = _plant_models(plant, inv0, ops)
+        plants = plant_models(plant, inv0, ops)
         t1 = time.perf_counter()
         t["plant linearization"] += t1 - t0
         for d in (0, 1):

@@ -1,13 +1,14 @@
-"""Wall time of the switching-frequency study (issue 11 item 3).
+"""Wall time of the switching-frequency study.
 
-Run: ``.venv/bin/python benchmarks/bench_switching.py [--repeats 3]``
+Run: ``.venv/bin/python benchmarks/bench_switching.py [--repeats 3] [--no-bench-check]``
 
 The whole ``pmsmlab study switching-frequency`` at its defaults (six rates, 500 Hz to
 16 kHz, PI-1, PI-2 and MPC-1, held and re-designed: 36 points), as a fresh process writing
-its CSV, JSON and twelve figures, median of ``--repeats`` runs after one warm-up run that
-fills the numba cache; once in-process (the default) and once with ``--workers 2``.
-Then, in this process, where the serial study's time goes: the linearization, the steady
-switched runs, the ripple replay and the step-time replay of each point.
+its CSV, JSON and figures, median of ``--repeats`` runs after one warm-up run that fills
+the numba cache; once in-process (the default) and once with ``--workers 2``;
+``--no-bench-check`` leaves out the simulated sweep at the bench amplitude. Then, in this
+process, where the serial study's time goes: the linearization, the steady switched runs,
+the ripple replay, the step-time replay and the bench check of each point.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ def command_wall(extra: list[str], repeats: int) -> float:
     return statistics.median(times)
 
 
-def breakdown() -> dict[str, float]:
+def breakdown(bench: bool) -> dict[str, float]:
     """Seconds spent per stage of :func:`study_point`, summed over the default study run in
     this process (``simulate``: the steady switched runs; ``current_ripple``: their replay;
     ``step_times``: the step-time replay; ``_linear_figures``: linearization, bandwidth
@@ -58,6 +59,7 @@ def breakdown() -> dict[str, float]:
     spent: dict[str, float] = {}
     targets = [
         (sw, "_linear_figures"),
+        (sw, "bench_check"),
         (sw, "step_times"),
         (sw, "current_ripple"),
         (engine, "simulate"),
@@ -75,7 +77,7 @@ def breakdown() -> dict[str, float]:
         setattr(mod, name, timed)
     try:
         t0 = time.perf_counter()
-        sw.run_study(sw.StudySettings(), executor="serial", progress=False)
+        sw.run_study(sw.StudySettings(bench_check=bench), executor="serial", progress=False)
         spent["total"] = time.perf_counter() - t0
     finally:
         for mod, name, fn in originals:
@@ -86,13 +88,15 @@ def breakdown() -> dict[str, float]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--no-bench-check", action="store_true")
     args = ap.parse_args()
-    print(f"study, in-process (default): {command_wall([], args.repeats):.1f} s wall (median)")
+    extra = ["--no-bench-check"] if args.no_bench_check else []
+    print(f"study, in-process (default): {command_wall(extra, args.repeats):.1f} s wall (median)")
     print(
-        f"study, --workers 2:          {command_wall(['--workers', '2'], args.repeats):.1f} s "
-        "wall (median)"
+        f"study, --workers 2:          {command_wall([*extra, '--workers', '2'], args.repeats):.1f}"
+        " s wall (median)"
     )
-    for k, v in breakdown().items():
+    for k, v in breakdown(not args.no_bench_check).items():
         print(f"  {k:<16} {v:6.2f} s")
 
 

@@ -1,7 +1,14 @@
-"""Engine-independent machinery for frequency sweeps.
-
-:mod:`~pmsmlab.analysis.estimate` extracts one frequency from a sampled record (sinestream
-analysis, as a test bench does it), :mod:`~pmsmlab.analysis.executor` runs the points of a
-sweep serially, in local processes or on a Dask cluster, and :mod:`~pmsmlab.analysis.cache`
-keeps finished points on disk so that an interrupted sweep resumes where it stopped.
+"""What is computed from runs and models: the linear prediction of the sampled-data closed
+loop (:mod:`.linear`, :mod:`.plant_linear`, :mod:`.sensor_linear`), sinestream sweeps
+(:mod:`.sweep`, :mod:`.sweep_point`, :mod:`.sweep_settings`, the estimation in
+:mod:`.estimate`), the figures of merit of a run (:mod:`.metrics`, :mod:`.large_signal`,
+:mod:`.limiters`, :mod:`.ripple`), the bandwidth with its resonance peak and its check at
+the bench amplitude (:mod:`.bandwidth`), continuous-time design analysis (:mod:`.design`),
+stability against speed (:mod:`.stability`); the studies' tables (robustness:
+:mod:`.robustness`, :mod:`.robustness_draws`, :mod:`.robustness_points`; the switching
+frequency: :mod:`.switching`, :mod:`.switching_design`) and their estimate before they
+start (:mod:`.study_budget`); the executors that run points serially, in local processes
+or on a Dask cluster (:mod:`.executor`, :mod:`.pool`, :mod:`.dask_backend`,
+:mod:`.point_call`; the kernels each worker warms: :mod:`.warm`), the point cache
+(:mod:`.cache`) and the batch API (:mod:`.batch`).
 """

@@ -51,19 +51,19 @@ from pmsmlab import __version__
 from pmsmlab.analysis.dask_backend import check_dask_scheduler
 from pmsmlab.analysis.executor import run_simulation_points
 from pmsmlab.analysis.sweep_point import (
-    _design_motor,
-    _periods_to_time,
+    design_motor,
     measure_point,
+    periods_to_time,
     reach_operating_point,
 )
 from pmsmlab.analysis.sweep_settings import (
     SweepPoint,
     SweepResult,
     SweepSettings,
-    _window_s,
     check_sweep_memory,
     limiter_names,
     prediction_leaves_out,
+    window_s,
 )
 from pmsmlab.control.base import Controller
 from pmsmlab.control.registry import check_options, make_controller, options_for
@@ -327,7 +327,7 @@ def run_sweep(
     )
     for name in controllers:
         opts = options_for(name, options)
-        ctrl = make_controller(name, _design_motor(motor, mechanics), inverter, **opts)
+        ctrl = make_controller(name, design_motor(motor, mechanics), inverter, **opts)
         check_linear(ctrl)
         cl = linear_closed_loop(
             ctrl, plant, inverter, *settings.operating_point(), mechanics, sensors
@@ -371,8 +371,8 @@ def run_sweep(
                 dict(
                     base,
                     f=f,
-                    t_settle=_periods_to_time(T_s, t_settle),
-                    window_s=_window_s(settings, f),
+                    t_settle=periods_to_time(T_s, t_settle),
+                    window_s=window_s(settings, f),
                     trace=trace,
                 )
             )

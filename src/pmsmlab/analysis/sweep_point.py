@@ -30,7 +30,20 @@ from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.state import state_from_floats
 
 
-def _periods_to_time(T_s: float, t: float) -> float:
+def periods_to_time(T_s: float, t: float) -> float:
+    """``t`` rounded up to whole control periods (s).
+
+    Parameters
+    ----------
+    T_s : float
+        Control period (s).
+    t : float
+        A duration (s).
+
+    Returns
+    -------
+    float
+    """
     return math.ceil(t / T_s - 1e-9) * T_s
 
 
@@ -78,19 +91,19 @@ def reach_operating_point(
     sensors : SensorParams, optional
         Sensors between plant and controller (ideal when omitted).
     """
-    ctrl = make_controller(controller_name, _design_motor(motor, mechanics), inverter, **options)
+    ctrl = make_controller(controller_name, design_motor(motor, mechanics), inverter, **options)
     w_op, T_op = settings.operating_point()
     if scenario is None:
         sc = Scenario(
             name="operating-point",
-            t_end=_periods_to_time(inverter.T_s, op_time),
+            t_end=periods_to_time(inverter.T_s, op_time),
             speed_ref=SpeedReference(w_0=w_op),
             load=LoadTorque.constant(T_op),
         )
     else:
         sc = Scenario(
             name=f"{scenario.name}-operating-point",
-            t_end=_periods_to_time(inverter.T_s, scenario.t_end + op_time),
+            t_end=periods_to_time(inverter.T_s, scenario.t_end + op_time),
             speed_ref=scenario.speed_ref,
             load=scenario.load,
         )
@@ -110,8 +123,20 @@ def reach_operating_point(
     return res.snapshot, summary
 
 
-def _design_motor(motor, mechanics: MechanicsParams | None):
-    """The motor the controllers are designed on: the rigid equivalent of the drive."""
+def design_motor(motor: MotorParams, mechanics: MechanicsParams | None) -> MotorParams:
+    """The motor the controllers are designed on: the rigid equivalent of the drive.
+
+    Parameters
+    ----------
+    motor : MotorParams
+        The motor (the motor side of a two-mass drive).
+    mechanics : MechanicsParams, optional
+        The shaft (None: rigid).
+
+    Returns
+    -------
+    MotorParams
+    """
     return motor if mechanics is None else mechanics.rigid_equivalent(motor)
 
 
@@ -146,7 +171,7 @@ def sinestream_point(
         ``thd, settling``: quality figures of the fit; ``flags`` in the window and
         ``flags_settle`` before it.
     """
-    t_end = _periods_to_time(T_s, t_settle + window_s)
+    t_end = periods_to_time(T_s, t_settle + window_s)
     t, y, flags = run(t_end)
     win = t >= t_end - window_s - 1e-12
     fit = fit_sinusoid(t[win], y[win], f)
@@ -197,7 +222,7 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     def run(t_end: float):
         sc = Scenario(name=f"{point['kind']}-{f:g}Hz", t_end=t_end, speed_ref=ref, load=load)
         ctrl = make_controller(
-            point["controller"], _design_motor(design, mech), inverter, **point["options"]
+            point["controller"], design_motor(design, mech), inverter, **point["options"]
         )
         res = simulate(ctrl, sc, motor, inverter, sim, start=snap, mechanics=mech, sensors=sensors)
         results.append(res)

@@ -263,8 +263,20 @@ class SweepResult:
 POINT_BYTES = 8192
 
 
-def _window_s(settings: SweepSettings, f: float) -> float:
-    """The estimation window at ``f`` (s): whole periods, at least the minimum window."""
+def window_s(settings: SweepSettings, f: float) -> float:
+    """The estimation window at ``f`` (s): whole periods, at least the minimum window.
+
+    Parameters
+    ----------
+    settings : SweepSettings
+        ``window_periods`` and ``window_min``.
+    f : float
+        Frequency (Hz).
+
+    Returns
+    -------
+    float
+    """
     return math.ceil(max(settings.window_periods, settings.window_min * f) - 1e-9) / f
 
 
@@ -303,12 +315,12 @@ def check_sweep_memory(
     n_int = 7 if settings.modulation == "switched" else 1
     freqs = [*settings.frequencies, *trace_frequencies]
     f_low = min(freqs)
-    n = math.ceil((settings.settle_max + _window_s(settings, f_low)) / T_s)
+    n = math.ceil((settings.settle_max + window_s(settings, f_low)) / T_s)
     per_point = run_bytes(n, n_int) + (8 * 32 * n if f_low in trace_frequencies else 0)
     if per_point > memory_limit():
         check_memory(
             per_point,
-            f"one point at {f_low:g} Hz (a {_window_s(settings, f_low):g} s "
+            f"one point at {f_low:g} Hz (a {window_s(settings, f_low):g} s "
             f"window of {settings.window_periods} periods after up to "
             f"{settings.settle_max:g} s of settling)",
             "raise --fmin",

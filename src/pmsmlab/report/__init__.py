@@ -1,5 +1,9 @@
-"""Reporting: the paper's claims and their checks (:mod:`.claims`), figures, and the
-reproduction report, built once as a document (:mod:`.document`, :mod:`.content`) and
-rendered to HTML and Markdown by Jinja2 templates (:mod:`.render`); the pipeline that
-measures it all is :mod:`.reproduce`, its stages :mod:`.stages` and :mod:`.evidence`, its
-file layout :mod:`.layout`."""
+"""Reporting on one study model: the claims and their verdicts (:mod:`.study`), the one
+document builder (:mod:`.builder`, on the document model of :mod:`.document`), the one
+writer (:mod:`.writer`) and the Jinja2 rendering to HTML and Markdown (:mod:`.render`);
+figures (:mod:`.style`, :mod:`.figures`, :mod:`.sweeps`); one section per study: the
+paper's reproduction (the claims in :mod:`.claims`, the report in
+:mod:`.reproduction_report`, the pipeline in :mod:`.reproduce`, :mod:`.stages`,
+:mod:`.evidence`, its file layout in :mod:`.layout`), robustness (:mod:`.robustness`,
+:mod:`.robustness_claims`) and the switching-frequency study (:mod:`.switching`,
+:mod:`.switching_claims`); the comparison of runs (:mod:`.compare`)."""
