@@ -17,9 +17,9 @@ import pytest
 from pmsmlab.params import InverterParams, MotorParams
 from pmsmlab.report import claims as cl
 from pmsmlab.report import layout, stages
-from pmsmlab.report.content import build_document
 from pmsmlab.report.document import Link, Styled, plain
 from pmsmlab.report.render import render_html, render_markdown
+from pmsmlab.report.reproduction_report import build_document
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a 1x1 PNG
@@ -49,7 +49,7 @@ def doc():
         "peak_i_q_A": 10.5,
     }
     tracking = {"PI-1": row, "PI-2 <b>|x|</b>": dict(row, rise_time_s=0.03)}
-    results = cl.evaluate(cl.Measured(table2=long, tracking=tracking))
+    results = cl.evaluate(cl.Measured(table2=long, tracking=tracking), cl.CLAIMS)
     meta = {
         "pmsmlab_version": "0.1.0",
         "quick": True,

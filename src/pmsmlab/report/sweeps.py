@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.analysis.sweep_settings import SweepPoint, SweepResult
-from pmsmlab.files import atomic_savefig, atomic_write_text, csv_rows_text, csv_text, json_text
-from pmsmlab.report.style import color, new_figure
+from pmsmlab.files import atomic_write_text, csv_rows_text, csv_text, json_text
+from pmsmlab.report.style import color, new_figure, plant_note, save_figure
 
 #: Agreement required between measurement and linear prediction before a point is flagged.
 TOL_DB = 0.5
@@ -64,7 +64,7 @@ def point_row(kind: str, p: SweepPoint) -> dict:
             "predicted_phase_deg": math.degrees(np.angle(pred)),
         }
         d_db = row["stiffness_db"] - row["predicted_stiffness_db"]
-        gain_db = -row["stiffness_db"]
+        level_db = row["stiffness_db"]
     else:
         meas, pred = p.measured, p.predicted
         row = {
@@ -76,7 +76,7 @@ def point_row(kind: str, p: SweepPoint) -> dict:
             "predicted_phase_deg": math.degrees(np.angle(pred)),
         }
         d_db = row["gain_db"] - row["predicted_gain_db"]
-        gain_db = row["gain_db"]
+        level_db = row["gain_db"]
     d_deg = _wrap_deg(row["phase_deg"] - row["predicted_phase_deg"])
     row.update(
         thd=p.thd,
@@ -88,7 +88,7 @@ def point_row(kind: str, p: SweepPoint) -> dict:
         delta_db=d_db,
         delta_deg=d_deg,
     )
-    row["flag"] = flag_reason(p, d_db, d_deg, gain_db)
+    row["flag"] = flag_reason(p, d_db, d_deg, level_db, kind)
     if p.predicted_load is not None:
         _add_load_side(kind, p, row)
     if p.leaves_out:  # only then: the paper's files keep their columns
@@ -121,23 +121,35 @@ def _add_load_side(kind: str, p: SweepPoint, row: dict) -> None:
         }
     )
     if not row["flag"]:
-        why = flag_reason(p, d_db, d_deg, -m_db if kind == "stiffness" else m_db)
+        why = flag_reason(p, d_db, d_deg, m_db, kind)
         row["flag"] = f"load side: {why}" if why else ""
 
 
-def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str:
-    """Why a point's measurement and prediction part, "" if they agree (0.5 dB, 5°).
+#: Level beyond which a measured response is small against the switching ripple (dB): a
+#: gain ω_m/ω_ref below −20 dB, a stiffness above +20 dB re 1 N m/(rad/s).
+SMALL_RESPONSE_DB = 20.0
+
+
+def flag_reason(p: SweepPoint, d_db: float, d_deg: float, level_db: float, kind: str) -> str:
+    """Why a point's measurement and prediction part, "" if they agree (0.5 dB, 5°); the
+    text names the quantity that was measured.
 
     Parameters
     ----------
     p : SweepPoint
         The point.
     d_db : float
-        Measured − predicted gain (dB).
+        Measured − predicted (dB).
     d_deg : float
         Measured − predicted phase (deg, wrapped).
-    gain_db : float
-        The gain ω_m/ω_ref or 1/stiffness (dB).
+    level_db : float
+        The measured level: the stiffness (dB re 1 N m/(rad/s)) or the gain ω_m/ω_ref (dB).
+    kind : str
+        ``"stiffness"`` or ``"bode"``.
+
+    Returns
+    -------
+    str
     """
     if p.error:
         return f"failed: {p.error}"
@@ -151,8 +163,13 @@ def flag_reason(p: SweepPoint, d_db: float, d_deg: float, gain_db: float) -> str
         return "differs from linear prediction: not settled in the window"
     if p.thd > 0.1:
         return "differs from linear prediction: distorted response (thd)"
-    if gain_db < -20.0:
-        return "differs from linear prediction: response below -20 dB"
+    if kind == "stiffness" and level_db > SMALL_RESPONSE_DB:
+        return (
+            f"differs from linear prediction: stiffness above +{SMALL_RESPONSE_DB:g} dB "
+            "(a small speed response)"
+        )
+    if kind != "stiffness" and level_db < -SMALL_RESPONSE_DB:
+        return f"differs from linear prediction: gain below -{SMALL_RESPONSE_DB:g} dB"
     if p.leaves_out:
         return f"differs from linear prediction, which leaves out {p.leaves_out}"
     return "differs from linear prediction: unexplained"
@@ -242,7 +259,7 @@ def plot_sweep(
             inertia = [db(abs(2j * math.pi * f * J + B)) for f in f_all]
             ax.semilogx(f_all, inertia, ":", color="0.4", label=what)
         ax.set_ylabel("dynamic stiffness (dB re 1 N m/(rad/s))")
-        ax.set_title(
+        title = (
             f"Dynamic stiffness at {result.settings.w_m:g} rad/s, "
             f"{result.settings.T_L:g} N m, {result.settings.amplitude:g} N m sine"
         )
@@ -266,10 +283,13 @@ def plot_sweep(
         axp.set_ylabel("phase (deg)")
         axp.set_xlabel("frequency (Hz)")
         axp.legend(loc="lower left")
-        ax.set_title(
+        title = (
             f"Closed-loop speed response at {result.settings.w_m:g} rad/s, "
             f"{result.settings.T_L:g} N m, ±{result.settings.amplitude:g} rad/s"
         )
+    m = result.meta
+    note = plant_note(m.get("motor"), m.get("design_motor"), m.get("mechanics"))
+    ax.set_title(f"{title}\n{note}" if note else title, fontsize=10 if note else None)
     ax.set_xlabel("frequency (Hz)")
     if kind == "stiffness" and two_mass:  # twice the curves: no free corner, legend below
         fig.set_size_inches(7, 6)
@@ -278,7 +298,7 @@ def plot_sweep(
         ax.legend(loc="lower left", ncol=2, fontsize="small")
     else:  # the free corner: below the curves (stiffness rises with f), left of the roll-off
         ax.legend(loc="lower right" if kind == "stiffness" else "lower left", ncol=2)
-    return [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
+    return save_figure(fig, stem, formats)
 
 
 def _plot_pair(ax, n: str, rs: list[dict], key: str, load: bool = False) -> None:
@@ -362,11 +382,11 @@ def write_trace(kind: str, p: SweepPoint, out: Path, formats: tuple[str, ...]) -
     ax3.plot(t, tr["v_q_V"], color=color(name), label="v_q")
     ax3.plot(t, tr["v_d_V"], color=color(name), ls="--", label="v_d")
     ax3.set_ylabel("voltage (V)")
-    for a in (ax, ax2, ax3):
+    for a in (ax, ax2, ax3):  # a trace fills its axes: the legends go outside, right
         a.axvline(tr["window_start_s"], color="0.5", ls=":", lw=0.8)
         a.set_xlabel("time since the sine started (s)")
-        a.legend(loc="upper right")
+        a.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     what = "load-torque" if kind == "stiffness" else "speed-reference"
     ax.set_title(f"{name}: {what} sine at {p.frequency_hz:g} Hz (window after the dotted line)")
-    paths += [atomic_savefig(fig, stem.with_suffix(f".{fmt}")) for fmt in formats]
+    paths += save_figure(fig, stem, formats)
     return paths

@@ -13,8 +13,7 @@ from pmsmlab.report.claims.criteria import (
     MORE_ATTENUATION_DB,
     SLIGHTLY_DB,
 )
-from pmsmlab.report.claims.model import FAILS, HOLDS, Verdict, check, not_measured
-from pmsmlab.report.claims.tables import (
+from pmsmlab.report.claims.selection import (
     band_text,
     common,
     inertia_db,
@@ -22,6 +21,7 @@ from pmsmlab.report.claims.tables import (
     rows_at,
     value_range,
 )
+from pmsmlab.report.study import FAILS, HOLDS, Verdict, check, not_measured
 
 Rows = Sequence[Mapping]
 
