@@ -94,6 +94,8 @@ def test_cli_flags_help_and_defaults_come_from_the_dataclasses():
             if f.metadata["unit"]:
                 assert f", {f.metadata['unit']} [" in a.help
             shown = f"{f.default:g}" if isinstance(f.default, float) else str(f.default)
+            if isinstance(f.default, bool):
+                shown = "on" if f.default else "off"
             if f.name != "w_z_factor" and f.default is not None:
                 assert f"[{shown}]" in a.help, (f.name, a.help)
     assert "[6000 (pi-1), 300 (pi-2)]" in actions["--w-z-factor"].help
@@ -358,10 +360,6 @@ def test_controller_file_with_mpc_and_shared_flag(tmp_path):
     "text, needle",
     [
         ("[controller]\nw_cii = 3.0\n", "controller.w_cii: unknown option (valid: "),
-        ('[controller]\nw_ci = "fast"\n', "controller.w_ci: must be a number, got 'fast'"),
-        ("[controller]\nfeedforward = 1\n", "controller.feedforward: must be true or false"),
-        ("[controller]\nN = 2.5\n", "controller.N: must be a whole number >= 1"),
-        ('[controller]\ndiscretization = "euler"\n', "controller.discretization: must be one"),
         ("w_ci = 3.0\n", "unknown key 'w_ci'"),
         ("[control]\nw_ci = 3.0\n", "unknown key 'control'"),
         ("", "no [controller] table"),
@@ -374,6 +372,27 @@ def test_controller_file_bad_inputs(tmp_path, text, needle):
     with pytest.raises(PmsmlabError) as exc:
         co.load_controller_file(f)
     assert needle in str(exc.value) and str(f) in str(exc.value)
+
+
+@pytest.mark.parametrize(
+    "controller, text, needle",
+    [
+        ("pi-1", '[controller]\nw_ci = "fast"\n', "pi.w_ci: must be a number, got 'fast'"),
+        ("pi-1", "[controller]\nfeedforward = 1\n", "pi.feedforward: must be true or false"),
+        ("mpc-1", "[controller]\nN = 2.5\n", "mpc.N: must be a whole number >= 1"),
+        ("pi-2", '[controller]\ndiscretization = "euler"\n', "pi.discretization: must be one"),
+    ],
+)
+def test_controller_file_values_are_checked_by_the_dataclass(
+    tmp_path, capsys, controller, text, needle
+):
+    f = tmp_path / "c.toml"
+    f.write_text(text)
+    argv = ["simulate", "--controller", controller, "--controller-file", str(f)]
+    assert main(argv + ["--no-plot", "--out", str(tmp_path / "o")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert needle in line and line.endswith(f"(in {f})"), line
+    assert not (tmp_path / "o").exists()  # refused before the output folder
 
 
 def test_controller_file_missing_and_inapplicable_on_the_cli(tmp_path, capsys):

@@ -67,6 +67,7 @@ from tqdm import tqdm
 from pmsmlab.analysis.cache import PointCache, code_version, to_jsonable
 from pmsmlab.analysis.pool import process_pool
 from pmsmlab.errors import ParameterError
+from pmsmlab.user_code import location, one_line
 
 __all__ = [
     "START_METHOD",
@@ -132,11 +133,10 @@ def format_error(exc: BaseException) -> str:
     -------
     str
         The type name and the message with all whitespace runs (newlines included) collapsed
-        to single spaces; just the type name if the message is empty.
+        to single spaces; just the type name if the message is empty; for an exception from
+        the user's code, its innermost user frame (:func:`pmsmlab.user_code.location`).
     """
-    message = " ".join(str(exc).split())
-    name = type(exc).__name__
-    return f"{name}: {message}" if message else name
+    return one_line(exc) + location(exc)  # the user's file and line, if it came from there
 
 
 def _call_point(fn: PointFn, point: dict[str, Any]) -> tuple[dict[str, Any] | None, str | None]:

@@ -10,7 +10,6 @@ from pmsmlab.cli.common import (
     EXIT_DIVERGED,
     EXIT_INTERRUPTED,
     EXIT_OK,
-    _check_controller_options,
     _claimed,
     _note,
     controller_options,
@@ -21,6 +20,9 @@ from pmsmlab.cli.common import (
 )
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params.validation import positive
+
+#: The controller ``simulate`` runs when ``--controller`` is not given (a closed loop).
+DEFAULT_CONTROLLER = "pi-1"
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -37,15 +39,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         The exit status.
     """
     from pmsmlab.api import run_simulation
-    from pmsmlab.cli.parser import build_parser
+    from pmsmlab.control.registry import parse_names
 
     if args.from_result:
-        defaults = build_parser().parse_args(["simulate"])
-        run = experiment.replay_arguments(args, defaults)
+        run = experiment.replay_arguments(args, args.command_parser.parse_args([]))
     else:
+        if args.controller is None:
+            args.controller = DEFAULT_CONTROLLER
+            _note(f"controller {DEFAULT_CONTROLLER} (the default; --controller names another)")
         motor, inverter, sim = plant_from_args(args)
-        options = controller_options(args)
-        _check_controller_options([args.controller], options)
+        names = parse_names(args.controller)
+        if len(names) != 1:
+            raise ParameterError(
+                "--controller", f"one controller, got {len(names)} (compare runs several)"
+            )
+        options = controller_options(args, names)
         if options["replay"] is not None:
             for opt in ("v_d", "v_q"):
                 if options[opt] is not None:
@@ -99,8 +107,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     motor, inverter, sim = plant_from_args(args)
     names = parse_names(args.controllers)
-    options = controller_options(args)
-    _check_controller_options(names, options)
+    options = controller_options(args, names)
     scenario = experiment.scenario(args)
     plant_motor = experiment.plant_motor(args)
     mechanics = mechanics_from_args(args)

@@ -11,7 +11,7 @@ from pmsmlab.cli import experiment
 from pmsmlab.cli.common import (
     EXIT_DIVERGED,
     EXIT_OK,
-    _check_controller_options,
+    EXIT_USER,
     _claimed,
     _csv_list,
     _executor,
@@ -24,6 +24,7 @@ from pmsmlab.cli.common import (
 )
 from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params.validation import positive
+from pmsmlab.user_code import MARK
 
 
 def _sweep_frequencies(args: argparse.Namespace) -> tuple[float, ...]:
@@ -63,8 +64,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     motor, inverter, _ = plant_from_args(args)
     controllers = parse_names(args.controllers, closed_loop_only=True)
-    options = controller_options(args)
-    _check_controller_options(controllers, options)
+    options = controller_options(args, controllers)
     settings = SweepSettings(
         kind=args.kind,
         frequencies=_sweep_frequencies(args),
@@ -112,6 +112,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         f"{extra}: {n_run - cached - failed} computed, {cached} from cache, {failed} "
         "failed)"
     )
+    user = [p for p in result.points if p.error and MARK in p.error]
+    if user:  # the user's controller raised: its line, exit 2 (the rest is cached)
+        print(
+            f"pmsmlab: error: {user[0].controller} {user[0].frequency_hz:.3g} Hz: your code "
+            f"raised {user[0].error} ({len(user)} of {n_run} points)",
+            file=sys.stderr,
+        )
+        return EXIT_USER
     for p in result.points:
         if p.error:
             print(

@@ -18,6 +18,7 @@ EXIT_OK, EXIT_BUG, EXIT_USER, EXIT_DIVERGED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 #: only embeds the same figures in report.html).
 _NOT_SETTINGS = (
     "func",
+    "command_parser",
     "out",
     "force",
     "quiet",
@@ -175,21 +176,18 @@ def sensors_from_args(args: argparse.Namespace):
     return dataclasses.replace(sensors, **changes) if changes else sensors
 
 
-def controller_options(args: argparse.Namespace) -> dict:
+def controller_options(args: argparse.Namespace, names: Sequence[str]) -> dict:
     """The controller settings given on the command line or in --controller-file (None =
-    default); the flags are generated from :mod:`pmsmlab.control.settings`.
+    default), checked once for the controllers ``names``
+    (:func:`pmsmlab.cli.controller_options.options_from_args`).
 
     Parameters
     ----------
     args : argparse.Namespace
         The parsed command line.
+    names : sequence of str
+        The command's controllers.
     """
     from pmsmlab.cli.controller_options import options_from_args
 
-    return options_from_args(args)
-
-
-def _check_controller_options(names: Sequence[str], options: dict) -> None:
-    from pmsmlab.control.registry import check_options
-
-    check_options(names, options, label=flag)
+    return options_from_args(args, list(names))

@@ -65,12 +65,14 @@ def flag(option: str) -> str:
 
 def _default_text(f: dataclasses.Field) -> str:
     """The default for --help: one value, or one per preset where they differ (w_z_factor)."""
-    from pmsmlab.control.registry import SETTINGS
+    from pmsmlab.control.settings import BUILTIN_SETTINGS
 
-    by_ctrl = {k: getattr(s, f.name) for k, s in SETTINGS.items() if hasattr(s, f.name)}
+    by_ctrl = {k: getattr(s, f.name) for k, s in BUILTIN_SETTINGS.items() if hasattr(s, f.name)}
     values = list(dict.fromkeys(by_ctrl.values())) or [f.default]
 
     def show(v: Any) -> str:
+        if isinstance(v, bool):
+            return "on" if v else "off"
         return f"{v:g}" if isinstance(v, float) else ("none" if v is None else str(v))
 
     if len(values) == 1:
@@ -133,17 +135,16 @@ def _declared_by(cls: type, name: str) -> type:
     return cls
 
 
-def add_arguments(p: argparse.ArgumentParser, open_loop: bool = False) -> None:
-    """Add ``--controller-file`` and the generated controller flags to ``p``.
+def add_arguments(g: Any, open_loop: bool = False) -> None:
+    """Add ``--controller-file`` and the generated controller flags to ``g``.
 
     Parameters
     ----------
-    p : argparse.ArgumentParser
-        The subcommand's parser.
+    g : argparse.ArgumentParser or argument group
+        The subcommand's parser or its controller group.
     open_loop : bool
         Include the open-loop source's options.
     """
-    g = p.add_argument_group("controller settings (defaults: the paper's)")
     g.add_argument(
         "--controller-file",
         metavar="FILE.toml",
@@ -154,49 +155,59 @@ def add_arguments(p: argparse.ArgumentParser, open_loop: bool = False) -> None:
         g.add_argument(spec.flag, dest=spec.dest, **spec.kwargs)
 
 
-def options_from_args(args: argparse.Namespace) -> dict[str, Any]:
-    """The controller settings of a command line: the file's, overridden by the flags
-    (None = not given, the controller's default).
+def options_from_args(args: argparse.Namespace, names: list[str]) -> dict[str, Any]:
+    """The controller settings of a command line for the controllers ``names``: the file's,
+    overridden by the flags (None = not given, the controller's default), checked once.
+
+    Each option must apply to one of ``names`` (an option from the file is named
+    ``controller.KEY ... (in FILE)``, a flag by its flag); each built-in controller's
+    settings dataclass then validates the values it reads, the one validation there is.
 
     Parameters
     ----------
     args : argparse.Namespace
         The parsed command line.
+    names : list of str
+        The command's controllers (registry names or user references).
+
+    Raises
+    ------
+    ParameterError
+        An option none of ``names`` reads, or a value its dataclass refuses.
     """
-    opts: dict[str, Any] = {}
+    from pmsmlab.control.registry import SETTINGS, check_options, options_for, settings_for
+
+    flags: dict[str, Any] = {}
     for spec in option_specs(open_loop=True):
         for name in spec.fields:
-            opts[name] = getattr(args, spec.dest, None)
+            flags[name] = getattr(args, spec.dest, None)
     path = getattr(args, "controller_file", None)
-    if path:
-        from_file = load_controller_file(path)
-        _check_applies(args, from_file, path)
-        opts.update({k: v for k, v in from_file.items() if opts.get(k) is None})
-    return opts
-
-
-def _check_applies(args: argparse.Namespace, from_file: dict[str, Any], path: str) -> None:
-    """Refuse a file option that none of the command's controllers reads, naming the file."""
-    from pmsmlab.control.registry import check_options, parse_names
-
-    text = getattr(args, "controllers", None) or getattr(args, "controller", None)
-    if not isinstance(text, str):
-        return
+    from_file = load_controller_file(path) if path else {}
+    check_options(names, flags, label=flag)
     try:
-        check_options(
-            parse_names(text), from_file, label=lambda o: f"controller.{o}", takes_label=str
-        )
+        check_options(names, from_file, label=lambda o: f"controller.{o}", takes_label=str)
     except ParameterError as exc:
         raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None
+    opts = {**flags, **{k: v for k, v in from_file.items() if flags.get(k) is None}}
+    for name in names:
+        if name not in SETTINGS:  # a user controller: its factory decides
+            continue
+        try:
+            settings_for(name, options_for(name, opts))
+        except ParameterError as exc:
+            key = exc.field.rsplit(".", 1)[-1]
+            if key in from_file and flags.get(key) is None:
+                raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None
+            raise
+    return opts
 
 
 def load_controller_file(path: str | Path) -> dict[str, Any]:
     """Controller options from a TOML file's ``[controller]`` table.
 
-    Every key must be an option of some controller (:data:`pmsmlab.control.registry.
-    ALL_OPTIONS`) and its value valid for that option (type and range, as the settings
-    dataclass checks it); whether it applies to the chosen controller is checked when the
-    controller is built (naming the controller).
+    Every key must be an option of some controller (a field of a settings class); whether
+    it applies to the chosen controllers, and whether its value is valid, is checked by
+    :func:`options_from_args` (the settings dataclass validates the value).
 
     Parameters
     ----------
@@ -209,11 +220,13 @@ def load_controller_file(path: str | Path) -> dict[str, Any]:
         A missing or unreadable file, invalid TOML, no ``[controller]`` table, a key outside
         it, an unknown key or an invalid value (one line naming the file).
     """
-    from pmsmlab.control.registry import ALL_OPTIONS
-    from pmsmlab.params.toml_io import _read
+    from pmsmlab.control.settings import FAMILIES, option_names
+    from pmsmlab.params.toml_io import read_toml
+
+    known = sorted({n for cls in FAMILIES for n in option_names(cls)}, key=str.lower)
 
     path = Path(path)
-    data = _read(path)
+    data = read_toml(path)
     extra = sorted(set(data) - {"controller"})
     if extra or not isinstance(data.get("controller"), dict):
         what = f"unknown key {extra[0]!r}" if extra else "no [controller] table"
@@ -221,28 +234,11 @@ def load_controller_file(path: str | Path) -> dict[str, Any]:
             f"{path}: {what} (the file holds one [controller] table of options, e.g. N = 10)"
         )
     table = dict(data["controller"])
-    for key, value in table.items():
-        if key not in ALL_OPTIONS:
+    for key in table:
+        if key not in known:
             raise ParameterError(
-                f"controller.{key}",
-                f"unknown option (valid: "
-                f"{', '.join(sorted(ALL_OPTIONS, key=str.lower))}) (in {path})",
+                f"controller.{key}", f"unknown option (valid: {', '.join(known)}) (in {path})"
             )
-        try:
-            _check_value(key, value)
-        except ParameterError as exc:
-            raise ParameterError(f"controller.{key}", f"{exc.reason} (in {path})") from None
     if isinstance(table.get("replay"), str):  # a CSV path relative to the file
         table["replay"] = str(path.parent / table["replay"])
     return table
-
-
-def _check_value(key: str, value: Any) -> None:
-    """Validate ``value`` as the settings dataclasses validate field ``key``."""
-    from pmsmlab.control.settings import FAMILIES, check_field
-
-    for cls in FAMILIES:
-        for f in dataclasses.fields(cls):
-            if f.name == key:
-                check_field(cls.prefix, f, value)  # type: ignore[attr-defined]
-                return

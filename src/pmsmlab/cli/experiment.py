@@ -36,29 +36,6 @@ def run_options() -> tuple[str, ...]:
     return RUN_OPTIONS + tuple(s.dest for s in option_specs(open_loop=True))
 
 
-def add_plant_motor_option(p: argparse.ArgumentParser) -> None:
-    """``--plant-motor FILE.toml``: the motor simulated (the controllers use ``--motor``).
-
-    Parameters
-    ----------
-    p : argparse.ArgumentParser
-        The subcommand's parser.
-    """
-    p.add_argument(
-        "--plant-motor",
-        metavar="FILE",
-        help="motor parameters of the simulated plant (TOML); the controllers are "
-        "designed from --motor [the same as --motor]",
-    )
-
-
-def scenario_help() -> str:
-    """The ``--scenario`` help text, naming the shipped scenarios."""
-    from pmsmlab.engine.scenario_refs import builtin_scenarios
-
-    return f"{' | '.join(builtin_scenarios())} | FILE.toml [tracking]"
-
-
 def plant_motor(args: argparse.Namespace):
     """The plant's :class:`~pmsmlab.params.MotorParams` from ``--plant-motor``, or None.
 

@@ -1,24 +1,26 @@
 """The ``pmsmlab`` command: a thin layer over the Python API.
 
-Exit status: 0 success; 2 user error or unusable output folder (one line on stderr);
-3 a simulation diverged or tripped, or sweep points failed (what was computed is written);
-130 interrupted (Ctrl-C; finished sweep points are cached); 1 an internal error (a bug:
-one line, the traceback with ``PMSMLAB_DEBUG=1``). Errors and warnings go to stderr.
+Exit status: 0 success (``pmsmlab`` alone prints the help); 2 user error or unusable output
+folder (one line on stderr), or an exception raised in the user's own code (its line, then
+the user's frames); 3 a simulation diverged or tripped, or sweep points failed (what was
+computed is written); 130 interrupted (Ctrl-C; finished sweep points are cached); 1 an
+internal error (a bug: one line, the traceback with ``PMSMLAB_DEBUG=1``). Errors and
+warnings go to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import os
 import sys
 import warnings
 from collections.abc import Sequence
 
-from pmsmlab.cli.common import EXIT_BUG, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_USER
-from pmsmlab.cli.parser import build_parser
-from pmsmlab.errors import PmsmlabError, SimulationDiverged
+from pmsmlab.cli.common import EXIT_BUG, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USER
+from pmsmlab.cli.parser import build_parser, command_of
+from pmsmlab.errors import PmsmlabError, PmsmlabWarning, SimulationDiverged
 from pmsmlab.params.validation import positive
+from pmsmlab.user_code import report
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -38,15 +40,17 @@ def _one_line(exc: BaseException) -> str:
 
 
 def _dispatch(args: argparse.Namespace) -> int:
-    from pmsmlab.analysis.dask_backend import dask_timeout
-    from pmsmlab.engine.compiled import ENGINE_ENV
-
     if getattr(args, "python_loop", False):  # read by simulate(engine="auto"), workers too
+        from pmsmlab.engine.compiled import ENGINE_ENV
+
         os.environ[ENGINE_ENV] = "python"
     timeout = getattr(args, "dask_timeout", None)
-    if timeout is not None:
-        positive("--dask-timeout", timeout)
-    with dask_timeout(timeout) if timeout is not None else contextlib.nullcontext():
+    if timeout is None:
+        return int(args.func(args))
+    from pmsmlab.analysis.dask_backend import dask_timeout
+
+    positive("--dask-timeout", timeout)
+    with dask_timeout(timeout):
         return int(args.func(args))
 
 
@@ -58,11 +62,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv : sequence of str, optional
         The arguments (default: ``sys.argv[1:]``).
     """
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(only=command_of(argv))
+    if not argv:
+        parser.print_help()
+        return EXIT_OK
     args = parser.parse_args(argv)
     with warnings.catch_warnings():
+        warnings.simplefilter("default", PmsmlabWarning)  # shown as lines, never raised
         warnings.showwarning = _show_warning
         return _run(args)
+
+
+def _interrupted(args: argparse.Namespace) -> int:
+    resumable = args.command in (
+        "stiffness",
+        "bode",
+        "reproduce",
+        "robustness",
+    ) and not getattr(args, "no_cache", True)
+    print(
+        "pmsmlab: interrupted"
+        + (
+            " (finished sweep points are cached; rerun the same command to resume)"
+            if resumable
+            else ""
+        ),
+        file=sys.stderr,
+    )
+    return EXIT_INTERRUPTED
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -72,38 +100,30 @@ def _run(args: argparse.Namespace) -> int:
         print(f"pmsmlab: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except PmsmlabError as exc:
-        print(f"pmsmlab: error: {exc}", file=sys.stderr)
+        lines = report(exc) or [str(exc)]
+        print(f"pmsmlab: error: {lines[0]}", *lines[1:], sep="\n", file=sys.stderr)
         return EXIT_USER
     except KeyboardInterrupt:
-        resumable = args.command in (
-            "stiffness",
-            "bode",
-            "reproduce",
-            "robustness",
-        ) and not getattr(args, "no_cache", True)
-        print(
-            "pmsmlab: interrupted"
-            + (
-                " (finished sweep points are cached; rerun the same command to resume)"
-                if resumable
-                else ""
-            ),
-            file=sys.stderr,
-        )
-        return EXIT_INTERRUPTED
+        return _interrupted(args)
     except OSError as exc:
-        print(f"pmsmlab: error: cannot write or read {_one_line(exc)}", file=sys.stderr)
+        if (lines := report(exc)) is None:
+            print(f"pmsmlab: error: cannot write or read {_one_line(exc)}", file=sys.stderr)
+            return EXIT_USER
+        print(f"pmsmlab: error: {lines[0]}", *lines[1:], sep="\n", file=sys.stderr)
         return EXIT_USER
     except MemoryError as exc:
         print(f"pmsmlab: error: out of memory ({_one_line(exc)}); shorten the run", file=sys.stderr)
         return EXIT_USER
-    except Exception as exc:  # a bug: one line, the traceback on request
+    except Exception as exc:  # the user's code, or a bug: one line, the traceback on request
+        if (lines := report(exc)) is not None:
+            print(f"pmsmlab: error: {lines[0]}", *lines[1:], sep="\n", file=sys.stderr)
+            return EXIT_USER
         if os.environ.get("PMSMLAB_DEBUG"):
             raise
-        from pmsmlab.analysis.executor import format_error
+        from pmsmlab.user_code import one_line
 
         print(
-            f"pmsmlab: internal error: {format_error(exc)} (a bug; PMSMLAB_DEBUG=1 shows "
+            f"pmsmlab: internal error: {one_line(exc)} (a bug; PMSMLAB_DEBUG=1 shows "
             "the traceback)",
             file=sys.stderr,
         )

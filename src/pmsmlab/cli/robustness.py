@@ -7,6 +7,7 @@ import argparse
 import sys
 import warnings
 
+from pmsmlab.cli import options
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 
 #: Field names of the analysis layer -> the command line's flags.
@@ -23,68 +24,72 @@ FLAGS = {
 RANGE_FLAGS = {"R": "R", "L": "L", "k_e": "k_e", "J": "J"}
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Add the ``robustness`` subcommand.
+def add_options(p: argparse.ArgumentParser) -> None:
+    """The options of the ``robustness`` subcommand.
 
     Parameters
     ----------
-    sub : argparse._SubParsersAction
-        The subparsers of the ``pmsmlab`` parser.
+    p : argparse.ArgumentParser
+        Its parser.
     """
-    from pmsmlab.cli import parser
-
-    p = sub.add_parser(
-        "robustness",
-        help="controllers designed from the nominal motor on "
-        "drawn plants (R, L, k_e, J, delay): stability, tracking, stiffness and "
-        "Bode bands",
-    )
-    p.add_argument("--controllers", default="pi-1,pi-2,mpc-1", help="comma list [pi-1,pi-2,mpc-1]")
-    p.add_argument("--draws", type=int, default=1000, help="drawn plants [1000]")
-    p.add_argument("--seed", type=int, default=1, help="seed of the Latin hypercube [1]")
+    options.add_controllers(p, "pi-1,pi-2,mpc-1", several=True)
+    g = options.group(p, "draws", "the drawn plants, relative to the design motor")
+    g.add_argument("--draws", type=int, default=1000, help="drawn plants [1000]")
+    g.add_argument("--seed", type=int, default=1, help="seed of the Latin hypercube [1]")
     for name, dest, default in (
         ("R", "R", "0.7:1.3"),
         ("L", "L", "0.8:1.2"),
         ("k-e", "k_e", "0.9:1.1"),
         ("J", "J", "0.5:3"),
     ):
-        p.add_argument(
+        g.add_argument(
             f"--{name}",
             dest=f"range_{dest}",
             default=default,
             metavar="LO:HI",
             help=f"range of {dest} relative to the design motor [{default}]",
         )
-    p.add_argument(
-        "--delay", default="0,1", help="computation delays, periods, each run with every draw [0,1]"
+    g.add_argument(
+        "--delay",
+        default="0,1",
+        metavar="LIST",
+        help="computation delays, periods, each run with every draw [0,1]",
     )
-    p.add_argument(
+    g.add_argument(
         "--grid",
         action="store_true",
         help="the largest full grid with at most --draws points instead of the Latin hypercube",
     )
-    p.add_argument(
+    g = options.group(p, "sweep", "the linear curves and the check sweeps by simulation")
+    g.add_argument(
         "--check-draws",
         type=int,
         default=20,
+        metavar="N",
         help="drawn plants also swept by simulation (stiffness) [20]",
     )
-    p.add_argument(
-        "--check-points", type=int, default=6, help="frequencies of those sweeps, 2-200 Hz [6]"
+    g.add_argument(
+        "--check-points",
+        type=int,
+        default=6,
+        metavar="N",
+        help="frequencies of those sweeps, 2-200 Hz [6]",
     )
-    p.add_argument("--fmin", type=float, default=2.0, help="lowest frequency, Hz [2]")
-    p.add_argument("--fmax", type=float, default=200.0, help="highest frequency, Hz [200]")
-    p.add_argument(
+    g.add_argument("--fmin", type=float, default=2.0, metavar="HZ", help="lowest frequency [2]")
+    g.add_argument(
+        "--fmax", type=float, default=200.0, metavar="HZ", help="highest frequency [200]"
+    )
+    g.add_argument(
         "--points", type=int, default=30, help="log-spaced frequencies of the linear curves [30]"
     )
-    p.add_argument("--report", action="store_true", help="also write DIR/report.html and .md")
-    p.add_argument("--out", default="out/robustness", help="output folder [out/robustness]")
-    parser._add_force(p)
-    p.add_argument("--motor", metavar="FILE", help="design motor parameters (TOML) [paper Table I]")
-    parser._add_inverter_options(p)
-    parser._add_integrator_option(p, default="exact")
-    parser._add_executor_options(p, quiet_help="no progress bar")
-    parser._add_controller_options(p)
+    options.add_plant_motor_only(p)
+    options.add_inverter(p, delay=False)
+    options.add_integrator(options.group(p, "experiment", "what is run"), default="exact")
+    options.add_execution(p)
+    options.add_output(p, "robustness")
+    options.group(p, "output").add_argument(
+        "--report", action="store_true", help="also write DIR/report.html and .md"
+    )
     p.set_defaults(func=cmd_robustness)
 
 
@@ -146,12 +151,11 @@ def settings_from_args(args: argparse.Namespace):
     plain.delay = False  # plant_from_args reads --delay as a flag; the draws add the delays
     motor, inverter, _ = common.plant_from_args(plain)
     controllers = parse_names(args.controllers, closed_loop_only=True)
-    options = common.controller_options(args)
-    common._check_controller_options(controllers, options)
+    ctrl_options = common.controller_options(args, controllers)
     with warnings.catch_warnings():  # mpc-1d runs with and without a delay: no warning
         warnings.simplefilter("ignore", PmsmlabWarning)
         for name in controllers:
-            _check_linear(make_controller(name, motor, inverter, **options_for(name, options)))
+            _check_linear(make_controller(name, motor, inverter, **options_for(name, ctrl_options)))
     freqs = tuple(log_frequencies(args.fmin, args.fmax, args.points))
     checks = tuple(log_frequencies(2.0, 200.0, args.check_points))
     for fr in (freqs, checks):
@@ -165,7 +169,7 @@ def settings_from_args(args: argparse.Namespace):
         modulation=args.modulation,
         integrator=args.integrator,
     )
-    return settings, motor, inverter, options
+    return settings, motor, inverter, ctrl_options
 
 
 def command_line(args: argparse.Namespace) -> str:
@@ -220,7 +224,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from pmsmlab.report.robustness_claims import evaluate_claims
     from pmsmlab.report.robustness_report import write_report
 
-    settings, motor, inverter, options = settings_from_args(args)
+    settings, motor, inverter, ctrl_options = settings_from_args(args)
     executor = common._executor(args)
     if executor not in ("serial", "process", "local"):
         check_dask_scheduler(executor)
@@ -230,7 +234,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
             settings,
             motor,
             inverter,
-            options,
+            ctrl_options,
             **common.point_run_options(args, executor),
         )
         claims = evaluate_claims(result.rows, result.checks, settings.frequencies)
@@ -254,4 +258,4 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     return common.EXIT_DIVERGED if failed else common.EXIT_OK
 
 
-__all__ = ["PmsmlabError", "add_parser", "cmd_robustness", "settings_from_args"]
+__all__ = ["PmsmlabError", "add_options", "cmd_robustness", "settings_from_args"]

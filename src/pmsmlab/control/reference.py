@@ -114,7 +114,7 @@ def _load_file(path: Path, ref: str) -> ModuleType:
         del sys.modules[name]
         raise PmsmlabError(
             f"controller {ref}: cannot import {path.name}: {_one_line(exc)}"
-        ) from None
+        ) from exc  # the cause keeps the user's frames (pmsmlab.user_code)
     _FILE_MODULES[key] = module
     return module
 
@@ -186,7 +186,7 @@ def build(ref: str, motor: Any, inverter: Any, **options: Any) -> Controller:
     except PmsmlabError as exc:
         raise PmsmlabError(f"controller {ref}: {exc}") from None
     except Exception as exc:
-        raise PmsmlabError(f"controller {ref}: the factory raised {_one_line(exc)}") from None
+        raise PmsmlabError(f"controller {ref}: the factory raised {_one_line(exc)}") from exc
     if not isinstance(ctrl, Controller):
         raise PmsmlabError(
             f"controller {ref}: the factory returned "

@@ -18,6 +18,7 @@ from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.pi import CascadedPI
 from pmsmlab.control.pi_design import design_imc
 from pmsmlab.control.settings import (
+    BUILTIN_SETTINGS,
     FAMILIES,
     PI_PRESETS,
     ConstrainedMPCSettings,
@@ -120,19 +121,9 @@ FACTORIES: dict[str, Factory] = {
     "mpc-2c": _mpc_qp(True),
 }
 
-#: The default settings of each controller (its family's dataclass; PI-2 differs from PI-1
-#: only in its speed zero). A new controller is a factory above plus an entry here.
-SETTINGS: dict[str, Any] = {
-    "open-loop": OpenLoopSettings(),
-    "pi-1": PISettings(w_z_factor=PI_PRESETS["pi-1"]),
-    "pi-2": PISettings(w_z_factor=PI_PRESETS["pi-2"]),
-    "mpc-1": MPCSettings(),
-    "mpc-2": MPCSettings(),
-    "mpc-1d": MPCSettings(),
-    "mpc-2d": MPCSettings(),
-    "mpc-1c": ConstrainedMPCSettings(),
-    "mpc-2c": ConstrainedMPCSettings(),
-}
+#: The default settings of each controller (a copy: :func:`~pmsmlab.control.reference.register`
+#: adds to it). A new controller is a factory above plus an entry in BUILTIN_SETTINGS.
+SETTINGS: dict[str, Any] = dict(BUILTIN_SETTINGS)
 
 #: The names whose factories take ``(motor, inverter, settings)``; a controller added by
 #: :func:`pmsmlab.control.reference.register` takes ``(motor, inverter, **options)``.

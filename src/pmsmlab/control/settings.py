@@ -270,6 +270,22 @@ class OpenLoopSettings(Settings):
 #: Every settings class, in the order the command line lists their options.
 FAMILIES: tuple[type, ...] = (PISettings, MPCSettings, ConstrainedMPCSettings, OpenLoopSettings)
 
+#: The built-in controllers by name, each with its default settings (PI-2 differs from PI-1
+#: only in its speed zero). The registry (:mod:`pmsmlab.control.registry`) pairs each name
+#: with its factory; the command line names them and shows their defaults from here, without
+#: importing the controllers.
+BUILTIN_SETTINGS: dict[str, Settings] = {
+    "open-loop": OpenLoopSettings(),
+    "pi-1": PISettings(w_z_factor=PI_PRESETS["pi-1"]),
+    "pi-2": PISettings(w_z_factor=PI_PRESETS["pi-2"]),
+    "mpc-1": MPCSettings(),
+    "mpc-2": MPCSettings(),
+    "mpc-1d": MPCSettings(),
+    "mpc-2d": MPCSettings(),
+    "mpc-1c": ConstrainedMPCSettings(),
+    "mpc-2c": ConstrainedMPCSettings(),
+}
+
 
 def option_names(cls: type) -> tuple[str, ...]:
     """The option names (field names) of a settings class.

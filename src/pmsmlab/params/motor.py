@@ -24,6 +24,11 @@ PAPER_FORM = ("L", "L_m")
 SALIENCY_FORM = ("L_d", "L_q")
 
 
+def _motor_keys() -> set[str]:
+    """Every key a motor table may hold (the fields of either form)."""
+    return {f.name for c in (MotorParams, SalientMotorParams) for f in dataclasses.fields(c)}
+
+
 class Motor(Protocol):
     """What the plant and the controllers read from a motor, in either form (read-only:
     both forms are frozen dataclasses)."""
@@ -177,7 +182,7 @@ class MotorParams(_MotorProperties):
         if unknown:
             raise ParameterError(
                 f"{section}.{unknown[0]}",
-                f"unknown key (valid keys: {', '.join(sorted(names | set(PAPER_FORM)))})",
+                f"unknown key (valid keys: {', '.join(sorted(_motor_keys()))})",
             )
         return target(**data)
 

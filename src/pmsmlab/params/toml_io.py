@@ -1,8 +1,10 @@
 """Load parameter dataclasses from TOML, refusing unknown keys.
 
-A file may give only some fields; the others take the paper's values (the dataclass
-defaults). That is said in one warning naming them, unless the file says so itself with
-``base = "paper"`` (at top level or in the table), which is the only base there is.
+A file may give only some fields; the others take the dataclass defaults: the paper's values
+for the motor (Table I) and the inverter, no load side and a rigid shaft for the mechanics,
+ideal sensors. That is said in one warning naming each defaulted field and its value, unless
+the file says so itself with ``base = "defaults"`` (at top level or in the table), or
+``base = "paper"`` for a motor or an inverter (whose defaults are the paper's).
 """
 
 from __future__ import annotations
@@ -16,6 +18,18 @@ from typing import Any, TypeVar
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 
 T = TypeVar("T")
+
+#: Where the defaults of each parameter class come from, for the warning (module docstring).
+DEFAULTS_FROM = {
+    "MotorParams": "the paper's values (Table I)",
+    "SalientMotorParams": "the paper's values (Table I)",
+    "InverterParams": "the paper's inverter (540 V, 1 kHz, no delay, ideal devices)",
+    "MechanicsParams": "the defaults (0: no load-side inertia, friction or shaft damping; "
+    "K_sh = inf: a rigid shaft)",
+    "SensorParams": "the defaults (0: an ideal sensor)",
+}
+#: The classes whose defaults are the paper's: ``base = "paper"`` may say so.
+PAPER_BASED = ("MotorParams", "SalientMotorParams", "InverterParams")
 
 
 def from_mapping(cls: type[T], data: dict[str, Any], section: str) -> T:
@@ -63,33 +77,56 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
         The file cannot be read, is not UTF-8, is not TOML, or a field is unknown or invalid.
     """
     path = Path(path)
-    data = _read(path)
+    data = read_toml(path)
     base = data.pop("base", None)
     if set(data) == {section} and isinstance(data[section], dict):
         data = dict(data[section])
         base = data.pop("base", base)
-    if base is not None and base != "paper":
-        raise ParameterError(
-            f"{section}.base", f'must be "paper" (the only base), got {base!r} (in {path})'
-        )
+    bases = ("paper", "defaults") if cls.__name__ in PAPER_BASED else ("defaults",)
+    if base is not None and base not in bases:
+        allowed = " or ".join(f'"{b}"' for b in bases)
+        why = "" if "paper" in bases else f" (the paper has no {section} table)"
+        raise ParameterError(f"{section}.base", f"must be {allowed}{why}, got {base!r} (in {path})")
     try:
         obj = from_mapping(cls, data, section)
     except ParameterError as exc:
-        raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None
+        reason = exc.reason
+        if reason.startswith("unknown key (valid keys: "):  # base is a key of the file too
+            reason = reason[:-1] + ", and base)"
+        raise ParameterError(exc.field, f"{reason} (in {path})") from None
     except TypeError as exc:  # e.g. a table where a number belongs
         raise PmsmlabError(f"{path}: {exc}") from None
-    missing = [f.name for f in dataclasses.fields(cls) if f.name not in data]  # type: ignore
+    built = type(obj)  # the motor's form decides which fields it has
+    missing = [f for f in dataclasses.fields(built) if f.name not in data]  # type: ignore
     if missing and base is None:
+        values = ", ".join(f"{f.name} = {_show(getattr(obj, f.name))}" for f in missing)
+        source = DEFAULTS_FROM.get(built.__name__, "the defaults")
         warnings.warn(
-            f"{path}: {section} fields not in the file take the paper's values: "
-            f'{", ".join(missing)} (add base = "paper" to the file to say so)',
+            f"{path}: {section} fields not in the file take {source}: {values} "
+            f'(add base = "{bases[0]}" to the file to say so)',
             PmsmlabWarning,
             stacklevel=2,
         )
     return obj
 
 
-def _read(path: Path) -> dict[str, Any]:
+def _show(value: Any) -> str:
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+def read_toml(path: Path) -> dict[str, Any]:
+    """The tables of a TOML file, with one-line errors.
+
+    Parameters
+    ----------
+    path : Path
+        The file (UTF-8).
+
+    Raises
+    ------
+    PmsmlabError
+        The file cannot be read, is not UTF-8 (naming the byte and line) or not TOML.
+    """
     try:
         raw = path.read_bytes()
     except OSError as exc:
