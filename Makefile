@@ -26,5 +26,9 @@ test: $(BIN)/.installed
 bench: $(BIN)/.installed
 	$(BIN)/python benchmarks/bench_engine.py
 
+# The reproduction, the environment and the test cache; never runs/ (your own runs).
 clean:
-	rm -rf $(VENV) $(OUT) .pytest_cache
+	@for d in $(VENV) $(OUT) .pytest_cache; do \
+	  if [ -e "$$d" ]; then echo "removing $$d"; rm -rf "$$d"; fi; \
+	done
+	@if [ -d runs ]; then echo "keeping runs/ (your own runs; remove it yourself)"; fi

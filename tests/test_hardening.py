@@ -382,6 +382,8 @@ def test_sweep_with_a_failed_point_exits_3_on_stderr(tmp_path, capsys, monkeypat
         return real(point)
 
     monkeypatch.setattr(sw, "measure_point", flaky)
+    # flaky lives in this file, which counts as the user's code: say it is not
+    monkeypatch.setattr("pmsmlab.analysis.executor.location", lambda exc: "")
     code = main(
         [
             "stiffness",
@@ -434,17 +436,17 @@ def test_compare_labels_a_trip_tripped(tmp_path, capsys):
 def test_internal_errors_are_one_line_exit_1(capsys, monkeypatch):
     import pmsmlab.cli.main as cli
 
-    def bug(args):
-        raise ZeroDivisionError("oops")
+    import functools
+    import operator
 
     parser = cli.build_parser()
     args = parser.parse_args(["tune"])
-    args.func = bug
+    args.func = functools.partial(operator.truediv, 1, 0)  # raised in no user's code
     monkeypatch.delenv("PMSMLAB_DEBUG", raising=False)
     assert cli._run(args) == 1
     err = _err_lines(capsys)
     assert err == [
-        "pmsmlab: internal error: ZeroDivisionError: oops (a bug; PMSMLAB_DEBUG=1 "
+        "pmsmlab: internal error: ZeroDivisionError: division by zero (a bug; PMSMLAB_DEBUG=1 "
         "shows the traceback)"
     ]
 
@@ -502,7 +504,7 @@ def test_partial_motor_toml_names_the_defaults_or_says_base(tmp_path):
 
     f = tmp_path / "m.toml"
     f.write_text("[motor]\nR = 12.0\n")
-    with pytest.warns(PmsmlabWarning, match="take the paper's values: L, L_m, J"):
+    with pytest.warns(PmsmlabWarning, match=r"take the paper's values \(Table I\): L = 0.076, L_m"):
         assert load_toml(f, MotorParams, "motor").R == 12.0
     f.write_text('base = "paper"\n[motor]\nR = 12.0\n')
     import warnings

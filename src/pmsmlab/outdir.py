@@ -21,6 +21,12 @@ Every command that writes files claims its output folder with :func:`claim` firs
   longer runs (killed, power cut) is removed with a warning.
 
 Sub-folders that carry their own manifest are other runs and are left alone.
+
+* **The reproduction is not a home for other runs.** A folder inside the folder of a
+  ``pmsmlab reproduce`` run (``out/`` by default) is refused to every other command, unless
+  ``force`` says it is meant: ``make clean`` removes the reproduction and its report is sent
+  as a folder, so a run put there would be lost or shipped. The commands' defaults are
+  ``runs/<command>``.
 """
 
 from __future__ import annotations
@@ -204,6 +210,13 @@ def _check_reuse(
                 f"--out {path}: holds part of {_describe(owner[1])} in "
                 f"{owner[0]}; give another --out, or --force to write there"
             )
+        inside = None if command == "reproduce" else _reproduction_above(path)
+        if inside is not None and not force:
+            raise PmsmlabError(
+                f"--out {path}: lies inside the reproduction in {inside} (written by "
+                "`pmsmlab reproduce`; make clean removes it and its report ships it); give a "
+                "folder outside it (runs/ is the home of your runs), or --force to write there"
+            )
         if foreign and not force:
             raise PmsmlabError(
                 f"--out {path}: holds files not written by a pmsmlab run ({foreign[0]}"
@@ -253,6 +266,16 @@ def _legacy_manifest(path: Path) -> dict | None:
         "status": "ok",
         "finished": run.get("started", "?"),
     }
+
+
+def _reproduction_above(path: Path) -> Path | None:
+    """The folder above ``path`` that holds a reproduction (``pmsmlab reproduce``), if any."""
+    here = Path(os.path.abspath(path))
+    for parent in here.parents:
+        manifest = _read_json(parent / MANIFEST) or _legacy_manifest(parent)
+        if manifest is not None and manifest.get("command") == "reproduce":
+            return Path(os.path.relpath(parent))
+    return None
 
 
 def _parent_owner(path: Path) -> tuple[Path, dict] | None:

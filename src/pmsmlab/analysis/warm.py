@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pmsmlab import compiling
 from pmsmlab.control.mpc_model import mpc_increment, pack_params
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
@@ -51,4 +52,5 @@ def warm() -> None:
         simulate(make_controller(name), tracking(t_end=2 * inv.T_s), progress=False)
 
 
+compiling.watch_if_asked()  # a command asked its workers to say when they compile
 warm()

@@ -41,12 +41,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pmsmlab.api import run_simulation
     from pmsmlab.control.registry import parse_names
 
+    defaulted = False
     if args.from_result:
         run = experiment.replay_arguments(args, args.command_parser.parse_args([]))
     else:
-        if args.controller is None:
+        if args.controller is None:  # said once the run is done (an error stays one line)
             args.controller = DEFAULT_CONTROLLER
-            _note(f"controller {DEFAULT_CONTROLLER} (the default; --controller names another)")
+            defaulted = True
         motor, inverter, sim = plant_from_args(args)
         names = parse_names(args.controller)
         if len(names) != 1:
@@ -84,6 +85,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             od.status = "interrupted"
             print(f"pmsmlab: {exc} (the run up to then is written to {args.out})", file=sys.stderr)
             return EXIT_INTERRUPTED
+    if defaulted:
+        _note(f"ran {DEFAULT_CONTROLLER}, the default controller (--controller names another)")
     for path in paths:
         print(path)
     return EXIT_OK

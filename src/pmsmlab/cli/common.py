@@ -58,10 +58,17 @@ def run_settings(args: argparse.Namespace) -> dict:
 
 @contextlib.contextmanager
 def _claimed(args: argparse.Namespace, subdirs: Sequence[str] = ()) -> Iterator:
+    """The output folder claimed for the run that starts now; numba's compiling is said
+    (:mod:`pmsmlab.compiling`) while it runs."""
+    from pmsmlab import compiling
     from pmsmlab.outdir import claim
 
     with claim(args.out, args.command, run_settings(args), force=args.force, subdirs=subdirs) as od:
-        yield od
+        compiling.watch(args.command)
+        try:
+            yield od
+        finally:
+            compiling.finish()
 
 
 def _note(line: str) -> None:
