@@ -28,12 +28,14 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class Case:
-    """One command line, the exit status it must give and a phrase its line must hold."""
+    """One command line, the exit status it must give and a phrase its line must hold
+    (``frames``: the user's code raised, its frames follow the line, indented)."""
 
     args: str
     status: int
     needle: str
     env: dict = field(default_factory=dict)
+    frames: bool = False
 
 
 S = "simulate --t-end 0.01 --no-plot"
@@ -49,7 +51,7 @@ CASES: list[Case] = [
     Case("simulate --modulation pwm", 2, "invalid choice: 'pwm'"),
     Case("simulate --discretization euler", 2, "invalid choice: 'euler'"),
     Case("simulate --v-dc 0", 2, "inverter.V_dc: must be > 0"),
-    Case("simulate --v-q nan", 2, "open_loop.v_q: must be finite"),
+    Case("simulate --controller open-loop --v-q nan", 2, "open_loop.v_q: must be finite"),
     Case("simulate --i-trip 0", 2, "i_trip: must be > 0"),
     Case("simulate --bogus 1", 2, "unrecognized arguments: --bogus"),
     # simulate: files
@@ -62,12 +64,26 @@ CASES: list[Case] = [
     Case("simulate --motor wrongbase.toml", 2, 'motor.base: must be "paper"'),
     Case("simulate --inverter typo_inv.toml", 2, "inverter.Vdc: unknown key"),
     Case("simulate --motor folder", 2, "folder: cannot read"),
-    Case("simulate --replay binary.csv", 2, "binary.csv: not a text CSV"),
-    Case("simulate --replay noheader.csv", 2, "needs columns v_d_V and v_q_V"),
-    Case("simulate --replay badnumber.csv", 2, "badnumber.csv: bad number"),
-    Case("simulate --replay headeronly.csv", 2, "headeronly.csv: no rows of v_d_V, v_q_V"),
-    Case("simulate --replay nonexistent.csv", 2, "nonexistent.csv: cannot read"),
-    Case("simulate --replay short.csv --v-d 1", 2, "--v-d: has no effect with --replay"),
+    Case("simulate --controller open-loop --replay binary.csv", 2, "binary.csv: not a text CSV"),
+    Case(
+        "simulate --controller open-loop --replay noheader.csv", 2, "needs columns v_d_V and v_q_V"
+    ),
+    Case("simulate --controller open-loop --replay badnumber.csv", 2, "badnumber.csv: bad number"),
+    Case(
+        "simulate --controller open-loop --replay headeronly.csv",
+        2,
+        "headeronly.csv: no rows of v_d_V, v_q_V",
+    ),
+    Case(
+        "simulate --controller open-loop --replay nonexistent.csv",
+        2,
+        "nonexistent.csv: cannot read",
+    ),
+    Case(
+        "simulate --controller open-loop --replay short.csv --v-d 1",
+        2,
+        "--v-d: has no effect with --replay",
+    ),
     # simulate: options that do not apply
     Case("simulate --controller pi-1 --v-d 1", 2, "--v-d: does not apply to pi-1"),
     Case("simulate --controller pi-1 --replay short.csv", 2, "--replay: does not apply to pi-1"),
@@ -88,12 +104,12 @@ CASES: list[Case] = [
     Case(
         "simulate --controller pi-1 --controller-file ctrl_text.toml",
         2,
-        "controller.w_ci: must be a number, got 'fast' (in ctrl_text.toml)",
+        "pi.w_ci: must be a number, got 'fast' (in ctrl_text.toml)",
     ),
     Case(
         "simulate --controller pi-1 --controller-file ctrl_horizon.toml",
         2,
-        "controller.N: must be a whole number >= 1, got 2.5",
+        "controller.N: does not apply to pi-1",
     ),
     Case("simulate --controller pi-1 --controller-file nope.toml", 2, "nope.toml: cannot read"),
     Case(
@@ -146,10 +162,14 @@ CASES: list[Case] = [
     # warnings (the run goes ahead, exit 0)
     Case(f"{S} --out stale", 0, "removed the stale lock of process"),
     Case(f"{S} --controller mpc-1d", 0, "mpc-1d compensates one period of computation delay"),
-    Case(f"{S} --replay short.csv", 0, "2 rows for a run of 10 periods"),
-    Case(f"{S} --replay long.csv", 0, "12 rows for a run of 10 periods; the last 2 rows"),
-    Case(f"{S} --motor partial.toml", 0, "motor fields not in the file take the paper's values"),
-    Case(f"{S} --motor empty.toml", 0, "take the paper's values: R, L, L_m"),
+    Case(f"{S} --controller open-loop --replay short.csv", 0, "2 rows for a run of 10 periods"),
+    Case(
+        f"{S} --controller open-loop --replay long.csv",
+        0,
+        "12 rows for a run of 10 periods; the last 2 rows",
+    ),
+    Case(f"{S} --motor partial.toml", 0, "take the paper's values (Table I): L = 0.076, L_m"),
+    Case(f"{S} --motor empty.toml", 0, "take the paper's values (Table I): R = 15.5, L = 0.076"),
     Case(f"{S} --controller pi-1 --w-cw 1000", 0, "design.w_cw = 1000 rad/s is not below"),
     Case(f"{S} --controller mpc-1 --delay", 0, "MPC-1: its linear closed loop is unstable"),
     Case(
@@ -226,7 +246,180 @@ CASES: list[Case] = [
     # reproduce
     Case("reproduce --quick --workers 0 --out r", 2, "workers: must be an integer >= 1"),
     Case("reproduce --quick --out afile", 2, "--out afile: is a file"),
+    # the user's own code raising, in each hook (its line, then its frames)
+    Case(f"{S} --controller bad.py:step", 2, "your code raised ZeroDivisionError", frames=True),
+    Case(f"{S} --controller bad.py:reset", 2, "your code raised RuntimeError: reset", frames=True),
+    Case(f"{S} --controller bad.py:init", 2, "the factory raised KeyError: 'no gain'", frames=True),
+    Case(f"{S} --controller bad.py:lin", 2, "raised RuntimeError: no linear model", frames=True),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1,bad.py:lin",
+        2,
+        "your code raised RuntimeError: no linear model",
+        frames=True,
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers bad.py:reset,pi-1",
+        2,
+        "your code raised RuntimeError: reset failed",
+        frames=True,
+    ),
+    Case(
+        "stiffness --quiet --serial --controllers bad.py:lin",
+        2,
+        "raised RuntimeError: no linear model",
+        frames=True,
+    ),
+    Case(
+        "bode --quiet --serial --controllers late.py:early --points 1",
+        2,
+        "your code raised KeyError: 'missing'",
+        frames=True,
+    ),
+    Case(
+        "stiffness --quiet --controllers late.py:make --points 2 --workers 2 --fmin 2 --fmax 3",
+        2,
+        "your code raised KeyError: 'missing' (in your code: late.py, line 17, in step)",
+    ),
+    Case(f"{S} --controller syn.py:make", 2, "cannot import syn.py: SyntaxError", frames=True),
+    Case(f"{S} --controller imp.py:make", 2, "cannot import imp.py: ImportError", frames=True),
+    Case(f"{S} --controller bad.py:nope", 2, "'nope' is not a callable of"),
+    Case(f"{S} --controller nothere.py:make", 2, "nothere.py does not exist"),
+    Case(f"{S} --controller notctrl.py:make", 2, "returned int, not a pmsmlab Controller"),
+    Case(f"{S} --controller nosuchpkg.mod:make", 2, "cannot import nosuchpkg.mod"),
+    Case(f"{S} --controller bad.py:step --w-ci 5", 2, "unexpected keyword argument 'w_ci'"),
+    # output folders inside the reproduction (a folder with a `pmsmlab reproduce` manifest)
+    Case(f"{S} --out repro/mine", 2, "--out repro/mine: lies inside the reproduction in repro"),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --out repro/a/b",
+        2,
+        "--out repro/a/b: lies inside the reproduction in repro",
+    ),
+    Case(f"{SW} --out repro/sweep", 2, "lies inside the reproduction in repro"),
+    Case("robustness --draws 2 --out repro/rb", 2, "lies inside the reproduction in repro"),
+    Case("study switching-frequency --out repro/st", 2, "lies inside the reproduction in repro"),
+    Case(f"{S} --out legacy/mine", 2, "--out legacy/mine: lies inside the reproduction in legacy"),
+    Case(f"{S} --out repro", 2, "--out repro: holds the results of `pmsmlab reproduce`"),
+    Case(f"{S} --out repro/mine --force", 0, "inside the reproduction in repro, as --force asks"),
+    # studies asked for absurd sizes
+    Case("study switching-frequency --fsw 1e9", 2, "(1000000000 periods, switched modulation)"),
+    Case("study switching-frequency --t-end 1e7", 2, "needs about 3.8e+03 GiB of memory"),
+    Case("study switching-frequency --fsw 0", 2, "every switching frequency must be > 0"),
+    Case("study switching-frequency --tunings nope", 2, "--tunings: must be among held"),
+    Case("robustness --draws 0", 2, "--draws: must be a whole number >= 1, got 0"),
+    Case("robustness --R 1.3:0.7", 2, "--R: range 1.3:0.7 is inverted"),
+    Case("robustness --check-points 0", 2, "points: must be a whole number >= 1, got 0"),
+    Case("robustness --delay 0,x", 2, "--delay: expected comma-separated whole numbers"),
+    Case("compare --t-end 1e9", 2, "a 1e+09 s run (1000000000000 periods"),
+    # good files that warn: each names only what is defaulted, with its value and source
+    Case(f"{S} --motor ipm.toml", 0, "take the paper's values (Table I): R = 15.5, J = 0.1566"),
+    Case(
+        f"{S} --motor side.toml --mechanics shaft.toml",
+        0,
+        "mechanics fields not in the file take the defaults (0: no load-side inertia",
+    ),
+    Case(f"{S} --sensors sensors.toml", 0, "take the defaults (0: an ideal sensor): tau_w = 0"),
+    Case(f"{S} --inverter inverter.toml", 0, "take the paper's inverter (540 V, 1 kHz"),
+    Case(f"{S}", 0, "ran pi-1, the default controller (--controller names another)"),
+    # files and options the command line refuses
+    Case(f"{S} --motor ipm_typo.toml", 2, "valid keys: B_m, J, L, L_d, L_m, L_q, P, R, T_L_nom"),
+    Case(f"{S} --mechanics shaft_paper.toml", 2, 'mechanics.base: must be "defaults" (the paper'),
+    Case(f"{S} --mechanics shaft_typo.toml", 2, "valid keys: B_L, D_sh, J_L, K_sh, and base"),
+    Case(f"{S} --controller pi-1,mpc-1", 2, "--controller: one controller, got 2"),
+    Case("nope", 2, "invalid choice: 'nope'"),
+    Case(
+        f"{S} --controller mpc-1 --controller-file ctrl_horizon.toml",
+        2,
+        "mpc.N: must be a whole number >= 1, got 2.5 (in ctrl_horizon.toml)",
+    ),
+    Case(
+        "compare --controllers pi-1,pi-2 --controller-file ctrl_horizon.toml",
+        2,
+        "controller.N: does not apply to pi-1, pi-2",
+    ),
 ]
+
+#: The user's controllers of the cases above: each hook of the interface raising.
+BAD_PY = """\
+from pmsmlab.control.base import Controller
+
+
+class Bad(Controller):
+    name = "bad"
+
+    def __init__(self, where):
+        self.where = where
+        if where == "init":
+            raise KeyError("no gain")
+
+    def reset(self):
+        self.flags = 0
+        if self.where == "reset":
+            raise RuntimeError("reset failed")
+
+    def step(self, k, i_d, i_q, w_m, w_ref):
+        if self.where == "step" and k > 3:
+            return self._law(w_m)
+        return 0.0, 10.0
+
+    def _law(self, w_m):
+        return 0.0, 1.0 / 0.0
+
+
+class BadLinear(Bad):
+    def linearize(self, i_d, i_q, w_m):
+        raise RuntimeError("no linear model")
+
+
+def step(motor, inverter):
+    return Bad("step")
+
+
+def reset(motor, inverter):
+    return Bad("reset")
+
+
+def init(motor, inverter):
+    return Bad("init")
+
+
+def lin(motor, inverter):
+    return BadLinear("lin")
+"""
+
+#: A swept controller whose step raises late (in a sweep point) or early (while settling).
+LATE_PY = """\
+import numpy as np
+
+from pmsmlab.control.base import Controller, LinearController
+
+
+class P(Controller):
+    name = "P-v"
+
+    def __init__(self, T_s, k_e, late):
+        self.T_s, self.k_e, self.late = T_s, k_e, late
+
+    def reset(self):
+        self.flags = 0
+
+    def step(self, k, i_d, i_q, w_m, w_ref):
+        if k > self.late:
+            return 0.0, {}["missing"]
+        return 0.0, 40.0 * (w_ref[k] - w_m) + self.k_e * w_m
+
+    def linearize(self, i_d, i_q, w_m):
+        D = np.array([[0.0, 0.0, 0.0, 0.0], [40.0, 0.0, 0.0, self.k_e - 40.0]])
+        z = np.zeros
+        return LinearController(A=z((0, 0)), B=z((0, 4)), C=z((2, 0)), D=D, T_s=self.T_s)
+
+
+def make(motor, inverter):
+    return P(inverter.T_s, motor.k_e, 1300)
+
+
+def early(motor, inverter):
+    return P(inverter.T_s, motor.k_e, 5)
+"""
 
 
 def make_files(d: Path) -> None:
@@ -262,6 +455,25 @@ def make_files(d: Path) -> None:
     (d / "nested2" / "tracking").mkdir(parents=True)
     _manifest(d / "nested2" / "tracking", "simulate", [])
     _lock(d / "locked", os.getpid())
+    (d / "bad.py").write_text(BAD_PY)
+    (d / "late.py").write_text(LATE_PY)
+    (d / "syn.py").write_text("x = 1 +\n")
+    (d / "imp.py").write_text('raise ImportError("no such thing")\n')
+    (d / "notctrl.py").write_text("def make(motor, inverter):\n    return 42\n")
+    _manifest(d / "repro", "reproduce", ["claims.csv"])
+    (d / "repro" / "claims.csv").write_text("id\n")
+    (d / "legacy").mkdir()
+    (d / "legacy" / "run.json").write_text(
+        json.dumps({"command": ["pmsmlab", "reproduce"], "files": ["claims.csv"]})
+    )
+    (d / "ipm.toml").write_text("[motor]\nL_d = 0.030\nL_q = 0.050\n")
+    (d / "ipm_typo.toml").write_text('base = "paper"\n[motor]\nL_d = 0.030\nLq = 0.050\n')
+    (d / "side.toml").write_text('base = "paper"\n[motor]\nJ = 0.1066\n')
+    (d / "shaft.toml").write_text("[mechanics]\nJ_L = 0.05\nK_sh = 500.0\nD_sh = 0.5\n")
+    (d / "shaft_paper.toml").write_text('base = "paper"\n[mechanics]\nJ_L = 0.05\n')
+    (d / "shaft_typo.toml").write_text("[mechanics]\nJ_L = 0.05\nKsh = 500.0\n")
+    (d / "sensors.toml").write_text("[sensors]\nN_lines = 2048\nadc_bits = 12\nsigma_i = 0.01\n")
+    (d / "inverter.toml").write_text("[inverter]\nV_dc = 600.0\n")
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
     _lock(d / "stale", dead.pid)
@@ -371,7 +583,7 @@ def run_case(case: Case, folder: Path, port_map: dict) -> tuple[int, str]:
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-    return code, err.getvalue()
+    return code, err.getvalue().replace(f"{folder}{os.sep}", "")
 
 
 def main() -> None:
@@ -383,7 +595,8 @@ def main() -> None:
         "Every row is a case `tests/test_errors.py` runs (regenerated with "
         "`.venv/bin/python tests/error_cases.py > docs/errors.md`): the command (in a "
         "folder holding the files of `make_files` in `tests/error_cases.py`), the exit "
-        "status and the one line on stderr. Exit status: 0 success (warnings, if any, "
+        "status and the one line on stderr (for an exception raised in the user's code, "
+        "the frames of that code follow it, indented). Exit status: 0 success (warnings, if any, "
         "one line each), 2 a user error or an unusable output folder, 3 a simulation "
         "that diverged or tripped or sweep points that failed (what was computed is "
         "written), 130 interrupted (Ctrl-C), 1 an internal error (a bug). PORT, PID and "

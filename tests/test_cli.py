@@ -49,7 +49,10 @@ def test_simulate_writes_csv_json_png(tmp_path, capsys):
         (["simulate", "--t-end", "-1"], "t_end: must be > 0"),
         (["simulate", "--modulation", "pwm"], "invalid choice: 'pwm'"),
         (["simulate", "--v-dc", "0"], "inverter.V_dc: must be > 0"),
-        (["simulate", "--controller", "open-loop", "--v-q", "nan"], "open_loop.v_q: must be finite"),
+        (
+            ["simulate", "--controller", "open-loop", "--v-q", "nan"],
+            "open_loop.v_q: must be finite",
+        ),
         (["simulate", "--motor", "/nonexistent.toml"], "cannot read"),
     ],
 )

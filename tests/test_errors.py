@@ -26,14 +26,18 @@ def test_case(case, port_map, tmp_path):
     line = the_line(case, err)
     assert line, err
     assert line.startswith("pmsmlab"), line
-    if case.status == 2:
+    if case.status == 2 and not case.frames:
         assert len(err.strip().splitlines()) == 1, err  # one line, and only that
+    if case.frames:  # the line, then the user's frames (file, line, source), indented
+        first, *rest = err.strip().splitlines()
+        assert rest[0] == "  in your code (innermost last):" and ".py, line " in rest[1], err
+        assert all(r.startswith("    ") for r in rest[1:]), err
 
 
 def test_the_doc_table_is_what_the_command_prints():
     rows = [r for r in DOC.read_text(encoding="utf-8").splitlines() if r.startswith("| ")]
     body = {int(r.split("|")[1]): r for r in rows[1:] if r.split("|")[1].strip().isdigit()}
-    assert len(body) == len(CASES) >= 60
+    assert len(body) == len(CASES) >= 150
     for i, case in enumerate(CASES, 1):
         cells = [c.strip() for c in body[i].split("|")]
         assert cells[3] == str(case.status), body[i]

@@ -6,6 +6,7 @@ import io
 import json
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -34,6 +35,10 @@ def _mark(point: dict[str, Any]) -> None:
     calls = point.get("calls")
     if calls:
         Path(calls, f"{point['x']}-{uuid.uuid4().hex}").touch()
+
+
+#: Where a point error from this file says it was raised (the user's code: not pmsmlab's).
+WHERE = r" \(in your code: \S*test_executor\.py, line \d+, in square\)"
 
 
 def square(point: dict[str, Any]) -> dict[str, Any]:
@@ -96,7 +101,7 @@ def test_serial_process_and_local_dask_agree_including_a_failure() -> None:
     reference = runs["serial"]
     assert [o.point for o in reference] == points
     assert reference[2].result is None
-    assert reference[2].error == "ValueError: x = 0.5 is refused second line"
+    assert re.fullmatch("ValueError: x = 0.5 is refused second line" + WHERE, reference[2].error)
     for i in (0, 1, 3, 4, 5):
         x = points[i]["x"]
         assert reference[i].error is None
@@ -124,7 +129,7 @@ def test_failed_point_is_one_line_and_the_others_survive() -> None:
     points = [{"x": 1}, {"x": 2, "fail_at": 2}, {"x": 3}]
     outcomes = run_points(square, points, executor="process", workers=2, progress=False)
     assert [o.ok for o in outcomes] == [True, False, True]
-    assert outcomes[1].error == "ValueError: x = 2 is refused second line"
+    assert re.fullmatch("ValueError: x = 2 is refused second line" + WHERE, outcomes[1].error)
     assert "\n" not in outcomes[1].error
     assert outcomes[0].result["y"] == 1 and outcomes[2].result["y"] == 9
 

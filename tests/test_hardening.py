@@ -434,20 +434,20 @@ def test_compare_labels_a_trip_tripped(tmp_path, capsys):
 
 
 def test_internal_errors_are_one_line_exit_1(capsys, monkeypatch):
-    import pmsmlab.cli.main as cli
-
     import functools
     import operator
 
+    import pmsmlab.cli.main as cli
+
     parser = cli.build_parser()
     args = parser.parse_args(["tune"])
-    args.func = functools.partial(operator.truediv, 1, 0)  # raised in no user's code
+    args.func = functools.partial(operator.truediv, 1)  # 1 / args: raised in no user's code
     monkeypatch.delenv("PMSMLAB_DEBUG", raising=False)
     assert cli._run(args) == 1
     err = _err_lines(capsys)
     assert err == [
-        "pmsmlab: internal error: ZeroDivisionError: division by zero (a bug; PMSMLAB_DEBUG=1 "
-        "shows the traceback)"
+        "pmsmlab: internal error: TypeError: unsupported operand type(s) for /: 'int' and "
+        "'Namespace' (a bug; PMSMLAB_DEBUG=1 shows the traceback)"
     ]
 
 

@@ -1,5 +1,6 @@
 """Layers point down (architecture.md): params < plant < engine < control < analysis <
-report < cli, with pmsmlab.files, pmsmlab.outdir and pmsmlab.errors at the bottom. Checked on
+report < cli, with pmsmlab.files, pmsmlab.outdir, pmsmlab.errors, pmsmlab.user_code and
+pmsmlab.compiling at the bottom. Checked on
 the imports of every module's source (also the ones inside functions)."""
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ ALLOWED = {
     "errors": set(),
     # output folders: manifests and locks (a bottom layer like files)
     "outdir": set(),
+    # the user's code told apart from pmsmlab's, and numba's compiling said (stdlib only)
+    "user_code": set(),
+    "compiling": set(),
     "params": set(),
     "plant": {"params"},
     # the engine drives the Controller interface, which lives in control/base.py
@@ -59,7 +63,7 @@ MODULES = sorted(p for p in SRC.rglob("*.py") if _layer(p))
 @pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(SRC)) for p in MODULES])
 def test_imports_point_down(path: Path) -> None:
     layer = _layer(path)
-    ok = ALLOWED[layer] | {layer, "files", "errors"}
+    ok = ALLOWED[layer] | {layer, "files", "errors", "user_code", "compiling"}
     bad = {m for m in _imports(path) if m not in ok and m.split(".")[0] not in ok}
     assert not bad, f"{path.relative_to(SRC)} ({layer}) imports {sorted(bad)}"
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pmsmlab.errors import ParameterError
+from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params import MechanicsParams, MotorParams, SalientMotorParams, load_toml
 from pmsmlab.plant.records import PlantRecord, plant_record
 from pmsmlab.plant.state import (
@@ -26,11 +26,15 @@ def test_paper_form_is_a_surface_motor():
 def test_either_form_from_toml_and_not_both(tmp_path):
     f = tmp_path / "m.toml"
     f.write_text("[motor]\nL_d = 0.03\nL_q = 0.05\nR = 2.0\n")
-    m = load_toml(f, MotorParams, "motor")
+    with pytest.warns(PmsmlabWarning) as warned:  # names what the salient form defaults
+        m = load_toml(f, MotorParams, "motor")
+    (w,) = warned
+    assert "J = 0.1566, B_m = 0.00098, P = 48, k_e = 5.6, T_L_nom = 20" in str(w.message)
+    assert "L_m" not in str(w.message) and "L =" not in str(w.message)
     assert isinstance(m, SalientMotorParams)
     assert (m.L_d, m.L_q, m.R, m.J) == (0.03, 0.05, 2.0, MotorParams().J)
     assert m.salient
-    f.write_text("L = 0.08\nL_m = 0.03\n")
+    f.write_text('base = "paper"\nL = 0.08\nL_m = 0.03\n')
     m = load_toml(f, MotorParams, "motor")
     assert isinstance(m, MotorParams) and m.L_e == pytest.approx(0.05)
     f.write_text("L = 0.08\nL_d = 0.03\nL_q = 0.05\n")
@@ -80,7 +84,8 @@ def test_mechanics_validation(kwargs, field):
 def test_mechanics_toml_refuses_unknown_keys(tmp_path):
     f = tmp_path / "shaft.toml"
     f.write_text("[mechanics]\nJ_L = 0.05\nK_sh = 2000.0\nD_sh = 0.1\n")
-    mech = load_toml(f, MechanicsParams, "mechanics")
+    with pytest.warns(PmsmlabWarning, match=r"take the defaults \(0: no load-side .*: B_L = 0 "):
+        mech = load_toml(f, MechanicsParams, "mechanics")
     assert mech.two_mass and mech.K_sh == 2000.0
     f.write_text("[mechanics]\nJ_L = 0.05\nKsh = 2000.0\n")
     with pytest.raises(ParameterError, match=r"^mechanics.Ksh: unknown key"):

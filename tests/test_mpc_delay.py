@@ -20,7 +20,7 @@ from pmsmlab.control.mpc_model import discrete_model
 from pmsmlab.control.registry import make_controller, names
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.errors import ParameterError
+from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams
 from pmsmlab.report.sweeps import TOL_DB, TOL_DEG, rows
 
@@ -263,9 +263,12 @@ def test_without_delay_the_compensation_destabilizes() -> None:
     closed loop is unstable (measured max |z| = 2.47 at 5 rad/s, 2.39 at 10 rad/s) and the
     tracking run sits on the ±200 V limits, never reaching the reference (measured: speed
     5.7-6.6 rad/s before the first load step, limiter active in every period)."""
-    assert max_pole("mpc-1d", NO_DELAY, 5.0, 20.0) > 2.0
+    with pytest.warns(PmsmlabWarning, match="predict a delay that is not there"):
+        assert max_pole("mpc-1d", NO_DELAY, 5.0, 20.0) > 2.0
     assert max_pole("mpc-1", NO_DELAY, 5.0, 20.0) < 0.8
     sc = tracking(t_end=1.0)
-    r = simulate(make_controller("mpc-1d", MOTOR, NO_DELAY), sc, MOTOR, NO_DELAY)
+    with pytest.warns(PmsmlabWarning, match="predict a delay that is not there"):
+        ctrl = make_controller("mpc-1d", MOTOR, NO_DELAY)
+    r = simulate(ctrl, sc, MOTOR, NO_DELAY)
     assert np.all(r.flags[r.t >= 0.05] & LIMIT_VOLTAGE)
     assert np.max(np.abs(r.w_m[window(r.t, 0.9, 1.0)] - W_REF)) > 1.0

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from pmsmlab.errors import ParameterError, PmsmlabError
+from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams, check_duration, load_toml
 
 
@@ -83,7 +83,8 @@ def test_duration_must_be_whole_periods():
 def test_toml_roundtrip_and_unknown_key(tmp_path):
     f = tmp_path / "m.toml"
     f.write_text("[motor]\nR = 1.2\nP = 8\n")
-    m = load_toml(f, MotorParams, "motor")
+    with pytest.warns(PmsmlabWarning, match=r"L = 0.076, L_m = 0.038, J = 0.1566"):
+        m = load_toml(f, MotorParams, "motor")
     assert m.R == 1.2 and m.P == 8 and m.J == MotorParams().J
     f.write_text("R = 1.2\nJj = 3\n")
     with pytest.raises(ParameterError, match=r"motor.Jj: unknown key"):

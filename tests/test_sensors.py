@@ -11,7 +11,7 @@ from pmsmlab.control.base import Controller
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import Scenario, SpeedReference, tracking
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.errors import ParameterError
+from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SensorParams, load_toml
 from pmsmlab.plant import sensors
 from pmsmlab.plant.load import LoadTorque
@@ -207,9 +207,9 @@ def test_sensor_validation(kwargs, field):
 def test_sensor_toml_and_cli(tmp_path, capsys):
     f = tmp_path / "s.toml"
     f.write_text("[sensors]\nN_lines = 2048\nadc_bits = 12\nsigma_i = 0.01\n")
-    assert load_toml(f, SensorParams, "sensors") == SensorParams(
-        N_lines=2048, adc_bits=12, sigma_i=0.01
-    )
+    with pytest.warns(PmsmlabWarning, match=r"an ideal sensor\): tau_w = 0, I_range = 50, seed"):
+        s = load_toml(f, SensorParams, "sensors")
+    assert s == SensorParams(N_lines=2048, adc_bits=12, sigma_i=0.01)
     out = tmp_path / "run"
     assert (
         main(

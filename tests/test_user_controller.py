@@ -210,8 +210,14 @@ def test_bad_references_are_one_line_errors(ctrl_file, tmp_path, capsys, target,
     code = main(["simulate", "--controller", target, "--out", str(tmp_path / "o"), "--no-plot"])
     err = capsys.readouterr().err
     assert code == 2
-    assert needle in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
-    assert target.split(":")[0] in err
+    first, *frames = err.strip().splitlines()
+    assert needle in first and "Traceback" not in err
+    assert target.split(":")[0] in first
+    if "raised" in needle:  # the user's frames follow, indented, naming the file and line
+        assert frames[0] == "  in your code (innermost last):"
+        assert "my_ctrl.py, line " in frames[1] and ", in broken" in frames[1]
+    else:
+        assert not frames
 
 
 def test_import_error_in_the_file(tmp_path, capsys):

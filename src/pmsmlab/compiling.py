@@ -4,9 +4,9 @@ compiles the simulator, which takes tens of seconds; later runs load it from num
 :func:`watch` installs a listener on numba's ``numba:compile`` event, which numba raises only
 when it really compiles (a function loaded from the cache raises none): at the first one
 a line ``pmsmlab: compiling the simulator (first run only, about N s) ...`` goes to stderr,
-then progress every ten seconds while it lasts (in place, each second, on a terminal), and :func:`finish`
-says how long it took. ``N`` is the time measured for the command on the reference machine
-(2 cores; ``benchmarks/bench_cold_start.py``), kept in :data:`ESTIMATE_S`.
+then progress every ten seconds while it lasts (in place, each second, on a terminal), and
+:func:`finish` says how long it took. ``N`` is the time measured for the command on the
+reference machine (2 cores; ``benchmarks/bench_cold_start.py``), kept in :data:`ESTIMATE_S`.
 
 Worker processes that compile say so too: :func:`watch` sets ``PMSMLAB_COMPILE_NOTICE`` and
 the worker-warming module calls :func:`watch_if_asked`.
@@ -73,7 +73,6 @@ class _Notice:
             self.depth -= 1
             if self.depth == 0:
                 self.busy += time.perf_counter() - self.since
-
 
     def _tick(self) -> None:
         while not self.stop.wait(1.0 if self.tty else EVERY_S):

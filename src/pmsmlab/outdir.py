@@ -217,6 +217,13 @@ def _check_reuse(
                 "`pmsmlab reproduce`; make clean removes it and its report ships it); give a "
                 "folder outside it (runs/ is the home of your runs), or --force to write there"
             )
+        if inside is not None:
+            warnings.warn(
+                f"{path}: inside the reproduction in {inside}, as --force asks (make clean "
+                "removes it with the reproduction)",
+                PmsmlabWarning,
+                stacklevel=4,
+            )
         if foreign and not force:
             raise PmsmlabError(
                 f"--out {path}: holds files not written by a pmsmlab run ({foreign[0]}"

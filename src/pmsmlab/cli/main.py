@@ -20,7 +20,7 @@ from pmsmlab.cli.common import EXIT_BUG, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_O
 from pmsmlab.cli.parser import build_parser, command_of
 from pmsmlab.errors import PmsmlabError, PmsmlabWarning, SimulationDiverged
 from pmsmlab.params.validation import positive
-from pmsmlab.user_code import report
+from pmsmlab.user_code import location, report
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -105,11 +105,9 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_USER
     except KeyboardInterrupt:
         return _interrupted(args)
-    except OSError as exc:
-        if (lines := report(exc)) is None:
-            print(f"pmsmlab: error: cannot write or read {_one_line(exc)}", file=sys.stderr)
-            return EXIT_USER
-        print(f"pmsmlab: error: {lines[0]}", *lines[1:], sep="\n", file=sys.stderr)
+    except OSError as exc:  # one line, where it happened if it was in the user's code
+        where = location(exc)
+        print(f"pmsmlab: error: cannot write or read {_one_line(exc)}{where}", file=sys.stderr)
         return EXIT_USER
     except MemoryError as exc:
         print(f"pmsmlab: error: out of memory ({_one_line(exc)}); shorten the run", file=sys.stderr)
