@@ -1,4 +1,5 @@
-"""Issue 12, item by item: the exact command or call, its exit status and its one line.
+"""The command line hardened, item by item: the exact command or call, its exit status
+and its one line.
 
 (The bad inputs of every item are also rows of docs/errors.md, run by test_errors.py; the
 faults are in test_faults.py. This file holds what needs more than one command.)

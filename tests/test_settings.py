@@ -1,4 +1,4 @@
-"""Controller settings dataclasses (issue 9, item 3): the defaults are defined once, every
+"""Controller settings dataclasses: the defaults are defined once, every
 option is checked against them (API, command line, --controller-file), and the results'
 JSON records the full settings object."""
 

@@ -10,11 +10,11 @@ from pmsmlab.cli.common import (
     EXIT_DIVERGED,
     EXIT_INTERRUPTED,
     EXIT_OK,
-    _claimed,
-    _note,
+    claimed,
     controller_options,
     flag,
     mechanics_from_args,
+    note,
     plant_from_args,
     sensors_from_args,
 )
@@ -74,9 +74,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             "sensors": sensors_from_args(args),
             **options,
         }
-    with _claimed(args) as od:
+    with claimed(args) as od:
         try:
-            paths = run_simulation(out_dir=args.out, plot=not args.no_plot, report=_note, **run)
+            paths = run_simulation(out_dir=args.out, plot=not args.no_plot, report=note, **run)
         except SimulationDiverged as exc:
             od.status = "diverged"
             print(f"pmsmlab: {exc} (results up to then written to {args.out})", file=sys.stderr)
@@ -86,7 +86,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             print(f"pmsmlab: {exc} (the run up to then is written to {args.out})", file=sys.stderr)
             return EXIT_INTERRUPTED
     if defaulted:
-        _note(f"ran {DEFAULT_CONTROLLER}, the default controller (--controller names another)")
+        note(f"ran {DEFAULT_CONTROLLER}, the default controller (--controller names another)")
     for path in paths:
         print(path)
     return EXIT_OK
@@ -116,7 +116,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     mechanics = mechanics_from_args(args)
     sensors = sensors_from_args(args)
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
-    with _claimed(args) as od:
+    with claimed(args) as od:
         res = compare(
             names,
             scenario,
@@ -139,7 +139,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for r in res.results.values():
         name = r.settings["controller"]["name"]
         if r.status == "ok":
-            report_limiters(name, r.flags, _note)
+            report_limiters(name, r.flags, note)
         else:
             print(f"pmsmlab: {name}: {r.status}", file=sys.stderr)
     return EXIT_OK if res.ok else EXIT_DIVERGED

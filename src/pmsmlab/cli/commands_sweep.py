@@ -12,11 +12,11 @@ from pmsmlab.cli.common import (
     EXIT_DIVERGED,
     EXIT_OK,
     EXIT_USER,
-    _claimed,
-    _csv_list,
-    _executor,
-    _float_list,
+    claimed,
     controller_options,
+    csv_list,
+    executor_of,
+    float_list,
     mechanics_from_args,
     plant_from_args,
     point_run_options,
@@ -77,16 +77,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         **({"integrator": args.integrator} if args.integrator else {}),
     )
     traces = tuple(
-        positive("--save-traces", f) for f in _float_list(args.save_traces, "--save-traces")
+        positive("--save-traces", f) for f in float_list(args.save_traces, "--save-traces")
     )
-    executor = _executor(args)
+    executor = executor_of(args)
     plant_motor = experiment.plant_motor(args)
     scenario = experiment.sweep_scenario(args)
     if scenario is not None:  # refuse a scenario without an end point before the folder
         sweep_operating_point(scenario)
     mechanics, sensors = mechanics_from_args(args), sensors_from_args(args)
     out = Path(args.out)
-    with _claimed(args) as od:
+    with claimed(args) as od:
         result = run_sweep(
             settings,
             controllers,
@@ -162,7 +162,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.report.reproduce import reproduce
 
-    executor = _executor(args)
+    executor = executor_of(args)
     if executor not in ("serial", "process", "local"):
         check_dask_scheduler(executor)  # before any operating point is computed
     command = ["pmsmlab", "reproduce", "--out", str(args.out)]
@@ -174,7 +174,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     command += [
         f"--{k}={getattr(args, k)}" for k in ("dask", "workers") if getattr(args, k) is not None
     ]
-    with _claimed(args, subdirs=("tracking", "stiffness", "bode", "evidence")) as od:
+    with claimed(args, subdirs=("tracking", "stiffness", "bode", "evidence")) as od:
         result = reproduce(
             args.out,
             quick=args.quick,
@@ -213,15 +213,15 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
     from pmsmlab.params import MotorParams, load_toml
     from pmsmlab.report.switching import write_study
 
-    f_sw = _float_list(args.fsw, "--fsw")
+    f_sw = float_list(args.fsw, "--fsw")
     motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
     V_dc = 540.0 if args.v_dc is None else positive("--v-dc", args.v_dc)
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", f"must be >= 1, got {args.workers}")
     settings = StudySettings(
         f_sw=f_sw,
-        controllers=_csv_list(args.controllers),
-        tunings=_csv_list(args.tunings),
+        controllers=csv_list(args.controllers),
+        tunings=csv_list(args.tunings),
         t_end=positive("--t-end", args.t_end),
         integrator=args.integrator,
     )
@@ -231,7 +231,7 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
 
         check_dask_scheduler(executor)
     command = "pmsmlab " + " ".join(sys.argv[1:]) if sys.argv[1:] else "pmsmlab study"
-    with _claimed(args):
+    with claimed(args):
         result = run_study(
             settings, motor, V_dc, executor=executor, workers=args.workers, progress=not args.quiet
         )

@@ -57,9 +57,17 @@ def run_settings(args: argparse.Namespace) -> dict:
 
 
 @contextlib.contextmanager
-def _claimed(args: argparse.Namespace, subdirs: Sequence[str] = ()) -> Iterator:
+def claimed(args: argparse.Namespace, subdirs: Sequence[str] = ()) -> Iterator:
     """The output folder claimed for the run that starts now; numba's compiling is said
-    (:mod:`pmsmlab.compiling`) while it runs."""
+    (:mod:`pmsmlab.compiling`) while it runs.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``out``, ``command``, ``force``).
+    subdirs : sequence of str
+        Sub-folders the run writes (:func:`pmsmlab.outdir.claim`).
+    """
     from pmsmlab import compiling
     from pmsmlab.outdir import claim
 
@@ -71,11 +79,25 @@ def _claimed(args: argparse.Namespace, subdirs: Sequence[str] = ()) -> Iterator:
             compiling.finish()
 
 
-def _note(line: str) -> None:
+def note(line: str) -> None:
+    """Say ``line`` on stderr, ``pmsmlab: ...``.
+
+    Parameters
+    ----------
+    line : str
+        One line.
+    """
     print(f"pmsmlab: {line}", file=sys.stderr)
 
 
-def _executor(args: argparse.Namespace) -> str:
+def executor_of(args: argparse.Namespace) -> str:
+    """Where a command's points run: ``serial``, a Dask address or ``process``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``serial``, ``dask``).
+    """
     return "serial" if args.serial else (args.dask or "process")
 
 
@@ -89,7 +111,7 @@ def point_run_options(args: argparse.Namespace, executor: str) -> dict:
     args : argparse.Namespace
         The parsed command line (``workers``, ``no_cache``, ``out``, ``quiet``).
     executor : str
-        The checked executor (:func:`_executor`).
+        The checked executor (:func:`executor_of`).
     """
     from pathlib import Path
 
@@ -101,7 +123,16 @@ def point_run_options(args: argparse.Namespace, executor: str) -> dict:
     }
 
 
-def _float_list(text: str | None, field: str) -> tuple[float, ...]:
+def float_list(text: str | None, field: str) -> tuple[float, ...]:
+    """``"1,2.5"`` -> ``(1.0, 2.5)``.
+
+    Parameters
+    ----------
+    text : str or None
+        Comma-separated numbers.
+    field : str
+        The option, for the error message.
+    """
     if not text:
         return ()
     try:
@@ -110,7 +141,14 @@ def _float_list(text: str | None, field: str) -> tuple[float, ...]:
         raise PmsmlabError(f"{field}: expected comma-separated numbers, got {text!r}") from None
 
 
-def _csv_list(text: str) -> tuple[str, ...]:
+def csv_list(text: str) -> tuple[str, ...]:
+    """``"pi-1, MPC-1"`` -> ``("pi-1", "mpc-1")``.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated names.
+    """
     return tuple(t.strip().lower() for t in text.split(",") if t.strip())
 
 

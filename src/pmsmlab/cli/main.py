@@ -20,7 +20,7 @@ from pmsmlab.cli.common import EXIT_BUG, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_O
 from pmsmlab.cli.parser import build_parser, command_of
 from pmsmlab.errors import PmsmlabError, PmsmlabWarning, SimulationDiverged
 from pmsmlab.params.validation import positive
-from pmsmlab.user_code import location, report
+from pmsmlab.user_code import location, one_line, report
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -93,6 +93,10 @@ def _interrupted(args: argparse.Namespace) -> int:
     return EXIT_INTERRUPTED
 
 
+def _say_error(lines: list[str]) -> None:
+    print(f"pmsmlab: error: {lines[0]}", *lines[1:], sep="\n", file=sys.stderr)
+
+
 def _run(args: argparse.Namespace) -> int:
     try:
         return _dispatch(args)
@@ -100,8 +104,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"pmsmlab: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
     except PmsmlabError as exc:
-        lines = report(exc) or [str(exc)]
-        print(f"pmsmlab: error: {lines[0]}", *lines[1:], sep="\n", file=sys.stderr)
+        _say_error(report(exc) or [str(exc)])
         return EXIT_USER
     except KeyboardInterrupt:
         return _interrupted(args)
@@ -114,11 +117,10 @@ def _run(args: argparse.Namespace) -> int:
         return EXIT_USER
     except Exception as exc:  # the user's code, or a bug: one line, the traceback on request
         if (lines := report(exc)) is not None:
-            print(f"pmsmlab: error: {lines[0]}", *lines[1:], sep="\n", file=sys.stderr)
+            _say_error(lines)
             return EXIT_USER
         if os.environ.get("PMSMLAB_DEBUG"):
             raise
-        from pmsmlab.user_code import one_line
 
         print(
             f"pmsmlab: internal error: {one_line(exc)} (a bug; PMSMLAB_DEBUG=1 shows "

@@ -225,11 +225,11 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from pmsmlab.report.robustness_report import write_report
 
     settings, motor, inverter, ctrl_options = settings_from_args(args)
-    executor = common._executor(args)
+    executor = common.executor_of(args)
     if executor not in ("serial", "process", "local"):
         check_dask_scheduler(executor)
     out = Path(args.out)
-    with common._claimed(args) as od:
+    with common.claimed(args) as od:
         result = run_robustness(
             settings,
             motor,
