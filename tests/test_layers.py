@@ -1,8 +1,8 @@
 """Layers point down: params < plant < control < engine < analysis < report < cli (the
 engine drives controllers through the interface of control/base.py only), with
-pmsmlab.files, pmsmlab.outdir, pmsmlab.errors and pmsmlab.packed at the bottom (the README's
-layout section). Checked on the imports of every module's source (also the ones inside
-functions)."""
+pmsmlab.files, pmsmlab.outdir, pmsmlab.errors, pmsmlab.packed, pmsmlab.user_code and
+pmsmlab.compiling at the bottom (the README's layout section). Checked on the imports of
+every module's source (also the ones inside functions)."""
 
 from __future__ import annotations
 
@@ -22,6 +22,9 @@ ALLOWED = {
     "packed": set(),
     # output folders: manifests and locks (a bottom layer like files)
     "outdir": set(),
+    # the user's code told apart from pmsmlab's, and numba's compiling said (stdlib only)
+    "user_code": set(),
+    "compiling": set(),
     "params": set(),
     "plant": {"params"},
     # the observers: settings, records and compiled steps on the plant's records
@@ -65,7 +68,7 @@ MODULES = sorted(p for p in SRC.rglob("*.py") if _layer(p))
 @pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(SRC)) for p in MODULES])
 def test_imports_point_down(path: Path) -> None:
     layer = _layer(path)
-    ok = ALLOWED[layer] | {layer, "files", "errors", "packed"}
+    ok = ALLOWED[layer] | {layer, "files", "errors", "packed", "user_code", "compiling"}
     bad = {m for m in _imports(path) if m not in ok and m.split(".")[0] not in ok}
     assert not bad, f"{path.relative_to(SRC)} ({layer}) imports {sorted(bad)}"
 

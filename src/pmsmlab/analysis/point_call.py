@@ -11,6 +11,7 @@ from typing import Any
 
 from pmsmlab.analysis.cache import to_jsonable
 from pmsmlab.errors import ParameterError
+from pmsmlab.user_code import location, one_line
 
 #: A point function: one JSON-able point in, one JSON-able dict out.
 PointFn = Callable[[dict[str, Any]], dict[str, Any]]
@@ -30,11 +31,10 @@ def format_error(exc: BaseException) -> str:
     -------
     str
         The type name and the message with all whitespace runs (newlines included) collapsed
-        to single spaces; just the type name if the message is empty.
+        to single spaces; just the type name if the message is empty; for an exception from
+        the user's code, its innermost user frame (:func:`pmsmlab.user_code.location`).
     """
-    message = " ".join(str(exc).split())
-    name = type(exc).__name__
-    return f"{name}: {message}" if message else name
+    return one_line(exc) + location(exc)
 
 
 def call_point(fn: PointFn, point: dict[str, Any]) -> tuple[dict[str, Any] | None, str | None]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pmsmlab import compiling
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
@@ -46,4 +47,5 @@ def warm() -> None:
         simulate(make_controller(name), tracking(t_end=2 * inv.T_s), progress=False)
 
 
+compiling.watch_if_asked()  # a command asked its workers to say when they compile
 warm()

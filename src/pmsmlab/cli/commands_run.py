@@ -10,17 +10,19 @@ from pmsmlab.cli.common import (
     EXIT_DIVERGED,
     EXIT_INTERRUPTED,
     EXIT_OK,
-    _check_controller_options,
-    _claimed,
-    _note,
+    claimed,
     controller_options,
     flag,
     mechanics_from_args,
+    note,
     plant_from_args,
     sensors_from_args,
 )
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params.validation import positive
+
+#: The controller ``simulate`` runs when ``--controller`` is not given (a closed loop).
+DEFAULT_CONTROLLER = "pi-1"
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -37,15 +39,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         The exit status.
     """
     from pmsmlab.api import run_simulation
-    from pmsmlab.cli.parser import build_parser
+    from pmsmlab.control.registry import parse_names
 
+    defaulted = False
     if args.from_result:
-        defaults = build_parser().parse_args(["simulate"])
-        run = experiment.replay_arguments(args, defaults)
+        run = experiment.replay_arguments(args, args.command_parser.parse_args([]))
     else:
+        if args.controller is None:  # said once the run is done (an error stays one line)
+            args.controller = DEFAULT_CONTROLLER
+            defaulted = True
         motor, inverter, sim = plant_from_args(args)
-        options = controller_options(args)
-        _check_controller_options([args.controller], options)
+        names = parse_names(args.controller)
+        if len(names) != 1:
+            raise ParameterError(
+                "--controller", f"one controller, got {len(names)} (compare runs several)"
+            )
+        options = controller_options(args, names)
         if options["replay"] is not None:
             for opt in ("v_d", "v_q"):
                 if options[opt] is not None:
@@ -65,9 +74,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             "sensors": sensors_from_args(args),
             **options,
         }
-    with _claimed(args) as od:
+    with claimed(args) as od:
         try:
-            paths = run_simulation(out_dir=args.out, plot=not args.no_plot, report=_note, **run)
+            paths = run_simulation(out_dir=args.out, plot=not args.no_plot, report=note, **run)
         except SimulationDiverged as exc:
             od.status = "diverged"
             print(f"pmsmlab: {exc} (results up to then written to {args.out})", file=sys.stderr)
@@ -76,6 +85,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             od.status = "interrupted"
             print(f"pmsmlab: {exc} (the run up to then is written to {args.out})", file=sys.stderr)
             return EXIT_INTERRUPTED
+    if defaulted:
+        note(f"ran {DEFAULT_CONTROLLER}, the default controller (--controller names another)")
     for path in paths:
         print(path)
     return EXIT_OK
@@ -99,14 +110,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     motor, inverter, sim = plant_from_args(args)
     names = parse_names(args.controllers)
-    options = controller_options(args)
-    _check_controller_options(names, options)
+    options = controller_options(args, names)
     scenario = experiment.scenario(args)
     plant_motor = experiment.plant_motor(args)
     mechanics = mechanics_from_args(args)
     sensors = sensors_from_args(args)
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
-    with _claimed(args) as od:
+    with claimed(args) as od:
         res = compare(
             names,
             scenario,
@@ -129,7 +139,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for r in res.results.values():
         name = r.settings["controller"]["name"]
         if r.status == "ok":
-            report_limiters(name, r.flags, _note)
+            report_limiters(name, r.flags, note)
         else:
             print(f"pmsmlab: {name}: {r.status}", file=sys.stderr)
     return EXIT_OK if res.ok else EXIT_DIVERGED
