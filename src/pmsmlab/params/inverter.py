@@ -11,6 +11,10 @@ from pmsmlab.params.validation import check_fields, whole
 #: Longest computation delay (periods) the plant's state holds.
 MAX_DELAY = 8
 
+#: Largest voltage utilization ``k_u``: ``U_max = (2/√3) V_dc/√3 = 2 V_dc/3``, the hexagon's
+#: vertices (six-step).
+K_U_MAX = 2.0 / math.sqrt(3.0)
+
 
 @dataclass(frozen=True)
 class InverterParams:
@@ -35,6 +39,12 @@ class InverterParams:
         Threshold drop of each conducting device (switch or diode) (V).
     r_on : float
         On-state resistance of each conducting device (Ω).
+    k_u : float
+        Voltage utilization of the controllers' round voltage limit
+        ``U_max = k_u V_dc/√3`` (:attr:`U_max`), in ``(0, 2/√3]``: 1 is the linear range's
+        inscribed circle, above it the command overmodulates, ``2/√3`` reaches the
+        hexagon's vertices. Default 0.95 (a margin for the current control). The paper's
+        runs clip each axis to ±200 V instead and do not read it.
     """
 
     V_dc: float = 540.0
@@ -43,6 +53,7 @@ class InverterParams:
     dead_time: float = 0.0
     V_0: float = 0.0
     r_on: float = 0.0
+    k_u: float = 0.95
 
     def __post_init__(self) -> None:
         check_fields(
@@ -54,8 +65,15 @@ class InverterParams:
                 "dead_time": "non_negative",
                 "V_0": "non_negative",
                 "r_on": "non_negative",
+                "k_u": "positive",
             },
         )
+        if self.k_u > K_U_MAX:
+            raise ParameterError(
+                "inverter.k_u",
+                f"must be <= 2/sqrt(3) = {K_U_MAX:.6f} (the hexagon's vertices), "
+                f"got {self.k_u:g}",
+            )
         delay = int(self.delay) if isinstance(self.delay, bool) else self.delay
         object.__setattr__(self, "delay", whole("inverter.delay", delay))
         if self.delay > MAX_DELAY:
@@ -87,3 +105,8 @@ class InverterParams:
     def v_linear_max(self) -> float:
         """Radius of the linear range of SVM, ``V_dc/√3`` (V)."""
         return self.V_dc / math.sqrt(3.0)
+
+    @property
+    def U_max(self) -> float:
+        """The controllers' round voltage limit ``|v_dq| <= k_u V_dc/√3`` (V)."""
+        return self.k_u * self.V_dc / math.sqrt(3.0)

@@ -58,9 +58,23 @@ class Motor(Protocol):
     @property
     def lambda_m(self) -> float: ...  # noqa: D102
 
+    @property
+    def I_max(self) -> float: ...  # noqa: D102
+
+    @property
+    def T_rated(self) -> float | None: ...  # noqa: D102
+
+    @property
+    def w_rated(self) -> float | None: ...  # noqa: D102
+
+
+#: The paper's current limit (A): the 20 A ``i_q*`` limit of its PI runs (Table I gives none).
+PAPER_I_MAX = 20.0
+
 
 def _check_common(obj: Any) -> None:
-    """Validate the fields both forms share (``R, J, B_m, k_e, T_L_nom, P``)."""
+    """Validate the fields both forms share (``R, J, B_m, k_e, T_L_nom, P``, the current
+    limit ``I_max`` and the optional ratings ``T_rated``, ``w_rated``)."""
     check_fields(
         obj,
         "motor",
@@ -70,8 +84,12 @@ def _check_common(obj: Any) -> None:
             "B_m": "non_negative",
             "k_e": "positive",
             "T_L_nom": "non_negative",
+            "I_max": "positive",
         },
     )
+    for name in ("T_rated", "w_rated"):
+        if getattr(obj, name) is not None:
+            check_fields(obj, "motor", {name: "positive"})
     P = obj.P
     if isinstance(P, float) and P.is_integer():
         P = int(P)
@@ -94,6 +112,13 @@ class _MotorProperties:
     def lambda_m(self) -> float:
         """Magnet flux linkage ``k_e / n_p`` (V s, electrical)."""
         return self.k_e / self.n_p  # type: ignore[attr-defined]
+
+    @property
+    def kind(self) -> str:
+        """``"surface"`` (``L_d = L_q``), ``"interior"`` (``L_d < L_q``) or ``"inverse"``
+        (``L_d > L_q``, inverse saliency)."""
+        L_d, L_q = self.L_d, self.L_q  # type: ignore[attr-defined]
+        return "surface" if L_d == L_q else ("interior" if L_d < L_q else "inverse")
 
     @property
     def salient(self) -> bool:
@@ -126,6 +151,14 @@ class MotorParams(_MotorProperties):
         ``k_e = n_p λ_m`` with λ_m the magnet flux linkage.
     T_L_nom : float
         Nominal load torque (N m), used by the built-in experiments.
+    I_max : float
+        Current limit, the largest peak phase current ``|i_dq|`` (A) the motor (and its
+        drive) may carry, > 0. Default :data:`PAPER_I_MAX`.
+    T_rated : float or None
+        Rated torque (N m), > 0, or None (not given). It must lie inside the motor's
+        envelope (:func:`pmsmlab.analysis.envelope.check_ratings`).
+    w_rated : float or None
+        Rated mechanical speed (rad/s), > 0, or None (not given).
     """
 
     R: float = 15.5
@@ -136,6 +169,9 @@ class MotorParams(_MotorProperties):
     P: int = 48
     k_e: float = 5.6
     T_L_nom: float = 20.0
+    I_max: float = PAPER_I_MAX
+    T_rated: float | None = None
+    w_rated: float | None = None
 
     def __post_init__(self) -> None:
         check_fields(self, "motor", {"R": "positive", "L": "positive", "L_m": "non_negative"})
@@ -220,6 +256,8 @@ class SalientMotorParams(_MotorProperties):
         ``L_e`` (38 mH) each.
     J, B_m, P, k_e, T_L_nom : float
         As in :class:`MotorParams` (``k_e = n_p λ_m``).
+    I_max, T_rated, w_rated : float
+        Current limit (A) and the optional ratings (N m, rad/s), as in :class:`MotorParams`.
     """
 
     R: float = 15.5
@@ -230,6 +268,9 @@ class SalientMotorParams(_MotorProperties):
     P: int = 48
     k_e: float = 5.6
     T_L_nom: float = 20.0
+    I_max: float = PAPER_I_MAX
+    T_rated: float | None = None
+    w_rated: float | None = None
 
     def __post_init__(self) -> None:
         check_fields(self, "motor", {"R": "positive", "L_d": "positive", "L_q": "positive"})

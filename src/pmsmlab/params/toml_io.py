@@ -78,7 +78,12 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
         raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None
     except TypeError as exc:  # e.g. a table where a number belongs
         raise PmsmlabError(f"{path}: {exc}") from None
-    missing = [f.name for f in dataclasses.fields(cls) if f.name not in data]  # type: ignore
+    # an optional field (default None, e.g. a motor's ratings) takes no paper value
+    missing = [
+        f.name
+        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
+        if f.name not in data and f.default is not None
+    ]
     if missing and base is None:
         warnings.warn(
             f"{path}: {section} fields not in the file take the paper's values: "
