@@ -71,8 +71,7 @@ class InverterParams:
         if self.k_u > K_U_MAX:
             raise ParameterError(
                 "inverter.k_u",
-                f"must be <= 2/sqrt(3) = {K_U_MAX:.6f} (the hexagon's vertices), "
-                f"got {self.k_u:g}",
+                f"must be <= 2/sqrt(3) = {K_U_MAX:.6f} (the hexagon's vertices), got {self.k_u:g}",
             )
         delay = int(self.delay) if isinstance(self.delay, bool) else self.delay
         object.__setattr__(self, "delay", whole("inverter.delay", delay))
