@@ -219,6 +219,7 @@ def test_replay_inverter_file_and_controller_options_reach_the_run(tmp_path, cap
         "dead_time": 0.0,
         "V_0": 0.0,
         "r_on": 0.0,
+        "k_u": 0.95,
     }  # delay = true means one period
     ctrl = meta["controller"]
     assert ctrl["discretization"] == "tustin" and ctrl["feedforward"] is True

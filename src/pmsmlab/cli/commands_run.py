@@ -159,10 +159,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     """
     import json
 
+    from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.control.pi_design import design_imc
-    from pmsmlab.params import MotorParams, load_toml
 
-    motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
+    motor = motor_from_args(args.motor)
     positive("--f-sw", args.f_sw)
     from pmsmlab.control.settings import PI_PRESETS
 

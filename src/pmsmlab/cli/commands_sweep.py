@@ -202,11 +202,11 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
         The exit status.
     """
     from pmsmlab.analysis.switching import StudySettings, run_study
-    from pmsmlab.params import MotorParams, load_toml
+    from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.report.switching import write_study
 
     f_sw = _float_list(args.fsw, "--fsw")
-    motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
+    motor = motor_from_args(args.motor)
     V_dc = 540.0 if args.v_dc is None else positive("--v-dc", args.v_dc)
     if args.workers is not None and args.workers < 1:
         raise ParameterError("--workers", f"must be >= 1, got {args.workers}")

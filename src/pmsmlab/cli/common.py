@@ -116,9 +116,9 @@ def plant_from_args(args: argparse.Namespace):
     """
     import dataclasses
 
-    from pmsmlab.params import InverterParams, MotorParams, SimulationParams, load_toml
+    from pmsmlab.cli.motors import motor_from_args
+    from pmsmlab.params import InverterParams, SimulationParams, load_toml
 
-    motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
     inverter = (
         load_toml(args.inverter, InverterParams, "inverter") if args.inverter else InverterParams()
     )
@@ -130,6 +130,7 @@ def plant_from_args(args: argparse.Namespace):
             changes[name] = getattr(args, name)
     if changes:
         inverter = dataclasses.replace(inverter, **changes)
+    motor = motor_from_args(args.motor, inverter)
     sim_changes = {"modulation": args.modulation}
     if getattr(args, "i_trip", None) is not None:
         sim_changes["i_trip"] = args.i_trip

@@ -47,7 +47,7 @@ def add_plant_motor_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--plant-motor",
         metavar="FILE",
-        help="motor parameters of the simulated plant (TOML); the controllers are "
+        help="motor of the simulated plant (a shipped NAME or a TOML file); the controllers are "
         "designed from --motor [the same as --motor]",
     )
 
@@ -67,10 +67,10 @@ def plant_motor(args: argparse.Namespace):
     args : argparse.Namespace
         Parsed options.
     """
-    from pmsmlab.params import MotorParams, load_toml
+    from pmsmlab.cli.motors import motor_from_args
 
     path = getattr(args, "plant_motor", None)
-    return load_toml(path, MotorParams, "motor") if path else None
+    return motor_from_args(path) if path else None
 
 
 def scenario(args: argparse.Namespace):

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 from pmsmlab import __version__
-from pmsmlab.cli import experiment
+from pmsmlab.cli import experiment, motors
 from pmsmlab.cli.commands_run import cmd_compare, cmd_simulate, cmd_tune
 from pmsmlab.cli.commands_sweep import cmd_reproduce, cmd_study_switching, cmd_sweep
 
@@ -27,8 +27,8 @@ class _Parser(argparse.ArgumentParser):
 def _add_plant_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--motor",
-        metavar="FILE",
-        help="motor parameters (TOML; L, L_m or L_d, L_q) [paper Table I]",
+        metavar="NAME|FILE",
+        help=motors.MOTOR_HELP,
     )
     experiment.add_plant_motor_option(p)
     _add_inverter_options(p)
@@ -186,7 +186,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("tune", help="IMC design of the PI loops (Table II)")
-    p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
+    p.add_argument("--motor", metavar="NAME|FILE", help=motors.MOTOR_HELP)
     pi = PISettings()
     p.add_argument(
         "--w-ci", type=float, default=pi.w_ci, help=f"current bandwidth, rad/s [{pi.w_ci:g}]"
@@ -227,6 +227,8 @@ def build_parser() -> argparse.ArgumentParser:
     from pmsmlab.cli import robustness
 
     robustness.add_parser(sub)
+
+    motors.add_parser(sub)
 
     p = sub.add_parser("scenarios", help="list the scenarios shipped with pmsmlab")
     p.set_defaults(func=experiment.cmd_scenarios)
@@ -285,7 +287,7 @@ def _add_switching_parser(studies) -> None:
         help=f"length of the switched run at 10 rad/s, 20 N m, s [{d.t_end:g}]",
     )
     p.add_argument("--v-dc", type=float, help="DC-link voltage, V [540]")
-    p.add_argument("--motor", metavar="FILE", help="motor parameters (TOML) [paper Table I]")
+    p.add_argument("--motor", metavar="NAME|FILE", help=motors.MOTOR_HELP)
     p.add_argument("--out", default="out/switching", help="output folder [out/switching]")
     _add_force(p)
     p.add_argument("--report", action="store_true", help="also write DIR/report.html and .md")

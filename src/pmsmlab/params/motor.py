@@ -67,6 +67,9 @@ class Motor(Protocol):
     @property
     def w_rated(self) -> float | None: ...  # noqa: D102
 
+    @property
+    def kind(self) -> str: ...  # noqa: D102
+
 
 #: The paper's current limit (A): the 20 A ``i_q*`` limit of its PI runs (Table I gives none).
 PAPER_I_MAX = 20.0

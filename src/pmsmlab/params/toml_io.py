@@ -42,11 +42,12 @@ def from_mapping(cls: type[T], data: dict[str, Any], section: str) -> T:
     return cls(**data)
 
 
-def load_toml(path: str | Path, cls: type[T], section: str) -> T:
+def load_toml(path: str | Path, cls: type[T], section: str, ignore: tuple[str, ...] = ()) -> T:
     """Read ``cls`` from a TOML file.
 
     The file holds the fields either at top level or in a table named ``section``
     (e.g. ``[motor]``). Fields it does not give take the paper's values (module docstring).
+    Top-level tables named in ``ignore`` (a motor file's ``[about]``) are not read.
 
     Parameters
     ----------
@@ -56,6 +57,8 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
         The parameter dataclass, e.g. :class:`~pmsmlab.params.MotorParams`.
     section : str
         The table name and the prefix of field names in messages.
+    ignore : tuple of str
+        Top-level tables to leave out (descriptions, not fields).
 
     Raises
     ------
@@ -64,6 +67,9 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
     """
     path = Path(path)
     data = _read(path)
+    for name in ignore:
+        if isinstance(data.get(name), dict):
+            del data[name]
     base = data.pop("base", None)
     if set(data) == {section} and isinstance(data[section], dict):
         data = dict(data[section])
@@ -78,10 +84,11 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
         raise ParameterError(exc.field, f"{exc.reason} (in {path})") from None
     except TypeError as exc:  # e.g. a table where a number belongs
         raise PmsmlabError(f"{path}: {exc}") from None
-    # an optional field (default None, e.g. a motor's ratings) takes no paper value
+    # the fields of the class built (a motor file's form decides it); an optional field
+    # (default None, e.g. a motor's ratings) takes no paper value
     missing = [
         f.name
-        for f in dataclasses.fields(cls)  # type: ignore[arg-type]
+        for f in dataclasses.fields(type(obj))  # type: ignore[arg-type]
         if f.name not in data and f.default is not None
     ]
     if missing and base is None:
