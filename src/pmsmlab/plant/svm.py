@@ -5,8 +5,12 @@ period start (the centre of the 000 zero vector, where the engine samples), all 
 middle (111), with the two active vectors between, mirrored — seven intervals. This is
 min–max zero-sequence injection compared with a symmetric triangle carrier.
 
-A command outside the hexagon (phase-reference span ``max − min > V_dc``) is scaled back
-onto it with its angle kept, and flagged.
+Overmodulation: a command outside the hexagon (phase-reference span ``max − min > V_dc``)
+is projected onto it with the least phase error: its angle kept, the vector shortened by
+``V_dc / span`` (the span is the hexagon's gauge, so the scaled vector lies on its edge, at
+``(V_dc/√3)/cos(θ mod 60° − 30°)`` from the centre), and flagged. Every model of the bridge
+applies the projection: the seven intervals' mean voltage is the projected vector, and the
+average model integrates it (tests/test_overmodulation.py).
 """
 
 from __future__ import annotations
@@ -19,7 +23,8 @@ from pmsmlab.plant.transforms import clarke, inverse_clarke
 
 @nb.njit(cache=True)
 def limit_to_hexagon(v_alpha: float, v_beta: float, V_dc: float) -> tuple[float, float, bool]:
-    """Scale an αβ voltage (V) onto the SVM hexagon if it lies outside, keeping its angle.
+    """Project an αβ voltage (V) onto the SVM hexagon if it lies outside: its angle kept,
+    shortened by ``V_dc/span`` onto the edge (the projection of least phase error).
 
     Returns ``(v_alpha, v_beta, limited)``.
 
