@@ -21,6 +21,7 @@ from typing import Any
 #: run.json keys that hold the clock, the machine or the software version, not results.
 VOLATILE = {
     "started",
+    "finished",
     "git",
     "wall_s",
     "stages_s",
@@ -34,6 +35,16 @@ VOLATILE = {
 }
 
 
+#: Parameter fields added after the baseline, with the value every run of the paper has
+#: (it reads none of them): a key only in the new output with this value is reported, not
+#: counted as failing.
+ADDED_FIELDS = {
+    "I_max": 20.0,  # the motor's current limit: the paper's runs' 20 A i_q* limit
+    "T_rated": None,  # the motor's optional ratings
+    "w_rated": None,
+    "k_u": 0.95,  # the inverter's voltage utilization (the paper clips each axis instead)
+}
+
 #: Differences made on purpose, with the reason (not counted as failing).
 ALLOWED = {
     "claims.json.criteria._NAN": "a private NaN constant of the old claims module leaked into "
@@ -46,6 +57,8 @@ def _walk(a: Any, b: Any, where: str, rel: float, out: list[str]) -> None:
         for k in sorted(set(a) | set(b)):
             if f"{where}.{k}" in ALLOWED:
                 out.append(f"{where}.{k}: allowed difference ({ALLOWED[f'{where}.{k}']})")
+            elif k not in a and k in ADDED_FIELDS and b[k] == ADDED_FIELDS[k]:
+                out.append(f"{where}.{k}: added field at {b[k]!r} (not in the baseline)")
             elif k not in a or k not in b:
                 out.append(f"{where}.{k}: only in {'new' if k in b else 'baseline'}")
             else:
@@ -110,7 +123,7 @@ def compare(base: Path, new: Path, rel: float) -> tuple[int, list[str]]:
             failing += 1
             continue
         ja, jb = json.loads(a), json.loads(b)
-        if f.name == "run.json":
+        if f.name in ("run.json", ".pmsmlab-run.json"):
             for k in VOLATILE:
                 ja.pop(k, None)
                 jb.pop(k, None)

@@ -21,7 +21,15 @@ CASES = [
     Case(f"{S} --motor fast.toml", 2, "motor.T_rated: 20 N m is above the envelope at w_rated"),
     Case("tune --motor rated.toml", 2, "motor.T_rated: 30 N m is above the envelope"),
     Case(f"{S} --motor nope", 2, "motor: unknown 'nope' (shipped: motulator-ipmsm-2kw"),
+    Case(f"{S} --dyno-speed nan", 2, "dynamometer.speed: must be finite, got nan"),
+    Case(f"{S} --dyno-speed inf", 2, "dynamometer.speed: must be finite, got inf"),
+    Case(f"{S} --scenario dyno_nan.toml", 2, "dynamometer.steps[0]: must be finite"),
+    Case(f"{S} --scenario dyno_table.toml", 2, "dynamometer.table value: must be finite"),
+    Case(f"{S} --scenario dyno_load.toml", 2, "scenario.load: a dynamometer holds"),
 ]
+
+DYNO = '[scenario]\nname = "bench"\nt_end = 0.01\n'
+
 
 IPMSM = """R = 3.6
 L_d = 0.036
@@ -44,6 +52,11 @@ def make_files(d: Path) -> None:
         "fast.toml": IPMSM + "I_max = 9.12\nT_rated = 20.0\nw_rated = 250.0\n",
         "ku_high.toml": 'base = "paper"\nk_u = 1.2\n',
         "ku_zero.toml": 'base = "paper"\nk_u = 0\n',
+        "dyno_nan.toml": DYNO + "[dynamometer]\nsteps = [[0.0, nan]]\n",
+        "dyno_table.toml": DYNO
+        + "[dynamometer]\ntable = {time_s = [0.0, 1.0], value = [1.0, inf]}\n",
+        "dyno_load.toml": DYNO
+        + "[dynamometer]\nsteps = [[0.0, 10.0]]\n[load]\nsteps = [[0.005, 5.0]]\n",
     }
     for name, text in files.items():
         (d / name).write_text(text, encoding="utf-8")

@@ -39,9 +39,10 @@ def test_projection_keeps_the_angle_and_lands_on_the_hexagon():
         pa, pb, limited = limit_to_hexagon(a, b, V_DC)
         theta = math.atan2(b, a)
         edge = hexagon_radius(theta)
-        assert limited == (math.hypot(a, b) > edge * (1 + 1e-12)) or abs(
-            math.hypot(a, b) - edge
-        ) < 1e-9 * edge
+        assert (
+            limited == (math.hypot(a, b) > edge * (1 + 1e-12))
+            or abs(math.hypot(a, b) - edge) < 1e-9 * edge
+        )
         if limited:
             assert math.atan2(pb, pa) == pytest.approx(theta, abs=1e-14)
             assert math.hypot(pa, pb) == pytest.approx(edge, rel=1e-13)

@@ -54,8 +54,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                         "has no effect with --replay (the file "
                         "gives v_d and v_q); give one or the other",
                     )
+        scenario = experiment.scenario(args)
+        if args.dyno_speed is not None:
+            from pmsmlab.engine.scenario_refs import with_dynamometer
+
+            scenario = with_dynamometer(scenario, args.dyno_speed)
         run = {
-            "scenario": experiment.scenario(args),
+            "scenario": scenario,
             "controller": args.controller,
             "motor": motor,
             "plant_motor": experiment.plant_motor(args),

@@ -17,6 +17,7 @@ RUN_OPTIONS = (
     "scenario",
     "controller",
     "t_end",
+    "dyno_speed",
     "i_trip",
     "integrator",
     "motor",

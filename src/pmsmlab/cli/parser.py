@@ -164,6 +164,13 @@ def build_parser() -> argparse.ArgumentParser:
     _add_force(p)
     p.add_argument("--t-end", type=float, help="duration, s [scenario's]")
     p.add_argument("--i-trip", type=float, help="current trip limit, A [200]")
+    p.add_argument(
+        "--dyno-speed",
+        type=float,
+        metavar="W",
+        help="hold the shaft at W rad/s with a dynamometer, whatever the drive's torque "
+        "(it replaces the scenario's load; the CSV gains shaft_torque_Nm)",
+    )
     _add_integrator_option(p)
     p.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
     _add_plant_options(p)

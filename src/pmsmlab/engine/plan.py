@@ -41,7 +41,8 @@ class RunPlan:
     packed : numpy.ndarray or None
         ``pack(record)`` for the compiled kernel (None with a Python-callable load).
     steps : numpy.ndarray
-        The load steps (:meth:`pmsmlab.plant.load.LoadTorque.packed`).
+        The load steps (:meth:`pmsmlab.plant.load.LoadTorque.packed`), with a dynamometer
+        its segments too (:meth:`pmsmlab.plant.dynamometer.Dynamometer.table`).
     settings : dict
         ``plain_dict`` of the motor, inverter, simulation settings and (when given) shaft
         and enabled sensors, by their settings key (:meth:`settings_of` gives copies: a
@@ -94,7 +95,12 @@ def run_plan(
     t = (k0 + np.arange(n + preview + 1)) * inverter.T_s
     w_ref = scenario.speed_ref(t)
     load, steps = scenario.load.packed()
-    record = plant_record(motor, inverter, sim, load, mechanics)
+    dyno = scenario.dynamometer
+    if dyno is not None:  # its segments ride in the kernel's table, its sine in the record
+        steps = dyno.table(steps)
+    record = plant_record(
+        motor, inverter, sim, load, mechanics, dyno=None if dyno is None else dyno.record()
+    )
     packed = pack(record) if scenario.load.func is None else None
     settings = {"motor": plain_dict(motor), "inverter": plain_dict(inverter)}
     settings["simulation"] = plain_dict(sim)

@@ -29,8 +29,8 @@ CSV_COLUMNS = (
 MEASURED_COLUMNS = ("i_d_meas_A", "i_q_meas_A", "speed_meas_rad_s", "theta_e_meas_rad")
 
 #: Columns written only when the run has them (the attribute is not None), after
-#: ``speed_rad_s``: the load-side speed of a two-mass shaft.
-OPTIONAL_CSV_COLUMNS = (("load_speed_rad_s", "w_L"),)
+#: ``speed_rad_s``: the load-side speed of a two-mass shaft, the torque a dynamometer holds.
+OPTIONAL_CSV_COLUMNS = (("load_speed_rad_s", "w_L"), ("shaft_torque_Nm", "T_sh"))
 
 
 @dataclass
@@ -86,6 +86,9 @@ class SimulationResult:
         With sensors: shape (n, 4), what the controller saw at each sample, ``i_d, i_q``
         (A), ``w_m`` (rad/s), ``theta_e`` (rad) (:data:`MEASURED_COLUMNS`); None with ideal
         sensors (then it saw ``i_d, i_q, w_m, theta_e``).
+    T_sh : numpy.ndarray or None
+        On a dynamometer, the torque it holds at the samples, ``T_e − B_M ω_m − J_M dω/dt``
+        (N m; :func:`pmsmlab.plant.dynamometer.shaft_torque`); None otherwise.
     """
 
     t: np.ndarray
@@ -106,6 +109,7 @@ class SimulationResult:
     status: str = "ok"
     w_L: np.ndarray | None = None
     measured: np.ndarray | None = None
+    T_sh: np.ndarray | None = None
 
     def columns(self) -> list[tuple[str, str]]:
         """The CSV columns of this run: ``(header, attribute)`` pairs, the optional ones

@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pmsmlab.errors import PmsmlabError
+from pmsmlab.errors import ParameterError, PmsmlabError
 from pmsmlab.params.validation import finite, non_negative, positive
+from pmsmlab.plant.dynamometer import Dynamometer
 from pmsmlab.plant.load import LoadTorque, vanishing_sinusoid
 
 
@@ -72,6 +73,10 @@ class Scenario:
         Load torque (N m).
     events : tuple of float
         Times (s) worth marking on plots (load steps).
+    dynamometer : Dynamometer, optional
+        A speed-imposed shaft (:class:`pmsmlab.plant.dynamometer.Dynamometer`): the shaft
+        follows its profile whatever the drive's torque; it is the load, so ``load`` must
+        be none.
     """
 
     name: str
@@ -79,18 +84,28 @@ class Scenario:
     speed_ref: SpeedReference = field(default_factory=SpeedReference)
     load: LoadTorque = field(default_factory=LoadTorque)
     events: tuple[float, ...] = ()
+    dynamometer: Dynamometer | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "t_end", positive("scenario.t_end", self.t_end))
+        if self.dynamometer is not None and self.load != LoadTorque():
+            raise ParameterError(
+                "scenario.load",
+                "a dynamometer holds the shaft's speed and takes the drive's torque; "
+                "give no load with it",
+            )
 
     def describe(self) -> dict:
-        return {
+        d = {
             "name": self.name,
             "t_end": self.t_end,
             "speed_ref": self.speed_ref.describe(),
             "load": self.load.describe(),
             "events": list(self.events),
         }
+        if self.dynamometer is not None:
+            d["dynamometer"] = self.dynamometer.describe()
+        return d
 
 
 def tracking(

@@ -15,6 +15,8 @@ refused)::
     steps = [[1.0, 20.0]]
     b_1 = 0.0                 # N m s/rad:   + b_1 ω_m
     b_2 = 0.0                 # N m s²/rad²: + b_2 ω_m |ω_m|
+    [dynamometer]             # rad/s, the same parts as [speed_ref]: the shaft's speed
+    ramps = [[0.0, 0.5, 0.0, 100.0]]     # (instead of [load]: it takes the drive's torque)
 
 Each part is a function of time and the profile is their sum:
 
@@ -35,6 +37,9 @@ them, which the engine runs through the interpreted kernel (about 80 times slowe
 
 The load events (step times and ramp starts of the load after t = 0) are the scenario's
 ``events``, where the figures of merit are cut.
+
+``[dynamometer]`` makes the shaft follow its profile whatever torque the drive makes
+(:mod:`pmsmlab.plant.dynamometer`); a file gives it or ``[load]``, not both.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ import numpy as np
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import ParameterError, PmsmlabError
 from pmsmlab.params.validation import finite, non_negative, positive
+from pmsmlab.plant.dynamometer import Dynamometer
 from pmsmlab.plant.load import LoadTorque
 
 PART_KEYS = ("steps", "ramps", "sine", "table")
@@ -64,6 +70,7 @@ SECTIONS = {
     "scenario": ("name", "t_end"),
     "speed_ref": PART_KEYS,
     "load": PART_KEYS + ("b_1", "b_2"),
+    "dynamometer": PART_KEYS,
 }
 
 
@@ -232,6 +239,7 @@ class FileScenario(Scenario):
             speed_ref=self.speed_ref,
             load=self.load,
             events=self.events,
+            dynamometer=self.dynamometer,
             data=self.data,
             source=self.source,
         )
@@ -385,16 +393,21 @@ def _events(load: Profile) -> tuple[float, ...]:
     return tuple(sorted(t for t in times if t > 0.0))
 
 
-def _canonical(name: str, t_end: float, speed: Profile, load: Profile, d_load: dict) -> dict:
+def _canonical(
+    name: str, t_end: float, speed: Profile, load: Profile, d_load: dict, dyno: Profile | None
+) -> dict:
     load_data = load.data()
     for k in ("b_1", "b_2"):
         if k in d_load:
             load_data[k] = float(d_load[k])
-    return {
+    out = {
         "scenario": {"name": name, "t_end": t_end},
         "speed_ref": speed.data(),
         "load": load_data,
     }
+    if dyno is not None:
+        out["dynamometer"] = dyno.data()
+    return out
 
 
 def parse(data: dict, base: Path | None = None, source: str = "") -> FileScenario:
@@ -432,13 +445,20 @@ def parse(data: dict, base: Path | None = None, source: str = "") -> FileScenari
     d_load = _check_keys(data.get("load", {}), SECTIONS["load"], "load")
     speed = _profile(d_speed, t_end, base, "speed_ref")
     load_profile = _profile(d_load, t_end, base, "load")
+    dyno = None
+    if "dynamometer" in data:
+        d_dyno = _check_keys(data["dynamometer"], SECTIONS["dynamometer"], "dynamometer")
+        dyno = _profile(d_dyno, t_end, base, "dynamometer")
     return FileScenario(
         name=name,
         t_end=t_end,
         speed_ref=speed,  # type: ignore[arg-type]
         load=_load(load_profile, d_load),
         events=_events(load_profile),
-        data=_canonical(name, t_end, speed, load_profile, d_load),
+        dynamometer=None
+        if dyno is None
+        else Dynamometer.from_parts(dyno.steps, dyno.ramps, dyno.sine, dyno.table),
+        data=_canonical(name, t_end, speed, load_profile, d_load, dyno),
         source=source,
     )
 

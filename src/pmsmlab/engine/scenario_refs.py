@@ -11,7 +11,7 @@ from typing import Any
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.engine.scenario_file import FileScenario, Profile, RampsAndTable, load_scenario_file
 from pmsmlab.errors import ParameterError, PmsmlabError
-from pmsmlab.params.validation import positive
+from pmsmlab.params.validation import finite, positive
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -136,3 +136,33 @@ def sweep_operating_point(scenario: Scenario) -> tuple[float, float]:
         )
     w_m = float(scenario.speed_ref(t_end))
     return w_m, float(scenario.load(t_end, w_m))
+
+
+def with_dynamometer(sc: Scenario, w: float) -> Scenario:
+    """``sc`` with the shaft held at ``w`` (rad/s) by a dynamometer instead of its load
+    (``simulate --dyno-speed W``); a file scenario stays one, the dynamometer in its data
+    (so that ``--from-result`` repeats it).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+    w : float
+        Speed (rad/s), finite.
+    """
+    import copy
+    import dataclasses
+
+    from pmsmlab.engine.scenario_file import parse
+    from pmsmlab.plant.dynamometer import Dynamometer
+    from pmsmlab.plant.load import LoadTorque
+
+    w = finite("dynamometer.speed", w)
+    if isinstance(sc, FileScenario):
+        data = copy.deepcopy(sc.data)
+        data["load"] = {}
+        data["dynamometer"] = {"steps": [[0.0, w]]}
+        return parse(data, source=sc.source).with_t_end(sc.t_end)
+    return dataclasses.replace(
+        sc, load=LoadTorque(), events=(), dynamometer=Dynamometer.constant(w)
+    )

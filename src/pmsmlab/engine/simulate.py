@@ -38,6 +38,7 @@ from pmsmlab.params import (
 )
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
+from pmsmlab.plant.dynamometer import shaft_torque
 from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
 
 __all__ = ["initial_state", "simulate"]
@@ -118,6 +119,8 @@ def simulate(
         controller.set_state(start.controller_state)
     else:
         x = initial_state() if x0 is None else as_state(x0)
+        if x0 is None and scenario.dynamometer is not None:  # at rest: the profile's speed
+            x[0]["w_m"] = x[0]["w_L"] = float(scenario.dynamometer.speed(0.0))
         controller.reset()
     plan = run_plan(motor, inverter, sim, mechanics, sensors, scenario, n, k0, controller.preview)
     t, w_ref, steps, n_int = plan.t, plan.w_ref, plan.steps, plan.n_int
@@ -400,7 +403,15 @@ def _make_result(
         settings=settings,
         w_L=w_L,
         measured=None if measured is None else measured[:, :4].copy(),
+        T_sh=_shaft_torque(sig, t, plan.record, scenario.dynamometer),
     )
+
+
+def _shaft_torque(sig, t, record, dyno):
+    """The torque the dynamometer holds at the samples (N m), None without one."""
+    if dyno is None:
+        return None
+    return shaft_torque(sig.i_d, sig.i_q, sig.w_m, t, record.motor, record.mech, dyno)
 
 
 def _copy_record(a: np.ndarray) -> np.ndarray:

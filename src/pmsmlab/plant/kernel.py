@@ -44,7 +44,10 @@ Arguments of :func:`period_step`:
 - ``p``: the :class:`pmsmlab.plant.records.PlantRecord` packed by
   :func:`pmsmlab.plant.records.pack` (compiled), or ``(record,)`` (interpreted): the kernel
   reads ``p[0].motor.R`` etc. either way;
-- ``steps``: shape (2, m): load step times (s) and values (N m), ending with a +inf sentinel.
+- ``steps``: shape (2, m): load step times (s) and values (N m), ending with a +inf sentinel;
+  on a dynamometer (``p.dyno.on``) shape (5, m), its segments in rows 2-4
+  (:meth:`pmsmlab.plant.dynamometer.Dynamometer.table`), and the shaft follows them
+  (:func:`pmsmlab.plant.dynamometer.integrate_dyno`).
 """
 
 from __future__ import annotations
@@ -60,6 +63,7 @@ from pmsmlab.plant import (
     collocation,
     deadtime,
     delay,
+    dynamometer,
     exact,
     load_eval,
     rk4,
@@ -68,6 +72,7 @@ from pmsmlab.plant import (
     transforms,
 )
 from pmsmlab.plant.delay import _delay_line
+from pmsmlab.plant.dynamometer import integrate_dyno
 from pmsmlab.plant.exact import exact_rigid
 from pmsmlab.plant.exact_period import exact_period
 from pmsmlab.plant.load_eval import step_part
@@ -100,6 +105,9 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
     steps : numpy.ndarray
         Load steps.
     """
+    if p.dyno.on:  # plant/dynamometer.py: the speed imposed
+        integrate_dyno(x, t0, dt, v_alpha, v_beta, p, steps)
+        return
     s = x[0]
     h_max = p.solver.h_max
     t = t0
@@ -431,6 +439,7 @@ def interpreted(user_load) -> types.SimpleNamespace:
         rk4,
         series,
         collocation,
+        dynamometer,
         exact,
         sys.modules[exact_period.__module__],
         sys.modules[__name__],

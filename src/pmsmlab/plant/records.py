@@ -28,6 +28,7 @@ from typing import Any, NamedTuple, get_type_hints
 
 import numpy as np
 
+from pmsmlab.errors import ParameterError
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.mechanics import MechanicsParams
 from pmsmlab.params.motor import Motor
@@ -109,6 +110,17 @@ class SolverRecord(NamedTuple):
     exact: bool
 
 
+class DynamometerRecord(NamedTuple):
+    """A speed-imposed shaft (:mod:`pmsmlab.plant.dynamometer`): ``on`` (the shaft follows
+    the profile; its segments are rows 2-4 of the kernel's ``steps`` table) and the
+    profile's sine ``A sin(2π f t + φ)``: ``A`` (rad/s), ``f`` (Hz), ``phi`` (rad)."""
+
+    on: bool
+    A: float
+    f: float
+    phi: float
+
+
 class PlantRecord(NamedTuple):
     """Everything the kernel reads, one record per part."""
 
@@ -117,6 +129,7 @@ class PlantRecord(NamedTuple):
     inverter: InverterRecord
     load: LoadRecord
     solver: SolverRecord
+    dyno: DynamometerRecord
 
 
 def motor_record(motor: Motor, r_on: float = 0.0) -> MotorRecord:
@@ -213,6 +226,21 @@ def load_record(
     return LoadRecord(float(T_0), float(A), float(f), float(phi), float(b_1), float(b_2))
 
 
+def dynamometer_record(
+    on: bool = False, A: float = 0.0, f: float = 0.0, phi: float = 0.0
+) -> DynamometerRecord:
+    """The kernel's dynamometer record (off by default).
+
+    Parameters
+    ----------
+    on : bool
+        The shaft follows the dynamometer's profile.
+    A, f, phi : float
+        The profile's sine: amplitude (rad/s), frequency (Hz), phase (rad).
+    """
+    return DynamometerRecord(bool(on), float(A), float(f), float(phi))
+
+
 def plant_record(
     motor: Motor,
     inverter: InverterParams,
@@ -221,6 +249,7 @@ def plant_record(
     mechanics: MechanicsParams | None = None,
     h_max: float | None = None,
     i_trip: float | None = None,
+    dyno: DynamometerRecord | None = None,
 ) -> PlantRecord:
     """The kernel's whole parameter record.
 
@@ -236,8 +265,25 @@ def plant_record(
     h_max, i_trip : float, optional
         Override ``sim.h_max`` (s) and ``sim.i_trip`` (A). With a two-mass shaft the
         sub-step is at most ``SHAFT_STEP/ω_res`` (:data:`SHAFT_STEP`).
+    dyno : DynamometerRecord, optional
+        A speed-imposed shaft (:meth:`pmsmlab.plant.dynamometer.Dynamometer.record`); then
+        the shaft is rigid, not locked, and integrated by RK4 (the exact integrator's closed
+        form is for a free shaft: ``integrator = "exact"`` falls back to RK4).
+
+    Raises
+    ------
+    ParameterError
+        A dynamometer with a two-mass shaft or a locked rotor.
     """
+    dyno = dyno or dynamometer_record()
     mech = mechanics_record(motor, mechanics, sim.lock_rotor)
+    if dyno.on and mech.two_mass:
+        raise ParameterError(
+            "dynamometer",
+            "holds a rigid shaft's speed; a two-mass shaft (finite K_sh) cannot take one",
+        )
+    if dyno.on and mech.lock:
+        raise ParameterError("dynamometer", "holds the speed already; drop lock_rotor")
     h = float(sim.h_max if h_max is None else h_max)
     if mech.two_mass:  # resolve the shaft's resonance: RK4 error ~ (h ω_res)^5 / 120
         w_res = math.sqrt(mech.K_sh * (mech.J_M + mech.J_L) / (mech.J_M * mech.J_L))
@@ -246,8 +292,9 @@ def plant_record(
     solver = SolverRecord(
         h_max=h,
         i_trip=float(sim.i_trip if i_trip is None else i_trip),
-        # the closed form covers a surface motor on a rigid shaft; anything else is RK4's
-        exact=sim.integrator == "exact" and m.L_d == m.L_q and not mech.two_mass,
+        # the closed form covers a surface motor on a free rigid shaft; anything else is
+        # RK4's
+        exact=(sim.integrator == "exact" and m.L_d == m.L_q and not mech.two_mass and not dyno.on),
     )
     return PlantRecord(
         motor=m,
@@ -255,6 +302,7 @@ def plant_record(
         inverter=inverter_record(inverter, sim.modulation == "switched"),
         load=load,
         solver=solver,
+        dyno=dyno,
     )
 
 

@@ -181,3 +181,95 @@ def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
     s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = a0, a1, a2, a3
     s["w_L"], s["theta_sh"] = a4, a5
     s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"] = e0, e1, e2, e3, e4
+
+
+@nb.njit(cache=True)
+def sine_integral(a: float, b: float, d) -> float:
+    """``∫_a^b A sin(2π f τ + φ) dτ`` of the dynamometer record ``d`` (rad), in the product
+    form ``(2A/ω) sin(ω (a+b)/2 + φ) sin(ω (b−a)/2)`` (no cancellation), ``A sin φ (b−a)``
+    at ``f = 0``.
+
+    Parameters
+    ----------
+    a, b : float
+        Limits (s).
+    d : DynamometerRecord
+        ``A`` (rad/s), ``f`` (Hz), ``phi`` (rad).
+    """
+    if d.A == 0.0:
+        return 0.0
+    if d.f == 0.0:
+        return d.A * math.sin(d.phi) * (b - a)
+    w = 2.0 * math.pi * d.f
+    return 2.0 * d.A / w * math.sin(0.5 * w * (a + b) + d.phi) * math.sin(0.5 * w * (b - a))
+
+
+@nb.njit(cache=True, inline="always")
+def _rhs_dyno(i_d, i_q, w, acc, sn, cs, v_alpha, v_beta, p):
+    """Speed-imposed shaft: derivatives of ``i_d, i_q`` and of ``E_in, E_R, E_B, E_L`` (the
+    dynamometer absorbs ``(T_e − B_M ω − J_M dω/dt) ω``)."""
+    me = p.mech
+    di_d, di_q, _, T_e, p_in, p_R = _electrical(i_d, i_q, w, sn, cs, v_alpha, v_beta, p.motor)
+    return di_d, di_q, p_in, p_R, me.B_M * w * w, (T_e - me.B_M * w - me.J_M * acc) * w
+
+
+@nb.njit(cache=True)
+def rk4_dyno(s, t, h, n, v_alpha, v_beta, p, w_j, s_j, t_j):
+    """``n`` RK4 steps of size ``h`` (s) from ``t`` at constant αβ voltage with the shaft on
+    the dynamometer: the speed ``ω(τ) = w_j + s_j (τ − t_j) + A sin(2π f τ + φ)`` (the
+    segment's line and ``p.dyno``'s sine) and the angle ``θ_e = θ_e(t) + n_p ∫ω`` exact at
+    every stage (the line's integral by the trapezoid, exact; the sine's in closed form);
+    the currents and the energy integrals by RK4; the state record ``s`` in place.
+
+    Parameters
+    ----------
+    s : record
+        The state, advanced in place; its ``w_m`` is the profile at the end.
+    t, h : float
+        Start and step (s).
+    n : int
+        Steps.
+    v_alpha, v_beta : float
+        Stationary-frame voltage (V).
+    p : PlantRecord
+        Parameters (``p.dyno`` the sine).
+    w_j, s_j, t_j : float
+        The segment's start value (rad/s), slope (rad/s²) and start time (s).
+    """
+    d = p.dyno
+    om = 2.0 * math.pi * d.f
+    n_p = p.motor.n_p
+    a0, a1, th = s["i_d"], s["i_q"], s["theta_e"]
+    e0, e1, e2, e3 = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
+    hh = 0.5 * h
+    l1 = w_j + s_j * (t - t_j)
+    for _ in range(n):
+        tm, te = t + hh, t + h
+        l2, l3 = w_j + s_j * (tm - t_j), w_j + s_j * (te - t_j)
+        w1 = l1 + d.A * math.sin(om * t + d.phi)
+        w2 = l2 + d.A * math.sin(om * tm + d.phi)
+        w3 = l3 + d.A * math.sin(om * te + d.phi)
+        acc1 = s_j + d.A * om * math.cos(om * t + d.phi)
+        acc2 = s_j + d.A * om * math.cos(om * tm + d.phi)
+        acc3 = s_j + d.A * om * math.cos(om * te + d.phi)
+        th2 = th + n_p * (0.5 * hh * (l1 + l2) + sine_integral(t, tm, d))
+        th3 = th + n_p * (0.5 * h * (l1 + l3) + sine_integral(t, te, d))
+        s1, c1 = math.sin(th), math.cos(th)
+        s2, c2 = math.sin(th2), math.cos(th2)
+        s3, c3 = math.sin(th3), math.cos(th3)
+        k1 = _rhs_dyno(a0, a1, w1, acc1, s1, c1, v_alpha, v_beta, p)
+        k2 = _rhs_dyno(a0 + hh * k1[0], a1 + hh * k1[1], w2, acc2, s2, c2, v_alpha, v_beta, p)
+        k3 = _rhs_dyno(a0 + hh * k2[0], a1 + hh * k2[1], w2, acc2, s2, c2, v_alpha, v_beta, p)
+        k4 = _rhs_dyno(a0 + h * k3[0], a1 + h * k3[1], w3, acc3, s3, c3, v_alpha, v_beta, p)
+        h6 = h / 6.0
+        a0 += h6 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        a1 += h6 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        e0 += h6 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        e1 += h6 * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        e2 += h6 * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+        e3 += h6 * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+        th, t, l1 = th3, te, l3
+        s["w_m"] = w3
+    s["i_d"], s["i_q"], s["theta_e"] = a0, a1, th
+    s["w_L"] = s["w_m"]
+    s["E_in"], s["E_R"], s["E_B"], s["E_L"] = e0, e1, e2, e3
