@@ -63,8 +63,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                         "has no effect with --replay (the file "
                         "gives v_d and v_q); give one or the other",
                     )
+        scenario = experiment.scenario(args)
+        if args.dyno_speed is not None:
+            from pmsmlab.engine.scenario_refs import with_dynamometer
+
+            scenario = with_dynamometer(scenario, args.dyno_speed)
         run = {
-            "scenario": experiment.scenario(args),
+            "scenario": scenario,
             "controller": args.controller,
             "motor": motor,
             "plant_motor": experiment.plant_motor(args),
@@ -169,10 +174,10 @@ def cmd_tune(args: argparse.Namespace) -> int:
     """
     import json
 
+    from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.control.pi_design import design_imc
-    from pmsmlab.params import MotorParams, load_toml
 
-    motor = load_toml(args.motor, MotorParams, "motor") if args.motor else MotorParams()
+    motor = motor_from_args(args.motor)
     positive("--f-sw", args.f_sw)
     from pmsmlab.control.settings import PI_PRESETS
 

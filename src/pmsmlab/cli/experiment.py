@@ -17,6 +17,7 @@ RUN_OPTIONS = (
     "scenario",
     "controller",
     "t_end",
+    "dyno_speed",
     "i_trip",
     "integrator",
     "motor",
@@ -44,10 +45,10 @@ def plant_motor(args: argparse.Namespace):
     args : argparse.Namespace
         Parsed options.
     """
-    from pmsmlab.params import MotorParams, load_toml
+    from pmsmlab.cli.motors import motor_from_args
 
     path = getattr(args, "plant_motor", None)
-    return load_toml(path, MotorParams, "motor") if path else None
+    return motor_from_args(path) if path else None
 
 
 def scenario(args: argparse.Namespace):

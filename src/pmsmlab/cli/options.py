@@ -45,6 +45,13 @@ def group(p: argparse.ArgumentParser, title: str, description: str | None = None
     return p.add_argument_group(title, description)
 
 
+#: Help text of every ``--motor`` option.
+MOTOR_HELP = (
+    "motor: a shipped NAME (pmsmlab motors) or a TOML file, [motor] table: L, L_m (surface) "
+    "or L_d, L_q (interior), R, J, B_m, P, k_e, T_L_nom, I_max [paper Table I]"
+)
+
+
 def add_plant(p: argparse.ArgumentParser, motor_help: str | None = None) -> None:
     """``--motor``, ``--plant-motor``, ``--mechanics``.
 
@@ -56,18 +63,12 @@ def add_plant(p: argparse.ArgumentParser, motor_help: str | None = None) -> None
         Another help text for ``--motor``.
     """
     g = group(p, "plant", "the motor and the shaft (defaults: the paper's Table I, rigid)")
-    g.add_argument(
-        "--motor",
-        metavar="FILE",
-        help=motor_help
-        or "motor parameters, TOML [motor] table: L, L_m (surface) or L_d, L_q (interior), "
-        "R, J, B_m, P, k_e, T_L_nom [paper Table I]",
-    )
+    g.add_argument("--motor", metavar="NAME|FILE", help=motor_help or MOTOR_HELP)
     g.add_argument(
         "--plant-motor",
-        metavar="FILE",
-        help="motor of the simulated plant (TOML); the controllers are designed from --motor "
-        "[the same as --motor]",
+        metavar="NAME|FILE",
+        help="motor of the simulated plant (a shipped NAME or a TOML file); the controllers "
+        "are designed from --motor [the same as --motor]",
     )
     g.add_argument(
         "--mechanics",
@@ -86,12 +87,7 @@ def add_plant_motor_only(p: argparse.ArgumentParser) -> None:
         The subcommand's parser.
     """
     g = group(p, "plant", "the motor (default: the paper's Table I)")
-    g.add_argument(
-        "--motor",
-        metavar="FILE",
-        help="motor parameters, TOML [motor] table: L, L_m (surface) or L_d, L_q "
-        "(interior), R, J, B_m, P, k_e, T_L_nom [paper Table I]",
-    )
+    g.add_argument("--motor", metavar="NAME|FILE", help=MOTOR_HELP)
 
 
 def add_inverter(p: argparse.ArgumentParser, delay: bool = True, modulation: bool = True) -> None:

@@ -125,6 +125,12 @@ def _scenarios(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=cmd_scenarios)
 
 
+def _motors(p: argparse.ArgumentParser) -> None:
+    from pmsmlab.cli.motors import cmd_motors
+
+    p.set_defaults(func=cmd_motors)
+
+
 def _reproduce(p: argparse.ArgumentParser) -> None:
     g = options.group(p, "experiment")
     g.add_argument(
@@ -215,6 +221,7 @@ BUILDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "bode": _sweep("bode", "pi-1,pi-2,mpc-1,mpc-2"),
     "robustness": robustness.add_options,
     "scenarios": _scenarios,
+    "motors": _motors,
     "reproduce": _reproduce,
     "study": _study,
 }

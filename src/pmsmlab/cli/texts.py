@@ -99,6 +99,13 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "Studies beyond the paper; each writes its table, figures and (--report) a report.",
         "  pmsmlab study switching-frequency --fsw 500,1000,2000 --report",
     ),
+    "motors": (
+        "list the motors shipped with pmsmlab (usable as --motor NAME)",
+        "List the shipped motor files: kind, current limit, ratings, the largest torque within\n"
+        "the current limit, the corner and maximum speeds on the default inverter, and the\n"
+        "source each file cites. Any of them is usable as --motor NAME.",
+        "  pmsmlab motors\n  pmsmlab simulate --controller pi-1 --motor motulator-2p2kw",
+    ),
     "switching-frequency": (
         "each controller against the switching frequency (= control rate)",
         "Each controller, the paper's gains held and re-designed for the rate, against the\n"

@@ -56,11 +56,12 @@ def from_mapping(cls: type[T], data: dict[str, Any], section: str) -> T:
     return cls(**data)
 
 
-def load_toml(path: str | Path, cls: type[T], section: str) -> T:
+def load_toml(path: str | Path, cls: type[T], section: str, ignore: tuple[str, ...] = ()) -> T:
     """Read ``cls`` from a TOML file.
 
     The file holds the fields either at top level or in a table named ``section``
     (e.g. ``[motor]``). Fields it does not give take the paper's values (module docstring).
+    Top-level tables named in ``ignore`` (a motor file's ``[about]``) are not read.
 
     Parameters
     ----------
@@ -70,6 +71,8 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
         The parameter dataclass, e.g. :class:`~pmsmlab.params.MotorParams`.
     section : str
         The table name and the prefix of field names in messages.
+    ignore : tuple of str
+        Top-level tables to leave out (descriptions, not fields).
 
     Raises
     ------
@@ -78,6 +81,9 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
     """
     path = Path(path)
     data = read_toml(path)
+    for name in ignore:
+        if isinstance(data.get(name), dict):
+            del data[name]
     base = data.pop("base", None)
     if set(data) == {section} and isinstance(data[section], dict):
         data = dict(data[section])
@@ -97,7 +103,12 @@ def load_toml(path: str | Path, cls: type[T], section: str) -> T:
     except TypeError as exc:  # e.g. a table where a number belongs
         raise PmsmlabError(f"{path}: {exc}") from None
     built = type(obj)  # the motor's form decides which fields it has
-    missing = [f for f in dataclasses.fields(built) if f.name not in data]  # type: ignore
+    # an optional field (default None, e.g. a motor's ratings) takes no default value
+    missing = [
+        f
+        for f in dataclasses.fields(built)  # type: ignore[arg-type]
+        if f.name not in data and f.default is not None
+    ]
     if missing and base is None:
         values = ", ".join(f"{f.name} = {_show(getattr(obj, f.name))}" for f in missing)
         source = DEFAULTS_FROM.get(built.__name__, "the defaults")
