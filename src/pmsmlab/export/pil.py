@@ -69,10 +69,9 @@ class PILController(Controller):
         inp.i_d, inp.i_q, inp.w_m, inp.theta_e = i_d, i_q, w_m, self.theta_e
         if self._n_ref == 1 and self._offset == 0:
             inp.w_ref[0] = float(w_ref[k])
-        else:  # the horizon's samples; an unpadded end holds the last value (as in Python)
-            first = k + self._offset
-            for j in range(self._n_ref):
-                inp.w_ref[j] = float(w_ref[min(first + j, w_ref.shape[0] - 1)])
+        else:
+            for j, w in enumerate(reference_samples(w_ref, k, self._offset, self._n_ref)):
+                inp.w_ref[j] = w
         self.c.step()
         out = self.c.outputs
         # The engine sets the overmodulation bit from its own modulator.
@@ -133,6 +132,23 @@ class PILController(Controller):
         if self.export.spec.family == "mpc-qp":
             d["qp_stats"] = self.stats
         return d
+
+
+def reference_samples(w_ref: np.ndarray, k: int, offset: int, n: int) -> list[float]:
+    """The ``n`` speed references the exported step reads at sample ``k``:
+    ``w_ref[k + offset ...]``, an unpadded end holding the last value (as in Python).
+
+    Parameters
+    ----------
+    w_ref : numpy.ndarray
+        The run's references (rad/s).
+    k : int
+        Sample index.
+    offset, n : int
+        First sample relative to ``k``, and how many.
+    """
+    last = w_ref.shape[0] - 1
+    return [float(w_ref[min(k + offset + j, last)]) for j in range(n)]
 
 
 def pil_controller(name: str, motor: Any, inverter: Any, precision: str = "double", **options):

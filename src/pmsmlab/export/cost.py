@@ -1,0 +1,238 @@
+"""What a controller costs on a Cortex-M4F: flash, RAM and cycles per step.
+
+:func:`record_inputs` runs the tracking scenario with the Python controller and records
+what its step received (measured currents, speed, angle, references). :func:`measure_cost`
+cross-compiles the export (:mod:`pmsmlab.export.cross`), replays the recorded inputs through
+the compiled step in the emulator (:mod:`pmsmlab.export.emulator`), in order, so the
+controller's state evolves as in the loop, and counts the cycles of each step
+(:mod:`pmsmlab.export.cycles`): median and worst, and the fraction of the control period
+at the given clock.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import struct
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pmsmlab.control.base import Controller
+from pmsmlab.errors import ParameterError
+from pmsmlab.export.cross import build_target
+from pmsmlab.export.emulator import RAM, M4Emulator
+from pmsmlab.export.generate import Export
+from pmsmlab.export.pil import reference_samples
+
+
+class _Recorder(Controller):
+    """Runs ``inner`` and records the inputs of every step."""
+
+    def __init__(self, inner: Controller, offset: int, n_ref: int) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.preview = inner.preview
+        self.reads_angle = True
+        self.settings = inner.settings
+        self._offset, self._n_ref = offset, n_ref
+        self.rows: list[tuple] = []
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.rows = []
+
+    def step(self, k, i_d, i_q, w_m, w_ref):
+        self.inner.theta_e = self.theta_e
+        refs = reference_samples(w_ref, k, self._offset, self._n_ref)
+        v_d, v_q = self.inner.step(k, i_d, i_q, w_m, w_ref)
+        self.flags = self.inner.flags
+        self.rows.append((i_d, i_q, w_m, self.theta_e, refs, v_d, v_q))
+        return v_d, v_q
+
+
+def record_inputs(ctrl: Controller, export: Export, scenario, **simulate_options) -> list[tuple]:
+    """The inputs of every step of ``ctrl`` in a closed-loop run of ``scenario``.
+
+    Parameters
+    ----------
+    ctrl : Controller
+        The Python controller (the one exported).
+    export : Export
+        Its export (which references the step reads).
+    scenario : Scenario
+        The run (the tracking scenario for the cost table).
+    **simulate_options
+        For :func:`pmsmlab.engine.simulate.simulate` (motor, inverter, ...).
+
+    Returns
+    -------
+    list of tuple
+        ``(i_d, i_q, w_m, theta_e, refs, v_d, v_q)`` per step (SI units).
+    """
+    from pmsmlab.engine.simulate import simulate
+
+    rec = _Recorder(ctrl, export.spec.ref_offset, export.spec.n_ref)
+    simulate(rec, scenario, engine="python", **simulate_options)
+    return rec.rows
+
+
+@dataclass(frozen=True)
+class Cost:
+    """The cost of one controller's step on the target.
+
+    Parameters
+    ----------
+    controller, precision, target : str
+        What was measured.
+    clock_mhz : float
+        Core clock (MHz).
+    T_s : float
+        Control period (s).
+    flash, ram, stack : int
+        Bytes: flash, static RAM, and the stack's high-water mark over the run.
+    steps, counted : int
+        Steps replayed, and steps whose cycles were counted.
+    cycles_median, cycles_worst : int
+        Cycles per counted step.
+    worst_step : int
+        The sample index of the worst step.
+    period_fraction_median, period_fraction_worst : float
+        ``cycles / (clock T_s)``.
+    max_qp_iterations : int
+        The QP solver's largest iteration count over the steps (0 without a QP).
+    max_voltage_deviation : float
+        Largest ``|v_dq|`` difference (V) between the target's outputs and the recorded run.
+    """
+
+    controller: str
+    precision: str
+    target: str
+    clock_mhz: float
+    T_s: float
+    flash: int
+    ram: int
+    stack: int
+    steps: int
+    counted: int
+    cycles_median: float
+    cycles_worst: int
+    worst_step: int
+    period_fraction_median: float
+    period_fraction_worst: float
+    max_qp_iterations: int
+    max_voltage_deviation: float
+
+
+def check_clock(clock_mhz: Any) -> float:
+    """``clock_mhz`` as a positive finite float, else one line naming ``--clock-mhz``.
+
+    Parameters
+    ----------
+    clock_mhz : float
+        The core clock (MHz).
+    """
+    try:
+        value = float(clock_mhz)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not (np.isfinite(value) and value > 0.0):
+        raise ParameterError("clock-mhz", f"must be a clock frequency > 0 MHz, got {clock_mhz!r}")
+    return value
+
+
+_STACK_PROBE = 16 << 10  # bytes below the stack top painted to find its high-water mark
+
+
+def measure_cost(
+    export: Export,
+    rows: list[tuple],
+    T_s: float,
+    clock_mhz: float = 168.0,
+    stride: int = 1,
+    folder: Path | None = None,
+) -> Cost:
+    """Cross-compile ``export`` and count the cycles of its step over ``rows``.
+
+    Parameters
+    ----------
+    export : Export
+        The rendered export.
+    rows : list of tuple
+        Recorded inputs (:func:`record_inputs`), replayed in order.
+    T_s : float
+        Control period (s).
+    clock_mhz : float
+        Core clock (MHz), > 0.
+    stride : int
+        Count every ``stride``-th step (the others run uncounted, which is faster).
+    folder : Path, optional
+        Build folder (a temporary one if omitted).
+    """
+    clock_mhz = check_clock(clock_mhz)
+    with tempfile.TemporaryDirectory(prefix="pmsm-m4-") as tmp:
+        image = build_target(export, Path(folder or tmp))
+        emu = M4Emulator(image.elf, image.symbols)
+        real = "d" if export.precision == "double" else "f"
+        size = struct.calcsize("<" + real)
+        n_ref = export.spec.n_ref
+        top = RAM[0] + RAM[1]
+        emu.uc.mem_write(top - _STACK_PROBE, b"\xa5" * _STACK_PROBE)
+        emu.call("pmsm_bench_reset")
+        cycles: list[tuple[int, int]] = []
+        worst_dev, max_it = 0.0, 0
+        for k, (i_d, i_q, w_m, theta, refs, v_d, v_q) in enumerate(rows):
+            emu.write("pmsm_bench_in", struct.pack(f"<{4 + n_ref}{real}", i_d, i_q, w_m, theta, *refs))
+            c = emu.call("pmsm_bench_step", count=k % stride == 0)
+            if k % stride == 0:
+                cycles.append((c, k))
+            out = struct.unpack(f"<5{real}ii", emu.read("pmsm_bench_out", 5 * size + 8))
+            worst_dev = max(worst_dev, abs(out[0] - v_d), abs(out[1] - v_q))
+            max_it = max(max_it, out[6])
+        painted = emu.uc.mem_read(top - _STACK_PROBE, _STACK_PROBE)
+        untouched = next((i for i, b in enumerate(painted) if b != 0xA5), _STACK_PROBE)
+        stack = _STACK_PROBE - untouched
+    period = clock_mhz * 1e6 * T_s
+    values = [c for c, _ in cycles]
+    worst, worst_k = max(cycles)
+    median = float(statistics.median(values))
+    return Cost(
+        controller=export.spec.name,
+        precision=export.precision,
+        target="cortex-m4f",
+        clock_mhz=clock_mhz,
+        T_s=T_s,
+        flash=image.flash,
+        ram=image.ram,
+        stack=stack,
+        steps=len(rows),
+        counted=len(values),
+        cycles_median=median,
+        cycles_worst=worst,
+        worst_step=worst_k,
+        period_fraction_median=median / period,
+        period_fraction_worst=worst / period,
+        max_qp_iterations=max_it,
+        max_voltage_deviation=worst_dev,
+    )
+
+
+def write_cost(cost: Cost, out_dir: Path) -> list[Path]:
+    """``cost.json`` and ``cost.csv`` (one row) in ``out_dir``; returns their paths.
+
+    Parameters
+    ----------
+    cost : Cost
+        A measurement.
+    out_dir : Path
+        The export's folder.
+    """
+    d = asdict(cost)
+    js = out_dir / "cost.json"
+    csv = out_dir / "cost.csv"
+    js.write_text(json.dumps(d, indent=2) + "\n")
+    csv.write_text(",".join(d) + "\n" + ",".join(str(v) for v in d.values()) + "\n")
+    return [js, csv]
