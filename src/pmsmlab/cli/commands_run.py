@@ -19,6 +19,7 @@ from pmsmlab.cli.common import (
     plant_from_args,
     sensors_from_args,
 )
+from pmsmlab.cli.export import pil_names
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params.validation import positive
 
@@ -56,7 +57,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                     )
         run = {
             "scenario": experiment.scenario(args),
-            "controller": args.controller,
+            "controller": pil_names([args.controller], args)[0],
             "motor": motor,
             "plant_motor": experiment.plant_motor(args),
             "inverter": inverter,
@@ -108,7 +109,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
     with _claimed(args) as od:
         res = compare(
-            names,
+            pil_names(names, args),
             scenario,
             args.out,
             motor=motor,

@@ -22,6 +22,7 @@ from pmsmlab.cli.common import (
     point_run_options,
     sensors_from_args,
 )
+from pmsmlab.cli.export import pil_names
 from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params.validation import positive
 
@@ -89,7 +90,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     with _claimed(args) as od:
         result = run_sweep(
             settings,
-            controllers,
+            pil_names(controllers, args),
             motor,
             inverter,
             options,

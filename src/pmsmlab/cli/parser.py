@@ -139,6 +139,7 @@ def _add_sensor_options(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from pmsmlab.cli import export as export_cli
     from pmsmlab.control import registry
     from pmsmlab.control.settings import PI_PRESETS, PISettings
 
@@ -168,6 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-plot", action="store_true", help="skip the PNG figure")
     _add_plant_options(p)
     _add_controller_options(p, open_loop=True)
+    export_cli.add_pil_option(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser(
@@ -183,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_controller_options(p)
     p.add_argument("--i-trip", type=float, help="current trip limit, A [200]")
     _add_integrator_option(p)
+    export_cli.add_pil_option(p)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("tune", help="IMC design of the PI loops (Table II)")
@@ -222,11 +225,13 @@ def build_parser() -> argparse.ArgumentParser:
         _add_sweep_options(p, kind, default_ctrl)
         _add_plant_options(p)
         _add_controller_options(p)
+        export_cli.add_pil_option(p)
         p.set_defaults(func=cmd_sweep, kind=kind)
 
     from pmsmlab.cli import robustness
 
     robustness.add_parser(sub)
+    export_cli.add_parser(sub)
 
     p = sub.add_parser("scenarios", help="list the scenarios shipped with pmsmlab")
     p.set_defaults(func=experiment.cmd_scenarios)

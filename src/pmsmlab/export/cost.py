@@ -106,6 +106,8 @@ class Cost:
         The QP solver's largest iteration count over the steps (0 without a QP).
     max_voltage_deviation : float
         Largest ``|v_dq|`` difference (V) between the target's outputs and the recorded run.
+    heap_calls : int
+        Calls into malloc, calloc, realloc or free during the run (0: no heap used).
     """
 
     controller: str
@@ -125,22 +127,25 @@ class Cost:
     period_fraction_worst: float
     max_qp_iterations: int
     max_voltage_deviation: float
+    heap_calls: int
 
 
-def check_clock(clock_mhz: Any) -> float:
+def check_clock(clock_mhz: Any, field: str = "clock_mhz") -> float:
     """``clock_mhz`` as a positive finite float, else one line naming ``--clock-mhz``.
 
     Parameters
     ----------
     clock_mhz : float
         The core clock (MHz).
+    field : str
+        The name in the message.
     """
     try:
         value = float(clock_mhz)
     except (TypeError, ValueError):
         value = float("nan")
     if not (np.isfinite(value) and value > 0.0):
-        raise ParameterError("clock-mhz", f"must be a clock frequency > 0 MHz, got {clock_mhz!r}")
+        raise ParameterError(field, f"must be a clock frequency > 0 MHz, got {clock_mhz!r}")
     return value
 
 
@@ -195,6 +200,7 @@ def measure_cost(
         painted = emu.uc.mem_read(top - _STACK_PROBE, _STACK_PROBE)
         untouched = next((i for i, b in enumerate(painted) if b != 0xA5), _STACK_PROBE)
         stack = _STACK_PROBE - untouched
+        heap_calls = emu.heap_calls
     period = clock_mhz * 1e6 * T_s
     values = [c for c, _ in cycles]
     worst, worst_k = max(cycles)
@@ -217,6 +223,7 @@ def measure_cost(
         period_fraction_worst=worst / period,
         max_qp_iterations=max_it,
         max_voltage_deviation=worst_dev,
+        heap_calls=heap_calls,
     )
 
 

@@ -56,6 +56,9 @@ SECTIONS
   .ARM.exidx : { *(.ARM.exidx*) } > FLASH
   .data : { *(.data*) } > RAM AT > FLASH
   .bss (NOLOAD) : { *(.bss*) *(COMMON) } > RAM
+  /* No heap: 'end' only satisfies newlib's sbrk, referenced by DAQP's setup code, which
+     the export never runs (the emulator counts any call into the heap functions). */
+  end = .;
 }
 """
 
@@ -139,6 +142,28 @@ def build_target(export: Export, folder: Path, timeout: float = COMPILE_TIMEOUT)
         "-lm",
     ]
     run_compiler(cmd, f"{export.spec.name} for the Cortex-M4F", timeout)
+    flash, ram = image_size(elf)
+    return Image(elf=elf, symbols=symbols(elf), flash=flash, ram=ram)
+
+
+def build_assembly(source: str, folder: Path, timeout: float = COMPILE_TIMEOUT) -> Image:
+    """Assemble and link a Thumb-2 assembly file (a calibration kernel) like an export.
+
+    Parameters
+    ----------
+    source : str
+        The assembly text (GNU syntax).
+    folder : Path
+        Build folder.
+    timeout : float
+        Seconds for the assembler.
+    """
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "kernel.S").write_text(source)
+    (folder / "pmsm_m4.ld").write_text(LINKER_SCRIPT)
+    elf = folder / "kernel.elf"
+    cmd = [toolchain("gcc"), *ARM_FLAGS[5:10], "-nostdlib", f"-T{folder / 'pmsm_m4.ld'}"]
+    run_compiler([*cmd, str(folder / "kernel.S"), "-o", str(elf)], "kernel", timeout)
     flash, ram = image_size(elf)
     return Image(elf=elf, symbols=symbols(elf), flash=flash, ram=ram)
 

@@ -207,6 +207,13 @@ class CycleCounter:
         self._prev_branch = ends_branch
         self._prev_mem = ends_mem
 
+    def finish(self) -> None:
+        """Charge the refill of the final branch (the return to the caller), whose target
+        block the emulator does not run."""
+        if self._prev_branch:
+            self.cycles += P_REFILL
+            self._prev_branch = False
+
     def restart(self) -> None:
         """Zero the count (before a call)."""
         self.cycles = 0

@@ -16,6 +16,8 @@ from pmsmlab.export.cycles import CycleCounter, load_segments
 FLASH = (0x08000000, 1 << 20)
 RAM = (0x20000000, 128 << 10)
 _STOP = 0x00001000
+#: Heap functions a library may reference on paths the export never takes.
+HEAP_FUNCTIONS = ("malloc", "calloc", "realloc", "free", "_malloc_r", "_calloc_r", "_free_r")
 
 
 def _emulator_modules():
@@ -54,6 +56,14 @@ class M4Emulator:
         self.counter = CycleCounter(lambda a, n: bytes(self.uc.mem_read(a, n)))
         self._hook = None
         self._unicorn = unicorn
+        self.heap_calls = 0
+        for fn in HEAP_FUNCTIONS:  # the export must not use the heap: count any call
+            if fn in symbols:
+                a = symbols[fn] & ~1
+                self.uc.hook_add(unicorn.UC_HOOK_CODE, self._heap_call, begin=a, end=a)
+
+    def _heap_call(self, uc, address, size, user_data) -> None:
+        self.heap_calls += 1
 
     def write(self, symbol: str, data: bytes) -> None:
         """Write ``data`` at ``symbol``."""
@@ -79,9 +89,11 @@ class M4Emulator:
         uc = self.uc
         if count and self._hook is None:
             self._hook = uc.hook_add(self._unicorn.UC_HOOK_BLOCK, self.counter.hook)
+            uc.ctl_flush_tb()  # blocks translated without the hook would not call it
         elif not count and self._hook is not None:
             uc.hook_del(self._hook)
             self._hook = None
+            uc.ctl_flush_tb()
         self.counter.restart()
         uc.reg_write(arm.UC_ARM_REG_SP, RAM[0] + RAM[1])
         uc.reg_write(arm.UC_ARM_REG_LR, _STOP | 1)
@@ -89,4 +101,7 @@ class M4Emulator:
         pc = uc.reg_read(arm.UC_ARM_REG_PC)
         if pc & ~1 != _STOP:
             raise PmsmlabError(f"emulator: {function} did not return (stopped at {pc:#x})")
-        return self.counter.cycles if count else 0
+        if not count:
+            return 0
+        self.counter.finish()
+        return self.counter.cycles

@@ -90,18 +90,18 @@ class Export:
         return h.hexdigest()
 
 
-def check_precision(precision: object) -> str:
+def check_precision(precision: object, field: str = "precision") -> str:
     """``precision`` if it is ``"single"`` or ``"double"``, else a ``ParameterError``.
 
     Parameters
     ----------
     precision : object
         The value given.
+    field : str
+        The name in the message.
     """
     if precision not in PRECISIONS:
-        raise ParameterError(
-            "precision", f"must be single or double, got {precision!r}"
-        )
+        raise ParameterError(field, f"must be single or double, got {precision!r}")
     return str(precision)
 
 

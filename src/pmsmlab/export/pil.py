@@ -173,26 +173,28 @@ def pil_controller(name: str, motor: Any, inverter: Any, precision: str = "doubl
     return PILController(python, inverter, precision)
 
 
-def check_exportable(name: str) -> str:
+def check_exportable(name: str, field: str = "controller") -> str:
     """``name`` (lower case) if it is an exportable built-in controller, else one clear error.
 
     Parameters
     ----------
     name : str
         A controller name or user reference.
+    field : str
+        The name in the message.
     """
     from pmsmlab.control.reference import is_reference
 
     if is_reference(name):
         raise ParameterError(
-            "controller",
+            field,
             f"{name} is a user controller: only the built-in ones have a C template "
             f"(exportable: {', '.join(EXPORTABLE)})",
         )
     key = str(name).strip().lower()
     if key not in EXPORTABLE:
         raise ParameterError(
-            "controller", f"{name!r} cannot be exported (exportable: {', '.join(EXPORTABLE)})"
+            field, f"{name!r} cannot be exported (exportable: {', '.join(EXPORTABLE)})"
         )
     return key
 

@@ -1,0 +1,165 @@
+"""The ``pmsmlab export`` command and the ``--pil`` option of the run commands.
+
+``export`` writes a built-in controller as C99 (:mod:`pmsmlab.export.generate`) and, with
+``--target cortex-m4f``, cross-compiles it and measures flash, RAM and the cycles of each
+step over the inputs of a simulated tracking run (:mod:`pmsmlab.export.cost`). ``--pil``
+on ``simulate``, ``compare``, ``stiffness`` and ``bode`` replaces each built-in controller by
+its compiled export (:mod:`pmsmlab.export.pil`).
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Sequence
+
+from pmsmlab.errors import ParameterError
+
+
+def add_pil_option(p: argparse.ArgumentParser) -> None:
+    """Add ``--pil [double|single]`` to a run command.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    p.add_argument(
+        "--pil",
+        nargs="?",
+        const="double",
+        metavar="PRECISION",
+        help="processor-in-the-loop: run each controller's exported C, compiled with the "
+        "host's gcc, in place of the Python step (--pil alone: double; or single)",
+    )
+
+
+def pil_names(names: Sequence[str], args: argparse.Namespace) -> list[str]:
+    """``names``, each replaced by its PIL reference when ``--pil`` was given.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Controller names of the command.
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    precision = getattr(args, "pil", None)
+    if precision is None:
+        return list(names)
+    if precision not in ("double", "single"):
+        raise ParameterError("--pil", f"must be single or double, got {precision!r}")
+    from pmsmlab.export.pil import pil_reference
+
+    from pmsmlab.export.pil import check_exportable
+
+    return [pil_reference(check_exportable(n, "--pil"), precision) for n in names]
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add the ``export`` subcommand.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The subparsers of the ``pmsmlab`` parser.
+    """
+    from pmsmlab.cli import parser
+    from pmsmlab.export.constants import EXPORTABLE
+
+    p = sub.add_parser(
+        "export",
+        help="write a controller as C99 for a microcontroller; with --target, its flash, RAM "
+        "and cycles per step on a Cortex-M4F",
+    )
+    p.add_argument("--controller", required=True, help=" | ".join(EXPORTABLE))
+    p.add_argument(
+        "--precision", default="double", help="floating-point type of the C: single | double"
+    )
+    p.add_argument("--out", default="out/export", help="output folder [out/export]")
+    parser._add_force(p)
+    p.add_argument(
+        "--target",
+        choices=("cortex-m4f",),
+        help="also cross-compile (arm-none-eabi-gcc -O2, hard float) and count the cycles "
+        "of each step in an emulator over a simulated tracking run",
+    )
+    p.add_argument(
+        "--clock-mhz", type=float, default=168.0, help="core clock for --target, MHz [168]"
+    )
+    p.add_argument(
+        "--cycle-stride",
+        type=int,
+        default=10,
+        metavar="N",
+        help="count the cycles of every N-th step of the run (all steps run) [10]",
+    )
+    p.add_argument("--t-end", type=float, help="duration of the recorded tracking run, s [3]")
+    parser._add_plant_options(p)
+    parser._add_controller_options(p)
+    p.set_defaults(func=cmd_export)
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """Run the ``pmsmlab export`` command.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
+    from pathlib import Path
+
+    from pmsmlab.cli.common import (
+        EXIT_OK,
+        _check_controller_options,
+        _claimed,
+        controller_options,
+        plant_from_args,
+    )
+    from pmsmlab.control.registry import make_controller
+    from pmsmlab.engine.scenario import tracking
+    from pmsmlab.export.cost import check_clock, measure_cost, record_inputs, write_cost
+    from pmsmlab.export.cross import toolchain
+    from pmsmlab.export.generate import check_precision, render, write_export
+    from pmsmlab.export.pil import check_exportable
+
+    name = check_exportable(args.controller, "--controller")
+    precision = check_precision(args.precision, "--precision")
+    clock = check_clock(args.clock_mhz, "--clock-mhz")
+    if args.cycle_stride < 1:
+        raise ParameterError("--cycle-stride", f"must be >= 1, got {args.cycle_stride}")
+    if args.target:
+        toolchain("gcc")  # refuse a missing cross compiler before anything is written
+        from pmsmlab.export.emulator import _emulator_modules
+
+        _emulator_modules()
+    motor, inverter, sim = plant_from_args(args)
+    options = controller_options(args)
+    _check_controller_options([name], options)
+    ctrl = make_controller(name, motor, inverter, **options)
+    export = render(ctrl, inverter, precision)
+    out = Path(args.out)
+    with _claimed(args):
+        paths = write_export(export, out, extra={"settings": ctrl.describe()})
+        if args.target:
+            scenario = tracking() if args.t_end is None else tracking(t_end=args.t_end)
+            rows = record_inputs(ctrl, export, scenario, motor=motor, inverter=inverter, sim=sim)
+            cost = measure_cost(
+                export, rows, inverter.T_s, clock, args.cycle_stride, out / args.target
+            )
+            paths += write_cost(cost, out)
+    for path in paths[-3:] if args.target else paths:
+        print(path)
+    print(f"{export.spec.name} ({precision}): {len(export.files)} files in {out}")
+    if args.target:
+        print(
+            f"{args.target} at {clock:g} MHz: {cost.cycles_median:.0f} cycles median, "
+            f"{cost.cycles_worst} worst per step ({100 * cost.period_fraction_worst:.2f} % of "
+            f"T_s), flash {cost.flash} B, RAM {cost.ram} B + stack {cost.stack} B"
+        )
+    return EXIT_OK
