@@ -44,20 +44,18 @@ def _write(export: Export, folder: Path) -> Path:
 
 
 def _compile(cc: str, flags, export: Export, folder: Path, extra=()) -> list[Path]:
-    objs = []
+    """Compile every source to an object (in parallel: DAQP has eleven files)."""
+    cmd = [cc, *flags, *extra, *(f"-D{d}" for d in export.defines)]
+    cmd += [f"-I{folder / d}" for d in export.include_dirs]
+    jobs = []
     for src in export.sources:
         obj = folder / (src.replace("/", "_") + ".o")
-        cmd = [cc, *flags, *extra, *(f"-D{d}" for d in export.defines)]
-        cmd += [f"-I{folder / d}" for d in export.include_dirs]
-        proc = subprocess.run(
-            [*cmd, "-c", str(folder / src), "-o", str(obj)],
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
-        assert proc.returncode == 0, proc.stderr
-        objs.append(obj)
-    return objs
+        args = [*cmd, "-c", str(folder / src), "-o", str(obj)]
+        jobs.append((obj, subprocess.Popen(args, stderr=subprocess.PIPE, text=True)))
+    for obj, proc in jobs:
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, err
+    return [obj for obj, _ in jobs]
 
 
 def _undefined(nm: str, obj: Path) -> set[str]:
@@ -163,10 +161,11 @@ def test_cortex_m4f_image_runs_the_recorded_run_without_heap(name, precision):
     inverter = InverterParams()
     ctrl = make_controller(name, inverter=inverter)
     export = render(ctrl, inverter, precision)
-    rows = record_inputs(ctrl, export, tracking(t_end=0.03), inverter=inverter)
-    cost = measure_cost(export, rows, inverter.T_s, 168.0, stride=3)
+    n, stride = (30, 3) if name == "pi-1" else (6, 3)  # the QP's double step: ~1e6 cycles
+    rows = record_inputs(ctrl, export, tracking(t_end=n * inverter.T_s), inverter=inverter)
+    cost = measure_cost(export, rows, inverter.T_s, 168.0, stride=stride)
     assert cost.heap_calls == 0
-    assert cost.steps == 30 and cost.counted == 10
+    assert cost.steps == n and cost.counted == n // stride
     assert 0 < cost.cycles_median <= cost.cycles_worst
     assert cost.flash > 1000 and cost.ram > 0 and cost.stack > 0
     # the target computes what the host computed (double: to the bit; single: float's

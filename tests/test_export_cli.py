@@ -1,0 +1,104 @@
+"""``pmsmlab export`` and ``--pil``: what they write, and one line with exit 2 on bad input."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+
+from pmsmlab.cli.main import main
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path_factory, monkeypatch):
+    monkeypatch.setenv("PMSMLAB_PIL_CACHE", str(tmp_path_factory.getbasetemp() / "pil"))
+
+
+def test_export_writes_the_sources_and_their_description(tmp_path, capsys):
+    out = tmp_path / "pi2"
+    assert main(["export", "--controller", "pi-2", "--precision", "single", "--out", str(out)]) == 0
+    meta = json.loads((out / "export.json").read_text())
+    assert meta["controller"] == "PI-2" and meta["precision"] == "single"
+    assert meta["constants"]["kpe_w"] > 0
+    assert (out / "pmsm_controller.h").read_text().count("typedef float pmsm_real;") == 1
+    assert "PI-2 (single)" in capsys.readouterr().out
+
+
+def test_export_of_the_constrained_mpc_carries_daqp_and_its_licence(tmp_path):
+    out = tmp_path / "c"
+    assert main(["export", "--controller", "mpc-1c", "--out", str(out)]) == 0
+    assert (out / "daqp" / "LICENSE").is_file()
+    assert (out / "daqp" / "src" / "daqp.c").is_file()
+    assert (out / "pmsm_daqp_workspace.c").is_file()
+
+
+@pytest.mark.parametrize(
+    ("argv", "field"),
+    [
+        (["--controller", "pi-9"], "--controller"),
+        (["--controller", "my_ctrl.py:make"], "--controller"),
+        (["--controller", "open-loop"], "--controller"),
+        (["--controller", "pi-1", "--precision", "half"], "--precision"),
+        (["--controller", "pi-1", "--clock-mhz", "0"], "--clock-mhz"),
+        (["--controller", "pi-1", "--clock-mhz", "-168"], "--clock-mhz"),
+        (["--controller", "mpc-1", "--horizon-n", "0"], "mpc.N"),
+    ],
+)
+def test_export_bad_input_is_one_line_and_exit_2(argv, field, tmp_path, capsys):
+    assert main(["export", *argv, "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and field in err[0] and "Traceback" not in err[0]
+    assert not (tmp_path / "x" / "export.json").exists()
+
+
+def test_user_controller_says_it_is_not_exportable(tmp_path, capsys):
+    assert main(["export", "--controller", "my_ctrl.py:make", "--out", str(tmp_path)]) == 2
+    assert "user controller" in capsys.readouterr().err
+
+
+def test_missing_cross_compiler_names_the_debian_package(tmp_path, capsys, monkeypatch):
+    import pmsmlab.export.cross as cross
+
+    real = shutil.which
+    monkeypatch.setattr(
+        cross.shutil, "which", lambda n: None if n.startswith("arm-none-eabi") else real(n)
+    )
+    code = main(["export", "--controller", "pi-1", "--target", "cortex-m4f", "--out", str(tmp_path)])
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "gcc-arm-none-eabi" in err[0] and "apt-get install" in err[0]
+
+
+def test_simulate_with_pil_runs_the_compiled_step(tmp_path):
+    out = tmp_path / "sim"
+    argv = ["simulate", "--controller", "mpc-1", "--pil", "--t-end", "0.2", "--no-plot"]
+    assert main([*argv, "--out", str(out)]) == 0
+    meta = json.loads((out / "simulation.json").read_text())
+    assert "MPC-1-PIL" in json.dumps(meta)
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["simulate", "--controller", "pi-1", "--pil", "half"],
+        ["simulate", "--controller", "open-loop", "--pil"],
+        ["compare", "--controllers", "pi-1,open-loop", "--pil"],
+    ],
+)
+def test_pil_bad_input_is_one_line_and_exit_2(argv, tmp_path, capsys):
+    assert main([*argv, "--t-end", "0.1", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--pil" in err[0]
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+def test_export_target_writes_the_cost(tmp_path, capsys):
+    pytest.importorskip("unicorn", reason="the cycle count needs unicorn")
+    out = tmp_path / "m4"
+    argv = ["export", "--controller", "pi-1", "--precision", "single", "--target", "cortex-m4f"]
+    assert main([*argv, "--t-end", "0.05", "--cycle-stride", "5", "--out", str(out)]) == 0
+    cost = json.loads((out / "cost.json").read_text())
+    assert cost["counted"] == 10 and cost["cycles_worst"] >= cost["cycles_median"] > 0
+    assert (out / "cost.csv").read_text().startswith("controller,precision,target")
+    assert "cycles median" in capsys.readouterr().out
