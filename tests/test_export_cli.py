@@ -102,3 +102,23 @@ def test_export_target_writes_the_cost(tmp_path, capsys):
     assert cost["counted"] == 10 and cost["cycles_worst"] >= cost["cycles_median"] > 0
     assert (out / "cost.csv").read_text().startswith("controller,precision,target")
     assert "cycles median" in capsys.readouterr().out
+
+
+def _sweep(tmp_path, kind, extra):
+    import csv
+
+    out = tmp_path / (kind + "".join(extra))
+    argv = [kind, "--controllers", "mpc-1", "--points", "2", "--fmin", "5", "--fmax", "20"]
+    assert main([*argv, "--serial", "--quiet", "--no-cache", *extra, "--out", str(out)]) == 0
+    return list(csv.DictReader((out / f"{kind}.csv").open()))
+
+
+@pytest.mark.parametrize(("kind", "db", "deg"), [("stiffness", "stiffness_db", "phase_deg")])
+def test_sweep_with_pil_measures_the_python_controllers_response(kind, db, deg, tmp_path):
+    py = _sweep(tmp_path, kind, [])
+    for precision in ("double", "single"):
+        pil = _sweep(tmp_path, kind, ["--pil", precision])
+        assert [r["controller"] for r in pil] == ["MPC-1-PIL"] * 2
+        for a, b in zip(py, pil, strict=True):
+            assert abs(float(a[db]) - float(b[db])) <= 0.05
+            assert abs(float(a[deg]) - float(b[deg])) <= 0.5
