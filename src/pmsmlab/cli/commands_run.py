@@ -18,6 +18,7 @@ from pmsmlab.cli.common import (
     plant_from_args,
     sensors_from_args,
 )
+from pmsmlab.cli.export import pil_names
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params.validation import positive
 
@@ -70,7 +71,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             scenario = with_dynamometer(scenario, args.dyno_speed)
         run = {
             "scenario": scenario,
-            "controller": args.controller,
+            "controller": pil_names([args.controller], args)[0],
             "motor": motor,
             "plant_motor": experiment.plant_motor(args),
             "inverter": inverter,
@@ -123,7 +124,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
     with claimed(args) as od:
         res = compare(
-            names,
+            pil_names(names, args),
             scenario,
             args.out,
             motor=motor,

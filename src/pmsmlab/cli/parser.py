@@ -61,7 +61,20 @@ def _simulate(p: argparse.ArgumentParser) -> None:
     options.group(p, "output").add_argument(
         "--no-plot", action="store_true", help="skip the PNG figure"
     )
+    _pil(p)
     p.set_defaults(func=cmd_simulate, command_parser=p)
+
+
+def _export(p: argparse.ArgumentParser) -> None:
+    from pmsmlab.cli import export
+
+    export.add_options(p)
+
+
+def _pil(p: argparse.ArgumentParser) -> None:
+    from pmsmlab.cli.export import add_pil_option
+
+    add_pil_option(p)
 
 
 def _plant(p: argparse.ArgumentParser) -> None:
@@ -76,6 +89,7 @@ def _compare(p: argparse.ArgumentParser) -> None:
     _plant(p)
     options.add_execution(p, points=False)
     options.add_output(p, "compare")
+    _pil(p)
     p.set_defaults(func=cmd_compare)
 
 
@@ -116,6 +130,7 @@ def _sweep(kind: str, default_ctrl: str) -> Callable[[argparse.ArgumentParser], 
         _plant(p)
         options.add_execution(p)
         options.add_output(p, kind)
+        _pil(p)
         p.set_defaults(func=cmd_sweep, kind=kind)
 
     return build
@@ -222,6 +237,7 @@ BUILDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "robustness": robustness.add_options,
     "scenarios": _scenarios,
     "motors": _motors,
+    "export": _export,
     "reproduce": _reproduce,
     "study": _study,
 }

@@ -106,6 +106,17 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "source each file cites. Any of them is usable as --motor NAME.",
         "  pmsmlab motors\n  pmsmlab simulate --controller pi-1 --motor motulator-2p2kw",
     ),
+    "export": (
+        "write a controller as C99 for a microcontroller, and measure its cost",
+        "Write a built-in controller (pi-1, pi-2, mpc-1, mpc-2, mpc-1d, mpc-1c) as C99 with no\n"
+        "heap and fixed-size arrays: one header with the step function, the design constants\n"
+        "from the same design code as the Python controller, and for mpc-1c DAQP's C sources\n"
+        "with its workspace. With --target cortex-m4f, cross-compile it and report flash, RAM\n"
+        "and the cycles of each step over a simulated tracking run (docs/export.md).",
+        "  pmsmlab export --controller mpc-1\n"
+        "  pmsmlab export --controller mpc-1c --precision single --target cortex-m4f\n"
+        "  pmsmlab simulate --controller mpc-1 --pil",
+    ),
     "switching-frequency": (
         "each controller against the switching frequency (= control rate)",
         "Each controller, the paper's gains held and re-designed for the rate, against the\n"
