@@ -52,7 +52,7 @@ def _compile(cc: str, flags, export: Export, folder: Path, extra=()) -> list[Pat
         obj = folder / (src.replace("/", "_") + ".o")
         args = [*cmd, "-c", str(folder / src), "-o", str(obj)]
         jobs.append((obj, subprocess.Popen(args, stderr=subprocess.PIPE, text=True)))
-    for obj, proc in jobs:
+    for _obj, proc in jobs:
         _, err = proc.communicate(timeout=120)
         assert proc.returncode == 0, err
     return [obj for obj, _ in jobs]

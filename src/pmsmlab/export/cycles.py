@@ -182,6 +182,20 @@ class Cost:
     single_mem: bool = False
 
 
+def _fp_words(ops: str) -> int:
+    """The 32-bit words of a floating-point register list such as ``{s16-s19, d8}``."""
+    inside = ops[ops.find("{") + 1 : ops.find("}")]
+    n = 0
+    for part in inside.split(","):
+        part = part.strip()
+        if "-" in part:
+            a, b = (int(x.strip()[1:]) for x in part.split("-"))
+            n += (b - a + 1) * (2 if part.startswith("d") else 1)
+        elif part:
+            n += 2 if part.startswith("d") else 1
+    return n
+
+
 def instruction_cost(insn) -> Cost:
     """The cycles of one capstone instruction (module docstring's table).
 
@@ -204,29 +218,15 @@ def instruction_cost(insn) -> Cost:
         n = ops.count(",") + 1 if base in ("push", "pop") else ops.count(",")
         return Cost(1 + n, branch=base in ("pop", "ldm", "ldmia") and "pc" in ops)
     if base in _V_MULTI:
-        inside = ops[ops.find("{") + 1 : ops.find("}")]
-        n = 0
-        for part in inside.split(","):
-            part = part.strip()
-            if "-" in part:
-                a, b = (int(x.strip()[1:]) for x in part.split("-"))
-                n += (b - a + 1) * (2 if part.startswith("d") else 1)
-            elif part:
-                n += 2 if part.startswith("d") else 1
-        return Cost(1 + n)
+        return Cost(1 + _fp_words(ops))
     if base in ("vldr", "vstr"):
         return Cost(3 if ops.startswith("d") else 2)
     if base == "vmov":
         core = sum(1 for r in ops.split(",") if r.strip().startswith("r"))
         return Cost(2 if (regs == 3 or (regs == 4 and core == 2)) else 1)
-    if base in _FOURTEEN:
-        return Cost(14)
-    if base in _THREE:
-        return Cost(3)
-    if base in _TWO:
-        return Cost(2)
-    if base in ("sdiv", "udiv"):
-        return Cost(12)
+    for table, cycles in ((_FOURTEEN, 14), (_THREE, 3), (_TWO, 2), (("sdiv", "udiv"), 12)):
+        if base in table:
+            return Cost(cycles)
     if base in _ONE or base.startswith("it"):
         return Cost(1, branch=writes_pc)
     raise ValueError(f"cycle model: no timing for {insn.mnemonic} {ops}")
