@@ -121,13 +121,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     """
     from pathlib import Path
 
-    from pmsmlab.cli.common import (
-        EXIT_OK,
-        _check_controller_options,
-        _claimed,
-        controller_options,
-        plant_from_args,
-    )
+    from pmsmlab.cli.common import EXIT_OK, claimed, controller_options, plant_from_args
     from pmsmlab.control.registry import make_controller
     from pmsmlab.engine.scenario import tracking
     from pmsmlab.export.cost import check_clock, measure_cost, record_inputs, write_cost
@@ -146,12 +140,11 @@ def cmd_export(args: argparse.Namespace) -> int:
 
         _emulator_modules()
     motor, inverter, sim = plant_from_args(args)
-    options = controller_options(args)
-    _check_controller_options([name], options)
+    options = controller_options(args, [name])
     ctrl = make_controller(name, motor, inverter, **options)
     export = render(ctrl, inverter, precision)
     out = Path(args.out)
-    with _claimed(args):
+    with claimed(args):
         paths = write_export(export, out, extra={"settings": ctrl.describe()})
         if args.target:
             scenario = tracking() if args.t_end is None else tracking(t_end=args.t_end)

@@ -34,7 +34,7 @@ from pmsmlab.observers.base import ObserverSettings, check_rate, wrap
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import whole
-from pmsmlab.plant.records import pack
+from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [

@@ -45,7 +45,7 @@ from pmsmlab.observers.reduced_order import (
 )
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
-from pmsmlab.plant.records import pack
+from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [

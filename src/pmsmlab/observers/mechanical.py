@@ -33,7 +33,7 @@ from pmsmlab.observers.base import ObserverSettings, check_rate, wrap
 from pmsmlab.observers.linear import ErrorDynamics
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
-from pmsmlab.plant.records import pack
+from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import park
 
 __all__ = [

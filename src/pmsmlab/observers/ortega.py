@@ -42,7 +42,7 @@ from pmsmlab.observers.base import (
 from pmsmlab.observers.linear import ErrorDynamics, rotation
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
-from pmsmlab.plant.records import pack
+from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [

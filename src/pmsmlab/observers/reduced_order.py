@@ -49,7 +49,7 @@ from pmsmlab.observers.linear import ErrorDynamics, complex_matrix, rotation
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import non_negative
-from pmsmlab.plant.records import pack
+from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [
