@@ -25,6 +25,7 @@ stops describing the loop.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -324,7 +325,7 @@ def bench_check(
     return out
 
 
-def bench_text(row: dict[str, Any]) -> str:
+def bench_text(row: Mapping[str, Any]) -> str:
     """The bench-amplitude check of a row in words: the measured −3 dB point and where a
     limiter acts.
 

@@ -235,7 +235,7 @@ def run_robustness(
         "ops": ops,
         "version": __version__,
     }
-    run = {"cache_dir": cache_dir, "executor": executor, "workers": workers}
+    run: dict[str, Any] = {"cache_dir": cache_dir, "executor": executor, "workers": workers}
     draw_points = [dict(base, factors=f) for f in factors]
     outcomes = run_simulation_points(
         robustness_point, draw_points, progress=progress, desc="robustness", **run

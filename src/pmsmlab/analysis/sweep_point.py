@@ -26,6 +26,7 @@ from pmsmlab.params import (
     SensorParams,
     SimulationParams,
 )
+from pmsmlab.params.motor import Motor
 from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.state import state_from_floats
 
@@ -123,19 +124,19 @@ def reach_operating_point(
     return res.snapshot, summary
 
 
-def design_motor(motor: MotorParams, mechanics: MechanicsParams | None) -> MotorParams:
+def design_motor(motor: Motor, mechanics: MechanicsParams | None) -> Motor:
     """The motor the controllers are designed on: the rigid equivalent of the drive.
 
     Parameters
     ----------
-    motor : MotorParams
+    motor : MotorParams or SalientMotorParams
         The motor (the motor side of a two-mass drive).
     mechanics : MechanicsParams, optional
         The shaft (None: rigid).
 
     Returns
     -------
-    MotorParams
+    MotorParams or SalientMotorParams
     """
     return motor if mechanics is None else mechanics.rigid_equivalent(motor)
 

@@ -34,6 +34,7 @@ from pmsmlab.control.settings import (
 from pmsmlab.control.user_controller import build, canonical, is_reference, source_hash
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SalientMotorParams
+from pmsmlab.params.motor import Motor
 
 Factory = Callable[..., Controller]
 
@@ -267,7 +268,7 @@ def parse_names(text: str, closed_loop_only: bool = False) -> list[str]:
 
 def make_controller(
     name: str,
-    motor: MotorParams | None = None,
+    motor: Motor | None = None,
     inverter: InverterParams | None = None,
     **options: Any,
 ) -> Controller:

@@ -313,7 +313,7 @@ def build_document(study: StudyReport) -> Document:
     sections = list(study.sections)
     if study.figures:
         sections.append(Section("figures", ("Figures",), figure_blocks(study)))
-    claims = [Paragraph(study.claims_intro), claims_table(study.claims)]
+    claims: list[Block] = [Paragraph(study.claims_intro), claims_table(study.claims)]
     sections.append(Section("claims", (study.claims_title,), claims))
     draft = Document(study.title, intro, sections)
     sections.append(
