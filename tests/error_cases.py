@@ -301,8 +301,8 @@ CASES: list[Case] = [
     Case(f"{S} --out repro", 2, "--out repro: holds the results of `pmsmlab reproduce`"),
     Case(f"{S} --out repro/mine --force", 0, "inside the reproduction in repro, as --force asks"),
     # studies asked for absurd sizes
-    Case("study switching-frequency --fsw 1e9", 2, "(1000000000 periods, switched modulation)"),
-    Case("study switching-frequency --t-end 1e7", 2, "needs about 3.8e+03 GiB of memory"),
+    Case("study switching-frequency --fsw 1e9", 2, "needs about 760 GiB of memory"),
+    Case("study switching-frequency --t-end 1e7", 2, "the switching-frequency study (6 rates"),
     Case("study switching-frequency --fsw 0", 2, "every switching frequency must be > 0"),
     Case("study switching-frequency --tunings nope", 2, "--tunings: must be among held"),
     Case("robustness --draws 0", 2, "--draws: must be a whole number >= 1, got 0"),
@@ -321,7 +321,11 @@ CASES: list[Case] = [
     Case(f"{S} --inverter inverter.toml", 0, "take the paper's inverter (540 V, 1 kHz"),
     Case(f"{S}", 0, "ran pi-1, the default controller (--controller names another)"),
     # files and options the command line refuses
-    Case(f"{S} --motor ipm_typo.toml", 2, "valid keys: B_m, J, L, L_d, L_m, L_q, P, R, T_L_nom"),
+    Case(
+        f"{S} --motor ipm_typo.toml",
+        2,
+        "valid keys: B_m, I_max, J, L, L_d, L_m, L_q, P, R, T_L_nom, T_rated, k_e, w_rated",
+    ),
     Case(f"{S} --mechanics shaft_paper.toml", 2, 'mechanics.base: must be "defaults" (the paper'),
     Case(f"{S} --mechanics shaft_typo.toml", 2, "valid keys: B_L, D_sh, J_L, K_sh, and base"),
     Case(f"{S} --controller pi-1,mpc-1", 2, "--controller: one controller, got 2"),

@@ -384,7 +384,7 @@ def test_sweep_with_a_failed_point_exits_3_on_stderr(tmp_path, capsys, monkeypat
 
     monkeypatch.setattr(sw, "measure_point", flaky)
     # flaky lives in this file, which counts as the user's code: say it is not
-    monkeypatch.setattr("pmsmlab.analysis.executor.location", lambda exc: "")
+    monkeypatch.setattr("pmsmlab.analysis.point_call.location", lambda exc: "")
     code = main(
         [
             "stiffness",

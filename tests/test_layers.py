@@ -36,7 +36,20 @@ ALLOWED = {
     # the record of a run (controller reference, scenario, motors) that --from-result replays
     "runs": {"params", "plant", "engine", "control"},
     "report": {"params", "plant", "engine", "control", "analysis", "runs"},
-    "cli": {"params", "plant", "engine", "control", "analysis", "report", "api", "outdir", "runs"},
+    # C export of the built-in controllers, its host build (PIL) and its cost on a target
+    "export": {"params", "plant", "engine", "control"},
+    "cli": {
+        "params",
+        "plant",
+        "engine",
+        "control",
+        "analysis",
+        "report",
+        "api",
+        "outdir",
+        "runs",
+        "export",
+    },
     "api": {"params", "plant", "engine", "control", "analysis", "report", "outdir", "runs"},
 }
 

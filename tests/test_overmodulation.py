@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from pmsmlab.engine.scenario import tracking
+from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import records
 from pmsmlab.plant.kernel import OVERMODULATION, period_step
@@ -69,7 +70,7 @@ def test_the_plant_receives_the_projection(modulation):
     the state in the switched one), and the period is flagged."""
     sim = SimulationParams(modulation=modulation)
     load, steps = tracking().load.packed()
-    p = records.pack(records.plant_record(MotorParams(), InverterParams(), sim, load))
+    p = pack(records.plant_record(MotorParams(), InverterParams(), sim, load))
     n_int = 7 if modulation == "switched" else 1
     runs = []
     for v_d, v_q in ((300.0, 700.0), (None, None)):

@@ -4,7 +4,7 @@ pattern (docs/model.md, "Observers"):
 - a frozen, validated settings dataclass (``...Settings``, defaults documented);
 - ``coefficients(motor, inverter, settings)``: the packed coefficient record, a
   one-element structured array of a NamedTuple of floats (the plant's
-  :func:`pmsmlab.plant.records.pack`);
+  :func:`pmsmlab.packed.pack`);
 - ``initial_state(c, theta_e, w_m, ...)``: the packed state record;
 - one compiled ``step(c, s, i_alpha, i_beta, u_alpha, u_beta) -> (theta_e_est, w_m_est)``
   at the control period (``update`` is the same step on the records, for composing it in

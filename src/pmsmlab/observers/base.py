@@ -11,7 +11,7 @@ Conventions (docs/model.md, "Observers"):
   ``t_k`` (A) and the αβ voltage applied over the previous period ``[t_{k−1}, t_k)`` (V,
   constant over the period: the average inverter, or the period-mean of a switched one).
 - Parameters (the *coefficients*) and the state of an observer are NamedTuples of floats
-  packed into one-element structured arrays (:func:`pmsmlab.plant.records.pack`), as the
+  packed into one-element structured arrays (:func:`pmsmlab.packed.pack`), as the
   plant's records are: the compiled step reads and writes their fields by name.
 
 The sampled voltage model (:func:`flux_increment`): over one period the stator flux gains
