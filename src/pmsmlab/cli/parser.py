@@ -55,6 +55,13 @@ def _simulate(p: argparse.ArgumentParser) -> None:
         help="repeat the run recorded in a simulation.json (scenario, controller, motors, "
         "inverter), to the bit",
     )
+    g.add_argument(
+        "--dyno-speed",
+        type=float,
+        metavar="W",
+        help="hold the shaft at W rad/s with a dynamometer, whatever the drive's torque "
+        "(it replaces the scenario's load; the CSV gains shaft_torque_Nm)",
+    )
     _plant(p)
     options.add_execution(p, points=False)
     options.add_output(p, "simulate")
