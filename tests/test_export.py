@@ -53,6 +53,10 @@ def _worst(a, b) -> float:
     )
 
 
+#: The exports whose double-precision run is the Python run to the bit (the delay MPC's
+#: one-step prediction and the QP's build are BLAS products in Python: another order).
+BIT_EXACT = ("pi-1", "pi-2", "mpc-1", "mpc-2")
+
 CASES = [
     ("pi-1", False),
     ("pi-2", True),  # MTPA on a salient motor
@@ -79,6 +83,8 @@ def test_pil_tracking_run_equals_the_python_run(name, salient, precision):
     assert _worst(py, r) <= BAR[precision]
     if precision == "double" and name != "mpc-1c":  # the active-set solver: to rounding
         assert np.array_equal(py.flags, r.flags)
+    if precision == "double" and name in BIT_EXACT:  # the same operations in the same order
+        assert _worst(py, r) == 0.0
 
 
 @pytest.mark.parametrize("name", ["mpc-1", "mpc-1d", "pi-1"])
@@ -100,6 +106,12 @@ def test_pil_state_is_the_python_controllers_state(name):
     pil.set_state(state)
     py.set_state(state)
     np.testing.assert_array_equal(pil.get_state(), py.get_state())
+    # and both step on from it alike (the MPC's "started" entry is any nonzero number)
+    w_ref = np.full(64, 10.0)
+    v_py = py.step(7, 0.1, 2.0, 4.0, w_ref)
+    v_pil = pil.step(7, 0.1, 2.0, 4.0, w_ref)
+    np.testing.assert_allclose(v_pil, v_py, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(pil.get_state(), py.get_state(), rtol=0, atol=1e-12 * scale)
 
 
 def test_duty_cycles_are_the_modulators():

@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any
+from typing import Any, NamedTuple
 
 import daqp
 import numpy as np
@@ -85,6 +85,40 @@ def _check_size(N: int, M: int, n_sides: int) -> None:
             f"this controller supports at most {MAX_QP_VARIABLES} and {MAX_QP_ROWS} "
             f"(M <= {(MAX_QP_VARIABLES - 1) // 2}) per sample",
         )
+
+
+class QPConstants(NamedTuple):
+    """The constant data of the constrained MPC's QP (module docstring): the weights
+    ``[λ_id, λ_ω, γ_vd, γ_vq, ρ_q, ρ_l]``, the hexagon's edge distance ``hex_b`` (V, a
+    hair inside ``(1 − margin) V_dc/√3`` so a solution on an edge stays inside), the
+    inscribed current polygon's unit normals ``poly`` (``n_sides × 2``) and its bound
+    ``poly_b`` (A)."""
+
+    weights: np.ndarray
+    hex_b: float
+    poly: np.ndarray
+    poly_b: float
+
+
+def qp_constants(settings: Any, V_dc: float, n_sides: int) -> QPConstants:
+    """The :class:`QPConstants` of a constrained MPC.
+
+    Parameters
+    ----------
+    settings : ConstrainedMPCSettings
+        The weights, the current limit ``i_max`` (A) and the hexagon ``margin``.
+    V_dc : float
+        DC-link voltage (V).
+    n_sides : int
+        Sides of the current polygon.
+    """
+    s = settings
+    return QPConstants(
+        weights=np.array([s.lam_id, s.lam_w, s.gam_vd, s.gam_vq, RHO_Q, RHO_L]),
+        hex_b=hexagon_bound(V_dc, s.margin) * (1.0 - 1e-9),
+        poly=polygon_rows(n_sides),
+        poly_b=polygon_bound(s.i_max, n_sides),
+    )
 
 
 class ConstrainedMPC(MPC):
@@ -167,10 +201,11 @@ class ConstrainedMPC(MPC):
         self._bu = np.zeros(nz + rows)
         self._bl = np.full(nz + rows, -INF)
         self._bl[0] = 0.0  # s >= 0
-        self._poly = polygon_rows(self.n_sides)
-        self._poly_b = polygon_bound(self.i_max, self.n_sides)
-        self._hex_b = hexagon_bound(self.V_dc, self.margin) * (1.0 - 1e-9)
-        self._weights = np.array([self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, RHO_Q, RHO_L])
+        self.qp = qp_constants(self.options, self.V_dc, self.n_sides)
+        self._poly = self.qp.poly
+        self._poly_b = self.qp.poly_b
+        self._hex_b = self.qp.hex_b
+        self._weights = self.qp.weights
         self._u_prev = np.zeros(2)
         self._i_base = np.zeros(2)
         self._model = daqp.Model()

@@ -45,8 +45,8 @@ from dataclasses import dataclass
 #: The refill penalty charged to a taken branch (the TRM's P: 1 to 3).
 P_REFILL = 2
 
-_CONDS = ("eq", "ne", "cs", "hs", "cc", "lo", "mi", "pl", "vs", "vc", "hi", "ls", "ge")
-_CONDS += ("lt", "gt", "le", "al")
+_CONDS: tuple[str, ...] = ("eq", "ne", "cs", "hs", "cc", "lo", "mi", "pl", "vs", "vc", "hi")
+_CONDS += ("ls", "ge", "lt", "gt", "le", "al")
 _ONE = {
     "adc",
     "add",

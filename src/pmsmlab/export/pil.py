@@ -6,7 +6,7 @@ the engine's Python loop drives it, so plant, inverter, sensors and scenarios ar
 as for the Python controller. The controller's linear model (for predictions) is the one
 of the Python controller it was generated from.
 
-The commands reach it through controller references (:mod:`pmsmlab.control.reference`):
+The commands reach it through controller references (:mod:`pmsmlab.control.user_controller`):
 ``pmsmlab.export.pil:pil_mpc_1`` (double precision) or ``...:pil_mpc_1_single``, which
 worker processes import like any module (:func:`pil_reference`).
 """
@@ -18,6 +18,8 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_OVERMODULATION, QP_FAILED, Controller, LinearController
+from pmsmlab.control.registry import make_controller, options_for
+from pmsmlab.control.user_controller import is_reference
 from pmsmlab.errors import ParameterError
 from pmsmlab.export.build import CStep, build_host
 from pmsmlab.export.constants import EXPORTABLE
@@ -166,8 +168,6 @@ def pil_controller(name: str, motor: Any, inverter: Any, precision: str = "doubl
         Controller options (those the controller does not read are dropped, as for a run
         of several controllers).
     """
-    from pmsmlab.control.registry import make_controller, options_for
-
     check_exportable(name)
     python = make_controller(name, motor, inverter, **options_for(name, options))
     return PILController(python, inverter, precision)
@@ -183,8 +183,6 @@ def check_exportable(name: str, field: str = "controller") -> str:
     field : str
         The name in the message.
     """
-    from pmsmlab.control.reference import is_reference
-
     if is_reference(name):
         raise ParameterError(
             field,
