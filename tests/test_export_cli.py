@@ -106,21 +106,50 @@ def test_export_target_writes_the_cost(tmp_path, capsys):
     assert "cycles median" in capsys.readouterr().out
 
 
-def _sweep(tmp_path, kind, extra):
+def _sweep(tmp_path, kind, controller, extra):
     import csv
 
-    out = tmp_path / (kind + "".join(extra))
-    argv = [kind, "--controllers", "mpc-1", "--points", "2", "--fmin", "5", "--fmax", "20"]
+    out = tmp_path / (kind + controller + "".join(extra))
+    argv = [kind, "--controllers", controller, "--points", "3", "--fmin", "2", "--fmax", "20"]
     assert main([*argv, "--serial", "--quiet", "--no-cache", *extra, "--out", str(out)]) == 0
     return list(csv.DictReader((out / f"{kind}.csv").open()))
 
 
-@pytest.mark.parametrize(("kind", "db", "deg"), [("stiffness", "stiffness_db", "phase_deg")])
-def test_sweep_with_pil_measures_the_python_controllers_response(kind, db, deg, tmp_path):
-    py = _sweep(tmp_path, kind, [])
+@pytest.mark.parametrize(
+    ("kind", "controller", "db"),
+    [
+        ("stiffness", "mpc-1", "stiffness_db"),
+        ("bode", "mpc-1", "gain_db"),
+        ("bode", "pi-1", "gain_db"),
+    ],
+)
+def test_sweep_with_pil_measures_the_python_controllers_response(kind, controller, db, tmp_path):
+    """The measured response of the compiled step at 2, 6.3 and 20 Hz: within 0.05 dB and
+    0.5 deg of the Python controller's, in either precision."""
+    py = _sweep(tmp_path, kind, controller, [])
     for precision in ("double", "single"):
-        pil = _sweep(tmp_path, kind, ["--pil", precision])
-        assert [r["controller"] for r in pil] == ["MPC-1-PIL"] * 2
+        pil = _sweep(tmp_path, kind, controller, ["--pil", precision])
+        assert [r["controller"] for r in pil] == [f"{controller.upper()}-PIL"] * 3
         for a, b in zip(py, pil, strict=True):
+            assert a["frequency_hz"] == b["frequency_hz"]
             assert abs(float(a[db]) - float(b[db])) <= 0.05
-            assert abs(float(a[deg]) - float(b[deg])) <= 0.5
+            assert abs(float(a["phase_deg"]) - float(b["phase_deg"])) <= 0.5
+
+
+@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+def test_compare_with_cost_adds_cycles_flash_and_ram(tmp_path, capsys):
+    pytest.importorskip("unicorn", reason="the cycle count needs unicorn")
+    out = tmp_path / "cmp"
+    argv = ["compare", "--controllers", "pi-1,mpc-1", "--t-end", "0.03", "--cost", "cortex-m4f"]
+    assert main([*argv, "--cycle-stride", "3", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "cycles median" in text and "flash B" in text and "cortex-m4f at 168 MHz" in text
+    rows = (out / "cost.csv").read_text().splitlines()
+    assert rows[0].startswith("controller,precision,target") and len(rows) == 3
+    costs = json.loads((out / "cost.json").read_text())["controllers"]
+    assert [c["controller"] for c in costs] == ["PI-1", "MPC-1"]
+    for c in costs:
+        assert c["precision"] == "single" and c["steps"] == 30 and c["counted"] == 10
+        assert 0 < c["cycles_median"] <= c["cycles_worst"] and c["flash"] > 1000
+    # the MPC rebuilds its model and solves eq. (19) every sample: dearer than the PI
+    assert costs[1]["cycles_median"] > costs[0]["cycles_median"]

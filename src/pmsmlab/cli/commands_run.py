@@ -18,7 +18,7 @@ from pmsmlab.cli.common import (
     plant_from_args,
     sensors_from_args,
 )
-from pmsmlab.cli.export import pil_names
+from pmsmlab.cli.export import check_cost, compare_costs, pil_names
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params.validation import positive
 
@@ -122,6 +122,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     mechanics = mechanics_from_args(args)
     sensors = sensors_from_args(args)
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
+    check_cost(names, args)  # refuse before anything runs
     with claimed(args) as od:
         res = compare(
             pil_names(names, args),
@@ -137,8 +138,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
         )
         if not res.ok:
             od.status = "diverged"
+        if args.cost is not None:
+            run = dict(motor=motor, inverter=inverter, sim=sim, scenario=res.scenario)
+            run |= dict(plant_motor=plant_motor, mechanics=mechanics, sensors=sensors)
+            cost_table = compare_costs(names, args, run | {"options": options})
     print(res.table())
     print(res.limits_table())
+    if args.cost is not None:
+        print(cost_table)
     print(f"written to {args.out}")
     from pmsmlab.api import report_limiters
 

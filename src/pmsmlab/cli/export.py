@@ -55,6 +55,120 @@ def pil_names(names: Sequence[str], args: argparse.Namespace) -> list[str]:
     return [pil_reference(check_exportable(n, "--pil"), precision) for n in names]
 
 
+def add_cost_options(p: argparse.ArgumentParser) -> None:
+    """Add ``--cost TARGET`` (with ``--clock-mhz`` and ``--cycle-stride``) to ``compare``.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
+    from pmsmlab.cli import options
+
+    g = options.group(p, "cost", "what each controller's export costs on a microcontroller")
+    g.add_argument(
+        "--cost",
+        choices=("cortex-m4f",),
+        metavar="TARGET",
+        help="also export each controller, cross-compile it for TARGET (cortex-m4f) and "
+        "count its cycles per step over this comparison's scenario; the table gains "
+        "cycles, flash and RAM (cost.csv); precision that of --pil, else single",
+    )
+    _clock_options(g)
+
+
+def _clock_options(g: argparse._ArgumentGroup) -> None:
+    g.add_argument(
+        "--clock-mhz",
+        type=float,
+        default=168.0,
+        metavar="MHZ",
+        help="core clock of the target, MHz [168]",
+    )
+    g.add_argument(
+        "--cycle-stride",
+        type=int,
+        default=10,
+        metavar="N",
+        help="count the cycles of every N-th step of the run (all steps run) [10]",
+    )
+
+
+def check_cost(names: Sequence[str], args: argparse.Namespace) -> tuple[str, float] | None:
+    """``(precision, clock)`` of ``compare --cost``, or None without it; every refusal
+    (a controller that cannot be exported, a clock <= 0, a stride < 1, no cross compiler
+    or emulator) one line before anything runs.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The controllers compared.
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    if getattr(args, "cost", None) is None:
+        return None
+    from pmsmlab.export.cost import check_clock
+    from pmsmlab.export.cross import toolchain
+    from pmsmlab.export.emulator import emulator_modules
+    from pmsmlab.export.pil import check_exportable
+
+    for n in names:
+        check_exportable(n, "--cost")
+    clock = check_clock(args.clock_mhz, "--clock-mhz")
+    if args.cycle_stride < 1:
+        raise ParameterError("--cycle-stride", f"must be >= 1, got {args.cycle_stride}")
+    toolchain("gcc")
+    emulator_modules()
+    return getattr(args, "pil", None) or "single", clock
+
+
+def compare_costs(names: Sequence[str], args: argparse.Namespace, run: dict) -> str:
+    """Measure the cost of each compared controller's export on ``args.cost``
+    (:func:`check_cost` passed) over the comparison's scenario, write ``cost.csv`` and
+    ``cost.json`` into ``args.out``; returns the table to print and the path.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The controllers (registry names).
+    args : argparse.Namespace
+        The parsed command line.
+    run : dict
+        What the comparison ran with: ``motor``, ``inverter``, ``sim``, ``scenario``,
+        ``plant_motor``, ``mechanics``, ``sensors`` and ``options`` (controller options).
+    """
+    from pathlib import Path
+
+    from pmsmlab.control.registry import make_controller, options_for
+    from pmsmlab.export.cost import controller_cost, format_costs, write_cost
+
+    checked = check_cost(names, args)
+    assert checked is not None
+    precision, clock = checked
+    motor, inverter, mechanics = run["motor"], run["inverter"], run["mechanics"]
+    design = motor if mechanics is None else mechanics.rigid_equivalent(motor)
+    costs = []
+    for n in names:
+        ctrl = make_controller(n, design, inverter, **options_for(n, run["options"]))
+        costs.append(
+            controller_cost(
+                ctrl,
+                inverter,
+                precision,
+                run["scenario"],
+                clock,
+                args.cycle_stride,
+                motor=run["plant_motor"] or motor,
+                sim=run["sim"],
+                mechanics=mechanics,
+                sensors=run["sensors"],
+            )
+        )
+    paths = write_cost(costs, Path(args.out))
+    return f"{format_costs(costs)}\ncost per step: {paths[1]}"
+
+
 def add_options(p: argparse.ArgumentParser) -> None:
     """The options of the ``export`` subcommand.
 
@@ -80,20 +194,7 @@ def add_options(p: argparse.ArgumentParser) -> None:
         help="also cross-compile (arm-none-eabi-gcc -O2, hard float) and count the cycles "
         "of each step in an emulator over a simulated tracking run",
     )
-    g.add_argument(
-        "--clock-mhz",
-        type=float,
-        default=168.0,
-        metavar="MHZ",
-        help="core clock for --target, MHz [168]",
-    )
-    g.add_argument(
-        "--cycle-stride",
-        type=int,
-        default=10,
-        metavar="N",
-        help="count the cycles of every N-th step of the run (all steps run) [10]",
-    )
+    _clock_options(g)
     g.add_argument(
         "--t-end",
         type=float,

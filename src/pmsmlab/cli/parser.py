@@ -97,6 +97,9 @@ def _compare(p: argparse.ArgumentParser) -> None:
     options.add_execution(p, points=False)
     options.add_output(p, "compare")
     _pil(p)
+    from pmsmlab.cli.export import add_cost_options
+
+    add_cost_options(p)
     p.set_defaults(func=cmd_compare)
 
 

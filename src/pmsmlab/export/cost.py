@@ -25,7 +25,7 @@ from pmsmlab.control.base import Controller
 from pmsmlab.errors import ParameterError
 from pmsmlab.export.cross import build_target
 from pmsmlab.export.emulator import RAM, M4Emulator
-from pmsmlab.export.generate import Export
+from pmsmlab.export.generate import Export, render
 from pmsmlab.export.pil import reference_samples
 
 
@@ -229,19 +229,98 @@ def measure_cost(
     )
 
 
-def write_cost(cost: Cost, out_dir: Path) -> list[Path]:
-    """``cost.json`` and ``cost.csv`` (one row) in ``out_dir``; returns their paths.
+def controller_cost(
+    ctrl: Controller,
+    inverter: Any,
+    precision: str,
+    scenario: Any,
+    clock_mhz: float = 168.0,
+    stride: int = 10,
+    **simulate_options: Any,
+) -> Cost:
+    """Export ``ctrl``, record its inputs over ``scenario`` and measure its cost.
 
     Parameters
     ----------
-    cost : Cost
-        A measurement.
-    out_dir : Path
-        The export's folder.
+    ctrl : Controller
+        A built-in controller made by the registry for ``inverter``.
+    inverter : InverterParams
+        The inverter (its ``T_s`` is the control period).
+    precision : str
+        ``"single"`` or ``"double"``.
+    scenario : Scenario
+        The run whose inputs are replayed.
+    clock_mhz : float
+        Core clock (MHz), > 0.
+    stride : int
+        Count every ``stride``-th step.
+    **simulate_options
+        For :func:`record_inputs` (motor, sim, ...).
     """
-    d = asdict(cost)
+    export = render(ctrl, inverter, precision)
+    rows = record_inputs(ctrl, export, scenario, inverter=inverter, **simulate_options)
+    return measure_cost(export, rows, inverter.T_s, clock_mhz, stride)
+
+
+def write_cost(cost: Cost | list[Cost], out_dir: Path) -> list[Path]:
+    """``cost.json`` and ``cost.csv`` (one row per measurement) in ``out_dir``; returns
+    their paths.
+
+    Parameters
+    ----------
+    cost : Cost or list of Cost
+        A measurement (``cost.json`` holds its fields), or several (``cost.json`` holds
+        ``{"controllers": [...]}``).
+    out_dir : Path
+        The export's (or the comparison's) folder.
+    """
+    costs = cost if isinstance(cost, list) else [cost]
+    dicts = [asdict(c) for c in costs]
     js = out_dir / "cost.json"
     csv = out_dir / "cost.csv"
-    js.write_text(json.dumps(d, indent=2) + "\n")
-    csv.write_text(",".join(d) + "\n" + ",".join(str(v) for v in d.values()) + "\n")
+    doc: Any = {"controllers": dicts} if isinstance(cost, list) else dicts[0]
+    js.write_text(json.dumps(doc, indent=2) + "\n")
+    lines = [",".join(dicts[0])] + [",".join(str(v) for v in d.values()) for d in dicts]
+    csv.write_text("\n".join(lines) + "\n")
     return [js, csv]
+
+
+def format_costs(costs: list[Cost]) -> str:
+    """A plain-text table of measurements, one line per controller: cycles per step
+    (median, worst), the worst step's fraction of the control period, flash, static RAM
+    and stack (bytes), the QP's largest iteration count.
+
+    Parameters
+    ----------
+    costs : list of Cost
+        Measurements (one target and clock).
+    """
+    head = ["controller", "precision", "cycles median", "cycles worst", "% of T_s worst"]
+    head += ["flash B", "RAM B", "stack B", "QP iterations max"]
+    body = [
+        [
+            c.controller,
+            c.precision,
+            f"{c.cycles_median:.0f}",
+            str(c.cycles_worst),
+            f"{100 * c.period_fraction_worst:.2f}",
+            str(c.flash),
+            str(c.ram),
+            str(c.stack),
+            str(c.max_qp_iterations),
+        ]
+        for c in costs
+    ]
+    widths = [max(len(r[j]) for r in [head, *body]) for j in range(len(head))]
+    lines = [
+        "  ".join(
+            x.ljust(w) if j < 2 else x.rjust(w)
+            for j, (x, w) in enumerate(zip(r, widths, strict=True))
+        ).rstrip()
+        for r in [head, *body]
+    ]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    if costs:
+        c = costs[0]
+        lines.append(f"{c.target} at {c.clock_mhz:g} MHz, T_s = {1e6 * c.T_s:g} us")
+    return "\n".join(lines)
