@@ -336,6 +336,30 @@ CASES: list[Case] = [
         2,
         "controller.N: does not apply to pi-1, pi-2",
     ),
+    # export, processor-in-the-loop and the cost on a microcontroller
+    Case("export --controller nope --out x", 2, "--controller: 'nope' cannot be exported"),
+    Case("export --controller bad.py:step --out x", 2, "bad.py:step is a user controller"),
+    Case("export --controller open-loop --out x", 2, "'open-loop' cannot be exported"),
+    Case("export --controller pi-1 --precision half --out x", 2, "--precision: must be single"),
+    Case("export --controller pi-1 --clock-mhz 0 --out x", 2, "--clock-mhz: must be a clock"),
+    Case(
+        "export --controller pi-1 --target cortex-m4f --out x",
+        2,
+        "apt-get install gcc-arm-none-eabi",
+        env={"PATH": "/nonexistent"},
+    ),
+    Case(f"{S} --controller pi-1 --pil half", 2, "--pil: must be single or double"),
+    Case(f"{S} --controller bad.py:step --pil", 2, "--pil: bad.py:step is a user controller"),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1,open-loop --cost cortex-m4f",
+        2,
+        "--cost: 'open-loop' cannot be exported",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --cost cortex-m4f --clock-mhz -168",
+        2,
+        "--clock-mhz: must be a clock frequency > 0 MHz",
+    ),
 ]
 
 #: The user's controllers of the cases above: each hook of the interface raising.
