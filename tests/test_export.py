@@ -7,6 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
+from compilers import needs_host_cc
 
 from pmsmlab.api import InverterParams, MotorParams, make_controller, simulate, tracking
 from pmsmlab.export.generate import render
@@ -15,6 +16,8 @@ from pmsmlab.params import SalientMotorParams
 from pmsmlab.plant.kernel import modulator_angle
 from pmsmlab.plant.svm import leg_duties
 from pmsmlab.plant.transforms import inverse_park
+
+pytestmark = needs_host_cc  # every test here compiles the export on the host
 
 SIGNALS = ("i_d", "i_q", "w_m", "theta_e", "v_d", "v_q")
 #: Largest difference per signal over its range: the acceptance bar per precision.

@@ -6,6 +6,7 @@ import json
 import shutil
 
 import pytest
+from compilers import needs_arm, needs_host_cc
 
 from pmsmlab.cli.main import main
 
@@ -72,6 +73,7 @@ def test_missing_cross_compiler_names_the_debian_package(tmp_path, capsys, monke
     assert len(err) == 1 and "gcc-arm-none-eabi" in err[0] and "apt-get install" in err[0]
 
 
+@needs_host_cc
 def test_simulate_with_pil_runs_the_compiled_step(tmp_path):
     out = tmp_path / "sim"
     argv = ["simulate", "--controller", "mpc-1", "--pil", "--t-end", "0.2", "--no-plot"]
@@ -94,7 +96,7 @@ def test_pil_bad_input_is_one_line_and_exit_2(argv, tmp_path, capsys):
     assert len(err) == 1 and "--pil" in err[0]
 
 
-@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+@needs_arm
 def test_export_target_writes_the_cost(tmp_path, capsys):
     pytest.importorskip("unicorn", reason="the cycle count needs unicorn")
     out = tmp_path / "m4"
@@ -123,6 +125,7 @@ def _sweep(tmp_path, kind, controller, extra):
         ("bode", "pi-1", "gain_db"),
     ],
 )
+@needs_host_cc
 def test_sweep_with_pil_measures_the_python_controllers_response(kind, controller, db, tmp_path):
     """The measured response of the compiled step at 2, 6.3 and 20 Hz: within 0.05 dB and
     0.5 deg of the Python controller's, in either precision."""
@@ -136,7 +139,7 @@ def test_sweep_with_pil_measures_the_python_controllers_response(kind, controlle
             assert abs(float(a["phase_deg"]) - float(b["phase_deg"])) <= 0.5
 
 
-@pytest.mark.skipif(shutil.which("arm-none-eabi-gcc") is None, reason="no arm-none-eabi-gcc")
+@needs_arm
 def test_compare_with_cost_adds_cycles_flash_and_ram(tmp_path, capsys):
     pytest.importorskip("unicorn", reason="the cycle count needs unicorn")
     out = tmp_path / "cmp"

@@ -5,12 +5,12 @@ build runs in the emulator and reproduces the recorded run."""
 from __future__ import annotations
 
 import re
-import shutil
 import subprocess
 import warnings
 from pathlib import Path
 
 import pytest
+from compilers import ARM, needs_arm, needs_host_cc
 
 from pmsmlab.api import InverterParams, make_controller, tracking
 from pmsmlab.export.build import HOST_FLAGS
@@ -18,10 +18,6 @@ from pmsmlab.export.cross import ARM_FLAGS
 from pmsmlab.export.generate import Export, render
 
 NAMES = ("pi-1", "mpc-1", "mpc-2", "mpc-1d", "mpc-1c")
-ARM = shutil.which("arm-none-eabi-gcc")
-needs_arm = pytest.mark.skipif(
-    ARM is None, reason="arm-none-eabi-gcc not installed (apt-get install gcc-arm-none-eabi)"
-)
 #: libm functions the export may call (the float forms in single precision); GCC fuses a
 #: sin and a cos of one angle into glibc's sincos on the host.
 LIBM = {"sqrt", "sin", "cos", "sqrtf", "sinf", "cosf"}
@@ -66,6 +62,7 @@ def _undefined(nm: str, obj: Path) -> set[str]:
 HOST_C = [f for f in HOST_FLAGS if f not in ("-fPIC", "-shared")]
 
 
+@needs_host_cc
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize("name", NAMES)
 def test_compiles_as_strict_c99_on_the_host(name, precision, tmp_path):
