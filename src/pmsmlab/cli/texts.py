@@ -43,9 +43,12 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "run several controllers on one scenario and tabulate figures of merit",
         "Run each controller on the same scenario, overlay them in compare.png and print a\n"
         "table of figures of merit (rise time, overshoot, dip and recovery at each load step,\n"
-        "peaks, RMS i_d error), also written to metrics.csv.",
+        "peaks, RMS i_d error), also written to metrics.csv. With --cost cortex-m4f, also\n"
+        "what each controller's exported C costs on a Cortex-M4F (cycles per step, flash,\n"
+        "RAM; cost.csv).",
         "  pmsmlab compare\n"
         "  pmsmlab compare --controllers pi-1,mpc-1,mpc-1c --scenario large-step\n"
+        "  pmsmlab compare --controllers pi-1,mpc-1 --cost cortex-m4f\n"
         "  pmsmlab compare --plant-motor drifted.toml --out runs/drifted",
     ),
     "tune": (
