@@ -246,7 +246,9 @@ def linear_closed_loop(
     Parameters
     ----------
     controller : Controller
-        Any controller with :meth:`~pmsmlab.control.base.Controller.linearize`.
+        Any controller with :meth:`~pmsmlab.control.base.Controller.linearize`; one with a
+        field-weakening law (``fw_law``, ``reference_model``) is linearized at the d current
+        that law settles to (:func:`pmsmlab.analysis.fw_operating.fw_operating_point`).
     motor : Motor
         The plant's motor (motor side with a shaft).
     inverter : InverterParams
@@ -260,7 +262,14 @@ def linear_closed_loop(
         measured speed (:mod:`pmsmlab.analysis.sensor_linear`); quantization and noise are
         left out.
     """
-    op = operating_point(motor, inverter, w_m, T_L, mechanics=mechanics)
+    law = getattr(controller, "fw_law", "off")
+    if law in ("voltage", "feedforward"):  # the d current the field weakening settles to
+        from pmsmlab.analysis.fw_operating import fw_operating_point
+
+        model = controller.reference_model  # type: ignore[attr-defined]
+        op = fw_operating_point(motor, inverter, w_m, T_L, law, model, mechanics)
+    else:
+        op = operating_point(motor, inverter, w_m, T_L, mechanics=mechanics)
     plant = linearize_plant(motor, inverter, op, mechanics)
     lin = controller.linearize(op.i_d, op.i_q, op.w_m)
     sensor = speed_sensor_model(plant, sensors) if sensors is not None else None

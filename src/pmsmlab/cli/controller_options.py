@@ -87,12 +87,12 @@ def _kwargs(cls: type, f: dataclasses.Field, labels: list[str]) -> dict:
     help_ = f"{', '.join(labels)}: {meta['help']}{unit} {_default_text(f)}"
     kw: dict[str, Any] = {"help": help_.replace("%", "%%")}
     if hint is bool:
-        kw.update(action="store_true", default=None)
+        kw.update(action=argparse.BooleanOptionalAction, default=None)
     elif meta.get("choices"):
         kw["choices"] = meta["choices"]
     elif hint is int:
         kw["type"] = int
-    elif hint is float:
+    elif hint is float or hint == (float | None):
         kw["type"] = float
     else:
         kw.update(type=str, metavar="FILE")

@@ -133,8 +133,17 @@ def fw_feedback_update(
 
 
 @nb.njit(cache=True)
-def _mtpa_limited(T_ref, m):
-    """MTPA of ``T_ref``, or MTPA at ``I_max`` when beyond the current limit."""
+def mtpa_limited(T_ref: float, m: DriveModel) -> tuple[float, float]:
+    """MTPA of ``T_ref`` (N m), or the MTPA point at ``I_max`` when beyond the current
+    limit: ``(i_d, i_q)`` (A).
+
+    Parameters
+    ----------
+    T_ref : float
+        Torque demand (N m).
+    m : DriveModel
+        The model.
+    """
     i_d, i_q = mtpa_solve(T_ref, m.psi_f, m.L_q - m.L_d, 1.5 * m.n_p)
     if i_d * i_d + i_q * i_q > m.I_max * m.I_max:
         return mtpa_at_current(m.I_max, 1.0 if T_ref >= 0.0 else -1.0, m)
@@ -162,7 +171,7 @@ def fw_delta_min(T_ref: float, w_r: float, m: DriveModel) -> tuple[float, float,
     i_d_mtpv, i_q_mtpv : float
         The MTPV point (A) that bounds it (the torque's sign).
     """
-    i_d0, _ = _mtpa_limited(T_ref, m)
+    i_d0, _ = mtpa_limited(T_ref, m)
     e_d, e_q = mtpv_point(w_r, 1.0 if T_ref >= 0.0 else -1.0, m)
     return min(0.0, max(-m.I_max, e_d) - i_d0), e_d, e_q
 
@@ -193,7 +202,7 @@ def fw_feedback_reference(
     i_d, i_q : float
         The reference (A).
     """
-    i_d0, _ = _mtpa_limited(T_ref, m)
+    i_d0, _ = mtpa_limited(T_ref, m)
     floor = max(-m.I_max, i_d_mtpv)
     i_d = max(floor, i_d0 + delta_i_d)
     c = 1.5 * m.n_p

@@ -13,8 +13,12 @@ At every sample ``k`` it
    ``ω_ref`` either constant over the horizon (MPC-1, ``preview=False``:
    all N references equal ``ω_ref(k)``) or the true future samples ``ω_ref(k+1..k+N)``
    (MPC-2, ``preview=True``);
-4. applies ``u(k) = u(k−1) + Δu(k)`` clipped to ``±v_max`` on each axis (flag
-   ``LIMIT_VOLTAGE``); the stored ``u(k−1)`` for the next step is the clipped, applied input.
+4. applies ``u(k) = u(k−1) + Δu(k)`` limited to the inverter's ``|v| <= U_max`` with d-axis
+   priority, or with the paper's settings clipped to ``±v_max`` on each axis (flag
+   ``LIMIT_VOLTAGE``); the stored ``u(k−1)`` for the next step is the limited, applied input.
+
+With a field-weakening law (``fw``) the ``i_d`` reference of step 3 is the reference
+generator's (:mod:`pmsmlab.control.mpc_envelope`).
 
 The matrices are in :mod:`pmsmlab.control.mpc_model`, the per-sample increment in
 :mod:`pmsmlab.control.mpc_increment`; :func:`mpc_coefficients` builds the coefficient record
@@ -31,6 +35,8 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_VOLTAGE, STEP_FAILED, LinearController, RecordController
+from pmsmlab.control.envelope_control import FW_CODES, FW_HEADROOM
+from pmsmlab.control.mpc_envelope import fw_references, limit_command
 from pmsmlab.control.mpc_increment import first_increment
 from pmsmlab.control.mpc_model import (
     augmented_model,
@@ -40,8 +46,9 @@ from pmsmlab.control.mpc_model import (
     prediction_matrices,
 )
 from pmsmlab.control.mtpa import mtpa_i_d, mtpa_slope
+from pmsmlab.control.operating_limits import DriveModel, drive_model
 from pmsmlab.control.prediction import exact_model_dq
-from pmsmlab.control.settings import MPCSettings
+from pmsmlab.control.settings import MPCSettings, defaults_for
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import positive
@@ -57,8 +64,11 @@ class MPCCoefficients(NamedTuple):
     N m s/rad, ``k_e`` N m/A, ``n_p``), the period ``T_s`` (s), the weights of eqs. (15)-(18),
     the horizons ``N, M``, the clip ``v_max`` (V), ``preview`` (the references over the
     horizon are the future samples), ``mtpa`` with ``lambda_m`` (V s) and ``dL = L_q − L_d``
-    (H) for the MTPA ``i_d`` reference, and ``exact`` (the exact prediction model instead
-    of the paper's Euler one)."""
+    (H) for the MTPA ``i_d`` reference, ``exact`` (the exact prediction model instead
+    of the paper's Euler one), ``round`` (``v_max`` is the round limit ``U_max``, d-axis
+    priority), the field-weakening law ``fw`` (a code of
+    :data:`pmsmlab.control.envelope_control.FW_CODES`), its bandwidth ``w_fw`` (rad/s) and
+    the reference generator's model ``drive``."""
 
     R: float
     L_d: float
@@ -80,12 +90,16 @@ class MPCCoefficients(NamedTuple):
     lambda_m: float
     dL: float
     exact: bool
+    round: bool
+    fw: int
+    w_fw: float
+    drive: DriveModel
 
 
 class MPCState(NamedTuple):
     """The MPC's state: the applied input ``u(k−1)`` (V), the previous measurement
-    ``x_D(k−1) = [i_d, i_q, ω_m]`` (A, A, rad/s), and ``started`` (1.0 once a step has run:
-    the first step's Δ states are zero)."""
+    ``x_D(k−1) = [i_d, i_q, ω_m]`` (A, A, rad/s), ``started`` (1.0 once a step has run:
+    the first step's Δ states are zero) and the voltage law's ``Δi_d`` ``x_fw`` (A)."""
 
     v_d: float = 0.0
     v_q: float = 0.0
@@ -93,10 +107,16 @@ class MPCState(NamedTuple):
     i_q: float = 0.0
     w_m: float = 0.0
     started: float = 0.0
+    x_fw: float = 0.0
 
 
 def mpc_coefficients(
-    motor: Motor, T_s: float, settings: Any, preview: bool, v_max: float | None = None
+    motor: Motor,
+    T_s: float,
+    settings: Any,
+    preview: bool,
+    v_max: float | None = None,
+    U_max: float | None = None,
 ) -> MPCCoefficients:
     """The coefficient record of an MPC on ``motor`` at the period ``T_s``.
 
@@ -111,8 +131,14 @@ def mpc_coefficients(
     preview : bool
         Future references over the horizon (MPC-2) or the present one held (MPC-1).
     v_max : float, optional
-        The clip (V); ``settings.v_max`` when omitted.
+        The clip (V); ``settings.v_max`` when omitted, and when that is None the round limit
+        ``U_max``.
+    U_max : float, optional
+        The inverter's ``k_u V_dc/√3`` (V); default that of
+        :class:`~pmsmlab.params.InverterParams`.
     """
+    model = drive_model(motor, None, None, U_max)
+    clip_v = settings.v_max if v_max is None else v_max
     return MPCCoefficients(
         R=float(motor.R),
         L_d=float(motor.L_d),
@@ -128,12 +154,16 @@ def mpc_coefficients(
         gam_vq=float(settings.gam_vq),
         N=int(settings.N),
         M=int(settings.M),
-        v_max=float(settings.v_max if v_max is None else v_max),
+        v_max=float(model.U_max if clip_v is None else clip_v),
         preview=bool(preview),
         mtpa=bool(motor.L_d != motor.L_q),
         lambda_m=float(motor.lambda_m),
         dL=motor.L_q - motor.L_d,
         exact=settings.prediction == "exact",
+        round=clip_v is None,
+        fw=FW_CODES[settings.fw],
+        w_fw=float(settings.w_fw),
+        drive=model._replace(U_max=model.U_max * (1.0 - FW_HEADROOM)),
     )
 
 
@@ -235,18 +265,18 @@ def horizon_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     s = s[0]
     x0, x1, x2 = delta_state(s, i_d, i_q, w_m)
     Y = references(c, w_ref, k, k + 1, i_q)
+    delta_min = fw_references(c, s, Y, i_d, i_q, w_m)
     dv_d, dv_q, ok = first_increment(c, c.n_p * w_m, (x0, x1, x2, i_d, w_m), Y, i_q)
     if not ok:
         return np.nan, np.nan, STEP_FAILED
-    v_d, lim_d = clip(s.v_d + dv_d, c.v_max)
-    v_q, lim_q = clip(s.v_q + dv_q, c.v_max)
+    v_d, v_q, limited = limit_command(c, s, s.v_d + dv_d, s.v_q + dv_q, w_m, delta_min)
     s.v_d = v_d
     s.v_q = v_q
     s.i_d = i_d
     s.i_q = i_q
     s.w_m = w_m
     s.started = 1.0
-    return v_d, v_q, LIMIT_VOLTAGE if (lim_d or lim_q) else 0
+    return v_d, v_q, LIMIT_VOLTAGE if limited else 0
 
 
 class MPC(RecordController):
@@ -293,10 +323,13 @@ class MPC(RecordController):
         name: str = "MPC-1",
         preview: bool = False,
         settings: Any = None,
+        U_max: float | None = None,
         **options: Any,
     ) -> None:
-        self.options = dataclasses.replace(settings or self.settings_class(), **options)
+        base = settings or defaults_for(self.settings_class(), motor, options)
+        self.options = dataclasses.replace(base, **options)
         self.settings = settings
+        self.U_max = None if U_max is None else positive("mpc.U_max", U_max)
         self.motor = motor
         self.T_s = positive("mpc.T_s", T_s)
         self.name = str(name)
@@ -304,13 +337,25 @@ class MPC(RecordController):
             raise ParameterError("mpc.preview", f"must be true or false, got {preview!r}")
         self.use_preview = preview
         self.preview = self.N if preview else 0
-        self.coef = mpc_coefficients(motor, self.T_s, self.options, preview, self._v_max())
+        self.coef = mpc_coefficients(
+            motor, self.T_s, self.options, preview, self._v_max(), self.U_max
+        )
         self._check_hessian()
         self._set_records(self.coef, self._initial_state())
         self.reset()
 
-    def _v_max(self) -> float:
+    def _v_max(self) -> float | None:
         return self.options.v_max
+
+    @property
+    def fw_law(self) -> str:
+        """The field-weakening law of the ``i_d`` reference."""
+        return self.options.fw
+
+    @property
+    def reference_model(self) -> DriveModel:
+        """The reference generator's model (its ``U_max`` the regulated voltage, V)."""
+        return self.coef.drive
 
     def _initial_state(self) -> NamedTuple:
         return MPCState()

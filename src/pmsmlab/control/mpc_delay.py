@@ -42,7 +42,8 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_VOLTAGE, STEP_FAILED, LinearController
-from pmsmlab.control.mpc import MPC, clip, delta_state, references
+from pmsmlab.control.mpc import MPC, delta_state, references
+from pmsmlab.control.mpc_envelope import fw_references, limit_command
 from pmsmlab.control.mpc_increment import first_increment
 from pmsmlab.control.mpc_model import augmented_model, discrete_model_dq
 from pmsmlab.control.prediction import exact_model_dq
@@ -52,7 +53,7 @@ from pmsmlab.params.motor import Motor
 class DelayMPCState(NamedTuple):
     """The compensated MPC's state as seen from the next sample ``k``: the last two applied
     (clipped) commands ``u(k−1)``, ``u(k−2)`` (V), the previous measurement (A, A, rad/s),
-    and ``started`` (1.0 once a step has run)."""
+    ``started`` (1.0 once a step has run) and the voltage law's ``Δi_d`` ``x_fw`` (A)."""
 
     v_d: float = 0.0
     v_q: float = 0.0
@@ -62,6 +63,7 @@ class DelayMPCState(NamedTuple):
     i_q: float = 0.0
     w_m: float = 0.0
     started: float = 0.0
+    x_fw: float = 0.0
 
 
 @nb.njit(cache=True)
@@ -132,20 +134,20 @@ def delayed_horizon_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     x[0], x[1], x[2], x[3], x[4] = x0, x1, x2, i_d, w_m
     x_p = one_step_prediction(c, w_r, i_d, i_q, x, s.v_d - s.v_d2, s.v_q - s.v_q2)
     Y = references(c, w_ref, k, k + 2, i_q)
+    delta_min = fw_references(c, s, Y, i_d, i_q, w_m)
     dv_d, dv_q, ok = first_increment(c, w_r, (x_p[0], x_p[1], x_p[2], x_p[3], x_p[4]), Y, i_q)
     if not ok:
         return np.nan, np.nan, STEP_FAILED
     s.v_d2 = s.v_d
     s.v_q2 = s.v_q
-    v_d, lim_d = clip(s.v_d + dv_d, c.v_max)
-    v_q, lim_q = clip(s.v_q + dv_q, c.v_max)
+    v_d, v_q, limited = limit_command(c, s, s.v_d + dv_d, s.v_q + dv_q, w_m, delta_min)
     s.v_d = v_d
     s.v_q = v_q
     s.i_d = i_d
     s.i_q = i_q
     s.w_m = w_m
     s.started = 1.0
-    return v_d, v_q, LIMIT_VOLTAGE if (lim_d or lim_q) else 0
+    return v_d, v_q, LIMIT_VOLTAGE if limited else 0
 
 
 class DelayCompensatedMPC(MPC):
@@ -203,9 +205,12 @@ class DelayCompensatedMPC(MPC):
         name: str = "MPC-1d",
         preview: bool = False,
         settings: Any = None,
+        U_max: float | None = None,
         **options: Any,
     ) -> None:
-        super().__init__(motor, T_s, name=name, preview=preview, settings=settings, **options)
+        super().__init__(
+            motor, T_s, name=name, preview=preview, settings=settings, U_max=U_max, **options
+        )
         self.preview = self.N + 1 if self.use_preview else 0
 
     def _initial_state(self) -> NamedTuple:

@@ -50,6 +50,8 @@ from pmsmlab.control.constraints import (
 )
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
+from pmsmlab.control.envelope_control import FW_FREE, FW_VOLTAGE, fw_step
+from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
 from pmsmlab.control.mtpa import mtpa_i_d
 from pmsmlab.control.settings import ConstrainedMPCSettings
@@ -136,10 +138,14 @@ class ConstrainedMPC(MPC):
         V_dc: float = 540.0,
         n_delay: int = 0,
         n_sides: int = 12,
+        U_max: float | None = None,
         **options: Any,
     ) -> None:
-        super().__init__(motor, T_s, name=name, preview=preview, settings=settings, **options)
+        super().__init__(
+            motor, T_s, name=name, preview=preview, settings=settings, U_max=U_max, **options
+        )
         self.V_dc = positive("mpc.V_dc", V_dc)
+        self.current_limit = float(motor.I_max if self.options.i_max is None else self.i_max)
         if isinstance(n_delay, bool) or not isinstance(n_delay, int) or n_delay < 0:
             raise ParameterError("mpc.n_delay", f"must be a whole number >= 0, got {n_delay!r}")
         if isinstance(n_sides, bool) or not isinstance(n_sides, int) or n_sides < 3:
@@ -168,7 +174,7 @@ class ConstrainedMPC(MPC):
         self._bl = np.full(nz + rows, -INF)
         self._bl[0] = 0.0  # s >= 0
         self._poly = polygon_rows(self.n_sides)
-        self._poly_b = polygon_bound(self.i_max, self.n_sides)
+        self._poly_b = polygon_bound(self.current_limit, self.n_sides)
         self._hex_b = hexagon_bound(self.V_dc, self.margin) * (1.0 - 1e-9)
         self._weights = np.array([self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, RHO_Q, RHO_L])
         self._u_prev = np.zeros(2)
@@ -189,6 +195,7 @@ class ConstrainedMPC(MPC):
         # not converged (counts over the run since the last reset)
         self._counts = np.zeros(7, dtype=np.int64)
         self._first_failed: int | None = None
+        self._x_fw = 0.0  # the voltage law's Δi_d (A)
 
     # ---- the per-sample QP -----------------------------------------------------------
 
@@ -279,6 +286,10 @@ class ConstrainedMPC(MPC):
         x0 = self._start_state(x, A, B, i_d, i_q)
         self._set_reference(w_ref, k, k + 1 + self.n_delay, i_q)
         self._u_prev[0], self._u_prev[1] = self._v_d, self._v_q
+        drive, law = self.coef.drive, self.coef.fw
+        delta_min = qp_fw_reference(law, self._Y, i_d, i_q, w_r, self._x_fw, drive)
+        if law == FW_FREE:
+            self._weights[0] = free_weight(self.lam_id, self._u_prev, drive.U_max)
         dtheta = w_r * self.T_s
         build_qp(
             A,
@@ -301,6 +312,9 @@ class ConstrainedMPC(MPC):
             self._bu,
         )
         z, iters, lam = self._solve()
+        if law == FW_VOLTAGE and z is not None:
+            v = math.hypot(self._v_d + z[1], self._v_q + z[2])
+            self._x_fw = fw_step(self._x_fw, v, self.w_fw, w_r, self.T_s, delta_min, drive)
         return self._record(k, z, iters, lam, i_d, i_q, w_m)
 
     @property
@@ -409,6 +423,7 @@ class ConstrainedMPC(MPC):
             "preview": self.use_preview,
             "prediction": self.prediction,
             "v_max": 1e12,
+            "fw": "off",
         }
         if self.n_delay == 0:
             return MPC(self.motor, self.T_s, name=self.name, **kw)
@@ -441,13 +456,14 @@ class ConstrainedMPC(MPC):
             preview=self.use_preview,
             v_max=None,
             V_dc=self.V_dc,
-            i_max=self.i_max,
+            i_max=self.current_limit,
+            fw=self.fw,
             margin=self.margin,
             n_delay=self.n_delay,
             n_sides=self.n_sides,
             constraints=(
                 f"SVM hexagon of V_dc (margin {self.margin:g}) over M steps; "
-                f"|i_dq| <= {self.i_max:g} A ({self.n_sides}-gon, soft) over "
+                f"|i_dq| <= {self.current_limit:g} A ({self.n_sides}-gon, soft) over "
                 "N steps"
             ),
             solver=f"DAQP {_daqp_version()}",

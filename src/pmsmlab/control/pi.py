@@ -45,6 +45,12 @@ therefore the forward form with a larger proportional gain: for the paper's curr
 
 Limits and anti-windup
 ----------------------
+With the inverter's round limit (``PISettings.v_max`` None, the default but on the paper's
+motor) the cascade runs :func:`pmsmlab.control.pi_envelope.envelope_cascade`: the torque
+demand through the reference generator with field weakening, ``|v| <= U_max`` with d-axis
+priority, and the speed PI held while a limit acts. With the paper's per-axis clip
+(``v_max`` given), as follows.
+
 ``i_q*`` (with saliency: the torque demand's ``u``) is clipped to ``±i_q_max`` (flag
 ``LIMIT_CURRENT``); ``v_d`` and ``v_q`` are each
 clipped to ``±v_max`` (flag ``LIMIT_VOLTAGE``), after the optional feed-forward is added. Every
@@ -78,9 +84,12 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, LinearController, RecordController
+from pmsmlab.control.envelope_control import FW_CODES, FW_HEADROOM
 from pmsmlab.control.mtpa import mtpa_gains, mtpa_i_d, mtpa_solve
+from pmsmlab.control.operating_limits import DriveModel, drive_model
 from pmsmlab.control.pi_design import CascadeDesign
-from pmsmlab.control.settings import PISettings
+from pmsmlab.control.pi_envelope import demand_limit, envelope_cascade, envelope_linear
+from pmsmlab.control.settings import PISettings, defaults_for
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, positive
@@ -94,7 +103,11 @@ class PICoefficients(NamedTuple):
     ``_w``, current d ``_d``, current q ``_q``; module docstring), the limits ``i_q_max``
     (A) and ``v_max`` (V), whether the MTPA map and the feed-forward are on, and the motor
     terms they use: ``ke15 = 1.5 k_e`` (N m/A), ``lambda_m`` (V s), ``dL = L_q − L_d`` (H),
-    ``c_T = 1.5 n_p``, ``npLd = n_p L_d``, ``npLq = n_p L_q`` (H), ``k_e`` (V s/rad)."""
+    ``c_T = 1.5 n_p``, ``npLd = n_p L_d``, ``npLq = n_p L_q`` (H), ``k_e`` (V s/rad); with
+    the round limit (``round``): ``U_max`` (V), the law ``fw`` (a code of
+    :data:`pmsmlab.control.envelope_control.FW_CODES`), its bandwidth ``w_fw`` (rad/s),
+    ``T_s`` (s) and the reference generator's model ``drive`` (its ``U_max`` the regulated
+    ``U_ref``, V)."""
 
     kpe_w: float
     kit_w: float
@@ -113,21 +126,33 @@ class PICoefficients(NamedTuple):
     npLd: float
     npLq: float
     k_e: float
+    round: bool
+    U_max: float
+    fw: int
+    w_fw: float
+    T_s: float
+    drive: DriveModel
 
 
 class PIState(NamedTuple):
     """The cascade's state: the integrator states ``x_w`` (A), ``x_d``, ``x_q`` (V) of the
-    state-space form (module docstring) and the last ``i_q*`` (A; the start of the next
-    MTPA solve)."""
+    state-space form (module docstring), the last ``i_q*`` (A; the start of the next
+    MTPA solve), the voltage law's ``Δi_d`` ``x_fw`` (A) and the last ``i_d*`` (A)."""
 
     x_w: float = 0.0
     x_d: float = 0.0
     x_q: float = 0.0
     i_q_ref: float = 0.0
+    x_fw: float = 0.0
+    i_d_ref: float = 0.0
 
 
 def pi_coefficients(
-    motor: Motor, T_s: float, design: CascadeDesign, settings: PISettings
+    motor: Motor,
+    T_s: float,
+    design: CascadeDesign,
+    settings: PISettings,
+    U_max: float | None = None,
 ) -> PICoefficients:
     """The coefficient record of the cascade designed by ``design`` at the period ``T_s``.
 
@@ -140,8 +165,14 @@ def pi_coefficients(
     design : CascadeDesign
         Continuous-time gains (:func:`pmsmlab.control.pi_design.design_imc`).
     settings : PISettings
-        Discretization, limits and feed-forward.
+        Discretization, limits, feed-forward and field weakening.
+    U_max : float, optional
+        The inverter's round limit ``k_u V_dc/√3`` (V); default that of
+        :class:`~pmsmlab.params.InverterParams`.
     """
+    model = drive_model(motor, None, None, U_max)
+    round_limit = settings.v_max is None
+    ke15 = 1.5 * motor.k_e
     alpha = DISCRETIZATIONS[settings.discretization]
     kit_w = design.speed.K_i * T_s
     kit_d = design.current.K_i * T_s
@@ -153,17 +184,23 @@ def pi_coefficients(
         kit_d=kit_d,
         kpe_q=design.q_current.K_p + alpha * kit_q,
         kit_q=kit_q,
-        i_q_max=float(settings.i_q_max),
-        v_max=float(settings.v_max),
+        i_q_max=demand_limit(model, ke15, settings.i_q_max),
+        v_max=model.U_max if round_limit else float(settings.v_max),
         mtpa=bool(motor.L_d != motor.L_q),
         feedforward=bool(settings.feedforward),
-        ke15=1.5 * motor.k_e,
+        ke15=ke15,
         lambda_m=float(motor.lambda_m),
         dL=motor.L_q - motor.L_d,
         c_T=1.5 * motor.n_p,
         npLd=motor.n_p * motor.L_d,
         npLq=motor.n_p * motor.L_q,
         k_e=float(motor.k_e),
+        round=round_limit,
+        U_max=model.U_max,
+        fw=FW_CODES[settings.fw],
+        w_fw=float(settings.w_fw),
+        T_s=float(T_s),
+        drive=model._replace(U_max=model.U_max * (1.0 - FW_HEADROOM)),
     )
 
 
@@ -229,6 +266,8 @@ def cascade_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     """
     c = c[0]
     s = s[0]
+    if c.round:
+        return envelope_cascade(c, s, i_d, i_q, w_m, w_ref[k])
     u, s.x_w, lim_w = pi_update(w_ref[k] - w_m, s.x_w, c.kpe_w, c.kit_w, 0.0, c.i_q_max)
     if c.mtpa:  # warm start from the last i_q* (kept in the state)
         i_d_ref, u = mtpa_solve(c.ke15 * u, c.lambda_m, c.dL, c.c_T, s.i_q_ref)
@@ -263,13 +302,16 @@ class CascadedPI(RecordController):
     name : str
         Display name (``"PI-1"``, ``"PI-2"``).
     settings : PISettings, optional
-        Discretization, limits and feed-forward (its bandwidths are the design's inputs and
-        are not read here); the defaults when omitted.
+        Discretization, limits, feed-forward and field weakening (its bandwidths are the
+        design's inputs and are not read here); the defaults on ``motor`` when omitted
+        (:func:`~pmsmlab.control.settings.defaults_for`: the paper's limits on its motor).
+    U_max : float, optional
+        The inverter's round voltage limit ``k_u V_dc/√3`` (V) of the default limits;
+        default that of :class:`~pmsmlab.params.InverterParams`.
     **options
         Fields of :class:`~pmsmlab.control.settings.PISettings` replacing those of
         ``settings`` (``v_max`` (V), ``i_q_max`` (A), ``feedforward``, ``discretization``),
-        validated by the dataclass. ``i_q_max``: the paper gives none; 20 A does not bind in
-        its experiments (30 N m needs 3.6 A).
+        validated by the dataclass.
 
     Attributes
     ----------
@@ -290,11 +332,13 @@ class CascadedPI(RecordController):
         design: CascadeDesign,
         name: str = "PI-1",
         settings: PISettings | None = None,
+        U_max: float | None = None,
         **options: Any,
     ) -> None:
         if not isinstance(design, CascadeDesign):
             raise ParameterError("pi.design", f"must be a CascadeDesign, got {design!r}")
-        self.options = dataclasses.replace(settings or self.settings_class(), **options)
+        base = settings or defaults_for(self.settings_class(), motor, options)
+        self.options = dataclasses.replace(base, **options)
         self.settings = settings
         self.motor = motor
         self.T_s = positive("pi.T_s", T_s)
@@ -313,7 +357,9 @@ class CascadedPI(RecordController):
         ):
             finite(f"design.{loop}.K_p", gains.K_p)
             finite(f"design.{loop}.K_i", gains.K_i)
-        self.coef = pi_coefficients(motor, self.T_s, design, self.options)
+        if U_max is not None:
+            positive("pi.U_max", U_max)
+        self.coef = pi_coefficients(motor, self.T_s, design, self.options, U_max)
         self.alpha = DISCRETIZATIONS[self.options.discretization]
         self.preview = 0
         self._set_records(self.coef, PIState())
@@ -321,13 +367,28 @@ class CascadedPI(RecordController):
 
     @property
     def v_max(self) -> float:
-        """Limit on each of ``|v_d|`` and ``|v_q|`` (V)."""
-        return self.options.v_max
+        """Limit on each of ``|v_d|`` and ``|v_q|`` (V); with the round limit, ``U_max``."""
+        return self.coef.v_max
 
     @property
     def i_q_max(self) -> float:
-        """Limit on ``|i_q*|`` (A)."""
-        return self.options.i_q_max
+        """Limit on the speed PI's output ``u`` (A, ``T* = 1.5 k_e u``)."""
+        return self.coef.i_q_max
+
+    @property
+    def round_limit(self) -> bool:
+        """Whether the voltage limit is the round ``|v| <= U_max`` with d-axis priority."""
+        return self.coef.round
+
+    @property
+    def fw_law(self) -> str:
+        """The field-weakening law (``"off"`` with the paper's per-axis clip)."""
+        return self.options.fw if self.coef.round else "off"
+
+    @property
+    def reference_model(self) -> DriveModel:
+        """The reference generator's model (its ``U_max`` the regulated voltage, V)."""
+        return self.coef.drive
 
     @property
     def feedforward(self) -> bool:
@@ -351,12 +412,14 @@ class CascadedPI(RecordController):
     @property
     def i_d_ref(self) -> float:
         c = self.coef
+        if c.round:
+            return float(self._s[0]["i_d_ref"])
         return float(mtpa_i_d(self.i_q_ref, c.lambda_m, c.dL)) if c.mtpa else 0.0
 
     def get_state(self) -> np.ndarray:
-        """``[x_ω, x_d, x_q, i_q*]``: the three integrator states of the state-space form
-        (module docstring) and the last ``i_q*`` (for logging, and the start of the next
-        MTPA solve)."""
+        """``[x_ω, x_d, x_q, i_q*, Δi_d, i_d*]``: the three integrator states of the
+        state-space form (module docstring), the last ``i_q*`` (for logging, and the start
+        of the next MTPA solve), the voltage law's state and the last ``i_d*`` (A)."""
         return super().get_state()
 
     def linearize(self, i_d: float, i_q: float, w_m: float) -> LinearController:
@@ -387,6 +450,8 @@ class CascadedPI(RecordController):
             Mechanical speed of the operating point (rad/s).
         """
         c = self.coef
+        if c.round:
+            return envelope_linear(c, self.T_s, float(i_d), float(i_q), float(w_m))
         kpe_w, kit_w = c.kpe_w, c.kit_w
         c_d, c_q = mtpa_gains(i_q, self.motor) if c.mtpa else (0.0, 1.0)
         # δu = kpe_w (δw_ref - δw_m) + δx_w; e_d = c_d δu - δi_d; e_q = c_q δu - δi_q
@@ -424,6 +489,8 @@ class CascadedPI(RecordController):
                 "anti_windup": "clamping",
                 "v_max": self.v_max,
                 "i_q_max": self.i_q_max,
+                "voltage_limit": "round, d-axis priority" if self.round_limit else "per axis",
+                "fw": self.fw_law,
                 "feedforward": self.feedforward,
                 "w_ci": d.w_ci,
                 "w_cw": d.w_cw,

@@ -90,6 +90,7 @@ def design_imc(
     w_cw: float = PISettings.w_cw,
     w_z_factor: float = PISettings.w_z_factor,
     T_s: float = 1e-3,
+    w_z: float | None = None,
 ) -> CascadeDesign:
     """IMC design of the speed and current PIs (eqs. 8, 9 and Table II).
 
@@ -107,6 +108,8 @@ def design_imc(
         pure P speed controller).
     T_s : float
         Control period (s), used only to check the bandwidth against the Nyquist rate.
+    w_z : float, optional
+        The speed zero itself (rad/s), >= 0, instead of ``w_z_factor · B_m/J``.
 
     Returns
     -------
@@ -130,7 +133,10 @@ def design_imc(
     current_q = (
         None if motor.L_q == motor.L_d else PIGains(K_p=w_ci * motor.L_q, K_i=w_ci * motor.R)
     )
-    w_z = finite("design.w_z", w_z_factor * motor.B_m / motor.J)
+    if w_z is None:
+        w_z = finite("design.w_z", w_z_factor * motor.B_m / motor.J)
+    else:
+        w_z = non_negative("design.w_z", w_z)
     K_p_w = w_cw * motor.J / (1.5 * motor.k_e)
     speed = PIGains(K_p=K_p_w, K_i=K_p_w * w_z)
     return CascadeDesign(

@@ -29,6 +29,7 @@ from pmsmlab.control.settings import (
     MPCSettings,
     OpenLoopSettings,
     PISettings,
+    defaults_for,
     option_names,
 )
 from pmsmlab.control.user_controller import build, canonical, is_reference, source_hash
@@ -54,8 +55,16 @@ def _pi(preset: str) -> Factory:
             w_cw=settings.w_cw,
             w_z_factor=settings.w_z_factor,
             T_s=inverter.T_s,
+            w_z=None if settings.w_z_ratio is None else settings.w_z_ratio * settings.w_cw,
         )
-        return CascadedPI(motor, inverter.T_s, design, name=preset.upper(), settings=settings)
+        return CascadedPI(
+            motor,
+            inverter.T_s,
+            design,
+            name=preset.upper(),
+            settings=settings,
+            U_max=inverter.U_max,
+        )
 
     factory.__doc__ = f"{preset.upper()}: IMC-designed cascade, w_z = {PI_PRESETS[preset]:g} B_m/J"
     return factory
@@ -66,7 +75,14 @@ def _mpc(preview: bool, delay: bool = False) -> Factory:
     cls = DelayCompensatedMPC if delay else MPC
 
     def factory(motor: MotorParams, inverter: InverterParams, settings: MPCSettings) -> Controller:
-        return cls(motor, inverter.T_s, name=name, preview=preview, settings=settings)
+        return cls(
+            motor,
+            inverter.T_s,
+            name=name,
+            preview=preview,
+            settings=settings,
+            U_max=inverter.U_max,
+        )
 
     factory.__doc__ = f"{name}: cascade-free MPC, " + (
         "future references over the horizon" if preview else "reference held over the horizon"
@@ -91,6 +107,7 @@ def _mpc_qp(preview: bool) -> Factory:
             settings=settings,
             V_dc=inverter.V_dc,
             n_delay=n_delay,
+            U_max=inverter.U_max,
         )
 
     factory.__doc__ = (
@@ -143,13 +160,19 @@ def options_of(name: str) -> tuple[str, ...]:
     return option_names(type(SETTINGS[key]))
 
 
-def settings_for(name: str, options: Mapping[str, Any] | None = None) -> Any:
-    """The settings object of controller ``name``: its defaults with ``options`` applied.
+def settings_for(
+    name: str, options: Mapping[str, Any] | None = None, motor: Any = None
+) -> Any:
+    """The settings object of controller ``name``: its defaults on ``motor``
+    (:func:`~pmsmlab.control.settings.defaults_for`: the paper's limits on the paper's
+    motor) with ``options`` applied.
 
     Parameters
     ----------
     name : str
         A registry name.
+    motor : Motor, optional
+        The design motor (None: the paper's).
     options : mapping, optional
         Option name to value (None values mean "default"); an unknown option, or one the
         controller does not read, is an error naming the option and the controller.
@@ -163,7 +186,9 @@ def settings_for(name: str, options: Mapping[str, Any] | None = None) -> Any:
     """
     key = _key(name)
     given = {k: v for k, v in (options or {}).items() if v is not None}
-    base = given.pop("settings", SETTINGS[key])
+    base = given.pop("settings", None)
+    if base is None:
+        base = defaults_for(SETTINGS[key], motor, given)
     if type(base) is not type(SETTINGS[key]):
         raise ParameterError(
             "settings", f"{key} takes {type(SETTINGS[key]).__name__}, got {type(base).__name__}"
@@ -312,7 +337,7 @@ def make_controller(
                 "replayed file gives v_d and v_q); give one or the other",
             )
     if key in SETTINGS:
-        settings = settings_for(key, options)
+        settings = settings_for(key, options, motor)
     else:  # registered without a settings class: the options given, if some controller reads them
         check_options([key], options)
         settings = None

@@ -9,7 +9,8 @@ is checked against them. A new field is a new option everywhere.
 
 Each field's ``metadata`` holds ``help`` (one phrase), ``unit`` (SI, "" if none), ``check``
 (how the value is validated: ``positive``, ``non_negative``, ``finite``, ``horizon``,
-``fraction``, ``bool``, ``choice``, ``path``), optionally ``choices`` and ``flag`` (the
+``fraction``, ``bool``, ``choice``, ``path``, ``optional_positive``: None or > 0,
+``optional_non_negative``), optionally ``choices`` and ``flag`` (the
 command-line flag when it is not ``--`` + the name with dashes; several fields may share one
 flag, which then sets all of them, e.g. ``--gam-v``).
 """
@@ -31,6 +32,14 @@ PI_PRESETS: dict[str, float] = {"pi-1": 6000.0, "pi-2": 300.0}
 PI_DISCRETIZATIONS = ("forward", "backward", "tustin")
 #: Prediction models of the MPC (:data:`pmsmlab.control.prediction.PREDICTIONS`).
 MPC_PREDICTIONS = ("euler", "exact")
+#: Field-weakening laws (docs/model.md, "Field weakening in the controllers"): the
+#: voltage-feedback integrator, the model's feed-forward solve, none (MTPA only), and for
+#: the constrained MPC the cost that frees ``i_d`` while its voltage constraint is active.
+FW_LAWS = ("voltage", "feedforward", "off")
+MPC_FW_LAWS = ("voltage", "feedforward", "off", "free")
+#: Default bandwidth of the voltage-feedback field weakening (rad/s): a fifth of the
+#: current loop's default 628 rad/s, twice the speed loop's 62.8 rad/s.
+W_FW = 125.0
 
 
 def option(
@@ -123,6 +132,10 @@ def check_field(prefix: str, f: dataclasses.Field, value: Any) -> Any:
         if value >= 1.0:
             raise ParameterError(name, f"must be in [0, 1), got {value:g}")
         return value
+    if kind == "optional_positive":
+        return None if value is None else positive(name, value)
+    if kind == "optional_non_negative":
+        return None if value is None else non_negative(name, value)
     checks = {"positive": positive, "non_negative": non_negative, "finite": finite}
     return checks[kind](name, value)
 
@@ -151,15 +164,33 @@ class PISettings(Settings):
     w_cw : float
         Speed-loop bandwidth ω_cω (rad/s).
     w_z_factor : float
-        Speed zero ``ω_z = w_z_factor · B_m/J`` (6000 for PI-1, 300 for PI-2).
+        Speed zero ``ω_z = w_z_factor · B_m/J`` (6000 for PI-1, 300 for PI-2), the paper's
+        rule, used when ``w_z_ratio`` is None.
+    w_z_ratio : float or None
+        Speed zero as a fraction of the speed bandwidth, ``ω_z = w_z_ratio · ω_cω``: the
+        default on every motor but the paper's, at the ratio the paper's rule gives on its
+        motor (:data:`PI_ZERO_RATIOS`; the rule itself gives a motor without friction no
+        integral action).
     discretization : str
         Integrators: forward, backward or tustin.
     feedforward : bool
-        Add the back-EMF and cross-coupling feed-forward.
-    i_q_max : float
-        Limit of ``i_q*`` (A).
-    v_max : float
-        Limit of ``v_d`` and ``v_q`` (V).
+        Add the back-EMF and cross-coupling feed-forward (the current loops stay decoupled
+        above ``ω_r = ω_ci``, where the voltage-feedback field weakening works; the paper's
+        motor: off).
+    i_q_max : float or None
+        Clip of the speed PI's output ``u`` (A, ``T* = 1.5 k_e u``); None: ``u`` limited
+        to the torque of the motor's ``I_max`` (``T_MTPA(I_max)``), ``|i*| <= I_max``.
+    v_max : float or None
+        Clip of each of ``v_d`` and ``v_q`` (V), the paper's per-axis limit; None: the
+        inverter's round limit ``|v| <= U_max = k_u V_dc/√3`` with d-axis priority.
+    fw : str
+        Field weakening: ``voltage`` (feedback), ``feedforward`` or ``off`` (MTPA only);
+        needs the round limit (``v_max`` None) unless ``off``.
+    w_fw : float
+        Bandwidth of the voltage-feedback field weakening (rad/s).
+
+    The paper's motor takes :data:`PAPER_LIMITS` instead of the defaults of ``i_q_max``,
+    ``v_max`` and ``fw`` (:func:`defaults_for`).
     """
 
     prefix: ClassVar[str] = "pi"
@@ -168,12 +199,54 @@ class PISettings(Settings):
     w_ci: float = option(628.0, "current bandwidth", "rad/s")
     w_cw: float = option(62.8, "speed bandwidth", "rad/s")
     w_z_factor: float = option(PI_PRESETS["pi-1"], "speed zero / (B_m/J)", "", check="non_negative")
+    w_z_ratio: float | None = option(
+        None, "speed zero / speed bandwidth (none: w_z_factor B_m/J)", check="optional_non_negative"
+    )
     discretization: str = option(
         "forward", "integrators", check="choice", choices=PI_DISCRETIZATIONS
     )
-    feedforward: bool = option(False, "add back-EMF/cross-coupling feed-forward", check="bool")
-    i_q_max: float = option(20.0, "i_q* limit", "A")
-    v_max: float = option(200.0, "voltage limit on v_d and v_q", "V")
+    feedforward: bool = option(True, "add back-EMF/cross-coupling feed-forward", check="bool")
+    i_q_max: float | None = option(
+        None, "clip of i_q* (none: |i*| <= the motor's I_max)", "A", check="optional_positive"
+    )
+    v_max: float | None = option(
+        None,
+        "per-axis clip of v_d and v_q (none: |v| <= k_u V_dc/sqrt3, d-axis priority)",
+        "V",
+        check="optional_positive",
+    )
+    fw: str = option("voltage", "field weakening law", check="choice", choices=FW_LAWS)
+    w_fw: float = option(W_FW, "voltage-feedback field-weakening bandwidth", "rad/s")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_fw(self.prefix, self.fw, self.v_max)
+
+
+def check_fw(prefix: str, fw: str, v_max: float | None) -> None:
+    """Refuse field weakening with the per-axis clip: the laws regulate ``|v|`` to the
+    round limit, which a per-axis clip does not have.
+
+    Parameters
+    ----------
+    prefix : str
+        The family's prefix (``pi``, ``mpc``).
+    fw : str
+        The law.
+    v_max : float or None
+        The per-axis clip (V), None for the round limit.
+
+    Raises
+    ------
+    ParameterError
+        ``<prefix>.fw`` when a law is asked for with ``v_max`` given.
+    """
+    if v_max is not None and fw != "off":
+        raise ParameterError(
+            f"{prefix}.fw",
+            f"{fw!r} needs the inverter's round voltage limit; with the per-axis clip "
+            f"v_max = {v_max:g} V give fw = 'off' (or no v_max)",
+        )
 
 
 @dataclass(frozen=True)
@@ -194,11 +267,13 @@ class _MPCCommon(Settings):
         0.5 / 200**2, "weight of Δv_d and Δv_q", check="non_negative", flag="--gam-v"
     )
     prediction: str = option(
-        "euler",
+        "exact",
         "prediction model: the paper's Euler or the exact ZOH",
         check="choice",
         choices=MPC_PREDICTIONS,
     )
+    fw: str = option("voltage", "field weakening law", check="choice", choices=MPC_FW_LAWS)
+    w_fw: float = option(W_FW, "voltage-feedback field-weakening bandwidth", "rad/s")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -218,12 +293,36 @@ class MPCSettings(_MPCCommon):
     gam_vd, gam_vq : float
         Weights of ``Δv_d`` and ``Δv_q`` (1/V²).
     prediction : str
-        ``euler`` (the paper's) or ``exact`` (ZOH).
-    v_max : float
-        Clip of ``v_d`` and ``v_q`` (V).
+        ``euler`` (the paper's, the default on its motor) or ``exact`` (ZOH).
+    fw : str
+        Field weakening of the ``i_d`` reference: ``voltage`` (feedback on ``|v|``),
+        ``feedforward`` (the model's solve at the measured speed and torque) or ``off``
+        (MTPA); not ``free`` (that needs the constrained MPC's voltage constraint).
+    w_fw : float
+        Bandwidth of the voltage-feedback field weakening (rad/s).
+    v_max : float or None
+        Clip of each of ``v_d`` and ``v_q`` (V), the paper's; None: the inverter's round
+        limit ``|v| <= k_u V_dc/√3`` with d-axis priority.
+
+    The paper's motor takes :data:`PAPER_LIMITS` (:func:`defaults_for`).
     """
 
-    v_max: float = option(200.0, "voltage limit on v_d and v_q", "V")
+    v_max: float | None = option(
+        None,
+        "per-axis clip of v_d and v_q (none: |v| <= k_u V_dc/sqrt3, d-axis priority)",
+        "V",
+        check="optional_positive",
+    )
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.fw == "free":
+            raise ParameterError(
+                "mpc.fw",
+                "'free' needs the constrained MPC's voltage constraint (mpc-1c, mpc-2c); "
+                "give voltage, feedforward or off",
+            )
+        check_fw(self.prefix, self.fw, self.v_max)
 
 
 @dataclass(frozen=True)
@@ -235,15 +334,25 @@ class ConstrainedMPCSettings(_MPCCommon):
     ----------
     N, M, lam_id, lam_w, gam_vd, gam_vq, prediction
         As :class:`MPCSettings`.
-    i_max : float
-        Soft limit of ``|i_dq|`` (A).
+    fw : str
+        Field weakening: ``voltage`` or ``feedforward`` (the ``i_d`` reference from the
+        reference generator), ``free`` (the ``i_d`` weight dropped while the voltage
+        constraint is active) or ``off`` (MTPA).
+    w_fw : float
+        Bandwidth of the voltage-feedback field weakening (rad/s).
+    i_max : float or None
+        Soft limit of ``|i_dq|`` (A); None: the motor's ``I_max``.
     margin : float
         Tightening of the hexagon, fraction in [0, 1).
+
+    The paper's motor takes :data:`PAPER_LIMITS` (:func:`defaults_for`).
     """
 
     label: ClassVar[str] = "MPC-1c/2c"
 
-    i_max: float = option(20.0, "current limit |i_dq|", "A")
+    i_max: float | None = option(
+        None, "current limit |i_dq| (none: the motor's I_max)", "A", check="optional_positive"
+    )
     margin: float = option(0.0, "hexagon tightening, fraction in [0, 1)", check="fraction")
 
 
@@ -274,10 +383,23 @@ FAMILIES: tuple[type, ...] = (PISettings, MPCSettings, ConstrainedMPCSettings, O
 #: only in its speed zero). The registry (:mod:`pmsmlab.control.registry`) pairs each name
 #: with its factory; the command line names them and shows their defaults from here, without
 #: importing the controllers.
+def _zero_ratio(factor: float) -> float:
+    """``ω_z/ω_cω`` of the paper's rule ``ω_z = factor B_m/J`` on the paper's motor at the
+    default speed bandwidth."""
+    from pmsmlab.params.motor import MotorParams
+
+    paper = MotorParams()
+    return factor * paper.B_m / paper.J / PISettings.w_cw
+
+
+#: ``ω_z/ω_cω`` of the two presets on every motor but the paper's: the ratio the paper's
+#: rule gives on its motor (PI-1 0.598, PI-2 0.0299 at ω_cω = 62.8 rad/s).
+PI_ZERO_RATIOS: dict[str, float] = {p: _zero_ratio(f) for p, f in PI_PRESETS.items()}
+
 BUILTIN_SETTINGS: dict[str, Settings] = {
     "open-loop": OpenLoopSettings(),
-    "pi-1": PISettings(w_z_factor=PI_PRESETS["pi-1"]),
-    "pi-2": PISettings(w_z_factor=PI_PRESETS["pi-2"]),
+    "pi-1": PISettings(w_z_factor=PI_PRESETS["pi-1"], w_z_ratio=PI_ZERO_RATIOS["pi-1"]),
+    "pi-2": PISettings(w_z_factor=PI_PRESETS["pi-2"], w_z_ratio=PI_ZERO_RATIOS["pi-2"]),
     "mpc-1": MPCSettings(),
     "mpc-2": MPCSettings(),
     "mpc-1d": MPCSettings(),
@@ -285,6 +407,67 @@ BUILTIN_SETTINGS: dict[str, Settings] = {
     "mpc-1c": ConstrainedMPCSettings(),
     "mpc-2c": ConstrainedMPCSettings(),
 }
+
+
+#: The paper's limits: what every built-in controller takes on the paper's motor (Table I)
+#: instead of the defaults that follow the motor and the inverter. ±200 V per axis (the
+#: paper's clip), a 20 A clip of i_q* (it does not bind in the paper's experiments: 30 N m
+#: needs 3.6 A), the constrained MPC's 20 A, no field weakening (the paper's operating
+#: point, 10 rad/s, needs 56 V of back-EMF), plain current PIs (no feed-forward), the
+#: speed zero of the paper's rule and the MPC's Euler prediction (exact elsewhere: the Euler
+#: model's error grows with ω_r T_s, 0.24 rad at the paper's point, 0.94 at 2 p.u. of the
+#: 2.2 kW motor at 1 kHz).
+PAPER_LIMITS: dict[type, dict[str, Any]] = {
+    PISettings: {
+        "v_max": 200.0,
+        "i_q_max": 20.0,
+        "fw": "off",
+        "w_z_ratio": None,
+        "feedforward": False,
+    },
+    MPCSettings: {"v_max": 200.0, "fw": "off", "prediction": "euler"},
+    ConstrainedMPCSettings: {"i_max": 20.0, "fw": "off", "prediction": "euler"},
+}
+
+
+def is_paper_motor(motor: Any) -> bool:
+    """Whether ``motor`` is the paper's Table I (every field equal to ``MotorParams()``).
+
+    Parameters
+    ----------
+    motor : Motor or None
+        Either motor form; None stands for the paper's.
+    """
+    from pmsmlab.params.motor import MotorParams
+
+    return motor is None or (type(motor) is MotorParams and motor == MotorParams())
+
+
+def defaults_for(settings: Any, motor: Any, given: Any = ()) -> Any:
+    """The default settings of a controller on ``motor``: ``settings`` itself, or on the
+    paper's motor (:func:`is_paper_motor`) ``settings`` with :data:`PAPER_LIMITS` but for
+    the options in ``given`` (a field law asked for other than ``off`` takes the round
+    limits too: the paper's ``v_max`` and ``i_q_max`` are then left out). A ``w_z_factor``
+    given selects the paper's rule (``w_z_ratio`` None) on any motor.
+
+    Parameters
+    ----------
+    settings : Settings
+        The defaults of the controller (one of :data:`BUILTIN_SETTINGS` or a class's).
+    motor : Motor or None
+        The controller's design motor.
+    given : collection of str
+        The options the caller gives (they override the defaults anyway).
+    """
+    if isinstance(settings, PISettings) and "w_z_factor" in given and "w_z_ratio" not in given:
+        settings = dataclasses.replace(settings, w_z_ratio=None)  # the rule asked for
+    paper = PAPER_LIMITS.get(type(settings))
+    if paper is None or not is_paper_motor(motor):
+        return settings
+    skip = set(given)
+    if isinstance(given, dict) and given.get("fw", "off") != "off":
+        skip |= {"v_max", "i_q_max"}
+    return dataclasses.replace(settings, **{k: v for k, v in paper.items() if k not in skip})
 
 
 def option_names(cls: type) -> tuple[str, ...]:
