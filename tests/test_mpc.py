@@ -196,7 +196,7 @@ def steady_mpc(preview: bool, op: tuple[float, float, float]) -> tuple[MPC, np.n
     i_d, i_q, w_m = op
     w_r = m.n_p * w_m
     u_op = np.array([m.R * i_d - w_r * m.L_e * i_q, m.R * i_q + w_r * m.L_e * i_d + m.k_e * w_m])
-    c.set_state(np.array([*u_op, i_d, i_q, w_m, 1.0]))
+    c.set_state(np.array([*u_op, i_d, i_q, w_m, 1.0, 0.0]))
     return c, u_op
 
 

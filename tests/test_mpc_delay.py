@@ -74,12 +74,12 @@ def test_state_round_trip_and_bad_state() -> None:
     for k in range(10):
         c.step(k, 0.01 * k, 0.1 * k, 0.05 * k, w_ref)
     s = c.get_state()
-    assert s.shape == (8,)
+    assert s.shape == (9,)
     a = [c.step(k, 0.1, 0.5, 1.0, w_ref) for k in range(10, 20)]
     c.set_state(s)
     b = [c.step(k, 0.1, 0.5, 1.0, w_ref) for k in range(10, 20)]
     assert a == b
-    with pytest.raises(ParameterError, match="8 entries"):
+    with pytest.raises(ParameterError, match="9 entries"):
         c.set_state(np.zeros(6))
 
 
@@ -93,7 +93,7 @@ def steady(preview: bool) -> tuple[DelayCompensatedMPC, np.ndarray]:
     i_d, i_q, w_m = OP
     w_r = m.n_p * w_m
     u_op = np.array([m.R * i_d - w_r * m.L_e * i_q, m.R * i_q + w_r * m.L_e * i_d + m.k_e * w_m])
-    c.set_state(np.array([*u_op, *u_op, i_d, i_q, w_m, 1.0]))
+    c.set_state(np.array([*u_op, *u_op, i_d, i_q, w_m, 1.0, 0.0]))
     return c, u_op
 
 

@@ -220,7 +220,7 @@ def test_linearize_matches_step(disc: str, ff: bool) -> None:
     c = make(disc, feedforward=ff)
     i_d0, i_q0, w_m0 = 0.05, 2.4, 10.0
     op = np.array([w_m0, i_d0, i_q0, w_m0])
-    state = np.array([i_q0, 0.0, 100.0, 0.0])
+    state = np.array([i_q0, 0.0, 100.0, 0.0, 0.0, 0.0])
     lin = c.linearize(i_d0, i_q0, w_m0)
     assert lin.preview == 0 and lin.T_s == T_S
     assert lin.B.shape == (3, 4) and lin.D.shape == (2, 4)
@@ -242,7 +242,7 @@ def test_linearize_feedforward_small_signal() -> None:
     op = np.array([10.0, 0.3, 2.4, 10.0])
     lin = c.linearize(0.3, 2.4, 10.0)
     du = np.random.default_rng(4).normal(0.0, 1e-5, (40, 4))
-    got = step_deviation(c, op, du, np.array([2.4, -20.0, 100.0, 0.0]))
+    got = step_deviation(c, op, du, np.array([2.4, -20.0, 100.0, 0.0, 0.0, 0.0]))
     y = simulate_linear(lin, du)
     assert np.max(np.abs(y)) > 1e-5
     np.testing.assert_allclose(got, y, rtol=0, atol=1e-9)

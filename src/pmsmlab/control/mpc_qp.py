@@ -385,11 +385,13 @@ class ConstrainedMPC(MPC):
     # ---- state, linear model, description ---------------------------------------------
 
     def get_state(self) -> np.ndarray:
-        """``[u(k−1), ..., u(k−d−1) (2 each), i_d(k−1), i_q(k−1), ω_m(k−1), started]``
-        (V, A, A, rad/s); the solver's warm start is not part of it (the next solve after a
-        :meth:`set_state` starts cold, with the same solution)."""
+        """``[u(k−1), ..., u(k−d−1) (2 each), i_d(k−1), i_q(k−1), ω_m(k−1), started,
+        Δi_d]`` (V, A, A, rad/s, -, A: the voltage law's state); the solver's warm start is
+        not part of it (the next solve after a :meth:`set_state` starts cold, with the same
+        solution)."""
+        started = 1.0 if self._started else 0.0
         return np.concatenate(
-            [self._hist.ravel(), [self._i_d, self._i_q, self._w_m, 1.0 if self._started else 0.0]]
+            [self._hist.ravel(), [self._i_d, self._i_q, self._w_m, started, self._x_fw]]
         )
 
     def set_state(self, state: np.ndarray) -> None:
@@ -398,16 +400,17 @@ class ConstrainedMPC(MPC):
         Parameters
         ----------
         state : numpy.ndarray
-            ``2 (n_delay + 1) + 4`` entries.
+            ``2 (n_delay + 1) + 5`` entries.
         """
         s = np.asarray(state, dtype=float)
-        n = 2 * (self.n_delay + 1) + 4
+        n = 2 * (self.n_delay + 1) + 5
         if s.shape != (n,):
             raise ParameterError("mpc.state", f"must have {n} entries, got shape {s.shape}")
-        self._hist[:] = s[: n - 4].reshape(-1, 2)
+        self._hist[:] = s[: n - 5].reshape(-1, 2)
         self._v_d, self._v_q = float(self._hist[0, 0]), float(self._hist[0, 1])
-        self._i_d, self._i_q, self._w_m = (float(v) for v in s[n - 4 : n - 1])
-        self._started = bool(s[n - 1])
+        self._i_d, self._i_q, self._w_m = (float(v) for v in s[n - 5 : n - 2])
+        self._started = bool(s[n - 2])
+        self._x_fw = float(s[n - 1])
         self._ready = False
 
     def unconstrained(self) -> MPC:

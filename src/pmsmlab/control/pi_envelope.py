@@ -180,7 +180,8 @@ def envelope_linear(c: Any, T_s: float, i_d: float, i_q: float, w_m: float) -> L
     """The cascade with the round limit as a discrete LTI system at the steady state
     ``(i_d, i_q, ω_m)`` (A, A, rad/s), no limiter active.
 
-    State ``xc = [x_ω, x_d, x_q]`` and, with the voltage law, ``Δi_d`` (A); input
+    State ``xc = [x_ω, x_d, x_q]`` and, with the voltage law active (``Δi_d < 0``; at
+    rest on its bound 0 it is constant and left out), ``Δi_d`` (A); input
     ``[ω_ref, i_d, i_q, ω_m]``; output ``[v_d, v_q]``; deviations. The torque demand is the
     model's torque of the steady state (the current PIs' integrators make ``i = i*``):
     ``δT* = 1.5 k_e (K_p (δω_ref − δω_m) + δx_ω)``, ``δi* = s_T δT* + s_ω n_p δω_m +
@@ -204,7 +205,7 @@ def envelope_linear(c: Any, T_s: float, i_d: float, i_q: float, w_m: float) -> L
     T_ref = float(steady_torque(i_d, i_q, m))
     x_fw = steady_fw_state(c.fw, T_ref, i_d, m)
     s_T, s_w, s_x = reference_slopes(c.fw, T_ref, w_r, x_fw, m)
-    fw_state = c.fw == FW_VOLTAGE
+    fw_state = c.fw == FW_VOLTAGE and x_fw < 0.0  # at rest on its bound 0 otherwise
     n = 4 if fw_state else 3
     # δT* in terms of [xc; u]
     T_x = np.zeros(n)
@@ -234,7 +235,7 @@ def envelope_linear(c: Any, T_s: float, i_d: float, i_q: float, w_m: float) -> L
     if c.feedforward:
         D[0] += np.array([0.0, 0.0, -c.npLq * w_m, -c.npLq * i_q])
         D[1] += np.array([0.0, c.npLd * w_m, 0.0, c.npLd * i_d + c.k_e])
-    if fw_state and x_fw < 0.0:  # the law is active: |u*| = U_ref
+    if fw_state:  # the law is active: |u*| = U_ref
         v_d, v_q = _steady_command(i_d, i_q, w_r, m)
         g = c.T_s * fw_gain(c.w_fw, w_r, m) / math.hypot(v_d, v_q)
         A[3] -= g * (v_d * C[0] + v_q * C[1])

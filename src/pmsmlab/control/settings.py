@@ -169,7 +169,7 @@ class PISettings(Settings):
     w_z_ratio : float or None
         Speed zero as a fraction of the speed bandwidth, ``ω_z = w_z_ratio · ω_cω``: the
         default on every motor but the paper's, at the ratio the paper's rule gives on its
-        motor (:data:`PI_ZERO_RATIOS`; the rule itself gives a motor without friction no
+        motor (:func:`zero_ratio`; the rule itself gives a motor without friction no
         integral action).
     discretization : str
         Integrators: forward, backward or tustin.
@@ -189,8 +189,8 @@ class PISettings(Settings):
     w_fw : float
         Bandwidth of the voltage-feedback field weakening (rad/s).
 
-    The paper's motor takes :data:`PAPER_LIMITS` instead of the defaults of ``i_q_max``,
-    ``v_max`` and ``fw`` (:func:`defaults_for`).
+    The defaults are the paper's; every other motor takes :data:`DRIVE_DEFAULTS`
+    (:func:`defaults_for`).
     """
 
     prefix: ClassVar[str] = "pi"
@@ -205,17 +205,17 @@ class PISettings(Settings):
     discretization: str = option(
         "forward", "integrators", check="choice", choices=PI_DISCRETIZATIONS
     )
-    feedforward: bool = option(True, "add back-EMF/cross-coupling feed-forward", check="bool")
+    feedforward: bool = option(False, "add back-EMF/cross-coupling feed-forward", check="bool")
     i_q_max: float | None = option(
-        None, "clip of i_q* (none: |i*| <= the motor's I_max)", "A", check="optional_positive"
+        20.0, "clip of i_q* (none: |i*| <= the motor's I_max)", "A", check="optional_positive"
     )
     v_max: float | None = option(
-        None,
+        200.0,
         "per-axis clip of v_d and v_q (none: |v| <= k_u V_dc/sqrt3, d-axis priority)",
         "V",
         check="optional_positive",
     )
-    fw: str = option("voltage", "field weakening law", check="choice", choices=FW_LAWS)
+    fw: str = option("off", "field weakening law", check="choice", choices=FW_LAWS)
     w_fw: float = option(W_FW, "voltage-feedback field-weakening bandwidth", "rad/s")
 
     def __post_init__(self) -> None:
@@ -267,12 +267,12 @@ class _MPCCommon(Settings):
         0.5 / 200**2, "weight of Δv_d and Δv_q", check="non_negative", flag="--gam-v"
     )
     prediction: str = option(
-        "exact",
+        "euler",
         "prediction model: the paper's Euler or the exact ZOH",
         check="choice",
         choices=MPC_PREDICTIONS,
     )
-    fw: str = option("voltage", "field weakening law", check="choice", choices=MPC_FW_LAWS)
+    fw: str = option("off", "field weakening law", check="choice", choices=MPC_FW_LAWS)
     w_fw: float = option(W_FW, "voltage-feedback field-weakening bandwidth", "rad/s")
 
     def __post_init__(self) -> None:
@@ -304,11 +304,12 @@ class MPCSettings(_MPCCommon):
         Clip of each of ``v_d`` and ``v_q`` (V), the paper's; None: the inverter's round
         limit ``|v| <= k_u V_dc/√3`` with d-axis priority.
 
-    The paper's motor takes :data:`PAPER_LIMITS` (:func:`defaults_for`).
+    The defaults are the paper's; every other motor takes :data:`DRIVE_DEFAULTS`
+    (:func:`defaults_for`).
     """
 
     v_max: float | None = option(
-        None,
+        200.0,
         "per-axis clip of v_d and v_q (none: |v| <= k_u V_dc/sqrt3, d-axis priority)",
         "V",
         check="optional_positive",
@@ -345,13 +346,14 @@ class ConstrainedMPCSettings(_MPCCommon):
     margin : float
         Tightening of the hexagon, fraction in [0, 1).
 
-    The paper's motor takes :data:`PAPER_LIMITS` (:func:`defaults_for`).
+    The defaults are the paper's; every other motor takes :data:`DRIVE_DEFAULTS`
+    (:func:`defaults_for`).
     """
 
     label: ClassVar[str] = "MPC-1c/2c"
 
     i_max: float | None = option(
-        None, "current limit |i_dq| (none: the motor's I_max)", "A", check="optional_positive"
+        20.0, "current limit |i_dq| (none: the motor's I_max)", "A", check="optional_positive"
     )
     margin: float = option(0.0, "hexagon tightening, fraction in [0, 1)", check="fraction")
 
@@ -383,23 +385,10 @@ FAMILIES: tuple[type, ...] = (PISettings, MPCSettings, ConstrainedMPCSettings, O
 #: only in its speed zero). The registry (:mod:`pmsmlab.control.registry`) pairs each name
 #: with its factory; the command line names them and shows their defaults from here, without
 #: importing the controllers.
-def _zero_ratio(factor: float) -> float:
-    """``ω_z/ω_cω`` of the paper's rule ``ω_z = factor B_m/J`` on the paper's motor at the
-    default speed bandwidth."""
-    from pmsmlab.params.motor import MotorParams
-
-    paper = MotorParams()
-    return factor * paper.B_m / paper.J / PISettings.w_cw
-
-
-#: ``ω_z/ω_cω`` of the two presets on every motor but the paper's: the ratio the paper's
-#: rule gives on its motor (PI-1 0.598, PI-2 0.0299 at ω_cω = 62.8 rad/s).
-PI_ZERO_RATIOS: dict[str, float] = {p: _zero_ratio(f) for p, f in PI_PRESETS.items()}
-
 BUILTIN_SETTINGS: dict[str, Settings] = {
     "open-loop": OpenLoopSettings(),
-    "pi-1": PISettings(w_z_factor=PI_PRESETS["pi-1"], w_z_ratio=PI_ZERO_RATIOS["pi-1"]),
-    "pi-2": PISettings(w_z_factor=PI_PRESETS["pi-2"], w_z_ratio=PI_ZERO_RATIOS["pi-2"]),
+    "pi-1": PISettings(w_z_factor=PI_PRESETS["pi-1"]),
+    "pi-2": PISettings(w_z_factor=PI_PRESETS["pi-2"]),
     "mpc-1": MPCSettings(),
     "mpc-2": MPCSettings(),
     "mpc-1d": MPCSettings(),
@@ -409,29 +398,29 @@ BUILTIN_SETTINGS: dict[str, Settings] = {
 }
 
 
-#: The paper's limits: what every built-in controller takes on the paper's motor (Table I)
-#: instead of the defaults that follow the motor and the inverter. ±200 V per axis (the
-#: paper's clip), a 20 A clip of i_q* (it does not bind in the paper's experiments: 30 N m
-#: needs 3.6 A), the constrained MPC's 20 A, no field weakening (the paper's operating
-#: point, 10 rad/s, needs 56 V of back-EMF), plain current PIs (no feed-forward), the
-#: speed zero of the paper's rule and the MPC's Euler prediction (exact elsewhere: the Euler
-#: model's error grows with ω_r T_s, 0.24 rad at the paper's point, 0.94 at 2 p.u. of the
-#: 2.2 kW motor at 1 kHz).
-PAPER_LIMITS: dict[type, dict[str, Any]] = {
-    PISettings: {
-        "v_max": 200.0,
-        "i_q_max": 20.0,
-        "fw": "off",
-        "w_z_ratio": None,
-        "feedforward": False,
-    },
-    MPCSettings: {"v_max": 200.0, "fw": "off", "prediction": "euler"},
-    ConstrainedMPCSettings: {"i_max": 20.0, "fw": "off", "prediction": "euler"},
+#: The defaults on every motor but the paper's (the fields' own defaults are the paper's
+#: settings: ±200 V per axis, a 20 A clip of i_q* that does not bind in its experiments, the
+#: constrained MPC's 20 A, no field weakening (its operating point, 10 rad/s, needs 56 V of
+#: back-EMF), plain current PIs, the speed zero of its rule and the MPC's Euler prediction).
+#: Elsewhere: the inverter's round limit ``k_u V_dc/√3`` with d-axis priority, the motor's
+#: ``I_max``, voltage-feedback field weakening with the decoupling feed-forward (without it
+#: the coupled current loops above ``ω_r = ω_ci`` make the field-weakening loop unstable),
+#: the exact prediction (the Euler model's error grows with ``ω_r T_s``: 0.24 rad at the
+#: paper's point, 0.94 at 2 p.u. of the 2.2 kW motor at 1 kHz), and the PI presets' speed zero
+#: at the ratio ``ω_z/ω_cω`` their rule gives on the paper's motor (:func:`zero_ratio`).
+DRIVE_DEFAULTS: dict[type, dict[str, Any]] = {
+    PISettings: {"v_max": None, "i_q_max": None, "fw": "voltage", "feedforward": True},
+    MPCSettings: {"v_max": None, "fw": "voltage", "prediction": "exact"},
+    ConstrainedMPCSettings: {"i_max": None, "fw": "voltage", "prediction": "exact"},
 }
+
+#: The motor quantities that make a motor the paper's (either form).
+PAPER_MOTOR_FIELDS = ("R", "L_d", "L_q", "J", "B_m", "n_p", "k_e", "I_max")
 
 
 def is_paper_motor(motor: Any) -> bool:
-    """Whether ``motor`` is the paper's Table I (every field equal to ``MotorParams()``).
+    """Whether ``motor`` is the paper's Table I in either form: its resistance, inductances,
+    inertia, friction, pole pairs, constant and current limit equal ``MotorParams()``'s.
 
     Parameters
     ----------
@@ -440,15 +429,34 @@ def is_paper_motor(motor: Any) -> bool:
     """
     from pmsmlab.params.motor import MotorParams
 
-    return motor is None or (type(motor) is MotorParams and motor == MotorParams())
+    if motor is None:
+        return True
+    paper = MotorParams()
+    return all(getattr(motor, f) == getattr(paper, f) for f in PAPER_MOTOR_FIELDS)
+
+
+def zero_ratio(factor: float) -> float:
+    """``ω_z/ω_cω`` of the paper's rule ``ω_z = factor B_m/J`` on the paper's motor at the
+    default speed bandwidth (PI-1: 0.598, PI-2: 0.0299).
+
+    Parameters
+    ----------
+    factor : float
+        The rule's factor (6000 for PI-1, 300 for PI-2).
+    """
+    from pmsmlab.params.motor import MotorParams
+
+    paper = MotorParams()
+    return factor * paper.B_m / paper.J / PISettings.w_cw
 
 
 def defaults_for(settings: Any, motor: Any, given: Any = ()) -> Any:
-    """The default settings of a controller on ``motor``: ``settings`` itself, or on the
-    paper's motor (:func:`is_paper_motor`) ``settings`` with :data:`PAPER_LIMITS` but for
-    the options in ``given`` (a field law asked for other than ``off`` takes the round
-    limits too: the paper's ``v_max`` and ``i_q_max`` are then left out). A ``w_z_factor``
-    given selects the paper's rule (``w_z_ratio`` None) on any motor.
+    """The default settings of a controller on ``motor``: ``settings`` itself on the paper's
+    motor (:func:`is_paper_motor`), else ``settings`` with :data:`DRIVE_DEFAULTS` but for the
+    options in ``given``. A PI's ``w_z_ratio`` then keeps the ratio of its ``w_z_factor``
+    (:func:`zero_ratio`) unless a ``w_z_factor`` is given (the rule asked for). On the paper's
+    motor a field-weakening law asked for takes the round limits (``v_max``, ``i_q_max``
+    None) unless they are given.
 
     Parameters
     ----------
@@ -459,15 +467,19 @@ def defaults_for(settings: Any, motor: Any, given: Any = ()) -> Any:
     given : collection of str
         The options the caller gives (they override the defaults anyway).
     """
-    if isinstance(settings, PISettings) and "w_z_factor" in given and "w_z_ratio" not in given:
-        settings = dataclasses.replace(settings, w_z_ratio=None)  # the rule asked for
-    paper = PAPER_LIMITS.get(type(settings))
-    if paper is None or not is_paper_motor(motor):
+    drive = DRIVE_DEFAULTS.get(type(settings))
+    if drive is None:
         return settings
-    skip = set(given)
-    if isinstance(given, dict) and given.get("fw", "off") != "off":
-        skip |= {"v_max", "i_q_max"}
-    return dataclasses.replace(settings, **{k: v for k, v in paper.items() if k not in skip})
+    given_fw = given.get("fw", "off") if isinstance(given, dict) else "off"
+    if is_paper_motor(motor):
+        if given_fw == "off":
+            return settings
+        changes = {k: None for k in ("v_max", "i_q_max") if hasattr(settings, k)}
+    else:
+        changes = dict(drive)
+        if isinstance(settings, PISettings) and "w_z_factor" not in given:
+            changes["w_z_ratio"] = zero_ratio(settings.w_z_factor)
+    return dataclasses.replace(settings, **{k: v for k, v in changes.items() if k not in given})
 
 
 def option_names(cls: type) -> tuple[str, ...]:
