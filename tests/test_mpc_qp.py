@@ -251,7 +251,7 @@ def test_start_state_across_two_periods_of_delay() -> None:
     """n_delay = 2: x(k+2|k) is two steps of the model with the two committed increments,
     and the base of the current predictions the currents of that state."""
     c = ConstrainedMPC(MOTOR, T_S, n_delay=2)
-    assert c.preview == 0 and c.get_state().shape == (10,)
+    assert c.preview == 0 and c.get_state().shape == (11,)
     c._hist[:] = [[10.0, 50.0], [4.0, 30.0], [1.0, 20.0]]  # u(k-1), u(k-2), u(k-3)
     A, B, _ = c._augmented(240.0)
     x = np.array([0.1, -0.2, 0.05, 0.3, 10.0])
