@@ -43,6 +43,10 @@ ADDED_FIELDS = {
     "T_rated": None,  # the motor's optional ratings
     "w_rated": None,
     "k_u": 0.95,  # the inverter's voltage utilization (the paper clips each axis instead)
+    "fw": "off",  # the controllers' field weakening: none in the paper's settings
+    "w_fw": 125.0,  # its bandwidth (read only with a law)
+    "w_z_ratio": None,  # the PI's speed zero by the paper's rule, not a ratio
+    "voltage_limit": "per axis",  # the PI's ±200 V clip of each axis
 }
 
 #: Differences made on purpose, with the reason (not counted as failing).

@@ -50,7 +50,7 @@ from pmsmlab.control.constraints import (
 )
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
-from pmsmlab.control.envelope_control import FW_FREE, FW_VOLTAGE, fw_step
+from pmsmlab.control.envelope_control import FW_FREE, FW_HEADROOM, FW_VOLTAGE, fw_step
 from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
 from pmsmlab.control.mtpa import mtpa_i_d
@@ -146,6 +146,11 @@ class ConstrainedMPC(MPC):
         )
         self.V_dc = positive("mpc.V_dc", V_dc)
         self.current_limit = float(motor.I_max if self.options.i_max is None else self.i_max)
+        if self.options.margin is None:  # the inscribed circle at U_max = k_u V_dc/√3
+            U = self.coef.drive.U_max / (1.0 - FW_HEADROOM)
+            self.hexagon_margin = max(0.0, 1.0 - U / (self.V_dc / math.sqrt(3.0)))
+        else:
+            self.hexagon_margin = float(self.margin)
         if isinstance(n_delay, bool) or not isinstance(n_delay, int) or n_delay < 0:
             raise ParameterError("mpc.n_delay", f"must be a whole number >= 0, got {n_delay!r}")
         if isinstance(n_sides, bool) or not isinstance(n_sides, int) or n_sides < 3:
@@ -175,7 +180,7 @@ class ConstrainedMPC(MPC):
         self._bl[0] = 0.0  # s >= 0
         self._poly = polygon_rows(self.n_sides)
         self._poly_b = polygon_bound(self.current_limit, self.n_sides)
-        self._hex_b = hexagon_bound(self.V_dc, self.margin) * (1.0 - 1e-9)
+        self._hex_b = hexagon_bound(self.V_dc, self.hexagon_margin) * (1.0 - 1e-9)
         self._weights = np.array([self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, RHO_Q, RHO_L])
         self._u_prev = np.zeros(2)
         self._i_base = np.zeros(2)
@@ -461,11 +466,11 @@ class ConstrainedMPC(MPC):
             V_dc=self.V_dc,
             i_max=self.current_limit,
             fw=self.fw,
-            margin=self.margin,
+            margin=self.hexagon_margin,
             n_delay=self.n_delay,
             n_sides=self.n_sides,
             constraints=(
-                f"SVM hexagon of V_dc (margin {self.margin:g}) over M steps; "
+                f"SVM hexagon of V_dc (margin {self.hexagon_margin:g}) over M steps; "
                 f"|i_dq| <= {self.current_limit:g} A ({self.n_sides}-gon, soft) over "
                 "N steps"
             ),

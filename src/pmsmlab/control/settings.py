@@ -128,6 +128,8 @@ def check_field(prefix: str, f: dataclasses.Field, value: Any) -> Any:
             raise ParameterError(name, f"must be a whole number >= 1, got {value!r}")
         return value
     if kind == "fraction":
+        if value is None:
+            return None
         value = non_negative(name, value)
         if value >= 1.0:
             raise ParameterError(name, f"must be in [0, 1), got {value:g}")
@@ -343,8 +345,9 @@ class ConstrainedMPCSettings(_MPCCommon):
         Bandwidth of the voltage-feedback field weakening (rad/s).
     i_max : float or None
         Soft limit of ``|i_dq|`` (A); None: the motor's ``I_max``.
-    margin : float
-        Tightening of the hexagon, fraction in [0, 1).
+    margin : float or None
+        Tightening of the hexagon, fraction in [0, 1); None: ``1 − k_u``, the hexagon's
+        inscribed circle at the inverter's ``U_max = k_u V_dc/√3``.
 
     The defaults are the paper's; every other motor takes :data:`DRIVE_DEFAULTS`
     (:func:`defaults_for`).
@@ -355,7 +358,9 @@ class ConstrainedMPCSettings(_MPCCommon):
     i_max: float | None = option(
         20.0, "current limit |i_dq| (none: the motor's I_max)", "A", check="optional_positive"
     )
-    margin: float = option(0.0, "hexagon tightening, fraction in [0, 1)", check="fraction")
+    margin: float | None = option(
+        0.0, "hexagon tightening, fraction in [0, 1) (none: 1 - k_u)", check="fraction"
+    )
 
 
 @dataclass(frozen=True)
@@ -402,8 +407,8 @@ BUILTIN_SETTINGS: dict[str, Settings] = {
 #: settings: ±200 V per axis, a 20 A clip of i_q* that does not bind in its experiments, the
 #: constrained MPC's 20 A, no field weakening (its operating point, 10 rad/s, needs 56 V of
 #: back-EMF), plain current PIs, the speed zero of its rule and the MPC's Euler prediction).
-#: Elsewhere: the inverter's round limit ``k_u V_dc/√3`` with d-axis priority, the motor's
-#: ``I_max``, voltage-feedback field weakening with the decoupling feed-forward (without it
+#: Elsewhere: the inverter's round limit ``k_u V_dc/√3`` with d-axis priority (the
+#: constrained MPC: its hexagon tightened to that inscribed circle), the motor's ``I_max``, voltage-feedback field weakening with the decoupling feed-forward (without it
 #: the coupled current loops above ``ω_r = ω_ci`` make the field-weakening loop unstable),
 #: the exact prediction (the Euler model's error grows with ``ω_r T_s``: 0.24 rad at the
 #: paper's point, 0.94 at 2 p.u. of the 2.2 kW motor at 1 kHz), and the PI presets' speed zero
@@ -411,7 +416,12 @@ BUILTIN_SETTINGS: dict[str, Settings] = {
 DRIVE_DEFAULTS: dict[type, dict[str, Any]] = {
     PISettings: {"v_max": None, "i_q_max": None, "fw": "voltage", "feedforward": True},
     MPCSettings: {"v_max": None, "fw": "voltage", "prediction": "exact"},
-    ConstrainedMPCSettings: {"i_max": None, "fw": "voltage", "prediction": "exact"},
+    ConstrainedMPCSettings: {
+        "i_max": None,
+        "fw": "voltage",
+        "prediction": "exact",
+        "margin": None,
+    },
 }
 
 #: The motor quantities that make a motor the paper's (either form).

@@ -1,0 +1,152 @@
+"""Field weakening in the controllers, on motulator's 2.2 kW IPMSM with k_u = 0.9: ramps to
+2 p.u. tracked within the current limit, a demand beyond the envelope settled where the
+envelope meets the load without windup, the cascade's envelope fraction on the dynamometer,
+and every built-in controller at the rated point of every shipped motor."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from pmsmlab.analysis.envelope import torque_envelope
+from pmsmlab.analysis.envelope_measure import measured_torque
+from pmsmlab.api import make_controller, simulate
+from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE
+from pmsmlab.control.registry import names
+from pmsmlab.engine.scenario import Scenario, SpeedReference
+from pmsmlab.params import InverterParams
+from pmsmlab.params.library import load_motor, motor_library
+from pmsmlab.plant.load import LoadTorque
+
+MOTOR = load_motor("motulator-ipmsm-2kw")
+INVERTER = InverterParams(k_u=0.9)
+PU = MOTOR.w_rated  # 1 p.u. speed, 157.08 rad/s
+T_RAMP = 1.0
+
+
+def ramp_scenario(w_end: float, load: list[tuple[float, float]], t_end: float) -> Scenario:
+    """The speed reference ramped from 0 to ``w_end`` over :data:`T_RAMP` (one step per
+    control period), then held; the load steps ``load``."""
+    T_s = INVERTER.T_s
+    n = int(round(T_RAMP / T_s))
+    steps = tuple((k * T_s, w_end * k / n) for k in range(1, n + 1))
+    return Scenario(
+        name="ramp",
+        t_end=t_end,
+        speed_ref=SpeedReference(steps=steps),
+        load=LoadTorque.step_profile(load),
+    )
+
+
+def window(r, t0: float, t1: float) -> slice:
+    return slice(int(round(t0 / INVERTER.T_s)), int(round(t1 / INVERTER.T_s)))
+
+
+def envelope_speed(T_L: float) -> float:
+    """The speed (rad/s) where the envelope's torque falls to ``T_L`` (N m)."""
+
+    def gap(w: float) -> float:
+        return float(torque_envelope(MOTOR, INVERTER, [w]).torque_max_nm[0]) - T_L
+
+    return brentq(gap, PU, 2.5 * PU, xtol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["pi-1", "mpc-1c"])
+def test_ramp_to_two_pu_under_7_nm_tracks_within_the_current_limit(name: str) -> None:
+    ctrl = make_controller(name, MOTOR, INVERTER)
+    r = simulate(ctrl, ramp_scenario(2.0 * PU, [(0.0, 7.0)], 2.5), MOTOR, INVERTER)
+    assert r.status == "ok"
+    ss = window(r, 2.0, 2.5)
+    error = np.abs(r.w_m[ss] - r.w_ref[ss]) / r.w_ref[ss]
+    assert error.max() < 0.01
+    assert np.max(np.hypot(r.i_d, r.i_q)) <= 1.02 * MOTOR.I_max
+    # field-weakened: the d current is far below the MTPA value of 7 N m (-0.5 A)
+    assert np.mean(r.i_d[ss]) < -5.0
+
+
+@pytest.mark.parametrize("name", ["pi-1", "mpc-1c"])
+def test_beyond_the_envelope_settles_where_it_meets_the_load_and_recovers(name: str) -> None:
+    w_env = envelope_speed(14.0)
+    assert 1.3 * PU < w_env < 1.5 * PU  # the demand, 1.5 p.u., is beyond the envelope
+    ctrl = make_controller(name, MOTOR, INVERTER)
+    sc = ramp_scenario(1.5 * PU, [(0.0, 14.0), (2.0, 7.0)], 3.0)
+    r = simulate(ctrl, sc, MOTOR, INVERTER)
+    settled = np.mean(r.w_m[window(r, 1.6, 2.0)])
+    assert abs(settled - w_env) / w_env < 0.02
+    after = r.w_m[window(r, 2.0, 3.0)]
+    assert after.max() < 1.05 * 1.5 * PU  # no windup: no overshoot above 5 %
+    assert abs(np.mean(r.w_m[window(r, 2.7, 3.0)]) - 1.5 * PU) < 0.01 * 1.5 * PU
+    assert np.max(np.hypot(r.i_d, r.i_q)) <= 1.02 * MOTOR.I_max
+
+
+def test_cascade_envelope_fraction_on_the_dynamometer() -> None:
+    """At 10 kHz (the continuous envelope is the limit of the sampled drive as the pulse
+    ratio grows; at 1 kHz the rotor turns 1.2 rad per period at 2.5 p.u.)."""
+    inverter = InverterParams(k_u=0.9, f_sw=10_000.0)
+    ctrl = make_controller("pi-1", MOTOR, inverter)
+    for pu in (0.5, 1.0, 1.5, 2.0, 2.5):
+        m = measured_torque(ctrl, MOTOR, inverter, pu * PU)
+        assert 0.97 <= m.fraction <= 1.0 + 1e-3, (pu, m)
+        assert m.peak_current_A <= 1.02 * MOTOR.I_max
+
+
+def test_measured_torque_of_a_free_shaft_is_zero_at_zero_demand() -> None:
+    """The dynamometer's energy torque equals the sampled one when the rotor turns little
+    per period (0.5 p.u., 10 kHz), and the envelope at standstill is T_MTPA(I_max)."""
+    inverter = InverterParams(k_u=0.9, f_sw=10_000.0)
+    m = measured_torque(make_controller("pi-1", MOTOR, inverter), MOTOR, inverter, 0.5 * PU)
+    assert m.torque_nm == pytest.approx(m.sampled_torque_nm, rel=1e-3)
+    assert m.torque_max_nm == pytest.approx(torque_envelope(MOTOR, inverter).torque_mtpa_nm)
+
+
+def rated_point(motor) -> tuple[float, float]:
+    """Rated speed and torque (rad/s, N m): the ratings, else the motor file's T_L_nom, and
+    the paper's 10 rad/s for its motor."""
+    return (motor.w_rated or 10.0), (motor.T_rated or motor.T_L_nom)
+
+
+@pytest.mark.parametrize("motor_name", sorted(motor_library()))
+@pytest.mark.parametrize("name", names(closed_loop_only=True))
+def test_every_controller_reaches_the_rated_point_without_a_limiter(
+    motor_name: str, name: str
+) -> None:
+    """No tuning option: the rated speed under rated torque (the load applied once the speed
+    is reached), no limiter acting over the last 0.3 s."""
+    motor = load_motor(motor_name)
+    inverter = InverterParams(delay=1 if name.endswith("d") else 0)
+    w, T = rated_point(motor)
+    ctrl = make_controller(name, motor, inverter)
+    t_acc = max(0.5, 3.0 * motor.J * w / (0.5 * torque_envelope(motor, inverter).torque_mtpa_nm))
+    t_end = round(t_acc + 1.0, 3)
+    sc = ramp_like(w, t_acc, [(t_acc, T)], t_end, inverter.T_s)
+    r = simulate(ctrl, sc, motor, inverter)
+    assert r.status == "ok"
+    k0 = int(round((t_end - 0.3) / inverter.T_s))
+    assert abs(np.mean(r.w_m[k0:]) - w) < 0.01 * w
+    assert not np.any(r.flags[k0:] & (LIMIT_VOLTAGE | LIMIT_CURRENT))
+
+
+def ramp_like(w, t_ramp, load, t_end, T_s) -> Scenario:
+    n = max(1, int(round(0.8 * t_ramp / T_s)))
+    steps = tuple((k * T_s, w * k / n) for k in range(1, n + 1))
+    return Scenario(
+        name="rated",
+        t_end=t_end,
+        speed_ref=SpeedReference(steps=steps),
+        load=LoadTorque.step_profile(load),
+    )
+
+
+def test_round_limit_keeps_the_d_axis() -> None:
+    from pmsmlab.control.envelope_control import limit_round
+
+    # inside: unchanged; beyond: v_d kept, v_q what is left of the disc
+    assert limit_round(100.0, 100.0, 300.0) == (100.0, 100.0, False, False)
+    v_d, v_q, c_d, c_q = limit_round(-200.0, 300.0, 250.0)
+    assert (v_d, c_d, c_q) == (-200.0, False, True)
+    assert v_q == pytest.approx(math.sqrt(250.0**2 - 200.0**2), rel=1e-15)
+    v_d, v_q, c_d, c_q = limit_round(-400.0, -10.0, 250.0)
+    assert (v_d, v_q, c_d, c_q) == (-250.0, 0.0, True, True)
