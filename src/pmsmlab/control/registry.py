@@ -39,6 +39,11 @@ from pmsmlab.params.motor import Motor
 
 Factory = Callable[..., Controller]
 
+#: Sides of the constrained MPC's current polygon when its limit is the motor's ``I_max``
+#: (the drive defaults): inscribed at ``cos(π/24) = 0.991 I_max`` (the 12-gon with the paper's
+#: explicit 20 A: 0.966), so that the envelope it reaches is within 1 % of the motor's.
+MOTOR_LIMIT_SIDES = 24
+
 
 def _open_loop(
     motor: MotorParams, inverter: InverterParams, settings: OpenLoopSettings
@@ -109,6 +114,7 @@ def _mpc_qp(preview: bool) -> Factory:
             V_dc=inverter.V_dc,
             n_delay=n_delay,
             U_max=inverter.U_max,
+            n_sides=12 if settings.i_max is not None else MOTOR_LIMIT_SIDES,
         )
 
     factory.__doc__ = (
