@@ -17,7 +17,7 @@ from pmsmlab.api import make_controller, simulate
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE
 from pmsmlab.control.registry import names
 from pmsmlab.engine.scenario import Scenario, SpeedReference
-from pmsmlab.params import InverterParams
+from pmsmlab.params import InverterParams, SimulationParams
 from pmsmlab.params.library import load_motor, motor_library
 from pmsmlab.plant.load import LoadTorque
 
@@ -102,10 +102,14 @@ def test_measured_torque_of_a_free_shaft_is_zero_at_zero_demand() -> None:
     assert m.torque_max_nm == pytest.approx(torque_envelope(MOTOR, inverter).torque_mtpa_nm)
 
 
-def rated_point(motor) -> tuple[float, float]:
-    """Rated speed and torque (rad/s, N m): the ratings, else the motor file's T_L_nom, and
-    the paper's 10 rad/s for its motor."""
-    return (motor.w_rated or 10.0), (motor.T_rated or motor.T_L_nom)
+def rated_point(motor, inverter) -> tuple[float, float]:
+    """Rated speed and torque (rad/s, N m): the ratings; without a rated speed the paper's
+    10 rad/s (its motor); without a rated torque the file's T_L_nom, at most half of
+    T_MTPA(I_max) (the Paderborn file's T_L_nom is T_MTPA(I_max) itself: a load no
+    controller can accelerate against within the current limit)."""
+    T_mtpa = torque_envelope(motor, inverter, [0.0]).torque_mtpa_nm
+    T = motor.T_rated if motor.T_rated is not None else min(motor.T_L_nom, 0.5 * T_mtpa)
+    return (motor.w_rated or 10.0), T
 
 
 @pytest.mark.parametrize("motor_name", sorted(motor_library()))
@@ -113,25 +117,36 @@ def rated_point(motor) -> tuple[float, float]:
 def test_every_controller_reaches_the_rated_point_without_a_limiter(
     motor_name: str, name: str
 ) -> None:
-    """No tuning option: the rated speed under rated torque (the load applied once the speed
-    is reached), no limiter acting over the last 0.3 s."""
+    """No tuning option: the speed reference ramped to the rated speed, then the load ramped
+    to the rated torque; at the rated point no limiter acts over the last 0.3 s. The inverter
+    is the default one (1 kHz) but for a rated electrical speed above 1000 rad/s (the 6000 rpm
+    servo: 1885 rad/s, the rotor would turn 1.9 rad per period; the PIs need 4 kHz there)."""
     motor = load_motor(motor_name)
-    inverter = InverterParams(delay=1 if name.endswith("d") else 0)
-    w, T = rated_point(motor)
+    w_r = motor.n_p * (motor.w_rated or 10.0)
+    inverter = InverterParams(
+        delay=1 if name.endswith("d") else 0, f_sw=1000.0 if w_r <= 1000.0 else 4000.0
+    )
+    w, T = rated_point(motor, inverter)
     ctrl = make_controller(name, motor, inverter)
-    t_acc = max(0.5, 3.0 * motor.J * w / (0.5 * torque_envelope(motor, inverter).torque_mtpa_nm))
-    t_end = round(t_acc + 1.0, 3)
-    sc = ramp_like(w, t_acc, [(t_acc, T)], t_end, inverter.T_s)
-    r = simulate(ctrl, sc, motor, inverter)
+    T_mtpa = torque_envelope(motor, inverter, [0.0]).torque_mtpa_nm
+    t_acc = max(0.3, 4.0 * motor.J * w / T_mtpa)  # a quarter of the torque accelerates
+    t_end = round(t_acc + 3.3, 3)  # PI-2's speed zero, 0.03 w_cw, settles in about 3 s
+    sc = rated_run(w, T, t_acc, t_end, inverter.T_s)
+    sim = SimulationParams(i_trip=max(200.0, 3.0 * motor.I_max))  # 200 A: the paper's trip
+    r = simulate(ctrl, sc, motor, inverter, sim)
     assert r.status == "ok"
     k0 = int(round((t_end - 0.3) / inverter.T_s))
     assert abs(np.mean(r.w_m[k0:]) - w) < 0.01 * w
     assert not np.any(r.flags[k0:] & (LIMIT_VOLTAGE | LIMIT_CURRENT))
 
 
-def ramp_like(w, t_ramp, load, t_end, T_s) -> Scenario:
-    n = max(1, int(round(0.8 * t_ramp / T_s)))
+def rated_run(w: float, T: float, t_acc: float, t_end: float, T_s: float) -> Scenario:
+    """The speed reference ramped from 0 to ``w`` over ``t_acc``, then the load from 0 to
+    ``T`` over 0.3 s (one step per period), then held until ``t_end``."""
+    n = max(1, int(round(t_acc / T_s)))
     steps = tuple((k * T_s, w * k / n) for k in range(1, n + 1))
+    m = int(round(0.3 / T_s))
+    load = [(t_acc + k * T_s, T * k / m) for k in range(1, m + 1)]
     return Scenario(
         name="rated",
         t_end=t_end,

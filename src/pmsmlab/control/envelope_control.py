@@ -39,9 +39,11 @@ from pmsmlab.control.operating_limits import DriveModel, steady_torque
 #: The field-weakening laws by setting name, as the compiled steps read them.
 FW_OFF, FW_VOLTAGE, FW_FEEDFORWARD, FW_FREE = 0, 1, 2, 3
 FW_CODES = {"off": FW_OFF, "voltage": FW_VOLTAGE, "feedforward": FW_FEEDFORWARD, "free": FW_FREE}
-#: The voltage the field weakening regulates ``|v*|`` to, as a fraction of ``U_max``: the
-#: limiter stays inactive in steady state (0.1 % below it).
+#: The voltage the field weakening regulates ``|v*|`` to, ``(1 − headroom) U_max``: the
+#: limiter stays inactive in steady state, 0.1 % below it for the cascade, 2 % for the MPC
+#: (whose command moves more from sample to sample).
 FW_HEADROOM = 1e-3
+MPC_FW_HEADROOM = 2e-2
 
 
 @nb.njit(cache=True, inline="always")

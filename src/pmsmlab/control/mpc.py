@@ -35,7 +35,7 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_VOLTAGE, STEP_FAILED, LinearController, RecordController
-from pmsmlab.control.envelope_control import FW_CODES, FW_HEADROOM
+from pmsmlab.control.envelope_control import FW_CODES, MPC_FW_HEADROOM
 from pmsmlab.control.mpc_envelope import fw_references, limit_command
 from pmsmlab.control.mpc_increment import first_increment
 from pmsmlab.control.mpc_model import (
@@ -117,6 +117,7 @@ def mpc_coefficients(
     preview: bool,
     v_max: float | None = None,
     U_max: float | None = None,
+    headroom: float = MPC_FW_HEADROOM,
 ) -> MPCCoefficients:
     """The coefficient record of an MPC on ``motor`` at the period ``T_s``.
 
@@ -136,6 +137,8 @@ def mpc_coefficients(
     U_max : float, optional
         The inverter's ``k_u V_dc/√3`` (V); default that of
         :class:`~pmsmlab.params.InverterParams`.
+    headroom : float
+        The field weakening regulates ``|u|`` to ``(1 − headroom) U_max``.
     """
     model = drive_model(motor, None, None, U_max)
     clip_v = settings.v_max if v_max is None else v_max
@@ -163,7 +166,7 @@ def mpc_coefficients(
         round=clip_v is None,
         fw=FW_CODES[settings.fw],
         w_fw=float(settings.w_fw),
-        drive=model._replace(U_max=model.U_max * (1.0 - FW_HEADROOM)),
+        drive=model._replace(U_max=model.U_max * (1.0 - headroom)),
     )
 
 
@@ -338,11 +341,15 @@ class MPC(RecordController):
         self.use_preview = preview
         self.preview = self.N if preview else 0
         self.coef = mpc_coefficients(
-            motor, self.T_s, self.options, preview, self._v_max(), self.U_max
+            motor, self.T_s, self.options, preview, self._v_max(), self.U_max, self.headroom
         )
         self._check_hessian()
         self._set_records(self.coef, self._initial_state())
         self.reset()
+
+    #: The field weakening's headroom below ``U_max`` (the command moves about 1 % from
+    #: sample to sample under switched modulation; the round limit is hard).
+    headroom: float = MPC_FW_HEADROOM
 
     def _v_max(self) -> float | None:
         return self.options.v_max

@@ -127,6 +127,9 @@ class ConstrainedMPC(MPC):
 
     reads_angle = True
     settings_class = ConstrainedMPCSettings
+    #: The field weakening's headroom: the hexagon beyond its inscribed circle takes the
+    #: command's ripple.
+    headroom = FW_HEADROOM
 
     def __init__(
         self,
@@ -147,7 +150,7 @@ class ConstrainedMPC(MPC):
         self.V_dc = positive("mpc.V_dc", V_dc)
         self.current_limit = float(motor.I_max if self.options.i_max is None else self.i_max)
         if self.options.margin is None:  # the inscribed circle at U_max = k_u V_dc/√3
-            U = self.coef.drive.U_max / (1.0 - FW_HEADROOM)
+            U = self.coef.drive.U_max / (1.0 - self.headroom)
             self.hexagon_margin = max(0.0, 1.0 - U / (self.V_dc / math.sqrt(3.0)))
         else:
             self.hexagon_margin = float(self.margin)
