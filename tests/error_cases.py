@@ -336,6 +336,21 @@ CASES: list[Case] = [
         2,
         "controller.N: does not apply to pi-1, pi-2",
     ),
+    Case("stiffness --k-u 1.2", 2, "inverter.k_u: must be <= 2/sqrt(3) = 1.154701"),
+    Case("stiffness --k-u 0", 2, "inverter.k_u: must be > 0, got 0"),
+    Case("stiffness --k-u nan", 2, "inverter.k_u: must be finite, got nan"),
+    Case("stiffness --fw nope", 2, "argument --fw: invalid choice: 'nope'"),
+    Case("stiffness --controllers pi-1 --fw free", 2, "pi.fw: must be one of voltage"),
+    Case(
+        "stiffness --controllers mpc-1 --fw free",
+        2,
+        "mpc.fw: 'free' needs the constrained MPC's voltage constraint",
+    ),
+    Case(
+        "stiffness --controllers pi-1 --fw voltage --v-max 200",
+        2,
+        "pi.fw: 'voltage' needs the inverter's round voltage limit",
+    ),
 ]
 
 #: The user's controllers of the cases above: each hook of the interface raising.

@@ -171,6 +171,8 @@ def plant_from_args(args: argparse.Namespace):
     changes: dict = {}
     if args.v_dc is not None:
         changes["V_dc"] = args.v_dc
+    if getattr(args, "k_u", None) is not None:
+        changes["k_u"] = args.k_u
     for name in ("delay", "dead_time", "V_0", "r_on"):
         if getattr(args, name, None) is not None:
             changes[name] = getattr(args, name)

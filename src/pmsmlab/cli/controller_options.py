@@ -75,9 +75,15 @@ def _default_text(f: dataclasses.Field) -> str:
             return "on" if v else "off"
         return f"{v:g}" if isinstance(v, float) else ("none" if v is None else str(v))
 
+    from pmsmlab.control.settings import DRIVE_DEFAULTS
+
+    others = {show(d[f.name]) for d in DRIVE_DEFAULTS.values() if f.name in d}
+    tail = f"; other motors: {' / '.join(sorted(others))}" if others else ""
+    if f.name == "w_z_factor":
+        tail = "; other motors: w_z_ratio = the ratio this gives on the paper's motor"
     if len(values) == 1:
-        return f"[{show(values[0])}]"
-    return "[" + ", ".join(f"{show(v)} ({k})" for k, v in by_ctrl.items()) + "]"
+        return f"[{show(values[0])}{' on the paper motor' if tail else ''}{tail}]"
+    return "[" + ", ".join(f"{show(v)} ({k})" for k, v in by_ctrl.items()) + tail + "]"
 
 
 def _kwargs(cls: type, f: dataclasses.Field, labels: list[str]) -> dict:
@@ -122,7 +128,17 @@ def option_specs(open_loop: bool = False) -> list[OptionSpec]:
     specs = []
     for fl, (cls, f, names, labels) in seen.items():
         dest = names[0] if len(names) == 1 else fl[2:].replace("-", "_")
-        specs.append(OptionSpec(fl, dest, tuple(names), _kwargs(cls, f, labels)))
+        kwargs = _kwargs(cls, f, labels)
+        if "choices" in kwargs:  # a flag several families share: every family's choices
+            every = [
+                c
+                for k in families
+                for g in dataclasses.fields(k)
+                if g.name == f.name
+                for c in (g.metadata.get("choices") or ())
+            ]
+            kwargs["choices"] = tuple(dict.fromkeys(every))
+        specs.append(OptionSpec(fl, dest, tuple(names), kwargs))
     return specs
 
 

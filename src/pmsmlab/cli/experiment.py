@@ -25,6 +25,7 @@ RUN_OPTIONS = (
     "inverter",
     "modulation",
     "v_dc",
+    "k_u",
     "delay",
     "controller_file",
 )

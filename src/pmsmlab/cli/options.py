@@ -117,6 +117,14 @@ def add_inverter(p: argparse.ArgumentParser, delay: bool = True, modulation: boo
             "voltage) [switched]",
         )
     g.add_argument("--v-dc", type=float, metavar="VOLTS", help="DC-link voltage, V [540]")
+    if modulation:
+        g.add_argument(
+            "--k-u",
+            type=float,
+            metavar="K",
+            help="voltage utilization: the controllers' limit |v| <= K V_dc/sqrt3, in "
+            "(0, 2/sqrt3] (the paper's motor keeps its ±200 V per axis) [0.95]",
+        )
     if not delay:
         return
     g.add_argument(
