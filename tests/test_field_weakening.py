@@ -165,3 +165,40 @@ def test_round_limit_keeps_the_d_axis() -> None:
     assert v_q == pytest.approx(math.sqrt(250.0**2 - 200.0**2), rel=1e-15)
     v_d, v_q, c_d, c_q = limit_round(-400.0, -10.0, 250.0)
     assert (v_d, v_q, c_d, c_q) == (-250.0, 0.0, True, True)
+
+
+def test_design_warnings_name_what_makes_no_sense_for_the_motor() -> None:
+    from dataclasses import replace
+
+    from pmsmlab.control.pi_design import design_imc, design_warnings
+
+    with_friction = replace(MOTOR, B_m=1e-3)  # the paper's rule: 6000 B_m/J = 400 rad/s
+    d = design_imc(with_friction, w_z_factor=6000.0)
+    assert d.w_z == pytest.approx(400.0)
+    (line,) = design_warnings(with_friction, d, 1e-3)
+    assert line.startswith("design.w_z: the speed zero 400 rad/s is above the speed bandwidth")
+    (line,) = design_warnings(MOTOR, design_imc(MOTOR, w_z_factor=6000.0), 1e-3)
+    assert "no integral action" in line and "1.06 rad/s low per N m" in line  # 1/(J w_cw)
+    assert design_warnings(MOTOR, design_imc(MOTOR, w_z=37.5), 1e-3) == []
+    fast = design_imc(MOTOR, w_ci=1000.0, w_z=37.5)  # above 2 pi/T_s / 10 = 628 rad/s
+    assert [w.split(":")[0] for w in design_warnings(MOTOR, fast, 1e-3)] == ["design.w_ci"]
+    servo = load_motor("siemens-1ft7044")  # 1885 rad/s electrical: 1.9 rad per period
+    lines = design_warnings(servo, design_imc(servo, w_z=37.5), 1e-3)
+    assert [w.split(":")[0] for w in lines] == ["T_s"]
+    assert design_warnings(servo, design_imc(servo, w_z=37.5, T_s=2.5e-4), 2.5e-4) == []
+
+
+def test_tune_warns_on_the_paper_rule_off_its_motor(tmp_path, capsys) -> None:
+    from pmsmlab.cli.main import main
+
+    f = tmp_path / "m.toml"
+    f.write_text(
+        '[motor]\nbase = "defaults"\nR = 3.6\nL_d = 0.036\nL_q = 0.051\nJ = 0.015\n'
+        "B_m = 1e-3\nP = 6\nk_e = 1.635\nT_L_nom = 14.0\nI_max = 9.12\n"
+    )
+    assert main(["tune", "--motor", str(f), "--w-z-factor", "6000"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the speed zero 400 rad/s is above the speed bandwidth" in err[0]
+    assert main(["tune", "--motor", str(f)]) == 0  # the presets keep the paper's ratio
+    out = capsys.readouterr()
+    assert out.err == "" and "37.548" in out.out and "1.8774" in out.out

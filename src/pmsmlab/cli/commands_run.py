@@ -182,12 +182,31 @@ def cmd_tune(args: argparse.Namespace) -> int:
     positive("--f-sw", args.f_sw)
     from pmsmlab.control.settings import PI_PRESETS
 
+    import warnings
+
+    from pmsmlab.control.pi_design import design_warnings
+    from pmsmlab.control.settings import is_paper_motor, zero_ratio
+    from pmsmlab.errors import PmsmlabWarning
+
     factors = args.w_z_factor or list(PI_PRESETS.values())
     labels = ["PI-1", "PI-2"] if not args.w_z_factor else [f"PI(w_z={f:g}B/J)" for f in factors]
+    # the presets off the paper's motor keep the ratio w_z/w_cw of the paper's rule on its motor
+    by_ratio = not args.w_z_factor and not is_paper_motor(motor)
+    T_s = 1.0 / args.f_sw
     designs = [
-        design_imc(motor, w_ci=args.w_ci, w_cw=args.w_cw, w_z_factor=f, T_s=1.0 / args.f_sw)
+        design_imc(
+            motor,
+            w_ci=args.w_ci,
+            w_cw=args.w_cw,
+            w_z_factor=f,
+            T_s=T_s,
+            w_z=zero_ratio(f) * args.w_cw if by_ratio else None,
+        )
         for f in factors
     ]
+    for lab, d in zip(labels, designs, strict=True):
+        for line in design_warnings(motor, d, T_s):
+            warnings.warn(f"{lab}: {line}", PmsmlabWarning, stacklevel=2)
     rows = [
         {
             "loop": f"{lab}_speed",

@@ -223,3 +223,57 @@ def design_table(design: CascadeDesign) -> list[dict]:
             {"loop": loop, "w_z_rad_s": g.w_z, "K_p": g.K_p, "K_i": g.K_i, "w_c_rad_s": design.w_ci}
         )
     return rows
+
+
+#: The largest current bandwidth (rad/s) per unit of the control rate ``2π/T_s`` without a
+#: warning: a tenth (the paper's 628 rad/s at 1 kHz is at it).
+BANDWIDTH_PER_RATE = 0.1
+#: The largest rotor angle per control period (rad) at the rated speed without a warning
+#: (measured: the PI cascade holds the 6000 rpm servo at 4 kHz, 0.47 rad, not at 1 kHz, 1.9).
+ANGLE_PER_PERIOD = 1.0
+
+
+def design_warnings(motor: Motor, design: CascadeDesign, T_s: float) -> list[str]:
+    """What makes no sense in a cascade design for this motor and rate (one line each):
+    a speed zero above the speed bandwidth (the integral then acts before the loop's
+    proportional design, and the speed loop overshoots), none at all (no integral action: the
+    speed settles ``T_L / (J ω_cω)`` low per N m of load), a current bandwidth above
+    :data:`BANDWIDTH_PER_RATE` of the rate, and a rated speed at which the rotor turns more
+    than :data:`ANGLE_PER_PERIOD` per period.
+
+    Parameters
+    ----------
+    motor : Motor
+        The design motor (its optional ``w_rated``, rad/s).
+    design : CascadeDesign
+        The design.
+    T_s : float
+        Control period (s).
+    """
+    out = []
+    if design.w_z > design.w_cw:
+        out.append(
+            f"design.w_z: the speed zero {design.w_z:.4g} rad/s is above the speed bandwidth "
+            f"w_cw = {design.w_cw:g} rad/s (the paper's rule w_z_factor B_m/J fits its motor "
+            "only: a smaller factor, or the ratio w_z/w_cw the presets keep off it)"
+        )
+    elif design.w_z == 0.0:
+        out.append(
+            f"design.w_z: 0 (B_m = {motor.B_m:g}): the speed PI has no integral action and "
+            f"settles {1.0 / (motor.J * design.w_cw):.3g} rad/s low per N m of load"
+        )
+    rate = 2.0 * math.pi / T_s
+    if design.w_ci > BANDWIDTH_PER_RATE * rate:
+        out.append(
+            f"design.w_ci: {design.w_ci:g} rad/s is above a tenth of the control rate "
+            f"2 pi/T_s = {rate:.5g} rad/s: the sampled loop's delay takes over its phase margin"
+        )
+    w_rated = getattr(motor, "w_rated", None)
+    if w_rated is not None and motor.n_p * w_rated * T_s > ANGLE_PER_PERIOD:
+        out.append(
+            f"T_s: at the rated speed {w_rated:g} rad/s the rotor turns "
+            f"{motor.n_p * w_rated * T_s:.2g} rad per period (> {ANGLE_PER_PERIOD:g}): raise "
+            f"the switching frequency above {motor.n_p * w_rated / ANGLE_PER_PERIOD:.4g} Hz"
+        )
+    return out
+
