@@ -202,3 +202,38 @@ def test_tune_warns_on_the_paper_rule_off_its_motor(tmp_path, capsys) -> None:
     assert main(["tune", "--motor", str(f)]) == 0  # the presets keep the paper's ratio
     out = capsys.readouterr()
     assert out.err == "" and "37.548" in out.out and "1.8774" in out.out
+
+
+@pytest.mark.parametrize(
+    "law, w_pu, T_L, freqs",
+    [
+        ("voltage", 2.0, 4.0, (2.0, 5.0, 10.0, 20.0)),
+        ("voltage", 1.5, 7.0, (2.0, 5.0, 10.0)),
+        ("feedforward", 2.0, 4.0, (2.0, 5.0, 10.0)),
+    ],
+)
+def test_linear_prediction_at_field_weakening_points(law, w_pu, T_L, freqs) -> None:
+    """The cascade's linear model with its field weakening (the voltage law's Δi_d a fourth
+    state; the feed-forward solve's slopes in T* and ω_r) at the d current the law settles
+    to, against switched-mode stiffness sweeps (0.05 N m: the law keeps |v| 0.1 % below the
+    limiter) within 0.3 dB."""
+    from pmsmlab.analysis.fw_operating import fw_operating_point
+    from pmsmlab.analysis.sweep import run_sweep
+    from pmsmlab.analysis.sweep_settings import SweepSettings
+    from pmsmlab.report.sweeps import rows
+
+    ctrl = make_controller("pi-1", MOTOR, INVERTER, fw=law)
+    op = fw_operating_point(MOTOR, INVERTER, w_pu * PU, T_L, law, ctrl.reference_model)
+    assert op.i_d < -4.0  # field-weakened (MTPA: -0.2 A at 4 N m, -0.5 A at 7 N m)
+    lin = ctrl.linearize(op.i_d, op.i_q, op.w_m)
+    assert lin.A.shape == ((4, 4) if law == "voltage" else (3, 3))
+    s = SweepSettings(kind="stiffness", frequencies=freqs, w_m=w_pu * PU, T_L=T_L, amplitude=0.05)
+    table = rows(
+        run_sweep(
+            s, ["pi-1"], MOTOR, INVERTER, {"fw": law}, executor="serial", progress=False
+        )
+    )
+    assert len(table) == len(freqs)
+    for r in table:
+        assert not r["limiter_active"], r
+        assert abs(r["delta_db"]) < 0.3, r
