@@ -237,3 +237,20 @@ def test_linear_prediction_at_field_weakening_points(law, w_pu, T_L, freqs) -> N
     for r in table:
         assert not r["limiter_active"], r
         assert abs(r["delta_db"]) < 0.3, r
+
+
+def test_motors_table_gives_the_paper_motor_no_corner_speed(capsys) -> None:
+    """R I_max = 15.5 Ω × 20 A = 310 V is above U_max = 0.95 × 540/√3 = 296.2 V: the MTPA
+    point at I_max is outside the voltage limit at standstill, so the paper's motor has no
+    corner speed (not 0), and its envelope at standstill is 1.5 k_e U_max/R."""
+    from pmsmlab.cli.main import main
+    from pmsmlab.params import MotorParams
+
+    assert main(["motors"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    (paper,) = [line for line in out if line.startswith("paper ")]
+    assert paper.split()[6] == "none*"
+    m, U = MotorParams(), InverterParams().U_max
+    T0 = 1.5 * m.k_e * U / m.R  # i_q = U/R at standstill, i_d = 0
+    assert f"the envelope at standstill is {T0:.4g} N m" in out[-1]
+    assert torque_envelope(m, InverterParams(), [0.0]).torque_max_nm[0] == pytest.approx(T0)

@@ -34,7 +34,10 @@ def _speed(w: float) -> str:
 
 def cmd_motors(args: argparse.Namespace) -> int:
     """Print the shipped motors: name, kind, current limit, ratings, the envelope's
-    ``T_MTPA(I_max)``, corner and maximum speed on the default inverter, and the source.
+    ``T_MTPA(I_max)``, corner and maximum speed on the default inverter, and the source. A
+    motor whose ``R I_max`` already exceeds ``U_max`` has no corner speed (the MTPA point
+    at ``I_max`` is outside the voltage limit at standstill): shown ``none*`` with a note
+    giving the envelope's torque at standstill.
 
     Parameters
     ----------
@@ -51,14 +54,25 @@ def cmd_motors(args: argparse.Namespace) -> int:
         f"{'T_MTPA/Nm':>9} {'w_corner':>8} {'w_max':>6}  source "
         f"(speeds in rad/s at V_dc = {inv.V_dc:g} V, k_u = {inv.k_u:g})"
     )
+    notes = []
     for name, path in motor_library().items():
         motor = load_motor(path)
         env = torque_envelope(motor, inv, [0.0])
         T = "-" if motor.T_rated is None else f"{motor.T_rated:g}"
         w = "-" if motor.w_rated is None else f"{motor.w_rated:.0f}"
+        corner = _speed(env.corner_speed_rad_s)
+        if motor.R * motor.I_max >= env.U_max:  # the MTPA point at I_max is never reachable
+            corner = "none*"
+            notes.append(
+                f"* {name}: R I_max = {motor.R * motor.I_max:.4g} V >= U_max = "
+                f"{env.U_max:.4g} V: the voltage limit binds from standstill, no corner "
+                f"speed; the envelope at standstill is {env.torque_max_nm[0]:.4g} N m"
+            )
         print(
             f"{name:<20} {motor.kind:<8} {motor.I_max:>8.4g} {T:>10} {w:>8} "
-            f"{env.torque_mtpa_nm:>9.4g} {_speed(env.corner_speed_rad_s):>8} "
+            f"{env.torque_mtpa_nm:>9.4g} {corner:>8} "
             f"{_speed(env.max_speed_rad_s):>6}  {about(path).get('source', '')}"
         )
+    for line in notes:
+        print(line)
     return 0
