@@ -171,7 +171,7 @@ def plant_from_args(args: argparse.Namespace):
     changes: dict = {}
     if args.v_dc is not None:
         changes["V_dc"] = args.v_dc
-    for name in ("delay", "dead_time", "V_0", "r_on"):
+    for name in ("k_u", "delay", "dead_time", "V_0", "r_on"):
         if getattr(args, name, None) is not None:
             changes[name] = getattr(args, name)
     if changes:

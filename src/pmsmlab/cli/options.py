@@ -117,6 +117,14 @@ def add_inverter(p: argparse.ArgumentParser, delay: bool = True, modulation: boo
             "voltage) [switched]",
         )
     g.add_argument("--v-dc", type=float, metavar="VOLTS", help="DC-link voltage, V [540]")
+    if modulation:
+        g.add_argument(
+            "--k-u",
+            type=float,
+            dest="k_u",
+            metavar="K",
+            help="voltage utilization: U_max = K V_dc/sqrt(3), in (0, 2/sqrt(3)] [0.95]",
+        )
     if not delay:
         return
     g.add_argument(

@@ -14,7 +14,7 @@ from argparse import SUPPRESS
 from collections.abc import Callable, Sequence
 
 from pmsmlab import __version__
-from pmsmlab.cli import options, robustness, texts
+from pmsmlab.cli import envelope, options, robustness, texts
 from pmsmlab.cli.commands_run import DEFAULT_CONTROLLER, cmd_compare, cmd_simulate, cmd_tune
 from pmsmlab.cli.commands_sweep import cmd_reproduce, cmd_study_switching, cmd_sweep
 from pmsmlab.cli.experiment import cmd_scenarios
@@ -237,6 +237,7 @@ BUILDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "robustness": robustness.add_options,
     "scenarios": _scenarios,
     "motors": _motors,
+    "envelope": envelope.add_options,
     "export": _export,
     "reproduce": _reproduce,
     "study": _study,

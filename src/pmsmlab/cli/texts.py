@@ -104,7 +104,20 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "List the shipped motor files: kind, current limit, ratings, the largest torque within\n"
         "the current limit, the corner and maximum speeds on the default inverter, and the\n"
         "source each file cites. Any of them is usable as --motor NAME.",
-        "  pmsmlab motors\n  pmsmlab simulate --controller pi-1 --motor motulator-2p2kw",
+        "  pmsmlab motors\n  pmsmlab simulate --controller pi-1 --motor motulator-ipmsm-2kw",
+    ),
+    "envelope": (
+        "the torque-speed envelope and each controller on a dynamometer across it",
+        "The motor's physical envelope within its current limit I_max and the inverter's\n"
+        "U_max = k_u V_dc/sqrt(3) (R included: MTPA, FW, MTPV regions, corner and maximum\n"
+        "speed), the steady torque each controller delivers with the shaft held by a\n"
+        "dynamometer and the speed reference above it, and the speed bandwidth and 2/20 Hz\n"
+        "stiffness at half the envelope torque across the plane (linear, a seeded subset\n"
+        "checked by simulated sweeps). Writes envelope.csv, envelope_measured.csv,\n"
+        "envelope_dynamics.csv, envelope.json and two figures.",
+        "  pmsmlab envelope --motor motulator-ipmsm-2kw --k-u 0.9\n"
+        "  pmsmlab envelope --motor my_motor.toml --controllers pi-1,mpc-1c --speeds 0,100,200\n"
+        "  pmsmlab envelope --motor siemens-1ft7044 --report --out runs/servo",
     ),
     "export": (
         "write a controller as C99 for a microcontroller, and measure its cost",
