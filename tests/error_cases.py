@@ -40,6 +40,7 @@ class Case:
 
 S = "simulate --t-end 0.01 --no-plot"
 SW = "stiffness --quiet --serial --controllers pi-1"
+EN = "envelope --quiet --serial --motor motulator-ipmsm-2kw --controllers pi-1"
 CASES: list[Case] = [
     # simulate: names and numbers
     Case("simulate --controller nope", 2, "controller: unknown 'nope' (valid: open-loop"),
@@ -336,6 +337,23 @@ CASES: list[Case] = [
         2,
         "controller.N: does not apply to pi-1, pi-2",
     ),
+    # envelope: the speeds, the study's settings, the inverter's k_u
+    Case(f"{EN} --speeds=", 2, "--speeds: give at least one speed (rad/s)"),
+    Case(f"{EN} --speeds=0,-5", 2, "--speeds: must be >= 0 rad/s, got -5"),
+    Case(f"{EN} --speeds=0,nan", 2, "--speeds: must be finite, got nan"),
+    Case(f"{EN} --speeds=0,abc", 2, "--speeds: expected comma-separated numbers, got '0,abc'"),
+    Case(f"{EN} --speeds=0,1e5", 2, "--speeds: 100000 rad/s is beyond 10 times the maximum speed"),
+    Case(
+        "envelope --quiet --serial --motor paderborn-ipmsm --speeds=0,1e6",
+        2,
+        "--speeds: 1e+06 rad/s is beyond 10 times the default top speed (MTPV)",
+    ),
+    Case(f"{EN} --k-u=1.3", 2, "inverter.k_u: must be <= 2/sqrt(3)"),
+    Case(f"{EN} --k-u=0", 2, "inverter.k_u: must be > 0, got 0"),
+    Case(f"{EN} --per-unit=0", 2, "--per-unit: give positive finite per-unit speeds"),
+    Case(f"{EN} --t-end=0", 2, "--t-end: must be a positive number of seconds, got 0"),
+    Case(f"{EN} --check-points=-1", 2, "--check-points: must be >= 0, got -1"),
+    Case("envelope --quiet --serial --controllers pi-1,nope", 2, "controller: unknown 'nope'"),
 ]
 
 #: The user's controllers of the cases above: each hook of the interface raising.

@@ -36,6 +36,12 @@ CSV, MEASURED_CSV, DYNAMICS_CSV = (
 )
 JSON = Path("envelope.json")
 FIG_TORQUE, FIG_DYNAMICS = "envelope_torque", "envelope_dynamics"
+#: Marker and line style per controller, in order (coinciding curves stay visible).
+MARKERS = (("o", "-"), ("^", "--"), ("v", "-."), ("D", ":"), ("P", "-"))
+
+
+def _style(k: int) -> tuple[str, str]:
+    return MARKERS[k % len(MARKERS)]
 
 
 def plot_torque(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
@@ -60,14 +66,18 @@ def plot_torque(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
     ax, ax_i = axes[0, 0], axes[1, 0]
     c = m["curve"]
     ax.plot(c["speed_rad_s"], c["torque_max_nm"], color="k", lw=2.0, label="envelope T_max")
-    for w, what in ((m["corner_speed_rad_s"], "corner"), (m["max_speed_rad_s"], "maximum")):
+    for w, what, ls in (
+        (m["corner_speed_rad_s"], "corner", ":"),
+        (m["max_speed_rad_s"], "maximum", "--"),
+    ):
         if w is not None and math.isfinite(w) and w > 0.0:
-            ax.axvline(w, color="0.5", ls=":", lw=1.0, label=f"{what} speed {w:.4g} rad/s")
-    for name in controllers_of(result.measured):
+            ax.axvline(w, color="0.5", ls=ls, lw=1.0, label=f"{what} speed {w:.4g} rad/s")
+    for k, name in enumerate(controllers_of(result.measured)):
         rs = [r for r in result.measured if r["controller"] == name]
         x = [r["speed_rad_s"] for r in rs]
-        ax.plot(x, [r["torque_nm"] for r in rs], "-o", ms=4, color=color(name), label=name)
-        ax_i.plot(x, [r["peak_current_A"] for r in rs], "-o", ms=4, color=color(name), label=name)
+        mk, ls = _style(k)
+        for a, key in ((ax, "torque_nm"), (ax_i, "peak_current_A")):
+            a.plot(x, [r[key] for r in rs], ls, marker=mk, ms=5, color=color(name), label=name)
     dyn = [r for r in result.dynamics if r["controller"] == controllers_of(result.dynamics)[0]]
     ax.plot(
         [r["speed_rad_s"] for r in dyn],
@@ -95,8 +105,8 @@ def plot_torque(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
 
 DYN_PANELS = (
     ("bandwidth_hz", "speed bandwidth −3 dB (Hz)", True),
-    ("stiffness_2hz_db", "stiffness at 2 Hz (dB re 1 N m s/rad)", False),
-    ("stiffness_20hz_db", "stiffness at 20 Hz (dB re 1 N m s/rad)", False),
+    ("stiffness_2hz_db", "stiffness 2 Hz (dB)", False),
+    ("stiffness_20hz_db", "stiffness 20 Hz (dB)", False),
 )
 
 
@@ -120,24 +130,26 @@ def plot_dynamics(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
     rows = result.dynamics
     for (key, label, logy), ax in zip(DYN_PANELS, axes[:, 0], strict=True):
         plotted = False
-        for name in controllers_of(rows):
+        for k, name in enumerate(controllers_of(rows)):
             rs = [r for r in rows if r["controller"] == name and r["status"] == "ok"]
             rs = [r for r in rs if math.isfinite(r[key])]
             if rs:
                 plotted = True
+                mk, ls = _style(k)
                 ax.plot(
                     [r["per_unit"] for r in rs],
                     [r[key] for r in rs],
-                    "-o",
-                    ms=5,
+                    ls,
+                    marker=mk,
+                    ms=6,
                     color=color(name),
                     label=name,
                 )
                 ax.plot(
                     [r["per_unit"] for r in rs if r["checked"]],
                     [r[key] for r in rs if r["checked"]],
-                    "s",
-                    ms=10,
+                    "o",
+                    ms=14,
                     mfc="none",
                     color=color(name),
                 )
@@ -152,7 +164,7 @@ def plot_dynamics(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
                 transform=ax.get_xaxis_transform(),
                 label="not held (see CSV)",
             )
-        ax.plot([], [], "s", ms=8, mfc="none", color="0.3", label="checked by sweeps")
+        ax.plot([], [], "o", ms=10, mfc="none", color="0.3", label="checked by sweeps")
         if logy and plotted:
             ax.set_yscale("log")
         ax.set_ylabel(label)
@@ -263,8 +275,9 @@ def envelope_report(result: EnvelopeResult, command: str) -> tuple[StudyReport, 
         ),
         StudyFigure(
             FIG_DYNAMICS,
-            "Speed bandwidth and dynamic stiffness at half the envelope torque against the "
-            "speed; squares: checked by simulated sweeps; crosses: points a controller does not "
+            "Speed bandwidth and dynamic stiffness |δT_L/δω_m| (dB re 1 N m s/rad) at 2 and "
+            "20 Hz, at half the envelope torque, against the speed; rings: checked by "
+            "simulated sweeps; crosses: points a controller does not "
             "hold.",
             functools.partial(plot_dynamics, result, note),
         ),
