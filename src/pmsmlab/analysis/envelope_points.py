@@ -84,8 +84,8 @@ DYNAMICS_COLUMNS = (
 )
 
 
-def _plant(point: dict[str, Any]) -> tuple[Motor, InverterParams, SimulationParams, Any]:
-    motor = MotorParams.from_mapping(point["motor"])
+def _plant(point: dict[str, Any]) -> tuple[Any, InverterParams, SimulationParams, Any]:
+    motor: Any = MotorParams.from_mapping(point["motor"])
     inverter = InverterParams(**point["inverter"])
     sim = SimulationParams(modulation=point["modulation"], integrator=point["integrator"])
     ctrl = make_controller(point["controller"], motor, inverter, **point["options"])
@@ -197,7 +197,8 @@ def _check(point: dict[str, Any], cl: Any, bw_hz: float, T_max: float) -> dict[s
     motor, inverter, sim, _ = _plant(point)
     w, T_L, name = float(point["w_m"]), float(point["T_L"]), point["controller"]
     f_n = 0.45 / inverter.T_s
-    devs, limiters = [], set()
+    devs: list[float] = []
+    limiters: set[str] = set()
     kinds = [
         ("bode", [min(m * bw_hz, f_n) for m in CHECK_BODE if math.isfinite(bw_hz)]),
         ("stiffness", list(STIFFNESS_HZ)),

@@ -41,7 +41,7 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -247,7 +247,7 @@ def _base_point(name: str, options: dict, motor: Motor, inverter: InverterParams
     return {
         "controller": name,
         "options": options.get(name, {}),
-        "motor": dataclasses.asdict(motor),
+        "motor": dataclasses.asdict(cast(Any, motor)),
         "inverter": dataclasses.asdict(inverter),
         "modulation": s.modulation,
         "integrator": s.integrator,
@@ -283,7 +283,7 @@ def study_points(
     env0 = torque_envelope(motor, inverter, [0.0])
     speeds = settings.speeds or default_speeds(env0, motor)
     check_speeds(speeds, env0, motor)
-    env = torque_envelope(motor, inverter, speeds)
+    env = torque_envelope(motor, inverter, list(speeds))
     margin = reference_margin(speeds)
     measured = [
         dict(
@@ -458,7 +458,12 @@ def run_envelope(
     env, measured, dynamics = study_points(settings, motor, inverter, options)
     budget = envelope_budget(settings, inverter, env.speed_rad_s.size, executor, workers)
     budget.start(_stderr if progress else None)
-    run = {"executor": executor, "workers": workers, "cache_dir": cache_dir, "progress": progress}
+    run: dict[str, Any] = {
+        "executor": executor,
+        "workers": workers,
+        "cache_dir": cache_dir,
+        "progress": progress,
+    }
     m_rows = _rows(run_simulation_points(measured_point, measured, desc="envelope", **run), "")
     d_rows = _rows(run_simulation_points(dynamics_point, dynamics, desc="dynamics", **run), "")
     chosen = checked_subset(d_rows, settings.check_points, settings.seed)
@@ -472,7 +477,7 @@ def run_envelope(
     curve = torque_envelope(motor, inverter, np.linspace(0.0, top, CURVE_POINTS))
     meta = {
         "settings": dataclasses.asdict(settings),
-        "motor": dataclasses.asdict(motor),
+        "motor": dataclasses.asdict(cast(Any, motor)),
         "inverter": dataclasses.asdict(inverter),
         "speeds": [float(w) for w in env.speed_rad_s],
         "reference_margin_rad_s": reference_margin(tuple(env.speed_rad_s)),
