@@ -9,7 +9,11 @@ docstring and docs/methods.md, "The envelope study".
 
 from __future__ import annotations
 
+import functools
 import math
+import re
+import warnings
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -36,6 +40,11 @@ STEADY_TOL = 0.01
 #: A linearization whose operating ``i_d`` departs from the steady run's by more than this
 #: (A, plus 2 % of ``I_max``) does not describe the drive at the point.
 ID_TOL_A = 0.05
+#: The runs' current trip: this multiple of ``I_max`` (at least the paper's 200 A), so that
+#: a motor rated above the paper's trip can be measured at its limit.
+TRIP_FACTOR = 3.0
+#: Distinct warnings a row keeps (``warnings`` column), the rest counted.
+WARNINGS_KEPT = 3
 #: A pole this close to the unit circle counts as on it (marginal, e.g. the speed PI's
 #: integrator with a zero speed zero), not unstable: the frequency response exists.
 MARGINAL = 1e-9
@@ -59,6 +68,7 @@ MEASURED_COLUMNS = (
     "torque_ripple_nm",
     "limiters",
     "status",
+    "warnings",
 )
 DYNAMICS_COLUMNS = (
     "controller",
@@ -81,21 +91,44 @@ DYNAMICS_COLUMNS = (
     "check_max_dev_db",
     "check_limiters",
     "check_note",
+    "warnings",
 )
 
 
 def _plant(point: dict[str, Any]) -> tuple[Any, InverterParams, SimulationParams, Any]:
     motor: Any = MotorParams.from_mapping(point["motor"])
     inverter = InverterParams(**point["inverter"])
-    sim = SimulationParams(modulation=point["modulation"], integrator=point["integrator"])
+    i_trip = max(SimulationParams().i_trip, TRIP_FACTOR * float(motor.I_max))
+    sim = SimulationParams(
+        modulation=point["modulation"], integrator=point["integrator"], i_trip=i_trip
+    )
     ctrl = make_controller(point["controller"], motor, inverter, **point["options"])
     return motor, inverter, sim, ctrl
+
+
+def _noting_warnings(fn: Callable[[dict[str, Any]], dict[str, Any]]):
+    """``fn`` with the warnings its runs raise kept in the row's ``warnings`` column (distinct
+    messages, sample numbers dropped; :data:`WARNINGS_KEPT` of them) instead of printed by
+    a worker."""
+
+    @functools.wraps(fn)
+    def wrapper(point: dict[str, Any]) -> dict[str, Any]:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            row = fn(point)
+        msgs = list(dict.fromkeys(re.sub(r" at sample \d+", "", str(w.message)) for w in caught))
+        more = f" (+{len(msgs) - WARNINGS_KEPT} more)" if len(msgs) > WARNINGS_KEPT else ""
+        row["warnings"] = "; ".join(msgs[:WARNINGS_KEPT]) + more
+        return row
+
+    return wrapper
 
 
 def _window(n: int) -> slice:
     return slice(min(n - 1, int((1.0 - WINDOW_FRACTION) * n)), None)
 
 
+@_noting_warnings
 def measured_point(point: dict[str, Any]) -> dict[str, Any]:
     """The steady shaft torque of one controller at one speed on the dynamometer (module
     docstring). Top-level: it pickles by name for the executors.
@@ -253,6 +286,7 @@ def _check(point: dict[str, Any], cl: Any, bw_hz: float, T_max: float) -> dict[s
     }
 
 
+@_noting_warnings
 def dynamics_point(point: dict[str, Any]) -> dict[str, Any]:
     """The dynamics of one controller at one operating point (module docstring).
     Top-level: it pickles by name for the executors.

@@ -341,12 +341,13 @@ def checked_subset(rows: list[dict[str, Any]], count: int, seed: int) -> list[in
     return sorted(int(i) for i in rng.choice(ok, size=count, replace=False))
 
 
-#: CPU time of one point (s): a dynamometer run per simulated second of PI / MPC (the
-#: step's cost, :mod:`pmsmlab.analysis.switching`'s figures), plus its set-up; a dynamics
-#: point is a steady run and a linearization; a checked point adds two sweeps (about
-#: :data:`CHECK_SIM_S` simulated seconds). Measured by benchmarks/bench_envelope.py.
-POINT_SETUP_S, LINEAR_S, CHECK_SIM_S = 0.03, 0.15, 12.0
-PERIOD_CPU_S = {"pi": 2e-6, "mpc": 6e-6, "mpc-c": 60e-6}
+#: CPU time of one point (s): its set-up plus the periods of its run at the step's cost (PI,
+#: MPC, constrained MPC); a dynamics point adds a linearization, a checked one two sweeps
+#: (:data:`CHECK_SETUP_S` plus about :data:`CHECK_SIM_S` simulated seconds). Measured in
+#: one process on the reference machine (benchmarks/bench_envelope.py prints the command's
+#: wall time, which adds the start-up of the process and its workers and the figures).
+POINT_SETUP_S, LINEAR_S, CHECK_SETUP_S, CHECK_SIM_S = 0.01, 0.07, 0.15, 7.0
+PERIOD_CPU_S = {"pi": 2e-6, "mpc": 4e-6, "mpc-c": 1.4e-4}
 #: Speeds of the dense envelope curve the figure draws.
 CURVE_POINTS = 241
 #: Memory this process holds per point (its row, bytes).
@@ -387,7 +388,10 @@ def envelope_budget(
         cpu += n_speeds * run + n_dyn * (run + LINEAR_S)
     n_ctrl = len(settings.controllers)
     checks = min(settings.check_points, n_ctrl * n_dyn)
-    cpu += checks * (CHECK_SIM_S / inverter.T_s) * max(map(_period_cpu, settings.controllers))
+    per_check = CHECK_SETUP_S + CHECK_SIM_S / inverter.T_s * max(
+        map(_period_cpu, settings.controllers)
+    )
+    cpu += checks * per_check
     points = n_ctrl * (n_speeds + n_dyn) + checks
     intervals = 7 if settings.modulation == "switched" else 1
     check_periods = round(CHECK_SIM_S / inverter.T_s) if checks else 0

@@ -386,5 +386,8 @@ def terminal_summary(result: EnvelopeResult, claims: list[ClaimResult], out: Pat
             f"  {r['controller']:<7} {r['per_unit']:>4g} p.u. bandwidth "
             f"{number(r['bandwidth_hz'], '.3g')} Hz; {r['status']}"
         )
+    noted = [r for r in (*result.measured, *result.dynamics) if r.get("warnings")]
+    if noted:
+        lines += ["", f"{len(noted)} rows carry warnings of their runs (the CSVs' warnings column)"]
     lines += ["", "claims:", format_claims(claims)]
     return "\n".join(lines)
