@@ -90,8 +90,11 @@ SPEED_LIMIT_FACTOR = 10.0
 #: envelope torque is zero and a fraction of it is not defined), else a multiple of the base.
 TOP_OF_MAX, TOP_OF_BASE = 0.95, 3.0
 #: The speed reference's margin above the imposed speed, as a fraction of the top speed of
-#: the table (at least :data:`MIN_MARGIN_RAD_S`).
-MARGIN_FRACTION, MIN_MARGIN_RAD_S = 0.1, 1.0
+#: the table (at least :data:`MIN_MARGIN_RAD_S`): large enough that a speed loop without
+#: integral action (the paper's PI-1 speed zero is 0 when B_m = 0) saturates its torque
+#: demand too (0.1 of the top left the paper's proportional gain on the 2.2 kW motor at 16
+#: A, short of its 20 A i_q* limit).
+MARGIN_FRACTION, MIN_MARGIN_RAD_S = 0.5, 1.0
 
 
 @dataclass(frozen=True)

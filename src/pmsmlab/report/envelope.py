@@ -78,6 +78,17 @@ def plot_torque(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
         mk, ls = _style(k)
         for a, key in ((ax, "torque_nm"), (ax_i, "peak_current_A")):
             a.plot(x, [r[key] for r in rs], ls, marker=mk, ms=5, color=color(name), label=name)
+    bad = [r for r in result.measured if r["status"] != "ok"]
+    if bad:  # runs that tripped or diverged: a cross on the bottom edge at their speed
+        ax.plot(
+            [r["speed_rad_s"] for r in bad],
+            [0.03] * len(bad),
+            "x",
+            ms=7,
+            color="k",
+            transform=ax.get_xaxis_transform(),
+            label="run tripped or diverged (see CSV)",
+        )
     dyn = [r for r in result.dynamics if r["controller"] == controllers_of(result.dynamics)[0]]
     ax.plot(
         [r["speed_rad_s"] for r in dyn],
