@@ -91,3 +91,12 @@ def test_claims_per_controller():
     )
     ids = [r.claim.id for r in envelope_claims(t)]
     assert ids == ["F1", "I1", "F2", "I2", "D1", "D2", "L1"]
+
+
+def test_a_tripped_run_fails_both_claims_and_is_counted():
+    t = _t([_m(0.0, 1.0), _m(50.0, math.nan, peak=math.nan)])
+    for fn in (check_fraction, check_current):
+        v = fn(t, "PI-1")
+        assert v.verdict == FAILS
+        assert "1 of 2 runs tripped or diverged" in v.measured
+        assert "nan" not in v.measured

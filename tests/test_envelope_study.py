@@ -234,3 +234,40 @@ def test_budget_counts_points_and_refuses_past_the_limit(monkeypatch):
     monkeypatch.setenv("PMSMLAB_MEMORY_LIMIT", "1000")
     with pytest.raises(ParameterError, match="--speeds"):
         b.check()
+
+
+def test_serial_process_and_dask_write_the_same_csvs(tmp_path):
+    from pmsmlab.cli.main import main
+
+    args = [
+        "envelope",
+        "--motor",
+        MOTOR,
+        "--controllers",
+        "pi-1,mpc-1",
+        "--speeds",
+        "20,150",
+        "--per-unit",
+        "0.5",
+        "--t-end",
+        "0.1",
+        "--check-points",
+        "1",
+        "--modulation",
+        "average",
+        "--no-cache",
+        "--quiet",
+    ]
+    out = {}
+    for name, extra in (
+        ("serial", ["--serial"]),
+        ("process", ["--workers", "2"]),
+        ("local", ["--dask", "local", "--workers", "2"]),
+    ):
+        d = tmp_path / name
+        assert main([*args, *extra, "--out", str(d)]) == 0
+        out[name] = tuple(
+            (d / f).read_bytes()
+            for f in ("envelope.csv", "envelope_measured.csv", "envelope_dynamics.csv")
+        )
+    assert out["serial"] == out["process"] == out["local"]

@@ -35,7 +35,8 @@ def add_options(p: argparse.ArgumentParser) -> None:
         "--per-unit",
         default=pu,
         metavar="LIST",
-        help=f"speeds of the dynamics table, per unit of the corner speed [{pu}]",
+        help="speeds of the dynamics table, per unit of the base speed (the corner speed, or "
+        f"U_max/k_e when the voltage limit binds at standstill) [{pu}]",
     )
     g.add_argument(
         "--t-end",

@@ -24,7 +24,6 @@ from pmsmlab.report.study import (
     evaluate,
     fails,
     not_measured,
-    number,
 )
 
 #: A controller "delivers the envelope" at a speed with at least this fraction of it.
@@ -76,28 +75,39 @@ def check_fraction(t: Tables, name: str):
     if not rows:
         raise not_measured(f"{name} at a speed up to {PU_MAX:g} p.u. inside the envelope")
     bad = [r for r in rows if not (r["fraction"] >= FRACTION_MIN)]
-    worst = min(rows, key=lambda r: r["fraction"] if math.isfinite(r["fraction"]) else -math.inf)
-    top = max(rows, key=lambda r: r["fraction"])
-    measured = (
-        f"fraction {number(worst['fraction'], '.3f')} at {worst['speed_rad_s']:.4g} rad/s "
-        f"(lowest), {number(top['fraction'], '.3f')} at {top['speed_rad_s']:.4g} rad/s (highest)"
-    )
+    measured, worst, top = _extremes(rows, "fraction", "fraction {:.3f}")
     if bad:
         return fails(
             measured,
             f"below {FRACTION_MIN:g} at {len(bad)} of {len(rows)} speeds",
             [_measured_evidence(r) for r in bad],
             "envelope_measured",
-            lowest=worst["fraction"],
-            highest=top["fraction"],
+            lowest=worst,
+            highest=top,
         )
     return decide(
         True,
         measured,
         f"at least {FRACTION_MIN:g} at all {len(rows)} speeds",
         "",
-        lowest=worst["fraction"],
+        lowest=worst,
     )
+
+
+def _extremes(rows: Sequence[Mapping[str, Any]], key: str, fmt: str) -> tuple[str, float, float]:
+    """The lowest and highest finite ``key`` of ``rows`` in words (with the speeds, and how
+    many runs tripped or diverged), and both values (NaN if none is finite)."""
+    ok = [r for r in rows if math.isfinite(r[key])]
+    failed = len(rows) - len(ok)
+    note = f"; {failed} of {len(rows)} runs tripped or diverged" if failed else ""
+    if not ok:
+        return f"no finite value{note}", math.nan, math.nan
+    lo, hi = min(ok, key=lambda r: r[key]), max(ok, key=lambda r: r[key])
+    text = (
+        f"{fmt.format(lo[key])} at {lo['speed_rad_s']:.4g} rad/s (lowest), "
+        f"{fmt.format(hi[key])} at {hi['speed_rad_s']:.4g} rad/s (highest){note}"
+    )
+    return text, float(lo[key]), float(hi[key])
 
 
 def _measured_evidence(r: Mapping[str, Any]) -> dict:
@@ -113,8 +123,7 @@ def check_current(t: Tables, name: str):
     if not rows:
         raise not_measured(name)
     limit = CURRENT_MARGIN * t.meta["I_max_A"]
-    peak = max(rows, key=lambda r: r["peak_current_A"])
-    measured = f"peak {peak['peak_current_A']:.4g} A at {peak['speed_rad_s']:.4g} rad/s"
+    measured, _, peak = _extremes(rows, "peak_current_A", "peak {:.4g} A")
     bad = [r for r in rows if not (r["peak_current_A"] <= limit)]
     if bad:
         return fails(
@@ -122,11 +131,9 @@ def check_current(t: Tables, name: str):
             f"above {CURRENT_MARGIN:g} I_max = {limit:.4g} A at {len(bad)} of {len(rows)} speeds",
             [_measured_evidence(r) for r in bad],
             "envelope_measured",
-            peak_A=peak["peak_current_A"],
+            peak_A=peak,
         )
-    return decide(
-        True, measured, f"within {limit:.4g} A at every speed", "", peak_A=peak["peak_current_A"]
-    )
+    return decide(True, measured, f"within {limit:.4g} A at every speed", "", peak_A=peak)
 
 
 @check
