@@ -4,10 +4,12 @@ terminal summary (:mod:`pmsmlab.analysis.envelope_study`).
 Files: ``envelope.csv`` (the physical envelope per speed), ``envelope_measured.csv`` (per
 controller and speed on the dynamometer), ``envelope_dynamics.csv`` (per controller and
 operating point), ``envelope.json`` (settings, corner and maximum speed, the three tables,
-the claims). Figures: ``envelope_torque`` (the envelope with each controller's measured
-curve, the dynamics points marked, and the peak current against ``I_max``) and
+the claims). Figures: ``envelope_torque`` (the envelope with each controller's measured curve, the
+dynamics points marked, and the peak current against ``I_max``; a run that tripped or
+diverged is a cross in its controller's colour in a band below the data) and
 ``envelope_dynamics`` (bandwidth and stiffness at 2 and 20 Hz against the speed, per unit
-of the base speed, a cross on the bottom edge where a controller does not hold the point).
+of the base speed; rings: the points checked by sweeps; a point a controller does not hold
+is a cross in its colour in the band below the data).
 
 Claims: :mod:`pmsmlab.report.envelope_claims`.
 """
@@ -44,6 +46,36 @@ def _style(k: int) -> tuple[str, str]:
     return MARKERS[k % len(MARKERS)]
 
 
+#: The band below the data where the crosses of failed runs go (fraction of the axes).
+BAND = 0.12
+
+
+def _failed_marks(ax: Any, xs_by_name: dict[str, list[float]], label: str, dx: float) -> None:
+    """Crosses in a band below the data (:data:`BAND` of the axes, the y limits widened to
+    make room), one colour per controller, shifted by ``dx`` per controller so that
+    coinciding crosses stay apart; one legend entry."""
+    if not any(xs_by_name.values()):
+        return
+    lo, hi = ax.get_ylim()
+    if ax.get_yscale() == "log":
+        ax.set_ylim(lo / (hi / lo) ** (BAND / (1 - BAND)), hi)
+    else:
+        ax.set_ylim(lo - (hi - lo) * BAND / (1 - BAND), hi)
+    n = len(xs_by_name)
+    for k, (name, xs) in enumerate(xs_by_name.items()):
+        shift = (k - 0.5 * (n - 1)) * dx
+        ax.plot(
+            [x + shift for x in xs],
+            [0.5 * BAND] * len(xs),
+            "x",
+            ms=7,
+            mew=1.5,
+            color=color(name),
+            transform=ax.get_xaxis_transform(),
+        )
+    ax.plot([], [], "x", ms=7, mew=1.5, color="0.2", label=label)
+
+
 def plot_torque(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
     """The envelope with each controller's measured torque, the dynamics points, and the
     peak current against ``I_max`` (module docstring).
@@ -78,17 +110,20 @@ def plot_torque(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
         mk, ls = _style(k)
         for a, key in ((ax, "torque_nm"), (ax_i, "peak_current_A")):
             a.plot(x, [r[key] for r in rs], ls, marker=mk, ms=5, color=color(name), label=name)
-    bad = [r for r in result.measured if r["status"] != "ok"]
-    if bad:  # runs that tripped or diverged: a cross on the bottom edge at their speed
-        ax.plot(
-            [r["speed_rad_s"] for r in bad],
-            [0.03] * len(bad),
-            "x",
-            ms=7,
-            color="k",
-            transform=ax.get_xaxis_transform(),
-            label="run tripped or diverged (see CSV)",
-        )
+    span = max((r["speed_rad_s"] for r in result.measured), default=1.0) or 1.0
+    _failed_marks(
+        ax,
+        {
+            n: [
+                r["speed_rad_s"]
+                for r in result.measured
+                if r["controller"] == n and r["status"] != "ok"
+            ]
+            for n in controllers_of(result.measured)
+        },
+        "run tripped or diverged (see CSV)",
+        0.006 * span,
+    )
     dyn = [r for r in result.dynamics if r["controller"] == controllers_of(result.dynamics)[0]]
     ax.plot(
         [r["speed_rad_s"] for r in dyn],
@@ -101,11 +136,9 @@ def plot_torque(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
     )
     ax.axhline(0.0, color="0.6", lw=0.6)
     ax.set_ylabel("steady torque (N m)")
-    ax.set_title(
-        "torque on the dynamometer, speed reference above the shaft's"
-        + (f"; {note}" if note else ""),
-        fontsize=9,
-    )
+    ax.set_title("on the dynamometer, the speed reference above the shaft's", fontsize=9)
+    if note:
+        fig.suptitle(note, fontsize=9)
     ax_i.axhline(m["I_max_A"], color="k", lw=1.0, ls="--", label="I_max")
     ax_i.set_ylabel("peak |i_dq| (A)")
     ax_i.set_xlabel("shaft speed (rad/s)")
@@ -144,9 +177,11 @@ def plot_dynamics(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
         for k, name in enumerate(controllers_of(rows)):
             rs = [r for r in rows if r["controller"] == name and r["status"] == "ok"]
             rs = [r for r in rs if math.isfinite(r[key])]
+            mk, ls = _style(k)
+            if not rs:  # in the legend all the same: its crosses below carry its colour
+                ax.plot([], [], ls, marker=mk, ms=6, color=color(name), label=name)
             if rs:
                 plotted = True
-                mk, ls = _style(k)
                 ax.plot(
                     [r["per_unit"] for r in rs],
                     [r[key] for r in rs],
@@ -164,20 +199,28 @@ def plot_dynamics(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
                     mfc="none",
                     color=color(name),
                 )
-        bad = [r for r in rows if r["status"] != "ok"]
-        if bad:
-            ax.plot(
-                [r["per_unit"] for r in bad],
-                [0.04] * len(bad),
-                "x",
-                ms=7,
-                color="k",
-                transform=ax.get_xaxis_transform(),
-                label="not held (see CSV)",
-            )
-        ax.plot([], [], "o", ms=10, mfc="none", color="0.3", label="checked by sweeps")
         if logy and plotted:
             ax.set_yscale("log")
+        if not plotted:
+            ax.text(
+                0.5,
+                0.55,
+                "no controller holds any point",
+                ha="center",
+                color="0.4",
+                transform=ax.transAxes,
+            )
+            ax.set_yticks([])
+        _failed_marks(
+            ax,
+            {
+                n: [r["per_unit"] for r in rows if r["controller"] == n and r["status"] != "ok"]
+                for n in controllers_of(rows)
+            },
+            "not held (see CSV)",
+            0.025,
+        )
+        ax.plot([], [], "o", ms=10, mfc="none", color="0.3", label="checked by sweeps")
         ax.set_ylabel(label)
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     axes[-1, 0].set_xlabel(
@@ -185,7 +228,7 @@ def plot_dynamics(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
         "load ½ T_max"
     )
     if note:
-        axes[0, 0].set_title(note, fontsize=9)
+        fig.suptitle(note, fontsize=9)
     return save_figure(fig, stem)
 
 

@@ -160,6 +160,8 @@ def check_linear(t: Tables):
     of the linear ones."""
     rows = [r for r in t.dynamics if r["checked"]]
     if not rows:
+        if t.meta.get("settings", {}).get("check_points", 1) == 0:
+            raise not_measured("a dynamics point checked by sweeps (--check-points 0)")
         raise not_measured("a dynamics point held by a controller (none to check)")
     worst = max(rows, key=lambda r: r["check_max_dev_db"])
     dev = worst["check_max_dev_db"]
