@@ -4,7 +4,9 @@ terminal summary (:mod:`pmsmlab.analysis.envelope_study`).
 Files: ``envelope.csv`` (the physical envelope per speed), ``envelope_measured.csv`` (per
 controller and speed on the dynamometer), ``envelope_dynamics.csv`` (per controller and
 operating point), ``envelope.json`` (settings, corner and maximum speed, the three tables,
-the claims). Figures: ``envelope_torque`` (the envelope with each controller's measured curve, the
+the claims).
+
+Figures: ``envelope_torque`` (the envelope with each controller's measured curve, the
 dynamics points marked, and the peak current against ``I_max``; a run that tripped or
 diverged is a cross in its controller's colour in a band below the data) and
 ``envelope_dynamics`` (bandwidth and stiffness at 2 and 20 Hz against the speed, per unit
