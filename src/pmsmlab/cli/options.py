@@ -121,6 +121,7 @@ def add_inverter(p: argparse.ArgumentParser, delay: bool = True, modulation: boo
         g.add_argument(
             "--k-u",
             type=float,
+            dest="k_u",
             metavar="K",
             help="voltage utilization: the controllers' limit |v| <= K V_dc/sqrt3, in "
             "(0, 2/sqrt3] (the paper's motor keeps its ±200 V per axis) [0.95]",
