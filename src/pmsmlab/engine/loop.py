@@ -5,20 +5,23 @@
 1. samples the plant state record at ``t_k`` (``i_d, i_q, ω_m, θ_e``), through the sensors
    when the run has any (:mod:`pmsmlab.plant.sensors`: encoder, speed filter, ADC, noise;
    ``measured`` keeps what the controller saw);
-2. passes the sample through ``observe`` (the place of a state observer between the sensors
-   and the controller: the identity :func:`no_observer` today);
+2. passes the sample through ``observe``, the observer between the sensors and the
+   controller (:mod:`pmsmlab.engine.observer_stage`; the identity :func:`no_observer`
+   without one);
 3. runs the controller's step, ``step(c, s, k, i_d, i_q, w_m, theta_e, w_ref) -> (v_d, v_q,
    flags)`` (the convention of :mod:`pmsmlab.control.base`);
-4. turns a sensed run's command from the measured into the plant's frame, and integrates
+4. passes the command through ``observed`` (the observer's frame into the sensed one,
+   :func:`no_command` without an observer), turns a sensed run's command from the
+   measured into the plant's frame, and integrates
    the plant over the period (:func:`pmsmlab.plant.kernel.period_step`, or its layout for
    the ideal switched bridge with the exact integrator,
    :func:`pmsmlab.plant.kernel.exact_switched_step`: the same operations);
 5. stores the period's flags and stops on a stop status (a trip, a non-finite state or
    command).
 
-``step`` and ``observe`` are names the loop's source reads from its globals. For a
-controller with a compiled step, :func:`compiled_loop` builds the loop from this one source
-with the step bound, and compiles it with numba (``cache=True``, one cache entry per step:
+``step``, ``observe`` and ``observed`` are names the loop's source reads from its globals.
+For a controller with a compiled step, :func:`compiled_loop` builds the loop from this one
+source with the step (and the observer's hooks) bound, and compiles it with numba (``cache=True``, one cache entry per step:
 a jitted function passed as an argument would be cached but never found again by another
 process). For a controller written in Python, or a run whose load is a Python callable,
 :func:`interpreted_loop` runs the same source through the interpreter with the Python
@@ -61,17 +64,35 @@ def angle(x):
 
 
 @nb.njit(cache=True, inline="always")
-def no_observer(k, i_d, i_q, w_m, theta_e):
+def no_observer(ob, k, i_d, i_q, w_m, theta_e):
     """The loop's observer when there is none: the sample as it is (A, A, rad/s, rad).
 
     Parameters
     ----------
+    ob : tuple
+        Not read.
     k : int
         Sample index.
     i_d, i_q, w_m, theta_e : float
         The (sensed) sample.
     """
     return i_d, i_q, w_m, theta_e
+
+
+@nb.njit(cache=True, inline="always")
+def no_command(ob, k, v_d, v_q):
+    """The loop's command hook when there is no observer: the command as it is (V).
+
+    Parameters
+    ----------
+    ob : tuple
+        Not read.
+    k : int
+        Sample index.
+    v_d, v_q : float
+        The controller's command.
+    """
+    return v_d, v_q
 
 
 def run_periods(
@@ -92,6 +113,7 @@ def run_periods(
     sens_state,
     noise,
     measured,
+    ob,
     done,
 ):
     """Run the periods ``[k_from, k_to)`` of a run (module docstring).
@@ -118,6 +140,8 @@ def run_periods(
     sens_state, noise, measured : numpy.ndarray
         Sensor memory, current noise (n, 2) and the measured rows (n, 6)
         (:func:`pmsmlab.plant.sensors.sample`).
+    ob : tuple
+        What the observer's hooks take (:mod:`pmsmlab.engine.observer_stage`).
     done : numpy.ndarray
         Shape (2,), int64: the number of periods completed, after each period (what a
         Ctrl-C arriving during the call reports), and the step's own flags of the last
@@ -141,8 +165,9 @@ def run_periods(
             i_d, i_q, w_m, theta_e = sample(x, k, noise, sens, sens_state, measured)
         else:
             theta_e = angle(x)
-        i_d, i_q, w_m, theta_e = observe(k, i_d, i_q, w_m, theta_e)  # noqa: F821
+        i_d, i_q, w_m, theta_e = observe(ob, k, i_d, i_q, w_m, theta_e)  # noqa: F821
         v_d, v_q, f = step(c, s, k, i_d, i_q, w_m, theta_e, w_ref)  # noqa: F821
+        v_d, v_q = observed(ob, k, v_d, v_q)  # noqa: F821
         if sensed:
             v_d, v_q = command(v_d, v_q, x, k, sens, measured)
         if exact_plant and math.isfinite(v_d) and math.isfinite(v_q):
@@ -159,34 +184,42 @@ def run_periods(
 
 def _bound(name: str, **names: Any) -> types.FunctionType:
     """:func:`run_periods` from its own code with ``names`` bound in its globals."""
-    g = dict(globals()) | {"observe": no_observer} | names
+    g = dict(globals()) | {"observe": no_observer, "observed": no_command} | names
     fn = types.FunctionType(run_periods.__code__, g, name)
     fn.__qualname__ = name
     fn.__doc__ = run_periods.__doc__
     return fn
 
 
-def compiled_loop(step) -> Callable[..., tuple[int, int]]:
-    """:func:`run_periods` with the compiled ``step`` bound, compiled (once per step and
-    process; numba's cache keeps it across processes).
+def compiled_loop(step, observer=None) -> Callable[..., tuple[int, int]]:
+    """:func:`run_periods` with the compiled ``step`` bound, compiled (once per step,
+    observer kind and process; numba's cache keeps it across processes).
 
     Parameters
     ----------
     step : numba dispatcher
         A compiled step (:class:`pmsmlab.control.base.CompiledStep`).
+    observer : ObserverStage, optional
+        The observer's hooks (:mod:`pmsmlab.engine.observer_stage`); none by default.
     """
-    loop = _COMPILED.get(step)
+    kind = "none" if observer is None or observer.config is None else observer.kind
+    loop = _COMPILED.get((step, kind))
     if loop is None:
         py = step.py_func
         digest = hashlib.sha256(py.__code__.co_code + repr(py.__code__.co_consts).encode())
         name = f"run_periods__{py.__module__.replace('.', '_')}__{py.__name__}"
-        fn = _bound(f"{name}__{digest.hexdigest()[:8]}", step=step)
-        loop = _COMPILED[step] = nb.njit(cache=True)(fn)
+        if kind != "none":
+            name += f"__{kind.replace('-', '_')}"
+        hooks = (
+            {} if kind == "none" else {"observe": observer.observe, "observed": observer.observed}
+        )
+        fn = _bound(f"{name}__{digest.hexdigest()[:8]}", step=step, **hooks)
+        loop = _COMPILED[step, kind] = nb.njit(cache=True)(fn)
     return loop
 
 
 def interpreted_loop(
-    step, x: np.ndarray, kernel_functions: dict[str, Any]
+    step, x: np.ndarray, kernel_functions: dict[str, Any], observer=None
 ) -> Callable[..., tuple[int, int]]:
     """:func:`run_periods` run by the interpreter, with Python callables bound (pass it a
     list as ``done``: cheaper to write from Python than an array).
@@ -203,6 +236,8 @@ def interpreted_loop(
         ``period_step``, ``exact_switched_step``, ``exact_switched``, ``sample`` and
         ``command`` as the interpreter calls them (the compiled kernel's entry points, or
         the interpreted kernel for a Python-callable load).
+    observer : ObserverStage, optional
+        The observer's hooks (called compiled from the interpreter); none by default.
     """
     floats = x.view(np.float64)
     i_theta = (x.dtype.names or ()).index("theta_e")
@@ -210,27 +245,43 @@ def interpreted_loop(
     def angle_of(x_: np.ndarray) -> float:
         return float(floats[i_theta])
 
-    return _bound(
-        "run_periods_interpreted",
-        step=step,
-        observe=python_observer,
-        angle=angle_of,
-        **kernel_functions,
+    hooks = (
+        {"observe": python_observer, "observed": python_command}
+        if observer is None or observer.config is None
+        else {"observe": observer.observe, "observed": observer.observed}
     )
+    return _bound("run_periods_interpreted", step=step, angle=angle_of, **hooks, **kernel_functions)
 
 
-def python_observer(k, i_d, i_q, w_m, theta_e):
+def python_observer(ob, k, i_d, i_q, w_m, theta_e):
     """:func:`no_observer` for the interpreted loop (a compiled call from Python would cost
     more than the period's work).
 
     Parameters
     ----------
+    ob : tuple
+        Not read.
     k : int
         Sample index.
     i_d, i_q, w_m, theta_e : float
         The (sensed) sample (A, A, rad/s, rad).
     """
     return i_d, i_q, w_m, theta_e
+
+
+def python_command(ob, k, v_d, v_q):
+    """:func:`no_command` for the interpreted loop.
+
+    Parameters
+    ----------
+    ob : tuple
+        Not read.
+    k : int
+        Sample index.
+    v_d, v_q : float
+        The controller's command (V).
+    """
+    return v_d, v_q
 
 
 def python_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):

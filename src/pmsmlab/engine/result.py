@@ -27,6 +27,9 @@ CSV_COLUMNS = (
 )
 #: Extra CSV columns when sensors are set: what the controller saw, columns of ``measured``.
 MEASURED_COLUMNS = ("i_d_meas_A", "i_q_meas_A", "speed_meas_rad_s", "theta_e_meas_rad")
+#: Extra CSV columns with an observer: its estimate and the angle error (wrapped to
+#: ``[−π, π)``, estimate minus true angle), columns of ``estimated``.
+ESTIMATED_COLUMNS = ("theta_e_est_rad", "speed_est_rad_s", "angle_error_rad")
 
 #: Columns written only when the run has them (the attribute is not None), after
 #: ``speed_rad_s``: the load-side speed of a two-mass shaft, the torque a dynamometer holds.
@@ -37,13 +40,15 @@ OPTIONAL_CSV_COLUMNS = (("load_speed_rad_s", "w_L"), ("shaft_torque_Nm", "T_sh")
 class Snapshot:
     """Everything needed to continue a run: the sample index ``k`` it stands at, the plant
     state ``x`` (a record of :mod:`pmsmlab.plant.state`, including the pending delayed
-    voltages), the controller's state and, with sensors, their memory (``[n(k−1), ω̂(k−1)]``,
-    see :func:`pmsmlab.plant.sensors.measure`)."""
+    voltages), the controller's state, with sensors their memory (``[n(k−1), ω̂(k−1)]``,
+    see :func:`pmsmlab.plant.sensors.measure`) and with an observer its state record and
+    memory (:meth:`pmsmlab.engine.observer_stage.ObserverStage.state`)."""
 
     k: int
     x: np.ndarray
     controller_state: np.ndarray
     sensor_state: np.ndarray | None = None
+    observer_state: tuple | None = None
 
 
 @dataclass
@@ -89,6 +94,10 @@ class SimulationResult:
     T_sh : numpy.ndarray or None
         On a dynamometer, the torque it holds at the samples, ``T_e − B_M ω_m − J_M dω/dt``
         (N m; :func:`pmsmlab.plant.dynamometer.shaft_torque`); None otherwise.
+    estimated : numpy.ndarray or None
+        With an observer: shape (n, 3), the estimated angle ``θ̂_e`` (rad), speed ``ω̂_m``
+        (rad/s) and the angle error ``θ̂_e − θ_e`` wrapped to ``[−π, π)`` (rad)
+        (:data:`ESTIMATED_COLUMNS`); ``v_d, v_q`` are then in the estimated frame.
     """
 
     t: np.ndarray
@@ -110,6 +119,7 @@ class SimulationResult:
     w_L: np.ndarray | None = None
     measured: np.ndarray | None = None
     T_sh: np.ndarray | None = None
+    estimated: np.ndarray | None = None
 
     def columns(self) -> list[tuple[str, str]]:
         """The CSV columns of this run: ``(header, attribute)`` pairs, the optional ones
@@ -129,6 +139,10 @@ class SimulationResult:
             data.append(self.measured)
             names += MEASURED_COLUMNS
             fmt += ["%.9g"] * len(MEASURED_COLUMNS)
+        if self.estimated is not None:
+            data.append(self.estimated)
+            names += ESTIMATED_COLUMNS
+            fmt += ["%.9g"] * len(ESTIMATED_COLUMNS)
         return names, data, fmt
 
     def csv_text(self) -> str:

@@ -30,6 +30,7 @@ from pmsmlab import __version__
 from pmsmlab.control.base import STEP_FAILED, Controller
 from pmsmlab.engine.budget import check_run_memory
 from pmsmlab.engine.collect import collect
+from pmsmlab.engine.observer_stage import annotate, for_run
 from pmsmlab.engine.loop import (
     ENGINE_ENV,
     ENGINES,
@@ -72,6 +73,7 @@ def simulate(
     sensors: SensorParams | None = None,
     progress: bool | None = None,
     engine: str = "auto",
+    observer: Any = None,
 ) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
@@ -105,6 +107,10 @@ def simulate(
         calling :meth:`~pmsmlab.control.base.Controller.step` (the same numbers: a built-in
         controller's ``step`` is its compiled step); ``"compiled"`` refuses a run that cannot
         be compiled.
+    observer : ObserverConfig, optional
+        An observer between the sensors and the controller
+        (:mod:`pmsmlab.engine.observer_stage`): the controller then sees the estimated
+        angle and speed, and the result holds the estimates.
 
     Returns
     -------
@@ -172,26 +178,34 @@ def simulate(
         )
     else:
         sens = no_sensors()
-    loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens)
+    stage = for_run(observer, controller, motor, inverter, x, n, start)
+    loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage)
     run = _chunks(
-        loop, controller, compiled, (k0, x, p, steps, fine, log, flags, w_ref, c, s, *sens)
+        loop,
+        controller,
+        compiled,
+        (k0, x, p, steps, fine, log, flags, w_ref, c, s, *sens, stage.ob),
     )
 
     def result_of(m: int) -> SimulationResult:  # the first m periods of the run
-        return _make_result(
-            log[:m],
-            flags[:m],
-            fine[: m * n_int],
-            t[:m],
-            w_ref[:m],
-            scenario,
-            plan,
-            controller,
-            x,
-            k0 + m,
-            mechanics is not None and mechanics.two_mass,
-            None if measured is None else measured[:m],
-            s_state,
+        return annotate(
+            _make_result(
+                log[:m],
+                flags[:m],
+                fine[: m * n_int],
+                t[:m],
+                w_ref[:m],
+                scenario,
+                plan,
+                controller,
+                x,
+                k0 + m,
+                mechanics is not None and mechanics.two_mass,
+                None if measured is None else measured[:m],
+                s_state,
+            ),
+            stage,
+            m,
         )
 
     try:
@@ -267,7 +281,7 @@ class _InterruptedError(Exception):
         self.done = done
 
 
-def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
+def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
     """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``,
     the compiled loop with the controller's compiled step where there is one (and the load
     is not a Python callable), else the interpreted one calling ``controller.step``."""
@@ -277,7 +291,8 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
         engine == "auto" and os.environ.get(ENGINE_ENV) == "python"
     )
     if compiled is not None and not callable_load and not interpreted:
-        return compiled_loop(compiled.step), compiled.c, compiled.s, True
+        hooks = () if stage.config is None else (stage,)
+        return compiled_loop(compiled.step, *hooks), compiled.c, compiled.s, True
     if engine == "compiled":
         why = (
             "a callable load runs interpreted"
@@ -306,7 +321,7 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
     if sensed:
         fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)
     step = python_step if compiled is None else record_step
-    return interpreted_loop(step, x, fns), controller, None, False
+    return interpreted_loop(step, x, fns, stage), controller, None, False
 
 
 def _chunks(loop, controller, compiled: bool, args: tuple):
