@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.result import SimulationResult
@@ -54,6 +55,7 @@ def run_simulation(
     report: Callable[[str], None] | None = None,
     mechanics: MechanicsParams | None = None,
     sensors: SensorParams | None = None,
+    observer: Any = None,
     **options,
 ) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
@@ -90,6 +92,9 @@ def run_simulation(
         gains the load-side speed.
     sensors : SensorParams, optional
         An encoder, current ADC and noise between plant and controller.
+    observer : ObserverConfig, optional
+        An observer between the sensors and the controller (its model: ``motor`` unless it
+        names one); the CSV gains the estimate and the angle error.
     **options
         Controller options (:func:`pmsmlab.control.registry.make_controller`).
 
@@ -99,6 +104,7 @@ def run_simulation(
         The files written.
     """
     from pmsmlab.engine.scenario_refs import resolve_scenario
+    from pmsmlab.observers.config import with_model
     from pmsmlab.runs import run_record
 
     motor = motor or MotorParams()
@@ -118,13 +124,23 @@ def run_simulation(
         "sim": sim,
         "mechanics": mechanics,
         "sensors": sensors,
+        "observer": None if observer is None else observer.describe(),
     }
     with claim(out_dir, "simulate", settings, force=force) as od:
         n = _check_budget(out_dir, ctrl, sc, inverter, sim or SimulationParams(), sensors)
         _check_replay_length(ctrl, n, options.get("replay"))
         warn_if_unstable(ctrl, plant, inverter, sc)
         try:
-            result = simulate(ctrl, sc, plant, inverter, sim, mechanics=mechanics, sensors=sensors)
+            result = simulate(
+                ctrl,
+                sc,
+                plant,
+                inverter,
+                sim,
+                mechanics=mechanics,
+                sensors=sensors,
+                observer=with_model(observer, design),
+            )
             result.settings["run"] = record
         except (SimulationDiverged, RunInterrupted) as exc:
             od.status = "diverged" if isinstance(exc, SimulationDiverged) else "interrupted"

@@ -103,3 +103,17 @@ def set_floats(packed: np.ndarray, values: Any, field: str) -> None:
             field, f"must have {len(names)} entries ({', '.join(names)}), got shape {v.shape}"
         )
     packed.view(np.float64)[:] = v
+
+
+def copy_record(a: np.ndarray) -> np.ndarray:
+    """``a.copy()`` of a structured array, byte for byte: NumPy copies a record field by
+    field (about 9 µs for the plant's record), bytes take well under one.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        A structured array.
+    """
+    out = np.empty(a.shape, a.dtype)
+    out.view(np.uint8)[...] = a.view(np.uint8)
+    return out

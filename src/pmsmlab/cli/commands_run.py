@@ -15,6 +15,7 @@ from pmsmlab.cli.common import (
     flag,
     mechanics_from_args,
     note,
+    observer_from_args,
     plant_from_args,
     sensors_from_args,
 )
@@ -78,6 +79,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             "sim": sim,
             "mechanics": mechanics_from_args(args),
             "sensors": sensors_from_args(args),
+            "observer": observer_from_args(args),
             **options,
         }
     with claimed(args) as od:
@@ -121,6 +123,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     plant_motor = experiment.plant_motor(args)
     mechanics = mechanics_from_args(args)
     sensors = sensors_from_args(args)
+    observer = observer_from_args(args)
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
     with claimed(args) as od:
         res = compare(
@@ -133,6 +136,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             plant_motor=plant_motor,
             mechanics=mechanics,
             sensors=sensors,
+            observer=observer,
             **options,
         )
         if not res.ok:

@@ -222,6 +222,46 @@ def sensors_from_args(args: argparse.Namespace):
     return dataclasses.replace(sensors, **changes) if changes else sensors
 
 
+def observer_from_args(args: argparse.Namespace):
+    """The :class:`~pmsmlab.observers.config.ObserverConfig` of ``--observer`` (a kind, or
+    a TOML file's ``[observer]`` table), or None.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options of a command that has ``--observer``.
+    """
+    value = getattr(args, "observer", None)
+    if value is None:
+        return None
+    from pmsmlab.observers.config import KINDS, ObserverConfig, observer_from_mapping
+
+    if value.endswith(".toml"):
+        import tomllib
+
+        from pmsmlab.errors import ParameterError
+
+        try:
+            with open(value, "rb") as f:
+                data = tomllib.load(f)
+        except OSError as exc:
+            raise ParameterError("--observer", f"cannot read {value}: {exc.strerror}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError("--observer", f"{value} is not TOML: {exc}") from None
+        if "observer" not in data:
+            raise ParameterError("--observer", f"{value} has no [observer] table")
+        return observer_from_mapping(data["observer"])
+    if value not in KINDS or value == "encoder":
+        from pmsmlab.cli.options import OBSERVERS
+        from pmsmlab.errors import ParameterError
+
+        raise ParameterError(
+            "--observer",
+            f"unknown observer {value!r} (one of {', '.join(OBSERVERS)}, or a .toml file)",
+        )
+    return ObserverConfig(value)
+
+
 def controller_options(args: argparse.Namespace, names: Sequence[str]) -> dict:
     """The controller settings given on the command line or in --controller-file (None =
     default), checked once for the controllers ``names``

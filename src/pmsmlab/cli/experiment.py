@@ -27,6 +27,7 @@ RUN_OPTIONS = (
     "v_dc",
     "delay",
     "controller_file",
+    "observer",
 )
 
 

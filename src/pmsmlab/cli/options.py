@@ -189,6 +189,28 @@ def add_sensors(p: argparse.ArgumentParser) -> None:
     g.add_argument("--seed", type=int, metavar="N", help="seed of the sensor noise [0]")
 
 
+#: The ``--observer`` kinds (an ``[observer]`` file gives ``encoder`` too, and settings).
+OBSERVERS = ("ortega", "reduced-order", "injection")
+
+
+def add_observer(p: argparse.ArgumentParser) -> None:
+    """``--observer NAME|FILE``: an observer between the sensors and the controller.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    g = group(p, "observer", "sensorless: what the controller sees of the angle and speed")
+    g.add_argument(
+        "--observer",
+        metavar="NAME|FILE",
+        help=f"{'|'.join(OBSERVERS)}, or a TOML file's [observer] table (kind and the "
+        "observer's settings): the controller sees the estimated angle and speed [none: "
+        "the sensors']",
+    )
+
+
 def add_controllers(
     p: argparse.ArgumentParser,
     default: str | None,

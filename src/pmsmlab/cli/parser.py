@@ -56,6 +56,7 @@ def _simulate(p: argparse.ArgumentParser) -> None:
         "inverter), to the bit",
     )
     _plant(p)
+    options.add_observer(p)
     options.add_execution(p, points=False)
     options.add_output(p, "simulate")
     options.group(p, "output").add_argument(
@@ -87,6 +88,7 @@ def _compare(p: argparse.ArgumentParser) -> None:
     options.add_controllers(p, "pi-1,pi-2,mpc-1", several=True)
     options.add_experiment(p)
     _plant(p)
+    options.add_observer(p)
     options.add_execution(p, points=False)
     options.add_output(p, "compare")
     _pil(p)

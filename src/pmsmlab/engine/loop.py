@@ -21,12 +21,13 @@
 
 ``step``, ``observe`` and ``observed`` are names the loop's source reads from its globals.
 For a controller with a compiled step, :func:`compiled_loop` builds the loop from this one
-source with the step (and the observer's hooks) bound, and compiles it with numba (``cache=True``, one cache entry per step:
-a jitted function passed as an argument would be cached but never found again by another
-process). For a controller written in Python, or a run whose load is a Python callable,
-:func:`interpreted_loop` runs the same source through the interpreter with the Python
-counterparts bound (the controller's :meth:`~pmsmlab.control.base.Controller.step` through
-:func:`python_step`, the compiled kernel's entry points or the interpreted kernel).
+source with the step (and the observer's hooks) bound, and compiles it with numba
+(``cache=True``, one cache entry per step: a jitted function passed as an argument would be
+cached but never found again by another process). For a controller written in Python, or a
+run whose load is a Python callable, :func:`interpreted_loop` runs the same source through
+the interpreter with the Python counterparts bound (the controller's
+:meth:`~pmsmlab.control.base.Controller.step` through :func:`python_step`, the compiled
+kernel's entry points or the interpreted kernel).
 """
 
 from __future__ import annotations

@@ -21,11 +21,11 @@ Both rotations are by an angle difference: with the sensed angle and speed passe
 as the estimate (kind ``encoder``) the difference is exactly 0, ``cos 0 = 1``,
 ``sin 0 = 0``, and the run equals the run without an observer bit for bit.
 
-``ob = (c, s, mem, est)``: the observer's coefficient and state records, the memory
-``mem`` (:data:`MEM`: the previous period's αβ voltage, the sample and the estimate of
-this period, the advance factor, the queue's length, then the queue) and the per-period estimates ``est``
-(n, 4): ``θ̂_e`` (rad), ``ω̂_m`` (rad/s) and the controller's command ``v_d, v_q`` (V, in
-the estimated frame).
+``ob = (c, s, mem, est)``: the observer's coefficient and state records, the memory ``mem``
+(:data:`MEM`: the previous period's αβ voltage, the sample and the estimate of this period,
+the advance factor, the queue's length, then the queue) and the per-period estimates
+``est`` (n, 4): ``θ̂_e`` (rad), ``ω̂_m`` (rad/s) and the controller's command ``v_d, v_q``
+(V, in the estimated frame).
 """
 
 from __future__ import annotations

@@ -30,7 +30,6 @@ from pmsmlab import __version__
 from pmsmlab.control.base import STEP_FAILED, Controller
 from pmsmlab.engine.budget import check_run_memory
 from pmsmlab.engine.collect import collect
-from pmsmlab.engine.observer_stage import annotate, for_run
 from pmsmlab.engine.loop import (
     ENGINE_ENV,
     ENGINES,
@@ -40,10 +39,12 @@ from pmsmlab.engine.loop import (
     python_step,
     record_step,
 )
+from pmsmlab.engine.observer_stage import annotate, for_run
 from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
+from pmsmlab.packed import copy_record
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -421,7 +422,7 @@ def _make_result(
         i_abc=fine[keep, 1:4],
         snapshot=Snapshot(
             k=k_end,
-            x=_copy_record(x),
+            x=copy_record(x),
             controller_state=controller.get_state(),
             sensor_state=None if sensor_state is None else sensor_state.copy(),
         ),
@@ -437,14 +438,6 @@ def _shaft_torque(sig, t, record, dyno):
     if dyno is None:
         return None
     return shaft_torque(sig.i_d, sig.i_q, sig.w_m, t, record.motor, record.mech, dyno)
-
-
-def _copy_record(a: np.ndarray) -> np.ndarray:
-    """``a.copy()`` of a structured array, byte for byte: NumPy copies a record field by
-    field (about 9 µs for the plant's record), bytes take well under one."""
-    out = np.empty(a.shape, a.dtype)
-    out.view(np.uint8)[...] = a.view(np.uint8)
-    return out
 
 
 #: Periods between progress updates (a few ms of simulation; the bar shows on long runs only).

@@ -21,7 +21,7 @@ error of the estimate.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 from pmsmlab.errors import ParameterError
@@ -30,7 +30,7 @@ from pmsmlab.observers.injection import InjectionSettings
 from pmsmlab.observers.ortega import OrtegaSettings
 from pmsmlab.observers.reduced_order import ReducedOrderSettings
 
-__all__ = ["KINDS", "MODEL_BASED", "ObserverConfig", "observer_from_mapping"]
+__all__ = ["KINDS", "MODEL_BASED", "ObserverConfig", "observer_from_mapping", "with_model"]
 
 #: Observer kinds and their settings classes (``encoder`` has none).
 KINDS: dict[str, type[ObserverSettings] | None] = {
@@ -98,6 +98,21 @@ class ObserverConfig:
         if self.motor is not None:
             out["motor"] = {f.name: getattr(self.motor, f.name) for f in fields(self.motor)}
         return out
+
+
+def with_model(config: ObserverConfig | None, motor: Any) -> ObserverConfig | None:
+    """``config`` with ``motor`` as its model where it names none (None stays None).
+
+    Parameters
+    ----------
+    config : ObserverConfig or None
+        The observer.
+    motor : Motor
+        The controller's design motor.
+    """
+    if config is None or config.motor is not None:
+        return config
+    return replace(config, motor=motor)
 
 
 def _as_dict(obj: Any) -> dict:

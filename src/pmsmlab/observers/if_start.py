@@ -31,10 +31,10 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.observers.base import ObserverSettings, check_rate, wrap
+from pmsmlab.packed import pack
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import whole
-from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [

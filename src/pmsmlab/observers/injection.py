@@ -43,9 +43,9 @@ from pmsmlab.observers.reduced_order import (
     ReducedOrderSettings,
     ReducedOrderState,
 )
+from pmsmlab.packed import pack
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
-from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [

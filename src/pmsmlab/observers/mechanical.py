@@ -31,9 +31,9 @@ from scipy.linalg import expm
 
 from pmsmlab.observers.base import ObserverSettings, check_rate, wrap
 from pmsmlab.observers.linear import ErrorDynamics
+from pmsmlab.packed import pack
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
-from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import park
 
 __all__ = [

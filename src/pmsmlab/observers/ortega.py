@@ -40,9 +40,9 @@ from pmsmlab.observers.base import (
     wrap,
 )
 from pmsmlab.observers.linear import ErrorDynamics, rotation
+from pmsmlab.packed import pack
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
-from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [

@@ -38,10 +38,10 @@ from pmsmlab.observers.injection import (
     InjectionSettings,
     InjectionState,
 )
+from pmsmlab.packed import pack
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import whole
-from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [

@@ -46,10 +46,10 @@ from pmsmlab.observers.base import (
     wrap,
 )
 from pmsmlab.observers.linear import ErrorDynamics, complex_matrix, rotation
+from pmsmlab.packed import pack
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import non_negative
-from pmsmlab.packed import pack
 from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [

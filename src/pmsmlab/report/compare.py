@@ -139,6 +139,7 @@ def compare(
     plant_motor: MotorParams | None = None,
     mechanics: MechanicsParams | None = None,
     sensors: SensorParams | None = None,
+    observer: Any = None,
     **options: Any,
 ) -> CompareResult:
     """Simulate every controller on ``scenario``, write the runs, the overlay figure and the
@@ -166,6 +167,8 @@ def compare(
         equivalent, the runs carry both speeds.
     sensors : SensorParams, optional
         Sensors between plant and controllers (ideal when omitted).
+    observer : ObserverConfig, optional
+        An observer between the sensors and every controller (none when omitted).
     **options
         Controller options, passed to every :func:`~pmsmlab.control.registry.make_controller`
         (each controller ignores those it does not use).
@@ -192,6 +195,8 @@ def compare(
         raise PmsmlabError(f"controllers: {', '.join(dupes)} given more than once")
     sc = resolve_scenario(scenario)
     motor = motor or MotorParams()
+    from pmsmlab.observers.config import with_model
+
     inverter = inverter or InverterParams()
     check_options(names, options)
     design = motor if mechanics is None else mechanics.rigid_equivalent(motor)
@@ -211,6 +216,7 @@ def compare(
                 sim,
                 mechanics=mechanics,
                 sensors=sensors,
+                observer=with_model(observer, design),
             )
         except SimulationDiverged as exc:
             if not isinstance(exc.result, SimulationResult):
