@@ -240,17 +240,27 @@ def build_stage(
             "(use a closed-loop controller or drop the observer)",
         )
     observe, observed, module = _HOOKS[config.kind]
-    if module is None:
-        c = np.zeros(1)
-        s = np.zeros(1)
-    else:
-        c = module.coefficients(motor, inverter, config.settings)
-        i_a, i_b = inverse_park(i_d, i_q, theta_e)
-        s = module.initial_state(c, theta_e + config.theta_error_0, w_m, i_a, i_b)
     n_ring = inverter.n_delay + 1
     mem = np.zeros(_RING + 2 * n_ring)
     mem[6] = (inverter.n_delay + 0.5) * motor.n_p * inverter.T_s
     mem[7] = n_ring
+    if module is None:
+        c = np.zeros(1)
+        s = np.zeros(1)
+    else:
+        # the state one period before the first sample, the drive turning steadily: the
+        # angle one period back, the current as it is, the voltage of the model's steady
+        # state queued as the one applied since (zero at rest)
+        T_s, w_r = inverter.T_s, motor.n_p * w_m
+        th_0 = theta_e + config.theta_error_0 - w_r * T_s
+        c = module.coefficients(motor, inverter, config.settings)
+        i_a, i_b = inverse_park(i_d, i_q, th_0)
+        s = module.initial_state(c, th_0, w_m, i_a, i_b)
+        v_d = motor.R * i_d - w_r * motor.L_q * i_q
+        v_q = motor.R * i_q + w_r * (motor.lambda_m + motor.L_d * i_d)
+        u = inverse_park(v_d, v_q, theta_e + config.theta_error_0 - 0.5 * w_r * T_s)
+        mem[0:2] = u
+        mem[_RING:] = np.tile(u, n_ring)
     if resume is not None:
         s = resume[0].copy()
         mem = resume[1].copy()
