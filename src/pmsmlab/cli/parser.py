@@ -138,6 +138,12 @@ def _sweep(kind: str, default_ctrl: str) -> Callable[[argparse.ArgumentParser], 
     return build
 
 
+def _observers(p: argparse.ArgumentParser) -> None:
+    from pmsmlab.cli.observers import add_options
+
+    add_options(p)
+
+
 def _scenarios(p: argparse.ArgumentParser) -> None:
     p.set_defaults(func=cmd_scenarios)
 
@@ -237,6 +243,7 @@ BUILDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "stiffness": _sweep("stiffness", "pi-1,pi-2,mpc-1"),
     "bode": _sweep("bode", "pi-1,pi-2,mpc-1,mpc-2"),
     "robustness": robustness.add_options,
+    "observers": _observers,
     "scenarios": _scenarios,
     "motors": _motors,
     "export": _export,

@@ -79,6 +79,15 @@ COMMANDS: dict[str, tuple[str, str, str]] = {
         "  pmsmlab robustness --draws 200\n"
         "  pmsmlab robustness --controllers pi-1,mpc-1 --J 0.5:3 --delay 0,1 --report",
     ),
+    "observers": (
+        "sensorless: score observers feeding each controller by one protocol",
+        "Run each observer (ortega, reduced-order, injection) feeding each controller on one\n"
+        "motor: angle and speed errors over speed and load, parameter errors, dead time and\n"
+        "noise, convergence from 90 degrees, the lowest stable speed at rated torque, with\n"
+        "claims (observers.csv, a figure per observer, --report).",
+        "  pmsmlab observers --motor motulator-ipmsm-2kw --observers ortega,injection\n"
+        "  pmsmlab observers --motor motulator-ipmsm-2kw --controllers pi-1,mpc-1c --report",
+    ),
     "scenarios": (
         "list the scenarios shipped with pmsmlab",
         "List the scenario files shipped with pmsmlab, each usable as --scenario NAME; copy one\n"
