@@ -39,7 +39,7 @@ import numpy as np
 from pmsmlab.errors import ParameterError
 from pmsmlab.observers import injection, ortega, reduced_order
 from pmsmlab.observers.config import ObserverConfig
-from pmsmlab.plant.transforms import inverse_park
+from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = ["ObserverStage", "build_stage", "no_stage"]
 
@@ -96,7 +96,10 @@ def observe_injection(ob, k, i_d, i_q, w_m, theta_e):
     c, s, mem, est = ob
     i_a, i_b, u_a, u_b = _currents(mem, i_d, i_q, theta_e)
     th, w = injection.update(c[0], s[0], i_a, i_b, u_a, u_b)
-    return _to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
+    # the controller sees the fundamental current (the square wave's response averaged
+    # out), in the sensed frame first
+    f_d, f_q = park(s[0].i_f_a, s[0].i_f_b, theta_e)
+    return _to_controller(mem, est, k, f_d, f_q, w_m, theta_e, th, w)
 
 
 @nb.njit(cache=True)
