@@ -194,6 +194,40 @@ CASES: list[Case] = [
     Case("tune --w-cw 5000", 2, "design.w_cw: must be below the Nyquist rate"),
     Case("tune --motor latin1.toml", 2, "not UTF-8 text"),
     Case("tune --w-z-factor nan", 2, "design.w_z_factor: must be finite"),
+    # observers in the loop
+    Case(
+        "compare --t-end 0.01 --controllers open-loop --observer ortega",
+        2,
+        "observer: open-loop reads no feedback",
+    ),
+    Case("compare --t-end 0.01 --controllers pi-1 --observer kalman", 2, "--observer: unknown"),
+    Case(
+        "compare --t-end 0.01 --controllers mpc-1 --motor motulator-ipmsm-2kw --observer obs_uh.toml",
+        2,
+        "injection.u_h: must be below the voltage limit",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --observer obs_pll.toml",
+        2,
+        "ortega.w_pll: must be below the Nyquist rate",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --observer obs_typo.toml",
+        2,
+        "ortega.w_pl: unknown key",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --observer obs_kind.toml",
+        2,
+        "observer.kind: unknown observer 'kalman'",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --observer injection",
+        2,
+        "injection.motor: needs a salient motor",
+    ),
+    Case("observers --observers kalman", 2, "--observers: unknown observer 'kalman'"),
+    Case("observers --controllers open-loop", 2, "--controllers: open-loop reads no feedback"),
     # compare
     Case("compare --controllers ''", 2, "valid: open-loop, pi-1"),
     Case("compare --controllers pi-1,pi-1", 2, "pi-1 given more than once"),
@@ -438,6 +472,10 @@ def make_files(d: Path) -> None:
     (d / "ctrl_horizon.toml").write_text("[controller]\nN = 2.5\n")
     (d / "ctrl_flat.toml").write_text("w_ci = 300.0\n")
     (d / "ctrl_pi.toml").write_text("[controller]\nw_ci = 300.0\n")
+    (d / "obs_uh.toml").write_text('[observer]\nkind = "injection"\nu_h = 400.0\n')
+    (d / "obs_pll.toml").write_text('[observer]\nkind = "ortega"\nw_pll = 3141.6\n')
+    (d / "obs_typo.toml").write_text('[observer]\nkind = "ortega"\nw_pl = 300.0\n')
+    (d / "obs_kind.toml").write_text('[observer]\nkind = "kalman"\n')
     (d / "folder").mkdir()
     (d / "binary.csv").write_bytes(bytes(range(256)) * 4)
     (d / "noheader.csv").write_text("1,2\n3,4\n")
