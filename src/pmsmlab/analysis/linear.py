@@ -75,6 +75,9 @@ class ClosedLoop:
     #: The measured speed's model and its state index (last), with an encoder or a speed
     #: filter (:mod:`pmsmlab.analysis.sensor_linear`); None: the ideal sampled speed.
     sensor: SpeedSensorModel | None = None
+    #: With an observer, its states' input from the plant's load vector (its error states
+    #: last; :mod:`pmsmlab.analysis.observer_linear`); None without one.
+    observer_load: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -104,6 +107,8 @@ class ClosedLoop:
             b[: g.shape[0]] = g
             if self.sensor is not None:
                 b[-1] = (1.0 - self.sensor.a) * self.sensor.Psi_d(f)
+            if self.observer_load is not None and self.observer_load.shape[0]:
+                b[-self.observer_load.shape[0] :] = self.observer_load @ g
         else:
             b = self.B_ref @ (zf ** np.arange(self.B_ref.shape[1]))
         return np.linalg.solve(zf * np.eye(self.n) - self.A, b)
@@ -240,6 +245,7 @@ def linear_closed_loop(
     T_L: float,
     mechanics: MechanicsParams | None = None,
     sensors: SensorParams | None = None,
+    observer=None,
 ) -> ClosedLoop:
     """The closed loop of ``controller`` at speed ``w_m`` (rad/s) and load ``T_L`` (N m).
 
@@ -259,10 +265,21 @@ def linear_closed_loop(
         With an encoder (its M-method speed) or a speed filter, the controller reads the
         measured speed (:mod:`pmsmlab.analysis.sensor_linear`); quantization and noise are
         left out.
+    observer : ObserverConfig, optional
+        The controller reads the observer's estimate: its linearized error dynamics join
+        the loop (:mod:`pmsmlab.analysis.observer_linear`; the sensors are then left out).
     """
     op = operating_point(motor, inverter, w_m, T_L, mechanics=mechanics)
     plant = linearize_plant(motor, inverter, op, mechanics)
     lin = controller.linearize(op.i_d, op.i_q, op.w_m)
+    if observer is not None:
+        from pmsmlab.analysis.observer_linear import closed_loop_with_observer, observer_model
+
+        obs = observer_model(observer, motor, inverter, op)
+        A, B, row = closed_loop_with_observer(plant, lin, inverter.n_delay, obs, op)
+        return ClosedLoop(
+            A=A, B_ref=B, plant=plant, delay=inverter.n_delay, T_s=plant.T_s, observer_load=row
+        )
     sensor = speed_sensor_model(plant, sensors) if sensors is not None else None
     if sensor is None:
         return closed_loop(plant, lin, inverter.n_delay)

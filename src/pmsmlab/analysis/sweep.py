@@ -53,6 +53,7 @@ from pmsmlab.analysis.executor import run_simulation_points
 from pmsmlab.analysis.sweep_point import (
     design_motor,
     measure_point,
+    observer_data,
     periods_to_time,
     reach_operating_point,
 )
@@ -67,9 +68,11 @@ from pmsmlab.analysis.sweep_settings import (
 )
 from pmsmlab.control.base import Controller
 from pmsmlab.control.registry import check_options, make_controller, options_for
+from pmsmlab.engine.observer_stage import state_data
 from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import ParameterError
+from pmsmlab.observers.config import with_model
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -261,6 +264,7 @@ def run_sweep(
     scenario: Scenario | None = None,
     mechanics: MechanicsParams | None = None,
     sensors: SensorParams | None = None,
+    observer: Any = None,
 ) -> SweepResult:
     """Measure the sweep for every controller (see the module docstring).
 
@@ -299,6 +303,10 @@ def run_sweep(
         Sensors between plant and controllers (ideal when omitted). The measured response
         is the true speed (the bench's reference sensor); the linear prediction leaves the
         sensors out (module docstring).
+    observer : ObserverConfig, optional
+        An observer between the sensors and the controllers, in the simulations and, with
+        its linearized error dynamics, in the prediction
+        (:mod:`pmsmlab.analysis.observer_linear`).
     """
     from pmsmlab.analysis.linear import linear_closed_loop
     from pmsmlab.control.registry import point_reference
@@ -330,7 +338,13 @@ def run_sweep(
         ctrl = make_controller(name, design_motor(motor, mechanics), inverter, **opts)
         check_linear(ctrl)
         cl = linear_closed_loop(
-            ctrl, plant, inverter, *settings.operating_point(), mechanics, sensors
+            ctrl,
+            plant,
+            inverter,
+            *settings.operating_point(),
+            mechanics,
+            sensors,
+            observer=with_model(observer, design_motor(motor, mechanics)),
         )
         loops[name] = cl
         z_max = float(np.max(np.abs(cl.poles())))
@@ -346,7 +360,18 @@ def run_sweep(
             bar.set_description(f"{settings.kind}: operating point of {name}")
         ref, source = point_reference(name, executor)
         snap, summary = reach_operating_point(
-            ref, motor, inverter, sim, settings, op_time, opts, plant, scenario, mechanics, sensors
+            ref,
+            motor,
+            inverter,
+            sim,
+            settings,
+            op_time,
+            opts,
+            plant,
+            scenario,
+            mechanics,
+            sensors,
+            observer,
         )
         summary.update(
             slowest_pole_tau_s=tau,
@@ -357,6 +382,9 @@ def run_sweep(
         )
         operating[name] = summary
         base = _point_base(settings, ref, opts, plant, motor, inverter, mechanics, sensors, snap)
+        if observer is not None:
+            base["observer"] = observer_data(observer)
+            base["snapshot"]["observer_state"] = state_data(snap.observer_state)
         if source is not None:
             base["controller_source_sha256"] = source
         wanted = [(f, False) for f in settings.frequencies] + [(f, True) for f in trace_frequencies]
@@ -414,6 +442,7 @@ def run_sweep(
         "design_motor": dataclasses.asdict(motor),
         "inverter": dataclasses.asdict(inverter),
         "scenario": None if scenario is None else scenario.describe(),
+        **({"observer": observer_data(observer)} if observer is not None else {}),
         "controller_options": options,
         "controllers": controllers,
         "executor": executor,

@@ -16,9 +16,11 @@ import numpy as np
 from pmsmlab.analysis.estimate import fit_sinusoid
 from pmsmlab.analysis.sweep_settings import SweepSettings
 from pmsmlab.control.registry import make_controller
+from pmsmlab.engine.observer_stage import state_of_data
 from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
+from pmsmlab.observers.config import observer_from_mapping, with_model
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -60,6 +62,7 @@ def reach_operating_point(
     scenario: Scenario | None = None,
     mechanics: MechanicsParams | None = None,
     sensors: SensorParams | None = None,
+    observer: Any = None,
 ) -> tuple[Snapshot, dict]:
     """Run from rest to the operating point; returns the snapshot and a summary.
 
@@ -91,6 +94,9 @@ def reach_operating_point(
         equivalent).
     sensors : SensorParams, optional
         Sensors between plant and controller (ideal when omitted).
+    observer : ObserverConfig, optional
+        An observer between the sensors and the controller (its model the design motor
+        unless it names one).
     """
     ctrl = make_controller(controller_name, design_motor(motor, mechanics), inverter, **options)
     w_op, T_op = settings.operating_point()
@@ -109,7 +115,14 @@ def reach_operating_point(
             load=scenario.load,
         )
     res = simulate(
-        ctrl, sc, plant_motor or motor, inverter, sim, mechanics=mechanics, sensors=sensors
+        ctrl,
+        sc,
+        plant_motor or motor,
+        inverter,
+        sim,
+        mechanics=mechanics,
+        sensors=sensors,
+        observer=with_model(observer, design_motor(motor, mechanics)),
     )
     last = slice(-100, None)
     summary = {
@@ -204,11 +217,16 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
     sensors = SensorParams(**point.get("sensors", {}))
     f, A = point["f"], point["amplitude"]
     s_state = point["snapshot"].get("sensor_state")
+    observer = observer_of(point.get("observer"), design_motor(design, mech))
+    o_state = point["snapshot"].get("observer_state")
     snap = Snapshot(
         k=point["snapshot"]["k"],
         x=state_from_floats(point["snapshot"]["x"]),
         controller_state=np.array(point["snapshot"]["controller_state"]),
         sensor_state=None if s_state is None else np.array(s_state),
+        observer_state=None
+        if observer is None
+        else state_of_data(observer, observer.motor, inverter, o_state),
     )
     t0 = snap.k * inverter.T_s
     phi = -2.0 * math.pi * f * t0  # the sinusoid starts at zero at the snapshot
@@ -225,7 +243,17 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
         ctrl = make_controller(
             point["controller"], design_motor(design, mech), inverter, **point["options"]
         )
-        res = simulate(ctrl, sc, motor, inverter, sim, start=snap, mechanics=mech, sensors=sensors)
+        res = simulate(
+            ctrl,
+            sc,
+            motor,
+            inverter,
+            sim,
+            start=snap,
+            mechanics=mech,
+            sensors=sensors,
+            observer=observer,
+        )
         results.append(res)
         return res.t - t0, res.w_m, res.flags
 
@@ -246,6 +274,35 @@ def measure_point(point: dict[str, Any]) -> dict[str, Any]:
             "window_start_s": float(res.t[-1] - t0 + inverter.T_s - point["window_s"]),
         }
     return out
+
+
+def observer_data(observer: Any) -> dict | None:
+    """A sweep's observer as a point carries it (kind, settings, initial error), or None.
+
+    Parameters
+    ----------
+    observer : ObserverConfig or None
+        The observer.
+    """
+    if observer is None:
+        return None
+    d = observer.describe()
+    return {"kind": d["kind"], "theta_error_0": d["theta_error_0"], **d.get("settings", {})}
+
+
+def observer_of(data: dict | None, motor: Motor) -> Any:
+    """The observer of :func:`observer_data`, its model ``motor`` (None: none).
+
+    Parameters
+    ----------
+    data : dict or None
+        From :func:`observer_data`.
+    motor : Motor
+        The observer's model (the design motor).
+    """
+    if data is None:
+        return None
+    return with_model(observer_from_mapping(data), motor)
 
 
 def _load_side(res, f: float, A: float, window_s: float, t0: float) -> dict[str, float]:

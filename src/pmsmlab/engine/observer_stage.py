@@ -356,3 +356,40 @@ def annotate(result: Any, stage: ObserverStage, m: int) -> Any:
     result.settings["observer"] = stage.config.describe()
     result.snapshot.observer_state = stage.state()
     return result
+
+
+def state_data(state: tuple[np.ndarray, np.ndarray] | None) -> dict | None:
+    """An observer's snapshot state (:meth:`ObserverStage.state`) as plain data: its
+    record's floats in field order and its memory.
+
+    Parameters
+    ----------
+    state : tuple or None
+        ``(state record, memory)``.
+    """
+    if state is None:
+        return None
+    return {"state": state[0].view(np.float64).tolist(), "mem": state[1].tolist()}
+
+
+def state_of_data(config: ObserverConfig, motor: Any, inverter: Any, data: dict) -> tuple:
+    """The snapshot state of :func:`state_data` back as ``(state record, memory)``.
+
+    Parameters
+    ----------
+    config : ObserverConfig
+        The observer (gives the record's layout).
+    motor : Motor
+        Its model.
+    inverter : InverterParams
+        The inverter.
+    data : dict
+        From :func:`state_data`.
+    """
+    module = _HOOKS[config.kind][2]
+    if module is None:
+        s = np.zeros(1)
+    else:
+        s = module.initial_state(module.coefficients(motor, inverter, config.settings))
+    s.view(np.float64)[:] = np.asarray(data["state"], dtype=float)
+    return s, np.asarray(data["mem"], dtype=float)
