@@ -19,6 +19,7 @@ from pmsmlab.cli.common import (
     executor_of,
     float_list,
     mechanics_from_args,
+    observer_from_args,
     plant_from_args,
     point_run_options,
     sensors_from_args,
@@ -101,6 +102,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             scenario=scenario,
             mechanics=mechanics,
             sensors=sensors,
+            observer=observer_from_args(args),
         )
         write_sweep(result, out)
         failed = result.meta["failed_points"]

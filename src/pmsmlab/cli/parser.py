@@ -130,6 +130,7 @@ def _sweep(kind: str, default_ctrl: str) -> Callable[[argparse.ArgumentParser], 
         options.add_sweep(p, kind)
         options.add_experiment(p, scenario=False, trip=False)
         _plant(p)
+        options.add_observer(p)
         options.add_execution(p)
         options.add_output(p, kind)
         _pil(p)
