@@ -32,6 +32,7 @@ from typing import Any
 from pmsmlab import __version__
 from pmsmlab.analysis.executor import run_simulation_points
 from pmsmlab.analysis.observer_points import motor_data, protocol_point
+from pmsmlab.analysis.observer_response import response_rows
 from pmsmlab.analysis.study_budget import StudyBudget, workers_of
 from pmsmlab.errors import ParameterError
 from pmsmlab.observers.config import KINDS
@@ -88,6 +89,10 @@ class ProtocolSettings:
         Length of the ramp (s).
     modulation, integrator : str
         Of every run.
+    response : bool
+        Also the response table at ``converge_speed`` and half the rated torque, each
+        controller sensored and with each observer
+        (:mod:`pmsmlab.analysis.observer_response`).
     """
 
     observers: tuple[str, ...] = ("ortega", "reduced-order", "injection")
@@ -104,6 +109,7 @@ class ProtocolSettings:
     ramp_time: float = 3.0
     modulation: str = "switched"
     integrator: str = "exact"
+    response: bool = True
 
     def __post_init__(self) -> None:
         for name in ("observers", "controllers", "speeds", "loads", "error_speeds"):
@@ -142,6 +148,7 @@ class ProtocolResult:
     rows: list[dict[str, Any]]
     lowest: list[dict[str, Any]]
     meta: dict[str, Any]
+    response: list[dict[str, Any]] = dataclasses.field(default_factory=list)
 
 
 def ratings(motor: Any, inverter: InverterParams) -> tuple[float, float]:
@@ -174,6 +181,8 @@ def protocol_budget(
         As for :func:`run_protocol`.
     """
     n = settings.pairs() * settings.points_per_pair()
+    if settings.response:  # per pair and the sensored loops: 2 stiffness points, 1 tracking
+        n += 3 * (settings.pairs() + len(settings.controllers))
     ramp_share = (
         len(RAMP_ERRORS) * (settings.ramp_time / settings.t_end - 1) / settings.points_per_pair()
     )
@@ -338,6 +347,22 @@ def run_protocol(
         rows.append(row)
         if p["mode"] == "ramp":
             lowest.append(row)
+    response = []
+    if settings.response:
+        response = response_rows(
+            motor,
+            inverter,
+            settings.controllers,
+            settings.observers,
+            settings.converge_speed * w_r,
+            0.5 * ratings(motor, inverter)[1],
+            modulation=settings.modulation,
+            integrator=settings.integrator,
+            executor=executor,
+            workers=workers,
+            cache_dir=cache_dir,
+            progress=progress,
+        )
     meta = {
         "pmsmlab_version": __version__,
         "motor": motor_data(motor),
@@ -349,7 +374,7 @@ def run_protocol(
         "cached_points": sum(1 for o in outcomes if o.cached),
         "errors": ERRORS,
     }
-    return ProtocolResult(settings, rows, lowest, meta)
+    return ProtocolResult(settings, rows, lowest, meta, response)
 
 
 def _stderr(text: str) -> None:

@@ -37,7 +37,11 @@ from pmsmlab.report.study import (
 )
 
 CSV = "observers.csv"
+RESPONSE_CSV = "response.csv"
 JSON = "observers.json"
+#: The linear prediction with the observer against the simulated stiffness (dB), on the
+#: loops whose largest pole is inside the unit circle (or on it: an unused integrator).
+PREDICTION_DB = 1.0
 #: The anchor point (p.u. speed, p.u. load) and the model-based observers' bound there
 #: (electrical degrees RMS).
 ANCHOR = (0.5, 0.5)
@@ -50,9 +54,10 @@ CONVERGE_S = 0.2
 
 @dataclass(frozen=True)
 class Tables:
-    """What the checks read: the protocol's rows."""
+    """What the checks read: the protocol's rows and its response table."""
 
     rows: list[dict[str, Any]]
+    response: list[dict[str, Any]]
 
 
 def _rows(t: Tables, **match: Any) -> list[dict[str, Any]]:
@@ -133,6 +138,33 @@ def _unusable(t: Tables):
     )
 
 
+def _prediction(t: Tables):
+    from pmsmlab.analysis.observer_response import FREQUENCIES, MARGINAL
+
+    rows = [r for r in t.response if r["max_pole"] < MARGINAL]
+    if not rows:
+        raise NotComparableError("no linearly stable loop in the response table")
+    gaps = [
+        (abs(r[f"stiffness_{f:g}Hz_sim_dB"] - r[f"stiffness_{f:g}Hz_pred_dB"]), r, f)
+        for r in rows
+        for f in FREQUENCIES
+    ]
+    worst = max(gaps, key=lambda g: g[0] if math.isfinite(g[0]) else math.inf)
+    gap, r, f = worst
+    unstable = [
+        f"{x['controller']}/{x['observer']}" for x in t.response if x["max_pole"] >= MARGINAL
+    ]
+    tail = f"; linearly unstable: {', '.join(unstable)}" if unstable else ""
+    return decide(
+        math.isfinite(gap) and gap <= PREDICTION_DB,
+        f"largest gap {number(gap, '.3g')} dB ({r['controller']} with {r['observer']} at "
+        f"{f:g} Hz){tail}",
+        f"every stable loop within {PREDICTION_DB} dB",
+        f"a gap above {PREDICTION_DB} dB",
+        gap=gap,
+    )
+
+
 def _num(x: Any) -> float:
     try:
         return float(x)
@@ -173,6 +205,16 @@ def catalogue() -> list[Claim]:
             "every 'unusable' row has no angle figure",
             _unusable,
             slug="unusable",
+        ),
+        Claim(
+            "O5",
+            "The linear loop with the observer's error dynamics predicts the sensorless "
+            "stiffness the simulation measures.",
+            f"|simulated - predicted| <= {PREDICTION_DB} dB at each frequency of every "
+            "linearly stable loop of the response table",
+            _prediction,
+            needs=("response",),
+            slug="prediction",
         ),
     ]
 
@@ -229,7 +271,9 @@ def observers_report(result: ProtocolResult, command: str) -> tuple[StudyReport,
     command : str
         The command line that regenerates it.
     """
-    claims = evaluate(Tables(result.rows), catalogue())
+    from pmsmlab.analysis.observer_response import RESPONSE_COLUMNS
+
+    claims = evaluate(Tables(result.rows, result.response), catalogue())
     lowest = [
         {k: r[k] for k in ("observer", "controller", "parameter_error", "lowest_stable_speed_pu")}
         | {"never_lost": r["stable"]}
@@ -264,6 +308,11 @@ def observers_report(result: ProtocolResult, command: str) -> tuple[StudyReport,
             ("Convergence from the initial angle error",),
             [rows_table(conv, ("observer", "controller", "speed_pu", "convergence_s"), id="conv")],
         ),
+        Section(
+            "response",
+            ("Sensored against each observer: stiffness, bandwidth, tracking",),
+            [rows_table(result.response, RESPONSE_COLUMNS, id="response")],
+        ),
     )
     figures = tuple(
         StudyFigure(
@@ -282,6 +331,11 @@ def observers_report(result: ProtocolResult, command: str) -> tuple[StudyReport,
         figures=figures,
         files=(
             DataFile(Path(CSV), "one row per run", csv_rows_text(result.rows, COLUMNS)),
+            DataFile(
+                Path(RESPONSE_CSV),
+                "each controller sensored and with each observer",
+                csv_rows_text(result.response, RESPONSE_COLUMNS),
+            ),
             DataFile(
                 Path(JSON), "settings, lowest stable speeds, claims", json_text(meta, default=str)
             ),
@@ -310,5 +364,21 @@ def terminal_summary(result: ProtocolResult, claims: list[ClaimResult], out: Pat
             f"  {r['observer']:<14} {r['controller']:<8} {r['parameter_error']:<10} "
             f"{_num(r['lowest_stable_speed_pu']):+.3f} ({tag})"
         )
+    if result.response:
+        lines += ["", f"sensored against each observer ({out / RESPONSE_CSV}):"]
+        lines.append(
+            f"  {'controller':<10} {'observer':<14} {'max|z|':>7} {'S2 pred':>8} {'S2 sim':>8} "
+            f"{'S20 pred':>9} {'S20 sim':>8} {'bw Hz':>7} {'rise ms':>8} {'dip':>7} "
+            f"{'angle°':>7}"
+        )
+        for r in result.response:
+            lines.append(
+                f"  {r['controller']:<10} {r['observer']:<14} {r['max_pole']:7.4f} "
+                f"{r['stiffness_2Hz_pred_dB']:8.2f} {r['stiffness_2Hz_sim_dB']:8.2f} "
+                f"{r['stiffness_20Hz_pred_dB']:9.2f} {r['stiffness_20Hz_sim_dB']:8.2f} "
+                f"{_num(r['bandwidth_hz']):7.2f} {1e3 * _num(r['rise_time_s']):8.1f} "
+                f"{_num(r['dip_rad_s']):7.3f} {_num(r['angle_rms_deg']):7.3f}"
+            )
+        lines.append("  (stiffness S in dB of |T_L/w_m| at 2 and 20 Hz; dip in rad/s)")
     lines += ["", format_claims(claims)]
     return "\n".join(lines)
