@@ -202,7 +202,8 @@ CASES: list[Case] = [
     ),
     Case("compare --t-end 0.01 --controllers pi-1 --observer kalman", 2, "--observer: unknown"),
     Case(
-        "compare --t-end 0.01 --controllers mpc-1 --motor motulator-ipmsm-2kw --observer obs_uh.toml",
+        "compare --t-end 0.01 --controllers mpc-1 --motor motulator-ipmsm-2kw "
+        "--observer obs_uh.toml",
         2,
         "injection.u_h: must be below the voltage limit",
     ),

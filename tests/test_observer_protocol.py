@@ -22,7 +22,9 @@ from pmsmlab.params.library import load_motor
 from pmsmlab.report.observers import observers_report
 
 IPMSM = load_motor("motulator-ipmsm-2kw")
-SMALL = dict(speeds=(0.0, 0.5), loads=(0.0, 0.5), error_speeds=(0.5,), ramp_time=0.6, response=False)
+SMALL = dict(
+    speeds=(0.0, 0.5), loads=(0.0, 0.5), error_speeds=(0.5,), ramp_time=0.6, response=False
+)
 
 
 def test_the_points_cover_the_grid_the_errors_convergence_and_the_ramps():

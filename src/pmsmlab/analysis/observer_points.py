@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.control.registry import make_controller
+from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError, SimulationDiverged
@@ -160,6 +161,8 @@ def protocol_point(point: dict[str, Any]) -> dict[str, Any]:
     try:
         r = simulate(ctrl, sc, motor, inverter, sim, x0=x0, sensors=sensors, observer=observer)
     except SimulationDiverged as exc:
+        if not isinstance(exc.result, SimulationResult):
+            raise
         r = exc.result
         out["status"] = str(exc)
     except ParameterError as exc:

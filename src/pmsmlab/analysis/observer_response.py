@@ -39,6 +39,7 @@ from pmsmlab.analysis.sweep_point import (
 from pmsmlab.analysis.sweep_settings import SweepSettings, window_s
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.observer_stage import state_data
+from pmsmlab.engine.result import SimulationResult
 from pmsmlab.engine.scenario import Scenario, SpeedReference
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import SimulationDiverged
@@ -86,6 +87,8 @@ def tracking_point(point: dict[str, Any]) -> dict[str, Any]:
     try:
         r = simulate(ctrl, sc, motor, inverter, sim, observer=observer_of(point["observer"], motor))
     except SimulationDiverged as exc:
+        if not isinstance(exc.result, SimulationResult):
+            raise
         r = exc.result
     m = tracking_metrics(r, sc.events)
     win = r.t >= TRACK_T_END - TRACK_WINDOW

@@ -16,6 +16,7 @@ within :data:`CONVERGE_S`, and an observer that cannot run on the motor reported
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -319,7 +320,7 @@ def observers_report(result: ProtocolResult, command: str) -> tuple[StudyReport,
             f"angle_error_{o}",
             f"{o}: RMS angle error against the speed reference, per controller and load "
             f"(rated torque {result.meta['rated_torque_Nm']:g} N m)",
-            lambda stem, o=o: error_figure(result, o, stem),
+            functools.partial(error_figure, result, o),
         )
         for o in result.settings.observers
     )
