@@ -30,133 +30,18 @@ the advance factor, the queue's length, then the queue) and the per-period estim
 
 from __future__ import annotations
 
-import math
 from typing import Any, NamedTuple
 
-import numba as nb
 import numpy as np
 
+from pmsmlab.engine.loop import no_command, no_observer
+from pmsmlab.engine.observer_hooks import HOOKS, RING
+from pmsmlab.engine.observer_start import start_stage
 from pmsmlab.errors import ParameterError
-from pmsmlab.observers import injection, ortega, reduced_order
 from pmsmlab.observers.config import ObserverConfig
-from pmsmlab.plant.transforms import inverse_park, park
+from pmsmlab.plant.transforms import inverse_park
 
-__all__ = ["ObserverStage", "build_stage", "no_stage"]
-
-#: Slots of ``mem``: previous period's voltage (αβ), this sample's sensed angle and speed,
-#: the estimate, the advance ``(N_delay + ½) n_p T_s``, the queue's length; the queue
-#: (αβ voltages, oldest first) follows.
-MEM = ("u_a", "u_b", "theta_s", "w_s", "theta_hat", "w_hat", "advance", "n_ring")
-_RING = len(MEM)
-
-
-@nb.njit(cache=True, inline="always")
-def _to_controller(mem, est, k, i_d, i_q, w_s, theta_s, th, w):
-    """Store the estimate and return the sample in the estimated frame."""
-    mem[2] = theta_s
-    mem[3] = w_s
-    mem[4] = th
-    mem[5] = w
-    est[k, 0] = th
-    est[k, 1] = w
-    d = th - theta_s
-    cd = math.cos(d)
-    sd = math.sin(d)
-    return cd * i_d + sd * i_q, cd * i_q - sd * i_d, w, th
-
-
-@nb.njit(cache=True, inline="always")
-def _currents(mem, i_d, i_q, theta_s):
-    """The sensed current in αβ and the voltage applied over the previous period."""
-    i_a, i_b = inverse_park(i_d, i_q, theta_s)
-    return i_a, i_b, mem[0], mem[1]
-
-
-@nb.njit(cache=True)
-def observe_ortega(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the nonlinear flux observer (module docstring)."""
-    c, s, mem, est = ob
-    i_a, i_b, u_a, u_b = _currents(mem, i_d, i_q, theta_e)
-    th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
-    return _to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
-
-
-@nb.njit(cache=True)
-def observe_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the reduced-order observer (module docstring)."""
-    c, s, mem, est = ob
-    i_a, i_b, u_a, u_b = _currents(mem, i_d, i_q, theta_e)
-    th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
-    return _to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
-
-
-@nb.njit(cache=True)
-def observe_injection(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the injection observer (module docstring)."""
-    c, s, mem, est = ob
-    i_a, i_b, u_a, u_b = _currents(mem, i_d, i_q, theta_e)
-    th, w = injection.update(c[0], s[0], i_a, i_b, u_a, u_b)
-    # the controller sees the fundamental current (the square wave's response averaged
-    # out), in the sensed frame first
-    f_d, f_q = park(s[0].i_f_a, s[0].i_f_b, theta_e)
-    return _to_controller(mem, est, k, f_d, f_q, w_m, theta_e, th, w)
-
-
-@nb.njit(cache=True)
-def observe_encoder(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook passing the sensed angle and speed through as the estimate."""
-    c, s, mem, est = ob
-    return _to_controller(mem, est, k, i_d, i_q, w_m, theta_e, theta_e, w_m)
-
-
-@nb.njit(cache=True, inline="always")
-def _command(mem, est, k, v_d, v_q, inj_a, inj_b, injecting):
-    """The command into the sensed frame; its αβ voltage (injection added) into the ring."""
-    est[k, 2] = v_d
-    est[k, 3] = v_q
-    if not (math.isfinite(v_d) and math.isfinite(v_q)):
-        return v_d, v_q
-    a = mem[6]
-    th_hat = mem[4] + a * mem[5]
-    th_s = mem[2] + a * mem[3]
-    u_a, u_b = inverse_park(v_d, v_q, th_hat)
-    d = th_hat - th_s
-    cd = math.cos(d)
-    sd = math.sin(d)
-    out_d = cd * v_d - sd * v_q
-    out_q = sd * v_d + cd * v_q
-    if injecting:
-        u_a += inj_a
-        u_b += inj_b
-        s_t = math.sin(th_s)
-        c_t = math.cos(th_s)
-        j_d = inj_a * s_t - inj_b * c_t
-        j_q = inj_a * c_t + inj_b * s_t
-        out_d += j_d
-        out_q += j_q
-    n = int(mem[7])
-    for j in range(_RING, _RING + 2 * (n - 1)):  # a FIFO: oldest first
-        mem[j] = mem[j + 2]
-    last = _RING + 2 * (n - 1)
-    mem[last] = u_a
-    mem[last + 1] = u_b
-    mem[0] = mem[_RING]  # the voltage applied over the coming period
-    mem[1] = mem[_RING + 1]
-    return out_d, out_q
-
-
-@nb.njit(cache=True)
-def observed_plain(ob, k, v_d, v_q):
-    """``observed`` hook of an observer that injects nothing (module docstring)."""
-    c, s, mem, est = ob
-    return _command(mem, est, k, v_d, v_q, 0.0, 0.0, False)
-
-
-@nb.njit(cache=True)
-def observed_injection(ob, k, v_d, v_q):
-    """``observed`` hook of the injection observer: its square wave added."""
-    c, s, mem, est = ob
-    return _command(mem, est, k, v_d, v_q, s[0].u_inj_a, s[0].u_inj_b, True)
+__all__ = ["ObserverStage", "annotate", "build_stage", "for_run", "no_stage"]
 
 
 class ObserverStage(NamedTuple):
@@ -175,25 +60,37 @@ class ObserverStage(NamedTuple):
         return self.ob[3]
 
     def state(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """Copies of the observer's state record and memory (for a snapshot)."""
-        if self.config is None:
+        """Copies of the observer's state record and memory (for a snapshot; None without
+        an observer or with a start-up, whose run cannot be continued)."""
+        if self.config is None or self.config.start != "none":
             return None
         return self.ob[1].copy(), self.ob[2].copy()
 
+    def with_controller_state(self, state: Any) -> ObserverStage:
+        """The stage of a start-up given the compiled controller's state record, which it
+        restores to its initial value at the hand-over (the stage itself otherwise).
 
-_HOOKS = {
-    "ortega": (observe_ortega, observed_plain, ortega),
-    "reduced-order": (observe_reduced_order, observed_plain, reduced_order),
-    "injection": (observe_injection, observed_injection, injection),
-    "encoder": (observe_encoder, observed_plain, None),
-}
+        Parameters
+        ----------
+        state : numpy.ndarray or None
+            The compiled step's state record (None: a Python step, refused).
+        """
+        if self.config is None or self.config.start == "none":
+            return self
+        if state is None:
+            raise ParameterError(
+                "observer.start",
+                "a start-up restarts the controller at the hand-over: it needs a built-in "
+                "(compiled) controller",
+            )
+        floats = state.view(np.uint8)
+        ob = (*self.ob[:4], floats, floats.copy(), *self.ob[4:])
+        return self._replace(ob=ob)
 
 
 def no_stage() -> ObserverStage:
     """The stage of a run without an observer: the loop's identity hooks, empty arrays."""
-    from pmsmlab.engine.loop import no_command, no_observer
-
-    ob = (np.zeros(1), np.zeros(1), np.zeros(_RING + 2), np.zeros((0, 4)))
+    ob = (np.zeros(1), np.zeros(1), np.zeros(RING + 2), np.zeros((0, 4)))
     return ObserverStage("none", no_observer, no_command, ob, None)
 
 
@@ -242,9 +139,9 @@ def build_stage(
             "open-loop reads no feedback: an observer has nothing to feed "
             "(use a closed-loop controller or drop the observer)",
         )
-    observe, observed, module = _HOOKS[config.kind]
+    observe, observed, module = HOOKS[config.kind]
     n_ring = inverter.n_delay + 1
-    mem = np.zeros(_RING + 2 * n_ring)
+    mem = np.zeros(RING + 2 * n_ring)
     mem[6] = (inverter.n_delay + 0.5) * motor.n_p * inverter.T_s
     mem[7] = n_ring
     if module is None:
@@ -257,18 +154,20 @@ def build_stage(
         T_s, w_r = inverter.T_s, motor.n_p * w_m
         th_0 = theta_e + config.theta_error_0 - w_r * T_s
         c = module.coefficients(motor, inverter, config.settings)
-        i_a, i_b = inverse_park(i_d, i_q, th_0)
+        i_a, i_b = inverse_park(i_d, i_q, theta_e - w_r * T_s)
         s = module.initial_state(c, th_0, w_m, i_a, i_b)
         v_d = motor.R * i_d - w_r * motor.L_q * i_q
         v_q = motor.R * i_q + w_r * (motor.lambda_m + motor.L_d * i_d)
         u = inverse_park(v_d, v_q, theta_e + config.theta_error_0 - 0.5 * w_r * T_s)
         mem[0:2] = u
-        mem[_RING:] = np.tile(u, n_ring)
+        mem[RING:] = np.tile(u, n_ring)
     if resume is not None:
         s = resume[0].copy()
         mem = resume[1].copy()
     est = np.empty((n, 4))
-    return ObserverStage(config.kind, observe, observed, (c, s, mem, est), config)
+    if config.start == "none":
+        return ObserverStage(config.kind, observe, observed, (c, s, mem, est), config)
+    return ObserverStage(*start_stage(config, motor, inverter, mem, est, c, s), config)
 
 
 def for_run(config, controller, motor, inverter, x, n, start=None) -> ObserverStage:
@@ -310,6 +209,8 @@ def for_run(config, controller, motor, inverter, x, n, start=None) -> ObserverSt
             f"got {type(config).__name__}"
         )
     resume = None
+    if start is not None and config.start != "none":
+        raise ParameterError("observer.start", "a start-up begins at rest, not from a snapshot")
     if start is not None:
         resume = start.observer_state
         if resume is None:
@@ -386,7 +287,7 @@ def state_of_data(config: ObserverConfig, motor: Any, inverter: Any, data: dict)
     data : dict
         From :func:`state_data`.
     """
-    module = _HOOKS[config.kind][2]
+    module = HOOKS[config.kind][2]
     if module is None:
         s = np.zeros(1)
     else:

@@ -181,6 +181,7 @@ def simulate(
         sens = no_sensors()
     stage = for_run(observer, controller, motor, inverter, x, n, start)
     loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage)
+    stage = stage.with_controller_state(s if compiled else None)
     run = _chunks(
         loop,
         controller,

@@ -15,7 +15,16 @@ engine builds the observer from it (:mod:`pmsmlab.engine.observer_stage`). The k
 
 An ``[observer]`` table in a TOML file gives ``kind`` and the kind's settings as keys
 (``kind = "ortega"``, ``w_pll = 314.0``), plus ``theta_error_0`` (rad), the initial angle
-error of the estimate.
+error of the estimate, and ``start`` (``"position"`` or ``"if"``) for a start-up from standstill
+with the rotor angle unknown.
+
+Start-ups (:data:`STARTS`): ``position`` (with ``injection``, a salient motor) finds the d
+axis by the injection and the magnet's polarity by a pulse
+(:mod:`pmsmlab.observers.position`) from the guess 0; ``if`` (with ``ortega`` or
+``reduced-order``, a surface motor) turns a current vector open loop
+(:mod:`pmsmlab.observers.if_start`), the observer starting at the alignment's angle
+``π/2``. Until the hand-over the start-up's voltage replaces the controller's command; at
+the hand-over the controller restarts from its initial state.
 """
 
 from __future__ import annotations
@@ -41,6 +50,8 @@ KINDS: dict[str, type[ObserverSettings] | None] = {
 }
 #: The model-based kinds (those that need a speed to see the angle).
 MODEL_BASED = ("ortega", "reduced-order")
+#: Start-ups and the observer kinds each hands over to.
+STARTS = {"none": tuple(KINDS), "position": ("injection",), "if": MODEL_BASED}
 
 
 @dataclass(frozen=True)
@@ -60,12 +71,20 @@ class ObserverConfig:
         The observer's model of the motor; None: the controller's design motor (as
         :func:`pmsmlab.api.run_simulation` fills in), or the plant's in a bare
         :func:`pmsmlab.engine.simulate.simulate`.
+    start : str
+        ``"none"``, ``"position"`` or ``"if"`` (module docstring); with a start-up the
+        estimate does not start from the true angle (``theta_error_0`` is not used).
+    start_settings : PositionSettings or IfSettings or None
+        The start-up's settings; None: its defaults (the position start-up's injection is
+        ``settings``).
     """
 
     kind: str = "ortega"
     settings: ObserverSettings | None = None
     theta_error_0: float = 0.0
     motor: Any = None
+    start: str = "none"
+    start_settings: Any = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -89,6 +108,16 @@ class ObserverConfig:
                 "observer.theta_error_0", f"must be finite, got {self.theta_error_0}"
             )
         object.__setattr__(self, "theta_error_0", float(self.theta_error_0))
+        if self.start not in STARTS:
+            raise ParameterError(
+                "observer.start", f"unknown start-up {self.start!r} (known: {', '.join(STARTS)})"
+            )
+        if self.kind not in STARTS[self.start]:
+            raise ParameterError(
+                "observer.start",
+                f"the {self.start} start-up hands over to {' or '.join(STARTS[self.start])}, "
+                f"not {self.kind}",
+            )
 
     def describe(self) -> dict:
         """The configuration as JSON-able data (kind, settings, initial error)."""
@@ -97,6 +126,8 @@ class ObserverConfig:
             out["settings"] = _as_dict(self.settings)
         if self.motor is not None:
             out["motor"] = {f.name: getattr(self.motor, f.name) for f in fields(self.motor)}
+        if self.start != "none":
+            out["start"] = self.start
         return out
 
 
@@ -144,6 +175,7 @@ def observer_from_mapping(data: dict[str, Any], where: str = "observer") -> Obse
             f"{where}.kind", f"unknown observer {kind!r} (known: {', '.join(KINDS)})"
         )
     theta0 = table.pop("theta_error_0", 0.0)
+    start = table.pop("start", "none")
     cls = KINDS[kind]
     if cls is None:
         if table:
@@ -151,9 +183,9 @@ def observer_from_mapping(data: dict[str, Any], where: str = "observer") -> Obse
                 f"{where}.{sorted(table)[0]}",
                 f"unknown key ({kind} takes only kind, theta_error_0)",
             )
-        return ObserverConfig(kind, None, theta0)
+        return ObserverConfig(kind, None, theta0, start=start)
     try:
         settings = cls.from_mapping(table)
     except TypeError as exc:
         raise ParameterError(where, str(exc)) from None
-    return ObserverConfig(kind, settings, theta0)
+    return ObserverConfig(kind, settings, theta0, start=start)

@@ -1,0 +1,155 @@
+"""The observer hooks of the engine's loop, one pair per observer kind, and what they share
+(:mod:`pmsmlab.engine.observer_stage` describes them and builds their arguments).
+
+``observe(ob, k, i_d, i_q, w_m, theta_e)`` runs the observer on the sensed sample and returns
+the sample the controller sees; ``observed(ob, k, v_d, v_q)`` turns the controller's command
+into the sensed frame and queues its αβ voltage for the observer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from pmsmlab.observers import injection, ortega, reduced_order
+from pmsmlab.plant.transforms import inverse_park, park
+
+__all__ = ["HOOKS", "MEM", "RING", "command_to_sensed", "sensed_currents", "to_controller"]
+
+#: Slots of ``mem``: previous period's voltage (αβ), this sample's sensed angle and speed,
+#: the estimate, the advance ``(N_delay + ½) n_p T_s``, the queue's length; the queue
+#: (αβ voltages, oldest first) follows.
+MEM = (
+    "u_a",
+    "u_b",
+    "theta_s",
+    "w_s",
+    "theta_hat",
+    "w_hat",
+    "advance",
+    "n_ring",
+    "start_status",
+    "start_u_a",
+    "start_u_b",
+    "handed_over_k",
+)
+RING = len(MEM)
+
+
+@nb.njit(cache=True, inline="always")
+def to_controller(mem, est, k, i_d, i_q, w_s, theta_s, th, w):
+    """Store the estimate and return the sample in the estimated frame."""
+    mem[2] = theta_s
+    mem[3] = w_s
+    mem[4] = th
+    mem[5] = w
+    est[k, 0] = th
+    est[k, 1] = w
+    d = th - theta_s
+    cd = math.cos(d)
+    sd = math.sin(d)
+    return cd * i_d + sd * i_q, cd * i_q - sd * i_d, w, th
+
+
+@nb.njit(cache=True, inline="always")
+def sensed_currents(mem, i_d, i_q, theta_s):
+    """The sensed current in αβ and the voltage applied over the previous period."""
+    i_a, i_b = inverse_park(i_d, i_q, theta_s)
+    return i_a, i_b, mem[0], mem[1]
+
+
+@nb.njit(cache=True)
+def observe_ortega(ob, k, i_d, i_q, w_m, theta_e):
+    """``observe`` hook of the nonlinear flux observer (module docstring)."""
+    c, s, mem, est = ob
+    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
+    th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
+    return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
+
+
+@nb.njit(cache=True)
+def observe_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
+    """``observe`` hook of the reduced-order observer (module docstring)."""
+    c, s, mem, est = ob
+    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
+    th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
+    return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
+
+
+@nb.njit(cache=True)
+def observe_injection(ob, k, i_d, i_q, w_m, theta_e):
+    """``observe`` hook of the injection observer (module docstring)."""
+    c, s, mem, est = ob
+    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
+    th, w = injection.update(c[0], s[0], i_a, i_b, u_a, u_b)
+    # the controller sees the fundamental current (the square wave's response averaged
+    # out), in the sensed frame first
+    f_d, f_q = park(s[0].i_f_a, s[0].i_f_b, theta_e)
+    return to_controller(mem, est, k, f_d, f_q, w_m, theta_e, th, w)
+
+
+@nb.njit(cache=True)
+def observe_encoder(ob, k, i_d, i_q, w_m, theta_e):
+    """``observe`` hook passing the sensed angle and speed through as the estimate."""
+    c, s, mem, est = ob
+    return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, theta_e, w_m)
+
+
+@nb.njit(cache=True, inline="always")
+def command_to_sensed(mem, est, k, v_d, v_q, inj_a, inj_b, injecting):
+    """The command into the sensed frame; its αβ voltage (injection added) into the ring."""
+    est[k, 2] = v_d
+    est[k, 3] = v_q
+    if not (math.isfinite(v_d) and math.isfinite(v_q)):
+        return v_d, v_q
+    a = mem[6]
+    th_hat = mem[4] + a * mem[5]
+    th_s = mem[2] + a * mem[3]
+    u_a, u_b = inverse_park(v_d, v_q, th_hat)
+    d = th_hat - th_s
+    cd = math.cos(d)
+    sd = math.sin(d)
+    out_d = cd * v_d - sd * v_q
+    out_q = sd * v_d + cd * v_q
+    if injecting:
+        u_a += inj_a
+        u_b += inj_b
+        s_t = math.sin(th_s)
+        c_t = math.cos(th_s)
+        j_d = inj_a * s_t - inj_b * c_t
+        j_q = inj_a * c_t + inj_b * s_t
+        out_d += j_d
+        out_q += j_q
+    n = int(mem[7])
+    for j in range(RING, RING + 2 * (n - 1)):  # a FIFO: oldest first
+        mem[j] = mem[j + 2]
+    last = RING + 2 * (n - 1)
+    mem[last] = u_a
+    mem[last + 1] = u_b
+    mem[0] = mem[RING]  # the voltage applied over the coming period
+    mem[1] = mem[RING + 1]
+    return out_d, out_q
+
+
+@nb.njit(cache=True)
+def observed_plain(ob, k, v_d, v_q):
+    """``observed`` hook of an observer that injects nothing (module docstring)."""
+    c, s, mem, est = ob
+    return command_to_sensed(mem, est, k, v_d, v_q, 0.0, 0.0, False)
+
+
+@nb.njit(cache=True)
+def observed_injection(ob, k, v_d, v_q):
+    """``observed`` hook of the injection observer: its square wave added."""
+    c, s, mem, est = ob
+    return command_to_sensed(mem, est, k, v_d, v_q, s[0].u_inj_a, s[0].u_inj_b, True)
+
+
+#: Each kind's ``observe`` and ``observed`` hooks and its module (None: ``encoder``).
+HOOKS = {
+    "ortega": (observe_ortega, observed_plain, ortega),
+    "reduced-order": (observe_reduced_order, observed_plain, reduced_order),
+    "injection": (observe_injection, observed_injection, injection),
+    "encoder": (observe_encoder, observed_plain, None),
+}

@@ -1,0 +1,145 @@
+"""The loop's hooks of the start-ups from standstill, handing over to the observer
+(:mod:`pmsmlab.observers.config`; docs/model.md, "Observers in the loop").
+
+Until the hand-over the start-up's voltage replaces the controller's command; at the
+hand-over the compiled controller's state is restored to its initial value (``ob[4]``, its
+bytes, from the copy ``ob[5]``). ``ob = (c, s, mem, est, controller state, its initial
+copy)`` for the position start-up, with the I-f start's coefficient and state records after.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from pmsmlab.engine.observer_hooks import (
+    HOOKS,
+    RING,
+    command_to_sensed,
+    sensed_currents,
+    to_controller,
+)
+from pmsmlab.observers import if_start, ortega, position, reduced_order
+from pmsmlab.plant.transforms import park
+
+__all__ = ["START_HOOKS", "start_stage"]
+
+
+@nb.njit(cache=True, inline="always")
+def start_command(ob, k, v_d, v_q, inj_a, inj_b, injecting):
+    """A start-up's command: its own voltage until the hand-over (status 1), then the
+    controller's, restarted from its initial state at the hand-over (``ob[4][:] =
+    ob[5]``); zero voltage after a failed start-up (status −1)."""
+    mem, est = ob[2], ob[3]
+    status = mem[8]
+    if status == 1.0:
+        if mem[11] < 0.0:
+            mem[11] = k
+            ob[4][:] = ob[5]
+        return command_to_sensed(mem, est, k, v_d, v_q, inj_a, inj_b, injecting)
+    u_a = mem[9] if status == 0.0 else 0.0
+    u_b = mem[10] if status == 0.0 else 0.0
+    return command_to_sensed(mem, est, k, 0.0, 0.0, u_a, u_b, True)
+
+
+@nb.njit(cache=True)
+def observe_position(ob, k, i_d, i_q, w_m, theta_e):
+    """``observe`` hook of the injection observer behind the position start-up."""
+    c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
+    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
+    th, w, n_a, n_b, status = position.update(c[0], s[0], i_a, i_b, u_a, u_b)
+    mem[8] = status
+    mem[9] = n_a
+    mem[10] = n_b
+    inj = s[0].inj
+    f_d, f_q = park(inj.i_f_a, inj.i_f_b, theta_e)
+    return to_controller(mem, est, k, f_d, f_q, w_m, theta_e, th, w)
+
+
+@nb.njit(cache=True)
+def observed_position(ob, k, v_d, v_q):
+    """``observed`` hook of the position start-up (its injection after the hand-over)."""
+    inj = ob[1][0].inj
+    return start_command(ob, k, v_d, v_q, inj.u_inj_a, inj.u_inj_b, True)
+
+
+@nb.njit(cache=True, inline="always")
+def if_step(ob, th, w, i_a, i_b):
+    """The I-f start's step beside the observer: its voltage and status into ``mem``."""
+    mem = ob[2]
+    if mem[8] == 0.0:
+        n_a, n_b, status = if_start.update(ob[6][0], ob[7][0], i_a, i_b, th, w)
+        mem[8] = status
+        mem[9] = n_a
+        mem[10] = n_b
+
+
+@nb.njit(cache=True)
+def observe_if_ortega(ob, k, i_d, i_q, w_m, theta_e):
+    """``observe`` hook of the nonlinear flux observer behind the I-f start."""
+    c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
+    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
+    th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
+    if_step(ob, th, w, i_a, i_b)
+    return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
+
+
+@nb.njit(cache=True)
+def observe_if_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
+    """``observe`` hook of the reduced-order observer behind the I-f start."""
+    c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
+    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
+    th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
+    if_step(ob, th, w, i_a, i_b)
+    return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
+
+
+@nb.njit(cache=True)
+def observed_if(ob, k, v_d, v_q):
+    """``observed`` hook of the I-f start."""
+    return start_command(ob, k, v_d, v_q, 0.0, 0.0, False)
+
+
+#: The start-ups' hooks by observer kind and start-up.
+START_HOOKS = {
+    ("injection", "position"): (observe_position, observed_position),
+    ("ortega", "if"): (observe_if_ortega, observed_if),
+    ("reduced-order", "if"): (observe_if_reduced_order, observed_if),
+}
+
+
+def start_stage(config, motor, inverter, mem, est, c, s) -> tuple:
+    """A start-up's stage parts ``(kind, observe, observed, ob)``
+    (:mod:`pmsmlab.observers.config`): at rest, the estimate from its guess (the position
+    start-up's 0, the I-f start's alignment angle ``π/2`` with the frame at 0), nothing
+    applied yet.
+
+    Parameters
+    ----------
+    config : ObserverConfig
+        The observer and its start-up.
+    motor, inverter : Motor, InverterParams
+        The observer's model and the inverter.
+    mem, est : numpy.ndarray
+        The stage's memory and estimate rows.
+    c, s : numpy.ndarray
+        The observer's coefficient and state records.
+    """
+    from pmsmlab.observers.if_start import IfSettings
+    from pmsmlab.observers.position import PositionSettings
+
+    mem[0:2] = 0.0
+    mem[RING:] = 0.0
+    mem[8], mem[11] = 0.0, -1.0
+    observe, observed = START_HOOKS[config.kind, config.start]
+    if config.start == "position":
+        st = config.start_settings or PositionSettings(injection=config.settings)
+        c = position.coefficients(motor, inverter, st)
+        ob: tuple = (c, position.initial_state(c, 0.0), mem, est)
+    else:
+        module = HOOKS[config.kind][2]
+        s = module.initial_state(c, 0.5 * math.pi, 0.0, 0.0, 0.0)
+        c_if = if_start.coefficients(motor, inverter, config.start_settings or IfSettings())
+        ob = (c, s, mem, est, c_if, if_start.initial_state(c_if, 0.0))
+    return f"{config.kind}__{config.start}", observe, observed, ob
