@@ -63,6 +63,7 @@ def _simulate(p: argparse.ArgumentParser) -> None:
         "(it replaces the scenario's load; the CSV gains shaft_torque_Nm)",
     )
     _plant(p)
+    options.add_observer(p)
     options.add_execution(p, points=False)
     options.add_output(p, "simulate")
     options.group(p, "output").add_argument(
@@ -94,6 +95,7 @@ def _compare(p: argparse.ArgumentParser) -> None:
     options.add_controllers(p, "pi-1,pi-2,mpc-1", several=True)
     options.add_experiment(p)
     _plant(p)
+    options.add_observer(p)
     options.add_execution(p, points=False)
     options.add_output(p, "compare")
     _pil(p)
@@ -138,12 +140,19 @@ def _sweep(kind: str, default_ctrl: str) -> Callable[[argparse.ArgumentParser], 
         options.add_sweep(p, kind)
         options.add_experiment(p, scenario=False, trip=False)
         _plant(p)
+        options.add_observer(p)
         options.add_execution(p)
         options.add_output(p, kind)
         _pil(p)
         p.set_defaults(func=cmd_sweep, kind=kind)
 
     return build
+
+
+def _observers(p: argparse.ArgumentParser) -> None:
+    from pmsmlab.cli.observers import add_options
+
+    add_options(p)
 
 
 def _scenarios(p: argparse.ArgumentParser) -> None:
@@ -245,6 +254,7 @@ BUILDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "stiffness": _sweep("stiffness", "pi-1,pi-2,mpc-1"),
     "bode": _sweep("bode", "pi-1,pi-2,mpc-1,mpc-2"),
     "robustness": robustness.add_options,
+    "observers": _observers,
     "scenarios": _scenarios,
     "motors": _motors,
     "envelope": envelope.add_options,

@@ -39,10 +39,12 @@ from pmsmlab.engine.loop import (
     python_step,
     record_step,
 )
+from pmsmlab.engine.observer_stage import annotate, for_run
 from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
+from pmsmlab.packed import copy_record
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -72,6 +74,7 @@ def simulate(
     sensors: SensorParams | None = None,
     progress: bool | None = None,
     engine: str = "auto",
+    observer: Any = None,
 ) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
@@ -105,6 +108,10 @@ def simulate(
         calling :meth:`~pmsmlab.control.base.Controller.step` (the same numbers: a built-in
         controller's ``step`` is its compiled step); ``"compiled"`` refuses a run that cannot
         be compiled.
+    observer : ObserverConfig, optional
+        An observer between the sensors and the controller
+        (:mod:`pmsmlab.engine.observer_stage`): the controller then sees the estimated
+        angle and speed, and the result holds the estimates.
 
     Returns
     -------
@@ -172,26 +179,35 @@ def simulate(
         )
     else:
         sens = no_sensors()
-    loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens)
+    stage = for_run(observer, controller, motor, inverter, x, n, start)
+    loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage)
+    stage = stage.with_controller_state(s if compiled else None)
     run = _chunks(
-        loop, controller, compiled, (k0, x, p, steps, fine, log, flags, w_ref, c, s, *sens)
+        loop,
+        controller,
+        compiled,
+        (k0, x, p, steps, fine, log, flags, w_ref, c, s, *sens, stage.ob),
     )
 
     def result_of(m: int) -> SimulationResult:  # the first m periods of the run
-        return _make_result(
-            log[:m],
-            flags[:m],
-            fine[: m * n_int],
-            t[:m],
-            w_ref[:m],
-            scenario,
-            plan,
-            controller,
-            x,
-            k0 + m,
-            mechanics is not None and mechanics.two_mass,
-            None if measured is None else measured[:m],
-            s_state,
+        return annotate(
+            _make_result(
+                log[:m],
+                flags[:m],
+                fine[: m * n_int],
+                t[:m],
+                w_ref[:m],
+                scenario,
+                plan,
+                controller,
+                x,
+                k0 + m,
+                mechanics is not None and mechanics.two_mass,
+                None if measured is None else measured[:m],
+                s_state,
+            ),
+            stage,
+            m,
         )
 
     try:
@@ -267,7 +283,7 @@ class _InterruptedError(Exception):
         self.done = done
 
 
-def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
+def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
     """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``,
     the compiled loop with the controller's compiled step where there is one (and the load
     is not a Python callable), else the interpreted one calling ``controller.step``."""
@@ -277,7 +293,8 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
         engine == "auto" and os.environ.get(ENGINE_ENV) == "python"
     )
     if compiled is not None and not callable_load and not interpreted:
-        return compiled_loop(compiled.step), compiled.c, compiled.s, True
+        hooks = () if stage.config is None else (stage,)
+        return compiled_loop(compiled.step, *hooks), compiled.c, compiled.s, True
     if engine == "compiled":
         why = (
             "a callable load runs interpreted"
@@ -306,7 +323,7 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
     if sensed:
         fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)
     step = python_step if compiled is None else record_step
-    return interpreted_loop(step, x, fns), controller, None, False
+    return interpreted_loop(step, x, fns, stage), controller, None, False
 
 
 def _chunks(loop, controller, compiled: bool, args: tuple):
@@ -406,7 +423,7 @@ def _make_result(
         i_abc=fine[keep, 1:4],
         snapshot=Snapshot(
             k=k_end,
-            x=_copy_record(x),
+            x=copy_record(x),
             controller_state=controller.get_state(),
             sensor_state=None if sensor_state is None else sensor_state.copy(),
         ),
@@ -422,14 +439,6 @@ def _shaft_torque(sig, t, record, dyno):
     if dyno is None:
         return None
     return shaft_torque(sig.i_d, sig.i_q, sig.w_m, t, record.motor, record.mech, dyno)
-
-
-def _copy_record(a: np.ndarray) -> np.ndarray:
-    """``a.copy()`` of a structured array, byte for byte: NumPy copies a record field by
-    field (about 9 µs for the plant's record), bytes take well under one."""
-    out = np.empty(a.shape, a.dtype)
-    out.view(np.uint8)[...] = a.view(np.uint8)
-    return out
 
 
 #: Periods between progress updates (a few ms of simulation; the bar shows on long runs only).
