@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from pmsmlab.cli.main import main
+from pmsmlab.control.base import Controller
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine import loop as engine_loop
 from pmsmlab.engine.loop import ENGINE_ENV
@@ -58,17 +59,29 @@ def test_a_divergence_reports_the_run_up_to_the_trip_in_either_form():
     _assert_same(out[0].result, out[1].result)
 
 
-@pytest.mark.parametrize("name", ["mpc-1c", "mpc-2c"])
-def test_a_python_step_refuses_the_compiled_loop(name):
-    inverter = InverterParams()
-    ctrl = make_controller(name, None, inverter)
+class _PythonOnly(Controller):
+    """A controller with a Python step only."""
+
+    name = "python-only"
+
+    def reset(self):
+        pass
+
+    def step(self, k, i_d, i_q, w_m, w_ref):
+        return 0.0, 0.0
+
+
+def test_a_python_step_refuses_the_compiled_loop():
+    ctrl = _PythonOnly()
     assert ctrl.compiled_step() is None
     with pytest.raises(ParameterError, match="has no compiled step"):
-        simulate(ctrl, tracking(), inverter=inverter, engine="compiled")
+        simulate(ctrl, tracking(t_end=0.01), engine="compiled")
+    assert simulate(ctrl, tracking(t_end=0.01)).status == "ok"
 
 
-def test_every_other_built_in_has_a_compiled_step():
-    for name in ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2", "mpc-1d", "mpc-2d"):
+def test_every_built_in_has_a_compiled_step():
+    names = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2", "mpc-1d", "mpc-2d", "mpc-1c", "mpc-2c")
+    for name in names:
         assert make_controller(name, inverter=InverterParams(delay=1)).compiled_step(), name
 
 

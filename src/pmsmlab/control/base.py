@@ -177,11 +177,16 @@ class CompiledStep(NamedTuple):
     s : numpy.ndarray
         The packed state record it advances in place (the controller's own array, so a run
         leaves the controller in its final state).
+    finish : callable or None
+        Called without arguments after each compiled chunk of a run (an interrupted one
+        too), for a controller that keeps part of its state outside ``s`` (None: nothing
+        to do).
     """
 
     step: Any
-    c: np.ndarray
-    s: np.ndarray
+    c: Any
+    s: Any
+    finish: Callable[[], None] | None = None
 
 
 class RecordController(Controller):

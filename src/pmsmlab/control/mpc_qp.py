@@ -42,7 +42,13 @@ from typing import Any
 import daqp
 import numpy as np
 
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED, LinearController
+from pmsmlab.control.base import (
+    LIMIT_CURRENT,
+    LIMIT_VOLTAGE,
+    QP_FAILED,
+    CompiledStep,
+    LinearController,
+)
 from pmsmlab.control.constraints import (
     hexagon_bound,
     polygon_bound,
@@ -51,6 +57,8 @@ from pmsmlab.control.constraints import (
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
+from pmsmlab.control.mpc_qp_step import compiled_step as compiled_qp_step
+from pmsmlab.control.mpc_qp_step import start_state
 from pmsmlab.control.mtpa import mtpa_i_d
 from pmsmlab.control.settings import ConstrainedMPCSettings
 from pmsmlab.errors import ParameterError
@@ -90,9 +98,10 @@ def _check_size(N: int, M: int, n_sides: int) -> None:
 class ConstrainedMPC(MPC):
     """The paper's MPC with hexagon voltage and soft current constraints (module docstring).
 
-    Its step is written in Python (DAQP is called through its Python interface), so the
-    engine runs it through the interpreted loop; the parent gives the model, the settings
-    and the linear model of the unconstrained law.
+    Its :meth:`step` is written in Python (DAQP called through its Python interface); the
+    engine's compiled loop runs the same step compiled (:meth:`compiled_step`, DAQP's C
+    solver called from it); the parent gives the model, the settings and the linear model
+    of the unconstrained law.
 
     Parameters
     ----------
@@ -227,15 +236,7 @@ class ConstrainedMPC(MPC):
         """``x(k+d|k)`` from the measured augmented state and the ``d`` committed commands;
         sets ``i(k+d|k)`` (the measured currents plus the predicted Δ currents) as the
         base of the current predictions."""
-        self._i_base[0], self._i_base[1] = i_d, i_q
-        x0 = x
-        h = self._hist
-        d = self.n_delay
-        for j in range(d):
-            # increment applied during [k+j, k+j+1]: u(k−d+j) − u(k−d+j−1)
-            x0 = A @ x0 + B @ (h[d - 1 - j] - h[d - j])
-            self._i_base += x0[:2]
-        return x0
+        return start_state(A, B, x, self._hist, self.n_delay, i_d, i_q, self._i_base)
 
     def _solve(self) -> tuple[np.ndarray | None, int, np.ndarray]:
         m = self._model
@@ -367,6 +368,11 @@ class ConstrainedMPC(MPC):
         self._v_d, self._v_q = v_d, v_q
         self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
         return v_d, v_q
+
+    def compiled_step(self) -> CompiledStep:
+        """This step compiled, calling DAQP's C solver (:mod:`pmsmlab.control.mpc_qp_step`),
+        on this controller's state."""
+        return compiled_qp_step(self)
 
     # ---- state, linear model, description ---------------------------------------------
 

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from pmsmlab import __version__
-from pmsmlab.control.base import STEP_FAILED, Controller
+from pmsmlab.control.base import STEP_FAILED, CompiledStep, Controller
 from pmsmlab.engine.budget import check_run_memory
 from pmsmlab.engine.collect import collect
 from pmsmlab.engine.loop import (
@@ -268,16 +268,17 @@ class _InterruptedError(Exception):
 
 
 def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
-    """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``,
-    the compiled loop with the controller's compiled step where there is one (and the load
-    is not a Python callable), else the interpreted one calling ``controller.step``."""
+    """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``
+    (``compiled`` the :class:`CompiledStep` run, or None): the compiled loop with the
+    controller's compiled step where there is one (and the load is not a Python callable),
+    else the interpreted one calling ``controller.step``."""
     compiled = controller.compiled_step()
     callable_load = scenario.load.func is not None
     interpreted = engine == "python" or (
         engine == "auto" and os.environ.get(ENGINE_ENV) == "python"
     )
     if compiled is not None and not callable_load and not interpreted:
-        return compiled_loop(compiled.step), compiled.c, compiled.s, True
+        return compiled_loop(compiled.step), compiled.c, compiled.s, compiled
     if engine == "compiled":
         why = (
             "a callable load runs interpreted"
@@ -305,14 +306,16 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
     sensed, rec, s_state, noise, measured = sens
     if sensed:
         fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)
-    step = python_step if compiled is None else record_step
-    return interpreted_loop(step, x, fns), controller, None, False
+    # a record controller's own step from Python; any other controller's Python step
+    own = compiled is not None and compiled.step is getattr(controller, "step_function", None)
+    step = record_step if own else python_step
+    return interpreted_loop(step, x, fns), controller, None, None
 
 
-def _chunks(loop, controller, compiled: bool, args: tuple):
+def _chunks(loop, controller, compiled: CompiledStep | None, args: tuple):
     """``run(k_from, k_to) -> (k, status)``: the loop over one chunk of periods; a compiled
-    step's last flags go to ``controller.flags``; Ctrl-C raises :class:`_InterruptedError`
-    with the periods completed."""
+    step's last flags go to ``controller.flags`` and its ``finish`` is called; Ctrl-C raises
+    :class:`_InterruptedError` with the periods completed."""
     k0, *rest = args
     done: Any = np.zeros(2, dtype=np.int64) if compiled else [0, 0]
 
@@ -329,6 +332,9 @@ def _chunks(loop, controller, compiled: bool, args: tuple):
             if compiled:
                 controller.flags = int(done[1]) if done[0] > k_from else 0
             raise _InterruptedError(int(done[0])) from None
+        finally:
+            if compiled and compiled.finish is not None:
+                compiled.finish()
         return k, status
 
     return run
