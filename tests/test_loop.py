@@ -18,7 +18,7 @@ from pmsmlab.engine.loop import ENGINE_ENV
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError, SimulationDiverged
-from pmsmlab.params import InverterParams, SimulationParams
+from pmsmlab.params import InverterParams, SensorParams, SimulationParams
 
 SIGNALS = ("w_m", "i_d", "i_q", "v_d", "v_q", "theta_e", "flags", "energy", "i_abc")
 
@@ -194,3 +194,30 @@ def test_a_second_process_loads_the_loop_from_the_cache():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["1", "0"]
+
+
+_SENSORS = SensorParams(N_lines=1024, adc_bits=12, sigma_i=0.01, seed=3)
+
+
+@pytest.mark.parametrize(
+    "name, options, inverter, sensors",
+    [
+        ("open-loop", {}, InverterParams(), None),
+        ("pi-1", {}, InverterParams(), _SENSORS),
+        ("mpc-1", {"prediction": "exact"}, InverterParams(), None),
+        ("mpc-2", {}, InverterParams(), _SENSORS),
+        ("mpc-1d", {}, InverterParams(delay=1), None),
+        ("mpc-2d", {"prediction": "exact"}, InverterParams(delay=1), _SENSORS),
+    ],
+)
+def test_compiled_loop_gives_the_python_loops_bits(name, options, inverter, sensors):
+    """The open loop, the delay-compensated and exact-prediction MPCs and the sensors in the
+    compiled loop: the same bits as the interpreted loop."""
+    runs = []
+    for engine in ("python", "compiled"):
+        ctrl = make_controller(name, None, inverter, **options)
+        kw = {} if sensors is None else {"sensors": sensors}
+        runs.append(simulate(ctrl, tracking(t_end=0.3), inverter=inverter, engine=engine, **kw))
+    _assert_same(runs[0], runs[1])
+    if sensors is not None:
+        assert np.array_equal(runs[0].measured, runs[1].measured)
