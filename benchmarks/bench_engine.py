@@ -35,8 +35,9 @@ from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.params import InverterParams, SimulationParams
 
-#: The paper's controllers (mpc-1d/2d are meant for --delay).
-CONTROLLERS = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
+#: The paper's controllers (mpc-1d/2d are meant for --delay); ``--controllers`` replaces
+#: them (e.g. ``mpc-1c,mpc-2c``: the constrained MPC, its DAQP solve included).
+CONTROLLERS: tuple[str, ...] = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2")
 
 
 CLOCK = {"wall": time.perf_counter, "cpu": time.process_time}
@@ -140,7 +141,7 @@ def startup(controller: str, repeats: int) -> tuple[float, float]:
 
 
 def main() -> None:
-    global clock, H_MAX, INTEGRATOR
+    global clock, H_MAX, INTEGRATOR, CONTROLLERS
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument(
@@ -154,6 +155,10 @@ def main() -> None:
     )
     ap.add_argument("--no-startup", action="store_true", help="skip section 2")
     ap.add_argument(
+        "--controllers",
+        help="comma-separated controllers of section 1 [open-loop,pi-1,pi-2,mpc-1,mpc-2]",
+    )
+    ap.add_argument(
         "--h-max",
         type=float,
         default=H_MAX,
@@ -165,6 +170,8 @@ def main() -> None:
         help="interval integrator of section 1 (SimulationParams.integrator) [the engine's]",
     )
     args = ap.parse_args()
+    if args.controllers:
+        CONTROLLERS = tuple(args.controllers.split(","))
     clock = CLOCK[args.clock]
     H_MAX = args.h_max
     INTEGRATOR = args.integrator

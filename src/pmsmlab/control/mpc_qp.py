@@ -35,6 +35,7 @@ does not return an optimum (exit flag < 1) the previous input is held, the sampl
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from typing import Any
@@ -74,6 +75,7 @@ RHO_Q = 1e4
 RHO_L = 1e5
 
 
+@functools.cache
 def _daqp_version() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
