@@ -193,7 +193,7 @@ class RecordController(Controller):
     """A controller whose step is one compiled function over a coefficient record and a
     state record (module docstring).
 
-    Subclasses set :attr:`step_function` and call :meth:`_set_records` from their
+    Subclasses set :attr:`step_function` and call :meth:`set_records` from their
     constructor. :meth:`step`, :meth:`reset`, :meth:`get_state` and :meth:`set_state` work
     on the records; the engine's loop runs :attr:`step_function` on the same arrays. A
     subclass that overrides :meth:`step` gets no compiled step (the engine calls its
@@ -213,9 +213,22 @@ class RecordController(Controller):
     step_failure: ClassVar[str] = "the step could not compute a command"
     state_field: ClassVar[str] = "controller.state"
 
-    def _set_records(self, coefficients: Any, state: NamedTuple) -> None:
+    def set_records(self, coefficients: Any, state: NamedTuple) -> None:
         """Pack the coefficients (a record, or an array taken as it is) and the initial
-        state record (all fields float); the state starts there."""
+        state record (all fields float); the state starts there. A subclass calls it from
+        its constructor (a user controller too: docs/extending.md, "A compiled step").
+
+        Parameters
+        ----------
+        coefficients : NamedTuple or numpy.ndarray
+            The coefficient record (fields ``float``, ``int``, ``bool`` or records).
+        state : NamedTuple
+            The initial state record (fields ``float``).
+        """
+        self._set_records(coefficients, state)
+
+    def _set_records(self, coefficients: Any, state: NamedTuple) -> None:
+        """:meth:`set_records` (the name the built-ins call)."""
         self._c = coefficients if isinstance(coefficients, np.ndarray) else pack(coefficients)
         self._s0 = pack(state)
         self._s = self._s0.copy()
