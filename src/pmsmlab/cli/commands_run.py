@@ -19,11 +19,9 @@ from pmsmlab.cli.common import (
     sensors_from_args,
 )
 from pmsmlab.cli.export import pil_names
+from pmsmlab.cli.options import DEFAULT_CONTROLLER
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params.validation import positive
-
-#: The controller ``simulate`` runs when ``--controller`` is not given (a closed loop).
-DEFAULT_CONTROLLER = "pi-1"
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:

@@ -19,8 +19,6 @@ from collections.abc import Sequence
 from pmsmlab.cli.common import EXIT_BUG, EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USER
 from pmsmlab.cli.parser import build_parser, command_of
 from pmsmlab.errors import PmsmlabError, PmsmlabWarning, SimulationDiverged
-from pmsmlab.params.validation import positive
-from pmsmlab.user_code import location, one_line, report
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -48,6 +46,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     if timeout is None:
         return int(args.func(args))
     from pmsmlab.analysis.dask_backend import dask_timeout
+    from pmsmlab.params.validation import positive  # not on the --help path
 
     positive("--dask-timeout", timeout)
     with dask_timeout(timeout):
@@ -100,34 +99,41 @@ def _say_error(lines: list[str]) -> None:
 def _run(args: argparse.Namespace) -> int:
     try:
         return _dispatch(args)
-    except SimulationDiverged as exc:
+    except (Exception, KeyboardInterrupt) as exc:
+        return _failed(args, exc)
+
+
+def _failed(args: argparse.Namespace, exc: BaseException) -> int:
+    """The exit status of a failed command, its one line said (the user-code reports are
+    imported here, off the path of ``--help`` and of a run that succeeds)."""
+    from pmsmlab.user_code import location, one_line, report
+
+    if isinstance(exc, SimulationDiverged):
         print(f"pmsmlab: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
-    except PmsmlabError as exc:
+    if isinstance(exc, PmsmlabError):
         _say_error(report(exc) or [str(exc)])
         return EXIT_USER
-    except KeyboardInterrupt:
+    if isinstance(exc, KeyboardInterrupt):
         return _interrupted(args)
-    except OSError as exc:  # one line, where it happened if it was in the user's code
+    if isinstance(exc, OSError):  # one line, where it happened if it was in the user's code
         where = location(exc)
         print(f"pmsmlab: error: cannot write or read {_one_line(exc)}{where}", file=sys.stderr)
         return EXIT_USER
-    except MemoryError as exc:
+    if isinstance(exc, MemoryError):
         print(f"pmsmlab: error: out of memory ({_one_line(exc)}); shorten the run", file=sys.stderr)
         return EXIT_USER
-    except Exception as exc:  # the user's code, or a bug: one line, the traceback on request
-        if (lines := report(exc)) is not None:
-            _say_error(lines)
-            return EXIT_USER
-        if os.environ.get("PMSMLAB_DEBUG"):
-            raise
-
-        print(
-            f"pmsmlab: internal error: {one_line(exc)} (a bug; PMSMLAB_DEBUG=1 shows "
-            "the traceback)",
-            file=sys.stderr,
-        )
-        return EXIT_BUG
+    # the user's code, or a bug: one line, the traceback on request
+    if (lines := report(exc)) is not None:
+        _say_error(lines)
+        return EXIT_USER
+    if os.environ.get("PMSMLAB_DEBUG"):
+        raise exc
+    print(
+        f"pmsmlab: internal error: {one_line(exc)} (a bug; PMSMLAB_DEBUG=1 shows the traceback)",
+        file=sys.stderr,
+    )
+    return EXIT_BUG
 
 
 if __name__ == "__main__":

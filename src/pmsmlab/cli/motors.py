@@ -17,12 +17,14 @@ def motor_from_args(ref: str | None, inverter=None):
     inverter : InverterParams, optional
         The inverter the ratings must be reachable on (default :class:`InverterParams`).
     """
-    from pmsmlab.analysis.envelope import check_ratings
     from pmsmlab.params import MotorParams
-    from pmsmlab.params.library import load_motor
 
     if ref is None:
         return MotorParams()
+    # the envelope (numba) only for a motor to check: the paper's needs none
+    from pmsmlab.analysis.envelope import check_ratings
+    from pmsmlab.params.library import load_motor
+
     motor = load_motor(ref)
     check_ratings(motor, inverter)
     return motor

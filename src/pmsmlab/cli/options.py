@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import argparse
 
+#: The controller ``simulate`` runs when ``--controller`` is not given (a closed loop).
+DEFAULT_CONTROLLER = "pi-1"
+
 #: The home of user runs: every command but ``reproduce`` writes ``runs/<command>`` by default
 #: (``reproduce`` writes the reproduction folder ``out``).
 RUNS = "runs"

@@ -15,9 +15,30 @@ from collections.abc import Callable, Sequence
 
 from pmsmlab import __version__
 from pmsmlab.cli import options, robustness, texts
-from pmsmlab.cli.commands_run import DEFAULT_CONTROLLER, cmd_compare, cmd_simulate, cmd_tune
-from pmsmlab.cli.commands_sweep import cmd_reproduce, cmd_study_switching, cmd_sweep
-from pmsmlab.cli.experiment import cmd_scenarios
+from pmsmlab.cli.options import DEFAULT_CONTROLLER
+
+
+def _command(module: str, name: str) -> Callable[[argparse.Namespace], int]:
+    """The command function ``name`` of ``pmsmlab.cli.<module>``, imported when the command
+    runs (building the parser imports no command module: ``--help`` and argument errors
+    stay free of the parameter classes, the controllers and numba)."""
+
+    def run(args: argparse.Namespace) -> int:
+        import importlib
+
+        return getattr(importlib.import_module(f"pmsmlab.cli.{module}"), name)(args)
+
+    run.__name__ = run.__qualname__ = name
+    return run
+
+
+cmd_simulate = _command("commands_run", "cmd_simulate")
+cmd_compare = _command("commands_run", "cmd_compare")
+cmd_tune = _command("commands_run", "cmd_tune")
+cmd_reproduce = _command("commands_sweep", "cmd_reproduce")
+cmd_study_switching = _command("commands_sweep", "cmd_study_switching")
+cmd_sweep = _command("commands_sweep", "cmd_sweep")
+cmd_scenarios = _command("experiment", "cmd_scenarios")
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter):
