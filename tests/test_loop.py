@@ -11,13 +11,14 @@ import numpy as np
 import pytest
 
 from pmsmlab.cli.main import main
+from pmsmlab.control.base import Controller
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine import loop as engine_loop
 from pmsmlab.engine.loop import ENGINE_ENV
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError, SimulationDiverged
-from pmsmlab.params import InverterParams, SimulationParams
+from pmsmlab.params import InverterParams, SensorParams, SimulationParams
 
 SIGNALS = ("w_m", "i_d", "i_q", "v_d", "v_q", "theta_e", "flags", "energy", "i_abc")
 
@@ -58,17 +59,29 @@ def test_a_divergence_reports_the_run_up_to_the_trip_in_either_form():
     _assert_same(out[0].result, out[1].result)
 
 
-@pytest.mark.parametrize("name", ["mpc-1c", "mpc-2c"])
-def test_a_python_step_refuses_the_compiled_loop(name):
-    inverter = InverterParams()
-    ctrl = make_controller(name, None, inverter)
+class _PythonOnly(Controller):
+    """A controller with a Python step only."""
+
+    name = "python-only"
+
+    def reset(self):
+        pass
+
+    def step(self, k, i_d, i_q, w_m, w_ref):
+        return 0.0, 0.0
+
+
+def test_a_python_step_refuses_the_compiled_loop():
+    ctrl = _PythonOnly()
     assert ctrl.compiled_step() is None
     with pytest.raises(ParameterError, match="has no compiled step"):
-        simulate(ctrl, tracking(), inverter=inverter, engine="compiled")
+        simulate(ctrl, tracking(t_end=0.01), engine="compiled")
+    assert simulate(ctrl, tracking(t_end=0.01)).status == "ok"
 
 
-def test_every_other_built_in_has_a_compiled_step():
-    for name in ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2", "mpc-1d", "mpc-2d"):
+def test_every_built_in_has_a_compiled_step():
+    names = ("open-loop", "pi-1", "pi-2", "mpc-1", "mpc-2", "mpc-1d", "mpc-2d", "mpc-1c", "mpc-2c")
+    for name in names:
         assert make_controller(name, inverter=InverterParams(delay=1)).compiled_step(), name
 
 
@@ -181,3 +194,30 @@ def test_a_second_process_loads_the_loop_from_the_cache():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["1", "0"]
+
+
+_SENSORS = SensorParams(N_lines=1024, adc_bits=12, sigma_i=0.01, seed=3)
+
+
+@pytest.mark.parametrize(
+    "name, options, inverter, sensors",
+    [
+        ("open-loop", {}, InverterParams(), None),
+        ("pi-1", {}, InverterParams(), _SENSORS),
+        ("mpc-1", {"prediction": "exact"}, InverterParams(), None),
+        ("mpc-2", {}, InverterParams(), _SENSORS),
+        ("mpc-1d", {}, InverterParams(delay=1), None),
+        ("mpc-2d", {"prediction": "exact"}, InverterParams(delay=1), _SENSORS),
+    ],
+)
+def test_compiled_loop_gives_the_python_loops_bits(name, options, inverter, sensors):
+    """The open loop, the delay-compensated and exact-prediction MPCs and the sensors in the
+    compiled loop: the same bits as the interpreted loop."""
+    runs = []
+    for engine in ("python", "compiled"):
+        ctrl = make_controller(name, None, inverter, **options)
+        kw = {} if sensors is None else {"sensors": sensors}
+        runs.append(simulate(ctrl, tracking(t_end=0.3), inverter=inverter, engine=engine, **kw))
+    _assert_same(runs[0], runs[1])
+    if sensors is not None:
+        assert np.array_equal(runs[0].measured, runs[1].measured)
