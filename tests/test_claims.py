@@ -2,6 +2,7 @@
 comparable) and the helpers they use."""
 
 import math
+import os
 import re
 from pathlib import Path
 
@@ -10,7 +11,9 @@ import pytest
 
 from pmsmlab.report import claims as cl
 
-PAPER = Path("/work/shared/paper/negri-2018-pi-vs-mpc-foc-pmsm.txt")
+#: The paper's text (not shipped: it is the authors'); ``PMSMLAB_PAPER_TEXT=FILE`` runs the
+#: verbatim-quote check, which is skipped without it.
+PAPER = Path(os.environ.get("PMSMLAB_PAPER_TEXT", "/nonexistent"))
 J, B_M, K_E = 0.1566, 0.98e-3, 5.6
 
 
@@ -87,7 +90,7 @@ def _normalize(text: str) -> str:
     return " ".join(text.split())
 
 
-@pytest.mark.skipif(not PAPER.exists(), reason="paper text not available")
+@pytest.mark.skipif(not PAPER.exists(), reason="PMSMLAB_PAPER_TEXT not set")
 def test_every_quote_is_verbatim_from_the_paper():
     paper = _normalize(PAPER.read_text(encoding="utf-8"))
     for c in cl.CLAIMS:

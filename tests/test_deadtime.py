@@ -1,4 +1,4 @@
-"""Dead-time edge logic and device drops (beyond.md, "Inverter"), as pure functions: the
+"""Dead-time edge logic and device drops (docs/model.md, "Inverter non-idealities"), as pure functions: the
 period's actual edges for given phase-current signs, against the classic results."""
 
 import math

@@ -1,4 +1,4 @@
-"""Inverter non-idealities in the engine (beyond.md, "Inverter"): dead time with its extra
+"""Inverter non-idealities in the engine (docs/model.md, "Inverter non-idealities"): dead time with its extra
 intervals and device drops against an independent solve_ivp reference, the power balance,
 the PI's extra v_q, the N-period delay, and bad input."""
 
@@ -190,7 +190,8 @@ def test_power_balance_with_dead_time_and_drops(modulation):
 
 def test_pi_commands_about_4_over_pi_td_fsw_vdc_more_v_q():
     """PI-1 at the paper's 30 N m point (10 rad/s): 5 µs of dead time make it command
-    about (4/π) t_d f_sw V_dc = 3.44 V more v_q on average (beyond.md)."""
+    about (4/π) t_d f_sw V_dc = 3.44 V more v_q on average
+    (docs/model.md)."""
     t_d = 5e-6
     ideal, dead = InverterParams(), InverterParams(dead_time=t_d)
     runs = [

@@ -1,4 +1,4 @@
-"""Interior PMSM (saliency) in the plant, against independent solutions (issue 8, item 2).
+"""Interior PMSM (saliency) in the plant, against independent solutions.
 
 The references here are written in the stationary frame with the *flux linkage* as state
 (``dψ_αβ/dt = v_αβ − R i_αβ``, currents from the flux through the rotor-frame inductances),

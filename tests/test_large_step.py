@@ -1,4 +1,4 @@
-"""The large-signal comparison (issue 10): PI-1, the clipped MPC-1 and the constrained
+"""The large-signal comparison: PI-1, the clipped MPC-1 and the constrained
 MPC-1c on ``large-step``; and the small-signal sweeps of MPC-1c against MPC-1."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The two motor forms, the mechanics parameters and the plant records (issue 8, items 1-3)."""
+"""The two motor forms, the mechanics parameters and the plant records."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""MTPA and the controllers on an interior PMSM (issue 8, item 2; beyond.md, "MTPA")."""
+"""MTPA and the controllers on an interior PMSM (docs/model.md, "Interior PMSM (saliency) and MTPA")."""
 
 import json
 import math

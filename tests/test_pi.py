@@ -288,7 +288,7 @@ def test_bad_pi_input(kwargs: dict, field: str) -> None:
 def euler_plant_step(
     x: np.ndarray, v: tuple[float, float], T_L: float, n_sub: int = 20
 ) -> np.ndarray:
-    """The bilinear dq model of model.md, integrated over one period by sub-stepped Euler."""
+    """The bilinear dq model of docs/model.md, integrated over one period by sub-stepped Euler."""
     m = MOTOR
     h = T_S / n_sub
     i_d, i_q, w = x

@@ -1,4 +1,4 @@
-"""Sensors (beyond.md, "Sensors"): encoder, M-method speed, filter, ADC, seeded noise, and
+"""Sensors (docs/model.md, "Sensors"): encoder, M-method speed, filter, ADC, seeded noise, and
 the controller seeing their output."""
 
 import math

@@ -1,4 +1,4 @@
-"""Sweeps with the effects beyond the paper (issue 8, item 6): the linear ones (delay of N
+"""Sweeps with the effects beyond the paper: the linear ones (delay of N
 periods, device on-resistance) are in the prediction and measured = predicted; the nonlinear
 ones (dead time, sensors) are named, and a point they dominate carries a quality note."""
 

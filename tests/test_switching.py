@@ -1,4 +1,4 @@
-"""The switching-frequency study (issue 11 item 3): designs, figures, ripple, claims, CLI."""
+"""The switching-frequency study: designs, figures, ripple, claims, CLI."""
 
 from __future__ import annotations
 

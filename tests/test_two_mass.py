@@ -1,5 +1,4 @@
-"""Two-mass mechanics: shaft between motor and load (issue 8, item 3; beyond.md,
-"Mechanics")."""
+"""Two-mass mechanics: shaft between motor and load (docs/model.md, "Two-mass mechanics")."""
 
 import math
 

@@ -2,7 +2,7 @@
 
 The engine runs one step of the controller per control period, at the sample instant
 ``t_k = k T_s`` (the centre of the zero vector, so the samples carry no switching ripple),
-and applies the returned dq voltage over the period (model.md, "Inverter and modulation").
+and applies the returned dq voltage over the period (docs/model.md, "Inverter and modulation").
 
 A built-in controller is a :class:`RecordController`: its settings dataclass
 (:mod:`pmsmlab.control.settings`), a coefficient record and a state record (NamedTuples of

@@ -9,7 +9,7 @@ At every sample ``k`` it
    and previous measurements (at the first step the Δ states are zero);
 3. takes the first increment ``Δu(k)`` of the unconstrained optimum (eq. 19), with references
    ``i_d,ref = 0`` (with saliency: the MTPA ``i_d`` of the measured ``i_q``, and the model
-   with ``L_d``, ``L_q`` and the torque linearized at the measured currents, beyond.md) and
+   with ``L_d``, ``L_q`` and the torque linearized at the measured currents, docs/model.md) and
    ``ω_ref`` either constant over the horizon (MPC-1, ``preview=False``:
    all N references equal ``ω_ref(k)``) or the true future samples ``ω_ref(k+1..k+N)``
    (MPC-2, ``preview=True``);

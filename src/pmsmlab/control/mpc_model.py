@@ -2,7 +2,7 @@
 
 Prediction model (eqs. 10-11): the Euler discretization of the dq model at the measured
 electrical speed ``ω_r``, state ``x_D = [i_d, i_q, ω_m]``, input ``u_D = [v_d, v_q]``, output
-``y = [i_d, ω_m]``. With saliency (``L_d != L_q``, beyond.md) the model has each axis's
+``y = [i_d, ω_m]``. With saliency (``L_d != L_q``, docs/model.md) the model has each axis's
 inductance and the torque linearized at the measured currents ``(i_d0, i_q0)``,
 ``δT_e = 1.5 [(k_e + n_p (L_d − L_q) i_d0) δi_q + n_p (L_d − L_q) i_q0 δi_d]``
 (:func:`discrete_model_dq`); with ``L_d = L_q`` it is the paper's model, to the bit.
@@ -16,7 +16,7 @@ with ``H`` (eq. 20) and ``Φ`` (eq. 21). Only the first increment ``Δu(k)`` is 
 (receding horizon).
 
 Weights: ``Λ = diag(λ_id, λ_ω)`` in the order of ``y = [i_d, ω_m]`` (the paper prints
-``Λ = diag(λ_ω, λ_id)`` beside ``y = [i_d, ω_m]``; the weights are meant by name, model.md) and
+``Λ = diag(λ_ω, λ_id)`` beside ``y = [i_d, ω_m]``; the weights are meant by name, docs/model.md) and
 ``Γ = diag(γ_vd, γ_vq)``. Stacked vectors are ordered by time, then by component:
 ``Y_ref = [i_d,ref(k+1), ω_ref(k+1), ..., i_d,ref(k+N), ω_ref(k+N)]`` and
 ``ΔU = [Δv_d(k), Δv_q(k), ..., Δv_d(k+M−1), Δv_q(k+M−1)]``.
@@ -51,7 +51,7 @@ def discrete_model_dq(
     i_q0: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Euler discretization of the dq model with saliency at electrical speed ``w_r`` and
-    the torque linearized at ``(i_d0, i_q0)`` (beyond.md, "Motor"; eqs. 10, 11).
+    the torque linearized at ``(i_d0, i_q0)`` (docs/model.md, "Interior PMSM (saliency) and MTPA"; eqs. 10, 11).
 
     Parameters
     ----------

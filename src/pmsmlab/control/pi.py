@@ -8,7 +8,7 @@ errors into ``v_d`` and ``v_q``. Gains come from :func:`pmsmlab.control.pi_desig
 :func:`cascade_step` is the one compiled step (:mod:`pmsmlab.control.base`) over it and the
 state record :class:`PIState`.
 
-With saliency (``L_d != L_q``, beyond.md) the speed PI's output ``u`` is the torque demand
+With saliency (``L_d != L_q``, docs/model.md) the speed PI's output ``u`` is the torque demand
 ``T* = 1.5 k_e u`` (the speed loop is designed on that plant, eq. 6), mapped to the MTPA
 currents ``(i_d*, i_q*)`` by :func:`pmsmlab.control.mtpa.mtpa_currents`; the current PIs
 are designed per axis from ``L_d`` and ``L_q`` (``design.current``, ``design.current_q``).

@@ -6,7 +6,7 @@ Internal Model Control on a first-order plant model gives a PI controller
 * current loops, plant ``1/(s L_e + R)`` (eq. 7): ``c_i(s) = ω_ci (s L_e + R)/s`` (eq. 9), i.e.
   ``K_p = ω_ci L_e`` and ``K_i = ω_ci R`` (the zero cancels the electrical pole ``R/L_e``);
   for a motor with saliency each axis by the same rule from its own inductance,
-  ``K_p,d = ω_ci L_d``, ``K_p,q = ω_ci L_q``, ``K_i = ω_ci R`` (beyond.md);
+  ``K_p,d = ω_ci L_d``, ``K_p,q = ω_ci L_q``, ``K_i = ω_ci R`` (docs/model.md);
 * speed loop, plant ``1.5 k_e/(s J + B_m)`` (eq. 6): ``c_ω(s) = ω_cω (s J + B_m)/(1.5 k_e s)``
   (eq. 8), i.e. ``K_p = ω_cω J/(1.5 k_e)``. Cancelling the mechanical pole (``ω_z = B_m/J``)
   gives a tiny integral gain and a very slow load rejection, so the paper moves the zero up to

@@ -142,7 +142,7 @@ class Settings:
 
 @dataclass(frozen=True)
 class PISettings(Settings):
-    """Settings of the IMC-designed PI cascade (PI-1, PI-2; model.md, Table II).
+    """Settings of the IMC-designed PI cascade (PI-1, PI-2; the paper's Table II).
 
     Parameters
     ----------

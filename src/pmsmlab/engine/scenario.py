@@ -111,7 +111,7 @@ class Scenario:
 def tracking(
     t_end: float = 3.0, w_ref: float = 10.0, T_1: float = 20.0, T_2: float = 30.0
 ) -> Scenario:
-    """The paper's tracking experiment (Figs. 2, 3, 5; model.md "Experiments").
+    """The paper's tracking experiment (Figs. 2, 3, 5; docs/model.md "Experiments").
 
     Speed reference step 0 → ``w_ref`` (rad/s) at t = 0; load torque ``T_1`` (N m) from
     t = 1 s and ``T_2`` from t = 2 s (totals); ``t_end`` = 3 s.
@@ -148,7 +148,7 @@ def startup(t_end: float = 3.0) -> Scenario:
 
 
 def large_step(t_end: float = 1.5, w_ref: float = 25.0, T_L: float = 30.0) -> Scenario:
-    """A large-signal run where the voltage and current limits bind (issue 10).
+    """A large-signal run where the voltage and current limits bind.
 
     Speed reference step 0 → ``w_ref`` at t = 0, load torque ``T_L`` from t = 1 s.
 

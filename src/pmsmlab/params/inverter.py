@@ -18,8 +18,8 @@ K_U_MAX = 2.0 / math.sqrt(3.0)
 
 @dataclass(frozen=True)
 class InverterParams:
-    """Two-level bridge with symmetric SVM (model.md, "Inverter and modulation"; beyond.md,
-    "Inverter").
+    """Two-level bridge with symmetric SVM (docs/model.md, "Inverter and modulation"
+    and "Inverter non-idealities").
 
     Parameters
     ----------

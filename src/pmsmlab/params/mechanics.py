@@ -1,4 +1,4 @@
-"""Mechanics: a rigid shaft (the paper) or two masses on an elastic shaft (beyond.md)."""
+"""Mechanics: a rigid shaft (the paper) or two masses on an elastic shaft (docs/model.md)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from pmsmlab.params.validation import finite, non_negative
 @dataclass(frozen=True)
 class MechanicsParams:
     """The shaft between the motor (inertia ``J``, friction ``B_m`` of the motor
-    parameters) and the load (beyond.md, "Mechanics")::
+    parameters) and the load (docs/model.md, "Two-mass mechanics")::
 
         J_M dω_M/dt = T_e − T_sh − B_M ω_M
         J_L dω_L/dt = T_sh − T_L − B_L ω_L
@@ -80,7 +80,7 @@ class MechanicsParams:
 
     def resonances(self, J_M: float) -> tuple[float, float]:
         """Undamped anti-resonance ``sqrt(K_sh/J_L)`` and resonance
-        ``sqrt(K_sh (J_M + J_L)/(J_M J_L))`` (rad/s) of the shaft (beyond.md).
+        ``sqrt(K_sh (J_M + J_L)/(J_M J_L))`` (rad/s) of the shaft (docs/model.md, "Two-mass mechanics").
 
         Parameters
         ----------

@@ -1,4 +1,4 @@
-"""Motor parameters in two forms behind one protocol (beyond.md, "Motor").
+"""Motor parameters in two forms behind one protocol (docs/model.md, "Interior PMSM (saliency) and MTPA").
 
 - :class:`MotorParams`: the paper's form, self- and mutual inductance ``L``, ``L_m``
   (a surface PMSM, ``L_d = L_q = L_e = L − L_m``); the defaults are the paper's Table I.
@@ -136,7 +136,7 @@ class _MotorProperties:
 
 @dataclass(frozen=True)
 class MotorParams(_MotorProperties):
-    """Surface-mounted PMSM in the rotor (dq) frame (model.md, "Plant"), the paper's form.
+    """Surface-mounted PMSM in the rotor (dq) frame (docs/model.md, "Plant"), the paper's form.
 
     Defaults are the paper's Table I.
 
@@ -248,7 +248,7 @@ class MotorParams(_MotorProperties):
 
 @dataclass(frozen=True)
 class SalientMotorParams(_MotorProperties):
-    """PMSM with saliency in the dq frame (beyond.md, "Motor: interior PMSM").
+    """PMSM with saliency in the dq frame (docs/model.md, "Interior PMSM (saliency) and MTPA").
 
     ``L_d di_d/dt = v_d − R i_d + ω_r L_q i_q``,
     ``L_q di_q/dt = v_q − R i_q − ω_r L_d i_d − ω_r λ_m``,

@@ -1,4 +1,4 @@
-"""Sensor parameters (beyond.md, "Sensors"; the models are in :mod:`pmsmlab.plant.sensors`)."""
+"""Sensor parameters (docs/model.md, "Sensors"; the models are in :mod:`pmsmlab.plant.sensors`)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Inverter non-idealities: dead time and device drops (beyond.md, "Inverter").
+"""Inverter non-idealities: dead time and device drops (docs/model.md, "Inverter non-idealities").
 
 **Dead time.** Symmetric SVM commands leg ``x`` high during
 ``[½(1 − d_x) T_s, ½(1 + d_x) T_s]`` (duty ``d_x``, :func:`pmsmlab.plant.svm.leg_duties`).

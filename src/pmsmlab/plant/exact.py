@@ -6,7 +6,7 @@ Scope: the surface motor (``L_d = L_q = L_e``) on a rigid shaft, the paper's pla
 salient motor (``L_d ≠ L_q``) or a two-mass shaft falls back to RK4 in
 :func:`pmsmlab.plant.kernel.integrate_interval` (no closed form is used there).
 
-Derivation (model.md, "Plant"; the kernel's equations with ``L_d = L_q = L``). In the
+Derivation (docs/model.md, "Plant"; the kernel's equations with ``L_d = L_q = L``). In the
 stationary frame with the complex current ``z = i_α + j i_β = (i_q − j i_d) e^{jθ_e}`` the
 magnet flux is ``−j λ_m e^{jθ_e}`` (``λ_m = k_e/n_p``, the convention of
 ``tests/reference.py``) and the total flux ``λ = L z − j λ_m e^{jθ_e}`` obeys::

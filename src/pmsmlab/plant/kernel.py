@@ -1,6 +1,6 @@
 """The compiled plant: the dq motor and its mechanics integrated across one control period.
 
-Equations (model.md, "Plant"; beyond.md, "Motor" and "Mechanics"), parameters in the
+Equations (docs/model.md, "Plant", "Interior PMSM" and "Two-mass mechanics"), parameters in the
 records of :mod:`pmsmlab.plant.records`, state in :mod:`pmsmlab.plant.state`::
 
     L_d di_d/dt = v_d − R i_d + ω_r L_q i_q
@@ -26,9 +26,9 @@ integrated by classical RK4 (:mod:`pmsmlab.plant.rk4`) on a uniform grid of
 of the shaft; a salient motor or a two-mass shaft stays on RK4), and the ideal switched
 period by :func:`pmsmlab.plant.exact_period.exact_period` in one call. The energy integrals of
 :mod:`pmsmlab.plant.state` ride along (with either integrator), so the power balance of
-model.md can be checked on any run.
+docs/model.md can be checked on any run.
 
-The inverter (beyond.md, "Inverter"): with dead time or device drops
+The inverter (docs/model.md, "Inverter non-idealities"): with dead time or device drops
 (:mod:`pmsmlab.plant.deadtime`) a switched period is integrated across up to 13 intervals,
 each phase current's sign read at its leg's commanded edges from the state integrated up to
 there; the average model subtracts the period-mean error with the signs at the sample. The
@@ -158,8 +158,8 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
 @nb.njit(cache=True)
 def modulator_angle(theta_e: float, w_r: float, T_s: float, n_delay: int) -> float:
     """Angle (rad) at which the dq command is turned into αβ: the middle of the period in
-    which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (beyond.md, "Computation
-    delay").
+    which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (docs/model.md, "Inverter non-idealities",
+    "Computation delay").
 
     Parameters
     ----------

@@ -36,7 +36,7 @@ SHAFT_STEP = 0.1
 
 
 class MotorRecord(NamedTuple):
-    """dq motor (beyond.md, "Motor"): ``R`` (Ω), ``L_d``, ``L_q`` (H), ``lambda_m`` (V s,
+    """dq motor (docs/model.md, "Interior PMSM (saliency) and MTPA"): ``R`` (Ω), ``L_d``, ``L_q`` (H), ``lambda_m`` (V s,
     electrical), ``k_e = n_p λ_m`` (N m/A, mechanical; the kernel writes the magnet torque
     and back-EMF with it, as the paper does, so the surface motor's numbers are those of
     the paper's form bit for bit), ``n_p`` pole pairs (float)."""
@@ -50,7 +50,7 @@ class MotorRecord(NamedTuple):
 
 
 class MechanicsRecord(NamedTuple):
-    """Shaft (beyond.md, "Mechanics"): motor side ``J_M`` (kg m²), ``B_M`` (N m s/rad),
+    """Shaft (docs/model.md, "Two-mass mechanics"): motor side ``J_M`` (kg m²), ``B_M`` (N m s/rad),
     load side ``J_L``, ``B_L``, shaft stiffness ``K_sh`` (N m/rad) and damping ``D_sh``
     (N m s/rad). ``two_mass`` False: rigid, one inertia ``J_M`` (the load side lumped
     into it), ``J_L, B_L, K_sh, D_sh`` unused. ``lock``: hold the motor-side speed at its
@@ -69,7 +69,7 @@ class MechanicsRecord(NamedTuple):
 class InverterRecord(NamedTuple):
     """Modulator and bridge: period ``T_s`` (s), DC link ``V_dc`` (V), ``switched`` (the
     seven SVM intervals) or average modulation, computation delay ``n_delay`` (periods),
-    dead time ``t_d`` (s) and device threshold drop ``V_0`` (V) (beyond.md, "Inverter";
+    dead time ``t_d`` (s) and device threshold drop ``V_0`` (V) (docs/model.md, "Inverter non-idealities";
     ``nonideal``: either is non-zero). The devices' on-resistance is in the motor's ``R``."""
 
     T_s: float
@@ -136,7 +136,7 @@ def motor_record(motor: Motor, r_on: float = 0.0) -> MotorRecord:
         Either motor form (:mod:`pmsmlab.params.motor`).
     r_on : float
         On-resistance of the inverter's devices (Ω), in series with each phase: the
-        kernel's ``R`` is ``motor.R + r_on`` (beyond.md, "Inverter": ``sign(i) r_on |i|``
+        kernel's ``R`` is ``motor.R + r_on`` (docs/model.md, "Inverter non-idealities": ``sign(i) r_on |i|``
         is ``r_on i``).
     """
     return MotorRecord(

@@ -1,8 +1,8 @@
 """Classical RK4 across one interval of constant stationary-frame voltage (the default
 ``integrator = "rk4"``), rigid or two-mass shaft, on the state record in place.
 
-The equations are the kernel's (:mod:`pmsmlab.plant.kernel`, model.md "Plant", beyond.md
-"Motor" and "Mechanics"): the dq currents with saliency, the bilinear coupling kept
+The equations are the kernel's (:mod:`pmsmlab.plant.kernel`, docs/model.md "Plant",
+"Interior PMSM" and "Two-mass mechanics"): the dq currents with saliency, the bilinear coupling kept
 exactly, the rotor-frame voltage ``v_dq = park(v_αβ, θ_e(t))`` re-evaluated at every stage
 (so the rotation during the interval is exact to the method's order), the energy
 integrals of :mod:`pmsmlab.plant.state` riding along. Scalar locals: no allocation per

@@ -1,4 +1,4 @@
-"""Sensors: what the controller sees (beyond.md, "Sensors").
+"""Sensors: what the controller sees (docs/model.md, "Sensors").
 
 Sampled once per control period at ``t_k`` (the centre of the zero vector):
 
