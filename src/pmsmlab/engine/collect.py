@@ -2,10 +2,8 @@
 
 The sample log holds one state record per period (:data:`pmsmlab.plant.state.STATE_DTYPE`,
 232 bytes); the result keeps the speed, currents, voltages, angle and energies as arrays of
-their own. Taken out field by field (``log["w_m"].copy()`` ...), that is eight passes
-over the log, each with NumPy's per-call work on a structured array (a few µs each right
-after the compiled loop, whose data has pushed NumPy's own out of the caches).
-:func:`collect` copies them in one loop, and in the same call tells whether the
+their own. :func:`collect` copies them in one pass over the log (not one NumPy call per
+field), and in the same call tells whether the
 phase-current log's time column holds a NaN (the rows a run with dead time left unused).
 """
 

@@ -4,9 +4,7 @@
 on the parameters: the number of periods, the time axis, the speed reference, the packed
 plant record and load steps, and the settings dicts of the parameter dataclasses
 (:func:`pmsmlab.params.plain.plain_dict`, a faster ``dataclasses.asdict``). Built afresh
-for every run: a cache keyed by the parameter objects was tried and saved 0.07 ms of a
-4 ms run only when the same objects repeat (a benchmark; a sweep's points differ), so it
-was not kept (docs/benchmarks.md).
+for every run.
 """
 
 from __future__ import annotations

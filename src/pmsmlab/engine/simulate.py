@@ -245,7 +245,7 @@ def _logs(n: int, n_int: int) -> tuple[np.ndarray, np.ndarray]:
     A period logs its sample record first and then all its phase-current rows (7 switched,
     1 average), except a period whose command is not finite, whose rows ``simulate``
     zeroes after the run: every row a result reads is written by the run, so both start
-    uninitialized (filling them with zeros was 40 µs of a 3 s run). With dead time or
+    uninitialized. With dead time or
     drops (13 rows a period, those not used dropped from the result) the rows start NaN.
     """
     if n_int == 13:
@@ -425,8 +425,8 @@ def _shaft_torque(sig, t, record, dyno):
 
 
 def _copy_record(a: np.ndarray) -> np.ndarray:
-    """``a.copy()`` of a structured array, byte for byte: NumPy copies a record field by
-    field (about 9 µs for the plant's record), bytes take well under one."""
+    """``a.copy()`` of a structured array, byte for byte (one copy of its bytes instead of
+    NumPy's copy field by field)."""
     out = np.empty(a.shape, a.dtype)
     out.view(np.uint8)[...] = a.view(np.uint8)
     return out

@@ -381,16 +381,9 @@ def exact_switched_step(k, v_d, v_q, x, p, steps, fine, log, row):
     that stays a call and one exit (the caller sends a non-finite command to
     :func:`period_step`, which returns ``BAD_COMMAND``).
 
-    Why a second function: every array argument of a numba function is reference-counted on
-    entry and exit (an atomic increment and decrement each) unless LLVM's reference-count
-    pruning proves the pair redundant, which it cannot across a call that may return an
-    error (in :func:`period_step`: the dead-time period, the RK4 interval, the average
-    model's error), a raising branch far from the entry, or when the decrefs are split over
-    several exits. Here the only callee, ``exact_period``, is inlined by LLVM
-    (``forceinline``, each instruction keeping its own floating-point flags) with its
-    several-step path, nothing raises (``error_model="numpy"``: the only divisors are
-    ``V_dc > 0`` and the hexagon's span when it exceeds ``V_dc``), and there is one exit; so
-    ``x, steps, fine, log`` cost nothing per period.
+    A second function because this one has a single exit, no callee that may return an
+    error (``exact_period`` is inlined) and nothing that raises (``error_model="numpy"``:
+    the only divisors are ``V_dc > 0`` and the hexagon's span when it exceeds ``V_dc``).
 
     Parameters
     ----------
@@ -417,9 +410,8 @@ def specialized(x, p, steps, fine, log, fn=None):
     """:func:`period_step` (or ``fn``, another function of the same arguments) compiled for
     the types of these arguments, as a callable that skips numba's per-call dispatch.
 
-    The dispatcher types every argument on every call (for a record array about 80 ns, for
-    a nested tuple 4 µs, against 2 µs for the period's integration), so an interpreted
-    loop resolves the overload once per run and calls its entry point. Call it with
+    The dispatcher types every argument on every call, so an interpreted loop resolves the
+    overload once per run and calls its entry point. Call it with
     arguments of exactly these types (``k, row`` ints, ``v_d, v_q`` floats, ``p`` packed).
 
     Parameters

@@ -16,8 +16,7 @@ Fields (SI units):
 - ``v_d, v_q``: the dq command of the present period (V), as the controller gave it;
 - ``pend_alpha, pend_beta``: the αβ voltage waiting to be applied with a delay (V), the next
   one; ``queue_alpha_j, queue_beta_j`` (``j = 1 … N_DELAY_MAX − 1``): those behind it
-  with a delay of more than one period, ``j = 1`` next (scalar fields: a nested array in
-  the record made every logged sample about 4 % slower).
+  with a delay of more than one period, ``j = 1`` next (scalar fields, not a nested array).
 """
 
 from __future__ import annotations
