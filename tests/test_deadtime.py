@@ -1,5 +1,5 @@
-"""Dead-time edge logic and device drops (docs/model.md, "Inverter non-idealities"), as pure functions: the
-period's actual edges for given phase-current signs, against the classic results."""
+"""Dead-time edge logic and device drops (docs/model.md, "Inverter non-idealities"), as pure
+functions: the period's actual edges for given phase-current signs, against the classic results."""
 
 import math
 

@@ -1,5 +1,5 @@
-"""Inverter non-idealities in the engine (docs/model.md, "Inverter non-idealities"): dead time with its extra
-intervals and device drops against an independent solve_ivp reference, the power balance,
+"""Inverter non-idealities in the engine (docs/model.md, "Inverter non-idealities"): dead time with
+its extra intervals and device drops against an independent solve_ivp reference, the power balance,
 the PI's extra v_q, the N-period delay, and bad input."""
 
 import math

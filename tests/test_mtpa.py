@@ -1,4 +1,4 @@
-"""MTPA and the controllers on an interior PMSM (docs/model.md, "Interior PMSM (saliency) and MTPA")."""
+"""MTPA and the controllers on an interior PMSM (docs/model.md, "Interior PMSM")."""
 
 import json
 import math

@@ -1,9 +1,9 @@
 """Constraint geometry of the constrained MPC in the rotor (dq) frame, as pure functions.
 
-Voltage: the SVM hexagon of a two-level inverter with DC link ``V_dc`` (docs/model.md,
-"Inverter and modulation"; :func:`pmsmlab.plant.svm.limit_to_hexagon`) has its vertices at ``2 V_dc/3`` on
-the phase axes (αβ angles ``0, π/3, ..., 5π/3``) and its edges at distance ``V_dc/√3`` with
-outward normals ``n_m = [cos a_m, sin a_m]``, ``a_m = π/6 + m π/3``. A dq command ``u``
+Voltage: the SVM hexagon of a two-level inverter with DC link ``V_dc`` (docs/model.md, "Inverter and
+modulation"; :func:`pmsmlab.plant.svm.limit_to_hexagon`) has its vertices at ``2 V_dc/3`` on the
+phase axes (αβ angles ``0, π/3, ..., 5π/3``) and its edges at distance ``V_dc/√3`` with outward
+normals ``n_m = [cos a_m, sin a_m]``, ``a_m = π/6 + m π/3``. A dq command ``u``
 turned into αβ at the angle ``θ`` by :func:`pmsmlab.plant.transforms.inverse_park`
 (``v_αβ = T(θ) u``, ``T(θ) = [[sin θ, cos θ], [−cos θ, sin θ]]``) lies inside iff::
 

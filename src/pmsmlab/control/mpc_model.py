@@ -51,7 +51,7 @@ def discrete_model_dq(
     i_q0: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Euler discretization of the dq model with saliency at electrical speed ``w_r`` and
-    the torque linearized at ``(i_d0, i_q0)`` (docs/model.md, "Interior PMSM (saliency) and MTPA"; eqs. 10, 11).
+    the torque linearized at ``(i_d0, i_q0)`` (docs/model.md, "Interior PMSM"; eqs. 10, 11).
 
     Parameters
     ----------

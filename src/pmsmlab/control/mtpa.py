@@ -1,4 +1,4 @@
-"""Maximum torque per ampere (MTPA) for a PMSM with saliency (docs/model.md, "Interior PMSM (saliency) and MTPA").
+"""Maximum torque per ampere (MTPA) for a PMSM with saliency (docs/model.md, "Interior PMSM").
 
 Torque of the dq model (amplitude-invariant Park, so the factor 1.5)::
 

@@ -64,8 +64,8 @@ def continuous_matrix(
     n_p : float
         Pole pairs (enter only the reluctance torque).
     i_d0, i_q0 : float
-        Currents at which the reluctance torque is linearized (A; docs/model.md, "Interior PMSM (saliency) and MTPA"); they
-        do not enter when ``L_d = L_q``.
+        Currents at which the reluctance torque is linearized (A; docs/model.md, "Interior
+        PMSM"); they do not enter when ``L_d = L_q``.
 
     Returns
     -------

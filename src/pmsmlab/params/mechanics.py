@@ -80,7 +80,8 @@ class MechanicsParams:
 
     def resonances(self, J_M: float) -> tuple[float, float]:
         """Undamped anti-resonance ``sqrt(K_sh/J_L)`` and resonance
-        ``sqrt(K_sh (J_M + J_L)/(J_M J_L))`` (rad/s) of the shaft (docs/model.md, "Two-mass mechanics").
+        ``sqrt(K_sh (J_M + J_L)/(J_M J_L))`` (rad/s) of the shaft (docs/model.md, "Two-mass
+        mechanics").
 
         Parameters
         ----------

@@ -1,4 +1,4 @@
-"""Motor parameters in two forms behind one protocol (docs/model.md, "Interior PMSM (saliency) and MTPA").
+"""Motor parameters in two forms behind one protocol (docs/model.md, "Interior PMSM").
 
 - :class:`MotorParams`: the paper's form, self- and mutual inductance ``L``, ``L_m``
   (a surface PMSM, ``L_d = L_q = L_e = L − L_m``); the defaults are the paper's Table I.
@@ -248,7 +248,7 @@ class MotorParams(_MotorProperties):
 
 @dataclass(frozen=True)
 class SalientMotorParams(_MotorProperties):
-    """PMSM with saliency in the dq frame (docs/model.md, "Interior PMSM (saliency) and MTPA").
+    """PMSM with saliency in the dq frame (docs/model.md, "Interior PMSM").
 
     ``L_d di_d/dt = v_d − R i_d + ω_r L_q i_q``,
     ``L_q di_q/dt = v_q − R i_q − ω_r L_d i_d − ω_r λ_m``,

@@ -1,9 +1,9 @@
 """A parameter dataclass as a plain dict, fast: every result carries its settings.
 
-:func:`dataclasses.asdict` recurses into every value and deep-copies it; the parameter classes hold numbers, strings and booleans,
-for which the deep copy is the value itself. :func:`plain_dict` returns the same dict
-by reading the fields, and falls back to :func:`dataclasses.asdict` whenever a value is
-anything else (a tuple, a nested dataclass, a NumPy scalar).
+:func:`dataclasses.asdict` recurses into every value and deep-copies it; the parameter classes hold
+numbers, strings and booleans, for which the deep copy is the value itself. :func:`plain_dict`
+returns the same dict by reading the fields, and falls back to :func:`dataclasses.asdict` whenever a
+value is anything else (a tuple, a nested dataclass, a NumPy scalar).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The computation delay's line of αβ voltages (docs/model.md, "Inverter non-idealities", "Computation delay"): with a
+"""The computation delay's line of αβ voltages (docs/model.md, "Inverter non-idealities"): with a
 delay of ``N`` periods the plant applies the voltage computed ``N`` periods ago; the ones
 computed but not yet applied are held in the state record's ``pend_*`` and ``queue_*_j``
 fields (:mod:`pmsmlab.plant.state`).

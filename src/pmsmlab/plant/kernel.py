@@ -158,8 +158,8 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
 @nb.njit(cache=True)
 def modulator_angle(theta_e: float, w_r: float, T_s: float, n_delay: int) -> float:
     """Angle (rad) at which the dq command is turned into αβ: the middle of the period in
-    which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (docs/model.md, "Inverter non-idealities",
-    "Computation delay").
+    which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (docs/model.md, "Inverter
+    non-idealities", "Computation delay").
 
     Parameters
     ----------

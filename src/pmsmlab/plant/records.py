@@ -36,10 +36,10 @@ SHAFT_STEP = 0.1
 
 
 class MotorRecord(NamedTuple):
-    """dq motor (docs/model.md, "Interior PMSM (saliency) and MTPA"): ``R`` (Ω), ``L_d``, ``L_q`` (H), ``lambda_m`` (V s,
-    electrical), ``k_e = n_p λ_m`` (N m/A, mechanical; the kernel writes the magnet torque
-    and back-EMF with it, as the paper does, so the surface motor's numbers are those of
-    the paper's form bit for bit), ``n_p`` pole pairs (float)."""
+    """dq motor (docs/model.md, "Interior PMSM"): ``R`` (Ω), ``L_d``, ``L_q`` (H), ``lambda_m`` (V
+    s, electrical), ``k_e = n_p λ_m`` (N m/A, mechanical; the kernel writes the magnet torque and
+    back-EMF with it, as the paper does, so the surface motor's numbers are those of the paper's
+    form bit for bit), ``n_p`` pole pairs (float)."""
 
     R: float
     L_d: float
@@ -67,10 +67,10 @@ class MechanicsRecord(NamedTuple):
 
 
 class InverterRecord(NamedTuple):
-    """Modulator and bridge: period ``T_s`` (s), DC link ``V_dc`` (V), ``switched`` (the
-    seven SVM intervals) or average modulation, computation delay ``n_delay`` (periods),
-    dead time ``t_d`` (s) and device threshold drop ``V_0`` (V) (docs/model.md, "Inverter non-idealities";
-    ``nonideal``: either is non-zero). The devices' on-resistance is in the motor's ``R``."""
+    """Modulator and bridge: period ``T_s`` (s), DC link ``V_dc`` (V), ``switched`` (the seven SVM
+    intervals) or average modulation, computation delay ``n_delay`` (periods), dead time ``t_d`` (s)
+    and device threshold drop ``V_0`` (V) (docs/model.md, "Inverter non-idealities"; ``nonideal``:
+    either is non-zero). The devices' on-resistance is in the motor's ``R``."""
 
     T_s: float
     V_dc: float
@@ -136,8 +136,8 @@ def motor_record(motor: Motor, r_on: float = 0.0) -> MotorRecord:
         Either motor form (:mod:`pmsmlab.params.motor`).
     r_on : float
         On-resistance of the inverter's devices (Ω), in series with each phase: the
-        kernel's ``R`` is ``motor.R + r_on`` (docs/model.md, "Inverter non-idealities": ``sign(i) r_on |i|``
-        is ``r_on i``).
+        kernel's ``R`` is ``motor.R + r_on`` (docs/model.md, "Inverter non-idealities":
+        ``sign(i) r_on |i|`` is ``r_on i``).
     """
     return MotorRecord(
         R=float(motor.R) + float(r_on),

@@ -1,4 +1,5 @@
-"""Symmetric space-vector modulation of a two-level bridge (docs/model.md, "Inverter and modulation").
+"""Symmetric space-vector modulation of a two-level bridge (docs/model.md, "Inverter and
+modulation").
 
 One carrier period per control period. The pattern is centred: all phases low at the
 period start (the centre of the 000 zero vector, where the engine samples), all high at the
