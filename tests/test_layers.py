@@ -1,8 +1,10 @@
-"""Layers point down: params < plant < control < engine < analysis < report < cli (the
-engine drives controllers through the interface of control/base.py only), with
-pmsmlab.files, pmsmlab.outdir, pmsmlab.errors, pmsmlab.packed, pmsmlab.user_code and
-pmsmlab.compiling at the bottom (the README's layout section). Checked on the imports of
-every module's source (also the ones inside functions)."""
+"""Layers point down, as the README's "Layout" section lists them (bottom up): params,
+plant, observers, control, engine, analysis, runs, report, export, api, cli; beside them at
+the bottom pmsmlab.files, pmsmlab.errors, pmsmlab.packed, pmsmlab.outdir, pmsmlab.user_code
+and pmsmlab.compiling, which any layer may use. The engine drives controllers through the
+interface of control/base.py only. Checked on the imports of every module's source (also
+the ones inside functions); the table below is checked against that order and the README.
+"""
 
 from __future__ import annotations
 
@@ -14,6 +16,23 @@ import pytest
 import pmsmlab
 
 SRC = Path(pmsmlab.__file__).parent
+README = SRC.parents[1] / "README.md"
+#: The layers bottom up (the README's "Layout" section says the same).
+ORDER = [
+    "params",
+    "plant",
+    "observers",
+    "control",
+    "engine",
+    "analysis",
+    "runs",
+    "report",
+    "export",
+    "api",
+    "cli",
+]
+#: Modules any layer may import.
+BOTTOM = ["files", "errors", "packed", "outdir", "user_code", "compiling"]
 #: What each layer may import from pmsmlab (besides itself, files, errors and the package).
 ALLOWED = {
     "files": set(),
@@ -36,7 +55,20 @@ ALLOWED = {
     # the record of a run (controller reference, scenario, motors) that --from-result replays
     "runs": {"params", "plant", "engine", "control"},
     "report": {"params", "plant", "engine", "control", "analysis", "runs"},
-    "cli": {"params", "plant", "engine", "control", "analysis", "report", "api", "outdir", "runs"},
+    # C99 export of the built-in controllers, PIL and the cycle count
+    "export": {"params", "plant", "engine", "control"},
+    "cli": {
+        "params",
+        "plant",
+        "engine",
+        "control",
+        "analysis",
+        "report",
+        "export",
+        "api",
+        "outdir",
+        "runs",
+    },
     "api": {"params", "plant", "engine", "control", "analysis", "report", "outdir", "runs"},
 }
 
@@ -86,3 +118,27 @@ def test_engine_and_below_never_import_report_or_cli() -> None:
             "analysis",
         ):
             assert not {m.split(".")[0] for m in _imports(path)} & {"report", "cli", "api"}, path
+
+
+def test_the_table_agrees_with_the_order() -> None:
+    """Every layer of the table may import only layers below it in ORDER, or the bottom."""
+    assert set(ALLOWED) == set(ORDER) | set(BOTTOM)
+    for layer in ORDER:
+        for dep in ALLOWED[layer]:
+            top = dep.split(".")[0]
+            assert top in BOTTOM or ORDER.index(top) < ORDER.index(layer), (layer, dep)
+    for layer in BOTTOM:
+        assert all(dep in BOTTOM for dep in ALLOWED[layer]), layer
+
+
+def test_the_readme_layout_states_the_same_order() -> None:
+    """The README's "Layout" section lists the layers in ORDER and the bottom modules."""
+    text = README.read_text(encoding="utf-8")
+    layout = text[text.index("## Layout") :]
+    line = next(ln for ln in layout.splitlines() if ln.startswith("Layers, bottom up:"))
+    named = [w.strip(" .`/") for w in line.removeprefix("Layers, bottom up:").split(",")]
+    assert named == ORDER, line
+    for name in BOTTOM:
+        assert f"{name}.py" in layout, name
+    for name in ORDER:
+        assert f"  {name}/" in layout or f"  {name}.py" in layout, name

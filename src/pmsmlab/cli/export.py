@@ -136,9 +136,9 @@ def cmd_export(args: argparse.Namespace) -> int:
         raise ParameterError("--cycle-stride", f"must be >= 1, got {args.cycle_stride}")
     if args.target:
         toolchain("gcc")  # refuse a missing cross compiler before anything is written
-        from pmsmlab.export.emulator import _emulator_modules
+        from pmsmlab.export.emulator import emulator_modules
 
-        _emulator_modules()
+        emulator_modules()  # refuse a missing emulator before anything is written
     motor, inverter, sim = plant_from_args(args)
     options = controller_options(args, [name])
     ctrl = make_controller(name, motor, inverter, **options)

@@ -2,7 +2,7 @@
 
 The paper's MPC (:class:`pmsmlab.control.mpc.MPC`) takes the unconstrained optimum of eq.
 (19) and clips each axis to ±200 V afterwards; it has no current limit. This controller keeps
-the paper's model (eqs. 12-14), cost (16), horizons and weights, and at every sample solves
+the paper's model (eqs. 12-14), cost (16), horizons and weights, and at every sample solves::
 
     min  ½ ΔUᵀ (Hᵀ Λ̄ H + Γ̄) ΔU − (Y_ref − Φ x₀)ᵀ Λ̄ H ΔU  + ½ ρ_q s² + ρ_l s
     s.t. u(k+j) inside the SVM hexagon of V_dc at its modulator angle,  j = 0..M−1

@@ -20,7 +20,9 @@ _STOP = 0x00001000
 HEAP_FUNCTIONS = ("malloc", "calloc", "realloc", "free", "_malloc_r", "_calloc_r", "_free_r")
 
 
-def _emulator_modules():
+def emulator_modules():
+    """The emulator's modules ``(unicorn, unicorn.arm_const)``, imported here (an optional
+    dependency: the ``export`` extra); a missing one is a one-line :class:`PmsmlabError`."""
     try:
         import unicorn
         from unicorn import arm_const
@@ -44,7 +46,7 @@ class M4Emulator:
     """
 
     def __init__(self, elf: Path, symbols: dict[str, int]) -> None:
-        unicorn, arm = _emulator_modules()
+        unicorn, arm = emulator_modules()
         self._arm = arm
         self.uc = unicorn.Uc(unicorn.UC_ARCH_ARM, unicorn.UC_MODE_THUMB | unicorn.UC_MODE_MCLASS)
         self.uc.ctl_set_cpu_model(arm.UC_CPU_ARM_CORTEX_M4)

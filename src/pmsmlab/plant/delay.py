@@ -13,7 +13,7 @@ import numba as nb
 
 
 @nb.njit(cache=True)
-def _delay_line(s, v_alpha, v_beta, n_delay):
+def delay_line(s, v_alpha, v_beta, n_delay):
     """Push the new αβ voltage (V) into the delay line of ``n_delay`` periods (1 …
     ``N_DELAY_MAX``) and return the one to apply now. The line is ``pend_*`` then
     ``queue_*_1 … queue_*_7`` (scalar record fields, so written out)."""

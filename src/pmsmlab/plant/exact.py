@@ -77,12 +77,12 @@ The ideal switched period in one call (:mod:`pmsmlab.plant.exact_period`, from t
 kernel's ``period_step``): ``e^{jθ_e}`` once per period, carried across the seven
 intervals as the product of the steps' end rotations ``e^{j(ω_r h + p(h))}``, and the
 phase-current rows from it. Work shared across the period: the motor's constants
-(:func:`_constants`) once; the step load once when no load step falls inside the period
+(:func:`interval_constants`) once; the step load once when no load step falls inside the period
 (with a margin of 1e-9 T_s; otherwise each interval is split at the steps as
-``integrate_interval`` does); the node exponentials ``e^{−a c_k h}`` (:func:`_exp_nodes`)
+``integrate_interval`` does); the node exponentials ``e^{−a c_k h}`` (:func:`exp_nodes`)
 once per distinct interval length, since the symmetric SVM period's intervals ``i`` and
 ``6 − i`` have the same length (up to the rounding of the edges, ~1e-19 s, a relative
-1e-16 of the exponentials). Both paths run the same step (:func:`_step`). The module is
+1e-16 of the exponentials). Both paths run the same step (:func:`collocation_step`). The module is
 compiled with fused multiply-adds and numba's NumPy error model (:data:`_FASTMATH`); the
 RK4 code keeps the defaults. A real factor of a complex number is applied by
 :func:`pmsmlab.plant.series.rc` (numba would promote it to a complex number and multiply
@@ -228,11 +228,11 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     p : PlantRecord
         Parameters (``L_d`` is taken as ``L_e``: the caller checks ``L_d = L_q``).
     """
-    _span(s, t, span, v_alpha, v_beta, T_step, p, unit(s["theta_e"]))
+    exact_span(s, t, span, v_alpha, v_beta, T_step, p, unit(s["theta_e"]))
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _constants(p):
+def interval_constants(p):
     """The motor's and shaft's constants of (E1)-(E5), once per call (or per period):
     ``R, L, n_p, k_e, B_M, 1/L, 1/J, λ_m, a, g_e, 1/a, 1/R, lock``."""
     m, me = p.motor, p.mech
@@ -244,7 +244,7 @@ def _constants(p):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _exp_nodes(a, h):
+def exp_nodes(a, h):
     """``e^{−a c_k h}`` at the three nodes and ``e^{−a h}``. The outer nodes are symmetric
     about the middle, ``c_{1,3} = 1/2 ∓ S15``: one series for the middle and one for the
     offset give all three (no division)."""
@@ -254,7 +254,7 @@ def _exp_nodes(a, h):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _n_steps(span, i_q, w, T_step, k, ld):
+def n_substeps(span, i_q, w, T_step, k, ld):
     """Steps of a call: ``|a + jω_r| h ≤ Z_STEP`` and ``½ (n_p |f|/J) h² ≤ P_STEP``, ``f``
     estimated at the start; returns ``(n, h)``."""
     n_p, k_e, B_M, iJ, a, lock = k[2], k[3], k[4], k[6], k[8], k[12]
@@ -272,10 +272,10 @@ def _n_steps(span, i_q, w, T_step, k, ld):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
+def collocation_step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     """One step of (E1)-(E5) from the state ``st = (i_d, i_q, ω_m, θ_e, E_in, E_R, E_B,
     E_L)`` over ``[t, t + h]``, with ``e0 = e^{jθ_e}`` and the node exponentials of
-    :func:`_exp_nodes`; returns the new state and ``e^{jθ_e}`` of the end."""
+    :func:`exp_nodes`; returns the new state and ``e^{jθ_e}`` of the end."""
     R, L, n_p, B_M, iL, iJ, lam, a, g_e, ia, iR = (
         k[0],
         k[1],
@@ -406,34 +406,34 @@ def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def _span_k(s, t, span, v, T_step, k, ld, e0):
-    """:func:`_span` with the constants ``k`` of :func:`_constants` given."""
-    st = _load(s)
-    n, h = _n_steps(span, st[1], st[2], T_step, k, ld)
-    E1, E2, E3, Ee = _exp_nodes(k[8], h)
+    """:func:`exact_span` with the constants ``k`` of :func:`interval_constants` given."""
+    st = load_state(s)
+    n, h = n_substeps(span, st[1], st[2], T_step, k, ld)
+    E1, E2, E3, Ee = exp_nodes(k[8], h)
     for _ in range(n):
-        st, e0 = _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee)
+        st, e0 = collocation_step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee)
         t += h
-    _store(s, st)
+    store_state(s, st)
     return e0
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _load(s):
+def load_state(s):
     """The state ``(i_d, i_q, ω_m, θ_e, E_in, E_R, E_B, E_L)`` of the record ``s``."""
     return (s["i_d"], s["i_q"], s["w_m"], s["theta_e"], s["E_in"], s["E_R"], s["E_B"], s["E_L"])
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _store(s, st):
-    """Write the state ``st`` of :func:`_step` into the record ``s``."""
+def store_state(s, st):
+    """Write the state ``st`` of :func:`collocation_step` into the record ``s``."""
     s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = st[0], st[1], st[2], st[3]
     s["E_in"], s["E_R"], s["E_B"], s["E_L"] = st[4], st[5], st[6], st[7]
     s["w_L"] = st[2]
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
-def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
+def exact_span(s, t, span, v_alpha, v_beta, T_step, p, e0):
     """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
     caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,
     carried as the product of the steps' rotations."""
-    return _span_k(s, t, span, complex(v_alpha, v_beta), T_step, _constants(p), p.load, e0)
+    return _span_k(s, t, span, complex(v_alpha, v_beta), T_step, interval_constants(p), p.load, e0)

@@ -16,17 +16,16 @@ import math
 import numba as nb
 
 from pmsmlab.plant.exact import (
-    _FASTMATH,
-    _constants,
-    _exp_nodes,
-    _load,
-    _n_steps,
-    _span,
-    _step,
-    _store,
+    collocation_step,
+    exact_span,
+    exp_nodes,
+    interval_constants,
+    load_state,
+    n_substeps,
+    store_state,
 )
 from pmsmlab.plant.load_eval import step_part
-from pmsmlab.plant.series import unit
+from pmsmlab.plant.series import FASTMATH, unit
 
 
 @nb.njit(cache=True, inline="always")
@@ -41,7 +40,7 @@ def _pick(t, i: int) -> float:
     return t[5] if i == 5 else t[6]
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH, forceinline=True)
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH, forceinline=True)
 def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
     """One switched SVM period of the surface motor on a rigid shaft: the seven intervals
     of :func:`pmsmlab.plant.svm.svm_period` by :func:`exact_rigid`'s steps, with
@@ -70,7 +69,7 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
     """
     s = x[0]
     e0 = unit(s["theta_e"])
-    k = _constants(p)
+    k = interval_constants(p)
     ld = p.load
     half_sqrt3 = 0.5 * math.sqrt(3.0)
     T_s = edges[7]
@@ -85,10 +84,10 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
         j += 1
     T_whole = step_part(t0 + 0.5 * T_s, p, steps)
     # node exponentials: intervals i and 6 − i of the symmetric period have the same length
-    Ex0 = _exp_nodes(k[8], edges[1] - edges[0])
-    Ex1 = _exp_nodes(k[8], edges[2] - edges[1])
-    Ex2 = _exp_nodes(k[8], edges[3] - edges[2])
-    Ex3 = _exp_nodes(k[8], edges[4] - edges[3])
+    Ex0 = exp_nodes(k[8], edges[1] - edges[0])
+    Ex1 = exp_nodes(k[8], edges[2] - edges[1])
+    Ex2 = exp_nodes(k[8], edges[3] - edges[2])
+    Ex3 = exp_nodes(k[8], edges[4] - edges[3])
     lengths = (
         edges[1] - edges[0],
         edges[2] - edges[1],
@@ -98,7 +97,7 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
         edges[6] - edges[5],
         edges[7] - edges[6],
     )
-    st = _load(s)
+    st = load_state(s)
     t = t0
     for i in range(7):
         dt = _pick(lengths, i)
@@ -113,14 +112,14 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
         if dt > 0.0:
             n = 0
             if whole:
-                n, _h = _n_steps(dt, st[1], st[2], T_whole, k, ld)
+                n, _h = n_substeps(dt, st[1], st[2], T_whole, k, ld)
             if n == 1:
                 j = min(i, 6 - i)
                 E = Ex0 if j == 0 else (Ex1 if j == 1 else (Ex2 if j == 2 else Ex3))
                 v = complex(v_ai, v_bi)
-                st, e0 = _step(st, e0, t, dt, v, T_whole, k, ld, E[0], E[1], E[2], E[3])
+                st, e0 = collocation_step(st, e0, t, dt, v, T_whole, k, ld, E[0], E[1], E[2], E[3])
             else:  # several steps, or split at the load's steps as integrate_interval does
-                _store(s, st)
+                store_state(s, st)
                 t_i = t
                 t_end = t + dt
                 while t_end - t_i > 1e-15:
@@ -133,8 +132,8 @@ def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
                             found = True
                         j += 1
                     T_step = step_part(0.5 * (t_i + t_next), p, steps)
-                    e0 = _span(s, t_i, t_next - t_i, v_ai, v_bi, T_step, p, e0)
+                    e0 = exact_span(s, t_i, t_next - t_i, v_ai, v_bi, T_step, p, e0)
                     t_i = t_next
-                st = _load(s)
+                st = load_state(s)
         t += dt
-    _store(s, st)
+    store_state(s, st)

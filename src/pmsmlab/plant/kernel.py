@@ -71,12 +71,12 @@ from pmsmlab.plant import (
     svm,
     transforms,
 )
-from pmsmlab.plant.delay import _delay_line
+from pmsmlab.plant.delay import delay_line
 from pmsmlab.plant.dynamometer import integrate_dyno
 from pmsmlab.plant.exact import exact_rigid
 from pmsmlab.plant.exact_period import exact_period
 from pmsmlab.plant.load_eval import step_part
-from pmsmlab.plant.rk4 import _rk4_rigid, _rk4_two_mass
+from pmsmlab.plant.rk4 import rk4_rigid, rk4_two_mass
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
@@ -147,11 +147,11 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
         n = max(1, int(math.ceil(span / h_max - 1e-9)))
         T_step = step_part(0.5 * (t + t_next), p, steps)
         if p.mech.two_mass:
-            _rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
+            rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         elif p.solver.exact:  # plant/exact.py (surface motor, rigid shaft); else RK4
             exact_rigid(s, t, span, v_alpha, v_beta, T_step, p)
         else:
-            _rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
+            rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         t = t_next
 
 
@@ -337,7 +337,7 @@ def _alpha_beta(k, v_d, v_q, s, p):
     theta_mod = modulator_angle(s["theta_e"], p.motor.n_p * s["w_m"], T_s, inv.n_delay)
     v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
     if inv.n_delay > 0:
-        v_alpha, v_beta = _delay_line(s, v_alpha, v_beta, inv.n_delay)
+        v_alpha, v_beta = delay_line(s, v_alpha, v_beta, inv.n_delay)
     return t0, v_alpha, v_beta
 
 

@@ -65,7 +65,7 @@ def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
 
 @nb.njit(cache=True, inline="always")
 def _rigid_stage(t, h, a0, a1, a2, k, s0, c0, v_alpha, v_beta, T_step, p):
-    """An RK4 stage of :func:`_rk4_rigid`: :func:`_rhs` at ``t + h`` and the state advanced
+    """An RK4 stage of :func:`rk4_rigid`: :func:`_rhs` at ``t + h`` and the state advanced
     by ``h k`` from ``a0, a1, a2`` (θ_e by ``h k[3]`` from its sine ``s0`` and cosine
     ``c0``)."""
     sn, cs = _sin_cos_near(s0, c0, h * k[3])
@@ -75,7 +75,7 @@ def _rigid_stage(t, h, a0, a1, a2, k, s0, c0, v_alpha, v_beta, T_step, p):
 
 
 @nb.njit(cache=True)
-def _rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
+def rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
     """``n`` RK4 steps of size ``h`` (s) from time ``t`` at constant αβ voltage, rigid
     shaft, on the state record ``s`` in place (scalar locals: no allocation per call)."""
     a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
@@ -131,7 +131,7 @@ def _rhs_two_mass(t, i_d, i_q, w_m, w_L, tw, sn, cs, v_alpha, v_beta, T_step, p)
 
 @nb.njit(cache=True, inline="always")
 def _two_mass_stage(t, h, a0, a1, a2, a4, a5, k, s0, c0, v_alpha, v_beta, T_step, p):
-    """An RK4 stage of :func:`_rk4_two_mass`, as :func:`_rigid_stage` with the load side's
+    """An RK4 stage of :func:`rk4_two_mass`, as :func:`_rigid_stage` with the load side's
     speed ``a4`` and the shaft's twist ``a5``."""
     sn, cs = _sin_cos_near(s0, c0, h * k[3])
     return _rhs_two_mass(
@@ -151,8 +151,8 @@ def _two_mass_stage(t, h, a0, a1, a2, a4, a5, k, s0, c0, v_alpha, v_beta, T_step
 
 
 @nb.njit(cache=True)
-def _rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
-    """As :func:`_rk4_rigid`, two-mass shaft (eleven integrated quantities, scalar
+def rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
+    """As :func:`rk4_rigid`, two-mass shaft (eleven integrated quantities, scalar
     locals)."""
     a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
     a4, a5 = s["w_L"], s["theta_sh"]
