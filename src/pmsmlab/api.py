@@ -6,14 +6,22 @@
 
 from __future__ import annotations
 
+import shutil
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
+from pmsmlab.analysis.limiters import limiter_summary, unstable_design
+from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.registry import make_controller
-from pmsmlab.engine.result import SimulationResult
+from pmsmlab.engine.budget import check_run_memory, gib, logged_intervals
+from pmsmlab.engine.result import SimulationResult, file_bytes
 from pmsmlab.engine.scenario import Scenario, get_scenario, large_step, tracking
+from pmsmlab.engine.scenario_refs import resolve_scenario
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.errors import PmsmlabError, RunInterrupted, SimulationDiverged
+from pmsmlab.errors import PmsmlabError, PmsmlabWarning, RunInterrupted, SimulationDiverged
 from pmsmlab.outdir import claim
 from pmsmlab.params import (
     InverterParams,
@@ -22,6 +30,8 @@ from pmsmlab.params import (
     SensorParams,
     SimulationParams,
 )
+from pmsmlab.report.figures import plot_tracking
+from pmsmlab.runs import run_record
 
 __all__ = [
     "make_controller",
@@ -98,9 +108,6 @@ def run_simulation(
     list of Path
         The files written.
     """
-    from pmsmlab.engine.scenario_refs import resolve_scenario
-    from pmsmlab.runs import run_record
-
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     sc = resolve_scenario(scenario, t_end)
@@ -154,12 +161,6 @@ def warn_if_unstable(ctrl, motor: MotorParams, inverter: InverterParams, sc: Sce
     sc : Scenario
         Its reference and load at ``t_end`` give the operating point.
     """
-    import warnings
-
-    import numpy as np
-
-    from pmsmlab.analysis.limiters import unstable_design
-    from pmsmlab.errors import PmsmlabWarning
 
     w_m = float(np.asarray(sc.speed_ref(np.array([sc.t_end])))[0])
     T_L = float(np.asarray(sc.load(np.array([sc.t_end]), w_m)).reshape(-1)[0])
@@ -180,10 +181,6 @@ def report_limiters(name: str, flags, report: Callable[[str], None] | None) -> N
     report : callable or None
         Receives the summary line when no limiter dominated.
     """
-    import warnings
-
-    from pmsmlab.analysis.limiters import limiter_summary
-    from pmsmlab.errors import PmsmlabWarning
 
     line, mostly = limiter_summary(name, flags)
     if mostly:
@@ -201,10 +198,6 @@ def _check_budget(
     sensors: SensorParams | None = None,
 ) -> int:
     """Refuse a run whose arrays exceed the memory limit or whose files exceed the disk."""
-    import shutil
-
-    from pmsmlab.engine.budget import check_run_memory, gib, logged_intervals
-    from pmsmlab.engine.result import file_bytes
 
     n = check_run_memory(ctrl, sc, inverter, sim, sensors)
     need = file_bytes(n, logged_intervals(inverter, sim.modulation))
@@ -220,10 +213,6 @@ def _check_budget(
 
 def _check_replay_length(ctrl, n: int, source) -> None:
     """Warn when a replayed sequence is shorter or longer than the run."""
-    import warnings
-
-    from pmsmlab.control.open_loop import OpenLoop
-    from pmsmlab.errors import PmsmlabWarning
 
     seq = getattr(ctrl, "sequence", None) if isinstance(ctrl, OpenLoop) else None
     if seq is None or seq.shape[0] == n:
@@ -242,8 +231,6 @@ def _check_replay_length(ctrl, n: int, source) -> None:
 
 
 def _plot(result: SimulationResult, out_dir: str | Path, sc: Scenario) -> list[Path]:
-    from pmsmlab.report.figures import plot_tracking
-
     name = result.settings["controller"]["name"]
     return plot_tracking(
         [result],

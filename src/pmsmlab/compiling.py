@@ -10,6 +10,10 @@ reference machine (2 cores; ``benchmarks/bench_cold_start.py``), kept in :data:`
 
 Worker processes that compile say so too: :func:`watch` sets ``PMSMLAB_COMPILE_NOTICE`` and
 the worker-warming module calls :func:`watch_if_asked`.
+
+numba itself is imported inside the functions that install and remove the listener: the
+command line imports this module before it knows whether the command will run numba, and
+``pmsmlab --help`` must not pay numba's import.
 """
 
 from __future__ import annotations

@@ -43,7 +43,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from pmsmlab import __version__
 from pmsmlab.errors import PmsmlabError, PmsmlabWarning
+from pmsmlab.files import atomic_write_text
 
 MANIFEST = ".pmsmlab-run.json"
 LOCK = ".pmsmlab.lock"
@@ -362,9 +364,6 @@ def _files_of_run(path: Path) -> list[str]:
 
 
 def _write_manifest(od: OutputDir, files: list[str] | None) -> None:
-    from pmsmlab import __version__
-    from pmsmlab.files import atomic_write_text
-
     data = {
         "command": od.command,
         "settings": od.settings,
@@ -464,8 +463,6 @@ def _finish(
     A run that failed or was interrupted before writing any file leaves the folder as it
     found it: the earlier run's files (set aside by ``--force``) and manifest come back.
     """
-    from pmsmlab.files import atomic_write_text
-
     try:
         files = _files_of_run(od.path)
         wrote_nothing = od.status in ("failed", "interrupted") and not files

@@ -21,7 +21,10 @@ import json
 from pathlib import Path
 from typing import Any
 
+from pmsmlab.control.user_controller import canonical, is_reference, source_hash
+from pmsmlab.engine.scenario_file import parse
 from pmsmlab.errors import PmsmlabError
+from pmsmlab.params import InverterParams, MotorParams, SimulationParams, from_mapping
 
 
 def run_record(controller: str, options: dict[str, Any], design_motor: Any) -> dict[str, Any]:
@@ -36,8 +39,6 @@ def run_record(controller: str, options: dict[str, Any], design_motor: Any) -> d
     design_motor : MotorParams
         The nominal model the controller was designed from.
     """
-    from pmsmlab.control.user_controller import canonical, is_reference, source_hash
-
     ref = canonical(controller) if is_reference(controller) else controller
     given = {k: v for k, v in options.items() if v is not None}
     if isinstance(given.get("replay"), str | Path):  # repeatable from another folder
@@ -86,10 +87,6 @@ def replay_arguments(path: str | Path) -> dict[str, Any]:
         The file is not a repeatable result, or a user controller's file has changed
         since (its SHA-256 differs), which would not repeat the run.
     """
-    from pmsmlab.control.user_controller import is_reference, source_hash
-    from pmsmlab.engine.scenario_file import parse
-    from pmsmlab.params import InverterParams, MotorParams, SimulationParams, from_mapping
-
     path = Path(path)
     data = _read(path)
     run = data["run"]

@@ -29,11 +29,13 @@ import hashlib
 import json
 import os
 from collections.abc import Sequence
+from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+import pmsmlab
 from pmsmlab.errors import ParameterError
 from pmsmlab.files import atomic_write_text, to_builtin
 
@@ -230,8 +232,6 @@ def code_version(root: str | os.PathLike[str] | None = None) -> str:
     root : str or os.PathLike, optional
         The source tree hashed (default: the installed pmsmlab package).
     """
-    import pmsmlab
-
     root = Path(root) if root is not None else Path(pmsmlab.__file__).parent
     h = hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
@@ -276,7 +276,5 @@ def figure_point(name: str, data: Any) -> dict[str, Any]:
     dict
         ``{"figure", "data", "matplotlib"}``.
     """
-    from importlib.metadata import version
-
     digest = hashlib.sha256(canonical_json(data).encode("ascii")).hexdigest()
     return {"figure": name, "data": digest, "matplotlib": version("matplotlib")}

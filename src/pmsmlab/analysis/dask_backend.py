@@ -6,8 +6,11 @@ before any point is sent (plain TCP, then the scheduler's ``identity`` handshake
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import functools
+import logging
+import socket
 from collections.abc import Iterator
 from typing import Any
 
@@ -97,9 +100,6 @@ def check_dask_scheduler(address: str, timeout: float | None = None) -> None:
     PmsmlabError
         Naming the address and the cause.
     """
-    import asyncio
-    import socket
-
     check_executor_name(address)
     timeout = _check_timeout(timeout)
     where = f"cannot connect to the Dask scheduler at {address}"
@@ -173,8 +173,6 @@ def _dask_client(executor: str, n_workers: int, timeout: float) -> Iterator[Any]
 def _quiet_logger(name: str) -> Iterator[None]:
     """Keep a library's logged tracebacks (e.g. on a lost scheduler) off the user's terminal;
     what happened reaches the user as the points' one-line errors."""
-    import logging
-
     names = [name] + [n for n in logging.root.manager.loggerDict if n.startswith(name + ".")]
     loggers = [logging.getLogger(n) for n in names]
     levels = [lg.level for lg in loggers]

@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.metrics import FLAG_NAMES
+from pmsmlab.control.base import Controller
 
 #: Fraction of the periods above which a limiter counts as active "in most of the run".
 MOSTLY = 0.5
@@ -92,9 +94,6 @@ def unstable_design(controller, motor, inverter, w_m: float, T_L: float) -> str 
     str or None
         ``"... pole |z| = 1.2 ..."`` if a closed-loop pole lies on or outside the unit circle.
     """
-    from pmsmlab.analysis.linear import linear_closed_loop
-    from pmsmlab.control.base import Controller
-
     if type(controller).linearize is Controller.linearize:
         return None
     try:

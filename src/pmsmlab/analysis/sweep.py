@@ -42,14 +42,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from tqdm import tqdm
 
 from pmsmlab import __version__
 from pmsmlab.analysis.dask_backend import check_dask_scheduler
 from pmsmlab.analysis.executor import run_simulation_points
+from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.sweep_point import (
     design_motor,
     measure_point,
@@ -66,9 +69,10 @@ from pmsmlab.analysis.sweep_settings import (
     window_s,
 )
 from pmsmlab.control.base import Controller
-from pmsmlab.control.registry import check_options, make_controller, options_for
+from pmsmlab.control.registry import check_options, make_controller, options_for, point_reference
 from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario
+from pmsmlab.engine.scenario_refs import sweep_operating_point
 from pmsmlab.errors import ParameterError
 from pmsmlab.params import (
     InverterParams,
@@ -86,9 +90,6 @@ if TYPE_CHECKING:
 def _prepare_bar(total: int, enabled: bool, desc: str):
     """A tqdm bar on stderr for the preparation of a sweep (operating points, settling
     times), so that long work shows progress at once; None when not on a terminal."""
-    import sys
-
-    from tqdm import tqdm
 
     isatty = getattr(sys.stderr, "isatty", None)
     if not (enabled and callable(isatty) and isatty()):
@@ -300,10 +301,6 @@ def run_sweep(
         is the true speed (the bench's reference sensor); the linear prediction leaves the
         sensors out (module docstring).
     """
-    from pmsmlab.analysis.linear import linear_closed_loop
-    from pmsmlab.control.registry import point_reference
-    from pmsmlab.engine.scenario_refs import sweep_operating_point
-
     motor = motor or MotorParams()
     plant = plant_motor or motor
     inverter = inverter or InverterParams()

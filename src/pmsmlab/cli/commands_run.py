@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 
 from pmsmlab.cli import experiment
@@ -173,8 +174,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    import json
-
     from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.control.pi_design import design_imc
 

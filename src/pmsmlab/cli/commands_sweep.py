@@ -57,8 +57,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pathlib import Path
-
     from pmsmlab.analysis.sweep import SweepSettings, run_sweep
     from pmsmlab.control.registry import parse_names
     from pmsmlab.engine.scenario_refs import sweep_operating_point

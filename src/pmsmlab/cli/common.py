@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import sys
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 
 from pmsmlab.errors import PmsmlabError
 
@@ -113,8 +115,6 @@ def point_run_options(args: argparse.Namespace, executor: str) -> dict:
     executor : str
         The checked executor (:func:`executor_of`).
     """
-    from pathlib import Path
-
     return {
         "executor": executor,
         "workers": args.workers,
@@ -160,8 +160,6 @@ def plant_from_args(args: argparse.Namespace):
     args : argparse.Namespace
         The parsed command line.
     """
-    import dataclasses
-
     from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.params import InverterParams, SimulationParams, load_toml
 
@@ -208,8 +206,6 @@ def sensors_from_args(args: argparse.Namespace):
     args : argparse.Namespace
         Parsed options of a command that has the sensor options.
     """
-    import dataclasses
-
     from pmsmlab.params import SensorParams, load_toml
 
     sensors = (

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from pathlib import Path
 
 from pmsmlab.errors import ParameterError
 
@@ -119,8 +120,6 @@ def cmd_export(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pathlib import Path
-
     from pmsmlab.cli.common import EXIT_OK, claimed, controller_options, plant_from_args
     from pmsmlab.control.registry import make_controller
     from pmsmlab.engine.scenario import tracking

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from pathlib import Path
 
 from pmsmlab.cli import options
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
@@ -214,8 +215,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pathlib import Path
-
     from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.analysis.robustness import robustness_budget, run_robustness
     from pmsmlab.cli import common

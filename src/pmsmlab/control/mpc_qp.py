@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
 import daqp
@@ -67,8 +68,6 @@ RHO_L = 1e5
 
 
 def _daqp_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("daqp")
     except PackageNotFoundError:  # pragma: no cover - built from source

@@ -20,11 +20,12 @@ The paper's defaults are ω_ci = 628 rad/s (100 Hz) and ω_cω = 62.8 rad/s (10 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 from pmsmlab.control.settings import PI_PRESETS as PI_PRESETS  # re-exported; defined there
 from pmsmlab.control.settings import PISettings
-from pmsmlab.errors import ParameterError
+from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, non_negative, positive
 
@@ -159,9 +160,6 @@ def check_bandwidths(w_ci: float, w_cw: float, T_s: float) -> None:
         ``w_cw >= w_ci``: the IMC cascade assumes the speed loop sees a closed current loop
         much faster than itself (the paper: ω_cω = ω_ci/10).
     """
-    import warnings
-
-    from pmsmlab.errors import PmsmlabWarning
 
     w_nyq = math.pi / T_s
     for field, w in (("design.w_ci", w_ci), ("design.w_cw", w_cw)):

@@ -194,6 +194,5 @@ def get_scenario(name: str, t_end: float | None = None) -> Scenario:
         raise PmsmlabError(f"scenario: unknown {name!r} (valid: {', '.join(SCENARIOS)})") from None
     if t_end is None:
         return factory()
-    from pmsmlab.params.validation import positive
 
     return factory(t_end=positive("t_end", t_end))

@@ -4,14 +4,25 @@ scenario), and the operating point a sweep holds after a scenario.
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import math
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
-from pmsmlab.engine.scenario import Scenario
-from pmsmlab.engine.scenario_file import FileScenario, Profile, RampsAndTable, load_scenario_file
+from pmsmlab.engine.scenario import SCENARIOS, Scenario, get_scenario
+from pmsmlab.engine.scenario_file import (
+    FileScenario,
+    Profile,
+    RampsAndTable,
+    load_scenario_file,
+    parse,
+)
 from pmsmlab.errors import ParameterError, PmsmlabError
 from pmsmlab.params.validation import finite, positive
+from pmsmlab.plant.dynamometer import Dynamometer
+from pmsmlab.plant.load import LoadTorque
 
 
 def builtin_scenarios() -> dict[str, Path]:
@@ -22,8 +33,6 @@ def builtin_scenarios() -> dict[str, Path]:
     dict of str to Path
         Sorted by name; each file lives in the package's ``scenarios/`` folder.
     """
-    from importlib.resources import files
-
     folder = Path(str(files("pmsmlab") / "scenarios"))
     return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 
@@ -53,9 +62,6 @@ def resolve_scenario(ref: str | Scenario, t_end: float | None = None) -> Scenari
     PmsmlabError
         An unknown name, or a file that cannot be read or does not validate.
     """
-    import dataclasses
-
-    from pmsmlab.engine.scenario import SCENARIOS, get_scenario
 
     if isinstance(ref, Scenario):
         sc = ref
@@ -150,12 +156,6 @@ def with_dynamometer(sc: Scenario, w: float) -> Scenario:
     w : float
         Speed (rad/s), finite.
     """
-    import copy
-    import dataclasses
-
-    from pmsmlab.engine.scenario_file import parse
-    from pmsmlab.plant.dynamometer import Dynamometer
-    from pmsmlab.plant.load import LoadTorque
 
     w = finite("dynamometer.speed", w)
     if isinstance(sc, FileScenario):

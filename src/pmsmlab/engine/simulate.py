@@ -25,6 +25,7 @@ import sys
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from pmsmlab import __version__
 from pmsmlab.control.base import STEP_FAILED, Controller
@@ -443,7 +444,6 @@ def _progress(n: int, progress: bool | None):
     isatty = getattr(sys.stderr, "isatty", None)
     if progress is False or n < PROGRESS_PERIODS or not (callable(isatty) and isatty()):
         return None
-    from tqdm import tqdm
 
     return tqdm(
         total=n,

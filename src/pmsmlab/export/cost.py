@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.control.base import Controller
+from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError
 from pmsmlab.export.cross import build_target
 from pmsmlab.export.emulator import RAM, M4Emulator
@@ -73,8 +74,6 @@ def record_inputs(ctrl: Controller, export: Export, scenario, **simulate_options
     list of tuple
         ``(i_d, i_q, w_m, theta_e, refs, v_d, v_q)`` per step (SI units).
     """
-    from pmsmlab.engine.simulate import simulate
-
     rec = _Recorder(ctrl, export.spec.ref_offset, export.spec.n_ref)
     simulate(rec, scenario, engine="python", **simulate_options)
     return rec.rows

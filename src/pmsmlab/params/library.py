@@ -10,6 +10,7 @@ motor file (its ``[about]`` table, if any, is description only).
 from __future__ import annotations
 
 import tomllib
+from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +27,6 @@ def motor_library() -> dict[str, Path]:
     dict of str to Path
         E.g. ``{"motulator-ipmsm-2kw": .../motors/motulator-ipmsm-2kw.toml, ...}``.
     """
-    from importlib.resources import files
-
     folder = Path(str(files("pmsmlab") / "motors"))
     return {p.stem: p for p in sorted(folder.glob("*.toml"))}
 

@@ -6,7 +6,7 @@ import os
 from dataclasses import dataclass, field
 
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.validation import check_fields
+from pmsmlab.params.validation import check_fields, positive
 
 MODULATIONS = ("switched", "average")
 #: Interval integrators (:mod:`pmsmlab.plant.kernel`, :mod:`pmsmlab.plant.exact`).
@@ -83,8 +83,6 @@ def check_duration(t_end: float, T_s: float, field: str = "t_end") -> int:
     field : str
         Name of the field in the error message.
     """
-    from pmsmlab.params.validation import positive
-
     t_end = positive(field, t_end)
     n = t_end / T_s
     n_round = round(n)

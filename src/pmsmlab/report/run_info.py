@@ -5,8 +5,10 @@ from __future__ import annotations
 import dataclasses
 import os
 import platform
+import subprocess
 import sys
 from collections.abc import Sequence
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
@@ -96,8 +98,6 @@ def _asdict(settings: Any) -> dict[str, Any] | None:
 
 
 def _versions() -> dict[str, str]:
-    from importlib.metadata import PackageNotFoundError, version
-
     out = {"python": sys.version.split()[0], "platform": platform.platform()}
     for pkg in ("numpy", "scipy", "numba", "matplotlib", "tqdm"):
         try:
@@ -108,8 +108,6 @@ def _versions() -> dict[str, str]:
 
 
 def _git_commit() -> str | None:
-    import subprocess
-
     here = Path(__file__).resolve().parent
     try:
         r = subprocess.run(
