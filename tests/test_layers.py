@@ -55,7 +55,7 @@ ALLOWED = {
     # the record of a run (controller reference, scenario, motors) that --from-result replays
     "runs": {"params", "plant", "engine", "control"},
     "report": {"params", "plant", "engine", "control", "analysis", "runs"},
-    # C99 export of the built-in controllers, PIL and the cycle count
+    # C export of the built-in controllers, its host build (PIL) and its cost on a target
     "export": {"params", "plant", "engine", "control"},
     "cli": {
         "params",
@@ -64,10 +64,10 @@ ALLOWED = {
         "control",
         "analysis",
         "report",
-        "export",
         "api",
         "outdir",
         "runs",
+        "export",
     },
     "api": {"params", "plant", "engine", "control", "analysis", "report", "outdir", "runs"},
 }
