@@ -4,7 +4,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 OUT ?= out
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench docs clean
 
 # `ruff format` and mypy (pyproject [tool.mypy]) cover the whole tree.
 
@@ -26,9 +26,19 @@ test: $(BIN)/.installed
 bench: $(BIN)/.installed
 	$(BIN)/python benchmarks/bench_engine.py
 
-# The reproduction, the environment and the test cache; never runs/ (your own runs).
+# The API reference from the docstrings and the docs pages (Sphinx, numpydoc, MyST), into
+# docs/_build/html; a warning fails the build. Not part of `make test` (it takes minutes).
+$(VENV)/.docs-installed: $(BIN)/.installed pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $@
+
+docs: $(VENV)/.docs-installed
+	$(BIN)/sphinx-build -b html -W --keep-going -q docs docs/_build/html
+	@echo "docs/_build/html/index.html"
+
+# The reproduction, the environment, the test cache and the built docs; never runs/ (your own runs).
 clean:
-	@for d in $(VENV) $(OUT) .pytest_cache; do \
+	@for d in $(VENV) $(OUT) .pytest_cache docs/_build docs/api/generated; do \
 	  if [ -e "$$d" ]; then echo "removing $$d"; rm -rf "$$d"; fi; \
 	done
 	@if [ -d runs ]; then echo "keeping runs/ (your own runs; remove it yourself)"; fi
