@@ -107,6 +107,14 @@ def run_simulation(
     -------
     list of Path
         The files written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> out = tempfile.mkdtemp()
+    >>> files = run_simulation("tracking", "pi-1", out, t_end=0.2, plot=False)
+    >>> sorted(p.name for p in files)
+    ['simulation.csv', 'simulation.json', 'simulation_phase_currents.csv']
     """
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()

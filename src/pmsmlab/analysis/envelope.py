@@ -237,6 +237,19 @@ def torque_envelope(
     Returns
     -------
     Envelope
+
+    Examples
+    --------
+    The paper's motor on its inverter (``I_max`` 20 A, ``U_max = k_u V_dc/√3``): its
+    resistance already takes more than ``U_max`` at ``I_max`` at standstill, so the envelope
+    is voltage-limited (MTPV) from zero speed:
+
+    >>> from pmsmlab.params import InverterParams, MotorParams
+    >>> e = torque_envelope(MotorParams(), InverterParams(), speeds=[0.0, 10.0, 50.0])
+    >>> [round(float(t), 1) for t in e.torque_max_nm]  # N m
+    [160.5, 115.8, 35.9]
+    >>> e.region
+    ('MTPV', 'MTPV', 'MTPV')
     """
     model = drive_model(motor, inverter, I_max, U_max)
     w_c, w_max = corner_speed(model), max_speed(model)

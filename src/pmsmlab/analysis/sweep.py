@@ -300,6 +300,20 @@ def run_sweep(
         Sensors between plant and controllers (ideal when omitted). The measured response
         is the true speed (the bench's reference sensor); the linear prediction leaves the
         sensors out (module docstring).
+
+    Examples
+    --------
+    MPC-1's dynamic stiffness at 20 Hz, measured on the averaged inverter and predicted by
+    the linear model of the same sampled loop:
+
+    >>> from pmsmlab.analysis.sweep_settings import SweepSettings
+    >>> settings = SweepSettings(kind="stiffness", frequencies=(20.0,), modulation="average")
+    >>> result = run_sweep(settings, ["mpc-1"], executor="serial", progress=False)
+    >>> point = result.points[0]
+    >>> point.controller, point.frequency_hz
+    ('MPC-1', 20.0)
+    >>> round(abs(point.measured / point.predicted), 3)
+    1.0
     """
     motor = motor or MotorParams()
     plant = plant_motor or motor

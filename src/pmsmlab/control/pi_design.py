@@ -121,6 +121,18 @@ def design_imc(
     ParameterError
         A non-positive or non-finite bandwidth or period, a negative ``w_z_factor``, or
         ``w_ci >= π/T_s``.
+
+    Examples
+    --------
+    The paper's motor gives Table II (the current PI ``K_p = ω_ci L_e``, ``K_i = ω_ci R``; the
+    speed PI from eq. 9):
+
+    >>> from pmsmlab.params import MotorParams
+    >>> d = design_imc(MotorParams())
+    >>> round(d.current.K_p, 3), round(d.current.K_i, 1)  # V/A, V/(A s)
+    (23.864, 9734.0)
+    >>> round(d.speed.K_p, 4), round(d.speed.K_i, 2)  # A s/rad, A/rad
+    (1.1708, 43.96)
     """
     w_ci = positive("design.w_ci", w_ci)
     w_cw = positive("design.w_cw", w_cw)

@@ -297,6 +297,13 @@ def make_controller(
     PmsmlabError
         An unknown name, an unknown option or one the controller does not read (named,
         with the controller), or an invalid value (:class:`~pmsmlab.errors.ParameterError`).
+
+    Examples
+    --------
+    >>> make_controller("pi-1").name
+    'PI-1'
+    >>> make_controller("mpc-1", N=10).settings.N  # a setting of MPCSettings
+    10
     """
     key = _key(name)
     motor = _params_arg("motor", motor, (MotorParams, SalientMotorParams))

@@ -126,6 +126,12 @@ def tracking(
         Load from 1 s (N m).
     T_2 : float
         Load from 2 s (N m).
+
+    Examples
+    --------
+    >>> sc = tracking()
+    >>> sc.t_end, sc.speed_ref.w_0, sc.load.steps  # s, rad/s, (s, N m)
+    (3.0, 10.0, ((1.0, 20.0), (2.0, 30.0)))
     """
     return Scenario(
         name="tracking",

@@ -123,6 +123,19 @@ def simulate(
         ``x0`` is not a plant state.
     TypeError
         An argument of the wrong type.
+
+    Examples
+    --------
+    MPC-1 on the first half second of the paper's tracking run (speed step to 10 rad/s at
+    t = 0), sampled at the 1 ms control period:
+
+    >>> from pmsmlab.control.registry import make_controller
+    >>> from pmsmlab.engine.scenario import tracking
+    >>> result = simulate(make_controller("mpc-1"), tracking(t_end=0.5))
+    >>> result.status, result.w_m.shape
+    ('ok', (500,))
+    >>> round(float(result.w_m[-1]), 3)  # rad/s
+    10.0
     """
     motor, inverter, sim, mechanics, sensors = _check_args(
         controller, scenario, motor, inverter, sim, start, mechanics, sensors
