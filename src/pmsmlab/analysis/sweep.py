@@ -42,14 +42,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from tqdm import tqdm
 
 from pmsmlab import __version__
 from pmsmlab.analysis.dask_backend import check_dask_scheduler
 from pmsmlab.analysis.executor import run_simulation_points
+from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.sweep_point import (
     design_motor,
     measure_point,
@@ -67,10 +70,11 @@ from pmsmlab.analysis.sweep_settings import (
     window_s,
 )
 from pmsmlab.control.base import Controller
-from pmsmlab.control.registry import check_options, make_controller, options_for
+from pmsmlab.control.registry import check_options, make_controller, options_for, point_reference
 from pmsmlab.engine.observer_stage import state_data
 from pmsmlab.engine.result import Snapshot
 from pmsmlab.engine.scenario import Scenario
+from pmsmlab.engine.scenario_refs import sweep_operating_point
 from pmsmlab.errors import ParameterError
 from pmsmlab.observers.config import with_model
 from pmsmlab.params import (
@@ -89,9 +93,6 @@ if TYPE_CHECKING:
 def _prepare_bar(total: int, enabled: bool, desc: str):
     """A tqdm bar on stderr for the preparation of a sweep (operating points, settling
     times), so that long work shows progress at once; None when not on a terminal."""
-    import sys
-
-    from tqdm import tqdm
 
     isatty = getattr(sys.stderr, "isatty", None)
     if not (enabled and callable(isatty) and isatty()):
@@ -307,11 +308,21 @@ def run_sweep(
         An observer between the sensors and the controllers, in the simulations and, with
         its linearized error dynamics, in the prediction
         (:mod:`pmsmlab.analysis.observer_linear`).
-    """
-    from pmsmlab.analysis.linear import linear_closed_loop
-    from pmsmlab.control.registry import point_reference
-    from pmsmlab.engine.scenario_refs import sweep_operating_point
 
+    Examples
+    --------
+    MPC-1's dynamic stiffness at 20 Hz, measured on the averaged inverter and predicted by
+    the linear model of the same sampled loop:
+
+    >>> from pmsmlab.analysis.sweep_settings import SweepSettings
+    >>> settings = SweepSettings(kind="stiffness", frequencies=(20.0,), modulation="average")
+    >>> result = run_sweep(settings, ["mpc-1"], executor="serial", progress=False)
+    >>> point = result.points[0]
+    >>> point.controller, point.frequency_hz
+    ('MPC-1', 20.0)
+    >>> round(abs(point.measured / point.predicted), 3)
+    1.0
+    """
     motor = motor or MotorParams()
     plant = plant_motor or motor
     inverter = inverter or InverterParams()

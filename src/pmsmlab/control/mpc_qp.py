@@ -2,7 +2,7 @@
 
 The paper's MPC (:class:`pmsmlab.control.mpc.MPC`) takes the unconstrained optimum of eq.
 (19) and clips each axis to ±200 V afterwards; it has no current limit. This controller keeps
-the paper's model (eqs. 12-14), cost (16), horizons and weights, and at every sample solves
+the paper's model (eqs. 12-14), cost (16), horizons and weights, and at every sample solves::
 
     min  ½ ΔUᵀ (Hᵀ Λ̄ H + Γ̄) ΔU − (Y_ref − Φ x₀)ᵀ Λ̄ H ΔU  + ½ ρ_q s² + ρ_l s
     s.t. u(k+j) inside the SVM hexagon of V_dc at its modulator angle,  j = 0..M−1
@@ -38,6 +38,7 @@ from __future__ import annotations
 import functools
 import math
 import warnings
+from importlib.metadata import PackageNotFoundError, version
 from typing import Any, NamedTuple
 
 import daqp
@@ -79,8 +80,6 @@ RHO_L = 1e5
 
 @functools.cache
 def _daqp_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("daqp")
     except PackageNotFoundError:  # pragma: no cover - built from source

@@ -25,6 +25,7 @@ import sys
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from pmsmlab import __version__
 from pmsmlab.control.base import STEP_FAILED, CompiledStep, Controller
@@ -129,6 +130,19 @@ def simulate(
         ``x0`` is not a plant state.
     TypeError
         An argument of the wrong type.
+
+    Examples
+    --------
+    MPC-1 on the first half second of the paper's tracking run (speed step to 10 rad/s at
+    t = 0), sampled at the 1 ms control period:
+
+    >>> from pmsmlab.control.registry import make_controller
+    >>> from pmsmlab.engine.scenario import tracking
+    >>> result = simulate(make_controller("mpc-1"), tracking(t_end=0.5))
+    >>> result.status, result.w_m.shape
+    ('ok', (500,))
+    >>> round(float(result.w_m[-1]), 3)  # rad/s
+    10.0
     """
     motor, inverter, sim, mechanics, sensors = _check_args(
         controller, scenario, motor, inverter, sim, start, mechanics, sensors
@@ -261,7 +275,7 @@ def _logs(n: int, n_int: int) -> tuple[np.ndarray, np.ndarray]:
     A period logs its sample record first and then all its phase-current rows (7 switched,
     1 average), except a period whose command is not finite, whose rows ``simulate``
     zeroes after the run: every row a result reads is written by the run, so both start
-    uninitialized (filling them with zeros was 40 µs of a 3 s run). With dead time or
+    uninitialized. With dead time or
     drops (13 rows a period, those not used dropped from the result) the rows start NaN.
     """
     if n_int == 13:
@@ -458,7 +472,6 @@ def _progress(n: int, progress: bool | None):
     isatty = getattr(sys.stderr, "isatty", None)
     if progress is False or n < PROGRESS_PERIODS or not (callable(isatty) and isatty()):
         return None
-    from tqdm import tqdm
 
     return tqdm(
         total=n,

@@ -21,8 +21,8 @@ HEAP_FUNCTIONS = ("malloc", "calloc", "realloc", "free", "_malloc_r", "_calloc_r
 
 
 def emulator_modules():
-    """The emulator's modules ``(unicorn, unicorn.arm_const)``; a one-line error naming the
-    extra to install when they are missing (checked before a run that needs them)."""
+    """The emulator's modules ``(unicorn, unicorn.arm_const)``, imported here (an optional
+    dependency: the ``export`` extra); a missing one is a one-line :class:`PmsmlabError`."""
     try:
         import unicorn
         from unicorn import arm_const
