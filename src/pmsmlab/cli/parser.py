@@ -29,6 +29,18 @@ def _command(module: str, name: str) -> Callable[[argparse.Namespace], int]:
         return getattr(importlib.import_module(f"pmsmlab.cli.{module}"), name)(args)
 
     run.__name__ = run.__qualname__ = name
+    run.__doc__ = f"""Run :func:`pmsmlab.cli.{module}.{name}`, imported on this call.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line.
+
+    Returns
+    -------
+    int
+        The exit status.
+    """
     return run
 
 

@@ -39,7 +39,35 @@ RING = len(MEM)
 
 @nb.njit(cache=True, inline="always")
 def to_controller(mem, est, k, i_d, i_q, w_s, theta_s, th, w):
-    """Store the estimate and return the sample in the estimated frame."""
+    """Store the estimate and return the sample in the estimated frame:
+    ``î_dq = e^{−jδ} i_dq``, ``δ = θ̂_e − θ_s`` (:mod:`pmsmlab.engine.observer_stage`).
+
+    Parameters
+    ----------
+    mem : numpy.ndarray
+        The stage's memory (:data:`MEM`): ``theta_s, w_s, theta_hat, w_hat`` written.
+    est : numpy.ndarray
+        The per-period estimates (n, 4): ``θ̂_e, ω̂_m`` written into row ``k``.
+    k : int
+        Period index.
+    i_d, i_q : float
+        The current (A) in the sensed frame.
+    w_s : float
+        The sensed mechanical speed (rad/s).
+    theta_s : float
+        The sensed electrical angle (rad).
+    th : float
+        The estimated electrical angle ``θ̂_e`` (rad).
+    w : float
+        The estimated mechanical speed ``ω̂_m`` (rad/s).
+
+    Returns
+    -------
+    i_d, i_q : float
+        The current in the estimated frame (A).
+    w_m, theta_e : float
+        ``ω̂_m`` (rad/s) and ``θ̂_e`` (rad).
+    """
     mem[2] = theta_s
     mem[3] = w_s
     mem[4] = th
@@ -54,14 +82,54 @@ def to_controller(mem, est, k, i_d, i_q, w_s, theta_s, th, w):
 
 @nb.njit(cache=True, inline="always")
 def sensed_currents(mem, i_d, i_q, theta_s):
-    """The sensed current in αβ and the voltage applied over the previous period."""
+    """The sensed current in αβ and the voltage applied over the previous period.
+
+    Parameters
+    ----------
+    mem : numpy.ndarray
+        The stage's memory (:data:`MEM`): ``u_a, u_b`` read.
+    i_d, i_q : float
+        The sensed current (A, in the sensed frame).
+    theta_s : float
+        The sensed electrical angle (rad).
+
+    Returns
+    -------
+    i_a, i_b : float
+        The current in αβ (A).
+    u_a, u_b : float
+        The αβ voltage applied over the previous period (V).
+    """
     i_a, i_b = inverse_park(i_d, i_q, theta_s)
     return i_a, i_b, mem[0], mem[1]
 
 
 @nb.njit(cache=True)
 def observe_ortega(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the nonlinear flux observer (module docstring)."""
+    """``observe`` hook of the nonlinear flux observer (module docstring).
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
+        one-element packed coefficient and state records of the observer
+        (:mod:`pmsmlab.observers.ortega`: ``OrtegaCoefficients``, ``OrtegaState``), ``s``
+        advanced in place; the memory ``mem`` (:data:`MEM`) and the estimates ``est``
+        (n, 4).
+    k : int
+        Period index (the row of ``est`` written).
+    i_d, i_q : float
+        The sensed current (A, in the sensed frame at ``theta_e``).
+    w_m : float
+        The sensed mechanical speed (rad/s).
+    theta_e : float
+        The sensed electrical angle (rad).
+
+    Returns
+    -------
+    i_d, i_q, w_m, theta_e : float
+        The sample the controller sees (:func:`to_controller`).
+    """
     c, s, mem, est = ob
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -70,7 +138,30 @@ def observe_ortega(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observe_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the reduced-order observer (module docstring)."""
+    """``observe`` hook of the reduced-order observer (module docstring).
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
+        one-element packed coefficient and state records of the observer
+        (:mod:`pmsmlab.observers.reduced_order`: ``ReducedOrderCoefficients``,
+        ``ReducedOrderState``), ``s`` advanced in place; the memory ``mem`` (:data:`MEM`)
+        and the estimates ``est`` (n, 4).
+    k : int
+        Period index (the row of ``est`` written).
+    i_d, i_q : float
+        The sensed current (A, in the sensed frame at ``theta_e``).
+    w_m : float
+        The sensed mechanical speed (rad/s).
+    theta_e : float
+        The sensed electrical angle (rad).
+
+    Returns
+    -------
+    i_d, i_q, w_m, theta_e : float
+        The sample the controller sees (:func:`to_controller`).
+    """
     c, s, mem, est = ob
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -79,7 +170,31 @@ def observe_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observe_injection(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the injection observer (module docstring)."""
+    """``observe`` hook of the injection observer (module docstring); the controller sees
+    the fundamental current ``i_f_a, i_f_b`` of the injection's state, not ``i_d, i_q``.
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
+        one-element packed coefficient and state records of the observer
+        (:mod:`pmsmlab.observers.injection`: ``InjectionCoefficients``, ``InjectionState``),
+        ``s`` advanced in place; the memory ``mem`` (:data:`MEM`) and the estimates ``est``
+        (n, 4).
+    k : int
+        Period index (the row of ``est`` written).
+    i_d, i_q : float
+        The sensed current (A, in the sensed frame at ``theta_e``).
+    w_m : float
+        The sensed mechanical speed (rad/s).
+    theta_e : float
+        The sensed electrical angle (rad).
+
+    Returns
+    -------
+    i_d, i_q, w_m, theta_e : float
+        The sample the controller sees (:func:`to_controller`).
+    """
     c, s, mem, est = ob
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = injection.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -91,14 +206,63 @@ def observe_injection(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observe_encoder(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook passing the sensed angle and speed through as the estimate."""
+    """``observe`` hook passing the sensed angle and speed through as the estimate.
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
+        placeholders ``np.zeros(1)`` of the kind ``encoder`` (not read); the memory ``mem``
+        (:data:`MEM`) and the estimates ``est`` (n, 4).
+    k : int
+        Period index (the row of ``est`` written).
+    i_d, i_q : float
+        The sensed current (A, in the sensed frame at ``theta_e``).
+    w_m : float
+        The sensed mechanical speed (rad/s).
+    theta_e : float
+        The sensed electrical angle (rad).
+
+    Returns
+    -------
+    i_d, i_q, w_m, theta_e : float
+        The sample the controller sees (:func:`to_controller`).
+    """
     c, s, mem, est = ob
     return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, theta_e, w_m)
 
 
 @nb.njit(cache=True, inline="always")
 def command_to_sensed(mem, est, k, v_d, v_q, inj_a, inj_b, injecting):
-    """The command into the sensed frame; its αβ voltage (injection added) into the ring."""
+    """The command into the sensed frame; its αβ voltage (injection added) into the ring.
+
+    The αβ voltage is the command turned at the estimated modulator angle ``θ̂_e + a ω̂_m``
+    (``a`` the advance ``(N_delay + ½) n_p T_s``); the queue moves on by one and ``u_a, u_b``
+    become its oldest entry, the voltage applied over the coming period.
+
+    Parameters
+    ----------
+    mem : numpy.ndarray
+        The stage's memory (:data:`MEM`): the sample, the estimate, the advance and the
+        queue's length read; ``u_a, u_b`` and the queue written.
+    est : numpy.ndarray
+        The per-period estimates (n, 4): the command ``v_d, v_q`` written into row ``k``.
+    k : int
+        Period index.
+    v_d, v_q : float
+        The controller's command (V, in the estimated frame).
+    inj_a, inj_b : float
+        An injected αβ voltage (V), added to the queued voltage and, turned into the
+        sensed frame, to the returned command.
+    injecting : bool
+        Add ``inj_a, inj_b`` (else they are not read).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command in the sensed frame (V); a non-finite command as given, nothing
+        queued.
+    """
     est[k, 2] = v_d
     est[k, 3] = v_q
     if not (math.isfinite(v_d) and math.isfinite(v_q)):
@@ -134,14 +298,50 @@ def command_to_sensed(mem, est, k, v_d, v_q, inj_a, inj_b, injecting):
 
 @nb.njit(cache=True)
 def observed_plain(ob, k, v_d, v_q):
-    """``observed`` hook of an observer that injects nothing (module docstring)."""
+    """``observed`` hook of an observer that injects nothing (module docstring).
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
+        one-element packed coefficient and state records of the kind's observer (the
+        placeholders of ``encoder``; not read here); the memory ``mem`` (:data:`MEM`) and
+        the estimates ``est`` (n, 4).
+    k : int
+        Period index (the row of ``est`` written).
+    v_d, v_q : float
+        The controller's command (V, in the estimated frame).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command in the sensed frame (V) (:func:`command_to_sensed`).
+    """
     c, s, mem, est = ob
     return command_to_sensed(mem, est, k, v_d, v_q, 0.0, 0.0, False)
 
 
 @nb.njit(cache=True)
 def observed_injection(ob, k, v_d, v_q):
-    """``observed`` hook of the injection observer: its square wave added."""
+    """``observed`` hook of the injection observer: its square wave added.
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
+        one-element packed coefficient and state records of the observer
+        (:mod:`pmsmlab.observers.injection`: its square wave ``u_inj_a, u_inj_b`` read from
+        ``s``); the memory ``mem`` (:data:`MEM`) and the estimates ``est`` (n, 4).
+    k : int
+        Period index (the row of ``est`` written).
+    v_d, v_q : float
+        The controller's command (V, in the estimated frame).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command in the sensed frame (V) (:func:`command_to_sensed`).
+    """
     c, s, mem, est = ob
     return command_to_sensed(mem, est, k, v_d, v_q, s[0].u_inj_a, s[0].u_inj_b, True)
 

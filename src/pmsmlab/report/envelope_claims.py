@@ -62,7 +62,16 @@ def controllers_of(rows: Sequence[Mapping[str, Any]]) -> list[str]:
 @check
 def check_fraction(t: Tables, name: str):
     """Holds if ``name``'s fraction is >= :data:`FRACTION_MIN` at every measured speed up
-    to :data:`PU_MAX` p.u. whose envelope torque is above :data:`TORQUE_FLOOR`."""
+    to :data:`PU_MAX` p.u. whose envelope torque is above :data:`TORQUE_FLOOR`.
+
+    Parameters
+    ----------
+    t : Tables
+        The study's tables (``measured``; ``meta`` for the base speed and
+        ``T_MTPA(I_max)``).
+    name : str
+        The controller's display name (a ``controller`` of the rows).
+    """
     base, floor = t.meta["base_speed_rad_s"], TORQUE_FLOOR * t.meta["torque_mtpa_nm"]
     rows = [
         r
@@ -118,7 +127,15 @@ def _measured_evidence(r: Mapping[str, Any]) -> dict:
 @check
 def check_current(t: Tables, name: str):
     """Holds if ``name``'s peak ``|i_dq|`` on the dynamometer is within
-    :data:`CURRENT_MARGIN` ``I_max`` at every speed."""
+    :data:`CURRENT_MARGIN` ``I_max`` at every speed.
+
+    Parameters
+    ----------
+    t : Tables
+        The study's tables (``measured``; ``meta`` for ``I_max``).
+    name : str
+        The controller's display name (a ``controller`` of the rows).
+    """
     rows = [r for r in t.measured if r["controller"] == name]
     if not rows:
         raise not_measured(name)
@@ -138,7 +155,15 @@ def check_current(t: Tables, name: str):
 
 @check
 def check_holds(t: Tables, name: str):
-    """Holds if ``name`` holds every dynamics point (status ``ok``)."""
+    """Holds if ``name`` holds every dynamics point (status ``ok``).
+
+    Parameters
+    ----------
+    t : Tables
+        The study's tables (``dynamics``).
+    name : str
+        The controller's display name (a ``controller`` of the rows).
+    """
     rows = [r for r in t.dynamics if r["controller"] == name]
     if not rows:
         raise not_measured(name)
@@ -157,7 +182,13 @@ def check_holds(t: Tables, name: str):
 @check
 def check_linear(t: Tables):
     """Holds if every checked dynamics point's simulated gains are within :data:`CHECK_DB`
-    of the linear ones."""
+    of the linear ones.
+
+    Parameters
+    ----------
+    t : Tables
+        The study's tables (``dynamics``; ``meta`` for the ``check_points`` setting).
+    """
     rows = [r for r in t.dynamics if r["checked"]]
     if not rows:
         if t.meta.get("settings", {}).get("check_points", 1) == 0:
