@@ -30,7 +30,32 @@ __all__ = ["START_HOOKS", "start_stage"]
 def start_command(ob, k, v_d, v_q, inj_a, inj_b, injecting):
     """A start-up's command: its own voltage until the hand-over (status 1), then the
     controller's, restarted from its initial state at the hand-over (``ob[4][:] =
-    ob[5]``); zero voltage after a failed start-up (status −1)."""
+    ob[5]``); zero voltage after a failed start-up (status −1).
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (module docstring): ``mem = ob[2]``
+        (:data:`~pmsmlab.engine.observer_hooks.MEM`: ``start_status``,
+        ``start_u_a, start_u_b`` read, ``handed_over_k`` written at the hand-over),
+        ``est = ob[3]``, the compiled controller's state record ``ob[4]`` (bytes) and its
+        initial copy ``ob[5]``.
+    k : int
+        Period index.
+    v_d, v_q : float
+        The controller's command (V, in the estimated frame), used from the hand-over on.
+    inj_a, inj_b : float
+        The observer's injected αβ voltage (V), added from the hand-over on.
+    injecting : bool
+        Add ``inj_a, inj_b`` after the hand-over.
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command in the sensed frame (V)
+        (:func:`~pmsmlab.engine.observer_hooks.command_to_sensed`): before the hand-over
+        the start-up's αβ voltage ``start_u_a, start_u_b`` alone (zero after a failure).
+    """
     mem, est = ob[2], ob[3]
     status = mem[8]
     if status == 1.0:
@@ -45,7 +70,35 @@ def start_command(ob, k, v_d, v_q, inj_a, inj_b, injecting):
 
 @nb.njit(cache=True)
 def observe_position(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the injection observer behind the position start-up."""
+    """``observe`` hook of the injection observer behind the position start-up: the
+    start-up's status and voltage into ``mem``; the controller sees the fundamental current
+    of the injection's state.
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est, state, state_0)`` (module docstring): ``c, s`` the one-element
+        packed coefficient and state records of the position start-up
+        (:mod:`pmsmlab.observers.position`: ``PositionCoefficients``, ``PositionState``, the
+        injection observer's records in their ``inj``), ``s`` advanced in place; the memory
+        ``mem`` (:data:`~pmsmlab.engine.observer_hooks.MEM`) and the estimates ``est``
+        (n, 4); the compiled controller's state record as bytes (a ``uint8`` view) and its
+        initial copy.
+    k : int
+        Period index (the row of ``est`` written).
+    i_d, i_q : float
+        The sensed current (A, in the sensed frame at ``theta_e``).
+    w_m : float
+        The sensed mechanical speed (rad/s).
+    theta_e : float
+        The sensed electrical angle (rad).
+
+    Returns
+    -------
+    i_d, i_q, w_m, theta_e : float
+        The sample the controller sees
+        (:func:`~pmsmlab.engine.observer_hooks.to_controller`).
+    """
     c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w, n_a, n_b, status = position.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -59,14 +112,51 @@ def observe_position(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observed_position(ob, k, v_d, v_q):
-    """``observed`` hook of the position start-up (its injection after the hand-over)."""
+    """``observed`` hook of the position start-up (its injection after the hand-over).
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est, state, state_0)`` (module docstring): ``c, s`` the one-element
+        packed coefficient and state records of the position start-up
+        (:mod:`pmsmlab.observers.position`: ``PositionCoefficients``, ``PositionState``, the
+        injection observer's records in their ``inj``; the square wave
+        ``s.inj.u_inj_a, u_inj_b`` read); the memory ``mem``
+        (:data:`~pmsmlab.engine.observer_hooks.MEM`) and the estimates ``est`` (n, 4); the
+        compiled controller's state record as bytes (a ``uint8`` view) and its initial copy.
+    k : int
+        Period index (the row of ``est`` written).
+    v_d, v_q : float
+        The controller's command (V, in the estimated frame).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command in the sensed frame (V) (:func:`start_command`).
+    """
     inj = ob[1][0].inj
     return start_command(ob, k, v_d, v_q, inj.u_inj_a, inj.u_inj_b, True)
 
 
 @nb.njit(cache=True, inline="always")
 def if_step(ob, th, w, i_a, i_b):
-    """The I-f start's step beside the observer: its voltage and status into ``mem``."""
+    """The I-f start's step beside the observer: its voltage and status into ``mem``
+    (``start_u_a, start_u_b``, ``start_status``), while the status is 0 (running).
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est, state, state_0, c_if, s_if)`` (module docstring): ``mem = ob[2]``
+        (:data:`~pmsmlab.engine.observer_hooks.MEM`) and the I-f start's one-element packed
+        coefficient and state records ``ob[6], ob[7]`` (:mod:`pmsmlab.observers.if_start`:
+        ``IfCoefficients``, ``IfState``), the state advanced in place.
+    th : float
+        The observer's estimated electrical angle ``θ̂_e`` at this sample (rad).
+    w : float
+        The observer's estimated mechanical speed ``ω̂_m`` (rad/s).
+    i_a, i_b : float
+        The sensed current in αβ (A).
+    """
     mem = ob[2]
     if mem[8] == 0.0:
         n_a, n_b, status = if_start.update(ob[6][0], ob[7][0], i_a, i_b, th, w)
@@ -77,7 +167,34 @@ def if_step(ob, th, w, i_a, i_b):
 
 @nb.njit(cache=True)
 def observe_if_ortega(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the nonlinear flux observer behind the I-f start."""
+    """``observe`` hook of the nonlinear flux observer behind the I-f start.
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est, state, state_0, c_if, s_if)`` (module docstring): ``c, s`` the
+        one-element packed coefficient and state records of the observer
+        (:mod:`pmsmlab.observers.ortega`: ``OrtegaCoefficients``, ``OrtegaState``), ``s``
+        advanced in place; the memory ``mem`` (:data:`~pmsmlab.engine.observer_hooks.MEM`)
+        and the estimates ``est`` (n, 4); the compiled controller's state record as bytes (a
+        ``uint8`` view) and its initial copy; the I-f start's records
+        (:mod:`pmsmlab.observers.if_start`: ``IfCoefficients``, ``IfState``), ``s_if``
+        advanced in place while the start runs.
+    k : int
+        Period index (the row of ``est`` written).
+    i_d, i_q : float
+        The sensed current (A, in the sensed frame at ``theta_e``).
+    w_m : float
+        The sensed mechanical speed (rad/s).
+    theta_e : float
+        The sensed electrical angle (rad).
+
+    Returns
+    -------
+    i_d, i_q, w_m, theta_e : float
+        The sample the controller sees
+        (:func:`~pmsmlab.engine.observer_hooks.to_controller`).
+    """
     c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -87,7 +204,34 @@ def observe_if_ortega(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observe_if_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the reduced-order observer behind the I-f start."""
+    """``observe`` hook of the reduced-order observer behind the I-f start.
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est, state, state_0, c_if, s_if)`` (module docstring): ``c, s`` the
+        one-element packed coefficient and state records of the observer
+        (:mod:`pmsmlab.observers.reduced_order`: ``ReducedOrderCoefficients``,
+        ``ReducedOrderState``), ``s`` advanced in place; the memory ``mem``
+        (:data:`~pmsmlab.engine.observer_hooks.MEM`) and the estimates ``est`` (n, 4); the
+        compiled controller's state record as bytes (a ``uint8`` view) and its initial copy;
+        the I-f start's records (:mod:`pmsmlab.observers.if_start`: ``IfCoefficients``,
+        ``IfState``), ``s_if`` advanced in place while the start runs.
+    k : int
+        Period index (the row of ``est`` written).
+    i_d, i_q : float
+        The sensed current (A, in the sensed frame at ``theta_e``).
+    w_m : float
+        The sensed mechanical speed (rad/s).
+    theta_e : float
+        The sensed electrical angle (rad).
+
+    Returns
+    -------
+    i_d, i_q, w_m, theta_e : float
+        The sample the controller sees
+        (:func:`~pmsmlab.engine.observer_hooks.to_controller`).
+    """
     c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -97,7 +241,23 @@ def observe_if_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observed_if(ob, k, v_d, v_q):
-    """``observed`` hook of the I-f start."""
+    """``observed`` hook of the I-f start (no injection).
+
+    Parameters
+    ----------
+    ob : tuple
+        ``(c, s, mem, est, state, state_0, c_if, s_if)`` (:func:`observe_if_ortega`);
+        ``mem``, ``est`` and the controller's state and its copy are used here.
+    k : int
+        Period index (the row of ``est`` written).
+    v_d, v_q : float
+        The controller's command (V, in the estimated frame).
+
+    Returns
+    -------
+    v_d, v_q : float
+        The command in the sensed frame (V) (:func:`start_command`).
+    """
     return start_command(ob, k, v_d, v_q, 0.0, 0.0, False)
 
 

@@ -272,7 +272,22 @@ class CycleCounter:
         return total, first_mem, last.branch, prev_mem
 
     def hook(self, uc, address: int, size: int, user_data) -> None:
-        """The unicorn block hook."""
+        """The unicorn block hook: charge the translation block at ``address`` its cycles
+        (cached per block), plus the pipeline refill when the previous block ended in a
+        branch that was taken, less one when the block follows the previous one directly and
+        its first load/store is pipelined with the one that ended it.
+
+        Parameters
+        ----------
+        uc : unicorn.Uc
+            The emulator (not read: the memory is read through ``read``).
+        address : int
+            The block's first address.
+        size : int
+            The block's length (bytes).
+        user_data : object
+            Unicorn's user data (not read).
+        """
         key = (address, size)
         info = self._blocks.get(key)
         if info is None:

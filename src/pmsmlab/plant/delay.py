@@ -16,7 +16,23 @@ import numba as nb
 def delay_line(s, v_alpha, v_beta, n_delay):
     """Push the new αβ voltage (V) into the delay line of ``n_delay`` periods (1 …
     ``N_DELAY_MAX``) and return the one to apply now. The line is ``pend_*`` then
-    ``queue_*_1 … queue_*_7`` (scalar record fields, so written out)."""
+    ``queue_*_1 … queue_*_7`` (scalar record fields, so written out).
+
+    Parameters
+    ----------
+    s : record
+        ``x[0]`` of a plant state array (:mod:`pmsmlab.plant.state`): its ``pend_alpha,
+        pend_beta`` and ``queue_alpha_j, queue_beta_j`` shifted in place.
+    v_alpha, v_beta : float
+        The αβ voltage computed this period (V).
+    n_delay : int
+        The computation delay ``N_delay`` (periods, 1 … ``N_DELAY_MAX``).
+
+    Returns
+    -------
+    v_alpha, v_beta : float
+        The αβ voltage computed ``n_delay`` periods ago, to apply now (V).
+    """
     v_a, v_b = s["pend_alpha"], s["pend_beta"]
     if n_delay == 1:
         s["pend_alpha"], s["pend_beta"] = v_alpha, v_beta
