@@ -408,7 +408,8 @@ BUILTIN_SETTINGS: dict[str, Settings] = {
 #: constrained MPC's 20 A, no field weakening (its operating point, 10 rad/s, needs 56 V of
 #: back-EMF), plain current PIs, the speed zero of its rule and the MPC's Euler prediction).
 #: Elsewhere: the inverter's round limit ``k_u V_dc/√3`` with d-axis priority (the
-#: constrained MPC: its hexagon tightened to that inscribed circle), the motor's ``I_max``, voltage-feedback field weakening with the decoupling feed-forward (without it
+#: constrained MPC: its hexagon tightened to that inscribed circle), the motor's ``I_max``,
+#: voltage-feedback field weakening with the decoupling feed-forward (without it
 #: the coupled current loops above ``ω_r = ω_ci`` make the field-weakening loop unstable),
 #: the exact prediction (the Euler model's error grows with ``ω_r T_s``: 0.24 rad at the
 #: paper's point, 0.94 at 2 p.u. of the 2.2 kW motor at 1 kHz), and the PI presets' speed zero
