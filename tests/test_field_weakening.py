@@ -229,9 +229,7 @@ def test_linear_prediction_at_field_weakening_points(law, w_pu, T_L, freqs) -> N
     assert lin.A.shape == ((4, 4) if law == "voltage" else (3, 3))
     s = SweepSettings(kind="stiffness", frequencies=freqs, w_m=w_pu * PU, T_L=T_L, amplitude=0.05)
     table = rows(
-        run_sweep(
-            s, ["pi-1"], MOTOR, INVERTER, {"fw": law}, executor="serial", progress=False
-        )
+        run_sweep(s, ["pi-1"], MOTOR, INVERTER, {"fw": law}, executor="serial", progress=False)
     )
     assert len(table) == len(freqs)
     for r in table:

@@ -12,7 +12,8 @@ shaft torque is the largest torque that controller delivers at that speed.
 :func:`measured_torque` runs that experiment and returns the steady shaft torque, the mean
 over the last :data:`WINDOW` of the run of the power the dynamometer absorbs over the speed
 (``ΔE_L / (ω_m Δt)``, the true mean between the samples; the torque of the sampled currents
-differs from it when the rotor turns far in a period), the largest ``|i_dq|`` and the fraction of the
+differs from it when the rotor turns far in a period), the largest ``|i_dq|`` and the fraction
+of the
 physical envelope ``T_max(ω_m)`` (:func:`pmsmlab.analysis.envelope.torque_envelope`, the same
 motor, ``I_max`` and ``U_max = k_u V_dc/√3``).
 """

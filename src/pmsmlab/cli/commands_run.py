@@ -180,12 +180,11 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     motor = motor_from_args(args.motor)
     positive("--f-sw", args.f_sw)
-    from pmsmlab.control.settings import PI_PRESETS
-
     import warnings
 
+    from pmsmlab.control.defaults import is_paper_motor, zero_ratio
     from pmsmlab.control.pi_design import design_warnings
-    from pmsmlab.control.settings import is_paper_motor, zero_ratio
+    from pmsmlab.control.settings import PI_PRESETS
     from pmsmlab.errors import PmsmlabWarning
 
     factors = args.w_z_factor or list(PI_PRESETS.values())

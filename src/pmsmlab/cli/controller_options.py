@@ -75,15 +75,15 @@ def _default_text(f: dataclasses.Field) -> str:
             return "on" if v else "off"
         return f"{v:g}" if isinstance(v, float) else ("none" if v is None else str(v))
 
-    from pmsmlab.control.settings import DRIVE_DEFAULTS
+    from pmsmlab.control.defaults import DRIVE_DEFAULTS
 
     others = {show(d[f.name]) for d in DRIVE_DEFAULTS.values() if f.name in d}
-    tail = f"; other motors: {' / '.join(sorted(others))}" if others else ""
+    tail = f" (the paper's motor; other motors: {' / '.join(sorted(others))})" if others else ""
     if f.name == "w_z_factor":
-        tail = "; other motors: w_z_ratio = the ratio this gives on the paper's motor"
+        tail = " (the paper's motor; other motors: w_z_ratio = the ratio this gives there)"
     if len(values) == 1:
-        return f"[{show(values[0])}{' on the paper motor' if tail else ''}{tail}]"
-    return "[" + ", ".join(f"{show(v)} ({k})" for k, v in by_ctrl.items()) + tail + "]"
+        return f"[{show(values[0])}]{tail}"
+    return "[" + ", ".join(f"{show(v)} ({k})" for k, v in by_ctrl.items()) + "]" + tail
 
 
 def _kwargs(cls: type, f: dataclasses.Field, labels: list[str]) -> dict:

@@ -48,9 +48,9 @@ from pmsmlab.control.constraints import (
     polygon_bound,
     polygon_rows,
 )
+from pmsmlab.control.envelope_control import FW_FREE, FW_HEADROOM, FW_VOLTAGE, fw_step
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
-from pmsmlab.control.envelope_control import FW_FREE, FW_HEADROOM, FW_VOLTAGE, fw_step
 from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
 from pmsmlab.control.mtpa import mtpa_i_d

@@ -276,4 +276,3 @@ def design_warnings(motor: Motor, design: CascadeDesign, T_s: float) -> list[str
             f"the switching frequency above {motor.n_p * w_rated / ANGLE_PER_PERIOD:.4g} Hz"
         )
     return out
-

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from pmsmlab.control.base import Controller
+from pmsmlab.control.defaults import defaults_for
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_qp import ConstrainedMPC
@@ -29,7 +30,6 @@ from pmsmlab.control.settings import (
     MPCSettings,
     OpenLoopSettings,
     PISettings,
-    defaults_for,
     option_names,
 )
 from pmsmlab.control.user_controller import build, canonical, is_reference, source_hash
@@ -167,9 +167,7 @@ def options_of(name: str) -> tuple[str, ...]:
     return option_names(type(SETTINGS[key]))
 
 
-def settings_for(
-    name: str, options: Mapping[str, Any] | None = None, motor: Any = None
-) -> Any:
+def settings_for(name: str, options: Mapping[str, Any] | None = None, motor: Any = None) -> Any:
     """The settings object of controller ``name``: its defaults on ``motor``
     (:func:`~pmsmlab.control.settings.defaults_for`: the paper's limits on the paper's
     motor) with ``options`` applied.

@@ -9,8 +9,8 @@ is checked against them. A new field is a new option everywhere.
 
 Each field's ``metadata`` holds ``help`` (one phrase), ``unit`` (SI, "" if none), ``check``
 (how the value is validated: ``positive``, ``non_negative``, ``finite``, ``horizon``,
-``fraction``, ``bool``, ``choice``, ``path``, ``optional_positive``: None or > 0,
-``optional_non_negative``), optionally ``choices`` and ``flag`` (the
+``fraction`` (or None), ``bool``, ``choice``, ``path``, ``optional_positive``: None or
+> 0, ``optional_non_negative``), optionally ``choices`` and ``flag`` (the
 command-line flag when it is not ``--`` + the name with dashes; several fields may share one
 flag, which then sets all of them, e.g. ``--gam-v``).
 """
@@ -110,6 +110,10 @@ def check_field(prefix: str, f: dataclasses.Field, value: Any) -> Any:
     """
     name = f"{prefix}.{f.name}"
     kind = f.metadata["check"]
+    if kind.startswith("optional_") or kind == "fraction":  # None allowed
+        if value is None:
+            return None
+        kind = kind.removeprefix("optional_")
     if kind == "bool":
         if not isinstance(value, bool):
             raise ParameterError(name, f"must be true or false, got {value!r}")
@@ -128,16 +132,10 @@ def check_field(prefix: str, f: dataclasses.Field, value: Any) -> Any:
             raise ParameterError(name, f"must be a whole number >= 1, got {value!r}")
         return value
     if kind == "fraction":
-        if value is None:
-            return None
         value = non_negative(name, value)
         if value >= 1.0:
             raise ParameterError(name, f"must be in [0, 1), got {value:g}")
         return value
-    if kind == "optional_positive":
-        return None if value is None else positive(name, value)
-    if kind == "optional_non_negative":
-        return None if value is None else non_negative(name, value)
     checks = {"positive": positive, "non_negative": non_negative, "finite": finite}
     return checks[kind](name, value)
 
@@ -171,8 +169,8 @@ class PISettings(Settings):
     w_z_ratio : float or None
         Speed zero as a fraction of the speed bandwidth, ``ω_z = w_z_ratio · ω_cω``: the
         default on every motor but the paper's, at the ratio the paper's rule gives on its
-        motor (:func:`zero_ratio`; the rule itself gives a motor without friction no
-        integral action).
+        motor (:func:`pmsmlab.control.defaults.zero_ratio`; the rule itself gives a motor
+        without friction no integral action).
     discretization : str
         Integrators: forward, backward or tustin.
     feedforward : bool
@@ -191,8 +189,8 @@ class PISettings(Settings):
     w_fw : float
         Bandwidth of the voltage-feedback field weakening (rad/s).
 
-    The defaults are the paper's; every other motor takes :data:`DRIVE_DEFAULTS`
-    (:func:`defaults_for`).
+    The defaults are the paper's; every other motor takes the drive defaults
+    (:data:`pmsmlab.control.defaults.DRIVE_DEFAULTS`).
     """
 
     prefix: ClassVar[str] = "pi"
@@ -306,8 +304,8 @@ class MPCSettings(_MPCCommon):
         Clip of each of ``v_d`` and ``v_q`` (V), the paper's; None: the inverter's round
         limit ``|v| <= k_u V_dc/√3`` with d-axis priority.
 
-    The defaults are the paper's; every other motor takes :data:`DRIVE_DEFAULTS`
-    (:func:`defaults_for`).
+    The defaults are the paper's; every other motor takes the drive defaults
+    (:data:`pmsmlab.control.defaults.DRIVE_DEFAULTS`).
     """
 
     v_max: float | None = option(
@@ -349,8 +347,8 @@ class ConstrainedMPCSettings(_MPCCommon):
         Tightening of the hexagon, fraction in [0, 1); None: ``1 − k_u``, the hexagon's
         inscribed circle at the inverter's ``U_max = k_u V_dc/√3``.
 
-    The defaults are the paper's; every other motor takes :data:`DRIVE_DEFAULTS`
-    (:func:`defaults_for`).
+    The defaults are the paper's; every other motor takes the drive defaults
+    (:data:`pmsmlab.control.defaults.DRIVE_DEFAULTS`).
     """
 
     label: ClassVar[str] = "MPC-1c/2c"
@@ -401,95 +399,6 @@ BUILTIN_SETTINGS: dict[str, Settings] = {
     "mpc-1c": ConstrainedMPCSettings(),
     "mpc-2c": ConstrainedMPCSettings(),
 }
-
-
-#: The defaults on every motor but the paper's (the fields' own defaults are the paper's
-#: settings: ±200 V per axis, a 20 A clip of i_q* that does not bind in its experiments, the
-#: constrained MPC's 20 A, no field weakening (its operating point, 10 rad/s, needs 56 V of
-#: back-EMF), plain current PIs, the speed zero of its rule and the MPC's Euler prediction).
-#: Elsewhere: the inverter's round limit ``k_u V_dc/√3`` with d-axis priority (the
-#: constrained MPC: its hexagon tightened to that inscribed circle), the motor's ``I_max``, voltage-feedback field weakening with the decoupling feed-forward (without it
-#: the coupled current loops above ``ω_r = ω_ci`` make the field-weakening loop unstable),
-#: the exact prediction (the Euler model's error grows with ``ω_r T_s``: 0.24 rad at the
-#: paper's point, 0.94 at 2 p.u. of the 2.2 kW motor at 1 kHz), and the PI presets' speed zero
-#: at the ratio ``ω_z/ω_cω`` their rule gives on the paper's motor (:func:`zero_ratio`).
-DRIVE_DEFAULTS: dict[type, dict[str, Any]] = {
-    PISettings: {"v_max": None, "i_q_max": None, "fw": "voltage", "feedforward": True},
-    MPCSettings: {"v_max": None, "fw": "voltage", "prediction": "exact"},
-    ConstrainedMPCSettings: {
-        "i_max": None,
-        "fw": "voltage",
-        "prediction": "exact",
-        "margin": None,
-    },
-}
-
-#: The motor quantities that make a motor the paper's (either form).
-PAPER_MOTOR_FIELDS = ("R", "L_d", "L_q", "J", "B_m", "n_p", "k_e", "I_max")
-
-
-def is_paper_motor(motor: Any) -> bool:
-    """Whether ``motor`` is the paper's Table I in either form: its resistance, inductances,
-    inertia, friction, pole pairs, constant and current limit equal ``MotorParams()``'s.
-
-    Parameters
-    ----------
-    motor : Motor or None
-        Either motor form; None stands for the paper's.
-    """
-    from pmsmlab.params.motor import MotorParams
-
-    if motor is None:
-        return True
-    paper = MotorParams()
-    return all(getattr(motor, f) == getattr(paper, f) for f in PAPER_MOTOR_FIELDS)
-
-
-def zero_ratio(factor: float) -> float:
-    """``ω_z/ω_cω`` of the paper's rule ``ω_z = factor B_m/J`` on the paper's motor at the
-    default speed bandwidth (PI-1: 0.598, PI-2: 0.0299).
-
-    Parameters
-    ----------
-    factor : float
-        The rule's factor (6000 for PI-1, 300 for PI-2).
-    """
-    from pmsmlab.params.motor import MotorParams
-
-    paper = MotorParams()
-    return factor * paper.B_m / paper.J / PISettings.w_cw
-
-
-def defaults_for(settings: Any, motor: Any, given: Any = ()) -> Any:
-    """The default settings of a controller on ``motor``: ``settings`` itself on the paper's
-    motor (:func:`is_paper_motor`), else ``settings`` with :data:`DRIVE_DEFAULTS` but for the
-    options in ``given``. A PI's ``w_z_ratio`` then keeps the ratio of its ``w_z_factor``
-    (:func:`zero_ratio`) unless a ``w_z_factor`` is given (the rule asked for). On the paper's
-    motor a field-weakening law asked for takes the round limits (``v_max``, ``i_q_max``
-    None) unless they are given.
-
-    Parameters
-    ----------
-    settings : Settings
-        The defaults of the controller (one of :data:`BUILTIN_SETTINGS` or a class's).
-    motor : Motor or None
-        The controller's design motor.
-    given : collection of str
-        The options the caller gives (they override the defaults anyway).
-    """
-    drive = DRIVE_DEFAULTS.get(type(settings))
-    if drive is None:
-        return settings
-    given_fw = given.get("fw", "off") if isinstance(given, dict) else "off"
-    if is_paper_motor(motor):
-        if given_fw == "off":
-            return settings
-        changes = {k: None for k in ("v_max", "i_q_max") if hasattr(settings, k)}
-    else:
-        changes = dict(drive)
-        if isinstance(settings, PISettings) and "w_z_factor" not in given:
-            changes["w_z_ratio"] = zero_ratio(settings.w_z_factor)
-    return dataclasses.replace(settings, **{k: v for k, v in changes.items() if k not in given})
 
 
 def option_names(cls: type) -> tuple[str, ...]:
