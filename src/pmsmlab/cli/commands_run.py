@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 
 from pmsmlab.cli import experiment
@@ -15,15 +16,14 @@ from pmsmlab.cli.common import (
     flag,
     mechanics_from_args,
     note,
+    observer_from_args,
     plant_from_args,
     sensors_from_args,
 )
-from pmsmlab.cli.export import pil_names
+from pmsmlab.cli.export import check_cost, compare_costs, pil_names
+from pmsmlab.cli.options import DEFAULT_CONTROLLER
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params.validation import positive
-
-#: The controller ``simulate`` runs when ``--controller`` is not given (a closed loop).
-DEFAULT_CONTROLLER = "pi-1"
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -78,6 +78,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             "sim": sim,
             "mechanics": mechanics_from_args(args),
             "sensors": sensors_from_args(args),
+            "observer": observer_from_args(args),
             **options,
         }
     with claimed(args) as od:
@@ -121,7 +122,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     plant_motor = experiment.plant_motor(args)
     mechanics = mechanics_from_args(args)
     sensors = sensors_from_args(args)
+    observer = observer_from_args(args)
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
+    check_cost(names, args)  # refuse before anything runs
     with claimed(args) as od:
         res = compare(
             pil_names(names, args),
@@ -133,12 +136,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
             plant_motor=plant_motor,
             mechanics=mechanics,
             sensors=sensors,
+            observer=observer,
             **options,
         )
         if not res.ok:
             od.status = "diverged"
+        if args.cost is not None:
+            run = dict(motor=motor, inverter=inverter, sim=sim, scenario=res.scenario)
+            run |= dict(plant_motor=plant_motor, mechanics=mechanics, sensors=sensors)
+            cost_table = compare_costs(names, args, run | {"options": options})
     print(res.table())
     print(res.limits_table())
+    if args.cost is not None:
+        print(cost_table)
     print(f"written to {args.out}")
     from pmsmlab.api import report_limiters
 
@@ -173,8 +183,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    import json
-
     from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.control.pi_design import design_imc
 

@@ -28,6 +28,7 @@ RUN_OPTIONS = (
     "k_u",
     "delay",
     "controller_file",
+    "observer",
 )
 
 

@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import argparse
 
+#: The controller ``simulate`` runs when ``--controller`` is not given (a closed loop).
+DEFAULT_CONTROLLER = "pi-1"
+
 #: The home of user runs: every command but ``reproduce`` writes ``runs/<command>`` by default
 #: (``reproduce`` writes the reproduction folder ``out``).
 RUNS = "runs"
@@ -121,6 +124,7 @@ def add_inverter(p: argparse.ArgumentParser, delay: bool = True, modulation: boo
         g.add_argument(
             "--k-u",
             type=float,
+            dest="k_u",
             metavar="K",
             help="voltage utilization: the controllers' limit |v| <= K V_dc/sqrt3, in "
             "(0, 2/sqrt3] (the paper's motor keeps its ±200 V per axis) [0.95]",
@@ -195,6 +199,28 @@ def add_sensors(p: argparse.ArgumentParser) -> None:
         help="Gaussian noise on each current sensor, A rms [0]",
     )
     g.add_argument("--seed", type=int, metavar="N", help="seed of the sensor noise [0]")
+
+
+#: The ``--observer`` kinds (an ``[observer]`` file gives ``encoder`` too, and settings).
+OBSERVERS = ("ortega", "reduced-order", "injection")
+
+
+def add_observer(p: argparse.ArgumentParser) -> None:
+    """``--observer NAME|FILE``: an observer between the sensors and the controller.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The subcommand's parser.
+    """
+    g = group(p, "observer", "sensorless: what the controller sees of the angle and speed")
+    g.add_argument(
+        "--observer",
+        metavar="NAME|FILE",
+        help=f"{'|'.join(OBSERVERS)}, or a TOML file's [observer] table (kind and the "
+        "observer's settings): the controller sees the estimated angle and speed [none: "
+        "the sensors']",
+    )
 
 
 def add_controllers(

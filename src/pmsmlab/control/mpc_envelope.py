@@ -119,6 +119,7 @@ def qp_fw_reference(
     return delta_min
 
 
+@nb.njit(cache=True)
 def free_weight(lam_id: float, v_prev: np.ndarray, U_ref: float) -> float:
     """The ``i_d`` weight of the ``free`` law: ``λ_id`` while the last command is inside
     ``U_ref``, :data:`FREE_WEIGHT` ``λ_id`` once it has reached it (the voltage constraint

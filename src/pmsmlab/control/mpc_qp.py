@@ -2,7 +2,7 @@
 
 The paper's MPC (:class:`pmsmlab.control.mpc.MPC`) takes the unconstrained optimum of eq.
 (19) and clips each axis to ±200 V afterwards; it has no current limit. This controller keeps
-the paper's model (eqs. 12-14), cost (16), horizons and weights, and at every sample solves
+the paper's model (eqs. 12-14), cost (16), horizons and weights, and at every sample solves::
 
     min  ½ ΔUᵀ (Hᵀ Λ̄ H + Γ̄) ΔU − (Y_ref − Φ x₀)ᵀ Λ̄ H ΔU  + ½ ρ_q s² + ρ_l s
     s.t. u(k+j) inside the SVM hexagon of V_dc at its modulator angle,  j = 0..M−1
@@ -35,14 +35,22 @@ does not return an optimum (exit flag < 1) the previous input is held, the sampl
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
-from typing import Any
+from importlib.metadata import PackageNotFoundError, version
+from typing import Any, NamedTuple
 
 import daqp
 import numpy as np
 
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED, LinearController
+from pmsmlab.control.base import (
+    LIMIT_CURRENT,
+    LIMIT_VOLTAGE,
+    QP_FAILED,
+    CompiledStep,
+    LinearController,
+)
 from pmsmlab.control.constraints import (
     hexagon_bound,
     polygon_bound,
@@ -53,6 +61,8 @@ from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
+from pmsmlab.control.mpc_qp_step import compiled_step as compiled_qp_step
+from pmsmlab.control.mpc_qp_step import start_state
 from pmsmlab.control.mtpa import mtpa_i_d
 from pmsmlab.control.settings import ConstrainedMPCSettings
 from pmsmlab.errors import ParameterError
@@ -68,9 +78,8 @@ RHO_Q = 1e4
 RHO_L = 1e5
 
 
+@functools.cache
 def _daqp_version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("daqp")
     except PackageNotFoundError:  # pragma: no cover - built from source
@@ -89,12 +98,53 @@ def _check_size(N: int, M: int, n_sides: int) -> None:
         )
 
 
+class QPConstants(NamedTuple):
+    """The constant data of the constrained MPC's QP (module docstring): the weights
+    ``[λ_id, λ_ω, γ_vd, γ_vq, ρ_q, ρ_l]``, the hexagon's edge distance ``hex_b`` (V, a
+    hair inside ``(1 − margin) V_dc/√3`` so a solution on an edge stays inside), the
+    inscribed current polygon's unit normals ``poly`` (``n_sides × 2``) and its bound
+    ``poly_b`` (A)."""
+
+    weights: np.ndarray
+    hex_b: float
+    poly: np.ndarray
+    poly_b: float
+
+
+def qp_constants(
+    settings: Any, V_dc: float, n_sides: int, i_max: float, margin: float
+) -> QPConstants:
+    """The :class:`QPConstants` of a constrained MPC.
+
+    Parameters
+    ----------
+    settings : ConstrainedMPCSettings
+        The weights.
+    V_dc : float
+        DC-link voltage (V).
+    n_sides : int
+        Sides of the current polygon.
+    i_max : float
+        The current limit |i_dq| (A): the setting, or the motor's ``I_max``.
+    margin : float
+        The hexagon margin in ``[0, 1)``: the setting, or the inscribed circle at ``U_max``.
+    """
+    s = settings
+    return QPConstants(
+        weights=np.array([s.lam_id, s.lam_w, s.gam_vd, s.gam_vq, RHO_Q, RHO_L]),
+        hex_b=hexagon_bound(V_dc, margin) * (1.0 - 1e-9),
+        poly=polygon_rows(n_sides),
+        poly_b=polygon_bound(i_max, n_sides),
+    )
+
+
 class ConstrainedMPC(MPC):
     """The paper's MPC with hexagon voltage and soft current constraints (module docstring).
 
-    Its step is written in Python (DAQP is called through its Python interface), so the
-    engine runs it through the interpreted loop; the parent gives the model, the settings
-    and the linear model of the unconstrained law.
+    Its :meth:`step` is written in Python (DAQP called through its Python interface); the
+    engine's compiled loop runs the same step compiled (:meth:`compiled_step`, DAQP's C
+    solver called from it); the parent gives the model, the settings and the linear model
+    of the unconstrained law.
 
     Parameters
     ----------
@@ -181,10 +231,13 @@ class ConstrainedMPC(MPC):
         self._bu = np.zeros(nz + rows)
         self._bl = np.full(nz + rows, -INF)
         self._bl[0] = 0.0  # s >= 0
-        self._poly = polygon_rows(self.n_sides)
-        self._poly_b = polygon_bound(self.current_limit, self.n_sides)
-        self._hex_b = hexagon_bound(self.V_dc, self.hexagon_margin) * (1.0 - 1e-9)
-        self._weights = np.array([self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, RHO_Q, RHO_L])
+        self.qp = qp_constants(
+            self.options, self.V_dc, self.n_sides, self.current_limit, self.hexagon_margin
+        )
+        self._poly = self.qp.poly
+        self._poly_b = self.qp.poly_b
+        self._hex_b = self.qp.hex_b
+        self._weights = self.qp.weights
         self._u_prev = np.zeros(2)
         self._i_base = np.zeros(2)
         self._model = daqp.Model()
@@ -242,15 +295,7 @@ class ConstrainedMPC(MPC):
         """``x(k+d|k)`` from the measured augmented state and the ``d`` committed commands;
         sets ``i(k+d|k)`` (the measured currents plus the predicted Δ currents) as the
         base of the current predictions."""
-        self._i_base[0], self._i_base[1] = i_d, i_q
-        x0 = x
-        h = self._hist
-        d = self.n_delay
-        for j in range(d):
-            # increment applied during [k+j, k+j+1]: u(k−d+j) − u(k−d+j−1)
-            x0 = A @ x0 + B @ (h[d - 1 - j] - h[d - j])
-            self._i_base += x0[:2]
-        return x0
+        return start_state(A, B, x, self._hist, self.n_delay, i_d, i_q, self._i_base)
 
     def _solve(self) -> tuple[np.ndarray | None, int, np.ndarray]:
         m = self._model
@@ -389,6 +434,11 @@ class ConstrainedMPC(MPC):
         self._v_d, self._v_q = v_d, v_q
         self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
         return v_d, v_q
+
+    def compiled_step(self) -> CompiledStep:
+        """This step compiled, calling DAQP's C solver (:mod:`pmsmlab.control.mpc_qp_step`),
+        on this controller's state."""
+        return compiled_qp_step(self)
 
     # ---- state, linear model, description ---------------------------------------------
 

@@ -6,7 +6,7 @@ Internal Model Control on a first-order plant model gives a PI controller
 * current loops, plant ``1/(s L_e + R)`` (eq. 7): ``c_i(s) = ω_ci (s L_e + R)/s`` (eq. 9), i.e.
   ``K_p = ω_ci L_e`` and ``K_i = ω_ci R`` (the zero cancels the electrical pole ``R/L_e``);
   for a motor with saliency each axis by the same rule from its own inductance,
-  ``K_p,d = ω_ci L_d``, ``K_p,q = ω_ci L_q``, ``K_i = ω_ci R`` (beyond.md);
+  ``K_p,d = ω_ci L_d``, ``K_p,q = ω_ci L_q``, ``K_i = ω_ci R`` (docs/model.md);
 * speed loop, plant ``1.5 k_e/(s J + B_m)`` (eq. 6): ``c_ω(s) = ω_cω (s J + B_m)/(1.5 k_e s)``
   (eq. 8), i.e. ``K_p = ω_cω J/(1.5 k_e)``. Cancelling the mechanical pole (``ω_z = B_m/J``)
   gives a tiny integral gain and a very slow load rejection, so the paper moves the zero up to
@@ -20,11 +20,12 @@ The paper's defaults are ω_ci = 628 rad/s (100 Hz) and ω_cω = 62.8 rad/s (10 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 from pmsmlab.control.settings import PI_PRESETS as PI_PRESETS  # re-exported; defined there
 from pmsmlab.control.settings import PISettings
-from pmsmlab.errors import ParameterError
+from pmsmlab.errors import ParameterError, PmsmlabWarning
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, non_negative, positive
 
@@ -123,6 +124,18 @@ def design_imc(
     ParameterError
         A non-positive or non-finite bandwidth or period, a negative ``w_z_factor``, or
         ``w_ci >= π/T_s``.
+
+    Examples
+    --------
+    The paper's motor gives Table II (the current PI ``K_p = ω_ci L_e``, ``K_i = ω_ci R``; the
+    speed PI from eq. 9):
+
+    >>> from pmsmlab.params import MotorParams
+    >>> d = design_imc(MotorParams())
+    >>> round(d.current.K_p, 3), round(d.current.K_i, 1)  # V/A, V/(A s)
+    (23.864, 9734.0)
+    >>> round(d.speed.K_p, 4), round(d.speed.K_i, 2)  # A s/rad, A/rad
+    (1.1708, 43.96)
     """
     w_ci = positive("design.w_ci", w_ci)
     w_cw = positive("design.w_cw", w_cw)
@@ -165,9 +178,6 @@ def check_bandwidths(w_ci: float, w_cw: float, T_s: float) -> None:
         ``w_cw >= w_ci``: the IMC cascade assumes the speed loop sees a closed current loop
         much faster than itself (the paper: ω_cω = ω_ci/10).
     """
-    import warnings
-
-    from pmsmlab.errors import PmsmlabWarning
 
     w_nyq = math.pi / T_s
     for field, w in (("design.w_ci", w_ci), ("design.w_cw", w_cw)):

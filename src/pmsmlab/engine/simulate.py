@@ -25,9 +25,10 @@ import sys
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from pmsmlab import __version__
-from pmsmlab.control.base import STEP_FAILED, Controller
+from pmsmlab.control.base import STEP_FAILED, CompiledStep, Controller
 from pmsmlab.engine.budget import check_run_memory
 from pmsmlab.engine.collect import collect
 from pmsmlab.engine.loop import (
@@ -39,10 +40,12 @@ from pmsmlab.engine.loop import (
     python_step,
     record_step,
 )
+from pmsmlab.engine.observer_stage import annotate, for_run
 from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.result import SimulationResult, Snapshot
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
+from pmsmlab.packed import copy_record
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -72,6 +75,7 @@ def simulate(
     sensors: SensorParams | None = None,
     progress: bool | None = None,
     engine: str = "auto",
+    observer: Any = None,
 ) -> SimulationResult:
     """Run ``scenario`` with ``controller`` in the loop.
 
@@ -105,6 +109,10 @@ def simulate(
         calling :meth:`~pmsmlab.control.base.Controller.step` (the same numbers: a built-in
         controller's ``step`` is its compiled step); ``"compiled"`` refuses a run that cannot
         be compiled.
+    observer : ObserverConfig, optional
+        An observer between the sensors and the controller
+        (:mod:`pmsmlab.engine.observer_stage`): the controller then sees the estimated
+        angle and speed, and the result holds the estimates.
 
     Returns
     -------
@@ -122,6 +130,19 @@ def simulate(
         ``x0`` is not a plant state.
     TypeError
         An argument of the wrong type.
+
+    Examples
+    --------
+    MPC-1 on the first half second of the paper's tracking run (speed step to 10 rad/s at
+    t = 0), sampled at the 1 ms control period:
+
+    >>> from pmsmlab.control.registry import make_controller
+    >>> from pmsmlab.engine.scenario import tracking
+    >>> result = simulate(make_controller("mpc-1"), tracking(t_end=0.5))
+    >>> result.status, result.w_m.shape
+    ('ok', (500,))
+    >>> round(float(result.w_m[-1]), 3)  # rad/s
+    10.0
     """
     motor, inverter, sim, mechanics, sensors = _check_args(
         controller, scenario, motor, inverter, sim, start, mechanics, sensors
@@ -172,26 +193,35 @@ def simulate(
         )
     else:
         sens = no_sensors()
-    loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens)
+    stage = for_run(observer, controller, motor, inverter, x, n, start)
+    loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage)
+    stage = stage.with_controller_state(s if compiled else None)
     run = _chunks(
-        loop, controller, compiled, (k0, x, p, steps, fine, log, flags, w_ref, c, s, *sens)
+        loop,
+        controller,
+        compiled,
+        (k0, x, p, steps, fine, log, flags, w_ref, c, s, *sens, stage.ob),
     )
 
     def result_of(m: int) -> SimulationResult:  # the first m periods of the run
-        return _make_result(
-            log[:m],
-            flags[:m],
-            fine[: m * n_int],
-            t[:m],
-            w_ref[:m],
-            scenario,
-            plan,
-            controller,
-            x,
-            k0 + m,
-            mechanics is not None and mechanics.two_mass,
-            None if measured is None else measured[:m],
-            s_state,
+        return annotate(
+            _make_result(
+                log[:m],
+                flags[:m],
+                fine[: m * n_int],
+                t[:m],
+                w_ref[:m],
+                scenario,
+                plan,
+                controller,
+                x,
+                k0 + m,
+                mechanics is not None and mechanics.two_mass,
+                None if measured is None else measured[:m],
+                s_state,
+            ),
+            stage,
+            m,
         )
 
     try:
@@ -245,7 +275,7 @@ def _logs(n: int, n_int: int) -> tuple[np.ndarray, np.ndarray]:
     A period logs its sample record first and then all its phase-current rows (7 switched,
     1 average), except a period whose command is not finite, whose rows ``simulate``
     zeroes after the run: every row a result reads is written by the run, so both start
-    uninitialized (filling them with zeros was 40 µs of a 3 s run). With dead time or
+    uninitialized. With dead time or
     drops (13 rows a period, those not used dropped from the result) the rows start NaN.
     """
     if n_int == 13:
@@ -267,17 +297,19 @@ class _InterruptedError(Exception):
         self.done = done
 
 
-def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
-    """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``,
-    the compiled loop with the controller's compiled step where there is one (and the load
-    is not a Python callable), else the interpreted one calling ``controller.step``."""
+def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
+    """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``
+    (``compiled`` the :class:`CompiledStep` run, or None): the compiled loop with the
+    controller's compiled step where there is one (and the load is not a Python callable),
+    else the interpreted one calling ``controller.step``."""
     compiled = controller.compiled_step()
     callable_load = scenario.load.func is not None
     interpreted = engine == "python" or (
         engine == "auto" and os.environ.get(ENGINE_ENV) == "python"
     )
     if compiled is not None and not callable_load and not interpreted:
-        return compiled_loop(compiled.step), compiled.c, compiled.s, True
+        hooks = () if stage.config is None else (stage,)
+        return compiled_loop(compiled.step, *hooks), compiled.c, compiled.s, compiled
     if engine == "compiled":
         why = (
             "a callable load runs interpreted"
@@ -305,14 +337,16 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens):
     sensed, rec, s_state, noise, measured = sens
     if sensed:
         fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)
-    step = python_step if compiled is None else record_step
-    return interpreted_loop(step, x, fns), controller, None, False
+    # a record controller's own step from Python; any other controller's Python step
+    own = compiled is not None and compiled.step is getattr(controller, "step_function", None)
+    step = record_step if own else python_step
+    return interpreted_loop(step, x, fns, stage), controller, None, None
 
 
-def _chunks(loop, controller, compiled: bool, args: tuple):
+def _chunks(loop, controller, compiled: CompiledStep | None, args: tuple):
     """``run(k_from, k_to) -> (k, status)``: the loop over one chunk of periods; a compiled
-    step's last flags go to ``controller.flags``; Ctrl-C raises :class:`_InterruptedError`
-    with the periods completed."""
+    step's last flags go to ``controller.flags`` and its ``finish`` is called; Ctrl-C raises
+    :class:`_InterruptedError` with the periods completed."""
     k0, *rest = args
     done: Any = np.zeros(2, dtype=np.int64) if compiled else [0, 0]
 
@@ -329,6 +363,9 @@ def _chunks(loop, controller, compiled: bool, args: tuple):
             if compiled:
                 controller.flags = int(done[1]) if done[0] > k_from else 0
             raise _InterruptedError(int(done[0])) from None
+        finally:
+            if compiled and compiled.finish is not None:
+                compiled.finish()
         return k, status
 
     return run
@@ -406,7 +443,7 @@ def _make_result(
         i_abc=fine[keep, 1:4],
         snapshot=Snapshot(
             k=k_end,
-            x=_copy_record(x),
+            x=copy_record(x),
             controller_state=controller.get_state(),
             sensor_state=None if sensor_state is None else sensor_state.copy(),
         ),
@@ -424,14 +461,6 @@ def _shaft_torque(sig, t, record, dyno):
     return shaft_torque(sig.i_d, sig.i_q, sig.w_m, t, record.motor, record.mech, dyno)
 
 
-def _copy_record(a: np.ndarray) -> np.ndarray:
-    """``a.copy()`` of a structured array, byte for byte: NumPy copies a record field by
-    field (about 9 µs for the plant's record), bytes take well under one."""
-    out = np.empty(a.shape, a.dtype)
-    out.view(np.uint8)[...] = a.view(np.uint8)
-    return out
-
-
 #: Periods between progress updates (a few ms of simulation; the bar shows on long runs only).
 _CHUNK = 4096
 #: Runs of at least this many periods show a progress bar on a terminal (about a second).
@@ -443,7 +472,6 @@ def _progress(n: int, progress: bool | None):
     isatty = getattr(sys.stderr, "isatty", None)
     if progress is False or n < PROGRESS_PERIODS or not (callable(isatty) and isatty()):
         return None
-    from tqdm import tqdm
 
     return tqdm(
         total=n,
