@@ -10,6 +10,7 @@ import pytest
 from compilers import needs_host_cc
 
 from pmsmlab.api import InverterParams, MotorParams, make_controller, simulate, tracking
+from pmsmlab.control.defaults import paper_options
 from pmsmlab.export.generate import render
 from pmsmlab.export.pil import PILController, pil_controller, pil_reference
 from pmsmlab.params import SalientMotorParams
@@ -36,6 +37,12 @@ def _case(name: str, salient: bool = False):
     return motor, inverter
 
 
+def _options(name: str, salient: bool) -> dict:
+    """The paper's settings on the salient variant too (the C export has no field
+    weakening; off the paper's motor the defaults have it)."""
+    return paper_options(name) if salient else {}
+
+
 _PYTHON: dict = {}
 
 
@@ -43,7 +50,7 @@ def _python_run(name: str, salient: bool, scenario):
     key = (name, salient)
     if key not in _PYTHON:
         motor, inverter = _case(name, salient)
-        ctrl = make_controller(name, motor, inverter)
+        ctrl = make_controller(name, motor, inverter, **_options(name, salient))
         _PYTHON[key] = simulate(ctrl, scenario, motor=motor, inverter=inverter)
     return _PYTHON[key]
 
@@ -80,7 +87,7 @@ def test_pil_tracking_run_equals_the_python_run(name, salient, precision):
     motor, inverter = _case(name, salient)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        pil = pil_controller(name, motor, inverter, precision)
+        pil = pil_controller(name, motor, inverter, precision, **_options(name, salient))
     r = simulate(pil, scenario, motor=motor, inverter=inverter)
     assert r.status == py.status == "ok"
     assert _worst(py, r) <= BAR[precision]

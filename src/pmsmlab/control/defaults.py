@@ -102,3 +102,22 @@ def defaults_for(settings: Any, motor: Any, given: Any = ()) -> Any:
         if isinstance(settings, PISettings) and "w_z_factor" not in given:
             changes["w_z_ratio"] = zero_ratio(settings.w_z_factor)
     return dataclasses.replace(settings, **{k: v for k, v in changes.items() if k not in given})
+
+
+def paper_options(name: str) -> dict[str, Any]:
+    """The options that give controller ``name`` the paper's settings on any motor: the
+    fields of :data:`DRIVE_DEFAULTS` at the preset's own (the paper's) values, and a PI's
+    ``w_z_factor`` (the paper's rule).
+
+    Parameters
+    ----------
+    name : str
+        A built-in controller (``"pi-1"``, ``"mpc-1c"``, ...).
+    """
+    from pmsmlab.control.settings import BUILTIN_SETTINGS
+
+    preset = BUILTIN_SETTINGS[name]
+    keys = list(DRIVE_DEFAULTS.get(type(preset), {}))
+    if isinstance(preset, PISettings):
+        keys.append("w_z_factor")
+    return {k: getattr(preset, k) for k in keys}

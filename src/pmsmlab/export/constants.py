@@ -96,6 +96,8 @@ def record_constants(record: Any) -> dict[str, Any]:
     """
     out: dict[str, Any] = {}
     for name, value in record._asdict().items():
+        if isinstance(value, tuple):  # a nested record (the reference generator's model)
+            continue
         if isinstance(value, bool | np.bool_):
             out[name] = int(value)
         elif isinstance(value, np.ndarray):
@@ -121,6 +123,7 @@ def pi_constants(ctrl: CascadedPI) -> ExportSpec:
     ctrl : CascadedPI
         Built by the registry (``pi-1``, ``pi-2``).
     """
+    _check_paper_limits(ctrl, ctrl.coef.round)
     tol, max_iter = _mtpa_defaults()
     constants = record_constants(ctrl.coef) | {"mtpa_tol": tol, "mtpa_max_iter": max_iter}
     n_state = len(ctrl.get_state())
@@ -137,6 +140,7 @@ def mpc_constants(ctrl: MPC) -> ExportSpec:
         (:class:`~pmsmlab.control.mpc_delay.DelayCompensatedMPC`).
     """
     _check_euler(ctrl)
+    _check_paper_limits(ctrl, ctrl.coef.round)
     delay = isinstance(ctrl, DelayCompensatedMPC)
     constants = record_constants(ctrl.coef) | {"delay": int(delay)}
     offset = (2 if delay else 1) if ctrl.use_preview else 0
@@ -154,6 +158,7 @@ def qp_constants(ctrl: ConstrainedMPC) -> ExportSpec:
         ``mpc-1c`` or ``mpc-2c``.
     """
     _check_euler(ctrl)
+    _check_paper_limits(ctrl, False)
     constants = record_constants(ctrl.coef)
     del constants["v_max"]  # the hexagon replaces the clip (the record holds +inf)
     constants |= record_constants(ctrl.qp) | {
@@ -165,6 +170,20 @@ def qp_constants(ctrl: ConstrainedMPC) -> ExportSpec:
     n_ref = ctrl.N if ctrl.use_preview else 1
     n_state = len(ctrl.get_state())
     return ExportSpec("mpc-qp", ctrl.name, constants, offset, n_ref, n_state)
+
+
+def _check_paper_limits(ctrl: Any, round_limit: bool) -> None:
+    """Refuse a controller whose step the C templates do not have: the inverter's round
+    voltage limit or a field-weakening law (the templates carry the paper's per-axis clip
+    and MTPA references)."""
+    fw = getattr(ctrl, "fw_law", "off")
+    if round_limit or fw != "off":
+        what = "field weakening" if fw != "off" else "the round voltage limit"
+        raise ParameterError(
+            "export",
+            f"{ctrl.name}: the C export has the paper's per-axis clip and MTPA references, "
+            f"not {what} (give --v-max and --fw off, or the paper's motor)",
+        )
 
 
 def _check_euler(ctrl: MPC) -> None:
