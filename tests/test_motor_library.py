@@ -73,7 +73,7 @@ def _run(argv):
 def test_motors_command_lists_name_kind_ratings_and_source():
     code, out, err = _run(["motors"])
     assert code == 0 and not err
-    lines = out.splitlines()
+    lines = [line for line in out.splitlines() if not line.startswith("* ")]  # notes after
     assert len(lines) == 1 + len(NAMES)
     for name, line in zip(NAMES, lines[1:], strict=True):
         assert line.startswith(name)

@@ -336,7 +336,7 @@ def test_mpc_has_no_steady_state_error_under_constant_load(name, modulation) -> 
     start = Snapshot(
         k=0,
         x=initial_state(0.0, i_q, W_REF),
-        controller_state=np.array([v_d, v_q, 0.0, i_q, W_REF, 1.0]),
+        controller_state=np.array([v_d, v_q, 0.0, i_q, W_REF, 1.0, 0.0]),
     )
     r = simulate(
         make_controller(name), sc, sim=SimulationParams(modulation=modulation), start=start
