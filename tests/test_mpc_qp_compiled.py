@@ -135,10 +135,10 @@ def test_1000_random_qps_warm_and_cold_as_daqps_model() -> None:
     assert n_qp == 1000 and 50 < n_failed < 200 and n_warm > 700
 
 
-def _sample_state(rng: np.random.Generator, n_delay: int) -> np.ndarray:
+def _sample_state(rng: np.random.Generator, n_delay: int, x_fw: float = 0.0) -> np.ndarray:
     u = rng.uniform(-250.0, 250.0, size=2 * (n_delay + 1))
     x_prev = [rng.uniform(-15, 15), rng.uniform(-15, 15), rng.uniform(-40, 40)]
-    return np.concatenate([u, x_prev, [float(rng.random() < 0.8)]])
+    return np.concatenate([u, x_prev, [float(rng.random() < 0.8), x_fw]])
 
 
 @pytest.mark.parametrize("name, delay", [("mpc-1c", 0), ("mpc-2c", 1)])
@@ -229,3 +229,35 @@ def test_release_of_a_zeroed_workspace_is_harmless() -> None:
     daqp_c.release(work, meta)
     daqp_c.release(work, meta)
     assert not work.any() and meta[0] == 0
+
+
+@pytest.mark.parametrize("fw", ["voltage", "feedforward", "free"])
+def test_field_weakening_compiled_as_python(fw: str) -> None:
+    """On the 2.2 kW motor (the drive defaults: the motor's I_max, the hexagon at k_u) with
+    each field-weakening law, from random states (the voltage law's Δi_d included) at
+    speeds up to 2.5 p.u.: the same command, flags and state, Δi_d included."""
+    from pmsmlab.params.library import load_motor
+
+    motor = load_motor("motulator-ipmsm-2kw")
+    rng = np.random.default_rng(11)
+    inv = InverterParams(k_u=0.9)
+    py = make_controller("mpc-1c", motor, inv, fw=fw)
+    cc = make_controller("mpc-1c", motor, inv, fw=fw)
+    w_ref = rng.uniform(0.0, 400.0, size=200)
+    moved = 0
+    for k in range(300):
+        state = _sample_state(rng, 0, x_fw=-rng.uniform(0.0, 8.0))
+        i_d, i_q, w_m = rng.uniform(-9, 2), rng.uniform(-9, 9), rng.uniform(0, 390)
+        theta = rng.uniform(-np.pi, np.pi)
+        py.set_state(state)
+        cc.set_state(state)
+        py.theta_e = theta
+        v_py = py.step(k % 100, i_d, i_q, w_m, w_ref)
+        step = cc.compiled_step()
+        v_d, v_q, f = step.step(step.c, step.s, k % 100, i_d, i_q, w_m, theta, w_ref)
+        step.finish()
+        np.testing.assert_allclose((v_d, v_q), v_py, rtol=0.0, atol=1e-9)
+        assert f == py.flags
+        np.testing.assert_allclose(cc.get_state(), py.get_state(), rtol=0.0, atol=1e-9)
+        moved += cc.get_state()[-1] != state[-1]
+    assert (moved > 100) == (fw == "voltage")  # only the voltage law integrates its state

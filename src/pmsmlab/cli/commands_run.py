@@ -190,8 +190,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     positive("--f-sw", args.f_sw)
     import warnings
 
+    from pmsmlab.control.defaults import is_paper_motor, zero_ratio
     from pmsmlab.control.pi_design import design_warnings
-    from pmsmlab.control.settings import PI_PRESETS, is_paper_motor, zero_ratio
+    from pmsmlab.control.settings import PI_PRESETS
     from pmsmlab.errors import PmsmlabWarning
 
     factors = args.w_z_factor or list(PI_PRESETS.values())
