@@ -431,6 +431,7 @@ CASES: list[Case] = [
     Case(f"{EN} --per-unit=0", 2, "--per-unit: give positive finite per-unit speeds"),
     Case(f"{EN} --t-end=0", 2, "--t-end: must be a positive number of seconds, got 0"),
     Case(f"{EN} --check-points=-1", 2, "--check-points: must be >= 0, got -1"),
+    Case(f"{EN} --t-end=0.5", 2, "--t-end: must leave the averaging window after the"),
     Case("envelope --quiet --serial --controllers pi-1,nope", 2, "controller: unknown 'nope'"),
 ]
 

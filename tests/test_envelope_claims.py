@@ -30,7 +30,7 @@ def _m(w, fraction, peak=9.0, T_max=20.0, name="PI-1"):
         "torque_max_nm": T_max,
         "fraction": fraction,
         "peak_current_A": peak,
-        "limiters": "",
+        "status": "ok",
     }
 
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from pmsmlab.analysis.bandwidth import speed_bandwidth
+from pmsmlab.analysis.envelope_measure import measured_torque
 from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.sweep import run_sweep
 from pmsmlab.analysis.sweep_settings import SweepSettings, limiter_names
@@ -28,7 +29,6 @@ from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.params.motor import Motor
-from pmsmlab.plant.dynamometer import Dynamometer
 from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.state import initial_state
 
@@ -63,10 +63,8 @@ MEASURED_COLUMNS = (
     "fraction",
     "peak_current_A",
     "torque_max_nm",
-    "i_d_A",
-    "i_q_A",
+    "sampled_torque_nm",
     "torque_ripple_nm",
-    "limiters",
     "status",
     "warnings",
 )
@@ -130,14 +128,16 @@ def _window(n: int) -> slice:
 
 @_noting_warnings
 def measured_point(point: dict[str, Any]) -> dict[str, Any]:
-    """The steady shaft torque of one controller at one speed on the dynamometer (module
-    docstring). Top-level: it pickles by name for the executors.
+    """The steady shaft torque of one controller at one speed on the dynamometer, by the
+    one dynamometer measurement (:func:`pmsmlab.analysis.envelope_measure.measured_torque`:
+    the shaft ramped to ``ω_m`` and held, the speed reference above it, the absorbed power
+    averaged over the end of the run). Top-level: it pickles by name for the executors.
 
     Parameters
     ----------
     point : dict
         ``controller``, ``options``, ``motor``, ``inverter``, ``modulation``,
-        ``integrator``, ``w_m`` (rad/s), ``w_ref`` (rad/s), ``t_end`` (s), ``T_max`` (N m).
+        ``integrator``, ``w_m`` (rad/s), ``t_end`` (s, the run), ``T_max`` (N m).
 
     Returns
     -------
@@ -151,31 +151,19 @@ def measured_point(point: dict[str, Any]) -> dict[str, Any]:
         "speed_rad_s": w,
         "torque_max_nm": T_max,
     }
-    sc = Scenario(
-        name="envelope-dynamometer",
-        t_end=point["t_end"],
-        speed_ref=SpeedReference(w_0=point["w_ref"]),
-        dynamometer=Dynamometer.constant(w),
-    )
     try:
-        res = simulate(ctrl, sc, motor, inverter, sim, progress=False)
+        m = measured_torque(ctrl, motor, inverter, w, t_run=point["t_end"], sim=sim)
     except SimulationDiverged as exc:
         nan = math.nan
-        row.update(torque_nm=nan, fraction=nan, peak_current_A=nan, i_d_A=nan, i_q_A=nan)
-        row.update(torque_ripple_nm=nan, limiters="", status=f"diverged: {exc}")
+        row.update(torque_nm=nan, fraction=nan, peak_current_A=nan, sampled_torque_nm=nan)
+        row.update(torque_ripple_nm=nan, status=f"diverged: {exc}")
         return row
-    win = _window(res.t.size)
-    assert res.T_sh is not None  # a dynamometer run
-    T = float(np.mean(res.T_sh[win]))
-    flags = int(np.bitwise_or.reduce(res.flags[win].astype(np.int64)))
     row.update(
-        torque_nm=T,
-        fraction=T / T_max if T_max > 0.0 else math.nan,
-        peak_current_A=float(np.max(np.hypot(res.i_d, res.i_q))),
-        i_d_A=float(np.mean(res.i_d[win])),
-        i_q_A=float(np.mean(res.i_q[win])),
-        torque_ripple_nm=float(np.std(res.T_sh[win])),
-        limiters=limiter_names(flags),
+        torque_nm=m.torque_nm,
+        fraction=m.torque_nm / T_max if T_max > 0.0 else math.nan,
+        peak_current_A=m.peak_current_A,
+        sampled_torque_nm=m.sampled_torque_nm,
+        torque_ripple_nm=m.ripple_nm,
         status="ok",
     )
     return row

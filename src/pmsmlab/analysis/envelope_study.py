@@ -9,11 +9,12 @@ Three tables:
     (:func:`pmsmlab.analysis.envelope.torque_envelope`: the largest torque within
     ``|i_dq| <= I_max`` and ``|v_dq| <= U_max``, R included, with its region and currents).
 ``measured``
-    Per controller and speed (:func:`measured_point`): the shaft held at ``ω_m`` by a
-    dynamometer (:class:`pmsmlab.plant.dynamometer.Dynamometer`), the speed reference
-    ``ω_m + Δω`` above it (:func:`reference_margin`), so that the speed loop asks for all
-    the torque it can get; the steady shaft torque is the mean of ``T_sh`` over the last
-    :data:`WINDOW_FRACTION` of the run, ``fraction`` its ratio to ``T_max(ω_m)`` and
+    Per controller and speed (:func:`pmsmlab.analysis.envelope_points.measured_point`, by
+    the one dynamometer measurement,
+    :func:`pmsmlab.analysis.envelope_measure.measured_torque`): the shaft ramped to
+    ``ω_m`` by a dynamometer and held, the speed reference above it, so that the speed loop
+    asks for all the torque it can get; the steady shaft torque from the absorbed power
+    at the end of the run, ``fraction`` its ratio to ``T_max(ω_m)`` and
     ``peak_current_A`` the largest ``|i_dq|`` of the whole run.
 ``dynamics``
     Per controller at ``p ω_base`` for each per-unit speed ``p`` of the settings (default
@@ -46,6 +47,7 @@ from typing import Any, cast
 import numpy as np
 
 from pmsmlab.analysis.envelope import Envelope, torque_envelope
+from pmsmlab.analysis.envelope_measure import REFERENCE_MARGIN, T_RAMP, T_RUN, WINDOW
 from pmsmlab.analysis.envelope_points import (
     DYNAMICS_COLUMNS,
     MEASURED_COLUMNS,
@@ -71,7 +73,6 @@ __all__ = [
     "checked_subset",
     "default_speeds",
     "envelope_budget",
-    "reference_margin",
     "run_envelope",
     "study_points",
     "top_speed",
@@ -89,12 +90,6 @@ SPEED_LIMIT_FACTOR = 10.0
 #: The default table's top speed as a fraction of a finite maximum speed (at the maximum the
 #: envelope torque is zero and a fraction of it is not defined), else a multiple of the base.
 TOP_OF_MAX, TOP_OF_BASE = 0.95, 3.0
-#: The speed reference's margin above the imposed speed, as a fraction of the top speed of
-#: the table (at least :data:`MIN_MARGIN_RAD_S`): large enough that a speed loop without
-#: integral action (the paper's PI-1 speed zero is 0 when B_m = 0) saturates its torque
-#: demand too (0.1 of the top left the paper's proportional gain on the 2.2 kW motor at 16
-#: A, short of its 20 A i_q* limit).
-MARGIN_FRACTION, MIN_MARGIN_RAD_S = 0.5, 1.0
 
 
 @dataclass(frozen=True)
@@ -111,7 +106,8 @@ class EnvelopeSettings:
     per_unit : tuple of float
         Speeds of the dynamics table, per unit of :func:`base_speed`, > 0.
     t_end : float
-        Length of every dynamometer and steady run (s), > 0.
+        Length of every dynamometer and steady run (s), longer than the dynamometer's ramp
+        over one minus its averaging window (:mod:`pmsmlab.analysis.envelope_measure`).
     check_points : int
         Dynamics points checked by simulated sweeps, >= 0.
     seed : int
@@ -123,7 +119,7 @@ class EnvelopeSettings:
     controllers: tuple[str, ...] = CONTROLLERS
     speeds: tuple[float, ...] | None = None
     per_unit: tuple[float, ...] = PER_UNIT
-    t_end: float = 0.5
+    t_end: float = T_RUN
     check_points: int = 2
     seed: int = 1
     modulation: str = "switched"
@@ -137,6 +133,13 @@ class EnvelopeSettings:
         ):
             raise ParameterError(
                 "--t-end", f"must be a positive number of seconds, got {self.t_end}"
+            )
+        shortest = T_RAMP / (1.0 - WINDOW)
+        if self.t_end <= shortest:
+            raise ParameterError(
+                "--t-end",
+                f"must leave the averaging window after the dynamometer's {T_RAMP:g} s ramp: "
+                f"> {shortest:.4g} s, got {self.t_end:g} s",
             )
         if not self.per_unit or any(not (math.isfinite(p) and p > 0.0) for p in self.per_unit):
             raise ParameterError(
@@ -224,18 +227,6 @@ def check_speeds(speeds: tuple[float, ...], env: Envelope, motor: Motor) -> None
             )
 
 
-def reference_margin(speeds: tuple[float, ...]) -> float:
-    """The speed reference's margin above the dynamometer's speed (rad/s): :data:`MARGIN_FRACTION`
-    of the largest speed, at least :data:`MIN_MARGIN_RAD_S`.
-
-    Parameters
-    ----------
-    speeds : tuple of float
-        The table's speeds (rad/s).
-    """
-    return max(MARGIN_FRACTION * max(speeds), MIN_MARGIN_RAD_S)
-
-
 @dataclass
 class EnvelopeResult:
     """The study's three tables (rows as dicts) and its settings."""
@@ -287,12 +278,10 @@ def study_points(
     speeds = settings.speeds or default_speeds(env0, motor)
     check_speeds(speeds, env0, motor)
     env = torque_envelope(motor, inverter, list(speeds))
-    margin = reference_margin(speeds)
     measured = [
         dict(
             _base_point(name, options, motor, inverter, settings),
             w_m=float(w),
-            w_ref=float(w) + margin,
             T_max=float(T) if math.isfinite(T) else math.nan,
         )
         for name in settings.controllers
@@ -487,7 +476,7 @@ def run_envelope(
         "motor": dataclasses.asdict(cast(Any, motor)),
         "inverter": dataclasses.asdict(inverter),
         "speeds": [float(w) for w in env.speed_rad_s],
-        "reference_margin_rad_s": reference_margin(tuple(env.speed_rad_s)),
+        "reference_margin": list(REFERENCE_MARGIN),
         "base_speed_rad_s": base_speed(env0, motor),
         "stiffness_hz": list(STIFFNESS_HZ),
         "checked_rows": chosen,

@@ -275,7 +275,7 @@ def _measured_table(rows: Sequence[Mapping[str, Any]]) -> Table:
         "torque (N m)",
         "fraction",
         "peak |i| (A)",
-        "limiters",
+        "status",
     )
     body = tuple(
         cells(
@@ -285,7 +285,7 @@ def _measured_table(rows: Sequence[Mapping[str, Any]]) -> Table:
             number(r["torque_nm"], ".4g"),
             number(r["fraction"], ".3f"),
             number(r["peak_current_A"], ".4g"),
-            r["limiters"] or "none",
+            r["status"],
         )
         for r in rows
     )
@@ -371,8 +371,8 @@ def envelope_report(result: EnvelopeResult, command: str) -> tuple[StudyReport, 
         f"{m['corner_speed_rad_s']:.4g} rad/s, maximum speed "
         + (f"{w_max:.4g} rad/s" if w_max is not None and math.isfinite(w_max) else "none (MTPV)")
         + f"; base speed of the dynamics table {m['base_speed_rad_s']:.4g} rad/s. Measured "
-        f"torque: the shaft held by a dynamometer, the speed reference "
-        f"{m['reference_margin_rad_s']:.4g} rad/s above it. "
+        "torque: the shaft ramped to each speed by a dynamometer and held, the speed "
+        f"reference {1 + m['reference_margin'][0]:g} ω_m + {m['reference_margin'][1]:g} rad/s. "
         + (f"Plant: {note}. " if note else "")
         + "Command: ",
         Styled(command, "code"),

@@ -112,7 +112,7 @@ def _extremes(rows: Sequence[Mapping[str, Any]], key: str, fmt: str) -> tuple[st
 
 def _measured_evidence(r: Mapping[str, Any]) -> dict:
     keys = ("controller", "speed_rad_s", "torque_nm", "torque_max_nm", "fraction")
-    return {k: r[k] for k in (*keys, "peak_current_A", "limiters")}
+    return {k: r[k] for k in (*keys, "peak_current_A", "status")}
 
 
 @check
