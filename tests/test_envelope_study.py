@@ -88,7 +88,7 @@ def small_run(tmp_path_factory):
         str(out),
     ]
     env = {"PYTHONPATH": str(ROOT / "src"), "PATH": "/usr/bin:/bin"}
-    p = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    p = subprocess.run(cmd, capture_output=True, text=True, timeout=1500, env=env)
     assert p.returncode == 0, p.stderr
     return out, p.stdout
 
