@@ -34,7 +34,7 @@ def _m(w, fraction, peak=9.0, T_max=20.0, name="PI-1"):
     }
 
 
-def _d(p, status="ok", checked=False, dev=math.nan, name="PI-1"):
+def _d(p, status="ok", checked=False, dev=math.nan, name="PI-1", limiters="", free=None):
     return {
         "controller": name,
         "per_unit": p,
@@ -43,6 +43,8 @@ def _d(p, status="ok", checked=False, dev=math.nan, name="PI-1"):
         "status": status,
         "checked": checked,
         "check_max_dev_db": dev,
+        "check_linear_max_dev_db": dev if free is None else free,
+        "check_limiters": limiters,
     }
 
 
@@ -82,6 +84,12 @@ def test_linear_check_within_its_bound():
     v = check_linear(_t(dynamics=[_d(0.5, checked=True, dev=CHECK_DB + 0.01)]))
     assert v.verdict == FAILS
     assert check_linear(_t(dynamics=[_d(0.5)])).verdict == NOT_COMPARABLE
+    # a limiter acting in the sweeps: those frequencies are reported, not judged
+    lim = _d(0.5, checked=True, dev=3.1, limiters="voltage", free=0.01)
+    v = check_linear(_t(dynamics=[lim]))
+    assert v.verdict == HOLDS and "a limiter acts in the sweeps of 1 of them" in v.measured
+    only = _d(0.5, checked=True, dev=3.1, limiters="voltage", free=math.nan)
+    assert check_linear(_t(dynamics=[only])).verdict == NOT_COMPARABLE
 
 
 def test_claims_per_controller():

@@ -87,6 +87,7 @@ DYNAMICS_COLUMNS = (
     "linear_i_d_A",
     "checked",
     "check_max_dev_db",
+    "check_linear_max_dev_db",
     "check_limiters",
     "check_note",
     "warnings",
@@ -219,6 +220,8 @@ def _check(point: dict[str, Any], cl: Any, bw_hz: float, T_max: float) -> dict[s
     w, T_L, name = float(point["w_m"]), float(point["T_L"]), point["controller"]
     f_n = 0.45 / inverter.T_s
     devs: list[float] = []
+    free: list[float] = []  # the departures where no limiter acts: the linear model's domain
+    notes: list[str] = []
     limiters: set[str] = set()
     kinds = [
         ("bode", [min(m * bw_hz, f_n) for m in CHECK_BODE if math.isfinite(bw_hz)]),
@@ -258,19 +261,27 @@ def _check(point: dict[str, Any], cl: Any, bw_hz: float, T_max: float) -> dict[s
                 continue
             if p.error:
                 devs.append(math.inf)
+                notes.append(f"{kind} {p.frequency_hz:.3g} Hz: {p.error}")
                 continue
             lin = (
                 cl.speed_per_reference(p.frequency_hz)
                 if kind == "bode"
                 else cl.speed_per_load(p.frequency_hz)
             )
-            devs.append(abs(20.0 * math.log10(abs(p.measured) / abs(lin))))
-            limiters.update(n for n in p.limiters.split("+") if n)
+            dev = abs(20.0 * math.log10(abs(p.measured) / abs(lin)))
+            devs.append(dev)
+            if p.limiters:
+                limiters.update(n for n in p.limiters.split("+") if n)
+            else:
+                free.append(dev)
+            acting = f" ({p.limiters} acts)" if p.limiters else ""
+            notes.append(f"{kind} {p.frequency_hz:.3g} Hz: {dev:.3g} dB{acting}")
     return {
         "checked": True,
         "check_max_dev_db": max(devs) if devs else math.nan,
+        "check_linear_max_dev_db": max(free) if free else math.nan,
         "check_limiters": "+".join(sorted(limiters)),
-        "check_note": "",
+        "check_note": "; ".join(notes),
     }
 
 
@@ -301,6 +312,7 @@ def dynamics_point(point: dict[str, Any]) -> dict[str, Any]:
         "region": point["region"],
         "checked": False,
         "check_max_dev_db": math.nan,
+        "check_linear_max_dev_db": math.nan,
         "check_limiters": "",
         "check_note": "",
     }

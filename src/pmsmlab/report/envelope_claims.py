@@ -19,6 +19,7 @@ from pmsmlab.analysis.envelope_study import EnvelopeResult
 from pmsmlab.report.study import (
     Claim,
     ClaimResult,
+    NotComparableError,
     check,
     decide,
     evaluate,
@@ -156,25 +157,39 @@ def check_holds(t: Tables, name: str):
 
 @check
 def check_linear(t: Tables):
-    """Holds if every checked dynamics point's simulated gains are within :data:`CHECK_DB`
-    of the linear ones."""
+    """Holds if, at every checked dynamics point, the simulated gains at the frequencies
+    where no limiter acts (the small-signal domain of the linearization) are within
+    :data:`CHECK_DB` of the linear ones; the frequencies where a limiter acts are counted in
+    the measured text, not judged."""
     rows = [r for r in t.dynamics if r["checked"]]
     if not rows:
         if t.meta.get("settings", {}).get("check_points", 1) == 0:
             raise not_measured("a dynamics point checked by sweeps (--check-points 0)")
         raise not_measured("a dynamics point held by a controller (none to check)")
-    worst = max(rows, key=lambda r: r["check_max_dev_db"])
-    dev = worst["check_max_dev_db"]
-    measured = (
-        f"{len(rows)} points checked; largest departure {dev:.3g} dB "
-        f"({worst['controller']} at {worst['per_unit']:g} p.u.)"
+    judged = [r for r in rows if math.isfinite(r["check_linear_max_dev_db"])]
+    limited = [r for r in rows if r["check_limiters"]]
+    note = (
+        f"; a limiter acts in the sweeps of {len(limited)} of them (largest departure there "
+        f"{max(r['check_max_dev_db'] for r in limited):.3g} dB)"
+        if limited
+        else ""
     )
-    ok = all(r["check_max_dev_db"] <= CHECK_DB for r in rows)
+    if not judged:
+        raise NotComparableError(
+            f"{len(rows)} points checked, a limiter acts at every frequency{note}"
+        )
+    worst = max(judged, key=lambda r: r["check_linear_max_dev_db"])
+    dev = worst["check_linear_max_dev_db"]
+    measured = (
+        f"{len(rows)} points checked; largest departure where no limiter acts {dev:.3g} dB "
+        f"({worst['controller']} at {worst['per_unit']:g} p.u.){note}"
+    )
+    ok = all(r["check_linear_max_dev_db"] <= CHECK_DB for r in judged)
     return decide(
         ok,
         measured,
-        f"within {CHECK_DB:g} dB at every checked point",
-        f"above {CHECK_DB:g} dB",
+        f"within {CHECK_DB:g} dB wherever no limiter acts",
+        f"above {CHECK_DB:g} dB where no limiter acts",
         max_dev_db=dev,
     )
 
@@ -229,7 +244,7 @@ def envelope_claims(t: Tables) -> list[ClaimResult]:
             "L1",
             "The linear prediction of the dynamics agrees with simulated sweeps",
             f"|measured − linear gain| <= {CHECK_DB:g} dB at every frequency of every "
-            "checked point",
+            "checked point where no limiter acts",
             check_linear,
             slug="linear-check",
             artifacts=(Path("envelope_dynamics.csv"),),
