@@ -41,7 +41,7 @@ def _write(export: Export, folder: Path) -> Path:
 
 def _compile(cc: str, flags, export: Export, folder: Path, extra=()) -> list[Path]:
     """Compile every source to an object (in parallel: DAQP has eleven files)."""
-    cmd = [cc, *flags, *extra, *(f"-D{d}" for d in export.defines)]
+    cmd = [cc, *flags, *extra, *export.cflags, *(f"-D{d}" for d in export.defines)]
     cmd += [f"-I{folder / d}" for d in export.include_dirs]
     jobs = []
     for src in export.sources:

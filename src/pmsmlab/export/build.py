@@ -69,6 +69,7 @@ def compile_command(export: Export, src: Path, out: Path, cc: str) -> list[str]:
     return [
         cc,
         *HOST_FLAGS,
+        *export.cflags,
         *(f"-D{d}" for d in export.defines),
         *(f"-I{src / d}" for d in export.include_dirs),
         *(str(src / s) for s in export.sources),

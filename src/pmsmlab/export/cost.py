@@ -12,6 +12,7 @@ at the given clock.
 from __future__ import annotations
 
 import json
+import math
 import statistics
 import struct
 import tempfile
@@ -46,16 +47,22 @@ class _Recorder(Controller):
         self.rows = []
 
     def step(self, k, i_d, i_q, w_m, w_ref):
-        self.inner.theta_e = self.theta_e
+        theta = math.remainder(self.theta_e, 2.0 * math.pi)  # as an encoder gives it
+        self.inner.theta_e = theta
         refs = reference_samples(w_ref, k, self._offset, self._n_ref)
         v_d, v_q = self.inner.step(k, i_d, i_q, w_m, w_ref)
         self.flags = self.inner.flags
-        self.rows.append((i_d, i_q, w_m, self.theta_e, refs, v_d, v_q))
+        self.rows.append((i_d, i_q, w_m, theta, refs, v_d, v_q))
         return v_d, v_q
 
 
 def record_inputs(ctrl: Controller, export: Export, scenario, **simulate_options) -> list[tuple]:
     """The inputs of every step of ``ctrl`` in a closed-loop run of ``scenario``.
+
+    The angle is recorded, and given to ``ctrl``, wrapped to ``[−π, π]`` as a drive's
+    encoder gives it (the engine's angle grows without bound; the float ``sinf`` and
+    ``cosf`` of newlib reduce a large argument by a slower path, which would inflate the
+    cycles of a long run).
 
     Parameters
     ----------

@@ -126,6 +126,7 @@ def build_target(export: Export, folder: Path, timeout: float = COMPILE_TIMEOUT)
     cmd = [
         cc,
         *ARM_FLAGS,
+        *export.cflags,
         *(f"-D{d}" for d in export.defines),
         *(f"-I{folder / d}" for d in export.include_dirs),
         *(str(folder / s) for s in export.sources),

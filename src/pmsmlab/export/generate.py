@@ -81,11 +81,25 @@ class Export:
         return ["DAQP_SINGLE_PRECISION"] if single else []
 
     @property
+    def cflags(self) -> list[str]:
+        """Compiler flags the build needs beyond the common ones: in single precision with
+        DAQP, ``-fsingle-precision-constant -include pmsm_daqp_float.h``. DAQP's sources
+        write their constants without the ``f`` suffix and call the double ``sqrt``, so its
+        ``float`` build would otherwise compute partly in ``double``, which a Cortex-M4F
+        runs in software (measured: two thirds of the constrained MPC's cycles); the
+        generated sources suffix every constant and call ``sqrtf``."""
+        if not self.defines:
+            return []
+        return ["-fsingle-precision-constant", "-include", "pmsm_daqp_float.h"]
+
+    @property
     def digest(self) -> str:
-        """SHA-256 of every file (name and text): the key of a build cache."""
+        """SHA-256 of every file (name and text) and of the build's flags and definitions:
+        the key of a build cache."""
         h = hashlib.sha256()
         for name in sorted(self.files):
             h.update(name.encode() + b"\0" + self.files[name].encode() + b"\0")
+        h.update("\0".join(self.cflags + self.defines).encode())
         return h.hexdigest()
 
 
@@ -204,6 +218,9 @@ def render(ctrl: Controller, inverter: Any, precision: str = "double") -> Export
     }
     if spec.family == "mpc-qp":
         files |= _daqp_files(env, spec)
+        if precision == "single":
+            name = "pmsm_daqp_float.h"
+            files[name] = env.get_template(name + ".j2").render(ctx)
     return Export(spec=spec, precision=precision, files=files)
 
 
@@ -254,6 +271,7 @@ def write_export(export: Export, out_dir: str | Path, extra: Mapping[str, Any] |
         "sources": export.sources,
         "include_dirs": export.include_dirs,
         "defines": export.defines,
+        "cflags": export.cflags,
         "sha256": export.digest,
         "constants": {k: _jsonable(v) for k, v in export.spec.constants.items()},
     }
