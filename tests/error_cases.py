@@ -40,6 +40,7 @@ class Case:
 
 S = "simulate --t-end 0.01 --no-plot"
 SW = "stiffness --quiet --serial --controllers pi-1"
+EN = "envelope --quiet --serial --motor motulator-ipmsm-2kw --controllers pi-1"
 CASES: list[Case] = [
     # simulate: names and numbers
     Case("simulate --controller nope", 2, "controller: unknown 'nope' (valid: open-loop"),
@@ -194,6 +195,41 @@ CASES: list[Case] = [
     Case("tune --w-cw 5000", 2, "design.w_cw: must be below the Nyquist rate"),
     Case("tune --motor latin1.toml", 2, "not UTF-8 text"),
     Case("tune --w-z-factor nan", 2, "design.w_z_factor: must be finite"),
+    # observers in the loop
+    Case(
+        "compare --t-end 0.01 --controllers open-loop --observer ortega",
+        2,
+        "observer: open-loop reads no feedback",
+    ),
+    Case("compare --t-end 0.01 --controllers pi-1 --observer kalman", 2, "--observer: unknown"),
+    Case(
+        "compare --t-end 0.01 --controllers mpc-1 --motor motulator-ipmsm-2kw "
+        "--observer obs_uh.toml",
+        2,
+        "injection.u_h: must be below the voltage limit",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --observer obs_pll.toml",
+        2,
+        "ortega.w_pll: must be below the Nyquist rate",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --observer obs_typo.toml",
+        2,
+        "ortega.w_pl: unknown key",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --observer obs_kind.toml",
+        2,
+        "observer.kind: unknown observer 'kalman'",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --observer injection",
+        2,
+        "injection.motor: needs a salient motor",
+    ),
+    Case("observers --observers kalman", 2, "--observers: unknown observer 'kalman'"),
+    Case("observers --controllers open-loop", 2, "--controllers: open-loop reads no feedback"),
     # compare
     Case("compare --controllers ''", 2, "valid: open-loop, pi-1"),
     Case("compare --controllers pi-1,pi-1", 2, "pi-1 given more than once"),
@@ -301,8 +337,8 @@ CASES: list[Case] = [
     Case(f"{S} --out repro", 2, "--out repro: holds the results of `pmsmlab reproduce`"),
     Case(f"{S} --out repro/mine --force", 0, "inside the reproduction in repro, as --force asks"),
     # studies asked for absurd sizes
-    Case("study switching-frequency --fsw 1e9", 2, "(1000000000 periods, switched modulation)"),
-    Case("study switching-frequency --t-end 1e7", 2, "needs about 3.8e+03 GiB of memory"),
+    Case("study switching-frequency --fsw 1e9", 2, "needs about 760 GiB of memory"),
+    Case("study switching-frequency --t-end 1e7", 2, "the switching-frequency study (6 rates"),
     Case("study switching-frequency --fsw 0", 2, "every switching frequency must be > 0"),
     Case("study switching-frequency --tunings nope", 2, "--tunings: must be among held"),
     Case("robustness --draws 0", 2, "--draws: must be a whole number >= 1, got 0"),
@@ -321,7 +357,11 @@ CASES: list[Case] = [
     Case(f"{S} --inverter inverter.toml", 0, "take the paper's inverter (540 V, 1 kHz"),
     Case(f"{S}", 0, "ran pi-1, the default controller (--controller names another)"),
     # files and options the command line refuses
-    Case(f"{S} --motor ipm_typo.toml", 2, "valid keys: B_m, J, L, L_d, L_m, L_q, P, R, T_L_nom"),
+    Case(
+        f"{S} --motor ipm_typo.toml",
+        2,
+        "valid keys: B_m, I_max, J, L, L_d, L_m, L_q, P, R, T_L_nom, T_rated, k_e, w_rated",
+    ),
     Case(f"{S} --mechanics shaft_paper.toml", 2, 'mechanics.base: must be "defaults" (the paper'),
     Case(f"{S} --mechanics shaft_typo.toml", 2, "valid keys: B_L, D_sh, J_L, K_sh, and base"),
     Case(f"{S} --controller pi-1,mpc-1", 2, "--controller: one controller, got 2"),
@@ -360,6 +400,38 @@ CASES: list[Case] = [
         2,
         "--clock-mhz: must be a clock frequency > 0 MHz",
     ),
+    Case("stiffness --k-u 1.2", 2, "inverter.k_u: must be <= 2/sqrt(3) = 1.154701"),
+    Case("stiffness --k-u 0", 2, "inverter.k_u: must be > 0, got 0"),
+    Case("stiffness --k-u nan", 2, "inverter.k_u: must be finite, got nan"),
+    Case("stiffness --fw nope", 2, "argument --fw: invalid choice: 'nope'"),
+    Case("stiffness --controllers pi-1 --fw free", 2, "pi.fw: must be one of voltage"),
+    Case(
+        "stiffness --controllers mpc-1 --fw free",
+        2,
+        "mpc.fw: 'free' needs the constrained MPC's voltage constraint",
+    ),
+    Case(
+        "stiffness --controllers pi-1 --fw voltage --v-max 200",
+        2,
+        "pi.fw: 'voltage' needs the inverter's round voltage limit",
+    ),
+    # envelope: the speeds, the study's settings, the inverter's k_u
+    Case(f"{EN} --speeds=", 2, "--speeds: give at least one speed (rad/s)"),
+    Case(f"{EN} --speeds=0,-5", 2, "--speeds: must be >= 0 rad/s, got -5"),
+    Case(f"{EN} --speeds=0,nan", 2, "--speeds: must be finite, got nan"),
+    Case(f"{EN} --speeds=0,abc", 2, "--speeds: expected comma-separated numbers, got '0,abc'"),
+    Case(f"{EN} --speeds=0,1e5", 2, "--speeds: 100000 rad/s is beyond 10 times the maximum speed"),
+    Case(
+        "envelope --quiet --serial --motor paderborn-ipmsm --speeds=0,1e6",
+        2,
+        "--speeds: 1e+06 rad/s is beyond 10 times the default top speed (MTPV)",
+    ),
+    Case(f"{EN} --k-u=1.3", 2, "inverter.k_u: must be <= 2/sqrt(3)"),
+    Case(f"{EN} --k-u=0", 2, "inverter.k_u: must be > 0, got 0"),
+    Case(f"{EN} --per-unit=0", 2, "--per-unit: give positive finite per-unit speeds"),
+    Case(f"{EN} --t-end=0", 2, "--t-end: must be a positive number of seconds, got 0"),
+    Case(f"{EN} --check-points=-1", 2, "--check-points: must be >= 0, got -1"),
+    Case("envelope --quiet --serial --controllers pi-1,nope", 2, "controller: unknown 'nope'"),
 ]
 
 #: The user's controllers of the cases above: each hook of the interface raising.
@@ -462,6 +534,10 @@ def make_files(d: Path) -> None:
     (d / "ctrl_horizon.toml").write_text("[controller]\nN = 2.5\n")
     (d / "ctrl_flat.toml").write_text("w_ci = 300.0\n")
     (d / "ctrl_pi.toml").write_text("[controller]\nw_ci = 300.0\n")
+    (d / "obs_uh.toml").write_text('[observer]\nkind = "injection"\nu_h = 400.0\n')
+    (d / "obs_pll.toml").write_text('[observer]\nkind = "ortega"\nw_pll = 3141.6\n')
+    (d / "obs_typo.toml").write_text('[observer]\nkind = "ortega"\nw_pl = 300.0\n')
+    (d / "obs_kind.toml").write_text('[observer]\nkind = "kalman"\n')
     (d / "folder").mkdir()
     (d / "binary.csv").write_bytes(bytes(range(256)) * 4)
     (d / "noheader.csv").write_text("1,2\n3,4\n")

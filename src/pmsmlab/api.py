@@ -6,14 +6,24 @@
 
 from __future__ import annotations
 
+import shutil
+import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
+import numpy as np
+
+from pmsmlab.analysis.limiters import limiter_summary, unstable_design
+from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.control.registry import make_controller
-from pmsmlab.engine.result import SimulationResult
+from pmsmlab.engine.budget import check_run_memory, gib, logged_intervals
+from pmsmlab.engine.result import SimulationResult, file_bytes
 from pmsmlab.engine.scenario import Scenario, get_scenario, large_step, tracking
+from pmsmlab.engine.scenario_refs import resolve_scenario
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.errors import PmsmlabError, RunInterrupted, SimulationDiverged
+from pmsmlab.errors import PmsmlabError, PmsmlabWarning, RunInterrupted, SimulationDiverged
+from pmsmlab.observers.config import with_model
 from pmsmlab.outdir import claim
 from pmsmlab.params import (
     InverterParams,
@@ -22,6 +32,8 @@ from pmsmlab.params import (
     SensorParams,
     SimulationParams,
 )
+from pmsmlab.report.figures import plot_tracking
+from pmsmlab.runs import run_record
 
 __all__ = [
     "make_controller",
@@ -54,6 +66,7 @@ def run_simulation(
     report: Callable[[str], None] | None = None,
     mechanics: MechanicsParams | None = None,
     sensors: SensorParams | None = None,
+    observer: Any = None,
     **options,
 ) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
@@ -90,6 +103,9 @@ def run_simulation(
         gains the load-side speed.
     sensors : SensorParams, optional
         An encoder, current ADC and noise between plant and controller.
+    observer : ObserverConfig, optional
+        An observer between the sensors and the controller (its model: ``motor`` unless it
+        names one); the CSV gains the estimate and the angle error.
     **options
         Controller options (:func:`pmsmlab.control.registry.make_controller`).
 
@@ -97,10 +113,15 @@ def run_simulation(
     -------
     list of Path
         The files written.
-    """
-    from pmsmlab.engine.scenario_refs import resolve_scenario
-    from pmsmlab.runs import run_record
 
+    Examples
+    --------
+    >>> import tempfile
+    >>> out = tempfile.mkdtemp()
+    >>> files = run_simulation("tracking", "pi-1", out, t_end=0.2, plot=False)
+    >>> sorted(p.name for p in files)
+    ['simulation.csv', 'simulation.json', 'simulation_phase_currents.csv']
+    """
     motor = motor or MotorParams()
     inverter = inverter or InverterParams()
     sc = resolve_scenario(scenario, t_end)
@@ -118,13 +139,23 @@ def run_simulation(
         "sim": sim,
         "mechanics": mechanics,
         "sensors": sensors,
+        "observer": None if observer is None else observer.describe(),
     }
     with claim(out_dir, "simulate", settings, force=force) as od:
         n = _check_budget(out_dir, ctrl, sc, inverter, sim or SimulationParams(), sensors)
         _check_replay_length(ctrl, n, options.get("replay"))
         warn_if_unstable(ctrl, plant, inverter, sc)
         try:
-            result = simulate(ctrl, sc, plant, inverter, sim, mechanics=mechanics, sensors=sensors)
+            result = simulate(
+                ctrl,
+                sc,
+                plant,
+                inverter,
+                sim,
+                mechanics=mechanics,
+                sensors=sensors,
+                observer=with_model(observer, design),
+            )
             result.settings["run"] = record
         except (SimulationDiverged, RunInterrupted) as exc:
             od.status = "diverged" if isinstance(exc, SimulationDiverged) else "interrupted"
@@ -154,12 +185,6 @@ def warn_if_unstable(ctrl, motor: MotorParams, inverter: InverterParams, sc: Sce
     sc : Scenario
         Its reference and load at ``t_end`` give the operating point.
     """
-    import warnings
-
-    import numpy as np
-
-    from pmsmlab.analysis.limiters import unstable_design
-    from pmsmlab.errors import PmsmlabWarning
 
     w_m = float(np.asarray(sc.speed_ref(np.array([sc.t_end])))[0])
     T_L = float(np.asarray(sc.load(np.array([sc.t_end]), w_m)).reshape(-1)[0])
@@ -180,10 +205,6 @@ def report_limiters(name: str, flags, report: Callable[[str], None] | None) -> N
     report : callable or None
         Receives the summary line when no limiter dominated.
     """
-    import warnings
-
-    from pmsmlab.analysis.limiters import limiter_summary
-    from pmsmlab.errors import PmsmlabWarning
 
     line, mostly = limiter_summary(name, flags)
     if mostly:
@@ -201,10 +222,6 @@ def _check_budget(
     sensors: SensorParams | None = None,
 ) -> int:
     """Refuse a run whose arrays exceed the memory limit or whose files exceed the disk."""
-    import shutil
-
-    from pmsmlab.engine.budget import check_run_memory, gib, logged_intervals
-    from pmsmlab.engine.result import file_bytes
 
     n = check_run_memory(ctrl, sc, inverter, sim, sensors)
     need = file_bytes(n, logged_intervals(inverter, sim.modulation))
@@ -220,10 +237,6 @@ def _check_budget(
 
 def _check_replay_length(ctrl, n: int, source) -> None:
     """Warn when a replayed sequence is shorter or longer than the run."""
-    import warnings
-
-    from pmsmlab.control.open_loop import OpenLoop
-    from pmsmlab.errors import PmsmlabWarning
 
     seq = getattr(ctrl, "sequence", None) if isinstance(ctrl, OpenLoop) else None
     if seq is None or seq.shape[0] == n:
@@ -242,8 +255,6 @@ def _check_replay_length(ctrl, n: int, source) -> None:
 
 
 def _plot(result: SimulationResult, out_dir: str | Path, sc: Scenario) -> list[Path]:
-    from pmsmlab.report.figures import plot_tracking
-
     name = result.settings["controller"]["name"]
     return plot_tracking(
         [result],

@@ -25,8 +25,10 @@ RUN_OPTIONS = (
     "inverter",
     "modulation",
     "v_dc",
+    "k_u",
     "delay",
     "controller_file",
+    "observer",
 )
 
 

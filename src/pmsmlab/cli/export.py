@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Sequence
+from pathlib import Path
 
 from pmsmlab.errors import ParameterError
 
@@ -220,8 +221,6 @@ def cmd_export(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pathlib import Path
-
     from pmsmlab.cli.common import EXIT_OK, claimed, controller_options, plant_from_args
     from pmsmlab.control.registry import make_controller
     from pmsmlab.engine.scenario import tracking
@@ -239,7 +238,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         toolchain("gcc")  # refuse a missing cross compiler before anything is written
         from pmsmlab.export.emulator import emulator_modules
 
-        emulator_modules()
+        emulator_modules()  # refuse a missing emulator before anything is written
     motor, inverter, sim = plant_from_args(args)
     options = controller_options(args, [name])
     ctrl = make_controller(name, motor, inverter, **options)

@@ -2,7 +2,7 @@
 
 The engine runs one step of the controller per control period, at the sample instant
 ``t_k = k T_s`` (the centre of the zero vector, so the samples carry no switching ripple),
-and applies the returned dq voltage over the period (model.md, "Inverter and modulation").
+and applies the returned dq voltage over the period (docs/model.md, "Inverter and modulation").
 
 A built-in controller is a :class:`RecordController`: its settings dataclass
 (:mod:`pmsmlab.control.settings`), a coefficient record and a state record (NamedTuples of
@@ -177,18 +177,23 @@ class CompiledStep(NamedTuple):
     s : numpy.ndarray
         The packed state record it advances in place (the controller's own array, so a run
         leaves the controller in its final state).
+    finish : callable or None
+        Called without arguments after each compiled chunk of a run (an interrupted one
+        too), for a controller that keeps part of its state outside ``s`` (None: nothing
+        to do).
     """
 
     step: Any
-    c: np.ndarray
-    s: np.ndarray
+    c: Any
+    s: Any
+    finish: Callable[[], None] | None = None
 
 
 class RecordController(Controller):
     """A controller whose step is one compiled function over a coefficient record and a
     state record (module docstring).
 
-    Subclasses set :attr:`step_function` and call :meth:`_set_records` from their
+    Subclasses set :attr:`step_function` and call :meth:`set_records` from their
     constructor. :meth:`step`, :meth:`reset`, :meth:`get_state` and :meth:`set_state` work
     on the records; the engine's loop runs :attr:`step_function` on the same arrays. A
     subclass that overrides :meth:`step` gets no compiled step (the engine calls its
@@ -208,9 +213,22 @@ class RecordController(Controller):
     step_failure: ClassVar[str] = "the step could not compute a command"
     state_field: ClassVar[str] = "controller.state"
 
-    def _set_records(self, coefficients: Any, state: NamedTuple) -> None:
+    def set_records(self, coefficients: Any, state: NamedTuple) -> None:
         """Pack the coefficients (a record, or an array taken as it is) and the initial
-        state record (all fields float); the state starts there."""
+        state record (all fields float); the state starts there. A subclass calls it from
+        its constructor (a user controller too: docs/extending.md, "A compiled step").
+
+        Parameters
+        ----------
+        coefficients : NamedTuple or numpy.ndarray
+            The coefficient record (fields ``float``, ``int``, ``bool`` or records).
+        state : NamedTuple
+            The initial state record (fields ``float``).
+        """
+        self._set_records(coefficients, state)
+
+    def _set_records(self, coefficients: Any, state: NamedTuple) -> None:
+        """:meth:`set_records` (the name the built-ins call)."""
         self._c = coefficients if isinstance(coefficients, np.ndarray) else pack(coefficients)
         self._s0 = pack(state)
         self._s = self._s0.copy()
