@@ -46,7 +46,10 @@ def main() -> None:
             motor = SalientMotorParams(L_d=0.03, L_q=0.05) if name == "pi-2" else None
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                ctrl = make_controller(name, motor, inverter)
+                # off the paper's motor the defaults are the round limit and field
+                # weakening, which have no C template yet: the paper's settings
+                paper = {"v_max": 200.0, "i_q_max": 20.0, "fw": "off", "feedforward": False}
+                ctrl = make_controller(name, motor, inverter, **(paper if motor else {}))
             export = render(ctrl, inverter, precision)
             scenario = tracking() if args.scenario == "tracking" else large_step()
             t0 = time.perf_counter()

@@ -48,12 +48,20 @@ def main() -> None:
         motor = SalientMotorParams(L_d=0.03, L_q=0.05) if salient else MotorParams()
         inverter = InverterParams(delay=name.endswith("d"))
         scenario = tracking(t_end=1.2) if name == "mpc-1c" else tracking()
-        py = simulate(make_controller(name, motor, inverter), scenario, motor, inverter)
+        # off the paper's motor the defaults (round limit, field weakening, exact model)
+        # have no C template yet: the paper's settings
+        opts = {}
+        if salient:
+            opts = {"v_max": 200.0, "fw": "off"}
+            opts |= {"i_q_max": 20.0, "feedforward": False} if name.startswith("pi") else {}
+            opts |= {} if name.startswith("pi") else {"prediction": "euler"}
+        ctrl = make_controller(name, motor, inverter, **opts)
+        py = simulate(ctrl, scenario, motor, inverter)
         cells, flags = [], []
         for precision in ("double", "single"):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                pil = pil_controller(name, motor, inverter, precision)
+                pil = pil_controller(name, motor, inverter, precision, **opts)
             r = simulate(pil, scenario, motor, inverter)
             cells.append(f"{worst(py, r):.2g}" + ("" if r.status == "ok" else f" ({r.status})"))
             flags.append(str(int(np.sum(np.asarray(py.flags) != np.asarray(r.flags)))))

@@ -30,10 +30,23 @@ def _cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("PMSMLAB_PIL_CACHE", str(tmp_path_factory.getbasetemp() / "pil"))
 
 
+#: Off the paper's motor the controllers default to the round voltage limit, field
+#: weakening and (MPC) the exact prediction model, which have no C template yet: the
+#: salient cases ask for the paper's settings (the refusal is tested below).
+PAPER_SETTINGS = {
+    "pi": {"v_max": 200.0, "i_q_max": 20.0, "fw": "off", "feedforward": False},
+    "mpc": {"v_max": 200.0, "fw": "off", "prediction": "euler"},
+}
+
+
 def _case(name: str, salient: bool = False):
     motor = SALIENT if salient else MotorParams()
     inverter = InverterParams(delay=name.endswith("d"))
     return motor, inverter
+
+
+def _options(name: str, salient: bool) -> dict:
+    return PAPER_SETTINGS[name[:-2] if name.startswith("pi") else "mpc"] if salient else {}
 
 
 _PYTHON: dict = {}
@@ -43,7 +56,7 @@ def _python_run(name: str, salient: bool, scenario):
     key = (name, salient)
     if key not in _PYTHON:
         motor, inverter = _case(name, salient)
-        ctrl = make_controller(name, motor, inverter)
+        ctrl = make_controller(name, motor, inverter, **_options(name, salient))
         _PYTHON[key] = simulate(ctrl, scenario, motor=motor, inverter=inverter)
     return _PYTHON[key]
 
@@ -80,7 +93,7 @@ def test_pil_tracking_run_equals_the_python_run(name, salient, precision):
     motor, inverter = _case(name, salient)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        pil = pil_controller(name, motor, inverter, precision)
+        pil = pil_controller(name, motor, inverter, precision, **_options(name, salient))
     r = simulate(pil, scenario, motor=motor, inverter=inverter)
     assert r.status == py.status == "ok"
     assert _worst(py, r) <= BAR[precision]
@@ -159,3 +172,21 @@ def test_exact_prediction_is_refused():
     ctrl = make_controller("mpc-1", prediction="exact")
     with pytest.raises(ParameterError, match="mpc.prediction"):
         render(ctrl, InverterParams())
+
+
+@pytest.mark.parametrize(
+    ("name", "options", "field"),
+    [
+        ("pi-2", {}, "pi.fw"),  # off the paper's motor: field weakening by default
+        ("pi-2", {"fw": "off"}, "pi.v_max"),  # and the round voltage limit
+        ("mpc-1", {"prediction": "euler", "fw": "off"}, "mpc.v_max"),
+        ("mpc-1c", {"prediction": "euler"}, "mpc.fw"),
+    ],
+)
+def test_what_has_no_c_template_is_refused_by_name(name, options, field):
+    from pmsmlab.errors import ParameterError
+
+    motor, inverter = _case(name, salient=True)
+    ctrl = make_controller(name, motor, inverter, **options)
+    with pytest.raises(ParameterError, match=field.replace(".", r"\.")):
+        render(ctrl, inverter)

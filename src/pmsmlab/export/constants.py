@@ -37,6 +37,7 @@ import numpy as np
 
 from pmsmlab.control.base import Controller
 from pmsmlab.control.constraints import HEX_NORMAL_ANGLES
+from pmsmlab.control.envelope_control import FW_CODES
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_qp import ConstrainedMPC
@@ -75,6 +76,9 @@ class ExportSpec:
         How many reference samples it reads (``w_ref[k+ref_offset ...]``).
     n_state : int
         Length of the controller's state vector (``get_state``).
+    n_pass : int
+        Its last entries that the C keeps as set without using them (the field
+        weakening's state, the law being off in an export).
     """
 
     family: str
@@ -83,6 +87,7 @@ class ExportSpec:
     ref_offset: int = 0
     n_ref: int = 1
     n_state: int = 0
+    n_pass: int = 0
 
 
 def record_constants(record: Any) -> dict[str, Any]:
@@ -96,6 +101,8 @@ def record_constants(record: Any) -> dict[str, Any]:
     """
     out: dict[str, Any] = {}
     for name, value in record._asdict().items():
+        if isinstance(value, tuple):  # a nested record (the reference generator's model)
+            continue
         if isinstance(value, bool | np.bool_):
             out[name] = int(value)
         elif isinstance(value, np.ndarray):
@@ -121,10 +128,11 @@ def pi_constants(ctrl: CascadedPI) -> ExportSpec:
     ctrl : CascadedPI
         Built by the registry (``pi-1``, ``pi-2``).
     """
+    _check_clip(ctrl.coef, "pi")
     tol, max_iter = _mtpa_defaults()
     constants = record_constants(ctrl.coef) | {"mtpa_tol": tol, "mtpa_max_iter": max_iter}
     n_state = len(ctrl.get_state())
-    return ExportSpec("pi", ctrl.name, constants, ref_offset=0, n_ref=1, n_state=n_state)
+    return ExportSpec("pi", ctrl.name, constants, 0, 1, n_state, n_pass=n_state - 4)
 
 
 def mpc_constants(ctrl: MPC) -> ExportSpec:
@@ -137,12 +145,14 @@ def mpc_constants(ctrl: MPC) -> ExportSpec:
         (:class:`~pmsmlab.control.mpc_delay.DelayCompensatedMPC`).
     """
     _check_euler(ctrl)
+    _check_clip(ctrl.coef, "mpc")
     delay = isinstance(ctrl, DelayCompensatedMPC)
     constants = record_constants(ctrl.coef) | {"delay": int(delay)}
     offset = (2 if delay else 1) if ctrl.use_preview else 0
     n_ref = ctrl.N if ctrl.use_preview else 1
     n_state = len(ctrl.get_state())
-    return ExportSpec("mpc", ctrl.name, constants, offset, n_ref, n_state)
+    n_pass = n_state - (8 if delay else 6)
+    return ExportSpec("mpc", ctrl.name, constants, offset, n_ref, n_state, n_pass)
 
 
 def qp_constants(ctrl: ConstrainedMPC) -> ExportSpec:
@@ -154,6 +164,7 @@ def qp_constants(ctrl: ConstrainedMPC) -> ExportSpec:
         ``mpc-1c`` or ``mpc-2c``.
     """
     _check_euler(ctrl)
+    _check_fw_off(ctrl.coef, "mpc")
     constants = record_constants(ctrl.coef)
     del constants["v_max"]  # the hexagon replaces the clip (the record holds +inf)
     constants |= record_constants(ctrl.qp) | {
@@ -164,7 +175,28 @@ def qp_constants(ctrl: ConstrainedMPC) -> ExportSpec:
     offset = 1 + ctrl.n_delay if ctrl.use_preview else 0
     n_ref = ctrl.N if ctrl.use_preview else 1
     n_state = len(ctrl.get_state())
-    return ExportSpec("mpc-qp", ctrl.name, constants, offset, n_ref, n_state)
+    n_pass = n_state - (2 * (ctrl.n_delay + 1) + 4)
+    return ExportSpec("mpc-qp", ctrl.name, constants, offset, n_ref, n_state, n_pass)
+
+
+def _check_fw_off(coef: Any, prefix: str) -> None:
+    if coef.fw != FW_CODES["off"]:
+        law = next(k for k, v in FW_CODES.items() if v == coef.fw)
+        raise ParameterError(
+            f"{prefix}.fw",
+            f"export has no C template for field weakening yet, got {law!r} (give fw off)",
+        )
+
+
+def _check_clip(coef: Any, prefix: str) -> None:
+    _check_fw_off(coef, prefix)
+    if coef.round:
+        raise ParameterError(
+            f"{prefix}.v_max",
+            "export has a C template for the per-axis clip |v_d|, |v_q| <= v_max only, not "
+            "yet for the round limit |v| <= U_max with d-axis priority (give --v-max, e.g. "
+            "the paper's 200 V)",
+        )
 
 
 def _check_euler(ctrl: MPC) -> None:

@@ -39,10 +39,12 @@ DAQP_DIR = Path(__file__).with_name("daqp")
 DAQP_VERSION = "0.11.0"
 
 _STATE_DOC = {
-    "pi": "[x_w, x_d, x_q, i_q*]: the three integrator states and the last i_q* (A).",
-    "mpc": "[v_d(k-1), v_q(k-1), i_d(k-1), i_q(k-1), w_m(k-1), started].",
-    "mpc-delay": "[v_d(k-1), v_q(k-1), v_d(k-2), v_q(k-2), i_d(k-1), i_q(k-1), w_m(k-1), started].",
-    "mpc-qp": "[u(k-1), ..., u(k-d-1) (2 each), i_d(k-1), i_q(k-1), w_m(k-1), started].",
+    "pi": "[x_w, x_d, x_q, i_q*, x_fw, i_d*]: the three integrator states, the last i_q* (A) "
+    "and the field weakening's two (kept as set: no field weakening here).",
+    "mpc": "[v_d(k-1), v_q(k-1), i_d(k-1), i_q(k-1), w_m(k-1), started, x_fw].",
+    "mpc-delay": "[v_d(k-1), v_q(k-1), v_d(k-2), v_q(k-2), i_d(k-1), i_q(k-1), w_m(k-1), "
+    "started, x_fw].",
+    "mpc-qp": "[u(k-1), ..., u(k-d-1) (2 each), i_d(k-1), i_q(k-1), w_m(k-1), started, x_fw].",
 }
 
 
@@ -165,6 +167,7 @@ def _context(ctrl: Controller, spec: ExportSpec, precision: str, inverter: Any) 
         "ref_offset": spec.ref_offset,
         "n_ref": spec.n_ref,
         "n_state": spec.n_state,
+        "n_pass": spec.n_pass,
         "state_doc": _STATE_DOC[doc],
         "T_s": float(ctrl.T_s),  # type: ignore[attr-defined]
         "T_s_text": f"{float(ctrl.T_s):g}",  # type: ignore[attr-defined]
