@@ -272,7 +272,19 @@ class CycleCounter:
         return total, first_mem, last.branch, prev_mem
 
     def hook(self, uc, address: int, size: int, user_data) -> None:
-        """The unicorn block hook."""
+        """The unicorn block hook: charge the block its cycles.
+
+        Parameters
+        ----------
+        uc : unicorn.Uc
+            The emulator (unused).
+        address : int
+            The block's first address.
+        size : int
+            Its length (bytes).
+        user_data : object
+            Unused.
+        """
         key = (address, size)
         info = self._blocks.get(key)
         if info is None:

@@ -68,11 +68,27 @@ class M4Emulator:
         self.heap_calls += 1
 
     def write(self, symbol: str, data: bytes) -> None:
-        """Write ``data`` at ``symbol``."""
+        """Write ``data`` at ``symbol``.
+
+        Parameters
+        ----------
+        symbol : str
+            A data symbol of the image.
+        data : bytes
+            What to write there.
+        """
         self.uc.mem_write(self.symbols[symbol], data)
 
     def read(self, symbol: str, size: int) -> bytes:
-        """``size`` bytes at ``symbol``."""
+        """``size`` bytes at ``symbol``.
+
+        Parameters
+        ----------
+        symbol : str
+            A data symbol of the image.
+        size : int
+            How many bytes.
+        """
         return bytes(self.uc.mem_read(self.symbols[symbol], size))
 
     def call(self, function: str, count: bool = False, max_instructions: int = 50_000_000) -> int:
