@@ -10,6 +10,7 @@ import pytest
 from compilers import needs_host_cc
 
 from pmsmlab.api import InverterParams, MotorParams, make_controller, simulate, tracking
+from pmsmlab.control.defaults import paper_options
 from pmsmlab.export.generate import render
 from pmsmlab.export.pil import PILController, pil_controller, pil_reference
 from pmsmlab.params import SalientMotorParams
@@ -30,15 +31,6 @@ def _cache(tmp_path_factory, monkeypatch):
     monkeypatch.setenv("PMSMLAB_PIL_CACHE", str(tmp_path_factory.getbasetemp() / "pil"))
 
 
-#: Off the paper's motor the controllers default to the round voltage limit, field
-#: weakening and (MPC) the exact prediction model, which have no C template yet: the
-#: salient cases ask for the paper's settings (the refusal is tested below).
-PAPER_SETTINGS = {
-    "pi": {"v_max": 200.0, "i_q_max": 20.0, "fw": "off", "feedforward": False},
-    "mpc": {"v_max": 200.0, "fw": "off", "prediction": "euler"},
-}
-
-
 def _case(name: str, salient: bool = False):
     motor = SALIENT if salient else MotorParams()
     inverter = InverterParams(delay=name.endswith("d"))
@@ -46,7 +38,10 @@ def _case(name: str, salient: bool = False):
 
 
 def _options(name: str, salient: bool) -> dict:
-    return PAPER_SETTINGS[name[:-2] if name.startswith("pi") else "mpc"] if salient else {}
+    """The paper's settings on the salient variant too: off the paper's motor the defaults
+    are the round voltage limit, field weakening and (MPC) the exact model, which have no C
+    template yet (the refusal is tested below)."""
+    return paper_options(name) if salient else {}
 
 
 _PYTHON: dict = {}

@@ -73,9 +73,9 @@ class M4Emulator:
         Parameters
         ----------
         symbol : str
-            A data symbol of the image.
+            A symbol of the image (a key of ``symbols``): the address written.
         data : bytes
-            What to write there.
+            The bytes to write (the target's layout: little-endian).
         """
         self.uc.mem_write(self.symbols[symbol], data)
 
@@ -85,9 +85,9 @@ class M4Emulator:
         Parameters
         ----------
         symbol : str
-            A data symbol of the image.
+            A symbol of the image (a key of ``symbols``): the address read.
         size : int
-            How many bytes.
+            Bytes to read.
         """
         return bytes(self.uc.mem_read(self.symbols[symbol], size))
 
