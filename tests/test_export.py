@@ -38,8 +38,9 @@ def _case(name: str, salient: bool = False):
 
 
 def _options(name: str, salient: bool) -> dict:
-    """The paper's settings on the salient variant too (the C export has no field
-    weakening; off the paper's motor the defaults have it)."""
+    """The paper's settings on the salient variant too: off the paper's motor the defaults
+    are the round voltage limit, field weakening and (MPC) the exact model, which have no C
+    template yet (the refusal is tested below)."""
     return paper_options(name) if salient else {}
 
 
@@ -166,3 +167,21 @@ def test_exact_prediction_is_refused():
     ctrl = make_controller("mpc-1", prediction="exact")
     with pytest.raises(ParameterError, match="mpc.prediction"):
         render(ctrl, InverterParams())
+
+
+@pytest.mark.parametrize(
+    ("name", "options", "field"),
+    [
+        ("pi-2", {}, "pi.fw"),  # off the paper's motor: field weakening by default
+        ("pi-2", {"fw": "off"}, "pi.v_max"),  # and the round voltage limit
+        ("mpc-1", {"prediction": "euler", "fw": "off"}, "mpc.v_max"),
+        ("mpc-1c", {"prediction": "euler"}, "mpc.fw"),
+    ],
+)
+def test_what_has_no_c_template_is_refused_by_name(name, options, field):
+    from pmsmlab.errors import ParameterError
+
+    motor, inverter = _case(name, salient=True)
+    ctrl = make_controller(name, motor, inverter, **options)
+    with pytest.raises(ParameterError, match=field.replace(".", r"\.")):
+        render(ctrl, inverter)

@@ -39,10 +39,12 @@ DAQP_DIR = Path(__file__).with_name("daqp")
 DAQP_VERSION = "0.11.0"
 
 _STATE_DOC = {
-    "pi": "[x_w, x_d, x_q, i_q*]: the three integrator states and the last i_q* (A).",
-    "mpc": "[v_d(k-1), v_q(k-1), i_d(k-1), i_q(k-1), w_m(k-1), started].",
-    "mpc-delay": "[v_d(k-1), v_q(k-1), v_d(k-2), v_q(k-2), i_d(k-1), i_q(k-1), w_m(k-1), started].",
-    "mpc-qp": "[u(k-1), ..., u(k-d-1) (2 each), i_d(k-1), i_q(k-1), w_m(k-1), started].",
+    "pi": "[x_w, x_d, x_q, i_q*, x_fw, i_d*]: the three integrator states, the last i_q* (A) "
+    "and the field weakening's two (kept as set: no field weakening here).",
+    "mpc": "[v_d(k-1), v_q(k-1), i_d(k-1), i_q(k-1), w_m(k-1), started, x_fw].",
+    "mpc-delay": "[v_d(k-1), v_q(k-1), v_d(k-2), v_q(k-2), i_d(k-1), i_q(k-1), w_m(k-1), "
+    "started, x_fw].",
+    "mpc-qp": "[u(k-1), ..., u(k-d-1) (2 each), i_d(k-1), i_q(k-1), w_m(k-1), started, x_fw].",
 }
 
 
@@ -81,11 +83,25 @@ class Export:
         return ["DAQP_SINGLE_PRECISION"] if single else []
 
     @property
+    def cflags(self) -> list[str]:
+        """Compiler flags the build needs beyond the common ones: in single precision with
+        DAQP, ``-fsingle-precision-constant -include pmsm_daqp_float.h``. DAQP's sources
+        write their constants without the ``f`` suffix and call the double ``sqrt``, so its
+        ``float`` build would otherwise compute partly in ``double``, which a Cortex-M4F
+        runs in software (measured: two thirds of the constrained MPC's cycles); the
+        generated sources suffix every constant and call ``sqrtf``."""
+        if not self.defines:
+            return []
+        return ["-fsingle-precision-constant", "-include", "pmsm_daqp_float.h"]
+
+    @property
     def digest(self) -> str:
-        """SHA-256 of every file (name and text): the key of a build cache."""
+        """SHA-256 of every file (name and text) and of the build's flags and definitions:
+        the key of a build cache."""
         h = hashlib.sha256()
         for name in sorted(self.files):
             h.update(name.encode() + b"\0" + self.files[name].encode() + b"\0")
+        h.update("\0".join(self.cflags + self.defines).encode())
         return h.hexdigest()
 
 
@@ -151,6 +167,7 @@ def _context(ctrl: Controller, spec: ExportSpec, precision: str, inverter: Any) 
         "ref_offset": spec.ref_offset,
         "n_ref": spec.n_ref,
         "n_state": spec.n_state,
+        "n_pass": spec.n_pass,
         "state_doc": _STATE_DOC[doc],
         "T_s": float(ctrl.T_s),  # type: ignore[attr-defined]
         "T_s_text": f"{float(ctrl.T_s):g}",  # type: ignore[attr-defined]
@@ -204,6 +221,9 @@ def render(ctrl: Controller, inverter: Any, precision: str = "double") -> Export
     }
     if spec.family == "mpc-qp":
         files |= _daqp_files(env, spec)
+        if precision == "single":
+            name = "pmsm_daqp_float.h"
+            files[name] = env.get_template(name + ".j2").render(ctx)
     return Export(spec=spec, precision=precision, files=files)
 
 
@@ -254,6 +274,7 @@ def write_export(export: Export, out_dir: str | Path, extra: Mapping[str, Any] |
         "sources": export.sources,
         "include_dirs": export.include_dirs,
         "defines": export.defines,
+        "cflags": export.cflags,
         "sha256": export.digest,
         "constants": {k: _jsonable(v) for k, v in export.spec.constants.items()},
     }
