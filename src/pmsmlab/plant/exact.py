@@ -130,7 +130,7 @@ _FASTMATH = FASTMATH
 _ONE_STEP = (Z_STEP * (1.0 + 1e-9)) ** 2
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _time_load(t: float, T_step: float, ld) -> float:
     """The load's terms that depend on time only (N m): the step part and the sinusoid."""
     if ld.A != 0.0:
@@ -138,7 +138,7 @@ def _time_load(t: float, T_step: float, ld) -> float:
     return T_step
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _force(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     """Shaft force ``f = T_e − B_M ω − T_L`` and load ``T_L`` (N m) at one node.
 
@@ -153,7 +153,7 @@ def _force(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     return T_e - B_M * w_k - T_L, T_L
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _flux_sq(y, p_k, lam):
     """``L² |i|² = |y e^{−j p_k} + j λ_m|²`` (V² s²) for the flux ``y`` in the frozen rotor
     frame, to second order in ``p_k`` (error ``|p_k|³/3`` of ``λ_m |y|``)."""
@@ -161,7 +161,7 @@ def _flux_sq(y, p_k, lam):
     return y.real * y.real + y.imag * y.imag + lam * (lam + 2.0 * im)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _force0(X, w, t_k, T_t, B_M, ld, g_e):
     """:func:`_force` at the frozen speed (``p_k = 0``, ``c = 0``: no operations on zeros,
     which the compiler keeps)."""
@@ -169,7 +169,7 @@ def _force0(X, w, t_k, T_t, B_M, ld, g_e):
     return g_e * X.real - B_M * w - T_L, T_L
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _force_dp(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     """:func:`_force` and ``∂T_e/∂p_k = g_e (Im y − p_k Re y)`` (N m/rad), ``y = X + c``."""
     y = X + c
@@ -178,7 +178,7 @@ def _force_dp(X, p_k, c, w_k, t_k, T_t, B_M, ld, g_e):
     return T_e - B_M * w_k - T_L, T_L, g_e * (y.imag - p_k * y.real)
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _kappa_kj(cC, cq1, cq2, cq3, k, j):
     """``κ_kj`` of :func:`_kappa`."""
     return complex(
@@ -190,7 +190,7 @@ def _kappa_kj(cC, cq1, cq2, cq3, k, j):
     )
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _kappa(cC, cq1, cq2, cq3, k):
     """Row ``k`` of (E5)'s matrix ``κ_kj = cC Σ_m K_kjm (−bh)^m/m!`` (V s/(N m)), from
     ``cq_m = cC (−bh)^m``."""
@@ -201,7 +201,7 @@ def _kappa(cC, cq1, cq2, cq3, k):
     )
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _cdot(k1, k2, k3, f1, f2, f3):
     """``κ_k1 f_1 + κ_k2 f_2 + κ_k3 f_3`` for complex ``κ`` and real ``f``."""
     return complex(
@@ -231,7 +231,7 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
     _span(s, t, span, v_alpha, v_beta, T_step, p, unit(s["theta_e"]))
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _constants(p):
     """The motor's and shaft's constants of (E1)-(E5), once per call (or per period):
     ``R, L, n_p, k_e, B_M, 1/L, 1/J, λ_m, a, g_e, 1/a, 1/R, lock``."""
@@ -243,7 +243,7 @@ def _constants(p):
             1.0 / a, 1.0 / R, me.lock)  # fmt: skip
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _exp_nodes(a, h):
     """``e^{−a c_k h}`` at the three nodes and ``e^{−a h}``. The outer nodes are symmetric
     about the middle, ``c_{1,3} = 1/2 ∓ S15``: one series for the middle and one for the
@@ -253,7 +253,7 @@ def _exp_nodes(a, h):
     return E2 * Ep, E2, E2 * Em, E2 * E2
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _n_steps(span, i_q, w, T_step, k, ld):
     """Steps of a call: ``|a + jω_r| h ≤ Z_STEP`` and ``½ (n_p |f|/J) h² ≤ P_STEP``, ``f``
     estimated at the start; returns ``(n, h)``."""
@@ -271,7 +271,7 @@ def _n_steps(span, i_q, w, T_step, k, ld):
     return n, span / n
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     """One step of (E1)-(E5) from the state ``st = (i_d, i_q, ω_m, θ_e, E_in, E_R, E_B,
     E_L)`` over ``[t, t + h]``, with ``e0 = e^{jθ_e}`` and the node exponentials of
@@ -404,7 +404,7 @@ def _step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     return (i_d, i_q, w, th, e_in, e_R, e_B, e_L), e0
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _span_k(s, t, span, v, T_step, k, ld, e0):
     """:func:`_span` with the constants ``k`` of :func:`_constants` given."""
     st = _load(s)
@@ -417,13 +417,13 @@ def _span_k(s, t, span, v, T_step, k, ld, e0):
     return e0
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _load(s):
     """The state ``(i_d, i_q, ω_m, θ_e, E_in, E_R, E_B, E_L)`` of the record ``s``."""
     return (s["i_d"], s["i_q"], s["w_m"], s["theta_e"], s["E_in"], s["E_R"], s["E_B"], s["E_L"])
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _store(s, st):
     """Write the state ``st`` of :func:`_step` into the record ``s``."""
     s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = st[0], st[1], st[2], st[3]
@@ -431,7 +431,7 @@ def _store(s, st):
     s["w_L"] = st[2]
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, forceinline=True, error_model="numpy", fastmath=_FASTMATH)
 def _span(s, t, span, v_alpha, v_beta, T_step, p, e0):
     """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
     caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,
