@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 
 from pmsmlab.cli import experiment
@@ -15,10 +16,11 @@ from pmsmlab.cli.common import (
     flag,
     mechanics_from_args,
     note,
+    observer_from_args,
     plant_from_args,
     sensors_from_args,
 )
-from pmsmlab.cli.export import pil_names
+from pmsmlab.cli.export import check_cost, compare_costs, pil_names
 from pmsmlab.cli.options import DEFAULT_CONTROLLER
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
 from pmsmlab.params.validation import positive
@@ -76,6 +78,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             "sim": sim,
             "mechanics": mechanics_from_args(args),
             "sensors": sensors_from_args(args),
+            "observer": observer_from_args(args),
             **options,
         }
     with claimed(args) as od:
@@ -119,7 +122,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     plant_motor = experiment.plant_motor(args)
     mechanics = mechanics_from_args(args)
     sensors = sensors_from_args(args)
+    observer = observer_from_args(args)
     _warn_unstable(names, options, motor, inverter, scenario, plant_motor)
+    check_cost(names, args)  # refuse before anything runs
     with claimed(args) as od:
         res = compare(
             pil_names(names, args),
@@ -131,12 +136,19 @@ def cmd_compare(args: argparse.Namespace) -> int:
             plant_motor=plant_motor,
             mechanics=mechanics,
             sensors=sensors,
+            observer=observer,
             **options,
         )
         if not res.ok:
             od.status = "diverged"
+        if args.cost is not None:
+            run = dict(motor=motor, inverter=inverter, sim=sim, scenario=res.scenario)
+            run |= dict(plant_motor=plant_motor, mechanics=mechanics, sensors=sensors)
+            cost_table = compare_costs(names, args, run | {"options": options})
     print(res.table())
     print(res.limits_table())
+    if args.cost is not None:
+        print(cost_table)
     print(f"written to {args.out}")
     from pmsmlab.api import report_limiters
 
@@ -171,21 +183,36 @@ def cmd_tune(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    import json
-
     from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.control.pi_design import design_imc
 
     motor = motor_from_args(args.motor)
     positive("--f-sw", args.f_sw)
-    from pmsmlab.control.settings import PI_PRESETS
+    import warnings
+
+    from pmsmlab.control.pi_design import design_warnings
+    from pmsmlab.control.settings import PI_PRESETS, is_paper_motor, zero_ratio
+    from pmsmlab.errors import PmsmlabWarning
 
     factors = args.w_z_factor or list(PI_PRESETS.values())
     labels = ["PI-1", "PI-2"] if not args.w_z_factor else [f"PI(w_z={f:g}B/J)" for f in factors]
+    # the presets off the paper's motor keep the ratio w_z/w_cw of the paper's rule on its motor
+    by_ratio = not args.w_z_factor and not is_paper_motor(motor)
+    T_s = 1.0 / args.f_sw
     designs = [
-        design_imc(motor, w_ci=args.w_ci, w_cw=args.w_cw, w_z_factor=f, T_s=1.0 / args.f_sw)
+        design_imc(
+            motor,
+            w_ci=args.w_ci,
+            w_cw=args.w_cw,
+            w_z_factor=f,
+            T_s=T_s,
+            w_z=zero_ratio(f) * args.w_cw if by_ratio else None,
+        )
         for f in factors
     ]
+    for lab, d in zip(labels, designs, strict=True):
+        for line in design_warnings(motor, d, T_s):
+            warnings.warn(f"{lab}: {line}", PmsmlabWarning, stacklevel=2)
     rows = [
         {
             "loop": f"{lab}_speed",

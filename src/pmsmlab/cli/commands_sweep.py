@@ -19,6 +19,7 @@ from pmsmlab.cli.common import (
     executor_of,
     float_list,
     mechanics_from_args,
+    observer_from_args,
     plant_from_args,
     point_run_options,
     sensors_from_args,
@@ -57,8 +58,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pathlib import Path
-
     from pmsmlab.analysis.sweep import SweepSettings, run_sweep
     from pmsmlab.control.registry import parse_names
     from pmsmlab.engine.scenario_refs import sweep_operating_point
@@ -101,6 +100,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             scenario=scenario,
             mechanics=mechanics,
             sensors=sensors,
+            observer=observer_from_args(args),
         )
         write_sweep(result, out)
         failed = result.meta["failed_points"]

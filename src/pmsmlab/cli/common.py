@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import sys
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 
 from pmsmlab.errors import PmsmlabError
 
@@ -113,8 +115,6 @@ def point_run_options(args: argparse.Namespace, executor: str) -> dict:
     executor : str
         The checked executor (:func:`executor_of`).
     """
-    from pathlib import Path
-
     return {
         "executor": executor,
         "workers": args.workers,
@@ -160,8 +160,6 @@ def plant_from_args(args: argparse.Namespace):
     args : argparse.Namespace
         The parsed command line.
     """
-    import dataclasses
-
     from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.params import InverterParams, SimulationParams, load_toml
 
@@ -171,7 +169,7 @@ def plant_from_args(args: argparse.Namespace):
     changes: dict = {}
     if args.v_dc is not None:
         changes["V_dc"] = args.v_dc
-    for name in ("delay", "dead_time", "V_0", "r_on"):
+    for name in ("k_u", "delay", "dead_time", "V_0", "r_on"):
         if getattr(args, name, None) is not None:
             changes[name] = getattr(args, name)
     if changes:
@@ -208,8 +206,6 @@ def sensors_from_args(args: argparse.Namespace):
     args : argparse.Namespace
         Parsed options of a command that has the sensor options.
     """
-    import dataclasses
-
     from pmsmlab.params import SensorParams, load_toml
 
     sensors = (
@@ -220,6 +216,46 @@ def sensors_from_args(args: argparse.Namespace):
     names = ("N_lines", "tau_w", "adc_bits", "I_range", "sigma_i", "seed")
     changes = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
     return dataclasses.replace(sensors, **changes) if changes else sensors
+
+
+def observer_from_args(args: argparse.Namespace):
+    """The :class:`~pmsmlab.observers.config.ObserverConfig` of ``--observer`` (a kind, or
+    a TOML file's ``[observer]`` table), or None.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options of a command that has ``--observer``.
+    """
+    value = getattr(args, "observer", None)
+    if value is None:
+        return None
+    from pmsmlab.observers.config import KINDS, ObserverConfig, observer_from_mapping
+
+    if value.endswith(".toml"):
+        import tomllib
+
+        from pmsmlab.errors import ParameterError
+
+        try:
+            with open(value, "rb") as f:
+                data = tomllib.load(f)
+        except OSError as exc:
+            raise ParameterError("--observer", f"cannot read {value}: {exc.strerror}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ParameterError("--observer", f"{value} is not TOML: {exc}") from None
+        if "observer" not in data:
+            raise ParameterError("--observer", f"{value} has no [observer] table")
+        return observer_from_mapping(data["observer"])
+    if value not in KINDS or value == "encoder":
+        from pmsmlab.cli.options import OBSERVERS
+        from pmsmlab.errors import ParameterError
+
+        raise ParameterError(
+            "--observer",
+            f"unknown observer {value!r} (one of {', '.join(OBSERVERS)}, or a .toml file)",
+        )
+    return ObserverConfig(value)
 
 
 def controller_options(args: argparse.Namespace, names: Sequence[str]) -> dict:

@@ -14,7 +14,7 @@ from argparse import SUPPRESS
 from collections.abc import Callable, Sequence
 
 from pmsmlab import __version__
-from pmsmlab.cli import options, robustness, texts
+from pmsmlab.cli import envelope, options, robustness, texts
 from pmsmlab.cli.options import DEFAULT_CONTROLLER
 
 
@@ -76,7 +76,15 @@ def _simulate(p: argparse.ArgumentParser) -> None:
         help="repeat the run recorded in a simulation.json (scenario, controller, motors, "
         "inverter), to the bit",
     )
+    g.add_argument(
+        "--dyno-speed",
+        type=float,
+        metavar="W",
+        help="hold the shaft at W rad/s with a dynamometer, whatever the drive's torque "
+        "(it replaces the scenario's load; the CSV gains shaft_torque_Nm)",
+    )
     _plant(p)
+    options.add_observer(p)
     options.add_execution(p, points=False)
     options.add_output(p, "simulate")
     options.group(p, "output").add_argument(
@@ -108,9 +116,13 @@ def _compare(p: argparse.ArgumentParser) -> None:
     options.add_controllers(p, "pi-1,pi-2,mpc-1", several=True)
     options.add_experiment(p)
     _plant(p)
+    options.add_observer(p)
     options.add_execution(p, points=False)
     options.add_output(p, "compare")
     _pil(p)
+    from pmsmlab.cli.export import add_cost_options
+
+    add_cost_options(p)
     p.set_defaults(func=cmd_compare)
 
 
@@ -149,12 +161,19 @@ def _sweep(kind: str, default_ctrl: str) -> Callable[[argparse.ArgumentParser], 
         options.add_sweep(p, kind)
         options.add_experiment(p, scenario=False, trip=False)
         _plant(p)
+        options.add_observer(p)
         options.add_execution(p)
         options.add_output(p, kind)
         _pil(p)
         p.set_defaults(func=cmd_sweep, kind=kind)
 
     return build
+
+
+def _observers(p: argparse.ArgumentParser) -> None:
+    from pmsmlab.cli.observers import add_options
+
+    add_options(p)
 
 
 def _scenarios(p: argparse.ArgumentParser) -> None:
@@ -256,8 +275,10 @@ BUILDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "stiffness": _sweep("stiffness", "pi-1,pi-2,mpc-1"),
     "bode": _sweep("bode", "pi-1,pi-2,mpc-1,mpc-2"),
     "robustness": robustness.add_options,
+    "observers": _observers,
     "scenarios": _scenarios,
     "motors": _motors,
+    "envelope": envelope.add_options,
     "export": _export,
     "reproduce": _reproduce,
     "study": _study,

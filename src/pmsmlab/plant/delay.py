@@ -1,4 +1,4 @@
-"""The computation delay's line of αβ voltages (beyond.md, "Computation delay"): with a
+"""The computation delay's line of αβ voltages (docs/model.md, "Inverter non-idealities"): with a
 delay of ``N`` periods the plant applies the voltage computed ``N`` periods ago; the ones
 computed but not yet applied are held in the state record's ``pend_*`` and ``queue_*_j``
 fields (:mod:`pmsmlab.plant.state`).
@@ -13,7 +13,7 @@ import numba as nb
 
 
 @nb.njit(cache=True)
-def _delay_line(s, v_alpha, v_beta, n_delay):
+def delay_line(s, v_alpha, v_beta, n_delay):
     """Push the new αβ voltage (V) into the delay line of ``n_delay`` periods (1 …
     ``N_DELAY_MAX``) and return the one to apply now. The line is ``pend_*`` then
     ``queue_*_1 … queue_*_7`` (scalar record fields, so written out)."""

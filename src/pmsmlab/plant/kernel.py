@@ -1,6 +1,6 @@
 """The compiled plant: the dq motor and its mechanics integrated across one control period.
 
-Equations (model.md, "Plant"; beyond.md, "Motor" and "Mechanics"), parameters in the
+Equations (docs/model.md, "Plant", "Interior PMSM" and "Two-mass mechanics"), parameters in the
 records of :mod:`pmsmlab.plant.records`, state in :mod:`pmsmlab.plant.state`::
 
     L_d di_d/dt = v_d − R i_d + ω_r L_q i_q
@@ -26,9 +26,9 @@ integrated by classical RK4 (:mod:`pmsmlab.plant.rk4`) on a uniform grid of
 of the shaft; a salient motor or a two-mass shaft stays on RK4), and the ideal switched
 period by :func:`pmsmlab.plant.exact_period.exact_period` in one call. The energy integrals of
 :mod:`pmsmlab.plant.state` ride along (with either integrator), so the power balance of
-model.md can be checked on any run.
+docs/model.md can be checked on any run.
 
-The inverter (beyond.md, "Inverter"): with dead time or device drops
+The inverter (docs/model.md, "Inverter non-idealities"): with dead time or device drops
 (:mod:`pmsmlab.plant.deadtime`) a switched period is integrated across up to 13 intervals,
 each phase current's sign read at its leg's commanded edges from the state integrated up to
 there; the average model subtracts the period-mean error with the signs at the sample. The
@@ -71,12 +71,12 @@ from pmsmlab.plant import (
     svm,
     transforms,
 )
-from pmsmlab.plant.delay import _delay_line
+from pmsmlab.plant.delay import delay_line
 from pmsmlab.plant.dynamometer import integrate_dyno
 from pmsmlab.plant.exact import exact_rigid
 from pmsmlab.plant.exact_period import exact_period
 from pmsmlab.plant.load_eval import step_part
-from pmsmlab.plant.rk4 import _rk4_rigid, _rk4_two_mass
+from pmsmlab.plant.rk4 import rk4_rigid, rk4_two_mass
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
 from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 
@@ -147,19 +147,19 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
         n = max(1, int(math.ceil(span / h_max - 1e-9)))
         T_step = step_part(0.5 * (t + t_next), p, steps)
         if p.mech.two_mass:
-            _rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
+            rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         elif p.solver.exact:  # plant/exact.py (surface motor, rigid shaft); else RK4
             exact_rigid(s, t, span, v_alpha, v_beta, T_step, p)
         else:
-            _rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
+            rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         t = t_next
 
 
 @nb.njit(cache=True)
 def modulator_angle(theta_e: float, w_r: float, T_s: float, n_delay: int) -> float:
     """Angle (rad) at which the dq command is turned into αβ: the middle of the period in
-    which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (beyond.md, "Computation
-    delay").
+    which it is applied, ``θ_e + (N_delay + 1/2) ω_r T_s`` (docs/model.md, "Inverter
+    non-idealities", "Computation delay").
 
     Parameters
     ----------
@@ -337,7 +337,7 @@ def _alpha_beta(k, v_d, v_q, s, p):
     theta_mod = modulator_angle(s["theta_e"], p.motor.n_p * s["w_m"], T_s, inv.n_delay)
     v_alpha, v_beta = inverse_park(v_d, v_q, theta_mod)
     if inv.n_delay > 0:
-        v_alpha, v_beta = _delay_line(s, v_alpha, v_beta, inv.n_delay)
+        v_alpha, v_beta = delay_line(s, v_alpha, v_beta, inv.n_delay)
     return t0, v_alpha, v_beta
 
 
@@ -381,16 +381,9 @@ def exact_switched_step(k, v_d, v_q, x, p, steps, fine, log, row):
     that stays a call and one exit (the caller sends a non-finite command to
     :func:`period_step`, which returns ``BAD_COMMAND``).
 
-    Why a second function: every array argument of a numba function is reference-counted on
-    entry and exit (an atomic increment and decrement each) unless LLVM's reference-count
-    pruning proves the pair redundant, which it cannot across a call that may return an
-    error (in :func:`period_step`: the dead-time period, the RK4 interval, the average
-    model's error), a raising branch far from the entry, or when the decrefs are split over
-    several exits. Here the only callee, ``exact_period``, is inlined by LLVM
-    (``forceinline``, each instruction keeping its own floating-point flags) with its
-    several-step path, nothing raises (``error_model="numpy"``: the only divisors are
-    ``V_dc > 0`` and the hexagon's span when it exceeds ``V_dc``), and there is one exit; so
-    ``x, steps, fine, log`` cost nothing per period.
+    A second function because this one has a single exit, no callee that may return an
+    error (``exact_period`` is inlined) and nothing that raises (``error_model="numpy"``:
+    the only divisors are ``V_dc > 0`` and the hexagon's span when it exceeds ``V_dc``).
 
     Parameters
     ----------
@@ -417,9 +410,8 @@ def specialized(x, p, steps, fine, log, fn=None):
     """:func:`period_step` (or ``fn``, another function of the same arguments) compiled for
     the types of these arguments, as a callable that skips numba's per-call dispatch.
 
-    The dispatcher types every argument on every call (for a record array about 80 ns, for
-    a nested tuple 4 µs, against 2 µs for the period's integration), so an interpreted
-    loop resolves the overload once per run and calls its entry point. Call it with
+    The dispatcher types every argument on every call, so an interpreted loop resolves the
+    overload once per run and calls its entry point. Call it with
     arguments of exactly these types (``k, row`` ints, ``v_d, v_q`` floats, ``p`` packed).
 
     Parameters
