@@ -138,7 +138,7 @@ def test_1000_random_qps_warm_and_cold_as_daqps_model() -> None:
 def _sample_state(rng: np.random.Generator, n_delay: int) -> np.ndarray:
     u = rng.uniform(-250.0, 250.0, size=2 * (n_delay + 1))
     x_prev = [rng.uniform(-15, 15), rng.uniform(-15, 15), rng.uniform(-40, 40)]
-    return np.concatenate([u, x_prev, [float(rng.random() < 0.8)]])
+    return np.concatenate([u, x_prev, [float(rng.random() < 0.8), 0.0]])
 
 
 @pytest.mark.parametrize("name, delay", [("mpc-1c", 0), ("mpc-2c", 1)])
@@ -189,6 +189,28 @@ def test_large_step_compiled_equals_python(name: str, delay: int) -> None:
         rc.snapshot.controller_state, rp.snapshot.controller_state, atol=1e-9
     )
     assert c_c.flags == cp.flags
+
+
+@pytest.mark.parametrize("fw", ["voltage", "feedforward", "free"])
+def test_field_weakening_laws_compiled_equal_python(fw: str) -> None:
+    """Above the corner speed (an IPMSM of the library at 1.5x its rated speed, where
+    without field weakening it ends near 225 rad/s), each law gives the same run on both
+    paths."""
+    from pmsmlab.params.library import load_motor
+
+    motor = load_motor("motulator-ipmsm-2kw")
+    sc = large_step(w_ref=1.5 * motor.w_rated, T_L=0.0)
+    runs = {}
+    for engine in ("python", "compiled"):
+        ctrl = make_controller("mpc-1c", motor, fw=fw)
+        runs[engine] = (simulate(ctrl, sc, motor=motor, engine=engine), ctrl)
+    (rp, cp), (rc, c_c) = runs["python"], runs["compiled"]
+    assert rp.w_m[-1] > 230.0  # the law acts: the speed is beyond what "off" reaches
+    for sig in ("v_d", "v_q", "i_d", "i_q", "w_m"):
+        np.testing.assert_allclose(getattr(rc, sig), getattr(rp, sig), rtol=0.0, atol=1e-9)
+    assert np.array_equal(rc.flags, rp.flags)
+    np.testing.assert_allclose(c_c.get_state(), cp.get_state(), rtol=0.0, atol=1e-9)
+    assert (cp.get_state()[-1] != 0.0) == (fw == "voltage")  # the voltage law's state
 
 
 def test_failed_solves_flagged_held_and_warned_as_python() -> None:

@@ -22,6 +22,7 @@ failed sample's ``RuntimeWarning`` included).
 
 from __future__ import annotations
 
+import math
 import warnings
 import weakref
 from typing import Any, NamedTuple
@@ -31,11 +32,16 @@ import numpy as np
 
 from pmsmlab.control import daqp_c
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED, CompiledStep
+from pmsmlab.control.envelope_control import FW_FREE, FW_VOLTAGE, fw_step
 from pmsmlab.control.mpc import references
+from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_model import augmented_model, discrete_model_dq
 from pmsmlab.control.mpc_qp_build import active_summary, build_qp
 from pmsmlab.control.prediction import exact_model_dq
 from pmsmlab.packed import pack
+
+#: :func:`pmsmlab.control.mpc_envelope.free_weight` compiled (the same source).
+_free_weight = nb.njit(cache=True)(free_weight)
 
 
 class QPRecord(NamedTuple):
@@ -51,7 +57,8 @@ class QPState(NamedTuple):
     """The scalars of the constrained MPC's state: the previous measurement ``x_D(k−1)``
     (A, A, rad/s), ``started`` (1.0 once a step has run), ``ready`` (1.0 while DAQP's
     workspace holds the previous sample's working set) and ``first_failed`` (the first
-    sample without an optimum, −1 if none)."""
+    sample without an optimum, −1 if none) and the voltage field-weakening law's ``Δi_d``
+    ``x_fw`` (A)."""
 
     i_d: float = 0.0
     i_q: float = 0.0
@@ -59,6 +66,7 @@ class QPState(NamedTuple):
     started: float = 0.0
     ready: float = 0.0
     first_failed: float = -1.0
+    x_fw: float = 0.0
 
 
 @nb.njit(cache=True, inline="always")
@@ -126,10 +134,11 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     Parameters
     ----------
     c : tuple
-        ``(MPC coefficients, QPRecord, polygon rows (n, 2), weights (6,))``, packed.
+        ``(MPC coefficients, QPRecord, polygon rows (n, 2))``, packed.
     s : tuple
-        ``(QPState, history (d+1, 2), counters (7,), G, f, A_c, b_u, b_l, z, λ, solver
-        settings, problem, result, workspace, sense, meta)``, advanced in place.
+        ``(QPState, history (d+1, 2), counters (7,), weights (6,), G, f, A_c, b_u, b_l, z,
+        λ, solver settings, problem, result, workspace, sense, meta)``, advanced in place
+        (the ``free`` law writes the ``i_d`` weight, as the Python step does).
     k : int
         Sample index into ``w_ref``.
     i_d, i_q, w_m, theta_e : float
@@ -144,8 +153,9 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     flags : int
         ``LIMIT_VOLTAGE`` / ``LIMIT_CURRENT`` for active constraints, ``QP_FAILED``.
     """
-    mc, qc, poly, weights = c
-    st, h, counts, G, f, Acon, bu, bl, z, lam, settings, problem, result, work, sense, meta = s
+    mc, qc, poly = c
+    st, h, counts, weights, G, f, Acon, bu, bl, z, lam, settings, problem, result, work = s[:15]
+    sense, meta = s[15], s[16]
     st = st[0]
     mc = mc[0]
     qc = qc[0]
@@ -172,6 +182,10 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     u_prev = np.empty(2)
     u_prev[0] = h[0, 0]
     u_prev[1] = h[0, 1]
+    # field weakening: the i_d references (in place) and the free law's i_d weight
+    delta_min = qp_fw_reference(mc.fw, Y, i_d, i_q, w_r, st.x_fw, mc.drive)
+    if mc.fw == FW_FREE:
+        weights[0] = _free_weight(mc.lam_id, u_prev, mc.drive.U_max)
     dtheta = w_r * mc.T_s
     theta0 = theta_e + (d + 0.5) * dtheta
     build_qp(
@@ -225,6 +239,9 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
             counts[5] += 1 if z[0] > 1e-9 else 0
         v_d = h[0, 0] + z[1]
         v_q = h[0, 1] + z[2]
+        if mc.fw == FW_VOLTAGE:
+            v = math.hypot(v_d, v_q)
+            st.x_fw = fw_step(st.x_fw, v, mc.w_fw, w_r, mc.T_s, delta_min, mc.drive)
     for r in range(h.shape[0] - 1, 0, -1):
         h[r, 0] = h[r - 1, 0]
         h[r, 1] = h[r - 1, 1]
@@ -252,16 +269,19 @@ def compiled_step(ctrl: Any) -> CompiledStep:
         weakref.finalize(ctrl, daqp_c.release, bufs[2], bufs[4])
     problem, result, work, sense, meta = ctrl._daqp_c
     first = -1.0 if ctrl._first_failed is None else float(ctrl._first_failed)
-    st = pack(QPState(ctrl._i_d, ctrl._i_q, ctrl._w_m, float(ctrl._started), 0.0, first))
+    st = pack(
+        QPState(ctrl._i_d, ctrl._i_q, ctrl._w_m, float(ctrl._started), 0.0, first, ctrl._x_fw)
+    )
     nz = ctrl._f.shape[0]
     rec = pack(QPRecord(int(ctrl.n_delay), float(ctrl._hex_b), float(ctrl._poly_b)))
-    c = (ctrl._c, rec, ctrl._poly, ctrl._weights)
+    c = (ctrl._c, rec, ctrl._poly)
     z = np.zeros(nz)
     lam = np.zeros(ctrl._bu.shape[0])
     s = (
         st,
         ctrl._hist,
         ctrl._counts,
+        ctrl._weights,
         ctrl._G,
         ctrl._f,
         ctrl._Acon,
@@ -293,6 +313,7 @@ def finish(ctrl: Any, packed_state: np.ndarray) -> None:
     st = packed_state[0]
     ctrl._i_d, ctrl._i_q, ctrl._w_m = float(st["i_d"]), float(st["i_q"]), float(st["w_m"])
     ctrl._started = bool(st["started"])
+    ctrl._x_fw = float(st["x_fw"])
     ctrl._v_d, ctrl._v_q = float(ctrl._hist[0, 0]), float(ctrl._hist[0, 1])
     ctrl._ready = False
     first = int(st["first_failed"])
