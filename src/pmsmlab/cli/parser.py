@@ -24,6 +24,18 @@ def _command(module: str, name: str) -> Callable[[argparse.Namespace], int]:
     stay free of the parameter classes, the controllers and numba)."""
 
     def run(args: argparse.Namespace) -> int:
+        """Run the command (its module imported now).
+
+        Parameters
+        ----------
+        args : argparse.Namespace
+            The parsed options.
+
+        Returns
+        -------
+        int
+            The exit status.
+        """
         import importlib
 
         return getattr(importlib.import_module(f"pmsmlab.cli.{module}"), name)(args)

@@ -338,7 +338,7 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
     if sensed:
         fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)
     # a record controller's own step from Python; any other controller's Python step
-    own = compiled is not None and compiled.step is getattr(controller, "step_function", None)
+    own = compiled is not None and compiled.step is getattr(type(controller), "step_function", None)
     step = record_step if own else python_step
     return interpreted_loop(step, x, fns, stage), controller, None, None
 
