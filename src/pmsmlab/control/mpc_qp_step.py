@@ -22,6 +22,7 @@ failed sample's ``RuntimeWarning`` included).
 
 from __future__ import annotations
 
+import math
 import warnings
 import weakref
 from typing import Any, NamedTuple
@@ -38,6 +39,9 @@ from pmsmlab.control.mpc_model import augmented_model, discrete_model_dq
 from pmsmlab.control.mpc_qp_build import active_summary, build_qp
 from pmsmlab.control.prediction import exact_model_dq
 from pmsmlab.packed import pack
+
+#: :func:`pmsmlab.control.mpc_envelope.free_weight` compiled (the same source).
+_free_weight = nb.njit(cache=True)(free_weight)
 
 
 class QPRecord(NamedTuple):
@@ -129,10 +133,11 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     Parameters
     ----------
     c : tuple
-        ``(MPC coefficients, QPRecord, polygon rows (n, 2), weights (6,))``, packed.
+        ``(MPC coefficients, QPRecord, polygon rows (n, 2))``, packed.
     s : tuple
-        ``(QPState, history (d+1, 2), counters (7,), G, f, A_c, b_u, b_l, z, λ, solver
-        settings, problem, result, workspace, sense, meta)``, advanced in place.
+        ``(QPState, history (d+1, 2), counters (7,), weights (6,), G, f, A_c, b_u, b_l, z,
+        λ, solver settings, problem, result, workspace, sense, meta)``, advanced in place
+        (the ``free`` law writes the ``i_d`` weight, as the Python step does).
     k : int
         Sample index into ``w_ref``.
     i_d, i_q, w_m, theta_e : float
@@ -147,8 +152,9 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     flags : int
         ``LIMIT_VOLTAGE`` / ``LIMIT_CURRENT`` for active constraints, ``QP_FAILED``.
     """
-    mc, qc, poly, weights = c
-    st, h, counts, G, f, Acon, bu, bl, z, lam, settings, problem, result, work, sense, meta = s
+    mc, qc, poly = c
+    st, h, counts, weights, G, f, Acon, bu, bl, z, lam, settings, problem, result, work = s[:15]
+    sense, meta = s[15], s[16]
     st = st[0]
     mc = mc[0]
     qc = qc[0]
@@ -266,13 +272,14 @@ def compiled_step(ctrl: Any) -> CompiledStep:
     )
     nz = ctrl._f.shape[0]
     rec = pack(QPRecord(int(ctrl.n_delay), float(ctrl._hex_b), float(ctrl._poly_b)))
-    c = (ctrl._c, rec, ctrl._poly, ctrl._weights)
+    c = (ctrl._c, rec, ctrl._poly)
     z = np.zeros(nz)
     lam = np.zeros(ctrl._bu.shape[0])
     s = (
         st,
         ctrl._hist,
         ctrl._counts,
+        ctrl._weights,
         ctrl._G,
         ctrl._f,
         ctrl._Acon,
