@@ -22,7 +22,6 @@ failed sample's ``RuntimeWarning`` included).
 
 from __future__ import annotations
 
-import math
 import warnings
 import weakref
 from typing import Any, NamedTuple
@@ -39,9 +38,6 @@ from pmsmlab.control.mpc_model import augmented_model, discrete_model_dq
 from pmsmlab.control.mpc_qp_build import active_summary, build_qp
 from pmsmlab.control.prediction import exact_model_dq
 from pmsmlab.packed import pack
-
-#: :func:`pmsmlab.control.mpc_envelope.free_weight` compiled (the same source).
-_free_weight = nb.njit(cache=True)(free_weight)
 
 
 class QPRecord(NamedTuple):
