@@ -29,6 +29,8 @@ def test_extending_example_runs(capsys):
 
 
 def test_extending_user_controller_file_runs_on_the_command_line(tmp_path, monkeypatch, capsys):
+    """The commands of docs/extending.md run (a smoke test: files, names, row counts); the
+    example controller's numbers are checked in :func:`test_extending_example_runs`."""
     text = (DOCS / "extending.md").read_text(encoding="utf-8")
     (source,) = re.findall(r"```python my_ctrl.py\n(.*?)```", text, flags=re.S)
     (commands,) = re.findall(

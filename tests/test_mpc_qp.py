@@ -367,7 +367,14 @@ def test_cli_bad_input_one_line_exit_2(args, field, tmp_path, capsys) -> None:
 
 
 def test_cli_large_step_compare(tmp_path, capsys) -> None:
+    """The command line's ``compare`` of MPC-1c on ``large-step`` writes the large-signal
+    figures the Python API computes for the same run (their values are checked in
+    ``tests/test_large_step.py``: hexagon use 1.0, the current limit, rise time)."""
+    import csv
+
     from pmsmlab.cli.main import main
+    from pmsmlab.params import SimulationParams
+    from pmsmlab.report.compare import compare
 
     assert (
         main(
@@ -390,4 +397,20 @@ def test_cli_large_step_compare(tmp_path, capsys) -> None:
         == 0
     )
     out = capsys.readouterr().out
-    assert "hexagon use max" in out and (tmp_path / "limits.csv").exists()
+    assert "hexagon use max" in out
+    with (tmp_path / "limits.csv").open() as fh:
+        (row,) = csv.DictReader(fh)
+    api = compare(
+        ["mpc-1c"],
+        "large-step",
+        tmp_path / "api",
+        sim=SimulationParams(modulation="average"),
+        formats=("png",),
+        i_max=15.0,
+        prediction="exact",
+    )
+    lim = api.limits["mpc-1c"]
+    assert float(row["hexagon_use_max"]) == pytest.approx(lim.hexagon_use_max, abs=1e-9)
+    assert float(row["peak_i_A"]) == pytest.approx(lim.peak_i_A, rel=1e-6)
+    assert float(row["t_90_s"]) == pytest.approx(lim.t_90_s, rel=1e-6)
+    assert float(row["peak_i_A"]) <= 15.0 * 1.01

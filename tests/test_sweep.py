@@ -83,9 +83,14 @@ def test_bode_measured_equals_predicted(bode):
 def test_high_frequency_stiffness_is_inertia_alone(stiffness):
     m = MotorParams()
     inertia_db = 20 * math.log10(abs(2j * math.pi * 200.0 * m.J + m.B_m))
-    for r in stiffness:
-        if r["frequency_hz"] == 200.0 and r["controller"] in ("PI-1", "PI-2"):
-            assert abs(r["stiffness_db"] - inertia_db) < 1.0
+    at_200 = {
+        r["controller"]: r["stiffness_db"]
+        for r in stiffness
+        if r["frequency_hz"] == 200.0 and r["controller"] in ("PI-1", "PI-2")
+    }
+    assert set(at_200) == {"PI-1", "PI-2"}, "the sweep has no 200 Hz point of a PI"
+    for name, db in at_200.items():
+        assert abs(db - inertia_db) < 1.0, (name, db, inertia_db)
 
 
 def test_paper_claims_on_the_measured_sweeps(stiffness, bode):

@@ -394,7 +394,11 @@ def test_bad_input_one_line_exit_2_before_any_work(tmp_path, capsys, args, optio
     assert not out.exists()
 
 
-def test_command_writes_csv_json_figures_and_report(tmp_path, capsys):
+def test_command_writes_csv_json_figures_and_report(study, tmp_path, capsys):
+    """The command writes the study's table (the numbers the Python API gives, compared here
+    row by row with the module's ``study``; the tests above check those numbers against the
+    linear predictions, simulated sweeps and an independent ripple integration), its
+    claims, figures and the report."""
     out = tmp_path / "sw"
     assert (
         main(
@@ -416,6 +420,13 @@ def test_command_writes_csv_json_figures_and_report(tmp_path, capsys):
     with (out / "switching.csv").open() as fh:
         table = list(csv.DictReader(fh))
     assert len(table) == 2 * 2 * 2
+    for r in table:
+        api = _row(study, float(r["f_sw_hz"]), r["controller"], r["tuning"])
+        for key in ("bandwidth_hz", "ripple_rms_a", "stiffness_2hz_db"):
+            if math.isnan(api[key]):
+                assert r[key] in ("", "nan"), (key, r)
+            else:
+                assert float(r[key]) == pytest.approx(api[key], rel=1e-6), (key, r)
     meta = json.loads((out / "switching.json").read_text())
     assert {c["id"] for c in meta["claims"]} >= {"S1", "S2"}
     for key in ("bandwidth_hz", "ripple_rms_a", "budget_fraction"):

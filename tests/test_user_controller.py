@@ -101,6 +101,8 @@ def test_file_controller_equals_the_same_design_built_in(ctrl_file, tmp_path):
 
 
 def test_compare_with_a_file_controller(ctrl_file, tmp_path, capsys):
+    """A smoke test of ``compare`` with a file controller; that controller's numbers equal the
+    same design built in (:func:`test_file_controller_equals_the_same_design_built_in`)."""
     out = tmp_path / "cmp"
     assert (
         main(
