@@ -126,16 +126,11 @@ def simulate(
 
     Examples
     --------
-    MPC-1 on the first half second of the paper's tracking run (speed step to 10 rad/s at
-    t = 0), sampled at the 1 ms control period:
-
     >>> from pmsmlab.control.registry import make_controller
     >>> from pmsmlab.engine.scenario import tracking
-    >>> result = simulate(make_controller("mpc-1"), tracking(t_end=0.5))
-    >>> result.status, result.w_m.shape
-    ('ok', (500,))
-    >>> round(float(result.w_m[-1]), 3)  # rad/s
-    10.0
+    >>> result = simulate(make_controller("mpc-1"), tracking(t_end=0.5))  # 500 periods of 1 ms
+    >>> result.status, result.w_m.shape, round(float(result.w_m[-1]), 3)  # w_m in rad/s
+    ('ok', (500,), 10.0)
     """
     motor, inverter, sim, mechanics, sensors = _check_args(
         controller, scenario, motor, inverter, sim, start, mechanics, sensors
