@@ -14,10 +14,31 @@ from argparse import SUPPRESS
 from collections.abc import Callable, Sequence
 
 from pmsmlab import __version__
-from pmsmlab.cli import options, robustness, texts
-from pmsmlab.cli.commands_run import DEFAULT_CONTROLLER, cmd_compare, cmd_simulate, cmd_tune
-from pmsmlab.cli.commands_sweep import cmd_reproduce, cmd_study_switching, cmd_sweep
-from pmsmlab.cli.experiment import cmd_scenarios
+from pmsmlab.cli import envelope, options, robustness, texts
+from pmsmlab.cli.options import DEFAULT_CONTROLLER
+
+
+def _command(module: str, name: str) -> Callable[[argparse.Namespace], int]:
+    """The command function ``name`` of ``pmsmlab.cli.<module>``, imported when the command
+    runs (building the parser imports no command module: ``--help`` and argument errors
+    stay free of the parameter classes, the controllers and numba)."""
+
+    def run(args: argparse.Namespace) -> int:
+        import importlib
+
+        return getattr(importlib.import_module(f"pmsmlab.cli.{module}"), name)(args)
+
+    run.__name__ = run.__qualname__ = name
+    return run
+
+
+cmd_simulate = _command("commands_run", "cmd_simulate")
+cmd_compare = _command("commands_run", "cmd_compare")
+cmd_tune = _command("commands_run", "cmd_tune")
+cmd_reproduce = _command("commands_sweep", "cmd_reproduce")
+cmd_study_switching = _command("commands_sweep", "cmd_study_switching")
+cmd_sweep = _command("commands_sweep", "cmd_sweep")
+cmd_scenarios = _command("experiment", "cmd_scenarios")
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter):
@@ -63,6 +84,7 @@ def _simulate(p: argparse.ArgumentParser) -> None:
         "(it replaces the scenario's load; the CSV gains shaft_torque_Nm)",
     )
     _plant(p)
+    options.add_observer(p)
     options.add_execution(p, points=False)
     options.add_output(p, "simulate")
     options.group(p, "output").add_argument(
@@ -94,9 +116,13 @@ def _compare(p: argparse.ArgumentParser) -> None:
     options.add_controllers(p, "pi-1,pi-2,mpc-1", several=True)
     options.add_experiment(p)
     _plant(p)
+    options.add_observer(p)
     options.add_execution(p, points=False)
     options.add_output(p, "compare")
     _pil(p)
+    from pmsmlab.cli.export import add_cost_options
+
+    add_cost_options(p)
     p.set_defaults(func=cmd_compare)
 
 
@@ -135,12 +161,19 @@ def _sweep(kind: str, default_ctrl: str) -> Callable[[argparse.ArgumentParser], 
         options.add_sweep(p, kind)
         options.add_experiment(p, scenario=False, trip=False)
         _plant(p)
+        options.add_observer(p)
         options.add_execution(p)
         options.add_output(p, kind)
         _pil(p)
         p.set_defaults(func=cmd_sweep, kind=kind)
 
     return build
+
+
+def _observers(p: argparse.ArgumentParser) -> None:
+    from pmsmlab.cli.observers import add_options
+
+    add_options(p)
 
 
 def _scenarios(p: argparse.ArgumentParser) -> None:
@@ -242,8 +275,10 @@ BUILDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "stiffness": _sweep("stiffness", "pi-1,pi-2,mpc-1"),
     "bode": _sweep("bode", "pi-1,pi-2,mpc-1,mpc-2"),
     "robustness": robustness.add_options,
+    "observers": _observers,
     "scenarios": _scenarios,
     "motors": _motors,
+    "envelope": envelope.add_options,
     "export": _export,
     "reproduce": _reproduce,
     "study": _study,

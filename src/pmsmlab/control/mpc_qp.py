@@ -35,23 +35,34 @@ does not return an optimum (exit flag < 1) the previous input is held, the sampl
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from importlib.metadata import PackageNotFoundError, version
-from typing import Any
+from typing import Any, NamedTuple
 
 import daqp
 import numpy as np
 
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED, LinearController
+from pmsmlab.control.base import (
+    LIMIT_CURRENT,
+    LIMIT_VOLTAGE,
+    QP_FAILED,
+    CompiledStep,
+    LinearController,
+)
 from pmsmlab.control.constraints import (
     hexagon_bound,
     polygon_bound,
     polygon_rows,
 )
+from pmsmlab.control.envelope_control import FW_FREE, FW_HEADROOM, FW_VOLTAGE, fw_step
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
+from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
+from pmsmlab.control.mpc_qp_step import compiled_step as compiled_qp_step
+from pmsmlab.control.mpc_qp_step import start_state
 from pmsmlab.control.mtpa import mtpa_i_d
 from pmsmlab.control.settings import ConstrainedMPCSettings
 from pmsmlab.errors import ParameterError
@@ -67,6 +78,7 @@ RHO_Q = 1e4
 RHO_L = 1e5
 
 
+@functools.cache
 def _daqp_version() -> str:
     try:
         return version("daqp")
@@ -86,12 +98,53 @@ def _check_size(N: int, M: int, n_sides: int) -> None:
         )
 
 
+class QPConstants(NamedTuple):
+    """The constant data of the constrained MPC's QP (module docstring): the weights
+    ``[λ_id, λ_ω, γ_vd, γ_vq, ρ_q, ρ_l]``, the hexagon's edge distance ``hex_b`` (V, a
+    hair inside ``(1 − margin) V_dc/√3`` so a solution on an edge stays inside), the
+    inscribed current polygon's unit normals ``poly`` (``n_sides × 2``) and its bound
+    ``poly_b`` (A)."""
+
+    weights: np.ndarray
+    hex_b: float
+    poly: np.ndarray
+    poly_b: float
+
+
+def qp_constants(
+    settings: Any, V_dc: float, n_sides: int, i_max: float, margin: float
+) -> QPConstants:
+    """The :class:`QPConstants` of a constrained MPC.
+
+    Parameters
+    ----------
+    settings : ConstrainedMPCSettings
+        The weights.
+    V_dc : float
+        DC-link voltage (V).
+    n_sides : int
+        Sides of the current polygon.
+    i_max : float
+        The current limit |i_dq| (A): the setting, or the motor's ``I_max``.
+    margin : float
+        The hexagon margin in ``[0, 1)``: the setting, or the inscribed circle at ``U_max``.
+    """
+    s = settings
+    return QPConstants(
+        weights=np.array([s.lam_id, s.lam_w, s.gam_vd, s.gam_vq, RHO_Q, RHO_L]),
+        hex_b=hexagon_bound(V_dc, margin) * (1.0 - 1e-9),
+        poly=polygon_rows(n_sides),
+        poly_b=polygon_bound(i_max, n_sides),
+    )
+
+
 class ConstrainedMPC(MPC):
     """The paper's MPC with hexagon voltage and soft current constraints (module docstring).
 
-    Its step is written in Python (DAQP is called through its Python interface), so the
-    engine runs it through the interpreted loop; the parent gives the model, the settings
-    and the linear model of the unconstrained law.
+    Its :meth:`step` is written in Python (DAQP called through its Python interface); the
+    engine's compiled loop runs the same step compiled (:meth:`compiled_step`, DAQP's C
+    solver called from it); the parent gives the model, the settings and the linear model
+    of the unconstrained law.
 
     Parameters
     ----------
@@ -124,6 +177,9 @@ class ConstrainedMPC(MPC):
 
     reads_angle = True
     settings_class = ConstrainedMPCSettings
+    #: The field weakening's headroom: the hexagon beyond its inscribed circle takes the
+    #: command's ripple.
+    headroom = FW_HEADROOM
 
     def __init__(
         self,
@@ -135,10 +191,19 @@ class ConstrainedMPC(MPC):
         V_dc: float = 540.0,
         n_delay: int = 0,
         n_sides: int = 12,
+        U_max: float | None = None,
         **options: Any,
     ) -> None:
-        super().__init__(motor, T_s, name=name, preview=preview, settings=settings, **options)
+        super().__init__(
+            motor, T_s, name=name, preview=preview, settings=settings, U_max=U_max, **options
+        )
         self.V_dc = positive("mpc.V_dc", V_dc)
+        self.current_limit = float(motor.I_max if self.options.i_max is None else self.i_max)
+        if self.options.margin is None:  # the inscribed circle at U_max = k_u V_dc/√3
+            U = self.coef.drive.U_max / (1.0 - self.headroom)
+            self.hexagon_margin = max(0.0, 1.0 - U / (self.V_dc / math.sqrt(3.0)))
+        else:
+            self.hexagon_margin = float(self.margin)
         if isinstance(n_delay, bool) or not isinstance(n_delay, int) or n_delay < 0:
             raise ParameterError("mpc.n_delay", f"must be a whole number >= 0, got {n_delay!r}")
         if isinstance(n_sides, bool) or not isinstance(n_sides, int) or n_sides < 3:
@@ -166,10 +231,13 @@ class ConstrainedMPC(MPC):
         self._bu = np.zeros(nz + rows)
         self._bl = np.full(nz + rows, -INF)
         self._bl[0] = 0.0  # s >= 0
-        self._poly = polygon_rows(self.n_sides)
-        self._poly_b = polygon_bound(self.i_max, self.n_sides)
-        self._hex_b = hexagon_bound(self.V_dc, self.margin) * (1.0 - 1e-9)
-        self._weights = np.array([self.lam_id, self.lam_w, self.gam_vd, self.gam_vq, RHO_Q, RHO_L])
+        self.qp = qp_constants(
+            self.options, self.V_dc, self.n_sides, self.current_limit, self.hexagon_margin
+        )
+        self._poly = self.qp.poly
+        self._poly_b = self.qp.poly_b
+        self._hex_b = self.qp.hex_b
+        self._weights = self.qp.weights
         self._u_prev = np.zeros(2)
         self._i_base = np.zeros(2)
         self._model = daqp.Model()
@@ -188,6 +256,7 @@ class ConstrainedMPC(MPC):
         # not converged (counts over the run since the last reset)
         self._counts = np.zeros(7, dtype=np.int64)
         self._first_failed: int | None = None
+        self._x_fw = 0.0  # the voltage law's Δi_d (A)
 
     # ---- the per-sample QP -----------------------------------------------------------
 
@@ -226,15 +295,7 @@ class ConstrainedMPC(MPC):
         """``x(k+d|k)`` from the measured augmented state and the ``d`` committed commands;
         sets ``i(k+d|k)`` (the measured currents plus the predicted Δ currents) as the
         base of the current predictions."""
-        self._i_base[0], self._i_base[1] = i_d, i_q
-        x0 = x
-        h = self._hist
-        d = self.n_delay
-        for j in range(d):
-            # increment applied during [k+j, k+j+1]: u(k−d+j) − u(k−d+j−1)
-            x0 = A @ x0 + B @ (h[d - 1 - j] - h[d - j])
-            self._i_base += x0[:2]
-        return x0
+        return start_state(A, B, x, self._hist, self.n_delay, i_d, i_q, self._i_base)
 
     def _solve(self) -> tuple[np.ndarray | None, int, np.ndarray]:
         m = self._model
@@ -278,6 +339,10 @@ class ConstrainedMPC(MPC):
         x0 = self._start_state(x, A, B, i_d, i_q)
         self._set_reference(w_ref, k, k + 1 + self.n_delay, i_q)
         self._u_prev[0], self._u_prev[1] = self._v_d, self._v_q
+        drive, law = self.coef.drive, self.coef.fw
+        delta_min = qp_fw_reference(law, self._Y, i_d, i_q, w_r, self._x_fw, drive)
+        if law == FW_FREE:
+            self._weights[0] = free_weight(self.lam_id, self._u_prev, drive.U_max)
         dtheta = w_r * self.T_s
         build_qp(
             A,
@@ -300,6 +365,9 @@ class ConstrainedMPC(MPC):
             self._bu,
         )
         z, iters, lam = self._solve()
+        if law == FW_VOLTAGE and z is not None:
+            v = math.hypot(self._v_d + z[1], self._v_q + z[2])
+            self._x_fw = fw_step(self._x_fw, v, self.w_fw, w_r, self.T_s, delta_min, drive)
         return self._record(k, z, iters, lam, i_d, i_q, w_m)
 
     @property
@@ -367,14 +435,21 @@ class ConstrainedMPC(MPC):
         self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
         return v_d, v_q
 
+    def compiled_step(self) -> CompiledStep:
+        """This step compiled, calling DAQP's C solver (:mod:`pmsmlab.control.mpc_qp_step`),
+        on this controller's state."""
+        return compiled_qp_step(self)
+
     # ---- state, linear model, description ---------------------------------------------
 
     def get_state(self) -> np.ndarray:
-        """``[u(k−1), ..., u(k−d−1) (2 each), i_d(k−1), i_q(k−1), ω_m(k−1), started]``
-        (V, A, A, rad/s); the solver's warm start is not part of it (the next solve after a
-        :meth:`set_state` starts cold, with the same solution)."""
+        """``[u(k−1), ..., u(k−d−1) (2 each), i_d(k−1), i_q(k−1), ω_m(k−1), started,
+        Δi_d]`` (V, A, A, rad/s, -, A: the voltage law's state); the solver's warm start is
+        not part of it (the next solve after a :meth:`set_state` starts cold, with the same
+        solution)."""
+        started = 1.0 if self._started else 0.0
         return np.concatenate(
-            [self._hist.ravel(), [self._i_d, self._i_q, self._w_m, 1.0 if self._started else 0.0]]
+            [self._hist.ravel(), [self._i_d, self._i_q, self._w_m, started, self._x_fw]]
         )
 
     def set_state(self, state: np.ndarray) -> None:
@@ -383,16 +458,17 @@ class ConstrainedMPC(MPC):
         Parameters
         ----------
         state : numpy.ndarray
-            ``2 (n_delay + 1) + 4`` entries.
+            ``2 (n_delay + 1) + 5`` entries.
         """
         s = np.asarray(state, dtype=float)
-        n = 2 * (self.n_delay + 1) + 4
+        n = 2 * (self.n_delay + 1) + 5
         if s.shape != (n,):
             raise ParameterError("mpc.state", f"must have {n} entries, got shape {s.shape}")
-        self._hist[:] = s[: n - 4].reshape(-1, 2)
+        self._hist[:] = s[: n - 5].reshape(-1, 2)
         self._v_d, self._v_q = float(self._hist[0, 0]), float(self._hist[0, 1])
-        self._i_d, self._i_q, self._w_m = (float(v) for v in s[n - 4 : n - 1])
-        self._started = bool(s[n - 1])
+        self._i_d, self._i_q, self._w_m = (float(v) for v in s[n - 5 : n - 2])
+        self._started = bool(s[n - 2])
+        self._x_fw = float(s[n - 1])
         self._ready = False
 
     def unconstrained(self) -> MPC:
@@ -408,6 +484,7 @@ class ConstrainedMPC(MPC):
             "preview": self.use_preview,
             "prediction": self.prediction,
             "v_max": 1e12,
+            "fw": "off",
         }
         if self.n_delay == 0:
             return MPC(self.motor, self.T_s, name=self.name, **kw)
@@ -440,13 +517,14 @@ class ConstrainedMPC(MPC):
             preview=self.use_preview,
             v_max=None,
             V_dc=self.V_dc,
-            i_max=self.i_max,
-            margin=self.margin,
+            i_max=self.current_limit,
+            fw=self.fw,
+            margin=self.hexagon_margin,
             n_delay=self.n_delay,
             n_sides=self.n_sides,
             constraints=(
-                f"SVM hexagon of V_dc (margin {self.margin:g}) over M steps; "
-                f"|i_dq| <= {self.i_max:g} A ({self.n_sides}-gon, soft) over "
+                f"SVM hexagon of V_dc (margin {self.hexagon_margin:g}) over M steps; "
+                f"|i_dq| <= {self.current_limit:g} A ({self.n_sides}-gon, soft) over "
                 "N steps"
             ),
             solver=f"DAQP {_daqp_version()}",
