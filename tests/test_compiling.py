@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import numba
+import pytest
 
 from pmsmlab import compiling
 
@@ -67,6 +68,7 @@ def test_a_first_run_with_an_empty_numba_cache_says_it_compiles(tmp_path):
     assert first.startswith("pmsmlab: compiling the simulator (first run only, about "), first
 
 
+@pytest.mark.slow
 def test_a_warm_run_says_nothing_about_compiling(tmp_path):
     cmd = [sys.executable, "-m", "pmsmlab.cli.main", *RUN]
     for i in range(2):  # the first may compile (a fresh tree); the second loads

@@ -17,6 +17,7 @@ def port_map():
         yield p
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[c.args for c in CASES])
 def test_case(case, port_map, tmp_path):
     make_files(tmp_path)

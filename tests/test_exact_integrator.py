@@ -59,6 +59,7 @@ def test_collocation_constants_are_the_gauss_legendre_ones():
         np.testing.assert_allclose(exact.AB_GL @ c**q, want, rtol=0, atol=1e-15)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("modulation", ["switched", "average"])
 def test_exact_matches_a_tighter_reference_with_every_load_term(modulation):
     """0.4 s from rest with load steps, a sinusoid and both speed terms: solve_ivp at rtol

@@ -58,6 +58,7 @@ def _run(load, n, per_period):
     return x[0], fine
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "load",
     [

@@ -38,6 +38,7 @@ def tracking_reference():
     return reference_run(MOTOR, INV, V_DQ, lambda t, w: float(sc.load(t, w)), n)
 
 
+@pytest.mark.slow
 def test_switched_run_matches_tight_reference(tracking_runs, tracking_reference):
     """3 s of the tracking load profile, open-loop voltage, switched: solve_ivp (DOP853,
     rtol 1e-10, one call per switching interval) on the αβ-frame model."""
@@ -50,6 +51,7 @@ def test_switched_run_matches_tight_reference(tracking_runs, tracking_reference)
         assert err < 1e-6, (name, err)
 
 
+@pytest.mark.slow
 def test_power_balance_closes(tracking_runs):
     """1.5(v_d i_d + v_q i_q) = 1.5R|i|² + d/dt(0.75 L_e|i|²) + B ω² + T_L ω + d/dt(½Jω²)."""
     _, sw, _ = tracking_runs
@@ -92,6 +94,7 @@ def test_locked_rotor_step_is_the_rl_response(modulation, integrator):
     np.testing.assert_allclose(res.i_d, expected, atol=1e-9 * v_d / MOTOR.R)
 
 
+@pytest.mark.slow
 def test_average_and_switched_agree_within_ripple(tracking_runs):
     """Sampled at the zero-vector centre, the switched currents stay within the ripple of
     the average model's."""

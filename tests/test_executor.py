@@ -92,6 +92,7 @@ def _points(n: int, **extra: Any) -> list[dict[str, Any]]:
 # --- executors -------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_serial_process_and_local_dask_agree_including_a_failure() -> None:
     points = _points(6, fail_at=0.5)
     runs = {

@@ -174,6 +174,7 @@ def test_disk_full_while_writing_keeps_the_earlier_files(tmp_path, capsys, monke
 # --- a killed worker process -------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_killed_worker_fails_cleanly_and_the_rerun_resumes(tmp_path):
     out = tmp_path / "sweep"
     proc = _start(SWEEP + ["--workers", "2", "--out", str(out)], tmp_path)
@@ -243,6 +244,7 @@ def test_ctrl_c_in_simulate_writes_the_run_so_far(tmp_path):
     assert manifest["status"] == "interrupted" and not (out / ".pmsmlab.lock").exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_a_sweep_then_resume(tmp_path):
     out = tmp_path / "sweep"
     proc = _start(SWEEP + ["--workers", "1", "--out", str(out)], tmp_path)
@@ -260,6 +262,7 @@ def test_ctrl_c_in_a_sweep_then_resume(tmp_path):
     assert f"{done} from cache" in stdout
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_compare(tmp_path):
     out = tmp_path / "cmp"
     proc = _start(
@@ -274,6 +277,7 @@ def test_ctrl_c_in_compare(tmp_path):
     assert not (out / ".pmsmlab.lock").exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_reproduce_keeps_the_points(tmp_path):
     out = tmp_path / "repro"
     proc = _start(
@@ -308,6 +312,7 @@ def _free_port() -> int:
     return port
 
 
+@pytest.mark.slow
 def test_dask_scheduler_dies_mid_sweep(tmp_path):
     from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.errors import PmsmlabError

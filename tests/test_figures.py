@@ -95,6 +95,7 @@ def _sweep(kind: str) -> tuple[SweepResult, list[dict]]:
     return SweepResult(SweepSettings(kind=kind), [], {}, meta), rows
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["stiffness", "bode"])
 def test_sweep_figures(drawn, tmp_path, kind):
     result, rows = _sweep(kind)
@@ -102,6 +103,7 @@ def test_sweep_figures(drawn, tmp_path, kind):
     _check(drawn)
 
 
+@pytest.mark.slow
 def test_trace_figure(drawn, tmp_path):
     t = np.arange(0, 0.6, 1e-3)
     s = np.sin(2 * np.pi * 10 * t)
@@ -153,6 +155,7 @@ def _robustness() -> RobustnessResult:
     return RobustnessResult(settings, [{}] * 31, rows, [], {})
 
 
+@pytest.mark.slow
 def test_robustness_figures(drawn, tmp_path):
     result = _robustness()
     robustness_mod.band_figure(result, 0, tmp_path / "bands")
@@ -161,6 +164,7 @@ def test_robustness_figures(drawn, tmp_path):
     _check(drawn)
 
 
+@pytest.mark.slow
 def test_switching_figures(drawn, tmp_path):
     rows = []
     for f in (500.0, 1000.0, 2000.0, 4000.0, 8000.0):

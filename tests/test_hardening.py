@@ -94,6 +94,7 @@ def test_api_claims_the_folder_too(tmp_path):
 # --- item 7: two runs into one folder --------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_concurrent_bode_runs_one_is_refused(tmp_path):
     out = tmp_path / "bode"
     args = [
@@ -463,6 +464,7 @@ def test_recovery_is_na_for_load_steps_after_the_end(tmp_path, capsys):
     assert row.split().count(NOT_AVAILABLE) == 4  # dip and recovery of both load steps
 
 
+@pytest.mark.slow
 def test_cached_count_never_exceeds_the_points(tmp_path, capsys):
     args = [
         "stiffness",

@@ -138,6 +138,7 @@ def reference_run(inv, v_dq, n_periods, T_L=lambda t, w: 0.0):
     return out, most
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "inv",
     [
@@ -395,6 +396,7 @@ def _clamped_reference(inv, v_dq, n_periods, clamp=True):
     return out, clamps
 
 
+@pytest.mark.slow
 def test_zero_current_clamping_left_out_costs_little():
     """The engine holds the sign read at each edge through its dead window (docs/model.md).
     Against a reference with zero-current clamping (open loop from rest, 0.3 s, 5 µs, 36
@@ -418,6 +420,7 @@ def test_zero_current_clamping_left_out_costs_little():
         assert np.max(np.abs(getattr(res, name) - plain[:, j])) / rng < 1e-8
 
 
+@pytest.mark.slow
 def test_dead_time_on_an_interior_pmsm_matches_the_flux_model():
     """The same bridge on the saliency motor (L_d 30 mH, L_q 50 mH): the engine against
     test_ipmsm's stationary-frame flux model (ψ_αβ as state) with this file's bridge,

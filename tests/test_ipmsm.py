@@ -126,6 +126,7 @@ def ipm_run():
     return seq, simulate(OpenLoop(sequence=seq), sc, motor=IPM)
 
 
+@pytest.mark.slow
 def test_ipmsm_switched_matches_flux_model(ipm_run):
     """0.6 s of open-loop IPMSM (L_d 30 mH, L_q 50 mH) with load steps, switched SVM:
     solve_ivp (DOP853, rtol 1e-10, one call per switching interval) on the flux model."""
@@ -150,6 +151,7 @@ def test_ipmsm_power_balance_closes(ipm_run):
     assert abs(residual) < 1e-6 * x["E_in"]
 
 
+@pytest.mark.slow
 def test_ipmsm_replay_matches_an_independent_simulator():
     """A replayed, varying dq voltage sequence through an independent modulator (carrier
     comparison) and the flux model agrees with the engine within the SVM ripple (1 % of

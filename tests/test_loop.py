@@ -176,6 +176,7 @@ def test_the_compiled_loop_is_one_per_step_and_cached():
     assert a.py_func.__qualname__ != b.py_func.__qualname__
 
 
+@pytest.mark.slow
 def test_a_second_process_loads_the_loop_from_the_cache():
     """The loop compiled with a step here (or loaded from the cache) is loaded from numba's
     cache by a fresh process, not compiled again."""

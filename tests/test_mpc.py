@@ -104,6 +104,7 @@ def test_gain_is_least_squares_solution(N: int, M: int, w_r: float) -> None:
         )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("N, M", [(8, 2), (1, 1), (4, 3), (6, 6)])
 def test_fused_increment_equals_matrix_formula(N: int, M: int) -> None:
     """The step's increment (the normal equations written out; for M = 2 in scalars)

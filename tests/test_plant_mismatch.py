@@ -14,6 +14,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 from reference import rhs_alpha_beta
 from scipy.integrate import solve_ivp
 
@@ -114,6 +115,7 @@ def test_equal_plant_is_the_same_run_to_the_bit(tmp_path):
     ).read_bytes()
 
 
+@pytest.mark.slow
 def test_mismatched_plant_dips_move_the_right_way_and_match_a_reference(tmp_path):
     sc = resolve_scenario("tracking")
     nominal = simulate(make_controller("pi-1", NOMINAL), sc, NOMINAL)

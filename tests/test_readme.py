@@ -36,6 +36,7 @@ def test_the_readme_has_runnable_blocks_and_every_skip_says_why():
     assert all(r for _, _, r in BLOCKS if r is not None)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("line, code, reason", BLOCKS, ids=[f"README.md:{b[0]}" for b in BLOCKS])
 def test_readme_block_runs(line, code, reason, tmp_path):
     if reason is not None:

@@ -170,6 +170,7 @@ def run(tmp_path_factory):
     return out, code, stdout, seconds
 
 
+@pytest.mark.slow
 def test_exit_status_and_terminal_output(run):
     out, code, stdout, _ = run
     assert code == 0
@@ -180,6 +181,7 @@ def test_exit_status_and_terminal_output(run):
     assert re.search(r"^\d+ hold, \d+ do not hold, \d+ not comparable$", stdout, re.M)
 
 
+@pytest.mark.slow
 def test_every_promised_csv_exists_with_its_columns(run):
     out = run[0]
     for name, cols in CSV_FILES.items():
@@ -191,6 +193,7 @@ def test_every_promised_csv_exists_with_its_columns(run):
         assert rows, name
 
 
+@pytest.mark.slow
 def test_every_promised_json_exists_with_its_keys(run):
     out = run[0]
     for name, keys in JSON_FILES.items():
@@ -199,6 +202,7 @@ def test_every_promised_json_exists_with_its_keys(run):
         assert not missing, (name, missing)
 
 
+@pytest.mark.slow
 def test_every_figure_is_a_png_and_an_svg(run):
     out = run[0]
     for stem in FIGURES:
@@ -208,6 +212,7 @@ def test_every_figure_is_a_png_and_an_svg(run):
     assert not list(out.rglob("*.tmp")), "no temporary file left behind"
 
 
+@pytest.mark.slow
 def test_run_json_lists_files_that_exist(run):
     out = run[0]
     meta = json.loads((out / "run.json").read_text())
@@ -275,6 +280,7 @@ class _Links(HTMLParser):
             self._cell.append(data)
 
 
+@pytest.mark.slow
 def test_html_is_self_contained_and_links_only_existing_files(run):
     out = run[0]
     text = (out / "report.html").read_text(encoding="utf-8")
@@ -293,6 +299,7 @@ def test_html_is_self_contained_and_links_only_existing_files(run):
     assert {f"{s}.png" for s in FIGURES} - {"evidence/pi1_5rad_s/bode.png"} <= set(imgs)
 
 
+@pytest.mark.slow
 def test_html_has_the_sections_in_order_and_a_verdict_in_every_claim_row(run):
     out = run[0]
     text = (out / "report.html").read_text(encoding="utf-8")
@@ -333,6 +340,7 @@ def test_html_has_the_sections_in_order_and_a_verdict_in_every_claim_row(run):
             assert f'href="#evidence-{c.slug}"' in text
 
 
+@pytest.mark.slow
 def test_markdown_carries_the_same_claims_and_relative_links(run):
     out = run[0]
     md = (out / "report.md").read_text(encoding="utf-8")
@@ -366,6 +374,7 @@ def _results(out: Path) -> dict[str, object]:
     return got
 
 
+@pytest.mark.slow
 def test_rerun_comes_from_the_caches(run):
     out, _, first_stdout, first_s = run
     first = _results(out)
@@ -380,6 +389,7 @@ def test_rerun_comes_from_the_caches(run):
     assert _results(out) == first
 
 
+@pytest.mark.slow
 def test_single_file_report_embeds_the_figures(run):
     out = run[0]
     code, _, _ = _run(out, "--single-file")  # from the caches: only the report is new

@@ -233,6 +233,7 @@ def test_one_period_delay_destabilizes_mpc1_on_every_draw_and_mpc1d_compensates(
 # -- executors ---------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_same_seed_same_csv_on_every_executor(tmp_path):
     args = [
         "robustness",
@@ -307,6 +308,7 @@ def test_bad_input_is_one_line_exit_2_before_any_work(tmp_path, capsys, argv, fl
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_command_writes_csv_json_figures_and_report(tmp_path, capsys):
     out = tmp_path / "r"
     assert (

@@ -149,6 +149,7 @@ def test_every_part_evaluates_as_written_by_hand(tmp_path):
     assert sc.events == (0.05, 0.2, 0.45)
 
 
+@pytest.mark.slow
 def test_the_load_reaches_the_plant(tmp_path):
     """Rotor free, no torque from the motor (k_e → 0, no friction): J dω/dt = −T_L(t), so
     ω(t_k) = −∫T_L/J, integrated here by adaptive quadrature between the samples with every
@@ -228,6 +229,7 @@ def test_scenarios_command_lists_the_shipped_files(capsys):
     assert "tracking.toml" in out
 
 
+@pytest.mark.slow
 def test_from_result_repeats_the_run_to_the_bit(tmp_path, capsys):
     f = _write_full(tmp_path)
     a, b = tmp_path / "a", tmp_path / "b"

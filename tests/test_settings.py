@@ -457,6 +457,7 @@ def test_make_controller_takes_a_settings_object():
         registry.make_controller("mpc-1", settings=s)
 
 
+@pytest.mark.slow
 def test_controller_file_in_a_sweep_and_its_json_records_the_settings(tmp_path):
     f = tmp_path / "pi.toml"
     f.write_text("[controller]\nw_ci = 300.0\n")

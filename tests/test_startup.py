@@ -34,6 +34,7 @@ def _position_start(theta, lock=False, n=1000):
     return 0, math.nan, s, pl
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("theta", np.linspace(-3.0, 3.0, 7))
 def test_initial_position_with_polarity(theta):
     """From any rotor angle, with the guess 0: done within 0.3 s, the angle within 1°, the

@@ -120,6 +120,7 @@ def test_paper_claims_on_the_measured_sweeps(stiffness, bode):
             assert lag("MPC-2", f) < lag("MPC-1", f)
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_serial_numbers():
     s = SweepSettings(kind="bode", frequencies=(5.0, 40.0))
     a = rows(run_sweep(s, ["mpc-1"], executor="serial", progress=False))
@@ -128,6 +129,7 @@ def test_dask_local_cluster_gives_the_serial_numbers():
         assert ra["gain_db"] == rb["gain_db"] and ra["phase_deg"] == rb["phase_deg"]
 
 
+@pytest.mark.slow
 def test_sweep_killed_half_way_resumes(tmp_path):
     out = tmp_path / "st"
     n = 30  # enough points (a few seconds) that the kill lands half-way even on a busy machine
@@ -185,6 +187,7 @@ def test_sweep_user_errors(argv, needle, tmp_path, capsys):
     assert needle in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_cli_writes_files_and_traces(tmp_path, capsys):
     assert (
         main(

@@ -97,6 +97,7 @@ def test_held_pi_above_nyquist_is_flagged_not_a_crash():
     assert sw.nyquist_violation("pi-1", "held", 200.0) == ""  # 628 < 628.3
 
 
+@pytest.mark.slow
 def test_unstable_design_is_a_row(study):
     r = _row(study, 16000.0, "MPC-1", "held")
     assert r["status"].startswith("unstable: spectral radius") and r["spectral_radius"] >= 1
@@ -182,6 +183,7 @@ def test_stiffness_and_bandwidth_spot_checked_by_simulated_sweeps(f_sw, controll
 
 
 # ------------------------------------------------------------------ ripple
+@pytest.mark.slow
 def test_ripple_falls_as_one_over_f_sw(study):
     for name in ("PI-1", "MPC-1"):
         e = claims.ripple_exponent(study.rows, name, "redesigned")
@@ -284,6 +286,7 @@ def test_ripple_refuses_a_window_longer_than_the_run():
 
 
 # ------------------------------------------------------------------ budget, loss
+@pytest.mark.slow
 def test_budget_and_loss_proxy(study):
     r = _row(study, 16000.0, "MPC-1", "redesigned")
     assert r["N"] == 128 and r["step_median_us"] > 0
@@ -341,6 +344,7 @@ def test_claim_pi_matches_mpc():
     )
 
 
+@pytest.mark.slow
 def test_study_answer_from_the_data(study):
     by = {c.claim.statement.split(" matches")[0]: c for c in claims.switching_claims(study.rows)}
     assert by["PI-1 (redesigned)"].verdict.verdict == HOLDS
@@ -394,6 +398,7 @@ def test_bad_input_one_line_exit_2_before_any_work(tmp_path, capsys, args, optio
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_command_writes_csv_json_figures_and_report(study, tmp_path, capsys):
     """The command writes the study's table (the numbers the Python API gives, compared here
     row by row with the module's ``study``; the tests above check those numbers against the
@@ -437,6 +442,7 @@ def test_command_writes_csv_json_figures_and_report(study, tmp_path, capsys):
     assert (out / "report.md").exists()
 
 
+@pytest.mark.slow
 def test_held_pi_above_nyquist_recorded_when_both_tunings_asked(tmp_path, capsys):
     out = tmp_path / "sw100"
     assert (
@@ -478,6 +484,7 @@ def test_process_pool_gives_the_same_rows_but_the_timings():
     assert text(a) == text(b)
 
 
+@pytest.mark.slow
 def test_python_loop_flag_gives_the_same_rows_but_the_timings(tmp_path, monkeypatch):
     """``--python-loop`` reaches the study (the option every simulating command takes):
     the same table as the compiled loop, apart from the measured step timings."""
@@ -498,6 +505,7 @@ def test_python_loop_flag_gives_the_same_rows_but_the_timings(tmp_path, monkeypa
 
 
 # ------------------------------------------------------------------ bandwidth with its peak
+@pytest.mark.slow
 def test_4khz_mpc_held_row_shows_its_resonance_and_the_bench_check(study):
     """The small-signal bandwidth of MPC-1 with the paper's gains at 4 kHz (122.5 Hz) sits
     above a resonance near 86 Hz; at the bench's ±1 rad/s the voltage limiter acts around
@@ -519,6 +527,7 @@ def test_4khz_mpc_held_row_shows_its_resonance_and_the_bench_check(study):
     assert "voltage limiter acts at" in cell[4][0]
 
 
+@pytest.mark.slow
 def test_bench_check_agrees_with_the_small_signal_bandwidth_where_no_limiter_acts(study):
     for r in study.rows:
         if r["status"] == "ok" and not r["bench_limiters"]:
@@ -536,6 +545,7 @@ def _resonant_bandwidths_named(text: str, rows) -> None:
                 assert text[i + len(shown) :].startswith(" (peak +"), text[i - 80 : i + 40]
 
 
+@pytest.mark.slow
 def test_no_bandwidth_of_a_resonant_curve_without_its_peak(study, tmp_path, capsys):
     from pmsmlab.report.builder import build_document
     from pmsmlab.report.render import render_markdown

@@ -222,6 +222,7 @@ def window(r: SimulationResult, lo: float, hi: float) -> np.ndarray:
     return (r.t >= lo - 1e-9) & (r.t < hi - 1e-9)
 
 
+@pytest.mark.slow
 def test_compare_writes_runs_figure_and_table(runs) -> None:
     res, out = runs
     assert res.ok
@@ -254,6 +255,7 @@ def test_compare_writes_runs_figure_and_table(runs) -> None:
     assert "PI-1" in table and "MPC-1" in table and res.table() == table
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["pi-1", "pi-2", "mpc-1"])
 def test_every_controller_reaches_the_reference_with_i_d_near_zero(runs, name) -> None:
     r = runs[0].results[name]
@@ -263,6 +265,7 @@ def test_every_controller_reaches_the_reference_with_i_d_near_zero(runs, name) -
         assert np.max(np.abs(r.i_d[window(r, lo, hi)])) < I_D_SETTLED, (lo, hi)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["pi-1", "mpc-1"])
 def test_pi1_and_mpc_recover_within_1pct_before_the_next_event(runs, name) -> None:
     m = runs[0].metrics[name]
@@ -275,6 +278,7 @@ def test_pi1_and_mpc_recover_within_1pct_before_the_next_event(runs, name) -> No
     assert m.recoveries_s[0] < 0.2 and m.recoveries_s[1] < 0.2
 
 
+@pytest.mark.slow
 def test_pi2_does_not_recover_within_the_second_after_a_load_step(runs) -> None:
     m = runs[0].metrics["pi-2"]
     r = runs[0].results["pi-2"]
@@ -291,6 +295,7 @@ def test_pi2_does_not_recover_within_the_second_after_a_load_step(runs) -> None:
     assert all(d2 > d1 for d1, d2 in zip(pi1.dips_rad_s, m.dips_rad_s, strict=True))
 
 
+@pytest.mark.slow
 def test_mpc_dips_less_than_pi1_at_each_load_step(runs) -> None:
     mpc = runs[0].metrics["mpc-1"]
     pi1 = runs[0].metrics["pi-1"]
@@ -299,6 +304,7 @@ def test_mpc_dips_less_than_pi1_at_each_load_step(runs) -> None:
         assert d_mpc < d_pi
 
 
+@pytest.mark.slow
 def test_limiters_bind_only_at_start_up(runs) -> None:
     # The voltage limit acts in the first periods of the 0 -> 10 rad/s step (PI-1 2, PI-2 1,
     # MPC-1 13 periods) and never at the load steps; the i_q limit (20 A) never.

@@ -99,6 +99,7 @@ def open_loop_run():
     return simulate(OpenLoop(-30.0, 110.0), sc, motor=MOTOR, mechanics=SHAFT)
 
 
+@pytest.mark.slow
 def test_two_mass_switched_matches_solve_ivp(open_loop_run):
     """0.5 s, IPMSM on an elastic shaft, load steps on the load side, switched SVM: solve_ivp
     (DOP853, rtol 1e-10, one call per switching interval) on the independent model."""
@@ -246,6 +247,7 @@ def test_linear_model_of_a_stiff_shaft_tends_to_the_rigid_one():
         assert abs(stiff.load_speed(f, load=True) - want) < 1e-3 * abs(want)
 
 
+@pytest.mark.slow
 def test_cli_mechanics_file(tmp_path, capsys):
     from pmsmlab.cli.main import main
 

@@ -122,6 +122,7 @@ def test_compare_with_a_file_controller(ctrl_file, tmp_path, capsys):
     assert "MY-PI" in (out / "metrics.csv").read_text()
 
 
+@pytest.mark.slow
 def test_sweep_workers_and_dask_give_the_serial_numbers(ctrl_file, tmp_path):
     """On the command line (`stiffness --workers 2`, `--dask local`): the same CSV; through
     the API the same doubles."""
@@ -154,6 +155,7 @@ def test_sweep_workers_and_dask_give_the_serial_numbers(ctrl_file, tmp_path):
     assert op["reference"] == f"{ctrl_file.resolve()}:make" and len(op["source_sha256"]) == 64
 
 
+@pytest.mark.slow
 def test_editing_the_file_invalidates_its_cached_points(ctrl_file, tmp_path, capsys):
     out = tmp_path / "st"
     argv = SWEEP + ["--controllers", f"{ctrl_file}:make", "--serial", "--out", str(out)]
