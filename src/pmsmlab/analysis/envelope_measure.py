@@ -23,12 +23,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pmsmlab.analysis.envelope import torque_envelope
 from pmsmlab.control.base import Controller
+from pmsmlab.engine.scenario import Scenario, SpeedReference
+from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.simulation import SimulationParams
 from pmsmlab.params.validation import non_negative, positive
+from pmsmlab.plant.dynamometer import Dynamometer
 
 #: The speed reference above the held speed: ``ω_ref = (1 + a) ω_m + b`` with
 #: ``(a, b) = (0.2, 10 rad/s)``: far enough that every built-in controller's speed loop
@@ -105,11 +109,6 @@ def measured_torque(
     -------
     MeasuredTorque
     """
-    from pmsmlab.analysis.envelope import torque_envelope
-    from pmsmlab.engine.scenario import Scenario, SpeedReference
-    from pmsmlab.engine.simulate import simulate
-    from pmsmlab.plant.dynamometer import Dynamometer
-
     w = non_negative("envelope.speed", w)
     t_run = positive("envelope.t_run", t_run)
     if T_RAMP >= (1.0 - WINDOW) * t_run:

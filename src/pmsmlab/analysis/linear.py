@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pmsmlab.analysis.fw_operating import fw_operating_point
+from pmsmlab.analysis.observer_linear import closed_loop_with_observer, observer_model
 from pmsmlab.analysis.plant_linear import (
     LINEAR_STATES,
     OperatingPoint,
@@ -273,8 +275,6 @@ def linear_closed_loop(
     """
     law = getattr(controller, "fw_law", "off")
     if law in ("voltage", "feedforward"):  # the d current the field weakening settles to
-        from pmsmlab.analysis.fw_operating import fw_operating_point
-
         model = controller.reference_model  # type: ignore[attr-defined]
         op = fw_operating_point(motor, inverter, w_m, T_L, law, model, mechanics)
     else:
@@ -282,8 +282,6 @@ def linear_closed_loop(
     plant = linearize_plant(motor, inverter, op, mechanics)
     lin = controller.linearize(op.i_d, op.i_q, op.w_m)
     if observer is not None:
-        from pmsmlab.analysis.observer_linear import closed_loop_with_observer, observer_model
-
         obs = observer_model(observer, motor, inverter, op)
         A, B, row = closed_loop_with_observer(plant, lin, inverter.n_delay, obs, op)
         return ClosedLoop(

@@ -28,6 +28,7 @@ import numpy as np
 
 from pmsmlab.analysis.plant_linear import OperatingPoint, PlantModel
 from pmsmlab.control.base import LinearController
+from pmsmlab.observers import injection, ortega, reduced_order
 
 __all__ = ["ObserverModel", "closed_loop_with_observer", "observer_model"]
 
@@ -59,8 +60,6 @@ def observer_model(config, motor, inverter, op: OperatingPoint) -> ObserverModel
     op : OperatingPoint
         The operating point (speed, sampled current).
     """
-    from pmsmlab.observers import injection, ortega, reduced_order
-
     m = config.motor or motor
     T_s = inverter.T_s
     a = (inverter.n_delay + 0.5) * m.n_p * T_s

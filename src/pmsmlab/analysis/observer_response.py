@@ -26,7 +26,9 @@ from typing import Any
 import numpy as np
 
 from pmsmlab import __version__
+from pmsmlab.analysis.bandwidth import speed_bandwidth
 from pmsmlab.analysis.executor import run_simulation_points
+from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.metrics import tracking_metrics
 from pmsmlab.analysis.observer_points import motor_data, motor_of
 from pmsmlab.analysis.sweep_point import (
@@ -140,9 +142,6 @@ def response_rows(
     executor, workers, cache_dir, progress
         As for :func:`pmsmlab.analysis.executor.run_points`.
     """
-    from pmsmlab.analysis.bandwidth import speed_bandwidth
-    from pmsmlab.analysis.linear import linear_closed_loop
-
     sim = SimulationParams(modulation=modulation, integrator=integrator)
     settings = SweepSettings(
         kind="stiffness",

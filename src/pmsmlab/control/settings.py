@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from pmsmlab.errors import ParameterError
+from pmsmlab.params.motor import MotorParams
 from pmsmlab.params.plain import plain_dict
 from pmsmlab.params.validation import finite, non_negative, positive
 
@@ -437,8 +438,6 @@ def is_paper_motor(motor: Any) -> bool:
     motor : Motor or None
         Either motor form; None stands for the paper's.
     """
-    from pmsmlab.params.motor import MotorParams
-
     if motor is None:
         return True
     paper = MotorParams()
@@ -454,8 +453,6 @@ def zero_ratio(factor: float) -> float:
     factor : float
         The rule's factor (6000 for PI-1, 300 for PI-2).
     """
-    from pmsmlab.params.motor import MotorParams
-
     paper = MotorParams()
     return factor * paper.B_m / paper.J / PISettings.w_cw
 

@@ -21,6 +21,8 @@ from pmsmlab.engine.observer_hooks import (
     to_controller,
 )
 from pmsmlab.observers import if_start, ortega, position, reduced_order
+from pmsmlab.observers.if_start import IfSettings
+from pmsmlab.observers.position import PositionSettings
 from pmsmlab.plant.transforms import park
 
 __all__ = ["START_HOOKS", "start_stage"]
@@ -126,9 +128,6 @@ def start_stage(config, motor, inverter, mem, est, c, s) -> tuple:
     c, s : numpy.ndarray
         The observer's coefficient and state records.
     """
-    from pmsmlab.observers.if_start import IfSettings
-    from pmsmlab.observers.position import PositionSettings
-
     mem[0:2] = 0.0
     mem[RING:] = 0.0
     mem[8], mem[11] = 0.0, -1.0

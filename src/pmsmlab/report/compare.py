@@ -42,6 +42,7 @@ from pmsmlab.engine.scenario_refs import resolve_scenario
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.errors import PmsmlabError, SimulationDiverged
 from pmsmlab.files import atomic_write_text, csv_rows_text, json_text
+from pmsmlab.observers.config import with_model
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -195,7 +196,6 @@ def compare(
         raise PmsmlabError(f"controllers: {', '.join(dupes)} given more than once")
     sc = resolve_scenario(scenario)
     motor = motor or MotorParams()
-    from pmsmlab.observers.config import with_model
 
     inverter = inverter or InverterParams()
     check_options(names, options)

@@ -22,7 +22,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pmsmlab.analysis.observer_protocol import COLUMNS, ProtocolResult
+from pmsmlab.analysis.observer_response import FREQUENCIES, MARGINAL, RESPONSE_COLUMNS
 from pmsmlab.files import csv_rows_text, json_text
 from pmsmlab.observers.config import MODEL_BASED
 from pmsmlab.report.builder import DataFile, StudyFigure, StudyReport, rows_table
@@ -36,6 +39,7 @@ from pmsmlab.report.study import (
     format_claims,
     number,
 )
+from pmsmlab.report.style import color, new_figure, save_figure
 
 CSV = "observers.csv"
 RESPONSE_CSV = "response.csv"
@@ -140,8 +144,6 @@ def _unusable(t: Tables):
 
 
 def _prediction(t: Tables):
-    from pmsmlab.analysis.observer_response import FREQUENCIES, MARGINAL
-
     rows = [r for r in t.response if r["max_pole"] < MARGINAL]
     if not rows:
         raise NotComparableError("no linearly stable loop in the response table")
@@ -232,10 +234,7 @@ def error_figure(result: ProtocolResult, observer: str, stem: Path) -> list[Path
     stem : Path
         Output path without suffix.
     """
-    from pmsmlab.report.style import color, new_figure, save_figure
-
     fig, axes = new_figure(1, 1, figsize=(7, 3.6), layout="constrained")
-    import numpy as np
 
     ax = np.atleast_1d(axes).ravel()[0]
     rows = [
@@ -272,8 +271,6 @@ def observers_report(result: ProtocolResult, command: str) -> tuple[StudyReport,
     command : str
         The command line that regenerates it.
     """
-    from pmsmlab.analysis.observer_response import RESPONSE_COLUMNS
-
     claims = evaluate(Tables(result.rows, result.response), catalogue())
     lowest = [
         {k: r[k] for k in ("observer", "controller", "parameter_error", "lowest_stable_speed_pu")}
