@@ -48,18 +48,20 @@ ALLOWED = {
     "plant": {"params"},
     # the observers: settings, records and compiled steps on the plant's records
     "observers": {"params", "plant"},
-    # the engine drives the Controller interface, which lives in control/base.py
-    "engine": {"params", "plant", "control.base"},
+    # the engine drives the Controller interface, which lives in control/base.py, and runs
+    # an observer's step in the loop
+    "engine": {"params", "plant", "observers", "control.base"},
     "control": {"params", "plant"},
-    "analysis": {"params", "plant", "engine", "control"},
+    "analysis": {"params", "plant", "observers", "engine", "control"},
     # the record of a run (controller reference, scenario, motors) that --from-result replays
     "runs": {"params", "plant", "engine", "control"},
-    "report": {"params", "plant", "engine", "control", "analysis", "runs"},
+    "report": {"params", "plant", "observers", "engine", "control", "analysis", "runs"},
     # C export of the built-in controllers, its host build (PIL) and its cost on a target
     "export": {"params", "plant", "engine", "control"},
     "cli": {
         "params",
         "plant",
+        "observers",
         "engine",
         "control",
         "analysis",
@@ -69,7 +71,17 @@ ALLOWED = {
         "runs",
         "export",
     },
-    "api": {"params", "plant", "engine", "control", "analysis", "report", "outdir", "runs"},
+    "api": {
+        "params",
+        "plant",
+        "observers",
+        "engine",
+        "control",
+        "analysis",
+        "report",
+        "outdir",
+        "runs",
+    },
 }
 
 
