@@ -16,7 +16,17 @@ import numba as nb
 def delay_line(s, v_alpha, v_beta, n_delay):
     """Push the new αβ voltage (V) into the delay line of ``n_delay`` periods (1 …
     ``N_DELAY_MAX``) and return the one to apply now. The line is ``pend_*`` then
-    ``queue_*_1 … queue_*_7`` (scalar record fields, so written out)."""
+    ``queue_*_1 … queue_*_7`` (scalar record fields, so written out).
+
+    Parameters
+    ----------
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    v_alpha, v_beta
+        The αβ voltage computed this period (V).
+    n_delay
+        Delay in periods, 1 … ``N_DELAY_MAX``.
+    """
     v_a, v_b = s["pend_alpha"], s["pend_beta"]
     if n_delay == 1:
         s["pend_alpha"], s["pend_beta"] = v_alpha, v_beta

@@ -234,7 +234,13 @@ def exact_rigid(s, t, span, v_alpha, v_beta, T_step, p):
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def interval_constants(p):
     """The motor's and shaft's constants of (E1)-(E5), once per call (or per period):
-    ``R, L, n_p, k_e, B_M, 1/L, 1/J, λ_m, a, g_e, 1/a, 1/R, lock``."""
+    ``R, L, n_p, k_e, B_M, 1/L, 1/J, λ_m, a, g_e, 1/a, 1/R, lock``.
+
+    Parameters
+    ----------
+    p
+        The packed plant record (:mod:`pmsmlab.plant.records`).
+    """
     m, me = p.motor, p.mech
     R, L, n_p, k_e = m.R, m.L_d, m.n_p, m.k_e
     iL = 1.0 / L
@@ -247,7 +253,15 @@ def interval_constants(p):
 def exp_nodes(a, h):
     """``e^{−a c_k h}`` at the three nodes and ``e^{−a h}``. The outer nodes are symmetric
     about the middle, ``c_{1,3} = 1/2 ∓ S15``: one series for the middle and one for the
-    offset give all three (no division)."""
+    offset give all three (no division).
+
+    Parameters
+    ----------
+    a
+        The currents' decay rate ``R/L`` (1/s).
+    h
+        Step (s).
+    """
     E2 = exp_near(0.5 * a * h)
     Em, Ep = exp_pair(a * S15 * h)
     return E2 * Ep, E2, E2 * Em, E2 * E2
@@ -256,7 +270,23 @@ def exp_nodes(a, h):
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def n_substeps(span, i_q, w, T_step, k, ld):
     """Steps of a call: ``|a + jω_r| h ≤ Z_STEP`` and ``½ (n_p |f|/J) h² ≤ P_STEP``, ``f``
-    estimated at the start; returns ``(n, h)``."""
+    estimated at the start; returns ``(n, h)``.
+
+    Parameters
+    ----------
+    span
+        Interval length (s).
+    i_q
+        q current at the start (A).
+    w
+        Mechanical speed at the start (rad/s).
+    T_step
+        The load's step part at the interval's start (N m).
+    k
+        The constants of :func:`interval_constants`.
+    ld
+        The load record (``p.load``).
+    """
     n_p, k_e, B_M, iJ, a, lock = k[2], k[3], k[4], k[6], k[8], k[12]
     w_r = n_p * w
     rate2 = a * a + w_r * w_r
@@ -275,7 +305,29 @@ def n_substeps(span, i_q, w, T_step, k, ld):
 def collocation_step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     """One step of (E1)-(E5) from the state ``st = (i_d, i_q, ω_m, θ_e, E_in, E_R, E_B,
     E_L)`` over ``[t, t + h]``, with ``e0 = e^{jθ_e}`` and the node exponentials of
-    :func:`exp_nodes`; returns the new state and ``e^{jθ_e}`` of the end."""
+    :func:`exp_nodes`; returns the new state and ``e^{jθ_e}`` of the end.
+
+    Parameters
+    ----------
+    st
+        The state at ``t`` (A, A, rad/s, rad, J, J, J, J).
+    e0
+        ``e^{jθ_e}`` at ``t``.
+    t
+        Start time (s).
+    h
+        Step (s).
+    v
+        Stationary-frame voltage ``v_α + j v_β`` (V).
+    T_step
+        The load's step part at the interval's start (N m).
+    k
+        The constants of :func:`interval_constants`.
+    ld
+        The load record (``p.load``).
+    E1, E2, E3, Ee
+        The node exponentials of :func:`exp_nodes`.
+    """
     R, L, n_p, B_M, iL, iJ, lam, a, g_e, ia, iR = (
         k[0],
         k[1],
@@ -419,13 +471,27 @@ def _span_k(s, t, span, v, T_step, k, ld, e0):
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def load_state(s):
-    """The state ``(i_d, i_q, ω_m, θ_e, E_in, E_R, E_B, E_L)`` of the record ``s``."""
+    """The state ``(i_d, i_q, ω_m, θ_e, E_in, E_R, E_B, E_L)`` of the record ``s``.
+
+    Parameters
+    ----------
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    """
     return (s["i_d"], s["i_q"], s["w_m"], s["theta_e"], s["E_in"], s["E_R"], s["E_B"], s["E_L"])
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
 def store_state(s, st):
-    """Write the state ``st`` of :func:`collocation_step` into the record ``s``."""
+    """Write the state ``st`` of :func:`collocation_step` into the record ``s``.
+
+    Parameters
+    ----------
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    st
+        The state of :func:`collocation_step`.
+    """
     s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = st[0], st[1], st[2], st[3]
     s["E_in"], s["E_R"], s["E_B"], s["E_L"] = st[4], st[5], st[6], st[7]
     s["w_L"] = st[2]
@@ -435,5 +501,23 @@ def store_state(s, st):
 def exact_span(s, t, span, v_alpha, v_beta, T_step, p, e0):
     """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
     caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,
-    carried as the product of the steps' rotations."""
+    carried as the product of the steps' rotations.
+
+    Parameters
+    ----------
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    t
+        Start time (s).
+    span
+        Interval length (s).
+    v_alpha, v_beta
+        Constant αβ voltage (V).
+    T_step
+        The load's step part at the interval's start (N m).
+    p
+        The packed plant record (:mod:`pmsmlab.plant.records`).
+    e0
+        ``e^{jθ_e}`` at the start.
+    """
     return _span_k(s, t, span, complex(v_alpha, v_beta), T_step, interval_constants(p), p.load, e0)

@@ -77,7 +77,25 @@ def _rigid_stage(t, h, a0, a1, a2, k, s0, c0, v_alpha, v_beta, T_step, p):
 @nb.njit(cache=True)
 def rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
     """``n`` RK4 steps of size ``h`` (s) from time ``t`` at constant αβ voltage, rigid
-    shaft, on the state record ``s`` in place (scalar locals: no allocation per call)."""
+    shaft, on the state record ``s`` in place (scalar locals: no allocation per call).
+
+    Parameters
+    ----------
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    t
+        Start time (s).
+    h
+        Step (s).
+    n
+        Number of steps.
+    v_alpha, v_beta
+        Constant αβ voltage (V).
+    T_step
+        The load's step part at the interval's start (N m).
+    p
+        The packed plant record (:mod:`pmsmlab.plant.records`).
+    """
     a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
     e0, e1, e2, e3 = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
     for _ in range(n):
@@ -153,7 +171,25 @@ def _two_mass_stage(t, h, a0, a1, a2, a4, a5, k, s0, c0, v_alpha, v_beta, T_step
 @nb.njit(cache=True)
 def rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
     """As :func:`rk4_rigid`, two-mass shaft (eleven integrated quantities, scalar
-    locals)."""
+    locals).
+
+    Parameters
+    ----------
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    t
+        Start time (s).
+    h
+        Step (s).
+    n
+        Number of steps.
+    v_alpha, v_beta
+        Constant αβ voltage (V).
+    T_step
+        The load's step part at the interval's start (N m).
+    p
+        The packed plant record (:mod:`pmsmlab.plant.records`).
+    """
     a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
     a4, a5 = s["w_L"], s["theta_sh"]
     e0, e1, e2, e3, e4 = s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"]
