@@ -257,10 +257,8 @@ def exp_nodes(a, h):
 
     Parameters
     ----------
-    a
-        The currents' decay rate ``R/L`` (1/s).
-    h
-        Step (s).
+    a, h
+        The currents' decay rate ``R/L`` (1/s) and the step (s).
     """
     E2 = exp_near(0.5 * a * h)
     Em, Ep = exp_pair(a * S15 * h)
@@ -274,18 +272,9 @@ def n_substeps(span, i_q, w, T_step, k, ld):
 
     Parameters
     ----------
-    span
-        Interval length (s).
-    i_q
-        q current at the start (A).
-    w
-        Mechanical speed at the start (rad/s).
-    T_step
-        The load's step part at the interval's start (N m).
-    k
-        The constants of :func:`interval_constants`.
-    ld
-        The load record (``p.load``).
+    span, i_q, w, T_step, k, ld
+        Interval (s); q current (A) and speed (rad/s) at its start; the load's step part
+        (N m); :func:`interval_constants`; the load record.
     """
     n_p, k_e, B_M, iJ, a, lock = k[2], k[3], k[4], k[6], k[8], k[12]
     w_r = n_p * w
@@ -309,24 +298,9 @@ def collocation_step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
 
     Parameters
     ----------
-    st
-        The state at ``t`` (A, A, rad/s, rad, J, J, J, J).
-    e0
-        ``e^{jθ_e}`` at ``t``.
-    t
-        Start time (s).
-    h
-        Step (s).
-    v
-        Stationary-frame voltage ``v_α + j v_β`` (V).
-    T_step
-        The load's step part at the interval's start (N m).
-    k
-        The constants of :func:`interval_constants`.
-    ld
-        The load record (``p.load``).
-    E1, E2, E3, Ee
-        The node exponentials of :func:`exp_nodes`.
+    st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee
+        The state and ``e^{jθ_e}`` at ``t`` (s); the step (s); ``v_α + j v_β`` (V); as for
+        :func:`n_substeps`; the node exponentials of :func:`exp_nodes`.
     """
     R, L, n_p, B_M, iL, iJ, lam, a, g_e, ia, iR = (
         k[0],
@@ -476,7 +450,7 @@ def load_state(s):
     Parameters
     ----------
     s
-        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE`).
     """
     return (s["i_d"], s["i_q"], s["w_m"], s["theta_e"], s["E_in"], s["E_R"], s["E_B"], s["E_L"])
 
@@ -487,10 +461,8 @@ def store_state(s, st):
 
     Parameters
     ----------
-    s
-        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
-    st
-        The state of :func:`collocation_step`.
+    s, st
+        State record; the state of :func:`collocation_step`.
     """
     s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = st[0], st[1], st[2], st[3]
     s["E_in"], s["E_R"], s["E_B"], s["E_L"] = st[4], st[5], st[6], st[7]
@@ -505,19 +477,7 @@ def exact_span(s, t, span, v_alpha, v_beta, T_step, p, e0):
 
     Parameters
     ----------
-    s
-        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
-    t
-        Start time (s).
-    span
-        Interval length (s).
-    v_alpha, v_beta
-        Constant αβ voltage (V).
-    T_step
-        The load's step part at the interval's start (N m).
-    p
-        The packed plant record (:mod:`pmsmlab.plant.records`).
-    e0
-        ``e^{jθ_e}`` at the start.
+    s, t, span, v_alpha, v_beta, T_step, p, e0
+        As for :func:`exact_rigid`; ``e^{jθ_e}`` at the start.
     """
     return _span_k(s, t, span, complex(v_alpha, v_beta), T_step, interval_constants(p), p.load, e0)
