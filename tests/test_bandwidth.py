@@ -29,6 +29,7 @@ def _loop(name: str, tuning: str, f_sw: float):
     return linear_closed_loop(ctrl, m, inv, 5.0, 20.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, tuning, f_sw", [("pi-1", "held", 1000.0), ("mpc-1", "held", 4000.0)]
 )

@@ -23,6 +23,7 @@ JOBS = [
 ]
 
 
+@pytest.mark.slow
 def test_batch_is_deterministic_over_workers():
     serial = simulate_many(JOBS, workers=1)
     parallel = simulate_many(JOBS, workers=2)

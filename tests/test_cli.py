@@ -11,6 +11,7 @@ from pmsmlab.cli.main import main
 HEADER = "time_s,speed_ref_rad_s,speed_rad_s,i_d_A,i_q_A,v_d_V,v_q_V,load_torque_Nm"
 
 
+@pytest.mark.slow
 def test_simulate_writes_csv_json_png(tmp_path, capsys):
     out = tmp_path / "run"
     assert (
@@ -83,6 +84,7 @@ def test_divergence_exit_3_keeps_results(tmp_path, capsys):
     assert meta["status"].startswith("current trip")
 
 
+@pytest.mark.slow
 def test_console_script_runs_without_traceback(tmp_path):
     proc = subprocess.run(
         [

@@ -50,6 +50,7 @@ def _env(**extra: str) -> dict:
     return env
 
 
+@pytest.mark.slow
 def test_a_first_run_with_an_empty_numba_cache_says_it_compiles(tmp_path):
     """The command is stopped once the line is there: the compiling itself takes a minute."""
     cmd = [sys.executable, "-m", "pmsmlab.cli.main", *RUN, "--out", str(tmp_path / "o")]

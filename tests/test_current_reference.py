@@ -139,6 +139,7 @@ def _fd(f, x, h):
     return (np.asarray(f(x + h)) - np.asarray(f(x - h))) / (2 * h)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("motor", MOTORS, ids=IDS)
 def test_feedforward_slopes_are_the_finite_differences(motor):
     """In every region (MTPA, MTPA at the current limit, FW, FW at the current limit,

@@ -4,6 +4,8 @@ import re
 import shlex
 from pathlib import Path
 
+import pytest
+
 from pmsmlab.cli.main import main
 from pmsmlab.control.registry import unregister
 
@@ -28,6 +30,7 @@ def test_extending_example_runs(capsys):
     assert "registered: P-v" in out
 
 
+@pytest.mark.slow
 def test_extending_user_controller_file_runs_on_the_command_line(tmp_path, monkeypatch, capsys):
     """The commands of docs/extending.md run (a smoke test: files, names, row counts); the
     example controller's numbers are checked in :func:`test_extending_example_runs`."""

@@ -93,6 +93,7 @@ def small_run(tmp_path_factory):
     return out, p.stdout
 
 
+@pytest.mark.slow
 def test_envelope_csv_against_brute_force(small_run):
     out, _ = small_run
     rows = _rows(out / "envelope.csv")
@@ -121,6 +122,7 @@ def test_envelope_csv_against_brute_force(small_run):
     assert meta["max_speed_rad_s"] == pytest.approx(env.max_speed_rad_s, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_measured_csv_columns_and_torque_equation(small_run):
     out, _ = small_run
     rows = _rows(out / "envelope_measured.csv")
@@ -146,6 +148,7 @@ def test_measured_csv_columns_and_torque_equation(small_run):
         assert float(r["peak_current_A"]) >= math.hypot(i_d, i_q) * 0.99
 
 
+@pytest.mark.slow
 def test_dynamics_csv_and_claims(small_run):
     out, stdout = small_run
     rows = _rows(out / "envelope_dynamics.csv")
@@ -170,6 +173,7 @@ def test_dynamics_csv_and_claims(small_run):
     assert "claims:" in stdout and (out / "report.html").is_file()
 
 
+@pytest.mark.slow
 def test_figures_are_wide_enough(small_run):
     out, _ = small_run
     from PIL import Image
@@ -236,6 +240,7 @@ def test_budget_counts_points_and_refuses_past_the_limit(monkeypatch):
         b.check()
 
 
+@pytest.mark.slow
 def test_serial_process_and_dask_write_the_same_csvs(tmp_path):
     from pmsmlab.cli.main import main
 

@@ -71,6 +71,7 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("precision", ["double", "single"])
 @pytest.mark.parametrize(("name", "salient"), CASES)
 def test_pil_tracking_run_equals_the_python_run(name, salient, precision):

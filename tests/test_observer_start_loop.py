@@ -29,6 +29,7 @@ def _run(motor, observer, theta, w_ref, t_end, T_L=0.0, engine="auto"):
     return simulate(c, sc, motor, INV, SIM, x0=x0, observer=observer, progress=False, engine=engine)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("theta", [-2.5, 1.0, 3.0])
 def test_the_position_start_up_hands_over_and_the_drive_reaches_its_speed(theta):
     """The guess is 0 whatever the rotor's angle (beyond ±90° the polarity pulse turns the
