@@ -11,6 +11,7 @@ from pmsmlab.cli.main import main
 HEADER = "time_s,speed_ref_rad_s,speed_rad_s,i_d_A,i_q_A,v_d_V,v_q_V,load_torque_Nm"
 
 
+@pytest.mark.slow
 def test_simulate_writes_csv_json_png(tmp_path, capsys):
     out = tmp_path / "run"
     assert (
@@ -83,6 +84,7 @@ def test_divergence_exit_3_keeps_results(tmp_path, capsys):
     assert meta["status"].startswith("current trip")
 
 
+@pytest.mark.slow
 def test_console_script_runs_without_traceback(tmp_path):
     proc = subprocess.run(
         [
@@ -138,6 +140,9 @@ def test_controller_setting_errors(argv, needle, tmp_path, capsys):
 
 
 def test_compare_writes_overlay_and_metrics(tmp_path, capsys):
+    """A smoke test of the command: its files and table rows. The figures of merit it writes
+    are checked in ``tests/test_tracking.py`` (synthetic runs with known rise, overshoot,
+    dip and recovery; the paper's controllers on the tracking run)."""
     assert (
         main(["compare", "--controllers", "pi-1,mpc-1", "--t-end", "1.2", "--out", str(tmp_path)])
         == 0

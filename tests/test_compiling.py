@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import numba
+import pytest
 
 from pmsmlab import compiling
 
@@ -49,6 +50,7 @@ def _env(**extra: str) -> dict:
     return env
 
 
+@pytest.mark.slow
 def test_a_first_run_with_an_empty_numba_cache_says_it_compiles(tmp_path):
     """The command is stopped once the line is there: the compiling itself takes a minute."""
     cmd = [sys.executable, "-m", "pmsmlab.cli.main", *RUN, "--out", str(tmp_path / "o")]
@@ -67,6 +69,7 @@ def test_a_first_run_with_an_empty_numba_cache_says_it_compiles(tmp_path):
     assert first.startswith("pmsmlab: compiling the simulator (first run only, about "), first
 
 
+@pytest.mark.slow
 def test_a_warm_run_says_nothing_about_compiling(tmp_path):
     cmd = [sys.executable, "-m", "pmsmlab.cli.main", *RUN]
     for i in range(2):  # the first may compile (a fresh tree); the second loads

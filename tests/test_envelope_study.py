@@ -93,6 +93,7 @@ def small_run(tmp_path_factory):
     return out, p.stdout
 
 
+@pytest.mark.slow
 def test_envelope_csv_against_brute_force(small_run):
     out, _ = small_run
     rows = _rows(out / "envelope.csv")
@@ -121,6 +122,7 @@ def test_envelope_csv_against_brute_force(small_run):
     assert meta["max_speed_rad_s"] == pytest.approx(env.max_speed_rad_s, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_measured_csv_columns_and_its_two_torque_estimates(small_run):
     out, _ = small_run
     rows = _rows(out / "envelope_measured.csv")
@@ -144,6 +146,7 @@ def test_measured_csv_columns_and_its_two_torque_estimates(small_run):
         assert float(r["peak_current_A"]) > 0.0
 
 
+@pytest.mark.slow
 def test_dynamics_csv_and_claims(small_run):
     out, stdout = small_run
     rows = _rows(out / "envelope_dynamics.csv")
@@ -171,6 +174,7 @@ def test_dynamics_csv_and_claims(small_run):
     assert "claims:" in stdout and (out / "report.html").is_file()
 
 
+@pytest.mark.slow
 def test_figures_are_wide_enough(small_run):
     out, _ = small_run
     from PIL import Image
@@ -237,6 +241,7 @@ def test_budget_counts_points_and_refuses_past_the_limit(monkeypatch):
         b.check()
 
 
+@pytest.mark.slow
 def test_serial_process_and_dask_write_the_same_csvs(tmp_path):
     from pmsmlab.cli.main import main
 

@@ -48,7 +48,8 @@ ALLOWED = {
     "plant": {"params"},
     # the observers: settings, records and compiled steps on the plant's records
     "observers": {"params", "plant"},
-    # the engine drives the Controller interface, which lives in control/base.py
+    # the engine drives the Controller interface, which lives in control/base.py, and runs
+    # an observer's step in the loop
     "engine": {"params", "plant", "observers", "control.base"},
     "control": {"params", "plant"},
     "analysis": {"params", "plant", "observers", "engine", "control"},

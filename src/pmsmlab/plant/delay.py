@@ -20,18 +20,12 @@ def delay_line(s, v_alpha, v_beta, n_delay):
 
     Parameters
     ----------
-    s : record
-        ``x[0]`` of a plant state array (:mod:`pmsmlab.plant.state`): its ``pend_alpha,
-        pend_beta`` and ``queue_alpha_j, queue_beta_j`` shifted in place.
-    v_alpha, v_beta : float
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    v_alpha, v_beta
         The αβ voltage computed this period (V).
-    n_delay : int
-        The computation delay ``N_delay`` (periods, 1 … ``N_DELAY_MAX``).
-
-    Returns
-    -------
-    v_alpha, v_beta : float
-        The αβ voltage computed ``n_delay`` periods ago, to apply now (V).
+    n_delay
+        Delay in periods, 1 … ``N_DELAY_MAX``.
     """
     v_a, v_b = s["pend_alpha"], s["pend_beta"]
     if n_delay == 1:

@@ -81,18 +81,20 @@ def rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
 
     Parameters
     ----------
-    s : record
-        ``x[0]`` of a state array (:mod:`pmsmlab.plant.state`), advanced in place.
-    t, h : float
-        Start time and step (s).
-    n : int
-        Steps.
-    v_alpha, v_beta : float
-        Stationary-frame voltage held (V).
-    T_step : float
-        Step part of the load over the steps (N m).
-    p : PlantRecord
-        Parameters (``p.motor``, ``p.mech``, ``p.load``; rigid: ``J_M`` the whole inertia).
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    t
+        Start time (s).
+    h
+        Step (s).
+    n
+        Number of steps.
+    v_alpha, v_beta
+        Constant αβ voltage (V).
+    T_step
+        The load's step part at the interval's start (N m).
+    p
+        The packed plant record (:mod:`pmsmlab.plant.records`).
     """
     a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
     e0, e1, e2, e3 = s["E_in"], s["E_R"], s["E_B"], s["E_L"]
@@ -173,18 +175,20 @@ def rk4_two_mass(s, t, h, n, v_alpha, v_beta, T_step, p):
 
     Parameters
     ----------
-    s : record
-        ``x[0]`` of a state array (:mod:`pmsmlab.plant.state`), advanced in place.
-    t, h : float
-        Start time and step (s).
-    n : int
-        Steps.
-    v_alpha, v_beta : float
-        Stationary-frame voltage held (V).
-    T_step : float
-        Step part of the load over the steps (N m).
-    p : PlantRecord
-        Parameters (``p.motor``, ``p.load``, the two-mass ``p.mech``).
+    s
+        State record (:data:`pmsmlab.plant.state.STATE_DTYPE` scalar), read and written in place.
+    t
+        Start time (s).
+    h
+        Step (s).
+    n
+        Number of steps.
+    v_alpha, v_beta
+        Constant αβ voltage (V).
+    T_step
+        The load's step part at the interval's start (N m).
+    p
+        The packed plant record (:mod:`pmsmlab.plant.records`).
     """
     a0, a1, a2, a3 = s["i_d"], s["i_q"], s["w_m"], s["theta_e"]
     a4, a5 = s["w_L"], s["theta_sh"]
