@@ -8,9 +8,10 @@ import math
 
 import numpy as np
 
+from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, SimulationParams
 from pmsmlab.plant import kernel
-from pmsmlab.plant.records import load_record, pack, plant_record
+from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
 from pmsmlab.plant.transforms import inverse_park, park
 

@@ -1,4 +1,4 @@
-"""Layers point down: params < plant < control < engine < analysis < report < cli (the
+"""Layers point down: params < plant < observers, control < engine < analysis < report < cli (the
 engine drives controllers through the interface of control/base.py only), with
 pmsmlab.files, pmsmlab.outdir, pmsmlab.errors, pmsmlab.packed, pmsmlab.user_code and
 pmsmlab.compiling at the bottom (the README's layout section). Checked on the imports of
@@ -29,15 +29,37 @@ ALLOWED = {
     "plant": {"params"},
     # the observers: settings, records and compiled steps on the plant's records
     "observers": {"params", "plant"},
-    # the engine drives the Controller interface, which lives in control/base.py
-    "engine": {"params", "plant", "control.base"},
+    # the engine drives the Controller interface, which lives in control/base.py, and puts
+    # an observer between the sensors and the controller
+    "engine": {"params", "plant", "observers", "control.base"},
     "control": {"params", "plant"},
-    "analysis": {"params", "plant", "engine", "control"},
+    "analysis": {"params", "plant", "observers", "engine", "control"},
     # the record of a run (controller reference, scenario, motors) that --from-result replays
     "runs": {"params", "plant", "engine", "control"},
-    "report": {"params", "plant", "engine", "control", "analysis", "runs"},
-    "cli": {"params", "plant", "engine", "control", "analysis", "report", "api", "outdir", "runs"},
-    "api": {"params", "plant", "engine", "control", "analysis", "report", "outdir", "runs"},
+    "report": {"params", "plant", "observers", "engine", "control", "analysis", "runs"},
+    "cli": {
+        "params",
+        "plant",
+        "observers",
+        "engine",
+        "control",
+        "analysis",
+        "report",
+        "api",
+        "outdir",
+        "runs",
+    },
+    "api": {
+        "params",
+        "plant",
+        "observers",
+        "engine",
+        "control",
+        "analysis",
+        "report",
+        "outdir",
+        "runs",
+    },
 }
 
 
