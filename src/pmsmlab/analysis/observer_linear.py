@@ -1,5 +1,5 @@
 """The linear closed loop with an observer between the plant and the controller
-(docs/model.md, "Observers in the loop: the linear prediction").
+(docs/model.md, "Observers in the loop").
 
 The observer's estimation error, linearized at the operating point with exact parameters
 (its :func:`error_dynamics`: ``ξ(k+1) = A_o ξ(k)``, outputs ``δ = C_δ ξ`` and

@@ -320,6 +320,10 @@ def run_sweep(
         w_op, T_op = sweep_operating_point(scenario)
         settings = dataclasses.replace(settings, w_m=w_op, T_L=T_op)
     _check_sweep_args(settings, controllers, inverter, executor, trace_frequencies)
+    if observer is not None and observer.start != "none":
+        raise ParameterError(
+            "observer.start", "a sweep continues from a snapshot at its operating point: no start-up"
+        )
     sim = SimulationParams(modulation=settings.modulation, integrator=settings.integrator)
     T_s = inverter.T_s
     points: list[dict] = []
