@@ -322,7 +322,8 @@ def run_sweep(
     _check_sweep_args(settings, controllers, inverter, executor, trace_frequencies)
     if observer is not None and observer.start != "none":
         raise ParameterError(
-            "observer.start", "a sweep continues from a snapshot at its operating point: no start-up"
+            "observer.start",
+            "a sweep continues from a snapshot at its operating point: no start-up",
         )
     sim = SimulationParams(modulation=settings.modulation, integrator=settings.integrator)
     T_s = inverter.T_s

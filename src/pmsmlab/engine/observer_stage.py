@@ -167,7 +167,8 @@ def build_stage(
     est = np.empty((n, 4))
     if config.start == "none":
         return ObserverStage(config.kind, observe, observed, (c, s, mem, est), config)
-    return ObserverStage(*start_stage(config, motor, inverter, mem, est, c, s), config)
+    kind, observe, observed, ob = start_stage(config, motor, inverter, mem, est, c, s)
+    return ObserverStage(kind, observe, observed, ob, config)
 
 
 def for_run(config, controller, motor, inverter, x, n, start=None) -> ObserverStage:

@@ -10,6 +10,7 @@ copy)`` for the position start-up, with the I-f start's coefficient and state re
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba as nb
 
@@ -109,7 +110,7 @@ START_HOOKS = {
 }
 
 
-def start_stage(config, motor, inverter, mem, est, c, s) -> tuple:
+def start_stage(config, motor, inverter, mem, est, c, s) -> tuple[str, Any, Any, tuple]:
     """A start-up's stage parts ``(kind, observe, observed, ob)``
     (:mod:`pmsmlab.observers.config`): at rest, the estimate from its guess (the position
     start-up's 0, the I-f start's alignment angle ``π/2`` with the frame at 0), nothing
@@ -139,6 +140,7 @@ def start_stage(config, motor, inverter, mem, est, c, s) -> tuple:
         ob: tuple = (c, position.initial_state(c, 0.0), mem, est)
     else:
         module = HOOKS[config.kind][2]
+        assert module is not None  # the I-f start hands over to a model-based observer
         s = module.initial_state(c, 0.5 * math.pi, 0.0, 0.0, 0.0)
         c_if = if_start.coefficients(motor, inverter, config.start_settings or IfSettings())
         ob = (c, s, mem, est, c_if, if_start.initial_state(c_if, 0.0))
