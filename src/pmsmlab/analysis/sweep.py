@@ -135,8 +135,14 @@ def _check_sweep_args(
     inverter: InverterParams,
     executor: str,
     trace_frequencies: tuple[float, ...],
+    observer: Any = None,
 ) -> None:
     """Argument checks of :func:`run_sweep` that need no simulation (run first)."""
+    if observer is not None and observer.start != "none":
+        raise ParameterError(
+            "observer.start",
+            "a sweep continues from a snapshot at its operating point: no start-up",
+        )
     if not isinstance(settings, SweepSettings):
         raise TypeError(f"settings must be a SweepSettings, got {type(settings).__name__}")
     if isinstance(controllers, str) or not all(isinstance(c, str) for c in controllers):
@@ -319,12 +325,7 @@ def run_sweep(
     if scenario is not None:
         w_op, T_op = sweep_operating_point(scenario)
         settings = dataclasses.replace(settings, w_m=w_op, T_L=T_op)
-    _check_sweep_args(settings, controllers, inverter, executor, trace_frequencies)
-    if observer is not None and observer.start != "none":
-        raise ParameterError(
-            "observer.start",
-            "a sweep continues from a snapshot at its operating point: no start-up",
-        )
+    _check_sweep_args(settings, controllers, inverter, executor, trace_frequencies, observer)
     sim = SimulationParams(modulation=settings.modulation, integrator=settings.integrator)
     T_s = inverter.T_s
     points: list[dict] = []
