@@ -40,6 +40,7 @@ class Case:
 
 S = "simulate --t-end 0.01 --no-plot"
 SW = "stiffness --quiet --serial --controllers pi-1"
+EN = "envelope --quiet --serial --motor motulator-ipmsm-2kw --controllers pi-1"
 CASES: list[Case] = [
     # simulate: names and numbers
     Case("simulate --controller nope", 2, "controller: unknown 'nope' (valid: open-loop"),
@@ -336,8 +337,8 @@ CASES: list[Case] = [
     Case(f"{S} --out repro", 2, "--out repro: holds the results of `pmsmlab reproduce`"),
     Case(f"{S} --out repro/mine --force", 0, "inside the reproduction in repro, as --force asks"),
     # studies asked for absurd sizes
-    Case("study switching-frequency --fsw 1e9", 2, "(1000000000 periods, switched modulation)"),
-    Case("study switching-frequency --t-end 1e7", 2, "needs about 3.8e+03 GiB of memory"),
+    Case("study switching-frequency --fsw 1e9", 2, "needs about 760 GiB of memory"),
+    Case("study switching-frequency --t-end 1e7", 2, "the switching-frequency study (6 rates"),
     Case("study switching-frequency --fsw 0", 2, "every switching frequency must be > 0"),
     Case("study switching-frequency --tunings nope", 2, "--tunings: must be among held"),
     Case("robustness --draws 0", 2, "--draws: must be a whole number >= 1, got 0"),
@@ -356,7 +357,11 @@ CASES: list[Case] = [
     Case(f"{S} --inverter inverter.toml", 0, "take the paper's inverter (540 V, 1 kHz"),
     Case(f"{S}", 0, "ran pi-1, the default controller (--controller names another)"),
     # files and options the command line refuses
-    Case(f"{S} --motor ipm_typo.toml", 2, "valid keys: B_m, J, L, L_d, L_m, L_q, P, R, T_L_nom"),
+    Case(
+        f"{S} --motor ipm_typo.toml",
+        2,
+        "valid keys: B_m, I_max, J, L, L_d, L_m, L_q, P, R, T_L_nom, T_rated, k_e, w_rated",
+    ),
     Case(f"{S} --mechanics shaft_paper.toml", 2, 'mechanics.base: must be "defaults" (the paper'),
     Case(f"{S} --mechanics shaft_typo.toml", 2, "valid keys: B_L, D_sh, J_L, K_sh, and base"),
     Case(f"{S} --controller pi-1,mpc-1", 2, "--controller: one controller, got 2"),
@@ -371,6 +376,62 @@ CASES: list[Case] = [
         2,
         "controller.N: does not apply to pi-1, pi-2",
     ),
+    # export, processor-in-the-loop and the cost on a microcontroller
+    Case("export --controller nope --out x", 2, "--controller: 'nope' cannot be exported"),
+    Case("export --controller bad.py:step --out x", 2, "bad.py:step is a user controller"),
+    Case("export --controller open-loop --out x", 2, "'open-loop' cannot be exported"),
+    Case("export --controller pi-1 --precision half --out x", 2, "--precision: must be single"),
+    Case("export --controller pi-1 --clock-mhz 0 --out x", 2, "--clock-mhz: must be a clock"),
+    Case(
+        "export --controller pi-1 --target cortex-m4f --out x",
+        2,
+        "apt-get install gcc-arm-none-eabi",
+        env={"PATH": "/nonexistent"},
+    ),
+    Case(f"{S} --controller pi-1 --pil half", 2, "--pil: must be single or double"),
+    Case(f"{S} --controller bad.py:step --pil", 2, "--pil: bad.py:step is a user controller"),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1,open-loop --cost cortex-m4f",
+        2,
+        "--cost: 'open-loop' cannot be exported",
+    ),
+    Case(
+        "compare --t-end 0.01 --controllers pi-1 --cost cortex-m4f --clock-mhz -168",
+        2,
+        "--clock-mhz: must be a clock frequency > 0 MHz",
+    ),
+    Case("stiffness --k-u 1.2", 2, "inverter.k_u: must be <= 2/sqrt(3) = 1.154701"),
+    Case("stiffness --k-u 0", 2, "inverter.k_u: must be > 0, got 0"),
+    Case("stiffness --k-u nan", 2, "inverter.k_u: must be finite, got nan"),
+    Case("stiffness --fw nope", 2, "argument --fw: invalid choice: 'nope'"),
+    Case("stiffness --controllers pi-1 --fw free", 2, "pi.fw: must be one of voltage"),
+    Case(
+        "stiffness --controllers mpc-1 --fw free",
+        2,
+        "mpc.fw: 'free' needs the constrained MPC's voltage constraint",
+    ),
+    Case(
+        "stiffness --controllers pi-1 --fw voltage --v-max 200",
+        2,
+        "pi.fw: 'voltage' needs the inverter's round voltage limit",
+    ),
+    # envelope: the speeds, the study's settings, the inverter's k_u
+    Case(f"{EN} --speeds=", 2, "--speeds: give at least one speed (rad/s)"),
+    Case(f"{EN} --speeds=0,-5", 2, "--speeds: must be >= 0 rad/s, got -5"),
+    Case(f"{EN} --speeds=0,nan", 2, "--speeds: must be finite, got nan"),
+    Case(f"{EN} --speeds=0,abc", 2, "--speeds: expected comma-separated numbers, got '0,abc'"),
+    Case(f"{EN} --speeds=0,1e5", 2, "--speeds: 100000 rad/s is beyond 10 times the maximum speed"),
+    Case(
+        "envelope --quiet --serial --motor paderborn-ipmsm --speeds=0,1e6",
+        2,
+        "--speeds: 1e+06 rad/s is beyond 10 times the default top speed (MTPV)",
+    ),
+    Case(f"{EN} --k-u=1.3", 2, "inverter.k_u: must be <= 2/sqrt(3)"),
+    Case(f"{EN} --k-u=0", 2, "inverter.k_u: must be > 0, got 0"),
+    Case(f"{EN} --per-unit=0", 2, "--per-unit: give positive finite per-unit speeds"),
+    Case(f"{EN} --t-end=0", 2, "--t-end: must be a positive number of seconds, got 0"),
+    Case(f"{EN} --check-points=-1", 2, "--check-points: must be >= 0, got -1"),
+    Case("envelope --quiet --serial --controllers pi-1,nope", 2, "controller: unknown 'nope'"),
 ]
 
 #: The user's controllers of the cases above: each hook of the interface raising.

@@ -252,7 +252,9 @@ def linear_closed_loop(
     Parameters
     ----------
     controller : Controller
-        Any controller with :meth:`~pmsmlab.control.base.Controller.linearize`.
+        Any controller with :meth:`~pmsmlab.control.base.Controller.linearize`; one with a
+        field-weakening law (``fw_law``, ``reference_model``) is linearized at the d current
+        that law settles to (:func:`pmsmlab.analysis.fw_operating.fw_operating_point`).
     motor : Motor
         The plant's motor (motor side with a shaft).
     inverter : InverterParams
@@ -269,7 +271,14 @@ def linear_closed_loop(
         The controller reads the observer's estimate: its linearized error dynamics join
         the loop (:mod:`pmsmlab.analysis.observer_linear`; the sensors are then left out).
     """
-    op = operating_point(motor, inverter, w_m, T_L, mechanics=mechanics)
+    law = getattr(controller, "fw_law", "off")
+    if law in ("voltage", "feedforward"):  # the d current the field weakening settles to
+        from pmsmlab.analysis.fw_operating import fw_operating_point
+
+        model = controller.reference_model  # type: ignore[attr-defined]
+        op = fw_operating_point(motor, inverter, w_m, T_L, law, model, mechanics)
+    else:
+        op = operating_point(motor, inverter, w_m, T_L, mechanics=mechanics)
     plant = linearize_plant(motor, inverter, op, mechanics)
     lin = controller.linearize(op.i_d, op.i_q, op.w_m)
     if observer is not None:

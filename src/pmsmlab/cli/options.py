@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import argparse
 
+#: The controller ``simulate`` runs when ``--controller`` is not given (a closed loop).
+DEFAULT_CONTROLLER = "pi-1"
+
 #: The home of user runs: every command but ``reproduce`` writes ``runs/<command>`` by default
 #: (``reproduce`` writes the reproduction folder ``out``).
 RUNS = "runs"
@@ -117,6 +120,15 @@ def add_inverter(p: argparse.ArgumentParser, delay: bool = True, modulation: boo
             "voltage) [switched]",
         )
     g.add_argument("--v-dc", type=float, metavar="VOLTS", help="DC-link voltage, V [540]")
+    if modulation:
+        g.add_argument(
+            "--k-u",
+            type=float,
+            dest="k_u",
+            metavar="K",
+            help="voltage utilization: the controllers' limit |v| <= K V_dc/sqrt3, in "
+            "(0, 2/sqrt3] (the paper's motor keeps its ±200 V per axis) [0.95]",
+        )
     if not delay:
         return
     g.add_argument(

@@ -14,10 +14,31 @@ from argparse import SUPPRESS
 from collections.abc import Callable, Sequence
 
 from pmsmlab import __version__
-from pmsmlab.cli import options, robustness, texts
-from pmsmlab.cli.commands_run import DEFAULT_CONTROLLER, cmd_compare, cmd_simulate, cmd_tune
-from pmsmlab.cli.commands_sweep import cmd_reproduce, cmd_study_switching, cmd_sweep
-from pmsmlab.cli.experiment import cmd_scenarios
+from pmsmlab.cli import envelope, options, robustness, texts
+from pmsmlab.cli.options import DEFAULT_CONTROLLER
+
+
+def _command(module: str, name: str) -> Callable[[argparse.Namespace], int]:
+    """The command function ``name`` of ``pmsmlab.cli.<module>``, imported when the command
+    runs (building the parser imports no command module: ``--help`` and argument errors
+    stay free of the parameter classes, the controllers and numba)."""
+
+    def run(args: argparse.Namespace) -> int:
+        import importlib
+
+        return getattr(importlib.import_module(f"pmsmlab.cli.{module}"), name)(args)
+
+    run.__name__ = run.__qualname__ = name
+    return run
+
+
+cmd_simulate = _command("commands_run", "cmd_simulate")
+cmd_compare = _command("commands_run", "cmd_compare")
+cmd_tune = _command("commands_run", "cmd_tune")
+cmd_reproduce = _command("commands_sweep", "cmd_reproduce")
+cmd_study_switching = _command("commands_sweep", "cmd_study_switching")
+cmd_sweep = _command("commands_sweep", "cmd_sweep")
+cmd_scenarios = _command("experiment", "cmd_scenarios")
 
 
 class _Formatter(argparse.RawDescriptionHelpFormatter):
@@ -54,6 +75,13 @@ def _simulate(p: argparse.ArgumentParser) -> None:
         metavar="JSON",
         help="repeat the run recorded in a simulation.json (scenario, controller, motors, "
         "inverter), to the bit",
+    )
+    g.add_argument(
+        "--dyno-speed",
+        type=float,
+        metavar="W",
+        help="hold the shaft at W rad/s with a dynamometer, whatever the drive's torque "
+        "(it replaces the scenario's load; the CSV gains shaft_torque_Nm)",
     )
     _plant(p)
     options.add_observer(p)
@@ -92,6 +120,9 @@ def _compare(p: argparse.ArgumentParser) -> None:
     options.add_execution(p, points=False)
     options.add_output(p, "compare")
     _pil(p)
+    from pmsmlab.cli.export import add_cost_options
+
+    add_cost_options(p)
     p.set_defaults(func=cmd_compare)
 
 
@@ -247,6 +278,7 @@ BUILDERS: dict[str, Callable[[argparse.ArgumentParser], None]] = {
     "observers": _observers,
     "scenarios": _scenarios,
     "motors": _motors,
+    "envelope": envelope.add_options,
     "export": _export,
     "reproduce": _reproduce,
     "study": _study,

@@ -25,9 +25,10 @@ import sys
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from pmsmlab import __version__
-from pmsmlab.control.base import STEP_FAILED, Controller
+from pmsmlab.control.base import STEP_FAILED, CompiledStep, Controller
 from pmsmlab.engine.budget import check_run_memory
 from pmsmlab.engine.collect import collect
 from pmsmlab.engine.loop import (
@@ -129,6 +130,19 @@ def simulate(
         ``x0`` is not a plant state.
     TypeError
         An argument of the wrong type.
+
+    Examples
+    --------
+    MPC-1 on the first half second of the paper's tracking run (speed step to 10 rad/s at
+    t = 0), sampled at the 1 ms control period:
+
+    >>> from pmsmlab.control.registry import make_controller
+    >>> from pmsmlab.engine.scenario import tracking
+    >>> result = simulate(make_controller("mpc-1"), tracking(t_end=0.5))
+    >>> result.status, result.w_m.shape
+    ('ok', (500,))
+    >>> round(float(result.w_m[-1]), 3)  # rad/s
+    10.0
     """
     motor, inverter, sim, mechanics, sensors = _check_args(
         controller, scenario, motor, inverter, sim, start, mechanics, sensors
@@ -261,7 +275,7 @@ def _logs(n: int, n_int: int) -> tuple[np.ndarray, np.ndarray]:
     A period logs its sample record first and then all its phase-current rows (7 switched,
     1 average), except a period whose command is not finite, whose rows ``simulate``
     zeroes after the run: every row a result reads is written by the run, so both start
-    uninitialized (filling them with zeros was 40 µs of a 3 s run). With dead time or
+    uninitialized. With dead time or
     drops (13 rows a period, those not used dropped from the result) the rows start NaN.
     """
     if n_int == 13:
@@ -284,9 +298,10 @@ class _InterruptedError(Exception):
 
 
 def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
-    """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``,
-    the compiled loop with the controller's compiled step where there is one (and the load
-    is not a Python callable), else the interpreted one calling ``controller.step``."""
+    """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``
+    (``compiled`` the :class:`CompiledStep` run, or None): the compiled loop with the
+    controller's compiled step where there is one (and the load is not a Python callable),
+    else the interpreted one calling ``controller.step``."""
     compiled = controller.compiled_step()
     callable_load = scenario.load.func is not None
     interpreted = engine == "python" or (
@@ -294,7 +309,7 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
     )
     if compiled is not None and not callable_load and not interpreted:
         hooks = () if stage.config is None else (stage,)
-        return compiled_loop(compiled.step, *hooks), compiled.c, compiled.s, True
+        return compiled_loop(compiled.step, *hooks), compiled.c, compiled.s, compiled
     if engine == "compiled":
         why = (
             "a callable load runs interpreted"
@@ -322,14 +337,16 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
     sensed, rec, s_state, noise, measured = sens
     if sensed:
         fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)
-    step = python_step if compiled is None else record_step
-    return interpreted_loop(step, x, fns, stage), controller, None, False
+    # a record controller's own step from Python; any other controller's Python step
+    own = compiled is not None and compiled.step is getattr(controller, "step_function", None)
+    step = record_step if own else python_step
+    return interpreted_loop(step, x, fns, stage), controller, None, None
 
 
-def _chunks(loop, controller, compiled: bool, args: tuple):
+def _chunks(loop, controller, compiled: CompiledStep | None, args: tuple):
     """``run(k_from, k_to) -> (k, status)``: the loop over one chunk of periods; a compiled
-    step's last flags go to ``controller.flags``; Ctrl-C raises :class:`_InterruptedError`
-    with the periods completed."""
+    step's last flags go to ``controller.flags`` and its ``finish`` is called; Ctrl-C raises
+    :class:`_InterruptedError` with the periods completed."""
     k0, *rest = args
     done: Any = np.zeros(2, dtype=np.int64) if compiled else [0, 0]
 
@@ -346,6 +363,9 @@ def _chunks(loop, controller, compiled: bool, args: tuple):
             if compiled:
                 controller.flags = int(done[1]) if done[0] > k_from else 0
             raise _InterruptedError(int(done[0])) from None
+        finally:
+            if compiled and compiled.finish is not None:
+                compiled.finish()
         return k, status
 
     return run
@@ -452,7 +472,6 @@ def _progress(n: int, progress: bool | None):
     isatty = getattr(sys.stderr, "isatty", None)
     if progress is False or n < PROGRESS_PERIODS or not (callable(isatty) and isatty()):
         return None
-    from tqdm import tqdm
 
     return tqdm(
         total=n,
