@@ -39,7 +39,21 @@ RING = len(MEM)
 
 @nb.njit(cache=True, inline="always")
 def to_controller(mem, est, k, i_d, i_q, w_s, theta_s, th, w):
-    """Store the estimate and return the sample in the estimated frame."""
+    """Store the estimate and return the sample in the estimated frame.
+
+    Parameters
+    ----------
+    mem, est : numpy.ndarray
+        The stage's memory and estimate rows.
+    k : int
+        Period index.
+    i_d, i_q : float
+        The sensed current (A, sensed frame).
+    w_s, theta_s : float
+        The sensed speed (rad/s) and angle (rad).
+    th, w : float
+        The estimate: angle (rad), speed (rad/s, mechanical).
+    """
     mem[2] = theta_s
     mem[3] = w_s
     mem[4] = th
@@ -54,14 +68,34 @@ def to_controller(mem, est, k, i_d, i_q, w_s, theta_s, th, w):
 
 @nb.njit(cache=True, inline="always")
 def sensed_currents(mem, i_d, i_q, theta_s):
-    """The sensed current in αβ and the voltage applied over the previous period."""
+    """The sensed current in αβ and the voltage applied over the previous period.
+
+    Parameters
+    ----------
+    mem : numpy.ndarray
+        The stage's memory.
+    i_d, i_q : float
+        The sensed current (A, sensed frame).
+    theta_s : float
+        The sensed angle (rad).
+    """
     i_a, i_b = inverse_park(i_d, i_q, theta_s)
     return i_a, i_b, mem[0], mem[1]
 
 
 @nb.njit(cache=True)
 def observe_ortega(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the nonlinear flux observer (module docstring)."""
+    """``observe`` hook of the nonlinear flux observer (module docstring).
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    i_d, i_q, w_m, theta_e : float
+        The sensed sample (A, A, rad/s, rad).
+    """
     c, s, mem, est = ob
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -70,7 +104,17 @@ def observe_ortega(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observe_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the reduced-order observer (module docstring)."""
+    """``observe`` hook of the reduced-order observer (module docstring).
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    i_d, i_q, w_m, theta_e : float
+        The sensed sample (A, A, rad/s, rad).
+    """
     c, s, mem, est = ob
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -79,7 +123,17 @@ def observe_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observe_injection(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the injection observer (module docstring)."""
+    """``observe`` hook of the injection observer (module docstring).
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    i_d, i_q, w_m, theta_e : float
+        The sensed sample (A, A, rad/s, rad).
+    """
     c, s, mem, est = ob
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = injection.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -91,14 +145,38 @@ def observe_injection(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observe_encoder(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook passing the sensed angle and speed through as the estimate."""
+    """``observe`` hook passing the sensed angle and speed through as the estimate.
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    i_d, i_q, w_m, theta_e : float
+        The sensed sample (A, A, rad/s, rad).
+    """
     c, s, mem, est = ob
     return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, theta_e, w_m)
 
 
 @nb.njit(cache=True, inline="always")
 def command_to_sensed(mem, est, k, v_d, v_q, inj_a, inj_b, injecting):
-    """The command into the sensed frame; its αβ voltage (injection added) into the ring."""
+    """The command into the sensed frame; its αβ voltage (injection added) into the ring.
+
+    Parameters
+    ----------
+    mem, est : numpy.ndarray
+        The stage's memory and estimate rows.
+    k : int
+        Period index.
+    v_d, v_q : float
+        The controller's command in the estimated frame (V).
+    inj_a, inj_b : float
+        A voltage added in αβ (V): the injection's square wave, or a start-up's voltage.
+    injecting : bool
+        Whether ``inj_a, inj_b`` are added.
+    """
     est[k, 2] = v_d
     est[k, 3] = v_q
     if not (math.isfinite(v_d) and math.isfinite(v_q)):
@@ -134,14 +212,34 @@ def command_to_sensed(mem, est, k, v_d, v_q, inj_a, inj_b, injecting):
 
 @nb.njit(cache=True)
 def observed_plain(ob, k, v_d, v_q):
-    """``observed`` hook of an observer that injects nothing (module docstring)."""
+    """``observed`` hook of an observer that injects nothing (module docstring).
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    v_d, v_q : float
+        The controller's command in the estimated frame (V).
+    """
     c, s, mem, est = ob
     return command_to_sensed(mem, est, k, v_d, v_q, 0.0, 0.0, False)
 
 
 @nb.njit(cache=True)
 def observed_injection(ob, k, v_d, v_q):
-    """``observed`` hook of the injection observer: its square wave added."""
+    """``observed`` hook of the injection observer: its square wave added.
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    v_d, v_q : float
+        The controller's command in the estimated frame (V).
+    """
     c, s, mem, est = ob
     return command_to_sensed(mem, est, k, v_d, v_q, s[0].u_inj_a, s[0].u_inj_b, True)
 

@@ -31,7 +31,21 @@ __all__ = ["START_HOOKS", "start_stage"]
 def start_command(ob, k, v_d, v_q, inj_a, inj_b, injecting):
     """A start-up's command: its own voltage until the hand-over (status 1), then the
     controller's, restarted from its initial state at the hand-over (``ob[4][:] =
-    ob[5]``); zero voltage after a failed start-up (status −1)."""
+    ob[5]``); zero voltage after a failed start-up (status −1).
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (module docstring).
+    k : int
+        Period index.
+    v_d, v_q : float
+        The controller's command in the estimated frame (V).
+    inj_a, inj_b : float
+        The injection's αβ voltage after the hand-over (V).
+    injecting : bool
+        Whether the injection is added after the hand-over.
+    """
     mem, est = ob[2], ob[3]
     status = mem[8]
     if status == 1.0:
@@ -46,7 +60,17 @@ def start_command(ob, k, v_d, v_q, inj_a, inj_b, injecting):
 
 @nb.njit(cache=True)
 def observe_position(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the injection observer behind the position start-up."""
+    """``observe`` hook of the injection observer behind the position start-up.
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    i_d, i_q, w_m, theta_e : float
+        The sensed sample (A, A, rad/s, rad).
+    """
     c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w, n_a, n_b, status = position.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -60,14 +84,34 @@ def observe_position(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observed_position(ob, k, v_d, v_q):
-    """``observed`` hook of the position start-up (its injection after the hand-over)."""
+    """``observed`` hook of the position start-up (its injection after the hand-over).
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    v_d, v_q : float
+        The controller's command in the estimated frame (V).
+    """
     inj = ob[1][0].inj
     return start_command(ob, k, v_d, v_q, inj.u_inj_a, inj.u_inj_b, True)
 
 
 @nb.njit(cache=True, inline="always")
 def if_step(ob, th, w, i_a, i_b):
-    """The I-f start's step beside the observer: its voltage and status into ``mem``."""
+    """The I-f start's step beside the observer: its voltage and status into ``mem``.
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (module docstring).
+    th, w : float
+        The observer's estimate: angle (rad), speed (rad/s, mechanical).
+    i_a, i_b : float
+        The sensed αβ current (A).
+    """
     mem = ob[2]
     if mem[8] == 0.0:
         n_a, n_b, status = if_start.update(ob[6][0], ob[7][0], i_a, i_b, th, w)
@@ -78,7 +122,17 @@ def if_step(ob, th, w, i_a, i_b):
 
 @nb.njit(cache=True)
 def observe_if_ortega(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the nonlinear flux observer behind the I-f start."""
+    """``observe`` hook of the nonlinear flux observer behind the I-f start.
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    i_d, i_q, w_m, theta_e : float
+        The sensed sample (A, A, rad/s, rad).
+    """
     c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -88,7 +142,17 @@ def observe_if_ortega(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observe_if_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the reduced-order observer behind the I-f start."""
+    """``observe`` hook of the reduced-order observer behind the I-f start.
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    i_d, i_q, w_m, theta_e : float
+        The sensed sample (A, A, rad/s, rad).
+    """
     c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
     th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
@@ -98,7 +162,17 @@ def observe_if_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
 
 @nb.njit(cache=True)
 def observed_if(ob, k, v_d, v_q):
-    """``observed`` hook of the I-f start."""
+    """``observed`` hook of the I-f start.
+
+    Parameters
+    ----------
+    ob : tuple
+        The stage's arguments (:mod:`pmsmlab.engine.observer_stage`).
+    k : int
+        Period index.
+    v_d, v_q : float
+        The controller's command in the estimated frame (V).
+    """
     return start_command(ob, k, v_d, v_q, 0.0, 0.0, False)
 
 
