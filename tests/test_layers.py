@@ -48,8 +48,7 @@ ALLOWED = {
     "plant": {"params"},
     # the observers: settings, records and compiled steps on the plant's records
     "observers": {"params", "plant"},
-    # the engine drives the Controller interface, which lives in control/base.py, and puts
-    # an observer between the sensors and the controller
+    # the engine drives the Controller interface, which lives in control/base.py
     "engine": {"params", "plant", "observers", "control.base"},
     "control": {"params", "plant"},
     "analysis": {"params", "plant", "observers", "engine", "control"},
