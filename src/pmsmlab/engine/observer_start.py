@@ -299,6 +299,7 @@ def start_stage(config, motor, inverter, mem, est, c, s) -> tuple:
         ob: tuple = (c, position.initial_state(c, 0.0), mem, est)
     else:
         module = HOOKS[config.kind][2]
+        assert module is not None  # the I-f start hands over to a model-based observer
         s = module.initial_state(c, 0.5 * math.pi, 0.0, 0.0, 0.0)
         c_if = if_start.coefficients(motor, inverter, config.start_settings or IfSettings())
         ob = (c, s, mem, est, c_if, if_start.initial_state(c_if, 0.0))
