@@ -22,6 +22,15 @@ def port_map():
 def test_case(case, port_map, tmp_path):
     make_files(tmp_path)
     code, err = run_case(case, tmp_path, port_map)
+    # numba's compile notice (pmsmlab.compiling) comes first when this worker compiles a
+    # kernel for the first time; it is progress, not part of the error
+    err = "\n".join(
+        ln
+        for ln in err.splitlines()
+        if not ln.startswith(
+            ("pmsmlab: compiling", "pmsmlab: still compiling", "pmsmlab: compiled")
+        )
+    )
     assert "Traceback" not in err
     assert code == case.status, err
     line = the_line(case, err)
