@@ -13,6 +13,7 @@ from pmsmlab.cli.common import (
     EXIT_DIVERGED,
     EXIT_OK,
     EXIT_USER,
+    check_executor,
     claimed,
     controller_options,
     csv_list,
@@ -161,12 +162,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.report.reproduce import reproduce
 
     executor = executor_of(args)
-    if executor not in ("serial", "process", "local"):
-        check_dask_scheduler(executor)  # before any operating point is computed
+    check_executor(executor)  # before any operating point is computed
     command = ["pmsmlab", "reproduce", "--out", str(args.out)]
     command += [
         f"--{k.replace('_', '-')}"
@@ -231,10 +230,7 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
     )
     executor = args.dask or ("process" if args.workers else "serial")
     study_budget(settings, executor, args.workers).check()  # before any file or worker
-    if executor not in ("serial", "process", "local"):
-        from pmsmlab.analysis.dask_backend import check_dask_scheduler
-
-        check_dask_scheduler(executor)
+    check_executor(executor)
     command = "pmsmlab " + " ".join(sys.argv[1:]) if sys.argv[1:] else "pmsmlab study"
     out = Path(args.out)
     with claimed(args):

@@ -103,6 +103,21 @@ def executor_of(args: argparse.Namespace) -> str:
     return "serial" if args.serial else (args.dask or "process")
 
 
+def check_executor(executor: str) -> None:
+    """Refuse a Dask scheduler that does not answer, before any point is computed; the
+    local executors (``serial``, ``process``, ``local``) need no check.
+
+    Parameters
+    ----------
+    executor : str
+        What :func:`executor_of` (or a study's own rule) gave.
+    """
+    if executor not in ("serial", "process", "local"):
+        from pmsmlab.analysis.dask_backend import check_dask_scheduler
+
+        check_dask_scheduler(executor)
+
+
 def point_run_options(args: argparse.Namespace, executor: str) -> dict:
     """How a command's points run: the ``executor``, ``workers``, ``cache_dir`` and
     ``progress`` arguments of the point-running studies (the point cache is ``--out/.cache``

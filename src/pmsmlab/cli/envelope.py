@@ -160,7 +160,6 @@ def cmd_envelope(args: argparse.Namespace) -> int:
     """
     from pathlib import Path
 
-    from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.analysis.envelope_study import envelope_budget, run_envelope, study_points
     from pmsmlab.cli import common
     from pmsmlab.report.envelope import envelope_report, terminal_summary
@@ -170,8 +169,7 @@ def cmd_envelope(args: argparse.Namespace) -> int:
     executor = common.executor_of(args)
     n_speeds = len(study_points(settings, motor, inverter)[0].speed_rad_s)
     envelope_budget(settings, inverter, n_speeds, executor, args.workers).check()
-    if executor not in ("serial", "process", "local"):
-        check_dask_scheduler(executor)
+    common.check_executor(executor)
     out = Path(args.out)
     with common.claimed(args):
         result = run_envelope(

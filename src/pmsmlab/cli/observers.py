@@ -90,7 +90,6 @@ def cmd_observers(args: argparse.Namespace) -> int:
     """
     from pathlib import Path
 
-    from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.analysis.observer_protocol import ProtocolSettings, protocol_budget, run_protocol
     from pmsmlab.cli import common
     from pmsmlab.cli.motors import motor_from_args
@@ -118,8 +117,7 @@ def cmd_observers(args: argparse.Namespace) -> int:
     )
     executor = common.executor_of(args)
     protocol_budget(settings, executor, args.workers).check()
-    if executor not in ("serial", "process", "local"):
-        check_dask_scheduler(executor)
+    common.check_executor(executor)
     out = Path(args.out)
     with common.claimed(args) as od:
         result = run_protocol(settings, motor, inverter, **common.point_run_options(args, executor))

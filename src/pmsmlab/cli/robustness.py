@@ -215,7 +215,6 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pmsmlab.analysis.dask_backend import check_dask_scheduler
     from pmsmlab.analysis.robustness import robustness_budget, run_robustness
     from pmsmlab.cli import common
     from pmsmlab.report.robustness import robustness_report, terminal_summary
@@ -224,8 +223,7 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     settings, motor, inverter, ctrl_options = settings_from_args(args)
     executor = common.executor_of(args)
     robustness_budget(settings, executor, args.workers).check()  # before any file or worker
-    if executor not in ("serial", "process", "local"):
-        check_dask_scheduler(executor)
+    common.check_executor(executor)
     out = Path(args.out)
     with common.claimed(args) as od:
         result = run_robustness(
