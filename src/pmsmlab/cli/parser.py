@@ -234,6 +234,7 @@ def _study(p: argparse.ArgumentParser) -> None:
     help_, description, _ = texts.COMMANDS["switching-frequency"]
     q = studies.add_parser(
         "switching-frequency",
+        prog="pmsmlab study switching-frequency",
         help=help_,
         usage="pmsmlab study switching-frequency [options]",
         description=description,
@@ -352,6 +353,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         _, description, _ = texts.COMMANDS[name]
         p = sub.add_parser(
             name,
+            prog=f"pmsmlab {name}",
             usage=f"pmsmlab {name} {'STUDY ' if name == 'study' else ''}[options]",
             description=description,
             epilog=texts.epilog(name),
