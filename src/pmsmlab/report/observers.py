@@ -249,14 +249,16 @@ def error_figure(result: ProtocolResult, observer: str, stem: Path) -> list[Path
             x = [r["speed_pu"] for r in pts]
             y = [max(_num(r["angle_error_rms_deg"]), 1e-4) for r in pts]
             c = color(ctrl.upper())
-            ax.plot(x, y, styles[i % 4], color=c, marker="o", ms=3, label=f"{ctrl}, {ld:g} p.u.")
+            ax.plot(
+                x, y, styles[i % 4], color=c, marker="o", ms=3, label=f"{ctrl}, load {ld:g} p.u."
+            )
             bad = [(a, b) for a, b, r in zip(x, y, pts, strict=True) if not r["stable"]]
             if bad:
                 ax.plot(*zip(*bad, strict=True), "x", color=c, ms=7)
     ax.set_yscale("log")
     ax.set_xlabel("speed reference (p.u.)")
     ax.set_ylabel("angle error RMS (electrical °)")
-    ax.set_title(f"{observer}: steady angle error (x: unstable)")
+    ax.set_title(f"{observer}: steady angle error (x: unstable; below 1e-4° drawn at 1e-4°)")
     ax.legend(fontsize=7)
     return save_figure(fig, stem)
 
