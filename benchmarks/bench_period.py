@@ -50,7 +50,7 @@ PIECES = ("fine", "record", "integrate", "control")
 def capture(controller: str) -> dict:
     """The arrays of the compiled run of ``controller`` (3 s tracking, switched)."""
     got: dict = {}
-    original = engine_simulate._chunks
+    original = engine_simulate.chunk_runner
 
     def spy(loop, ctrl, compiled, args):
         k0, x, p, steps, fine, log, flags, w_ref, c, s = args[:10]
@@ -72,11 +72,11 @@ def capture(controller: str) -> dict:
         )
         return original(loop, ctrl, compiled, args)
 
-    engine_simulate._chunks = spy
+    engine_simulate.chunk_runner = spy
     try:
         engine_simulate.simulate(make_controller(controller), tracking(), progress=False)
     finally:
-        engine_simulate._chunks = original
+        engine_simulate.chunk_runner = original
     return got
 
 

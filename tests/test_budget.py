@@ -30,13 +30,13 @@ def test_a_run_allocates_the_rows_its_periods_write(inverter, rows, monkeypatch)
     """The phase-current log has the rows the kernel writes, and the run writes all of
     them except the unused intervals of a bridge with dead time or drops."""
     sizes = []
-    real = engine_simulate._logs
+    real = engine_simulate.run_logs
 
     def spy(n, n_int):
         sizes.append(n_int)
         return real(n, n_int)
 
-    monkeypatch.setattr(engine_simulate, "_logs", spy)
+    monkeypatch.setattr(engine_simulate, "run_logs", spy)
     res = engine_simulate.simulate(
         make_controller("pi-1", inverter=inverter), tracking(t_end=0.05), inverter=inverter
     )

@@ -18,7 +18,7 @@ import pytest
 from pmsmlab.control.base import Controller
 from pmsmlab.control.registry import make_controller
 from pmsmlab.control.settings import MPCSettings
-from pmsmlab.engine import simulate as engine_simulate
+from pmsmlab.engine import run_result
 from pmsmlab.engine.collect import collect
 from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.scenario import Scenario, SpeedReference, tracking
@@ -199,7 +199,7 @@ def test_every_row_a_result_reads_is_written(run, monkeypatch):
 
     def result(fill):
         monkeypatch.setattr(
-            engine_simulate,
+            run_result,
             "_uninitialized",
             lambda shape, dtype: (
                 np.full(shape + (np.dtype(dtype).itemsize // 8,), fill).view(dtype).reshape(shape)

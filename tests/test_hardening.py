@@ -187,13 +187,13 @@ class _Terminal(io.StringIO):
 
 
 def test_long_simulation_shows_progress(monkeypatch):
-    import pmsmlab.engine.simulate as sim_mod
-    from pmsmlab.api import make_controller, tracking
+    import pmsmlab.engine.chunks as chunks
+    from pmsmlab.api import make_controller, simulate, tracking
 
     term = _Terminal()
     monkeypatch.setattr(sys, "stderr", term)
-    monkeypatch.setattr(sim_mod, "PROGRESS_PERIODS", 1000)
-    sim_mod.simulate(make_controller("pi-1"), tracking(t_end=10.0))
+    monkeypatch.setattr(chunks, "PROGRESS_PERIODS", 1000)
+    simulate(make_controller("pi-1"), tracking(t_end=10.0))
     assert "simulate" in term.getvalue() and "period" in term.getvalue()
 
 

@@ -137,10 +137,11 @@ def test_cli_python_loop_flag(tmp_path, monkeypatch):
 def test_ctrl_c_during_a_compiled_chunk_keeps_a_consistent_run(name, monkeypatch):
     """Ctrl-C surfaces when the compiled chunk returns: the result holds the periods that
     chunk completed, and its snapshot continues exactly into the uninterrupted run."""
+    from pmsmlab.engine import chunks
     from pmsmlab.engine import simulate as engine_simulate
     from pmsmlab.errors import RunInterrupted
 
-    monkeypatch.setattr(engine_simulate, "_CHUNK", 1000)
+    monkeypatch.setattr(chunks, "CHUNK", 1000)
     full = simulate(make_controller(name), tracking(), engine="python")
     real = engine_loop.compiled_loop
 

@@ -13,24 +13,20 @@ Per control period k (``t_k = k T_s``), in the engine's one loop
 4. the plant is integrated across each interval between switching instants.
 
 :func:`simulate` checks the arguments and the memory, builds the run's arrays, chooses the
-compiled or the interpreted form of the loop, runs it in chunks (a progress bar, Ctrl-C)
-and makes the result.
+compiled or the interpreted form of the loop, runs it in chunks (a progress bar, Ctrl-C:
+:mod:`pmsmlab.engine.chunks`) and makes the result (:mod:`pmsmlab.engine.run_result`).
 """
 
 from __future__ import annotations
 
-import math
 import os
-import sys
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
-from pmsmlab import __version__
-from pmsmlab.control.base import STEP_FAILED, CompiledStep, Controller
+from pmsmlab.control.base import Controller
 from pmsmlab.engine.budget import check_run_memory
-from pmsmlab.engine.collect import collect
+from pmsmlab.engine.chunks import ChunkInterruptedError, chunk_runner, run_in_chunks
 from pmsmlab.engine.loop import (
     ENGINE_ENV,
     ENGINES,
@@ -43,9 +39,9 @@ from pmsmlab.engine.loop import (
 from pmsmlab.engine.observer_stage import annotate, for_run
 from pmsmlab.engine.plan import run_plan
 from pmsmlab.engine.result import SimulationResult, Snapshot
+from pmsmlab.engine.run_result import make_result, run_logs, stop_message
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged
-from pmsmlab.packed import copy_record
 from pmsmlab.params import (
     InverterParams,
     MechanicsParams,
@@ -57,8 +53,7 @@ from pmsmlab.params import (
 )
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
-from pmsmlab.plant.dynamometer import shaft_torque
-from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
+from pmsmlab.plant.state import as_state, initial_state
 
 __all__ = ["initial_state", "simulate"]
 
@@ -158,7 +153,7 @@ def simulate(
         controller.reset()
     plan = run_plan(motor, inverter, sim, mechanics, sensors, scenario, n, k0, controller.preview)
     t, w_ref, steps, n_int = plan.t, plan.w_ref, plan.steps, plan.n_int
-    fine, log = _logs(n, n_int)
+    fine, log = run_logs(n, n_int)
     p: Any = (plan.record,) if plan.packed is None else plan.packed  # the kernel's record
     flags = np.zeros(n, dtype=np.int64)
     measured = s_state = None
@@ -191,7 +186,7 @@ def simulate(
     stage = for_run(observer, controller, motor, inverter, x, n, start)
     loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage)
     stage = stage.with_controller_state(s if compiled else None)
-    run = _chunks(
+    run = chunk_runner(
         loop,
         controller,
         compiled,
@@ -200,7 +195,7 @@ def simulate(
 
     def result_of(m: int) -> SimulationResult:  # the first m periods of the run
         return annotate(
-            _make_result(
+            make_result(
                 log[:m],
                 flags[:m],
                 fine[: m * n_int],
@@ -220,8 +215,8 @@ def simulate(
         )
 
     try:
-        k, status = _run_in_chunks(run, n, progress)
-    except _InterruptedError as stop:
+        k, status = run_in_chunks(run, n, progress)
+    except ChunkInterruptedError as stop:
         m = stop.done
         result = result_of(m)
         result.status = f"interrupted at t = {(k0 + m) * T_s:.6g} s"
@@ -232,64 +227,10 @@ def simulate(
         fine[k * n_int : m * n_int] = 0.0
     result = result_of(m)
     if diverged:
-        t_trip = (k0 + m) * T_s
-        if status & kernel.BAD_COMMAND and flags[k] & STEP_FAILED:
-            reason = getattr(controller, "step_failure", "its step failed")
-            msg = (
-                f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
-                f"{controller.name} could not compute a command: {reason}"
-            )
-        elif status & kernel.BAD_COMMAND:
-            bad = [n_ for n_ in ("v_d", "v_q") if not math.isfinite(log[k][n_])]
-            msg = (
-                f"simulation stopped at t = {(k0 + k) * T_s:.6g} s: controller "
-                f"{controller.name} returned a non-finite {', '.join(bad)}"
-            )
-        elif status & kernel.NOT_FINITE:
-            bad = [
-                name
-                for name in ("i_d", "i_q", "w_m", "theta_e", "w_L", "theta_sh")
-                if not math.isfinite(x[0][name])
-            ]
-            msg = f"simulation diverged at t = {t_trip:.6g} s: {', '.join(bad)} not finite"
-        else:
-            i_mag = math.hypot(x[0]["i_d"], x[0]["i_q"])
-            msg = (
-                f"current trip at t = {t_trip:.6g} s: |i_dq| = "
-                f"{i_mag:.4g} A exceeds i_trip = {sim.i_trip:g} A"
-            )
+        msg = stop_message(status, k, k0, T_s, controller, log, flags, x, sim.i_trip)
         result.status = msg
         raise SimulationDiverged(msg, result)
     return result
-
-
-def _logs(n: int, n_int: int) -> tuple[np.ndarray, np.ndarray]:
-    """The run's phase-current rows (``n n_int`` of ``[t, i_a, i_b, i_c]``) and sample log
-    (``n`` state records).
-
-    A period logs its sample record first and then all its phase-current rows (7 switched,
-    1 average), except a period whose command is not finite, whose rows ``simulate``
-    zeroes after the run: every row a result reads is written by the run, so both start
-    uninitialized. With dead time or
-    drops (13 rows a period, those not used dropped from the result) the rows start NaN.
-    """
-    if n_int == 13:
-        fine = np.full((n * n_int, 4), np.nan)
-    else:
-        fine = _uninitialized((n * n_int, 4), np.float64)
-    return fine, _uninitialized((n,), STATE_DTYPE)
-
-
-#: Allocates the logs (a test fills them with NaN to check that every row read is written).
-_uninitialized = np.empty
-
-
-class _InterruptedError(Exception):
-    """Ctrl-C inside a loop, with the number of periods completed."""
-
-    def __init__(self, done: int) -> None:
-        super().__init__(done)
-        self.done = done
 
 
 def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
@@ -336,147 +277,6 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
     own = compiled is not None and compiled.step is getattr(type(controller), "step_function", None)
     step = record_step if own else python_step
     return interpreted_loop(step, x, fns, stage), controller, None, None
-
-
-def _chunks(loop, controller, compiled: CompiledStep | None, args: tuple):
-    """``run(k_from, k_to) -> (k, status)``: the loop over one chunk of periods; a compiled
-    step's last flags go to ``controller.flags`` and its ``finish`` is called; Ctrl-C raises
-    :class:`_InterruptedError` with the periods completed."""
-    k0, *rest = args
-    done: Any = np.zeros(2, dtype=np.int64) if compiled else [0, 0]
-
-    def run(k_from: int, k_to: int) -> tuple[int, int]:
-        done[0] = k_from
-        try:
-            k, status = loop(k_from, k_to, k0, *rest, done)
-            # calls inside the try: a Ctrl-C that came during the compiled call (seen when
-            # it returns, at the next call) is caught here, with ``done`` complete
-            k, status = int(k), int(status)
-            if compiled:
-                controller.flags = int(done[1])
-        except KeyboardInterrupt:
-            if compiled:
-                controller.flags = int(done[1]) if done[0] > k_from else 0
-            raise _InterruptedError(int(done[0])) from None
-        finally:
-            if compiled and compiled.finish is not None:
-                compiled.finish()
-        return k, status
-
-    return run
-
-
-def _run_in_chunks(run, n: int, progress: bool | None) -> tuple[int, int]:
-    """``run`` over ``n`` periods in chunks of :data:`_CHUNK` (a progress bar on long runs);
-    returns the last period run and its status (a stop status ends it early)."""
-    bar = _progress(n, progress)
-    k, status = 0, 0
-    try:
-        for k_from in range(0, n, _CHUNK):
-            k, status = run(k_from, min(n, k_from + _CHUNK))
-            if status > kernel.OVERMODULATION:
-                break
-            if bar is not None:
-                bar.update(min(n, k_from + _CHUNK) - k_from)
-    finally:
-        if bar is not None:
-            bar.close()
-    return k, status
-
-
-def _make_result(
-    log,
-    flags,
-    fine,
-    t,
-    w_ref,
-    scenario,
-    plan,
-    controller,
-    x,
-    k_end,
-    two_mass,
-    measured=None,
-    sensor_state=None,
-) -> SimulationResult:
-    """The result of the first ``m`` periods (the arrays' length): its own copy of every
-    signal (the phase currents as views of the run's own ``fine``), and its settings."""
-    settings = {
-        "pmsmlab_version": __version__,
-        "motor": plan.settings_of("motor"),
-        "inverter": plan.settings_of("inverter"),
-        "simulation": plan.settings_of("simulation"),
-        **({"sensors": plan.settings_of("sensors")} if "sensors" in plan.settings else {}),
-        "scenario": scenario.describe(),
-        "controller": controller.describe(),
-        "t_start": float(t[0]) if t.size else 0.0,
-    }
-    if "mechanics" in plan.settings:
-        settings["mechanics"] = plan.settings_of("mechanics")
-    sig = collect(log, fine, two_mass)
-    w_m, w_L = sig.w_m, sig.w_L
-    # with sensors the command in the controller's (measured) frame
-    v_d, v_q = (
-        (sig.v_d, sig.v_q) if measured is None else (measured[:, 4].copy(), measured[:, 5].copy())
-    )
-    # the phase-current log's columns as views (no copy) where every row was written;
-    # with dead time the unused rows (NaN) are dropped, a copy
-    keep = slice(None) if not sig.nan_time else ~np.isnan(fine[:, 0])
-    return SimulationResult(
-        t=t.copy(),
-        w_ref=w_ref.copy(),
-        w_m=w_m,
-        i_d=sig.i_d,
-        i_q=sig.i_q,
-        v_d=v_d,
-        v_q=v_q,
-        T_L=scenario.load(t, w_m if w_L is None else w_L),
-        theta_e=sig.theta_e,
-        flags=flags.copy(),
-        energy=sig.energy,
-        t_fine=fine[keep, 0],
-        i_abc=fine[keep, 1:4],
-        snapshot=Snapshot(
-            k=k_end,
-            x=copy_record(x),
-            controller_state=controller.get_state(),
-            sensor_state=None if sensor_state is None else sensor_state.copy(),
-        ),
-        settings=settings,
-        w_L=w_L,
-        measured=None if measured is None else measured[:, :4].copy(),
-        T_sh=_shaft_torque(sig, t, plan.record, scenario.dynamometer),
-    )
-
-
-def _shaft_torque(sig, t, record, dyno):
-    """The torque the dynamometer holds at the samples (N m), None without one."""
-    if dyno is None:
-        return None
-    return shaft_torque(sig.i_d, sig.i_q, sig.w_m, t, record.motor, record.mech, dyno)
-
-
-#: Periods between progress updates (a few ms of simulation; the bar shows on long runs only).
-_CHUNK = 4096
-#: Runs of at least this many periods show a progress bar on a terminal (about a second).
-PROGRESS_PERIODS = 200_000
-
-
-def _progress(n: int, progress: bool | None):
-    """A tqdm bar on stderr for a long run on a terminal (None: no bar)."""
-    isatty = getattr(sys.stderr, "isatty", None)
-    if progress is False or n < PROGRESS_PERIODS or not (callable(isatty) and isatty()):
-        return None
-
-    return tqdm(
-        total=n,
-        desc="simulate",
-        unit="period",
-        unit_scale=True,
-        file=sys.stderr,
-        dynamic_ncols=True,
-        mininterval=0.5,
-    )
 
 
 def _check_args(controller, scenario, motor, inverter, sim, start, mechanics, sensors):
