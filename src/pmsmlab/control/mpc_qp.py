@@ -39,7 +39,7 @@ import functools
 import math
 import warnings
 from importlib.metadata import PackageNotFoundError, version
-from typing import Any, NamedTuple
+from typing import Any
 
 import daqp
 import numpy as np
@@ -51,16 +51,19 @@ from pmsmlab.control.base import (
     CompiledStep,
     LinearController,
 )
-from pmsmlab.control.constraints import (
-    hexagon_bound,
-    polygon_bound,
-    polygon_rows,
-)
 from pmsmlab.control.envelope_control import FW_FREE, FW_HEADROOM, FW_VOLTAGE, fw_step
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
-from pmsmlab.control.mpc_qp_build import INF, active_summary, build_qp
+from pmsmlab.control.mpc_qp_build import (
+    INF,
+    RHO_L,
+    RHO_Q,
+    active_summary,
+    build_qp,
+    check_size,
+    qp_constants,
+)
 from pmsmlab.control.mpc_qp_step import compiled_step as compiled_qp_step
 from pmsmlab.control.mpc_qp_step import start_state
 from pmsmlab.control.mtpa import mtpa_i_d
@@ -69,14 +72,6 @@ from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import positive
 
-#: Largest QP this controller hands to DAQP per sample (variables, constraint rows).
-MAX_QP_VARIABLES = 41
-MAX_QP_ROWS = 1000
-#: Default weights of the current slack, in the units of half the paper's cost (eq. 16):
-#: quadratic (per A²) and linear (per A, the exact-penalty part).
-RHO_Q = 1e4
-RHO_L = 1e5
-
 
 @functools.cache
 def _daqp_version() -> str:
@@ -84,58 +79,6 @@ def _daqp_version() -> str:
         return version("daqp")
     except PackageNotFoundError:  # pragma: no cover - built from source
         return "unknown version"
-
-
-def _check_size(N: int, M: int, n_sides: int) -> None:
-    nz = 2 * M + 1
-    rows = 6 * M + n_sides * N
-    if nz > MAX_QP_VARIABLES or rows > MAX_QP_ROWS:
-        raise ParameterError(
-            "mpc.M" if nz > MAX_QP_VARIABLES else "mpc.N",
-            f"the QP would have {nz} variables and {rows} constraint rows (N={N}, M={M}); "
-            f"this controller supports at most {MAX_QP_VARIABLES} and {MAX_QP_ROWS} "
-            f"(M <= {(MAX_QP_VARIABLES - 1) // 2}) per sample",
-        )
-
-
-class QPConstants(NamedTuple):
-    """The constant data of the constrained MPC's QP (module docstring): the weights
-    ``[λ_id, λ_ω, γ_vd, γ_vq, ρ_q, ρ_l]``, the hexagon's edge distance ``hex_b`` (V, a
-    hair inside ``(1 − margin) V_dc/√3`` so a solution on an edge stays inside), the
-    inscribed current polygon's unit normals ``poly`` (``n_sides × 2``) and its bound
-    ``poly_b`` (A)."""
-
-    weights: np.ndarray
-    hex_b: float
-    poly: np.ndarray
-    poly_b: float
-
-
-def qp_constants(
-    settings: Any, V_dc: float, n_sides: int, i_max: float, margin: float
-) -> QPConstants:
-    """The :class:`QPConstants` of a constrained MPC.
-
-    Parameters
-    ----------
-    settings : ConstrainedMPCSettings
-        The weights.
-    V_dc : float
-        DC-link voltage (V).
-    n_sides : int
-        Sides of the current polygon.
-    i_max : float
-        The current limit |i_dq| (A): the setting, or the motor's ``I_max``.
-    margin : float
-        The hexagon margin in ``[0, 1)``: the setting, or the inscribed circle at ``U_max``.
-    """
-    s = settings
-    return QPConstants(
-        weights=np.array([s.lam_id, s.lam_w, s.gam_vd, s.gam_vq, RHO_Q, RHO_L]),
-        hex_b=hexagon_bound(V_dc, margin) * (1.0 - 1e-9),
-        poly=polygon_rows(n_sides),
-        poly_b=polygon_bound(i_max, n_sides),
-    )
 
 
 class ConstrainedMPC(MPC):
@@ -171,8 +114,9 @@ class ConstrainedMPC(MPC):
     ------
     ParameterError
         An invalid setting (by the dataclass), ``mpc.V_dc`` <= 0, ``mpc.n_delay``
-        negative, ``mpc.n_sides`` < 3, or a QP larger than :data:`MAX_QP_VARIABLES` /
-        :data:`MAX_QP_ROWS` (``mpc.M`` / ``mpc.N``).
+        negative, ``mpc.n_sides`` < 3, or a QP larger than
+        :data:`~pmsmlab.control.mpc_qp_build.MAX_QP_VARIABLES` /
+        :data:`~pmsmlab.control.mpc_qp_build.MAX_QP_ROWS` (``mpc.M`` / ``mpc.N``).
     """
 
     reads_angle = True
@@ -208,7 +152,7 @@ class ConstrainedMPC(MPC):
             raise ParameterError("mpc.n_delay", f"must be a whole number >= 0, got {n_delay!r}")
         if isinstance(n_sides, bool) or not isinstance(n_sides, int) or n_sides < 3:
             raise ParameterError("mpc.n_sides", f"must be a whole number >= 3, got {n_sides!r}")
-        _check_size(self.N, self.M, n_sides)
+        check_size(self.N, self.M, n_sides)
         self.n_delay = n_delay
         self.n_sides = n_sides
         self.preview = self.N + n_delay if self.use_preview else 0

@@ -1,4 +1,5 @@
-"""The dense QP of the constrained MPC, built per sample by one compiled function.
+"""The dense QP of the constrained MPC: its constant data, and its per-sample build by one
+compiled function (:func:`build_qp`).
 
 Decision vector ``z = [s, ΔU]``: one slack ``s >= 0`` (A) of the current limit, then the
 paper's ``ΔU = [Δv_d(k), Δv_q(k), ..., Δv_d(k+M−1), Δv_q(k+M−1)]`` (V). With the augmented
@@ -22,17 +23,97 @@ Cost: the paper's eq. (16), written as ``½ zᵀ G z + fᵀ z``::
 
 Simple bounds (DAQP's convention: the first entries of the bound vectors bound the first
 variables): ``0 <= s``, ``ΔU`` free.
+
+The constant data (:class:`QPConstants`): the weights, the hexagon's and the polygon's
+bounds, and the largest QP a controller may set up (:func:`check_size`).
 """
 
 from __future__ import annotations
 
+from typing import Any, NamedTuple
+
 import numba
 import numpy as np
 
-from pmsmlab.control.constraints import hexagon_rows
+from pmsmlab.control.constraints import hexagon_bound, hexagon_rows, polygon_bound, polygon_rows
+from pmsmlab.errors import ParameterError
 
 #: DAQP's infinity.
 INF = 1e30
+#: Largest QP this controller hands to DAQP per sample (variables, constraint rows).
+MAX_QP_VARIABLES = 41
+MAX_QP_ROWS = 1000
+#: Default weights of the current slack, in the units of half the paper's cost (eq. 16):
+#: quadratic (per A²) and linear (per A, the exact-penalty part).
+RHO_Q = 1e4
+RHO_L = 1e5
+
+
+def check_size(N: int, M: int, n_sides: int) -> None:
+    """Refuse a QP larger than :data:`MAX_QP_VARIABLES` variables or :data:`MAX_QP_ROWS`
+    constraint rows (``2M + 1`` variables, ``6M + n_sides N`` rows).
+
+    Parameters
+    ----------
+    N, M : int
+        Prediction and control horizons (samples).
+    n_sides : int
+        Sides of the current polygon.
+
+    Raises
+    ------
+    ParameterError
+        ``mpc.M`` (too many variables) or ``mpc.N`` (too many rows).
+    """
+    nz = 2 * M + 1
+    rows = 6 * M + n_sides * N
+    if nz > MAX_QP_VARIABLES or rows > MAX_QP_ROWS:
+        raise ParameterError(
+            "mpc.M" if nz > MAX_QP_VARIABLES else "mpc.N",
+            f"the QP would have {nz} variables and {rows} constraint rows (N={N}, M={M}); "
+            f"this controller supports at most {MAX_QP_VARIABLES} and {MAX_QP_ROWS} "
+            f"(M <= {(MAX_QP_VARIABLES - 1) // 2}) per sample",
+        )
+
+
+class QPConstants(NamedTuple):
+    """The constant data of the constrained MPC's QP (module docstring): the weights
+    ``[λ_id, λ_ω, γ_vd, γ_vq, ρ_q, ρ_l]``, the hexagon's edge distance ``hex_b`` (V, a
+    hair inside ``(1 − margin) V_dc/√3`` so a solution on an edge stays inside), the
+    inscribed current polygon's unit normals ``poly`` (``n_sides × 2``) and its bound
+    ``poly_b`` (A)."""
+
+    weights: np.ndarray
+    hex_b: float
+    poly: np.ndarray
+    poly_b: float
+
+
+def qp_constants(
+    settings: Any, V_dc: float, n_sides: int, i_max: float, margin: float
+) -> QPConstants:
+    """The :class:`QPConstants` of a constrained MPC.
+
+    Parameters
+    ----------
+    settings : ConstrainedMPCSettings
+        The weights.
+    V_dc : float
+        DC-link voltage (V).
+    n_sides : int
+        Sides of the current polygon.
+    i_max : float
+        The current limit |i_dq| (A): the setting, or the motor's ``I_max``.
+    margin : float
+        The hexagon margin in ``[0, 1)``: the setting, or the inscribed circle at ``U_max``.
+    """
+    s = settings
+    return QPConstants(
+        weights=np.array([s.lam_id, s.lam_w, s.gam_vd, s.gam_vq, RHO_Q, RHO_L]),
+        hex_b=hexagon_bound(V_dc, margin) * (1.0 - 1e-9),
+        poly=polygon_rows(n_sides),
+        poly_b=polygon_bound(i_max, n_sides),
+    )
 
 
 @numba.njit(cache=True, inline="always")

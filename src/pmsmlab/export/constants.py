@@ -3,7 +3,7 @@
 The C step is generated from these numbers only, and they are the fields of the record the
 Python step reads (:class:`~pmsmlab.control.pi.PICoefficients`,
 :class:`~pmsmlab.control.mpc.MPCCoefficients`, with
-:class:`~pmsmlab.control.mpc_qp.QPConstants` for the constrained MPC), taken from the
+:class:`~pmsmlab.control.mpc_qp_build.QPConstants` for the constrained MPC), taken from the
 controller object the registry's factory built
 (:func:`pmsmlab.control.registry.make_controller`). So the exported C and the Python
 controller share one design: no gain is derived twice, and a field added to a record
