@@ -24,7 +24,15 @@ PROGRESS_PERIODS = 200_000
 
 
 def progress_bar(n: int, progress: bool | None):
-    """A tqdm bar on stderr for a long run on a terminal (None: no bar)."""
+    """A tqdm bar on stderr for a long run on a terminal (None: no bar).
+
+    Parameters
+    ----------
+    n : int
+        The run's periods (a bar from :data:`PROGRESS_PERIODS` on).
+    progress : bool, optional
+        False: no bar; otherwise a bar when stderr is a terminal.
+    """
     isatty = getattr(sys.stderr, "isatty", None)
     if progress is False or n < PROGRESS_PERIODS or not (callable(isatty) and isatty()):
         return None
@@ -51,7 +59,21 @@ class ChunkInterruptedError(Exception):
 def chunk_runner(loop, controller, compiled: CompiledStep | None, args: tuple):
     """``run(k_from, k_to) -> (k, status)``: the loop over one chunk of periods; a compiled
     step's last flags go to ``controller.flags`` and its ``finish`` is called; Ctrl-C raises
-    :class:`ChunkInterruptedError` with the periods completed."""
+    :class:`ChunkInterruptedError` with the periods completed.
+
+    Parameters
+    ----------
+    loop : callable
+        The run's loop (:func:`pmsmlab.engine.loop.compiled_loop` or
+        :func:`~pmsmlab.engine.loop.interpreted_loop`).
+    controller : Controller
+        The run's controller.
+    compiled : CompiledStep, optional
+        The compiled step the loop runs (None: the interpreted loop).
+    args : tuple
+        The loop's arguments after ``k_from, k_to``, up to ``done``
+        (:func:`pmsmlab.engine.loop.run_periods`), ``k0`` first.
+    """
     k0, *rest = args
     done: Any = np.zeros(2, dtype=np.int64) if compiled else [0, 0]
 
@@ -78,7 +100,16 @@ def chunk_runner(loop, controller, compiled: CompiledStep | None, args: tuple):
 
 def run_in_chunks(run, n: int, progress: bool | None) -> tuple[int, int]:
     """``run`` over ``n`` periods in chunks of :data:`CHUNK` (a progress bar on long runs);
-    returns the last period run and its status (a stop status ends it early)."""
+    returns the last period run and its status (a stop status ends it early).
+    Parameters
+    ----------
+    run : callable
+        ``run(k_from, k_to) -> (k, status)`` (:func:`chunk_runner`).
+    n : int
+        The run's periods.
+    progress : bool, optional
+        As for :func:`progress_bar`.
+    """
     bar = progress_bar(n, progress)
     k, status = 0, 0
     try:

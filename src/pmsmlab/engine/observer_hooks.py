@@ -9,13 +9,23 @@ into the sensed frame and queues its αβ voltage for the observer.
 from __future__ import annotations
 
 import math
+import types
 
 import numba as nb
 
 from pmsmlab.observers import injection, ortega, reduced_order
 from pmsmlab.plant.transforms import inverse_park, park
 
-__all__ = ["HOOKS", "MEM", "RING", "command_to_sensed", "sensed_currents", "to_controller"]
+__all__ = [
+    "HOOKS",
+    "MEM",
+    "RING",
+    "command_to_sensed",
+    "model_hook",
+    "observe_model",
+    "sensed_currents",
+    "to_controller",
+]
 
 #: Slots of ``mem``: previous period's voltage (αβ), this sample's sensed angle and speed,
 #: the estimate, the advance ``(N_delay + ½) n_p T_s``, the queue's length; the queue
@@ -104,18 +114,22 @@ def sensed_currents(mem, i_d, i_q, theta_s):
     return i_a, i_b, mem[0], mem[1]
 
 
-@nb.njit(cache=True)
-def observe_ortega(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the nonlinear flux observer (module docstring).
+def observe_model(ob, k, i_d, i_q, w_m, theta_e):
+    """``observe`` hook of a model-based observer, the one source of
+    :func:`model_hook`'s hooks (the names ``update`` and ``beside`` bound in its globals):
+    the observer's ``update`` on the sensed αβ current and the previous period's voltage,
+    ``beside`` (a start-up's step, or nothing) on its estimate, the sample in the estimated
+    frame to the controller.
 
     Parameters
     ----------
     ob : tuple
-        ``(c, s, mem, est)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
-        one-element packed coefficient and state records of the observer
-        (:mod:`pmsmlab.observers.ortega`: ``OrtegaCoefficients``, ``OrtegaState``), ``s``
+        ``(c, s, mem, est, ...)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
+        one-element packed coefficient and state records of the observer (e.g.
+        :mod:`pmsmlab.observers.ortega`: ``OrtegaCoefficients``, ``OrtegaState``), ``s``
         advanced in place; the memory ``mem`` (:data:`MEM`) and the estimates ``est``
-        (n, 4).
+        (n, 4); what follows is read by ``beside`` (a start-up's records,
+        :mod:`pmsmlab.engine.observer_start`).
     k : int
         Period index (the row of ``est`` written).
     i_d, i_q : float
@@ -130,42 +144,54 @@ def observe_ortega(ob, k, i_d, i_q, w_m, theta_e):
     i_d, i_q, w_m, theta_e : float
         The sample the controller sees (:func:`to_controller`).
     """
-    c, s, mem, est = ob
+    c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
     i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
-    th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
+    th, w = update(c[0], s[0], i_a, i_b, u_a, u_b)  # noqa: F821
+    beside(ob, th, w, i_a, i_b)  # noqa: F821
     return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
 
 
-@nb.njit(cache=True)
-def observe_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the reduced-order observer (module docstring).
+@nb.njit(cache=True, inline="always")
+def nothing_beside(ob, th, w, i_a, i_b):
+    """:func:`observe_model`'s ``beside`` when the observer runs alone: nothing.
 
     Parameters
     ----------
     ob : tuple
-        ``(c, s, mem, est)`` (:mod:`pmsmlab.engine.observer_stage`): ``c, s`` the
-        one-element packed coefficient and state records of the observer
-        (:mod:`pmsmlab.observers.reduced_order`: ``ReducedOrderCoefficients``,
-        ``ReducedOrderState``), ``s`` advanced in place; the memory ``mem`` (:data:`MEM`)
-        and the estimates ``est`` (n, 4).
-    k : int
-        Period index (the row of ``est`` written).
-    i_d, i_q : float
-        The sensed current (A, in the sensed frame at ``theta_e``).
-    w_m : float
-        The sensed mechanical speed (rad/s).
-    theta_e : float
-        The sensed electrical angle (rad).
-
-    Returns
-    -------
-    i_d, i_q, w_m, theta_e : float
-        The sample the controller sees (:func:`to_controller`).
+        Not read.
+    th, w : float
+        The estimate (rad, rad/s), not read.
+    i_a, i_b : float
+        The sensed αβ current (A), not read.
     """
-    c, s, mem, est = ob
-    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
-    th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
-    return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
+    return None
+
+
+def model_hook(name: str, update, beside=nothing_beside):
+    """:func:`observe_model` with ``update`` and ``beside`` bound, compiled under its own
+    name (as the engine's loop is: numba's cache keeps one entry per name, and its key does
+    not see the globals).
+
+    Parameters
+    ----------
+    name : str
+        The hook's name (unique per pair ``update, beside``).
+    update : numba dispatcher
+        The observer's compiled ``update(c, s, i_a, i_b, u_a, u_b) -> (θ̂_e, ω̂_m)``
+        (e.g. :func:`pmsmlab.observers.ortega.update`).
+    beside : numba dispatcher
+        ``beside(ob, θ̂_e, ω̂_m, i_a, i_b)`` run after it (default: nothing).
+    """
+    g = dict(globals()) | {"update": update, "beside": beside}
+    fn = types.FunctionType(observe_model.__code__, g, name)
+    fn.__qualname__ = name
+    fn.__doc__ = observe_model.__doc__
+    return nb.njit(cache=True)(fn)
+
+
+#: ``observe`` hooks of the nonlinear flux and the reduced-order observers.
+observe_ortega = model_hook("observe_ortega", ortega.update)
+observe_reduced_order = model_hook("observe_reduced_order", reduced_order.update)
 
 
 @nb.njit(cache=True)

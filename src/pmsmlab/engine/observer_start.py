@@ -17,6 +17,7 @@ from pmsmlab.engine.observer_hooks import (
     HOOKS,
     RING,
     command_to_sensed,
+    model_hook,
     sensed_currents,
     to_controller,
 )
@@ -167,78 +168,11 @@ def if_step(ob, th, w, i_a, i_b):
         mem[10] = n_b
 
 
-@nb.njit(cache=True)
-def observe_if_ortega(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the nonlinear flux observer behind the I-f start.
-
-    Parameters
-    ----------
-    ob : tuple
-        ``(c, s, mem, est, state, state_0, c_if, s_if)`` (module docstring): ``c, s`` the
-        one-element packed coefficient and state records of the observer
-        (:mod:`pmsmlab.observers.ortega`: ``OrtegaCoefficients``, ``OrtegaState``), ``s``
-        advanced in place; the memory ``mem`` (:data:`~pmsmlab.engine.observer_hooks.MEM`)
-        and the estimates ``est`` (n, 4); the compiled controller's state record as bytes (a
-        ``uint8`` view) and its initial copy; the I-f start's records
-        (:mod:`pmsmlab.observers.if_start`: ``IfCoefficients``, ``IfState``), ``s_if``
-        advanced in place while the start runs.
-    k : int
-        Period index (the row of ``est`` written).
-    i_d, i_q : float
-        The sensed current (A, in the sensed frame at ``theta_e``).
-    w_m : float
-        The sensed mechanical speed (rad/s).
-    theta_e : float
-        The sensed electrical angle (rad).
-
-    Returns
-    -------
-    i_d, i_q, w_m, theta_e : float
-        The sample the controller sees
-        (:func:`~pmsmlab.engine.observer_hooks.to_controller`).
-    """
-    c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
-    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
-    th, w = ortega.update(c[0], s[0], i_a, i_b, u_a, u_b)
-    if_step(ob, th, w, i_a, i_b)
-    return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
-
-
-@nb.njit(cache=True)
-def observe_if_reduced_order(ob, k, i_d, i_q, w_m, theta_e):
-    """``observe`` hook of the reduced-order observer behind the I-f start.
-
-    Parameters
-    ----------
-    ob : tuple
-        ``(c, s, mem, est, state, state_0, c_if, s_if)`` (module docstring): ``c, s`` the
-        one-element packed coefficient and state records of the observer
-        (:mod:`pmsmlab.observers.reduced_order`: ``ReducedOrderCoefficients``,
-        ``ReducedOrderState``), ``s`` advanced in place; the memory ``mem``
-        (:data:`~pmsmlab.engine.observer_hooks.MEM`) and the estimates ``est`` (n, 4); the
-        compiled controller's state record as bytes (a ``uint8`` view) and its initial copy;
-        the I-f start's records (:mod:`pmsmlab.observers.if_start`: ``IfCoefficients``,
-        ``IfState``), ``s_if`` advanced in place while the start runs.
-    k : int
-        Period index (the row of ``est`` written).
-    i_d, i_q : float
-        The sensed current (A, in the sensed frame at ``theta_e``).
-    w_m : float
-        The sensed mechanical speed (rad/s).
-    theta_e : float
-        The sensed electrical angle (rad).
-
-    Returns
-    -------
-    i_d, i_q, w_m, theta_e : float
-        The sample the controller sees
-        (:func:`~pmsmlab.engine.observer_hooks.to_controller`).
-    """
-    c, s, mem, est = ob[0], ob[1], ob[2], ob[3]
-    i_a, i_b, u_a, u_b = sensed_currents(mem, i_d, i_q, theta_e)
-    th, w = reduced_order.update(c[0], s[0], i_a, i_b, u_a, u_b)
-    if_step(ob, th, w, i_a, i_b)
-    return to_controller(mem, est, k, i_d, i_q, w_m, theta_e, th, w)
+#: ``observe`` hooks of the model-based observers behind the I-f start
+#: (:func:`~pmsmlab.engine.observer_hooks.observe_model` with :func:`if_step` beside):
+#: ``ob = (c, s, mem, est, state, state_0, c_if, s_if)`` (module docstring).
+observe_if_ortega = model_hook("observe_if_ortega", ortega.update, if_step)
+observe_if_reduced_order = model_hook("observe_if_reduced_order", reduced_order.update, if_step)
 
 
 @nb.njit(cache=True)

@@ -31,6 +31,13 @@ def run_logs(n: int, n_int: int) -> tuple[np.ndarray, np.ndarray]:
     zeroes after the run: every row a result reads is written by the run, so both start
     uninitialized. With dead time or
     drops (13 rows a period, those not used dropped from the result) the rows start NaN.
+
+    Parameters
+    ----------
+    n : int
+        The run's periods.
+    n_int : int
+        Phase-current rows a period (:func:`pmsmlab.plant.kernel.phase_current_rows`).
     """
     if n_int == 13:
         fine = np.full((n * n_int, 4), np.nan)
@@ -59,7 +66,30 @@ def make_result(
     sensor_state=None,
 ) -> SimulationResult:
     """The result of the first ``m`` periods (the arrays' length): its own copy of every
-    signal (the phase currents as views of the run's own ``fine``), and its settings."""
+    signal (the phase currents as views of the run's own ``fine``), and its settings.
+
+    Parameters
+    ----------
+    log, flags, fine, t, w_ref : numpy.ndarray
+        The first ``m`` periods of the run's sample log, flags, phase-current rows, time
+        (s) and speed reference (rad/s).
+    scenario : Scenario
+        The run's scenario (its load, dynamometer and description).
+    plan : RunPlan
+        The run's plan (:func:`pmsmlab.engine.plan.run_plan`: its records and settings).
+    controller : Controller
+        The run's controller (its description and state).
+    x : numpy.ndarray
+        The plant state after period ``m``.
+    k_end : int
+        The sample index the snapshot continues from.
+    two_mass : bool
+        The shaft is two-mass (the load-side speed kept).
+    measured : numpy.ndarray, optional
+        The sensed rows (m, 6) of a run with sensors.
+    sensor_state : numpy.ndarray, optional
+        The sensors' memory after the run.
+    """
     settings = {
         "pmsmlab_version": __version__,
         "motor": plan.settings_of("motor"),
