@@ -20,6 +20,11 @@ The sampled voltage model (:func:`flux_increment`): over one period the stator f
 (local error ``R T_s³ |i''| / 12``, the only error of the sampled model with exact
 parameters; docs/model.md derives the angle error it leaves).
 
+The motor's flux (:func:`model_flux`, :func:`flux_error`, :func:`auxiliary_flux`): in rotor
+coordinates ``ψ = ψ_f + L_d i_d + j L_q i_q``; the auxiliary (active) flux, whose direction
+is the magnet's, ``ψ_a = ψ − L_q i = ψ_f + (L_d − L_q) conj(i)`` rotated by ``i``'s own
+angle, is ``ψ_f + (L_d − L_q) i_d − j (L_d − L_q) i_q`` against the rotor-frame current.
+
 The tracking loop (:func:`double_pole_gains`): a phase error ``e`` drives
 ``θ_{k+1} = θ_k + T_s (ω_k + k_1 e)``, ``ω_{k+1} = ω_k + T_s k_2 e``, the forward-Euler
 form of the continuous PLL ``dθ/dt = ω + k_p e``, ``dω/dt = k_i e``. Its error poles are
@@ -39,12 +44,16 @@ import numba as nb
 
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.validation import check_fields
+from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [
     "ObserverSettings",
     "check_rate",
     "double_pole_gains",
+    "auxiliary_flux",
+    "flux_error",
     "flux_increment",
+    "model_flux",
     "track",
     "wrap",
 ]
@@ -187,3 +196,71 @@ def track(
         Period (s).
     """
     return wrap(theta + T_s * (w + k_1 * e)), w + T_s * k_2 * e
+
+
+def model_flux(
+    theta_e: float, i_alpha: float, i_beta: float, psi_f: float, L_d: float, L_q: float
+) -> tuple[float, float]:
+    """The model's stator flux ``ψ_f + L_d i_d + j L_q i_q`` (V s) in αβ for the αβ current
+    with the rotor at ``theta_e`` (a flux observer's start).
+
+    Parameters
+    ----------
+    theta_e : float
+        Electrical angle (rad).
+    i_alpha, i_beta : float
+        Current (A, αβ).
+    psi_f : float
+        Magnet flux linkage (V s).
+    L_d, L_q : float
+        Inductances (H).
+    """
+    i_d, i_q = park(i_alpha, i_beta, theta_e)
+    return inverse_park(psi_f + L_d * i_d, L_q * i_q, theta_e)
+
+
+def flux_error(
+    psi_alpha: float,
+    psi_beta: float,
+    i_alpha: float,
+    i_beta: float,
+    theta_e: float,
+    psi_f: float,
+    L_d: float,
+    L_q: float,
+) -> tuple[float, float]:
+    """A flux estimate's error against the model's flux, ``ψ̂ − (ψ_f + L_d i_d + j L_q
+    i_q)`` (V s), in the rotor frame at the true angle ``theta_e``.
+
+    Parameters
+    ----------
+    psi_alpha, psi_beta : float
+        The flux estimate (V s, αβ).
+    i_alpha, i_beta : float
+        The current it goes with (A, αβ).
+    theta_e : float
+        True electrical angle (rad).
+    psi_f : float
+        Magnet flux linkage (V s).
+    L_d, L_q : float
+        Inductances (H).
+    """
+    i_d, i_q = park(i_alpha, i_beta, theta_e)
+    p_d, p_q = park(psi_alpha, psi_beta, theta_e)
+    return p_d - (psi_f + L_d * i_d), p_q - L_q * i_q
+
+
+def auxiliary_flux(psi_f: float, L_d: float, L_q: float, i_d: float, i_q: float) -> complex:
+    """The auxiliary (active) flux ``ψ_a = ψ_f + (L_d − L_q) i_d − j (L_d − L_q) i_q``
+    (V s, rotor frame; module docstring).
+
+    Parameters
+    ----------
+    psi_f : float
+        Magnet flux linkage (V s).
+    L_d, L_q : float
+        Inductances (H).
+    i_d, i_q : float
+        Current (A, rotor frame).
+    """
+    return complex(psi_f + (L_d - L_q) * i_d, (L_q - L_d) * i_q)

@@ -33,9 +33,12 @@ import numpy as np
 from pmsmlab.errors import ParameterError
 from pmsmlab.observers.base import (
     ObserverSettings,
+    auxiliary_flux,
     check_rate,
     double_pole_gains,
+    flux_error,
     flux_increment,
+    model_flux,
     track,
     wrap,
 )
@@ -43,7 +46,6 @@ from pmsmlab.observers.linear import ErrorDynamics, rotation
 from pmsmlab.packed import pack
 from pmsmlab.params.inverter import InverterParams
 from pmsmlab.params.motor import Motor
-from pmsmlab.plant.transforms import inverse_park, park
 
 __all__ = [
     "OrtegaCoefficients",
@@ -194,10 +196,8 @@ def initial_state(
     """
     k = c[0]
     L_q = float(k["L_q"])
-    i_d, i_q = park(i_alpha, i_beta, theta_e)
-    psi_a, psi_b = inverse_park(
-        float(k["psi_f"]) + (float(k["dL"]) + L_q) * i_d, L_q * i_q, theta_e
-    )
+    L_d = float(k["dL"]) + L_q
+    psi_a, psi_b = model_flux(theta_e, i_alpha, i_beta, float(k["psi_f"]), L_d, L_q)
     w_r = float(k["n_p"]) * w_m
     return pack(OrtegaState(psi_a, psi_b, i_alpha, i_beta, 0.0, 0.0, theta_e, theta_e, w_r, 0.0))
 
@@ -305,7 +305,7 @@ def error_dynamics(
     T_s = inverter.T_s
     k_1, k_2 = double_pole_gains(check_rate("ortega.w_pll", st.w_pll, T_s), T_s)
     w_r = motor.n_p * w_m
-    psi_A = motor.lambda_m + (motor.L_d - motor.L_q) * i_d
+    psi_A = auxiliary_flux(motor.lambda_m, motor.L_d, motor.L_q, i_d, i_q).real
     kappa = (motor.L_d - motor.L_q) * i_q / psi_A
     g = min(st.g_0 + 2.0 * st.zeta * abs(w_r), 1.0 / T_s)
     A = np.zeros((4, 4))
@@ -332,9 +332,16 @@ def error_state(c: np.ndarray, s: np.ndarray, theta_e: float, w_m: float) -> np.
     """
     k, x = c[0], s[0]
     L_q = float(k["L_q"])
-    i_d, i_q = park(float(x["i_a"]), float(x["i_b"]), theta_e)
-    e_d, e_q = park(float(x["psi_a"]), float(x["psi_b"]), theta_e)
-    e_d -= float(k["psi_f"]) + (float(k["dL"]) + L_q) * i_d
-    e_q -= L_q * i_q
+    L_d = float(k["dL"]) + L_q
+    e_d, e_q = flux_error(
+        float(x["psi_a"]),
+        float(x["psi_b"]),
+        float(x["i_a"]),
+        float(x["i_b"]),
+        theta_e,
+        float(k["psi_f"]),
+        L_d,
+        L_q,
+    )
     d_pll = float(wrap(float(x["theta_pll"]) - theta_e))
     return np.array([e_d, e_q, d_pll, float(x["w_pll"]) - float(k["n_p"]) * w_m])

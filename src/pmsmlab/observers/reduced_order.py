@@ -39,9 +39,12 @@ import numpy as np
 from pmsmlab.errors import ParameterError
 from pmsmlab.observers.base import (
     ObserverSettings,
+    auxiliary_flux,
     check_rate,
     double_pole_gains,
+    flux_error,
     flux_increment,
+    model_flux,
     track,
     wrap,
 )
@@ -211,9 +214,8 @@ def initial_state(
         Current at the first sample (A); the flux starts at the model's ``ψ_f + L i``.
     """
     k = c[0]
-    i_d, i_q = park(i_alpha, i_beta, theta_e)
-    psi_a, psi_b = inverse_park(
-        float(k["psi_f"]) + float(k["L_d"]) * i_d, float(k["L_q"]) * i_q, theta_e
+    psi_a, psi_b = model_flux(
+        theta_e, i_alpha, i_beta, float(k["psi_f"]), float(k["L_d"]), float(k["L_q"])
     )
     w_r = float(k["n_p"]) * w_m
     return pack(ReducedOrderState(psi_a, psi_b, i_alpha, i_beta, 0.0, 0.0, theta_e, w_r, 0.0))
@@ -351,7 +353,7 @@ def error_dynamics(
     T_s = inverter.T_s
     k_1, k_2 = double_pole_gains(check_rate("reduced_order.w_o", st.w_o, T_s), T_s)
     w_r = motor.n_p * w_m
-    psi_a = complex(motor.lambda_m + (motor.L_d - motor.L_q) * i_d, (motor.L_q - motor.L_d) * i_q)
+    psi_a = auxiliary_flux(motor.lambda_m, motor.L_d, motor.L_q, i_d, i_q)
     sigma = min(st.sigma(motor) + st.zeta_inf * abs(w_r), 0.5 / T_s)
     A = np.zeros((4, 4))
     A[0:2, 0:2] = rotation(w_r * T_s) @ np.diag([1.0 - 2.0 * sigma * T_s, 1.0])
@@ -377,9 +379,10 @@ def error_state(c: np.ndarray, s: np.ndarray, theta_e: float, w_m: float) -> np.
     """
     k, x = c[0], s[0]
     L_d, L_q, psi_f = float(k["L_d"]), float(k["L_q"]), float(k["psi_f"])
-    i_d, i_q = park(float(x["i_a"]), float(x["i_b"]), theta_e)
-    p_d, p_q = park(float(x["psi_a"]), float(x["psi_b"]), theta_e)
-    e = complex(p_d - psi_f - L_d * i_d, p_q - L_q * i_q)
-    w = e / complex(psi_f + (L_d - L_q) * i_d, (L_q - L_d) * i_q)
+    i_a, i_b = float(x["i_a"]), float(x["i_b"])
+    e = complex(
+        *flux_error(float(x["psi_a"]), float(x["psi_b"]), i_a, i_b, theta_e, psi_f, L_d, L_q)
+    )
+    w = e / auxiliary_flux(psi_f, L_d, L_q, *park(i_a, i_b, theta_e))
     delta = float(wrap(float(x["theta"]) - theta_e))
     return np.array([w.real, w.imag, delta, float(x["w"]) - float(k["n_p"]) * w_m])
