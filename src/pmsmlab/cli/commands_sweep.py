@@ -24,6 +24,7 @@ from pmsmlab.cli.common import (
     plant_from_args,
     point_run_options,
     sensors_from_args,
+    study_command,
 )
 from pmsmlab.cli.export import pil_names
 from pmsmlab.errors import ParameterError, PmsmlabWarning
@@ -213,7 +214,6 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
     from pmsmlab.analysis.switching import StudySettings, run_study, study_budget
     from pmsmlab.cli.motors import motor_from_args
     from pmsmlab.report.switching import switching_report, terminal_summary
-    from pmsmlab.report.writer import write_study
 
     f_sw = float_list(args.fsw, "--fsw")
     motor = motor_from_args(args.motor)
@@ -232,14 +232,11 @@ def cmd_study_switching(args: argparse.Namespace) -> int:
     study_budget(settings, executor, args.workers).check()  # before any file or worker
     check_executor(executor)
     command = "pmsmlab " + " ".join(sys.argv[1:]) if sys.argv[1:] else "pmsmlab study"
-    out = Path(args.out)
-    with claimed(args):
-        result = run_study(
+    return study_command(
+        args,
+        lambda: run_study(
             settings, motor, V_dc, executor=executor, workers=args.workers, progress=not args.quiet
-        )
-        study, claims = switching_report(result, command)
-        paths = write_study(study, out, report=args.report)
-    print(terminal_summary(result, claims, out))
-    if args.report:
-        print(f"report: {paths[-2]}")
-    return EXIT_OK
+        ),
+        lambda result: switching_report(result, command),
+        terminal_summary,
+    )

@@ -1,5 +1,6 @@
 """What the ``pmsmlab`` commands share: exit statuses, parameters from the common options,
-the recorded run settings and the claim on the output folder."""
+the recorded run settings, the claim on the output folder, and a study command's run,
+files and summary with the command line that repeats it."""
 
 from __future__ import annotations
 
@@ -7,8 +8,9 @@ import argparse
 import contextlib
 import dataclasses
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
+from typing import Any
 
 from pmsmlab.errors import PmsmlabError
 
@@ -288,3 +290,75 @@ def controller_options(args: argparse.Namespace, names: Sequence[str]) -> dict:
     from pmsmlab.cli.controller_options import options_from_args
 
     return options_from_args(args, list(names))
+
+
+def command_line(command: str, options: Iterable[tuple[str, Any]], out: str) -> str:
+    """The command that repeats a study (its settings, not how it was executed):
+    ``pmsmlab COMMAND``, each option with a value (None and False left out, True the flag
+    alone, a float as ``%g``), then ``--out``.
+
+    Parameters
+    ----------
+    command : str
+        The command's name (``"envelope"``).
+    options : iterable of (str, object)
+        Each option's flag and value, in the order written.
+    out : str
+        The output folder.
+    """
+    parts = [f"pmsmlab {command}"]
+    for option, value in options:
+        if value is None or value is False:
+            continue
+        if value is True:
+            parts.append(option)
+        else:
+            parts.append(f"{option} {value:g}" if isinstance(value, float) else f"{option} {value}")
+    return " ".join(parts + [f"--out {out}"])
+
+
+def study_command(
+    args: argparse.Namespace,
+    run: Callable[[], Any],
+    report: Callable[[Any], tuple[Any, Any]],
+    summary: Callable[[Any, Any, Path], str],
+    failure: Callable[[dict], str] | None = None,
+) -> int:
+    """A study command after its checks: claim ``--out``, run the study, write its files
+    (and the report with ``--report``), print its summary, and each failed point on stderr.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (``out``, ``force``, ``report``).
+    run : callable
+        ``run() -> result``: the study.
+    report : callable
+        ``report(result) -> (study, claims)``.
+    summary : callable
+        ``summary(result, claims, out) -> str``: the terminal summary.
+    failure : callable, optional
+        ``failure(point) -> str``, the line of a failed point of ``result.meta
+        ["failed_points"]``; None: the study has no failed points.
+
+    Returns
+    -------
+    int
+        :data:`EXIT_DIVERGED` if a point failed, else :data:`EXIT_OK`.
+    """
+    from pmsmlab.report.writer import write_study
+
+    out = Path(args.out)
+    with claimed(args) as od:
+        result = run()
+        study, claims = report(result)
+        paths = write_study(study, out, report=args.report)
+        failed = [] if failure is None else [failure(f) for f in result.meta["failed_points"]]
+        if failed:
+            od.status = "points failed"
+    print(summary(result, claims, out))
+    if args.report:
+        print(f"report: {paths[-2]}")
+    for line in failed:
+        print(f"pmsmlab: failed: {line}", file=sys.stderr)
+    return EXIT_DIVERGED if failed else EXIT_OK

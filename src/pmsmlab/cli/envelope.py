@@ -8,7 +8,6 @@ from __future__ import annotations
 import argparse
 
 from pmsmlab.cli import options
-from pmsmlab.errors import ParameterError
 
 
 def add_options(p: argparse.ArgumentParser) -> None:
@@ -88,11 +87,11 @@ def settings_from_args(args: argparse.Namespace):
     ctrl_options = common.controller_options(args, controllers)
     speeds = None
     if args.speeds is not None:
-        speeds = _floats(args.speeds, "--speeds")
+        speeds = common.float_list(args.speeds, "--speeds")
     settings = EnvelopeSettings(
         controllers=tuple(controllers),
         speeds=speeds,
-        per_unit=_floats(args.per_unit, "--per-unit"),
+        per_unit=common.float_list(args.per_unit, "--per-unit"),
         t_end=args.t_end,
         check_points=args.check_points,
         seed=args.seed,
@@ -102,13 +101,6 @@ def settings_from_args(args: argparse.Namespace):
     study_points(settings, motor, inverter)  # the speeds against the envelope
     per_name = {n: options_for(n, ctrl_options) for n in controllers}
     return settings, motor, inverter, per_name
-
-
-def _floats(text: str, field: str) -> tuple[float, ...]:
-    try:
-        return tuple(float(v) for v in text.split(",") if v.strip())
-    except ValueError:
-        raise ParameterError(field, f"expected comma-separated numbers, got {text!r}") from None
 
 
 def command_line(args: argparse.Namespace) -> str:
@@ -123,26 +115,26 @@ def command_line(args: argparse.Namespace) -> str:
     -------
     str
     """
-    parts = ["pmsmlab envelope"]
-    for flag, value in (
-        ("--motor", args.motor),
-        ("--inverter", args.inverter),
-        ("--v-dc", args.v_dc),
-        ("--k-u", args.k_u),
-        ("--controllers", args.controllers),
-        ("--speeds", args.speeds),
-        ("--per-unit", args.per_unit),
-        ("--t-end", args.t_end),
-        ("--check-points", args.check_points),
-        ("--seed", args.seed),
-    ):
-        if value is not None:
-            parts.append(f"{flag} {value:g}" if isinstance(value, float) else f"{flag} {value}")
-    if args.modulation != "switched":
-        parts.append(f"--modulation {args.modulation}")
-    if args.integrator != "rk4":
-        parts.append(f"--integrator {args.integrator}")
-    return " ".join(parts + [f"--out {args.out}"])
+    from pmsmlab.cli import common
+
+    return common.command_line(
+        "envelope",
+        [
+            ("--motor", args.motor),
+            ("--inverter", args.inverter),
+            ("--v-dc", args.v_dc),
+            ("--k-u", args.k_u),
+            ("--controllers", args.controllers),
+            ("--speeds", args.speeds),
+            ("--per-unit", args.per_unit),
+            ("--t-end", args.t_end),
+            ("--check-points", args.check_points),
+            ("--seed", args.seed),
+            ("--modulation", None if args.modulation == "switched" else args.modulation),
+            ("--integrator", None if args.integrator == "rk4" else args.integrator),
+        ],
+        args.out,
+    )
 
 
 def cmd_envelope(args: argparse.Namespace) -> int:
@@ -158,26 +150,20 @@ def cmd_envelope(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pathlib import Path
-
     from pmsmlab.analysis.envelope_study import envelope_budget, run_envelope, study_points
     from pmsmlab.cli import common
     from pmsmlab.report.envelope import envelope_report, terminal_summary
-    from pmsmlab.report.writer import write_study
 
     settings, motor, inverter, ctrl_options = settings_from_args(args)
     executor = common.executor_of(args)
     n_speeds = len(study_points(settings, motor, inverter)[0].speed_rad_s)
     envelope_budget(settings, inverter, n_speeds, executor, args.workers).check()
     common.check_executor(executor)
-    out = Path(args.out)
-    with common.claimed(args):
-        result = run_envelope(
+    return common.study_command(
+        args,
+        lambda: run_envelope(
             settings, motor, inverter, ctrl_options, **common.point_run_options(args, executor)
-        )
-        study, claims = envelope_report(result, command_line(args))
-        paths = write_study(study, out, report=args.report)
-    print(terminal_summary(result, claims, out))
-    if args.report:
-        print(f"report: {paths[-2]}")
-    return common.EXIT_OK
+        ),
+        lambda result: envelope_report(result, command_line(args)),
+        terminal_summary,
+    )

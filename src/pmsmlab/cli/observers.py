@@ -5,7 +5,6 @@ starts."""
 from __future__ import annotations
 
 import argparse
-import sys
 
 from pmsmlab.cli import options
 
@@ -65,14 +64,20 @@ def command_line(args: argparse.Namespace) -> str:
     args : argparse.Namespace
         The parsed command line.
     """
-    parts = ["pmsmlab observers"]
-    if args.motor:
-        parts.append(f"--motor {args.motor}")
-    parts += [f"--observers {args.observers}", f"--controllers {args.controllers}"]
-    parts += [f"--speeds {args.speeds}", f"--modulation {args.modulation}"]
-    if args.v_dc is not None:
-        parts.append(f"--v-dc {args.v_dc:g}")
-    return " ".join(parts + [f"--out {args.out}"])
+    from pmsmlab.cli import common
+
+    return common.command_line(
+        "observers",
+        [
+            ("--motor", args.motor or None),
+            ("--observers", args.observers),
+            ("--controllers", args.controllers),
+            ("--speeds", args.speeds),
+            ("--modulation", args.modulation),
+            ("--v-dc", args.v_dc),
+        ],
+        args.out,
+    )
 
 
 def cmd_observers(args: argparse.Namespace) -> int:
@@ -88,7 +93,6 @@ def cmd_observers(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-    from pathlib import Path
 
     from pmsmlab.analysis.observer_protocol import ProtocolSettings, protocol_budget, run_protocol
     from pmsmlab.cli import common
@@ -96,7 +100,6 @@ def cmd_observers(args: argparse.Namespace) -> int:
     from pmsmlab.control.registry import make_controller, parse_names
     from pmsmlab.params import InverterParams
     from pmsmlab.report.observers import observers_report, terminal_summary
-    from pmsmlab.report.writer import write_study
 
     motor = motor_from_args(args.motor)
     inverter = InverterParams() if args.v_dc is None else InverterParams(V_dc=args.v_dc)
@@ -118,20 +121,10 @@ def cmd_observers(args: argparse.Namespace) -> int:
     executor = common.executor_of(args)
     protocol_budget(settings, executor, args.workers).check()
     common.check_executor(executor)
-    out = Path(args.out)
-    with common.claimed(args) as od:
-        result = run_protocol(settings, motor, inverter, **common.point_run_options(args, executor))
-        study, claims = observers_report(result, command_line(args))
-        paths = write_study(study, out, report=args.report)
-        failed = result.meta["failed_points"]
-        if failed:
-            od.status = "points failed"
-    print(terminal_summary(result, claims, out))
-    if args.report:
-        print(f"report: {paths[-2]}")
-    for f in failed:
-        print(
-            f"pmsmlab: failed: {f['observer']} with {f['controller']}: {f['error']}",
-            file=sys.stderr,
-        )
-    return common.EXIT_DIVERGED if failed else common.EXIT_OK
+    return common.study_command(
+        args,
+        lambda: run_protocol(settings, motor, inverter, **common.point_run_options(args, executor)),
+        lambda result: observers_report(result, command_line(args)),
+        terminal_summary,
+        lambda f: f"{f['observer']} with {f['controller']}: {f['error']}",
+    )

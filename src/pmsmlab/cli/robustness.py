@@ -4,9 +4,7 @@
 from __future__ import annotations
 
 import argparse
-import sys
 import warnings
-from pathlib import Path
 
 from pmsmlab.cli import options
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
@@ -185,21 +183,24 @@ def command_line(args: argparse.Namespace) -> str:
     -------
     str
     """
-    parts = [
-        "pmsmlab robustness",
-        f"--controllers {args.controllers}",
-        f"--draws {args.draws}",
-        f"--seed {args.seed}",
-        f"--R {args.range_R}",
-        f"--L {args.range_L}",
-        f"--k-e {args.range_k_e}",
-        f"--J {args.range_J}",
-        f"--delay {args.delay}",
-        f"--check-draws {args.check_draws}",
-    ]
-    if args.grid:
-        parts.append("--grid")
-    return " ".join(parts + [f"--out {args.out}"])
+    from pmsmlab.cli import common
+
+    return common.command_line(
+        "robustness",
+        [
+            ("--controllers", args.controllers),
+            ("--draws", args.draws),
+            ("--seed", args.seed),
+            ("--R", args.range_R),
+            ("--L", args.range_L),
+            ("--k-e", args.range_k_e),
+            ("--J", args.range_J),
+            ("--delay", args.delay),
+            ("--check-draws", args.check_draws),
+            ("--grid", args.grid),
+        ],
+        args.out,
+    )
 
 
 def cmd_robustness(args: argparse.Namespace) -> int:
@@ -218,32 +219,20 @@ def cmd_robustness(args: argparse.Namespace) -> int:
     from pmsmlab.analysis.robustness import robustness_budget, run_robustness
     from pmsmlab.cli import common
     from pmsmlab.report.robustness import robustness_report, terminal_summary
-    from pmsmlab.report.writer import write_study
 
     settings, motor, inverter, ctrl_options = settings_from_args(args)
     executor = common.executor_of(args)
     robustness_budget(settings, executor, args.workers).check()  # before any file or worker
     common.check_executor(executor)
-    out = Path(args.out)
-    with common.claimed(args) as od:
-        result = run_robustness(
-            settings,
-            motor,
-            inverter,
-            ctrl_options,
-            **common.point_run_options(args, executor),
-        )
-        study, claims = robustness_report(result, command_line(args))
-        paths = write_study(study, out, report=args.report)
-        failed = result.meta["failed_points"]
-        if failed:
-            od.status = "points failed"
-    print(terminal_summary(result, claims, out))
-    if args.report:
-        print(f"report: {paths[-2]}")
-    for f in failed:
-        print(f"pmsmlab: failed: draw {f['draw']}: {f['error']}", file=sys.stderr)
-    return common.EXIT_DIVERGED if failed else common.EXIT_OK
+    return common.study_command(
+        args,
+        lambda: run_robustness(
+            settings, motor, inverter, ctrl_options, **common.point_run_options(args, executor)
+        ),
+        lambda result: robustness_report(result, command_line(args)),
+        terminal_summary,
+        lambda f: f"draw {f['draw']}: {f['error']}",
+    )
 
 
 __all__ = ["PmsmlabError", "add_options", "cmd_robustness", "settings_from_args"]
