@@ -139,6 +139,54 @@ def test_sweep_with_pil_measures_the_python_controllers_response(kind, controlle
             assert abs(float(a["phase_deg"]) - float(b["phase_deg"])) <= 0.5
 
 
+@pytest.mark.parametrize("name", ["pi-1", "mpc-1c"])
+@pytest.mark.parametrize("sensed", [False, True])
+def test_the_inputs_read_from_a_run_are_those_a_recording_run_records(name, sensed):
+    """compare --cost reads each step's inputs from the comparison's run: the same samples,
+    references and commands as a second run recording them (the constrained MPC's command
+    within 1e-9 V: the recording run gives it the wrapped angle)."""
+    import numpy as np
+
+    from pmsmlab.control.registry import make_controller
+    from pmsmlab.engine.scenario import tracking
+    from pmsmlab.engine.simulate import simulate
+    from pmsmlab.export.cost import record_inputs, run_inputs
+    from pmsmlab.export.generate import render
+    from pmsmlab.params import InverterParams, SensorParams
+
+    inverter, scenario = InverterParams(), tracking(t_end=0.2)
+    kw = (
+        {"sensors": SensorParams(N_lines=1024, adc_bits=12, sigma_i=0.01, seed=3)} if sensed else {}
+    )
+    ctrl = make_controller(name, None, inverter)
+    export = render(ctrl, inverter, "single")
+    recorded = record_inputs(ctrl, export, scenario, inverter=inverter, **kw)
+    run = simulate(ctrl, scenario, inverter=inverter, **kw)
+    read = run_inputs(run, ctrl, export, scenario, inverter.T_s)
+
+    def flat(rows):
+        return np.array([(*r[:4], *r[4], *r[5:]) for r in rows])
+
+    assert len(read) == len(recorded) == 200
+    a, b = flat(read), flat(recorded)
+    assert np.array_equal(a[:, :-2], b[:, :-2])
+    assert np.abs(a[:, -2:] - b[:, -2:]).max() <= (0.0 if name == "pi-1" else 1e-9)
+
+
+@needs_arm
+def test_compare_with_cost_does_not_simulate_again(tmp_path, monkeypatch):
+    pytest.importorskip("unicorn", reason="the cycle count needs unicorn")
+    from pmsmlab.export import cost
+
+    def no_second_run(*args, **kwargs):
+        raise AssertionError("compare --cost simulated again")
+
+    monkeypatch.setattr(cost, "record_inputs", no_second_run)
+    argv = ["compare", "--controllers", "pi-1", "--t-end", "0.01", "--cost", "cortex-m4f"]
+    assert main([*argv, "--out", str(tmp_path / "cmp")]) == 0
+    assert json.loads((tmp_path / "cmp" / "cost.json").read_text())["controllers"][0]["steps"] == 10
+
+
 @needs_arm
 def test_compare_with_cost_adds_cycles_flash_and_ram(tmp_path, capsys):
     pytest.importorskip("unicorn", reason="the cycle count needs unicorn")

@@ -144,6 +144,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         if args.cost is not None:
             run = dict(motor=motor, inverter=inverter, sim=sim, scenario=res.scenario)
             run |= dict(plant_motor=plant_motor, mechanics=mechanics, sensors=sensors)
+            run["results"] = [res.results[n] for n in res.names]
             cost_table = compare_costs(names, args, run | {"options": options})
     print(res.table())
     print(res.limits_table())

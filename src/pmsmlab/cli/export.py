@@ -137,7 +137,10 @@ def compare_costs(names: Sequence[str], args: argparse.Namespace, run: dict) -> 
         The parsed command line.
     run : dict
         What the comparison ran with: ``motor``, ``inverter``, ``sim``, ``scenario``,
-        ``plant_motor``, ``mechanics``, ``sensors`` and ``options`` (controller options).
+        ``plant_motor``, ``mechanics``, ``sensors`` and ``options`` (controller options),
+        and its ``results`` in the order of ``names``: each controller's inputs are read
+        from its run (:func:`pmsmlab.export.cost.run_inputs`), not simulated again, except
+        after a run with an observer (whose estimates the result does not keep).
     """
     from pathlib import Path
 
@@ -150,7 +153,7 @@ def compare_costs(names: Sequence[str], args: argparse.Namespace, run: dict) -> 
     motor, inverter, mechanics = run["motor"], run["inverter"], run["mechanics"]
     design = motor if mechanics is None else mechanics.rigid_equivalent(motor)
     costs = []
-    for n in names:
+    for n, result in zip(names, run["results"], strict=True):
         ctrl = make_controller(n, design, inverter, **options_for(n, run["options"]))
         costs.append(
             controller_cost(
@@ -160,6 +163,7 @@ def compare_costs(names: Sequence[str], args: argparse.Namespace, run: dict) -> 
                 run["scenario"],
                 clock,
                 args.cycle_stride,
+                result=None if result.estimated is not None else result,
                 motor=run["plant_motor"] or motor,
                 sim=run["sim"],
                 mechanics=mechanics,

@@ -86,6 +86,56 @@ def record_inputs(ctrl: Controller, export: Export, scenario, **simulate_options
     return rec.rows
 
 
+def run_inputs(result: Any, ctrl: Controller, export: Export, scenario, T_s: float) -> list[tuple]:
+    """The inputs of every step of ``ctrl`` read from a run already made with it (the
+    comparison's), as :func:`record_inputs` records them: the sample the step received (the
+    measured one with sensors), the angle wrapped to ``[−π, π]``, the references it read
+    (past the run's end for a preview, from the scenario) and the command it gave.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run (its periods, to a stop if it diverged), without an observer (the step
+        then saw estimates the result does not keep: use :func:`record_inputs`).
+    ctrl : Controller
+        The controller of the run (its ``preview``).
+    export : Export
+        Its export (which references the step reads).
+    scenario : Scenario
+        The run's scenario (its speed reference).
+    T_s : float
+        Control period (s).
+
+    Returns
+    -------
+    list of tuple
+        ``(i_d, i_q, w_m, theta_e, refs, v_d, v_q)`` per step (SI units).
+    """
+    if result.estimated is not None:
+        raise ValueError("a run with an observer: its controller's inputs are not kept")
+    seen = (
+        result.measured
+        if result.measured is not None
+        else np.column_stack((result.i_d, result.i_q, result.w_m, result.theta_e))
+    )
+    n = seen.shape[0]
+    k0 = result.snapshot.k - n
+    w_ref = scenario.speed_ref((k0 + np.arange(n + ctrl.preview + 1)) * T_s)  # as the run's
+    offset, n_ref = export.spec.ref_offset, export.spec.n_ref
+    return [
+        (
+            float(seen[k, 0]),
+            float(seen[k, 1]),
+            float(seen[k, 2]),
+            math.remainder(float(seen[k, 3]), 2.0 * math.pi),
+            reference_samples(w_ref, k, offset, n_ref),
+            float(result.v_d[k]),
+            float(result.v_q[k]),
+        )
+        for k in range(n)
+    ]
+
+
 @dataclass(frozen=True)
 class Cost:
     """The cost of one controller's step on the target.
@@ -242,9 +292,11 @@ def controller_cost(
     scenario: Any,
     clock_mhz: float = 168.0,
     stride: int = 10,
+    result: Any = None,
     **simulate_options: Any,
 ) -> Cost:
-    """Export ``ctrl``, record its inputs over ``scenario`` and measure its cost.
+    """Export ``ctrl``, record its inputs over ``scenario`` (or read them from the run
+    ``result`` already made) and measure its cost.
 
     Parameters
     ----------
@@ -260,11 +312,17 @@ def controller_cost(
         Core clock (MHz), > 0.
     stride : int
         Count every ``stride``-th step.
+    result : SimulationResult, optional
+        A run of ``ctrl`` over ``scenario`` without an observer (:func:`run_inputs`); None:
+        run it again, recording (:func:`record_inputs`).
     **simulate_options
         For :func:`record_inputs` (motor, sim, ...).
     """
     export = render(ctrl, inverter, precision)
-    rows = record_inputs(ctrl, export, scenario, inverter=inverter, **simulate_options)
+    if result is not None:
+        rows = run_inputs(result, ctrl, export, scenario, inverter.T_s)
+    else:
+        rows = record_inputs(ctrl, export, scenario, inverter=inverter, **simulate_options)
     return measure_cost(export, rows, inverter.T_s, clock_mhz, stride)
 
 
