@@ -5,7 +5,7 @@ Run: ``.venv/bin/python benchmarks/export_equivalence.py``
 For each exported controller and precision: the tracking scenario run with the Python
 controller and with its export compiled by the host's gcc (processor-in-the-loop); prints
 the largest difference over the run divided by the signal's range, over i_d, i_q, w_m,
-theta_e, v_d, v_q (the measure of tests/test_export.py), and the samples whose limiter
+theta_e, v_d, v_q (the measure of tests/export/test_export.py), and the samples whose limiter
 flags differ. The constrained MPC runs the first 1.2 s (its Python step solves a QP per
 sample through DAQP's Python interface).
 """

@@ -1,6 +1,6 @@
 """Every bad input and fault of the command line that the tests cover, with its one line.
 
-``tests/test_errors.py`` runs each case and checks the exit status and the line; run this
+``tests/cli/test_errors.py`` runs each case and checks the exit status and the line; run this
 file to regenerate the table in ``docs/errors.md`` from what the command really prints::
 
     .venv/bin/python tests/error_cases.py > docs/errors.md
@@ -698,7 +698,7 @@ def main() -> None:
     out = [
         "# Errors and warnings: what a user sees",
         "",
-        "Every row is a case `tests/test_errors.py` runs (regenerated with "
+        "Every row is a case `tests/cli/test_errors.py` runs (regenerated with "
         "`.venv/bin/python tests/error_cases.py > docs/errors.md`): the command (in a "
         "folder holding the files of `make_files` in `tests/error_cases.py`), the exit "
         "status and the one line on stderr (for an exception raised in the user's code, "

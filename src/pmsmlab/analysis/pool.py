@@ -52,7 +52,7 @@ def _shutdown(pool: ProcessPoolExecutor, before: set[multiprocessing.process.Bas
     """Shut down a pool whose work is done, waiting at most :data:`SHUTDOWN_TIMEOUT`.
 
     ``shutdown(wait=True)`` can wait forever on CPython (seen on 3.11.7, about 1 run in 40
-    of ``tests/test_faults.py``'s killed worker): a worker killed while it holds the call
+    of ``tests/cli/test_faults.py``'s killed worker): a worker killed while it holds the call
     queue's read lock, at a moment when the pool's manager thread takes a result or a
     wakeup first and so does not notice the death, leaves the surviving workers blocked on
     that lock for ever, and the manager's shutdown joins them. Every result is in by now,

@@ -14,7 +14,7 @@ Internal Model Control on a first-order plant model gives a PI controller
 
 The paper's defaults are ω_ci = 628 rad/s (100 Hz) and ω_cω = 62.8 rad/s (10 Hz), both at the
 1 ms control period. Table II was printed with a mix of 628 and 2π·100 = 628.3 (see
-``tests/test_pi_design.py``); this module uses the values as the paper writes them.
+``tests/control/test_pi_design.py``); this module uses the values as the paper writes them.
 """
 
 from __future__ import annotations

@@ -33,7 +33,7 @@ class SimulationParams:
         (the period's mean stationary-frame voltage).
     h_max : float
         Largest RK4 sub-step inside a switching interval (s). 20 µs keeps the error far
-        below 1e-6 of the signal range on the paper's motor (see ``tests/test_exactness.py``).
+        below 1e-6 of the signal range on the paper's motor (see ``tests/plant/test_exactness.py``).
     i_trip : float
         Trip limit on the current magnitude ``sqrt(i_d² + i_q²)`` (A); the run stops there.
     lock_rotor : bool

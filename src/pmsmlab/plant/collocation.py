@@ -6,7 +6,7 @@ that equations (E4) and (E5) of :mod:`pmsmlab.plant.exact` use::
     K_kjm = ∫_0^{c_k} (c_k − y)^m Q_j(y) dy,   Q_j(y) = ∫_0^y (y − x) ℓ_j(x) dx
 
 computed once at import with NumPy's polynomials (checked against the closed forms in
-``tests/test_exact_integrator.py``).
+``tests/plant/test_exact_integrator.py``).
 """
 
 from __future__ import annotations

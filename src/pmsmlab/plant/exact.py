@@ -88,8 +88,8 @@ RK4 code keeps the defaults. A real factor of a complex number is applied by
 :func:`pmsmlab.plant.series.rc` (numba would promote it to a complex number and multiply
 in full: the same bits, twice the work).
 
-Checked in ``tests/test_exact_integrator.py``, ``tests/test_exactness.py`` and
-``tests/test_exact_period.py`` (docs/methods.md, "The exact interval integrator").
+Checked in ``tests/plant/test_exact_integrator.py``, ``tests/plant/test_exactness.py`` and
+``tests/plant/test_exact_period.py`` (docs/methods.md, "The exact interval integrator").
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ trigonometric call), the motor's constants, the step load when no load step fall
 period, and the node exponentials once per distinct interval length (intervals ``i`` and
 ``6 − i`` of the symmetric period have the same length). Called from the kernel's
 ``period_step`` (:func:`pmsmlab.plant.kernel.period_step`); checked against the seven
-interval calls in ``tests/test_exact_period.py``.
+interval calls in ``tests/plant/test_exact_period.py``.
 """
 
 from __future__ import annotations

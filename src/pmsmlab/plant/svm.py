@@ -11,7 +11,7 @@ is projected onto it with the least phase error: its angle kept, the vector shor
 ``V_dc / span`` (the span is the hexagon's gauge, so the scaled vector lies on its edge, at
 ``(V_dc/√3)/cos(θ mod 60° − 30°)`` from the centre), and flagged. Every model of the bridge
 applies the projection: the seven intervals' mean voltage is the projected vector, and the
-average model integrates it (tests/test_overmodulation.py).
+average model integrates it (tests/plant/test_overmodulation.py).
 """
 
 from __future__ import annotations

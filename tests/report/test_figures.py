@@ -22,7 +22,7 @@ from pmsmlab.analysis.sweep_settings import SweepPoint, SweepResult, SweepSettin
 from pmsmlab.report import style
 from pmsmlab.report.style import MIN_WIDTH_PX, legend_overlaps, new_figure, save_figure
 
-DATA = Path(__file__).parent / "data" / "baseline_predictions_1khz.csv"
+DATA = Path(__file__).parents[1] / "data" / "baseline_predictions_1khz.csv"
 
 
 @pytest.fixture

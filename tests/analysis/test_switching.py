@@ -25,7 +25,7 @@ from pmsmlab.plant.transforms import inverse_clarke, inverse_park
 from pmsmlab.report import switching_claims as claims
 from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE
 
-DATA = Path(__file__).parent / "data" / "baseline_predictions_1khz.csv"
+DATA = Path(__file__).parents[1] / "data" / "baseline_predictions_1khz.csv"
 FSW = (500.0, 1000.0, 2000.0, 4000.0, 8000.0, 16000.0)
 
 

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from test_envelope import IPMSM, MTPV, SURFACE
+from salient_motors import IPMSM, MTPV, SURFACE
 
 from pmsmlab.analysis.envelope import corner_speed, envelope_table, max_speed
 from pmsmlab.control.current_reference import (

@@ -18,7 +18,7 @@ from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.params import MotorParams
 
-DOCS = Path(__file__).parent.parent / "docs"
+DOCS = Path(__file__).parents[2] / "docs"
 
 
 @pytest.fixture

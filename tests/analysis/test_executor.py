@@ -24,7 +24,7 @@ from pmsmlab.analysis.cache import PointCache, canonical_json
 from pmsmlab.analysis.executor import PointOutcome, check_executor, format_error, run_points
 from pmsmlab.errors import ParameterError, PmsmlabError
 
-SRC = Path(__file__).resolve().parents[1] / "src"
+SRC = Path(__file__).resolve().parents[2] / "src"
 
 
 # --- point functions: top level, so they pickle by name -------------------------------------

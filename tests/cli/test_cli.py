@@ -141,7 +141,7 @@ def test_controller_setting_errors(argv, needle, tmp_path, capsys):
 
 def test_compare_writes_overlay_and_metrics(tmp_path, capsys):
     """A smoke test of the command: its files and table rows. The figures of merit it writes
-    are checked in ``tests/test_tracking.py`` (synthetic runs with known rise, overshoot,
+    are checked in ``tests/analysis/test_tracking.py`` (synthetic runs with known rise, overshoot,
     dip and recovery; the paper's controllers on the tracking run)."""
     assert (
         main(["compare", "--controllers", "pi-1,mpc-1", "--t-end", "1.2", "--out", str(tmp_path)])

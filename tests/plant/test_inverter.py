@@ -423,24 +423,24 @@ def test_zero_current_clamping_left_out_costs_little():
 @pytest.mark.slow
 def test_dead_time_on_an_interior_pmsm_matches_the_flux_model():
     """The same bridge on the saliency motor (L_d 30 mH, L_q 50 mH): the engine against
-    test_ipmsm's stationary-frame flux model (ψ_αβ as state) with this file's bridge,
+    the stationary-frame flux model (tests/flux_model.py) (ψ_αβ as state) with this file's bridge,
     solve_ivp per interval, 0.3 s open loop from rest, within 1e-6 of range."""
-    from test_ipmsm import IPM, _axes, _dq_of, _initial_flux, flux_rhs
+    from flux_model import IPM, axes, dq_of, flux_rhs, initial_flux
 
     inv = InverterParams(dead_time=10e-6, V_0=1.0)
     v_dq, n = (-40.0, 120.0), 300
     res = simulate(OpenLoop(*v_dq), Scenario(name="s", t_end=n * inv.T_s), motor=IPM, inverter=inv)
 
     def phase(y):
-        i_d, i_q = _dq_of(y, IPM)
-        d, q = _axes(y[3])
+        i_d, i_q = dq_of(y, IPM)
+        d, q = axes(y[3])
         return _phase((i_d * d[0] + i_q * q[0], i_d * d[1] + i_q * q[1]))
 
-    y = _initial_flux(IPM)
+    y = initial_flux(IPM)
     ref = np.zeros((n, 3))
     for k in range(n):
-        ref[k] = (*_dq_of(y, IPM), y[2])
-        d, q = _axes(y[3] + 0.5 * IPM.n_p * y[2] * inv.T_s)
+        ref[k] = (*dq_of(y, IPM), y[2])
+        d, q = axes(y[3] + 0.5 * IPM.n_p * y[2] * inv.T_s)
         bridge = _Bridge(v_dq[0] * d[0] + v_dq[1] * q[0], v_dq[0] * d[1] + v_dq[1] * q[1], inv)
         t = 0.0
         while t < inv.T_s:

@@ -2,7 +2,7 @@
 against tighter solutions, against RK4 at a small step, and its fallbacks and settings.
 
 The 1e-6 exactness tests, the power balance and the locked-rotor closed form run with both
-integrators in ``tests/test_exactness.py``.
+integrators in ``tests/plant/test_exactness.py``.
 """
 
 import math

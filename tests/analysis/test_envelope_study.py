@@ -27,7 +27,7 @@ from pmsmlab.analysis.envelope_study import (
 from pmsmlab.params import InverterParams
 from pmsmlab.params.library import load_motor
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MOTOR = "motulator-ipmsm-2kw"
 
 

@@ -9,68 +9,31 @@ import math
 
 import numpy as np
 import pytest
+from flux_model import IPM, axes, dq_of, flux_rhs, initial_flux
 from scipy.integrate import solve_ivp
 
 from pmsmlab.control.open_loop import OpenLoop
 from pmsmlab.engine.scenario import Scenario
 from pmsmlab.engine.simulate import simulate
-from pmsmlab.params import InverterParams, SalientMotorParams, SimulationParams
+from pmsmlab.params import InverterParams, SimulationParams
 from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.svm import switching_intervals
 
-IPM = SalientMotorParams(L_d=30e-3, L_q=50e-3)
 INV = InverterParams()
 LOAD = LoadTorque.step_profile([(0.2, 15.0), (0.4, -10.0)], T_0=5.0)
-
-
-def _axes(th):
-    """Unit d and q axes in αβ for the paper's Park convention (d at θ_e − π/2)."""
-    s, c = math.sin(th), math.cos(th)
-    return (s, -c), (c, s)
-
-
-def flux_rhs(t, y, v_al, v_be, m, T_L):
-    """State ``[ψ_α, ψ_β, ω_m, θ_e]``; currents from ψ_d = L_d i_d + λ_m, ψ_q = L_q i_q."""
-    psi_a, psi_b, w_m, th = y
-    d, q = _axes(th)
-    psi_d = psi_a * d[0] + psi_b * d[1]
-    psi_q = psi_a * q[0] + psi_b * q[1]
-    i_d = (psi_d - m.lambda_m) / m.L_d
-    i_q = psi_q / m.L_q
-    i_a = i_d * d[0] + i_q * q[0]
-    i_b = i_d * d[1] + i_q * q[1]
-    T_e = 1.5 * m.n_p * (psi_a * i_b - psi_b * i_a)
-    return [
-        v_al - m.R * i_a,
-        v_be - m.R * i_b,
-        (T_e - m.B_m * w_m - T_L(t, w_m)) / m.J,
-        m.n_p * w_m,
-    ]
-
-
-def _dq_of(y, m):
-    d, q = _axes(y[3])
-    psi_d = y[0] * d[0] + y[1] * d[1]
-    psi_q = y[0] * q[0] + y[1] * q[1]
-    return (psi_d - m.lambda_m) / m.L_d, psi_q / m.L_q
-
-
-def _initial_flux(m):
-    d, _ = _axes(0.0)
-    return np.array([m.lambda_m * d[0], m.lambda_m * d[1], 0.0, 0.0])
 
 
 def flux_reference(m, v_seq, n, segments_of, rtol=1e-10):
     """Sampled ``i_d, i_q, ω_m`` of the flux model under the dq commands ``v_seq``; the
     period's αβ segments come from ``segments_of(v_alpha, v_beta)``."""
     T_s = INV.T_s
-    y = _initial_flux(m)
+    y = initial_flux(m)
     out = np.zeros((n, 3))
     for k in range(n):
-        i_d, i_q = _dq_of(y, m)
+        i_d, i_q = dq_of(y, m)
         out[k] = i_d, i_q, y[2]
         th = y[3] + 0.5 * m.n_p * y[2] * T_s
-        d, q = _axes(th)
+        d, q = axes(th)
         v_d, v_q = v_seq[k]
         v_al, v_be = v_d * d[0] + v_q * q[0], v_d * d[1] + v_q * q[1]
         t = k * T_s

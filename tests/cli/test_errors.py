@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from error_cases import CASES, make_files, normalize, ports, run_case, the_line
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "errors.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "errors.md"
 
 
 @pytest.fixture(scope="module")

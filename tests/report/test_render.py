@@ -21,7 +21,7 @@ from pmsmlab.report.document import Link, Styled, plain
 from pmsmlab.report.render import render_html, render_markdown
 from pmsmlab.report.reproduction_report import build_document
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: a 1x1 PNG
 PNG = base64.b64decode(
     "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mP8z8BQDwAEhQGAhKmMIQAAAABJRU5ErkJggg=="

@@ -7,7 +7,7 @@ over each control period with the period's αβ voltage held, and the cascaded P
 again here (forward-Euler integrators, clamping), its gains designed from the NOMINAL motor.
 That is the engine's average-modulation model, so the two agree to the integrators' error:
 the tolerance 1e-6 rad/s on the speed is three orders above the DOP853/RK4 error measured
-in tests/test_exactness.py and three below the dip changes asserted (≈0.3-0.7 rad/s).
+in tests/plant/test_exactness.py and three below the dip changes asserted (≈0.3-0.7 rad/s).
 """
 
 import dataclasses

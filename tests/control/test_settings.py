@@ -35,7 +35,7 @@ from pmsmlab.control.settings import (
 from pmsmlab.errors import ParameterError, PmsmlabError
 from pmsmlab.params import MotorParams
 
-SRC = Path(__file__).resolve().parents[1] / "src" / "pmsmlab"
+SRC = Path(__file__).resolve().parents[2] / "src" / "pmsmlab"
 
 
 def _defaults(cls) -> dict:

@@ -1,5 +1,5 @@
 """The README runs as written: each of its shell blocks, in a fresh folder, with the
-``pmsmlab`` of this tree; a block preceded by ``<!-- not run by tests/test_readme.py:
+``pmsmlab`` of this tree; a block preceded by ``<!-- not run by tests/project/test_readme.py:
 REASON -->`` is skipped, with its reason."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SKIP = "<!-- not run by tests/test_readme.py:"
+ROOT = Path(__file__).resolve().parents[2]
+SKIP = "<!-- not run by tests/project/test_readme.py:"
 
 
 def _blocks() -> list[tuple[int, str, str | None]]:

@@ -9,7 +9,7 @@ import pytest
 from pmsmlab.cli.main import main
 from pmsmlab.control.registry import unregister
 
-DOCS = Path(__file__).parent.parent / "docs"
+DOCS = Path(__file__).parents[2] / "docs"
 
 
 def test_extending_example_runs(capsys):

@@ -369,7 +369,7 @@ def test_cli_bad_input_one_line_exit_2(args, field, tmp_path, capsys) -> None:
 def test_cli_large_step_compare(tmp_path, capsys) -> None:
     """The command line's ``compare`` of MPC-1c on ``large-step`` writes the large-signal
     figures the Python API computes for the same run (their values are checked in
-    ``tests/test_large_step.py``: hexagon use 1.0, the current limit, rise time)."""
+    ``tests/analysis/test_large_step.py``: hexagon use 1.0, the current limit, rise time)."""
     import csv
 
     from pmsmlab.cli.main import main
