@@ -191,19 +191,12 @@ def test_unreachable_scheduler_is_a_user_error() -> None:
             run_points(square, [{"x": 1}], executor="tcp://127.0.0.1:9", progress=False)
 
 
-class _Terminal(io.StringIO):
-    def isatty(self) -> bool:
-        return True
-
-
-def test_progress_bar_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch) -> None:
-    fake = _Terminal()
-    monkeypatch.setattr(sys, "stderr", fake)
+def test_progress_bar_only_on_a_terminal(monkeypatch: pytest.MonkeyPatch, terminal) -> None:
+    fake = terminal()
     run_points(square, _points(3), executor="serial", desc="stiffness")
     assert "stiffness" in fake.getvalue() and "3/3" in fake.getvalue()
 
-    quiet = _Terminal()
-    monkeypatch.setattr(sys, "stderr", quiet)
+    quiet = terminal()
     run_points(square, _points(3), executor="serial", progress=False)
     assert quiet.getvalue() == ""
 

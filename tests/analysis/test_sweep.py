@@ -304,3 +304,18 @@ def test_flag_text_names_the_quantity_measured():
     gain = point_row("bode", point(0.05))  # -26 dB against -25 dB
     assert gain["flag"] == "differs from linear prediction: gain below -20 dB"
     assert point_row("bode", point(1.0 / 17.78))["flag"] == ""
+
+
+def test_sweep_preparation_shows_progress(monkeypatch, terminal):
+    import pmsmlab.analysis.sweep as sw
+
+    term = terminal()
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sw, "run_simulation_points", stop)
+    settings = sw.SweepSettings(kind="stiffness", frequencies=(10.0, 20.0), settle_max=0.2)
+    with pytest.raises(KeyboardInterrupt):
+        sw.run_sweep(settings, ["pi-1"], executor="serial")
+    assert "stiffness: " in term.getvalue()

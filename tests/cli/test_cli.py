@@ -235,3 +235,125 @@ def test_replay_inverter_file_and_controller_options_reach_the_run(tmp_path, cap
     inv.write_text("[inverter]\nVdc = 600.0\n")
     assert main(["simulate", "--inverter", str(inv), "--out", str(pi), "--no-plot"]) == 2
     assert "inverter.Vdc: unknown key" in capsys.readouterr().err
+
+
+def _err_lines(capsys) -> list[str]:
+    return capsys.readouterr().err.strip().splitlines()
+
+
+def test_sweep_with_a_failed_point_exits_3_on_stderr(tmp_path, capsys, monkeypatch):
+    import pmsmlab.analysis.sweep as sw
+
+    real = sw.measure_point
+
+    def flaky(point):
+        if point["f"] > 150:
+            raise RuntimeError("boom")
+        return real(point)
+
+    monkeypatch.setattr(sw, "measure_point", flaky)
+    # flaky lives in this file, which counts as the user's code: say it is not
+    monkeypatch.setattr("pmsmlab.analysis.point_call.location", lambda exc: "")
+    code = main(
+        [
+            "stiffness",
+            "--controllers",
+            "pi-1",
+            "--points",
+            "2",
+            "--fmin",
+            "100",
+            "--fmax",
+            "200",
+            "--serial",
+            "--quiet",
+            "--window-periods",
+            "1",
+            "--settle-max",
+            "0.1",
+            "--out",
+            str(tmp_path / "s"),
+        ]
+    )
+    cap = capsys.readouterr()
+    assert code == 3
+    assert "pmsmlab: failed: PI-1 200 Hz: RuntimeError: boom" in cap.err
+    assert "boom" not in cap.out
+    assert "(2 run: 1 computed, 0 from cache, 1 failed)" in cap.out
+
+
+def test_compare_labels_a_trip_tripped(tmp_path, capsys):
+    assert (
+        main(
+            [
+                "compare",
+                "--controllers",
+                "pi-1",
+                "--t-end",
+                "0.01",
+                "--i-trip",
+                "1",
+                "--out",
+                str(tmp_path),
+            ]
+        )
+        == 3
+    )
+    cap = capsys.readouterr()
+    assert "TRIPPED" in cap.out and "DIVERGED" not in cap.out
+
+
+def test_internal_errors_are_one_line_exit_1(capsys, monkeypatch):
+    import functools
+    import operator
+
+    import pmsmlab.cli.main as cli
+
+    parser = cli.build_parser()
+    args = parser.parse_args(["tune"])
+    args.func = functools.partial(operator.truediv, 1)  # 1 / args: raised in no user's code
+    monkeypatch.delenv("PMSMLAB_DEBUG", raising=False)
+    assert cli._run(args) == 1
+    err = _err_lines(capsys)
+    assert err == [
+        "pmsmlab: internal error: TypeError: unsupported operand type(s) for /: 'int' and "
+        "'Namespace' (a bug; PMSMLAB_DEBUG=1 shows the traceback)"
+    ]
+
+
+def test_recovery_is_na_for_load_steps_after_the_end(tmp_path, capsys):
+    from pmsmlab.report.study import NOT_AVAILABLE
+
+    assert main(["compare", "--controllers", "pi-1", "--t-end", "0.5", "--out", str(tmp_path)]) == 0
+    row = [r for r in capsys.readouterr().out.splitlines() if r.startswith("PI-1")][0]
+    assert row.split().count(NOT_AVAILABLE) == 4  # dip and recovery of both load steps
+
+
+@pytest.mark.slow
+def test_cached_count_never_exceeds_the_points(tmp_path, capsys):
+    args = [
+        "stiffness",
+        "--controllers",
+        "pi-1",
+        "--points",
+        "2",
+        "--fmin",
+        "100",
+        "--fmax",
+        "200",
+        "--serial",
+        "--quiet",
+        "--window-periods",
+        "1",
+        "--settle-max",
+        "0.1",
+        "--save-traces",
+        "150",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(args) == 0
+    capsys.readouterr()
+    assert main(args) == 0
+    assert "2 points -> " in (out := capsys.readouterr().out)
+    assert "(3 run, 1 for traces: 0 computed, 3 from cache, 0 failed)" in out

@@ -345,3 +345,10 @@ def test_zero_input_weights_allowed_when_hessian_definite() -> None:
     )
     v = c.step(0, 0.0, 0.0, 0.0, np.full(10, 0.01))
     assert np.all(np.isfinite(v))
+
+
+def test_hessian_message_names_the_weight_to_change():
+    from pmsmlab.api import make_controller
+
+    with pytest.raises(ParameterError, match="ill-conditioned.*lower lam_w or raise gam_vd"):
+        make_controller("mpc-1", lam_w=1e12)

@@ -116,3 +116,13 @@ def test_nyquist_limit_follows_the_period() -> None:
 def test_nonpositive_bandwidth_message() -> None:
     with pytest.raises(ParameterError, match=r"design\.w_ci: must be > 0, got -1"):
         design_imc(MotorParams(), w_ci=-1.0)
+
+
+def test_every_pi_bandwidth_is_checked_against_nyquist():
+    from pmsmlab.control.pi_design import check_bandwidths
+
+    with pytest.raises(ParameterError, match="design.w_cw: must be below the Nyquist"):
+        check_bandwidths(628.0, 1e5, 1e-3)
+    with pytest.raises(ParameterError, match="design.w_ci: must be below the Nyquist"):
+        check_bandwidths(3200.0, 62.8, 1e-3)
+    check_bandwidths(628.0, 62.8, 1e-3)

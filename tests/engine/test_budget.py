@@ -4,6 +4,8 @@ follow the one rule the kernel writes by (7 switched, 13 with dead time or thres
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -56,3 +58,33 @@ def test_the_sweep_budget_counts_the_rows_of_dead_time(monkeypatch):
     monkeypatch.setenv("PMSMLAB_MEMORY_LIMIT", str(int((ideal + dead) / 2)))
     with pytest.raises(ParameterError, match="sweep.frequency"):
         run_sweep(settings, ["pi-1"], inverter=InverterParams(dead_time=2e-6), workers=1)
+
+
+def test_memory_refused_before_any_work(monkeypatch):
+    from pmsmlab.api import make_controller, simulate, tracking
+
+    monkeypatch.setenv("PMSMLAB_MEMORY_LIMIT", "1M")
+    t0 = time.perf_counter()
+    with pytest.raises(
+        ParameterError,
+        match=r"needs about 7.78 MiB of memory, above the "
+        r"limit of 1 MiB",
+    ):
+        simulate(make_controller("pi-1"), tracking(t_end=10.0))
+    assert time.perf_counter() - t0 < 1.0
+
+
+def test_run_bytes_bounds_the_real_allocation():
+    import tracemalloc
+
+    from pmsmlab.api import make_controller, simulate, tracking
+    from pmsmlab.engine.budget import run_bytes
+
+    simulate(make_controller("pi-1"), tracking(t_end=0.01))  # warm up (compilation)
+    tracemalloc.start()
+    res = simulate(make_controller("pi-1"), tracking(t_end=2.0))
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    est = run_bytes(2000, 7, 0)
+    assert res.t.size == 2000
+    assert 0.6 * est < peak < 1.5 * est, (peak, est)

@@ -92,3 +92,13 @@ def test_snapshot_continuation_is_seamless():
     )
     np.testing.assert_array_equal(np.concatenate([half.w_m, rest.w_m]), whole.w_m)
     np.testing.assert_array_equal(rest.t, whole.t[200:])
+
+
+def test_long_simulation_shows_progress(monkeypatch, terminal):
+    import pmsmlab.engine.chunks as chunks
+    from pmsmlab.api import make_controller, simulate, tracking
+
+    term = terminal()
+    monkeypatch.setattr(chunks, "PROGRESS_PERIODS", 1000)
+    simulate(make_controller("pi-1"), tracking(t_end=10.0))
+    assert "simulate" in term.getvalue() and "period" in term.getvalue()

@@ -97,3 +97,18 @@ def test_toml_roundtrip_and_unknown_key(tmp_path):
         load_toml(f, MotorParams, "motor")
     with pytest.raises(PmsmlabError, match="cannot read"):
         load_toml(tmp_path / "missing.toml", MotorParams, "motor")
+
+
+def test_partial_motor_toml_names_the_defaults_or_says_base(tmp_path):
+    from pmsmlab.params import MotorParams, load_toml
+
+    f = tmp_path / "m.toml"
+    f.write_text("[motor]\nR = 12.0\n")
+    with pytest.warns(PmsmlabWarning, match=r"take the paper's values \(Table I\): L = 0.076, L_m"):
+        assert load_toml(f, MotorParams, "motor").R == 12.0
+    f.write_text('base = "paper"\n[motor]\nR = 12.0\n')
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert load_toml(f, MotorParams, "motor").L == MotorParams().L

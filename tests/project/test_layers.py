@@ -9,6 +9,7 @@ the ones inside functions); the table below is checked against that order and th
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -154,3 +155,26 @@ def test_the_readme_layout_states_the_same_order() -> None:
         assert f"{name}.py" in layout, name
     for name in ORDER:
         assert f"  {name}/" in layout or f"  {name}.py" in layout, name
+
+
+def test_the_readme_layout_names_only_modules_that_exist() -> None:
+    """Every ``name.py`` the README's "Layout" tree names under a package is a module of
+    that package (``robustness*.py`` a pattern matching one at least), so a module moved or
+    split cannot leave the tree describing the old one."""
+    text = README.read_text(encoding="utf-8")
+    layout = text[text.index("## Layout") :]
+    tree = layout[layout.index("src/pmsmlab/") : layout.index("tests/ ")]
+    package, named = "", []
+    for line in tree.splitlines()[1:]:
+        head = line[2:14].strip()
+        if head.endswith("/"):
+            package = head.rstrip("/")
+        elif head.endswith(".py") or head.endswith(".py,"):
+            package = ""  # a top-level module's line
+        for word in re.findall(r"[\w*]+\.py", line[14:] if head else line):
+            named.append((package, word))
+    assert len(named) > 20, named
+    for package, word in named:
+        folder = SRC / package if package else SRC
+        found = list(folder.glob(word)) or list(SRC.glob(word))
+        assert found, f"README Layout names {word} under {package or 'src/pmsmlab'}/"

@@ -1,0 +1,62 @@
+"""The Dask scheduler checked before any work (pmsmlab.analysis.dask_backend): a refused port
+before the operating points, a bounded default timeout, a listener that is not a scheduler
+refused instead of waited on."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from pmsmlab.errors import ParameterError, PmsmlabError
+
+
+def test_dask_is_checked_before_operating_points(monkeypatch):
+    import socket
+
+    import pmsmlab.analysis.sweep as sw
+
+    def never(*args, **kwargs):
+        raise AssertionError("an operating point was computed")
+
+    monkeypatch.setattr(sw, "reach_operating_point", never)
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    t0 = time.perf_counter()
+    with pytest.raises(PmsmlabError, match=f"127.0.0.1:{port}: Connection refused"):
+        sw.run_sweep(sw.SweepSettings(kind="bode"), ["pi-1"], executor=f"tcp://127.0.0.1:{port}")
+    assert time.perf_counter() - t0 < 5
+
+
+def test_dask_timeout_default_is_bounded():
+    from pmsmlab.analysis.dask_backend import DASK_TIMEOUT, dask_timeout
+
+    assert DASK_TIMEOUT <= 15
+    with pytest.raises(ParameterError, match="dask_timeout"), dask_timeout(-1):
+        pass
+
+
+def test_an_http_server_is_not_taken_for_a_dask_scheduler():
+    import http.server
+    import threading
+
+    from pmsmlab.analysis.dask_backend import check_dask_scheduler
+
+    server = http.server.HTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    address = f"tcp://127.0.0.1:{server.server_address[1]}"
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(
+            PmsmlabError,
+            match=f"cannot connect to the Dask scheduler at "
+            f"{address}: (not a Dask scheduler|the handsh)",
+        ):
+            check_dask_scheduler(address, 2.0)
+        assert time.perf_counter() - t0 < 5
+    finally:
+        server.shutdown()
+        server.server_close()
