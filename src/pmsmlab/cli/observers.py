@@ -93,7 +93,6 @@ def cmd_observers(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
-
     from pmsmlab.analysis.observer_protocol import ProtocolSettings, protocol_budget, run_protocol
     from pmsmlab.cli import common
     from pmsmlab.cli.motors import motor_from_args
