@@ -8,7 +8,9 @@
 - the cascade-free MPC (:mod:`.mpc`): its prediction model (:mod:`.mpc_model`, the exact
   one in :mod:`.prediction`), the first increment of its optimum (:mod:`.mpc_increment`),
   the delay-compensated variant (:mod:`.mpc_delay`) and the constrained one on DAQP
-  (:mod:`.mpc_qp`, its QP in :mod:`.mpc_qp_build`, the hexagon in :mod:`.constraints`);
+  (:mod:`.mpc_qp`, its QP's data and build in :mod:`.mpc_qp_build`, its compiled step in
+  :mod:`.mpc_qp_step` calling DAQP's C through :mod:`.daqp_c`, the hexagon in
+  :mod:`.constraints`);
 - the open-loop voltage source (:mod:`.open_loop`);
 - the drive's limits and the current reference: MTPA (:mod:`.mtpa`), the steady state and
   the torque envelope (:mod:`.operating_limits`), the reference generator

@@ -19,5 +19,8 @@ adaptation), :mod:`~pmsmlab.observers.injection` (square-wave injection blended 
 reduced-order observer), :mod:`~pmsmlab.observers.mechanical` (speed and load-torque
 observer), and the start-up from standstill: :mod:`~pmsmlab.observers.position` (initial
 position with magnet polarity, salient motor) and :mod:`~pmsmlab.observers.if_start`
-(open-loop I-f start, surface motor).
+(open-loop I-f start, surface motor); what they share, each once, in
+:mod:`~pmsmlab.observers.base` (the settings base, the sampled voltage model, the tracking
+loop, the motor's flux), the observer a run uses (kind, start-up, settings) in
+:mod:`~pmsmlab.observers.config` and the linear tools in :mod:`~pmsmlab.observers.linear`.
 """
