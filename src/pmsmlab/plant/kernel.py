@@ -65,6 +65,9 @@ from pmsmlab.plant import (
     delay,
     dynamometer,
     exact,
+    exact_dq,
+    exact_salient,
+    exact_two_mass,
     load_eval,
     rk4,
     series,
@@ -75,6 +78,8 @@ from pmsmlab.plant.delay import delay_line
 from pmsmlab.plant.dynamometer import integrate_dyno
 from pmsmlab.plant.exact import exact_rigid
 from pmsmlab.plant.exact_period import exact_period
+from pmsmlab.plant.exact_salient import salient_interval
+from pmsmlab.plant.exact_two_mass import two_mass_interval
 from pmsmlab.plant.load_eval import step_part
 from pmsmlab.plant.rk4 import rk4_rigid, rk4_two_mass
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
@@ -147,9 +152,14 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
         n = max(1, int(math.ceil(span / h_max - 1e-9)))
         T_step = step_part(0.5 * (t + t_next), p, steps)
         if p.mech.two_mass:
-            rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
-        elif p.solver.exact:  # plant/exact.py (surface motor, rigid shaft); else RK4
+            if p.solver.exact_dq:  # plant/exact_two_mass.py (any motor); else RK4
+                two_mass_interval(s, t, span, v_alpha, v_beta, T_step, p)
+            else:
+                rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
+        elif p.solver.exact:  # plant/exact.py (surface motor, rigid shaft)
             exact_rigid(s, t, span, v_alpha, v_beta, T_step, p)
+        elif p.solver.exact_dq:  # plant/exact_salient.py (salient motor, rigid shaft)
+            salient_interval(s, t, span, v_alpha, v_beta, T_step, p)
         else:
             rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         t = t_next
@@ -462,6 +472,9 @@ def interpreted(user_load) -> types.SimpleNamespace:
         collocation,
         dynamometer,
         exact,
+        exact_dq,
+        exact_salient,
+        exact_two_mass,
         sys.modules[exact_period.__module__],
         sys.modules[__name__],
     )

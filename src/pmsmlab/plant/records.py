@@ -97,12 +97,16 @@ class LoadRecord(NamedTuple):
 class SolverRecord(NamedTuple):
     """Integration settings: largest RK4 sub-step ``h_max`` (s), current trip ``i_trip``
     (A), ``exact``: integrate by :mod:`pmsmlab.plant.exact` instead of RK4
-    (``integrator = "exact"`` on a surface motor and a rigid shaft, the plant its closed form
-    covers; decided once here, so the kernel reads one flag)."""
+    (``integrator = "exact"`` on a surface motor and a rigid shaft, the stationary-frame
+    closed form), ``exact_dq``: by the rotor-frame closed form instead of RK4
+    (``integrator = "exact"`` on a salient motor or a two-mass shaft:
+    :mod:`pmsmlab.plant.exact_salient`, :mod:`pmsmlab.plant.exact_two_mass`); at most one
+    is true, decided once here, so the kernel reads flags."""
 
     h_max: float
     i_trip: float
     exact: bool
+    exact_dq: bool
 
 
 class DynamometerRecord(NamedTuple):
@@ -263,7 +267,7 @@ def plant_record(
     dyno : DynamometerRecord, optional
         A speed-imposed shaft (:meth:`pmsmlab.plant.dynamometer.Dynamometer.record`); then
         the shaft is rigid, not locked, and integrated by RK4 (the exact integrator's closed
-        form is for a free shaft: ``integrator = "exact"`` falls back to RK4).
+        forms are for a free shaft: ``integrator = "exact"`` falls back to RK4).
 
     Raises
     ------
@@ -284,12 +288,15 @@ def plant_record(
         w_res = math.sqrt(mech.K_sh * (mech.J_M + mech.J_L) / (mech.J_M * mech.J_L))
         h = min(h, SHAFT_STEP / w_res)
     m = motor_record(motor, inverter.r_on)
+    # the stationary-frame closed form covers a surface motor on a free rigid shaft, the
+    # rotor-frame one any other motor and shaft; the dynamometer's speed is RK4's
+    exact = sim.integrator == "exact" and not dyno.on
+    surface_rigid = m.L_d == m.L_q and not mech.two_mass
     solver = SolverRecord(
         h_max=h,
         i_trip=float(sim.i_trip if i_trip is None else i_trip),
-        # the closed form covers a surface motor on a free rigid shaft; anything else is
-        # RK4's
-        exact=(sim.integrator == "exact" and m.L_d == m.L_q and not mech.two_mass and not dyno.on),
+        exact=exact and surface_rigid,
+        exact_dq=exact and not surface_rigid,
     )
     return PlantRecord(
         motor=m,

@@ -1,0 +1,448 @@
+"""The rotor-frame closed form of the exact integrator, for any motor (``L_d ≠ L_q``
+allowed) and any shaft: the dq currents at a frozen speed over an interval of constant
+stationary-frame voltage, the 2×2 matrix exponential it needs, and the forcing of the
+speed change that the collocations of :mod:`pmsmlab.plant.exact_salient` (rigid shaft)
+and :mod:`pmsmlab.plant.exact_two_mass` (two-mass shaft) integrate.
+
+Derivation (docs/model.md, "Plant", "Interior PMSM"; docs/methods.md, "The exact
+interval integrator"). With ``x = (i_d, i_q)``, ``a_d = R/L_d``, ``a_q = R/L_q`` and the
+electrical speed ``ω_r = n_p ω_M``, the kernel's current equations are::
+
+    dx/dt = A(ω_r) x + b(θ_e, ω_r),
+    A(ω_r) = [[−a_d, ω_r L_q/L_d], [−ω_r L_d/L_q, −a_q]],
+    b = (v_d/L_d, (v_q − ω_r λ_m)/L_q),   v_q − j v_d = (v_α + j v_β) e^{−jθ_e}     (D1)
+
+(``park``: ``v_d = v_α sin θ_e − v_β cos θ_e``, ``v_q = v_α cos θ_e + v_β sin θ_e``).
+Over a step ``[0, h]`` from the angle ``θ_0`` and the speed ``ω_r0``, write
+``θ_e = θ_0 + ω_r0 u + p(u)`` (``p`` the phase of the speed change) and
+``V = (v_α + j v_β) e^{−jθ_0}``. At the frozen speed (``p = 0``, ``A_0 = A(ω_r0)``) the
+voltage is the rotating phasor ``v_q − j v_d = V e^{−jω_r0 u}``, so (D1) is linear with
+constant ``A_0`` and its solution is exactly::
+
+    x_f(u) = Re(P e^{−jω_r0 u}) + x_c + e^{A_0 u} (x_0 − Re P − x_c),
+    (−jω_r0 I − A_0) P = (jV/L_d, V/L_q),
+    x_c = −A_0^{−1} (0, −ω_r0 λ_m/L_q)
+        = −(ω_r0² λ_m/L_d, a_d ω_r0 λ_m/L_q)/(a_d a_q + ω_r0²)                       (D2)
+
+(``P`` the particular solution of the rotating voltage, ``x_c`` of the magnet term;
+``det(−jω I − A_0) = a_d a_q − jω (a_d + a_q) ≠ 0`` for ``R > 0``). The matrix
+exponential, with ``μ = −(a_d + a_q)/2``, ``N = A_0 − μ I``, ``N² = δ I``,
+``δ = ((a_q − a_d)/2)² − ω_r0²``::
+
+    e^{A_0 τ} = e^{μτ} (C I + S N),  C = cosh(√δ τ),  S = sinh(√δ τ)/√δ            (D3)
+
+(``C``, ``S`` as even series in ``δτ²``, real for either sign of ``δ``: cos/sin when
+``δ < 0``). The speed change enters as ``x = x_f + ξ`` with, exactly from (D1),::
+
+    dξ/du = A_0 ξ + F(u),   F = (A(ω_r) − A_0) x + b(θ_e, ω_r) − b_f(u),
+    F_d = (n_p δω L_q i_q + Δv_d)/L_d,
+    F_q = (−n_p δω L_d i_d − k_e δω + Δv_q)/L_q,
+    Δv_q − j Δv_d = V e^{−jω_r0 u} (e^{−jp} − 1)                                    (D4)
+
+(``δω = ω_M − ω_M0``; ``F`` is evaluated in full, not linearized). With the
+integrating factor ``y = e^{−A_0 u} ξ`` (``dy/du = e^{−A_0 u} F``, ``y(0) = 0``) the
+collocation of the shaft's stages carries ``y`` too: on the Gauss nodes ``u_k = c_k h``::
+
+    ξ_k = h Σ_j A_kj e^{A_0 (u_k − u_j)} F_j,   ξ(h) = h Σ_j w_j e^{A_0 (h − u_j)} F_j   (D5)
+
+the three-stage Gauss–Legendre collocation (order 6) of the smooth ``y``, whose
+derivative is first order in the speed change, so its error is that order's fraction of
+an error already ~(h ρ(A_0))^6 small. The exponentials of (D5) are those of ``±S15 h``,
+``±2 S15 h`` and ``c_k h`` (``c_{1,3} = 1/2 ∓ S15``): three of (D3) per step and products.
+
+Checked in ``tests/test_exact_salient.py`` (against ``scipy.linalg.expm`` and
+``solve_ivp``) and ``tests/test_exact_two_mass.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from pmsmlab.plant.collocation import A_GL, S15, W1, W2, W3
+from pmsmlab.plant.series import F2, F3, F4, F5, FASTMATH, rc, unit_near
+
+#: Largest ``h ρ`` of one step, ``ρ² = max(a_d, a_q)² + ω_r²`` (dimensionless; as
+#: :data:`pmsmlab.plant.exact.Z_STEP`).
+Z_STEP = 0.4
+#: Largest phase of the speed change over one step, estimated at its start (rad).
+P_STEP = 1e-3
+#: Fixed-point passes of the collocation's stages after the frozen-speed pass, each in
+#: the order speeds and phase, forcing, correction, currents, forces (so one pass goes
+#: once round the loop ``f → ω, p → F → ξ → x → f``; each contracts the error by
+#: ``ρ ≈ (∂T_e/∂θ) n_p h²/(2J) + h (B + ∂T_L/∂ω)/J + (∂T_e/∂i)(h/J)(∂F/∂ω) h/2``,
+#: < 1e-3 on the drives of the tests; on a two-mass shaft also ``~(h ω_res)²/4``).
+N_PASS = 3
+#: Most steps of one call (reached only by a state far beyond the trip current).
+N_STEP_MAX = 1000
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _cs(q: float) -> tuple[float, float]:
+    """``C = cosh √q`` and ``S = sinh(√q)/√q`` for real ``q`` of either sign (cos/sin of
+    ``√−q`` when ``q < 0``): the even series to ``q^9`` for ``|q| ≤ 0.5`` (error below
+    ``0.5^10/20! < 4e-22``), the library beyond."""
+    if q > 0.5:
+        r = math.sqrt(q)
+        return math.cosh(r), math.sinh(r) / r
+    if q < -0.5:
+        r = math.sqrt(-q)
+        return math.cos(r), math.sin(r) / r
+    c = 1.0
+    s = 1.0
+    k = 9
+    while k >= 1:  # Horner: C = Σ q^k/(2k)!, S = Σ q^k/(2k+1)!
+        c = 1.0 + c * q / ((2 * k) * (2 * k - 1))
+        s = 1.0 + s * q / ((2 * k + 1) * (2 * k))
+        k -= 1
+    return c, s
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def expm2(a00: float, a01: float, a10: float, a11: float, tau: float):
+    """``e^{Aτ}`` of the real 2×2 matrix ``A = [[a00, a01], [a10, a11]]`` by (D3), as
+    the tuple ``(e00, e01, e10, e11)``.
+
+    Parameters
+    ----------
+    a00, a01, a10, a11 : float
+        The matrix (1/s).
+    tau : float
+        Time (s), of either sign.
+    """
+    mu = 0.5 * (a00 + a11)
+    d = 0.5 * (a00 - a11)
+    delta = d * d + a01 * a10
+    C, S = _cs(delta * tau * tau)
+    S *= tau
+    g = math.exp(mu * tau)
+    return g * (C + S * d), g * S * a01, g * S * a10, g * (C - S * d)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def mm(a, b):
+    """The product of two 2×2 matrices ``(m00, m01, m10, m11)``.
+
+    Parameters
+    ----------
+    a, b : tuple of float
+        The factors.
+    """
+    return (
+        a[0] * b[0] + a[1] * b[2],
+        a[0] * b[1] + a[1] * b[3],
+        a[2] * b[0] + a[3] * b[2],
+        a[2] * b[1] + a[3] * b[3],
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def mv(a, x0: float, x1: float):
+    """``a (x0, x1)`` for a 2×2 matrix ``a``.
+
+    Parameters
+    ----------
+    a : tuple of float
+        The matrix.
+    x0, x1 : float
+        The vector.
+    """
+    return a[0] * x0 + a[1] * x1, a[2] * x0 + a[3] * x1
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def frozen(m, w_r: float, V: complex):
+    """The constants of (D2) at the electrical speed ``w_r`` (rad/s) and the rotor-frame
+    voltage phasor ``V = v_q − j v_d`` at the start (V): the matrix ``A_0`` (1/s), the
+    particular solution's phasors ``P_d, P_q`` (A) and the magnet term ``x_c`` (A).
+
+    Parameters
+    ----------
+    m : MotorRecord
+        ``R, L_d, L_q, lambda_m`` (:mod:`pmsmlab.plant.records`).
+    w_r : float
+        Electrical speed at the step's start (rad/s).
+    V : complex
+        ``(v_α + j v_β) e^{−jθ_0}`` (V).
+    """
+    R, L_d, L_q, lam = m.R, m.L_d, m.L_q, m.lambda_m
+    ad, aq = R / L_d, R / L_q
+    rq, rd = L_q / L_d, L_d / L_q
+    A0 = (-ad, w_r * rq, -w_r * rd, -aq)
+    det = complex(ad * aq, -w_r * (ad + aq))
+    Bd = complex(-V.imag, V.real) * (1.0 / L_d)  # j V / L_d
+    Bq = rc(1.0 / L_q, V)
+    inv = 1.0 / det
+    P_d = (complex(aq, -w_r) * Bd + rc(w_r * rq, Bq)) * inv
+    P_q = (complex(ad, -w_r) * Bq - rc(w_r * rd, Bd)) * inv
+    g = w_r * lam / (ad * aq + w_r * w_r)
+    return A0, P_d, P_q, -g * w_r / L_d, -g * ad / L_q
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def forcing(m, n_p: float, dw: float, i_d: float, i_q: float, dv: complex):
+    """``F`` of (D4) (A/s) at one node: speed change ``dw = ω_M − ω_M0`` (rad/s), the
+    currents (A) and ``dv = Δv_q − j Δv_d`` (V).
+
+    Parameters
+    ----------
+    m : MotorRecord
+        The motor.
+    n_p : float
+        Pole pairs.
+    dw, i_d, i_q : float
+        Speed change (rad/s) and currents (A) at the node.
+    dv : complex
+        The voltage change of the speed change's phase (V).
+    """
+    dwr = n_p * dw
+    F_d = (dwr * m.L_q * i_q - dv.imag) / m.L_d
+    F_q = (-dwr * m.L_d * i_d - m.k_e * dw + dv.real) / m.L_q
+    return F_d, F_q
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def torque(m, i_d: float, i_q: float) -> float:
+    """``T_e = 1.5 (k_e i_q + n_p (L_d − L_q) i_d i_q)`` (N m), the kernel's form.
+
+    Parameters
+    ----------
+    m : MotorRecord
+        The motor.
+    i_d, i_q : float
+        Currents (A).
+    """
+    return 1.5 * m.k_e * i_q + 1.5 * m.n_p * (m.L_d - m.L_q) * i_d * i_q
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def step_exponentials(A0, h: float):
+    """The exponentials of (D5) for the step ``h`` (s): ``e^{A_0 c_k h}`` (k = 1, 2, 3),
+    ``e^{A_0 h}``, ``e^{±A_0 S15 h}`` and ``e^{±2 A_0 S15 h}``.
+
+    Parameters
+    ----------
+    A0 : tuple of float
+        ``A_0`` of :func:`frozen` (1/s).
+    h : float
+        Step (s).
+    """
+    Eh = expm2(A0[0], A0[1], A0[2], A0[3], 0.5 * h)
+    Ep = expm2(A0[0], A0[1], A0[2], A0[3], S15 * h)
+    Em = expm2(A0[0], A0[1], A0[2], A0[3], -S15 * h)
+    return mm(Eh, Em), Eh, mm(Eh, Ep), mm(Eh, Eh), Ep, Em, mm(Ep, Ep), mm(Em, Em)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def phasor_part(P_d: complex, P_q: complex, r: complex):
+    """``Re(P e^{−jω_r0 u})`` (A) for ``r = e^{jω_r0 u}``.
+
+    Parameters
+    ----------
+    P_d, P_q : complex
+        The particular solution's phasors (A).
+    r : complex
+        ``e^{jω_r0 u}``.
+    """
+    return (P_d.real * r.real + P_d.imag * r.imag, P_q.real * r.real + P_q.imag * r.imag)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def n_steps(span: float, m, w_r: float, f_est: float, iJ: float, extra2: float):
+    """Steps of a call: ``h ρ ≤ Z_STEP`` with ``ρ² = max(a_d, a_q)² + ω_r² + extra2``
+    and ``½ n_p f_est/J h² ≤ P_STEP``; returns ``(n, h)``.
+
+    Parameters
+    ----------
+    span : float
+        Interval (s).
+    m : MotorRecord
+        The motor.
+    w_r : float
+        Electrical speed at the start (rad/s).
+    f_est : float
+        Estimated magnitude of the motor side's force (N m).
+    iJ : float
+        ``1/J`` of the motor side (1/(kg m²)).
+    extra2 : float
+        Another rate squared (1/s²), e.g. the shaft's.
+    """
+    a = m.R / min(m.L_d, m.L_q)
+    rate2 = a * a + w_r * w_r + extra2
+    rate2 = max(rate2, 0.5 * m.n_p * f_est * iJ * (Z_STEP * Z_STEP / P_STEP))
+    steps = span * math.sqrt(rate2) * (1.0 / Z_STEP)
+    if steps <= 1.0 + 1e-9:
+        return 1, span
+    n = max(1, int(math.ceil(steps - 1e-9))) if steps < N_STEP_MAX else N_STEP_MAX
+    return n, span / n
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _acc(e, c: float, F_d: float, F_q: float, x0: float, x1: float):
+    """``(x0, x1) + c e (F_d, F_q)``."""
+    y0, y1 = mv(e, F_d, F_q)
+    return x0 + c * y0, x1 + c * y1
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def correction_nodes(h: float, ex, F1, F2, F3):
+    """``ξ_k`` of (D5) at the three nodes (A) from the forcings ``F_j = (F_d, F_q)``
+    (A/s) and the exponentials ``ex`` of :func:`step_exponentials`.
+
+    Parameters
+    ----------
+    h : float
+        Step (s).
+    ex : tuple
+        :func:`step_exponentials`.
+    F1, F2, F3 : tuple of float
+        ``F`` of (D4) at the nodes.
+    """
+    _, _, _, _, Ep, Em, Ep2, Em2 = ex
+    # row k: A_k1 e^{A0(u_k − u_1)} F_1 + A_k2 e^{A0(u_k − u_2)} F_2 + A_k3 e^{A0(u_k − u_3)} F_3
+    a = h * A_GL[0, 0]
+    x0, x1 = a * F1[0], a * F1[1]
+    x0, x1 = _acc(Em, h * A_GL[0, 1], F2[0], F2[1], x0, x1)
+    x0, x1 = _acc(Em2, h * A_GL[0, 2], F3[0], F3[1], x0, x1)
+    a = h * A_GL[1, 1]
+    y0, y1 = a * F2[0], a * F2[1]
+    y0, y1 = _acc(Ep, h * A_GL[1, 0], F1[0], F1[1], y0, y1)
+    y0, y1 = _acc(Em, h * A_GL[1, 2], F3[0], F3[1], y0, y1)
+    a = h * A_GL[2, 2]
+    z0, z1 = a * F3[0], a * F3[1]
+    z0, z1 = _acc(Ep2, h * A_GL[2, 0], F1[0], F1[1], z0, z1)
+    z0, z1 = _acc(Ep, h * A_GL[2, 1], F2[0], F2[1], z0, z1)
+    return (x0, x1), (y0, y1), (z0, z1)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def correction_end(h: float, ex, F1, F2, F3):
+    """``ξ(h)`` of (D5) (A).
+
+    Parameters
+    ----------
+    h, ex, F1, F2, F3
+        As for :func:`correction_nodes`.
+    """
+    E1, E2, E3 = ex[0], ex[1], ex[2]
+    x0, x1 = _acc(E3, h * W1, F1[0], F1[1], 0.0, 0.0)
+    x0, x1 = _acc(E2, h * W2, F2[0], F2[1], x0, x1)
+    return _acc(E1, h * W3, F3[0], F3[1], x0, x1)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def rot_m1(p: float) -> complex:
+    """``e^{−jp} − 1`` without cancellation: the Taylor series to ``p^5`` for
+    ``|p| ≤ 1e-3`` rad (error below ``p^6/720 < 2e-21``), else ``−2 sin²(p/2) − j sin p``.
+
+    Parameters
+    ----------
+    p : float
+        Angle (rad).
+    """
+    if abs(p) <= 1e-3:
+        p2 = p * p
+        return complex(-p2 * (F2 - p2 * F4), -p * (1.0 - p2 * (F3 - p2 * F5)))
+    s = math.sin(0.5 * p)
+    return complex(-2.0 * s * s, -math.sin(p))
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def frozen_nodes(A0, P_d, P_q, xc_d, xc_q, i_d0, i_q0, ex, r1, r2, r3, re):
+    """``x_f`` of (D2) at the three nodes and the end (A), the nodes' ``e^{jω_r0 u}`` given.
+
+    Parameters
+    ----------
+    A0, P_d, P_q, xc_d, xc_q
+        :func:`frozen`.
+    i_d0, i_q0 : float
+        Currents at the step's start (A).
+    ex : tuple
+        :func:`step_exponentials`.
+    r1, r2, r3, re : complex
+        ``e^{jω_r0 u}`` at the nodes and the end.
+    """
+    k0 = i_d0 - P_d.real - xc_d
+    k1 = i_q0 - P_q.real - xc_q
+    return (
+        _xf(P_d, P_q, xc_d, xc_q, k0, k1, r1, ex[0]),
+        _xf(P_d, P_q, xc_d, xc_q, k0, k1, r2, ex[1]),
+        _xf(P_d, P_q, xc_d, xc_q, k0, k1, r3, ex[2]),
+        _xf(P_d, P_q, xc_d, xc_q, k0, k1, re, ex[3]),
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _xf(P_d, P_q, xc_d, xc_q, k0, k1, r, e):
+    """``x_f`` of (D2) at one time: ``Re(P/r) + x_c + e (k0, k1)``."""
+    pd, pq = phasor_part(P_d, P_q, r)
+    hd, hq = mv(e, k0, k1)
+    return pd + xc_d + hd, pq + xc_q + hq
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def node_forcing(m, dw: float, p_k: float, Vr: complex, i_d: float, i_q: float):
+    """``F`` of (D4) (A/s) and the input power ``1.5 (v_d i_d + v_q i_q)`` (W) at one
+    node.
+
+    Parameters
+    ----------
+    m : MotorRecord
+        The motor.
+    dw, p_k : float
+        The stage's speed change (rad/s, motor side) and phase (rad).
+    Vr : complex
+        ``V e^{−jω_r0 u}`` at the node (V).
+    i_d, i_q : float
+        The stage's currents (A).
+    """
+    dv = Vr * rot_m1(p_k)
+    F = forcing(m, m.n_p, dw, i_d, i_q, dv)
+    v = Vr + dv  # v_q − j v_d at the node's angle
+    return F, 1.5 * (v.real * i_q - v.imag * i_d)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def step_start(m, w_r: float, h: float, e0: complex, v: complex, i_d0: float, i_q0: float):
+    """What a step needs from its start: the exponentials of :func:`step_exponentials`,
+    ``x_f`` of (D2) at the nodes and the end, ``V e^{−jω_r0 u}`` at the nodes, and
+    ``e^{jω_r0 h}``.
+
+    Parameters
+    ----------
+    m : MotorRecord
+        The motor.
+    w_r, h : float
+        Electrical speed at the start (rad/s) and step (s).
+    e0, v : complex
+        ``e^{jθ_0}`` and ``v_α + j v_β`` (V).
+    i_d0, i_q0 : float
+        Currents at the start (A).
+    """
+    V = v * e0.conjugate()
+    A0, P_d, P_q, xc_d, xc_q = frozen(m, w_r, V)
+    ex = step_exponentials(A0, h)
+    R2 = unit_near(0.5 * w_r * h)
+    Rs = unit_near(w_r * S15 * h)
+    r1 = R2 * Rs.conjugate()
+    r3 = R2 * Rs
+    re = R2 * R2
+    xf = frozen_nodes(A0, P_d, P_q, xc_d, xc_q, i_d0, i_q0, ex, r1, R2, r3, re)
+    return ex, xf, (V * r1.conjugate(), V * R2.conjugate(), V * r3.conjugate()), re
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def row3(M, k: int, f1: float, f2: float, f3: float) -> float:
+    """``Σ_j M[k, j] f_j`` for a 3×3 collocation matrix ``M``.
+
+    Parameters
+    ----------
+    M : numpy.ndarray
+        ``A_GL`` or ``AB_GL`` (:mod:`pmsmlab.plant.collocation`).
+    k : int
+        Row.
+    f1, f2, f3 : float
+        The node values.
+    """
+    return M[k, 0] * f1 + M[k, 1] * f2 + M[k, 2] * f3
