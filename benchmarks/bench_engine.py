@@ -16,7 +16,8 @@ own CPU time is what the code costs; the start-up part stays on the wall clock).
    JSON and PNG), median of ``--repeats``, with a warm numba cache.
 3. With ``--effects``: the switched throughput of PI-1 and MPC-1 with each plant effect
    beyond the paper switched on alone (:func:`_effects`: IPMSM, two-mass, dead time,
-   device drops, a two-period delay, real sensors), beside the paper's plant.
+   device drops, a two-period delay, real sensors), beside the paper's plant, with the
+   ``--integrator`` given (default: the engine's).
 """
 
 from __future__ import annotations
@@ -106,6 +107,8 @@ def effect_throughput(controller: str, effect: str, repeats: int) -> float:
     motor, design, kwargs = _effects()[effect]
     sc = tracking()
     inv = kwargs.get("inverter", InverterParams())
+    if INTEGRATOR is not None:  # else the engine's default (and code without the option)
+        kwargs = {**kwargs, "sim": SimulationParams(integrator=INTEGRATOR)}
     simulate(make_controller(controller, design, inv), sc, motor=motor, **kwargs)
     times = []
     for _ in range(repeats):
@@ -178,7 +181,8 @@ def main() -> None:
     if args.effects:
         print(
             f"switched throughput with one plant effect on, 3 s tracking, median of "
-            f"{args.repeats} (simulated s per {args.clock} s)"
+            f"{args.repeats} (simulated s per {args.clock} s, integrator "
+            f"{INTEGRATOR or 'default'})"
         )
         print(f"{'effect':<16} {'pi-1':>10} {'mpc-1':>10}")
         for effect in _effects():

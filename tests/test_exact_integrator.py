@@ -159,33 +159,87 @@ def test_locked_rotor_at_speed_is_the_rotating_rl_response():
     assert np.all(res.w_m == w_m)
 
 
-@pytest.mark.parametrize(
-    "kwargs",
-    [
-        {"motor": SalientMotorParams(L_d=30e-3, L_q=50e-3)},
-        {"motor": MotorParams(J=0.1066), "mechanics": MechanicsParams(J_L=0.05, K_sh=500.0)},
-    ],
-    ids=["salient", "two-mass"],
-)
-def test_salient_motor_and_two_mass_shaft_fall_back_to_rk4(kwargs):
-    """No closed form there: ``integrator = "exact"`` runs RK4, bit for bit."""
-    sc = Scenario(name="s", t_end=0.05, load=LoadTorque.constant(5.0))
-    runs = [
-        simulate(OpenLoop(*V_DQ), sc, sim=SimulationParams(integrator=i), **kwargs)
-        for i in ("rk4", "exact")
-    ]
-    for name in ("i_d", "i_q", "w_m"):
-        np.testing.assert_array_equal(getattr(runs[0], name), getattr(runs[1], name))
+#: The plants beyond the paper's: a salient motor, a two-mass shaft, dead time with device
+#: drops (and both of the first on one drive).
+EFFECTS = {
+    "salient": {"motor": SalientMotorParams(L_d=30e-3, L_q=50e-3)},
+    "two-mass": {
+        "motor": MotorParams(J=0.1066),
+        "mechanics": MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.05),
+    },
+    "dead-time": {"inverter": InverterParams(dead_time=2e-6, V_0=1.0, r_on=0.1)},
+    "salient+two-mass": {
+        "motor": SalientMotorParams(L_d=30e-3, L_q=50e-3, J=0.1066),
+        "mechanics": MechanicsParams(J_L=0.05, K_sh=2e4, D_sh=0.5),
+    },
+}
 
 
-def test_python_callable_load_reaches_the_exact_integrator():
-    """The interpreted kernel binds a Python load into the exact integrator too: a callable
-    ``b_1 ω`` gives the built-in ``b_1`` term's run."""
+@pytest.mark.slow
+@pytest.mark.parametrize("modulation", ["switched", "average"])
+@pytest.mark.parametrize("effect", list(EFFECTS))
+def test_every_plant_agrees_with_rk4_at_a_small_step(effect, modulation):
+    """PI-1 closed loop, 1.5 s of tracking, on each plant beyond the paper's: the exact
+    integrator (rotor-frame closed form and collocation, or the surface motor's through the
+    dead-time intervals) against RK4 at h_max = 5 µs, within 1e-8 of range. Measured
+    (largest of i_d, i_q, w_m): salient 3.6e-11 switched, 3.2e-10 average; two-mass 1.0e-11,
+    3.3e-11; dead time 1.5e-11, 1.2e-10."""
+    kw = EFFECTS[effect]
+    sc = tracking(t_end=1.5, T_1=20.0, T_2=30.0)
+    ctrl_kw = {"inverter": kw["inverter"]} if "inverter" in kw else {}
+    fine = simulate(
+        make_controller("pi-1", **ctrl_kw),
+        sc,
+        sim=SimulationParams(modulation=modulation, integrator="rk4", h_max=5e-6),
+        **kw,
+    )
+    res = simulate(
+        make_controller("pi-1", **ctrl_kw),
+        sc,
+        sim=SimulationParams(modulation=modulation, integrator="exact"),
+        **kw,
+    )
+    names = ("i_d", "i_q", "w_m") + (("w_L",) if "mechanics" in kw else ())
+    for name in names:
+        a, b = getattr(res, name), getattr(fine, name)
+        assert np.max(np.abs(a - b)) < 1e-8 * np.ptp(b), name
+        assert not np.array_equal(a, b)  # a different integrator did run
+
+
+@pytest.mark.parametrize("effect", ["salient", "two-mass", "salient+two-mass"])
+def test_exact_selects_the_rotor_frame_closed_form(effect):
+    """``integrator = "exact"`` on a salient motor or a two-mass shaft takes the rotor-frame
+    closed form (the record's ``exact_dq``); the surface motor on a rigid shaft the
+    stationary-frame one (``exact``); RK4 neither; a dynamometer's imposed speed stays on
+    RK4."""
+    from pmsmlab.plant import records
+    from pmsmlab.plant.dynamometer import Dynamometer
+
+    kw = EFFECTS[effect]
+    rec = LoadTorque().packed()[0]
+
+    def solver(integrator, motor=None, mechanics=None, dyno=None):
+        r = records.plant_record(
+            motor or MOTOR, INV, SimulationParams(integrator=integrator), rec, mechanics, dyno=dyno
+        )
+        return r.solver.exact, r.solver.exact_dq
+
+    assert solver("exact", kw["motor"], kw.get("mechanics")) == (False, True)
+    assert solver("rk4", kw["motor"], kw.get("mechanics")) == (False, False)
+    assert solver("exact") == (True, False)
+    assert solver("exact", kw["motor"], dyno=Dynamometer.constant(10.0).record()) == (False, False)
+
+
+@pytest.mark.parametrize("effect", ["paper", "salient", "two-mass"])
+def test_python_callable_load_reaches_the_exact_integrator(effect):
+    """The interpreted kernel binds a Python load into the exact integrator too (both
+    closed forms): a callable ``b_1 ω`` gives the built-in ``b_1`` term's run."""
+    kw = EFFECTS.get(effect, {})
     sim = SimulationParams(modulation="switched", integrator="exact")
     built_in = Scenario(name="b", t_end=0.03, load=LoadTorque(T_0=1.0, b_1=0.4))
     func = Scenario(name="f", t_end=0.03, load=LoadTorque(T_0=1.0, func=lambda t, w: 0.4 * w))
-    a = simulate(OpenLoop(*V_DQ), built_in, sim=sim)
-    b = simulate(OpenLoop(*V_DQ), func, sim=sim)
+    a = simulate(OpenLoop(*V_DQ), built_in, sim=sim, **kw)
+    b = simulate(OpenLoop(*V_DQ), func, sim=sim, **kw)
     assert np.max(np.abs(a.w_m)) > 0.5
     np.testing.assert_allclose(b.w_m, a.w_m, rtol=0, atol=1e-12)
     np.testing.assert_allclose(b.i_q, a.i_q, rtol=0, atol=1e-10)

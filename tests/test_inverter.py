@@ -148,13 +148,19 @@ def reference_run(inv, v_dq, n_periods, T_L=lambda t, w: 0.0):
     ],
     ids=["dead-time", "dead-time+drops", "delay-2"],
 )
-def test_switched_inverter_matches_an_independent_reference(inv):
+@pytest.mark.parametrize("integrator", ["rk4", "exact"])
+def test_switched_inverter_matches_an_independent_reference(inv, integrator, references):
     """Open loop from rest (the currents cross zero every electrical half period) for 0.3 s:
-    the engine against solve_ivp on its own bridge, within 1e-6 of the range."""
+    the engine against solve_ivp on its own bridge, within 1e-6 of the range, with each
+    interval integrator."""
     v_dq = (0.0, 100.0)
     n = 300
-    res = simulate(OpenLoop(*v_dq), Scenario(name="s", t_end=n * inv.T_s), inverter=inv)
-    ref, most = reference_run(inv, v_dq, n)
+    sim = SimulationParams(integrator=integrator)
+    res = simulate(OpenLoop(*v_dq), Scenario(name="s", t_end=n * inv.T_s), inverter=inv, sim=sim)
+    key = (inv, v_dq, n)
+    if key not in references:  # solve_ivp once for both integrators
+        references[key] = reference_run(inv, v_dq, n)
+    ref, most = references[key]
     for j, name in enumerate(("i_d", "i_q", "w_m")):
         err = np.max(np.abs(getattr(res, name) - ref[:, j])) / np.ptp(ref[:, j])
         assert err < 1e-6, (name, err)
@@ -164,21 +170,29 @@ def test_switched_inverter_matches_an_independent_reference(inv):
         assert counts.max() == most and counts.max() <= 13
 
 
+@pytest.fixture(scope="module")
+def references():
+    """The solve_ivp references by their inputs, shared by the integrators' runs."""
+    return {}
+
+
 def _energy(x, name):
     return float(x[0][name])
 
 
+@pytest.mark.parametrize("integrator", ["rk4", "exact"])
 @pytest.mark.parametrize("modulation", ["switched", "average"])
-def test_power_balance_with_dead_time_and_drops(modulation):
+def test_power_balance_with_dead_time_and_drops(modulation, integrator):
     """E_in (at the motor terminals, after the drops) = copper and device-resistance losses
-    + magnetic + kinetic energy + friction + load work, to 1e-6 of E_in."""
+    + magnetic + kinetic energy + friction + load work, to 1e-6 of E_in, with each interval
+    integrator."""
     inv = InverterParams(dead_time=5e-6, V_0=1.5, r_on=0.4)
     sc = tracking(t_end=1.5)
     res = simulate(
         make_controller("pi-1", inverter=inv),
         sc,
         inverter=inv,
-        sim=SimulationParams(modulation=modulation),
+        sim=SimulationParams(modulation=modulation, integrator=integrator),
     )
     x = res.snapshot.x
     E_mag = 0.75 * MOTOR.L_e * (_energy(x, "i_d") ** 2 + _energy(x, "i_q") ** 2)
@@ -422,14 +436,24 @@ def test_zero_current_clamping_left_out_costs_little():
 
 @pytest.mark.slow
 def test_dead_time_on_an_interior_pmsm_matches_the_flux_model():
-    """The same bridge on the saliency motor (L_d 30 mH, L_q 50 mH): the engine against
-    test_ipmsm's stationary-frame flux model (ψ_αβ as state) with this file's bridge,
-    solve_ivp per interval, 0.3 s open loop from rest, within 1e-6 of range."""
+    """The same bridge on the saliency motor (L_d 30 mH, L_q 50 mH): the engine, with each
+    interval integrator, against test_ipmsm's stationary-frame flux model (ψ_αβ as state)
+    with this file's bridge, solve_ivp per interval, 0.3 s open loop from rest, within 1e-6
+    of range."""
     from test_ipmsm import IPM, _axes, _dq_of, _initial_flux, flux_rhs
 
     inv = InverterParams(dead_time=10e-6, V_0=1.0)
     v_dq, n = (-40.0, 120.0), 300
-    res = simulate(OpenLoop(*v_dq), Scenario(name="s", t_end=n * inv.T_s), motor=IPM, inverter=inv)
+    runs = {
+        integrator: simulate(
+            OpenLoop(*v_dq),
+            Scenario(name="s", t_end=n * inv.T_s),
+            motor=IPM,
+            inverter=inv,
+            sim=SimulationParams(integrator=integrator),
+        )
+        for integrator in ("rk4", "exact")
+    }
 
     def phase(y):
         i_d, i_q = _dq_of(y, IPM)
@@ -457,6 +481,7 @@ def test_dead_time_on_an_interior_pmsm_matches_the_flux_model():
                     args=(v_al, v_be, IPM, lambda *_: 0.0),
                 ).y[:, -1]
             t = t_next
-    for j, name in enumerate(("i_d", "i_q", "w_m")):
-        err = np.max(np.abs(getattr(res, name) - ref[:, j])) / np.ptp(ref[:, j])
-        assert err < 1e-6, (name, err)
+    for integrator, res in runs.items():
+        for j, name in enumerate(("i_d", "i_q", "w_m")):
+            err = np.max(np.abs(getattr(res, name) - ref[:, j])) / np.ptp(ref[:, j])
+            assert err < 1e-6, (integrator, name, err)

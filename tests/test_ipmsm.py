@@ -118,12 +118,15 @@ def carrier_segments(v_al, v_be):
     return segs
 
 
-@pytest.fixture(scope="module")
-def ipm_run():
+@pytest.fixture(scope="module", params=["rk4", "exact"])
+def ipm_run(request):
+    """The open-loop IPMSM run with each interval integrator (the exact one by the
+    rotor-frame closed form, :mod:`pmsmlab.plant.exact_salient`)."""
     n = 600
     seq = np.tile([-40.0, 120.0], (n, 1))
     sc = Scenario(name="ipm", t_end=n * INV.T_s, load=LOAD)
-    return seq, simulate(OpenLoop(sequence=seq), sc, motor=IPM)
+    sim = SimulationParams(integrator=request.param)
+    return seq, simulate(OpenLoop(sequence=seq), sc, motor=IPM, sim=sim)
 
 
 @pytest.mark.slow

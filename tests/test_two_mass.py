@@ -92,11 +92,14 @@ def reference(m, sh, v_dq, n):
     return out
 
 
-@pytest.fixture(scope="module")
-def open_loop_run():
+@pytest.fixture(scope="module", params=["rk4", "exact"])
+def open_loop_run(request):
+    """The open-loop two-mass run with each interval integrator (the exact one by
+    :mod:`pmsmlab.plant.exact_two_mass`)."""
     n = 500
     sc = Scenario(name="shaft", t_end=n * INV.T_s, load=LOAD)
-    return simulate(OpenLoop(-30.0, 110.0), sc, motor=MOTOR, mechanics=SHAFT)
+    sim = SimulationParams(integrator=request.param)
+    return simulate(OpenLoop(-30.0, 110.0), sc, motor=MOTOR, mechanics=SHAFT, sim=sim)
 
 
 @pytest.mark.slow

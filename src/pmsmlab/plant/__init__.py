@@ -7,6 +7,8 @@
   (:mod:`.sensors`);
 - the compiled plant (:mod:`.kernel`: one control period) on named parameter and state
   records (:mod:`.records`, :mod:`.state`), with two interval integrators: RK4
-  (:mod:`.rk4`) and the exact one (:mod:`.exact`, its switched period in one call in
-  :mod:`.exact_period`, on :mod:`.collocation` and :mod:`.series`).
+  (:mod:`.rk4`) and the exact one (:mod:`.exact` for the surface motor on a rigid shaft,
+  its switched period in one call in :mod:`.exact_period`; :mod:`.exact_dq` for the
+  salient motor, with :mod:`.exact_salient` on a rigid and :mod:`.exact_two_mass` on a
+  two-mass shaft; all on :mod:`.collocation` and :mod:`.series`).
 """

@@ -3,8 +3,9 @@ closed-form currents at a frozen speed, a Gauss collocation of the shaft, and a
 first-order correction of the currents for the speed change (``integrator = "exact"``).
 
 Scope: the surface motor (``L_d = L_q = L_e``) on a rigid shaft, the paper's plant. A
-salient motor (``L_d ≠ L_q``) or a two-mass shaft falls back to RK4 in
-:func:`pmsmlab.plant.kernel.integrate_interval` (no closed form is used there).
+salient motor (``L_d ≠ L_q``) or a two-mass shaft takes the rotor-frame closed form of
+:mod:`pmsmlab.plant.exact_dq` instead (:func:`pmsmlab.plant.kernel.integrate_interval`
+picks by the record's flags).
 
 Derivation (docs/model.md, "Plant"; the kernel's equations with ``L_d = L_q = L``). In the
 stationary frame with the complex current ``z = i_α + j i_β = (i_q − j i_d) e^{jθ_e}`` the

@@ -23,8 +23,12 @@ integrated by classical RK4 (:mod:`pmsmlab.plant.rk4`) on a uniform grid of
 :mod:`pmsmlab.plant.load_eval` evaluates it); with ``integrator = "exact"``
 (``p.solver.exact``), a surface motor on a rigid shaft is integrated by
 :func:`pmsmlab.plant.exact.exact_rigid` instead (closed-form currents, Gauss collocation
-of the shaft; a salient motor or a two-mass shaft stays on RK4), and the ideal switched
-period by :func:`pmsmlab.plant.exact_period.exact_period` in one call. The energy integrals of
+of the shaft), and the ideal switched period by
+:func:`pmsmlab.plant.exact_period.exact_period` in one call; a salient motor or a
+two-mass shaft (``p.solver.exact_dq``) by the rotor-frame closed form,
+:func:`pmsmlab.plant.exact_salient.salient_interval` or
+:func:`pmsmlab.plant.exact_two_mass.two_mass_interval`, interval by interval (so the
+dead-time intervals too). The energy integrals of
 :mod:`pmsmlab.plant.state` ride along (with either integrator), so the power balance of
 docs/model.md can be checked on any run.
 
