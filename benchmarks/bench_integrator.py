@@ -1,6 +1,7 @@
 """Cost of the plant's interval integration per switched period, by integrator.
 
-Run: ``.venv/bin/python benchmarks/bench_integrator.py [--repeats 7] [--periods 20000]``
+Run: ``.venv/bin/python benchmarks/bench_integrator.py [--repeats 7] [--periods 20000]
+[--effects]``
 
 A compiled loop over ``--periods`` periods of the paper's plant under an open-loop dq
 command ``(0, 100) V`` turned into αβ at the period's modulator angle (as the engine does),
@@ -11,6 +12,12 @@ integrator, which also writes the seven phase-current rows (the other rows leave
 out). The same loop without the integration (SVM only) is timed too and subtracted, so
 "integration" is what the integrator costs per period. Process CPU time (the machine is
 shared), median of ``--repeats``, after a warm-up that compiles.
+
+``--effects``: the whole plant period (:func:`pmsmlab.plant.kernel.period_step`, switched,
+the same open-loop command) on the paper's plant and with each effect the exact
+integrator now covers switched on alone (a salient motor, a two-mass shaft, dead time
+with device drops), by each integrator: CPU µs per period and simulated s per CPU s of
+the plant alone.
 """
 
 from __future__ import annotations
@@ -28,7 +35,7 @@ from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import records
 from pmsmlab.plant.exact_period import exact_period
-from pmsmlab.plant.kernel import integrate_interval
+from pmsmlab.plant.kernel import ROWS_NONIDEAL, integrate_interval, period_step
 from pmsmlab.plant.state import initial_state
 from pmsmlab.plant.svm import svm_period, switching_intervals
 from pmsmlab.plant.transforms import inverse_park
@@ -77,6 +84,57 @@ def _loop_period(x, p, steps, n, fine):
     return acc
 
 
+@nb.njit  # not cached (see _loop)
+def _loop_step(x, p, steps, n, fine, log):
+    """``n`` plant periods through :func:`period_step` under the command (0, 100) V."""
+    acc = 0.0
+    for k in range(n):
+        i_d, i_q, w_m, status = period_step(k, 0.0, 100.0, x, p, steps, fine, log, 0)
+        acc += i_q
+    return acc
+
+
+def _effect_plants() -> dict:
+    """Plant name -> keyword arguments of :func:`pmsmlab.plant.records.plant_record`."""
+    from pmsmlab.params import MechanicsParams, SalientMotorParams
+
+    return {
+        "paper": {},
+        "salient": {"motor": SalientMotorParams(L_d=30e-3, L_q=50e-3)},
+        "two-mass": {
+            "motor": MotorParams(J=0.1066),
+            "mechanics": MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5),
+        },
+        "dead time": {"inverter": InverterParams(dead_time=5e-6, V_0=1.0, r_on=0.1)},
+    }
+
+
+def plant_period(plant: str, integrator: str, n: int, repeats: int) -> float:
+    """CPU µs per switched plant period of ``plant`` (:func:`_effect_plants`)."""
+    kw = _effect_plants()[plant]
+    sim = SimulationParams(modulation="switched", integrator=integrator)
+    load, steps = tracking().load.packed()
+    rec = pack(
+        records.plant_record(
+            kw.get("motor", MotorParams()),
+            kw.get("inverter", InverterParams()),
+            sim,
+            load,
+            kw.get("mechanics"),
+        )
+    )
+    fine = np.empty((ROWS_NONIDEAL, 4))
+    log = np.zeros(1, dtype=initial_state().dtype)
+    _loop_step(initial_state(), rec, steps, 10, fine, log)
+    times = []
+    for _ in range(repeats):
+        x = initial_state()
+        t0 = time.process_time()
+        _loop_step(x, rec, steps, n, fine, log)
+        times.append(time.process_time() - t0)
+    return 1e6 * statistics.median(times) / n
+
+
 def per_period(
     integrator: str, modulation: str, n: int, repeats: int, integrate: bool, period: bool = False
 ) -> float:
@@ -105,7 +163,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--periods", type=int, default=20000)
+    ap.add_argument("--effects", action="store_true", help="only the plant period per effect")
     args = ap.parse_args()
+    if args.effects:
+        T_s = InverterParams().T_s
+        print(
+            f"plant period (period_step, switched, open-loop (0, 100) V from rest, tracking "
+            f"load), {args.periods} periods, CPU, median of {args.repeats}"
+        )
+        print(f"{'plant':<10} {'integrator':<10} {'µs/period':>10} {'sim s/CPU s':>12}")
+        for plant in _effect_plants():
+            for integrator in ("rk4", "exact"):
+                us = plant_period(plant, integrator, args.periods, args.repeats)
+                print(f"{plant:<10} {integrator:<10} {us:10.3f} {1e6 * T_s / us:12.0f}")
+        return
     print(
         f"interval integration per period, paper's plant, open-loop (0, 100) V, "
         f"{args.periods} periods, CPU µs, median of {args.repeats}"

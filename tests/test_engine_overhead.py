@@ -242,7 +242,7 @@ def test_default_simulation_settings_follow_the_environment(monkeypatch):
         r = simulate(make_controller("pi-1"), sc, progress=False)
         assert r.settings["simulation"]["integrator"] == integrator
     monkeypatch.delenv("PMSMLAB_INTEGRATOR")
-    assert simulate(make_controller("pi-1"), sc).settings["simulation"]["integrator"] == "rk4"
+    assert simulate(make_controller("pi-1"), sc).settings["simulation"]["integrator"] == "exact"
 
 
 def test_results_settings_are_their_own():

@@ -198,8 +198,8 @@ def test_two_mass_interval_matches_a_tight_integration():
 def test_steps_follow_the_rate_and_the_phase_bounds():
     """One step while ``h ρ ≤ 0.4`` and the phase bound hold; more as the speed or the
     force grows; capped for a non-finite state."""
-    m = records.motor_record(IPM)
-    rho = math.hypot(m.R / m.L_d, 24 * 10.0)
+    m = exact_dq.motor_constants(records.motor_record(IPM))
+    rho = math.hypot(IPM.R / IPM.L_d, 24 * 10.0)
     h1 = 0.4 / rho
     assert exact_dq.n_steps(0.99 * h1, m, 24 * 10.0, 0.0, 1.0, 0.0)[0] == 1
     assert exact_dq.n_steps(2.5 * h1, m, 24 * 10.0, 0.0, 1.0, 0.0)[0] == 3

@@ -95,7 +95,7 @@ def test_closed_loop_agrees_with_rk4_at_a_small_step(controller, modulation):
     fine = simulate(
         make_controller(controller),
         sc,
-        sim=SimulationParams(modulation=modulation, h_max=5e-6),
+        sim=SimulationParams(modulation=modulation, h_max=5e-6, integrator="rk4"),
     )
     res = simulate(
         make_controller(controller),
@@ -254,7 +254,7 @@ def test_integrator_setting_is_validated(monkeypatch):
     with pytest.raises(ParameterError, match="simulation.integrator"):
         SimulationParams()
     monkeypatch.delenv(INTEGRATOR_ENV)
-    assert SimulationParams().integrator == "rk4"
+    assert SimulationParams().integrator == "exact"
 
 
 def test_cli_integrator_option(tmp_path, capsys):

@@ -265,16 +265,16 @@ def test_cache_version_follows_the_source(tmp_path):
 
 
 def test_sweep_integrator_reaches_the_points_and_moves_only_last_digits(monkeypatch, tmp_path):
-    """``SweepSettings.integrator`` (default rk4, or $PMSMLAB_INTEGRATOR) is what the points
+    """``SweepSettings.integrator`` (default exact, or $PMSMLAB_INTEGRATOR) is what the points
     simulate with and part of their cache key: with one cache folder, the exact run is not
     served RK4's point, and its gain differs from RK4's by far less than the sweep's
     tolerance; an unknown integrator is refused by name."""
     from pmsmlab.params.simulation import INTEGRATOR_ENV
 
     monkeypatch.delenv(INTEGRATOR_ENV, raising=False)
-    assert SweepSettings(kind="bode").integrator == "rk4"
-    monkeypatch.setenv(INTEGRATOR_ENV, "exact")
     assert SweepSettings(kind="bode").integrator == "exact"
+    monkeypatch.setenv(INTEGRATOR_ENV, "rk4")
+    assert SweepSettings(kind="bode").integrator == "rk4"
     with pytest.raises(ParameterError, match="simulation.integrator"):
         SweepSettings(kind="bode", integrator="euler")
     gains = {}

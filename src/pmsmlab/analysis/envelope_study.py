@@ -61,6 +61,7 @@ from pmsmlab.engine.budget import run_bytes
 from pmsmlab.errors import ParameterError, PmsmlabError
 from pmsmlab.params import InverterParams, SimulationParams
 from pmsmlab.params.motor import Motor
+from pmsmlab.params.simulation import default_integrator
 
 __all__ = [
     "CONTROLLERS",
@@ -113,7 +114,8 @@ class EnvelopeSettings:
     seed : int
         Seed of the checked subset.
     modulation, integrator : str
-        Of every simulation (:class:`pmsmlab.params.SimulationParams`).
+        Of every simulation (:class:`pmsmlab.params.SimulationParams`; the integrator's
+        default is the engine's, the dynamometer's runs are RK4's in any case).
     """
 
     controllers: tuple[str, ...] = CONTROLLERS
@@ -123,7 +125,7 @@ class EnvelopeSettings:
     check_points: int = 2
     seed: int = 1
     modulation: str = "switched"
-    integrator: str = "rk4"
+    integrator: str = field(default_factory=default_integrator)
 
     def __post_init__(self) -> None:
         if not self.controllers:

@@ -76,7 +76,9 @@ class PeriodMap:
         self.n_x = 5 if self.two_mass else 3
         self._fine = np.zeros((1, 4))
         self._log = np.zeros(1, dtype=STATE_DTYPE)
-        self._sim = SimulationParams(modulation="average", h_max=h_max)
+        # RK4 on its fixed sub-steps: a smooth map for the central differences (the exact
+        # integrator's step count follows the state, a jump of ~1e-10 across its thresholds)
+        self._sim = SimulationParams(modulation="average", h_max=h_max, integrator="rk4")
 
     def __call__(
         self,

@@ -132,8 +132,8 @@ class SweepSettings:
     modulation : str
         ``"switched"`` or ``"average"``.
     integrator : str
-        ``"rk4"`` or ``"exact"`` (:class:`pmsmlab.params.SimulationParams`); default
-        ``"rk4"``, or the environment variable ``PMSMLAB_INTEGRATOR``.
+        ``"exact"`` or ``"rk4"`` (:class:`pmsmlab.params.SimulationParams`); default
+        ``"exact"``, or the environment variable ``PMSMLAB_INTEGRATOR``.
     window_periods, window_min : int, float
         Estimation window: at least this many whole periods and this long (s).
     settle_min_periods, settle_tol, settle_max : int, float, float

@@ -123,6 +123,8 @@ def command_line(args: argparse.Namespace) -> str:
     -------
     str
     """
+    from pmsmlab.params.simulation import default_integrator
+
     parts = ["pmsmlab envelope"]
     for flag, value in (
         ("--motor", args.motor),
@@ -140,7 +142,7 @@ def command_line(args: argparse.Namespace) -> str:
             parts.append(f"{flag} {value:g}" if isinstance(value, float) else f"{flag} {value}")
     if args.modulation != "switched":
         parts.append(f"--modulation {args.modulation}")
-    if args.integrator != "rk4":
+    if args.integrator != default_integrator():
         parts.append(f"--integrator {args.integrator}")
     return " ".join(parts + [f"--out {args.out}"])
 

@@ -310,7 +310,7 @@ def add_experiment(
 
 
 def add_integrator(g, default: str | None = None) -> None:
-    """``--integrator``; ``default`` None: the settings' default (rk4 or the environment).
+    """``--integrator``; ``default`` None: the settings' default (exact or the environment).
 
     Parameters
     ----------
@@ -323,9 +323,9 @@ def add_integrator(g, default: str | None = None) -> None:
         "--integrator",
         choices=("rk4", "exact"),
         default=default,
-        help="interval integrator of the plant: rk4 (sub-steps of h_max) or exact (closed-form "
-        "currents, Gauss collocation of the shaft; salient or two-mass plants stay on rk4) "
-        f"[{default or 'rk4, or $PMSMLAB_INTEGRATOR'}]",
+        help="interval integrator of the plant: exact (closed-form currents, Gauss collocation "
+        "of the shaft, on every plant but the dynamometer's) or rk4 (sub-steps of h_max) "
+        f"[{default or 'exact, or $PMSMLAB_INTEGRATOR'}]",
     )
 
 

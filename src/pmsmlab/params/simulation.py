@@ -13,13 +13,13 @@ MODULATIONS = ("switched", "average")
 INTEGRATORS = ("rk4", "exact")
 #: Environment variable that sets the default integrator of every run of the process and
 #: its workers (for checking a whole command, e.g. ``pmsmlab reproduce``, with the other
-#: integrator); unset: ``"rk4"``.
+#: integrator: ``PMSMLAB_INTEGRATOR=rk4``); unset: ``"exact"``.
 INTEGRATOR_ENV = "PMSMLAB_INTEGRATOR"
 
 
 def default_integrator() -> str:
-    """The default interval integrator: ``$PMSMLAB_INTEGRATOR``, else ``"rk4"``."""
-    return os.environ.get(INTEGRATOR_ENV, "rk4")
+    """The default interval integrator: ``$PMSMLAB_INTEGRATOR``, else ``"exact"``."""
+    return os.environ.get(INTEGRATOR_ENV, "exact")
 
 
 @dataclass(frozen=True)
@@ -32,18 +32,20 @@ class SimulationParams:
         ``"switched"`` (the seven switching intervals of each period) or ``"average"``
         (the period's mean stationary-frame voltage).
     h_max : float
-        Largest RK4 sub-step inside a switching interval (s). 20 µs keeps the error far
-        below 1e-6 of the signal range on the paper's motor (see ``tests/test_exactness.py``).
+        Largest RK4 sub-step inside a switching interval (s; ``integrator = "rk4"`` only).
+        20 µs keeps the error far below 1e-6 of the signal range on the paper's motor (see
+        ``tests/test_exactness.py``).
     i_trip : float
         Trip limit on the current magnitude ``sqrt(i_d² + i_q²)`` (A); the run stops there.
     lock_rotor : bool
         Hold ``ω_m`` at its initial value (locked-rotor test; with a two-mass shaft the
         motor side, the load side stays free).
     integrator : str
-        ``"rk4"`` (classical RK4 on sub-steps of at most ``h_max``, the paper's
-        reproduction) or ``"exact"`` (closed-form currents and a Gauss collocation of the
-        shaft, :mod:`pmsmlab.plant.exact`; a salient motor or a two-mass shaft stays on
-        RK4). Default ``"rk4"``, or the environment variable ``PMSMLAB_INTEGRATOR``.
+        ``"exact"`` (closed-form currents and a Gauss collocation of the shaft on every
+        plant but the dynamometer's: :mod:`pmsmlab.plant.exact` for the surface motor on a
+        rigid shaft, :mod:`pmsmlab.plant.exact_dq` for a salient motor or a two-mass shaft)
+        or ``"rk4"`` (classical RK4 on sub-steps of at most ``h_max``). Default
+        ``"exact"``, or the environment variable ``PMSMLAB_INTEGRATOR``.
     """
 
     modulation: str = "switched"

@@ -61,7 +61,24 @@ import math
 import numba as nb
 
 from pmsmlab.plant.collocation import A_GL, S15, W1, W2, W3
-from pmsmlab.plant.series import F2, F3, F4, F5, FASTMATH, rc, unit_near
+from pmsmlab.plant.series import (
+    F2,
+    F3,
+    F4,
+    F5,
+    F6,
+    F7,
+    F8,
+    F9,
+    F10,
+    F11,
+    F12,
+    FASTMATH,
+    exp_near,
+    exp_pair,
+    rc,
+    unit_near,
+)
 
 #: Largest ``h ρ`` of one step, ``ρ² = max(a_d, a_q)² + ω_r²`` (dimensionless; as
 #: :data:`pmsmlab.plant.exact.Z_STEP`).
@@ -76,26 +93,28 @@ P_STEP = 1e-3
 N_PASS = 3
 #: Most steps of one call (reached only by a state far beyond the trip current).
 N_STEP_MAX = 1000
+#: ``(h ρ)²`` below which a call is one step (the bound with a ``1e-9`` slack, squared).
+_ONE_STEP = (Z_STEP * (1.0 + 1e-9)) ** 2
+
+
+#: ``1/13!`` (the last term of :func:`_cs`'s ``S`` series).
+_F13 = 1.0 / math.factorial(13)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
 def _cs(q: float) -> tuple[float, float]:
     """``C = cosh √q`` and ``S = sinh(√q)/√q`` for real ``q`` of either sign (cos/sin of
-    ``√−q`` when ``q < 0``): the even series to ``q^9`` for ``|q| ≤ 0.5`` (error below
-    ``0.5^10/20! < 4e-22``), the library beyond."""
-    if q > 0.5:
+    ``√−q`` when ``q < 0``): the even series to ``q^6`` for ``|q| ≤ 0.1`` (error below
+    ``0.1^7/14! < 2e-18``, ``0.1^7/15! < 1e-19``; a step's ``|q| ≤ (h ρ/2)² ≤ 0.04``), the
+    library beyond."""
+    if q > 0.1:
         r = math.sqrt(q)
         return math.cosh(r), math.sinh(r) / r
-    if q < -0.5:
+    if q < -0.1:
         r = math.sqrt(-q)
         return math.cos(r), math.sin(r) / r
-    c = 1.0
-    s = 1.0
-    k = 9
-    while k >= 1:  # Horner: C = Σ q^k/(2k)!, S = Σ q^k/(2k+1)!
-        c = 1.0 + c * q / ((2 * k) * (2 * k - 1))
-        s = 1.0 + s * q / ((2 * k + 1) * (2 * k))
-        k -= 1
+    c = 1.0 + q * (F2 + q * (F4 + q * (F6 + q * (F8 + q * (F10 + q * F12)))))
+    s = 1.0 + q * (F3 + q * (F5 + q * (F7 + q * (F9 + q * (F11 + q * _F13)))))
     return c, s
 
 
@@ -113,11 +132,38 @@ def expm2(a00: float, a01: float, a10: float, a11: float, tau: float):
     """
     mu = 0.5 * (a00 + a11)
     d = 0.5 * (a00 - a11)
-    delta = d * d + a01 * a10
-    C, S = _cs(delta * tau * tau)
+    C, S = _cs((d * d + a01 * a10) * tau * tau)
     S *= tau
     g = math.exp(mu * tau)
     return g * (C + S * d), g * S * a01, g * S * a10, g * (C - S * d)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _expm_fwd(A0, tau: float):
+    """``e^{A_0 τ}`` for ``τ ≥ 0``: :func:`expm2` with ``e^{μτ}`` by its series
+    (:func:`pmsmlab.plant.series.exp_near`, ``μ < 0``)."""
+    a00, a01, a10, a11 = A0
+    mu = 0.5 * (a00 + a11)
+    d = 0.5 * (a00 - a11)
+    C, S = _cs((d * d + a01 * a10) * tau * tau)
+    S *= tau
+    g = exp_near(-mu * tau)
+    return g * (C + S * d), g * S * a01, g * S * a10, g * (C - S * d)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _expm_pm(A0, tau: float):
+    """``e^{±A_0 τ}`` (:func:`expm2` at ``τ`` and ``−τ``: ``C`` even, ``S τ`` odd, one
+    series and one pair of exponentials for both), ``τ ≥ 0``."""
+    a00, a01, a10, a11 = A0
+    mu = 0.5 * (a00 + a11)
+    d = 0.5 * (a00 - a11)
+    C, S = _cs((d * d + a01 * a10) * tau * tau)
+    S *= tau
+    gm, gp = exp_pair(-mu * tau)  # e^{μτ}, e^{−μτ} (μ < 0)
+    Cd, Sd = C + S * d, C - S * d
+    Em = (gp * Sd, -gp * S * a01, -gp * S * a10, gp * Cd)
+    return (gm * Cd, gm * S * a01, gm * S * a10, gm * Sd), Em
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
@@ -152,68 +198,81 @@ def mv(a, x0: float, x1: float):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def frozen(m, w_r: float, V: complex):
+def motor_constants(m):
+    """The motor's constants of (D1)-(D4), once per call: ``(R, L_d, L_q, λ_m, k_e, n_p,
+    1/L_d, 1/L_q, a_d, a_q, L_q/L_d, L_d/L_q)`` (so no step divides by them).
+
+    Parameters
+    ----------
+    m : MotorRecord
+        ``R, L_d, L_q, lambda_m, k_e, n_p`` (:mod:`pmsmlab.plant.records`).
+    """
+    iLd, iLq = 1.0 / m.L_d, 1.0 / m.L_q
+    return (m.R, m.L_d, m.L_q, m.lambda_m, m.k_e, m.n_p, iLd, iLq, m.R * iLd, m.R * iLq,
+            m.L_q * iLd, m.L_d * iLq)  # fmt: skip
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def frozen(mc, w_r: float, V: complex):
     """The constants of (D2) at the electrical speed ``w_r`` (rad/s) and the rotor-frame
     voltage phasor ``V = v_q − j v_d`` at the start (V): the matrix ``A_0`` (1/s), the
     particular solution's phasors ``P_d, P_q`` (A) and the magnet term ``x_c`` (A).
 
     Parameters
     ----------
-    m : MotorRecord
-        ``R, L_d, L_q, lambda_m`` (:mod:`pmsmlab.plant.records`).
+    mc : tuple
+        :func:`motor_constants`.
     w_r : float
         Electrical speed at the step's start (rad/s).
     V : complex
         ``(v_α + j v_β) e^{−jθ_0}`` (V).
     """
-    R, L_d, L_q, lam = m.R, m.L_d, m.L_q, m.lambda_m
-    ad, aq = R / L_d, R / L_q
-    rq, rd = L_q / L_d, L_d / L_q
+    lam, iLd, iLq, ad, aq, rq, rd = mc[3], mc[6], mc[7], mc[8], mc[9], mc[10], mc[11]
     A0 = (-ad, w_r * rq, -w_r * rd, -aq)
-    det = complex(ad * aq, -w_r * (ad + aq))
-    Bd = complex(-V.imag, V.real) * (1.0 / L_d)  # j V / L_d
-    Bq = rc(1.0 / L_q, V)
-    inv = 1.0 / det
+    Bd = complex(-V.imag * iLd, V.real * iLd)  # j V / L_d
+    Bq = rc(iLq, V)
+    # 1/det, det = a_d a_q − jω (a_d + a_q); |det|² = (a_d² + ω²)(a_q² + ω²)
+    dr, di = ad * aq, -w_r * (ad + aq)
+    n2 = 1.0 / (dr * dr + di * di)
+    inv = complex(dr * n2, -di * n2)
     P_d = (complex(aq, -w_r) * Bd + rc(w_r * rq, Bq)) * inv
     P_q = (complex(ad, -w_r) * Bq - rc(w_r * rd, Bd)) * inv
     g = w_r * lam / (ad * aq + w_r * w_r)
-    return A0, P_d, P_q, -g * w_r / L_d, -g * ad / L_q
+    return A0, P_d, P_q, -g * w_r * iLd, -g * ad * iLq
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def forcing(m, n_p: float, dw: float, i_d: float, i_q: float, dv: complex):
+def forcing(mc, dw: float, i_d: float, i_q: float, dv: complex):
     """``F`` of (D4) (A/s) at one node: speed change ``dw = ω_M − ω_M0`` (rad/s), the
     currents (A) and ``dv = Δv_q − j Δv_d`` (V).
 
     Parameters
     ----------
-    m : MotorRecord
-        The motor.
-    n_p : float
-        Pole pairs.
+    mc : tuple
+        :func:`motor_constants`.
     dw, i_d, i_q : float
         Speed change (rad/s) and currents (A) at the node.
     dv : complex
         The voltage change of the speed change's phase (V).
     """
-    dwr = n_p * dw
-    F_d = (dwr * m.L_q * i_q - dv.imag) / m.L_d
-    F_q = (-dwr * m.L_d * i_d - m.k_e * dw + dv.real) / m.L_q
+    dwr = mc[5] * dw
+    F_d = dwr * mc[10] * i_q - dv.imag * mc[6]
+    F_q = -dwr * mc[11] * i_d + (dv.real - mc[4] * dw) * mc[7]
     return F_d, F_q
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def torque(m, i_d: float, i_q: float) -> float:
+def torque(mc, i_d: float, i_q: float) -> float:
     """``T_e = 1.5 (k_e i_q + n_p (L_d − L_q) i_d i_q)`` (N m), the kernel's form.
 
     Parameters
     ----------
-    m : MotorRecord
-        The motor.
+    mc : tuple
+        :func:`motor_constants`.
     i_d, i_q : float
         Currents (A).
     """
-    return 1.5 * m.k_e * i_q + 1.5 * m.n_p * (m.L_d - m.L_q) * i_d * i_q
+    return 1.5 * mc[4] * i_q + 1.5 * mc[5] * (mc[1] - mc[2]) * i_d * i_q
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
@@ -228,9 +287,8 @@ def step_exponentials(A0, h: float):
     h : float
         Step (s).
     """
-    Eh = expm2(A0[0], A0[1], A0[2], A0[3], 0.5 * h)
-    Ep = expm2(A0[0], A0[1], A0[2], A0[3], S15 * h)
-    Em = expm2(A0[0], A0[1], A0[2], A0[3], -S15 * h)
+    Eh = _expm_fwd(A0, 0.5 * h)
+    Ep, Em = _expm_pm(A0, S15 * h)
     return mm(Eh, Em), Eh, mm(Eh, Ep), mm(Eh, Eh), Ep, Em, mm(Ep, Ep), mm(Em, Em)
 
 
@@ -249,7 +307,7 @@ def phasor_part(P_d: complex, P_q: complex, r: complex):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def n_steps(span: float, m, w_r: float, f_est: float, iJ: float, extra2: float):
+def n_steps(span: float, mc, w_r: float, f_est: float, iJ: float, extra2: float):
     """Steps of a call: ``h ρ ≤ Z_STEP`` with ``ρ² = max(a_d, a_q)² + ω_r² + extra2``
     and ``½ n_p f_est/J h² ≤ P_STEP``; returns ``(n, h)``.
 
@@ -257,8 +315,8 @@ def n_steps(span: float, m, w_r: float, f_est: float, iJ: float, extra2: float):
     ----------
     span : float
         Interval (s).
-    m : MotorRecord
-        The motor.
+    mc : tuple
+        :func:`motor_constants`.
     w_r : float
         Electrical speed at the start (rad/s).
     f_est : float
@@ -268,12 +326,12 @@ def n_steps(span: float, m, w_r: float, f_est: float, iJ: float, extra2: float):
     extra2 : float
         Another rate squared (1/s²), e.g. the shaft's.
     """
-    a = m.R / min(m.L_d, m.L_q)
+    a = max(mc[8], mc[9])
     rate2 = a * a + w_r * w_r + extra2
-    rate2 = max(rate2, 0.5 * m.n_p * f_est * iJ * (Z_STEP * Z_STEP / P_STEP))
-    steps = span * math.sqrt(rate2) * (1.0 / Z_STEP)
-    if steps <= 1.0 + 1e-9:
+    rate2 = max(rate2, 0.5 * mc[5] * f_est * iJ * (Z_STEP * Z_STEP / P_STEP))
+    if span * span * rate2 <= _ONE_STEP:  # one step: no square root, no division
         return 1, span
+    steps = span * math.sqrt(rate2) * (1.0 / Z_STEP)
     n = max(1, int(math.ceil(steps - 1e-9))) if steps < N_STEP_MAX else N_STEP_MAX
     return n, span / n
 
@@ -382,14 +440,14 @@ def _xf(P_d, P_q, xc_d, xc_q, k0, k1, r, e):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def node_forcing(m, dw: float, p_k: float, Vr: complex, i_d: float, i_q: float):
+def node_forcing(mc, dw: float, p_k: float, Vr: complex, i_d: float, i_q: float):
     """``F`` of (D4) (A/s) and the input power ``1.5 (v_d i_d + v_q i_q)`` (W) at one
     node.
 
     Parameters
     ----------
-    m : MotorRecord
-        The motor.
+    mc : tuple
+        :func:`motor_constants`.
     dw, p_k : float
         The stage's speed change (rad/s, motor side) and phase (rad).
     Vr : complex
@@ -398,21 +456,21 @@ def node_forcing(m, dw: float, p_k: float, Vr: complex, i_d: float, i_q: float):
         The stage's currents (A).
     """
     dv = Vr * rot_m1(p_k)
-    F = forcing(m, m.n_p, dw, i_d, i_q, dv)
+    F = forcing(mc, dw, i_d, i_q, dv)
     v = Vr + dv  # v_q − j v_d at the node's angle
     return F, 1.5 * (v.real * i_q - v.imag * i_d)
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def step_start(m, w_r: float, h: float, e0: complex, v: complex, i_d0: float, i_q0: float):
+def step_start(mc, w_r: float, h: float, e0: complex, v: complex, i_d0: float, i_q0: float):
     """What a step needs from its start: the exponentials of :func:`step_exponentials`,
     ``x_f`` of (D2) at the nodes and the end, ``V e^{−jω_r0 u}`` at the nodes, and
     ``e^{jω_r0 h}``.
 
     Parameters
     ----------
-    m : MotorRecord
-        The motor.
+    mc : tuple
+        :func:`motor_constants`.
     w_r, h : float
         Electrical speed at the start (rad/s) and step (s).
     e0, v : complex
@@ -421,7 +479,7 @@ def step_start(m, w_r: float, h: float, e0: complex, v: complex, i_d0: float, i_
         Currents at the start (A).
     """
     V = v * e0.conjugate()
-    A0, P_d, P_q, xc_d, xc_q = frozen(m, w_r, V)
+    A0, P_d, P_q, xc_d, xc_q = frozen(mc, w_r, V)
     ex = step_exponentials(A0, h)
     R2 = unit_near(0.5 * w_r * h)
     Rs = unit_near(w_r * S15 * h)

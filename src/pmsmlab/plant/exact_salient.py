@@ -39,6 +39,7 @@ from pmsmlab.plant.exact_dq import (
     N_PASS,
     correction_end,
     correction_nodes,
+    motor_constants,
     n_steps,
     node_forcing,
     row3,
@@ -50,7 +51,7 @@ from pmsmlab.plant.series import FASTMATH, unit, unit_small
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def salient_step(st, e0, t, h, v, T_step, p):
+def salient_step(st, e0, t, h, v, T_step, p, mc):
     """One step of (S1) from the state ``st = (i_d, i_q, ω_m, θ_e, E_in, E_R, E_B, E_L)``
     over ``[t, t + h]`` with ``e0 = e^{jθ_e}``; returns the new state and ``e^{jθ_e}`` of
     the end.
@@ -69,12 +70,14 @@ def salient_step(st, e0, t, h, v, T_step, p):
         The load's step part (N m).
     p : PlantRecord
         Parameters.
+    mc : tuple
+        :func:`pmsmlab.plant.exact_dq.motor_constants` of ``p.motor``.
     """
     m, me, ld = p.motor, p.mech, p.load
     i_d0, i_q0, w0, th, e_in, e_R, e_B, e_L = st
     n_p, B_M = m.n_p, me.B_M
     w_r = n_p * w0
-    ex, xf, Vr, re = step_start(m, w_r, h, e0, v, i_d0, i_q0)
+    ex, xf, Vr, re = step_start(mc, w_r, h, e0, v, i_d0, i_q0)
     hJ = 0.0 if me.lock else h / me.J_M
     ph = n_p * h * hJ
     t1, t2, t3 = t + C1 * h, t + C2 * h, t + C3 * h
@@ -85,9 +88,9 @@ def salient_step(st, e0, t, h, v, T_step, p):
     TL1 = load_torque(t1, w0, T_step, ld)
     TL2 = load_torque(t2, w0, T_step, ld)
     TL3 = load_torque(t3, w0, T_step, ld)
-    f1 = torque(m, x1[0], x1[1]) - B_M * w0 - TL1
-    f2 = torque(m, x2[0], x2[1]) - B_M * w0 - TL2
-    f3 = torque(m, x3[0], x3[1]) - B_M * w0 - TL3
+    f1 = torque(mc, x1[0], x1[1]) - B_M * w0 - TL1
+    f2 = torque(mc, x2[0], x2[1]) - B_M * w0 - TL2
+    f3 = torque(mc, x3[0], x3[1]) - B_M * w0 - TL3
     for _ in range(0 if me.lock else N_PASS):
         w1 = w0 + hJ * row3(A_GL, 0, f1, f2, f3)
         w2 = w0 + hJ * row3(A_GL, 1, f1, f2, f3)
@@ -95,9 +98,9 @@ def salient_step(st, e0, t, h, v, T_step, p):
         p1 = ph * row3(AB_GL, 0, f1, f2, f3)
         p2 = ph * row3(AB_GL, 1, f1, f2, f3)
         p3 = ph * row3(AB_GL, 2, f1, f2, f3)
-        F1 = node_forcing(m, w1 - w0, p1, Vr[0], x1[0], x1[1])[0]
-        F2 = node_forcing(m, w2 - w0, p2, Vr[1], x2[0], x2[1])[0]
-        F3 = node_forcing(m, w3 - w0, p3, Vr[2], x3[0], x3[1])[0]
+        F1 = node_forcing(mc, w1 - w0, p1, Vr[0], x1[0], x1[1])[0]
+        F2 = node_forcing(mc, w2 - w0, p2, Vr[1], x2[0], x2[1])[0]
+        F3 = node_forcing(mc, w3 - w0, p3, Vr[2], x3[0], x3[1])[0]
         xi1, xi2, xi3 = correction_nodes(h, ex, F1, F2, F3)
         x1 = (xf[0][0] + xi1[0], xf[0][1] + xi1[1])
         x2 = (xf[1][0] + xi2[0], xf[1][1] + xi2[1])
@@ -105,13 +108,13 @@ def salient_step(st, e0, t, h, v, T_step, p):
         TL1 = load_torque(t1, w1, T_step, ld)
         TL2 = load_torque(t2, w2, T_step, ld)
         TL3 = load_torque(t3, w3, T_step, ld)
-        f1 = torque(m, x1[0], x1[1]) - B_M * w1 - TL1
-        f2 = torque(m, x2[0], x2[1]) - B_M * w2 - TL2
-        f3 = torque(m, x3[0], x3[1]) - B_M * w3 - TL3
+        f1 = torque(mc, x1[0], x1[1]) - B_M * w1 - TL1
+        f2 = torque(mc, x2[0], x2[1]) - B_M * w2 - TL2
+        f3 = torque(mc, x3[0], x3[1]) - B_M * w3 - TL3
     # the forcing and input power at the final stages
-    F1, q1 = node_forcing(m, w1 - w0, p1, Vr[0], x1[0], x1[1])
-    F2, q2 = node_forcing(m, w2 - w0, p2, Vr[1], x2[0], x2[1])
-    F3, q3 = node_forcing(m, w3 - w0, p3, Vr[2], x3[0], x3[1])
+    F1, q1 = node_forcing(mc, w1 - w0, p1, Vr[0], x1[0], x1[1])
+    F2, q2 = node_forcing(mc, w2 - w0, p2, Vr[1], x2[0], x2[1])
+    F3, q3 = node_forcing(mc, w3 - w0, p3, Vr[2], x3[0], x3[1])
     w_end = w0 + hJ * (W1 * f1 + W2 * f2 + W3 * f3)
     p_end = ph * (W1 * (1.0 - C1) * f1 + W2 * (1.0 - C2) * f2 + W3 * (1.0 - C3) * f3)
     xi = correction_end(h, ex, F1, F2, F3)
@@ -155,16 +158,17 @@ def salient_interval(s, t, span, v_alpha, v_beta, T_step, p):
     """
     m, me, ld = p.motor, p.mech, p.load
     st = load_state(s)
+    mc = motor_constants(m)
     w = st[2]
     f_est = 0.0
     if not me.lock:
         f_est = abs(
-            torque(m, st[0], st[1]) - me.B_M * w - T_step - ld.b_1 * w - ld.b_2 * w * abs(w)
+            torque(mc, st[0], st[1]) - me.B_M * w - T_step - ld.b_1 * w - ld.b_2 * w * abs(w)
         ) + abs(ld.A)
-    n, h = n_steps(span, m, m.n_p * w, f_est, 1.0 / me.J_M, 0.0)
+    n, h = n_steps(span, mc, m.n_p * w, f_est, 1.0 / me.J_M, 0.0)
     e0 = unit(st[3])
     v = complex(v_alpha, v_beta)
     for _ in range(n):
-        st, e0 = salient_step(st, e0, t, h, v, T_step, p)
+        st, e0 = salient_step(st, e0, t, h, v, T_step, p, mc)
         t += h
     store_state(s, st)

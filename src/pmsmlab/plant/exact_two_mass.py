@@ -38,6 +38,7 @@ from pmsmlab.plant.exact_dq import (
     Z_STEP,
     correction_end,
     correction_nodes,
+    motor_constants,
     n_steps,
     node_forcing,
     row3,
@@ -60,7 +61,7 @@ def _forces(T_e, wM, wL, tw, t_k, T_step, me, ld):
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def two_mass_step(st, e0, t, h, v, T_step, p):
+def two_mass_step(st, e0, t, h, v, T_step, p, mc):
     """One step of (M1) from ``st = (i_d, i_q, ω_M, θ_e, ω_L, θ_sh, E_in, E_R, E_B, E_L,
     E_D)`` over ``[t, t + h]`` with ``e0 = e^{jθ_e}``; returns the new state and
     ``e^{jθ_e}`` of the end.
@@ -79,12 +80,14 @@ def two_mass_step(st, e0, t, h, v, T_step, p):
         The load's step part (N m).
     p : PlantRecord
         Parameters (a two-mass shaft).
+    mc : tuple
+        :func:`pmsmlab.plant.exact_dq.motor_constants` of ``p.motor``.
     """
     m, me, ld = p.motor, p.mech, p.load
     i_d0, i_q0, wM0, th, wL0, tw0, e_in, e_R, e_B, e_L, e_D = st
     n_p = m.n_p
     w_r = n_p * wM0
-    ex, xf, Vr, re = step_start(m, w_r, h, e0, v, i_d0, i_q0)
+    ex, xf, Vr, re = step_start(mc, w_r, h, e0, v, i_d0, i_q0)
     iJM = 0.0 if me.lock else 1.0 / me.J_M
     iJL = 1.0 / me.J_L
     hh = h * h
@@ -97,9 +100,9 @@ def two_mass_step(st, e0, t, h, v, T_step, p):
     tw1, tw2, tw3 = tw0 + C1 * h * slip0, tw0 + C2 * h * slip0, tw0 + C3 * h * slip0
     p1 = p2 = p3 = 0.0
     x1, x2, x3 = xf[0], xf[1], xf[2]
-    fM1, fL1, TL1 = _forces(torque(m, x1[0], x1[1]), wM1, wL1, tw1, t1, T_step, me, ld)
-    fM2, fL2, TL2 = _forces(torque(m, x2[0], x2[1]), wM2, wL2, tw2, t2, T_step, me, ld)
-    fM3, fL3, TL3 = _forces(torque(m, x3[0], x3[1]), wM3, wL3, tw3, t3, T_step, me, ld)
+    fM1, fL1, TL1 = _forces(torque(mc, x1[0], x1[1]), wM1, wL1, tw1, t1, T_step, me, ld)
+    fM2, fL2, TL2 = _forces(torque(mc, x2[0], x2[1]), wM2, wL2, tw2, t2, T_step, me, ld)
+    fM3, fL3, TL3 = _forces(torque(mc, x3[0], x3[1]), wM3, wL3, tw3, t3, T_step, me, ld)
     for _ in range(N_PASS):
         g1, g2, g3 = fM1 * iJM - fL1 * iJL, fM2 * iJM - fL2 * iJL, fM3 * iJM - fL3 * iJL
         wM1 = wM0 + h * iJM * row3(A_GL, 0, fM1, fM2, fM3)
@@ -114,20 +117,20 @@ def two_mass_step(st, e0, t, h, v, T_step, p):
         p1 = ph * row3(AB_GL, 0, fM1, fM2, fM3)
         p2 = ph * row3(AB_GL, 1, fM1, fM2, fM3)
         p3 = ph * row3(AB_GL, 2, fM1, fM2, fM3)
-        F1 = node_forcing(m, wM1 - wM0, p1, Vr[0], x1[0], x1[1])[0]
-        F2 = node_forcing(m, wM2 - wM0, p2, Vr[1], x2[0], x2[1])[0]
-        F3 = node_forcing(m, wM3 - wM0, p3, Vr[2], x3[0], x3[1])[0]
+        F1 = node_forcing(mc, wM1 - wM0, p1, Vr[0], x1[0], x1[1])[0]
+        F2 = node_forcing(mc, wM2 - wM0, p2, Vr[1], x2[0], x2[1])[0]
+        F3 = node_forcing(mc, wM3 - wM0, p3, Vr[2], x3[0], x3[1])[0]
         xi1, xi2, xi3 = correction_nodes(h, ex, F1, F2, F3)
         x1 = (xf[0][0] + xi1[0], xf[0][1] + xi1[1])
         x2 = (xf[1][0] + xi2[0], xf[1][1] + xi2[1])
         x3 = (xf[2][0] + xi3[0], xf[2][1] + xi3[1])
-        fM1, fL1, TL1 = _forces(torque(m, x1[0], x1[1]), wM1, wL1, tw1, t1, T_step, me, ld)
-        fM2, fL2, TL2 = _forces(torque(m, x2[0], x2[1]), wM2, wL2, tw2, t2, T_step, me, ld)
-        fM3, fL3, TL3 = _forces(torque(m, x3[0], x3[1]), wM3, wL3, tw3, t3, T_step, me, ld)
+        fM1, fL1, TL1 = _forces(torque(mc, x1[0], x1[1]), wM1, wL1, tw1, t1, T_step, me, ld)
+        fM2, fL2, TL2 = _forces(torque(mc, x2[0], x2[1]), wM2, wL2, tw2, t2, T_step, me, ld)
+        fM3, fL3, TL3 = _forces(torque(mc, x3[0], x3[1]), wM3, wL3, tw3, t3, T_step, me, ld)
     # the forcing and input power at the final stages
-    F1, q1 = node_forcing(m, wM1 - wM0, p1, Vr[0], x1[0], x1[1])
-    F2, q2 = node_forcing(m, wM2 - wM0, p2, Vr[1], x2[0], x2[1])
-    F3, q3 = node_forcing(m, wM3 - wM0, p3, Vr[2], x3[0], x3[1])
+    F1, q1 = node_forcing(mc, wM1 - wM0, p1, Vr[0], x1[0], x1[1])
+    F2, q2 = node_forcing(mc, wM2 - wM0, p2, Vr[1], x2[0], x2[1])
+    F3, q3 = node_forcing(mc, wM3 - wM0, p3, Vr[2], x3[0], x3[1])
     g1, g2, g3 = fM1 * iJM - fL1 * iJL, fM2 * iJM - fL2 * iJL, fM3 * iJM - fL3 * iJL
     wM = wM0 + h * iJM * (W1 * fM1 + W2 * fM2 + W3 * fM3)
     wL = wL0 + h * iJL * (W1 * fL1 + W2 * fL2 + W3 * fL3)
@@ -182,18 +185,19 @@ def two_mass_interval(s, t, span, v_alpha, v_beta, T_step, p):
     m, me = p.motor, p.mech
     st = (s["i_d"], s["i_q"], s["w_m"], s["theta_e"], s["w_L"], s["theta_sh"],
           s["E_in"], s["E_R"], s["E_B"], s["E_L"], s["E_D"])  # fmt: skip
+    mc = motor_constants(m)
     w = st[2]
     f_est = 0.0
     if not me.lock:
         T_sh = me.K_sh * st[5] + me.D_sh * (w - st[4])
-        f_est = abs(torque(m, st[0], st[1]) - T_sh - me.B_M * w)
+        f_est = abs(torque(mc, st[0], st[1]) - T_sh - me.B_M * w)
     iJ = 1.0 / me.J_M + 1.0 / me.J_L
     shaft2 = me.K_sh * iJ + (me.D_sh * iJ) ** 2
-    n, h = n_steps(span, m, m.n_p * w, f_est, 1.0 / me.J_M, shaft2 * (Z_STEP / Z_SHAFT) ** 2)
+    n, h = n_steps(span, mc, m.n_p * w, f_est, 1.0 / me.J_M, shaft2 * (Z_STEP / Z_SHAFT) ** 2)
     e0 = unit(st[3])
     v = complex(v_alpha, v_beta)
     for _ in range(n):
-        st, e0 = two_mass_step(st, e0, t, h, v, T_step, p)
+        st, e0 = two_mass_step(st, e0, t, h, v, T_step, p, mc)
         t += h
     s["i_d"], s["i_q"], s["w_m"], s["theta_e"] = st[0], st[1], st[2], st[3]
     s["w_L"], s["theta_sh"] = st[4], st[5]
