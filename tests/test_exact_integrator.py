@@ -274,17 +274,23 @@ def test_cli_integrator_option(tmp_path, capsys):
     assert "--integrator" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("effect", ["paper", "salient", "two-mass"])
 @pytest.mark.parametrize("i_q", [1e20, math.inf])
-def test_absurd_state_trips_without_stalling(i_q):
+def test_absurd_state_trips_without_stalling(i_q, effect):
     """The step count grows with the current (the speed-change phase bound): it is capped,
-    so a state far beyond the trip (or not finite) ends the run at once as for RK4."""
+    so a state far beyond the trip (or not finite) ends the run at once as for RK4, with
+    either closed form."""
     from pmsmlab.errors import SimulationDiverged
     from pmsmlab.plant.state import initial_state
 
     sc = Scenario(name="s", t_end=0.01)
     with pytest.raises(SimulationDiverged) as exc:
         simulate(
-            OpenLoop(*V_DQ), sc, sim=SimulationParams(integrator="exact"), x0=initial_state(i_q=i_q)
+            OpenLoop(*V_DQ),
+            sc,
+            sim=SimulationParams(integrator="exact"),
+            x0=initial_state(i_q=i_q),
+            **EFFECTS.get(effect, {}),
         )
     assert exc.value.result.t.size == 1
 

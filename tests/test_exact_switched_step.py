@@ -75,7 +75,8 @@ def test_applies_only_to_the_ideal_switched_exact_plant():
     average = SimulationParams(modulation="average", integrator="exact")
     assert not exact_switched(_packed(load, sim=average)[0])
     assert not exact_switched(_packed(load, InverterParams(dead_time=1e-6))[0])
-    # a salient motor or a two-mass shaft stays on RK4 (the record's `exact` is False)
+    # a salient motor or a two-mass shaft: the rotor-frame closed form interval by interval
+    # through period_step (the record's `exact` False, `exact_dq` True)
     salient = SalientMotorParams(L_d=30e-3, L_q=50e-3)
     assert not exact_switched(_packed(load, motor=salient)[0])
     assert not exact_switched(

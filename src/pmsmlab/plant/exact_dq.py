@@ -61,6 +61,7 @@ import math
 import numba as nb
 
 from pmsmlab.plant.collocation import A_GL, S15, W1, W2, W3
+from pmsmlab.plant.load_eval import _user_load
 from pmsmlab.plant.series import (
     F2,
     F3,
@@ -504,3 +505,40 @@ def row3(M, k: int, f1: float, f2: float, f3: float) -> float:
         The node values.
     """
     return M[k, 0] * f1 + M[k, 1] * f2 + M[k, 2] * f3
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def time_load(t: float, T_step: float, ld) -> float:
+    """The load's terms that depend on time only (N m): the step part and the sinusoid
+    (no ``sin`` when its amplitude is 0), once per node and step.
+
+    Parameters
+    ----------
+    t : float
+        Time (s).
+    T_step : float
+        The step part (N m).
+    ld : LoadRecord
+        The load.
+    """
+    if ld.A != 0.0:
+        return T_step + ld.A * math.sin(2.0 * math.pi * ld.f * t + ld.phi)
+    return T_step
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def node_load(T_t: float, t: float, w: float, ld) -> float:
+    """The load torque ``T_L(t, ω)`` (N m) from its time part ``T_t`` (:func:`time_load`):
+    the speed terms and a Python-callable load (interpreted kernel) added, as
+    :func:`pmsmlab.plant.load_eval.load_torque` evaluates it.
+
+    Parameters
+    ----------
+    T_t : float
+        :func:`time_load` at ``t`` (N m).
+    t, w : float
+        Time (s) and the speed of the side the load acts on (rad/s).
+    ld : LoadRecord
+        The load.
+    """
+    return T_t + ld.b_1 * w + ld.b_2 * w * abs(w) + _user_load(t, w)

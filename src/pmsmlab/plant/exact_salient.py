@@ -42,11 +42,12 @@ from pmsmlab.plant.exact_dq import (
     motor_constants,
     n_steps,
     node_forcing,
+    node_load,
     row3,
     step_start,
+    time_load,
     torque,
 )
-from pmsmlab.plant.load_eval import load_torque
 from pmsmlab.plant.series import FASTMATH, unit, unit_small
 
 
@@ -81,13 +82,14 @@ def salient_step(st, e0, t, h, v, T_step, p, mc):
     hJ = 0.0 if me.lock else h / me.J_M
     ph = n_p * h * hJ
     t1, t2, t3 = t + C1 * h, t + C2 * h, t + C3 * h
+    T1, T2, T3 = time_load(t1, T_step, ld), time_load(t2, T_step, ld), time_load(t3, T_step, ld)
     # pass 0: the frozen speed (ξ = 0)
     w1 = w2 = w3 = w0
     p1 = p2 = p3 = 0.0
     x1, x2, x3 = xf[0], xf[1], xf[2]
-    TL1 = load_torque(t1, w0, T_step, ld)
-    TL2 = load_torque(t2, w0, T_step, ld)
-    TL3 = load_torque(t3, w0, T_step, ld)
+    TL1 = node_load(T1, t1, w0, ld)
+    TL2 = node_load(T2, t2, w0, ld)
+    TL3 = node_load(T3, t3, w0, ld)
     f1 = torque(mc, x1[0], x1[1]) - B_M * w0 - TL1
     f2 = torque(mc, x2[0], x2[1]) - B_M * w0 - TL2
     f3 = torque(mc, x3[0], x3[1]) - B_M * w0 - TL3
@@ -105,9 +107,9 @@ def salient_step(st, e0, t, h, v, T_step, p, mc):
         x1 = (xf[0][0] + xi1[0], xf[0][1] + xi1[1])
         x2 = (xf[1][0] + xi2[0], xf[1][1] + xi2[1])
         x3 = (xf[2][0] + xi3[0], xf[2][1] + xi3[1])
-        TL1 = load_torque(t1, w1, T_step, ld)
-        TL2 = load_torque(t2, w2, T_step, ld)
-        TL3 = load_torque(t3, w3, T_step, ld)
+        TL1 = node_load(T1, t1, w1, ld)
+        TL2 = node_load(T2, t2, w2, ld)
+        TL3 = node_load(T3, t3, w3, ld)
         f1 = torque(mc, x1[0], x1[1]) - B_M * w1 - TL1
         f2 = torque(mc, x2[0], x2[1]) - B_M * w2 - TL2
         f3 = torque(mc, x3[0], x3[1]) - B_M * w3 - TL3

@@ -41,11 +41,12 @@ from pmsmlab.plant.exact_dq import (
     motor_constants,
     n_steps,
     node_forcing,
+    node_load,
     row3,
     step_start,
+    time_load,
     torque,
 )
-from pmsmlab.plant.load_eval import load_torque
 from pmsmlab.plant.series import FASTMATH, unit, unit_small
 
 #: Largest ``h √(ω_res² + (D_sh (1/J_M + 1/J_L))²)`` of one step (dimensionless).
@@ -53,10 +54,10 @@ Z_SHAFT = 0.05
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _forces(T_e, wM, wL, tw, t_k, T_step, me, ld):
-    """``f_M, f_L`` (N m) and ``T_L`` (N m) at one node."""
+def _forces(T_e, wM, wL, tw, t_k, T_t, me, ld):
+    """``f_M, f_L`` (N m) and ``T_L`` (N m) at one node (``T_t`` the load's time part)."""
     T_sh = me.K_sh * tw + me.D_sh * (wM - wL)
-    T_L = load_torque(t_k, wL, T_step, ld)
+    T_L = node_load(T_t, t_k, wL, ld)
     return T_e - T_sh - me.B_M * wM, T_sh - T_L - me.B_L * wL, T_L
 
 
@@ -94,15 +95,16 @@ def two_mass_step(st, e0, t, h, v, T_step, p, mc):
     ph = n_p * hh * iJM
     slip0 = wM0 - wL0
     t1, t2, t3 = t + C1 * h, t + C2 * h, t + C3 * h
+    T1, T2, T3 = time_load(t1, T_step, ld), time_load(t2, T_step, ld), time_load(t3, T_step, ld)
     # pass 0: the frozen speeds (ξ = 0)
     wM1 = wM2 = wM3 = wM0
     wL1 = wL2 = wL3 = wL0
     tw1, tw2, tw3 = tw0 + C1 * h * slip0, tw0 + C2 * h * slip0, tw0 + C3 * h * slip0
     p1 = p2 = p3 = 0.0
     x1, x2, x3 = xf[0], xf[1], xf[2]
-    fM1, fL1, TL1 = _forces(torque(mc, x1[0], x1[1]), wM1, wL1, tw1, t1, T_step, me, ld)
-    fM2, fL2, TL2 = _forces(torque(mc, x2[0], x2[1]), wM2, wL2, tw2, t2, T_step, me, ld)
-    fM3, fL3, TL3 = _forces(torque(mc, x3[0], x3[1]), wM3, wL3, tw3, t3, T_step, me, ld)
+    fM1, fL1, TL1 = _forces(torque(mc, x1[0], x1[1]), wM1, wL1, tw1, t1, T1, me, ld)
+    fM2, fL2, TL2 = _forces(torque(mc, x2[0], x2[1]), wM2, wL2, tw2, t2, T2, me, ld)
+    fM3, fL3, TL3 = _forces(torque(mc, x3[0], x3[1]), wM3, wL3, tw3, t3, T3, me, ld)
     for _ in range(N_PASS):
         g1, g2, g3 = fM1 * iJM - fL1 * iJL, fM2 * iJM - fL2 * iJL, fM3 * iJM - fL3 * iJL
         wM1 = wM0 + h * iJM * row3(A_GL, 0, fM1, fM2, fM3)
@@ -124,9 +126,9 @@ def two_mass_step(st, e0, t, h, v, T_step, p, mc):
         x1 = (xf[0][0] + xi1[0], xf[0][1] + xi1[1])
         x2 = (xf[1][0] + xi2[0], xf[1][1] + xi2[1])
         x3 = (xf[2][0] + xi3[0], xf[2][1] + xi3[1])
-        fM1, fL1, TL1 = _forces(torque(mc, x1[0], x1[1]), wM1, wL1, tw1, t1, T_step, me, ld)
-        fM2, fL2, TL2 = _forces(torque(mc, x2[0], x2[1]), wM2, wL2, tw2, t2, T_step, me, ld)
-        fM3, fL3, TL3 = _forces(torque(mc, x3[0], x3[1]), wM3, wL3, tw3, t3, T_step, me, ld)
+        fM1, fL1, TL1 = _forces(torque(mc, x1[0], x1[1]), wM1, wL1, tw1, t1, T1, me, ld)
+        fM2, fL2, TL2 = _forces(torque(mc, x2[0], x2[1]), wM2, wL2, tw2, t2, T2, me, ld)
+        fM3, fL3, TL3 = _forces(torque(mc, x3[0], x3[1]), wM3, wL3, tw3, t3, T3, me, ld)
     # the forcing and input power at the final stages
     F1, q1 = node_forcing(mc, wM1 - wM0, p1, Vr[0], x1[0], x1[1])
     F2, q2 = node_forcing(mc, wM2 - wM0, p2, Vr[1], x2[0], x2[1])
