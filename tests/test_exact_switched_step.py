@@ -71,7 +71,8 @@ def test_same_bits_as_period_step(load, delay):
 def test_applies_only_to_the_ideal_switched_exact_plant():
     load = LoadTorque()
     assert exact_switched(_packed(load)[0])
-    assert not exact_switched(_packed(load, sim=SimulationParams(modulation="switched"))[0])
+    rk4 = SimulationParams(modulation="switched", integrator="rk4")
+    assert not exact_switched(_packed(load, sim=rk4)[0])
     average = SimulationParams(modulation="average", integrator="exact")
     assert not exact_switched(_packed(load, sim=average)[0])
     assert not exact_switched(_packed(load, InverterParams(dead_time=1e-6))[0])
