@@ -108,7 +108,7 @@ def test_free_interval_matches_a_tight_integration(span):
     """A salient motor at speed with a 40 N m load, a sinusoid and both speed terms over
     one interval at 25 rad/s (ω_r = 600 rad/s): the collocation of (S1) against solve_ivp
     (DOP853, rtol 1e-13), to 5e-9 of each state's scale (10 A, 25 rad/s, 1 rad). Measured
-    4e-14 (0.1 ms), 8e-10 (0.4 ms, ``h ρ`` = 0.32), 2.5e-9 (1 ms, two steps at 0.40): the
+    4e-14 (0.1 ms), 4.7e-10 (0.4 ms, ``h ρ`` = 0.32), 2.5e-9 (1 ms, two steps at 0.40): the
     collocation's local error ~(h ρ)^6, a 66-fold drop at half the step."""
     load = LoadTorque(T_0=40.0, A=3.0, f=37.0, phi=0.4, b_1=0.3, b_2=0.02)
     sim = SimulationParams(integrator="exact")
