@@ -116,6 +116,7 @@ def command_line(args: argparse.Namespace) -> str:
     str
     """
     from pmsmlab.cli import common
+    from pmsmlab.params.simulation import default_integrator
 
     return common.command_line(
         "envelope",
@@ -131,7 +132,7 @@ def command_line(args: argparse.Namespace) -> str:
             ("--check-points", args.check_points),
             ("--seed", args.seed),
             ("--modulation", None if args.modulation == "switched" else args.modulation),
-            ("--integrator", None if args.integrator == "rk4" else args.integrator),
+            ("--integrator", None if args.integrator == default_integrator() else args.integrator),
         ],
         args.out,
     )

@@ -23,8 +23,12 @@ integrated by classical RK4 (:mod:`pmsmlab.plant.rk4`) on a uniform grid of
 :mod:`pmsmlab.plant.load_eval` evaluates it); with ``integrator = "exact"``
 (``p.solver.exact``), a surface motor on a rigid shaft is integrated by
 :func:`pmsmlab.plant.exact.exact_rigid` instead (closed-form currents, Gauss collocation
-of the shaft; a salient motor or a two-mass shaft stays on RK4), and the ideal switched
-period by :func:`pmsmlab.plant.exact_period.exact_period` in one call. The energy integrals of
+of the shaft), and the ideal switched period by
+:func:`pmsmlab.plant.exact_period.exact_period` in one call; a salient motor or a
+two-mass shaft (``p.solver.exact_dq``) by the rotor-frame closed form,
+:func:`pmsmlab.plant.exact_salient.salient_interval` or
+:func:`pmsmlab.plant.exact_two_mass.two_mass_interval`, interval by interval (so the
+dead-time intervals too). The energy integrals of
 :mod:`pmsmlab.plant.state` ride along (with either integrator), so the power balance of
 docs/model.md can be checked on any run.
 
@@ -65,6 +69,9 @@ from pmsmlab.plant import (
     delay,
     dynamometer,
     exact,
+    exact_dq,
+    exact_salient,
+    exact_two_mass,
     load_eval,
     rk4,
     series,
@@ -75,6 +82,8 @@ from pmsmlab.plant.delay import delay_line
 from pmsmlab.plant.dynamometer import integrate_dyno
 from pmsmlab.plant.exact import exact_rigid
 from pmsmlab.plant.exact_period import exact_period
+from pmsmlab.plant.exact_salient import salient_interval
+from pmsmlab.plant.exact_two_mass import two_mass_interval
 from pmsmlab.plant.load_eval import step_part
 from pmsmlab.plant.rk4 import rk4_rigid, rk4_two_mass
 from pmsmlab.plant.svm import leg_duties, limit_to_hexagon, svm_period
@@ -147,9 +156,14 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
         n = max(1, int(math.ceil(span / h_max - 1e-9)))
         T_step = step_part(0.5 * (t + t_next), p, steps)
         if p.mech.two_mass:
-            rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
-        elif p.solver.exact:  # plant/exact.py (surface motor, rigid shaft); else RK4
+            if p.solver.exact_dq:  # plant/exact_two_mass.py (any motor); else RK4
+                two_mass_interval(s, t, span, v_alpha, v_beta, T_step, p)
+            else:
+                rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
+        elif p.solver.exact:  # plant/exact.py (surface motor, rigid shaft)
             exact_rigid(s, t, span, v_alpha, v_beta, T_step, p)
+        elif p.solver.exact_dq:  # plant/exact_salient.py (salient motor, rigid shaft)
+            salient_interval(s, t, span, v_alpha, v_beta, T_step, p)
         else:
             rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         t = t_next
@@ -462,6 +476,9 @@ def interpreted(user_load) -> types.SimpleNamespace:
         collocation,
         dynamometer,
         exact,
+        exact_dq,
+        exact_salient,
+        exact_two_mass,
         sys.modules[exact_period.__module__],
         sys.modules[__name__],
     )
