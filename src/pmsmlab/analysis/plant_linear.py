@@ -20,7 +20,7 @@ from pmsmlab.control.mtpa import mtpa_currents, mtpa_i_d
 from pmsmlab.errors import ParameterError
 from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MechanicsParams, Motor, SimulationParams
-from pmsmlab.plant import kernel
+from pmsmlab.plant.paths import period_step_for
 from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
@@ -110,7 +110,8 @@ class PeriodMap:
         else:
             s = initial_state(x[0], x[1], x[2])
         steps = np.array([[np.inf], [np.nan]])
-        kernel.period_step(0, float(u[0]), float(u[1]), s, pack(p), steps, self._fine, self._log, 0)
+        step = period_step_for(p)
+        step(0, float(u[0]), float(u[1]), s, pack(p), steps, self._fine, self._log, 0)
         self.last_mean_speed = float(s[0]["theta_e"]) / (p.motor.n_p * inv.T_s)
         names = LINEAR_STATES[: self.n_x]
         return np.array([s[0][name] for name in names])

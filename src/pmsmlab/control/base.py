@@ -283,7 +283,7 @@ class RecordController(Controller):
     def _resolve(self, w_ref: np.ndarray) -> Callable[..., tuple[float, float, int]]:
         """The step's compiled entry point for these arrays (numba's dispatch types every
         argument on every call, which costs more than the step)."""
-        fn = self.step_function
+        fn = self.compiled_function()
         sig = tuple(nb.typeof(a) for a in (self._c, self._s, 0, 0.0, 0.0, 0.0, 0.0, w_ref))
         if sig not in fn.overloads:
             fn.compile(sig)
@@ -301,7 +301,13 @@ class RecordController(Controller):
     def set_state(self, state: np.ndarray) -> None:
         set_floats(self._s, state, self.state_field)
 
+    def compiled_function(self) -> Any:
+        """The compiled step this controller runs: :attr:`step_function`, or a variant of it
+        without the branches its coefficients never take (:mod:`pmsmlab.variants`), so a
+        run compiles only what it calls."""
+        return type(self).step_function
+
     def compiled_step(self) -> CompiledStep | None:
         if type(self).step is not RecordController.step:
             return None
-        return CompiledStep(type(self).step_function, self._c, self._s)
+        return CompiledStep(self.compiled_function(), self._c, self._s)

@@ -77,7 +77,9 @@ plant are added to the current PI outputs, from the measured currents and speed:
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+import sys
 from typing import Any
 
 import numba as nb
@@ -98,6 +100,7 @@ from pmsmlab.control.settings import PISettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
 from pmsmlab.params.validation import finite, positive
+from pmsmlab.variants import rebuild
 
 
 @nb.njit(cache=True, inline="always")
@@ -132,6 +135,11 @@ def pi_update(
     return u, x + kit * e, False
 
 
+#: The branches :func:`cascade_step` may take: both here; :func:`cascade_for` drops those
+#: a controller's coefficients never take (:mod:`pmsmlab.variants`).
+MAY_ROUND = MAY_MTPA = True
+
+
 @nb.njit(cache=True)
 def cascade_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     """One step of the cascade (the step convention of :mod:`pmsmlab.control.base`).
@@ -162,10 +170,10 @@ def cascade_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     """
     c = c[0]
     s = s[0]
-    if c.round:
+    if MAY_ROUND and c.round:
         return envelope_cascade(c, s, i_d, i_q, w_m, w_ref[k])
     u, s.x_w, lim_w = pi_update(w_ref[k] - w_m, s.x_w, c.kpe_w, c.kit_w, 0.0, c.i_q_max)
-    if c.mtpa:  # warm start from the last i_q* (kept in the state)
+    if MAY_MTPA and c.mtpa:  # warm start from the last i_q* (kept in the state)
         i_d_ref, u = mtpa_solve(c.ke15 * u, c.lambda_m, c.dL, c.c_T, s.i_q_ref)
         e_d = i_d_ref - i_d
     else:  # i_d* = 0
@@ -181,6 +189,21 @@ def cascade_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     v_q, s.x_q, lim_q = pi_update(u - i_q, s.x_q, c.kpe_q, c.kit_q, ff_q, c.v_max)
     flags = (LIMIT_CURRENT if lim_w else 0) | (LIMIT_VOLTAGE if lim_d or lim_q else 0)
     return v_d, v_q, flags
+
+
+@functools.cache
+def cascade_for(round_limit: bool, mtpa: bool) -> Any:
+    """:func:`cascade_step` compiled with only the branches of coefficients with these
+    ``round`` and ``mtpa`` flags (once per process; numba's cache keeps it).
+
+    Parameters
+    ----------
+    round_limit, mtpa : bool
+        :attr:`PICoefficients.round`, :attr:`PICoefficients.mtpa`.
+    """
+    flags = {"MAY_ROUND": round_limit, "MAY_MTPA": mtpa and not round_limit}
+    suffix = "round" if round_limit else ("mtpa" if mtpa else "axes")
+    return rebuild(sys.modules[__name__], ("cascade_step",), flags, suffix)["cascade_step"]
 
 
 class CascadedPI(RecordController):
@@ -260,6 +283,9 @@ class CascadedPI(RecordController):
         self.preview = 0
         self._set_records(self.coef, PIState())
         self.reset()
+
+    def compiled_function(self) -> Any:
+        return cascade_for(bool(self.coef.round), bool(self.coef.mtpa))
 
     @property
     def v_max(self) -> float:

@@ -43,6 +43,7 @@ import numpy as np
 
 from pmsmlab.control.base import LIMIT_OVERMODULATION
 from pmsmlab.plant.kernel import OVERMODULATION, exact_switched, exact_switched_step, period_step
+from pmsmlab.plant.paths import kernel_for
 from pmsmlab.plant.sensors import command, make_record, sample
 
 #: Values of ``simulate(..., engine=)``.
@@ -192,9 +193,9 @@ def _bound(name: str, **names: Any) -> types.FunctionType:
     return fn
 
 
-def compiled_loop(step, observer=None) -> Callable[..., tuple[int, int]]:
+def compiled_loop(step, observer=None, path: str | None = None) -> Callable[..., tuple[int, int]]:
     """:func:`run_periods` with the compiled ``step`` bound, compiled (once per step,
-    observer kind and process; numba's cache keeps it across processes).
+    observer kind, plant path and process; numba's cache keeps it across processes).
 
     Parameters
     ----------
@@ -202,9 +203,13 @@ def compiled_loop(step, observer=None) -> Callable[..., tuple[int, int]]:
         A compiled step (:class:`pmsmlab.control.base.CompiledStep`).
     observer : ObserverStage, optional
         The observer's hooks (:mod:`pmsmlab.engine.observer_stage`); none by default.
+    path : str, optional
+        The plant's path (:func:`pmsmlab.plant.paths.path_of` of the run's record): the
+        kernel compiled for it alone (:func:`pmsmlab.plant.paths.kernel_for`); by default
+        the whole kernel, every record's branches.
     """
     kind = "none" if observer is None or observer.config is None else observer.kind
-    loop = _COMPILED.get((step, kind))
+    loop = _COMPILED.get((step, kind, path))
     if loop is None:
         py = step.py_func
         digest = hashlib.sha256(py.__code__.co_code + repr(py.__code__.co_consts).encode())
@@ -214,8 +219,15 @@ def compiled_loop(step, observer=None) -> Callable[..., tuple[int, int]]:
         hooks = (
             {} if kind == "none" else {"observe": observer.observe, "observed": observer.observed}
         )
+        if path is not None:
+            name += f"__{path.replace('-', '_')}"
+            plant = kernel_for(path)
+            hooks |= {
+                "period_step": plant.period_step,
+                "exact_switched_step": plant.exact_switched_step,
+            }
         fn = _bound(f"{name}__{digest.hexdigest()[:8]}", step=step, **hooks)
-        loop = _COMPILED[step, kind] = nb.njit(cache=True)(fn)
+        loop = _COMPILED[step, kind, path] = nb.njit(cache=True)(fn)
     return loop
 
 

@@ -58,6 +58,7 @@ from pmsmlab.params import (
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
 from pmsmlab.plant.dynamometer import shaft_torque
+from pmsmlab.plant.paths import kernel_for, path_of
 from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
 
 __all__ = ["initial_state", "simulate"]
@@ -189,7 +190,9 @@ def simulate(
     else:
         sens = no_sensors()
     stage = for_run(observer, controller, motor, inverter, x, n, start)
-    loop, c, s, compiled = _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage)
+    loop, c, s, compiled = _loop(
+        controller, engine, scenario, x, p, steps, fine, log, sens, stage, path_of(plan.record)
+    )
     stage = stage.with_controller_state(s if compiled else None)
     run = _chunks(
         loop,
@@ -292,7 +295,7 @@ class _InterruptedError(Exception):
         self.done = done
 
 
-def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
+def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage, path):
     """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``
     (``compiled`` the :class:`CompiledStep` run, or None): the compiled loop with the
     controller's compiled step where there is one (and the load is not a Python callable),
@@ -303,8 +306,8 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
         engine == "auto" and os.environ.get(ENGINE_ENV) == "python"
     )
     if compiled is not None and not callable_load and not interpreted:
-        hooks = () if stage.config is None else (stage,)
-        return compiled_loop(compiled.step, *hooks), compiled.c, compiled.s, compiled
+        hooks = (None,) if stage.config is None else (stage,)
+        return compiled_loop(compiled.step, *hooks, path=path), compiled.c, compiled.s, compiled
     if engine == "compiled":
         why = (
             "a callable load runs interpreted"
@@ -322,10 +325,11 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
             "exact_switched": ik.exact_switched,
         }
     else:
+        plant = kernel_for(path)
         fns = {
-            "period_step": kernel.specialized(x, p, steps, fine, log),
+            "period_step": kernel.specialized(x, p, steps, fine, log, plant.period_step),
             "exact_switched_step": kernel.specialized(
-                x, p, steps, fine, log, kernel.exact_switched_step
+                x, p, steps, fine, log, plant.exact_switched_step
             ),
             "exact_switched": lambda p: bool(kernel.exact_switched(p)),
         }
@@ -333,7 +337,8 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage):
     if sensed:
         fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)
     # a record controller's own step from Python; any other controller's Python step
-    own = compiled is not None and compiled.step is getattr(type(controller), "step_function", None)
+    function = getattr(controller, "compiled_function", None)
+    own = compiled is not None and function is not None and compiled.step is function()
     step = record_step if own else python_step
     return interpreted_loop(step, x, fns, stage), controller, None, None
 

@@ -111,6 +111,28 @@ NOT_FINITE = 8
 TRIPPED = 16
 BAD_COMMAND = 32  # the controller returned a non-finite voltage; nothing integrated
 
+#: The branches the functions named in :data:`PATH_FUNCTIONS` may take (each tested
+#: before the record's own flag): all of them here; :mod:`pmsmlab.plant.paths` rebuilds
+#: those functions with the flags of the branches one plant record never takes false,
+#: which numba prunes before typing, so a run compiles only its own path.
+MAY_NONIDEAL = MAY_IDEAL = MAY_AVERAGE = True  # modulation: switched non-ideal, ideal, average
+MAY_AVERAGE_ERROR = True  # the average model's dead-time and drop error
+MAY_INTERVALS = True  # the ideal switched period interval by interval (not exact_period)
+MAY_DYNO = MAY_TWO_MASS = MAY_EXACT = MAY_RK4 = True  # an interval's integrator
+PATH_FLAGS = (
+    "MAY_NONIDEAL",
+    "MAY_IDEAL",
+    "MAY_AVERAGE",
+    "MAY_AVERAGE_ERROR",
+    "MAY_INTERVALS",
+    "MAY_DYNO",
+    "MAY_TWO_MASS",
+    "MAY_EXACT",
+    "MAY_RK4",
+)
+#: The functions that read the flags, callees first.
+PATH_FUNCTIONS = ("integrate_interval", "_switched_nonideal", "_switched_ideal", "period_step")
+
 
 @nb.njit(cache=True)
 def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
@@ -130,7 +152,7 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
     steps : numpy.ndarray
         Load steps.
     """
-    if p.dyno.on:  # plant/dynamometer.py: the speed imposed
+    if MAY_DYNO and p.dyno.on:  # plant/dynamometer.py: the speed imposed
         integrate_dyno(x, t0, dt, v_alpha, v_beta, p, steps)
         return
     s = x[0]
@@ -146,11 +168,11 @@ def integrate_interval(x, t0, dt, v_alpha, v_beta, p, steps):
         span = t_next - t
         n = max(1, int(math.ceil(span / h_max - 1e-9)))
         T_step = step_part(0.5 * (t + t_next), p, steps)
-        if p.mech.two_mass:
+        if MAY_TWO_MASS and p.mech.two_mass:
             rk4_two_mass(s, t, span / n, n, v_alpha, v_beta, T_step, p)
-        elif p.solver.exact:  # plant/exact.py (surface motor, rigid shaft); else RK4
+        elif MAY_EXACT and p.solver.exact:  # plant/exact.py (surface motor, rigid shaft)
             exact_rigid(s, t, span, v_alpha, v_beta, T_step, p)
-        else:
+        elif MAY_RK4:
             rk4_rigid(s, t, span / n, n, v_alpha, v_beta, T_step, p)
         t = t_next
 
@@ -246,9 +268,9 @@ def _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
     :func:`pmsmlab.plant.exact_period.exact_period`. Returns True if the command was limited to
     the hexagon. Inlined into :func:`period_step` (a call costs ~5 % of the run)."""
     limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, p.inverter.V_dc, p.inverter.T_s)
-    if p.solver.exact:
+    if MAY_EXACT and p.solver.exact:
         exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row)
-    else:
+    elif MAY_INTERVALS:
         s = x[0]
         t = t0
         for i in range(7):
@@ -301,17 +323,17 @@ def period_step(k, v_d, v_q, x, p, steps, fine, log, row):
         return s["i_d"], s["i_q"], s["w_m"], BAD_COMMAND
     t0, v_alpha, v_beta = _alpha_beta(k, v_d, v_q, s, p)
     status = 0
-    if inv.switched and inv.nonideal:
+    if MAY_NONIDEAL and inv.switched and inv.nonideal:
         if _switched_nonideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
             status |= OVERMODULATION
-    elif inv.switched:  # the paper's bridge, inline (a call here costs ~5 % of the run)
+    elif MAY_IDEAL and inv.switched:  # the paper's bridge, inline (a call costs ~5 % of a run)
         if _switched_ideal(x, t0, v_alpha, v_beta, p, steps, fine, row):
             status |= OVERMODULATION
-    else:
+    elif MAY_AVERAGE:
         v_alpha, v_beta, limited = limit_to_hexagon(v_alpha, v_beta, inv.V_dc)
         if limited:
             status |= OVERMODULATION
-        if inv.nonideal:
+        if MAY_AVERAGE_ERROR and inv.nonideal:
             v_alpha, v_beta = _with_average_error(s, v_alpha, v_beta, inv)
         _log_phase_currents(fine, row, t0, s)
         integrate_interval(x, t0, T_s, v_alpha, v_beta, p, steps)

@@ -18,7 +18,7 @@ import numba as nb
 from pmsmlab.plant.load_eval import load_torque
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, forceinline=True)
 def _sin_cos_near(s0: float, c0: float, d: float) -> tuple[float, float]:
     """``sin, cos`` of ``θ0 + d`` from those of ``θ0``, for a small offset ``d`` (rad).
 
@@ -36,7 +36,7 @@ def _sin_cos_near(s0: float, c0: float, d: float) -> tuple[float, float]:
     return s0 * cd + c0 * sd, c0 * cd - s0 * sd
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, forceinline=True)
 def _electrical(i_d, i_q, w_m, s, c, v_alpha, v_beta, m):
     """Current derivatives (A/s), ``ω_r``, torque ``T_e`` (N m), input and copper power (W)
     of the dq motor ``m`` (a MotorRecord); ``s, c`` = sin, cos θ_e."""
@@ -52,7 +52,7 @@ def _electrical(i_d, i_q, w_m, s, c, v_alpha, v_beta, m):
     return di_d, di_q, w_r, T_e, p_in, p_R
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, forceinline=True)
 def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
     """Rigid shaft: derivatives of ``[i_d, i_q, ω_m, θ_e]`` and of the energy integrals
     ``E_in, E_R, E_B, E_L``."""
@@ -63,7 +63,7 @@ def _rhs(t, i_d, i_q, w_m, s, c, v_alpha, v_beta, T_step, p):
     return di_d, di_q, dw_m, w_r, p_in, p_R, me.B_M * w_m * w_m, T_L * w_m
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, forceinline=True)
 def _rigid_stage(t, h, a0, a1, a2, k, s0, c0, v_alpha, v_beta, T_step, p):
     """An RK4 stage of :func:`rk4_rigid`: :func:`_rhs` at ``t + h`` and the state advanced
     by ``h k`` from ``a0, a1, a2`` (θ_e by ``h k[3]`` from its sine ``s0`` and cosine
@@ -121,7 +121,7 @@ def rk4_rigid(s, t, h, n, v_alpha, v_beta, T_step, p):
     s["w_L"] = a2
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, forceinline=True)
 def _rhs_two_mass(t, i_d, i_q, w_m, w_L, tw, sn, cs, v_alpha, v_beta, T_step, p):
     """Two-mass shaft: derivatives of ``[i_d, i_q, ω_M, θ_e, ω_L, θ_sh]`` and of the
     energy integrals ``E_in, E_R, E_B, E_L, E_D``."""
@@ -147,7 +147,7 @@ def _rhs_two_mass(t, i_d, i_q, w_m, w_L, tw, sn, cs, v_alpha, v_beta, T_step, p)
     )
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, forceinline=True)
 def _two_mass_stage(t, h, a0, a1, a2, a4, a5, k, s0, c0, v_alpha, v_beta, T_step, p):
     """An RK4 stage of :func:`rk4_two_mass`, as :func:`_rigid_stage` with the load side's
     speed ``a4`` and the shaft's twist ``a5``."""
@@ -240,7 +240,7 @@ def sine_integral(a: float, b: float, d) -> float:
     return 2.0 * d.A / w * math.sin(0.5 * w * (a + b) + d.phi) * math.sin(0.5 * w * (b - a))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, forceinline=True)
 def _rhs_dyno(i_d, i_q, w, acc, sn, cs, v_alpha, v_beta, p):
     """Speed-imposed shaft: derivatives of ``i_d, i_q`` and of ``E_in, E_R, E_B, E_L`` (the
     dynamometer absorbs ``(T_e − B_M ω − J_M dω/dt) ω``)."""

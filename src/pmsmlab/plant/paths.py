@@ -1,0 +1,118 @@
+"""The plant kernel compiled for one path: only the branches a run's plant record takes.
+
+:func:`pmsmlab.plant.kernel.period_step` branches at run time on the plant record: the
+modulation (average, the ideal switched bridge, the bridge with dead time or device drops)
+and the integrator of an interval (RK4 on a rigid shaft, the exact integrator, RK4 on the
+two-mass shaft, the dynamometer's imposed speed). Compiled as it is, every branch and all
+its callees are compiled (and re-optimized by LLVM in every caller) whatever the run uses.
+
+A *path* names the branches one record takes, ``"<modulation>-<integrator>"`` (e.g.
+``"switched-rk4"``, :func:`path_of`). :func:`kernel_for` rebuilds the kernel's branching
+functions (:data:`pmsmlab.plant.kernel.PATH_FUNCTIONS`) from their own code with the
+flags (:data:`pmsmlab.plant.kernel.PATH_FLAGS`) of the other branches false: numba prunes
+a branch on a false constant before typing, so only the path's callees are compiled, and
+the branches kept are the same operations in the same order (the same bits). Each
+variant is compiled with ``cache=True`` under its own name (``period_step__switched_rk4``),
+so numba's cache finds it again in another process.
+"""
+
+from __future__ import annotations
+
+import types
+from typing import Any
+
+from pmsmlab.plant import kernel
+from pmsmlab.variants import rebuild
+
+#: The modulations and the integrators a path combines.
+MODULATIONS = ("average", "average-nonideal", "switched", "switched-nonideal")
+INTEGRATORS = ("rk4", "exact", "two-mass", "dyno")
+
+
+def path_of(record: Any) -> str:
+    """The path of a plant record: ``"<modulation>-<integrator>"``.
+
+    Parameters
+    ----------
+    record : PlantRecord
+        :func:`pmsmlab.plant.records.plant_record` (unpacked).
+    """
+    inv = record.inverter
+    modulation = "switched" if inv.switched else "average"
+    if inv.nonideal:
+        modulation += "-nonideal"
+    if record.dyno.on:  # the kernel's order: integrate_interval's branches
+        integrator = "dyno"
+    elif record.mech.two_mass:
+        integrator = "two-mass"
+    elif record.solver.exact:
+        integrator = "exact"
+    else:
+        integrator = "rk4"
+    return f"{modulation}-{integrator}"
+
+
+def flags_of(path: str) -> dict[str, bool]:
+    """The kernel's branch flags for ``path`` (:data:`pmsmlab.plant.kernel.PATH_FLAGS`).
+
+    Parameters
+    ----------
+    path : str
+        :func:`path_of`.
+    """
+    modulation, integrator = _split(path)
+    return {
+        "MAY_NONIDEAL": modulation == "switched-nonideal",
+        "MAY_IDEAL": modulation == "switched",
+        "MAY_AVERAGE": modulation.startswith("average"),
+        "MAY_AVERAGE_ERROR": modulation == "average-nonideal",
+        "MAY_INTERVALS": integrator != "exact",
+        "MAY_DYNO": integrator == "dyno",
+        "MAY_TWO_MASS": integrator == "two-mass",
+        "MAY_EXACT": integrator == "exact",
+        "MAY_RK4": integrator == "rk4",
+    }
+
+
+def _split(path: str) -> tuple[str, str]:
+    for integrator in INTEGRATORS:
+        modulation = path.removesuffix(f"-{integrator}")
+        if modulation != path and modulation in MODULATIONS:
+            return modulation, integrator
+    raise ValueError(f"not a plant path: {path!r}")
+
+
+def kernel_for(path: str) -> types.SimpleNamespace:
+    """The kernel's entry points compiled for ``path`` (once per process; numba's cache
+    keeps them across processes).
+
+    Returns
+    -------
+    types.SimpleNamespace
+        ``period_step``: :func:`pmsmlab.plant.kernel.period_step` for a record of this
+        path; ``exact_switched_step``: :func:`pmsmlab.plant.kernel.exact_switched_step` on
+        the ``switched-exact`` path, else this ``period_step`` (which the loop never calls
+        in its place there: :func:`pmsmlab.plant.kernel.exact_switched` is false).
+    """
+    ns = _KERNELS.get(path)
+    if ns is None:
+        fns = rebuild(kernel, kernel.PATH_FUNCTIONS, flags_of(path), path.replace("-", "_"))
+        step = fns["period_step"]
+        exact = kernel.exact_switched_step if path == "switched-exact" else step
+        ns = _KERNELS[path] = types.SimpleNamespace(period_step=step, exact_switched_step=exact)
+    return ns
+
+
+def period_step_for(record: Any):
+    """:func:`pmsmlab.plant.kernel.period_step` compiled for ``record``'s path.
+
+    Parameters
+    ----------
+    record : PlantRecord
+        The plant record (unpacked).
+    """
+    return kernel_for(path_of(record)).period_step
+
+
+#: The variants built in this process, by path.
+_KERNELS: dict[str, types.SimpleNamespace] = {}
