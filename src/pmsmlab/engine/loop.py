@@ -51,6 +51,10 @@ ENGINES = ("auto", "compiled", "python")
 #: Environment variable read by ``engine="auto"``: ``python`` forces the interpreted loop
 #: (set by the CLI's ``--python-loop``, so that process workers inherit it).
 ENGINE_ENV = "PMSMLAB_ENGINE"
+#: Whether the loop may read the sensors (its ``sensed`` branches): true here; a compiled
+#: loop for runs without sensors is built with it false, which numba prunes
+#: (:mod:`pmsmlab.variants`), and compiles none of the sensor models.
+MAY_SENSE = True
 
 
 @nb.njit(cache=True, inline="always")
@@ -163,14 +167,14 @@ def run_periods(
     f = 0
     k = k_from
     for k in range(k_from, k_to):
-        if sensed:
+        if MAY_SENSE and sensed:
             i_d, i_q, w_m, theta_e = sample(x, k, noise, sens, sens_state, measured)
         else:
             theta_e = angle(x)
         i_d, i_q, w_m, theta_e = observe(ob, k, i_d, i_q, w_m, theta_e)  # noqa: F821
         v_d, v_q, f = step(c, s, k, i_d, i_q, w_m, theta_e, w_ref)  # noqa: F821
         v_d, v_q = observed(ob, k, v_d, v_q)  # noqa: F821
-        if sensed:
+        if MAY_SENSE and sensed:
             v_d, v_q = command(v_d, v_q, x, k, sens, measured)
         if exact_plant and math.isfinite(v_d) and math.isfinite(v_q):
             i_d, i_q, w_m, status = exact_switched_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
@@ -193,7 +197,9 @@ def _bound(name: str, **names: Any) -> types.FunctionType:
     return fn
 
 
-def compiled_loop(step, observer=None, path: str | None = None) -> Callable[..., tuple[int, int]]:
+def compiled_loop(
+    step, observer=None, path: str | None = None, sensed: bool = True
+) -> Callable[..., tuple[int, int]]:
     """:func:`run_periods` with the compiled ``step`` bound, compiled (once per step,
     observer kind, plant path and process; numba's cache keeps it across processes).
 
@@ -207,9 +213,12 @@ def compiled_loop(step, observer=None, path: str | None = None) -> Callable[...,
         The plant's path (:func:`pmsmlab.plant.paths.path_of` of the run's record): the
         kernel compiled for it alone (:func:`pmsmlab.plant.paths.kernel_for`); by default
         the whole kernel, every record's branches.
+    sensed : bool
+        Whether the runs have sensors (false: the sensor models are not compiled in, and
+        the loop must be called with ``sensed`` false).
     """
     kind = "none" if observer is None or observer.config is None else observer.kind
-    loop = _COMPILED.get((step, kind, path))
+    loop = _COMPILED.get((step, kind, path, sensed))
     if loop is None:
         py = step.py_func
         digest = hashlib.sha256(py.__code__.co_code + repr(py.__code__.co_consts).encode())
@@ -226,8 +235,11 @@ def compiled_loop(step, observer=None, path: str | None = None) -> Callable[...,
                 "period_step": plant.period_step,
                 "exact_switched_step": plant.exact_switched_step,
             }
+        if not sensed:
+            name += "__unsensed"
+            hooks["MAY_SENSE"] = False
         fn = _bound(f"{name}__{digest.hexdigest()[:8]}", step=step, **hooks)
-        loop = _COMPILED[step, kind, path] = nb.njit(cache=True)(fn)
+        loop = _COMPILED[step, kind, path, sensed] = nb.njit(cache=True)(fn)
     return loop
 
 

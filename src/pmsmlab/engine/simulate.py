@@ -307,7 +307,8 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage, pat
     )
     if compiled is not None and not callable_load and not interpreted:
         hooks = (None,) if stage.config is None else (stage,)
-        return compiled_loop(compiled.step, *hooks, path=path), compiled.c, compiled.s, compiled
+        loop = compiled_loop(compiled.step, *hooks, path=path, sensed=sens[0])
+        return loop, compiled.c, compiled.s, compiled
     if engine == "compiled":
         why = (
             "a callable load runs interpreted"
