@@ -94,7 +94,8 @@ def test_auto_takes_the_compiled_loop_and_env_forces_python(monkeypatch):
     built = []
     real = engine_loop.compiled_loop
     monkeypatch.setattr(
-        "pmsmlab.engine.simulate.compiled_loop", lambda step: built.append(step) or real(step)
+        "pmsmlab.engine.simulate.compiled_loop",
+        lambda step, *a, **kw: built.append(step) or real(step, *a, **kw),
     )
     ctrl = make_controller("mpc-1")
     simulate(ctrl, tracking(t_end=0.01))
@@ -144,8 +145,8 @@ def test_ctrl_c_during_a_compiled_chunk_keeps_a_consistent_run(name, monkeypatch
     full = simulate(make_controller(name), tracking(), engine="python")
     real = engine_loop.compiled_loop
 
-    def interrupting(step):
-        loop = real(step)
+    def interrupting(step, *a, **kw):
+        loop = real(step, *a, **kw)
 
         def run_then_interrupt(*args):
             loop(*args)  # the chunk completes, then the signal is seen
@@ -187,7 +188,11 @@ def test_a_second_process_loads_the_loop_from_the_cache():
         "from pmsmlab.engine.scenario import tracking;"
         "from pmsmlab.engine.simulate import simulate;"
         "c = make_controller('open-loop'); simulate(c, tracking(t_end=0.002));"
-        "s = compiled_loop(c.compiled_step().step).stats;"
+        "from pmsmlab.params import InverterParams, MotorParams, SimulationParams;"
+        "from pmsmlab.plant.paths import path_of;"
+        "from pmsmlab.plant.records import load_record, plant_record;"
+        "r = plant_record(MotorParams(), InverterParams(), SimulationParams(), load_record());"
+        "s = compiled_loop(c.compiled_step().step, path=path_of(r), sensed=False).stats;"
         "print(sum(s.cache_hits.values()), sum(s.cache_misses.values()))"
     )
     out = subprocess.run(

@@ -34,7 +34,8 @@ def test_the_documented_compiled_step_runs_in_the_compiled_loop(fast_ctrl, monke
     built = []
     real = engine_loop.compiled_loop
     monkeypatch.setattr(
-        "pmsmlab.engine.simulate.compiled_loop", lambda step: built.append(step) or real(step)
+        "pmsmlab.engine.simulate.compiled_loop",
+        lambda step, *a, **kw: built.append(step) or real(step, *a, **kw),
     )
     ref = f"{fast_ctrl}:make"
     runs = {}
