@@ -30,8 +30,8 @@ def drawn(monkeypatch):
     """The figures saved through ``save_figure`` while a test runs, by module."""
     saved = []
 
-    def record(fig, stem, formats=("png", "svg")):
-        paths = style.save_figure(fig, stem, formats)
+    def record(fig, stem, formats=("png", "svg"), **options):
+        paths = style.save_figure(fig, stem, formats, **options)
         saved.append((fig, paths))
         return paths
 

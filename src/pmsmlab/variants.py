@@ -17,10 +17,15 @@ from typing import Any
 
 
 def rebuild(
-    module: types.ModuleType, names: tuple[str, ...], flags: dict[str, bool], suffix: str
+    module: types.ModuleType,
+    names: tuple[str, ...],
+    flags: dict[str, bool],
+    suffix: str,
+    callees: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """The compiled functions ``names`` of ``module`` rebuilt with ``flags`` in their
-    globals, calling each other's variants (list callees before callers).
+    globals, calling each other's variants and ``callees`` (a variant from another module
+    in place of the name it has in ``module``).
 
     Parameters
     ----------
@@ -31,7 +36,10 @@ def rebuild(
     flags : dict of str to bool
         The module constants to replace (each must exist in ``module``).
     suffix : str
-        Appended to each name: ``<name>__<suffix>``, the name numba caches it under.
+        Appended to each name: ``<name>__<suffix>``, the name numba caches it under (it
+        must tell apart every variant of the function: flags and callees).
+    callees : dict of str to numba dispatcher, optional
+        Names of ``module``'s globals bound to other functions in the variants.
 
     Returns
     -------
@@ -44,7 +52,7 @@ def rebuild(
     unknown = set(flags) - set(g)
     if unknown:
         raise ValueError(f"{module.__name__} has no flags {sorted(unknown)}")
-    g |= flags
+    g |= flags | (callees or {})
     out = {}
     for name in names:
         dispatcher = vars(module)[name]

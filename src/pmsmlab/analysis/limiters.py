@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.analysis.metrics import FLAG_NAMES
 from pmsmlab.control.base import Controller
 
@@ -96,6 +95,10 @@ def unstable_design(controller, motor, inverter, w_m: float, T_L: float) -> str 
     """
     if type(controller).linearize is Controller.linearize:
         return None
+    # here, not at the top: the linear models bring scipy, which a run of a controller
+    # without one (the open loop) does not need
+    from pmsmlab.analysis.linear import linear_closed_loop
+
     try:
         cl = linear_closed_loop(controller, motor, inverter, w_m, T_L)
         z_max = float(np.max(np.abs(cl.poles())))

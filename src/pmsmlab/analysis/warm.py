@@ -16,14 +16,15 @@ from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
-from pmsmlab.plant import kernel
+from pmsmlab.plant.paths import period_step_for
 from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 
 def warm() -> None:
-    """One period of the plant (both modulations and shafts), and two periods of the
-    engine's loop compiled with the PI and with the MPC."""
+    """One period of the plant (both modulations and shafts, each its path's kernel:
+    :mod:`pmsmlab.plant.paths`), and two periods of the engine's loop compiled with the PI
+    and with the MPC."""
     motor, inv = MotorParams(), InverterParams()
     steps = np.array([[np.inf], [np.nan]])
     shafts = (None, MechanicsParams(J_L=0.1, K_sh=1e3))
@@ -32,7 +33,7 @@ def warm() -> None:
             p = plant_record(
                 motor, inv, SimulationParams(modulation=modulation), load_record(), mech
             )
-            kernel.period_step(
+            period_step_for(p)(
                 0,
                 0.0,
                 0.0,

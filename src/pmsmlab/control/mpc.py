@@ -49,6 +49,7 @@ from pmsmlab.control.mpc_model import (
 )
 from pmsmlab.control.mpc_records import MPCCoefficients as MPCCoefficients  # re-exported
 from pmsmlab.control.mpc_records import MPCState, mpc_coefficients
+from pmsmlab.control.mpc_variants import step_for
 from pmsmlab.control.mtpa import mtpa_i_d, mtpa_slope
 from pmsmlab.control.operating_limits import DriveModel
 from pmsmlab.control.prediction import exact_model_dq
@@ -190,6 +191,11 @@ class MPC(RecordController):
     """
 
     step_function = horizon_step
+
+    def compiled_function(self) -> Any:
+        fn = type(self).step_function
+        return step_for(fn.py_func.__module__, fn.py_func.__name__, self.coef)
+
     step_failure = NOT_POSITIVE_DEFINITE
     state_field = "mpc.state"
     settings_class: type = MPCSettings

@@ -32,6 +32,11 @@ from pmsmlab.control.envelope_control import (
 )
 from pmsmlab.control.operating_limits import DriveModel
 
+#: The branches of :func:`fw_references` and :func:`limit_command` (a field-weakening law,
+#: the round voltage limit): both here; :mod:`pmsmlab.control.mpc_variants` drops those an
+#: MPC's coefficients never take (:mod:`pmsmlab.variants`).
+MAY_FW = MAY_ROUND = True
+
 #: The constrained MPC's ``i_d`` weight, as a fraction of ``λ_id``, while ``free`` releases it.
 FREE_WEIGHT = 1e-3
 
@@ -51,7 +56,7 @@ def fw_references(c, s, Y, i_d, i_q, w_m):
     i_d, i_q, w_m : float
         The sample (A, A, rad/s).
     """
-    if c.fw == FW_OFF:
+    if not MAY_FW or c.fw == FW_OFF:
         return 0.0
     r, delta_min = mpc_id_reference(c.fw, i_d, i_q, c.drive.n_p * w_m, s.x_fw, c.drive)
     for j in range(Y.shape[0] // 2):
@@ -76,11 +81,11 @@ def limit_command(c, s, v_d, v_q, w_m, delta_min):
     delta_min : float
         The voltage law's bound (A), from :func:`fw_references`.
     """
-    if c.fw == FW_VOLTAGE:
+    if MAY_FW and c.fw == FW_VOLTAGE:
         s.x_fw = fw_step(
             s.x_fw, math.hypot(v_d, v_q), c.w_fw, c.drive.n_p * w_m, c.T_s, delta_min, c.drive
         )
-    if c.round:
+    if MAY_ROUND and c.round:
         vd, vq, cd, cq = limit_round(v_d, v_q, c.v_max)
         return vd, vq, cd or cq
     vd = max(-c.v_max, min(c.v_max, v_d))

@@ -20,6 +20,11 @@ import numpy as np
 from pmsmlab.control.mpc_model import augmented_model, mpc_gain, prediction_matrices
 from pmsmlab.control.prediction import exact_model_dq
 
+#: The branches :func:`first_increment` may take (exact model, Euler with ``M = 2``, Euler
+#: in general): all here; :mod:`pmsmlab.control.mpc_variants` drops those an MPC's
+#: coefficients never take (:mod:`pmsmlab.variants`).
+MAY_EXACT = MAY_M2 = MAY_GENERAL = True
+
 
 @numba.njit(cache=True, inline="always")
 def model_entries(c, w_r, i_d0, i_q0):
@@ -372,11 +377,13 @@ def first_increment(c, w_r, x, Y_ref, i_q0):
     ok : bool
         False if the Hessian is not positive definite.
     """
-    if c.exact:
+    if MAY_EXACT and c.exact:
         x_aug = np.empty(5)
         x_aug[0], x_aug[1], x_aug[2], x_aug[3], x_aug[4] = x
         return exact_increment(c, w_r, x_aug, Y_ref, i_q0)
     a, w = model_entries(c, w_r, x[3], i_q0)
-    if c.M == 2 and c.N >= 2:
+    if MAY_M2 and c.M == 2 and c.N >= 2:
         return increment_m2(a, w, x, Y_ref, c.N)
-    return increment_general(a, w, x, Y_ref, c.N, c.M)
+    if MAY_GENERAL:
+        return increment_general(a, w, x, Y_ref, c.N, c.M)
+    return 0.0, 0.0, False  # not reached: a variant keeps the branch its record takes

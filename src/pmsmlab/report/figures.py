@@ -79,4 +79,4 @@ def plot_tracking(
         title = "; ".join(t for t in (title, note) if t)
     if title:
         fig.suptitle(title)
-    return save_figure(fig, Path(path_stem), formats)
+    return save_figure(fig, Path(path_stem), formats, legends_outside=True)

@@ -206,7 +206,12 @@ def _clear_location(ax: Any) -> str | None:
     return None
 
 
-def save_figure(fig: Any, stem: Path, formats: Sequence[str] = ("png", "svg")) -> list[Path]:
+def save_figure(
+    fig: Any,
+    stem: Path,
+    formats: Sequence[str] = ("png", "svg"),
+    legends_outside: bool = False,
+) -> list[Path]:
     """Save ``fig`` to ``stem`` + each format, atomically: plain log ticks, and every legend
     that covers a data point moved to a clear corner of its axes or, if none is clear,
     outside them: below a legend wider than half the axes, else on the right.
@@ -219,12 +224,22 @@ def save_figure(fig: Any, stem: Path, formats: Sequence[str] = ("png", "svg")) -
         Output path without suffix.
     formats : sequence of str
         Figure formats, e.g. ``("png", "svg")``.
+    legends_outside : bool
+        The caller placed every legend outside its axes: none can cover a data point, so
+        the figure is not drawn first to find out (one draw per format instead of two).
 
     Returns
     -------
     list of Path
     """
     plain_log_ticks(fig)
+    if not legends_outside:
+        _move_covering_legends(fig)
+    return [atomic_savefig(fig, Path(stem).with_suffix(f".{fmt}")) for fmt in formats]
+
+
+def _move_covering_legends(fig: Any) -> None:
+    """Draw ``fig`` and move each legend that covers a data point (:func:`save_figure`)."""
     fig.draw_without_rendering()
     for ax, _ in legend_overlaps(fig):
         loc = _clear_location(ax)
@@ -239,7 +254,6 @@ def save_figure(fig: Any, stem: Path, formats: Sequence[str] = ("png", "svg")) -
         else:
             leg.set_bbox_to_anchor((1.01, 1.0), transform=ax.transAxes)
             leg.set_loc("upper left")
-    return [atomic_savefig(fig, Path(stem).with_suffix(f".{fmt}")) for fmt in formats]
 
 
 def plant_note(
