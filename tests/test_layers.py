@@ -1,9 +1,10 @@
 """Layers point down, as the README's "Layout" section lists them (bottom up): params,
 plant, observers, control, engine, analysis, runs, report, export, api, cli; beside them at
-the bottom pmsmlab.files, pmsmlab.errors, pmsmlab.packed, pmsmlab.outdir, pmsmlab.user_code
-and pmsmlab.compiling, which any layer may use. The engine drives controllers through the
-interface of control/base.py only. Checked on the imports of every module's source (also
-the ones inside functions); the table below is checked against that order and the README.
+the bottom pmsmlab.files, pmsmlab.errors, pmsmlab.packed, pmsmlab.outdir, pmsmlab.user_code,
+pmsmlab.compiling and pmsmlab.variants, which any layer may use. The engine drives
+controllers through the interface of control/base.py only. Checked on the imports of every
+module's source (also the ones inside functions); the table below is checked against that
+order and the README.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ ORDER = [
     "cli",
 ]
 #: Modules any layer may import.
-BOTTOM = ["files", "errors", "packed", "outdir", "user_code", "compiling"]
+BOTTOM = ["files", "errors", "packed", "outdir", "user_code", "compiling", "variants"]
 #: What each layer may import from pmsmlab (besides itself, files, errors and the package).
 ALLOWED = {
     "files": set(),
@@ -44,6 +45,8 @@ ALLOWED = {
     # the user's code told apart from pmsmlab's, and numba's compiling said (stdlib only)
     "user_code": set(),
     "compiling": set(),
+    # compiled variants of a function without the branches a run never takes
+    "variants": set(),
     "params": set(),
     "plant": {"params"},
     # the observers: settings, records and compiled steps on the plant's records
@@ -112,7 +115,7 @@ MODULES = sorted(p for p in SRC.rglob("*.py") if _layer(p))
 @pytest.mark.parametrize("path", MODULES, ids=[str(p.relative_to(SRC)) for p in MODULES])
 def test_imports_point_down(path: Path) -> None:
     layer = _layer(path)
-    ok = ALLOWED[layer] | {layer, "files", "errors", "packed", "user_code", "compiling"}
+    ok = ALLOWED[layer] | {layer, "files", "errors", "packed", "user_code", "compiling", "variants"}
     bad = {m for m in _imports(path) if m not in ok and m.split(".")[0] not in ok}
     assert not bad, f"{path.relative_to(SRC)} ({layer}) imports {sorted(bad)}"
 

@@ -99,7 +99,8 @@ def test_auto_takes_the_compiled_loop_and_env_forces_python(monkeypatch):
     )
     ctrl = make_controller("mpc-1")
     simulate(ctrl, tracking(t_end=0.01))
-    assert built == [type(ctrl).step_function]
+    assert built == [ctrl.compiled_function()]  # the step's code, its record's branches
+    assert built[0].py_func.__code__ is type(ctrl).step_function.py_func.__code__
     monkeypatch.setenv(ENGINE_ENV, "python")
     simulate(ctrl, tracking(t_end=0.01))
     assert len(built) == 1

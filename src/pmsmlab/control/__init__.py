@@ -7,7 +7,8 @@
 - the cascaded PI (:mod:`.pi`) and its IMC design (:mod:`.pi_design`);
 - the cascade-free MPC (:mod:`.mpc`): its prediction model (:mod:`.mpc_model`, the exact
   one in :mod:`.prediction`), the first increment of its optimum (:mod:`.mpc_increment`),
-  the delay-compensated variant (:mod:`.mpc_delay`) and the constrained one on DAQP
+  its step compiled for its coefficients' branches (:mod:`.mpc_variants`), the
+  delay-compensated variant (:mod:`.mpc_delay`) and the constrained one on DAQP
   (:mod:`.mpc_qp`, its QP in :mod:`.mpc_qp_build`, the hexagon in :mod:`.constraints`);
 - the open-loop voltage source (:mod:`.open_loop`);
 - the drive's limits and the current reference: MTPA (:mod:`.mtpa`), the steady state and

@@ -58,7 +58,7 @@ from pmsmlab.params import (
 from pmsmlab.plant import kernel
 from pmsmlab.plant import sensors as sensor_models
 from pmsmlab.plant.dynamometer import shaft_torque
-from pmsmlab.plant.paths import kernel_for, path_of
+from pmsmlab.plant.paths import kernel_for, path_of, specialized
 from pmsmlab.plant.state import STATE_DTYPE, as_state, initial_state
 
 __all__ = ["initial_state", "simulate"]
@@ -299,7 +299,8 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage, pat
     """The loop for this run and what it passes to the step: ``(loop, c, s, compiled)``
     (``compiled`` the :class:`CompiledStep` run, or None): the compiled loop with the
     controller's compiled step where there is one (and the load is not a Python callable),
-    else the interpreted one calling ``controller.step``."""
+    else the interpreted one calling ``controller.step``; either with the kernel of the
+    plant's ``path`` (:mod:`pmsmlab.plant.paths`)."""
     compiled = controller.compiled_step()
     callable_load = scenario.load.func is not None
     interpreted = engine == "python" or (
@@ -328,10 +329,8 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage, pat
     else:
         plant = kernel_for(path)
         fns = {
-            "period_step": kernel.specialized(x, p, steps, fine, log, plant.period_step),
-            "exact_switched_step": kernel.specialized(
-                x, p, steps, fine, log, plant.exact_switched_step
-            ),
+            "period_step": specialized(x, p, steps, fine, log, plant.period_step),
+            "exact_switched_step": specialized(x, p, steps, fine, log, plant.exact_switched_step),
             "exact_switched": lambda p: bool(kernel.exact_switched(p)),
         }
     sensed, rec, s_state, noise, measured = sens

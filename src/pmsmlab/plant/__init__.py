@@ -8,5 +8,6 @@
 - the compiled plant (:mod:`.kernel`: one control period) on named parameter and state
   records (:mod:`.records`, :mod:`.state`), with two interval integrators: RK4
   (:mod:`.rk4`) and the exact one (:mod:`.exact`, its switched period in one call in
-  :mod:`.exact_period`, on :mod:`.collocation` and :mod:`.series`).
+  :mod:`.exact_period`, on :mod:`.collocation` and :mod:`.series`), compiled per run for
+  the branches its record takes (:mod:`.paths`).
 """

@@ -428,37 +428,6 @@ def exact_switched_step(k, v_d, v_q, x, p, steps, fine, log, row):
     return _finish(s, p, OVERMODULATION if limited else 0)
 
 
-def specialized(x, p, steps, fine, log, fn=None):
-    """:func:`period_step` (or ``fn``, another function of the same arguments) compiled for
-    the types of these arguments, as a callable that skips numba's per-call dispatch.
-
-    The dispatcher types every argument on every call, so an interpreted loop resolves the
-    overload once per run and calls its entry point. Call it with
-    arguments of exactly these types (``k, row`` ints, ``v_d, v_q`` floats, ``p`` packed).
-
-    Parameters
-    ----------
-    x, p, steps, fine, log
-        As for :func:`period_step`.
-    fn : numba dispatcher, optional
-        :func:`period_step` (default) or :func:`exact_switched_step`.
-    """
-    fn = period_step if fn is None else fn
-    arrays = (x, p, steps, fine, log)
-    key = (fn.__name__, *((a.dtype, a.ndim, a.flags.c_contiguous) for a in arrays))
-    entry = _ENTRIES.get(key)
-    if entry is None:  # nb.typeof of a record array takes ~0.2 ms: once per layout
-        sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, *arrays, 0))
-        if sig not in fn.overloads:
-            fn.compile(sig)
-        entry = _ENTRIES[key] = fn.overloads[sig].entry_point
-    return entry
-
-
-#: Entry points by function name and the arrays' (dtype, ndim, C-contiguous).
-_ENTRIES: dict = {}
-
-
 def interpreted(user_load) -> types.SimpleNamespace:
     """The same kernel, run by the Python interpreter, with ``user_load(t, w_m)`` (N m)
     added to the load torque — for loads that are arbitrary Python callables.

@@ -8,18 +8,20 @@ its callees are compiled (and re-optimized by LLVM in every caller) whatever the
 
 A *path* names the branches one record takes, ``"<modulation>-<integrator>"`` (e.g.
 ``"switched-rk4"``, :func:`path_of`). :func:`kernel_for` rebuilds the kernel's branching
-functions (:data:`pmsmlab.plant.kernel.PATH_FUNCTIONS`) from their own code with the
-flags (:data:`pmsmlab.plant.kernel.PATH_FLAGS`) of the other branches false: numba prunes
-a branch on a false constant before typing, so only the path's callees are compiled, and
-the branches kept are the same operations in the same order (the same bits). Each
-variant is compiled with ``cache=True`` under its own name (``period_step__switched_rk4``),
-so numba's cache finds it again in another process.
+functions (:data:`pmsmlab.plant.kernel.PATH_FUNCTIONS`) with the flags
+(:data:`pmsmlab.plant.kernel.PATH_FLAGS`) of the other branches false
+(:func:`pmsmlab.variants.rebuild`): only the path's callees are compiled, the branches kept
+are the same operations in the same order (the same bits), and each variant is cached
+under its own name (``period_step__switched_rk4``). The engine's loop is compiled with its
+run's path (:func:`pmsmlab.engine.loop.compiled_loop`).
 """
 
 from __future__ import annotations
 
 import types
 from typing import Any
+
+import numba as nb
 
 from pmsmlab.plant import kernel
 from pmsmlab.variants import rebuild
@@ -112,6 +114,37 @@ def period_step_for(record: Any):
         The plant record (unpacked).
     """
     return kernel_for(path_of(record)).period_step
+
+
+def specialized(x, p, steps, fine, log, fn):
+    """``fn`` (a path's :func:`pmsmlab.plant.kernel.period_step` or
+    :func:`pmsmlab.plant.kernel.exact_switched_step`) compiled for the types of these
+    arguments, as a callable that skips numba's per-call dispatch.
+
+    The dispatcher types every argument on every call, so an interpreted loop resolves the
+    overload once per run and calls its entry point. Call it with
+    arguments of exactly these types (``k, row`` ints, ``v_d, v_q`` floats, ``p`` packed).
+
+    Parameters
+    ----------
+    x, p, steps, fine, log
+        As for :func:`pmsmlab.plant.kernel.period_step`.
+    fn : numba dispatcher
+        The function (:func:`kernel_for`).
+    """
+    arrays = (x, p, steps, fine, log)
+    key = (fn.__name__, *((a.dtype, a.ndim, a.flags.c_contiguous) for a in arrays))
+    entry = _ENTRIES.get(key)
+    if entry is None:  # nb.typeof of a record array takes ~0.2 ms: once per layout
+        sig = tuple(nb.typeof(a) for a in (0, 0.0, 0.0, *arrays, 0))
+        if sig not in fn.overloads:
+            fn.compile(sig)
+        entry = _ENTRIES[key] = fn.overloads[sig].entry_point
+    return entry
+
+
+#: Entry points by function name and the arrays' (dtype, ndim, C-contiguous).
+_ENTRIES: dict = {}
 
 
 #: The variants built in this process, by path.

@@ -317,7 +317,7 @@ def compiled(
 ):
     """:func:`sample` and :func:`command` compiled for these arguments, as callables that
     skip numba's per-call dispatch (typing the records costs microseconds a call, more than
-    the work; see :func:`pmsmlab.plant.kernel.specialized`). Call them with ints for ``k``
+    the work; see :func:`pmsmlab.plant.paths.specialized`). Call them with ints for ``k``
     and floats for the voltages.
 
     Parameters
