@@ -27,7 +27,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg import expm
 
 from pmsmlab.params.motor import Motor
 
@@ -193,6 +192,8 @@ def sampled_steady_state(
     F[2, 3], F[3, 2] = w, -w
     F[4, [0, 5]] = [1.0, w]
     F[5, [1, 4]] = [1.0, -w]
+    from scipy.linalg import expm  # heavy (0.4 s): imported by the analyses that use it
+
     P = expm(F * T_s)
     I = np.array([i_d, i_q])
     # i(T_s) = P_ii I + P_iv v0 + P_i1 = I

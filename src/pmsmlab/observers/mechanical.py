@@ -27,7 +27,6 @@ from typing import ClassVar, NamedTuple
 import control
 import numba as nb
 import numpy as np
-from scipy.linalg import expm
 
 from pmsmlab.observers.base import ObserverSettings, check_rate, wrap
 from pmsmlab.observers.linear import ErrorDynamics
@@ -100,6 +99,8 @@ def _model(motor: Motor, T_s: float) -> tuple[np.ndarray, np.ndarray]:
     F = np.zeros((4, 4))  # [θ_e, ω_m, T_L, T_e]
     F[0, 1] = motor.n_p
     F[1, 1:4] = [-motor.B_m / motor.J, -1.0 / motor.J, 1.0 / motor.J]
+    from scipy.linalg import expm  # heavy (0.4 s): imported by the analyses that use it
+
     P = expm(F * T_s)
     return P[0:3, 0:3], P[0:3, 3]
 
