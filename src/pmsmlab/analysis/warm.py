@@ -15,35 +15,32 @@ from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
 from pmsmlab.packed import pack
-from pmsmlab.params import InverterParams, MechanicsParams, MotorParams, SimulationParams
+from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant.paths import period_step_for
 from pmsmlab.plant.records import load_record, plant_record
 from pmsmlab.plant.state import STATE_DTYPE, initial_state
 
 
 def warm() -> None:
-    """One period of the plant (both modulations and shafts, each its path's kernel:
-    :mod:`pmsmlab.plant.paths`), and two periods of the engine's loop compiled with the PI
-    and with the MPC."""
+    """One period of the paper's plant in both modulations (each its path's kernel:
+    :mod:`pmsmlab.plant.paths`; another plant's path is compiled or loaded by the first
+    worker that runs it), and two periods of the engine's loop compiled with the PI and
+    with the MPC."""
     motor, inv = MotorParams(), InverterParams()
     steps = np.array([[np.inf], [np.nan]])
-    shafts = (None, MechanicsParams(J_L=0.1, K_sh=1e3))
     for modulation in ("switched", "average"):
-        for mech in shafts:
-            p = plant_record(
-                motor, inv, SimulationParams(modulation=modulation), load_record(), mech
-            )
-            period_step_for(p)(
-                0,
-                0.0,
-                0.0,
-                initial_state(),
-                pack(p),
-                steps,
-                np.zeros((7, 4)),
-                np.zeros(1, dtype=STATE_DTYPE),
-                0,
-            )
+        p = plant_record(motor, inv, SimulationParams(modulation=modulation), load_record())
+        period_step_for(p)(
+            0,
+            0.0,
+            0.0,
+            initial_state(),
+            pack(p),
+            steps,
+            np.zeros((7, 4)),
+            np.zeros(1, dtype=STATE_DTYPE),
+            0,
+        )
     for name in ("pi-1", "mpc-1"):  # the compiled loops of the two controllers
         simulate(make_controller(name), tracking(t_end=2 * inv.T_s), progress=False)
 
