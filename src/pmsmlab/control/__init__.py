@@ -7,6 +7,7 @@
 - the cascaded PI (:mod:`.pi`) and its IMC design (:mod:`.pi_design`);
 - the cascade-free MPC (:mod:`.mpc`): its prediction model (:mod:`.mpc_model`, the exact
   one in :mod:`.prediction`), the first increment of its optimum (:mod:`.mpc_increment`),
+  its step compiled for its coefficients' branches (:mod:`.mpc_variants`),
   the delay-compensated variant (:mod:`.mpc_delay`) and the constrained one on DAQP
   (:mod:`.mpc_qp`, its QP's data and build in :mod:`.mpc_qp_build`, its compiled step in
   :mod:`.mpc_qp_step` calling DAQP's C through :mod:`.daqp_c`, the hexagon in
