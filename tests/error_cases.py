@@ -433,11 +433,6 @@ CASES: list[Case] = [
     Case(f"{EN} --check-points=-1", 2, "--check-points: must be >= 0, got -1"),
     Case(f"{EN} --t-end=0.5", 2, "--t-end: must leave the averaging window after the"),
     Case("envelope --quiet --serial --controllers pi-1,nope", 2, "controller: unknown 'nope'"),
-    Case(
-        "export --controller pi-2 --motor motulator-ipmsm-2kw --out x",
-        2,
-        "pi.fw: export has no C template for field weakening yet",
-    ),
 ]
 
 #: The user's controllers of the cases above: each hook of the interface raising.

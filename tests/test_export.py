@@ -11,7 +11,6 @@ from compilers import needs_host_cc
 
 from pmsmlab.api import InverterParams, MotorParams, make_controller, simulate, tracking
 from pmsmlab.control.defaults import paper_options
-from pmsmlab.export.generate import render
 from pmsmlab.export.pil import PILController, pil_controller, pil_reference
 from pmsmlab.params import SalientMotorParams
 from pmsmlab.plant.kernel import modulator_angle
@@ -38,9 +37,8 @@ def _case(name: str, salient: bool = False):
 
 
 def _options(name: str, salient: bool) -> dict:
-    """The paper's settings on the salient variant too: off the paper's motor the defaults
-    are the round voltage limit, field weakening and (MPC) the exact model, which have no C
-    template yet (the refusal is tested below)."""
+    """The paper's settings on the salient variant too (the drive defaults off the paper's
+    motor, the round limit, field weakening and the exact model, are tests/test_export_fw.py's)."""
     return paper_options(name) if salient else {}
 
 
@@ -160,29 +158,3 @@ def test_pil_reference_names_a_module_factory():
     ctrl = make_controller("pmsmlab.export.pil:pil_pi_1_single", motor, inverter, N=8)
     assert isinstance(ctrl, PILController) and ctrl.export.precision == "single"
     assert ctrl.describe()["pil"]["precision"] == "single"
-
-
-def test_exact_prediction_is_refused():
-    from pmsmlab.errors import ParameterError
-
-    ctrl = make_controller("mpc-1", prediction="exact")
-    with pytest.raises(ParameterError, match="mpc.prediction"):
-        render(ctrl, InverterParams())
-
-
-@pytest.mark.parametrize(
-    ("name", "options", "field"),
-    [
-        ("pi-2", {}, "pi.fw"),  # off the paper's motor: field weakening by default
-        ("pi-2", {"fw": "off"}, "pi.v_max"),  # and the round voltage limit
-        ("mpc-1", {"prediction": "euler", "fw": "off"}, "mpc.v_max"),
-        ("mpc-1c", {"prediction": "euler"}, "mpc.fw"),
-    ],
-)
-def test_what_has_no_c_template_is_refused_by_name(name, options, field):
-    from pmsmlab.errors import ParameterError
-
-    motor, inverter = _case(name, salient=True)
-    ctrl = make_controller(name, motor, inverter, **options)
-    with pytest.raises(ParameterError, match=field.replace(".", r"\.")):
-        render(ctrl, inverter)

@@ -44,6 +44,23 @@ FW_CODES = {"off": FW_OFF, "voltage": FW_VOLTAGE, "feedforward": FW_FEEDFORWARD,
 #: (whose command moves more from sample to sample).
 FW_HEADROOM = 1e-3
 MPC_FW_HEADROOM = 2e-2
+#: A reference's torque counts as cut by a limit when it is below the demand by more than
+#: this fraction (:func:`cascade_reference`).
+TORQUE_CUT_TOL = 1e-9
+
+
+@nb.njit(cache=True, inline="always")
+def magnitude(x: float, y: float) -> float:
+    """``sqrt(x² + y²)``, the magnitude of a dq vector as the field-weakening laws take it
+    (the exported C computes the same operations: its math is ``sqrt``, ``sin``, ``cos``
+    only, no ``hypot``, whose last bit differs).
+
+    Parameters
+    ----------
+    x, y : float
+        The components (V, or Ω for the impedance ``R + j ω_r L_d``).
+    """
+    return math.sqrt(x * x + y * y)
 
 
 @nb.njit(cache=True, inline="always")
@@ -135,7 +152,7 @@ def fw_gain(w_fw: float, w_r: float, m: DriveModel) -> float:
     m : DriveModel
         The model.
     """
-    return w_fw / math.hypot(m.R, w_r * m.L_d)
+    return w_fw / magnitude(m.R, w_r * m.L_d)
 
 
 @nb.njit(cache=True)
@@ -181,7 +198,7 @@ def cascade_reference(
         delta_min = 0.0
         i_d, i_q = mtpa_limited(T_ref, m)
     T = steady_torque(i_d, i_q, m)
-    return i_d, i_q, delta_min, abs(T) < abs(T_ref) * (1.0 - 1e-9)
+    return i_d, i_q, delta_min, abs(T) < abs(T_ref) * (1.0 - TORQUE_CUT_TOL)
 
 
 @nb.njit(cache=True)

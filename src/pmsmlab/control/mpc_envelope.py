@@ -17,8 +17,6 @@ steps call around their increment; :class:`pmsmlab.control.mpc_qp.ConstrainedMPC
 
 from __future__ import annotations
 
-import math
-
 import numba as nb
 import numpy as np
 
@@ -28,6 +26,7 @@ from pmsmlab.control.envelope_control import (
     FW_VOLTAGE,
     fw_step,
     limit_round,
+    magnitude,
     mpc_id_reference,
 )
 from pmsmlab.control.operating_limits import DriveModel
@@ -78,7 +77,7 @@ def limit_command(c, s, v_d, v_q, w_m, delta_min):
     """
     if c.fw == FW_VOLTAGE:
         s.x_fw = fw_step(
-            s.x_fw, math.hypot(v_d, v_q), c.w_fw, c.drive.n_p * w_m, c.T_s, delta_min, c.drive
+            s.x_fw, magnitude(v_d, v_q), c.w_fw, c.drive.n_p * w_m, c.T_s, delta_min, c.drive
         )
     if c.round:
         vd, vq, cd, cq = limit_round(v_d, v_q, c.v_max)
@@ -134,4 +133,4 @@ def free_weight(lam_id: float, v_prev: np.ndarray, U_ref: float) -> float:
     U_ref : float
         The regulated voltage (V).
     """
-    return lam_id * (FREE_WEIGHT if math.hypot(v_prev[0], v_prev[1]) >= U_ref else 1.0)
+    return lam_id * (FREE_WEIGHT if magnitude(v_prev[0], v_prev[1]) >= U_ref else 1.0)

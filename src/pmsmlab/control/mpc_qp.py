@@ -56,7 +56,13 @@ from pmsmlab.control.constraints import (
     polygon_bound,
     polygon_rows,
 )
-from pmsmlab.control.envelope_control import FW_FREE, FW_HEADROOM, FW_VOLTAGE, fw_step
+from pmsmlab.control.envelope_control import (
+    FW_FREE,
+    FW_HEADROOM,
+    FW_VOLTAGE,
+    fw_step,
+    magnitude,
+)
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
@@ -366,7 +372,7 @@ class ConstrainedMPC(MPC):
         )
         z, iters, lam = self._solve()
         if law == FW_VOLTAGE and z is not None:
-            v = math.hypot(self._v_d + z[1], self._v_q + z[2])
+            v = magnitude(self._v_d + z[1], self._v_q + z[2])
             self._x_fw = fw_step(self._x_fw, v, self.w_fw, w_r, self.T_s, delta_min, drive)
         return self._record(k, z, iters, lam, i_d, i_q, w_m)
 

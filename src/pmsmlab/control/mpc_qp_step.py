@@ -31,7 +31,7 @@ import numpy as np
 
 from pmsmlab.control import daqp_c
 from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED, CompiledStep
-from pmsmlab.control.envelope_control import FW_FREE, FW_VOLTAGE, fw_step
+from pmsmlab.control.envelope_control import FW_FREE, FW_VOLTAGE, fw_step, magnitude
 from pmsmlab.control.mpc import references
 from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_model import augmented_model, discrete_model_dq
@@ -234,7 +234,7 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
         v_d = h[0, 0] + z[1]
         v_q = h[0, 1] + z[2]
         if mc.fw == FW_VOLTAGE:
-            v = np.hypot(v_d, v_q)
+            v = magnitude(v_d, v_q)
             st.x_fw = fw_step(st.x_fw, v, mc.w_fw, w_r, mc.T_s, delta_min, mc.drive)
     for r in range(h.shape[0] - 1, 0, -1):
         h[r, 0] = h[r - 1, 0]

@@ -43,6 +43,7 @@ from pmsmlab.control.envelope_control import (
     cascade_reference,
     fw_gain,
     fw_step,
+    magnitude,
     pi_pair_round,
 )
 from pmsmlab.control.operating_limits import DriveModel, steady_torque
@@ -100,7 +101,7 @@ def envelope_cascade(c, s, i_d, i_q, w_m, w_ref_k):
     if not ((lim_w or limited or clipped) and e_w * u_free > 0.0):
         s.x_w = s.x_w + c.kit_w * e_w
     if c.fw == FW_VOLTAGE:
-        s.x_fw = fw_step(s.x_fw, math.hypot(u_d, u_q), c.w_fw, w_r, c.T_s, delta_min, m)
+        s.x_fw = fw_step(s.x_fw, magnitude(u_d, u_q), c.w_fw, w_r, c.T_s, delta_min, m)
     s.i_q_ref = i_q_ref
     s.i_d_ref = i_d_ref
     return v_d, v_q, (LIMIT_CURRENT if lim_w or limited else 0) | (LIMIT_VOLTAGE if clipped else 0)

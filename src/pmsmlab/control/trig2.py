@@ -56,12 +56,16 @@ def _trig2_curvature(theta, a1, b1, a2, b2):
     )
 
 
+#: Where :func:`trig2_roots`' Newton iteration stops: a step (or bracket) below this (rad).
+TRIG2_TOL = 1e-15
+
+
 @nb.njit(cache=True)
 def _bracketed_root(lo, hi, g_lo, a0, a1, b1, a2, b2, slope):
     """The root in ``[lo, hi]`` of ``g`` (``slope`` False) or of ``g'`` (True), whose values
     at the ends have opposite signs (``g_lo`` at ``lo``): Newton's method kept inside the
     bracket (a bisection step where Newton would leave it or converge slower than halving),
-    until the step is below 1e-15 rad."""
+    until the step is below :data:`TRIG2_TOL`."""
     x = 0.5 * (lo + hi)
     dx_old = hi - lo
     for _ in range(100):
@@ -82,7 +86,7 @@ def _bracketed_root(lo, hi, g_lo, a0, a1, b1, a2, b2, slope):
             step = x - x_new
         dx_old = step
         x = x_new
-        if abs(step) <= 1e-15 or hi - lo <= 1e-15:
+        if abs(step) <= TRIG2_TOL or hi - lo <= TRIG2_TOL:
             return x
     return x
 
@@ -105,7 +109,7 @@ def _store(r, n, x):
 TRIG2_CELLS = 32
 #: ``cos θ_k, sin θ_k`` of the scan's cell ends ``θ_k = −π + 2πk/TRIG2_CELLS`` (constants
 #: of the compiled code).
-_SCAN = np.array(
+TRIG2_SCAN = np.array(
     [
         [math.cos(-math.pi + 2.0 * math.pi * k / TRIG2_CELLS) for k in range(TRIG2_CELLS + 1)],
         [math.sin(-math.pi + 2.0 * math.pi * k / TRIG2_CELLS) for k in range(TRIG2_CELLS + 1)],
@@ -116,7 +120,7 @@ _SCAN = np.array(
 @nb.njit(cache=True, inline="always")
 def _scan_point(k, a0, a1, b1, a2, b2):
     """``g`` and ``g'`` at the scan's ``k``-th cell end, from the tabulated cosine and sine."""
-    c, s = _SCAN[0, k], _SCAN[1, k]
+    c, s = TRIG2_SCAN[0, k], TRIG2_SCAN[1, k]
     c2, s2 = c * c - s * s, 2.0 * s * c
     return (
         a0 + a1 * c + b1 * s + a2 * c2 + b2 * s2,

@@ -13,18 +13,28 @@ What each family's mapping holds (SI units; booleans as 0/1):
 
 - ``pi`` (:class:`~pmsmlab.control.pi.CascadedPI`): every field of ``PICoefficients``
   (the three PIs' ``kpe_*, kit_*``, the limits ``i_q_max`` (A) and ``v_max`` (V), the
-  ``mtpa`` and ``feedforward`` switches and the motor terms they use), plus the Newton
-  tolerance ``mtpa_tol`` and iteration limit ``mtpa_max_iter`` of the MTPA solve the step
-  calls (its defaults).
+  ``mtpa`` and ``feedforward`` switches and the motor terms they use, the round limit
+  ``round`` with ``U_max`` (V), the field-weakening law ``fw`` with its bandwidth ``w_fw``
+  (rad/s)).
 - ``mpc`` (:class:`~pmsmlab.control.mpc.MPC`, :class:`~pmsmlab.control.mpc_delay.
   DelayCompensatedMPC`): every field of ``MPCCoefficients`` (the motor, ``T_s``, the
-  weights, ``N, M``, ``v_max``, ``preview``, ``mtpa`` with ``lambda_m`` and ``dL``), and
-  ``delay`` (1 for the delay-compensated law). The gain is not a constant: the model
-  depends on the measured speed and is rebuilt every sample, in C as in Python.
+  weights, ``N, M``, ``v_max``, ``preview``, ``mtpa`` with ``lambda_m`` and ``dL``,
+  ``exact``, ``round``, ``fw``, ``w_fw``), and ``delay`` (1 for the delay-compensated law).
+  The gain is not a constant: the model depends on the measured speed and is rebuilt every
+  sample, in C as in Python.
 - ``mpc-qp`` (:class:`~pmsmlab.control.mpc_qp.ConstrainedMPC`): the ``mpc`` fields but
   ``v_max`` (the hexagon replaces the clip), the fields of ``QPConstants`` (``weights``,
   ``hex_b`` (V), ``poly``, ``poly_b`` (A)), the hexagon's normal angles ``hex_angles``
-  (rad), ``n_delay`` and ``n_sides``.
+  (rad), ``n_delay``, ``n_sides`` and the ``free`` law's weight fraction ``free_weight``.
+
+Every family also holds the reference generator's model, the record's nested
+``DriveModel`` as ``drive_R, drive_L_d, drive_L_q, drive_psi_f, drive_n_p, drive_I_max,
+drive_U_max`` (its ``U_max`` the voltage the field weakening regulates to), the Newton
+tolerance ``mtpa_tol`` and iteration limit ``mtpa_max_iter`` of the MTPA solve (its
+defaults), the tolerance ``inside`` of a point on a limit
+(:data:`pmsmlab.control.operating_limits.INSIDE`) and the fraction ``torque_cut_tol`` by
+which a reference's torque is below the demand when a limit cut it
+(:data:`pmsmlab.control.envelope_control.TORQUE_CUT_TOL`).
 """
 
 from __future__ import annotations
@@ -37,11 +47,13 @@ import numpy as np
 
 from pmsmlab.control.base import Controller
 from pmsmlab.control.constraints import HEX_NORMAL_ANGLES
-from pmsmlab.control.envelope_control import FW_CODES
+from pmsmlab.control.envelope_control import FW_CODES, TORQUE_CUT_TOL
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
+from pmsmlab.control.mpc_envelope import FREE_WEIGHT
 from pmsmlab.control.mpc_qp import ConstrainedMPC
 from pmsmlab.control.mtpa import mtpa_solve
+from pmsmlab.control.operating_limits import INSIDE
 from pmsmlab.control.pi import CascadedPI
 from pmsmlab.errors import ParameterError
 
@@ -76,9 +88,6 @@ class ExportSpec:
         How many reference samples it reads (``w_ref[k+ref_offset ...]``).
     n_state : int
         Length of the controller's state vector (``get_state``).
-    n_pass : int
-        Its last entries that the C keeps as set without using them (the field
-        weakening's state, the law being off in an export).
     """
 
     family: str
@@ -87,12 +96,18 @@ class ExportSpec:
     ref_offset: int = 0
     n_ref: int = 1
     n_state: int = 0
-    n_pass: int = 0
+
+    @property
+    def fw_law(self) -> str:
+        """The field-weakening law's setting name (``"off"``, ``"voltage"``, ...)."""
+        code = self.constants["fw"]
+        return next(k for k, v in FW_CODES.items() if v == code)
 
 
 def record_constants(record: Any) -> dict[str, Any]:
     """The fields of a coefficient record as a mapping, booleans as 0/1 and numbers as
-    Python floats and ints (arrays kept).
+    Python floats and ints (arrays kept); a nested record's fields (the reference
+    generator's ``DriveModel``) as ``<field>_<its field>``.
 
     Parameters
     ----------
@@ -102,6 +117,7 @@ def record_constants(record: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name, value in record._asdict().items():
         if isinstance(value, tuple):  # a nested record (the reference generator's model)
+            out |= {f"{name}_{k}": v for k, v in record_constants(value).items()}
             continue
         if isinstance(value, bool | np.bool_):
             out[name] = int(value)
@@ -114,10 +130,17 @@ def record_constants(record: Any) -> dict[str, Any]:
     return out
 
 
-def _mtpa_defaults() -> tuple[float, int]:
-    """Newton tolerance and iteration limit of the MTPA solve the PI calls (its defaults)."""
+def _shared(record: Any) -> dict[str, Any]:
+    """``record``'s fields (:func:`record_constants`) with the constants every family's
+    reference generator reads: the MTPA solve's Newton tolerance and iteration limit (its
+    defaults) and :data:`~pmsmlab.control.operating_limits.INSIDE`."""
     params = inspect.signature(getattr(mtpa_solve, "py_func", mtpa_solve)).parameters
-    return float(params["tol"].default), int(params["max_iter"].default)
+    return record_constants(record) | {
+        "mtpa_tol": float(params["tol"].default),
+        "mtpa_max_iter": int(params["max_iter"].default),
+        "inside": float(INSIDE),
+        "torque_cut_tol": float(TORQUE_CUT_TOL),
+    }
 
 
 def pi_constants(ctrl: CascadedPI) -> ExportSpec:
@@ -128,11 +151,7 @@ def pi_constants(ctrl: CascadedPI) -> ExportSpec:
     ctrl : CascadedPI
         Built by the registry (``pi-1``, ``pi-2``).
     """
-    _check_clip(ctrl.coef, "pi")
-    tol, max_iter = _mtpa_defaults()
-    constants = record_constants(ctrl.coef) | {"mtpa_tol": tol, "mtpa_max_iter": max_iter}
-    n_state = len(ctrl.get_state())
-    return ExportSpec("pi", ctrl.name, constants, 0, 1, n_state, n_pass=n_state - 4)
+    return ExportSpec("pi", ctrl.name, _shared(ctrl.coef), 0, 1, len(ctrl.get_state()))
 
 
 def mpc_constants(ctrl: MPC) -> ExportSpec:
@@ -144,15 +163,11 @@ def mpc_constants(ctrl: MPC) -> ExportSpec:
         ``mpc-1``, ``mpc-2`` (:class:`~pmsmlab.control.mpc.MPC`) or ``mpc-1d``, ``mpc-2d``
         (:class:`~pmsmlab.control.mpc_delay.DelayCompensatedMPC`).
     """
-    _check_euler(ctrl)
-    _check_clip(ctrl.coef, "mpc")
     delay = isinstance(ctrl, DelayCompensatedMPC)
-    constants = record_constants(ctrl.coef) | {"delay": int(delay)}
+    constants = _shared(ctrl.coef) | {"delay": int(delay)}
     offset = (2 if delay else 1) if ctrl.use_preview else 0
     n_ref = ctrl.N if ctrl.use_preview else 1
-    n_state = len(ctrl.get_state())
-    n_pass = n_state - (8 if delay else 6)
-    return ExportSpec("mpc", ctrl.name, constants, offset, n_ref, n_state, n_pass)
+    return ExportSpec("mpc", ctrl.name, constants, offset, n_ref, len(ctrl.get_state()))
 
 
 def qp_constants(ctrl: ConstrainedMPC) -> ExportSpec:
@@ -163,48 +178,17 @@ def qp_constants(ctrl: ConstrainedMPC) -> ExportSpec:
     ctrl : ConstrainedMPC
         ``mpc-1c`` or ``mpc-2c``.
     """
-    _check_euler(ctrl)
-    _check_fw_off(ctrl.coef, "mpc")
-    constants = record_constants(ctrl.coef)
+    constants = _shared(ctrl.coef)
     del constants["v_max"]  # the hexagon replaces the clip (the record holds +inf)
     constants |= record_constants(ctrl.qp) | {
         "hex_angles": np.array(HEX_NORMAL_ANGLES, dtype=float),
         "n_delay": ctrl.n_delay,
         "n_sides": ctrl.n_sides,
+        "free_weight": float(FREE_WEIGHT),
     }
     offset = 1 + ctrl.n_delay if ctrl.use_preview else 0
     n_ref = ctrl.N if ctrl.use_preview else 1
-    n_state = len(ctrl.get_state())
-    n_pass = n_state - (2 * (ctrl.n_delay + 1) + 4)
-    return ExportSpec("mpc-qp", ctrl.name, constants, offset, n_ref, n_state, n_pass)
-
-
-def _check_fw_off(coef: Any, prefix: str) -> None:
-    if coef.fw != FW_CODES["off"]:
-        law = next(k for k, v in FW_CODES.items() if v == coef.fw)
-        raise ParameterError(
-            f"{prefix}.fw",
-            f"export has no C template for field weakening yet, got {law!r} (give fw off)",
-        )
-
-
-def _check_clip(coef: Any, prefix: str) -> None:
-    _check_fw_off(coef, prefix)
-    if coef.round:
-        raise ParameterError(
-            f"{prefix}.v_max",
-            "export has a C template for the per-axis clip |v_d|, |v_q| <= v_max only, not "
-            "yet for the round limit |v| <= U_max with d-axis priority (give --v-max, e.g. "
-            "the paper's 200 V)",
-        )
-
-
-def _check_euler(ctrl: MPC) -> None:
-    if ctrl.coef.exact:
-        raise ParameterError(
-            "mpc.prediction",
-            f"export supports the Euler prediction model only, got {ctrl.prediction!r}",
-        )
+    return ExportSpec("mpc-qp", ctrl.name, constants, offset, n_ref, len(ctrl.get_state()))
 
 
 def export_spec(ctrl: Controller) -> ExportSpec:

@@ -28,6 +28,7 @@ import jinja2
 import numpy as np
 
 from pmsmlab.control.base import Controller
+from pmsmlab.control.trig2 import TRIG2_CELLS, TRIG2_SCAN, TRIG2_TOL
 from pmsmlab.errors import ParameterError
 from pmsmlab.export.constants import ExportSpec, export_spec
 from pmsmlab.plant.transforms import SQRT3
@@ -39,8 +40,8 @@ DAQP_DIR = Path(__file__).with_name("daqp")
 DAQP_VERSION = "0.11.0"
 
 _STATE_DOC = {
-    "pi": "[x_w, x_d, x_q, i_q*, x_fw, i_d*]: the three integrator states, the last i_q* (A) "
-    "and the field weakening's two (kept as set: no field weakening here).",
+    "pi": "[x_w, x_d, x_q, i_q*, x_fw, i_d*]: the three integrator states, the last i_q* (A), "
+    "the voltage law's Delta i_d (A) and the last i_d* of the round-limit cascade (A).",
     "mpc": "[v_d(k-1), v_q(k-1), i_d(k-1), i_q(k-1), w_m(k-1), started, x_fw].",
     "mpc-delay": "[v_d(k-1), v_q(k-1), v_d(k-2), v_q(k-2), i_d(k-1), i_q(k-1), w_m(k-1), "
     "started, x_fw].",
@@ -153,11 +154,76 @@ def _environment(precision: str) -> jinja2.Environment:
     return env
 
 
+#: The functions of the reference generator's C (templates/envelope.c.j2) and what each
+#: needs besides itself ("drive": the model's constants, "min", "max": Python's min and max,
+#: "boundary": the voltage boundary, the roots of trig2 and the MTPV point).
+_NEEDS: dict[str, tuple[str, ...]] = {
+    "mtpa_i_d": (),
+    "mtpa_solve": ("mtpa_i_d",),
+    "steady_torque": ("drive",),
+    "mtpa_at_current": ("drive", "max"),
+    "mtpa_limited": ("mtpa_solve", "mtpa_at_current"),
+    "boundary": ("drive",),
+    "feedforward_reference": ("boundary", "steady_torque", "mtpa_solve", "mtpa_at_current"),
+    "fw_delta_min": ("mtpa_limited", "boundary", "min", "max"),
+    "fw_step": ("drive", "min", "max"),
+    "mpc_id_reference": ("cascade_reference", "steady_torque"),
+    "limit_round": ("min", "max"),
+    "drive": (),
+    "min": (),
+    "max": (),
+}
+#: What the reference generator calls per field-weakening law.
+_LAW_NEEDS = {
+    "feedforward": ("feedforward_reference",),
+    "voltage": ("fw_delta_min", "steady_torque"),
+    "off": ("mtpa_limited", "steady_torque"),
+}
+
+
+def needed_functions(spec: ExportSpec) -> frozenset[str]:
+    """The functions of the reference generator's C that the export of ``spec`` calls,
+    closed over their dependencies (a static function left unused is an error under
+    ``-Werror``).
+
+    Parameters
+    ----------
+    spec : ExportSpec
+        The controller's constants (``round``, ``fw``, ``mtpa``).
+    """
+    k = spec.constants
+    law = spec.fw_law
+    roots: list[str] = []
+    if spec.family == "pi":
+        if k["round"]:
+            roots += ["cascade_reference", "limit_round", "drive"]
+        elif k["mtpa"]:
+            roots.append("mtpa_solve")
+    else:
+        if law in ("voltage", "feedforward"):
+            roots += ["mpc_id_reference", "drive"]
+        if law == "free":
+            roots.append("drive")
+        if spec.family == "mpc" and k["round"]:
+            roots.append("limit_round")
+    if law == "voltage":
+        roots.append("fw_step")
+    need: set[str] = set()
+    while roots:
+        name = roots.pop()
+        if name in need:
+            continue
+        need.add(name)
+        roots += _LAW_NEEDS.get(law, ()) if name == "cascade_reference" else _NEEDS[name]
+    return frozenset(need)
+
+
 def _context(ctrl: Controller, spec: ExportSpec, precision: str, inverter: Any) -> dict:
     k = spec.constants
     family = spec.family
     doc = "mpc-delay" if family == "mpc" and k.get("delay") else family
-    tol = float(k.get("mtpa_tol", 0.0))
+    tol = float(k["mtpa_tol"])
+    need = needed_functions(spec)
     return {
         "name": spec.name,
         "family": family,
@@ -167,7 +233,18 @@ def _context(ctrl: Controller, spec: ExportSpec, precision: str, inverter: Any) 
         "ref_offset": spec.ref_offset,
         "n_ref": spec.n_ref,
         "n_state": spec.n_state,
-        "n_pass": spec.n_pass,
+        "fw_law": spec.fw_law,
+        "need": need,
+        "need_id_ref": "mpc_id_reference" in need,
+        "trig2_cells": TRIG2_CELLS,
+        "trig2_scan": TRIG2_SCAN.tolist(),
+        # the roots' Newton stops at Python's step in double, a few float ulps of pi in single
+        "trig2_tol": TRIG2_TOL if precision == "double" else 4.0 * 2.0**-23 * math.pi,
+        "pi": math.pi,
+        # a torque cut by a limit: Python's fraction in double; in single, float's rounding
+        # of the reference's torque (a few ulps) must not count as a cut
+        "torque_cut_tol": float(k["torque_cut_tol"]) if precision == "double" else 2.0**-16,
+        "mtpa_max_iter": int(k["mtpa_max_iter"]),
         "state_doc": _STATE_DOC[doc],
         "T_s": float(ctrl.T_s),  # type: ignore[attr-defined]
         "T_s_text": f"{float(ctrl.T_s):g}",  # type: ignore[attr-defined]
