@@ -139,6 +139,23 @@ def test_sweep_with_pil_measures_the_python_controllers_response(kind, controlle
             assert abs(float(a["phase_deg"]) - float(b["phase_deg"])) <= 0.5
 
 
+@needs_host_cc
+def test_field_weakened_stiffness_with_pil_is_the_python_controllers(tmp_path):
+    """PI-1 and MPC-1 with the drive defaults on the motulator IPMSM at 250 rad/s (1.6 p.u.,
+    the voltage law active): the compiled steps' stiffness within 0.05 dB and 0.5 deg of
+    the Python controllers' at 2, 6.3 and 20 Hz, in either precision (measured: equal to
+    every digit in double, 1.2e-4 dB and 3e-4 deg in single)."""
+    op = ["--motor", "motulator-ipmsm-2kw", "--speed", "250", "--load", "3"]
+    py = _sweep(tmp_path, "stiffness", "pi-1,mpc-1", op)
+    assert all(r["limiters"] == "voltage" for r in py)  # at the voltage limit: field-weakened
+    for precision in ("double", "single"):
+        pil = _sweep(tmp_path, "stiffness", "pi-1,mpc-1", [*op, "--pil", precision])
+        for a, b in zip(py, pil, strict=True):
+            assert b["controller"] == a["controller"] + "-PIL"
+            assert abs(float(a["stiffness_db"]) - float(b["stiffness_db"])) <= 0.05
+            assert abs(float(a["phase_deg"]) - float(b["phase_deg"])) <= 0.5
+
+
 @needs_arm
 def test_compare_with_cost_adds_cycles_flash_and_ram(tmp_path, capsys):
     pytest.importorskip("unicorn", reason="the cycle count needs unicorn")

@@ -112,6 +112,17 @@ class PILController(Controller):
         return self.python.linearize(i_d, i_q, w_m)
 
     @property
+    def fw_law(self) -> str:
+        """The Python controller's field-weakening law (the linear prediction's operating
+        point is the d current it settles to)."""
+        return str(getattr(self.python, "fw_law", "off"))
+
+    @property
+    def reference_model(self) -> Any:
+        """The Python controller's reference-generator model (``DriveModel``)."""
+        return self.python.reference_model  # type: ignore[attr-defined]
+
+    @property
     def stats(self) -> dict:
         """QP counters since the last reset: ``samples``, ``iterations``, ``max_iterations``
         and ``not_converged`` (steps flagged qp-failed)."""
