@@ -198,3 +198,31 @@ def test_pil_run_above_base_speed_equals_the_python_run(motor_name, name, opts, 
     r = simulate(pil, scenario, motor, inverter)
     assert r.status == py.status == "ok"
     assert worst(py, r) <= BAR[precision]
+
+
+@pytest.mark.parametrize("name", ["pi-1", "mpc-1d", "mpc-1c"])
+def test_pil_state_with_field_weakening_is_the_python_controllers(name):
+    """After 0.8 s of the ramp (the voltage law active from about 0.5 s): the state vector,
+    the law's Δi_d included, equals the Python controller's to rounding, and both step on
+    alike from a state set into them."""
+    motor = load_motor("motulator-ipmsm-2kw")
+    inverter = inverter_for(name)
+    scenario = ramp(motor, inverter, 2.0 * motor.w_rated, 7.0, 1.0, 0.8)
+    py = make_controller(name, motor, inverter)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        pil = pil_controller(name, motor, inverter, "double")
+    simulate(py, scenario, motor, inverter)
+    simulate(pil, scenario, motor, inverter)
+    s_py = py.get_state()
+    assert s_py[-1 if name != "pi-1" else 4] < -0.1  # x_fw: the voltage law has acted
+    scale = float(np.max(np.abs(s_py)))
+    np.testing.assert_allclose(pil.get_state(), s_py, rtol=0, atol=1e-9 * scale)
+    pil.set_state(s_py)
+    py.set_state(s_py)
+    np.testing.assert_array_equal(pil.get_state(), py.get_state())
+    py.theta_e = pil.theta_e = 0.3  # the angle of the next sample (the hexagon's)
+    w_ref = np.full(64, 250.0)
+    v_py = py.step(7, 1.0, 2.0, 240.0, w_ref)
+    v_pil = pil.step(7, 1.0, 2.0, 240.0, w_ref)
+    np.testing.assert_allclose(v_pil, v_py, rtol=1e-9, atol=1e-9)
