@@ -7,7 +7,7 @@ Run: ``.venv/bin/python benchmarks/export_cost.py [--clock-mhz 168] [--stride 10
 With ``--motor`` (a shipped motor) the controllers take that motor's defaults (on any motor
 but the paper's the drive defaults: round voltage limit, voltage-feedback field weakening,
 the exact prediction); ``--scenario fw-ramp`` ramps the speed to 2 p.u. over 1 s under 7 N m
-(the field weakening active, as in tests/test_export_fw.py), 2 s.
+(the field weakening active, as in tests/export/test_export_fw.py), 2 s.
 
 For each controller and precision: the export cross-compiled (arm-none-eabi-gcc -O2,
 hard float), the inputs of the 3 s tracking run (or the large-step run) recorded from the

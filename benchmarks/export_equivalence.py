@@ -14,7 +14,7 @@ controller x field-weakening law x prediction, on the motulator IPMSM (ramp to 2
 under 7 N m, at 4 kHz with the Euler model) and the Paderborn IPMSM (300 V link, 4 kHz,
 ramp to 1.8 p.u., 40 N m): the same measure, and how active the law is (the mean of
 ``i_d,MTPA(i_q) - i_d`` over the last 0.5 s as a fraction of ``I_max``; without a law, the
-share of samples on the round voltage limit). The scenarios are tests/test_export_fw.py's.
+share of samples on the round voltage limit). The scenarios are tests/export/test_export_fw.py's.
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ def main() -> None:
 
 
 #: (motor, prediction) -> (inverter options, top speed p.u., load N m, ramp s, end s): the
-#: runs of tests/test_export_fw.py
+#: runs of tests/export/test_export_fw.py
 RUNS = {
     ("motulator-ipmsm-2kw", "exact"): ({}, 2.0, 7.0, 1.0, 2.0),
     ("motulator-ipmsm-2kw", "euler"): ({"f_sw": 4000.0}, 2.0, 7.0, 1.0, 2.0),
