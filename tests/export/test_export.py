@@ -38,7 +38,8 @@ def _case(name: str, salient: bool = False):
 
 def _options(name: str, salient: bool) -> dict:
     """The paper's settings on the salient variant too (the drive defaults off the paper's
-    motor, the round limit, field weakening and the exact model, are tests/export/test_export_fw.py's)."""
+    motor, the round limit, field weakening and the exact model, are
+    tests/export/test_export_fw.py's)."""
     return paper_options(name) if salient else {}
 
 
