@@ -236,7 +236,8 @@ def load_controller_file(path: str | Path) -> dict[str, Any]:
         A missing or unreadable file, invalid TOML, no ``[controller]`` table, a key outside
         it, an unknown key or an invalid value (one line naming the file).
     """
-    from pmsmlab.control.settings import FAMILIES, option_names
+    from pmsmlab.control.settings import FAMILIES
+    from pmsmlab.control.settings_fields import option_names
     from pmsmlab.params.toml_io import read_toml
 
     known = sorted({n for cls in FAMILIES for n in option_names(cls)}, key=str.lower)

@@ -2,8 +2,9 @@
 
 - the interface every controller implements and the form of a compiled step over a named
   state record and coefficient record (:mod:`.base`), the settings dataclasses with every
-  default once (:mod:`.settings`), the names the command line offers and the user's
-  references (:mod:`.registry`, :mod:`.user_controller`);
+  default once (:mod:`.settings`, their fields in :mod:`.settings_fields`), the names the
+  command line offers and the user's references (:mod:`.registry`,
+  :mod:`.user_controller`);
 - the cascaded PI (:mod:`.pi`) and its IMC design (:mod:`.pi_design`);
 - the cascade-free MPC (:mod:`.mpc`): its prediction model (:mod:`.mpc_model`, the exact
   one in :mod:`.prediction`), the first increment of its optimum (:mod:`.mpc_increment`),

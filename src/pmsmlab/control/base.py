@@ -34,7 +34,7 @@ from typing import Any, ClassVar, NamedTuple
 import numba as nb
 import numpy as np
 
-from pmsmlab.control.settings import as_dict
+from pmsmlab.control.settings_fields import as_dict
 from pmsmlab.packed import floats_of, pack, set_floats
 
 #: ``flags`` bit: a voltage limiter (±v_max on v_d or v_q) clipped the output this step.

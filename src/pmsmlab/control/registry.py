@@ -30,8 +30,8 @@ from pmsmlab.control.settings import (
     MPCSettings,
     OpenLoopSettings,
     PISettings,
-    option_names,
 )
+from pmsmlab.control.settings_fields import option_names
 from pmsmlab.control.user_controller import build, canonical, is_reference, source_hash
 from pmsmlab.errors import ParameterError, PmsmlabError, PmsmlabWarning
 from pmsmlab.params import InverterParams, MotorParams, SalientMotorParams
@@ -402,7 +402,7 @@ def register(name: str, factory: Factory, *, settings: Any = None, replace: bool
         must be defined at the top level of an importable module.
     settings : dataclass instance, optional
         The controller's default settings (a frozen dataclass, best a
-        :class:`pmsmlab.control.settings.Settings` subclass, which validates its fields).
+        :class:`pmsmlab.control.settings_fields.Settings` subclass, which validates its fields).
         With it, ``make_controller`` refuses an option that is not one of its fields and
         calls the factory with every field; without it, the factory receives the options
         given.

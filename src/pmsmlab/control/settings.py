@@ -7,24 +7,19 @@ unknown option is an error), the command line generates its ``--w-ci`` ... flags
 fields and their metadata (help text, unit, flag name), and ``--controller-file FILE.toml``
 is checked against them. A new field is a new option everywhere.
 
-Each field's ``metadata`` holds ``help`` (one phrase), ``unit`` (SI, "" if none), ``check``
-(how the value is validated: ``positive``, ``non_negative``, ``finite``, ``horizon``,
-``fraction`` (or None), ``bool``, ``choice``, ``path``, ``optional_positive``: None or
-> 0, ``optional_non_negative``), optionally ``choices`` and ``flag`` (the
-command-line flag when it is not ``--`` + the name with dashes; several fields may share one
-flag, which then sets all of them, e.g. ``--gam-v``).
+Each field is an :func:`~pmsmlab.control.settings_fields.option`: its default, and the
+metadata the registry and the command line read and its validation follows
+(:mod:`pmsmlab.control.settings_fields`); its ``Settings`` base and ``option`` are
+imported from here too by a user's own settings class (docs/extending.md).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from dataclasses import dataclass
+from typing import ClassVar
 
+from pmsmlab.control.settings_fields import Settings, option
 from pmsmlab.errors import ParameterError
-from pmsmlab.params.plain import plain_dict
-from pmsmlab.params.validation import finite, non_negative, positive
 
 #: Speed-zero factor ``ω_z / (B_m/J)`` of the two PI presets (Table II).
 PI_PRESETS: dict[str, float] = {"pi-1": 6000.0, "pi-2": 300.0}
@@ -40,35 +35,6 @@ MPC_FW_LAWS = ("voltage", "feedforward", "off", "free")
 #: Default bandwidth of the voltage-feedback field weakening (rad/s): a fifth of the
 #: current loop's default 628 rad/s, twice the speed loop's 62.8 rad/s.
 W_FW = 125.0
-
-
-def option(
-    default: Any,
-    help: str,
-    unit: str = "",
-    check: str = "positive",
-    flag: str | None = None,
-    choices: tuple[str, ...] | None = None,
-) -> Any:
-    """A settings field with its default and the metadata the registry and CLI read.
-
-    Parameters
-    ----------
-    default : object
-        The default value (the paper's).
-    help : str
-        One phrase for ``--help`` and the docs.
-    unit : str
-        SI unit, "" for none.
-    check : str
-        Validation applied in ``__post_init__`` (module docstring).
-    flag : str, optional
-        Command-line flag when it is not ``--`` + the name with dashes.
-    choices : tuple of str, optional
-        Valid values of a ``choice`` field.
-    """
-    meta = {"help": help, "unit": unit, "check": check, "flag": flag, "choices": choices}
-    return field(default=default, metadata=meta)
 
 
 def check_horizons(N: int, M: int) -> None:
@@ -89,68 +55,6 @@ def check_horizons(N: int, M: int) -> None:
             "mpc.M",
             f"the control horizon must not exceed the prediction horizon N = {N}, got M = {M}",
         )
-
-
-def check_field(prefix: str, f: dataclasses.Field, value: Any) -> Any:
-    """``value`` of field ``f`` validated by its ``check`` metadata (numbers become float).
-
-    Parameters
-    ----------
-    prefix : str
-        The family's prefix for the error's field name (``"pi"`` -> ``pi.w_ci``).
-    f : dataclasses.Field
-        A field of a settings class.
-    value : object
-        The value given.
-
-    Raises
-    ------
-    ParameterError
-        The value's type or range is wrong (``pi.w_ci: must be > 0, got -1``).
-    """
-    name = f"{prefix}.{f.name}"
-    kind = f.metadata["check"]
-    if kind.startswith("optional_") or kind == "fraction":  # None allowed
-        if value is None:
-            return None
-        kind = kind.removeprefix("optional_")
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise ParameterError(name, f"must be true or false, got {value!r}")
-        return value
-    if kind == "choice":
-        choices = f.metadata["choices"]
-        if value not in choices:
-            raise ParameterError(name, f"must be one of {', '.join(choices)}, got {value!r}")
-        return value
-    if kind == "path":
-        if value is not None and not isinstance(value, str):
-            raise ParameterError(name, f"must be a file path (a string), got {value!r}")
-        return value
-    if kind == "horizon":
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ParameterError(name, f"must be a whole number >= 1, got {value!r}")
-        return value
-    if kind == "fraction":
-        value = non_negative(name, value)
-        if value >= 1.0:
-            raise ParameterError(name, f"must be in [0, 1), got {value:g}")
-        return value
-    checks = {"positive": positive, "non_negative": non_negative, "finite": finite}
-    return checks[kind](name, value)
-
-
-class Settings:
-    """Base of the settings dataclasses: ``__post_init__`` validates every field by its
-    ``check`` metadata (see :func:`option`). ``prefix`` names the family in error messages
-    (``pi`` -> ``pi.w_ci: must be > 0``), ``label`` in ``--help``."""
-
-    prefix: ClassVar[str] = "controller"
-    label: ClassVar[str] = "controller"
-
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
-            object.__setattr__(self, f.name, check_field(self.prefix, f, getattr(self, f.name)))
 
 
 @dataclass(frozen=True)
@@ -399,28 +303,3 @@ BUILTIN_SETTINGS: dict[str, Settings] = {
     "mpc-1c": ConstrainedMPCSettings(),
     "mpc-2c": ConstrainedMPCSettings(),
 }
-
-
-def option_names(cls: type) -> tuple[str, ...]:
-    """The option names (field names) of a settings class.
-
-    Parameters
-    ----------
-    cls : type
-        One of :data:`FAMILIES`.
-    """
-    return tuple(f.name for f in dataclasses.fields(cls))
-
-
-def as_dict(settings: Any) -> dict[str, Any]:
-    """A settings object as a JSON-able dict, with its class name under ``"class"``.
-
-    Parameters
-    ----------
-    settings : dataclass instance
-        One of the :data:`FAMILIES` classes.
-    """
-    out: dict[str, Any] = {"class": type(settings).__name__}
-    for k, v in plain_dict(settings).items():
-        out[k] = None if isinstance(v, float) and not math.isfinite(v) else v
-    return out
