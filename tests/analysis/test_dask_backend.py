@@ -60,3 +60,32 @@ def test_an_http_server_is_not_taken_for_a_dask_scheduler():
     finally:
         server.shutdown()
         server.server_close()
+
+
+def test_a_handshake_that_ignores_its_deadline_is_abandoned(monkeypatch):
+    """A handshake that swallows the cancellation of its deadline (``asyncio.wait_for``
+    then waits for it, here 30 s, and takes its late "Scheduler" reply) is refused within
+    the check's own bound instead."""
+    import asyncio
+    import socket
+
+    from pmsmlab.analysis import dask_backend
+
+    async def stubborn(address, timeout):
+        for _ in range(300):
+            try:
+                await asyncio.sleep(0.1)
+            except asyncio.CancelledError:
+                continue
+        return {"type": "Scheduler"}
+
+    monkeypatch.setattr(dask_backend, "_identity", stubborn)
+    listener = socket.create_server(("127.0.0.1", 0))
+    address = f"tcp://127.0.0.1:{listener.getsockname()[1]}"
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(PmsmlabError, match="the handshake got no answer within 0.2 s"):
+            dask_backend.check_dask_scheduler(address, 0.2)
+        assert time.perf_counter() - t0 < 10
+    finally:
+        listener.close()

@@ -11,6 +11,7 @@ import contextlib
 import functools
 import logging
 import socket
+import threading
 from collections.abc import Iterator
 from typing import Any
 
@@ -117,7 +118,7 @@ def check_dask_scheduler(address: str, timeout: float | None = None) -> None:
     if not address.startswith("tcp://"):
         return  # tls:// etc. need the cluster's security settings: Client checks those
     try:
-        reply = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+        reply = _bounded_identity(address, timeout)
     except TimeoutError:
         raise PmsmlabError(
             f"{where}: the handshake got no answer within {timeout:g} s "
@@ -129,6 +130,30 @@ def check_dask_scheduler(address: str, timeout: float | None = None) -> None:
         ) from None
     if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
         raise PmsmlabError(f"{where}: not a Dask scheduler (it answered {str(reply)[:80]!r})")
+
+
+def _bounded_identity(address: str, timeout: float) -> Any:
+    """The scheduler's ``identity`` reply, in a thread of its own joined within ``2 timeout + 1``
+    seconds: ``asyncio.wait_for`` waits for the cancelled handshake to finish, and
+    ``asyncio.run`` for the event loop's executor threads, either of which a foreign server
+    can hold indefinitely. Raises :class:`TimeoutError` past the bound, else what the
+    handshake raised."""
+    out: dict[str, Any] = {}
+
+    def handshake() -> None:
+        try:
+            out["reply"] = asyncio.run(asyncio.wait_for(_identity(address, timeout), timeout))
+        except BaseException as exc:  # handed to the caller's thread
+            out["error"] = exc
+
+    thread = threading.Thread(target=handshake, name="pmsmlab-dask-identity", daemon=True)
+    thread.start()
+    thread.join(2.0 * timeout + 1.0)
+    if thread.is_alive():
+        raise TimeoutError
+    if "error" in out:
+        raise out["error"]
+    return out["reply"]
 
 
 @contextlib.contextmanager
