@@ -88,6 +88,11 @@ def kernel_for(path: str) -> types.SimpleNamespace:
     """The kernel's entry points compiled for ``path`` (once per process; numba's cache
     keeps them across processes).
 
+    Parameters
+    ----------
+    path : str
+        :func:`path_of` of the run's plant record.
+
     Returns
     -------
     types.SimpleNamespace
