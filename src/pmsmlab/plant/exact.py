@@ -291,7 +291,7 @@ def n_substeps(span, i_q, w, T_step, k, ld):
     return n, span / n
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def collocation_step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     """One step of (E1)-(E5) from the state ``st = (i_d, i_q, ω_m, θ_e, E_in, E_R, E_B,
     E_L)`` over ``[t, t + h]``, with ``e0 = e^{jθ_e}`` and the node exponentials of
@@ -431,7 +431,7 @@ def collocation_step(st, e0, t, h, v, T_step, k, ld, E1, E2, E3, Ee):
     return (i_d, i_q, w, th, e_in, e_R, e_B, e_L), e0
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def _span_k(s, t, span, v, T_step, k, ld, e0):
     """:func:`exact_span` with the constants ``k`` of :func:`interval_constants` given."""
     st = load_state(s)
@@ -470,7 +470,7 @@ def store_state(s, st):
     s["w_L"] = st[2]
 
 
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=_FASTMATH)
+@nb.njit(cache=True, error_model="numpy", fastmath=_FASTMATH)
 def exact_span(s, t, span, v_alpha, v_beta, T_step, p, e0):
     """The body of :func:`exact_rigid` with ``e0 = e^{jθ_e}`` of the start given (the
     caller may carry it from a previous interval); returns ``e^{jθ_e}`` of the end,

@@ -40,7 +40,7 @@ def _pick(t, i: int) -> float:
     return t[5] if i == 5 else t[6]
 
 
-@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH, forceinline=True)
+@nb.njit(cache=True, error_model="numpy", fastmath=FASTMATH)
 def exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row):
     """One switched SVM period of the surface motor on a rigid shaft: the seven intervals
     of :func:`pmsmlab.plant.svm.svm_period` by :func:`exact_rigid`'s steps, with
