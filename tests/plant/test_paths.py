@@ -44,7 +44,18 @@ CASES = [  # (modulation, integrator, inverter, motor, mechanics, path)
     ),
     ("average", "rk4", InverterParams(dead_time=2e-6), None, None, "average-nonideal-rk4"),
     ("switched", "rk4", InverterParams(), None, _TWO_MASS, "switched-two-mass"),
-    ("switched", "exact", InverterParams(), _SALIENT, None, "switched-rk4"),
+    ("switched", "exact", InverterParams(), None, _TWO_MASS, "switched-exact-two-mass"),
+    ("switched", "exact", InverterParams(), _SALIENT, None, "switched-exact-salient"),
+    ("average", "exact", InverterParams(), _SALIENT, None, "average-exact-salient"),
+    ("switched", "rk4", InverterParams(), _SALIENT, None, "switched-rk4"),
+    (
+        "switched",
+        "exact",
+        InverterParams(dead_time=2e-6, V_0=1.0),
+        _SALIENT,
+        None,
+        "switched-nonideal-exact-salient",
+    ),
 ]
 
 
@@ -84,20 +95,22 @@ def test_a_paths_kernel_gives_the_whole_kernels_bits(case):
     )
 
 
-def test_the_exact_switched_path_takes_the_exact_switched_step():
-    assert kernel_for("switched-exact").exact_switched_step is kernel.exact_switched_step
-    rk4 = kernel_for("switched-rk4")
-    assert rk4.exact_switched_step is rk4.period_step
-
-
 def test_the_flags_keep_one_modulation_and_one_integrator():
     for modulation in ("average", "average-nonideal", "switched", "switched-nonideal"):
-        for integrator in ("rk4", "exact", "two-mass", "dyno"):
+        for integrator in ("rk4", "exact", "exact-salient", "two-mass", "exact-two-mass", "dyno"):
             flags = flags_of(f"{modulation}-{integrator}")
             assert set(flags) == set(kernel.PATH_FLAGS)
             assert sum(flags[f] for f in ("MAY_NONIDEAL", "MAY_IDEAL", "MAY_AVERAGE")) == 1
-            integ = ("MAY_DYNO", "MAY_TWO_MASS", "MAY_EXACT", "MAY_RK4")
+            integ = (
+                "MAY_DYNO",
+                "MAY_RK4_TWO_MASS",
+                "MAY_EXACT_TWO_MASS",
+                "MAY_EXACT",
+                "MAY_EXACT_SALIENT",
+                "MAY_RK4",
+            )
             assert sum(flags[f] for f in integ) == 1
+            assert flags["MAY_TWO_MASS"] == ("two-mass" in integrator)
     assert all(getattr(kernel, f) is True for f in kernel.PATH_FLAGS)  # the whole kernel
 
 
@@ -110,9 +123,10 @@ def test_an_unknown_path_is_refused(bad):
 @pytest.mark.slow
 def test_a_first_run_compiles_only_its_path(tmp_path):
     """``simulate --controller pi-1`` from an empty numba cache compiles its path's kernel
-    and PI's cascade without the round limit, and none of the exact integrator, the
-    two-mass shaft, the dynamometer, the dead-time bridge, the field weakening or the
-    sensors."""
+    (the exact integrator's switched period) and PI's cascade without the round limit, and
+    none of the whole kernel, RK4's two-mass shaft, the rotor-frame exact forms, the
+    dynamometer, the dead-time bridge, the field weakening or the sensors (the linear check
+    before the run compiles the average model's RK4 kernel)."""
     code = (
         "from numba.core import event\n"
         "from pmsmlab.cli.main import main\n"
@@ -126,13 +140,13 @@ def test_a_first_run_compiles_only_its_path(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     compiled = set(out.stdout.split())
-    assert {"period_step__switched_rk4", "rk4_rigid", "cascade_step__axes"} <= compiled
+    assert {"period_step__switched_exact", "exact_period", "cascade_step__axes"} <= compiled
     never = {
         "period_step",
         "integrate_interval",
-        "exact_period",
         "exact_rigid",
-        "exact_switched_step",
+        "salient_interval",
+        "two_mass_interval",
         "rk4_two_mass",
         "integrate_dyno",
         "_switched_nonideal",

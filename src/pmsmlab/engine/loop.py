@@ -13,9 +13,7 @@
 4. passes the command through ``observed`` (the observer's frame into the sensed one,
    :func:`no_command` without an observer), turns a sensed run's command from the
    measured into the plant's frame, and integrates
-   the plant over the period (:func:`pmsmlab.plant.kernel.period_step`, or its layout for
-   the ideal switched bridge with the exact integrator,
-   :func:`pmsmlab.plant.kernel.exact_switched_step`: the same operations);
+   the plant over the period (:func:`pmsmlab.plant.kernel.period_step`);
 5. stores the period's flags and stops on a stop status (a trip, a non-finite state or
    command).
 
@@ -33,7 +31,6 @@ kernel's entry points or the interpreted kernel).
 from __future__ import annotations
 
 import hashlib
-import math
 import types
 from collections.abc import Callable
 from typing import Any
@@ -42,7 +39,7 @@ import numba as nb
 import numpy as np
 
 from pmsmlab.control.base import LIMIT_OVERMODULATION
-from pmsmlab.plant.kernel import OVERMODULATION, exact_switched, exact_switched_step, period_step
+from pmsmlab.plant.kernel import OVERMODULATION, period_step
 from pmsmlab.plant.paths import kernel_for
 from pmsmlab.plant.sensors import command, make_record, sample
 
@@ -161,7 +158,6 @@ def run_periods(
         Its kernel status (a stop status ends the chunk early).
     """
     xs = x[0]
-    exact_plant = exact_switched(p)
     i_d, i_q, w_m = xs["i_d"], xs["i_q"], xs["w_m"]  # then the plant's next sample
     status = 0
     f = 0
@@ -176,10 +172,7 @@ def run_periods(
         v_d, v_q = observed(ob, k, v_d, v_q)  # noqa: F821
         if MAY_SENSE and sensed:
             v_d, v_q = command(v_d, v_q, x, k, sens, measured)
-        if exact_plant and math.isfinite(v_d) and math.isfinite(v_q):
-            i_d, i_q, w_m, status = exact_switched_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
-        else:
-            i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
+        i_d, i_q, w_m, status = period_step(k0 + k, v_d, v_q, x, p, steps, fine, log, k)
         flags[k] = f | (LIMIT_OVERMODULATION if status & OVERMODULATION else 0)
         done[0] = k + 1
         if status > OVERMODULATION:
@@ -231,10 +224,7 @@ def compiled_loop(
         if path is not None:
             name += f"__{path.replace('-', '_')}"
             plant = kernel_for(path)
-            hooks |= {
-                "period_step": plant.period_step,
-                "exact_switched_step": plant.exact_switched_step,
-            }
+            hooks["period_step"] = plant.period_step
         if not sensed:
             name += "__unsensed"
             hooks["MAY_SENSE"] = False
@@ -258,9 +248,9 @@ def interpreted_loop(
         The run's plant state record array (its angle is read through a float view: a
         NumPy record's field by name costs more than a period's integration).
     kernel_functions : dict
-        ``period_step``, ``exact_switched_step``, ``exact_switched``, ``sample`` and
-        ``command`` as the interpreter calls them (the compiled kernel's entry points, or
-        the interpreted kernel for a Python-callable load).
+        ``period_step``, ``sample`` and ``command`` as the interpreter calls them (the
+        compiled kernel's entry points, or the interpreted kernel for a Python-callable
+        load).
     observer : ObserverStage, optional
         The observer's hooks (called compiled from the interpreter); none by default.
     """

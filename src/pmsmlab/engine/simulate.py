@@ -262,18 +262,10 @@ def _loop(controller, engine, scenario, x, p, steps, fine, log, sens, stage, pat
         )
     if callable_load:
         ik = kernel.interpreted(scenario.load.func)
-        fns = {
-            "period_step": ik.period_step,
-            "exact_switched_step": ik.exact_switched_step,
-            "exact_switched": ik.exact_switched,
-        }
+        fns = {"period_step": ik.period_step}
     else:
         plant = kernel_for(path)
-        fns = {
-            "period_step": specialized(x, p, steps, fine, log, plant.period_step),
-            "exact_switched_step": specialized(x, p, steps, fine, log, plant.exact_switched_step),
-            "exact_switched": lambda p: bool(kernel.exact_switched(p)),
-        }
+        fns = {"period_step": specialized(x, p, steps, fine, log, plant.period_step)}
     sensed, rec, s_state, noise, measured = sens
     if sensed:
         fns["sample"], fns["command"] = sensor_models.compiled(rec, s_state, x, noise, measured)

@@ -399,53 +399,6 @@ def _finish(s, p, status):
     return s["i_d"], s["i_q"], s["w_m"], status
 
 
-@nb.njit(cache=True)
-def exact_switched(p) -> bool:
-    """Whether :func:`exact_switched_step` applies to the packed record ``p``: the ideal
-    switched bridge and ``integrator = "exact"`` (a surface motor on a rigid shaft).
-
-    Parameters
-    ----------
-    p : numpy.ndarray
-        ``pmsmlab.packed.pack(record)``.
-    """
-    inv = p[0].inverter
-    return inv.switched and not inv.nonideal and p[0].solver.exact
-
-
-@nb.njit(cache=True, error_model="numpy")
-def exact_switched_step(k, v_d, v_q, x, p, steps, fine, log, row):
-    """:func:`period_step` for a finite command where :func:`exact_switched` holds: the same
-    operations (its ideal switched branch with
-    :func:`pmsmlab.plant.exact_period.exact_period`), so the same bits, laid out with no call
-    that stays a call and one exit (the caller sends a non-finite command to
-    :func:`period_step`, which returns ``BAD_COMMAND``).
-
-    A second function because this one has a single exit, no callee that may return an
-    error (``exact_period`` is inlined) and nothing that raises (``error_model="numpy"``:
-    the only divisors are ``V_dc > 0`` and the hexagon's span when it exceeds ``V_dc``).
-
-    Parameters
-    ----------
-    k, v_d, v_q, x, p, steps, fine, log, row
-        As for :func:`period_step` (``p`` packed, with :func:`exact_switched` true).
-
-    Returns
-    -------
-    i_d, i_q, w_m : float
-        The next sample (A, A, rad/s).
-    status : int
-        As for :func:`period_step`.
-    """
-    s = x[0]
-    p = p[0]
-    _log_command(v_d, v_q, s, log, row)
-    t0, v_alpha, v_beta = _alpha_beta(k, v_d, v_q, s, p)
-    limited, edges, v_a, v_b = svm_period(v_alpha, v_beta, p.inverter.V_dc, p.inverter.T_s)
-    exact_period(x, t0, edges, v_a, v_b, p, steps, fine, row)
-    return _finish(s, p, OVERMODULATION if limited else 0)
-
-
 def interpreted(user_load) -> types.SimpleNamespace:
     """The same kernel, run by the Python interpreter, with ``user_load(t, w_m)`` (N m)
     added to the load torque — for loads that are arbitrary Python callables.
@@ -487,8 +440,6 @@ def interpreted(user_load) -> types.SimpleNamespace:
     g["_USER_LOAD"] = True  # exact.py: its second pass in full (the slope is unknown)
     return types.SimpleNamespace(
         period_step=g["period_step"],
-        exact_switched_step=g["exact_switched_step"],
-        exact_switched=g["exact_switched"],
         load_torque=g["load_torque"],
         step_part=g["step_part"],
     )

@@ -102,16 +102,12 @@ def kernel_for(path: str) -> types.SimpleNamespace:
     -------
     types.SimpleNamespace
         ``period_step``: :func:`pmsmlab.plant.kernel.period_step` for a record of this
-        path; ``exact_switched_step``: :func:`pmsmlab.plant.kernel.exact_switched_step` on
-        the ``switched-exact`` path, else this ``period_step`` (which the loop never calls
-        in its place there: :func:`pmsmlab.plant.kernel.exact_switched` is false).
+        path.
     """
     ns = _KERNELS.get(path)
     if ns is None:
         fns = rebuild(kernel, kernel.PATH_FUNCTIONS, flags_of(path), path.replace("-", "_"))
-        step = fns["period_step"]
-        exact = kernel.exact_switched_step if path == "switched-exact" else step
-        ns = _KERNELS[path] = types.SimpleNamespace(period_step=step, exact_switched_step=exact)
+        ns = _KERNELS[path] = types.SimpleNamespace(period_step=fns["period_step"])
     return ns
 
 
@@ -127,9 +123,8 @@ def period_step_for(record: Any):
 
 
 def specialized(x, p, steps, fine, log, fn):
-    """``fn`` (a path's :func:`pmsmlab.plant.kernel.period_step` or
-    :func:`pmsmlab.plant.kernel.exact_switched_step`) compiled for the types of these
-    arguments, as a callable that skips numba's per-call dispatch.
+    """``fn`` (a path's :func:`pmsmlab.plant.kernel.period_step`) compiled for the types
+    of these arguments, as a callable that skips numba's per-call dispatch.
 
     The dispatcher types every argument on every call, so an interpreted loop resolves the
     overload once per run and calls its entry point. Call it with
