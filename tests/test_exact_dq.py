@@ -21,7 +21,7 @@ from pmsmlab.params import (
     SalientMotorParams,
     SimulationParams,
 )
-from pmsmlab.plant import exact_dq, records
+from pmsmlab.plant import exact_dq, exact_nodes, records
 from pmsmlab.plant.kernel import integrate_interval
 from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.state import initial_state
@@ -201,7 +201,7 @@ def test_steps_follow_the_rate_and_the_phase_bounds():
     m = exact_dq.motor_constants(records.motor_record(IPM))
     rho = math.hypot(IPM.R / IPM.L_d, 24 * 10.0)
     h1 = 0.4 / rho
-    assert exact_dq.n_steps(0.99 * h1, m, 24 * 10.0, 0.0, 1.0, 0.0)[0] == 1
-    assert exact_dq.n_steps(2.5 * h1, m, 24 * 10.0, 0.0, 1.0, 0.0)[0] == 3
-    assert exact_dq.n_steps(1e-4, m, 0.0, 1e9, 1.0, 0.0)[0] > 1
-    assert exact_dq.n_steps(1e-4, m, math.nan, 0.0, 1.0, 0.0)[0] == exact_dq.N_STEP_MAX
+    assert exact_nodes.n_steps(0.99 * h1, m, 24 * 10.0, 0.0, 1.0, 0.0)[0] == 1
+    assert exact_nodes.n_steps(2.5 * h1, m, 24 * 10.0, 0.0, 1.0, 0.0)[0] == 3
+    assert exact_nodes.n_steps(1e-4, m, 0.0, 1e9, 1.0, 0.0)[0] > 1
+    assert exact_nodes.n_steps(1e-4, m, math.nan, 0.0, 1.0, 0.0)[0] == exact_dq.N_STEP_MAX

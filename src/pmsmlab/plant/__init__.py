@@ -10,5 +10,6 @@
   (:mod:`.rk4`) and the exact one (:mod:`.exact` for the surface motor on a rigid shaft,
   its switched period in one call in :mod:`.exact_period`; :mod:`.exact_dq` for the
   salient motor, with :mod:`.exact_salient` on a rigid and :mod:`.exact_two_mass` on a
-  two-mass shaft; all on :mod:`.collocation` and :mod:`.series`).
+  two-mass shaft and their node work in :mod:`.exact_nodes`; all on :mod:`.collocation`
+  and :mod:`.series`).
 """

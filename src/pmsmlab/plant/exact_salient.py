@@ -26,7 +26,9 @@ Steps: each call is split into equal steps with ``h ρ(A_0) ≤ Z_STEP`` and the
 speed-change phase ``½ n_p |f_0|/J h² ≤ P_STEP`` (:func:`pmsmlab.plant.exact_dq.n_steps`).
 A locked rotor (``lock``) keeps ``ω_M``: then ``F = 0`` and (D2) is the whole solution.
 
-Checked in ``tests/test_exact_salient.py``.
+Checked in ``tests/test_exact_dq.py`` (one interval against ``solve_ivp``),
+``tests/test_ipmsm.py`` (runs against an independent flux model, the power balance) and
+``tests/test_exact_integrator.py`` (against RK4 at a small step).
 """
 
 from __future__ import annotations
@@ -35,16 +37,14 @@ import numba as nb
 
 from pmsmlab.plant.collocation import A_GL, AB_GL, C1, C2, C3, W1, W2, W3
 from pmsmlab.plant.exact import load_state, store_state
-from pmsmlab.plant.exact_dq import (
-    N_PASS,
+from pmsmlab.plant.exact_dq import N_PASS, motor_constants, step_start
+from pmsmlab.plant.exact_nodes import (
     correction_end,
     correction_nodes,
-    motor_constants,
     n_steps,
     node_forcing,
     node_load,
     row3,
-    step_start,
     time_load,
     torque,
 )

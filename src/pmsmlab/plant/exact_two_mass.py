@@ -25,7 +25,9 @@ full; the shaft adds ``~(h ω_res)²/4`` to each pass's contraction, so the step
 ω_L,k²)``, ``ΔE_L = h Σ w_k T_L,k ω_L,k``, ``ΔE_D = D_sh h Σ w_k (ω_M,k − ω_L,k)²``. A
 locked rotor holds ``ω_M`` (``p = 0``); the load side stays free.
 
-Checked in ``tests/test_exact_two_mass.py``.
+Checked in ``tests/test_exact_dq.py`` (one interval against ``solve_ivp``),
+``tests/test_two_mass.py`` (a run against ``solve_ivp``, the power balance) and
+``tests/test_exact_integrator.py`` (against RK4 at a small step).
 """
 
 from __future__ import annotations
@@ -33,17 +35,14 @@ from __future__ import annotations
 import numba as nb
 
 from pmsmlab.plant.collocation import A_GL, AB_GL, C1, C2, C3, W1, W2, W3
-from pmsmlab.plant.exact_dq import (
-    N_PASS,
-    Z_STEP,
+from pmsmlab.plant.exact_dq import N_PASS, Z_STEP, motor_constants, step_start
+from pmsmlab.plant.exact_nodes import (
     correction_end,
     correction_nodes,
-    motor_constants,
     n_steps,
     node_forcing,
     node_load,
     row3,
-    step_start,
     time_load,
     torque,
 )
