@@ -44,7 +44,11 @@ def test_an_http_server_is_not_taken_for_a_dask_scheduler():
 
     from pmsmlab.analysis.dask_backend import check_dask_scheduler
 
-    server = http.server.HTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    class Handler(http.server.BaseHTTPRequestHandler):
+        timeout = 1.0  # a probe left open must not hold the server (and shutdown) forever
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+    server.daemon_threads = True
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     address = f"tcp://127.0.0.1:{server.server_address[1]}"
