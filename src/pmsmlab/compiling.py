@@ -32,7 +32,7 @@ EVERY_S = 10.0
 #: Cold-cache compile time of each command on the reference machine, s (the first
 #: ``pmsmlab simulate --controller pi-1`` and the others; re-measured by
 #: ``benchmarks/bench_cold_start.py``). A command not listed uses ``simulate``'s.
-ESTIMATE_S = {"simulate": 8, "compare": 40, "reproduce": 50}
+ESTIMATE_S = {"simulate": 15, "compare": 30, "reproduce": 50}
 
 _STATE: dict[str, Any] = {"listener": None}
 
