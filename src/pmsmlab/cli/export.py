@@ -259,7 +259,7 @@ def cmd_export(args: argparse.Namespace) -> int:
             paths += write_cost(cost, out)
     for path in paths[-3:] if args.target else paths:
         print(path)
-    print(f"{export.spec.name} ({precision}): {len(export.files)} files in {out}")
+    print(f"{export.spec.name} ({precision}): {len(export.files)} C files and export.json in {out}")
     if args.target:
         print(
             f"{args.target} at {clock:g} MHz: {cost.cycles_median:.0f} cycles median, "
