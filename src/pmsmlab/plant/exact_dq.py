@@ -50,7 +50,7 @@ derivative is first order in the speed change, so its error is that order's frac
 an error already ~(h ρ(A_0))^6 small. The exponentials of (D5) are those of ``±S15 h``,
 ``±2 S15 h`` and ``c_k h`` (``c_{1,3} = 1/2 ∓ S15``): three of (D3) per step and products.
 
-Checked in ``tests/test_exact_dq.py`` (against ``scipy.linalg.expm``, the exponential of
+Checked in ``tests/plant/test_exact_dq.py`` (against ``scipy.linalg.expm``, the exponential of
 the augmented linear system and ``solve_ivp``).
 """
 

@@ -26,9 +26,9 @@ Steps: each call is split into equal steps with ``h ρ(A_0) ≤ Z_STEP`` and the
 speed-change phase ``½ n_p |f_0|/J h² ≤ P_STEP`` (:func:`pmsmlab.plant.exact_dq.n_steps`).
 A locked rotor (``lock``) keeps ``ω_M``: then ``F = 0`` and (D2) is the whole solution.
 
-Checked in ``tests/test_exact_dq.py`` (one interval against ``solve_ivp``),
-``tests/test_ipmsm.py`` (runs against an independent flux model, the power balance) and
-``tests/test_exact_integrator.py`` (against RK4 at a small step).
+Checked in ``tests/plant/test_exact_dq.py`` (one interval against ``solve_ivp``),
+``tests/plant/test_ipmsm.py`` (runs against an independent flux model, the power balance) and
+``tests/plant/test_exact_integrator.py`` (against RK4 at a small step).
 """
 
 from __future__ import annotations

@@ -25,9 +25,9 @@ full; the shaft adds ``~(h ω_res)²/4`` to each pass's contraction, so the step
 ω_L,k²)``, ``ΔE_L = h Σ w_k T_L,k ω_L,k``, ``ΔE_D = D_sh h Σ w_k (ω_M,k − ω_L,k)²``. A
 locked rotor holds ``ω_M`` (``p = 0``); the load side stays free.
 
-Checked in ``tests/test_exact_dq.py`` (one interval against ``solve_ivp``),
-``tests/test_two_mass.py`` (a run against ``solve_ivp``, the power balance) and
-``tests/test_exact_integrator.py`` (against RK4 at a small step).
+Checked in ``tests/plant/test_exact_dq.py`` (one interval against ``solve_ivp``),
+``tests/plant/test_two_mass.py`` (a run against ``solve_ivp``, the power balance) and
+``tests/plant/test_exact_integrator.py`` (against RK4 at a small step).
 """
 
 from __future__ import annotations
