@@ -13,7 +13,7 @@ from scipy.linalg import expm
 from pmsmlab.analysis.linear import linear_closed_loop
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_model import discrete_model
-from pmsmlab.control.prediction import continuous_matrix, exact_model, expm_taylor
+from pmsmlab.control.prediction import continuous_matrix, exact_model_dq, expm_taylor
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
@@ -39,7 +39,7 @@ def test_exact_model_against_ode_with_the_voltage_held_in_alpha_beta(w_r: float)
     """The reference: the dq model at frozen speed driven by the command held in the
     stationary frame at the mid-period angle (so turning at −ω_r in dq), integrated at
     rtol 1e-12."""
-    A_D, B_D, _ = exact_model(w_r, *ARGS, 24.0, T_S)
+    A_D, B_D, _ = exact_model_dq(w_r, *CM_ARGS, 24.0, T_S, 0.0, 0.0)
     Ac = continuous_matrix(w_r, *CM_ARGS)[:3, :3]
     rng = np.random.default_rng(int(abs(w_r)))
     for _ in range(3):
@@ -61,7 +61,7 @@ def test_exact_model_is_euler_to_first_order() -> None:
     """Halving T_s divides the Euler model's one-step error by about four (second order)."""
     errs = []
     for h in (1e-4, 5e-5):
-        Ae, Be, _ = exact_model(600.0, *ARGS, 24.0, h)
+        Ae, Be, _ = exact_model_dq(600.0, *CM_ARGS, 24.0, h, 0.0, 0.0)
         Ad, Bd, _ = discrete_model(600.0, *ARGS, 24.0, h)
         errs.append(max(np.max(np.abs(Ae - Ad)), np.max(np.abs(Be - Bd)) / h * 1e-3))
     assert errs[0] / errs[1] == pytest.approx(4.0, rel=0.05)
@@ -77,12 +77,12 @@ def test_euler_default_is_unchanged() -> None:
 
 def test_exact_prediction_step_is_eq19_with_the_exact_model() -> None:
     """The first step of the exact-prediction MPC is ``K₁ (Y_ref − Φ x)`` with ``K, Φ`` of
-    eqs. (19)-(21) built on :func:`exact_model` (the matrices the linear model uses)."""
+    eqs. (19)-(21) built on :func:`exact_model_dq` (the matrices the linear model uses)."""
     c = make_controller("mpc-1", MOTOR, prediction="exact", v_max=1e9)
     w_m, i_d = 20.0, 0.3
     v = c.step(0, i_d, 1.0, w_m, np.full(20, 21.0))
     mats = c.matrices(24.0 * w_m)
-    A_D, _, _ = exact_model(24.0 * w_m, *ARGS, 24.0, T_S)
+    A_D, _, _ = exact_model_dq(24.0 * w_m, *CM_ARGS, 24.0, T_S, 0.0, 0.0)
     assert np.array_equal(mats["A_D"], A_D)
     Y = np.zeros(16)
     Y[1::2] = 21.0

@@ -187,29 +187,3 @@ def exact_model_dq(
     C_D[0, 0] = 1.0
     C_D[1, 2] = 1.0
     return A_D, B_D, C_D
-
-
-@numba.njit(cache=True)
-def exact_model(
-    w_r: float, R: float, L_e: float, J: float, B_m: float, k_e: float, n_p: float, T_s: float
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Exact one-period map of the surface motor (``L_d = L_q = L_e``), with the signature
-    of :func:`pmsmlab.control.mpc_model.discrete_model` (see :func:`exact_model_dq`).
-
-    Parameters
-    ----------
-    w_r : float
-        Measured electrical speed ``ω_r = n_p ω_m`` (rad/s), frozen over the period.
-    R, L_e, J, B_m, k_e : float
-        Motor parameters (Ω, H, kg m², N m s/rad, N m/A).
-    n_p : float
-        Pole pairs (accepted for a uniform parameter list; only ``w_r`` enters).
-    T_s : float
-        Sample period (s).
-
-    Returns
-    -------
-    A_D, B_D, C_D : numpy.ndarray
-        As :func:`exact_model_dq`.
-    """
-    return exact_model_dq(w_r, R, L_e, L_e, J, B_m, k_e, n_p, T_s, 0.0, 0.0)

@@ -5,7 +5,6 @@ Each raises :class:`pmsmlab.errors.ParameterError` naming the field and the reas
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Any
 
@@ -105,16 +104,3 @@ def check_fields(obj: Any, prefix: str, kinds: dict[str, str]) -> None:
     for name, kind in kinds.items():
         value = checks[kind](f"{prefix}.{name}", getattr(obj, name))
         object.__setattr__(obj, name, value)
-
-
-def replace(obj: Any, **changes: Any) -> Any:
-    """``dataclasses.replace`` that re-runs validation (it does, via ``__post_init__``).
-
-    Parameters
-    ----------
-    obj : dataclass
-        The instance.
-    **changes
-        New field values.
-    """
-    return dataclasses.replace(obj, **changes)

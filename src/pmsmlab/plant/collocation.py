@@ -47,9 +47,8 @@ C1, C2, C3 = (float(v) for v in _c)
 S15 = math.sqrt(15.0) / 10.0
 #: The Gauss weights ``w_k``.
 W1, W2, W3 = (float(v) for v in _w)
-#: Collocation matrices (E4) and the moments (E5), as constants of the compiled code.
+#: Collocation matrices (E4), as constants of the compiled code (the moments (E5): KF_GL).
 A_GL = _A
 AB_GL = _Ab
-K_GL = _K
 #: The moments with the Taylor factors ``1/m!`` folded in.
 KF_GL = _K / np.array([1.0, 1.0, 2.0, 6.0])

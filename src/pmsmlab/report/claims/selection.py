@@ -351,21 +351,6 @@ def band_text(f: Sequence[float]) -> str:
     return f"{len(f)} frequencies, {min(f):.3g}-{max(f):.3g} Hz" if len(f) > 1 else f"{f[0]:.3g} Hz"
 
 
-def freq_list(fs: Iterable[float]) -> str:
-    """Frequencies as ``"a, b, c"`` with 3 significant digits.
-
-    Parameters
-    ----------
-    fs : iterable of float
-        Frequencies (Hz).
-
-    Returns
-    -------
-    str
-    """
-    return ", ".join(f"{f:.3g}" for f in fs)
-
-
 # ---------------------------------------------------------------- physics of the curves
 def inertia_db(f_hz: float, J: float, B_m: float) -> float:
     """Stiffness of the bare inertia ``|jωJ + B_m|`` in dB re 1 N m/(rad/s).
