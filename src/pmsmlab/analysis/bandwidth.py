@@ -71,12 +71,7 @@ class Bandwidth:
         return self.peak_db > RESONANT_DB
 
     def text(self) -> str:
-        """``"39.6 Hz"``, or with a resonance ``"122.5 Hz (peak +10.1 dB at 89 Hz)"``.
-
-        Returns
-        -------
-        str
-        """
+        """``"39.6 Hz"``, or with a resonance ``"122.5 Hz (peak +10.1 dB at 89 Hz)"``."""
         return bandwidth_text(self.f_3db_hz, self.peak_db, self.peak_hz)
 
 
@@ -89,10 +84,6 @@ def bandwidth_text(f_3db_hz: float, peak_db: float, peak_hz: float) -> str:
         The −3 dB point (Hz); NaN reads "none".
     peak_db, peak_hz : float
         The peak of its curve (dB, Hz).
-
-    Returns
-    -------
-    str
     """
     bw = f"{f_3db_hz:.1f} Hz" if math.isfinite(f_3db_hz) else "none"
     if math.isfinite(peak_db) and peak_db > RESONANT_DB:
@@ -109,10 +100,6 @@ def gains_db(cl: ClosedLoop, f_hz: np.ndarray) -> np.ndarray:
         The linear closed loop.
     f_hz : numpy.ndarray
         Frequencies (Hz).
-
-    Returns
-    -------
-    numpy.ndarray
     """
     z = np.exp(2j * np.pi * np.asarray(f_hz) * cl.T_s)
     b = (z[:, None] ** np.arange(cl.B_ref.shape[1])[None, :]) @ cl.B_ref.T
@@ -136,10 +123,6 @@ def speed_bandwidth(
         Lower end (Hz).
     points : int
         Scan points.
-
-    Returns
-    -------
-    Bandwidth
     """
     from scipy.optimize import brentq
 
@@ -184,10 +167,6 @@ def check_frequencies(bw: Bandwidth, f_nyquist: float, points: int = CHECK_POINT
         Half the control rate (Hz).
     points : int
         How many.
-
-    Returns
-    -------
-    list of float
     """
     lo = min(bw.f_3db_hz, bw.peak_hz if bw.resonant else math.inf) / 3.0
     hi = min(1.25 * bw.f_3db_hz, 0.9 * f_nyquist)
@@ -207,10 +186,6 @@ def measured_crossing(cl: ClosedLoop, f_hz: list[float], delta_db: list[float]) 
         The checked frequencies (Hz), increasing.
     delta_db : list of float
         Measured minus predicted gain at each (dB); NaN for a failed point.
-
-    Returns
-    -------
-    float
     """
     from scipy.optimize import brentq
 
@@ -333,10 +308,6 @@ def bench_text(row: Mapping[str, Any]) -> str:
     ----------
     row : dict
         With the keys :func:`bench_check` returns.
-
-    Returns
-    -------
-    str
     """
     if not row.get("bench_points"):
         return "not checked"

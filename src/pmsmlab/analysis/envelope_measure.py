@@ -105,10 +105,6 @@ def measured_torque(
         :data:`T_RAMP` over ``1 − WINDOW``.
     sim : SimulationParams, optional
         Simulation settings (default: switched modulation).
-
-    Returns
-    -------
-    MeasuredTorque
     """
     w = non_negative("envelope.speed", w)
     t_run = positive("envelope.t_run", t_run)

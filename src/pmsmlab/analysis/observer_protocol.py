@@ -302,10 +302,6 @@ def run_protocol(
         Point cache (None: none).
     progress : bool
         The estimate line and the progress bar on stderr (the bar only on a terminal).
-
-    Returns
-    -------
-    ProtocolResult
     """
     protocol_budget(settings, executor, workers).start(_stderr if progress else None)
     inverter = inverter or InverterParams()

@@ -176,10 +176,6 @@ def current_ripple(
         Its settings (``modulation`` must be ``"switched"``; ``h_max`` is reused).
     n_periods : int
         Window length in control periods (the run's last ones, excluding the final sample).
-
-    Returns
-    -------
-    Ripple
     """
     if sim.modulation != "switched" or inverter.delay or not inverter.ideal:
         raise ParameterError(

@@ -121,12 +121,7 @@ class RobustnessSettings:
         object.__setattr__(self, "controllers", tuple(self.controllers))
 
     def rows_per_draw(self) -> int:
-        """Rows per drawn plant: one per delay and controller.
-
-        Returns
-        -------
-        int
-        """
+        """Rows per drawn plant: one per delay and controller."""
         return len(self.draws.delays) * len(self.controllers)
 
 
@@ -374,10 +369,6 @@ def curve(row: dict[str, Any], key: str, frequencies: Sequence[float]) -> np.nda
         A key of :data:`CURVES`.
     frequencies : sequence of float
         The study's frequencies (Hz).
-
-    Returns
-    -------
-    numpy.ndarray
     """
     return np.array([row[f"{key}@{f:.4g}Hz"] for f in frequencies], dtype=float)
 
@@ -480,10 +471,6 @@ def settings_dict(settings: RobustnessSettings) -> dict[str, Any]:
     ----------
     settings : RobustnessSettings
         The study.
-
-    Returns
-    -------
-    dict
     """
     d = dataclasses.asdict(settings)
     d["draws"]["ranges"] = {k: list(v) for k, v in settings.draws.ranges.items()}

@@ -194,10 +194,6 @@ def check_subset(n_draws: int, k: int, seed: int) -> list[int]:
         How many to choose (all if ``k >= n_draws``).
     seed : int
         Seed (the study's).
-
-    Returns
-    -------
-    list of int
     """
     k = min(max(int(k), 0), n_draws)
     rng = np.random.default_rng([seed, 11])
@@ -216,10 +212,6 @@ def perturbed_motor(nominal: MotorParams, factors: Mapping[str, float]) -> Motor
         The design model (Table I by default).
     factors : mapping
         ``{"R", "L", "k_e", "J"}`` relative factors.
-
-    Returns
-    -------
-    MotorParams
     """
     f = {p: float(factors.get(p, 1.0)) for p in PARAMETERS}
     unknown = set(factors) - set(PARAMETERS)
@@ -247,10 +239,6 @@ def delayed_inverter(nominal: InverterParams, delay: int) -> InverterParams:
         The inverter (V_dc, f_sw).
     delay : int
         Computation delay in control periods.
-
-    Returns
-    -------
-    InverterParams
     """
     if delay not in DELAYS:
         raise ParameterError("delay", f"must be 0 or 1 control periods, got {delay!r}")

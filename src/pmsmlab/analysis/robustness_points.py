@@ -103,10 +103,6 @@ def sim_settles(
         Limiter bits per sample.
     status : str
         The run's status (``"ok"`` if it ran to the end).
-
-    Returns
-    -------
-    bool
     """
     if status != "ok" or t.size == 0:
         return False
@@ -201,10 +197,6 @@ def display_name(name: str, motor: MotorParams, inverter: InverterParams, option
         The design motor and the inverter.
     options : dict
         Controller settings.
-
-    Returns
-    -------
-    str
     """
     with warnings.catch_warnings():  # mpc-1d without a delay: a result, not a warning
         warnings.simplefilter("ignore", PmsmlabWarning)
@@ -374,10 +366,6 @@ def flat_row(
         One row of the point's result.
     frequencies : sequence of float
         The study's frequencies (Hz).
-
-    Returns
-    -------
-    dict
     """
     row: dict[str, Any] = {
         "draw": i,

@@ -52,10 +52,6 @@ def workers_of(executor: str, workers: int | None) -> int:
         As for :func:`pmsmlab.analysis.executor.run_points`.
     workers : int, optional
         Worker processes.
-
-    Returns
-    -------
-    int
     """
     if executor == "serial":
         return 1
@@ -109,12 +105,7 @@ class StudyBudget:
         return self.points * self.parent_bytes_per_point + self.workers * self.worker_bytes
 
     def text(self) -> str:
-        """The estimate in one line.
-
-        Returns
-        -------
-        str
-        """
+        """The estimate in one line."""
         return (
             f"{self.name}: {self.what} ({self.points} points): about "
             f"{duration(self.seconds)} on {self.workers} "

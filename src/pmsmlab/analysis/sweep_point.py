@@ -42,10 +42,6 @@ def periods_to_time(T_s: float, t: float) -> float:
         Control period (s).
     t : float
         A duration (s).
-
-    Returns
-    -------
-    float
     """
     return math.ceil(t / T_s - 1e-9) * T_s
 
@@ -146,10 +142,6 @@ def design_motor(motor: Motor, mechanics: MechanicsParams | None) -> Motor:
         The motor (the motor side of a two-mass drive).
     mechanics : MechanicsParams, optional
         The shaft (None: rigid).
-
-    Returns
-    -------
-    MotorParams or SalientMotorParams
     """
     return motor if mechanics is None else mechanics.rigid_equivalent(motor)
 

@@ -191,12 +191,7 @@ class SweepSettings:
             positive("sweep.op_time", self.op_time)
 
     def operating_point(self) -> tuple[float, float]:
-        """``(w_m, T_L)`` as resolved by ``__post_init__`` (rad/s, N m).
-
-        Returns
-        -------
-        (float, float)
-        """
+        """``(w_m, T_L)`` as resolved by ``__post_init__`` (rad/s, N m)."""
         assert self.w_m is not None and self.T_L is not None  # set in __post_init__
         return float(self.w_m), float(self.T_L)
 
@@ -274,10 +269,6 @@ def window_s(settings: SweepSettings, f: float) -> float:
         ``window_periods`` and ``window_min``.
     f : float
         Frequency (Hz).
-
-    Returns
-    -------
-    float
     """
     return math.ceil(max(settings.window_periods, settings.window_min * f) - 1e-9) / f
 

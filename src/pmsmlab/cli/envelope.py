@@ -110,10 +110,6 @@ def command_line(args: argparse.Namespace) -> str:
     ----------
     args : argparse.Namespace
         The parsed command line.
-
-    Returns
-    -------
-    str
     """
     from pmsmlab.cli import common
     from pmsmlab.params.simulation import default_integrator

@@ -334,10 +334,6 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     only : str, optional
         Build the options of this command only (``""``: of none, for ``pmsmlab --help``);
         None builds every command's.
-
-    Returns
-    -------
-    argparse.ArgumentParser
     """
     parser = _Parser(
         prog="pmsmlab",

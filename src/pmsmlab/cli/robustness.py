@@ -178,10 +178,6 @@ def command_line(args: argparse.Namespace) -> str:
     ----------
     args : argparse.Namespace
         The parsed command line.
-
-    Returns
-    -------
-    str
     """
     from pmsmlab.cli import common
 

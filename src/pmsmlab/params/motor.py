@@ -202,10 +202,6 @@ class MotorParams(_MotorProperties):
             ``L_q`` (the saliency form), with the shared fields.
         section : str
             Prefix of the field names in error messages.
-
-        Returns
-        -------
-        MotorParams or SalientMotorParams
         """
         paper = [k for k in PAPER_FORM if k in data]
         saliency = [k for k in SALIENCY_FORM if k in data]

@@ -50,10 +50,6 @@ def cells(*texts: str) -> tuple[Inline, ...]:
     ----------
     *texts : str
         One text per cell.
-
-    Returns
-    -------
-    tuple
     """
     return tuple((t,) for t in texts)
 
@@ -71,10 +67,6 @@ def rows_table(
         The columns (default: every key, in order of first appearance).
     id : str
         Anchor id of the table.
-
-    Returns
-    -------
-    Table
     """
     cols = list(columns) if columns is not None else list(dict.fromkeys(k for r in rows for k in r))
     body = tuple(cells(*(number(r.get(c)) for c in cols)) for r in rows)
@@ -172,10 +164,6 @@ def counts_paragraph(results: Sequence[ClaimResult], what: str = "statements") -
         The verdicts.
     what : str
         What the claims are called.
-
-    Returns
-    -------
-    Paragraph
     """
     n = counts(results)
     return Paragraph(
@@ -200,10 +188,6 @@ def claims_table(results: Sequence[ClaimResult]) -> Table:
     ----------
     results : sequence of ClaimResult
         The verdicts.
-
-    Returns
-    -------
-    Table
     """
     quoted = any(r.claim.quote for r in results)
     rows = []
@@ -243,10 +227,6 @@ def evidence_blocks(results: Sequence[ClaimResult], figures: Sequence[Figure]) -
         The verdicts.
     figures : sequence of Figure
         The document's figures (a claim's artifacts link to the ones they show).
-
-    Returns
-    -------
-    list of Block
     """
     by_png = {f.png: f for f in figures}
     shown = [r for r in results if r.verdict.verdict != HOLDS]
@@ -284,10 +264,6 @@ def figure_blocks(study: StudyReport) -> list[Block]:
     ----------
     study : StudyReport
         The study.
-
-    Returns
-    -------
-    list of Block
     """
     data = tuple(f.path for f in study.files if f.path.suffix in (".csv", ".json"))
     return [
@@ -303,10 +279,6 @@ def build_document(study: StudyReport) -> Document:
     ----------
     study : StudyReport
         The study.
-
-    Returns
-    -------
-    Document
     """
     intro: list[Block] = [counts_paragraph(study.claims)] if study.claims else []
     intro += [Paragraph(study.intro), *study.notes]

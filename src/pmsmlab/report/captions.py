@@ -48,10 +48,6 @@ def figures(meta: Mapping[str, Any]) -> list[Figure]:
     ----------
     meta : mapping
         The content of ``run.json`` (the sweep settings name the captions' numbers).
-
-    Returns
-    -------
-    list of Figure
     """
     sw = meta.get("sweeps", {})
     st, bo = sw.get("stiffness", {}), sw.get("bode", {})

@@ -53,10 +53,6 @@ def file_link(path: Path, text: str | None = None) -> Link:
         A file relative to the report.
     text : str, optional
         What to show instead of the path.
-
-    Returns
-    -------
-    Link
     """
     return Link(text if text is not None else path.as_posix(), path=path)
 
@@ -219,12 +215,7 @@ class Document:
     sections: list[Section]
 
     def walk(self) -> list[Block]:
-        """Every block, depth first, in reading order.
-
-        Returns
-        -------
-        list
-        """
+        """Every block, depth first, in reading order."""
         out: list[Block] = []
 
         def visit(blocks: list[Block]) -> None:
@@ -237,21 +228,11 @@ class Document:
         return out
 
     def tables(self) -> list[Table]:
-        """Every table of the document.
-
-        Returns
-        -------
-        list of Table
-        """
+        """Every table of the document."""
         return [b for b in self.walk() if isinstance(b, Table)]
 
     def figures(self) -> list[Figure]:
-        """Every figure of the document.
-
-        Returns
-        -------
-        list of Figure
-        """
+        """Every figure of the document."""
         return [b for b in self.walk() if isinstance(b, Figure)]
 
 
@@ -262,9 +243,5 @@ def plain(parts: Inline) -> str:
     ----------
     parts : tuple
         :data:`Inline` content.
-
-    Returns
-    -------
-    str
     """
     return "".join(p if isinstance(p, str) else p.text for p in parts)

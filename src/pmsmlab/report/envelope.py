@@ -90,10 +90,6 @@ def plot_torque(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
         The plant (:func:`~pmsmlab.report.style.plant_note`).
     stem : Path
         Output path without suffix.
-
-    Returns
-    -------
-    list of Path
     """
     m = result.meta
     fig, axes = new_figure(2, 1, figsize=(9.0, 7.0), layout="constrained", sharex=True)
@@ -167,10 +163,6 @@ def plot_dynamics(result: EnvelopeResult, note: str, stem: Path) -> list[Path]:
         The plant.
     stem : Path
         Output path without suffix.
-
-    Returns
-    -------
-    list of Path
     """
     fig, axes = new_figure(3, 1, figsize=(8.5, 8.0), layout="constrained", sharex=True)
     rows = result.dynamics
@@ -313,10 +305,6 @@ def envelope_report(result: EnvelopeResult, command: str) -> tuple[StudyReport, 
         The study.
     command : str
         The command that made it.
-
-    Returns
-    -------
-    (StudyReport, list of ClaimResult)
     """
     m = result.meta
     claims = envelope_claims(Tables(result))
@@ -414,10 +402,6 @@ def terminal_summary(result: EnvelopeResult, claims: list[ClaimResult], out: Pat
         Its claims.
     out : Path
         Its folder.
-
-    Returns
-    -------
-    str
     """
     m = result.meta
     w_max = m["max_speed_rad_s"]

@@ -232,10 +232,6 @@ def envelope_claims(t: Tables) -> list[ClaimResult]:
     ----------
     t : Tables
         The tables.
-
-    Returns
-    -------
-    list of ClaimResult
     """
     claims = []
     for k, name in enumerate(controllers_of(t.measured), start=1):

@@ -109,10 +109,6 @@ def ct_inputs(
         The PI-1 design.
     dense_f : numpy.ndarray
         Frequencies of the curves (Hz).
-
-    Returns
-    -------
-    dict
     """
     return {
         "J": motor.J,

@@ -81,10 +81,6 @@ def render_html(doc: Document, folder: Path | None = None, inline_images: bool =
         The report's folder (where the PNG files are); needed for ``inline_images``.
     inline_images : bool
         Embed every PNG as a ``data:`` URI (a single-file report).
-
-    Returns
-    -------
-    str
     """
     source = _image_source(folder if inline_images else None)
     return environment().get_template("report.html.j2").render(doc=doc, image_src=source)
@@ -97,10 +93,6 @@ def render_markdown(doc: Document) -> str:
     ----------
     doc : Document
         The content.
-
-    Returns
-    -------
-    str
     """
     text = environment().get_template("report.md.j2").render(doc=doc)
     return re.sub(r"\n{3,}", "\n\n", text).rstrip("\n") + "\n"

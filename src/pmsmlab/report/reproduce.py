@@ -386,10 +386,6 @@ def reproduce(
         The command line, recorded in ``run.json``.
     single_file : bool
         Embed the figures in ``report.html`` as ``data:`` URIs (one file to mail).
-
-    Returns
-    -------
-    ReproduceResult
     """
     check_executor(executor, workers)  # before any work, not after the tracking stage
     t_start = time.perf_counter()

@@ -53,10 +53,6 @@ def settings_table(meta: Mapping[str, Any]) -> Table:
     ----------
     meta : mapping
         The content of ``run.json``.
-
-    Returns
-    -------
-    Table
     """
     m, inv = meta.get("motor", {}), meta.get("inverter", {})
     rows = [
@@ -120,10 +116,6 @@ def table2_table(rows: Sequence[Mapping[str, Any]]) -> Table:
     ----------
     rows : sequence of mapping
         The wide rows of ``table2.csv``.
-
-    Returns
-    -------
-    Table
     """
     head = (
         "loop",
@@ -168,10 +160,6 @@ def tracking_table(tracking: Mapping[str, Mapping[str, Any]]) -> Table:
     ----------
     tracking : mapping
         ``{display name: tracking row}``.
-
-    Returns
-    -------
-    Table
     """
     head = (
         "controller",
@@ -231,10 +219,6 @@ def build_document(
         The tracking rows by controller.
     stages : mapping, optional
         Wall time of each stage (s).
-
-    Returns
-    -------
-    Document
     """
     notes: list[Block] = []
     if meta.get("quick"):

@@ -68,10 +68,6 @@ def band_figure(result: RobustnessResult, delay: int, stem: Path) -> list[Path]:
         Which delay's rows.
     stem : Path
         Output path without suffix.
-
-    Returns
-    -------
-    list of Path
     """
     f = np.asarray(result.settings.frequencies)
     names = list(dict.fromkeys(r["controller"] for r in result.rows))
@@ -127,10 +123,6 @@ def scatter_figure(result: RobustnessResult, delay: int, stem: Path) -> list[Pat
         Which delay's rows.
     stem : Path
         Output path without suffix.
-
-    Returns
-    -------
-    list of Path
     """
     key, label = SCATTER
     fig, axes = new_figure(1, len(PARAMETERS), figsize=(11, 3.4), layout="constrained", sharey=True)
@@ -162,10 +154,6 @@ def stable_figure(result: RobustnessResult, stem: Path) -> list[Path]:
         The study.
     stem : Path
         Output path without suffix.
-
-    Returns
-    -------
-    list of Path
     """
     table = stable_fractions(result.rows)
     names = list(dict.fromkeys(r["controller"] for r in table))
@@ -206,10 +194,6 @@ def summary(result: RobustnessResult, claims: list[ClaimResult]) -> dict[str, An
         The study.
     claims : list of ClaimResult
         Its evaluated claims.
-
-    Returns
-    -------
-    dict
     """
     fr = result.settings.frequencies
     band_doc = {
@@ -238,10 +222,6 @@ def robustness_claims(result: RobustnessResult) -> list[ClaimResult]:
     ----------
     result : RobustnessResult
         The study.
-
-    Returns
-    -------
-    list of ClaimResult
     """
     names = list(dict.fromkeys(r["controller"] for r in result.rows))
     tables = Tables(result.rows, result.checks, tuple(result.settings.frequencies))
@@ -298,10 +278,6 @@ def robustness_report(
         The study.
     command : str
         The command that made it.
-
-    Returns
-    -------
-    (StudyReport, list of ClaimResult)
     """
     claims = robustness_claims(result)
     s = result.settings
@@ -398,10 +374,6 @@ def terminal_summary(result: RobustnessResult, claims: list[ClaimResult], out: P
         Its claims.
     out : Path
         Its folder.
-
-    Returns
-    -------
-    str
     """
     s = result.settings
     n = len(result.factors)

@@ -79,10 +79,6 @@ def check_agreement(t: Tables) -> Verdict:
     ----------
     t : Tables
         The study's tables.
-
-    Returns
-    -------
-    Verdict
     """
     rows = [r for r in t.rows if r["draw"] > 0]
     if not rows:
@@ -108,10 +104,6 @@ def check_prediction(t: Tables) -> Verdict:
     ----------
     t : Tables
         The study's tables.
-
-    Returns
-    -------
-    Verdict
     """
     pts = [c for c in t.checks if not c["error"] and not c["limiters"]]
     if not pts:
@@ -182,10 +174,6 @@ def rank_correlation(x: Sequence[float], y: Sequence[float]) -> float:
     ----------
     x, y : sequence of float
         Paired values.
-
-    Returns
-    -------
-    float
     """
     rx = np.argsort(np.argsort(x)).astype(float)
     ry = np.argsort(np.argsort(y)).astype(float)

@@ -174,10 +174,6 @@ def figure_files(stem: Path) -> list[Path]:
     ----------
     stem : Path
         The path without suffix.
-
-    Returns
-    -------
-    list of Path
     """
     return [stem.with_suffix(f".{fmt}") for fmt in layout.FORMATS]
 
@@ -401,10 +397,6 @@ def sweep(
         Run in this process (a handful of points: cheaper than starting workers).
     extra_cols : dict, optional
         Columns added to every row the claims read (not to the CSV).
-
-    Returns
-    -------
-    SweepTables
     """
 
     out = run.out / rel

@@ -42,10 +42,6 @@ def number(x: Any, spec: str = ".4g") -> str:
         The value.
     spec : str
         Format of a finite number.
-
-    Returns
-    -------
-    str
     """
     if x is None:
         return NOT_AVAILABLE
@@ -150,10 +146,6 @@ def holds(measured: str, reason: str, **values: Any) -> Verdict:
         As in :class:`Verdict`.
     **values
         The numbers for the JSON file.
-
-    Returns
-    -------
-    Verdict
     """
     return Verdict(HOLDS, measured, reason, values=values)
 
@@ -173,10 +165,6 @@ def fails(
         The table they come from.
     **values
         The numbers for the JSON file.
-
-    Returns
-    -------
-    Verdict
     """
     return Verdict(FAILS, measured, reason, tuple(rows), table, values=values)
 
@@ -194,10 +182,6 @@ def decide(ok: bool, measured: str, reason_ok: str, reason_not: str, **values: A
         The reason in either case.
     **values
         The numbers for the JSON file.
-
-    Returns
-    -------
-    Verdict
     """
     return Verdict(HOLDS if ok else FAILS, measured, reason_ok if ok else reason_not, values=values)
 
@@ -256,10 +240,6 @@ class Claim:
         ----------
         verdict : Verdict
             This claim's verdict.
-
-        Returns
-        -------
-        list of str
         """
         return self.explain(verdict.values) if self.explain is not None else []
 
@@ -295,12 +275,7 @@ class ClaimResult:
         }
 
     def record(self) -> dict[str, Any]:
-        """:meth:`row` with the numbers and the evidence (the study's JSON file).
-
-        Returns
-        -------
-        dict
-        """
+        """:meth:`row` with the numbers and the evidence (the study's JSON file)."""
         v = self.verdict
         return dict(
             self.row(),
@@ -367,10 +342,6 @@ def format_claims(results: Sequence[ClaimResult], width: int = 100) -> str:
         The verdicts.
     width : int
         Line width of the wrapped text.
-
-    Returns
-    -------
-    str
     """
     w_id = max([4, *(len(r.claim.id) for r in results)])
     lines = [f"{'id':<{w_id}} {'verdict':<15} statement", f"{'-' * w_id} {'-' * 15} {'-' * 60}"]

@@ -146,10 +146,6 @@ def flag_reason(p: SweepPoint, d_db: float, d_deg: float, level_db: float, kind:
         The measured level: the stiffness (dB re 1 N m/(rad/s)) or the gain ω_m/ω_ref (dB).
     kind : str
         ``"stiffness"`` or ``"bode"``.
-
-    Returns
-    -------
-    str
     """
     if p.error:
         return f"failed: {p.error}"

@@ -66,10 +66,6 @@ def plot_figure(
         The plant, when it is not the paper's (:func:`~pmsmlab.report.style.plant_note`).
     stem : Path
         Output path without suffix.
-
-    Returns
-    -------
-    list of Path
     """
     fig, axes = new_figure(1, 1, figsize=(7.5, 4.0), layout="constrained")
     ax = axes[0, 0]
@@ -179,10 +175,6 @@ def switching_report(result: StudyResult, command: str) -> tuple[StudyReport, li
         The study.
     command : str
         The command that made it.
-
-    Returns
-    -------
-    (StudyReport, list of ClaimResult)
     """
     rows = result.rows
     claims = switching_claims(rows)
@@ -237,10 +229,6 @@ def terminal_summary(result: StudyResult, claims: list[ClaimResult], out: Path) 
         Its claims.
     out : Path
         Its folder.
-
-    Returns
-    -------
-    str
     """
     s = result.meta.get("settings", {})
     rows = result.rows

@@ -114,10 +114,6 @@ def check_pi_matches_mpc(rows: Rows, pi: str, tuning: str, mpc: str = "MPC-1") -
         ``"held"`` or ``"redesigned"``.
     mpc : str
         The MPC's display name.
-
-    Returns
-    -------
-    Verdict
     """
     ref = reference_row(rows, mpc)
     cand = _ok(rows, pi, tuning)
@@ -186,10 +182,6 @@ def check_ripple_scaling(rows: Rows, controller: str, tuning: str) -> Verdict:
         Study rows.
     controller, tuning : str
         The display name and the tuning.
-
-    Returns
-    -------
-    Verdict
     """
     e = ripple_exponent(rows, controller, tuning)
     if not math.isfinite(e):
@@ -216,10 +208,6 @@ def check_budget(rows: Rows, controller: str, tuning: str) -> Verdict:
         Study rows.
     controller, tuning : str
         The display name and the tuning.
-
-    Returns
-    -------
-    Verdict
     """
     sel = [r for r in _ok(rows, controller, tuning) if math.isfinite(r["budget_fraction"])]
     if not sel:
@@ -263,10 +251,6 @@ def check_bench(rows: Rows, controller: str, tuning: str) -> Verdict:
         Study rows.
     controller, tuning : str
         The display name and the tuning.
-
-    Returns
-    -------
-    Verdict
     """
     sel = [r for r in _ok(rows, controller, tuning) if r.get("bench_points")]
     if not sel:
@@ -397,9 +381,5 @@ def switching_claims(rows: Rows, mpc: str = "MPC-1") -> list[ClaimResult]:
         Study rows.
     mpc : str
         The MPC the PIs are held against.
-
-    Returns
-    -------
-    list of ClaimResult
     """
     return evaluate(rows, catalogue(rows, mpc))

@@ -46,10 +46,6 @@ def check_id_zero_15hz(
         Rows of the 15 Hz Bode trace points with their trace statistics.
     names : sequence of str
         The controllers compared (display names).
-
-    Returns
-    -------
-    Verdict
     """
     rows = {r["controller"]: r for r in bode_traces if r["controller"] in names}
     if any(n not in rows for n in names):
@@ -83,10 +79,6 @@ def check_unit_gain_15hz(bode_traces: Sequence[Mapping], mpc: str = "MPC-1") -> 
         Rows of the 15 Hz Bode trace points with their trace statistics.
     mpc : str
         The MPC's display name.
-
-    Returns
-    -------
-    Verdict
     """
     pts = measured_common(
         bode_traces, (mpc, "PI-1"), "gain_db", f"15 Hz Bode traces of {mpc} and PI-1"
@@ -132,10 +124,6 @@ def check_bandwidth(
         The MPCs.
     pis : sequence of str
         The PIs.
-
-    Returns
-    -------
-    Verdict
     """
     bws = {n: bandwidth_hz(*curve(bode, n, "gain_db")) for n in (*mpcs, *pis)}
     if any(not k for _, k in bws.values()):
@@ -188,10 +176,6 @@ def check_pi1_starts_higher(bode: Sequence[Mapping]) -> Verdict:
     ----------
     bode : sequence of mapping
         Bode sweep rows (``controller``, ``frequency_hz``, ``gain_db``, ``phase_deg`` ...).
-
-    Returns
-    -------
-    Verdict
     """
     pts = measured_common(bode, ("PI-1", "PI-2"), "gain_db", "Bode gain of PI-1 and PI-2")
     f = min(pts)
@@ -218,10 +202,6 @@ def check_pi_alike_above_30(bode: Sequence[Mapping]) -> Verdict:
     ----------
     bode : sequence of mapping
         Bode sweep rows (``controller``, ``frequency_hz``, ``gain_db``, ``phase_deg`` ...).
-
-    Returns
-    -------
-    Verdict
     """
     pts = common(bode, ("PI-1", "PI-2"), "gain_db", (ALIKE_HZ, math.inf))
     pts = {f: v for f, v in pts.items() if f > ALIKE_HZ}
@@ -260,10 +240,6 @@ def check_mpc2_attenuation(bode: Sequence[Mapping]) -> Verdict:
     ----------
     bode : sequence of mapping
         Bode sweep rows (``controller``, ``frequency_hz``, ``gain_db``, ``phase_deg`` ...).
-
-    Returns
-    -------
-    Verdict
     """
     f, g = measured_curve(
         bode,

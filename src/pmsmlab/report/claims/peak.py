@@ -48,10 +48,6 @@ def check_pi1_peak(
         ``linear_peak_db``/``linear_peak_hz``).
     bode_amplitude : sequence of mapping, optional
         PI-1 Bode rows at a larger amplitude around its peak.
-
-    Returns
-    -------
-    Verdict
     """
     f, g = measured_curve(bode, "PI-1", "gain_db", "Bode gain of PI-1")
     i = int(np.argmax(g))
@@ -120,10 +116,6 @@ def check_high_speed_instability(bode_high_speed: Sequence[Mapping]) -> Verdict:
     ----------
     bode_high_speed : sequence of mapping
         PI-1 Bode rows at the higher operating speed.
-
-    Returns
-    -------
-    Verdict
     """
     rows = [r for r in bode_high_speed if r["controller"] == "PI-1"]
     if not rows:

@@ -42,10 +42,6 @@ def check_mpc2_less_lag(bode: Sequence[Mapping]) -> Verdict:
     ----------
     bode : sequence of mapping
         Bode sweep rows (``controller``, ``frequency_hz``, ``gain_db``, ``phase_deg`` ...).
-
-    Returns
-    -------
-    Verdict
     """
     f1, p1 = measured_curve(bode, "MPC-1", "phase_deg", "Bode phase of MPC-1 and MPC-2")
     f2, p2 = measured_curve(bode, "MPC-2", "phase_deg", "Bode phase of MPC-1 and MPC-2")
@@ -94,10 +90,6 @@ def check_pi_phase_path(
         Bode sweep rows (``controller``, ``frequency_hz``, ``gain_db``, ``phase_deg`` ...).
     names : sequence of str
         The controllers compared (display names).
-
-    Returns
-    -------
-    Verdict
     """
     parts, bad, values = [], [], {}
     for n in names:
@@ -147,10 +139,6 @@ def check_mpc2_phase_rises(bode: Sequence[Mapping]) -> Verdict:
     ----------
     bode : sequence of mapping
         Bode sweep rows (``controller``, ``frequency_hz``, ``gain_db``, ``phase_deg`` ...).
-
-    Returns
-    -------
-    Verdict
     """
     f, p = measured_curve(bode, "MPC-2", "phase_deg", "Bode phase of MPC-2")
     u = unwrap_deg(p)

@@ -26,10 +26,6 @@ def finite(x: Any) -> bool:
     ----------
     x : object
         Anything.
-
-    Returns
-    -------
-    bool
     """
     return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
 
@@ -41,10 +37,6 @@ def fkey(f: float) -> float:
     ----------
     f : float
         Frequency (Hz).
-
-    Returns
-    -------
-    float
     """
     return round(float(f), 9)
 
@@ -56,10 +48,6 @@ def as_inf(x: float) -> float:
     ----------
     x : float
         A time (s) or NaN.
-
-    Returns
-    -------
-    float
     """
     return math.inf if not finite(x) else float(x)
 
@@ -222,10 +210,6 @@ def common(
         Column.
     band : (float, float)
         Frequency band (Hz).
-
-    Returns
-    -------
-    dict
     """
     by_f: dict[float, dict[str, float]] = {}
     for r in rows:
@@ -306,10 +290,6 @@ def fmt(x: float, spec: str = ".2f") -> str:
         A number.
     spec : str
         Format spec.
-
-    Returns
-    -------
-    str
     """
     return "n/a" if not finite(x) else format(x, spec)
 
@@ -323,10 +303,6 @@ def value_range(vals: Sequence[float], unit: str = "dB") -> str:
         Values in frequency order.
     unit : str
         Unit text.
-
-    Returns
-    -------
-    str
     """
     vals = [v for v in vals if finite(v)]
     if not vals:
@@ -343,10 +319,6 @@ def band_text(f: Sequence[float]) -> str:
     ----------
     f : sequence of float
         Frequencies (Hz).
-
-    Returns
-    -------
-    str
     """
     return f"{len(f)} frequencies, {min(f):.3g}-{max(f):.3g} Hz" if len(f) > 1 else f"{f[0]:.3g} Hz"
 
@@ -363,10 +335,6 @@ def inertia_db(f_hz: float, J: float, B_m: float) -> float:
         Inertia (kg m²).
     B_m : float
         Viscous friction (N m s/rad).
-
-    Returns
-    -------
-    float
     """
     return 20.0 * math.log10(abs(2j * math.pi * f_hz * J + B_m))
 
@@ -378,10 +346,6 @@ def unwrap_deg(phase_deg: ArrayLike) -> np.ndarray:
     ----------
     phase_deg : sequence of float
         Wrapped phases (deg) in frequency order.
-
-    Returns
-    -------
-    numpy.ndarray
     """
     return np.degrees(np.unwrap(np.radians(np.asarray(phase_deg, dtype=float))))
 
@@ -394,10 +358,6 @@ def unwrap_ambiguous(phase_deg: ArrayLike) -> bool:
     ----------
     phase_deg : sequence of float
         Wrapped phases (deg) in frequency order.
-
-    Returns
-    -------
-    bool
     """
     p = np.asarray(phase_deg, dtype=float)
     if p.size < 2:
@@ -450,10 +410,6 @@ def bandwidth_text(bw: tuple[float, str]) -> str:
     ----------
     bw : (float, str)
         The bandwidth and its bound.
-
-    Returns
-    -------
-    str
     """
     v, k = bw
     return "n/a" if not k else f"{'' if k == '=' else k}{v:.3g} Hz"

@@ -38,10 +38,6 @@ def check_mpc_10hz(stiffness_traces: Sequence[Mapping], mpc: str = "MPC-1") -> V
         Rows of the 10 Hz stiffness trace points.
     mpc : str
         The MPC's display name.
-
-    Returns
-    -------
-    Verdict
     """
     pts = measured_common(
         stiffness_traces, ("PI-1", mpc), "stiffness_db", f"10 Hz stiffness traces of PI-1 and {mpc}"
@@ -80,10 +76,6 @@ def check_low_frequency_stiffness(
         The MPC's display name.
     band : (float, float)
         The frequency band (Hz).
-
-    Returns
-    -------
-    Verdict
     """
     names = (mpc, "PI-1", "PI-2")
     pts = measured_common(
@@ -133,10 +125,6 @@ def check_mid_frequency_stiffness(
         The MPC's display name.
     band : (float, float)
         The frequency band (Hz).
-
-    Returns
-    -------
-    Verdict
     """
     names = ("PI-1", "PI-2", mpc)
     pts = measured_common(
@@ -205,10 +193,6 @@ def check_high_frequency_inertia(
         Viscous friction (N m s/rad).
     names : sequence of str
         The controllers compared (display names).
-
-    Returns
-    -------
-    Verdict
     """
     pts = common(stiffness, names, "stiffness_db")
     if not pts or max(pts) < HIGH_FREQ_MIN_HZ:

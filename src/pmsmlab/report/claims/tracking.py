@@ -48,10 +48,6 @@ def check_table2(table2: Sequence[Mapping]) -> Verdict:
     ----------
     table2 : sequence of mapping
         Rows ``{"loop", "quantity", "computed", "printed", "rel_diff"}``.
-
-    Returns
-    -------
-    Verdict
     """
     rows = [r for r in table2 if finite(r.get("rel_diff"))]
     if not rows:
@@ -86,10 +82,6 @@ def check_pi_id_zero(tracking: Tracking, names: Sequence[str] = ("PI-1", "PI-2")
         ``{display name: tracking row}``.
     names : sequence of str
         The PIs.
-
-    Returns
-    -------
-    Verdict
     """
     rows = dict(zip(names, runs(tracking, *names), strict=True))
     frac = {
@@ -121,10 +113,6 @@ def check_pi1_faster(tracking: Tracking) -> Verdict:
     ----------
     tracking : mapping
         ``{display name: tracking row}``.
-
-    Returns
-    -------
-    Verdict
     """
     a, b = runs(tracking, "PI-1", "PI-2")
     ra, rb = as_inf(a["rise_time_s"]), as_inf(b["rise_time_s"])
@@ -155,10 +143,6 @@ def check_pi1_peaks(tracking: Tracking) -> Verdict:
     ----------
     tracking : mapping
         ``{display name: tracking row}``.
-
-    Returns
-    -------
-    Verdict
     """
     ia, ib, va, vb = _step_peaks(tracking, "PI-1", "PI-2")
     measured = _peaks_text(ia, ib, va, vb)
@@ -182,10 +166,6 @@ def check_pi1_oscillations(tracking: Tracking) -> Verdict:
     ----------
     tracking : mapping
         ``{display name: tracking row}``.
-
-    Returns
-    -------
-    Verdict
     """
     rows = runs(tracking, "PI-1", "PI-2")
     ra, rb = events(rows, "rebound", "rad_s", "load-step rebounds")
@@ -221,10 +201,6 @@ def check_pi2_slow(tracking: Tracking) -> Verdict:
     ----------
     tracking : mapping
         ``{display name: tracking row}``.
-
-    Returns
-    -------
-    Verdict
     """
     ra, rb = events(runs(tracking, "PI-1", "PI-2"), "recovery", "s", "load-step recoveries")
 
@@ -263,10 +239,6 @@ def check_mpc_similar(tracking: Tracking, mpc: str = "MPC-1") -> Verdict:
         ``{display name: tracking row}``.
     mpc : str
         The MPC's display name.
-
-    Returns
-    -------
-    Verdict
     """
     a, m = runs(tracking, "PI-1", mpc)
     rel = m["rise_time_s"] / a["rise_time_s"] - 1.0
@@ -301,10 +273,6 @@ def check_mpc_smaller_oscillations(tracking: Tracking, mpc: str = "MPC-1") -> Ve
         ``{display name: tracking row}``.
     mpc : str
         The MPC's display name.
-
-    Returns
-    -------
-    Verdict
     """
     rows = runs(tracking, "PI-1", mpc)
     da, dm = events(rows, "dip", "rad_s", "load-step dips")
@@ -335,10 +303,6 @@ def check_mpc_lower_peaks(tracking: Tracking, mpc: str = "MPC-1") -> Verdict:
         ``{display name: tracking row}``.
     mpc : str
         The MPC's display name.
-
-    Returns
-    -------
-    Verdict
     """
     ia, im, va, vm = _step_peaks(tracking, "PI-1", mpc)
     measured = _peaks_text(im, ia, vm, va)
