@@ -192,7 +192,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     import warnings
 
     from pmsmlab.control.defaults import is_paper_motor, zero_ratio
-    from pmsmlab.control.pi_design import design_warnings
+    from pmsmlab.control.pi_design import design_table, design_warnings
     from pmsmlab.control.settings import PI_PRESETS
     from pmsmlab.errors import PmsmlabWarning
 
@@ -215,32 +215,9 @@ def cmd_tune(args: argparse.Namespace) -> int:
     for lab, d in zip(labels, designs, strict=True):
         for line in design_warnings(motor, d, T_s):
             warnings.warn(f"{lab}: {line}", PmsmlabWarning, stacklevel=2)
-    rows = [
-        {
-            "loop": f"{lab}_speed",
-            "w_z_rad_s": d.w_z,
-            "K_p": d.speed.K_p,
-            "K_i": d.speed.K_i,
-            "w_c_rad_s": d.w_cw,
-        }
-        for lab, d in zip(labels, designs, strict=True)
-    ]
-    d0 = designs[0]
-    axes = (
-        [("PI_current", d0.current)]
-        if d0.current_q is None
-        else [("PI_current_d", d0.current), ("PI_current_q", d0.current_q)]
-    )
-    for loop, cur in axes:
-        rows.append(
-            {
-                "loop": loop,
-                "w_z_rad_s": cur.w_z,
-                "K_p": cur.K_p,
-                "K_i": cur.K_i,
-                "w_c_rad_s": d0.w_ci,
-            }
-        )
+    tables = [design_table(d) for d in designs]  # each: speed row, then current rows
+    rows = [{**t[0], "loop": f"{lab}_speed"} for lab, t in zip(labels, tables, strict=True)]
+    rows += [{**r, "loop": f"PI_{r['loop']}"} for r in tables[0][1:]]
     if args.json:
         print(
             json.dumps(
