@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
@@ -455,7 +454,7 @@ def run_envelope(
     """
     env, measured, dynamics = study_points(settings, motor, inverter, options)
     budget = envelope_budget(settings, inverter, env.speed_rad_s.size, executor, workers)
-    budget.start(_stderr if progress else None)
+    budget.start(progress)
     run: dict[str, Any] = {
         "executor": executor,
         "workers": workers,
@@ -487,7 +486,3 @@ def run_envelope(
         **env.summary(),
     }
     return EnvelopeResult(envelope=env, measured=m_rows, dynamics=d_rows, meta=meta)
-
-
-def _stderr(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)

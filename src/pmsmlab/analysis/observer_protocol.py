@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -303,7 +302,7 @@ def run_protocol(
     progress : bool
         The estimate line and the progress bar on stderr (the bar only on a terminal).
     """
-    protocol_budget(settings, executor, workers).start(_stderr if progress else None)
+    protocol_budget(settings, executor, workers).start(progress)
     inverter = inverter or InverterParams()
     pts = points(settings, motor, inverter)
     outcomes = run_simulation_points(
@@ -371,7 +370,3 @@ def run_protocol(
         "errors": ERRORS,
     }
     return ProtocolResult(settings, rows, lowest, meta, response)
-
-
-def _stderr(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)

@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -211,7 +210,7 @@ def run_robustness(
     ParameterError
         The study's memory estimate exceeds the limit (before any work).
     """
-    robustness_budget(settings, executor, workers).start(_stderr if progress else None)
+    robustness_budget(settings, executor, workers).start(progress)
     motor = motor or MotorParams()
     inverter = dataclasses.replace(inverter or InverterParams(), delay=False)
     options = {k: v for k, v in (options or {}).items() if v is not None}
@@ -258,10 +257,6 @@ def run_robustness(
         "cached_points": sum(1 for o in outcomes if o.cached),
     }
     return RobustnessResult(settings, factors, rows, checks, meta, bench)
-
-
-def _stderr(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
 
 
 def _checks(

@@ -17,7 +17,7 @@ progress bar replaces it with the measured rate as soon as points finish.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+import sys
 from dataclasses import dataclass
 
 from pmsmlab.engine.budget import check_memory, gib
@@ -129,14 +129,14 @@ class StudyBudget:
             field=self.field,
         )
 
-    def start(self, log: Callable[[str], None] | None) -> None:
-        """:meth:`check`, then tell ``log`` the estimate.
+    def start(self, progress: bool) -> None:
+        """:meth:`check`, then (``progress``) the estimate line on stderr.
 
         Parameters
         ----------
-        log : callable or None
-            Where the estimate line goes (None: nowhere).
+        progress : bool
+            Print the estimate (a study's progress output).
         """
         self.check()
-        if log is not None:
-            log(self.text())
+        if progress:
+            print(self.text(), file=sys.stderr, flush=True)

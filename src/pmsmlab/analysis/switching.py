@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import sys
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -388,7 +387,7 @@ def run_study(
         A point failed (its one-line error).
     """
     check_settings(settings, motor)
-    study_budget(settings, executor, workers).start(_stderr if progress else None)
+    study_budget(settings, executor, workers).start(progress)
     points = study_points(settings, motor, V_dc)
     outcomes = run_points(
         study_point, points, executor=executor, workers=workers, progress=progress, desc="switching"
@@ -413,10 +412,6 @@ def run_study(
         "executor": executor,
     }
     return StudyResult(rows=rows, meta=meta)
-
-
-def _stderr(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
 
 
 def add_relative_loss(rows: Sequence[dict[str, Any]]) -> None:
