@@ -13,13 +13,13 @@ from pmsmlab.cli.common import (
     EXIT_OK,
     claimed,
     controller_options,
-    flag,
     mechanics_from_args,
     note,
     observer_from_args,
     plant_from_args,
     sensors_from_args,
 )
+from pmsmlab.cli.controller_options import flag
 from pmsmlab.cli.export import check_cost, compare_costs, pil_names
 from pmsmlab.cli.options import DEFAULT_CONTROLLER
 from pmsmlab.errors import ParameterError, RunInterrupted, SimulationDiverged

@@ -36,19 +36,6 @@ _NOT_SETTINGS = (
 )
 
 
-def flag(option: str) -> str:
-    """The command-line flag of an API option name (``w_ci`` -> ``--w-ci``).
-
-    Parameters
-    ----------
-    option : str
-        The option's name in :func:`pmsmlab.control.registry.make_controller`.
-    """
-    from pmsmlab.cli import controller_options as co
-
-    return co.flag(option)
-
-
 def run_settings(args: argparse.Namespace) -> dict:
     """The options that decide what a command writes (recorded in the folder's manifest).
 
