@@ -83,17 +83,12 @@ def check_executor_name(executor: str) -> str:
     ParameterError
         Naming ``executor``.
     """
-    if not isinstance(executor, str) or not executor:
-        raise ParameterError(
-            "executor",
-            "must be 'process', 'serial', 'local' or a Dask scheduler address "
-            f"such as tcp://host:8786, got {executor!r}",
-        )
-    if executor in ("process", "serial", "local") or "://" in executor:
-        return executor
-    host, sep, port = executor.rpartition(":")
-    if sep and host and port.isdigit():
-        return executor
+    if isinstance(executor, str) and executor:
+        if executor in ("process", "serial", "local") or "://" in executor:
+            return executor
+        host, sep, port = executor.rpartition(":")
+        if sep and host and port.isdigit():
+            return executor
     raise ParameterError(
         "executor",
         "must be 'process', 'serial', 'local' or a Dask scheduler address "
