@@ -33,7 +33,6 @@ ARM_FLAGS = (
     "-ffunction-sections",
     "-fdata-sections",
 )
-TARGETS = ("cortex-m4f",)
 
 HARNESS = """#include "pmsm_controller.h"
 /* The emulator writes the inputs, calls pmsm_bench_step, reads the outputs. */
