@@ -30,7 +30,6 @@ from pmsmlab.report.study import FAILS, HOLDS, NOT_COMPARABLE, Verdict, check, n
 Rows = Sequence[Mapping]
 
 
-# ---------------------------------------------------------------- checks: stiffness
 # ---------------------------------------------------------------- checks: Bode
 @check
 def check_mpc2_less_lag(bode: Sequence[Mapping]) -> Verdict:
