@@ -225,6 +225,10 @@ class RecordController(Controller):
         state : NamedTuple
             The initial state record (fields ``float``).
         """
+        self._set_records(coefficients, state)
+
+    def _set_records(self, coefficients: Any, state: NamedTuple) -> None:
+        """:meth:`set_records` (the name the built-ins call)."""
         self._c = coefficients if isinstance(coefficients, np.ndarray) else pack(coefficients)
         self._s0 = pack(state)
         self._s = self._s0.copy()

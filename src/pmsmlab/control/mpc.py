@@ -225,7 +225,7 @@ class MPC(RecordController):
             motor, self.T_s, self.options, preview, self._v_max(), self.U_max, self.headroom
         )
         self._check_hessian()
-        self.set_records(self.coef, self._initial_state())
+        self._set_records(self.coef, self._initial_state())
         self.reset()
 
     #: The field weakening's headroom below ``U_max`` (the command moves about 1 % from

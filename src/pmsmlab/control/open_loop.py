@@ -88,7 +88,7 @@ class OpenLoop(RecordController):
             sequence = seq
         self.sequence = sequence
         table = np.array([[self.v_d, self.v_q]]) if sequence is None else sequence
-        self.set_records(np.ascontiguousarray(table, dtype=np.float64), NoState())
+        self._set_records(np.ascontiguousarray(table, dtype=np.float64), NoState())
         self.reset()
 
     @classmethod

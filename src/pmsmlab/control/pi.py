@@ -281,7 +281,7 @@ class CascadedPI(RecordController):
         self.coef = pi_coefficients(motor, self.T_s, design, self.options, U_max)
         self.alpha = DISCRETIZATIONS[self.options.discretization]
         self.preview = 0
-        self.set_records(self.coef, PIState())
+        self._set_records(self.coef, PIState())
         self.reset()
 
     def compiled_function(self) -> Any:
