@@ -39,6 +39,7 @@ from pmsmlab.analysis.plant_linear import (
     OperatingPoint,
     PeriodMap,
     PlantModel,
+    interconnect,
     linearize_plant,
     operating_point,
 )
@@ -210,32 +211,9 @@ def closed_loop(plant: PlantModel, ctrl: LinearController, delay: int) -> Closed
         Computation delay ``N`` (periods): the plant receives ``u(k − N)``, the delay line
         ``q_1(k+1) = u(k)``, ``q_j(k+1) = q_{j−1}(k)`` adds ``2 N`` states.
     """
-    n_r = ctrl.preview + 1
-    Bc_r, Bc_y = ctrl.B[:, :n_r], ctrl.B[:, n_r:]
-    Dc_r, Dc_y = ctrl.D[:, :n_r], ctrl.D[:, n_r:]
-    nc = ctrl.A.shape[0]
-    Phi, Gam = plant.Phi, plant.Gamma
-    n_x = Phi.shape[0]
-    if n_x != 3:  # the controller sees [i_d, i_q, w_m] of a longer plant state
-        C_y = np.eye(3, n_x)
-        Bc_y, Dc_y = Bc_y @ C_y, Dc_y @ C_y
     N = int(delay)
-    if N == 0:
-        A = np.block([[Phi + Gam @ Dc_y, Gam @ ctrl.C], [Bc_y, ctrl.A]])
-        B = np.vstack([Gam @ Dc_r, Bc_r])
-    else:  # applied voltage w(k) = u(k-N), the last of the delay line
-        n = n_x + nc + 2 * N
-        A = np.zeros((n, n))
-        q0 = n_x + nc
-        A[:n_x, :n_x] = Phi
-        A[:n_x, n - 2 :] = Gam
-        A[n_x:q0, :n_x] = Bc_y
-        A[n_x:q0, n_x:q0] = ctrl.A
-        A[q0 : q0 + 2, :n_x] = Dc_y
-        A[q0 : q0 + 2, n_x:q0] = ctrl.C
-        for j in range(1, N):
-            A[q0 + 2 * j : q0 + 2 * j + 2, q0 + 2 * (j - 1) : q0 + 2 * j] = np.eye(2)
-        B = np.vstack([np.zeros((n_x, n_r)), Bc_r, Dc_r, np.zeros((2 * (N - 1), n_r))])
+    n = plant.Phi.shape[0] + ctrl.A.shape[0] + 2 * N
+    A, B, _, _ = interconnect(plant, ctrl, N, np.eye(3, n))
     return ClosedLoop(A=A, B_ref=B, plant=plant, delay=N, T_s=plant.T_s)
 
 

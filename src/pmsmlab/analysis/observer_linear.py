@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pmsmlab.analysis.plant_linear import OperatingPoint, PlantModel
+from pmsmlab.analysis.plant_linear import OperatingPoint, PlantModel, interconnect
 from pmsmlab.control.base import LinearController
 from pmsmlab.observers import injection, ortega, reduced_order
 
@@ -107,16 +107,9 @@ def closed_loop_with_observer(
         Shape (n_o, n_x): the observer states' input from the plant's load vector
         ``G_d`` (``ξ`` gains ``F n_p e_ω^T G_d δT_L``).
     """
-    n_r = ctrl.preview + 1
-    Bc_r, Bc_y = ctrl.B[:, :n_r], ctrl.B[:, n_r:]
-    Dc_r, Dc_y = ctrl.D[:, :n_r], ctrl.D[:, n_r:]
-    nc = ctrl.A.shape[0]
-    Phi, Gam = plant.Phi, plant.Gamma
-    n_x = Phi.shape[0]
+    n_x = plant.Phi.shape[0]
     n_o = obs.A.shape[0]
-    N = int(delay)
-    x0, c0, q0 = 0, n_x, n_x + nc
-    o0 = q0 + 2 * N
+    o0 = n_x + ctrl.A.shape[0] + 2 * int(delay)
     n = o0 + n_o
     C_y = np.zeros((3, n))  # what the controller sees, as a function of the state
     C_y[:, :3] = np.eye(3)
@@ -124,28 +117,10 @@ def closed_loop_with_observer(
     C_y[1, o0:] = -op.i_d * obs.C_delta
     C_y[2, o0:] = obs.C_w
     turn = obs.C_delta + obs.a * obs.C_w  # the command turned back by Δ
-    U = Dc_y @ C_y  # the command u_s(k) = U z + Dc_r r
-    U[:, c0:q0] += ctrl.C
-    U[0, o0:] += -op.v_q * turn
-    U[1, o0:] += op.v_d * turn
-    A = np.zeros((n, n))
-    B = np.zeros((n, n_r))
-    if N == 0:
-        W, W_r = U, Dc_r  # the voltage applied now
-    else:
-        W = np.zeros((2, n))
-        W[:, n - n_o - 2 : n - n_o] = np.eye(2)
-        W_r = np.zeros((2, n_r))
-        A[q0 : q0 + 2] = U
-        B[q0 : q0 + 2] = Dc_r
-        for j in range(1, N):
-            A[q0 + 2 * j : q0 + 2 * j + 2, q0 + 2 * (j - 1) : q0 + 2 * j] = np.eye(2)
-    A[x0:n_x, x0:n_x] = Phi
-    A[x0:n_x] += Gam @ W
-    B[x0:n_x] = Gam @ W_r
-    A[c0:q0] = Bc_y @ C_y
-    A[c0:q0, c0:q0] += ctrl.A
-    B[c0:q0] = Bc_r
+    U_add = np.zeros((2, n))
+    U_add[0, o0:] = -op.v_q * turn
+    U_add[1, o0:] = op.v_d * turn
+    A, B, _, _ = interconnect(plant, ctrl, delay, C_y, U_add)
     dw = A[2] - np.eye(n)[2]  # ω_m(k+1) − ω_m(k)
     A[o0:, o0:] += obs.A
     A[o0:] += np.outer(obs.F * obs.n_p, dw)

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pmsmlab.control.base import LinearController
 from pmsmlab.control.mtpa import mtpa_currents, mtpa_i_d
 from pmsmlab.errors import ParameterError
 from pmsmlab.packed import pack
@@ -29,6 +30,7 @@ __all__ = [
     "OperatingPoint",
     "PeriodMap",
     "PlantModel",
+    "interconnect",
     "linearize_plant",
     "operating_point",
 ]
@@ -316,3 +318,69 @@ def linearize_plant(
         e[j] = 1e-3
         Gamma[:, j] = (fmap(x0, u0 + e, op.T_L) - fmap(x0, u0 - e, op.T_L)) / 2e-3
     return PlantModel(Phi=Phi, Gamma=Gamma, op=op, T_s=inverter.T_s, fmap=fmap)
+
+
+def interconnect(
+    plant: PlantModel,
+    ctrl: LinearController,
+    delay: int,
+    Y: np.ndarray,
+    U_add: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The closed loop's rows of the plant, the controller and the delay line, on the state
+    ``z = [δx (n_x), controller (n_c), delay line (2 N), the caller's states]``.
+
+    The controller reads ``y = Y z`` and commands ``u(k) = U z + D_r r`` with
+    ``U = D_y Y + [0, C, 0] + U_add``; the plant receives ``w(k) = u(k − N)``, the delay
+    line ``q_1(k+1) = u(k)``, ``q_j(k+1) = q_{j−1}(k)``.
+
+    Parameters
+    ----------
+    plant : PlantModel
+        The plant's sampled model.
+    ctrl : LinearController
+        The controller's model at the same operating point.
+    delay : int
+        Computation delay ``N`` (periods).
+    Y : numpy.ndarray
+        (3, n): the controller's input ``[i_d, i_q, ω_m]`` as seen, against ``z``.
+    U_add : numpy.ndarray, optional
+        (2, n) added to the command's row (the observer's frame error).
+
+    Returns
+    -------
+    A, B_ref : numpy.ndarray
+        (n, n) and (n, preview + 1), the rows of the caller's states zero.
+    W, W_r : numpy.ndarray
+        The voltage applied over the period, ``w(k) = W z + W_r r``.
+    """
+    n_r = ctrl.preview + 1
+    Bc_r, Bc_y = ctrl.B[:, :n_r], ctrl.B[:, n_r:]
+    Dc_r, Dc_y = ctrl.D[:, :n_r], ctrl.D[:, n_r:]
+    n_x = plant.Phi.shape[0]
+    q0 = n_x + ctrl.A.shape[0]
+    N = int(delay)
+    n = Y.shape[1]
+    U = Dc_y @ Y
+    U[:, n_x:q0] += ctrl.C
+    if U_add is not None:
+        U += U_add
+    A = np.zeros((n, n))
+    B = np.zeros((n, n_r))
+    if N == 0:
+        W, W_r = U, Dc_r
+    else:  # the applied voltage is the last of the delay line
+        W = np.zeros((2, n))
+        W[:, q0 + 2 * N - 2 : q0 + 2 * N] = np.eye(2)
+        W_r = np.zeros((2, n_r))
+        A[q0 : q0 + 2] = U
+        B[q0 : q0 + 2] = Dc_r
+        for j in range(1, N):
+            A[q0 + 2 * j : q0 + 2 * j + 2, q0 + 2 * (j - 1) : q0 + 2 * j] = np.eye(2)
+    A[:n_x, :n_x] = plant.Phi
+    A[:n_x] += plant.Gamma @ W
+    B[:n_x] = plant.Gamma @ W_r
+    A[n_x:q0] = Bc_y @ Y
+    A[n_x:q0, n_x:q0] += ctrl.A
+    B[n_x:q0] = Bc_r
+    return A, B, W, W_r

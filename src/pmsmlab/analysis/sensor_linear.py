@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from pmsmlab.analysis.plant_linear import interconnect
 from pmsmlab.control.base import LinearController
 from pmsmlab.params import SensorParams
 
@@ -142,36 +143,12 @@ def closed_loop_with_sensor(
     i_s : int
         Index of ``s`` in ``z`` (its load input is ``(1 − a) Ψ_d``).
     """
-    n_r = ctrl.preview + 1
-    Phi, Gam = plant.Phi, plant.Gamma
-    n_x, n_c, N = Phi.shape[0], ctrl.A.shape[0], int(delay)
+    n_x, n_c, N = plant.Phi.shape[0], ctrl.A.shape[0], int(delay)
     n = n_x + n_c + 2 * N + 1
-    i_c, i_q, i_s = n_x, n_x + n_c, n - 1
+    i_s = n - 1
     S = np.zeros((3, n))  # the controller's input y = [δi_d, δi_q, s]
     S[0, 0] = S[1, 1] = S[2, i_s] = 1.0
-    Bc_r, Bc_y = ctrl.B[:, :n_r], ctrl.B[:, n_r:]
-    Dc_r, Dc_y = ctrl.D[:, :n_r], ctrl.D[:, n_r:]
-    U = Dc_y @ S  # u(k) = U z + Dc_r r
-    U[:, i_c:i_q] += ctrl.C
-    if N == 0:
-        W, W_r = U, Dc_r  # the applied voltage w(k)
-    else:
-        W = np.zeros((2, n))
-        W[:, i_s - 2 : i_s] = np.eye(2)
-        W_r = np.zeros((2, n_r))
-    A = np.zeros((n, n))
-    B = np.zeros((n, n_r))
-    A[:n_x, :n_x] = Phi
-    A[:n_x] += Gam @ W
-    B[:n_x] = Gam @ W_r
-    A[i_c:i_q] = Bc_y @ S
-    A[i_c:i_q, i_c:i_q] += ctrl.A
-    B[i_c:i_q] = Bc_r
-    if N:
-        A[i_q : i_q + 2] = U
-        B[i_q : i_q + 2] = Dc_r
-        for j in range(1, N):
-            A[i_q + 2 * j : i_q + 2 * j + 2, i_q + 2 * (j - 1) : i_q + 2 * j] = np.eye(2)
+    A, B, W, W_r = interconnect(plant, ctrl, N, S)
     g = 1.0 - sensor.a
     A[i_s, :n_x] = g * sensor.Psi_x
     A[i_s] += g * sensor.Psi_u @ W
