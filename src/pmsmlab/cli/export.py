@@ -49,10 +49,10 @@ def pil_names(names: Sequence[str], args: argparse.Namespace) -> list[str]:
     precision = getattr(args, "pil", None)
     if precision is None:
         return list(names)
-    if precision not in ("double", "single"):
-        raise ParameterError("--pil", f"must be single or double, got {precision!r}")
+    from pmsmlab.export.generate import check_precision
     from pmsmlab.export.pil import check_exportable, pil_reference
 
+    check_precision(precision, "--pil")
     return [pil_reference(check_exportable(n, "--pil"), precision) for n in names]
 
 
