@@ -101,6 +101,7 @@ def chunk_runner(loop, controller, compiled: CompiledStep | None, args: tuple):
 def run_in_chunks(run, n: int, progress: bool | None) -> tuple[int, int]:
     """``run`` over ``n`` periods in chunks of :data:`CHUNK` (a progress bar on long runs);
     returns the last period run and its status (a stop status ends it early).
+
     Parameters
     ----------
     run : callable
