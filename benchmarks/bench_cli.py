@@ -4,19 +4,27 @@ Run: ``.venv/bin/python benchmarks/bench_cli.py [--repeats 5] [--stages]``
 
 Each command runs ``--repeats`` times in a fresh process (``python -m pmsmlab.cli.main``,
 what the ``pmsmlab`` script runs) with a warm numba cache (one untimed run first), in a
-temporary folder; the median and the range are printed with the command. The targets
-(docs/benchmarks.md): ``pmsmlab --help`` <= 0.25 s, ``pmsmlab tune`` <= 0.4 s, the
-switched open-loop ``simulate`` with its PNG <= 1.0 s.
+temporary folder; printed with the command: the median and range of the wall time, the
+median CPU time (the child's user + system time, its figure process's included: other jobs
+on the machine move the wall time more than the CPU time) and the load average. The
+children run without ``PYTHONDONTWRITEBYTECODE`` (an installed ``pmsmlab`` has its
+bytecode; with that variable set, each run compiles pmsmlab's ~110 modules again, ~0.4 s).
+The targets (docs/benchmarks.md): ``pmsmlab --help`` <= 0.25 s, ``pmsmlab tune`` <= 0.4 s,
+the switched open-loop ``simulate`` with its PNG <= 1.0 s.
 
-``--stages`` also times the stages of that ``simulate`` in one fresh process: interpreter,
-numpy, numba, pmsmlab's imports, numba's first call (target initialization and loading the
-cached kernel), the run, the files, matplotlib and the figure.
+``--stages`` also times the stages of that ``simulate`` one after the other in one fresh
+process (wall and CPU time of each): numpy, numba, pmsmlab's imports, numba's first call
+(target initialization, which imports scipy.linalg, and loading the cached kernel), the
+run, the files, matplotlib and the figure. The command itself draws the figure in a child
+process meanwhile (:mod:`pmsmlab.report.figure_process`): its wall time is about the sum
+of the stages but matplotlib's.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -38,8 +46,8 @@ COMMANDS = [
 
 STAGES = r"""
 import time, sys
-t = [("start", time.perf_counter())]
-def mark(name): t.append((name, time.perf_counter()))
+t = [("start", time.perf_counter(), time.process_time())]
+def mark(name): t.append((name, time.perf_counter(), time.process_time()))
 import numpy; mark("numpy")
 import numba; mark("numba import")
 from pmsmlab.api import run_simulation; mark("pmsmlab imports (api, registry)")
@@ -56,17 +64,31 @@ r.write("bench-stages"); mark("CSV and JSON files")
 import matplotlib.figure, matplotlib.backends.backend_agg; mark("matplotlib import")
 from pmsmlab.report.figures import plot_tracking
 plot_tracking([r], "bench-stages/simulation", events=sc.events); mark("the figure (PNG)")
-for (a, ta), (b, tb) in zip(t, t[1:]):
-    print(f"  {b:<50} {tb - ta:6.3f} s")
-print(f"  {'total after the interpreter':<50} {t[-1][1] - t[0][1]:6.3f} s")
+for (a, ta, ca), (b, tb, cb) in zip(t, t[1:]):
+    print(f"  {b:<50} {tb - ta:6.3f} s wall {cb - ca:6.3f} s CPU")
+wall, cpu = t[-1][1] - t[0][1], t[-1][2] - t[0][2]
+print(f"  {'total after the interpreter':<50} {wall:6.3f} s wall {cpu:6.3f} s CPU")
 """
 
 
-def _run(argv: list[str], cwd: str) -> float:
+def _env() -> dict[str, str]:
     env = dict(os.environ, PYTHONPATH=str(SRC))
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
+def _run(argv: list[str], cwd: str) -> tuple[float, float]:
+    """Wall and CPU time (s) of the command in a child process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(argv, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - t0
+    subprocess.run(argv, cwd=cwd, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def _load() -> str:
+    return ", ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
 def main() -> None:
@@ -76,24 +98,26 @@ def main() -> None:
     args = ap.parse_args()
     py = [sys.executable, "-m", "pmsmlab.cli.main"]
     with tempfile.TemporaryDirectory() as tmp:
-        bare = [_run([sys.executable, "-c", "pass"], tmp) for _ in range(args.repeats)]
+        print(f"load average {_load()}")
+        bare = [_run([sys.executable, "-c", "pass"], tmp)[0] for _ in range(args.repeats)]
         print(f"python -c pass: median {statistics.median(bare):.3f} s")
         for i, (cmd, target) in enumerate(COMMANDS):
             argv = py + cmd.split()
             if cmd.startswith("simulate") and "--help" not in cmd and "--bogus" not in cmd:
                 argv += ["--out", f"o{i}", "--force"]
                 _run(argv, tmp)  # warm the numba cache and the folder
-            times = [_run(argv, tmp) for _ in range(args.repeats)]
-            med = statistics.median(times)
+            runs = [_run(argv, tmp) for _ in range(args.repeats)]
+            times = [w for w, _ in runs]
+            cpu = statistics.median(c for _, c in runs)
             aim = f"  (target {target} s)" if target else ""
             print(
-                f"pmsmlab {cmd}: median {med:.3f} s, {min(times):.3f}-{max(times):.3f} "
-                f"of {args.repeats}{aim}"
+                f"pmsmlab {cmd}: median {statistics.median(times):.3f} s, "
+                f"{min(times):.3f}-{max(times):.3f} of {args.repeats}, CPU {cpu:.3f} s{aim}"
             )
         if args.stages:
             print("stages of the switched open-loop simulate with its PNG, one fresh process:")
-            env = dict(os.environ, PYTHONPATH=str(SRC))
-            subprocess.run([sys.executable, "-c", STAGES], cwd=tmp, env=env, check=True)
+            subprocess.run([sys.executable, "-c", STAGES], cwd=tmp, env=_env(), check=True)
+        print(f"load average {_load()}")
 
 
 if __name__ == "__main__":

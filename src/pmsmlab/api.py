@@ -32,6 +32,7 @@ from pmsmlab.params import (
     SensorParams,
     SimulationParams,
 )
+from pmsmlab.report.figure_process import FigureProcess, FigureProcessError
 from pmsmlab.report.figures import plot_tracking
 from pmsmlab.runs import run_record
 
@@ -67,6 +68,7 @@ def run_simulation(
     mechanics: MechanicsParams | None = None,
     sensors: SensorParams | None = None,
     observer: Any = None,
+    figure: FigureProcess | None = None,
     **options,
 ) -> list[Path]:
     """Simulate and write ``simulation.csv``, ``simulation.json`` (every parameter and the
@@ -106,6 +108,9 @@ def run_simulation(
     observer : ObserverConfig, optional
         An observer between the sensors and the controller (its model: ``motor`` unless it
         names one); the CSV gains the estimate and the angle error.
+    figure : FigureProcess, optional
+        A child process started earlier (:mod:`pmsmlab.report.figure_process`) that draws
+        ``simulation.png`` while the CSV files are written; default: drawn here.
     **options
         Controller options (:func:`pmsmlab.control.registry.make_controller`).
 
@@ -161,13 +166,9 @@ def run_simulation(
             od.status = "diverged" if isinstance(exc, SimulationDiverged) else "interrupted"
             if isinstance(exc.result, SimulationResult):
                 exc.result.settings["run"] = record
-                exc.result.write(out_dir)
-                if plot:
-                    _plot(exc.result, out_dir, sc)
+                _write(exc.result, out_dir, sc, plot, figure)
             raise
-        paths = result.write(out_dir)
-        if plot:
-            paths += _plot(result, out_dir, sc)
+        paths = _write(result, out_dir, sc, plot, figure)
     report_limiters(ctrl.name, result.flags, report)
     return paths
 
@@ -254,11 +255,26 @@ def _check_replay_length(ctrl, n: int, source) -> None:
     )
 
 
-def _plot(result: SimulationResult, out_dir: str | Path, sc: Scenario) -> list[Path]:
-    name = result.settings["controller"]["name"]
-    return plot_tracking(
-        [result],
-        Path(out_dir) / "simulation",
-        events=sc.events,
-        title=f"{name}, {sc.name} scenario",
-    )
+def _write(
+    result: SimulationResult,
+    out_dir: str | Path,
+    sc: Scenario,
+    plot: bool,
+    figure: FigureProcess | None,
+) -> list[Path]:
+    """Write the run's files and, with ``plot``, its figure (in ``figure`` when given: the
+    runs are sent before the CSV files are written, the figure is waited for after)."""
+    stem = Path(out_dir) / "simulation"
+    title = f"{result.settings['controller']['name']}, {sc.name} scenario"
+    if plot and figure is not None:
+        figure.send([result], stem, events=sc.events, title=title)
+    paths = result.write(out_dir)
+    if not plot:
+        return paths
+    if figure is None:
+        return paths + plot_tracking([result], stem, events=sc.events, title=title)
+    try:
+        return paths + figure.wait()
+    except FigureProcessError as exc:
+        done = ", ".join(p.name for p in paths)
+        raise FigureProcessError(f"{exc} ({done} written to {out_dir})") from None

@@ -27,7 +27,8 @@ from pmsmlab.params.validation import positive
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    """Run the ``pmsmlab simulate`` command.
+    """Run the ``pmsmlab simulate`` command; its figure is drawn by a child process started
+    here, before numba is imported (:mod:`pmsmlab.report.figure_process`).
 
     Parameters
     ----------
@@ -39,6 +40,17 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     int
         The exit status.
     """
+    from pmsmlab.report.figure_process import FigureProcess
+
+    figure = None if args.no_plot else FigureProcess.start()
+    try:
+        return _simulate(args, figure)
+    finally:
+        if figure is not None:
+            figure.close()
+
+
+def _simulate(args: argparse.Namespace, figure) -> int:
     from pmsmlab.api import run_simulation
     from pmsmlab.control.registry import parse_names
 
@@ -83,7 +95,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         }
     with claimed(args) as od:
         try:
-            paths = run_simulation(out_dir=args.out, plot=not args.no_plot, report=note, **run)
+            paths = run_simulation(
+                out_dir=args.out, plot=not args.no_plot, report=note, figure=figure, **run
+            )
         except SimulationDiverged as exc:
             od.status = "diverged"
             print(f"pmsmlab: {exc} (results up to then written to {args.out})", file=sys.stderr)
