@@ -4,7 +4,8 @@ temporary file left behind."""
 
 from __future__ import annotations
 
-import sys
+import os
+import time
 
 import numpy as np
 import pytest
@@ -40,8 +41,13 @@ def _result(n: int = 400, n_bad: int | None = None) -> SimulationResult:
     )
 
 
-def _child(code: str) -> list[str]:
-    return [sys.executable, "-c", code]
+def _exits(jobs, replies) -> int:
+    return 3
+
+
+def _hangs(jobs, replies) -> int:
+    time.sleep(60)
+    return 0
 
 
 def test_the_child_draws_the_same_png_as_this_process(tmp_path):
@@ -59,34 +65,33 @@ def test_a_child_sent_nothing_is_ended_by_close(tmp_path):
     fp = FigureProcess.start()
     assert fp is not None
     fp.close()
-    assert fp._proc.returncode is not None  # ended, not left running
+    assert fp.returncode is not None  # ended, not left running
     fp.close()  # twice: nothing to do
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_child_that_exits_says_its_status_and_last_line(tmp_path):
-    fp = FigureProcess.start(_child("import sys; print('boom', file=sys.stderr); sys.exit(3)"))
+def test_a_child_that_exits_says_its_status(tmp_path):
+    fp = FigureProcess.start(_exits)
     assert fp is not None
     with fp:
         fp.send([_result()], tmp_path / "simulation")
         with pytest.raises(FigureProcessError) as exc:
             fp.wait()
     assert str(exc.value) == (
-        f"{tmp_path / 'simulation'}.png was not drawn: the figure process exited with "
-        "status 3: boom"
+        f"{tmp_path / 'simulation'}.png was not drawn: the figure process exited with status 3"
     )
 
 
 def test_a_child_that_does_not_answer_is_stopped_and_its_temporary_file_removed(tmp_path):
     stale = tmp_path / ".simulation.png.abc123.tmp"  # what a killed child would leave
     stale.write_bytes(b"\x89PNG")
-    fp = FigureProcess.start(_child("import time; time.sleep(60)"))
+    fp = FigureProcess.start(_hangs)
     assert fp is not None
     with fp:
         fp.send([_result()], tmp_path / "simulation")
         with pytest.raises(FigureProcessError, match=r"did not answer in 0\.5 s$"):
             fp.wait(timeout=0.5)
-        assert fp._proc.returncode is not None
+        assert fp.returncode == -15  # SIGTERM
     assert list(tmp_path.iterdir()) == []
 
 
@@ -111,23 +116,30 @@ def test_an_error_while_drawing_is_one_line(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_a_child_that_cannot_start_is_none():
-    assert FigureProcess.start(["/nonexistent/python3"]) is None
+def test_a_child_that_cannot_be_forked_is_none(monkeypatch):
+    def refuse():
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    open_fds = len(os.listdir("/proc/self/fd"))
+    monkeypatch.setattr(os, "fork", refuse)
+    assert FigureProcess.start() is None
+    assert len(os.listdir("/proc/self/fd")) == open_fds  # its pipes closed
+    monkeypatch.delattr(os, "fork")
+    assert FigureProcess.start() is None
 
 
 def test_simulate_says_which_files_it_wrote_when_the_figure_fails(tmp_path, monkeypatch, capsys):
     from pmsmlab.cli.main import main
 
-    failing = _child("import sys; print('killed', file=sys.stderr); sys.exit(9)")
     real = FigureProcess.start
-    monkeypatch.setattr(FigureProcess, "start", classmethod(lambda cls: real(failing)))
+    monkeypatch.setattr(FigureProcess, "start", classmethod(lambda cls: real(_exits)))
     out = tmp_path / "run"
     argv = ["simulate", "--controller", "open-loop", "--t-end", "0.01", "--out", str(out)]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err == (
         f"pmsmlab: error: {out / 'simulation'}.png was not drawn: the figure process exited "
-        f"with status 9: killed (simulation.csv, simulation.json, "
+        f"with status 3 (simulation.csv, simulation.json, "
         f"simulation_phase_currents.csv written to {out})"
     )
     names = sorted(p.name for p in out.glob("simulation*"))
@@ -147,5 +159,5 @@ def test_simulate_draws_its_png_in_the_child(tmp_path, monkeypatch, capsys):
     assert main(argv) == 0
     printed = capsys.readouterr().out.split()
     assert printed[-1] == str(out / "simulation.png") and len(started) == 1
-    assert started[0]._proc.returncode == 0
+    assert started[0].returncode == 0
     assert (out / "simulation.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
