@@ -70,6 +70,14 @@ def test_a_child_sent_nothing_is_ended_by_close(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_child_whose_job_pipe_closes_unused_exits_by_itself():
+    fp = FigureProcess.start()  # as when the parent dies before it sends a job
+    assert fp is not None
+    fp._jobs.close()
+    assert fp._reap(60.0) and fp.returncode == 0
+    fp.close()
+
+
 def test_a_child_that_exits_says_its_status(tmp_path):
     fp = FigureProcess.start(_exits)
     assert fp is not None

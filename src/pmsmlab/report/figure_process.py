@@ -230,9 +230,17 @@ class FigureProcess:
         return FigureProcessError(f"{self._stem or 'the figure'} was not drawn: {why}")
 
     def close(self) -> None:
-        """End the child if it still runs (a job not waited for, or none sent)."""
+        """End the child if it still runs (a job not waited for, or none sent), close the
+        pipes."""
         if self.returncode is None:
             self._end()
+        self._close_pipes()
+
+    def _close_pipes(self) -> None:
+        for pipe in (self._jobs, self._replies):
+            if pipe is not None:
+                pipe.close()
+        self._jobs = None
 
     def _end(self) -> None:
         """Stop the child: SIGTERM (it removes its temporary file and exits), SIGKILL after
@@ -242,10 +250,7 @@ class FigureProcess:
             if not self._reap(CLOSE_WAIT_S):
                 os.kill(self.pid, signal.SIGKILL)
                 self._reap(CLOSE_WAIT_S)
-        for pipe in (self._jobs, self._replies):
-            if pipe is not None:
-                pipe.close()
-        self._jobs = None
+        self._close_pipes()
         if self._stem:
             png = Path(self._stem)
             for tmp in png.parent.glob(f".{png.name}.*.tmp"):
