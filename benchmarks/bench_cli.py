@@ -1,6 +1,6 @@
 """How fast the command line answers: wall time of fresh ``pmsmlab`` processes.
 
-Run: ``.venv/bin/python benchmarks/bench_cli.py [--repeats 5] [--stages]``
+Run: ``.venv/bin/python benchmarks/bench_cli.py [--repeats 5] [--stages] [--src A --src B]``
 
 Each command runs ``--repeats`` times in a fresh process (``python -m pmsmlab.cli.main``,
 what the ``pmsmlab`` script runs) with a warm numba cache (one untimed run first), in a
@@ -9,6 +9,8 @@ median CPU time (the child's user + system time, its figure process's included: 
 on the machine move the wall time more than the CPU time) and the load average. The
 children run without ``PYTHONDONTWRITEBYTECODE`` (an installed ``pmsmlab`` has its
 bytecode; with that variable set, each run compiles pmsmlab's ~110 modules again, ~0.4 s).
+``--src A --src B`` compares two trees (e.g. ``git archive`` copies): each command's runs
+alternate between them, and a line is printed per tree.
 The targets (docs/benchmarks.md): ``pmsmlab --help`` <= 0.25 s, ``pmsmlab tune`` <= 0.4 s,
 the switched open-loop ``simulate`` with its PNG <= 1.0 s.
 
@@ -16,8 +18,10 @@ the switched open-loop ``simulate`` with its PNG <= 1.0 s.
 process (wall and CPU time of each): numpy, numba, pmsmlab's imports, numba's first call
 (target initialization, which imports scipy.linalg, and loading the cached kernel), the
 run, the files, matplotlib and the figure. The command itself draws the figure in a child
-process meanwhile (:mod:`pmsmlab.report.figure_process`): its wall time is about the sum
-of the stages but matplotlib's.
+process forked at its start (:mod:`pmsmlab.report.figure_process`): with a second core
+free, matplotlib's import and the files overlap the other stages, and the command's wall
+time is about the stages up to the run, the drawing, and the interpreter's exit after numba
+(about 0.2 s, not in the stages).
 """
 
 from __future__ import annotations
@@ -71,17 +75,18 @@ print(f"  {'total after the interpreter':<50} {wall:6.3f} s wall {cpu:6.3f} s CP
 """
 
 
-def _env() -> dict[str, str]:
-    env = dict(os.environ, PYTHONPATH=str(SRC))
+def _env(src: Path = SRC) -> dict[str, str]:
+    env = dict(os.environ, PYTHONPATH=str(src))
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     return env
 
 
-def _run(argv: list[str], cwd: str) -> tuple[float, float]:
-    """Wall and CPU time (s) of the command in a child process."""
+def _run(argv: list[str], cwd: str, src: Path = SRC) -> tuple[float, float]:
+    """Wall and CPU time (s) of the command in a child process, pmsmlab from ``src``."""
+    env = _env(src)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(argv, cwd=cwd, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(argv, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -95,7 +100,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--stages", action="store_true")
+    ap.add_argument(
+        "--src",
+        action="append",
+        type=Path,
+        help="a tree's src folder (default this one's); given twice, the trees' runs alternate",
+    )
     args = ap.parse_args()
+    trees = args.src or [SRC]
     py = [sys.executable, "-m", "pmsmlab.cli.main"]
     with tempfile.TemporaryDirectory() as tmp:
         print(f"load average {_load()}")
@@ -105,18 +117,28 @@ def main() -> None:
             argv = py + cmd.split()
             if cmd.startswith("simulate") and "--help" not in cmd and "--bogus" not in cmd:
                 argv += ["--out", f"o{i}", "--force"]
-                _run(argv, tmp)  # warm the numba cache and the folder
-            runs = [_run(argv, tmp) for _ in range(args.repeats)]
-            times = [w for w, _ in runs]
-            cpu = statistics.median(c for _, c in runs)
+                for src in trees:
+                    _run(argv, tmp, src)  # warm the numba cache and the folder
+            runs: dict[Path, list[tuple[float, float]]] = {src: [] for src in trees}
+            for _ in range(args.repeats):
+                for src in trees:
+                    runs[src].append(_run(argv, tmp, src))
             aim = f"  (target {target} s)" if target else ""
-            print(
-                f"pmsmlab {cmd}: median {statistics.median(times):.3f} s, "
-                f"{min(times):.3f}-{max(times):.3f} of {args.repeats}, CPU {cpu:.3f} s{aim}"
-            )
+            for src, done in runs.items():
+                times = [w for w, _ in done]
+                cpu = statistics.median(c for _, c in done)
+                tree = f" [{src}]" if len(trees) > 1 else ""
+                print(
+                    f"pmsmlab {cmd}: median {statistics.median(times):.3f} s, "
+                    f"{min(times):.3f}-{max(times):.3f} of {args.repeats}, CPU {cpu:.3f} s"
+                    f"{aim}{tree}"
+                )
         if args.stages:
             print("stages of the switched open-loop simulate with its PNG, one fresh process:")
-            subprocess.run([sys.executable, "-c", STAGES], cwd=tmp, env=_env(), check=True)
+            for src in trees:
+                if len(trees) > 1:
+                    print(f" [{src}]")
+                subprocess.run([sys.executable, "-c", STAGES], cwd=tmp, env=_env(src), check=True)
         print(f"load average {_load()}")
 
 
