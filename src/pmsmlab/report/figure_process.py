@@ -306,6 +306,8 @@ def _draw(jobs: IO[bytes]) -> dict[str, Any] | None:
         import matplotlib.backends.backend_agg  # noqa: F401  (the slow part, before the job)
         import matplotlib.figure  # noqa: F401
 
+        # imported here, in the child: at module level it would bring numpy (and its
+        # threads) into the parent before the fork
         from pmsmlab.report.figures import plot_tracking
     except ImportError as exc:
         return {"error": f"ImportError: {exc}"}
