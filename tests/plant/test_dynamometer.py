@@ -50,9 +50,10 @@ def _balance(res, motor):
     return x["E_in"] - (x["E_R"] + x["E_B"] + x["E_L"] + E_kin + E_mag), x["E_in"]
 
 
+@pytest.mark.parametrize("integrator", ["exact", "rk4"])
 @pytest.mark.parametrize("modulation", ["switched", "average"])
 @pytest.mark.parametrize("controller", ["open-loop", "pi-1"])
-def test_speed_is_the_profile_and_the_power_balance_closes(modulation, controller):
+def test_speed_is_the_profile_and_the_power_balance_closes(modulation, controller, integrator):
     """With steps, a ramp, a sine and a table, the sampled speed is the profile to 1e-9 of
     its range, and the energy the drive puts in is the losses, the stored energy and what
     the dynamometer absorbs, to 1e-6 of the input."""
@@ -60,7 +61,8 @@ def test_speed_is_the_profile_and_the_power_balance_closes(modulation, controlle
     sc = Scenario(name="dyno", t_end=0.3, speed_ref=SpeedReference(w_0=30.0), dynamometer=dyno)
     opts = {"v_d": -20.0, "v_q": 150.0} if controller == "open-loop" else {}
     ctrl = make_controller(controller, motor=IPMSM, **opts)
-    res = simulate(ctrl, sc, motor=IPMSM, sim=SimulationParams(modulation=modulation))
+    sim = SimulationParams(modulation=modulation, integrator=integrator)
+    res = simulate(ctrl, sc, motor=IPMSM, sim=sim)
     w = dyno.speed(res.t)
     assert np.abs(res.w_m - w).max() <= 1e-9 * np.ptp(w)
     residual, E_in = _balance(res, IPMSM)
@@ -106,13 +108,17 @@ def test_measured_torque_of_an_open_loop_voltage_is_the_steady_state(motor, w_m,
     assert res.T_sh[-100:].mean() == pytest.approx(T_ss, rel=2e-2)
 
 
-def test_exact_integrator_falls_back_to_rk4_on_the_dynamometer():
+def test_exact_integrator_on_the_dynamometer_is_rk4_to_its_step_error():
+    """At a constant dynamometer speed the exact integrator (the frozen-speed closed form,
+    exact there) and RK4 at its default step agree to RK4's error (measured 1.1e-9 of the
+    current's range; RK4 at 5 µs 1.1e-13) and are two integrations, not one."""
     sc = Scenario(name="d", t_end=0.05, dynamometer=Dynamometer.constant(10.0))
     runs = [
         simulate(make_controller("pi-1"), sc, sim=SimulationParams(integrator=i))
         for i in ("rk4", "exact")
     ]
-    assert np.array_equal(runs[0].i_q, runs[1].i_q)
+    assert not np.array_equal(runs[0].i_q, runs[1].i_q)
+    assert np.abs(runs[0].i_q - runs[1].i_q).max() <= 1e-8 * np.ptp(runs[0].i_q)
 
 
 def test_scenario_file_dynamometer_round_trips_and_refuses_a_load():

@@ -210,8 +210,8 @@ def test_every_plant_agrees_with_rk4_at_a_small_step(effect, modulation):
 def test_exact_selects_the_rotor_frame_closed_form(effect):
     """``integrator = "exact"`` on a salient motor or a two-mass shaft takes the rotor-frame
     closed form (the record's ``exact_dq``); the surface motor on a rigid shaft the
-    stationary-frame one (``exact``); RK4 neither; a dynamometer's imposed speed stays on
-    RK4."""
+    stationary-frame one (``exact``); RK4 neither; on a dynamometer ``exact`` takes the
+    rotor-frame closed form with the imposed speed, ``rk4`` stays RK4."""
     from pmsmlab.plant import records
     from pmsmlab.plant.dynamometer import Dynamometer
 
@@ -227,7 +227,8 @@ def test_exact_selects_the_rotor_frame_closed_form(effect):
     assert solver("exact", kw["motor"], kw.get("mechanics")) == (False, True)
     assert solver("rk4", kw["motor"], kw.get("mechanics")) == (False, False)
     assert solver("exact") == (True, False)
-    assert solver("exact", kw["motor"], dyno=Dynamometer.constant(10.0).record()) == (False, False)
+    assert solver("exact", kw["motor"], dyno=Dynamometer.constant(10.0).record()) == (False, True)
+    assert solver("rk4", kw["motor"], dyno=Dynamometer.constant(10.0).record()) == (False, False)
 
 
 @pytest.mark.parametrize("effect", ["paper", "salient", "two-mass"])

@@ -149,6 +149,7 @@ def test_a_first_run_compiles_only_its_path(tmp_path):
         "two_mass_interval",
         "rk4_two_mass",
         "integrate_dyno",
+        "dyno_interval",
         "_switched_nonideal",
         "cascade_step",
         "envelope_cascade",

@@ -42,8 +42,9 @@ class SimulationParams:
         motor side, the load side stays free).
     integrator : str
         ``"exact"`` (closed-form currents and a Gauss collocation of the shaft on every
-        plant but the dynamometer's: :mod:`pmsmlab.plant.exact` for the surface motor on a
-        rigid shaft, :mod:`pmsmlab.plant.exact_dq` for a salient motor or a two-mass shaft)
+        plant: :mod:`pmsmlab.plant.exact` for the surface motor on a rigid shaft,
+        :mod:`pmsmlab.plant.exact_dq` for a salient motor, a two-mass shaft or the
+        dynamometer's imposed speed)
         or ``"rk4"`` (classical RK4 on sub-steps of at most ``h_max``). Default
         ``"exact"``, or the environment variable ``PMSMLAB_INTEGRATOR``.
     """

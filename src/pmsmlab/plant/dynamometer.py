@@ -17,8 +17,9 @@ t_{j+1})``: the steps, ramps and table of a scenario's profile are piecewise lin
 jumps (right-continuous), the sine is carried in closed form. The kernel reads the segments
 from rows 2-4 of its ``steps`` table (start times, start values, slopes; rows 0-1 are the
 load steps) and the sine from :class:`pmsmlab.plant.records.DynamometerRecord`; the currents
-are integrated by RK4 with the speed and angle known exactly at every stage
-(:func:`pmsmlab.plant.rk4.rk4_dyno`).
+are integrated with the speed and angle known exactly at every instant: by the exact
+integrator (``integrator = "exact"``, the default: :func:`pmsmlab.plant.exact_dyno.dyno_interval`,
+the rotor-frame closed form for any motor) or by RK4 (:func:`pmsmlab.plant.rk4.rk4_dyno`).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ import numpy as np
 
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.validation import finite, non_negative
+from pmsmlab.plant.exact_dyno import dyno_interval
 from pmsmlab.plant.records import DynamometerRecord, dynamometer_record
 from pmsmlab.plant.rk4 import rk4_dyno
 
@@ -269,8 +271,9 @@ def _jump(s, t, p, steps):
 def integrate_dyno(x, t0, dt, v_alpha, v_beta, p, steps):
     """Integrate the plant over ``[t0, t0+dt]`` (s) at constant αβ voltage (V) on the
     dynamometer, in place: split at the segments' starts, the speed set to the profile at
-    each split (and at the end), the currents by RK4 of ``ceil(span/h_max)`` steps with the
-    speed and angle exact at every stage.
+    each split (and at the end), the currents by the exact integrator
+    (``p.solver.exact_dq``: :func:`pmsmlab.plant.exact_dyno.dyno_interval`) or by RK4 of
+    ``ceil(span/h_max)`` steps, with the speed and angle exact at every stage.
 
     Parameters
     ----------
@@ -294,7 +297,10 @@ def integrate_dyno(x, t0, dt, v_alpha, v_beta, p, steps):
         j = _segment(t, steps)
         t_next = min(t_end, steps[2, j + 1]) if j + 1 < steps.shape[1] else t_end
         span = t_next - t
-        n = max(1, int(math.ceil(span / h_max - 1e-9)))
-        rk4_dyno(s, t, span / n, n, v_alpha, v_beta, p, steps[3, j], steps[4, j], steps[2, j])
+        if p.solver.exact_dq:
+            dyno_interval(s, t, span, v_alpha, v_beta, p, steps[3, j], steps[4, j], steps[2, j])
+        else:
+            n = max(1, int(math.ceil(span / h_max - 1e-9)))
+            rk4_dyno(s, t, span / n, n, v_alpha, v_beta, p, steps[3, j], steps[4, j], steps[2, j])
         t = t_next
     _jump(s, t_end, p, steps)

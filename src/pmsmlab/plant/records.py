@@ -99,8 +99,9 @@ class SolverRecord(NamedTuple):
     (A), ``exact``: integrate by :mod:`pmsmlab.plant.exact` instead of RK4
     (``integrator = "exact"`` on a surface motor and a rigid shaft, the stationary-frame
     closed form), ``exact_dq``: by the rotor-frame closed form instead of RK4
-    (``integrator = "exact"`` on a salient motor or a two-mass shaft:
-    :mod:`pmsmlab.plant.exact_salient`, :mod:`pmsmlab.plant.exact_two_mass`); at most one
+    (``integrator = "exact"`` on a salient motor, a two-mass shaft or the dynamometer:
+    :mod:`pmsmlab.plant.exact_salient`, :mod:`pmsmlab.plant.exact_two_mass`,
+    :mod:`pmsmlab.plant.exact_dyno`); at most one
     is true, decided once here, so the kernel reads flags."""
 
     h_max: float
@@ -266,8 +267,8 @@ def plant_record(
         sub-step is at most ``SHAFT_STEP/ω_res`` (:data:`SHAFT_STEP`).
     dyno : DynamometerRecord, optional
         A speed-imposed shaft (:meth:`pmsmlab.plant.dynamometer.Dynamometer.record`); then
-        the shaft is rigid, not locked, and integrated by RK4 (the exact integrator's closed
-        forms are for a free shaft: ``integrator = "exact"`` falls back to RK4).
+        the shaft is rigid, not locked, and ``integrator = "exact"`` takes the rotor-frame
+        closed form with the profile's speed (:mod:`pmsmlab.plant.exact_dyno`).
 
     Raises
     ------
@@ -289,9 +290,9 @@ def plant_record(
         h = min(h, SHAFT_STEP / w_res)
     m = motor_record(motor, inverter.r_on)
     # the stationary-frame closed form covers a surface motor on a free rigid shaft, the
-    # rotor-frame one any other motor and shaft; the dynamometer's speed is RK4's
-    exact = sim.integrator == "exact" and not dyno.on
-    surface_rigid = m.L_d == m.L_q and not mech.two_mass
+    # rotor-frame one any other motor and shaft, and any motor on the dynamometer
+    exact = sim.integrator == "exact"
+    surface_rigid = m.L_d == m.L_q and not mech.two_mass and not dyno.on
     solver = SolverRecord(
         h_max=h,
         i_trip=float(sim.i_trip if i_trip is None else i_trip),
