@@ -16,7 +16,8 @@ shared), median of ``--repeats``, after a warm-up that compiles.
 ``--effects``: the whole plant period (:func:`pmsmlab.plant.kernel.period_step`, switched,
 the same open-loop command) on the paper's plant and with each effect the exact
 integrator now covers switched on alone (a salient motor, a two-mass shaft, dead time
-with device drops), by each integrator: CPU µs per period and simulated s per CPU s of
+with device drops, the dynamometer on a 20 rad/s² ramp with a 1 rad/s, 5 Hz sine), by
+each integrator: CPU µs per period and simulated s per CPU s of
 the plant alone.
 """
 
@@ -34,8 +35,10 @@ from pmsmlab.engine.scenario import tracking
 from pmsmlab.packed import pack
 from pmsmlab.params import InverterParams, MotorParams, SimulationParams
 from pmsmlab.plant import records
+from pmsmlab.plant.dynamometer import Dynamometer
 from pmsmlab.plant.exact_period import exact_period
 from pmsmlab.plant.kernel import ROWS_NONIDEAL, integrate_interval, period_step
+from pmsmlab.plant.load import LoadTorque
 from pmsmlab.plant.state import initial_state
 from pmsmlab.plant.svm import svm_period, switching_intervals
 from pmsmlab.plant.transforms import inverse_park
@@ -106,6 +109,9 @@ def _effect_plants() -> dict:
             "mechanics": MechanicsParams(J_L=0.05, K_sh=500.0, D_sh=0.5),
         },
         "dead time": {"inverter": InverterParams(dead_time=5e-6, V_0=1.0, r_on=0.1)},
+        "dyno": {
+            "dyno": Dynamometer.from_parts(ramps=[(0.0, 1.0, 0.0, 20.0)], sine=(1.0, 5.0, 0.0))
+        },
     }
 
 
@@ -114,6 +120,10 @@ def plant_period(plant: str, integrator: str, n: int, repeats: int) -> float:
     kw = _effect_plants()[plant]
     sim = SimulationParams(modulation="switched", integrator=integrator)
     load, steps = tracking().load.packed()
+    dyno = kw.get("dyno")
+    if dyno is not None:  # the speed imposed: no load, the profile's segments in the table
+        load, steps = LoadTorque().packed()
+        steps = dyno.table(steps)
     rec = pack(
         records.plant_record(
             kw.get("motor", MotorParams()),
@@ -121,6 +131,7 @@ def plant_period(plant: str, integrator: str, n: int, repeats: int) -> float:
             sim,
             load,
             kw.get("mechanics"),
+            dyno=None if dyno is None else dyno.record(),
         )
     )
     fine = np.empty((ROWS_NONIDEAL, 4))
