@@ -11,7 +11,9 @@ on a step ``[t, t + h]`` from ``ω_0 = ω(t)`` the speed change and its phase ar
     δω(u) = s_j u + A (sin(2π f (t + u) + φ) − sin(2π f t + φ)),
     p(u) = n_p (½ s_j u² + ∫_t^{t+u} A sin(2π f τ + φ) dτ − A sin(2π f t + φ) u)   (Y1)
 
-(the sine's integral in the product form of :func:`pmsmlab.plant.rk4.sine_integral`).
+(the sine's parts from ``e^{j(2π f t + φ)}`` once per step and ``1 − cos x``,
+``sin x − x`` of ``x = 2π f u`` by their series, no cancellation: one trigonometric pair
+per step for the nodes and the end).
 With ``δω_k, p_k`` of (Y1) at the nodes ``u_k = c_k h`` the currents are (D5)::
 
     ξ_k = h Σ_j A_kj e^{A_0 (u_k − u_j)} F_j,   x_k = x_f(u_k) + ξ_k,
@@ -52,27 +54,72 @@ from pmsmlab.plant.exact_nodes import (
     node_forcing,
     torque,
 )
-from pmsmlab.plant.rk4 import sine_integral
-from pmsmlab.plant.series import FASTMATH, unit, unit_small
+from pmsmlab.plant.series import (
+    F2,
+    F3,
+    F4,
+    F5,
+    F6,
+    F7,
+    F8,
+    F9,
+    F10,
+    F11,
+    F12,
+    FASTMATH,
+    unit,
+    unit_small,
+)
+
+#: Taylor coefficients ``1/k!`` of :func:`_one_minus_cos_sin` beyond those of
+#: :mod:`pmsmlab.plant.series`.
+_T13, _T14, _T15 = (1.0 / math.factorial(k) for k in (13, 14, 15))
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _profile(tau: float, w_j: float, s_j: float, t_j: float, d):
-    """The profile's speed (rad/s) and acceleration (rad/s²) at ``tau`` (s) on the segment
-    ``w_j, s_j, t_j`` with the dynamometer record's sine ``d``."""
-    om = 2.0 * math.pi * d.f
-    w = w_j + s_j * (tau - t_j)
+def _one_minus_cos_sin(x: float):
+    """``(1 − cos x, sin x − x)`` without cancellation: the series to ``x^14`` and
+    ``x^15`` for ``|x| ≤ 0.5`` (error below ``x^16/16!``, 6e-18 of the first term), the
+    library beyond."""
+    if abs(x) > 0.5:
+        s = math.sin(0.5 * x)
+        return 2.0 * s * s, math.sin(x) - x
+    y = x * x
+    c = y * (F2 - y * (F4 - y * (F6 - y * (F8 - y * (F10 - y * (F12 - y * _T14))))))
+    s = -x * y * (F3 - y * (F5 - y * (F7 - y * (F9 - y * (F11 - y * (_T13 - y * _T15))))))
+    return c, s
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _sine_change(E: complex, A: float, om: float, u: float):
+    """The sine's part of (Y1) at ``u`` (s) from the step's start, ``E = e^{jψ_0}``,
+    ``ψ_0 = 2π f t + φ``, ``x = 2π f u``: the speed change ``A (sin(ψ_0 + x) − sin ψ_0)
+    = A (cos ψ_0 sin x − sin ψ_0 (1 − cos x))`` (rad/s), the acceleration ``A 2π f cos(ψ_0
+    + x)`` (rad/s²) and the phase's part ``∫_0^u A (sin(ψ_0 + 2π f r) − sin ψ_0) dr =
+    (A/2π f) (cos ψ_0 (1 − cos x) + sin ψ_0 (sin x − x))`` (rad s⁻¹ s: times ``n_p``
+    the phase), one trigonometric pair per step (``E``) for all nodes."""
+    x = om * u
+    c, s = _one_minus_cos_sin(x)
+    sx = x + s
+    dw = A * (E.real * sx - E.imag * c)
+    acc = A * om * (E.real * (1.0 - c) - E.imag * sx)
+    ph = (A / om) * (E.real * c + E.imag * s)
+    return dw, acc, ph
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def _node(u: float, w0: float, s_j: float, E: complex, d, om: float, n_p: float):
+    """Speed (rad/s), acceleration (rad/s²) and phase ``p(u)`` of (Y1) (rad) at ``u`` (s)
+    from the step's start at the speed ``w0``, the segment's slope ``s_j``."""
+    w = w0 + s_j * u
     acc = s_j
-    if d.A != 0.0:
-        w += d.A * math.sin(om * tau + d.phi)
-        acc += d.A * om * math.cos(om * tau + d.phi)
-    return w, acc
-
-
-@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _phase(t: float, u: float, s_j: float, sin0: float, n_p: float, d) -> float:
-    """``p(u)`` of (Y1) (rad); ``sin0 = A sin(2π f t + φ)`` (rad/s)."""
-    return n_p * (0.5 * s_j * u * u + sine_integral(t, t + u, d) - sin0 * u)
+    ph = 0.5 * s_j * u * u
+    if d.A != 0.0 and om != 0.0:  # a sine of f = 0 is a constant: no change
+        dw, da, dp = _sine_change(E, d.A, om, u)
+        w += dw
+        acc += da
+        ph += dp
+    return w, acc, n_p * ph
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
@@ -102,16 +149,14 @@ def dyno_step(st, e0, t, h, v, p, mc, w_j, s_j, t_j):
     m, me, d = p.motor, p.mech, p.dyno
     i_d0, i_q0, _w, th, e_in, e_R, e_B, e_L = st
     n_p, B_M, J = m.n_p, me.B_M, me.J_M
-    w0, _acc0 = _profile(t, w_j, s_j, t_j, d)
-    sin0 = w0 - (w_j + s_j * (t - t_j))  # the sine's part of ω_0
+    om = 2.0 * math.pi * d.f
+    E = unit(om * t + d.phi)
+    w0 = w_j + s_j * (t - t_j) + d.A * E.imag
     w_r = n_p * w0
     ex, xf, Vr, re = step_start(mc, w_r, h, e0, v, i_d0, i_q0)
-    w1, a1 = _profile(t + C1 * h, w_j, s_j, t_j, d)
-    w2, a2 = _profile(t + C2 * h, w_j, s_j, t_j, d)
-    w3, a3 = _profile(t + C3 * h, w_j, s_j, t_j, d)
-    p1 = _phase(t, C1 * h, s_j, sin0, n_p, d)
-    p2 = _phase(t, C2 * h, s_j, sin0, n_p, d)
-    p3 = _phase(t, C3 * h, s_j, sin0, n_p, d)
+    w1, a1, p1 = _node(C1 * h, w0, s_j, E, d, om, n_p)
+    w2, a2, p2 = _node(C2 * h, w0, s_j, E, d, om, n_p)
+    w3, a3, p3 = _node(C3 * h, w0, s_j, E, d, om, n_p)
     x1, x2, x3 = xf[0], xf[1], xf[2]
     for _ in range(N_PASS if s_j != 0.0 or d.A != 0.0 else 0):  # constant speed: F = 0
         F1 = node_forcing(mc, w1 - w0, p1, Vr[0], x1[0], x1[1])[0]
@@ -125,8 +170,7 @@ def dyno_step(st, e0, t, h, v, p, mc, w_j, s_j, t_j):
     F2, q2 = node_forcing(mc, w2 - w0, p2, Vr[1], x2[0], x2[1])
     F3, q3 = node_forcing(mc, w3 - w0, p3, Vr[2], x3[0], x3[1])
     xi = correction_end(h, ex, F1, F2, F3)
-    p_end = _phase(t, h, s_j, sin0, n_p, d)
-    w_end = _profile(t + h, w_j, s_j, t_j, d)[0]
+    w_end, _, p_end = _node(h, w0, s_j, E, d, om, n_p)
     e_in += h * (W1 * q1 + W2 * q2 + W3 * q3)
     sq = (
         W1 * (x1[0] * x1[0] + x1[1] * x1[1])
@@ -168,7 +212,7 @@ def dyno_interval(s, t, span, v_alpha, v_beta, p, w_j, s_j, t_j):
     st = load_state(s)
     mc = motor_constants(m)
     om = 2.0 * math.pi * d.f
-    w0 = _profile(t, w_j, s_j, t_j, d)[0]
+    w0 = w_j + s_j * (t - t_j) + d.A * math.sin(om * t + d.phi)
     acc_max = abs(s_j) + abs(d.A) * om
     n, h = n_steps(span, mc, m.n_p * w0, acc_max, 1.0, om * om)
     e0 = unit(st[3])
