@@ -143,3 +143,22 @@ def test_dyno_takes_the_rotor_frame_closed_form_and_rk4_stays_rk4():
         solver = _record(MotorParams(), dyno, integrator)[2]
         assert (solver.exact, solver.exact_dq) == want, integrator
     assert math.isfinite(solver.h_max)
+
+
+@pytest.mark.parametrize("x", [1e-8, -1e-3, 0.1, 0.3, -0.5, 0.7, 2.0])
+def test_one_minus_cos_and_sin_minus_x_have_no_cancellation(x):
+    """``(1 − cos x, sin x − x)`` of the step's sine offsets (series to ``|x| = 0.5``, the
+    library beyond) against their Taylor sums in exact rational arithmetic, to 1e-15
+    relative (the library branch to its own rounding, 1e-13 at 0.7)."""
+    from fractions import Fraction
+    from math import factorial
+
+    from pmsmlab.plant.exact_dyno import one_minus_cos_sin
+
+    q = Fraction(x)
+    c_ref = -sum((-1) ** k * q ** (2 * k) / factorial(2 * k) for k in range(1, 30))
+    s_ref = sum((-1) ** k * q ** (2 * k + 1) / factorial(2 * k + 1) for k in range(1, 30))
+    c, s = one_minus_cos_sin(x)
+    rel = 1e-15 if abs(x) <= 0.5 else 1e-13
+    assert c == pytest.approx(float(c_ref), rel=rel)
+    assert s == pytest.approx(float(s_ref), rel=rel)

@@ -71,13 +71,13 @@ from pmsmlab.plant.series import (
     unit_small,
 )
 
-#: Taylor coefficients ``1/k!`` of :func:`_one_minus_cos_sin` beyond those of
+#: Taylor coefficients ``1/k!`` of :func:`one_minus_cos_sin` beyond those of
 #: :mod:`pmsmlab.plant.series`.
 _T13, _T14, _T15 = (1.0 / math.factorial(k) for k in (13, 14, 15))
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
-def _one_minus_cos_sin(x: float):
+def one_minus_cos_sin(x: float):
     """``(1 − cos x, sin x − x)`` without cancellation: the series to ``x^14`` and
     ``x^15`` for ``|x| ≤ 0.5`` (error below ``x^16/16!``, 6e-18 of the first term), the
     library beyond."""
@@ -99,7 +99,7 @@ def _sine_change(E: complex, A: float, om: float, u: float):
     (A/2π f) (cos ψ_0 (1 − cos x) + sin ψ_0 (sin x − x))`` (rad s⁻¹ s: times ``n_p``
     the phase), one trigonometric pair per step (``E``) for all nodes."""
     x = om * u
-    c, s = _one_minus_cos_sin(x)
+    c, s = one_minus_cos_sin(x)
     sx = x + s
     dw = A * (E.real * sx - E.imag * c)
     acc = A * om * (E.real * (1.0 - c) - E.imag * sx)
