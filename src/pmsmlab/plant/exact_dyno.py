@@ -80,7 +80,13 @@ _T13, _T14, _T15 = (1.0 / math.factorial(k) for k in (13, 14, 15))
 def one_minus_cos_sin(x: float):
     """``(1 − cos x, sin x − x)`` without cancellation: the series to ``x^14`` and
     ``x^15`` for ``|x| ≤ 0.5`` (error below ``x^16/16!``, 6e-18 of the first term), the
-    library beyond."""
+    library beyond.
+
+    Parameters
+    ----------
+    x : float
+        Angle (rad).
+    """
     if abs(x) > 0.5:
         s = math.sin(0.5 * x)
         return 2.0 * s * s, math.sin(x) - x
