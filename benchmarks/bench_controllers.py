@@ -19,13 +19,13 @@ Run (from the repository root)::
    warm-up run (which also fills the numba cache).
 
 3. The constrained MPC (``mpc-1c``, a DAQP QP per sample): every ``step`` call of a whole
-   run timed with ``time.perf_counter_ns`` inside the engine's loop, on the ``tracking``
-   and ``large-step`` scenarios (after one warm-up run of each), median and 99th percentile
-   over all calls of ``--qp-runs`` runs; target median < 20 µs, p99 < 100 µs. The same for
-   the bare ``daqp.Model.update`` + ``solve`` call of those samples (the solver's Python
-   call, the floor of this design), for ``mpc-1c --prediction exact`` (the exact model,
-   a 5×5 matrix exponential, rebuilt every sample) and for MPC-1 as reference.
-   ``--only-constrained`` prints this section alone.
+   run timed with ``time.perf_counter_ns`` inside the engine's interpreted loop (the
+   Python ``step``, which calls the compiled step: the Python call is in the figure), on
+   the ``tracking`` and ``large-step`` scenarios (after one warm-up run of each), median
+   and 99th percentile over all calls of ``--qp-runs`` runs; target median < 20 µs, p99 <
+   100 µs. The same for ``mpc-1c --prediction exact`` (the exact model, a 5×5 matrix
+   exponential, rebuilt every sample) and for MPC-1 as reference. ``--only-constrained``
+   prints this section alone; ``bench_qp_split.py`` splits the compiled step's time.
 
 The paper's budget is printed beside the numbers: its MPC took at most 0.1 ms = 100 µs, 10 %
 of the 1 ms control period, in computer simulation; this project's target is < 10 µs per
@@ -155,33 +155,23 @@ def bench_explicit(calls: int, repeats: int) -> tuple[float, float]:
 QP_TARGET_US = (20.0, 100.0)
 
 
-def _timed_run(name: str, scenario: str, **options) -> tuple[list[int], list[int]]:
-    """Per-call times (ns) of ``step`` and of the DAQP solve inside it over one run."""
+def _timed_run(name: str, scenario: str, **options) -> list[int]:
+    """Per-call times (ns) of the step over one run of the interpreted loop (which calls a
+    record controller's ``step_with_flags``)."""
     ctrl = make_controller(name, **options)
     steps: list[int] = []
-    solves: list[int] = []
-    inner = ctrl.step
+    inner = ctrl.step_with_flags
     clock = time.perf_counter_ns
-    model_solve = getattr(ctrl, "_solve", None)
-    if model_solve is not None:
 
-        def timed_solve():
-            t0 = clock()
-            out = model_solve()
-            solves.append(clock() - t0)
-            return out
-
-        ctrl._solve = timed_solve
-
-    def timed(k, i_d, i_q, w_m, w_ref):
+    def timed(k, i_d, i_q, w_m, theta_e, w_ref):
         t0 = clock()
-        out = inner(k, i_d, i_q, w_m, w_ref)
+        out = inner(k, i_d, i_q, w_m, theta_e, w_ref)
         steps.append(clock() - t0)
         return out
 
-    ctrl.step = timed
-    simulate(ctrl, get_scenario(scenario))
-    return steps, solves
+    ctrl.step_with_flags = timed
+    simulate(ctrl, get_scenario(scenario), engine="python")
+    return steps
 
 
 def bench_constrained(runs: int) -> None:
@@ -195,22 +185,15 @@ def bench_constrained(runs: int) -> None:
         label = name + (" exact" if opts else "")
         target = name == "mpc-1c" and not opts
         every: list[int] = []
-        every_solve: list[int] = []
         for sc in ("tracking", "large-step"):
             _timed_run(name, sc, **opts)  # warm-up
             times: list[int] = []
-            solves: list[int] = []
             for _ in range(runs):
-                st, so = _timed_run(name, sc, **opts)
-                times += st
-                solves += so
+                times += _timed_run(name, sc, **opts)
             every += times
-            every_solve += solves
             if not opts:
                 _print_row(f"{label}.step / {sc}", times, target)
         _print_row(f"{label}.step / both", every, target)
-        if every_solve and not opts:
-            _print_row("  (DAQP update+solve alone, both)", every_solve, False)
 
 
 def _print_row(label: str, ns: list[int], target: bool) -> None:

@@ -19,6 +19,7 @@ from pmsmlab.control.constraints import (
 from pmsmlab.control.mpc_model import augmented_model, discrete_model
 from pmsmlab.control.mpc_qp import ConstrainedMPC
 from pmsmlab.control.mpc_qp_build import INF, build_qp
+from pmsmlab.control.mpc_qp_step import start_state
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
 from pmsmlab.engine.simulate import simulate
@@ -252,14 +253,15 @@ def test_start_state_across_two_periods_of_delay() -> None:
     and the base of the current predictions the currents of that state."""
     c = ConstrainedMPC(MOTOR, T_S, n_delay=2)
     assert c.preview == 0 and c.get_state().shape == (11,)
-    c._hist[:] = [[10.0, 50.0], [4.0, 30.0], [1.0, 20.0]]  # u(k-1), u(k-2), u(k-3)
+    h = np.array([[10.0, 50.0], [4.0, 30.0], [1.0, 20.0]])  # u(k-1), u(k-2), u(k-3)
     A, B, _ = c._augmented(240.0)
     x = np.array([0.1, -0.2, 0.05, 0.3, 10.0])
-    x0 = c._start_state(x, A, B, 0.3, 2.0)
+    i_base = np.zeros(2)
+    x0 = start_state(A, B, x, h, 2, 0.3, 2.0, i_base)
     x1 = A @ x + B @ np.array([3.0, 10.0])  # u(k-2) - u(k-3)
     x2 = A @ x1 + B @ np.array([6.0, 20.0])  # u(k-1) - u(k-2)
     assert np.allclose(x0, x2, rtol=1e-14, atol=1e-12)
-    assert np.allclose(c._i_base, [0.3 + x1[0] + x2[0], 2.0 + x1[1] + x2[1]], rtol=1e-14)
+    assert np.allclose(i_base, [0.3 + x1[0] + x2[0], 2.0 + x1[1] + x2[1]], rtol=1e-14)
     with pytest.raises(NotImplementedError):
         c.linearize(0.0, 0.0, 10.0)
 
@@ -305,14 +307,14 @@ def test_not_converged_holds_the_previous_input() -> None:
     w_ref = np.full(20, 10.0)
     c.reset()
     v0 = c.step(0, 0.0, 0.0, 0.0, w_ref)
-    c._model.settings = {"iter_limit": 1}
+    c.solver_settings(iter_limit=1)
     c.theta_e = 0.3
     with pytest.warns(RuntimeWarning, match="no optimum at sample 1"):
         v1 = c.step(1, 5.0, 12.0, 0.5, w_ref)  # needs several active-set changes
     assert c.flags == QP_FAILED and v1 == v0
     assert c.stats["not_converged"] == 1 and c.stats["first_not_converged_k"] == 1
     assert c.describe()["qp_stats"]["not_converged"] == 1
-    c._model.settings = {"iter_limit": 1000}  # the next sample starts cold and solves
+    c.solver_settings()  # the defaults; the next sample starts cold and solves
     c.step(2, 5.0, 12.0, 0.5, w_ref)
     assert c.flags != QP_FAILED and c.stats["not_converged"] == 1
 

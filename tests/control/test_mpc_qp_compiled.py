@@ -1,6 +1,8 @@
-"""The constrained MPC in the compiled loop: DAQP's C solver called from compiled code
-against :class:`daqp.Model` (the same library through its Python interface), on random QPs
-and on the controller; the structures against DAQP's header; failures and their flags."""
+"""The constrained MPC's one compiled step: DAQP's C solver called from compiled code
+against DAQP's Python package (:func:`daqp.solve`, :class:`daqp.Model`: the same library
+through its Python interface) on random QPs, on the controller's QPs from random states and
+on every sample of ``large-step``; the structures against DAQP's header; failures and their
+flags."""
 
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import pytest
 
 import pmsmlab
 from pmsmlab.control import daqp_c
-from pmsmlab.control.base import QP_FAILED
+from pmsmlab.control.base import QP_FAILED, Controller
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import large_step, tracking
 from pmsmlab.engine.simulate import simulate
@@ -141,88 +143,142 @@ def _sample_state(rng: np.random.Generator, n_delay: int, x_fw: float = 0.0) -> 
     return np.concatenate([u, x_prev, [float(rng.random() < 0.8), x_fw]])
 
 
-@pytest.mark.parametrize("name, delay", [("mpc-1c", 0), ("mpc-2c", 1)])
-def test_1000_random_samples_compiled_as_python(name: str, delay: int) -> None:
-    """One step from a random state and sample: the Python step (daqp.Model) and the
-    compiled step (DAQP's C from compiled code) give the same command and flags."""
-    rng = np.random.default_rng(7 + delay)
-    inv = InverterParams(delay=delay)
-    py = make_controller(name, MOTOR, inv)
-    cc = make_controller(name, MOTOR, inv)
-    w_ref = rng.uniform(-40.0, 40.0, size=200)
-    flags = set()
-    for k in range(1000 // 2):
-        state = _sample_state(rng, delay)
-        i_d, i_q, w_m = rng.uniform(-15, 15), rng.uniform(-15, 15), rng.uniform(-40, 40)
-        theta = rng.uniform(-np.pi, np.pi)
-        py.set_state(state)
-        cc.set_state(state)
-        py.theta_e = theta
-        v_py = py.step(k % 100, i_d, i_q, w_m, w_ref)
-        step = cc.compiled_step()
-        v_d, v_q, f = step.step(step.c, step.s, k % 100, i_d, i_q, w_m, theta, w_ref)
-        step.finish()
-        np.testing.assert_allclose((v_d, v_q), v_py, rtol=0.0, atol=1e-9)
-        assert f == py.flags
-        np.testing.assert_allclose(cc.get_state(), py.get_state(), rtol=0.0, atol=1e-9)
-        flags.add(f)
-    assert flags >= {0, 1, 2, 3}  # free, voltage, current and both limits seen
-    assert cc.stats == py.stats
+def _as_daqps_python_package(ctrl, z_py, flag_py, iters_py, tried: dict) -> None:
+    """The controller's last solve against DAQP's Python package on the same QP (the one
+    in its state record): the solution to 1e-9, the same exit flag and iterations."""
+    s = ctrl.state
+    assert int(s.result[0]["exitflag"]) == flag_py
+    assert int(s.counts[1]) - tried["iterations"] == iters_py
+    tried["iterations"] = int(s.counts[1])
+    if flag_py >= 1:
+        np.testing.assert_allclose(s.z, z_py, rtol=0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "name, delay, motor, fw",
+    [
+        ("mpc-1c", 0, "paper", "off"),
+        ("mpc-2c", 1, "paper", "off"),
+        ("mpc-1c", 0, "motulator-ipmsm-2kw", "voltage"),
+        ("mpc-1c", 0, "motulator-ipmsm-2kw", "free"),
+    ],
+)
+def test_random_samples_solve_as_daqps_python_package(name, delay, motor, fw) -> None:
+    """From random states and samples (the voltage law's Δi_d included, on the 2.2 kW motor
+    at speeds up to 2.5 p.u.), each step cold after ``set_state``: ``daqp.solve`` on the QP
+    the step built gives its solution to 1e-9, with the same exit flag and iterations, and
+    the command is ``u(k−1)`` plus the solution's first increment (500 samples each, so
+    1000 per motor)."""
+    from pmsmlab.params.library import load_motor
+
+    rng = np.random.default_rng(7 + delay + 10 * (fw != "off"))
+    m = MOTOR if motor == "paper" else load_motor(motor)
+    ctrl = make_controller(name, m, InverterParams(delay=delay, k_u=0.9), fw=fw)
+    w_ref = rng.uniform(-40.0, 40.0, 200) if motor == "paper" else rng.uniform(0.0, 400.0, 200)
+    flags, moved = set(), 0
+    tried = {"iterations": 0}
+    for k in range(500):
+        state = _sample_state(rng, delay, x_fw=0.0 if fw == "off" else -rng.uniform(0.0, 8.0))
+        if motor == "paper":
+            i_d, i_q, w_m = rng.uniform(-15, 15), rng.uniform(-15, 15), rng.uniform(-40, 40)
+        else:
+            i_d, i_q, w_m = rng.uniform(-9, 2), rng.uniform(-9, 9), rng.uniform(0, 390)
+        ctrl.set_state(state)
+        ctrl.theta_e = rng.uniform(-np.pi, np.pi)
+        v = ctrl.step(k % 100, i_d, i_q, w_m, w_ref)
+        s = ctrl.state
+        z, _, flag, info = daqp.solve(s.G, s.f, s.A, s.bu, s.bl)
+        _as_daqps_python_package(ctrl, z, flag, info["iterations"], tried)
+        assert flag >= 1
+        np.testing.assert_allclose(v, state[:2] + z[1:3], rtol=0.0, atol=1e-9)
+        flags.add(ctrl.flags)
+        moved += ctrl.get_state()[-1] != state[-1]
+    assert flags >= ({0, 1, 2, 3} if motor == "paper" else {0, 1})
+    assert (moved > 100) == (fw == "voltage")  # only the voltage law integrates its state
+
+
+class _AgainstModel(Controller):
+    """Runs a constrained MPC and, after every step, solves the QP of its state record with
+    a :class:`daqp.Model` of its own, set up on the controller's cold samples and updated
+    (warm) on the others, as DAQP's Python interface is used for a warm-started MPC."""
+
+    def __init__(self, ctrl) -> None:
+        self.ctrl, self.model = ctrl, daqp.Model()
+        self.name, self.preview, self.reads_angle = ctrl.name, ctrl.preview, True
+        self.tried = {"iterations": 0}
+        self.solves = 0
+
+    def reset(self) -> None:
+        self.ctrl.reset()
+
+    def step(self, k, i_d, i_q, w_m, w_ref):
+        cold = self.ctrl.state.state[0]["ready"] == 0.0
+        self.ctrl.theta_e = self.theta_e
+        v = self.ctrl.step(k, i_d, i_q, w_m, w_ref)
+        self.flags = self.ctrl.flags
+        s = self.ctrl.state
+        if cold:
+            self.model.setup(s.G, s.f, s.A, s.bu, s.bl)
+        else:
+            self.model.update(H=s.G, f=s.f, A=s.A, bupper=s.bu)
+        z, _, flag, info = self.model.solve()
+        _as_daqps_python_package(self.ctrl, z, flag, info["iterations"], self.tried)
+        self.solves += 1
+        return v
+
+    def get_state(self):
+        return self.ctrl.get_state()
+
+    def describe(self):
+        return self.ctrl.describe()
 
 
 @pytest.mark.parametrize("name", ["mpc-1c", "mpc-2c"])
 @pytest.mark.parametrize("delay", [0, 1])
-def test_large_step_compiled_equals_python(name: str, delay: int) -> None:
+def test_large_step_solves_as_daqps_python_package(name: str, delay: int) -> None:
+    """Every sample of ``large-step``: the step's QP solution equals a warm-started
+    :class:`daqp.Model` on the same QP to 1e-9 with the same exit flags and iterations; and
+    the engine's compiled loop gives that run."""
     inv = InverterParams(delay=delay)
     sc = large_step()
-    runs = {}
-    for engine in ("python", "compiled"):
-        ctrl = make_controller(name, MOTOR, inv)
-        runs[engine] = (simulate(ctrl, sc, inverter=inv, engine=engine), ctrl)
-    (rp, cp), (rc, c_c) = runs["python"], runs["compiled"]
+    checked = _AgainstModel(make_controller(name, MOTOR, inv))
+    rp = simulate(checked, sc, inverter=inv, engine="python")
+    assert checked.solves == rp.v_d.size
+    ctrl = make_controller(name, MOTOR, inv)
+    rc = simulate(ctrl, sc, inverter=inv, engine="compiled")
     for sig in ("v_d", "v_q", "i_d", "i_q", "w_m"):
         np.testing.assert_allclose(getattr(rc, sig), getattr(rp, sig), rtol=0.0, atol=1e-9)
     assert np.array_equal(rc.flags, rp.flags)
-    assert rc.settings["controller"]["qp_stats"] == rp.settings["controller"]["qp_stats"]
-    assert rp.settings["controller"]["qp_stats"]["voltage_active"] > 10
-    np.testing.assert_allclose(
-        rc.snapshot.controller_state, rp.snapshot.controller_state, atol=1e-9
-    )
-    assert c_c.flags == cp.flags
+    assert ctrl.stats == checked.ctrl.stats
+    assert ctrl.stats["voltage_active"] > 10
 
 
-@pytest.mark.parametrize("fw", ["voltage", "feedforward", "free"])
-def test_field_weakening_laws_compiled_equal_python(fw: str) -> None:
-    """Above the corner speed (an IPMSM of the library at 1.5x its rated speed, where
-    without field weakening it ends near 225 rad/s), each law gives the same run on both
-    paths."""
+def test_field_weakening_laws_act_above_the_corner_speed() -> None:
+    """On an IPMSM of the library at 1.5x its rated speed (without field weakening it ends
+    near 225 rad/s) every law reaches beyond that, and only the voltage law keeps a
+    state."""
     from pmsmlab.params.library import load_motor
 
     motor = load_motor("motulator-ipmsm-2kw")
     sc = large_step(w_ref=1.5 * motor.w_rated, T_L=0.0)
-    runs = {}
-    for engine in ("python", "compiled"):
+    for fw in ("voltage", "feedforward", "free"):
         ctrl = make_controller("mpc-1c", motor, fw=fw)
-        runs[engine] = (simulate(ctrl, sc, motor=motor, engine=engine), ctrl)
-    (rp, cp), (rc, c_c) = runs["python"], runs["compiled"]
-    assert rp.w_m[-1] > 230.0  # the law acts: the speed is beyond what "off" reaches
-    for sig in ("v_d", "v_q", "i_d", "i_q", "w_m"):
-        np.testing.assert_allclose(getattr(rc, sig), getattr(rp, sig), rtol=0.0, atol=1e-9)
-    assert np.array_equal(rc.flags, rp.flags)
-    np.testing.assert_allclose(c_c.get_state(), cp.get_state(), rtol=0.0, atol=1e-9)
-    assert (cp.get_state()[-1] != 0.0) == (fw == "voltage")  # the voltage law's state
+        r = simulate(ctrl, sc, motor=motor)
+        assert r.w_m[-1] > 230.0, fw
+        assert (ctrl.get_state()[-1] != 0.0) == (fw == "voltage")
 
 
-def test_failed_solves_flagged_held_and_warned_as_python() -> None:
-    """An iteration limit of 7 makes two thirds of the solves fail: the same samples are flagged
-    QP_FAILED on both paths, the input is held, the next sample starts cold, and both warn
-    once."""
+def test_failed_solves_flagged_held_and_warned_on_both_loops() -> None:
+    """An iteration limit of 7 makes two thirds of the solves fail: the same samples are
+    flagged QP_FAILED by the compiled and the interpreted loop, the input is held, the next
+    sample starts cold, and each warns once."""
     runs = {}
     for engine in ("python", "compiled"):
         ctrl = make_controller("mpc-1c", MOTOR)
-        ctrl._model.settings = {"iter_limit": 7}
-        with pytest.warns(RuntimeWarning, match="no optimum at sample"):
+        ctrl.solver_settings(iter_limit=7)
+        with pytest.warns(RuntimeWarning, match="no optimum at sample") as seen:
             runs[engine] = simulate(ctrl, large_step(), engine=engine)
+        assert len([w for w in seen if "no optimum" in str(w.message)]) == 1
     rp, rc = runs["python"], runs["compiled"]
     failed = (rp.flags & QP_FAILED) != 0
     assert 0 < failed.sum() < failed.size
@@ -234,6 +290,19 @@ def test_failed_solves_flagged_held_and_warned_as_python() -> None:
     sp, sc = rp.settings["controller"]["qp_stats"], rc.settings["controller"]["qp_stats"]
     assert sp == sc and sc["not_converged"] == failed.sum()
     assert sc["first_not_converged_k"] == int(np.flatnonzero(failed)[0])
+
+
+def test_pickled_controller_starts_cold_and_runs_the_same() -> None:
+    """A pickled controller (for a worker process) carries a zeroed DAQP workspace, and
+    its run equals the original's."""
+    import pickle
+
+    ctrl = make_controller("mpc-1c", MOTOR)
+    a = simulate(ctrl, tracking(t_end=0.1))
+    copy = pickle.loads(pickle.dumps(ctrl))
+    assert not copy.state.work.any() and copy.state.state[0]["ready"] == 0.0
+    b = simulate(copy, tracking(t_end=0.1))
+    assert np.array_equal(a.v_d, b.v_d) and copy.stats == ctrl.stats
 
 
 def test_auto_runs_it_compiled_and_a_second_run_repeats_the_first() -> None:
@@ -251,35 +320,3 @@ def test_release_of_a_zeroed_workspace_is_harmless() -> None:
     daqp_c.release(work, meta)
     daqp_c.release(work, meta)
     assert not work.any() and meta[0] == 0
-
-
-@pytest.mark.parametrize("fw", ["voltage", "feedforward", "free"])
-def test_field_weakening_compiled_as_python(fw: str) -> None:
-    """On the 2.2 kW motor (the drive defaults: the motor's I_max, the hexagon at k_u) with
-    each field-weakening law, from random states (the voltage law's Δi_d included) at
-    speeds up to 2.5 p.u.: the same command, flags and state, Δi_d included."""
-    from pmsmlab.params.library import load_motor
-
-    motor = load_motor("motulator-ipmsm-2kw")
-    rng = np.random.default_rng(11)
-    inv = InverterParams(k_u=0.9)
-    py = make_controller("mpc-1c", motor, inv, fw=fw)
-    cc = make_controller("mpc-1c", motor, inv, fw=fw)
-    w_ref = rng.uniform(0.0, 400.0, size=200)
-    moved = 0
-    for k in range(300):
-        state = _sample_state(rng, 0, x_fw=-rng.uniform(0.0, 8.0))
-        i_d, i_q, w_m = rng.uniform(-9, 2), rng.uniform(-9, 9), rng.uniform(0, 390)
-        theta = rng.uniform(-np.pi, np.pi)
-        py.set_state(state)
-        cc.set_state(state)
-        py.theta_e = theta
-        v_py = py.step(k % 100, i_d, i_q, w_m, w_ref)
-        step = cc.compiled_step()
-        v_d, v_q, f = step.step(step.c, step.s, k % 100, i_d, i_q, w_m, theta, w_ref)
-        step.finish()
-        np.testing.assert_allclose((v_d, v_q), v_py, rtol=0.0, atol=1e-9)
-        assert f == py.flags
-        np.testing.assert_allclose(cc.get_state(), py.get_state(), rtol=0.0, atol=1e-9)
-        moved += cc.get_state()[-1] != state[-1]
-    assert (moved > 100) == (fw == "voltage")  # only the voltage law integrates its state

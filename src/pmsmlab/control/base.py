@@ -229,18 +229,18 @@ class RecordController(Controller):
 
     def _set_records(self, coefficients: Any, state: NamedTuple) -> None:
         """:meth:`set_records` (the name the built-ins call)."""
-        self._c = coefficients if isinstance(coefficients, np.ndarray) else pack(coefficients)
+        self._c: Any = coefficients if isinstance(coefficients, np.ndarray) else pack(coefficients)
         self._s0 = pack(state)
-        self._s = self._s0.copy()
+        self._s: Any = self._s0.copy()
         self._entry: Callable[..., tuple[float, float, int]] | None = None
 
     @property
-    def coefficients(self) -> np.ndarray:
+    def coefficients(self) -> Any:
         """The packed coefficient record (a copy)."""
         return self._c.copy()
 
     @property
-    def state(self) -> np.ndarray:
+    def state(self) -> Any:
         """The packed state record (a copy)."""
         return self._s.copy()
 

@@ -14,7 +14,8 @@ calls them is cached and found again by another process) and gives the three cal
 - :func:`solve` = ``Model.solve()``: ``daqp_solve`` into the given ``x``, ``lam``, with the
   exit flag and the iterations.
 
-So the compiled and the Python controller run the same C code on the same numbers.
+So the constrained MPC's compiled step runs the C code :class:`daqp.Model` runs, on the same
+numbers.
 
 Memory: the problem and result structures (:data:`PROBLEM`, :data:`RESULT`, DAQP's
 ``DAQPProblem`` and ``DAQPResult`` of ``types.h``/``api.h``, double precision) and the

@@ -25,9 +25,11 @@ Delay: with ``n_delay = d > 0`` the prediction starts from ``x(k+d|k)``, predict
 :class:`pmsmlab.control.mpc_delay.DelayCompensatedMPC`), and the references are those at
 ``k+d+1 .. k+d+N``.
 
-Solver: DAQP (dual active set, Arnström et al. 2022), one :class:`daqp.Model` workspace per
-controller; each sample updates its data without a ``sense`` argument, which DAQP documents
-as reusing the complete state (active set) of the previous solve: the warm start. If a solve
+Solver: DAQP (dual active set, Arnström et al. 2022), its C library called from the one
+compiled step (:mod:`pmsmlab.control.mpc_qp_step`, :mod:`pmsmlab.control.daqp_c`), one
+workspace per controller with :class:`daqp.Model`'s default settings: a cold sample sets it
+up, every other one updates its data without a ``sense`` argument, which DAQP documents as
+reusing the complete state (active set) of the previous solve: the warm start. If a solve
 does not return an optimum (exit flag < 1) the previous input is held, the sample is flagged
 :data:`~pmsmlab.control.base.QP_FAILED` and counted (the first one also raises a
 ``RuntimeWarning``), and the next sample starts cold.
@@ -38,41 +40,19 @@ from __future__ import annotations
 import functools
 import math
 import warnings
+import weakref
 from importlib.metadata import PackageNotFoundError, version
 from typing import Any
 
-import daqp
 import numpy as np
 
-from pmsmlab.control.base import (
-    LIMIT_CURRENT,
-    LIMIT_VOLTAGE,
-    QP_FAILED,
-    CompiledStep,
-    LinearController,
-)
-from pmsmlab.control.envelope_control import (
-    FW_FREE,
-    FW_HEADROOM,
-    FW_VOLTAGE,
-    fw_step,
-    magnitude,
-)
+from pmsmlab.control import daqp_c
+from pmsmlab.control.base import CompiledStep, LinearController
+from pmsmlab.control.envelope_control import FW_HEADROOM
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
-from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
-from pmsmlab.control.mpc_qp_build import (
-    INF,
-    RHO_L,
-    RHO_Q,
-    active_summary,
-    build_qp,
-    check_size,
-    qp_constants,
-)
-from pmsmlab.control.mpc_qp_step import compiled_step as compiled_qp_step
-from pmsmlab.control.mpc_qp_step import start_state
-from pmsmlab.control.mtpa import mtpa_i_d
+from pmsmlab.control.mpc_qp_build import RHO_L, RHO_Q, check_size, qp_constants
+from pmsmlab.control.mpc_qp_step import QPArrays, QPCoefficients, qp_records, qp_step
 from pmsmlab.control.settings import ConstrainedMPCSettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
@@ -90,10 +70,10 @@ def _daqp_version() -> str:
 class ConstrainedMPC(MPC):
     """The paper's MPC with hexagon voltage and soft current constraints (module docstring).
 
-    Its :meth:`step` is written in Python (DAQP called through its Python interface); the
-    engine's compiled loop runs the same step compiled (:meth:`compiled_step`, DAQP's C
-    solver called from it); the parent gives the model, the settings and the linear model
-    of the unconstrained law.
+    Its step is :func:`~pmsmlab.control.mpc_qp_step.qp_step` over the records of
+    :func:`~pmsmlab.control.mpc_qp_step.qp_records`, from Python (:meth:`step`) and in the
+    engine's compiled loop alike (:mod:`pmsmlab.control.base`); the parent gives the model,
+    the settings and the linear model of the unconstrained law.
 
     Parameters
     ----------
@@ -162,163 +142,83 @@ class ConstrainedMPC(MPC):
         self.n_delay = n_delay
         self.n_sides = n_sides
         self.preview = self.N + n_delay if self.use_preview else 0
-        self._x = np.zeros(5)  # augmented state, reused every step
-        self._Y = np.zeros(2 * self.N)  # Y_ref; the i_d entries stay 0 without MTPA
-        self._setup_qp()
+        self.qp = qp_constants(
+            self.options, self.V_dc, self.n_sides, self.current_limit, self.hexagon_margin
+        )
+        c, s = qp_records(self._c, n_delay, self.qp, self.N, self.M, daqp_c.default_settings())
+        self._set_qp_records(c, s)
         self.reset()
+
+    step_function = qp_step
+
+    def compiled_function(self) -> Any:
+        return qp_step
+
+    def _set_qp_records(self, c: Any, s: QPArrays) -> None:
+        """Take the records (``_s0`` the packed initial :class:`QPState`); DAQP's
+        allocations in the workspace are freed with the controller."""
+        self._c, self._s, self._s0 = c, s, s.state.copy()
+        self._entry = None
+        self._warned = False
+        weakref.finalize(self, daqp_c.release, s.work, s.meta)
+
+    @property
+    def coefficients(self) -> QPCoefficients:
+        """The coefficient record (copies of its arrays)."""
+        return QPCoefficients(*(a.copy() for a in self._c))
+
+    @property
+    def state(self) -> QPArrays:
+        """The state record (copies of its arrays): the last sample's QP among them."""
+        return QPArrays(*(a.copy() for a in self._s))
 
     def _v_max(self) -> float:
         return math.inf  # the hexagon replaces the clip
 
-    def _setup_qp(self) -> None:
-        N, M = self.N, self.M
-        nz = 2 * M + 1
-        self._n_volt = 6 * M
-        rows = self._n_volt + self.n_sides * N
-        self._G = np.zeros((nz, nz))
-        self._f = np.zeros(nz)
-        self._Acon = np.zeros((rows, nz))
-        self._bu = np.zeros(nz + rows)
-        self._bl = np.full(nz + rows, -INF)
-        self._bl[0] = 0.0  # s >= 0
-        self.qp = qp_constants(
-            self.options, self.V_dc, self.n_sides, self.current_limit, self.hexagon_margin
-        )
-        self._poly = self.qp.poly
-        self._poly_b = self.qp.poly_b
-        self._hex_b = self.qp.hex_b
-        self._weights = self.qp.weights
-        self._u_prev = np.zeros(2)
-        self._i_base = np.zeros(2)
-        self._model = daqp.Model()
-        self._ready = False  # set up the workspace at next solve
-
     def reset(self) -> None:
-        self._v_d = self._v_q = 0.0  # u(k−1)
-        self._i_d = self._i_q = self._w_m = 0.0  # x_D(k−1)
-        self._started = False
+        s = self._s
+        if not isinstance(s, QPArrays):  # the parent's constructor, before the QP exists
+            super().reset()
+            return
+        s.state[:] = self._s0  # cold: the next sample sets the workspace up
+        s.hist[:] = 0.0
+        s.counts[:] = 0
+        s.weights[:] = self.qp.weights
         self.flags = 0
-        d = getattr(self, "n_delay", 0)
-        self._hist = np.zeros((d + 1, 2))  # u(k−1), u(k−2), ..., u(k−d−1): applied commands
         self.theta_e = 0.0
-        self._ready = False
-        # samples, iterations, max iterations, voltage / current active, slack used,
-        # not converged (counts over the run since the last reset)
-        self._counts = np.zeros(7, dtype=np.int64)
-        self._first_failed: int | None = None
-        self._x_fw = 0.0  # the voltage law's Δi_d (A)
+        self._warned = False
 
-    # ---- the per-sample QP -----------------------------------------------------------
-
-    def _measure(self, i_d: float, i_q: float, w_m: float) -> np.ndarray:
-        """Fill the augmented state ``x(k) = [Δi_d, Δi_q, Δω_m, i_d, ω_m]`` (eq. 14) from the
-        new sample and the stored previous one (Δ = 0 at the first step); returns it."""
-        x = self._x
-        if self._started:
-            x[0] = i_d - self._i_d
-            x[1] = i_q - self._i_q
-            x[2] = w_m - self._w_m
-        else:
-            x[0] = x[1] = x[2] = 0.0
-            self._started = True
-        x[3] = i_d
-        x[4] = w_m
-        return x
-
-    def _set_reference(self, w_ref: np.ndarray, k: int, first: int, i_q: float) -> None:
-        """``Y_ref``: the speed entries ``w_ref[first .. first+N-1]`` with preview (an
-        unpadded end holds the last value), else ``w_ref[k]`` over the whole horizon; the
-        i_d entries the MTPA value of the measured ``i_q`` (A) with saliency, else 0."""
-        if self.use_preview:
-            seg = w_ref[first : first + self.N]
-            if seg.shape[0] < self.N:
-                seg = np.concatenate([seg, np.full(self.N - seg.shape[0], w_ref[-1])])
-            self._Y[1::2] = seg
-        else:
-            self._Y[1::2] = w_ref[k]
-        if self.mtpa:
-            self._Y[0::2] = mtpa_i_d(i_q, self.coef.lambda_m, self.coef.dL)
-
-    def _start_state(
-        self, x: np.ndarray, A: np.ndarray, B: np.ndarray, i_d: float, i_q: float
-    ) -> np.ndarray:
-        """``x(k+d|k)`` from the measured augmented state and the ``d`` committed commands;
-        sets ``i(k+d|k)`` (the measured currents plus the predicted Δ currents) as the
-        base of the current predictions."""
-        return start_state(A, B, x, self._hist, self.n_delay, i_d, i_q, self._i_base)
-
-    def _solve(self) -> tuple[np.ndarray | None, int, np.ndarray]:
-        m = self._model
-        if not self._ready:
-            m.setup(self._G, self._f, self._Acon, self._bu, self._bl)
-            self._ready = True
-        else:
-            m.update(H=self._G, f=self._f, A=self._Acon, bupper=self._bu)
-        z, _, exitflag, info = m.solve()
-        if exitflag < 1:
-            self._ready = False  # next sample starts cold
-            return None, int(info["iterations"]), info["lam"]
-        return z, int(info["iterations"]), info["lam"]
-
-    def step(
-        self, k: int, i_d: float, i_q: float, w_m: float, w_ref: np.ndarray
-    ) -> tuple[float, float]:
-        """One control step: build the QP at the measured state and solve it.
+    def solver_settings(self, **values: Any) -> None:
+        """Set DAQP's settings (names as :attr:`daqp.Model.settings` has them, e.g.
+        ``iter_limit``) over its defaults; the next sample starts cold with them.
 
         Parameters
         ----------
-        k : int
-            Sample index; the present reference is ``w_ref[k]``.
-        i_d, i_q : float
-            Sampled dq currents (A).
-        w_m : float
-            Sampled mechanical speed (rad/s).
-        w_ref : numpy.ndarray
-            Speed reference at every sample (rad/s), padded by :attr:`preview`.
-
-        Returns
-        -------
-        v_d, v_q : float
-            ``u(k)`` (V), applied after ``n_delay`` periods; the previous one if the solver
-            gave no optimum. The angle ``θ_e(k)`` (rad) is read from :attr:`theta_e`, set by
-            the engine.
+        **values
+            Setting name → value.
         """
-        x = self._measure(i_d, i_q, w_m)
-        w_r = self.coef.n_p * w_m
-        A, B, _ = self._augmented(w_r, i_d, i_q)
-        x0 = self._start_state(x, A, B, i_d, i_q)
-        self._set_reference(w_ref, k, k + 1 + self.n_delay, i_q)
-        self._u_prev[0], self._u_prev[1] = self._v_d, self._v_q
-        drive, law = self.coef.drive, self.coef.fw
-        delta_min = qp_fw_reference(law, self._Y, i_d, i_q, w_r, self._x_fw, drive)
-        if law == FW_FREE:
-            self._weights[0] = free_weight(self.lam_id, self._u_prev, drive.U_max)
-        dtheta = w_r * self.T_s
-        build_qp(
-            A,
-            B,
-            x0,
-            self._i_base,
-            self._Y,
-            self._u_prev,
-            self.theta_e + (self.n_delay + 0.5) * dtheta,
-            dtheta,
-            self._weights,
-            self._hex_b,
-            self._poly,
-            self._poly_b,
-            self.N,
-            self.M,
-            self._G,
-            self._f,
-            self._Acon,
-            self._bu,
-        )
-        z, iters, lam = self._solve()
-        if law == FW_VOLTAGE and z is not None:
-            v = magnitude(self._v_d + z[1], self._v_q + z[2])
-            self._x_fw = fw_step(self._x_fw, v, self.w_fw, w_r, self.T_s, delta_min, drive)
-        return self._record(k, z, iters, lam, i_d, i_q, w_m)
+        self._c.settings[:] = daqp_c.settings_of(values)
+        self._s.state[0]["ready"] = 0.0
+
+    def step_with_flags(
+        self, k: int, i_d: float, i_q: float, w_m: float, theta_e: float, w_ref: np.ndarray
+    ) -> tuple[float, float, int]:
+        out = super().step_with_flags(k, i_d, i_q, w_m, theta_e, w_ref)
+        self._warn_failure()
+        return out
+
+    def _warn_failure(self) -> None:
+        """The ``RuntimeWarning`` of the first sample without an optimum, once."""
+        first = int(self._s.state[0]["first_failed"])
+        if first >= 0 and not self._warned:
+            self._warned = True
+            warnings.warn(
+                f"{self.name}: the QP solver returned no optimum at sample {first} "
+                "(previous input held; every such sample is flagged "
+                "qp-failed and counted in qp_stats)",
+                RuntimeWarning,
+                stacklevel=4,
+            )
 
     @property
     def stats(self) -> dict:
@@ -335,60 +235,30 @@ class ConstrainedMPC(MPC):
             "slack_used",
             "not_converged",
         )
-        d: dict = {k: int(v) for k, v in zip(keys, self._counts, strict=True)}
-        d["first_not_converged_k"] = self._first_failed
+        d: dict = {k: int(v) for k, v in zip(keys, self._s.counts, strict=True)}
+        first = int(self._s.state[0]["first_failed"])
+        d["first_not_converged_k"] = first if first >= 0 else None
         return d
 
-    def _record(
-        self,
-        k: int,
-        z: np.ndarray | None,
-        iters: int,
-        lam: np.ndarray,
-        i_d: float,
-        i_q: float,
-        w_m: float,
-    ) -> tuple[float, float]:
-        c = self._counts
-        c[0] += 1
-        c[1] += iters
-        if iters > c[2]:
-            c[2] = iters
-        if z is None:
-            c[6] += 1
-            if self._first_failed is None:
-                self._first_failed = int(k)
-                warnings.warn(
-                    f"{self.name}: the QP solver returned no optimum at sample {k} "
-                    "(previous input held; every such sample is flagged "
-                    "qp-failed and counted in qp_stats)",
-                    RuntimeWarning,
-                    stacklevel=3,
-                )
-            self.flags = QP_FAILED
-            v_d, v_q = self._v_d, self._v_q  # hold the previous input
-        else:
-            n_v, n_i = active_summary(lam, self._f.shape[0], self._n_volt)
-            self.flags = (LIMIT_VOLTAGE if n_v else 0) | (LIMIT_CURRENT if n_i else 0)
-            if self.flags:
-                c[3] += n_v > 0
-                c[4] += n_i > 0
-                c[5] += z[0] > 1e-9
-            v_d = self._v_d + float(z[1])
-            v_q = self._v_q + float(z[2])
-        h = self._hist
-        if h.shape[0] > 1:
-            h[1:] = h[:-1]
-        h[0, 0] = v_d
-        h[0, 1] = v_q
-        self._v_d, self._v_q = v_d, v_q
-        self._i_d, self._i_q, self._w_m = i_d, i_q, w_m
-        return v_d, v_q
-
     def compiled_step(self) -> CompiledStep:
-        """This step compiled, calling DAQP's C solver (:mod:`pmsmlab.control.mpc_qp_step`),
-        on this controller's state."""
-        return compiled_qp_step(self)
+        """The step on this controller's records, with the warning of a failed sample after
+        each compiled chunk."""
+        return CompiledStep(qp_step, self._c, self._s, self._warn_failure)
+
+    def __getstate__(self) -> dict:
+        """Pickled with a zeroed DAQP workspace (its pointers are this process's), cold."""
+        d = super().__getstate__()
+        s = self._s
+        state = s.state.copy()
+        state[0]["ready"] = 0.0
+        zeroed = daqp_c.buffers(s.sense.shape[0])
+        d["_s"] = s._replace(state=state, problem=zeroed[0], result=zeroed[1], work=zeroed[2])
+        d["_s"] = d["_s"]._replace(meta=zeroed[4])
+        return d
+
+    def __setstate__(self, d: dict) -> None:
+        self.__dict__.update(d)
+        weakref.finalize(self, daqp_c.release, self._s.work, self._s.meta)
 
     # ---- state, linear model, description ---------------------------------------------
 
@@ -397,10 +267,9 @@ class ConstrainedMPC(MPC):
         Δi_d]`` (V, A, A, rad/s, -, A: the voltage law's state); the solver's warm start is
         not part of it (the next solve after a :meth:`set_state` starts cold, with the same
         solution)."""
-        started = 1.0 if self._started else 0.0
-        return np.concatenate(
-            [self._hist.ravel(), [self._i_d, self._i_q, self._w_m, started, self._x_fw]]
-        )
+        st = self._s.state[0]
+        scalars = [st["i_d"], st["i_q"], st["w_m"], st["started"], st["x_fw"]]
+        return np.concatenate([self._s.hist.ravel(), scalars])
 
     def set_state(self, state: np.ndarray) -> None:
         """Restore a state of :meth:`get_state` (the next solve starts cold).
@@ -414,12 +283,12 @@ class ConstrainedMPC(MPC):
         n = 2 * (self.n_delay + 1) + 5
         if s.shape != (n,):
             raise ParameterError("mpc.state", f"must have {n} entries, got shape {s.shape}")
-        self._hist[:] = s[: n - 5].reshape(-1, 2)
-        self._v_d, self._v_q = float(self._hist[0, 0]), float(self._hist[0, 1])
-        self._i_d, self._i_q, self._w_m = (float(v) for v in s[n - 5 : n - 2])
-        self._started = bool(s[n - 2])
-        self._x_fw = float(s[n - 1])
-        self._ready = False
+        self._s.hist[:] = s[: n - 5].reshape(-1, 2)
+        st = self._s.state[0]
+        for name, value in zip(("i_d", "i_q", "w_m", "started", "x_fw"), s[n - 5 :], strict=True):
+            st[name] = value
+        st["started"] = 1.0 if s[n - 2] else 0.0
+        st["ready"] = 0.0
 
     def unconstrained(self) -> MPC:
         """The same MPC without constraints (the paper's for ``n_delay = 0``, the

@@ -1,41 +1,36 @@
-"""The constrained MPC's step compiled, with DAQP's C solver called from it.
+"""The constrained MPC's one step, compiled, with DAQP's C solver called from it.
 
 :class:`pmsmlab.control.mpc_qp.ConstrainedMPC` states the controller (its QP, the warm
-start, the failure flag) and runs it in Python through :class:`daqp.Model`.
-:func:`qp_step` is the same step in the convention of :mod:`pmsmlab.control.base`, so that
-the engine runs it in its compiled loop: the same prediction model
-(:func:`~pmsmlab.control.mpc_model.discrete_model_dq` or
+start, the failure flag); :func:`qp_step` is its step in the convention of
+:mod:`pmsmlab.control.base`, which its Python ``step()`` and the engine's compiled loop both
+run: the prediction model (:func:`~pmsmlab.control.mpc_model.discrete_model_dq` or
 :func:`~pmsmlab.control.prediction.exact_model_dq`, then
-:func:`~pmsmlab.control.mpc_model.augmented_model`), the same QP
-(:func:`~pmsmlab.control.mpc_qp_build.build_qp`) and the same solver calls
+:func:`~pmsmlab.control.mpc_model.augmented_model`), the QP
+(:func:`~pmsmlab.control.mpc_qp_build.build_qp`) and DAQP's calls
 (:mod:`pmsmlab.control.daqp_c`: setup on a cold sample, else an update that keeps the
 working set, then the solve). A sample whose solve returns no optimum (exit flag < 1) holds
 the previous input, is flagged ``QP_FAILED``, counted, and the next sample starts cold.
 
-The records (:func:`compiled_step`): ``c = (MPC coefficients, QPRecord, polygon rows,
-weights)``, ``s = (QPState, history, counters, QP arrays, DAQP settings and buffers)``; the
-history, the counters and the QP arrays are the controller's own arrays and the settings
-those of its :class:`daqp.Model`, so the Python step and this one work on one state, and
-:func:`finish` brings the controller's scalars up to date after a compiled run (the first
-failed sample's ``RuntimeWarning`` included).
+The records (:func:`qp_records`): the coefficients :class:`QPCoefficients` (the MPC's
+record, :class:`QPRecord`, the polygon rows, DAQP's settings) and the state
+:class:`QPArrays` (the scalars :class:`QPState`, the command history, the counters, the
+QP's arrays and DAQP's workspace).
 """
 
 from __future__ import annotations
 
-import warnings
-import weakref
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
 
 from pmsmlab.control import daqp_c
-from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED, CompiledStep
+from pmsmlab.control.base import LIMIT_CURRENT, LIMIT_VOLTAGE, QP_FAILED
 from pmsmlab.control.envelope_control import FW_FREE, FW_VOLTAGE, fw_step, magnitude
 from pmsmlab.control.mpc import references
 from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_model import augmented_model, discrete_model_dq
-from pmsmlab.control.mpc_qp_build import active_summary, build_qp
+from pmsmlab.control.mpc_qp_build import INF, QPConstants, active_summary, build_qp
 from pmsmlab.control.prediction import exact_model_dq
 from pmsmlab.packed import pack
 
@@ -121,19 +116,191 @@ def start_state(A, B, x, h, d, i_d, i_q, i_base):
     return x0
 
 
-@nb.njit(cache=True)
-def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
-    """One step of the constrained MPC (module docstring; the convention of
-    :mod:`pmsmlab.control.base`).
+class QPCoefficients(NamedTuple):
+    """What the constrained MPC's step reads: the MPC's packed
+    :class:`~pmsmlab.control.mpc_records.MPCCoefficients` ``mpc``, the packed
+    :class:`QPRecord` ``qp``, the current polygon's unit normals ``poly`` (n × 2) and DAQP's
+    settings ``settings`` (one :data:`pmsmlab.control.daqp_c.SETTINGS` record, read when a
+    cold sample sets the workspace up)."""
+
+    mpc: np.ndarray
+    qp: np.ndarray
+    poly: np.ndarray
+    settings: np.ndarray
+
+
+class QPArrays(NamedTuple):
+    """The constrained MPC's state, advanced in place by :func:`qp_step`: the packed
+    :class:`QPState` ``state``, the applied commands ``hist`` (``(d+1) × 2``, V, newest
+    first: ``u(k−1), u(k−2), ...``), the counters ``counts`` (samples, iterations, max
+    iterations, samples with a voltage / current row active, with the slack used, not
+    converged), the cost weights ``weights`` (``[λ_id, λ_ω, γ_vd, γ_vq, ρ_q, ρ_l]``, the
+    ``free`` law writes ``λ_id``), the QP ``G, f, A, bu, bl`` of the last sample
+    (:func:`~pmsmlab.control.mpc_qp_build.build_qp`), its solution ``z`` and multipliers
+    ``lam``, and DAQP's ``problem, result, work, sense, meta``
+    (:func:`pmsmlab.control.daqp_c.buffers`: the workspace keeps pointers to ``G, f, A,
+    bu, bl, sense``, which therefore stay where they are)."""
+
+    state: np.ndarray
+    hist: np.ndarray
+    counts: np.ndarray
+    weights: np.ndarray
+    G: np.ndarray
+    f: np.ndarray
+    A: np.ndarray
+    bu: np.ndarray
+    bl: np.ndarray
+    z: np.ndarray
+    lam: np.ndarray
+    problem: np.ndarray
+    result: np.ndarray
+    work: np.ndarray
+    sense: np.ndarray
+    meta: np.ndarray
+
+
+def qp_records(
+    mpc: np.ndarray, n_delay: int, qp: QPConstants, N: int, M: int, settings: np.ndarray
+) -> tuple[QPCoefficients, QPArrays]:
+    """The coefficient and state records of a constrained MPC, the state at rest (cold: the
+    first sample sets DAQP's workspace up).
 
     Parameters
     ----------
-    c : tuple
-        ``(MPC coefficients, QPRecord, polygon rows (n, 2))``, packed.
-    s : tuple
-        ``(QPState, history (d+1, 2), counters (7,), weights (6,), G, f, A_c, b_u, b_l, z,
-        λ, solver settings, problem, result, workspace, sense, meta)``, advanced in place
-        (the ``free`` law writes the ``i_d`` weight, as the Python step does).
+    mpc : numpy.ndarray
+        The packed MPC coefficient record.
+    n_delay : int
+        Periods of computation delay.
+    qp : QPConstants
+        The QP's constant data.
+    N, M : int
+        Horizons.
+    settings : numpy.ndarray
+        DAQP's settings (:func:`pmsmlab.control.daqp_c.settings_of`).
+    """
+    nz = 2 * M + 1
+    rows = 6 * M + qp.poly.shape[0] * N
+    c = QPCoefficients(
+        mpc, pack(QPRecord(int(n_delay), float(qp.hex_b), float(qp.poly_b))), qp.poly, settings
+    )
+    bl = np.full(nz + rows, -INF)
+    bl[0] = 0.0  # s >= 0
+    s = QPArrays(
+        pack(QPState()),
+        np.zeros((n_delay + 1, 2)),
+        np.zeros(7, dtype=np.int64),
+        qp.weights.copy(),
+        np.zeros((nz, nz)),
+        np.zeros(nz),
+        np.zeros((rows, nz)),
+        np.zeros(nz + rows),
+        bl,
+        np.zeros(nz),
+        np.zeros(nz + rows),
+        *daqp_c.buffers(nz + rows),
+    )
+    return c, s
+
+
+@nb.njit(cache=True)
+def build_sample(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
+    """The QP of sample ``k`` into ``s.G, s.f, s.A, s.bu`` (the ``free`` law's weight into
+    ``s.weights``): the augmented state (eq. 14), ``x(k+d|k)``, the references with the
+    field weakening's ``i_d``, the hexagons' angles; returns ``(ω_r, Δi_d bound)`` (rad/s,
+    A: the voltage law's, :func:`~pmsmlab.control.mpc_envelope.qp_fw_reference`).
+
+    Parameters
+    ----------
+    c, s, k, i_d, i_q, w_m, theta_e, w_ref
+        As for :func:`qp_step`.
+    """
+    mc = c.mpc[0]
+    qc = c.qp[0]
+    st = s.state[0]
+    h = s.hist
+    d = qc.n_delay
+    x = np.empty(5)  # the augmented state x(k) (eq. 14)
+    if st.started != 0.0:
+        x[0] = i_d - st.i_d
+        x[1] = i_q - st.i_q
+        x[2] = w_m - st.w_m
+    else:
+        x[0] = x[1] = x[2] = 0.0
+        st.started = 1.0
+    x[3] = i_d
+    x[4] = w_m
+    w_r = mc.n_p * w_m
+    A, B = _prediction(mc, w_r, i_d, i_q)
+    i_base = np.empty(2)  # x(k+d|k) with the d committed commands, and i(k+d|k)
+    x0 = start_state(A, B, x, h, d, i_d, i_q, i_base)
+    Y = references(mc, w_ref, k, k + 1 + d, i_q)
+    u_prev = h[0].copy()
+    delta_min = qp_fw_reference(mc.fw, Y, i_d, i_q, w_r, st.x_fw, mc.drive)
+    if mc.fw == FW_FREE:
+        s.weights[0] = free_weight(mc.lam_id, u_prev, mc.drive.U_max)
+    dtheta = w_r * mc.T_s
+    theta0 = theta_e + (d + 0.5) * dtheta
+    build_qp(
+        A,
+        B,
+        x0,
+        i_base,
+        Y,
+        u_prev,
+        theta0,
+        dtheta,
+        s.weights,
+        qc.hex_b,
+        c.poly,
+        qc.poly_b,
+        mc.N,
+        mc.M,
+        s.G,
+        s.f,
+        s.A,
+        s.bu,
+    )
+    return w_r, delta_min
+
+
+@nb.njit(cache=True)
+def solve_sample(c, s):
+    """DAQP on the QP in ``s``: a cold sample (``ready`` 0) sets the workspace up, any other
+    updates its data keeping the working set; then the solve into ``s.z, s.lam``. Returns
+    ``(exit flag, iterations)`` (a failed setup: its flag, 0).
+
+    Parameters
+    ----------
+    c : QPCoefficients
+        The coefficients (DAQP's settings).
+    s : QPArrays
+        The state.
+    """
+    st = s.state[0]
+    if st.ready == 0.0:
+        flag = daqp_c.setup(
+            s.G, s.f, s.A, s.bu, s.bl, s.sense, c.settings, s.problem, s.work, s.meta
+        )
+        st.ready = 1.0
+    else:
+        flag = daqp_c.update(s.G, s.f, s.A, s.bu, s.problem, s.work)
+    if flag < 0 and s.meta[0] == 0:
+        return flag, 0
+    return daqp_c.solve(s.z, s.lam, s.result, s.work)
+
+
+@nb.njit(cache=True)
+def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
+    """One step of the constrained MPC (module docstring; the convention of
+    :mod:`pmsmlab.control.base`): :func:`build_sample`, :func:`solve_sample`, the command
+    and the counters.
+
+    Parameters
+    ----------
+    c : QPCoefficients
+        The coefficients.
+    s : QPArrays
+        The state, advanced in place.
     k : int
         Sample index into ``w_ref``.
     i_d, i_q, w_m, theta_e : float
@@ -148,70 +315,11 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     flags : int
         ``LIMIT_VOLTAGE`` / ``LIMIT_CURRENT`` for active constraints, ``QP_FAILED``.
     """
-    mc, qc, poly = c
-    st, h, counts, weights, G, f, Acon, bu, bl, z, lam, settings, problem, result, work = s[:15]
-    sense, meta = s[15], s[16]
-    st = st[0]
-    mc = mc[0]
-    qc = qc[0]
-    N = mc.N
-    M = mc.M
-    d = qc.n_delay
-    # the augmented state x(k) (eq. 14)
-    x = np.empty(5)
-    if st.started != 0.0:
-        x[0] = i_d - st.i_d
-        x[1] = i_q - st.i_q
-        x[2] = w_m - st.w_m
-    else:
-        x[0] = x[1] = x[2] = 0.0
-        st.started = 1.0
-    x[3] = i_d
-    x[4] = w_m
-    w_r = mc.n_p * w_m
-    A, B = _prediction(mc, w_r, i_d, i_q)
-    # x(k+d|k) with the d committed commands, and i(k+d|k)
-    i_base = np.empty(2)
-    x0 = start_state(A, B, x, h, d, i_d, i_q, i_base)
-    Y = references(mc, w_ref, k, k + 1 + d, i_q)
-    u_prev = np.empty(2)
-    u_prev[0] = h[0, 0]
-    u_prev[1] = h[0, 1]
-    delta_min = qp_fw_reference(mc.fw, Y, i_d, i_q, w_r, st.x_fw, mc.drive)  # field weakening
-    if mc.fw == FW_FREE:
-        weights[0] = free_weight(mc.lam_id, u_prev, mc.drive.U_max)
-    dtheta = w_r * mc.T_s
-    theta0 = theta_e + (d + 0.5) * dtheta
-    build_qp(
-        A,
-        B,
-        x0,
-        i_base,
-        Y,
-        u_prev,
-        theta0,
-        dtheta,
-        weights,
-        qc.hex_b,
-        poly,
-        qc.poly_b,
-        N,
-        M,
-        G,
-        f,
-        Acon,
-        bu,
-    )
-    # the solve: cold (setup) or warm (update keeps the working set)
-    if st.ready == 0.0:
-        flag = daqp_c.setup(G, f, Acon, bu, bl, sense, settings, problem, work, meta)
-        st.ready = 1.0
-    else:
-        flag = daqp_c.update(G, f, Acon, bu, problem, work)
-    if flag < 0 and meta[0] == 0:
-        exitflag, iters = flag, 0
-    else:
-        exitflag, iters = daqp_c.solve(z, lam, result, work)
+    mc = c.mpc[0]
+    st = s.state[0]
+    h, counts, z = s.hist, s.counts, s.z
+    w_r, delta_min = build_sample(c, s, k, i_d, i_q, w_m, theta_e, w_ref)
+    exitflag, iters = solve_sample(c, s)
     counts[0] += 1
     counts[1] += iters
     if iters > counts[2]:
@@ -225,7 +333,7 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
         v_d = h[0, 0]
         v_q = h[0, 1]
     else:
-        n_v, n_i = active_summary(lam, f.shape[0], 6 * M)
+        n_v, n_i = active_summary(s.lam, z.shape[0], 6 * mc.M)
         flags = (LIMIT_VOLTAGE if n_v else 0) | (LIMIT_CURRENT if n_i else 0)
         if flags:
             counts[3] += 1 if n_v > 0 else 0
@@ -245,78 +353,3 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     st.i_q = i_q
     st.w_m = w_m
     return v_d, v_q, flags
-
-
-def compiled_step(ctrl: Any) -> CompiledStep:
-    """The compiled step of a :class:`~pmsmlab.control.mpc_qp.ConstrainedMPC` on its own
-    arrays, its scalars packed into a :class:`QPState` (starting cold, as the Python step
-    after a reset), with :func:`finish` to call after the run.
-
-    Parameters
-    ----------
-    ctrl : ConstrainedMPC
-        The controller; it keeps the DAQP buffers (freed with it).
-    """
-    if getattr(ctrl, "_daqp_c", None) is None:
-        bufs = daqp_c.buffers(ctrl._bu.shape[0])
-        ctrl._daqp_c = bufs
-        weakref.finalize(ctrl, daqp_c.release, bufs[2], bufs[4])
-    problem, result, work, sense, meta = ctrl._daqp_c
-    first = -1.0 if ctrl._first_failed is None else float(ctrl._first_failed)
-    st = pack(
-        QPState(ctrl._i_d, ctrl._i_q, ctrl._w_m, float(ctrl._started), 0.0, first, ctrl._x_fw)
-    )
-    nz = ctrl._f.shape[0]
-    rec = pack(QPRecord(int(ctrl.n_delay), float(ctrl._hex_b), float(ctrl._poly_b)))
-    c = (ctrl._c, rec, ctrl._poly)
-    z = np.zeros(nz)
-    lam = np.zeros(ctrl._bu.shape[0])
-    s = (
-        st,
-        ctrl._hist,
-        ctrl._counts,
-        ctrl._weights,
-        ctrl._G,
-        ctrl._f,
-        ctrl._Acon,
-        ctrl._bu,
-        ctrl._bl,
-        z,
-        lam,
-        daqp_c.settings_of(ctrl._model.settings),
-        problem,
-        result,
-        work,
-        sense,
-        meta,
-    )
-    return CompiledStep(qp_step, c, s, lambda: finish(ctrl, st))
-
-
-def finish(ctrl: Any, packed_state: np.ndarray) -> None:
-    """After a compiled run: the controller's scalars from the state record (the next
-    Python solve starts cold), and the ``RuntimeWarning`` of the first failed sample.
-
-    Parameters
-    ----------
-    ctrl : ConstrainedMPC
-        The controller.
-    packed_state : numpy.ndarray
-        The packed :class:`QPState` the run advanced.
-    """
-    st = packed_state[0]
-    ctrl._i_d, ctrl._i_q, ctrl._w_m = float(st["i_d"]), float(st["i_q"]), float(st["w_m"])
-    ctrl._started = bool(st["started"])
-    ctrl._x_fw = float(st["x_fw"])
-    ctrl._v_d, ctrl._v_q = float(ctrl._hist[0, 0]), float(ctrl._hist[0, 1])
-    ctrl._ready = False
-    first = int(st["first_failed"])
-    if first >= 0 and ctrl._first_failed is None:
-        ctrl._first_failed = first
-        warnings.warn(
-            f"{ctrl.name}: the QP solver returned no optimum at sample {first} "
-            "(previous input held; every such sample is flagged "
-            "qp-failed and counted in qp_stats)",
-            RuntimeWarning,
-            stacklevel=2,
-        )
