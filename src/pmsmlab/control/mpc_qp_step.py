@@ -73,7 +73,17 @@ class QPState(NamedTuple):
 @nb.njit(cache=True, inline="always")
 def augmented_prediction(mc, w_r, i_d, i_q):
     """``A, B`` of the augmented model (eq. 14) of the chosen prediction model at ``w_r``
-    (rad/s), the torque linearized at ``(i_d, i_q)`` (A)."""
+    (rad/s), the torque linearized at ``(i_d, i_q)`` (A).
+
+    Parameters
+    ----------
+    mc : record
+        :class:`~pmsmlab.control.mpc_records.MPCCoefficients` (``exact`` picks the model).
+    w_r : float
+        Measured electrical speed (rad/s).
+    i_d, i_q : float
+        Measured currents (A).
+    """
     if mc.exact:
         A_D, B_D, C_D = exact_model_dq(
             w_r, mc.R, mc.L_d, mc.L_q, mc.J, mc.B_m, mc.k_e, mc.n_p, mc.T_s, i_d, i_q
