@@ -18,7 +18,7 @@ from pmsmlab.control.constraints import (
 )
 from pmsmlab.control.mpc_model import augmented_model, discrete_model
 from pmsmlab.control.mpc_qp import ConstrainedMPC
-from pmsmlab.control.mpc_qp_build import INF, build_qp, current_rows, currents_hold
+from pmsmlab.control.mpc_qp_build import INF, build_qp
 from pmsmlab.control.mpc_qp_step import start_state
 from pmsmlab.control.registry import make_controller
 from pmsmlab.engine.scenario import tracking
@@ -149,81 +149,10 @@ def random_qp(rng: np.random.Generator, N: int = 8, M: int = 2):
         f,
         Ac,
         bu,
-        np.zeros((N, 2, 2)),
-        np.zeros((N, 2)),
-        True,
     )
     bl = np.full(nz + rows, -INF)
     bl[0] = 0.0
     return G, f, Ac, bu, bl
-
-
-def test_built_hexagon_rows_are_hexagon_rows_at_each_angle() -> None:
-    """The QP's voltage rows (built by rotating the first angle's rows by Δθ per period) are
-    :func:`hexagon_rows` at ``θ₀ + j Δθ`` on the increments ``Δu_0 .. Δu_j``, and its
-    Hessian is symmetric."""
-    rng = np.random.default_rng(3)
-    N, M = 8, 3
-    nz, rows = 2 * M + 1, 6 * M + 12 * N
-    A, B, _ = augmented_model(
-        *discrete_model(240.0, MOTOR.R, MOTOR.L_e, MOTOR.J, MOTOR.B_m, MOTOR.k_e, 24.0, T_S)
-    )
-    G, f = np.zeros((nz, nz)), np.zeros(nz)
-    Ac, bu = np.zeros((rows, nz)), np.zeros(nz + rows)
-    w = np.array([1.0, 0.1, 0.5 / 200**2, 0.5 / 200**2, 1e4, 1e5])
-    u_prev = np.array([30.0, -120.0])
-    expect = np.empty((6, 2))
-    for _ in range(50):
-        theta0, dtheta = rng.uniform(-10, 10), rng.uniform(-0.5, 0.5)
-        x0, i0 = rng.normal(size=5), rng.normal(size=2)
-        args = (A, B, x0, i0, np.zeros(2 * N), u_prev, theta0, dtheta, w, 300.0)
-        S, cf = np.zeros((N, 2, 2)), np.zeros((N, 2))
-        build_qp(*args, polygon_rows(12), 18.0, N, M, G, f, Ac, bu, S, cf, True)
-        assert np.array_equal(G, G.T)
-        for j in range(M):
-            hexagon_rows(theta0 + j * dtheta, expect)
-            got = Ac[6 * j : 6 * j + 6]
-            for i in range(M):
-                want = expect if i <= j else np.zeros((6, 2))
-                np.testing.assert_allclose(got[:, 1 + 2 * i : 3 + 2 * i], want, atol=1e-12)
-            np.testing.assert_allclose(
-                bu[nz + 6 * j : nz + 6 * j + 6], 300.0 - expect @ u_prev, rtol=0, atol=1e-9
-            )
-
-
-def test_current_rows_later_and_their_check_are_the_built_rows() -> None:
-    """A build without the current rows, then :func:`current_rows`, gives the whole QP of a
-    build with them, bit for bit; :func:`currents_hold` of a point is whether it satisfies
-    those rows (random points near the bound, slack 0 and positive)."""
-    rng = np.random.default_rng(5)
-    N, M = 8, 2
-    nz, rows = 2 * M + 1, 6 * M + 12 * N
-    poly = polygon_rows(12)
-    A, B, _ = augmented_model(
-        *discrete_model(240.0, MOTOR.R, MOTOR.L_e, MOTOR.J, MOTOR.B_m, MOTOR.k_e, 24.0, T_S)
-    )
-    w = np.array([1.0, 0.1, 0.5 / 200**2, 0.5 / 200**2, 1e4, 1e5])
-    held = 0
-    for _ in range(200):
-        out = {}
-        for lazy in (False, True):
-            G, f = np.zeros((nz, nz)), np.zeros(nz)
-            Ac, bu = np.zeros((rows, nz)), np.zeros(nz + rows)
-            S, cf = np.zeros((N, 2, 2)), np.zeros((N, 2))
-            x0, i0 = np.array([0.1, -0.2, 0.05, 3.0, 10.0]), np.array([3.0, 12.0])
-            args = (A, B, x0, i0, np.zeros(2 * N), np.array([30.0, 120.0]), 0.3, 0.024, w)
-            build_qp(*args, 300.0, poly, 15.0, N, M, G, f, Ac, bu, S, cf, not lazy)
-            if lazy:
-                current_rows(S, cf, poly, 15.0, N, M, Ac, bu)
-            out[lazy] = (G, f, Ac, bu, S, cf)
-        for a, b in zip(out[False], out[True], strict=True):
-            assert np.array_equal(a, b)
-        G, f, Ac, bu, S, cf = out[True]
-        z = np.concatenate([[rng.choice([0.0, rng.uniform(0, 2)])], rng.normal(0, 100, 2 * M)])
-        expect = bool(np.all(Ac[6 * M :] @ z <= bu[nz + 6 * M :] + 1e-12))
-        assert currents_hold(S, cf, poly, 15.0, N, M, z) == expect
-        held += expect
-    assert 20 < held < 180
 
 
 def clarabel_solve(G, f, Ac, bu, bl):

@@ -55,7 +55,7 @@ from pmsmlab.control.envelope_control import FW_HEADROOM
 from pmsmlab.control.mpc import MPC
 from pmsmlab.control.mpc_delay import DelayCompensatedMPC
 from pmsmlab.control.mpc_qp_build import RHO_L, RHO_Q, check_size, qp_constants
-from pmsmlab.control.mpc_qp_step import QPArrays, QPCoefficients, qp_records, qp_step, whole_qp
+from pmsmlab.control.mpc_qp_step import QPArrays, QPCoefficients, qp_records, qp_step
 from pmsmlab.control.settings import ConstrainedMPCSettings
 from pmsmlab.errors import ParameterError
 from pmsmlab.params.motor import Motor
@@ -171,11 +171,8 @@ class ConstrainedMPC(MPC):
 
     @property
     def state(self) -> QPArrays:
-        """The state record (copies of its arrays): the last sample's whole QP among them
-        (its current rows written, :func:`~pmsmlab.control.mpc_qp_step.whole_qp`)."""
-        s = QPArrays(*(a.copy() for a in self._s))
-        whole_qp(self._c, s)
-        return s
+        """The state record (copies of its arrays): the last sample's QP among them."""
+        return QPArrays(*(a.copy() for a in self._s))
 
     def _v_max(self) -> float:
         return math.inf  # the hexagon replaces the clip

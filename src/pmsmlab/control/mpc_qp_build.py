@@ -30,18 +30,12 @@ bounds, and the largest QP a controller may set up (:func:`check_size`).
 
 from __future__ import annotations
 
-import math
 from typing import Any, NamedTuple
 
 import numba
 import numpy as np
 
-from pmsmlab.control.constraints import (
-    HEX_NORMAL_ANGLES,
-    hexagon_bound,
-    polygon_bound,
-    polygon_rows,
-)
+from pmsmlab.control.constraints import hexagon_bound, hexagon_rows, polygon_bound, polygon_rows
 from pmsmlab.errors import ParameterError
 
 #: DAQP's infinity.
@@ -53,10 +47,6 @@ MAX_QP_ROWS = 1000
 #: quadratic (per A²) and linear (per A, the exact-penalty part).
 RHO_Q = 1e4
 RHO_L = 1e5
-#: ``cos``, ``sin`` of the hexagon's edge normal angles (the rows of
-#: :func:`pmsmlab.control.constraints.hexagon_rows`, rotated by the angle).
-_HEX_COS = np.cos(HEX_NORMAL_ANGLES)
-_HEX_SIN = np.sin(HEX_NORMAL_ANGLES)
 
 
 def check_size(N: int, M: int, n_sides: int) -> None:
@@ -136,130 +126,74 @@ def _mat_vec(A, x, out):
 
 
 @numba.njit(cache=True, inline="always")
-def _responses(A, B, N, P, S):
-    """``P_j = A^j B`` (the state's response, ``j`` periods after it, to an increment) and
-    ``S_j = Σ_{q<=j} [P_q]_{0:2}`` (the summed currents' response), ``j = 0..N−1``: the
-    response of ``x(l)`` to ``Δu_i`` is ``P_{l−1−i}`` and of ``i(l)`` is ``S_{l−1−i}``
-    (``l > i``; eqs. 20, 21)."""
-    for r in range(5):
+def _advance_responses(A, B, T, Tn, Ci, Hl, l, M):
+    """Step ``l``: ``T_i ← A T_i`` (``T_i = B`` at ``l = i + 1``), add the current rows of
+    ``T_i`` to ``C_l`` and copy the output rows into ``H_l``."""
+    for i in range(min(M, l)):
         for p in range(2):
-            P[0, r, p] = B[r, p]
-    for j in range(1, N):
-        for p in range(2):
-            for r in range(5):
-                acc = 0.0
-                for c in range(5):
-                    acc += A[r, c] * P[j - 1, c, p]
-                P[j, r, p] = acc
-    for j in range(N):
-        for r in range(2):
-            for p in range(2):
-                S[j, r, p] = P[j, r, p] + (S[j - 1, r, p] if j > 0 else 0.0)
+            if l - 1 == i:
+                for r in range(5):
+                    T[i, r, p] = B[r, p]
+            else:
+                for r in range(5):
+                    acc = 0.0
+                    for c in range(5):
+                        acc += A[r, c] * T[i, c, p]
+                    Tn[r] = acc
+                for r in range(5):
+                    T[i, r, p] = Tn[r]
+            Ci[0, 2 * i + p] += T[i, 0, p]
+            Ci[1, 2 * i + p] += T[i, 1, p]
+            Hl[0, 2 * i + p] = T[i, 3, p]
+            Hl[1, 2 * i + p] = T[i, 4, p]
 
 
 @numba.njit(cache=True, inline="always")
-def _add_cost(P, l, n, r0, r1, lam0, lam1, G, f):
-    """``G += H_lᵀ Λ H_l`` (upper triangle), ``f −= H_lᵀ Λ r_l`` on the first ``n`` columns
-    of the ΔU block (after the slack; ``H_l`` is zero beyond them), the output rows of
-    ``H_l`` those of ``P_{l−1−i}`` for ``Δu_i``."""
+def _add_cost(Hl, r0, r1, lam0, lam1, G, f):
+    """``G += H_lᵀ Λ H_l``, ``f −= H_lᵀ Λ r_l`` on the ΔU block (after the slack)."""
+    n = Hl.shape[1]
     for a in range(n):
-        ha0 = P[l - 1 - a // 2, 3, a % 2]
-        ha1 = P[l - 1 - a // 2, 4, a % 2]
-        f[1 + a] -= ha0 * lam0 * r0 + ha1 * lam1 * r1
-        for b in range(a, n):
-            hb0 = P[l - 1 - b // 2, 3, b % 2]
-            hb1 = P[l - 1 - b // 2, 4, b % 2]
-            G[1 + a, 1 + b] += ha0 * lam0 * hb0 + ha1 * lam1 * hb1
+        f[1 + a] -= Hl[0, a] * lam0 * r0 + Hl[1, a] * lam1 * r1
+        for b in range(n):
+            G[1 + a, 1 + b] += Hl[0, a] * lam0 * Hl[0, b] + Hl[1, a] * lam1 * Hl[1, b]
+
+
+@numba.njit(cache=True, inline="always")
+def _add_current_rows(Ci, cf0, cf1, poly, poly_b, Acon, bu, nz, row):
+    """The polygon rows ``c_m (i_free + C_l ΔU) − s <= I_b`` from ``row``; returns the
+    next free row."""
+    for m in range(poly.shape[0]):
+        Acon[row, 0] = -1.0
+        for a in range(Ci.shape[1]):
+            Acon[row, 1 + a] = poly[m, 0] * Ci[0, a] + poly[m, 1] * Ci[1, a]
+        bu[nz + row] = poly_b - (poly[m, 0] * cf0 + poly[m, 1] * cf1)
+        row += 1
+    return row
 
 
 @numba.njit(cache=True)
-def _cost(A, B, x0, i_base, Y, lam0, lam1, N, M, G, f, S, cf):
-    """Walk the horizon: free response, responses to ΔU, cost terms, and the current
-    predictions' parts ``S`` and ``cf`` (:func:`build_qp`)."""
+def _cost_and_current_rows(
+    A, B, x0, i_base, Y, lam0, lam1, poly, poly_b, N, M, G, f, Acon, bu, row0
+):
+    """Walk the horizon: free response, responses to ΔU, cost terms and current rows."""
     nz = 2 * M + 1
-    P = np.empty((N, 5, 2))
-    _responses(A, B, N, P, S)
     xf = x0.copy()
     xn = np.empty(5)
+    T = np.zeros((M, 5, 2))  # response of the state to Δu_i at the present step
+    Tn = np.empty(5)
+    Ci = np.zeros((2, 2 * M))  # response of the summed currents
+    Hl = np.zeros((2, 2 * M))  # H_l: response of y(l)
     cf0 = i_base[0]
     cf1 = i_base[1]
+    row = row0
     for l in range(1, N + 1):
         _mat_vec(A, xf, xn)
         xf[:] = xn
+        _advance_responses(A, B, T, Tn, Ci, Hl, l, M)
         cf0 += xf[0]
         cf1 += xf[1]
-        cf[l - 1, 0] = cf0
-        cf[l - 1, 1] = cf1
-        n = 2 * min(l, M)
-        _add_cost(P, l, n, Y[2 * (l - 1)] - xf[3], Y[2 * (l - 1) + 1] - xf[4], lam0, lam1, G, f)
-    for a in range(1, nz):  # the lower triangle
-        for b in range(1, a):
-            G[a, b] = G[b, a]
-
-
-@numba.njit(cache=True)
-def current_rows(S, cf, poly, poly_b, N, M, Acon, bu):
-    """The polygon rows ``c_m (i_free(l) + C_l ΔU) − s <= I_b`` (module docstring), after the
-    ``6M`` voltage rows of ``Acon`` (whose other entries are zero) and their bounds in
-    ``bu``, from the parts :func:`build_qp` keeps (``S``, ``cf``).
-
-    Parameters
-    ----------
-    S, cf : numpy.ndarray
-        From :func:`build_qp`.
-    poly : numpy.ndarray, shape (n, 2)
-        Current polygon rows.
-    poly_b : float
-        Current polygon bound (A).
-    N, M : int
-        Horizons.
-    Acon, bu : numpy.ndarray
-        As for :func:`build_qp`.
-    """
-    nz = 2 * M + 1
-    row = 6 * M
-    for l in range(1, N + 1):
-        n = 2 * min(l, M)
-        for m in range(poly.shape[0]):
-            Acon[row, 0] = -1.0
-            for a in range(n):
-                q = l - 1 - a // 2
-                Acon[row, 1 + a] = poly[m, 0] * S[q, 0, a % 2] + poly[m, 1] * S[q, 1, a % 2]
-            bu[nz + row] = poly_b - (poly[m, 0] * cf[l - 1, 0] + poly[m, 1] * cf[l - 1, 1])
-            row += 1
-
-
-@numba.njit(cache=True)
-def currents_hold(S, cf, poly, poly_b, N, M, z):
-    """Whether ``z = [s, ΔU]`` satisfies every current row: ``c_m i(l) − s <= I_b`` with the
-    predicted ``i(l) = i_free(l) + C_l ΔU`` (from :func:`build_qp`'s ``S``, ``cf``).
-
-    Parameters
-    ----------
-    S, cf : numpy.ndarray
-        From :func:`build_qp`.
-    poly : numpy.ndarray, shape (n, 2)
-        Current polygon rows.
-    poly_b : float
-        Current polygon bound (A).
-    N, M : int
-        Horizons.
-    z : numpy.ndarray, shape (2M+1,)
-        The point.
-    """
-    for l in range(1, N + 1):
-        i0 = cf[l - 1, 0]
-        i1 = cf[l - 1, 1]
-        for i in range(min(l, M)):
-            q = l - 1 - i
-            du0 = z[1 + 2 * i]
-            du1 = z[2 + 2 * i]
-            i0 += S[q, 0, 0] * du0 + S[q, 0, 1] * du1
-            i1 += S[q, 1, 0] * du0 + S[q, 1, 1] * du1
-        for m in range(poly.shape[0]):
-            if poly[m, 0] * i0 + poly[m, 1] * i1 - z[0] > poly_b:
-                return False
-    return True
+        _add_cost(Hl, Y[2 * (l - 1)] - xf[3], Y[2 * (l - 1) + 1] - xf[4], lam0, lam1, G, f)
+        row = _add_current_rows(Ci, cf0, cf1, poly, poly_b, Acon, bu, nz, row)
 
 
 @numba.njit(cache=True)
@@ -282,12 +216,8 @@ def build_qp(
     f: np.ndarray,
     Acon: np.ndarray,
     bu: np.ndarray,
-    S: np.ndarray,
-    cf: np.ndarray,
-    rows: bool,
 ) -> None:
-    """Fill ``G, f, Acon, bu`` of the QP (module docstring) in place, the current rows
-    only with ``rows`` (else :func:`current_rows` writes them from ``S`` and ``cf``).
+    """Fill ``G, f, Acon, bu`` of the QP (module docstring) in place.
 
     Parameters
     ----------
@@ -316,12 +246,6 @@ def build_qp(
     G, f, Acon, bu : numpy.ndarray
         Outputs: shapes ``(2M+1, 2M+1)``, ``(2M+1,)``, ``(6M + n N, 2M+1)``,
         ``(2M+1 + 6M + n N,)``; the simple bounds of ``z`` come first in ``bu``.
-    S, cf : numpy.ndarray
-        Outputs, shapes ``(N, 2, 2)`` and ``(N, 2)``: the summed currents' response to an
-        increment ``j`` periods after it (``C_l``'s blocks, eq. 21's currents) and the
-        free current predictions ``i_free(l)`` (A), ``l = 1..N``.
-    rows : bool
-        Write the current rows now.
     """
     nz = 2 * M + 1
     G[:] = 0.0
@@ -334,21 +258,18 @@ def build_qp(
     for a in range(M):
         G[1 + 2 * a, 1 + 2 * a] += weights[2]
         G[2 + 2 * a, 2 + 2 * a] += weights[3]
-    s0, c0 = math.sin(theta0), math.cos(theta0)
-    sd, cd = math.sin(dtheta), math.cos(dtheta)
+    hexbuf = np.empty((6, 2))
     for j in range(M):
-        for m in range(6):  # [sin(θ_j − a_m), cos(θ_j − a_m)] (hexagon_rows)
-            h0 = s0 * _HEX_COS[m] - c0 * _HEX_SIN[m]
-            h1 = c0 * _HEX_COS[m] + s0 * _HEX_SIN[m]
+        hexagon_rows(theta0 + j * dtheta, hexbuf)
+        for m in range(6):
             row = 6 * j + m
             for i in range(j + 1):
-                Acon[row, 1 + 2 * i] = h0
-                Acon[row, 2 + 2 * i] = h1
-            bu[nz + row] = hex_b - (h0 * u_prev[0] + h1 * u_prev[1])
-        s0, c0 = s0 * cd + c0 * sd, c0 * cd - s0 * sd  # θ_{j+1} = θ_j + Δθ
-    _cost(A, B, x0, i_base, Y, weights[0], weights[1], N, M, G, f, S, cf)
-    if rows:
-        current_rows(S, cf, poly, poly_b, N, M, Acon, bu)
+                Acon[row, 1 + 2 * i] = hexbuf[m, 0]
+                Acon[row, 2 + 2 * i] = hexbuf[m, 1]
+            bu[nz + row] = hex_b - (hexbuf[m, 0] * u_prev[0] + hexbuf[m, 1] * u_prev[1])
+    _cost_and_current_rows(
+        A, B, x0, i_base, Y, weights[0], weights[1], poly, poly_b, N, M, G, f, Acon, bu, 6 * M
+    )
 
 
 @numba.njit(cache=True)

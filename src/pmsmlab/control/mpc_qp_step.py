@@ -30,14 +30,7 @@ from pmsmlab.control.envelope_control import FW_FREE, FW_VOLTAGE, fw_step, magni
 from pmsmlab.control.mpc import references
 from pmsmlab.control.mpc_envelope import free_weight, qp_fw_reference
 from pmsmlab.control.mpc_model import augmented_model, discrete_model_dq
-from pmsmlab.control.mpc_qp_build import (
-    INF,
-    QPConstants,
-    active_summary,
-    build_qp,
-    current_rows,
-    currents_hold,
-)
+from pmsmlab.control.mpc_qp_build import INF, QPConstants, active_summary, build_qp
 from pmsmlab.control.prediction import exact_model_dq
 from pmsmlab.packed import pack
 
@@ -160,9 +153,7 @@ class QPArrays(NamedTuple):
     (:func:`~pmsmlab.control.mpc_qp_build.build_qp`), its solution ``z`` and multipliers
     ``lam``, DAQP's ``problem, result, work, sense, meta`` of the full QP
     (:func:`pmsmlab.control.daqp_c.buffers`: the workspace keeps pointers to ``G, f, A,
-    bu, bl, sense``, which therefore stay where they are; the current rows of ``A, bu`` are
-    written only for a solve of the whole QP, :func:`whole_qp`), the current predictions'
-    parts ``Si, cf`` (:func:`~pmsmlab.control.mpc_qp_build.build_qp`), the QP of ``ΔU`` with the
+    bu, bl, sense``, which therefore stay where they are), and the QP of ``ΔU`` with the
     hexagon rows alone ``Gv, fv, Av, buv, blv``, its ``zv, lamv`` and DAQP's ``v_*``
     for it (:func:`solve_sample`)."""
 
@@ -182,8 +173,6 @@ class QPArrays(NamedTuple):
     work: np.ndarray
     sense: np.ndarray
     meta: np.ndarray
-    Si: np.ndarray
-    cf: np.ndarray
     Gv: np.ndarray
     fv: np.ndarray
     Av: np.ndarray
@@ -237,8 +226,6 @@ def qp_records(
         np.zeros(nz),
         np.zeros(nz + rows),
         *daqp_c.buffers(nz + rows),
-        np.zeros((N, 2, 2)),
-        np.zeros((N, 2)),
         np.zeros((2 * M, 2 * M)),
         np.zeros(2 * M),
         np.zeros((6 * M, 2 * M)),
@@ -253,8 +240,7 @@ def qp_records(
 
 @nb.njit(cache=True)
 def build_sample(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
-    """The QP of sample ``k`` into ``s.G, s.f, s.A, s.bu`` without the current rows (their
-    parts into ``s.Si, s.cf``; the ``free`` law's weight into
+    """The QP of sample ``k`` into ``s.G, s.f, s.A, s.bu`` (the ``free`` law's weight into
     ``s.weights``): the augmented state (eq. 14), ``x(k+d|k)``, the references with the
     field weakening's ``i_d``, the hexagons' angles; returns ``(ω_r, Δi_d bound)`` (rad/s,
     A: the voltage law's, :func:`~pmsmlab.control.mpc_envelope.qp_fw_reference`).
@@ -309,9 +295,6 @@ def build_sample(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
         s.f,
         s.A,
         s.bu,
-        s.Si,
-        s.cf,
-        False,
     )
     return w_r, delta_min
 
@@ -348,19 +331,16 @@ def _voltage_qp(s, n_volt):
 
 
 @nb.njit(cache=True)
-def whole_qp(c, s):
-    """The current rows of the QP in ``s`` (``s.A``, ``s.bu``) from the parts the build
-    kept: the whole QP of the last sample.
-
-    Parameters
-    ----------
-    c : QPCoefficients
-        The coefficients.
-    s : QPArrays
-        The state, written in place.
-    """
-    mc = c.mpc[0]
-    current_rows(s.Si, s.cf, c.poly, c.qp[0].poly_b, mc.N, mc.M, s.A, s.bu)
+def _current_rows_hold(s, n_volt):
+    """Whether ``s.z`` satisfies every current row (``A z <= b`` exactly)."""
+    nz = s.z.shape[0]
+    for r in range(n_volt, s.A.shape[0]):
+        acc = 0.0
+        for a in range(nz):
+            acc += s.A[r, a] * s.z[a]
+        if acc > s.bu[nz + r]:
+            return False
+    return True
 
 
 @nb.njit(cache=True)
@@ -407,12 +387,10 @@ def solve_sample(c, s):
         n = s.zv.shape[0]
         s.z[0] = 0.0
         s.z[1:] = s.zv
-        mc = c.mpc[0]
-        if currents_hold(s.Si, s.cf, c.poly, c.qp[0].poly_b, mc.N, mc.M, s.z):
+        if _current_rows_hold(s, n_volt):
             s.lam[:] = 0.0
             s.lam[n + 1 : n + 1 + n_volt] = s.lamv[n:]
             return flag, iters
-    whole_qp(c, s)
     flag, more = _solve(
         c,
         st.ready,
