@@ -143,12 +143,13 @@ def _sample_state(rng: np.random.Generator, n_delay: int, x_fw: float = 0.0) -> 
     return np.concatenate([u, x_prev, [float(rng.random() < 0.8), x_fw]])
 
 
-def _as_daqps_python_package(ctrl, z_py, flag_py) -> None:
-    """The controller's last solve against DAQP's Python package on the same QP (the whole
-    QP of its state record): the solution to 1e-9 and the same exit flag (the iterations
-    differ: the step first solves the QP without its current rows)."""
+def _as_daqps_python_package(ctrl, z_py, flag_py, iters_py, tried: dict) -> None:
+    """The controller's last solve against DAQP's Python package on the same QP (the one
+    in its state record): the solution to 1e-9, the same exit flag and iterations."""
     s = ctrl.state
-    assert int(s.state[0]["exitflag"]) == flag_py
+    assert int(s.result[0]["exitflag"]) == flag_py
+    assert int(s.counts[1]) - tried["iterations"] == iters_py
+    tried["iterations"] = int(s.counts[1])
     if flag_py >= 1:
         np.testing.assert_allclose(s.z, z_py, rtol=0.0, atol=1e-9)
 
@@ -164,10 +165,10 @@ def _as_daqps_python_package(ctrl, z_py, flag_py) -> None:
 )
 def test_random_samples_solve_as_daqps_python_package(name, delay, motor, fw) -> None:
     """From random states and samples (the voltage law's Δi_d included, on the 2.2 kW motor
-    at speeds up to 2.5 p.u.), each step cold after ``set_state``: ``daqp.solve`` on the
-    whole QP the step built gives its solution to 1e-9 with the same exit flag, and the
-    command is ``u(k−1)`` plus the solution's first increment (500 samples each, so 1000
-    per motor)."""
+    at speeds up to 2.5 p.u.), each step cold after ``set_state``: ``daqp.solve`` on the QP
+    the step built gives its solution to 1e-9, with the same exit flag and iterations, and
+    the command is ``u(k−1)`` plus the solution's first increment (500 samples each, so
+    1000 per motor)."""
     from pmsmlab.params.library import load_motor
 
     rng = np.random.default_rng(7 + delay + 10 * (fw != "off"))
@@ -175,6 +176,7 @@ def test_random_samples_solve_as_daqps_python_package(name, delay, motor, fw) ->
     ctrl = make_controller(name, m, InverterParams(delay=delay, k_u=0.9), fw=fw)
     w_ref = rng.uniform(-40.0, 40.0, 200) if motor == "paper" else rng.uniform(0.0, 400.0, 200)
     flags, moved = set(), 0
+    tried = {"iterations": 0}
     for k in range(500):
         state = _sample_state(rng, delay, x_fw=0.0 if fw == "off" else -rng.uniform(0.0, 8.0))
         if motor == "paper":
@@ -185,8 +187,8 @@ def test_random_samples_solve_as_daqps_python_package(name, delay, motor, fw) ->
         ctrl.theta_e = rng.uniform(-np.pi, np.pi)
         v = ctrl.step(k % 100, i_d, i_q, w_m, w_ref)
         s = ctrl.state
-        z, _, flag, _ = daqp.solve(s.G, s.f, s.A, s.bu, s.bl)
-        _as_daqps_python_package(ctrl, z, flag)
+        z, _, flag, info = daqp.solve(s.G, s.f, s.A, s.bu, s.bl)
+        _as_daqps_python_package(ctrl, z, flag, info["iterations"], tried)
         assert flag >= 1
         np.testing.assert_allclose(v, state[:2] + z[1:3], rtol=0.0, atol=1e-9)
         flags.add(ctrl.flags)
@@ -196,20 +198,21 @@ def test_random_samples_solve_as_daqps_python_package(name, delay, motor, fw) ->
 
 
 class _AgainstModel(Controller):
-    """Runs a constrained MPC and, after every step, solves the whole QP of its state
-    record with a :class:`daqp.Model` of its own, warm-started as DAQP's Python interface
-    is for an MPC: set up at the first sample and after a failure, else updated."""
+    """Runs a constrained MPC and, after every step, solves the QP of its state record with
+    a :class:`daqp.Model` of its own, set up on the controller's cold samples and updated
+    (warm) on the others, as DAQP's Python interface is used for a warm-started MPC."""
 
     def __init__(self, ctrl) -> None:
-        self.ctrl, self.model, self.model_cold = ctrl, daqp.Model(), True
+        self.ctrl, self.model = ctrl, daqp.Model()
         self.name, self.preview, self.reads_angle = ctrl.name, ctrl.preview, True
+        self.tried = {"iterations": 0}
         self.solves = 0
 
     def reset(self) -> None:
         self.ctrl.reset()
 
     def step(self, k, i_d, i_q, w_m, w_ref):
-        cold = self.model_cold
+        cold = self.ctrl.state.state[0]["ready"] == 0.0
         self.ctrl.theta_e = self.theta_e
         v = self.ctrl.step(k, i_d, i_q, w_m, w_ref)
         self.flags = self.ctrl.flags
@@ -218,9 +221,8 @@ class _AgainstModel(Controller):
             self.model.setup(s.G, s.f, s.A, s.bu, s.bl)
         else:
             self.model.update(H=s.G, f=s.f, A=s.A, bupper=s.bu)
-        z, _, flag, _ = self.model.solve()
-        self.model_cold = flag < 1
-        _as_daqps_python_package(self.ctrl, z, flag)
+        z, _, flag, info = self.model.solve()
+        _as_daqps_python_package(self.ctrl, z, flag, info["iterations"], self.tried)
         self.solves += 1
         return v
 
@@ -235,8 +237,8 @@ class _AgainstModel(Controller):
 @pytest.mark.parametrize("delay", [0, 1])
 def test_large_step_solves_as_daqps_python_package(name: str, delay: int) -> None:
     """Every sample of ``large-step``: the step's QP solution equals a warm-started
-    :class:`daqp.Model` on the same QP to 1e-9 with the same exit flags; and the engine's
-    compiled loop gives that run."""
+    :class:`daqp.Model` on the same QP to 1e-9 with the same exit flags and iterations; and
+    the engine's compiled loop gives that run."""
     inv = InverterParams(delay=delay)
     sc = large_step()
     checked = _AgainstModel(make_controller(name, MOTOR, inv))

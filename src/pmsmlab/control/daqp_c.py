@@ -46,10 +46,6 @@ UPDATE_RINV = 1
 UPDATE_M = 2
 UPDATE_V = 4
 UPDATE_D = 8
-#: ``daqp_update_ldp``/``setup_daqp_main`` bit (as ``daqp.solve`` sets it): first check the
-#: unconstrained optimum ``−H⁻¹f``; when it is feasible (and no constraint is in the
-#: working set) it is the solution, and the constraint part of the LDP is not formed.
-UPDATE_UNCONSTRAINED = 64
 #: Bytes given to DAQP's workspace structure (``sizeof(DAQPWorkspace)`` is below 400 on a
 #: 64-bit platform; a test checks it against the header with the C compiler).
 WORKSPACE_BYTES = 1024
@@ -210,7 +206,7 @@ def buffers(n_rows: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 
 @nb.njit(cache=True)
-def setup(H, f, A, bupper, blower, sense, settings, problem, work, meta, check=0):
+def setup(H, f, A, bupper, blower, sense, settings, problem, work, meta):
     """``Model.setup(H, f, A, bupper, blower)`` on the workspace ``work`` with the solver
     settings ``settings`` (module docstring); returns DAQP's setup flag (< 0: failed, the
     workspace is then not set up).
@@ -231,9 +227,6 @@ def setup(H, f, A, bupper, blower, sense, settings, problem, work, meta, check=0
         One :data:`SETTINGS` record (:func:`settings_of`).
     problem, work, meta : numpy.ndarray
         From :func:`buffers`; ``meta[0]`` is set to 1 when the workspace is set up.
-    check : int
-        :data:`UPDATE_UNCONSTRAINED` to check the unconstrained optimum first (as
-        ``daqp.solve`` does), else 0 (as ``Model.setup``).
     """
     wp = work.ctypes.data
     if meta[0] != 0:
@@ -256,14 +249,14 @@ def setup(H, f, A, bupper, blower, sense, settings, problem, work, meta, check=0
     p.break_points = 0
     p.nh = 0
     p.problem_type = 0
-    flag = _setup_main(problem.ctypes.data, wp, meta[1:].ctypes.data, check)
+    flag = _setup_main(problem.ctypes.data, wp, meta[1:].ctypes.data, 0)
     if flag >= 0:
         meta[0] = 1
     return flag
 
 
 @nb.njit(cache=True)
-def update(H, f, A, bupper, problem, work, check=0):
+def update(H, f, A, bupper, problem, work):
     """``Model.update(H=H, f=f, A=A, bupper=bupper)``: new data of the shapes set up, the
     working set of the previous solve kept; returns DAQP's flag (< 0: failed).
 
@@ -273,15 +266,13 @@ def update(H, f, A, bupper, problem, work, check=0):
         As for :func:`setup`.
     problem, work : numpy.ndarray
         A workspace set up by :func:`setup`.
-    check : int
-        As for :func:`setup`.
     """
     p = problem[0]
     p.H = H.ctypes.data
     p.f = f.ctypes.data
     p.A = A.ctypes.data
     p.bupper = bupper.ctypes.data
-    mask = UPDATE_RINV | UPDATE_M | UPDATE_V | UPDATE_D | check
+    mask = UPDATE_RINV | UPDATE_M | UPDATE_V | UPDATE_D
     return _update_ldp(mask, work.ctypes.data, problem.ctypes.data)
 
 

@@ -158,11 +158,12 @@ class ConstrainedMPC(MPC):
         return qp_step
 
     def _set_qp_records(self, c: Any, s: QPArrays) -> None:
-        """Take the records (``_s0`` the packed initial :class:`QPState`)."""
+        """Take the records (``_s0`` the packed initial :class:`QPState`); DAQP's
+        allocations in the workspace are freed with the controller."""
         self._c, self._s, self._s0 = c, s, s.state.copy()
         self._entry = None
         self._warned = False
-        self._release_with_self()
+        weakref.finalize(self, daqp_c.release, s.work, s.meta)
 
     @property
     def coefficients(self) -> QPCoefficients:
@@ -200,7 +201,7 @@ class ConstrainedMPC(MPC):
             Setting name → value.
         """
         self._c.settings[:] = daqp_c.settings_of(values)
-        self._s.state[0]["ready"] = self._s.state[0]["ready_v"] = 0.0
+        self._s.state[0]["ready"] = 0.0
 
     def step_with_flags(
         self, k: int, i_d: float, i_q: float, w_m: float, theta_e: float, w_ref: np.ndarray
@@ -252,22 +253,15 @@ class ConstrainedMPC(MPC):
         d = super().__getstate__()
         s = self._s
         state = s.state.copy()
-        state[0]["ready"] = state[0]["ready_v"] = 0.0
-        full, volt = daqp_c.buffers(s.sense.shape[0]), daqp_c.buffers(s.v_sense.shape[0])
-        d["_s"] = s._replace(
-            state=state, problem=full[0], result=full[1], work=full[2], meta=full[4]
-        )._replace(v_problem=volt[0], v_result=volt[1], v_work=volt[2], v_meta=volt[4])
+        state[0]["ready"] = 0.0
+        zeroed = daqp_c.buffers(s.sense.shape[0])
+        d["_s"] = s._replace(state=state, problem=zeroed[0], result=zeroed[1], work=zeroed[2])
+        d["_s"] = d["_s"]._replace(meta=zeroed[4])
         return d
 
     def __setstate__(self, d: dict) -> None:
         self.__dict__.update(d)
-        self._release_with_self()
-
-    def _release_with_self(self) -> None:
-        """DAQP's allocations in the two workspaces are freed with the controller."""
-        s = self._s
-        weakref.finalize(self, daqp_c.release, s.work, s.meta)
-        weakref.finalize(self, daqp_c.release, s.v_work, s.v_meta)
+        weakref.finalize(self, daqp_c.release, self._s.work, self._s.meta)
 
     # ---- state, linear model, description ---------------------------------------------
 
@@ -297,7 +291,7 @@ class ConstrainedMPC(MPC):
         for name, value in zip(("i_d", "i_q", "w_m", "started", "x_fw"), s[n - 5 :], strict=True):
             st[name] = value
         st["started"] = 1.0 if s[n - 2] else 0.0
-        st["ready"] = st["ready_v"] = 0.0
+        st["ready"] = 0.0
 
     def unconstrained(self) -> MPC:
         """The same MPC without constraints (the paper's for ``n_delay = 0``, the

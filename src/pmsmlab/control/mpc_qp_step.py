@@ -46,11 +46,9 @@ class QPRecord(NamedTuple):
 
 class QPState(NamedTuple):
     """The scalars of the constrained MPC's state: the previous measurement ``x_D(k−1)``
-    (A, A, rad/s), ``started`` (1.0 once a step has run), ``ready`` and ``ready_v`` (1.0
-    while DAQP's workspace of the full QP, of the QP without its current rows, holds a
-    previous sample's working set), ``first_failed`` (the first sample without an
-    optimum, −1 if none), the voltage law's ``Δi_d`` ``x_fw`` (A) and DAQP's ``exitflag``
-    of the last sample (of the solve that gave its solution)."""
+    (A, A, rad/s), ``started`` (1.0 once a step has run), ``ready`` (1.0 while DAQP's
+    workspace holds the previous sample's working set), ``first_failed`` (the first
+    sample without an optimum, −1 if none) and the voltage law's ``Δi_d`` ``x_fw`` (A)."""
 
     i_d: float = 0.0
     i_q: float = 0.0
@@ -59,12 +57,10 @@ class QPState(NamedTuple):
     ready: float = 0.0
     first_failed: float = -1.0
     x_fw: float = 0.0
-    ready_v: float = 0.0
-    exitflag: float = 0.0
 
 
 @nb.njit(cache=True, inline="always")
-def augmented_prediction(mc, w_r, i_d, i_q):
+def _prediction(mc, w_r, i_d, i_q):
     """``A, B`` of the augmented model (eq. 14) of the chosen prediction model at ``w_r``
     (rad/s), the torque linearized at ``(i_d, i_q)`` (A).
 
@@ -151,11 +147,9 @@ class QPArrays(NamedTuple):
     converged), the cost weights ``weights`` (``[λ_id, λ_ω, γ_vd, γ_vq, ρ_q, ρ_l]``, the
     ``free`` law writes ``λ_id``), the QP ``G, f, A, bu, bl`` of the last sample
     (:func:`~pmsmlab.control.mpc_qp_build.build_qp`), its solution ``z`` and multipliers
-    ``lam``, DAQP's ``problem, result, work, sense, meta`` of the full QP
+    ``lam``, and DAQP's ``problem, result, work, sense, meta``
     (:func:`pmsmlab.control.daqp_c.buffers`: the workspace keeps pointers to ``G, f, A,
-    bu, bl, sense``, which therefore stay where they are), and the QP of ``ΔU`` with the
-    hexagon rows alone ``Gv, fv, Av, buv, blv``, its ``zv, lamv`` and DAQP's ``v_*``
-    for it (:func:`solve_sample`)."""
+    bu, bl, sense``, which therefore stay where they are)."""
 
     state: np.ndarray
     hist: np.ndarray
@@ -173,18 +167,6 @@ class QPArrays(NamedTuple):
     work: np.ndarray
     sense: np.ndarray
     meta: np.ndarray
-    Gv: np.ndarray
-    fv: np.ndarray
-    Av: np.ndarray
-    buv: np.ndarray
-    blv: np.ndarray
-    zv: np.ndarray
-    lamv: np.ndarray
-    v_problem: np.ndarray
-    v_result: np.ndarray
-    v_work: np.ndarray
-    v_sense: np.ndarray
-    v_meta: np.ndarray
 
 
 def qp_records(
@@ -226,14 +208,6 @@ def qp_records(
         np.zeros(nz),
         np.zeros(nz + rows),
         *daqp_c.buffers(nz + rows),
-        np.zeros((2 * M, 2 * M)),
-        np.zeros(2 * M),
-        np.zeros((6 * M, 2 * M)),
-        np.full(8 * M, INF),
-        np.full(8 * M, -INF),
-        np.zeros(2 * M),
-        np.zeros(8 * M),
-        *daqp_c.buffers(8 * M),
     )
     return c, s
 
@@ -266,7 +240,7 @@ def build_sample(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     x[3] = i_d
     x[4] = w_m
     w_r = mc.n_p * w_m
-    A, B = augmented_prediction(mc, w_r, i_d, i_q)
+    A, B = _prediction(mc, w_r, i_d, i_q)
     i_base = np.empty(2)  # x(k+d|k) with the d committed commands, and i(k+d|k)
     x0 = start_state(A, B, x, h, d, i_d, i_q, i_base)
     Y = references(mc, w_ref, k, k + 1 + d, i_q)
@@ -300,116 +274,29 @@ def build_sample(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
 
 
 @nb.njit(cache=True)
-def _solve(c, ready, check, H, f, A, bu, bl, z, lam, problem, result, work, sense, meta):
-    """DAQP on ``H, f, A, bu, bl`` (simple bounds first): cold (``ready`` 0) a setup, else an
-    update keeping the working set (``check``: :data:`~pmsmlab.control.daqp_c.
-    UPDATE_UNCONSTRAINED` or 0); then the solve into ``z, lam``. Returns ``(exit flag,
-    iterations)`` (a failed setup: its flag, 0)."""
-    if ready == 0.0:
-        flag = daqp_c.setup(H, f, A, bu, bl, sense, c.settings, problem, work, meta, check)
-    else:
-        flag = daqp_c.update(H, f, A, bu, problem, work, check)
-    if flag < 0 and meta[0] == 0:
-        return flag, 0
-    return daqp_c.solve(z, lam, result, work)
-
-
-@nb.njit(cache=True)
-def _voltage_qp(s, n_volt):
-    """The QP of ``ΔU`` alone with the hexagon rows (``s.Gv, s.fv, s.Av, s.buv``) from the
-    whole QP: without the slack, which without the current rows is 0."""
-    n = s.fv.shape[0]
-    for a in range(n):
-        s.fv[a] = s.f[1 + a]
-        for b in range(n):
-            s.Gv[a, b] = s.G[1 + a, 1 + b]
-    nz = n + 1
-    for r in range(n_volt):
-        for a in range(n):
-            s.Av[r, a] = s.A[r, 1 + a]
-        s.buv[n + r] = s.bu[nz + r]
-
-
-@nb.njit(cache=True)
-def _current_rows_hold(s, n_volt):
-    """Whether ``s.z`` satisfies every current row (``A z <= b`` exactly)."""
-    nz = s.z.shape[0]
-    for r in range(n_volt, s.A.shape[0]):
-        acc = 0.0
-        for a in range(nz):
-            acc += s.A[r, a] * s.z[a]
-        if acc > s.bu[nz + r]:
-            return False
-    return True
-
-
-@nb.njit(cache=True)
 def solve_sample(c, s):
-    """DAQP on the QP in ``s``; returns ``(exit flag, iterations)`` (iterations of both
-    solves when there are two). First the QP of ``ΔU`` with the hexagon rows alone
-    (:func:`_voltage_qp`; DAQP checks its unconstrained optimum, eq. 19, first); when its
-    optimum with the slack 0 satisfies every current row, it is the optimum of the whole
-    QP (the KKT conditions hold with zero multipliers on the current rows and ``ρ_l`` on
-    the slack's bound, and the optimum of a strictly convex QP is unique), else DAQP solves
-    the whole QP. Each QP has a workspace of its own, set up on its first use and after a
-    failure and updated keeping its working set (the warm start) otherwise.
+    """DAQP on the QP in ``s``: a cold sample (``ready`` 0) sets the workspace up, any other
+    updates its data keeping the working set; then the solve into ``s.z, s.lam``. Returns
+    ``(exit flag, iterations)`` (a failed setup: its flag, 0).
 
     Parameters
     ----------
     c : QPCoefficients
-        The coefficients (DAQP's settings, the horizon ``M``).
+        The coefficients (DAQP's settings).
     s : QPArrays
-        The state: the QP, the solution ``z`` and multipliers ``lam`` (of the solve that
-        gave ``z``; the hexagon rows' from the ``ΔU`` QP, zero elsewhere).
+        The state.
     """
     st = s.state[0]
-    n_volt = 6 * c.mpc[0].M
-    _voltage_qp(s, n_volt)
-    flag, iters = _solve(
-        c,
-        st.ready_v,
-        daqp_c.UPDATE_UNCONSTRAINED,
-        s.Gv,
-        s.fv,
-        s.Av,
-        s.buv,
-        s.blv,
-        s.zv,
-        s.lamv,
-        s.v_problem,
-        s.v_result,
-        s.v_work,
-        s.v_sense,
-        s.v_meta,
-    )
-    st.ready_v = 1.0 if flag >= 1 else 0.0
-    if flag >= 1:
-        n = s.zv.shape[0]
-        s.z[0] = 0.0
-        s.z[1:] = s.zv
-        if _current_rows_hold(s, n_volt):
-            s.lam[:] = 0.0
-            s.lam[n + 1 : n + 1 + n_volt] = s.lamv[n:]
-            return flag, iters
-    flag, more = _solve(
-        c,
-        st.ready,
-        0,
-        s.G,
-        s.f,
-        s.A,
-        s.bu,
-        s.bl,
-        s.z,
-        s.lam,
-        s.problem,
-        s.result,
-        s.work,
-        s.sense,
-        s.meta,
-    )
-    st.ready = 1.0 if flag >= 1 else 0.0
-    return flag, iters + more
+    if st.ready == 0.0:
+        flag = daqp_c.setup(
+            s.G, s.f, s.A, s.bu, s.bl, s.sense, c.settings, s.problem, s.work, s.meta
+        )
+        st.ready = 1.0
+    else:
+        flag = daqp_c.update(s.G, s.f, s.A, s.bu, s.problem, s.work)
+    if flag < 0 and s.meta[0] == 0:
+        return flag, 0
+    return daqp_c.solve(s.z, s.lam, s.result, s.work)
 
 
 @nb.njit(cache=True)
@@ -443,12 +330,12 @@ def qp_step(c, s, k, i_d, i_q, w_m, theta_e, w_ref):
     h, counts, z = s.hist, s.counts, s.z
     w_r, delta_min = build_sample(c, s, k, i_d, i_q, w_m, theta_e, w_ref)
     exitflag, iters = solve_sample(c, s)
-    st.exitflag = exitflag
     counts[0] += 1
     counts[1] += iters
     if iters > counts[2]:
         counts[2] = iters
     if exitflag < 1:
+        st.ready = 0.0  # next sample starts cold
         counts[6] += 1
         if st.first_failed < 0.0:
             st.first_failed = float(k)
