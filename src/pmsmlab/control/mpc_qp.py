@@ -26,16 +26,13 @@ Delay: with ``n_delay = d > 0`` the prediction starts from ``x(k+d|k)``, predict
 ``k+d+1 .. k+d+N``.
 
 Solver: DAQP (dual active set, Arnström et al. 2022), its C library called from the one
-compiled step (:mod:`pmsmlab.control.mpc_qp_step`, :mod:`pmsmlab.control.daqp_c`) with
-:class:`daqp.Model`'s default settings, in two stages
-(:func:`~pmsmlab.control.mpc_qp_step.solve_sample`): the QP of ``ΔU`` with the hexagon
-rows alone, then, only when its optimum breaks a current row, the whole QP; the same
-optimum (unique: the QP is strictly convex). Each has a workspace of its own, set up at its
-first use, then updated without a ``sense`` argument, which DAQP documents as reusing the
-complete state (active set) of the previous solve: the warm start. If a solve does not
-return an optimum (exit flag < 1) the previous input is held, the sample is flagged
+compiled step (:mod:`pmsmlab.control.mpc_qp_step`, :mod:`pmsmlab.control.daqp_c`), one
+workspace per controller with :class:`daqp.Model`'s default settings: a cold sample sets it
+up, every other one updates its data without a ``sense`` argument, which DAQP documents as
+reusing the complete state (active set) of the previous solve: the warm start. If a solve
+does not return an optimum (exit flag < 1) the previous input is held, the sample is flagged
 :data:`~pmsmlab.control.base.QP_FAILED` and counted (the first one also raises a
-``RuntimeWarning``), and that workspace starts cold at the next sample.
+``RuntimeWarning``), and the next sample starts cold.
 """
 
 from __future__ import annotations
