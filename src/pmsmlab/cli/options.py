@@ -324,7 +324,7 @@ def add_integrator(g, default: str | None = None) -> None:
         choices=("rk4", "exact"),
         default=default,
         help="interval integrator of the plant: exact (closed-form currents, Gauss collocation "
-        "of the shaft, on every plant but the dynamometer's) or rk4 (sub-steps of h_max) "
+        "of the shaft, the dynamometer's speed exact; every plant) or rk4 (sub-steps of h_max) "
         f"[{default or 'exact, or $PMSMLAB_INTEGRATOR'}]",
     )
 

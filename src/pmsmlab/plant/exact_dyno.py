@@ -48,10 +48,9 @@ from pmsmlab.plant.collocation import C1, C2, C3, W1, W2, W3
 from pmsmlab.plant.exact import load_state, store_state
 from pmsmlab.plant.exact_dq import N_PASS, motor_constants, step_start
 from pmsmlab.plant.exact_nodes import (
-    correction_end,
-    correction_nodes,
+    end_currents,
     n_steps,
-    node_forcing,
+    node_currents,
     torque,
 )
 from pmsmlab.plant.series import (
@@ -165,24 +164,14 @@ def dyno_step(st, e0, t, h, v, p, mc, w_j, s_j, t_j):
     w3, a3, p3 = _node(C3 * h, w0, s_j, E, d, om, n_p)
     x1, x2, x3 = xf[0], xf[1], xf[2]
     for _ in range(N_PASS if s_j != 0.0 or d.A != 0.0 else 0):  # constant speed: F = 0
-        F1 = node_forcing(mc, w1 - w0, p1, Vr[0], x1[0], x1[1])[0]
-        F2 = node_forcing(mc, w2 - w0, p2, Vr[1], x2[0], x2[1])[0]
-        F3 = node_forcing(mc, w3 - w0, p3, Vr[2], x3[0], x3[1])[0]
-        xi1, xi2, xi3 = correction_nodes(h, ex, F1, F2, F3)
-        x1 = (xf[0][0] + xi1[0], xf[0][1] + xi1[1])
-        x2 = (xf[1][0] + xi2[0], xf[1][1] + xi2[1])
-        x3 = (xf[2][0] + xi3[0], xf[2][1] + xi3[1])
-    F1, q1 = node_forcing(mc, w1 - w0, p1, Vr[0], x1[0], x1[1])
-    F2, q2 = node_forcing(mc, w2 - w0, p2, Vr[1], x2[0], x2[1])
-    F3, q3 = node_forcing(mc, w3 - w0, p3, Vr[2], x3[0], x3[1])
-    xi = correction_end(h, ex, F1, F2, F3)
-    w_end, _, p_end = _node(h, w0, s_j, E, d, om, n_p)
-    e_in += h * (W1 * q1 + W2 * q2 + W3 * q3)
-    sq = (
-        W1 * (x1[0] * x1[0] + x1[1] * x1[1])
-        + W2 * (x2[0] * x2[0] + x2[1] * x2[1])
-        + W3 * (x3[0] * x3[0] + x3[1] * x3[1])
+        x1, x2, x3 = node_currents(
+            mc, h, ex, xf, Vr, w1 - w0, w2 - w0, w3 - w0, p1, p2, p3, x1, x2, x3
+        )
+    i_d, i_q, q, sq = end_currents(
+        mc, h, ex, xf, Vr, w1 - w0, w2 - w0, w3 - w0, p1, p2, p3, x1, x2, x3
     )
+    w_end, _, p_end = _node(h, w0, s_j, E, d, om, n_p)
+    e_in += h * q
     e_R += 1.5 * m.R * h * sq
     e_B += B_M * h * (W1 * w1 * w1 + W2 * w2 * w2 + W3 * w3 * w3)
     T1 = torque(mc, x1[0], x1[1]) - B_M * w1 - J * a1  # what the dynamometer holds
@@ -190,8 +179,6 @@ def dyno_step(st, e0, t, h, v, p, mc, w_j, s_j, t_j):
     T3 = torque(mc, x3[0], x3[1]) - B_M * w3 - J * a3
     e_L += h * (W1 * T1 * w1 + W2 * T2 * w2 + W3 * T3 * w3)
     e0 = e0 * (re * unit_small(p_end))
-    i_d = xf[3][0] + xi[0]
-    i_q = xf[3][1] + xi[1]
     return (i_d, i_q, w_end, th + w_r * h + p_end, e_in, e_R, e_B, e_L), e0
 
 

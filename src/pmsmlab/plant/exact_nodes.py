@@ -1,8 +1,9 @@
 """The node work of the rotor-frame collocations (:mod:`pmsmlab.plant.exact_salient`,
-:mod:`pmsmlab.plant.exact_two_mass`) on the closed form of :mod:`pmsmlab.plant.exact_dq`:
-the forcing ``F`` of the speed change (D4) at a node, the correction ``ξ`` of (D5) at the
-nodes and the end, the torque, the load at a node, and the steps of a call. Equation
-numbers are those of :mod:`pmsmlab.plant.exact_dq`.
+:mod:`pmsmlab.plant.exact_two_mass`, :mod:`pmsmlab.plant.exact_dyno`) on the closed form of
+:mod:`pmsmlab.plant.exact_dq`: the forcing ``F`` of the speed change (D4) at a node, the
+correction ``ξ`` of (D5) at the nodes and the end, one pass of the node currents and the
+end currents, the torque, the load at a node, and the steps of a call. Equation numbers are
+those of :mod:`pmsmlab.plant.exact_dq`.
 """
 
 from __future__ import annotations
@@ -174,6 +175,63 @@ def node_forcing(mc, dw: float, p_k: float, Vr: complex, i_d: float, i_q: float)
     F = forcing(mc, dw, i_d, i_q, dv)
     v = Vr + dv  # v_q − j v_d at the node's angle
     return F, 1.5 * (v.real * i_q - v.imag * i_d)
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def node_currents(mc, h: float, ex, xf, Vr, dw1, dw2, dw3, p1, p2, p3, x1, x2, x3):
+    """One fixed-point pass of the collocation's currents: ``F`` of (D4) at the nodes from
+    their speed changes, phases and currents, ``ξ`` of (D5), and the new node currents
+    ``x_k = x_f,k + ξ_k`` (A).
+
+    Parameters
+    ----------
+    mc : tuple
+        :func:`motor_constants`.
+    h : float
+        Step (s).
+    ex : tuple
+        :func:`step_exponentials`.
+    xf : tuple
+        The free response at the three nodes and the end (A).
+    Vr : tuple of complex
+        ``V e^{−jω_r0 u}`` at the nodes (V).
+    dw1, dw2, dw3, p1, p2, p3 : float
+        The nodes' speed changes (rad/s, motor side) and phases (rad).
+    x1, x2, x3 : tuple of float
+        The nodes' currents of the previous pass (A).
+    """
+    F1 = node_forcing(mc, dw1, p1, Vr[0], x1[0], x1[1])[0]
+    F2 = node_forcing(mc, dw2, p2, Vr[1], x2[0], x2[1])[0]
+    F3 = node_forcing(mc, dw3, p3, Vr[2], x3[0], x3[1])[0]
+    xi1, xi2, xi3 = correction_nodes(h, ex, F1, F2, F3)
+    return (
+        (xf[0][0] + xi1[0], xf[0][1] + xi1[1]),
+        (xf[1][0] + xi2[0], xf[1][1] + xi2[1]),
+        (xf[2][0] + xi3[0], xf[2][1] + xi3[1]),
+    )
+
+
+@nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)
+def end_currents(mc, h: float, ex, xf, Vr, dw1, dw2, dw3, p1, p2, p3, x1, x2, x3):
+    """The step's end currents from the final nodes, and the nodes' quadratures:
+    ``(i_d, i_q, Σ W_k q_k, Σ W_k |x_k|²)`` (A, A, W, A²), ``q_k`` the input power at node
+    ``k``.
+
+    Parameters
+    ----------
+    mc, h, ex, xf, Vr, dw1, dw2, dw3, p1, p2, p3, x1, x2, x3
+        As for :func:`node_currents` (``x_k`` the final nodes' currents).
+    """
+    F1, q1 = node_forcing(mc, dw1, p1, Vr[0], x1[0], x1[1])
+    F2, q2 = node_forcing(mc, dw2, p2, Vr[1], x2[0], x2[1])
+    F3, q3 = node_forcing(mc, dw3, p3, Vr[2], x3[0], x3[1])
+    xi = correction_end(h, ex, F1, F2, F3)
+    sq = (
+        W1 * (x1[0] * x1[0] + x1[1] * x1[1])
+        + W2 * (x2[0] * x2[0] + x2[1] * x2[1])
+        + W3 * (x3[0] * x3[0] + x3[1] * x3[1])
+    )
+    return xf[3][0] + xi[0], xf[3][1] + xi[1], W1 * q1 + W2 * q2 + W3 * q3, sq
 
 
 @nb.njit(cache=True, inline="always", error_model="numpy", fastmath=FASTMATH)

@@ -39,10 +39,9 @@ from pmsmlab.plant.collocation import A_GL, AB_GL, C1, C2, C3, W1, W2, W3
 from pmsmlab.plant.exact import load_state, store_state
 from pmsmlab.plant.exact_dq import N_PASS, motor_constants, step_start
 from pmsmlab.plant.exact_nodes import (
-    correction_end,
-    correction_nodes,
+    end_currents,
     n_steps,
-    node_forcing,
+    node_currents,
     node_load,
     row3,
     time_load,
@@ -100,39 +99,23 @@ def salient_step(st, e0, t, h, v, T_step, p, mc):
         p1 = ph * row3(AB_GL, 0, f1, f2, f3)
         p2 = ph * row3(AB_GL, 1, f1, f2, f3)
         p3 = ph * row3(AB_GL, 2, f1, f2, f3)
-        F1 = node_forcing(mc, w1 - w0, p1, Vr[0], x1[0], x1[1])[0]
-        F2 = node_forcing(mc, w2 - w0, p2, Vr[1], x2[0], x2[1])[0]
-        F3 = node_forcing(mc, w3 - w0, p3, Vr[2], x3[0], x3[1])[0]
-        xi1, xi2, xi3 = correction_nodes(h, ex, F1, F2, F3)
-        x1 = (xf[0][0] + xi1[0], xf[0][1] + xi1[1])
-        x2 = (xf[1][0] + xi2[0], xf[1][1] + xi2[1])
-        x3 = (xf[2][0] + xi3[0], xf[2][1] + xi3[1])
+        x1, x2, x3 = node_currents(
+            mc, h, ex, xf, Vr, w1 - w0, w2 - w0, w3 - w0, p1, p2, p3, x1, x2, x3
+        )
         TL1 = node_load(T1, t1, w1, ld)
         TL2 = node_load(T2, t2, w2, ld)
         TL3 = node_load(T3, t3, w3, ld)
         f1 = torque(mc, x1[0], x1[1]) - B_M * w1 - TL1
         f2 = torque(mc, x2[0], x2[1]) - B_M * w2 - TL2
         f3 = torque(mc, x3[0], x3[1]) - B_M * w3 - TL3
-    # the forcing and input power at the final stages
-    F1, q1 = node_forcing(mc, w1 - w0, p1, Vr[0], x1[0], x1[1])
-    F2, q2 = node_forcing(mc, w2 - w0, p2, Vr[1], x2[0], x2[1])
-    F3, q3 = node_forcing(mc, w3 - w0, p3, Vr[2], x3[0], x3[1])
+    # the end currents and the input power at the final stages
+    i_d, i_q, q, sq = end_currents(
+        mc, h, ex, xf, Vr, w1 - w0, w2 - w0, w3 - w0, p1, p2, p3, x1, x2, x3
+    )
     w_end = w0 + hJ * (W1 * f1 + W2 * f2 + W3 * f3)
     p_end = ph * (W1 * (1.0 - C1) * f1 + W2 * (1.0 - C2) * f2 + W3 * (1.0 - C3) * f3)
-    xi = correction_end(h, ex, F1, F2, F3)
-    i_d = xf[3][0] + xi[0]
-    i_q = xf[3][1] + xi[1]
-    e_in += h * (W1 * q1 + W2 * q2 + W3 * q3)
-    e_R += (
-        1.5
-        * m.R
-        * h
-        * (
-            W1 * (x1[0] * x1[0] + x1[1] * x1[1])
-            + W2 * (x2[0] * x2[0] + x2[1] * x2[1])
-            + W3 * (x3[0] * x3[0] + x3[1] * x3[1])
-        )
-    )
+    e_in += h * q
+    e_R += 1.5 * m.R * h * sq
     e_B += B_M * h * (W1 * w1 * w1 + W2 * w2 * w2 + W3 * w3 * w3)
     e_L += h * (W1 * TL1 * w1 + W2 * TL2 * w2 + W3 * TL3 * w3)
     e0 = e0 * (re * unit_small(p_end))

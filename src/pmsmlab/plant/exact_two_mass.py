@@ -37,10 +37,9 @@ import numba as nb
 from pmsmlab.plant.collocation import A_GL, AB_GL, C1, C2, C3, W1, W2, W3
 from pmsmlab.plant.exact_dq import N_PASS, Z_STEP, motor_constants, step_start
 from pmsmlab.plant.exact_nodes import (
-    correction_end,
-    correction_nodes,
+    end_currents,
     n_steps,
-    node_forcing,
+    node_currents,
     node_load,
     row3,
     time_load,
@@ -118,38 +117,24 @@ def two_mass_step(st, e0, t, h, v, T_step, p, mc):
         p1 = ph * row3(AB_GL, 0, fM1, fM2, fM3)
         p2 = ph * row3(AB_GL, 1, fM1, fM2, fM3)
         p3 = ph * row3(AB_GL, 2, fM1, fM2, fM3)
-        F1 = node_forcing(mc, wM1 - wM0, p1, Vr[0], x1[0], x1[1])[0]
-        F2 = node_forcing(mc, wM2 - wM0, p2, Vr[1], x2[0], x2[1])[0]
-        F3 = node_forcing(mc, wM3 - wM0, p3, Vr[2], x3[0], x3[1])[0]
-        xi1, xi2, xi3 = correction_nodes(h, ex, F1, F2, F3)
-        x1 = (xf[0][0] + xi1[0], xf[0][1] + xi1[1])
-        x2 = (xf[1][0] + xi2[0], xf[1][1] + xi2[1])
-        x3 = (xf[2][0] + xi3[0], xf[2][1] + xi3[1])
+        x1, x2, x3 = node_currents(
+            mc, h, ex, xf, Vr, wM1 - wM0, wM2 - wM0, wM3 - wM0, p1, p2, p3, x1, x2, x3
+        )
         fM1, fL1, TL1 = _forces(torque(mc, x1[0], x1[1]), wM1, wL1, tw1, t1, T1, me, ld)
         fM2, fL2, TL2 = _forces(torque(mc, x2[0], x2[1]), wM2, wL2, tw2, t2, T2, me, ld)
         fM3, fL3, TL3 = _forces(torque(mc, x3[0], x3[1]), wM3, wL3, tw3, t3, T3, me, ld)
-    # the forcing and input power at the final stages
-    F1, q1 = node_forcing(mc, wM1 - wM0, p1, Vr[0], x1[0], x1[1])
-    F2, q2 = node_forcing(mc, wM2 - wM0, p2, Vr[1], x2[0], x2[1])
-    F3, q3 = node_forcing(mc, wM3 - wM0, p3, Vr[2], x3[0], x3[1])
+    # the end currents and the input power at the final stages
+    i_d, i_q, q, sq = end_currents(
+        mc, h, ex, xf, Vr, wM1 - wM0, wM2 - wM0, wM3 - wM0, p1, p2, p3, x1, x2, x3
+    )
     g1, g2, g3 = fM1 * iJM - fL1 * iJL, fM2 * iJM - fL2 * iJL, fM3 * iJM - fL3 * iJL
     wM = wM0 + h * iJM * (W1 * fM1 + W2 * fM2 + W3 * fM3)
     wL = wL0 + h * iJL * (W1 * fL1 + W2 * fL2 + W3 * fL3)
     b1, b2, b3 = W1 * (1.0 - C1), W2 * (1.0 - C2), W3 * (1.0 - C3)
     tw = tw0 + h * slip0 + hh * (b1 * g1 + b2 * g2 + b3 * g3)
     p_end = ph * (b1 * fM1 + b2 * fM2 + b3 * fM3)
-    xi = correction_end(h, ex, F1, F2, F3)
-    e_in += h * (W1 * q1 + W2 * q2 + W3 * q3)
-    e_R += (
-        1.5
-        * m.R
-        * h
-        * (
-            W1 * (x1[0] * x1[0] + x1[1] * x1[1])
-            + W2 * (x2[0] * x2[0] + x2[1] * x2[1])
-            + W3 * (x3[0] * x3[0] + x3[1] * x3[1])
-        )
-    )
+    e_in += h * q
+    e_R += 1.5 * m.R * h * sq
     e_B += h * (
         W1 * (me.B_M * wM1 * wM1 + me.B_L * wL1 * wL1)
         + W2 * (me.B_M * wM2 * wM2 + me.B_L * wL2 * wL2)
@@ -159,8 +144,6 @@ def two_mass_step(st, e0, t, h, v, T_step, p, mc):
     s1, s2, s3 = wM1 - wL1, wM2 - wL2, wM3 - wL3
     e_D += me.D_sh * h * (W1 * s1 * s1 + W2 * s2 * s2 + W3 * s3 * s3)
     e0 = e0 * (re * unit_small(p_end))
-    i_d = xf[3][0] + xi[0]
-    i_q = xf[3][1] + xi[1]
     return (i_d, i_q, wM, th + w_r * h + p_end, wL, tw, e_in, e_R, e_B, e_L, e_D), e0
 
 
